@@ -1,0 +1,98 @@
+"""Derived constants of the model (MODEL.md §1 'Derived values'), computed once from the parameters."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ballscrew_ros.model import hertz, kinematics, recirculation, shaft
+from ballscrew_ros.params import ModelParams
+
+#: DOF order of q (MODEL.md §2).
+DOF_NAMES = ("x_w", "y_w", "z_w", "x_s", "y_s", "z_s", "theta_x", "theta_y")
+N_DOF = 8
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything the equations need, in SI units, derived once from :class:`ModelParams`."""
+
+    params: ModelParams
+    lead_angle: float           # λ [rad]
+    spacing: float              # Δφ [rad]
+    loaded_angle: float         # Φ = 2π n_c [rad]
+    n_int: int                  # N_int = floor(Φ/Δφ)
+    remaining_angle: float      # φ_r = Φ − N_int Δφ [rad]
+    transition_angle: float     # φ_t [rad]
+    ball_index: np.ndarray      # i = i_min … i_max (one section)
+    section_sign: np.ndarray    # s_η per ball slot, both sections: +1 (L), −1 (R)
+    section_start: np.ndarray   # z_η0 per ball slot [m]
+    section_phase: np.ndarray   # phase offset added to θ_m per ball slot [rad]
+    a0: float                   # A0 = r_s + r_n − 2 r_b [m]
+    k_screw: float              # K_s [N/m^1.5]
+    k_nut: float                # K_n
+    kappa_screw: float
+    kappa_nut: float
+    k_hertz: float              # K, combined
+    q0: float                   # Q0 = F_p / (N sin α0 cos λ) [N]
+    delta0: float               # δ0 = (Q0/K)^{2/3} [m]
+    section: shaft.ShaftSection
+    mass_table: shaft.ShaftMassTable
+    active: np.ndarray          # bool per DOF: which DOFs move (single-DOF switch)
+
+    @property
+    def n_slots(self) -> int:
+        """Ball slots per section (i_max − i_min + 1)."""
+        return int(self.ball_index.size)
+
+    def ball_passage_hz(self, feed_velocity: float) -> float:
+        """f_bp = |ω_m| / Δφ for a worktable feed [m/s]  (§3)."""
+        return abs(self.ball_centre_speed(feed_velocity)) / self.spacing
+
+    def ball_centre_speed(self, feed_velocity: float) -> float:
+        """ω_m for a worktable feed [m/s]  (Eq. 2)."""
+        g = self.params.geometry
+        omega_s = kinematics.screw_speed(feed_velocity, g.lead)
+        return kinematics.ball_centre_speed(omega_s, g.pitch_radius, g.ball_radius, g.alpha0,
+                                            self.params.contact.slip_factor)
+
+
+def build_model(params: ModelParams) -> Model:
+    """Derive every constant of MODEL.md §1 from the parameter tree."""
+    g, mat = params.geometry, params.material
+    lam = kinematics.lead_angle(g.lead, g.pitch_radius)
+    dphi = kinematics.ball_spacing(g.lead, g.pitch_radius, g.ball_radius)
+    big_phi = 2.0 * math.pi * g.loaded_turns
+    n_int = math.floor(big_phi / dphi)
+    phi_t = recirculation.transition_angle(params.recirculation.transition_length, lam,
+                                           g.pitch_radius)
+    i_min, i_max = kinematics.ball_index_range(big_phi, phi_t, dphi)
+    index = np.arange(i_min, i_max + 1, dtype=float)
+    n = index.size
+    # Right section starts section_spacing_leads leads after the left one; phase_R offsets its
+    # ball timing (MODEL.md §3, [C]).
+    z_right = g.section_start + g.section_spacing_leads * g.lead
+    screw, nut = hertz.groove_contacts(g.pitch_radius, g.ball_radius, g.screw_groove_radius,
+                                       g.nut_groove_radius, g.alpha0, mat.youngs_modulus,
+                                       mat.poisson_ratio, params.contact.hertz_method)
+    k = hertz.combined_constant(screw.stiffness, nut.stiffness)
+    q0 = params.preload.axial_preload / (g.balls_per_section * math.sin(g.alpha0) * math.cos(lam))
+    section = shaft.shaft_section(params.shaft.diameter, mat.youngs_modulus, mat.density,
+                                  g.screw_length)
+    active = np.ones(N_DOF, dtype=bool)
+    if not params.shaft.deformable:
+        active[:] = False
+        active[2] = True        # the paper's single-DOF axial model: z_w on the nut stiffness
+    return Model(
+        params=params, lead_angle=lam, spacing=dphi, loaded_angle=big_phi, n_int=n_int,
+        remaining_angle=big_phi - n_int * dphi, transition_angle=phi_t, ball_index=index,
+        section_sign=np.concatenate([np.ones(n), -np.ones(n)]),
+        section_start=np.concatenate([np.full(n, g.section_start), np.full(n, z_right)]),
+        section_phase=np.concatenate([np.zeros(n), np.full(n, g.phase_right)]),
+        a0=g.screw_groove_radius + g.nut_groove_radius - 2.0 * g.ball_radius,
+        k_screw=screw.stiffness, k_nut=nut.stiffness, kappa_screw=screw.ellipticity,
+        kappa_nut=nut.ellipticity, k_hertz=k, q0=q0, delta0=(q0 / k) ** (2.0 / 3.0),
+        section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
+        active=active)

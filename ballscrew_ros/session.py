@@ -1,0 +1,256 @@
+"""A run of the virtual axis: commands in, decimated states out.
+
+The one place where parameters, model, servo and integrator meet; the ROS node, the offline
+simulator, replay and the studies all drive a :class:`Session` and never the physics directly.
+Time is model time throughout (s); a command takes effect at the next output period.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Protocol
+
+import numpy as np
+
+from ballscrew_ros.model.build import N_DOF, Model, build_model
+from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
+from ballscrew_ros.model.dynamics import (AxisMatrices, DampingCoefficients, axis_matrices,
+                                          damping_coefficients, external_force)
+from ballscrew_ros.params import ModelParams, ParameterError
+from ballscrew_ros.servo import ServoLimits, feed_acceleration
+from ballscrew_ros.solvers.newmark import (BlockLoad, IntegratorState, initial_acceleration,
+                                           newmark_step)
+from ballscrew_ros.solvers.static import static_equilibrium
+
+#: ξ change after which M and K_s are rebuilt for the new nut position.
+XI_REBUILD = 1e-4
+#: margin between the nut's end and the screw's end at the soft travel limits [m]
+TRAVEL_MARGIN = 0.01
+
+
+@dataclass(frozen=True)
+class ContactSummary:
+    """Contact resultants at one state: F_c (8,), and per section (left, right) the loaded
+    balls, the axial load [N] and the mean contact angle of the loaded balls [rad]."""
+
+    force: np.ndarray
+    loaded_balls: tuple[int, int]
+    axial_load: tuple[float, float]
+    mean_contact_angle: tuple[float, float]
+
+
+class StepBackend(Protocol):
+    """Advances the integrator state; the reference (numpy) and the compiled fast path."""
+
+    name: str
+
+    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+        """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
+        ...
+
+    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
+        """Contact resultants at q and the ball phase θ_m."""
+        ...
+
+
+class ReferenceBackend:
+    """The numpy reference implementation (MODEL.md §7), about 1 ms per step."""
+
+    name = "reference"
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+
+    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+        iters = 0
+        for _ in range(n_steps):
+            state, n = newmark_step(self.model, matrices, state, load, dt)
+            iters += n
+        return state, iters
+
+    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
+        frames = ball_frames(self.model, ball_phase)
+        cs = contact_state(self.model, frames, q, with_tangent=False)
+        s = section_summary(self.model, frames, cs)
+        return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)
+
+
+def make_backend(model: Model, name: str) -> StepBackend:
+    """``reference``, ``fast`` (numba), or ``auto``: fast where it supports the parameters."""
+    if name == "reference":
+        return ReferenceBackend(model)
+    try:
+        from ballscrew_ros.solvers.fast import FastBackend, supports
+    except ImportError:
+        if name == "fast":
+            raise
+        return ReferenceBackend(model)
+    if name == "fast" or supports(model):
+        return FastBackend(model)
+    return ReferenceBackend(model)
+
+
+@dataclass
+class Samples:
+    """Decimated outputs, one row per output period (SI units)."""
+
+    t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    nut_position: np.ndarray = field(default_factory=lambda: np.zeros(0))   # m from the fixed end
+    feed_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m/s
+    feed_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m/s²
+    q: np.ndarray = field(default_factory=lambda: np.zeros((0, N_DOF)))
+    v: np.ndarray = field(default_factory=lambda: np.zeros((0, N_DOF)))
+    a: np.ndarray = field(default_factory=lambda: np.zeros((0, N_DOF)))
+    contact_force: np.ndarray = field(default_factory=lambda: np.zeros((0, N_DOF)))
+    loaded_balls: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    axial_load: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    mean_contact_angle: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    iterations: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    external_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    limited: np.ndarray = field(default_factory=lambda: np.zeros(0))   # bit 0 speed, 1 travel, 2 timeout
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    @staticmethod
+    def concat(parts: list["Samples"]) -> "Samples":
+        if not parts:
+            return Samples()
+        return Samples(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                          for f in fields(Samples)})
+
+
+@dataclass(frozen=True)
+class AxisCommand:
+    """What the axis is told to do (SI): feed velocity target [m/s], the constant force on the
+    worktable F_0 [N] and the harmonic excitation A [N] at ω [rad/s]."""
+
+    feed_velocity: float = 0.0
+    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    omega: float = 0.0
+
+
+def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration: float = 5.0,
+                   command_timeout: float = 0.0) -> ServoLimits:
+    """Soft travel limits from the screw and nut lengths: the nut's ends stay TRAVEL_MARGIN
+    inside the screw."""
+    g = params.geometry
+    nut_end = max(abs(g.section_start),
+                  abs(g.section_start + (g.section_spacing_leads + g.loaded_turns) * g.lead))
+    return ServoLimits(max_speed=max_speed, max_acceleration=max_acceleration,
+                       travel_min=nut_end + TRAVEL_MARGIN,
+                       travel_max=g.screw_length - nut_end - TRAVEL_MARGIN,
+                       command_timeout=command_timeout)
+
+
+class Session:
+    """One run of the virtual axis, from the static equilibrium at the start position."""
+
+    def __init__(self, params: ModelParams, *, position: float = 0.5,
+                 output_period: float = 1e-3, limits: ServoLimits | None = None,
+                 backend: str = "auto", command: AxisCommand = AxisCommand()) -> None:
+        if not 0.0 < position < 1.0:
+            raise ParameterError(f"position (ξ) = {position:g} is out of range (0, 1)")
+        dt = params.integrator.dt
+        steps = output_period / dt
+        if output_period <= 0 or abs(steps - round(steps)) > 1e-6 * steps or round(steps) < 1:
+            raise ParameterError(
+                f"output_period = {output_period:g} s must be a whole multiple of "
+                f"integrator.dt = {dt:g} s")
+        self.params = params
+        self.model = build_model(params)
+        self.backend = make_backend(self.model, backend)
+        self.steps_per_output = int(round(steps))
+        self.output_period = self.steps_per_output * dt
+        self.start_position = position
+        self.limits = limits or default_limits(params)
+        self.damping: DampingCoefficients = damping_coefficients(self.model, position)
+        self._initial_command = command
+        self.reset()
+
+    # -- state ------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Back to the static equilibrium at the start position, t = 0, with the initial command."""
+        self.command = self._initial_command
+        self.command_time = 0.0
+        self.matrices = axis_matrices(self.model, self.start_position, self.damping)
+        f_e = external_force(np.array(self.command.force), np.zeros(3), 0.0, 0.0,
+                             self.params.geometry.table_mass)
+        q0 = static_equilibrium(self.model, self.matrices, f_e).q
+        v0 = np.zeros(N_DOF)
+        a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
+        self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
+                                     excitation_phase=0.0, travel=0.0, feed_velocity=0.0)
+        self.feed_acceleration = 0.0
+
+    @property
+    def t(self) -> float:
+        return self.state.t
+
+    @property
+    def nut_position(self) -> float:
+        """Nut centre from the fixed end [m]."""
+        return self.start_position * self.params.geometry.screw_length + self.state.travel
+
+    @property
+    def xi(self) -> float:
+        """ξ = z_nut / L."""
+        return self.nut_position / self.params.geometry.screw_length
+
+    # -- commands ---------------------------------------------------------------------------
+    def set_command(self, command: AxisCommand, velocity_fresh: bool = True) -> None:
+        """Hold a new command from now on; ``velocity_fresh`` restarts the command timeout."""
+        for name, value in (("feed_velocity", command.feed_velocity), ("omega", command.omega),
+                            *((f"force[{i}]", x) for i, x in enumerate(command.force)),
+                            *((f"amplitude[{i}]", x) for i, x in enumerate(command.amplitude))):
+            if not math.isfinite(value):
+                raise ValueError(f"command {name} = {value!r} is not finite")
+        if command.omega < 0:
+            raise ValueError(f"command omega = {command.omega:g} rad/s must be ≥ 0")
+        self.command = command
+        if velocity_fresh:
+            self.command_time = self.state.t
+
+    # -- running ----------------------------------------------------------------------------
+    def advance(self, n_outputs: int = 1) -> Samples:
+        """Run n_outputs output periods; one row each, at the end of the period."""
+        cols: dict[str, list] = {f.name: [] for f in fields(Samples)}
+        period = self.output_period
+        for _ in range(n_outputs):
+            state = self.state
+            decision = feed_acceleration(self.limits, self.command.feed_velocity,
+                                         state.t - self.command_time, state.feed_velocity,
+                                         self.nut_position, period)
+            if abs(self.xi - self.matrices.xi) > XI_REBUILD:
+                self.matrices = axis_matrices(self.model, self.xi, self.damping)
+            load = BlockLoad(force=np.array(self.command.force, dtype=float),
+                             amplitude=np.array(self.command.amplitude, dtype=float),
+                             omega=self.command.omega,
+                             feed_acceleration=decision.feed_acceleration)
+            state, iters = self.backend.advance(self.matrices, state, load,
+                                                self.steps_per_output, self.params.integrator.dt)
+            self.state = state
+            self.feed_acceleration = decision.feed_acceleration
+            contact = self.backend.contact(state.q, state.ball_phase)
+            f_e = load.force + load.amplitude * math.sin(state.excitation_phase)
+            cols["t"].append(state.t)
+            cols["nut_position"].append(self.nut_position)
+            cols["feed_velocity"].append(state.feed_velocity)
+            cols["feed_acceleration"].append(decision.feed_acceleration)
+            cols["q"].append(state.q)
+            cols["v"].append(state.v)
+            cols["a"].append(state.a)
+            cols["contact_force"].append(contact.force)
+            cols["loaded_balls"].append(contact.loaded_balls)
+            cols["axial_load"].append(contact.axial_load)
+            cols["mean_contact_angle"].append(contact.mean_contact_angle)
+            cols["iterations"].append(iters)
+            cols["external_force"].append(f_e)
+            cols["limited"].append(int(decision.speed_limited) | int(decision.travel_limited) << 1
+                                   | int(decision.timed_out) << 2)
+        return Samples(**{name: np.array(values, dtype=float).reshape(
+            (n_outputs,) + getattr(Samples(), name).shape[1:]) for name, values in cols.items()})

@@ -1,0 +1,1 @@
+"""Static equilibrium, the Newmark–Newton reference integrator and the compiled fast path."""

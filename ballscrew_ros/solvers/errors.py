@@ -1,0 +1,7 @@
+"""Errors of the solvers."""
+
+from __future__ import annotations
+
+
+class ConvergenceError(RuntimeError):
+    """Newton did not converge; the message names the time and the state."""

@@ -1,0 +1,51 @@
+"""Static equilibrium F_c(q) + F_e − K_s q = 0 (MODEL.md §7, the initial condition)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ballscrew_ros.model.build import DOF_NAMES, N_DOF, Model
+from ballscrew_ros.model.contact import ball_frames, contact_state
+from ballscrew_ros.model.dynamics import AxisMatrices
+from ballscrew_ros.solvers.errors import ConvergenceError
+
+STEP_LIMIT = 2e-6   # m: the largest Newton step on a translation (MODEL.md §7)
+
+
+@dataclass(frozen=True)
+class StaticSolution:
+    q: np.ndarray
+    iterations: int
+    residual: float
+
+
+def static_equilibrium(model: Model, matrices: AxisMatrices, external: np.ndarray,
+                       ball_phase: float = 0.0, q_start: np.ndarray | None = None,
+                       max_iterations: int = 200) -> StaticSolution:
+    """Newton on R = K_s q − F_c(q) − F_e with J = K_s + K_t and a 2 µm step limit."""
+    frames = ball_frames(model, ball_phase)
+    act = model.active
+    q = np.zeros(N_DOF) if q_start is None else q_start.astype(float).copy()
+    tol_q = model.params.integrator.tol_displacement * 1e-3
+    scale = model.params.preload.axial_preload + float(np.abs(external).sum())
+    tol_r = model.params.integrator.tol_residual * scale
+    step = np.inf
+    for it in range(max_iterations):
+        cs = contact_state(model, frames, q)
+        resid = (matrices.stiffness * q - cs.force - external)[act]
+        r_max = float(np.max(np.abs(resid)))
+        if step < tol_q and r_max <= tol_r:
+            return StaticSolution(q=q, iterations=it, residual=r_max)
+        jac = (np.diag(matrices.stiffness) + cs.tangent)[np.ix_(act, act)]
+        dq = np.linalg.solve(jac, resid)
+        big = float(np.max(np.abs(dq[:min(6, dq.size)]))) if dq.size else 0.0
+        if big > STEP_LIMIT:
+            dq *= STEP_LIMIT / big
+        q[act] -= dq
+        step = float(np.max(np.abs(dq)))
+    state = ", ".join(f"{n}={v:.4g}" for n, v in zip(DOF_NAMES, q))
+    raise ConvergenceError(
+        f"static equilibrium did not converge in {max_iterations} iterations "
+        f"(residual {r_max:.3g} N, last step {step:.3g} m; {state})")

@@ -1,0 +1,49 @@
+# Default parameters of the ball-screw model (MODEL.md §1, Table 1 of Liu et al.).
+# SI units unless the key says otherwise (`_deg`). Every [C] choice of MODEL.md is a key here.
+# Load with ballscrew_ros.params.load_params(); change any key with `--set dotted.key=value`.
+geometry:
+  table_mass: 58.0              # m, worktable + nut [kg]                         [P]
+  lead: 0.016                   # P_h, lead = pitch, single start [m]             [P]
+  screw_length: 1.0             # L [m]                                            [P]
+  pitch_radius: 0.021           # r_p [m]                                          [P]
+  ball_radius: 0.00357          # r_b [m]                                          [P]
+  screw_groove_radius: 0.00371  # r_s [m] (conformity 0.5196)                      [P]
+  nut_groove_radius: 0.00371    # r_n [m]                                          [P]
+  loaded_turns: 2.5             # n_c, loaded turns per nut section                [P]
+  balls_per_section: 46         # N, used for the preload share Q0                 [P]
+  contact_angle_deg: 45.0       # α0, initial contact angle [deg]                  [P]
+  section_spacing_leads: 3.0    # right section starts this many leads after the left  [C]
+  section_start: -0.044         # z_L0, left section start about O2 [m]           [C]
+  phase_right: 0.0              # phase_R, right-section ball phase offset [rad]  [C]
+material:
+  youngs_modulus: 206.0e+9      # E [Pa]                                           [P]
+  poisson_ratio: 0.3            # ν                                                [P]
+  density: 7850.0               # ρ, steel, for the shaft equivalent masses [kg/m³] [C]
+preload:
+  axial_preload: 1690.0         # F_p, double-nut position preload [N]            [P]
+contact:
+  hertz_method: exact           # exact (elliptic integrals) | hamrock_brewe      [S]
+  slip_factor: 1.0              # scales the ball-centre speed ω_m (1 = pure rolling; calibrated)
+recirculation:
+  transition_length: 0.00714    # l_t [m]; 0 = abrupt loading and unloading       [C]
+  release: own                  # own: w(ψ)·δ_i | neighbour: paper's δ_1 / δ_N scaling  [C]
+shaft:
+  deformable: true              # false = the paper's single-DOF axial model (rigid shaft, z_w only)
+  diameter: 0.040               # d, for EA and EI [m]                            [C]
+  support: fixed_pinned         # fixed_pinned | pinned_pinned | fixed_free       [C]
+  masses: rayleigh              # rayleigh (from the static deflection shapes) | given
+  mass_axial: 6.58              # m_sz [kg], used when masses = given
+  mass_lateral: 4.40            # m_sx = m_sy [kg], used when masses = given
+  inertia_tilt: 0.0942          # J_s [kg·m²], used when masses = given
+damping:
+  zeta: 0.05                    # ζ, sets c_z = 2ζ√(k_eq m) at the start position   [C]
+  radial_ratio: 1.0             # c_x = c_y = radial_ratio · c_z                  [C]
+  rotational_ratio: 0.01        # c_θ = rotational_ratio · c_z                    [P]
+integrator:
+  dt: 1.0e-6                    # Δt, Newmark step [s]                             [P]
+  beta: 0.25                    # β (average acceleration)                        [C]
+  gamma: 0.5                    # γ                                               [C]
+  tol_displacement: 1.0e-9      # Err, max |Δq| of the last Newton correction [m] [P]
+  tol_residual: 1.0e-8          # ‖R‖∞ ≤ tol_residual · (F_p + |F_e|) [–]
+  max_iterations: 25            # Newton iterations before a step is retried with substeps
+  max_halvings: 6               # substep halvings before a run fails
