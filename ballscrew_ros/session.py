@@ -148,11 +148,17 @@ def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration
 
 
 class Session:
-    """One run of the virtual axis, from the static equilibrium at the start position."""
+    """One run of the virtual axis, from the static equilibrium at the start position.
+
+    ``command`` is held from t = 0; its feed velocity is already reached at t = 0 (the axis
+    starts moving at speed, as in the paper's runs). ``fixed_position`` holds ξ constant however
+    far the nut travels (the paper's assumption); by default ξ follows the travel.
+    """
 
     def __init__(self, params: ModelParams, *, position: float = 0.5,
                  output_period: float = 1e-3, limits: ServoLimits | None = None,
-                 backend: str = "auto", command: AxisCommand = AxisCommand()) -> None:
+                 backend: str = "auto", command: AxisCommand = AxisCommand(),
+                 fixed_position: bool = False) -> None:
         if not 0.0 < position < 1.0:
             raise ParameterError(f"position (ξ) = {position:g} is out of range (0, 1)")
         dt = params.integrator.dt
@@ -170,6 +176,7 @@ class Session:
         self.limits = limits or default_limits(params)
         self.damping: DampingCoefficients = damping_coefficients(self.model, position)
         self._initial_command = command
+        self.fixed_position = fixed_position
         self.reset()
 
     # -- state ------------------------------------------------------------------------------
@@ -184,7 +191,8 @@ class Session:
         v0 = np.zeros(N_DOF)
         a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
         self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
-                                     excitation_phase=0.0, travel=0.0, feed_velocity=0.0)
+                                     excitation_phase=0.0, travel=0.0,
+                                     feed_velocity=self.command.feed_velocity)
         self.feed_acceleration = 0.0
 
     @property
@@ -193,8 +201,9 @@ class Session:
 
     @property
     def nut_position(self) -> float:
-        """Nut centre from the fixed end [m]."""
-        return self.start_position * self.params.geometry.screw_length + self.state.travel
+        """Nut centre from the fixed end [m] (the start position when ``fixed_position``)."""
+        travel = 0.0 if self.fixed_position else self.state.travel
+        return self.start_position * self.params.geometry.screw_length + travel
 
     @property
     def xi(self) -> float:
