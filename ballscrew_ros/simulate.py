@@ -1,0 +1,273 @@
+"""Offline runs of the model: a scenario (feed, loads, position, duration) through a Session,
+and the summary figures the simulator prints. No ROS, no files (cli/sim.py writes them)."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ballscrew_ros.model.build import DOF_NAMES
+from ballscrew_ros.params import ModelParams, ParameterError, load_params
+from ballscrew_ros.session import AxisCommand, Samples, Session
+
+#: share of the run discarded as the start-up transient before the steady-state figures
+TRANSIENT_SHARE = 0.2
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One offline run (SI units): constant feed, constant + harmonic worktable load."""
+
+    feed_velocity: float = 0.0                      # m/s
+    force: tuple[float, float, float] = (0.0, 0.0, 0.0)        # F_0 [N]
+    amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)    # A [N]
+    omega: float = 0.0                              # ω [rad/s]
+    position: float = 0.5                           # ξ at the start
+    duration: float = 0.05                          # s
+    output_period: float | None = None              # s; None = max(dt, 1e-5)
+    fixed_position: bool = False                    # hold ξ (the paper) instead of following travel
+    params: ModelParams = field(default_factory=ModelParams)
+
+    def check(self) -> None:
+        """Range checks that the parameter tree cannot do; raise ParameterError."""
+        for name, value in (("feed velocity", self.feed_velocity), ("omega", self.omega),
+                            ("duration", self.duration), ("position", self.position),
+                            *((f"force[{i}]", x) for i, x in enumerate(self.force)),
+                            *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude))):
+            if not math.isfinite(value):
+                raise ParameterError(f"{name} = {value!r} is not finite")
+        if not 0.0 < self.position < 1.0:
+            raise ParameterError(f"position = {self.position:g} is out of range (0, 1)")
+        if self.duration <= 0.0:
+            raise ParameterError(f"duration = {self.duration:g} s must be > 0")
+        if self.omega < 0.0:
+            raise ParameterError(f"excitation frequency = {self.omega:g} rad/s must be ≥ 0")
+        if abs(self.feed_velocity) > 2.0:
+            raise ParameterError(
+                f"feed velocity = {self.feed_velocity:g} m/s is out of range [-2, 2] m/s")
+
+
+def feed_from_units(mm_min: float | None = None, m_s: float | None = None,
+                    rpm: float | None = None, lead: float = 16e-3) -> float:
+    """The feed velocity [m/s] from mm/min, m/s or screw rpm (v = n P_h / 60); one of them."""
+    given = [x for x in (mm_min, m_s, rpm) if x is not None]
+    if len(given) > 1:
+        raise ParameterError("give only one of --feed-mm-min, --feed-m-s, --rpm")
+    if mm_min is not None:
+        return mm_min / 60e3
+    if rpm is not None:
+        return rpm * lead / 60.0
+    return m_s or 0.0
+
+
+SCENARIO_KEYS = ("feed_mm_min", "feed_m_s", "rpm", "force", "excitation", "position", "duration",
+                 "dt", "output_period", "fixed_position", "params")
+
+
+def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> dict[str, Any]:
+    """Scenario YAML → keyword values (checked names; values checked by Scenario.check)."""
+    unknown = sorted(set(data) - set(SCENARIO_KEYS) - {"ballscrew"})
+    if unknown:
+        raise ParameterError(f"{source}: {unknown[0]}: unknown scenario key "
+                             f"(known: {', '.join(SCENARIO_KEYS)})")
+    out: dict[str, Any] = {k: data[k] for k in SCENARIO_KEYS if k in data}
+    if "ballscrew" in data:
+        out["params"] = data["ballscrew"]
+    for key in ("force",):
+        if key in out:
+            out[key] = _vector3(out[key], f"{source}: {key}")
+    if "excitation" in out:
+        exc = out.pop("excitation")
+        if not isinstance(exc, Mapping) or set(exc) - {"amplitude", "omega"}:
+            raise ParameterError(f"{source}: excitation: expected {{amplitude: [x, y, z], omega}}")
+        out["amplitude"] = _vector3(exc.get("amplitude", [0, 0, 0]), f"{source}: excitation.amplitude")
+        out["omega"] = float(exc.get("omega", 0.0))
+    return out
+
+
+def _vector3(value: Any, where: str) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{where}: expected three numbers [x, y, z], got {value!r}") from None
+    return (x, y, z)
+
+
+@dataclass(frozen=True)
+class RunResult:
+    scenario: Scenario
+    samples: Samples
+    steps: int
+    wall_s: float
+    ball_passage_hz: float
+    backend: str
+
+
+def run_scenario(scenario: Scenario, backend: str = "auto",
+                 progress: Callable[[float], None] | None = None) -> RunResult:
+    """Run the scenario from the static equilibrium under its constant load, at speed."""
+    scenario.check()
+    p = scenario.params
+    period = scenario.output_period or max(p.integrator.dt, 1e-5)
+    command = AxisCommand(feed_velocity=scenario.feed_velocity, force=scenario.force,
+                          amplitude=scenario.amplitude, omega=scenario.omega)
+    start = time.perf_counter()
+    session = Session(p, position=scenario.position, output_period=period, backend=backend,
+                      command=command, fixed_position=scenario.fixed_position)
+    n_out = max(1, int(round(scenario.duration / session.output_period)))
+    chunk = max(1, n_out // 100)
+    parts = []
+    done = 0
+    while done < n_out:
+        n = min(chunk, n_out - done)
+        parts.append(session.advance(n))
+        done += n
+        if progress:
+            progress(done / n_out)
+    wall = time.perf_counter() - start
+    return RunResult(scenario=scenario, samples=Samples.concat(parts),
+                     steps=n_out * session.steps_per_output, wall_s=wall,
+                     ball_passage_hz=session.model.ball_passage_hz(scenario.feed_velocity),
+                     backend=session.backend.name)
+
+
+def dominant_frequency(x: np.ndarray, rate: float, lo: float, hi: float) -> float:
+    """Frequency of the largest periodogram line in [lo, hi] Hz, refined to well below one bin
+    by maximising |Σ x e^{−2πift}| (Hann window, mean removed)."""
+    x = np.asarray(x, float) - np.mean(x)
+    t = np.arange(x.size) / rate
+    win = np.hanning(x.size)
+
+    def power(f: float) -> float:
+        return float(abs(np.sum(win * x * np.exp(-2j * np.pi * f * t))))
+
+    grid = np.linspace(lo, hi, 400)
+    best = grid[int(np.argmax([power(f) for f in grid]))]
+    step = grid[1] - grid[0]
+    a, b = best - step, best + step
+    golden = (math.sqrt(5) - 1) / 2
+    for _ in range(60):                      # golden-section search on the refined bracket
+        c, d = b - golden * (b - a), a + golden * (b - a)
+        if power(c) > power(d):
+            b = d
+        else:
+            a = c
+    return 0.5 * (a + b)
+
+
+def steady_window(samples: Samples, period: float) -> slice:
+    """The last whole number of periods after the transient share; the whole rest if shorter."""
+    t = samples.t
+    t0 = t[0] + TRANSIENT_SHARE * (t[-1] - t[0])
+    available = t[-1] - t0
+    if period > 0 and math.isfinite(period) and available >= period:
+        t0 = t[-1] - math.floor(available / period) * period
+    return slice(int(np.searchsorted(t, t0 - 1e-12)), t.size)
+
+
+def summarize(result: RunResult) -> dict[str, Any]:
+    """The JSON summary of a run (µm at this edge; the rest SI)."""
+    s = result.samples
+    f_bp = result.ball_passage_hz
+    window = steady_window(s, 1.0 / f_bp if f_bp > 0 else math.inf)
+    z = s.q[window, 2]
+    rate = 1.0 / float(np.median(np.diff(s.t))) if len(s) > 1 else 0.0
+    periods = (s.t[-1] - s.t[window.start]) * f_bp if f_bp > 0 else 0.0
+    measured = (dominant_frequency(z, rate, 0.5 * f_bp, 1.5 * f_bp)
+                if f_bp > 0 and periods >= 2 and z.size > 16 else None)
+    loaded = s.loaded_balls.sum(axis=1)
+    simulated = s.t[-1] if len(s) else 0.0
+    return {
+        "mean_z_um": float(np.mean(z) * 1e6),
+        "p2p_z_um": float(np.ptp(z) * 1e6),
+        "ball_passage_hz": f_bp,
+        "ball_passage_hz_measured": measured,
+        "steady_periods": round(periods, 3),
+        "loaded_balls_min": int(loaded.min()),
+        "loaded_balls_max": int(loaded.max()),
+        "loaded_balls_left": [int(s.loaded_balls[:, 0].min()), int(s.loaded_balls[:, 0].max())],
+        "loaded_balls_right": [int(s.loaded_balls[:, 1].min()), int(s.loaded_balls[:, 1].max())],
+        "steps": result.steps,
+        "simulated_s": float(simulated),
+        "wall_s": round(result.wall_s, 3),
+        "rtf": float(simulated / result.wall_s) if result.wall_s > 0 else None,
+        "backend": result.backend,
+        "dt": result.scenario.params.integrator.dt,
+    }
+
+
+def static_summary(params: ModelParams, position: float,
+                   force: tuple[float, float, float]) -> dict[str, Any]:
+    """The static equilibrium at ξ under F_0 (ball phase 0): displacements in µm (µrad)."""
+    scenario = Scenario(force=force, position=position, params=params)
+    scenario.check()
+    session = Session(params, position=position, output_period=params.integrator.dt,
+                      backend="reference", command=AxisCommand(force=force))
+    q = session.state.q
+    contact = session.backend.contact(q, 0.0)
+    out: dict[str, Any] = {"position": position, "force_n": list(force), "z_um": q[2] * 1e6}
+    for name, value in zip(DOF_NAMES, q):
+        out[f"{name}_{'urad' if name.startswith('theta') else 'um'}"] = float(value * 1e6)
+    out.update({
+        "loaded_balls": {"left": contact.loaded_balls[0], "right": contact.loaded_balls[1]},
+        "axial_load_n": {"left": contact.axial_load[0], "right": contact.axial_load[1]},
+        "mean_contact_angle_deg": {k: math.degrees(v) for k, v in
+                                   zip(("left", "right"), contact.mean_contact_angle)},
+    })
+    return out
+
+
+def timeseries_columns(samples: Samples) -> dict[str, np.ndarray]:
+    """Flat named columns of a run (SI: s, m, m/s, m/s², N, rad) for CSV and NPZ."""
+    cols: dict[str, np.ndarray] = {"t": samples.t, "nut_position": samples.nut_position,
+                                   "feed_velocity": samples.feed_velocity,
+                                   "feed_acceleration": samples.feed_acceleration}
+    for prefix, arr in (("", samples.q), ("v_", samples.v), ("a_", samples.a)):
+        for i, name in enumerate(DOF_NAMES):
+            cols[prefix + name] = arr[:, i]
+    for i, axis in enumerate("xyz"):
+        cols[f"contact_force_{axis}"] = samples.contact_force[:, i]
+        cols[f"external_force_{axis}"] = samples.external_force[:, i]
+    for j, side in enumerate(("left", "right")):
+        cols[f"loaded_balls_{side}"] = samples.loaded_balls[:, j]
+        cols[f"axial_load_{side}"] = samples.axial_load[:, j]
+        cols[f"contact_angle_{side}"] = samples.mean_contact_angle[:, j]
+    cols["newton_iterations"] = samples.iterations
+    return cols
+
+
+def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
+                   params_file: str | None = None) -> Scenario:
+    """Scenario from merged scenario-file and flag values; ``overrides`` are ``--set`` items."""
+    tree = values.get("params")
+    if tree is not None and not isinstance(tree, Mapping):
+        raise ParameterError("scenario: params: expected a mapping of parameter groups")
+    flat = {f"{g}.{k}": v for g, kv in (tree or {}).items()
+            for k, v in (kv.items() if isinstance(kv, Mapping) else [(None, kv)])}
+    if any(k.endswith(".None") for k in flat):
+        raise ParameterError("scenario: params: each group must be a mapping of parameters")
+    if "dt" in values:
+        flat["integrator.dt"] = values["dt"]
+    flat.update(overrides)
+    params = load_params(params_file, flat)
+    feed = feed_from_units(values.get("feed_mm_min"), values.get("feed_m_s"), values.get("rpm"),
+                           params.geometry.lead)
+    kw = {k: values[k] for k in ("force", "amplitude", "omega", "position", "duration",
+                                 "output_period", "fixed_position") if values.get(k) is not None}
+    for key in ("omega", "position", "duration", "output_period"):
+        if key in kw:
+            kw[key] = _number(kw[key], key)
+    return replace(Scenario(params=params, feed_velocity=feed), **kw)
+
+
+def _number(value: Any, name: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name}: expected a number, got {value!r}") from None
+
+
