@@ -1,0 +1,87 @@
+"""`ballscrew-sim` as a user runs it: a real process, real files, clear errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def sim(*args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "ballscrew_ros.sim", *args],
+                          capture_output=True, text=True, timeout=600)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_run_writes_outputs_and_summary(tmp_path):
+    out = tmp_path / "run"
+    proc = sim("run", "--rpm", "600", "--force-z", "5000", "--duration", "0.03", "--dt", "1e-5",
+               "--out", str(out), "--quiet")
+    summary = json.loads(proc.stdout)
+    for key in ("mean_z_um", "p2p_z_um", "ball_passage_hz", "ball_passage_hz_measured",
+                "loaded_balls_min", "loaded_balls_max", "steps", "wall_s", "rtf"):
+        assert key in summary
+    assert summary["steps"] == 3000
+    assert 13.0 < summary["mean_z_um"] < 16.0            # static 14.55 µm under 5 kN at ξ = 0.5
+    assert summary["ball_passage_hz"] == pytest.approx(81.5, rel=1e-3)
+    for name in ("timeseries.csv", "timeseries.npz", "z.png", "summary.json"):
+        assert (out / name).stat().st_size > 0
+    data = np.load(out / "timeseries.npz")
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "t" and "z_w" in header and "a_z_w" in header
+    assert data["t"].size == 3000 and data["z_w"].mean() * 1e6 == pytest.approx(
+        summary["mean_z_um"], rel=0.05)
+    assert (out / "z.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_ball_passage_from_simulated_spectrum_200_mm_min():
+    """1.6967 Hz at 200 mm/min (MODEL.md §8), ±0.5 %, from the spectrum of the simulated z_w."""
+    proc = sim("run", "--feed-mm-min", "200", "--force-z", "5000", "--duration", "3.6",
+               "--dt", "5e-5", "--output-period", "5e-4", "--fixed-position", "--quiet")
+    summary = json.loads(proc.stdout)
+    assert summary["ball_passage_hz"] == pytest.approx(1.6967, rel=0.005)
+    assert summary["ball_passage_hz_measured"] == pytest.approx(1.6967, rel=0.005)
+
+
+def test_scenario_file_and_set(tmp_path):
+    scenario = tmp_path / "s.yaml"
+    scenario.write_text("feed_mm_min: 400\nforce: [0, 0, 2000]\nduration: 0.01\ndt: 1.0e-5\n"
+                        "params:\n  preload:\n    axial_preload: 2500\n")
+    a = json.loads(sim("run", "--scenario", str(scenario), "--quiet").stdout)
+    b = json.loads(sim("run", "--scenario", str(scenario), "--set",
+                       "geometry.contact_angle_deg=50", "--quiet").stdout)
+    assert b["mean_z_um"] < a["mean_z_um"]               # larger α0: stiffer
+
+
+def test_static_json():
+    out = json.loads(sim("static", "--position", "0.5", "--force-z", "5000").stdout)
+    assert out["z_um"] == pytest.approx(14.55, rel=0.01)
+    assert out["loaded_balls"]["right"] > out["loaded_balls"]["left"]
+
+
+@pytest.mark.parametrize("args, words", [
+    (["run", "--set", "preload.axial_preload=-1"], ["preload.axial_preload", "out of range"]),
+    (["run", "--set", "bogus"], ["dotted.key=value"]),
+    (["static", "--position", "1.5"], ["position", "(0, 1)"]),
+    (["run", "--scenario", "/nonexistent/s.yaml"], ["cannot read"]),
+    (["run", "--duration", "-1"], ["duration"]),
+    (["run", "--excite-freq", "nan", "--excite-z", "10"], ["not finite"]),
+])
+def test_bad_input_is_a_clear_error(args, words):
+    proc = sim(*args, check=False)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    for w in words:
+        assert w in proc.stderr
+
+
+def test_bad_scenario_key(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("feed_mm_min: 200\nspeed: 3\n")
+    proc = sim("run", "--scenario", str(f), check=False)
+    assert proc.returncode == 2 and "speed" in proc.stderr and "unknown scenario key" in proc.stderr
