@@ -23,11 +23,9 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
-  <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-numba</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
+
+  <!-- numba, mcap, rosbags, zstandard, tqdm (and dask for studies) have no rosdep keys on
+       every platform: in a ROS install take them from pip (requirements-ros.txt). -->
 
   <test_depend>python3-pytest</test_depend>
 
