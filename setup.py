@@ -9,6 +9,12 @@ PACKAGE = "ballscrew_ros"
 # Console scripts: `ros2 run ballscrew_ros <name>` in a ROS install, plain commands with pip.
 SCRIPTS = {
     "ballscrew-sim": "ballscrew_ros.cli.sim:main",
+    "ballscrew-study": "ballscrew_ros.cli.study:main",
+    "ballscrew-bag": "ballscrew_ros.cli.bag:main",
+    "ballscrew-record": "ballscrew_ros.cli.record:main",
+    "ballscrew-play": "ballscrew_ros.cli.play:main",
+    "ballscrew-compare": "ballscrew_ros.cli.compare:main",
+    "ballscrew-calibrate": "ballscrew_ros.cli.calibrate:main",
 }
 
 setup(

@@ -6,9 +6,9 @@ VENV="${BALLSCREW_VENV:-$ROOT/.venv}"
 PY="$VENV/bin/python"
 
 pick_python() {
-  for cand in python3.13 python3.12 python3.11 python3; do
+  for cand in python3 python3.13 python3.12 python3.11; do
     if command -v "$cand" >/dev/null 2>&1 &&
-       "$cand" -c 'import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))'; then
+       "$cand" -c 'import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))' 2>/dev/null; then
       echo "$cand"; return 0
     fi
   done

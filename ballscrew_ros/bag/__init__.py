@@ -1,0 +1,7 @@
+"""rosbag2/MCAP bags: writing, reading, info, repair (no rclpy here; see writer.py for the API)."""
+
+from .errors import BagError
+from .qos import DEFAULT_QOS, TopicQos
+from .writer import BagWriter
+
+__all__ = ["BagError", "BagWriter", "DEFAULT_QOS", "TopicQos"]
