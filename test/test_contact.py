@@ -114,3 +114,28 @@ def test_resultant_matches_papers_component_form(model):
     assert st.force[0] == pytest.approx(fx, rel=1e-9, abs=1e-9)
     assert st.force[2] == pytest.approx(fz, rel=1e-9)
     assert st.force[5] == pytest.approx(-fz, rel=1e-9)
+
+
+def exit_transition_balls(model, phases):
+    """Balls of the left section inside the exit transition (Φ < ψ, 0 < w < 1) per phase."""
+    counts = []
+    for phase in phases:
+        f = ball_frames(model, phase)
+        n = model.n_slots
+        psi, w = f.psi[:n], f.weight[:n]
+        counts.append(int(np.sum((psi > model.loaded_angle) & (w > 0) & (w < 1))))
+    return np.array(counts)
+
+
+def test_exit_cases_1_and_2():
+    """Case 1 (Δφ ≤ φ_r + φ_t, the default): a ball is always releasing at the exit (Eq. 22, 24).
+    Case 2 (φ_r + φ_t < Δφ, short l_t): part of each period has none — the last ball's three
+    stages of Eq. 23."""
+    case1 = build_model(load_params())
+    phases = np.linspace(0, case1.spacing, 97, endpoint=False)
+    assert case1.remaining_angle + case1.transition_angle >= case1.spacing
+    assert np.all(exit_transition_balls(case1, phases) >= 1)
+    case2 = build_model(load_params(overrides={"recirculation.transition_length": 0.003}))
+    assert case2.remaining_angle + case2.transition_angle < case2.spacing
+    counts = exit_transition_balls(case2, phases)
+    assert np.any(counts == 0) and np.any(counts == 1)
