@@ -159,6 +159,15 @@ def dominant_frequency(x: np.ndarray, rate: float, lo: float, hi: float) -> floa
     return 0.5 * (a + b)
 
 
+def without_harmonics(x: np.ndarray, phase: np.ndarray, orders: int = 8) -> np.ndarray:
+    """x less its least-squares fit of sin/cos(k·phase), k = 1…orders: takes the forced
+    response to a harmonic load out, so the ball-passage line can be found in what is left."""
+    basis = np.column_stack([np.ones_like(phase)] + [f(k * phase) for k in range(1, orders + 1)
+                                                     for f in (np.sin, np.cos)])
+    coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
+    return x - basis @ coef
+
+
 def steady_window(samples: Samples, period: float) -> slice:
     """The last whole number of periods after the transient share; the whole rest if shorter."""
     t = samples.t
@@ -175,9 +184,12 @@ def summarize(result: RunResult) -> dict[str, Any]:
     f_bp = result.ball_passage_hz
     window = steady_window(s, 1.0 / f_bp if f_bp > 0 else math.inf)
     z = s.q[window, 2]
+    sc = result.scenario
+    z_passage = (without_harmonics(z, sc.omega * s.t[window])
+                 if sc.omega > 0 and any(sc.amplitude) else z)
     rate = 1.0 / float(np.median(np.diff(s.t))) if len(s) > 1 else 0.0
     periods = (s.t[-1] - s.t[window.start]) * f_bp if f_bp > 0 else 0.0
-    measured = (dominant_frequency(z, rate, 0.5 * f_bp, 1.5 * f_bp)
+    measured = (dominant_frequency(z_passage, rate, 0.5 * f_bp, 1.5 * f_bp)
                 if f_bp > 0 and periods >= 2 and z.size > 16 else None)
     loaded = s.loaded_balls.sum(axis=1)
     simulated = s.t[-1] if len(s) else 0.0
