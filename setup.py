@@ -15,6 +15,7 @@ SCRIPTS = {
     "ballscrew-play": "ballscrew_ros.cli.play:main",
     "ballscrew-compare": "ballscrew_ros.cli.compare:main",
     "ballscrew-calibrate": "ballscrew_ros.cli.calibrate:main",
+    "ballscrew-bench": "ballscrew_ros.cli.bench:main",
 }
 
 setup(

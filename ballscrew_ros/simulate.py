@@ -16,6 +16,8 @@ from ballscrew_ros.session import AxisCommand, Samples, Session
 
 #: share of the run discarded as the start-up transient before the steady-state figures
 TRANSIENT_SHARE = 0.2
+#: output sample period when none is given (10 kHz: well above the 2400 rad/s axial mode)
+DEFAULT_OUTPUT_PERIOD = 1e-4
 
 
 @dataclass(frozen=True)
@@ -28,7 +30,7 @@ class Scenario:
     omega: float = 0.0                              # ω [rad/s]
     position: float = 0.5                           # ξ at the start
     duration: float = 0.05                          # s
-    output_period: float | None = None              # s; None = max(dt, 1e-5)
+    output_period: float | None = None              # s; None = DEFAULT_OUTPUT_PERIOD
     fixed_position: bool = False                    # hold ξ (the paper) instead of following travel
     params: ModelParams = field(default_factory=ModelParams)
 
@@ -112,7 +114,8 @@ def run_scenario(scenario: Scenario, backend: str = "auto",
     """Run the scenario from the static equilibrium under its constant load, at speed."""
     scenario.check()
     p = scenario.params
-    period = scenario.output_period or max(p.integrator.dt, 1e-5)
+    dt = p.integrator.dt
+    period = scenario.output_period or dt * max(1, round(DEFAULT_OUTPUT_PERIOD / dt))
     command = AxisCommand(feed_velocity=scenario.feed_velocity, force=scenario.force,
                           amplitude=scenario.amplitude, omega=scenario.omega)
     start = time.perf_counter()

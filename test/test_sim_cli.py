@@ -34,7 +34,7 @@ def test_run_writes_outputs_and_summary(tmp_path):
     data = np.load(out / "timeseries.npz")
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t" and "z_w" in header and "a_z_w" in header
-    assert data["t"].size == 3000 and data["z_w"].mean() * 1e6 == pytest.approx(
+    assert data["t"].size == 300 and data["z_w"].mean() * 1e6 == pytest.approx(
         summary["mean_z_um"], rel=0.05)
     assert (out / "z.png").read_bytes()[:4] == b"\x89PNG"
 
