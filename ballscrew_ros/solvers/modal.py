@@ -19,9 +19,13 @@ class Modes:
     omega: np.ndarray
     shapes: np.ndarray
 
+    def dominant_index(self, dof: int) -> int:
+        """Index of the mode with the largest share of kinetic energy in one DOF (2 = z_w)."""
+        return int(np.argmax(np.abs(self.shapes[dof])))
+
     def dominant(self, dof: int) -> float:
-        """ω of the mode with the largest share of kinetic energy in one DOF (e.g. 2 = z_w)."""
-        return float(self.omega[int(np.argmax(np.abs(self.shapes[dof])))])
+        """ω of that mode [rad/s]."""
+        return float(self.omega[self.dominant_index(dof)])
 
 
 def linear_modes(model: Model, matrices: AxisMatrices, q: np.ndarray,

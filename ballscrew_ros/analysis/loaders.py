@@ -1,0 +1,439 @@
+"""Acceleration records from files: CSV/TSV, MATLAB .mat, WAV, rosbag2/MCAP, simulator output.
+
+Every loader returns a :class:`Signal`: uniformly sampled values in SI units (m/s², or N for a
+force channel) and the sample rate. Units are converted here, at the edge, and the source unit is
+kept so reports can state it. Anything wrong with the input is a :class:`LoadError` whose message
+names the file and what was wrong.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: standard gravity [m/s²] (the factor from g)
+G0 = 9.80665
+#: source unit → factor to SI
+UNIT_SCALE = {"g": G0, "m/s2": 1.0, "N": 1.0}
+#: names taken as the time column of a table, when no time column is named
+TIME_NAMES = ("t", "time", "time_s", "timestamp", "seconds")
+#: files of the offline simulator's output folder, in the order they are tried
+SIM_FILES = ("timeseries.npz", "timeseries.csv")
+#: acceleration channels of the simulator output that make up what a worktable sensor reads
+SIM_ACCEL = ("a_z_w", "feed_acceleration")
+#: jitter of the sample times (relative to the median step) above which they are re-gridded
+UNIFORM_TOLERANCE = 1e-3
+
+
+class LoadError(ValueError):
+    """A record cannot be read: missing file, unknown format or channel, bad values."""
+
+
+@dataclass(frozen=True)
+class Signal:
+    """A uniformly sampled channel in SI units."""
+
+    values: np.ndarray      # samples [m/s²] (or [N] for a force)
+    rate: float             # sample rate [Hz]
+    name: str               # channel name as found in the source
+    source: str             # file name (no directory)
+    source_units: str       # unit in the file: g, m/s2 or N
+    start_time: float = 0.0  # time of the first sample in the source's clock [s]
+    feed_velocity: float | None = None  # mean worktable feed in the record, if it says [m/s]
+
+    @property
+    def duration(self) -> float:
+        return self.values.size / self.rate
+
+    @property
+    def times(self) -> np.ndarray:
+        return self.start_time + np.arange(self.values.size) / self.rate
+
+
+def unit_scale(units: str) -> float:
+    """The factor from ``units`` to SI; unknown units are a LoadError."""
+    try:
+        return UNIT_SCALE[units]
+    except KeyError:
+        raise LoadError(f"unknown units {units!r} (known: {', '.join(UNIT_SCALE)})") from None
+
+
+def load_signal(path: str | Path, channel: str | None = None, *, rate: float | None = None,
+                rate_field: str | None = None, units: str = "m/s2",
+                time_column: str | None = None, axis: str = "z") -> Signal:
+    """Read one channel from any supported record; the format follows the file name.
+
+    ``channel``: a column (name or 0-based index), a .mat variable or struct field
+    (``bearing.gs``), a bag topic, or a WAV channel index. ``rate`` [Hz] or ``rate_field`` (a .mat
+    field) give the sample rate where the file has no time column. ``axis``: x, y or z of a
+    bag's acceleration vector.
+    """
+    path = Path(path)
+    scale = unit_scale(units)
+    if rate is not None and not (math.isfinite(rate) and rate > 0):
+        raise LoadError(f"--rate {rate!r}: the sample rate must be a positive number of Hz")
+    if not path.exists():
+        raise LoadError(f"{path}: no such file or folder")
+    suffix = path.suffix.lower()
+    if path.is_dir():
+        if (path / "metadata.yaml").exists() or any(path.glob("*.mcap")):
+            sig = _load_bag(path, channel, axis)
+        elif any((path / name).exists() for name in SIM_FILES):
+            sig = _load_sim_dir(path, channel)
+        else:
+            raise LoadError(f"{path}: a folder that is neither a rosbag2 bag nor simulator "
+                            f"output ({' or '.join(SIM_FILES)})")
+    elif suffix in (".csv", ".tsv", ".txt"):
+        sig = _load_table(path, channel, rate, time_column)
+    elif suffix == ".npz":
+        sig = _load_npz(path, channel, rate, time_column)
+    elif suffix == ".mat":
+        sig = _load_mat(path, channel, rate, rate_field)
+    elif suffix == ".wav":
+        sig = _load_wav(path, channel)
+    elif suffix in (".mcap", ".db3"):
+        sig = _load_bag(path, channel, axis)
+    else:
+        raise LoadError(f"{path}: unknown record format {suffix!r} "
+                        "(csv, tsv, txt, npz, mat, wav, mcap, or a bag or simulator folder)")
+    values = _finite(sig.values, f"{path.name}: channel {sig.name!r}") * scale
+    return Signal(values=values, rate=sig.rate, name=sig.name, source=path.name,
+                  source_units=units, start_time=sig.start_time,
+                  feed_velocity=sig.feed_velocity)
+
+
+def _finite(values: np.ndarray, where: str) -> np.ndarray:
+    values = np.asarray(values, dtype=float).ravel()
+    if values.size == 0:
+        raise LoadError(f"{where}: no samples")
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        raise LoadError(f"{where}: {bad.size} sample(s) are NaN or infinite "
+                        f"(the first at sample {bad[0]})")
+    return values
+
+
+def uniform(times: np.ndarray, values: np.ndarray, where: str) -> tuple[float, np.ndarray]:
+    """(rate, values on a uniform grid) from sample times; jittered times are interpolated."""
+    times = _finite(times, f"{where}: time")
+    if times.size < 2:
+        raise LoadError(f"{where}: fewer than two samples")
+    step = np.diff(times)
+    if np.any(step <= 0):
+        raise LoadError(f"{where}: the time column is not strictly increasing "
+                        f"(at sample {int(np.flatnonzero(step <= 0)[0]) + 1})")
+    dt = float(np.median(step))
+    if np.max(np.abs(step - dt)) <= UNIFORM_TOLERANCE * dt:
+        return 1.0 / dt, values
+    # each step is one sample period (or a whole number of them, a gap): count the periods
+    # step by step with the median, then time them with the whole span (robust to jitter)
+    slots = int(np.sum(np.maximum(1, np.round(step / dt))))
+    dt = (times[-1] - times[0]) / slots
+    grid = times[0] + dt * np.arange(slots + 1)
+    return 1.0 / dt, np.interp(grid, times, values)
+
+
+def _pick(names: list[str], channel: str | None, where: str, default: str | None) -> int:
+    """Index of a column given by name or 0-based index; ``default`` when none is given."""
+    if channel is None:
+        if default is None:
+            raise LoadError(f"{where}: name the channel (--channel); available: {', '.join(names)}")
+        channel = default
+    if channel in names:
+        return names.index(channel)
+    if channel.lstrip("-").isdigit():
+        index = int(channel)
+        if 0 <= index < len(names):
+            return index
+    raise LoadError(f"{where}: no channel {channel!r} (available: {', '.join(names)})")
+
+
+def _table_signal(columns: dict[str, np.ndarray], channel: str | None, rate: float | None,
+                  time_column: str | None, where: str, default: str | None = None) -> Signal:
+    """A channel of named columns, timed by a time column or by ``rate``."""
+    names = list(columns)
+    if time_column is not None:
+        t_name: str | None = names[_pick(names, time_column, where, None)]
+    else:
+        t_name = next((n for n in names if n.strip().lower() in TIME_NAMES), None)
+    data_names = [n for n in names if n != t_name]
+    if not data_names:
+        raise LoadError(f"{where}: no data column besides the time column")
+    if default is None and len(data_names) == 1:
+        default = data_names[0]
+    name = names[_pick(names, channel, where, default)]
+    if name == t_name:
+        raise LoadError(f"{where}: channel {name!r} is the time column")
+    values = _finite(columns[name], f"{where}: column {name!r}")
+    feed = columns.get("feed_velocity")
+    feed_velocity = float(np.mean(feed)) if feed is not None and np.all(np.isfinite(feed)) else None
+    if rate is not None:
+        return Signal(values, rate, name, where, "", 0.0, feed_velocity)
+    if t_name is None:
+        raise LoadError(f"{where}: no time column ({', '.join(TIME_NAMES)}) and no --rate")
+    times = columns[t_name]
+    fs, values = uniform(times, values, where)
+    return Signal(values, fs, name, where, "", float(times[0]), feed_velocity)
+
+
+def _load_table(path: Path, channel: str | None, rate: float | None,
+                time_column: str | None) -> Signal:
+    columns = read_table(path)
+    return _table_signal(columns, channel, rate, time_column, path.name,
+                         _sim_default(columns))
+
+
+def read_table(path: Path) -> dict[str, np.ndarray]:
+    """Columns of a CSV/TSV (header optional: columns then are named 0, 1, …); ``#`` lines are
+    comments."""
+    try:
+        text = path.read_text(errors="strict")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LoadError(f"{path.name}: cannot read as text ({exc})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise LoadError(f"{path.name}: empty file")
+    delimiter = "\t" if path.suffix.lower() == ".tsv" or "\t" in lines[0] else (
+        ";" if lines[0].count(";") > lines[0].count(",") else ",")
+    rows = list(csv.reader(io.StringIO("\n".join(lines)), delimiter=delimiter))
+    width = len(rows[0])
+    has_header = not all(_is_number(cell) for cell in rows[0])
+    names = [c.strip() for c in rows[0]] if has_header else [str(i) for i in range(width)]
+    body = rows[1:] if has_header else rows
+    if not body:
+        raise LoadError(f"{path.name}: a header but no data rows")
+    data = np.full((len(body), width), np.nan)
+    for r, row in enumerate(body):
+        if len(row) != width:
+            raise LoadError(f"{path.name}: data row {r + 1} has {len(row)} fields, "
+                            f"the first row {width}")
+        for c, cell in enumerate(row):
+            data[r, c] = _number(cell, path.name, r + 1, names[c])
+    return {name: data[:, i] for i, name in enumerate(names)}
+
+
+#: column names of a frequency-response table
+FRF_FREQUENCY = ("f", "freq", "frequency", "hz", "frequency_hz")
+FRF_MAGNITUDE = ("magnitude", "mag", "abs", "h")
+
+
+def load_frf(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """(f [Hz], |H|) from a table with a frequency column and either a magnitude column or
+    ``real`` and ``imag`` columns."""
+    path = Path(path)
+    if not path.is_file():
+        raise LoadError(f"{path}: no such file")
+    columns = {k.strip().lower(): v for k, v in read_table(path).items()}
+    f_name = next((n for n in FRF_FREQUENCY if n in columns), None)
+    m_name = next((n for n in FRF_MAGNITUDE if n in columns), None)
+    if f_name is None or (m_name is None and not {"real", "imag"} <= set(columns)):
+        raise LoadError(f"{path.name}: an FRF table needs a frequency column "
+                        f"({', '.join(FRF_FREQUENCY)}) and a magnitude ({', '.join(FRF_MAGNITUDE)})"
+                        f" or real and imag columns; found {', '.join(columns)}")
+    f = _finite(columns[f_name], f"{path.name}: column {f_name!r}")
+    mag = (_finite(columns[m_name], f"{path.name}: column {m_name!r}") if m_name else
+           np.hypot(_finite(columns["real"], f"{path.name}: real"),
+                    _finite(columns["imag"], f"{path.name}: imag")))
+    if np.any(np.diff(f) <= 0):
+        raise LoadError(f"{path.name}: frequencies must increase strictly")
+    if f.size > 1 and np.ptp(np.diff(f)) > UNIFORM_TOLERANCE * np.median(np.diff(f)) * 10:
+        grid = np.linspace(f[0], f[-1], f.size)
+        mag = np.interp(grid, f, mag)
+        f = grid
+    return f, mag
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _number(cell: str, where: str, row: int, column: str) -> float:
+    try:
+        return float(cell)
+    except ValueError:
+        raise LoadError(f"{where}: data row {row}, column {column!r}: {cell!r} is not a number"
+                        ) from None
+
+
+def _sim_default(columns: dict[str, Any]) -> str | None:
+    return SIM_ACCEL[0] if SIM_ACCEL[0] in columns else None
+
+
+def _load_npz(path: Path, channel: str | None, rate: float | None,
+              time_column: str | None) -> Signal:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            columns = {k: np.asarray(data[k], dtype=float) for k in data.files
+                       if np.asarray(data[k]).ndim == 1}
+    except (OSError, ValueError) as exc:
+        raise LoadError(f"{path.name}: not a readable .npz archive ({exc})") from None
+    if not columns:
+        raise LoadError(f"{path.name}: no one-dimensional arrays")
+    return _table_signal(columns, channel, rate, time_column, path.name, _sim_default(columns))
+
+
+def _load_sim_dir(path: Path, channel: str | None) -> Signal:
+    """The offline simulator's folder. By default the channel is what an accelerometer on the
+    worktable reads along z: the dynamic part a_z_w plus the nominal feed acceleration."""
+    file = next(path / name for name in SIM_FILES if (path / name).exists())
+    loader = _load_npz if file.suffix == ".npz" else _load_table
+    sig = loader(file, channel, None, None)
+    if channel is None and sig.name == SIM_ACCEL[0]:
+        feed = loader(file, SIM_ACCEL[1], None, None) if _has_column(file, SIM_ACCEL[1]) else None
+        if feed is not None and feed.values.size == sig.values.size:
+            sig = Signal(sig.values + feed.values, sig.rate, "+".join(SIM_ACCEL), sig.source,
+                         "", sig.start_time, sig.feed_velocity)
+    return sig
+
+
+def _has_column(file: Path, name: str) -> bool:
+    if file.suffix == ".npz":
+        with np.load(file, allow_pickle=False) as data:
+            return name in data.files
+    header = file.open().readline()
+    return name in [c.strip() for c in header.replace("\t", ",").split(",")]
+
+
+def _mat_field(root: Any, dotted: str, where: str) -> Any:
+    """``a.b.c`` inside a loadmat tree (squeezed, mat_struct objects)."""
+    node = root
+    done: list[str] = []
+    for part in dotted.split("."):
+        if isinstance(node, dict):
+            if part not in node:
+                known = [k for k in node if not k.startswith("__")]
+                raise LoadError(f"{where}: no variable {part!r} (available: {', '.join(known)})")
+            node = node[part]
+        elif hasattr(node, "_fieldnames"):
+            if part not in node._fieldnames:
+                raise LoadError(f"{where}: {'.'.join(done)} has no field {part!r} "
+                                f"(fields: {', '.join(node._fieldnames)})")
+            node = getattr(node, part)
+        else:
+            raise LoadError(f"{where}: {'.'.join(done)} is not a struct, cannot take {part!r}")
+        done.append(part)
+    return node
+
+
+def _load_mat(path: Path, channel: str | None, rate: float | None,
+              rate_field: str | None) -> Signal:
+    import scipy.io
+
+    try:
+        data = scipy.io.loadmat(path, squeeze_me=True, struct_as_record=False)
+    except NotImplementedError:
+        raise LoadError(f"{path.name}: MATLAB v7.3 (HDF5) files are not supported; "
+                        "save with -v7 or export as CSV") from None
+    except Exception as exc:  # noqa: BLE001 — scipy's reader raises assorted errors on junk
+        raise LoadError(f"{path.name}: not a readable MATLAB file "
+                        f"({type(exc).__name__}: {exc})") from None
+    variables = [k for k in data if not k.startswith("__")]
+    if channel is None:
+        arrays = [k for k in variables if np.asarray(data[k]).size > 1
+                  and np.issubdtype(np.asarray(data[k]).dtype, np.number)]
+        if len(arrays) != 1:
+            raise LoadError(f"{path.name}: name the variable or struct field (--channel); "
+                            f"variables: {', '.join(variables)}")
+        channel = arrays[0]
+    values = np.asarray(_mat_field(data, channel, path.name))
+    if not np.issubdtype(values.dtype, np.number):
+        raise LoadError(f"{path.name}: {channel} is not a numeric array")
+    if values.ndim > 1 and min(values.shape) > 1:
+        raise LoadError(f"{path.name}: {channel} has shape {values.shape}, expected a vector")
+    if rate_field is not None:
+        field_rate = np.asarray(_mat_field(data, rate_field, path.name), dtype=float)
+        if field_rate.size != 1 or not (np.isfinite(field_rate).all() and field_rate.item() > 0):
+            raise LoadError(f"{path.name}: {rate_field} is not a positive scalar sample rate")
+        rate = float(field_rate.item())
+    if rate is None:
+        raise LoadError(f"{path.name}: no sample rate: give --rate HZ or --rate-field NAME")
+    return Signal(values.astype(float).ravel(), rate, channel, path.name, "")
+
+
+def _load_wav(path: Path, channel: str | None) -> Signal:
+    """WAV samples: integers scaled to ±1 at full scale, floats as stored; the physical unit is
+    what --units says a full-scale value of 1 means."""
+    import scipy.io.wavfile
+
+    try:
+        rate, data = scipy.io.wavfile.read(path)
+    except Exception as exc:  # noqa: BLE001 — as for .mat: assorted errors on junk
+        raise LoadError(f"{path.name}: not a readable WAV file "
+                        f"({type(exc).__name__}: {exc})") from None
+    if np.issubdtype(data.dtype, np.integer):
+        # full scale = 1: int16 by 32768, uint8 about its mid-point 128
+        info = np.iinfo(data.dtype)
+        middle = (info.max + info.min + 1) / 2
+        data = (data.astype(float) - middle) / (info.max + 1 - middle)
+    data = data.reshape(data.shape[0], -1)
+    names = [str(i) for i in range(data.shape[1])]
+    index = _pick(names, channel, path.name, "0")
+    return Signal(data[:, index].astype(float), float(rate), names[index], path.name, "")
+
+
+#: message type → how to get the acceleration vector from a deserialised message
+ACCEL_TYPES = {
+    "sensor_msgs/msg/Imu": lambda m: m.linear_acceleration,
+    "geometry_msgs/msg/AccelStamped": lambda m: m.accel.linear,
+}
+#: topics preferred, in this order, when a bag holds several acceleration topics and none is
+#: named (the node's AccelStamped first: its Imu may carry gravity)
+PREFERRED_TOPICS = ("worktable/accel", "worktable/imu")
+
+
+def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.rosbag2 import ReaderError
+    from rosbags.typesys import Stores, get_typestore
+
+    if axis not in ("x", "y", "z"):
+        raise LoadError(f"axis {axis!r}: expected x, y or z")
+    try:
+        with AnyReader([path], default_typestore=get_typestore(Stores.LATEST)) as reader:
+            usable = [c for c in reader.connections if c.msgtype in ACCEL_TYPES]
+            topics = sorted({c.topic for c in usable})
+            if channel is None:
+                preferred = [t for name in PREFERRED_TOPICS for t in topics
+                             if t.lstrip("/") == name]
+                if len(topics) == 1 or preferred:
+                    channel = (preferred or topics)[0]
+                else:
+                    all_topics = sorted({c.topic for c in reader.connections})
+                    raise LoadError(f"{path.name}: name the topic (--channel); acceleration "
+                                    f"topics: {', '.join(topics) or 'none'} "
+                                    f"(all: {', '.join(all_topics) or 'none'})")
+            wanted = {channel, "/" + channel.lstrip("/"), channel.lstrip("/")}
+            conns = [c for c in usable if c.topic in wanted]
+            if not conns:
+                raise LoadError(f"{path.name}: no sensor_msgs/Imu or geometry_msgs/AccelStamped "
+                                f"topic {channel!r} (acceleration topics: "
+                                f"{', '.join(topics) or 'none'})")
+            times, values = [], []
+            for conn, log_time, raw in reader.messages(connections=conns):
+                msg = reader.deserialize(raw, conn.msgtype)
+                stamp = msg.header.stamp
+                t = stamp.sec + 1e-9 * stamp.nanosec
+                times.append(t if t > 0 else 1e-9 * log_time)
+                values.append(getattr(ACCEL_TYPES[conn.msgtype](msg), axis))
+    except (AnyReaderError, ReaderError) as exc:
+        raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
+    except FileNotFoundError:
+        raise LoadError(f"{path.name}: a bag folder without metadata.yaml (an interrupted "
+                        "recording? `ballscrew-bag repair` rebuilds it)") from None
+    where = f"{path.name}: topic {conns[0].topic}"
+    if not values:
+        raise LoadError(f"{where}: no messages")
+    order = np.argsort(times, kind="stable")
+    t_arr = np.asarray(times)[order]
+    fs, v = uniform(t_arr, _finite(np.asarray(values)[order], where), where)
+    return Signal(v, fs, f"{conns[0].topic}:{axis}", path.name, "", float(t_arr[0]))

@@ -1,0 +1,277 @@
+"""The numbers of a comparison: per-channel metrics, predicted ball-passage lines, the distances
+between a measured and a simulated record, and metrics.json.
+
+metrics.json (``schema: ballscrew_ros.compare/1``; SI units, accelerations in m/s², NaN → null)::
+
+    schema, units, rate_hz (common analysis rate), offset, bandpass_hz [lo, hi] | null,
+    feed_mm_min | null,
+    prediction: {ball_passage_hz, source, harmonics_hz: [f, 2f, …]} | null,
+    channels: {measured: ENTRY, sim: ENTRY (with --sim)},
+    comparison: {lag_s, lag_samples, overlap_s, nrmse, correlation, spectral_distance_db,
+                 distance_band_hz} | null,
+    frf: {units, peak_hz, peak_magnitude, coherence_at_peak, mean_coherence, band_hz} | null
+
+    ENTRY: name, source, source_units (g | m/s2), units, rate_in_hz, rate_hz, samples,
+    duration_s, rms, peak, crest_factor, kurtosis (Pearson, 3 for Gaussian),
+    welch_resolution_hz, welch_peaks: [{hz, amplitude}] strongest first,
+    envelope_resolution_hz, envelope_band_hz, envelope_peaks: [{hz, amplitude}] strongest first,
+    ball_passage: {predicted_hz, measured_hz, amplitude, error_percent,
+                   search_window_percent} | null
+
+Amplitudes are peak amplitudes (a sinusoid A sin ωt shows as A). The lag is how far the
+simulated record is delayed to match the measured one; NRMSE is RMS(sim − measured) / RMS(measured)
+over the aligned overlap; the spectral distance is the RMS of 10 log10(PSD_sim / PSD_measured)
+over the band, in dB.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballscrew_ros.analysis import signals
+from ballscrew_ros.analysis.signals import AnalysisError, Peak, Spectrum
+from ballscrew_ros.model.build import build_model
+from ballscrew_ros.params import ModelParams
+
+#: metrics.json format tag
+SCHEMA = "ballscrew_ros.compare/1"
+
+
+@dataclass(frozen=True)
+class AnalysisOptions:
+    """What to compute and how finely."""
+
+    resolution: float = 1.0                         # Welch bin width [Hz]
+    envelope_resolution: float | None = None        # envelope bin width [Hz]; None: resolution
+    n_peaks: int = 10                               # peaks listed per spectrum
+    envelope_band: tuple[float, float] | None = None  # band-pass before the envelope [Hz]
+    distance_band: tuple[float, float] | None = None  # spectral distance band [Hz]; None: all
+    passage_window: float = 0.05                    # search ± this fraction of the prediction
+    harmonics: int = 3                              # predicted lines marked: f, 2f, … [count]
+
+    @property
+    def envelope_bin(self) -> float:
+        return self.envelope_resolution or self.resolution
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """The ball-passage line the model (or a bearing's geometry) predicts."""
+
+    ball_passage_hz: float
+    source: str                   # what the prediction comes from
+    feed_velocity: float | None   # [m/s], for a ball screw
+
+
+def screw_prediction(params: ModelParams, feed_velocity: float) -> Prediction:
+    """f_bp = ω_m/Δφ of the ball screw at a worktable feed [m/s] (MODEL.md §3)."""
+    hz = build_model(params).ball_passage_hz(feed_velocity)
+    return Prediction(hz, f"ball screw model, slip_factor {params.contact.slip_factor:g}",
+                      feed_velocity)
+
+
+@dataclass(frozen=True)
+class BearingGeometry:
+    """A radial ball bearing, for logs that are not of a ball screw (SI units)."""
+
+    balls: int
+    ball_diameter: float     # [m]
+    pitch_diameter: float    # [m]
+    contact_angle: float     # [rad]
+    shaft_hz: float          # inner-ring speed [Hz], outer ring fixed
+
+    def passage_hz(self, ring: str = "inner") -> float:
+        """Balls passing a point of the inner (rotating) or outer (fixed) ring per second:
+        (n/2) f_s (1 ± (d/D) cos α)."""
+        ratio = self.ball_diameter / self.pitch_diameter * math.cos(self.contact_angle)
+        sign = {"inner": 1.0, "outer": -1.0}.get(ring)
+        if sign is None:
+            raise AnalysisError(f"bearing ring {ring!r}: expected inner or outer")
+        return 0.5 * self.balls * self.shaft_hz * (1.0 + sign * ratio)
+
+
+#: --bearing keys (the edges' units, converted to SI here)
+BEARING_KEYS = ("balls", "ball_mm", "pitch_mm", "angle_deg", "shaft_hz")
+
+
+def parse_bearing(text: str) -> BearingGeometry:
+    """``balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25`` → BearingGeometry."""
+    values: dict[str, float] = {}
+    for item in text.split(","):
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or key not in BEARING_KEYS:
+            raise AnalysisError(f"--bearing {text!r}: expected {'=…,'.join(BEARING_KEYS)}=…")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise AnalysisError(f"--bearing {key}={value!r} is not a number") from None
+    missing = [k for k in BEARING_KEYS if k not in values]
+    if missing:
+        raise AnalysisError(f"--bearing: missing {', '.join(missing)}")
+    if values["balls"] < 1 or values["ball_mm"] <= 0 or values["pitch_mm"] <= values["ball_mm"] \
+            or values["shaft_hz"] <= 0:
+        raise AnalysisError(f"--bearing {text!r}: needs balls ≥ 1, 0 < ball_mm < pitch_mm, "
+                            "shaft_hz > 0")
+    return BearingGeometry(int(values["balls"]), values["ball_mm"] * 1e-3,
+                           values["pitch_mm"] * 1e-3, math.radians(values["angle_deg"]),
+                           values["shaft_hz"])
+
+
+def bearing_prediction(geometry: BearingGeometry, ring: str = "inner") -> Prediction:
+    return Prediction(geometry.passage_hz(ring), f"bearing geometry, passage over the {ring} ring",
+                      None)
+
+
+@dataclass(frozen=True)
+class PassageMatch:
+    predicted_hz: float
+    measured_hz: float | None
+    amplitude: float | None
+    error_percent: float | None   # (measured − predicted)/predicted × 100
+
+
+def passage_match(envelope: Spectrum, predicted_hz: float, window: float) -> PassageMatch:
+    """The strongest envelope line within ±window·f of the prediction, and its error."""
+    peak = signals.strongest_peak_in(envelope, predicted_hz * (1 - window),
+                                     predicted_hz * (1 + window))
+    if peak is None:
+        return PassageMatch(predicted_hz, None, None, None)
+    return PassageMatch(predicted_hz, peak.hz, peak.amplitude,
+                        100.0 * (peak.hz - predicted_hz) / predicted_hz)
+
+
+@dataclass(frozen=True)
+class ChannelAnalysis:
+    """One channel after preprocessing, with what was computed from it."""
+
+    role: str                  # measured | sim
+    name: str
+    source: str
+    source_units: str
+    rate_in: float             # the file's sample rate [Hz]
+    rate: float                # the analysis rate [Hz]
+    x: np.ndarray              # preprocessed samples [m/s²]
+    stats: signals.WaveformStats
+    welch: Spectrum
+    envelope: Spectrum
+    welch_peaks: list[Peak]
+    envelope_peaks: list[Peak]
+    passage: PassageMatch | None
+
+
+def analyse_channel(role: str, x: np.ndarray, rate: float, *, name: str, source: str,
+                    source_units: str, rate_in: float, options: AnalysisOptions,
+                    prediction: Prediction | None) -> ChannelAnalysis:
+    welch = signals.amplitude_spectrum(x, rate, options.resolution)
+    env = signals.envelope_spectrum(x, rate, options.envelope_bin, options.envelope_band)
+    match = (passage_match(env, prediction.ball_passage_hz, options.passage_window)
+             if prediction is not None else None)
+    return ChannelAnalysis(
+        role=role, name=name, source=source, source_units=source_units, rate_in=rate_in,
+        rate=rate, x=x, stats=signals.waveform_stats(x), welch=welch, envelope=env,
+        welch_peaks=signals.spectral_peaks(welch, options.n_peaks),
+        envelope_peaks=signals.spectral_peaks(env, options.n_peaks), passage=match)
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Measured against simulated after alignment (the measured record is the reference)."""
+
+    alignment: signals.Alignment
+    nrmse: float
+    correlation: float
+    distance_band: tuple[float, float]
+    spectral_distance_db: float
+
+
+def compare_channels(measured: ChannelAnalysis, sim: ChannelAnalysis, options: AnalysisOptions,
+                     max_lag: float | None = None) -> Comparison:
+    """Lag by cross-correlation, then NRMSE and correlation over the overlap, and the
+    log-spectral distance of the Welch PSDs in a band."""
+    if not math.isclose(measured.rate, sim.rate, rel_tol=1e-9):
+        raise AnalysisError("compare_channels needs both channels at one rate")
+    al = signals.align(measured.x, sim.x, measured.rate, max_lag)
+    band = options.distance_band or (0.0, measured.rate / 2)
+    signals.check_band(band, measured.rate, "spectral-distance band")
+    f, p_meas = signals.power_spectral_density(measured.x, measured.rate, options.resolution)
+    _, p_sim = signals.power_spectral_density(sim.x, sim.rate, options.resolution)
+    return Comparison(alignment=al, nrmse=signals.nrmse(al.reference, al.other),
+                      correlation=signals.correlation(al.reference, al.other),
+                      distance_band=band,
+                      spectral_distance_db=signals.spectral_distance_db(f, p_meas, p_sim, band))
+
+
+def _peaks(peaks: list[Peak]) -> list[dict[str, float]]:
+    return [{"hz": p.hz, "amplitude": p.amplitude} for p in peaks]
+
+
+def channel_entry(ch: ChannelAnalysis, options: AnalysisOptions) -> dict[str, Any]:
+    """One channel of metrics.json."""
+    entry: dict[str, Any] = {
+        "name": ch.name, "source": ch.source, "source_units": ch.source_units,
+        "units": "m/s^2", "rate_in_hz": ch.rate_in, "rate_hz": ch.rate,
+        "samples": int(ch.x.size), "duration_s": ch.x.size / ch.rate,
+        "rms": ch.stats.rms, "peak": ch.stats.peak, "crest_factor": ch.stats.crest_factor,
+        "kurtosis": ch.stats.kurtosis,
+        "welch_resolution_hz": ch.welch.resolution, "welch_peaks": _peaks(ch.welch_peaks),
+        "envelope_resolution_hz": ch.envelope.resolution,
+        "envelope_band_hz": list(options.envelope_band) if options.envelope_band else None,
+        "envelope_peaks": _peaks(ch.envelope_peaks),
+        "ball_passage": None,
+    }
+    if ch.passage is not None:
+        entry["ball_passage"] = {
+            "predicted_hz": ch.passage.predicted_hz, "measured_hz": ch.passage.measured_hz,
+            "amplitude": ch.passage.amplitude, "error_percent": ch.passage.error_percent,
+            "search_window_percent": 100.0 * options.passage_window}
+    return entry
+
+
+def comparison_entry(c: Comparison, rate: float) -> dict[str, Any]:
+    """The comparison block of metrics.json (``rate``: the common analysis rate [Hz])."""
+    return {"lag_s": c.alignment.lag, "lag_samples": c.alignment.lag_samples,
+            "overlap_s": c.alignment.reference.size / rate,
+            "nrmse": c.nrmse, "correlation": c.correlation,
+            "spectral_distance_db": c.spectral_distance_db,
+            "distance_band_hz": list(c.distance_band)}
+
+
+def frf_entry(frf: signals.FrequencyResponse, band: tuple[float, float] | None,
+              excitation_units: str) -> dict[str, Any]:
+    """The main peak of |H1| (in a band) and the coherence there and on average."""
+    sel = np.ones(frf.f.size, dtype=bool) if band is None else \
+        (frf.f >= band[0]) & (frf.f <= band[1])
+    sel[0] = False
+    if not np.any(sel):
+        raise AnalysisError("the FRF band holds no spectral line")
+    idx = np.flatnonzero(sel)
+    i = int(idx[np.argmax(np.abs(frf.h[idx]))])
+    return {"units": f"m/s^2 per {excitation_units}", "peak_hz": float(frf.f[i]),
+            "peak_magnitude": float(np.abs(frf.h[i])),
+            "coherence_at_peak": float(frf.coherence[i]),
+            "mean_coherence": float(np.mean(frf.coherence[idx])),
+            "band_hz": list(band) if band else None}
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN and infinities become null (strict JSON)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.generic):
+        return _json_safe(value.item())
+    return value
+
+
+def write_metrics(path: Path, metrics: dict[str, Any]) -> None:
+    path.write_text(json.dumps(_json_safe(metrics), indent=2, allow_nan=False) + "\n")

@@ -1,0 +1,244 @@
+"""The comparison report: PNG figures (matplotlib, Agg backend), a Markdown summary and the same
+summary as HTML."""
+
+from __future__ import annotations
+
+import html
+import re
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import scipy.signal  # noqa: E402
+
+from ballscrew_ros.analysis.metrics import ChannelAnalysis, Comparison, Prediction  # noqa: E402
+
+#: figure files, in the order the report shows them
+FIGURES = {
+    "time": "time_overlay.png",
+    "spectra": "spectra_overlay.png",
+    "envelope": "envelope_spectrum.png",
+    "spectrogram": "spectrogram.png",
+}
+COLOURS = {"measured": "tab:blue", "sim": "tab:orange"}
+DPI = 110
+SPECTROGRAM_SLICES = 32
+SPECTROGRAM_RANGE_DB = 60.0
+
+
+def _save(fig: Any, path: Path) -> None:
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+def _label(ch: ChannelAnalysis) -> str:
+    return f"{ch.role}: {ch.source} [{ch.name}]"
+
+
+def time_overlay(path: Path, channels: list[ChannelAnalysis],
+                 comparison: Comparison | None) -> None:
+    """Both records over their aligned overlap (the simulated one shifted by the lag)."""
+    fig, ax = plt.subplots(figsize=(10, 4))
+    if comparison is not None and len(channels) == 2:
+        al = comparison.alignment
+        t = np.arange(al.reference.size) / channels[0].rate
+        ax.plot(t, al.reference, lw=0.6, color=COLOURS["measured"], label=_label(channels[0]))
+        ax.plot(t, al.other, lw=0.6, color=COLOURS["sim"], alpha=0.8,
+                label=f"{_label(channels[1])}, shifted {al.lag * 1e3:+.2f} ms")
+        ax.set_title(f"Time overlay after alignment (NRMSE {comparison.nrmse:.3g}, "
+                     f"r = {comparison.correlation:.3f})")
+    else:
+        for ch in channels:
+            ax.plot(np.arange(ch.x.size) / ch.rate, ch.x, lw=0.6, color=COLOURS[ch.role],
+                    label=_label(ch))
+        ax.set_title("Time history")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("acceleration [m/s²]")
+    ax.legend(loc="upper right", fontsize=8)
+    _save(fig, path)
+
+
+def spectra_overlay(path: Path, channels: list[ChannelAnalysis]) -> None:
+    """Welch amplitude spectra on a log scale, with the top peaks marked."""
+    fig, ax = plt.subplots(figsize=(10, 4))
+    for ch in channels:
+        ax.semilogy(ch.welch.f, ch.welch.amplitude, lw=0.7, color=COLOURS[ch.role],
+                    label=_label(ch))
+        ax.plot([p.hz for p in ch.welch_peaks[:5]], [p.amplitude for p in ch.welch_peaks[:5]],
+                "v", ms=5, color=COLOURS[ch.role])
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("amplitude [m/s²]")
+    ax.set_title(f"Welch spectra ({channels[0].welch.resolution:.3g} Hz bins)")
+    ax.legend(loc="upper right", fontsize=8)
+    _save(fig, path)
+
+
+def envelope_plot(path: Path, channels: list[ChannelAnalysis], prediction: Prediction | None,
+                  harmonics: int) -> None:
+    """Envelope spectra with the predicted ball-passage line and its harmonics."""
+    fig, ax = plt.subplots(figsize=(10, 4))
+    top = 0.0
+    for ch in channels:
+        ax.plot(ch.envelope.f, ch.envelope.amplitude, lw=0.7, color=COLOURS[ch.role],
+                label=_label(ch))
+        if ch.passage is not None and ch.passage.measured_hz is not None:
+            ax.plot(ch.passage.measured_hz, ch.passage.amplitude, "o", mfc="none", ms=9,
+                    color=COLOURS[ch.role],
+                    label=f"{ch.role} line {ch.passage.measured_hz:.4g} Hz "
+                          f"({ch.passage.error_percent:+.2f} %)")
+        top = max(top, ch.envelope.f[-1])
+    xmax = top
+    if prediction is not None:
+        f0 = prediction.ball_passage_hz
+        for k in range(1, harmonics + 1):
+            ax.axvline(k * f0, color="tab:red", ls="--", lw=0.8,
+                       label=f"predicted ball passage {f0:.4g} Hz and harmonics" if k == 1
+                       else None)
+        xmax = min(top, (harmonics + 1.5) * f0)
+    ax.set_xlim(0, xmax)
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("envelope amplitude [m/s²]")
+    ax.set_title(f"Envelope spectra ({channels[0].envelope.resolution:.3g} Hz bins)")
+    ax.legend(loc="upper right", fontsize=8)
+    _save(fig, path)
+
+
+def spectrogram_plot(path: Path, channels: list[ChannelAnalysis]) -> None:
+    """One spectrogram panel per channel (dB re 1 m/s²)."""
+    fig, axes = plt.subplots(len(channels), 1, figsize=(10, 3.2 * len(channels)), squeeze=False)
+    for ax, ch in zip(axes[:, 0], channels):
+        # about SPECTROGRAM_SLICES time slices, never finer in frequency than the Welch bins
+        slices = 2 ** int(np.floor(np.log2(max(ch.x.size / SPECTROGRAM_SLICES, 64))))
+        nperseg = int(max(64, min(slices, ch.rate / ch.welch.resolution, ch.x.size)))
+        f, t, s = scipy.signal.spectrogram(ch.x, fs=ch.rate, nperseg=nperseg,
+                                           noverlap=nperseg // 2, scaling="spectrum")
+        level = 10 * np.log10(2 * s + 1e-30)
+        mesh = ax.pcolormesh(t, f, level, shading="auto", cmap="viridis",
+                             vmin=level.max() - SPECTROGRAM_RANGE_DB, vmax=level.max())
+        fig.colorbar(mesh, ax=ax, label="dB re 1 m/s²")
+        ax.set_ylabel("frequency [Hz]")
+        ax.set_title(_label(ch), fontsize=9)
+    axes[-1, 0].set_xlabel("time [s]")
+    _save(fig, path)
+
+
+def write_figures(out: Path, channels: list[ChannelAnalysis], comparison: Comparison | None,
+                  prediction: Prediction | None, harmonics: int) -> dict[str, str]:
+    """All four PNGs into ``out``; returns {kind: file name}."""
+    time_overlay(out / FIGURES["time"], channels, comparison)
+    spectra_overlay(out / FIGURES["spectra"], channels)
+    envelope_plot(out / FIGURES["envelope"], channels, prediction, harmonics)
+    spectrogram_plot(out / FIGURES["spectrogram"], channels)
+    return dict(FIGURES)
+
+
+def _fmt(value: Any, spec: str = ".4g") -> str:
+    return "–" if value is None else format(value, spec)
+
+
+def _peak_list(peaks: list[dict[str, float]], n: int = 5) -> str:
+    return ", ".join(f"{p['hz']:.4g} Hz ({p['amplitude']:.3g})" for p in peaks[:n]) or "none"
+
+
+def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
+    """The summary: what was compared, the numbers of metrics.json, the figures."""
+    lines = ["# Comparison report", ""]
+    pred = metrics.get("prediction")
+    feed = metrics.get("feed_mm_min")
+    lines.append(f"Units: all accelerations in m/s² (converted from the source units listed); "
+                 f"analysis rate {metrics['rate_hz']:.6g} Hz; offset removal "
+                 f"`{metrics['offset']}`; band-pass "
+                 f"{metrics['bandpass_hz'] or 'none'}.")
+    if feed is not None:
+        lines.append(f"Feed: {feed:g} mm/min.")
+    if pred:
+        lines.append(f"Predicted ball passage: **{pred['ball_passage_hz']:.5g} Hz** "
+                     f"({pred['source']}).")
+    lines += ["", "## Channels", "",
+              "| | source | units in | RMS | peak | crest | kurtosis | passage line | error |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for role, ch in metrics["channels"].items():
+        bp = ch.get("ball_passage") or {}
+        err = bp.get("error_percent")
+        lines.append(
+            f"| {role} | {ch['source']} [{ch['name']}] | {ch['source_units']} | "
+            f"{_fmt(ch['rms'])} | {_fmt(ch['peak'])} | {_fmt(ch['crest_factor'], '.3g')} | "
+            f"{_fmt(ch['kurtosis'], '.3g')} | {_fmt(bp.get('measured_hz'), '.5g')} Hz | "
+            f"{_fmt(err, '+.2f')} % |")
+    lines.append("")
+    for role, ch in metrics["channels"].items():
+        lines.append(f"- {role}, Welch peaks: {_peak_list(ch['welch_peaks'])}")
+        lines.append(f"- {role}, envelope peaks: {_peak_list(ch['envelope_peaks'])}")
+    comp = metrics.get("comparison")
+    if comp:
+        lines += ["", "## Measured against simulated", "",
+                  f"- lag (simulated shifted to match): {comp['lag_s'] * 1e3:+.3f} ms "
+                  f"over an overlap of {comp['overlap_s']:.4g} s",
+                  f"- NRMSE (RMS of the difference / RMS measured): {comp['nrmse']:.4g}",
+                  f"- correlation: {comp['correlation']:.4f}",
+                  f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
+                  f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB"]
+    frf = metrics.get("frf")
+    if frf:
+        lines += ["", "## Frequency response (known excitation)", "",
+                  f"- main peak {frf['peak_hz']:.5g} Hz, |H1| = {frf['peak_magnitude']:.4g} "
+                  f"{frf['units']}, coherence there {frf['coherence_at_peak']:.3f} "
+                  f"(mean {frf['mean_coherence']:.3f})"]
+    lines += ["", "## Figures", ""]
+    lines += [f"![{kind}]({name})" for kind, name in figures.items()]
+    return "\n".join(lines) + "\n"
+
+
+def html_report(markdown: str) -> str:
+    """The Markdown summary as a standalone HTML page (only the constructs markdown_report
+    writes: headings, one table, lists, images, bold and code spans)."""
+    body: list[str] = []
+    in_list = in_table = False
+    for line in markdown.splitlines():
+        if in_list and not line.startswith("- "):
+            body.append("</ul>")
+            in_list = False
+        if in_table and not line.startswith("|"):
+            body.append("</table>")
+            in_table = False
+        if line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
+        elif line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if set("".join(cells)) <= set("-"):
+                continue
+            tag = "td" if in_table else "th"
+            if not in_table:
+                body.append("<table>")
+                in_table = True
+            body.append("<tr>" + "".join(f"<{tag}>{_inline(c)}</{tag}>" for c in cells) + "</tr>")
+        elif line.startswith("- "):
+            if not in_list:
+                body.append("<ul>")
+                in_list = True
+            body.append(f"<li>{_inline(line[2:])}</li>")
+        elif line.startswith("!["):
+            alt, _, src = line[2:].partition("](")
+            body.append(f'<p><img src="{html.escape(src.rstrip(")"))}" '
+                        f'alt="{html.escape(alt)}" style="max-width:100%"></p>')
+        elif line.strip():
+            body.append(f"<p>{_inline(line)}</p>")
+    body += ["</ul>"] * in_list + ["</table>"] * in_table
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto}"
+             "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}")
+    return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>Comparison report"
+            f"</title><style>{style}</style></head><body>\n" + "\n".join(body)
+            + "\n</body></html>\n")
+
+
+def _inline(text: str) -> str:
+    """**bold** and `code` spans, HTML-escaped."""
+    out = html.escape(text)
+    out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
+    return re.sub(r"`(.+?)`", r"<code>\1</code>", out)

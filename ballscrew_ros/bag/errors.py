@@ -1,0 +1,5 @@
+"""The one exception type of the bag package."""
+
+
+class BagError(Exception):
+    """A bag could not be written, read or repaired; the message names the file and the cause."""

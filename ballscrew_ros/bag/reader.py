@@ -1,0 +1,170 @@
+"""Reading bags written by BagWriter or `ros2 bag record -s mcap` (mcap's reader, no rclpy).
+
+- `bag_info(bag) -> BagInfo`: metadata.yaml checked against the MCAP summary.
+- `read_messages(bag, topics=None) -> Iterator[BagMessage]`: serialized messages in log-time
+  order (deserialize with `rclpy.serialization.deserialize_message` or rosbags).
+- `require_topic_types(bag, {topic: type})`: BagError naming a missing or mistyped topic.
+
+`bag` is a bag directory or its .mcap file. A file that was not closed (kill -9, power loss) has
+no summary: BagError telling to run `ballscrew-bag repair`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.summary import Summary
+
+from .errors import BagError
+from .metadata import METADATA_FILE, BagMetadata, read_metadata
+from .types import MESSAGE_ENCODING
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+FOOTER_OPCODE = 0x02
+FOOTER_RECORD_SIZE = 1 + 8 + 20
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One recorded message, still serialized."""
+
+    topic: str
+    type: str
+    data: bytes
+    log_time_ns: int
+    publish_time_ns: int
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """What `ros2 bag info` shows, plus the MCAP facts it rests on."""
+
+    path: Path
+    mcap_path: Path
+    size_bytes: int
+    metadata: BagMetadata
+    chunk_count: int
+    compression: tuple[str, ...]
+
+
+def find_mcap(bag: str | os.PathLike[str]) -> Path:
+    """The MCAP file of a bag directory (the one metadata.yaml names, else the only one)."""
+    path = Path(bag)
+    if path.is_file():
+        return path
+    if not path.is_dir():
+        raise BagError(f"bag {path} does not exist")
+    if (path / METADATA_FILE).exists():
+        name = read_metadata(path).file_name
+        if not (path / name).is_file():
+            raise BagError(f"bag {path}: metadata.yaml names {name!r}, which is missing")
+        return path / name
+    files = sorted(path.glob("*.mcap"))
+    if len(files) != 1:
+        raise BagError(f"bag {path} has {len(files)} .mcap files; expected exactly one")
+    return files[0]
+
+
+def check_complete(mcap_path: Path) -> None:
+    """BagError unless the file starts and ends like a finished MCAP file."""
+    try:
+        size = mcap_path.stat().st_size
+        with open(mcap_path, "rb") as f:
+            head = f.read(len(MCAP_MAGIC))
+            if size >= 2 * len(MCAP_MAGIC) + FOOTER_RECORD_SIZE:
+                f.seek(size - len(MCAP_MAGIC) - FOOTER_RECORD_SIZE)
+                tail = f.read()
+            else:
+                tail = b""
+    except OSError as exc:
+        raise BagError(f"cannot read {mcap_path}: {exc.strerror or exc}") from None
+    if head != MCAP_MAGIC:
+        raise BagError(f"{mcap_path} is not an MCAP file (bad magic)")
+    if not tail or tail[-len(MCAP_MAGIC):] != MCAP_MAGIC or tail[0] != FOOTER_OPCODE:
+        raise BagError(f"{mcap_path} is cut off ({size} bytes, no summary: it was not closed); "
+                       f"run `ballscrew-bag repair {mcap_path.parent}`")
+
+
+def read_summary(mcap_path: Path) -> Summary:
+    """The MCAP summary of a complete file; BagError if missing, unreadable or not ros2/cdr."""
+    check_complete(mcap_path)
+    try:
+        with open(mcap_path, "rb") as f:
+            reader = make_reader(f)
+            header = reader.get_header()
+            summary = reader.get_summary()
+    except (McapError, OSError, ValueError, EOFError) as exc:
+        raise BagError(f"{mcap_path} is corrupt: {exc}") from None
+    if header.profile != "ros2":
+        raise BagError(f"{mcap_path}: MCAP profile is {header.profile!r}, not 'ros2'")
+    if summary is None or summary.statistics is None:
+        raise BagError(f"{mcap_path} has no summary statistics; run `ballscrew-bag repair`")
+    for channel in summary.channels.values():
+        if channel.message_encoding != MESSAGE_ENCODING:
+            raise BagError(f"{mcap_path}: topic {channel.topic!r} has message encoding "
+                           f"{channel.message_encoding!r}, not 'cdr'")
+    return summary
+
+
+def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
+    """metadata.yaml plus the MCAP summary; BagError if they disagree."""
+    path = Path(bag)
+    if not path.is_dir():
+        raise BagError(f"bag directory {path} does not exist")
+    meta = read_metadata(path)
+    mcap_path = find_mcap(path)
+    summary = read_summary(mcap_path)
+    stats = summary.statistics
+    assert stats is not None
+    counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
+    listed = {t.name: t.message_count for t in meta.topics if t.message_count}
+    if stats.message_count != meta.message_count or counts != listed:
+        raise BagError(f"bag {path}: metadata.yaml ({meta.message_count} messages) disagrees "
+                       f"with {mcap_path.name} ({stats.message_count}); "
+                       f"run `ballscrew-bag repair {path}`")
+    return BagInfo(
+        path=path,
+        mcap_path=mcap_path,
+        size_bytes=mcap_path.stat().st_size + (path / METADATA_FILE).stat().st_size,
+        metadata=meta,
+        chunk_count=len(summary.chunk_indexes),
+        compression=tuple(sorted({c.compression or "none" for c in summary.chunk_indexes})),
+    )
+
+
+def topic_types(bag: str | os.PathLike[str]) -> dict[str, str]:
+    """{topic: 'pkg/msg/Type'} of a complete bag file."""
+    summary = read_summary(find_mcap(bag))
+    return {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()
+            if c.schema_id in summary.schemas}
+
+
+def require_topic_types(bag: str | os.PathLike[str], expected: Mapping[str, str]) -> None:
+    """BagError naming the first topic that is missing or has another type than expected."""
+    found = topic_types(bag)
+    for topic, msgtype in expected.items():
+        if topic not in found:
+            raise BagError(f"bag {bag} has no topic {topic!r} (it has {sorted(found)})")
+        if found[topic] != msgtype:
+            raise BagError(f"bag {bag}: topic {topic!r} has type {found[topic]}, "
+                           f"expected {msgtype}")
+
+
+def read_messages(bag: str | os.PathLike[str],
+                  topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+    """Messages of a complete bag in log-time order (only `topics` if given)."""
+    mcap_path = find_mcap(bag)
+    read_summary(mcap_path)
+    wanted = None if topics is None else list(topics)
+    try:
+        with open(mcap_path, "rb") as f:
+            for schema, channel, message in make_reader(f).iter_messages(topics=wanted):
+                yield BagMessage(channel.topic, schema.name if schema else "", message.data,
+                                 message.log_time, message.publish_time)
+    except (McapError, OSError, ValueError, EOFError) as exc:
+        raise BagError(f"{mcap_path} is corrupt: {exc}") from None

@@ -1,0 +1,258 @@
+"""ballscrew-compare end to end: a real simulated run (the offline simulator) against a
+'measured' copy of it (delayed, noisy, in g, another rate, another format), a log alone, the
+MFPT record, and bad input (clear message, exit 2, no traceback)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.signal
+from rosbags.typesys import Stores, get_typestore
+
+from ballscrew_ros.analysis.loaders import G0
+from ballscrew_ros.cli import sim as sim_cli
+from ballscrew_ros.cli.compare import main
+
+MFPT = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mfpt-inner-race" / \
+    "InnerRaceFault_vload_1.mat"
+FEED = 6000.0        # mm/min: ball passage ≈ 50.9 Hz
+SIM_RATE = 10_000.0  # Hz (output period 1e-4 s)
+LAG = 25             # samples of the simulated rate
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("sim") / "run"
+    assert sim_cli.main(["run", "--feed-mm-min", str(FEED), "--force-z", "2000",
+                         "--duration", "0.4", "--dt", "1e-5", "--output-period", "1e-4",
+                         "--quiet", "--out", str(out)]) == 0
+    return out
+
+
+def sensor_reading(sim_run: Path) -> tuple[np.ndarray, np.ndarray]:
+    data = np.load(sim_run / "timeseries.npz")
+    return data["t"], data["a_z_w"] + data["feed_acceleration"]
+
+
+def measured_copy(sim_run: Path, noise: float = 0.1, seed: int = 0) -> np.ndarray:
+    """The simulated sensor reading delayed by LAG samples, plus white noise (share of RMS)."""
+    _, a = sensor_reading(sim_run)
+    rng = np.random.default_rng(seed)
+    delayed = np.concatenate([np.zeros(LAG), a[:-LAG]])
+    return delayed + rng.normal(0, noise * np.std(a), a.size)
+
+
+def write_csv(path: Path, t: np.ndarray, x: np.ndarray, header: str = "time,acc") -> Path:
+    np.savetxt(path, np.column_stack([t, x]), delimiter=",", header=header, comments="",
+               fmt="%.12g")
+    return path
+
+
+def run_cli(argv: list[str]) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.compare", *argv],
+                          capture_output=True, text=True, timeout=300)
+
+
+def check_report(out: Path, roles: set[str]) -> dict:
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["schema"] == "ballscrew_ros.compare/1"
+    assert metrics["units"] == "m/s^2"
+    assert set(metrics["channels"]) == roles
+    for entry in metrics["channels"].values():
+        for key in ("rms", "peak", "crest_factor", "kurtosis", "welch_peaks", "envelope_peaks",
+                    "ball_passage", "source_units"):
+            assert key in entry
+        assert entry["welch_peaks"] and set(entry["welch_peaks"][0]) == {"hz", "amplitude"}
+        amps = [p["amplitude"] for p in entry["envelope_peaks"]]
+        assert amps == sorted(amps, reverse=True)
+    for name in ("time_overlay.png", "spectra_overlay.png", "envelope_spectrum.png",
+                 "spectrogram.png"):
+        data = (out / name).read_bytes()
+        assert data.startswith(PNG) and len(data) > 5000
+    text = (out / "report.md").read_text()
+    assert "m/s²" in text and "envelope_spectrum.png" in text
+    page = (out / "report.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and '<img src="spectrogram.png"' in page
+    return metrics
+
+
+def test_model_output_plus_noise(sim_run: Path, tmp_path: Path) -> None:
+    """Measured = the model's sensor reading delayed 2.5 ms, noise at 10 % RMS, stored in g:
+    lag exact to one sample, correlation > 0.95, NRMSE 0.10 ± 0.04, passage line within 1 % of
+    the model's prediction. (The noise fills the valleys between the model's lines, so the
+    log-spectral distance is large here; its value is checked on a clean copy below.)"""
+    t, _ = sensor_reading(sim_run)
+    meas = write_csv(tmp_path / "meas.csv", t, measured_copy(sim_run) / G0)
+    out = tmp_path / "report"
+    assert main(["--measured", str(meas), "--channel", "acc", "--units", "g",
+                 "--sim", str(sim_run), "--feed-mm-min", str(FEED), "--resolution", "5",
+                 "--band", "0:500", "--max-lag", "0.05", "--out", str(out)]) == 0
+    m = check_report(out, {"measured", "sim"})
+    comp = m["comparison"]
+    assert comp["lag_s"] == pytest.approx(LAG / SIM_RATE, abs=1.01 / SIM_RATE)
+    assert comp["correlation"] > 0.95
+    assert comp["nrmse"] == pytest.approx(0.10, abs=0.04)
+    assert comp["spectral_distance_db"] > 0
+    assert comp["distance_band_hz"] == [0, 500]
+    assert m["prediction"]["ball_passage_hz"] == pytest.approx(50.94, rel=2e-3)
+    for role in ("measured", "sim"):
+        assert abs(m["channels"][role]["ball_passage"]["error_percent"]) < 1.0
+    assert m["channels"]["measured"]["source_units"] == "g"
+    assert m["channels"]["measured"]["rms"] == pytest.approx(
+        m["channels"]["sim"]["rms"], rel=0.05)
+
+
+def test_simulated_bag_against_a_faster_measured_log(sim_run: Path, tmp_path: Path) -> None:
+    """The run as a bag of /worktable/imu (the project's writer) against a measured log at
+    20 kHz: both go to the common 10 kHz rate; lag and correlation as above."""
+    from ballscrew_ros.bag.writer import BagWriter
+
+    store = get_typestore(Stores.ROS2_KILTED)
+    types = store.types
+    t, a = sensor_reading(sim_run)
+    zero = types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
+    bag = tmp_path / "sim_bag"
+    with BagWriter(bag) as writer:
+        writer.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
+        for ti, ai in zip(t, a):
+            ns = int(round(ti * 1e9))
+            msg = types["sensor_msgs/msg/Imu"](
+                header=types["std_msgs/msg/Header"](
+                    stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10 ** 9,
+                                                               nanosec=ns % 10 ** 9),
+                    frame_id="worktable"),
+                orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=np.zeros(9), angular_velocity=zero,
+                angular_velocity_covariance=np.zeros(9),
+                linear_acceleration=types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=float(ai)),
+                linear_acceleration_covariance=np.zeros(9))
+            writer.write("/worktable/imu", store.serialize_cdr(msg, "sensor_msgs/msg/Imu"), ns)
+    fast = scipy.signal.resample_poly(measured_copy(sim_run, seed=1), 2, 1)
+    meas = write_csv(tmp_path / "fast.csv", t[0] + np.arange(fast.size) / (2 * SIM_RATE), fast)
+    out = tmp_path / "report"
+    assert main(["--measured", str(meas), "--channel", "acc", "--sim", str(bag),
+                 "--feed-mm-min", str(FEED), "--resolution", "5", "--max-lag", "0.05",
+                 "--out", str(out)]) == 0
+    m = check_report(out, {"measured", "sim"})
+    assert m["rate_hz"] == pytest.approx(SIM_RATE)
+    assert m["channels"]["measured"]["rate_in_hz"] == pytest.approx(2 * SIM_RATE)
+    assert m["comparison"]["lag_s"] == pytest.approx(LAG / SIM_RATE, abs=1.01 / SIM_RATE)
+    assert m["comparison"]["correlation"] > 0.95
+
+
+def test_scaled_clean_copy(sim_run: Path, tmp_path: Path) -> None:
+    """Twice the model's reading, no delay, no noise: lag 0, correlation 1 (1e-6), NRMSE 0.5
+    (the difference is half the measured reference), spectral distance 20 log10 2 = 6.02 dB;
+    with no --feed-mm-min the feed comes from the simulated run."""
+    t, a = sensor_reading(sim_run)
+    meas = write_csv(tmp_path / "meas.csv", t, 2 * a)
+    out = tmp_path / "report"
+    assert main(["--measured", str(meas), "--channel", "acc", "--sim", str(sim_run),
+                 "--resolution", "5", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["feed_mm_min"] == pytest.approx(FEED)
+    comp = m["comparison"]
+    assert comp["lag_samples"] == 0
+    assert comp["correlation"] == pytest.approx(1.0, abs=1e-6)
+    assert comp["nrmse"] == pytest.approx(0.5, abs=1e-6)
+    assert comp["spectral_distance_db"] == pytest.approx(20 * np.log10(2), abs=0.01)
+
+
+def test_log_alone_marks_the_predicted_lines(sim_run: Path, tmp_path: Path) -> None:
+    t, _ = sensor_reading(sim_run)
+    meas = write_csv(tmp_path / "meas.csv", t, measured_copy(sim_run))
+    out = tmp_path / "report"
+    assert main(["--measured", str(meas), "--channel", "acc", "--feed-mm-min", str(FEED),
+                 "--resolution", "5", "--out", str(out)]) == 0
+    m = check_report(out, {"measured"})
+    assert m["comparison"] is None
+    assert m["prediction"]["harmonics_hz"][1] == pytest.approx(
+        2 * m["prediction"]["ball_passage_hz"])
+    assert "Predicted ball passage" in (out / "report.md").read_text()
+
+
+def test_known_excitation_gives_the_frf(tmp_path: Path) -> None:
+    """White-noise force through a 300 Hz resonance (ζ = 0.05): the FRF peak within 2 % of
+    300 Hz and the coherence at the peak above 0.95."""
+    rate = 5000.0
+    rng = np.random.default_rng(5)
+    force = rng.normal(0, 100.0, int(20 * rate))
+    b, a = scipy.signal.iirpeak(300.0, 10.0, fs=rate)
+    response = scipy.signal.lfilter(b, a, force) / 58.0 + rng.normal(0, 0.01, force.size)
+    t = np.arange(force.size) / rate
+    out = tmp_path / "report"
+    assert main(["--measured", str(write_csv(tmp_path / "acc.csv", t, response)),
+                 "--channel", "acc", "--excitation",
+                 str(write_csv(tmp_path / "force.csv", t, force, header="time,force")),
+                 "--excitation-channel", "force", "--frf-band", "100:1000", "--resolution", "2",
+                 "--out", str(out)]) == 0
+    frf = json.loads((out / "metrics.json").read_text())["frf"]
+    assert frf["peak_hz"] == pytest.approx(300, rel=0.02)
+    assert frf["coherence_at_peak"] > 0.95
+    assert frf["units"] == "m/s^2 per N"
+    assert "Frequency response" in (out / "report.md").read_text()
+
+
+@pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
+                                              "is not on this machine")
+def test_mfpt_record_report(tmp_path: Path) -> None:
+    """A real bearing record: the inner-race passage line about 1 % below 118.9 Hz."""
+    out = tmp_path / "mfpt"
+    proc = run_cli(["--measured", str(MFPT), "--channel", "bearing.gs",
+                    "--rate-field", "bearing.sr", "--units", "g", "--resolution", "0.5",
+                    "--bearing", "balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
+                    "--out", str(out)])
+    assert proc.returncode == 0, proc.stderr
+    m = check_report(out, {"measured"})
+    bp = m["channels"]["measured"]["ball_passage"]
+    assert bp["predicted_hz"] == pytest.approx(118.875, abs=0.01)
+    assert -1.5 < bp["error_percent"] < -0.3
+
+
+def test_empty_file_fails_cleanly_in_a_real_process(tmp_path: Path) -> None:
+    (tmp_path / "empty.csv").write_text("")
+    proc = run_cli(["--measured", str(tmp_path / "empty.csv"), "--out", str(tmp_path / "o")])
+    assert proc.returncode == 2
+    assert "empty.csv: empty file" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_unknown_units_are_refused(tmp_path: Path) -> None:
+    proc = run_cli(["--measured", "x.csv", "--units", "mg", "--out", str(tmp_path / "o")])
+    assert proc.returncode == 2
+    assert "invalid choice: 'mg'" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("case, message", [
+    ("missing_column", "no channel 'acc'"),
+    ("nan", "NaN or infinite"),
+    ("too_short", "too short for a resolution of 0.2 Hz"),
+    ("bad_band", "band '3000'"),
+])
+def test_bad_input(case: str, message: str, tmp_path: Path,
+                   capsys: pytest.CaptureFixture[str]) -> None:
+    t = np.arange(2000) / 1000.0
+    x = np.sin(2 * np.pi * 20 * t)
+    argv = ["--channel", "acc", "--out", str(tmp_path / "o")]
+    if case == "missing_column":
+        path = write_csv(tmp_path / "m.csv", t, x, header="time,other")
+    else:
+        if case == "nan":
+            x[100] = np.nan
+        path = write_csv(tmp_path / "m.csv", t, x)
+    if case == "too_short":
+        argv += ["--resolution", "0.2"]
+    if case == "bad_band":
+        argv += ["--band", "3000"]
+    assert main(["--measured", str(path), *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ballscrew-compare: error:")
+    assert message in err
+    assert not (tmp_path / "o" / "metrics.json").exists()
