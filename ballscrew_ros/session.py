@@ -116,6 +116,13 @@ class Samples:
         return int(self.t.size)
 
     @staticmethod
+    def empty(n: int) -> "Samples":
+        """n rows to fill (zeros)."""
+        blank = Samples()
+        return Samples(**{f.name: np.zeros((n,) + getattr(blank, f.name).shape[1:])
+                          for f in fields(Samples)})
+
+    @staticmethod
     def concat(parts: list["Samples"]) -> "Samples":
         if not parts:
             return Samples()
@@ -227,39 +234,35 @@ class Session:
     # -- running ----------------------------------------------------------------------------
     def advance(self, n_outputs: int = 1) -> Samples:
         """Run n_outputs output periods; one row each, at the end of the period."""
-        cols: dict[str, list] = {f.name: [] for f in fields(Samples)}
-        period = self.output_period
-        for _ in range(n_outputs):
+        out = Samples.empty(n_outputs)
+        period, dt = self.output_period, self.params.integrator.dt
+        force = np.array(self.command.force, dtype=float)
+        amplitude = np.array(self.command.amplitude, dtype=float)
+        for row in range(n_outputs):
             state = self.state
             decision = feed_acceleration(self.limits, self.command.feed_velocity,
                                          state.t - self.command_time, state.feed_velocity,
                                          self.nut_position, period)
             if abs(self.xi - self.matrices.xi) > XI_REBUILD:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
-            load = BlockLoad(force=np.array(self.command.force, dtype=float),
-                             amplitude=np.array(self.command.amplitude, dtype=float),
-                             omega=self.command.omega,
+            load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
                              feed_acceleration=decision.feed_acceleration)
             state, iters = self.backend.advance(self.matrices, state, load,
-                                                self.steps_per_output, self.params.integrator.dt)
+                                                self.steps_per_output, dt)
             self.state = state
             self.feed_acceleration = decision.feed_acceleration
             contact = self.backend.contact(state.q, state.ball_phase)
-            f_e = load.force + load.amplitude * math.sin(state.excitation_phase)
-            cols["t"].append(state.t)
-            cols["nut_position"].append(self.nut_position)
-            cols["feed_velocity"].append(state.feed_velocity)
-            cols["feed_acceleration"].append(decision.feed_acceleration)
-            cols["q"].append(state.q)
-            cols["v"].append(state.v)
-            cols["a"].append(state.a)
-            cols["contact_force"].append(contact.force)
-            cols["loaded_balls"].append(contact.loaded_balls)
-            cols["axial_load"].append(contact.axial_load)
-            cols["mean_contact_angle"].append(contact.mean_contact_angle)
-            cols["iterations"].append(iters)
-            cols["external_force"].append(f_e)
-            cols["limited"].append(int(decision.speed_limited) | int(decision.travel_limited) << 1
-                                   | int(decision.timed_out) << 2)
-        return Samples(**{name: np.array(values, dtype=float).reshape(
-            (n_outputs,) + getattr(Samples(), name).shape[1:]) for name, values in cols.items()})
+            out.t[row] = state.t
+            out.nut_position[row] = self.nut_position
+            out.feed_velocity[row] = state.feed_velocity
+            out.feed_acceleration[row] = decision.feed_acceleration
+            out.q[row], out.v[row], out.a[row] = state.q, state.v, state.a
+            out.contact_force[row] = contact.force
+            out.loaded_balls[row] = contact.loaded_balls
+            out.axial_load[row] = contact.axial_load
+            out.mean_contact_angle[row] = contact.mean_contact_angle
+            out.iterations[row] = iters
+            out.external_force[row] = force + amplitude * math.sin(state.excitation_phase)
+            out.limited[row] = (decision.speed_limited | decision.travel_limited << 1
+                                | decision.timed_out << 2)
+        return out

@@ -87,3 +87,5 @@ def test_rayleigh_masses_and_damping(model):
     c = damping_coefficients(model, 0.5)
     assert c.axial == pytest.approx(14.3e3, rel=5e-3)
     assert c.radial == c.axial and c.rotational == pytest.approx(0.01 * c.axial)
+    rigid = build_model(load_params(overrides={"shaft.deformable": False}))
+    assert damping_coefficients(rigid, 0.5).axial == pytest.approx(c.axial)   # same dampers

@@ -39,14 +39,14 @@ def nut_axial_stiffness(model: Model) -> float:
 
 
 def damping_coefficients(model: Model, xi: float) -> DampingCoefficients:
-    """c_z = 2ζ √(k_eq m), k_eq = (1/K_t,zz + 1/k_z)⁻¹ at the preload; c_x = c_y = r c_z; c_θ  (§6)."""
+    """c_z = 2ζ √(k_eq m), k_eq = (1/K_t,zz + 1/k_z)⁻¹ at the preload; c_x = c_y = r c_z; c_θ  (§6).
+
+    The dampers are the machine's, not the model's: the single-DOF model without shaft
+    deformation keeps the c_z of the same axis (k_z in series), so switching the model changes
+    the stiffness and nothing else (this reproduces MODEL.md §8's jump ranges)."""
     p = model.params
-    k_nut = nut_axial_stiffness(model)
-    if p.shaft.deformable:
-        k_z = shaft_stiffness(xi, model.section, p.shaft.support)[0]
-        k_eq = 1.0 / (1.0 / k_nut + 1.0 / k_z)
-    else:
-        k_eq = k_nut
+    k_z = shaft_stiffness(xi, model.section, p.shaft.support)[0]
+    k_eq = 1.0 / (1.0 / nut_axial_stiffness(model) + 1.0 / k_z)
     c_z = 2.0 * p.damping.zeta * math.sqrt(k_eq * p.geometry.table_mass)
     return DampingCoefficients(radial=p.damping.radial_ratio * c_z, axial=c_z,
                                rotational=p.damping.rotational_ratio * c_z)

@@ -1,0 +1,202 @@
+"""Runs a study's tasks: a local process pool (all cores by default) or a Dask cluster.
+
+Each finished task is cached on disk under the hash of its parameters (``task_key``), so a
+study that is interrupted, or run again, computes only what is missing. Results travel back
+to this process and are written here, so Dask workers need no shared file system.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import signal
+import sys
+import time
+import zipfile
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Iterator
+
+import numpy as np
+from tqdm import tqdm
+
+from ballscrew_ros.params import to_dict
+from ballscrew_ros.study.spec import Study
+from ballscrew_ros.study.tasks import Result, Task, run_task, study_tasks, task_key
+
+
+class StudyRunError(RuntimeError):
+    """Some tasks failed; the others are cached, so a rerun resumes."""
+
+
+class ResultCache:
+    """``<dir>/<key>.npz`` per task (arrays and scalars) and ``<key>.json`` describing it."""
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = Path(directory)
+
+    def path(self, key: str) -> Path:
+        return self.directory / f"{key}.npz"
+
+    def load(self, key: str) -> Result | None:
+        """The cached result, or None when missing or unreadable (it is then recomputed)."""
+        path = self.path(key)
+        if not path.exists():
+            return None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                return {k: (data[k].item() if data[k].ndim == 0 else data[k]) for k in data.files}
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+            return None
+
+    def save(self, key: str, task: Task, result: Result) -> None:
+        """Write atomically (temporary file, then rename), so an interrupted write is no hit."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
+        np.savez(tmp, **{k: np.asarray(v) for k, v in result.items()})
+        os.replace(tmp, self.path(key))
+        desc = {**asdict(task), "params": to_dict(task.params), "key": key}
+        (self.directory / f"{key}.json").write_text(json.dumps(desc, indent=1, default=str))
+
+
+@dataclass
+class RunStats:
+    """How a run went: distinct tasks in all, taken from the cache, computed now, the failures,
+    and the wall time [s]."""
+
+    total: int = 0
+    cached: int = 0
+    computed: int = 0
+    failed: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+@dataclass
+class StudyRun:
+    """A study with its tasks and their results (in task order)."""
+
+    study: Study
+    tasks: list[Task]
+    results: list[Result]
+    stats: RunStats
+
+
+def default_workers() -> int:
+    """All cores this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:      # not on Linux
+        return os.cpu_count() or 1
+
+
+def _local(todo: list[Task], workers: int) -> Iterator[tuple[int, Result | BaseException]]:
+    """(index in todo, result or the exception) as tasks finish; one worker runs in-process."""
+    if workers <= 1 or len(todo) == 1:
+        for i, task in enumerate(todo):
+            try:
+                yield i, run_task(task)
+            except Exception as exc:          # reported with the task's name by the caller
+                yield i, exc
+        return
+    # spawn: the parent may hold threads (numba, tqdm); fork would copy their locks
+    ctx = multiprocessing.get_context("spawn")
+    n_workers = min(workers, len(todo))
+    queue = iter(enumerate(todo))
+    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx,
+                             initializer=_worker_init) as pool:
+        pending: dict[Future, int] = {}
+
+        def submit_next() -> None:
+            # one task per idle worker, so an interrupt leaves nothing queued behind
+            item = next(queue, None)
+            if item is not None:
+                pending[pool.submit(run_task, item[1])] = item[0]
+
+        for _ in range(n_workers):
+            submit_next()
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    i = pending.pop(fut)
+                    submit_next()
+                    exc = fut.exception()
+                    yield i, (exc if exc is not None else fut.result())
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+
+
+def _worker_init() -> None:
+    """Ctrl-C ends a worker at once (its task is simply not cached); the parent reports it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _dask(todo: list[Task], address: str) -> Iterator[tuple[int, Result | BaseException]]:
+    """The same tasks on a Dask distributed cluster at ``address``."""
+    from distributed import Client, as_completed
+
+    with Client(address, timeout="30s") as client:
+        futures = {client.submit(run_task, t, key=f"ballscrew-study-{task_key(t)}"): i
+                   for i, t in enumerate(todo)}
+        try:
+            for fut in as_completed(futures):
+                exc = fut.exception()
+                yield futures[fut], (exc if exc is not None else fut.result())
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+
+
+def _describe(task: Task) -> str:
+    direction = getattr(task, "direction", "")
+    return f"{task.case}" + (f" ({direction})" if direction else "")
+
+
+def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = None,
+              dask_address: str | None = None, progress: bool = False,
+              label: str = "study") -> tuple[list[Result], RunStats]:
+    """Results of all tasks, in order: cached ones loaded, the rest computed (each distinct
+    task once) and cached."""
+    start = time.perf_counter()
+    keys = [task_key(t) for t in tasks]
+    found = {k: cache.load(k) for k in dict.fromkeys(keys)}
+    missing = [k for k, r in found.items() if r is None]
+    todo = [tasks[keys.index(k)] for k in missing]
+    stats = RunStats(total=len(found), cached=len(found) - len(missing))
+    source: Callable[[], Iterator[tuple[int, Result | BaseException]]]
+    if dask_address:
+        source = lambda: _dask(todo, dask_address)          # noqa: E731
+    else:
+        source = lambda: _local(todo, workers or default_workers())   # noqa: E731
+    bar = tqdm(total=stats.total, initial=stats.cached, desc=label, unit="task",
+               disable=not progress, file=sys.stderr)
+    with bar:
+        if todo:
+            for j, outcome in source():
+                if isinstance(outcome, BaseException):
+                    stats.failed.append(f"{_describe(todo[j])}: {type(outcome).__name__}: "
+                                        f"{outcome}")
+                else:
+                    cache.save(missing[j], todo[j], outcome)
+                    found[missing[j]] = outcome
+                    stats.computed += 1
+                bar.update(1)
+    stats.seconds = time.perf_counter() - start
+    if stats.failed:
+        raise StudyRunError(f"{len(stats.failed)} of {stats.total} tasks failed (the others are "
+                            "cached; a rerun resumes): " + "; ".join(stats.failed))
+    return [found[k] for k in keys], stats  # type: ignore[misc]
+
+
+def run_study(study: Study, out_dir: Path, *, workers: int | None = None,
+              dask_address: str | None = None, progress: bool = False) -> StudyRun:
+    """Run every task of ``study``, caching under ``out_dir/cache``. The local pool starts its
+    workers with ``spawn``: from a script, call this under ``if __name__ == "__main__":``."""
+    tasks = study_tasks(study)
+    results, stats = run_tasks(tasks, ResultCache(Path(out_dir) / "cache"), workers=workers,
+                               dask_address=dask_address, progress=progress, label=study.name)
+    return StudyRun(study=study, tasks=tasks, results=results, stats=stats)
+

@@ -1,0 +1,448 @@
+"""The study file: a YAML description of a dynamic study, read into validated dataclasses.
+
+A study is one *kind* of computation (stepped-sine ``sweep`` or ``time_history``) repeated over
+*cases*: each case is the base model, axis and load with a few keys changed, and the cases are
+drawn as overlaid curves. Keys are SI (N, rad/s, s, m/s) except ``axis.screw_speed_rpm`` (rpm,
+converted here). Every error is a :class:`StudyError` whose message names the file and the key.
+
+```yaml
+name: amplitude_frequency_load
+kind: sweep                      # sweep | time_history
+model: {integrator: {dt: 1.0e-5}}   # a partial parameter tree (config/ballscrew.yaml)
+axis: {position: 0.5, screw_speed_rpm: 600}
+load: {force: 0.0, amplitude: 3000.0, omega: 100.0}   # F_z, A_z [N], ω [rad/s]
+vary: {key: load.amplitude, values: [1000, 3000, 5000]}   # or cases: [{label, set: {...}}]
+sweep: {variable: omega, start: 2000, stop: 2800, step: 50, directions: [up, down]}
+```
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
+
+KINDS = ("sweep", "time_history")
+DIRECTIONS = ("up", "down")
+SWEEP_VARIABLES = ("omega", "amplitude")
+BACKENDS = ("auto", "fast", "reference")
+#: groups a case may change besides the model's own parameter groups
+STUDY_GROUPS = ("axis", "load", "sweep")
+#: sweep keys a case may change (its own frequency or load range)
+CASE_SWEEP_KEYS = ("start", "stop", "step")
+
+
+class StudyError(ValueError):
+    """A study file is missing, malformed, or has a key that is unknown or out of range."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """Operating point: ξ (held fixed, as the paper does) and the feed velocity [m/s]."""
+
+    position: float = 0.5
+    feed_velocity: float = 0.16      # 600 rpm × 16 mm lead
+
+
+@dataclass(frozen=True)
+class Load:
+    """F_z + A_z sin(ωt) on the worktable [N, rad/s]."""
+
+    force: float = 0.0
+    amplitude: float = 0.0
+    omega: float = 0.0
+
+
+@dataclass(frozen=True)
+class Grid:
+    """start … stop in steps of step, both ends included (either order; sweeps run both
+    ways through ``Sweep.directions``)."""
+
+    start: float
+    stop: float
+    step: float
+
+    def values(self) -> tuple[float, ...]:
+        lo, hi = sorted((self.start, self.stop))
+        n = int(math.floor((hi - lo) / self.step + 1e-9))
+        vals = [lo + i * self.step for i in range(n + 1)]
+        if hi - vals[-1] > 1e-9 * max(1.0, abs(hi)):
+            vals.append(hi)
+        return tuple(vals)
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """The steady-state test of MODEL.md §8: discard, then compare consecutive windows."""
+
+    discard_periods: int = 30
+    window_periods: int = 10
+    tolerance: float = 0.005
+    max_periods: int = 400
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A stepped-sine sweep of ``variable`` (ω [rad/s] or the load amplitude A [N])."""
+
+    grid: Grid
+    variable: str = "omega"
+    refine: tuple[Grid, ...] = ()            # finer grids near the expected peak
+    max_change: float = 0.0                  # > 0: insert points where |ΔA|/A exceeds it
+    min_step: float = 5.0                    # … down to this spacing
+    directions: tuple[str, ...] = DIRECTIONS
+    steady: SteadyState = field(default_factory=SteadyState)
+    samples_per_period: int = 32
+    spectrum_orders: float = 5.0             # waterfall up to this multiple of ω
+
+    def values(self, grid: Grid | None = None) -> tuple[float, ...]:
+        """The merged grid, ascending."""
+        merged = set((grid or self.grid).values())
+        lo, hi = min(merged), max(merged)
+        for band in self.refine:
+            merged.update(v for v in band.values() if lo <= v <= hi)
+        return tuple(sorted(merged))
+
+
+@dataclass(frozen=True)
+class TimeHistory:
+    """A run of ``duration`` seconds after ``discard`` seconds of start-up, sampled every
+    ``output_period`` (default: every step)."""
+
+    duration: float
+    discard: float = 0.0
+    output_period: float | None = None
+
+
+@dataclass(frozen=True)
+class Case:
+    """One curve of the study: its label, the model parameters and its operating point."""
+
+    label: str
+    params: ModelParams
+    model_overrides: tuple[tuple[str, Any], ...]   # dotted keys over the defaults (for hashing)
+    axis: Axis
+    load: Load
+    grid: Grid | None = None       # the case's own sweep range, if it has one
+    value: Any = None              # the value of the study's ``vary.key`` for this case
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    kind: str
+    cases: tuple[Case, ...]
+    description: str = ""
+    sweep: Sweep | None = None
+    time_history: TimeHistory | None = None
+    backend: str = "auto"
+    vary_key: str = ""             # the parameter the cases differ in (for bifurcation plots)
+
+
+# -- small checked readers ------------------------------------------------------------------
+def _mapping(where: str, value: Any, known: tuple[str, ...]) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise StudyError(f"{where}: expected a mapping, got {value!r}")
+    unknown = sorted(set(value) - set(known))
+    if unknown:
+        raise StudyError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(known)})")
+    return value
+
+
+def _number(where: str, value: Any, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False, whole: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise StudyError(f"{where}: expected a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise StudyError(f"{where}: {value!r} is not finite")
+    if whole and value != int(value):
+        raise StudyError(f"{where}: expected a whole number, got {value:g}")
+    if (lo is not None and (value <= lo if lo_open else value < lo)) or \
+            (hi is not None and value > hi):
+        left = "(" if lo_open else "["
+        raise StudyError(f"{where} = {value:g} is out of range {left}"
+                         f"{'-inf' if lo is None else f'{lo:g}'}, "
+                         f"{'inf' if hi is None else f'{hi:g}'}]")
+    return value
+
+
+def _choice(where: str, value: Any, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise StudyError(f"{where}: {value!r} is not one of {', '.join(choices)}")
+    return str(value)
+
+
+def _text(where: str, value: Any) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise StudyError(f"{where}: expected a non-empty text, got {value!r}")
+    return value.strip()
+
+
+# -- sections -------------------------------------------------------------------------------
+AXIS_KEYS = ("position", "screw_speed_rpm")
+LOAD_KEYS = ("force", "amplitude", "omega")
+
+
+def _axis_value(where: str, key: str, value: Any, lead: float) -> tuple[str, float]:
+    """(Axis field, SI value) of one ``axis`` key."""
+    if key == "position":
+        return "position", _number(where, value, 0.0, 1.0, lo_open=True)
+    if key == "screw_speed_rpm":
+        return "feed_velocity", _number(where, value, -6000.0, 6000.0) / 60.0 * lead
+    raise StudyError(f"{where}: unknown key (known: {', '.join(AXIS_KEYS)})")
+
+
+def _load_value(where: str, key: str, value: Any) -> float:
+    if key not in LOAD_KEYS:
+        raise StudyError(f"{where}: unknown key (known: {', '.join(LOAD_KEYS)})")
+    if key == "omega":
+        return _number(where, value, 0.0, 1e6)
+    return _number(where, value, -1e6, 1e6)
+
+
+def _grid(where: str, raw: Any) -> Grid:
+    data = _mapping(where, raw, ("start", "stop", "step"))
+    for key in ("start", "stop", "step"):
+        if key not in data:
+            raise StudyError(f"{where}.{key}: missing")
+    grid = Grid(start=_number(f"{where}.start", data["start"], 0.0),
+                stop=_number(f"{where}.stop", data["stop"], 0.0),
+                step=_number(f"{where}.step", data["step"], 0.0, lo_open=True))
+    if len(grid.values()) > 5000:
+        raise StudyError(f"{where}: {len(grid.values())} points; at most 5000")
+    return grid
+
+
+SWEEP_KEYS = ("variable", "start", "stop", "step", "refine", "max_change", "min_step",
+              "directions", "steady_state", "samples_per_period", "spectrum_orders")
+STEADY_KEYS = ("discard_periods", "window_periods", "tolerance", "max_periods")
+
+
+def _sweep(raw: Any) -> Sweep:
+    data = _mapping("sweep", raw, SWEEP_KEYS)
+    grid = _grid("sweep", {k: data[k] for k in ("start", "stop", "step") if k in data})
+    refine = data.get("refine", [])
+    if not isinstance(refine, list):
+        raise StudyError(f"sweep.refine: expected a list of {{start, stop, step}}, got {refine!r}")
+    s = data.get("steady_state", {})
+    s = _mapping("sweep.steady_state", s, STEADY_KEYS)
+    steady = SteadyState(**{k: (_number(f"sweep.steady_state.{k}", s[k], 0.0, 1.0, lo_open=True)
+                                if k == "tolerance" else
+                                int(_number(f"sweep.steady_state.{k}", s[k], 1, 1e6, whole=True)))
+                            for k in STEADY_KEYS if k in s})
+    if steady.max_periods < steady.discard_periods + 2 * steady.window_periods:
+        raise StudyError(f"sweep.steady_state.max_periods = {steady.max_periods} must be at least "
+                         "discard_periods + 2 window_periods "
+                         f"({steady.discard_periods + 2 * steady.window_periods})")
+    directions = data.get("directions", list(DIRECTIONS))
+    if not isinstance(directions, list) or not directions:
+        raise StudyError(f"sweep.directions: expected a list of up/down, got {directions!r}")
+    sweep = Sweep(
+        grid=grid,
+        variable=_choice("sweep.variable", data.get("variable", "omega"), SWEEP_VARIABLES),
+        refine=tuple(_grid(f"sweep.refine[{i}]", r) for i, r in enumerate(refine)),
+        max_change=_number("sweep.max_change", data.get("max_change", 0.0), 0.0, 10.0),
+        min_step=_number("sweep.min_step", data.get("min_step", 5.0), 0.0, lo_open=True),
+        directions=tuple(dict.fromkeys(_choice(f"sweep.directions[{i}]", d, DIRECTIONS)
+                                       for i, d in enumerate(directions))),
+        steady=steady,
+        samples_per_period=int(_number("sweep.samples_per_period",
+                                       data.get("samples_per_period", 32), 8, 10000, whole=True)),
+        spectrum_orders=_number("sweep.spectrum_orders", data.get("spectrum_orders", 5.0),
+                                1.0, 50.0))
+    if sweep.variable == "omega" and min(grid.values()) <= 0.0:
+        raise StudyError("sweep.start: the excitation frequency must be > 0 rad/s")
+    return sweep
+
+
+def _time_history(raw: Any) -> TimeHistory:
+    data = _mapping("time_history", raw, ("duration", "discard", "output_period"))
+    if "duration" not in data:
+        raise StudyError("time_history.duration: missing")
+    out = data.get("output_period")
+    return TimeHistory(
+        duration=_number("time_history.duration", data["duration"], 0.0, 100.0, lo_open=True),
+        discard=_number("time_history.discard", data.get("discard", 0.0), 0.0, 100.0),
+        output_period=None if out is None else _number("time_history.output_period", out, 0.0,
+                                                       1.0, lo_open=True))
+
+
+def _model_tree(raw: Any) -> dict[str, Any]:
+    """``model:`` as dotted overrides; accepts nested groups or ``group.key`` keys."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, Mapping):
+        raise StudyError(f"model: expected a mapping of parameters, got {raw!r}")
+    out: dict[str, Any] = {}
+    for key, value in raw.items():
+        if isinstance(value, Mapping):
+            out.update({f"{key}.{k}": v for k, v in value.items()})
+        else:
+            out[str(key)] = value
+    return out
+
+
+def _params(where: str, overrides: Mapping[str, Any]) -> ModelParams:
+    try:
+        return load_params(overrides=overrides)
+    except ParameterError as exc:
+        raise StudyError(f"{where}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class _Base:
+    model: dict[str, Any]
+    axis: Axis
+    load: Load
+    grid: Grid | None
+
+
+def _apply(where: str, base: _Base, changes: Mapping[str, Any], lead: float) -> _Base:
+    """The base with ``group.key: value`` changes (axis.*, load.*, sweep.start/stop/step,
+    or model parameters)."""
+    model, axis, load = dict(base.model), base.axis, base.load
+    grid_changes: dict[str, Any] = {}
+    for key, value in changes.items():
+        at = f"{where}.{key}"
+        group, dot, name = str(key).partition(".")
+        if not dot or not name:
+            raise StudyError(f"{at}: expected group.key (e.g. load.amplitude, "
+                             "preload.axial_preload)")
+        if group == "axis":
+            attr, si = _axis_value(at, name, value, lead)
+            axis = replace(axis, **{attr: si})
+        elif group == "load":
+            load = replace(load, **{name: _load_value(at, name, value)})
+        elif group == "sweep":
+            if name not in CASE_SWEEP_KEYS:
+                raise StudyError(f"{at}: a case may change only sweep."
+                                 f"{', sweep.'.join(CASE_SWEEP_KEYS)}")
+            grid_changes[name] = value
+        else:
+            model[str(key)] = value
+    grid = base.grid
+    if grid_changes:
+        if grid is None:
+            raise StudyError(f"{where}: sweep.* keys need a kind: sweep study")
+        merged = {"start": grid.start, "stop": grid.stop, "step": grid.step, **grid_changes}
+        grid = _grid(f"{where}.sweep", merged)
+    return _Base(model=model, axis=axis, load=load, grid=grid)
+
+
+def _label(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _cases(data: Mapping[str, Any], base: _Base, lead: float) -> tuple[tuple[Case, ...], str]:
+    if "vary" in data and "cases" in data:
+        raise StudyError("vary, cases: give one of them, not both")
+    raw_cases: list[tuple[str, str, Mapping[str, Any], Any]] = []
+    vary_key = ""
+    if "vary" in data:
+        vary = _mapping("vary", data["vary"], ("key", "values", "labels"))
+        if "key" not in vary or "values" not in vary:
+            raise StudyError("vary: needs key and values")
+        vary_key = _text("vary.key", vary["key"])
+        values = vary["values"]
+        if not isinstance(values, list) or not values:
+            raise StudyError(f"vary.values: expected a non-empty list, got {values!r}")
+        labels = vary.get("labels", [f"{vary_key} = {_label(v)}" for v in values])
+        if not isinstance(labels, list) or len(labels) != len(values):
+            raise StudyError("vary.labels: expected one label per value")
+        raw_cases = [(f"vary.values[{i}]", str(lab), {vary_key: v}, v)
+                     for i, (v, lab) in enumerate(zip(values, labels))]
+    elif "cases" in data:
+        items = data["cases"]
+        if not isinstance(items, list) or not items:
+            raise StudyError(f"cases: expected a non-empty list, got {items!r}")
+        for i, item in enumerate(items):
+            item = _mapping(f"cases[{i}]", item, ("label", "set"))
+            changes = item.get("set", {})
+            if not isinstance(changes, Mapping):
+                raise StudyError(f"cases[{i}].set: expected a mapping of group.key: value")
+            raw_cases.append((f"cases[{i}].set", _text(f"cases[{i}].label",
+                                                        item.get("label")), changes, None))
+    else:
+        raw_cases = [("", "base", {}, None)]
+    cases = []
+    for where, label, changes, value in raw_cases:
+        b = _apply(where, base, changes, lead)
+        params = _params(where or "model", b.model)
+        cases.append(Case(label=label, params=params,
+                          model_overrides=tuple(sorted(b.model.items())), axis=b.axis,
+                          load=b.load, grid=b.grid, value=value))
+    labels = [c.label for c in cases]
+    if len(set(labels)) != len(labels):
+        raise StudyError(f"cases: labels must differ, got {labels}")
+    return tuple(cases), vary_key
+
+
+TOP_KEYS = ("name", "description", "kind", "model", "axis", "load", "vary", "cases", "sweep",
+            "time_history", "backend")
+
+
+def study_from_mapping(data: Any) -> Study:
+    """Validate a parsed study file."""
+    data = _mapping("study", data, TOP_KEYS)
+    if "name" not in data:
+        raise StudyError("name: missing")
+    if "kind" not in data:
+        raise StudyError(f"kind: missing (one of {', '.join(KINDS)})")
+    kind = _choice("kind", data["kind"], KINDS)
+    model = _model_tree(data.get("model"))
+    lead = _params("model", model).geometry.lead
+    axis = Axis()
+    for key, value in _mapping("axis", data.get("axis", {}), AXIS_KEYS).items():
+        attr, si = _axis_value(f"axis.{key}", key, value, lead)
+        axis = replace(axis, **{attr: si})
+    load = Load(**{k: _load_value(f"load.{k}", k, v)
+                   for k, v in _mapping("load", data.get("load", {}), LOAD_KEYS).items()})
+    sweep = time_history = None
+    if kind == "sweep":
+        if "sweep" not in data:
+            raise StudyError("sweep: missing (a kind: sweep study needs a sweep section)")
+        sweep = _sweep(data["sweep"])
+    else:
+        if "time_history" not in data:
+            raise StudyError("time_history: missing (a kind: time_history study needs it)")
+        time_history = _time_history(data["time_history"])
+    base = _Base(model=model, axis=axis, load=load, grid=sweep.grid if sweep else None)
+    cases, vary_key = _cases(data, base, lead)
+    for case in cases:
+        _check_case(case, sweep, time_history)
+    return Study(name=_text("name", data["name"]), kind=kind, cases=cases,
+                 description=str(data.get("description", "")).strip(), sweep=sweep,
+                 time_history=time_history,
+                 backend=_choice("backend", data.get("backend", "auto"), BACKENDS),
+                 vary_key=vary_key)
+
+
+def _check_case(case: Case, sweep: Sweep | None, th: TimeHistory | None) -> None:
+    dt = case.params.integrator.dt
+    where = f"case {case.label!r}"
+    if sweep is not None and sweep.variable == "amplitude" and case.load.omega <= 0.0:
+        raise StudyError(f"load.omega: {where}: an amplitude sweep needs load.omega > 0")
+    if sweep is not None and sweep.variable == "omega" and case.load.amplitude == 0.0:
+        raise StudyError(f"load.amplitude: {where}: a frequency sweep needs a harmonic load")
+    if th is not None:
+        out = th.output_period or dt
+        if abs(out / dt - round(out / dt)) > 1e-6 * out / dt:
+            raise StudyError(f"time_history.output_period = {out:g} s: {where}: must be a whole "
+                             f"multiple of integrator.dt = {dt:g} s")
+
+
+def load_study(path: str | Path) -> Study:
+    """Read and validate a study file; every problem is a StudyError naming file and key."""
+    try:
+        data = read_yaml(path)
+    except ParameterError as exc:
+        raise StudyError(str(exc)) from None
+    try:
+        return study_from_mapping(data)
+    except StudyError as exc:
+        raise StudyError(f"{path}: {exc}") from None
+

@@ -1,0 +1,316 @@
+"""The work of a study as pure task functions: a task in, a dict of arrays out.
+
+One sweep in one direction is one task (its points continue from each other, MODEL.md §8); each
+case of a study (a parameter value, a load) is its own task. Tasks are frozen dataclasses that
+pickle to a worker process or a Dask worker; :func:`task_key` hashes what determines the result,
+so results can be cached. Everything is SI: z_w [m], ω [rad/s], t [s].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from typing import Any, Union
+
+import numpy as np
+from scipy.interpolate import CubicHermiteSpline
+
+from ballscrew_ros.params import ModelParams, to_dict
+from ballscrew_ros.session import AxisCommand, Samples, Session
+from ballscrew_ros.solvers.modal import linear_modes
+from ballscrew_ros.study.spec import Axis, Load, SteadyState, Study
+
+#: bump when a change in this module or the model changes what a cached result means
+CACHE_VERSION = 2
+#: DOF index of z_w in q
+Z_W = 2
+#: harmonics of the load frequency reported for a harmonic time history
+HARMONICS = 5
+
+Result = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    """A stepped-sine sweep in one direction: ``values`` (ω [rad/s] or A [N]) in sweep order."""
+
+    case: str
+    direction: str
+    params: ModelParams
+    axis: Axis
+    load: Load
+    variable: str
+    values: tuple[float, ...]
+    steady: SteadyState
+    max_change: float = 0.0
+    min_step: float = 5.0
+    samples_per_period: int = 32
+    spectrum_orders: float = 5.0
+    backend: str = "auto"
+
+
+@dataclass(frozen=True)
+class TimeHistoryTask:
+    """A run under a constant and/or harmonic load; ``discard`` seconds of start-up dropped."""
+
+    case: str
+    params: ModelParams
+    axis: Axis
+    load: Load
+    duration: float
+    discard: float = 0.0
+    output_period: float | None = None
+    backend: str = "auto"
+
+
+Task = Union[SweepTask, TimeHistoryTask]
+
+
+def task_key(task: Task) -> str:
+    """Hash of everything that determines the result (not the label, not the backend: the
+    backends agree to 1e-9)."""
+    desc = {f.name: getattr(task, f.name) for f in dataclasses.fields(task)
+            if f.name not in ("case", "backend")}
+    desc["params"] = to_dict(task.params)
+    desc.update(type=type(task).__name__, version=CACHE_VERSION)
+    text = json.dumps(desc, sort_keys=True, default=_jsonable)
+    return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+def _jsonable(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj):
+        return dataclasses.asdict(obj)      # type: ignore[arg-type]
+    raise TypeError(f"cannot hash {type(obj).__name__}")
+
+
+def study_tasks(study: Study) -> list[Task]:
+    """The tasks of a study, in the order of its cases (and up before down)."""
+    tasks: list[Task] = []
+    for case in study.cases:
+        if study.sweep is not None:
+            sw = study.sweep
+            ascending = sw.values(case.grid)
+            for direction in sw.directions:
+                values = ascending if direction == "up" else ascending[::-1]
+                tasks.append(SweepTask(
+                    case=case.label, direction=direction, params=case.params, axis=case.axis,
+                    load=case.load, variable=sw.variable, values=values, steady=sw.steady,
+                    max_change=sw.max_change, min_step=sw.min_step,
+                    samples_per_period=sw.samples_per_period,
+                    spectrum_orders=sw.spectrum_orders, backend=study.backend))
+        else:
+            th = study.time_history
+            assert th is not None
+            tasks.append(TimeHistoryTask(
+                case=case.label, params=case.params, axis=case.axis, load=case.load,
+                duration=th.duration, discard=th.discard, output_period=th.output_period,
+                backend=study.backend))
+    return tasks
+
+
+def run_task(task: Task) -> Result:
+    """Compute one task (in whatever process runs it)."""
+    if isinstance(task, SweepTask):
+        return run_sweep(task)
+    return run_time_history(task)
+
+
+# -- shared pieces --------------------------------------------------------------------------
+def _command(axis: Axis, load: Load, *, amplitude: float | None = None,
+             omega: float | None = None) -> AxisCommand:
+    return AxisCommand(feed_velocity=axis.feed_velocity, force=(0.0, 0.0, load.force),
+                       amplitude=(0.0, 0.0, load.amplitude if amplitude is None else amplitude),
+                       omega=load.omega if omega is None else omega)
+
+
+def linear_summary(session: Session) -> tuple[float, float]:
+    """(ω_n [rad/s], modal damping ratio) of the axial (z_w) mode linearised at the session's
+    current state; MODEL.md §8 asks for the modal ratio next to ζ."""
+    modes = linear_modes(session.model, session.matrices, session.state.q,
+                         session.state.ball_phase)
+    mode = int(np.argmax(np.abs(modes.shapes[Z_W])))
+    omega = float(modes.omega[mode])
+    phi = modes.shapes[:, mode] / np.sqrt(session.matrices.mass)   # mass-normalised shape
+    ratio = float(phi @ session.matrices.damping @ phi) / (2.0 * omega) if omega > 0 else 0.0
+    return omega, ratio
+
+
+def half_amplitude(z: np.ndarray) -> float:
+    """(max − min)/2, each extreme refined by a parabola through its sample and the two
+    neighbours (so a few dozen samples per period suffice)."""
+    return 0.5 * (_extreme(z) + _extreme(-z))
+
+
+def _extreme(z: np.ndarray) -> float:
+    i = int(np.argmax(z))
+    if 0 < i < z.size - 1:
+        y0, y1, y2 = z[i - 1], z[i], z[i + 1]
+        curvature = y0 - 2.0 * y1 + y2
+        if curvature < 0.0:
+            return float(y1 - (y2 - y0) ** 2 / (8.0 * curvature))
+    return float(z[i])
+
+
+def poincare_points(t: np.ndarray, z: np.ndarray, v: np.ndarray, a: np.ndarray, omega: float,
+                    phase_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """(z, v) once per excitation period, where ∫ω dt crosses a multiple of 2π; ``phase_end`` is
+    the excitation phase at t[-1]. Cubic Hermite interpolation with the sampled derivatives."""
+    phase = phase_end - omega * (t[-1] - t)
+    m = np.arange(math.ceil(phase[0] / (2 * math.pi)), math.floor(phase[-1] / (2 * math.pi)) + 1)
+    t_m = t[-1] - (phase_end - 2 * math.pi * m) / omega
+    return CubicHermiteSpline(t, z, v)(t_m), CubicHermiteSpline(t, v, a)(t_m)
+
+
+def harmonic_spectrum(t: np.ndarray, z: np.ndarray, omega: float, orders: np.ndarray) -> np.ndarray:
+    """One-sided amplitude of z at the frequencies orders·ω (a DFT at exact frequencies; the
+    window is a whole number of excitation periods, so integer and half orders fall on bins)."""
+    x = z - z.mean()
+    basis = np.exp(-1j * omega * np.outer(orders, t - t[0]))
+    amp = 2.0 / z.size * np.abs(basis @ x)
+    amp[orders == 0] = abs(float(z.mean()))
+    return amp
+
+
+# -- sweeps ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepPoint:
+    """The steady state at one sweep value."""
+
+    omega: float
+    amplitude: float        # (max − min)/2 of z_w over the last window [m]
+    mean: float             # mean z_w [m]
+    converged: bool         # the two last windows agreed within the tolerance
+    periods: int            # excitation periods run at this point
+    poincare_z: np.ndarray
+    poincare_v: np.ndarray
+    spectrum: np.ndarray    # at spectrum orders · ω
+
+
+def steady_point(session: Session, command: AxisCommand, steady: SteadyState,
+                 orders: np.ndarray) -> SweepPoint:
+    """Run ``command`` from the session's state until the steady-state test passes: discard
+    ``discard_periods``, then compare consecutive ``window_periods`` windows of (max − min)/2 of
+    z_w until they agree within ``tolerance`` or ``max_periods`` have run."""
+    session.set_command(command)
+    omega = command.omega
+    per_period = 2.0 * math.pi / omega / session.output_period     # samples per period
+    session.advance(max(1, round(steady.discard_periods * per_period)))
+    window = max(2, round(steady.window_periods * per_period))
+    periods = steady.discard_periods + steady.window_periods
+    prev = session.advance(window)
+    while True:
+        cur = session.advance(window)
+        periods += steady.window_periods
+        a_prev, a_cur = half_amplitude(prev.q[:, Z_W]), half_amplitude(cur.q[:, Z_W])
+        converged = abs(a_cur - a_prev) <= steady.tolerance * max(a_cur, 1e-15)
+        if converged or periods + steady.window_periods > steady.max_periods:
+            break
+        prev = cur
+    both = Samples.concat([prev, cur])
+    t, z, v = both.t, both.q[:, Z_W], both.v[:, Z_W]
+    pz, pv = poincare_points(t, z, v, both.a[:, Z_W], omega, session.state.excitation_phase)
+    return SweepPoint(omega=omega, amplitude=a_cur, mean=float(cur.q[:, Z_W].mean()),
+                      converged=converged, periods=periods, poincare_z=pz, poincare_v=pv,
+                      spectrum=harmonic_spectrum(t, z, omega, orders))
+
+
+def run_sweep(task: SweepTask) -> Result:
+    """The stepped-sine sweep of MODEL.md §8: each point continues from the previous point's
+    state; where |ΔA|/A between neighbours exceeds ``max_change`` a midpoint is inserted (down to
+    ``min_step``) and the point is recomputed from the previous state."""
+    p = task.params
+    dt = p.integrator.dt
+    omegas = task.values if task.variable == "omega" else (task.load.omega,)
+    steps = max(1, int(2.0 * math.pi / max(omegas) / (task.samples_per_period * dt)))
+
+    def command(value: float) -> AxisCommand:
+        if task.variable == "omega":
+            return _command(task.axis, task.load, omega=value)
+        return _command(task.axis, task.load, amplitude=value)
+
+    session = Session(p, position=task.axis.position, output_period=steps * dt,
+                      backend=task.backend, command=command(task.values[0]), fixed_position=True)
+    omega_n, modal_damping = linear_summary(session)
+    n_bins = int(round(task.spectrum_orders * 2 * task.steady.window_periods))
+    orders = np.arange(n_bins + 1) / (2.0 * task.steady.window_periods)
+    points: list[SweepPoint] = []
+    values: list[float] = []
+    pending = list(task.values)
+    state = session.state
+    while pending:
+        value = pending[0]
+        session.state = state
+        point = steady_point(session, command(value), task.steady, orders)
+        if points and task.max_change > 0 and abs(value - values[-1]) >= 2 * task.min_step:
+            change = abs(point.amplitude - points[-1].amplitude) / max(
+                point.amplitude, points[-1].amplitude, 1e-15)
+            if change > task.max_change:
+                pending.insert(0, 0.5 * (value + values[-1]))
+                continue
+        points.append(point)
+        values.append(value)
+        state = session.state
+        pending.pop(0)
+    n_poincare = 2 * task.steady.window_periods + 1
+    return {
+        "value": np.array(values),
+        "omega": np.array([pt.omega for pt in points]),
+        "amplitude": np.array([pt.amplitude for pt in points]),
+        "mean": np.array([pt.mean for pt in points]),
+        "converged": np.array([pt.converged for pt in points]),
+        "periods": np.array([pt.periods for pt in points]),
+        "poincare_z": _padded([pt.poincare_z for pt in points], n_poincare),
+        "poincare_v": _padded([pt.poincare_v for pt in points], n_poincare),
+        "orders": orders,
+        "spectrum": np.array([pt.spectrum for pt in points]),
+        "linear_omega": omega_n,
+        "modal_damping": modal_damping,
+        "zeta": p.damping.zeta,
+        "backend": session.backend.name,
+    }
+
+
+def _padded(rows: list[np.ndarray], width: int) -> np.ndarray:
+    out = np.full((len(rows), width), np.nan)
+    for i, r in enumerate(rows):
+        out[i, :min(width, r.size)] = r[:width]
+    return out
+
+
+# -- time histories -------------------------------------------------------------------------
+def run_time_history(task: TimeHistoryTask) -> Result:
+    """z_w and the contact state over ``duration`` after ``discard``; Poincaré points and the
+    response spectrum when the load is harmonic."""
+    p = task.params
+    out_period = task.output_period or p.integrator.dt
+    session = Session(p, position=task.axis.position, output_period=out_period,
+                      backend=task.backend, command=_command(task.axis, task.load),
+                      fixed_position=True)
+    omega_n, modal_damping = linear_summary(session)
+    if task.discard > 0:
+        session.advance(max(1, round(task.discard / session.output_period)))
+    s = session.advance(max(2, round(task.duration / session.output_period)))
+    z, v = s.q[:, Z_W], s.v[:, Z_W]
+    window = np.hanning(z.size)
+    spec = np.abs(np.fft.rfft((z - z.mean()) * window)) * 2.0 / window.sum()
+    freq = 2.0 * math.pi * np.fft.rfftfreq(z.size, session.output_period)
+    result: Result = {
+        "t": s.t, "q": s.q, "v_z": v, "a_z": s.a[:, Z_W],
+        "external_force_z": s.external_force[:, 2],
+        "axial_load": s.axial_load, "loaded_balls": s.loaded_balls,
+        "spectrum_omega": freq, "spectrum": spec,
+        "ball_passage_hz": session.model.ball_passage_hz(task.axis.feed_velocity),
+        "linear_omega": omega_n, "modal_damping": modal_damping, "zeta": p.damping.zeta,
+        "backend": session.backend.name,
+    }
+    if task.load.omega > 0 and task.load.amplitude != 0:
+        pz, pv = poincare_points(s.t, z, v, s.a[:, Z_W], task.load.omega,
+                                 session.state.excitation_phase)
+        result["poincare_z"], result["poincare_v"] = pz, pv
+        # exact harmonics 1…5 of ω (the window should span whole load periods)
+        result["harmonics"] = harmonic_spectrum(s.t, z, task.load.omega,
+                                                np.arange(1.0, HARMONICS + 1))
+    return result
