@@ -106,6 +106,7 @@ class Integrator:
     tol_residual: float = _f(1e-8, lo=0.0, lo_open=True, hi=1e-1)
     max_iterations: int = _f(25, lo=1, hi=1000)
     max_halvings: int = _f(6, lo=0, hi=30)
+    tangent_refresh: int = _f(0, lo=0, hi=100000, doc="fast path: keep the Newton factor N steps")
 
 
 @dataclass(frozen=True)

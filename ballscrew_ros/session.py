@@ -89,7 +89,7 @@ def make_backend(model: Model, name: str) -> StepBackend:
             raise
         return ReferenceBackend(model)
     if name == "fast" or supports(model):
-        return FastBackend(model)
+        return FastBackend(model, tangent_refresh=model.params.integrator.tangent_refresh)
     return ReferenceBackend(model)
 
 

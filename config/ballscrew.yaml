@@ -47,3 +47,7 @@ integrator:
   tol_residual: 1.0e-8          # ‖R‖∞ ≤ tol_residual · (F_p + |F_e|) [–]
   max_iterations: 25            # Newton iterations before a step is retried with substeps
   max_halvings: 6               # substep halvings before a run fails
+  tangent_refresh: 0            # fast path only: 0 = exact-tangent Newton (the paper's method);
+                                # N > 0 keeps the Newton factor N steps (modified Newton, residual
+                                # still checked every step): 0.8 against 1.2 µs/step, equal to
+                                # 5e-10 relative at dt = 1e-6 s, 1e-7 at dt = 1e-5 s

@@ -1,0 +1,551 @@
+"""The compiled fast path of the Newmark–Newton step (MODEL.md §7): the same equations, the same
+convergence rule and substep halving as :mod:`ballscrew_ros.solvers.newmark`, in numba.
+
+How it saves the flops (issue 7):
+
+* A whole block of steps runs in one call (a call from Python costs microseconds); every work
+  array is allocated once, in :class:`FastBackend`, and nothing is allocated in the loop.
+* The balls are evenly spaced, so cos/sin ψ_i come from one rotation per step and section:
+  ψ_i = iΔφ + φ with φ = mod(θ_m + phase, Δφ) (the reference's floor-mod, in strict arithmetic,
+  so every ball enters and leaves at the same step), cos ψ_i = cos iΔφ cos φ − sin iΔφ sin φ.
+* The rows U_i = [e_rᵀB_i; bᵀB_i] have the form [−e, e, g], so each ball needs only its reduced
+  2×5 rows V_i = [e, g]: d_i = d0_i + V_i (u, θ) with u = q_s − q_w, F_c from the 5-vector
+  Σ V_iᵀ Q_i n̂_i, and K_t from the 5×5 sum Σ V_iᵀ H_i V_i, H_i the 2×2 normal-plane stiffness
+  k_n n̂n̂ᵀ + (Q/A)(I − n̂n̂ᵀ); the 8×8 tangent is assembled from its blocks.
+* The ball loops have no branches (contact loss is max(wδ, 0)); balls in the return (w = 0)
+  stay in them and add exact zeros, as in the reference. The loops vectorise (fastmath
+  reassociation, so sums differ from numpy's in the last bits; NaN keeps its meaning).
+* The Newton matrix M/βΔt² + γC/βΔt + K_s + K_t is symmetric positive definite: a hand-written
+  8×8 LDLᵀ replaces LAPACK. An inactive DOF (single-DOF model) gets a unit row and column, which
+  solves exactly the reference's active submatrix.
+* The residual is formed only after the force; the tangent only when the step is not accepted.
+
+Optional: ``tangent_refresh = N > 0`` keeps the factor of the Newton matrix for N steps (modified
+Newton; the residual is still checked at every iteration with the same rule, and a step that does
+not converge on the kept factor is redone with a fresh one). The default, 0, is the exact-tangent
+Newton of the reference.
+
+Not implemented here: ``recirculation.release = "neighbour"`` (its tangent is not symmetric and
+couples balls); :func:`supports` says so, and ``make_backend(model, "auto")`` takes the reference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ballscrew_ros.model.build import DOF_NAMES, N_DOF, Model
+from ballscrew_ros.model.dynamics import AxisMatrices
+from ballscrew_ros.session import ContactSummary
+from ballscrew_ros.solvers.errors import ConvergenceError
+from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
+
+#: reassociation lets the ball sums vectorise; NaN and infinity keep their IEEE meaning
+_FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
+_JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
+# (numba passes a caller's fastmath on to callees that do not set it: the strict ones say False)
+
+# -- constants of the model in one float array (index names) -------------------------------------
+(_SPACING, _LOADED, _TRANS, _C_LAM, _S_LAM, _C_A0, _S_A0, _PITCH_R, _GROOVE_OFF, _LEAD, _RADIUS0,
+ _A0, _K_HERTZ, _OMEGA_GAIN, _OMEGA_SHAPE, _TABLE_MASS, _PRELOAD, _BETA, _GAMMA, _TOL_Q, _TOL_R,
+ _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD) = range(26)
+_N_GEO = 26
+# integer settings
+_MAX_IT, _REFRESH = range(2)
+# per-slot constants (rows of `slots`): iΔφ, cos iΔφ, sin iΔφ, s_η,
+# z_η0 + (r_s − r_b) s_η sin α0 cos λ, (r_s − r_b) s_η sin α0, section (0 L, 1 R)
+_SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC = range(7)
+# per-ball rows of one step (`frames`): V_r = (cψ, sψ, 0, g_r6, g_r7), V_b = (b_x, b_y, b_z, g_b6,
+# g_b7), d0 = (d0_r, d0_b), w
+(_FR_R0, _FR_R1, _FR_R3, _FR_R4, _FR_B0, _FR_B1, _FR_B2, _FR_B3, _FR_B4, _FR_D0R, _FR_D0B,
+ _FR_W) = range(12)
+_N_FR = 12
+# per-ball results at one q (`balls`): n̂_r, n̂_b, Q, k_n, Q/A
+_BL_NR, _BL_NB, _BL_Q, _BL_KN, _BL_QA = range(5)
+# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed) and q, v, a rows
+_T, _PHASE, _EXC, _TRAVEL, _VFEED = range(5)
+# load: F_0 (3), A (3), ω, a_feed
+_OMEGA, _FEED_ACC = 6, 7
+# error report: t, dt, residual, last |Δq|
+_ERR_T, _ERR_DT, _ERR_R, _ERR_STEP = range(4)
+
+OK, NOT_CONVERGED = 0, 1              # status of a block
+FAILED, FAILED_KEPT = -1, -2          # a step that did not converge (fresh / kept factor)
+
+
+def supports(model: Model) -> bool:
+    """True where the fast path implements the model: all but the neighbour release."""
+    return model.params.recirculation.release != "neighbour"
+
+
+# -- kernels ---------------------------------------------------------------------------------------
+@njit(fastmath=False, **_JIT)
+def _section_phases(geo, ball_phase) -> tuple[float, float]:
+    """φ = mod(θ_m + phase, Δφ) of each section (kinematics.ball_angles), in strict arithmetic so
+    that every ball enters and leaves at the same step as in the reference."""
+    return ((ball_phase + geo[_PHASE_L]) % geo[_SPACING],
+            (ball_phase + geo[_PHASE_R]) % geo[_SPACING])
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _frames(geo, slots, ball_phase, frames) -> None:
+    """Every slot's rows V_i and weight w_i at θ_m (contact.ball_frames); d0_i and b_z are
+    constant rows set once. Return balls (w = 0) stay in: they add exact zeros, as in the
+    reference, and the loop needs no branches."""
+    phi_l, phi_r = _section_phases(geo, ball_phase)
+    c_l, s_l = math.cos(phi_l), math.sin(phi_l)
+    c_r, s_r = (c_l, s_l) if phi_r == phi_l else (math.cos(phi_r), math.sin(phi_r))
+    c_lam, s_lam, z_per_rad = geo[_C_LAM], geo[_S_LAM], geo[_Z_PER_RAD]
+    loaded, trans, inv_trans = geo[_LOADED], geo[_TRANS], geo[_INV_TRANS]
+    radius = geo[_PITCH_R] + geo[_GROOVE_OFF] * geo[_C_A0]   # r_p + (r_s − r_b) cos α0
+    for j in range(slots.shape[1]):
+        right = slots[_SL_SEC, j] > 0.0
+        phi = phi_r if right else phi_l
+        c_phi = c_r if right else c_l
+        s_phi = s_r if right else s_l
+        psi = slots[_SL_ANGLE, j] + phi                   # ψ_i = iΔφ + mod(θ_m, Δφ)
+        c = slots[_SL_COS, j] * c_phi - slots[_SL_SIN, j] * s_phi
+        s = slots[_SL_SIN, j] * c_phi + slots[_SL_COS, j] * s_phi
+        # C_s = r_p e_r + z_i e_z + (r_s − r_b) e0,  e0 = cos α0 e_r + s_η sin α0 b
+        off_b = slots[_SL_OFF_B, j]                       # (r_s − r_b) s_η sin α0
+        bx, by = s_lam * s, -s_lam * c
+        x = radius * c + off_b * bx
+        y = radius * s + off_b * by
+        z = slots[_SL_Z0, j] + z_per_rad * psi            # z_η0 + P_h ψ/2π + off_b cos λ
+        frames[_FR_R0, j] = c
+        frames[_FR_R1, j] = s
+        frames[_FR_R3, j] = -z * s
+        frames[_FR_R4, j] = z * c
+        frames[_FR_B0, j] = bx
+        frames[_FR_B1, j] = by
+        frames[_FR_B3, j] = -z * by + y * c_lam
+        frames[_FR_B4, j] = z * bx - x * c_lam
+        # w(ψ) (recirculation.transition_weights): the ramps, or abrupt with φ_t = 0
+        ramp = min(max(min((psi + trans) * inv_trans, (loaded + trans - psi) * inv_trans),
+                       0.0), 1.0)
+        inside = 1.0 if (psi >= 0.0 and psi <= loaded) else 0.0
+        frames[_FR_W, j] = ramp if trans > 0.0 else inside
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _contact_force(geo, frames, n, q, balls, force) -> None:
+    """F_c at q and, per ball, n̂, Q, k_n and Q/A (contact.contact_state, Eqs. 14–19, 27–29)."""
+    a0, k = geo[_A0], geo[_K_HERTZ]
+    u0, u1, u2 = q[3] - q[0], q[4] - q[1], q[5] - q[2]
+    t0, t1 = q[6], q[7]
+    p0 = p1 = p2 = g0 = g1 = 0.0
+    for i in range(n):
+        r0, r1, r3, r4 = frames[_FR_R0, i], frames[_FR_R1, i], frames[_FR_R3, i], frames[_FR_R4, i]
+        b0, b1, b2 = frames[_FR_B0, i], frames[_FR_B1, i], frames[_FR_B2, i]
+        b3, b4 = frames[_FR_B3, i], frames[_FR_B4, i]
+        d_r = frames[_FR_D0R, i] + r0 * u0 + r1 * u1 + r3 * t0 + r4 * t1
+        d_b = frames[_FR_D0B, i] + b0 * u0 + b1 * u1 + b2 * u2 + b3 * t0 + b4 * t1
+        big_a = math.sqrt(d_r * d_r + d_b * d_b)          # A_i = |d_i|
+        inv_a = 1.0 / big_a
+        n_r, n_b = d_r * inv_a, d_b * inv_a
+        w = frames[_FR_W, i]
+        eff = max(w * (big_a - a0), 0.0)                  # [w δ_i]_+
+        root = math.sqrt(eff)
+        load = k * eff * root                             # Q_i = K [w δ_i]_+^{3/2}
+        balls[_BL_NR, i] = n_r
+        balls[_BL_NB, i] = n_b
+        balls[_BL_Q, i] = load
+        balls[_BL_KN, i] = 1.5 * k * root * w             # k_n = ∂Q/∂δ = 1.5 K w^{3/2} δ^{1/2}
+        balls[_BL_QA, i] = load * inv_a
+        f_r, f_b = load * n_r, load * n_b
+        p0 += f_r * r0 + f_b * b0
+        p1 += f_r * r1 + f_b * b1
+        p2 += f_b * b2
+        g0 += f_r * r3 + f_b * b3
+        g1 += f_r * r4 + f_b * b4
+    # F_c = −Σ U_iᵀ Q_i n̂_i with U_i = [−e, e, g]
+    force[0], force[1], force[2] = p0, p1, p2
+    force[3], force[4], force[5] = -p0, -p1, -p2
+    force[6], force[7] = -g0, -g1
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _add_tangent(frames, n, balls, jac) -> None:
+    """jac += K_t = Σ U_iᵀ H_i U_i at the last _contact_force, from the 5×5 sum
+    S = Σ V_iᵀ H_i V_i (15 entries), H_i = (Q/A) I + (k_n − Q/A) n̂n̂ᵀ."""
+    s00 = s01 = s02 = s03 = s04 = s11 = s12 = s13 = s14 = s22 = s23 = s24 = 0.0
+    s33 = s34 = s44 = 0.0
+    for i in range(n):
+        r0, r1, r3, r4 = frames[_FR_R0, i], frames[_FR_R1, i], frames[_FR_R3, i], frames[_FR_R4, i]
+        b0, b1, b2 = frames[_FR_B0, i], frames[_FR_B1, i], frames[_FR_B2, i]
+        b3, b4 = frames[_FR_B3, i], frames[_FR_B4, i]
+        n_r, n_b, qa = balls[_BL_NR, i], balls[_BL_NB, i], balls[_BL_QA, i]
+        c = balls[_BL_KN, i] - qa
+        h_rr, h_rb, h_bb = qa + c * n_r * n_r, c * n_r * n_b, qa + c * n_b * n_b
+        # rows of H V (V_r,2 = 0)
+        w0, w1, w2 = h_rr * r0 + h_rb * b0, h_rr * r1 + h_rb * b1, h_rb * b2
+        w3, w4 = h_rr * r3 + h_rb * b3, h_rr * r4 + h_rb * b4
+        x0, x1, x2 = h_rb * r0 + h_bb * b0, h_rb * r1 + h_bb * b1, h_bb * b2
+        x3, x4 = h_rb * r3 + h_bb * b3, h_rb * r4 + h_bb * b4
+        s00 += r0 * w0 + b0 * x0
+        s01 += r0 * w1 + b0 * x1
+        s02 += r0 * w2 + b0 * x2
+        s03 += r0 * w3 + b0 * x3
+        s04 += r0 * w4 + b0 * x4
+        s11 += r1 * w1 + b1 * x1
+        s12 += r1 * w2 + b1 * x2
+        s13 += r1 * w3 + b1 * x3
+        s14 += r1 * w4 + b1 * x4
+        s22 += b2 * x2
+        s23 += b2 * x3
+        s24 += b2 * x4
+        s33 += r3 * w3 + b3 * x3
+        s34 += r3 * w4 + b3 * x4
+        s44 += r4 * w4 + b4 * x4
+    s = ((s00, s01, s02, s03, s04), (s01, s11, s12, s13, s14), (s02, s12, s22, s23, s24),
+         (s03, s13, s23, s33, s34), (s04, s14, s24, s34, s44))
+    # K_t = Tᵀ S T with T q = (q_s − q_w, θ)
+    for a in range(3):
+        for b in range(3):
+            jac[a, b] += s[a][b]
+            jac[a, 3 + b] -= s[a][b]
+            jac[3 + a, b] -= s[a][b]
+            jac[3 + a, 3 + b] += s[a][b]
+        for b in range(2):
+            jac[a, 6 + b] -= s[a][3 + b]
+            jac[6 + b, a] -= s[3 + b][a]
+            jac[3 + a, 6 + b] += s[a][3 + b]
+            jac[6 + b, 3 + a] += s[3 + b][a]
+    for a in range(2):
+        for b in range(2):
+            jac[6 + a, 6 + b] += s[3 + a][3 + b]
+
+
+@njit(**_JIT)
+def _ldl(jac, factor) -> None:
+    """J = L D Lᵀ, 8×8 (fixed loop lengths, unrolled): factor holds L below the diagonal, 1/D
+    on it and L D above it (factor[j, i] = L_ij D_j). An inactive DOF has a unit row and column
+    in jac, which leaves the rest as the reference's solve on the active submatrix."""
+    for j in range(N_DOF):
+        d = jac[j, j]
+        for k in range(j):
+            d -= factor[j, k] * factor[k, j]
+        inv_d = 1.0 / d
+        factor[j, j] = inv_d
+        for i in range(j + 1, N_DOF):
+            x = jac[i, j]
+            for k in range(j):
+                x -= factor[i, k] * factor[k, j]
+            factor[j, i] = x
+            factor[i, j] = x * inv_d
+
+
+@njit(**_JIT)
+def _solve(factor, rhs) -> None:
+    """rhs ← (L D Lᵀ)⁻¹ rhs, in place."""
+    for i in range(N_DOF):
+        x = rhs[i]
+        for k in range(i):
+            x -= factor[i, k] * rhs[k]
+        rhs[i] = x
+    for i in range(N_DOF):
+        rhs[i] *= factor[i, i]
+    for i in range(N_DOF - 1, -1, -1):
+        x = rhs[i]
+        for k in range(i + 1, N_DOF):
+            x -= factor[k, i] * rhs[k]
+        rhs[i] = x
+
+
+@njit(fastmath=False, **_JIT)
+def _kinematics(dt, scal, load, geo, out_scal) -> None:
+    """advance_kinematics, operation for operation in strict arithmetic (no fastmath), so the
+    ball phase, and with it every ball event, is bit for bit the reference's."""
+    v_feed = scal[_VFEED] + load[_FEED_ACC] * dt
+    v_mid = 0.5 * (scal[_VFEED] + v_feed)
+    omega_m = geo[_OMEGA_GAIN] * (2.0 * math.pi * v_mid / geo[_LEAD]) * geo[_OMEGA_SHAPE]
+    out_scal[_T] = scal[_T] + dt
+    out_scal[_VFEED] = v_feed
+    out_scal[_TRAVEL] = scal[_TRAVEL] + v_mid * dt
+    out_scal[_PHASE] = scal[_PHASE] + omega_m * dt
+    out_scal[_EXC] = scal[_EXC] + load[_OMEGA] * dt
+
+
+@njit(**_JIT)
+def _newton_matrix(dt, beta, gamma, mass, damp, stiff, jac) -> None:
+    """jac = M/(βΔt²) + γC/(βΔt) + K_s, the constant part of the Newton matrix."""
+    for i in range(N_DOF):
+        for k in range(N_DOF):
+            jac[i, k] = gamma / (beta * dt) * damp[i, k]
+        jac[i, i] += mass[i] / (beta * dt * dt) + stiff[i]
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, frames,
+                 balls, force, jac, factor, out_scal, out_qva, resid, err, kept) -> int:
+    """One step n → n+1 of newmark._newton_step into out_*: the corrections made, or FAILED
+    (FAILED_KEPT if it started on a kept factor, so a fresh one may still converge).
+
+    ``kept`` (factor age in steps, its dt) carries the kept Newton factor between steps when
+    ints[_REFRESH] > 0; kept[0] < 0 means none is kept."""
+    beta, gamma = geo[_BETA], geo[_GAMMA]
+    max_it, refresh = ints[_MAX_IT], ints[_REFRESH]
+    _kinematics(dt, scal, load, geo, out_scal)
+    # external_force: F_0 + A sin ωt − m a_feed e_z on the worktable
+    sin_exc = math.sin(out_scal[_EXC])
+    f_e = (load[0] + load[3] * sin_exc, load[1] + load[4] * sin_exc,
+           load[2] + load[5] * sin_exc - geo[_TABLE_MASS] * load[_FEED_ACC])
+    tol_r = geo[_TOL_R] * (geo[_PRELOAD] + (abs(f_e[0]) + abs(f_e[1]) + abs(f_e[2])))
+    _frames(geo, slots, out_scal[_PHASE], frames)
+    n = slots.shape[1]
+    q_n, v_n, a_n = qva[0], qva[1], qva[2]
+    q, v, a = out_qva[0], out_qva[1], out_qva[2]
+    for i in range(N_DOF):
+        q[i] = (q_n[i] + dt * v_n[i] + 0.5 * dt * dt * a_n[i]) if active[i] else 0.0
+    step = np.inf
+    r_max = 0.0
+    fresh = refresh == 0 or kept[0] < 0 or kept[0] >= refresh or kept[1] != dt
+    started_kept = not fresh
+    for it in range(max_it + 1):
+        for i in range(N_DOF):
+            a[i] = (q[i] - q_n[i] - dt * v_n[i]) / (beta * dt * dt) - (0.5 / beta - 1.0) * a_n[i]
+            v[i] = v_n[i] + dt * ((1.0 - gamma) * a_n[i] + gamma * a[i])
+        _contact_force(geo, frames, n, q, balls, force)
+        # R = M a + C v + K_s q − F_c − F_e on the active DOFs (0 elsewhere); NaN counts
+        r_max = 0.0
+        bad = False
+        for i in range(N_DOF):
+            cv = 0.0
+            for k in range(N_DOF):
+                cv += damp[i, k] * v[k]
+            r = mass[i] * a[i] + cv + stiff[i] * q[i] - force[i] - (f_e[i] if i < 3 else 0.0)
+            r = r if active[i] else 0.0
+            resid[i] = r
+            bad |= r != r
+            r_max = max(r_max, abs(r))
+        if bad:
+            r_max = np.nan
+        if (step < geo[_TOL_Q] or it == 0) and r_max <= tol_r:
+            for i in range(N_DOF):
+                if not active[i]:
+                    a[i] = 0.0
+                    v[i] = 0.0
+            if refresh > 0 and kept[0] >= 0:
+                kept[0] += 1
+            return it
+        if it == max_it:
+            break
+        if fresh:
+            _newton_matrix(dt, beta, gamma, mass, damp, stiff, jac)
+            _add_tangent(frames, n, balls, jac)
+            for i in range(N_DOF):
+                if not active[i]:
+                    for k in range(N_DOF):
+                        jac[i, k] = jac[k, i] = 0.0
+                    jac[i, i] = 1.0
+            _ldl(jac, factor)
+            if refresh > 0:
+                kept[0], kept[1] = 0.0, dt
+                fresh = False
+        _solve(factor, resid)
+        step = 0.0
+        bad = False
+        for i in range(N_DOF):
+            q[i] -= resid[i]
+            bad |= resid[i] != resid[i]
+            step = max(step, abs(resid[i]))
+        if bad:
+            step = np.nan
+    err[_ERR_T], err[_ERR_DT], err[_ERR_R], err[_ERR_STEP] = out_scal[_T], dt, r_max, step
+    kept[0] = -1.0
+    return FAILED_KEPT if started_kept else FAILED
+
+
+@njit(**_JIT)
+def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, frames,
+             balls, force, jac, factor, out_scal, out_qva, resid, err, kept, stack):
+    """n_steps steps with substep halving (newmark.newmark_step); (status, Newton iterations).
+
+    On NOT_CONVERGED, scal/qva hold the last accepted state and out_qva[0] the last iterate."""
+    iters = 0
+    for _ in range(n_steps):
+        stack[0] = dt
+        depth = 1
+        while depth > 0:
+            depth -= 1
+            h = stack[depth]
+            it = _newton_step(h, scal, qva, load, geo, ints, slots, active, mass, damp, stiff,
+                              frames, balls, force, jac, factor, out_scal, out_qva,
+                              resid, err, kept)
+            if it == FAILED_KEPT:
+                # the kept factor was stale: retry with a fresh one before halving
+                it = _newton_step(h, scal, qva, load, geo, ints, slots, active, mass, damp,
+                                  stiff, frames, balls, force, jac, factor, out_scal, out_qva,
+                                  resid, err, kept)
+            if it >= 0:
+                # accept (element by element: a whole-array copy may allocate)
+                for i in range(scal.size):
+                    scal[i] = out_scal[i]
+                for r in range(3):
+                    for i in range(N_DOF):
+                        qva[r, i] = out_qva[r, i]
+                iters += it
+                continue
+            if h <= geo[_DT_MIN]:
+                return NOT_CONVERGED, iters
+            stack[depth] = h / 2
+            stack[depth + 1] = h / 2
+            depth += 2
+    return OK, iters
+
+
+@njit(**_JIT)
+def _contact_summary(geo, slots, q, ball_phase, frames, balls, force, sections) -> None:
+    """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls."""
+    _frames(geo, slots, ball_phase, frames)
+    _contact_force(geo, frames, slots.shape[1], q, balls, force)
+    sections[:, :] = 0.0
+    for i in range(slots.shape[1]):
+        sec = int(slots[_SL_SEC, i])
+        sections[1, sec] += balls[_BL_Q, i] * balls[_BL_NB, i] * geo[_C_LAM]
+        if balls[_BL_Q, i] > 0.0:
+            sections[0, sec] += 1.0
+            sections[2, sec] += math.atan2(slots[_SL_SIGN, i] * balls[_BL_NB, i],
+                                           balls[_BL_NR, i])
+    for sec in range(2):
+        sections[1, sec] = abs(sections[1, sec])
+        sections[2, sec] = sections[2, sec] / sections[0, sec] if sections[0, sec] > 0 else np.nan
+
+
+@njit(**_JIT)
+def _force_tangent(geo, slots, q, ball_phase, frames, balls, force, tangent, with_tangent) -> None:
+    """F_c and (with_tangent) K_t at q and θ_m, for other integrators of the same equations."""
+    _frames(geo, slots, ball_phase, frames)
+    _contact_force(geo, frames, slots.shape[1], q, balls, force)
+    if with_tangent:
+        tangent[:, :] = 0.0
+        _add_tangent(frames, slots.shape[1], balls, tangent)
+
+
+# -- the backend -----------------------------------------------------------------------------------
+def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(geo, ints, slots): the model's constants as the kernels read them."""
+    p = model.params
+    g, ip = p.geometry, p.integrator
+    geo = np.zeros(_N_GEO)
+    geo[_SPACING], geo[_LOADED], geo[_TRANS] = model.spacing, model.loaded_angle, \
+        model.transition_angle
+    geo[_C_LAM], geo[_S_LAM] = math.cos(model.lead_angle), math.sin(model.lead_angle)
+    geo[_C_A0], geo[_S_A0] = math.cos(g.alpha0), math.sin(g.alpha0)
+    geo[_PITCH_R], geo[_GROOVE_OFF], geo[_LEAD] = g.pitch_radius, \
+        g.screw_groove_radius - g.ball_radius, g.lead
+    geo[_RADIUS0], geo[_A0], geo[_K_HERTZ] = model.a0 + model.delta0, model.a0, model.k_hertz
+    # ω_m = slip · 0.5 · ω_s · (1 − r_b cos α0 / r_p), kinematics.ball_centre_speed's order
+    geo[_OMEGA_GAIN] = p.contact.slip_factor * 0.5
+    geo[_OMEGA_SHAPE] = 1.0 - g.ball_radius * math.cos(g.alpha0) / g.pitch_radius
+    geo[_TABLE_MASS], geo[_PRELOAD] = g.table_mass, p.preload.axial_preload
+    geo[_BETA], geo[_GAMMA], geo[_TOL_Q], geo[_TOL_R] = ip.beta, ip.gamma, ip.tol_displacement, \
+        ip.tol_residual
+    geo[_DT_MIN] = ip.dt / 2 ** ip.max_halvings
+    n = model.n_slots
+    geo[_PHASE_L], geo[_PHASE_R] = model.section_phase[0], model.section_phase[n]
+    geo[_INV_TRANS] = 1.0 / model.transition_angle if model.transition_angle > 0 else 0.0
+    geo[_Z_PER_RAD] = g.lead / (2.0 * math.pi)
+    angle = np.concatenate([model.ball_index, model.ball_index]) * model.spacing
+    off_b = (g.screw_groove_radius - g.ball_radius) * model.section_sign * math.sin(g.alpha0)
+    slots = np.ascontiguousarray(np.stack([
+        angle, np.cos(angle), np.sin(angle), model.section_sign,
+        model.section_start + off_b * math.cos(model.lead_angle), off_b,
+        np.concatenate([np.zeros(n), np.ones(n)])]))
+    ints = np.array([ip.max_iterations, 0], dtype=np.int64)
+    return geo, ints, slots
+
+
+def constant_frames(geo: np.ndarray, slots: np.ndarray) -> np.ndarray:
+    """The frames array with its constant rows set: d0_i = (A0 + δ0)(cos α0, s_η sin α0), b_z."""
+    frames = np.zeros((_N_FR, slots.shape[1]))
+    frames[_FR_D0R] = geo[_RADIUS0] * geo[_C_A0]
+    frames[_FR_D0B] = geo[_RADIUS0] * slots[_SL_SIGN] * geo[_S_A0]
+    frames[_FR_B2] = geo[_C_LAM]
+    return frames
+
+
+class FastBackend:
+    """The compiled StepBackend (numba). One instance per thread: it owns its work arrays."""
+
+    name = "fast"
+
+    def __init__(self, model: Model, tangent_refresh: int = 0) -> None:
+        if not supports(model):
+            raise ValueError("the fast backend does not implement recirculation.release = "
+                             "'neighbour'; use the reference backend")
+        if tangent_refresh < 0:
+            raise ValueError(f"tangent_refresh = {tangent_refresh} must be ≥ 0")
+        self.model = model
+        self.tangent_refresh = tangent_refresh
+        self._geo, self._ints, self._slots = kernel_constants(model)
+        self._active = model.active.copy()
+        self._ints[_REFRESH] = tangent_refresh
+        n_balls = self._slots.shape[1]
+        self._frames = constant_frames(self._geo, self._slots)
+        self._balls = np.zeros((5, n_balls))
+        self._force = np.zeros(N_DOF)
+        self._jac = np.zeros((N_DOF, N_DOF))
+        self._factor = np.zeros((N_DOF, N_DOF))
+        self._scal, self._out_scal = np.zeros(5), np.zeros(5)
+        self._qva, self._out_qva = np.zeros((3, N_DOF)), np.zeros((3, N_DOF))
+        self._resid = np.zeros(N_DOF)
+        self._load = np.zeros(8)
+        self._err = np.zeros(4)
+        self._kept = np.array([-1.0, 0.0])
+        self._stack = np.zeros(model.params.integrator.max_halvings + 2)
+        self._sections = np.zeros((3, 2))
+        self._kept_for: AxisMatrices | None = None   # the matrices of the kept factor
+
+    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+        """n_steps Newmark–Newton steps in one compiled call."""
+        self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
+                         state.feed_velocity)
+        self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
+        self._load[0:3], self._load[3:6] = load.force, load.amplitude
+        self._load[_OMEGA], self._load[_FEED_ACC] = load.omega, load.feed_acceleration
+        if matrices is not self._kept_for:            # new M, C, K_s: no kept factor
+            self._kept[0], self._kept_for = -1.0, matrices
+        status, iters = _advance(
+            int(n_steps), float(dt), self._scal, self._qva, self._load, self._geo, self._ints,
+            self._slots, self._active, np.ascontiguousarray(matrices.mass, float),
+            np.ascontiguousarray(matrices.damping, float),
+            np.ascontiguousarray(matrices.stiffness, float), self._frames, self._balls,
+            self._force, self._jac, self._factor, self._out_scal, self._out_qva, self._resid,
+            self._err, self._kept, self._stack)
+        if status != OK:
+            raise ConvergenceError(self._failure_message())
+        s = self._scal
+        return IntegratorState(t=float(s[_T]), q=self._qva[0].copy(), v=self._qva[1].copy(),
+                               a=self._qva[2].copy(), ball_phase=float(s[_PHASE]),
+                               excitation_phase=float(s[_EXC]), travel=float(s[_TRAVEL]),
+                               feed_velocity=float(s[_VFEED])), int(iters)
+
+    def _failure_message(self) -> str:
+        """newmark._newton_step's message, from the kernel's error report."""
+        e = self._err
+        names = ", ".join(f"{n}={x:.6g}" for n, x in zip(DOF_NAMES, self._out_qva[0]))
+        return (f"Newton did not converge at t = {e[_ERR_T]:.9g} s (dt = {e[_ERR_DT]:.3g} s) "
+                f"after {int(self._ints[_MAX_IT])} iterations: residual {e[_ERR_R]:.3g} N, "
+                f"last |Δq| {e[_ERR_STEP]:.3g} m; state {names}")
+
+    def contact_force(self, q: np.ndarray, ball_phase: float,
+                      with_tangent: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+        """F_c (8,) and, if asked, K_t (8, 8) at q and θ_m (new arrays), compiled."""
+        _force_tangent(self._geo, self._slots, np.ascontiguousarray(q, float), float(ball_phase),
+                       self._frames, self._balls, self._force, self._jac, with_tangent)
+        return self._force.copy(), (self._jac.copy() if with_tangent else None)
+
+    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
+        """Contact resultants at q and θ_m (session.ReferenceBackend.contact, compiled)."""
+        _contact_summary(self._geo, self._slots, np.ascontiguousarray(q, float),
+                         float(ball_phase), self._frames, self._balls, self._force,
+                         self._sections)
+        sec = self._sections
+        return ContactSummary(force=self._force.copy(),
+                              loaded_balls=(int(sec[0, 0]), int(sec[0, 1])),
+                              axial_load=(float(sec[1, 0]), float(sec[1, 1])),
+                              mean_contact_angle=(float(sec[2, 0]), float(sec[2, 1])))
