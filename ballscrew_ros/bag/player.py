@@ -83,7 +83,7 @@ def _play_once(bag: str | os.PathLike[str], start_ns: int, publishers: dict[str,
             if not keep_going():
                 return count
             now = time.monotonic()
-            wake = due if ticker is None else min(due, ticker.tick(now))
+            wake = due if ticker is None else min(due, ticker.tick(now, message.log_time_ns))
             if now >= due:
                 break
             time.sleep(min(MAX_SLEEP, max(0.0, wake - now)))
@@ -105,10 +105,12 @@ class _ClockTicker:
         self.next_tick = t0
         self.last_ns = -1
 
-    def tick(self, now: float) -> float:
-        """Publish the bag time if a tick is due; returns when the next one is."""
+    def tick(self, now: float, limit_ns: int) -> float:
+        """Publish the bag time if a tick is due, never past the next message's time
+        ``limit_ns`` (a late wake-up must not run the clock ahead of the data); returns when
+        the next tick is due."""
         if now >= self.next_tick:
-            self.publish(self.start_ns + int((now - self.t0) * self.rate * 1e9))
+            self.publish(min(limit_ns, self.start_ns + int((now - self.t0) * self.rate * 1e9)))
             self.next_tick += self.period * max(1, int((now - self.next_tick) / self.period) + 1)
         return self.next_tick
 
