@@ -16,17 +16,23 @@ SCRIPTS = {
     "ballscrew-compare": "ballscrew_ros.cli.compare:main",
     "ballscrew-calibrate": "ballscrew_ros.cli.calibrate:main",
     "ballscrew-bench": "ballscrew_ros.cli.bench:main",
+    "ballscrew-axis": "ballscrew_ros.cli.axis:main",
+    "feed_axis": "ballscrew_ros.cli.axis:main",
+    "ballscrew-demo": "ballscrew_ros.cli.demo:main",
+    "ballscrew-replay": "ballscrew_ros.cli.replay:main",
 }
 
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["config/*.yaml"]},
+    package_data={PACKAGE: ["config/*.yaml", "config/scenarios/*.yaml", "config/studies/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/config/studies", glob("config/studies/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*")),
     ],

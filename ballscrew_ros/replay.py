@@ -1,0 +1,181 @@
+"""Replay a recorded feed_axis run into a :class:`Session`, offline and as fast as possible.
+
+The bag's custom_data (written by the node's recorder) gives the node parameters, the resolved
+model parameter tree and the backend; its command topics give every command as received, logged
+at the model time of the output-period boundary where the live node took it. Replay rebuilds
+the session and, period by period, hands the same inputs to the same
+:class:`~ballscrew_ros.ros.driver.AxisDriver` the node uses (reset, run-time parameters, then the
+commands, checked against their recorded receive time), advances one period and writes the same
+output messages (``convert.output_messages``) to a new bag, with the inputs copied over.
+
+Why a live run is reproduced exactly: the only approximation between what a controller sent and
+what the model saw is the time quantisation of commands to output periods — a command takes
+effect at the first boundary after it arrived, up to one output period (1 ms at 1 kHz) late —
+and that quantisation happens once, in the live node, and is recorded in the log time. Replay
+applies each command at that same boundary, so with the same backend the outputs are equal bit
+for bit (the tests check exact equality). A different backend (``--backend``) reproduces them
+to its own agreement with the reference (fast vs reference: ~1e-9 relative). /diagnostics is
+not replayed: it reports wall-clock figures of the live run.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Empty, String
+
+from ballscrew_ros.bag import BagError, BagWriter
+from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.params import ModelParams, ParameterError, from_dict
+from ballscrew_ros.ros import convert
+from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.ros.recorder import (KEY_BACKEND, KEY_MODEL, KEY_PARAMETERS, KEY_START,
+                                        KEY_TOPICS, settings_from_message)
+from ballscrew_ros.ros.settings import Structure, runtime_settings, structure
+from ballscrew_ros.session import Session, default_limits
+
+INPUT_ROLES = (CMD_VEL, CMD_FORCE, "parameters", "reset")
+#: outputs replay writes (not /diagnostics: wall-clock figures of the live run)
+OUTPUT_ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock")
+
+
+class ReplayError(ValueError):
+    """The bag cannot be replayed; the text says why."""
+
+
+@dataclass(frozen=True)
+class RunDescription:
+    """What a recording says about its run."""
+
+    parameters: dict[str, Any]
+    model: ModelParams
+    backend: str
+    topics: dict[str, str]      # role → topic
+    types: dict[str, str]       # topic → type name
+    custom_data: dict[str, str]
+    end_ns: int                 # log time of the last recorded message
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    messages: int
+    periods: int
+    model_time: float   # s
+    wall_time: float    # s, of the replay loop (without loading)
+
+
+def describe(bag: str | Path) -> RunDescription:
+    """The run a node recording describes; ReplayError if it is not one or cannot be replayed."""
+    try:
+        info = bag_info(bag)
+    except BagError as exc:
+        raise ReplayError(str(exc)) from None
+    meta = info.metadata
+    custom = dict(meta.custom_data)
+    missing = [k for k in (KEY_PARAMETERS, KEY_MODEL, KEY_BACKEND, KEY_TOPICS, KEY_START)
+               if k not in custom]
+    if missing:
+        raise ReplayError(f"{bag}: not a feed_axis recording (custom_data lacks "
+                          f"{', '.join(missing)}); record with the node's record.path")
+    if int(custom[KEY_START]) != 0:
+        raise ReplayError(f"{bag}: recording started at model time "
+                          f"{int(custom[KEY_START]) * 1e-9:.6f} s; replay needs a recording "
+                          "from the start of the run (record.path set when the node starts)")
+    try:
+        model = from_dict(json.loads(custom[KEY_MODEL]))
+        parameters = json.loads(custom[KEY_PARAMETERS])
+        topics = json.loads(custom[KEY_TOPICS])
+    except (ValueError, ParameterError) as exc:
+        raise ReplayError(f"{bag}: custom_data is unreadable: {exc}") from None
+    return RunDescription(parameters=parameters, model=model, backend=custom[KEY_BACKEND],
+                          topics=topics, types={t.name: t.type for t in meta.topics},
+                          custom_data=custom, end_ns=meta.end_ns)
+
+
+_MSG_TYPES = {"geometry_msgs/msg/TwistStamped": TwistStamped, "geometry_msgs/msg/Twist": Twist,
+              "geometry_msgs/msg/WrenchStamped": WrenchStamped,
+              "std_msgs/msg/String": String, "std_msgs/msg/Empty": Empty}
+
+
+def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, Any, Any]]]:
+    """log_time → [(role, message, BagMessage)] of the recorded inputs, in receive order."""
+    by_topic = {desc.topics[r]: r for r in INPUT_ROLES if r in desc.topics}
+    out: dict[int, list[tuple[str, Any, Any]]] = defaultdict(list)
+    try:
+        for m in read_messages(bag, topics=list(by_topic)):
+            cls = _MSG_TYPES.get(m.type)
+            if cls is None:
+                raise ReplayError(f"{bag}: {m.topic} has type {m.type!r}, expected one of "
+                                  f"{', '.join(_MSG_TYPES)}")
+            out[m.log_time_ns].append((by_topic[m.topic], deserialize_message(m.data, cls), m))
+    except BagError as exc:
+        raise ReplayError(str(exc)) from None
+    for items in out.values():
+        items.sort(key=lambda x: x[2].publish_time_ns if x[0] in (CMD_VEL, CMD_FORCE) else -1)
+    return out
+
+
+def replay(bag: str | Path, out: str | Path, backend: str | None = None,
+           flush_period: float = 1.0) -> ReplayResult:
+    """Replay ``bag`` into a new bag ``out`` (never overwritten); ReplayError/BagError."""
+    desc = describe(bag)
+    try:
+        st: Structure = structure(desc.parameters)
+        settings = runtime_settings(desc.parameters)
+        session = Session(desc.model, position=st.start_position,
+                          output_period=st.output_period, backend=backend or desc.backend,
+                          limits=default_limits(desc.model), fixed_position=st.fixed_position)
+    except (KeyError, ValueError, ParameterError) as exc:
+        raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
+    driver = AxisDriver(session, settings, st.frame_id)
+    frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name)
+    inputs = _inputs(bag, desc)
+    outputs = {r: desc.topics[r] for r in OUTPUT_ROLES if r in desc.topics}
+    custom = {**desc.custom_data, "ballscrew_ros.replay_of": str(bag),
+              KEY_BACKEND: session.backend.name}
+    periods = 0
+    t_wall = time.perf_counter()
+    with BagWriter(out, flush_period=flush_period, custom_data=custom) as writer:
+        for role in (*INPUT_ROLES, *OUTPUT_ROLES):
+            topic = desc.topics.get(role)
+            if topic is not None and topic in desc.types:
+                writer.add_topic(topic, desc.types[topic])
+        while True:
+            boundary = convert.to_ns(driver.model_time)
+            late = [t for t in inputs if t < boundary]
+            if late:
+                raise ReplayError(f"{bag}: input logged at {min(late) * 1e-9:.9f} s is not on "
+                                  "an output-period boundary of the run")
+            if boundary >= desc.end_ns:
+                break
+            h = Handover()
+            for role, msg, raw in inputs.pop(boundary, []):
+                writer.write(raw.topic, raw.data, raw.log_time_ns, raw.publish_time_ns)
+                if role == "reset":
+                    h.reset = True
+                elif role == "parameters":
+                    try:
+                        h.settings = settings_from_message(msg)
+                    except ValueError as exc:
+                        raise ReplayError(f"{bag}: {raw.topic} at {raw.log_time_ns} ns: "
+                                          f"{exc}") from None
+                else:
+                    h.received.append(Received(role, msg, raw.publish_time_ns))
+            driver.handover(h)
+            samples, t_ns = driver.advance()
+            for role, msg in convert.output_messages(samples, 0, t_ns, frames,
+                                                     driver.settings.gravity,
+                                                     periods % st.pose_every == 0,
+                                                     "clock" in outputs):
+                writer.write(outputs[role], serialize_message(msg), t_ns, t_ns)
+            periods += 1
+        count = writer.message_count
+    return ReplayResult(messages=count, periods=periods, model_time=driver.model_time,
+                        wall_time=time.perf_counter() - t_wall)

@@ -1,0 +1,214 @@
+"""Message conversion for the feed_axis node: a row of :class:`Samples` → the sensor messages,
+and an incoming command message → a checked SI value (or :class:`CommandRejected` naming the
+field). Pure functions on message objects; no node, no publishing.
+
+Axis frame (MODEL.md): z along the screw, origin at the fixed-bearing end. Everything in SI.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import (AccelStamped, PoseStamped, Twist, TwistStamped, Vector3Stamped,
+                               WrenchStamped)
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from ballscrew_ros.session import Samples
+
+#: rows and columns of the worktable/contact array (row-major, data[row * 2 + column])
+CONTACT_ROWS = ("loaded_balls", "axial_load_N", "mean_contact_angle_rad")
+CONTACT_COLUMNS = ("left", "right")
+
+
+class CommandRejected(ValueError):
+    """A command message that is not applied; the text names the field and the reason."""
+
+
+@dataclass(frozen=True)
+class Frames:
+    base: str    # the axis base frame (pose, accel, commands)
+    imu: str     # the accelerometer on the nut end face
+    joint: str   # the prismatic joint's name
+
+
+def stamp(t_ns: int) -> Time:
+    """A builtin_interfaces/Time from integer nanoseconds."""
+    return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+
+
+def to_ns(t: float) -> int:
+    """Model time [s] → integer ns (the stamp and bag log_time of an output)."""
+    return int(round(t * 1e9))
+
+
+def stamp_seconds(t: Time) -> float:
+    return t.sec + t.nanosec * 1e-9
+
+
+def worktable_position(s: Samples, i: int) -> tuple[float, float, float]:
+    """Nominal travel plus the dynamic displacement (x_w, y_w, nut position + z_w) [m]."""
+    return float(s.q[i, 0]), float(s.q[i, 1]), float(s.nut_position[i] + s.q[i, 2])
+
+
+def worktable_acceleration(s: Samples, i: int) -> tuple[float, float, float]:
+    """Feed acceleration plus the dynamic acceleration [m/s²]."""
+    return float(s.a[i, 0]), float(s.a[i, 1]), float(s.feed_acceleration[i] + s.a[i, 2])
+
+
+def pose_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> PoseStamped:
+    m = PoseStamped()
+    m.header.stamp = stamp(t_ns)
+    m.header.frame_id = frames.base
+    m.pose.position.x, m.pose.position.y, m.pose.position.z = worktable_position(s, i)
+    m.pose.orientation.w = 1.0
+    return m
+
+
+def deflection_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> Vector3Stamped:
+    """The worktable's dynamic displacement from its nominal feed motion (x_w, y_w, z_w) [m]."""
+    m = Vector3Stamped()
+    m.header.stamp = stamp(t_ns)
+    m.header.frame_id = frames.base
+    m.vector.x, m.vector.y, m.vector.z = (float(x) for x in s.q[i, :3])
+    return m
+
+
+def accel_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> AccelStamped:
+    m = AccelStamped()
+    m.header.stamp = stamp(t_ns)
+    m.header.frame_id = frames.base
+    m.accel.linear.x, m.accel.linear.y, m.accel.linear.z = worktable_acceleration(s, i)
+    return m
+
+
+def imu_msg(s: Samples, i: int, t_ns: int, frames: Frames,
+            gravity: tuple[float, float, float]) -> Imu:
+    """A piezoelectric accelerometer: acceleration only (plus ``gravity`` if set); orientation
+    and angular velocity unknown (covariance[0] = −1, REP 145)."""
+    m = Imu()
+    m.header.stamp = stamp(t_ns)
+    m.header.frame_id = frames.imu
+    ax, ay, az = worktable_acceleration(s, i)
+    m.linear_acceleration.x = ax + gravity[0]
+    m.linear_acceleration.y = ay + gravity[1]
+    m.linear_acceleration.z = az + gravity[2]
+    m.orientation_covariance[0] = -1.0
+    m.angular_velocity_covariance[0] = -1.0
+    return m
+
+
+def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState:
+    """The prismatic joint: position [m], velocity [m/s], effort = axial contact force [N]."""
+    m = JointState()
+    m.header.stamp = stamp(t_ns)
+    m.name = [frames.joint]
+    m.position = [worktable_position(s, i)[2]]
+    m.velocity = [float(s.feed_velocity[i] + s.v[i, 2])]
+    m.effort = [float(s.contact_force[i, 2])]
+    return m
+
+
+def contact_msg(s: Samples, i: int) -> Float64MultiArray:
+    """Loaded balls, axial load [N] and mean contact angle [rad] per nut section (rows ×
+    columns as labelled in the layout)."""
+    m = Float64MultiArray()
+    n_c = len(CONTACT_COLUMNS)
+    m.layout.dim = [
+        MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS),
+                            stride=len(CONTACT_ROWS) * n_c),
+        MultiArrayDimension(label=",".join(CONTACT_COLUMNS), size=n_c, stride=n_c)]
+    m.data = [float(x) for row in (s.loaded_balls[i], s.axial_load[i], s.mean_contact_angle[i])
+              for x in row]
+    return m
+
+
+def clock_msg(t_ns: int) -> Clock:
+    return Clock(clock=stamp(t_ns))
+
+
+def diagnostics_msg(t_ns: int, name: str, level: int, message: str,
+                    values: dict[str, str]) -> DiagnosticArray:
+    """One DiagnosticStatus (``level`` as DiagnosticStatus.OK/WARN/ERROR) with key/values."""
+    m = DiagnosticArray()
+    m.header.stamp = stamp(t_ns)
+    m.status = [DiagnosticStatus(level=bytes([level]), name=name, message=message,
+                                 hardware_id="ballscrew_ros",
+                                 values=[KeyValue(key=k, value=v) for k, v in values.items()])]
+    return m
+
+
+def output_messages(s: Samples, i: int, t_ns: int, frames: Frames,
+                    gravity: tuple[float, float, float], with_pose: bool,
+                    with_clock: bool) -> list[tuple[str, Any]]:
+    """(role, message) of one output period, in publishing order: accel, imu, deflection every
+    period; pose, joint_states, contact when ``with_pose``; clock when ``with_clock``."""
+    out: list[tuple[str, Any]] = [("accel", accel_msg(s, i, t_ns, frames)),
+                                  ("imu", imu_msg(s, i, t_ns, frames, gravity)),
+                                  ("deflection", deflection_msg(s, i, t_ns, frames))]
+    if with_pose:
+        out += [("pose", pose_msg(s, i, t_ns, frames)),
+                ("joint_states", joint_state_msg(s, i, t_ns, frames)),
+                ("contact", contact_msg(s, i))]
+    if with_clock:
+        out.append(("clock", clock_msg(t_ns)))
+    return out
+
+
+# -- commands in ---------------------------------------------------------------------------------
+def _finite(name: str, value: float) -> float:
+    if not math.isfinite(value):
+        raise CommandRejected(f"{name} = {value!r} is not finite")
+    return value
+
+
+def _check_header(prefix: str, header, frame: str, now: float, max_age: float) -> None:
+    """Frame must be ``frame`` (or empty); a non-zero stamp within max_age of ``now``."""
+    if header.frame_id not in ("", frame):
+        raise CommandRejected(f"{prefix}header.frame_id = {header.frame_id!r}, expected "
+                              f"{frame!r} (or empty)")
+    t = stamp_seconds(header.stamp)
+    if max_age > 0.0 and t != 0.0 and abs(t - now) > max_age:
+        raise CommandRejected(f"{prefix}header.stamp = {t:.6f} s is {t - now:+.3f} s from now "
+                              f"({now:.6f} s); allowed ±{max_age:g} s")
+
+
+def velocity_command(msg: TwistStamped | Twist, frame: str, now: float, max_age: float,
+                     max_speed: float) -> float:
+    """The feed velocity [m/s] of a cmd_vel message (twist.linear.z)."""
+    if isinstance(msg, TwistStamped):
+        _check_header("", msg.header, frame, now, max_age)
+        twist, prefix = msg.twist, "twist."
+    else:
+        twist, prefix = msg, ""
+    for part in ("linear", "angular"):
+        vec = getattr(twist, part)
+        for axis in "xyz":
+            _finite(f"{prefix}{part}.{axis}", getattr(vec, axis))
+    v = twist.linear.z
+    if abs(v) > max_speed:
+        raise CommandRejected(f"{prefix}linear.z = {v:g} m/s exceeds limits.max_speed = "
+                              f"{max_speed:g} m/s")
+    return v
+
+
+def force_command(msg: WrenchStamped, frame: str, now: float, max_age: float,
+                  max_force: float) -> tuple[float, float, float]:
+    """The force on the worktable [N] of a cmd_force message (wrench.force; torque unused)."""
+    _check_header("", msg.header, frame, now, max_age)
+    for part in ("force", "torque"):
+        vec = getattr(msg.wrench, part)
+        for axis in "xyz":
+            _finite(f"wrench.{part}.{axis}", getattr(vec, axis))
+    f = msg.wrench.force
+    for axis in "xyz":
+        value = getattr(f, axis)
+        if abs(value) > max_force:
+            raise CommandRejected(f"wrench.force.{axis} = {value:g} N exceeds limits.max_force "
+                                  f"= {max_force:g} N")
+    return f.x, f.y, f.z

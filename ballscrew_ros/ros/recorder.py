@@ -1,0 +1,149 @@
+"""In-node recording: the feed_axis node writes its run into a rosbag2/MCAP bag from the
+simulation thread, at the full publish rate, with no DDS round trip (ballscrew_ros.bag.BagWriter).
+
+What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
+- every command as received on ``cmd_vel`` / ``cmd_force``, rejected ones too: log_time is the
+  model time of the output-period boundary at which the node took it (and applied it, if valid),
+  publish_time its receive time on the clock its stamp was checked against (model time with
+  /clock, else the wall clock);
+- ``<node>/applied_parameters`` (std_msgs/String, JSON): the full set of run-time parameters
+  each time a change takes effect, and ``<node>/reset`` (std_msgs/Empty) at a reset. (Not
+  rcl_interfaces/ParameterEvent: rosbags cannot read the CDR rclpy writes for its empty
+  int64[]/float64[] sequences, so readers other than rclpy would fail on the bag.)
+- every output (imu, accel, deflection, pose, joint_states, contact, /clock) and /diagnostics,
+  log_time = publish_time = the message stamp (model time, so the bag lines up with /clock);
+- custom_data (metadata.yaml and an MCAP metadata record): the node's full parameter set, the
+  resolved model parameter tree, backend, package version, command line, topic roles, and the
+  model time at which recording started. Together these let ``ballscrew-replay`` rerun the run.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.serialization import serialize_message
+from std_msgs.msg import Empty, String
+
+from ballscrew_ros import __version__
+from ballscrew_ros.bag import BagError, BagWriter
+from ballscrew_ros.ros.driver import Handover
+from ballscrew_ros.ros.settings import RUNTIME, Settings, runtime_settings, settings_values
+
+#: custom_data keys
+KEY_PARAMETERS = "ballscrew_ros.parameters"       # JSON: every node parameter by name
+KEY_MODEL = "ballscrew_ros.model_params"          # JSON: the resolved model parameter tree
+KEY_BACKEND = "ballscrew_ros.backend"
+KEY_VERSION = "ballscrew_ros.version"
+KEY_COMMAND_LINE = "ballscrew_ros.command_line"   # JSON list
+KEY_NODE = "ballscrew_ros.node"
+KEY_TOPICS = "ballscrew_ros.topics"               # JSON: role → topic name
+KEY_START = "ballscrew_ros.start_time_ns"         # model time of the first recorded boundary
+
+
+@dataclass(frozen=True)
+class RecordTopics:
+    """Topic names (resolved) and types by role."""
+
+    names: dict[str, str]
+    types: dict[str, str]
+
+
+def record_topics(names: dict[str, str], node_name: str) -> RecordTopics:
+    """Roles → names and ROS type names; ``names`` has the node's resolved topic names."""
+    types = {
+        "cmd_vel": "geometry_msgs/msg/TwistStamped", "cmd_force": "geometry_msgs/msg/WrenchStamped",
+        "pose": "geometry_msgs/msg/PoseStamped", "accel": "geometry_msgs/msg/AccelStamped",
+        "imu": "sensor_msgs/msg/Imu", "deflection": "geometry_msgs/msg/Vector3Stamped",
+        "joint_states": "sensor_msgs/msg/JointState", "contact": "std_msgs/msg/Float64MultiArray",
+        "diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "clock": "rosgraph_msgs/msg/Clock",
+        "parameters": "std_msgs/msg/String", "reset": "std_msgs/msg/Empty"}
+    names = {**names, "parameters": f"{node_name}/applied_parameters",
+             "reset": f"{node_name}/reset"}
+    return RecordTopics(names={r: names[r] for r in types if r in names},
+                        types={r: t for r, t in types.items() if r in names})
+
+
+def settings_message(settings: Settings) -> String:
+    """The run-time parameters in force from now on, as JSON (name → value)."""
+    return String(data=json.dumps(settings_values(settings), sort_keys=True))
+
+
+def settings_from_message(msg: String) -> Settings:
+    """Inverse of :func:`settings_message`; ValueError if the text is not such a set."""
+    values = json.loads(msg.data)
+    if not isinstance(values, dict) or set(values) != set(RUNTIME):
+        raise ValueError(f"applied_parameters: expected the run-time parameters {RUNTIME}")
+    return runtime_settings(values)
+
+
+class Recorder:
+    """A bag being written by the node; errors stop the recording, never the simulation."""
+
+    def __init__(self, path: str, flush_period: float, topics: RecordTopics,
+                 custom_data: dict[str, str], start_ns: int, cmd_vel_type: str) -> None:
+        self.topics = topics
+        self.node_name = custom_data[KEY_NODE]
+        types = {**topics.types, "cmd_vel": cmd_vel_type}
+        self.lock = threading.Lock()   # held by the simulation thread while it writes
+        self.error = ""
+        self.writer = BagWriter(path, flush_period=flush_period,
+                                custom_data={**custom_data, KEY_START: str(start_ns)})
+        self.writer.open()           # BagError at once: exists, read-only, disk full
+        try:
+            for role, name in topics.names.items():
+                self.writer.add_topic(name, types[role])
+        except BagError:
+            self.writer.close()
+            raise
+        self._by_topic = {name: role for role, name in topics.names.items()}
+
+    @property
+    def path(self) -> str:
+        return str(self.writer.path)
+
+    def _write(self, topic: str, msg: Any, log_ns: int, publish_ns: int) -> None:
+        if self.error:
+            return
+        try:
+            self.writer.write(topic, serialize_message(msg), log_ns, publish_ns)
+        except BagError as exc:
+            self.error = str(exc)
+
+    def handover(self, h: Handover, boundary_ns: int) -> None:
+        """What the simulation thread took at the boundary ``boundary_ns``."""
+        names = self.topics.names
+        if h.reset:
+            self._write(names["reset"], Empty(), boundary_ns, boundary_ns)
+        if h.settings is not None:
+            self._write(names["parameters"], settings_message(h.settings), boundary_ns,
+                        boundary_ns)
+        for r in h.received:
+            self._write(names[r.kind], r.msg, boundary_ns, r.receive_ns)
+
+    def outputs(self, pairs: list[tuple[str, Any]], t_ns: int) -> None:
+        for topic, msg in pairs:
+            self._write(topic, msg, t_ns, t_ns)
+
+    def status(self) -> dict[str, str]:
+        return {"recording": self.path, "messages_recorded": str(self.writer.message_count),
+                "record_error": self.error or "none"}
+
+    def close(self) -> None:
+        try:
+            self.writer.close()
+        except BagError as exc:
+            self.error = self.error or str(exc)
+
+
+def custom_data(parameters: dict[str, Any], model_tree: dict[str, Any], backend: str,
+                node_name: str, topics: RecordTopics) -> dict[str, str]:
+    """The run's description stored with the bag."""
+    return {KEY_PARAMETERS: json.dumps(parameters, sort_keys=True),
+            KEY_MODEL: json.dumps(model_tree, sort_keys=True),
+            KEY_BACKEND: backend, KEY_VERSION: __version__,
+            KEY_COMMAND_LINE: json.dumps(sys.argv), KEY_NODE: node_name,
+            KEY_TOPICS: json.dumps(topics.names, sort_keys=True)}

@@ -1,0 +1,104 @@
+"""What the node reports in /diagnostics: counters and a window of tick intervals, kept by the
+simulation thread and summarised once per diagnostics period. Pure; no ROS."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ballscrew_ros.session import Samples
+
+OK, WARN, ERROR = 0, 1, 2
+#: bits of Samples.limited (servo.py via session.py)
+LIMIT_BITS = {"speed": 0, "travel": 1, "timeout": 2}
+
+
+@dataclass
+class AxisReport:
+    """Totals since start and the current window (wall clock)."""
+
+    step_overruns: int = 0
+    rejected_messages: int = 0
+    last_rejection: str = ""
+    contact_loss_periods: int = 0
+    limit_hits: dict[str, int] = field(default_factory=lambda: dict.fromkeys(LIMIT_BITS, 0))
+    limited_now: set[str] = field(default_factory=set)
+    dropped_commands: int = 0
+    model_error: str = ""
+    _ticks: list[float] = field(default_factory=list)
+    _window_rejected: int = 0
+    _window_model: float = 0.0
+    _window_wall: float = 0.0
+
+    def tick(self, interval: float, model_advance: float) -> None:
+        """One output period done, ``interval`` s of wall time after the previous one."""
+        self._ticks.append(interval)
+        self._window_wall += interval
+        self._window_model += model_advance
+
+    def reject(self, reason: str) -> None:
+        self.rejected_messages += 1
+        self._window_rejected += 1
+        self.last_rejection = reason
+
+    def sample(self, s: Samples, i: int) -> list[str]:
+        """Count limit hits and contact loss; the limits newly hit (for a warning)."""
+        if np.any(s.loaded_balls[i] == 0):
+            self.contact_loss_periods += 1
+        bits = int(s.limited[i])
+        now = {name for name, b in LIMIT_BITS.items() if bits >> b & 1}
+        new = sorted(now - self.limited_now)
+        for name in new:
+            self.limit_hits[name] += 1
+        self.limited_now = now
+        return new
+
+    def summary(self, s: Samples | None, speed_factor: float,
+                extra: dict[str, str]) -> tuple[int, str, dict[str, str]]:
+        """Level, message and key/values for the window that ends now; starts a new window."""
+        ticks = np.array(self._ticks) * 1e3
+        rtf = self._window_model / self._window_wall if self._window_wall > 0 else 0.0
+        values = {
+            "rtf": f"{rtf:.4f}",
+            "speed_factor": f"{speed_factor:g}",
+            "step_overruns": str(self.step_overruns),
+            "tick_interval_p50_ms": f"{np.percentile(ticks, 50):.4f}" if ticks.size else "nan",
+            "tick_interval_p99_ms": f"{np.percentile(ticks, 99):.4f}" if ticks.size else "nan",
+            "tick_interval_max_ms": f"{ticks.max():.4f}" if ticks.size else "nan",
+            "ticks_in_window": str(ticks.size),
+            "rejected_messages": str(self.rejected_messages),
+            "last_rejection": self.last_rejection,
+            "dropped_commands": str(self.dropped_commands),
+            "contact_loss_periods": str(self.contact_loss_periods),
+            **{f"limit_hits_{k}": str(v) for k, v in self.limit_hits.items()},
+            "limited_now": ",".join(sorted(self.limited_now)) or "none",
+        }
+        if s is not None and len(s):
+            lb = s.loaded_balls[-1]
+            values.update({
+                "model_time_s": f"{s.t[-1]:.6f}",
+                "nut_position_m": f"{s.nut_position[-1]:.6f}",
+                "feed_velocity_m_s": f"{s.feed_velocity[-1]:.6f}",
+                "loaded_balls_left": str(int(lb[0])), "loaded_balls_right": str(int(lb[1])),
+                "axial_load_left_N": f"{s.axial_load[-1, 0]:.3f}",
+                "axial_load_right_N": f"{s.axial_load[-1, 1]:.3f}",
+                "contact_loss": ",".join(n for n, b in zip(("left", "right"), lb) if b == 0)
+                                or "none"})
+        values.update(extra)
+        problems = []
+        if self.model_error:
+            level, problems = ERROR, [f"model stopped: {self.model_error}"]
+        else:
+            level = OK
+            if self.limited_now:
+                problems.append("limited: " + ",".join(sorted(self.limited_now)))
+            if self._window_rejected:
+                problems.append(f"{self._window_rejected} command(s) rejected")
+            if speed_factor > 0 and ticks.size and rtf < 0.9 * speed_factor:
+                problems.append(f"behind real time (RTF {rtf:.3g} < speed_factor {speed_factor:g})")
+            if problems:
+                level = WARN
+        self._ticks, self._window_rejected = [], 0
+        self._window_model = self._window_wall = 0.0
+        return level, "; ".join(problems) or "running", values

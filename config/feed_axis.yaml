@@ -1,0 +1,41 @@
+# Parameters of the feed_axis node (ballscrew_ros/ros/parameters.py has every name with its
+# description, unit and range; `ros2 param describe /feed_axis <name>` prints them).
+# Loaded by default by `ballscrew-axis` / `ros2 run ballscrew_ros feed_axis`; a
+# `--ros-args --params-file FILE` or `-p name:=value` overrides any key.
+/**:
+  ros__parameters:
+    publish_rate: 1000          # imu + accel and the model's output period (1 ms) [Hz]
+    pose_rate: 100              # pose, joint_states, contact [Hz]; must divide publish_rate
+    publish_clock: false        # publish /clock (model time); commanders then use_sim_time
+    cmd_vel_stamped: true       # cmd_vel is geometry_msgs/TwistStamped (false: Twist)
+    start_position: 0.5         # ξ = z_nut / L at the start
+    fixed_position: false       # hold ξ constant (the paper's assumption)
+    backend: auto               # auto (compiled fast path where it exists) | fast | reference
+    frame_id: feed_axis_base    # pose, accel and the expected frame of commands
+    imu_frame_id: accelerometer # the accelerometer on the nut end face (urdf/ballscrew_axis.urdf)
+    joint_name: feed_axis_joint
+    diagnostics_period: 1.0     # [s, wall clock]
+    speed_factor: 1.0           # 1 = real time, > 1 faster, 0 = as fast as possible
+    limits:
+      max_speed: 0.5            # [m/s] (30 m/min)
+      max_acceleration: 5.0     # [m/s^2]
+      max_force: 20000.0        # largest accepted force component of cmd_force / excitation [N]
+    command_timeout: 0.5        # [s model time] without a fresh cmd_vel the axis ramps to 0; 0 = off
+    command_max_age: 1.0        # [s] commands stamped further from now are rejected; 0 = off
+    max_lag: 0.1                # [s wall] lag after which pacing stops catching up
+    excitation:
+      amplitude: [0.0, 0.0, 0.0]  # harmonic force A on the worktable x, y, z [N]
+      frequency: 0.0            # f [Hz], ω = 2πf
+    imu:
+      gravity: [0.0, 0.0, 0.0]  # piezoelectric accelerometer: no gravity; e.g. [0, 0, 9.80665]
+    record:
+      path: ""                  # bag directory to record to (must not exist); empty = off
+      flush_period: 1.0         # [s] at most this much is lost on a kill
+    model_params_file: ""       # model parameter YAML (partial tree); empty = config/ballscrew.yaml
+    model:
+      integrator:
+        # Newmark step: 1e-5 s instead of the paper's 1e-6 s (config/ballscrew.yaml). The live
+        # axis must keep up with the wall clock: 1e-5 s is 100 steps per 1 ms output period, a
+        # tenth of the work of 1e-6 s, and the average-acceleration Newmark scheme stays stable at
+        # any step. Use 1e-6 s offline (ballscrew-sim) when the paper's accuracy matters.
+        dt: 1.0e-5

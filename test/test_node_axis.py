@@ -1,0 +1,263 @@
+"""The feed_axis node in a real process, driven and observed over ROS (domains 60–72).
+
+The node runs with speed_factor 0 (as fast as possible) and a coarse Newmark step
+(model.integrator.dt = 1e-4 s) so each test covers a few hundred ms of model time quickly; all
+waits are in model time (message stamps), never in wall time.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+
+from ballscrew_ros.params import load_params
+from ballscrew_ros.session import AxisCommand, Session, default_limits
+from node_harness import AxisProcess, Probe, diag_values, stamp_s
+
+TEST_PARAMS = load_params(overrides={"integrator.dt": 1e-4})
+
+
+@pytest.fixture
+def axis(tmp_path):
+    """start(domain_id, *params) → (AxisProcess, Probe); both stopped at the end."""
+    started = []
+
+    def start(domain_id: int, *params: str):
+        proc = AxisProcess(domain_id, tmp_path / f"axis-{domain_id}.log", "speed_factor:=0.0",
+                           *params)
+        probe = Probe(domain_id)
+        started.append((proc, probe))
+        return proc, probe
+    yield start
+    for proc, probe in started:
+        probe.close()
+        assert proc.stop() == 0, proc.log()
+
+
+def twist(v: float, frame: str = "", stamp: Time | None = None) -> TwistStamped:
+    m = TwistStamped()
+    m.header.frame_id = frame
+    if stamp is not None:
+        m.header.stamp = stamp
+    m.twist.linear.z = v
+    return m
+
+
+def wrench(fz: float, frame: str = "") -> WrenchStamped:
+    m = WrenchStamped()
+    m.header.frame_id = frame
+    m.wrench.force.z = fz
+    return m
+
+
+def last_time(probe: Probe, topic: str) -> float:
+    got = probe.got(topic)
+    return stamp_s(got[-1]) if got else -1.0
+
+
+def until_model_time(probe: Probe, proc: AxisProcess, topic: str, t: float) -> None:
+    probe.wait_for(lambda: last_time(probe, topic) >= t, f"model time {t:.3f} s on {topic}",
+                   axis=proc)
+
+
+def joints(probe: Probe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stamps, positions and velocities of the received joint states."""
+    got = probe.got("/joint_states")
+    return (np.array([stamp_s(m) for m in got]), np.array([m.position[0] for m in got]),
+            np.array([m.velocity[0] for m in got]))
+
+
+def start_axis(axis, domain_id: int, *params: str):
+    proc, probe = axis(domain_id, "pose_rate:=1000", *params)
+    probe.subscribe(JointState, "/joint_states")
+    probe.subscribe(DiagnosticArray, "/diagnostics")
+    until_model_time(probe, proc, "/joint_states", 0.001)
+    return proc, probe
+
+
+def test_velocity_command_integrates_to_position(axis):
+    """After the ramp, the table advances v·Δt: the dynamic displacement z_w changes by less than
+    5 µm over 0.1 s (the inertial load of the ramp is ~1 µm), so |Δz − vΔt| < 5 µm."""
+    proc, probe = start_axis(axis, 60, "command_timeout:=0.0")
+    v = 0.05
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(v))
+    probe.wait_for(lambda: joints(probe)[2].max() >= 0.999 * v, "the commanded speed", axis=proc)
+    t_reached = joints(probe)[0][np.argmax(joints(probe)[2] >= 0.999 * v)]
+    until_model_time(probe, proc, "/joint_states", t_reached + 0.12)
+    t, z, _ = joints(probe)
+    i1 = np.searchsorted(t, t_reached + 0.01)
+    i2 = np.searchsorted(t, t_reached + 0.11)
+    assert abs((z[i2] - z[i1]) - v * (t[i2] - t[i1])) < 5e-6
+
+
+def test_force_moves_worktable_by_static_amount(axis):
+    """A held 5000 N axial force: 0.3 s after it is applied (the ζ = 0.05 ringing has decayed)
+    the table sits where the static model puts it, within 1 % + 20 nm."""
+    proc, probe = start_axis(axis, 61)
+    pub = probe.publisher(WrenchStamped, "cmd_force")
+    z_before = joints(probe)[1][-10:].mean()
+    effort_before = probe.got("/joint_states")[-1].effort[0]
+    pub.publish(wrench(5000.0))
+
+    def applied() -> list:
+        return [m for m in probe.got("/joint_states") if abs(m.effort[0] - effort_before) > 1000]
+    probe.wait_for(lambda: applied(), "the force in joint_states effort", axis=proc)
+    t_applied = stamp_s(applied()[0])
+    until_model_time(probe, proc, "/joint_states", t_applied + 0.3)
+    t, z, _ = joints(probe)
+    z_after = z[t >= t[-1] - 0.03].mean()
+    static = (Session(TEST_PARAMS, command=AxisCommand(force=(0, 0, 5000.0))).state.q[2]
+              - Session(TEST_PARAMS).state.q[2])
+    assert abs(static) > 1e-6
+    assert abs((z_after - z_before) - static) < 0.01 * abs(static) + 2e-8
+
+
+def test_command_timeout_ramps_to_zero_and_holds(axis):
+    proc, probe = start_axis(axis, 62, "command_timeout:=0.05")
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.02))
+    probe.wait_for(lambda: joints(probe)[2].max() >= 0.019, "motion", axis=proc)
+    t_moving = joints(probe)[0][np.argmax(joints(probe)[2] >= 0.019)]
+    until_model_time(probe, proc, "/joint_states", t_moving + 0.2)
+    t, z, vel = joints(probe)
+    moving = t[vel > 0.01]
+    assert moving[-1] - moving[0] < 0.05 + 0.01      # moved for at most the timeout
+    tail = t >= t[-1] - 0.05
+    assert np.abs(vel[tail]).max() < 1e-3             # and holds
+    assert np.ptp(z[tail]) < 1e-6
+    probe.wait_for(lambda: probe.got("/diagnostics") and "timeout" in diag_values(
+        probe.got("/diagnostics")[-1])["limited_now"], "timeout in /diagnostics", axis=proc)
+
+
+def test_soft_travel_limit_stops_the_axis(axis):
+    """0.2 m/s towards the far limit: the axis stops at travel_max, overshooting by at most the
+    distance of one output period at speed (the servo decides once per period)."""
+    travel_max = default_limits(TEST_PARAMS).travel_max
+    start = 0.93
+    proc, probe = start_axis(axis, 63, "command_timeout:=0.0", f"start_position:={start}")
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.2))
+    probe.wait_for(lambda: joints(probe)[2].max() > 0.1, "motion", axis=proc)
+    t0 = last_time(probe, "/joint_states")
+    until_model_time(probe, proc, "/joint_states", t0 + 0.3)
+    _, z, vel = joints(probe)
+    assert travel_max - 2e-3 < z[-1] < travel_max + 0.2 * 1e-3 + 1e-6   # + z_w (µm)
+    assert abs(vel[-1]) < 1e-3
+    probe.wait_for(lambda: probe.got("/diagnostics") and int(diag_values(
+        probe.got("/diagnostics")[-1])["limit_hits_travel"]) >= 1, "a travel limit hit",
+        axis=proc)
+
+
+def test_acceleration_limit(axis):
+    """0 → 0.1 m/s at limits.max_acceleration = 2 m/s²: every 5 ms slope of the table's velocity
+    stays within 10 % of the limit (dynamic velocity ~1 mm/s), and the ramp reaches it."""
+    proc, probe = start_axis(axis, 64, "command_timeout:=0.0", "limits.max_acceleration:=2.0")
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.1))
+    probe.wait_for(lambda: joints(probe)[2].max() >= 0.0999, "the commanded speed", axis=proc)
+    t, _, vel = joints(probe)
+    slope = (vel[5:] - vel[:-5]) / (t[5:] - t[:-5])
+    assert slope.max() <= 2.0 * 1.1
+    assert slope.max() >= 2.0 * 0.9
+
+
+def test_bad_messages_rejected_and_counted(axis):
+    proc, probe = start_axis(axis, 65, "command_timeout:=0.0")
+    probe.subscribe(Imu, "/worktable/imu")
+    vel = probe.publisher(TwistStamped, "cmd_vel")
+    force = probe.publisher(WrenchStamped, "cmd_force")
+    vel.publish(twist(math.nan))
+    vel.publish(twist(0.01, frame="map"))
+    vel.publish(twist(0.01, stamp=Time(sec=1)))      # far from now (command_max_age 1 s)
+    vel.publish(twist(5.0))                          # past limits.max_speed
+    force.publish(wrench(1e6))                       # past limits.max_force
+    bad_torque = wrench(0.0)
+    bad_torque.wrench.torque.x = math.inf
+    force.publish(bad_torque)
+
+    def rejected() -> int:
+        got = probe.got("/diagnostics")
+        return int(diag_values(got[-1])["rejected_messages"]) if got else 0
+    probe.wait_for(lambda: rejected() >= 6, "6 rejections in /diagnostics", axis=proc)
+    fields = ("twist.linear.z", "header.frame_id", "header.stamp", "wrench.force.z",
+              "wrench.torque.x")
+    last = diag_values(probe.got("/diagnostics")[-1])["last_rejection"]
+    assert any(f in last for f in fields), last
+    assert any(f"not applied: {f}" in proc.log() for f in fields)   # warnings are throttled
+    n_imu = len(probe.got("/worktable/imu"))
+    vel.publish(twist(0.01))                         # a good one after the bad ones applies
+    probe.wait_for(lambda: joints(probe)[2].max() >= 0.0099, "the good command", axis=proc)
+    assert len(probe.got("/worktable/imu")) > n_imu
+    assert np.all(np.isfinite(joints(probe)[1]))
+
+
+def _set(probe: Probe, **values) -> list:
+    req = SetParameters.Request()
+    for name, value in values.items():
+        name = name.replace("__", ".")
+        if isinstance(value, list):
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value)
+        elif isinstance(value, int):
+            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+        else:
+            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        req.parameters.append(Parameter(name=name, value=pv))
+    return probe.call(SetParameters, "/feed_axis/set_parameters", req).results
+
+
+def test_parameter_validation_over_the_service(axis):
+    proc, probe = start_axis(axis, 66)
+    probe.subscribe(AccelStamped, "/worktable/accel")
+    (r,) = _set(probe, excitation__amplitude=[0.0, 0.0, 1e7])
+    assert not r.successful and "excitation.amplitude[z]" in r.reason
+    (r,) = _set(probe, excitation__amplitude=[0.0, 30.0])
+    assert not r.successful and "excitation.amplitude" in r.reason
+    (r,) = _set(probe, speed_factor=-1.0)
+    assert not r.successful
+    (r,) = _set(probe, publish_rate=500)
+    assert not r.successful and "read-only" in r.reason
+    (r,) = _set(probe, limits__max_speed=0.0)
+    assert not r.successful
+    r1, r2 = _set(probe, excitation__amplitude=[0.0, 0.0, 30.0], excitation__frequency=200.0)
+    assert r1.successful and r2.successful, (r1.reason, r2.reason)
+    t0 = last_time(probe, "/worktable/accel")
+    until_model_time(probe, proc, "/worktable/accel", t0 + 0.1)
+    got = [m for m in probe.got("/worktable/accel") if stamp_s(m) > t0 + 0.05]
+    a = np.array([m.accel.linear.z for m in got])
+    assert a.std() > 0.1          # 30 N on ~58 kg: ~0.5 m/s² amplitude
+
+
+def test_speed_factor_zero_publishes_clock(axis):
+    proc, probe = axis(67, "publish_clock:=true")
+    probe.subscribe(Clock, "/clock")
+    probe.subscribe(Imu, "/worktable/imu")
+    probe.wait_for(lambda: len(probe.got("/clock")) >= 200, "200 /clock messages", axis=proc)
+    ns = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in probe.got("/clock")])
+    gaps = np.diff(ns)
+    assert gaps.min() > 0
+    assert np.all(ns % 1_000_000 == 0)               # on the 1 ms output grid
+    assert np.mean(gaps == 1_000_000) > 0.9          # one per output period (drops aside)
+    imu = {m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+           for m in probe.got("/worktable/imu")}
+    assert len(imu & set(ns.tolist())) > 0.5 * len(ns)
+
+
+def test_reset_service(axis):
+    proc, probe = start_axis(axis, 68, "command_timeout:=0.0")
+    z_start = joints(probe)[1][0]
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.05))
+    probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-3, "1 mm of travel", axis=proc)
+    res = probe.call(Trigger, "/feed_axis/reset", Trigger.Request())
+    assert res.success, res.message
+    t_reset = last_time(probe, "/joint_states")
+    until_model_time(probe, proc, "/joint_states", t_reset + 0.02)
+    t, z, vel = joints(probe)
+    assert np.all(np.diff(t) > 0)                    # model time goes on across the reset
+    assert abs(z[-1] - z_start) < 1e-7 and abs(vel[-1]) < 1e-6

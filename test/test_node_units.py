@@ -1,0 +1,104 @@
+"""The node's pure parts without a ROS graph: command checks, settings validation, the driver's
+hand-over order, message conversion."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
+
+from ballscrew_ros.params import load_params
+from ballscrew_ros.ros import convert
+from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.ros.parameters import NODE_PARAMETERS
+from ballscrew_ros.ros.recorder import settings_from_message, settings_message
+from ballscrew_ros.ros.settings import RUNTIME, runtime_settings, settings_values, structure
+from ballscrew_ros.session import Session
+
+DEFAULTS = {name: default for name, (default, _) in NODE_PARAMETERS.items()}
+
+
+def test_velocity_checks_name_the_field():
+    ok = TwistStamped()
+    ok.twist.linear.z = 0.1
+    assert convert.velocity_command(ok, "base", 0.0, 1.0, 0.5) == 0.1
+    bad = TwistStamped()
+    bad.twist.angular.y = math.inf
+    with pytest.raises(convert.CommandRejected, match=r"twist\.angular\.y"):
+        convert.velocity_command(bad, "base", 0.0, 1.0, 0.5)
+    fast = Twist()
+    fast.linear.z = -0.6
+    with pytest.raises(convert.CommandRejected, match=r"^linear\.z = -0.6 m/s exceeds"):
+        convert.velocity_command(fast, "base", 0.0, 1.0, 0.5)
+    framed = TwistStamped()
+    framed.header.frame_id = "map"
+    with pytest.raises(convert.CommandRejected, match="header.frame_id"):
+        convert.velocity_command(framed, "base", 0.0, 1.0, 0.5)
+    old = TwistStamped()
+    old.header.stamp = Time(sec=100)
+    with pytest.raises(convert.CommandRejected, match="header.stamp"):
+        convert.velocity_command(old, "base", 200.0, 1.0, 0.5)
+    assert convert.velocity_command(old, "base", 200.0, 0.0, 0.5) == 0.0   # age check off
+
+
+def test_force_checks():
+    w = WrenchStamped()
+    w.wrench.force.y = -3.0e4
+    with pytest.raises(convert.CommandRejected, match=r"wrench\.force\.y .* limits\.max_force"):
+        convert.force_command(w, "", 0.0, 0.0, 2.0e4)
+    w.wrench.force.y = -1.0e4
+    assert convert.force_command(w, "", 0.0, 0.0, 2.0e4) == (0.0, -1.0e4, 0.0)
+
+
+def test_settings_validation_and_round_trip():
+    s = runtime_settings(DEFAULTS)
+    assert settings_from_message(settings_message(s)) == s
+    assert set(settings_values(s)) == set(RUNTIME)
+    with pytest.raises(ValueError, match=r"excitation\.amplitude\[y\] = 30000 N exceeds"):
+        runtime_settings({**DEFAULTS, "excitation.amplitude": [0.0, 3e4, 0.0]})
+    with pytest.raises(ValueError, match=r"imu\.gravity: expected 3 numbers"):
+        runtime_settings({**DEFAULTS, "imu.gravity": [9.8]})
+    with pytest.raises(ValueError, match="pose_rate = 300 Hz must divide"):
+        structure({**DEFAULTS, "pose_rate": 300})
+
+
+def test_driver_applies_latest_valid_command_and_resets_continuously():
+    params = load_params(overrides={"integrator.dt": 1e-4})
+    d = AxisDriver(Session(params, output_period=1e-3), runtime_settings(DEFAULTS), "base")
+    good, nan, later = TwistStamped(), TwistStamped(), TwistStamped()
+    good.twist.linear.z, nan.twist.linear.z, later.twist.linear.z = 0.01, math.nan, 0.02
+    force = WrenchStamped()
+    force.wrench.force.z = 100.0
+    rejected = d.handover(Handover(received=[Received(CMD_VEL, good, 0),
+                                             Received(CMD_VEL, nan, 0),
+                                             Received(CMD_FORCE, force, 0),
+                                             Received(CMD_VEL, later, 0)]))
+    assert [r.received.msg for r in rejected] == [nan]
+    assert d.session.command.feed_velocity == 0.02 and d.session.command.force[2] == 100.0
+    for _ in range(5):
+        _, t_ns = d.advance()
+    assert t_ns == 5_000_000
+    d.handover(Handover(reset=True))
+    assert d.session.command.feed_velocity == 0.0 and d.session.t == 0.0
+    _, t_ns = d.advance()
+    assert t_ns == 6_000_000                          # stamps go on across a reset
+
+
+def test_output_messages_of_one_period():
+    params = load_params(overrides={"integrator.dt": 1e-4})
+    s = Session(params, output_period=1e-3).advance(1)
+    frames = convert.Frames("base", "acc", "joint")
+    out = dict(convert.output_messages(s, 0, 1_000_000, frames, (0.0, 0.0, 9.81), True, True))
+    assert set(out) == {"accel", "imu", "deflection", "pose", "joint_states", "contact", "clock"}
+    imu = out["imu"]
+    assert imu.orientation_covariance[0] == -1.0 and imu.angular_velocity_covariance[0] == -1.0
+    assert imu.linear_acceleration.z == pytest.approx(out["accel"].accel.linear.z + 9.81)
+    assert out["pose"].pose.position.z == out["joint_states"].position[0]
+    assert out["joint_states"].name == ["joint"] and out["imu"].header.frame_id == "acc"
+    dims = out["contact"].layout.dim
+    assert [d.label for d in dims] == [",".join(convert.CONTACT_ROWS),
+                                       ",".join(convert.CONTACT_COLUMNS)]
+    assert len(out["contact"].data) == dims[0].stride == 6
+    assert out["clock"].clock.nanosec == 1_000_000
