@@ -35,16 +35,20 @@ def feed_acceleration(limits: ServoLimits, commanded: float, command_age: float,
     """Acceleration-limited tracking of the commanded feed velocity over one period.
 
     The target is clipped to the speed limit and to the speed from which the axis can still stop
-    before a soft travel limit, v = √(2 a_max d); with no fresh command (age > timeout) it is 0.
+    before a soft travel limit, v = √(2 a_max d) with d the distance left after this period's
+    travel; with no fresh command (age > timeout) it is 0.
     """
     timed_out = limits.command_timeout > 0.0 and command_age > limits.command_timeout
     target = 0.0 if timed_out else commanded
     speed_limited = abs(target) > limits.max_speed
     target = max(-limits.max_speed, min(limits.max_speed, target))
     a_max = limits.max_acceleration
-    # the largest speed from which a stop at a_max still ends before the limit: v = √(2 a d)
-    v_up = math.sqrt(2.0 * a_max * max(limits.travel_max - position, 0.0))
-    v_down = math.sqrt(2.0 * a_max * max(position - limits.travel_min, 0.0))
+    # the largest speed from which a stop at a_max still ends before the limit, v = √(2 a d),
+    # with d less what this period travels (the decision holds for a whole period)
+    room_up = limits.travel_max - position - max(velocity, 0.0) * period
+    room_down = position - limits.travel_min - max(-velocity, 0.0) * period
+    v_up = math.sqrt(2.0 * a_max * max(room_up, 0.0))
+    v_down = math.sqrt(2.0 * a_max * max(room_down, 0.0))
     travel_limited = target > v_up or target < -v_down
     target = max(-v_down, min(v_up, target))
     accel = max(-a_max, min(a_max, (target - velocity) / period))

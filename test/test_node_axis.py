@@ -139,8 +139,8 @@ def test_command_timeout_ramps_to_zero_and_holds(axis):
 
 
 def test_soft_travel_limit_stops_the_axis(axis):
-    """0.2 m/s towards the far limit: the axis stops at travel_max, overshooting by at most the
-    distance of one output period at speed (the servo decides once per period)."""
+    """0.2 m/s towards the far limit: the axis stops at travel_max (the servo's stopping
+    distance includes the period it decides for, so it does not overshoot)."""
     travel_max = default_limits(TEST_PARAMS).travel_max
     start = 0.93
     proc, probe = start_axis(axis, 63, "command_timeout:=0.0", f"start_position:={start}")
@@ -149,7 +149,7 @@ def test_soft_travel_limit_stops_the_axis(axis):
     t0 = last_time(probe, "/joint_states")
     until_model_time(probe, proc, "/joint_states", t0 + 0.3)
     _, z, vel = joints(probe)
-    assert travel_max - 2e-3 < z[-1] < travel_max + 0.2 * 1e-3 + 1e-6   # + z_w (µm)
+    assert travel_max - 2e-3 < z[-1] < travel_max + 1e-6   # + z_w (µm)
     assert abs(vel[-1]) < 1e-3
     probe.wait_for(lambda: probe.got("/diagnostics") and int(diag_values(
         probe.got("/diagnostics")[-1])["limit_hits_travel"]) >= 1, "a travel limit hit",

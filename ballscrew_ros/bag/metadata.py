@@ -123,7 +123,9 @@ def read_metadata(bag_dir: Path) -> BagMetadata:
     except OSError as exc:
         raise BagError(f"cannot read {path}: {exc.strerror or exc}") from None
     try:
-        info = yaml.safe_load(text)["rosbag2_bagfile_information"]
+        # the C loader where PyYAML has it: metadata.yaml carries the whole parameter set
+        info = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))[
+            "rosbag2_bagfile_information"]
         files = info["relative_file_paths"]
         topics = [
             TopicRecord(

@@ -1,0 +1,48 @@
+"""The feed servo in model time: limits, stopping at the soft travel limits, timeout."""
+
+from __future__ import annotations
+
+import pytest
+
+from ballscrew_ros.servo import ServoLimits, feed_acceleration
+
+LIMITS = ServoLimits(max_speed=0.5, max_acceleration=5.0, travel_min=0.1, travel_max=0.9,
+                     command_timeout=0.5)
+
+
+def drive(commanded, position=0.5, velocity=0.0, period=1e-3, seconds=2.0, age=0.0):
+    """Integrate the servo's decisions (exact for constant acceleration per period)."""
+    trace = []
+    for k in range(int(seconds / period)):
+        d = feed_acceleration(LIMITS, commanded, age + k * period if age else 0.0, velocity,
+                              position, period)
+        position += velocity * period + 0.5 * d.feed_acceleration * period ** 2
+        velocity += d.feed_acceleration * period
+        trace.append((position, velocity, d))
+    return trace
+
+
+def test_tracks_the_command_within_the_acceleration_limit():
+    trace = drive(0.2, seconds=0.1)
+    accels = [d.feed_acceleration for _, _, d in trace]
+    assert max(accels) == pytest.approx(5.0) and trace[-1][1] == pytest.approx(0.2)
+
+
+def test_speed_limit():
+    trace = drive(2.0, seconds=0.3)
+    assert trace[-1][1] == pytest.approx(0.5) and trace[-1][2].speed_limited
+
+
+@pytest.mark.parametrize("speed", [0.5, -0.5, 0.05])
+def test_stops_at_the_soft_limits_without_overshoot(speed):
+    trace = drive(speed, seconds=0.5 / abs(speed) + 1.0)
+    positions = [p for p, _, _ in trace]
+    assert LIMITS.travel_min - 1e-9 <= min(positions) and max(positions) <= LIMITS.travel_max + 1e-9
+    end = LIMITS.travel_max if speed > 0 else LIMITS.travel_min
+    assert positions[-1] == pytest.approx(end, abs=2e-3)
+    assert abs(trace[-1][1]) < 1e-9 and trace[-1][2].travel_limited
+
+
+def test_timeout_ramps_to_zero():
+    trace = drive(0.2, seconds=1.0, age=1e-9)
+    assert trace[-1][2].timed_out and trace[-1][1] == pytest.approx(0.0, abs=1e-12)
