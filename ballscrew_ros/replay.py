@@ -33,6 +33,7 @@ from std_msgs.msg import Empty, String
 
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.bag.types import canonical_cdr
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
@@ -174,7 +175,10 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                                                      driver.settings.gravity,
                                                      periods % st.pose_every == 0,
                                                      "clock" in outputs):
-                writer.write(outputs[role], serialize_message(msg), t_ns, t_ns)
+                # canonical bytes, so two replays of one bag are equal byte for byte
+                topic = outputs[role]
+                writer.write(topic, canonical_cdr(serialize_message(msg), desc.types[topic]),
+                             t_ns, t_ns)
             periods += 1
         count = writer.message_count
     return ReplayResult(messages=count, periods=periods, model_time=driver.model_time,

@@ -154,6 +154,18 @@ def test_replay_is_deterministic_and_reproduces_the_live_run(live, tmp_path):
     assert r1.periods > 100
 
 
+def test_replays_in_two_processes_are_equal_byte_for_byte(live, tmp_path):
+    """The output bytes, not only the values: replay writes canonical CDR (zeroed padding)."""
+    bag, _ = live
+    for name in ("p1", "p2"):
+        proc = _replay_cli(str(bag), "-o", str(tmp_path / name))
+        assert proc.returncode == 0, proc.stderr
+    one, two = (list(read_messages(tmp_path / n)) for n in ("p1", "p2"))
+    assert len(one) == len(two) > 100
+    assert all((a.topic, a.log_time_ns, a.data) == (b.topic, b.log_time_ns, b.data)
+               for a, b in zip(one, two))
+
+
 def test_sigterm_finalizes_the_bag(tmp_path):
     bag = tmp_path / "term"
     proc = AxisProcess(74, tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}")
