@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from ballscrew_ros.ros.environment import local_ros_env
 
 BENCH_DOMAIN = 101
 TOPICS = ("worktable/imu", "worktable/accel", "worktable/deflection", "worktable/pose",
@@ -52,8 +53,7 @@ def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64MultiArray
 
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    env = local_ros_env(domain_id)
     proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
                              *node_args], env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)

@@ -17,6 +17,7 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ballscrew_ros.bag.types import typestore
+from ballscrew_ros.ros.environment import local_ros_env
 
 PYTHON = sys.executable
 TOPICS = {
@@ -101,11 +102,7 @@ def anyreader_messages(bag: Path) -> list[tuple[str, int, Any]]:
 
 def ros_env(domain_id: int) -> dict[str, str]:
     """Environment of a ROS child process: its own domain, discovery on this machine only."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+    return local_ros_env(domain_id)
 
 
 TEST_DIR = Path(__file__).resolve().parent

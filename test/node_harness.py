@@ -19,6 +19,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
 
 WAIT = 180.0   # s: only a bound against hanging
 SETTLE = 1.0   # s after a publisher matched before the first message
@@ -26,12 +27,7 @@ SETTLE = 1.0   # s after a publisher matched before the first message
 FAST_MODEL = ("-p", "model.integrator.dt:=0.0001")
 
 
-def ros_env(domain_id: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env["PYTHONUNBUFFERED"] = "1"
-    return env
+ros_env = local_ros_env
 
 
 class AxisProcess:
@@ -67,7 +63,7 @@ class Probe:
     """A node in the test process that records what it receives, on its own context."""
 
     def __init__(self, domain_id: int, name: str = "probe") -> None:
-        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        keep_discovery_local()
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self.context)

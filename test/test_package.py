@@ -50,3 +50,13 @@ def test_requirements_are_pinned():
             line = line.split("#")[0].strip()
             if line and not line.startswith("-r"):
                 assert "==" in line, f"{name}: {line} is not pinned"
+
+
+def test_ros_children_keep_discovery_local(monkeypatch):
+    """What the project starts itself runs with localhost discovery unless the user chose."""
+    from ballscrew_ros.ros.environment import DISCOVERY_RANGE, local_ros_env
+    monkeypatch.delenv(DISCOVERY_RANGE, raising=False)
+    env = local_ros_env(7)
+    assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == "7"
+    monkeypatch.setenv(DISCOVERY_RANGE, "SUBNET")
+    assert local_ros_env()[DISCOVERY_RANGE] == "SUBNET"

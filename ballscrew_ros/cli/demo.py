@@ -21,6 +21,7 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
+from ballscrew_ros.ros.environment import local_ros_env
 
 MM_PER_MIN = 1e-3 / 60.0   # m/s
 DEFAULT_DOMAINS = range(90, 102)   # the demo's own domain when ROS_DOMAIN_ID is not set
@@ -73,10 +74,9 @@ def parser() -> argparse.ArgumentParser:
 
 
 def _domain_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env.setdefault("ROS_DOMAIN_ID", str(DEFAULT_DOMAINS[os.getpid() % len(DEFAULT_DOMAINS)]))
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return env
+    """The user's ROS_DOMAIN_ID, or one of the demo's own; discovery on this machine."""
+    domain = os.environ.get("ROS_DOMAIN_ID") or DEFAULT_DOMAINS[os.getpid() % len(DEFAULT_DOMAINS)]
+    return local_ros_env(int(domain))
 
 
 def run_program(program: list[Segment], domain_id: int, node_proc: subprocess.Popen,
