@@ -5,7 +5,6 @@ instead of hanging it; nothing asserts on speed."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys

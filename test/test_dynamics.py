@@ -9,7 +9,7 @@ import pytest
 from scipy.signal import find_peaks
 
 from ballscrew_ros.model.contact import ball_frames, contact_state
-from ballscrew_ros.model.dynamics import axis_matrices, DampingCoefficients, external_force
+from ballscrew_ros.model.dynamics import external_force
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.errors import ConvergenceError

@@ -16,12 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.linalg
 import yaml
 
-from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import Session
+from ballscrew_ros.solvers.modal import linear_modes
 from ballscrew_ros.study.outputs import differing_range, peak, write_outputs
 from ballscrew_ros.study.runner import run_study
 from ballscrew_ros.study.spec import StudyError, load_study, study_from_mapping
@@ -87,15 +86,9 @@ def _result(run, case: str, direction: str = "up"):
 
 def linear_axial_frequency(overrides: dict, position: float = 0.5) -> float:
     """ω_n of the mode that z_w moves most in: (K_s + K_t) φ = ω² M φ at the static state."""
-    params = load_params(overrides=overrides)
-    session = Session(params, position=position, output_period=DT, backend="reference")
-    model, mats = session.model, session.matrices
-    tangent = contact_state(model, ball_frames(model, 0.0), session.state.q).tangent
-    act = model.active
-    k = (np.diag(mats.stiffness) + tangent)[np.ix_(act, act)]
-    w2, phi = scipy.linalg.eigh(0.5 * (k + k.T), np.diag(mats.mass[act]))
-    z_row = int(np.flatnonzero(act).tolist().index(2))
-    return float(np.sqrt(w2[int(np.argmax(phi[z_row] ** 2))]))
+    session = Session(load_params(overrides=overrides), position=position, output_period=DT,
+                      backend="reference")
+    return linear_modes(session.model, session.matrices, session.state.q).dominant(2)
 
 
 def test_light_load_peaks_at_the_linear_natural_frequency(load_run):

@@ -160,8 +160,7 @@ class AxialMode:
 
 def axial_mode(params: ModelParams, position: float = 0.5, force_z: float = 0.0) -> AxialMode:
     """The mode of (K_s + K_t) φ = ω² M φ at the static state with the largest share of kinetic
-    energy in z_w, at MODEL_PHASES ball phases; its damping ratio ζ = φᵀCφ/(2ω) (φ
-    mass-normalised; the modal-coupling terms of C are neglected, fine for light damping)."""
+    energy in z_w, at MODEL_PHASES ball phases, and its damping ratio (Modes.damping_ratio)."""
     session = Session(params, position=position, backend="reference",
                       command=AxisCommand(force=(0.0, 0.0, force_z)))
     model, mats, q = session.model, session.matrices, session.state.q
@@ -169,11 +168,9 @@ def axial_mode(params: ModelParams, position: float = 0.5, force_z: float = 0.0)
     for phase in np.arange(MODEL_PHASES) * model.spacing / MODEL_PHASES:
         modes = linear_modes(model, mats, q, float(phase))
         i = modes.dominant_index(Z_W)
-        omega = float(modes.omega[i])
-        phi = modes.shapes[:, i] / np.sqrt(mats.mass)     # shapes carry √M: undo it
-        freqs.append(omega / (2 * math.pi))
-        fractions.append(float(modes.shapes[Z_W, i] ** 2))
-        zetas.append(float(phi @ mats.damping @ phi) / (2 * omega))
+        freqs.append(float(modes.omega[i]) / (2 * math.pi))
+        fractions.append(float(modes.energy_share(Z_W)[i]))
+        zetas.append(modes.damping_ratio(i, mats.damping))
     return AxialMode(frequency_hz=float(np.mean(freqs)),
                      frequency_spread_hz=float(np.std(freqs)),
                      modal_damping=float(np.mean(zetas)), table_fraction=float(np.mean(fractions)))

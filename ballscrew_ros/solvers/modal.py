@@ -14,18 +14,30 @@ from ballscrew_ros.model.dynamics import AxisMatrices
 
 @dataclass(frozen=True)
 class Modes:
-    """Undamped natural frequencies ω [rad/s] (ascending) and mass-normalised shapes (8, n)."""
+    """Undamped natural frequencies ω [rad/s] (ascending), mass-normalised shapes φ (8, n;
+    φᵀMφ = 1, zero on inactive DOFs) and the diagonal of M."""
 
     omega: np.ndarray
     shapes: np.ndarray
+    mass: np.ndarray
+
+    def energy_share(self, dof: int) -> np.ndarray:
+        """Per mode, the share of its kinetic energy in one DOF: m_j φ_j² (sums to 1 over j)."""
+        return self.mass[dof] * self.shapes[dof] ** 2
 
     def dominant_index(self, dof: int) -> int:
         """Index of the mode with the largest share of kinetic energy in one DOF (2 = z_w)."""
-        return int(np.argmax(np.abs(self.shapes[dof])))
+        return int(np.argmax(self.energy_share(dof)))
 
     def dominant(self, dof: int) -> float:
         """ω of that mode [rad/s]."""
         return float(self.omega[self.dominant_index(dof)])
+
+    def damping_ratio(self, index: int, damping: np.ndarray) -> float:
+        """Modal damping ζ = φᵀCφ / (2ω) of one mode (modal coupling by C neglected: fine for
+        light damping)."""
+        phi, omega = self.shapes[:, index], float(self.omega[index])
+        return float(phi @ damping @ phi) / (2.0 * omega) if omega > 0 else 0.0
 
 
 def linear_modes(model: Model, matrices: AxisMatrices, q: np.ndarray,
@@ -37,5 +49,5 @@ def linear_modes(model: Model, matrices: AxisMatrices, q: np.ndarray,
     m = np.diag(matrices.mass[act])
     w2, vec = scipy.linalg.eigh(0.5 * (k + k.T), m)
     shapes = np.zeros((N_DOF, w2.size))
-    shapes[act] = vec * np.sqrt(matrices.mass[act])[:, None]   # energy-share weighting
-    return Modes(omega=np.sqrt(np.maximum(w2, 0.0)), shapes=shapes)
+    shapes[act] = vec                                   # eigh: vᵀ M v = 1
+    return Modes(omega=np.sqrt(np.maximum(w2, 0.0)), shapes=shapes, mass=matrices.mass.copy())

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ballscrew_ros.model.build import DOF_NAMES, N_DOF, Model
+from ballscrew_ros.model.build import DOF_NAMES, Model
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.dynamics import AxisMatrices, external_force
 from ballscrew_ros.solvers.errors import ConvergenceError

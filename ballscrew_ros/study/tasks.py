@@ -131,11 +131,8 @@ def linear_summary(session: Session) -> tuple[float, float]:
     current state; MODEL.md §8 asks for the modal ratio next to ζ."""
     modes = linear_modes(session.model, session.matrices, session.state.q,
                          session.state.ball_phase)
-    mode = int(np.argmax(np.abs(modes.shapes[Z_W])))
-    omega = float(modes.omega[mode])
-    phi = modes.shapes[:, mode] / np.sqrt(session.matrices.mass)   # mass-normalised shape
-    ratio = float(phi @ session.matrices.damping @ phi) / (2.0 * omega) if omega > 0 else 0.0
-    return omega, ratio
+    mode = modes.dominant_index(Z_W)
+    return float(modes.omega[mode]), modes.damping_ratio(mode, session.matrices.damping)
 
 
 def half_amplitude(z: np.ndarray) -> float:
