@@ -140,6 +140,16 @@ class AxisCommand:
     amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
     omega: float = 0.0
 
+    def check(self) -> None:
+        """ValueError naming a value that is not finite, or a negative ω."""
+        for name, value in (("feed_velocity", self.feed_velocity), ("omega", self.omega),
+                            *((f"force[{i}]", x) for i, x in enumerate(self.force)),
+                            *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude))):
+            if not math.isfinite(value):
+                raise ValueError(f"command {name} = {value!r} is not finite")
+        if self.omega < 0:
+            raise ValueError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
+
 
 def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration: float = 5.0,
                    command_timeout: float = 0.0) -> ServoLimits:
@@ -182,6 +192,7 @@ class Session:
         self.start_position = position
         self.limits = limits or default_limits(params)
         self.damping: DampingCoefficients = damping_coefficients(self.model, position)
+        command.check()
         self._initial_command = command
         self.fixed_position = fixed_position
         self.reset()
@@ -220,13 +231,7 @@ class Session:
     # -- commands ---------------------------------------------------------------------------
     def set_command(self, command: AxisCommand, velocity_fresh: bool = True) -> None:
         """Hold a new command from now on; ``velocity_fresh`` restarts the command timeout."""
-        for name, value in (("feed_velocity", command.feed_velocity), ("omega", command.omega),
-                            *((f"force[{i}]", x) for i, x in enumerate(command.force)),
-                            *((f"amplitude[{i}]", x) for i, x in enumerate(command.amplitude))):
-            if not math.isfinite(value):
-                raise ValueError(f"command {name} = {value!r} is not finite")
-        if command.omega < 0:
-            raise ValueError(f"command omega = {command.omega:g} rad/s must be ≥ 0")
+        command.check()
         self.command = command
         if velocity_fresh:
             self.command_time = self.state.t

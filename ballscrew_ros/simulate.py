@@ -34,20 +34,16 @@ class Scenario:
     fixed_position: bool = False                    # hold ξ (the paper) instead of following travel
     params: ModelParams = field(default_factory=ModelParams)
 
+    def command(self) -> AxisCommand:
+        """The command the run holds from t = 0."""
+        return AxisCommand(feed_velocity=self.feed_velocity, force=self.force,
+                           amplitude=self.amplitude, omega=self.omega)
+
     def check(self) -> None:
-        """Range checks that the parameter tree cannot do; raise ParameterError."""
-        for name, value in (("feed velocity", self.feed_velocity), ("omega", self.omega),
-                            ("duration", self.duration), ("position", self.position),
-                            *((f"force[{i}]", x) for i, x in enumerate(self.force)),
-                            *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude))):
-            if not math.isfinite(value):
-                raise ParameterError(f"{name} = {value!r} is not finite")
-        if not 0.0 < self.position < 1.0:
-            raise ParameterError(f"position = {self.position:g} is out of range (0, 1)")
-        if self.duration <= 0.0:
-            raise ParameterError(f"duration = {self.duration:g} s must be > 0")
-        if self.omega < 0.0:
-            raise ParameterError(f"excitation frequency = {self.omega:g} rad/s must be ≥ 0")
+        """What the Session does not check itself (it checks the command and the position)."""
+        self.command().check()
+        if not self.duration > 0.0 or not math.isfinite(self.duration):
+            raise ParameterError(f"duration = {self.duration:g} s must be > 0 and finite")
         if abs(self.feed_velocity) > 2.0:
             raise ParameterError(
                 f"feed velocity = {self.feed_velocity:g} m/s is out of range [-2, 2] m/s")
@@ -116,11 +112,9 @@ def run_scenario(scenario: Scenario, backend: str = "auto",
     p = scenario.params
     dt = p.integrator.dt
     period = scenario.output_period or dt * max(1, round(DEFAULT_OUTPUT_PERIOD / dt))
-    command = AxisCommand(feed_velocity=scenario.feed_velocity, force=scenario.force,
-                          amplitude=scenario.amplitude, omega=scenario.omega)
     start = time.perf_counter()
     session = Session(p, position=scenario.position, output_period=period, backend=backend,
-                      command=command, fixed_position=scenario.fixed_position)
+                      command=scenario.command(), fixed_position=scenario.fixed_position)
     n_out = max(1, int(round(scenario.duration / session.output_period)))
     chunk = max(1, n_out // 100)
     parts = []
@@ -218,8 +212,6 @@ def summarize(result: RunResult) -> dict[str, Any]:
 def static_summary(params: ModelParams, position: float,
                    force: tuple[float, float, float]) -> dict[str, Any]:
     """The static equilibrium at ξ under F_0 (ball phase 0): displacements in µm (µrad)."""
-    scenario = Scenario(force=force, position=position, params=params)
-    scenario.check()
     session = Session(params, position=position, output_period=params.integrator.dt,
                       backend="reference", command=AxisCommand(force=force))
     q = session.state.q
