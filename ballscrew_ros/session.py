@@ -211,7 +211,6 @@ class Session:
         self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
                                      excitation_phase=0.0, travel=0.0,
                                      feed_velocity=self.command.feed_velocity)
-        self.feed_acceleration = 0.0
 
     @property
     def t(self) -> float:
@@ -255,7 +254,6 @@ class Session:
             state, iters = self.backend.advance(self.matrices, state, load,
                                                 self.steps_per_output, dt)
             self.state = state
-            self.feed_acceleration = decision.feed_acceleration
             contact = self.backend.contact(state.q, state.ball_phase)
             out.t[row] = state.t
             out.nut_position[row] = self.nut_position
