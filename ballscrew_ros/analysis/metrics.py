@@ -8,7 +8,12 @@ metrics.json (``schema: ballscrew_ros.compare/1``; SI units, accelerations in m/
     prediction: {ball_passage_hz, source, harmonics_hz: [f, 2f, …]} | null,
     channels: {measured: ENTRY, sim: ENTRY (with --sim)},
     comparison: {lag_s, lag_samples, overlap_s, nrmse, correlation, spectral_distance_db,
-                 distance_band_hz} | null,
+                 distance_band_hz, aligned_by (timestamps+xcorr | xcorr),
+                 start_offset_s (bags: simulated first stamp − measured first stamp)} | null,
+    orders (with --orders): {speed_source, shaft_hz_mean, predicted_ball_passage_order,
+                 harmonics_orders, channels: {measured|sim: {resolution_orders, revolutions,
+                 order_peaks: [{order, amplitude}], envelope_order_peaks: [{order, amplitude}],
+                 ball_passage: {predicted_order, order, amplitude, error_percent} | null}}},
     frf: {units, peak_hz, peak_magnitude, coherence_at_peak, mean_coherence, band_hz} | null
 
     ENTRY: name, source, source_units (g | m/s2), units, rate_in_hz, rate_hz, samples,
@@ -20,7 +25,9 @@ metrics.json (``schema: ballscrew_ros.compare/1``; SI units, accelerations in m/
 
 Amplitudes are peak amplitudes (a sinusoid A sin ωt shows as A). The lag is how far the
 simulated record is delayed to match the measured one; NRMSE is RMS(sim − measured) / RMS(measured)
-over the aligned overlap; the spectral distance is the RMS of 10 log10(PSD_sim / PSD_measured)
+over the aligned overlap. Two bags are first put on their shared clock (their common time span)
+and the cross-correlation then only refines: lag_s is then the delay between the two timelines;
+the spectral distance is the RMS of 10 log10(PSD_sim / PSD_measured)
 over the band, in dB.
 """
 
@@ -206,6 +213,42 @@ def compare_channels(measured: ChannelAnalysis, sim: ChannelAnalysis, options: A
                       correlation=signals.correlation(al.reference, al.other),
                       distance_band=band,
                       spectral_distance_db=signals.spectral_distance_db(f, p_meas, p_sim, band))
+
+
+def is_bag(path: str | Path) -> bool:
+    """A rosbag2 bag (folder or .mcap/.db3 file): its samples carry timestamps of a clock that
+    other bags of the same system share."""
+    path = Path(path)
+    if path.is_dir():
+        return (path / "metadata.yaml").exists() or any(path.glob("*.mcap"))
+    return path.suffix.lower() in (".mcap", ".db3")
+
+
+@dataclass(frozen=True)
+class TimeOverlap:
+    """Two records cut to the time span both cover, on one clock."""
+
+    measured: np.ndarray
+    sim: np.ndarray
+    start: float             # time of the first sample of both [s]
+    start_offset: float      # the simulated record's first stamp minus the measured one's [s]
+
+
+def timestamp_overlap(measured: np.ndarray, measured_start: float, sim: np.ndarray,
+                      sim_start: float, rate: float) -> TimeOverlap:
+    """Both records (at ``rate``) on their common time span, the simulated one interpolated
+    onto the measured one's sample times."""
+    t_meas = measured_start + np.arange(measured.size) / rate
+    t_sim = sim_start + np.arange(sim.size) / rate
+    lo, hi = max(t_meas[0], t_sim[0]), min(t_meas[-1], t_sim[-1])
+    keep = (t_meas >= lo - 1e-9 / rate) & (t_meas <= hi + 1e-9 / rate)
+    if hi <= lo or np.count_nonzero(keep) < 2:
+        raise AnalysisError(
+            f"the records' timestamps do not overlap (measured {t_meas[0]:.6f}–{t_meas[-1]:.6f} "
+            f"s, simulated {t_sim[0]:.6f}–{t_sim[-1]:.6f} s)")
+    t = t_meas[keep]
+    return TimeOverlap(measured=measured[keep], sim=np.interp(t, t_sim, sim), start=float(t[0]),
+                       start_offset=sim_start - measured_start)
 
 
 def _peaks(peaks: list[Peak]) -> list[dict[str, float]]:

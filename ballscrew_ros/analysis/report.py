@@ -16,6 +16,7 @@ import numpy as np  # noqa: E402
 import scipy.signal  # noqa: E402
 
 from ballscrew_ros.analysis.metrics import ChannelAnalysis, Comparison, Prediction  # noqa: E402
+from ballscrew_ros.analysis.orders import OrderAnalysis  # noqa: E402
 
 #: figure files, in the order the report shows them
 FIGURES = {
@@ -24,7 +25,8 @@ FIGURES = {
     "envelope": "envelope_spectrum.png",
     "spectrogram": "spectrogram.png",
 }
-COLOURS = {"measured": "tab:blue", "sim": "tab:orange"}
+ORDER_FIGURE = "order_spectrum.png"
+COLOURS = {"measured": "tab:blue", "sim": "tab:orange", "simulated": "tab:orange"}
 DPI = 110
 SPECTROGRAM_SLICES = 32
 SPECTROGRAM_RANGE_DB = 60.0
@@ -127,6 +129,41 @@ def spectrogram_plot(path: Path, channels: list[ChannelAnalysis]) -> None:
     _save(fig, path)
 
 
+def order_plot(path: Path, analyses: dict[str, OrderAnalysis], predicted: float | None,
+               harmonics: int) -> None:
+    """Order spectra (top) and envelope order spectra (bottom) of each channel, with the
+    predicted ball-passage order and its harmonics marked."""
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5))
+    xmax = 0.0
+    for role, a in analyses.items():
+        top.semilogy(a.spectrum.order, a.spectrum.amplitude, lw=0.7, color=COLOURS[role],
+                     label=role)
+        bottom.plot(a.envelope.order, a.envelope.amplitude, lw=0.7, color=COLOURS[role],
+                    label=role)
+        if a.passage is not None and a.passage.order is not None:
+            bottom.plot(a.passage.order, a.passage.amplitude, "o", mfc="none", ms=9,
+                        color=COLOURS[role], label=f"{role} line at order {a.passage.order:.4g} "
+                                                   f"({a.passage.error_percent:+.2f} %)")
+        xmax = max(xmax, float(a.spectrum.order[-1]))
+    if predicted is not None:
+        for ax in (top, bottom):
+            for k in range(1, harmonics + 1):
+                ax.axvline(k * predicted, color="tab:red", ls="--", lw=0.8,
+                           label=f"predicted ball-passage order {predicted:.4g} and harmonics"
+                           if k == 1 else None)
+        xmax = min(xmax, (harmonics + 1.5) * predicted)
+    for ax, what in ((top, "amplitude [m/s²]"), (bottom, "envelope amplitude [m/s²]")):
+        ax.set_xlim(0, xmax)
+        ax.set_xlabel("order [cycles per shaft revolution]")
+        ax.set_ylabel(what)
+        ax.legend(loc="upper right", fontsize=8)
+    first = next(iter(analyses.values()))
+    top.set_title(f"Order spectra ({first.spectrum.resolution:.3g} order bins, "
+                  f"{first.spectrum.revolutions:.4g} revolutions)")
+    bottom.set_title("Envelope order spectra")
+    _save(fig, path)
+
+
 def write_figures(out: Path, channels: list[ChannelAnalysis], comparison: Comparison | None,
                   prediction: Prediction | None, harmonics: int) -> dict[str, str]:
     """All four PNGs into ``out``; returns {kind: file name}."""
@@ -183,6 +220,7 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
                   f"- correlation: {comp['correlation']:.4f}",
                   f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
                   f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB"]
+    lines += order_section(metrics.get("orders"))
     frf = metrics.get("frf")
     if frf:
         lines += ["", "## Frequency response (known excitation)", "",
@@ -192,6 +230,25 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
     lines += ["", "## Figures", ""]
     lines += [f"![{kind}]({name})" for kind, name in figures.items()]
     return "\n".join(lines) + "\n"
+
+
+def order_section(orders: dict[str, Any] | None) -> list[str]:
+    """Markdown lines of the order analysis (nothing without one)."""
+    if not orders:
+        return []
+    pred = orders.get("predicted_ball_passage_order")
+    lines = ["", "## Order analysis", "",
+             f"Shaft speed from {orders['speed_source']} (mean {orders['shaft_hz_mean']:.4g} "
+             f"rev/s); predicted ball-passage order **{_fmt(pred, '.5g')}**.", "",
+             "| | strongest orders | envelope orders | passage order found | error |",
+             "|---|---|---|---|---|"]
+    for role, ch in orders["channels"].items():
+        bp = ch.get("ball_passage") or {}
+        peaks = ", ".join(f"{p['order']:.4g}" for p in ch["order_peaks"][:4]) or "none"
+        env = ", ".join(f"{p['order']:.4g}" for p in ch["envelope_order_peaks"][:4]) or "none"
+        lines.append(f"| {role} | {peaks} | {env} | {_fmt(bp.get('order'), '.5g')} | "
+                     f"{_fmt(bp.get('error_percent'), '+.2f')} % |")
+    return lines
 
 
 def html_report(markdown: str) -> str:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ballscrew_ros.analysis import loaders, metrics, report, signals
+from ballscrew_ros.analysis import loaders, metrics, orders, report, signals
 from ballscrew_ros.analysis.loaders import LoadError, Signal
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis
 from ballscrew_ros.analysis.signals import AnalysisError
@@ -77,6 +77,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="known excitation (force) record, for the FRF H1 and coherence")
     p.add_argument("--excitation-channel", metavar="NAME", help="channel of --excitation")
     p.add_argument("--frf-band", metavar="LO:HI", help="band searched for the FRF peak [Hz]")
+    p.add_argument("--timestamp-refine", type=float, default=0.1, metavar="S",
+                   help="two bags are aligned by their timestamps first; the cross-correlation "
+                        "then searches ± S seconds (default 0.1; --max-lag overrides)")
+    o = p.add_argument_group("order analysis")
+    o.add_argument("--orders", action="store_true",
+                   help="order spectra (computed order tracking) of the envelope and the record, "
+                        "with the predicted ball-passage order marked")
+    o.add_argument("--rpm", type=float, metavar="RPM",
+                   help="shaft (screw) speed [1/min] (default: from --feed-mm-min, the "
+                        "bearing's shaft_hz or the simulated run)")
+    o.add_argument("--speed-channel", metavar="NAME",
+                   help="a column/field/topic of the measured file with the speed over time")
+    o.add_argument("--speed-units", choices=("rpm", "mm/min", "m/s"), default="mm/min",
+                   help="units of --speed-channel: shaft rpm or worktable feed (default mm/min)")
+    o.add_argument("--order-resolution", type=float, default=0.02, metavar="ORDERS",
+                   help="order-spectrum bin width [orders] (default 0.02)")
     return p
 
 
@@ -126,7 +142,18 @@ def run(args: argparse.Namespace) -> int:
         channels.append(metrics.analyse_channel(
             role, x, rate, name=sig.name, source=sig.source, source_units=sig.source_units,
             rate_in=sig.rate, options=options, prediction=prediction))
-    comparison = (metrics.compare_channels(channels[0], channels[1], options, args.max_lag)
+    aligned_by, start_offset, start = "xcorr", None, measured.start_time
+    if len(channels) == 2 and metrics.is_bag(args.measured) and metrics.is_bag(args.sim):
+        overlap = metrics.timestamp_overlap(channels[0].x, measured.start_time, channels[1].x,
+                                            sim.start_time, rate)
+        channels = [metrics.analyse_channel(
+            ch.role, x, rate, name=ch.name, source=ch.source, source_units=ch.source_units,
+            rate_in=ch.rate_in, options=options, prediction=prediction)
+            for ch, x in zip(channels, (overlap.measured, overlap.sim))]
+        aligned_by, start_offset, start = "timestamps+xcorr", overlap.start_offset, overlap.start
+    max_lag = args.max_lag if args.max_lag is not None or aligned_by == "xcorr" else \
+        args.timestamp_refine
+    comparison = (metrics.compare_channels(channels[0], channels[1], options, max_lag)
                   if len(channels) == 2 else None)
 
     out = Path(args.out)
@@ -143,6 +170,12 @@ def run(args: argparse.Namespace) -> int:
         "comparison": metrics.comparison_entry(comparison, rate) if comparison else None,
         "frf": None,
     }
+    if comparison:
+        result["comparison"].update(aligned_by=aligned_by, start_offset_s=start_offset)
+    order_analyses = _orders(args, channels, rate, start, sim, feed, options) \
+        if args.orders else None
+    if order_analyses is not None:
+        result["orders"], analyses, predicted = order_analyses
     if args.excitation:
         force = loaders.load_signal(args.excitation, args.excitation_channel, rate=args.rate,
                                     rate_field=args.rate_field, units="N")
@@ -152,11 +185,69 @@ def run(args: argparse.Namespace) -> int:
             frf, signals.parse_band(args.frf_band) if args.frf_band else None, "N")
     metrics.write_metrics(out / "metrics.json", result)
     figures = report.write_figures(out, channels, comparison, prediction, options.harmonics)
+    if order_analyses is not None:
+        report.order_plot(out / report.ORDER_FIGURE, analyses, predicted, options.harmonics)
+        figures["orders"] = report.ORDER_FIGURE
     summary = report.markdown_report(result, figures)
     (out / "report.md").write_text(summary)
     (out / "report.html").write_text(report.html_report(summary))
     _summary(result, out)
     return 0
+
+
+def _shaft_speed(args: argparse.Namespace, feed: float | None, lead: float, rate: float,
+                 start: float, n: int) -> tuple[np.ndarray, str]:
+    """Shaft speed [rev/s] at n samples (at ``rate`` from the time ``start``)."""
+    if args.speed_channel:
+        sig = loaders.load_signal(args.measured, args.speed_channel, rate=args.rate,
+                                  rate_field=args.rate_field, time_column=args.time_column,
+                                  axis=args.axis)
+        scale = {"rpm": 1 / 60.0, "mm/min": MM_MIN / lead, "m/s": 1 / lead}[args.speed_units]
+        t = start + np.arange(n) / rate
+        return (np.abs(np.interp(t, sig.times, sig.values)) * scale,
+                f"the speed channel {sig.name!r} [{args.speed_units}]")
+    if args.rpm is not None:
+        return np.full(n, abs(args.rpm) / 60.0), f"--rpm {args.rpm:g}"
+    if args.bearing:
+        return np.full(n, metrics.parse_bearing(args.bearing).shaft_hz), "the bearing's shaft_hz"
+    if feed is not None and feed != 0:
+        return np.full(n, abs(feed) / lead), f"the feed {feed / MM_MIN:g} mm/min"
+    raise AnalysisError("--orders needs a speed: --rpm, --feed-mm-min, --speed-channel, "
+                        "--bearing or a simulated run with a feed")
+
+
+def _orders(args: argparse.Namespace, channels: list[ChannelAnalysis], rate: float,
+            start: float, sim: Signal | None, feed: float | None,
+            options: AnalysisOptions) -> tuple[dict, dict, float]:
+    """Order analysis of each channel: (metrics block, analyses by role, predicted order)."""
+    params = load_params(args.params)
+    lead = params.geometry.lead
+    if args.bearing:
+        geometry = metrics.parse_bearing(args.bearing)
+        predicted = geometry.passage_hz(args.bearing_ring) / geometry.shaft_hz
+    else:
+        predicted = orders.screw_passage_order(params)
+    analyses, shaft_mean, source = {}, 0.0, ""
+    for ch in channels:
+        if ch.role == "sim" and args.speed_channel:
+            if not sim.feed_velocity:
+                continue      # the speed channel is the measured run's; the simulated one's
+            speed = np.full(ch.x.size, abs(sim.feed_velocity) / lead)   # is its own feed
+        else:
+            speed, source_ch = _shaft_speed(args, feed, lead, rate, start, ch.x.size)
+            shaft_mean, source = float(np.mean(speed)), source_ch
+        angle = 2 * np.pi * np.concatenate(
+            [[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) / rate)])
+        analyses[ch.role] = orders.analyse_orders(
+            ch.x, angle, rate, resolution=args.order_resolution,
+            samples_per_rev=orders.samples_per_rev_for(rate, float(np.max(speed))),
+            n_peaks=options.n_peaks, predicted=predicted, window=options.passage_window,
+            envelope_band=options.envelope_band)
+    block = {"speed_source": source, "shaft_hz_mean": shaft_mean,
+             "predicted_ball_passage_order": predicted,
+             "harmonics_orders": [k * predicted for k in range(1, options.harmonics + 1)],
+             "channels": {role: orders.order_entry(a) for role, a in analyses.items()}}
+    return block, analyses, predicted
 
 
 def _summary(result: dict, out: Path) -> None:
@@ -167,9 +258,14 @@ def _summary(result: dict, out: Path) -> None:
             line += (f"; passage line {bp['measured_hz']:.5g} Hz vs predicted "
                      f"{bp['predicted_hz']:.5g} Hz ({bp['error_percent']:+.2f} %)")
         print(line)
+    for role, ch in (result.get("orders") or {}).get("channels", {}).items():
+        bp = ch["ball_passage"] or {}
+        if bp.get("order") is not None:
+            print(f"{role}: passage order {bp['order']:.5g} vs predicted "
+                  f"{bp['predicted_order']:.5g} ({bp['error_percent']:+.2f} %)")
     if result["comparison"]:
         c = result["comparison"]
-        print(f"lag {c['lag_s'] * 1e3:+.3f} ms, NRMSE {c['nrmse']:.4g}, "
+        print(f"lag {c['lag_s'] * 1e3:+.3f} ms ({c['aligned_by']}), NRMSE {c['nrmse']:.4g}, "
               f"correlation {c['correlation']:.4f}, spectral distance "
               f"{c['spectral_distance_db']:.3g} dB")
     print(f"report: {out / 'report.md'}")
