@@ -20,6 +20,7 @@ SCRIPTS = {
     "feed_axis": "ballscrew_ros.cli.axis:main",
     "ballscrew-demo": "ballscrew_ros.cli.demo:main",
     "ballscrew-replay": "ballscrew_ros.cli.replay:main",
+    "ballscrew-twin": "ballscrew_ros.cli.twin:main",
 }
 
 setup(

@@ -238,8 +238,10 @@ def order_section(orders: dict[str, Any] | None) -> list[str]:
         return []
     pred = orders.get("predicted_ball_passage_order")
     lines = ["", "## Order analysis", "",
-             f"Shaft speed from {orders['speed_source']} (mean {orders['shaft_hz_mean']:.4g} "
-             f"rev/s); predicted ball-passage order **{_fmt(pred, '.5g')}**.", "",
+             f"Shaft speed from {orders['speed_source']}"
+             + (f" (mean {orders['shaft_hz_mean']:.4g} rev/s)"
+                if np.isfinite(orders["shaft_hz_mean"]) else "")
+             + f"; predicted ball-passage order **{_fmt(pred, '.5g')}**.", "",
              "| | strongest orders | envelope orders | passage order found | error |",
              "|---|---|---|---|---|"]
     for role, ch in orders["channels"].items():
@@ -299,3 +301,148 @@ def _inline(text: str) -> str:
     out = html.escape(text)
     out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
     return re.sub(r"`(.+?)`", r"<code>\1</code>", out)
+
+
+# -- the twin of a measured run ----------------------------------------------------------------
+
+#: the twin's figure files, in the order the report shows them
+TWIN_FIGURES = {
+    "speed": "speed_profile.png",
+    "segments": "segment_overlay.png",
+    "frf": "frf.png",
+    "orders": ORDER_FIGURE,
+    "spectra": "spectra_overlay.png",
+    "envelope": "envelope_spectrum.png",
+}
+#: the overlay of a segment shows at most this long a window [s]
+SEGMENT_WINDOW = 0.05
+
+
+def twin_figures(out: Path, result: Any) -> dict[str, str]:
+    """The twin's PNGs (a TwinResult); returns {kind: file name} of those written."""
+    written: dict[str, str] = {}
+    t = result.sim.t
+    fig, (ax_v, ax_x) = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
+    ax_v.plot(result.run.motion.t, result.run.motion.velocity * 6e4, lw=0.9,
+              label="measured (reconstructed)")
+    ax_v.plot(t, result.sim.feed_velocity * 6e4, lw=0.9, ls="--", label="twin")
+    for s in result.segments:
+        ax_v.axvspan(s.segment.t_start, s.segment.t_end, color="tab:green", alpha=0.12)
+    ax_v.set_ylabel("feed [mm/min]")
+    ax_v.legend(loc="upper right", fontsize=8)
+    ax_v.set_title("Speed profile (shaded: segments of constant feed)")
+    ax_x.plot(t, result.sim.nut_xi, lw=0.9)
+    ax_x.set_ylabel("nut position ξ")
+    ax_x.set_xlabel("time [s]")
+    _save(fig, out / TWIN_FIGURES["speed"])
+    written["speed"] = TWIN_FIGURES["speed"]
+
+    segs = result.segments or []
+    lag = result.comparison.alignment.lag_samples
+    rows = max(1, len(segs))
+    fig, axes = plt.subplots(rows, 1, figsize=(10, 2.6 * rows), squeeze=False)
+    windows = [(s.segment.t_start, s.segment.feed_velocity) for s in segs] or [(t[0], 0.0)]
+    for ax, (t0, feed) in zip(axes[:, 0], windows):
+        i = np.flatnonzero((t >= t0) & (t <= t0 + SEGMENT_WINDOW))
+        i = i[(i - lag >= 0) & (i - lag < t.size)]
+        ax.plot(t[i], result.measured.x[i], lw=0.7, color=COLOURS["measured"], label="measured")
+        ax.plot(t[i], result.simulated.x[i - lag], lw=0.7, color=COLOURS["sim"], alpha=0.85,
+                label=f"twin, shifted {result.comparison.alignment.lag * 1e3:+.2f} ms")
+        ax.set_title(f"segment at {feed * 6e4:+.0f} mm/min", fontsize=9)
+        ax.set_ylabel("accel [m/s²]")
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1, 0].set_xlabel("time [s]")
+    _save(fig, out / TWIN_FIGURES["segments"])
+    written["segments"] = TWIN_FIGURES["segments"]
+
+    if result.frf_measured is not None:
+        fig, (ax_h, ax_c) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
+        for frf, role in ((result.frf_measured, "measured"), (result.frf_simulated, "sim")):
+            ax_h.semilogy(frf.f[1:], np.abs(frf.h[1:]), lw=0.8, color=COLOURS[role],
+                          label=role.replace("sim", "twin"))
+            ax_c.plot(frf.f[1:], frf.coherence[1:], lw=0.8, color=COLOURS[role])
+        if result.fit is not None:
+            ax_h.semilogy(result.fit.f, np.abs(result.fit.start_model), "k:", lw=0.9,
+                          label="linearised model, start values")
+            ax_h.semilogy(result.fit.f, np.abs(result.fit.fitted_model), "k--", lw=0.9,
+                          label="linearised model, first fit")
+            for ax in (ax_h, ax_c):
+                ax.axvspan(*result.fit.band, color="tab:green", alpha=0.1)
+        top = min(result.rate / 2, 4 * (result.fit.band[1] if result.fit else result.rate / 8))
+        ax_h.set_xlim(0, top)
+        ax_h.set_ylabel("|H1| [m/s² per N]")
+        ax_h.set_title("FRF, axial force → worktable acceleration")
+        ax_h.legend(loc="upper right", fontsize=8)
+        ax_c.set_ylabel("coherence γ²")
+        ax_c.set_xlabel("frequency [Hz]")
+        _save(fig, out / TWIN_FIGURES["frf"])
+        written["frf"] = TWIN_FIGURES["frf"]
+
+    if result.orders_measured is not None:
+        order_plot(out / ORDER_FIGURE, {"measured": result.orders_measured,
+                                        "simulated": result.orders_simulated},
+                   result.predicted_order, 3)
+        written["orders"] = ORDER_FIGURE
+    channels = [result.measured, result.simulated]
+    spectra_overlay(out / TWIN_FIGURES["spectra"], channels)
+    envelope_plot(out / TWIN_FIGURES["envelope"], channels, None, 0)
+    written["spectra"], written["envelope"] = TWIN_FIGURES["spectra"], TWIN_FIGURES["envelope"]
+    return written
+
+
+def twin_markdown(entry: dict[str, Any], figures: dict[str, str]) -> str:
+    """The twin's report: what was driven, the table per segment, the whole run, the fit."""
+    comp = entry["metrics"]["comparison"]
+    lines = ["# Twin of a measured run", "",
+             f"Measured run `{entry['source']}` ({entry['motion_from']}), "
+             f"{entry['t_start_s']:.4f}–{entry['t_end_s']:.4f} s; model parameters from "
+             f"`{entry['params_source']}`, nut at ξ = {entry['position_xi']:g} where the log's "
+             f"position is zero; integrator step {entry['dt_s']:g} s, analysis rate "
+             f"{entry['rate_hz']:.6g} Hz. Accelerations in m/s², forces in N.", "",
+             f"![speed profile]({figures['speed']})", "",
+             "## Segments of constant feed", "",
+             "| from [s] | to [s] | feed [mm/min] | RMS measured | RMS twin | NRMSE | r | "
+             "ball passage [Hz] |", "|---|---|---|---|---|---|---|---|"]
+    for s in entry["segments"]:
+        lines.append(f"| {s['t_start']:.3f} | {s['t_end']:.3f} | {s['feed_mm_min']:+.0f} | "
+                     f"{_fmt(s['measured_rms'])} | {_fmt(s['simulated_rms'])} | "
+                     f"{_fmt(s['nrmse'], '.3g')} | {_fmt(s['correlation'], '.3f')} | "
+                     f"{_fmt(s['ball_passage_hz'], '.4g')} |")
+    if not entry["segments"]:
+        lines.append("| – | – | no segment of constant feed | | | | | |")
+    lines += ["", f"![segments]({figures['segments']})", "",
+              "## The whole run", "",
+              f"- lag (twin shifted to match): {entry['lag_s'] * 1e3:+.3f} ms "
+              f"({entry['lag_samples']} samples)",
+              f"- NRMSE {comp['nrmse']:.4g}, correlation {comp['correlation']:.4f} over "
+              f"{comp['overlap_s']:.4g} s",
+              f"- log-spectral distance: {comp['spectral_distance_db']:.3g} dB"]
+    frf = entry["metrics"].get("frf")
+    if frf:
+        lines += ["", "## Frequency response, force → acceleration", "",
+                  "| | peak [Hz] | peak |H1| | coherence at peak | mean coherence |",
+                  "|---|---|---|---|---|"]
+        for role, f in frf.items():
+            lines.append(f"| {role} | {f['peak_hz']:.5g} | {f['peak_magnitude']:.4g} | "
+                         f"{f['coherence_at_peak']:.3f} | {f['mean_coherence']:.3f} |")
+        lines += ["", f"![frf]({figures['frf']})"]
+    if entry.get("fit"):
+        lines += ["", "## Identified parameters", "",
+                  f"FRF fit band {entry['fit_band_hz'][0]:.4g}–{entry['fit_band_hz'][1]:.4g} Hz "
+                  "(linearised model, corrected for its bias against the nonlinear twin); the "
+                  "time-domain check is the comparison above, made with these values. Written to "
+                  f"`{entry.get('params_file', 'params.yaml')}`.", "",
+                  "| parameter | start | fitted | σ |", "|---|---|---|---|"]
+        for key, v in entry["fit"].items():
+            lines.append(f"| `{key}` | {v['start']:.5g} | **{v['value']:.5g}** | "
+                         f"{v['sigma']:.2g} |")
+    orders_block = entry["metrics"].get("orders")
+    if orders_block:
+        lines += order_section({"speed_source": "the reconstructed feed motion",
+                                "shaft_hz_mean": float("nan"), **orders_block})
+        lines += ["", f"![orders]({figures['orders']})"]
+    else:
+        lines += ["", "Order analysis: the run covers too few screw revolutions."]
+    lines += ["", "## Spectra", "", f"![spectra]({figures['spectra']})",
+              f"![envelope]({figures['envelope']})"]
+    return "\n".join(lines) + "\n"

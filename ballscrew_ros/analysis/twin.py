@@ -1,0 +1,347 @@
+"""The twin of a measured run: the model driven by the measured feed motion and force, and its
+response compared with the measured acceleration, per segment of constant feed and over the
+whole run (alignment and lag, spectra, envelope, NRMSE/correlation, FRF, orders), with the
+parameters identified from the run when asked.
+
+twin.json (``schema: ballscrew_ros.twin/1``; SI units, NaN → null)::
+
+    schema, source, params_source, rate_hz, dt_s, position_xi, motion_from, t_start_s, t_end_s,
+    lag_s, lag_samples,
+    segments: [{t_start, t_end, feed_m_s, feed_mm_min, measured_rms, simulated_rms, nrmse,
+                correlation, ball_passage_hz}],
+    metrics: {measured: ENTRY, simulated: ENTRY (as metrics.json's channels),
+              comparison: {lag_s, lag_samples, overlap_s, nrmse, correlation,
+                           spectral_distance_db, distance_band_hz},
+              frf: {measured: FRF, simulated: FRF} | null (FRF as metrics.json's frf),
+              orders: {predicted_ball_passage_order, harmonics_orders, channels:
+                       {measured, simulated: as metrics.json's orders}} | null},
+    fit: {parameter key: {value, sigma, start}} | null, fit_band_hz, fit_rms_log_residual
+
+The lag is how far the simulated record is delayed to match the measured one (a positive lag:
+the measured acceleration arrives later than the motion and force that caused it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ballscrew_ros.analysis import identify, metrics, orders, signals
+from ballscrew_ros.analysis.calibrate import axial_mode
+from ballscrew_ros.analysis.identify import FittedValue, FrfFit
+from ballscrew_ros.analysis.measured_run import MeasuredRun
+from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Comparison
+from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
+from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
+from ballscrew_ros.params import ModelParams
+from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
+
+SCHEMA = "ballscrew_ros.twin/1"
+#: the default order bin: this many over the screw revolutions of the run (Welch averages)
+ORDER_BINS_PER_RECORD = 4.0
+#: the servo's limits are set this far above the measured motion's (it must follow, not limit)
+LIMIT_MARGIN = 2.0
+#: the measured force is low-passed to this share of the simulated rate before it is held
+FORCE_BAND_SHARE = 0.4
+
+
+@dataclass(frozen=True)
+class TwinSettings:
+    position: float = 0.5               # ξ at the log's position zero
+    rate: float | None = None           # output (analysis) rate [Hz]; None: the accel's
+    backend: str = "auto"
+    max_lag: float = 0.05               # [s]
+    options: AnalysisOptions = AnalysisOptions(resolution=2.0)
+    frf_band: tuple[float, float] | None = None
+    order_resolution: float | None = None  # [orders]; None: ORDER_BINS_PER_RECORD over the run
+    fit: tuple[str, ...] = ()           # parameter keys
+
+
+@dataclass(frozen=True)
+class SimulatedRun:
+    """The model's response on the twin's time base t [s] (the measured clock)."""
+
+    t: np.ndarray
+    accel: np.ndarray        # what a worktable accelerometer reads: a_feed + a_z_w [m/s²]
+    force: np.ndarray        # axial force applied [N]
+    feed_velocity: np.ndarray
+    nut_xi: np.ndarray
+    samples: Samples
+
+
+def output_period(dt: float, rate: float) -> float:
+    """The largest whole multiple of dt not longer than 1/rate (at least dt)."""
+    return dt * max(1, int(math.floor(1.0 / (rate * dt) + 1e-9)))
+
+
+def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> SimulatedRun:
+    """Session driven offline: each output period the feed velocity target is the measured
+    velocity at the period's end (the servo then holds exactly that acceleration) and the axial
+    force is the measured one at the period's middle."""
+    period = output_period(params.integrator.dt, settings.rate or run.accel.rate)
+    mo = run.motion
+    n = int(math.floor((mo.t[-1] - mo.t[0]) / period + 1e-9))
+    if n < 16:
+        raise AnalysisError(f"the motion lasts {mo.t[-1] - mo.t[0]:.4g} s: too short to simulate")
+    grid = mo.t[0] + period * np.arange(n + 1)
+    velocity = np.interp(grid, mo.t, mo.velocity)
+    if run.force is not None:
+        f_sig = run.force
+        f_vals = f_sig.values
+        cut = FORCE_BAND_SHARE / period
+        if cut < f_sig.rate / 2:
+            f_vals = signals.bandpass(f_vals, f_sig.rate, (0.0, cut))
+        force = np.interp(grid[:-1] + period / 2, f_sig.times, f_vals)
+    else:
+        force = np.zeros(n)
+    length = params.geometry.screw_length
+    start = settings.position + float(np.interp(grid[0], mo.t, mo.position)) / length
+    v_max, a_max = speed_bounds(mo)
+    limits = default_limits(params, max_speed=max(0.5, LIMIT_MARGIN * v_max),
+                            max_acceleration=max(5.0, LIMIT_MARGIN * a_max))
+    travel = start * length + (mo.position - float(np.interp(grid[0], mo.t, mo.position)))
+    if travel.min() < limits.travel_min or travel.max() > limits.travel_max:
+        raise AnalysisError(
+            f"the measured motion takes the nut to {travel.min() / length:.3f}–"
+            f"{travel.max() / length:.3f} of the screw from ξ = {start:.3f}, beyond the soft "
+            f"travel limits ({limits.travel_min / length:.3f}–{limits.travel_max / length:.3f});"
+            " give --position")
+    session = Session(params, position=start, output_period=period, limits=limits,
+                      backend=settings.backend,
+                      command=AxisCommand(feed_velocity=float(velocity[0]),
+                                          force=(0.0, 0.0, float(force[0]))))
+    rows = []
+    for k in range(n):
+        session.set_command(AxisCommand(feed_velocity=float(velocity[k + 1]),
+                                        force=(0.0, 0.0, float(force[k]))))
+        rows.append(session.advance(1))
+    out = Samples.concat(rows)
+    return SimulatedRun(t=grid[1:], accel=out.feed_acceleration + out.a[:, 2],
+                        force=out.external_force[:, 2], feed_velocity=out.feed_velocity,
+                        nut_xi=out.nut_position / length, samples=out)
+
+
+def on_grid(sig_values: np.ndarray, sig_rate: float, sig_start: float,
+            t: np.ndarray) -> np.ndarray:
+    """A channel brought onto the times t: resampled (anti-aliased) to their rate, then
+    interpolated for the fractional offset."""
+    rate = (t.size - 1) / (t[-1] - t[0])
+    x = signals.resample(sig_values, sig_rate, rate)
+    fs = signals.resampled_rate(sig_rate, rate)
+    return np.interp(t, sig_start + np.arange(x.size) / fs, x)
+
+
+@dataclass(frozen=True)
+class SegmentResult:
+    segment: Segment
+    measured_rms: float
+    simulated_rms: float
+    nrmse: float
+    correlation: float
+    ball_passage_hz: float
+
+
+@dataclass(frozen=True)
+class TwinResult:
+    run: MeasuredRun
+    sim: SimulatedRun
+    rate: float
+    measured: ChannelAnalysis
+    simulated: ChannelAnalysis
+    comparison: Comparison
+    segments: list[SegmentResult]
+    frf_measured: FrequencyResponse | None
+    frf_simulated: FrequencyResponse | None
+    orders_measured: orders.OrderAnalysis | None
+    orders_simulated: orders.OrderAnalysis | None
+    predicted_order: float
+    measured_force: np.ndarray | None    # on the twin's time base [N]
+    fit: FrfFit | None
+    fitted: list[FittedValue]
+    params: ModelParams
+
+
+def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSettings
+             ) -> tuple[ModelParams, FrfFit | None, list[FittedValue]]:
+    """Fit the keys of settings.fit from the measured run alone (the FRF by the linearised
+    model; the slip by the envelope order): the fitted parameters, the FRF fit, the values."""
+    keys = list(settings.fit)
+    if not keys:
+        return params, None, []
+    if "contact.slip_factor" in keys:
+        keys.remove("contact.slip_factor")
+        slip_wanted = True
+    else:
+        slip_wanted = False
+    fitted: list[FittedValue] = []
+    frf_fit = None
+    rate = run.accel.rate
+    if keys:
+        if run.force is None:
+            raise AnalysisError("--fit " + ",".join(keys) + " needs the measured force "
+                                "(--force-col / --force-topic)")
+        t = run.accel.times
+        t = t[(t >= run.start) & (t <= run.end)]
+        force = on_grid(run.force.values, run.force.rate, run.force.start_time, t)
+        accel = np.interp(t, run.accel.times, run.accel.values)
+        frf = signals.frf_h1(force - force.mean(), accel - accel.mean(), rate,
+                             settings.options.resolution)
+        xi_mean = settings.position + float(np.mean(run.motion.position)) / \
+            params.geometry.screw_length
+        model_hz = axial_mode(params, xi_mean, float(np.mean(force))).frequency_hz
+        band = identify.fit_band(frf, settings.frf_band, model_hz, 0.45 * rate)
+        frf_fit = identify.fit_frf(params, keys, frf, band, xi_mean, float(np.mean(force)))
+        first = params.replace({v.key: v.value for v in frf_fit.values})
+        # the linearised model sees the nonlinear one with a bias (vibration about the mean
+        # state, ball passage, travel): fit it to the twin's own FRF at the first values and
+        # take the difference off, in the logarithms (one correction: the bias varies slowly)
+        sim = simulate(first, run, settings)
+        sim_rate = 1.0 / (sim.t[1] - sim.t[0])
+        frf_sim = signals.frf_h1(sim.force - sim.force.mean(), sim.accel - sim.accel.mean(),
+                                 sim_rate, settings.options.resolution)
+        seen = identify.fit_frf(first, keys, frf_sim, band, xi_mean, float(np.mean(force)))
+        corrected = []
+        for v, w in zip(frf_fit.values, seen.values):
+            value = v.value * v.value / w.value
+            corrected.append(FittedValue(v.key, v.start, value,
+                                         math.hypot(v.sigma / v.value, w.sigma / w.value)
+                                         * value))
+        frf_fit = replace(frf_fit, values=corrected)
+        fitted += corrected
+        params = params.replace({v.key: v.value for v in corrected})
+    if slip_wanted:
+        analysis, predicted = _orders(run.accel.values, run.accel.times, rate, run, params,
+                                      settings)
+        fitted.append(identify.fit_slip(params.contact.slip_factor, predicted,
+                                        analysis.passage.order if analysis.passage else None,
+                                        analysis.envelope.resolution))
+        params = params.replace({"contact.slip_factor": fitted[-1].value})
+    return params, frf_fit, fitted
+
+
+def _orders(x: np.ndarray, t: np.ndarray, rate: float, run: MeasuredRun, params: ModelParams,
+            settings: TwinSettings) -> tuple[orders.OrderAnalysis, float]:
+    lead = params.geometry.lead
+    v = np.interp(t, run.motion.t, run.motion.velocity)
+    angle = orders.screw_angle(t, v, lead)
+    predicted = orders.screw_passage_order(params)
+    revolutions = float(angle[-1]) / (2 * math.pi)
+    analysis = orders.analyse_orders(
+        x - np.mean(x), angle, rate,
+        resolution=settings.order_resolution or ORDER_BINS_PER_RECORD / max(revolutions, 1e-9),
+        samples_per_rev=orders.samples_per_rev_for(rate, float(np.max(np.abs(v))) / lead),
+        n_peaks=settings.options.n_peaks, predicted=predicted,
+        window=settings.options.passage_window, envelope_band=settings.options.envelope_band)
+    return analysis, predicted
+
+
+def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> TwinResult:
+    """Identify (when asked), simulate with the resulting parameters, and compare."""
+    params, frf_fit, fitted = identify_parameters(params, run, settings)
+    sim = simulate(params, run, settings)
+    rate = 1.0 / (sim.t[1] - sim.t[0])
+    meas = on_grid(run.accel.values, run.accel.rate, run.accel.start_time, sim.t)
+    opts = settings.options
+    prediction = None
+    channels = [metrics.analyse_channel(
+        role, x - np.mean(x), rate, name=name, source=source, source_units=units,
+        rate_in=rate_in, options=opts, prediction=prediction)
+        for role, x, name, source, units, rate_in in (
+            ("measured", meas, run.accel.name, run.source, run.accel.source_units,
+             run.accel.rate),
+            ("simulated", sim.accel, "a_feed+a_z_w", "twin", "m/s2", rate))]
+    comparison = metrics.compare_channels(channels[0], channels[1], opts, settings.max_lag)
+    lag = comparison.alignment.lag_samples
+    segments = [_segment(seg, channels[0].x, channels[1].x, sim.t, lag, params)
+                for seg in constant_feed_segments(run.motion)]
+    force_m = None
+    frf_m = frf_s = None
+    if run.force is not None:
+        force_m = on_grid(run.force.values, run.force.rate, run.force.start_time, sim.t)
+        frf_m = signals.frf_h1(force_m - force_m.mean(), channels[0].x, rate, opts.resolution)
+        frf_s = signals.frf_h1(sim.force - sim.force.mean(), channels[1].x, rate,
+                               opts.resolution)
+    try:
+        om, predicted = _orders(channels[0].x, sim.t, rate, run, params, settings)
+        os_, _ = _orders(channels[1].x, sim.t, rate, run, params, settings)
+    except AnalysisError:          # too few revolutions: no order analysis, said in the report
+        om = os_ = None
+        predicted = orders.screw_passage_order(params)
+    return TwinResult(run=run, sim=sim, rate=rate, measured=channels[0], simulated=channels[1],
+                      comparison=comparison, segments=segments, frf_measured=frf_m,
+                      frf_simulated=frf_s, orders_measured=om, orders_simulated=os_,
+                      predicted_order=predicted, measured_force=force_m, fit=frf_fit,
+                      fitted=fitted, params=params)
+
+
+def _segment(seg: Segment, meas: np.ndarray, sim: np.ndarray, t: np.ndarray, lag: int,
+             params: ModelParams) -> SegmentResult:
+    """Statistics of one segment, the simulated record shifted by the lag."""
+    i = np.flatnonzero((t >= seg.t_start) & (t <= seg.t_end))
+    i = i[(i - lag >= 0) & (i - lag < sim.size)]
+    m, s = meas[i], sim[i - lag]
+    m, s = m - m.mean(), s - s.mean()
+    return SegmentResult(
+        segment=seg, measured_rms=float(np.sqrt(np.mean(m ** 2))),
+        simulated_rms=float(np.sqrt(np.mean(s ** 2))), nrmse=signals.nrmse(m, s),
+        correlation=signals.correlation(m, s),
+        ball_passage_hz=metrics.screw_prediction(params, seg.feed_velocity).ball_passage_hz
+        if seg.feed_velocity != 0 else 0.0)
+
+
+def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -> dict[str, Any]:
+    """The content of twin.json."""
+    opts = settings.options
+    frf = None
+    if result.frf_measured is not None:
+        band = settings.frf_band or (result.fit.band if result.fit else None)
+        frf = {"measured": metrics.frf_entry(result.frf_measured, band, "N"),
+               "simulated": metrics.frf_entry(result.frf_simulated, band, "N")}
+    order_block = None
+    if result.orders_measured is not None:
+        order_block = {
+            "predicted_ball_passage_order": result.predicted_order,
+            "harmonics_orders": [k * result.predicted_order
+                                 for k in range(1, opts.harmonics + 1)],
+            "channels": {"measured": orders.order_entry(result.orders_measured),
+                         "simulated": orders.order_entry(result.orders_simulated)}}
+    al = result.comparison.alignment
+    return {
+        "schema": SCHEMA, "source": result.run.source, "params_source": params_source,
+        "rate_hz": result.rate, "dt_s": result.params.integrator.dt,
+        "position_xi": settings.position, "motion_from": result.run.motion_from,
+        "t_start_s": float(result.sim.t[0]), "t_end_s": float(result.sim.t[-1]),
+        "lag_s": al.lag, "lag_samples": al.lag_samples,
+        "segments": [{
+            "t_start": s.segment.t_start, "t_end": s.segment.t_end,
+            "feed_m_s": s.segment.feed_velocity, "feed_mm_min": s.segment.feed_velocity * 6e4,
+            "measured_rms": s.measured_rms, "simulated_rms": s.simulated_rms,
+            "nrmse": s.nrmse, "correlation": s.correlation,
+            "ball_passage_hz": s.ball_passage_hz} for s in result.segments],
+        "metrics": {
+            "measured": metrics.channel_entry(result.measured, opts),
+            "simulated": metrics.channel_entry(result.simulated, opts),
+            "comparison": metrics.comparison_entry(result.comparison, result.rate),
+            "frf": frf, "orders": order_block},
+        "fit": {v.key: {"value": v.value, "sigma": v.sigma, "start": v.start}
+                for v in result.fitted} or None,
+        "fit_band_hz": list(result.fit.band) if result.fit else None,
+        "fit_rms_log_residual": result.fit.rms_log_residual if result.fit else None,
+    }
+
+
+def write_timeseries(path: Path, result: TwinResult) -> None:
+    """The simulated run next to the measured one, on the same time base (CSV, SI units)."""
+    cols = {"t": result.sim.t, "measured_accel": result.measured.x + 0.0,
+            "simulated_accel": result.simulated.x, "feed_velocity": result.sim.feed_velocity,
+            "nut_xi": result.sim.nut_xi, "force_applied": result.sim.force}
+    if result.measured_force is not None:
+        cols["force_measured"] = result.measured_force
+    header = ",".join(cols)
+    np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=header,
+               comments="# accelerations in m/s^2 (offset removed), velocity m/s, force N\n",
+               fmt="%.10g")

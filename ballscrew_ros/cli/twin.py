@@ -1,0 +1,146 @@
+"""ballscrew-twin: the model driven by a measured run's motion and force, compared with its
+measured acceleration (per segment of constant feed and over the run), parameters fitted.
+
+Writes DIR/twin.json, DIR/twin_timeseries.csv (simulated next to measured, one time base),
+PNGs, DIR/report.md and, with --fit, DIR/params.yaml. Units at the edges: --position-units,
+--velocity-units, --units of the measured file; everything inside and in the outputs is SI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ballscrew_ros.analysis import identify, measured_run, metrics, report, signals, twin
+from ballscrew_ros.analysis.calibrate import write_params
+from ballscrew_ros.analysis.loaders import LoadError
+from ballscrew_ros.analysis.metrics import AnalysisOptions
+from ballscrew_ros.analysis.motion import DEFAULT_CUTOFF_HZ
+from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.params import ParameterError, load_params
+from ballscrew_ros.solvers.errors import ConvergenceError
+
+PROG = "ballscrew-twin"
+PARAMS_FILE = "params.yaml"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    p.add_argument("--measured", required=True, metavar="FILE",
+                   help="the measured run: any format ballscrew-compare reads (a table's "
+                        "columns, or a bag's topics)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
+    m = p.add_mutually_exclusive_group(required=True)
+    m.add_argument("--position-col", "--position-topic", dest="position_channel",
+                   metavar="NAME", help="worktable position: a column, or a sensor_msgs/JointState topic "
+                        "(position[0])")
+    m.add_argument("--velocity-col", "--velocity-topic", dest="velocity", metavar="NAME",
+                   help="feed velocity: a column, or a JointState topic (velocity[0])")
+    p.add_argument("--position-units", choices=tuple(measured_run.POSITION_UNITS),
+                   default="mm", help="units of the position (default mm; a bag's JointState "
+                                      "is in m: give m)")
+    p.add_argument("--velocity-units", choices=tuple(measured_run.VELOCITY_UNITS),
+                   default="mm/min", help="units of the velocity (default mm/min)")
+    p.add_argument("--force-col", "--force-topic", dest="force", metavar="NAME",
+                   help="axial force on the table [N]: a column, or a "
+                        "geometry_msgs/WrenchStamped topic (optional)")
+    p.add_argument("--accel-col", "--accel-topic", dest="accel", required=True, metavar="NAME",
+                   help="worktable acceleration along the axis: a column, or a sensor_msgs/Imu "
+                        "topic")
+    p.add_argument("--units", choices=("g", "m/s2"), default="m/s2",
+                   help="units of the acceleration (default m/s2)")
+    p.add_argument("--axis", choices=("x", "y", "z"), default="z",
+                   help="axis of a bag's acceleration and force vectors (default z)")
+    p.add_argument("--time-col", metavar="NAME", help="time column of a table [s]")
+    p.add_argument("--rate", type=float, metavar="HZ", help="sample rate of a table without one")
+    p.add_argument("--position", type=float, default=0.5, metavar="XI",
+                   help="nut position ξ where the log's position is zero (default 0.5)")
+    p.add_argument("--params", metavar="FILE", help="model parameter YAML to start from")
+    p.add_argument("--dt", type=float, metavar="S", help="integrator step (default: the params')")
+    p.add_argument("--output-rate", type=float, metavar="HZ",
+                   help="rate of the simulated run and of the analysis (default: the "
+                        "acceleration's, rounded to whole integrator steps)")
+    p.add_argument("--backend", choices=("auto", "fast", "reference"), default="auto")
+    p.add_argument("--fit", metavar="LIST",
+                   help="parameters to identify: damping, preload, stiffness_scale, slip "
+                        "(comma-separated; or dotted parameter keys)")
+    p.add_argument("--frf-band", metavar="LO:HI",
+                   help="FRF fit band [Hz] (default: around the measured axial resonance)")
+    p.add_argument("--resolution", type=float, default=2.0, metavar="HZ",
+                   help="Welch and FRF bin width (default 2 Hz)")
+    p.add_argument("--max-lag", type=float, default=0.05, metavar="S",
+                   help="largest lag the alignment may find (default 0.05 s)")
+    p.add_argument("--motion-cutoff", type=float, default=DEFAULT_CUTOFF_HZ, metavar="HZ",
+                   help=f"zero-phase low-pass of the motion before differentiating "
+                        f"(default {DEFAULT_CUTOFF_HZ:g} Hz)")
+    p.add_argument("--envelope-band", metavar="LO:HI",
+                   help="band-pass before the envelope (and the envelope order spectrum) [Hz]")
+    p.add_argument("--order-resolution", type=float, metavar="ORDERS",
+                   help="order bin width (default: 4 bins over the run's screw revolutions)")
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    overrides = {"integrator.dt": args.dt} if args.dt is not None else {}
+    params = load_params(args.params, overrides)
+    if not 0 < args.position < 1:
+        raise AnalysisError(f"--position {args.position:g}: ξ must lie in (0, 1)")
+    channels = measured_run.RunChannels(
+        accel=args.accel, position=args.position_channel,
+        velocity=args.velocity, force=args.force, accel_units=args.units,
+        position_units=args.position_units, velocity_units=args.velocity_units,
+        time_column=args.time_col, rate=args.rate, axis=args.axis, cutoff_hz=args.motion_cutoff)
+    settings = twin.TwinSettings(
+        position=args.position, rate=args.output_rate, backend=args.backend,
+        max_lag=args.max_lag,
+        options=AnalysisOptions(resolution=args.resolution, envelope_band=signals.parse_band(
+            args.envelope_band) if args.envelope_band else None),
+        frf_band=signals.parse_band(args.frf_band) if args.frf_band else None,
+        order_resolution=args.order_resolution,
+        fit=tuple(identify.parse_fit(args.fit)) if args.fit else ())
+    run_data = measured_run.load_run(args.measured, channels)
+    result = twin.run_twin(params, run_data, settings)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    entry = twin.twin_entry(result, settings, args.params or "defaults")
+    if result.fitted:
+        tree: dict[str, dict[str, float]] = {}
+        for v in result.fitted:
+            group, key = v.key.split(".")
+            tree.setdefault(group, {})[key] = v.value
+        (out / PARAMS_FILE).unlink(missing_ok=True)
+        write_params(out / PARAMS_FILE, tree)
+        entry["params_file"] = PARAMS_FILE
+    metrics.write_metrics(out / "twin.json", entry)
+    twin.write_timeseries(out / "twin_timeseries.csv", result)
+    figures = report.twin_figures(out, result)
+    (out / "report.md").write_text(report.twin_markdown(entry, figures))
+    _summary(entry, out)
+    return 0
+
+
+def _summary(entry: dict, out: Path) -> None:
+    comp = entry["metrics"]["comparison"]
+    print(f"lag {entry['lag_s'] * 1e3:+.3f} ms, NRMSE {comp['nrmse']:.4g}, "
+          f"correlation {comp['correlation']:.4f} over {comp['overlap_s']:.4g} s")
+    for s in entry["segments"]:
+        print(f"segment {s['t_start']:.3f}–{s['t_end']:.3f} s at {s['feed_mm_min']:+.0f} mm/min: "
+              f"RMS measured {s['measured_rms']:.4g}, simulated {s['simulated_rms']:.4g} m/s², "
+              f"r = {s['correlation']:.3f}")
+    for key, v in (entry["fit"] or {}).items():
+        print(f"fit {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
+    print(f"report: {out / 'report.md'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args)
+    except (LoadError, AnalysisError, ParameterError, ConvergenceError, OSError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

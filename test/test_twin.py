@@ -1,0 +1,223 @@
+"""ballscrew-twin end to end on a synthetic measured run made with the model (preload 2000 N,
+ζ 0.03; varying feed with a reversal; band-limited random force on a constant one; other rates,
+a time offset, an accelerometer delay and noise), as CSV and as a bag; and bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from rosbags.typesys import Stores, get_typestore
+
+from ballscrew_ros.cli.twin import main
+from ballscrew_ros.params import load_params
+
+sys.path.insert(0, str(Path(__file__).parent))
+import twin_support as ts  # noqa: E402
+
+PNG = b"\x89PNG\r\n\x1a\n"
+RATE = 10_000.0      # the twin's output rate [Hz]: one sample is 0.1 ms
+
+
+@pytest.fixture(scope="module")
+def truth() -> ts.TrueRun:
+    return ts.true_run()
+
+
+@pytest.fixture(scope="module")
+def csv_run(truth: ts.TrueRun, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    tab = ts.table(truth)
+    path = tmp_path_factory.mktemp("csv") / "run.csv"
+    np.savetxt(path, np.column_stack(list(tab.values())), delimiter=",", header=",".join(tab),
+               comments="", fmt="%.12g")
+    return path
+
+
+def _stamp(types: dict, t: float) -> object:
+    ns = int(round(t * 1e9))
+    return types["std_msgs/msg/Header"](
+        stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10 ** 9, nanosec=ns % 10 ** 9),
+        frame_id="worktable")
+
+
+@pytest.fixture(scope="module")
+def bag_run(truth: ts.TrueRun, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The run as a bag (the project's writer): Imu at 8 kHz, JointState at 1 kHz, WrenchStamped
+    at 4 kHz, each stamped on the log's clock."""
+    return write_bag(tmp_path_factory.mktemp("bag") / "run_bag", ts.topic_series(truth))
+
+
+def write_bag(bag: Path, series: dict) -> Path:
+    from ballscrew_ros.bag.writer import BagWriter
+
+    store = get_typestore(Stores.ROS2_KILTED)
+    types = store.types
+    vec = types["geometry_msgs/msg/Vector3"]
+    with BagWriter(bag) as writer:
+        for topic, msgtype in (("/worktable/imu", "sensor_msgs/msg/Imu"),
+                               ("/joint_states", "sensor_msgs/msg/JointState"),
+                               ("/table/wrench", "geometry_msgs/msg/WrenchStamped"),
+                               ("/empty/wrench", "geometry_msgs/msg/WrenchStamped")):
+            writer.add_topic(topic, msgtype)
+        messages = []
+        for t, a in zip(*series["accel"]):
+            msg = types["sensor_msgs/msg/Imu"](
+                header=_stamp(types, t),
+                orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=np.zeros(9), angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+                angular_velocity_covariance=np.zeros(9),
+                linear_acceleration=vec(x=0.0, y=0.0, z=float(a)),
+                linear_acceleration_covariance=np.zeros(9))
+            messages.append((t, "/worktable/imu", "sensor_msgs/msg/Imu", msg))
+        for t, x in zip(*series["position"]):
+            msg = types["sensor_msgs/msg/JointState"](
+                header=_stamp(types, t), name=["table"], position=np.array([x]),
+                velocity=np.array([]), effort=np.array([]))
+            messages.append((t, "/joint_states", "sensor_msgs/msg/JointState", msg))
+        for t, f in zip(*series["force"]):
+            msg = types["geometry_msgs/msg/WrenchStamped"](
+                header=_stamp(types, t), wrench=types["geometry_msgs/msg/Wrench"](
+                    force=vec(x=0.0, y=0.0, z=float(f)), torque=vec(x=0.0, y=0.0, z=0.0)))
+            messages.append((t, "/table/wrench", "geometry_msgs/msg/WrenchStamped", msg))
+        for t, topic, msgtype, msg in sorted(messages, key=lambda m: m[0]):
+            writer.write(topic, store.serialize_cdr(msg, msgtype), int(round(t * 1e9)))
+    return bag
+
+
+def _params_file(path: Path, values: dict[str, float]) -> Path:
+    tree: dict[str, dict[str, float]] = {}
+    for key, value in values.items():
+        group, name = key.split(".")
+        tree.setdefault(group, {})[name] = value
+    path.write_text(yaml.safe_dump(tree))
+    return path
+
+
+COMMON = ["--dt", str(ts.DT), "--output-rate", str(RATE)]
+
+
+def _check_fit(out: Path) -> dict:
+    twin = json.loads((out / "twin.json").read_text())
+    assert twin["schema"] == "ballscrew_ros.twin/1"
+    fit = twin["fit"]
+    preload, zeta = fit["preload.axial_preload"], fit["damping.zeta"]
+    assert preload["value"] == pytest.approx(2000.0, rel=0.05)
+    assert zeta["value"] == pytest.approx(0.03, rel=0.15)
+    assert 0 < preload["sigma"] < 200 and 0 < zeta["sigma"] < 0.01
+    assert twin["lag_s"] == pytest.approx(ts.ACCEL_DELAY, abs=1.0 / RATE)
+    fitted = load_params(out / "params.yaml")     # the simulator and the node accept it
+    assert fitted.preload.axial_preload == pytest.approx(preload["value"])
+    # the segments: the two feeds and the reversal, in mm/min
+    feeds = sorted(round(s["feed_mm_min"]) for s in twin["segments"])
+    assert feeds == [-3000, 2400, 4800]
+    for s in twin["segments"]:
+        assert s["simulated_rms"] == pytest.approx(s["measured_rms"], rel=0.15)
+    for name in ("speed_profile.png", "segment_overlay.png", "frf.png", "order_spectrum.png",
+                 "spectra_overlay.png"):
+        assert (out / name).read_bytes().startswith(PNG)
+    report = (out / "report.md").read_text()
+    assert "preload.axial_preload" in report and "| from [s]" in report
+    return twin
+
+
+def test_csv_fit_recovers_preload_and_damping(csv_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "twin"
+    assert main(["--measured", str(csv_run), "--position-col", "pos_mm",
+                 "--force-col", "force_n", "--accel-col", "acc_g", "--units", "g",
+                 "--fit", "damping,preload", "--out", str(out), *COMMON]) == 0
+    twin = _check_fit(out)
+    series = np.genfromtxt(out / "twin_timeseries.csv", delimiter=",", names=True,
+                           skip_header=1)
+    assert series["t"][0] == pytest.approx(ts.T0 + ts.ACCEL_DELAY, abs=1e-3)   # the log's clock
+    orders = twin["metrics"]["orders"]
+    assert orders["predicted_ball_passage_order"] > 0
+
+
+def test_bag_fit_recovers_preload_and_damping(bag_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "twin"
+    assert main(["--measured", str(bag_run), "--position-topic", "/joint_states",
+                 "--position-units", "m", "--force-topic", "/table/wrench",
+                 "--accel-topic", "/worktable/imu", "--fit", "damping,preload",
+                 "--out", str(out), *COMMON]) == 0
+    _check_fit(out)
+
+
+def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "twin"
+    params = _params_file(tmp_path / "true.yaml", ts.TRUE)
+    assert main(["--measured", str(csv_run), "--position-col", "pos_mm",
+                 "--force-col", "force_n", "--accel-col", "acc_g", "--units", "g",
+                 "--params", str(params), "--out", str(out), *COMMON]) == 0
+    twin = json.loads((out / "twin.json").read_text())
+    assert twin["metrics"]["comparison"]["correlation"] > 0.95
+    assert twin["fit"] is None and not (out / "params.yaml").exists()
+    assert all(s["correlation"] > 0.95 for s in twin["segments"])
+
+
+def _csv(path: Path, columns: dict[str, np.ndarray]) -> Path:
+    np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",",
+               header=",".join(columns), comments="", fmt="%.12g")
+    return path
+
+
+def _bad_tables(tmp_path: Path) -> dict[str, tuple[Path, list[str], str]]:
+    t = np.arange(2000) / 1000.0
+    good = {"time": t, "acc": np.sin(300 * t), "pos": 10 * t, "force": np.cos(200 * t)}
+    back = dict(good, time=np.concatenate([t[:500], t[500:] - 0.3]))
+    nan = dict(good, force=np.full(t.size, np.nan))
+    cols = ["--position-col", "pos", "--force-col", "force", "--accel-col", "acc"]
+    return {
+        "backwards": (_csv(tmp_path / "back.csv", back), cols, "not strictly increasing"),
+        "missing": (_csv(tmp_path / "good.csv", good),
+                    ["--position-col", "pos", "--accel-col", "accel_z"], "no channel 'accel_z'"),
+        "all_nan": (_csv(tmp_path / "nan.csv", nan), cols, "'force'"),
+    }
+
+
+@pytest.mark.parametrize("case", ["backwards", "missing", "all_nan"])
+def test_bad_table_input(case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path, cols, message = _bad_tables(tmp_path)[case]
+    assert main(["--measured", str(path), *cols, "--out", str(tmp_path / "o"), *COMMON]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ballscrew-twin: error:") and message in err, err
+    assert "Traceback" not in err
+
+
+def test_short_accelerometer_log(truth: ts.TrueRun, tmp_path: Path,
+                                 capsys: pytest.CaptureFixture[str]) -> None:
+    """A bag whose Imu stops half-way through the motion."""
+    series = ts.topic_series(truth)
+    t, a = series["accel"]
+    series["accel"] = (t[: t.size // 2], a[: t.size // 2])
+    bag = write_bag(tmp_path / "short_bag", series)
+    assert main(["--measured", str(bag), "--position-topic", "/joint_states",
+                 "--position-units", "m", "--accel-topic", "/worktable/imu",
+                 "--out", str(tmp_path / "o"), *COMMON]) == 2
+    err = capsys.readouterr().err
+    assert "acceleration channel" in err and "less than the motion" in err, err
+
+
+def test_bad_bag_input(bag_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                       ) -> None:
+    base = ["--measured", str(bag_run), "--position-topic", "/joint_states",
+            "--position-units", "m", "--accel-topic", "/worktable/imu",
+            "--out", str(tmp_path / "o"), *COMMON]
+    assert main([*base, "--force-topic", "/empty/wrench"]) == 2
+    err = capsys.readouterr().err
+    assert "/empty/wrench" in err and "no messages" in err, err
+    assert main([*base, "--force-topic", "/nothing"]) == 2
+    assert "no topic '/nothing'" in capsys.readouterr().err
+
+
+def test_bad_input_in_a_real_process(tmp_path: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.twin", "--measured",
+                           str(tmp_path / "absent.csv"), "--position-col", "p",
+                           "--accel-col", "a", "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "absent.csv" in proc.stderr and "Traceback" not in proc.stderr

@@ -1,0 +1,121 @@
+"""A synthetic 'measured' run made with the model itself, for the twin tests: a varying feed
+(two feeds, accelerations, a reversal), a band-limited random axial force on a constant one,
+recorded at other rates than the model's, with a time offset, a sensor delay and noise."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ballscrew_ros.params import load_params
+from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
+
+TRUE = {"preload.axial_preload": 2000.0, "damping.zeta": 0.03}
+DT = 1e-5
+PERIOD = 1e-4          # the model's output period [s]
+DURATION = 2.4         # [s]
+T0 = 3.7               # the log's clock at the start [s]
+ACCEL_DELAY = 2.5e-3   # the accelerometer's latency [s]
+ACCEL_RATE = 8000.0    # [Hz]
+TABLE_RATE = 2000.0    # position and force in the CSV [Hz]
+F_MEAN = 500.0         # [N]
+F_BAND = (60.0, 1500.0)
+F_RMS = 250.0          # [N]
+
+
+def feed(t: np.ndarray) -> np.ndarray:
+    """Feed velocity [m/s]: 0.04 m/s, up to 0.08, then a reversal to −0.05 (smooth ramps)."""
+    def step(t0: float, width: float) -> np.ndarray:
+        return 0.5 * (1 - np.cos(np.pi * np.clip((t - t0) / width, 0.0, 1.0)))
+    return 0.04 + 0.04 * step(0.6, 0.08) - 0.13 * step(1.4, 0.12)
+
+
+def position(t: np.ndarray) -> np.ndarray:
+    """∫feed dt from 0 [m] (fine trapezoid, exact enough at 1e-10 m)."""
+    fine = np.linspace(0.0, DURATION + 0.01, 200_001)
+    x = np.concatenate([[0.0], np.cumsum(0.5 * (feed(fine)[1:] + feed(fine)[:-1])
+                                         * np.diff(fine))])
+    return np.interp(t, fine, x)
+
+
+@dataclass(frozen=True)
+class Multisine:
+    """A band-limited random force: many sinusoids with random phases, analytic at any t."""
+
+    f: np.ndarray
+    amp: np.ndarray
+    phase: np.ndarray
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        out = np.full(t.shape, F_MEAN)
+        for fk, ak, pk in zip(self.f, self.amp, self.phase):
+            out += ak * np.sin(2 * math.pi * fk * t + pk)
+        return out
+
+
+def random_force(seed: int = 7) -> Multisine:
+    rng = np.random.default_rng(seed)
+    f = np.arange(F_BAND[0], F_BAND[1], 1.7)
+    amp = np.full(f.size, F_RMS * math.sqrt(2.0 / f.size))
+    return Multisine(f, amp, rng.uniform(0, 2 * math.pi, f.size))
+
+
+@dataclass(frozen=True)
+class TrueRun:
+    t: np.ndarray        # model time of each output row [s], from 0
+    accel: np.ndarray    # a_feed + a_z_w [m/s²]
+    force: Multisine
+
+
+def true_run(position_xi: float = 0.5) -> TrueRun:
+    """The model with the true parameters, driven period by period (the servo follows the
+    feed exactly), the force held over each period at its mid-point value."""
+    params = load_params(overrides={**TRUE, "integrator.dt": DT})
+    force = random_force()
+    n = int(round(DURATION / PERIOD))
+    grid = PERIOD * np.arange(n + 1)
+    v = feed(grid)
+    f_mid = force(grid[:-1] + PERIOD / 2)
+    s = Session(params, position=position_xi, output_period=PERIOD, backend="auto",
+                limits=default_limits(params, max_speed=1.0, max_acceleration=50.0),
+                command=AxisCommand(feed_velocity=float(v[0]), force=(0.0, 0.0, float(f_mid[0]))))
+    rows = []
+    for k in range(n):
+        s.set_command(AxisCommand(feed_velocity=float(v[k + 1]),
+                                  force=(0.0, 0.0, float(f_mid[k]))))
+        rows.append(s.advance(1))
+    out = Samples.concat(rows)
+    return TrueRun(t=grid[1:], accel=out.feed_acceleration + out.a[:, 2], force=force)
+
+
+def accel_record(run: TrueRun, noise: float = 0.05, seed: int = 1
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The accelerometer: resampled to ACCEL_RATE, noisy (share of its RMS), on the log's
+    clock and ACCEL_DELAY late (its sample at model time t carries the log time T0 + t + D)."""
+    import scipy.signal
+    rng = np.random.default_rng(seed)
+    a = scipy.signal.resample_poly(run.accel, int(ACCEL_RATE / 400), int(1 / PERIOD / 400))
+    a = a + rng.normal(0.0, noise * np.std(a), a.size)
+    return T0 + ACCEL_DELAY + run.t[0] + np.arange(a.size) / ACCEL_RATE, a
+
+
+def table(run: TrueRun) -> dict[str, np.ndarray]:
+    """One time base (the accelerometer's): time, accel [g], position [mm], force [N]."""
+    t, a = accel_record(run)
+    model_t = t - T0
+    keep = model_t <= DURATION
+    t, a, model_t = t[keep], a[keep], model_t[keep]
+    return {"time": t, "acc_g": a / 9.80665, "pos_mm": 1e3 * position(model_t),
+            "force_n": run.force(model_t)}
+
+
+def topic_series(run: TrueRun, position_rate: float = 1000.0, force_rate: float = 4000.0
+                 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each channel at its own rate: accel [m/s²], position [m], force [N]."""
+    t_p = np.arange(int(DURATION * position_rate) + 1) / position_rate
+    t_f = np.arange(int(DURATION * force_rate) + 1) / force_rate
+    return {"accel": accel_record(run), "position": (T0 + t_p, position(t_p)),
+            "force": (T0 + t_f, run.force(t_f))}
