@@ -215,6 +215,67 @@ def test_mfpt_record_report(tmp_path: Path) -> None:
     assert -1.5 < bp["error_percent"] < -0.3
 
 
+@pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
+                                              "is not on this machine")
+def test_mfpt_envelope_order(tmp_path: Path) -> None:
+    """--orders at the record's constant 25 Hz shaft speed: the envelope order spectrum's line
+    is the inner-race order 4.755 within 1 %."""
+    out = tmp_path / "mfpt_orders"
+    assert main(["--measured", str(MFPT), "--channel", "bearing.gs", "--rate-field",
+                 "bearing.sr", "--units", "g", "--orders", "--envelope-band", "2000:8000",
+                 "--bearing", "balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
+                 "--out", str(out)]) == 0
+    orders = json.loads((out / "metrics.json").read_text())["orders"]
+    assert orders["predicted_ball_passage_order"] == pytest.approx(118.875 / 25, rel=1e-4)
+    bp = orders["channels"]["measured"]["ball_passage"]
+    assert abs(bp["error_percent"]) < 1.0
+    assert orders["channels"]["measured"]["envelope_order_peaks"][0]["order"] == \
+        pytest.approx(bp["order"])
+    assert (out / "order_spectrum.png").read_bytes().startswith(PNG)
+
+
+def _imu_bag(path: Path, t: np.ndarray, a: np.ndarray) -> Path:
+    from ballscrew_ros.bag.writer import BagWriter
+
+    store = get_typestore(Stores.ROS2_KILTED)
+    types = store.types
+    vec = types["geometry_msgs/msg/Vector3"]
+    with BagWriter(path) as writer:
+        writer.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
+        for ti, ai in zip(t, a):
+            ns = int(round(ti * 1e9))
+            msg = types["sensor_msgs/msg/Imu"](
+                header=types["std_msgs/msg/Header"](
+                    stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10 ** 9,
+                                                               nanosec=ns % 10 ** 9),
+                    frame_id="worktable"),
+                orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=np.zeros(9), angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+                angular_velocity_covariance=np.zeros(9),
+                linear_acceleration=vec(x=0.0, y=0.0, z=float(ai)),
+                linear_acceleration_covariance=np.zeros(9))
+            writer.write("/worktable/imu", store.serialize_cdr(msg, "sensor_msgs/msg/Imu"), ns)
+    return path
+
+
+def test_two_bags_are_aligned_by_their_timestamps(sim_run: Path, tmp_path: Path) -> None:
+    """The twin's bag starts 1.3 s after the sensor's on one clock, and the sensor reads 2.5 ms
+    late: the timestamps put them together, the cross-correlation finds the 2.5 ms."""
+    t, a = sensor_reading(sim_run)
+    epoch = 1_700_000_000.0
+    sensor = _imu_bag(tmp_path / "sensor", epoch + t + LAG / SIM_RATE, a)
+    t_sim = t[t > 0.1]
+    twin = _imu_bag(tmp_path / "twin", epoch + t_sim, a[t > 0.1])
+    out = tmp_path / "report"
+    assert main(["--measured", str(sensor), "--sim", str(twin), "--feed-mm-min", str(FEED),
+                 "--resolution", "5", "--out", str(out)]) == 0
+    c = json.loads((out / "metrics.json").read_text())["comparison"]
+    assert c["aligned_by"] == "timestamps+xcorr"
+    assert c["start_offset_s"] == pytest.approx(t_sim[0] - t[0] - LAG / SIM_RATE, abs=1e-6)
+    assert c["lag_s"] == pytest.approx(LAG / SIM_RATE, abs=1.01 / SIM_RATE)
+    assert c["correlation"] > 0.99
+
+
 def test_empty_file_fails_cleanly_in_a_real_process(tmp_path: Path) -> None:
     (tmp_path / "empty.csv").write_text("")
     proc = run_cli(["--measured", str(tmp_path / "empty.csv"), "--out", str(tmp_path / "o")])
