@@ -24,9 +24,12 @@ class ParameterError(ValueError):
 
 
 def _spec(lo: float | None = None, hi: float | None = None, *, choices: tuple[str, ...] = (),
-          lo_open: bool = False, unit: str = "", doc: str = "") -> dict[str, Any]:
-    """Range metadata for a dataclass field: [lo, hi] (or (lo, hi] with lo_open) or choices."""
-    return {"lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "unit": unit, "doc": doc}
+          lo_open: bool = False, unit: str = "", doc: str = "",
+          optional: bool = False) -> dict[str, Any]:
+    """Range metadata for a dataclass field: [lo, hi] (or (lo, hi] with lo_open) or choices;
+    ``optional``: a number that may also be null (not given)."""
+    return {"lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "unit": unit, "doc": doc,
+            "optional": optional}
 
 
 def _f(default: Any, **kw: Any) -> Any:
@@ -62,14 +65,26 @@ class Material:
     density: float = _f(7850.0, lo=0.0, lo_open=True, hi=30000.0, unit="kg/m^3", doc="rho")
 
 
+#: the two forms of the preload, of which a parameter tree gives exactly one
+PRELOAD_FORMS = ("axial_preload", "interference")
+
+
 @dataclass(frozen=True)
 class Preload:
-    axial_preload: float = _f(1690.0, lo=0.0, lo_open=True, hi=1e6, unit="N", doc="F_p")
+    """The double-nut position preload, given as the axial force F_p or as the interference δ0
+    (the normal approach of every ball at q = 0); exactly one of the two is set."""
+
+    axial_preload: float | None = _f(1690.0, lo=0.0, lo_open=True, hi=1e6, unit="N", doc="F_p",
+                                     optional=True)
+    interference: float | None = _f(None, lo=0.0, lo_open=True, hi=1e-4, unit="m",
+                                    doc="delta0 (instead of F_p)", optional=True)
 
 
 @dataclass(frozen=True)
 class Contact:
     hertz_method: str = _f("exact", choices=("exact", "hamrock_brewe"))
+    stiffness_scale: float = _f(1.0, lo=0.0, lo_open=True, hi=10.0,
+                                doc="multiplies the Hertz constant K of every ball")
     slip_factor: float = _f(1.0, lo=0.5, hi=1.5, doc="scales the ball-centre speed")
 
 
@@ -125,8 +140,7 @@ class ModelParams:
     def replace(self, overrides: Mapping[str, Any]) -> "ModelParams":
         """A copy with ``{"group.key": value}`` overrides applied and validated."""
         tree = to_dict(self)
-        for dotted, value in overrides.items():
-            _set_dotted(tree, dotted, value)
+        _apply_layer(tree, overrides, "overrides")
         return from_dict(tree)
 
 
@@ -134,6 +148,10 @@ def _check_value(where: str, f: dataclasses.Field[Any], value: Any) -> Any:
     """Coerce ``value`` to the field's type and check its range; raise ParameterError."""
     meta = f.metadata
     default = f.default
+    if meta["optional"] and value is None:
+        return None
+    if default is None:
+        default = 0.0            # an optional number: checked as a float
     if isinstance(default, bool):
         if isinstance(value, str) and value.lower() in ("true", "false"):
             value = value.lower() == "true"
@@ -202,8 +220,18 @@ def from_dict(tree: Mapping[str, Any]) -> ModelParams:
     return params
 
 
+def _check_preload(p: Preload) -> None:
+    """Exactly one of the two preload forms."""
+    given = [name for name in PRELOAD_FORMS if getattr(p, name) is not None]
+    if len(given) != 1:
+        raise ParameterError(
+            "preload: give either preload.axial_preload (the force F_p, N) or "
+            "preload.interference (δ0, m), " + ("not both" if given else "one of them"))
+
+
 def _check_consistency(p: ModelParams) -> None:
     """Relations between fields that single ranges cannot express."""
+    _check_preload(p.preload)
     g = p.geometry
     if g.screw_groove_radius <= g.ball_radius or g.nut_groove_radius <= g.ball_radius:
         raise ParameterError(
@@ -283,14 +311,30 @@ def load_params(path: str | Path | None = None,
     if path is not None:
         user = read_yaml(path)
         user = user.get("ballscrew", user) if "ballscrew" in user else user
+        flat: dict[str, Any] = {}
         for group, values in user.items():
             if group not in tree:
                 raise ParameterError(
                     f"{path}: {group}: unknown parameter group (known: {', '.join(sorted(tree))})")
             if not isinstance(values, dict):
                 raise ParameterError(f"{path}: {group}: expected a mapping of parameters")
-            for key, value in values.items():
-                _set_dotted(tree, f"{group}.{key}", value)
-    for dotted, value in (overrides or {}).items():
-        _set_dotted(tree, dotted, value)
+            flat.update({f"{group}.{key}": value for key, value in values.items()})
+        _apply_layer(tree, flat, str(path))
+    _apply_layer(tree, overrides or {}, "overrides")
     return from_dict(tree)
+
+
+def _apply_layer(tree: dict[str, Any], layer: Mapping[str, Any], source: str) -> None:
+    """Set ``{"group.key": value}`` items of one layer (a file, the overrides) on the tree. A
+    layer that gives one preload form replaces the form of the layers below it (the shipped
+    force, a file's interference); one layer giving both is an error."""
+    forms = [k for k in PRELOAD_FORMS if layer.get(f"preload.{k}") is not None]
+    if len(forms) > 1:
+        raise ParameterError(
+            f"{source}: preload: give either preload.axial_preload (the force F_p, N) or "
+            "preload.interference (δ0, m), not both")
+    for dotted, value in layer.items():
+        _set_dotted(tree, dotted, value)
+    for other in PRELOAD_FORMS:
+        if forms and other != forms[0]:
+            tree["preload"][other] = None

@@ -19,10 +19,14 @@ material:
   youngs_modulus: 206.0e+9      # E [Pa]                                           [P]
   poisson_ratio: 0.3            # ν                                                [P]
   density: 7850.0               # ρ, steel, for the shaft equivalent masses [kg/m³] [C]
-preload:
+preload:                        # give ONE of the two (a file or --set giving one replaces the other)
   axial_preload: 1690.0         # F_p, double-nut position preload [N]            [P]
+  interference: null            # δ0, the preload as the normal approach of every ball [m];
+                                # with contact.stiffness_scale ≠ 1 δ0 stays and F_p follows
 contact:
   hertz_method: exact           # exact (elliptic integrals) | hamrock_brewe      [S]
+  stiffness_scale: 1.0          # multiplies the Hertz constant K of every ball (softer real
+                                # contacts; fitted by `ballscrew-calibrate static`)   [C]
   slip_factor: 1.0              # scales the ball-centre speed ω_m (1 = pure rolling; calibrated)
 recirculation:
   transition_length: 0.00714    # l_t [m]; 0 = abrupt loading and unloading       [C]

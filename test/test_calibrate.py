@@ -209,3 +209,50 @@ def test_resonance_out_of_reach(tmp_path: Path, capsys: pytest.CaptureFixture[st
     err = capsys.readouterr().err
     assert "no preload.axial_preload" in err and "reaches the target" in err
     assert not (tmp_path / "o" / "params.yaml").exists()
+
+
+# -- writing the parameter file (issue 14) ----------------------------------------------------
+
+def test_write_params_into_a_file_under_ballscrew(tmp_path: Path) -> None:
+    """The fitted preload goes under `ballscrew:` where load_params reads it (it was written at
+    the top level and ignored: 2500 N written, 1690 N loaded); the document's rest stays."""
+    path = tmp_path / "params.yaml"
+    path.write_text("duration: 0.1\nballscrew:\n  damping:\n    zeta: 0.04\n")
+    calibrate.write_params(path, {"preload": {"axial_preload": 2500.0}})
+    loaded = load_params(path)
+    assert loaded.preload.axial_preload == 2500.0 and loaded.damping.zeta == 0.04
+    text = path.read_text()
+    assert "duration: 0.1" in text and "\npreload:" not in text
+
+
+@pytest.mark.parametrize("nested", [False, True], ids=["top", "ballscrew"])
+def test_calibrate_with_params_start_keeps_its_values(tmp_path: Path, params: ModelParams,
+                                                      nested: bool) -> None:
+    """--params START: params.yaml is START with the fitted value merged in, so it can replace
+    START (its preload of 2000 N and its contact angle stay)."""
+    start = tmp_path / "start.yaml"
+    tree = "preload:\n  axial_preload: 2000.0\ngeometry:\n  contact_angle_deg: 40.0\n"
+    start.write_text("ballscrew:\n" + "".join(f"  {line}\n" for line in tree.splitlines())
+                     if nested else tree)
+    target = calibrate.axial_mode(load_params(start)).frequency_hz * 1.01
+    out = tmp_path / "cal"
+    assert main(["resonance", "--measured-hz", str(target), "--parameter",
+                 "material.youngs_modulus", "--params", str(start), "--out", str(out)]) == 0
+    written = load_params(out / "params.yaml")
+    assert written.preload.axial_preload == 2000.0
+    assert written.geometry.contact_angle_deg == 40.0
+    assert written.material.youngs_modulus > 206e9
+    assert calibrate.axial_mode(written).frequency_hz == pytest.approx(target, rel=1e-3)
+
+
+def test_fitted_preload_force_replaces_a_start_interference(tmp_path: Path) -> None:
+    """A resonance fit of the force into a START that gives the interference: one form only."""
+    start = tmp_path / "start.yaml"
+    start.write_text("preload:\n  interference: 3.0e-6\n")
+    base = load_params(start)
+    target = calibrate.axial_mode(base).frequency_hz * 1.01
+    out = tmp_path / "cal"
+    assert main(["resonance", "--measured-hz", str(target), "--params", str(start),
+                 "--out", str(out)]) == 0
+    written = load_params(out / "params.yaml")
+    assert written.preload.interference is None and written.preload.axial_preload > 0

@@ -12,6 +12,7 @@ from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.kinematics import ball_angles
 from ballscrew_ros.model.recirculation import transition_weights
 from ballscrew_ros.params import load_params
+from ballscrew_ros.session import AxisCommand, Session
 
 
 def test_ball_angles_follow_integrated_phase(model):
@@ -139,3 +140,17 @@ def test_exit_cases_1_and_2():
     assert case2.remaining_angle + case2.transition_angle < case2.spacing
     counts = exit_transition_balls(case2, phases)
     assert np.any(counts == 0) and np.any(counts == 1)
+
+
+def test_unloaded_section_reports_the_nominal_angle():
+    """Issue 16 D2: a section without a loaded ball reports α0, not NaN; an accepted 20 kN axial
+    force gives finite contact outputs from the session (reference and fast backends)."""
+    params = load_params(overrides={"integrator.dt": 1e-5})
+    for backend in ("reference", "fast"):
+        session = Session(params, backend=backend,
+                          command=AxisCommand(force=(0.0, 0.0, 20000.0)))
+        out = session.advance(3)
+        assert np.all(out.loaded_balls[:, 0] == 0), backend       # the left section is off
+        assert np.all(np.isfinite(out.mean_contact_angle)), backend
+        assert np.all(out.mean_contact_angle[:, 0] == params.geometry.alpha0), backend
+        assert np.all(np.isfinite(out.axial_load)) and np.all(np.isfinite(out.contact_force))

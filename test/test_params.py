@@ -67,3 +67,29 @@ def test_parse_overrides():
     assert parse_overrides(["a.b=1", " c.d = x "]) == {"a.b": "1", "c.d": "x"}
     with pytest.raises(ParameterError, match="dotted.key=value"):
         parse_overrides(["novalue"])
+
+
+def test_preload_as_force_or_interference(tmp_path):
+    """One of the two forms: a layer (file, overrides) giving one replaces the shipped force;
+    one layer giving both, or a tree with neither, is an error naming both keys."""
+    p = load_params(overrides={"preload.interference": "3.0e-6"})
+    assert p.preload.interference == 3e-6 and p.preload.axial_preload is None
+    f = tmp_path / "interference.yaml"
+    f.write_text("ballscrew:\n  preload:\n    interference: 4.0e-6\n")
+    assert load_params(f).preload.interference == 4e-6
+    back = load_params(f, {"preload.axial_preload": 2000})        # the override's form wins
+    assert back.preload.axial_preload == 2000.0 and back.preload.interference is None
+    assert p.replace({"preload.axial_preload": 1500}).preload.interference is None
+    both = {"preload.axial_preload": 2000, "preload.interference": 3e-6}
+    with pytest.raises(ParameterError, match="axial_preload.*interference.*not both"):
+        load_params(overrides=both)
+    f.write_text("preload:\n  axial_preload: 2000\n  interference: 3.0e-6\n")
+    with pytest.raises(ParameterError, match="not both"):
+        load_params(f)
+    with pytest.raises(ParameterError, match="one of them"):
+        load_params(overrides={"preload.axial_preload": None})
+    with pytest.raises(ParameterError, match="preload.interference.*out of range"):
+        load_params(overrides={"preload.interference": -1e-6})
+    with pytest.raises(ParameterError, match="contact.stiffness_scale.*out of range"):
+        load_params(overrides={"contact.stiffness_scale": 0})
+    assert to_dict(p)["preload"] == {"axial_preload": None, "interference": 3e-6}

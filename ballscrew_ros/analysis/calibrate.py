@@ -18,8 +18,8 @@ import yaml
 from ballscrew_ros.analysis import signals
 from ballscrew_ros.analysis.metrics import passage_match, screw_prediction
 from ballscrew_ros.analysis.signals import AnalysisError
-from ballscrew_ros.model.build import DOF_NAMES
-from ballscrew_ros.params import ModelParams, load_params, read_yaml
+from ballscrew_ros.model.build import DOF_NAMES, build_model
+from ballscrew_ros.params import PRELOAD_FORMS, ModelParams, load_params, read_yaml
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.modal import linear_modes
 
@@ -227,6 +227,8 @@ class ResonanceFit:
 
 
 def _get(params: ModelParams, dotted: str) -> float:
+    if dotted == "preload.axial_preload":        # F_p also when the preload is an interference
+        return build_model(params).preload_force
     group, key = dotted.split(".")
     return float(getattr(getattr(params, group), key))
 
@@ -340,20 +342,32 @@ def fit_slip(points: list[SlipPoint], start_slip: float) -> SlipFit:
 
 # -- output ----------------------------------------------------------------------------------
 
-def write_params(path: Path, tree: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Merge a partial parameter tree into the YAML at ``path`` (created if absent), check that
-    load_params accepts it, and return the merged tree."""
-    merged: dict[str, dict[str, Any]] = {}
-    if path.exists():
-        load_params(path)       # an existing file must be a valid tree before we add to it
-        merged = read_yaml(path)
+def write_params(path: Path, tree: dict[str, dict[str, Any]],
+                 start: Path | None = None) -> dict[str, Any]:
+    """Merge a partial parameter tree into the YAML at ``path`` and return the document written.
+
+    The base is the file at ``path`` if it exists, else the starting parameter file ``start``
+    (so the result can replace it), else nothing. Either may hold its tree at the top level or
+    under ``ballscrew:`` (then the fitted groups go there, where load_params reads them, and
+    the rest of the document stays). A fitted preload form replaces the other one. The result
+    must load with load_params."""
+    base = path if path.exists() else start
+    document: dict[str, Any] = {}
+    if base is not None:
+        load_params(base)       # the base must be a valid tree before we add to it
+        document = read_yaml(base)
+    merged = document.setdefault("ballscrew", {}) if "ballscrew" in document else document
     for group, values in tree.items():
-        merged.setdefault(group, {}).update({k: float(v) for k, v in values.items()})
+        target = merged.setdefault(group, {})
+        if group == "preload":
+            for form in PRELOAD_FORMS:
+                if form not in values:
+                    target.pop(form, None)
+        target.update({k: None if v is None else float(v) for k, v in values.items()})
     text = ("# Fitted by ballscrew-calibrate; load with load_params(path) or --params.\n"
-            + yaml.safe_dump(merged, sort_keys=True))
+            + yaml.safe_dump(document, sort_keys=True))
     tmp = path.with_suffix(".tmp")
     tmp.write_text(text)
     load_params(tmp)            # raises ParameterError if a fitted value is out of range
     tmp.replace(path)
-    return merged
-
+    return document

@@ -1,7 +1,7 @@
 """ballscrew-calibrate: model parameters from measurements (hammer | slip | resonance).
 
-Each subcommand merges what it fits into DIR/params.yaml (a partial parameter tree that
-load_params and --params accept) and writes DIR/calibration_<kind>.json and .md with the fitted
+Each subcommand merges what it fits into DIR/params.yaml (a parameter tree that load_params and
+--params accept; the first fit into DIR starts from --params START's file, so it can replace it) and writes DIR/calibration_<kind>.json and .md with the fitted
 values and their uncertainties. Units at the edges: --feed-mm-min in mm/min, --units of the
 measured files; all else SI.
 """
@@ -219,7 +219,8 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     params_path = out / PARAMS_FILE
-    calibrate.write_params(params_path, result["params"])
+    calibrate.write_params(params_path, result["params"],
+                           Path(args.params) if args.params else None)
     (out / f"calibration_{args.kind}.json").write_text(
         json.dumps(result, indent=2, default=float) + "\n")
     (out / f"calibration_{args.kind}.md").write_text(_markdown(result, params_path))

@@ -35,9 +35,10 @@ class Model:
     k_nut: float                # K_n
     kappa_screw: float
     kappa_nut: float
-    k_hertz: float              # K, combined
+    k_hertz: float              # K = s_K (K_s^{-2/3} + K_n^{-2/3})^{-3/2}, scaled
+    preload_force: float        # F_p [N], given or from the interference
     q0: float                   # Q0 = F_p / (N sin α0 cos λ) [N]
-    delta0: float               # δ0 = (Q0/K)^{2/3} [m]
+    delta0: float               # δ0 = (Q0/K)^{2/3} [m], given or from the force
     section: shaft.ShaftSection
     mass_table: shaft.ShaftMassTable
     active: np.ndarray          # bool per DOF: which DOFs move (single-DOF switch)
@@ -59,6 +60,21 @@ class Model:
                                             self.params.contact.slip_factor)
 
 
+def preload_share(params: ModelParams, k_hertz: float,
+                  lead_angle: float) -> tuple[float, float, float]:
+    """(F_p, Q0, δ0) of the position preload from whichever form the parameters give:
+    force: Q0 = F_p / (N sin α0 cos λ), δ0 = (Q0/K)^{2/3}; interference: Q0 = K δ0^{3/2},
+    F_p = N sin α0 cos λ Q0  (MODEL.md §4; the interference form is beyond it)."""
+    g, pre = params.geometry, params.preload
+    share = g.balls_per_section * math.sin(g.alpha0) * math.cos(lead_angle)
+    if pre.interference is not None:
+        q0 = k_hertz * pre.interference ** 1.5
+        return share * q0, q0, pre.interference
+    assert pre.axial_preload is not None        # params.py: exactly one form is given
+    q0 = pre.axial_preload / share
+    return pre.axial_preload, q0, (q0 / k_hertz) ** (2.0 / 3.0)
+
+
 def build_model(params: ModelParams) -> Model:
     """Derive every constant of MODEL.md §1 from the parameter tree."""
     g, mat = params.geometry, params.material
@@ -77,8 +93,8 @@ def build_model(params: ModelParams) -> Model:
     screw, nut = hertz.groove_contacts(g.pitch_radius, g.ball_radius, g.screw_groove_radius,
                                        g.nut_groove_radius, g.alpha0, mat.youngs_modulus,
                                        mat.poisson_ratio, params.contact.hertz_method)
-    k = hertz.combined_constant(screw.stiffness, nut.stiffness)
-    q0 = params.preload.axial_preload / (g.balls_per_section * math.sin(g.alpha0) * math.cos(lam))
+    k = params.contact.stiffness_scale * hertz.combined_constant(screw.stiffness, nut.stiffness)
+    f_p, q0, delta0 = preload_share(params, k, lam)
     section = shaft.shaft_section(params.shaft.diameter, mat.youngs_modulus, mat.density,
                                   g.screw_length)
     active = np.ones(N_DOF, dtype=bool)
@@ -93,6 +109,6 @@ def build_model(params: ModelParams) -> Model:
         section_phase=np.concatenate([np.zeros(n), np.full(n, g.phase_right)]),
         a0=g.screw_groove_radius + g.nut_groove_radius - 2.0 * g.ball_radius,
         k_screw=screw.stiffness, k_nut=nut.stiffness, kappa_screw=screw.ellipticity,
-        kappa_nut=nut.ellipticity, k_hertz=k, q0=q0, delta0=(q0 / k) ** (2.0 / 3.0),
+        kappa_nut=nut.ellipticity, k_hertz=k, preload_force=f_p, q0=q0, delta0=delta0,
         section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
         active=active)

@@ -126,7 +126,8 @@ def contact_state(model: Model, frames: BallFrames, q: np.ndarray,
 
 @dataclass(frozen=True)
 class SectionSummary:
-    """Per nut section (left, right): loaded balls, axial load [N], mean loaded contact angle [rad]."""
+    """Per nut section (left, right): loaded balls, axial load [N], mean loaded contact angle
+    [rad] — α0 for a section with no loaded ball (a finite number for every output)."""
 
     loaded_balls: tuple[int, int]
     axial_load: tuple[float, float]
@@ -134,7 +135,9 @@ class SectionSummary:
 
 
 def section_summary(model: Model, frames: BallFrames, state: ContactState) -> SectionSummary:
-    """Loaded balls, |Σ Q_z,i| (Q_z,i = Q_i s_η sin α_i cos λ, Eq. 29) and mean α per section."""
+    """Loaded balls, |Σ Q_z,i| (Q_z,i = Q_i s_η sin α_i cos λ, Eq. 29) and mean α of the loaded
+    balls per section; an unloaded section reports the nominal angle α0 (its balls rest at α0
+    when they touch again)."""
     n = model.n_slots
     c_lam = math.cos(model.lead_angle)
     out: dict[str, list[float]] = {"n": [], "fz": [], "alpha": []}
@@ -143,5 +146,5 @@ def section_summary(model: Model, frames: BallFrames, state: ContactState) -> Se
         out["n"].append(int(loaded.sum()))
         out["fz"].append(abs(float(np.sum(state.load[sec] * state.normal[sec, 1] * c_lam))))
         out["alpha"].append(float(state.contact_angle[sec][loaded].mean()) if loaded.any()
-                            else float("nan"))
+                            else model.params.geometry.alpha0)
     return SectionSummary(tuple(out["n"]), tuple(out["fz"]), tuple(out["alpha"]))  # type: ignore[arg-type]

@@ -50,8 +50,8 @@ _JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
 # -- constants of the model in one float array (index names) -------------------------------------
 (_SPACING, _LOADED, _TRANS, _C_LAM, _S_LAM, _C_A0, _S_A0, _PITCH_R, _GROOVE_OFF, _LEAD, _RADIUS0,
  _A0, _K_HERTZ, _OMEGA_GAIN, _OMEGA_SHAPE, _TABLE_MASS, _PRELOAD, _BETA, _GAMMA, _TOL_Q, _TOL_R,
- _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD) = range(26)
-_N_GEO = 26
+ _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD, _ALPHA0) = range(27)
+_N_GEO = 27
 # integer settings
 _MAX_IT, _REFRESH = range(2)
 # per-slot constants (rows of `slots`): iΔφ, cos iΔφ, sin iΔφ, s_η,
@@ -398,7 +398,8 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp,
 
 @njit(**_JIT)
 def _contact_summary(geo, slots, q, ball_phase, frames, balls, force, sections) -> None:
-    """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls."""
+    """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls
+    (α0 for a section without a loaded ball, as contact.section_summary)."""
     _frames(geo, slots, ball_phase, frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     sections[:, :] = 0.0
@@ -411,7 +412,8 @@ def _contact_summary(geo, slots, q, ball_phase, frames, balls, force, sections) 
                                            balls[_BL_NR, i])
     for sec in range(2):
         sections[1, sec] = abs(sections[1, sec])
-        sections[2, sec] = sections[2, sec] / sections[0, sec] if sections[0, sec] > 0 else np.nan
+        sections[2, sec] = (sections[2, sec] / sections[0, sec] if sections[0, sec] > 0
+                            else geo[_ALPHA0])
 
 
 @njit(**_JIT)
@@ -433,14 +435,14 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     geo[_SPACING], geo[_LOADED], geo[_TRANS] = model.spacing, model.loaded_angle, \
         model.transition_angle
     geo[_C_LAM], geo[_S_LAM] = math.cos(model.lead_angle), math.sin(model.lead_angle)
-    geo[_C_A0], geo[_S_A0] = math.cos(g.alpha0), math.sin(g.alpha0)
+    geo[_C_A0], geo[_S_A0], geo[_ALPHA0] = math.cos(g.alpha0), math.sin(g.alpha0), g.alpha0
     geo[_PITCH_R], geo[_GROOVE_OFF], geo[_LEAD] = g.pitch_radius, \
         g.screw_groove_radius - g.ball_radius, g.lead
     geo[_RADIUS0], geo[_A0], geo[_K_HERTZ] = model.a0 + model.delta0, model.a0, model.k_hertz
     # ω_m = slip · 0.5 · ω_s · (1 − r_b cos α0 / r_p), kinematics.ball_centre_speed's order
     geo[_OMEGA_GAIN] = p.contact.slip_factor * 0.5
     geo[_OMEGA_SHAPE] = 1.0 - g.ball_radius * math.cos(g.alpha0) / g.pitch_radius
-    geo[_TABLE_MASS], geo[_PRELOAD] = g.table_mass, p.preload.axial_preload
+    geo[_TABLE_MASS], geo[_PRELOAD] = g.table_mass, model.preload_force
     geo[_BETA], geo[_GAMMA], geo[_TOL_Q], geo[_TOL_R] = ip.beta, ip.gamma, ip.tol_displacement, \
         ip.tol_residual
     geo[_DT_MIN] = ip.dt / 2 ** ip.max_halvings

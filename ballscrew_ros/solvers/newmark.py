@@ -74,7 +74,7 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
     act = model.active
     m, c, k_s = matrices.mass, matrices.damping, matrices.stiffness
     jac_const = np.diag(m / (beta * dt * dt) + k_s) + gamma / (beta * dt) * c
-    tol_r = ip.tol_residual * (model.params.preload.axial_preload + float(np.abs(f_e[:3]).sum()))
+    tol_r = ip.tol_residual * (model.preload_force + float(np.abs(f_e[:3]).sum()))
     q_n, v_n, a_n = state.q, state.v, state.a
     q = q_n + dt * v_n + 0.5 * dt * dt * a_n                        # predictor
     q[~act] = 0.0

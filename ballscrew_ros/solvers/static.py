@@ -29,7 +29,7 @@ def static_equilibrium(model: Model, matrices: AxisMatrices, external: np.ndarra
     act = model.active
     q = np.zeros(N_DOF) if q_start is None else q_start.astype(float).copy()
     tol_q = model.params.integrator.tol_displacement * 1e-3
-    scale = model.params.preload.axial_preload + float(np.abs(external).sum())
+    scale = model.preload_force + float(np.abs(external).sum())
     tol_r = model.params.integrator.tol_residual * scale
     step = np.inf
     for it in range(max_iterations):
