@@ -10,7 +10,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ballscrew_ros.model.build import DOF_NAMES
+from ballscrew_ros.model.build import DOF_NAMES, Model
 from ballscrew_ros.params import ModelParams, ParameterError, load_params
 from ballscrew_ros.session import AxisCommand, Samples, Session
 
@@ -224,8 +224,18 @@ def static_summary(params: ModelParams, position: float,
         "axial_load_n": {"left": contact.axial_load[0], "right": contact.axial_load[1]},
         "mean_contact_angle_deg": {k: math.degrees(v) for k, v in
                                    zip(("left", "right"), contact.mean_contact_angle)},
+        "preload": preload_summary(session.model),
     })
     return out
+
+
+def preload_summary(model: Model) -> dict[str, Any]:
+    """Both forms of the preload (the given one and the one that follows from it and the scaled
+    Hertz constant): F_p [N], δ0 [µm]."""
+    p = model.params
+    return {"given": "interference" if p.preload.interference is not None else "axial_preload",
+            "axial_preload_n": model.preload_force, "interference_um": model.delta0 * 1e6,
+            "stiffness_scale": p.contact.stiffness_scale}
 
 
 def timeseries_columns(samples: Samples) -> dict[str, np.ndarray]:

@@ -109,6 +109,24 @@ def test_reversal_equals_reference(overrides):
     assert fast_iters == ref_iters
 
 
+@pytest.mark.parametrize("overrides", [
+    {"contact.stiffness_scale": 0.85},
+    {"contact.stiffness_scale": 0.85, "preload.interference": 3.2e-6},
+], ids=["scale_force", "scale_interference"])
+def test_stiffness_scale_and_interference_equal_reference(overrides):
+    """Issue 13: the scaled K and the preload from the interference reach the kernels; the
+    states equal the reference's to 1e-9 through ball events and the left section lifting off."""
+    session = start(overrides)
+    assert session.model.k_hertz == pytest.approx(0.85 * build_model(load_params()).k_hertz)
+    ref, ref_iters = run(ReferenceBackend(session.model), session, 40, 50)
+    fast, fast_iters = run(FastBackend(session.model), session, 40, 50)
+    for name in ("q", "v", "a"):
+        assert max_relative(ref, fast, name) < REL, name
+    assert fast_iters == ref_iters
+    contact = [FastBackend(session.model).contact(s.q, s.ball_phase) for s in fast[::10]]
+    assert min(c.loaded_balls[0] for c in contact) == 0
+
+
 def test_single_dof_switch():
     session = start({"shaft.deformable": False})
     ref, ref_iters = run(ReferenceBackend(session.model), session, 50, 20)

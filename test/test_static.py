@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.simulate import static_summary
@@ -85,3 +86,58 @@ def test_static_summary_fields(params):
         assert key in out
     assert out["axial_load_n"]["right"] > out["axial_load_n"]["left"]
     assert out["axial_load_n"]["right"] - out["axial_load_n"]["left"] == pytest.approx(5000, rel=0.01)
+
+
+# -- contact.stiffness_scale and the two preload forms (issue 13) ------------------------------
+
+def test_scale_1_and_1690_n_reproduce_todays_numbers():
+    """Written out explicitly, stiffness_scale 1 and axial_preload 1690 N give bit for bit the
+    numbers of the code before the scale existed (values printed by that code)."""
+    p = load_params(overrides={"contact.stiffness_scale": 1.0, "preload.axial_preload": 1690.0})
+    m = build_model(p)
+    assert (m.k_hertz, m.q0, m.delta0) == (8814133962.96283, 52.33757563073631,
+                                           3.27910987986421e-06)
+    for fz, z_um, left, right in ((5000.0, 14.546965229163742, 28.91360752345814,
+                                   5028.91360752346),
+                                  (-3000.0, -8.568741221328517, 3431.968493182148,
+                                   431.9684931821454)):
+        out = static_summary(p, 0.5, (0.0, 0.0, fz))
+        assert (out["z_um"], out["axial_load_n"]["left"], out["axial_load_n"]["right"]) == \
+            (z_um, left, right)
+
+
+def test_scale_with_force_or_interference():
+    """Given as force, F_p stays and δ0 = δ0_nom s^(−2/3); given as interference, δ0 stays and
+    F_p = s F_nom (Q0 = s K δ0^{3/2}). The interference form at the nominal δ0 is the same
+    model as the force form."""
+    nominal = build_model(load_params())
+    s = 0.85
+    force = build_model(load_params(overrides={"contact.stiffness_scale": s}))
+    assert force.k_hertz == pytest.approx(s * nominal.k_hertz, rel=1e-15)
+    assert force.preload_force == 1690.0
+    assert force.delta0 == pytest.approx(nominal.delta0 * s ** (-2 / 3), rel=1e-12)
+    fixed = build_model(load_params(overrides={"contact.stiffness_scale": s,
+                                               "preload.interference": nominal.delta0}))
+    assert fixed.delta0 == nominal.delta0
+    assert fixed.preload_force == pytest.approx(s * 1690.0, rel=1e-12)
+    same = load_params(overrides={"preload.interference": nominal.delta0})
+    assert build_model(same).preload_force == pytest.approx(1690.0, rel=1e-12)
+    z_force = static_summary(load_params(), 0.5, (0.0, 0.0, 3000.0))["z_um"]
+    assert static_summary(same, 0.5, (0.0, 0.0, 3000.0))["z_um"] == pytest.approx(z_force,
+                                                                                   rel=1e-9)
+    softer = static_summary(load_params(overrides={"contact.stiffness_scale": s}), 0.5,
+                            (0.0, 0.0, 3000.0))
+    assert softer["z_um"] > z_force
+
+
+def test_static_summary_reports_both_preload_forms():
+    out = static_summary(load_params(overrides={"contact.stiffness_scale": 0.85,
+                                                "preload.interference": 3e-6}),
+                         0.5, (0.0, 0.0, 0.0))
+    assert out["preload"]["interference_um"] == pytest.approx(3.0, rel=1e-12)
+    assert out["preload"]["given"] == "interference"
+    assert static_summary(load_params(), 0.5, (0.0, 0.0, 0.0))["preload"]["given"] == \
+        "axial_preload"
+    expected = build_model(load_params(overrides={"preload.interference": 3e-6})).preload_force
+    assert out["preload"]["axial_preload_n"] == pytest.approx(0.85 * expected, rel=1e-12)
+    assert out["preload"]["stiffness_scale"] == 0.85

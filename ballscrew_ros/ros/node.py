@@ -35,7 +35,7 @@ from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, R
 from ballscrew_ros.ros.parameters import (declare_model_parameters, declare_node_parameters,
                                           parameter_values, validate_change)
 from ballscrew_ros.ros.recorder import Recorder, custom_data, record_topics
-from ballscrew_ros.ros.report import AxisReport
+from ballscrew_ros.ros.report import AxisReport, preload_values
 from ballscrew_ros.ros.settings import RUNTIME, Settings, Structure, runtime_settings, structure
 from ballscrew_ros.session import Samples, Session, default_limits
 from ballscrew_ros.solvers.errors import ConvergenceError
@@ -269,7 +269,8 @@ class FeedAxisNode(Node):
         d = self.driver
         extra = {"backend": d.session.backend.name,
                  "command_age_s": f"{d.model_time - d.last_velocity_time:.6f}",
-                 "commanded_velocity_m_s": f"{d.velocity:g}"}
+                 "commanded_velocity_m_s": f"{d.velocity:g}",
+                 **preload_values(d.session.model)}
         rec = self.recorder
         extra.update(rec.status() if rec is not None else {"recording": "off"})
         level, message, values = self.report.summary(s, d.settings.speed_factor, extra)

@@ -7,7 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ballscrew_ros.model.build import Model
 from ballscrew_ros.session import Samples
+from ballscrew_ros.simulate import preload_summary
 
 OK, WARN, ERROR = 0, 1, 2
 #: bits of Samples.limited (servo.py via session.py)
@@ -102,3 +104,12 @@ class AxisReport:
         self._ticks, self._window_rejected = [], 0
         self._window_model = self._window_wall = 0.0
         return level, "; ".join(problems) or "running", values
+
+
+def preload_values(model: Model) -> dict[str, str]:
+    """/diagnostics key/values of the preload in both forms (the given one and the one that
+    follows from it with the scaled Hertz constant): F_p [N], δ0 [µm]."""
+    p = preload_summary(model)
+    return {"preload_given": p["given"], "preload_axial_N": f"{p['axial_preload_n']:.3f}",
+            "preload_interference_um": f"{p['interference_um']:.6f}",
+            "contact_stiffness_scale": f"{p['stiffness_scale']:g}"}
