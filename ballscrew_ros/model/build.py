@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -9,6 +10,10 @@ import numpy as np
 
 from ballscrew_ros.model import hertz, kinematics, recirculation, shaft
 from ballscrew_ros.params import ModelParams
+
+#: contact pressure of the static load rating (ISO 76 / ISO 3408-5: a permanent deformation of
+#: 1e-4 of the ball diameter) [Pa]; beyond it the elastic Hertz model no longer holds
+STATIC_RATING_PRESSURE = 4.2e9
 
 #: DOF order of q (MODEL.md §2).
 DOF_NAMES = ("x_w", "y_w", "z_w", "x_s", "y_s", "z_s", "theta_x", "theta_y")
@@ -39,6 +44,7 @@ class Model:
     preload_force: float        # F_p [N], given or from the interference
     q0: float                   # Q0 = F_p / (N sin α0 cos λ) [N]
     delta0: float               # δ0 = (Q0/K)^{2/3} [m], given or from the force
+    max_ball_load: float        # Q at which p_max reaches STATIC_RATING_PRESSURE [N]
     section: shaft.ShaftSection
     mass_table: shaft.ShaftMassTable
     active: np.ndarray          # bool per DOF: which DOFs move (single-DOF switch)
@@ -73,6 +79,18 @@ def preload_share(params: ModelParams, k_hertz: float,
     assert pre.axial_preload is not None        # params.py: exactly one form is given
     q0 = pre.axial_preload / share
     return pre.axial_preload, q0, (q0 / k_hertz) ** (2.0 / 3.0)
+
+
+def with_contact(model: Model, params: ModelParams) -> Model:
+    """The model for ``params`` that differ from ``model.params`` at most in
+    contact.stiffness_scale and the preload: K, F_p, Q0 and δ0 anew, the rest (Hertz
+    geometry, shaft tables) kept — cheap enough for a fit's many evaluations."""
+    for group in ("geometry", "material", "recirculation", "shaft", "integrator"):
+        assert getattr(params, group) == getattr(model.params, group), group
+    k = params.contact.stiffness_scale * hertz.combined_constant(model.k_screw, model.k_nut)
+    f_p, q0, delta0 = preload_share(params, k, model.lead_angle)
+    return dataclasses.replace(model, params=params, k_hertz=k, preload_force=f_p, q0=q0,
+                               delta0=delta0)
 
 
 def build_model(params: ModelParams) -> Model:
@@ -110,5 +128,7 @@ def build_model(params: ModelParams) -> Model:
         a0=g.screw_groove_radius + g.nut_groove_radius - 2.0 * g.ball_radius,
         k_screw=screw.stiffness, k_nut=nut.stiffness, kappa_screw=screw.ellipticity,
         kappa_nut=nut.ellipticity, k_hertz=k, preload_force=f_p, q0=q0, delta0=delta0,
+        max_ball_load=min((STATIC_RATING_PRESSURE / c.pressure_coefficient) ** 3
+                          for c in (screw, nut)),
         section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
         active=active)

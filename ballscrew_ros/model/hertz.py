@@ -11,10 +11,12 @@ from scipy.special import ellipe, ellipk
 
 @dataclass(frozen=True)
 class HertzContact:
-    """One contact: load–approach constant K_j [N/m^1.5] and ellipticity κ."""
+    """One contact: load–approach constant K_j [N/m^1.5], ellipticity κ and the pressure
+    coefficient c_p [Pa/N^(1/3)] of p_max = c_p Q^{1/3}."""
 
     stiffness: float
     ellipticity: float
+    pressure_coefficient: float
 
 
 def _ellipse_exact(alpha_r: float) -> tuple[float, float, float]:
@@ -45,7 +47,10 @@ def contact_constant(rho_x: float, rho_y: float, youngs_modulus: float, poisson_
     ellipse = _ellipse_exact if method == "exact" else _ellipse_hamrock_brewe
     kappa, e_int, f_int = ellipse(alpha_r)
     k = math.pi * kappa * e_prime * math.sqrt(2.0 * e_int * big_r / 9.0) / f_int ** 1.5
-    return HertzContact(stiffness=k, ellipticity=kappa)
+    # p_max = 3Q/(2πab), a = (6κ²𝓔QR/πE')^{1/3}, b = (6𝓔QR/πκE')^{1/3}  (Hamrock & Dowson)
+    c_p = 1.5 / math.pi * (math.pi * e_prime / (6.0 * e_int * big_r)) ** (2.0 / 3.0) \
+        / kappa ** (1.0 / 3.0)
+    return HertzContact(stiffness=k, ellipticity=kappa, pressure_coefficient=c_p)
 
 
 def groove_contacts(pitch_radius: float, ball_radius: float, screw_groove_radius: float,

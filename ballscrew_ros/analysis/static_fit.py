@@ -1,0 +1,367 @@
+"""The contact-stiffness scale and the preload from a static load–deflection test (issue 13).
+
+A known axial force on the worktable, its displacement read with a dial gauge or a laser, at
+several loads (and perhaps several preload settings): :func:`fit_static` finds
+``contact.stiffness_scale`` and the preload (the interference δ0, or the force F_p) by least
+squares on the static model (solvers/static.py), with each row's zero offset of its group as
+further unknowns when only differences were measured. SI inside; µm at the edges (the CSV's
+``z_um`` and the residual table).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+
+from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.model.build import DOF_NAMES, STATIC_RATING_PRESSURE, Model, build_model, \
+    with_contact
+from ballscrew_ros.model.contact import ball_frames, contact_state
+from ballscrew_ros.model.dynamics import DampingCoefficients, axis_matrices
+from ballscrew_ros.params import ModelParams, ParameterError
+from ballscrew_ros.solvers.errors import ConvergenceError
+from ballscrew_ros.solvers.static import static_equilibrium
+
+#: the worktable's axial DOF: what the gauge reads
+Z_W = DOF_NAMES.index("z_w")
+#: columns of a load–deflection table; the first two are required
+COLUMNS = ("force_n", "z_um", "position", "preload_factor", "group")
+#: preload forms a fit can move: the interference δ0 [m] or the axial force F_p [N]
+PRELOAD_AS = {"interference": "preload.interference", "force": "preload.axial_preload"}
+#: relative finite-difference step of the fit's Jacobian (on ln s, ln P)
+DIFF_STEP = 1e-5
+#: smallest singular value, relative to the largest, of the column-scaled Jacobian that still
+#: counts as identified
+RANK_TOLERANCE = 1e-6
+#: fitted parameters this strongly correlated cannot be told apart by the rows
+MAX_CORRELATION = 0.9999
+
+
+@dataclass(frozen=True)
+class LoadTest:
+    """Measured rows (SI): force on the worktable along +z [N], worktable displacement along
+    +z [m], nut position ξ, preload factor and the zero-offset group of each row (−1: none)."""
+
+    force: np.ndarray
+    z: np.ndarray
+    position: np.ndarray
+    preload_factor: np.ndarray
+    group: np.ndarray
+    group_names: tuple[str, ...]
+    source: str
+
+    @property
+    def rows(self) -> int:
+        return int(self.force.size)
+
+
+def read_load_test(path: str | Path, position: float = 0.5, relative: bool = False) -> LoadTest:
+    """A CSV/TSV with a header naming ``force_n`` and ``z_um`` (required), ``position`` (ξ;
+    default ``position``), ``preload_factor`` (default 1) and ``group`` (text; rows of one group
+    share an unknown zero offset). ``relative`` puts every row in one group. Every problem is an
+    AnalysisError naming the file, row and column."""
+    path = Path(path)
+    try:
+        text = path.read_text(errors="strict")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise AnalysisError(f"{path}: cannot read as text ({exc})") from None
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise AnalysisError(f"{path.name}: empty file")
+    delimiter = "\t" if "\t" in lines[0] else (";" if ";" in lines[0] else ",")
+    table = list(csv.reader(io.StringIO("\n".join(lines)), delimiter=delimiter))
+    names = [c.strip().lower() for c in table[0]]
+    missing = [c for c in COLUMNS[:2] if c not in names]
+    if missing:
+        raise AnalysisError(f"{path.name}: missing column {missing[0]!r} (the header must name "
+                            f"{', '.join(COLUMNS[:2])}; optional {', '.join(COLUMNS[2:])}; "
+                            f"found {', '.join(names) or 'none'})")
+    unknown = [c for c in names if c not in COLUMNS]
+    if unknown:
+        raise AnalysisError(f"{path.name}: unknown column {unknown[0]!r} "
+                            f"(known: {', '.join(COLUMNS)})")
+    body = table[1:]
+    if not body:
+        raise AnalysisError(f"{path.name}: a header but no data rows")
+    cols: dict[str, list[Any]] = {c: [] for c in names}
+    for r, row in enumerate(body, start=1):
+        if len(row) != len(names):
+            raise AnalysisError(f"{path.name}: data row {r} has {len(row)} fields, the header "
+                                f"{len(names)}")
+        for name, cell in zip(names, row):
+            cols[name].append(cell.strip() if name == "group" else
+                              _number(cell, f"{path.name}: data row {r}, column {name!r}"))
+    force = np.array(cols["force_n"])
+    z = np.array(cols["z_um"]) * 1e-6
+    xi = np.array(cols.get("position", [position] * len(body)), dtype=float)
+    factor = np.array(cols.get("preload_factor", [1.0] * len(body)), dtype=float)
+    for r in range(len(body)):
+        where = f"{path.name}: data row {r + 1}"
+        if not 0.0 < xi[r] < 1.0:
+            raise AnalysisError(f"{where}: position (ξ) = {xi[r]:g} is out of range (0, 1)")
+        if not factor[r] > 0.0:
+            raise AnalysisError(f"{where}: preload_factor = {factor[r]:g} must be > 0")
+    labels = ["all"] * len(body) if relative else cols.get("group")
+    if labels is None:
+        return LoadTest(force, z, xi, factor, np.full(len(body), -1), (), path.name)
+    names_seen = tuple(dict.fromkeys(labels))
+    if "" in names_seen:
+        r = labels.index("")
+        raise AnalysisError(f"{path.name}: data row {r + 1}: empty group (give every row a "
+                            "group, or leave the column out)")
+    group = np.array([names_seen.index(g) for g in labels])
+    return LoadTest(force, z, xi, factor, group, names_seen, path.name)
+
+
+def _number(cell: str, where: str) -> float:
+    try:
+        value = float(cell)
+    except ValueError:
+        raise AnalysisError(f"{where}: {cell.strip()!r} is not a number") from None
+    if not math.isfinite(value):
+        raise AnalysisError(f"{where}: {value!r} is not finite")
+    return value
+
+
+# -- the model of one row ----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class StaticModel:
+    """The static model with its contact parameters free: z_w of each row for a stiffness
+    scale and a preload (in the fit's form), the row's preload factor applied."""
+
+    base: Model
+    preload_as: str
+
+    def params_for(self, scale: float, preload: float, factor: float = 1.0) -> ModelParams:
+        """The parameters of one row: the preload force times ``factor``, i.e. F_p·f, or δ0·f^(2/3)
+        when the preload is the interference (Q ∝ δ^{3/2}, so both give one model)."""
+        value = preload * (factor if self.preload_as == "force" else factor ** (2.0 / 3.0))
+        return self.base.params.replace({"contact.stiffness_scale": scale,
+                                         PRELOAD_AS[self.preload_as]: value})
+
+    def solve_rows(self, test: LoadTest, scale: float, preload: float,
+                   q_start: np.ndarray | None = None) -> np.ndarray:
+        """q of every row (rows × 8; ball phase 0), the static equilibrium under its force;
+        ``q_start`` (a previous solution) only speeds the Newton iterations up."""
+        q = np.empty((test.rows, len(DOF_NAMES)))
+        models: dict[float, Model] = {}
+        for r in range(test.rows):
+            start = None if q_start is None else q_start[r]
+            q[r] = self.row_state(test, r, scale, preload, models, start)[0]
+        return q
+
+    def row_state(self, test: LoadTest, r: int, scale: float, preload: float,
+                  models: dict[float, Model] | None = None,
+                  q_start: np.ndarray | None = None) -> tuple[np.ndarray, Model]:
+        """(q, model) of row r; ``models`` caches the model per preload factor."""
+        f = float(test.preload_factor[r])
+        models = {} if models is None else models
+        if f not in models:
+            models[f] = with_contact(self.base, self.params_for(scale, preload, f))
+        model = models[f]
+        matrices = axis_matrices(model, float(test.position[r]), DampingCoefficients(0, 0, 0))
+        external = np.zeros(len(DOF_NAMES))
+        external[Z_W] = test.force[r]
+        return static_equilibrium(model, matrices, external, q_start=q_start).q, model
+
+
+def check_range(static: StaticModel, test: LoadTest, scale: float, preload: float) -> None:
+    """Every row's static equilibrium converges and keeps each ball below the load at which
+    the Hertz pressure reaches the static load rating's (the elastic model's range)."""
+    for r in range(test.rows):
+        where = f"{test.source}: data row {r + 1} (force_n = {test.force[r]:g} N)"
+        try:
+            q, model = static.row_state(test, r, scale, preload)
+        except (ConvergenceError, ParameterError) as exc:
+            raise AnalysisError(f"{where}: beyond the model's range ({exc})") from None
+        load = contact_state(model, ball_frames(model, 0.0), q, with_tangent=False).load
+        if load.max() > model.max_ball_load:
+            raise AnalysisError(
+                f"{where}: beyond the model's range: the largest ball load {load.max():.4g} N "
+                f"exceeds {model.max_ball_load:.4g} N, where the Hertz contact pressure reaches "
+                f"the static load rating's {STATIC_RATING_PRESSURE / 1e9:g} GPa")
+
+
+# -- the fit -----------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RowResidual:
+    """One row: measured and fitted displacement and their difference [µm]."""
+
+    force_n: float
+    position: float
+    preload_factor: float
+    group: str
+    measured_um: float
+    fitted_um: float
+    difference_um: float
+
+
+@dataclass(frozen=True)
+class StaticFit:
+    """Fitted stiffness scale and preload with 1σ uncertainties, both preload forms at the fit,
+    the group offsets [µm] (added to the model to give the measured values) and the rows."""
+
+    preload_as: str                 # "interference" or "force": the fitted form
+    stiffness_scale: float
+    stiffness_scale_sigma: float
+    preload: float                  # δ0 [m] or F_p [N], the fitted form
+    preload_sigma: float
+    axial_preload_n: float          # F_p at the fit (given or following)
+    interference_m: float           # δ0 at the fit
+    correlation: float              # between the two fitted parameters
+    offsets_um: dict[str, tuple[float, float]]   # group → (offset, σ)
+    rows: list[RowResidual]
+    rms_um: float
+    start_stiffness_scale: float
+    start_preload: float
+    iterations: int
+
+    def params_tree(self) -> dict[str, dict[str, float]]:
+        """The partial parameter tree of the fit (write_params merges it)."""
+        group, key = PRELOAD_AS[self.preload_as].split(".")
+        return {"contact": {"stiffness_scale": self.stiffness_scale},
+                group: {key: self.preload}}
+
+
+def _unknowns(test: LoadTest) -> list[str]:
+    return ["contact.stiffness_scale", "preload"] + [f"offset of group {g!r}"
+                                                     for g in test.group_names]
+
+
+def fit_static(params: ModelParams, test: LoadTest, preload_as: str = "interference",
+               noise_um: float | None = None) -> StaticFit:
+    """Least squares on the static model: z_model(s, P) + offset_group = z_measured.
+
+    The unknowns are ln s, ln P (both stay positive) and one offset per group. Their covariance
+    is (JᵀJ)⁻¹ σ², σ² the residual variance (or ``noise_um``² if given). Rows that cannot
+    separate the unknowns (fewer rows than unknowns, proportional sensitivities such as every
+    row at one load without a preload change) raise AnalysisError instead of a number."""
+    if preload_as not in PRELOAD_AS:
+        raise AnalysisError(f"preload form {preload_as!r}: expected one of "
+                            f"{', '.join(PRELOAD_AS)}")
+    names = _unknowns(test)
+    n_par = len(names)
+    need = n_par if noise_um else n_par + 1       # one more to estimate the noise
+    if test.rows < need:
+        raise AnalysisError(
+            f"cannot identify {', '.join(names)} from {test.rows} row(s): {n_par} unknowns "
+            f"need at least {need} rows (measure at more loads)")
+    model = build_model(params)
+    static = StaticModel(model, preload_as)
+    s0 = params.contact.stiffness_scale
+    p0 = model.delta0 if preload_as == "interference" else model.preload_force
+    check_range(static, test, s0, p0)
+    onehot = np.zeros((test.rows, len(test.group_names)))
+    for r, g in enumerate(test.group):
+        if g >= 0:
+            onehot[r, g] = 1.0
+    measured_um = test.z * 1e6
+    warm = static.solve_rows(test, s0, p0)       # each evaluation starts from the last one
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        q = static.solve_rows(test, s0 * math.exp(x[0]), p0 * math.exp(x[1]), warm)
+        warm[:] = q
+        return q[:, Z_W] * 1e6 + onehot @ x[2:] - measured_um
+
+    x0 = np.zeros(n_par)
+    x0[2:] = [float(np.mean(measured_um[test.group == g])) for g in range(len(test.group_names))]
+    _identified(_jacobian(residual, x0), names, "at the start values")
+    try:
+        sol = scipy.optimize.least_squares(residual, x0, method="lm", diff_step=DIFF_STEP,
+                                           xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
+    except (ConvergenceError, ParameterError) as exc:
+        raise AnalysisError(f"the fit left the model's range: {exc}") from None
+    jac = _jacobian(residual, sol.x)
+    _identified(jac, names, "at the fit")
+    dof = test.rows - n_par
+    ssr = float(sol.fun @ sol.fun)
+    variance = noise_um ** 2 if noise_um else (ssr / dof if dof > 0 else 0.0)
+    cov = np.linalg.inv(jac.T @ jac) * variance
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    corr = float(cov[0, 1] / (sd[0] * sd[1])) if sd[0] > 0 and sd[1] > 0 else \
+        _correlation(jac)
+    if abs(corr) > MAX_CORRELATION:
+        raise AnalysisError(
+            f"cannot identify contact.stiffness_scale and the preload separately: their "
+            f"correlation is {corr:.6f} (measure further into the load range, past where one "
+            "nut unloads, or at several preload settings)")
+    scale, preload = s0 * math.exp(sol.x[0]), p0 * math.exp(sol.x[1])
+    fitted = with_contact(model, static.params_for(scale, preload))
+    fitted_um = measured_um + sol.fun
+    rows = [RowResidual(float(test.force[r]), float(test.position[r]),
+                        float(test.preload_factor[r]),
+                        test.group_names[test.group[r]] if test.group[r] >= 0 else "",
+                        float(measured_um[r]), float(fitted_um[r]), float(-sol.fun[r]))
+            for r in range(test.rows)]
+    return StaticFit(
+        preload_as=preload_as, stiffness_scale=scale, stiffness_scale_sigma=scale * sd[0],
+        preload=preload, preload_sigma=preload * sd[1], axial_preload_n=fitted.preload_force,
+        interference_m=fitted.delta0, correlation=corr,
+        offsets_um={g: (float(sol.x[2 + i]), float(sd[2 + i]))
+                    for i, g in enumerate(test.group_names)},
+        rows=rows, rms_um=math.sqrt(ssr / test.rows), start_stiffness_scale=s0,
+        start_preload=p0, iterations=int(sol.nfev))
+
+
+def _jacobian(fun: Any, x: np.ndarray) -> np.ndarray:
+    """Central differences (the offsets enter linearly: exact)."""
+    cols = []
+    for i in range(x.size):
+        h = DIFF_STEP * max(1.0, abs(x[i]))
+        up, down = x.copy(), x.copy()
+        up[i] += h
+        down[i] -= h
+        cols.append((fun(up) - fun(down)) / (2 * h))
+    return np.column_stack(cols)
+
+
+def _correlation(jac: np.ndarray) -> float:
+    """Correlation of the first two unknowns from (JᵀJ)⁻¹ alone (for noise-free rows)."""
+    cov = np.linalg.inv(jac.T @ jac)
+    return float(cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1]))
+
+
+def _identified(jac: np.ndarray, names: list[str], when: str) -> None:
+    """AnalysisError unless the column-scaled Jacobian has full rank."""
+    norms = np.linalg.norm(jac, axis=0)
+    if np.any(norms == 0):
+        dead = [n for n, v in zip(names, norms) if v == 0]
+        raise AnalysisError(f"cannot identify {', '.join(dead)} {when}: the rows do not depend "
+                            "on it (e.g. every force is zero)")
+    sv = np.linalg.svd(jac / norms, compute_uv=False)
+    if sv[-1] < RANK_TOLERANCE * sv[0]:
+        raise AnalysisError(
+            f"cannot identify {', '.join(names)} {when}: the rows determine only "
+            f"{int(np.sum(sv >= RANK_TOLERANCE * sv[0]))} combination(s) of them (e.g. every "
+            "row at one load without a preload change: measure at several loads)")
+
+
+def synthetic_test(params: ModelParams, force: np.ndarray, position: float = 0.5,
+                   preload_factor: np.ndarray | None = None, noise_um: float = 0.0,
+                   seed: int = 0, offsets_um: np.ndarray | None = None) -> LoadTest:
+    """Rows the model itself gives at ``params`` (for tests and studies): z_w at each force,
+    plus Gaussian noise [µm] and, per row, a zero offset [µm] (all rows one group if given)."""
+    n = force.size
+    factor = np.ones(n) if preload_factor is None else preload_factor
+    base = LoadTest(force=force, z=np.zeros(n), position=np.full(n, position),
+                    preload_factor=factor, group=np.full(n, -1), group_names=(),
+                    source="synthetic")
+    model = build_model(params)
+    static = StaticModel(model, "force")
+    z = static.solve_rows(base, params.contact.stiffness_scale, model.preload_force)[:, Z_W]
+    rng = np.random.default_rng(seed)
+    z = z + rng.normal(0.0, noise_um * 1e-6, n) if noise_um else z
+    if offsets_um is not None:
+        z = z + offsets_um * 1e-6
+        return LoadTest(force, z, base.position, factor, np.zeros(n, dtype=int), ("all",),
+                        "synthetic")
+    return LoadTest(force, z, base.position, factor, base.group, (), "synthetic")
