@@ -40,6 +40,9 @@ DIFF_STEP = 1e-5
 #: smallest singular value, relative to the largest, of the column-scaled Jacobian that still
 #: counts as identified
 RANK_TOLERANCE = 1e-6
+#: below this change of the rows [µm] per unit change of an unknown (ln s, ln P, an offset in
+#: µm) the rows do not depend on it (the static solution resolves 1e-6 µm)
+MIN_SENSITIVITY_UM = 1e-4
 #: fitted parameters this strongly correlated cannot be told apart by the rows
 MAX_CORRELATION = 0.9999
 
@@ -180,8 +183,9 @@ def check_range(static: StaticModel, test: LoadTest, scale: float, preload: floa
         where = f"{test.source}: data row {r + 1} (force_n = {test.force[r]:g} N)"
         try:
             q, model = static.row_state(test, r, scale, preload)
-        except (ConvergenceError, ParameterError) as exc:
-            raise AnalysisError(f"{where}: beyond the model's range ({exc})") from None
+        except ConvergenceError:
+            raise AnalysisError(f"{where}: beyond the model's range (its static equilibrium "
+                                "does not converge)") from None
         load = contact_state(model, ball_frames(model, 0.0), q, with_tangent=False).load
         if load.max() > model.max_ball_load:
             raise AnalysisError(
@@ -333,8 +337,8 @@ def _correlation(jac: np.ndarray) -> float:
 def _identified(jac: np.ndarray, names: list[str], when: str) -> None:
     """AnalysisError unless the column-scaled Jacobian has full rank."""
     norms = np.linalg.norm(jac, axis=0)
-    if np.any(norms == 0):
-        dead = [n for n, v in zip(names, norms) if v == 0]
+    if np.any(norms < MIN_SENSITIVITY_UM):
+        dead = [n for n, v in zip(names, norms) if v < MIN_SENSITIVITY_UM]
         raise AnalysisError(f"cannot identify {', '.join(dead)} {when}: the rows do not depend "
                             "on it (e.g. every force is zero)")
     sv = np.linalg.svd(jac / norms, compute_uv=False)
@@ -343,6 +347,64 @@ def _identified(jac: np.ndarray, names: list[str], when: str) -> None:
             f"cannot identify {', '.join(names)} {when}: the rows determine only "
             f"{int(np.sum(sv >= RANK_TOLERANCE * sv[0]))} combination(s) of them (e.g. every "
             "row at one load without a preload change: measure at several loads)")
+
+
+def residual_table(fit: StaticFit) -> str:
+    """The rows as a fixed-width table: measured, fitted and their difference [µm]."""
+    lines = [f"{'row':>4} {'force_n':>10} {'ξ':>6} {'factor':>7} {'group':>8} "
+             f"{'measured_um':>12} {'fitted_um':>10} {'diff_um':>9}"]
+    for i, r in enumerate(fit.rows, start=1):
+        lines.append(f"{i:>4} {r.force_n:>10.1f} {r.position:>6.3f} {r.preload_factor:>7.3f} "
+                     f"{r.group[:8]:>8} {r.measured_um:>12.4f} {r.fitted_um:>10.4f} "
+                     f"{r.difference_um:>9.4f}")
+    return "\n".join(lines)
+
+
+#: points per fitted load–deflection curve in the plot
+CURVE_POINTS = 61
+
+
+def plot_fit(params: ModelParams, test: LoadTest, fit: StaticFit, path: Path) -> None:
+    """PNG: measured points (less their group offset) and the fitted curves z_w(F), one per
+    preload factor and position, with the residuals below."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    static = StaticModel(build_model(params), fit.preload_as)
+    offset = np.array([fit.offsets_um[r.group][0] if r.group else 0.0 for r in fit.rows])
+    measured = np.array([r.measured_um for r in fit.rows]) - offset
+    fig, (ax, ax_r) = plt.subplots(2, 1, sharex=True, figsize=(8, 7),
+                                   gridspec_kw={"height_ratios": [3, 1]})
+    combos = sorted(set(zip(test.preload_factor.tolist(), test.position.tolist())))
+    for k, (factor, xi) in enumerate(combos):
+        sel = (test.preload_factor == factor) & (test.position == xi)
+        color = f"C{k % 10}"
+        grid = np.linspace(test.force[sel].min(), test.force[sel].max(), CURVE_POINTS)
+        rows = LoadTest(grid, np.zeros(grid.size), np.full(grid.size, xi),
+                        np.full(grid.size, factor), np.full(grid.size, -1), (), "curve")
+        z = static.solve_rows(rows, fit.stiffness_scale, fit.preload)[:, Z_W] * 1e6
+        ax.plot(grid / 1e3, z, color=color, lw=1.2,
+                label=f"fitted, preload × {factor:g}, ξ = {xi:g}")
+        ax.plot(test.force[sel] / 1e3, measured[sel], "o", color=color, ms=4,
+                mfc="none", label="measured" if k == 0 else None)
+        ax_r.plot(test.force[sel] / 1e3, [fit.rows[i].difference_um
+                                          for i in np.flatnonzero(sel)], "o", color=color, ms=3)
+    ax.set_ylabel("worktable z displacement [µm]")
+    unit = "µm" if fit.preload_as == "interference" else "N"
+    shown = fit.preload * 1e6 if fit.preload_as == "interference" else fit.preload
+    sigma = fit.preload_sigma * 1e6 if fit.preload_as == "interference" else fit.preload_sigma
+    ax.set_title(f"{test.source}: stiffness scale {fit.stiffness_scale:.4f} ± "
+                 f"{fit.stiffness_scale_sigma:.2g}, {fit.preload_as} {shown:.4g} ± {sigma:.2g} "
+                 f"{unit}", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    ax_r.axhline(0.0, color="k", lw=0.6)
+    ax_r.set_ylabel("measured − fitted [µm]")
+    ax_r.set_xlabel("axial force on the worktable [kN]")
+    ax_r.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def synthetic_test(params: ModelParams, force: np.ndarray, position: float = 0.5,

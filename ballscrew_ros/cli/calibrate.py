@@ -1,21 +1,22 @@
-"""ballscrew-calibrate: model parameters from measurements (hammer | slip | resonance).
+"""ballscrew-calibrate: model parameters from measurements (hammer | slip | resonance | static).
 
 Each subcommand merges what it fits into DIR/params.yaml (a parameter tree that load_params and
 --params accept; the first fit into DIR starts from --params START's file, so it can replace it) and writes DIR/calibration_<kind>.json and .md with the fitted
 values and their uncertainties. Units at the edges: --feed-mm-min in mm/min, --units of the
-measured files; all else SI.
+measured files, µm for the static test's displacements; all else SI.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
 from pathlib import Path
 from typing import Any
 
-from ballscrew_ros.analysis import calibrate, loaders, signals
+from ballscrew_ros.analysis import calibrate, loaders, signals, static_fit
 from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.params import ParameterError, load_params
@@ -86,6 +87,24 @@ def build_parser() -> argparse.ArgumentParser:
                    default="preload.axial_preload", help="what to fit (default: the preload)")
     r.add_argument("--force-z", type=float, default=0.0, metavar="N",
                    help="constant axial load during the measurement [N]")
+
+    st = sub.add_parser("static", help="contact stiffness scale and preload from a static "
+                                       "load–deflection test")
+    st.add_argument("--measured", required=True, metavar="FILE",
+                    help="CSV with columns force_n, z_um [µm] and optionally position (ξ), "
+                         "preload_factor, group")
+    st.add_argument("--params", metavar="FILE", help="model parameters to start from")
+    st.add_argument("--position", type=float, default=0.5, metavar="XI",
+                    help="nut position ξ of rows without a position column (default 0.5)")
+    st.add_argument("--relative", action="store_true",
+                    help="only differences were measured: one unknown zero offset for all rows")
+    st.add_argument("--preload-as", choices=tuple(static_fit.PRELOAD_AS),
+                    default="interference",
+                    help="fit the preload as the interference δ0 (default) or as the force F_p")
+    st.add_argument("--noise-um", type=float, metavar="S",
+                    help="known gauge noise (1σ) [µm] for the uncertainties (default: from the "
+                         "residuals)")
+    st.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     return parser
 
 
@@ -196,6 +215,34 @@ def resonance(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def static(args: argparse.Namespace) -> dict[str, Any]:
+    params = load_params(args.params)
+    if args.noise_um is not None and not (math.isfinite(args.noise_um) and args.noise_um > 0):
+        raise AnalysisError("--noise-um must be a positive number of µm")
+    test = static_fit.read_load_test(args.measured, args.position, args.relative)
+    fit = static_fit.fit_static(params, test, args.preload_as, args.noise_um)
+    key = static_fit.PRELOAD_AS[fit.preload_as]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    static_fit.plot_fit(params, test, fit, out / "static_fit.png")
+    return {
+        "kind": "static", "source": test.source,
+        "fitted": {"contact.stiffness_scale": fit.stiffness_scale,
+                   "contact.stiffness_scale_sigma": fit.stiffness_scale_sigma,
+                   key: fit.preload, f"{key}_sigma": fit.preload_sigma},
+        "details": {"preload_as": fit.preload_as, "axial_preload_n": fit.axial_preload_n,
+                    "interference_um": fit.interference_m * 1e6,
+                    "correlation_scale_preload": fit.correlation, "rms_um": fit.rms_um,
+                    "start_stiffness_scale": fit.start_stiffness_scale,
+                    "start_preload": fit.start_preload,
+                    "offsets_um": {g: {"offset": v, "sigma": e}
+                                   for g, (v, e) in fit.offsets_um.items()},
+                    "rows": [dataclasses.asdict(r) for r in fit.rows]},
+        "params": fit.params_tree(),
+        "table": static_fit.residual_table(fit),
+    }
+
+
 def _markdown(result: dict[str, Any], params_path: Path) -> str:
     lines = [f"# Calibration: {result['kind']}", "",
              f"Source: {result.get('source') or ', '.join(result.get('sources', []))}", "",
@@ -206,6 +253,8 @@ def _markdown(result: dict[str, Any], params_path: Path) -> str:
             continue
         sigma = fitted.get(f"{name}_sigma")
         lines.append(f"| {name} | {value:.6g} | {'–' if sigma is None else f'{sigma:.3g}'} |")
+    if "table" in result:
+        lines += ["", "```", result["table"], "```"]
     lines += ["", "Details:", ""]
     for name, value in result["details"].items():
         lines.append(f"- {name}: {json.dumps(value)}")
@@ -215,7 +264,8 @@ def _markdown(result: dict[str, Any], params_path: Path) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    result = {"hammer": hammer, "slip": slip, "resonance": resonance}[args.kind](args)
+    result = {"hammer": hammer, "slip": slip, "resonance": resonance,
+              "static": static}[args.kind](args)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     params_path = out / PARAMS_FILE
@@ -228,6 +278,8 @@ def run(args: argparse.Namespace) -> int:
         if not name.endswith("_sigma"):
             sigma = result["fitted"].get(f"{name}_sigma")
             print(f"{name} = {value:.6g}" + (f" ± {sigma:.3g}" if sigma is not None else ""))
+    if "table" in result:
+        print(result["table"])
     print(f"parameters: {params_path}")
     return 0
 

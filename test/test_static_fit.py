@@ -1,0 +1,172 @@
+"""The static stiffness calibration (issue 13): load–deflection rows made by the model itself
+with a known stiffness scale (0.85) and interference give both back; unidentifiable rows and
+bad input say so; the written parameters load in the simulator."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ballscrew_ros.analysis import static_fit
+from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.cli import calibrate as calibrate_cli
+from ballscrew_ros.cli import sim as sim_cli
+from ballscrew_ros.model.build import build_model
+from ballscrew_ros.params import load_params
+
+SCALE, INTERFERENCE = 0.85, 3.5e-6
+#: a test at three preload settings, 21 loads from −20 to +20 kN each
+FORCES = np.tile(np.linspace(-20e3, 20e3, 21), 3)
+FACTORS = np.repeat([0.5, 1.0, 2.0], 21)
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return load_params(overrides={"contact.stiffness_scale": SCALE,
+                                  "preload.interference": INTERFERENCE})
+
+
+def write_csv(path: Path, test: static_fit.LoadTest, groups: list[str] | None = None) -> Path:
+    lines = ["force_n,z_um,preload_factor" + (",group" if groups else "")]
+    for r in range(test.rows):
+        lines.append(f"{test.force[r]:.6f},{test.z[r] * 1e6:.9f},{test.preload_factor[r]:g}"
+                     + (f",{groups[r]}" if groups else ""))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_exact_rows_give_back_scale_and_interference(truth):
+    """Noise-free rows from a start at the nominal parameters: both to 1e-6."""
+    test = static_fit.synthetic_test(truth, FORCES[:21])
+    fit = static_fit.fit_static(load_params(), test)
+    assert fit.stiffness_scale == pytest.approx(SCALE, rel=1e-6)
+    assert fit.preload == pytest.approx(INTERFERENCE, rel=1e-6)
+    assert fit.interference_m == fit.preload
+    assert fit.axial_preload_n == pytest.approx(build_model(truth).preload_force, rel=1e-6)
+    assert fit.rms_um < 1e-6
+    assert fit.start_stiffness_scale == 1.0
+
+
+def test_noise_005_um_within_1_percent(truth):
+    """0.05 µm gauge noise: both within 1 % and within 3 reported σ."""
+    test = static_fit.synthetic_test(truth, FORCES, preload_factor=FACTORS, noise_um=0.05)
+    fit = static_fit.fit_static(load_params(), test)
+    for value, sigma, true in ((fit.stiffness_scale, fit.stiffness_scale_sigma, SCALE),
+                               (fit.preload, fit.preload_sigma, INTERFERENCE)):
+        assert value == pytest.approx(true, rel=0.01)
+        assert 0 < sigma < 0.01 * true and abs(value - true) < 3 * sigma
+    assert 0.03 < fit.rms_um < 0.07                      # the noise, not a misfit
+    assert len(fit.rows) == FORCES.size
+    diff = np.array([r.measured_um - r.fitted_um for r in fit.rows])
+    np.testing.assert_allclose(diff, [r.difference_um for r in fit.rows])
+
+
+def test_relative_with_noise_through_the_cli(truth, tmp_path, capsys):
+    """Only differences measured (a 7.3 µm gauge zero) and 0.05 µm noise, `--relative`: both
+    within 1 %; the offset is found; params.yaml, the PNG, JSON and residual rows written; the
+    simulator takes the params and gives the fitted z of a row."""
+    test = static_fit.synthetic_test(truth, FORCES, preload_factor=FACTORS, noise_um=0.05,
+                                     seed=3, offsets_um=np.full(FORCES.size, 7.3))
+    csv = write_csv(tmp_path / "test.csv", test)
+    out = tmp_path / "cal"
+    assert calibrate_cli.main(["static", "--measured", str(csv), "--relative",
+                               "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "contact.stiffness_scale = 0.8" in printed and "measured_um" in printed
+    assert len([ln for ln in printed.splitlines() if ln.strip()[:2].strip().isdigit()]) >= 63
+    result = json.loads((out / "calibration_static.json").read_text())
+    fitted = result["fitted"]
+    assert fitted["contact.stiffness_scale"] == pytest.approx(SCALE, rel=0.01)
+    assert fitted["preload.interference"] == pytest.approx(INTERFERENCE, rel=0.01)
+    assert result["details"]["offsets_um"]["all"]["offset"] == pytest.approx(7.3, abs=0.1)
+    assert (out / "static_fit.png").stat().st_size > 10_000
+    params = load_params(out / "params.yaml")
+    assert params.contact.stiffness_scale == pytest.approx(fitted["contact.stiffness_scale"])
+    assert params.preload.interference == pytest.approx(fitted["preload.interference"])
+    assert params.preload.axial_preload is None
+    first_full = result["details"]["rows"][21 + 15]     # rows 22–42: preload factor 1
+    assert first_full["preload_factor"] == 1.0
+    assert sim_cli.main(["static", "--params", str(out / "params.yaml"), "--force-z",
+                         str(first_full["force_n"])]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    offset = result["details"]["offsets_um"]["all"]["offset"]
+    assert summary["z_um"] == pytest.approx(first_full["fitted_um"] - offset, abs=1e-6)
+    assert summary["preload"]["given"] == "interference"
+
+
+def test_preload_as_force_and_groups(truth, tmp_path):
+    """`--preload-as force` fits F_p (the truth's 0.85·K δ0^{3/2} share); two groups with their
+    own zero offsets."""
+    test = static_fit.synthetic_test(truth, FORCES[:21])
+    groups = ["a" if r % 2 == 0 else "b" for r in range(21)]
+    shifted = static_fit.LoadTest(test.force, test.z + np.where(np.arange(21) % 2, -5e-6, 2e-6),
+                                  test.position, test.preload_factor, test.group, (), "")
+    csv = write_csv(tmp_path / "g.csv", shifted, groups)
+    fit = static_fit.fit_static(load_params(), static_fit.read_load_test(csv), "force")
+    assert fit.preload_as == "force"
+    assert fit.preload == pytest.approx(build_model(truth).preload_force, rel=1e-5)
+    assert fit.interference_m == pytest.approx(INTERFERENCE, rel=1e-5)
+    assert fit.offsets_um["a"][0] == pytest.approx(2.0, abs=1e-4)
+    assert fit.offsets_um["b"][0] == pytest.approx(-5.0, abs=1e-4)
+    assert fit.params_tree() == {"contact": {"stiffness_scale": fit.stiffness_scale},
+                                 "preload": {"axial_preload": fit.preload}}
+
+
+@pytest.mark.parametrize("forces, factors, words", [
+    ([3000.0], None, "from 1 row(s)"),
+    ([3000.0] * 6, None, "determine only 1 combination"),
+    ([0.0] * 4, None, "do not depend"),
+], ids=["one_row", "one_load", "no_load"])
+def test_unidentifiable_fits_say_so(truth, forces, factors, words):
+    test = static_fit.synthetic_test(truth, np.array(forces))
+    with pytest.raises(AnalysisError, match="cannot identify") as err:
+        static_fit.fit_static(load_params(), test)
+    assert words in str(err.value)
+
+
+def test_one_load_at_several_preloads_is_identified(truth):
+    """The same load at three preload settings: the preload change separates the two."""
+    test = static_fit.synthetic_test(truth, np.full(6, 8000.0),
+                                     preload_factor=np.array([0.5, 0.8, 1.0, 1.4, 2.0, 3.0]))
+    fit = static_fit.fit_static(load_params(), test)
+    assert fit.stiffness_scale == pytest.approx(SCALE, rel=1e-4)
+
+
+@pytest.mark.parametrize("text, words", [
+    ("force_n,deflection\n1000,1\n", ["missing column 'z_um'"]),
+    ("force_n,z_um\n1000,nan\n2000,2\n", ["data row 1", "'z_um'", "not finite"]),
+    ("force_n,z_um\n1000,x\n", ["data row 1", "'x' is not a number"]),
+    ("force_n,z_um\n-500000,-900\n1000,2\n2000,4\n4000,8\n", ["data row 1", "-500000 N",
+                                                              "beyond the model's range"]),
+    ("force_n,z_um,preload_factor\n1000,2,0\n", ["data row 1", "preload_factor = 0",
+                                                 "must be > 0"]),
+    ("force_n,z_um,position\n1000,2,1.5\n", ["position", "1.5", "out of range"]),
+    ("", ["empty file"]),
+])
+def test_bad_input_exit_2(tmp_path, capsys, text, words):
+    csv = tmp_path / "bad.csv"
+    csv.write_text(text)
+    out = tmp_path / "cal"
+    assert calibrate_cli.main(["static", "--measured", str(csv), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ballscrew-calibrate: error: ") and "Traceback" not in err
+    for w in words:
+        assert w in err
+    assert not (out / "params.yaml").exists()
+    assert calibrate_cli.main(["static", "--measured", str(tmp_path / "none.csv"),
+                               "--out", str(out)]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_ball_load_beyond_the_static_rating_is_out_of_range(truth):
+    """A force whose balls pass the Hertz pressure of the static load rating (4.2 GPa)."""
+    model = build_model(load_params())
+    assert 3e3 < model.max_ball_load < 6e3
+    test = static_fit.synthetic_test(load_params(), np.array([1e3, 2e3, 3e3, 4e3]))
+    big = static_fit.LoadTest(np.array([1e3, 2e3, 3e3, -1.6e5]), test.z, test.position,
+                              test.preload_factor, test.group, (), "t.csv")
+    with pytest.raises(AnalysisError, match="data row 4.*beyond the model's range"):
+        static_fit.fit_static(load_params(), big)
