@@ -21,8 +21,8 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.signals import AnalysisError
-from ballscrew_ros.model.build import DOF_NAMES, STATIC_RATING_PRESSURE, Model, build_model, \
-    with_contact
+from ballscrew_ros.model.build import (DOF_NAMES, STATIC_RATING_PRESSURE, Model, build_model,
+                                       with_contact)
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.dynamics import DampingCoefficients, axis_matrices
 from ballscrew_ros.params import ModelParams, ParameterError
@@ -351,8 +351,8 @@ def _identified(jac: np.ndarray, names: list[str], when: str) -> None:
 
 def residual_table(fit: StaticFit) -> str:
     """The rows as a fixed-width table: measured, fitted and their difference [µm]."""
-    lines = [f"{'row':>4} {'force_n':>10} {'ξ':>6} {'factor':>7} {'group':>8} "
-             f"{'measured_um':>12} {'fitted_um':>10} {'diff_um':>9}"]
+    lines = [(f"{'row':>4} {'force_n':>10} {'ξ':>6} {'factor':>7} {'group':>8} "
+              f"{'measured_um':>12} {'fitted_um':>10} {'diff_um':>9}")]
     for i, r in enumerate(fit.rows, start=1):
         lines.append(f"{i:>4} {r.force_n:>10.1f} {r.position:>6.3f} {r.preload_factor:>7.3f} "
                      f"{r.group[:8]:>8} {r.measured_um:>12.4f} {r.fitted_um:>10.4f} "
