@@ -141,3 +141,15 @@ def test_static_summary_reports_both_preload_forms():
     expected = build_model(load_params(overrides={"preload.interference": 3e-6})).preload_force
     assert out["preload"]["axial_preload_n"] == pytest.approx(0.85 * expected, rel=1e-12)
     assert out["preload"]["stiffness_scale"] == 0.85
+
+
+def test_diagnostics_values_carry_both_preload_forms():
+    """What the node adds to /diagnostics (ros/report.preload_values; no ROS needed)."""
+    from ballscrew_ros.ros.report import preload_values
+    values = preload_values(build_model(load_params(overrides={"contact.stiffness_scale": 0.9})))
+    assert values["preload_given"] == "axial_preload"
+    assert values["preload_axial_N"] == "1690.000"
+    nominal = build_model(load_params()).delta0
+    assert float(values["preload_interference_um"]) == pytest.approx(
+        nominal * 0.9 ** (-2 / 3) * 1e6, abs=1e-6)
+    assert values["contact_stiffness_scale"] == "0.9"
