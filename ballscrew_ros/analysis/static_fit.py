@@ -284,6 +284,8 @@ def fit_static(params: ModelParams, test: LoadTest, preload_as: str = "interfere
                                            xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
     except (ConvergenceError, ParameterError) as exc:
         raise AnalysisError(f"the fit left the model's range: {exc}") from None
+    if not sol.success:
+        raise AnalysisError(f"the fit did not converge ({sol.message})")
     jac = _jacobian(residual, sol.x)
     _identified(jac, names, "at the fit")
     dof = test.rows - n_par
