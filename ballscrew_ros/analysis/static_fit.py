@@ -236,9 +236,9 @@ class StaticFit:
                 group: {key: self.preload}}
 
 
-def _unknowns(test: LoadTest) -> list[str]:
-    return ["contact.stiffness_scale", "preload"] + [f"offset of group {g!r}"
-                                                     for g in test.group_names]
+def _unknowns(test: LoadTest, preload_as: str) -> list[str]:
+    return ["contact.stiffness_scale", PRELOAD_AS[preload_as]] + [
+        f"the zero offset of group {g!r}" for g in test.group_names]
 
 
 def fit_static(params: ModelParams, test: LoadTest, preload_as: str = "interference",
@@ -252,7 +252,7 @@ def fit_static(params: ModelParams, test: LoadTest, preload_as: str = "interfere
     if preload_as not in PRELOAD_AS:
         raise AnalysisError(f"preload form {preload_as!r}: expected one of "
                             f"{', '.join(PRELOAD_AS)}")
-    names = _unknowns(test)
+    names = _unknowns(test, preload_as)
     n_par = len(names)
     need = n_par if noise_um else n_par + 1       # one more to estimate the noise
     if test.rows < need:
