@@ -115,16 +115,21 @@ def test_preload_as_force_and_groups(truth, tmp_path):
                                  "preload": {"axial_preload": fit.preload}}
 
 
-@pytest.mark.parametrize("forces, factors, words", [
-    ([3000.0], None, "from 1 row(s)"),
-    ([3000.0] * 6, None, "determine only 1 combination"),
-    ([0.0] * 4, None, "do not depend"),
+@pytest.mark.parametrize("forces, words", [
+    ([3000.0], "from 1 row(s)"),
+    ([3000.0] * 6, "determine only 1 combination"),
+    ([0.0] * 4, "do not depend"),
 ], ids=["one_row", "one_load", "no_load"])
-def test_unidentifiable_fits_say_so(truth, forces, factors, words):
+def test_unidentifiable_fits_say_so(truth, forces, words, tmp_path, capsys):
     test = static_fit.synthetic_test(truth, np.array(forces))
     with pytest.raises(AnalysisError, match="cannot identify") as err:
         static_fit.fit_static(load_params(), test)
     assert words in str(err.value)
+    out = tmp_path / "cal"
+    assert calibrate_cli.main(["static", "--measured", str(write_csv(tmp_path / "t.csv", test)),
+                               "--out", str(out)]) == 2
+    assert "cannot identify" in capsys.readouterr().err
+    assert not (out / "params.yaml").exists()
 
 
 def test_one_load_at_several_preloads_is_identified(truth):
