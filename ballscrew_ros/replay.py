@@ -132,7 +132,9 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
         settings = runtime_settings(desc.parameters)
         session = Session(desc.model, position=st.start_position,
                           output_period=st.output_period, backend=backend or desc.backend,
-                          limits=default_limits(desc.model), fixed_position=st.fixed_position)
+                          limits=default_limits(desc.model), fixed_position=st.fixed_position,
+                          axial_weight=float(desc.parameters.get("axis.gravity_axial", 0.0))
+                          * desc.model.geometry.table_mass)
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
     driver = AxisDriver(session, settings, st.frame_id)

@@ -170,12 +170,14 @@ class Session:
     ``command`` is held from t = 0; its feed velocity is already reached at t = 0 (the axis
     starts moving at speed, as in the paper's runs). ``fixed_position`` holds ξ constant however
     far the nut travels (the paper's assumption); by default ξ follows the travel.
+    ``axial_weight`` [N] is a constant force along z on the worktable on top of the command's
+    F_0: the table weight m·g_z of a vertical axis (the node's ``axis.gravity_axial``).
     """
 
     def __init__(self, params: ModelParams, *, position: float = 0.5,
                  output_period: float = 1e-3, limits: ServoLimits | None = None,
                  backend: str = "auto", command: AxisCommand = AxisCommand(),
-                 fixed_position: bool = False) -> None:
+                 fixed_position: bool = False, axial_weight: float = 0.0) -> None:
         if not 0.0 < position < 1.0:
             raise ParameterError(f"position (ξ) = {position:g} is out of range (0, 1)")
         dt = params.integrator.dt
@@ -195,6 +197,8 @@ class Session:
         command.check()
         self._initial_command = command
         self.fixed_position = fixed_position
+        # the table's weight along the screw (m g_z, a vertical axis): always on, added to F_0
+        self.weight = np.array([0.0, 0.0, float(axial_weight)])
         self.reset()
 
     # -- state ------------------------------------------------------------------------------
@@ -203,7 +207,7 @@ class Session:
         self.command = self._initial_command
         self.command_time = 0.0
         self.matrices = axis_matrices(self.model, self.start_position, self.damping)
-        f_e = external_force(np.array(self.command.force), np.zeros(3), 0.0, 0.0,
+        f_e = external_force(np.array(self.command.force) + self.weight, np.zeros(3), 0.0, 0.0,
                              self.params.geometry.table_mass)
         q0 = static_equilibrium(self.model, self.matrices, f_e).q
         v0 = np.zeros(N_DOF)
@@ -240,7 +244,7 @@ class Session:
         """Run n_outputs output periods; one row each, at the end of the period."""
         out = Samples.empty(n_outputs)
         period, dt = self.output_period, self.params.integrator.dt
-        force = np.array(self.command.force, dtype=float)
+        force = np.array(self.command.force, dtype=float) + self.weight
         amplitude = np.array(self.command.amplitude, dtype=float)
         for row in range(n_outputs):
             state = self.state

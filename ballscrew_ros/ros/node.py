@@ -23,6 +23,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
@@ -32,6 +33,7 @@ from ballscrew_ros.bag import BagError
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.ros.live_view import LiveView, LiveViewError
 from ballscrew_ros.ros.parameters import (declare_model_parameters, declare_node_parameters,
                                           parameter_values, validate_change)
 from ballscrew_ros.ros.recorder import Recorder, custom_data, record_topics
@@ -92,7 +94,9 @@ class FeedAxisNode(Node):
         session = Session(self.model_params, position=st.start_position,
                           output_period=st.output_period, backend=st.backend,
                           limits=default_limits(self.model_params),
-                          fixed_position=st.fixed_position)
+                          fixed_position=st.fixed_position,
+                          axial_weight=values["axis.gravity_axial"]
+                          * self.model_params.geometry.table_mass)
         self.driver = AxisDriver(session, settings, st.frame_id)
         self.report = AxisReport()
         self.slot = Slot()
@@ -122,6 +126,7 @@ class FeedAxisNode(Node):
             "deflection": self.pub_deflection, "joint_states": self.pub_joint,
             "contact": self.pub_contact, "diagnostics": self.pub_diag,
             **({"clock": self.pub_clock} if self.pub_clock is not None else {})}
+        self.live = self._live_view(values["foxglove.address"], values["foxglove.port"])
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist
         self.create_subscription(vel_type, "cmd_vel", lambda m: self._receive(CMD_VEL, m), 10)
         self.create_subscription(WrenchStamped, "cmd_force",
@@ -140,6 +145,22 @@ class FeedAxisNode(Node):
     # -- topic names (fully resolved, as recorded) ------------------------------------------
     def topic(self, name: str) -> str:
         return self.resolve_topic_name(name)
+
+    def _live_view(self, address: str, port: int) -> LiveView | None:
+        """The Foxglove live view of the outputs (foxglove.port; 0 = none)."""
+        if not port:
+            return None
+        try:
+            live = LiveView(address, port, self.get_fully_qualified_name())
+        except LiveViewError as exc:   # the simulation goes on without it
+            self.get_logger().error(f"no live view: {exc}")
+            return None
+        topics = record_topics({r: p.topic_name for r, p in self.publishers_by_role.items()},
+                               self.get_fully_qualified_name())
+        for role, pub in self.publishers_by_role.items():
+            live.add_topic(pub.topic_name, topics.types[role])
+        self.get_logger().info(f"live view: ws://{address}:{live.port} (Foxglove)")
+        return live
 
     # -- executor thread --------------------------------------------------------------------
     def receive_ns(self) -> int:
@@ -180,6 +201,9 @@ class FeedAxisNode(Node):
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join()
+        if self.live is not None:
+            self.live.close()
+            self.live = None
 
     def _run(self) -> None:
         try:
@@ -252,13 +276,7 @@ class FeedAxisNode(Node):
     def _publish(self, s: Samples, t_ns: int, with_pose: bool) -> None:
         out = convert.output_messages(s, 0, t_ns, self.frames, self.driver.settings.gravity,
                                       with_pose, self.pub_clock is not None)
-        for role, msg in out:
-            self.publishers_by_role[role].publish(msg)
-        rec = self.recorder
-        if rec is not None:
-            with rec.lock:
-                rec.outputs([(self.publishers_by_role[role].topic_name, msg)
-                             for role, msg in out], t_ns)
+        self._send([(self.publishers_by_role[role], msg) for role, msg in out], t_ns)
         for name in self.report.sample(s, 0):
             self.get_logger().warning(f"{LIMIT_TEXT[name]} at model time {s.t[0]:.4f} s (nut at "
                                       f"{s.nut_position[0]:.4f} m)",
@@ -276,10 +294,25 @@ class FeedAxisNode(Node):
         msg = convert.diagnostics_msg(convert.to_ns(d.model_time),
                                       f"{self.get_fully_qualified_name()}: feed axis", level,
                                       message, values)
-        self.pub_diag.publish(msg)
+        self._send([(self.pub_diag, msg)], convert.to_ns(d.model_time))
+
+    def _send(self, pairs: list[tuple[Any, Any]], t_ns: int) -> None:
+        """Publish (publisher, message) pairs; with a recording or a live view, serialize each
+        once and give the same CDR bytes to DDS, the bag and the live view."""
+        rec, live = self.recorder, self.live
+        if rec is None and live is None:
+            for pub, msg in pairs:
+                pub.publish(msg)
+            return
+        data = [(pub.topic_name, serialize_message(msg)) for pub, msg in pairs]
+        for (pub, _), (_, cdr) in zip(pairs, data):
+            pub.publish(cdr)
         if rec is not None:
             with rec.lock:
-                rec.outputs([(self.pub_diag.topic_name, msg)], convert.to_ns(d.model_time))
+                rec.serialized(data, t_ns)
+        if live is not None:
+            for topic, cdr in data:
+                live.publish(topic, cdr, t_ns)
 
     # -- recording ----------------------------------------------------------------------------
     def start_recording(self, path: str) -> str:

@@ -71,6 +71,12 @@ NODE_PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "record.path": ("", _plain("bag directory to record to (must not exist); empty = off", False)),
     "record.flush_period": (1.0, _float(
         0.01, 60.0, "bag flush period: at most this much is lost on a kill [s]", RO)),
+    "axis.gravity_axial": (0.0, _float(
+        -20.0, 20.0, "gravity along the screw axis z [m/s^2]: the table weight m·g_z is an "
+        "axial load; 0 = horizontal axis, -9.80665 = vertical, z up", RO)),
+    "foxglove.port": (0, _int(0, 65535, "Foxglove WebSocket live view port (e.g. 8765); 0 = off")),
+    "foxglove.address": ("127.0.0.1", _plain(
+        "address the live view binds to (127.0.0.1: this machine only)", RO)),
     "model_params_file": ("", _plain(
         "model parameter YAML (partial tree); empty = shipped defaults", RO)),
 }

@@ -106,10 +106,13 @@ class Recorder:
         return str(self.writer.path)
 
     def _write(self, topic: str, msg: Any, log_ns: int, publish_ns: int) -> None:
+        self._write_cdr(topic, serialize_message(msg), log_ns, publish_ns)
+
+    def _write_cdr(self, topic: str, cdr: bytes, log_ns: int, publish_ns: int) -> None:
         if self.error:
             return
         try:
-            self.writer.write(topic, serialize_message(msg), log_ns, publish_ns)
+            self.writer.write(topic, cdr, log_ns, publish_ns)
         except BagError as exc:
             self.error = str(exc)
 
@@ -127,6 +130,11 @@ class Recorder:
     def outputs(self, pairs: list[tuple[str, Any]], t_ns: int) -> None:
         for topic, msg in pairs:
             self._write(topic, msg, t_ns, t_ns)
+
+    def serialized(self, pairs: list[tuple[str, bytes]], t_ns: int) -> None:
+        """Outputs already serialized (the bytes that were published)."""
+        for topic, cdr in pairs:
+            self._write_cdr(topic, cdr, t_ns, t_ns)
 
     def status(self) -> dict[str, str]:
         return {"recording": self.path, "messages_recorded": str(self.writer.message_count),
