@@ -7,6 +7,7 @@ the bytes with what a ROS subscriber on DDS receives (domains 30–31)."""
 from __future__ import annotations
 
 import asyncio
+import itertools
 import json
 import math
 import socket
@@ -15,11 +16,11 @@ import time
 from pathlib import Path
 
 import pytest
+from node_harness import WAIT, AxisProcess, Probe
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import Imu
 
 from ballscrew_ros.ros.live_view import SUBPROTOCOL
-from node_harness import WAIT, AxisProcess, Probe
 
 websockets = pytest.importorskip("websockets", reason="websockets is in requirements-test.txt")
 
@@ -97,7 +98,7 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
     store.register(get_types_from_msg(imu["schema"], imu["schemaName"]))
     times = [t for t, _ in got]
     assert len(got) > 200, f"{len(got)} messages in {WINDOW} s"
-    steps = {b - a for a, b in zip(times, times[1:])}
+    steps = {b - a for a, b in itertools.pairwise(times)}
     assert steps == {1_000_000}, f"log times not 1 ms apart (none dropped): {sorted(steps)[:5]}"
     wall_rate = len(got) / WINDOW
     assert wall_rate > 500, f"{wall_rate:.0f} Hz over the socket"   # real time, with slack
@@ -110,8 +111,10 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
     # the very bytes DDS carried, message for message (by stamp: sec, nanosec after the
     # 4-byte encapsulation header)
     by_time = dict(got)
-    on_dds = {(lambda sec, ns: sec * 10**9 + ns)(*struct.unpack_from("<iI", b, 4)): b
-              for b in dds}
+    on_dds = {}
+    for b in dds:
+        sec, nanosec = struct.unpack_from("<iI", b, 4)
+        on_dds[sec * 10**9 + nanosec] = b
     both = sorted(set(on_dds) & set(by_time))
     assert len(both) > 0.5 * len(got), f"only {len(both)} of {len(got)} stamps also on DDS"
     assert all(on_dds[t] == by_time[t] for t in both)

@@ -37,7 +37,7 @@ class LiveView:
             self._server = foxglove.start_server(name=name, host=address, port=port,
                                                  context=self._context,
                                                  supported_encodings=[MESSAGE_ENCODING])
-        except Exception as exc:   # the SDK raises its own error type for a bind failure
+        except RuntimeError as exc:   # FoxgloveError: address in use, unknown host
             raise LiveViewError(f"foxglove server on {address}:{port}: {exc}") from None
 
     @property
