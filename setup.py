@@ -20,6 +20,7 @@ SCRIPTS = {
     "feed_axis": "ballscrew_ros.cli.axis:main",
     "ballscrew-demo": "ballscrew_ros.cli.demo:main",
     "ballscrew-replay": "ballscrew_ros.cli.replay:main",
+    "ballscrew-machine": "ballscrew_ros.cli.machine:main",
 }
 
 setup(

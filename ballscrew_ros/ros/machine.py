@@ -1,0 +1,130 @@
+"""A three-axis machine: X, Y and Z feed axes, each a feed_axis node in its own namespace
+(``/x_axis``, ...) with its own parameter file (config/machine/<axis>_axis.yaml, loaded on top
+of config/feed_axis.yaml). Two ways to run them, the same nodes either way:
+
+- ``processes`` (default): one ``ballscrew-axis`` process per axis, as launch/machine.launch.py
+  starts them; each axis has a core's worth of GIL to itself.
+- ``one process``: every axis node in this process on one executor (one executor thread, one
+  simulation thread per axis); less per-process overhead (one rclpy/DDS participant, one
+  executor), but the axes share one GIL.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ballscrew_ros.ros.environment import local_ros_env
+
+CONFIG = Path(__file__).resolve().parent.parent / "config"
+DEFAULT_PARAMS = CONFIG / "feed_axis.yaml"
+MACHINE_CONFIG = CONFIG / "machine"
+AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class AxisSpec:
+    """One axis of the machine."""
+
+    name: str          # "x"
+    params_file: Path  # on top of config/feed_axis.yaml
+
+    @property
+    def namespace(self) -> str:
+        return f"/{self.name}_axis"
+
+    def ros_args(self, extra: list[str]) -> list[str]:
+        """The node's ROS arguments (after ``--ros-args``): its file, namespace, then ``extra``."""
+        return ["--params-file", str(self.params_file), "-r", f"__ns:={self.namespace}", *extra]
+
+
+def machine_axes(names: list[str], config_dir: Path = MACHINE_CONFIG) -> list[AxisSpec]:
+    """The axes ``names`` with their parameter files; ValueError names a missing one."""
+    axes = []
+    for name in names:
+        path = config_dir / f"{name}_axis.yaml"
+        if not path.is_file():
+            raise ValueError(f"axis {name!r}: no parameter file {path}")
+        axes.append(AxisSpec(name, path))
+    if len({a.name for a in axes}) != len(axes):
+        raise ValueError(f"axes {names}: each axis once")
+    return axes
+
+
+def start_processes(axes: list[AxisSpec], extra: list[str], domain_id: int | None = None,
+                    **popen) -> list[subprocess.Popen]:
+    """One ``ballscrew-axis`` process per axis (localhost discovery)."""
+    env = local_ros_env(domain_id)
+    return [subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
+                              *a.ros_args(extra)], env=env, **popen) for a in axes]
+
+
+def wait_processes(procs: list[subprocess.Popen]) -> int:
+    """Until one exits, or SIGINT/SIGTERM here; then SIGINT to the rest and wait. Worst code."""
+    stop = [False]
+
+    def on_signal(_sig, _frame) -> None:
+        stop[0] = True
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        while not stop[0] and all(p.poll() is None for p in procs):
+            time.sleep(0.1)
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        codes = []
+        for p in procs:
+            try:
+                codes.append(p.wait(60))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                codes.append(p.wait())
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    return max(codes, key=abs, default=0)
+
+
+def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
+    """Every axis node in this process on one SingleThreadedExecutor, until SIGINT/SIGTERM."""
+    import rclpy
+    from rclpy.exceptions import (
+        InvalidParameterTypeException,
+        InvalidParameterValueException,
+    )
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    from ballscrew_ros.params import ParameterError
+    from ballscrew_ros.ros.environment import keep_discovery_local
+    from ballscrew_ros.ros.node import FeedAxisNode
+    from ballscrew_ros.solvers.errors import ConvergenceError
+
+    keep_discovery_local()
+    nodes: list[FeedAxisNode] = []
+    try:
+        with rclpy.init(args=["ballscrew-machine"]):
+            for a in axes:
+                try:
+                    nodes.append(FeedAxisNode(cli_args=["--ros-args", "--params-file",
+                                                        str(DEFAULT_PARAMS), *a.ros_args(extra)]))
+                except (ValueError, ParameterError, ConvergenceError,
+                        InvalidParameterValueException, InvalidParameterTypeException) as exc:
+                    print(f"ballscrew-machine: {a.namespace}: {exc}", file=sys.stderr)
+                    return 2
+            executor = SingleThreadedExecutor()
+            for node in nodes:
+                executor.add_node(node)
+                node.start()
+                node.get_logger().info("axis running (one process for the machine)")
+            executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            node.stop()
+            node.close_recording()
+    return 0

@@ -1,0 +1,12 @@
+# The Y axis of the three-axis machine (launch/machine.launch.py, ballscrew-machine): loaded
+# on top of config/feed_axis.yaml in the namespace /y_axis. The TF frames carry the prefix
+# robot_state_publisher adds there (frame_prefix "y_axis/"), so three axes share one /tf.
+/**:
+  ros__parameters:
+    frame_id: y_axis/feed_axis_base
+    imu_frame_id: y_axis/accelerometer
+    start_position: 0.5
+    axis:
+      gravity_axial: 0.0        # horizontal axis: gravity is across the screw
+    foxglove:
+      port: 0                   # e.g. 8766 for a live view of this axis (ws://127.0.0.1:8766)

@@ -1,0 +1,12 @@
+# The Z axis of the three-axis machine (launch/machine.launch.py, ballscrew-machine): loaded
+# on top of config/feed_axis.yaml in the namespace /z_axis. The TF frames carry the prefix
+# robot_state_publisher adds there (frame_prefix "z_axis/"), so three axes share one /tf.
+/**:
+  ros__parameters:
+    frame_id: z_axis/feed_axis_base
+    imu_frame_id: z_axis/accelerometer
+    start_position: 0.3
+    axis:
+      gravity_axial: -9.80665   # vertical, z up: the table weight m·g (58 kg: -569 N) loads the screw
+    foxglove:
+      port: 0                   # e.g. 8767 for a live view of this axis (ws://127.0.0.1:8767)
