@@ -1,11 +1,18 @@
 """Benchmark of the running feed_axis node: achieved publish rates, tick interval p50/p99/max,
-model RTF, CPU per process. Prints a table and one JSON line.
+model RTF, CPU per process. Prints a table and, last, one JSON line.
 
-    python -m ballscrew_ros.node_bench [--quick] [--seconds S] [--set name:=value ...]
+    python -m ballscrew_ros.node_bench [--quick] [--seconds S] [--record] [--set name:=value ...]
+    python -m ballscrew_ros.node_bench --axes 3 [--modes processes,one-process] [--seconds S]
 
-The node runs in its own process on its own ROS_DOMAIN_ID (unless one is set) with localhost
-discovery; a subscriber in this process counts what arrives. Tick intervals and RTF are the
-node's own figures from /diagnostics (the simulation thread's output periods, wall clock).
+The nodes run in their own processes on their own ROS_DOMAIN_ID (unless one is set) with
+localhost discovery; a subscriber in this process counts what arrives. Tick intervals and RTF are
+the nodes' own figures from /diagnostics (the simulation thread's output periods, wall clock).
+
+With ``--axes N`` the first N axes of the machine (ballscrew_ros.ros.machine: /x_axis, ...) run
+as ``ballscrew-machine`` does, in each mode of ``--modes``, after a baseline of the X axis alone
+measured in the same run (the machine is shared, so compare with that, not with other runs);
+the subscriber takes only each axis' imu (raw CDR, not deserialized: it must not steal the CPU
+it measures) and /diagnostics. CPU is the node processes' user + system time over the window.
 """
 
 from __future__ import annotations
@@ -18,14 +25,20 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
 from ballscrew_ros.ros.environment import local_ros_env
 
 BENCH_DOMAIN = 101
 TOPICS = ("worktable/imu", "worktable/accel", "worktable/deflection", "worktable/pose",
           "joint_states", "worktable/contact")
+MODES = ("processes", "one-process")
+START_TIMEOUT = 300.0   # s: only a bound against a node that never publishes
+WARMUP = 2.0            # s past the first message (start-up, numba cache load)
 
 
 def cpu_seconds(pid: int) -> float:
@@ -39,79 +52,119 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--quick", action="store_true", help="a 3 s window (CI)")
     ap.add_argument("--seconds", type=float, default=10.0, help="measurement window [s]")
     ap.add_argument("--record", action="store_true", help="record to a bag meanwhile")
+    ap.add_argument("--axes", type=int, default=0, metavar="N",
+                    help="run the first N machine axes (x, y, z) instead of one plain node")
+    ap.add_argument("--modes", default="processes",
+                    help=f"with --axes: comma-separated, of {', '.join(MODES)}")
     ap.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
                     help="node parameter (repeatable), e.g. speed_factor:=0.0")
     return ap
 
 
-def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
+@dataclass
+class Window:
+    """What the subscriber saw during the measurement window."""
+
+    wall: float = 0.0
+    counts: dict[str, int] = field(default_factory=dict)
+    arrivals: list[float] = field(default_factory=list)        # imu of the first topic
+    diags: dict[str, list[dict[str, str]]] = field(default_factory=dict)   # by node name
+    cpu: dict[int, float] = field(default_factory=dict)        # pid → CPU s in the window
+    own_cpu: float = 0.0
+
+
+def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, type],
+            seconds: float, raw: bool) -> Window:
+    """Subscribe ``topics`` (name → type), wait for every one to flow, warm up, then count for
+    ``seconds``; the processes are stopped (SIGINT) at the end."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import AccelStamped, PoseStamped, Vector3Stamped
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
-    from sensor_msgs.msg import Imu, JointState
-    from std_msgs.msg import Float64MultiArray
 
-    env = local_ros_env(domain_id)
-    proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-                             *node_args], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id)
     node = rclpy.create_node("node_bench", context=ctx)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
-    counts = dict.fromkeys(TOPICS, 0)
-    arrivals: list[float] = []
-    diags: list[dict[str, str]] = []
+    w = Window(counts=dict.fromkeys(topics, 0))
+    seen: set[str] = set()
     counting = [False]
+    first_topic = next(iter(topics))
 
     def counter(topic: str):
         def cb(_msg) -> None:
+            seen.add(topic)
             if counting[0]:
-                counts[topic] += 1
-                if topic == "worktable/imu":
-                    arrivals.append(time.monotonic())
+                w.counts[topic] += 1
+                if topic == first_topic:
+                    w.arrivals.append(time.monotonic())
         return cb
 
-    types = (Imu, AccelStamped, Vector3Stamped, PoseStamped, JointState, Float64MultiArray)
-    for topic, msg_type in zip(TOPICS, types):
-        node.create_subscription(msg_type, topic, counter(topic), 1000)
-    node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append(
-        {kv.key: kv.value for kv in m.status[0].values}) if counting[0] else None, 10)
+    def on_diag(m) -> None:
+        if counting[0]:
+            for st in m.status:
+                w.diags.setdefault(st.name.split(":")[0], []).append(
+                    {kv.key: kv.value for kv in st.values})
+
+    for topic, msg_type in topics.items():
+        node.create_subscription(msg_type, topic, counter(topic), 1000, raw=raw)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     try:
-        end = time.monotonic() + 300.0
-        first = [False]
-        node.create_subscription(Imu, "worktable/imu", lambda _m: first.__setitem__(0, True), 10)
-        while not first[0]:
+        end = time.monotonic() + START_TIMEOUT
+        while len(seen) < len(topics):
             ex.spin_once(timeout_sec=0.1)
-            if proc.poll() is not None or time.monotonic() > end:
-                raise RuntimeError("the feed_axis node did not start publishing")
-        warm = time.monotonic() + 2.0      # past start-up and the first compile load
+            if any(p.poll() is not None for p in procs) or time.monotonic() > end:
+                raise RuntimeError(f"the node(s) did not start publishing "
+                                   f"{sorted(set(topics) - seen)}")
+        warm = time.monotonic() + WARMUP
         while time.monotonic() < warm:
             ex.spin_once(timeout_sec=0.05)
         counting[0] = True
-        t0, c0, s0 = time.monotonic(), cpu_seconds(proc.pid), time.process_time()
+        t0, s0 = time.monotonic(), time.process_time()
+        c0 = {p.pid: cpu_seconds(p.pid) for p in procs}
         while time.monotonic() < t0 + seconds:
             ex.spin_once(timeout_sec=0.05)
-        wall = time.monotonic() - t0
-        node_cpu, own_cpu = cpu_seconds(proc.pid) - c0, time.process_time() - s0
+        w.wall = time.monotonic() - t0
+        w.cpu = {pid: cpu_seconds(pid) - c for pid, c in c0.items()}
+        w.own_cpu = time.process_time() - s0
     finally:
         ex.shutdown(timeout_sec=1.0)
         node.destroy_node()
         ctx.try_shutdown()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(60)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-    gaps = np.diff(arrivals) * 1e3 if len(arrivals) > 2 else np.array([np.nan])
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        for p in procs:
+            try:
+                p.wait(60)
+            except subprocess.TimeoutExpired:
+                p.kill()
+    return w
+
+
+def _median(values: list[str]) -> float:
+    x = [float(v) for v in values]
+    return round(float(np.median(x)), 4) if x else float("nan")
+
+
+def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
+    """One plain feed_axis node, every output topic counted."""
+    from geometry_msgs.msg import AccelStamped, PoseStamped, Vector3Stamped
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Float64MultiArray
+
+    proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
+                             *node_args], env=local_ros_env(domain_id),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    types = (Imu, AccelStamped, Vector3Stamped, PoseStamped, JointState, Float64MultiArray)
+    w = observe([proc], domain_id, dict(zip(TOPICS, types)), seconds, raw=False)
+    gaps = np.diff(w.arrivals) * 1e3 if len(w.arrivals) > 2 else np.array([np.nan])
+    diags = next(iter(w.diags.values()), [])
     last = diags[-1] if diags else {}
     return {
-        "window_s": round(wall, 3),
-        "rates_hz": {t: round(n / wall, 1) for t, n in counts.items()},
+        "window_s": round(w.wall, 3),
+        "rates_hz": {t: round(n / w.wall, 1) for t, n in w.counts.items()},
         "imu_arrival_ms": {"p50": round(float(np.percentile(gaps, 50)), 4),
                            "p99": round(float(np.percentile(gaps, 99)), 4),
                            "max": round(float(gaps.max()), 4)},
@@ -120,9 +173,44 @@ def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
         "rtf": [float(d["rtf"]) for d in diags],
         "step_overruns": int(last.get("step_overruns", -1)),
         "backend": last.get("backend", "?"),
-        "cpu_percent": {"node": round(100 * node_cpu / wall, 1),
-                        "subscriber": round(100 * own_cpu / wall, 1)},
+        "cpu_percent": {"node": round(100 * w.cpu[proc.pid] / w.wall, 1),
+                        "subscriber": round(100 * w.own_cpu / w.wall, 1)},
     }
+
+
+def measure_machine(n_axes: int, mode: str, seconds: float, node_args: list[str],
+                    domain_id: int) -> dict:
+    """The first ``n_axes`` machine axes in ``mode``: per axis imu rate, RTF, ticks; total CPU."""
+    from sensor_msgs.msg import Imu
+
+    from ballscrew_ros.ros.machine import AXES, machine_axes, start_processes
+    axes = machine_axes(list(AXES[:n_axes]))
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    if mode == "processes":
+        procs = start_processes(axes, node_args, domain_id, **quiet)
+    else:
+        procs = [subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.machine",
+                                   "--one-process", "--axes", ",".join(a.name for a in axes),
+                                   "--ros-args", *node_args], env=local_ros_env(domain_id),
+                                  **quiet)]
+    topics = {f"{a.namespace}/worktable/imu": Imu for a in axes}
+    w = observe(procs, domain_id, topics, seconds, raw=True)
+    rows = []
+    for a in axes:
+        d = w.diags.get(f"{a.namespace}/feed_axis", [])
+        rows.append({"name": a.namespace.strip("/"),
+                     "imu_hz": round(w.counts[f"{a.namespace}/worktable/imu"] / w.wall, 1),
+                     "rtf": _median([x["rtf"] for x in d]),
+                     "tick_p50_ms": _median([x["tick_interval_p50_ms"] for x in d]),
+                     "tick_p99_ms": _median([x["tick_interval_p99_ms"] for x in d]),
+                     "step_overruns": int(d[-1]["step_overruns"]) if d else -1})
+    cores = sum(w.cpu.values()) / w.wall
+    rtf_sum = sum(r["rtf"] for r in rows)
+    return {"mode": mode, "window_s": round(w.wall, 3), "axes": rows,
+            "cpu_cores_total": round(cores, 3),
+            # what one axis costs per second of model time: comparable under any load
+            "cores_per_axis_at_rtf_1": round(cores / rtf_sum, 3) if rtf_sum > 0 else None,
+            "subscriber_cores": round(w.own_cpu / w.wall, 3)}
 
 
 def print_table(r: dict) -> None:
@@ -139,6 +227,43 @@ def print_table(r: dict) -> None:
           f"{r['cpu_percent']['subscriber']:.1f} % (of one core)")
 
 
+def print_machine(label: str, r: dict) -> None:
+    print(f"{label}: {len(r['axes'])} axis(es), {r['mode']}, {r['window_s']:.1f} s window; "
+          f"node CPU {r['cpu_cores_total']:.3f} cores (subscriber {r['subscriber_cores']:.3f}); "
+          f"{r['cores_per_axis_at_rtf_1']} cores per axis at RTF 1")
+    print(f"  {'axis':<8}{'imu [Hz]':>10}{'RTF':>8}{'tick p50':>10}{'tick p99 [ms]':>15}"
+          f"{'overruns':>10}")
+    for a in r["axes"]:
+        print(f"  {a['name']:<8}{a['imu_hz']:>10.1f}{a['rtf']:>8.3f}{a['tick_p50_ms']:>10.3f}"
+              f"{a['tick_p99_ms']:>15.3f}{a['step_overruns']:>10}")
+
+
+def run_machine(args: argparse.Namespace, seconds: float, node_args: list[str],
+                domain: int) -> dict[str, Any]:
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    bad = [m for m in modes if m not in MODES]
+    if bad or not modes:
+        raise ValueError(f"--modes {args.modes!r}: expected some of {', '.join(MODES)}")
+    if not 1 <= args.axes <= 3:
+        raise ValueError(f"--axes {args.axes}: 1 to 3 (x, y, z)")
+    baseline = measure_machine(1, "processes", seconds, node_args, domain)
+    print_machine("baseline", baseline)
+    runs = []
+    for mode in modes:
+        r = measure_machine(args.axes, mode, seconds, node_args, domain)
+        print_machine("machine", r)
+        runs.append(r)
+    cores = os.cpu_count() or 1
+    load = os.getloadavg()[0]
+    print(f"load average {load:.2f} on {cores} cores (other work on the machine slows every "
+          "figure; compare with the baseline above)")
+    last = runs[-1]
+    return {"axes": [{k: a[k] for k in ("name", "imu_hz", "rtf", "tick_p50_ms", "tick_p99_ms")}
+                     for a in last["axes"]],
+            "cpu_cores_total": last["cpu_cores_total"], "mode": last["mode"],
+            "runs": runs, "baseline_1_axis": baseline, "load_average": round(load, 2)}
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     seconds = 3.0 if args.quick else args.seconds
@@ -148,12 +273,21 @@ def main(argv: list[str] | None = None) -> int:
         if args.record:
             node_args += ["-p", f"record.path:={Path(tmp) / 'bench'}"]
         try:
-            result = measure(seconds, node_args, domain)
+            if args.axes:
+                if args.record:
+                    raise ValueError("--record is for one node (the axes would share a bag "
+                                     "path)")
+                result = run_machine(args, seconds, node_args, domain)
+            else:
+                result = measure(seconds, node_args, domain)
+                result["recording"] = args.record
+                print_table(result)
+        except ValueError as exc:
+            print(f"node_bench: {exc}", file=sys.stderr)
+            return 2
         except RuntimeError as exc:
             print(f"node_bench: {exc}", file=sys.stderr)
             return 1
-    result["recording"] = args.record
-    print_table(result)
     print(json.dumps(result))
     return 0
 

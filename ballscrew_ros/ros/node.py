@@ -31,7 +31,7 @@ from std_srvs.srv import Trigger
 
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.params import ModelParams, to_dict
-from ballscrew_ros.ros import convert
+from ballscrew_ros.ros import cdr, convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
 from ballscrew_ros.ros.live_view import LiveView, LiveViewError
 from ballscrew_ros.ros.parameters import (declare_model_parameters, declare_node_parameters,
@@ -274,9 +274,9 @@ class FeedAxisNode(Node):
             self.report.model_error = ""
 
     def _publish(self, s: Samples, t_ns: int, with_pose: bool) -> None:
-        out = convert.output_messages(s, 0, t_ns, self.frames, self.driver.settings.gravity,
-                                      with_pose, self.pub_clock is not None)
-        self._send([(self.publishers_by_role[role], msg) for role, msg in out], t_ns)
+        out = cdr.output_cdr(s, 0, t_ns, self.frames, self.driver.settings.gravity, with_pose,
+                             self.pub_clock is not None)
+        self._send([(self.publishers_by_role[role], data) for role, data in out], t_ns)
         for name in self.report.sample(s, 0):
             self.get_logger().warning(f"{LIMIT_TEXT[name]} at model time {s.t[0]:.4f} s (nut at "
                                       f"{s.nut_position[0]:.4f} m)",
@@ -297,22 +297,23 @@ class FeedAxisNode(Node):
         self._send([(self.pub_diag, msg)], convert.to_ns(d.model_time))
 
     def _send(self, pairs: list[tuple[Any, Any]], t_ns: int) -> None:
-        """Publish (publisher, message) pairs; with a recording or a live view, serialize each
-        once and give the same CDR bytes to DDS, the bag and the live view."""
+        """Publish (publisher, message or CDR bytes) pairs; with a recording or a live view,
+        serialize each message once and give the same bytes to DDS, the bag and the live view."""
         rec, live = self.recorder, self.live
         if rec is None and live is None:
             for pub, msg in pairs:
                 pub.publish(msg)
             return
-        data = [(pub.topic_name, serialize_message(msg)) for pub, msg in pairs]
-        for (pub, _), (_, cdr) in zip(pairs, data):
-            pub.publish(cdr)
+        data = [(pub.topic_name, msg if isinstance(msg, bytes) else serialize_message(msg))
+                for pub, msg in pairs]
+        for (pub, _), (_, raw) in zip(pairs, data):
+            pub.publish(raw)
         if rec is not None:
             with rec.lock:
                 rec.serialized(data, t_ns)
         if live is not None:
-            for topic, cdr in data:
-                live.publish(topic, cdr, t_ns)
+            for topic, raw in data:
+                live.publish(topic, raw, t_ns)
 
     # -- recording ----------------------------------------------------------------------------
     def start_recording(self, path: str) -> str:

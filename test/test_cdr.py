@@ -1,0 +1,42 @@
+"""The node's direct CDR encoding (ros/cdr.py) against rclpy's serializer of the messages
+convert.py builds, compared after rosbags re-encodes both (rclpy leaves padding uninitialised);
+the hand-packed ones must already be canonical byte for byte. No node, no DDS."""
+
+from __future__ import annotations
+
+import pytest
+from rclpy.serialization import serialize_message
+
+from ballscrew_ros.bag.types import canonical_cdr
+from ballscrew_ros.params import load_params
+from ballscrew_ros.ros import cdr, convert
+from ballscrew_ros.ros.recorder import record_topics
+from ballscrew_ros.session import AxisCommand, Session
+
+ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock")
+TYPES = record_topics({r: f"/{r}" for r in ROLES}, "/n").types
+
+
+@pytest.fixture(scope="module")
+def samples():
+    s = Session(load_params(overrides={"integrator.dt": 1e-4}),
+                command=AxisCommand(feed_velocity=0.1, force=(10.0, -20.0, 3000.0),
+                                    amplitude=(0.0, 0.0, 50.0), omega=600.0))
+    return s.advance(5)
+
+
+# frame ids of every length modulo 8 (the padding before the first float64 varies with it)
+@pytest.mark.parametrize("frame", ["", "a", "ab", "abc", "abcd", "abcde", "x_axis/base",
+                                   "accelerometer"])
+def test_outputs_equal_the_serialized_messages(samples, frame):
+    frames = convert.Frames(base=frame, imu=frame[::-1] + "_imu", joint="j")
+    t_ns = 1_797_398_651_280_917_637
+    ref = convert.output_messages(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)
+    got = cdr.output_cdr(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)
+    assert [r for r, _ in got] == [r for r, _ in ref]
+    for (role, msg), (_, data) in zip(ref, got):
+        expected = canonical_cdr(serialize_message(msg), TYPES[role])
+        if role in ("accel", "imu", "deflection"):
+            assert data == expected, role
+        else:
+            assert canonical_cdr(data, TYPES[role]) == expected, role
