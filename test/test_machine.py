@@ -12,11 +12,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from node_harness import FAST_MODEL, Probe, ros_env
+from node_harness import FAST_MODEL, AxisProcess, Probe, ros_env
 from sensor_msgs.msg import Imu, JointState
+from test_node_recorder import decoded
 
 from ballscrew_ros.cli.machine import main as machine_main
 from ballscrew_ros.params import load_params
+from ballscrew_ros.replay import replay
 from ballscrew_ros.session import AxisCommand, Session
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -65,6 +67,24 @@ def test_three_axes_in_their_namespaces(tmp_path, domain, mode):
     weight = load_params().geometry.table_mass * G
     assert abs(effort["x"] - effort["y"]) < 0.02 * weight     # horizontal axes alike
     assert abs(abs(effort["z"] - effort["x"]) - weight) < 0.05 * weight, effort
+
+
+def test_a_vertical_axis_replays_exactly(tmp_path):
+    """The weight comes back from the recorded parameters: replay equals the live run."""
+    bag = tmp_path / "z"
+    axis = AxisProcess(34, tmp_path / "axis.log", "speed_factor:=0.0", "command_timeout:=0.0",
+                       "axis.gravity_axial:=-9.80665", f"record.path:={bag}")
+    probe = Probe(34)
+    try:
+        probe.subscribe(JointState, "joint_states")
+        probe.wait_for(lambda: len(probe.got("joint_states")) > 20, "joint_states", axis=axis)
+    finally:
+        probe.close()
+        assert axis.stop() == 0, axis.log_path.read_text()
+    replay(bag, tmp_path / "r")
+    live, again = decoded(bag), decoded(tmp_path / "r")
+    assert live.keys() == again.keys() and len(live) > 100
+    assert [k for k in live if live[k] != again[k]] == []
 
 
 def test_an_unknown_axis_is_refused(capsys):
