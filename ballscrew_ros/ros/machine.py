@@ -57,10 +57,13 @@ def machine_axes(names: list[str], config_dir: Path = MACHINE_CONFIG) -> list[Ax
 
 def start_processes(axes: list[AxisSpec], extra: list[str], domain_id: int | None = None,
                     **popen) -> list[subprocess.Popen]:
-    """One ``ballscrew-axis`` process per axis (localhost discovery)."""
+    """One ``ballscrew-axis`` process per axis (localhost discovery), each in a session of its
+    own: a Ctrl-C at the terminal reaches only this process, which passes one SIGINT on
+    (:func:`wait_processes`), so no axis is interrupted a second time while it closes its bag."""
     env = local_ros_env(domain_id)
     return [subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-                              *a.ros_args(extra)], env=env, **popen) for a in axes]
+                              *a.ros_args(extra)], env=env, start_new_session=True, **popen)
+            for a in axes]
 
 
 def wait_processes(procs: list[subprocess.Popen]) -> int:
