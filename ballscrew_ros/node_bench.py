@@ -213,6 +213,53 @@ def measure_machine(n_axes: int, mode: str, seconds: float, node_args: list[str]
             "subscriber_cores": round(w.own_cpu / w.wall, 3)}
 
 
+def publish_cost(periods: int, domain_id: int) -> dict[str, float]:
+    """CPU time [µs] per output period of building and publishing the 1 kHz outputs (accel,
+    imu, deflection), as rclpy messages (convert.py, publish(msg)) and packed to CDR (cdr.py,
+    publish(bytes)), on real publishers with a subscriber in this process matched (so DDS
+    writes). CPU time of this thread, so other load on the machine changes it little."""
+    import rclpy
+    from geometry_msgs.msg import AccelStamped, Vector3Stamped
+    from rclpy.context import Context
+    from sensor_msgs.msg import Imu
+
+    from ballscrew_ros.params import load_params
+    from ballscrew_ros.ros import cdr, convert
+    from ballscrew_ros.session import Session
+
+    s = Session(load_params(overrides={"integrator.dt": 1e-4})).advance(1)
+    frames = convert.Frames(base="feed_axis_base", imu="accelerometer", joint="feed_axis_joint")
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    node = rclpy.create_node("publish_cost", context=ctx)
+    try:
+        types = {"accel": AccelStamped, "imu": Imu, "deflection": Vector3Stamped}
+        pubs = {r: node.create_publisher(t, f"cost/{r}", 10) for r, t in types.items()}
+        for r, t in types.items():
+            node.create_subscription(t, f"cost/{r}", lambda _m: None, 10)
+
+        def messages(t_ns: int) -> None:
+            for role, msg in convert.output_messages(s, 0, t_ns, frames, (0.0, 0.0, 0.0),
+                                                     False, False):
+                pubs[role].publish(msg)
+
+        def packed(t_ns: int) -> None:
+            for role, data in cdr.output_cdr(s, 0, t_ns, frames, (0.0, 0.0, 0.0), False, False):
+                pubs[role].publish(data)
+
+        out = {}
+        for name, fn in (("messages_us", messages), ("cdr_us", packed)):
+            fn(0)
+            t0 = time.thread_time()
+            for k in range(periods):
+                fn(k * 1_000_000)
+            out[name] = round((time.thread_time() - t0) / periods * 1e6, 2)
+        return out
+    finally:
+        node.destroy_node()
+        ctx.try_shutdown()
+
+
 def print_table(r: dict) -> None:
     print(f"feed_axis node ({r['backend']} backend), {r['window_s']:.1f} s window")
     print(f"{'topic':<24}{'rate [Hz]':>10}")
@@ -246,6 +293,10 @@ def run_machine(args: argparse.Namespace, seconds: float, node_args: list[str],
         raise ValueError(f"--modes {args.modes!r}: expected some of {', '.join(MODES)}")
     if not 1 <= args.axes <= 3:
         raise ValueError(f"--axes {args.axes}: 1 to 3 (x, y, z)")
+    cost = publish_cost(5000, domain)
+    print(f"per output period, accel + imu + deflection built and published: "
+          f"{cost['messages_us']:.1f} µs as rclpy messages, {cost['cdr_us']:.1f} µs packed to "
+          "CDR (CPU time)")
     baseline = measure_machine(1, "processes", seconds, node_args, domain)
     print_machine("baseline", baseline)
     runs = []
@@ -261,7 +312,8 @@ def run_machine(args: argparse.Namespace, seconds: float, node_args: list[str],
     return {"axes": [{k: a[k] for k in ("name", "imu_hz", "rtf", "tick_p50_ms", "tick_p99_ms")}
                      for a in last["axes"]],
             "cpu_cores_total": last["cpu_cores_total"], "mode": last["mode"],
-            "runs": runs, "baseline_1_axis": baseline, "load_average": round(load, 2)}
+            "runs": runs, "baseline_1_axis": baseline, "publish_cost": cost,
+            "load_average": round(load, 2)}
 
 
 def main(argv: list[str] | None = None) -> int:
