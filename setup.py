@@ -21,6 +21,7 @@ SCRIPTS = {
     "ballscrew-demo": "ballscrew_ros.cli.demo:main",
     "ballscrew-replay": "ballscrew_ros.cli.replay:main",
     "ballscrew-twin": "ballscrew_ros.cli.twin:main",
+    "ballscrew-machine": "ballscrew_ros.cli.machine:main",
 }
 
 setup(
@@ -34,6 +35,8 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/studies", glob("config/studies/*.yaml")),
+        (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
+        (f"share/{PACKAGE}/config/machine", glob("config/machine/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*")),
     ],
