@@ -39,6 +39,9 @@ setup(
     # Nothing here: in a ROS install rosdep/apt provide the dependencies (package.xml), and
     # a pip-only install takes requirements.txt. install_requires would fight colcon.
     install_requires=["setuptools"],
+    # What `colcon test` looks for to run pytest instead of unittest (colcon-core reads the
+    # "test" extra; tests_require is deprecated in setuptools). Pins: requirements-test.txt.
+    extras_require={"test": ["pytest", "pytest-timeout"]},
     zip_safe=True,
     maintainer="ballscrew_ros maintainers",
     description="Ball-screw feed-drive digital twin for ROS 2",
