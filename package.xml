@@ -34,7 +34,7 @@
   <exec_depend>mcap-ros2-support</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
-  <!-- zstandard, dask, distributed, ruckig and foxglove-sdk have no rosdep key (rosdistro's
+  <!-- dask, distributed, ruckig and foxglove-sdk have no rosdep key (rosdistro's
        "ruckig" and "foxglove-sdk" are the C++ library and the bridge): in a ROS install take
        them from pip with requirements-ros.txt. test/test_requirements.py keeps the lists in step. -->
 
