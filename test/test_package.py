@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import ast
 import importlib
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -38,10 +40,50 @@ def test_every_console_script_resolves():
         assert callable(getattr(importlib.import_module(module), func)), name
 
 
-def test_default_config_is_package_data():
+def _built_package(tmp_path: Path) -> Path:
+    """The package as setuptools lays it out for pip and colcon (build_py: modules and
+    package_data), built from the sources into ``tmp_path``."""
+    subprocess.run([sys.executable, "setup.py", "-q", "build_py", "--build-lib", str(tmp_path)],
+                   cwd=ROOT, check=True, capture_output=True, timeout=300)
+    return tmp_path / "ballscrew_ros"
+
+
+def _source_configs() -> list[Path]:
+    return sorted(p.relative_to(ROOT / "config") for p in (ROOT / "config").rglob("*.yaml"))
+
+
+def test_every_config_file_ships_in_the_package(tmp_path):
+    """Every YAML under config/ lands, byte for byte, where the code looks for it in an
+    installed package (not through the source tree's ballscrew_ros/config symlink)."""
+    from ballscrew_ros.cli.axis import DEFAULT_PARAMS
     from ballscrew_ros.params import DEFAULT_CONFIG
-    assert DEFAULT_CONFIG.is_file()
-    assert DEFAULT_CONFIG.read_text() == (ROOT / "config" / "ballscrew.yaml").read_text()
+
+    built = _built_package(tmp_path)
+    shipped = sorted(p.relative_to(built / "config") for p in (built / "config").rglob("*.yaml"))
+    assert shipped == _source_configs()
+    for rel in shipped:
+        assert (built / "config" / rel).read_bytes() == (ROOT / "config" / rel).read_bytes()
+    assert not (built / "config").is_symlink()
+    for used in (DEFAULT_CONFIG, DEFAULT_PARAMS):
+        assert (built / "config" / used.name).is_file(), used.name
+
+
+def test_share_directory_gets_config_launch_urdf_and_the_marker(monkeypatch):
+    """What colcon installs under share/ (setup.py data_files) for ros2 launch and rosdep."""
+    import setuptools  # noqa: F401  (first, so that distutils is setuptools' own)
+    from distutils.core import run_setup
+
+    monkeypatch.chdir(ROOT)              # setup.py globs relative to the working directory
+    dist = run_setup(str(ROOT / "setup.py"), stop_after="init")
+    installed = {str(Path(d) / Path(f).name) for d, files in dist.data_files for f in files}
+    share = "share/ballscrew_ros"
+    for rel in _source_configs():
+        assert f"{share}/config/{rel}" in installed, rel
+    for path in ("package.xml", *(str(p.relative_to(ROOT)) for p in
+                                  sorted((ROOT / "launch").glob("*.launch.py"))
+                                  + sorted((ROOT / "urdf").iterdir()))):
+        assert f"{share}/{path}" in installed, path
+    assert "share/ament_index/resource_index/packages/ballscrew_ros" in installed
 
 
 def test_requirements_are_pinned():
