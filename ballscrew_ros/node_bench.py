@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.ros.environment import local_ros_env
 
 BENCH_DOMAIN = 101
@@ -140,6 +141,7 @@ def print_table(r: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     seconds = 3.0 if args.quick else args.seconds
     node_args = [x for item in args.set for x in ("-p", item)]

@@ -17,6 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.study.runner import run_study
 from ballscrew_ros.study.spec import study_from_mapping
 
@@ -38,6 +39,7 @@ def bench_study(points: int, backend: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     ap = argparse.ArgumentParser(prog="study_bench", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="12 frequencies instead of 60")
     ap.add_argument("--points", type=int, help="frequencies per sweep (default 60)")

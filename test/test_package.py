@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import ast
 import importlib
+import os
 import subprocess
 import sys
+import textwrap
 import xml.etree.ElementTree as ET
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -102,3 +106,43 @@ def test_ros_children_keep_discovery_local(monkeypatch):
     assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == "7"
     monkeypatch.setenv(DISCOVERY_RANGE, "SUBNET")
     assert local_ros_env()[DISCOVERY_RANGE] == "SUBNET"
+
+
+def _python(code: str, **env: str) -> str:
+    """Run ``code`` in a fresh interpreter with no BLAS-thread or plot-backend variables set
+    (except those given); returns its stdout."""
+    from ballscrew_ros.entry import BLAS_THREAD_VARS
+    base = {k: v for k, v in os.environ.items() if k not in (*BLAS_THREAD_VARS, "MPLBACKEND")}
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                          text=True, timeout=120, env={**base, **env})
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+def test_importing_the_package_changes_nothing_in_the_process():
+    out = _python("""
+        import os
+        import matplotlib
+        matplotlib.use("svg")
+        import ballscrew_ros, ballscrew_ros.study.outputs, ballscrew_ros.study.runner
+        from ballscrew_ros.entry import BLAS_THREAD_VARS
+        print(matplotlib.get_backend(), [v for v in BLAS_THREAD_VARS if v in os.environ])
+    """)
+    assert out == "svg []"
+
+
+def test_prepare_process_limits_blas_and_picks_agg_unless_the_user_chose():
+    code = """
+        import os
+        import numpy, matplotlib
+        from ballscrew_ros.entry import blas_threads, prepare_process
+        before = blas_threads()
+        prepare_process()
+        print(before, blas_threads(), os.environ["OMP_NUM_THREADS"], matplotlib.get_backend())
+    """
+    before, after, omp, backend = _python(code).split()
+    if before == "None":
+        pytest.skip("numpy's BLAS here is not OpenBLAS: only the variables act")
+    assert (after, omp, backend.lower()) == ("1", "1", "agg")
+    before, after, omp, backend = _python(code, OMP_NUM_THREADS="2", MPLBACKEND="svg").split()
+    assert (after, omp, backend) == (before, "2", "svg")

@@ -14,6 +14,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.solvers.errors import ConvergenceError
 
@@ -31,6 +32,7 @@ def _executor(name: str):
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(prog="ballscrew-axis", description=__doc__.splitlines()[0],
                                  allow_abbrev=False,

@@ -10,6 +10,7 @@ from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.info import format_info
 from ballscrew_ros.bag.reader import bag_info
 from ballscrew_ros.bag.repair import repair
+from ballscrew_ros.entry import prepare_process
 
 
 def parser() -> argparse.ArgumentParser:
@@ -25,6 +26,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     try:
         if args.command == "info":

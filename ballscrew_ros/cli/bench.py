@@ -8,10 +8,12 @@ import subprocess
 import sys
 
 from ballscrew_ros.bench import FULL, QUICK, run_benchmark, table
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     parser = argparse.ArgumentParser(
         prog="ballscrew-bench",
         description="Fast path vs numpy reference vs solve_ivp on the 600 rpm, 5000 N + "

@@ -18,6 +18,7 @@ from typing import Any
 from ballscrew_ros.analysis import calibrate, loaders, signals
 from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError, load_params
 from ballscrew_ros.solvers.errors import ConvergenceError
 
@@ -232,6 +233,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = build_parser().parse_args(argv)
     try:
         return run(args)

@@ -17,6 +17,7 @@ from ballscrew_ros.analysis import loaders, metrics, report, signals
 from ballscrew_ros.analysis.loaders import LoadError, Signal
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError, load_params
 
 PROG = "ballscrew-compare"
@@ -176,6 +177,7 @@ def _summary(result: dict, out: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = build_parser().parse_args(argv)
     try:
         return run(args)

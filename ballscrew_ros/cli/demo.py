@@ -21,6 +21,7 @@ from datetime import datetime
 from pathlib import Path
 
 import numpy as np
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.ros.environment import local_ros_env
 
 MM_PER_MIN = 1e-3 / 60.0   # m/s
@@ -225,6 +226,7 @@ def print_table(rows: list[dict[str, str]]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.bag.reader import bag_info

@@ -13,6 +13,7 @@ from rclpy.node import Node
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.cli.ros_args import split_ros_args
 from ballscrew_ros.bag.player import PlayOptions, play
+from ballscrew_ros.entry import prepare_process
 
 
 def parser() -> argparse.ArgumentParser:
@@ -28,6 +29,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     own, ros_args = split_ros_args(argv)
     args = parser().parse_args(own)
     options = PlayOptions(rate=args.rate, clock_hz=args.clock, loop=args.loop,

@@ -21,6 +21,7 @@ from ballscrew_ros.cli.ros_args import split_ros_args
 from ballscrew_ros.bag.recorder import Recorder, graph_type, parse_type_overrides
 from ballscrew_ros.bag.types import message_type
 from ballscrew_ros.bag.writer import BagWriter, refuse_existing
+from ballscrew_ros.entry import prepare_process
 
 
 def parser() -> argparse.ArgumentParser:
@@ -39,6 +40,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     own, ros_args = split_ros_args(argv)
     args = parser().parse_args(own)
     try:

@@ -7,6 +7,7 @@ import argparse
 import sys
 
 from ballscrew_ros.bag import BagError
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.replay import ReplayError, replay
 
 
@@ -20,6 +21,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     try:
         r = replay(args.bag, args.out, backend=args.backend)

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError, parse_overrides, read_yaml
 from ballscrew_ros.simulate import (RunResult, build_scenario, run_scenario,
                                     scenario_from_mapping, static_summary, summarize,
@@ -108,6 +109,7 @@ def write_outputs(result: RunResult, summary: dict[str, Any], out: Path) -> None
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     try:
         overrides = parse_overrides(args.set)

@@ -13,6 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.study.spec import StudyError, load_study
 from ballscrew_ros.study.tasks import study_tasks
@@ -35,6 +36,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     try:
         study = load_study(args.study)

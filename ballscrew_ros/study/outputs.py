@@ -13,14 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ballscrew_ros.study.runner import StudyRun  # noqa: E402
-from ballscrew_ros.study.tasks import Result, SweepTask, Task  # noqa: E402
+from ballscrew_ros.study.runner import StudyRun
+from ballscrew_ros.study.tasks import Result, SweepTask, Task
 
 UM = 1e6        # m → µm
 MS = 1e3        # s → ms
