@@ -64,6 +64,27 @@ def test_jittered_time_stamps_are_regridded(tmp_path: Path) -> None:
     np.testing.assert_allclose(sig.values, np.sin(2 * np.pi * 20 * sig.times), atol=2e-3)
 
 
+@pytest.mark.parametrize("content", [
+    "# logged by a DAQ\ntime;acc\n0;1.5\n\n# a comment line\n0.001;-2\n0.002;3e-1\n",
+    'time,acc\n"0","1.5"\n0.001 , -2\n"0.002",3e-1\n',
+    "time\tacc\n0\t1.5\n0.001\t-2\n0.002\t3e-1\n",
+])
+def test_table_dialects_read_alike(tmp_path: Path, content: str) -> None:
+    """Comment and blank lines, ';' or tab delimiters, quoted cells, spaces around a number."""
+    path = tmp_path / "dialect.csv"
+    path.write_text(content)
+    sig = load_signal(path, "acc")
+    np.testing.assert_array_equal(sig.values, [1.5, -2.0, 0.3])
+    assert sig.rate == pytest.approx(1000.0)
+
+
+def test_headerless_single_column_and_single_row(tmp_path: Path) -> None:
+    (tmp_path / "one.csv").write_text("0.5\n0.25\n")
+    assert load_signal(tmp_path / "one.csv", rate=RATE).values.tolist() == [0.5, 0.25]
+    (tmp_path / "row.csv").write_text("t,a,b\n0,1,2\n")
+    assert load_signal(tmp_path / "row.csv", "b", rate=RATE).values.tolist() == [2.0]
+
+
 @pytest.mark.parametrize("content, channel, message", [
     ("", "a", "empty file"),
     ("t,a\n", "a", "no data rows"),

@@ -201,21 +201,40 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
         raise LoadError(f"{path.name}: empty file")
     delimiter = "\t" if path.suffix.lower() == ".tsv" or "\t" in lines[0] else (
         ";" if lines[0].count(";") > lines[0].count(",") else ",")
-    rows = list(csv.reader(io.StringIO("\n".join(lines)), delimiter=delimiter))
-    width = len(rows[0])
-    has_header = not all(_is_number(cell) for cell in rows[0])
-    names = [c.strip() for c in rows[0]] if has_header else [str(i) for i in range(width)]
-    body = rows[1:] if has_header else rows
+    first = next(csv.reader([lines[0]], delimiter=delimiter))
+    width = len(first)
+    has_header = not all(_is_number(cell) for cell in first)
+    names = [c.strip() for c in first] if has_header else [str(i) for i in range(width)]
+    body = lines[1:] if has_header else lines
     if not body:
         raise LoadError(f"{path.name}: a header but no data rows")
-    data = np.full((len(body), width), np.nan)
-    for r, row in enumerate(body):
+    data = _parse_rows(body, delimiter, width)
+    if data is None:        # numpy refused the table: find what is wrong, row by row
+        _refuse_rows(body, delimiter, width, names, path.name)
+    return {name: data[:, i] for i, name in enumerate(names)}
+
+
+def _parse_rows(body: list[str], delimiter: str, width: int) -> np.ndarray | None:
+    """The data rows as a (rows, width) array by numpy's reader (C, some 10× faster than cell
+    by cell); None when it refuses them (a ragged row, a cell that is not a number)."""
+    try:
+        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=delimiter, dtype=float,
+                          comments=None, quotechar='"', ndmin=2)
+    except ValueError:
+        return None
+    return data if data.shape == (len(body), width) else None
+
+
+def _refuse_rows(body: list[str], delimiter: str, width: int, names: list[str],
+                 where: str) -> None:
+    """Raise the LoadError naming the first bad row (and column) of a table numpy refused."""
+    for r, row in enumerate(csv.reader(body, delimiter=delimiter)):
         if len(row) != width:
-            raise LoadError(f"{path.name}: data row {r + 1} has {len(row)} fields, "
+            raise LoadError(f"{where}: data row {r + 1} has {len(row)} fields, "
                             f"the first row {width}")
         for c, cell in enumerate(row):
-            data[r, c] = _number(cell, path.name, r + 1, names[c])
-    return {name: data[:, i] for i, name in enumerate(names)}
+            _number(cell, where, r + 1, names[c])
+    raise LoadError(f"{where}: the data rows cannot be read as numbers")
 
 
 #: column names of a frequency-response table
