@@ -14,7 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _ruff() -> str:
     try:
-        from ruff.__main__ import find_ruff_bin     # the ruff wheel
+        from ruff.__main__ import find_ruff_bin  # the ruff wheel
         return find_ruff_bin()
     except (ImportError, FileNotFoundError):
         exe = shutil.which("ruff")

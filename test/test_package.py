@@ -74,9 +74,8 @@ def test_every_config_file_ships_in_the_package(tmp_path):
 
 def test_share_directory_gets_config_launch_urdf_and_the_marker(monkeypatch):
     """What colcon installs under share/ (setup.py data_files) for ros2 launch and rosdep."""
-    import setuptools  # noqa: F401  (first, so that distutils is setuptools' own)
-    from distutils.core import run_setup
-
+    import setuptools  # noqa: F401  (imported first, distutils is setuptools' own)
+    run_setup = importlib.import_module("distutils.core").run_setup
     monkeypatch.chdir(ROOT)              # setup.py globs relative to the working directory
     dist = run_setup(str(ROOT / "setup.py"), stop_after="init")
     installed = {str(Path(d) / Path(f).name) for d, files in dist.data_files for f in files}
