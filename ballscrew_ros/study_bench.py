@@ -58,8 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory(prefix="study_bench_") as tmp:
             run = run_study(study, Path(tmp), workers=workers)
         times[workers] = (run.stats.seconds, _cpu_seconds() - cpu0)
-        backend = str(run.results[0]["backend"])
-        n_points = sum(int(r["value"].size) for r in run.results)
+        backend = str(run.results[0].backend)
+        n_points = sum(int(r.value.size) for r in run.results)
     ratio = times[1][0] / times[2][0]
     print(f"stepped-sine sweep, {points} frequencies up and down ({n_points} points), "
           f"backend {backend}; load average {load_before:.1f} on {os.cpu_count()} cores")

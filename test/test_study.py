@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -21,10 +22,20 @@ import yaml
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import Session
 from ballscrew_ros.solvers.modal import linear_modes
+from ballscrew_ros.study import tasks as study_task_module
 from ballscrew_ros.study.outputs import differing_range, peak, write_outputs
-from ballscrew_ros.study.runner import run_study
+from ballscrew_ros.study.runner import ResultCache, run_study
 from ballscrew_ros.study.spec import StudyError, load_study, study_from_mapping
-from ballscrew_ros.study.tasks import study_tasks
+from ballscrew_ros.study.tasks import (
+    PACKAGE_ROOT,
+    PHYSICS_SOURCES,
+    SweepResult,
+    TimeHistoryResult,
+    physics_digest,
+    source_digest,
+    study_tasks,
+    task_key,
+)
 
 DT = 1e-5
 LIGHT_LOAD = 200.0      # N: the contact stays close to linear (lift-off is near 4.8 kN)
@@ -78,7 +89,7 @@ def load_run(tmp_path_factory: pytest.TempPathFactory):
 
 
 def _result(run, case: str, direction: str = "up"):
-    for task, r in zip(run.tasks, run.results):
+    for task, r in zip(run.tasks, run.results, strict=True):
         if task.case == case and task.direction == direction:
             return r
     raise KeyError(case)
@@ -96,17 +107,17 @@ def test_light_load_peaks_at_the_linear_natural_frequency(load_run):
     r = _result(run, "light")
     omega_n = linear_axial_frequency({"integrator.dt": DT})
     assert 2300 < omega_n < 2500          # MODEL.md §8: about 2400 rad/s at ξ = 0.5
-    p = peak(r["value"], r["amplitude"])
+    p = peak(r.value, r.amplitude)
     assert abs(p.value - omega_n) <= PEAK_TOLERANCE * omega_n, (p.value, omega_n)
-    assert r["converged"].all()
-    assert (r["periods"] >= 30 + 2 * 10).all()     # discard 30, then two 10-period windows
-    assert r["linear_omega"] == pytest.approx(omega_n, rel=1e-6)
+    assert r.converged.all()
+    assert (r.periods >= 30 + 2 * 10).all()     # discard 30, then two 10-period windows
+    assert r.linear_omega == pytest.approx(omega_n, rel=1e-6)
 
 
 def test_peak_moves_up_with_the_load(load_run):
     _, _, run = load_run
-    light = peak(_result(run, "light")["value"], _result(run, "light")["amplitude"])
-    heavy = peak(_result(run, "heavy")["value"], _result(run, "heavy")["amplitude"])
+    light = peak(_result(run, "light").value, _result(run, "light").amplitude)
+    heavy = peak(_result(run, "heavy").value, _result(run, "heavy").amplitude)
     # hardening (MODEL.md §8: roughly 2450 → 2520 rad/s from 3 to 7 kN)
     assert heavy.value > light.value * 1.01, (light, heavy)
     # and a bigger response per newton would mean softening: the heavy peak is relatively lower
@@ -116,24 +127,24 @@ def test_peak_moves_up_with_the_load(load_run):
 def test_steady_state_spectrum_and_poincare_points(load_run):
     _, _, run = load_run
     r = _result(run, "light")
-    i = int(np.argmax(r["amplitude"]))
+    i = int(np.argmax(r.amplitude))
     # near-linear response: the first harmonic carries the (max − min)/2 amplitude
-    h1 = r["spectrum"][i][np.isclose(r["orders"], 1.0)][0]
-    assert h1 == pytest.approx(r["amplitude"][i], rel=0.02)
-    assert r["spectrum"][i][np.isclose(r["orders"], 3.0)][0] < 0.02 * h1
+    h1 = r.spectrum[i][np.isclose(r.orders, 1.0)][0]
+    assert h1 == pytest.approx(r.amplitude[i], rel=0.02)
+    assert r.spectrum[i][np.isclose(r.orders, 3.0)][0] < 0.02 * h1
     # periodic steady state: the once-per-period samples fall on one point
-    pz = r["poincare_z"][i][np.isfinite(r["poincare_z"][i])]
+    pz = r.poincare_z[i][np.isfinite(r.poincare_z[i])]
     assert pz.size >= 19
-    assert np.ptp(pz) < 0.02 * r["amplitude"][i]
+    assert np.ptp(pz) < 0.02 * r.amplitude[i]
 
 
 def test_outputs_hold_every_curve(load_run):
     _, out, run = load_run
     with (out / "curves.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == sum(r["value"].size for r in run.results)
+    assert len(rows) == sum(r.value.size for r in run.results)
     light = [float(row["amplitude_m"]) for row in rows if row["case"] == "light"]
-    np.testing.assert_allclose(light, _result(run, "light")["amplitude"], rtol=1e-12)
+    np.testing.assert_allclose(light, _result(run, "light").amplitude, rtol=1e-12)
     for name in ("amplitude_frequency.png", "bifurcation.png", "waterfall_light.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     summary = (out / "summary.md").read_text()
@@ -144,8 +155,8 @@ def test_study_resumes_from_its_cache(load_run):
     study, out, first = load_run
     again = run_study(study, out, workers=2)
     assert (again.stats.computed, again.stats.cached) == (0, again.stats.total)
-    for a, b in zip(first.results, again.results):
-        np.testing.assert_array_equal(a["amplitude"], b["amplitude"])
+    for a, b in zip(first.results, again.results, strict=True):
+        np.testing.assert_array_equal(a.amplitude, b.amplitude)
     # an interrupted study: one result missing, one written half → only those two recomputed
     cache = sorted((out / "cache").glob("*.npz"))
     cache[0].unlink()
@@ -180,13 +191,13 @@ def test_single_dof_up_and_down_sweeps_differ_past_resonance(tmp_path):
     assert span is not None, "up and down sweeps agree everywhere: no jump"
     assert span[0] > omega_n, span         # the hysteresis lies past the main resonance
     # on the up sweep the high branch survives to a higher frequency than on the way down
-    x = up["value"]
-    a_down = np.interp(x, down["value"][::-1], down["amplitude"][::-1])
+    x = up.value
+    a_down = np.interp(x, down.value[::-1], down.amplitude[::-1])
     inside = (x >= span[0]) & (x <= span[1])
-    assert (up["amplitude"][inside] > 1.3 * a_down[inside]).any()
+    assert (up.amplitude[inside] > 1.3 * a_down[inside]).any()
     # both sweeps meet again well above and below the loop
-    assert up["amplitude"][-1] == pytest.approx(down["amplitude"][0], rel=0.01)
-    assert up["amplitude"][0] == pytest.approx(down["amplitude"][-1], rel=0.01)
+    assert up.amplitude[-1] == pytest.approx(down.amplitude[0], rel=0.01)
+    assert up.amplitude[0] == pytest.approx(down.amplitude[-1], rel=0.01)
 
 
 @pytest.mark.parametrize("change, key", [
@@ -285,12 +296,12 @@ def test_time_history_over_a_parameter_gives_poincare_points_and_a_bifurcation_p
     assert {"bifurcation.png", "poincare.csv", "phase_portrait.png"} <= files
     small, large = run.results
     # 3 load periods → 3 Poincaré points, one per period, all at one state (periodic response)
-    assert small["poincare_z"].size == 3
-    span = np.ptp(small["q"][:, 2])
-    assert np.ptp(small["poincare_z"]) < 0.02 * span
+    assert small.poincare_z.size == 3
+    span = np.ptp(small.q[:, 2])
+    assert np.ptp(small.poincare_z) < 0.02 * span
     # well below resonance the response is close to linear in the load
-    assert np.ptp(large["q"][:, 2]) == pytest.approx(2 * span, rel=0.1)
-    assert large["harmonics"][0] == pytest.approx(np.ptp(large["q"][:, 2]) / 2, rel=0.05)
+    assert np.ptp(large.q[:, 2]) == pytest.approx(2 * span, rel=0.1)
+    assert large.harmonics[0] == pytest.approx(np.ptp(large.q[:, 2]) / 2, rel=0.05)
 
 
 def test_interrupted_study_resumes_where_it_stopped(tmp_path):
@@ -325,7 +336,66 @@ def test_dask_local_cluster_runs_the_same_tasks(tmp_path):
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         remote = run_study(study, tmp_path / "dask", dask_address=cluster.scheduler_address)
     assert remote.stats.computed == len(remote.tasks) == 2
-    for a, b in zip(local.results, remote.results):
-        np.testing.assert_allclose(a["q"], b["q"], rtol=0, atol=1e-12)
+    for a, b in zip(local.results, remote.results, strict=True):
+        np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
     assert sorted(p.name for p in (tmp_path / "dask" / "cache").glob("*.npz")) == \
         sorted(p.name for p in (tmp_path / "local" / "cache").glob("*.npz"))
+
+
+SHORT_HISTORY = {**BASE, "kind": "time_history", "load": {"force": 1000.0},
+                 "cases": [{"label": "constant", "set": {}},
+                           {"label": "harmonic", "set": {"load.amplitude": 500.0,
+                                                         "load.omega": 2000.0}}],
+                 "time_history": {"duration": 0.004, "output_period": 1e-4}}
+
+
+def test_cached_results_come_back_typed_and_equal(tmp_path):
+    study = study_from_mapping(SHORT_HISTORY)
+    first = run_study(study, tmp_path, workers=1)
+    again = run_study(study, tmp_path, workers=1)
+    assert (again.stats.computed, again.stats.cached) == (0, 2)
+    for a, b in zip(first.results, again.results, strict=True):
+        assert type(a) is type(b) is TimeHistoryResult
+        np.testing.assert_array_equal(a.q, b.q)
+        assert (a.backend, a.linear_omega, a.ball_passage_hz) == \
+            (b.backend, b.linear_omega, b.ball_passage_hz)
+    constant, harmonic = again.results
+    assert constant.poincare_z is None and constant.harmonics is None      # constant load
+    assert harmonic.poincare_z is not None and harmonic.harmonics.shape == (5,)
+
+
+def test_changed_physics_sources_miss_the_cache(tmp_path, monkeypatch):
+    study = study_from_mapping(SHORT_HISTORY)
+    assert run_study(study, tmp_path, workers=1).stats.computed == 2
+    monkeypatch.setattr(study_task_module, "physics_digest", lambda: "changed model sources")
+    rerun = run_study(study, tmp_path, workers=1)
+    assert (rerun.stats.computed, rerun.stats.cached) == (2, 0)
+    monkeypatch.undo()
+    monkeypatch.setattr("ballscrew_ros.__version__", "0.0.0-other")
+    assert run_study(study, tmp_path, workers=1).stats.computed == 2
+
+
+def test_physics_digest_follows_every_source_byte(tmp_path):
+    for name in PHYSICS_SOURCES:
+        assert (PACKAGE_ROOT / name).exists(), f"PHYSICS_SOURCES names {name}: moved?"
+    copy = tmp_path / "pkg"
+    for name in PHYSICS_SOURCES:
+        source, target = PACKAGE_ROOT / name, copy / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if source.is_dir():
+            shutil.copytree(source, target, ignore=shutil.ignore_patterns("__pycache__"))
+        else:
+            shutil.copy2(source, target)
+    assert source_digest(copy) == physics_digest()
+    edited = copy / "model" / "contact.py"
+    edited.write_text(edited.read_text() + "\n# a changed contact law\n")
+    assert source_digest(copy) != physics_digest()
+    task = study_tasks(study_from_mapping(SHORT_HISTORY))[0]
+    assert task_key(task, source_digest(copy)) != task_key(task)
+
+
+def test_a_cache_entry_of_another_layout_is_a_miss(tmp_path):
+    cache = ResultCache(tmp_path)
+    np.savez(cache.path("old"), value=np.arange(3.0), amplitude=np.ones(3))   # a dict of old
+    assert cache.load("old") is None
+    assert SweepResult.__dataclass_fields__.keys() >= {"value", "amplitude", "backend"}

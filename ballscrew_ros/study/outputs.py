@@ -9,15 +9,16 @@ from __future__ import annotations
 import csv
 import math
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
 
 from ballscrew_ros.study.runner import StudyRun
-from ballscrew_ros.study.tasks import Result, SweepTask, Task
+from ballscrew_ros.study.tasks import Result, SweepResult, SweepTask, Task
 
 UM = 1e6        # m → µm
 MS = 1e3        # s → ms
@@ -46,14 +47,14 @@ def peak(values: np.ndarray, amplitude: np.ndarray) -> Peak:
     return Peak(float(x[i]), float(y[i]))
 
 
-def differing_range(up: Result, down: Result,
+def differing_range(up: SweepResult, down: SweepResult,
                     threshold: float = JUMP_THRESHOLD) -> tuple[float, float] | None:
     """The span of sweep values where the up and down sweeps' amplitudes differ by more than
     ``threshold`` (relative to the larger one): the hysteresis of a jump; None if nowhere."""
-    x = np.asarray(up["value"])
-    order = np.argsort(down["value"])
-    a_down = np.interp(x, np.asarray(down["value"])[order], np.asarray(down["amplitude"])[order])
-    a_up = np.asarray(up["amplitude"])
+    x = np.asarray(up.value)
+    order = np.argsort(down.value)
+    a_down = np.interp(x, np.asarray(down.value)[order], np.asarray(down.amplitude)[order])
+    a_up = np.asarray(up.amplitude)
     differ = np.abs(a_up - a_down) > threshold * np.maximum(a_up, a_down)
     if not differ.any():
         return None
@@ -73,7 +74,7 @@ def _write_csv(path: Path, header: list[str], rows: Iterable[Iterable[Any]]) -> 
 
 
 def _pairs(run: StudyRun) -> list[tuple[Task, Result]]:
-    return list(zip(run.tasks, run.results))
+    return list(zip(run.tasks, run.results, strict=True))
 
 
 def _save(fig: Any, path: Path) -> Path:
@@ -102,14 +103,14 @@ def _sweep_csv(run: StudyRun, out: Path) -> list[Path]:
     curves, spectra, poincare = [], [], []
     for task, r in _pairs(run):
         assert isinstance(task, SweepTask)
-        for i, value in enumerate(r["value"]):
-            curves.append([task.case, task.direction, var, value, r["omega"][i],
-                           r["amplitude"][i], r["mean"][i], bool(r["converged"][i]),
-                           int(r["periods"][i])])
-            for order, amp in zip(r["orders"], r["spectrum"][i]):
-                spectra.append([task.case, task.direction, value, r["omega"][i], order,
-                                order * r["omega"][i], amp])
-            for k, (z, v) in enumerate(zip(r["poincare_z"][i], r["poincare_v"][i])):
+        for i, value in enumerate(r.value):
+            curves.append([task.case, task.direction, var, value, r.omega[i],
+                           r.amplitude[i], r.mean[i], bool(r.converged[i]),
+                           int(r.periods[i])])
+            for order, amp in zip(r.orders, r.spectrum[i], strict=True):
+                spectra.append([task.case, task.direction, value, r.omega[i], order,
+                                order * r.omega[i], amp])
+            for k, (z, v) in enumerate(zip(r.poincare_z[i], r.poincare_v[i], strict=True)):
                 if math.isfinite(z):
                     poincare.append([task.case, task.direction, value, k, z, v])
     return [
@@ -138,7 +139,7 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
     for task, r in _pairs(run):
         assert isinstance(task, SweepTask)
         up = task.direction == "up"
-        ax.plot(r["value"], r["amplitude"] * UM, "-" if up else "--", marker="." if up else "x",
+        ax.plot(r.value, r.amplitude * UM, "-" if up else "--", marker="." if up else "x",
                 ms=4, color=colours[task.case], label=f"{task.case} ({task.direction})")
     ax.set_xlabel(VARIABLE_LABEL[var])
     ax.set_ylabel("amplitude of z_w, (max − min)/2 [µm]")
@@ -150,9 +151,9 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 5))
     for task, r in _pairs(run):
         assert isinstance(task, SweepTask)
-        x = np.repeat(r["value"][:, None], r["poincare_z"].shape[1], axis=1)
+        x = np.repeat(r.value[:, None], r.poincare_z.shape[1], axis=1)
         up = task.direction == "up"
-        ax.plot(x.ravel(), r["poincare_z"].ravel() * UM, "." if up else "x", ms=3 if up else 5,
+        ax.plot(x.ravel(), r.poincare_z.ravel() * UM, "." if up else "x", ms=3 if up else 5,
                 alpha=1.0 if up else 0.6, color=colours[task.case],
                 label=f"{task.case} ({task.direction})")
     ax.set_xlabel(VARIABLE_LABEL[var])
@@ -168,11 +169,11 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
             continue
         fig = plt.figure(figsize=(8, 6))
         ax3 = fig.add_subplot(projection="3d")
-        ac = r["orders"] > 0          # the mean (order 0) is in curves.csv
-        for i in range(r["value"].size):
-            omega = r["omega"][i]
-            ax3.plot(r["orders"][ac] * omega, np.full(int(ac.sum()), omega),
-                     r["spectrum"][i][ac] * UM, lw=0.8, color=colours[task.case])
+        ac = r.orders > 0          # the mean (order 0) is in curves.csv
+        for i in range(r.value.size):
+            omega = r.omega[i]
+            ax3.plot(r.orders[ac] * omega, np.full(int(ac.sum()), omega),
+                     r.spectrum[i][ac] * UM, lw=0.8, color=colours[task.case])
         ax3.set_xlabel("response frequency [rad/s]")
         ax3.set_ylabel("excitation ω [rad/s]")
         ax3.set_zlabel("amplitude [µm]")
@@ -185,14 +186,14 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
 def _history_csv(run: StudyRun, out: Path) -> list[Path]:
     hist, spec, poin = [], [], []
     for task, r in _pairs(run):
-        for i in range(r["t"].size):
-            hist.append([task.case, r["t"][i], r["q"][i, 2], r["v_z"][i], r["a_z"][i],
-                         r["external_force_z"][i], r["axial_load"][i, 0], r["axial_load"][i, 1],
-                         int(r["loaded_balls"][i, 0]), int(r["loaded_balls"][i, 1])])
-        spec.extend([task.case, w, a] for w, a in zip(r["spectrum_omega"], r["spectrum"]))
-        if "poincare_z" in r:
+        for i in range(r.t.size):
+            hist.append([task.case, r.t[i], r.q[i, 2], r.v_z[i], r.a_z[i],
+                         r.external_force_z[i], r.axial_load[i, 0], r.axial_load[i, 1],
+                         int(r.loaded_balls[i, 0]), int(r.loaded_balls[i, 1])])
+        spec.extend([task.case, w, a] for w, a in zip(r.spectrum_omega, r.spectrum, strict=True))
+        if r.poincare_z is not None:
             poin.extend([task.case, k, z, v] for k, (z, v) in
-                        enumerate(zip(r["poincare_z"], r["poincare_v"])))
+                        enumerate(zip(r.poincare_z, r.poincare_v, strict=True)))
     files = [
         _write_csv(out / "time_history.csv",
                    ["case", "t_s", "z_w_m", "v_z_m_s", "a_z_m_s2", "force_z_N",
@@ -212,8 +213,8 @@ def _history_figures(run: StudyRun, out: Path) -> list[Path]:
     # one panel per case: the ball-passage fluctuations are nanometres on micrometres
     fig, axes = plt.subplots(len(pairs), 1, figsize=(8, 1.2 + 2.2 * len(pairs)), sharex=True,
                              squeeze=False)
-    for ax, (task, r) in zip(axes[:, 0], pairs):
-        ax.plot(r["t"] * MS, r["q"][:, 2] * UM, lw=0.8, color=colours[task.case])
+    for ax, (task, r) in zip(axes[:, 0], pairs, strict=True):
+        ax.plot(r.t * MS, r.q[:, 2] * UM, lw=0.8, color=colours[task.case])
         ax.set_ylabel("z_w [µm]")
         ax.set_title(task.case, fontsize=9)
         ax.grid(alpha=0.3)
@@ -223,10 +224,10 @@ def _history_figures(run: StudyRun, out: Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(6, 5))
     for task, r in pairs:
-        ax.plot(r["q"][:, 2] * UM, r["v_z"] * MS, lw=0.6, color=colours[task.case],
+        ax.plot(r.q[:, 2] * UM, r.v_z * MS, lw=0.6, color=colours[task.case],
                 label=task.case)
-        if "poincare_z" in r:
-            ax.plot(r["poincare_z"] * UM, r["poincare_v"] * MS, "o", ms=3, mfc="none",
+        if r.poincare_z is not None:
+            ax.plot(r.poincare_z * UM, r.poincare_v * MS, "o", ms=3, mfc="none",
                     color=colours[task.case])
     ax.set_xlabel("z_w [µm]")
     ax.set_ylabel("ż_w [mm/s]")
@@ -237,8 +238,8 @@ def _history_figures(run: StudyRun, out: Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for task, r in pairs:
-        keep = r["spectrum_omega"] > 0
-        ax.semilogy(r["spectrum_omega"][keep], np.maximum(r["spectrum"][keep] * UM, 1e-9),
+        keep = r.spectrum_omega > 0
+        ax.semilogy(r.spectrum_omega[keep], np.maximum(r.spectrum[keep] * UM, 1e-9),
                     lw=0.8, color=colours[task.case], label=task.case)
     ax.set_xlabel("ω [rad/s]")
     ax.set_ylabel("amplitude of z_w [µm] (Hann window)")
@@ -256,13 +257,13 @@ def _parameter_bifurcation(run: StudyRun) -> Any:
     """Poincaré points of z_w against the varied parameter (harmonic loads, numeric values),
     or None when the study has no such parameter."""
     values = {c.label: c.value for c in run.study.cases}
-    pairs = [(values[t.case], r) for t, r in _pairs(run) if "poincare_z" in r]
+    pairs = [(values[t.case], r) for t, r in _pairs(run) if r.poincare_z is not None]
     if not run.study.vary_key or not pairs or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) for v, _ in pairs):
         return None
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for value, r in pairs:
-        ax.plot(np.full(r["poincare_z"].size, value), r["poincare_z"] * UM, "k.", ms=3)
+        ax.plot(np.full(r.poincare_z.size, value), r.poincare_z * UM, "k.", ms=3)
     ax.set_xlabel(run.study.vary_key)
     ax.set_ylabel("Poincaré section z_w (once per load period) [µm]")
     ax.set_title(f"{run.study.name}: bifurcation diagram")
@@ -282,7 +283,7 @@ def summary_markdown(run: StudyRun, files: list[str]) -> str:
     if s.description:
         lines += [s.description, ""]
     st = run.stats
-    backends = ", ".join(sorted({str(r["backend"]) for r in run.results}))
+    backends = ", ".join(sorted({str(r.backend) for r in run.results}))
     steps = ", ".join(sorted({_fmt(c.params.integrator.dt) for c in s.cases}))
     lines += [f"- kind: {s.kind}; cases: {len(s.cases)}; tasks: {st.total} "
               f"({st.computed} computed, {st.cached} from the cache) in {st.seconds:.1f} s",
@@ -296,8 +297,8 @@ def summary_markdown(run: StudyRun, files: list[str]) -> str:
     for c in s.cases:
         r = first[c.label]
         lines.append(f"| {c.label} | {c.axis.position:g} | {c.load.force:g} | "
-                     f"{c.load.amplitude:g} | {_fmt(r['linear_omega'])} | "
-                     f"{_fmt(r['modal_damping'], 3)} | {c.params.damping.zeta:g} |")
+                     f"{c.load.amplitude:g} | {_fmt(r.linear_omega)} | "
+                     f"{_fmt(r.modal_damping, 3)} | {c.params.damping.zeta:g} |")
     lines.append("")
     lines += _sweep_summary(run) if s.kind == "sweep" else _history_summary(run)
     lines += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
@@ -310,13 +311,13 @@ def _sweep_summary(run: StudyRun) -> list[str]:
     lines = ["## Sweeps", "",
              f"| case | direction | points | converged | peak at [{unit}] | peak amplitude [µm] |",
              "|---|---|---|---|---|---|"]
-    by_case: dict[str, dict[str, Result]] = {}
+    by_case: dict[str, dict[str, SweepResult]] = {}
     for task, r in _pairs(run):
         assert isinstance(task, SweepTask)
         by_case.setdefault(task.case, {})[task.direction] = r
-        p = peak(r["value"], r["amplitude"])
-        lines.append(f"| {task.case} | {task.direction} | {r['value'].size} | "
-                     f"{int(np.sum(r['converged']))} | {p.value:.1f} | {p.amplitude * UM:.3f} |")
+        p = peak(r.value, r.amplitude)
+        lines.append(f"| {task.case} | {task.direction} | {r.value.size} | "
+                     f"{int(np.sum(r.converged))} | {p.value:.1f} | {p.amplitude * UM:.3f} |")
     both = {case: d for case, d in by_case.items() if "up" in d and "down" in d}
     if both:
         lines += ["", f"Up and down sweeps differing by more than {JUMP_THRESHOLD:.0%} "
@@ -334,12 +335,12 @@ def _history_summary(run: StudyRun) -> list[str]:
              "largest spectral peak [rad/s] | H3/H1 of the load frequency |",
              "|---|---|---|---|---|---|"]
     for task, r in _pairs(run):
-        z = r["q"][:, 2]
-        keep = r["spectrum_omega"] > 0
-        w_peak = r["spectrum_omega"][keep][int(np.argmax(r["spectrum"][keep]))] if keep.any() \
+        z = r.q[:, 2]
+        keep = r.spectrum_omega > 0
+        w_peak = r.spectrum_omega[keep][int(np.argmax(r.spectrum[keep]))] if keep.any() \
             else float("nan")
-        h = r.get("harmonics")
+        h = r.harmonics
         ratio = f"{h[2] / h[0]:.2e}" if h is not None and h[0] > 0 else "–"
         lines.append(f"| {task.case} | {z.mean() * UM:.4f} | {(z.max() - z.min()) * UM:.4f} | "
-                     f"{r['ball_passage_hz']:.4f} | {w_peak:.1f} | {ratio} |")
+                     f"{r.ball_passage_hz:.4f} | {w_peak:.1f} | {ratio} |")
     return lines + [""]

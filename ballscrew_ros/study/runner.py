@@ -14,25 +14,30 @@ import signal
 import sys
 import time
 import zipfile
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Callable, Iterator
 
 import numpy as np
 from tqdm import tqdm
 
 from ballscrew_ros.params import to_dict
 from ballscrew_ros.study.spec import Study
-from ballscrew_ros.study.tasks import Result, Task, run_task, study_tasks, task_key
+from ballscrew_ros.study.tasks import RESULT_TYPES, Result, Task, run_task, study_tasks, task_key
 
 
 class StudyRunError(RuntimeError):
     """Some tasks failed; the others are cached, so a rerun resumes."""
 
 
+#: the name under which a cached result stores its class
+RESULT_TYPE = "result_type"
+
+
 class ResultCache:
-    """``<dir>/<key>.npz`` per task (arrays and scalars) and ``<key>.json`` describing it."""
+    """``<dir>/<key>.npz`` per task (the result's fields: arrays and scalars, None left out)
+    and ``<key>.json`` describing the task."""
 
     def __init__(self, directory: Path) -> None:
         self.directory = Path(directory)
@@ -47,15 +52,19 @@ class ResultCache:
             return None
         try:
             with np.load(path, allow_pickle=False) as data:
-                return {k: (data[k].item() if data[k].ndim == 0 else data[k]) for k in data.files}
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
-            return None
+                stored = {k: (data[k].item() if data[k].ndim == 0 else data[k])
+                          for k in data.files}
+            return RESULT_TYPES[stored.pop(RESULT_TYPE)](**stored)
+        except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile):
+            return None     # unreadable, or written by another layout: computed again
 
     def save(self, key: str, task: Task, result: Result) -> None:
         """Write atomically (temporary file, then rename), so an interrupted write is no hit."""
         self.directory.mkdir(parents=True, exist_ok=True)
         tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
-        np.savez(tmp, **{k: np.asarray(v) for k, v in result.items()})
+        arrays = {f.name: np.asarray(getattr(result, f.name)) for f in fields(result)
+                  if getattr(result, f.name) is not None}
+        np.savez(tmp, **arrays, **{RESULT_TYPE: np.asarray(type(result).__name__)})
         os.replace(tmp, self.path(key))
         desc = {**asdict(task), "params": to_dict(task.params), "key": key}
         (self.directory / f"{key}.json").write_text(json.dumps(desc, indent=1, default=str))

@@ -1,36 +1,42 @@
-"""The work of a study as pure task functions: a task in, a dict of arrays out.
+"""The work of a study as pure task functions: a task in, a typed result of arrays out.
 
 One sweep in one direction is one task (its points continue from each other, MODEL.md §8); each
-case of a study (a parameter value, a load) is its own task. Tasks are frozen dataclasses that
-pickle to a worker process or a Dask worker; :func:`task_key` hashes what determines the result,
-so results can be cached. Everything is SI: z_w [m], ω [rad/s], t [s].
+case of a study (a parameter value, a load) is its own task. Tasks and results are frozen
+dataclasses that pickle to a worker process or a Dask worker; :func:`task_key` hashes what
+determines the result (the task, the package version and the physics sources), so results can be
+cached. Everything is SI: z_w [m], ω [rad/s], t [s].
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
 from dataclasses import dataclass
-from typing import Any, Union
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
+import ballscrew_ros
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.session import AxisCommand, Samples, Session
 from ballscrew_ros.solvers.modal import linear_modes
 from ballscrew_ros.study.spec import Axis, Load, SteadyState, Study
 
-#: bump when a change in this module or the model changes what a cached result means
-CACHE_VERSION = 2
+#: bump when the layout of a cached result changes (the physics is covered by PHYSICS_SOURCES)
+CACHE_VERSION = 3
+#: the sources (relative to the package) whose code determines a result: a change in any of them
+#: changes every task key, so changed physics never serves a stale cached curve
+PHYSICS_SOURCES = ("model", "solvers", "session.py", "servo.py", "params.py", "study/tasks.py")
+PACKAGE_ROOT = Path(ballscrew_ros.__file__).resolve().parent
 #: DOF index of z_w in q
 Z_W = 2
 #: harmonics of the load frequency reported for a harmonic time history
 HARMONICS = 5
-
-Result = dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -66,18 +72,90 @@ class TimeHistoryTask:
     backend: str = "auto"
 
 
-Task = Union[SweepTask, TimeHistoryTask]
+Task = SweepTask | TimeHistoryTask
 
 
-def task_key(task: Task) -> str:
-    """Hash of everything that determines the result (not the label, not the backend: the
-    backends agree to 1e-9)."""
+@dataclass(frozen=True)
+class Linearised:
+    """What every result reports of its case: the axial mode linearised at the start."""
+
+    linear_omega: float     # ω_n of the axial (z_w) mode [rad/s]
+    modal_damping: float    # its modal damping ratio
+    zeta: float             # the damping parameter ζ of the case
+    backend: str            # the integrator that ran
+
+
+@dataclass(frozen=True)
+class SweepResult(Linearised):
+    """One sweep direction: a row per sweep point, in sweep order."""
+
+    value: np.ndarray       # sweep values (ω [rad/s] or A [N])
+    omega: np.ndarray       # excitation ω at each point [rad/s]
+    amplitude: np.ndarray   # (max − min)/2 of z_w [m]
+    mean: np.ndarray        # mean z_w [m]
+    converged: np.ndarray   # the steady-state test passed
+    periods: np.ndarray     # excitation periods run
+    poincare_z: np.ndarray  # (points, 2·window + 1) once-per-period z_w [m], NaN-padded
+    poincare_v: np.ndarray  # the same for ż_w [m/s]
+    orders: np.ndarray      # harmonic orders of the spectrum columns
+    spectrum: np.ndarray    # (points, orders) amplitude of z_w [m]
+
+
+@dataclass(frozen=True)
+class TimeHistoryResult(Linearised):
+    """A time history; the Poincaré points and harmonics only under a harmonic load."""
+
+    t: np.ndarray                   # [s]
+    q: np.ndarray                   # (samples, 8) generalised coordinates [m, rad]
+    v_z: np.ndarray                 # ż_w [m/s]
+    a_z: np.ndarray                 # z̈_w [m/s²]
+    external_force_z: np.ndarray    # [N]
+    axial_load: np.ndarray          # (samples, 2) left, right nut section [N]
+    loaded_balls: np.ndarray        # (samples, 2)
+    spectrum_omega: np.ndarray      # [rad/s]
+    spectrum: np.ndarray            # Hann-windowed amplitude of z_w [m]
+    ball_passage_hz: float
+    poincare_z: np.ndarray | None = None
+    poincare_v: np.ndarray | None = None
+    harmonics: np.ndarray | None = None     # amplitude of z_w at 1…HARMONICS × ω [m]
+
+
+Result = SweepResult | TimeHistoryResult
+#: result class by name, as the cache stores it
+RESULT_TYPES: dict[str, type[Result]] = {c.__name__: c for c in (SweepResult, TimeHistoryResult)}
+
+
+def task_key(task: Task, sources: str | None = None) -> str:
+    """Hash of everything that determines the result: the task (not the label, not the backend:
+    the backends agree to 1e-9), the package version and ``sources`` (default: the digest of
+    this package's :data:`PHYSICS_SOURCES`)."""
     desc = {f.name: getattr(task, f.name) for f in dataclasses.fields(task)
             if f.name not in ("case", "backend")}
     desc["params"] = to_dict(task.params)
-    desc.update(type=type(task).__name__, version=CACHE_VERSION)
+    desc.update(type=type(task).__name__, version=CACHE_VERSION,
+                package=ballscrew_ros.__version__,
+                sources=physics_digest() if sources is None else sources)
     text = json.dumps(desc, sort_keys=True, default=_jsonable)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
+
+
+@functools.cache
+def physics_digest() -> str:
+    """:func:`source_digest` of this package, once per process."""
+    return source_digest(PACKAGE_ROOT)
+
+
+def source_digest(root: Path) -> str:
+    """SHA-256 over the Python sources of :data:`PHYSICS_SOURCES` under the package folder
+    ``root`` (path and bytes of each file, in a fixed order)."""
+    digest = hashlib.sha256()
+    for name in PHYSICS_SOURCES:
+        path = root / name
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for file in files:
+            digest.update(file.relative_to(root).as_posix().encode() + b"\0")
+            digest.update(file.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def _jsonable(obj: Any) -> Any:
@@ -214,7 +292,7 @@ def steady_point(session: Session, command: AxisCommand, steady: SteadyState,
                       spectrum=harmonic_spectrum(t, z, omega, orders))
 
 
-def run_sweep(task: SweepTask) -> Result:
+def run_sweep(task: SweepTask) -> SweepResult:
     """The stepped-sine sweep of MODEL.md §8: each point continues from the previous point's
     state; where |ΔA|/A between neighbours exceeds ``max_change`` a midpoint is inserted (down to
     ``min_step``) and the point is recomputed from the previous state."""
@@ -252,22 +330,20 @@ def run_sweep(task: SweepTask) -> Result:
         state = session.state
         pending.pop(0)
     n_poincare = 2 * task.steady.window_periods + 1
-    return {
-        "value": np.array(values),
-        "omega": np.array([pt.omega for pt in points]),
-        "amplitude": np.array([pt.amplitude for pt in points]),
-        "mean": np.array([pt.mean for pt in points]),
-        "converged": np.array([pt.converged for pt in points]),
-        "periods": np.array([pt.periods for pt in points]),
-        "poincare_z": _padded([pt.poincare_z for pt in points], n_poincare),
-        "poincare_v": _padded([pt.poincare_v for pt in points], n_poincare),
-        "orders": orders,
-        "spectrum": np.array([pt.spectrum for pt in points]),
-        "linear_omega": omega_n,
-        "modal_damping": modal_damping,
-        "zeta": p.damping.zeta,
-        "backend": session.backend.name,
-    }
+    return SweepResult(
+        value=np.array(values),
+        omega=np.array([pt.omega for pt in points]),
+        amplitude=np.array([pt.amplitude for pt in points]),
+        mean=np.array([pt.mean for pt in points]),
+        converged=np.array([pt.converged for pt in points]),
+        periods=np.array([pt.periods for pt in points]),
+        poincare_z=_padded([pt.poincare_z for pt in points], n_poincare),
+        poincare_v=_padded([pt.poincare_v for pt in points], n_poincare),
+        orders=orders,
+        spectrum=np.array([pt.spectrum for pt in points]),
+        linear_omega=omega_n, modal_damping=modal_damping, zeta=p.damping.zeta,
+        backend=session.backend.name,
+    )
 
 
 def _padded(rows: list[np.ndarray], width: int) -> np.ndarray:
@@ -278,7 +354,7 @@ def _padded(rows: list[np.ndarray], width: int) -> np.ndarray:
 
 
 # -- time histories -------------------------------------------------------------------------
-def run_time_history(task: TimeHistoryTask) -> Result:
+def run_time_history(task: TimeHistoryTask) -> TimeHistoryResult:
     """z_w and the contact state over ``duration`` after ``discard``; Poincaré points and the
     response spectrum when the load is harmonic."""
     p = task.params
@@ -294,20 +370,18 @@ def run_time_history(task: TimeHistoryTask) -> Result:
     window = np.hanning(z.size)
     spec = np.abs(np.fft.rfft((z - z.mean()) * window)) * 2.0 / window.sum()
     freq = 2.0 * math.pi * np.fft.rfftfreq(z.size, session.output_period)
-    result: Result = {
-        "t": s.t, "q": s.q, "v_z": v, "a_z": s.a[:, Z_W],
-        "external_force_z": s.external_force[:, 2],
-        "axial_load": s.axial_load, "loaded_balls": s.loaded_balls,
-        "spectrum_omega": freq, "spectrum": spec,
-        "ball_passage_hz": session.model.ball_passage_hz(task.axis.feed_velocity),
-        "linear_omega": omega_n, "modal_damping": modal_damping, "zeta": p.damping.zeta,
-        "backend": session.backend.name,
-    }
+    poincare_z = poincare_v = harmonics = None
     if task.load.omega > 0 and task.load.amplitude != 0:
-        pz, pv = poincare_points(s.t, z, v, s.a[:, Z_W], task.load.omega,
-                                 session.state.excitation_phase)
-        result["poincare_z"], result["poincare_v"] = pz, pv
+        poincare_z, poincare_v = poincare_points(s.t, z, v, s.a[:, Z_W], task.load.omega,
+                                                 session.state.excitation_phase)
         # exact harmonics 1…5 of ω (the window should span whole load periods)
-        result["harmonics"] = harmonic_spectrum(s.t, z, task.load.omega,
-                                                np.arange(1.0, HARMONICS + 1))
-    return result
+        harmonics = harmonic_spectrum(s.t, z, task.load.omega, np.arange(1.0, HARMONICS + 1))
+    return TimeHistoryResult(
+        t=s.t, q=s.q, v_z=v, a_z=s.a[:, Z_W], external_force_z=s.external_force[:, 2],
+        axial_load=s.axial_load, loaded_balls=s.loaded_balls,
+        spectrum_omega=freq, spectrum=spec,
+        ball_passage_hz=session.model.ball_passage_hz(task.axis.feed_velocity),
+        linear_omega=omega_n, modal_damping=modal_damping, zeta=p.damping.zeta,
+        backend=session.backend.name,
+        poincare_z=poincare_z, poincare_v=poincare_v, harmonics=harmonics,
+    )
