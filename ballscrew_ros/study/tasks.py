@@ -41,7 +41,8 @@ HARMONICS = 5
 
 @dataclass(frozen=True)
 class SweepTask:
-    """A stepped-sine sweep in one direction: ``values`` (ω [rad/s] or A [N]) in sweep order."""
+    """A stepped-sine sweep in one direction: ``values`` (ω [rad/s] or A [N]) in sweep order.
+    No defaults here: the study file's (spec.py) are the only ones."""
 
     case: str
     direction: str
@@ -51,11 +52,11 @@ class SweepTask:
     variable: str
     values: tuple[float, ...]
     steady: SteadyState
-    max_change: float = 0.0
-    min_step: float = 5.0
-    samples_per_period: int = 32
-    spectrum_orders: float = 5.0
-    backend: str = "auto"
+    max_change: float
+    min_step: float
+    samples_per_period: int
+    spectrum_orders: float
+    backend: str
 
 
 @dataclass(frozen=True)
@@ -67,9 +68,9 @@ class TimeHistoryTask:
     axis: Axis
     load: Load
     duration: float
-    discard: float = 0.0
-    output_period: float | None = None
-    backend: str = "auto"
+    discard: float
+    output_period: float | None
+    backend: str
 
 
 Task = SweepTask | TimeHistoryTask
