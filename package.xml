@@ -9,6 +9,9 @@
   <maintainer email="maintainers@ballscrew-ros.invalid">ballscrew_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- setup.py (and test_package.py, which builds the package with it) -->
+  <buildtool_depend>python3-setuptools</buildtool_depend>
+
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

@@ -47,6 +47,7 @@ def test_every_console_script_resolves():
 def _built_package(tmp_path: Path) -> Path:
     """The package as setuptools lays it out for pip and colcon (build_py: modules and
     package_data), built from the sources into ``tmp_path``."""
+    pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
     subprocess.run([sys.executable, "setup.py", "-q", "build_py", "--build-lib", str(tmp_path)],
                    cwd=ROOT, check=True, capture_output=True, timeout=300)
     return tmp_path / "ballscrew_ros"
@@ -74,7 +75,7 @@ def test_every_config_file_ships_in_the_package(tmp_path):
 
 def test_share_directory_gets_config_launch_urdf_and_the_marker(monkeypatch):
     """What colcon installs under share/ (setup.py data_files) for ros2 launch and rosdep."""
-    import setuptools  # noqa: F401  (imported first, distutils is setuptools' own)
+    pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
     run_setup = importlib.import_module("distutils.core").run_setup
     monkeypatch.chdir(ROOT)              # setup.py globs relative to the working directory
     dist = run_setup(str(ROOT / "setup.py"), stop_after="init")

@@ -58,14 +58,15 @@ MODULE_TO_DEP = {
     "mcap": "mcap-ros2-support", "rosbags": "python3-rosbags-pip",
     "pytest": "python3-pytest", "websockets": "python3-websockets", "ruff": "python3-ruff-pip",
     "distributed": "distributed", "dask": "dask", "zstandard": "zstandard",
-    "ruckig": "ruckig", "foxglove": "foxglove-sdk",
+    "ruckig": "ruckig", "foxglove": "foxglove-sdk", "setuptools": "python3-setuptools",
 }
 
 
 def package_xml_deps() -> dict[str, set[str]]:
     root = ET.parse(ROOT / "package.xml").getroot()
-    deps: dict[str, set[str]] = {"exec": set(), "test": set()}
-    for tag, kind in (("exec_depend", "exec"), ("depend", "exec"), ("test_depend", "test")):
+    deps: dict[str, set[str]] = {"build": set(), "exec": set(), "test": set()}
+    for tag, kind in (("buildtool_depend", "build"), ("exec_depend", "exec"), ("depend", "exec"),
+                      ("test_depend", "test")):
         deps[kind] |= {(e.text or "").strip() for e in root.findall(tag)}
     return deps
 
@@ -145,7 +146,8 @@ def test_every_imported_module_is_declared():
     tests = _third_party(_imported_modules(sorted((ROOT / "test").glob("*.py"))))
     for module in sorted(tests - package):
         dep = _dep_of_module(module)
-        assert dep in deps["test"] | declared_run, f"the tests import {module}: declare {dep}"
+        assert dep in deps["test"] | deps["build"] | declared_run, \
+            f"the tests import {module}: declare {dep}"
 
 
 def test_pytest_timeout_is_declared_because_setup_cfg_sets_a_timeout():
