@@ -11,6 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -196,33 +197,56 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
         text = path.read_text(errors="strict")
     except (OSError, UnicodeDecodeError) as exc:
         raise LoadError(f"{path.name}: cannot read as text ({exc})") from None
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
-    if not lines:
+    first, rest = _first_row(text)
+    if first is None:
         raise LoadError(f"{path.name}: empty file")
-    delimiter = "\t" if path.suffix.lower() == ".tsv" or "\t" in lines[0] else (
-        ";" if lines[0].count(";") > lines[0].count(",") else ",")
-    first = next(csv.reader([lines[0]], delimiter=delimiter))
-    width = len(first)
-    has_header = not all(_is_number(cell) for cell in first)
-    names = [c.strip() for c in first] if has_header else [str(i) for i in range(width)]
-    body = lines[1:] if has_header else lines
-    if not body:
-        raise LoadError(f"{path.name}: a header but no data rows")
-    data = _parse_rows(body, delimiter, width)
-    if data is None:        # numpy refused the table: find what is wrong, row by row
-        _refuse_rows(body, delimiter, width, names, path.name)
+    delimiter = "\t" if path.suffix.lower() == ".tsv" or "\t" in first else (
+        ";" if first.count(";") > first.count(",") else ",")
+    cells = next(csv.reader([first], delimiter=delimiter))
+    width = len(cells)
+    has_header = not all(_is_number(cell) for cell in cells)
+    names = [c.strip() for c in cells] if has_header else [str(i) for i in range(width)]
+    body = rest if has_header else f"{first}\n{rest}"
+    data = _parse_rows(body, delimiter, width) if body.strip() else None
+    if data is None:
+        # numpy's reader takes no blank or comment lines: again without them, and if it still
+        # refuses the rows, find what is wrong, row by row
+        rows = list(_content_lines(body))
+        if not rows:
+            raise LoadError(f"{path.name}: a header but no data rows")
+        data = _parse_rows("\n".join(rows), delimiter, width)
+        if data is None:
+            _refuse_rows(rows, delimiter, width, names, path.name)
     return {name: data[:, i] for i, name in enumerate(names)}
 
 
-def _parse_rows(body: list[str], delimiter: str, width: int) -> np.ndarray | None:
-    """The data rows as a (rows, width) array by numpy's reader (C, some 10× faster than cell
-    by cell); None when it refuses them (a ragged row, a cell that is not a number)."""
+def _content_lines(text: str) -> Iterator[str]:
+    """The lines that are neither blank nor ``#`` comments."""
+    return (ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#"))
+
+
+def _first_row(text: str) -> tuple[str | None, str]:
+    """(the first content line, the text after it); (None, "") when there is none."""
+    pos = 0
+    while pos < len(text):
+        end = text.find("\n", pos)
+        end = len(text) if end < 0 else end
+        line = text[pos:end]
+        if line.strip() and not line.lstrip().startswith("#"):
+            return line, text[end + 1:]
+        pos = end + 1
+    return None, ""
+
+
+def _parse_rows(body: str, delimiter: str, width: int) -> np.ndarray | None:
+    """The data rows as a (rows, width) array by numpy's reader (C, several times faster than
+    cell by cell); None when it refuses them (a ragged row, a cell that is not a number)."""
     try:
-        data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=delimiter, dtype=float,
-                          comments=None, quotechar='"', ndmin=2)
+        data = np.loadtxt(io.StringIO(body), delimiter=delimiter, dtype=float, comments=None,
+                          quotechar='"', ndmin=2)
     except ValueError:
         return None
-    return data if data.shape == (len(body), width) else None
+    return data if data.shape[1] == width else None
 
 
 def _refuse_rows(body: list[str], delimiter: str, width: int, names: list[str],
