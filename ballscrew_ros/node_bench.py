@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.ros.environment import local_ros_env
 
 BENCH_DOMAIN = 101
@@ -317,6 +318,7 @@ def run_machine(args: argparse.Namespace, seconds: float, node_args: list[str],
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     seconds = 3.0 if args.quick else args.seconds
     node_args = [x for item in args.set for x in ("-p", item)]

@@ -17,6 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.study.runner import run_study
 from ballscrew_ros.study.spec import study_from_mapping
 
@@ -38,6 +39,7 @@ def bench_study(points: int, backend: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     ap = argparse.ArgumentParser(prog="study_bench", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="12 frequencies instead of 60")
     ap.add_argument("--points", type=int, help="frequencies per sweep (default 60)")
@@ -56,8 +58,8 @@ def main(argv: list[str] | None = None) -> int:
         with tempfile.TemporaryDirectory(prefix="study_bench_") as tmp:
             run = run_study(study, Path(tmp), workers=workers)
         times[workers] = (run.stats.seconds, _cpu_seconds() - cpu0)
-        backend = str(run.results[0]["backend"])
-        n_points = sum(int(r["value"].size) for r in run.results)
+        backend = str(run.results[0].backend)
+        n_points = sum(int(r.value.size) for r in run.results)
     ratio = times[1][0] / times[2][0]
     print(f"stepped-sine sweep, {points} frequencies up and down ({n_points} points), "
           f"backend {backend}; load average {load_before:.1f} on {os.cpu_count()} cores")

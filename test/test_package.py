@@ -4,8 +4,14 @@ from __future__ import annotations
 
 import ast
 import importlib
+import os
+import subprocess
+import sys
+import textwrap
 import xml.etree.ElementTree as ET
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,10 +44,50 @@ def test_every_console_script_resolves():
         assert callable(getattr(importlib.import_module(module), func)), name
 
 
-def test_default_config_is_package_data():
+def _built_package(tmp_path: Path) -> Path:
+    """The package as setuptools lays it out for pip and colcon (build_py: modules and
+    package_data), built from the sources into ``tmp_path``."""
+    pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
+    subprocess.run([sys.executable, "setup.py", "-q", "build_py", "--build-lib", str(tmp_path)],
+                   cwd=ROOT, check=True, capture_output=True, timeout=300)
+    return tmp_path / "ballscrew_ros"
+
+
+def _source_configs() -> list[Path]:
+    return sorted(p.relative_to(ROOT / "config") for p in (ROOT / "config").rglob("*.yaml"))
+
+
+def test_every_config_file_ships_in_the_package(tmp_path):
+    """Every YAML under config/ lands, byte for byte, where the code looks for it in an
+    installed package (not through the source tree's ballscrew_ros/config symlink)."""
+    from ballscrew_ros.cli.axis import DEFAULT_PARAMS
     from ballscrew_ros.params import DEFAULT_CONFIG
-    assert DEFAULT_CONFIG.is_file()
-    assert DEFAULT_CONFIG.read_text() == (ROOT / "config" / "ballscrew.yaml").read_text()
+
+    built = _built_package(tmp_path)
+    shipped = sorted(p.relative_to(built / "config") for p in (built / "config").rglob("*.yaml"))
+    assert shipped == _source_configs()
+    for rel in shipped:
+        assert (built / "config" / rel).read_bytes() == (ROOT / "config" / rel).read_bytes()
+    assert not (built / "config").is_symlink()
+    for used in (DEFAULT_CONFIG, DEFAULT_PARAMS):
+        assert (built / "config" / used.name).is_file(), used.name
+
+
+def test_share_directory_gets_config_launch_urdf_and_the_marker(monkeypatch):
+    """What colcon installs under share/ (setup.py data_files) for ros2 launch and rosdep."""
+    pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
+    run_setup = importlib.import_module("distutils.core").run_setup
+    monkeypatch.chdir(ROOT)              # setup.py globs relative to the working directory
+    dist = run_setup(str(ROOT / "setup.py"), stop_after="init")
+    installed = {str(Path(d) / Path(f).name) for d, files in dist.data_files for f in files}
+    share = "share/ballscrew_ros"
+    for rel in _source_configs():
+        assert f"{share}/config/{rel}" in installed, rel
+    for path in ("package.xml", *(str(p.relative_to(ROOT)) for p in
+                                  sorted((ROOT / "launch").glob("*.launch.py"))
+                                  + sorted((ROOT / "urdf").iterdir()))):
+        assert f"{share}/{path}" in installed, path
+    assert "share/ament_index/resource_index/packages/ballscrew_ros" in installed
 
 
 def test_requirements_are_pinned():
@@ -60,3 +106,43 @@ def test_ros_children_keep_discovery_local(monkeypatch):
     assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == "7"
     monkeypatch.setenv(DISCOVERY_RANGE, "SUBNET")
     assert local_ros_env()[DISCOVERY_RANGE] == "SUBNET"
+
+
+def _python(code: str, **env: str) -> str:
+    """Run ``code`` in a fresh interpreter with no BLAS-thread or plot-backend variables set
+    (except those given); returns its stdout."""
+    from ballscrew_ros.entry import BLAS_THREAD_VARS
+    base = {k: v for k, v in os.environ.items() if k not in (*BLAS_THREAD_VARS, "MPLBACKEND")}
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
+                          text=True, timeout=120, env={**base, **env})
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip()
+
+
+def test_importing_the_package_changes_nothing_in_the_process():
+    out = _python("""
+        import os
+        import matplotlib
+        matplotlib.use("svg")
+        import ballscrew_ros, ballscrew_ros.study.outputs, ballscrew_ros.study.runner
+        from ballscrew_ros.entry import BLAS_THREAD_VARS
+        print(matplotlib.get_backend(), [v for v in BLAS_THREAD_VARS if v in os.environ])
+    """)
+    assert out == "svg []"
+
+
+def test_prepare_process_limits_blas_and_picks_agg_unless_the_user_chose():
+    code = """
+        import os
+        import numpy, matplotlib
+        from ballscrew_ros.entry import blas_threads, prepare_process
+        before = blas_threads()
+        prepare_process()
+        print(before, blas_threads(), os.environ["OMP_NUM_THREADS"], matplotlib.get_backend())
+    """
+    before, after, omp, backend = _python(code).split()
+    if before == "None":
+        pytest.skip("numpy's BLAS here is not OpenBLAS: only the variables act")
+    assert (after, omp, backend.lower()) == ("1", "1", "agg")
+    before, after, omp, backend = _python(code, OMP_NUM_THREADS="2", MPLBACKEND="svg").split()
+    assert (after, omp, backend) == (before, "2", "svg")
