@@ -8,15 +8,12 @@ import re
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import scipy.signal
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import scipy.signal  # noqa: E402
-
-from ballscrew_ros.analysis.metrics import ChannelAnalysis, Comparison, Prediction  # noqa: E402
-from ballscrew_ros.analysis.orders import OrderAnalysis  # noqa: E402
+from ballscrew_ros.analysis.metrics import ChannelAnalysis, Comparison, Prediction
+from ballscrew_ros.analysis.orders import OrderAnalysis
 
 #: figure files, in the order the report shows them
 FIGURES = {

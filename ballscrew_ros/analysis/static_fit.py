@@ -369,8 +369,6 @@ CURVE_POINTS = 61
 def plot_fit(params: ModelParams, test: LoadTest, fit: StaticFit, path: Path) -> None:
     """PNG: measured points (less their group offset) and the fitted curves z_w(F), one per
     preload factor and position, with the residuals below."""
-    import matplotlib
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     static = StaticModel(build_model(params), fit.preload_as)
     offset = np.array([fit.offsets_um[r.group][0] if r.group else 0.0 for r in fit.rows])

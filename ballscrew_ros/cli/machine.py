@@ -14,6 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.ros.machine import AXES, MACHINE_CONFIG, machine_axes
 
 
@@ -30,6 +31,7 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     argv = sys.argv[1:] if argv is None else argv
     ours, ros = (argv[:argv.index("--ros-args")], argv[argv.index("--ros-args") + 1:]) \
         if "--ros-args" in argv else (argv, [])
