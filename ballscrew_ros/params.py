@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
+from ballscrew_ros.yaml_io import YamlInputError, load_yaml, read_yaml_file
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent / "config" / "ballscrew.yaml"
 
@@ -225,8 +225,8 @@ def to_dict(params: ModelParams) -> dict[str, dict[str, Any]]:
 def _parse_scalar(text: str) -> Any:
     """A ``--set`` value: YAML scalar syntax (numbers, true/false, words)."""
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError:
+        return load_yaml(text, "--set")
+    except YamlInputError:
         return text
 
 
@@ -258,13 +258,9 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     """Read a YAML mapping; a missing, unreadable or malformed file is a ParameterError."""
     path = Path(path)
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ParameterError(f"{path}: cannot read the file ({exc.strerror})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ParameterError(f"{path}: not valid YAML ({exc})") from None
+        data = read_yaml_file(path)
+    except YamlInputError as exc:
+        raise ParameterError(str(exc)) from None
     if data is None:
         return {}
     if not isinstance(data, dict):

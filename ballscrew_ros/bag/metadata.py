@@ -8,6 +8,8 @@ from pathlib import Path
 
 import yaml
 
+from ballscrew_ros.yaml_io import YamlInputError, load_yaml, short_text
+
 from .errors import BagError
 from .qos import offered_qos_yaml, parse_offered_qos
 from .types import MESSAGE_ENCODING, ROS_DISTRO
@@ -75,7 +77,7 @@ def _bagfile_information(meta: BagMetadata) -> dict:
                     "type": t.type,
                     "serialization_format": t.serialization_format,
                     # version 9 stores the profiles as a YAML list, the channels as a string
-                    "offered_qos_profiles": yaml.safe_load(t.offered_qos) or [],
+                    "offered_qos_profiles": load_yaml(t.offered_qos, t.name) or [],
                     "type_description_hash": t.type_hash,
                 },
                 "message_count": t.message_count,
@@ -117,15 +119,13 @@ def read_metadata(bag_dir: Path) -> BagMetadata:
     """Parse metadata.yaml; BagError naming what is missing or malformed."""
     path = Path(bag_dir) / METADATA_FILE
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_bytes()
     except FileNotFoundError:
         raise BagError(f"{path} is missing (run `ballscrew-bag repair {bag_dir}`)") from None
     except OSError as exc:
         raise BagError(f"cannot read {path}: {exc.strerror or exc}") from None
     try:
-        # the C loader where PyYAML has it: metadata.yaml carries the whole parameter set
-        info = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))[
-            "rosbag2_bagfile_information"]
+        info = load_yaml(text, str(path))["rosbag2_bagfile_information"]
         files = info["relative_file_paths"]
         topics = [
             TopicRecord(
@@ -150,8 +150,11 @@ def read_metadata(bag_dir: Path) -> BagMetadata:
             custom_data={str(k): str(v) for k, v in (info.get("custom_data") or {}).items()},
             ros_distro=str(info.get("ros_distro", "")),
         )
-    except (yaml.YAMLError, TypeError, KeyError, ValueError, IndexError, AttributeError) as exc:
-        raise BagError(f"{path} is malformed ({type(exc).__name__}: {exc})") from None
+    except YamlInputError as exc:
+        raise BagError(f"{exc} (run `ballscrew-bag repair {bag_dir}`)") from None
+    except (TypeError, KeyError, ValueError, IndexError, AttributeError) as exc:
+        raise BagError(f"{path} is malformed ({type(exc).__name__}: {short_text(exc)}); "
+                       f"run `ballscrew-bag repair {bag_dir}`") from None
 
 
 def _qos_text(value: object) -> str:

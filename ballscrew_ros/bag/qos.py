@@ -12,6 +12,8 @@ from typing import Any
 
 import yaml
 
+from ballscrew_ros.yaml_io import YamlInputError, load_yaml
+
 from .errors import BagError
 
 INFINITE_NS = 9_223_372_036_854_775_807  # RMW_DURATION_INFINITE
@@ -66,9 +68,11 @@ def parse_offered_qos(text: str) -> list[TopicQos]:
     if not text or not text.strip():
         return []
     try:
-        items = yaml.safe_load(text)
+        items = load_yaml(text, "offered_qos_profiles")
         return [_profile(item) for item in items]
-    except (yaml.YAMLError, TypeError, KeyError, ValueError, IndexError, AttributeError) as exc:
+    except YamlInputError as exc:
+        raise BagError(str(exc)) from None
+    except (TypeError, KeyError, ValueError, IndexError, AttributeError) as exc:
         raise BagError(f"offered_qos_profiles is malformed ({exc}): {text[:200]!r}") from None
 
 

@@ -6,12 +6,14 @@
 - `require_topic_types(bag, {topic: type})`: BagError naming a missing or mistyped topic.
 
 `bag` is a bag directory or its .mcap file. A file that was not closed (kill -9, power loss) has
-no summary: BagError telling to run `ballscrew-bag repair`.
+no summary: BagError telling to run `ballscrew-bag repair`. Chunk CRCs are checked on every
+read, so a damaged chunk is a BagError naming the file, never altered payloads.
 """
 
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +21,7 @@ from pathlib import Path
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.summary import Summary
+from zstandard import ZstdError
 
 from .errors import BagError
 from .metadata import METADATA_FILE, BagMetadata, read_metadata
@@ -27,6 +30,10 @@ from .types import MESSAGE_ENCODING
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 FOOTER_OPCODE = 0x02
 FOOTER_RECORD_SIZE = 1 + 8 + 20
+#: what mcap's reader raises on damaged bytes: its own errors, CRC mismatches (ValueError),
+#: zstd/struct errors of garbage, unknown ids, and a huge allocation for a garbage length
+CORRUPTION_ERRORS = (McapError, OSError, ValueError, EOFError, struct.error, ZstdError, KeyError,
+                     IndexError, MemoryError)
 
 
 @dataclass(frozen=True)
@@ -95,11 +102,11 @@ def read_summary(mcap_path: Path) -> Summary:
     check_complete(mcap_path)
     try:
         with open(mcap_path, "rb") as f:
-            reader = make_reader(f)
+            reader = make_reader(f, validate_crcs=True)
             header = reader.get_header()
             summary = reader.get_summary()
-    except (McapError, OSError, ValueError, EOFError) as exc:
-        raise BagError(f"{mcap_path} is corrupt: {exc}") from None
+    except CORRUPTION_ERRORS as exc:
+        raise corrupt(mcap_path, exc) from None
     if header.profile != "ros2":
         raise BagError(f"{mcap_path}: MCAP profile is {header.profile!r}, not 'ros2'")
     if summary is None or summary.statistics is None:
@@ -113,9 +120,7 @@ def read_summary(mcap_path: Path) -> Summary:
 
 def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
     """metadata.yaml plus the MCAP summary; BagError if they disagree."""
-    path = Path(bag)
-    if not path.is_dir():
-        raise BagError(f"bag directory {path} does not exist")
+    path = bag_directory(bag)
     meta = read_metadata(path)
     mcap_path = find_mcap(path)
     summary = read_summary(mcap_path)
@@ -135,6 +140,23 @@ def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
         chunk_count=len(summary.chunk_indexes),
         compression=tuple(sorted({c.compression or "none" for c in summary.chunk_indexes})),
     )
+
+
+def bag_directory(bag: str | os.PathLike[str]) -> Path:
+    """The bag directory of `bag`: itself, or the folder of an .mcap file that holds the
+    metadata.yaml naming it; BagError saying what is expected otherwise."""
+    path = Path(bag)
+    if path.is_dir():
+        return path
+    if not path.exists():
+        raise BagError(f"{path} does not exist (expected a bag directory: the folder holding "
+                       "metadata.yaml and the .mcap file)")
+    if (path.parent / METADATA_FILE).is_file() and \
+            read_metadata(path.parent).file_name == path.name:
+        return path.parent
+    raise BagError(f"{path} is a file without a bag directory (no {METADATA_FILE} next to it "
+                   "names it); expected a bag directory, or run `ballscrew-bag repair "
+                   f"{path} -o OUT` to make one")
 
 
 def topic_types(bag: str | os.PathLike[str]) -> dict[str, str]:
@@ -163,8 +185,16 @@ def read_messages(bag: str | os.PathLike[str],
     wanted = None if topics is None else list(topics)
     try:
         with open(mcap_path, "rb") as f:
-            for schema, channel, message in make_reader(f).iter_messages(topics=wanted):
+            reader = make_reader(f, validate_crcs=True)
+            for schema, channel, message in reader.iter_messages(topics=wanted):
                 yield BagMessage(channel.topic, schema.name if schema else "", message.data,
                                  message.log_time, message.publish_time)
-    except (McapError, OSError, ValueError, EOFError) as exc:
-        raise BagError(f"{mcap_path} is corrupt: {exc}") from None
+    except CORRUPTION_ERRORS as exc:
+        raise corrupt(mcap_path, exc) from None
+
+
+def corrupt(mcap_path: Path, exc: BaseException) -> BagError:
+    """The BagError for damaged bytes in a bag file."""
+    detail = str(exc)[:200] or type(exc).__name__
+    return BagError(f"{mcap_path} is corrupt ({type(exc).__name__}: {detail}); "
+                    f"`ballscrew-bag repair` keeps what is intact")
