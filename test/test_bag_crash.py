@@ -168,13 +168,13 @@ def test_cli_errors_are_clear(tmp_path: Path) -> None:
     mcap = tmp_path / "cut" / "good_0.mcap"
     mcap.write_bytes(mcap.read_bytes()[:-100])
     result = run_cli("ballscrew_ros.cli.bag", "info", str(tmp_path / "cut"))
-    assert result.returncode == 1 and "cut off" in result.stderr
+    assert result.returncode == 2 and "cut off" in result.stderr
     assert "Traceback" not in result.stderr
 
     shutil.copytree(tmp_path / "good", tmp_path / "nometa")
     (tmp_path / "nometa" / "metadata.yaml").unlink()
     result = run_cli("ballscrew_ros.cli.bag", "info", str(tmp_path / "nometa"))
-    assert result.returncode == 1 and "metadata.yaml is missing" in result.stderr
+    assert result.returncode == 2 and "metadata.yaml is missing" in result.stderr
     result = run_cli("ballscrew_ros.cli.bag", "repair", str(tmp_path / "nometa"))
     assert result.returncode == 0, result.stderr
     assert "100 messages" in result.stdout
@@ -184,11 +184,11 @@ def test_cli_errors_are_clear(tmp_path: Path) -> None:
     (tmp_path / "garbage").mkdir()
     (tmp_path / "garbage" / "x.mcap").write_bytes(b"not an mcap file at all")
     result = run_cli("ballscrew_ros.cli.bag", "repair", str(tmp_path / "garbage"))
-    assert result.returncode == 1 and "not an MCAP file" in result.stderr
+    assert result.returncode == 2 and "not an MCAP file" in result.stderr
     result = run_cli("ballscrew_ros.cli.bag", "info", str(tmp_path / "absent"))
-    assert result.returncode == 1 and "does not exist" in result.stderr
+    assert result.returncode == 2 and "does not exist" in result.stderr
     result = run_cli("ballscrew_ros.cli.play", str(tmp_path / "cut"))
-    assert result.returncode == 1 and "cut off" in result.stderr
+    assert result.returncode == 2 and "cut off" in result.stderr
     assert "Traceback" not in result.stderr
 
     require_topic_types(tmp_path / "good", {"/axis/state": TOPICS["/axis/state"]})
@@ -254,16 +254,16 @@ def test_record_rejects_a_wrong_type(tmp_path: Path) -> None:
         result = subprocess.run(record_command(tmp_path / "wrong", "--type",
                                                "/axis/state:=sensor_msgs/msg/Imu"),
                                 capture_output=True, text=True, timeout=120, env=env)
-        assert result.returncode == 1
+        assert result.returncode == 2
         assert "'/axis/state' has type std_msgs/msg/Float64MultiArray" in result.stderr
         assert "Traceback" not in result.stderr and not (tmp_path / "wrong").exists()
         result = subprocess.run(record_command(tmp_path / "bad", "--type", "/axis/state=Imu"),
                                 capture_output=True, text=True, timeout=120, env=env)
-        assert result.returncode == 1 and "TOPIC:=pkg/msg/Type" in result.stderr
+        assert result.returncode == 2 and "TOPIC:=pkg/msg/Type" in result.stderr
         (tmp_path / "taken").mkdir()
         result = subprocess.run(record_command(tmp_path / "taken"), capture_output=True,
                                 text=True, timeout=120, env=env)
-        assert result.returncode == 1 and "already exists" in result.stderr
+        assert result.returncode == 2 and "already exists" in result.stderr
     finally:
         publisher.kill()
         publisher.wait()

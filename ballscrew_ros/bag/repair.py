@@ -1,13 +1,16 @@
 """Rebuild a valid bag from a cut-off MCAP file or a bag directory without metadata.yaml.
 
 A recording killed with SIGKILL (or cut by power loss or a full disk) ends in the middle of a
-record and has no summary. `salvage` walks the data section record by record and keeps every
-complete one: schemas, channels, chunks whose zstd data decompresses and whose CRC matches,
-loose messages, and the `custom_data` metadata record; it stops at the first incomplete or
-damaged record (the tail) or at DataEnd. `repair` writes what was kept through BagWriter, so
-the result has the summary, chunk and message indexes, statistics, the `rosbag2` record and
-metadata.yaml of a bag that was closed normally. Schemas, type hashes and QoS strings are
-copied as recorded.
+record and has no summary; a damaged disk page leaves a stretch of garbage in the middle.
+`salvage` walks the data section record by record and keeps every intact one: schemas,
+channels, chunks whose zstd data decompresses and whose CRC matches, loose messages, and the
+`custom_data` metadata record. At a damaged record it goes on at the next intact chunk (the
+skipped byte ranges are reported); it stops at DataEnd or at a tail with no intact chunk left.
+`repair` writes what was kept through BagWriter, so the result has the summary, chunk and
+message indexes, statistics, the `rosbag2` record and metadata.yaml of a bag that was closed
+normally; a missing or malformed metadata.yaml is rebuilt. Schemas, type hashes and QoS
+strings are copied as recorded (from the summary too, when the chunk holding them is lost).
+A repair that keeps no message is an error and writes nothing.
 
 In place (the default) the cut-off file is kept next to the new one as `<file>.orig`.
 """
@@ -15,6 +18,7 @@ In place (the default) the cut-off file is kept next to the new one as `<file>.o
 from __future__ import annotations
 
 import itertools
+import mmap
 import os
 import shutil
 from collections.abc import Iterator
@@ -25,11 +29,12 @@ from typing import BinaryIO
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
+from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 
 from .errors import BagError
-from .metadata import METADATA_FILE
+from .metadata import METADATA_FILE, read_metadata
 from .qos import DEFAULT_QOS, TopicQos, parse_offered_qos
 from .reader import MCAP_MAGIC, find_mcap
 from .types import SCHEMA_ENCODING, MessageType, message_type
@@ -38,10 +43,14 @@ from .writer import CUSTOM_DATA_RECORD, BagWriter
 _RECORD_TYPES = {
     Opcode.SCHEMA: Schema,
     Opcode.CHANNEL: Channel,
+    Opcode.MESSAGE: Message,
     Opcode.CHUNK: Chunk,
     Opcode.METADATA: Metadata,
 }
-MAX_RECORD_BYTES = 1 << 32  # a longer length field is garbage, not a record
+#: every opcode MCAP defines; any other byte where a record should start is damage
+_KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
+_CHUNK_COMPRESSIONS = ("", "zstd", "lz4")
+_CHUNK_FIXED = 8 + 8 + 8 + 4  # start/end time, uncompressed size and CRC before the strings
 
 
 @dataclass(frozen=True)
@@ -52,6 +61,7 @@ class Salvage:
     good_bytes: int  # the file up to the end of the last complete record
     file_bytes: int
     complete: bool  # reached DataEnd (the file was closed)
+    damaged: tuple[tuple[int, int], ...] = ()  # [start, end) byte ranges skipped
 
 
 @dataclass(frozen=True)
@@ -62,110 +72,213 @@ class RepairReport:
     output: Path
     message_count: int
     topic_count: int
-    dropped_bytes: int
+    dropped_bytes: int  # a cut-off tail
     backup: Path | None
+    damaged: tuple[tuple[int, int], ...] = ()  # [start, end) byte ranges skipped as damaged
+    expected_messages: int | None = None  # what the file's summary or metadata.yaml counted
+
+    @property
+    def damaged_bytes(self) -> int:
+        return sum(end - start for start, end in self.damaged)
 
 
 def salvage(mcap_path: Path) -> Salvage:
-    """Every complete record of the data section, up to a cut-off or damaged tail (in memory:
-    for inspection; `repair` streams instead)."""
+    """Every intact record of the data section, skipping damaged stretches (in memory: for
+    inspection; `repair` streams instead)."""
     scan = _Scan(mcap_path)
     records = list(scan.records())
-    return Salvage(records, scan.good_bytes, scan.file_bytes, scan.complete)
+    return Salvage(records, scan.good_bytes, scan.file_bytes, scan.complete, tuple(scan.damaged))
 
 
 class _Scan:
-    """One pass over an MCAP file; `good_bytes` and `complete` are final once records() ends."""
+    """One pass over an MCAP file; `good_bytes`, `complete` and `damaged` are final once
+    records() ends.
+
+    A record is kept when its length fits in the file, it parses, and (a chunk) its data
+    decompresses to a matching CRC. Anything else is damage: the scan looks for the next
+    record that is an intact chunk and goes on from there, so a zeroed page costs the chunk
+    it hit, not the rest of the file. Lengths are checked against the file size before
+    anything is read, so a garbage length never allocates.
+    """
 
     def __init__(self, mcap_path: Path) -> None:
         self.path = mcap_path
         self.good_bytes = 0
         self.file_bytes = 0
         self.complete = False
+        self.damaged: list[tuple[int, int]] = []
 
     def records(self) -> Iterator[Schema | Channel | Message | Metadata]:
         try:
-            self.file_bytes = self.path.stat().st_size
             with open(self.path, "rb") as f:
+                self.file_bytes = os.fstat(f.fileno()).st_size
                 if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
                     raise BagError(f"{self.path} is not an MCAP file (bad magic)")
-                self.good_bytes = f.tell()
-                yield from self._scan(f)
+                self.good_bytes = len(MCAP_MAGIC)
+                if self.file_bytes == len(MCAP_MAGIC):
+                    return
+                with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data:
+                    yield from self._scan(data)
         except OSError as exc:
             raise BagError(f"cannot read {self.path}: {exc.strerror or exc}") from None
 
-    def _scan(self, f: BinaryIO) -> Iterator[Schema | Channel | Message | Metadata]:
-        for opcode, body in _raw_records(f):
+    def _scan(self, data: mmap.mmap) -> Iterator[Schema | Channel | Message | Metadata]:
+        pos = len(MCAP_MAGIC)
+        while pos < self.file_bytes:
+            parsed = _record_at(data, pos, self.file_bytes)
+            if parsed is None:
+                resume = _next_chunk(data, pos + 1, self.file_bytes)
+                if resume is None:  # a cut-off or damaged tail: dropped_bytes reports it
+                    return
+                self.damaged.append((pos, resume))
+                pos = resume
+                continue
+            opcode, end, parts = parsed
             if opcode == Opcode.DATA_END:
-                self.good_bytes, self.complete = f.tell(), True
+                self.good_bytes, self.complete = end, True
                 return
-            record_type = _RECORD_TYPES.get(opcode)
-            if record_type is not None:
-                try:
-                    record = record_type.read(ReadDataStream(BytesIO(body)))
-                    is_chunk = opcode == Opcode.CHUNK
-                    parts = breakup_chunk(record, validate_crc=True) if is_chunk else [record]
-                except Exception:  # garbage raises struct, zstd, CRC or unicode errors alike
-                    return  # a damaged tail (e.g. zeros after a power loss)
-                yield from parts
-            self.good_bytes = f.tell()
+            yield from parts
+            pos = self.good_bytes = end
 
 
-def _raw_records(f: BinaryIO) -> Iterator[tuple[int, bytes]]:
-    """(opcode, body) of each whole record; stops at a cut-off one."""
-    while True:
-        head = f.read(9)
-        if len(head) < 9:
-            return
-        opcode, length = head[0], int.from_bytes(head[1:], "little")
-        if length > MAX_RECORD_BYTES:
-            return
-        body = f.read(length)
-        if len(body) < length:
-            return
-        yield opcode, body
+def _record_at(data: mmap.mmap, pos: int, size: int
+               ) -> tuple[int, int, list[Schema | Channel | Message | Metadata]] | None:
+    """(opcode, end offset, records kept) of an intact record at `pos`, else None."""
+    if pos + 9 > size:
+        return None
+    opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], "little")
+    end = pos + 9 + length
+    if opcode not in _KNOWN_OPCODES or end > size:
+        return None
+    record_type = _RECORD_TYPES.get(opcode)
+    if record_type is None:  # header, message index, attachment, ...: nothing to keep
+        return opcode, end, []
+    if opcode == Opcode.CHUNK and not _chunk_shape(data, pos + 9, length):
+        return None
+    try:
+        record = record_type.read(ReadDataStream(BytesIO(data[pos + 9:end])))
+        parts = breakup_chunk(record, validate_crc=True) if opcode == Opcode.CHUNK else [record]
+    except Exception:  # garbage raises struct, zstd, CRC, unicode or key errors alike
+        return None
+    return opcode, end, parts
+
+
+def _chunk_shape(data: mmap.mmap, body: int, length: int) -> bool:
+    """Cheap test that a chunk's fields add up to its length (before decompressing it)."""
+    if length < _CHUNK_FIXED + 4 + 8:
+        return False
+    at = body + _CHUNK_FIXED
+    name_len = int.from_bytes(data[at:at + 4], "little")
+    if name_len > 4:
+        return False
+    name = data[at + 4:at + 4 + name_len]
+    at += 4 + name_len
+    records_len = int.from_bytes(data[at:at + 8], "little")
+    return (name.decode("ascii", "replace") in _CHUNK_COMPRESSIONS
+            and at + 8 + records_len == body + length)
+
+
+def _next_chunk(data: mmap.mmap, start: int, size: int) -> int | None:
+    """The offset of the next intact chunk record at or after `start`, else None."""
+    pos = data.find(bytes([Opcode.CHUNK]), start)
+    while pos != -1:
+        parsed = _record_at(data, pos, size)
+        if parsed is not None:
+            return pos
+        pos = data.find(bytes([Opcode.CHUNK]), pos + 1)
+    return None
+
+
+def _summary_topics(mcap_path: Path) -> tuple[list[Schema | Channel], int | None]:
+    """Schemas and channels of the file's summary (they also survive a lost first chunk) and
+    its message count; nothing when the file has no readable summary."""
+    try:
+        with open(mcap_path, "rb") as f:
+            summary = make_reader(f).get_summary()
+    except Exception:  # a cut-off or damaged file: the scan alone decides
+        return [], None
+    if summary is None:
+        return [], None
+    count = summary.statistics.message_count if summary.statistics is not None else None
+    return [*summary.schemas.values(), *summary.channels.values()], count
 
 
 def repair(bag: str | os.PathLike[str],
            output: str | os.PathLike[str] | None = None) -> RepairReport:
-    """Rebuild `bag` (a directory, or an .mcap file with `output`) into `output` or in place."""
+    """Rebuild `bag` (a directory, or an .mcap file with `output`) into `output` or in place.
+
+    BagError, with nothing written and the source untouched, when not one message survives.
+    """
     source = Path(bag)
     if output is None and not source.is_dir():
         raise BagError(f"repairing a single file needs an output bag: -o OUT ({source})")
     mcap_path = _source_mcap(source)
+    known, expected = _summary_topics(mcap_path)
+    if expected is None and source.is_dir():
+        expected = _recorded_count(source)
     scan = _Scan(mcap_path)
     if output is not None:
         out = Path(output)
-        count, topics = _rewrite(scan.records(), out, file_name=None)
-        dropped = scan.file_bytes - scan.good_bytes
-        return RepairReport(mcap_path, out, count, topics, dropped, None)
+        count, topics = _rewrite(scan.records(), known, out, file_name=None)
+        _refuse_empty(count, mcap_path, scan, expected, out)
+        return RepairReport(mcap_path, out, count, topics, scan.file_bytes - scan.good_bytes,
+                            None, tuple(scan.damaged), expected)
     backup = mcap_path.with_name(mcap_path.name + ".orig")
     if os.path.lexists(backup):
         raise BagError(f"{backup} exists from an earlier repair; remove it or repair with -o OUT")
     staging = source / ".repair"
     shutil.rmtree(staging, ignore_errors=True)  # left by an interrupted repair of ours
-    count, topics = _rewrite(scan.records(), staging, file_name=mcap_path.name)
+    count, topics = _rewrite(scan.records(), known, staging, file_name=mcap_path.name)
+    _refuse_empty(count, mcap_path, scan, expected, staging)
     os.replace(mcap_path, backup)
     os.replace(staging / mcap_path.name, mcap_path)
     os.replace(staging / METADATA_FILE, source / METADATA_FILE)
     staging.rmdir()
-    dropped = scan.file_bytes - scan.good_bytes
-    return RepairReport(backup, source, count, topics, dropped, backup)
+    return RepairReport(backup, source, count, topics, scan.file_bytes - scan.good_bytes,
+                        backup, tuple(scan.damaged), expected)
+
+
+def _refuse_empty(count: int, mcap_path: Path, scan: _Scan, expected: int | None,
+                  written: Path) -> None:
+    """BagError (and the new bag removed) when the repair kept no message."""
+    if count:
+        return
+    shutil.rmtree(written, ignore_errors=True)  # made by this repair: BagWriter refuses old paths
+    damaged = sum(end - start for start, end in scan.damaged)
+    lost = scan.file_bytes - scan.good_bytes + damaged
+    of = f" of the {expected} recorded" if expected else ""
+    raise BagError(f"{mcap_path}: no message{of} could be recovered ({lost} of "
+                   f"{scan.file_bytes} bytes are damaged or cut off); nothing was written")
+
+
+def _recorded_count(bag_dir: Path) -> int | None:
+    """The message count metadata.yaml states, if it is readable."""
+    try:
+        return read_metadata(bag_dir).message_count
+    except BagError:
+        return None
 
 
 def _source_mcap(source: Path) -> Path:
-    if source.is_dir() and not (source / METADATA_FILE).exists():
-        files = sorted(source.glob("*.mcap"))
-        if len(files) != 1:
-            raise BagError(f"bag {source} has no metadata.yaml and {len(files)} .mcap files; "
-                           "expected exactly one")
-        return files[0]
+    """The .mcap file to repair: the one metadata.yaml names, else the only one (metadata.yaml
+    may be missing or damaged: rebuilding it is what repair is for)."""
+    if source.is_dir():
+        try:
+            return find_mcap(source)
+        except BagError:
+            files = sorted(source.glob("*.mcap"))
+            if len(files) != 1:
+                raise BagError(f"bag {source} has no readable metadata.yaml and {len(files)} "
+                               ".mcap files; expected exactly one") from None
+            return files[0]
     return find_mcap(source)
 
 
-def _rewrite(records: Iterator[Schema | Channel | Message | Metadata], out: Path,
-             file_name: str | None) -> tuple[int, int]:
-    """Write the records through BagWriter; the leading custom_data records become its own."""
+def _rewrite(records: Iterator[Schema | Channel | Message | Metadata],
+             known: list[Schema | Channel], out: Path, file_name: str | None) -> tuple[int, int]:
+    """Write the records through BagWriter; the leading custom_data records become its own.
+    `known` (the summary's schemas and channels) are registered first, so messages whose
+    channel record was in a damaged chunk are kept too."""
     custom: dict[str, str] = {}
     first = None
     for record in records:
@@ -177,9 +290,9 @@ def _rewrite(records: Iterator[Schema | Channel | Message | Metadata], out: Path
     schemas: dict[int, Schema] = {}
     topics: dict[int, str] = {}
     with BagWriter(out, flush_period=3600.0, custom_data=custom, file_name=file_name) as writer:
-        for record in itertools.chain([first] if first is not None else [], records):
+        for record in itertools.chain(known, [first] if first is not None else [], records):
             if isinstance(record, Schema):
-                schemas[record.id] = record
+                schemas.setdefault(record.id, record)
             elif isinstance(record, Channel) and record.id not in topics:
                 definition = _definition(record, schemas.get(record.schema_id))
                 writer.add_topic(record.topic, definition.name, qos=_qos(record),

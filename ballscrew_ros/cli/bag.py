@@ -1,5 +1,6 @@
 """`ballscrew-bag`: `info <bag>` prints what `ros2 bag info` would; `repair <bag> [-o OUT]`
-rebuilds a bag cut off by a kill or power loss, or one whose metadata.yaml is missing."""
+rebuilds a bag cut off by a kill or power loss, damaged in places, or one whose metadata.yaml
+is missing or malformed. Bad input (a missing, damaged or unrecoverable bag) exits 2."""
 
 from __future__ import annotations
 
@@ -9,14 +10,14 @@ import sys
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.info import format_info
 from ballscrew_ros.bag.reader import bag_info
-from ballscrew_ros.bag.repair import repair
+from ballscrew_ros.bag.repair import RepairReport, repair
 
 
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ballscrew-bag", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     info = sub.add_parser("info", help="duration, start/end, messages and topics of a bag")
-    info.add_argument("bag", help="bag directory")
+    info.add_argument("bag", help="bag directory (or its .mcap file)")
     rep = sub.add_parser("repair", help="rebuild summary, indexes and metadata.yaml")
     rep.add_argument("bag", help="bag directory (or an .mcap file with -o)")
     rep.add_argument("-o", "--output", metavar="OUT",
@@ -30,16 +31,28 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "info":
             sys.stdout.write(format_info(bag_info(args.bag)))
         else:
-            report = repair(args.bag, args.output)
-            print(f"repaired {report.output}: {report.message_count} messages on "
-                  f"{report.topic_count} topics; dropped a cut-off tail of "
-                  f"{report.dropped_bytes} bytes")
-            if report.backup is not None:
-                print(f"the original file is kept as {report.backup}")
+            print(repair_text(repair(args.bag, args.output)), end="")
     except BagError as exc:
         print(f"ballscrew-bag: {exc}", file=sys.stderr)
-        return 1
+        return 2
     return 0
+
+
+def repair_text(report: RepairReport) -> str:
+    """What a repair kept and what it lost."""
+    kept = f"{report.message_count} messages"
+    if report.expected_messages is not None and report.expected_messages != report.message_count:
+        kept += f" of the {report.expected_messages} recorded"
+    lines = [f"repaired {report.output}: {kept} on {report.topic_count} topics; dropped a "
+             f"cut-off tail of {report.dropped_bytes} bytes"]
+    if report.damaged:
+        where = ", ".join(f"{start}-{end}" for start, end in report.damaged[:5])
+        more = f" and {len(report.damaged) - 5} more" if len(report.damaged) > 5 else ""
+        lines.append(f"skipped {report.damaged_bytes} damaged bytes in {len(report.damaged)} "
+                     f"places (byte offsets {where}{more}); the messages there are lost")
+    if report.backup is not None:
+        lines.append(f"the original file is kept as {report.backup}")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

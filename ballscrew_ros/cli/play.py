@@ -42,7 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     except BagError as exc:
         print(f"ballscrew-play: {exc}", file=sys.stderr)
-        return 1
+        return 2
     except Exception:
         if rclpy.ok():
             raise

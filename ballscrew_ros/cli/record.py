@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
             "package_version": __version__, "command_line": shlex.join(command)})
     except BagError as exc:
         print(f"ballscrew-record: {exc}", file=sys.stderr)
-        return 1
+        return 2  # bad input, like every other CLI of the package
     rclpy.init(args=["ballscrew-record", *ros_args])
     node = Node("ballscrew_record")
     rc = 0
@@ -68,9 +68,9 @@ def main(argv: list[str] | None = None) -> int:
         rc = 1 if recorder.error is not None else 0
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except BagError as exc:
+    except BagError as exc:  # a topic of another type than --type says, or no bag possible
         print(f"ballscrew-record: {exc}", file=sys.stderr)
-        rc = 1
+        rc = 2
     finally:
         if opened:
             rc = _close(writer, rc)

@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
         r = replay(args.bag, args.out, backend=args.backend)
     except (ReplayError, BagError) as exc:
         print(f"ballscrew-replay: {exc}", file=sys.stderr)
-        return 1
+        return 2
     print(f"replayed {r.periods} output periods ({r.model_time:.6f} s of model time) in "
           f"{r.wall_time:.2f} s (RTF {r.model_time / r.wall_time:.2f}); "
           f"wrote {r.messages} messages to {args.out}")
