@@ -18,6 +18,11 @@ from ballscrew_ros.session import AxisCommand, Samples, Session
 TRANSIENT_SHARE = 0.2
 #: output sample period when none is given (10 kHz: well above the 2400 rad/s axial mode)
 DEFAULT_OUTPUT_PERIOD = 1e-4
+#: the most output a run keeps in memory (the samples; concatenating them needs twice that)
+MAX_SAMPLE_BYTES = 1 << 30
+#: the most Newmark steps a run may take (about a day on the fast path): beyond it the duration
+#: or the step is a typo, and a step count this large no longer fits the kernels' integers
+MAX_STEPS = 10**11
 
 
 @dataclass(frozen=True)
@@ -47,6 +52,30 @@ class Scenario:
         if abs(self.feed_velocity) > 2.0:
             raise ParameterError(
                 f"feed velocity = {self.feed_velocity:g} m/s is out of range [-2, 2] m/s")
+        self._check_size()
+
+    @property
+    def sample_period(self) -> float:
+        """The output period asked for (the Session rounds it to whole steps)."""
+        dt = self.params.integrator.dt
+        return self.output_period or dt * max(1, round(DEFAULT_OUTPUT_PERIOD / dt))
+
+    def _check_size(self) -> None:
+        """Refuse, before anything is allocated, a run too large to hold or to finish."""
+        period, dt = self.sample_period, self.params.integrator.dt
+        rows = self.duration / period
+        size = rows * _SAMPLE_ROW_BYTES
+        if size > MAX_SAMPLE_BYTES:
+            raise ParameterError(
+                f"duration = {self.duration:g} s at an output period of {period:g} s is "
+                f"{rows:.3g} samples ({size / 2**30:.3g} GiB); at most "
+                f"{MAX_SAMPLE_BYTES / 2**30:g} GiB are kept: shorten the duration or raise "
+                "the output period")
+        steps = self.duration / dt
+        if steps > MAX_STEPS:
+            raise ParameterError(
+                f"duration = {self.duration:g} s at integrator.dt = {dt:g} s is {steps:.3g} "
+                f"Newmark steps (at most {MAX_STEPS:.0e}): shorten the duration or raise dt")
 
 
 def feed_from_units(mm_min: float | None = None, m_s: float | None = None,
@@ -61,6 +90,8 @@ def feed_from_units(mm_min: float | None = None, m_s: float | None = None,
         return rpm * lead / 60.0
     return m_s or 0.0
 
+
+_SAMPLE_ROW_BYTES = sum(column.nbytes for column in vars(Samples.empty(1)).values())
 
 SCENARIO_KEYS = ("feed_mm_min", "feed_m_s", "rpm", "force", "excitation", "position", "duration",
                  "dt", "output_period", "fixed_position", "params")
@@ -110,11 +141,10 @@ def run_scenario(scenario: Scenario, backend: str = "auto",
     """Run the scenario from the static equilibrium under its constant load, at speed."""
     scenario.check()
     p = scenario.params
-    dt = p.integrator.dt
-    period = scenario.output_period or dt * max(1, round(DEFAULT_OUTPUT_PERIOD / dt))
     start = time.perf_counter()
-    session = Session(p, position=scenario.position, output_period=period, backend=backend,
-                      command=scenario.command(), fixed_position=scenario.fixed_position)
+    session = Session(p, position=scenario.position, output_period=scenario.sample_period,
+                      backend=backend, command=scenario.command(),
+                      fixed_position=scenario.fixed_position)
     n_out = max(1, int(round(scenario.duration / session.output_period)))
     chunk = max(1, n_out // 100)
     parts = []

@@ -71,6 +71,9 @@ def test_static_json():
     (["run", "--scenario", "/nonexistent/s.yaml"], ["cannot read"]),
     (["run", "--duration", "-1"], ["duration"]),
     (["run", "--excite-freq", "nan", "--excite-z", "10"], ["not finite"]),
+    # sizes are checked before anything is allocated (was: MemoryError, numba TypingError)
+    (["run", "--duration", "1e9"], ["1e+13 samples", "GiB", "shorten the duration"]),
+    (["run", "--dt", "1e-300"], ["Newmark steps", "raise dt"]),
 ])
 def test_bad_input_is_a_clear_error(args, words):
     proc = sim(*args, check=False)
@@ -85,3 +88,19 @@ def test_bad_scenario_key(tmp_path):
     f.write_text("feed_mm_min: 200\nspeed: 3\n")
     proc = sim("run", "--scenario", str(f), check=False)
     assert proc.returncode == 2 and "speed" in proc.stderr and "unknown scenario key" in proc.stderr
+
+
+def test_run_size_is_checked_before_allocating():
+    from ballscrew_ros.params import ParameterError, load_params
+    from ballscrew_ros.simulate import MAX_SAMPLE_BYTES, Scenario
+
+    params = load_params()
+    Scenario(params=params, duration=1.0).check()  # 10^4 samples, 10^6 steps: fine
+    with pytest.raises(ParameterError, match="samples"):
+        Scenario(params=params, duration=1e9).check()
+    # just over the memory bound by the output period alone
+    with pytest.raises(ParameterError, match="GiB"):
+        Scenario(params=params, duration=float(MAX_SAMPLE_BYTES), output_period=1e-3).check()
+    tiny = load_params(overrides={"integrator.dt": 1e-300})
+    with pytest.raises(ParameterError, match="Newmark steps"):
+        Scenario(params=tiny, duration=0.05).check()
