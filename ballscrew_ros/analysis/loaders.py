@@ -11,6 +11,8 @@ from __future__ import annotations
 import csv
 import io
 import math
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -272,11 +274,15 @@ def _sim_default(columns: dict[str, Any]) -> str | None:
 def _load_npz(path: Path, channel: str | None, rate: float | None,
               time_column: str | None) -> Signal:
     try:
-        with np.load(path, allow_pickle=False) as data:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError("a single .npy array, not an archive")
+        with data:
             columns = {k: np.asarray(data[k], dtype=float) for k in data.files
                        if np.asarray(data[k]).ndim == 1}
-    except (OSError, ValueError) as exc:
-        raise LoadError(f"{path.name}: not a readable .npz archive ({exc})") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
+        reason = "the file is empty" if path.stat().st_size == 0 else str(exc)[:200]
+        raise LoadError(f"{path.name}: not a readable .npz archive ({reason})") from None
     if not columns:
         raise LoadError(f"{path.name}: no one-dimensional arrays")
     return _table_signal(columns, channel, rate, time_column, path.name, _sim_default(columns))
@@ -392,48 +398,53 @@ PREFERRED_TOPICS = ("worktable/accel", "worktable/imu")
 
 
 def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
-    from rosbags.highlevel import AnyReader, AnyReaderError
-    from rosbags.rosbag2 import ReaderError
-    from rosbags.typesys import Stores, get_typestore
+    """An acceleration topic of a bag, read through the package's one bag reader (chunk CRCs
+    checked), deserialised with the rosbags type store."""
+    from ballscrew_ros.bag import BagError
+    from ballscrew_ros.bag.reader import read_messages, topic_types
+    from ballscrew_ros.bag.types import typestore
 
     if axis not in ("x", "y", "z"):
         raise LoadError(f"axis {axis!r}: expected x, y or z")
-    try:
-        with AnyReader([path], default_typestore=get_typestore(Stores.LATEST)) as reader:
-            usable = [c for c in reader.connections if c.msgtype in ACCEL_TYPES]
-            topics = sorted({c.topic for c in usable})
-            if channel is None:
-                preferred = [t for name in PREFERRED_TOPICS for t in topics
-                             if t.lstrip("/") == name]
-                if len(topics) == 1 or preferred:
-                    channel = (preferred or topics)[0]
-                else:
-                    all_topics = sorted({c.topic for c in reader.connections})
-                    raise LoadError(f"{path.name}: name the topic (--channel); acceleration "
-                                    f"topics: {', '.join(topics) or 'none'} "
-                                    f"(all: {', '.join(all_topics) or 'none'})")
-            wanted = {channel, "/" + channel.lstrip("/"), channel.lstrip("/")}
-            conns = [c for c in usable if c.topic in wanted]
-            if not conns:
-                raise LoadError(f"{path.name}: no sensor_msgs/Imu or geometry_msgs/AccelStamped "
-                                f"topic {channel!r} (acceleration topics: "
-                                f"{', '.join(topics) or 'none'})")
-            times, values = [], []
-            for conn, log_time, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
-                stamp = msg.header.stamp
-                t = stamp.sec + 1e-9 * stamp.nanosec
-                times.append(t if t > 0 else 1e-9 * log_time)
-                values.append(getattr(ACCEL_TYPES[conn.msgtype](msg), axis))
-    except (AnyReaderError, ReaderError) as exc:
-        raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
-    except FileNotFoundError:
+    if path.suffix.lower() == ".db3":
+        raise LoadError(f"{path.name}: SQLite bags are not read; record with `-s mcap` or "
+                        "convert it with `ros2 bag convert`")
+    if path.is_dir() and not (path / "metadata.yaml").exists():
         raise LoadError(f"{path.name}: a bag folder without metadata.yaml (an interrupted "
-                        "recording? `ballscrew-bag repair` rebuilds it)") from None
-    where = f"{path.name}: topic {conns[0].topic}"
+                        "recording? `ballscrew-bag repair` rebuilds it)")
+    store = typestore()
+    try:
+        types = topic_types(path)
+        topics = sorted(t for t, msgtype in types.items() if msgtype in ACCEL_TYPES)
+        if channel is None:
+            preferred = [t for name in PREFERRED_TOPICS for t in topics if t.lstrip("/") == name]
+            if len(topics) == 1 or preferred:
+                channel = (preferred or topics)[0]
+            else:
+                raise LoadError(f"{path.name}: name the topic (--channel); acceleration "
+                                f"topics: {', '.join(topics) or 'none'} "
+                                f"(all: {', '.join(sorted(types)) or 'none'})")
+        wanted = {channel, "/" + channel.lstrip("/"), channel.lstrip("/")}
+        found = [t for t in topics if t in wanted]
+        if not found:
+            raise LoadError(f"{path.name}: no sensor_msgs/Imu or geometry_msgs/AccelStamped "
+                            f"topic {channel!r} (acceleration topics: "
+                            f"{', '.join(topics) or 'none'})")
+        topic = found[0]
+        vector = ACCEL_TYPES[types[topic]]
+        times, values = [], []
+        for m in read_messages(path, topics=[topic]):
+            msg = store.deserialize_cdr(m.data, m.type)
+            stamp = msg.header.stamp
+            t = stamp.sec + 1e-9 * stamp.nanosec
+            times.append(t if t > 0 else 1e-9 * m.log_time_ns)
+            values.append(getattr(vector(msg), axis))
+    except BagError as exc:
+        raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
+    where = f"{path.name}: topic {topic}"
     if not values:
         raise LoadError(f"{where}: no messages")
     order = np.argsort(times, kind="stable")
     t_arr = np.asarray(times)[order]
     fs, v = uniform(t_arr, _finite(np.asarray(values)[order], where), where)
-    return Signal(v, fs, f"{conns[0].topic}:{axis}", path.name, "", float(t_arr[0]))
+    return Signal(v, fs, f"{topic}:{axis}", path.name, "", float(t_arr[0]))
