@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections import defaultdict
+from collections import defaultdict, deque
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -148,16 +148,19 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
             topic = desc.topics.get(role)
             if topic is not None and topic in desc.types:
                 writer.add_topic(topic, desc.types[topic])
+        # the input times in order, consumed from the front: each period looks at one time,
+        # so the loop is linear in periods + inputs (scanning every pending one was quadratic)
+        pending = deque(sorted(inputs))
         while True:
             boundary = convert.to_ns(driver.model_time)
-            late = [t for t in inputs if t < boundary]
-            if late:
-                raise ReplayError(f"{bag}: input logged at {min(late) * 1e-9:.9f} s is not on "
+            if pending and pending[0] < boundary:
+                raise ReplayError(f"{bag}: input logged at {pending[0] * 1e-9:.9f} s is not on "
                                   "an output-period boundary of the run")
             if boundary >= desc.end_ns:
                 break
             h = Handover()
-            for role, msg, raw in inputs.pop(boundary, []):
+            taken = inputs[pending.popleft()] if pending and pending[0] == boundary else []
+            for role, msg, raw in taken:
                 writer.write(raw.topic, raw.data, raw.log_time_ns, raw.publish_time_ns)
                 if role == "reset":
                     h.reset = True
