@@ -99,7 +99,7 @@ SCENARIO_KEYS = ("feed_mm_min", "feed_m_s", "rpm", "force", "excitation", "posit
 
 def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> dict[str, Any]:
     """Scenario YAML → keyword values (checked names; values checked by Scenario.check)."""
-    unknown = sorted(set(data) - set(SCENARIO_KEYS) - {"ballscrew"})
+    unknown = sorted(set(data) - set(SCENARIO_KEYS) - {"ballscrew"}, key=str)
     if unknown:
         raise ParameterError(f"{source}: {unknown[0]}: unknown scenario key "
                              f"(known: {', '.join(SCENARIO_KEYS)})")
@@ -113,8 +113,9 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> 
         exc = out.pop("excitation")
         if not isinstance(exc, Mapping) or set(exc) - {"amplitude", "omega"}:
             raise ParameterError(f"{source}: excitation: expected {{amplitude: [x, y, z], omega}}")
-        out["amplitude"] = _vector3(exc.get("amplitude", [0, 0, 0]), f"{source}: excitation.amplitude")
-        out["omega"] = float(exc.get("omega", 0.0))
+        out["amplitude"] = _vector3(exc.get("amplitude", [0, 0, 0]),
+                                    f"{source}: excitation.amplitude")
+        out["omega"] = _number(exc.get("omega", 0.0), f"{source}: excitation.omega")
     return out
 
 

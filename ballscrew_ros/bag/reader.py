@@ -17,8 +17,10 @@ import struct
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.summary import Summary
 from zstandard import ZstdError
@@ -30,6 +32,8 @@ from .types import MESSAGE_ENCODING
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 FOOTER_OPCODE = 0x02
 FOOTER_RECORD_SIZE = 1 + 8 + 20
+#: opcode, record length, message start and end time, uncompressed size of a chunk record
+_CHUNK_HEAD = struct.Struct("<BQQQQ")
 #: what mcap's reader raises on damaged bytes: its own errors, CRC mismatches (ValueError),
 #: zstd/struct errors of garbage, unknown ids, and a huge allocation for a garbage length
 CORRUPTION_ERRORS = (McapError, OSError, ValueError, EOFError, struct.error, ZstdError, KeyError,
@@ -181,16 +185,31 @@ def read_messages(bag: str | os.PathLike[str],
                   topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
     """Messages of a complete bag in log-time order (only `topics` if given)."""
     mcap_path = find_mcap(bag)
-    read_summary(mcap_path)
+    summary = read_summary(mcap_path)
     wanted = None if topics is None else list(topics)
     try:
         with open(mcap_path, "rb") as f:
-            reader = make_reader(f, validate_crcs=True)
+            reader = make_reader(f, validate_crcs=True)  # reads the magic here
+            _check_chunk_headers(f, summary, mcap_path)
             for schema, channel, message in reader.iter_messages(topics=wanted):
                 yield BagMessage(channel.topic, schema.name if schema else "", message.data,
                                  message.log_time, message.publish_time)
     except CORRUPTION_ERRORS as exc:
         raise corrupt(mcap_path, exc) from None
+
+
+def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None:
+    """BagError unless every chunk record starts as the summary's index says. The CRC check
+    cannot see a damaged chunk header: zeros there read as an empty chunk without a CRC."""
+    for index in summary.chunk_indexes:
+        f.seek(index.chunk_start_offset)
+        head = f.read(_CHUNK_HEAD.size)
+        fields = _CHUNK_HEAD.unpack(head) if len(head) == _CHUNK_HEAD.size else None
+        if fields != (Opcode.CHUNK, index.chunk_length - 9, index.message_start_time,
+                      index.message_end_time, index.uncompressed_size):
+            raise BagError(f"{mcap_path} is corrupt (the chunk at byte "
+                           f"{index.chunk_start_offset} does not match its index); "
+                           "`ballscrew-bag repair` keeps what is intact")
 
 
 def corrupt(mcap_path: Path, exc: BaseException) -> BagError:

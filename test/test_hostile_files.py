@@ -1,0 +1,326 @@
+"""Damaged, malformed and hostile files given to the bag tools, replay and compare (issue 16,
+D5-D8 and the minor items): a clear error and exit 2, never a traceback or altered data; repair
+keeps every intact chunk and says what it lost. ROS_DOMAIN_ID 36 for the processes that init
+rclpy."""
+
+from __future__ import annotations
+
+import resource
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import TwistStamped
+from mcap.reader import make_reader
+from rclpy.serialization import serialize_message
+
+from bag_support import PYTHON, TOPICS, child_env, sample_stream, serialized
+from ballscrew_ros import replay as replay_module
+from ballscrew_ros.analysis.loaders import LoadError, load_signal
+from ballscrew_ros.bag import BagError, BagWriter
+from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.bag.repair import repair
+from ballscrew_ros.params import load_params, to_dict
+from ballscrew_ros.replay import ReplayError, replay
+from ballscrew_ros.ros import recorder
+from ballscrew_ros.yaml_io import read_yaml_file
+
+DOMAIN_ID = 36
+PER_TOPIC = 1500  # 6000 messages in some 70 chunks of 16 KiB
+
+
+def make_bag(path: Path, per_topic: int = PER_TOPIC, chunk_size: int = 16 * 1024) -> int:
+    with BagWriter(path, chunk_size=chunk_size) as bag:
+        for topic, msgtype in TOPICS.items():
+            bag.add_topic(topic, msgtype)
+        for topic, ns, msg in sample_stream(per_topic):
+            bag.write(topic, serialized(msg), ns)
+        return bag.message_count
+
+
+def chunks(mcap: Path) -> list[tuple[int, int]]:
+    """(offset, length) of each chunk record, from the summary."""
+    with open(mcap, "rb") as f:
+        summary = make_reader(f).get_summary()
+    return [(c.chunk_start_offset, c.chunk_length) for c in summary.chunk_indexes]
+
+
+def damage(mcap: Path, offset: int, data: bytes) -> None:
+    raw = bytearray(mcap.read_bytes())
+    raw[offset:offset + len(data)] = data
+    mcap.write_bytes(bytes(raw))
+
+
+def flip(mcap: Path, offset: int, n: int = 16) -> None:
+    raw = mcap.read_bytes()
+    damage(mcap, offset, bytes(b ^ 0xFF for b in raw[offset:offset + n]))
+
+
+def cli(*args: str, limit_bytes: int | None = None) -> subprocess.CompletedProcess:
+    def limit() -> None:
+        if limit_bytes is not None:
+            resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+    return subprocess.run([PYTHON, "-m", *args], capture_output=True, text=True, timeout=300,
+                          env=child_env(DOMAIN_ID), preexec_fn=limit, check=False)
+
+
+def assert_clean_exit_2(result: subprocess.CompletedProcess, *words: str) -> None:
+    assert result.returncode == 2, (result.returncode, result.stderr)
+    assert "Traceback" not in result.stderr, result.stderr
+    for w in words:
+        assert w in result.stderr, result.stderr
+
+
+@pytest.fixture()
+def flipped(tmp_path: Path) -> tuple[Path, int]:
+    """A bag with 16 bytes flipped inside the compressed data of its first chunk."""
+    bag = tmp_path / "flipped"
+    count = make_bag(bag)
+    shutil.copytree(bag, tmp_path / "pristine")
+    mcap = next(bag.glob("*.mcap"))
+    offset, length = chunks(mcap)[0]
+    assert length > 300
+    flip(mcap, offset + 200)
+    return bag, count
+
+
+# -- D6: CRCs are checked on read ------------------------------------------------------------
+
+def test_a_flipped_chunk_is_an_error_not_altered_payloads(flipped: tuple[Path, int]) -> None:
+    bag, _ = flipped
+    with pytest.raises(BagError, match="is corrupt"):
+        for _ in read_messages(bag):
+            pass
+    with pytest.raises(LoadError, match="not a readable bag.*corrupt"):
+        load_signal(bag, "/axis/imu")
+    assert_clean_exit_2(cli("ballscrew_ros.cli.play", str(bag)), "corrupt")
+
+
+def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],
+                                                      tmp_path: Path) -> None:
+    bag, count = flipped
+    report = repair(bag, tmp_path / "out")
+    assert report.expected_messages == count
+    assert 0.9 * count < report.message_count < count  # the first chunk only is lost
+    assert len(report.damaged) == 1 and report.damaged_bytes > 0
+    kept = list(read_messages(tmp_path / "out"))
+    assert len(kept) == report.message_count
+    # what is kept is what was written: the intact chunks, unaltered
+    original = {(m.topic, m.log_time_ns): m.data for m in read_messages(tmp_path / "pristine")}
+    assert all(original[(m.topic, m.log_time_ns)] == m.data for m in kept)
+    result = cli("ballscrew_ros.cli.bag", "repair", str(bag), "-o", str(tmp_path / "cli"))
+    assert result.returncode == 0, result.stderr
+    assert f"{report.message_count} messages of the {count} recorded" in result.stdout
+    assert "damaged bytes in 1 places" in result.stdout and "lost" in result.stdout
+
+
+# -- D7: repair goes on after damage; rebuilds a malformed metadata.yaml ---------------------
+
+def test_a_zeroed_page_costs_only_the_chunks_it_hits(tmp_path: Path) -> None:
+    bag = tmp_path / "zeroed"
+    count = make_bag(bag)
+    mcap = next(bag.glob("*.mcap"))
+    assert len(chunks(mcap)) > 30
+    page = (mcap.stat().st_size // 3) // 4096 * 4096
+    damage(mcap, page, bytes(4096))
+    with pytest.raises(BagError, match="corrupt"):
+        list(read_messages(bag))
+    report = repair(bag)  # in place
+    assert report.backup is not None and report.backup.exists()
+    assert report.message_count >= 0.95 * count, (report.message_count, count)
+    assert report.damaged and report.damaged[0][0] <= page + 4096
+    assert len(list(read_messages(bag))) == report.message_count
+    assert bag_info(bag).metadata.message_count == report.message_count
+
+
+@pytest.mark.parametrize("metadata", [
+    b"rosbag2_bagfile_information: \xff\xfe\n",
+    b"rosbag2_bagfile_information: [&a [x, x], [*a, *a]]\n",
+    b"rosbag2_bagfile_information:\n  version: 9\n",
+    b"\x00" * 64,
+])
+def test_a_malformed_metadata_yaml_is_an_error_and_repair_rebuilds_it(tmp_path: Path,
+                                                                      metadata: bytes) -> None:
+    bag = tmp_path / "bag"
+    count = make_bag(bag, per_topic=50)
+    (bag / "metadata.yaml").write_bytes(metadata)
+    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "info", str(bag)), "metadata.yaml")
+    result = cli("ballscrew_ros.cli.bag", "repair", str(bag))
+    assert result.returncode == 0, result.stderr
+    assert f"repaired {bag}: {count} messages on 4 topics" in result.stdout
+    assert bag_info(bag).metadata.message_count == count
+
+
+# -- D5: damaged lengths, random bytes, empty files ------------------------------------------
+
+def test_a_garbage_record_length_does_not_allocate(tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    make_bag(bag)
+    mcap = next(bag.glob("*.mcap"))
+    offset, length = chunks(mcap)[2]
+    cut = tmp_path / "cut.mcap"  # three chunks, then a chunk header claiming ~4 GiB
+    cut.write_bytes(mcap.read_bytes()[:offset + length]
+                    + b"\x06" + (0xFFFFFFF0).to_bytes(8, "little") + bytes(100))
+    with open(mcap, "rb") as f:
+        first_three = sum(1 for m in make_reader(f).iter_messages()
+                          if m[2].log_time <= _last_time(mcap, 2))
+    # 2 GiB of address space: reading the claimed length would be a MemoryError
+    result = cli("ballscrew_ros.cli.bag", "repair", str(cut), "-o", str(tmp_path / "out"),
+                 limit_bytes=2 << 30)
+    assert result.returncode == 0, result.stderr
+    assert f"{first_three} messages" in result.stdout and "cut-off tail of 109 bytes" in result.stdout
+
+
+def _last_time(mcap: Path, index: int) -> int:
+    with open(mcap, "rb") as f:
+        return make_reader(f).get_summary().chunk_indexes[index].message_end_time
+
+
+def test_random_bytes_after_the_magic_are_refused(tmp_path: Path) -> None:
+    bag = tmp_path / "random"
+    bag.mkdir()
+    mcap = bag / "random_0.mcap"
+    mcap.write_bytes(b"\x89MCAP0\r\n" + np.random.default_rng(1).bytes(200_000))
+    before = mcap.read_bytes()
+    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "repair", str(bag)),
+                        "no message could be recovered", "nothing was written")
+    assert mcap.read_bytes() == before and sorted(p.name for p in bag.iterdir()) == [mcap.name]
+    out = tmp_path / "out"
+    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "repair", str(mcap), "-o", str(out)),
+                        "no message could be recovered")
+    assert not out.exists()
+
+
+def test_info_takes_the_mcap_file_or_says_what_it_expects(tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    count = make_bag(bag, per_topic=20)
+    mcap = next(bag.glob("*.mcap"))
+    result = cli("ballscrew_ros.cli.bag", "info", str(mcap))
+    assert result.returncode == 0, result.stderr
+    assert f"Messages:          {count}" in result.stdout
+    lone = tmp_path / "lone.mcap"
+    shutil.copy(mcap, lone)
+    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "info", str(lone)),
+                        "expected a bag directory")
+    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "info", str(tmp_path / "none")),
+                        "does not exist", "expected a bag directory")
+
+
+def test_an_empty_or_damaged_npz_is_a_clear_error(tmp_path: Path) -> None:
+    empty = tmp_path / "empty.npz"
+    empty.write_bytes(b"")
+    with pytest.raises(LoadError, match="empty.npz: not a readable .npz archive.*empty"):
+        load_signal(empty, rate=1000.0)
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04" + bytes(60))
+    with pytest.raises(LoadError, match="not a readable .npz archive"):
+        load_signal(broken, rate=1000.0)
+    np.save(tmp_path / "single.npy", np.zeros(10))
+    (tmp_path / "single.npy").rename(tmp_path / "single.npz")
+    with pytest.raises(LoadError, match="not an archive"):
+        load_signal(tmp_path / "single.npz", rate=1000.0)
+    sim = tmp_path / "sim"
+    sim.mkdir()
+    (sim / "timeseries.npz").write_bytes(b"")
+    result = cli("ballscrew_ros.cli.compare", "--measured", str(empty), "--rate", "1000",
+                 "--sim", str(sim), "--out", str(tmp_path / "o"))
+    assert_clean_exit_2(result, "not a readable .npz archive")
+
+
+# -- replay: damaged input and the linear input scan (D5, D8) --------------------------------
+
+def feed_axis_recording(path: Path, periods: int) -> int:
+    """A bag as the node records it (custom_data, topics) with a cmd_vel at every output
+    boundary of a 1 kHz run; replay needs no more. Returns the number of inputs."""
+    node = read_yaml_file(Path(replay_module.__file__).parent / "config" / "feed_axis.yaml")
+    parameters = _flat(node["/**"]["ros__parameters"])
+    parameters.update({"command_max_age": 0.0, "backend": "fast"})
+    names = {role: f"/feed_axis/{role}" for role in ("cmd_vel", "cmd_force", "accel", "imu", "pose",
+                                                      "deflection", "joint_states", "contact")}
+    topics = recorder.record_topics(names, "/feed_axis")
+    custom = recorder.custom_data(parameters, to_dict(load_params()), "fast", "/feed_axis",
+                                  topics)
+    inputs = 0
+    with BagWriter(path, custom_data={**custom, recorder.KEY_START: "0"}) as bag:
+        for role, name in topics.names.items():
+            bag.add_topic(name, topics.types[role])
+        for k in range(periods):
+            ns = k * 1_000_000
+            msg = TwistStamped()
+            msg.header.frame_id = parameters["frame_id"]
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            msg.twist.linear.x = 0.01 * (k % 7)
+            bag.write(names["cmd_vel"], serialize_message(msg), ns, ns)
+            inputs += 1
+    return inputs
+
+
+def _flat(tree: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            out.update(_flat(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+class CountedNs(int):
+    """A log time that counts the comparisons made with it."""
+
+    comparisons = 0
+
+    def _count(self, other: object, op: str) -> bool:
+        CountedNs.comparisons += 1
+        return getattr(int(self), op)(other)
+
+    def __lt__(self, other: object) -> bool:
+        return self._count(other, "__lt__")
+
+    def __le__(self, other: object) -> bool:
+        return self._count(other, "__le__")
+
+    def __gt__(self, other: object) -> bool:
+        return self._count(other, "__gt__")
+
+    def __ge__(self, other: object) -> bool:
+        return self._count(other, "__ge__")
+
+    def __eq__(self, other: object) -> bool:
+        return self._count(other, "__eq__")
+
+    __hash__ = int.__hash__
+
+
+def test_replay_looks_at_each_input_a_bounded_number_of_times(tmp_path: Path,
+                                                              monkeypatch) -> None:
+    """The work of the input scan is linear in periods + inputs (it was periods × inputs)."""
+    periods = 400
+    inputs = feed_axis_recording(tmp_path / "rec", periods)
+    read = replay_module._inputs
+
+    def counted(bag, desc):
+        return {CountedNs(t): items for t, items in read(bag, desc).items()}
+
+    monkeypatch.setattr(replay_module, "_inputs", counted)
+    CountedNs.comparisons = 0
+    result = replay(tmp_path / "rec", tmp_path / "out")
+    assert result.periods == periods - 1  # up to the last input's boundary
+    # sorting costs n log n; the old scan cost periods * inputs / 2 = 80,000 here
+    bound = inputs * np.log2(inputs) + 4 * (periods + inputs)
+    assert CountedNs.comparisons <= bound, (CountedNs.comparisons, bound)
+
+
+def test_replay_of_a_damaged_bag_exits_2(tmp_path: Path) -> None:
+    bag = tmp_path / "rec"
+    feed_axis_recording(bag, 3000)
+    mcap = next(bag.glob("*.mcap"))
+    offset, _ = chunks(mcap)[0]
+    flip(mcap, offset + 200)
+    with pytest.raises(ReplayError, match="corrupt"):
+        replay(bag, tmp_path / "out")
+    assert not (tmp_path / "out").exists()
+    assert_clean_exit_2(cli("ballscrew_ros.cli.replay", str(bag), "-o", str(tmp_path / "o2")),
+                        "corrupt")
