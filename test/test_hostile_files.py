@@ -170,7 +170,8 @@ def test_a_garbage_record_length_does_not_allocate(tmp_path: Path) -> None:
     result = cli("ballscrew_ros.cli.bag", "repair", str(cut), "-o", str(tmp_path / "out"),
                  limit_bytes=2 << 30)
     assert result.returncode == 0, result.stderr
-    assert f"{first_three} messages" in result.stdout and "cut-off tail of 109 bytes" in result.stdout
+    assert f"{first_three} messages" in result.stdout
+    assert "cut-off tail of 109 bytes" in result.stdout
 
 
 def _last_time(mcap: Path, index: int) -> int:
