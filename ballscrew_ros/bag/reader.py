@@ -6,8 +6,9 @@
 - `require_topic_types(bag, {topic: type})`: BagError naming a missing or mistyped topic.
 
 `bag` is a bag directory or its .mcap file. A file that was not closed (kill -9, power loss) has
-no summary: BagError telling to run `ballscrew-bag repair`. Chunk CRCs are checked on every
-read, so a damaged chunk is a BagError naming the file, never altered payloads.
+no summary: BagError telling to run `ballscrew-bag repair`. Every chunk header is checked
+against the summary's index and every chunk's CRC as it is read, so a damaged chunk is a
+BagError naming the file, never altered or silently missing messages.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.summary import Summary
 from zstandard import ZstdError
+
+from ballscrew_ros.yaml_io import short_text
 
 from .errors import BagError
 from .metadata import METADATA_FILE, BagMetadata, read_metadata
@@ -110,7 +113,7 @@ def read_summary(mcap_path: Path) -> Summary:
             header = reader.get_header()
             summary = reader.get_summary()
     except CORRUPTION_ERRORS as exc:
-        raise corrupt(mcap_path, exc) from None
+        raise _corrupt(mcap_path, exc) from None
     if header.profile != "ros2":
         raise BagError(f"{mcap_path}: MCAP profile is {header.profile!r}, not 'ros2'")
     if summary is None or summary.statistics is None:
@@ -195,7 +198,7 @@ def read_messages(bag: str | os.PathLike[str],
                 yield BagMessage(channel.topic, schema.name if schema else "", message.data,
                                  message.log_time, message.publish_time)
     except CORRUPTION_ERRORS as exc:
-        raise corrupt(mcap_path, exc) from None
+        raise _corrupt(mcap_path, exc) from None
 
 
 def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None:
@@ -212,8 +215,7 @@ def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None
                            "`ballscrew-bag repair` keeps what is intact")
 
 
-def corrupt(mcap_path: Path, exc: BaseException) -> BagError:
+def _corrupt(mcap_path: Path, exc: BaseException) -> BagError:
     """The BagError for damaged bytes in a bag file."""
-    detail = str(exc)[:200] or type(exc).__name__
-    return BagError(f"{mcap_path} is corrupt ({type(exc).__name__}: {detail}); "
-                    f"`ballscrew-bag repair` keeps what is intact")
+    return BagError(f"{mcap_path} is corrupt ({type(exc).__name__}: {short_text(exc)}); "
+                    "`ballscrew-bag repair` keeps what is intact")
