@@ -105,6 +105,7 @@ def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],
     assert report.expected_messages == count
     assert 0.9 * count < report.message_count < count  # the first chunk only is lost
     assert len(report.damaged) == 1 and report.damaged_bytes > 0
+    assert report.dropped_bytes == 0  # the file was closed: no cut-off tail
     kept = list(read_messages(tmp_path / "out"))
     assert len(kept) == report.message_count
     # what is kept is what was written: the intact chunks, unaltered

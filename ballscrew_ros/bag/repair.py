@@ -107,6 +107,11 @@ class _Scan:
         self.complete = False
         self.damaged: list[tuple[int, int]] = []
 
+    @property
+    def tail_bytes(self) -> int:
+        """The cut-off or damaged tail dropped (not the summary after DataEnd: it is rebuilt)."""
+        return 0 if self.complete else self.file_bytes - self.good_bytes
+
     def records(self) -> Iterator[Schema | Channel | Message | Metadata]:
         try:
             with open(self.path, "rb") as f:
@@ -220,8 +225,8 @@ def repair(bag: str | os.PathLike[str],
         out = Path(output)
         count, topics = _rewrite(scan.records(), known, out, file_name=None)
         _refuse_empty(count, mcap_path, scan, expected, out)
-        return RepairReport(mcap_path, out, count, topics, scan.file_bytes - scan.good_bytes,
-                            None, tuple(scan.damaged), expected)
+        return RepairReport(mcap_path, out, count, topics, scan.tail_bytes, None,
+                            tuple(scan.damaged), expected)
     backup = mcap_path.with_name(mcap_path.name + ".orig")
     if os.path.lexists(backup):
         raise BagError(f"{backup} exists from an earlier repair; remove it or repair with -o OUT")
@@ -233,8 +238,8 @@ def repair(bag: str | os.PathLike[str],
     os.replace(staging / mcap_path.name, mcap_path)
     os.replace(staging / METADATA_FILE, source / METADATA_FILE)
     staging.rmdir()
-    return RepairReport(backup, source, count, topics, scan.file_bytes - scan.good_bytes,
-                        backup, tuple(scan.damaged), expected)
+    return RepairReport(backup, source, count, topics, scan.tail_bytes, backup,
+                        tuple(scan.damaged), expected)
 
 
 def _refuse_empty(count: int, mcap_path: Path, scan: _Scan, expected: int | None,
@@ -244,7 +249,7 @@ def _refuse_empty(count: int, mcap_path: Path, scan: _Scan, expected: int | None
         return
     shutil.rmtree(written, ignore_errors=True)  # made by this repair: BagWriter refuses old paths
     damaged = sum(end - start for start, end in scan.damaged)
-    lost = scan.file_bytes - scan.good_bytes + damaged
+    lost = scan.tail_bytes + damaged
     of = f" of the {expected} recorded" if expected else ""
     raise BagError(f"{mcap_path}: no message{of} could be recovered ({lost} of "
                    f"{scan.file_bytes} bytes are damaged or cut off); nothing was written")
