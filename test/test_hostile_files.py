@@ -114,7 +114,7 @@ def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],
     result = cli("ballscrew_ros.cli.bag", "repair", str(bag), "-o", str(tmp_path / "cli"))
     assert result.returncode == 0, result.stderr
     assert f"{report.message_count} messages of the {count} recorded" in result.stdout
-    assert "damaged bytes in 1 places" in result.stdout and "lost" in result.stdout
+    assert "damaged bytes in 1 place (byte offsets" in result.stdout and "lost" in result.stdout
 
 
 # -- D7: repair goes on after damage; rebuilds a malformed metadata.yaml ---------------------

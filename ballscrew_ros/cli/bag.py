@@ -43,13 +43,16 @@ def repair_text(report: RepairReport) -> str:
     kept = f"{report.message_count} messages"
     if report.expected_messages is not None and report.expected_messages != report.message_count:
         kept += f" of the {report.expected_messages} recorded"
-    lines = [f"repaired {report.output}: {kept} on {report.topic_count} topics; dropped a "
-             f"cut-off tail of {report.dropped_bytes} bytes"]
+    tail = (f"; dropped a cut-off tail of {report.dropped_bytes} bytes"
+            if report.dropped_bytes else "")
+    lines = [f"repaired {report.output}: {kept} on {report.topic_count} topics{tail}"]
     if report.damaged:
+        n = len(report.damaged)
         where = ", ".join(f"{start}-{end}" for start, end in report.damaged[:5])
-        more = f" and {len(report.damaged) - 5} more" if len(report.damaged) > 5 else ""
-        lines.append(f"skipped {report.damaged_bytes} damaged bytes in {len(report.damaged)} "
-                     f"places (byte offsets {where}{more}); the messages there are lost")
+        more = f" and {n - 5} more" if n > 5 else ""
+        lines.append(f"skipped {report.damaged_bytes} damaged bytes in {n} "
+                     f"place{'s' if n != 1 else ''} (byte offsets {where}{more}); "
+                     "the messages there are lost")
     if report.backup is not None:
         lines.append(f"the original file is kept as {report.backup}")
     return "\n".join(lines) + "\n"
