@@ -298,7 +298,9 @@ def _rewrite(records: Iterator[Schema | Channel | Message | Metadata],
             if isinstance(record, Schema):
                 schemas.setdefault(record.id, record)
             elif isinstance(record, Channel) and record.id not in topics:
-                definition = _definition(record, schemas.get(record.schema_id))
+                if record.schema_id not in schemas:
+                    continue  # its schema was in a lost chunk: so are the channel's messages
+                definition = _definition(record, schemas[record.schema_id])
                 writer.add_topic(record.topic, definition.name, qos=_qos(record),
                                  definition=definition)
                 topics[record.id] = record.topic
@@ -314,9 +316,7 @@ def _qos(channel: Channel) -> list[TopicQos]:
     return parse_offered_qos(text) or [DEFAULT_QOS]
 
 
-def _definition(channel: Channel, schema: Schema | None) -> MessageType:
-    if schema is None:
-        raise BagError(f"topic {channel.topic!r}: its schema (id {channel.schema_id}) is missing")
+def _definition(channel: Channel, schema: Schema) -> MessageType:
     if schema.encoding != SCHEMA_ENCODING:
         raise BagError(f"topic {channel.topic!r}: schema encoding {schema.encoding!r} is not "
                        f"supported (only {SCHEMA_ENCODING})")
