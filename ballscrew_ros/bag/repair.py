@@ -299,7 +299,7 @@ def _rewrite(records: Iterator[Schema | Channel | Message | Metadata],
                 schemas.setdefault(record.id, record)
             elif isinstance(record, Channel) and record.id not in topics:
                 if record.schema_id not in schemas:
-                    continue  # its schema was in a lost chunk: so are the channel's messages
+                    continue  # its schema was in a lost chunk: its messages cannot be typed
                 definition = _definition(record, schemas[record.schema_id])
                 writer.add_topic(record.topic, definition.name, qos=_qos(record),
                                  definition=definition)
