@@ -6,19 +6,27 @@
 - `require_topic_types(bag, {topic: type})`: BagError naming a missing or mistyped topic.
 
 `bag` is a bag directory or its .mcap file. A file that was not closed (kill -9, power loss) has
-no summary: BagError telling to run `ballscrew-bag repair`.
+no summary: BagError telling to run `ballscrew-bag repair`. Every chunk header is checked
+against the summary's index and every chunk's CRC as it is read, so a damaged chunk is a
+BagError naming the file, never altered or silently missing messages.
 """
 
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.summary import Summary
+from zstandard import ZstdError
+
+from ballscrew_ros.yaml_io import short_text
 
 from .errors import BagError
 from .metadata import METADATA_FILE, BagMetadata, read_metadata
@@ -27,6 +35,12 @@ from .types import MESSAGE_ENCODING
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 FOOTER_OPCODE = 0x02
 FOOTER_RECORD_SIZE = 1 + 8 + 20
+#: opcode, record length, message start and end time, uncompressed size of a chunk record
+_CHUNK_HEAD = struct.Struct("<BQQQQ")
+#: what mcap's reader raises on damaged bytes: its own errors, CRC mismatches (ValueError),
+#: zstd/struct errors of garbage, unknown ids, and a huge allocation for a garbage length
+CORRUPTION_ERRORS = (McapError, OSError, ValueError, EOFError, struct.error, ZstdError, KeyError,
+                     IndexError, MemoryError)
 
 
 @dataclass(frozen=True)
@@ -95,11 +109,11 @@ def read_summary(mcap_path: Path) -> Summary:
     check_complete(mcap_path)
     try:
         with open(mcap_path, "rb") as f:
-            reader = make_reader(f)
+            reader = make_reader(f, validate_crcs=True)
             header = reader.get_header()
             summary = reader.get_summary()
-    except (McapError, OSError, ValueError, EOFError) as exc:
-        raise BagError(f"{mcap_path} is corrupt: {exc}") from None
+    except CORRUPTION_ERRORS as exc:
+        raise _corrupt(mcap_path, exc) from None
     if header.profile != "ros2":
         raise BagError(f"{mcap_path}: MCAP profile is {header.profile!r}, not 'ros2'")
     if summary is None or summary.statistics is None:
@@ -113,9 +127,7 @@ def read_summary(mcap_path: Path) -> Summary:
 
 def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
     """metadata.yaml plus the MCAP summary; BagError if they disagree."""
-    path = Path(bag)
-    if not path.is_dir():
-        raise BagError(f"bag directory {path} does not exist")
+    path = bag_directory(bag)
     meta = read_metadata(path)
     mcap_path = find_mcap(path)
     summary = read_summary(mcap_path)
@@ -135,6 +147,23 @@ def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
         chunk_count=len(summary.chunk_indexes),
         compression=tuple(sorted({c.compression or "none" for c in summary.chunk_indexes})),
     )
+
+
+def bag_directory(bag: str | os.PathLike[str]) -> Path:
+    """The bag directory of `bag`: itself, or the folder of an .mcap file that holds the
+    metadata.yaml naming it; BagError saying what is expected otherwise."""
+    path = Path(bag)
+    if path.is_dir():
+        return path
+    if not path.exists():
+        raise BagError(f"{path} does not exist (expected a bag directory: the folder holding "
+                       "metadata.yaml and the .mcap file)")
+    if (path.parent / METADATA_FILE).is_file() and \
+            read_metadata(path.parent).file_name == path.name:
+        return path.parent
+    raise BagError(f"{path} is a file without a bag directory (no {METADATA_FILE} next to it "
+                   "names it); expected a bag directory, or run `ballscrew-bag repair "
+                   f"{path} -o OUT` to make one")
 
 
 def topic_types(bag: str | os.PathLike[str]) -> dict[str, str]:
@@ -159,12 +188,34 @@ def read_messages(bag: str | os.PathLike[str],
                   topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
     """Messages of a complete bag in log-time order (only `topics` if given)."""
     mcap_path = find_mcap(bag)
-    read_summary(mcap_path)
+    summary = read_summary(mcap_path)
     wanted = None if topics is None else list(topics)
     try:
         with open(mcap_path, "rb") as f:
-            for schema, channel, message in make_reader(f).iter_messages(topics=wanted):
+            reader = make_reader(f, validate_crcs=True)  # reads the magic here
+            _check_chunk_headers(f, summary, mcap_path)
+            for schema, channel, message in reader.iter_messages(topics=wanted):
                 yield BagMessage(channel.topic, schema.name if schema else "", message.data,
                                  message.log_time, message.publish_time)
-    except (McapError, OSError, ValueError, EOFError) as exc:
-        raise BagError(f"{mcap_path} is corrupt: {exc}") from None
+    except CORRUPTION_ERRORS as exc:
+        raise _corrupt(mcap_path, exc) from None
+
+
+def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None:
+    """BagError unless every chunk record starts as the summary's index says. The CRC check
+    cannot see a damaged chunk header: zeros there read as an empty chunk without a CRC."""
+    for index in summary.chunk_indexes:
+        f.seek(index.chunk_start_offset)
+        head = f.read(_CHUNK_HEAD.size)
+        fields = _CHUNK_HEAD.unpack(head) if len(head) == _CHUNK_HEAD.size else None
+        if fields != (Opcode.CHUNK, index.chunk_length - 9, index.message_start_time,
+                      index.message_end_time, index.uncompressed_size):
+            raise BagError(f"{mcap_path} is corrupt (the chunk at byte "
+                           f"{index.chunk_start_offset} does not match its index); "
+                           "`ballscrew-bag repair` keeps what is intact")
+
+
+def _corrupt(mcap_path: Path, exc: BaseException) -> BagError:
+    """The BagError for damaged bytes in a bag file."""
+    return BagError(f"{mcap_path} is corrupt ({type(exc).__name__}: {short_text(exc)}); "
+                    "`ballscrew-bag repair` keeps what is intact")
