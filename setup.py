@@ -1,10 +1,14 @@
 """ament_python package; also installs with pip (pip install -r requirements.txt -e .)."""
 
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "ballscrew_ros"
+#: config/ and its sub-folders (parameters, scenarios, studies, machine, programs, layouts):
+#: shipped as package data (where the code looks) and to share/ (where ROS users look)
+CONFIG_DIRS = sorted({p.parent.as_posix() for p in Path("config").rglob("*") if p.is_file()})
 
 # Console scripts: `ros2 run ballscrew_ros <name>` in a ROS install, plain commands with pip.
 SCRIPTS = {
@@ -28,15 +32,11 @@ setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["config/*.yaml", "config/scenarios/*.yaml", "config/studies/*.yaml"]},
+    package_data={PACKAGE: [f"{d}/*" for d in CONFIG_DIRS]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
-        (f"share/{PACKAGE}/config/studies", glob("config/studies/*.yaml")),
-        (f"share/{PACKAGE}/config/foxglove", glob("config/foxglove/*.json")),
-        (f"share/{PACKAGE}/config/machine", glob("config/machine/*.yaml")),
+        *[(f"share/{PACKAGE}/{d}", sorted(glob(f"{d}/*.*"))) for d in CONFIG_DIRS],
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*")),
     ],

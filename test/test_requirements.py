@@ -32,6 +32,7 @@ ROSDEP_TO_PIP = {
     "python3-matplotlib": "matplotlib",
     "python3-numba": "numba",
     "python3-tqdm": "tqdm",
+    "python3-zstandard": "zstandard",
     "mcap-ros2-support": "mcap",
     "python3-rosbags-pip": "rosbags",
     # test_depend
@@ -46,8 +47,8 @@ LAUNCH_ONLY = {"launch", "launch_ros", "ament_index_python", "robot_state_publis
 #: library and the bridge, not these Python packages): requirements-ros.txt installs them
 PIP_ONLY = {"dask", "distributed", "ruckig", "foxglove-sdk"}
 #: pinned in requirements.txt for a reproducible pip-only install, brought in a ROS install by the
-#: package named here (mcap depends on zstandard)
-TRANSITIVE = {"zstandard": "mcap"}
+#: package named here
+TRANSITIVE: dict[str, str] = {}
 #: the pip-only install's DDS layer; a ROS install brings its own RMW
 PIP_ONLY_INSTALL = {"ros-rmw-fastrtps-cpp"}
 
@@ -57,7 +58,7 @@ MODULE_TO_DEP = {
     "matplotlib": "python3-matplotlib", "numba": "python3-numba", "tqdm": "python3-tqdm",
     "mcap": "mcap-ros2-support", "rosbags": "python3-rosbags-pip",
     "pytest": "python3-pytest", "websockets": "python3-websockets", "ruff": "python3-ruff-pip",
-    "distributed": "distributed", "dask": "dask", "zstandard": "zstandard",
+    "distributed": "distributed", "dask": "dask", "zstandard": "python3-zstandard",
     "ruckig": "ruckig", "foxglove": "foxglove-sdk", "setuptools": "python3-setuptools",
 }
 
@@ -94,7 +95,7 @@ def _imported_modules(paths: list[Path]) -> set[str]:
 
 
 def _third_party(names: set[str]) -> set[str]:
-    local = {"ballscrew_ros", "bag_support", "node_harness", "conftest"}
+    local = {"ballscrew_ros"} | {p.stem for p in (ROOT / "test").glob("*.py")}   # test helpers
     return {n for n in names if n not in sys.stdlib_module_names and n not in local}
 
 
