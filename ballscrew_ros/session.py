@@ -17,8 +17,10 @@ from ballscrew_ros.model.build import N_DOF, Model, build_model
 from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
 from ballscrew_ros.model.dynamics import (AxisMatrices, DampingCoefficients, axis_matrices,
                                           damping_coefficients, external_force)
+from ballscrew_ros.motion.profile import PositionProfile
+from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.params import ModelParams, ParameterError
-from ballscrew_ros.servo import ServoLimits, feed_acceleration
+from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.newmark import (BlockLoad, IntegratorState, initial_acceleration,
                                            newmark_step)
 from ballscrew_ros.solvers.static import static_equilibrium
@@ -111,9 +113,15 @@ class Samples:
     iterations: np.ndarray = field(default_factory=lambda: np.zeros(0))
     external_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     limited: np.ndarray = field(default_factory=lambda: np.zeros(0))   # bit 0 speed, 1 travel, 2 timeout
+    setpoint: np.ndarray = field(default_factory=lambda: np.zeros(0))  # commanded position [m]
 
     def __len__(self) -> int:
         return int(self.t.size)
+
+    def following_error(self) -> np.ndarray:
+        """Commanded minus actual travel [m]: the set-point less the joint position (nut
+        position plus the worktable's dynamic displacement z_w), as joint_states reports it."""
+        return self.setpoint - (self.nut_position + self.q[:, 2])
 
     @staticmethod
     def empty(n: int) -> "Samples":
@@ -130,29 +138,55 @@ class Samples:
                           for f in fields(Samples)})
 
 
+VELOCITY, POSITION, TRAJECTORY = "velocity", "position", "trajectory"
+
+
 @dataclass(frozen=True)
 class AxisCommand:
-    """What the axis is told to do (SI): feed velocity target [m/s], the constant force on the
-    worktable F_0 [N] and the harmonic excitation A [N] at ω [rad/s]."""
+    """What the axis is told to do (SI): the constant force on the worktable F_0 [N] and the
+    harmonic excitation A [N] at ω [rad/s], and the motion in one of three modes:
+
+    - ``velocity``: feed velocity target [m/s], acceleration-limited (``limits.*``);
+    - ``position``: move the nut to ``position`` [m from the fixed end], arriving at
+      ``target_velocity`` [m/s] (0 for a stop; a joint_commands stream sets it), with the
+      jerk-, acceleration- and velocity-limited profile (ruckig, ``limits.profile``);
+    - ``trajectory``: follow ``trajectory`` (times from ``trajectory_start``, model time [s]).
+    """
 
     feed_velocity: float = 0.0
     force: tuple[float, float, float] = (0.0, 0.0, 0.0)
     amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
     omega: float = 0.0
+    mode: str = VELOCITY
+    position: float = 0.0
+    target_velocity: float = 0.0
+    trajectory: tuple[TrajectoryPoint, ...] = ()
+    trajectory_start: float = 0.0
 
     def check(self) -> None:
-        """ValueError naming a value that is not finite, or a negative ω."""
+        """ValueError naming a value that is not finite, a negative ω or an unknown mode."""
         for name, value in (("feed_velocity", self.feed_velocity), ("omega", self.omega),
+                            ("position", self.position),
+                            ("target_velocity", self.target_velocity),
+                            ("trajectory_start", self.trajectory_start),
                             *((f"force[{i}]", x) for i, x in enumerate(self.force)),
                             *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude))):
             if not math.isfinite(value):
                 raise ValueError(f"command {name} = {value!r} is not finite")
         if self.omega < 0:
             raise ValueError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
+        if self.mode not in (VELOCITY, POSITION, TRAJECTORY):
+            raise ValueError(f"command mode = {self.mode!r} is not one of {VELOCITY}, "
+                             f"{POSITION}, {TRAJECTORY}")
+
+
+#: the command before the initial one is set (so the first set_command sees a change)
+VELOCITY_HOLD = AxisCommand()
 
 
 def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration: float = 5.0,
-                   command_timeout: float = 0.0) -> ServoLimits:
+                   command_timeout: float = 0.0,
+                   profile: ProfileLimits = ProfileLimits()) -> ServoLimits:
     """Soft travel limits from the screw and nut lengths: the nut's ends stay TRAVEL_MARGIN
     inside the screw."""
     g = params.geometry
@@ -161,7 +195,7 @@ def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration
     return ServoLimits(max_speed=max_speed, max_acceleration=max_acceleration,
                        travel_min=nut_end + TRAVEL_MARGIN,
                        travel_max=g.screw_length - nut_end - TRAVEL_MARGIN,
-                       command_timeout=command_timeout)
+                       command_timeout=command_timeout, profile=profile)
 
 
 class Session:
@@ -195,22 +229,29 @@ class Session:
         command.check()
         self._initial_command = command
         self.fixed_position = fixed_position
+        self.profile = PositionProfile(self.output_period)
+        self.lookahead = max(1, round(LOOKAHEAD / self.output_period)) * self.output_period
         self.reset()
 
     # -- state ------------------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the static equilibrium at the start position, t = 0, with the initial command."""
-        self.command = self._initial_command
+        self.command = VELOCITY_HOLD
         self.command_time = 0.0
+        self.held_acceleration = 0.0           # the feed acceleration of the last period
+        self._trajectory: Trajectory | None = None
         self.matrices = axis_matrices(self.model, self.start_position, self.damping)
-        f_e = external_force(np.array(self.command.force), np.zeros(3), 0.0, 0.0,
+        f_e = external_force(np.array(self._initial_command.force), np.zeros(3), 0.0, 0.0,
                              self.params.geometry.table_mass)
         q0 = static_equilibrium(self.model, self.matrices, f_e).q
         v0 = np.zeros(N_DOF)
         a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
+        start_velocity = (self._initial_command.feed_velocity
+                          if self._initial_command.mode == VELOCITY else 0.0)
         self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
                                      excitation_phase=0.0, travel=0.0,
-                                     feed_velocity=self.command.feed_velocity)
+                                     feed_velocity=start_velocity)
+        self.set_command(self._initial_command, velocity_fresh=False)
 
     @property
     def t(self) -> float:
@@ -223,17 +264,66 @@ class Session:
         return self.start_position * self.params.geometry.screw_length + travel
 
     @property
+    def feed_position(self) -> float:
+        """The servo's position: nut centre from the fixed end from the travel [m] (also with
+        ``fixed_position``, where only the matrices stay at the start)."""
+        return self.start_position * self.params.geometry.screw_length + self.state.travel
+
+    @property
     def xi(self) -> float:
         """ξ = z_nut / L."""
         return self.nut_position / self.params.geometry.screw_length
 
     # -- commands ---------------------------------------------------------------------------
     def set_command(self, command: AxisCommand, velocity_fresh: bool = True) -> None:
-        """Hold a new command from now on; ``velocity_fresh`` restarts the command timeout."""
+        """Hold a new command from now on; ``velocity_fresh`` restarts the command timeout.
+        A trajectory other than the one followed starts now (its trajectory_start must be
+        now) from the axis' state. ValueError names what is wrong (then nothing changes)."""
         command.check()
+        lim = self.limits
+        if command.mode == POSITION and not lim.travel_min <= command.position <= lim.travel_max:
+            raise ValueError(f"target position {command.position:.6f} m is outside the soft "
+                             f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
+        if command.mode == TRAJECTORY and (
+                self.command.mode != TRAJECTORY or command.trajectory != self.command.trajectory
+                or command.trajectory_start != self.command.trajectory_start):
+            check_points(command.trajectory, lim)
+            if abs(command.trajectory_start - self.state.t) > 1e-12:
+                raise ValueError(f"trajectory_start = {command.trajectory_start:.9f} s: a new "
+                                 f"trajectory starts now ({self.state.t:.9f} s)")
+            self._trajectory = Trajectory(command.trajectory, self.state.t,
+                                          (self.feed_position, self.state.feed_velocity,
+                                           self.held_acceleration))
+        if command.mode != VELOCITY and self.command.mode == VELOCITY:
+            self.profile.acceleration = self.held_acceleration
         self.command = command
         if velocity_fresh:
             self.command_time = self.state.t
+
+    def _motion(self) -> tuple[float, float, int]:
+        """The feed acceleration over the next period, the set-point at its end (NaN in velocity
+        mode: the nominal nut position) and the limit bits (Samples.limited)."""
+        state, period, lim = self.state, self.output_period, self.limits
+        c = self.command
+        p, v = self.feed_position, state.feed_velocity
+        if c.mode == VELOCITY:
+            d = feed_acceleration(lim, c.feed_velocity, state.t - self.command_time, v,
+                                  self.nut_position, period)
+            return d.feed_acceleration, math.nan, (
+                d.speed_limited | d.travel_limited << 1 | d.timed_out << 2)
+        if c.mode == POSITION:
+            step = self.profile.step(lim.profile, p, v, c.position, c.target_velocity)
+            setpoint = step.setpoint
+        else:
+            traj = self._trajectory
+            ahead = traj.sample(state.t + self.lookahead)
+            step = self.profile.step(lim.profile, p, v, ahead[0], ahead[1], ahead[2],
+                                     self.lookahead)
+            setpoint = traj.sample(state.t + period)[0]
+        a, travel_limited = travel_guard(lim, step.acceleration, v, p, period)
+        if travel_limited:
+            self.profile.acceleration = a
+        return a, setpoint, travel_limited << 1
 
     # -- running ----------------------------------------------------------------------------
     def advance(self, n_outputs: int = 1) -> Samples:
@@ -244,13 +334,12 @@ class Session:
         amplitude = np.array(self.command.amplitude, dtype=float)
         for row in range(n_outputs):
             state = self.state
-            decision = feed_acceleration(self.limits, self.command.feed_velocity,
-                                         state.t - self.command_time, state.feed_velocity,
-                                         self.nut_position, period)
+            accel, setpoint, limited = self._motion()
+            self.held_acceleration = accel
             if abs(self.xi - self.matrices.xi) > XI_REBUILD:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
             load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
-                             feed_acceleration=decision.feed_acceleration)
+                             feed_acceleration=accel)
             state, iters = self.backend.advance(self.matrices, state, load,
                                                 self.steps_per_output, dt)
             self.state = state
@@ -258,7 +347,7 @@ class Session:
             out.t[row] = state.t
             out.nut_position[row] = self.nut_position
             out.feed_velocity[row] = state.feed_velocity
-            out.feed_acceleration[row] = decision.feed_acceleration
+            out.feed_acceleration[row] = accel
             out.q[row], out.v[row], out.a[row] = state.q, state.v, state.a
             out.contact_force[row] = contact.force
             out.loaded_balls[row] = contact.loaded_balls
@@ -266,6 +355,6 @@ class Session:
             out.mean_contact_angle[row] = contact.mean_contact_angle
             out.iterations[row] = iters
             out.external_force[row] = force + amplitude * math.sin(state.excitation_phase)
-            out.limited[row] = (decision.speed_limited | decision.travel_limited << 1
-                                | decision.timed_out << 2)
+            out.limited[row] = limited
+            out.setpoint[row] = self.nut_position if math.isnan(setpoint) else setpoint
         return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from ballscrew_ros.servo import ServoLimits, feed_acceleration
+from ballscrew_ros.servo import ServoLimits, feed_acceleration, travel_guard
 
 LIMITS = ServoLimits(max_speed=0.5, max_acceleration=5.0, travel_min=0.1, travel_max=0.9,
                      command_timeout=0.5)
@@ -46,3 +46,42 @@ def test_stops_at_the_soft_limits_without_overshoot(speed):
 def test_timeout_ramps_to_zero():
     trace = drive(0.2, seconds=1.0, age=1e-9)
     assert trace[-1][2].timed_out and trace[-1][1] == pytest.approx(0.0, abs=1e-12)
+
+
+def integrate(limits, accel_of, position, velocity, period=1e-3, seconds=2.0):
+    """Positions and velocities under the accelerations ``accel_of(p, v)`` (exact per period)."""
+    trace = []
+    for _ in range(int(seconds / period)):
+        a = accel_of(position, velocity)
+        position += velocity * period + 0.5 * a * period ** 2
+        velocity += a * period
+        trace.append((position, velocity))
+    return trace
+
+
+@pytest.mark.parametrize("a_max", [5.0, 1e-6])
+def test_d3_a_lowered_acceleration_limit_still_stops_inside_the_travel(a_max):
+    # issue 16 D3: at 0.5 m/s near the end a limit of 1e-6 m/s² used to run the nut off the screw
+    limits = ServoLimits(max_speed=0.5, max_acceleration=a_max, travel_min=0.1, travel_max=0.9)
+    trace = integrate(limits, lambda p, v: feed_acceleration(limits, 0.5, 0.0, v, p,
+                                                             1e-3).feed_acceleration,
+                      position=0.80, velocity=0.5, seconds=3.0)
+    assert max(p for p, _ in trace) <= limits.travel_max + 1e-12
+    assert abs(trace[-1][1]) < 1e-9 and trace[-1][0] == pytest.approx(0.9, abs=1e-6)
+
+
+def test_cannot_stop_names_the_shortfall():
+    limits = ServoLimits(max_acceleration=1e-6, travel_min=0.1, travel_max=0.9)
+    assert "to stop" in limits.cannot_stop(0.8, 0.5)
+    assert limits.cannot_stop(0.8, 0.0) == ""
+    assert ServoLimits(max_acceleration=5.0).cannot_stop(0.8, 0.5) == ""
+
+
+@pytest.mark.parametrize("accel", [100.0, -100.0, 0.0])
+def test_travel_guard_holds_any_requested_acceleration(accel):
+    # whatever a mode asks for, the guard keeps the nut inside [travel_min, travel_max]
+    trace = integrate(LIMITS, lambda p, v: travel_guard(LIMITS, accel, v, p, 1e-3)[0],
+                      position=0.85, velocity=0.4, seconds=2.0)
+    positions = [p for p, _ in trace]
+    assert LIMITS.travel_min - 1e-12 <= min(positions)
+    assert max(positions) <= LIMITS.travel_max + 1e-12

@@ -1,0 +1,107 @@
+"""Position and trajectory modes of the servo through Session (model time, no ROS): limits
+respected in what the session outputs, targets reached, trajectory points passed."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from ballscrew_ros.motion.profile import PositionProfile, profile_duration
+from ballscrew_ros.motion.trajectory import Trajectory, TrajectoryPoint, check_points
+from ballscrew_ros.params import load_params
+from ballscrew_ros.servo import ProfileLimits, ServoLimits
+from ballscrew_ros.session import POSITION, TRAJECTORY, AxisCommand, Samples, Session
+
+FAST = load_params(overrides={"integrator.dt": 1e-4})
+PROFILE = ProfileLimits(velocity=0.1, acceleration=1.0, jerk=20.0)
+
+
+def session(**kw) -> Session:
+    s = Session(FAST, position=0.5, output_period=1e-3, **kw)
+    s.limits = ServoLimits(**{**s.limits.__dict__, "profile": PROFILE})
+    return s
+
+
+def run(s: Session, seconds: float) -> Samples:
+    return s.advance(int(round(seconds / s.output_period)))
+
+
+def test_position_step_ends_on_target_within_the_limits():
+    s = session()
+    start = s.feed_position
+    s.set_command(AxisCommand(mode=POSITION, position=start + 0.010))
+    out = run(s, 0.6)
+    T = s.output_period
+    jerk = np.diff(np.concatenate([[0.0], out.feed_acceleration])) / T
+    assert abs(out.nut_position[-1] - (start + 0.010)) < 1e-6
+    assert np.max(np.abs(out.feed_velocity)) <= PROFILE.velocity * (1 + 1e-9)
+    assert np.max(np.abs(out.feed_acceleration)) <= PROFILE.acceleration * (1 + 1e-9)
+    assert np.max(np.abs(jerk)) <= PROFILE.jerk * (1 + 1e-9)
+    # it took at least the time-optimal duration of the move
+    moving = np.flatnonzero(np.abs(out.feed_velocity) > 1e-9)
+    assert (moving[-1] + 1) * T >= profile_duration(PROFILE, 0.010) - T
+    # the following error is what the drive's compliance and the profile leave: finite, small
+    fe = out.following_error()
+    assert np.all(np.isfinite(fe)) and np.max(np.abs(fe)) < 1e-4
+
+
+def test_target_beyond_the_soft_limits_is_refused_and_nothing_moves():
+    s = session()
+    before = s.command
+    with pytest.raises(ValueError, match="soft travel limits"):
+        s.set_command(AxisCommand(mode=POSITION, position=s.limits.travel_max + 0.01))
+    assert s.command is before
+    out = run(s, 0.01)
+    assert np.all(out.feed_velocity == 0.0)
+
+
+@pytest.mark.parametrize("with_acc", [False, True])
+def test_three_point_trajectory_passes_its_points(with_acc):
+    s = Session(FAST, position=0.5, output_period=1e-3)     # the default limits
+    p0 = s.feed_position
+    acc = 0.0 if with_acc else None
+    pts = (TrajectoryPoint(0.3, p0 + 0.004, 0.02, acc), TrajectoryPoint(0.6, p0 + 0.010, 0.0, acc),
+           TrajectoryPoint(0.9, p0 + 0.002, 0.0, acc))
+    s.set_command(AxisCommand(mode=TRAJECTORY, trajectory=pts, trajectory_start=s.t))
+    out = run(s, 1.2)
+    for p in pts:   # at its time (within one output period), within 5 µm of its position
+        row = int(round(p.time / s.output_period)) - 1
+        assert out.t[row] == pytest.approx(p.time, abs=1e-12)
+        assert min(abs(out.nut_position[r] - p.position) for r in (row - 1, row, row + 1)) < 5e-6
+    assert abs(out.nut_position[-1] - pts[-1].position) < 1e-6
+
+
+def test_trajectory_checks_name_the_point():
+    lim = ServoLimits()
+    with pytest.raises(ValueError, match=r"points\[1\].time_from_start"):
+        check_points((TrajectoryPoint(0.5, 0.5), TrajectoryPoint(0.4, 0.5)), lim)
+    with pytest.raises(ValueError, match=r"points\[0\].positions.*soft travel"):
+        check_points((TrajectoryPoint(0.5, 0.95),), lim)
+    with pytest.raises(ValueError, match=r"points\[0\].velocity = nan"):
+        check_points((TrajectoryPoint(0.5, 0.5, math.nan),), lim)
+    with pytest.raises(ValueError, match="velocity given on some points only"):
+        check_points((TrajectoryPoint(0.5, 0.5, 0.0), TrajectoryPoint(0.6, 0.5)), lim)
+
+
+@pytest.mark.parametrize("order,fields", [(1, {}), (3, {"velocity": 0.0}),
+                                          (5, {"velocity": 0.0, "acceleration": 0.0})])
+def test_spline_meets_the_points(order, fields):
+    pts = (TrajectoryPoint(1.0, 0.6, **fields), TrajectoryPoint(2.0, 0.4, **fields))
+    tr = Trajectory(pts, 10.0, (0.5, 0.0, 0.0))
+    assert tr.order == order
+    assert tr.sample(11.0)[0] == pytest.approx(0.6)
+    assert tr.sample(12.0)[0] == pytest.approx(0.4) and tr.sample(99.0) == (0.4, 0.0, 0.0)
+    assert tr.sample(10.0)[0] == pytest.approx(0.5)
+
+
+def test_profile_respects_its_limits_per_period():
+    prof, T = PositionProfile(1e-3), 1e-3
+    p = v = a = 0.0
+    for _ in range(1000):
+        step = prof.step(PROFILE, p, v, 0.02)
+        assert abs(step.acceleration - a) <= PROFILE.jerk * T * (1 + 1e-9)
+        a = step.acceleration
+        p, v = p + v * T + 0.5 * a * T * T, v + a * T
+    assert step.finished and p == pytest.approx(0.02, abs=1e-9)
