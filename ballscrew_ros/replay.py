@@ -27,24 +27,28 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, String
+from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.bag.types import canonical_cdr
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import convert
-from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.ros.command_msgs import following_error_msg
+from ballscrew_ros.ros.driver import COMMAND_KINDS, AxisDriver, Handover, Received
 from ballscrew_ros.ros.recorder import (KEY_BACKEND, KEY_MODEL, KEY_PARAMETERS, KEY_START,
                                         KEY_TOPICS, settings_from_message)
 from ballscrew_ros.ros.settings import Structure, runtime_settings, structure
 from ballscrew_ros.session import Session, default_limits
 
-INPUT_ROLES = (CMD_VEL, CMD_FORCE, "parameters", "reset")
+INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")
 #: outputs replay writes (not /diagnostics: wall-clock figures of the live run)
-OUTPUT_ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock")
+OUTPUT_ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock",
+                "following_error")
 
 
 class ReplayError(ValueError):
@@ -102,7 +106,9 @@ def describe(bag: str | Path) -> RunDescription:
 
 _MSG_TYPES = {"geometry_msgs/msg/TwistStamped": TwistStamped, "geometry_msgs/msg/Twist": Twist,
               "geometry_msgs/msg/WrenchStamped": WrenchStamped,
-              "std_msgs/msg/String": String, "std_msgs/msg/Empty": Empty}
+              "std_msgs/msg/String": String, "std_msgs/msg/Empty": Empty,
+              "geometry_msgs/msg/PointStamped": PointStamped, "sensor_msgs/msg/JointState": JointState,
+              "trajectory_msgs/msg/JointTrajectory": JointTrajectory}
 
 
 def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, Any, Any]]]:
@@ -119,7 +125,7 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
     except BagError as exc:
         raise ReplayError(str(exc)) from None
     for items in out.values():
-        items.sort(key=lambda x: x[2].publish_time_ns if x[0] in (CMD_VEL, CMD_FORCE) else -1)
+        items.sort(key=lambda x: x[2].publish_time_ns if x[0] in COMMAND_KINDS else -1)
     return out
 
 
@@ -135,7 +141,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                           limits=default_limits(desc.model), fixed_position=st.fixed_position)
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
-    driver = AxisDriver(session, settings, st.frame_id)
+    driver = AxisDriver(session, settings, st.frame_id, st.joint_name)
     frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name)
     inputs = _inputs(bag, desc)
     outputs = {r: desc.topics[r] for r in OUTPUT_ROLES if r in desc.topics}
@@ -171,10 +177,12 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                     h.received.append(Received(role, msg, raw.publish_time_ns))
             driver.handover(h)
             samples, t_ns = driver.advance()
+            with_pose = periods % st.pose_every == 0
+            extra = ([("following_error", following_error_msg(samples, 0))]
+                     if with_pose and "following_error" in outputs else [])
             for role, msg in convert.output_messages(samples, 0, t_ns, frames,
-                                                     driver.settings.gravity,
-                                                     periods % st.pose_every == 0,
-                                                     "clock" in outputs):
+                                                     driver.settings.gravity, with_pose,
+                                                     "clock" in outputs) + extra:
                 # canonical bytes, so two replays of one bag are equal byte for byte
                 topic = outputs[role]
                 writer.write(topic, canonical_cdr(serialize_message(msg), desc.types[topic]),

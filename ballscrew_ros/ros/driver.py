@@ -13,12 +13,20 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from ballscrew_ros.ros.command_msgs import joint_command, position_command, trajectory_command
 from ballscrew_ros.ros.convert import CommandRejected, force_command, to_ns, velocity_command
 from ballscrew_ros.ros.settings import Settings
-from ballscrew_ros.session import AxisCommand, Samples, Session
+from ballscrew_ros.session import POSITION, TRAJECTORY, VELOCITY, AxisCommand, Samples, Session
 
 CMD_VEL = "cmd_vel"
 CMD_FORCE = "cmd_force"
+CMD_POSITION = "cmd_position"
+JOINT_COMMANDS = "joint_commands"
+JOINT_TRAJECTORY = "joint_trajectory"
+#: every command kind (topic role), as received, recorded and replayed
+COMMAND_KINDS = (CMD_VEL, CMD_FORCE, CMD_POSITION, JOINT_COMMANDS, JOINT_TRAJECTORY)
+#: a joint_commands position stream older than this gives no velocity estimate [s]
+STREAM_GAP = 0.1
 
 
 @dataclass(frozen=True)
@@ -26,7 +34,7 @@ class Received:
     """A command message as received; ``receive_ns`` is the time its stamp is checked against
     (model time when the node publishes /clock, else the wall clock)."""
 
-    kind: str          # CMD_VEL or CMD_FORCE
+    kind: str          # one of COMMAND_KINDS
     msg: Any
     receive_ns: int
 
@@ -48,11 +56,24 @@ class Rejection:
 
 class AxisDriver:
     """The session plus the held command values; stamps are model time, continuous over resets
-    (``epoch`` is the model time at the last reset)."""
+    (``epoch`` is the model time at the last reset).
 
-    def __init__(self, session: Session, settings: Settings, frame_id: str) -> None:
+    The motion mode is the last valid motion command's: cmd_vel (and a velocity-only
+    joint_commands) → velocity mode; cmd_position and a joint_commands position → position mode
+    (ruckig); joint_trajectory → trajectory mode. A joint_commands position stream without
+    velocities arrives at the velocity estimated from its last two positions (their model times),
+    so a 100 Hz stream is followed smoothly rather than stopped at every sample; when no sample
+follows within 1.5 of the stream's interval, the last one becomes a stop there.
+    """
+
+    def __init__(self, session: Session, settings: Settings, frame_id: str,
+                 joint_name: str = "feed_axis_joint") -> None:
         self.session = session
         self.frame_id = frame_id
+        self.joint_name = joint_name
+        self.motion = AxisCommand(mode=VELOCITY)   # mode, position, target velocity, trajectory
+        #: the last joint_commands position: (model time, position, interval to the one before)
+        self._stream: tuple[float, float, float] | None = None
         self.travel = session.limits
         self.settings = settings
         self.velocity = session.command.feed_velocity
@@ -71,10 +92,48 @@ class AxisDriver:
         self.session.limits = settings.limits(self.travel)
 
     def _command(self, velocity_fresh: bool) -> None:
-        s = self.settings
-        self.session.set_command(AxisCommand(feed_velocity=self.velocity, force=self.force,
-                                             amplitude=s.amplitude, omega=s.omega),
-                                 velocity_fresh=velocity_fresh)
+        s, m = self.settings, self.motion
+        self.session.set_command(AxisCommand(
+            feed_velocity=self.velocity, force=self.force, amplitude=s.amplitude, omega=s.omega,
+            mode=m.mode, position=m.position, target_velocity=m.target_velocity,
+            trajectory=m.trajectory, trajectory_start=m.trajectory_start),
+            velocity_fresh=velocity_fresh)
+
+    @property
+    def commanded_position(self) -> float:
+        """The position target of the mode in force [m] (the nut position in velocity mode)."""
+        m = self.motion
+        if m.mode == POSITION:
+            return m.position
+        if m.mode == TRAJECTORY:
+            return m.trajectory[-1].position
+        return self.session.nut_position
+
+    def cannot_stop(self, settings: Settings) -> str:
+        """Why ``settings`` cannot take effect now (the axis could not stop inside the travel
+        at its limits), or ''."""
+        reason = settings.limits(self.travel).cannot_stop(self.session.feed_position,
+                                                          self.session.state.feed_velocity)
+        return f"refused: {reason}" if reason else ""
+
+    def _joint(self, msg: Any, now: float) -> None:
+        lim = self.session.limits
+        c = joint_command(msg, self.joint_name, now, self.settings.command_max_age, lim)
+        t = self.session.t
+        if c.position is None:
+            self.velocity, self.motion = c.velocity, AxisCommand(mode=VELOCITY)
+            self._stream = None
+            return
+        velocity, last = c.velocity, self._stream
+        if velocity is None and last is not None and last[0] == t:   # two in one period
+            velocity = self.motion.target_velocity
+        elif velocity is None:
+            velocity = ((c.position - last[1]) / (t - last[0])
+                        if last is not None and t - last[0] <= STREAM_GAP else 0.0)
+        if last is None or last[0] != t:
+            gap = t - last[0] if last is not None and t - last[0] <= STREAM_GAP else STREAM_GAP
+            self._stream = (t, c.position, gap)
+        self.motion = AxisCommand(mode=POSITION, position=c.position, target_velocity=velocity)
 
     def handover(self, h: Handover) -> list[Rejection]:
         """Apply what arrived; the messages that were not applied, with the reason."""
@@ -83,10 +142,12 @@ class AxisDriver:
             self.session.reset()
             self.velocity = self.session.command.feed_velocity
             self.force = self.session.command.force
+            self.motion, self._stream = AxisCommand(mode=VELOCITY), None
             self.last_velocity_time = self.epoch
         if h.settings is not None:
             self._use(h.settings)
         s = self.settings
+        lim = self.session.limits
         fresh = False
         rejected = []
         for r in h.received:
@@ -95,13 +156,32 @@ class AxisDriver:
                 if r.kind == CMD_VEL:
                     self.velocity = velocity_command(r.msg, self.frame_id, now,
                                                      s.command_max_age, s.max_speed)
+                    self.motion, self._stream = AxisCommand(mode=VELOCITY), None
                     fresh = True
-                else:
+                elif r.kind == CMD_FORCE:
                     self.force = force_command(r.msg, self.frame_id, now,
                                                s.command_max_age, s.max_force)
+                elif r.kind == CMD_POSITION:
+                    self.motion = AxisCommand(mode=POSITION, position=position_command(
+                        r.msg, self.frame_id, now, s.command_max_age, lim))
+                    self._stream = None
+                elif r.kind == JOINT_COMMANDS:
+                    self._joint(r.msg, now)
+                    fresh = self.motion.mode == VELOCITY
+                else:
+                    self.motion = AxisCommand(mode=TRAJECTORY, trajectory=trajectory_command(
+                        r.msg, self.joint_name, now, s.command_max_age, lim),
+                        trajectory_start=self.session.t)
+                    self._stream = None
             except CommandRejected as exc:
                 rejected.append(Rejection(r, str(exc)))
-        if h.reset or h.settings is not None or len(rejected) < len(h.received):
+        stream, m = self._stream, self.motion
+        stream_ended = (stream is not None and m.mode == POSITION and m.target_velocity != 0.0
+                        and self.session.t - stream[0] > 1.5 * stream[2])
+        if stream_ended:
+            self.motion = AxisCommand(mode=POSITION, position=m.position)
+        if (h.reset or h.settings is not None or len(rejected) < len(h.received)
+                or stream_ended):
             self._command(velocity_fresh=fresh)
         if fresh:
             self.last_velocity_time = self.model_time

@@ -27,11 +27,16 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
+from geometry_msgs.msg import PointStamped  # noqa: I001 (motion inputs, issue 10)
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.ros import command_msgs
+from ballscrew_ros.ros.driver import CMD_POSITION, JOINT_COMMANDS, JOINT_TRAJECTORY
 from ballscrew_ros.ros.parameters import (declare_model_parameters, declare_node_parameters,
                                           parameter_values, validate_change)
 from ballscrew_ros.ros.recorder import Recorder, custom_data, record_topics
@@ -93,7 +98,7 @@ class FeedAxisNode(Node):
                           output_period=st.output_period, backend=st.backend,
                           limits=default_limits(self.model_params),
                           fixed_position=st.fixed_position)
-        self.driver = AxisDriver(session, settings, st.frame_id)
+        self.driver = AxisDriver(session, settings, st.frame_id, st.joint_name)
         self.report = AxisReport()
         self.slot = Slot()
         self.recorder: Recorder | None = None
@@ -122,10 +127,16 @@ class FeedAxisNode(Node):
             "deflection": self.pub_deflection, "joint_states": self.pub_joint,
             "contact": self.pub_contact, "diagnostics": self.pub_diag,
             **({"clock": self.pub_clock} if self.pub_clock is not None else {})}
+        self.publishers_by_role["following_error"] = self.create_publisher(
+            Float64, "worktable/following_error", 10, qos_overriding_options=qos)
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist
         self.create_subscription(vel_type, "cmd_vel", lambda m: self._receive(CMD_VEL, m), 10)
         self.create_subscription(WrenchStamped, "cmd_force",
                                  lambda m: self._receive(CMD_FORCE, m), 10)
+        for kind, msg_type in ((CMD_POSITION, PointStamped), (JOINT_COMMANDS, JointState),
+                               (JOINT_TRAJECTORY, JointTrajectory)):   # motion inputs
+            self.create_subscription(msg_type, kind,
+                                     lambda m, kind=kind: self._receive(kind, m), 10)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/record/start", self._on_record_start)
         self.create_service(Trigger, "~/record/stop", self._on_record_stop)
@@ -153,6 +164,10 @@ class FeedAxisNode(Node):
 
     def _check_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         reason = validate_change(self, changes)
+        if not reason and any(p.name in RUNTIME for p in changes):   # issue 16 D3
+            values = {name: self.get_parameter(name).value for name in RUNTIME}
+            values.update({p.name: p.value for p in changes if p.name in RUNTIME})
+            reason = self.driver.cannot_stop(runtime_settings(values))
         return SetParametersResult(successful=not reason, reason=reason)
 
     def _apply_parameters(self, changes: list[Parameter]) -> None:
@@ -252,6 +267,8 @@ class FeedAxisNode(Node):
     def _publish(self, s: Samples, t_ns: int, with_pose: bool) -> None:
         out = convert.output_messages(s, 0, t_ns, self.frames, self.driver.settings.gravity,
                                       with_pose, self.pub_clock is not None)
+        if with_pose:
+            out.append(("following_error", command_msgs.following_error_msg(s, 0)))
         for role, msg in out:
             self.publishers_by_role[role].publish(msg)
         rec = self.recorder
@@ -269,7 +286,11 @@ class FeedAxisNode(Node):
         d = self.driver
         extra = {"backend": d.session.backend.name,
                  "command_age_s": f"{d.model_time - d.last_velocity_time:.6f}",
-                 "commanded_velocity_m_s": f"{d.velocity:g}"}
+                 "commanded_velocity_m_s": f"{d.velocity:g}",
+                 "motion_mode": d.motion.mode,
+                 "commanded_position_m": f"{d.commanded_position:.9f}",
+                 "following_error_m": (f"{float(s.following_error()[0]):.9f}"
+                                       if s is not None else "n/a")}
         rec = self.recorder
         extra.update(rec.status() if rec is not None else {"recording": "off"})
         level, message, values = self.report.summary(s, d.settings.speed_factor, extra)
@@ -290,7 +311,8 @@ class FeedAxisNode(Node):
             return "record.path is empty: set it to a bag directory that does not exist yet"
         st = self.structure
         names = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
-        names.update({CMD_VEL: self.topic("cmd_vel"), CMD_FORCE: self.topic("cmd_force")})
+        names.update({k: self.topic(k) for k in (CMD_VEL, CMD_FORCE, CMD_POSITION,
+                                                 JOINT_COMMANDS, JOINT_TRAJECTORY)})
         fqn = self.get_fully_qualified_name()
         topics = record_topics(names, fqn)
         info = custom_data(parameter_values(self), to_dict(self.model_params),

@@ -56,6 +56,11 @@ NODE_PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "speed_factor": (1.0, _float(0.0, 1000.0, "model time per wall time; 0 = at once [-]")),
     "limits.max_speed": (0.5, _float(1e-6, 10.0, "feed speed limit [m/s]")),
     "limits.max_acceleration": (5.0, _float(1e-6, 1000.0, "feed acceleration limit [m/s^2]")),
+    "servo.max_velocity": (0.25, _float(
+        1e-6, 10.0, "planned motion (position, trajectory, programs, rapids) [m/s]; <= limits.max_speed")),
+    "servo.max_acceleration": (2.5, _float(
+        1e-6, 1000.0, "planned motion [m/s^2]; <= limits.max_acceleration")),
+    "servo.max_jerk": (100.0, _float(1e-3, 1e6, "planned motion jerk [m/s^3]")),
     "limits.max_force": (20000.0, _float(0.0, 1e6, "largest accepted force component [N]")),
     "command_timeout": (0.5, _float(
         0.0, 3600.0, "ramp to 0 without a fresh cmd_vel [s model time]; 0 = off")),

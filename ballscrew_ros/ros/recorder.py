@@ -60,7 +60,11 @@ def record_topics(names: dict[str, str], node_name: str) -> RecordTopics:
         "imu": "sensor_msgs/msg/Imu", "deflection": "geometry_msgs/msg/Vector3Stamped",
         "joint_states": "sensor_msgs/msg/JointState", "contact": "std_msgs/msg/Float64MultiArray",
         "diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "clock": "rosgraph_msgs/msg/Clock",
-        "parameters": "std_msgs/msg/String", "reset": "std_msgs/msg/Empty"}
+        "parameters": "std_msgs/msg/String", "reset": "std_msgs/msg/Empty",
+        "cmd_position": "geometry_msgs/msg/PointStamped",
+        "joint_commands": "sensor_msgs/msg/JointState",
+        "joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
+        "following_error": "std_msgs/msg/Float64"}
     names = {**names, "parameters": f"{node_name}/applied_parameters",
              "reset": f"{node_name}/reset"}
     return RecordTopics(names={r: names[r] for r in types if r in names},

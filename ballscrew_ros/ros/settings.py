@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from ballscrew_ros.servo import ServoLimits
+from ballscrew_ros.servo import ProfileLimits, ServoLimits
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,7 @@ class Settings:
     amplitude: tuple[float, float, float]     # N, harmonic excitation A (x, y, z)
     frequency: float                          # Hz, excitation f (ω = 2πf)
     gravity: tuple[float, float, float]       # m/s², added to the IMU's linear_acceleration
+    profile: ProfileLimits = ProfileLimits()  # servo.max_velocity/_acceleration/_jerk
 
     @property
     def omega(self) -> float:
@@ -60,13 +61,14 @@ class Settings:
         """The servo limits: these settings plus the soft travel limits of ``travel``."""
         return ServoLimits(max_speed=self.max_speed, max_acceleration=self.max_acceleration,
                            travel_min=travel.travel_min, travel_max=travel.travel_max,
-                           command_timeout=self.command_timeout)
+                           command_timeout=self.command_timeout, profile=self.profile)
 
 
 #: parameters that may change while the node runs (the rest are read-only)
 RUNTIME = ("speed_factor", "limits.max_speed", "limits.max_acceleration", "limits.max_force",
            "command_timeout", "command_max_age", "max_lag", "excitation.amplitude",
-           "excitation.frequency", "imu.gravity")
+           "excitation.frequency", "imu.gravity", "servo.max_velocity", "servo.max_acceleration",
+           "servo.max_jerk")
 
 
 def _vector3(name: str, value: Any) -> tuple[float, float, float]:
@@ -94,11 +96,23 @@ def runtime_settings(values: dict[str, Any]) -> Settings:
         max_lag=float(values["max_lag"]),
         amplitude=_vector3("excitation.amplitude", values["excitation.amplitude"]),
         frequency=float(values["excitation.frequency"]),
-        gravity=_vector3("imu.gravity", values["imu.gravity"]))
+        gravity=_vector3("imu.gravity", values["imu.gravity"]),
+        profile=ProfileLimits(velocity=float(values["servo.max_velocity"]),
+                              acceleration=float(values["servo.max_acceleration"]),
+                              jerk=float(values["servo.max_jerk"])))
     for name in ("speed_factor", "limits.max_speed", "limits.max_acceleration", "command_timeout",
-                 "limits.max_force", "command_max_age", "max_lag", "excitation.frequency"):
+                 "limits.max_force", "command_max_age", "max_lag", "excitation.frequency",
+                 "servo.max_velocity", "servo.max_acceleration", "servo.max_jerk"):
         if not math.isfinite(float(values[name])):
             raise ValueError(f"{name} = {values[name]!r} is not finite")
+    # planned motion stays inside the axis' envelope (limits.*), which the travel guard and
+    # the velocity mode use
+    for name, value, cap, cap_name in (
+            ("servo.max_velocity", s.profile.velocity, s.max_speed, "limits.max_speed"),
+            ("servo.max_acceleration", s.profile.acceleration, s.max_acceleration,
+             "limits.max_acceleration")):
+        if value > cap:
+            raise ValueError(f"{name} = {value:g} exceeds {cap_name} = {cap:g}")
     for axis, a in zip("xyz", s.amplitude):
         if abs(a) > s.max_force:
             raise ValueError(f"excitation.amplitude[{axis}] = {a:g} N exceeds limits.max_force "
@@ -125,4 +139,6 @@ def settings_values(s: Settings) -> dict[str, Any]:
             "limits.max_acceleration": s.max_acceleration, "limits.max_force": s.max_force,
             "command_timeout": s.command_timeout, "command_max_age": s.command_max_age,
             "max_lag": s.max_lag, "excitation.amplitude": list(s.amplitude),
-            "excitation.frequency": s.frequency, "imu.gravity": list(s.gravity)}
+            "excitation.frequency": s.frequency, "imu.gravity": list(s.gravity),
+            "servo.max_velocity": s.profile.velocity,
+            "servo.max_acceleration": s.profile.acceleration, "servo.max_jerk": s.profile.jerk}

@@ -1,0 +1,109 @@
+"""Motion command messages in, following error out: cmd_position (geometry_msgs/PointStamped),
+joint_commands (sensor_msgs/JointState, as topic_based_ros2_control sends them) and
+joint_trajectory (trajectory_msgs/JointTrajectory) → checked SI values, or
+:class:`~ballscrew_ros.ros.convert.CommandRejected` naming the field; checked as convert.py
+checks cmd_vel (frame, stamp age, finite values, limits). Pure functions on message objects.
+
+Positions are the joint's, as joint_states reports it: the nut's distance from the fixed
+bearing [m], the servo's position coordinate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory
+
+from ballscrew_ros.motion.trajectory import TrajectoryPoint, check_points
+from ballscrew_ros.ros.convert import CommandRejected, _check_header, _finite
+from ballscrew_ros.servo import ServoLimits
+from ballscrew_ros.session import Samples
+
+
+def _in_travel(name: str, position: float, limits: ServoLimits) -> float:
+    if not limits.travel_min <= position <= limits.travel_max:
+        raise CommandRejected(f"{name} = {position:.6f} m is outside the soft travel limits "
+                              f"[{limits.travel_min:.6f}, {limits.travel_max:.6f}] m")
+    return position
+
+
+def position_command(msg: PointStamped, frame: str, now: float, max_age: float,
+                     limits: ServoLimits) -> float:
+    """The target joint position [m] of a cmd_position message (point.z)."""
+    _check_header("", msg.header, frame, now, max_age)
+    for axis in "xyz":
+        _finite(f"point.{axis}", getattr(msg.point, axis))
+    return _in_travel("point.z", msg.point.z, limits)
+
+
+@dataclass(frozen=True)
+class JointCommand:
+    """The joint's entry of a joint_commands message (None = not given)."""
+
+    position: float | None
+    velocity: float | None
+
+
+def _entry(msg_field, name: str, index: int, n_names: int) -> float | None:
+    values = list(msg_field)
+    if not values:
+        return None
+    if len(values) != n_names:
+        raise CommandRejected(f"{name} has {len(values)} entries for {n_names} names")
+    return _finite(f"{name}[{index}]", float(values[index]))
+
+
+def joint_command(msg: JointState, joint: str, now: float, max_age: float,
+                  limits: ServoLimits) -> JointCommand:
+    """The position and/or velocity for ``joint`` in a joint_commands message (other joints'
+    entries are checked for their count only)."""
+    _check_header("", msg.header, msg.header.frame_id, now, max_age)
+    names = list(msg.name)
+    if joint not in names:
+        raise CommandRejected(f"name = {names!r} does not name the joint {joint!r}")
+    k = names.index(joint)
+    position = _entry(msg.position, "position", k, len(names))
+    velocity = _entry(msg.velocity, "velocity", k, len(names))
+    if position is None and velocity is None:
+        raise CommandRejected(f"neither position nor velocity given for {joint!r}")
+    if position is not None:
+        _in_travel(f"position[{k}]", position, limits)
+    if velocity is not None and abs(velocity) > limits.max_speed:
+        raise CommandRejected(f"velocity[{k}] = {velocity:g} m/s exceeds limits.max_speed = "
+                              f"{limits.max_speed:g} m/s")
+    return JointCommand(position, velocity)
+
+
+def trajectory_command(msg: JointTrajectory, joint: str, now: float, max_age: float,
+                       limits: ServoLimits) -> tuple[TrajectoryPoint, ...]:
+    """The points for ``joint`` of a joint_trajectory message (time_from_start [s] from when
+    the node takes it: a zero stamp means now; a non-zero one is only checked for its age)."""
+    _check_header("", msg.header, msg.header.frame_id, now, max_age)
+    names = list(msg.joint_names)
+    if joint not in names:
+        raise CommandRejected(f"joint_names = {names!r} does not name the joint {joint!r}")
+    k, n = names.index(joint), len(names)
+    points = []
+    for i, p in enumerate(msg.points):
+        pre = f"points[{i}]."
+        position = _entry(p.positions, pre + "positions", k, n)
+        if position is None:
+            raise CommandRejected(f"{pre}positions is empty")
+        t = p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
+        points.append(TrajectoryPoint(t, position, _entry(p.velocities, pre + "velocities", k, n),
+                                      _entry(p.accelerations, pre + "accelerations", k, n)))
+    try:
+        check_points(tuple(points), limits)
+    except ValueError as exc:
+        raise CommandRejected(str(exc)) from None
+    return tuple(points)
+
+
+def following_error_msg(s: Samples, i: int) -> Float64:
+    """worktable/following_error: commanded minus actual joint position [m]."""
+    value = float(s.following_error()[i]) if len(s) else math.nan
+    return Float64(data=value)
