@@ -1,0 +1,193 @@
+"""The G-code subset a single-axis part program needs, parsed into blocks in SI units.
+
+Accepted: ``G0``/``G1`` with the axis letter (default Z; the other axis letters X Y Z A B C U V W
+are ignored with one warning), ``F`` feed in program units per minute, ``G4 P`` dwell [s],
+``G20``/``G21`` (inch/mm), ``G90``/``G91`` (absolute/incremental), ``M0``/``M2``/``M30``,
+``N`` line numbers, comments ``( )`` and ``;``, a ``%`` tape marker line. Anything else is
+rejected naming its line and word.
+
+A comment ``(LOAD Z=5000)`` or ``(LOAD Z=5000 AZ=60 FREQ=200)`` sets the axial force on the
+worktable F_z [N], a harmonic shaker amplitude A_z [N] and its frequency [Hz] from that line's
+block on (keys not given keep their value).
+
+Coordinates are travel from program zero [m]; M0 (program stop) is taken as an end of block
+with no wait (nobody presses cycle start), M2/M30 end the program.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+AXIS_LETTERS = "XYZABCUVW"
+MM, INCH = 1e-3, 25.4e-3       # m per program unit
+RAPID, FEED, DWELL = "rapid", "feed", "dwell"
+
+
+class ProgramError(ValueError):
+    """A program that cannot run; the text names the line and the word."""
+
+
+@dataclass(frozen=True)
+class Load:
+    """Load on the worktable from a block on: F_z [N], shaker amplitude A_z [N] at [Hz]."""
+
+    force_z: float = 0.0
+    amplitude_z: float = 0.0
+    frequency: float = 0.0
+
+
+@dataclass(frozen=True)
+class Block:
+    """A block that takes time: a rapid or feed move to ``target`` [m of travel from program
+    zero] at ``feed`` [m/s, None = rapid], or a dwell of ``dwell`` [s]; with its load."""
+
+    line: int
+    kind: str
+    target: float
+    feed: float | None
+    dwell: float
+    load: Load
+    text: str
+
+
+@dataclass
+class Program:
+    blocks: list[Block] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+_LOAD_KEYS = {"Z": "force_z", "AZ": "amplitude_z", "FREQ": "frequency"}
+
+
+def _load_comment(text: str, line: int, load: Load) -> Load:
+    """The load after a ``LOAD`` comment (other comments leave it)."""
+    body = text.strip()
+    if not body.upper().startswith("LOAD"):
+        return load
+    values = dict(load.__dict__)
+    for item in body[4:].split():
+        key, _, value = item.partition("=")
+        name = _LOAD_KEYS.get(key.upper())
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if name is None or not math.isfinite(number):
+            raise ProgramError(f"line {line}: LOAD comment word {item!r}: expected Z=<N>, "
+                               "AZ=<N> or FREQ=<Hz>")
+        if name == "frequency" and number < 0:
+            raise ProgramError(f"line {line}: LOAD FREQ={number:g} must be ≥ 0 Hz")
+        values[name] = number
+    return Load(**values)
+
+
+def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
+    """The code of a line without comments, and the comments' texts."""
+    code, comments, depth, current = [], [], 0, []
+    for ch in raw:
+        if depth == 0 and ch == ";":
+            comments.append("".join(raw[raw.index(";") + 1:]))
+            break
+        if ch == "(":
+            if depth:
+                raise ProgramError(f"line {line}: nested '(' in a comment")
+            depth, current = 1, []
+        elif ch == ")" and depth:
+            depth = 0
+            comments.append("".join(current))
+        elif depth:
+            current.append(ch)
+        else:
+            code.append(ch)
+    if depth:
+        raise ProgramError(f"line {line}: comment '(' is not closed")
+    return "".join(code), comments
+
+
+def parse(text: str, axis_letter: str = "Z") -> Program:
+    """The blocks of a program; ProgramError names the line and word that cannot run."""
+    axis = axis_letter.upper()
+    if len(axis) != 1 or axis not in AXIS_LETTERS:
+        raise ProgramError(f"--axis-letter {axis_letter!r} is not one of {AXIS_LETTERS}")
+    program = Program()
+    unit, absolute, motion = MM, True, None
+    feed: float | None = None        # m/s
+    position, load, ended = 0.0, Load(), False
+    ignored: set[str] = set()
+    for line, raw in enumerate(text.splitlines(), start=1):
+        code, comments = _strip_comments(raw, line)
+        for c in comments:
+            load = _load_comment(c, line, load)
+        code = code.strip()
+        if not code or code == "%":
+            continue
+        if ended:
+            raise ProgramError(f"line {line}: {code!r} after the program's end (M2/M30)")
+        rest = _WORD.sub(" ", code).strip()
+        if rest:
+            raise ProgramError(f"line {line}: cannot read {rest.split()[0]!r}")
+        words = [(m.group(1).upper(), float(m.group(2))) for m in _WORD.finditer(code)]
+        target: float | None = None
+        dwell: float | None = None
+        p_word: float | None = None
+        new_motion = None
+        for letter, value in words:
+            word = f"{letter}{value:g}"
+            if letter == "N":
+                continue
+            if letter == "G":
+                if value in (0, 1):
+                    new_motion = RAPID if value == 0 else FEED
+                elif value == 4:
+                    dwell = math.nan      # P follows
+                elif value in (20, 21):
+                    unit = INCH if value == 20 else MM
+                elif value in (90, 91):
+                    absolute = value == 90
+                else:
+                    raise ProgramError(f"line {line}: unsupported word {word!r}")
+            elif letter == "M":
+                if value == 0:
+                    continue
+                if value in (2, 30):
+                    ended = True
+                else:
+                    raise ProgramError(f"line {line}: unsupported word {word!r}")
+            elif letter == "F":
+                if value <= 0:
+                    raise ProgramError(f"line {line}: feed {word!r} must be > 0")
+                feed = value * unit / 60.0
+            elif letter == "P":
+                p_word = value
+            elif letter == axis:
+                target = value * unit
+            elif letter in AXIS_LETTERS:
+                if letter not in ignored:
+                    ignored.add(letter)
+                    program.warnings.append(f"line {line}: axis word {word!r} ignored (only "
+                                            f"{axis} is driven); further {letter} words too")
+            else:
+                raise ProgramError(f"line {line}: unsupported word {word!r}")
+        if dwell is not None:
+            if p_word is None or p_word < 0:
+                raise ProgramError(f"line {line}: G4 needs P<seconds ≥ 0>")
+            if target is not None:
+                raise ProgramError(f"line {line}: G4 with an axis word")
+            program.blocks.append(Block(line, DWELL, position, None, p_word, load, code))
+            continue
+        if p_word is not None:
+            raise ProgramError(f"line {line}: word 'P{p_word:g}' without G4")
+        motion = new_motion or motion
+        if target is None:
+            continue
+        if motion is None:
+            raise ProgramError(f"line {line}: axis word with no G0/G1 in force")
+        if motion == FEED and feed is None:
+            raise ProgramError(f"line {line}: G1 with no feed rate (F) in force")
+        position = target if absolute else position + target
+        program.blocks.append(Block(line, motion, position, feed if motion == FEED else None,
+                                    0.0, load, code))
+    return program

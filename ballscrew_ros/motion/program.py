@@ -1,0 +1,201 @@
+"""Part programs on the axis: a parsed G-code program (motion/gcode.py) planned into timed
+trajectories, run offline through :class:`~ballscrew_ros.session.Session`, and the per-block
+table and summary of a run, the same for an offline run and a live node's recording.
+
+Each motion block is an exact-stop move: ruckig's time-optimal rest-to-rest profile at the
+block's feed (rapids at servo.max_velocity) with PLAN_MARGIN of the servo's acceleration and
+jerk limits, as a CNC interpolator plans it (the margin leaves the servo, which follows the
+trajectory within the full limits, room to stay on it), sampled every SAMPLE s into a joint trajectory with positions,
+velocities and accelerations (the node interpolates it quintically). A dwell is a one-point
+trajectory holding the position. A block's load (LOAD comment) is set when the block starts.
+Offline and live send the same trajectories, so they agree; the live node idles a little
+between blocks (the time to see a block end and send the next).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Load, Program, ProgramError
+from ballscrew_ros.motion.trajectory import TrajectoryPoint
+from ballscrew_ros.params import ModelParams
+from ballscrew_ros.servo import ProfileLimits, ServoLimits
+from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
+
+SAMPLE = 0.01      # s between the trajectory points of a planned block
+SETTLE = 0.1       # s of rest after the last block before the final position is taken
+PLAN_MARGIN = 0.8  # share of the servo's acceleration and jerk limits a planned move uses
+
+
+@dataclass(frozen=True)
+class PlannedBlock:
+    """A block as the axis runs it: trajectory points (times from the block's start, absolute
+    nut positions [m from the fixed end]) and its duration [s]; no points = nothing to do."""
+
+    block: Block
+    points: tuple[TrajectoryPoint, ...]
+    duration: float
+
+
+def _move(start: float, target: float, velocity: float, limits: ProfileLimits) -> Trajectory:
+    i = InputParameter(1)
+    i.current_position, i.current_velocity, i.current_acceleration = [start], [0.0], [0.0]
+    i.target_position, i.target_velocity, i.target_acceleration = [target], [0.0], [0.0]
+    i.max_velocity = [velocity]
+    i.max_acceleration = [PLAN_MARGIN * limits.acceleration]
+    i.max_jerk = [PLAN_MARGIN * limits.jerk]
+    trajectory = Trajectory(1)
+    result = Ruckig(1).calculate(i, trajectory)
+    if result not in (Result.Working, Result.Finished):
+        raise ProgramError(f"ruckig found no move from {start:.6f} m to {target:.6f} m: "
+                           f"{result.name}")
+    return trajectory
+
+
+def plan(program: Program, zero: float, limits: ServoLimits) -> list[PlannedBlock]:
+    """The program's blocks as trajectories from program zero ``zero`` [m from the fixed end];
+    ProgramError for a target outside the soft travel limits."""
+    prof = limits.profile
+    out, position = [], zero
+    for b in program.blocks:
+        if b.kind == DWELL:
+            points = (TrajectoryPoint(b.dwell, position, 0.0, 0.0),) if b.dwell > 0 else ()
+            out.append(PlannedBlock(b, points, b.dwell))
+            continue
+        target = zero + b.target
+        if not limits.travel_min <= target <= limits.travel_max:
+            raise ProgramError(
+                f"line {b.line}: travel {b.target * 1e3:.3f} mm puts the nut at {target:.6f} m, "
+                f"outside the soft travel limits [{limits.travel_min:.6f}, "
+                f"{limits.travel_max:.6f}] m")
+        if target == position:
+            out.append(PlannedBlock(b, (), 0.0))
+            continue
+        velocity = prof.velocity if b.kind == RAPID else min(b.feed, prof.velocity)
+        move = _move(position, target, velocity, prof)
+        times = [k * SAMPLE for k in range(1, int(move.duration / SAMPLE) + 1)]
+        if not times or times[-1] < move.duration - 1e-9:
+            times.append(move.duration)
+        points = []
+        for t in times:
+            p, v, a = (x[0] for x in move.at_time(t))
+            points.append(TrajectoryPoint(t, p, v, a))
+        points[-1] = TrajectoryPoint(move.duration, target, 0.0, 0.0)
+        out.append(PlannedBlock(b, tuple(points), move.duration))
+        position = target
+    return out
+
+
+def load_command(load: Load) -> dict:
+    """Session command fields of a load: F_0 = (0, 0, F_z), A = (0, 0, A_z), ω = 2πf."""
+    return {"force": (0.0, 0.0, load.force_z), "amplitude": (0.0, 0.0, load.amplitude_z),
+            "omega": 2.0 * math.pi * load.frequency}
+
+
+@dataclass
+class Series:
+    """What a run published, by rate: output-period rows (t, z_w deflection [m], worktable
+    z acceleration [m/s²]) and joint rows (t, position [m], velocity [m/s], following
+    error [m], loaded balls left + right)."""
+
+    t: np.ndarray
+    deflection_z: np.ndarray
+    acceleration_z: np.ndarray
+    t_joint: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    following_error: np.ndarray
+    loaded_balls: np.ndarray
+
+    @staticmethod
+    def of(s: Samples) -> "Series":
+        """From session samples (every row is also a joint row)."""
+        return Series(t=s.t, deflection_z=s.q[:, 2], acceleration_z=s.feed_acceleration + s.a[:, 2],
+                      t_joint=s.t, position=s.nut_position + s.q[:, 2],
+                      velocity=s.feed_velocity + s.v[:, 2], following_error=s.following_error(),
+                      loaded_balls=s.loaded_balls.sum(axis=1))
+
+
+@dataclass(frozen=True)
+class ProgramRun:
+    """A run's per-block table and summary (SI; the CLI converts to mm, µm)."""
+
+    rows: list[dict]
+    summary: dict
+
+
+def _window(t: np.ndarray, start: float, duration: float) -> np.ndarray:
+    """Rows of the period that ends in (start, start + duration] (a row's stamp is the end of
+    its output period)."""
+    return (t > start + 1e-12) & (t <= start + duration + 1e-9)
+
+
+def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, zero: float,
+             program_end: float) -> ProgramRun:
+    """Per-block rows and the summary of a run whose blocks started at model times ``starts``
+    (NaN for blocks with nothing to do); the final position is the last joint row's."""
+    rows = []
+    for k, (pb, start) in enumerate(zip(planned, starts), start=1):
+        row = {"block": k, "line": pb.block.line, "kind": pb.block.kind,
+               "target_m": pb.block.target, "duration_s": pb.duration,
+               "peak_following_error_m": math.nan, "vibration_rms_m": math.nan,
+               "vibration_p2p_m": math.nan, "loaded_balls": math.nan}
+        if pb.points and math.isfinite(start):
+            out = _window(series.t, start, pb.duration)
+            joint = _window(series.t_joint, start, pb.duration)
+            z = series.deflection_z[out]
+            if z.size:
+                row["vibration_rms_m"] = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
+                row["vibration_p2p_m"] = float(np.ptp(z))
+            if joint.any():
+                row["peak_following_error_m"] = float(np.abs(series.following_error[joint]).max())
+                row["loaded_balls"] = float(series.loaded_balls[joint].mean())
+        rows.append(row)
+    summary = {
+        "blocks": len(planned),
+        "duration_s": program_end,
+        "final_position_m": float(series.position[-1] - zero),
+        "max_following_error_m": float(np.abs(series.following_error).max()),
+        "max_velocity_m_s": float(np.abs(series.velocity).max()),
+        "max_acceleration_m_s2": float(np.abs(series.acceleration_z).max()),
+    }
+    return ProgramRun(rows, summary)
+
+
+@dataclass(frozen=True)
+class OfflineRun:
+    run: ProgramRun
+    samples: Samples
+    planned: list[PlannedBlock]
+    starts: list[float]
+
+
+def run_offline(program: Program, params: ModelParams, position: float = 0.5,
+                output_period: float = 1e-3, backend: str = "auto",
+                profile: ProfileLimits | None = None) -> OfflineRun:
+    """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
+    as possible; ProgramError for a program that cannot run on this axis."""
+    session = Session(params, position=position, output_period=output_period, backend=backend)
+    if profile is not None:
+        session.limits = ServoLimits(**{**session.limits.__dict__, "profile": profile})
+    zero = session.feed_position
+    planned = plan(program, zero, session.limits)
+    parts, starts = [], []
+    period = session.output_period
+    for pb in planned:
+        if not pb.points:
+            starts.append(math.nan)
+            continue
+        starts.append(session.t)
+        session.set_command(AxisCommand(**load_command(pb.block.load), mode=TRAJECTORY,
+                                        trajectory=pb.points, trajectory_start=session.t))
+        parts.append(session.advance(max(1, math.ceil(pb.duration / period - 1e-9))))
+    end = session.t
+    parts.append(session.advance(max(1, round(SETTLE / period))))
+    samples = Samples.concat(parts)
+    return OfflineRun(tabulate(planned, starts, Series.of(samples), zero, end), samples,
+                      planned, starts)
