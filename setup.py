@@ -20,19 +20,22 @@ SCRIPTS = {
     "feed_axis": "ballscrew_ros.cli.axis:main",
     "ballscrew-demo": "ballscrew_ros.cli.demo:main",
     "ballscrew-replay": "ballscrew_ros.cli.replay:main",
+    "ballscrew-program": "ballscrew_ros.cli.program:main",
 }
 
 setup(
     name=PACKAGE,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: ["config/*.yaml", "config/scenarios/*.yaml", "config/studies/*.yaml"]},
+    package_data={PACKAGE: ["config/*.yaml", "config/scenarios/*.yaml", "config/studies/*.yaml",
+                           "config/programs/*.nc"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/studies", glob("config/studies/*.yaml")),
+        (f"share/{PACKAGE}/config/programs", glob("config/programs/*.nc")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
         (f"share/{PACKAGE}/urdf", glob("urdf/*")),
     ],

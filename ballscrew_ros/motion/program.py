@@ -7,7 +7,10 @@ block's feed (rapids at servo.max_velocity) with PLAN_MARGIN of the servo's acce
 jerk limits, as a CNC interpolator plans it (the margin leaves the servo, which follows the
 trajectory within the full limits, room to stay on it), sampled every SAMPLE s into a joint trajectory with positions,
 velocities and accelerations (the node interpolates it quintically). A dwell is a one-point
-trajectory holding the position. A block's load (LOAD comment) is set when the block starts.
+trajectory holding the position. A block whose load (LOAD comment) differs from the one in
+force sets it LOAD_LEAD before it starts, at rest (a live node takes a load message and a
+trajectory at different output periods; with the lead, both runs start the block with the
+load's transient decayed alike).
 Offline and live send the same trajectories, so they agree; the live node idles a little
 between blocks (the time to see a block end and send the next).
 """
@@ -15,7 +18,7 @@ between blocks (the time to see a block end and send the next).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
@@ -28,6 +31,7 @@ from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
 
 SAMPLE = 0.01      # s between the trajectory points of a planned block
 SETTLE = 0.1       # s of rest after the last block before the final position is taken
+LOAD_LEAD = 0.05   # s at rest with a new load before the block starts
 PLAN_MARGIN = 0.8  # share of the servo's acceleration and jerk limits a planned move uses
 
 
@@ -172,6 +176,7 @@ class OfflineRun:
     samples: Samples
     planned: list[PlannedBlock]
     starts: list[float]
+    zero: float        # program zero [m from the fixed end]
 
 
 def run_offline(program: Program, params: ModelParams, position: float = 0.5,
@@ -186,10 +191,15 @@ def run_offline(program: Program, params: ModelParams, position: float = 0.5,
     planned = plan(program, zero, session.limits)
     parts, starts = [], []
     period = session.output_period
+    load = Load()
     for pb in planned:
         if not pb.points:
             starts.append(math.nan)
             continue
+        if pb.block.load != load:
+            load = pb.block.load
+            session.set_command(replace(session.command, **load_command(load)))
+            parts.append(session.advance(max(1, round(LOAD_LEAD / period))))
         starts.append(session.t)
         session.set_command(AxisCommand(**load_command(pb.block.load), mode=TRAJECTORY,
                                         trajectory=pb.points, trajectory_start=session.t))
@@ -198,4 +208,4 @@ def run_offline(program: Program, params: ModelParams, position: float = 0.5,
     parts.append(session.advance(max(1, round(SETTLE / period))))
     samples = Samples.concat(parts)
     return OfflineRun(tabulate(planned, starts, Series.of(samples), zero, end), samples,
-                      planned, starts)
+                      planned, starts, zero)

@@ -1,0 +1,212 @@
+"""A part program sent to a running feed_axis node, and its table read back from the node's own
+recording (lossless, at the full rate, with the model time at which the node took each block).
+
+Per block (motion/program.py plans them): a new load first (excitation parameters, then
+cmd_force) and LOAD_LEAD of model time at rest, then the block's joint_trajectory; the next
+block goes out once joint_states shows the block's duration has passed. Model time is read from
+the joint_states stamps, so this works with and without /clock and at any speed_factor.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import AccelStamped, Vector3Stamped, WrenchStamped
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ballscrew_ros.bag.reader import read_messages
+from ballscrew_ros.motion.gcode import Load, Program, ProgramError
+from ballscrew_ros.motion.program import (LOAD_LEAD, SETTLE, PlannedBlock, ProgramRun, Series,
+                                          plan, tabulate)
+from ballscrew_ros.params import ModelParams
+from ballscrew_ros.replay import describe
+from ballscrew_ros.ros.environment import keep_discovery_local
+from ballscrew_ros.servo import ProfileLimits
+from ballscrew_ros.session import default_limits
+
+#: how far the axis may be from program zero when a live program starts [m]
+AT_ZERO = 1e-4
+
+
+class LiveError(RuntimeError):
+    """The node is not there, not at program zero, or stopped answering."""
+
+
+@dataclass(frozen=True)
+class LiveRun:
+    run: ProgramRun
+    bag: Path
+    planned: list[PlannedBlock]
+
+
+def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
+    """The block as a joint_trajectory (stamp 0: from when the node takes it)."""
+    m = JointTrajectory(joint_names=[joint])
+    for p in pb.points:
+        sec, nsec = divmod(int(round(p.time * 1e9)), 1_000_000_000)
+        m.points.append(JointTrajectoryPoint(
+            positions=[p.position], velocities=[p.velocity], accelerations=[p.acceleration],
+            time_from_start=Duration(sec=sec, nanosec=nsec)))
+    return m
+
+
+def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
+    """The published series of a recording, the model times [s] at which the node took each
+    joint_trajectory, and that of the first command recorded."""
+    topics = describe(bag).topics
+
+    def msgs(role: str, cls):
+        return [(m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
+                for m in read_messages(bag, topics=[topics[role]])]
+    joint = msgs("joint_states", JointState)
+    defl = msgs("deflection", Vector3Stamped)
+    acc = dict(msgs("accel", AccelStamped))
+    fe = dict(msgs("following_error", Float64))
+    contact = dict(msgs("contact", Float64MultiArray))
+    t_joint = np.array([t for t, _ in joint])
+    t_out = np.array([t for t, _ in defl])
+    series = Series(
+        t=t_out, deflection_z=np.array([m.vector.z for _, m in defl]),
+        acceleration_z=np.array([acc[t].accel.linear.z for t in t_out]),
+        t_joint=t_joint, position=np.array([m.position[0] for _, m in joint]),
+        velocity=np.array([m.velocity[0] for _, m in joint]),
+        following_error=np.array([fe[t].data for t in t_joint]),
+        loaded_balls=np.array([contact[t].data[0] + contact[t].data[1] for t in t_joint]))
+    starts = [t for t, _ in msgs("joint_trajectory", JointTrajectory)]
+    first = min([*starts, *(t for t, _ in msgs("cmd_force", WrenchStamped))], default=math.nan)
+    return series, starts, first
+
+
+class _Client:
+    def __init__(self, domain_id: int | None, node: str, wait: float) -> None:
+        keep_discovery_local()
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, **({} if domain_id is None else {"domain_id": domain_id}))
+        self.node = rclpy.create_node("ballscrew_program", context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.deadline = time.monotonic() + wait
+        self.name = node.rstrip("/")
+        ns = self.name.rsplit("/", 1)[0]
+        self.last: JointState | None = None
+        self.node.create_subscription(JointState, f"{ns}/joint_states", self._joint, 100)
+        self.pub_traj = self.node.create_publisher(JointTrajectory, f"{ns}/joint_trajectory", 10)
+        self.pub_force = self.node.create_publisher(WrenchStamped, f"{ns}/cmd_force", 10)
+        self.set_params = self.node.create_client(SetParameters, f"{self.name}/set_parameters")
+        self.get_params = self.node.create_client(GetParameters, f"{self.name}/get_parameters")
+
+    def _joint(self, m: JointState) -> None:
+        self.last = m
+
+    @property
+    def now(self) -> float:
+        s = self.last.header.stamp
+        return s.sec + s.nanosec * 1e-9
+
+    def spin_until(self, done, what: str) -> None:
+        while not done():
+            self.ex.spin_once(timeout_sec=0.05)
+            if time.monotonic() > self.deadline:
+                raise LiveError(f"timed out waiting for {what}")
+
+    def call(self, srv, name: str, request):
+        client = self.node.create_client(srv, name) if isinstance(name, str) else name
+        self.spin_until(client.service_is_ready, f"the service {getattr(client, 'srv_name', name)}")
+        future = client.call_async(request)
+        self.spin_until(future.done, f"an answer from {client.srv_name}")
+        return future.result()
+
+    def parameters(self, names: list[str]) -> dict:
+        res = self.call(GetParameters, self.get_params, GetParameters.Request(names=names))
+        return {n: rclpy.parameter.parameter_value_to_python(v) for n, v in zip(names, res.values)}
+
+    def close(self) -> None:
+        self.ex.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
+
+
+def _double(name: str, value) -> Parameter:
+    if isinstance(value, list):
+        return Parameter(name=name, value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value))
+    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                     double_value=float(value)))
+
+
+def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/feed_axis",
+             domain_id: int | None = None, wait: float = 600.0) -> LiveRun:
+    """Send ``program`` to the running node ``node`` and tabulate its recording; the node must
+    be at program zero, its start position (call its ~/reset first). LiveError, ProgramError."""
+    c = _Client(domain_id, node, wait)
+    try:
+        c.spin_until(lambda: c.last is not None, f"{node}'s joint_states")
+        p = c.parameters(["start_position", "joint_name", "servo.max_velocity",
+                          "servo.max_acceleration", "servo.max_jerk"])
+        limits = default_limits(params, profile=ProfileLimits(
+            p["servo.max_velocity"], p["servo.max_acceleration"], p["servo.max_jerk"]))
+        zero = p["start_position"] * params.geometry.screw_length
+        planned = plan(program, zero, limits)
+        if abs(c.last.position[0] - zero) > AT_ZERO:
+            raise LiveError(f"the axis is at {c.last.position[0]:.6f} m, program zero (its start "
+                            f"position) is {zero:.6f} m: call {node}/reset first")
+        started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
+        if not started.success and "already recording" not in started.message:
+            res = c.call(SetParameters, c.set_params, SetParameters.Request(
+                parameters=[Parameter(name="record.path", value=ParameterValue(
+                    type=ParameterType.PARAMETER_STRING, string_value=str(out / "bag")))]))
+            started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
+            if not started.success:
+                raise LiveError(f"the node cannot record: {started.message} "
+                                f"({res.results[0].reason})")
+        bag = Path(started.message.split(" ", 2)[-1]) if started.success else \
+            Path(started.message.removeprefix("already recording to "))
+        c.spin_until(lambda: c.pub_traj.get_subscription_count() > 0, "joint_trajectory")
+        load, t_end = Load(), c.now
+        for pb in planned:
+            if not pb.points:
+                continue
+            if pb.block.load != load:
+                load = pb.block.load
+                res = c.call(SetParameters, c.set_params, SetParameters.Request(parameters=[
+                    _double("excitation.amplitude", [0.0, 0.0, load.amplitude_z]),
+                    _double("excitation.frequency", load.frequency)]))
+                refused = [r.reason for r in res.results if not r.successful]
+                if refused:
+                    raise ProgramError(f"line {pb.block.line}: the node refused the load: "
+                                       f"{refused[0]}")
+                force = WrenchStamped()
+                force.wrench.force.z = load.force_z
+                c.pub_force.publish(force)
+                lead = c.now + LOAD_LEAD
+                c.spin_until(lambda: c.now >= lead, "the load's lead time")
+            c.pub_traj.publish(trajectory_msg(pb, p["joint_name"]))
+            t_end = c.now + pb.duration
+            c.spin_until(lambda: c.now >= t_end, f"the end of line {pb.block.line}")
+        settle = t_end + SETTLE
+        c.spin_until(lambda: c.now >= settle, "the axis to settle")
+        stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
+        if not stopped.success:
+            raise LiveError(f"the recording did not finalize: {stopped.message}")
+    finally:
+        c.close()
+    series, starts, first = series_from_bag(bag)
+    starts = iter(starts[-sum(1 for pb in planned if pb.points):])
+    block_starts = [next(starts) if pb.points else math.nan for pb in planned]
+    ends = [s + pb.duration for s, pb in zip(block_starts, planned) if pb.points]
+    run = tabulate(planned, block_starts, series, zero, (max(ends) - first) if ends else 0.0)
+    return LiveRun(run, bag, planned)

@@ -1,0 +1,113 @@
+"""G-code part programs: the parser (each rejected word names its line), modal units and
+distance modes, dwells and LOAD comments, planned durations, the offline run and its CLI."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Load, ProgramError, parse
+from ballscrew_ros.motion.program import LOAD_LEAD, PLAN_MARGIN, plan, run_offline
+from ballscrew_ros.params import load_params
+from ballscrew_ros.servo import ServoLimits
+
+FAST = load_params(overrides={"integrator.dt": 1e-4})
+PROGRAMS = Path(__file__).resolve().parents[1] / "config" / "programs"
+
+
+@pytest.mark.parametrize("text,line,word", [
+    ("G21\nG1 Z1 F100\nG2 Z2", 3, "G2"), ("G0 Z1\n\nM3", 3, "M3"),
+    ("(ok)\nG1 Z1 F100 S200", 2, "S200"), ("G0 Z1 T1", 1, "T1"), ("G1 Z1", 1, "F"),
+    ("G4", 1, "P"), ("G0 Z1 (LOAD Q=3)", 1, "Q=3"), ("G0 Z1 ?", 1, "?")])
+def test_rejected_words_name_their_line(text, line, word):
+    with pytest.raises(ProgramError, match=rf"line {line}:.*{__import__('re').escape(word)}"):
+        parse(text)
+
+
+def test_modes_units_dwell_and_loads():
+    p = parse("%\nN10 G21 G90 (LOAD Z=5000)\nN20 G0 Z10 X3 ; X ignored\nN30 G91 G1 Z-2 F600\n"
+              "N40 G4 P0.5 (LOAD AZ=60 FREQ=200)\nN50 G20 G90 G1 Z1 F10\nN60 X4\nM30\n%\n")
+    kinds = [b.kind for b in p.blocks]
+    assert kinds == [RAPID, FEED, DWELL, FEED]
+    assert [round(b.target, 9) for b in p.blocks] == [0.010, 0.008, 0.008, 0.0254]
+    assert p.blocks[1].feed == pytest.approx(0.6 / 60) and p.blocks[3].feed == pytest.approx(
+        10 * 0.0254 / 60)
+    assert p.blocks[2].dwell == 0.5
+    assert p.blocks[0].load == Load(force_z=5000.0)
+    assert p.blocks[2].load == Load(5000.0, 60.0, 200.0) == p.blocks[3].load
+    assert len(p.warnings) == 1 and "X3" in p.warnings[0]     # one warning per ignored axis
+    with pytest.raises(ProgramError, match="line 2: .*after the program's end"):
+        parse("M2\nG0 Z1")
+    assert parse("G0 W5", axis_letter="W").blocks[0].target == pytest.approx(0.005)
+
+
+def test_duration_covers_distance_over_feed_and_the_acceleration_phases():
+    limits = ServoLimits()
+    a, j = PLAN_MARGIN * limits.profile.acceleration, PLAN_MARGIN * limits.profile.jerk
+    for feed_mm_min in (200, 800, 5000):
+        (pb,) = plan(parse(f"G1 Z20 F{feed_mm_min}"), 0.5, limits)
+        v = feed_mm_min * 1e-3 / 60
+        # at least distance/feed plus the time lost ramping up and down: v/a (+ a/j with jerk)
+        assert pb.duration >= 0.020 / v + v / a - 1e-9
+        assert pb.duration >= 0.020 / v + min(v / a + a / j, 2 * (v / j) ** 0.5) - 1e-9
+        assert pb.points[-1].position == pytest.approx(0.52) and pb.points[-1].time == pb.duration
+
+
+def test_target_beyond_the_travel_is_refused():
+    with pytest.raises(ProgramError, match="line 1: travel 600.000 mm .*soft travel limits"):
+        plan(parse("G0 Z600"), 0.5, ServoLimits())
+
+
+def test_offline_run_reaches_the_program_end():
+    r = run_offline(parse(
+        "G21 G90\nG1 Z2 F600 (LOAD Z=2000)\nG4 P0.1\nG0 Z0 (LOAD Z=0)\nM30"), FAST)
+    s = r.run.summary
+    assert s["blocks"] == 3 and abs(s["final_position_m"]) < 1e-6    # back at zero, unloaded
+    assert s["duration_s"] >= sum(pb.duration for pb in r.planned) + 2 * LOAD_LEAD - 1e-3
+    assert s["max_velocity_m_s"] <= ServoLimits().profile.velocity * 1.01
+    assert all(np.isfinite([row["vibration_rms_m"] for row in r.run.rows]))
+    assert r.run.rows[0]["loaded_balls"] < r.run.rows[2]["loaded_balls"]   # 2 kN unloads some
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", *args,
+                           "--set", "integrator.dt=1e-4"], capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_cli_run_writes_the_table_and_outputs(tmp_path):
+    out = tmp_path / "out"
+    r = run_cli("run", str(PROGRAMS / "reversal.nc"), "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert {"blocks", "duration_s", "final_position_m", "max_following_error_m",
+            "max_velocity_m_s", "max_acceleration_m_s2"} <= summary.keys()
+    assert "peak FE µm" in r.stdout
+    for name in ("timeseries.npz", "blocks.csv", "summary.json", "position.png",
+                 "vibration.png"):
+        assert (out / name).stat().st_size > 0
+    q = run_cli("run", str(PROGRAMS / "reversal.nc"), "--quiet")
+    assert q.returncode == 0 and len(q.stdout.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("text,message", [("G1 Z1 F100\nG5 Z2", "line 2: unsupported word 'G5'"),
+                                          ("G0 Z900", "soft travel limits")])
+def test_cli_bad_program_exits_2_with_the_reason(tmp_path, text, message):
+    prog = tmp_path / "bad.nc"
+    prog.write_text(text)
+    r = run_cli("run", str(prog))
+    assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
+    missing = run_cli("run", str(tmp_path / "none.nc"))
+    assert missing.returncode == 2 and "cannot read the program" in missing.stderr
+
+
+def test_shipped_programs_parse():
+    names = sorted(p.name for p in PROGRAMS.glob("*.nc"))
+    assert "demo.nc" in names and len(names) >= 3
+    for path in PROGRAMS.glob("*.nc"):
+        assert parse(path.read_text()).blocks
