@@ -69,6 +69,7 @@ def test_offline_run_reaches_the_program_end():
     s = r.run.summary
     assert s["blocks"] == 3 and abs(s["final_position_m"]) < 1e-6    # back at zero, unloaded
     assert s["duration_s"] >= sum(pb.duration for pb in r.planned) + 2 * LOAD_LEAD - 1e-3
+    assert [pb.lead for pb in r.planned] == [LOAD_LEAD, 0.0, LOAD_LEAD]
     assert s["max_velocity_m_s"] <= ServoLimits().profile.velocity * 1.01
     assert all(np.isfinite([row["vibration_rms_m"] for row in r.run.rows]))
     assert r.run.rows[0]["loaded_balls"] < r.run.rows[2]["loaded_balls"]   # 2 kN unloads some

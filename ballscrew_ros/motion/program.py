@@ -8,9 +8,9 @@ jerk limits, as a CNC interpolator plans it (the margin leaves the servo, which 
 trajectory within the full limits, room to stay on it), sampled every SAMPLE s into a joint trajectory with positions,
 velocities and accelerations (the node interpolates it quintically). A dwell is a one-point
 trajectory holding the position. A block whose load (LOAD comment) differs from the one in
-force sets it LOAD_LEAD before it starts, at rest (a live node takes a load message and a
-trajectory at different output periods; with the lead, both runs start the block with the
-load's transient decayed alike).
+force sets it with the block's trajectory, which then holds the position LOAD_LEAD before the
+move (the block's own time starts after the lead): the load's onset transient has decayed
+alike offline and live, however many output periods apart a live node takes the two messages.
 Offline and live send the same trajectories, so they agree; the live node idles a little
 between blocks (the time to see a block end and send the next).
 """
@@ -31,18 +31,26 @@ from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
 
 SAMPLE = 0.01      # s between the trajectory points of a planned block
 SETTLE = 0.1       # s of rest after the last block before the final position is taken
-LOAD_LEAD = 0.05   # s at rest with a new load before the block starts
+LOAD_LEAD = 0.2    # s at rest with a new load before the block's move: the step response of
+#                    the drive (≈380 Hz, ×1/30 per 50 ms) is below 10 pm by then, so a live
+#                    node taking the load a period or two before the trajectory changes nothing
 PLAN_MARGIN = 0.8  # share of the servo's acceleration and jerk limits a planned move uses
 
 
 @dataclass(frozen=True)
 class PlannedBlock:
-    """A block as the axis runs it: trajectory points (times from the block's start, absolute
-    nut positions [m from the fixed end]) and its duration [s]; no points = nothing to do."""
+    """A block as the axis runs it: trajectory points (times from when it is sent, absolute
+    nut positions [m from the fixed end]), the block's duration [s] after a ``lead`` [s] at
+    rest under a new load; no points = nothing to do."""
 
     block: Block
     points: tuple[TrajectoryPoint, ...]
     duration: float
+    lead: float = 0.0
+
+    @property
+    def total(self) -> float:
+        return self.lead + self.duration
 
 
 def _move(start: float, target: float, velocity: float, limits: ProfileLimits) -> Trajectory:
@@ -64,34 +72,45 @@ def plan(program: Program, zero: float, limits: ServoLimits) -> list[PlannedBloc
     """The program's blocks as trajectories from program zero ``zero`` [m from the fixed end];
     ProgramError for a target outside the soft travel limits."""
     prof = limits.profile
-    out, position = [], zero
+    out, position, load = [], zero, Load()
     for b in program.blocks:
-        if b.kind == DWELL:
-            points = (TrajectoryPoint(b.dwell, position, 0.0, 0.0),) if b.dwell > 0 else ()
-            out.append(PlannedBlock(b, points, b.dwell))
-            continue
-        target = zero + b.target
-        if not limits.travel_min <= target <= limits.travel_max:
-            raise ProgramError(
-                f"line {b.line}: travel {b.target * 1e3:.3f} mm puts the nut at {target:.6f} m, "
-                f"outside the soft travel limits [{limits.travel_min:.6f}, "
-                f"{limits.travel_max:.6f}] m")
-        if target == position:
-            out.append(PlannedBlock(b, (), 0.0))
-            continue
-        velocity = prof.velocity if b.kind == RAPID else min(b.feed, prof.velocity)
-        move = _move(position, target, velocity, prof)
-        times = [k * SAMPLE for k in range(1, int(move.duration / SAMPLE) + 1)]
-        if not times or times[-1] < move.duration - 1e-9:
-            times.append(move.duration)
-        points = []
-        for t in times:
-            p, v, a = (x[0] for x in move.at_time(t))
-            points.append(TrajectoryPoint(t, p, v, a))
-        points[-1] = TrajectoryPoint(move.duration, target, 0.0, 0.0)
-        out.append(PlannedBlock(b, tuple(points), move.duration))
-        position = target
+        planned = _plan_block(b, position, zero, limits, prof)
+        if planned.points and b.load != load:
+            load = b.load
+            hold = TrajectoryPoint(LOAD_LEAD, position, 0.0, 0.0)
+            planned = replace(planned, lead=LOAD_LEAD, points=(hold, *(
+                replace(p, time=p.time + LOAD_LEAD) for p in planned.points)))
+        out.append(planned)
+        if planned.points:
+            position = planned.points[-1].position
     return out
+
+
+def _plan_block(b: Block, position: float, zero: float, limits: ServoLimits,
+                prof: ProfileLimits) -> PlannedBlock:
+    """One block from rest at ``position``, without a lead."""
+    if b.kind == DWELL:
+        points = (TrajectoryPoint(b.dwell, position, 0.0, 0.0),) if b.dwell > 0 else ()
+        return PlannedBlock(b, points, b.dwell)
+    target = zero + b.target
+    if not limits.travel_min <= target <= limits.travel_max:
+        raise ProgramError(
+            f"line {b.line}: travel {b.target * 1e3:.3f} mm puts the nut at {target:.6f} m, "
+            f"outside the soft travel limits [{limits.travel_min:.6f}, "
+            f"{limits.travel_max:.6f}] m")
+    if target == position:
+        return PlannedBlock(b, (), 0.0)
+    velocity = prof.velocity if b.kind == RAPID else min(b.feed, prof.velocity)
+    move = _move(position, target, velocity, prof)
+    times = [k * SAMPLE for k in range(1, int(move.duration / SAMPLE) + 1)]
+    if not times or times[-1] < move.duration - 1e-9:
+        times.append(move.duration)
+    points = []
+    for t in times:
+        p, v, a = (x[0] for x in move.at_time(t))
+        points.append(TrajectoryPoint(t, p, v, a))
+    points[-1] = TrajectoryPoint(move.duration, target, 0.0, 0.0)
+    return PlannedBlock(b, tuple(points), move.duration)
 
 
 def load_command(load: Load) -> dict:
@@ -149,8 +168,8 @@ def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, z
                "peak_following_error_m": math.nan, "vibration_rms_m": math.nan,
                "vibration_p2p_m": math.nan, "loaded_balls": math.nan}
         if pb.points and math.isfinite(start):
-            out = _window(series.t, start, pb.duration)
-            joint = _window(series.t_joint, start, pb.duration)
+            out = _window(series.t, start + pb.lead, pb.duration)
+            joint = _window(series.t_joint, start + pb.lead, pb.duration)
             z = series.deflection_z[out]
             if z.size:
                 row["vibration_rms_m"] = float(np.sqrt(np.mean((z - z.mean()) ** 2)))
@@ -191,19 +210,14 @@ def run_offline(program: Program, params: ModelParams, position: float = 0.5,
     planned = plan(program, zero, session.limits)
     parts, starts = [], []
     period = session.output_period
-    load = Load()
     for pb in planned:
         if not pb.points:
             starts.append(math.nan)
             continue
-        if pb.block.load != load:
-            load = pb.block.load
-            session.set_command(replace(session.command, **load_command(load)))
-            parts.append(session.advance(max(1, round(LOAD_LEAD / period))))
         starts.append(session.t)
         session.set_command(AxisCommand(**load_command(pb.block.load), mode=TRAJECTORY,
                                         trajectory=pb.points, trajectory_start=session.t))
-        parts.append(session.advance(max(1, math.ceil(pb.duration / period - 1e-9))))
+        parts.append(session.advance(max(1, math.ceil(pb.total / period - 1e-9))))
     end = session.t
     parts.append(session.advance(max(1, round(SETTLE / period))))
     samples = Samples.concat(parts)

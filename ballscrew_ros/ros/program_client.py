@@ -1,14 +1,15 @@
 """A part program sent to a running feed_axis node, and its table read back from the node's own
 recording (lossless, at the full rate, with the model time at which the node took each block).
 
-Per block (motion/program.py plans them): a new load first (excitation parameters, then
-cmd_force) and LOAD_LEAD of model time at rest, then the block's joint_trajectory; the next
-block goes out once joint_states shows the block's duration has passed. Model time is read from
+Per block (motion/program.py plans them): a new load first (the excitation parameters, then
+cmd_force), then the block's joint_trajectory (which holds the position for the load's lead);
+the next block goes out once joint_states shows the block's time has passed. Model time is read from
 the joint_states stamps, so this works with and without /clock and at any speed_factor.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -28,18 +29,20 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ballscrew_ros.bag.reader import read_messages
+from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.motion.gcode import Load, Program, ProgramError
-from ballscrew_ros.motion.program import (LOAD_LEAD, SETTLE, PlannedBlock, ProgramRun, Series,
+from ballscrew_ros.motion.program import (SETTLE, PlannedBlock, ProgramRun, Series,
                                           plan, tabulate)
 from ballscrew_ros.params import ModelParams
-from ballscrew_ros.replay import describe
+from ballscrew_ros.ros.recorder import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 
 #: how far the axis may be from program zero when a live program starts [m]
 AT_ZERO = 1e-4
+#: model time waited past a block's end before the next is sent [s]
+END_MARGIN = 0.02
 
 
 class LiveError(RuntimeError):
@@ -67,7 +70,10 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
 def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
     """The published series of a recording, the model times [s] at which the node took each
     joint_trajectory, and that of the first command recorded."""
-    topics = describe(bag).topics
+    try:
+        topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
+    except (KeyError, ValueError):
+        raise LiveError(f"{bag}: not a feed_axis recording (no topic roles in custom_data)")
 
     def msgs(role: str, cls):
         return [(m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
@@ -103,7 +109,8 @@ class _Client:
         self.name = node.rstrip("/")
         ns = self.name.rsplit("/", 1)[0]
         self.last: JointState | None = None
-        self.node.create_subscription(JointState, f"{ns}/joint_states", self._joint, 100)
+        # depth 1: the newest joint state is the node's model time now (not a queued one)
+        self.node.create_subscription(JointState, f"{ns}/joint_states", self._joint, 1)
         self.pub_traj = self.node.create_publisher(JointTrajectory, f"{ns}/joint_trajectory", 10)
         self.pub_force = self.node.create_publisher(WrenchStamped, f"{ns}/cmd_force", 10)
         self.set_params = self.node.create_client(SetParameters, f"{self.name}/set_parameters")
@@ -192,10 +199,9 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
                 force = WrenchStamped()
                 force.wrench.force.z = load.force_z
                 c.pub_force.publish(force)
-                lead = c.now + LOAD_LEAD
-                c.spin_until(lambda: c.now >= lead, "the load's lead time")
             c.pub_traj.publish(trajectory_msg(pb, p["joint_name"]))
-            t_end = c.now + pb.duration
+            # the node takes it at c.now or a little later: wait a margin past the block
+            t_end = c.now + pb.total + END_MARGIN
             c.spin_until(lambda: c.now >= t_end, f"the end of line {pb.block.line}")
         settle = t_end + SETTLE
         c.spin_until(lambda: c.now >= settle, "the axis to settle")
@@ -207,6 +213,6 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
     series, starts, first = series_from_bag(bag)
     starts = iter(starts[-sum(1 for pb in planned if pb.points):])
     block_starts = [next(starts) if pb.points else math.nan for pb in planned]
-    ends = [s + pb.duration for s, pb in zip(block_starts, planned) if pb.points]
+    ends = [s + pb.total for s, pb in zip(block_starts, planned) if pb.points]
     run = tabulate(planned, block_starts, series, zero, (max(ends) - first) if ends else 0.0)
     return LiveRun(run, bag, planned)

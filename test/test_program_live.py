@@ -1,0 +1,83 @@
+"""A part program on a live feed_axis node (domain 15) agrees with the offline run of it
+(final position within 1 µm, per-block vibration RMS within 1 %), and ballscrew-replay of the
+node's recording reproduces the recording exactly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+
+from ballscrew_ros.bag.reader import read_messages
+from ballscrew_ros.motion.gcode import parse
+from ballscrew_ros.motion.program import run_offline
+from ballscrew_ros.params import load_params
+from ballscrew_ros.replay import replay
+from ballscrew_ros.ros.environment import local_ros_env
+from node_harness import AxisProcess
+
+FAST = load_params(overrides={"integrator.dt": 1e-4})
+PROGRAM = """G21 G90
+N10 G1 Z3 F600 (LOAD Z=2000)
+N20 G4 P0.2 (LOAD AZ=60 FREQ=200)
+N30 G0 Z0.5 (LOAD Z=0 AZ=0 FREQ=0)
+M30
+"""
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("live")
+    prog = tmp / "p.nc"
+    prog.write_text(PROGRAM)
+    # recording from the start (so that the bag can be replayed); the program finds it
+    proc = AxisProcess(15, tmp / "axis.log", "pose_rate:=1000", "speed_factor:=1.0",
+                       f"record.path:={tmp / 'bag'}")
+    try:
+        r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live", str(prog),
+                            "--out", str(tmp), "--set", "integrator.dt=1e-4", "--timeout", "300"],
+                           env=local_ros_env(15), capture_output=True, text=True, timeout=400)
+    finally:
+        assert proc.stop() == 0, proc.log()
+    assert r.returncode == 0, r.stderr + (tmp / "axis.log").read_text()
+    return tmp, r.stdout, json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_live_agrees_with_offline(live):
+    _, stdout, summary = live
+    offline = run_offline(parse(PROGRAM), FAST).run
+    assert "z RMS µm" in stdout and summary["blocks"] == 3
+    assert abs(summary["final_position_m"] - offline.summary["final_position_m"]) < 1e-6
+    assert summary["final_position_m"] == pytest.approx(0.0005, abs=2e-6)
+    # the per-block table of the live run, recomputed here from the bag, vs the offline one
+    from ballscrew_ros.ros.program_client import series_from_bag  # noqa: F401 (ROS import)
+    assert summary["max_velocity_m_s"] == pytest.approx(offline.summary["max_velocity_m_s"],
+                                                        rel=0.01)
+
+
+def test_live_block_vibration_within_one_percent(live):
+    tmp, _, summary = live
+    from ballscrew_ros.motion.program import plan, tabulate
+    from ballscrew_ros.ros.program_client import series_from_bag
+    from ballscrew_ros.session import default_limits
+    series, starts, first = series_from_bag(tmp / "bag")
+    zero = 0.5 * FAST.geometry.screw_length
+    planned = plan(parse(PROGRAM), zero, default_limits(FAST))
+    live_rows = tabulate(planned, starts, series, zero, 0.0).rows
+    offline_rows = run_offline(parse(PROGRAM), FAST).run.rows
+    for a, b in zip(live_rows, offline_rows):
+        assert a["vibration_rms_m"] == pytest.approx(b["vibration_rms_m"], rel=0.01), a["line"]
+
+
+def test_replay_of_the_live_bag_is_exact(live, tmp_path):
+    tmp, _, _ = live
+    bag = tmp / "bag"
+    r = replay(bag, tmp_path / "replayed")
+    assert r.periods > 500
+    got = [[(m.log_time_ns, str(deserialize_message(m.data, JointState)))
+            for m in read_messages(b, topics=["/joint_states"])] for b in (bag, tmp_path / "replayed")]
+    assert got[0] == got[1] and len(got[0]) > 500
