@@ -7,7 +7,8 @@ import subprocess
 import sys
 
 from ballscrew_ros.bag.reader import bag_info
-from ballscrew_ros.cli.demo import part_program
+from ballscrew_ros.cli.demo import PROGRAM
+from ballscrew_ros.motion.gcode import parse
 from node_harness import ros_env
 
 
@@ -21,11 +22,11 @@ def test_demo_quick_runs_and_records(tmp_path):
     out = tmp_path / "demo"
     r = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=75)
     assert r.returncode == 0, r.stdout + r.stderr + (out / "axis.log").read_text()
-    for seg in part_program(0.1):
-        assert seg.name in r.stdout
+    blocks = len(parse(PROGRAM.read_text()).blocks)
+    assert "z RMS µm" in r.stdout and f'"blocks": {blocks}' in r.stdout
     info = bag_info(out / "bag")
     topics = {t.name: t.message_count for t in info.metadata.topics}
-    assert topics["/worktable/imu"] > 300 and topics["/cmd_vel"] > 5
+    assert topics["/worktable/imu"] > 300 and topics["/joint_trajectory"] == blocks
     assert str(out / "bag") in r.stdout and "Foxglove" in r.stdout
     again = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=75)
     assert again.returncode != 0 and "refusing to overwrite" in again.stderr

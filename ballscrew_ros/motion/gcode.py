@@ -58,6 +58,14 @@ class Program:
     warnings: list[str] = field(default_factory=list)
 
 
+def scaled(program: Program, factor: float) -> Program:
+    """Every travel and dwell times ``factor`` (feeds and loads kept): a shorter run of the
+    same program (the demo's --quick)."""
+    blocks = [Block(b.line, b.kind, b.target * factor, b.feed, b.dwell * factor, b.load, b.text)
+              for b in program.blocks]
+    return Program(blocks, list(program.warnings))
+
+
 _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _LOAD_KEYS = {"Z": "force_z", "AZ": "amplitude_z", "FREQ": "frequency"}
 

@@ -68,18 +68,20 @@ def _move(start: float, target: float, velocity: float, limits: ProfileLimits) -
     return trajectory
 
 
-def plan(program: Program, zero: float, limits: ServoLimits) -> list[PlannedBlock]:
-    """The program's blocks as trajectories from program zero ``zero`` [m from the fixed end];
-    ProgramError for a target outside the soft travel limits."""
+def plan(program: Program, zero: float, limits: ServoLimits,
+         lead: float = LOAD_LEAD) -> list[PlannedBlock]:
+    """The program's blocks as trajectories from program zero ``zero`` [m from the fixed end],
+    with ``lead`` at rest before a block with a new load; ProgramError for a target outside the
+    soft travel limits."""
     prof = limits.profile
     out, position, load = [], zero, Load()
     for b in program.blocks:
         planned = _plan_block(b, position, zero, limits, prof)
-        if planned.points and b.load != load:
+        if planned.points and b.load != load and lead > 0:
             load = b.load
-            hold = TrajectoryPoint(LOAD_LEAD, position, 0.0, 0.0)
-            planned = replace(planned, lead=LOAD_LEAD, points=(hold, *(
-                replace(p, time=p.time + LOAD_LEAD) for p in planned.points)))
+            hold = TrajectoryPoint(lead, position, 0.0, 0.0)
+            planned = replace(planned, lead=lead, points=(hold, *(
+                replace(p, time=p.time + lead) for p in planned.points)))
         out.append(planned)
         if planned.points:
             position = planned.points[-1].position
@@ -200,14 +202,14 @@ class OfflineRun:
 
 def run_offline(program: Program, params: ModelParams, position: float = 0.5,
                 output_period: float = 1e-3, backend: str = "auto",
-                profile: ProfileLimits | None = None) -> OfflineRun:
+                profile: ProfileLimits | None = None, lead: float = LOAD_LEAD) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
     as possible; ProgramError for a program that cannot run on this axis."""
     session = Session(params, position=position, output_period=output_period, backend=backend)
     if profile is not None:
         session.limits = ServoLimits(**{**session.limits.__dict__, "profile": profile})
     zero = session.feed_position
-    planned = plan(program, zero, session.limits)
+    planned = plan(program, zero, session.limits, lead)
     parts, starts = [], []
     period = session.output_period
     for pb in planned:

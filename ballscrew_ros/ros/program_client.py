@@ -31,7 +31,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.motion.gcode import Load, Program, ProgramError
-from ballscrew_ros.motion.program import (SETTLE, PlannedBlock, ProgramRun, Series,
+from ballscrew_ros.motion.program import (LOAD_LEAD, SETTLE, PlannedBlock, ProgramRun, Series,
                                           plan, tabulate)
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.ros.recorder import KEY_TOPICS
@@ -156,7 +156,8 @@ def _double(name: str, value) -> Parameter:
 
 
 def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/feed_axis",
-             domain_id: int | None = None, wait: float = 600.0) -> LiveRun:
+             domain_id: int | None = None, wait: float = 600.0,
+             lead: float = LOAD_LEAD) -> LiveRun:
     """Send ``program`` to the running node ``node`` and tabulate its recording; the node must
     be at program zero, its start position (call its ~/reset first). LiveError, ProgramError."""
     c = _Client(domain_id, node, wait)
@@ -167,7 +168,7 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
         limits = default_limits(params, profile=ProfileLimits(
             p["servo.max_velocity"], p["servo.max_acceleration"], p["servo.max_jerk"]))
         zero = p["start_position"] * params.geometry.screw_length
-        planned = plan(program, zero, limits)
+        planned = plan(program, zero, limits, lead)
         if abs(c.last.position[0] - zero) > AT_ZERO:
             raise LiveError(f"the axis is at {c.last.position[0]:.6f} m, program zero (its start "
                             f"position) is {zero:.6f} m: call {node}/reset first")
