@@ -25,7 +25,7 @@ def session(**kw) -> Session:
 
 
 def run(s: Session, seconds: float) -> Samples:
-    return s.advance(int(round(seconds / s.output_period)))
+    return s.advance(round(seconds / s.output_period))
 
 
 def test_position_step_ends_on_target_within_the_limits():
@@ -67,7 +67,7 @@ def test_three_point_trajectory_passes_its_points(with_acc):
     s.set_command(AxisCommand(mode=TRAJECTORY, trajectory=pts, trajectory_start=s.t))
     out = run(s, 1.2)
     for p in pts:   # at its time (within one output period), within 5 µm of its position
-        row = int(round(p.time / s.output_period)) - 1
+        row = round(p.time / s.output_period) - 1
         assert out.t[row] == pytest.approx(p.time, abs=1e-12)
         assert min(abs(out.nut_position[r] - p.position) for r in (row - 1, row, row + 1)) < 5e-6
     assert abs(out.nut_position[-1] - pts[-1].position) < 1e-6

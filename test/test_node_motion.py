@@ -15,6 +15,7 @@ import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, PointStamped, TwistStamped
+from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.serialization import deserialize_message
@@ -26,7 +27,6 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from ballscrew_ros.bag.reader import read_messages
 from ballscrew_ros.replay import replay
 from ballscrew_ros.servo import ProfileLimits
-from node_harness import AxisProcess, Probe, diag_values, stamp_s
 
 LIMITS = ProfileLimits()      # the node's defaults: servo.max_velocity, _acceleration, _jerk
 
@@ -80,7 +80,7 @@ def trajectory(points: list[tuple[float, float, float | None]],
     m.joint_names = [joint]
     for t, p, v in points:
         pt = JointTrajectoryPoint(positions=[p], velocities=[] if v is None else [v])
-        pt.time_from_start = Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9)))
+        pt.time_from_start = Duration(sec=int(t), nanosec=round((t % 1) * 1e9))
         m.points.append(pt)
     return m
 
@@ -102,7 +102,7 @@ def test_position_step_ends_on_target_within_the_limits(axis):
     probe.wait_for(lambda: joints(probe)[2].max() > 0.01, "motion", axis=proc)
     t_start = joints(probe)[0][np.argmax(joints(probe)[2] > 1e-3)]
     until(probe, proc, t_start + 0.4)
-    t, z, v = joints(probe)
+    _, z, v = joints(probe)
     assert abs(z[-1] - (z0 + 0.010)) < 1e-6
     # published velocity (feed + dynamic) and acceleration within the limits; the dynamic part
     # of the published values is the drive's vibration, a few parts in a thousand here
@@ -197,7 +197,7 @@ def test_bad_motion_input_is_refused_and_nothing_moves(axis):
     probe.wait_for(lambda: rejected(probe) >= 2, "two rejections", axis=proc)
     t1 = now(probe)
     until(probe, proc, t1 + 0.1)
-    t, z, v = joints(probe)
+    _, z, v = joints(probe)
     assert np.abs(v).max() < 1e-6 and np.ptp(z) < 1e-7       # nothing moved; still publishing
     log = proc.log()
     assert "points[1].time_from_start = 0.2 s is not after points[0]" in log

@@ -78,7 +78,7 @@ def test_offline_run_reaches_the_program_end():
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", *args,
                            "--set", "integrator.dt=1e-4"], capture_output=True, text=True,
-                          timeout=600)
+                          timeout=600, check=False)
 
 
 def test_cli_run_writes_the_table_and_outputs(tmp_path):

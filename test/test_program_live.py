@@ -9,6 +9,7 @@ import subprocess
 import sys
 
 import pytest
+from node_harness import AxisProcess
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
@@ -18,7 +19,6 @@ from ballscrew_ros.motion.program import run_offline
 from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
 from ballscrew_ros.ros.environment import local_ros_env
-from node_harness import AxisProcess
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
 PROGRAM = """G21 G90
@@ -40,7 +40,8 @@ def live(tmp_path_factory):
     try:
         r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live", str(prog),
                             "--out", str(tmp), "--set", "integrator.dt=1e-4", "--timeout", "300"],
-                           env=local_ros_env(15), capture_output=True, text=True, timeout=400)
+                           env=local_ros_env(15), capture_output=True, text=True, timeout=400,
+                           check=False)
     finally:
         assert proc.stop() == 0, proc.log()
     assert r.returncode == 0, r.stderr + (tmp / "axis.log").read_text()
@@ -53,18 +54,16 @@ def test_live_agrees_with_offline(live):
     assert "z RMS µm" in stdout and summary["blocks"] == 3
     assert abs(summary["final_position_m"] - offline.summary["final_position_m"]) < 1e-6
     assert summary["final_position_m"] == pytest.approx(0.0005, abs=2e-6)
-    # the per-block table of the live run, recomputed here from the bag, vs the offline one
-    from ballscrew_ros.ros.program_client import series_from_bag  # noqa: F401 (ROS import)
     assert summary["max_velocity_m_s"] == pytest.approx(offline.summary["max_velocity_m_s"],
                                                         rel=0.01)
 
 
 def test_live_block_vibration_within_one_percent(live):
-    tmp, _, summary = live
+    tmp, _, _ = live
     from ballscrew_ros.motion.program import plan, tabulate
     from ballscrew_ros.ros.program_client import series_from_bag
     from ballscrew_ros.session import default_limits
-    series, starts, first = series_from_bag(tmp / "bag")
+    series, starts, _ = series_from_bag(tmp / "bag")
     zero = 0.5 * FAST.geometry.screw_length
     planned = plan(parse(PROGRAM), zero, default_limits(FAST))
     live_rows = tabulate(planned, starts, series, zero, 0.0).rows

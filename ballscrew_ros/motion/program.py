@@ -137,7 +137,7 @@ class Series:
     loaded_balls: np.ndarray
 
     @staticmethod
-    def of(s: Samples) -> "Series":
+    def of(s: Samples) -> Series:
         """From session samples (every row is also a joint row)."""
         return Series(t=s.t, deflection_z=s.q[:, 2], acceleration_z=s.feed_acceleration + s.a[:, 2],
                       t_joint=s.t, position=s.nut_position + s.q[:, 2],

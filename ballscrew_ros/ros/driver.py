@@ -13,10 +13,26 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ballscrew_ros.ros.command_msgs import joint_command, position_command, trajectory_command
-from ballscrew_ros.ros.convert import CommandRejected, force_command, to_ns, velocity_command
+from ballscrew_ros.ros.command_msgs import (
+    joint_command,
+    position_command,
+    trajectory_command,
+)
+from ballscrew_ros.ros.convert import (
+    CommandRejected,
+    force_command,
+    to_ns,
+    velocity_command,
+)
 from ballscrew_ros.ros.settings import Settings
-from ballscrew_ros.session import POSITION, TRAJECTORY, VELOCITY, AxisCommand, Samples, Session
+from ballscrew_ros.session import (
+    POSITION,
+    TRAJECTORY,
+    VELOCITY,
+    AxisCommand,
+    Samples,
+    Session,
+)
 
 CMD_VEL = "cmd_vel"
 CMD_FORCE = "cmd_force"

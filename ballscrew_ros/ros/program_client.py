@@ -31,11 +31,18 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.motion.gcode import Load, Program, ProgramError
-from ballscrew_ros.motion.program import (LOAD_LEAD, SETTLE, PlannedBlock, ProgramRun, Series,
-                                          plan, tabulate)
+from ballscrew_ros.motion.program import (
+    LOAD_LEAD,
+    SETTLE,
+    PlannedBlock,
+    ProgramRun,
+    Series,
+    plan,
+    tabulate,
+)
 from ballscrew_ros.params import ModelParams
-from ballscrew_ros.ros.recorder import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
+from ballscrew_ros.ros.recorder import KEY_TOPICS
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 
@@ -60,7 +67,7 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
     """The block as a joint_trajectory (stamp 0: from when the node takes it)."""
     m = JointTrajectory(joint_names=[joint])
     for p in pb.points:
-        sec, nsec = divmod(int(round(p.time * 1e9)), 1_000_000_000)
+        sec, nsec = divmod(round(p.time * 1e9), 1_000_000_000)
         m.points.append(JointTrajectoryPoint(
             positions=[p.position], velocities=[p.velocity], accelerations=[p.acceleration],
             time_from_start=Duration(sec=sec, nanosec=nsec)))
@@ -203,7 +210,7 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
             c.pub_traj.publish(trajectory_msg(pb, p["joint_name"]))
             # the node takes it at c.now or a little later: wait a margin past the block
             t_end = c.now + pb.total + END_MARGIN
-            c.spin_until(lambda: c.now >= t_end, f"the end of line {pb.block.line}")
+            c.spin_until(lambda end=t_end: c.now >= end, f"the end of line {pb.block.line}")
         settle = t_end + SETTLE
         c.spin_until(lambda: c.now >= settle, "the axis to settle")
         stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())

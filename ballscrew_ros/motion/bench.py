@@ -1,0 +1,76 @@
+"""Motion benchmark (`python -m ballscrew_ros.motion.bench`): the following error of feed moves
+at 200–800 mm/min with the node's default limits, and what ruckig costs per output period
+against the whole period (model step included), both offline through Session as the node runs
+it. Prints one JSON line; figures, no pass/fail (CPU time of this process, so other load matters less;
+the share of the period is the figure to compare).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from ballscrew_ros.motion.gcode import parse
+from ballscrew_ros.motion.profile import PositionProfile
+from ballscrew_ros.motion.program import run_offline
+from ballscrew_ros.params import load_params, parse_overrides
+
+FEEDS_MM_MIN = (200, 400, 600, 800)
+
+
+class _TimedProfile(PositionProfile):
+    """The profile with the wall time of each step summed (process CPU time around ruckig)."""
+
+    def __init__(self, period: float) -> None:
+        super().__init__(period)
+        self.seconds, self.calls = 0.0, 0
+
+    def step(self, *args, **kwargs):
+        t0 = time.process_time()
+        out = super().step(*args, **kwargs)
+        self.seconds += time.process_time() - t0
+        self.calls += 1
+        return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m ballscrew_ros.motion.bench")
+    ap.add_argument("--travel-mm", type=float, default=5.0, help="length of each feed move")
+    ap.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE")
+    args = ap.parse_args(argv)
+    params = load_params(None, parse_overrides(args.set) or None)
+    out = {"dt_s": params.integrator.dt, "travel_mm": args.travel_mm, "feeds": {}}
+    import ballscrew_ros.session as session_module
+    timed: list[_TimedProfile] = []
+
+    def make(period: float) -> _TimedProfile:
+        timed.append(_TimedProfile(period))
+        return timed[-1]
+    session_module.PositionProfile = make          # the sessions below time their profile
+    for feed in FEEDS_MM_MIN:
+        t0 = time.process_time()
+        r = run_offline(parse(f"G21 G90 G1 Z{args.travel_mm} F{feed}"), params, lead=0.0)
+        wall = time.process_time() - t0
+        s = r.samples
+        fe = s.following_error()
+        v = feed * 1e-3 / 60
+        steady = np.abs(s.feed_velocity - v) < 1e-6 * v
+        prof = timed[-1]
+        out["feeds"][str(feed)] = {
+            "peak_following_error_um": float(np.abs(fe).max() * 1e6),
+            "steady_following_error_um": (float(np.mean(fe[steady]) * 1e6) if steady.any()
+                                          else None),
+            "duration_s": r.run.summary["duration_s"],
+            "ruckig_us_per_period": prof.seconds / prof.calls * 1e6,
+            "period_compute_us": wall / len(s) * 1e6,
+            "ruckig_share_of_period_compute": prof.seconds / wall,
+        }
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
