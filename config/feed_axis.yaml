@@ -20,6 +20,10 @@
       max_speed: 0.5            # [m/s] (30 m/min)
       max_acceleration: 5.0     # [m/s^2]
       max_force: 20000.0        # largest accepted force component of cmd_force / excitation [N]
+    servo:                      # planned motion: cmd_position, joint_trajectory, programs
+      max_velocity: 0.25        # [m/s] (15 m/min, the rapid); capped at limits.max_speed
+      max_acceleration: 2.5     # [m/s^2]; capped at limits.max_acceleration
+      max_jerk: 100.0           # [m/s^3]
     command_timeout: 0.5        # [s model time] without a fresh cmd_vel the axis ramps to 0; 0 = off
     command_max_age: 1.0        # [s] commands stamped further from now are rejected; 0 = off
     max_lag: 0.1                # [s wall] lag after which pacing stops catching up

@@ -57,9 +57,9 @@ NODE_PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     "limits.max_speed": (0.5, _float(1e-6, 10.0, "feed speed limit [m/s]")),
     "limits.max_acceleration": (5.0, _float(1e-6, 1000.0, "feed acceleration limit [m/s^2]")),
     "servo.max_velocity": (0.25, _float(
-        1e-6, 10.0, "planned motion (position, trajectory, programs, rapids) [m/s]; <= limits.max_speed")),
+        1e-6, 10.0, "planned motion, rapids [m/s]; capped at limits.max_speed")),
     "servo.max_acceleration": (2.5, _float(
-        1e-6, 1000.0, "planned motion [m/s^2]; <= limits.max_acceleration")),
+        1e-6, 1000.0, "planned motion [m/s^2]; capped at limits.max_acceleration")),
     "servo.max_jerk": (100.0, _float(1e-3, 1e6, "planned motion jerk [m/s^3]")),
     "limits.max_force": (20000.0, _float(0.0, 1e6, "largest accepted force component [N]")),
     "command_timeout": (0.5, _float(

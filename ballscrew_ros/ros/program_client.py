@@ -171,9 +171,11 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
     try:
         c.spin_until(lambda: c.last is not None, f"{node}'s joint_states")
         p = c.parameters(["start_position", "joint_name", "servo.max_velocity",
-                          "servo.max_acceleration", "servo.max_jerk"])
-        limits = default_limits(params, profile=ProfileLimits(
-            p["servo.max_velocity"], p["servo.max_acceleration"], p["servo.max_jerk"]))
+                          "servo.max_acceleration", "servo.max_jerk", "limits.max_speed",
+                          "limits.max_acceleration"])
+        limits = default_limits(params, profile=ProfileLimits(   # as the node caps them
+            min(p["servo.max_velocity"], p["limits.max_speed"]),
+            min(p["servo.max_acceleration"], p["limits.max_acceleration"]), p["servo.max_jerk"]))
         zero = p["start_position"] * params.geometry.screw_length
         planned = plan(program, zero, limits, lead)
         if abs(c.last.position[0] - zero) > AT_ZERO:

@@ -58,10 +58,15 @@ class Settings:
         return 2.0 * math.pi * self.frequency
 
     def limits(self, travel: ServoLimits) -> ServoLimits:
-        """The servo limits: these settings plus the soft travel limits of ``travel``."""
+        """The servo limits: these settings plus the soft travel limits of ``travel``; the
+        planned-motion limits (servo.*) capped at limits.max_speed / limits.max_acceleration."""
+        p = self.profile   # planned motion within the axis' envelope (limits.*)
         return ServoLimits(max_speed=self.max_speed, max_acceleration=self.max_acceleration,
                            travel_min=travel.travel_min, travel_max=travel.travel_max,
-                           command_timeout=self.command_timeout, profile=self.profile)
+                           command_timeout=self.command_timeout, profile=ProfileLimits(
+                               velocity=min(p.velocity, self.max_speed),
+                               acceleration=min(p.acceleration, self.max_acceleration),
+                               jerk=p.jerk))
 
 
 #: parameters that may change while the node runs (the rest are read-only)
@@ -105,14 +110,6 @@ def runtime_settings(values: dict[str, Any]) -> Settings:
                  "servo.max_velocity", "servo.max_acceleration", "servo.max_jerk"):
         if not math.isfinite(float(values[name])):
             raise ValueError(f"{name} = {values[name]!r} is not finite")
-    # planned motion stays inside the axis' envelope (limits.*), which the travel guard and
-    # the velocity mode use
-    for name, value, cap, cap_name in (
-            ("servo.max_velocity", s.profile.velocity, s.max_speed, "limits.max_speed"),
-            ("servo.max_acceleration", s.profile.acceleration, s.max_acceleration,
-             "limits.max_acceleration")):
-        if value > cap:
-            raise ValueError(f"{name} = {value:g} exceeds {cap_name} = {cap:g}")
     for axis, a in zip("xyz", s.amplitude):
         if abs(a) > s.max_force:
             raise ValueError(f"excitation.amplitude[{axis}] = {a:g} N exceeds limits.max_force "
