@@ -95,8 +95,19 @@ def taken_at(bag, topic: str) -> list[float]:
     return [m.log_time_ns * 1e-9 for m in read_messages(bag, topics=[topic])]
 
 
-def test_position_step_ends_on_target_within_the_limits(axis):
-    proc, probe = axis(10)
+def assert_replay_exact(bag, out) -> None:
+    """ballscrew-replay of the node's bag gives the recorded joint_states and following error
+    exactly (the motion commands go through the driver the replay shares)."""
+    r = replay(bag, out)
+    assert r.periods > 100
+    for topic, cls in (("/joint_states", JointState), ("/worktable/following_error", Float64)):
+        live, again = ([(m.log_time_ns, str(deserialize_message(m.data, cls)))
+                        for m in read_messages(b, topics=[topic])] for b in (bag, out))
+        assert live == again and len(live) > 100, topic
+
+
+def test_position_step_ends_on_target_within_the_limits(axis, tmp_path):
+    proc, probe = axis(10, record=True)
     z0 = joints(probe)[1][-1]
     probe.publisher(PointStamped, "cmd_position").publish(point(z0 + 0.010))
     probe.wait_for(lambda: joints(probe)[2].max() > 0.01, "motion", axis=proc)
@@ -115,6 +126,9 @@ def test_position_step_ends_on_target_within_the_limits(axis):
     assert np.abs(np.diff(smooth)).max() / 1e-3 <= LIMITS.jerk * 1.05
     fe = [m.data for m in probe.got("/worktable/following_error")]
     assert fe and all(math.isfinite(x) for x in fe) and max(map(abs, fe)) < 1e-4
+    probe.close()
+    assert proc.stop() == 0, proc.log()
+    assert_replay_exact(tmp_path / "bag", tmp_path / "replayed")
 
 
 def test_joint_commands_stream_is_followed_and_bad_ones_are_counted(axis, tmp_path):
@@ -149,6 +163,7 @@ def test_joint_commands_stream_is_followed_and_bad_ones_are_counted(axis, tmp_pa
     # followed smoothly (no stop at every sample), at about the stream's speed
     assert span > 0.5 * (taken[-1] - taken[0])
     assert np.median(v[moving]) == pytest.approx(stream_speed, rel=0.25)
+    assert_replay_exact(tmp_path / "bag", tmp_path / "replayed")
 
 
 def test_three_point_trajectory_and_its_exact_replay(axis, tmp_path):
@@ -169,17 +184,7 @@ def test_three_point_trajectory_and_its_exact_replay(axis, tmp_path):
     for tp, p, _ in pts:        # at its time within one output period, within 5 µm
         near = np.abs(t - (start + tp)) <= 1e-3 + 1e-9
         assert near.any() and np.abs(z[near] - p).min() < 5e-6, (tp, np.abs(z[near] - p).min())
-    # replay of the live bag reproduces it exactly (joint_states and following error), and a
-    # second reader sees the commands recorded
-    r = replay(bag, tmp_path / "replayed")
-    assert r.periods > 500
-    for topic in ("/joint_states", "/worktable/following_error"):
-        live = [(m.log_time_ns, m.data) for m in read_messages(bag, topics=[topic])]
-        again = [(m.log_time_ns, m.data) for m in read_messages(tmp_path / "replayed",
-                                                                 topics=[topic])]
-        cls = JointState if topic == "/joint_states" else Float64
-        assert [(t_, str(deserialize_message(d, cls))) for t_, d in live] == \
-               [(t_, str(deserialize_message(d, cls))) for t_, d in again]
+    assert_replay_exact(bag, tmp_path / "replayed")
     # a second, independent reader sees the same joint positions
     with AnyReader([bag]) as reader:
         conns = [c for c in reader.connections if c.topic == "/joint_states"]

@@ -31,7 +31,7 @@ def test_rejected_words_name_their_line(text, line, word):
 
 def test_modes_units_dwell_and_loads():
     p = parse("%\nN10 G21 G90 (LOAD Z=5000)\nN20 G0 Z10 X3 ; X ignored\nN30 G91 G1 Z-2 F600\n"
-              "N40 G4 P0.5 (LOAD AZ=60 FREQ=200)\nN50 G20 G90 G1 Z1 F10\nN60 X4\nM30\n%\n")
+              "N40 G4 P0.5 (LOAD AZ=60 FREQ=200)\nN50 G20 G90 G1 Z1 F10\nN60 X4 Y2\nM30\n%\n")
     kinds = [b.kind for b in p.blocks]
     assert kinds == [RAPID, FEED, DWELL, FEED]
     assert [round(b.target, 9) for b in p.blocks] == [0.010, 0.008, 0.008, 0.0254]
@@ -40,7 +40,7 @@ def test_modes_units_dwell_and_loads():
     assert p.blocks[2].dwell == 0.5
     assert p.blocks[0].load == Load(force_z=5000.0)
     assert p.blocks[2].load == Load(5000.0, 60.0, 200.0) == p.blocks[3].load
-    assert len(p.warnings) == 1 and "X3" in p.warnings[0]     # one warning per ignored axis
+    assert len(p.warnings) == 1 and "X3" in p.warnings[0]     # one warning for the program
     with pytest.raises(ProgramError, match="line 2: .*after the program's end"):
         parse("M2\nG0 Z1")
     assert parse("G0 W5", axis_letter="W").blocks[0].target == pytest.approx(0.005)

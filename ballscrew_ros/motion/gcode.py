@@ -1,7 +1,7 @@
 """The G-code subset a single-axis part program needs, parsed into blocks in SI units.
 
 Accepted: ``G0``/``G1`` with the axis letter (default Z; the other axis letters X Y Z A B C U V W
-are ignored with one warning), ``F`` feed in program units per minute, ``G4 P`` dwell [s],
+are ignored with one warning for the program), ``F`` feed in program units per minute, ``G4 P`` dwell [s],
 ``G20``/``G21`` (inch/mm), ``G90``/``G91`` (absolute/incremental), ``M0``/``M2``/``M30``,
 ``N`` line numbers, comments ``( )`` and ``;``, a ``%`` tape marker line. Anything else is
 rejected naming its line and word.
@@ -124,7 +124,7 @@ def parse(text: str, axis_letter: str = "Z") -> Program:
     unit, absolute, motion = MM, True, None
     feed: float | None = None        # m/s
     position, load, ended = 0.0, Load(), False
-    ignored: set[str] = set()
+    ignored = False
     for line, raw in enumerate(text.splitlines(), start=1):
         code, comments = _strip_comments(raw, line)
         for c in comments:
@@ -173,10 +173,10 @@ def parse(text: str, axis_letter: str = "Z") -> Program:
             elif letter == axis:
                 target = value * unit
             elif letter in AXIS_LETTERS:
-                if letter not in ignored:
-                    ignored.add(letter)
+                if not ignored:
+                    ignored = True
                     program.warnings.append(f"line {line}: axis word {word!r} ignored (only "
-                                            f"{axis} is driven); further {letter} words too")
+                                            f"{axis} is driven), and every other axis word")
             else:
                 raise ProgramError(f"line {line}: unsupported word {word!r}")
         if dwell is not None:
