@@ -23,6 +23,9 @@ class ProfileLimits:
     jerk: float = 100.0
 
 
+DEFAULT_PROFILE = ProfileLimits()
+
+
 @dataclass(frozen=True)
 class ServoLimits:
     """Limits of the feed servo (SI): speed [m/s] and acceleration [m/s²] of the velocity mode
@@ -35,7 +38,7 @@ class ServoLimits:
     travel_min: float = 0.1
     travel_max: float = 0.9
     command_timeout: float = 0.0
-    profile: ProfileLimits = ProfileLimits()
+    profile: ProfileLimits = DEFAULT_PROFILE
 
     def stopping_distance(self, velocity: float) -> float:
         """Distance to stop from ``velocity`` braking at max_acceleration, v²/(2a) [m]."""

@@ -20,7 +20,8 @@ from ballscrew_ros.model.dynamics import (AxisMatrices, DampingCoefficients, axi
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.params import ModelParams, ParameterError
-from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
+from ballscrew_ros.servo import (DEFAULT_PROFILE, ProfileLimits, ServoLimits, feed_acceleration,
+                                 travel_guard)
 from ballscrew_ros.solvers.newmark import (BlockLoad, IntegratorState, initial_acceleration,
                                            newmark_step)
 from ballscrew_ros.solvers.static import static_equilibrium
@@ -186,7 +187,7 @@ VELOCITY_HOLD = AxisCommand()
 
 def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration: float = 5.0,
                    command_timeout: float = 0.0,
-                   profile: ProfileLimits = ProfileLimits()) -> ServoLimits:
+                   profile: ProfileLimits | None = None) -> ServoLimits:
     """Soft travel limits from the screw and nut lengths: the nut's ends stay TRAVEL_MARGIN
     inside the screw."""
     g = params.geometry
@@ -195,7 +196,7 @@ def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration
     return ServoLimits(max_speed=max_speed, max_acceleration=max_acceleration,
                        travel_min=nut_end + TRAVEL_MARGIN,
                        travel_max=g.screw_length - nut_end - TRAVEL_MARGIN,
-                       command_timeout=command_timeout, profile=profile)
+                       command_timeout=command_timeout, profile=profile or DEFAULT_PROFILE)
 
 
 class Session:
@@ -329,7 +330,7 @@ class Session:
     def advance(self, n_outputs: int = 1) -> Samples:
         """Run n_outputs output periods; one row each, at the end of the period."""
         out = Samples.empty(n_outputs)
-        period, dt = self.output_period, self.params.integrator.dt
+        dt = self.params.integrator.dt
         force = np.array(self.command.force, dtype=float)
         amplitude = np.array(self.command.amplitude, dtype=float)
         for row in range(n_outputs):

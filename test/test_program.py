@@ -112,3 +112,16 @@ def test_shipped_programs_parse():
     assert "demo.nc" in names and len(names) >= 3
     for path in PROGRAMS.glob("*.nc"):
         assert parse(path.read_text()).blocks
+
+
+def test_motion_bench_reports_every_figure():
+    """The benchmark runs and reports each feed's figures (values printed, not asserted)."""
+    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.motion.bench", "--travel-mm", "0.5",
+                        "--set", "integrator.dt=1e-4"], capture_output=True, text=True,
+                       timeout=600, check=False)
+    assert r.returncode == 0, r.stderr
+    feeds = json.loads(r.stdout.strip().splitlines()[-1])["feeds"]
+    assert set(feeds) == {"200", "400", "600", "800"}
+    for f in feeds.values():
+        assert f["peak_following_error_um"] > 0 and f["ruckig_us_per_period"] > 0
+        assert 0 < f["ruckig_share_of_period_compute"] < 1

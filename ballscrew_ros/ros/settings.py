@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from ballscrew_ros.servo import ProfileLimits, ServoLimits
+from ballscrew_ros.servo import DEFAULT_PROFILE, ProfileLimits, ServoLimits
 
 
 @dataclass(frozen=True)
@@ -51,7 +51,7 @@ class Settings:
     amplitude: tuple[float, float, float]     # N, harmonic excitation A (x, y, z)
     frequency: float                          # Hz, excitation f (ω = 2πf)
     gravity: tuple[float, float, float]       # m/s², added to the IMU's linear_acceleration
-    profile: ProfileLimits = ProfileLimits()  # servo.max_velocity/_acceleration/_jerk
+    profile: ProfileLimits = DEFAULT_PROFILE  # servo.max_velocity/_acceleration/_jerk
 
     @property
     def omega(self) -> float:
