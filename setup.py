@@ -26,6 +26,7 @@ SCRIPTS = {
     "ballscrew-replay": "ballscrew_ros.cli.replay:main",
     "ballscrew-twin": "ballscrew_ros.cli.twin:main",
     "ballscrew-machine": "ballscrew_ros.cli.machine:main",
+    "ballscrew-program": "ballscrew_ros.cli.program:main",
 }
 
 setup(
