@@ -37,8 +37,8 @@ from ballscrew_ros.bag.types import canonical_cdr
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
-from ballscrew_ros.ros.recorder import (KEY_BACKEND, KEY_MODEL, KEY_PARAMETERS, KEY_START,
-                                        KEY_TOPICS, settings_from_message)
+from ballscrew_ros.ros.recorder import (KEY_BACKEND, KEY_MODEL, KEY_ORIGIN, KEY_PARAMETERS,
+                                        KEY_START, KEY_TOPICS, settings_from_message)
 from ballscrew_ros.ros.settings import Structure, runtime_settings, structure
 from ballscrew_ros.session import Session, default_limits
 
@@ -141,6 +141,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
     outputs = {r: desc.topics[r] for r in OUTPUT_ROLES if r in desc.topics}
     custom = {**desc.custom_data, "ballscrew_ros.replay_of": str(bag),
               KEY_BACKEND: session.backend.name}
+    origin = int(desc.custom_data.get(KEY_ORIGIN, "0"))   # ROS time of model time 0
     periods = 0
     t_wall = time.perf_counter()
     with BagWriter(out, flush_period=flush_period, custom_data=custom) as writer:
@@ -149,7 +150,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
             if topic is not None and topic in desc.types:
                 writer.add_topic(topic, desc.types[topic])
         while True:
-            boundary = convert.to_ns(driver.model_time)
+            boundary = origin + driver.model_time_ns
             late = [t for t in inputs if t < boundary]
             if late:
                 raise ReplayError(f"{bag}: input logged at {min(late) * 1e-9:.9f} s is not on "
@@ -170,7 +171,8 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                 else:
                     h.received.append(Received(role, msg, raw.publish_time_ns))
             driver.handover(h)
-            samples, t_ns = driver.advance()
+            samples, model_ns = driver.advance()
+            t_ns = origin + model_ns
             for role, msg in convert.output_messages(samples, 0, t_ns, frames,
                                                      driver.settings.gravity,
                                                      periods % st.pose_every == 0,

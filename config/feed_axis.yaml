@@ -11,9 +11,9 @@
     start_position: 0.5         # ξ = z_nut / L at the start
     fixed_position: false       # hold ξ constant (the paper's assumption)
     backend: auto               # auto (compiled fast path where it exists) | fast | reference
-    frame_id: feed_axis_base    # pose, accel and the expected frame of commands
-    imu_frame_id: accelerometer # the accelerometer on the nut end face (urdf/ballscrew_axis.urdf)
-    joint_name: feed_axis_joint
+    # frame_id (pose, accel, commands; default feed_axis_base), imu_frame_id (accelerometer)
+    # and joint_name (feed_axis_joint) are prefixed with the namespace by default
+    # (-r __ns:=/x_axis → x_axis/feed_axis_base): set them here only to override that.
     diagnostics_period: 1.0     # [s, wall clock]
     speed_factor: 1.0           # 1 = real time, > 1 faster, 0 = as fast as possible
     limits:

@@ -1,20 +1,27 @@
 """`ballscrew-axis` / `ros2 run ballscrew_ros feed_axis`: the feed-axis node.
 
 Loads the shipped config/feed_axis.yaml first; `--ros-args --params-file FILE` and `-p name:=value`
-given by the user override it. SIGINT/SIGTERM stop the simulation thread and finalize a recording.
+given by the user override it. SIGINT/SIGTERM stop the simulation thread, which finalizes a
+recording while ROS still runs (a second signal during that is ignored, with a word), then ROS
+shuts down.
 """
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.signals import SignalHandlerOptions
 
 from ballscrew_ros.params import ParameterError
+from ballscrew_ros.ros.parameters import check_overrides
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 DEFAULT_PARAMS = Path(__file__).resolve().parent.parent / "config" / "feed_axis.yaml"
@@ -30,6 +37,29 @@ def _executor(name: str):
     return SingleThreadedExecutor()
 
 
+class _Stopping:
+    """SIGINT/SIGTERM → set; a repeated signal only says that shutdown is under way (so it
+    cannot interrupt the finalization of a bag)."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._on_signal)
+
+    def _on_signal(self, signum: int, _frame) -> None:
+        if self.event.is_set():
+            print("feed_axis: already stopping (finalizing the recording)", file=sys.stderr,
+                  flush=True)
+        self.event.set()
+
+
+def _spin(executor) -> None:
+    try:
+        executor.spin()
+    except (ExternalShutdownException, RCLError):   # the context went first
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     ap = argparse.ArgumentParser(prog="ballscrew-axis", description=__doc__.splitlines()[0],
@@ -39,32 +69,45 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--executor", choices=("single", "events"), default="single",
                     help="rclpy executor for callbacks (default single)")
     opts, ros_args = ap.parse_known_args(argv)
+    try:
+        ros_args = check_overrides(ros_args)
+    except ValueError as exc:
+        print(f"feed_axis: {exc}", file=sys.stderr)
+        return 2
     defaults = ["--ros-args", "--params-file", str(DEFAULT_PARAMS), "--"]
     args = ["feed_axis", *(defaults if DEFAULT_PARAMS.is_file() else []), *ros_args]
     from ballscrew_ros.ros.node import FeedAxisNode
-    node = None
+    stopping = _Stopping()
     try:
-        with rclpy.init(args=args):
-            try:
-                node = FeedAxisNode()
-            except (ValueError, ParameterError, ConvergenceError,
-                    InvalidParameterValueException, InvalidParameterTypeException) as exc:
-                print(f"feed_axis: {exc}", file=sys.stderr)
-                return 2
-            executor = _executor(opts.executor)
-            executor.add_node(node)
-            node.start()
-            node.get_logger().info(
-                f"feed axis running: backend {node.driver.session.backend.name}, output period "
-                f"{node.driver.session.output_period * 1e3:g} ms, speed_factor "
-                f"{node.driver.settings.speed_factor:g}")
-            executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.stop()
-            node.close_recording()
+        context = rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:   # an unparsable --params-file, a malformed argument
+        print(f"feed_axis: bad ROS arguments: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+    with context:
+        try:
+            node = FeedAxisNode()
+        except (ValueError, ParameterError, ConvergenceError,
+                InvalidParameterValueException, InvalidParameterTypeException) as exc:
+            print(f"feed_axis: {exc}", file=sys.stderr)
+            return 2
+        node.context.on_shutdown(stopping.event.set)
+        executor = _executor(opts.executor)
+        executor.add_node(node)
+        spinner = threading.Thread(target=_spin, args=(executor,), name="executor", daemon=True)
+        try:
+            spinner.start()
+            if node.prepare(stopping.event):
+                node.start()
+                node.get_logger().info(
+                    f"feed axis running: backend {node.driver.session.backend.name}, output "
+                    f"period {node.driver.session.output_period * 1e3:g} ms, speed_factor "
+                    f"{node.driver.settings.speed_factor:g}")
+            stopping.event.wait()
+        finally:
+            node.stop()   # finalizes the recording and says so while ROS still runs
+            executor.shutdown(timeout_sec=1.0)
+            spinner.join(timeout=5.0)
+            node.destroy_node()
     return 0
 
 

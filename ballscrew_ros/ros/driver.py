@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ballscrew_ros.ros.convert import CommandRejected, force_command, to_ns, velocity_command
+from ballscrew_ros.ros.convert import CommandRejected, force_command, velocity_command
 from ballscrew_ros.ros.settings import Settings
 from ballscrew_ros.session import AxisCommand, Samples, Session
 
@@ -24,7 +24,7 @@ CMD_FORCE = "cmd_force"
 @dataclass(frozen=True)
 class Received:
     """A command message as received; ``receive_ns`` is the time its stamp is checked against
-    (model time when the node publishes /clock, else the wall clock)."""
+    (the clock of the output stamps: ROS time of the run's start + model time)."""
 
     kind: str          # CMD_VEL or CMD_FORCE
     msg: Any
@@ -47,8 +47,9 @@ class Rejection:
 
 
 class AxisDriver:
-    """The session plus the held command values; stamps are model time, continuous over resets
-    (``epoch`` is the model time at the last reset)."""
+    """The session plus the held command values; stamps are model time, continuous over resets:
+    integer ns = output periods since the start (``steps``) × the output period, never a float
+    sum, so every stamp lies on the output grid."""
 
     def __init__(self, session: Session, settings: Settings, frame_id: str) -> None:
         self.session = session
@@ -57,14 +58,18 @@ class AxisDriver:
         self.settings = settings
         self.velocity = session.command.feed_velocity
         self.force = session.command.force
-        self.epoch = 0.0
+        self.steps = 0
         self.last_velocity_time = 0.0
         self._use(settings)
         self._command(velocity_fresh=False)
 
     @property
+    def model_time_ns(self) -> int:
+        return round(self.steps * self.session.output_period * 1e9)
+
+    @property
     def model_time(self) -> float:
-        return self.epoch + self.session.t
+        return self.model_time_ns * 1e-9
 
     def _use(self, settings: Settings) -> None:
         self.settings = settings
@@ -79,11 +84,10 @@ class AxisDriver:
     def handover(self, h: Handover) -> list[Rejection]:
         """Apply what arrived; the messages that were not applied, with the reason."""
         if h.reset:
-            self.epoch += self.session.t
             self.session.reset()
             self.velocity = self.session.command.feed_velocity
             self.force = self.session.command.force
-            self.last_velocity_time = self.epoch
+            self.last_velocity_time = self.model_time
         if h.settings is not None:
             self._use(h.settings)
         s = self.settings
@@ -110,4 +114,5 @@ class AxisDriver:
     def advance(self) -> tuple[Samples, int]:
         """One output period: its sample row and its stamp [ns of model time]."""
         out = self.session.advance(1)
-        return out, to_ns(self.epoch + float(out.t[0]))
+        self.steps += 1
+        return out, self.model_time_ns

@@ -2,33 +2,48 @@
 :class:`~ballscrew_ros.session.Session`).
 
 Two threads. The executor thread runs the subscriptions, services and parameter callbacks; they
-only put what arrived into a lock-protected hand-over slot. The simulation thread takes the slot
-once per output period, applies it (:class:`~ballscrew_ros.ros.driver.AxisDriver`), advances the
-model one output period, publishes (rclpy publishers are thread-safe) and records, then sleeps to
+only put what arrived into a lock-protected hand-over slot and return at once (no callback ever
+waits for the simulation). The simulation thread takes the slot once per output period, applies
+it (:class:`~ballscrew_ros.ros.driver.AxisDriver`; recording start/stop too, so only this thread
+touches a recorder), advances the model one output period, publishes and records, then sleeps to
 an absolute deadline on the monotonic clock (period / speed_factor apart). When the model cannot
 keep up, model time falls behind: no physics is skipped, the overrun is counted, and once the lag
-exceeds ``max_lag`` the deadline is moved to now (no unbounded catch-up), with a throttled warning.
+exceeds ``max_lag`` the deadline is moved to now (no unbounded catch-up).
+
+Time: a stamp is ``origin + model time``, with model time an integer number of ns (output periods
+× the period). ``origin`` is the node clock (ROS time) when the node starts, so at speed_factor 1
+the stamps run with every other node's clock; it is 0 with ``publish_clock`` or ``use_sim_time``
+(stamps = model time = /clock). Command stamps are checked against the same clock.
+
+Logging from the simulation thread is counted, not per event: rejected commands, limit hits and
+lag are summarised at most once per ``WARN_PERIOD`` (rclpy's throttled logging costs ~0.3 ms a
+call even when it prints nothing).
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass, field
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import (AccelStamped, PoseStamped, Twist, TwistStamped, Vector3Stamped,
                                WrenchStamped)
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from ballscrew_ros.bag import BagError
+from ballscrew_ros.bag.writer import refuse_existing
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
@@ -42,10 +57,24 @@ from ballscrew_ros.solvers.errors import ConvergenceError
 
 #: commands kept between two output periods before the oldest are dropped (and counted)
 MAX_PENDING = 10000
-WARN_PERIOD = 2.0   # s between repeats of a throttled warning
+#: subscription depth of the command topics: 0.5 s of a 2 kHz stream while the executor is busy
+COMMAND_DEPTH = 1000
+#: request queue of each service: a burst of parallel calls is answered, not dropped
+SERVICE_DEPTH = 1000
+WARN_PERIOD = 2.0   # s between two summaries of the same kind of warning
 LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
               "travel": "soft travel limit reached: decelerating to a stop",
               "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding"}
+STOP = None   # a record operation: detach and finalize the recorder
+
+
+@dataclass
+class Taken:
+    """What the simulation thread takes at one boundary: the driver's hand-over and the
+    recording operations in call order (a Recorder to attach, or STOP)."""
+
+    handover: Handover
+    record: list[Recorder | None] = field(default_factory=list)
 
 
 class Slot:
@@ -53,33 +82,73 @@ class Slot:
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._pending = Handover()
+        self._pending = Taken(Handover())
         self.dropped = 0
 
     def put(self, received: Received) -> None:
         with self._lock:
-            self._pending.received.append(received)
-            if len(self._pending.received) > MAX_PENDING:
-                del self._pending.received[0]
+            pending = self._pending.handover.received
+            pending.append(received)
+            if len(pending) > MAX_PENDING:
+                del pending[0]
                 self.dropped += 1
 
     def put_settings(self, settings: Settings) -> None:
         with self._lock:
-            self._pending.settings = settings
+            self._pending.handover.settings = settings
 
     def put_reset(self) -> None:
         with self._lock:
-            self._pending.reset = True
+            self._pending.handover.reset = True
 
-    def take(self) -> Handover:
+    def put_record(self, op: Recorder | None) -> None:
         with self._lock:
-            h, self._pending = self._pending, Handover()
-        return h
+            self._pending.record.append(op)
+
+    def take(self) -> Taken:
+        with self._lock:
+            t, self._pending = self._pending, Taken(Handover())
+        return t
+
+
+class Throttle:
+    """True at most once per ``period`` of the monotonic clock (a float compare per call)."""
+
+    def __init__(self, period: float = WARN_PERIOD) -> None:
+        self.period = period
+        self._next = 0.0
+
+    def due(self, now: float) -> bool:
+        if now < self._next:
+            return False
+        self._next = now + self.period
+        return True
+
+
+class SequenceGaps:
+    """Commands lost before the executor took them (a full subscription queue): gaps in each
+    publisher's publication sequence numbers, where the middleware provides them."""
+
+    def __init__(self) -> None:
+        self._last: dict[bytes, int] = {}
+        self.lost = 0
+
+    def seen(self, info: dict[str, Any]) -> None:
+        seq = info.get("publication_sequence_number")
+        gid = info.get("publisher_gid")
+        if not seq or gid is None:
+            return
+        key = bytes(gid["data"]) if isinstance(gid, dict) else bytes(gid)
+        last = self._last.get(key)
+        if last is not None and seq > last + 1:
+            self.lost += seq - last - 1
+        if last is None or seq > last:
+            self._last[key] = seq
 
 
 class FeedAxisNode(Node):
     """The virtual feed axis; :meth:`start` the simulation thread after construction and
-    :meth:`stop` it before the context shuts down."""
+    :meth:`stop` it (which finalizes a recording) before the context shuts down."""
 
     def __init__(self, name: str = "feed_axis", **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
@@ -89,46 +158,50 @@ class FeedAxisNode(Node):
         settings = runtime_settings(values)
         st = self.structure
         self.frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name)
-        session = Session(self.model_params, position=st.start_position,
-                          output_period=st.output_period, backend=st.backend,
-                          limits=default_limits(self.model_params),
-                          fixed_position=st.fixed_position)
-        self.driver = AxisDriver(session, settings, st.frame_id)
+        self.driver = AxisDriver(self._new_session(), settings, st.frame_id)
+        #: ROS time [ns] of model time 0 (see the module docstring)
+        self.origin_ns = (0 if st.publish_clock or self.get_parameter("use_sim_time").value
+                          else self.get_clock().now().nanoseconds)
         self.report = AxisReport()
         self.slot = Slot()
-        self.recorder: Recorder | None = None
+        self.gaps = SequenceGaps()
+        self.recorder: Recorder | None = None    # simulation thread: the bag being written
+        self._recording: Recorder | None = None  # executor thread: started and not stopped
         self._stop = threading.Event()
-        self._reset_done = threading.Condition()
-        self._resets = 0
         self._thread = threading.Thread(target=self._run, name="feed_axis_sim", daemon=True)
+        self._rejected = 0            # since the last rejection summary
+        self._last_rejection = ""
+        self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag")}
+        self._said_once: set[str] = set()
 
         qos = QoSOverridingOptions.with_default_policies()
-        self.pub_pose = self.create_publisher(PoseStamped, "worktable/pose", 10,
-                                              qos_overriding_options=qos)
-        self.pub_accel = self.create_publisher(AccelStamped, "worktable/accel", 10,
-                                               qos_overriding_options=qos)
-        self.pub_imu = self.create_publisher(Imu, "worktable/imu", 10, qos_overriding_options=qos)
-        self.pub_deflection = self.create_publisher(Vector3Stamped, "worktable/deflection", 10,
-                                                    qos_overriding_options=qos)
-        self.pub_joint = self.create_publisher(JointState, "joint_states", 10,
-                                               qos_overriding_options=qos)
-        self.pub_contact = self.create_publisher(Float64MultiArray, "worktable/contact", 10,
-                                                 qos_overriding_options=qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.pub_clock = (self.create_publisher(Clock, "/clock", 10) if st.publish_clock
-                          else None)
+        outputs = {"pose": (PoseStamped, "worktable/pose"),
+                   "accel": (AccelStamped, "worktable/accel"),
+                   "imu": (Imu, "worktable/imu"),
+                   "deflection": (Vector3Stamped, "worktable/deflection"),
+                   "joint_states": (JointState, "joint_states"),
+                   "contact": (Float64MultiArray, "worktable/contact")}
         self.publishers_by_role = {
-            "pose": self.pub_pose, "accel": self.pub_accel, "imu": self.pub_imu,
-            "deflection": self.pub_deflection, "joint_states": self.pub_joint,
-            "contact": self.pub_contact, "diagnostics": self.pub_diag,
-            **({"clock": self.pub_clock} if self.pub_clock is not None else {})}
+            role: self.create_publisher(cls, topic, 10, qos_overriding_options=qos)
+            for role, (cls, topic) in outputs.items()}
+        self.publishers_by_role["diagnostics"] = self.create_publisher(
+            DiagnosticArray, "/diagnostics", 10)
+        if st.publish_clock:   # global by design: one /clock per ROS graph (see _clock_check)
+            self.publishers_by_role["clock"] = self.create_publisher(Clock, "/clock", 10)
+        self.topics = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
+        events = SubscriptionEventCallbacks(use_default_callbacks=False)
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist
-        self.create_subscription(vel_type, "cmd_vel", lambda m: self._receive(CMD_VEL, m), 10)
+        self.create_subscription(vel_type, "cmd_vel", lambda m, i: self._receive(CMD_VEL, m, i),
+                                 COMMAND_DEPTH, event_callbacks=events)
         self.create_subscription(WrenchStamped, "cmd_force",
-                                 lambda m: self._receive(CMD_FORCE, m), 10)
-        self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_service(Trigger, "~/record/start", self._on_record_start)
-        self.create_service(Trigger, "~/record/stop", self._on_record_stop)
+                                 lambda m, i: self._receive(CMD_FORCE, m, i), COMMAND_DEPTH,
+                                 event_callbacks=events)
+        service_qos = QoSProfile(depth=SERVICE_DEPTH)
+        self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos)
+        self.create_service(Trigger, "~/record/start", self._on_record_start,
+                            qos_profile=service_qos)
+        self.create_service(Trigger, "~/record/stop", self._on_record_stop,
+                            qos_profile=service_qos)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.context.on_shutdown(self._stop.set)
@@ -137,19 +210,38 @@ class FeedAxisNode(Node):
             if error:   # the simulation goes on without a recording
                 self.get_logger().error(f"not recording: {error}")
 
-    # -- topic names (fully resolved, as recorded) ------------------------------------------
+    def _new_session(self) -> Session:
+        st = self.structure
+        return Session(self.model_params, position=st.start_position,
+                       output_period=st.output_period, backend=st.backend,
+                       limits=default_limits(self.model_params), fixed_position=st.fixed_position)
+
+    def prepare(self, cancelled: threading.Event) -> bool:
+        """Compile the model before anything is published (numba caches the machine code, so
+        this takes long on the first start only); False if ``cancelled`` was set meanwhile."""
+        if self.driver.session.backend.name != "reference":
+            self.get_logger().info("compiling the model (first start only) ...")
+            t0 = time.monotonic()
+            self._new_session().advance(1)   # a throwaway run: the axis' state is untouched
+            self.get_logger().info(f"model ready in {time.monotonic() - t0:.1f} s")
+        return not cancelled.is_set()
+
+    # -- time ---------------------------------------------------------------------------------
+    def stamp_ns(self, model_ns: int) -> int:
+        """The stamp (ROS time) of model time ``model_ns``."""
+        return self.origin_ns + model_ns
+
+    def now_ns(self) -> int:
+        """Now on the stamps' clock: what a command's stamp is checked against."""
+        return self.origin_ns + self.driver.model_time_ns
+
     def topic(self, name: str) -> str:
         return self.resolve_topic_name(name)
 
-    # -- executor thread --------------------------------------------------------------------
-    def receive_ns(self) -> int:
-        """The time a command's stamp is checked against: model time with /clock, else wall."""
-        if self.pub_clock is not None:
-            return convert.to_ns(self.driver.model_time)
-        return time.time_ns()
-
-    def _receive(self, kind: str, msg: Any) -> None:
-        self.slot.put(Received(kind, msg, self.receive_ns()))
+    # -- executor thread: put and return ------------------------------------------------------
+    def _receive(self, kind: str, msg: Any, info: dict[str, Any]) -> None:
+        self.gaps.seen(info)
+        self.slot.put(Received(kind, msg, self.now_ns()))
 
     def _check_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         reason = validate_change(self, changes)
@@ -161,25 +253,68 @@ class FeedAxisNode(Node):
                 {name: self.get_parameter(name).value for name in RUNTIME}))
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        with self._reset_done:
-            target = self._resets + 1
-            self.slot.put_reset()
-            done = self._reset_done.wait_for(lambda: self._resets >= target, timeout=30.0)
-        response.success = bool(done)
-        response.message = (f"reset to the initial state at model time "
-                            f"{self.driver.model_time:.6f} s" if done else
-                            "reset requested; the simulation thread did not confirm")
+        self.slot.put_reset()
+        response.success = True
+        response.message = (f"reset queued: the model restarts from its initial state at the "
+                            f"next output period (model time > {self.driver.model_time:.6f} s)")
         return response
 
-    # -- simulation thread ------------------------------------------------------------------
+    def _on_record_start(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        error = self.start_recording(self.get_parameter("record.path").value)
+        res.success = not error
+        res.message = error or f"recording to {self._recording.path} from the next output period"
+        return res
+
+    def _on_record_stop(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
+        rec = self._recording
+        if rec is None:
+            res.success, res.message = False, "not recording"
+            return res
+        self._recording = None
+        self.slot.put_record(STOP)
+        res.success = True
+        res.message = (f"stopping: {rec.path} is finalized at the next output period "
+                       "(log line 'recording finalized')")
+        return res
+
+    def start_recording(self, path: str) -> str:
+        """Open a new bag at ``path`` and hand it to the simulation thread, which records from
+        the next output period on; '' or the error (executor thread or before :meth:`start`)."""
+        if self._recording is not None:
+            return f"already recording to {self._recording.path}"
+        if not path:
+            return "record.path is empty: set it to a bag directory that does not exist yet"
+        names = {**self.topics, CMD_VEL: self.topic("cmd_vel"), CMD_FORCE: self.topic("cmd_force")}
+        fqn = self.get_fully_qualified_name()
+        topics = record_topics(names, fqn)
+        info = custom_data(parameter_values(self), to_dict(self.model_params),
+                           self.driver.session.backend.name, fqn, topics)
+        vel_type = ("geometry_msgs/msg/TwistStamped" if self.structure.cmd_vel_stamped
+                    else "geometry_msgs/msg/Twist")
+        try:
+            refuse_existing(path)
+            # model time of the first recorded boundary: 0 before the thread runs, else the
+            # boundary the simulation thread is heading for (it attaches there)
+            rec = Recorder(path, self.get_parameter("record.flush_period").value, topics, info,
+                           self.driver.model_time_ns, self.origin_ns, vel_type)
+        except BagError as exc:
+            return str(exc)
+        self._recording = rec
+        self.slot.put_record(rec)
+        self.get_logger().info(f"recording to {path}")
+        return ""
+
+    # -- simulation thread --------------------------------------------------------------------
     def start(self) -> None:
         self._thread.start()
 
     def stop(self) -> None:
-        """Stop the simulation thread (then the recorder can be closed)."""
+        """Stop the simulation thread; it finalizes the recording before it ends."""
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join()
+        else:   # never started: finalize what start_recording opened
+            self._finish()
 
     def _run(self) -> None:
         try:
@@ -187,6 +322,13 @@ class FeedAxisNode(Node):
         except Exception as exc:   # the context went away under a publish, or a bug: say so
             if not self._stop.is_set() and self.context.ok():
                 self.get_logger().error(f"simulation thread stopped: {exc!r}")
+        finally:
+            self._finish()
+
+    def _finish(self) -> None:
+        """Finalize the recording and any recorder handed over but not attached yet."""
+        self._record_ops(self.slot.take().record)
+        self._close_recorder()
 
     def _loop(self) -> None:
         st = self.structure
@@ -196,9 +338,9 @@ class FeedAxisNode(Node):
         samples: Samples | None = None
         n = 0
         while not self._stop.is_set():
-            h = self.slot.take()
-            self._handover(h)
-            if h.settings is not None:
+            taken = self.slot.take()
+            self._handover(taken)
+            if taken.handover.settings is not None:
                 deadline = time.monotonic()   # a new speed_factor paces from now
             if not self.report.model_error:
                 try:
@@ -222,110 +364,124 @@ class FeedAxisNode(Node):
                     self.report.step_overruns += 1
                     if lag > self.driver.settings.max_lag:
                         deadline = now
-                        self.get_logger().warning(
-                            f"model behind the wall clock by more than max_lag = "
-                            f"{self.driver.settings.max_lag:g} s: model time falls behind "
-                            "(see rtf in /diagnostics)", throttle_duration_sec=WARN_PERIOD)
+                        if self._throttles["lag"].due(now):
+                            self.get_logger().warning(
+                                f"model behind the wall clock by more than max_lag = "
+                                f"{self.driver.settings.max_lag:g} s: model time falls behind "
+                                "(see rtf in /diagnostics)")
                 else:
                     time.sleep(deadline - now)
+            if self._rejected and self._throttles["rejected"].due(now):
+                self.get_logger().warning(
+                    f"{self._rejected} command(s) not applied since the last report; last: "
+                    f"{self._last_rejection}")
+                self._rejected = 0
             if now >= next_diag:
                 next_diag = now + st.diagnostics_period
                 self._diagnostics(samples)
 
-    def _handover(self, h: Handover) -> None:
-        boundary_ns = convert.to_ns(self.driver.model_time)
+    def _handover(self, taken: Taken) -> None:
+        h = taken.handover
+        boundary_ns = self.stamp_ns(self.driver.model_time_ns)
+        self._record_ops(taken.record)
         rejected = self.driver.handover(h)
-        rec = self.recorder
-        if rec is not None:
-            with rec.lock:
-                rec.handover(h, boundary_ns)
+        if self.recorder is not None:
+            self.recorder.handover(h, boundary_ns)
         for r in rejected:
             self.report.reject(r.reason)
-            self.get_logger().warning(f"{self.topic(r.received.kind)} not applied: {r.reason}",
-                                      throttle_duration_sec=WARN_PERIOD)
+            self._rejected += 1
+            self._last_rejection = f"{self.topic(r.received.kind)}: {r.reason}"
         if h.reset:
-            with self._reset_done:
-                self._resets += 1
-                self._reset_done.notify_all()
             self.report.model_error = ""
 
-    def _publish(self, s: Samples, t_ns: int, with_pose: bool) -> None:
-        out = convert.output_messages(s, 0, t_ns, self.frames, self.driver.settings.gravity,
-                                      with_pose, self.pub_clock is not None)
-        for role, msg in out:
-            self.publishers_by_role[role].publish(msg)
+    def _record_ops(self, ops: list[Recorder | None]) -> None:
+        for op in ops:
+            if op is STOP:
+                self._close_recorder()
+            else:
+                self._close_recorder()   # never two: the executor thread stops one first
+                self.recorder = op
+
+    def _close_recorder(self) -> None:
+        rec, self.recorder = self.recorder, None
+        if rec is None:
+            return
+        rec.close()
+        self._say(f"recording finalized: {rec.path} ({rec.writer.message_count} messages)")
+        if rec.error:
+            self.get_logger().error(f"recording {rec.path}: {rec.error}")
+
+    def _say(self, text: str) -> None:
+        """Log while the context lives (never 'Failed to publish log message to rosout')."""
+        if self.context.ok():
+            self.get_logger().info(text)
+        else:
+            print(f"[{self.get_fully_qualified_name()}] {text}", flush=True)
+
+    def _emit(self, role: str, msg: Any, t_ns: int) -> None:
+        """Publish one output and record the same CDR bytes (the one publishing path)."""
+        data = serialize_message(msg)
+        pub = self.publishers_by_role[role]
+        pub.publish(data)
         rec = self.recorder
         if rec is not None:
-            with rec.lock:
-                rec.outputs([(self.publishers_by_role[role].topic_name, msg)
-                             for role, msg in out], t_ns)
-        for name in self.report.sample(s, 0):
-            self.get_logger().warning(f"{LIMIT_TEXT[name]} at model time {s.t[0]:.4f} s (nut at "
-                                      f"{s.nut_position[0]:.4f} m)",
-                                      throttle_duration_sec=WARN_PERIOD)
+            rec.write(pub.topic_name, data, t_ns, t_ns)
+
+    def _publish(self, s: Samples, model_ns: int, with_pose: bool) -> None:
+        t_ns = self.stamp_ns(model_ns)
+        for role, msg in convert.output_messages(s, 0, t_ns, self.frames,
+                                                 self.driver.settings.gravity, with_pose,
+                                                 "clock" in self.publishers_by_role):
+            self._emit(role, msg, t_ns)
+        self._check_recorder()
+        new = self.report.sample(s, 0)
+        if new and self._throttles["limit"].due(time.monotonic()):
+            for name in new:
+                self.get_logger().warning(
+                    f"{LIMIT_TEXT[name]} at model time {model_ns * 1e-9:.4f} s (nut at "
+                    f"{s.nut_position[0]:.4f} m)")
+
+    def _check_recorder(self) -> None:
+        """A failed recording (disk full, ...) is said once, when it happens."""
+        rec = self.recorder
+        if rec is not None and rec.error and rec.path not in self._said_once:
+            self._said_once.add(rec.path)
+            self.get_logger().error(f"recording {rec.path} failed, the simulation goes on: "
+                                    f"{rec.error}")
 
     def _diagnostics(self, s: Samples | None) -> None:
         self.report.dropped_commands = self.slot.dropped
+        self.report.lost_commands = self.gaps.lost
         d = self.driver
         extra = {"backend": d.session.backend.name,
                  "command_age_s": f"{d.model_time - d.last_velocity_time:.6f}",
-                 "commanded_velocity_m_s": f"{d.velocity:g}"}
+                 "commanded_velocity_m_s": f"{d.velocity:g}",
+                 "stamp_origin_ns": str(self.origin_ns)}
+        problems = []
         rec = self.recorder
         extra.update(rec.status() if rec is not None else {"recording": "off"})
-        level, message, values = self.report.summary(s, d.settings.speed_factor, extra)
-        msg = convert.diagnostics_msg(convert.to_ns(d.model_time),
+        if rec is not None and rec.error:
+            problems.append(f"recording failed: {rec.error}")
+        clock = self._clock_check()
+        if clock:
+            problems.append(clock)
+        level, message, values = self.report.summary(s, d.settings.speed_factor, extra, problems)
+        msg = convert.diagnostics_msg(self.stamp_ns(d.model_time_ns),
                                       f"{self.get_fully_qualified_name()}: feed axis", level,
                                       message, values)
-        self.pub_diag.publish(msg)
-        if rec is not None:
-            with rec.lock:
-                rec.outputs([(self.pub_diag.topic_name, msg)], convert.to_ns(d.model_time))
+        self._emit("diagnostics", msg, self.stamp_ns(d.model_time_ns))
 
-    # -- recording ----------------------------------------------------------------------------
-    def start_recording(self, path: str) -> str:
-        """Record from the next output period into a new bag at ``path``; '' or the error."""
-        if self.recorder is not None:
-            return f"already recording to {self.recorder.path}"
-        if not path:
-            return "record.path is empty: set it to a bag directory that does not exist yet"
-        st = self.structure
-        names = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
-        names.update({CMD_VEL: self.topic("cmd_vel"), CMD_FORCE: self.topic("cmd_force")})
-        fqn = self.get_fully_qualified_name()
-        topics = record_topics(names, fqn)
-        info = custom_data(parameter_values(self), to_dict(self.model_params),
-                           self.driver.session.backend.name, fqn, topics)
-        vel_type = ("geometry_msgs/msg/TwistStamped" if st.cmd_vel_stamped
-                    else "geometry_msgs/msg/Twist")
-        try:
-            self.recorder = Recorder(path, self.get_parameter("record.flush_period").value,
-                                     topics, info, convert.to_ns(self.driver.model_time),
-                                     vel_type)
-        except BagError as exc:
-            return str(exc)
-        self.get_logger().info(f"recording to {path}")
-        return ""
-
-    def close_recording(self) -> str:
-        """Finalize the bag being recorded (safe from any thread); '' or what went wrong."""
-        rec, self.recorder = self.recorder, None
-        if rec is None:
-            return "not recording"
-        with rec.lock:      # the simulation thread is not writing now
-            rec.close()
-        self.get_logger().info(f"recording finalized: {rec.path} "
-                               f"({rec.writer.message_count} messages)")
-        if rec.error:
-            self.get_logger().error(f"recording {rec.path}: {rec.error}")
-        return rec.error
-
-    def _on_record_start(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        error = self.start_recording(self.get_parameter("record.path").value)
-        res.success, res.message = not error, error or f"recording to {self.recorder.path}"
-        return res
-
-    def _on_record_stop(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        path = self.recorder.path if self.recorder is not None else ""
-        error = self.close_recording()
-        res.success, res.message = not error, error or f"finalized {path}"
-        return res
+    def _clock_check(self) -> str:
+        """/clock is global (every node with use_sim_time reads it): a second publisher makes
+        time jump back and forth, so say so (diagnostics WARN, one log line)."""
+        if "clock" not in self.publishers_by_role:
+            return ""
+        others = self.count_publishers("/clock") - 1
+        if others <= 0:
+            return ""
+        text = (f"{others} other publisher(s) of /clock: time jumps between them; set "
+                "publish_clock on one axis only (or remap /clock)")
+        if "clock" not in self._said_once:
+            self._said_once.add("clock")
+            self.get_logger().warning(text)
+        return text

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import fields
 from typing import Any
 
+import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -76,9 +77,22 @@ NODE_PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
 }
 
 
+#: frames and joint whose default is prefixed with the node's namespace (/x_axis → x_axis/...)
+NAMESPACED = ("frame_id", "imu_frame_id", "joint_name")
+
+
+def namespaced(name: str, namespace: str) -> str:
+    """``name`` under ``namespace`` the way tf prefixes do it: '/x_axis' → 'x_axis/name'."""
+    prefix = namespace.strip("/")
+    return f"{prefix}/{name}" if prefix else name
+
+
 def declare_node_parameters(node: Node) -> dict[str, Any]:
-    """Declare the node's parameters; their values by name."""
+    """Declare the node's parameters; their values by name. Two axes in two namespaces get
+    different frames and joint names by default."""
     for name, (default, descriptor) in NODE_PARAMETERS.items():
+        if name in NAMESPACED:
+            default = namespaced(default, node.get_namespace())
         node.declare_parameter(name, default, descriptor)
     return {name: node.get_parameter(name).value for name in NODE_PARAMETERS}
 
@@ -122,3 +136,36 @@ def validate_change(node: Node, changes: list[Parameter]) -> str:
     except (ValueError, TypeError, ParameterError) as exc:
         return str(exc)
     return ""
+
+
+def check_overrides(ros_args: list[str]) -> list[str]:
+    """``-p name:=value`` of the node's own parameters checked against their declared type
+    before rcl sees them: rcl silently drops a value whose type differs from the one in the
+    params file loaded first (``-p speed_factor:=banana`` would run at 1.0). An integer for a
+    floating-point parameter is written as a float; any other mismatch is a ValueError."""
+    out = list(ros_args)
+    for i, arg in enumerate(out[:-1]):
+        if arg not in ("-p", "--param") or ":=" not in out[i + 1]:
+            continue
+        name, text = out[i + 1].split(":=", 1)
+        name = name.rsplit(":", 1)[-1]   # node:name:=value
+        if name not in NODE_PARAMETERS:
+            continue
+        default = NODE_PARAMETERS[name][0]
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        if isinstance(default, float) and type(value) is int:
+            out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={float(value)!r}"
+        elif isinstance(default, list) and isinstance(value, list) and all(
+                type(x) in (int, float) for x in value):
+            out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={[float(x) for x in value]!r}"
+        elif type(value) is not type(default):
+            raise ValueError(f"-p {name}:={text}: expected {_TYPE_WORDS[type(default)]}, "
+                             f"got {type(value).__name__} {value!r}")
+    return out
+
+
+_TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number",
+               str: "a string", list: "a list of numbers [x, y, z]"}

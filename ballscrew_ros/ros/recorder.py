@@ -1,27 +1,35 @@
 """In-node recording: the feed_axis node writes its run into a rosbag2/MCAP bag from the
 simulation thread, at the full publish rate, with no DDS round trip (ballscrew_ros.bag.BagWriter).
+Only the simulation thread writes to, and closes, a recorder: start and stop reach it through the
+same hand-over as the commands, so nothing writes into a bag being finalized.
+
+Time (the contract with replay and with bags of other recorders): every log_time is ROS time,
+``stamp_origin_ns`` + model time [ns], where ``stamp_origin_ns`` (custom_data key) is the ROS
+time model time 0 maps to: the node clock at the start of the run, or 0 when the node runs on
+/clock (publish_clock or use_sim_time). So a bag of the twin lies on the same timeline as a bag
+``ballscrew-record`` made of a real sensor at the same time, and model time stays exact
+(log_time − stamp_origin_ns).
 
 What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
 - every command as received on ``cmd_vel`` / ``cmd_force``, rejected ones too: log_time is the
-  model time of the output-period boundary at which the node took it (and applied it, if valid),
-  publish_time its receive time on the clock its stamp was checked against (model time with
-  /clock, else the wall clock);
+  output-period boundary at which the node took it (and applied it, if valid), publish_time its
+  receive time on the clock its stamp was checked against (the stamps' clock);
 - ``<node>/applied_parameters`` (std_msgs/String, JSON): the full set of run-time parameters
   each time a change takes effect, and ``<node>/reset`` (std_msgs/Empty) at a reset. (Not
   rcl_interfaces/ParameterEvent: rosbags cannot read the CDR rclpy writes for its empty
   int64[]/float64[] sequences, so readers other than rclpy would fail on the bag.)
 - every output (imu, accel, deflection, pose, joint_states, contact, /clock) and /diagnostics,
-  log_time = publish_time = the message stamp (model time, so the bag lines up with /clock);
+  log_time = publish_time = the message stamp, the same CDR bytes that went to DDS;
 - custom_data (metadata.yaml and an MCAP metadata record): the node's full parameter set, the
-  resolved model parameter tree, backend, package version, command line, topic roles, and the
-  model time at which recording started. Together these let ``ballscrew-replay`` rerun the run.
+  resolved model parameter tree, backend, package version, command line, topic roles, the model
+  time at which recording started and ``stamp_origin_ns``. Together these let
+  ``ballscrew-replay`` rerun the run.
 """
 
 from __future__ import annotations
 
 import json
 import sys
-import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,6 +50,7 @@ KEY_COMMAND_LINE = "ballscrew_ros.command_line"   # JSON list
 KEY_NODE = "ballscrew_ros.node"
 KEY_TOPICS = "ballscrew_ros.topics"               # JSON: role → topic name
 KEY_START = "ballscrew_ros.start_time_ns"         # model time of the first recorded boundary
+KEY_ORIGIN = "stamp_origin_ns"                    # ROS time [ns] of model time 0
 
 
 @dataclass(frozen=True)
@@ -81,17 +90,19 @@ def settings_from_message(msg: String) -> Settings:
 
 
 class Recorder:
-    """A bag being written by the node; errors stop the recording, never the simulation."""
+    """A bag being written by the node; errors stop the recording, never the simulation.
+    ``start_ns`` is model time, ``origin_ns`` the ROS time of model time 0; every ``*_ns``
+    argument of the methods below is ROS time (origin + model time)."""
 
     def __init__(self, path: str, flush_period: float, topics: RecordTopics,
-                 custom_data: dict[str, str], start_ns: int, cmd_vel_type: str) -> None:
+                 custom_data: dict[str, str], start_ns: int, origin_ns: int,
+                 cmd_vel_type: str) -> None:
         self.topics = topics
         self.node_name = custom_data[KEY_NODE]
         types = {**topics.types, "cmd_vel": cmd_vel_type}
-        self.lock = threading.Lock()   # held by the simulation thread while it writes
         self.error = ""
-        self.writer = BagWriter(path, flush_period=flush_period,
-                                custom_data={**custom_data, KEY_START: str(start_ns)})
+        self.writer = BagWriter(path, flush_period=flush_period, custom_data={
+            **custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
         self.writer.open()           # BagError at once: exists, read-only, disk full
         try:
             for role, name in topics.names.items():
@@ -105,13 +116,17 @@ class Recorder:
     def path(self) -> str:
         return str(self.writer.path)
 
-    def _write(self, topic: str, msg: Any, log_ns: int, publish_ns: int) -> None:
+    def write(self, topic: str, data: bytes, log_ns: int, publish_ns: int) -> None:
+        """One serialized message; a failure is kept in ``error`` and ends the recording."""
         if self.error:
             return
         try:
-            self.writer.write(topic, serialize_message(msg), log_ns, publish_ns)
+            self.writer.write(topic, data, log_ns, publish_ns)
         except BagError as exc:
             self.error = str(exc)
+
+    def _write(self, topic: str, msg: Any, log_ns: int, publish_ns: int) -> None:
+        self.write(topic, serialize_message(msg), log_ns, publish_ns)
 
     def handover(self, h: Handover, boundary_ns: int) -> None:
         """What the simulation thread took at the boundary ``boundary_ns``."""
@@ -124,12 +139,9 @@ class Recorder:
         for r in h.received:
             self._write(names[r.kind], r.msg, boundary_ns, r.receive_ns)
 
-    def outputs(self, pairs: list[tuple[str, Any]], t_ns: int) -> None:
-        for topic, msg in pairs:
-            self._write(topic, msg, t_ns, t_ns)
-
     def status(self) -> dict[str, str]:
-        return {"recording": self.path, "messages_recorded": str(self.writer.message_count),
+        return {"recording": "failed" if self.error else self.path, "record_path": self.path,
+                "messages_recorded": str(self.writer.message_count),
                 "record_error": self.error or "none"}
 
     def close(self) -> None:

@@ -24,7 +24,8 @@ class AxisReport:
     contact_loss_periods: int = 0
     limit_hits: dict[str, int] = field(default_factory=lambda: dict.fromkeys(LIMIT_BITS, 0))
     limited_now: set[str] = field(default_factory=set)
-    dropped_commands: int = 0
+    dropped_commands: int = 0   # hand-over overflow (MAX_PENDING in one period)
+    lost_commands: int = 0      # gaps in the publishers' sequence numbers (subscription queue)
     model_error: str = ""
     _ticks: list[float] = field(default_factory=list)
     _window_rejected: int = 0
@@ -54,9 +55,10 @@ class AxisReport:
         self.limited_now = now
         return new
 
-    def summary(self, s: Samples | None, speed_factor: float,
-                extra: dict[str, str]) -> tuple[int, str, dict[str, str]]:
-        """Level, message and key/values for the window that ends now; starts a new window."""
+    def summary(self, s: Samples | None, speed_factor: float, extra: dict[str, str],
+                warnings: list[str] = ()) -> tuple[int, str, dict[str, str]]:
+        """Level, message and key/values for the window that ends now; starts a new window.
+        ``warnings``: further problems of the caller (a failed recording, ...), each a WARN."""
         ticks = np.array(self._ticks) * 1e3
         rtf = self._window_model / self._window_wall if self._window_wall > 0 else 0.0
         values = {
@@ -70,6 +72,7 @@ class AxisReport:
             "rejected_messages": str(self.rejected_messages),
             "last_rejection": self.last_rejection,
             "dropped_commands": str(self.dropped_commands),
+            "lost_commands": str(self.lost_commands),
             "contact_loss_periods": str(self.contact_loss_periods),
             **{f"limit_hits_{k}": str(v) for k, v in self.limit_hits.items()},
             "limited_now": ",".join(sorted(self.limited_now)) or "none",
@@ -97,6 +100,7 @@ class AxisReport:
                 problems.append(f"{self._window_rejected} command(s) rejected")
             if speed_factor > 0 and ticks.size and rtf < 0.9 * speed_factor:
                 problems.append(f"behind real time (RTF {rtf:.3g} < speed_factor {speed_factor:g})")
+            problems += warnings
             if problems:
                 level = WARN
         self._ticks, self._window_rejected = [], 0
