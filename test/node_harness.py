@@ -33,13 +33,16 @@ class AxisProcess:
     """``ballscrew-axis`` in a subprocess; its output goes to ``log``."""
 
     def __init__(self, domain_id: int, log: Path, *params: str,
-                 extra: tuple[str, ...] = ()) -> None:
+                 extra: tuple[str, ...] = (), ros: tuple[str, ...] = (),
+                 preexec: Callable[[], None] | None = None) -> None:
+        """``params``: name:=value; ``extra``: options of ballscrew-axis; ``ros``: further ROS
+        arguments (``-r __ns:=/x_axis``); ``preexec`` runs in the child before the node."""
         self.log_path = log
         self._log = open(log, "w")
         args = [sys.executable, "-m", "ballscrew_ros.cli.axis", *extra, "--ros-args",
-                *FAST_MODEL, *(x for p in params for x in ("-p", p))]
+                *FAST_MODEL, *(x for p in params for x in ("-p", p)), *ros]
         self.proc = subprocess.Popen(args, env=ros_env(domain_id), stdout=self._log,
-                                     stderr=subprocess.STDOUT)
+                                     stderr=subprocess.STDOUT, preexec_fn=preexec)
 
     def log(self) -> str:
         if not self._log.closed:
