@@ -10,13 +10,13 @@ import signal
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
+from node_harness import WAIT, AxisProcess, Probe, diag_values
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from ballscrew_ros.bag.reader import bag_info
-from node_harness import WAIT, AxisProcess, Probe, diag_values
 
 
 def _set_path(probe: Probe, path: str) -> bool:

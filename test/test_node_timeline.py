@@ -12,11 +12,11 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from mcap.reader import make_reader
+from node_harness import AxisProcess, Probe, diag_values, ros_env
 from sensor_msgs.msg import Imu
 
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.replay import replay
-from node_harness import AxisProcess, Probe, diag_values, ros_env
 
 MS = 1_000_000
 
@@ -112,7 +112,7 @@ def test_two_axes_with_publish_clock_warn_and_have_their_own_frames(tmp_path):
             return any(s.name.startswith(f"/{ns}/") and "publisher(s) of /clock" in s.message
                        for m in probe.got("/diagnostics") for s in m.status)
         for ns in ("x_axis", "y_axis"):
-            probe.wait_for(lambda: warned(ns), f"{ns} warning about /clock", axis=axes[0])
+            probe.wait_for(lambda ns=ns: warned(ns), f"{ns} warning about /clock", axis=axes[0])
         frames = {m.header.frame_id for ns in ("x_axis", "y_axis")
                   for m in probe.got(f"/{ns}/worktable/imu")}
     finally:

@@ -373,8 +373,8 @@ class FeedAxisNode(Node):
                     time.sleep(deadline - now)
             if self._rejected and self._throttles["rejected"].due(now):
                 self.get_logger().warning(
-                    f"{self._rejected} command(s) not applied since the last report; last: "
-                    f"{self._last_rejection}")
+                    f"{self._last_rejection} ({self._rejected} command(s) not applied since "
+                    "the last report; see rejected_messages in /diagnostics)")
                 self._rejected = 0
             if now >= next_diag:
                 next_diag = now + st.diagnostics_period
@@ -390,7 +390,7 @@ class FeedAxisNode(Node):
         for r in rejected:
             self.report.reject(r.reason)
             self._rejected += 1
-            self._last_rejection = f"{self.topic(r.received.kind)}: {r.reason}"
+            self._last_rejection = f"{self.topic(r.received.kind)} not applied: {r.reason}"
         if h.reset:
             self.report.model_error = ""
 
