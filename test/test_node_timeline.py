@@ -8,6 +8,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -61,34 +62,42 @@ def test_stamps_are_ros_time_on_the_output_grid_and_replay_keeps_them(tmp_path):
 
 
 def test_node_bag_and_ballscrew_record_share_one_timeline(tmp_path):
-    """Issue 11 item 2: the node records itself while `ballscrew-record` records a second
-    (fake) accelerometer stamped by its own node clock: the two bags overlap in log time."""
+    """Issue 11 item 2: `ballscrew-record` records a (fake) accelerometer stamped by its own
+    node clock while the node starts and records itself: the two bags overlap in log time
+    (the sensor runs from before the node started until after its first messages, so this
+    holds even when an overloaded machine keeps the model below real time)."""
     node_bag, sensor_bag = tmp_path / "twin", tmp_path / "sensor"
-    proc = AxisProcess(24, tmp_path / "axis.log", f"record.path:={node_bag}")
     probe = Probe(24)
-    recorder = None
-    try:
-        probe.subscribe(Imu, "/worktable/imu")
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 10, "imu", axis=proc)
-        pub = probe.node.create_publisher(Imu, "/sensor/accel", 10)
-        recorder = subprocess.Popen(
-            [sys.executable, "-m", "ballscrew_ros.cli.record", "-o", str(sensor_bag),
-             "/sensor/accel", "--type", "/sensor/accel:=sensor_msgs/msg/Imu"],
-            env=ros_env(24), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        probe.wait_for(lambda: pub.get_subscription_count() > 0, "ballscrew-record")
-        end = time.monotonic() + 3.0
-        while time.monotonic() < end:
+    pub = probe.node.create_publisher(Imu, "/sensor/accel", 10)
+    done = threading.Event()
+
+    def sensor() -> None:
+        while not done.wait(0.01):
             m = Imu()
             m.header.stamp = probe.node.get_clock().now().to_msg()
             m.header.frame_id = "sensor"
             pub.publish(m)
-            time.sleep(0.01)
+    recorder = subprocess.Popen(
+        [sys.executable, "-m", "ballscrew_ros.cli.record", "-o", str(sensor_bag),
+         "/sensor/accel", "--type", "/sensor/accel:=sensor_msgs/msg/Imu"],
+        env=ros_env(24), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    publisher = threading.Thread(target=sensor, daemon=True)
+    proc = None
+    try:
+        probe.wait_for(lambda: pub.get_subscription_count() > 0, "ballscrew-record")
+        publisher.start()
+        time.sleep(1.0)
+        proc = AxisProcess(24, tmp_path / "axis.log", f"record.path:={node_bag}")
+        probe.subscribe(Imu, "/worktable/imu")
+        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 100, "imu", axis=proc)
+        time.sleep(1.0)
     finally:
-        if recorder is not None:
-            recorder.send_signal(signal.SIGINT)
-            out, _ = recorder.communicate(timeout=60)
+        done.set()
+        publisher.join(timeout=5)
+        recorder.send_signal(signal.SIGINT)
+        out, _ = recorder.communicate(timeout=60)
         probe.close()
-        code = proc.stop()
+        code = proc.stop() if proc is not None else None
     assert code == 0, proc.log()
     assert recorder.returncode == 0, out
     twin, sensor = bag_info(node_bag).metadata, bag_info(sensor_bag).metadata
