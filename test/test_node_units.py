@@ -12,7 +12,7 @@ from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 from ballscrew_ros.params import load_params
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
-from ballscrew_ros.ros.parameters import NODE_PARAMETERS
+from ballscrew_ros.ros.parameters import NODE_PARAMETERS, check_overrides
 from ballscrew_ros.ros.recorder import settings_from_message, settings_message
 from ballscrew_ros.ros.settings import RUNTIME, runtime_settings, settings_values, structure
 from ballscrew_ros.session import Session
@@ -102,3 +102,15 @@ def test_output_messages_of_one_period():
                                        ",".join(convert.CONTACT_COLUMNS)]
     assert len(out["contact"].data) == dims[0].stride == 6
     assert out["clock"].clock.nanosec == 1_000_000
+
+
+def test_typed_overrides_are_checked_before_rcl_drops_them():
+    """rcl drops a -p value whose type differs from the params file's: check it first."""
+    assert check_overrides(["--ros-args", "-p", "speed_factor:=2", "-p", "record.path:=",
+                            "-p", "excitation.amplitude:=[0, 0, 10]", "-p", "model.x:=3"]) == [
+        "--ros-args", "-p", "speed_factor:=2.0", "-p", 'record.path:=""',
+        "-p", "excitation.amplitude:=[0.0, 0.0, 10.0]", "-p", "model.x:=3"]
+    with pytest.raises(ValueError, match="speed_factor:=banana: expected a number"):
+        check_overrides(["-p", "speed_factor:=banana"])
+    with pytest.raises(ValueError, match="publish_clock"):
+        check_overrides(["-p", "feed_axis:publish_clock:=1"])

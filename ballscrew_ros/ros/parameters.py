@@ -13,6 +13,7 @@ config/ballscrew.yaml) and is exposed as read-only ``model.<group>.<key>`` param
 
 from __future__ import annotations
 
+import json
 from dataclasses import fields
 from typing import Any
 
@@ -142,7 +143,8 @@ def check_overrides(ros_args: list[str]) -> list[str]:
     """``-p name:=value`` of the node's own parameters checked against their declared type
     before rcl sees them: rcl silently drops a value whose type differs from the one in the
     params file loaded first (``-p speed_factor:=banana`` would run at 1.0). An integer for a
-    floating-point parameter is written as a float; any other mismatch is a ValueError."""
+    floating-point parameter is written as a float, any value of a string parameter as a quoted
+    string (``record.path:=`` is ''); any other mismatch is a ValueError."""
     out = list(ros_args)
     for i, arg in enumerate(out[:-1]):
         if arg not in ("-p", "--param") or ":=" not in out[i + 1]:
@@ -156,7 +158,9 @@ def check_overrides(ros_args: list[str]) -> list[str]:
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             value = text
-        if isinstance(default, float) and type(value) is int:
+        if isinstance(default, str) and not isinstance(value, str):
+            out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={json.dumps(text)}"  # '' or '123'
+        elif isinstance(default, float) and type(value) is int:
             out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={float(value)!r}"
         elif isinstance(default, list) and isinstance(value, list) and all(
                 type(x) in (int, float) for x in value):
