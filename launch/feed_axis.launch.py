@@ -7,7 +7,7 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -26,7 +26,17 @@ def generate_launch_description() -> LaunchDescription:
         Node(package="ballscrew_ros", executable="feed_axis", name="feed_axis",
              namespace=namespace, parameters=[params_file], output="screen",
              emulate_tty=True),
-        Node(package="robot_state_publisher", executable="robot_state_publisher",
-             name="robot_state_publisher", namespace=namespace,
-             parameters=[{"robot_description": urdf}], output="screen"),
+        OpaqueFunction(function=_state_publisher, args=[urdf]),
     ])
+
+
+def _state_publisher(context, urdf: str) -> list[Node]:
+    """robot_state_publisher for the axis; under a namespace the node's frames and joint name
+    default to '<ns>/...' (ros/parameters.py), so prefix the URDF's joint and the TF frames."""
+    ns = LaunchConfiguration("namespace").perform(context).strip("/")
+    prefix = f"{ns}/" if ns else ""
+    urdf = urdf.replace('name="feed_axis_joint"', f'name="{prefix}feed_axis_joint"')
+    return [Node(package="robot_state_publisher", executable="robot_state_publisher",
+                 name="robot_state_publisher", namespace=ns,
+                 parameters=[{"robot_description": urdf, "frame_prefix": prefix}],
+                 output="screen")]
