@@ -31,7 +31,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import (AccelStamped, PoseStamped, Twist, TwistStamped, Vector3Stamped,
                                WrenchStamped)
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -189,13 +188,12 @@ class FeedAxisNode(Node):
         if st.publish_clock:   # global by design: one /clock per ROS graph (see _clock_check)
             self.publishers_by_role["clock"] = self.create_publisher(Clock, "/clock", 10)
         self.topics = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
-        events = SubscriptionEventCallbacks(use_default_callbacks=False)
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist
         self.create_subscription(vel_type, "cmd_vel", lambda m, i: self._receive(CMD_VEL, m, i),
-                                 COMMAND_DEPTH, event_callbacks=events)
+                                 COMMAND_DEPTH)
         self.create_subscription(WrenchStamped, "cmd_force",
-                                 lambda m, i: self._receive(CMD_FORCE, m, i), COMMAND_DEPTH,
-                                 event_callbacks=events)
+                                 lambda m, i: self._receive(CMD_FORCE, m, i), COMMAND_DEPTH)
+        self.command_topics = {CMD_VEL: self.topic("cmd_vel"), CMD_FORCE: self.topic("cmd_force")}
         service_qos = QoSProfile(depth=SERVICE_DEPTH)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos)
         self.create_service(Trigger, "~/record/start", self._on_record_start,
@@ -239,8 +237,10 @@ class FeedAxisNode(Node):
         return self.resolve_topic_name(name)
 
     # -- executor thread: put and return ------------------------------------------------------
-    def _receive(self, kind: str, msg: Any, info: dict[str, Any]) -> None:
-        self.gaps.seen(info)
+    def _receive(self, kind: str, msg: Any, info: dict[str, Any] | None = None) -> None:
+        """A command subscription's callback (with its MessageInfo, for the lost count)."""
+        if info is not None:
+            self.gaps.seen(info)
         self.slot.put(Received(kind, msg, self.now_ns()))
 
     def _check_parameters(self, changes: list[Parameter]) -> SetParametersResult:
@@ -284,7 +284,7 @@ class FeedAxisNode(Node):
             return f"already recording to {self._recording.path}"
         if not path:
             return "record.path is empty: set it to a bag directory that does not exist yet"
-        names = {**self.topics, CMD_VEL: self.topic("cmd_vel"), CMD_FORCE: self.topic("cmd_force")}
+        names = {**self.topics, **self.command_topics}
         fqn = self.get_fully_qualified_name()
         topics = record_topics(names, fqn)
         info = custom_data(parameter_values(self), to_dict(self.model_params),
@@ -390,7 +390,8 @@ class FeedAxisNode(Node):
         for r in rejected:
             self.report.reject(r.reason)
             self._rejected += 1
-            self._last_rejection = f"{self.topic(r.received.kind)} not applied: {r.reason}"
+            self._last_rejection = (f"{self.command_topics.get(r.received.kind, r.received.kind)}"
+                                    f" not applied: {r.reason}")
         if h.reset:
             self.report.model_error = ""
 
