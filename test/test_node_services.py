@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from node_harness import WAIT, AxisProcess, Probe, diag_values
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
@@ -35,7 +36,9 @@ def test_reset_and_record_50_times_every_call_answers(tmp_path):
         probe.subscribe(Imu, "/worktable/imu")
         probe.subscribe(JointState, "/joint_states")
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
-        client = probe.node.create_client(Trigger, "/feed_axis/reset")
+        # the client's own response queue must hold 50 answers too (the default keeps 10)
+        client = probe.node.create_client(Trigger, "/feed_axis/reset",
+                                          qos_profile=QoSProfile(depth=100))
         assert client.wait_for_service(timeout_sec=WAIT)
         futures = [client.call_async(Trigger.Request()) for _ in range(50)]
         probe.wait_for(lambda: all(f.done() for f in futures), "50 parallel resets", axis=proc)
