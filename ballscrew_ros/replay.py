@@ -40,8 +40,8 @@ from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.command_msgs import following_error_msg
 from ballscrew_ros.ros.driver import COMMAND_KINDS, AxisDriver, Handover, Received
-from ballscrew_ros.ros.recorder import (KEY_BACKEND, KEY_MODEL, KEY_PARAMETERS, KEY_START,
-                                        KEY_TOPICS, settings_from_message)
+from ballscrew_ros.ros.recorder import (KEY_BACKEND, KEY_MODEL, KEY_ORIGIN, KEY_PARAMETERS,
+                                        KEY_START, KEY_TOPICS, settings_from_message)
 from ballscrew_ros.ros.settings import Structure, runtime_settings, structure
 from ballscrew_ros.session import Session, default_limits
 
@@ -149,6 +149,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
     outputs = {r: desc.topics[r] for r in OUTPUT_ROLES if r in desc.topics}
     custom = {**desc.custom_data, "ballscrew_ros.replay_of": str(bag),
               KEY_BACKEND: session.backend.name}
+    origin = int(desc.custom_data.get(KEY_ORIGIN, "0"))   # ROS time of model time 0
     periods = 0
     t_wall = time.perf_counter()
     with BagWriter(out, flush_period=flush_period, custom_data=custom) as writer:
@@ -160,7 +161,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
         # so the loop is linear in periods + inputs (scanning every pending one was quadratic)
         pending = deque(sorted(inputs))
         while True:
-            boundary = convert.to_ns(driver.model_time)
+            boundary = origin + driver.model_time_ns
             if pending and pending[0] < boundary:
                 raise ReplayError(f"{bag}: input logged at {pending[0] * 1e-9:.9f} s is not on "
                                   "an output-period boundary of the run")
@@ -181,7 +182,8 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                 else:
                     h.received.append(Received(role, msg, raw.publish_time_ns))
             driver.handover(h)
-            samples, t_ns = driver.advance()
+            samples, model_ns = driver.advance()
+            t_ns = origin + model_ns
             with_pose = periods % st.pose_every == 0
             extra = ([("following_error", following_error_msg(samples, 0))]
                      if with_pose and "following_error" in outputs else [])

@@ -21,7 +21,6 @@ from ballscrew_ros.ros.command_msgs import (
 from ballscrew_ros.ros.convert import (
     CommandRejected,
     force_command,
-    to_ns,
     velocity_command,
 )
 from ballscrew_ros.ros.settings import Settings
@@ -48,7 +47,7 @@ STREAM_GAP = 0.1
 @dataclass(frozen=True)
 class Received:
     """A command message as received; ``receive_ns`` is the time its stamp is checked against
-    (model time when the node publishes /clock, else the wall clock)."""
+    (the clock of the output stamps: ROS time of the run's start + model time)."""
 
     kind: str          # one of COMMAND_KINDS
     msg: Any
@@ -71,8 +70,9 @@ class Rejection:
 
 
 class AxisDriver:
-    """The session plus the held command values; stamps are model time, continuous over resets
-    (``epoch`` is the model time at the last reset).
+    """The session plus the held command values; stamps are model time, continuous over resets:
+    integer ns = output periods since the start (``steps``) × the output period, never a float
+    sum, so every stamp lies on the output grid.
 
     The motion mode is the last valid motion command's: cmd_vel (and a velocity-only
     joint_commands) → velocity mode; cmd_position and a joint_commands position → position mode
@@ -94,14 +94,18 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         self.settings = settings
         self.velocity = session.command.feed_velocity
         self.force = session.command.force
-        self.epoch = 0.0
+        self.steps = 0
         self.last_velocity_time = 0.0
         self._use(settings)
         self._command(velocity_fresh=False)
 
     @property
+    def model_time_ns(self) -> int:
+        return round(self.steps * self.session.output_period * 1e9)
+
+    @property
     def model_time(self) -> float:
-        return self.epoch + self.session.t
+        return self.model_time_ns * 1e-9
 
     def _use(self, settings: Settings) -> None:
         self.settings = settings
@@ -154,12 +158,11 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
     def handover(self, h: Handover) -> list[Rejection]:
         """Apply what arrived; the messages that were not applied, with the reason."""
         if h.reset:
-            self.epoch += self.session.t
             self.session.reset()
             self.velocity = self.session.command.feed_velocity
             self.force = self.session.command.force
             self.motion, self._stream = AxisCommand(mode=VELOCITY), None
-            self.last_velocity_time = self.epoch
+            self.last_velocity_time = self.model_time
         if h.settings is not None:
             self._use(h.settings)
         s = self.settings
@@ -206,4 +209,5 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
     def advance(self) -> tuple[Samples, int]:
         """One output period: its sample row and its stamp [ns of model time]."""
         out = self.session.advance(1)
-        return out, to_ns(self.epoch + float(out.t[0]))
+        self.steps += 1
+        return out, self.model_time_ns

@@ -129,5 +129,4 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
     finally:
         for node in nodes:
             node.stop()
-            node.close_recording()
     return 0
