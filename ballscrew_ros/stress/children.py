@@ -1,0 +1,109 @@
+"""Child processes of the suite, each bounded in time and memory: run a command line to its end
+(peak RSS from the kernel's rusage), or keep one running and sample its RSS. A child is always
+started in its own session so the whole process group can be killed."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+POLL = 0.02   # s between the checks of a running child
+
+
+@dataclass
+class ChildRun:
+    argv: list[str]
+    returncode: int | None     # None: killed by the suite (see ``killed``)
+    stdout: str
+    stderr: str
+    wall_s: float
+    peak_rss_mb: float         # ru_maxrss of the child
+    killed: str = ""           # why the suite killed it: timeout or memory
+
+    @property
+    def traceback(self) -> bool:
+        return "Traceback (most recent call last)" in self.stdout + self.stderr
+
+    def clear_error(self) -> str:
+        """'' when this is a clear refusal (exit 2, a message on stderr, no traceback), else what
+        it was instead."""
+        if self.killed:
+            return f"killed after {self.wall_s:.1f} s: {self.killed}"
+        if self.traceback:
+            last = (self.stderr or self.stdout).strip().splitlines()[-1:]
+            return f"traceback (exit {self.returncode}): {' '.join(last)[:160]}"
+        if self.returncode != 2:
+            return f"exit {self.returncode}, expected 2"
+        if not self.stderr.strip():
+            return "exit 2 without a message on stderr"
+        return ""
+
+    def message(self) -> str:
+        text = (self.stderr.strip() or self.stdout.strip()).splitlines()
+        return text[-1][:200] if text else ""
+
+
+def module_argv(module: str, *args: str) -> list[str]:
+    """This interpreter running ``python -m module args`` (the console scripts' modules)."""
+    return [sys.executable, "-m", module, *args]
+
+
+def rss_mb(pid: int) -> float:
+    """Resident set size of a running process [MB] (0 when it is gone)."""
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError):
+        pass
+    return 0.0
+
+
+def kill_group(proc: subprocess.Popen, sig: int = signal.SIGKILL) -> None:
+    try:
+        os.killpg(proc.pid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def run_bounded(argv: list[str], timeout: float, rss_limit_mb: float = 1500.0,
+                env: dict[str, str] | None = None, cwd: Path | None = None) -> ChildRun:
+    """Run ``argv`` to its end, killing it (and its group) past ``timeout`` s or past
+    ``rss_limit_mb`` of resident memory; stdout and stderr go through files (no pipe stalls)."""
+    with (open(os.devnull, "rb") as stdin, tempfile.TemporaryFile() as out,
+          tempfile.TemporaryFile() as err):
+        t0 = time.monotonic()
+        proc = subprocess.Popen(argv, stdin=stdin, stdout=out, stderr=err, env=env, cwd=cwd,
+                                start_new_session=True)
+        killed, peak, status = "", 0.0, None
+        while status is None:
+            pid, st, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                status, peak = st, usage.ru_maxrss / 1024.0
+                break
+            elapsed = time.monotonic() - t0
+            if elapsed > timeout and not killed:
+                killed = f"no exit within {timeout:g} s"
+            elif not killed and rss_mb(proc.pid) > rss_limit_mb:
+                killed = f"resident memory above {rss_limit_mb:g} MB"
+            if killed:
+                kill_group(proc)
+                _, status, usage = os.wait4(proc.pid, 0)
+                peak = usage.ru_maxrss / 1024.0
+                break
+            time.sleep(POLL)
+        wall = time.monotonic() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        kill_group(proc)   # anything it left behind in its group
+        out.seek(0)
+        err.seek(0)
+        return ChildRun(argv, None if killed else proc.returncode,
+                        out.read().decode(errors="replace"), err.read().decode(errors="replace"),
+                        wall, peak, killed)
+

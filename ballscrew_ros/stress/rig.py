@@ -1,0 +1,181 @@
+"""The rig of the node experiments: the feed_axis node in its own process (this interpreter,
+the shipped parameters, localhost discovery, the experiment's ROS_DOMAIN_ID) and a probe node in
+this process on its own rclpy context that publishes commands, calls services and keeps what
+arrives. Every wait is bounded, so a hung node fails an experiment instead of hanging it."""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+from typing import Any, Callable
+
+from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
+from ballscrew_ros.stress.children import kill_group, module_argv, rss_mb
+
+START_TIMEOUT = 120.0   # s for the node to publish its first imu message (numba compile, load)
+SETTLE = 1.0            # s after a publisher matched, for discovery to finish both ways
+
+
+class AxisNode:
+    """``ballscrew-axis`` in a subprocess of its own session; its output goes to ``log_path``."""
+
+    def __init__(self, domain_id: int, log_path: Path, params: dict[str, Any] | None = None,
+                 namespace: str = "", extra_ros_args: tuple[str, ...] = ()) -> None:
+        self.log_path = log_path
+        self.namespace = namespace
+        args = ["--ros-args"]
+        if namespace:
+            args += ["-r", f"__ns:={namespace}"]
+        for name, value in (params or {}).items():
+            args += ["-p", f"{name}:={_ros_value(value)}"]
+        args += list(extra_ros_args)
+        self._log = open(log_path, "w")
+        self.proc = subprocess.Popen(module_argv("ballscrew_ros.cli.axis", *args),
+                                     env=local_ros_env(domain_id), stdout=self._log,
+                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     start_new_session=True)
+
+    @property
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def rss_mb(self) -> float:
+        return rss_mb(self.proc.pid)
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def kill9(self) -> None:
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(30)
+
+    def stop(self, timeout: float = 60.0) -> int | None:
+        """SIGINT (the node finalizes a recording), SIGKILL past ``timeout``; the exit code."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                kill_group(self.proc)
+                self.proc.wait(30)
+        kill_group(self.proc)
+        if not self._log.closed:
+            self._log.close()
+        return self.proc.returncode
+
+
+def _ros_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_ros_value(v) for v in value) + "]"
+    return str(value)
+
+
+class Probe:
+    """A node in this process on its own context; callbacks run on a spinning thread."""
+
+    def __init__(self, domain_id: int, name: str = "stress_probe") -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import MultiThreadedExecutor
+
+        keep_discovery_local()
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor.add_node(self.node)
+        self.lock = threading.Lock()
+        self.msgs: dict[str, list[tuple[float, Any]]] = defaultdict(list)
+        self._clients: dict[str, Any] = {}
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:   # the context shut down under it (close)
+            pass
+
+    def subscribe(self, msg_type: type, topic: str, keep: bool = True, depth: int = 1000) -> None:
+        """Count (and with ``keep`` store, with the monotonic arrival time) every message."""
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+        counts = self.msgs[topic]
+
+        def on_msg(m: Any) -> None:
+            with self.lock:
+                counts.append((time.monotonic(), m if keep else None))
+        self.node.create_subscription(msg_type, topic, on_msg, qos)
+
+    def got(self, topic: str, since: float = 0.0) -> list[tuple[float, Any]]:
+        with self.lock:
+            return [x for x in self.msgs[topic] if x[0] >= since]
+
+    def count(self, topic: str, since: float = 0.0, until: float = math.inf) -> int:
+        with self.lock:
+            return sum(1 for t, _ in self.msgs[topic] if since <= t < until)
+
+    def publisher(self, msg_type: type, topic: str, depth: int = 10) -> Any:
+        pub = self.node.create_publisher(msg_type, topic, depth)
+        wait_for(lambda: pub.get_subscription_count() > 0, f"a subscriber on {topic}", 60.0)
+        time.sleep(SETTLE)
+        return pub
+
+    def client(self, srv_type: type, name: str) -> Any:
+        if name not in self._clients:
+            client = self.node.create_client(srv_type, name)
+            if not client.wait_for_service(timeout_sec=60.0):
+                raise RuntimeError(f"service {name} did not appear")
+            self._clients[name] = client
+        return self._clients[name]
+
+    def call(self, srv_type: type, name: str, request: Any, timeout: float = 30.0
+             ) -> tuple[Any, float]:
+        """(response or None when unanswered within ``timeout``, seconds to the answer)."""
+        future = self.client(srv_type, name).call_async(request)
+        t0 = time.monotonic()
+        done = wait_until(future.done, timeout)
+        return (future.result() if done else None), time.monotonic() - t0
+
+    def wait_started(self, axis: AxisNode, imu_topic: str) -> None:
+        """Until the node published on ``imu_topic`` (subscribed before)."""
+        def started() -> bool:
+            if not axis.alive:
+                raise RuntimeError(f"the node exited at start:\n{axis.log()[-2000:]}")
+            return self.count(imu_topic) > 0
+        wait_for(started, f"the first message on {imu_topic}", START_TIMEOUT)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float) -> bool:
+    end = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > end:
+            return False
+        time.sleep(0.01)
+    return True
+
+
+def wait_for(predicate: Callable[[], bool], what: str, timeout: float) -> None:
+    if not wait_until(predicate, timeout):
+        raise RuntimeError(f"timed out after {timeout:g} s waiting for {what}")
+
+
+def diag_values(msg: Any) -> dict[str, str]:
+    return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+def stamp_s(msg: Any) -> float:
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9

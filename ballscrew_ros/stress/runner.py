@@ -1,0 +1,106 @@
+"""The shared part of the stress suite: what an experiment returns (figures and judged criteria),
+the settings every experiment gets, and the report (a block per experiment, one JSON line)."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+#: first ROS_DOMAIN_ID of the suite; experiment i uses DOMAIN_BASE + i (own domain each)
+DOMAIN_BASE = 90
+
+
+@dataclass
+class Criterion:
+    """One pass/fail judgement; ``defects`` names the issue-16 defects that make it fail on the
+    code before their fixes (so a CI test can tell a known failure from a new one)."""
+
+    name: str
+    passed: bool
+    detail: str
+    defects: tuple[str, ...] = ()
+
+
+@dataclass
+class Outcome:
+    name: str
+    figures: dict[str, Any] = field(default_factory=dict)
+    criteria: list[Criterion] = field(default_factory=list)
+    skipped: str = ""       # why the experiment (or part of it) could not run
+    error: str = ""         # the experiment itself broke (a bug of the suite or a hang)
+    seconds: float = 0.0
+
+    def check(self, name: str, passed: bool, detail: str, defects: tuple[str, ...] = ()) -> None:
+        self.criteria.append(Criterion(name, bool(passed), detail, defects))
+
+    @property
+    def passed(self) -> bool:
+        return not self.error and all(c.passed for c in self.criteria)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"passed": self.passed, "seconds": round(self.seconds, 1),
+                "skipped": self.skipped, "error": self.error, "figures": clean(self.figures),
+                "criteria": [{"name": c.name, "passed": c.passed, "detail": c.detail,
+                              "defects": list(c.defects)} for c in self.criteria]}
+
+
+@dataclass(frozen=True)
+class Config:
+    """What every experiment gets: ``quick`` the short CI variant, a work folder of its own, its
+    ROS_DOMAIN_ID and the soak length."""
+
+    quick: bool
+    workdir: Path
+    domain_id: int
+    soak_minutes: float = 10.0
+
+
+Experiment = Callable[[Config], Outcome]
+
+
+def clean(value: Any) -> Any:
+    """Figures as JSON: floats rounded, non-finite as strings (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean(v) for v in value]
+    if isinstance(value, float):
+        return round(value, 6) if math.isfinite(value) else str(value)
+    return value
+
+
+def run_experiment(name: str, experiment: Experiment, config: Config) -> Outcome:
+    """Run one experiment; a crash of the experiment is reported as its error, not raised."""
+    t0 = time.monotonic()
+    try:
+        out = experiment(config)
+    except Exception as exc:   # a broken experiment must not hide the others' results
+        out = Outcome(name, error=f"{exc!r}\n{traceback.format_exc(limit=6)}")
+    out.name = name
+    out.seconds = time.monotonic() - t0
+    return out
+
+
+def print_outcome(out: Outcome) -> None:
+    print(f"== {out.name} ({out.seconds:.1f} s)")
+    for key, value in out.figures.items():
+        print(f"   {key}: {json.dumps(clean(value))}")
+    if out.skipped:
+        print(f"   skipped: {out.skipped}")
+    for c in out.criteria:
+        tag = "ok  " if c.passed else "FAIL"
+        known = f"  [{', '.join(c.defects)}]" if c.defects and not c.passed else ""
+        print(f"   {tag} {c.name}: {c.detail}{known}")
+    if out.error:
+        print(f"   ERROR (the experiment broke): {out.error}")
+    print(f"{out.name}: {'PASS' if out.passed else 'FAIL'}")
+
+
+def summary_line(outcomes: list[Outcome], quick: bool) -> str:
+    return json.dumps({"stress": {o.name: o.as_dict() for o in outcomes}, "quick": quick,
+                       "passed": all(o.passed for o in outcomes)})
