@@ -84,35 +84,40 @@ class Probe:
     def __init__(self, domain_id: int, name: str = "stress_probe") -> None:
         import rclpy
         from rclpy.context import Context
-        from rclpy.executors import MultiThreadedExecutor
+        from rclpy.executors import SingleThreadedExecutor
 
         keep_discovery_local()
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self.context)
-        self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.lock = threading.Lock()
         self.msgs: dict[str, list[tuple[float, Any]]] = defaultdict(list)
         self._clients: dict[str, Any] = {}
+        self.spin_error = ""
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
         try:
             self.executor.spin()
-        except Exception:   # the context shut down under it (close)
-            pass
+        except Exception as exc:   # the context shut down under it (close), or a bug
+            if self.context.ok():
+                self.spin_error = repr(exc)
 
-    def subscribe(self, msg_type: type, topic: str, keep: bool = True, depth: int = 1000) -> None:
-        """Count (and with ``keep`` store, with the monotonic arrival time) every message."""
+    def subscribe(self, msg_type: type, topic: str, keep: bool | Callable[[Any], Any] = True,
+                  depth: int = 1000) -> None:
+        """Count every message with its monotonic arrival time, and store the message (``keep``
+        True), nothing (False) or what ``keep`` makes of it (a callable)."""
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         counts = self.msgs[topic]
 
         def on_msg(m: Any) -> None:
+            kept = keep(m) if callable(keep) else (m if keep else None)
             with self.lock:
-                counts.append((time.monotonic(), m if keep else None))
+                counts.append((time.monotonic(), kept))
         self.node.create_subscription(msg_type, topic, on_msg, qos)
 
     def got(self, topic: str, since: float = 0.0) -> list[tuple[float, Any]]:
@@ -150,8 +155,15 @@ class Probe:
         def started() -> bool:
             if not axis.alive:
                 raise RuntimeError(f"the node exited at start:\n{axis.log()[-2000:]}")
+            if self.spin_error:
+                raise RuntimeError(f"the probe stopped: {self.spin_error}")
             return self.count(imu_topic) > 0
         wait_for(started, f"the first message on {imu_topic}", START_TIMEOUT)
+
+    def healthy(self) -> None:
+        """Raise when the probe's own spinning stopped (its figures would be meaningless)."""
+        if self.spin_error:
+            raise RuntimeError(f"the probe stopped: {self.spin_error}")
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=2.0)
@@ -171,6 +183,21 @@ def wait_until(predicate: Callable[[], bool], timeout: float) -> bool:
 def wait_for(predicate: Callable[[], bool], what: str, timeout: float) -> None:
     if not wait_until(predicate, timeout):
         raise RuntimeError(f"timed out after {timeout:g} s waiting for {what}")
+
+
+def non_finite(msg: Any) -> int:
+    """How many float fields of a message (nested, arrays included) are NaN or infinite."""
+    if isinstance(msg, float):
+        return 0 if math.isfinite(msg) else 1
+    if isinstance(msg, (int, str, bytes, bool)):
+        return 0
+    if hasattr(msg, "__slots__"):
+        return sum(non_finite(getattr(msg, f)) for f in msg.__slots__ if f != "_check_fields")
+    try:
+        items = iter(msg)
+    except TypeError:
+        return 0
+    return sum(non_finite(float(x) if isinstance(x, (int, float)) else x) for x in items)
 
 
 def diag_values(msg: Any) -> dict[str, str]:

@@ -1,0 +1,75 @@
+"""``python -m ballscrew_ros.stress --all`` (or experiment names): the stress suite. Each
+experiment prints its figures and a pass/fail line; the run ends with one JSON line. Exit 0 when
+every experiment passed, 1 otherwise, 2 on bad arguments."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+from ballscrew_ros.stress import (crash, disk, flood, fuzz, hostile, namespaces, soak,
+                                  storm)
+from ballscrew_ros.stress.runner import (DOMAIN_BASE, Config, Experiment, print_outcome,
+                                         run_experiment, summary_line)
+
+#: the experiments in the order --all runs them; experiment i runs on ROS_DOMAIN_ID base + i
+EXPERIMENTS: dict[str, Experiment] = {
+    "fuzz": fuzz.run, "flood": flood.run, "soak": soak.run, "crash": crash.run,
+    "disk": disk.run, "storm": storm.run, "hostile": hostile.run, "namespaces": namespaces.run,
+}
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m ballscrew_ros.stress",
+                                 description=__doc__.splitlines()[0].strip("`"))
+    ap.add_argument("experiments", nargs="*", metavar="NAME",
+                    help=f"experiments to run: {', '.join(EXPERIMENTS)}")
+    ap.add_argument("--all", action="store_true", help="run every experiment")
+    ap.add_argument("--quick", action="store_true",
+                    help="the short variant (CI): seconds instead of minutes")
+    ap.add_argument("--soak-minutes", type=float, default=10.0, metavar="N",
+                    help="length of the soak (default 10; --quick: 20 s)")
+    ap.add_argument("--domain-base", type=int, default=DOMAIN_BASE, metavar="ID",
+                    help=f"first ROS_DOMAIN_ID (default {DOMAIN_BASE}); experiment i uses ID + i")
+    ap.add_argument("--keep", metavar="DIR",
+                    help="keep the work files (node logs, bags) in DIR instead of a temp folder")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = parser()
+    args = ap.parse_args(argv)
+    names = list(EXPERIMENTS) if args.all else args.experiments
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if not names or unknown:
+        ap.print_usage(sys.stderr)
+        print(f"{ap.prog}: " + (f"unknown experiment(s): {', '.join(unknown)}" if unknown else
+                                "name experiments or give --all"), file=sys.stderr)
+        return 2
+    if not args.soak_minutes > 0 or not 0 <= args.domain_base <= 232 - len(EXPERIMENTS):
+        print(f"{ap.prog}: --soak-minutes must be > 0 and --domain-base in 0..."
+              f"{232 - len(EXPERIMENTS)}", file=sys.stderr)
+        return 2
+    outcomes = []
+    with tempfile.TemporaryDirectory(prefix="ballscrew-stress-") as tmp:
+        root = Path(args.keep) if args.keep else Path(tmp)
+        for name in names:
+            i = list(EXPERIMENTS).index(name)
+            workdir = root / name
+            workdir.mkdir(parents=True, exist_ok=True)
+            config = Config(quick=args.quick, workdir=workdir, domain_id=args.domain_base + i,
+                            soak_minutes=args.soak_minutes)
+            out = run_experiment(name, EXPERIMENTS[name], config)
+            print_outcome(out)
+            sys.stdout.flush()
+            outcomes.append(out)
+    print(summary_line(outcomes, args.quick))
+    return 0 if all(o.passed for o in outcomes) else 1
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    sys.exit(main())
