@@ -48,7 +48,8 @@ class AxisNode:
         return rss_mb(self.proc.pid)
 
     def log(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return self.log_path.read_text(errors="replace")
 
     def kill9(self) -> None:

@@ -1,0 +1,120 @@
+"""Service and parameter storms: a burst of parallel ``~/reset`` calls, record start/stop
+cycles, and rapid valid and invalid parameter sets. Every call must be answered (each is timed),
+valid sets accepted and invalid ones refused, and the node's log must show no exception."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ballscrew_ros.stress.outputs import IMU, watch_outputs
+from ballscrew_ros.stress.rig import AxisNode, Probe, wait_until
+from ballscrew_ros.stress.runner import Config, Outcome
+
+ANSWER_S = 15.0   # s a call may take before it counts as unanswered
+#: (name, value, accepted?) of the parameter storm, cycled
+PARAMETER_SETS = [
+    ("speed_factor", 1.0, True),
+    ("speed_factor", -1.0, False),            # outside its range
+    ("limits.max_speed", 0.4, True),
+    ("speed_factor", "banana", False),        # wrong type
+    ("limits.max_speed", math.nan, False),
+    ("limits.max_speed", 0.5, True),
+    ("publish_rate", 500, False),             # read-only
+    ("limits.max_acceleration", 1e9, False),  # outside its range
+    ("excitation.frequency", 50.0, True),
+    ("excitation.frequency", math.inf, False),
+    ("excitation.frequency", 0.0, True),
+]
+
+
+def timed_burst(probe: Probe, srv_type: type, name: str, requests: list) -> list[float | None]:
+    """Send every request at once; the seconds to each answer (None: none within ANSWER_S)."""
+    client = probe.client(srv_type, name)
+    t0 = time.monotonic()
+    answered: dict[int, float] = {}
+    futures = []
+    for i, req in enumerate(requests):
+        f = client.call_async(req)
+        f.add_done_callback(lambda _f, i=i: answered.setdefault(i, time.monotonic() - t0))
+        futures.append(f)
+    wait_until(lambda: all(f.done() for f in futures), ANSWER_S)
+    return [answered.get(i) for i in range(len(requests))]
+
+
+def latency(values: list[float | None]) -> dict[str, float | int]:
+    got = [v for v in values if v is not None]
+    return {"answered": len(got), "calls": len(values),
+            "p50_ms": float(np.percentile(got, 50)) * 1e3 if got else float("nan"),
+            "max_ms": max(got) * 1e3 if got else float("nan")}
+
+
+def set_parameter(probe: Probe, name: str, value: object) -> tuple[bool | None, float]:
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    kind = Parameter.Type.from_parameter_value(value)
+    req = SetParameters.Request(parameters=[Parameter(name, kind, value).to_parameter_msg()])
+    res, dt = probe.call(SetParameters, "/feed_axis/set_parameters", req, ANSWER_S)
+    return (None if res is None else bool(res.results[0].successful)), dt
+
+
+def run(config: Config) -> Outcome:
+    from std_srvs.srv import Trigger
+    out = Outcome("storm")
+    resets, cycles, sets = (50, 10, 44) if config.quick else (50, 30, 220)
+    axis = AxisNode(config.domain_id, config.workdir / "storm_node.log")
+    probe = Probe(config.domain_id, "stress_storm")
+    try:
+        watch_outputs(probe)
+        probe.wait_started(axis, IMU)
+        reset = timed_burst(probe, Trigger, "/feed_axis/reset",
+                            [Trigger.Request() for _ in range(resets)])
+        record: list[float | None] = []
+        record_failed = []
+        for i in range(cycles):
+            ok, dt = set_parameter(probe, "record.path", str(config.workdir / f"bag_{i}"))
+            record.append(dt if ok is not None else None)
+            for srv in ("start", "stop"):
+                res, dt = probe.call(Trigger, f"/feed_axis/record/{srv}", Trigger.Request(),
+                                     ANSWER_S)
+                record.append(dt if res is not None else None)
+                if res is not None and not res.success:
+                    record_failed.append(f"{srv} {i}: {res.message}")
+        params: list[float | None] = []
+        wrong = []
+        for i in range(sets):
+            name, value, accept = PARAMETER_SETS[i % len(PARAMETER_SETS)]
+            ok, dt = set_parameter(probe, name, value)
+            params.append(dt if ok is not None else None)
+            if ok is not None and ok != accept:
+                wrong.append(f"{name}={value!r} {'accepted' if ok else 'refused'}")
+        after = probe.count(IMU, time.monotonic() - 1.0)
+        alive = axis.alive
+        probe.healthy()
+    finally:
+        probe.close()
+        axis.stop()
+    log = axis.log()
+    exceptions = [line for line in log.splitlines()
+                  if "Traceback" in line or "Exception" in line or "Error:" in line]
+    out.figures.update({"reset_burst": latency(reset), "record_start_stop": latency(record),
+                        "parameter_sets": latency(params), "imu_after_1s": after,
+                        "log_exceptions": len(exceptions)})
+    lr, lc, lp = latency(reset), latency(record), latency(params)
+    out.check("every ~/reset of the burst answered", lr["answered"] == resets,
+              f"{lr['answered']} of {resets} within {ANSWER_S:g} s (max {lr['max_ms']:.0f} ms)",
+              ("D10",))
+    out.check("every record start/stop answered and done",
+              lc["answered"] == 3 * cycles and not record_failed,
+              f"{lc['answered']} of {3 * cycles} answered (max {lc['max_ms']:.0f} ms); "
+              f"failed: {record_failed[:2] or 'none'}")
+    out.check("every parameter set answered as it should", lp["answered"] == sets and not wrong,
+              f"{lp['answered']} of {sets} answered (max {lp['max_ms']:.0f} ms); "
+              f"wrong: {wrong[:3] or 'none'}")
+    out.check("no exception in the node log", not exceptions,
+              exceptions[0][:160] if exceptions else "none")
+    out.check("node alive and publishing", alive and after > 0,
+              f"imu in the last second: {after}")
+    return out
