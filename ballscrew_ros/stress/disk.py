@@ -54,6 +54,12 @@ def problem_lines(log: str) -> list[str]:
     return [line for line in log.splitlines() if RECORD_PROBLEM.search(line)]
 
 
+def record_failed(probe: Probe) -> bool:
+    """The node's last /diagnostics reports a recording error (the disk is full for it)."""
+    d = diagnostics(probe)
+    return bool(d) and d[-1][2].get("record_error", "none") != "none"
+
+
 def drive(probe: Probe) -> object:
     from geometry_msgs.msg import TwistStamped
     pub = probe.publisher(TwistStamped, "cmd_vel")
@@ -81,7 +87,8 @@ def disk_full(config: Config, out: Outcome) -> None:
             time.sleep(3.0)   # a quiet rate before the fill
             (where / "filler").write_bytes(bytes(max(0, free_bytes(where) - LEAVE_FREE)))
             t0 = time.monotonic()
-            full = wait_until(lambda: send() or free_bytes(where) < 8192, FILL_TIMEOUT)
+            full = wait_until(lambda: send() or free_bytes(where) < 8192 or record_failed(probe),
+                              FILL_TIMEOUT)
             t_full = time.monotonic()
             before_rate = node_rate_hz(probe, t0 - 3.0, t_full)
             log_at_full = len(problem_lines(axis.log()))
