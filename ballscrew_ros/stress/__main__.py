@@ -10,10 +10,24 @@ import sys
 import tempfile
 from pathlib import Path
 
-from ballscrew_ros.stress import (crash, disk, flood, fuzz, hostile, namespaces, soak,
-                                  storm)
-from ballscrew_ros.stress.runner import (DOMAIN_BASE, Config, Experiment, print_outcome,
-                                         run_experiment, summary_line)
+from ballscrew_ros.stress import (
+    crash,
+    disk,
+    flood,
+    fuzz,
+    hostile,
+    namespaces,
+    soak,
+    storm,
+)
+from ballscrew_ros.stress.runner import (
+    DOMAIN_BASE,
+    Config,
+    Experiment,
+    print_outcome,
+    run_experiment,
+    summary_line,
+)
 
 #: the experiments in the order --all runs them; experiment i runs on ROS_DOMAIN_ID base + i
 EXPERIMENTS: dict[str, Experiment] = {

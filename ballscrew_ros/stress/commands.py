@@ -9,8 +9,9 @@ from __future__ import annotations
 import math
 import random
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import default_limits

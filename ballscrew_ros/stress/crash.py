@@ -10,8 +10,8 @@ from __future__ import annotations
 import random
 import shutil
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress import bagcheck
@@ -121,7 +121,7 @@ def judge_tool(out: Outcome, label: str, tool: str, r: ChildRun, made: Path,
         try:       # a repair that succeeds must leave a readable bag that keeps something
             kept = len(bagcheck.log_times(made, IMU_TOPIC))
             problem = "" if kept else "exit 0 with no imu message kept"
-        except Exception as exc:   # the mcap reader refusing the result
+        except Exception as exc:  # noqa: BLE001 - the mcap reader refusing the result
             problem = f"exit 0 but the result does not read: {exc!r}"[:160]
     out.check(label, not problem, problem or f"exit {r.returncode} in {r.wall_s:.1f} s: "
               f"{r.message()[:110]}", defects)

@@ -35,14 +35,14 @@ def mount_tmpfs(where: Path, options: str) -> str:
     where.mkdir(parents=True, exist_ok=True)
     try:
         r = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)],
-                           capture_output=True, text=True, timeout=20)
+                           capture_output=True, text=True, timeout=20, check=False)
     except (OSError, subprocess.TimeoutExpired) as exc:
         return f"mount failed: {exc}"
     return "" if r.returncode == 0 else f"mount -t tmpfs not allowed here: {r.stderr.strip()}"
 
 
 def umount(where: Path) -> None:
-    subprocess.run(["umount", "-l", str(where)], capture_output=True, timeout=20)
+    subprocess.run(["umount", "-l", str(where)], capture_output=True, timeout=20, check=False)
 
 
 def free_bytes(where: Path) -> int:
@@ -114,7 +114,7 @@ def disk_full(config: Config, out: Outcome) -> None:
                       env=local_ros_env(config.domain_id))
     try:
         kept = len(bagcheck.log_times(copy, "/worktable/imu"))
-    except Exception as exc:   # what the reader says about the result is the figure
+    except Exception as exc:  # noqa: BLE001 - what the reader says about the result is the figure
         kept = f"unreadable: {exc!r}"[:120]
     out.figures["disk_full"] = {
         "filled": full, "imu_rate_before_hz": before_rate, "imu_rate_after_hz": after_rate,

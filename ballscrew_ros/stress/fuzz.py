@@ -11,9 +11,16 @@ import time
 from collections import Counter
 
 from ballscrew_ros.stress import commands
-from ballscrew_ros.stress.outputs import (IMU, diagnostics, joint_positions, last_diag,
-                                          node_inputs, node_rate_hz, non_finite_outputs,
-                                          watch_outputs)
+from ballscrew_ros.stress.outputs import (
+    IMU,
+    diagnostics,
+    joint_positions,
+    last_diag,
+    node_inputs,
+    node_rate_hz,
+    non_finite_outputs,
+    watch_outputs,
+)
 from ballscrew_ros.stress.rig import AxisNode, Probe, wait_until
 from ballscrew_ros.stress.runner import Config, Outcome
 

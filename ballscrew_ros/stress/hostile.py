@@ -7,9 +7,9 @@ file (a string where a mapping belongs), measured in the same run."""
 from __future__ import annotations
 
 import random
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress.children import ChildRun, module_argv, run_bounded

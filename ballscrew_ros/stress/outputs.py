@@ -18,6 +18,7 @@ DIAG = "/diagnostics"
 def watch_outputs(probe: Probe, ns: str = "") -> None:
     """Subscribe to every output of the axis in namespace ``ns`` and to /diagnostics."""
     from diagnostic_msgs.msg import DiagnosticArray
+
     from ballscrew_ros.stress.commands import message_class
     for topic, type_name in OUTPUTS.items():
         keep = (lambda m: (non_finite(m), m.position[0] if m.position else None)) \

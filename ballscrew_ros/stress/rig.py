@@ -11,8 +11,9 @@ import subprocess
 import threading
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
 from ballscrew_ros.stress.children import kill_group, module_argv, rss_mb
@@ -34,7 +35,7 @@ class AxisNode:
         for name, value in (params or {}).items():
             args += ["-p", f"{name}:={_ros_value(value)}"]
         args += list(extra_ros_args)
-        self._log = open(log_path, "w")
+        self._log = open(log_path, "w")  # noqa: SIM115 - open for the child's life
         self.proc = subprocess.Popen(module_argv("ballscrew_ros.cli.axis", *args),
                                      env=local_ros_env(domain_id), stdout=self._log,
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
@@ -103,7 +104,7 @@ class Probe:
     def _spin(self) -> None:
         try:
             self.executor.spin()
-        except Exception as exc:   # the context shut down under it (close), or a bug
+        except Exception as exc:  # noqa: BLE001 - the context shut down under it (close), or a bug
             if self.context.ok():
                 self.spin_error = repr(exc)
 

@@ -7,9 +7,10 @@ import json
 import math
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 #: first ROS_DOMAIN_ID of the suite; experiment i uses DOMAIN_BASE + i (own domain each)
 DOMAIN_BASE = 90
@@ -79,7 +80,7 @@ def run_experiment(name: str, experiment: Experiment, config: Config) -> Outcome
     t0 = time.monotonic()
     try:
         out = experiment(config)
-    except Exception as exc:   # a broken experiment must not hide the others' results
+    except Exception as exc:  # noqa: BLE001 - a broken experiment must not hide the others' results
         out = Outcome(name, error=f"{exc!r}\n{traceback.format_exc(limit=6)}")
     out.name = name
     out.seconds = time.monotonic() - t0
