@@ -11,6 +11,8 @@ from ballscrew_ros.stress.outputs import DIAG, IMU, node_rate_hz, watch_outputs
 from ballscrew_ros.stress.rig import AxisNode, Probe, diag_values
 from ballscrew_ros.stress.runner import Config, Outcome
 
+#: S1 (found by this suite, not in issue 16): under a flood of valid commands the executor
+#: thread's per-message work starves the simulation thread (one GIL)
 QUIET_S = 3.0
 RATE_SHARE = 0.9       # output rate under the flood at least this share of the quiet one
 TICK_P99_MS = 5.0      # tick p99 under the flood within max(this, 2 × the quiet p99)
@@ -63,11 +65,11 @@ def run(config: Config) -> Outcome:
         out.check("node alive", axis.alive, f"running: {axis.alive}")
         out.check("output rate kept", flood[0] >= RATE_SHARE * quiet[0],
                   f"{flood[0]:.0f} Hz under the flood vs {quiet[0]:.0f} Hz quiet "
-                  f"(≥ {RATE_SHARE:.0%})", ("D1",))
+                  f"(≥ {RATE_SHARE:.0%})", ("S1",))
         limit = max(TICK_P99_MS, 2.0 * quiet[1])
         out.check("tick p99 bounded", flood[1] <= limit,
                   f"{flood[1]:.2f} ms under the flood (≤ {limit:.2f} ms; quiet {quiet[1]:.2f})",
-                  ("D1",))
+                  ("S1",))
         out.check("memory bounded", rss1 - rss0 <= RSS_GROWTH_MB,
                   f"RSS {rss0:.0f} → {rss1:.0f} MB (≤ +{RSS_GROWTH_MB:g} MB)")
     finally:

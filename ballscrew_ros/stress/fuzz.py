@@ -27,7 +27,9 @@ from ballscrew_ros.stress.runner import Config, Outcome
 RATE_HZ = 2000.0
 BASELINE_S = 3.0
 RATE_SHARE = 0.9        # imu rate under fuzz at least this share of the quiet baseline
-TRAVEL_TOL = 1e-4       # m: the worktable's deflection on top of the nut position
+#: m: joint_states carries the worktable position, the nut position plus the deflection, which
+#: reaches ~0.2 mm under the 20 kN the fuzz may apply; an overrun of the servo is far larger
+TRAVEL_TOL = 1e-3
 #: share of the messages per input (renormalised over the inputs the node offers)
 WEIGHTS = {"cmd_vel": 0.5, "cmd_force": 0.3, "cmd_position": 0.1, "joint_commands": 0.05,
            "joint_trajectory": 0.05}
