@@ -23,7 +23,7 @@ class ChildRun:
     stdout: str
     stderr: str
     wall_s: float
-    peak_rss_mb: float         # ru_maxrss of the child
+    peak_rss_mb: float         # the child's VmHWM, sampled every POLL s
     killed: str = ""           # why the suite killed it: timeout or memory
 
     @property
@@ -54,11 +54,11 @@ def module_argv(module: str, *args: str) -> list[str]:
     return [sys.executable, "-m", module, *args]
 
 
-def rss_mb(pid: int) -> float:
-    """Resident set size of a running process [MB] (0 when it is gone)."""
+def rss_mb(pid: int, field: str = "VmRSS") -> float:
+    """Resident set size of a running process [MB] (0 when it is gone); ``VmHWM`` its peak."""
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
+            if line.startswith(f"{field}:"):
                 return int(line.split()[1]) / 1024.0
     except (OSError, ValueError):
         pass
@@ -75,7 +75,9 @@ def kill_group(proc: subprocess.Popen, sig: int = signal.SIGKILL) -> None:
 def run_bounded(argv: list[str], timeout: float, rss_limit_mb: float = 1500.0,
                 env: dict[str, str] | None = None, cwd: Path | None = None) -> ChildRun:
     """Run ``argv`` to its end, killing it (and its group) past ``timeout`` s or past
-    ``rss_limit_mb`` of resident memory; stdout and stderr go through files (no pipe stalls)."""
+    ``rss_limit_mb`` of resident memory; stdout and stderr go through files (no pipe stalls).
+    The peak is the child's own high-water mark (/proc VmHWM, reset by exec), sampled while it
+    runs: ru_maxrss of a forked child starts at the parent's size, which hides the child's."""
     with (open(os.devnull, "rb") as stdin, tempfile.TemporaryFile() as out,
           tempfile.TemporaryFile() as err):
         t0 = time.monotonic()
@@ -83,9 +85,10 @@ def run_bounded(argv: list[str], timeout: float, rss_limit_mb: float = 1500.0,
                                 start_new_session=True)
         killed, peak, status = "", 0.0, None
         while status is None:
-            pid, st, usage = os.wait4(proc.pid, os.WNOHANG)
+            peak = max(peak, rss_mb(proc.pid, "VmHWM"))
+            pid, st, _ = os.wait4(proc.pid, os.WNOHANG)
             if pid:
-                status, peak = st, usage.ru_maxrss / 1024.0
+                status = st
                 break
             elapsed = time.monotonic() - t0
             if elapsed > timeout and not killed:
@@ -94,8 +97,7 @@ def run_bounded(argv: list[str], timeout: float, rss_limit_mb: float = 1500.0,
                 killed = f"resident memory above {rss_limit_mb:g} MB"
             if killed:
                 kill_group(proc)
-                _, status, usage = os.wait4(proc.pid, 0)
-                peak = usage.ru_maxrss / 1024.0
+                _, status, _ = os.wait4(proc.pid, 0)
                 break
             time.sleep(POLL)
         wall = time.monotonic() - t0

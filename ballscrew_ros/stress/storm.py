@@ -13,6 +13,8 @@ from ballscrew_ros.stress.outputs import IMU, watch_outputs
 from ballscrew_ros.stress.rig import AxisNode, Probe, wait_until
 from ballscrew_ros.stress.runner import Config, Outcome
 
+#: S2 (found by this suite, not in issue 16): a stop shortly after a start can answer "bag ... is
+#: not open" (1 in 30 cycles on the pre-fix code)
 ANSWER_S = 15.0   # s a call may take before it counts as unanswered
 #: (name, value, accepted?) of the parameter storm, cycled
 PARAMETER_SETS = [
@@ -109,7 +111,7 @@ def run(config: Config) -> Outcome:
     out.check("every record start/stop answered and done",
               lc["answered"] == 3 * cycles and not record_failed,
               f"{lc['answered']} of {3 * cycles} answered (max {lc['max_ms']:.0f} ms); "
-              f"failed: {record_failed[:2] or 'none'}")
+              f"failed: {record_failed[:2] or 'none'}", ("S2",))
     out.check("every parameter set answered as it should", lp["answered"] == sets and not wrong,
               f"{lp['answered']} of {sets} answered (max {lp['max_ms']:.0f} ms); "
               f"wrong: {wrong[:3] or 'none'}")
