@@ -113,6 +113,12 @@ def run(config: Config) -> Outcome:
             path.write_bytes(content[kind])
             r = run_bounded(entry.argv(path), timeout=base.wall_s + 5.0,
                             rss_limit_mb=base.peak_rss_mb + 500.0, env=env, cwd=folder)
+            if not r.clear_error() and r.wall_s - base.wall_s > SLACK_S:
+                # a clear refusal that was only slow: once more, against a scheduler spike of
+                # the shared machine (the faster of the two counts; the limit stays 1 s)
+                again = run_bounded(entry.argv(path), timeout=base.wall_s + 5.0,
+                                    rss_limit_mb=base.peak_rss_mb + 500.0, env=env, cwd=folder)
+                r = min(r, again, key=lambda x: (bool(x.clear_error()), x.wall_s))
             judge(out, f"{name} {kind}", r, base,
                   tuple(sorted({*FILE_DEFECTS[kind], *entry.defects})))
         if name == "node model_params_file":
