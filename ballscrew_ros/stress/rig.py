@@ -168,7 +168,10 @@ class Probe:
             raise RuntimeError(f"the probe stopped: {self.spin_error}")
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=2.0)
+        """Stop spinning and wait for the spinning thread before the node and the context go
+        (destroying them under a callback in flight can crash the process)."""
+        self.executor.shutdown(timeout_sec=5.0)
+        self._thread.join(10.0)
         self.node.destroy_node()
         self.context.try_shutdown()
 
