@@ -25,10 +25,11 @@ from ballscrew_ros.stress.runner import (
     Config,
     Experiment,
     print_outcome,
-    run_experiment,
+    run_isolated,
     summary_line,
 )
 
+LIMIT_S = 900.0   # s an experiment may take (the soak: plus its minutes) before it is killed
 #: the experiments in the order --all runs them; experiment i runs on ROS_DOMAIN_ID base + i
 EXPERIMENTS: dict[str, Experiment] = {
     "fuzz": fuzz.run, "flood": flood.run, "soak": soak.run, "crash": crash.run,
@@ -76,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
             workdir.mkdir(parents=True, exist_ok=True)
             config = Config(quick=args.quick, workdir=workdir, domain_id=args.domain_base + i,
                             soak_minutes=args.soak_minutes)
-            out = run_experiment(name, EXPERIMENTS[name], config)
+            limit = LIMIT_S + (60.0 * args.soak_minutes if name == "soak" else 0.0)
+            out = run_isolated(name, EXPERIMENTS[name], config, limit)
             print_outcome(out)
             sys.stdout.flush()
             outcomes.append(out)

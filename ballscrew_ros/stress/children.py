@@ -14,6 +14,29 @@ from dataclasses import dataclass
 from pathlib import Path
 
 POLL = 0.02   # s between the checks of a running child
+#: a file where every child started records its pid (its process group: each is a session
+#: leader), so that the runner can kill what an experiment killed mid-way left behind
+PIDS_ENV = "BALLSCREW_STRESS_PIDS"
+
+
+def register(pid: int) -> None:
+    path = os.environ.get(PIDS_ENV)
+    if path:
+        with open(path, "a") as f:
+            f.write(f"{pid}\n")
+
+
+def kill_registered(path: Path) -> int:
+    """SIGKILL the process group of every pid in ``path`` that still runs; how many."""
+    killed = 0
+    if path.is_file():
+        for pid in {int(x) for x in path.read_text().split()}:
+            try:
+                os.killpg(pid, signal.SIGKILL)
+                killed += 1
+            except (ProcessLookupError, PermissionError):
+                pass
+    return killed
 
 
 @dataclass
@@ -83,6 +106,7 @@ def run_bounded(argv: list[str], timeout: float, rss_limit_mb: float = 1500.0,
         t0 = time.monotonic()
         proc = subprocess.Popen(argv, stdin=stdin, stdout=out, stderr=err, env=env, cwd=cwd,
                                 start_new_session=True)
+        register(proc.pid)
         killed, peak, status = "", 0.0, None
         while status is None:
             peak = max(peak, rss_mb(proc.pid, "VmHWM"))

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
-from ballscrew_ros.stress.children import kill_group, module_argv, rss_mb
+from ballscrew_ros.stress.children import kill_group, module_argv, register, rss_mb
 
 START_TIMEOUT = 120.0   # s for the node to publish its first imu message (numba compile, load)
 SETTLE = 1.0            # s after a publisher matched, for discovery to finish both ways
@@ -40,6 +40,7 @@ class AxisNode:
                                      env=local_ros_env(domain_id), stdout=self._log,
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                      start_new_session=True)
+        register(self.proc.pid)
 
     @property
     def alive(self) -> bool:

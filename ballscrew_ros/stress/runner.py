@@ -87,6 +87,42 @@ def run_experiment(name: str, experiment: Experiment, config: Config) -> Outcome
     return out
 
 
+PIDS_FILE = "child.pids"
+
+
+def _child(name: str, experiment: Experiment, config: Config, results: Any) -> None:
+    import os
+
+    from ballscrew_ros.stress.children import PIDS_ENV
+    os.environ[PIDS_ENV] = str(config.workdir / PIDS_FILE)
+    results.put(run_experiment(name, experiment, config))
+
+
+def run_isolated(name: str, experiment: Experiment, config: Config, limit_s: float) -> Outcome:
+    """:func:`run_experiment` in a fresh process (spawned), so that a crash of rclpy or a hang
+    in one experiment becomes that experiment's error instead of ending the suite."""
+    import multiprocessing
+    import queue
+    ctx = multiprocessing.get_context("spawn")
+    results = ctx.Queue()
+    t0 = time.monotonic()
+    proc = ctx.Process(target=_child, args=(name, experiment, config, results), daemon=True)
+    proc.start()
+    try:
+        return results.get(timeout=limit_s)
+    except queue.Empty:
+        why = (f"the experiment process died (exit code {proc.exitcode})" if not proc.is_alive()
+               else f"no result within {limit_s:g} s: killed")
+        return Outcome(name, error=why, seconds=time.monotonic() - t0)
+    finally:
+        proc.join(10.0)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(10.0)
+        from ballscrew_ros.stress.children import kill_registered
+        kill_registered(config.workdir / PIDS_FILE)   # what a dead experiment left running
+
+
 def print_outcome(out: Outcome) -> None:
     print(f"== {out.name} ({out.seconds:.1f} s)")
     for key, value in out.figures.items():
