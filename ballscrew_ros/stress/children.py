@@ -27,10 +27,18 @@ def register(pid: int) -> None:
 
 
 def kill_registered(path: Path) -> int:
-    """SIGKILL the process group of every pid in ``path`` that still runs; how many."""
+    """SIGKILL the process group of every pid in ``path`` that still runs as one of ours (a
+    session leader running this package: a reused pid is left alone); how many."""
     killed = 0
     if path.is_file():
         for pid in {int(x) for x in path.read_text().split()}:
+            try:
+                ours = (b"ballscrew_ros" in Path(f"/proc/{pid}/cmdline").read_bytes()
+                        and os.getpgid(pid) == pid)
+            except (OSError, ProcessLookupError):
+                ours = False
+            if not ours:
+                continue
             try:
                 os.killpg(pid, signal.SIGKILL)
                 killed += 1
