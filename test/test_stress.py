@@ -13,7 +13,7 @@ from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress.__main__ import EXPERIMENTS, main
 
 #: defects of issue 16 open on this branch; a failing criterion tagged with one is expected
-KNOWN_OPEN = {"D1", "D2", "D4", "D5", "D6", "D7", "D9", "D10", "D11", "D12", "D13", "minor",
+KNOWN_OPEN = {"D1", "D2", "D3", "D4", "D5", "D6", "D7", "D9", "D10", "D11", "D12", "D13", "minor",
               "S1", "S2"}   # S1, S2: found by the suite (flood.py, storm.py), not yet filed
 #: criteria whose figure depends on the machine's load (absolute RTF); reported, not asserted
 LOAD = {"load"}

@@ -9,7 +9,9 @@ import time
 
 import numpy as np
 
-from ballscrew_ros.stress.outputs import IMU, watch_outputs
+from ballscrew_ros.stress.commands import travel
+from ballscrew_ros.stress.fuzz import TRAVEL_TOL
+from ballscrew_ros.stress.outputs import IMU, joint_positions, watch_outputs
 from ballscrew_ros.stress.rig import AxisNode, Probe, wait_until
 from ballscrew_ros.stress.runner import Config, Outcome
 
@@ -62,6 +64,28 @@ def set_parameter(probe: Probe, name: str, value: object) -> tuple[bool | None, 
     return (None if res is None else bool(res.results[0].successful)), dt
 
 
+def limit_change_at_speed(probe: Probe) -> dict[str, float]:
+    """Drive at full speed towards the far end and, past 0.8 m, set an acceleration limit that
+    cannot stop in the travel left (inside its declared range); the highest joint position."""
+    from geometry_msgs.msg import TwistStamped
+    pub = probe.publisher(TwistStamped, "cmd_vel")
+    m = TwistStamped()
+    m.twist.linear.z = 0.5
+    changed = None
+    end = time.monotonic() + 15.0
+    while time.monotonic() < end:
+        pub.publish(m)
+        z = joint_positions(probe)
+        if changed is None and z and z[-1] > 0.8:
+            changed = (z[-1], set_parameter(probe, "limits.max_acceleration", 1e-6)[0])
+            end = time.monotonic() + 3.0
+        time.sleep(0.01)
+    z = joint_positions(probe)
+    return {"changed_at_m": changed[0] if changed else float("nan"),
+            "change_accepted": changed[1] if changed else None,
+            "highest_m": max(z, default=float("nan"))}
+
+
 def run(config: Config) -> Outcome:
     from std_srvs.srv import Trigger
     out = Outcome("storm")
@@ -93,6 +117,7 @@ def run(config: Config) -> Outcome:
             if ok is not None and ok != accept:
                 wrong.append(f"{name}={value!r} {'accepted' if ok else 'refused'}")
         after = probe.count(IMU, time.monotonic() - 1.0)
+        overrun = limit_change_at_speed(probe)
         alive = axis.alive
         probe.healthy()
     finally:
@@ -115,6 +140,13 @@ def run(config: Config) -> Outcome:
     out.check("every parameter set answered as it should", lp["answered"] == sets and not wrong,
               f"{lp['answered']} of {sets} answered (max {lp['max_ms']:.0f} ms); "
               f"wrong: {wrong[:3] or 'none'}")
+    out.figures["limit_change_at_speed"] = overrun
+    hi = travel()[1]
+    out.check("soft travel kept after a limit change at speed",
+              overrun["highest_m"] <= hi + TRAVEL_TOL,
+              f"max_acceleration := 1e-6 at {overrun['changed_at_m']:.3f} m while at 0.5 m/s "
+              f"({'accepted' if overrun['change_accepted'] else 'refused'}): highest "
+              f"{overrun['highest_m']:.4f} m, soft limit {hi:.4f} m", ("D3",))
     out.check("no exception in the node log", not exceptions,
               exceptions[0][:160] if exceptions else "none")
     out.check("node alive and publishing", alive and after > 0,
