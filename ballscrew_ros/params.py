@@ -1,19 +1,22 @@
 """The model's parameter tree: typed dataclasses in SI units, loaded from YAML, validated once.
 
 One source of truth: ``config/ballscrew.yaml`` (shipped as package data) holds the defaults of
-MODEL.md §1; :func:`load_params` reads it, applies a user file and ``dotted.key=value``
-overrides, and checks every field against its allowed range. Errors name the field, the value and
-the range (:class:`ParameterError`).
+MODEL.md §1 and every field of the tree; the dataclasses declare only types, units and ranges
+(:mod:`ballscrew_ros.schema`). :func:`load_params` reads the shipped file, applies a user file
+and ``dotted.key=value`` overrides, and checks every field against its allowed range. Errors
+name the field, the value and the range (:class:`ParameterError`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
+from ballscrew_ros.schema import build, field_types, flatten, param
 from ballscrew_ros.yaml_io import YamlInputError, load_yaml, read_yaml_file
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent / "config" / "ballscrew.yaml"
@@ -23,34 +26,21 @@ class ParameterError(ValueError):
     """A parameter is unknown, of the wrong type, or out of its range."""
 
 
-def _spec(lo: float | None = None, hi: float | None = None, *, choices: tuple[str, ...] = (),
-          lo_open: bool = False, unit: str = "", doc: str = "",
-          optional: bool = False) -> dict[str, Any]:
-    """Range metadata for a dataclass field: [lo, hi] (or (lo, hi] with lo_open) or choices;
-    ``optional``: a number that may also be null (not given)."""
-    return {"lo": lo, "hi": hi, "lo_open": lo_open, "choices": choices, "unit": unit, "doc": doc,
-            "optional": optional}
-
-
-def _f(default: Any, **kw: Any) -> Any:
-    return field(default=default, metadata=_spec(**kw))
-
-
 @dataclass(frozen=True)
 class Geometry:
-    table_mass: float = _f(58.0, lo=0.0, lo_open=True, unit="kg", doc="m, worktable + nut")
-    lead: float = _f(16e-3, lo=0.0, lo_open=True, hi=0.2, unit="m", doc="P_h")
-    screw_length: float = _f(1.0, lo=0.0, lo_open=True, hi=20.0, unit="m", doc="L")
-    pitch_radius: float = _f(21e-3, lo=0.0, lo_open=True, hi=0.5, unit="m", doc="r_p")
-    ball_radius: float = _f(3.57e-3, lo=0.0, lo_open=True, hi=0.05, unit="m", doc="r_b")
-    screw_groove_radius: float = _f(3.71e-3, lo=0.0, lo_open=True, hi=0.05, unit="m", doc="r_s")
-    nut_groove_radius: float = _f(3.71e-3, lo=0.0, lo_open=True, hi=0.05, unit="m", doc="r_n")
-    loaded_turns: float = _f(2.5, lo=0.5, hi=20.0, doc="n_c")
-    balls_per_section: int = _f(46, lo=1, hi=2000, doc="N (preload share)")
-    contact_angle_deg: float = _f(45.0, lo=5.0, hi=85.0, unit="deg", doc="alpha0")
-    section_spacing_leads: float = _f(3.0, lo=0.0, hi=100.0, doc="right start - left start, in leads")
-    section_start: float = _f(-0.044, lo=-1.0, hi=1.0, unit="m", doc="z_L0 about O2")
-    phase_right: float = _f(0.0, lo=-2 * math.pi, hi=2 * math.pi, unit="rad", doc="phase_R")
+    table_mass: float = param(lo=0.0, lo_open=True, unit="kg", doc="m, worktable + nut")
+    lead: float = param(lo=0.0, lo_open=True, hi=0.2, unit="m", doc="P_h")
+    screw_length: float = param(lo=0.0, lo_open=True, hi=20.0, unit="m", doc="L")
+    pitch_radius: float = param(lo=0.0, lo_open=True, hi=0.5, unit="m", doc="r_p")
+    ball_radius: float = param(lo=0.0, lo_open=True, hi=0.05, unit="m", doc="r_b")
+    screw_groove_radius: float = param(lo=0.0, lo_open=True, hi=0.05, unit="m", doc="r_s")
+    nut_groove_radius: float = param(lo=0.0, lo_open=True, hi=0.05, unit="m", doc="r_n")
+    loaded_turns: float = param(lo=0.5, hi=20.0, doc="n_c")
+    balls_per_section: int = param(lo=1, hi=2000, doc="N (preload share)")
+    contact_angle_deg: float = param(lo=5.0, hi=85.0, unit="deg", doc="alpha0")
+    section_spacing_leads: float = param(lo=0.0, hi=100.0, doc="right start - left start, in leads")
+    section_start: float = param(lo=-1.0, hi=1.0, unit="m", doc="z_L0 about O2")
+    phase_right: float = param(lo=-2 * math.pi, hi=2 * math.pi, unit="rad", doc="phase_R")
 
     @property
     def alpha0(self) -> float:
@@ -60,9 +50,9 @@ class Geometry:
 
 @dataclass(frozen=True)
 class Material:
-    youngs_modulus: float = _f(206e9, lo=1e9, hi=1e13, unit="Pa", doc="E")
-    poisson_ratio: float = _f(0.3, lo=0.0, hi=0.5, lo_open=False, unit="", doc="nu")
-    density: float = _f(7850.0, lo=0.0, lo_open=True, hi=30000.0, unit="kg/m^3", doc="rho")
+    youngs_modulus: float = param(lo=1e9, hi=1e13, unit="Pa", doc="E")
+    poisson_ratio: float = param(lo=0.0, hi=0.5, lo_open=False, unit="", doc="nu")
+    density: float = param(lo=0.0, lo_open=True, hi=30000.0, unit="kg/m^3", doc="rho")
 
 
 #: the two forms of the preload, of which a parameter tree gives exactly one
@@ -74,150 +64,114 @@ class Preload:
     """The double-nut position preload, given as the axial force F_p or as the interference δ0
     (the normal approach of every ball at q = 0); exactly one of the two is set."""
 
-    axial_preload: float | None = _f(1690.0, lo=0.0, lo_open=True, hi=1e6, unit="N", doc="F_p",
-                                     optional=True)
-    interference: float | None = _f(None, lo=0.0, lo_open=True, hi=1e-4, unit="m",
-                                    doc="delta0 (instead of F_p)", optional=True)
+    axial_preload: float | None = param(lo=0.0, lo_open=True, hi=1e6, unit="N", doc="F_p")
+    interference: float | None = param(lo=0.0, lo_open=True, hi=1e-4, unit="m",
+                                    doc="delta0 (instead of F_p)")
 
 
 @dataclass(frozen=True)
 class Contact:
-    hertz_method: str = _f("exact", choices=("exact", "hamrock_brewe"))
-    stiffness_scale: float = _f(1.0, lo=0.0, lo_open=True, hi=10.0,
+    hertz_method: str = param(choices=("exact", "hamrock_brewe"))
+    stiffness_scale: float = param(lo=0.0, lo_open=True, hi=10.0,
                                 doc="multiplies the Hertz constant K of every ball")
-    slip_factor: float = _f(1.0, lo=0.5, hi=1.5, doc="scales the ball-centre speed")
+    slip_factor: float = param(lo=0.5, hi=1.5, doc="scales the ball-centre speed")
 
 
 @dataclass(frozen=True)
 class Recirculation:
-    transition_length: float = _f(7.14e-3, lo=0.0, hi=0.1, unit="m", doc="l_t")
-    release: str = _f("own", choices=("own", "neighbour"))
+    transition_length: float = param(lo=0.0, hi=0.1, unit="m", doc="l_t")
+    release: str = param(choices=("own", "neighbour"))
 
 
 @dataclass(frozen=True)
 class Shaft:
-    deformable: bool = _f(True)
-    diameter: float = _f(40e-3, lo=0.0, lo_open=True, hi=1.0, unit="m", doc="d")
-    support: str = _f("fixed_pinned", choices=("fixed_pinned", "pinned_pinned", "fixed_free"))
-    masses: str = _f("rayleigh", choices=("rayleigh", "given"))
-    mass_axial: float = _f(6.58, lo=0.0, lo_open=True, hi=1e4, unit="kg", doc="m_sz")
-    mass_lateral: float = _f(4.40, lo=0.0, lo_open=True, hi=1e4, unit="kg", doc="m_sx = m_sy")
-    inertia_tilt: float = _f(0.0942, lo=0.0, lo_open=True, hi=1e4, unit="kg m^2", doc="J_s")
+    deformable: bool = param()
+    diameter: float = param(lo=0.0, lo_open=True, hi=1.0, unit="m", doc="d")
+    support: str = param(choices=("fixed_pinned", "pinned_pinned", "fixed_free"))
+    masses: str = param(choices=("rayleigh", "given"))
+    mass_axial: float = param(lo=0.0, lo_open=True, hi=1e4, unit="kg", doc="m_sz")
+    mass_lateral: float = param(lo=0.0, lo_open=True, hi=1e4, unit="kg", doc="m_sx = m_sy")
+    inertia_tilt: float = param(lo=0.0, lo_open=True, hi=1e4, unit="kg m^2", doc="J_s")
 
 
 @dataclass(frozen=True)
 class Damping:
-    zeta: float = _f(0.05, lo=0.0, hi=2.0)
-    radial_ratio: float = _f(1.0, lo=0.0, hi=100.0)
-    rotational_ratio: float = _f(0.01, lo=0.0, hi=100.0)
+    zeta: float = param(lo=0.0, hi=2.0)
+    radial_ratio: float = param(lo=0.0, hi=100.0)
+    rotational_ratio: float = param(lo=0.0, hi=100.0)
 
 
 @dataclass(frozen=True)
 class Integrator:
-    dt: float = _f(1e-6, lo=0.0, lo_open=True, hi=1e-3, unit="s", doc="Newmark step")
-    beta: float = _f(0.25, lo=0.0, lo_open=True, hi=0.5)
-    gamma: float = _f(0.5, lo=0.5, hi=1.0)
-    tol_displacement: float = _f(1e-9, lo=0.0, lo_open=True, hi=1e-3, unit="m", doc="Err")
-    tol_residual: float = _f(1e-8, lo=0.0, lo_open=True, hi=1e-1)
-    max_iterations: int = _f(25, lo=1, hi=1000)
-    max_halvings: int = _f(6, lo=0, hi=30)
-    tangent_refresh: int = _f(0, lo=0, hi=100000, doc="fast path: keep the Newton factor N steps")
+    dt: float = param(lo=0.0, lo_open=True, hi=1e-3, unit="s", doc="Newmark step")
+    beta: float = param(lo=0.0, lo_open=True, hi=0.5)
+    gamma: float = param(lo=0.5, hi=1.0)
+    tol_displacement: float = param(lo=0.0, lo_open=True, hi=1e-3, unit="m", doc="Err")
+    tol_residual: float = param(lo=0.0, lo_open=True, hi=1e-1)
+    max_iterations: int = param(lo=1, hi=1000)
+    max_halvings: int = param(lo=0, hi=30)
+    tangent_refresh: int = param(lo=0, hi=100000, doc="fast path: keep the Newton factor N steps")
 
 
 @dataclass(frozen=True)
 class ModelParams:
     """The whole parameter tree of MODEL.md §1 (SI units; names say the unit where not SI)."""
 
-    geometry: Geometry = field(default_factory=Geometry)
-    material: Material = field(default_factory=Material)
-    preload: Preload = field(default_factory=Preload)
-    contact: Contact = field(default_factory=Contact)
-    recirculation: Recirculation = field(default_factory=Recirculation)
-    shaft: Shaft = field(default_factory=Shaft)
-    damping: Damping = field(default_factory=Damping)
-    integrator: Integrator = field(default_factory=Integrator)
+    geometry: Geometry
+    material: Material
+    preload: Preload
+    contact: Contact
+    recirculation: Recirculation
+    shaft: Shaft
+    damping: Damping
+    integrator: Integrator
 
     def replace(self, overrides: Mapping[str, Any]) -> "ModelParams":
         """A copy with ``{"group.key": value}`` overrides applied and validated."""
         tree = to_dict(self)
         _apply_layer(tree, overrides, "overrides")
-        return from_dict(tree)
+        return build_params(tree)
 
 
-def _check_value(where: str, f: dataclasses.Field[Any], value: Any) -> Any:
-    """Coerce ``value`` to the field's type and check its range; raise ParameterError."""
-    meta = f.metadata
-    default = f.default
-    if meta["optional"] and value is None:
-        return None
-    if default is None:
-        default = 0.0            # an optional number: checked as a float
-    if isinstance(default, bool):
-        if isinstance(value, str) and value.lower() in ("true", "false"):
-            value = value.lower() == "true"
-        if not isinstance(value, bool):
-            raise ParameterError(f"{where}: expected true or false, got {value!r}")
-        return value
-    if isinstance(default, str):
-        if not isinstance(value, str) or value not in meta["choices"]:
-            raise ParameterError(
-                f"{where}: {value!r} is not one of {', '.join(meta['choices'])}")
-        return value
-    if isinstance(value, str):
-        try:
-            value = float(value) if isinstance(default, float) else int(value)
-        except ValueError:
-            raise ParameterError(f"{where}: expected a number, got {value!r}") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"{where}: expected a number, got {value!r}")
-    if isinstance(default, int):
-        if float(value) != int(value):
-            raise ParameterError(f"{where}: expected a whole number, got {value!r}")
-        value = int(value)
-    else:
-        value = float(value)
-    if not math.isfinite(value):
-        raise ParameterError(f"{where}: {value!r} is not finite")
-    lo, hi, lo_open = meta["lo"], meta["hi"], meta["lo_open"]
-    unit = f" {meta['unit']}" if meta["unit"] else ""
-    bad_lo = lo is not None and (value <= lo if lo_open else value < lo)
-    bad_hi = hi is not None and value > hi
-    if bad_lo or bad_hi:
-        left = "(" if lo_open else "["
-        lo_s = "-inf" if lo is None else f"{lo:g}"
-        hi_s = "inf" if hi is None else f"{hi:g}"
-        raise ParameterError(
-            f"{where} = {value:g}{unit} is out of range {left}{lo_s}, {hi_s}]{unit}")
-    return value
+#: the group dataclass of every group name
+GROUPS: dict[str, type] = {name: kind for name, (kind, _) in field_types(ModelParams).items()}
 
 
-def _group_from_dict(cls: type, data: Mapping[str, Any], prefix: str) -> Any:
-    if not isinstance(data, Mapping):
-        raise ParameterError(f"{prefix}: expected a mapping of parameters, got {data!r}")
-    known = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(data) - set(known))
+def build_params(tree: Any) -> ModelParams:
+    """Build and validate a complete parameter tree (every group, every key) from mappings."""
+    if not isinstance(tree, Mapping):
+        raise ParameterError(f"parameters: expected a mapping, got {type(tree).__name__}")
+    unknown = sorted(set(tree) - set(GROUPS), key=str)
     if unknown:
         raise ParameterError(
-            f"{prefix}.{unknown[0]}: unknown parameter (known: {', '.join(sorted(known))})")
-    values = {name: _check_value(f"{prefix}.{name}", f, data[name])
-              for name, f in known.items() if name in data}
-    return cls(**values)
+            f"{unknown[0]}: unknown parameter group (known: {', '.join(sorted(GROUPS))})")
+    missing = [name for name in GROUPS if name not in tree]
+    if missing:
+        raise ParameterError(f"{missing[0]}: missing parameter group")
+    params = ModelParams(**{name: build(cls, tree[name], name, ParameterError)
+                            for name, cls in GROUPS.items()})
+    _check_consistency(params)
+    return params
+
+
+@functools.cache
+def default_params() -> ModelParams:
+    """The shipped defaults (``config/ballscrew.yaml``, which must hold every field)."""
+    return build_params(read_yaml(DEFAULT_CONFIG))
 
 
 def from_dict(tree: Mapping[str, Any]) -> ModelParams:
-    """Build and validate a parameter tree from nested mappings (missing keys take defaults)."""
+    """Build and validate a parameter tree from nested mappings (missing keys take the shipped
+    defaults)."""
     if not isinstance(tree, Mapping):
         raise ParameterError(f"parameters: expected a mapping, got {type(tree).__name__}")
-    groups = {f.name: f for f in fields(ModelParams)}
-    unknown = sorted(set(tree) - set(groups))
-    if unknown:
-        raise ParameterError(
-            f"{unknown[0]}: unknown parameter group (known: {', '.join(sorted(groups))})")
-    params = ModelParams(**{
-        name: _group_from_dict(f.default_factory, tree[name], name)  # type: ignore[misc]
-        for name, f in groups.items() if name in tree})
-    _check_consistency(params)
-    return params
+    merged = to_dict(default_params())
+    for name, values in tree.items():
+        if name in merged and isinstance(values, Mapping):
+            merged[name].update(values)
+        else:
+            merged[name] = values        # build_params names the unknown group or bad value
+    return build_params(merged)
 
 
 def _check_preload(p: Preload) -> None:
@@ -303,21 +257,17 @@ def load_params(path: str | Path | None = None,
     A file may hold the tree at the top level or under a ``ballscrew:`` key (so one YAML can
     carry both model parameters and a scenario).
     """
-    tree = to_dict(from_dict(read_yaml(DEFAULT_CONFIG)))
+    tree = to_dict(default_params())
     if path is not None:
         user = read_yaml(path)
         user = user.get("ballscrew", user) if "ballscrew" in user else user
-        flat: dict[str, Any] = {}
-        for group, values in user.items():
-            if group not in tree:
-                raise ParameterError(
-                    f"{path}: {group}: unknown parameter group (known: {', '.join(sorted(tree))})")
-            if not isinstance(values, dict):
-                raise ParameterError(f"{path}: {group}: expected a mapping of parameters")
-            flat.update({f"{group}.{key}": value for key, value in values.items()})
-        _apply_layer(tree, flat, str(path))
+        unknown = sorted(set(user) - set(tree), key=str)
+        if unknown:
+            raise ParameterError(f"{path}: {unknown[0]}: unknown parameter group "
+                                 f"(known: {', '.join(sorted(tree))})")
+        _apply_layer(tree, flatten(user, str(path), ParameterError), str(path))
     _apply_layer(tree, overrides or {}, "overrides")
-    return from_dict(tree)
+    return build_params(tree)
 
 
 def _apply_layer(tree: dict[str, Any], layer: Mapping[str, Any], source: str) -> None:

@@ -11,7 +11,8 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from ballscrew_ros.model.build import DOF_NAMES, Model
-from ballscrew_ros.params import ModelParams, ParameterError, load_params
+from ballscrew_ros.params import ModelParams, ParameterError, default_params, load_params
+from ballscrew_ros.schema import flatten
 from ballscrew_ros.session import AxisCommand, Samples, Session
 
 #: share of the run discarded as the start-up transient before the steady-state figures
@@ -37,7 +38,7 @@ class Scenario:
     duration: float = 0.05                          # s
     output_period: float | None = None              # s; None = DEFAULT_OUTPUT_PERIOD
     fixed_position: bool = False                    # hold ξ (the paper) instead of following travel
-    params: ModelParams = field(default_factory=ModelParams)
+    params: ModelParams = field(default_factory=default_params)
 
     def command(self) -> AxisCommand:
         """The command the run holds from t = 0."""
@@ -294,10 +295,7 @@ def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
     tree = values.get("params")
     if tree is not None and not isinstance(tree, Mapping):
         raise ParameterError("scenario: params: expected a mapping of parameter groups")
-    flat = {f"{g}.{k}": v for g, kv in (tree or {}).items()
-            for k, v in (kv.items() if isinstance(kv, Mapping) else [(None, kv)])}
-    if any(k.endswith(".None") for k in flat):
-        raise ParameterError("scenario: params: each group must be a mapping of parameters")
+    flat = flatten(tree or {}, "scenario: params", ParameterError)
     if "dt" in values:
         flat["integrator.dt"] = values["dt"]
     flat.update(overrides)

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
+from ballscrew_ros.schema import check_choice, check_number, flatten
 
 KINDS = ("sweep", "time_history")
 DIRECTIONS = ("up", "down")
@@ -154,26 +155,11 @@ def _mapping(where: str, value: Any, known: tuple[str, ...]) -> Mapping[str, Any
 
 def _number(where: str, value: Any, lo: float | None = None, hi: float | None = None,
             lo_open: bool = False, whole: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise StudyError(f"{where}: expected a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise StudyError(f"{where}: {value!r} is not finite")
-    if whole and value != int(value):
-        raise StudyError(f"{where}: expected a whole number, got {value:g}")
-    if (lo is not None and (value <= lo if lo_open else value < lo)) or \
-            (hi is not None and value > hi):
-        left = "(" if lo_open else "["
-        raise StudyError(f"{where} = {value:g} is out of range {left}"
-                         f"{'-inf' if lo is None else f'{lo:g}'}, "
-                         f"{'inf' if hi is None else f'{hi:g}'}]")
-    return value
+    return check_number(where, value, lo, hi, lo_open=lo_open, whole=whole, error=StudyError)
 
 
 def _choice(where: str, value: Any, choices: tuple[str, ...]) -> str:
-    if value not in choices:
-        raise StudyError(f"{where}: {value!r} is not one of {', '.join(choices)}")
-    return str(value)
+    return check_choice(where, value, choices, StudyError)
 
 
 def _text(where: str, value: Any) -> str:
@@ -277,13 +263,7 @@ def _model_tree(raw: Any) -> dict[str, Any]:
         return {}
     if not isinstance(raw, Mapping):
         raise StudyError(f"model: expected a mapping of parameters, got {raw!r}")
-    out: dict[str, Any] = {}
-    for key, value in raw.items():
-        if isinstance(value, Mapping):
-            out.update({f"{key}.{k}": v for k, v in value.items()})
-        else:
-            out[str(key)] = value
-    return out
+    return flatten(raw, "model", StudyError, dotted_ok=True)
 
 
 def _params(where: str, overrides: Mapping[str, Any]) -> ModelParams:

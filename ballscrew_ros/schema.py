@@ -1,0 +1,145 @@
+"""The one schema layer of the files a user writes: typed dataclasses whose fields carry their
+unit and allowed range as metadata, one validator that reads that metadata, one dotted-key
+flattener.
+
+Plain dataclasses rather than pydantic: the trees are small and flat (groups of scalars), the
+checks are ranges and choices, and the error text is the package's own (field, value, allowed
+range, unit), so one generic checker of ~80 lines does what a new dependency would, without a
+rosdep key and with the frozen dataclasses the physics already passes around.
+
+A field is declared with :func:`param` (no default: defaults live in the shipped YAML) and
+checked by :func:`build` (a whole group from a mapping) or :func:`check_number` (one number, for
+the hand-made sections of the study and scenario files). Every check raises the error class the
+caller names, so a parameter file says ParameterError and a study file StudyError.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import types
+import typing
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+
+@dataclass(frozen=True)
+class Spec:
+    """The allowed values of one field: [lo, hi] (or (lo, hi] with lo_open), or choices."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple[str, ...] = ()
+    unit: str = ""
+    doc: str = ""
+
+
+SPEC = "schema"  # the metadata key of a field's Spec
+
+
+def param(lo: float | None = None, hi: float | None = None, **kw: Any) -> Any:
+    """A dataclass field (required: its default comes from a shipped YAML file) with its Spec."""
+    return dataclasses.field(metadata={SPEC: Spec(lo, hi, **kw)})
+
+
+def field_spec(f: dataclasses.Field[Any]) -> Spec:
+    return f.metadata.get(SPEC, Spec())
+
+
+@functools.cache
+def field_types(cls: type) -> dict[str, tuple[type, bool]]:
+    """``{name: (scalar type, may be None)}`` of a dataclass, from its annotations."""
+    out = {}
+    for name, hint in typing.get_type_hints(cls).items():
+        args = typing.get_args(hint) if isinstance(hint, types.UnionType) else ()
+        optional = type(None) in args
+        scalar = next((a for a in args if a is not type(None)), hint) if args else hint
+        out[name] = (scalar, optional)
+    return out
+
+
+def check_number(where: str, value: Any, lo: float | None = None, hi: float | None = None, *,
+                 lo_open: bool = False, whole: bool = False, unit: str = "",
+                 parse_text: bool = False, error: type[ValueError] = ValueError) -> float:
+    """``value`` as a finite number in range, else ``error`` naming where, value and range.
+    ``parse_text``: a string is read as a number (a ``--set`` value)."""
+    if parse_text and isinstance(value, str):
+        try:
+            value = int(value) if whole else float(value)
+        except ValueError:
+            raise error(f"{where}: expected a number, got {value!r}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise error(f"{where}: expected a number, got {value!r}")
+    if whole and math.isfinite(value) and float(value) != int(value):
+        raise error(f"{where}: expected a whole number, got {value!r}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise error(f"{where}: {value!r} is not finite")
+    unit = f" {unit}" if unit else ""
+    if (lo is not None and (number <= lo if lo_open else number < lo)) or \
+            (hi is not None and number > hi):
+        left = "(" if lo_open else "["
+        lo_s = "-inf" if lo is None else f"{lo:g}"
+        hi_s = "inf" if hi is None else f"{hi:g}"
+        raise error(f"{where} = {number:g}{unit} is out of range {left}{lo_s}, {hi_s}]{unit}")
+    return number
+
+
+def check_choice(where: str, value: Any, choices: tuple[str, ...],
+                 error: type[ValueError] = ValueError) -> str:
+    if not isinstance(value, str) or value not in choices:
+        raise error(f"{where}: {value!r} is not one of {', '.join(choices)}")
+    return value
+
+
+def check_field(where: str, f: dataclasses.Field[Any], kind: type, optional: bool, value: Any,
+                error: type[ValueError]) -> Any:
+    """One field's value, coerced to its type (texts of ``--set`` included) and range-checked."""
+    spec = field_spec(f)
+    if optional and value is None:
+        return None
+    if kind is bool:
+        if isinstance(value, str) and value.lower() in ("true", "false"):
+            value = value.lower() == "true"
+        if not isinstance(value, bool):
+            raise error(f"{where}: expected true or false, got {value!r}")
+        return value
+    if kind is str:
+        return check_choice(where, value, spec.choices, error)
+    number = check_number(where, value, spec.lo, spec.hi, lo_open=spec.lo_open,
+                          whole=kind is int, unit=spec.unit, parse_text=True, error=error)
+    return int(number) if kind is int else number
+
+
+def build(cls: type, data: Any, prefix: str, error: type[ValueError]) -> Any:
+    """An instance of the dataclass ``cls`` from a mapping holding every one of its fields."""
+    if not isinstance(data, Mapping):
+        raise error(f"{prefix}: expected a mapping of parameters, got {data!r}")
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(known), key=str)
+    if unknown:
+        raise error(
+            f"{prefix}.{unknown[0]}: unknown parameter (known: {', '.join(sorted(known))})")
+    missing = [name for name in known if name not in data]
+    if missing:
+        raise error(f"{prefix}.{missing[0]}: missing")
+    kinds = field_types(cls)
+    return cls(**{name: check_field(f"{prefix}.{name}", f, *kinds[name], data[name], error)
+                  for name, f in known.items()})
+
+
+def flatten(tree: Mapping[str, Any], where: str, error: type[ValueError] = ValueError,
+            dotted_ok: bool = False) -> dict[str, Any]:
+    """``{group: {key: value}}`` → ``{"group.key": value}``. A value that is not a mapping is an
+    error, or with ``dotted_ok`` a key already written as ``group.key``."""
+    out: dict[str, Any] = {}
+    for group, values in tree.items():
+        if isinstance(values, Mapping):
+            out.update({f"{group}.{key}": value for key, value in values.items()})
+        elif dotted_ok:
+            out[str(group)] = values
+        else:
+            raise error(f"{where}: {group}: expected a mapping of parameters")
+    return out
