@@ -12,9 +12,10 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from ballscrew_ros.schema import build, field_types, flatten, param
 from ballscrew_ros.yaml_io import YamlInputError, load_yaml, read_yaml_file
@@ -126,7 +127,7 @@ class ModelParams:
     damping: Damping
     integrator: Integrator
 
-    def replace(self, overrides: Mapping[str, Any]) -> "ModelParams":
+    def replace(self, overrides: Mapping[str, Any]) -> ModelParams:
         """A copy with ``{"group.key": value}`` overrides applied and validated."""
         tree = to_dict(self)
         _apply_layer(tree, overrides, "overrides")

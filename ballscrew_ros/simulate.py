@@ -5,12 +5,20 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
 from ballscrew_ros.model.build import DOF_NAMES, Model
+from ballscrew_ros.operating_point import (
+    EXCITATION_KEYS,
+    FEED_KEYS,
+    MAX_FEED_M_S,
+    feed_from_units,
+    vector3,
+)
 from ballscrew_ros.params import ModelParams, ParameterError, default_params, load_params
 from ballscrew_ros.schema import flatten
 from ballscrew_ros.session import AxisCommand, Samples, Session
@@ -50,9 +58,9 @@ class Scenario:
         self.command().check()
         if not self.duration > 0.0 or not math.isfinite(self.duration):
             raise ParameterError(f"duration = {self.duration:g} s must be > 0 and finite")
-        if abs(self.feed_velocity) > 2.0:
-            raise ParameterError(
-                f"feed velocity = {self.feed_velocity:g} m/s is out of range [-2, 2] m/s")
+        if abs(self.feed_velocity) > MAX_FEED_M_S:
+            raise ParameterError(f"feed velocity = {self.feed_velocity:g} m/s is out of range "
+                                 f"[{-MAX_FEED_M_S:g}, {MAX_FEED_M_S:g}] m/s")
         self._check_size()
 
     @property
@@ -79,23 +87,10 @@ class Scenario:
                 f"Newmark steps (at most {MAX_STEPS:.0e}): shorten the duration or raise dt")
 
 
-def feed_from_units(mm_min: float | None = None, m_s: float | None = None,
-                    rpm: float | None = None, lead: float = 16e-3) -> float:
-    """The feed velocity [m/s] from mm/min, m/s or screw rpm (v = n P_h / 60); one of them."""
-    given = [x for x in (mm_min, m_s, rpm) if x is not None]
-    if len(given) > 1:
-        raise ParameterError("give only one of --feed-mm-min, --feed-m-s, --rpm")
-    if mm_min is not None:
-        return mm_min / 60e3
-    if rpm is not None:
-        return rpm * lead / 60.0
-    return m_s or 0.0
-
-
 _SAMPLE_ROW_BYTES = sum(column.nbytes for column in vars(Samples.empty(1)).values())
 
-SCENARIO_KEYS = ("feed_mm_min", "feed_m_s", "rpm", "force", "excitation", "position", "duration",
-                 "dt", "output_period", "fixed_position", "params")
+SCENARIO_KEYS = (*FEED_KEYS, "force", "excitation", "position", "duration", "dt", "output_period",
+                 "fixed_position", "params")
 
 
 def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> dict[str, Any]:
@@ -109,23 +104,15 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> 
         out["params"] = data["ballscrew"]
     for key in ("force",):
         if key in out:
-            out[key] = _vector3(out[key], f"{source}: {key}")
+            out[key] = vector3(f"{source}: {key}", out[key], ParameterError)
     if "excitation" in out:
         exc = out.pop("excitation")
-        if not isinstance(exc, Mapping) or set(exc) - {"amplitude", "omega"}:
+        if not isinstance(exc, Mapping) or set(exc) - set(EXCITATION_KEYS):
             raise ParameterError(f"{source}: excitation: expected {{amplitude: [x, y, z], omega}}")
-        out["amplitude"] = _vector3(exc.get("amplitude", [0, 0, 0]),
-                                    f"{source}: excitation.amplitude")
+        out["amplitude"] = vector3(f"{source}: excitation.amplitude",
+                                   exc.get("amplitude", [0, 0, 0]), ParameterError)
         out["omega"] = _number(exc.get("omega", 0.0), f"{source}: excitation.omega")
     return out
-
-
-def _vector3(value: Any, where: str) -> tuple[float, float, float]:
-    try:
-        x, y, z = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{where}: expected three numbers [x, y, z], got {value!r}") from None
-    return (x, y, z)
 
 
 @dataclass(frozen=True)
@@ -301,7 +288,7 @@ def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
     flat.update(overrides)
     params = load_params(params_file, flat)
     feed = feed_from_units(values.get("feed_mm_min"), values.get("feed_m_s"), values.get("rpm"),
-                           params.geometry.lead)
+                           params.geometry.lead, ParameterError)
     kw = {k: values[k] for k in ("force", "amplitude", "omega", "position", "duration",
                                  "output_period", "fixed_position") if values.get(k) is not None}
     for key in ("omega", "position", "duration", "output_period"):

@@ -2,14 +2,17 @@
 
 A study is one *kind* of computation (stepped-sine ``sweep`` or ``time_history``) repeated over
 *cases*: each case is the base model, axis and load with a few keys changed, and the cases are
-drawn as overlaid curves. Keys are SI (N, rad/s, s, m/s) except ``axis.screw_speed_rpm`` (rpm,
-converted here). Every error is a :class:`StudyError` whose message names the file and the key.
+drawn as overlaid curves. The operating point and load use the vocabulary of the scenario files
+(:mod:`ballscrew_ros.operating_point`): the feed as one of ``axis.rpm``, ``axis.feed_mm_min``,
+``axis.feed_m_s`` (``axis.screw_speed_rpm`` is the older name of ``axis.rpm``), the axial load as
+``load.force``, ``load.amplitude``, ``load.omega`` [N, rad/s]. Other keys are SI. Every error
+is a :class:`StudyError` whose message names the file and the key.
 
 ```yaml
 name: amplitude_frequency_load
 kind: sweep                      # sweep | time_history
 model: {integrator: {dt: 1.0e-5}}   # a partial parameter tree (config/ballscrew.yaml)
-axis: {position: 0.5, screw_speed_rpm: 600}
+axis: {position: 0.5, rpm: 600}
 load: {force: 0.0, amplitude: 3000.0, omega: 100.0}   # F_z, A_z [N], ω [rad/s]
 vary: {key: load.amplitude, values: [1000, 3000, 5000]}   # or cases: [{label, set: {...}}]
 sweep: {variable: omega, start: 2000, stop: 2800, step: 50, directions: [up, down]}
@@ -19,10 +22,12 @@ sweep: {variable: omega, start: 2000, stop: 2800, step: 50, directions: [up, dow
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
+from ballscrew_ros.operating_point import EXCITATION_KEYS, FEED_KEYS, axial_load, checked_feed
 from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
 from ballscrew_ros.schema import check_choice, check_number, flatten
 
@@ -169,25 +174,25 @@ def _text(where: str, value: Any) -> str:
 
 
 # -- sections -------------------------------------------------------------------------------
-AXIS_KEYS = ("position", "screw_speed_rpm")
-LOAD_KEYS = ("force", "amplitude", "omega")
+#: ``screw_speed_rpm``: the older name of ``rpm``, kept for existing study files
+AXIS_KEYS = ("position", *FEED_KEYS, "screw_speed_rpm")
+LOAD_KEYS = ("force", *EXCITATION_KEYS)
 
 
 def _axis_value(where: str, key: str, value: Any, lead: float) -> tuple[str, float]:
     """(Axis field, SI value) of one ``axis`` key."""
     if key == "position":
         return "position", _number(where, value, 0.0, 1.0, lo_open=True)
-    if key == "screw_speed_rpm":
-        return "feed_velocity", _number(where, value, -6000.0, 6000.0) / 60.0 * lead
+    if key in AXIS_KEYS:
+        feed_key = "rpm" if key == "screw_speed_rpm" else key
+        return "feed_velocity", checked_feed(where, feed_key, value, lead, StudyError)
     raise StudyError(f"{where}: unknown key (known: {', '.join(AXIS_KEYS)})")
 
 
 def _load_value(where: str, key: str, value: Any) -> float:
     if key not in LOAD_KEYS:
         raise StudyError(f"{where}: unknown key (known: {', '.join(LOAD_KEYS)})")
-    if key == "omega":
-        return _number(where, value, 0.0, 1e6)
-    return _number(where, value, -1e6, 1e6)
+    return axial_load(where, key, value, StudyError)
 
 
 def _grid(where: str, raw: Any) -> Grid:
@@ -376,7 +381,11 @@ def study_from_mapping(data: Any) -> Study:
     model = _model_tree(data.get("model"))
     lead = _params("model", model).geometry.lead
     axis = Axis()
-    for key, value in _mapping("axis", data.get("axis", {}), AXIS_KEYS).items():
+    axis_data = _mapping("axis", data.get("axis", {}), AXIS_KEYS)
+    feeds = [key for key in AXIS_KEYS[1:] if key in axis_data]
+    if len(feeds) > 1:
+        raise StudyError(f"axis: give one of {', '.join(AXIS_KEYS[1:])}, not {', '.join(feeds)}")
+    for key, value in axis_data.items():
         attr, si = _axis_value(f"axis.{key}", key, value, lead)
         axis = replace(axis, **{attr: si})
     load = Load(**{k: _load_value(f"load.{k}", k, v)
