@@ -10,8 +10,16 @@ from pathlib import Path
 import pytest
 
 from ballscrew_ros.operating_point import FEED_KEYS, checked_feed, feed_from_units
-from ballscrew_ros.params import (DEFAULT_CONFIG, GROUPS, ModelParams, ParameterError,
-                                  build_params, from_dict, read_yaml, to_dict)
+from ballscrew_ros.params import (
+    DEFAULT_CONFIG,
+    GROUPS,
+    ModelParams,
+    ParameterError,
+    build_params,
+    from_dict,
+    read_yaml,
+    to_dict,
+)
 from ballscrew_ros.schema import check_number, field_spec, field_types, flatten
 from ballscrew_ros.simulate import SCENARIO_KEYS, build_scenario, scenario_from_mapping
 from ballscrew_ros.study.spec import StudyError, study_from_mapping
