@@ -12,17 +12,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.calibrate import MODEL_PHASES, Z_W
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
-from ballscrew_ros.model.build import N_DOF
+from ballscrew_ros.model.build import N_DOF, Model, build_model, with_contact
 from ballscrew_ros.model.contact import ball_frames, contact_state
-from ballscrew_ros.model.dynamics import axis_matrices, external_force
+from ballscrew_ros.model.dynamics import axis_matrices, damping_coefficients, external_force
 from ballscrew_ros.params import ModelParams, ParameterError
-from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.static import static_equilibrium
 
 #: --fit names → parameter keys
@@ -40,6 +40,15 @@ SEARCH_BAND = (0.5, 2.0)
 MAX_COHERENCE = 0.99
 #: search interval of a parameter, as factors of its starting value
 SEARCH_FACTORS = (0.05, 20.0)
+#: parameter groups model.build.with_contact keeps (a change elsewhere: a new model)
+WITH_CONTACT_KEEPS = ("geometry", "material", "recirculation", "shaft", "integrator")
+#: relative finite-difference step on ln(parameter)
+DIFF_STEP = 1e-4
+#: two fitted parameters whose estimates correlate this strongly cannot be told apart by the
+#: FRF (the preload force and the stiffness scale: the contact tangent of a ball is
+#: 3/2 K^{2/3} Q^{1/3} and the loads Q under a force do not depend on K, so the resonance sees
+#: nearly only s^{2/3} F_p^{1/3})
+MAX_CORRELATION = 0.99
 
 
 @dataclass(frozen=True)
@@ -80,28 +89,41 @@ def parse_fit(text: str) -> list[str]:
 
 
 def _value(params: ModelParams, key: str) -> float:
+    """The parameter's value; a preload form the parameters do not give is the one that
+    follows from the other (F_p [N] also when the preload is given as the interference)."""
+    if key == "preload.axial_preload":
+        return build_model(params).preload_force
+    if key == "preload.interference":
+        return build_model(params).delta0
     group, name = key.split(".")
     try:
         return float(getattr(getattr(params, group), name))
-    except AttributeError:
-        raise ParameterError(f"{key}: unknown parameter") from None
+    except (AttributeError, TypeError):
+        raise ParameterError(f"{key}: unknown or non-numeric parameter") from None
 
 
 class LinearModel:
     """Accelerance of the linearised model at ξ under a mean axial force, with C ∝ damping.zeta
-    exploited: a change of ζ alone needs no new linearisation."""
+    exploited: a change of ζ alone needs no new linearisation, and one of the contact
+    constants alone (stiffness scale, preload) no new shaft tables."""
 
     def __init__(self, base: ModelParams, position: float, force_z: float) -> None:
         self.base, self.position, self.force_z = base, position, force_z
+        self._base_model = build_model(base)
         self._cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+
+    def _model(self, params: ModelParams) -> Model:
+        same = all(getattr(params, g) == getattr(self.base, g) for g in WITH_CONTACT_KEEPS)
+        if same and params.contact.hertz_method == self.base.contact.hertz_method:
+            return with_contact(self._base_model, params)
+        return build_model(params)
 
     def _linearise(self, params: ModelParams) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         key = tuple(sorted((k, v) for k, v in _flat(params).items() if k != "damping.zeta"))
         if key not in self._cache:
-            session = Session(params, position=self.position, backend="reference",
-                              command=AxisCommand(force=(0.0, 0.0, self.force_z)))
-            model = session.model
-            mats = axis_matrices(model, self.position, session.damping)
+            model = self._model(params)
+            mats = axis_matrices(model, self.position,
+                                 damping_coefficients(model, self.position))
             f_e = external_force(np.array([0.0, 0.0, self.force_z]), np.zeros(3), 0.0, 0.0,
                                  params.geometry.table_mass)
             q = static_equilibrium(model, mats, f_e).q
@@ -152,7 +174,9 @@ def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
             band: tuple[float, float], position: float, force_z: float) -> FrfFit:
     """Least squares of ln|H_model| − ln|H_measured| over the band, each bin weighted by
     √(γ²/(1 − γ²)) (the H1 estimate's relative scatter), in the logarithms of the parameters.
-    The uncertainties are the formal ones, from the Jacobian and the residual scatter."""
+    The uncertainties are the formal ones, from the Jacobian and the residual scatter. Keys the
+    FRF cannot tell apart (estimates correlated beyond MAX_CORRELATION, or a singular Jacobian)
+    raise AnalysisError instead of giving numbers."""
     sel = (measured.f >= band[0]) & (measured.f <= band[1]) & (measured.f > 0)
     if np.count_nonzero(sel) < len(keys) + 3:
         raise AnalysisError(f"the FRF band {band[0]:g}–{band[1]:g} Hz holds too few lines for "
@@ -177,15 +201,12 @@ def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
     for i, key in enumerate(keys):           # keep inside the parameter's own valid range
         if key == "damping.zeta":
             hi[i] = min(hi[i], math.log(1.0))
-    sol = scipy.optimize.least_squares(residual, x0, bounds=(lo, hi), diff_step=1e-4,
+    _covariance(_jacobian(residual, x0), keys, band)    # fail before the search, not after
+    sol = scipy.optimize.least_squares(residual, x0, bounds=(lo, hi), diff_step=DIFF_STEP,
                                        x_scale=1.0, xtol=1e-10, ftol=1e-12)
     dof = max(sol.fun.size - len(keys), 1)
     s2 = float(np.sum(sol.fun ** 2)) / dof
-    try:
-        cov = np.linalg.inv(sol.jac.T @ sol.jac) * s2
-        sig_log = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    except np.linalg.LinAlgError:
-        sig_log = np.full(len(keys), np.nan)
+    sig_log = np.sqrt(np.diag(_covariance(sol.jac, keys, band)) * s2)
     values = np.exp(sol.x)
     fitted = [FittedValue(k, float(s), float(v), float(v * sl))
               for k, s, v, sl in zip(keys, starts, values, sig_log)]
@@ -193,6 +214,44 @@ def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
                   start_model=model.accelerance(base, f),
                   fitted_model=model.accelerance(params_at(sol.x), f),
                   rms_log_residual=float(np.sqrt(np.mean(sol.fun ** 2))))
+
+
+def _jacobian(residual: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
+    """Forward differences of the residual in ln(parameters)."""
+    r0 = residual(x)
+    cols = []
+    for i in range(x.size):
+        step = np.zeros(x.size)
+        step[i] = DIFF_STEP * max(1.0, abs(x[i]))
+        cols.append((residual(x + step) - r0) / step[i])
+    return np.column_stack(cols)
+
+
+def _covariance(jac: np.ndarray, keys: list[str], band: tuple[float, float]) -> np.ndarray:
+    """(JᵀJ)⁻¹ of the fit in ln(parameters); AnalysisError where the FRF in the band does not
+    depend on a key, or determines only a combination of two."""
+    where = f"from the FRF in {band[0]:.4g}–{band[1]:.4g} Hz"
+    norms = np.linalg.norm(jac, axis=0)
+    if np.any(norms == 0):
+        dead = [k for k, n in zip(keys, norms) if n == 0]
+        raise AnalysisError(f"cannot identify {', '.join(dead)} {where}: the FRF does not "
+                            "depend on it")
+    scaled = jac / norms
+    if np.linalg.cond(scaled) > 1e12:
+        raise AnalysisError(f"cannot identify {', '.join(keys)} {where}: the FRF determines "
+                            "only a combination of them")
+    cov = np.linalg.inv(scaled.T @ scaled) / np.outer(norms, norms)
+    sd = np.sqrt(np.diag(cov))
+    corr = cov / np.outer(sd, sd)
+    for i in range(len(keys)):
+        for j in range(i + 1, len(keys)):
+            if abs(corr[i, j]) > MAX_CORRELATION:
+                raise AnalysisError(
+                    f"cannot identify {keys[i]} and {keys[j]} separately {where}: their "
+                    f"estimates correlate {corr[i, j]:+.4f} (the axial resonance sees nearly "
+                    "one combination of them); fit one of them and take the other from the "
+                    "parameters or from a static load–deflection test")
+    return cov
 
 
 def fit_slip(start_slip: float, predicted_order: float, measured_order: float | None,

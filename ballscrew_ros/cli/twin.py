@@ -110,7 +110,9 @@ def run(args: argparse.Namespace) -> int:
             group, key = v.key.split(".")
             tree.setdefault(group, {})[key] = v.value
         (out / PARAMS_FILE).unlink(missing_ok=True)
-        write_params(out / PARAMS_FILE, tree)
+        # the starting file with the fitted values merged (a fitted preload force replaces
+        # its interference), so that it can replace --params
+        write_params(out / PARAMS_FILE, tree, Path(args.params) if args.params else None)
         entry["params_file"] = PARAMS_FILE
     metrics.write_metrics(out / "twin.json", entry)
     twin.write_timeseries(out / "twin_timeseries.csv", result)
