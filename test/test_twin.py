@@ -1,20 +1,28 @@
 """ballscrew-twin end to end on a synthetic measured run made with the model (preload 2000 N,
-ζ 0.03; varying feed with a reversal; band-limited random force on a constant one; other rates,
-a time offset, an accelerometer delay and noise), as CSV and as a bag; and bad input."""
+ζ 0.03, contact stiffness scale 0.85; varying feed with a reversal; band-limited random force on
+a constant one; other rates, a time offset, an accelerometer delay and noise), as CSV and as a
+bag; the preload given as interference; the stiffness scale identified, and not together with
+the preload; and bad input.
+
+One synthetic run serves every test (module fixtures); the figures are drawn with matplotlib's
+"fast" style (path simplification), which changes nothing the tests read."""
 
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
+import matplotlib.style
 import numpy as np
 import pytest
 import yaml
 from rosbags.typesys import Stores, get_typestore
 
 from ballscrew_ros.cli.twin import main
+from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -22,6 +30,12 @@ import twin_support as ts  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 RATE = 10_000.0      # the twin's output rate [Hz]: one sample is 0.1 ms
+
+
+@pytest.fixture(scope="module", autouse=True)
+def fast_figures() -> Iterator[None]:
+    with matplotlib.style.context("fast"):
+        yield
 
 
 @pytest.fixture(scope="module")
@@ -99,19 +113,33 @@ def _params_file(path: Path, values: dict[str, float]) -> Path:
 
 
 COMMON = ["--dt", str(ts.DT), "--output-rate", str(RATE)]
+#: the preload the fits start from [N] (the shipped one)
+START_PRELOAD = 1690.0
+CSV_ARGS = ["--position-col", "pos_mm", "--force-col", "force_n", "--accel-col", "acc_g",
+            "--units", "g"]
 
 
-def _check_fit(out: Path) -> dict:
+@pytest.fixture(scope="module")
+def start_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Starting parameters: the true stiffness scale with the shipped preload as force, or as
+    the interference δ0 that gives the shipped force at that scale; the true preload alone."""
+    scale = ts.TRUE["contact.stiffness_scale"]
+    delta0 = build_model(load_params(overrides={"contact.stiffness_scale": scale})).delta0
+    d = tmp_path_factory.mktemp("params")
+    return {
+        "force": _params_file(d / "force.yaml", {"contact.stiffness_scale": scale}),
+        "interference": _params_file(d / "interference.yaml", {
+            "contact.stiffness_scale": scale, "preload.interference": delta0}),
+        "preload": _params_file(
+            d / "preload.yaml", {"preload.axial_preload": ts.TRUE["preload.axial_preload"]}),
+    }
+
+
+def _check_run(out: Path) -> dict:
+    """What every fitted twin run gives: schema, lag, segments, figures, report."""
     twin = json.loads((out / "twin.json").read_text())
     assert twin["schema"] == "ballscrew_ros.twin/1"
-    fit = twin["fit"]
-    preload, zeta = fit["preload.axial_preload"], fit["damping.zeta"]
-    assert preload["value"] == pytest.approx(2000.0, rel=0.05)
-    assert zeta["value"] == pytest.approx(0.03, rel=0.15)
-    assert 0 < preload["sigma"] < 200 and 0 < zeta["sigma"] < 0.01
     assert twin["lag_s"] == pytest.approx(ts.ACCEL_DELAY, abs=1.0 / RATE)
-    fitted = load_params(out / "params.yaml")     # the simulator and the node accept it
-    assert fitted.preload.axial_preload == pytest.approx(preload["value"])
     # the segments: the two feeds and the reversal, in mm/min
     feeds = sorted(round(s["feed_mm_min"]) for s in twin["segments"])
     assert feeds == [-3000, 2400, 4800]
@@ -121,14 +149,30 @@ def _check_fit(out: Path) -> dict:
                  "spectra_overlay.png"):
         assert (out / name).read_bytes().startswith(PNG)
     report = (out / "report.md").read_text()
-    assert "preload.axial_preload" in report and "| from [s]" in report
+    assert "| from [s]" in report and all(key in report for key in twin["fit"])
+    zeta = twin["fit"]["damping.zeta"]
+    assert zeta["value"] == pytest.approx(0.03, rel=0.15)
+    assert 0 < zeta["sigma"] < 0.01
     return twin
 
 
-def test_csv_fit_recovers_preload_and_damping(csv_run: Path, tmp_path: Path) -> None:
+def _check_fit(out: Path) -> dict:
+    twin = _check_run(out)
+    preload = twin["fit"]["preload.axial_preload"]
+    assert preload["value"] == pytest.approx(2000.0, rel=0.05)
+    assert 0 < preload["sigma"] < 200
+    assert preload["start"] == pytest.approx(START_PRELOAD, rel=1e-9)
+    fitted = load_params(out / "params.yaml")     # the simulator and the node accept it
+    assert fitted.preload.axial_preload == pytest.approx(preload["value"])
+    assert fitted.preload.interference is None
+    assert fitted.contact.stiffness_scale == ts.TRUE["contact.stiffness_scale"]  # --params kept
+    return twin
+
+
+def test_csv_fit_recovers_preload_and_damping(csv_run: Path, start_files: dict[str, Path],
+                                              tmp_path: Path) -> None:
     out = tmp_path / "twin"
-    assert main(["--measured", str(csv_run), "--position-col", "pos_mm",
-                 "--force-col", "force_n", "--accel-col", "acc_g", "--units", "g",
+    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(start_files["force"]),
                  "--fit", "damping,preload", "--out", str(out), *COMMON]) == 0
     twin = _check_fit(out)
     series = np.genfromtxt(out / "twin_timeseries.csv", delimiter=",", names=True,
@@ -138,21 +182,57 @@ def test_csv_fit_recovers_preload_and_damping(csv_run: Path, tmp_path: Path) -> 
     assert orders["predicted_ball_passage_order"] > 0
 
 
-def test_bag_fit_recovers_preload_and_damping(bag_run: Path, tmp_path: Path) -> None:
+def test_bag_fit_from_interference_reports_the_preload_force(
+        bag_run: Path, start_files: dict[str, Path], tmp_path: Path) -> None:
+    """Starting parameters give the preload as preload.interference: the fit is still of the
+    force preload.axial_preload [N], and params.yaml holds that form alone."""
     out = tmp_path / "twin"
     assert main(["--measured", str(bag_run), "--position-topic", "/joint_states",
                  "--position-units", "m", "--force-topic", "/table/wrench",
                  "--accel-topic", "/worktable/imu", "--fit", "damping,preload",
-                 "--out", str(out), *COMMON]) == 0
-    _check_fit(out)
+                 "--params", str(start_files["interference"]), "--out", str(out), *COMMON]) == 0
+    twin = _check_fit(out)
+    assert "preload.interference" not in twin["fit"]
+    written = yaml.safe_load((out / "params.yaml").read_text())
+    assert set(written["preload"]) == {"axial_preload"}
+
+
+def test_stiffness_scale_recovered(csv_run: Path, start_files: dict[str, Path],
+                                   tmp_path: Path) -> None:
+    """contact.stiffness_scale from 1 to the true 0.85, with the true preload given. The
+    tolerance 2.5 % is the issue's 5 % on the preload carried to the scale (the resonance sees
+    s^{2/3} F_p^{1/3}, so a relative error of F_p maps to half of it in s); the fit's σ is
+    about 0.6 %, so that is some 4σ."""
+    out = tmp_path / "twin"
+    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(start_files["preload"]),
+                 "--fit", "damping,stiffness_scale", "--out", str(out), *COMMON]) == 0
+    twin = _check_run(out)
+    scale = twin["fit"]["contact.stiffness_scale"]
+    assert scale["start"] == 1.0
+    assert scale["value"] == pytest.approx(ts.TRUE["contact.stiffness_scale"], rel=0.025)
+    assert 0 < scale["sigma"] < 0.02
+    fitted = load_params(out / "params.yaml")
+    assert fitted.contact.stiffness_scale == pytest.approx(scale["value"])
+    assert fitted.preload.axial_preload == ts.TRUE["preload.axial_preload"]
+
+
+def test_preload_and_stiffness_scale_not_separable(csv_run: Path, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    """The FRF sees the contact only through s^{2/3} F_p^{1/3}: fitting both gives no numbers
+    but a message, exit 2, and nothing written."""
+    out = tmp_path / "twin"
+    assert main(["--measured", str(csv_run), *CSV_ARGS, "--fit", "preload,stiffness_scale",
+                 "--out", str(out), *COMMON]) == 2
+    err = capsys.readouterr().err
+    assert "cannot identify preload.axial_preload and contact.stiffness_scale separately" in err
+    assert "Traceback" not in err and not (out / "twin.json").exists()
 
 
 def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "twin"
     params = _params_file(tmp_path / "true.yaml", ts.TRUE)
-    assert main(["--measured", str(csv_run), "--position-col", "pos_mm",
-                 "--force-col", "force_n", "--accel-col", "acc_g", "--units", "g",
-                 "--params", str(params), "--out", str(out), *COMMON]) == 0
+    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(params),
+                 "--out", str(out), *COMMON]) == 0
     twin = json.loads((out / "twin.json").read_text())
     assert twin["metrics"]["comparison"]["correlation"] > 0.95
     assert twin["fit"] is None and not (out / "params.yaml").exists()

@@ -12,10 +12,10 @@ import numpy as np
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 
-TRUE = {"preload.axial_preload": 2000.0, "damping.zeta": 0.03}
+TRUE = {"preload.axial_preload": 2000.0, "damping.zeta": 0.03, "contact.stiffness_scale": 0.85}
 DT = 1e-5
 PERIOD = 1e-4          # the model's output period [s]
-DURATION = 2.4         # [s]
+DURATION = 1.2         # [s]
 T0 = 3.7               # the log's clock at the start [s]
 ACCEL_DELAY = 2.5e-3   # the accelerometer's latency [s]
 ACCEL_RATE = 8000.0    # [Hz]
@@ -29,7 +29,7 @@ def feed(t: np.ndarray) -> np.ndarray:
     """Feed velocity [m/s]: 0.04 m/s, up to 0.08, then a reversal to −0.05 (smooth ramps)."""
     def step(t0: float, width: float) -> np.ndarray:
         return 0.5 * (1 - np.cos(np.pi * np.clip((t - t0) / width, 0.0, 1.0)))
-    return 0.04 + 0.04 * step(0.6, 0.08) - 0.13 * step(1.4, 0.12)
+    return 0.04 + 0.04 * step(0.3, 0.04) - 0.13 * step(0.7, 0.06)
 
 
 def position(t: np.ndarray) -> np.ndarray:
