@@ -21,6 +21,7 @@ import pytest
 import yaml
 from rosbags.typesys import Stores, get_typestore
 
+from ballscrew_ros.analysis import static_fit
 from ballscrew_ros.cli.twin import main
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
@@ -237,6 +238,48 @@ def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
     assert twin["metrics"]["comparison"]["correlation"] > 0.95
     assert twin["fit"] is None and not (out / "params.yaml").exists()
     assert all(s["correlation"] > 0.95 for s in twin["segments"])
+
+
+def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
+    """--static-test: a load–deflection test made by the model with the true contact (0.05 µm
+    noise; 5 loads at 3 preload settings, kept small for time: σ ≈ 0.3 % on the scale and 0.8 %
+    on the preload, hence 2 %) gives contact.stiffness_scale and the preload before the run is
+    simulated; the twin with them matches the run, and params.yaml carries them."""
+    truth = load_params(overrides=ts.TRUE)
+    factors = np.repeat([0.5, 1.0, 2.0], 5)
+    rows = static_fit.synthetic_test(truth, np.tile(np.linspace(-20e3, 20e3, 5), 3),
+                                     preload_factor=factors, noise_um=0.05)
+    test = _csv(tmp_path / "static.csv", {"force_n": rows.force, "z_um": rows.z * 1e6,
+                                          "preload_factor": factors})
+    out = tmp_path / "twin"
+    params = _params_file(tmp_path / "zeta.yaml", {"damping.zeta": ts.TRUE["damping.zeta"]})
+    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(params),
+                 "--static-test", str(test), "--out", str(out), *COMMON]) == 0
+    twin = json.loads((out / "twin.json").read_text())
+    static = twin["static_fit"]
+    assert static["source"] == "static.csv" and static["rows"] == 15
+    assert static["contact.stiffness_scale"]["start"] == 1.0
+    assert static["contact.stiffness_scale"]["value"] == pytest.approx(
+        ts.TRUE["contact.stiffness_scale"], rel=0.02)
+    assert static["preload.axial_preload"]["value"] == pytest.approx(
+        ts.TRUE["preload.axial_preload"], rel=0.02)
+    assert 0 < static["preload.axial_preload"]["sigma"] < 40
+    assert twin["fit"] is None
+    assert twin["metrics"]["comparison"]["correlation"] > 0.95
+    fitted = load_params(out / "params.yaml")
+    assert fitted.contact.stiffness_scale == pytest.approx(static["contact.stiffness_scale"]["value"])
+    assert fitted.preload.axial_preload == pytest.approx(static["preload.axial_preload"]["value"])
+    assert fitted.damping.zeta == ts.TRUE["damping.zeta"]
+
+
+def test_static_test_bad_input(csv_run: Path, tmp_path: Path,
+                               capsys: pytest.CaptureFixture[str]) -> None:
+    test = _csv(tmp_path / "static.csv", {"force_n": np.array([1e3, 2e3, 3e3]),
+                                          "z_mm": np.array([1.0, 2.0, 3.0])})
+    assert main(["--measured", str(csv_run), *CSV_ARGS, "--static-test", str(test),
+                 "--out", str(tmp_path / "o"), *COMMON]) == 2
+    err = capsys.readouterr().err
+    assert "static.csv" in err and "missing column 'z_um'" in err, err
 
 
 def _csv(path: Path, columns: dict[str, np.ndarray]) -> Path:

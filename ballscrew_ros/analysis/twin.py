@@ -15,7 +15,10 @@ twin.json (``schema: ballscrew_ros.twin/1``; SI units, NaN → null)::
               frf: {measured: FRF, simulated: FRF} | null (FRF as metrics.json's frf),
               orders: {predicted_ball_passage_order, harmonics_orders, channels:
                        {measured, simulated: as metrics.json's orders}} | null},
-    fit: {parameter key: {value, sigma, start}} | null, fit_band_hz, fit_rms_log_residual
+    fit: {parameter key: {value, sigma, start}} | null, fit_band_hz, fit_rms_log_residual,
+    static_fit: {source, rows, rms_um, correlation, contact.stiffness_scale: {value, sigma,
+                 start}, preload key: {value, sigma, start}, axial_preload_n,
+                 interference_m} | null  (the load–deflection test fitted first)
 
 The lag is how far the simulated record is delayed to match the measured one (a positive lag:
 the measured acceleration arrives later than the motion and force that caused it).
@@ -30,14 +33,15 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis import identify, metrics, orders, signals
+from ballscrew_ros.analysis import identify, metrics, orders, signals, static_fit
 from ballscrew_ros.analysis.calibrate import axial_mode
 from ballscrew_ros.analysis.identify import FittedValue, FrfFit
 from ballscrew_ros.analysis.measured_run import MeasuredRun
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Comparison
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
-from ballscrew_ros.params import ModelParams
+from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
+from ballscrew_ros.params import PRELOAD_FORMS, ModelParams
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 
 SCHEMA = "ballscrew_ros.twin/1"
@@ -59,6 +63,7 @@ class TwinSettings:
     frf_band: tuple[float, float] | None = None
     order_resolution: float | None = None  # [orders]; None: ORDER_BINS_PER_RECORD over the run
     fit: tuple[str, ...] = ()           # parameter keys
+    static_test: LoadTest | None = None  # fitted first: stiffness scale and preload
 
 
 @dataclass(frozen=True)
@@ -162,6 +167,7 @@ class TwinResult:
     measured_force: np.ndarray | None    # on the twin's time base [N]
     fit: FrfFit | None
     fitted: list[FittedValue]
+    static: StaticFit | None
     params: ModelParams
 
 
@@ -239,8 +245,36 @@ def _orders(x: np.ndarray, t: np.ndarray, rate: float, run: MeasuredRun, params:
     return analysis, predicted
 
 
+def static_first(params: ModelParams, test: LoadTest) -> tuple[ModelParams, StaticFit]:
+    """contact.stiffness_scale and the preload from a load–deflection test (static_fit), the
+    preload in the form the parameters give it: the parameters with them, and the fit."""
+    preload_as = "force" if params.preload.axial_preload is not None else "interference"
+    fit = static_fit.fit_static(params, test, preload_as)
+    return params.replace(_flat(fit.params_tree())), fit
+
+
+def _flat(tree: dict[str, dict[str, float]]) -> dict[str, float]:
+    return {f"{g}.{k}": v for g, values in tree.items() for k, v in values.items()}
+
+
+def fitted_tree(result: TwinResult) -> dict[str, dict[str, float]]:
+    """The partial parameter tree of everything fitted (the static test's values, then the
+    run's, which win; one preload form: the last fitted)."""
+    tree: dict[str, dict[str, float]] = result.static.params_tree() if result.static else {}
+    for v in result.fitted:
+        group, key = v.key.split(".")
+        if group == "preload" and key in PRELOAD_FORMS:
+            tree.pop("preload", None)
+        tree.setdefault(group, {})[key] = v.value
+    return tree
+
+
 def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> TwinResult:
-    """Identify (when asked), simulate with the resulting parameters, and compare."""
+    """Fit the static test (when given), identify from the run (when asked), simulate with the
+    resulting parameters, and compare."""
+    static = None
+    if settings.static_test is not None:
+        params, static = static_first(params, settings.static_test)
     params, frf_fit, fitted = identify_parameters(params, run, settings)
     sim = simulate(params, run, settings)
     rate = 1.0 / (sim.t[1] - sim.t[0])
@@ -275,7 +309,7 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
                       comparison=comparison, segments=segments, frf_measured=frf_m,
                       frf_simulated=frf_s, orders_measured=om, orders_simulated=os_,
                       predicted_order=predicted, measured_force=force_m, fit=frf_fit,
-                      fitted=fitted, params=params)
+                      fitted=fitted, static=static, params=params)
 
 
 def _segment(seg: Segment, meas: np.ndarray, sim: np.ndarray, t: np.ndarray, lag: int,
@@ -331,7 +365,21 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
                 for v in result.fitted} or None,
         "fit_band_hz": list(result.fit.band) if result.fit else None,
         "fit_rms_log_residual": result.fit.rms_log_residual if result.fit else None,
+        "static_fit": _static_entry(result.static, settings.static_test),
     }
+
+
+def _static_entry(fit: StaticFit | None, test: LoadTest | None) -> dict[str, Any] | None:
+    if fit is None or test is None:
+        return None
+    key = static_fit.PRELOAD_AS[fit.preload_as]
+    return {"source": test.source, "rows": test.rows,
+            "rms_um": fit.rms_um, "correlation": fit.correlation,
+            "contact.stiffness_scale": {"value": fit.stiffness_scale,
+                                        "sigma": fit.stiffness_scale_sigma,
+                                        "start": fit.start_stiffness_scale},
+            key: {"value": fit.preload, "sigma": fit.preload_sigma, "start": fit.start_preload},
+            "axial_preload_n": fit.axial_preload_n, "interference_m": fit.interference_m}
 
 
 def write_timeseries(path: Path, result: TwinResult) -> None:

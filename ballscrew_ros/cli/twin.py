@@ -12,7 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ballscrew_ros.analysis import identify, measured_run, metrics, report, signals, twin
+from ballscrew_ros.analysis import (identify, measured_run, metrics, report, signals,
+                                   static_fit, twin)
 from ballscrew_ros.analysis.calibrate import write_params
 from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.metrics import AnalysisOptions
@@ -65,6 +66,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fit", metavar="LIST",
                    help="parameters to identify: damping, preload, stiffness_scale, slip "
                         "(comma-separated; or dotted parameter keys)")
+    p.add_argument("--static-test", metavar="CSV",
+                   help="a load–deflection test (columns force_n, z_um, optional position, "
+                        "preload_factor, group; as ballscrew-calibrate static): "
+                        "contact.stiffness_scale and the preload are fitted to it first")
+    p.add_argument("--static-relative", action="store_true",
+                   help="the static test's rows share one unknown zero offset")
     p.add_argument("--frf-band", metavar="LO:HI",
                    help="FRF fit band [Hz] (default: around the measured axial resonance)")
     p.add_argument("--resolution", type=float, default=2.0, metavar="HZ",
@@ -98,17 +105,16 @@ def run(args: argparse.Namespace) -> int:
             args.envelope_band) if args.envelope_band else None),
         frf_band=signals.parse_band(args.frf_band) if args.frf_band else None,
         order_resolution=args.order_resolution,
-        fit=tuple(identify.parse_fit(args.fit)) if args.fit else ())
+        fit=tuple(identify.parse_fit(args.fit)) if args.fit else (),
+        static_test=static_fit.read_load_test(args.static_test, relative=args.static_relative)
+        if args.static_test else None)
     run_data = measured_run.load_run(args.measured, channels)
     result = twin.run_twin(params, run_data, settings)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     entry = twin.twin_entry(result, settings, args.params or "defaults")
-    if result.fitted:
-        tree: dict[str, dict[str, float]] = {}
-        for v in result.fitted:
-            group, key = v.key.split(".")
-            tree.setdefault(group, {})[key] = v.value
+    tree = twin.fitted_tree(result)
+    if tree:
         (out / PARAMS_FILE).unlink(missing_ok=True)
         # the starting file with the fitted values merged (a fitted preload force replaces
         # its interference), so that it can replace --params
@@ -130,6 +136,9 @@ def _summary(entry: dict, out: Path) -> None:
         print(f"segment {s['t_start']:.3f}–{s['t_end']:.3f} s at {s['feed_mm_min']:+.0f} mm/min: "
               f"RMS measured {s['measured_rms']:.4g}, simulated {s['simulated_rms']:.4g} m/s², "
               f"r = {s['correlation']:.3f}")
+    for key, v in {k: v for k, v in (entry["static_fit"] or {}).items()
+                   if isinstance(v, dict)}.items():
+        print(f"static test: {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
     for key, v in (entry["fit"] or {}).items():
         print(f"fit {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
     print(f"report: {out / 'report.md'}")
