@@ -11,8 +11,8 @@ K = K_s + K_t, and H(ω) = −ω² [K − ω² M + iωC]⁻¹ at (z_w, z_w) (acc
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import scipy.optimize
@@ -21,7 +21,11 @@ from ballscrew_ros.analysis.calibrate import MODEL_PHASES, Z_W
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.model.build import N_DOF, Model, build_model, with_contact
 from ballscrew_ros.model.contact import ball_frames, contact_state
-from ballscrew_ros.model.dynamics import axis_matrices, damping_coefficients, external_force
+from ballscrew_ros.model.dynamics import (
+    axis_matrices,
+    damping_coefficients,
+    external_force,
+)
 from ballscrew_ros.params import ModelParams, ParameterError
 from ballscrew_ros.solvers.static import static_equilibrium
 

@@ -12,8 +12,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from ballscrew_ros.analysis import (identify, measured_run, metrics, report, signals,
-                                   static_fit, twin)
+from ballscrew_ros.analysis import (
+    identify,
+    measured_run,
+    metrics,
+    report,
+    signals,
+    static_fit,
+    twin,
+)
 from ballscrew_ros.analysis.calibrate import write_params
 from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.metrics import AnalysisOptions
