@@ -1,5 +1,6 @@
 """Calibration from synthetic measurements with known damping, slip and resonance: the fitted
-values come back within the tolerances stated in each test, and the written YAML loads."""
+values come back within the tolerances stated in each test, and the written YAML loads; through
+the library (analysis/calibration_run.py), and as a command for what it prints and its errors."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import pytest
 import scipy.signal
 
 from ballscrew_ros.analysis import calibrate
+from ballscrew_ros.analysis.calibration_run import HammerInputs, ResonanceInputs, run_calibration
 from ballscrew_ros.analysis.metrics import screw_prediction
 from ballscrew_ros.cli.calibrate import main
 from ballscrew_ros.params import ModelParams, load_params
@@ -93,9 +95,9 @@ def test_hammer_with_a_force_record(tmp_path: Path) -> None:
     write_csv(tmp_path / "force.csv", force, rate)
     write_csv(tmp_path / "resp.csv", resp, rate)
     out = tmp_path / "cal"
-    assert main(["hammer", "--measured", str(tmp_path / "resp.csv"), "--channel", "a",
-                 "--excitation", str(tmp_path / "force.csv"), "--excitation-channel", "a",
-                 "--band", "200:600", "--out", str(out)]) == 0
+    run_calibration(HammerInputs(measured=str(tmp_path / "resp.csv"), channel="a",
+                                 excitation=str(tmp_path / "force.csv"), excitation_channel="a",
+                                 band="200:600", out=str(out)))
     result = json.loads((out / "calibration_hammer.json").read_text())
     fitted = result["fitted"]
     assert fitted["modal_zeta"] == pytest.approx(0.02, rel=0.04)
@@ -116,8 +118,7 @@ def test_hammer_from_an_frf_table(tmp_path: Path) -> None:
     np.savetxt(tmp_path / "frf.csv", np.column_stack([f, mag]), delimiter=",",
                header="frequency,magnitude", comments="")
     out = tmp_path / "cal"
-    assert main(["hammer", "--frf", str(tmp_path / "frf.csv"), "--band", "250:600",
-                 "--out", str(out)]) == 0
+    run_calibration(HammerInputs(frf=str(tmp_path / "frf.csv"), band="250:600", out=str(out)))
     fitted = json.loads((out / "calibration_hammer.json").read_text())["fitted"]
     assert fitted["modal_zeta"] == pytest.approx(0.04, rel=0.01)
 
@@ -180,8 +181,7 @@ def test_resonance_exact_frequency_gives_back_the_preload(params: ModelParams,
                         ("material.youngs_modulus", 1.2 * 206e9)):
         target = calibrate.axial_mode(params.replace({name: value})).frequency_hz
         out = tmp_path / name
-        assert main(["resonance", "--measured-hz", str(target), "--parameter", name,
-                     "--out", str(out)]) == 0
+        run_calibration(ResonanceInputs(measured_hz=target, parameter=name, out=str(out)))
         group, key = name.split(".")
         fitted = getattr(getattr(load_params(out / "params.yaml"), group), key)
         assert fitted == pytest.approx(value, rel=1e-3)
@@ -195,8 +195,8 @@ def test_resonance_from_a_noisy_response(params: ModelParams, tmp_path: Path) ->
     n = int(40 * RATE)
     x = sdof_acceleration(rng.normal(0, 1, n), target, 0.03, RATE) + rng.normal(0, 0.05, n)
     out = tmp_path / "cal"
-    assert main(["resonance", "--measured", str(write_csv(tmp_path / "r.csv", x)),
-                 "--channel", "a", "--band", "300:500", "--out", str(out)]) == 0
+    run_calibration(ResonanceInputs(measured=str(write_csv(tmp_path / "r.csv", x)), channel="a",
+                                    band="300:500", out=str(out)))
     fitted = json.loads((out / "calibration_resonance.json").read_text())["fitted"]
     value, sigma = fitted["preload.axial_preload"], fitted["preload.axial_preload_sigma"]
     assert abs(value - 2500) < 3 * sigma
@@ -236,8 +236,8 @@ def test_calibrate_with_params_start_keeps_its_values(tmp_path: Path, params: Mo
                      if nested else tree)
     target = calibrate.axial_mode(load_params(start)).frequency_hz * 1.01
     out = tmp_path / "cal"
-    assert main(["resonance", "--measured-hz", str(target), "--parameter",
-                 "material.youngs_modulus", "--params", str(start), "--out", str(out)]) == 0
+    run_calibration(ResonanceInputs(measured_hz=target, parameter="material.youngs_modulus",
+                                    params=str(start), out=str(out)))
     written = load_params(out / "params.yaml")
     assert written.preload.axial_preload == 2000.0
     assert written.geometry.contact_angle_deg == 40.0
@@ -252,7 +252,6 @@ def test_fitted_preload_force_replaces_a_start_interference(tmp_path: Path) -> N
     base = load_params(start)
     target = calibrate.axial_mode(base).frequency_hz * 1.01
     out = tmp_path / "cal"
-    assert main(["resonance", "--measured-hz", str(target), "--params", str(start),
-                 "--out", str(out)]) == 0
+    run_calibration(ResonanceInputs(measured_hz=target, params=str(start), out=str(out)))
     written = load_params(out / "params.yaml")
     assert written.preload.interference is None and written.preload.axial_preload > 0

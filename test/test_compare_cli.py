@@ -1,6 +1,7 @@
 """ballscrew-compare end to end: a real simulated run (the offline simulator) against a
 'measured' copy of it (delayed, noisy, in g, another rate, another format), a log alone, the
-MFPT record, and bad input (clear message, exit 2, no traceback)."""
+MFPT record, through the library (analysis/compare_run.py); and as a command: bad input (clear
+message, exit 2, no traceback), a real process."""
 
 from __future__ import annotations
 
@@ -14,9 +15,13 @@ import pytest
 import scipy.signal
 from rosbags.typesys import Stores, get_typestore
 
+from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare
 from ballscrew_ros.analysis.loaders import G0
-from ballscrew_ros.cli import sim as sim_cli
 from ballscrew_ros.cli.compare import main
+from ballscrew_ros.params import load_params
+from ballscrew_ros.sim_outputs import simulate_to_folder
+from ballscrew_ros.simulate import Scenario
+from ballscrew_ros.units import feed_from_mm_min
 
 MFPT = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mfpt-inner-race" / \
     "InnerRaceFault_vload_1.mat"
@@ -29,10 +34,16 @@ PNG = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("sim") / "run"
-    assert sim_cli.main(["run", "--feed-mm-min", str(FEED), "--force-z", "2000",
-                         "--duration", "0.4", "--dt", "1e-5", "--output-period", "1e-4",
-                         "--quiet", "--out", str(out)]) == 0
+    scenario = Scenario(params=load_params(overrides={"integrator.dt": 1e-5}),
+                        feed_velocity=feed_from_mm_min(FEED), force=(0.0, 0.0, 2000.0),
+                        duration=0.4, output_period=1e-4)
+    simulate_to_folder(scenario, out)
     return out
+
+
+def compare(**inputs) -> dict:
+    """The library's comparison; its metrics block (also in OUT/metrics.json)."""
+    return run_compare(CompareInputs(**inputs)).metrics
 
 
 def sensor_reading(sim_run: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -90,9 +101,8 @@ def test_model_output_plus_noise(sim_run: Path, tmp_path: Path) -> None:
     t, _ = sensor_reading(sim_run)
     meas = write_csv(tmp_path / "meas.csv", t, measured_copy(sim_run) / G0)
     out = tmp_path / "report"
-    assert main(["--measured", str(meas), "--channel", "acc", "--units", "g",
-                 "--sim", str(sim_run), "--feed-mm-min", str(FEED), "--resolution", "5",
-                 "--band", "0:500", "--max-lag", "0.05", "--out", str(out)]) == 0
+    compare(measured=str(meas), channel="acc", units="g", sim=str(sim_run), feed_mm_min=FEED,
+            resolution=5.0, band="0:500", max_lag=0.05, out=str(out))
     m = check_report(out, {"measured", "sim"})
     comp = m["comparison"]
     assert comp["lag_s"] == pytest.approx(LAG / SIM_RATE, abs=1.01 / SIM_RATE)
@@ -120,7 +130,7 @@ def test_simulated_bag_against_a_faster_measured_log(sim_run: Path, tmp_path: Pa
     bag = tmp_path / "sim_bag"
     with BagWriter(bag) as writer:
         writer.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
-        for ti, ai in zip(t, a):
+        for ti, ai in zip(t, a, strict=True):
             ns = int(round(ti * 1e9))
             msg = types["sensor_msgs/msg/Imu"](
                 header=types["std_msgs/msg/Header"](
@@ -136,9 +146,8 @@ def test_simulated_bag_against_a_faster_measured_log(sim_run: Path, tmp_path: Pa
     fast = scipy.signal.resample_poly(measured_copy(sim_run, seed=1), 2, 1)
     meas = write_csv(tmp_path / "fast.csv", t[0] + np.arange(fast.size) / (2 * SIM_RATE), fast)
     out = tmp_path / "report"
-    assert main(["--measured", str(meas), "--channel", "acc", "--sim", str(bag),
-                 "--feed-mm-min", str(FEED), "--resolution", "5", "--max-lag", "0.05",
-                 "--out", str(out)]) == 0
+    compare(measured=str(meas), channel="acc", sim=str(bag), feed_mm_min=FEED, resolution=5.0,
+            max_lag=0.05, out=str(out))
     m = check_report(out, {"measured", "sim"})
     assert m["rate_hz"] == pytest.approx(SIM_RATE)
     assert m["channels"]["measured"]["rate_in_hz"] == pytest.approx(2 * SIM_RATE)
@@ -153,8 +162,7 @@ def test_scaled_clean_copy(sim_run: Path, tmp_path: Path) -> None:
     t, a = sensor_reading(sim_run)
     meas = write_csv(tmp_path / "meas.csv", t, 2 * a)
     out = tmp_path / "report"
-    assert main(["--measured", str(meas), "--channel", "acc", "--sim", str(sim_run),
-                 "--resolution", "5", "--out", str(out)]) == 0
+    compare(measured=str(meas), channel="acc", sim=str(sim_run), resolution=5.0, out=str(out))
     m = json.loads((out / "metrics.json").read_text())
     assert m["feed_mm_min"] == pytest.approx(FEED)
     comp = m["comparison"]
@@ -168,8 +176,7 @@ def test_log_alone_marks_the_predicted_lines(sim_run: Path, tmp_path: Path) -> N
     t, _ = sensor_reading(sim_run)
     meas = write_csv(tmp_path / "meas.csv", t, measured_copy(sim_run))
     out = tmp_path / "report"
-    assert main(["--measured", str(meas), "--channel", "acc", "--feed-mm-min", str(FEED),
-                 "--resolution", "5", "--out", str(out)]) == 0
+    compare(measured=str(meas), channel="acc", feed_mm_min=FEED, resolution=5.0, out=str(out))
     m = check_report(out, {"measured"})
     assert m["comparison"] is None
     assert m["prediction"]["harmonics_hz"][1] == pytest.approx(
@@ -187,11 +194,9 @@ def test_known_excitation_gives_the_frf(tmp_path: Path) -> None:
     response = scipy.signal.lfilter(b, a, force) / 58.0 + rng.normal(0, 0.01, force.size)
     t = np.arange(force.size) / rate
     out = tmp_path / "report"
-    assert main(["--measured", str(write_csv(tmp_path / "acc.csv", t, response)),
-                 "--channel", "acc", "--excitation",
-                 str(write_csv(tmp_path / "force.csv", t, force, header="time,force")),
-                 "--excitation-channel", "force", "--frf-band", "100:1000", "--resolution", "2",
-                 "--out", str(out)]) == 0
+    compare(measured=str(write_csv(tmp_path / "acc.csv", t, response)), channel="acc",
+            excitation=str(write_csv(tmp_path / "force.csv", t, force, header="time,force")),
+            excitation_channel="force", frf_band="100:1000", resolution=2.0, out=str(out))
     frf = json.loads((out / "metrics.json").read_text())["frf"]
     assert frf["peak_hz"] == pytest.approx(300, rel=0.02)
     assert frf["coherence_at_peak"] > 0.95
@@ -221,10 +226,9 @@ def test_mfpt_envelope_order(tmp_path: Path) -> None:
     """--orders at the record's constant 25 Hz shaft speed: the envelope order spectrum's line
     is the inner-race order 4.755 within 1 %."""
     out = tmp_path / "mfpt_orders"
-    assert main(["--measured", str(MFPT), "--channel", "bearing.gs", "--rate-field",
-                 "bearing.sr", "--units", "g", "--orders", "--envelope-band", "2000:8000",
-                 "--bearing", "balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
-                 "--out", str(out)]) == 0
+    compare(measured=str(MFPT), channel="bearing.gs", rate_field="bearing.sr", units="g",
+            orders=True, envelope_band="2000:8000",
+            bearing="balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25", out=str(out))
     orders = json.loads((out / "metrics.json").read_text())["orders"]
     assert orders["predicted_ball_passage_order"] == pytest.approx(118.875 / 25, rel=1e-4)
     bp = orders["channels"]["measured"]["ball_passage"]
@@ -242,7 +246,7 @@ def _imu_bag(path: Path, t: np.ndarray, a: np.ndarray) -> Path:
     vec = types["geometry_msgs/msg/Vector3"]
     with BagWriter(path) as writer:
         writer.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
-        for ti, ai in zip(t, a):
+        for ti, ai in zip(t, a, strict=True):
             ns = int(round(ti * 1e9))
             msg = types["sensor_msgs/msg/Imu"](
                 header=types["std_msgs/msg/Header"](
@@ -267,8 +271,7 @@ def test_two_bags_are_aligned_by_their_timestamps(sim_run: Path, tmp_path: Path)
     t_sim = t[t > 0.1]
     twin = _imu_bag(tmp_path / "twin", epoch + t_sim, a[t > 0.1])
     out = tmp_path / "report"
-    assert main(["--measured", str(sensor), "--sim", str(twin), "--feed-mm-min", str(FEED),
-                 "--resolution", "5", "--out", str(out)]) == 0
+    compare(measured=str(sensor), sim=str(twin), feed_mm_min=FEED, resolution=5.0, out=str(out))
     c = json.loads((out / "metrics.json").read_text())["comparison"]
     assert c["aligned_by"] == "timestamps+xcorr"
     assert c["start_offset_s"] == pytest.approx(t_sim[0] - t[0] - LAG / SIM_RATE, abs=1e-6)

@@ -14,6 +14,7 @@ import scipy.signal
 
 from ballscrew_ros.analysis.metrics import ChannelAnalysis, Comparison, Prediction
 from ballscrew_ros.analysis.orders import OrderAnalysis
+from ballscrew_ros.units import feed_to_mm_min
 
 #: figure files, in the order the report shows them
 FIGURES = {
@@ -320,9 +321,9 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
     written: dict[str, str] = {}
     t = result.sim.t
     fig, (ax_v, ax_x) = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
-    ax_v.plot(result.run.motion.t, result.run.motion.velocity * 6e4, lw=0.9,
+    ax_v.plot(result.run.motion.t, feed_to_mm_min(result.run.motion.velocity), lw=0.9,
               label="measured (reconstructed)")
-    ax_v.plot(t, result.sim.feed_velocity * 6e4, lw=0.9, ls="--", label="twin")
+    ax_v.plot(t, feed_to_mm_min(result.sim.feed_velocity), lw=0.9, ls="--", label="twin")
     for s in result.segments:
         ax_v.axvspan(s.segment.t_start, s.segment.t_end, color="tab:green", alpha=0.12)
     ax_v.set_ylabel("feed [mm/min]")
@@ -345,7 +346,7 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
         ax.plot(t[i], result.measured.x[i], lw=0.7, color=COLOURS["measured"], label="measured")
         ax.plot(t[i], result.simulated.x[i - lag], lw=0.7, color=COLOURS["sim"], alpha=0.85,
                 label=f"twin, shifted {result.comparison.alignment.lag * 1e3:+.2f} ms")
-        ax.set_title(f"segment at {feed * 6e4:+.0f} mm/min", fontsize=9)
+        ax.set_title(f"segment at {feed_to_mm_min(feed):+.0f} mm/min", fontsize=9)
         ax.set_ylabel("accel [m/s²]")
         ax.legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("time [s]")

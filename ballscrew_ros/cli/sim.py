@@ -11,23 +11,22 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError, parse_overrides, read_yaml
-from ballscrew_ros.simulate import (RunResult, build_scenario, run_scenario,
-                                    scenario_from_mapping, static_summary, summarize,
-                                    timeseries_columns)
+from ballscrew_ros.sim_outputs import simulate_to_folder
+from ballscrew_ros.simulate import build_scenario, scenario_from_mapping, static_summary
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--position", type=float, help="nut position ξ = z_nut/L at the start (0–1)")
     for axis in "xyz":
-        p.add_argument(f"--force-{axis}", type=float, help=f"constant {axis} force on the worktable [N]")
+        p.add_argument(f"--force-{axis}", type=float,
+                       help=f"constant {axis} force on the worktable [N]")
     p.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE",
                    help="override a parameter of config/ballscrew.yaml (repeatable)")
-    p.add_argument("--params", metavar="FILE", help="parameter YAML (partial tree) over the defaults")
+    p.add_argument("--params", metavar="FILE",
+                   help="parameter YAML (partial tree) over the defaults")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -81,33 +80,6 @@ def _scenario_values(args: argparse.Namespace) -> dict[str, Any]:
     return values
 
 
-def write_outputs(result: RunResult, summary: dict[str, Any], out: Path) -> None:
-    """timeseries.csv / .npz, summary.json and z.png (worktable z displacement and acceleration)."""
-    out.mkdir(parents=True, exist_ok=True)
-    cols = timeseries_columns(result.samples)
-    np.savez_compressed(out / "timeseries.npz", **cols)
-    names = list(cols)
-    np.savetxt(out / "timeseries.csv", np.column_stack([cols[n] for n in names]), delimiter=",",
-               header=",".join(names), comments="", fmt="%.10g")
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    s = result.samples
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(9, 6))
-    ax1.plot(s.t, s.q[:, 2] * 1e6, lw=0.8)
-    ax1.set_ylabel("worktable z displacement [µm]")
-    ax2.plot(s.t, (s.feed_acceleration + s.a[:, 2]), lw=0.6, color="tab:red")
-    ax2.set_ylabel("worktable z acceleration [m/s²]")
-    ax2.set_xlabel("time [s]")
-    ax1.set_title(f"feed {result.scenario.feed_velocity * 60e3:.0f} mm/min, "
-                  f"F0 = {result.scenario.force[2]:.0f} N, ξ = {result.scenario.position:g}; "
-                  f"ball passage {result.ball_passage_hz:.4g} Hz")
-    fig.tight_layout()
-    fig.savefig(out / "z.png", dpi=110)
-    plt.close(fig)
-
-
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
     args = parser().parse_args(argv)
@@ -119,9 +91,6 @@ def main(argv: list[str] | None = None) -> int:
             print(json.dumps(static_summary(scenario.params, scenario.position, scenario.force),
                              indent=2))
             return 0
-        if args.out and Path(args.out).exists() and any(Path(args.out).iterdir()):
-            raise ParameterError(f"--out {args.out}: folder exists and is not empty; "
-                                 "choose a new one (nothing is overwritten)")
         bar = None
         if not args.quiet and sys.stderr.isatty():
             from tqdm import tqdm
@@ -129,14 +98,11 @@ def main(argv: list[str] | None = None) -> int:
         def progress(share: float) -> None:
             if bar is not None:
                 bar.update(round(share * 100) - bar.n)
-        result = run_scenario(scenario, backend=args.backend, progress=progress)
+        run = simulate_to_folder(scenario, Path(args.out) if args.out else None, args.backend,
+                                 progress)
         if bar is not None:
             bar.close()
-        summary = summarize(result)
-        if args.out:
-            write_outputs(result, summary, Path(args.out))
-            summary["out"] = str(args.out)
-        print(json.dumps(summary))
+        print(json.dumps(run.summary))
         return 0
     except (ParameterError, ConvergenceError, ValueError, OSError) as exc:
         print(f"ballscrew-sim: error: {exc}", file=sys.stderr)
