@@ -46,7 +46,7 @@ complete chunk, so everything flushed before stays readable after `repair`; the 
 failed: `write()` raises the same BagError at once, `close()` writes nothing more and raises it
 only if it was not raised before. A failure in the flusher thread is raised by the next call.
 
-Why mcap's Writer: `python -m ballscrew_ros.bag.bench` (100k Imu messages of 324 bytes, a
+Why mcap's Writer: `python -m ballscrew_ros.ros.bag_bench` (100k Imu messages of 324 bytes, a
 2-core machine under load) gave BagWriter 80k msg/s, bare mcap Writer 105k, rosbags' rosbag2
 Writer 117k; mcap_ros2's writer, which also serializes the Python messages itself, was measured
 at about 15k msg/s (issue 4). rosbags is faster, but its channels carry no `topic_type_hash`,

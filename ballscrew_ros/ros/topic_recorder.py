@@ -17,11 +17,11 @@ from typing import Any
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .errors import BagError
-from .qos import DEFAULT_QOS, qos_from_rclpy
-from .rosmsg import message_class, type_hash_text
-from .types import message_type, normalize_type_name
-from .writer import BagWriter
+from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.bag.qos import DEFAULT_QOS, qos_from_rclpy
+from ballscrew_ros.bag.rosmsg import message_class, type_hash_text
+from ballscrew_ros.bag.types import message_type, normalize_type_name
+from ballscrew_ros.bag.writer import BagWriter
 
 SUBSCRIPTION_DEPTH = 1000  # deep enough that a slow disk does not drop messages
 DISCOVERY_PERIOD = 0.5  # s

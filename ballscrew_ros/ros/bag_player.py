@@ -23,10 +23,10 @@ from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from .errors import BagError
-from .qos import parse_offered_qos
-from .reader import bag_info, read_messages
-from .rosmsg import message_class
+from ballscrew_ros.bag.errors import BagError
+from ballscrew_ros.bag.qos import parse_offered_qos
+from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.bag.rosmsg import message_class
 
 CLOCK_TOPIC = "/clock"
 MAX_SLEEP = 0.05  # s, so a signal or a clock tick is never far away

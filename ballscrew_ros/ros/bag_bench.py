@@ -1,6 +1,6 @@
 """Encoding throughput of BagWriter against rosbags' writer and bare mcap (prints msg/s).
 
-    python -m ballscrew_ros.bag.bench [--messages N]
+    python -m ballscrew_ros.ros.bag_bench [--messages N]
 
 The payloads are sensor_msgs/Imu messages serialized once by rclpy (what the node writes at
 its output rate); each writer gets the same bytes, so only the encoding is timed, including
@@ -21,8 +21,8 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as RosbagsWriter
 from sensor_msgs.msg import Imu
 
-from .types import typestore
-from .writer import BagWriter
+from ballscrew_ros.bag.types import typestore
+from ballscrew_ros.bag.writer import BagWriter
 
 TOPIC = "/axis/imu"
 TYPE = "sensor_msgs/msg/Imu"

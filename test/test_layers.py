@@ -1,0 +1,85 @@
+"""The pure core stays pure: no module under bag/, model/, solvers/ or analysis/ imports rclpy,
+a ROS message or interface package, or the project's ROS adapters (ros/, cli/) — checked on the
+import statements themselves (ast, every import in the module, also inside functions), and by
+importing the whole core in a fresh interpreter."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "ballscrew_ros"
+PURE = ("bag", "model", "solvers", "analysis")
+#: ROS client libraries and tools (the message packages are found by their name's suffix)
+ROS_MODULES = {"rclpy", "rosbag2_py", "launch", "launch_ros", "ament_index_python", "tf2_ros",
+               "message_filters", "rosidl_runtime_py", "rosidl_parser", "rpyutils"}
+ROS_SUFFIXES = ("_msgs", "_srvs", "_interfaces")
+#: the project's own layers that sit on ROS
+ADAPTERS = ("ballscrew_ros.ros", "ballscrew_ros.cli")
+
+
+def imported_modules(path: Path) -> set[str]:
+    """Absolute names of every module an import statement in ``path`` names."""
+    package = ".".join(path.relative_to(ROOT).with_suffix("").parts[:-1])
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[:len(package.split(".")) - node.level + 1]
+                module = ".".join(base + ([node.module] if node.module else []))
+            else:
+                module = node.module or ""
+            names.add(module)
+            names.update(f"{module}.{alias.name}" for alias in node.names)
+    return names
+
+
+def ros_imports(path: Path) -> list[str]:
+    """The imports of ``path`` that need ROS."""
+    bad = []
+    for name in sorted(imported_modules(path)):
+        top = name.split(".")[0]
+        if (top in ROS_MODULES or top.endswith(ROS_SUFFIXES) or top.startswith("rosidl_")
+                or any(name == a or name.startswith(a + ".") for a in ADAPTERS)):
+            bad.append(name)
+    return bad
+
+
+def pure_modules() -> list[Path]:
+    return sorted(p for layer in PURE for p in (PACKAGE / layer).rglob("*.py"))
+
+
+def test_the_check_sees_ros_imports():
+    """The checker flags what the ROS adapters import (so a clean result below means something),
+    relative imports included."""
+    assert "rclpy" in ros_imports(PACKAGE / "ros" / "bag_player.py")
+    assert "rosgraph_msgs.msg" in ros_imports(PACKAGE / "ros" / "bag_player.py")
+    assert "ballscrew_ros.bag.errors" in imported_modules(PACKAGE / "bag" / "rosmsg.py")
+
+
+@pytest.mark.parametrize("path", pure_modules(),
+                         ids=lambda p: p.relative_to(PACKAGE).as_posix())
+def test_pure_module_imports_no_ros(path: Path):
+    assert ros_imports(path) == [], (
+        f"{path.relative_to(ROOT)} imports {ros_imports(path)}: the pure core imports no ROS; "
+        "put ROS-facing code under ballscrew_ros/ros/")
+
+
+def test_importing_the_core_loads_no_ros():
+    """Transitively too: importing every pure module pulls in no rclpy and no message package."""
+    modules = [".".join(p.relative_to(ROOT).with_suffix("").parts) for p in pure_modules()]
+    modules = [m.removesuffix(".__init__") for m in modules]
+    code = ("import sys\n" + "".join(f"import {m}\n" for m in modules)
+            + "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy' "
+              "or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
