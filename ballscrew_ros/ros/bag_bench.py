@@ -23,6 +23,7 @@ from sensor_msgs.msg import Imu
 
 from ballscrew_ros.bag.types import typestore
 from ballscrew_ros.bag.writer import BagWriter
+from ballscrew_ros.entry import prepare_process
 
 TOPIC = "/axis/imu"
 TYPE = "sensor_msgs/msg/Imu"
@@ -82,6 +83,7 @@ def rates(fns: dict[str, Callable[[Path, list[bytes]], None]], data: list[bytes]
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=5)
