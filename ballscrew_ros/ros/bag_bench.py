@@ -1,6 +1,6 @@
 """Encoding throughput of BagWriter against rosbags' writer and bare mcap (prints msg/s).
 
-    python -m ballscrew_ros.bag.bench [--messages N]
+    python -m ballscrew_ros.ros.bag_bench [--messages N]
 
 The payloads are sensor_msgs/Imu messages serialized once by rclpy (what the node writes at
 its output rate); each writer gets the same bytes, so only the encoding is timed, including
@@ -21,8 +21,9 @@ from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as RosbagsWriter
 from sensor_msgs.msg import Imu
 
-from .types import typestore
-from .writer import BagWriter
+from ballscrew_ros.bag.types import typestore
+from ballscrew_ros.bag.writer import BagWriter
+from ballscrew_ros.entry import prepare_process
 
 TOPIC = "/axis/imu"
 TYPE = "sensor_msgs/msg/Imu"
@@ -82,6 +83,7 @@ def rates(fns: dict[str, Callable[[Path, list[bytes]], None]], data: list[bytes]
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=5)
