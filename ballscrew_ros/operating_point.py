@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 from ballscrew_ros.schema import check_number
+from ballscrew_ros.units import feed_from_mm_min, feed_from_rpm
 
 #: the keys that set the feed (one of them)
 FEED_KEYS = ("feed_mm_min", "feed_m_s", "rpm")
@@ -39,9 +40,9 @@ def feed_from_units(mm_min: float | None = None, m_s: float | None = None,
     if len(given) > 1:
         raise error("give only one of --feed-mm-min, --feed-m-s, --rpm")
     if mm_min is not None:
-        return mm_min / 60e3
+        return feed_from_mm_min(mm_min)
     if rpm is not None:
-        return rpm * lead / 60.0
+        return feed_from_rpm(rpm, lead)
     return m_s or 0.0
 
 

@@ -14,10 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 COPY = re.compile(r"1e-3\s*/\s*60|60e3|6e4|60_?000\b|/\s*60\.0\s*\*\s*lead|lead\s*/\s*60")
 #: copies still to be replaced by ballscrew_ros.units (files other branches are changing);
 #: remove an entry when its copy goes — the test then keeps it gone
-REMAINING = {
-    "ballscrew_ros/simulate.py", "ballscrew_ros/cli/demo.py", "ballscrew_ros/analysis/calibrate.py",
-    "ballscrew_ros/study/spec.py",
-}
+REMAINING: set[str] = set()
 
 
 def test_feed_conversions():

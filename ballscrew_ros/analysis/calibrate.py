@@ -22,6 +22,7 @@ from ballscrew_ros.model.build import DOF_NAMES, build_model
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams, load_params, read_yaml
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.modal import linear_modes
+from ballscrew_ros.units import feed_to_mm_min
 
 #: zero padding of an impulse response before its FFT (finer bins for the half-power points)
 IMPULSE_ZERO_PAD = 4
@@ -317,7 +318,7 @@ def slip_point(x: np.ndarray, rate: float, feed_velocity: float, params: ModelPa
     env = signals.envelope_spectrum(x, rate, resolution, band)
     match = passage_match(env, harmonic * predicted, window)
     if match.measured_hz is None:
-        raise AnalysisError(f"feed {feed_velocity * 6e4:g} mm/min: no envelope line within "
+        raise AnalysisError(f"feed {feed_to_mm_min(feed_velocity):g} mm/min: no envelope line within "
                             f"±{100 * window:g} % of {harmonic * predicted:.5g} Hz")
     return SlipPoint(feed_velocity, predicted, match.measured_hz / harmonic,
                      env.resolution / math.sqrt(12.0) / harmonic)

@@ -13,10 +13,11 @@ import numpy as np
 from ballscrew_ros.analysis import loaders, motion
 from ballscrew_ros.analysis.loaders import LoadError, Signal
 from ballscrew_ros.analysis.metrics import is_bag
+from ballscrew_ros.units import MM_PER_MIN
 
 #: position and velocity units → factor to m, m/s
 POSITION_UNITS = {"mm": 1e-3, "m": 1.0}
-VELOCITY_UNITS = {"mm/min": 1e-3 / 60.0, "m/s": 1.0}
+VELOCITY_UNITS = {"mm/min": MM_PER_MIN, "m/s": 1.0}
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,7 @@ from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
+from ballscrew_ros.units import feed_to_mm_min
 
 SCHEMA = "ballscrew_ros.twin/1"
 #: the default order bin: this many over the screw revolutions of the run (Welch averages)
@@ -352,7 +353,7 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
         "lag_s": al.lag, "lag_samples": al.lag_samples,
         "segments": [{
             "t_start": s.segment.t_start, "t_end": s.segment.t_end,
-            "feed_m_s": s.segment.feed_velocity, "feed_mm_min": s.segment.feed_velocity * 6e4,
+            "feed_m_s": s.segment.feed_velocity, "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
             "measured_rms": s.measured_rms, "simulated_rms": s.simulated_rms,
             "nrmse": s.nrmse, "correlation": s.correlation,
             "ball_passage_hz": s.ball_passage_hz} for s in result.segments],

@@ -17,6 +17,7 @@ from ballscrew_ros.motion.gcode import parse
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.program import run_offline
 from ballscrew_ros.params import load_params, parse_overrides
+from ballscrew_ros.units import feed_from_mm_min
 
 FEEDS_MM_MIN = (200, 400, 600, 800)
 
@@ -56,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         wall = time.process_time() - t0
         s = r.samples
         fe = s.following_error()
-        v = feed * 1e-3 / 60
+        v = feed_from_mm_min(feed)
         steady = np.abs(s.feed_velocity - v) < 1e-6 * v
         prof = timed[-1]
         out["feeds"][str(feed)] = {
