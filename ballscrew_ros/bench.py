@@ -34,7 +34,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ballscrew_ros.params import load_params
-from ballscrew_ros.session import AxisCommand, ReferenceBackend, Session, StepBackend
+from ballscrew_ros.session import AxisCommand, Session
+from ballscrew_ros.solvers.backend import ReferenceBackend, StepBackend
 from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 

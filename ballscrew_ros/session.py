@@ -9,91 +9,34 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Protocol
 
 import numpy as np
 
-from ballscrew_ros.model.build import N_DOF, Model, build_model
-from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
-from ballscrew_ros.model.dynamics import (AxisMatrices, DampingCoefficients, axis_matrices,
-                                          damping_coefficients, external_force)
+from ballscrew_ros.model.build import N_DOF, build_model
+from ballscrew_ros.model.dynamics import (
+    DampingCoefficients,
+    axis_matrices,
+    damping_coefficients,
+    external_force,
+)
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.params import ModelParams, ParameterError
-from ballscrew_ros.servo import (DEFAULT_PROFILE, ProfileLimits, ServoLimits, feed_acceleration,
-                                 travel_guard)
-from ballscrew_ros.solvers.newmark import (BlockLoad, IntegratorState, initial_acceleration,
-                                           newmark_step)
+from ballscrew_ros.servo import (
+    DEFAULT_PROFILE,
+    ProfileLimits,
+    ServoLimits,
+    feed_acceleration,
+    travel_guard,
+)
+from ballscrew_ros.solvers.backend import StepBackend, make_backend
+from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
 from ballscrew_ros.solvers.static import static_equilibrium
 
 #: ξ change after which M and K_s are rebuilt for the new nut position.
 XI_REBUILD = 1e-4
 #: margin between the nut's end and the screw's end at the soft travel limits [m]
 TRAVEL_MARGIN = 0.01
-
-
-@dataclass(frozen=True)
-class ContactSummary:
-    """Contact resultants at one state: F_c (8,), and per section (left, right) the loaded
-    balls, the axial load [N] and the mean contact angle of the loaded balls [rad]."""
-
-    force: np.ndarray
-    loaded_balls: tuple[int, int]
-    axial_load: tuple[float, float]
-    mean_contact_angle: tuple[float, float]
-
-
-class StepBackend(Protocol):
-    """Advances the integrator state; the reference (numpy) and the compiled fast path."""
-
-    name: str
-
-    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
-        """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
-        ...
-
-    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
-        """Contact resultants at q and the ball phase θ_m."""
-        ...
-
-
-class ReferenceBackend:
-    """The numpy reference implementation (MODEL.md §7), about 1 ms per step."""
-
-    name = "reference"
-
-    def __init__(self, model: Model) -> None:
-        self.model = model
-
-    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
-        iters = 0
-        for _ in range(n_steps):
-            state, n = newmark_step(self.model, matrices, state, load, dt)
-            iters += n
-        return state, iters
-
-    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
-        frames = ball_frames(self.model, ball_phase)
-        cs = contact_state(self.model, frames, q, with_tangent=False)
-        s = section_summary(self.model, frames, cs)
-        return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)
-
-
-def make_backend(model: Model, name: str) -> StepBackend:
-    """``reference``, ``fast`` (numba), or ``auto``: fast where it supports the parameters."""
-    if name == "reference":
-        return ReferenceBackend(model)
-    try:
-        from ballscrew_ros.solvers.fast import FastBackend, supports
-    except ImportError:
-        if name == "fast":
-            raise
-        return ReferenceBackend(model)
-    if name == "fast" or supports(model):
-        return FastBackend(model, tangent_refresh=model.params.integrator.tangent_refresh)
-    return ReferenceBackend(model)
 
 
 @dataclass
@@ -223,7 +166,7 @@ class Session:
                 f"integrator.dt = {dt:g} s")
         self.params = params
         self.model = build_model(params)
-        self.backend = make_backend(self.model, backend)
+        self.backend: StepBackend = make_backend(self.model, backend)
         self.steps_per_output = int(round(steps))
         self.output_period = self.steps_per_output * dt
         self.start_position = position

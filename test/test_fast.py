@@ -15,7 +15,8 @@ import pytest
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
-from ballscrew_ros.session import AxisCommand, ReferenceBackend, Session, make_backend
+from ballscrew_ros.session import AxisCommand, Session
+from ballscrew_ros.solvers.backend import ReferenceBackend, make_backend
 from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.solvers.fast import FastBackend, supports
 from ballscrew_ros.solvers.newmark import BlockLoad

@@ -38,7 +38,7 @@ from numba import njit
 
 from ballscrew_ros.model.build import DOF_NAMES, N_DOF, Model
 from ballscrew_ros.model.dynamics import AxisMatrices
-from ballscrew_ros.session import ContactSummary
+from ballscrew_ros.solvers.backend import ContactSummary
 from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
 
@@ -542,7 +542,7 @@ class FastBackend:
         return self._force.copy(), (self._jac.copy() if with_tangent else None)
 
     def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
-        """Contact resultants at q and θ_m (session.ReferenceBackend.contact, compiled)."""
+        """Contact resultants at q and θ_m (backend.ReferenceBackend.contact, compiled)."""
         _contact_summary(self._geo, self._slots, np.ascontiguousarray(q, float),
                          float(ball_phase), self._frames, self._balls, self._force,
                          self._sections)

@@ -1,0 +1,79 @@
+"""The step backends a :class:`~ballscrew_ros.session.Session` advances the integrator with: the
+numpy reference (MODEL.md §7) and the compiled fast path (``solvers/fast.py``), behind one
+protocol, and the contact resultants both report."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ballscrew_ros.model.build import Model
+from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
+from ballscrew_ros.model.dynamics import AxisMatrices
+from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, newmark_step
+
+
+@dataclass(frozen=True)
+class ContactSummary:
+    """Contact resultants at one state: F_c (8,), and per section (left, right) the loaded
+    balls, the axial load [N] and the mean contact angle of the loaded balls [rad]."""
+
+    force: np.ndarray
+    loaded_balls: tuple[int, int]
+    axial_load: tuple[float, float]
+    mean_contact_angle: tuple[float, float]
+
+
+class StepBackend(Protocol):
+    """Advances the integrator state; the reference (numpy) and the compiled fast path."""
+
+    name: str
+
+    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+        """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
+        ...
+
+    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
+        """Contact resultants at q and the ball phase θ_m."""
+        ...
+
+
+class ReferenceBackend:
+    """The numpy reference implementation (MODEL.md §7), about 1 ms per step."""
+
+    name = "reference"
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+
+    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+        iters = 0
+        for _ in range(n_steps):
+            state, n = newmark_step(self.model, matrices, state, load, dt)
+            iters += n
+        return state, iters
+
+    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
+        frames = ball_frames(self.model, ball_phase)
+        cs = contact_state(self.model, frames, q, with_tangent=False)
+        s = section_summary(self.model, frames, cs)
+        return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)
+
+
+def make_backend(model: Model, name: str) -> StepBackend:
+    """``reference``, ``fast`` (numba), or ``auto``: fast where it supports the parameters."""
+    if name == "reference":
+        return ReferenceBackend(model)
+    try:
+        from ballscrew_ros.solvers.fast import FastBackend, supports
+    except ImportError:
+        if name == "fast":
+            raise
+        return ReferenceBackend(model)
+    if name == "fast" or supports(model):
+        return FastBackend(model, tangent_refresh=model.params.integrator.tangent_refresh)
+    return ReferenceBackend(model)
