@@ -40,8 +40,15 @@ from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.command_msgs import following_error_msg
 from ballscrew_ros.ros.driver import COMMAND_KINDS, AxisDriver, Handover, Received
-from ballscrew_ros.ros.recorder import (KEY_BACKEND, KEY_MODEL, KEY_ORIGIN, KEY_PARAMETERS,
-                                        KEY_START, KEY_TOPICS, settings_from_message)
+from ballscrew_ros.ros.recorder import (
+    KEY_BACKEND,
+    KEY_MODEL,
+    KEY_ORIGIN,
+    KEY_PARAMETERS,
+    KEY_START,
+    KEY_TOPICS,
+    settings_from_message,
+)
 from ballscrew_ros.ros.settings import Structure, runtime_settings, structure
 from ballscrew_ros.session import Session, default_limits
 
@@ -107,7 +114,8 @@ def describe(bag: str | Path) -> RunDescription:
 _MSG_TYPES = {"geometry_msgs/msg/TwistStamped": TwistStamped, "geometry_msgs/msg/Twist": Twist,
               "geometry_msgs/msg/WrenchStamped": WrenchStamped,
               "std_msgs/msg/String": String, "std_msgs/msg/Empty": Empty,
-              "geometry_msgs/msg/PointStamped": PointStamped, "sensor_msgs/msg/JointState": JointState,
+              "geometry_msgs/msg/PointStamped": PointStamped,
+              "sensor_msgs/msg/JointState": JointState,
               "trajectory_msgs/msg/JointTrajectory": JointTrajectory}
 
 

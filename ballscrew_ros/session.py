@@ -56,7 +56,8 @@ class Samples:
     mean_contact_angle: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     iterations: np.ndarray = field(default_factory=lambda: np.zeros(0))
     external_force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
-    limited: np.ndarray = field(default_factory=lambda: np.zeros(0))   # bit 0 speed, 1 travel, 2 timeout
+    #: bit 0 speed, 1 travel, 2 timeout
+    limited: np.ndarray = field(default_factory=lambda: np.zeros(0))
     setpoint: np.ndarray = field(default_factory=lambda: np.zeros(0))  # commanded position [m]
 
     def __len__(self) -> int:
@@ -68,14 +69,14 @@ class Samples:
         return self.setpoint - (self.nut_position + self.q[:, 2])
 
     @staticmethod
-    def empty(n: int) -> "Samples":
+    def empty(n: int) -> Samples:
         """n rows to fill (zeros)."""
         blank = Samples()
         return Samples(**{f.name: np.zeros((n,) + getattr(blank, f.name).shape[1:])
                           for f in fields(Samples)})
 
     @staticmethod
-    def concat(parts: list["Samples"]) -> "Samples":
+    def concat(parts: list[Samples]) -> Samples:
         if not parts:
             return Samples()
         return Samples(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
@@ -189,8 +190,8 @@ class Session:
         self.held_acceleration = 0.0           # the feed acceleration of the last period
         self._trajectory: Trajectory | None = None
         self.matrices = axis_matrices(self.model, self.start_position, self.damping)
-        f_e = external_force(np.array(self._initial_command.force) + self.weight, np.zeros(3), 0.0, 0.0,
-                             self.params.geometry.table_mass)
+        f_e = external_force(np.array(self._initial_command.force) + self.weight, np.zeros(3),
+                             0.0, 0.0, self.params.geometry.table_mass)
         q0 = static_equilibrium(self.model, self.matrices, f_e).q
         v0 = np.zeros(N_DOF)
         a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)

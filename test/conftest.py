@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import pytest
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.model.build import Model, build_model
 from ballscrew_ros.params import ModelParams, load_params
+
+# The test process runs the library as an entry point does (one BLAS thread, Agg): a replay in
+# here must take the same BLAS kernels as the node process it is compared with, bit for bit.
+prepare_process()
 
 
 @pytest.fixture(scope="session")

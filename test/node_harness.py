@@ -11,13 +11,15 @@ import sys
 import threading
 import time
 from collections import defaultdict
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+
 from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
 
 WAIT = 180.0   # s: only a bound against hanging

@@ -13,10 +13,17 @@ import time
 from pathlib import Path
 
 import pytest
+from bag_support import (
+    PYTHON,
+    TOPICS,
+    anyreader_messages,
+    child_env,
+    normalize,
+    publisher_command,
+    sample_message,
+)
 from mcap.reader import make_reader
 
-from bag_support import (PYTHON, TOPICS, anyreader_messages, child_env, normalize,
-                         publisher_command, sample_message)
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.reader import bag_info, read_messages, require_topic_types
 from ballscrew_ros.bag.repair import repair, salvage
@@ -35,7 +42,7 @@ WRITER_CHILD = textwrap.dedent("""
     path, mode, count = sys.argv[1], sys.argv[2], int(sys.argv[3])
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a file size limit gives EFBIG, not death
     try:
-        bag = BagWriter(path, flush_period=%r, custom_data={"mode": mode}).open()
+        bag = BagWriter(path, flush_period=FLUSH_PERIOD_S, custom_data={"mode": mode}).open()
     except BagError as exc:
         print(json.dumps({"open_error": str(exc)}), flush=True)
         sys.exit(3)
@@ -51,12 +58,12 @@ WRITER_CHILD = textwrap.dedent("""
             bag.close()  # must not raise the reported failure again
             sys.exit(0)
         i += 1
-        if mode == "stream" and i %% 20 == 0:
+        if mode == "stream" and i % 20 == 0:
             time.sleep(0.1 if count else 0.001)
     print("written", i, flush=True)
     while True:
         time.sleep(1)
-""" % FLUSH_PERIOD)
+""").replace("FLUSH_PERIOD_S", repr(FLUSH_PERIOD))
 
 
 def start_writer(bag: Path, mode: str, count: int = 0, file_limit: int | None = None):

@@ -26,7 +26,8 @@ def test_ball_angles_follow_integrated_phase(model):
 
 def test_index_range_covers_transitions(model):
     psi = ball_angles(0.0, model.spacing, model.ball_index)
-    assert psi[0] < -model.transition_angle and psi[-1] > model.loaded_angle + model.transition_angle
+    assert psi[0] < -model.transition_angle
+    assert psi[-1] > model.loaded_angle + model.transition_angle
 
 
 def test_transition_weights_ramp_and_abrupt(model):

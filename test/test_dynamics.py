@@ -13,8 +13,12 @@ from ballscrew_ros.model.dynamics import external_force
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.errors import ConvergenceError
-from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration, \
-    newmark_step
+from ballscrew_ros.solvers.newmark import (
+    BlockLoad,
+    IntegratorState,
+    initial_acceleration,
+    newmark_step,
+)
 from ballscrew_ros.solvers.static import static_equilibrium
 
 LOAD = (0.0, 0.0, 5000.0)
@@ -108,8 +112,8 @@ def test_undamped_free_vibration_keeps_energy(params):
     q = s.state.q.copy()
     q[2] += 1e-6
     f_e = np.zeros(8)
-    state = IntegratorState(0.0, q, np.zeros(8), initial_acceleration(model, mats, q, np.zeros(8),
-                                                                        0.0, f_e), 0.0, 0.0, 0.0, 0.0)
+    a0 = initial_acceleration(model, mats, q, np.zeros(8), 0.0, f_e)
+    state = IntegratorState(0.0, q, np.zeros(8), a0, 0.0, 0.0, 0.0, 0.0)
     load = BlockLoad(np.zeros(3), np.zeros(3), 0.0, 0.0)
     e0 = potential_energy(model, mats, frames, q)
     energies = []

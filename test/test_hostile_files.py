@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_support import PYTHON, TOPICS, child_env, sample_stream, serialized
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 
-from bag_support import PYTHON, TOPICS, child_env, sample_stream, serialized
 from ballscrew_ros import replay as replay_module
 from ballscrew_ros.analysis.loaders import LoadError, load_signal
 from ballscrew_ros.bag import BagError, BagWriter

@@ -14,6 +14,7 @@ import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rosgraph_msgs.msg import Clock
@@ -22,7 +23,6 @@ from std_srvs.srv import Trigger
 
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session, default_limits
-from node_harness import AxisProcess, Probe, diag_values, stamp_s
 
 TEST_PARAMS = load_params(overrides={"integrator.dt": 1e-4})
 

@@ -6,10 +6,11 @@ from __future__ import annotations
 import subprocess
 import sys
 
+from node_harness import ros_env
+
 from ballscrew_ros.bag.reader import bag_info
 from ballscrew_ros.cli.demo import PROGRAM
 from ballscrew_ros.motion.gcode import parse
-from node_harness import ros_env
 
 
 def _run(module: str, *args: str, domain_id: int,

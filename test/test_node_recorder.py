@@ -21,6 +21,7 @@ from pathlib import Path
 import pytest
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from mcap.reader import make_reader
+from node_harness import AxisProcess, Probe
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.serialization import deserialize_message
@@ -31,7 +32,6 @@ from std_srvs.srv import Trigger
 from ballscrew_ros.bag import BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.replay import replay
-from node_harness import AxisProcess, Probe
 
 
 def get_message(type_name: str) -> type:

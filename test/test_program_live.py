@@ -78,5 +78,6 @@ def test_replay_of_the_live_bag_is_exact(live, tmp_path):
     r = replay(bag, tmp_path / "replayed")
     assert r.periods > 500
     got = [[(m.log_time_ns, str(deserialize_message(m.data, JointState)))
-            for m in read_messages(b, topics=["/joint_states"])] for b in (bag, tmp_path / "replayed")]
+            for m in read_messages(b, topics=["/joint_states"])]
+           for b in (bag, tmp_path / "replayed")]
     assert got[0] == got[1] and len(got[0]) > 500

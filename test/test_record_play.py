@@ -9,8 +9,16 @@ import subprocess
 import textwrap
 from pathlib import Path
 
-from bag_support import (PYTHON, TOPICS, anyreader_messages, child_env, normalize,
-                         publisher_command, sample_message)
+from bag_support import (
+    PYTHON,
+    TOPICS,
+    anyreader_messages,
+    child_env,
+    normalize,
+    publisher_command,
+    sample_message,
+)
+
 from ballscrew_ros.bag.reader import bag_info
 from ballscrew_ros.bag.types import message_type
 

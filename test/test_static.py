@@ -85,7 +85,8 @@ def test_static_summary_fields(params):
                 "mean_contact_angle_deg"):
         assert key in out
     assert out["axial_load_n"]["right"] > out["axial_load_n"]["left"]
-    assert out["axial_load_n"]["right"] - out["axial_load_n"]["left"] == pytest.approx(5000, rel=0.01)
+    difference = out["axial_load_n"]["right"] - out["axial_load_n"]["left"]
+    assert difference == pytest.approx(5000, rel=0.01)
 
 
 # -- contact.stiffness_scale and the two preload forms (issue 13) ------------------------------

@@ -21,8 +21,8 @@ LOAD = {"load"}
 
 def test_quick_suite_runs_every_experiment_and_passes_what_is_not_a_known_defect(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ballscrew_ros.stress", "--all", "--quick",
-                        "--keep", str(tmp_path)], check=False, env=local_ros_env(), capture_output=True,
-                       text=True, timeout=1200)
+                        "--keep", str(tmp_path)], check=False, env=local_ros_env(),
+                       capture_output=True, text=True, timeout=1200)
     assert r.returncode in (0, 1), r.stderr[-3000:]
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
     summary = json.loads(r.stdout.strip().splitlines()[-1])

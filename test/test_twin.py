@@ -267,7 +267,8 @@ def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
     assert twin["fit"] is None
     assert twin["metrics"]["comparison"]["correlation"] > 0.95
     fitted = load_params(out / "params.yaml")
-    assert fitted.contact.stiffness_scale == pytest.approx(static["contact.stiffness_scale"]["value"])
+    scale = static["contact.stiffness_scale"]["value"]
+    assert fitted.contact.stiffness_scale == pytest.approx(scale)
     assert fitted.preload.axial_preload == pytest.approx(static["preload.axial_preload"]["value"])
     assert fitted.damping.zeta == ts.TRUE["damping.zeta"]
 

@@ -7,9 +7,10 @@ Each fit returns its value with an uncertainty and the partial parameter tree it
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import scipy.optimize
@@ -318,7 +319,8 @@ def slip_point(x: np.ndarray, rate: float, feed_velocity: float, params: ModelPa
     env = signals.envelope_spectrum(x, rate, resolution, band)
     match = passage_match(env, harmonic * predicted, window)
     if match.measured_hz is None:
-        raise AnalysisError(f"feed {feed_to_mm_min(feed_velocity):g} mm/min: no envelope line within "
+        raise AnalysisError(f"feed {feed_to_mm_min(feed_velocity):g} mm/min: no envelope line "
+                            "within "
                             f"±{100 * window:g} % of {harmonic * predicted:.5g} Hz")
     return SlipPoint(feed_velocity, predicted, match.measured_hz / harmonic,
                      env.resolution / math.sqrt(12.0) / harmonic)

@@ -4,9 +4,10 @@ a bag (topics). Units are converted here, at the edge, to SI."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 

@@ -21,8 +21,13 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.signals import AnalysisError
-from ballscrew_ros.model.build import (DOF_NAMES, STATIC_RATING_PRESSURE, Model, build_model,
-                                       with_contact)
+from ballscrew_ros.model.build import (
+    DOF_NAMES,
+    STATIC_RATING_PRESSURE,
+    Model,
+    build_model,
+    with_contact,
+)
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.dynamics import DampingCoefficients, axis_matrices
 from ballscrew_ros.params import ModelParams, ParameterError

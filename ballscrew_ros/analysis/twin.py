@@ -353,7 +353,8 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
         "lag_s": al.lag, "lag_samples": al.lag_samples,
         "segments": [{
             "t_start": s.segment.t_start, "t_end": s.segment.t_end,
-            "feed_m_s": s.segment.feed_velocity, "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
+            "feed_m_s": s.segment.feed_velocity,
+            "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
             "measured_rms": s.measured_rms, "simulated_rms": s.simulated_rms,
             "nrmse": s.nrmse, "correlation": s.correlation,
             "ball_passage_hz": s.ball_passage_hz} for s in result.segments],

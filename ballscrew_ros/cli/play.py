@@ -12,8 +12,8 @@ from rclpy.node import Node
 
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.cli.ros_args import split_ros_args
-from ballscrew_ros.ros.bag_player import PlayOptions, play
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.ros.bag_player import PlayOptions, play
 
 
 def parser() -> argparse.ArgumentParser:

@@ -17,11 +17,11 @@ from rclpy.node import Node
 
 from ballscrew_ros import __version__
 from ballscrew_ros.bag.errors import BagError
-from ballscrew_ros.cli.ros_args import split_ros_args
-from ballscrew_ros.ros.topic_recorder import Recorder, graph_type, parse_type_overrides
 from ballscrew_ros.bag.types import message_type
 from ballscrew_ros.bag.writer import BagWriter, refuse_existing
+from ballscrew_ros.cli.ros_args import split_ros_args
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.ros.topic_recorder import Recorder, graph_type, parse_type_overrides
 
 
 def parser() -> argparse.ArgumentParser:

@@ -41,8 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     m = p.add_mutually_exclusive_group(required=True)
     m.add_argument("--position-col", "--position-topic", dest="position_channel",
-                   metavar="NAME", help="worktable position: a column, or a sensor_msgs/JointState topic "
-                        "(position[0])")
+                   metavar="NAME", help="worktable position: a column, or a "
+                        "sensor_msgs/JointState topic (position[0])")
     m.add_argument("--velocity-col", "--velocity-topic", dest="velocity", metavar="NAME",
                    help="feed velocity: a column, or a JointState topic (velocity[0])")
     p.add_argument("--position-units", choices=tuple(measured_run.POSITION_UNITS),

@@ -1,4 +1,5 @@
-"""Derived constants of the model (MODEL.md §1 'Derived values'), computed once from the parameters."""
+"""Derived constants of the model (MODEL.md §1 'Derived values'), computed once from the
+parameters."""
 
 from __future__ import annotations
 

@@ -93,7 +93,8 @@ class ContactState:
 
 def contact_state(model: Model, frames: BallFrames, q: np.ndarray,
                   with_tangent: bool = True) -> ContactState:
-    """Deformation, Hertz load with contact loss, contact angle, F_c and K_t  (Eqs. 14–19, 27–29)."""
+    """Deformation, Hertz load with contact loss, contact angle, F_c and K_t
+    (Eqs. 14–19, 27–29)."""
     d = frames.d0 + frames.rows @ q                      # d_i = (A0 + δ0) e0_i + D⊥_i  (Eq. 14)
     big_a = np.hypot(d[:, 0], d[:, 1])                   # A_i = |d_i|  (Eq. 15)
     normal = d / big_a[:, None]

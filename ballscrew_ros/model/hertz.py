@@ -56,7 +56,8 @@ def contact_constant(rho_x: float, rho_y: float, youngs_modulus: float, poisson_
 def groove_contacts(pitch_radius: float, ball_radius: float, screw_groove_radius: float,
                     nut_groove_radius: float, alpha0: float, youngs_modulus: float,
                     poisson_ratio: float, method: str) -> tuple[HertzContact, HertzContact]:
-    """Screw-side and nut-side contacts: ρ_x = 1/r_b ± cos α0/(r_p ∓ r_b cos α0), ρ_y = 1/r_b − 1/r_g."""
+    """Screw-side and nut-side contacts:
+    ρ_x = 1/r_b ± cos α0/(r_p ∓ r_b cos α0), ρ_y = 1/r_b − 1/r_g."""
     c = math.cos(alpha0)
     rho_x_screw = 1.0 / ball_radius + c / (pitch_radius - ball_radius * c)
     rho_x_nut = 1.0 / ball_radius - c / (pitch_radius + ball_radius * c)

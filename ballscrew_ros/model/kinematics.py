@@ -22,7 +22,8 @@ def ball_spacing(lead: float, pitch_radius: float, ball_radius: float) -> float:
 
 
 def screw_speed(feed_velocity: float, lead: float) -> float:
-    """ω_s = 2π n / 60 with n = v_feed / P_h [rpm·60]: the screw speed for a worktable feed [rad/s]."""
+    """ω_s = 2π n / 60 with n = v_feed / P_h [rpm·60]: the screw speed for a worktable feed
+    [rad/s]."""
     return 2.0 * math.pi * feed_velocity / lead
 
 

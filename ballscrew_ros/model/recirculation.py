@@ -13,7 +13,8 @@ def transition_angle(transition_length: float, lead_angle: float, pitch_radius: 
 
 
 def transition_weights(psi: np.ndarray, loaded_angle: float, transition_angle: float) -> np.ndarray:
-    """w(ψ): 0 in return, linear ramp over φ_t at entry and exit, 1 in the working range [0, Φ]  (§5).
+    """w(ψ): 0 in return, linear ramp over φ_t at entry and exit, 1 in the working range [0, Φ]
+    (§5).
 
     With φ_t = 0 the ramp vanishes: abrupt loading and unloading (w = 1 exactly on [0, Φ]).
     """

@@ -59,8 +59,10 @@ def _beam_matrices(section: ShaftSection, n_elements: int) -> tuple[np.ndarray, 
     ei, rho_a = section.bending_rigidity, section.mass_per_length
     ke = ei / h ** 3 * np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h],
                                  [-12, -6 * h, 12, -6 * h], [6 * h, 2 * h * h, -6 * h, 4 * h * h]])
-    me = rho_a * h / 420 * np.array([[156, 22 * h, 54, -13 * h], [22 * h, 4 * h * h, 13 * h, -3 * h * h],
-                                     [54, 13 * h, 156, -22 * h], [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
+    me = rho_a * h / 420 * np.array([[156, 22 * h, 54, -13 * h],
+                                     [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+                                     [54, 13 * h, 156, -22 * h],
+                                     [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
     n_dof = 2 * (n_elements + 1)
     k = np.zeros((n_dof, n_dof))
     m = np.zeros((n_dof, n_dof))

@@ -1,8 +1,8 @@
 """Motion benchmark (`python -m ballscrew_ros.motion.bench`): the following error of feed moves
 at 200–800 mm/min with the node's default limits, and what ruckig costs per output period
 against the whole period (model step included), both offline through Session as the node runs
-it. Prints one JSON line; figures, no pass/fail (CPU time of this process, so other load matters less;
-the share of the period is the figure to compare).
+it. Prints one JSON line; figures, no pass/fail (CPU time of this process, so other load
+matters less; the share of the period is the figure to compare).
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """The G-code subset a single-axis part program needs, parsed into blocks in SI units.
 
 Accepted: ``G0``/``G1`` with the axis letter (default Z; the other axis letters X Y Z A B C U V W
-are ignored with one warning for the program), ``F`` feed in program units per minute, ``G4 P`` dwell [s],
+are ignored with one warning for the program), ``F`` feed in program units per minute,
+``G4 P`` dwell [s],
 ``G20``/``G21`` (inch/mm), ``G90``/``G91`` (absolute/incremental), ``M0``/``M2``/``M30``,
 ``N`` line numbers, comments ``( )`` and ``;``, a ``%`` tape marker line. Anything else is
 rejected naming its line and word.

@@ -5,9 +5,9 @@ table and summary of a run, the same for an offline run and a live node's record
 Each motion block is an exact-stop move: ruckig's time-optimal rest-to-rest profile at the
 block's feed (rapids at servo.max_velocity) with PLAN_MARGIN of the servo's acceleration and
 jerk limits, as a CNC interpolator plans it (the margin leaves the servo, which follows the
-trajectory within the full limits, room to stay on it), sampled every SAMPLE s into a joint trajectory with positions,
-velocities and accelerations (the node interpolates it quintically). A dwell is a one-point
-trajectory holding the position. A block whose load (LOAD comment) differs from the one in
+trajectory within the full limits, room to stay on it), sampled every SAMPLE s into a joint
+trajectory with positions, velocities and accelerations (the node interpolates it
+quintically). A dwell is a one-point trajectory holding the position. A block whose load (LOAD comment) differs from the one in
 force sets it with the block's trajectory, which then holds the position LOAD_LEAD before the
 move (the block's own time starts after the lead): the load's onset transient has decayed
 alike offline and live, however many output periods apart a live node takes the two messages.

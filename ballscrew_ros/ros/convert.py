@@ -13,8 +13,14 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (AccelStamped, PoseStamped, Twist, TwistStamped, Vector3Stamped,
-                               WrenchStamped)
+from geometry_msgs.msg import (
+    AccelStamped,
+    PoseStamped,
+    Twist,
+    TwistStamped,
+    Vector3Stamped,
+    WrenchStamped,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension

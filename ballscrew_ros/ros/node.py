@@ -28,8 +28,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import (AccelStamped, PoseStamped, Twist, TwistStamped, Vector3Stamped,
-                               WrenchStamped)
+from geometry_msgs.msg import (
+    AccelStamped,
+    PointStamped,  # noqa: I001 (motion inputs, issue 10)
+    PoseStamped,
+    Twist,
+    TwistStamped,
+    Vector3Stamped,
+    WrenchStamped,
+)
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -38,22 +45,32 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
-from geometry_msgs.msg import PointStamped  # noqa: I001 (motion inputs, issue 10)
-from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
 from ballscrew_ros.params import ModelParams, to_dict
-from ballscrew_ros.ros import cdr, convert
-from ballscrew_ros.ros.driver import (CMD_FORCE, CMD_POSITION, CMD_VEL, COMMAND_KINDS, JOINT_COMMANDS,
-                                      JOINT_TRAJECTORY, AxisDriver, Handover, Received)
+from ballscrew_ros.ros import cdr, command_msgs, convert
+from ballscrew_ros.ros.driver import (
+    CMD_FORCE,
+    CMD_POSITION,
+    CMD_VEL,
+    COMMAND_KINDS,
+    JOINT_COMMANDS,
+    JOINT_TRAJECTORY,
+    AxisDriver,
+    Handover,
+    Received,
+)
 from ballscrew_ros.ros.live_view import LiveView, LiveViewError
-from ballscrew_ros.ros import command_msgs
-from ballscrew_ros.ros.parameters import (declare_model_parameters, declare_node_parameters,
-                                          parameter_values, validate_change)
+from ballscrew_ros.ros.parameters import (
+    declare_model_parameters,
+    declare_node_parameters,
+    parameter_values,
+    validate_change,
+)
 from ballscrew_ros.ros.recorder import Recorder, custom_data, record_topics
 from ballscrew_ros.ros.report import AxisReport, preload_values
 from ballscrew_ros.ros.settings import RUNTIME, Settings, Structure, runtime_settings, structure

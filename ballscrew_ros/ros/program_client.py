@@ -80,7 +80,8 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
     try:
         topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
     except (KeyError, ValueError):
-        raise LiveError(f"{bag}: not a feed_axis recording (no topic roles in custom_data)")
+        raise LiveError(f"{bag}: not a feed_axis recording (no topic roles in custom_data)") \
+            from None
 
     def msgs(role: str, cls):
         return [(m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
