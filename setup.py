@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ament_python package; also installs with pip (pip install -r requirements.txt -e .)."""
 
 from glob import glob

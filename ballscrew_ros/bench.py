@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The speed benchmark of issue 7: the compiled fast path against the numpy reference and
 scipy's solve_ivp (Radau, LSODA) on one scenario, with cold/warm start and memory figures.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """What an entry point (a console script's or the node's ``main``, a benchmark) sets up for its
 process, so that importing the package changes nothing in the importer's process.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark of the running feed_axis node: achieved publish rates, tick interval p50/p99/max,
 model RTF, CPU per process. Prints a table and, last, one JSON line.
 

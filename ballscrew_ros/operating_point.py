@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The operating-point and load vocabulary that scenario and study files share.
 
 Feed, one of (converted at this edge to the feed velocity v [m/s]):

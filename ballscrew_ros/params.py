@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The model's parameter tree: typed dataclasses in SI units, loaded from YAML, validated once.
 
 One source of truth: ``config/ballscrew.yaml`` (shipped as package data) holds the defaults of

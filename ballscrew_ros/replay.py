@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Replay a recorded feed_axis run into a :class:`Session`, offline and as fast as possible.
 
 The bag's custom_data (written by the node's recorder) gives the node parameters, the resolved

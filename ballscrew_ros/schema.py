@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The one schema layer of the files a user writes: typed dataclasses whose fields carry their
 unit and allowed range as metadata, one validator that reads that metadata, one dotted-key
 flattener.

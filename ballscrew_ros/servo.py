@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The feed servo of the virtual axis: speed and acceleration limits, soft travel limits and the
 command timeout, in model time (so a replay reproduces a live run). Pure; no ROS.
 

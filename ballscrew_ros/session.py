@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A run of the virtual axis: commands in, decimated states out.
 
 The one place where parameters, model, servo and integrator meet; the ROS node, the offline

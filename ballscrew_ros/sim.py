@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`python -m ballscrew_ros.sim`: the offline simulator (same as `ballscrew-sim`)."""
 
 import sys

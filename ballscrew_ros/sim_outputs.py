@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The offline simulator's output folder: timeseries.csv / .npz, summary.json and z.png (what
 ``ballscrew-sim run --out DIR`` writes), and a run that writes it.
 

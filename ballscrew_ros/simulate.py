@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Offline runs of the model: a scenario (feed, loads, position, duration) through a Session,
 and the summary figures the simulator prints. No ROS, no files (cli/sim.py writes them)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark of the study runner: wall time of a 60-frequency stepped-sine sweep, up and down
 (two tasks), with 1 worker (in-process) and with 2 (process pool), and the scaling ratio.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Unit conversions at the edges (the code is SI inside): feed in mm/min and screw speed in rpm,
 the units a CNC control and a machine data sheet use."""
 

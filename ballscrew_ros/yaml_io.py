@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The one YAML loader of the package: every parameter, scenario, study and metadata.yaml file
 (and every YAML string inside a bag) is read through `load_yaml` / `read_yaml_file`.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The feed axis with its TF: the feed_axis node and robot_state_publisher with the URDF.
 
     ros2 launch ballscrew_ros feed_axis.launch.py [namespace:=x_axis] [params_file:=FILE]

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A three-axis machine: X, Y and Z feed axes in /x_axis, /y_axis, /z_axis, each a feed_axis
 node with config/feed_axis.yaml and its own config/machine/<axis>_axis.yaml, and a
 robot_state_publisher with frame_prefix "<axis>_axis/" so the three axes share one /tf.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Helpers shared by the bag tests: sample messages, value comparison, ROS process environment."""
 
 from __future__ import annotations

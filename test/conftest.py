@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Shared fixtures of the test suite (pure model tests need no ROS)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Test harness for the feed_axis node: the node in its own process (the venv's python), and a
 probe node in the test process on its own context, both on the test's ROS_DOMAIN_ID with
 localhost discovery. Waits have generous timeouts only so that a broken node fails the test

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Every record format the comparison reads, written here and read back; bad input is refused
 with a message that names what is wrong."""
 

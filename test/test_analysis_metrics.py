@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Signals and metrics on synthetic records with known content (tones, impact trains, known
 lags, known filters, noise); each test states its tolerance."""
 

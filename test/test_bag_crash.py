@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Crash safety: kill -9 during a recording, a full disk, SIGINT/SIGTERM of ballscrew-record,
 and clear errors for cut-off files, wrong topic types and a missing metadata.yaml."""
 

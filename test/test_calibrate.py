@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Calibration from synthetic measurements with known damping, slip and resonance: the fitted
 values come back within the tolerances stated in each test, and the written YAML loads; through
 the library (analysis/calibration_run.py), and as a command for what it prints and its errors."""

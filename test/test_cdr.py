@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The node's direct CDR encoding (ros/cdr.py) against rclpy's serializer of the messages
 convert.py builds, compared after rosbags re-encodes both (rclpy leaves padding uninitialised);
 the hand-packed ones must already be canonical byte for byte. No node, no DDS."""

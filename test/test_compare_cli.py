@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ballscrew-compare end to end: a real simulated run (the offline simulator) against a
 'measured' copy of it (delayed, noisy, in g, another rate, another format), a log alone, the
 MFPT record, through the library (analysis/compare_run.py); and as a command: bad input (clear

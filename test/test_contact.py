@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Contact kinematics, recirculation weights and the analytic tangent (MODEL.md §3–6)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Derived constants against MODEL.md §1 and §8 ('Derived values of this spec')."""
 
 from __future__ import annotations

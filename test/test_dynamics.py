@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Time integration: ball-passage fluctuations, step-size convergence, energy, failures."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The compiled fast path against the numpy reference (issue 7): per-step states equal to 1e-9
 relative through ball entries, exits and contact loss; the single-DOF switch; substep halving
 and the convergence error; the contact summary; and ``ballscrew-bench --quick``."""

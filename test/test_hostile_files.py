@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Damaged, malformed and hostile files given to the bag tools, replay and compare (issue 16,
 D5-D8 and the minor items): a clear error and exit 2, never a traceback or altered data; repair
 keeps every intact chunk and says what it lost. ROS_DOMAIN_ID 36 for the processes that init

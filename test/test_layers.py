@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The pure core stays pure: no module under bag/, model/, solvers/ or analysis/ imports rclpy,
 a ROS message or interface package, or the project's ROS adapters (ros/, cli/) — checked on the
 import statements themselves (ast, every import in the module, also inside functions), and by

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The lint test ROS Python packages carry (ament's test_flake8.py), with ruff and the rules in
 ruff.toml, over the package, the launch file and the tests."""
 

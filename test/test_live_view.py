@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The live view: a real node process serving foxglove.port, read by an independent client of the
 Foxglove WebSocket protocol written here on plain ``websockets`` (JSON control messages, binary
 message data: opcode 1, uint32 subscription id, uint64 log time, payload). The client decodes

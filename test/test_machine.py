@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The three-axis machine: ballscrew-machine with X, Y, Z in their namespaces, as processes and
 in one process (domains 32–33), observed over ROS; the vertical Z axis' table weight as an axial
 load (Session, no ROS); the launch file's nodes (when launch_ros is installed)."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Position and trajectory modes of the servo through Session (model time, no ROS): limits
 respected in what the session outputs, targets reached, trajectory points passed."""
 

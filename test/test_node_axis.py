@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The feed_axis node in a real process, driven and observed over ROS (domains 60–72).
 
 The node runs with speed_factor 0 (as fast as possible) and a coarse Newmark step

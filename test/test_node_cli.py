@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The console scripts around the node: ballscrew-demo --quick end to end, and clear errors from
 ballscrew-axis and ballscrew-demo on bad input (domains 75–77)."""
 

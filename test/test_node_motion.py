@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Position, joint_commands and joint_trajectory inputs of the feed_axis node in a real process
 (domains 10–14), observed on what it publishes and records; waits are in model time (stamps).
 

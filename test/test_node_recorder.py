@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The node's recorder and ballscrew-replay on a bag from a real node run (domains 73–75).
 
 One live run (module fixture) records commands (one rejected), a run-time parameter change and

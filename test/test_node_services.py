@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The node's services never block and never drop a call; floods of bad commands are counted,
 not logged one by one; a failed recording is said at once (domains 20–22)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The twin on a ROS timeline (domains 23–28): stamps are the node clock at the start plus
 integer model time; a bag of the node and a bag `ballscrew-record` made of another sensor at
 the same time overlap; /clock is one per graph; two namespaced axes get their own frames;

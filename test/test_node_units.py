@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The node's pure parts without a ROS graph: command checks, settings validation, the driver's
 hand-over order, message conversion."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Computed order tracking on analytic signals: a line that follows a speed ramp is one line in
 orders while it smears in Hz; an amplitude modulation at a fixed order shows in the envelope
 order spectrum; the ball screw's passage order does not depend on the speed."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The parameter tree: defaults, overrides, and errors that name the field, value and range."""
 
 from __future__ import annotations

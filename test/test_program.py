@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """G-code part programs: the parser (each rejected word names its line), modal units and
 distance modes, dwells and LOAD comments, planned durations, the offline run and its CLI."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A part program on a live feed_axis node (domain 15) agrees with the offline run of it
 (final position within 1 µm, per-block vibration RMS within 1 %), and ballscrew-replay of the
 node's recording reproduces the recording exactly."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Real processes: a publisher recorded by `ballscrew-record`, that bag played by `ballscrew-play`
 into a second `ballscrew-record`; counts and values match. Type hashes equal rclpy's."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """package.xml (what rosdep installs in a ROS install) and requirements*.txt (what pip installs
 without ROS) name the same dependencies, and together they cover every module the package, the
 launch file and the tests import; setup.py declares the pytest extra that `colcon test` needs."""

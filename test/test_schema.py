@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The schema layer: the shipped config/ballscrew.yaml and the parameter dataclasses agree, the
 one validator names field, value and range, and scenario and study files share one vocabulary."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The feed servo in model time: limits, stopping at the soft travel limits, timeout."""
 
 from __future__ import annotations

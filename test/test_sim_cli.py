@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-sim` as a user runs it: a real process, real files, clear errors."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Static equilibrium and linearised modes against MODEL.md §8."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The static stiffness calibration (issue 13): load–deflection rows made by the model itself
 with a known stiffness scale (0.85) and interference give both back; unidentifiable rows and
 bad input say so; the written parameters load in the simulator."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The stress suite's quick variant (`python -m ballscrew_ros.stress --all --quick`) run end to
 end (domains 90–97): every experiment ran and reported, the last line is the JSON summary, and
 every criterion passes except those tied to a defect of issue 16 that is still open on this

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Dynamic studies: stepped-sine sweeps against the linearised model, hardening, the jump of the
 single-DOF model, the cache, bad study files, the CLI and the Dask path.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ballscrew-twin end to end on a synthetic measured run made with the model (preload 2000 N,
 ζ 0.03, contact stiffness scale 0.85; varying feed with a reversal; band-limited random force on
 a constant one; other rates, a time offset, an accelerometer delay and noise), as CSV and as a

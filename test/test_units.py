@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The one mm/min ↔ m/s (and rpm → m/s) conversion, and that no module keeps its own copy."""
 
 from __future__ import annotations

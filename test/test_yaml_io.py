@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The one YAML loader (ballscrew_ros/yaml_io.py) and every place that reads YAML through it:
 alias bombs, deep nesting and non-UTF-8 bytes are clear errors, fast, in parameter, scenario,
 study and metadata.yaml files (issue 16, D4/D5)."""

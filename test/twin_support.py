@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A synthetic 'measured' run made with the model itself, for the twin tests: a varying feed
 (two feeds, accelerations, a reversal), a band-limited random axial force on a constant one,
 recorded at other rates than the model's, with a time offset, a sensor delay and noise."""

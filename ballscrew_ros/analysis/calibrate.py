@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Model parameters from measurements: damping (hammer test), ball slip, main axial resonance.
 
 Each fit returns its value with an uncertainty and the partial parameter tree it implies, which

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """One calibration run (what ``ballscrew-calibrate`` does): a fit of model parameters from
 measurements, as a :class:`Calibration`, and its files (params.yaml merged, calibration_<kind>
 .json and .md).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """One comparison run (what ``ballscrew-compare`` does): a measured accelerometer log against a
 simulated run, or alone; the metrics block (schema ``ballscrew_ros.compare/1``), the figures and
 the report written into a folder.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Model parameters identified from a measured run: the FRF from the axial force to the worktable
 acceleration around the main axial resonance, fitted by the linearised model (damping.zeta,
 preload.axial_preload and any other numeric parameter, e.g. contact.stiffness_scale), and the

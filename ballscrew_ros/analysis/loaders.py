@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Acceleration records from files: CSV/TSV, MATLAB .mat, WAV, rosbag2/MCAP, simulator output.
 
 Every loader returns a :class:`Signal`: uniformly sampled values in SI units (m/s², or N for a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A measured test run: the feed motion (position or velocity), the axial force on the table
 (optional) and the worktable acceleration, each on its own time base, from a table (columns) or
 a bag (topics). Units are converted here, at the edge, to SI."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The numbers of a comparison: per-channel metrics, predicted ball-passage lines, the distances
 between a measured and a simulated record, and metrics.json.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The feed motion of a measured run: velocity from a position record (zero-phase filtered
 derivative), or the velocity as given, and the segments of constant feed. SI units (m, m/s)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Computed order tracking: a record resampled at equal shaft-angle increments, and its spectrum
 in orders of the shaft's rotation.
 

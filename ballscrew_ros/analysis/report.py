@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The comparison report: PNG figures (matplotlib, Agg backend), a Markdown summary and the same
 summary as HTML."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Signal processing for acceleration records: resampling, offsets, filters, spectra, envelope,
 alignment and the distances between two records. Pure functions on numpy arrays (SI units)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The contact-stiffness scale and the preload from a static load–deflection test (issue 13).
 
 A known axial force on the worktable, its displacement read with a dial gauge or a laser, at

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The twin of a measured run: the model driven by the measured feed motion and force, and its
 response compared with the measured acceleration, per segment of constant feed and over the
 whole run (alignment and lag, spectra, envelope, NRMSE/correlation, FRF, orders), with the

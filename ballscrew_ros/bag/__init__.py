@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2/MCAP bags: writing, reading, info, repair (no rclpy here; see writer.py for the API)."""
 
 from .errors import BagError

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The text `ros2 bag info` prints, for a bag read by reader.bag_info."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """metadata.yaml of a rosbag2 bag directory (version 9, the fields `ros2 bag record` writes)."""
 
 from __future__ import annotations

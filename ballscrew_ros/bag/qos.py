@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """QoS profiles as rosbag2 stores them: the `offered_qos_profiles` YAML of metadata version 9.
 
 rosbag2 (metadata version 9) writes policies as lower-case names and durations as

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Reading bags written by BagWriter or `ros2 bag record -s mcap` (mcap's reader, no rclpy).
 
 - `bag_info(bag) -> BagInfo`: metadata.yaml checked against the MCAP summary.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Rebuild a valid bag from a cut-off MCAP file or a bag directory without metadata.yaml.
 
 A recording killed with SIGKILL (or cut by power loss or a full disk) ends in the middle of a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """rclpy message classes by type name, for the ROS-facing tools (record, play)."""
 
 from __future__ import annotations

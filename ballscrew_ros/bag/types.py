@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Message definitions and type hashes for bag schemas, without importing rclpy.
 
 A schema in a ROS 2 MCAP file is the `ros2msg` text of a type followed by every nested

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-axis` / `ros2 run ballscrew_ros feed_axis`: the feed-axis node.
 
 Loads the shipped config/feed_axis.yaml first; `--ros-args --params-file FILE` and `-p name:=value`

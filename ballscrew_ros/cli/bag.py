@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-bag`: `info <bag>` prints what `ros2 bag info` would; `repair <bag> [-o OUT]`
 rebuilds a bag cut off by a kill or power loss, damaged in places, or one whose metadata.yaml
 is missing or malformed. Bad input (a missing, damaged or unrecoverable bag) exits 2."""

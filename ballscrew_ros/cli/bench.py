@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``ballscrew-bench``: the speed benchmark (issue 7); a table, then one JSON line."""
 
 from __future__ import annotations

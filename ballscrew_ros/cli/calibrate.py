@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ballscrew-calibrate: model parameters from measurements (hammer | slip | resonance | static).
 
 Each subcommand merges what it fits into DIR/params.yaml (a parameter tree that load_params and

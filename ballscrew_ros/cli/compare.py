@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ballscrew-compare: a measured accelerometer log against a simulated run (or alone).
 
 Writes metrics.json, four PNGs, report.md and report.html into --out. Units at the edges:

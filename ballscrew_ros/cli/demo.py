@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-demo`: the virtual axis driven by a CNC part program, recorded to a bag.
 
 Starts the feed_axis node in a subprocess (localhost discovery; its own ROS_DOMAIN_ID unless one

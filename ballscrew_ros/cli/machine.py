@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-machine`: a three-axis machine, X, Y and Z feed axes in the namespaces /x_axis,
 /y_axis, /z_axis with their own parameter files (config/machine/), without ROS launch (the
 pip-only equivalent of `ros2 launch ballscrew_ros machine.launch.py`, TF publishers aside).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-play BAG [--rate R] [--clock [HZ]] [--loop]`: publish a bag's topics on ROS with
 the recorded timing (for pip-only installs without `ros2 bag play`)."""
 

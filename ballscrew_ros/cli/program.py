@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-program`: run a G-code part program on the axis, offline (`run`) or on a running
 feed_axis node (`live`), and print its per-block table and a summary JSON line.
 

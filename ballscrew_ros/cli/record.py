@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-record -o BAG TOPIC [TOPIC ...]`: record ROS topics into a rosbag2/MCAP bag.
 
 Types come from the ROS graph (or `--type TOPIC:=pkg/msg/Type`); SIGINT or SIGTERM finalizes

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-replay <bag> -o <out-bag>`: rerun a recorded feed_axis run offline, as fast as
 possible, into a new bag (deterministic: the same bag gives the same messages, bit for bit)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Split a command line into the tool's own arguments and the ROS arguments after --ros-args.
 
 rclpy's `remove_ros_args` also strips legacy `from:=to` remaps, which would eat

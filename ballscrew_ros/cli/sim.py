@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-sim`: the offline simulator (`run` a scenario, or the `static` equilibrium).
 
 Edges: --feed-mm-min (mm/min), --rpm (screw rpm) and µm in the summary; all else SI.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`ballscrew-study`: run a dynamic study from a YAML file and write its CSV, figures and summary.
 
     ballscrew-study run STUDY.yaml --out DIR [--workers N] [--dask ADDRESS] [--quiet]

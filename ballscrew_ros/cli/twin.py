@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ballscrew-twin: the model driven by a measured run's motion and force, compared with its
 measured acceleration (per segment of constant feed and over the run), parameters fitted.
 

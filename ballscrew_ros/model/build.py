@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Derived constants of the model (MODEL.md §1 'Derived values'), computed once from the
 parameters."""
 

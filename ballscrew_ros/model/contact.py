@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Groove-centre geometry, deformation, Hertz loads, contact angles, resultants and tangent.
 
 MODEL.md §4 (Eqs. 4–19) and §6 (Eqs. 27–29, tangent). Every ball is handled in its own normal

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Equations of motion (MODEL.md §6, Eqs. 30–32): M q̈ + C q̇ + K_s(ξ) q = F_c(q, t) + F_e(t)."""
 
 from __future__ import annotations

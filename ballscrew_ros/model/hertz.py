@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Hertz point-contact constants of the ball–groove contacts (MODEL.md §4)."""
 
 from __future__ import annotations

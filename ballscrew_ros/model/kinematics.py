@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Ball kinematics (MODEL.md §3, Eqs. 1–3): lead angle, ball spacing, ball speed and angles."""
 
 from __future__ import annotations

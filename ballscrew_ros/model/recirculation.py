@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Transition sections and elastic release (MODEL.md §5, Eqs. 20–26)."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Screw-shaft stiffness and equivalent masses against the nut position ξ (MODEL.md §6, Eq. 31).
 
 Stiffness: the closed forms of MODEL.md §6 (k_z = EA/(ξL); bending for three support cases).

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Motion benchmark (`python -m ballscrew_ros.motion.bench`): the following error of feed moves
 at 200–800 mm/min with the node's default limits, and what ruckig costs per output period
 against the whole period (model step included), both offline through Session as the node runs

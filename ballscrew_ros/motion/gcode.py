@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The G-code subset a single-axis part program needs, parsed into blocks in SI units.
 
 Accepted: ``G0``/``G1`` with the axis letter (default Z; the other axis letters X Y Z A B C U V W

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Jerk-, acceleration- and velocity-limited motion to a position target with ruckig (the online
 trajectory generator MoveIt 2 and industrial controllers use), one output period at a time.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Part programs on the axis: a parsed G-code program (motion/gcode.py) planned into timed
 trajectories, run offline through :class:`~ballscrew_ros.session.Session`, and the per-block
 table and summary of a run, the same for an offline run and a live node's recording.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Joint trajectories as ros2_control's JointTrajectoryController interpolates them.
 
 Between two points the spline is linear when the points have positions only, cubic (Hermite)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Encoding throughput of BagWriter against rosbags' writer and bare mcap (prints msg/s).
 
     python -m ballscrew_ros.ros.bag_bench [--messages N]

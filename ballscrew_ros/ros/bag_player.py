@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Player: publishes a bag's messages on ROS with the recorded timing (`ballscrew-play`).
 
 The serialized bytes are published unchanged through an rclpy publisher of the recorded type

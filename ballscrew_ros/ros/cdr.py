@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The outputs of one output period as CDR bytes, ready for ``Publisher.publish(bytes)``, the bag
 and the live view: the same messages as :func:`convert.output_messages`, serialized once.
 

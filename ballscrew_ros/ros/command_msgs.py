@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Motion command messages in, following error out: cmd_position (geometry_msgs/PointStamped),
 joint_commands (sensor_msgs/JointState, as topic_based_ros2_control sends them) and
 joint_trajectory (trajectory_msgs/JointTrajectory) → checked SI values, or

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Message conversion for the feed_axis node: a row of :class:`Samples` → the sensor messages,
 and an incoming command message → a checked SI value (or :class:`CommandRejected` naming the
 field). Pure functions on message objects; no node, no publishing.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Commands into a :class:`Session` at output-period boundaries, shared by the node and replay.
 
 At each boundary the simulation thread hands over what arrived since the last one — command

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The DDS environment of the ROS processes the project starts by itself (demo, benchmarks,
 tests): discovery stays on this machine unless the user chose otherwise. Pure; no rclpy."""
 

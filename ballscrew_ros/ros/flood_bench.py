@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """`python -m ballscrew_ros.ros.flood_bench`: what a stream of invalid commands costs the node.
 
 Starts `ballscrew-axis` (speed_factor 1) in a subprocess, measures the imu rate and the RTF and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The live view: the node's outputs served over the Foxglove WebSocket protocol
 (subprotocol ``foxglove.sdk.v1``) by the ``foxglove-sdk`` server, as a Foxglove app or any
 client of the protocol sees a ROS 2 bridge: one channel per topic, ``cdr`` messages with their

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A three-axis machine: X, Y and Z feed axes, each a feed_axis node in its own namespace
 (``/x_axis``, ...) with its own parameter file (config/machine/<axis>_axis.yaml, loaded on top
 of config/feed_axis.yaml). Two ways to run them, the same nodes either way:

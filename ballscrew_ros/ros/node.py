@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The ``feed_axis`` node: the model as a real-time virtual CNC feed axis (a thin adapter on
 :class:`~ballscrew_ros.session.Session`).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The feed_axis node's ROS parameters: declarations with descriptors (description with units,
 ranges, read-only where structural) and the check a parameter callback applies to changes.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A part program sent to a running feed_axis node, and its table read back from the node's own
 recording (lossless, at the full rate, with the model time at which the node took each block).
 

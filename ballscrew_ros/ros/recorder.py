@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """In-node recording: the feed_axis node writes its run into a rosbag2/MCAP bag from the
 simulation thread, at the full publish rate, with no DDS round trip (ballscrew_ros.bag.BagWriter).
 Only the simulation thread writes to, and closes, a recorder: start and stop reach it through the

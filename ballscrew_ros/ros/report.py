@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """What the node reports in /diagnostics: counters and a window of tick intervals, kept by the
 simulation thread and summarised once per diagnostics period. Pure; no ROS."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The feed_axis node's settings as plain data: the read-only structure fixed at start and the
 run-time settings, with the validation of a proposed set (``ValueError`` naming the parameter).
 No ROS: the node and replay build these from parameter values by name."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Recorder: raw rclpy subscriptions written to a BagWriter (the core of `ballscrew-record`).
 
 Each topic is subscribed with `raw=True`, so the callback gets the CDR bytes as published and

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The step backends a :class:`~ballscrew_ros.session.Session` advances the integrator with: the
 numpy reference (MODEL.md §7) and the compiled fast path (``solvers/fast.py``), behind one
 protocol, and the contact resultants both report."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The compiled fast path of the Newmark–Newton step (MODEL.md §7): the same equations, the same
 convergence rule and substep halving as :mod:`ballscrew_ros.solvers.newmark`, in numba.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Linearised modes about a static state: (K_s + K_t) φ = ω² M φ over the active DOFs."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Newmark-β (average acceleration) with Newton–Raphson on the analytic tangent: the reference
 implementation of MODEL.md §7, in numpy. The compiled fast path must agree with it to 1e-9."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Static equilibrium F_c(q) + F_e − K_s q = 0 (MODEL.md §7, the initial condition)."""
 
 from __future__ import annotations

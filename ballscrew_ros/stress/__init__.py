@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The stress suite of the feed axis and the tools: command fuzz, flood, soak, crash and
 corruption, disk full and read-only, service and parameter storms, hostile files, two axes in one
 domain. ``python -m ballscrew_ros.stress --all [--quick]``; one module per experiment, each a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``python -m ballscrew_ros.stress --all`` (or experiment names): the stress suite. Each
 experiment prints its figures and a pass/fail line; the run ends with one JSON line. Exit 0 when
 every experiment passed, 1 otherwise, 2 on bad arguments."""

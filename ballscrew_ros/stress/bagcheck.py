@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Reading a recorded bag back with a reader independent of the project's (the mcap package,
 CRCs checked): the log times of one topic."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Child processes of the suite, each bounded in time and memory: run a command line to its end
 (peak RSS from the kernel's rusage), or keep one running and sample its RSS. A child is always
 started in its own session so the whole process group can be killed."""

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Command messages for the node experiments: valid ones and the hostile variants of each input
 the node offers, each with whether the node's documented checks must reject it (README: non-finite,
 past the limits, wrong frame, stamped further than command_max_age from now). ``None`` marks a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Crash and corruption: the node killed with SIGKILL while recording, the bag repaired
 (`ballscrew-bag repair`), the model seconds lost measured; then damaged copies of that repaired
 (good) bag — truncated, a flipped chunk, a zeroed page, an absurd record length, random bytes

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Disk full and read-only: the node recording into a small tmpfs that fills up, and asked to
 record into a read-only folder. The simulation must go on, the error must be said once (in the
 log, and /diagnostics must leave OK), and what was written before the disk filled must be

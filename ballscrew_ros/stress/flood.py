@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Flood: valid cmd_vel as fast as one publisher can for 20 s. Judged against a quiet window of
 the same run: the node's output rate (its model RTF × the output rate), its tick interval p99
 (from /diagnostics) and the growth of its resident memory."""

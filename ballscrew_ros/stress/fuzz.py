@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Command fuzz: a random mix of valid and invalid commands on every input the node offers
 (cmd_vel and cmd_force; cmd_position, joint_commands, joint_trajectory when it subscribes to them)
 at about 2 kHz. Judged: the node stays alive and keeps its imu rate (against a quiet baseline of

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Hostile files: empty, random bytes, deeply nested and alias-bomb ("billion laughs") YAML given
 to every entry that reads a YAML file, and a wrongly typed ``-p`` value to the node. Each must be
 refused with a clear message and exit 2 within a second of the tool's own start-up, in bounded

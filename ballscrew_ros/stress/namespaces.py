@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Two axes in one domain, namespaced /x_axis and /y_axis, both publishing /clock: each must
 follow only its own commands (x driven forward, y backward), each command topic must have only its
 own axis as subscriber, the two must not share frames or joint names, and no clock stream may

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The node's outputs as the experiments watch them: subscribe to every output topic (each
 message reduced to its count of non-finite fields), read /diagnostics, find the node's inputs."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The rig of the node experiments: the feed_axis node in its own process (this interpreter,
 the shipped parameters, localhost discovery, the experiment's ROS_DOMAIN_ID) and a probe node in
 this process on its own rclpy context that publishes commands, calls services and keeps what

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The shared part of the stress suite: what an experiment returns (figures and judged criteria),
 the settings every experiment gets, and the report (a block per experiment, one JSON line)."""
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Soak: the node recording for ``--soak-minutes`` (10 by default) at 1 kHz, driven with a
 triangular feed (±0.1 m/s, reversing every 2 s) under a 5 kN axial load. Figures: the slope of
 the node's resident memory (least squares after the first fifth), the worst model RTF of a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Service and parameter storms: a burst of parallel ``~/reset`` calls, record start/stop
 cycles, and rapid valid and invalid parameter sets. Every call must be answered (each is timed),
 valid sets accepted and invalid ones refused, and the node's log must show no exception."""

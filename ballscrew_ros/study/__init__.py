@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Dynamic studies from a YAML file: stepped-sine sweeps, time histories, parameter studies.
 
 ``spec`` reads the study file, ``tasks`` holds the pure task functions, ``runner`` runs them on

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """A finished study on disk: CSV of every curve, PNG figures, a Markdown summary.
 
 CSV columns are SI with the unit in the name (``amplitude_m``); figures and the summary show

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Runs a study's tasks: a local process pool (all cores by default) or a Dask cluster.
 
 Each finished task is cached on disk under the hash of its parameters (``task_key``), so a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The study file: a YAML description of a dynamic study, read into validated dataclasses.
 
 A study is one *kind* of computation (stepped-sine ``sweep`` or ``time_history``) repeated over

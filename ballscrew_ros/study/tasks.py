@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The work of a study as pure task functions: a task in, a typed result of arrays out.
 
 One sweep in one direction is one task (its points continue from each other, MODEL.md §8); each
