@@ -152,8 +152,8 @@ def test_prepare_process_limits_blas_and_picks_agg_unless_the_user_chose():
 def test_every_source_file_names_its_license():
     """package.xml and setup.py say Apache-2.0; LICENSE holds the text; each source says it too."""
     assert "Apache License" in (ROOT / "LICENSE").read_text()
-    sources = sorted(p for d in ("ballscrew_ros", "test", "launch") for p in (ROOT / d).rglob("*.py")
-                     if ".venv" not in p.parts)
+    sources = sorted(p for d in ("ballscrew_ros", "test", "launch")
+                     for p in (ROOT / d).rglob("*.py"))
     missing = [str(p.relative_to(ROOT)) for p in sources + [ROOT / "setup.py"]
                if "SPDX-License-Identifier: Apache-2.0" not in p.read_text().splitlines()[0]]
     assert not missing, f"first line '# SPDX-License-Identifier: Apache-2.0' missing: {missing}"
