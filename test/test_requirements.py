@@ -96,7 +96,7 @@ def _imported_modules(paths: list[Path]) -> set[str]:
 
 
 def _third_party(names: set[str]) -> set[str]:
-    local = {"ballscrew_ros"} | {p.stem for p in (ROOT / "test").glob("*.py")}   # test helpers
+    local = {"ballscrew_ros"} | {p.stem for p in (ROOT / "test").rglob("*.py")}   # test helpers
     return {n for n in names if n not in sys.stdlib_module_names and n not in local}
 
 
@@ -145,7 +145,7 @@ def test_every_imported_module_is_declared():
     for module in sorted(package):
         dep = _dep_of_module(module)
         assert dep in declared_run, f"ballscrew_ros imports {module}: declare {dep}"
-    tests = _third_party(_imported_modules(sorted((ROOT / "test").glob("*.py"))))
+    tests = _third_party(_imported_modules(sorted((ROOT / "test").rglob("*.py"))))
     for module in sorted(tests - package):
         dep = _dep_of_module(module)
         assert dep in deps["test"] | deps["build"] | declared_run, \

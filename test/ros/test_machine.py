@@ -22,7 +22,7 @@ from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
 from ballscrew_ros.session import AxisCommand, Session
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 G = 9.80665
 
 

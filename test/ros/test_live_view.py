@@ -25,7 +25,7 @@ from ballscrew_ros.ros.live_view import SUBPROTOCOL
 
 websockets = pytest.importorskip("websockets", reason="websockets is in requirements-test.txt")
 
-LAYOUT = Path(__file__).resolve().parent.parent / "config" / "foxglove" / "feed_axis.json"
+LAYOUT = Path(__file__).resolve().parents[2] / "config" / "foxglove" / "feed_axis.json"
 IMU = "/worktable/imu"
 WINDOW = 2.0   # s of wall time the client receives for
 

@@ -24,7 +24,7 @@ from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario
 from ballscrew_ros.units import feed_from_mm_min
 
-MFPT = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mfpt-inner-race" / \
+MFPT = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mfpt-inner-race" / \
     "InnerRaceFault_vload_1.mat"
 FEED = 6000.0        # mm/min: ball passage ≈ 50.9 Hz
 SIM_RATE = 10_000.0  # Hz (output period 1e-4 s)

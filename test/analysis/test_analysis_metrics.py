@@ -15,7 +15,7 @@ from ballscrew_ros.analysis import metrics, signals
 from ballscrew_ros.analysis.loaders import load_signal
 from ballscrew_ros.analysis.signals import AnalysisError
 
-MFPT = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mfpt-inner-race" / \
+MFPT = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mfpt-inner-race" / \
     "InnerRaceFault_vload_1.mat"
 MFPT_BEARING = "balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25"
 RATE = 10_000.0

@@ -220,7 +220,7 @@ def test_bad_study_gives_an_error_naming_the_key(change, key):
         study_from_mapping(data)
 
 
-STUDY_FILES = sorted((Path(__file__).resolve().parents[1] / "config" / "studies").glob("*.yaml"))
+STUDY_FILES = sorted((Path(__file__).resolve().parents[2] / "config" / "studies").glob("*.yaml"))
 
 
 @pytest.mark.parametrize("path", STUDY_FILES, ids=[p.stem for p in STUDY_FILES])

@@ -15,7 +15,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from ballscrew_ros.analysis.loaders import G0, LoadError, load_frf, load_signal
 
-MFPT = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "mfpt-inner-race" / \
+MFPT = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mfpt-inner-race" / \
     "InnerRaceFault_vload_1.mat"
 RATE = 2000.0
 

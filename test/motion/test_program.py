@@ -18,7 +18,7 @@ from ballscrew_ros.params import load_params
 from ballscrew_ros.servo import ServoLimits
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
-PROGRAMS = Path(__file__).resolve().parents[1] / "config" / "programs"
+PROGRAMS = Path(__file__).resolve().parents[2] / "config" / "programs"
 
 
 @pytest.mark.parametrize("text,line,word", [
