@@ -202,6 +202,17 @@ def read_messages(bag: str | os.PathLike[str],
         raise _corrupt(mcap_path, exc) from None
 
 
+def verify(bag: str | os.PathLike[str]) -> None:
+    """BagError unless every chunk of the bag reads back with a valid CRC and the messages add
+    up to the summary's count (reads the whole file; `ballscrew-bag info` checks with it)."""
+    mcap_path = find_mcap(bag)
+    expected = read_summary(mcap_path).statistics
+    count = sum(1 for _ in read_messages(bag))
+    if expected is not None and count != expected.message_count:
+        raise BagError(f"{mcap_path} is corrupt ({count} messages read, the summary says "
+                       f"{expected.message_count}); `ballscrew-bag repair` keeps what is intact")
+
+
 def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None:
     """BagError unless every chunk record starts as the summary's index says. The CRC check
     cannot see a damaged chunk header: zeros there read as an empty chunk without a CRC."""

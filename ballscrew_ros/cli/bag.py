@@ -10,7 +10,7 @@ import sys
 
 from ballscrew_ros.bag.errors import BagError
 from ballscrew_ros.bag.info import format_info
-from ballscrew_ros.bag.reader import bag_info
+from ballscrew_ros.bag.reader import bag_info, verify
 from ballscrew_ros.bag.repair import RepairReport, repair
 from ballscrew_ros.entry import prepare_process
 
@@ -18,7 +18,8 @@ from ballscrew_ros.entry import prepare_process
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ballscrew-bag", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
-    info = sub.add_parser("info", help="duration, start/end, messages and topics of a bag")
+    info = sub.add_parser("info", help="duration, start/end, messages and topics of a bag "
+                          "(every chunk's CRC checked)")
     info.add_argument("bag", help="bag directory (or its .mcap file)")
     rep = sub.add_parser("repair", help="rebuild summary, indexes and metadata.yaml")
     rep.add_argument("bag", help="bag directory (or an .mcap file with -o)")
@@ -32,7 +33,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         if args.command == "info":
-            sys.stdout.write(format_info(bag_info(args.bag)))
+            info = bag_info(args.bag)
+            verify(args.bag)      # a damaged chunk is an error here, not a number in a table
+            sys.stdout.write(format_info(info))
         else:
             print(repair_text(repair(args.bag, args.output)), end="")
     except BagError as exc:

@@ -30,5 +30,8 @@ def log_times(bag: Path, topic: str, header_stamps: type | None = None) -> list[
 
 
 def grid_share(times_ns: list[int], period_ns: int = 1_000_000) -> float:
-    """Share of the times that lie on the output-period grid (integer multiples)."""
-    return sum(1 for t in times_ns if t % period_ns == 0) / len(times_ns) if times_ns else 0.0
+    """Share of the times that lie on the output-period grid: whole periods after the first
+    (stamps are the ROS time at the start plus model time, so the grid's origin is the start)."""
+    if not times_ns:
+        return 0.0
+    return sum(1 for t in times_ns if (t - times_ns[0]) % period_ns == 0) / len(times_ns)

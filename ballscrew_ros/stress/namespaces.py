@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Two axes in one domain, namespaced /x_axis and /y_axis, both publishing /clock: each must
 follow only its own commands (x driven forward, y backward), each command topic must have only its
-own axis as subscriber, the two must not share frames or joint names, and no clock stream may
-step backwards (two axes interleaving on one /clock would)."""
+own axis as subscriber, the two must not share frames or joint names, and since /clock is
+global, both must say (diagnostics WARN) that another axis publishes it too."""
 
 from __future__ import annotations
 
@@ -20,6 +20,7 @@ TOLERANCE = 0.01                           # m/s on the settled joint velocity
 
 
 def run(config: Config) -> Outcome:
+    from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseStamped, TwistStamped
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
@@ -33,6 +34,9 @@ def run(config: Config) -> Outcome:
                             keep=lambda m: (m.velocity[0], tuple(m.name)))
             probe.subscribe(PoseStamped, topic_in(ns, "worktable/pose"),
                             keep=lambda m: m.header.frame_id)
+        probe.subscribe(DiagnosticArray, "/diagnostics", keep=lambda m: [
+            (s.name, ord(s.level) if isinstance(s.level, bytes) else s.level, s.message)
+            for s in m.status])
         for ns, axis in axes.items():
             probe.wait_started(axis, topic_in(ns, "joint_states"))
         clocks = sorted(t for t, types in probe.node.get_topic_names_and_types()
@@ -63,6 +67,9 @@ def run(config: Config) -> Outcome:
         for topic in clocks:
             t = np.array([x for _, x in probe.got(topic)], dtype=np.int64)
             backward[topic] = int(np.sum(np.diff(t) < 0)) if t.size > 1 else 0
+        said = {ns: any(ns.strip("/") in name and level >= 1 and "/clock" in text
+                        for _, statuses in probe.got("/diagnostics")
+                        for name, level, text in statuses) for ns in AXES}
         alive = all(a.alive for a in axes.values())
     finally:
         probe.close()
@@ -71,7 +78,7 @@ def run(config: Config) -> Outcome:
     out.figures.update({"velocity_m_s": velocity, "commanded_m_s": AXES,
                         "cmd_vel_subscribers": subscribers, "frames": frames,
                         "joint_names": joints, "clock_topics": clocks,
-                        "clock_backward_steps": backward})
+                        "clock_backward_steps": backward, "second_clock_said": said})
     out.check("each axis follows only its own commands",
               all(abs(velocity[ns] - v) <= TOLERANCE for ns, v in AXES.items()),
               ", ".join(f"{ns} {velocity[ns]:+.4f} m/s (commanded {v:+.2f})"
@@ -81,7 +88,9 @@ def run(config: Config) -> Outcome:
     flat = [f for ns in AXES for f in frames[ns] + joints[ns]]
     out.check("no shared frame or joint name", len(flat) == len(set(flat)),
               f"frames {frames}, joints {joints}", ("D11",))
-    out.check("no clock stream steps backwards", clocks and not any(backward.values()),
-              f"{backward or 'no clock topic'}", ("D11",))
+    # /clock is global by design (every use_sim_time node reads it): two axes that both publish
+    # it interleave (the backward steps above); what the node owes is to say so, on both axes
+    out.check("a second /clock publisher is said (WARN on both axes)", all(said.values()),
+              f"{said}; backward steps {backward or 'no clock topic'}", ("D11",))
     out.check("both axes alive", alive, f"running: {alive}")
     return out

@@ -20,6 +20,7 @@ from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
 from ballscrew_ros.stress.children import kill_group, module_argv, register, rss_mb
 
 START_TIMEOUT = 120.0   # s for the node to publish its first imu message (numba compile, load)
+CLIENT_DEPTH = 1000      # responses a service client keeps (the storms' bursts are 50)
 SETTLE = 1.0            # s after a publisher matched, for discovery to finish both ways
 
 
@@ -140,7 +141,11 @@ class Probe:
 
     def client(self, srv_type: type, name: str) -> Any:
         if name not in self._clients:
-            client = self.node.create_client(srv_type, name)
+            # a burst of calls needs a response history as deep as the burst: with the default
+            # depth 10 the client itself drops answers the node sent (KEEP_LAST)
+            from rclpy.qos import QoSProfile
+            client = self.node.create_client(srv_type, name,
+                                             qos_profile=QoSProfile(depth=CLIENT_DEPTH))
             if not client.wait_for_service(timeout_sec=60.0):
                 raise RuntimeError(f"service {name} did not appear")
             self._clients[name] = client

@@ -97,6 +97,10 @@ def test_a_flipped_chunk_is_an_error_not_altered_payloads(flipped: tuple[Path, i
     with pytest.raises(LoadError, match="not a readable bag.*corrupt"):
         load_signal(bag, "/axis/imu")
     assert_clean_exit_2(cli("ballscrew_ros.cli.play", str(bag)), "corrupt")
+    # info reads the summary, and checks every chunk against its CRC before it prints it
+    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "info", str(bag)), "corrupt")
+    pristine = cli("ballscrew_ros.cli.bag", "info", str(bag.parent / "pristine"))
+    assert pristine.returncode == 0 and "Messages:" in pristine.stdout, pristine.stderr
 
 
 def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],

@@ -2,7 +2,7 @@
 """The stress suite's quick variant (`python -m ballscrew_ros.stress --all --quick`) run end to
 end (domains 90–97): every experiment ran and reported, the last line is the JSON summary, and
 every criterion passes except those tied to a defect of issue 16 that is still open on this
-branch (KNOWN_OPEN) or to the machine's load. Empty KNOWN_OPEN once the fixes are merged."""
+branch (KNOWN_OPEN) or to the machine's load; drop a tag from KNOWN_OPEN once it is fixed."""
 
 from __future__ import annotations
 
@@ -14,8 +14,7 @@ from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress.__main__ import EXPERIMENTS, main
 
 #: defects of issue 16 open on this branch; a failing criterion tagged with one is expected
-KNOWN_OPEN = {"D1", "D2", "D3", "D4", "D5", "D6", "D7", "D9", "D10", "D11", "D12", "D13", "minor",
-              "S1", "S2"}   # S1, S2: found by the suite (flood.py, storm.py), not yet filed
+KNOWN_OPEN = {"D1", "D13", "S1"}   # still open after the fixes: see the README's Reliability
 #: criteria whose figure depends on the machine's load (absolute RTF); reported, not asserted
 LOAD = {"load"}
 
