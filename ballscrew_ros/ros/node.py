@@ -85,6 +85,7 @@ COMMAND_DEPTH = 1000
 #: request queue of each service: a burst of parallel calls is answered, not dropped
 SERVICE_DEPTH = 1000
 WARN_PERIOD = 2.0   # s between two summaries of the same kind of warning
+MAX_REASONS = 8     # distinct rejection reasons named in one summary (the rest are counted)
 LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
               "travel": "soft travel limit reached: decelerating to a stop",
               "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding"}
@@ -195,7 +196,7 @@ class FeedAxisNode(Node):
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="feed_axis_sim", daemon=True)
         self._rejected = 0            # since the last rejection summary
-        self._last_rejection = ""
+        self._rejections: dict[str, int] = {}   # each reason (the first few) → count, likewise
         self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag")}
         self._said_once: set[str] = set()
 
@@ -428,10 +429,11 @@ class FeedAxisNode(Node):
                 else:
                     time.sleep(deadline - now)
             if self._rejected and self._throttles["rejected"].due(now):
+                reasons = "; ".join(f"{text} (×{n})" for text, n in self._rejections.items())
                 self.get_logger().warning(
-                    f"{self._last_rejection} ({self._rejected} command(s) not applied since "
-                    "the last report; see rejected_messages in /diagnostics)")
-                self._rejected = 0
+                    f"{reasons} ({self._rejected} command(s) not applied since the last "
+                    "report; see rejected_messages in /diagnostics)")
+                self._rejected, self._rejections = 0, {}
             if now >= next_diag:
                 next_diag = now + st.diagnostics_period
                 self._diagnostics(samples)
@@ -446,8 +448,10 @@ class FeedAxisNode(Node):
         for r in rejected:
             self.report.reject(r.reason)
             self._rejected += 1
-            self._last_rejection = (f"{self.command_topics.get(r.received.kind, r.received.kind)}"
-                                    f" not applied: {r.reason}")
+            text = (f"{self.command_topics.get(r.received.kind, r.received.kind)} not applied: "
+                    f"{r.reason}")
+            if text in self._rejections or len(self._rejections) < MAX_REASONS:
+                self._rejections[text] = self._rejections.get(text, 0) + 1
         if h.reset:
             self.report.model_error = ""
 

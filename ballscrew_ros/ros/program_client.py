@@ -30,6 +30,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ballscrew_ros.bag.metadata import METADATA_FILE
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.motion.gcode import Load, Program, ProgramError
 from ballscrew_ros.motion.program import (
@@ -220,6 +221,9 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
         stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
         if not stopped.success:
             raise LiveError(f"the recording did not finalize: {stopped.message}")
+        # ~/record/stop answers once the stop is queued; the simulation thread finalizes the
+        # bag, and metadata.yaml (written atomically) is the last thing it writes
+        c.spin_until(lambda: (bag / METADATA_FILE).is_file(), f"{bag} to be finalized")
     finally:
         c.close()
     series, starts, first = series_from_bag(bag)

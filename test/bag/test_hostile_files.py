@@ -243,7 +243,9 @@ def feed_axis_recording(path: Path, periods: int) -> int:
     boundary of a 1 kHz run; replay needs no more. Returns the number of inputs."""
     node = read_yaml_file(Path(replay_module.__file__).parent / "config" / "feed_axis.yaml")
     parameters = _flat(node["/**"]["ros__parameters"])
-    parameters.update({"command_max_age": 0.0, "backend": "fast"})
+    # the frames and joint default to the node's namespace, so the node records what it derived
+    parameters.update({"command_max_age": 0.0, "backend": "fast", "frame_id": "feed_axis_base",
+                       "imu_frame_id": "accelerometer", "joint_name": "feed_axis_joint"})
     names = {role: f"/feed_axis/{role}" for role in ("cmd_vel", "cmd_force", "accel", "imu", "pose",
                                                       "deflection", "joint_states", "contact")}
     topics = recorder.record_topics(names, "/feed_axis")
