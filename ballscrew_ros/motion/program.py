@@ -10,8 +10,9 @@ trajectory within the full limits, room to stay on it), sampled every SAMPLE s i
 trajectory with positions, velocities and accelerations (the node interpolates it
 quintically). A dwell is a one-point trajectory holding the position. A block whose load
 (LOAD comment) differs from the one in force sets it with the block's trajectory, which then
-holds the position LOAD_LEAD before the move (the block's own time starts after the lead): the load's onset transient has decayed
-alike offline and live, however many output periods apart a live node takes the two messages.
+holds the position LOAD_LEAD before the move (the block's own time starts after the lead): the
+load's onset transient has decayed alike offline and live, however many output periods apart a
+live node takes the two messages.
 Offline and live send the same trajectories, so they agree; the live node idles a little
 between blocks (the time to see a block end and send the next).
 """
