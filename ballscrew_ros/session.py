@@ -232,7 +232,7 @@ class Session:
         command.check()
         lim = self.limits
         if command.mode == POSITION and not lim.travel_min <= command.position <= lim.travel_max:
-            raise ValueError(f"target position {command.position:.6f} m is outside the soft "
+            raise ValueError(f"target position {command.position:.9g} m is outside the soft "
                              f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
         if command.mode == TRAJECTORY and (
                 self.command.mode != TRAJECTORY or command.trajectory != self.command.trajectory

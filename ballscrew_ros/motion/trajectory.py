@@ -50,7 +50,7 @@ def check_points(points: tuple[TrajectoryPoint, ...], limits: ServoLimits) -> No
                              + (f"points[{k - 1}] ({last:g} s)" if k else "0"))
         last = p.time
         if not limits.travel_min <= p.position <= limits.travel_max:
-            raise ValueError(f"points[{k}].positions = {p.position:.6f} m is outside the soft "
+            raise ValueError(f"points[{k}].positions = {p.position:.9g} m is outside the soft "
                              f"travel limits [{limits.travel_min:.6f}, {limits.travel_max:.6f}] m")
     for name in ("velocity", "acceleration"):
         given = [getattr(p, name) is not None for p in points]

@@ -27,7 +27,7 @@ from ballscrew_ros.session import Samples
 
 def _in_travel(name: str, position: float, limits: ServoLimits) -> float:
     if not limits.travel_min <= position <= limits.travel_max:
-        raise CommandRejected(f"{name} = {position:.6f} m is outside the soft travel limits "
+        raise CommandRejected(f"{name} = {position:.9g} m is outside the soft travel limits "
                               f"[{limits.travel_min:.6f}, {limits.travel_max:.6f}] m")
     return position
 

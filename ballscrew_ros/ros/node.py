@@ -265,8 +265,12 @@ class FeedAxisNode(Node):
         return self.origin_ns + model_ns
 
     def now_ns(self) -> int:
-        """Now on the stamps' clock: what a command's stamp is checked against."""
-        return self.origin_ns + self.driver.model_time_ns
+        """Now on the stamps' clock, what a command's stamp is checked against: model time on
+        /clock; else the node clock (ROS time), which model time lags when the model runs
+        slower than real time (a fresh command must not look as if it came from the future)."""
+        if self.origin_ns == 0:
+            return self.driver.model_time_ns
+        return self.get_clock().now().nanoseconds
 
     def topic(self, name: str) -> str:
         return self.resolve_topic_name(name)
