@@ -127,9 +127,12 @@ def judge(out: Outcome, axis: AxisNode, probe: Probe, sent: dict, window_s: floa
     out.check("imu rate kept", fuzz_rate >= RATE_SHARE * base_rate,
               f"{fuzz_rate:.0f} Hz under fuzz vs {base_rate:.0f} Hz quiet "
               f"(≥ {RATE_SHARE:.0%})", ("D1",))
-    out.check("every invalid message counted", rejected == invalid,
+    # every invalid one rejected and counted; of the policy-dependent ones (the node's choice,
+    # e.g. a target past the travel) any number may be, and no valid one
+    out.check("every invalid message counted",
+              invalid <= rejected <= invalid + unjudged,
               f"{invalid} invalid sent, {rejected} rejected in /diagnostics "
-              f"({dropped} dropped counted)", ("D1", "D10"))
+              f"(+ up to {unjudged} policy-dependent; {dropped} dropped counted)", ("D1", "D10"))
     out.check("no NaN/inf in any output", sum(nan.values()) == 0,
               ", ".join(f"{t} {n}" for t, n in nan.items() if n) or "none", ("D2",))
     out.check("no model error", not errors and "model stopped" not in log,
