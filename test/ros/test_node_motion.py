@@ -211,7 +211,9 @@ def test_bad_motion_input_is_refused_and_nothing_moves(axis):
 
 def test_d3_limit_change_that_cannot_stop_is_refused(axis):
     # issue 16 D3: at 0.5 m/s near the end of the travel, limits.max_acceleration := 1e-6
-    proc, probe = axis(14, "limits.max_speed:=0.5")
+    # in real time, so the axis is still at speed, far from the limit, when the change arrives
+    # (as fast as possible it can reach the soft limit first, where the change is safe)
+    proc, probe = axis(14, "limits.max_speed:=0.5", "speed_factor:=1.0", "command_timeout:=0.0")
     probe.publisher(TwistStamped, "cmd_vel").publish(TwistStamped())
     vel = probe.publisher(TwistStamped, "cmd_vel")
     msg = TwistStamped()
