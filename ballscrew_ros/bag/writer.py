@@ -63,12 +63,12 @@ import operator
 import os
 import shutil
 import threading
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 
 from mcap.data_stream import RecordBuilder
-from mcap.records import Channel, Schema
+from mcap.records import Channel, ChunkIndex, Schema
 from mcap.writer import CompressionType, Writer
 
 from .. import __version__
@@ -196,6 +196,7 @@ class BagWriter:
                 self._file = _File(self.mcap_path)
                 self._mcap = Writer(self._file, chunk_size=self.chunk_size,
                                     compression=CompressionType.ZSTD)
+                _pack_chunk_indexes(self._mcap)
                 self._mcap.start(profile=PROFILE, library=LIBRARY)
                 if self.custom_data:
                     self._mcap.add_metadata(CUSTOM_DATA_RECORD, self.custom_data)
@@ -457,6 +458,54 @@ def _ns(topic: str, value: object) -> int:
     except TypeError:
         raise BagError(f"message on {topic!r}: time {value!r} is not an integer "
                        "number of nanoseconds") from None
+
+
+class PackedChunkIndexes:
+    """What mcap's Writer keeps of every chunk for the summary, as the encoded records.
+
+    mcap's Writer appends one ChunkIndex object per chunk to a list that lives as long as the
+    file: about 1 KB of Python objects per chunk with 7 channels (dataclass, dict of message
+    index offsets, big ints), while the record it becomes in the summary is 80 + 10 bytes per
+    channel. The node writes one to two chunks a second (1 MiB chunks filling, plus the
+    flusher's), so that list was a steady growth of a recording's memory (issue 16 D13):
+    ~0.1 MB per minute, 6 MB an hour. Each index is encoded when it is appended, into its own
+    small bytes object (~190 B with 7 channels; small objects come from Python's allocator,
+    where a long-lived growing buffer would leave holes in the malloc heap each time it is
+    reallocated): bounded by what the file's summary must hold anyway, ~1 MB an hour."""
+
+    def __init__(self) -> None:
+        self._builder = RecordBuilder()
+        self._records: list[bytes] = []
+
+    def append(self, index: ChunkIndex) -> None:
+        index.write(self._builder)
+        self._records.append(self._builder.end())
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the encoded ChunkIndex records held."""
+        return sum(map(len, self._records))
+
+    def __len__(self) -> int:
+        return len(self._records)
+
+    def __iter__(self) -> Iterator[PackedChunkIndexes]:
+        """What `Writer.finish()` iterates to write them: one item writing all records."""
+        if self._records:
+            yield self
+
+    def write(self, stream: RecordBuilder) -> None:
+        for record in self._records:
+            stream.write(record)
+
+
+def _pack_chunk_indexes(writer: Writer) -> None:
+    """Give `writer` a PackedChunkIndexes for its chunk index list (see that class). mcap 1.x
+    keeps the list in the private `__chunk_indices` and only appends to it and iterates it in
+    finish(); if a later mcap keeps something else there, its own list is left alone (the
+    bag is then the same, only bigger in memory; a unit test notices)."""
+    if getattr(writer, "_Writer__chunk_indices", None) == []:
+        writer._Writer__chunk_indices = PackedChunkIndexes()  # type: ignore[attr-defined]
 
 
 def _record_size(record: Schema | Channel) -> int:
