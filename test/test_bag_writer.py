@@ -250,3 +250,49 @@ def test_reads_and_repairs_a_bag_written_by_rosbags(tmp_path: Path) -> None:
     (tmp_path / "rb" / "metadata.yaml").unlink()
     assert repair(tmp_path / "rb").message_count == len(stream)
     assert anyreader_messages(tmp_path / "rb") == [(tp, t, normalize(m)) for tp, t, m in stream]
+
+
+def _write_many_chunks(path: Path, chunks: int) -> BagWriter:
+    """A bag of `chunks` chunks over 7 topics (one flush per round of 7 messages)."""
+    topics = [f"/t{i}" for i in range(7)]
+    bag = BagWriter(path).open()
+    for topic in topics:
+        bag.add_topic(topic, "std_msgs/msg/String")
+    for n in range(chunks):
+        for i, topic in enumerate(topics):
+            bag.write(topic, n.to_bytes(8, "little") * (12 + 6 * i), (7 * n + i) * 1_000_000)
+        bag.flush()
+    return bag
+
+
+def test_memory_kept_per_chunk_is_its_encoded_index(tmp_path: Path) -> None:
+    """Issue 16 D13: what a recording keeps grows only by the summary's chunk index records
+    (77 + 10 B per channel per chunk), not by ~1 KB of mcap ChunkIndex objects a chunk. Counts
+    Python allocations still held (tracemalloc), so the test does not depend on RSS."""
+    import tracemalloc
+    chunks = 1500
+    bag = _write_many_chunks(tmp_path / "warm", 20)  # imports, type store, first allocations
+    tracemalloc.start()
+    try:
+        base = _write_many_chunks(tmp_path / "few", 100)
+        few = tracemalloc.get_traced_memory()[0]
+        many = _write_many_chunks(tmp_path / "many", 100 + chunks)
+        held_per_chunk = (tracemalloc.get_traced_memory()[0] - few) / chunks
+        kept = many._mcap._Writer__chunk_indices  # type: ignore[union-attr]
+        assert type(kept).__name__ == "PackedChunkIndexes", "mcap's Writer changed its indexes"
+        assert len(kept) == 100 + chunks
+        index_bytes = kept.nbytes / len(kept)
+    finally:
+        tracemalloc.stop()
+    for b in (bag, base, many):
+        b.close()
+    assert index_bytes == 9 + 68 + 7 * 10  # record header, fixed fields with "zstd", channels
+    # the first bag (100 chunks) is still open: "many" alone is measured, its record plus the
+    # bytes object and list slot holding it (~200 B); mcap's objects were ~1 KB a chunk
+    assert held_per_chunk < 400, f"{held_per_chunk:.0f} B of Python memory held per chunk"
+    with open(many.mcap_path, "rb") as f:  # the summary the packed records became
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) == 100 + chunks
+    assert [len(c.message_index_offsets) for c in summary.chunk_indexes] == [7] * (100 + chunks)
+    times = [m.log_time for _, _, m in make_reader(open(many.mcap_path, "rb")).iter_messages()]
+    assert times == [t * 1_000_000 for t in range(7 * (100 + chunks))]

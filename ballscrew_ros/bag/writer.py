@@ -46,6 +46,11 @@ complete chunk, so everything flushed before stays readable after `repair`; the 
 failed: `write()` raises the same BagError at once, `close()` writes nothing more and raises it
 only if it was not raised before. A failure in the flusher thread is raised by the next call.
 
+Memory: a recording holds, besides the open chunk, only what the summary at close needs: one
+encoded chunk index record per chunk (147 B with 7 channels; `PackedChunkIndexes` replaces the
+~1 KB of objects mcap's Writer keeps per chunk, issue 16 D13), about 1 MB per hour of the node's
+recording. `python -m ballscrew_ros.bag.bench --memory-minutes 15` prints the slope.
+
 Why mcap's Writer: `python -m ballscrew_ros.bag.bench` (100k Imu messages of 324 bytes, a
 2-core machine under load) gave BagWriter 80k msg/s, bare mcap Writer 105k, rosbags' rosbag2
 Writer 117k; mcap_ros2's writer, which also serializes the Python messages itself, was measured
@@ -465,13 +470,14 @@ class PackedChunkIndexes:
 
     mcap's Writer appends one ChunkIndex object per chunk to a list that lives as long as the
     file: about 1 KB of Python objects per chunk with 7 channels (dataclass, dict of message
-    index offsets, big ints), while the record it becomes in the summary is 80 + 10 bytes per
+    index offsets, big ints), while the record it becomes in the summary is 77 + 10 bytes per
     channel. The node writes one to two chunks a second (1 MiB chunks filling, plus the
     flusher's), so that list was a steady growth of a recording's memory (issue 16 D13):
     ~0.1 MB per minute, 6 MB an hour. Each index is encoded when it is appended, into its own
-    small bytes object (~190 B with 7 channels; small objects come from Python's allocator,
-    where a long-lived growing buffer would leave holes in the malloc heap each time it is
-    reallocated): bounded by what the file's summary must hold anyway, ~1 MB an hour."""
+    small bytes object (147 B with 7 channels, ~210 B held with its list slot). Small objects
+    come from Python's allocator; one long-lived growing buffer would instead leave a hole in
+    the malloc heap at each reallocation (measured: no better than the objects). What stays is
+    what the file's summary must hold anyway: ~1 MB per hour of recording."""
 
     def __init__(self) -> None:
         self._builder = RecordBuilder()
