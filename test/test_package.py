@@ -157,3 +157,11 @@ def test_every_source_file_names_its_license():
     missing = [str(p.relative_to(ROOT)) for p in sources + [ROOT / "setup.py"]
                if "SPDX-License-Identifier: Apache-2.0" not in p.read_text().splitlines()[0]]
     assert not missing, f"first line '# SPDX-License-Identifier: Apache-2.0' missing: {missing}"
+
+
+def test_every_command_line_main_prepares_its_process():
+    """Importing the package changes nothing, so each entry point calls prepare_process()."""
+    mains = [p for p in sorted((ROOT / "ballscrew_ros" / "cli").glob("*.py"))
+             if "\ndef main(" in p.read_text()]
+    missing = [p.name for p in mains if "    prepare_process()\n" not in p.read_text()]
+    assert mains and not missing, f"main() without prepare_process(): {missing}"

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import ProgramRun, run_offline
 from ballscrew_ros.params import ParameterError, load_params, parse_overrides
@@ -106,6 +107,7 @@ def write_outputs(out: Path, result, run: ProgramRun) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = parser().parse_args(argv)
     try:
         try:

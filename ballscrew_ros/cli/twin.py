@@ -27,6 +27,7 @@ from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.metrics import AnalysisOptions
 from ballscrew_ros.analysis.motion import DEFAULT_CUTOFF_HZ
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError, load_params
 from ballscrew_ros.solvers.errors import ConvergenceError
 
@@ -153,6 +154,7 @@ def _summary(entry: dict, out: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     args = build_parser().parse_args(argv)
     try:
         return run(args)

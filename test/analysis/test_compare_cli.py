@@ -122,28 +122,8 @@ def test_model_output_plus_noise(sim_run: Path, tmp_path: Path) -> None:
 def test_simulated_bag_against_a_faster_measured_log(sim_run: Path, tmp_path: Path) -> None:
     """The run as a bag of /worktable/imu (the project's writer) against a measured log at
     20 kHz: both go to the common 10 kHz rate; lag and correlation as above."""
-    from ballscrew_ros.bag.writer import BagWriter
-
-    store = get_typestore(Stores.ROS2_KILTED)
-    types = store.types
     t, a = sensor_reading(sim_run)
-    zero = types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=0.0)
-    bag = tmp_path / "sim_bag"
-    with BagWriter(bag) as writer:
-        writer.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
-        for ti, ai in zip(t, a, strict=True):
-            ns = int(round(ti * 1e9))
-            msg = types["sensor_msgs/msg/Imu"](
-                header=types["std_msgs/msg/Header"](
-                    stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10 ** 9,
-                                                               nanosec=ns % 10 ** 9),
-                    frame_id="worktable"),
-                orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
-                orientation_covariance=np.zeros(9), angular_velocity=zero,
-                angular_velocity_covariance=np.zeros(9),
-                linear_acceleration=types["geometry_msgs/msg/Vector3"](x=0.0, y=0.0, z=float(ai)),
-                linear_acceleration_covariance=np.zeros(9))
-            writer.write("/worktable/imu", store.serialize_cdr(msg, "sensor_msgs/msg/Imu"), ns)
+    bag = _imu_bag(tmp_path / "sim_bag", t, a)
     fast = scipy.signal.resample_poly(measured_copy(sim_run, seed=1), 2, 1)
     meas = write_csv(tmp_path / "fast.csv", t[0] + np.arange(fast.size) / (2 * SIM_RATE), fast)
     out = tmp_path / "report"
