@@ -111,6 +111,10 @@ def main(argv: list[str] | None = None) -> int:
             executor.shutdown(timeout_sec=1.0)
             spinner.join(timeout=5.0)
             node.destroy_node()
+    # done: the interpreter's finalization restores the default handlers, and a late second
+    # signal would then turn this clean exit into a kill (seen: exit -2 after the bag was final)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
     return 0
 
 
