@@ -125,7 +125,11 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
     by_topic = {desc.topics[r]: r for r in INPUT_ROLES if r in desc.topics}
     out: dict[int, list[tuple[str, Any, Any]]] = defaultdict(list)
     try:
-        for m in read_messages(bag, topics=list(by_topic)):
+        # every chunk is read, so its CRC is checked: a bag damaged where only outputs are
+        # is refused too (repair it first), not replayed as if it were whole
+        for m in read_messages(bag):
+            if m.topic not in by_topic:
+                continue
             cls = _MSG_TYPES.get(m.type)
             if cls is None:
                 raise ReplayError(f"{bag}: {m.topic} has type {m.type!r}, expected one of "

@@ -9,22 +9,15 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
-import threading
 import time
-from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-
-from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
+from ballscrew_ros.ros.environment import local_ros_env
+from ballscrew_ros.stress import rig
 
 WAIT = 180.0   # s: only a bound against hanging
-SETTLE = 1.0   # s after a publisher matched before the first message
 #: test settings: a coarse Newmark step so the reference backend runs at a useful speed
 FAST_MODEL = ("-p", "model.integrator.dt:=0.0001")
 
@@ -65,46 +58,17 @@ class AxisProcess:
         return self.proc.returncode
 
 
-class Probe:
-    """A node in the test process that records what it receives, on its own context."""
+class Probe(rig.Probe):
+    """The stress rig's probe (a node on its own context, spun on a thread, closed in the order
+    rclpy needs) with what the tests ask of it: the messages of a topic, waits that fail the
+    test (naming what was awaited and the node's log) and answered service calls."""
 
-    def __init__(self, domain_id: int, name: str = "probe") -> None:
-        keep_discovery_local()
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.lock = threading.Lock()
-        self.msgs: dict[str, list[Any]] = defaultdict(list)
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
+    def subscribe(self, msg_type: type, topic: str, keep: bool | Callable[[Any], Any] = True,
+                  depth: int = 10000, raw: bool = False) -> None:
+        super().subscribe(msg_type, topic, keep, depth, raw)   # deep: every message is kept
 
-    def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:   # context shut down by close()
-            pass
-
-    def subscribe(self, msg_type: type, topic: str, depth: int = 10000) -> None:
-        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
-
-        def keep(m: Any) -> None:
-            with self.lock:
-                self.msgs[topic].append(m)
-        self.node.create_subscription(msg_type, topic, keep, qos)
-
-    def got(self, topic: str) -> list[Any]:
-        with self.lock:
-            return list(self.msgs[topic])
-
-    def publisher(self, msg_type: type, topic: str) -> Any:
-        pub = self.node.create_publisher(msg_type, topic, 10)
-        self.wait_for(lambda: pub.get_subscription_count() > 0, f"a subscriber on {topic}")
-        # matched here does not mean matched there yet: a message published before the node's
-        # reader knows this writer is dropped, so give discovery a moment to finish both ways
-        time.sleep(SETTLE)
-        return pub
+    def got(self, topic: str) -> list[Any]:  # type: ignore[override]
+        return [m for _, m in super().got(topic)]
 
     def wait_for(self, predicate: Callable[[], bool], what: str, timeout: float = WAIT,
                  axis: AxisProcess | None = None) -> None:
@@ -117,18 +81,12 @@ class Probe:
                 raise AssertionError(f"timed out waiting for {what}{detail}")
             time.sleep(0.02)
 
-    def call(self, srv_type: type, name: str, request: Any) -> Any:
-        client = self.node.create_client(srv_type, name)
-        if not client.wait_for_service(timeout_sec=WAIT):
-            raise AssertionError(f"service {name} did not appear")
-        future = client.call_async(request)
-        self.wait_for(future.done, f"the answer of {name}")
-        return future.result()
-
-    def close(self) -> None:
-        self.executor.shutdown(timeout_sec=1.0)
-        self.node.destroy_node()
-        self.context.try_shutdown()
+    def answer(self, srv_type: type, name: str, request: Any) -> Any:
+        """The response of one call of ``name``; fails the test when there is none."""
+        response, seconds = self.call(srv_type, name, request, timeout=WAIT)
+        if response is None:
+            raise AssertionError(f"no answer of {name} within {seconds:.0f} s")
+        return response
 
 
 def stamp_s(msg: Any) -> float:

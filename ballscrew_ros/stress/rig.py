@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import signal
 import subprocess
+import sys
 import threading
 import time
 from collections import defaultdict
@@ -112,9 +113,10 @@ class Probe:
                 self.spin_error = repr(exc)
 
     def subscribe(self, msg_type: type, topic: str, keep: bool | Callable[[Any], Any] = True,
-                  depth: int = 1000) -> None:
+                  depth: int = 1000, raw: bool = False) -> None:
         """Count every message with its monotonic arrival time, and store the message (``keep``
-        True), nothing (False) or what ``keep`` makes of it (a callable)."""
+        True), nothing (False) or what ``keep`` makes of it (a callable); ``raw``: the message
+        as its CDR bytes."""
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         counts = self.msgs[topic]
@@ -123,7 +125,7 @@ class Probe:
             kept = keep(m) if callable(keep) else (m if keep else None)
             with self.lock:
                 counts.append((time.monotonic(), kept))
-        self.node.create_subscription(msg_type, topic, on_msg, qos)
+        self.node.create_subscription(msg_type, topic, on_msg, qos, raw=raw)
 
     def got(self, topic: str, since: float = 0.0) -> list[tuple[float, Any]]:
         with self.lock:
@@ -179,6 +181,10 @@ class Probe:
         (destroying them under a callback in flight can crash the process)."""
         self.executor.shutdown(timeout_sec=5.0)
         self._thread.join(10.0)
+        if self._thread.is_alive():   # a wait set still holds them: leave them to the process
+            print("probe: the spinning thread did not stop; node left undestroyed",
+                  file=sys.stderr)
+            return
         self.node.destroy_node()
         self.context.try_shutdown()
 

@@ -17,6 +17,7 @@ from bag_support import PYTHON, TOPICS, child_env, sample_stream, serialized
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
+from sensor_msgs.msg import Imu
 
 from ballscrew_ros import replay as replay_module
 from ballscrew_ros.analysis.loaders import LoadError, load_signal
@@ -238,9 +239,11 @@ def test_an_empty_or_damaged_npz_is_a_clear_error(tmp_path: Path) -> None:
 
 # -- replay: damaged input and the linear input scan (D5, D8) --------------------------------
 
-def feed_axis_recording(path: Path, periods: int) -> int:
+def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0) -> int:
     """A bag as the node records it (custom_data, topics) with a cmd_vel at every output
-    boundary of a 1 kHz run; replay needs no more. Returns the number of inputs."""
+    boundary of a 1 kHz run; replay needs no more. The first ``outputs_first`` periods have an
+    imu message instead (a chunk with no input when they fill one). Returns the number of
+    inputs."""
     node = read_yaml_file(Path(replay_module.__file__).parent / "config" / "feed_axis.yaml")
     parameters = _flat(node["/**"]["ros__parameters"])
     # the frames and joint default to the node's namespace, so the node records what it derived
@@ -257,6 +260,11 @@ def feed_axis_recording(path: Path, periods: int) -> int:
             bag.add_topic(name, topics.types[role])
         for k in range(periods):
             ns = k * 1_000_000
+            if k < outputs_first:
+                imu = Imu()
+                imu.header.stamp.sec, imu.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+                bag.write(names["imu"], serialize_message(imu), ns, ns)
+                continue
             msg = TwistStamped()
             msg.header.frame_id = parameters["frame_id"]
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
@@ -333,3 +341,20 @@ def test_replay_of_a_damaged_bag_exits_2(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
     assert_clean_exit_2(cli("ballscrew_ros.cli.replay", str(bag), "-o", str(tmp_path / "o2")),
                         "corrupt")
+
+
+def test_replay_refuses_a_bag_damaged_where_only_outputs_are(tmp_path: Path) -> None:
+    # the stress suite's flipped chunk: replay reads only the inputs, yet must not pass over a
+    # damaged chunk of outputs as if the bag were whole
+    bag = tmp_path / "rec"
+    feed_axis_recording(bag, 6000, outputs_first=5000)
+    mcap = next(bag.glob("*.mcap"))
+    with open(mcap, "rb") as f:
+        summary = make_reader(f).get_summary()
+    imu_only = [c for c in summary.chunk_indexes
+                if set(c.message_index_offsets) == {next(i for i, ch in summary.channels.items()
+                                                         if ch.topic.endswith("/imu"))}]
+    assert imu_only, "the bag has no chunk of outputs only"
+    flip(mcap, imu_only[0].chunk_start_offset + imu_only[0].chunk_length // 2)
+    with pytest.raises(ReplayError, match="corrupt"):
+        replay(bag, tmp_path / "out")

@@ -80,11 +80,10 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
     axis = AxisProcess(30, tmp_path / "axis.log", f"foxglove.port:={port}")
     probe = Probe(30)
     try:
-        probe.node.create_subscription(Imu, "worktable/imu",
-                                       lambda b: probe.msgs["raw"].append(b), 10000, raw=True)
-        probe.wait_for(lambda: len(probe.got("raw")) > 0, "imu on DDS", axis=axis)
+        probe.subscribe(Imu, "/worktable/imu", raw=True)
+        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 0, "imu on DDS", axis=axis)
         channels, got = asyncio.run(foxglove_client(port, IMU, WINDOW))
-        dds = [bytes(b) for b in probe.got("raw")]
+        dds = [bytes(b) for b in probe.got("/worktable/imu")]
     finally:
         probe.close()
         assert axis.stop() == 0, axis.log()

@@ -210,7 +210,7 @@ def _set(probe: Probe, **values) -> list:
         else:
             pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
         req.parameters.append(Parameter(name=name, value=pv))
-    return probe.call(SetParameters, "/feed_axis/set_parameters", req).results
+    return probe.answer(SetParameters, "/feed_axis/set_parameters", req).results
 
 
 def test_parameter_validation_over_the_service(axis):
@@ -255,7 +255,7 @@ def test_reset_service(axis):
     z_start = joints(probe)[1][0]
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.05))
     probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-3, "1 mm of travel", axis=proc)
-    res = probe.call(Trigger, "/feed_axis/reset", Trigger.Request())
+    res = probe.answer(Trigger, "/feed_axis/reset", Trigger.Request())
     assert res.success, res.message
     t_reset = last_time(probe, "/joint_states")
     until_model_time(probe, proc, "/joint_states", t_reset + 0.02)

@@ -223,7 +223,7 @@ def test_d3_limit_change_that_cannot_stop_is_refused(axis):
     req = SetParametersAtomically.Request(parameters=[Parameter(
         name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=1e-6))
         for name in ("limits.max_acceleration", "servo.max_acceleration")])
-    result = probe.call(SetParametersAtomically, "/feed_axis/set_parameters_atomically",
+    result = probe.answer(SetParametersAtomically, "/feed_axis/set_parameters_atomically",
                         req).result
     assert not result.successful and "to stop" in result.reason
     until(probe, proc, now(probe) + 1.0)

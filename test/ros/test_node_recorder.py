@@ -93,12 +93,12 @@ def live(tmp_path_factory):
                 type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[0.0, 0.0, 40.0])),
             Parameter(name="excitation.frequency", value=ParameterValue(
                 type=ParameterType.PARAMETER_DOUBLE, double_value=200.0))])
-        assert all(r.successful for r in probe.call(SetParameters, "/feed_axis/set_parameters",
+        assert all(r.successful for r in probe.answer(SetParameters, "/feed_axis/set_parameters",
                                                     req).results)
         n = len(probe.got("/worktable/imu"))
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 50, "50 more imu",
                        axis=proc)
-        assert probe.call(Trigger, "/feed_axis/reset", Trigger.Request()).success
+        assert probe.answer(Trigger, "/feed_axis/reset", Trigger.Request()).success
         vel.publish(twist(-0.01))
         n = len(probe.got("/worktable/imu"))
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 50, "50 more imu",
@@ -227,17 +227,17 @@ def test_record_start_stop_at_run_time(tmp_path):
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
-        res = probe.call(Trigger, "/feed_axis/record/start", Trigger.Request())
+        res = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
         assert not res.success and "record.path" in res.message
         req = SetParameters.Request(parameters=[Parameter(name="record.path", value=ParameterValue(
             type=ParameterType.PARAMETER_STRING, string_value=str(bag)))])
-        assert probe.call(SetParameters, "/feed_axis/set_parameters", req).results[0].successful
-        assert probe.call(Trigger, "/feed_axis/record/start", Trigger.Request()).success
+        assert probe.answer(SetParameters, "/feed_axis/set_parameters", req).results[0].successful
+        assert probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request()).success
         n = len(probe.got("/worktable/imu"))
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 30, "30 more imu",
                        axis=proc)
-        assert probe.call(Trigger, "/feed_axis/record/stop", Trigger.Request()).success
-        res = probe.call(Trigger, "/feed_axis/record/start", Trigger.Request())
+        assert probe.answer(Trigger, "/feed_axis/record/stop", Trigger.Request()).success
+        res = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
         assert not res.success and "exists" in res.message
         n = len(probe.got("/worktable/imu"))
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 10, "the node goes on",

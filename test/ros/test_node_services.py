@@ -24,7 +24,7 @@ from ballscrew_ros.bag.reader import bag_info
 def _set_path(probe: Probe, path: str) -> bool:
     req = SetParameters.Request(parameters=[Parameter(name="record.path", value=ParameterValue(
         type=ParameterType.PARAMETER_STRING, string_value=path))])
-    return probe.call(SetParameters, "/feed_axis/set_parameters", req).results[0].successful
+    return probe.answer(SetParameters, "/feed_axis/set_parameters", req).results[0].successful
 
 
 def test_reset_and_record_50_times_every_call_answers(tmp_path):
@@ -46,10 +46,10 @@ def test_reset_and_record_50_times_every_call_answers(tmp_path):
         assert all(f.result().success for f in futures)
         for i in range(50):
             assert _set_path(probe, str(tmp_path / f"bag{i:02d}"))
-            res = probe.call(Trigger, "/feed_axis/record/start", Trigger.Request())
+            res = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
             assert res.success, res.message
-            assert probe.call(Trigger, "/feed_axis/reset", Trigger.Request()).success
-            res = probe.call(Trigger, "/feed_axis/record/stop", Trigger.Request())
+            assert probe.answer(Trigger, "/feed_axis/reset", Trigger.Request()).success
+            res = probe.answer(Trigger, "/feed_axis/record/stop", Trigger.Request())
             assert res.success, res.message
         n = len(probe.got("/worktable/imu"))
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 20, "the node goes on",
