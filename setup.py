@@ -20,7 +20,7 @@ SCRIPTS = {
     "ballscrew-play": "ballscrew_ros.cli.play:main",
     "ballscrew-compare": "ballscrew_ros.cli.compare:main",
     "ballscrew-calibrate": "ballscrew_ros.cli.calibrate:main",
-    "ballscrew-bench": "ballscrew_ros.cli.bench:main",
+    "ballscrew-bench": "ballscrew_ros.bench.__main__:main",
     "ballscrew-axis": "ballscrew_ros.cli.axis:main",
     "feed_axis": "ballscrew_ros.cli.axis:main",
     "ballscrew-demo": "ballscrew_ros.cli.demo:main",

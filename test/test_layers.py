@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The pure core stays pure: no module under bag/, model/, solvers/ or analysis/ imports rclpy,
-a ROS message or interface package, or the project's ROS adapters (ros/, cli/) — checked on the
-import statements themselves (ast, every import in the module, also inside functions), and by
+a ROS message or interface package, or the project's adapters (ros/, cli/, bench/) — checked on
+the import statements themselves (ast, every import in the module, also inside functions), and by
 importing the whole core in a fresh interpreter."""
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ PURE = ("bag", "model", "solvers", "analysis")
 ROS_MODULES = {"rclpy", "rosbag2_py", "launch", "launch_ros", "ament_index_python", "tf2_ros",
                "message_filters", "rosidl_runtime_py", "rosidl_parser", "rpyutils"}
 ROS_SUFFIXES = ("_msgs", "_srvs", "_interfaces")
-#: the project's own layers that sit on ROS
-ADAPTERS = ("ballscrew_ros.ros", "ballscrew_ros.cli")
+#: the project's own layers that sit on ROS (the benchmarks start nodes and import ros/)
+ADAPTERS = ("ballscrew_ros.ros", "ballscrew_ros.cli", "ballscrew_ros.bench")
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -42,15 +42,16 @@ def imported_modules(path: Path) -> set[str]:
     return names
 
 
+def needs_ros(name: str) -> bool:
+    """Whether importing the module ``name`` needs ROS or one of the project's adapters."""
+    top = name.split(".")[0]
+    return (top in ROS_MODULES or top.endswith(ROS_SUFFIXES) or top.startswith("rosidl_")
+            or any(name == a or name.startswith(a + ".") for a in ADAPTERS))
+
+
 def ros_imports(path: Path) -> list[str]:
     """The imports of ``path`` that need ROS."""
-    bad = []
-    for name in sorted(imported_modules(path)):
-        top = name.split(".")[0]
-        if (top in ROS_MODULES or top.endswith(ROS_SUFFIXES) or top.startswith("rosidl_")
-                or any(name == a or name.startswith(a + ".") for a in ADAPTERS)):
-            bad.append(name)
-    return bad
+    return [name for name in sorted(imported_modules(path)) if needs_ros(name)]
 
 
 def pure_modules() -> list[Path]:
@@ -63,6 +64,9 @@ def test_the_check_sees_ros_imports():
     assert "rclpy" in ros_imports(PACKAGE / "ros" / "bag_player.py")
     assert "rosgraph_msgs.msg" in ros_imports(PACKAGE / "ros" / "bag_player.py")
     assert "ballscrew_ros.bag.errors" in imported_modules(PACKAGE / "bag" / "rosmsg.py")
+    assert "ballscrew_ros.ros.environment" in ros_imports(PACKAGE / "bench" / "node.py")
+    assert needs_ros("ballscrew_ros.bench") and needs_ros("ballscrew_ros.bench.model")
+    assert not needs_ros("ballscrew_ros.session") and not needs_ros("ballscrew_ros.benchmarks")
 
 
 @pytest.mark.parametrize("path", pure_modules(),

@@ -50,9 +50,9 @@ only if it was not raised before. A failure in the flusher thread is raised by t
 Memory: a recording holds, besides the open chunk, only what the summary at close needs: one
 encoded chunk index record per chunk (147 B with 7 channels; `PackedChunkIndexes` replaces the
 ~1 KB of objects mcap's Writer keeps per chunk, issue 16 D13), about 1 MB per hour of the node's
-recording. `python -m ballscrew_ros.ros.bag_bench --memory-minutes 15` prints the slope.
+recording. `ballscrew-bench bag --memory-minutes 15` prints the slope.
 
-Why mcap's Writer: `python -m ballscrew_ros.ros.bag_bench` (100k Imu messages of 324 bytes, a
+Why mcap's Writer: `ballscrew-bench bag` (100k Imu messages of 324 bytes, a
 2-core machine under load) gave BagWriter 80k msg/s, bare mcap Writer 105k, rosbags' rosbag2
 Writer 117k; mcap_ros2's writer, which also serializes the Python messages itself, was measured
 at about 15k msg/s (issue 4). rosbags is faster, but its channels carry no `topic_type_hash`,

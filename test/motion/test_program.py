@@ -117,7 +117,7 @@ def test_shipped_programs_parse():
 
 def test_motion_bench_reports_every_figure():
     """The benchmark runs and reports each feed's figures (values printed, not asserted)."""
-    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.motion.bench", "--travel-mm", "0.5",
+    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench.motion", "--travel-mm", "0.5",
                         "--set", "integrator.dt=1e-4"], capture_output=True, text=True,
                        timeout=600, check=False)
     assert r.returncode == 0, r.stderr

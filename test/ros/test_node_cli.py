@@ -53,7 +53,7 @@ def test_axis_rejects_bad_parameters_at_start(tmp_path, monkeypatch):
 def test_node_bench_quick_reports():
     """The benchmark runs and reports every figure (values are printed, not asserted)."""
     import json
-    r = _run("ballscrew_ros.node_bench", "--quick", "--set", "model.integrator.dt:=0.0001",
+    r = _run("ballscrew_ros.bench.node", "--quick", "--set", "model.integrator.dt:=0.0001",
              domain_id=77)
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout.strip().splitlines()[-1])

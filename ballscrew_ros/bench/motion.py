@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Motion benchmark (`python -m ballscrew_ros.motion.bench`): the following error of feed moves
-at 200–800 mm/min with the node's default limits, and what ruckig costs per output period
-against the whole period (model step included), both offline through Session as the node runs
-it. Prints one JSON line; figures, no pass/fail (CPU time of this process, so other load
-matters less; the share of the period is the figure to compare).
+"""Motion benchmark (`ballscrew-bench motion`, `python -m ballscrew_ros.bench.motion`): the
+following error of feed moves at 200–800 mm/min with the node's default limits, and what ruckig
+costs per output period against the whole period (model step included), both offline through
+Session as the node runs it. Prints one JSON line; figures, no pass/fail (CPU time of this
+process, so other load matters less; the share of the period is the figure to compare).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ class _TimedProfile(PositionProfile):
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m ballscrew_ros.motion.bench")
+    ap = argparse.ArgumentParser(prog="ballscrew-bench motion")
     ap.add_argument("--travel-mm", type=float, default=5.0, help="length of each feed move")
     ap.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE")
     args = ap.parse_args(argv)

@@ -1,11 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The speed benchmark of issue 7: the compiled fast path against the numpy reference and
-scipy's solve_ivp (Radau, LSODA) on one scenario, with cold/warm start and memory figures.
+"""The model benchmark (the speed benchmark of issue 7): the compiled fast path against the
+numpy reference and scipy's solve_ivp (Radau, LSODA) on one scenario, with cold/warm start and
+memory figures.
 
 Scenario: default parameters, ξ = 0.5, 600 rpm (0.16 m/s feed), F_z = 5000 N + 5000 N sin(100 t);
 the run starts at the static equilibrium under the constant part. Times are CPU time of the
 computing thread (``time.thread_time``; the machine may be shared), best of a few repeats;
-RTF = dt / (time per step). ``python -m ballscrew_ros.bench`` or ``ballscrew-bench``.
+RTF = dt / (time per step). ``ballscrew-bench`` (no benchmark named), ``ballscrew-bench model``
+or ``python -m ballscrew_ros.bench.model``; a table, then one JSON line.
 
 The JSON line: ``us_per_step`` (dt = 1e-6; ``_dt_1e-5`` and ``_wall_`` variants), ``rtf_dt_*``,
 ``newton_iters_mean``; ``us_per_step_kept_factor`` and its error against exact Newton
@@ -21,6 +23,7 @@ with 1 kHz output into preallocated arrays).
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import os
@@ -34,9 +37,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend, StepBackend
+from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 
@@ -159,7 +164,7 @@ def solve_ivp_run(method: str, backend: FastBackend, session: Session, t_eval: n
 _START_PROBE = """
 import time
 t0 = time.perf_counter()
-from ballscrew_ros.bench import scenario
+from ballscrew_ros.bench.model import scenario
 session, load = scenario(1e-6)
 session.backend.advance(session.matrices, session.state, load, 100, 1e-6)
 print(time.perf_counter() - t0)
@@ -182,7 +187,7 @@ def start_times() -> tuple[float, float]:
 _MEMORY_PROBE = """
 import json, os, resource, sys
 import numpy as np
-from ballscrew_ros.bench import scenario
+from ballscrew_ros.bench.model import scenario
 
 def rss_mb():
     # resident set now (Linux); elsewhere the high-water mark
@@ -334,6 +339,31 @@ def table(figures: dict[str, float]) -> str:
     return "\n".join(f"{k:<{width}}  {v:.6g}" for k, v in figures.items())
 
 
+def main(argv: list[str] | None = None) -> int:
+    prepare_process()
+    parser = argparse.ArgumentParser(
+        prog="ballscrew-bench [model]",
+        description="Fast path vs numpy reference vs solve_ivp on the 600 rpm, 5000 N + "
+                    "5000 N sin(100 t) scenario; prints a table, then one JSON line.")
+    parser.add_argument("--quick", action="store_true",
+                        help="short intervals: proves the benchmark works (CI), in well under "
+                             "2 minutes; its figures are rough")
+    args = parser.parse_args(argv)
+    config = QUICK if args.quick else FULL
+    try:
+        figures = run_benchmark(config, log=lambda line: print(line, file=sys.stderr))
+    except subprocess.CalledProcessError as exc:
+        last = (exc.stderr or "").strip().splitlines()[-1:] or ["no message"]
+        print(f"ballscrew-bench: a measuring process failed (exit {exc.returncode}): {last[0]}",
+              file=sys.stderr)
+        return 1
+    except (ConvergenceError, RuntimeError) as exc:
+        print(f"ballscrew-bench: {exc}", file=sys.stderr)
+        return 1
+    print(table(figures))
+    print(json.dumps({"quick": args.quick, **figures}))
+    return 0
+
+
 if __name__ == "__main__":
-    from ballscrew_ros.cli.bench import main
     sys.exit(main())

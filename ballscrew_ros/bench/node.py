@@ -2,8 +2,10 @@
 """Benchmark of the running feed_axis node: achieved publish rates, tick interval p50/p99/max,
 model RTF, CPU per process. Prints a table and, last, one JSON line.
 
-    python -m ballscrew_ros.node_bench [--quick] [--seconds S] [--record] [--set name:=value ...]
-    python -m ballscrew_ros.node_bench --axes 3 [--modes processes,one-process] [--seconds S]
+    ballscrew-bench node [--quick] [--seconds S] [--record] [--set name:=value ...]
+    ballscrew-bench node --axes 3 [--modes processes,one-process] [--seconds S]
+
+(or ``python -m ballscrew_ros.bench.node``).
 
 The nodes run in their own processes on their own ROS_DOMAIN_ID (unless one is set) with
 localhost discovery; a subscriber in this process counts what arrives. Tick intervals and RTF are
@@ -50,7 +52,7 @@ def cpu_seconds(pid: int) -> float:
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="node_bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="ballscrew-bench node", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="a 3 s window (CI)")
     ap.add_argument("--seconds", type=float, default=10.0, help="measurement window [s]")
     ap.add_argument("--record", action="store_true", help="record to a bag meanwhile")
@@ -338,10 +340,10 @@ def main(argv: list[str] | None = None) -> int:
                 result["recording"] = args.record
                 print_table(result)
         except ValueError as exc:
-            print(f"node_bench: {exc}", file=sys.stderr)
+            print(f"ballscrew-bench node: {exc}", file=sys.stderr)
             return 2
         except RuntimeError as exc:
-            print(f"node_bench: {exc}", file=sys.stderr)
+            print(f"ballscrew-bench node: {exc}", file=sys.stderr)
             return 1
     print(json.dumps(result))
     return 0

@@ -1,8 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
 """Encoding throughput of BagWriter against rosbags' writer and bare mcap (prints msg/s).
 
-    python -m ballscrew_ros.ros.bag_bench [--messages N]
-    python -m ballscrew_ros.ros.bag_bench --memory-minutes M [--speed S]
+    ballscrew-bench bag [--messages N]
+    ballscrew-bench bag --memory-minutes M [--speed S]
+
+(or ``python -m ballscrew_ros.bench.bag``).
 
 The payloads are sensor_msgs/Imu messages serialized once by rclpy (what the node writes at
 its output rate); each writer gets the same bytes, so only the encoding is timed, including
@@ -184,7 +186,7 @@ def memory_slopes(minutes: float, speed: float) -> dict[str, tuple[float, float,
 
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="ballscrew-bench bag", description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--memory-minutes", type=float, metavar="M",

@@ -2,7 +2,9 @@
 """Benchmark of the study runner: wall time of a 60-frequency stepped-sine sweep, up and down
 (two tasks), with 1 worker (in-process) and with 2 (process pool), and the scaling ratio.
 
-    python -m ballscrew_ros.study_bench [--quick] [--points N] [--backend auto|fast|reference]
+    ballscrew-bench study [--quick] [--points N] [--backend auto|fast|reference]
+
+(or ``python -m ballscrew_ros.bench.study``).
 
 Prints a table and one JSON line. Each run starts from an empty cache. The 8-DOF model at
 ξ = 0.5, A_z = 3 kN, 600 rpm, dt = 1e-5 s, ω over 2000–2885 rad/s (MODEL.md §8 procedure).
@@ -41,14 +43,14 @@ def bench_study(points: int, backend: str) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
-    ap = argparse.ArgumentParser(prog="study_bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="ballscrew-bench study", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="12 frequencies instead of 60")
     ap.add_argument("--points", type=int, help="frequencies per sweep (default 60)")
     ap.add_argument("--backend", choices=("auto", "fast", "reference"), default="auto")
     args = ap.parse_args(argv)
     points = args.points or (12 if args.quick else 60)
     if points < 2:
-        print("study_bench: --points must be ≥ 2", file=sys.stderr)
+        print("ballscrew-bench study: --points must be ≥ 2", file=sys.stderr)
         return 2
     study = study_from_mapping(bench_study(points, args.backend))
     load_before = os.getloadavg()[0]

@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""`python -m ballscrew_ros.ros.flood_bench`: what a stream of invalid commands costs the node.
+"""`ballscrew-bench flood`: what a stream of invalid commands costs the node.
 
 Starts `ballscrew-axis` (speed_factor 1) in a subprocess, measures the imu rate and the RTF and
 tick p99 from /diagnostics for ``--seconds`` quietly, then for as long again while a second
 thread publishes NaN cmd_vel at ``--rate`` Hz, and prints both and their ratio; the last line is
-one JSON object. Figures on a loaded machine are pessimistic: compare the ratio.
+one JSON object. Figures on a loaded machine are pessimistic: compare the ratio. Also
+``python -m ballscrew_ros.bench.flood``.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def _window(counts: dict, diags: list, lock: threading.Lock, seconds: float) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="flood_bench", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="ballscrew-bench flood", description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=15.0, help="each phase [s, wall]")
     ap.add_argument("--rate", type=float, default=2000.0, help="NaN cmd_vel per second [Hz]")
     ap.add_argument("--domain", type=int, default=29, help="ROS_DOMAIN_ID")
