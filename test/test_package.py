@@ -160,8 +160,10 @@ def test_every_source_file_names_its_license():
 
 
 def test_every_command_line_main_prepares_its_process():
-    """Importing the package changes nothing, so each entry point calls prepare_process()."""
-    mains = [p for p in sorted((ROOT / "ballscrew_ros" / "cli").glob("*.py"))
+    """Importing the package changes nothing, so each entry point (console scripts, benchmarks)
+    calls prepare_process()."""
+    mains = [p for layer in ("cli", "bench")
+             for p in sorted((ROOT / "ballscrew_ros" / layer).glob("*.py"))
              if "\ndef main(" in p.read_text()]
     missing = [p.name for p in mains if "    prepare_process()\n" not in p.read_text()]
     assert mains and not missing, f"main() without prepare_process(): {missing}"

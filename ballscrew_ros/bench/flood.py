@@ -26,6 +26,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Imu
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
 
 
@@ -45,6 +46,7 @@ def _window(counts: dict, diags: list, lock: threading.Lock, seconds: float) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     ap = argparse.ArgumentParser(prog="ballscrew-bench flood", description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=15.0, help="each phase [s, wall]")
     ap.add_argument("--rate", type=float, default=2000.0, help="NaN cmd_vel per second [Hz]")

@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.gcode import parse
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.program import run_offline
@@ -39,6 +40,7 @@ class _TimedProfile(PositionProfile):
 
 
 def main(argv: list[str] | None = None) -> int:
+    prepare_process()
     ap = argparse.ArgumentParser(prog="ballscrew-bench motion")
     ap.add_argument("--travel-mm", type=float, default=5.0, help="length of each feed move")
     ap.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE")
