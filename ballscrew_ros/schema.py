@@ -9,9 +9,11 @@ range, unit), so one generic checker of ~80 lines does what a new dependency wou
 rosdep key and with the frozen dataclasses the physics already passes around.
 
 A field is declared with :func:`param` (no default: defaults live in the shipped YAML) and
-checked by :func:`build` (a whole group from a mapping) or :func:`check_number` (one number, for
-the hand-made sections of the study and scenario files). Every check raises the error class the
-caller names, so a parameter file says ParameterError and a study file StudyError.
+checked by :func:`build` (a whole group from a mapping), :func:`check_value` (one value against
+a Spec: the feed_axis node's parameters, node_settings.py) or :func:`check_number` (one number,
+for the hand-made sections of the study and scenario files and the words of a part program).
+Every check raises the error class the caller names, so a parameter file says ParameterError, a
+study file StudyError and a part program ProgramError.
 """
 
 from __future__ import annotations
@@ -96,23 +98,50 @@ def check_choice(where: str, value: Any, choices: tuple[str, ...],
     return value
 
 
-def check_field(where: str, f: dataclasses.Field[Any], kind: type, optional: bool, value: Any,
-                error: type[ValueError]) -> Any:
-    """One field's value, coerced to its type (texts of ``--set`` included) and range-checked."""
-    spec = field_spec(f)
+def check_vector3(where: str, value: Any, spec: Spec,
+                  error: type[ValueError] = ValueError) -> tuple[float, float, float]:
+    """Three finite numbers (x, y, z), each in ``spec``'s range; ``error`` names the component."""
+    try:
+        vec = [float(x) for x in value]
+    except (TypeError, ValueError):
+        raise error(f"{where}: expected 3 numbers, got {value!r}") from None
+    if len(vec) != 3:
+        raise error(f"{where}: expected 3 numbers (x, y, z), got {len(vec)}")
+    x, y, z = (check_number(f"{where}[{axis}]", v, spec.lo, spec.hi, lo_open=spec.lo_open,
+                            unit=spec.unit, error=error) for axis, v in zip("xyz", vec))
+    return (x, y, z)
+
+
+def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[ValueError],
+                optional: bool = False, parse_text: bool = True) -> Any:
+    """One value of type ``kind`` (bool, int, float, str, or list: three numbers x, y, z)
+    checked against ``spec`` and coerced to ``kind``. ``parse_text``: a text is read as the
+    number or true/false it spells (a ``--set`` value)."""
     if optional and value is None:
         return None
     if kind is bool:
-        if isinstance(value, str) and value.lower() in ("true", "false"):
+        if parse_text and isinstance(value, str) and value.lower() in ("true", "false"):
             value = value.lower() == "true"
         if not isinstance(value, bool):
             raise error(f"{where}: expected true or false, got {value!r}")
         return value
     if kind is str:
-        return check_choice(where, value, spec.choices, error)
+        if spec.choices:
+            return check_choice(where, value, spec.choices, error)
+        if not isinstance(value, str):
+            raise error(f"{where}: expected a string, got {value!r}")
+        return value
+    if kind is list:
+        return check_vector3(where, value, spec, error)
     number = check_number(where, value, spec.lo, spec.hi, lo_open=spec.lo_open,
-                          whole=kind is int, unit=spec.unit, parse_text=True, error=error)
+                          whole=kind is int, unit=spec.unit, parse_text=parse_text, error=error)
     return int(number) if kind is int else number
+
+
+def check_field(where: str, f: dataclasses.Field[Any], kind: type, optional: bool, value: Any,
+                error: type[ValueError]) -> Any:
+    """One field's value, coerced to its type (texts of ``--set`` included) and range-checked."""
+    return check_value(where, kind, field_spec(f), value, error, optional)
 
 
 def build(cls: type, data: Any, prefix: str, error: type[ValueError]) -> Any:

@@ -17,14 +17,12 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class ProfileLimits:
     """Limits of planned motion (position commands, trajectories, part programs) [m/s, m/s²,
-    m/s³]: the node's servo.max_velocity, servo.max_acceleration, servo.max_jerk."""
+    m/s³]: the node's servo.max_velocity, servo.max_acceleration, servo.max_jerk (their
+    defaults: node_settings.default_profile, from config/feed_axis.yaml)."""
 
-    velocity: float = 0.25
-    acceleration: float = 2.5
-    jerk: float = 100.0
-
-
-DEFAULT_PROFILE = ProfileLimits()
+    velocity: float
+    acceleration: float
+    jerk: float
 
 
 @dataclass(frozen=True)
@@ -32,14 +30,15 @@ class ServoLimits:
     """Limits of the feed servo (SI): speed [m/s] and acceleration [m/s²] of the velocity mode
     and the axis' envelope (the travel guard brakes at max_acceleration), travel of the nut
     centre [m from the fixed end], command timeout [s of model time, 0 = off], and the limits
-    of planned motion."""
+    of planned motion. No defaults: session.default_limits gives the node's (config/feed_axis.yaml)
+    with the travel of a parameter set."""
 
-    max_speed: float = 0.5
-    max_acceleration: float = 5.0
-    travel_min: float = 0.1
-    travel_max: float = 0.9
-    command_timeout: float = 0.0
-    profile: ProfileLimits = DEFAULT_PROFILE
+    max_speed: float
+    max_acceleration: float
+    travel_min: float
+    travel_max: float
+    command_timeout: float
+    profile: ProfileLimits
 
     def stopping_distance(self, velocity: float) -> float:
         """Distance to stop from ``velocity`` braking at max_acceleration, v²/(2a) [m]."""

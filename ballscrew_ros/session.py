@@ -22,14 +22,9 @@ from ballscrew_ros.model.dynamics import (
 )
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
+from ballscrew_ros.node_settings import default_profile, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError
-from ballscrew_ros.servo import (
-    DEFAULT_PROFILE,
-    ProfileLimits,
-    ServoLimits,
-    feed_acceleration,
-    travel_guard,
-)
+from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import StepBackend, make_backend
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
 from ballscrew_ros.solvers.static import static_equilibrium
@@ -130,18 +125,24 @@ class AxisCommand:
 VELOCITY_HOLD = AxisCommand()
 
 
-def default_limits(params: ModelParams, max_speed: float = 0.5, max_acceleration: float = 5.0,
-                   command_timeout: float = 0.0,
+def default_limits(params: ModelParams, max_speed: float | None = None,
+                   max_acceleration: float | None = None, command_timeout: float = 0.0,
                    profile: ProfileLimits | None = None) -> ServoLimits:
     """Soft travel limits from the screw and nut lengths: the nut's ends stay TRAVEL_MARGIN
-    inside the screw."""
+    inside the screw. The speed, acceleration and planned-motion limits not given are the
+    node's defaults (limits.*, servo.* of config/feed_axis.yaml); the command timeout is off
+    unless given, as an offline run holds its command (the node's command_timeout is for a
+    stream of commands)."""
+    node = node_defaults()
     g = params.geometry
     nut_end = max(abs(g.section_start),
                   abs(g.section_start + (g.section_spacing_leads + g.loaded_turns) * g.lead))
-    return ServoLimits(max_speed=max_speed, max_acceleration=max_acceleration,
+    return ServoLimits(max_speed=node["limits.max_speed"] if max_speed is None else max_speed,
+                       max_acceleration=(node["limits.max_acceleration"]
+                                         if max_acceleration is None else max_acceleration),
                        travel_min=nut_end + TRAVEL_MARGIN,
                        travel_max=g.screw_length - nut_end - TRAVEL_MARGIN,
-                       command_timeout=command_timeout, profile=profile or DEFAULT_PROFILE)
+                       command_timeout=command_timeout, profile=profile or default_profile())
 
 
 class Session:

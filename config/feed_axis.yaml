@@ -1,5 +1,9 @@
-# Parameters of the feed_axis node (ballscrew_ros/ros/parameters.py has every name with its
-# description, unit and range; `ros2 param describe /feed_axis <name>` prints them).
+# Parameters of the feed_axis node, and the only place their defaults are written: the node
+# declares them with these values, and the offline runs (Session, ballscrew-sim,
+# ballscrew-program) take their servo limits (limits.*, servo.*) from here too.
+# ballscrew_ros/node_settings.py describes every name (type, range, unit, description);
+# `ros2 param describe /feed_axis <name>` prints it; test/test_schema.py checks that this file
+# and those descriptions agree (every parameter here, of its type, in range; nothing else).
 # Loaded by default by `ballscrew-axis` / `ros2 run ballscrew_ros feed_axis`; a
 # `--ros-args --params-file FILE` or `-p name:=value` overrides any key.
 /**:
@@ -11,9 +15,10 @@
     start_position: 0.5         # ξ = z_nut / L at the start
     fixed_position: false       # hold ξ constant (the paper's assumption)
     backend: auto               # auto (compiled fast path where it exists) | fast | reference
-    # frame_id (pose, accel, commands; default feed_axis_base), imu_frame_id (accelerometer)
-    # and joint_name (feed_axis_joint) are prefixed with the namespace by default
-    # (-r __ns:=/x_axis → x_axis/feed_axis_base): set them here only to override that.
+    # Not set here: frame_id (default feed_axis_base; pose, accel, commands), imu_frame_id
+    # (default accelerometer) and joint_name (default feed_axis_joint) take the node's namespace
+    # (-r __ns:=/x_axis → x_axis/feed_axis_base), which a value in a params file would not:
+    # set them in your own file only to override that (config/machine/x_axis.yaml does).
     diagnostics_period: 1.0     # [s, wall clock]
     speed_factor: 1.0           # 1 = real time, > 1 faster, 0 = as fast as possible
     limits:
@@ -35,6 +40,11 @@
     record:
       path: ""                  # bag directory to record to (must not exist); empty = off
       flush_period: 1.0         # [s] at most this much is lost on a kill
+    axis:
+      gravity_axial: 0.0        # [m/s^2] along the screw: 0 = horizontal, -9.80665 = vertical, z up
+    foxglove:
+      port: 0                   # Foxglove WebSocket live view (e.g. 8765); 0 = off
+      address: 127.0.0.1        # the live view binds here: this machine only (0.0.0.0: network)
     model_params_file: ""       # model parameter YAML (partial tree); empty = config/ballscrew.yaml
     model:
       integrator:

@@ -61,7 +61,7 @@ def _source_configs() -> list[Path]:
 def test_every_config_file_ships_in_the_package(tmp_path):
     """Every YAML under config/ lands, byte for byte, where the code looks for it in an
     installed package (not through the source tree's ballscrew_ros/config symlink)."""
-    from ballscrew_ros.cli.axis import DEFAULT_PARAMS
+    from ballscrew_ros.node_settings import NODE_CONFIG
     from ballscrew_ros.params import DEFAULT_CONFIG
 
     built = _built_package(tmp_path)
@@ -70,7 +70,7 @@ def test_every_config_file_ships_in_the_package(tmp_path):
     for rel in shipped:
         assert (built / "config" / rel).read_bytes() == (ROOT / "config" / rel).read_bytes()
     assert not (built / "config").is_symlink()
-    for used in (DEFAULT_CONFIG, DEFAULT_PARAMS):
+    for used in (DEFAULT_CONFIG, NODE_CONFIG):
         assert (built / "config" / used.name).is_file(), used.name
 
 

@@ -3,12 +3,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
-from ballscrew_ros.servo import ServoLimits, feed_acceleration, travel_guard
+from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 
 LIMITS = ServoLimits(max_speed=0.5, max_acceleration=5.0, travel_min=0.1, travel_max=0.9,
-                     command_timeout=0.5)
+                     command_timeout=0.5,
+                     profile=ProfileLimits(velocity=0.25, acceleration=2.5, jerk=100.0))
 
 
 def drive(commanded, position=0.5, velocity=0.0, period=1e-3, seconds=2.0, age=0.0):
@@ -63,7 +66,7 @@ def integrate(limits, accel_of, position, velocity, period=1e-3, seconds=2.0):
 @pytest.mark.parametrize("a_max", [5.0, 1e-6])
 def test_d3_a_lowered_acceleration_limit_still_stops_inside_the_travel(a_max):
     # issue 16 D3: at 0.5 m/s near the end a limit of 1e-6 m/s² used to run the nut off the screw
-    limits = ServoLimits(max_speed=0.5, max_acceleration=a_max, travel_min=0.1, travel_max=0.9)
+    limits = dataclasses.replace(LIMITS, max_acceleration=a_max, command_timeout=0.0)
     trace = integrate(limits, lambda p, v: feed_acceleration(limits, 0.5, 0.0, v, p,
                                                              1e-3).feed_acceleration,
                       position=0.80, velocity=0.5, seconds=3.0)
@@ -72,10 +75,10 @@ def test_d3_a_lowered_acceleration_limit_still_stops_inside_the_travel(a_max):
 
 
 def test_cannot_stop_names_the_shortfall():
-    limits = ServoLimits(max_acceleration=1e-6, travel_min=0.1, travel_max=0.9)
+    limits = dataclasses.replace(LIMITS, max_acceleration=1e-6)
     assert "to stop" in limits.cannot_stop(0.8, 0.5)
     assert limits.cannot_stop(0.8, 0.0) == ""
-    assert ServoLimits(max_acceleration=5.0).cannot_stop(0.8, 0.5) == ""
+    assert LIMITS.cannot_stop(0.8, 0.5) == ""
 
 
 @pytest.mark.parametrize("accel", [100.0, -100.0, 0.0])

@@ -42,6 +42,7 @@ from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Com
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 from ballscrew_ros.units import feed_to_mm_min
@@ -108,8 +109,10 @@ def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> S
     length = params.geometry.screw_length
     start = settings.position + float(np.interp(grid[0], mo.t, mo.position)) / length
     v_max, a_max = speed_bounds(mo)
-    limits = default_limits(params, max_speed=max(0.5, LIMIT_MARGIN * v_max),
-                            max_acceleration=max(5.0, LIMIT_MARGIN * a_max))
+    node = node_defaults()   # at least the node's limits (config/feed_axis.yaml)
+    limits = default_limits(params, max_speed=max(node["limits.max_speed"], LIMIT_MARGIN * v_max),
+                            max_acceleration=max(node["limits.max_acceleration"],
+                                                 LIMIT_MARGIN * a_max))
     travel = start * length + (mo.position - float(np.interp(grid[0], mo.t, mo.position)))
     if travel.min() < limits.travel_min or travel.max() > limits.travel_max:
         raise AnalysisError(

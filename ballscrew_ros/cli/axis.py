@@ -13,7 +13,6 @@ import argparse
 import signal
 import sys
 import threading
-from pathlib import Path
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
@@ -22,11 +21,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.node_settings import NODE_CONFIG
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.ros.parameters import check_overrides
 from ballscrew_ros.solvers.errors import ConvergenceError
-
-DEFAULT_PARAMS = Path(__file__).resolve().parent.parent / "config" / "feed_axis.yaml"
 
 
 def _executor(name: str):
@@ -77,8 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"feed_axis: {exc}", file=sys.stderr)
         return 2
-    defaults = ["--ros-args", "--params-file", str(DEFAULT_PARAMS), "--"]
-    args = ["feed_axis", *(defaults if DEFAULT_PARAMS.is_file() else []), *ros_args]
+    args = ["feed_axis", "--ros-args", "--params-file", str(NODE_CONFIG), "--", *ros_args]
     from ballscrew_ros.ros.node import FeedAxisNode
     stopping = _Stopping()
     try:

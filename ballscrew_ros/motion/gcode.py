@@ -22,6 +22,8 @@ import math
 import re
 from dataclasses import dataclass, field
 
+from ballscrew_ros.schema import check_number
+
 AXIS_LETTERS = "XYZABCUVW"
 MM, INCH = 1e-3, 25.4e-3       # m per program unit
 RAPID, FEED, DWELL = "rapid", "feed", "dwell"
@@ -70,6 +72,8 @@ def scaled(program: Program, factor: float) -> Program:
 
 _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
 _LOAD_KEYS = {"Z": "force_z", "AZ": "amplitude_z", "FREQ": "frequency"}
+#: the lowest value [unit] of each LOAD key (None: any finite number)
+_LOAD_RANGES = {"force_z": (None, "N"), "amplitude_z": (None, "N"), "frequency": (0.0, "Hz")}
 
 
 def _load_comment(text: str, line: int, load: Load) -> Load:
@@ -81,16 +85,12 @@ def _load_comment(text: str, line: int, load: Load) -> Load:
     for item in body[4:].split():
         key, _, value = item.partition("=")
         name = _LOAD_KEYS.get(key.upper())
-        try:
-            number = float(value)
-        except ValueError:
-            number = math.nan
-        if name is None or not math.isfinite(number):
+        if name is None:
             raise ProgramError(f"line {line}: LOAD comment word {item!r}: expected Z=<N>, "
                                "AZ=<N> or FREQ=<Hz>")
-        if name == "frequency" and number < 0:
-            raise ProgramError(f"line {line}: LOAD FREQ={number:g} must be ≥ 0 Hz")
-        values[name] = number
+        lo, unit = _LOAD_RANGES[name]
+        values[name] = check_number(f"line {line}: LOAD {key.upper()}", value, lo, unit=unit,
+                                    parse_text=True, error=ProgramError)
     return Load(**values)
 
 
@@ -167,9 +167,8 @@ def parse(text: str, axis_letter: str = "Z") -> Program:
                 else:
                     raise ProgramError(f"line {line}: unsupported word {word!r}")
             elif letter == "F":
-                if value <= 0:
-                    raise ProgramError(f"line {line}: feed {word!r} must be > 0")
-                feed = value * unit / 60.0
+                feed = check_number(f"line {line}: feed F", value, 0.0, lo_open=True,
+                                    error=ProgramError) * unit / 60.0
             elif letter == "P":
                 p_word = value
             elif letter == axis:
@@ -182,8 +181,9 @@ def parse(text: str, axis_letter: str = "Z") -> Program:
             else:
                 raise ProgramError(f"line {line}: unsupported word {word!r}")
         if dwell is not None:
-            if p_word is None or p_word < 0:
+            if p_word is None:
                 raise ProgramError(f"line {line}: G4 needs P<seconds ≥ 0>")
+            check_number(f"line {line}: G4 P", p_word, 0.0, unit="s", error=ProgramError)
             if target is not None:
                 raise ProgramError(f"line {line}: G4 with an axis word")
             program.blocks.append(Block(line, DWELL, position, None, p_word, load, code))

@@ -19,10 +19,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ballscrew_ros.node_settings import NODE_CONFIG
 from ballscrew_ros.ros.environment import local_ros_env
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"
-DEFAULT_PARAMS = CONFIG / "feed_axis.yaml"
 MACHINE_CONFIG = CONFIG / "machine"
 AXES = ("x", "y", "z")
 
@@ -114,7 +114,7 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
             for a in axes:
                 try:
                     nodes.append(FeedAxisNode(cli_args=["--ros-args", "--params-file",
-                                                        str(DEFAULT_PARAMS), *a.ros_args(extra)]))
+                                                        str(NODE_CONFIG), *a.ros_args(extra)]))
                 except (ValueError, ParameterError, ConvergenceError,
                         InvalidParameterValueException, InvalidParameterTypeException) as exc:
                     print(f"ballscrew-machine: {a.namespace}: {exc}", file=sys.stderr)

@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The feed_axis node's settings as plain data: the read-only structure fixed at start and the
-run-time settings, with the validation of a proposed set (``ValueError`` naming the parameter).
-No ROS: the node and replay build these from parameter values by name."""
+run-time settings, with the validation of a proposed set (``ValueError`` naming the parameter,
+the value and the range: the schema's checker on node_settings' descriptions). No ROS: the node
+and replay build these from parameter values by name."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any
 
-from ballscrew_ros.servo import DEFAULT_PROFILE, ProfileLimits, ServoLimits
+from ballscrew_ros.node_settings import RUNTIME, check_parameter
+from ballscrew_ros.servo import ProfileLimits, ServoLimits
 
 
 @dataclass(frozen=True)
@@ -52,7 +54,7 @@ class Settings:
     amplitude: tuple[float, float, float]     # N, harmonic excitation A (x, y, z)
     frequency: float                          # Hz, excitation f (ω = 2πf)
     gravity: tuple[float, float, float]       # m/s², added to the IMU's linear_acceleration
-    profile: ProfileLimits = DEFAULT_PROFILE  # servo.max_velocity/_acceleration/_jerk
+    profile: ProfileLimits                    # servo.max_velocity/_acceleration/_jerk
 
     @property
     def omega(self) -> float:
@@ -70,47 +72,18 @@ class Settings:
                                jerk=p.jerk))
 
 
-#: parameters that may change while the node runs (the rest are read-only)
-RUNTIME = ("speed_factor", "limits.max_speed", "limits.max_acceleration", "limits.max_force",
-           "command_timeout", "command_max_age", "max_lag", "excitation.amplitude",
-           "excitation.frequency", "imu.gravity", "servo.max_velocity", "servo.max_acceleration",
-           "servo.max_jerk")
-
-
-def _vector3(name: str, value: Any) -> tuple[float, float, float]:
-    try:
-        vec = tuple(float(x) for x in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected 3 numbers, got {value!r}") from None
-    if len(vec) != 3:
-        raise ValueError(f"{name}: expected 3 numbers (x, y, z), got {len(vec)}")
-    for axis, x in zip("xyz", vec):
-        if not math.isfinite(x):
-            raise ValueError(f"{name}[{axis}] = {x!r} is not finite")
-    return vec  # type: ignore[return-value]
-
-
 def runtime_settings(values: dict[str, Any]) -> Settings:
     """Settings from parameter values (name → Python value); ValueError names what is wrong."""
+    v = {name: check_parameter(name, values[name]) for name in RUNTIME}
     s = Settings(
-        speed_factor=float(values["speed_factor"]),
-        max_speed=float(values["limits.max_speed"]),
-        max_acceleration=float(values["limits.max_acceleration"]),
-        command_timeout=float(values["command_timeout"]),
-        max_force=float(values["limits.max_force"]),
-        command_max_age=float(values["command_max_age"]),
-        max_lag=float(values["max_lag"]),
-        amplitude=_vector3("excitation.amplitude", values["excitation.amplitude"]),
-        frequency=float(values["excitation.frequency"]),
-        gravity=_vector3("imu.gravity", values["imu.gravity"]),
-        profile=ProfileLimits(velocity=float(values["servo.max_velocity"]),
-                              acceleration=float(values["servo.max_acceleration"]),
-                              jerk=float(values["servo.max_jerk"])))
-    for name in ("speed_factor", "limits.max_speed", "limits.max_acceleration", "command_timeout",
-                 "limits.max_force", "command_max_age", "max_lag", "excitation.frequency",
-                 "servo.max_velocity", "servo.max_acceleration", "servo.max_jerk"):
-        if not math.isfinite(float(values[name])):
-            raise ValueError(f"{name} = {values[name]!r} is not finite")
+        speed_factor=v["speed_factor"], max_speed=v["limits.max_speed"],
+        max_acceleration=v["limits.max_acceleration"], command_timeout=v["command_timeout"],
+        max_force=v["limits.max_force"], command_max_age=v["command_max_age"],
+        max_lag=v["max_lag"], amplitude=v["excitation.amplitude"],
+        frequency=v["excitation.frequency"], gravity=v["imu.gravity"],
+        profile=ProfileLimits(velocity=v["servo.max_velocity"],
+                              acceleration=v["servo.max_acceleration"],
+                              jerk=v["servo.max_jerk"]))
     for axis, a in zip("xyz", s.amplitude):
         if abs(a) > s.max_force:
             raise ValueError(f"excitation.amplitude[{axis}] = {a:g} N exceeds limits.max_force "
@@ -120,15 +93,11 @@ def runtime_settings(values: dict[str, Any]) -> Settings:
 
 def structure(values: dict[str, Any]) -> Structure:
     """The read-only settings; ValueError names what is wrong."""
-    st = Structure(**{f.name: values[f.name] for f in fields(Structure)})
+    st = Structure(**{f.name: check_parameter(f.name, values[f.name]) for f in fields(Structure)})
     if st.publish_rate % st.pose_rate:
         raise ValueError(f"pose_rate = {st.pose_rate} Hz must divide publish_rate = "
                          f"{st.publish_rate} Hz")
-    if st.backend not in ("auto", "fast", "reference"):
-        raise ValueError(f"backend = {st.backend!r} is not one of auto, fast, reference")
     return st
-
-
 
 
 def settings_values(s: Settings) -> dict[str, Any]:

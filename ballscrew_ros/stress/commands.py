@@ -14,12 +14,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import default_limits
 
-FRAME = "feed_axis_base"           # the node's default frame_id
-JOINT = "feed_axis_joint"          # the node's default joint_name
-MAX_SPEED, MAX_FORCE, MAX_AGE = 0.5, 20000.0, 1.0   # the node's default limits (feed_axis.yaml)
+_NODE = node_defaults()            # the node's defaults, outside a namespace
+FRAME, JOINT = _NODE["frame_id"], _NODE["joint_name"]
+MAX_SPEED, MAX_FORCE, MAX_AGE = (_NODE[k] for k in ("limits.max_speed", "limits.max_force",
+                                                   "command_max_age"))
 STALE = 5.0                        # s: an old or future stamp, well past command_max_age
 NAN, INF = math.nan, math.inf
 

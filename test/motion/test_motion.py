@@ -13,7 +13,14 @@ from ballscrew_ros.motion.profile import PositionProfile, profile_duration
 from ballscrew_ros.motion.trajectory import Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.params import load_params
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
-from ballscrew_ros.session import POSITION, TRAJECTORY, AxisCommand, Samples, Session
+from ballscrew_ros.session import (
+    POSITION,
+    TRAJECTORY,
+    AxisCommand,
+    Samples,
+    Session,
+    default_limits,
+)
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
 PROFILE = ProfileLimits(velocity=0.1, acceleration=1.0, jerk=20.0)
@@ -75,7 +82,7 @@ def test_three_point_trajectory_passes_its_points(with_acc):
 
 
 def test_trajectory_checks_name_the_point():
-    lim = ServoLimits()
+    lim = default_limits(FAST)
     with pytest.raises(ValueError, match=r"points\[1\].time_from_start"):
         check_points((TrajectoryPoint(0.5, 0.5), TrajectoryPoint(0.4, 0.5)), lim)
     with pytest.raises(ValueError, match=r"points\[0\].positions.*soft travel"):

@@ -15,7 +15,7 @@ import pytest
 from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Load, ProgramError, parse
 from ballscrew_ros.motion.program import LOAD_LEAD, PLAN_MARGIN, plan, run_offline
 from ballscrew_ros.params import load_params
-from ballscrew_ros.servo import ServoLimits
+from ballscrew_ros.session import default_limits
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
 PROGRAMS = Path(__file__).resolve().parents[2] / "config" / "programs"
@@ -24,7 +24,11 @@ PROGRAMS = Path(__file__).resolve().parents[2] / "config" / "programs"
 @pytest.mark.parametrize("text,line,word", [
     ("G21\nG1 Z1 F100\nG2 Z2", 3, "G2"), ("G0 Z1\n\nM3", 3, "M3"),
     ("(ok)\nG1 Z1 F100 S200", 2, "S200"), ("G0 Z1 T1", 1, "T1"), ("G1 Z1", 1, "F"),
-    ("G4", 1, "P"), ("G0 Z1 (LOAD Q=3)", 1, "Q=3"), ("G0 Z1 ?", 1, "?")])
+    ("G4", 1, "P"), ("G0 Z1 (LOAD Q=3)", 1, "Q=3"), ("G0 Z1 ?", 1, "?"),
+    ("G21\nG1 Z1 F0", 2, "F = 0 is out of range (0,"), ("G4 P-1", 1, "P = -1 s is out of range"),
+    ("(LOAD FREQ=-5)\nG0 Z1", 1, "FREQ = -5 Hz is out of range [0,"),
+    ("G0 Z1 (LOAD Z=abc)", 1, "Z: expected a number, got 'abc'"),
+    ("G0 Z1 (LOAD AZ=inf)", 1, "AZ: inf is not finite")])
 def test_rejected_words_name_their_line(text, line, word):
     with pytest.raises(ProgramError, match=rf"line {line}:.*{__import__('re').escape(word)}"):
         parse(text)
@@ -48,7 +52,7 @@ def test_modes_units_dwell_and_loads():
 
 
 def test_duration_covers_distance_over_feed_and_the_acceleration_phases():
-    limits = ServoLimits()
+    limits = default_limits(FAST)        # the node's defaults (config/feed_axis.yaml)
     a, j = PLAN_MARGIN * limits.profile.acceleration, PLAN_MARGIN * limits.profile.jerk
     for feed_mm_min in (200, 800, 5000):
         (pb,) = plan(parse(f"G1 Z20 F{feed_mm_min}"), 0.5, limits)
@@ -61,7 +65,7 @@ def test_duration_covers_distance_over_feed_and_the_acceleration_phases():
 
 def test_target_beyond_the_travel_is_refused():
     with pytest.raises(ProgramError, match="line 1: travel 600.000 mm .*soft travel limits"):
-        plan(parse("G0 Z600"), 0.5, ServoLimits())
+        plan(parse("G0 Z600"), 0.5, default_limits(FAST))
 
 
 def test_offline_run_reaches_the_program_end():
@@ -71,7 +75,7 @@ def test_offline_run_reaches_the_program_end():
     assert s["blocks"] == 3 and abs(s["final_position_m"]) < 1e-6    # back at zero, unloaded
     assert s["duration_s"] >= sum(pb.duration for pb in r.planned) + 2 * LOAD_LEAD - 1e-3
     assert [pb.lead for pb in r.planned] == [LOAD_LEAD, 0.0, LOAD_LEAD]
-    assert s["max_velocity_m_s"] <= ServoLimits().profile.velocity * 1.01
+    assert s["max_velocity_m_s"] <= default_limits(FAST).profile.velocity * 1.01
     assert all(np.isfinite([row["vibration_rms_m"] for row in r.run.rows]))
     assert r.run.rows[0]["loaded_balls"] < r.run.rows[2]["loaded_balls"]   # 2 kN unloads some
 

@@ -26,10 +26,10 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.reader import read_messages
+from ballscrew_ros.node_settings import default_profile
 from ballscrew_ros.replay import replay
-from ballscrew_ros.servo import ProfileLimits
 
-LIMITS = ProfileLimits()      # the node's defaults: servo.max_velocity, _acceleration, _jerk
+LIMITS = default_profile()    # the node's defaults: servo.max_velocity, _acceleration, _jerk
 
 
 @pytest.fixture

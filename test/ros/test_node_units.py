@@ -10,15 +10,16 @@ import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
-from ballscrew_ros.ros.parameters import NODE_PARAMETERS, check_overrides
+from ballscrew_ros.ros.parameters import check_overrides
 from ballscrew_ros.ros.recorder import settings_from_message, settings_message
 from ballscrew_ros.ros.settings import RUNTIME, runtime_settings, settings_values, structure
 from ballscrew_ros.session import Session
 
-DEFAULTS = {name: default for name, (default, _) in NODE_PARAMETERS.items()}
+DEFAULTS = node_defaults()
 
 
 def test_velocity_checks_name_the_field():
@@ -63,6 +64,20 @@ def test_settings_validation_and_round_trip():
         runtime_settings({**DEFAULTS, "imu.gravity": [9.8]})
     with pytest.raises(ValueError, match="pose_rate = 300 Hz must divide"):
         structure({**DEFAULTS, "pose_rate": 300})
+    # the schema's checker: parameter, value and range (a replay or a bag's settings meet it too)
+    with pytest.raises(ValueError, match=r"^limits\.max_speed = 50 m/s is out of range "
+                                         r"\[1e-06, 10\] m/s$"):
+        runtime_settings({**DEFAULTS, "limits.max_speed": 50.0})
+    with pytest.raises(ValueError, match=r"^speed_factor: nan is not finite$"):
+        runtime_settings({**DEFAULTS, "speed_factor": math.nan})
+    with pytest.raises(ValueError, match=r"^imu\.gravity\[z\]: inf is not finite$"):
+        runtime_settings({**DEFAULTS, "imu.gravity": [0.0, 0.0, math.inf]})
+    with pytest.raises(ValueError, match=r"^start_position = 1\.5 is out of range \[0\.001, "):
+        structure({**DEFAULTS, "start_position": 1.5})
+    with pytest.raises(ValueError, match=r"^backend: 'gpu' is not one of auto, fast, reference"):
+        structure({**DEFAULTS, "backend": "gpu"})
+    with pytest.raises(ValueError, match=r"^publish_clock: expected true or false, got 1"):
+        structure({**DEFAULTS, "publish_clock": 1})
 
 
 def test_driver_applies_latest_valid_command_and_resets_continuously():

@@ -1,0 +1,231 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The feed_axis node's parameters in the schema layer, without ROS.
+
+Each parameter is described once here (:data:`NODE_PARAMETERS`: type, range, unit,
+description, when it may change, whether its default takes the node's namespace); its default
+value is written once, in the shipped ``config/feed_axis.yaml`` (the node's params file, loaded
+by default), and read from there by :func:`node_defaults`. ros/parameters.py turns the
+descriptions into ParameterDescriptors, ros/settings.py checks values with them, and the offline
+runs (Session, ballscrew-sim, ballscrew-program) take their servo limits from the same defaults
+(:func:`default_profile`, session.default_limits).
+
+Two exceptions, both by design:
+
+- ``model.*`` in feed_axis.yaml are overrides of the model tree (params.py; its defaults are
+  config/ballscrew.yaml): checked here against that schema, declared by ros/parameters.py.
+- The frames and the joint (``namespaced``) default to a base name under the node's namespace
+  (/x_axis → x_axis/feed_axis_base). A value in a params file is a value the user chose, never
+  prefixed, so the shipped file cannot hold them: their base names are written here, and the
+  file's comment names them (test/test_schema.py checks that the two agree).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ballscrew_ros.params import ParameterError, load_params
+from ballscrew_ros.schema import Spec, check_value
+from ballscrew_ros.servo import ProfileLimits
+from ballscrew_ros.yaml_io import YamlInputError, read_yaml_file
+
+NODE_CONFIG = Path(__file__).resolve().parent / "config" / "feed_axis.yaml"
+#: the section of a ROS params file that applies to every node
+ROS_SECTION = ("/**", "ros__parameters")
+MODEL_PREFIX = "model."
+
+#: when a parameter may change: fixed at the start (read-only); a run-time setting (checked as a
+#: whole by ros/settings.runtime_settings); or read when it is used (record.path, by
+#: ~/record/start)
+FIXED, RUN_TIME, WHEN_USED = "fixed", "run-time", "when used"
+
+
+@dataclass(frozen=True)
+class NodeParameter:
+    """One node parameter: its type (bool, int, float, str; list = three floats x, y, z), its
+    Spec (range, unit; ``doc`` is the description, with ``{unit}`` where the unit goes and
+    ``{choices}`` for the allowed words), when it may change, and for a frame or joint name the
+    base name its default puts under the node's namespace."""
+
+    kind: type
+    spec: Spec
+    change: str = FIXED
+    namespaced: str = ""
+
+    @property
+    def read_only(self) -> bool:
+        return self.change == FIXED
+
+    def description(self) -> str:
+        return self.spec.doc.format(unit=self.spec.unit, choices=" | ".join(self.spec.choices))
+
+
+def _p(kind: type, doc: str, lo: float | None = None, hi: float | None = None, *,
+       unit: str = "", change: str = FIXED, choices: tuple[str, ...] = (),
+       namespaced: str = "") -> NodeParameter:
+    return NodeParameter(kind, Spec(lo, hi, choices=choices, unit=unit, doc=doc), change,
+                         namespaced)
+
+
+#: every parameter of the node but ``model.*``, by name (declared in this order)
+NODE_PARAMETERS: dict[str, NodeParameter] = {
+    "publish_rate": _p(int, "imu, accel, deflection = model output rate [{unit}]", 1, 20000,
+                       unit="Hz"),
+    "pose_rate": _p(int, "pose, joint_states, contact [{unit}]; divides publish_rate", 1, 20000,
+                    unit="Hz"),
+    "publish_clock": _p(bool, "publish /clock (model time)"),
+    "cmd_vel_stamped": _p(bool, "cmd_vel is TwistStamped (false: Twist)"),
+    "start_position": _p(float, "nut position ξ = z_nut/L at start [-]", 0.001, 0.999),
+    "fixed_position": _p(bool, "hold ξ constant however far the nut travels"),
+    "backend": _p(str, "integrator backend: {choices}", choices=("auto", "fast", "reference")),
+    "frame_id": _p(str, "axis base frame: pose, accel, commands", namespaced="feed_axis_base"),
+    "imu_frame_id": _p(str, "frame of the accelerometer (nut end face)",
+                       namespaced="accelerometer"),
+    "joint_name": _p(str, "the prismatic joint in joint_states", namespaced="feed_axis_joint"),
+    "diagnostics_period": _p(float, "/diagnostics period [{unit}, wall clock]", 0.1, 60.0,
+                             unit="s"),
+    "speed_factor": _p(float, "model time per wall time; 0 = at once [-]", 0.0, 1000.0,
+                       change=RUN_TIME),
+    "limits.max_speed": _p(float, "feed speed limit [{unit}]", 1e-6, 10.0, unit="m/s",
+                           change=RUN_TIME),
+    "limits.max_acceleration": _p(float, "feed acceleration limit [{unit}]", 1e-6, 1000.0,
+                                  unit="m/s^2", change=RUN_TIME),
+    "servo.max_velocity": _p(float, "planned motion, rapids [{unit}]; capped at limits.max_speed",
+                             1e-6, 10.0, unit="m/s", change=RUN_TIME),
+    "servo.max_acceleration": _p(
+        float, "planned motion [{unit}]; capped at limits.max_acceleration", 1e-6, 1000.0,
+        unit="m/s^2", change=RUN_TIME),
+    "servo.max_jerk": _p(float, "planned motion jerk [{unit}]", 1e-3, 1e6, unit="m/s^3",
+                         change=RUN_TIME),
+    "limits.max_force": _p(float, "largest accepted force component [{unit}]", 0.0, 1e6,
+                           unit="N", change=RUN_TIME),
+    "command_timeout": _p(float, "ramp to 0 without a fresh cmd_vel [{unit} model time]; 0 = off",
+                          0.0, 3600.0, unit="s", change=RUN_TIME),
+    "command_max_age": _p(
+        float, "reject commands stamped further than this from now [{unit}]; 0 = off", 0.0, 1e9,
+        unit="s", change=RUN_TIME),
+    "max_lag": _p(
+        float, "wall time the pacing may fall behind before it stops catching up [{unit}]", 0.0,
+        60.0, unit="s", change=RUN_TIME),
+    "excitation.amplitude": _p(list, "harmonic force amplitude on the worktable x, y, z [{unit}]",
+                               unit="N", change=RUN_TIME),
+    "excitation.frequency": _p(float, "harmonic force frequency f [{unit}], ω=2πf", 0.0, 20000.0,
+                               unit="Hz", change=RUN_TIME),
+    "imu.gravity": _p(list, "added to the IMU reading (piezo: 0) x, y, z [{unit}]",
+                      unit="m/s^2", change=RUN_TIME),
+    "record.path": _p(str, "bag directory to record to (must not exist); empty = off",
+                      change=WHEN_USED),
+    "record.flush_period": _p(float, "bag flush period: at most this much is lost on a kill "
+                              "[{unit}]", 0.01, 60.0, unit="s"),
+    "axis.gravity_axial": _p(
+        float, "gravity along the screw axis z [{unit}]: the table weight m·g_z is an axial load; "
+        "0 = horizontal axis, -9.80665 = vertical, z up", -20.0, 20.0, unit="m/s^2"),
+    "foxglove.port": _p(int, "Foxglove WebSocket live view port (e.g. 8765); 0 = off", 0, 65535),
+    "foxglove.address": _p(str, "address the live view binds to (127.0.0.1: this machine only)"),
+    "model_params_file": _p(str, "model parameter YAML (partial tree); empty = shipped defaults"),
+}
+
+#: parameters that may change while the node runs, as one checked set of settings
+RUNTIME = tuple(name for name, p in NODE_PARAMETERS.items() if p.change == RUN_TIME)
+#: what each type is called in a message
+TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string",
+              list: "a list of numbers [x, y, z]"}
+
+
+def check_parameter(name: str, value: Any, error: type[ValueError] = ValueError) -> Any:
+    """``value`` of the parameter ``name`` checked against its description (type, range,
+    choices) with the schema's checker; ``error`` names the parameter, value and range."""
+    p = NODE_PARAMETERS[name]
+    return check_value(name, p.kind, p.spec, value, error, parse_text=False)
+
+
+def has_yaml_type(kind: type, value: Any) -> bool:
+    """Whether a value read from YAML is of ``kind`` exactly, as rcl types it: rcl reads the
+    params file too and refuses an integer for a floating-point parameter (and 1 for true)."""
+    if kind is list:
+        return type(value) is list and len(value) == 3 and all(type(x) is float for x in value)
+    return type(value) is kind
+
+
+def ros_parameters(tree: Any, source: str) -> dict[str, Any]:
+    """The dotted names and values of a params file's ``/**: ros__parameters:`` section."""
+    section = tree
+    for key in ROS_SECTION:
+        if not isinstance(section, Mapping) or not isinstance(section.get(key), Mapping):
+            raise ParameterError(f"{source}: expected a '/**: ros__parameters:' mapping")
+        section = section[key]
+    return _dotted(section, "")
+
+
+def _dotted(tree: Mapping[str, Any], prefix: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        if isinstance(value, Mapping):
+            out.update(_dotted(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def read_node_defaults(path: str | Path = NODE_CONFIG) -> dict[str, Any]:
+    """The node's defaults from the params file ``path``: every described parameter but the
+    namespaced ones, each of its exact type and in range; ``model.*`` keys of the model tree
+    with values it accepts; nothing else. The namespaced ones take their base name.
+    ParameterError names the file and the key."""
+    try:
+        values = ros_parameters(read_yaml_file(path), str(path))
+    except YamlInputError as exc:
+        raise ParameterError(str(exc)) from None
+    model = {k.removeprefix(MODEL_PREFIX): v for k, v in values.items()
+             if k.startswith(MODEL_PREFIX)}
+    try:   # names a key that is not the model's, or a value out of its range
+        load_params(overrides=model)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {MODEL_PREFIX}{exc}") from None
+    out: dict[str, Any] = {}
+    for name, p in NODE_PARAMETERS.items():
+        if p.namespaced:
+            if name in values:
+                raise ParameterError(f"{path}: {name}: defaults to {p.namespaced!r} under the "
+                                     "node's namespace; a value here would not be prefixed")
+            out[name] = p.namespaced
+            continue
+        if name not in values:
+            raise ParameterError(f"{path}: {name}: missing")
+        value = values[name]
+        if not has_yaml_type(p.kind, value):
+            raise ParameterError(f"{path}: {name}: expected {TYPE_WORDS[p.kind]} (YAML type "
+                                 f"{p.kind.__name__}), got {type(value).__name__} {value!r}")
+        try:
+            out[name] = check_parameter(name, value, ParameterError)
+        except ParameterError as exc:
+            raise ParameterError(f"{path}: {exc}") from None
+        if p.kind is list:   # declared as the list rcl reads (a DOUBLE_ARRAY)
+            out[name] = list(out[name])
+    unknown = [k for k in values if k not in NODE_PARAMETERS and not k.startswith(MODEL_PREFIX)]
+    if unknown:
+        raise ParameterError(f"{path}: {unknown[0]}: not a parameter of the node")
+    return out
+
+
+@functools.cache
+def _shipped_defaults() -> dict[str, Any]:
+    return read_node_defaults(NODE_CONFIG)
+
+
+def node_defaults() -> dict[str, Any]:
+    """The node's default parameter values (the shipped config/feed_axis.yaml), by name: a
+    copy, the file is read once."""
+    return copy.deepcopy(_shipped_defaults())
+
+
+@functools.cache
+def default_profile() -> ProfileLimits:
+    """The node's default limits of planned motion (servo.*), for offline runs too."""
+    d = node_defaults()
+    return ProfileLimits(velocity=d["servo.max_velocity"],
+                         acceleration=d["servo.max_acceleration"], jerk=d["servo.max_jerk"])
