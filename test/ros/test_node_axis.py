@@ -257,8 +257,11 @@ def test_reset_service(axis):
     probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-3, "1 mm of travel", axis=proc)
     res = probe.answer(Trigger, "/feed_axis/reset", Trigger.Request())
     assert res.success, res.message
-    t_reset = last_time(probe, "/joint_states")
-    until_model_time(probe, proc, "/joint_states", t_reset + 0.02)
+    # the answer says the reset is queued; the probe may still be receiving periods from before
+    # it (the node runs ahead of its subscribers at speed_factor 0), so wait for the reset itself
+    probe.wait_for(lambda: abs(joints(probe)[1][-1] - z_start) < 1e-7, "the start position",
+                   axis=proc)
+    until_model_time(probe, proc, "/joint_states", last_time(probe, "/joint_states") + 0.02)
     t, z, vel = joints(probe)
     assert np.all(np.diff(t) > 0)                    # model time goes on across the reset
     assert abs(z[-1] - z_start) < 1e-7 and abs(vel[-1]) < 1e-6
