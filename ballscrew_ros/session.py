@@ -8,6 +8,7 @@ Time is model time throughout (s); a command takes effect at the next output per
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
 
@@ -67,9 +68,7 @@ class Samples:
     @staticmethod
     def empty(n: int) -> Samples:
         """n rows to fill (zeros)."""
-        blank = Samples()
-        return Samples(**{f.name: np.zeros((n,) + getattr(blank, f.name).shape[1:])
-                          for f in fields(Samples)})
+        return Samples(**{name: np.zeros((n, *row)) for name, row in _row_shapes().items()})
 
     @staticmethod
     def concat(parts: list[Samples]) -> Samples:
@@ -77,6 +76,13 @@ class Samples:
             return Samples()
         return Samples(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
                           for f in fields(Samples)})
+
+
+@functools.cache
+def _row_shapes() -> dict[str, tuple[int, ...]]:
+    """The shape of one row of each Samples field (once: the node makes a Samples per period)."""
+    blank = Samples()
+    return {f.name: getattr(blank, f.name).shape[1:] for f in fields(Samples)}
 
 
 VELOCITY, POSITION, TRAJECTORY = "velocity", "position", "trajectory"

@@ -86,6 +86,8 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
+    from ballscrew_ros.ros import polled
+
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id)
     node = rclpy.create_node("node_bench", context=ctx)
@@ -96,14 +98,17 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
     counting = [False]
     first_topic = next(iter(topics))
 
-    def counter(topic: str):
-        def cb(_msg) -> None:
-            seen.add(topic)
+    def count() -> None:
+        """Take what arrived on every counted topic (polled: this process must not spend the
+        CPU it measures on an executor's per-message overhead)."""
+        for topic, sub in subs.items():
+            got = polled.take(sub, 100_000)
+            if got:
+                seen.add(topic)
             if counting[0]:
-                w.counts[topic] += 1
+                w.counts[topic] += len(got)
                 if topic == first_topic:
-                    w.arrivals.append(time.monotonic())
-        return cb
+                    w.arrivals += [info["received_timestamp"] * 1e-9 for _, info in got]
 
     def on_diag(m) -> None:
         if counting[0]:
@@ -111,24 +116,29 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
                 w.diags.setdefault(st.name.split(":")[0], []).append(
                     {kv.key: kv.value for kv in st.values})
 
-    for topic, msg_type in topics.items():
-        node.create_subscription(msg_type, topic, counter(topic), 1000, raw=raw)
+    group = polled.PolledGroup()
+    subs = {topic: node.create_subscription(msg_type, topic, lambda _m: None, 1000, raw=raw,
+                                            callback_group=group)
+            for topic, msg_type in topics.items()}
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     try:
         end = time.monotonic() + START_TIMEOUT
         while len(seen) < len(topics):
             ex.spin_once(timeout_sec=0.1)
+            count()
             if any(p.poll() is not None for p in procs) or time.monotonic() > end:
                 raise RuntimeError(f"the node(s) did not start publishing "
                                    f"{sorted(set(topics) - seen)}")
         warm = time.monotonic() + WARMUP
         while time.monotonic() < warm:
             ex.spin_once(timeout_sec=0.05)
+            count()
         counting[0] = True
         t0, s0 = time.monotonic(), time.process_time()
         c0 = {p.pid: cpu_seconds(p.pid) for p in procs}
         while time.monotonic() < t0 + seconds:
-            ex.spin_once(timeout_sec=0.05)
+            ex.spin_once(timeout_sec=0.01)   # /diagnostics
+            count()
         w.wall = time.monotonic() - t0
         w.cpu = {pid: cpu_seconds(pid) - c for pid, c in c0.items()}
         w.own_cpu = time.process_time() - s0

@@ -2,10 +2,14 @@
 """The ``feed_axis`` node: the model as a real-time virtual CNC feed axis (a thin adapter on
 :class:`~ballscrew_ros.session.Session`).
 
-Two threads. The executor thread runs the subscriptions, services and parameter callbacks; they
-only put what arrived into a lock-protected hand-over slot and return at once (no callback ever
-waits for the simulation). The simulation thread takes the slot once per output period, applies
-it (:class:`~ballscrew_ros.ros.driver.AxisDriver`; recording start/stop too, so only this thread
+Two threads. The executor thread runs the services and parameter callbacks; they only put what
+arrived into a lock-protected hand-over slot and return at once (no callback ever waits for the
+simulation). The command subscriptions are in a callback group the executor leaves alone
+(:mod:`~ballscrew_ros.ros.polled`): the simulation thread takes the commands that arrived itself,
+so a stream of commands costs no executor wake-up and no GIL hand-off per message (at 2 kHz of
+commands those cost the model a fifth of its real time). The simulation thread takes the slot
+and the commands once per output period, applies them
+(:class:`~ballscrew_ros.ros.driver.AxisDriver`; recording start/stop too, so only this thread
 touches a recorder), advances the model one output period, publishes and records, then sleeps to
 an absolute deadline on the monotonic clock (period / speed_factor apart). When the model cannot
 keep up, model time falls behind: no physics is skipped, the overrun is counted, and once the lag
@@ -23,6 +27,7 @@ call even when it prints nothing).
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -53,7 +58,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
 from ballscrew_ros.params import ModelParams, to_dict
-from ballscrew_ros.ros import cdr, command_msgs, convert
+from ballscrew_ros.ros import cdr, command_msgs, convert, polled
 from ballscrew_ros.ros.driver import (
     CMD_FORCE,
     CMD_POSITION,
@@ -78,9 +83,16 @@ from ballscrew_ros.ros.settings import RUNTIME, Settings, Structure, runtime_set
 from ballscrew_ros.session import Samples, Session, default_limits
 from ballscrew_ros.solvers.errors import ConvergenceError
 
-#: commands kept between two output periods before the oldest are dropped (and counted)
+#: commands kept in the hand-over slot between two output periods before the oldest are dropped
+#: (and counted)
 MAX_PENDING = 10000
-#: subscription depth of the command topics: 0.5 s of a 2 kHz stream while the executor is busy
+#: commands taken from one input in one output period (4 kHz at 1 kHz output): the model's
+#: period is bounded under a flood of valid commands, whose surplus waits in the subscription
+#: queue and, once that is full, is lost there (and counted, by sequence numbers)
+MAX_TAKEN = 4
+#: output periods between two looks at the inputs that have no publisher
+SWEEP_EVERY = 10
+#: subscription depth of the command topics: 0.5 s of a 2 kHz stream while the simulation stalls
 COMMAND_DEPTH = 1000
 #: request queue of each service: a burst of parallel calls is answered, not dropped
 SERVICE_DEPTH = 1000
@@ -89,6 +101,10 @@ MAX_REASONS = 8     # distinct rejection reasons named in one summary (the rest 
 LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
               "travel": "soft travel limit reached: decelerating to a stop",
               "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding"}
+#: GIL switch interval while an axis runs [s]: a thread waiting for the GIL asks its holder to
+#: drop it only after this long (5 ms by default, five output periods), so a busy executor
+#: thread (a flood of commands) or a second axis would delay every period of the paced thread
+GIL_SWITCH_INTERVAL = 2e-4
 STOP = None   # a record operation: detach and finalize the recorder
 
 
@@ -199,6 +215,7 @@ class FeedAxisNode(Node):
         self._rejections: dict[str, int] = {}   # each reason (the first few) → count, likewise
         self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag")}
         self._said_once: set[str] = set()
+        self._sweep = 0   # output periods since all inputs were looked at (mod SWEEP_EVERY)
 
         qos = QoSOverridingOptions.with_default_policies()
         outputs = {"pose": (PoseStamped, "worktable/pose"),
@@ -218,15 +235,15 @@ class FeedAxisNode(Node):
         self.topics = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
         self.live = self._live_view(values["foxglove.address"], values["foxglove.port"])
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist
-        self.create_subscription(vel_type, "cmd_vel", lambda m, i: self._receive(CMD_VEL, m, i),
-                                 COMMAND_DEPTH)
-        self.create_subscription(WrenchStamped, "cmd_force",
-                                 lambda m, i: self._receive(CMD_FORCE, m, i), COMMAND_DEPTH)
-        for kind, msg_type in ((CMD_POSITION, PointStamped), (JOINT_COMMANDS, JointState),
-                               (JOINT_TRAJECTORY, JointTrajectory)):   # motion inputs
-            self.create_subscription(msg_type, kind,
-                                     lambda m, i, kind=kind: self._receive(kind, m, i),
-                                     COMMAND_DEPTH)
+        group = polled.PolledGroup()
+        #: (kind, subscription) of every command input, taken by the simulation thread
+        self.command_subscriptions = [
+            (kind, self.create_subscription(
+                msg_type, kind, lambda m, i, kind=kind: self._receive(kind, m, i),
+                COMMAND_DEPTH, callback_group=group))
+            for kind, msg_type in ((CMD_VEL, vel_type), (CMD_FORCE, WrenchStamped),
+                                   (CMD_POSITION, PointStamped), (JOINT_COMMANDS, JointState),
+                                   (JOINT_TRAJECTORY, JointTrajectory))]
         self.command_topics = {kind: self.topic(kind) for kind in COMMAND_KINDS}
         service_qos = QoSProfile(depth=SERVICE_DEPTH)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos)
@@ -292,7 +309,8 @@ class FeedAxisNode(Node):
 
     # -- executor thread: put and return ------------------------------------------------------
     def _receive(self, kind: str, msg: Any, info: dict[str, Any] | None = None) -> None:
-        """A command subscription's callback (with its MessageInfo, for the lost count)."""
+        """A command subscription's callback (with its MessageInfo, for the lost count), for an
+        executor that runs callbacks whatever their group says (the events executor)."""
         if info is not None:
             self.gaps.seen(info)
         self.slot.put(Received(kind, msg, self.now_ns()))
@@ -364,6 +382,7 @@ class FeedAxisNode(Node):
 
     # -- simulation thread --------------------------------------------------------------------
     def start(self) -> None:
+        sys.setswitchinterval(min(sys.getswitchinterval(), GIL_SWITCH_INTERVAL))  # process-wide
         self._thread.start()
 
     def stop(self) -> None:
@@ -400,6 +419,7 @@ class FeedAxisNode(Node):
         n = 0
         while not self._stop.is_set():
             taken = self.slot.take()
+            taken.handover.received += self._take_commands()
             self._handover(taken)
             if taken.handover.settings is not None:
                 deadline = time.monotonic()   # a new speed_factor paces from now
@@ -441,6 +461,26 @@ class FeedAxisNode(Node):
             if now >= next_diag:
                 next_diag = now + st.diagnostics_period
                 self._diagnostics(samples)
+
+    def _take_commands(self) -> list[Received]:
+        """The commands that arrived since the last period (at most MAX_TAKEN of each input: the
+        rest wait for the next ones), in the order they arrived on any of the inputs."""
+        self._sweep = (self._sweep + 1) % SWEEP_EVERY
+        got: list[tuple[int, str, Any]] = []
+        for kind, sub in self.command_subscriptions:
+            # an input nobody publishes on is looked at every SWEEP_EVERY periods only (what a
+            # publisher left before it went away): a take costs ~4x a publisher count
+            if self._sweep and not sub.handle.get_publisher_count():
+                continue
+            for msg, info in polled.take(sub, MAX_TAKEN):
+                self.gaps.seen(info)
+                got.append((info.get("received_timestamp", 0), kind, msg))
+        if not got:
+            return []
+        if len(got) > 1:
+            got.sort(key=lambda g: g[0])   # stable: one input's messages keep their order
+        now = self.now_ns()
+        return [Received(kind, msg, now) for _, kind, msg in got]
 
     def _handover(self, taken: Taken) -> None:
         h = taken.handover

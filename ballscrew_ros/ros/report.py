@@ -48,9 +48,11 @@ class AxisReport:
 
     def sample(self, s: Samples, i: int) -> list[str]:
         """Count limit hits and contact loss; the limits newly hit (for a warning)."""
-        if np.any(s.loaded_balls[i] == 0):
+        if 0.0 in s.loaded_balls[i].tolist():   # as Python floats: per period, cheaper
             self.contact_loss_periods += 1
         bits = int(s.limited[i])
+        if not bits and not self.limited_now:      # the usual period: nothing limited
+            return []
         now = {name for name, b in LIMIT_BITS.items() if bits >> b & 1}
         new = sorted(now - self.limited_now)
         for name in new:

@@ -18,6 +18,7 @@ from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
@@ -265,3 +266,14 @@ def test_reset_service(axis):
     t, z, vel = joints(probe)
     assert np.all(np.diff(t) > 0)                    # model time goes on across the reset
     assert abs(z[-1] - z_start) < 1e-7 and abs(vel[-1]) < 1e-6
+
+
+def test_a_command_whose_publisher_is_gone_is_applied(axis):
+    # `ros2 topic pub --once`: one command, then the publisher is gone; the simulation thread,
+    # which takes the commands itself, still applies it
+    proc, probe = start_axis(axis, 69, "command_timeout:=0.0")
+    pub = probe.publisher(TwistStamped, "cmd_vel")
+    pub.publish(twist(0.02))
+    pub.wait_for_all_acked(Duration(seconds=10))
+    probe.node.destroy_publisher(pub)
+    probe.wait_for(lambda: joints(probe)[2].max() > 0.019, "the commanded speed", axis=proc)

@@ -130,7 +130,9 @@ def test_bag_reads_back_with_rosbags_and_mcap(live):
                 cmd_vel.append(msg.twist.linear.z)
     assert counts["/worktable/imu"] == len(rb_imu) > 100
     assert cmd_vel[0] == 0.02 and math.isnan(cmd_vel[1]) and cmd_vel[2] == -0.01
-    assert counts["/feed_axis/reset"] == 1 and counts["/feed_axis/applied_parameters"] == 1
+    # set_parameters (not atomically) applies its two parameters one after the other: the
+    # simulation thread may take them at one output boundary or at two
+    assert counts["/feed_axis/reset"] == 1 and counts["/feed_axis/applied_parameters"] in (1, 2)
     with open(next(bag.glob("*.mcap")), "rb") as f:
         mc_imu = {m.log_time: deserialize_message(m.data, Imu).linear_acceleration.z
                   for _, _, m in make_reader(f).iter_messages(topics=["/worktable/imu"])}
