@@ -37,6 +37,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.bag.types import canonical_cdr
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.command_msgs import following_error_msg
@@ -146,13 +147,16 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
            flush_period: float = 1.0) -> ReplayResult:
     """Replay ``bag`` into a new bag ``out`` (never overwritten); ReplayError/BagError."""
     desc = describe(bag)
+    # a parameter newer than the recording (axis.gravity_axial, foxglove.*, ...) has the
+    # default it had before it existed
+    parameters = {**node_defaults(), **desc.parameters}
     try:
-        st: Structure = structure(desc.parameters)
-        settings = runtime_settings(desc.parameters)
+        st: Structure = structure(parameters)
+        settings = runtime_settings(parameters)
         session = Session(desc.model, position=st.start_position,
                           output_period=st.output_period, backend=backend or desc.backend,
                           limits=default_limits(desc.model), fixed_position=st.fixed_position,
-                          axial_weight=float(desc.parameters.get("axis.gravity_axial", 0.0))
+                          axial_weight=float(parameters["axis.gravity_axial"])
                           * desc.model.geometry.table_mass)
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
