@@ -8,6 +8,11 @@ process, so that importing the package changes nothing in the importer's process
   processes (study workers start with ``spawn`` and load numpy afresh); a BLAS already loaded in
   this process is limited through OpenBLAS's own call. A value the user set wins.
 - Figures without a display (PNG files): matplotlib's Agg backend, unless MPLBACKEND is set.
+- A fixed glibc mmap threshold (MMAP_THRESHOLD): a recording allocates and frees MiB-sized
+  buffers (a chunk, its compressed copy) all the time; glibc raises its threshold after the
+  first such free and serves the next ones from the heap, where they fragment it and the node
+  grew 0.2–0.5 MB/min while recording (issue 16, D13), never while not. Mapped, they go back to
+  the system when freed. MALLOC_MMAP_THRESHOLD_ set by the user wins (glibc reads it itself).
 """
 
 from __future__ import annotations
@@ -18,6 +23,8 @@ import sys
 from collections.abc import Iterator
 
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+MMAP_THRESHOLD = 256 * 1024   # bytes: glibc's default start (128 KiB) ×2, below a bag chunk
+_M_MMAP_THRESHOLD = -3        # mallopt's parameter number (malloc.h)
 #: the thread-count calls of OpenBLAS builds: plain, 64-bit-integer, numpy/scipy's wheel builds
 _OPENBLAS_PREFIXES = ("openblas", "scipy_openblas")
 _OPENBLAS_SUFFIXES = ("", "64_")
@@ -35,6 +42,19 @@ def prepare_process() -> None:
         matplotlib = sys.modules.get("matplotlib")
         if matplotlib is not None:              # … so set it where that has happened
             matplotlib.use("Agg")
+    if "MALLOC_MMAP_THRESHOLD_" not in os.environ:
+        fix_mmap_threshold(MMAP_THRESHOLD)
+
+
+def fix_mmap_threshold(size: int) -> bool:
+    """glibc's mallopt(M_MMAP_THRESHOLD, size), which also stops its dynamic raising; False
+    where there is no glibc (musl, macOS: nothing to do)."""
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return mallopt(_M_MMAP_THRESHOLD, size) == 1
 
 
 def blas_threads() -> int | None:
