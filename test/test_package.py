@@ -6,6 +6,7 @@ from __future__ import annotations
 import ast
 import importlib
 import os
+import platform
 import subprocess
 import sys
 import textwrap
@@ -149,33 +150,20 @@ def test_prepare_process_limits_blas_and_picks_agg_unless_the_user_chose():
     assert (after, omp, backend) == (before, "2", "svg")
 
 
-def test_prepare_process_keeps_large_buffers_out_of_the_heap():
-    # issue 16 D13: a recording frees MiB-sized buffers all the time; after the first such free
-    # glibc would serve the next ones from the heap, which they fragment
-    code = """
-        import ctypes, os, sys
-        from ballscrew_ros.entry import prepare_process
-        class MallInfo2(ctypes.Structure):
-            _fields_ = [(n, ctypes.c_size_t) for n in ("arena", "ordblks", "smblks", "hblks",
-                        "hblkhd", "usmblks", "fsmblks", "uordblks", "fordblks", "keepcost")]
-        libc = ctypes.CDLL(None)
-        if not hasattr(libc, "mallinfo2"):
-            print("none"); sys.exit()
-        libc.mallinfo2.restype = MallInfo2
-        libc.malloc.restype, libc.malloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t]
-        libc.free.argtypes = [ctypes.c_void_p]
-        if os.environ.get("PREPARED"):
-            prepare_process()
-        libc.free(libc.malloc(1 << 20))      # glibc's default raises its threshold here
-        before = libc.mallinfo2().hblks
-        q = libc.malloc(400 * 1024)
-        print(libc.mallinfo2().hblks - before)   # 1: mapped, 0: carved from the heap
-        libc.free(q)
-    """
-    plain, prepared = _python(code), _python(code, PREPARED="1")
-    if plain == "none":
-        pytest.skip("no glibc mallinfo2 here: nothing to fix")
-    assert (plain, prepared) == ("0", "1")
+def test_prepare_process_fixes_the_mmap_threshold_unless_the_user_chose(monkeypatch):
+    # issue 16 D13: a recording frees MiB-sized buffers all the time; glibc's dynamic threshold
+    # then serves them from the heap, which they fragment (the stress soak measures the slope)
+    from ballscrew_ros import entry
+    calls = []
+    monkeypatch.setattr(entry, "fix_mmap_threshold", calls.append)
+    monkeypatch.delenv("MALLOC_MMAP_THRESHOLD_", raising=False)
+    entry.prepare_process()
+    monkeypatch.setenv("MALLOC_MMAP_THRESHOLD_", "1048576")
+    entry.prepare_process()
+    assert calls == [entry.MMAP_THRESHOLD]
+    monkeypatch.undo()
+    if platform.libc_ver()[0] == "glibc":
+        assert entry.fix_mmap_threshold(entry.MMAP_THRESHOLD)   # glibc took it
 
 
 def test_every_source_file_names_its_license():
