@@ -110,6 +110,10 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
                 if topic == first_topic:
                     w.arrivals += [info["received_timestamp"] * 1e-9 for _, info in got]
 
+    def pump(timeout: float) -> None:
+        ex.spin_once(timeout_sec=timeout)   # /diagnostics
+        count()
+
     def on_diag(m) -> None:
         if counting[0]:
             for st in m.status:
@@ -124,21 +128,18 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
     try:
         end = time.monotonic() + START_TIMEOUT
         while len(seen) < len(topics):
-            ex.spin_once(timeout_sec=0.1)
-            count()
+            pump(0.1)
             if any(p.poll() is not None for p in procs) or time.monotonic() > end:
                 raise RuntimeError(f"the node(s) did not start publishing "
                                    f"{sorted(set(topics) - seen)}")
         warm = time.monotonic() + WARMUP
         while time.monotonic() < warm:
-            ex.spin_once(timeout_sec=0.05)
-            count()
+            pump(0.05)
         counting[0] = True
         t0, s0 = time.monotonic(), time.process_time()
         c0 = {p.pid: cpu_seconds(p.pid) for p in procs}
         while time.monotonic() < t0 + seconds:
-            ex.spin_once(timeout_sec=0.01)   # /diagnostics
-            count()
+            pump(0.01)
         w.wall = time.monotonic() - t0
         w.cpu = {pid: cpu_seconds(pid) - c for pid, c in c0.items()}
         w.own_cpu = time.process_time() - s0

@@ -477,8 +477,7 @@ class FeedAxisNode(Node):
                 got.append((info.get("received_timestamp", 0), kind, msg))
         if not got:
             return []
-        if len(got) > 1:
-            got.sort(key=lambda g: g[0])   # stable: one input's messages keep their order
+        got.sort(key=lambda g: g[0])   # stable: one input's messages keep their order
         now = self.now_ns()
         return [Received(kind, msg, now) for _, kind, msg in got]
 

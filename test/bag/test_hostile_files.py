@@ -24,6 +24,7 @@ from ballscrew_ros.analysis.loaders import LoadError, load_signal
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.bag.repair import repair
+from ballscrew_ros.node_settings import NODE_CONFIG, ros_parameters
 from ballscrew_ros.params import load_params, to_dict
 from ballscrew_ros.replay import ReplayError, replay
 from ballscrew_ros.ros import recorder
@@ -244,8 +245,7 @@ def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0) -> int
     boundary of a 1 kHz run; replay needs no more. The first ``outputs_first`` periods have an
     imu message instead (a chunk with no input when they fill one). Returns the number of
     inputs."""
-    node = read_yaml_file(Path(replay_module.__file__).parent / "config" / "feed_axis.yaml")
-    parameters = _flat(node["/**"]["ros__parameters"])
+    parameters = ros_parameters(read_yaml_file(NODE_CONFIG), str(NODE_CONFIG))
     # the frames and joint default to the node's namespace, so the node records what it derived
     parameters.update({"command_max_age": 0.0, "backend": "fast", "frame_id": "feed_axis_base",
                        "imu_frame_id": "accelerometer", "joint_name": "feed_axis_joint"})
@@ -272,16 +272,6 @@ def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0) -> int
             bag.write(names["cmd_vel"], serialize_message(msg), ns, ns)
             inputs += 1
     return inputs
-
-
-def _flat(tree: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flat(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
 
 
 class CountedNs(int):
