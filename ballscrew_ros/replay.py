@@ -7,7 +7,8 @@ at the model time of the output-period boundary where the live node took it. Rep
 the session and, period by period, hands the same inputs to the same
 :class:`~ballscrew_ros.ros.driver.AxisDriver` the node uses (reset, run-time parameters, then the
 commands, checked against their recorded receive time), advances one period and writes the same
-output messages (``convert.output_messages``) to a new bag, with the inputs copied over.
+output messages (``cdr.output_cdr``, packed as the node packs them) to a new bag, with the
+inputs copied over.
 
 Why a live run is reproduced exactly: the only approximation between what a controller sent and
 what the model saw is the time quantisation of commands to output periods — a command takes
@@ -29,18 +30,16 @@ from pathlib import Path
 from typing import Any
 
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
-from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, String
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
-from ballscrew_ros.bag.types import canonical_cdr
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
-from ballscrew_ros.ros import convert
-from ballscrew_ros.ros.command_msgs import following_error_msg
+from ballscrew_ros.ros import cdr, convert
 from ballscrew_ros.ros.driver import COMMAND_KINDS, AxisDriver, Handover, Received
 from ballscrew_ros.ros.recorder import (
     KEY_BACKEND,
@@ -201,16 +200,12 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
             driver.handover(h)
             samples, model_ns = driver.advance()
             t_ns = origin + model_ns
-            with_pose = periods % st.pose_every == 0
-            extra = ([("following_error", following_error_msg(samples, 0))]
-                     if with_pose and "following_error" in outputs else [])
-            for role, msg in convert.output_messages(samples, 0, t_ns, frames,
-                                                     driver.settings.gravity, with_pose,
-                                                     "clock" in outputs) + extra:
-                # canonical bytes, so two replays of one bag are equal byte for byte
-                topic = outputs[role]
-                writer.write(topic, canonical_cdr(serialize_message(msg), desc.types[topic]),
-                             t_ns, t_ns)
+            # the node's own packing (canonical bytes: two replays of one bag are equal byte
+            # for byte); an output the recording lacks (an older bag) is not written
+            for role, data in cdr.output_cdr(samples, 0, t_ns, frames, driver.settings.gravity,
+                                             periods % st.pose_every == 0, "clock" in outputs):
+                if role in outputs:
+                    writer.write(outputs[role], data, t_ns, t_ns)
             periods += 1
         count = writer.message_count
     return ReplayResult(messages=count, periods=periods, model_time=driver.model_time,

@@ -283,9 +283,14 @@ class Session:
         return a, setpoint, travel_limited << 1
 
     # -- running ----------------------------------------------------------------------------
-    def advance(self, n_outputs: int = 1) -> Samples:
-        """Run n_outputs output periods; one row each, at the end of the period."""
-        out = Samples.empty(n_outputs)
+    def advance(self, n_outputs: int = 1, out: Samples | None = None) -> Samples:
+        """Run n_outputs output periods; one row each, at the end of the period. ``out``: the
+        n_outputs rows to fill instead of new ones (a caller that is done with each before the
+        next, as the node is with its one row a period: 17 arrays less to allocate)."""
+        if out is None:
+            out = Samples.empty(n_outputs)
+        elif len(out) != n_outputs:
+            raise ValueError(f"out has {len(out)} rows, not n_outputs = {n_outputs}")
         dt = self.params.integrator.dt
         force = np.array(self.command.force, dtype=float) + self.weight
         amplitude = np.array(self.command.amplitude, dtype=float)

@@ -29,6 +29,22 @@ def test_rows_lie_on_the_output_grid(coarse):
     assert np.isfinite(out.q).all() and np.isfinite(out.mean_contact_angle).all()
 
 
+def test_rows_filled_in_place_equal_new_rows(coarse):
+    """The node fills one row a period in place (Session.advance(1, out)): the same numbers as
+    a new Samples each period; a row count that does not match is refused."""
+    from dataclasses import fields
+    command = AxisCommand(feed_velocity=0.05, force=(0.0, 0.0, 5000.0))
+    fresh, reused = Session(coarse, command=command), Session(coarse, command=command)
+    row = Samples.empty(1)
+    for _ in range(30):
+        a, b = fresh.advance(1), reused.advance(1, row)
+        assert b is row
+        for f in fields(Samples):
+            np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), f.name)
+    with pytest.raises(ValueError, match="out has 1 rows, not n_outputs = 2"):
+        reused.advance(2, row)
+
+
 def test_output_period_must_be_a_whole_number_of_steps(coarse):
     with pytest.raises(ParameterError, match="whole multiple of integrator.dt"):
         Session(coarse, output_period=1.5e-5)

@@ -2,20 +2,19 @@
 """The outputs of one output period as CDR bytes, ready for ``Publisher.publish(bytes)``, the bag
 and the live view: the same messages as :func:`convert.output_messages`, serialized once.
 
-accel, imu and deflection go out every period (1 kHz): building them as rclpy message objects and
-converting those to C cost about a third of the simulation thread's time (py-spy), so they are
-packed here with ``struct`` straight from the Samples row (a fixed layout: the header's frame_id
-is the only variable part, fixed per node). Alignment padding is zero, as rosbags writes it,
-where rclpy leaves it uninitialised: equal values give equal bytes. The rest (pose, joint_states,
-contact at pose_rate, /clock) goes through rclpy's serializer.
+Building rclpy message objects and converting those to C cost about a third of the simulation
+thread's time (py-spy; a PoseStamped alone ~95 µs on this machine, its serialization ~70 µs), so
+every output is packed here with ``struct`` straight from the Samples row. Each layout is fixed
+per node (the frame ids and the joint name are its only variable parts): the constant bytes are
+built once (:class:`_Cdr`), the values packed into them. Alignment padding is zero, as rosbags
+writes it, where rclpy leaves it uninitialised: equal values give equal bytes, canonical (replay
+writes these bytes too, so two replays of a bag are equal byte for byte).
 """
 
 from __future__ import annotations
 
 import struct
 from functools import cache
-
-from rclpy.serialization import serialize_message
 
 from ballscrew_ros.ros import convert
 from ballscrew_ros.session import Samples
@@ -24,22 +23,69 @@ ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little endian
 _ACCEL = struct.Struct("<6d")         # geometry_msgs/Accel: linear, angular
 _IMU = struct.Struct("<4d9d3d9d3d9d")  # orientation, cov, angular_velocity, cov, linear_acc, cov
 _VECTOR3 = struct.Struct("<3d")
+_POSE = struct.Struct("<7d")           # geometry_msgs/Pose: position, orientation (x, y, z, w)
+_STAMP = struct.Struct("<iI")          # builtin_interfaces/Time
+_FLOAT64 = struct.Struct("<d")
+_CONTACT = struct.Struct(f"<{len(convert.CONTACT_ROWS) * len(convert.CONTACT_COLUMNS)}d")
+#: JointState's three one-element sequences after the first count: value, (count, pad), ...
+_JOINT_VALUES = struct.Struct("<dI4xdI4xd")
 _IMU_COV = (-1.0, *(0.0,) * 8)          # covariance[0] = -1: not measured (REP 145)
 _ZERO_COV = (0.0,) * 9
 
 
+class _Cdr:
+    """Builds the constant part of a layout: CDR (XCDR1, little endian), each primitive aligned
+    to its size counted from the end of the encapsulation header."""
+
+    def __init__(self) -> None:
+        self.data = bytearray()
+
+    def align(self, size: int) -> _Cdr:
+        self.data += b"\x00" * (-len(self.data) % size)
+        return self
+
+    def uint32(self, value: int) -> _Cdr:
+        self.align(4).data += struct.pack("<I", value)
+        return self
+
+    def string(self, text: str) -> _Cdr:
+        raw = text.encode() + b"\x00"
+        self.uint32(len(raw)).data += raw
+        return self
+
+
 @cache
-def _header_layout(frame_id: str) -> tuple[struct.Struct, bytes]:
-    """The header's struct (sec, nanosec) and the frame_id string with its padding to the next
-    8-byte boundary (the first float64 field), as CDR wants it."""
-    text = frame_id.encode() + b"\x00"
-    end = 8 + 4 + len(text)                    # stamp, string length, characters
-    return struct.Struct("<iI"), struct.pack("<I", len(text)) + text + b"\x00" * (-end % 8)
+def _after_stamp(frame_id: str) -> bytes:
+    """A std_msgs/Header's frame_id after its stamp, padded to the next 8-byte boundary (the
+    first float64 field of every stamped output with one)."""
+    return bytes(_Cdr().uint32(0).uint32(0).string(frame_id).align(8).data[8:])
+
+
+@cache
+def _joint_state_layout(joint: str) -> bytes:
+    """sensor_msgs/JointState after its stamp, up to its first value: the frame_id (empty, as
+    joint states have it), name = [joint], the position count (1) and the padding before it."""
+    return bytes(_Cdr().uint32(0).uint32(0).string("").uint32(1).string(joint).uint32(1)
+                 .align(8).data[8:])
+
+
+@cache
+def _contact_layout() -> bytes:
+    """std_msgs/Float64MultiArray up to its data: the layout of convert.contact_msg (rows ×
+    columns), data_offset 0 and the data count."""
+    rows, cols = len(convert.CONTACT_ROWS), len(convert.CONTACT_COLUMNS)
+    c = _Cdr().uint32(2)
+    c.string(",".join(convert.CONTACT_ROWS)).uint32(rows).uint32(rows * cols)
+    c.string(",".join(convert.CONTACT_COLUMNS)).uint32(cols).uint32(cols)
+    return ENCAPSULATION + bytes(c.uint32(0).uint32(rows * cols).align(8).data)
+
+
+def _stamp(t_ns: int) -> bytes:
+    return _STAMP.pack(t_ns // 1_000_000_000, t_ns % 1_000_000_000)
 
 
 def _header(t_ns: int, frame_id: str) -> bytes:
-    stamp, frame = _header_layout(frame_id)
-    return ENCAPSULATION + stamp.pack(t_ns // 1_000_000_000, t_ns % 1_000_000_000) + frame
+    return ENCAPSULATION + _stamp(t_ns) + _after_stamp(frame_id)
 
 
 def accel_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
@@ -63,6 +109,34 @@ def deflection_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> byt
     return _header(t_ns, frames.base) + _VECTOR3.pack(float(x), float(y), float(z))
 
 
+def pose_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
+    """geometry_msgs/PoseStamped of :func:`convert.pose_msg`."""
+    return _header(t_ns, frames.base) + _POSE.pack(*convert.worktable_position(s, i),
+                                                   0.0, 0.0, 0.0, 1.0)
+
+
+def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
+    """sensor_msgs/JointState of :func:`convert.joint_state_msg`."""
+    position, velocity, effort = convert.joint_values(s, i)
+    return (ENCAPSULATION + _stamp(t_ns) + _joint_state_layout(frames.joint)
+            + _JOINT_VALUES.pack(position, 1, velocity, 1, effort))
+
+
+def contact_cdr(s: Samples, i: int) -> bytes:
+    """std_msgs/Float64MultiArray of :func:`convert.contact_msg`."""
+    return _contact_layout() + _CONTACT.pack(*convert.contact_values(s, i))
+
+
+def following_error_cdr(s: Samples, i: int) -> bytes:
+    """std_msgs/Float64 of :func:`convert.following_error_msg`."""
+    return ENCAPSULATION + _FLOAT64.pack(convert.following_error_value(s, i))
+
+
+def clock_cdr(t_ns: int) -> bytes:
+    """rosgraph_msgs/Clock of :func:`convert.clock_msg`."""
+    return ENCAPSULATION + _stamp(t_ns)
+
+
 def output_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames,
                gravity: tuple[float, float, float], with_pose: bool,
                with_clock: bool) -> list[tuple[str, bytes]]:
@@ -71,9 +145,10 @@ def output_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames,
            ("imu", imu_cdr(s, i, t_ns, frames, gravity)),
            ("deflection", deflection_cdr(s, i, t_ns, frames))]
     if with_pose:
-        out += [("pose", serialize_message(convert.pose_msg(s, i, t_ns, frames))),
-                ("joint_states", serialize_message(convert.joint_state_msg(s, i, t_ns, frames))),
-                ("contact", serialize_message(convert.contact_msg(s, i)))]
+        out += [("pose", pose_cdr(s, i, t_ns, frames)),
+                ("joint_states", joint_state_cdr(s, i, t_ns, frames)),
+                ("contact", contact_cdr(s, i)),
+                ("following_error", following_error_cdr(s, i))]
     if with_clock:
-        out.append(("clock", serialize_message(convert.clock_msg(t_ns))))
+        out.append(("clock", clock_cdr(t_ns)))
     return out

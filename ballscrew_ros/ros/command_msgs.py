@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Motion command messages in, following error out: cmd_position (geometry_msgs/PointStamped),
+"""Motion command messages in: cmd_position (geometry_msgs/PointStamped),
 joint_commands (sensor_msgs/JointState, as topic_based_ros2_control sends them) and
 joint_trajectory (trajectory_msgs/JointTrajectory) → checked SI values, or
 :class:`~ballscrew_ros.ros.convert.CommandRejected` naming the field; checked as convert.py
@@ -11,18 +11,15 @@ bearing [m], the servo's position coordinate.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.motion.trajectory import TrajectoryPoint, check_points
 from ballscrew_ros.ros.convert import CommandRejected, _check_header, _finite
 from ballscrew_ros.servo import ServoLimits
-from ballscrew_ros.session import Samples
 
 
 def _in_travel(name: str, position: float, limits: ServoLimits) -> float:
@@ -103,8 +100,3 @@ def trajectory_command(msg: JointTrajectory, joint: str, now: float, max_age: fl
         raise CommandRejected(str(exc)) from None
     return tuple(points)
 
-
-def following_error_msg(s: Samples, i: int) -> Float64:
-    """worktable/following_error: commanded minus actual joint position [m]."""
-    value = float(s.following_error()[i]) if len(s) else math.nan
-    return Float64(data=value)

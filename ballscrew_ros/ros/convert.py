@@ -24,7 +24,7 @@ from geometry_msgs.msg import (
 )
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from ballscrew_ros.session import Samples
 
@@ -110,29 +110,48 @@ def imu_msg(s: Samples, i: int, t_ns: int, frames: Frames,
     return m
 
 
-def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState:
+def joint_values(s: Samples, i: int) -> tuple[float, float, float]:
     """The prismatic joint: position [m], velocity [m/s], effort = axial contact force [N]."""
+    return (worktable_position(s, i)[2], float(s.feed_velocity[i] + s.v[i, 2]),
+            float(s.contact_force[i, 2]))
+
+
+def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState:
+    """The prismatic joint of :func:`joint_values`."""
     m = JointState()
     m.header.stamp = stamp(t_ns)
     m.name = [frames.joint]
-    m.position = [worktable_position(s, i)[2]]
-    m.velocity = [float(s.feed_velocity[i] + s.v[i, 2])]
-    m.effort = [float(s.contact_force[i, 2])]
+    position, velocity, effort = joint_values(s, i)
+    m.position, m.velocity, m.effort = [position], [velocity], [effort]
     return m
 
 
+def contact_values(s: Samples, i: int) -> list[float]:
+    """Loaded balls, axial load [N] and mean contact angle [rad] per nut section, row-major
+    (rows CONTACT_ROWS × columns CONTACT_COLUMNS)."""
+    return [float(x) for row in (s.loaded_balls[i], s.axial_load[i], s.mean_contact_angle[i])
+            for x in row]
+
+
 def contact_msg(s: Samples, i: int) -> Float64MultiArray:
-    """Loaded balls, axial load [N] and mean contact angle [rad] per nut section (rows ×
-    columns as labelled in the layout)."""
+    """:func:`contact_values` with the rows × columns labelled in the layout."""
     m = Float64MultiArray()
     n_c = len(CONTACT_COLUMNS)
     m.layout.dim = [
         MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS),
                             stride=len(CONTACT_ROWS) * n_c),
         MultiArrayDimension(label=",".join(CONTACT_COLUMNS), size=n_c, stride=n_c)]
-    m.data = [float(x) for row in (s.loaded_balls[i], s.axial_load[i], s.mean_contact_angle[i])
-              for x in row]
+    m.data = contact_values(s, i)
     return m
+
+
+def following_error_value(s: Samples, i: int) -> float:
+    """worktable/following_error: commanded minus actual joint position [m]."""
+    return float(s.following_error()[i])
+
+
+def following_error_msg(s: Samples, i: int) -> Float64:
+    return Float64(data=following_error_value(s, i))
 
 
 def clock_msg(t_ns: int) -> Clock:
@@ -154,14 +173,16 @@ def output_messages(s: Samples, i: int, t_ns: int, frames: Frames,
                     gravity: tuple[float, float, float], with_pose: bool,
                     with_clock: bool) -> list[tuple[str, Any]]:
     """(role, message) of one output period, in publishing order: accel, imu, deflection every
-    period; pose, joint_states, contact when ``with_pose``; clock when ``with_clock``."""
+    period; pose, joint_states, contact, following_error when ``with_pose``; clock when
+    ``with_clock``."""
     out: list[tuple[str, Any]] = [("accel", accel_msg(s, i, t_ns, frames)),
                                   ("imu", imu_msg(s, i, t_ns, frames, gravity)),
                                   ("deflection", deflection_msg(s, i, t_ns, frames))]
     if with_pose:
         out += [("pose", pose_msg(s, i, t_ns, frames)),
                 ("joint_states", joint_state_msg(s, i, t_ns, frames)),
-                ("contact", contact_msg(s, i))]
+                ("contact", contact_msg(s, i)),
+                ("following_error", following_error_msg(s, i))]
     if with_clock:
         out.append(("clock", clock_msg(t_ns)))
     return out

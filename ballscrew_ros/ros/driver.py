@@ -97,6 +97,7 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         self.force = session.command.force
         self.steps = 0
         self.last_velocity_time = 0.0
+        self._row = Samples.empty(1)   # each period's outputs (see advance)
         self._use(settings)
         self._command(velocity_fresh=False)
 
@@ -208,7 +209,9 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         return rejected
 
     def advance(self) -> tuple[Samples, int]:
-        """One output period: its sample row and its stamp [ns of model time]."""
-        out = self.session.advance(1)
+        """One output period: its sample row and its stamp [ns of model time]. The row is the
+        driver's own, overwritten by the next period (the node and replay are done with it by
+        then; copy it to keep it)."""
+        out = self.session.advance(1, self._row)
         self.steps += 1
         return out, self.model_time_ns

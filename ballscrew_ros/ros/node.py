@@ -44,6 +44,7 @@ from geometry_msgs.msg import (
     WrenchStamped,
 )
 from rcl_interfaces.msg import SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -58,7 +59,7 @@ from trajectory_msgs.msg import JointTrajectory
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
 from ballscrew_ros.params import ModelParams, to_dict
-from ballscrew_ros.ros import cdr, command_msgs, convert, polled
+from ballscrew_ros.ros import cdr, convert, polled
 from ballscrew_ros.ros.driver import (
     CMD_FORCE,
     CMD_POSITION,
@@ -90,7 +91,8 @@ MAX_PENDING = 10000
 #: period is bounded under a flood of valid commands, whose surplus waits in the subscription
 #: queue and, once that is full, is lost there (and counted, by sequence numbers)
 MAX_TAKEN = 4
-#: output periods between two looks at the inputs that have no publisher
+#: output periods between two looks at which inputs have a publisher: a new publisher's first
+#: commands wait up to this many periods (after its discovery took longer)
 SWEEP_EVERY = 10
 #: subscription depth of the command topics: 0.5 s of a 2 kHz stream while the simulation stalls
 COMMAND_DEPTH = 1000
@@ -213,9 +215,12 @@ class FeedAxisNode(Node):
         self._thread = threading.Thread(target=self._run, name="feed_axis_sim", daemon=True)
         self._rejected = 0            # since the last rejection summary
         self._rejections: dict[str, int] = {}   # each reason (the first few) → count, likewise
-        self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag")}
+        self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag", "publish")}
         self._said_once: set[str] = set()
-        self._sweep = 0   # output periods since all inputs were looked at (mod SWEEP_EVERY)
+        #: output periods since the publishers were counted (mod SWEEP_EVERY; the first period does)
+        self._sweep = SWEEP_EVERY - 1
+        self._published: list[tuple[str, Any]] = []   # the inputs with a publisher then
+        self._draining: list[tuple[str, Any]] = []    # publisher gone, messages maybe left
 
         qos = QoSOverridingOptions.with_default_policies()
         outputs = {"pose": (PoseStamped, "worktable/pose"),
@@ -466,13 +471,21 @@ class FeedAxisNode(Node):
         """The commands that arrived since the last period (at most MAX_TAKEN of each input: the
         rest wait for the next ones), in the order they arrived on any of the inputs."""
         self._sweep = (self._sweep + 1) % SWEEP_EVERY
+        if not self._sweep:
+            # every SWEEP_EVERY periods: which inputs have a publisher now (even a count costs
+            # ~4 µs: five a period were 2 % of a core); only those are taken from, and those
+            # whose publisher went away until what it left is taken (a take comes back short)
+            published = [(kind, sub) for kind, sub in self.command_subscriptions
+                         if sub.handle.get_publisher_count()]
+            gone = [i for i in self._published if i not in published]
+            self._draining = [i for i in self._draining + gone if i not in published]
+            self._published = published
         got: list[tuple[int, str, Any]] = []
-        for kind, sub in self.command_subscriptions:
-            # an input nobody publishes on is looked at every SWEEP_EVERY periods only (what a
-            # publisher left before it went away): a take costs ~4x a publisher count
-            if self._sweep and not sub.handle.get_publisher_count():
-                continue
-            for msg, info in polled.take(sub, MAX_TAKEN):
+        for kind, sub in self._published + self._draining:
+            taken = polled.take(sub, MAX_TAKEN)
+            if len(taken) < MAX_TAKEN and (kind, sub) in self._draining:
+                self._draining.remove((kind, sub))
+            for msg, info in taken:
                 self.gaps.seen(info)
                 got.append((info.get("received_timestamp", 0), kind, msg))
         if not got:
@@ -528,21 +541,35 @@ class FeedAxisNode(Node):
         pub = self.publishers_by_role[role]
         rec, live = self.recorder, self.live
         if rec is None and live is None:
-            pub.publish(msg)
+            self._publish_one(pub, msg)
             return
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
-        pub.publish(data)
+        self._publish_one(pub, data)
         if rec is not None:
             rec.write(pub.topic_name, data, t_ns, t_ns)
         if live is not None:
             live.publish(pub.topic_name, data, t_ns)
 
+    def _publish_one(self, pub: Any, data: Any) -> None:
+        """A middleware that refuses a message (Fast DDS: "cannot publish data", seen when a
+        subscriber that does not keep up holds the shared-memory buffers past the writer's
+        blocking time) loses that message, counted; the model, the bag and the other topics go
+        on. Once the context is gone, the error is the end of the run, as before."""
+        try:
+            pub.publish(data)
+        except RCLError as exc:
+            if not self.context.ok():
+                raise
+            self.report.publish_failures += 1
+            if self._throttles["publish"].due(time.monotonic()):
+                self.get_logger().warning(
+                    f"{pub.topic_name}: message not published ({str(exc).split(',')[0]}); the "
+                    "model goes on (see publish_failures in /diagnostics)")
+
     def _publish(self, s: Samples, model_ns: int, with_pose: bool) -> None:
         t_ns = self.stamp_ns(model_ns)
         out = cdr.output_cdr(s, 0, t_ns, self.frames, self.driver.settings.gravity, with_pose,
                              "clock" in self.publishers_by_role)
-        if with_pose:
-            out.append(("following_error", command_msgs.following_error_msg(s, 0)))
         for role, data in out:
             self._emit(role, data, t_ns)
         self._check_recorder()

@@ -29,9 +29,11 @@ class AxisReport:
     limited_now: set[str] = field(default_factory=set)
     dropped_commands: int = 0   # hand-over overflow (MAX_PENDING in one period)
     lost_commands: int = 0      # gaps in the publishers' sequence numbers (subscription queue)
+    publish_failures: int = 0   # output messages the middleware refused (dropped)
     model_error: str = ""
     _ticks: list[float] = field(default_factory=list)
     _window_rejected: int = 0
+    _failures_before: int = 0   # publish_failures when the window began
     _window_model: float = 0.0
     _window_wall: float = 0.0
 
@@ -78,6 +80,7 @@ class AxisReport:
             "last_rejection": self.last_rejection,
             "dropped_commands": str(self.dropped_commands),
             "lost_commands": str(self.lost_commands),
+            "publish_failures": str(self.publish_failures),
             "contact_loss_periods": str(self.contact_loss_periods),
             **{f"limit_hits_{k}": str(v) for k, v in self.limit_hits.items()},
             "limited_now": ",".join(sorted(self.limited_now)) or "none",
@@ -103,12 +106,16 @@ class AxisReport:
                 problems.append("limited: " + ",".join(sorted(self.limited_now)))
             if self._window_rejected:
                 problems.append(f"{self._window_rejected} command(s) rejected")
+            if self.publish_failures > self._failures_before:
+                problems.append(f"{self.publish_failures - self._failures_before} output "
+                                "message(s) not published (the middleware refused them)")
             if speed_factor > 0 and ticks.size and rtf < 0.9 * speed_factor:
                 problems.append(f"behind real time (RTF {rtf:.3g} < speed_factor {speed_factor:g})")
             problems += warnings
             if problems:
                 level = WARN
         self._ticks, self._window_rejected = [], 0
+        self._failures_before = self.publish_failures
         self._window_model = self._window_wall = 0.0
         return level, "; ".join(problems) or "running", values
 

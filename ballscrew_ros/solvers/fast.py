@@ -501,31 +501,36 @@ class FastBackend:
         self._stack = np.zeros(model.params.integrator.max_halvings + 2)
         self._sections = np.zeros((3, 2))
         self._kept_for: AxisMatrices | None = None   # the matrices of the kept factor
+        self._mck: tuple[np.ndarray, ...] = ()   # their M, C, K_s as contiguous arrays
+        self._returned: IntegratorState | None = None   # the state the work arrays hold
 
     def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
                 n_steps: int, dt: float) -> tuple[IntegratorState, int]:
         """n_steps Newmark–Newton steps in one compiled call."""
-        self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
-                         state.feed_velocity)
-        self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
+        if state is not self._returned:   # else the work arrays hold it already (the usual)
+            self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
+                             state.feed_velocity)
+            self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
+        self._returned = None             # the work arrays change now
         self._load[0:3], self._load[3:6] = load.force, load.amplitude
         self._load[_OMEGA], self._load[_FEED_ACC] = load.omega, load.feed_acceleration
         if matrices is not self._kept_for:            # new M, C, K_s: no kept factor
             self._kept[0], self._kept_for = -1.0, matrices
+            self._mck = tuple(np.ascontiguousarray(m, float) for m in (
+                matrices.mass, matrices.damping, matrices.stiffness))
         status, iters = _advance(
             int(n_steps), float(dt), self._scal, self._qva, self._load, self._geo, self._ints,
-            self._slots, self._active, np.ascontiguousarray(matrices.mass, float),
-            np.ascontiguousarray(matrices.damping, float),
-            np.ascontiguousarray(matrices.stiffness, float), self._frames, self._balls,
-            self._force, self._jac, self._factor, self._out_scal, self._out_qva, self._resid,
-            self._err, self._kept, self._stack)
+            self._slots, self._active, *self._mck, self._frames, self._balls, self._force,
+            self._jac, self._factor, self._out_scal, self._out_qva, self._resid, self._err,
+            self._kept, self._stack)
         if status != OK:
             raise ConvergenceError(self._failure_message())
         s = self._scal
-        return IntegratorState(t=float(s[_T]), q=self._qva[0].copy(), v=self._qva[1].copy(),
-                               a=self._qva[2].copy(), ball_phase=float(s[_PHASE]),
-                               excitation_phase=float(s[_EXC]), travel=float(s[_TRAVEL]),
-                               feed_velocity=float(s[_VFEED])), int(iters)
+        self._returned = IntegratorState(
+            t=float(s[_T]), q=self._qva[0].copy(), v=self._qva[1].copy(), a=self._qva[2].copy(),
+            ball_phase=float(s[_PHASE]), excitation_phase=float(s[_EXC]),
+            travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]))
+        return self._returned, int(iters)
 
     def _failure_message(self) -> str:
         """newmark._newton_step's message, from the kernel's error report."""

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The node's direct CDR encoding (ros/cdr.py) against rclpy's serializer of the messages
-convert.py builds, compared after rosbags re-encodes both (rclpy leaves padding uninitialised);
-the hand-packed ones must already be canonical byte for byte. No node, no DDS."""
+convert.py builds, compared after rosbags re-encodes rclpy's (rclpy leaves padding
+uninitialised): the hand-packed bytes must already be canonical, byte for byte. No node, no DDS."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ from ballscrew_ros.ros import cdr, convert
 from ballscrew_ros.ros.recorder import record_topics
 from ballscrew_ros.session import AxisCommand, Session
 
-ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock")
+ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "following_error",
+         "clock")
 TYPES = record_topics({r: f"/{r}" for r in ROLES}, "/n").types
 
 
@@ -26,18 +27,17 @@ def samples():
     return s.advance(5)
 
 
-# frame ids of every length modulo 8 (the padding before the first float64 varies with it)
+# frame ids and joint names of every length modulo 8 (the padding before the first float64
+# varies with them)
 @pytest.mark.parametrize("frame", ["", "a", "ab", "abc", "abcd", "abcde", "x_axis/base",
                                    "accelerometer"])
-def test_outputs_equal_the_serialized_messages(samples, frame):
-    frames = convert.Frames(base=frame, imu=frame[::-1] + "_imu", joint="j")
+@pytest.mark.parametrize("joint", ["j", "feed_axis_joint", "x_axis/feed_axis_joint"])
+def test_outputs_equal_the_serialized_messages(samples, frame, joint):
+    frames = convert.Frames(base=frame, imu=frame[::-1] + "_imu", joint=joint)
     t_ns = 1_797_398_651_280_917_637
     ref = convert.output_messages(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)
     got = cdr.output_cdr(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)
     assert [r for r, _ in got] == [r for r, _ in ref]
+    assert {r for r, _ in got} == set(ROLES)
     for (role, msg), (_, data) in zip(ref, got):
-        expected = canonical_cdr(serialize_message(msg), TYPES[role])
-        if role in ("accel", "imu", "deflection"):
-            assert data == expected, role
-        else:
-            assert canonical_cdr(data, TYPES[role]) == expected, role
+        assert data == canonical_cdr(serialize_message(msg), TYPES[role]), role

@@ -229,11 +229,14 @@ def test_parameter_validation_over_the_service(axis):
     assert not r.successful
     r1, r2 = _set(probe, excitation__amplitude=[0.0, 0.0, 30.0], excitation__frequency=200.0)
     assert r1.successful and r2.successful, (r1.reason, r2.reason)
+    # the fixture runs as fast as it can (speed_factor 0), so what the probe has received
+    # lags the model by up to a few tenths of a second of model time: look well past that
     t0 = last_time(probe, "/worktable/accel")
-    until_model_time(probe, proc, "/worktable/accel", t0 + 0.1)
-    got = [m for m in probe.got("/worktable/accel") if stamp_s(m) > t0 + 0.05]
+    until_model_time(probe, proc, "/worktable/accel", t0 + 1.0)
+    t1 = last_time(probe, "/worktable/accel")
+    got = [m for m in probe.got("/worktable/accel") if stamp_s(m) > t1 - 0.05]
     a = np.array([m.accel.linear.z for m in got])
-    assert a.std() > 0.1          # 30 N on ~58 kg: ~0.5 m/s² amplitude
+    assert a.size > 20 and a.std() > 0.1   # 30 N on ~58 kg: ~0.5 m/s² amplitude
 
 
 def test_speed_factor_zero_publishes_clock(axis):

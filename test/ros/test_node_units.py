@@ -107,7 +107,8 @@ def test_output_messages_of_one_period():
     s = Session(params, output_period=1e-3).advance(1)
     frames = convert.Frames("base", "acc", "joint")
     out = dict(convert.output_messages(s, 0, 1_000_000, frames, (0.0, 0.0, 9.81), True, True))
-    assert set(out) == {"accel", "imu", "deflection", "pose", "joint_states", "contact", "clock"}
+    assert set(out) == {"accel", "imu", "deflection", "pose", "joint_states", "contact",
+                        "following_error", "clock"}
     imu = out["imu"]
     assert imu.orientation_covariance[0] == -1.0 and imu.angular_velocity_covariance[0] == -1.0
     assert imu.linear_acceleration.z == pytest.approx(out["accel"].accel.linear.z + 9.81)

@@ -1,0 +1,61 @@
+# SPDX-License-Identifier: Apache-2.0
+"""A middleware that refuses to publish (Fast DDS returns "cannot publish data" when a subscriber
+that does not keep up holds its shared-memory buffers past the writer's blocking time) costs
+that message only: the simulation thread goes on, counts it in /diagnostics and warns once per
+period of warnings. Seen as the simulation thread stopping in test_reset_service; here the
+refusal is injected, so it happens every time: a real node in its own process, one of its
+publishers wrapped so that every third message is refused."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from ballscrew_ros.ros.environment import local_ros_env
+
+DOMAIN = 58
+
+SCRIPT = r"""
+import json, threading, time
+import rclpy
+from rclpy._rclpy_pybind11 import RCLError
+from ballscrew_ros.node_settings import NODE_CONFIG
+from ballscrew_ros.ros.node import FeedAxisNode
+
+class Refusing:
+    def __init__(self, pub):
+        self.pub, self.topic_name, self.calls = pub, pub.topic_name, 0
+    def publish(self, data):
+        self.calls += 1
+        if self.calls % 3 == 0:
+            raise RCLError("Failed to publish: cannot publish data, at rmw_publish.cpp:120")
+        self.pub.publish(data)
+
+rclpy.init(args=["--ros-args", "--params-file", str(NODE_CONFIG), "-p", "speed_factor:=0.0",
+                 "-p", "model.integrator.dt:=0.0001"])
+node = FeedAxisNode()
+refusing = node.publishers_by_role["deflection"] = Refusing(node.publishers_by_role["deflection"])
+node.prepare(threading.Event())
+node.start()
+time.sleep(2.0)
+alive = node._thread.is_alive()
+node.stop()
+print(json.dumps({"alive": alive, "failures": node.report.publish_failures,
+                  "calls": refusing.calls, "periods": node.driver.steps}), flush=True)
+node.destroy_node()
+rclpy.shutdown()
+"""
+
+
+def test_a_refused_message_is_counted_and_the_model_goes_on():
+    run = subprocess.run([sys.executable, "-c", SCRIPT], env=local_ros_env(DOMAIN),
+                         capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stderr
+    got = json.loads(run.stdout.strip().splitlines()[-1])
+    assert got["alive"], run.stderr
+    assert got["periods"] > 100 and got["calls"] == got["periods"]   # deflection every period
+    assert got["failures"] == got["calls"] // 3
+    warnings = [line for line in run.stderr.splitlines() if "message not published" in line]
+    assert 1 <= len(warnings) <= 2, run.stderr            # once per WARN_PERIOD (2 s)
+    assert "/worktable/deflection" in warnings[0] and "publish_failures" in warnings[0]
