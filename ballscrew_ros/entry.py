@@ -13,6 +13,9 @@ process, so that importing the package changes nothing in the importer's process
   first such free and serves the next ones from the heap, where they fragment it and the node
   grew 0.2–0.5 MB/min while recording (issue 16, D13), never while not. Mapped, they go back to
   the system when freed. MALLOC_MMAP_THRESHOLD_ set by the user wins (glibc reads it itself).
+  That halved the growth; the rest was free memory glibc kept inside its per-thread arenas
+  (chunks of every size are built in the simulation thread and flushed from the writer's), which
+  :func:`release_free_memory` gives back once a flush period (bag/writer.py).
 """
 
 from __future__ import annotations
@@ -55,6 +58,18 @@ def fix_mmap_threshold(size: int) -> bool:
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
     return mallopt(_M_MMAP_THRESHOLD, size) == 1
+
+
+def release_free_memory() -> bool:
+    """glibc's malloc_trim(0): the free pages inside every malloc arena back to the system (free
+    only returns the top of an arena); False where there is no glibc. Some 0.1 ms a call."""
+    try:
+        trim = ctypes.CDLL(None).malloc_trim
+    except (OSError, AttributeError):
+        return False
+    trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
+    trim(0)
+    return True
 
 
 def blas_threads() -> int | None:

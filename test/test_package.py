@@ -166,6 +166,40 @@ def test_prepare_process_fixes_the_mmap_threshold_unless_the_user_chose(monkeypa
         assert entry.fix_mmap_threshold(entry.MMAP_THRESHOLD)   # glibc took it
 
 
+@pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="malloc_trim is glibc's")
+def test_release_free_memory_returns_pages_free_would_keep():
+    # issue 16 D13: the mechanism the bag writer's flush loop relies on. 64 KiB blocks (below
+    # the mmap threshold: from the heap) each pinned by a small block after it: freeing them
+    # leaves holes free() cannot give back; malloc_trim gives their pages back
+    out = _python("""
+        import ctypes
+        from ballscrew_ros.entry import fix_mmap_threshold, release_free_memory
+        fix_mmap_threshold(256 * 1024)
+        libc = ctypes.CDLL(None)
+        libc.malloc.restype, libc.malloc.argtypes = ctypes.c_void_p, [ctypes.c_size_t]
+        libc.free.argtypes = [ctypes.c_void_p]
+        def rss_mb():
+            fields = open("/proc/self/statm").read().split()
+            return int(fields[1]) * 4096 / 2**20
+        big, pins = [], []
+        for _ in range(1600):                     # 100 MiB
+            big.append(libc.malloc(65536))
+            ctypes.memset(big[-1], 1, 65536)
+            pins.append(libc.malloc(64))
+        full = rss_mb()
+        for block in big:
+            libc.free(block)
+        freed = rss_mb()
+        released = release_free_memory()
+        print(full, freed, rss_mb(), released)
+    """)
+    full, freed, trimmed, released = out.split()
+    full, freed, trimmed = float(full), float(freed), float(trimmed)
+    assert released == "True"
+    assert full - freed < 10          # free() kept the holes
+    assert freed - trimmed > 80       # malloc_trim gave them back
+
+
 def test_every_source_file_names_its_license():
     """package.xml and setup.py say Apache-2.0; LICENSE holds the text; each source says it too."""
     assert "Apache License" in (ROOT / "LICENSE").read_text()

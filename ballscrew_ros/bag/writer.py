@@ -78,6 +78,7 @@ from mcap.records import Channel, ChunkIndex, Schema
 from mcap.writer import CompressionType, Writer
 
 from .. import __version__
+from ..entry import release_free_memory
 from .errors import BagError
 from .metadata import BagMetadata, TopicRecord, serialized_metadata, write_metadata
 from .qos import DEFAULT_QOS, TopicQos, offered_qos_yaml
@@ -448,6 +449,10 @@ class BagWriter:
                     return
                 file = self._file
             self._sync(file)
+            # what that chunk freed, back to the system: glibc keeps free pages inside its
+            # arenas, and chunks built in one thread and flushed from this one left them
+            # fragmented (the recording node grew 0.19 MB/min, issue 16 D13; flat with this)
+            release_free_memory()
 
 
 def _reason(exc: OSError) -> str:
