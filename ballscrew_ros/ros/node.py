@@ -87,12 +87,10 @@ from ballscrew_ros.solvers.errors import ConvergenceError
 #: commands kept in the hand-over slot between two output periods before the oldest are dropped
 #: (and counted)
 MAX_PENDING = 10000
-#: commands taken from one input in one output period (2 kHz at 1 kHz output: twice what a
-#: 1 kHz commander sends): the model's period is bounded under a flood of valid commands, whose
-#: surplus waits in the subscription queue and, once that is full, is lost there (and counted,
-#: by sequence numbers). 4 let a 20 kHz flood take the axis to 84 % of its output rate, 2 to
-#: 91-96 % (each take and check is ~30 µs of the period here)
-MAX_TAKEN = 2
+#: commands taken from one input in one output period (4 kHz at 1 kHz output): the model's
+#: period is bounded under a flood of valid commands, whose surplus waits in the subscription
+#: queue and, once that is full, is lost there (and counted, by sequence numbers)
+MAX_TAKEN = 4
 #: output periods between two looks at which inputs have a publisher: a new publisher's first
 #: commands wait up to this many periods (after its discovery took longer)
 SWEEP_EVERY = 10
