@@ -52,24 +52,29 @@ def prepare_process() -> None:
 def fix_mmap_threshold(size: int) -> bool:
     """glibc's mallopt(M_MMAP_THRESHOLD, size), which also stops its dynamic raising; False
     where there is no glibc (musl, macOS: nothing to do)."""
-    try:
-        mallopt = ctypes.CDLL(None).mallopt
-    except (OSError, AttributeError):
-        return False
-    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    return mallopt(_M_MMAP_THRESHOLD, size) == 1
+    mallopt = _libc_function("mallopt", [ctypes.c_int, ctypes.c_int])
+    return mallopt is not None and mallopt(_M_MMAP_THRESHOLD, size) == 1
 
 
 def release_free_memory() -> bool:
     """glibc's malloc_trim(0): the free pages inside every malloc arena back to the system (free
     only returns the top of an arena); False where there is no glibc. Some 0.1 ms a call."""
-    try:
-        trim = ctypes.CDLL(None).malloc_trim
-    except (OSError, AttributeError):
+    trim = _libc_function("malloc_trim", [ctypes.c_size_t])
+    if trim is None:
         return False
-    trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
     trim(0)
     return True
+
+
+def _libc_function(name: str, argtypes: list) -> ctypes._CFuncPtr | None:
+    """A function of the C library this process runs on, returning int; None where it has
+    none of that name (not glibc)."""
+    try:
+        function = getattr(ctypes.CDLL(None), name)
+    except (OSError, AttributeError):
+        return None
+    function.argtypes, function.restype = argtypes, ctypes.c_int
+    return function
 
 
 def blas_threads() -> int | None:
