@@ -62,11 +62,17 @@ class ResultCache:
     def save(self, key: str, task: Task, result: Result) -> None:
         """Write atomically (temporary file, then rename), so an interrupted write is no hit."""
         self.directory.mkdir(parents=True, exist_ok=True)
-        tmp = self.directory / f".{key}.{os.getpid()}.tmp.npz"
+        # not named *.npz, so nothing that lists the results takes a half-written one
+        tmp = self.directory / f".{key}.{os.getpid()}.npz.tmp"
         arrays = {f.name: np.asarray(getattr(result, f.name)) for f in fields(result)
                   if getattr(result, f.name) is not None}
-        np.savez(tmp, **arrays, **{RESULT_TYPE: np.asarray(type(result).__name__)})
-        os.replace(tmp, self.path(key))
+        try:
+            with open(tmp, "wb") as file:   # a file object: savez would append ".npz" to a name
+                np.savez(file, **arrays, **{RESULT_TYPE: np.asarray(type(result).__name__)})
+            os.replace(tmp, self.path(key))
+        except BaseException:
+            tmp.unlink(missing_ok=True)     # interrupted (Ctrl-C) or failed: leave no litter
+            raise
         desc = {**asdict(task), "params": to_dict(task.params), "key": key}
         (self.directory / f"{key}.json").write_text(json.dumps(desc, indent=1, default=str))
 

@@ -322,6 +322,7 @@ def test_interrupted_study_resumes_where_it_stopped(tmp_path):
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
     assert "run again to resume" in err and "Traceback" not in err
+    assert not list(cache.glob(".*.tmp")), "an interrupted write left its temporary file"
     done = len(list(cache.glob("*.npz")))
     assert 1 <= done < 4
     again = _cli("run", str(path), "--out", str(out))
