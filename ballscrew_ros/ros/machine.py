@@ -5,9 +5,10 @@ of config/feed_axis.yaml). Two ways to run them, the same nodes either way:
 
 - ``processes`` (default): one ``ballscrew-axis`` process per axis, as launch/machine.launch.py
   starts them; each axis has a core's worth of GIL to itself.
-- ``one process``: every axis node in this process on one executor (one executor thread, one
-  simulation thread per axis); less per-process overhead (one rclpy/DDS participant, one
-  executor), but the axes share one GIL.
+- ``one process``: every axis node in this process on one executor, and one simulation thread
+  that runs the output periods of all axes (ros/pacer.py); less overhead per axis (one
+  rclpy/DDS participant, one executor, one wake-up per period for the machine), but the axes
+  share one GIL and one core for their periods.
 """
 
 from __future__ import annotations
@@ -122,8 +123,8 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
             executor = SingleThreadedExecutor()
             for node in nodes:
                 executor.add_node(node)
-                node.start()
                 node.get_logger().info("axis running (one process for the machine)")
+            FeedAxisNode.start_together(nodes)
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -11,7 +11,8 @@ commands those cost the model a fifth of its real time). The simulation thread t
 and the commands once per output period, applies them
 (:class:`~ballscrew_ros.ros.driver.AxisDriver`; recording start/stop too, so only this thread
 touches a recorder), advances the model one output period, publishes and records, then sleeps to
-an absolute deadline on the monotonic clock (period / speed_factor apart). When the model cannot
+an absolute deadline on the monotonic clock (period / speed_factor apart; :mod:`~ballscrew_ros.
+ros.pacer`, which can also pace several axes in one thread). When the model cannot
 keep up, model time falls behind: no physics is skipped, the overrun is counted, and once the lag
 exceeds ``max_lag`` the deadline is moved to now (no unbounded catch-up).
 
@@ -27,7 +28,6 @@ call even when it prints nothing).
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -72,6 +72,7 @@ from ballscrew_ros.ros.driver import (
     Received,
 )
 from ballscrew_ros.ros.live_view import LiveView, LiveViewError
+from ballscrew_ros.ros.pacer import Pacer
 from ballscrew_ros.ros.parameters import (
     declare_model_parameters,
     declare_node_parameters,
@@ -103,10 +104,8 @@ MAX_REASONS = 8     # distinct rejection reasons named in one summary (the rest 
 LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
               "travel": "soft travel limit reached: decelerating to a stop",
               "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding"}
-#: GIL switch interval while an axis runs [s]: a thread waiting for the GIL asks its holder to
-#: drop it only after this long (5 ms by default, five output periods), so a busy executor
-#: thread (a flood of commands) or a second axis would delay every period of the paced thread
-GIL_SWITCH_INTERVAL = 2e-4
+#: a stopped model (ConvergenceError) looks for a ~/reset this often [s]
+MODEL_ERROR_POLL = 0.05
 STOP = None   # a record operation: detach and finalize the recorder
 
 
@@ -212,7 +211,12 @@ class FeedAxisNode(Node):
         self.recorder: Recorder | None = None    # simulation thread: the bag being written
         self._recording: Recorder | None = None  # executor thread: started and not stopped
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="feed_axis_sim", daemon=True)
+        self._pacer: Pacer | None = None   # the simulation thread, once started
+        self._finished = False             # the recording finalized (simulation thread)
+        # pacing state of the simulation thread (begin_periods)
+        self._deadline = self._last = self._next_diag = 0.0
+        self._samples: Samples | None = None   # the last period's outputs
+        self._periods = 0
         self._rejected = 0            # since the last rejection summary
         self._rejections: dict[str, int] = {}   # each reason (the first few) → count, likewise
         self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag", "publish")}
@@ -387,85 +391,107 @@ class FeedAxisNode(Node):
 
     # -- simulation thread --------------------------------------------------------------------
     def start(self) -> None:
-        sys.setswitchinterval(min(sys.getswitchinterval(), GIL_SWITCH_INTERVAL))  # process-wide
-        self._thread.start()
+        """Start this axis' own simulation thread."""
+        FeedAxisNode.start_together([self])
+
+    @staticmethod
+    def start_together(nodes: list[FeedAxisNode]) -> None:
+        """Start one simulation thread for all ``nodes`` (``ballscrew-machine --one-process``)."""
+        pacer = Pacer(nodes)
+        for node in nodes:
+            node._pacer = pacer
+        pacer.start()
 
     def stop(self) -> None:
-        """Stop the simulation thread; it finalizes the recording before it ends."""
+        """Stop the simulation; the recording is finalized before this returns."""
         self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join()
-        else:   # never started: finalize what start_recording opened
-            self._finish()
+        if not (self._pacer is not None and self._pacer.wait(self)):
+            self.finish()   # never ran: finalize what start_recording opened
         if self.live is not None:
             self.live.close()
             self.live = None
 
-    def _run(self) -> None:
-        try:
-            self._loop()
-        except Exception as exc:   # the context went away under a publish, or a bug: say so
-            if not self._stop.is_set() and self.context.ok():
-                self.get_logger().error(f"simulation thread stopped: {exc!r}")
-        finally:
-            self._finish()
+    @property
+    def running(self) -> bool:
+        """The simulation thread runs this axis' periods (started, not stopped or failed)."""
+        return self._pacer is not None and not self._finished
 
-    def _finish(self) -> None:
+    # -- PacedAxis: what the simulation thread calls ------------------------------------------
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    def simulation_failed(self, exc: Exception) -> None:
+        if not self._stop.is_set() and self.context.ok():
+            self.get_logger().error(f"simulation thread stopped: {exc!r}")
+
+    def finish(self) -> None:
         """Finalize the recording and any recorder handed over but not attached yet."""
+        if self._finished:
+            return
+        self._finished = True
         self._record_ops(self.slot.take().record)
         self._close_recorder()
 
-    def _loop(self) -> None:
-        st = self.structure
+    def begin_periods(self, now: float) -> None:
+        self._deadline = self._last = now
+        self._next_diag = now + self.structure.diagnostics_period
+
+    def run_period(self) -> float:
+        """Take what arrived, advance the model one output period, publish and record; the
+        monotonic time when the next period is due (the module docstring says how)."""
+        taken = self.slot.take()
+        taken.handover.received += self._take_commands()
+        self._handover(taken)
+        if taken.handover.settings is not None:
+            self._deadline = time.monotonic()   # a new speed_factor paces from now
+        if not self.report.model_error:
+            try:
+                samples, t_ns = self.driver.advance()
+            except ConvergenceError as exc:
+                self.report.model_error = str(exc)
+                self.get_logger().error(f"model stopped (call ~/reset): {exc}")
+            else:
+                self._publish(samples, t_ns, self._periods % self.structure.pose_every == 0)
+                self._samples = samples
+                self._periods += 1
         period = self.driver.session.output_period
-        last = deadline = time.monotonic()
-        next_diag = last + st.diagnostics_period
-        samples: Samples | None = None
-        n = 0
-        while not self._stop.is_set():
-            taken = self.slot.take()
-            taken.handover.received += self._take_commands()
-            self._handover(taken)
-            if taken.handover.settings is not None:
-                deadline = time.monotonic()   # a new speed_factor paces from now
-            if not self.report.model_error:
-                try:
-                    samples, t_ns = self.driver.advance()
-                except ConvergenceError as exc:
-                    self.report.model_error = str(exc)
-                    self.get_logger().error(f"model stopped (call ~/reset): {exc}")
-                else:
-                    self._publish(samples, t_ns, n % st.pose_every == 0)
-                    n += 1
-            now = time.monotonic()
-            self.report.tick(now - last, period if not self.report.model_error else 0.0)
-            last = now
-            speed = self.driver.settings.speed_factor
-            if self.report.model_error:
-                time.sleep(0.05)
-            elif speed > 0:
-                deadline += period / speed
-                lag = now - deadline
-                if lag > 0:
-                    self.report.step_overruns += 1
-                    if lag > self.driver.settings.max_lag:
-                        deadline = now
-                        if self._throttles["lag"].due(now):
-                            self.get_logger().warning(
-                                f"model behind the wall clock by more than max_lag = "
-                                f"{self.driver.settings.max_lag:g} s: model time falls behind "
-                                "(see rtf in /diagnostics)")
-                else:
-                    time.sleep(deadline - now)
-            if self._rejected and self._throttles["rejected"].due(now):
-                reasons = "; ".join(f"{text} (×{n})" for text, n in self._rejections.items())
-                self.get_logger().warning(
-                    f"{reasons} ({self._rejected} command(s) not applied since the last "
-                    "report; see rejected_messages in /diagnostics)")
-                self._rejected, self._rejections = 0, {}
-            if now >= next_diag:
-                next_diag = now + st.diagnostics_period
-                self._diagnostics(samples)
+        now = time.monotonic()
+        self.report.tick(now - self._last, period if not self.report.model_error else 0.0)
+        self._last = now
+        due = self._next_due(now, period)
+        self._summaries(now)
+        return due
+
+    def _next_due(self, now: float, period: float) -> float:
+        settings = self.driver.settings
+        if self.report.model_error:
+            return now + MODEL_ERROR_POLL
+        if settings.speed_factor <= 0:   # as fast as it goes
+            return now
+        self._deadline += period / settings.speed_factor
+        lag = now - self._deadline
+        if lag > 0:
+            self.report.step_overruns += 1
+            if lag > settings.max_lag:
+                self._deadline = now
+                if self._throttles["lag"].due(now):
+                    self.get_logger().warning(
+                        f"model behind the wall clock by more than max_lag = "
+                        f"{settings.max_lag:g} s: model time falls behind "
+                        "(see rtf in /diagnostics)")
+        return self._deadline
+
+    def _summaries(self, now: float) -> None:
+        """The rejection summary and /diagnostics, when due."""
+        if self._rejected and self._throttles["rejected"].due(now):
+            reasons = "; ".join(f"{text} (×{n})" for text, n in self._rejections.items())
+            self.get_logger().warning(
+                f"{reasons} ({self._rejected} command(s) not applied since the last "
+                "report; see rejected_messages in /diagnostics)")
+            self._rejected, self._rejections = 0, {}
+        if now >= self._next_diag:
+            self._next_diag = now + self.structure.diagnostics_period
+            self._diagnostics(self._samples)
 
     def _take_commands(self) -> list[Received]:
         """The commands that arrived since the last period (at most MAX_TAKEN of each input: the

@@ -1,7 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-"""``python -m ballscrew_ros.stress --all`` (or experiment names): the stress suite. Each
-experiment prints its figures and a pass/fail line; the run ends with one JSON line. Exit 0 when
-every experiment passed, 1 otherwise, 2 on bad arguments."""
+"""The stress suite: repeatable hostile and long runs of the node and the tools.
+
+``python -m ballscrew_ros.stress --all`` (or experiment names). Each experiment prints its figures
+and a pass/fail line; the run ends with one JSON line. Exit 0 when every experiment passed, 1
+otherwise, 2 on bad arguments."""
 
 from __future__ import annotations
 
@@ -40,7 +42,7 @@ EXPERIMENTS: dict[str, Experiment] = {
 
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m ballscrew_ros.stress",
-                                 description=__doc__.splitlines()[0].strip("`"))
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("experiments", nargs="*", metavar="NAME",
                     help=f"experiments to run: {', '.join(EXPERIMENTS)}")
     ap.add_argument("--all", action="store_true", help="run every experiment")

@@ -39,7 +39,7 @@ refusing = node.publishers_by_role["deflection"] = Refusing(node.publishers_by_r
 node.prepare(threading.Event())
 node.start()
 time.sleep(2.0)
-alive = node._thread.is_alive()
+alive = node.running
 node.stop()
 print(json.dumps({"alive": alive, "failures": node.report.publish_failures,
                   "calls": refusing.calls, "periods": node.driver.steps}), flush=True)
