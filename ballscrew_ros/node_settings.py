@@ -108,6 +108,11 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "command_max_age": _p(
         float, "reject commands stamped further than this from now [{unit}]; 0 = off", 0.0, 1e9,
         unit="s", change=RUN_TIME),
+    "thread_priority": _p(
+        int, "SCHED_FIFO priority of the simulation thread, as ros2_control's thread_priority; "
+        "0 = normal scheduling. Needs CAP_SYS_NICE or an rtprio limit (else one warning and "
+        "normal scheduling); a model slower than real time, or speed_factor 0, then holds a "
+        "core at that priority", 0, 99),
     "max_lag": _p(
         float, "wall time the pacing may fall behind before it stops catching up [{unit}]", 0.0,
         60.0, unit="s", change=RUN_TIME),

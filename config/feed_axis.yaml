@@ -21,6 +21,7 @@
     # set them in your own file only to override that (config/machine/x_axis.yaml does).
     diagnostics_period: 1.0     # [s, wall clock]
     speed_factor: 1.0           # 1 = real time, > 1 faster, 0 = as fast as possible
+    thread_priority: 0          # SCHED_FIFO priority of the simulation thread (1-99); 0 = normal
     limits:
       max_speed: 0.5            # [m/s] (30 m/min)
       max_acceleration: 5.0     # [m/s^2]

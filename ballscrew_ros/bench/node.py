@@ -58,8 +58,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--record", action="store_true", help="record to a bag meanwhile")
     ap.add_argument("--axes", type=int, default=0, metavar="N",
                     help="run the first N machine axes (x, y, z) instead of one plain node")
-    ap.add_argument("--modes", default="processes",
-                    help=f"with --axes: comma-separated, of {', '.join(MODES)}")
+    ap.add_argument("--modes", default=",".join(MODES),
+                    help=f"with --axes: comma-separated, of {', '.join(MODES)} (default: "
+                    "both; the last line's top-level figures are the last mode's)")
     ap.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
                     help="node parameter (repeatable), e.g. speed_factor:=0.0")
     return ap

@@ -212,6 +212,7 @@ class FeedAxisNode(Node):
         self._recording: Recorder | None = None  # executor thread: started and not stopped
         self._stop = threading.Event()
         self._pacer: Pacer | None = None   # the simulation thread, once started
+        self.thread_priority: int = values["thread_priority"]   # asked for (0: normal)
         self._finished = False             # the recording finalized (simulation thread)
         # pacing state of the simulation thread (begin_periods)
         self._deadline = self._last = self._next_diag = 0.0
@@ -396,11 +397,15 @@ class FeedAxisNode(Node):
 
     @staticmethod
     def start_together(nodes: list[FeedAxisNode]) -> None:
-        """Start one simulation thread for all ``nodes`` (``ballscrew-machine --one-process``)."""
-        pacer = Pacer(nodes)
+        """Start one simulation thread for all ``nodes`` (``ballscrew-machine --one-process``),
+        at the highest thread_priority of theirs."""
+        pacer = Pacer(nodes, max(node.thread_priority for node in nodes))
         for node in nodes:
             node._pacer = pacer
-        pacer.start()
+        refused = pacer.start()
+        for node in nodes:
+            if refused and node.thread_priority:
+                node.get_logger().warning(f"thread_priority {node.thread_priority}: {refused}")
 
     def stop(self) -> None:
         """Stop the simulation; the recording is finalized before this returns."""
@@ -626,6 +631,8 @@ class FeedAxisNode(Node):
                  "following_error_m": (f"{float(s.following_error()[0]):.9f}"
                                        if s is not None else "n/a"),
                  **preload_values(d.session.model),
+                 "scheduling": (f"SCHED_FIFO {self._pacer.priority}"
+                                if self._pacer is not None and self._pacer.priority else "normal"),
                  "stamp_origin_ns": str(self.origin_ns)}
         problems = []
         rec = self.recorder

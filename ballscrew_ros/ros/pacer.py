@@ -10,6 +10,7 @@ tens of µs of CPU), and no GIL hand-off between simulation threads. An axis tha
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -41,18 +42,32 @@ class PacedAxis(Protocol):
 
 
 class Pacer:
-    """One simulation thread for ``axes``; :meth:`start` it, :meth:`wait` for an axis."""
+    """One simulation thread for ``axes``, at SCHED_FIFO ``priority`` (0: normal scheduling);
+    :meth:`start` it, :meth:`wait` for an axis."""
 
-    def __init__(self, axes: list[PacedAxis]) -> None:
+    def __init__(self, axes: list[PacedAxis], priority: int = 0) -> None:
         self._axes = list(axes)
+        self.priority = priority
         self._finished: set[int] = set()   # id() of the axes finalized
         self._done = threading.Condition()
         self._ended = False   # the thread's loop is over
         self._thread = threading.Thread(target=self._run, name="feed_axis_sim", daemon=True)
 
-    def start(self) -> None:
+    def start(self) -> str:
+        """Start the thread; '' or why its real-time priority was refused (it then runs with
+        normal scheduling). A real-time thread is woken at its deadline even when other work
+        keeps every core busy (a flood of commands: issue 15's S1)."""
         sys.setswitchinterval(min(sys.getswitchinterval(), GIL_SWITCH_INTERVAL))  # process-wide
         self._thread.start()
+        if not self.priority:
+            return ""
+        try:   # Linux: a thread's native id is a pid to the scheduler calls
+            os.sched_setscheduler(self._thread.native_id, os.SCHED_FIFO,
+                                  os.sched_param(self.priority))
+        except (AttributeError, OSError) as exc:   # no SCHED_FIFO here, or not permitted
+            self.priority = 0
+            return f"SCHED_FIFO priority refused ({exc}); normal scheduling"
+        return ""
 
     def wait(self, axis: PacedAxis) -> bool:
         """Until ``axis`` (which is stopping) is finalized; False if the thread never ran it."""

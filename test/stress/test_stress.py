@@ -14,7 +14,7 @@ from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress.__main__ import EXPERIMENTS, main
 
 #: defects of issue 16 open on this branch; a failing criterion tagged with one is expected
-KNOWN_OPEN = {"D13", "S1"}   # still open after the fixes: see the README's Reliability
+KNOWN_OPEN: set[str] = set()   # none open: see the README's Reliability
 #: criteria whose figure depends on the machine's load (absolute RTF); reported, not asserted
 LOAD = {"load"}
 
