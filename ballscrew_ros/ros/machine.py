@@ -16,6 +16,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -121,7 +122,8 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
                     print(f"ballscrew-machine: {a.namespace}: {exc}", file=sys.stderr)
                     return 2
             executor = SingleThreadedExecutor()
-            for node in nodes:
+            for node in nodes:   # compiled (or loaded from numba's cache) before the pacing
+                node.prepare(threading.Event())   # starts: no lag warning at the start
                 executor.add_node(node)
                 node.get_logger().info("axis running (one process for the machine)")
             FeedAxisNode.start_together(nodes)
