@@ -628,7 +628,7 @@ class FeedAxisNode(Node):
                  "commanded_velocity_m_s": f"{d.velocity:g}",
                  "motion_mode": d.motion.mode,
                  "commanded_position_m": f"{d.commanded_position:.9f}",
-                 "following_error_m": (f"{float(s.following_error()[0]):.9f}"
+                 "following_error_m": (f"{convert.following_error_value(s, 0):.9f}"
                                        if s is not None else "n/a"),
                  **preload_values(d.session.model),
                  "scheduling": (f"SCHED_FIFO {self._pacer.priority}"

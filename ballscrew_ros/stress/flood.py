@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 
 from ballscrew_ros.stress.commands import FRAME
-from ballscrew_ros.stress.outputs import DIAG, IMU, node_rate_hz
+from ballscrew_ros.stress.outputs import DIAG, IMU, node_rate_hz, watch_diagnostics
 from ballscrew_ros.stress.rig import AxisNode, Probe, diag_values
 from ballscrew_ros.stress.runner import Config, Outcome
 
@@ -46,10 +46,9 @@ def run(config: Config) -> Outcome:
         # the flooder's process watches only what the figures need (imu as bytes, unparsed,
         # and /diagnostics): the fuzz checks every output; here a subscriber to all of them at
         # 1 kHz would take from the flood the core it shares with the node
-        from diagnostic_msgs.msg import DiagnosticArray
         from sensor_msgs.msg import Imu
         probe.subscribe(Imu, IMU, keep=False, raw=True)
-        probe.subscribe(DiagnosticArray, DIAG, keep=True, depth=100)
+        watch_diagnostics(probe)
         probe.wait_started(axis, IMU)
         pub = probe.publisher(TwistStamped, "cmd_vel")
         t0 = time.monotonic()

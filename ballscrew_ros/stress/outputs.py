@@ -18,13 +18,17 @@ DIAG = "/diagnostics"
 
 def watch_outputs(probe: Probe, ns: str = "") -> None:
     """Subscribe to every output of the axis in namespace ``ns`` and to /diagnostics."""
-    from diagnostic_msgs.msg import DiagnosticArray
-
     from ballscrew_ros.stress.commands import message_class
     for topic, type_name in OUTPUTS.items():
         keep = (lambda m: (non_finite(m), m.position[0] if m.position else None)) \
             if topic == "joint_states" else non_finite
         probe.subscribe(message_class(type_name), topic_in(ns, topic), keep=keep, depth=2000)
+    watch_diagnostics(probe)
+
+
+def watch_diagnostics(probe: Probe) -> None:
+    """Subscribe to /diagnostics, keeping every message."""
+    from diagnostic_msgs.msg import DiagnosticArray
     probe.subscribe(DiagnosticArray, DIAG, keep=True, depth=100)
 
 
