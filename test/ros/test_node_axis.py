@@ -161,13 +161,21 @@ def test_soft_travel_limit_stops_the_axis(axis):
 def test_acceleration_limit(axis):
     """0 → 0.1 m/s at limits.max_acceleration = 2 m/s²: every 5 ms slope of the table's velocity
     stays within 10 % of the limit (dynamic velocity ~1 mm/s), and the ramp reaches it."""
-    proc, probe = start_axis(axis, 64, "command_timeout:=0.0", "limits.max_acceleration:=2.0")
+    proc, probe = start_axis(axis, 64, "command_timeout:=0.0", "limits.max_acceleration:=2.0",
+                             "qos_overrides./joint_states.publisher.depth:=1000")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.1))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.0999, "the commanded speed", axis=proc)
     t, _, vel = joints(probe)
-    slope = (vel[5:] - vel[:-5]) / (t[5:] - t[:-5])
+    # Pairs of joint states >= 5 ms apart in model time, not 5 messages apart: at speed_factor 0
+    # a busy probe may still miss messages, and a window over a gap spans the whole ramp.
+    i = np.arange(len(t))
+    j = np.searchsorted(t, t + 0.005 - 1e-9)
+    i, j = i[j < len(t)], j[j < len(t)]
+    slope = (vel[j] - vel[i]) / (t[j] - t[i])
     assert slope.max() <= 2.0 * 1.1
-    assert slope.max() >= 2.0 * 0.9
+    inside = (vel[i] > 0.005) & (vel[j] < 0.095)   # both ends on the ramp, off its corners
+    assert inside.any(), f"no two joint states 5 ms apart on the ramp: {len(t)} received"
+    assert slope[inside].max() >= 2.0 * 0.9
 
 
 def test_bad_messages_rejected_and_counted(axis):
