@@ -80,7 +80,9 @@ def joints(probe: Probe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def start_axis(axis, domain_id: int, *params: str):
-    proc, probe = axis(domain_id, "pose_rate:=1000", *params)
+    # joint_states kept 1000 deep for a probe that falls behind a node running as fast as it can
+    proc, probe = axis(domain_id, "pose_rate:=1000",
+                       "qos_overrides./joint_states.publisher.depth:=1000", *params)
     probe.subscribe(JointState, "/joint_states")
     probe.subscribe(DiagnosticArray, "/diagnostics")
     until_model_time(probe, proc, "/joint_states", 0.001)
@@ -161,8 +163,7 @@ def test_soft_travel_limit_stops_the_axis(axis):
 def test_acceleration_limit(axis):
     """0 → 0.1 m/s at limits.max_acceleration = 2 m/s²: every 5 ms slope of the table's velocity
     stays within 10 % of the limit (dynamic velocity ~1 mm/s), and the ramp reaches it."""
-    proc, probe = start_axis(axis, 64, "command_timeout:=0.0", "limits.max_acceleration:=2.0",
-                             "qos_overrides./joint_states.publisher.depth:=1000")
+    proc, probe = start_axis(axis, 64, "command_timeout:=0.0", "limits.max_acceleration:=2.0")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.1))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.0999, "the commanded speed", axis=proc)
     t, _, vel = joints(probe)

@@ -38,12 +38,14 @@ def axis(tmp_path):
 
     def start(domain_id: int, *params: str, record: bool = False):
         extra = (f"record.path:={tmp_path / 'bag'}",) if record else ()
+        topics = ((JointState, "/joint_states"), (AccelStamped, "/worktable/accel"),
+                  (DiagnosticArray, "/diagnostics"), (Float64, "/worktable/following_error"))
+        # keep 1000 messages for a probe that falls behind a node running as fast as it can
+        deep = tuple(f"qos_overrides.{topic}.publisher.depth:=1000" for _, topic in topics)
         proc = AxisProcess(domain_id, tmp_path / f"axis-{domain_id}.log", "speed_factor:=0.0",
-                           "pose_rate:=1000", "command_timeout:=0.0", *extra, *params)
+                           "pose_rate:=1000", "command_timeout:=0.0", *deep, *extra, *params)
         probe = Probe(domain_id)
-        for msg_type, topic in ((JointState, "/joint_states"), (AccelStamped,
-                                 "/worktable/accel"), (DiagnosticArray, "/diagnostics"),
-                                (Float64, "/worktable/following_error")):
+        for msg_type, topic in topics:
             probe.subscribe(msg_type, topic)
         started.append((proc, probe))
         until(probe, proc, 0.001)
@@ -118,13 +120,19 @@ def test_position_step_ends_on_target_within_the_limits(axis, tmp_path):
     assert abs(z[-1] - (z0 + 0.010)) < 1e-6
     # published velocity (feed + dynamic) and acceleration within the limits; the dynamic part
     # of the published values is the drive's vibration, a few parts in a thousand here
-    acc = np.array([m.accel.linear.z for m in probe.got("/worktable/accel")])
+    got = probe.got("/worktable/accel")
+    acc = np.array([m.accel.linear.z for m in got])
     assert np.abs(v).max() <= LIMITS.velocity * 1.001
     assert np.abs(acc).max() <= LIMITS.acceleration * 1.01
     # jerk from the published acceleration averaged over 5 ms, so that it measures the
-    # profile and not the drive's ringing (a few hundred Hz)
-    smooth = np.convolve(acc, np.ones(5) / 5, mode="valid")
-    assert np.abs(np.diff(smooth)).max() / 1e-3 <= LIMITS.jerk * 1.05
+    # profile and not the drive's ringing (a few hundred Hz); on the 1 ms grid of the stamps,
+    # so that a message the probe missed leaves a gap (NaN) instead of shortening a step
+    k = np.round((np.array([stamp_s(m) for m in got]) - stamp_s(got[0])) / 1e-3).astype(int)
+    grid = np.full(k[-1] + 1, np.nan)
+    grid[k] = acc
+    jerk = np.abs(np.diff(np.convolve(grid, np.ones(5) / 5, mode="valid"))) / 1e-3
+    assert np.isfinite(jerk).sum() > 100
+    assert np.nanmax(jerk) <= LIMITS.jerk * 1.05
     fe = [m.data for m in probe.got("/worktable/following_error")]
     assert fe and all(math.isfinite(x) for x in fe) and max(map(abs, fe)) < 1e-4
     probe.close()
