@@ -185,12 +185,7 @@ def read_node_defaults(path: str | Path = NODE_CONFIG) -> dict[str, Any]:
         values = ros_parameters(read_yaml_file(path), str(path))
     except YamlInputError as exc:
         raise ParameterError(str(exc)) from None
-    model = {k.removeprefix(MODEL_PREFIX): v for k, v in values.items()
-             if k.startswith(MODEL_PREFIX)}
-    try:   # names a key that is not the model's, or a value out of its range
-        load_params(overrides=model)
-    except ParameterError as exc:
-        raise ParameterError(f"{path}: {MODEL_PREFIX}{exc}") from None
+    _model_overrides(values, path)
     out: dict[str, Any] = {}
     for name, p in NODE_PARAMETERS.items():
         if p.namespaced:
@@ -215,6 +210,25 @@ def read_node_defaults(path: str | Path = NODE_CONFIG) -> dict[str, Any]:
     if unknown:
         raise ParameterError(f"{path}: {unknown[0]}: not a parameter of the node")
     return out
+
+
+def _model_overrides(values: Mapping[str, Any], path: str | Path) -> dict[str, Any]:
+    """The ``model.*`` values of a params file as model overrides (group.key → value), checked
+    against the model tree; ParameterError names the file and the key."""
+    model = {k.removeprefix(MODEL_PREFIX): v for k, v in values.items()
+             if k.startswith(MODEL_PREFIX)}
+    try:   # names a key that is not the model's, or a value out of its range
+        load_params(overrides=model)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {MODEL_PREFIX}{exc}") from None
+    return model
+
+
+def node_model_overrides() -> dict[str, Any]:
+    """What the node changes in the model by default (the shipped config/feed_axis.yaml's
+    ``model.*``, e.g. integrator.dt), as overrides for :func:`load_params`."""
+    return _model_overrides(ros_parameters(read_yaml_file(NODE_CONFIG), str(NODE_CONFIG)),
+                            NODE_CONFIG)
 
 
 @functools.cache

@@ -2,8 +2,9 @@
 """Motion benchmark (`ballscrew-bench motion`, `python -m ballscrew_ros.bench.motion`): the
 following error of feed moves at 200–800 mm/min with the node's default limits, and what ruckig
 costs per output period against the whole period (model step included), both offline through
-Session as the node runs it. Prints one JSON line; figures, no pass/fail (CPU time of this
-process, so other load matters less; the share of the period is the figure to compare).
+Session as the node runs it, with the node's default model (its Newmark step). Prints one JSON
+line; figures, no pass/fail (CPU time of this process, so other load matters less; the share of
+the period is the figure to compare).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.gcode import parse
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.program import run_offline
+from ballscrew_ros.node_settings import node_model_overrides
 from ballscrew_ros.params import load_params, parse_overrides
 from ballscrew_ros.units import feed_from_mm_min
 
@@ -45,7 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--travel-mm", type=float, default=5.0, help="length of each feed move")
     ap.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE")
     args = ap.parse_args(argv)
-    params = load_params(None, parse_overrides(args.set) or None)
+    # the model the node runs by default (its Newmark step), then --set
+    params = load_params(None, {**node_model_overrides(), **parse_overrides(args.set)})
     out = {"dt_s": params.integrator.dt, "travel_mm": args.travel_mm, "feeds": {}}
     import ballscrew_ros.session as session_module
     timed: list[_TimedProfile] = []

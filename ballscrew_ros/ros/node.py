@@ -28,6 +28,7 @@ call even when it prints nothing).
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -79,7 +80,7 @@ from ballscrew_ros.ros.parameters import (
     parameter_values,
     validate_change,
 )
-from ballscrew_ros.ros.recorder import Recorder, custom_data, record_topics
+from ballscrew_ros.ros.recorder import ALREADY, STARTED, Recorder, custom_data, record_topics
 from ballscrew_ros.ros.report import AxisReport, preload_values
 from ballscrew_ros.ros.settings import RUNTIME, Settings, Structure, runtime_settings, structure
 from ballscrew_ros.session import Samples, Session, default_limits
@@ -348,7 +349,7 @@ class FeedAxisNode(Node):
     def _on_record_start(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         error = self.start_recording(self.get_parameter("record.path").value)
         res.success = not error
-        res.message = error or f"recording to {self._recording.path} from the next output period"
+        res.message = error or STARTED.format(path=os.path.abspath(self._recording.path))
         return res
 
     def _on_record_stop(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
@@ -367,7 +368,7 @@ class FeedAxisNode(Node):
         """Open a new bag at ``path`` and hand it to the simulation thread, which records from
         the next output period on; '' or the error (executor thread or before :meth:`start`)."""
         if self._recording is not None:
-            return f"already recording to {self._recording.path}"
+            return ALREADY.format(path=os.path.abspath(self._recording.path))
         if not path:
             return "record.path is empty: set it to a bag directory that does not exist yet"
         names = {**self.topics, **self.command_topics}

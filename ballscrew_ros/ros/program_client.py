@@ -44,7 +44,7 @@ from ballscrew_ros.motion.program import (
 )
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.ros.environment import keep_discovery_local
-from ballscrew_ros.ros.recorder import KEY_TOPICS
+from ballscrew_ros.ros.recorder import KEY_TOPICS, recording_path
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 
@@ -185,16 +185,19 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
             raise LiveError(f"the axis is at {c.last.position[0]:.6f} m, program zero (its start "
                             f"position) is {zero:.6f} m: call {node}/reset first")
         started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
-        if not started.success and "already recording" not in started.message:
+        named = recording_path(started.message)
+        if named is None:   # not recording, and no usable record.path: record into --out
+            out.mkdir(parents=True, exist_ok=True)
             res = c.call(SetParameters, c.set_params, SetParameters.Request(
                 parameters=[Parameter(name="record.path", value=ParameterValue(
-                    type=ParameterType.PARAMETER_STRING, string_value=str(out / "bag")))]))
+                    type=ParameterType.PARAMETER_STRING,
+                    string_value=str((out / "bag").absolute())))]))
             started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
-            if not started.success:
+            named = recording_path(started.message)
+            if named is None:
                 raise LiveError(f"the node cannot record: {started.message} "
                                 f"({res.results[0].reason})")
-        bag = Path(started.message.split(" ", 2)[-1]) if started.success else \
-            Path(started.message.removeprefix("already recording to "))
+        bag = Path(named)
         c.spin_until(lambda: c.pub_traj.get_subscription_count() > 0, "joint_trajectory")
         load, t_end = Load(), c.now
         for pb in planned:

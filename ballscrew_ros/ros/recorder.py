@@ -53,6 +53,20 @@ KEY_TOPICS = "ballscrew_ros.topics"               # JSON: role → topic name
 KEY_START = "ballscrew_ros.start_time_ns"         # model time of the first recorded boundary
 KEY_ORIGIN = "stamp_origin_ns"                    # ROS time [ns] of model time 0
 
+#: answers of ~/record/start that name the bag (message of a success, and of the refusal)
+STARTED = "recording to {path} from the next output period"
+ALREADY = "already recording to {path}"
+
+
+def recording_path(answer: str) -> str | None:
+    """The bag directory a ~/record/start answer names (:data:`STARTED` or :data:`ALREADY`),
+    else None: a client's one way to read it, whatever the path holds (spaces too)."""
+    for template in (STARTED, ALREADY):
+        head, tail = template.split("{path}")
+        if answer.startswith(head) and answer.endswith(tail) and len(answer) > len(head + tail):
+            return answer[len(head):len(answer) - len(tail)]
+    return None
+
 
 @dataclass(frozen=True)
 class RecordTopics:

@@ -15,7 +15,13 @@ from ballscrew_ros.params import load_params
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
 from ballscrew_ros.ros.parameters import check_overrides
-from ballscrew_ros.ros.recorder import settings_from_message, settings_message
+from ballscrew_ros.ros.recorder import (
+    ALREADY,
+    STARTED,
+    recording_path,
+    settings_from_message,
+    settings_message,
+)
 from ballscrew_ros.ros.settings import RUNTIME, runtime_settings, settings_values, structure
 from ballscrew_ros.session import Session
 
@@ -131,3 +137,11 @@ def test_typed_overrides_are_checked_before_rcl_drops_them():
         check_overrides(["-p", "speed_factor:=banana"])
     with pytest.raises(ValueError, match="publish_clock"):
         check_overrides(["-p", "feed_axis:publish_clock:=1"])
+
+
+def test_record_start_answers_name_their_bag():
+    for template in (STARTED, ALREADY):
+        assert recording_path(template.format(path="/runs/a b/bag")) == "/runs/a b/bag"
+    for refusal in ("record.path is empty: set it to a bag directory that does not exist yet",
+                    "bag /runs/x exists already", STARTED.format(path="")):
+        assert recording_path(refusal) is None

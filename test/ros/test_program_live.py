@@ -82,3 +82,24 @@ def test_replay_of_the_live_bag_is_exact(live, tmp_path):
             for m in read_messages(b, topics=["/joint_states"])]
            for b in (bag, tmp_path / "replayed")]
     assert got[0] == got[1] and len(got[0]) > 500
+
+
+def test_live_on_a_node_not_recording_records_into_out(tmp_path):
+    """A node started without record.path: the program sets it to --out/bag (absolute, whatever
+    the node's working directory), reads the path back from ~/record/start's answer, and
+    tabulates the finalized bag (domain 16)."""
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 G91\nN10 G1 Z1 F600\nM30\n")
+    proc = AxisProcess(16, tmp_path / "axis.log", "pose_rate:=1000", "speed_factor:=1.0")
+    try:
+        r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live", "p.nc",
+                            "--out", "out", "--set", "integrator.dt=1e-4", "--timeout", "120"],
+                           cwd=tmp_path, env=local_ros_env(16), capture_output=True, text=True,
+                           timeout=200, check=False)
+    finally:
+        assert proc.stop() == 0, proc.log()
+    assert r.returncode == 0, r.stderr + proc.log()
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["blocks"] == 1
+    assert summary["final_position_m"] == pytest.approx(0.001, abs=2e-6)
+    assert (tmp_path / "out" / "bag" / "metadata.yaml").is_file()
