@@ -347,14 +347,14 @@ def fit_slip(points: list[SlipPoint], start_slip: float) -> SlipFit:
 # -- output ----------------------------------------------------------------------------------
 
 def write_params(path: Path, tree: dict[str, dict[str, Any]],
-                 start: Path | None = None) -> dict[str, Any]:
+                 start: Path | None = None, tool: str = "ballscrew-calibrate") -> dict[str, Any]:
     """Merge a partial parameter tree into the YAML at ``path`` and return the document written.
 
     The base is the file at ``path`` if it exists, else the starting parameter file ``start``
     (so the result can replace it), else nothing. Either may hold its tree at the top level or
     under ``ballscrew:`` (then the fitted groups go there, where load_params reads them, and
     the rest of the document stays). A fitted preload form replaces the other one. The result
-    must load with load_params."""
+    must load with load_params. ``tool``: the command named in the file's header."""
     base = path if path.exists() else start
     document: dict[str, Any] = {}
     if base is not None:
@@ -368,7 +368,7 @@ def write_params(path: Path, tree: dict[str, dict[str, Any]],
                 if form not in values:
                     target.pop(form, None)
         target.update({k: None if v is None else float(v) for k, v in values.items()})
-    text = ("# Fitted by ballscrew-calibrate; load with load_params(path) or --params.\n"
+    text = (f"# Fitted by {tool}; load with load_params(path) or --params.\n"
             + yaml.safe_dump(document, sort_keys=True))
     tmp = path.with_suffix(".tmp")
     tmp.write_text(text)

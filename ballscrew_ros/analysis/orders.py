@@ -83,7 +83,8 @@ def angle_resample(x: np.ndarray, angle: np.ndarray, samples_per_rev: float) -> 
 
 def order_spectrum(record: AngleRecord, resolution: float) -> OrderSpectrum:
     """Welch amplitude spectrum of an angle record, bins ``resolution`` orders wide."""
-    spec = signals.amplitude_spectrum(record.x, record.samples_per_rev, resolution)
+    spec = signals.amplitude_spectrum(record.x, record.samples_per_rev, resolution,
+                                      signals.ANGLE)
     return OrderSpectrum(order=spec.f, amplitude=spec.amplitude, resolution=spec.resolution,
                          revolutions=record.revolutions)
 

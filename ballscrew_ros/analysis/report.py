@@ -339,7 +339,8 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
     segs = result.segments or []
     lag = result.comparison.alignment.lag_samples
     rows = max(1, len(segs))
-    fig, axes = plt.subplots(rows, 1, figsize=(10, 2.6 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 2.6 * rows), squeeze=False,
+                             gridspec_kw={"width_ratios": (3, 2)})
     windows = [(s.segment.t_start, s.segment.feed_velocity) for s in segs] or [(t[0], 0.0)]
     for ax, (t0, feed) in zip(axes[:, 0], windows):
         i = np.flatnonzero((t >= t0) & (t <= t0 + SEGMENT_WINDOW))
@@ -351,6 +352,17 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
         ax.set_ylabel("accel [m/s²]")
         ax.legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("time [s]")
+    for ax, seg in zip(axes[:, 1], segs):   # the segment's spectra, the predicted line marked
+        for ch, role in ((seg.measured, "measured"), (seg.simulated, "sim")):
+            ax.semilogy(ch.welch.f[1:], ch.welch.amplitude[1:], lw=0.7, color=COLOURS[role])
+        if seg.measured.passage is not None:
+            ax.axvline(seg.measured.passage.predicted_hz, color="0.4", ls=":", lw=0.8)
+        ax.set_title(f"spectra ({seg.options.resolution:.3g} Hz bins; dotted: ball passage)",
+                     fontsize=9)
+        ax.set_ylabel("amplitude [m/s²]")
+    axes[-1, 1].set_xlabel("frequency [Hz]")
+    if not segs:
+        axes[0, 1].set_axis_off()
     _save(fig, out / TWIN_FIGURES["segments"])
     written["segments"] = TWIN_FIGURES["segments"]
 
@@ -401,14 +413,19 @@ def twin_markdown(entry: dict[str, Any], figures: dict[str, str]) -> str:
              f"![speed profile]({figures['speed']})", "",
              "## Segments of constant feed", "",
              "| from [s] | to [s] | feed [mm/min] | RMS measured | RMS twin | NRMSE | r | "
-             "ball passage [Hz] |", "|---|---|---|---|---|---|---|---|"]
+             "spectral distance [dB] | ball passage [Hz]: predicted, measured, twin |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for s in entry["segments"]:
+        found = [(c["ball_passage"] or {}).get("measured_hz")
+                 for c in (s["metrics"]["measured"], s["metrics"]["simulated"])]
         lines.append(f"| {s['t_start']:.3f} | {s['t_end']:.3f} | {s['feed_mm_min']:+.0f} | "
                      f"{_fmt(s['measured_rms'])} | {_fmt(s['simulated_rms'])} | "
                      f"{_fmt(s['nrmse'], '.3g')} | {_fmt(s['correlation'], '.3f')} | "
-                     f"{_fmt(s['ball_passage_hz'], '.4g')} |")
+                     f"{_fmt(s['spectral_distance_db'], '.3g')} | "
+                     f"{_fmt(s['ball_passage_hz'], '.4g')}, {_fmt(found[0], '.4g')}, "
+                     f"{_fmt(found[1], '.4g')} |")
     if not entry["segments"]:
-        lines.append("| – | – | no segment of constant feed | | | | | |")
+        lines.append("| – | – | no segment of constant feed | | | | | | |")
     lines += ["", f"![segments]({figures['segments']})", "",
               "## The whole run", "",
               f"- lag (twin shifted to match): {entry['lag_s'] * 1e3:+.3f} ms "
@@ -426,10 +443,15 @@ def twin_markdown(entry: dict[str, Any], figures: dict[str, str]) -> str:
                          f"{f['coherence_at_peak']:.3f} | {f['mean_coherence']:.3f} |")
         lines += ["", f"![frf]({figures['frf']})"]
     if entry.get("fit"):
+        band = entry["fit_band_hz"]
+        how = [f"FRF fit band {band[0]:.4g}–{band[1]:.4g} Hz (linearised model, corrected for "
+               "its bias against the nonlinear twin)"] if band else []
+        if "contact.slip_factor" in entry["fit"]:
+            how.append("the slip from the ball-passage order found in the envelope order "
+                       "spectrum")
         lines += ["", "## Identified parameters", "",
-                  f"FRF fit band {entry['fit_band_hz'][0]:.4g}–{entry['fit_band_hz'][1]:.4g} Hz "
-                  "(linearised model, corrected for its bias against the nonlinear twin); the "
-                  "time-domain check is the comparison above, made with these values. Written to "
+                  "; ".join(how) + "; the time-domain check is the comparison above, made with "
+                  "these values. Written to "
                   f"`{entry.get('params_file', 'params.yaml')}`.", "",
                   "| parameter | start | fitted | σ |", "|---|---|---|---|"]
         for key, v in entry["fit"].items():

@@ -27,6 +27,20 @@ class AnalysisError(ValueError):
 
 
 @dataclass(frozen=True)
+class Domain:
+    """What a record is sampled over, for the messages: its bin unit, its length's unit and the
+    option that sets the bin width."""
+
+    bin_unit: str
+    span_unit: str
+    option: str
+
+
+TIME = Domain("Hz", "s", "--resolution")
+ANGLE = Domain("orders", "revolutions", "--order-resolution")
+
+
+@dataclass(frozen=True)
 class Peak:
     hz: float
     amplitude: float
@@ -104,22 +118,26 @@ def bandpass(x: np.ndarray, rate: float, band: tuple[float, float]) -> np.ndarra
     return scipy.signal.sosfiltfilt(sos, x)
 
 
-def segment_length(n: int, rate: float, resolution: float) -> int:
+def segment_length(n: int, rate: float, resolution: float, domain: Domain = TIME) -> int:
     """Welch segment for a bin width ``resolution``; a record shorter than one segment is an
-    error."""
+    error (one sample short, as a record of exactly 1/resolution is, takes the whole record)."""
     if not (resolution > 0 and math.isfinite(resolution)):
-        raise AnalysisError(f"resolution {resolution!r} Hz must be positive")
+        raise AnalysisError(f"resolution {resolution!r} {domain.bin_unit} must be positive")
     nperseg = int(math.ceil(rate / resolution))
+    if nperseg == n + 1:
+        nperseg = n
     if nperseg > n:
         raise AnalysisError(
-            f"record of {n / rate:.4g} s is too short for a resolution of {resolution:g} Hz "
-            f"(needs at least {1 / resolution:.4g} s); ask for a coarser --resolution")
+            f"record of {n / rate:.4g} {domain.span_unit} is too short for a resolution of "
+            f"{resolution:g} {domain.bin_unit} (needs at least {1 / resolution:.4g} "
+            f"{domain.span_unit}); ask for a coarser {domain.option}")
     return nperseg
 
 
-def amplitude_spectrum(x: np.ndarray, rate: float, resolution: float) -> Spectrum:
+def amplitude_spectrum(x: np.ndarray, rate: float, resolution: float,
+                       domain: Domain = TIME) -> Spectrum:
     """Welch (Hann, 50 % overlap) power spectrum as peak amplitude √(2 P)."""
-    nperseg = segment_length(x.size, rate, resolution)
+    nperseg = segment_length(x.size, rate, resolution, domain)
     f, p = scipy.signal.welch(x, fs=rate, window="hann", nperseg=nperseg, scaling="spectrum",
                               detrend="constant")
     return Spectrum(f=f, amplitude=np.sqrt(2.0 * p), resolution=rate / nperseg)

@@ -9,7 +9,8 @@ twin.json (``schema: ballscrew_ros.twin/1``; SI units, NaN → null)::
     schema, source, params_source, rate_hz, dt_s, position_xi, motion_from, t_start_s, t_end_s,
     lag_s, lag_samples,
     segments: [{t_start, t_end, feed_m_s, feed_mm_min, measured_rms, simulated_rms, nrmse,
-                correlation, ball_passage_hz}],
+                correlation, ball_passage_hz, spectral_distance_db, resolution_hz,
+                metrics: {measured: ENTRY, simulated: ENTRY, comparison: COMPARISON}}],
     metrics: {measured: ENTRY, simulated: ENTRY (as metrics.json's channels),
               comparison: {lag_s, lag_samples, overlap_s, nrmse, correlation,
                            spectral_distance_db, distance_band_hz},
@@ -20,6 +21,11 @@ twin.json (``schema: ballscrew_ros.twin/1``; SI units, NaN → null)::
     static_fit: {source, rows, rms_um, correlation, contact.stiffness_scale: {value, sigma,
                  start}, preload key: {value, sigma, start}, axial_preload_n,
                  interference_m} | null  (the load–deflection test fitted first)
+
+Each segment is analysed as ``ballscrew-compare`` analyses a record (spectra, envelope spectra,
+the ball-passage line predicted at the segment's feed, NRMSE, correlation, spectral distance),
+with the run's lag, at a bin width no finer than the segment allows (three half-overlapping
+Welch windows: 2/duration).
 
 The lag is how far the simulated record is delayed to match the measured one (a positive lag:
 the measured acceleration arrives later than the motion and force that caused it).
@@ -145,14 +151,26 @@ def on_grid(sig_values: np.ndarray, sig_rate: float, sig_start: float,
     return np.interp(t, sig_start + np.arange(x.size) / fs, x)
 
 
+#: Welch windows (half-overlapping) a segment's spectra average at least
+SEGMENT_WINDOWS = 3
+
+
 @dataclass(frozen=True)
 class SegmentResult:
+    """One segment of constant feed, measured and simulated (shifted by the run's lag)."""
+
     segment: Segment
-    measured_rms: float
-    simulated_rms: float
-    nrmse: float
-    correlation: float
-    ball_passage_hz: float
+    options: AnalysisOptions   # the run's, with bin widths the segment's length allows
+    measured: ChannelAnalysis
+    simulated: ChannelAnalysis
+    comparison: Comparison
+
+
+def _segment_options(opts: AnalysisOptions, n: int, rate: float) -> AnalysisOptions:
+    """The run's options with bin widths no finer than SEGMENT_WINDOWS windows of n samples."""
+    floor = (SEGMENT_WINDOWS + 1) / 2 * rate / n
+    return replace(opts, resolution=max(opts.resolution, floor),
+                   envelope_resolution=max(opts.envelope_bin, floor))
 
 
 @dataclass(frozen=True)
@@ -295,7 +313,7 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
             ("simulated", sim.accel, "a_feed+a_z_w", "twin", "m/s2", rate))]
     comparison = metrics.compare_channels(channels[0], channels[1], opts, settings.max_lag)
     lag = comparison.alignment.lag_samples
-    segments = [_segment(seg, channels[0].x, channels[1].x, sim.t, lag, params)
+    segments = [_segment(seg, channels, sim.t, lag, params, opts)
                 for seg in constant_feed_segments(run.motion)]
     force_m = None
     frf_m = frf_s = None
@@ -317,19 +335,40 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
                       fitted=fitted, static=static, params=params)
 
 
-def _segment(seg: Segment, meas: np.ndarray, sim: np.ndarray, t: np.ndarray, lag: int,
-             params: ModelParams) -> SegmentResult:
-    """Statistics of one segment, the simulated record shifted by the lag."""
+def _segment(seg: Segment, channels: list[ChannelAnalysis], t: np.ndarray, lag: int,
+             params: ModelParams, opts: AnalysisOptions) -> SegmentResult:
+    """One segment analysed and compared as a whole record is, the simulated record shifted by
+    the run's lag (so the comparison aligns nothing itself: max_lag 0)."""
+    measured, simulated = channels
     i = np.flatnonzero((t >= seg.t_start) & (t <= seg.t_end))
-    i = i[(i - lag >= 0) & (i - lag < sim.size)]
-    m, s = meas[i], sim[i - lag]
-    m, s = m - m.mean(), s - s.mean()
-    return SegmentResult(
-        segment=seg, measured_rms=float(np.sqrt(np.mean(m ** 2))),
-        simulated_rms=float(np.sqrt(np.mean(s ** 2))), nrmse=signals.nrmse(m, s),
-        correlation=signals.correlation(m, s),
-        ball_passage_hz=metrics.screw_prediction(params, seg.feed_velocity).ball_passage_hz
-        if seg.feed_velocity != 0 else 0.0)
+    i = i[(i - lag >= 0) & (i - lag < simulated.x.size)]
+    seg_opts = _segment_options(opts, i.size, measured.rate)
+    prediction = (metrics.screw_prediction(params, seg.feed_velocity)
+                  if seg.feed_velocity != 0 else None)
+    parts = [metrics.analyse_channel(
+        ch.role, x - x.mean(), ch.rate, name=ch.name, source=ch.source,
+        source_units=ch.source_units, rate_in=ch.rate_in, options=seg_opts,
+        prediction=prediction) for ch, x in ((measured, measured.x[i]),
+                                             (simulated, simulated.x[i - lag]))]
+    return SegmentResult(segment=seg, options=seg_opts, measured=parts[0], simulated=parts[1],
+                         comparison=metrics.compare_channels(parts[0], parts[1], seg_opts, 0.0))
+
+
+def _segment_entry(s: SegmentResult) -> dict[str, Any]:
+    """One segment of twin.json: the figures of the table, then its metrics as metrics.json's."""
+    passage = s.measured.passage
+    return {
+        "t_start": s.segment.t_start, "t_end": s.segment.t_end,
+        "feed_m_s": s.segment.feed_velocity,
+        "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
+        "measured_rms": s.measured.stats.rms, "simulated_rms": s.simulated.stats.rms,
+        "nrmse": s.comparison.nrmse, "correlation": s.comparison.correlation,
+        "ball_passage_hz": passage.predicted_hz if passage is not None else 0.0,
+        "spectral_distance_db": s.comparison.spectral_distance_db,
+        "resolution_hz": s.options.resolution,
+        "metrics": {"measured": metrics.channel_entry(s.measured, s.options),
+                    "simulated": metrics.channel_entry(s.simulated, s.options),
+                    "comparison": metrics.comparison_entry(s.comparison, s.measured.rate)}}
 
 
 def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -> dict[str, Any]:
@@ -355,13 +394,7 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
         "position_xi": settings.position, "motion_from": result.run.motion_from,
         "t_start_s": float(result.sim.t[0]), "t_end_s": float(result.sim.t[-1]),
         "lag_s": al.lag, "lag_samples": al.lag_samples,
-        "segments": [{
-            "t_start": s.segment.t_start, "t_end": s.segment.t_end,
-            "feed_m_s": s.segment.feed_velocity,
-            "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
-            "measured_rms": s.measured_rms, "simulated_rms": s.simulated_rms,
-            "nrmse": s.nrmse, "correlation": s.correlation,
-            "ball_passage_hz": s.ball_passage_hz} for s in result.segments],
+        "segments": [_segment_entry(s) for s in result.segments],
         "metrics": {
             "measured": metrics.channel_entry(result.measured, opts),
             "simulated": metrics.channel_entry(result.simulated, opts),

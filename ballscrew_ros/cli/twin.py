@@ -90,6 +90,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--motion-cutoff", type=float, default=DEFAULT_CUTOFF_HZ, metavar="HZ",
                    help=f"zero-phase low-pass of the motion before differentiating "
                         f"(default {DEFAULT_CUTOFF_HZ:g} Hz)")
+    p.add_argument("--band", metavar="LO:HI",
+                   help="band of the spectral distance [Hz], as ballscrew-compare's (default: 0 "
+                        "to Nyquist)")
     p.add_argument("--envelope-band", metavar="LO:HI",
                    help="band-pass before the envelope (and the envelope order spectrum) [Hz]")
     p.add_argument("--order-resolution", type=float, metavar="ORDERS",
@@ -110,8 +113,10 @@ def run(args: argparse.Namespace) -> int:
     settings = twin.TwinSettings(
         position=args.position, rate=args.output_rate, backend=args.backend,
         max_lag=args.max_lag,
-        options=AnalysisOptions(resolution=args.resolution, envelope_band=signals.parse_band(
-            args.envelope_band) if args.envelope_band else None),
+        options=AnalysisOptions(
+            resolution=args.resolution,
+            envelope_band=signals.parse_band(args.envelope_band) if args.envelope_band else None,
+            distance_band=signals.parse_band(args.band) if args.band else None),
         frf_band=signals.parse_band(args.frf_band) if args.frf_band else None,
         order_resolution=args.order_resolution,
         fit=tuple(identify.parse_fit(args.fit)) if args.fit else (),
@@ -127,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         (out / PARAMS_FILE).unlink(missing_ok=True)
         # the starting file with the fitted values merged (a fitted preload force replaces
         # its interference), so that it can replace --params
-        write_params(out / PARAMS_FILE, tree, Path(args.params) if args.params else None)
+        write_params(out / PARAMS_FILE, tree, Path(args.params) if args.params else None,
+                     "ballscrew-twin")
         entry["params_file"] = PARAMS_FILE
     metrics.write_metrics(out / "twin.json", entry)
     twin.write_timeseries(out / "twin_timeseries.csv", result)

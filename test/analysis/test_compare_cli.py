@@ -16,6 +16,7 @@ import pytest
 import scipy.signal
 from rosbags.typesys import Stores, get_typestore
 
+from ballscrew_ros.analysis import orders
 from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare
 from ballscrew_ros.analysis.loaders import G0
 from ballscrew_ros.cli.compare import main
@@ -217,6 +218,49 @@ def test_mfpt_envelope_order(tmp_path: Path) -> None:
     assert orders["channels"]["measured"]["envelope_order_peaks"][0]["order"] == \
         pytest.approx(bp["order"])
     assert (out / "order_spectrum.png").read_bytes().startswith(PNG)
+
+
+def _order_log(path: Path, feed_mm_min: np.ndarray, rate: float) -> Path:
+    """A log whose line is the screw's ball-passage order at any speed: the acceleration
+    sin(order · screw angle), the angle from the feed (lead 16 mm), with the feed as a column."""
+    params = load_params()
+    order = orders.screw_passage_order(params)
+    t = np.arange(feed_mm_min.size) / rate
+    angle = orders.screw_angle(t, feed_from_mm_min(feed_mm_min), params.geometry.lead)
+    np.savetxt(path, np.column_stack([t, np.sin(order * angle), feed_mm_min]), delimiter=",",
+               header="time,acc,feed", comments="", fmt="%.12g")
+    return path
+
+
+@pytest.mark.parametrize("speed", ["--rpm", "--feed-mm-min", "--speed-channel"])
+def test_orders_from_each_speed_source(speed: str, tmp_path: Path) -> None:
+    """--orders with the shaft speed given as rpm, as a feed, or as a column of the log (a
+    ramp 3000 → 12000 mm/min): one line, at the predicted passage order within 1 %."""
+    rate, n = 5000.0, 20000
+    lead_mm = load_params().geometry.lead * 1e3
+    feed = np.full(n, 9000.0) if speed != "--speed-channel" else np.linspace(3000, 12000, n)
+    log = _order_log(tmp_path / "log.csv", feed, rate)
+    value = {"--rpm": [str(9000.0 / lead_mm)], "--feed-mm-min": ["9000"],
+             "--speed-channel": ["feed", "--speed-units", "mm/min"]}[speed]
+    out = tmp_path / "out"
+    assert main(["--measured", str(log), "--channel", "acc", "--time-column", "time",
+                 "--orders", "--order-resolution", "0.1", speed, *value, "--out", str(out)]) == 0
+    block = json.loads((out / "metrics.json").read_text())["orders"]
+    predicted = block["predicted_ball_passage_order"]
+    top = block["channels"]["measured"]["order_peaks"][0]
+    assert top["order"] == pytest.approx(predicted, rel=0.01)
+    assert top["amplitude"] == pytest.approx(1.0, rel=0.2)
+    assert abs(block["channels"]["measured"]["ball_passage"]["error_percent"]) < 1.0
+
+
+def test_order_bins_finer_than_the_record_are_refused_in_orders(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]
+                                                                ) -> None:
+    log = _order_log(tmp_path / "log.csv", np.full(5000, 9000.0), 5000.0)   # 9.4 revolutions
+    assert main(["--measured", str(log), "--channel", "acc", "--time-column", "time",
+                 "--orders", "--feed-mm-min", "9000", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "revolutions" in err and "orders" in err and "--order-resolution" in err, err
 
 
 def _imu_bag(path: Path, t: np.ndarray, a: np.ndarray) -> Path:

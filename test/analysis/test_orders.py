@@ -86,3 +86,14 @@ def test_too_few_revolutions_and_a_falling_angle_are_refused() -> None:
         orders.angle_resample(x, np.linspace(0, 2 * math.pi, 100), 64)
     with pytest.raises(AnalysisError, match="must not decrease"):
         orders.angle_resample(x, np.linspace(10, 0, 100), 64)
+
+
+def test_a_record_one_sample_short_of_the_bin_still_gives_it() -> None:
+    """A record of N revolutions sampled from its first to its last sample is one sample short
+    of N·samples_per_rev: 1/N-order bins take the whole record instead of refusing it."""
+    assert signals.segment_length(1000, 1000.0, 1.0) == 1000
+    assert signals.segment_length(999, 1000.0, 1.0) == 999
+    with pytest.raises(AnalysisError, match="0.99 revolutions .* orders .*--order-resolution"):
+        signals.segment_length(990, 1000.0, 1.0, signals.ANGLE)
+    with pytest.raises(AnalysisError, match="0.99 s .* Hz .*--resolution"):
+        signals.segment_length(990, 1000.0, 1.0)

@@ -26,6 +26,9 @@ from ballscrew_ros.analysis import static_fit
 from ballscrew_ros.cli.twin import main
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
+from ballscrew_ros.sim_outputs import simulate_to_folder
+from ballscrew_ros.simulate import Scenario
+from ballscrew_ros.units import feed_from_mm_min
 
 sys.path.insert(0, str(Path(__file__).parent))
 import twin_support as ts  # noqa: E402
@@ -233,12 +236,52 @@ def test_preload_and_stiffness_scale_not_separable(csv_run: Path, tmp_path: Path
 def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "twin"
     params = _params_file(tmp_path / "true.yaml", ts.TRUE)
+    band = f"{ts.F_BAND[0]:g}:{ts.F_BAND[1]:g}"     # the spectral distance where the force is
     assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(params),
-                 "--out", str(out), *COMMON]) == 0
+                 "--out", str(out), "--band", band, *COMMON]) == 0
     twin = json.loads((out / "twin.json").read_text())
     assert twin["metrics"]["comparison"]["correlation"] > 0.95
+    assert twin["metrics"]["comparison"]["distance_band_hz"] == list(ts.F_BAND)
+    assert twin["metrics"]["comparison"]["spectral_distance_db"] < 3.0   # 1.4 dB (sensor noise)
     assert twin["fit"] is None and not (out / "params.yaml").exists()
     assert all(s["correlation"] > 0.95 for s in twin["segments"])
+    # each segment analysed as a record: spectra at a bin its length allows, the same
+    # strongest line measured and simulated, the ball-passage line predicted at its feed
+    for s in twin["segments"]:
+        m, sim = s["metrics"]["measured"], s["metrics"]["simulated"]
+        assert s["resolution_hz"] >= 0.99 * 2.0 / (s["t_end"] - s["t_start"])
+        assert m["welch_resolution_hz"] == pytest.approx(s["resolution_hz"], rel=0.01)
+        assert m["welch_peaks"][0]["hz"] == pytest.approx(sim["welch_peaks"][0]["hz"],
+                                                          abs=2 * s["resolution_hz"])
+        assert m["ball_passage"]["predicted_hz"] == pytest.approx(s["ball_passage_hz"])
+        assert s["spectral_distance_db"] < 3.0                               # 1.4–1.7 dB
+
+
+def test_slip_recovered_from_the_ball_passage_order(tmp_path: Path) -> None:
+    """A constant-feed run made with slip 0.97 (24 m/min at 2 kN for 0.5 s: 12.5 screw
+    revolutions, the passage line 3 % below the pure-rolling order): --fit slip finds the line
+    in the envelope order spectrum and gives the slip back within 1 % (σ ≈ 1.2 %)."""
+    v = feed_from_mm_min(24000.0)
+    scenario = Scenario(params=load_params(overrides={"integrator.dt": ts.DT,
+                                                      "contact.slip_factor": 0.97}),
+                        feed_velocity=v, force=(0.0, 0.0, 2000.0), duration=0.5,
+                        output_period=1.0 / RATE)
+    simulate_to_folder(scenario, tmp_path / "sim")
+    data = np.load(tmp_path / "sim" / "timeseries.npz")
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.column_stack([data["t"], 1e3 * v * data["t"],
+                                     data["a_z_w"] + data["feed_acceleration"]]),
+               delimiter=",", header="time,pos_mm,acc", comments="", fmt="%.12g")
+    out = tmp_path / "twin"
+    assert main(["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
+                 "--accel-col", "acc", "--fit", "slip", "--out", str(out), *COMMON]) == 0
+    twin = json.loads((out / "twin.json").read_text())
+    slip = twin["fit"]["contact.slip_factor"]
+    assert slip["value"] == pytest.approx(0.97, rel=0.01)
+    assert 0 < slip["sigma"] < 0.02 and abs(slip["value"] - 0.97) < 2 * slip["sigma"]
+    assert load_params(out / "params.yaml").contact.slip_factor == pytest.approx(slip["value"])
+    assert (out / "params.yaml").read_text().startswith("# Fitted by ballscrew-twin;")
+    assert "ball-passage order" in (out / "report.md").read_text()
 
 
 def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
