@@ -4,6 +4,7 @@ derivative), or the velocity as given, and the segments of constant feed. SI uni
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +16,9 @@ from ballscrew_ros.analysis.signals import AnalysisError
 DEFAULT_CUTOFF_HZ = 50.0
 #: Butterworth order of that low-pass (applied forward and backward: zero phase)
 CUTOFF_ORDER = 4
+#: the record is extended at each end (odd reflection, which continues a constant feed) by
+#: this many periods of the cutoff, so that the filter has settled where the record begins
+PAD_PERIODS = 10.0
 #: a segment of constant feed: |feed acceleration| below this [m/s²] ...
 CONSTANT_ACCELERATION = 0.05
 #: ... for at least this long [s]
@@ -40,7 +44,10 @@ def _lowpass(x: np.ndarray, rate: float, cutoff: float) -> np.ndarray:
     if cutoff >= rate / 2:
         return x
     sos = scipy.signal.butter(CUTOFF_ORDER, cutoff, "lowpass", fs=rate, output="sos")
-    return scipy.signal.sosfiltfilt(sos, x)
+    # scipy's default pad (27 samples here) is far shorter than the filter's settling time:
+    # a log that starts at a constant feed would start with a spurious velocity transient
+    pad = min(x.size - 1, math.ceil(PAD_PERIODS * rate / cutoff))
+    return scipy.signal.sosfiltfilt(sos, x, padtype="odd", padlen=pad)
 
 
 def from_position(t: np.ndarray, position: np.ndarray,
