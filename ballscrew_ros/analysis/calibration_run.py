@@ -93,6 +93,7 @@ class Calibration:
     source: str | None = None
     sources: list[str] | None = None
     table: str | None = None
+    notes: list[str] = field(default_factory=list)   # said after the values
 
     def as_dict(self) -> dict[str, Any]:
         """The calibration_<kind>.json document."""
@@ -104,6 +105,8 @@ class Calibration:
         doc.update(fitted=self.fitted, details=self.details, params=self.params)
         if self.table is not None:
             doc["table"] = self.table
+        if self.notes:
+            doc["notes"] = self.notes
         return doc
 
     def value_lines(self) -> list[str]:
@@ -246,7 +249,7 @@ def static(inp: StaticInputs) -> Calibration:
                                 for g, (v, e) in fit.offsets_um.items()},
                  "rows": [dataclasses.asdict(r) for r in fit.rows]},
         params=fit.params_tree(),
-        table=static_fit.residual_table(fit))
+        table=static_fit.residual_table(fit), notes=fit.notes())
 
 
 def markdown(cal: Calibration, params_path: Path) -> str:
@@ -259,6 +262,7 @@ def markdown(cal: Calibration, params_path: Path) -> str:
             continue
         sigma = cal.fitted.get(f"{name}_sigma")
         lines.append(f"| {name} | {value:.6g} | {'–' if sigma is None else f'{sigma:.3g}'} |")
+    lines += [""] + [f"- {note}" for note in cal.notes] if cal.notes else []
     if cal.table is not None:
         lines += ["", "```", cal.table, "```"]
     lines += ["", "Details:", ""]

@@ -51,6 +51,8 @@ RANK_TOLERANCE = 1e-6
 MIN_SENSITIVITY_UM = 1e-4
 #: fitted parameters this strongly correlated cannot be told apart by the rows
 MAX_CORRELATION = 0.9999
+#: ... and this strongly, only poorly: the fit is given, with a warning
+WEAK_CORRELATION = 0.999
 
 
 @dataclass(frozen=True)
@@ -234,6 +236,22 @@ class StaticFit:
     start_stiffness_scale: float
     start_preload: float
     iterations: int
+
+    def notes(self) -> list[str]:
+        """What a reader of the fit should see besides the values: the other preload form,
+        the group offsets, and a warning when the two parameters are only poorly separated."""
+        other = (f"preload.axial_preload = {self.axial_preload_n:.6g} N follows"
+                 if self.preload_as == "interference" else
+                 f"preload.interference = {self.interference_m * 1e6:.6g} µm follows")
+        lines = [f"{other} (at contact.stiffness_scale {self.stiffness_scale:.6g})"]
+        lines += [f"zero offset of group {g!r} = {v:.4g} ± {e:.2g} µm"
+                  for g, (v, e) in self.offsets_um.items()]
+        if abs(self.correlation) > WEAK_CORRELATION:
+            lines.append(
+                f"warning: contact.stiffness_scale and the preload are poorly separated by "
+                f"these rows (correlation {self.correlation:.5f}): their σ are large; measure "
+                "further into the load range or at several preload settings")
+        return lines
 
     def params_tree(self) -> dict[str, dict[str, float]]:
         """The partial parameter tree of the fit (write_params merges it)."""

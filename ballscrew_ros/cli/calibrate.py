@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     kind = calibration_run.KINDS[args.kind]
     cal, params_path = calibration_run.run_calibration(
         kind(**{f.name: getattr(args, f.name) for f in dataclasses.fields(kind)}))
-    for line in cal.value_lines():
+    for line in cal.value_lines() + cal.notes:
         print(line)
     if cal.table is not None:
         print(cal.table)

@@ -77,6 +77,9 @@ def test_relative_with_noise_through_the_cli(truth, tmp_path, capsys):
                                "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "contact.stiffness_scale = 0.8" in printed and "measured_um" in printed
+    # the form that follows from the fit and the gauge zero are said too
+    assert "preload.axial_preload = " in printed and " N follows" in printed
+    assert "zero offset of group 'all' = 7." in printed and "warning" not in printed
     assert len([ln for ln in printed.splitlines() if ln.strip()[:2].strip().isdigit()]) >= 63
     result = json.loads((out / "calibration_static.json").read_text())
     fitted = result["fitted"]
@@ -114,6 +117,22 @@ def test_preload_as_force_and_groups(truth, tmp_path):
     assert fit.offsets_um["b"][0] == pytest.approx(-5.0, abs=1e-4)
     assert fit.params_tree() == {"contact": {"stiffness_scale": fit.stiffness_scale},
                                  "preload": {"axial_preload": fit.preload}}
+
+
+def test_a_poorly_separated_fit_is_given_with_a_warning(truth, tmp_path, capsys):
+    """Loads of 0.5–3 kN at one preload with 0.05 µm noise: scale and preload correlate beyond
+    0.999 (−0.99989, below the refusal at 0.9999; the scale ± 33 %): the values come with a
+    warning saying why."""
+    test = static_fit.synthetic_test(truth, np.linspace(500.0, 3000.0, 11), noise_um=0.05, seed=1)
+    fit = static_fit.fit_static(load_params(), test)
+    assert static_fit.WEAK_CORRELATION < abs(fit.correlation) < static_fit.MAX_CORRELATION
+    assert any(n.startswith("warning: contact.stiffness_scale and the preload are poorly "
+                            "separated") for n in fit.notes())
+    out = tmp_path / "cal"
+    assert calibrate_cli.main(["static", "--measured", str(write_csv(tmp_path / "t.csv", test)),
+                               "--out", str(out)]) == 0
+    assert "warning: contact.stiffness_scale and the preload" in capsys.readouterr().out
+    assert "poorly separated" in (out / "calibration_static.md").read_text()
 
 
 @pytest.mark.parametrize("forces, words", [

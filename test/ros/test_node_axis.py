@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The feed_axis node in a real process, driven and observed over ROS (domains 60–72).
+"""The feed_axis node in a real process, driven and observed over ROS (domains 60–70).
 
 The node runs with speed_factor 0 (as fast as possible) and a coarse Newmark step
 (model.integrator.dt = 1e-4 s) so each test covers a few hundred ms of model time quickly; all
@@ -23,6 +23,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
+from ballscrew_ros.analysis.calibrate import write_params
+from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session, default_limits
 
@@ -124,6 +126,23 @@ def test_force_moves_worktable_by_static_amount(axis):
               - Session(TEST_PARAMS).state.q[2])
     assert abs(static) > 1e-6
     assert abs((z_after - z_before) - static) < 0.01 * abs(static) + 2e-8
+
+
+def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(axis, tmp_path):
+    """A params.yaml as ballscrew-calibrate writes it (stiffness scale and interference) as the
+    node's model_params_file: /diagnostics gives the preload in both forms, the force being the
+    one the static model derives (issue 13)."""
+    params_file = tmp_path / "params.yaml"
+    write_params(params_file, {"contact": {"stiffness_scale": 0.85},
+                               "preload": {"interference": 3.0e-6}})
+    proc, probe = start_axis(axis, 70, f"model_params_file:={params_file}")
+    probe.wait_for(lambda: probe.got("/diagnostics"), "/diagnostics", axis=proc)
+    d = diag_values(probe.got("/diagnostics")[-1])
+    model = build_model(load_params(params_file))
+    assert d["preload_given"] == "interference" and d["contact_stiffness_scale"] == "0.85"
+    assert float(d["preload_interference_um"]) == pytest.approx(3.0, abs=1e-6)
+    assert float(d["preload_axial_N"]) == pytest.approx(model.preload_force, abs=1e-3)
+    assert model.preload_force != pytest.approx(load_params().preload.axial_preload, rel=0.01)
 
 
 def test_command_timeout_ramps_to_zero_and_holds(axis):
