@@ -87,17 +87,26 @@ def test_replay_of_the_live_bag_is_exact(live, tmp_path):
 def test_live_on_a_node_not_recording_records_into_out(tmp_path):
     """A node started without record.path: the program sets it to --out/bag (absolute, whatever
     the node's working directory), reads the path back from ~/record/start's answer, and
-    tabulates the finalized bag (domain 16)."""
-    prog = tmp_path / "p.nc"
-    prog.write_text("G21 G91\nN10 G1 Z1 F600\nM30\n")
+    tabulates the finalized bag; a program with an unknown G-code before it is refused with
+    its line and moves nothing (domain 16)."""
+    (tmp_path / "p.nc").write_text("G21 G91\nN10 G1 Z1 F600\nM30\n")
+    (tmp_path / "bad.nc").write_text("G21 G91\nN10 G1 Z1 F600\nN20 G5 Z2\nM30\n")
     proc = AxisProcess(16, tmp_path / "axis.log", "pose_rate:=1000", "speed_factor:=1.0")
+
+    def live(program: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live",
+                               program, "--out", "out", "--set", "integrator.dt=1e-4",
+                               "--timeout", "120"], cwd=tmp_path, env=local_ros_env(16),
+                              capture_output=True, text=True, timeout=200, check=False)
     try:
-        r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live", "p.nc",
-                            "--out", "out", "--set", "integrator.dt=1e-4", "--timeout", "120"],
-                           cwd=tmp_path, env=local_ros_env(16), capture_output=True, text=True,
-                           timeout=200, check=False)
+        # an unknown G-code: refused with its line before anything is sent (the good program
+        # below then finds the axis still at program zero)
+        bad = live("bad.nc")
+        r = live("p.nc")
     finally:
         assert proc.stop() == 0, proc.log()
+    assert bad.returncode == 2 and "line 3" in bad.stderr and "G5" in bad.stderr, bad.stderr
+    assert "Traceback" not in bad.stderr
     assert r.returncode == 0, r.stderr + proc.log()
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["blocks"] == 1
