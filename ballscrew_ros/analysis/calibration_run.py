@@ -262,7 +262,8 @@ def markdown(cal: Calibration, params_path: Path) -> str:
             continue
         sigma = cal.fitted.get(f"{name}_sigma")
         lines.append(f"| {name} | {value:.6g} | {'–' if sigma is None else f'{sigma:.3g}'} |")
-    lines += [""] + [f"- {note}" for note in cal.notes] if cal.notes else []
+    if cal.notes:
+        lines += [""] + [f"- {note}" for note in cal.notes]
     if cal.table is not None:
         lines += ["", "```", cal.table, "```"]
     lines += ["", "Details:", ""]

@@ -163,7 +163,7 @@ class SegmentResult:
     options: AnalysisOptions   # the run's, with bin widths the segment's length allows
     measured: ChannelAnalysis
     simulated: ChannelAnalysis
-    comparison: Comparison
+    comparison: Comparison | None   # None: a record constant over the segment
 
 
 def _segment_options(opts: AnalysisOptions, n: int, rate: float) -> AnalysisOptions:
@@ -350,25 +350,29 @@ def _segment(seg: Segment, channels: list[ChannelAnalysis], t: np.ndarray, lag: 
         source_units=ch.source_units, rate_in=ch.rate_in, options=seg_opts,
         prediction=prediction) for ch, x in ((measured, measured.x[i]),
                                              (simulated, simulated.x[i - lag]))]
+    try:
+        comparison = metrics.compare_channels(parts[0], parts[1], seg_opts, 0.0)
+    except AnalysisError:   # a sensor that read a constant here: its figures are null
+        comparison = None
     return SegmentResult(segment=seg, options=seg_opts, measured=parts[0], simulated=parts[1],
-                         comparison=metrics.compare_channels(parts[0], parts[1], seg_opts, 0.0))
+                         comparison=comparison)
 
 
 def _segment_entry(s: SegmentResult) -> dict[str, Any]:
     """One segment of twin.json: the figures of the table, then its metrics as metrics.json's."""
-    passage = s.measured.passage
+    passage, c = s.measured.passage, s.comparison
     return {
         "t_start": s.segment.t_start, "t_end": s.segment.t_end,
         "feed_m_s": s.segment.feed_velocity,
         "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
         "measured_rms": s.measured.stats.rms, "simulated_rms": s.simulated.stats.rms,
-        "nrmse": s.comparison.nrmse, "correlation": s.comparison.correlation,
+        "nrmse": c.nrmse if c else math.nan, "correlation": c.correlation if c else math.nan,
         "ball_passage_hz": passage.predicted_hz if passage is not None else 0.0,
-        "spectral_distance_db": s.comparison.spectral_distance_db,
+        "spectral_distance_db": c.spectral_distance_db if c else math.nan,
         "resolution_hz": s.options.resolution,
         "metrics": {"measured": metrics.channel_entry(s.measured, s.options),
                     "simulated": metrics.channel_entry(s.simulated, s.options),
-                    "comparison": metrics.comparison_entry(s.comparison, s.measured.rate)}}
+                    "comparison": metrics.comparison_entry(c, s.measured.rate) if c else None}}
 
 
 def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -> dict[str, Any]:

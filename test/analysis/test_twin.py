@@ -284,6 +284,27 @@ def test_slip_recovered_from_the_ball_passage_order(tmp_path: Path) -> None:
     assert "ball-passage order" in (out / "report.md").read_text()
 
 
+def test_a_sensor_reading_a_constant_over_a_segment(tmp_path: Path) -> None:
+    """A standstill where the accelerometer reads digital zeros, then a feed: that segment's
+    comparison is null (there is nothing to correlate), the other one is computed."""
+    rate = 10_000.0
+    t = np.arange(int(0.6 * rate)) / rate
+    v = np.where(t < 0.25, 0.0, 0.1)
+    pos_mm = 1e3 * np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / rate)])
+    acc = np.where(t < 0.25, 0.0, 0.01 * np.random.default_rng(0).normal(size=t.size))
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.column_stack([t, pos_mm, acc]), delimiter=",",
+               header="time,pos_mm,acc", comments="", fmt="%.12g")
+    out = tmp_path / "twin"
+    assert main(["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
+                 "--accel-col", "acc", "--out", str(out), *COMMON]) == 0
+    still, moving = json.loads((out / "twin.json").read_text())["segments"]
+    assert still["feed_mm_min"] == pytest.approx(0.0, abs=1.0)
+    assert still["correlation"] is None and still["metrics"]["comparison"] is None
+    assert moving["feed_mm_min"] == pytest.approx(6000.0, rel=1e-3)
+    assert moving["correlation"] is not None and moving["metrics"]["comparison"] is not None
+
+
 def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
     """--static-test: a load–deflection test made by the model with the true contact (0.05 µm
     noise; 5 loads at 3 preload settings, kept small for time: σ ≈ 0.3 % on the scale and 0.8 %
