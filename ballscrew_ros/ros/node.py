@@ -242,7 +242,8 @@ class FeedAxisNode(Node):
         self.publishers_by_role["diagnostics"] = self.create_publisher(
             DiagnosticArray, "/diagnostics", 10)
         if st.publish_clock:   # global by design: one /clock per ROS graph (see _clock_check)
-            self.publishers_by_role["clock"] = self.create_publisher(Clock, "/clock", 10)
+            self.publishers_by_role["clock"] = self.create_publisher(
+                Clock, "/clock", 10, qos_overriding_options=qos)
         self.topics = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
         self.live = self._live_view(values["foxglove.address"], values["foxglove.port"])
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist

@@ -268,7 +268,9 @@ def test_parameter_validation_over_the_service(axis):
 
 
 def test_speed_factor_zero_publishes_clock(axis):
-    proc, probe = axis(67, "publish_clock:=true")
+    # both kept 1000 deep for a probe that falls behind a node running as fast as it can
+    proc, probe = axis(67, "publish_clock:=true", "qos_overrides./clock.publisher.depth:=1000",
+                       "qos_overrides./worktable/imu.publisher.depth:=1000")
     probe.subscribe(Clock, "/clock")
     probe.subscribe(Imu, "/worktable/imu")
     probe.wait_for(lambda: len(probe.got("/clock")) >= 200, "200 /clock messages", axis=proc)
