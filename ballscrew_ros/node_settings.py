@@ -181,10 +181,19 @@ def read_node_defaults(path: str | Path = NODE_CONFIG) -> dict[str, Any]:
     namespaced ones, each of its exact type and in range; ``model.*`` keys of the model tree
     with values it accepts; nothing else. The namespaced ones take their base name.
     ParameterError names the file and the key."""
+    return _node_defaults(_read_values(path), path)
+
+
+def _read_values(path: str | Path) -> dict[str, Any]:
+    """A params file's values by ROS parameter name; ParameterError if it cannot be read."""
     try:
-        values = ros_parameters(read_yaml_file(path), str(path))
+        return ros_parameters(read_yaml_file(path), str(path))
     except YamlInputError as exc:
         raise ParameterError(str(exc)) from None
+
+
+def _node_defaults(values: Mapping[str, Any], path: str | Path) -> dict[str, Any]:
+    """The checks and result of :func:`read_node_defaults` on the values read from ``path``."""
     _model_overrides(values, path)
     out: dict[str, Any] = {}
     for name, p in NODE_PARAMETERS.items():
@@ -227,13 +236,17 @@ def _model_overrides(values: Mapping[str, Any], path: str | Path) -> dict[str, A
 def node_model_overrides() -> dict[str, Any]:
     """What the node changes in the model by default (the shipped config/feed_axis.yaml's
     ``model.*``, e.g. integrator.dt), as overrides for :func:`load_params`."""
-    return _model_overrides(ros_parameters(read_yaml_file(NODE_CONFIG), str(NODE_CONFIG)),
-                            NODE_CONFIG)
+    return _model_overrides(_shipped_values(), NODE_CONFIG)
+
+
+@functools.cache
+def _shipped_values() -> dict[str, Any]:
+    return _read_values(NODE_CONFIG)
 
 
 @functools.cache
 def _shipped_defaults() -> dict[str, Any]:
-    return read_node_defaults(NODE_CONFIG)
+    return _node_defaults(_shipped_values(), NODE_CONFIG)
 
 
 def node_defaults() -> dict[str, Any]:

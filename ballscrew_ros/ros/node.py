@@ -28,7 +28,6 @@ call even when it prints nothing).
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -350,7 +349,7 @@ class FeedAxisNode(Node):
     def _on_record_start(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         error = self.start_recording(self.get_parameter("record.path").value)
         res.success = not error
-        res.message = error or STARTED.format(path=os.path.abspath(self._recording.path))
+        res.message = error or STARTED.format(path=self._recording.path)
         return res
 
     def _on_record_stop(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
@@ -369,7 +368,7 @@ class FeedAxisNode(Node):
         """Open a new bag at ``path`` and hand it to the simulation thread, which records from
         the next output period on; '' or the error (executor thread or before :meth:`start`)."""
         if self._recording is not None:
-            return ALREADY.format(path=os.path.abspath(self._recording.path))
+            return ALREADY.format(path=self._recording.path)
         if not path:
             return "record.path is empty: set it to a bag directory that does not exist yet"
         names = {**self.topics, **self.command_topics}

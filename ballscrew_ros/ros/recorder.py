@@ -30,6 +30,7 @@ What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
 from __future__ import annotations
 
 import json
+import os
 import sys
 from dataclasses import dataclass
 from typing import Any
@@ -120,7 +121,8 @@ class Recorder:
         self.node_name = custom_data[KEY_NODE]
         types = {**topics.types, "cmd_vel": cmd_vel_type}
         self.error = ""
-        self.writer = BagWriter(path, flush_period=flush_period, custom_data={
+        # absolute: the path is said to clients (~/record/start) that may run elsewhere
+        self.writer = BagWriter(os.path.abspath(path), flush_period=flush_period, custom_data={
             **custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
         self.writer.open()           # BagError at once: exists, read-only, disk full
         try:
