@@ -30,12 +30,13 @@ make_venv() {
 }
 
 stamp="$VENV/.ballscrew-requirements"
-want="$(cat "$ROOT/requirements.txt" "$ROOT/requirements-test.txt" "$ROOT/setup.py" | sha256sum | cut -c1-16)"
+want="$(cat "$ROOT/requirements.txt" "$ROOT/requirements-test.txt" "$ROOT/requirements-docs.txt" "$ROOT/setup.py" | sha256sum | cut -c1-16)"
 if [ ! -x "$PY" ] || [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
   [ -x "$PY" ] || make_venv
   echo "ballscrew_ros: installing into $VENV (first run takes a minute)" >&2
   "$PY" -m pip install -q --disable-pip-version-check --upgrade pip
-  "$PY" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements-test.txt"
+  "$PY" -m pip install -q --disable-pip-version-check -r "$ROOT/requirements-test.txt" \
+    -r "$ROOT/requirements-docs.txt"
   "$PY" -m pip install -q --disable-pip-version-check --no-deps -e "$ROOT"
   echo "$want" > "$stamp"
 fi

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """The lint test ROS Python packages carry (ament's test_flake8.py), with ruff and the rules in
-ruff.toml, over the package, the launch file and the tests."""
+ruff.toml, over the package, the launch file, the tests, the examples and the docs generator."""
 
 from __future__ import annotations
 
@@ -26,6 +26,6 @@ def _ruff() -> str:
 
 def test_ruff():
     done = subprocess.run([_ruff(), "check", "--no-cache", "--output-format", "concise",
-                           "ballscrew_ros", "launch", "test"],
+                           "ballscrew_ros", "launch", "test", "examples", "docs/gen"],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"ruff found problems:\n{done.stdout}{done.stderr}"

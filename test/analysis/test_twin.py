@@ -20,18 +20,15 @@ import matplotlib.style
 import numpy as np
 import pytest
 import yaml
-from rosbags.typesys import Stores, get_typestore
 
 from ballscrew_ros.analysis import static_fit
+from ballscrew_ros.analysis import synthetic_run as ts
 from ballscrew_ros.cli.twin import main
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
 from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario
 from ballscrew_ros.units import feed_from_mm_min
-
-sys.path.insert(0, str(Path(__file__).parent))
-import twin_support as ts  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 RATE = 10_000.0      # the twin's output rate [Hz]: one sample is 0.1 ms
@@ -50,62 +47,14 @@ def truth() -> ts.TrueRun:
 
 @pytest.fixture(scope="module")
 def csv_run(truth: ts.TrueRun, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    tab = ts.table(truth)
-    path = tmp_path_factory.mktemp("csv") / "run.csv"
-    np.savetxt(path, np.column_stack(list(tab.values())), delimiter=",", header=",".join(tab),
-               comments="", fmt="%.12g")
-    return path
-
-
-def _stamp(types: dict, t: float) -> object:
-    ns = int(round(t * 1e9))
-    return types["std_msgs/msg/Header"](
-        stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10 ** 9, nanosec=ns % 10 ** 9),
-        frame_id="worktable")
+    return ts.write_table(tmp_path_factory.mktemp("csv") / "run.csv", ts.table(truth))
 
 
 @pytest.fixture(scope="module")
 def bag_run(truth: ts.TrueRun, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The run as a bag (the project's writer): Imu at 8 kHz, JointState at 1 kHz, WrenchStamped
     at 4 kHz, each stamped on the log's clock."""
-    return write_bag(tmp_path_factory.mktemp("bag") / "run_bag", ts.topic_series(truth))
-
-
-def write_bag(bag: Path, series: dict) -> Path:
-    from ballscrew_ros.bag.writer import BagWriter
-
-    store = get_typestore(Stores.ROS2_KILTED)
-    types = store.types
-    vec = types["geometry_msgs/msg/Vector3"]
-    with BagWriter(bag) as writer:
-        for topic, msgtype in (("/worktable/imu", "sensor_msgs/msg/Imu"),
-                               ("/joint_states", "sensor_msgs/msg/JointState"),
-                               ("/table/wrench", "geometry_msgs/msg/WrenchStamped"),
-                               ("/empty/wrench", "geometry_msgs/msg/WrenchStamped")):
-            writer.add_topic(topic, msgtype)
-        messages = []
-        for t, a in zip(*series["accel"]):
-            msg = types["sensor_msgs/msg/Imu"](
-                header=_stamp(types, t),
-                orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
-                orientation_covariance=np.zeros(9), angular_velocity=vec(x=0.0, y=0.0, z=0.0),
-                angular_velocity_covariance=np.zeros(9),
-                linear_acceleration=vec(x=0.0, y=0.0, z=float(a)),
-                linear_acceleration_covariance=np.zeros(9))
-            messages.append((t, "/worktable/imu", "sensor_msgs/msg/Imu", msg))
-        for t, x in zip(*series["position"]):
-            msg = types["sensor_msgs/msg/JointState"](
-                header=_stamp(types, t), name=["table"], position=np.array([x]),
-                velocity=np.array([]), effort=np.array([]))
-            messages.append((t, "/joint_states", "sensor_msgs/msg/JointState", msg))
-        for t, f in zip(*series["force"]):
-            msg = types["geometry_msgs/msg/WrenchStamped"](
-                header=_stamp(types, t), wrench=types["geometry_msgs/msg/Wrench"](
-                    force=vec(x=0.0, y=0.0, z=float(f)), torque=vec(x=0.0, y=0.0, z=0.0)))
-            messages.append((t, "/table/wrench", "geometry_msgs/msg/WrenchStamped", msg))
-        for t, topic, msgtype, msg in sorted(messages, key=lambda m: m[0]):
-            writer.write(topic, store.serialize_cdr(msg, msgtype), int(round(t * 1e9)))
-    return bag
+    return ts.write_bag(tmp_path_factory.mktemp("bag") / "run_bag", ts.topic_series(truth))
 
 
 def _params_file(path: Path, values: dict[str, float]) -> Path:
@@ -383,7 +332,7 @@ def test_short_accelerometer_log(truth: ts.TrueRun, tmp_path: Path,
     series = ts.topic_series(truth)
     t, a = series["accel"]
     series["accel"] = (t[: t.size // 2], a[: t.size // 2])
-    bag = write_bag(tmp_path / "short_bag", series)
+    bag = ts.write_bag(tmp_path / "short_bag", series)
     assert main(["--measured", str(bag), "--position-topic", "/joint_states",
                  "--position-units", "m", "--accel-topic", "/worktable/imu",
                  "--out", str(tmp_path / "o"), *COMMON]) == 2

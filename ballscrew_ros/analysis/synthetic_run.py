@@ -1,12 +1,15 @@
 # SPDX-License-Identifier: Apache-2.0
-"""A synthetic 'measured' run made with the model itself, for the twin tests: a varying feed
-(two feeds, accelerations, a reversal), a band-limited random axial force on a constant one,
-recorded at other rates than the model's, with a time offset, a sensor delay and noise."""
+"""A synthetic 'measured' run made with the model itself at known "true" parameters (TRUE):
+a varying feed (two feeds, accelerations, a reversal), a band-limited random axial force on a
+constant one, recorded at other rates than the model's, with a time offset, a sensor delay and
+noise. The twin tests fit it, and examples/make_sample_data.py ships it as the sample
+measured run (a CSV table and a sensor bag)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -120,3 +123,59 @@ def topic_series(run: TrueRun, position_rate: float = 1000.0, force_rate: float 
     t_f = np.arange(int(DURATION * force_rate) + 1) / force_rate
     return {"accel": accel_record(run), "position": (T0 + t_p, position(t_p)),
             "force": (T0 + t_f, run.force(t_f))}
+
+
+def write_table(path: Path, tab: dict[str, np.ndarray]) -> Path:
+    """A :func:`table` as CSV: a header of its column names, one row per sample."""
+    np.savetxt(path, np.column_stack(list(tab.values())), delimiter=",", header=",".join(tab),
+               comments="", fmt="%.12g")
+    return path
+
+
+def _stamp(types: dict, t: float) -> object:
+    ns = int(round(t * 1e9))
+    return types["std_msgs/msg/Header"](
+        stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10 ** 9, nanosec=ns % 10 ** 9),
+        frame_id="worktable")
+
+
+def write_bag(bag: Path, series: dict[str, tuple[np.ndarray, np.ndarray]]) -> Path:
+    """:func:`topic_series` as a bag (the project's writer), each message stamped and logged on
+    the log's clock: /worktable/imu (Imu, z), /joint_states (JointState position[0] [m]),
+    /table/wrench (WrenchStamped force z [N]), and an empty /empty/wrench topic."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from ballscrew_ros.bag.writer import BagWriter
+
+    store = get_typestore(Stores.ROS2_KILTED)
+    types = store.types
+    vec = types["geometry_msgs/msg/Vector3"]
+    with BagWriter(bag) as writer:
+        for topic, msgtype in (("/worktable/imu", "sensor_msgs/msg/Imu"),
+                               ("/joint_states", "sensor_msgs/msg/JointState"),
+                               ("/table/wrench", "geometry_msgs/msg/WrenchStamped"),
+                               ("/empty/wrench", "geometry_msgs/msg/WrenchStamped")):
+            writer.add_topic(topic, msgtype)
+        messages = []
+        for t, a in zip(*series["accel"]):
+            msg = types["sensor_msgs/msg/Imu"](
+                header=_stamp(types, t),
+                orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
+                orientation_covariance=np.zeros(9), angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+                angular_velocity_covariance=np.zeros(9),
+                linear_acceleration=vec(x=0.0, y=0.0, z=float(a)),
+                linear_acceleration_covariance=np.zeros(9))
+            messages.append((t, "/worktable/imu", "sensor_msgs/msg/Imu", msg))
+        for t, x in zip(*series["position"]):
+            msg = types["sensor_msgs/msg/JointState"](
+                header=_stamp(types, t), name=["table"], position=np.array([x]),
+                velocity=np.array([]), effort=np.array([]))
+            messages.append((t, "/joint_states", "sensor_msgs/msg/JointState", msg))
+        for t, f in zip(*series["force"]):
+            msg = types["geometry_msgs/msg/WrenchStamped"](
+                header=_stamp(types, t), wrench=types["geometry_msgs/msg/Wrench"](
+                    force=vec(x=0.0, y=0.0, z=float(f)), torque=vec(x=0.0, y=0.0, z=0.0)))
+            messages.append((t, "/table/wrench", "geometry_msgs/msg/WrenchStamped", msg))
+        for t, topic, msgtype, msg in sorted(messages, key=lambda m: m[0]):
+            writer.write(topic, store.serialize_cdr(msg, msgtype), int(round(t * 1e9)))
+    return bag
