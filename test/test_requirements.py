@@ -171,3 +171,13 @@ def test_setup_py_declares_the_pytest_extra_that_colcon_test_looks_for():
     names = {re.split(r"[ <>=!\[;]", d)[0] for d in extras["test"]}
     assert "pytest" in names
     assert names <= set(requirements("requirements-test.txt")), names
+
+
+def test_docs_requirements_are_pinned_and_installed_with_the_test_ones():
+    """requirements-docs.txt (the docs site's tools: pip-only, no rosdep key) pins every line,
+    and scripts/setup.sh installs it and rebuilds the venv when it changes."""
+    docs = requirements("requirements-docs.txt")
+    assert {"mkdocs", "mkdocs-material", "mkdocstrings", "mkdocstrings-python"} <= set(docs)
+    assert all(re.fullmatch(r"\d+(\.\d+)+", v) for v in docs.values()), docs
+    setup = (ROOT / "scripts" / "setup.sh").read_text()
+    assert setup.count('"$ROOT/requirements-docs.txt"') == 2      # the stamp and the install
