@@ -76,7 +76,8 @@ class TrueRun:
 
 def true_run(position_xi: float = 0.5) -> TrueRun:
     """The model with the true parameters, driven period by period (the servo follows the
-    feed exactly), the force held over each period at its mid-point value."""
+    feed exactly), the force held over each period at its mid-point value. Written out here,
+    not through analysis/twin.py's driver, which it is the independent truth for."""
     params = load_params(overrides={**TRUE, "integrator.dt": DT})
     force = random_force()
     n = int(round(DURATION / PERIOD))
