@@ -45,8 +45,10 @@ COMMANDS = {
 
 
 def _cell(text: object) -> str:
-    """A value as the text of one Markdown table cell."""
-    return str(text).replace("|", "\\|").replace("\n", " ")
+    """A value as the text of one Markdown table cell: ``<`` outside code is text, not HTML."""
+    parts = str(text).replace("|", "\\|").replace("\n", " ").split("`")
+    return "`".join(p if i % 2 else p.replace("<", "&lt;").replace(">", "&gt;")
+                    for i, p in enumerate(parts))
 
 
 def _range(spec: schema.Spec) -> str:

@@ -103,6 +103,7 @@ def test_generated_reference_covers_the_code(site: Path) -> None:
         assert f"<code>{name}" in cli, name
     for option in ("--measured", "--fit", "--dask", "--one-process", "--memory-minutes"):
         assert f"<code>{option}</code>" in cli, option
+    assert "&lt;axis&gt;_axis.yaml" in cli             # help text with <...> shown, not eaten
     assert (site / "changelog/index.html").read_text().count("Keep a Changelog") == 1
     assert "Session" in (site / "reference/python-api/index.html").read_text()
 
