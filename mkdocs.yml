@@ -67,6 +67,7 @@ nav:
       - A study on a Dask cluster: tutorials/dask-study.md
   - Guides:
       - Installing in a ROS workspace: guides/ros-install.md
+      - Offline simulator: guides/simulator.md
       - Recording, replay, repair: guides/recording.md
       - Live view (Foxglove): guides/foxglove.md
       - Three-axis machine: guides/machine.md

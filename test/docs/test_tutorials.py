@@ -41,7 +41,7 @@ def _free_port() -> int:
 def run_page(name: str, offset: int, tmp_path: Path,
              replace: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     """The page's commands in ``tmp_path``; every process they start is ended afterwards."""
-    script = bash_script(TUTORIALS / name)
+    script = bash_script(DOCS / name if "/" in name else TUTORIALS / name)
     assert script.strip(), f"{name}: no command to run"
     for old, new in (replace or {}).items():
         script = script.replace(old, new)
@@ -161,13 +161,28 @@ def test_ros2_control_description() -> None:
     assert [c.get("name") for c in joint.findall("command_interface")] == ["position"]
 
 
-#: every tutorial has its test here
+def test_simulator_guide(tmp_path: Path) -> None:
+    r = run_page("guides/simulator.md", 40, tmp_path)
+    runs = [json.loads(line) for line in r.stdout.splitlines() if line.startswith('{"')]
+    assert len(runs) == 3 and all(run["steps"] > 0 for run in runs)     # the three runs
+    assert '"force_n"' in r.stdout                                       # the static solution
+    _png(tmp_path / "runs/a/z.png")
+
+
+#: every page with commands has its test here (by its path in docs/)
 CHECKS: dict[str, Callable[..., None]] = {
-    "first-run.md": test_first_run, "drive.md": test_drive, "part-program.md": test_part_program,
-    "compare.md": test_compare, "calibrate-twin.md": test_calibrate_twin,
-    "dask-study.md": test_dask_study, "ros2-control.md": test_ros2_control_description,
+    "tutorials/first-run.md": test_first_run, "tutorials/drive.md": test_drive,
+    "tutorials/part-program.md": test_part_program, "tutorials/compare.md": test_compare,
+    "tutorials/calibrate-twin.md": test_calibrate_twin,
+    "tutorials/dask-study.md": test_dask_study,
+    "tutorials/ros2-control.md": test_ros2_control_description,
+    "guides/simulator.md": test_simulator_guide,
 }
 
 
-def test_every_tutorial_is_run() -> None:
-    assert sorted(CHECKS) == sorted(p.name for p in TUTORIALS.glob("*.md"))
+def test_every_tutorial_and_page_with_commands_is_run() -> None:
+    pages = {p.relative_to(DOCS).as_posix() for p in DOCS.rglob("*.md")
+             if "notes" not in p.relative_to(DOCS).parts}
+    with_commands = {page for page in pages if bash_script(DOCS / page).strip()}
+    tutorials = {f"tutorials/{p.name}" for p in TUTORIALS.glob("*.md")}
+    assert sorted(CHECKS) == sorted(with_commands | tutorials)
