@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import socket
 import subprocess
@@ -49,6 +50,9 @@ def run_page(name: str, offset: int, tmp_path: Path,
         (tmp_path / entry).symlink_to(ROOT / entry)
     env = local_ros_env(domain(offset))
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
+    if shutil.which("ballscrew-sim", path=env["PATH"]) is None:
+        pytest.skip("the ballscrew-* commands are not on PATH (a colcon install keeps them in "
+                    "lib/ballscrew_ros, for ros2 run); the tutorials call them by name")
     proc = subprocess.Popen(["bash", "-euo", "pipefail", "-c", script], cwd=tmp_path, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             start_new_session=True)
