@@ -38,3 +38,9 @@ def test_user_docs_name_no_defect_ids() -> None:
         for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1):
             assert not DEV_LOG.search(line), f"{page.relative_to(ROOT)}:{number}: {line}"
     assert DEV_LOG.search("| soak | … | ≤ 0.05: ok [D13 fixed] |")     # the check can fail
+
+
+def test_readme_and_the_ros2_control_tutorial_show_one_hardware_description() -> None:
+    def xml(path):
+        return re.search(r"```xml\n(.*?)```", path.read_text(encoding="utf-8"), re.S).group(1)
+    assert xml(ROOT / "README.md") == xml(DOCS / "tutorials" / "ros2-control.md")
