@@ -33,8 +33,9 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
-  <!-- the bag reader/writer: mcap (brought by mcap-ros2-support) and rosbags, both pip keys -->
+  <!-- the bag reader/writer: mcap (brought by mcap-ros2-support, with zstandard, which mcap
+       requires; rosdistro has no zstandard key) and rosbags, both pip keys.
+       test/test_rosdep_keys.py checks every key here against rosdistro's lists. -->
   <exec_depend>mcap-ros2-support</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 

@@ -33,7 +33,6 @@ ROSDEP_TO_PIP = {
     "python3-matplotlib": "matplotlib",
     "python3-numba": "numba",
     "python3-tqdm": "tqdm",
-    "python3-zstandard": "zstandard",
     "mcap-ros2-support": "mcap",
     "python3-rosbags-pip": "rosbags",
     # test_depend
@@ -49,7 +48,7 @@ LAUNCH_ONLY = {"launch", "launch_ros", "ament_index_python", "robot_state_publis
 PIP_ONLY = {"dask", "distributed", "ruckig", "foxglove-sdk"}
 #: pinned in requirements.txt for a reproducible pip-only install, brought in a ROS install by the
 #: package named here
-TRANSITIVE: dict[str, str] = {}
+TRANSITIVE: dict[str, str] = {"zstandard": "mcap"}   # mcap requires zstandard
 #: the pip-only install's DDS layer; a ROS install brings its own RMW
 PIP_ONLY_INSTALL = {"ros-rmw-fastrtps-cpp"}
 
@@ -59,7 +58,7 @@ MODULE_TO_DEP = {
     "matplotlib": "python3-matplotlib", "numba": "python3-numba", "tqdm": "python3-tqdm",
     "mcap": "mcap-ros2-support", "rosbags": "python3-rosbags-pip",
     "pytest": "python3-pytest", "websockets": "python3-websockets", "ruff": "python3-ruff-pip",
-    "distributed": "distributed", "dask": "dask", "zstandard": "python3-zstandard",
+    "distributed": "distributed", "dask": "dask", "zstandard": "mcap-ros2-support",
     "ruckig": "ruckig", "foxglove": "foxglove-sdk", "setuptools": "python3-setuptools",
 }
 
