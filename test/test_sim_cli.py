@@ -125,3 +125,17 @@ def test_library_writes_the_folder_and_never_overwrites(tmp_path):
     assert run.result.steps == 500
     with pytest.raises(ParameterError, match="not empty"):
         simulate_to_folder(scenario, out)
+
+
+def test_excite_freq_is_in_hz(tmp_path):
+    """Issue 22 item 10: --excite-freq 200 is f = 200 Hz (as excitation.frequency and FREQ=),
+    so the worktable's z response peaks at 200 Hz, not at 200 rad/s = 31.8 Hz."""
+    out = tmp_path / "run"
+    sim("run", "--excite-z", "1000", "--excite-freq", "200", "--duration", "0.1", "--dt", "1e-5",
+        "--output-period", "2e-4", "--fixed-position", "--out", str(out), "--quiet")
+    data = np.load(out / "timeseries.npz")
+    z = data["z_w"][data["t"] > 0.02]
+    z = z - z.mean()
+    freqs = np.fft.rfftfreq(z.size, 2e-4)
+    peak = freqs[np.argmax(np.abs(np.fft.rfft(z * np.hanning(z.size))))]
+    assert abs(peak - 200.0) < 15.0, peak

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any
@@ -42,7 +43,10 @@ def parser() -> argparse.ArgumentParser:
     for axis in "xyz":
         run.add_argument(f"--excite-{axis}", type=float,
                          help=f"harmonic {axis} force amplitude A on the worktable [N]")
-    run.add_argument("--excite-freq", type=float, help="excitation ω [rad/s] (A sin ωt)")
+    run.add_argument("--excite-freq", type=float,
+                     help="excitation frequency f [Hz] (A sin 2πft), as the node's "
+                          "excitation.frequency and a program's FREQ=; a scenario's omega is ω = "
+                          "2πf [rad/s]")
     run.add_argument("--duration", type=float, help="simulated time [s] (default 0.05)")
     run.add_argument("--dt", type=float, help="Newmark step [s] (default integrator.dt)")
     run.add_argument("--output-period", type=float, help="output sample period [s]")
@@ -72,7 +76,9 @@ def _scenario_values(args: argparse.Namespace) -> dict[str, Any]:
     if any(getattr(args, k, None) is not None for k in ("feed_mm_min", "feed_m_s", "rpm")):
         for k in ("feed_mm_min", "feed_m_s", "rpm"):
             values[k] = getattr(args, k)
-    for flag, key in (("excite_freq", "omega"), ("position", "position"),
+    if getattr(args, "excite_freq", None) is not None:   # f [Hz] → the scenario's ω [rad/s]
+        values["omega"] = 2.0 * math.pi * args.excite_freq
+    for flag, key in (("position", "position"),
                       ("duration", "duration"), ("dt", "dt"), ("output_period", "output_period")):
         if getattr(args, flag, None) is not None:
             values[key] = getattr(args, flag)

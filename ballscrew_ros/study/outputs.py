@@ -25,7 +25,7 @@ UM = 1e6        # m → µm
 MS = 1e3        # s → ms
 #: up and down sweeps "differ" where their amplitudes differ by more than this fraction
 JUMP_THRESHOLD = 0.10
-VARIABLE_LABEL = {"omega": "excitation frequency ω [rad/s]", "amplitude": "load amplitude A [N]"}
+VARIABLE_LABEL = {"omega": "excitation ω [rad/s]", "amplitude": "load amplitude A [N]"}
 
 
 @dataclass(frozen=True)
@@ -175,7 +175,7 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
             omega = r.omega[i]
             ax3.plot(r.orders[ac] * omega, np.full(int(ac.sum()), omega),
                      r.spectrum[i][ac] * UM, lw=0.8, color=colours[task.case])
-        ax3.set_xlabel("response frequency [rad/s]")
+        ax3.set_xlabel("response ω [rad/s]")
         ax3.set_ylabel("excitation ω [rad/s]")
         ax3.set_zlabel("amplitude [µm]")
         ax3.set_title(f"{run.study.name}: spectrum waterfall, {task.case} ({task.direction})")

@@ -247,7 +247,7 @@ def _sweep(raw: Any) -> Sweep:
         spectrum_orders=_number("sweep.spectrum_orders", data.get("spectrum_orders", 5.0),
                                 1.0, 50.0))
     if sweep.variable == "omega" and min(grid.values()) <= 0.0:
-        raise StudyError("sweep.start: the excitation frequency must be > 0 rad/s")
+        raise StudyError("sweep.start: the excitation ω must be > 0 rad/s")
     return sweep
 
 
