@@ -149,7 +149,9 @@ def run_compare(inp: CompareInputs) -> CompareResult:
         "frf": None,
     }
     if comparison:
-        result["comparison"].update(aligned_by=aligned_by, start_offset_s=start_offset)
+        result["comparison"].update(
+            aligned_by=aligned_by, start_offset_s=start_offset, lag_window_s=max_lag,
+            alignment_warnings=metrics.alignment_warnings(comparison, max_lag))
     order_analyses = _orders(inp, channels, rate, start, sim, feed, options) \
         if inp.orders else None
     if order_analyses is not None:
@@ -247,4 +249,5 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
         lines.append(f"lag {c['lag_s'] * 1e3:+.3f} ms ({c['aligned_by']}), NRMSE "
                      f"{c['nrmse']:.4g}, correlation {c['correlation']:.4f}, spectral distance "
                      f"{c['spectral_distance_db']:.3g} dB")
+        lines += [f"WARNING: {text}" for text in c.get("alignment_warnings", [])]
     return lines

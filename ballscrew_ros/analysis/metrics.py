@@ -10,7 +10,9 @@ metrics.json (``schema: ballscrew_ros.compare/1``; SI units, accelerations in m/
     channels: {measured: ENTRY, sim: ENTRY (with --sim)},
     comparison: {lag_s, lag_samples, overlap_s, nrmse, correlation, spectral_distance_db,
                  distance_band_hz, aligned_by (timestamps+xcorr | xcorr),
-                 start_offset_s (bags: simulated first stamp − measured first stamp)} | null,
+                 start_offset_s (bags: simulated first stamp − measured first stamp),
+                 lag_window_s (the ± search window, null: the whole record),
+                 alignment_warnings: [text] (empty: the alignment is trustworthy)} | null,
     orders (with --orders): {speed_source, shaft_hz_mean, predicted_ball_passage_order,
                  harmonics_orders, channels: {measured|sim: {resolution_orders, revolutions,
                  order_peaks: [{order, amplitude}], envelope_order_peaks: [{order, amplitude}],
@@ -276,6 +278,31 @@ def channel_entry(ch: ChannelAnalysis, options: AnalysisOptions) -> dict[str, An
             "amplitude": ch.passage.amplitude, "error_percent": ch.passage.error_percent,
             "search_window_percent": 100.0 * options.passage_window}
     return entry
+
+
+#: below this Pearson correlation after alignment the two records are not the same motion
+LOW_CORRELATION = 0.3
+#: a lag in the outer tenth of the search window is "at its edge": the peak the correlation
+#: climbs towards lies outside (noise moves the maximum a few samples in from the edge)
+EDGE_SHARE = 0.9
+
+
+def alignment_warnings(c: Comparison, max_lag: float | None) -> list[str]:
+    """Why the lag found may be no alignment at all: it sits at the edge of the search window
+    (the best match lies outside it, or there is none), or the aligned records hardly
+    correlate; each text says what to do."""
+    out = []
+    lag = c.alignment.lag
+    if max_lag is not None and abs(lag) >= EDGE_SHARE * max_lag:
+        out.append(f"the lag {lag * 1e3:+.3f} ms is at the edge of the ±{max_lag * 1e3:g} ms "
+                   "search window: the records' clocks differ by more, or they do not match; "
+                   "check that both were recorded at the same time on one clock (their stamps), "
+                   "or widen the search with --max-lag")
+    if not c.correlation >= LOW_CORRELATION:   # NaN too
+        out.append(f"correlation after alignment {c.correlation:.4f} < {LOW_CORRELATION:g}: the "
+                   "records do not show the same motion; the NRMSE and lag mean little (same run "
+                   "and channel? a --bandpass around the shared content may help)")
+    return out
 
 
 def comparison_entry(c: Comparison, rate: float) -> dict[str, Any]:

@@ -219,6 +219,7 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
                   f"- correlation: {comp['correlation']:.4f}",
                   f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
                   f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB"]
+        lines += [f"- **warning**: {text}" for text in comp.get("alignment_warnings", [])]
     lines += order_section(metrics.get("orders"))
     frf = metrics.get("frf")
     if frf:

@@ -17,7 +17,7 @@ import scipy.signal
 from rosbags.typesys import Stores, get_typestore
 
 from ballscrew_ros.analysis import orders
-from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare
+from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare, summary_lines
 from ballscrew_ros.analysis.loaders import G0
 from ballscrew_ros.cli.compare import main
 from ballscrew_ros.params import load_params
@@ -302,6 +302,30 @@ def test_two_bags_are_aligned_by_their_timestamps(sim_run: Path, tmp_path: Path)
     assert c["start_offset_s"] == pytest.approx(t_sim[0] - t[0] - LAG / SIM_RATE, abs=1e-6)
     assert c["lag_s"] == pytest.approx(LAG / SIM_RATE, abs=1.01 / SIM_RATE)
     assert c["correlation"] > 0.99
+    assert c["alignment_warnings"] == [] and c["lag_window_s"] == pytest.approx(0.1)
+
+
+def test_bags_on_clocks_further_apart_than_the_refine_window_are_flagged(tmp_path: Path) -> None:
+    """Issue 22 item 4: the twin's stamps 250 ms behind the sensor's (a start lag the twin once
+    had): the ±0.1 s refine cannot reach the match; the slow part of the signal (a 1 Hz sine,
+    a quarter of its power, the rest white noise) pulls the correlation peak to the window's
+    edge, and the correlation there is low. metrics.json, the summary and report.md say so."""
+    rate, shift = 10_000.0, 0.25
+    t = np.arange(int(2 * rate)) / rate
+    a = np.sin(2 * np.pi * t) + np.sqrt(1.5) * np.random.default_rng(7).standard_normal(t.size)
+    epoch = 1_700_000_000.0
+    sensor = _imu_bag(tmp_path / "sensor", epoch + t, a)
+    twin = _imu_bag(tmp_path / "twin", epoch + t + shift, a)
+    out = tmp_path / "report"
+    result = compare(measured=str(sensor), sim=str(twin), feed_mm_min=FEED, resolution=5.0,
+                     out=str(out))
+    c = json.loads((out / "metrics.json").read_text())["comparison"]
+    assert abs(c["lag_s"]) >= 0.09
+    warnings = c["alignment_warnings"]
+    assert any("edge of the ±100 ms search window" in w and "--max-lag" in w for w in warnings)
+    assert any(w.startswith("correlation after alignment") for w in warnings), warnings
+    assert sum(line.startswith("WARNING: ") for line in summary_lines(result)) == len(warnings)
+    assert (out / "report.md").read_text().count("**warning**") == len(warnings)
 
 
 def test_empty_file_fails_cleanly_in_a_real_process(tmp_path: Path) -> None:
