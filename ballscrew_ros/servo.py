@@ -107,8 +107,10 @@ def feed_acceleration(limits: ServoLimits, commanded: float, command_age: float,
                       velocity: float, position: float, period: float) -> ServoDecision:
     """Acceleration-limited tracking of the commanded feed velocity over one period (velocity
     mode), bounded by :func:`travel_guard`; with no fresh command (age > timeout) the target
-    is 0."""
-    timed_out = limits.command_timeout > 0.0 and command_age > limits.command_timeout
+    is 0. A held command of 0 (an idle axis, or one never commanded) does not time out: there
+    is no motion to stop, so nothing is limited."""
+    timed_out = (limits.command_timeout > 0.0 and command_age > limits.command_timeout
+                 and commanded != 0.0)
     target = 0.0 if timed_out else commanded
     speed_limited = abs(target) > limits.max_speed
     target = max(-limits.max_speed, min(limits.max_speed, target))

@@ -89,3 +89,11 @@ def test_travel_guard_holds_any_requested_acceleration(accel):
     positions = [p for p, _ in trace]
     assert LIMITS.travel_min - 1e-12 <= min(positions)
     assert max(positions) <= LIMITS.travel_max + 1e-12
+
+
+def test_an_idle_axis_does_not_time_out():
+    """Issue 22 item 7: a held command of 0 (never commanded, or told to stop) is no timeout:
+    nothing to stop, nothing limited; a held motion command does time out."""
+    idle = feed_acceleration(LIMITS, 0.0, 10.0, 0.0, 0.5, 1e-3)
+    assert not idle.timed_out and idle.feed_acceleration == 0.0
+    assert feed_acceleration(LIMITS, 0.1, 10.0, 0.0, 0.5, 1e-3).timed_out

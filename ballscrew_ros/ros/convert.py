@@ -159,12 +159,13 @@ def clock_msg(t_ns: int) -> Clock:
 
 
 def diagnostics_msg(t_ns: int, name: str, level: int, message: str,
-                    values: dict[str, str]) -> DiagnosticArray:
-    """One DiagnosticStatus (``level`` as DiagnosticStatus.OK/WARN/ERROR) with key/values."""
+                    values: dict[str, str], hardware_id: str) -> DiagnosticArray:
+    """One DiagnosticStatus (``level`` as DiagnosticStatus.OK/WARN/ERROR) with key/values;
+    ``hardware_id`` tells the axes of a machine apart (the aggregator, Foxglove's panel)."""
     m = DiagnosticArray()
     m.header.stamp = stamp(t_ns)
     m.status = [DiagnosticStatus(level=bytes([level]), name=name, message=message,
-                                 hardware_id="ballscrew_ros",
+                                 hardware_id=hardware_id,
                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])]
     return m
 

@@ -17,9 +17,14 @@ keep up, model time falls behind: no physics is skipped, the overrun is counted,
 exceeds ``max_lag`` the deadline is moved to now (no unbounded catch-up).
 
 Time: a stamp is ``origin + model time``, with model time an integer number of ns (output periods
-× the period). ``origin`` is the node clock (ROS time) when the node starts, so at speed_factor 1
-the stamps run with every other node's clock; it is 0 with ``publish_clock`` or ``use_sim_time``
-(stamps = model time = /clock). Command stamps are checked against the same clock.
+× the period). ``origin`` is the node clock (ROS time) when the first output period runs (the
+model loaded and compiled, the node up), so at speed_factor 1 the stamps run with every other
+node's clock; it is 0 with ``publish_clock`` or ``use_sim_time`` (stamps = model time = /clock).
+Command stamps are checked against the same clock: origin + model time when they are taken.
+When the model falls behind, stamps stay origin + model time (no jump: stamp − origin is exact
+model time, which replay and the bag's readers rely on) and the lag is reported:
+``stamp_lag_s`` (ROS now − latest stamp) in /diagnostics, WARN past ``max_lag``, ERROR past
+a second threshold (:func:`~ballscrew_ros.ros.report.stamp_lag_problem`).
 
 Logging from the simulation thread is counted, not per event: rejected commands, limit hits and
 lag are summarised at most once per ``WARN_PERIOD`` (rclpy's throttled logging costs ~0.3 ms a
@@ -80,7 +85,7 @@ from ballscrew_ros.ros.parameters import (
     validate_change,
 )
 from ballscrew_ros.ros.recorder import ALREADY, STARTED, Recorder, custom_data, record_topics
-from ballscrew_ros.ros.report import AxisReport, preload_values
+from ballscrew_ros.ros.report import ERROR, AxisReport, preload_values, stamp_lag_problem
 from ballscrew_ros.ros.settings import RUNTIME, Settings, Structure, runtime_settings, structure
 from ballscrew_ros.session import Samples, Session, default_limits
 from ballscrew_ros.solvers.errors import ConvergenceError
@@ -202,9 +207,14 @@ class FeedAxisNode(Node):
         #: the table's weight along the screw [N] (axis.gravity_axial: a vertical axis)
         self.axial_weight = values["axis.gravity_axial"] * self.model_params.geometry.table_mass
         self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name)
-        #: ROS time [ns] of model time 0 (see the module docstring)
-        self.origin_ns = (0 if st.publish_clock or self.get_parameter("use_sim_time").value
-                          else self.get_clock().now().nanoseconds)
+        #: ROS time [ns] of model time 0 (see the module docstring): 0 on /clock, else taken
+        #: when the first output period runs (None until then)
+        self.origin_ns: int | None = (
+            0 if st.publish_clock or self.get_parameter("use_sim_time").value else None)
+        ns = self.get_namespace().strip("/")
+        #: what /diagnostics names the axis by: its joint (namespaced), so axes differ
+        self.hardware_id = (st.joint_name if not ns or st.joint_name.startswith(f"{ns}/")
+                            else f"{ns}/{st.joint_name}")
         self.report = AxisReport()
         self.slot = Slot()
         self.gaps = SequenceGaps()
@@ -293,12 +303,18 @@ class FeedAxisNode(Node):
         return self.origin_ns + model_ns
 
     def now_ns(self) -> int:
-        """Now on the stamps' clock, what a command's stamp is checked against: model time on
-        /clock; else the node clock (ROS time), which model time lags when the model runs
-        slower than real time (a fresh command must not look as if it came from the future)."""
-        if self.origin_ns == 0:
-            return self.driver.model_time_ns
-        return self.get_clock().now().nanoseconds
+        """Now on the stamps' clock, what a command's stamp is checked against: origin + model
+        time (model time on /clock), so a command stamped with the twin's own latest output
+        stamp is fresh however far the model lags; before the first period, the node clock
+        (the origin it is about to take)."""
+        origin = self.origin_ns
+        if origin is None:
+            return self.get_clock().now().nanoseconds
+        return origin + self.driver.model_time_ns
+
+    def _take_origin(self) -> None:
+        if self.origin_ns is None:
+            self.origin_ns = self.get_clock().now().nanoseconds
 
     def topic(self, name: str) -> str:
         return self.resolve_topic_name(name)
@@ -380,10 +396,12 @@ class FeedAxisNode(Node):
                     else "geometry_msgs/msg/Twist")
         try:
             refuse_existing(path)
-            # model time of the first recorded boundary: 0 before the thread runs, else the
-            # boundary the simulation thread is heading for (it attaches there)
             rec = Recorder(path, self.get_parameter("record.flush_period").value, topics, info,
-                           self.driver.model_time_ns, self.origin_ns, vel_type)
+                           vel_type)
+            if self.origin_ns is not None:   # else opened at the first period (_record_ops)
+                # model time of the first recorded boundary: the one the simulation thread is
+                # heading for (it attaches there)
+                rec.open(self.driver.model_time_ns, self.origin_ns)
         except BagError as exc:
             return str(exc)
         self._recording = rec
@@ -435,10 +453,12 @@ class FeedAxisNode(Node):
         if self._finished:
             return
         self._finished = True
+        self._take_origin()   # never ran: the bag start_recording made is still opened
         self._record_ops(self.slot.take().record)
         self._close_recorder()
 
     def begin_periods(self, now: float) -> None:
+        self._take_origin()
         self._deadline = self._last = now
         self._next_diag = now + self.structure.diagnostics_period
 
@@ -483,9 +503,17 @@ class FeedAxisNode(Node):
                 if self._throttles["lag"].due(now):
                     self.get_logger().warning(
                         f"model behind the wall clock by more than max_lag = "
-                        f"{settings.max_lag:g} s: model time falls behind "
-                        "(see rtf in /diagnostics)")
+                        f"{settings.max_lag:g} s: model time falls behind, the stamps lag ROS "
+                        f"time by {self._stamp_lag():.3f} s (see rtf and stamp_lag_s in "
+                        "/diagnostics)")
         return self._deadline
+
+    def _stamp_lag(self) -> float | None:
+        """ROS now − the latest stamp [s]; None on /clock (the stamps are the clock there)."""
+        if self.origin_ns == 0:
+            return None
+        latest = self.stamp_ns(self.driver.model_time_ns)
+        return (self.get_clock().now().nanoseconds - latest) * 1e-9
 
     def _summaries(self, now: float) -> None:
         """The rejection summary and /diagnostics, when due."""
@@ -549,14 +577,27 @@ class FeedAxisNode(Node):
                 self._close_recorder()
             else:
                 self._close_recorder()   # never two: the executor thread stops one first
+                if op.writer is None and not self._open(op):
+                    continue
                 self.recorder = op
+
+    def _open(self, rec: Recorder) -> bool:
+        """Open a bag asked for before the first period, now that the origin is known."""
+        try:
+            rec.open(self.driver.model_time_ns, self.origin_ns)
+        except BagError as exc:
+            if self._recording is rec:
+                self._recording = None
+            self.get_logger().error(f"not recording: {exc}")
+            return False
+        return True
 
     def _close_recorder(self) -> None:
         rec, self.recorder = self.recorder, None
         if rec is None:
             return
         rec.close()
-        self._say(f"recording finalized: {rec.path} ({rec.writer.message_count} messages)")
+        self._say(f"recording finalized: {rec.path} ({rec.message_count} messages)")
         if rec.error:
             self.get_logger().error(f"recording {rec.path}: {rec.error}")
 
@@ -643,10 +684,18 @@ class FeedAxisNode(Node):
         clock = self._clock_check()
         if clock:
             problems.append(clock)
-        level, message, values = self.report.summary(s, d.settings.speed_factor, extra, problems)
+        lag = self._stamp_lag()
+        extra["stamp_lag_s"] = "n/a (stamps are /clock)" if lag is None else f"{lag:.6f}"
+        errors = []
+        if lag is not None:
+            late = stamp_lag_problem(lag, d.settings.max_lag)
+            if late is not None:
+                (errors if late[0] == ERROR else problems).append(late[1])
+        level, message, values = self.report.summary(s, d.settings.speed_factor, extra, problems,
+                                                     errors)
         msg = convert.diagnostics_msg(self.stamp_ns(d.model_time_ns),
                                       f"{self.get_fully_qualified_name()}: feed axis", level,
-                                      message, values)
+                                      message, values, self.hardware_id)
         self._emit("diagnostics", msg, self.stamp_ns(d.model_time_ns))
 
     def _clock_check(self) -> str:

@@ -111,31 +111,36 @@ def settings_from_message(msg: String) -> Settings:
 
 class Recorder:
     """A bag being written by the node; errors stop the recording, never the simulation.
-    ``start_ns`` is model time, ``origin_ns`` the ROS time of model time 0; every ``*_ns``
-    argument of the methods below is ROS time (origin + model time)."""
+    Every ``*_ns`` argument of the methods is ROS time (origin + model time). The bag is made
+    by :meth:`open`, which needs the stamp origin: at once when the node runs, else when the
+    simulation thread attaches it at the first output period (the origin is taken there)."""
 
     def __init__(self, path: str, flush_period: float, topics: RecordTopics,
-                 custom_data: dict[str, str], start_ns: int, origin_ns: int,
-                 cmd_vel_type: str) -> None:
+                 custom_data: dict[str, str], cmd_vel_type: str) -> None:
         self.topics = topics
         self.node_name = custom_data[KEY_NODE]
-        types = {**topics.types, "cmd_vel": cmd_vel_type}
+        self._types = {**topics.types, "cmd_vel": cmd_vel_type}
+        self._flush_period = flush_period
+        self._custom_data = custom_data
         self.error = ""
-        # absolute: the path is said to clients (~/record/start) that may run elsewhere
-        self.writer = BagWriter(os.path.abspath(path), flush_period=flush_period, custom_data={
-            **custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
-        self.writer.open()           # BagError at once: exists, read-only, disk full
-        try:
-            for role, name in topics.names.items():
-                self.writer.add_topic(name, types[role])
-        except BagError:
-            self.writer.close()
-            raise
+        #: absolute: the path is said to clients (~/record/start) that may run elsewhere
+        self.path = os.path.abspath(path)
+        self.writer: BagWriter | None = None   # once opened
         self._by_topic = {name: role for role, name in topics.names.items()}
 
-    @property
-    def path(self) -> str:
-        return str(self.writer.path)
+    def open(self, start_ns: int, origin_ns: int) -> None:
+        """Make the bag: ``start_ns`` is the model time of its first boundary, ``origin_ns`` the
+        ROS time of model time 0. BagError at once: exists, read-only, disk full."""
+        writer = BagWriter(self.path, flush_period=self._flush_period, custom_data={
+            **self._custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
+        writer.open()
+        try:
+            for role, name in self.topics.names.items():
+                writer.add_topic(name, self._types[role])
+        except BagError:
+            writer.close()
+            raise
+        self.writer = writer
 
     def write(self, topic: str, data: bytes, log_ns: int, publish_ns: int) -> None:
         """One serialized message; a failure is kept in ``error`` and ends the recording."""
@@ -160,12 +165,18 @@ class Recorder:
         for r in h.received:
             self._write(names[r.kind], r.msg, boundary_ns, r.receive_ns)
 
+    @property
+    def message_count(self) -> int:
+        return self.writer.message_count if self.writer is not None else 0
+
     def status(self) -> dict[str, str]:
         return {"recording": "failed" if self.error else self.path, "record_path": self.path,
-                "messages_recorded": str(self.writer.message_count),
+                "messages_recorded": str(self.message_count),
                 "record_error": self.error or "none"}
 
     def close(self) -> None:
+        if self.writer is None:
+            return
         try:
             self.writer.close()
         except BagError as exc:

@@ -15,6 +15,12 @@ from ballscrew_ros.simulate import preload_summary
 OK, WARN, ERROR = 0, 1, 2
 #: bits of Samples.limited (servo.py via session.py)
 LIMIT_BITS = {"speed": 0, "travel": 1, "timeout": 2}
+#: stamps behind ROS time [s] that are no WARN whatever max_lag says (pacing jitter; the stamps
+#: are to stay within 2 ms of the node clock while the model keeps real time)
+STAMP_LAG_TOLERANCE = 2e-3
+#: stamps this many max_lag behind ROS time, and at least STAMP_LAG_ERROR_MIN, are an ERROR
+STAMP_LAG_ERROR_FACTOR = 10.0
+STAMP_LAG_ERROR_MIN = 1.0   # s
 
 
 @dataclass
@@ -63,9 +69,11 @@ class AxisReport:
         return new
 
     def summary(self, s: Samples | None, speed_factor: float, extra: dict[str, str],
-                warnings: list[str] = ()) -> tuple[int, str, dict[str, str]]:
+                warnings: list[str] = (), errors: list[str] = (),
+                ) -> tuple[int, str, dict[str, str]]:
         """Level, message and key/values for the window that ends now; starts a new window.
-        ``warnings``: further problems of the caller (a failed recording, ...), each a WARN."""
+        ``warnings``/``errors``: further problems of the caller (a failed recording, stamps far
+        behind ROS time, ...), each a WARN/an ERROR."""
         ticks = np.array(self._ticks) * 1e3
         rtf = self._window_model / self._window_wall if self._window_wall > 0 else 0.0
         values = {
@@ -114,10 +122,24 @@ class AxisReport:
             problems += warnings
             if problems:
                 level = WARN
+            if errors:
+                level, problems = ERROR, [*errors, *problems]
         self._ticks, self._window_rejected = [], 0
         self._failures_before = self.publish_failures
         self._window_model = self._window_wall = 0.0
         return level, "; ".join(problems) or "running", values
+
+
+def stamp_lag_problem(lag: float, max_lag: float) -> tuple[int, str] | None:
+    """WARN or ERROR and why, when the stamps lag ROS time by ``lag`` s (ROS now − latest
+    stamp): WARN past max_lag (the pacing has stopped catching up), ERROR past
+    STAMP_LAG_ERROR_FACTOR × max_lag (at least STAMP_LAG_ERROR_MIN); None within max_lag."""
+    if lag <= max(max_lag, STAMP_LAG_TOLERANCE):
+        return None
+    error = lag > max(STAMP_LAG_ERROR_FACTOR * max_lag, STAMP_LAG_ERROR_MIN)
+    return (ERROR if error else WARN,
+            f"stamps {lag:.3f} s behind ROS time (the model is slower than real time; "
+            f"max_lag {max_lag:g} s): data of this axis is late against other nodes' data")
 
 
 def preload_values(model: Model) -> dict[str, str]:
