@@ -2,11 +2,13 @@
 """`ballscrew-demo`: the virtual axis driven by a CNC part program, recorded to a bag.
 
 Starts the feed_axis node in a subprocess (localhost discovery; its own ROS_DOMAIN_ID unless one
-is set) with /clock and recording on, and runs the shipped part program config/programs/demo.nc
-on it live (one joint_trajectory per block, ballscrew-program's client): a rapid, feeds at
-200/400/600/800 mm/min under a 5000 N axial load, and dwells with a 30 N and a 60 N shaker
-sine at 170, 200 and 230 Hz (the paper's harmonic test). Prints the per-block table, the summary
-JSON line and where the bag is. Edges: mm and µm in the table, all else SI.
+is set) with recording on, stamped in ROS time (the node clock when the model starts, plus model
+time: the bag lies next to any other recording of the day, not at 1970), and runs the shipped
+part program config/programs/demo.nc on it live (one joint_trajectory per block,
+ballscrew-program's client): a rapid, feeds at 200/400/600/800 mm/min under a 5000 N axial
+load, and dwells with a 30 N and a 60 N shaker sine at 170, 200 and 230 Hz (the paper's
+harmonic test). Prints the per-block table, the summary JSON line and where the bag is. Edges:
+mm and µm in the table, all else SI.
 """
 
 from __future__ import annotations
@@ -91,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     bag = out.resolve() / "bag"
     env = _domain_env()
     cmd = [sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-           "-p", "publish_clock:=true", "-p", f"speed_factor:={args.speed_factor}",
+           "-p", f"speed_factor:={args.speed_factor}",
            "-p", f"start_position:={START_POSITION}", "-p", f"record.path:={bag}"]
     for item in args.set:
         cmd += ["-p", item]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 
 from node_harness import ros_env
 
@@ -21,9 +22,13 @@ def _run(module: str, *args: str, domain_id: int,
 
 
 def test_demo_quick_runs_and_records(tmp_path):
+    """... and its bag is in ROS time (issue 22 item 9: not at 1970 on model time)."""
     out = tmp_path / "demo"
+    launched = time.time_ns()
     r = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=75)
     assert r.returncode == 0, r.stdout + r.stderr + (out / "axis.log").read_text()
+    meta = bag_info(out / "bag").metadata
+    assert launched < int(meta.custom_data["stamp_origin_ns"]) <= meta.start_ns < time.time_ns()
     blocks = len(parse(PROGRAM.read_text()).blocks)
     assert "z RMS µm" in r.stdout and f'"blocks": {blocks}' in r.stdout
     info = bag_info(out / "bag")
