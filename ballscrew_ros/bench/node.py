@@ -73,6 +73,8 @@ class Window:
     wall: float = 0.0
     counts: dict[str, int] = field(default_factory=dict)
     arrivals: list[float] = field(default_factory=list)        # imu of the first topic
+    #: arrival − header stamp of each message of the first topic [s] (deserialized only)
+    ages: list[float] = field(default_factory=list)
     diags: dict[str, list[dict[str, str]]] = field(default_factory=dict)   # by node name
     cpu: dict[int, float] = field(default_factory=dict)        # pid → CPU s in the window
     own_cpu: float = 0.0
@@ -110,6 +112,9 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
                 w.counts[topic] += len(got)
                 if topic == first_topic:
                     w.arrivals += [info["received_timestamp"] * 1e-9 for _, info in got]
+                    if not raw:
+                        w.ages += [(info["received_timestamp"] - m.header.stamp.sec * 10 ** 9
+                                    - m.header.stamp.nanosec) * 1e-9 for m, info in got]
 
     def pump(timeout: float) -> None:
         ex.spin_once(timeout_sec=timeout)   # /diagnostics
@@ -159,6 +164,14 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
     return w
 
 
+def _percentiles_ms(seconds: list[float]) -> dict[str, float]:
+    x = np.array(seconds, dtype=float) * 1e3
+    if not x.size:
+        return dict.fromkeys(("p50", "p99", "max"), float("nan"))
+    return {"p50": round(float(np.percentile(x, 50)), 4),
+            "p99": round(float(np.percentile(x, 99)), 4), "max": round(float(x.max()), 4)}
+
+
 def _median(values: list[str]) -> float:
     x = [float(v) for v in values]
     return round(float(np.median(x)), 4) if x else float("nan")
@@ -187,6 +200,11 @@ def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
         "node_tick_ms": {k: float(last.get(f"tick_interval_{k}_ms", "nan"))
                          for k in ("p50", "p99", "max")},
         "rtf": [float(d["rtf"]) for d in diags],
+        # the node's ROS now − latest stamp at each /diagnostics (stamps on the node clock)
+        "stamp_lag_ms": _percentiles_ms([float(d["stamp_lag_s"]) for d in diags
+                                         if not d.get("stamp_lag_s", "n/a").startswith("n")]),
+        # this subscriber's arrival time − each imu's stamp (DDS transport included)
+        "imu_age_ms": _percentiles_ms(w.ages),
         "step_overruns": int(last.get("step_overruns", -1)),
         "backend": last.get("backend", "?"),
         "cpu_percent": {"node": round(100 * w.cpu[proc.pid] / w.wall, 1),
@@ -285,6 +303,10 @@ def print_table(r: dict) -> None:
     print(f"node tick interval [ms]   p50 {t['p50']:.3f}  p99 {t['p99']:.3f}  max {t['max']:.3f}")
     print(f"imu arrival gap [ms]      p50 {a['p50']:.3f}  p99 {a['p99']:.3f}  max {a['max']:.3f}")
     print(f"model RTF per diagnostics period: {', '.join(f'{x:.3f}' for x in r['rtf']) or '-'}")
+    for key, text in (("stamp_lag_ms", "ROS now - stamp (node)"),
+                      ("imu_age_ms", "imu age at arrival")):
+        x = r[key]
+        print(f"{text + ' [ms]':<26}p50 {x['p50']:.3f}  p99 {x['p99']:.3f}  max {x['max']:.3f}")
     print(f"step overruns (total): {r['step_overruns']}")
     print(f"CPU: node {r['cpu_percent']['node']:.1f} %, subscriber "
           f"{r['cpu_percent']['subscriber']:.1f} % (of one core)")

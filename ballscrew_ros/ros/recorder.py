@@ -6,8 +6,8 @@ same hand-over as the commands, so nothing writes into a bag being finalized.
 
 Time (the contract with replay and with bags of other recorders): every log_time is ROS time,
 ``stamp_origin_ns`` + model time [ns], where ``stamp_origin_ns`` (custom_data key) is the ROS
-time model time 0 maps to: the node clock at the start of the run, or 0 when the node runs on
-/clock (publish_clock or use_sim_time). So a bag of the twin lies on the same timeline as a bag
+time model time 0 maps to: the node clock when the first output period runs, or 0 when the node
+runs on /clock (publish_clock or use_sim_time). So a bag of the twin lies on the same timeline as a bag
 ``ballscrew-record`` made of a real sensor at the same time, and model time stays exact
 (log_time − stamp_origin_ns).
 
