@@ -196,7 +196,9 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                         raise ReplayError(f"{bag}: {raw.topic} at {raw.log_time_ns} ns: "
                                           f"{exc}") from None
                 else:
-                    h.received.append(Received(role, msg, raw.publish_time_ns))
+                    # taken at the boundary (log time) on the stamps' clock, received at its
+                    # publish time on the node clock (ros/recorder.py)
+                    h.received.append(Received(role, msg, raw.log_time_ns, raw.publish_time_ns))
             driver.handover(h)
             samples, model_ns = driver.advance()
             t_ns = origin + model_ns

@@ -197,14 +197,16 @@ def _finite(name: str, value: float) -> float:
 
 
 def _check_header(prefix: str, header, frame: str, now: float, max_age: float) -> None:
-    """Frame must be ``frame`` (or empty); a non-zero stamp within max_age of ``now``."""
+    """Frame must be ``frame`` (or empty); a non-zero stamp within max_age of ``now`` (the
+    driver's window: ``Received.window``)."""
     if header.frame_id not in ("", frame):
         raise CommandRejected(f"{prefix}header.frame_id = {header.frame_id!r}, expected "
                               f"{frame!r} (or empty)")
     t = stamp_seconds(header.stamp)
     if max_age > 0.0 and t != 0.0 and abs(t - now) > max_age:
-        raise CommandRejected(f"{prefix}header.stamp = {t:.6f} s is {t - now:+.3f} s from now "
-                              f"({now:.6f} s); allowed ±{max_age:g} s")
+        raise CommandRejected(f"{prefix}header.stamp = {t:.6f} s is outside {now - max_age:.6f}"
+                              f"–{now + max_age:.6f} s (fresh: within command_max_age of the "
+                              "twin's clock or the node clock)")
 
 
 def velocity_command(msg: TwistStamped | Twist, frame: str, now: float, max_age: float,

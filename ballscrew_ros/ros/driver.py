@@ -47,12 +47,24 @@ STREAM_GAP = 0.1
 
 @dataclass(frozen=True)
 class Received:
-    """A command message as received; ``receive_ns`` is the time its stamp is checked against
-    (the clock of the output stamps: ROS time of the run's start + model time)."""
+    """A command message as received: ``receive_ns`` on the clock of the output stamps (origin +
+    model time when it was taken), ``node_ns`` on the node clock (ROS time) then, or None on
+    /clock (where the two are one). Its stamp is fresh within command_max_age of the span
+    between the two: a command stamped with the twin's own latest stamp, and one stamped with
+    another node's ROS time, while the model lags (:meth:`window`)."""
 
     kind: str          # one of COMMAND_KINDS
     msg: Any
     receive_ns: int
+    node_ns: int | None = None
+
+    def window(self, max_age: float) -> tuple[float, float]:
+        """(now, max_age) [s] for the stamp checks (a stamp within max_age of now): the span's
+        centre and max_age widened by half the span; max_age 0 (off) stays off."""
+        if max_age <= 0.0 or self.node_ns is None:
+            return self.receive_ns * 1e-9, max_age
+        lo, hi = sorted((self.receive_ns, self.node_ns))
+        return (lo + hi) * 0.5e-9, max_age + (hi - lo) * 0.5e-9
 
 
 @dataclass
@@ -138,9 +150,9 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
                                                           self.session.state.feed_velocity)
         return f"refused: {reason}" if reason else ""
 
-    def _joint(self, msg: Any, now: float) -> None:
+    def _joint(self, msg: Any, now: float, max_age: float) -> None:
         lim = self.session.limits
-        c = joint_command(msg, self.joint_name, now, self.settings.command_max_age, lim)
+        c = joint_command(msg, self.joint_name, now, max_age, lim)
         t = self.session.t
         if c.position is None:
             self.velocity, self.motion = c.velocity, AxisCommand(mode=VELOCITY)
@@ -172,26 +184,25 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         fresh = False
         rejected = []
         for r in h.received:
-            now = r.receive_ns * 1e-9
+            now, max_age = r.window(s.command_max_age)
             try:
                 if r.kind == CMD_VEL:
-                    self.velocity = velocity_command(r.msg, self.frame_id, now,
-                                                     s.command_max_age, s.max_speed)
+                    self.velocity = velocity_command(r.msg, self.frame_id, now, max_age,
+                                                     s.max_speed)
                     self.motion, self._stream = AxisCommand(mode=VELOCITY), None
                     fresh = True
                 elif r.kind == CMD_FORCE:
-                    self.force = force_command(r.msg, self.frame_id, now,
-                                               s.command_max_age, s.max_force)
+                    self.force = force_command(r.msg, self.frame_id, now, max_age, s.max_force)
                 elif r.kind == CMD_POSITION:
                     self.motion = AxisCommand(mode=POSITION, position=position_command(
-                        r.msg, self.frame_id, now, s.command_max_age, lim))
+                        r.msg, self.frame_id, now, max_age, lim))
                     self._stream = None
                 elif r.kind == JOINT_COMMANDS:
-                    self._joint(r.msg, now)
+                    self._joint(r.msg, now, max_age)
                     fresh = self.motion.mode == VELOCITY
                 else:
                     self.motion = AxisCommand(mode=TRAJECTORY, trajectory=trajectory_command(
-                        r.msg, self.joint_name, now, s.command_max_age, lim),
+                        r.msg, self.joint_name, now, max_age, lim),
                         trajectory_start=self.session.t)
                     self._stream = None
             except CommandRejected as exc:

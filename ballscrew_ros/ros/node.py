@@ -20,7 +20,9 @@ Time: a stamp is ``origin + model time``, with model time an integer number of n
 × the period). ``origin`` is the node clock (ROS time) when the first output period runs (the
 model loaded and compiled, the node up), so at speed_factor 1 the stamps run with every other
 node's clock; it is 0 with ``publish_clock`` or ``use_sim_time`` (stamps = model time = /clock).
-Command stamps are checked against the same clock: origin + model time when they are taken.
+Command stamps are checked against the same clock: fresh within command_max_age of origin +
+model time when they are taken, or of the node clock then (a controller on ROS time is not
+refused for the model's lag; ``Received.window``).
 When the model falls behind, stamps stay origin + model time (no jump: stamp − origin is exact
 model time, which replay and the bag's readers rely on) and the lag is reported:
 ``stamp_lag_s`` (ROS now − latest stamp) in /diagnostics, WARN past ``max_lag``, ERROR past
@@ -303,14 +305,18 @@ class FeedAxisNode(Node):
         return self.origin_ns + model_ns
 
     def now_ns(self) -> int:
-        """Now on the stamps' clock, what a command's stamp is checked against: origin + model
-        time (model time on /clock), so a command stamped with the twin's own latest output
-        stamp is fresh however far the model lags; before the first period, the node clock
-        (the origin it is about to take)."""
+        """Now on the stamps' clock: origin + model time (model time on /clock); before the
+        first period, the node clock (the origin it is about to take). A command's stamp is
+        fresh near it, so one stamped with the twin's own latest output stamp is fresh however
+        far the model lags, and near the node clock (``Received.window``)."""
         origin = self.origin_ns
         if origin is None:
             return self.get_clock().now().nanoseconds
         return origin + self.driver.model_time_ns
+
+    def _node_ns(self) -> int | None:
+        """The node clock (ROS time) a command's stamp may also be fresh on; None on /clock."""
+        return None if self.origin_ns == 0 else self.get_clock().now().nanoseconds
 
     def _take_origin(self) -> None:
         if self.origin_ns is None:
@@ -340,7 +346,7 @@ class FeedAxisNode(Node):
         executor that runs callbacks whatever their group says (the events executor)."""
         if info is not None:
             self.gaps.seen(info)
-        self.slot.put(Received(kind, msg, self.now_ns()))
+        self.slot.put(Received(kind, msg, self.now_ns(), self._node_ns()))
 
     def _check_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         reason = validate_change(self, changes)
@@ -551,8 +557,8 @@ class FeedAxisNode(Node):
         if not got:
             return []
         got.sort(key=lambda g: g[0])   # stable: one input's messages keep their order
-        now = self.now_ns()
-        return [Received(kind, msg, now) for _, kind, msg in got]
+        now, node_now = self.now_ns(), self._node_ns()
+        return [Received(kind, msg, now, node_now) for _, kind, msg in got]
 
     def _handover(self, taken: Taken) -> None:
         h = taken.handover

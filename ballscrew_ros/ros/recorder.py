@@ -7,14 +7,15 @@ same hand-over as the commands, so nothing writes into a bag being finalized.
 Time (the contract with replay and with bags of other recorders): every log_time is ROS time,
 ``stamp_origin_ns`` + model time [ns], where ``stamp_origin_ns`` (custom_data key) is the ROS
 time model time 0 maps to: the node clock when the first output period runs, or 0 when the node
-runs on /clock (publish_clock or use_sim_time). So a bag of the twin lies on the same timeline as a bag
-``ballscrew-record`` made of a real sensor at the same time, and model time stays exact
-(log_time − stamp_origin_ns).
+runs on /clock (publish_clock or use_sim_time). So a bag of the twin lies on the same timeline
+as a bag ``ballscrew-record`` made of a real sensor at the same time, and model time stays
+exact (log_time − stamp_origin_ns).
 
 What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
 - every command as received on ``cmd_vel`` / ``cmd_force``, rejected ones too: log_time is the
-  output-period boundary at which the node took it (and applied it, if valid), publish_time its
-  receive time on the clock its stamp was checked against (the stamps' clock);
+  output-period boundary at which the node took it (and applied it, if valid; the stamps'
+  clock), publish_time its receive time on the node clock (ROS time; model time on /clock):
+  its stamp was checked against the span between the two (ros/driver.py ``Received``);
 - ``<node>/applied_parameters`` (std_msgs/String, JSON): the full set of run-time parameters
   each time a change takes effect, and ``<node>/reset`` (std_msgs/Empty) at a reset. (Not
   rcl_interfaces/ParameterEvent: rosbags cannot read the CDR rclpy writes for its empty
@@ -163,7 +164,8 @@ class Recorder:
             self._write(names["parameters"], settings_message(h.settings), boundary_ns,
                         boundary_ns)
         for r in h.received:
-            self._write(names[r.kind], r.msg, boundary_ns, r.receive_ns)
+            self._write(names[r.kind], r.msg, boundary_ns,
+                        r.receive_ns if r.node_ns is None else r.node_ns)
 
     @property
     def message_count(self) -> int:

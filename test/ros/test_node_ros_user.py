@@ -68,13 +68,13 @@ def test_a_lagging_model_is_an_error_and_its_own_stamps_stay_fresh(tmp_path):
     thousand Newton steps per output period) lags ROS time by more and more: stamp_lag_s grows
     past max_lag (WARN) and past the second threshold (ERROR, named in the message); a cmd_vel
     stamped with the twin's latest joint_states stamp, seconds behind ROS time, is applied, not
-    refused as too old (command_max_age 0.2 s); under a namespace, hardware_id is ns/joint."""
+    refused as too old (command_max_age 0.2 s), and so is one stamped with ROS time; one old on
+    both clocks is refused; under a namespace, hardware_id is ns/joint."""
     proc = AxisProcess(domain(61), tmp_path / "axis.log", "speed_factor:=1.0", "backend:=reference",
                        "model.integrator.dt:=0.000001", "max_lag:=0.01", "cmd_vel_stamped:=true",
                        "command_max_age:=0.2", "command_timeout:=0.0", "pose_rate:=1000",
                        "diagnostics_period:=0.2", ros=("-r", "__ns:=/x_axis"))
     probe = Probe(domain(61))
-    sent = []
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
         probe.subscribe(JointState, "/x_axis/joint_states")
@@ -85,15 +85,22 @@ def test_a_lagging_model_is_an_error_and_its_own_stamps_stay_fresh(tmp_path):
         probe.wait_for(lambda: any(_status(m).level == DiagnosticStatus.ERROR
                                    for m in probe.got("/diagnostics")), "an ERROR", axis=proc)
         states = probe.got("/x_axis/joint_states")
-        for v in (0.001, 0.002):
+        twin_stamp = probe.got("/x_axis/joint_states")[-1].header.stamp
+        # the twin's own stamp, then this node's ROS time: both fresh, applied in turn
+        for v, stamp in ((0.001, twin_stamp), (0.002, probe.node.get_clock().now().to_msg())):
             m = TwistStamped()
-            m.header.stamp = probe.got("/x_axis/joint_states")[-1].header.stamp
+            m.header.stamp = stamp
             m.twist.linear.z = v
             cmd.publish(m)
-            sent.append(v)
         probe.wait_for(lambda: diag_values(probe.got("/diagnostics")[-1])[
             "commanded_velocity_m_s"] == "0.002", "the command applied", axis=proc)
         last = probe.got("/diagnostics")[-1]
+        stale = TwistStamped()   # old on both clocks: refused
+        stale.header.stamp.sec = twin_stamp.sec - 5
+        stale.twist.linear.z = 0.003
+        cmd.publish(stale)
+        probe.wait_for(lambda: diag_values(probe.got("/diagnostics")[-1])[
+            "rejected_messages"] == "1", "the stale command refused", axis=proc)
     finally:
         probe.close()
         code = proc.stop()
@@ -105,7 +112,9 @@ def test_a_lagging_model_is_an_error_and_its_own_stamps_stay_fresh(tmp_path):
     assert any(_status(m).level == DiagnosticStatus.WARN and 0.01 < lag(m) <= 1.0
                for m in diags) or lag(diags[0]) > 1.0   # the first window may already be past
     assert diag_values(last)["rejected_messages"] == "0", diag_values(last)["last_rejection"]
-    assert lag(last) > 0.2   # the command's stamp was older than command_max_age in ROS time
+    assert lag(last) > 0.2   # the twin's stamp was older than command_max_age in ROS time
+    assert "header.stamp" in diag_values(diags[-1])["last_rejection"]
+    assert diag_values(diags[-1])["commanded_velocity_m_s"] == "0.002"
     assert {_status(m).hardware_id for m in diags} == {"x_axis/feed_axis_joint"}
 
 

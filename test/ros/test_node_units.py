@@ -145,3 +145,25 @@ def test_record_start_answers_name_their_bag():
     for refusal in ("record.path is empty: set it to a bag directory that does not exist yet",
                     "bag /runs/x exists already", STARTED.format(path="")):
         assert recording_path(refusal) is None
+
+
+@pytest.mark.parametrize(("stamp_s", "fresh"), [
+    (100.0, True),    # the twin's own stamp (its clock: 100 s)
+    (103.0, True),    # ROS time (the node clock: 103 s, the model 3 s behind)
+    (104.0, True),    # ahead of ROS time by less than command_max_age
+    (98.5, False),    # older than the twin's clock by more than command_max_age
+    (104.5, False),   # ahead of ROS time by more than command_max_age
+])
+def test_a_command_stamp_is_fresh_on_the_twin_clock_or_the_node_clock(stamp_s, fresh):
+    """Issue 22 item 3: with the model 3 s behind ROS time, a stamp within command_max_age (1 s)
+    of the span from the twin's clock to the node clock is applied, one outside is refused."""
+    params = load_params(overrides={"integrator.dt": 1e-4})
+    d = AxisDriver(Session(params, output_period=1e-3), runtime_settings(DEFAULTS), "base")
+    msg = TwistStamped()
+    msg.header.stamp = Time(sec=int(stamp_s), nanosec=round(stamp_s % 1 * 1e9))
+    msg.twist.linear.z = 0.01
+    rejected = d.handover(Handover(received=[Received(CMD_VEL, msg, 100 * 10**9, 103 * 10**9)]))
+    assert bool(rejected) is not fresh
+    if rejected:
+        assert "header.stamp" in rejected[0].reason
+    assert Received(CMD_VEL, msg, 5, None).window(1.0) == (5e-9, 1.0)   # on /clock: one clock
