@@ -114,6 +114,9 @@ LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
 #: a stopped model (ConvergenceError) looks for a ~/reset this often [s]
 MODEL_ERROR_POLL = 0.05
 STOP = None   # a record operation: detach and finalize the recorder
+#: a bag asked for before the first period is made with the origin this far ahead [s], and the
+#: first period waits for it: making a bag takes up to ~0.1 s, which must not delay the stamps
+OPEN_AHEAD = 0.25
 
 
 @dataclass
@@ -464,6 +467,14 @@ class FeedAxisNode(Node):
         self._close_recorder()
 
     def begin_periods(self, now: float) -> None:
+        rec = self._recording
+        if self.origin_ns is None and rec is not None and rec.writer is None:
+            self.origin_ns = self.get_clock().now().nanoseconds + int(OPEN_AHEAD * 1e9)
+            self._open(rec)
+            ahead = (self.origin_ns - self.get_clock().now().nanoseconds) * 1e-9
+            if ahead > 0:
+                time.sleep(ahead)
+            now = time.monotonic() + min(ahead, 0.0)   # late: the pacing catches up
         self._take_origin()
         self._deadline = self._last = now
         self._next_diag = now + self.structure.diagnostics_period
@@ -583,7 +594,7 @@ class FeedAxisNode(Node):
                 self._close_recorder()
             else:
                 self._close_recorder()   # never two: the executor thread stops one first
-                if op.writer is None and not self._open(op):
+                if op.writer is None and (op.error or not self._open(op)):
                     continue
                 self.recorder = op
 
@@ -592,6 +603,7 @@ class FeedAxisNode(Node):
         try:
             rec.open(self.driver.model_time_ns, self.origin_ns)
         except BagError as exc:
+            rec.error = str(exc)
             if self._recording is rec:
                 self._recording = None
             self.get_logger().error(f"not recording: {exc}")

@@ -41,6 +41,7 @@ from std_msgs.msg import Empty, String
 
 from ballscrew_ros import __version__
 from ballscrew_ros.bag import BagError, BagWriter
+from ballscrew_ros.bag.types import message_type
 from ballscrew_ros.ros.driver import Handover
 from ballscrew_ros.ros.settings import RUNTIME, Settings, runtime_settings, settings_values
 
@@ -121,6 +122,8 @@ class Recorder:
         self.topics = topics
         self.node_name = custom_data[KEY_NODE]
         self._types = {**topics.types, "cmd_vel": cmd_vel_type}
+        for msgtype in set(self._types.values()):   # BagError now; and open() is quick then
+            message_type(msgtype)   # cached: the definitions take 0.5 s the first time
         self._flush_period = flush_period
         self._custom_data = custom_data
         self.error = ""
