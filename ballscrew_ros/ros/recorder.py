@@ -6,15 +6,16 @@ same hand-over as the commands, so nothing writes into a bag being finalized.
 
 Time (the contract with replay and with bags of other recorders): every log_time is ROS time,
 ``stamp_origin_ns`` + model time [ns], where ``stamp_origin_ns`` (custom_data key) is the ROS
-time model time 0 maps to: the node clock at the start of the run, or 0 when the node runs on
-/clock (publish_clock or use_sim_time). So a bag of the twin lies on the same timeline as a bag
-``ballscrew-record`` made of a real sensor at the same time, and model time stays exact
-(log_time − stamp_origin_ns).
+time model time 0 maps to: the node clock when the first output period runs, or 0 when the node
+runs on /clock (publish_clock or use_sim_time). So a bag of the twin lies on the same timeline
+as a bag ``ballscrew-record`` made of a real sensor at the same time, and model time stays
+exact (log_time − stamp_origin_ns).
 
 What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
 - every command as received on ``cmd_vel`` / ``cmd_force``, rejected ones too: log_time is the
-  output-period boundary at which the node took it (and applied it, if valid), publish_time its
-  receive time on the clock its stamp was checked against (the stamps' clock);
+  output-period boundary at which the node took it (and applied it, if valid; the stamps'
+  clock), publish_time its receive time on the node clock (ROS time; model time on /clock):
+  its stamp was checked against the span between the two (ros/driver.py ``Received``);
 - ``<node>/applied_parameters`` (std_msgs/String, JSON): the full set of run-time parameters
   each time a change takes effect, and ``<node>/reset`` (std_msgs/Empty) at a reset. (Not
   rcl_interfaces/ParameterEvent: rosbags cannot read the CDR rclpy writes for its empty
@@ -40,6 +41,7 @@ from std_msgs.msg import Empty, String
 
 from ballscrew_ros import __version__
 from ballscrew_ros.bag import BagError, BagWriter
+from ballscrew_ros.bag.types import message_type
 from ballscrew_ros.ros.driver import Handover
 from ballscrew_ros.ros.settings import RUNTIME, Settings, runtime_settings, settings_values
 
@@ -111,31 +113,38 @@ def settings_from_message(msg: String) -> Settings:
 
 class Recorder:
     """A bag being written by the node; errors stop the recording, never the simulation.
-    ``start_ns`` is model time, ``origin_ns`` the ROS time of model time 0; every ``*_ns``
-    argument of the methods below is ROS time (origin + model time)."""
+    Every ``*_ns`` argument of the methods is ROS time (origin + model time). The bag is made
+    by :meth:`open`, which needs the stamp origin: at once when the node runs, else when the
+    simulation thread attaches it at the first output period (the origin is taken there)."""
 
     def __init__(self, path: str, flush_period: float, topics: RecordTopics,
-                 custom_data: dict[str, str], start_ns: int, origin_ns: int,
-                 cmd_vel_type: str) -> None:
+                 custom_data: dict[str, str], cmd_vel_type: str) -> None:
         self.topics = topics
         self.node_name = custom_data[KEY_NODE]
-        types = {**topics.types, "cmd_vel": cmd_vel_type}
+        self._types = {**topics.types, "cmd_vel": cmd_vel_type}
+        for msgtype in set(self._types.values()):   # BagError now; and open() is quick then
+            message_type(msgtype)   # cached: the definitions take 0.5 s the first time
+        self._flush_period = flush_period
+        self._custom_data = custom_data
         self.error = ""
-        # absolute: the path is said to clients (~/record/start) that may run elsewhere
-        self.writer = BagWriter(os.path.abspath(path), flush_period=flush_period, custom_data={
-            **custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
-        self.writer.open()           # BagError at once: exists, read-only, disk full
-        try:
-            for role, name in topics.names.items():
-                self.writer.add_topic(name, types[role])
-        except BagError:
-            self.writer.close()
-            raise
+        #: absolute: the path is said to clients (~/record/start) that may run elsewhere
+        self.path = os.path.abspath(path)
+        self.writer: BagWriter | None = None   # once opened
         self._by_topic = {name: role for role, name in topics.names.items()}
 
-    @property
-    def path(self) -> str:
-        return str(self.writer.path)
+    def open(self, start_ns: int, origin_ns: int) -> None:
+        """Make the bag: ``start_ns`` is the model time of its first boundary, ``origin_ns`` the
+        ROS time of model time 0. BagError at once: exists, read-only, disk full."""
+        writer = BagWriter(self.path, flush_period=self._flush_period, custom_data={
+            **self._custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
+        writer.open()
+        try:
+            for role, name in self.topics.names.items():
+                writer.add_topic(name, self._types[role])
+        except BagError:
+            writer.close()
+            raise
+        self.writer = writer
 
     def write(self, topic: str, data: bytes, log_ns: int, publish_ns: int) -> None:
         """One serialized message; a failure is kept in ``error`` and ends the recording."""
@@ -158,14 +167,21 @@ class Recorder:
             self._write(names["parameters"], settings_message(h.settings), boundary_ns,
                         boundary_ns)
         for r in h.received:
-            self._write(names[r.kind], r.msg, boundary_ns, r.receive_ns)
+            self._write(names[r.kind], r.msg, boundary_ns,
+                        r.receive_ns if r.node_ns is None else r.node_ns)
+
+    @property
+    def message_count(self) -> int:
+        return self.writer.message_count if self.writer is not None else 0
 
     def status(self) -> dict[str, str]:
         return {"recording": "failed" if self.error else self.path, "record_path": self.path,
-                "messages_recorded": str(self.writer.message_count),
+                "messages_recorded": str(self.message_count),
                 "record_error": self.error or "none"}
 
     def close(self) -> None:
+        if self.writer is None:
+            return
         try:
             self.writer.close()
         except BagError as exc:
