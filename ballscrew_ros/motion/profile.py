@@ -13,9 +13,10 @@ period to the next, so the published feed acceleration respects the jerk limit t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from ruckig import InputParameter, OutputParameter, Result, Ruckig, Trajectory
+from ruckig import InputParameter, OutputParameter, Result, Ruckig, RuckigError, Trajectory
 
 from ballscrew_ros.servo import ProfileLimits
 
@@ -49,19 +50,32 @@ class PositionProfile:
         reached at ``target_velocity`` and ``target_acceleration`` (clipped to the limits).
         A state outside the limits (a limit lowered while moving) is brought back inside by
         ruckig's brake pre-trajectory. ValueError if ruckig finds no profile."""
+        if not math.isfinite(target):
+            raise ValueError(f"target position {target!r} m is not finite")
         i = self._in
         i.current_position = [position]
         i.current_velocity = [velocity]
         i.current_acceleration = [self.acceleration]
         i.target_position = [target]
-        i.target_velocity = [max(-limits.velocity, min(limits.velocity, target_velocity))]
-        i.target_acceleration = [max(-limits.acceleration,
-                                     min(limits.acceleration, target_acceleration))]
+        v_f, a_f = reachable_target(limits, target_velocity, target_acceleration)
+        i.target_velocity = [v_f]
+        i.target_acceleration = [a_f]
         i.max_velocity = [limits.velocity]
         i.max_acceleration = [limits.acceleration]
         i.max_jerk = [limits.jerk]
         i.minimum_duration = duration
-        result = self._otg.update(i, self._out)
+        try:
+            result = self._otg.update(i, self._out)
+        except RuckigError:   # an input ruckig refuses (a target state rounded at a limit)
+            result = Result.ErrorInvalidInput
+        if result not in (Result.Working, Result.Finished) and (v_f or a_f or duration):
+            # the state aimed at cannot be reached: aim at rest there instead (always possible)
+            i.target_velocity, i.target_acceleration = [0.0], [0.0]
+            i.minimum_duration = None
+            try:
+                result = self._otg.update(i, self._out)
+            except RuckigError:
+                result = Result.ErrorInvalidInput
         if result not in (Result.Working, Result.Finished):
             raise ValueError(f"ruckig found no profile to {target:.6f} m from {position:.6f} m "
                              f"at {velocity:g} m/s: {result.name}")
@@ -70,6 +84,22 @@ class PositionProfile:
         return ProfileStep(acceleration=(v1 - velocity) / self.period,
                            setpoint=self._out.new_position[0],
                            finished=result == Result.Finished)
+
+
+def reachable_target(limits: ProfileLimits, velocity: float,
+                     acceleration: float) -> tuple[float, float]:
+    """The target velocity and acceleration clipped to a state ruckig can reach within the
+    limits: |v_f| ≤ v_max, |a_f| ≤ a_max, and an acceleration that a jerk-limited approach
+    can have at v_f. Arriving at v_f with a_f against the motion means having been faster
+    before by a_f²/(2 j_max) (ruckig's v_at_a_zero): so |a_f| ≤ √(2 j_max (v_max ∓ v_f))."""
+    v_max, a_max, j_max = limits.velocity, limits.acceleration, limits.jerk
+    v_f = max(-v_max, min(v_max, velocity))
+    a_f = max(-a_max, min(a_max, acceleration))
+    if a_f < 0.0:    # decelerating into the target: v_f + a_f²/(2j) ≤ v_max
+        a_f = max(a_f, -math.sqrt(2.0 * j_max * max(0.0, v_max - v_f)))
+    elif a_f > 0.0:  # v_f − a_f²/(2j) ≥ −v_max
+        a_f = min(a_f, math.sqrt(2.0 * j_max * max(0.0, v_max + v_f)))
+    return v_f, a_f
 
 
 def profile_duration(limits: ProfileLimits, distance: float) -> float:

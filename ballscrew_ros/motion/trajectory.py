@@ -35,7 +35,9 @@ class TrajectoryPoint:
 
 
 def check_points(points: tuple[TrajectoryPoint, ...], limits: ServoLimits) -> None:
-    """ValueError naming the first point that is not finite, goes back in time, or lies
+    """ValueError naming the first point that is not finite, goes back in time, asks for a
+    velocity or acceleration beyond the axis' envelope (limits.max_speed, max_acceleration: a
+    spline between points within it that asks for more is clipped by the profile), or lies
     outside the soft travel limits, or fields given on some points only."""
     if not points:
         raise ValueError("the trajectory has no points")
@@ -49,6 +51,13 @@ def check_points(points: tuple[TrajectoryPoint, ...], limits: ServoLimits) -> No
             raise ValueError(f"points[{k}].time_from_start = {p.time:g} s is not after "
                              + (f"points[{k - 1}] ({last:g} s)" if k else "0"))
         last = p.time
+        for name, value, limit, key, unit in (
+                ("velocities", p.velocity, limits.max_speed, "limits.max_speed", "m/s"),
+                ("accelerations", p.acceleration, limits.max_acceleration,
+                 "limits.max_acceleration", "m/s^2")):
+            if value is not None and abs(value) > limit:
+                raise ValueError(f"points[{k}].{name} = {value:g} {unit} exceeds {key} = "
+                                 f"{limit:g} {unit}")
         if not limits.travel_min <= p.position <= limits.travel_max:
             raise ValueError(f"points[{k}].positions = {p.position:.9g} m is outside the soft "
                              f"travel limits [{limits.travel_min:.6f}, {limits.travel_max:.6f}] m")

@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from ballscrew_ros.motion.profile import PositionProfile, profile_duration
+from ballscrew_ros.motion.profile import PositionProfile, profile_duration, reachable_target
 from ballscrew_ros.motion.trajectory import Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.params import load_params
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
@@ -113,3 +113,41 @@ def test_profile_respects_its_limits_per_period():
         a = step.acceleration
         p, v = p + v * T + 0.5 * a * T * T, v + a * T
     assert step.finished and p == pytest.approx(0.02, abs=1e-9)
+
+
+@pytest.mark.parametrize("points", [
+    ((1.0, 0.7, 0.25), (2.0, 0.8, 0.0)),   # issue 23: a point at servo.max_velocity
+    ((1.0, 0.7, 0.2), (2.0, 0.9, 0.2)),    # a cubic that asks for more than the limits between
+])
+def test_a_spline_at_or_beyond_the_limits_is_clipped_not_fatal(points):
+    """Spline states ruckig cannot reach (at the velocity limit with an acceleration against
+    the motion) are clipped to reachable ones: the axis follows within the limits to the end."""
+    s = Session(FAST, position=0.5, output_period=1e-3)     # the default limits
+    pts = tuple(TrajectoryPoint(*p) for p in points)
+    s.set_command(AxisCommand(mode=TRAJECTORY, trajectory=pts, trajectory_start=s.t))
+    out = run(s, 3.0)
+    profile = s.limits.profile
+    assert np.max(np.abs(out.feed_velocity)) <= profile.velocity * (1 + 1e-9)
+    assert np.max(np.abs(out.feed_acceleration)) <= profile.acceleration * (1 + 1e-9)
+    assert abs(out.nut_position[-1] - pts[-1].position) < 1e-6
+
+
+def test_trajectory_points_beyond_the_axis_envelope_are_refused():
+    lim = default_limits(FAST)
+    with pytest.raises(ValueError, match=r"points\[0\].velocities = 1e\+300 m/s exceeds "
+                                         "limits.max_speed"):
+        check_points((TrajectoryPoint(1.0, 0.7, 1e300), TrajectoryPoint(2.0, 0.8, 0.0)), lim)
+    with pytest.raises(ValueError, match=r"points\[0\].accelerations = 1e\+308 m/s\^2 exceeds "
+                                         "limits.max_acceleration"):
+        check_points((TrajectoryPoint(1.0, 0.7, 0.0, 1e308),
+                      TrajectoryPoint(2.0, 0.8, 0.0, 0.0)), lim)
+
+
+def test_reachable_target_obeys_ruckigs_target_check():
+    lim = ProfileLimits(velocity=0.25, acceleration=2.5, jerk=100.0)
+    for v, a in ((0.25, -2.5), (-0.25, 2.5), (0.2, -2.5), (1.0, 9.0), (0.0, -2.5)):
+        vf, af = reachable_target(lim, v, a)
+        assert abs(vf) <= lim.velocity and abs(af) <= lim.acceleration
+        # ruckig's v_at_a_zero of the target state stays inside ±v_max (to rounding)
+        assert abs(vf - af * abs(af) / (2 * lim.jerk)) <= lim.velocity * (1 + 1e-12)
+    assert reachable_target(lim, 0.1, 0.5) == (0.1, 0.5)   # within: untouched
