@@ -66,9 +66,9 @@ class NodeParameter:
 
 def _p(kind: type, doc: str, lo: float | None = None, hi: float | None = None, *,
        unit: str = "", change: str = FIXED, choices: tuple[str, ...] = (),
-       namespaced: str = "") -> NodeParameter:
-    return NodeParameter(kind, Spec(lo, hi, choices=choices, unit=unit, doc=doc), change,
-                         namespaced)
+       namespaced: str = "", zero_off: bool = False) -> NodeParameter:
+    return NodeParameter(kind, Spec(lo, hi, choices=choices, unit=unit, doc=doc,
+                                    zero_off=zero_off), change, namespaced)
 
 
 #: every parameter of the node but ``model.*``, by name (declared in this order)
@@ -88,8 +88,10 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "joint_name": _p(str, "the prismatic joint in joint_states", namespaced="feed_axis_joint"),
     "diagnostics_period": _p(float, "/diagnostics period [{unit}, wall clock]", 0.1, 60.0,
                              unit="s"),
-    "speed_factor": _p(float, "model time per wall time; 0 = at once [-]", 0.0, 1000.0,
-                       change=RUN_TIME),
+    # run-time ranges are what a working axis can live with (issue 23): below them a command
+    # is stale or timed out before it arrives, or a period lasts for ever
+    "speed_factor": _p(float, "model time per wall time, 0.01-1000; 0 = at once [-]", 0.01,
+                       1000.0, change=RUN_TIME, zero_off=True),
     "limits.max_speed": _p(float, "feed speed limit [{unit}]", 1e-6, 10.0, unit="m/s",
                            change=RUN_TIME),
     "limits.max_acceleration": _p(float, "feed acceleration limit [{unit}]", 1e-6, 1000.0,
@@ -101,27 +103,28 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
         unit="m/s^2", change=RUN_TIME),
     "servo.max_jerk": _p(float, "planned motion jerk [{unit}]", 1e-3, 1e6, unit="m/s^3",
                          change=RUN_TIME),
-    "limits.max_force": _p(float, "largest accepted force component [{unit}]", 0.0, 1e6,
+    "limits.max_force": _p(float, "largest accepted force component [{unit}]", 1.0, 1e6,
                            unit="N", change=RUN_TIME),
-    "command_timeout": _p(float, "ramp to 0 without a fresh cmd_vel [{unit} model time]; 0 = off",
-                          0.0, 3600.0, unit="s", change=RUN_TIME),
+    "command_timeout": _p(float, "ramp to 0 without a fresh cmd_vel [{unit} model time], "
+                          "0.01-3600; 0 = off", 0.01, 3600.0, unit="s", change=RUN_TIME,
+                          zero_off=True),
     "command_max_age": _p(
-        float, "reject commands stamped further than this from now [{unit}]; 0 = off", 0.0, 1e9,
-        unit="s", change=RUN_TIME),
+        float, "reject commands stamped further than this from now [{unit}], 0.01-1e9; 0 = off",
+        0.01, 1e9, unit="s", change=RUN_TIME, zero_off=True),
     "thread_priority": _p(
         int, "SCHED_FIFO priority of the simulation thread, as ros2_control's thread_priority; "
         "0 = normal scheduling. Needs CAP_SYS_NICE or an rtprio limit (else one warning and "
         "normal scheduling); a model slower than real time, or speed_factor 0, then holds a "
         "core at that priority", 0, 99),
     "max_lag": _p(
-        float, "wall time the pacing may fall behind before it stops catching up [{unit}]", 0.0,
+        float, "wall time the pacing may fall behind before it stops catching up [{unit}]", 0.001,
         60.0, unit="s", change=RUN_TIME),
     "excitation.amplitude": _p(list, "harmonic force amplitude on the worktable x, y, z [{unit}]",
                                unit="N", change=RUN_TIME),
     "excitation.frequency": _p(float, "harmonic force frequency f [{unit}], ω=2πf", 0.0, 20000.0,
                                unit="Hz", change=RUN_TIME),
-    "imu.gravity": _p(list, "added to the IMU reading (piezo: 0) x, y, z [{unit}]",
-                      unit="m/s^2", change=RUN_TIME),
+    "imu.gravity": _p(list, "added to the IMU reading (piezo: 0) x, y, z [{unit}]", -100.0,
+                      100.0, unit="m/s^2", change=RUN_TIME),
     "record.path": _p(str, "bag directory to record to (must not exist); empty = off",
                       change=WHEN_USED),
     "record.flush_period": _p(float, "bag flush period: at most this much is lost on a kill "

@@ -30,11 +30,13 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Spec:
-    """The allowed values of one field: [lo, hi] (or (lo, hi] with lo_open), or choices."""
+    """The allowed values of one field: [lo, hi] (or (lo, hi] with lo_open), or choices;
+    ``zero_off``: 0 too (a setting whose 0 means off, with a smallest useful value above it)."""
 
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
+    zero_off: bool = False
     choices: tuple[str, ...] = ()
     unit: str = ""
     doc: str = ""
@@ -66,9 +68,11 @@ def field_types(cls: type) -> dict[str, tuple[type, bool]]:
 
 def check_number(where: str, value: Any, lo: float | None = None, hi: float | None = None, *,
                  lo_open: bool = False, whole: bool = False, unit: str = "",
-                 parse_text: bool = False, error: type[ValueError] = ValueError) -> float:
+                 parse_text: bool = False, error: type[ValueError] = ValueError,
+                 zero_off: bool = False) -> float:
     """``value`` as a finite number in range, else ``error`` naming where, value and range.
-    ``parse_text``: a string is read as a number (a ``--set`` value)."""
+    ``parse_text``: a string is read as a number (a ``--set`` value); ``zero_off``: 0 is
+    allowed too (Spec.zero_off)."""
     if parse_text and isinstance(value, str):
         try:
             value = int(value) if whole else float(value)
@@ -82,12 +86,16 @@ def check_number(where: str, value: Any, lo: float | None = None, hi: float | No
     if not math.isfinite(number):
         raise error(f"{where}: {value!r} is not finite")
     unit = f" {unit}" if unit else ""
+    if zero_off and number == 0.0:
+        return number
     if (lo is not None and (number <= lo if lo_open else number < lo)) or \
             (hi is not None and number > hi):
         left = "(" if lo_open else "["
         lo_s = "-inf" if lo is None else f"{lo:g}"
         hi_s = "inf" if hi is None else f"{hi:g}"
-        raise error(f"{where} = {number:g}{unit} is out of range {left}{lo_s}, {hi_s}]{unit}")
+        off = "0 (off) or " if zero_off else ""
+        raise error(f"{where} = {number:g}{unit} is out of range {off}{left}{lo_s}, "
+                    f"{hi_s}]{unit}")
     return number
 
 
@@ -134,7 +142,8 @@ def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[Valu
     if kind is list:
         return check_vector3(where, value, spec, error)
     number = check_number(where, value, spec.lo, spec.hi, lo_open=spec.lo_open,
-                          whole=kind is int, unit=spec.unit, parse_text=parse_text, error=error)
+                          whole=kind is int, unit=spec.unit, parse_text=parse_text, error=error,
+                          zero_off=spec.zero_off)
     return int(number) if kind is int else number
 
 

@@ -187,7 +187,7 @@ def test_every_node_parameter_is_described_for_ros():
         assert p.kind in (bool, int, float, str, list), name
         if p.kind in (int, float):     # a ROS range needs both ends
             assert spec.lo is not None and spec.hi is not None, name
-        else:
+        elif p.kind is not list:       # a vector's range bounds each component (imu.gravity)
             assert spec.lo is None and spec.hi is None, name
         assert bool(spec.unit) == ("{unit}" in spec.doc), f"{name}: the unit in the description"
         assert bool(spec.choices) == ("{choices}" in spec.doc), name

@@ -146,6 +146,13 @@ class Slot:
         with self._lock:
             self._pending.record.append(op)
 
+    def urgent(self) -> bool:
+        """Settings, a reset or a recording operation wait (applied before the next deadline:
+        at a slow speed_factor that may be far off). A read without the lock: a stale answer
+        is corrected at the pacer's next look."""
+        p = self._pending
+        return p.handover.settings is not None or p.handover.reset or bool(p.record)
+
     def take(self) -> Taken:
         with self._lock:
             t, self._pending = self._pending, Taken(Handover())
@@ -425,6 +432,9 @@ class FeedAxisNode(Node):
     # -- PacedAxis: what the simulation thread calls ------------------------------------------
     def stopping(self) -> bool:
         return self._stop.is_set()
+
+    def handed_over(self) -> bool:
+        return self.slot.urgent()
 
     def simulation_failed(self, exc: Exception) -> None:
         if not self._stop.is_set() and self.context.ok():

@@ -20,6 +20,9 @@ from typing import Protocol
 #: drop it only after this long (5 ms by default, five output periods), so a busy executor
 #: thread (a flood of commands) would delay every period of the paced thread
 GIL_SWITCH_INTERVAL = 2e-4
+#: the longest sleep [s]: however far off a deadline (a slow speed_factor at a low output
+#: rate), the thread looks this often whether an axis stops or was handed new settings
+MAX_SLEEP = 0.05
 
 
 class PacedAxis(Protocol):
@@ -33,6 +36,10 @@ class PacedAxis(Protocol):
 
     def stopping(self) -> bool:
         """True once the axis is to stop."""
+
+    def handed_over(self) -> bool:
+        """True when something waits that is to take effect now, not at the deadline (new
+        settings: a new speed_factor re-times the periods)."""
 
     def simulation_failed(self, exc: Exception) -> None:
         """``run_period`` raised ``exc``: say so (the axis is then finalized)."""
@@ -89,15 +96,15 @@ class Pacer:
                     if axis.stopping():
                         axes.remove(axis)
                         self._finish(axis)
-                    elif due[id(axis)] <= time.monotonic():
+                    elif due[id(axis)] <= time.monotonic() or axis.handed_over():
                         try:
                             due[id(axis)] = axis.run_period()
                         except Exception as exc:   # the context went away, or a bug
                             axis.simulation_failed(exc)
                             axes.remove(axis)
                             self._finish(axis)
-                if axes:
-                    wait = min(due[id(a)] for a in axes) - time.monotonic()
+                if axes:   # MAX_SLEEP first: min() keeps it against a NaN deadline too
+                    wait = min(MAX_SLEEP, *(due[id(a)] - time.monotonic() for a in axes))
                     if wait > 0:
                         time.sleep(wait)
         finally:

@@ -42,6 +42,8 @@ def descriptor(p: NodeParameter) -> ParameterDescriptor:
     unless it may change, and the range of a number."""
     d = ParameterDescriptor(description=p.description(), read_only=p.read_only)
     lo, hi = p.spec.lo, p.spec.hi
+    if p.spec.zero_off:   # rcl checks the range first: it must let 0 (off) through
+        lo = 0.0
     if p.kind is float and lo is not None and hi is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
     elif p.kind is int and lo is not None and hi is not None:

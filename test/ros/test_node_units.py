@@ -5,6 +5,7 @@ hand-over order, message conversion."""
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 from builtin_interfaces.msg import Time
@@ -145,3 +146,22 @@ def test_record_start_answers_name_their_bag():
     for refusal in ("record.path is empty: set it to a bag directory that does not exist yet",
                     "bag /runs/x exists already", STARTED.format(path="")):
         assert recording_path(refusal) is None
+
+
+@pytest.mark.parametrize("name,value", [
+    ("speed_factor", 5e-324), ("speed_factor", 1e-12), ("limits.max_force", 5e-324),
+    ("command_timeout", 5e-324), ("command_max_age", 5e-324), ("max_lag", 5e-324),
+    ("imu.gravity", [1e308, 1e308, 1e308])])
+def test_run_time_values_no_axis_can_live_with_are_refused(name, value):
+    """Issue 23: each of these was accepted and stopped the model (speed_factor) or every
+    command (timeouts) for good."""
+    with pytest.raises(ValueError, match=rf"{re.escape(name)}(\[x\])? = .* out of range"):
+        runtime_settings({**DEFAULTS, name: value})
+
+
+def test_zero_still_means_off_where_it_did():
+    s = runtime_settings({**DEFAULTS, "speed_factor": 0.0, "command_timeout": 0.0,
+                          "command_max_age": 0.0})
+    assert (s.speed_factor, s.command_timeout, s.command_max_age) == (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match=r"out of range 0 \(off\) or \[0.01, 1000\]"):
+        runtime_settings({**DEFAULTS, "speed_factor": 0.001})

@@ -5,8 +5,11 @@ stopped one is finalized once before wait() returns."""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
+
+import pytest
 
 from ballscrew_ros.ros.pacer import Pacer
 
@@ -18,6 +21,7 @@ class Axis:
         self.failed: Exception | None = None
         self.stop = threading.Event()
         self.deadline = 0.0
+        self.urgent = False
 
     def begin_periods(self, now: float) -> None:
         self.deadline = now
@@ -31,6 +35,10 @@ class Axis:
 
     def stopping(self) -> bool:
         return self.stop.is_set()
+
+    def handed_over(self) -> bool:
+        urgent, self.urgent = self.urgent, False
+        return urgent
 
     def simulation_failed(self, exc: Exception) -> None:
         self.failed = exc
@@ -62,3 +70,41 @@ def test_wait_on_a_pacer_never_started_returns_false():
     axis.stop.set()
     assert not Pacer([axis]).wait(axis)
     assert axis.finished == 0                         # the caller finalizes it then
+
+
+class FarAxis(Axis):
+    """An axis whose next period is due ``ahead`` seconds after each (a tiny speed_factor)."""
+
+    def __init__(self, ahead: float) -> None:
+        super().__init__(0.0)
+        self.ahead = ahead
+
+    def run_period(self) -> float:
+        self.periods += 1
+        return time.monotonic() + self.ahead
+
+
+def _waits(pacer: Pacer, axis: Axis, timeout: float = 30.0) -> bool:
+    """Whether wait() returns within ``timeout`` (a pacer asleep for ever does not)."""
+    t = threading.Thread(target=pacer.wait, args=(axis,), daemon=True)
+    t.start()
+    t.join(timeout)
+    return not t.is_alive()
+
+
+@pytest.mark.parametrize("ahead", [1e300, math.inf, 1e9, math.nan])
+def test_a_far_or_absurd_deadline_neither_kills_nor_hangs_the_thread(ahead):
+    """Issue 23: a deadline 1e300 s ahead made time.sleep raise OverflowError (the thread
+    died), 1e9 s slept for ever; now the thread wakes for handed-over settings and a stop."""
+    axis = FarAxis(ahead)
+    pacer = Pacer([axis])
+    pacer.start()
+    end = time.monotonic() + 30.0
+    while axis.periods < 1 and time.monotonic() < end:
+        time.sleep(0.01)
+    axis.urgent = True                       # new settings handed over: run a period now
+    while axis.periods < 2 and time.monotonic() < end:
+        time.sleep(0.01)
+    assert axis.periods == 2 and axis.failed is None
+    axis.stop.set()
+    assert _waits(pacer, axis) and axis.finished == 1
