@@ -30,12 +30,15 @@ class AxisProcess:
 
     def __init__(self, domain_id: int, log: Path, *params: str,
                  extra: tuple[str, ...] = (), ros: tuple[str, ...] = (),
-                 preexec: Callable[[], None] | None = None) -> None:
+                 preexec: Callable[[], None] | None = None, code: str = "") -> None:
         """``params``: name:=value; ``extra``: options of ballscrew-axis; ``ros``: further ROS
-        arguments (``-r __ns:=/x_axis``); ``preexec`` runs in the child before the node."""
+        arguments (``-r __ns:=/x_axis``); ``preexec`` runs in the child before the node;
+        ``code``: a Python program run instead of ``-m ballscrew_ros.cli.axis`` (one that
+        alters the node, then calls that main with its arguments)."""
         self.log_path = log
         self._log = open(log, "w")
-        args = [sys.executable, "-m", "ballscrew_ros.cli.axis", *extra, "--ros-args",
+        run = ["-c", code] if code else ["-m", "ballscrew_ros.cli.axis"]
+        args = [sys.executable, *run, *extra, "--ros-args",
                 *FAST_MODEL, *(x for p in params for x in ("-p", p)), *ros]
         self.proc = subprocess.Popen(args, env=ros_env(domain_id), stdout=self._log,
                                      stderr=subprocess.STDOUT, preexec_fn=preexec)

@@ -4,7 +4,9 @@
 Loads the shipped config/feed_axis.yaml first; `--ros-args --params-file FILE` and `-p name:=value`
 given by the user override it. SIGINT/SIGTERM stop the simulation thread, which finalizes a
 recording while ROS still runs (a second signal during that is ignored, with a word), then ROS
-shuts down.
+shuts down. Exit codes: 0 after a signal, 2 for bad arguments or parameters, 3 when the
+simulation thread died (reported as ERROR in /diagnostics first; ros/node.py's watchdog), so a
+launch file's ``respawn`` restarts the axis.
 """
 
 from __future__ import annotations
@@ -76,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"feed_axis: {exc}", file=sys.stderr)
         return 2
     args = ["feed_axis", "--ros-args", "--params-file", str(NODE_CONFIG), "--", *ros_args]
-    from ballscrew_ros.ros.node import FeedAxisNode
+    from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED, FeedAxisNode
     stopping = _Stopping()
     try:
         context = rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -91,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"feed_axis: {exc}", file=sys.stderr)
             return 2
         node.context.on_shutdown(stopping.event.set)
+        node.on_fatal(stopping.event.set)   # the simulation thread died: exit, for respawn
         executor = _executor(opts.executor)
         executor.add_node(node)
         spinner = threading.Thread(target=_spin, args=(executor,), name="executor", daemon=True)
@@ -112,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
     # signal would then turn this clean exit into a kill (seen: exit -2 after the bag was final)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, signal.SIG_IGN)
-    return 0
+    return EXIT_SIMULATION_FAILED if node.failure else 0
 
 
 if __name__ == "__main__":

@@ -80,7 +80,7 @@ from ballscrew_ros.ros.parameters import (
     validate_change,
 )
 from ballscrew_ros.ros.recorder import ALREADY, STARTED, Recorder, custom_data, record_topics
-from ballscrew_ros.ros.report import AxisReport, preload_values
+from ballscrew_ros.ros.report import ERROR, AxisReport, preload_values
 from ballscrew_ros.ros.settings import RUNTIME, Settings, Structure, runtime_settings, structure
 from ballscrew_ros.session import Samples, Session, default_limits
 from ballscrew_ros.solvers.errors import ConvergenceError
@@ -106,6 +106,13 @@ LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
               "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding"}
 #: a stopped model (ConvergenceError) looks for a ~/reset this often [s]
 MODEL_ERROR_POLL = 0.05
+#: exit code of the process whose simulation thread died (cli/axis.py): not 0, so a launch
+#: file's ``respawn`` restarts the axis
+EXIT_SIMULATION_FAILED = 3
+#: ERROR reports in /diagnostics (one per diagnostics_period) before that exit is asked for
+FAILURE_REPORTS = 3
+#: the simulation thread counts as stalled when a period is this late [s, wall clock]
+STALL_AFTER = 5.0
 STOP = None   # a record operation: detach and finalize the recorder
 
 
@@ -219,6 +226,12 @@ class FeedAxisNode(Node):
         self._recording: Recorder | None = None  # executor thread: started and not stopped
         self._stop = threading.Event()
         self._pacer: Pacer | None = None   # the simulation thread, once started
+        #: why the simulation thread stopped ('' while it runs); set by that thread as it dies
+        self.failure = ""
+        self._failure_reports = 0           # watchdog: ERROR reports sent about it
+        self._on_fatal: list[Any] = []      # called once the reports are out (on_fatal)
+        # the simulation thread's heartbeat: monotonic time of its last period and the next due
+        self._beat = self._due = 0.0
         self.thread_priority: int = values["thread_priority"]   # asked for (0: normal)
         self._finished = False             # the recording finalized (simulation thread)
         # pacing state of the simulation thread (begin_periods)
@@ -269,6 +282,9 @@ class FeedAxisNode(Node):
                             qos_profile=service_qos)
         self.create_service(Trigger, "~/record/stop", self._on_record_stop,
                             qos_profile=service_qos)
+        # the watchdog runs in the executor: it reports a dead or stalled simulation thread,
+        # which can no longer report itself
+        self.create_timer(self.structure.diagnostics_period, self._watchdog)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.context.on_shutdown(self._stop.set)
@@ -437,8 +453,45 @@ class FeedAxisNode(Node):
         return self.slot.urgent()
 
     def simulation_failed(self, exc: Exception) -> None:
-        if not self._stop.is_set() and self.context.ok():
+        if not self._stop.is_set() and self.context.ok():   # not the end of a run
+            self.failure = repr(exc)
             self.get_logger().error(f"simulation thread stopped: {exc!r}")
+
+    def on_fatal(self, callback: Any) -> None:
+        """Call ``callback()`` (in the executor thread) once the simulation thread has died and
+        that was reported; the process then ends with :data:`EXIT_SIMULATION_FAILED`."""
+        self._on_fatal.append(callback)
+
+    def _watchdog(self) -> None:
+        """Executor thread, every diagnostics_period: a simulation thread that died (an
+        exception the model's own recovery does not cover: a bug, its state unknown) or
+        stalls is reported in /diagnostics as ERROR, since it cannot report itself. After
+        FAILURE_REPORTS reports of a dead one, the on_fatal callbacks run (the process exits
+        non-zero for ``respawn``: a fresh process, not a reset of a state nobody understands);
+        a stalled one is reported while it stalls (it may resume)."""
+        if self._pacer is None or self._stop.is_set():
+            return
+        now = time.monotonic()
+        if not self.failure and not self._pacer.alive():
+            self.failure = "the simulation thread ended"
+        if self.failure:
+            text = (f"simulation thread stopped: {self.failure}; no outputs any more, the node "
+                    f"exits with code {EXIT_SIMULATION_FAILED} (respawn restarts it)")
+        elif now > max(self._beat, self._due) + STALL_AFTER:
+            text = (f"simulation thread stalled: no output period for "
+                    f"{now - self._beat:.1f} s (wall clock)")
+        else:
+            return
+        self._failure_reports += 1
+        if self._failure_reports == 1 or not self.failure:
+            self.get_logger().error(text)
+        msg = convert.diagnostics_msg(self.now_ns(), f"{self.get_fully_qualified_name()}: feed "
+                                      "axis", ERROR, text,
+                                      {"model_time_s": f"{self.driver.model_time:.6f}"})
+        self._publish_one(self.publishers_by_role["diagnostics"], msg)
+        if self.failure and self._failure_reports == FAILURE_REPORTS:
+            for callback in self._on_fatal:
+                callback()
 
     def finish(self) -> None:
         """Finalize the recording and any recorder handed over but not attached yet."""
@@ -455,6 +508,7 @@ class FeedAxisNode(Node):
     def run_period(self) -> float:
         """Take what arrived, advance the model one output period, publish and record; the
         monotonic time when the next period is due (the module docstring says how)."""
+        self._beat = time.monotonic()
         taken = self.slot.take()
         taken.handover.received += self._take_commands()
         self._handover(taken)
@@ -474,7 +528,7 @@ class FeedAxisNode(Node):
         now = time.monotonic()
         self.report.tick(now - self._last, period if not self.report.model_error else 0.0)
         self._last = now
-        due = self._next_due(now, period)
+        due = self._due = self._next_due(now, period)
         self._summaries(now)
         return due
 

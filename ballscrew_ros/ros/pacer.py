@@ -76,6 +76,10 @@ class Pacer:
             return f"SCHED_FIFO priority refused ({exc}); normal scheduling"
         return ""
 
+    def alive(self) -> bool:
+        """The thread runs (or has not started yet)."""
+        return not self._ended and (self._thread.ident is None or self._thread.is_alive())
+
     def wait(self, axis: PacedAxis) -> bool:
         """Until ``axis`` (which is stopping) is finalized; False if the thread never ran it."""
         with self._done:

@@ -1,0 +1,64 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Issue 23, the node at run time against a hostile user: a simulation thread that dies is
+reported and ends the process non-zero; use_sim_time is fixed at the start; an unwritable
+record.path is a WARN naming the reason; two axes of one full name are told (domains 80-89)."""
+
+from __future__ import annotations
+
+import subprocess
+
+from bag_support import anyreader_messages
+from diagnostic_msgs.msg import DiagnosticArray
+from domains import domain
+from node_harness import WAIT, AxisProcess, Probe
+
+from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED
+
+#: ballscrew-axis whose simulation thread raises at its 300th output period (a bug, on purpose)
+KILLED_AT_300 = """
+import sys
+from ballscrew_ros.ros import driver
+advance = driver.AxisDriver.advance
+def sabotaged(self):
+    if self.steps >= 300:
+        raise RuntimeError("simulation thread killed on purpose by the test")
+    return advance(self)
+driver.AxisDriver.advance = sabotaged
+from ballscrew_ros.cli.axis import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+ERROR_LEVEL = b"\x02"
+
+
+def test_a_dead_simulation_thread_is_reported_and_ends_the_process_non_zero(tmp_path):
+    """Issue 23 item 2: ERROR in /diagnostics (sent by the executor's watchdog: the dead thread
+    sends nothing), a log line, the recording finalized with what it held, and exit code 3
+    without any signal (so `respawn` restarts the axis)."""
+    bag = tmp_path / "run"
+    proc = AxisProcess(domain(80), tmp_path / "axis.log", "speed_factor:=0.0",
+                       "diagnostics_period:=0.2", f"record.path:={bag}", code=KILLED_AT_300)
+    probe = Probe(domain(80))
+    try:
+        probe.subscribe(DiagnosticArray, "/diagnostics")
+
+        def error_reported() -> bool:
+            return any(m.status[0].level == ERROR_LEVEL
+                       and "simulation thread stopped" in m.status[0].message
+                       for m in probe.got("/diagnostics"))
+        probe.wait_for(error_reported, "an ERROR saying the simulation thread stopped")
+        try:
+            code = proc.proc.wait(WAIT)
+        except subprocess.TimeoutExpired:
+            code = None
+    finally:
+        probe.close()
+        proc.stop()
+    log = proc.log()
+    assert code == EXIT_SIMULATION_FAILED, log
+    assert "simulation thread stopped: RuntimeError('simulation thread killed on purpose" in log
+    message = next(m.status[0].message for m in probe.got("/diagnostics")
+                   if m.status[0].level == ERROR_LEVEL)
+    assert "killed on purpose" in message and f"exits with code {EXIT_SIMULATION_FAILED}" in message
+    imu = [t for topic, t, _ in anyreader_messages(bag) if topic == "/worktable/imu"]
+    assert len(imu) == 300, len(imu)   # every period the model ran, recorded and finalized
