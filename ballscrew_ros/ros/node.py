@@ -350,6 +350,14 @@ class FeedAxisNode(Node):
         self.slot.put(Received(kind, msg, self.now_ns()))
 
     def _check_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        # runs before rclpy's TimeSource callback (callbacks added later run first), so a
+        # refused use_sim_time never reaches the clock
+        sim_time = next((p for p in changes if p.name == "use_sim_time"), None)
+        if sim_time is not None and sim_time.value != self.get_parameter("use_sim_time").value:
+            return SetParametersResult(successful=False, reason=(
+                "use_sim_time is fixed at the start: it sets the clock of every stamp and their "
+                "origin (stamp_origin_ns); restart the node with -p use_sim_time:="
+                f"{str(sim_time.value).lower()}"))
         reason = validate_change(self, changes)
         if not reason and any(p.name in RUNTIME for p in changes):   # issue 16 D3
             values = {name: self.get_parameter(name).value for name in RUNTIME}

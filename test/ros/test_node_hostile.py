@@ -6,11 +6,15 @@ record.path is a WARN naming the reason; two axes of one full name are told (dom
 from __future__ import annotations
 
 import subprocess
+import time
 
 from bag_support import anyreader_messages
 from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
-from node_harness import WAIT, AxisProcess, Probe
+from node_harness import WAIT, AxisProcess, Probe, stamp_s
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue, SetParametersResult
+from rcl_interfaces.srv import GetParameters, SetParameters
+from sensor_msgs.msg import Imu
 
 from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED
 
@@ -62,3 +66,35 @@ def test_a_dead_simulation_thread_is_reported_and_ends_the_process_non_zero(tmp_
     assert "killed on purpose" in message and f"exits with code {EXIT_SIMULATION_FAILED}" in message
     imu = [t for topic, t, _ in anyreader_messages(bag) if topic == "/worktable/imu"]
     assert len(imu) == 300, len(imu)   # every period the model ran, recorded and finalized
+
+
+def _set(probe: Probe, name: str, value: ParameterValue) -> SetParametersResult:
+    req = SetParameters.Request(parameters=[Parameter(name=name, value=value)])
+    return probe.answer(SetParameters, "/feed_axis/set_parameters", req).results[0]
+
+
+def test_use_sim_time_is_refused_at_run_time(tmp_path):
+    """Issue 23 item 4: use_sim_time := true was accepted mid-run and moved every stamp to
+    another clock; it is refused with the reason, the clock and the stamps stay."""
+    proc = AxisProcess(domain(81), tmp_path / "axis.log")
+    probe = Probe(domain(81))
+    try:
+        probe.subscribe(Imu, "/worktable/imu")
+        probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
+        result = _set(probe, "use_sim_time", ParameterValue(type=ParameterType.PARAMETER_BOOL,
+                                                            bool_value=True))
+        assert not result.successful
+        assert "use_sim_time is fixed at the start" in result.reason
+        get = probe.answer(GetParameters, "/feed_axis/get_parameters",
+                           GetParameters.Request(names=["use_sim_time"]))
+        assert get.values[0].bool_value is False
+        n = len(probe.got("/worktable/imu"))
+        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 100, "imu goes on",
+                       axis=proc)
+        wall = time.time()
+        # stamps stay on the node clock (ROS time = wall time here), not on an absent /clock
+        assert abs(stamp_s(probe.got("/worktable/imu")[-1]) - wall) < 60.0
+    finally:
+        probe.close()
+        code = proc.stop()
+    assert code == 0, proc.log()
