@@ -189,17 +189,17 @@ class BagWriter:
                 raise BagError(f"bag {self.path} was already opened")
             refuse_existing(self.path)
             parent = self.path.parent if str(self.path.parent) else Path(".")
-            try:
-                free = shutil.disk_usage(parent).free
-            except OSError as exc:
-                raise BagError(f"cannot create bag {self.path}: {exc.strerror or exc}") from None
-            if free < MIN_FREE_BYTES:
-                raise BagError(f"cannot create bag {self.path}: disk full "
-                               f"({free} bytes free in {parent})")
             created = False
             try:
+                # the directory first: a read-only mount, a name too long, /proc say why here
+                # (their free space is 0 too, which is not the reason)
                 self.path.mkdir()
                 created = True
+                free = shutil.disk_usage(self.path).free
+                if free < MIN_FREE_BYTES:
+                    shutil.rmtree(self.path, ignore_errors=True)
+                    raise BagError(f"cannot create bag {self.path}: disk full "
+                                   f"({free} bytes free in {parent})")
                 self._file = _File(self.mcap_path)
                 self._mcap = Writer(self._file, chunk_size=self.chunk_size,
                                     compression=CompressionType.ZSTD)

@@ -224,6 +224,8 @@ class FeedAxisNode(Node):
         self.gaps = SequenceGaps()
         self.recorder: Recorder | None = None    # simulation thread: the bag being written
         self._recording: Recorder | None = None  # executor thread: started and not stopped
+        #: why the last recording asked for could not start ('' once one does): a WARN
+        self.record_failure = ""
         self._stop = threading.Event()
         self._pacer: Pacer | None = None   # the simulation thread, once started
         #: why the simulation thread stopped ('' while it runs); set by that thread as it dies
@@ -290,7 +292,7 @@ class FeedAxisNode(Node):
         self.context.on_shutdown(self._stop.set)
         if values["record.path"]:
             error = self.start_recording(values["record.path"])
-            if error:   # the simulation goes on without a recording
+            if error:   # the simulation goes on without a recording (and says so: WARN)
                 self.get_logger().error(f"not recording: {error}")
 
     def _new_session(self) -> Session:
@@ -398,8 +400,9 @@ class FeedAxisNode(Node):
     def start_recording(self, path: str) -> str:
         """Open a new bag at ``path`` and hand it to the simulation thread, which records from
         the next output period on; '' or the error (executor thread or before :meth:`start`)."""
-        if self._recording is not None:
-            return ALREADY.format(path=self._recording.path)
+        failed = self._recording
+        if failed is not None and not failed.error:
+            return ALREADY.format(path=failed.path)
         if not path:
             return "record.path is empty: set it to a bag directory that does not exist yet"
         names = {**self.topics, **self.command_topics}
@@ -416,7 +419,11 @@ class FeedAxisNode(Node):
             rec = Recorder(path, self.get_parameter("record.flush_period").value, topics, info,
                            self.driver.model_time_ns, self.origin_ns, vel_type)
         except BagError as exc:
+            self.record_failure = str(exc)
             return str(exc)
+        # a failed recording (disk full) is finalized where it failed: the simulation thread
+        # closes the bag it holds before it attaches this one
+        self.record_failure = ""
         self._recording = rec
         self.slot.put_record(rec)
         self.get_logger().info(f"recording to {path}")
@@ -712,6 +719,9 @@ class FeedAxisNode(Node):
         extra.update(rec.status() if rec is not None else {"recording": "off"})
         if rec is not None and rec.error:
             problems.append(f"recording failed: {rec.error}")
+        elif rec is None and self.record_failure:
+            problems.append(f"not recording: {self.record_failure}")
+            extra["record_error"] = self.record_failure
         clock = self._clock_check()
         if clock:
             problems.append(clock)

@@ -11,10 +11,12 @@ import time
 from bag_support import anyreader_messages
 from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
-from node_harness import WAIT, AxisProcess, Probe, stamp_s
+from node_harness import WAIT, AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue, SetParametersResult
 from rcl_interfaces.srv import GetParameters, SetParameters
 from sensor_msgs.msg import Imu
+from std_srvs.srv import Trigger
+from test_node_services import _file_size_limit
 
 from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED
 
@@ -32,7 +34,7 @@ from ballscrew_ros.cli.axis import main
 sys.exit(main(sys.argv[1:]))
 """
 
-ERROR_LEVEL = b"\x02"
+WARN_LEVEL, ERROR_LEVEL = b"\x01", b"\x02"
 
 
 def test_a_dead_simulation_thread_is_reported_and_ends_the_process_non_zero(tmp_path):
@@ -94,6 +96,45 @@ def test_use_sim_time_is_refused_at_run_time(tmp_path):
         wall = time.time()
         # stamps stay on the node clock (ROS time = wall time here), not on an absent /clock
         assert abs(stamp_s(probe.got("/worktable/imu")[-1]) - wall) < 60.0
+    finally:
+        probe.close()
+        code = proc.stop()
+    assert code == 0, proc.log()
+
+
+def _string(text: str) -> ParameterValue:
+    return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=text)
+
+
+def test_an_unwritable_record_path_is_a_warn_and_a_failed_recording_can_be_replaced(tmp_path):
+    """Issue 23 item 9: record.path under a regular file logged one ERROR and then /diagnostics
+    said OK "running"; and after a recording failed (the disk full: files stop at 256 KiB
+    here), ~/record/start answered "already recording". Now: WARN naming the reason, and a
+    new recording starts."""
+    regular = tmp_path / "file"
+    regular.write_text("x")
+    proc = AxisProcess(domain(82), tmp_path / "axis.log", "speed_factor:=0.0",
+                       "diagnostics_period:=0.2", f"record.path:={regular / 'bag'}",
+                       preexec=_file_size_limit)
+    probe = Probe(domain(82))
+    try:
+        probe.subscribe(DiagnosticArray, "/diagnostics")
+
+        def last_says(*words: str) -> bool:
+            got = probe.got("/diagnostics")
+            return bool(got) and all(w in got[-1].status[0].message for w in words)
+        probe.wait_for(lambda: last_says("not recording", "Not a directory"),
+                       "a WARN naming why the recording did not start", axis=proc)
+        assert probe.got("/diagnostics")[-1].status[0].level == WARN_LEVEL
+        assert "Not a directory" in diag_values(probe.got("/diagnostics")[-1])["record_error"]
+        for k in (1, 2):
+            bag = tmp_path / f"full{k}"
+            assert _set(probe, "record.path", _string(str(bag))).successful
+            answer = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
+            assert answer.success and answer.message.startswith(f"recording to {bag}"), answer
+            probe.wait_for(lambda: last_says("recording failed", "disk full") and diag_values(
+                probe.got("/diagnostics")[-1])["record_path"] == str(bag),
+                f"recording {k} failing (256 KiB)", axis=proc)
     finally:
         probe.close()
         code = proc.stop()
