@@ -234,6 +234,8 @@ class FeedAxisNode(Node):
         self._on_fatal: list[Any] = []      # called once the reports are out (on_fatal)
         # the simulation thread's heartbeat: monotonic time of its last period and the next due
         self._beat = self._due = 0.0
+        #: what the watchdog saw of another node of this full name ('' = none): a WARN
+        self.namesake = ""
         self.thread_priority: int = values["thread_priority"]   # asked for (0: normal)
         self._finished = False             # the recording finalized (simulation thread)
         # pacing state of the simulation thread (begin_periods)
@@ -486,6 +488,7 @@ class FeedAxisNode(Node):
         a stalled one is reported while it stalls (it may resume)."""
         if self._pacer is None or self._stop.is_set():
             return
+        self.namesake = self._namesake()
         now = time.monotonic()
         if not self.failure and not self._pacer.alive():
             self.failure = "the simulation thread ended"
@@ -725,11 +728,30 @@ class FeedAxisNode(Node):
         clock = self._clock_check()
         if clock:
             problems.append(clock)
+        if self.namesake:
+            problems.append(self.namesake)
         level, message, values = self.report.summary(s, d.settings.speed_factor, extra, problems)
         msg = convert.diagnostics_msg(self.stamp_ns(d.model_time_ns),
                                       f"{self.get_fully_qualified_name()}: feed axis", level,
                                       message, values)
         self._emit("diagnostics", msg, self.stamp_ns(d.model_time_ns))
+
+    def _namesake(self) -> str:
+        """Another node of this full name in the graph (two axes then follow the same commands,
+        /joint_states interleaves them, a service call reaches one): a WARN as long as it is
+        seen, and one log line. Not a refusal at the start: discovery is not complete then (a
+        refusal would be a race), and it would stop the second axis, not the first."""
+        name, ns = self.get_name(), self.get_namespace()
+        same = sum(1 for n, s in self.get_node_names_and_namespaces() if (n, s) == (name, ns))
+        if same < 2:
+            return ""
+        text = (f"{same - 1} other node(s) named {self.get_fully_qualified_name()} in this ROS "
+                "domain: they follow the same commands and publish on the same topics; give "
+                "each axis its own namespace (-r __ns:=/x_axis) or name")
+        if "namesake" not in self._said_once:
+            self._said_once.add("namesake")
+            self.get_logger().warning(text)
+        return text
 
     def _clock_check(self) -> str:
         """/clock is global (every node with use_sim_time reads it): a second publisher makes

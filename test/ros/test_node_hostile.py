@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import subprocess
 import time
+from pathlib import Path
 
 from bag_support import anyreader_messages
 from diagnostic_msgs.msg import DiagnosticArray
@@ -132,10 +133,32 @@ def test_an_unwritable_record_path_is_a_warn_and_a_failed_recording_can_be_repla
             assert _set(probe, "record.path", _string(str(bag))).successful
             answer = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
             assert answer.success and answer.message.startswith(f"recording to {bag}"), answer
-            probe.wait_for(lambda: last_says("recording failed", "disk full") and diag_values(
-                probe.got("/diagnostics")[-1])["record_path"] == str(bag),
-                f"recording {k} failing (256 KiB)", axis=proc)
+            def failed(bag: Path = bag) -> bool:
+                return last_says("recording failed", "disk full") and diag_values(
+                    probe.got("/diagnostics")[-1])["record_path"] == str(bag)
+            probe.wait_for(failed, f"recording {k} failing (256 KiB)", axis=proc)
     finally:
         probe.close()
         code = proc.stop()
     assert code == 0, proc.log()
+
+
+def test_a_second_axis_of_the_same_full_name_is_a_warn(tmp_path):
+    """Issue 23 item 11: two /feed_axis in one domain ran side by side without a word; each now
+    says WARN in /diagnostics (and logs it once) while it sees the other."""
+    axes = [AxisProcess(domain(83), tmp_path / f"axis{k}.log", "speed_factor:=0.0",
+                        "diagnostics_period:=0.2") for k in (1, 2)]
+    probe = Probe(domain(83))
+    try:
+        probe.subscribe(DiagnosticArray, "/diagnostics")
+
+        def warned() -> bool:
+            return any(m.status[0].level == WARN_LEVEL
+                       and "other node(s) named /feed_axis" in m.status[0].message
+                       for m in probe.got("/diagnostics"))
+        probe.wait_for(warned, "a WARN about the namesake", axis=axes[0])
+    finally:
+        probe.close()
+        codes = [a.stop() for a in axes]
+    assert codes == [0, 0], [a.log() for a in axes]
+    assert any(a.log().count("other node(s) named /feed_axis") == 1 for a in axes)
