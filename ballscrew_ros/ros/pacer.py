@@ -10,6 +10,7 @@ tens of µs of CPU), and no GIL hand-off between simulation threads. An axis tha
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import threading
@@ -65,6 +66,11 @@ class Pacer:
         normal scheduling). A real-time thread is woken at its deadline even when other work
         keeps every core busy (a flood of commands: issue 15's S1)."""
         sys.setswitchinterval(min(sys.getswitchinterval(), GIL_SWITCH_INTERVAL))  # process-wide
+        # what exists now (rclpy, numpy, numba's compiler, the model) is never garbage: out of
+        # the cyclic collector's sight. A recording's surviving objects trigger full
+        # collections, which otherwise walked that whole heap in whichever thread allocated,
+        # mostly this one, with the GIL held (a 1-s window at RTF 0.63 on a quiet machine)
+        gc.freeze()
         self._thread.start()
         if not self.priority:
             return ""

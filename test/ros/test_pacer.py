@@ -5,6 +5,7 @@ stopped one is finalized once before wait() returns."""
 
 from __future__ import annotations
 
+import gc
 import math
 import threading
 import time
@@ -108,3 +109,19 @@ def test_a_far_or_absurd_deadline_neither_kills_nor_hangs_the_thread(ahead):
     assert axis.periods == 2 and axis.failed is None
     axis.stop.set()
     assert _waits(pacer, axis) and axis.finished == 1
+
+
+def test_the_heap_at_the_start_is_out_of_the_collectors_sight():
+    """Issue 23 item 14: a full collection of the node's heap (rclpy, numba, the model) held
+    the GIL for ~90 ms CPU in the simulation thread when a recording's objects triggered it;
+    the pacer freezes what exists at its start (the run's figures: docs/notes)."""
+    gc.unfreeze()
+    assert gc.get_freeze_count() == 0
+    axis = Axis(0.01)
+    pacer = Pacer([axis])
+    pacer.start()
+    try:
+        assert gc.get_freeze_count() > 0
+    finally:
+        axis.stop.set()
+        assert pacer.wait(axis)
