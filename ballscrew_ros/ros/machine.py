@@ -96,7 +96,8 @@ def wait_processes(procs: list[subprocess.Popen]) -> int:
 
 
 def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
-    """Every axis node in this process on one SingleThreadedExecutor, until SIGINT/SIGTERM."""
+    """Every axis node in this process on one SingleThreadedExecutor, until SIGINT/SIGTERM (0)
+    or until an axis' simulation thread died and was reported (EXIT_SIMULATION_FAILED)."""
     import rclpy
     from rclpy.exceptions import (
         InvalidParameterTypeException,
@@ -106,7 +107,7 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
 
     from ballscrew_ros.params import ParameterError
     from ballscrew_ros.ros.environment import keep_discovery_local
-    from ballscrew_ros.ros.node import FeedAxisNode
+    from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED, FeedAxisNode
     from ballscrew_ros.solvers.errors import ConvergenceError
 
     keep_discovery_local()
@@ -126,6 +127,8 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
                 node.prepare(threading.Event())   # starts: no lag warning at the start
                 executor.add_node(node)
                 node.get_logger().info("axis running (one process for the machine)")
+                # the simulation thread died: the machine ends (non-zero), as one axis would
+                node.on_fatal(node.context.try_shutdown)
             FeedAxisNode.start_together(nodes)
             executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
@@ -133,4 +136,4 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
     finally:
         for node in nodes:
             node.stop()
-    return 0
+    return EXIT_SIMULATION_FAILED if any(node.failure for node in nodes) else 0

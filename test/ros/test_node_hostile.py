@@ -6,13 +6,14 @@ record.path is a WARN naming the reason; two axes of one full name are told (dom
 from __future__ import annotations
 
 import subprocess
+import sys
 import time
 from pathlib import Path
 
 from bag_support import anyreader_messages
 from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
-from node_harness import WAIT, AxisProcess, Probe, diag_values, stamp_s
+from node_harness import FAST_MODEL, WAIT, AxisProcess, Probe, diag_values, ros_env, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue, SetParametersResult
 from rcl_interfaces.srv import GetParameters, SetParameters
 from sensor_msgs.msg import Imu
@@ -162,3 +163,23 @@ def test_a_second_axis_of_the_same_full_name_is_a_warn(tmp_path):
         codes = [a.stop() for a in axes]
     assert codes == [0, 0], [a.log() for a in axes]
     assert any(a.log().count("other node(s) named /feed_axis") == 1 for a in axes)
+
+
+def test_a_one_process_machine_whose_simulation_thread_dies_exits_non_zero(tmp_path):
+    """Item 2 for `ballscrew-machine --one-process`: its axes share one simulation thread;
+    when it dies, each axis reports ERROR and the machine exits with code 3."""
+    code = KILLED_AT_300.replace("ballscrew_ros.cli.axis", "ballscrew_ros.cli.machine")
+    log = tmp_path / "machine.log"
+    with open(log, "w") as out:
+        proc = subprocess.Popen([sys.executable, "-c", code, "--one-process", "--ros-args",
+                                 *FAST_MODEL, "-p", "speed_factor:=0.0", "-p",
+                                 "diagnostics_period:=0.2"], env=ros_env(domain(84)),
+                                stdout=out, stderr=subprocess.STDOUT)
+        try:
+            exit_code = proc.wait(WAIT)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            exit_code = proc.wait()
+    text = log.read_text()
+    assert exit_code == EXIT_SIMULATION_FAILED, text
+    assert text.count("exits with code 3") >= 1 and "killed on purpose" in text, text
