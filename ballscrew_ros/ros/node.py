@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -231,7 +232,7 @@ class FeedAxisNode(Node):
         #: why the simulation thread stopped ('' while it runs); set by that thread as it dies
         self.failure = ""
         self._failure_reports = 0           # watchdog: ERROR reports sent about it
-        self._on_fatal: list[Any] = []      # called once the reports are out (on_fatal)
+        self._on_fatal: list[Callable[[], Any]] = []   # called once the reports are out
         # the simulation thread's heartbeat: monotonic time of its last period and the next due
         self._beat = self._due = 0.0
         #: what the watchdog saw of another node of this full name ('' = none): a WARN
@@ -402,9 +403,9 @@ class FeedAxisNode(Node):
     def start_recording(self, path: str) -> str:
         """Open a new bag at ``path`` and hand it to the simulation thread, which records from
         the next output period on; '' or the error (executor thread or before :meth:`start`)."""
-        failed = self._recording
-        if failed is not None and not failed.error:
-            return ALREADY.format(path=failed.path)
+        current = self._recording   # one that failed (disk full) may be replaced
+        if current is not None and not current.error:
+            return ALREADY.format(path=current.path)
         if not path:
             return "record.path is empty: set it to a bag directory that does not exist yet"
         names = {**self.topics, **self.command_topics}
@@ -474,7 +475,7 @@ class FeedAxisNode(Node):
             self.failure = repr(exc)
             self.get_logger().error(f"simulation thread stopped: {exc!r}")
 
-    def on_fatal(self, callback: Any) -> None:
+    def on_fatal(self, callback: Callable[[], Any]) -> None:
         """Call ``callback()`` (in the executor thread) once the simulation thread has died and
         that was reported; the process then ends with :data:`EXIT_SIMULATION_FAILED`."""
         self._on_fatal.append(callback)
