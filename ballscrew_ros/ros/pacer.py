@@ -120,6 +120,7 @@ class Pacer:
         finally:
             for axis in axes:
                 self._finish(axis)
+            gc.unfreeze()   # the run is over: the interpreter's last collection sees it all
             with self._done:
                 self._ended = True
                 self._done.notify_all()
