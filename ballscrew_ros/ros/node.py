@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -113,6 +114,13 @@ LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
               "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding"}
 #: a stopped model (ConvergenceError) looks for a ~/reset this often [s]
 MODEL_ERROR_POLL = 0.05
+#: exit code of the process whose simulation thread died (cli/axis.py): not 0, so a launch
+#: file's ``respawn`` restarts the axis
+EXIT_SIMULATION_FAILED = 3
+#: ERROR reports in /diagnostics (one per diagnostics_period) before that exit is asked for
+FAILURE_REPORTS = 3
+#: the simulation thread counts as stalled when a period is this late [s, wall clock]
+STALL_AFTER = 5.0
 STOP = None   # a record operation: detach and finalize the recorder
 #: a bag asked for before the first period is made with the origin this far ahead [s], and the
 #: first period waits for it: making a bag takes up to ~0.1 s, which must not delay the stamps
@@ -155,6 +163,13 @@ class Slot:
     def put_record(self, op: Recorder | None) -> None:
         with self._lock:
             self._pending.record.append(op)
+
+    def urgent(self) -> bool:
+        """Settings, a reset or a recording operation wait (applied before the next deadline:
+        at a slow speed_factor that may be far off). A read without the lock: a stale answer
+        is corrected at the pacer's next look."""
+        p = self._pending
+        return p.handover.settings is not None or p.handover.reset or bool(p.record)
 
     def take(self) -> Taken:
         with self._lock:
@@ -225,8 +240,18 @@ class FeedAxisNode(Node):
         self.gaps = SequenceGaps()
         self.recorder: Recorder | None = None    # simulation thread: the bag being written
         self._recording: Recorder | None = None  # executor thread: started and not stopped
+        #: why the last recording asked for could not start ('' once one does): a WARN
+        self.record_failure = ""
         self._stop = threading.Event()
         self._pacer: Pacer | None = None   # the simulation thread, once started
+        #: why the simulation thread stopped ('' while it runs); set by that thread as it dies
+        self.failure = ""
+        self._failure_reports = 0           # watchdog: ERROR reports sent about it
+        self._on_fatal: list[Callable[[], Any]] = []   # called once the reports are out
+        # the simulation thread's heartbeat: monotonic time of its last period and the next due
+        self._beat = self._due = 0.0
+        #: what the watchdog saw of another node of this full name ('' = none): a WARN
+        self.namesake = ""
         self.thread_priority: int = values["thread_priority"]   # asked for (0: normal)
         self._finished = False             # the recording finalized (simulation thread)
         # pacing state of the simulation thread (begin_periods)
@@ -277,12 +302,15 @@ class FeedAxisNode(Node):
                             qos_profile=service_qos)
         self.create_service(Trigger, "~/record/stop", self._on_record_stop,
                             qos_profile=service_qos)
+        # the watchdog runs in the executor: it reports a dead or stalled simulation thread,
+        # which can no longer report itself
+        self.create_timer(self.structure.diagnostics_period, self._watchdog)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.context.on_shutdown(self._stop.set)
         if values["record.path"]:
             error = self.start_recording(values["record.path"])
-            if error:   # the simulation goes on without a recording
+            if error:   # the simulation goes on without a recording (and says so: WARN)
                 self.get_logger().error(f"not recording: {error}")
 
     def _new_session(self) -> Session:
@@ -352,6 +380,14 @@ class FeedAxisNode(Node):
         self.slot.put(Received(kind, msg, self.now_ns(), self._node_ns()))
 
     def _check_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        # runs before rclpy's TimeSource callback (callbacks added later run first), so a
+        # refused use_sim_time never reaches the clock
+        sim_time = next((p for p in changes if p.name == "use_sim_time"), None)
+        if sim_time is not None and sim_time.value != self.get_parameter("use_sim_time").value:
+            return SetParametersResult(successful=False, reason=(
+                "use_sim_time is fixed at the start: it sets the clock of every stamp and their "
+                "origin (stamp_origin_ns); restart the node with -p use_sim_time:="
+                f"{str(sim_time.value).lower()}"))
         reason = validate_change(self, changes)
         if not reason and any(p.name in RUNTIME for p in changes):   # issue 16 D3
             values = {name: self.get_parameter(name).value for name in RUNTIME}
@@ -392,8 +428,9 @@ class FeedAxisNode(Node):
     def start_recording(self, path: str) -> str:
         """Open a new bag at ``path`` and hand it to the simulation thread, which records from
         the next output period on; '' or the error (executor thread or before :meth:`start`)."""
-        if self._recording is not None:
-            return ALREADY.format(path=self._recording.path)
+        current = self._recording   # one that failed (disk full) may be replaced
+        if current is not None and not current.error:
+            return ALREADY.format(path=current.path)
         if not path:
             return "record.path is empty: set it to a bag directory that does not exist yet"
         names = {**self.topics, **self.command_topics}
@@ -412,7 +449,11 @@ class FeedAxisNode(Node):
                 # heading for (it attaches there)
                 rec.open(self.driver.model_time_ns, self.origin_ns)
         except BagError as exc:
+            self.record_failure = str(exc)
             return str(exc)
+        # a failed recording (disk full) is finalized where it failed: the simulation thread
+        # closes the bag it holds before it attaches this one
+        self.record_failure = ""
         self._recording = rec
         self.slot.put_record(rec)
         self.get_logger().info(f"recording to {path}")
@@ -453,9 +494,50 @@ class FeedAxisNode(Node):
     def stopping(self) -> bool:
         return self._stop.is_set()
 
+    def handed_over(self) -> bool:
+        return self.slot.urgent()
+
     def simulation_failed(self, exc: Exception) -> None:
-        if not self._stop.is_set() and self.context.ok():
+        if not self._stop.is_set() and self.context.ok():   # not the end of a run
+            self.failure = repr(exc)
             self.get_logger().error(f"simulation thread stopped: {exc!r}")
+
+    def on_fatal(self, callback: Callable[[], Any]) -> None:
+        """Call ``callback()`` (in the executor thread) once the simulation thread has died and
+        that was reported; the process then ends with :data:`EXIT_SIMULATION_FAILED`."""
+        self._on_fatal.append(callback)
+
+    def _watchdog(self) -> None:
+        """Executor thread, every diagnostics_period: a simulation thread that died (an
+        exception the model's own recovery does not cover: a bug, its state unknown) or
+        stalls is reported in /diagnostics as ERROR, since it cannot report itself. After
+        FAILURE_REPORTS reports of a dead one, the on_fatal callbacks run (the process exits
+        non-zero for ``respawn``: a fresh process, not a reset of a state nobody understands);
+        a stalled one is reported while it stalls (it may resume)."""
+        if self._pacer is None or self._stop.is_set():
+            return
+        self.namesake = self._namesake()
+        now = time.monotonic()
+        if not self.failure and not self._pacer.alive():
+            self.failure = "the simulation thread ended"
+        if self.failure:
+            text = (f"simulation thread stopped: {self.failure}; no outputs any more, the node "
+                    f"exits with code {EXIT_SIMULATION_FAILED} (respawn restarts it)")
+        elif now > max(self._beat, self._due) + STALL_AFTER:
+            text = (f"simulation thread stalled: no output period for "
+                    f"{now - self._beat:.1f} s (wall clock)")
+        else:
+            return
+        self._failure_reports += 1
+        if self._failure_reports == 1 or not self.failure:
+            self.get_logger().error(text)
+        msg = convert.diagnostics_msg(self.now_ns(), f"{self.get_fully_qualified_name()}: feed "
+                                      "axis", ERROR, text,
+                                      {"model_time_s": f"{self.driver.model_time:.6f}"})
+        self._publish_one(self.publishers_by_role["diagnostics"], msg)
+        if self.failure and self._failure_reports == FAILURE_REPORTS:
+            for callback in self._on_fatal:
+                callback()
 
     def finish(self) -> None:
         """Finalize the recording and any recorder handed over but not attached yet."""
@@ -482,6 +564,7 @@ class FeedAxisNode(Node):
     def run_period(self) -> float:
         """Take what arrived, advance the model one output period, publish and record; the
         monotonic time when the next period is due (the module docstring says how)."""
+        self._beat = time.monotonic()
         taken = self.slot.take()
         taken.handover.received += self._take_commands()
         self._handover(taken)
@@ -501,7 +584,7 @@ class FeedAxisNode(Node):
         now = time.monotonic()
         self.report.tick(now - self._last, period if not self.report.model_error else 0.0)
         self._last = now
-        due = self._next_due(now, period)
+        due = self._due = self._next_due(now, period)
         self._summaries(now)
         return due
 
@@ -699,6 +782,9 @@ class FeedAxisNode(Node):
         extra.update(rec.status() if rec is not None else {"recording": "off"})
         if rec is not None and rec.error:
             problems.append(f"recording failed: {rec.error}")
+        elif rec is None and self.record_failure:
+            problems.append(f"not recording: {self.record_failure}")
+            extra["record_error"] = self.record_failure
         clock = self._clock_check()
         if clock:
             problems.append(clock)
@@ -709,12 +795,31 @@ class FeedAxisNode(Node):
             late = stamp_lag_problem(lag, d.settings.max_lag)
             if late is not None:
                 (errors if late[0] == ERROR else problems).append(late[1])
+        if self.namesake:
+            problems.append(self.namesake)
         level, message, values = self.report.summary(s, d.settings.speed_factor, extra, problems,
                                                      errors)
         msg = convert.diagnostics_msg(self.stamp_ns(d.model_time_ns),
                                       f"{self.get_fully_qualified_name()}: feed axis", level,
                                       message, values, self.hardware_id)
         self._emit("diagnostics", msg, self.stamp_ns(d.model_time_ns))
+
+    def _namesake(self) -> str:
+        """Another node of this full name in the graph (two axes then follow the same commands,
+        /joint_states interleaves them, a service call reaches one): a WARN as long as it is
+        seen, and one log line. Not a refusal at the start: discovery is not complete then (a
+        refusal would be a race), and it would stop the second axis, not the first."""
+        name, ns = self.get_name(), self.get_namespace()
+        same = sum(1 for n, s in self.get_node_names_and_namespaces() if (n, s) == (name, ns))
+        if same < 2:
+            return ""
+        text = (f"{same - 1} other node(s) named {self.get_fully_qualified_name()} in this ROS "
+                "domain: they follow the same commands and publish on the same topics; give "
+                "each axis its own namespace (-r __ns:=/x_axis) or name")
+        if "namesake" not in self._said_once:
+            self._said_once.add("namesake")
+            self.get_logger().warning(text)
+        return text
 
     def _clock_check(self) -> str:
         """/clock is global (every node with use_sim_time reads it): a second publisher makes

@@ -10,6 +10,7 @@ tens of µs of CPU), and no GIL hand-off between simulation threads. An axis tha
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import threading
@@ -20,6 +21,9 @@ from typing import Protocol
 #: drop it only after this long (5 ms by default, five output periods), so a busy executor
 #: thread (a flood of commands) would delay every period of the paced thread
 GIL_SWITCH_INTERVAL = 2e-4
+#: the longest sleep [s]: however far off a deadline (a slow speed_factor at a low output
+#: rate), the thread looks this often whether an axis stops or was handed new settings
+MAX_SLEEP = 0.05
 
 
 class PacedAxis(Protocol):
@@ -33,6 +37,10 @@ class PacedAxis(Protocol):
 
     def stopping(self) -> bool:
         """True once the axis is to stop."""
+
+    def handed_over(self) -> bool:
+        """True when something waits that is to take effect now, not at the deadline (new
+        settings: a new speed_factor re-times the periods)."""
 
     def simulation_failed(self, exc: Exception) -> None:
         """``run_period`` raised ``exc``: say so (the axis is then finalized)."""
@@ -58,6 +66,11 @@ class Pacer:
         normal scheduling). A real-time thread is woken at its deadline even when other work
         keeps every core busy (a flood of commands: issue 15's S1)."""
         sys.setswitchinterval(min(sys.getswitchinterval(), GIL_SWITCH_INTERVAL))  # process-wide
+        # what exists now (rclpy, numpy, numba's compiler, the model) is never garbage: out of
+        # the cyclic collector's sight. A recording's surviving objects trigger full
+        # collections, which otherwise walked that whole heap in whichever thread allocated,
+        # mostly this one, with the GIL held (a 1-s window at RTF 0.63 on a quiet machine)
+        gc.freeze()
         self._thread.start()
         if not self.priority:
             return ""
@@ -68,6 +81,10 @@ class Pacer:
             self.priority = 0
             return f"SCHED_FIFO priority refused ({exc}); normal scheduling"
         return ""
+
+    def alive(self) -> bool:
+        """The thread runs (or has not started yet)."""
+        return not self._ended and (self._thread.ident is None or self._thread.is_alive())
 
     def wait(self, axis: PacedAxis) -> bool:
         """Until ``axis`` (which is stopping) is finalized; False if the thread never ran it."""
@@ -89,20 +106,21 @@ class Pacer:
                     if axis.stopping():
                         axes.remove(axis)
                         self._finish(axis)
-                    elif due[id(axis)] <= time.monotonic():
+                    elif due[id(axis)] <= time.monotonic() or axis.handed_over():
                         try:
                             due[id(axis)] = axis.run_period()
                         except Exception as exc:   # the context went away, or a bug
                             axis.simulation_failed(exc)
                             axes.remove(axis)
                             self._finish(axis)
-                if axes:
-                    wait = min(due[id(a)] for a in axes) - time.monotonic()
+                if axes:   # MAX_SLEEP first: min() keeps it against a NaN deadline too
+                    wait = min(MAX_SLEEP, *(due[id(a)] - time.monotonic() for a in axes))
                     if wait > 0:
                         time.sleep(wait)
         finally:
             for axis in axes:
                 self._finish(axis)
+            gc.unfreeze()   # the run is over: the interpreter's last collection sees it all
             with self._done:
                 self._ended = True
                 self._done.notify_all()
