@@ -22,15 +22,24 @@ from ballscrew_ros.schema import build, field_types, flatten, param
 from ballscrew_ros.yaml_io import YamlInputError, load_yaml, read_yaml_file
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent / "config" / "ballscrew.yaml"
+#: how far inside the screw's ends the nut's ends stay (the soft travel limits) [m]
+TRAVEL_MARGIN = 0.01
 
 
 class ParameterError(ValueError):
     """A parameter is unknown, of the wrong type, or out of its range."""
 
 
+#: the masses a machine has [kg] (and moments of inertia [kg m²]): a worktable from a small
+#: stage to a heavy gantry; below a gram (1e-3) the shaft's equivalent masses are no machine's
+#: and the step's mass matrix loses its precision against the contact stiffness
+MIN_MASS = 1e-3
+MAX_TABLE_MASS = 1e5
+
+
 @dataclass(frozen=True)
 class Geometry:
-    table_mass: float = param(lo=0.0, lo_open=True, unit="kg", doc="m, worktable + nut")
+    table_mass: float = param(lo=MIN_MASS, hi=MAX_TABLE_MASS, unit="kg", doc="m, worktable + nut")
     lead: float = param(lo=0.0, lo_open=True, hi=0.2, unit="m", doc="P_h")
     screw_length: float = param(lo=0.0, lo_open=True, hi=20.0, unit="m", doc="L")
     pitch_radius: float = param(lo=0.0, lo_open=True, hi=0.5, unit="m", doc="r_p")
@@ -91,9 +100,9 @@ class Shaft:
     diameter: float = param(lo=0.0, lo_open=True, hi=1.0, unit="m", doc="d")
     support: str = param(choices=("fixed_pinned", "pinned_pinned", "fixed_free"))
     masses: str = param(choices=("rayleigh", "given"))
-    mass_axial: float = param(lo=0.0, lo_open=True, hi=1e4, unit="kg", doc="m_sz")
-    mass_lateral: float = param(lo=0.0, lo_open=True, hi=1e4, unit="kg", doc="m_sx = m_sy")
-    inertia_tilt: float = param(lo=0.0, lo_open=True, hi=1e4, unit="kg m^2", doc="J_s")
+    mass_axial: float = param(lo=MIN_MASS, hi=1e4, unit="kg", doc="m_sz")
+    mass_lateral: float = param(lo=MIN_MASS, hi=1e4, unit="kg", doc="m_sx = m_sy")
+    inertia_tilt: float = param(lo=MIN_MASS, hi=1e4, unit="kg m^2", doc="J_s")
 
 
 @dataclass(frozen=True)
@@ -199,6 +208,25 @@ def _check_consistency(p: ModelParams) -> None:
             f"geometry.pitch_radius = {g.pitch_radius:g} m (needs 2 r_b < r_p)")
     if 2 * math.pi * g.pitch_radius < 2 * g.ball_radius * 2:
         raise ParameterError("geometry.pitch_radius: fewer than two balls fit in one turn")
+    _check_nut_fits(g)
+
+
+def nut_half_length(g: Geometry) -> float:
+    """How far the nut reaches either side of its centre O2 [m]: the farther end of its two
+    loaded sections (section_start, and the right section's end loaded_turns leads after
+    its start)."""
+    return max(abs(g.section_start),
+               abs(g.section_start + (g.section_spacing_leads + g.loaded_turns) * g.lead))
+
+
+def _check_nut_fits(g: Geometry) -> None:
+    """The nut, with the travel margin at either end, fits on the screw."""
+    need = 2.0 * (nut_half_length(g) + TRAVEL_MARGIN)
+    if g.screw_length <= need:
+        raise ParameterError(
+            f"geometry.screw_length = {g.screw_length:g} m is too short for the nut: its loaded "
+            f"sections (geometry.section_start, section_spacing_leads, loaded_turns, lead) and "
+            f"{TRAVEL_MARGIN:g} m of travel margin at each end need more than {need:.4g} m")
 
 
 def to_dict(params: ModelParams) -> dict[str, dict[str, Any]]:
@@ -261,8 +289,7 @@ def load_params(path: str | Path | None = None,
     """
     tree = to_dict(default_params())
     if path is not None:
-        user = read_yaml(path)
-        user = user.get("ballscrew", user) if "ballscrew" in user else user
+        user = _user_tree(path)
         unknown = sorted(set(user) - set(tree), key=str)
         if unknown:
             raise ParameterError(f"{path}: {unknown[0]}: unknown parameter group "
@@ -270,6 +297,20 @@ def load_params(path: str | Path | None = None,
         _apply_layer(tree, flatten(user, str(path), ParameterError), str(path))
     _apply_layer(tree, overrides or {}, "overrides")
     return build_params(tree)
+
+
+def _user_tree(path: str | Path) -> dict[str, Any]:
+    """The parameter groups of a user file (top level or under ``ballscrew:``); an empty file
+    is an error, not the defaults: a user who names a file means its values to be used."""
+    user = read_yaml(path)
+    if "ballscrew" in user:
+        user = user["ballscrew"]
+        if not isinstance(user, Mapping):
+            raise ParameterError(f"{path}: ballscrew: expected a mapping of parameter groups")
+    if not user:
+        raise ParameterError(f"{path}: no parameters given (the file is empty); name no file "
+                             "to run with the defaults")
+    return dict(user)
 
 
 def _apply_layer(tree: dict[str, Any], layer: Mapping[str, Any], source: str) -> None:

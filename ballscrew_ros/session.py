@@ -24,7 +24,7 @@ from ballscrew_ros.model.dynamics import (
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.node_settings import default_profile, node_defaults
-from ballscrew_ros.params import ModelParams, ParameterError
+from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import StepBackend, make_backend
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
@@ -32,8 +32,6 @@ from ballscrew_ros.solvers.static import static_equilibrium
 
 #: ξ change after which M and K_s are rebuilt for the new nut position.
 XI_REBUILD = 1e-4
-#: margin between the nut's end and the screw's end at the soft travel limits [m]
-TRAVEL_MARGIN = 0.01
 
 
 @dataclass
@@ -141,8 +139,7 @@ def default_limits(params: ModelParams, max_speed: float | None = None,
     stream of commands)."""
     node = node_defaults()
     g = params.geometry
-    nut_end = max(abs(g.section_start),
-                  abs(g.section_start + (g.section_spacing_leads + g.loaded_turns) * g.lead))
+    nut_end = nut_half_length(g)
     return ServoLimits(max_speed=node["limits.max_speed"] if max_speed is None else max_speed,
                        max_acceleration=(node["limits.max_acceleration"]
                                          if max_acceleration is None else max_acceleration),

@@ -11,7 +11,12 @@ What it refuses, and why:
   the message names the line. Anchors without aliases are harmless and pass.
 - nesting deeper than `MAX_DEPTH` levels: the composer and every validator recurse, so a file
   of 1000 `[` would otherwise end in RecursionError.
+- a key given twice in one mapping: PyYAML keeps the last silently, so a file that sets
+  `preload.axial_preload` twice runs with a value its reader may not have seen; the message
+  names both lines.
 - bytes that are not UTF-8, with the offset of the first bad byte.
+- a path that is not a regular file (`/dev/zero`, a FIFO, a directory) or that is larger than
+  `MAX_YAML_BYTES`, before a byte is parsed (file_input.py: the read itself is bounded).
 
 The check is one pass over the parser's events (no tree is built, no recursion), then the
 document is loaded with PyYAML's C loader when it is built in (metadata.yaml carries a whole
@@ -27,6 +32,8 @@ from typing import Any
 
 import yaml
 
+from ballscrew_ros.file_input import MAX_YAML_BYTES, read_regular
+
 MAX_DEPTH = 64  # nested mappings/sequences; the deepest file the package writes has 4
 
 _Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
@@ -35,7 +42,8 @@ _CLOSE = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
 
 
 class YamlInputError(ValueError):
-    """A YAML text that is malformed, not UTF-8, nested too deeply or uses aliases."""
+    """A YAML text that is malformed, not UTF-8, nested too deeply, uses aliases or gives a
+    key twice; or a file that is not a regular one or too large."""
 
 
 def load_yaml(text: str | bytes, source: str) -> Any:
@@ -58,13 +66,10 @@ def load_yaml(text: str | bytes, source: str) -> Any:
 
 
 def read_yaml_file(path: str | os.PathLike[str]) -> Any:
-    """`load_yaml` of a file; a missing or unreadable file is a YamlInputError too."""
+    """`load_yaml` of a file; a missing, unreadable, non-regular or too large file (over
+    MAX_YAML_BYTES) is a YamlInputError too."""
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise YamlInputError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
-    return load_yaml(data, str(path))
+    return load_yaml(read_regular(path, MAX_YAML_BYTES, "YAML file", YamlInputError), str(path))
 
 
 def _decode(data: bytes, source: str) -> str:
@@ -75,19 +80,47 @@ def _decode(data: bytes, source: str) -> str:
                              f"offset {exc.start})") from None
 
 
+class _Mapping:
+    """An open mapping of the event pass: the scalar keys seen (with their lines) and whether
+    the next node is a key."""
+
+    def __init__(self) -> None:
+        self.keys: dict[tuple[str, bool], int | str] = {}
+        self.at_key = True
+
+
 def _check_events(text: str, source: str) -> None:
-    depth = 0
+    open_nodes: list[_Mapping | None] = []   # one entry per open collection (None: a sequence)
     for event in yaml.parse(text, Loader=_Loader):
         if isinstance(event, yaml.AliasEvent):
             raise YamlInputError(f"{source}: line {_line(event)}: YAML aliases (*{event.anchor}) "
                                  "are not accepted; write the value out")
+        if isinstance(event, _CLOSE):
+            open_nodes.pop()
+            continue
+        if not isinstance(event, (*_OPEN, yaml.ScalarEvent)):
+            continue
+        parent = open_nodes[-1] if open_nodes else None
+        if parent is not None:
+            if parent.at_key and isinstance(event, yaml.ScalarEvent):
+                _check_new_key(parent, event, source)
+            parent.at_key = not parent.at_key
         if isinstance(event, _OPEN):
-            depth += 1
-            if depth > MAX_DEPTH:
+            open_nodes.append(_Mapping() if isinstance(event, yaml.MappingStartEvent) else None)
+            if len(open_nodes) > MAX_DEPTH:
                 raise YamlInputError(f"{source}: line {_line(event)}: nested more than "
                                      f"{MAX_DEPTH} levels deep")
-        elif isinstance(event, _CLOSE):
-            depth -= 1
+
+
+def _check_new_key(mapping: _Mapping, event: yaml.ScalarEvent, source: str) -> None:
+    """YamlInputError if the key ``event`` is already in ``mapping`` (a plain ``1`` and a
+    quoted ``'1'`` are different keys, as the loader sees them)."""
+    key = (event.value, event.style is None)
+    first = mapping.keys.get(key)
+    mapping.keys[key] = _line(event)
+    if first is not None:
+        raise YamlInputError(f"{source}: line {_line(event)}: key {short_text(event.value, 60)!r} "
+                             f"is given twice in one mapping (first at line {first})")
 
 
 def _line(event: yaml.Event) -> int | str:

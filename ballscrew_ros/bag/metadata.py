@@ -9,6 +9,7 @@ from pathlib import Path
 
 import yaml
 
+from ballscrew_ros.file_input import MAX_YAML_BYTES, read_regular
 from ballscrew_ros.yaml_io import YamlInputError, load_yaml, short_text
 
 from .errors import BagError
@@ -119,12 +120,9 @@ def write_metadata(bag_dir: Path, meta: BagMetadata) -> None:
 def read_metadata(bag_dir: Path) -> BagMetadata:
     """Parse metadata.yaml; BagError naming what is missing or malformed."""
     path = Path(bag_dir) / METADATA_FILE
-    try:
-        text = path.read_bytes()
-    except FileNotFoundError:
-        raise BagError(f"{path} is missing (run `ballscrew-bag repair {bag_dir}`)") from None
-    except OSError as exc:
-        raise BagError(f"cannot read {path}: {exc.strerror or exc}") from None
+    if not os.path.lexists(path):
+        raise BagError(f"{path} is missing (run `ballscrew-bag repair {bag_dir}`)")
+    text = read_regular(path, MAX_YAML_BYTES, "metadata.yaml", BagError)
     try:
         info = load_yaml(text, str(path))["rosbag2_bagfile_information"]
         files = info["relative_file_paths"]

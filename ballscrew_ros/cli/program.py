@@ -4,6 +4,12 @@ feed_axis node (`live`), and print its per-block table and a summary JSON line.
 
 Edges: program units (mm or inch) and F in units/min in the program; the table in mm and µm;
 the summary JSON in SI (m, s, m/s, m/s²).
+
+Exit codes: 0 done; 1 the node is not there or stopped answering (live); 2 a program or
+parameter that cannot run (line and word named; a LOAD beyond limits.max_force: the shipped
+one offline, the node's live); 3 the model left the physical envelope (travel, speed,
+contact: the run is stopped there); 130 / 143 live, stopped by SIGINT / SIGTERM (the axis held,
+the recording the program started closed, where it stopped printed).
 """
 
 from __future__ import annotations
@@ -18,8 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.file_input import MAX_PROGRAM_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
-from ballscrew_ros.motion.program import ProgramRun, run_offline
+from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import ParameterError, load_params, parse_overrides
 from ballscrew_ros.solvers.errors import ConvergenceError
 
@@ -110,11 +118,10 @@ def main(argv: list[str] | None = None) -> int:
     prepare_process()
     args = parser().parse_args(argv)
     try:
-        try:
-            text = Path(args.program).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ProgramError(f"{args.program}: cannot read the program: {exc}") from None
-        program = parse(text, args.axis_letter)
+        text = read_text(args.program, MAX_PROGRAM_BYTES, "part program", ProgramError)
+        # offline: the shipped limits.max_force; live: the node's, checked by run_live
+        program = parse(text, args.axis_letter, max_force=(
+            node_defaults()["limits.max_force"] if args.command == "run" else None))
         params = load_params(args.params, parse_overrides(args.set) or None)
         for w in program.warnings:
             print(f"ballscrew-program: warning: {w}", file=sys.stderr)
@@ -127,10 +134,13 @@ def main(argv: list[str] | None = None) -> int:
             if args.out:
                 write_outputs(Path(args.out), result, run)
         else:
-            from ballscrew_ros.ros.program_client import LiveError, run_live
+            from ballscrew_ros.ros.program_client import LiveError, LiveInterrupted, run_live
             try:
                 live = run_live(program, params, Path(args.out).resolve(), node=args.node,
                                 wait=args.timeout)
+            except LiveInterrupted as exc:
+                print(f"ballscrew-program: {exc}", file=sys.stderr)
+                return exc.exit_code
             except LiveError as exc:
                 print(f"ballscrew-program: {exc}", file=sys.stderr)
                 return 1
@@ -140,6 +150,9 @@ def main(argv: list[str] | None = None) -> int:
             print(format_table(run))
         print(json.dumps(run.summary))
         return 0
+    except EnvelopeError as exc:
+        print(f"ballscrew-program: error: {exc}", file=sys.stderr)
+        return 3
     except (ProgramError, ParameterError, ConvergenceError, ValueError) as exc:
         print(f"ballscrew-program: error: {exc}", file=sys.stderr)
         return 2

@@ -14,6 +14,12 @@ block on (keys not given keep their value).
 
 Coordinates are travel from program zero [m]; M0 (program stop) is taken as an end of block
 with no wait (nobody presses cycle start), M2/M30 end the program.
+
+As a CNC does, a block may not give one address twice (``G1 Z5 Z6``, two F or P words) nor two
+G words of one modal group (``G0 G1``, ``G20 G21``, ``G90 G91``). A LOAD force or amplitude
+beyond the axis' ``limits.max_force`` is refused when the program is parsed (``max_force``;
+`check_loads` for a limit known later, a live node's), naming the line and the word: it is the
+limit the node refuses a cmd_force or excitation beyond.
 """
 
 from __future__ import annotations
@@ -56,10 +62,30 @@ class Block:
     text: str
 
 
+@dataclass(frozen=True)
+class LoadWord:
+    """One ``KEY=value`` word of a LOAD comment, where it was written (line, text)."""
+
+    line: int
+    key: str
+    value: float
+
+
 @dataclass
 class Program:
     blocks: list[Block] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    load_words: list[LoadWord] = field(default_factory=list)
+
+
+def check_loads(program: Program, max_force: float) -> None:
+    """ProgramError naming the line and word of the first LOAD force or amplitude whose size
+    exceeds ``max_force`` [N] (the axis' limits.max_force, per component as the node checks
+    cmd_force and excitation.amplitude)."""
+    for w in program.load_words:
+        if w.key in ("Z", "AZ") and abs(w.value) > max_force:
+            raise ProgramError(f"line {w.line}: LOAD {w.key}={w.value:g}: {abs(w.value):g} N "
+                               f"exceeds limits.max_force = {max_force:g} N")
 
 
 def scaled(program: Program, factor: float) -> Program:
@@ -67,7 +93,7 @@ def scaled(program: Program, factor: float) -> Program:
     same program (the demo's --quick)."""
     blocks = [Block(b.line, b.kind, b.target * factor, b.feed, b.dwell * factor, b.load, b.text)
               for b in program.blocks]
-    return Program(blocks, list(program.warnings))
+    return Program(blocks, list(program.warnings), list(program.load_words))
 
 
 _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
@@ -76,8 +102,9 @@ _LOAD_KEYS = {"Z": "force_z", "AZ": "amplitude_z", "FREQ": "frequency"}
 _LOAD_RANGES = {"force_z": (None, "N"), "amplitude_z": (None, "N"), "frequency": (0.0, "Hz")}
 
 
-def _load_comment(text: str, line: int, load: Load) -> Load:
-    """The load after a ``LOAD`` comment (other comments leave it)."""
+def _load_comment(text: str, line: int, load: Load, words: list[LoadWord]) -> Load:
+    """The load after a ``LOAD`` comment (other comments leave it); its words are appended to
+    ``words``."""
     body = text.strip()
     if not body.upper().startswith("LOAD"):
         return load
@@ -91,6 +118,7 @@ def _load_comment(text: str, line: int, load: Load) -> Load:
         lo, unit = _LOAD_RANGES[name]
         values[name] = check_number(f"line {line}: LOAD {key.upper()}", value, lo, unit=unit,
                                     parse_text=True, error=ProgramError)
+        words.append(LoadWord(line, key.upper(), values[name]))
     return Load(**values)
 
 
@@ -117,8 +145,30 @@ def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
     return "".join(code), comments
 
 
-def parse(text: str, axis_letter: str = "Z") -> Program:
-    """The blocks of a program; ProgramError names the line and word that cannot run."""
+#: the G words of one modal group: a block may give at most one of each group
+_MODAL_GROUPS = {0: "motion", 1: "motion", 4: "dwell", 20: "units", 21: "units",
+                 90: "distance mode", 91: "distance mode"}
+
+
+def _refuse_repeats(words: list[tuple[str, float]], line: int) -> None:
+    """ProgramError for an address given twice in a block (G words: twice in a modal group;
+    M and N may repeat, as their meaning does not depend on which one wins)."""
+    seen: dict[str, str] = {}
+    for letter, value in words:
+        if letter in "MN":
+            continue
+        slot = f"G {_MODAL_GROUPS.get(value, value)}" if letter == "G" else letter
+        word = f"{letter}{value:g}"
+        if slot in seen:
+            what = (f"two G words of the {slot[2:]} group" if letter == "G"
+                    else f"two {letter} words")
+            raise ProgramError(f"line {line}: {what} in one block ({seen[slot]!r} and {word!r})")
+        seen[slot] = word
+
+
+def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> Program:
+    """The blocks of a program; ProgramError names the line and word that cannot run (with
+    ``max_force`` [N]: also a LOAD beyond it, see check_loads)."""
     axis = axis_letter.upper()
     if len(axis) != 1 or axis not in AXIS_LETTERS:
         raise ProgramError(f"--axis-letter {axis_letter!r} is not one of {AXIS_LETTERS}")
@@ -130,7 +180,7 @@ def parse(text: str, axis_letter: str = "Z") -> Program:
     for line, raw in enumerate(text.splitlines(), start=1):
         code, comments = _strip_comments(raw, line)
         for c in comments:
-            load = _load_comment(c, line, load)
+            load = _load_comment(c, line, load, program.load_words)
         code = code.strip()
         if not code or code == "%":
             continue
@@ -140,6 +190,7 @@ def parse(text: str, axis_letter: str = "Z") -> Program:
         if rest:
             raise ProgramError(f"line {line}: cannot read {rest.split()[0]!r}")
         words = [(m.group(1).upper(), float(m.group(2))) for m in _WORD.finditer(code)]
+        _refuse_repeats(words, line)
         target: float | None = None
         dwell: float | None = None
         p_word: float | None = None
@@ -200,4 +251,6 @@ def parse(text: str, axis_letter: str = "Z") -> Program:
         position = target if absolute else position + target
         program.blocks.append(Block(line, motion, position, feed if motion == FEED else None,
                                     0.0, load, code))
+    if max_force is not None:
+        check_loads(program, max_force)
     return program

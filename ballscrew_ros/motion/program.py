@@ -25,9 +25,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
+from ballscrew_ros.model.build import Model
 from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Load, Program, ProgramError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
-from ballscrew_ros.params import ModelParams
+from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
 from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
 
@@ -37,6 +38,16 @@ LOAD_LEAD = 0.2    # s at rest with a new load before the block's move: the step
 #                    the drive (≈380 Hz, ×1/30 per 50 ms) is below 10 pm by then, so a live
 #                    node taking the load a period or two before the trajectory changes nothing
 PLAN_MARGIN = 0.8  # share of the servo's acceleration and jerk limits a planned move uses
+#: the physical envelope of a run: the speed [× limits.max_speed] and the travel beyond the soft
+#: limits [m] (TRAVEL_MARGIN: the nut's end at the screw's end) past which the model has left
+#: what a feed axis does (it diverged: the servo never commands beyond the limits)
+ENVELOPE_SPEED = 2.0
+ENVELOPE_TRAVEL = TRAVEL_MARGIN
+
+
+class EnvelopeError(RuntimeError):
+    """A run whose model left the physical envelope (travel, speed, contact): the text says
+    where and when; what was computed after that point is no axis' motion."""
 
 
 @dataclass(frozen=True)
@@ -147,6 +158,43 @@ class Series:
                       loaded_balls=s.loaded_balls.sum(axis=1))
 
 
+def envelope_breach(series: Series, limits: ServoLimits) -> str:
+    """Why the run ``series`` left the physical envelope (first time it did: a state that is
+    not finite, the nut past the screw's end, a speed beyond ENVELOPE_SPEED × max_speed), or
+    '' when it stayed inside."""
+    position, velocity = series.position, series.velocity
+    bad = ~(np.isfinite(position) & np.isfinite(velocity))
+    lo, hi = limits.travel_min - ENVELOPE_TRAVEL, limits.travel_max + ENVELOPE_TRAVEL
+    outside = (position < lo) | (position > hi)
+    fast = np.abs(velocity) > ENVELOPE_SPEED * limits.max_speed
+    for rows, what in ((bad, "the model's state is not finite"),
+                       (outside, f"the nut is at {{p:.6g}} m, off the screw (its travel ends "
+                                 f"at [{lo:.6g}, {hi:.6g}] m)"),
+                       (fast, f"the axis moves at {{v:.4g}} m/s, beyond {ENVELOPE_SPEED:g} × "
+                              f"limits.max_speed = {limits.max_speed:g} m/s")):
+        if rows.any():
+            k = int(np.flatnonzero(rows)[0])
+            return (f"at t = {series.t_joint[k]:.3f} s " +
+                    what.format(p=position[k], v=velocity[k]))
+    return ""
+
+
+def contact_breach(samples: Samples, model: Model) -> str:
+    """Why the run left the contact model's envelope: a section whose mean ball load exceeds
+    the static load rating's Q (Model.max_ball_load; axial load = n Q sin α0 cos λ), or ''."""
+    g = model.params.geometry
+    per_ball = math.sin(g.alpha0) * math.cos(model.lead_angle)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        load = np.abs(samples.axial_load) / (np.maximum(samples.loaded_balls, 1.0) * per_ball)
+    over = ~(load <= model.max_ball_load)      # NaN counts as over
+    if not over.any():
+        return ""
+    k, side = (int(x[0]) for x in np.nonzero(over))
+    return (f"at t = {samples.t[k]:.3f} s the {'left' if side == 0 else 'right'} nut section's "
+            f"balls carry {load[k, side]:.4g} N each, beyond the {model.max_ball_load:.4g} N of "
+            "the contact model's static load rating")
+
+
 @dataclass(frozen=True)
 class ProgramRun:
     """A run's per-block table and summary (SI; the CLI converts to mm, µm)."""
@@ -206,7 +254,9 @@ def run_offline(program: Program, params: ModelParams, position: float = 0.5,
                 output_period: float = 1e-3, backend: str = "auto",
                 profile: ProfileLimits | None = None, lead: float = LOAD_LEAD) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
-    as possible; ProgramError for a program that cannot run on this axis."""
+    as possible; ProgramError for a program that cannot run on this axis, EnvelopeError (at
+    the end of the block in which it happened) for a run whose model leaves the physical
+    envelope."""
     session = Session(params, position=position, output_period=output_period, backend=backend)
     if profile is not None:
         session.limits = ServoLimits(**{**session.limits.__dict__, "profile": profile})
@@ -222,8 +272,18 @@ def run_offline(program: Program, params: ModelParams, position: float = 0.5,
         session.set_command(AxisCommand(**load_command(pb.block.load), mode=TRAJECTORY,
                                         trajectory=pb.points, trajectory_start=session.t))
         parts.append(session.advance(max(1, math.ceil(pb.total / period - 1e-9))))
+        _check_envelope(parts[-1], session, pb.block)
     end = session.t
     parts.append(session.advance(max(1, round(SETTLE / period))))
+    _check_envelope(parts[-1], session, None)
     samples = Samples.concat(parts)
     return OfflineRun(tabulate(planned, starts, Series.of(samples), zero, end), samples,
                       planned, starts, zero)
+
+
+def _check_envelope(part: Samples, session: Session, block: Block | None) -> None:
+    why = envelope_breach(Series.of(part), session.limits) or contact_breach(part, session.model)
+    if why:
+        where = f"line {block.line} ({block.text})" if block else "the settling after the end"
+        raise EnvelopeError(f"{where}: the model left the physical envelope: {why}; "
+                            "the run is stopped")

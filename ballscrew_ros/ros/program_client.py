@@ -6,13 +6,23 @@ Per block (motion/program.py plans them): a new load first (the excitation param
 cmd_force), then the block's joint_trajectory (which holds the position for the load's lead);
 the next block goes out once joint_states shows the block's time has passed. Model time is read from
 the joint_states stamps, so this works with and without /clock and at any speed_factor.
+
+A LOAD beyond the node's limits.max_force is refused before anything is sent (the node would
+refuse the cmd_force). SIGINT and SIGTERM are a feed hold: the client stops the axis (a
+velocity-only joint_commands of 0, which the node ramps down at limits.max_acceleration),
+stops the recording if it started it, and raises :class:`LiveInterrupted` saying where the
+axis stopped; the caller exits 128 + the signal's number.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import signal
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,19 +42,21 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.metadata import METADATA_FILE
 from ballscrew_ros.bag.reader import bag_info, read_messages
-from ballscrew_ros.motion.gcode import Load, Program, ProgramError
+from ballscrew_ros.motion.gcode import Load, Program, ProgramError, check_loads
 from ballscrew_ros.motion.program import (
     LOAD_LEAD,
     SETTLE,
+    EnvelopeError,
     PlannedBlock,
     ProgramRun,
     Series,
+    envelope_breach,
     plan,
     tabulate,
 )
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.ros.environment import keep_discovery_local
-from ballscrew_ros.ros.recorder import KEY_TOPICS, recording_path
+from ballscrew_ros.ros.recorder import KEY_TOPICS, STARTED, recording_path
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 
@@ -52,10 +64,35 @@ from ballscrew_ros.session import default_limits
 AT_ZERO = 1e-4
 #: model time waited past a block's end before the next is sent [s]
 END_MARGIN = 0.02
+#: below this speed [m/s] a feed hold has stopped the axis
+STOPPED_SPEED = 1e-4
+#: wall time a feed hold waits for the axis to stop and the recording to close [s]
+HOLD_WAIT = 30.0
 
 
 class LiveError(RuntimeError):
     """The node is not there, not at program zero, or stopped answering."""
+
+
+class _Signalled(Exception):
+    """A SIGINT or SIGTERM arrived (raised where the client waits, never inside rclpy)."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class LiveInterrupted(LiveError):
+    """The program was stopped by a signal: the axis was held, the text says where."""
+
+    def __init__(self, message: str, signum: int) -> None:
+        super().__init__(message)
+        self.signum = signum
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal's number (130 for SIGINT, 143 for SIGTERM), as a shell reports it."""
+        return 128 + self.signum
 
 
 @dataclass(frozen=True)
@@ -116,6 +153,8 @@ class _Client:
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.deadline = time.monotonic() + wait
+        self.signalled: int | None = None      # set by the signal handlers of run_live
+        self.holding = False                   # a feed hold is under way: signals wait
         self.name = node.rstrip("/")
         ns = self.name.rsplit("/", 1)[0]
         self.last: JointState | None = None
@@ -123,6 +162,7 @@ class _Client:
         self.node.create_subscription(JointState, f"{ns}/joint_states", self._joint, 1)
         self.pub_traj = self.node.create_publisher(JointTrajectory, f"{ns}/joint_trajectory", 10)
         self.pub_force = self.node.create_publisher(WrenchStamped, f"{ns}/cmd_force", 10)
+        self.pub_joint = self.node.create_publisher(JointState, f"{ns}/joint_commands", 10)
         self.set_params = self.node.create_client(SetParameters, f"{self.name}/set_parameters")
         self.get_params = self.node.create_client(GetParameters, f"{self.name}/get_parameters")
 
@@ -136,6 +176,8 @@ class _Client:
 
     def spin_until(self, done, what: str) -> None:
         while not done():
+            if self.signalled is not None and not self.holding:
+                raise _Signalled(self.signalled)
             self.ex.spin_once(timeout_sec=0.05)
             if time.monotonic() > self.deadline:
                 raise LiveError(f"timed out waiting for {what}")
@@ -165,17 +207,75 @@ def _double(name: str, value) -> Parameter:
                                                      double_value=float(value)))
 
 
+@contextmanager
+def _signals_noted(c: _Client) -> Iterator[None]:
+    """SIGINT and SIGTERM only note the signal on ``c`` while the program runs (in the main
+    thread; elsewhere the process' handlers stay)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def note(signum: int, _frame) -> None:
+        c.signalled = signum
+
+    previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _feed_hold(c: _Client, joint: str, bag: Path | None, started: bool, where: str,
+               zero: float, signum: int) -> LiveInterrupted:
+    """Stop the axis (velocity 0 at limits.max_acceleration), stop the recording when this
+    client started it, and the LiveInterrupted that says where the axis stopped."""
+    c.holding = True
+    c.deadline = time.monotonic() + HOLD_WAIT
+    notes = []
+    try:
+        c.pub_joint.publish(JointState(name=[joint], velocity=[0.0]))
+        c.spin_until(lambda: abs(c.last.velocity[0]) < STOPPED_SPEED, "the axis to stop")
+        notes.append(f"the axis stopped at {(c.last.position[0] - zero) * 1e3:.3f} mm from "
+                     f"program zero ({c.last.position[0]:.6f} m)")
+        if bag is not None and started:
+            stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
+            if stopped.success:
+                c.spin_until(lambda: (bag / METADATA_FILE).is_file(), f"{bag} to be finalized")
+                notes.append(f"the recording {bag} is closed")
+            else:
+                notes.append(f"the recording {bag} did not stop: {stopped.message}")
+        elif bag is not None:
+            notes.append(f"the node goes on recording to {bag} (it was recording before)")
+    except LiveError as exc:
+        notes.append(f"the feed hold did not complete: {exc}")
+    name = signal.Signals(signum).name
+    return LiveInterrupted(f"{name}: program stopped {where}; " + "; ".join(notes), signum)
+
+
 def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/feed_axis",
              domain_id: int | None = None, wait: float = 600.0,
              lead: float = LOAD_LEAD) -> LiveRun:
     """Send ``program`` to the running node ``node`` and tabulate its recording; the node must
-    be at program zero, its start position (call its ~/reset first). LiveError, ProgramError."""
+    be at program zero, its start position (call its ~/reset first). LiveError, ProgramError
+    (a LOAD beyond the node's limits.max_force too), EnvelopeError (the node's model left the
+    physical envelope), LiveInterrupted (SIGINT/SIGTERM: the axis was held)."""
     c = _Client(domain_id, node, wait)
+    with _signals_noted(c):
+        return _run_live(c, program, params, out, node, lead)
+
+
+def _run_live(c: _Client, program: Program, params: ModelParams, out: Path, node: str,
+              lead: float) -> LiveRun:
+    bag: Path | None = None
+    p: dict = {}
+    we_started, where, zero = False, "before its first block", math.nan
     try:
         c.spin_until(lambda: c.last is not None, f"{node}'s joint_states")
         p = c.parameters(["start_position", "joint_name", "servo.max_velocity",
                           "servo.max_acceleration", "servo.max_jerk", "limits.max_speed",
-                          "limits.max_acceleration"])
+                          "limits.max_acceleration", "limits.max_force"])
+        check_loads(program, p["limits.max_force"])
         limits = default_limits(params, profile=ProfileLimits(   # as the node caps them
             min(p["servo.max_velocity"], p["limits.max_speed"]),
             min(p["servo.max_acceleration"], p["limits.max_acceleration"]), p["servo.max_jerk"]))
@@ -198,6 +298,7 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
                 raise LiveError(f"the node cannot record: {started.message} "
                                 f"({res.results[0].reason})")
         bag = Path(named)
+        we_started = started.message == STARTED.format(path=named)
         c.spin_until(lambda: c.pub_traj.get_subscription_count() > 0, "joint_trajectory")
         load, t_end = Load(), c.now
         for pb in planned:
@@ -215,10 +316,12 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
                 force = WrenchStamped()
                 force.wrench.force.z = load.force_z
                 c.pub_force.publish(force)
+            where = f"in line {pb.block.line} ({pb.block.text})"
             c.pub_traj.publish(trajectory_msg(pb, p["joint_name"]))
             # the node takes it at c.now or a little later: wait a margin past the block
             t_end = c.now + pb.total + END_MARGIN
             c.spin_until(lambda end=t_end: c.now >= end, f"the end of line {pb.block.line}")
+        where = "after its last block, while the axis settled"
         settle = t_end + SETTLE
         c.spin_until(lambda: c.now >= settle, "the axis to settle")
         stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
@@ -227,9 +330,18 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
         # ~/record/stop answers once the stop is queued; the simulation thread finalizes the
         # bag, and metadata.yaml (written atomically) is the last thing it writes
         c.spin_until(lambda: (bag / METADATA_FILE).is_file(), f"{bag} to be finalized")
+    except _Signalled as sig:
+        if not p:    # nothing was sent yet: nothing to hold
+            raise LiveInterrupted(f"{signal.Signals(sig.signum).name}: program stopped before "
+                                  "anything was sent to the node", sig.signum) from None
+        raise _feed_hold(c, p["joint_name"], bag, we_started, where, zero, sig.signum) \
+            from None
     finally:
         c.close()
     series, starts, first = series_from_bag(bag)
+    breach = envelope_breach(series, limits)
+    if breach:
+        raise EnvelopeError(f"the node's model left the physical envelope: {breach}")
     starts = iter(starts[-sum(1 for pb in planned if pb.points):])
     block_starts = [next(starts) if pb.points else math.nan for pb in planned]
     ends = [s + pb.total for s, pb in zip(block_starts, planned) if pb.points]

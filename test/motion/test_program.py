@@ -109,7 +109,7 @@ def test_cli_bad_program_exits_2_with_the_reason(tmp_path, text, message):
     r = run_cli("run", str(prog))
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
     missing = run_cli("run", str(tmp_path / "none.nc"))
-    assert missing.returncode == 2 and "cannot read the program" in missing.stderr
+    assert missing.returncode == 2 and "cannot read the part program" in missing.stderr
 
 
 def test_shipped_programs_parse():
