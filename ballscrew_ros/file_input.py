@@ -23,11 +23,15 @@ MiB = 1 << 20
 #: parameter, scenario, study and metadata.yaml files (the largest the package writes, a
 #: metadata.yaml carrying a whole parameter set, is a few kB)
 MAX_YAML_BYTES = 16 * MiB
-#: part programs (a long production program of 100 000 blocks is a few MB)
-MAX_PROGRAM_BYTES = 64 * MiB
+#: text files read whole: part programs (a production program of 100 000 blocks is a few
+#: MB), load-deflection tables
+MAX_TEXT_BYTES = 64 * MiB
 #: tables of measurements (CSV/TSV): read in a stream, so memory follows the numbers, not the
-#: text; the limit only stops a file no test rig writes (a day at 50 kHz is about 8 GB)
-MAX_TABLE_BYTES = 16 * 1024 * MiB
+#: text; the limit stops what no test rig writes in one file (8 channels at 50 kHz for an
+#: hour are about 2.5 GB of text)
+MAX_TABLE_BYTES = 4096 * MiB
+#: one line of a table's header (its column names)
+MAX_LINE_BYTES = 1 * MiB
 
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO (named pipe)"),

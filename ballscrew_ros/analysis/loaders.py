@@ -9,17 +9,21 @@ names the file and what was wrong.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
+import warnings
 import zipfile
 import zlib
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
+
+from ballscrew_ros.file_input import MAX_LINE_BYTES, MAX_TABLE_BYTES, open_regular
 
 #: standard gravity [m/s²] (the factor from g)
 G0 = 9.80665
@@ -195,12 +199,18 @@ def _load_table(path: Path, channel: str | None, rate: float | None,
 
 def read_table(path: Path) -> dict[str, np.ndarray]:
     """Columns of a CSV/TSV (header optional: columns then are named 0, 1, …); ``#`` lines are
-    comments."""
-    try:
-        text = path.read_text(errors="strict")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LoadError(f"{path.name}: cannot read as text ({exc})") from None
-    first, rest = _first_row(text)
+    comments. The rows are read in a stream (memory follows the numbers, not the text); a
+    file that is not a regular one or is over MAX_TABLE_BYTES is refused before it is read."""
+    with open_regular(path, MAX_TABLE_BYTES, "table (CSV/TSV)", LoadError) as raw:
+        try:
+            return _read_table(raw, path)
+        except UnicodeDecodeError as exc:
+            raise LoadError(f"{path.name}: cannot read as text ({exc.reason} in the data "
+                            "rows: not UTF-8)") from None
+
+
+def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
+    first, offset = _first_row(raw, path.name)
     if first is None:
         raise LoadError(f"{path.name}: empty file")
     delimiter = "\t" if path.suffix.lower() == ".tsv" or "\t" in first else (
@@ -209,50 +219,76 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
     width = len(cells)
     has_header = not all(_is_number(cell) for cell in cells)
     names = [c.strip() for c in cells] if has_header else [str(i) for i in range(width)]
-    body = rest if has_header else f"{first}\n{rest}"
-    data = _parse_rows(body, delimiter, width) if body.strip() else None
+    body = raw.tell() if has_header else offset
+    with _text(raw, body) as text:
+        data = _parse_rows(text, delimiter, width)
     if data is None:
         # numpy's reader takes no blank or comment lines: again without them, and if it still
         # refuses the rows, find what is wrong, row by row
-        rows = list(_content_lines(body))
-        if not rows:
-            raise LoadError(f"{path.name}: a header but no data rows")
-        data = _parse_rows("\n".join(rows), delimiter, width)
-        if data is None:
-            _refuse_rows(rows, delimiter, width, names, path.name)
+        with _text(raw, body) as text:
+            data = _parse_rows(_content_lines(text), delimiter, width)
+    if data is None:
+        with _text(raw, body) as text:
+            if next(_content_lines(text), None) is None:
+                raise LoadError(f"{path.name}: a header but no data rows")
+        with _text(raw, body) as text:
+            _refuse_rows(_content_lines(text), delimiter, width, names, path.name)
     return {name: data[:, i] for i, name in enumerate(names)}
 
 
-def _content_lines(text: str) -> Iterator[str]:
-    """The lines that are neither blank nor ``#`` comments."""
-    return (ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#"))
-
-
-def _first_row(text: str) -> tuple[str | None, str]:
-    """(the first content line, the text after it); (None, "") when there is none."""
-    pos = 0
-    while pos < len(text):
-        end = text.find("\n", pos)
-        end = len(text) if end < 0 else end
-        line = text[pos:end]
-        if line.strip() and not line.lstrip().startswith("#"):
-            return line, text[end + 1:]
-        pos = end + 1
-    return None, ""
-
-
-def _parse_rows(body: str, delimiter: str, width: int) -> np.ndarray | None:
-    """The data rows as a (rows, width) array by numpy's reader (C, several times faster than
-    cell by cell); None when it refuses them (a ragged row, a cell that is not a number)."""
+@contextlib.contextmanager
+def _text(raw: BinaryIO, start: int) -> Iterator[io.TextIOWrapper]:
+    """``raw`` from byte ``start`` as UTF-8 text; ``raw`` stays open for the next pass."""
+    raw.seek(start)
+    text = io.TextIOWrapper(raw, encoding="utf-8", errors="strict")
     try:
-        data = np.loadtxt(io.StringIO(body), delimiter=delimiter, dtype=float, comments=None,
-                          quotechar='"', ndmin=2)
+        yield text
+    finally:
+        text.detach()
+
+
+def _content_lines(lines: Iterable[str]) -> Iterator[str]:
+    """The lines that are neither blank nor ``#`` comments."""
+    return (ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#"))
+
+
+def _first_row(raw: BinaryIO, where: str) -> tuple[str | None, int]:
+    """(the first content line, its byte offset); (None, end) when there is none. A line
+    longer than MAX_LINE_BYTES is refused (no header is that long)."""
+    while True:
+        offset = raw.tell()
+        data = raw.readline(MAX_LINE_BYTES + 1)
+        if not data:
+            return None, offset
+        if len(data) > MAX_LINE_BYTES:
+            raise LoadError(f"{where}: a line of more than {MAX_LINE_BYTES} bytes before the "
+                            "first data row; not a table")
+        try:
+            line = data.decode("utf-8").rstrip("\r\n")
+        except UnicodeDecodeError as exc:
+            raise LoadError(f"{where}: cannot read as text (not UTF-8 at byte "
+                            f"{offset + exc.start})") from None
+        if line.strip() and not line.lstrip().startswith("#"):
+            return line, offset
+
+
+def _parse_rows(lines: Iterable[str], delimiter: str, width: int) -> np.ndarray | None:
+    """The data rows as a (rows, width) array by numpy's reader (C, several times faster than
+    cell by cell, and in chunks: it never holds the text); None when it refuses them (a ragged
+    row, a cell that is not a number, no rows)."""
+    try:
+        with warnings.catch_warnings():   # no rows: the caller says so, naming the file
+            warnings.simplefilter("ignore", UserWarning)
+            data = np.loadtxt(lines, delimiter=delimiter, dtype=float, comments=None,
+                              quotechar='"', ndmin=2)
+    except UnicodeDecodeError:
+        raise
     except ValueError:
         return None
-    return data if data.shape[1] == width else None
+    return data if data.shape[1] == width and data.shape[0] else None
 
 
-def _refuse_rows(body: list[str], delimiter: str, width: int, names: list[str],
+def _refuse_rows(body: Iterator[str], delimiter: str, width: int, names: list[str],
                  where: str) -> None:
     """Raise the LoadError naming the first bad row (and column) of a table numpy refused."""
     for r, row in enumerate(csv.reader(body, delimiter=delimiter)):
@@ -350,8 +386,9 @@ def _has_column(file: Path, name: str) -> bool:
     if file.suffix == ".npz":
         with np.load(file, allow_pickle=False) as data:
             return name in data.files
-    header = file.open().readline()
-    return name in [c.strip() for c in header.replace("\t", ",").split(",")]
+    with open_regular(file, MAX_TABLE_BYTES, "table (CSV/TSV)", LoadError) as raw:
+        header, _ = _first_row(raw, file.name)
+    return header is not None and name in [c.strip() for c in header.replace("\t", ",").split(",")]
 
 
 def _mat_field(root: Any, dotted: str, where: str) -> Any:
@@ -425,6 +462,8 @@ def _load_wav(path: Path, channel: str | None) -> Signal:
         info = np.iinfo(data.dtype)
         middle = (info.max + info.min + 1) / 2
         data = (data.astype(float) - middle) / (info.max + 1 - middle)
+    if data.size == 0:
+        raise LoadError(f"{path.name}: a WAV file with no samples")
     data = data.reshape(data.shape[0], -1)
     names = [str(i) for i in range(data.shape[1])]
     index = _pick(names, channel, path.name, "0")

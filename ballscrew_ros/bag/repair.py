@@ -14,10 +14,17 @@ strings are copied as recorded (from the summary too, when the chunk holding the
 A repair that keeps no message is an error and writes nothing.
 
 In place (the default) the cut-off file is kept next to the new one as `<file>.orig`.
+
+A file whose writer is still alive (a recording in progress holds an advisory lock on it,
+writer.py) is refused: repairing it would split the recording between the new file and the
+`.orig`. The scan maps the file but gives back the pages it has passed (MADV_DONTNEED), so a
+repair's memory stays bounded by a window, not the file's size.
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import itertools
 import mmap
 import os
@@ -51,6 +58,9 @@ _RECORD_TYPES = {
 _KNOWN_OPCODES = frozenset(int(op) for op in Opcode)
 _CHUNK_COMPRESSIONS = ("", "zstd", "lz4")
 _CHUNK_FIXED = 8 + 8 + 8 + 4  # start/end time, uncompressed size and CRC before the strings
+#: bytes of the mapped file the scan keeps resident behind its position: the pages before
+#: are given back, so a repair's memory does not grow with the file
+_WINDOW = 64 << 20
 
 
 @dataclass(frozen=True)
@@ -107,6 +117,7 @@ class _Scan:
         self.file_bytes = 0
         self.complete = False
         self.damaged: list[tuple[int, int]] = []
+        self._released = 0   # the mapped pages before this offset were given back
 
     @property
     def tail_bytes(self) -> int:
@@ -130,9 +141,10 @@ class _Scan:
     def _scan(self, data: mmap.mmap) -> Iterator[Schema | Channel | Message | Metadata]:
         pos = len(MCAP_MAGIC)
         while pos < self.file_bytes:
+            self._release(data, pos)
             parsed = _record_at(data, pos, self.file_bytes)
             if parsed is None:
-                resume = _next_chunk(data, pos + 1, self.file_bytes)
+                resume = self._next_chunk(data, pos + 1)
                 if resume is None:  # a cut-off or damaged tail: dropped_bytes reports it
                     return
                 self.damaged.append((pos, resume))
@@ -144,6 +156,31 @@ class _Scan:
                 return
             yield from parts
             pos = self.good_bytes = end
+
+    def _release(self, data: mmap.mmap, pos: int) -> None:
+        """Give back the mapped pages more than _WINDOW behind ``pos`` (read-only pages of a
+        file: dropped from memory, read again from the file should anything touch them)."""
+        upto = (pos - _WINDOW) // mmap.PAGESIZE * mmap.PAGESIZE
+        if upto > self._released:
+            data.madvise(mmap.MADV_DONTNEED, self._released, upto - self._released)
+            self._released = upto
+
+    def _next_chunk(self, data: mmap.mmap, start: int) -> int | None:
+        """The offset of the next intact chunk record at or after `start`, else None; the
+        search goes window by window, giving the pages behind it back."""
+        opcode = bytes([Opcode.CHUNK])
+        pos = start
+        while pos < self.file_bytes:
+            self._release(data, pos)
+            end = min(pos + _WINDOW, self.file_bytes)
+            hit = data.find(opcode, pos, end)
+            if hit == -1:
+                pos = end
+            elif _record_at(data, hit, self.file_bytes) is not None:
+                return hit
+            else:
+                pos = hit + 1
+        return None
 
 
 def _record_at(data: mmap.mmap, pos: int, size: int
@@ -183,17 +220,6 @@ def _chunk_shape(data: mmap.mmap, body: int, length: int) -> bool:
             and at + 8 + records_len == body + length)
 
 
-def _next_chunk(data: mmap.mmap, start: int, size: int) -> int | None:
-    """The offset of the next intact chunk record at or after `start`, else None."""
-    pos = data.find(bytes([Opcode.CHUNK]), start)
-    while pos != -1:
-        parsed = _record_at(data, pos, size)
-        if parsed is not None:
-            return pos
-        pos = data.find(bytes([Opcode.CHUNK]), pos + 1)
-    return None
-
-
 def _summary_topics(mcap_path: Path) -> tuple[list[Schema | Channel], int | None]:
     """Schemas and channels of the file's summary (they also survive a lost first chunk) and
     its message count; nothing when the file has no readable summary."""
@@ -218,6 +244,34 @@ def repair(bag: str | os.PathLike[str],
     if output is None and not source.is_dir():
         raise BagError(f"repairing a single file needs an output bag: -o OUT ({source})")
     mcap_path = _source_mcap(source)
+    with _writer_gone(mcap_path):
+        return _repair(source, mcap_path, output)
+
+
+@contextlib.contextmanager
+def _writer_gone(mcap_path: Path) -> Iterator[None]:
+    """Hold the file's advisory lock for the repair; BagError when its writer still holds it
+    (the recording is in progress)."""
+    try:
+        fd = os.open(mcap_path, os.O_RDONLY)
+    except OSError as exc:
+        raise BagError(f"cannot read {mcap_path}: {exc.strerror or exc}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise BagError(f"{mcap_path} is still being recorded (its writer holds the file's "
+                           "lock); stop the recording first: a finished recording needs no "
+                           "repair") from None
+        except OSError:
+            pass     # a file system without flock (some network mounts): nothing to check
+        yield
+    finally:
+        os.close(fd)
+
+
+def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
+            ) -> RepairReport:
     known, expected = _summary_topics(mcap_path)
     if expected is None and source.is_dir():
         expected = _recorded_count(source)

@@ -65,6 +65,7 @@ and summary offsets. 80k msg/s is over ten times what the node writes (a few top
 from __future__ import annotations
 
 import errno
+import fcntl
 import operator
 import os
 import shutil
@@ -105,10 +106,15 @@ def mcap_file_name(bag_dir: Path) -> str:
 
 
 class _File:
-    """Unbuffered file for mcap's Writer: whole writes or an OSError, and a tracked offset."""
+    """Unbuffered file for mcap's Writer: whole writes or an OSError, and a tracked offset.
+
+    The writer holds an exclusive advisory lock (flock) on the file while it is open, so a
+    tool that would rewrite the file (`ballscrew-bag repair`) sees that its writer is alive;
+    the kernel drops the lock when the descriptor closes, a SIGKILL included."""
 
     def __init__(self, path: Path) -> None:
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)   # a new file: nobody else has it
         self.offset = 0
 
     def write(self, data: bytes) -> int:

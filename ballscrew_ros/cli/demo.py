@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.bag.reader import bag_info
     from ballscrew_ros.cli.program import format_table
-    from ballscrew_ros.file_input import MAX_PROGRAM_BYTES, read_text
+    from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
     from ballscrew_ros.motion.gcode import ProgramError, parse, scaled
     from ballscrew_ros.params import ParameterError, load_params
     if args.speed_factor < 0 or not math.isfinite(args.speed_factor):
@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     try:
-        program = parse(read_text(args.program, MAX_PROGRAM_BYTES, "part program",
+        program = parse(read_text(args.program, MAX_TEXT_BYTES, "part program",
                                   ProgramError))
         params = load_params(None, _model_overrides(args.set) or None)
     except (OSError, UnicodeDecodeError, ProgramError, ParameterError) as exc:

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ballscrew_ros.entry import prepare_process
-from ballscrew_ros.file_input import MAX_PROGRAM_BYTES, read_text
+from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
 from ballscrew_ros.node_settings import node_defaults
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     prepare_process()
     args = parser().parse_args(argv)
     try:
-        text = read_text(args.program, MAX_PROGRAM_BYTES, "part program", ProgramError)
+        text = read_text(args.program, MAX_TEXT_BYTES, "part program", ProgramError)
         # offline: the shipped limits.max_force; live: the node's, checked by run_live
         program = parse(text, args.axis_letter, max_force=(
             node_defaults()["limits.max_force"] if args.command == "run" else None))

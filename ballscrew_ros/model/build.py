@@ -83,20 +83,21 @@ def preload_share(params: ModelParams, k_hertz: float,
     return pre.axial_preload, q0, (q0 / k_hertz) ** (2.0 / 3.0)
 
 
-def check_preload_capacity(params: ModelParams, preload_force: float, q0: float,
-                           max_ball_load: float) -> None:
+def check_preload_capacity(model: Model) -> None:
     """ParameterError when the preload alone loads every ball to the static load rating or
     beyond (Q0 ≥ Q at p_max = STATIC_RATING_PRESSURE): the elastic Hertz contact of the model
-    no longer holds there, so the parameters describe no screw it can run."""
-    if q0 < max_ball_load:
+    no longer holds there, so the parameters describe no screw it can run. (A check for a run,
+    Session; a fit may build models beyond it while it brackets a value.)"""
+    if model.q0 < model.max_ball_load:
         return
+    params = model.params
     form = "interference" if params.preload.interference is not None else "axial_preload"
     raise ParameterError(
-        f"preload.{form}: the preload F_p = {preload_force:.4g} N puts Q0 = {q0:.4g} N on each "
-        f"of the geometry.balls_per_section = {params.geometry.balls_per_section} balls, at or "
-        f"beyond the {max_ball_load:.4g} N where the Hertz contact pressure reaches the static "
-        f"load rating's {STATIC_RATING_PRESSURE / 1e9:g} GPa; lower the preload or give more "
-        "balls")
+        f"preload.{form}: the preload F_p = {model.preload_force:.4g} N puts Q0 = "
+        f"{model.q0:.4g} N on each of the geometry.balls_per_section = "
+        f"{params.geometry.balls_per_section} balls, at or beyond the {model.max_ball_load:.4g} N "
+        f"where the Hertz contact pressure reaches the static load rating's "
+        f"{STATIC_RATING_PRESSURE / 1e9:g} GPa; lower the preload or give more balls")
 
 
 def with_contact(model: Model, params: ModelParams) -> Model:
@@ -131,9 +132,6 @@ def build_model(params: ModelParams) -> Model:
                                        mat.poisson_ratio, params.contact.hertz_method)
     k = params.contact.stiffness_scale * hertz.combined_constant(screw.stiffness, nut.stiffness)
     f_p, q0, delta0 = preload_share(params, k, lam)
-    max_ball_load = min((STATIC_RATING_PRESSURE / c.pressure_coefficient) ** 3
-                        for c in (screw, nut))
-    check_preload_capacity(params, f_p, q0, max_ball_load)
     section = shaft.shaft_section(params.shaft.diameter, mat.youngs_modulus, mat.density,
                                   g.screw_length)
     active = np.ones(N_DOF, dtype=bool)
@@ -149,6 +147,7 @@ def build_model(params: ModelParams) -> Model:
         a0=g.screw_groove_radius + g.nut_groove_radius - 2.0 * g.ball_radius,
         k_screw=screw.stiffness, k_nut=nut.stiffness, kappa_screw=screw.ellipticity,
         kappa_nut=nut.ellipticity, k_hertz=k, preload_force=f_p, q0=q0, delta0=delta0,
-        max_ball_load=max_ball_load,
+        max_ball_load=min((STATIC_RATING_PRESSURE / c.pressure_coefficient) ** 3
+                          for c in (screw, nut)),
         section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
         active=active)
