@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ballscrew_ros.model.build import N_DOF, build_model, check_preload_capacity
+from ballscrew_ros.model.build import N_DOF, build_model, check_physical
 from ballscrew_ros.model.dynamics import (
     DampingCoefficients,
     axis_matrices,
@@ -156,16 +156,17 @@ class Session:
     far the nut travels (the paper's assumption); by default ξ follows the travel.
     ``axial_weight`` [N] is a constant force along z on the worktable on top of the command's
     F_0: the table weight m·g_z of a vertical axis (the node's ``axis.gravity_axial``).
-    A preload beyond the contact's static rating is a ParameterError (check_preload_capacity);
-    ``rated_preload=False`` skips that check for a fit that brackets a value and only takes
-    the linearised state (analysis/calibrate.py), never for a run.
+    Parameters that describe no screw the model can run (a ball count the loaded turns do not
+    hold, a preload beyond the contact's static rating) are a ParameterError (check_physical);
+    ``physical_check=False`` skips it for a fit that brackets a value and only takes the
+    linearised state (analysis/calibrate.py), never for a run.
     """
 
     def __init__(self, params: ModelParams, *, position: float = 0.5,
                  output_period: float = 1e-3, limits: ServoLimits | None = None,
                  backend: str = "auto", command: AxisCommand = AxisCommand(),
                  fixed_position: bool = False, axial_weight: float = 0.0,
-                 rated_preload: bool = True) -> None:
+                 physical_check: bool = True) -> None:
         if not 0.0 < position < 1.0:
             raise ParameterError(f"position (ξ) = {position:g} is out of range (0, 1)")
         dt = params.integrator.dt
@@ -176,8 +177,8 @@ class Session:
                 f"integrator.dt = {dt:g} s")
         self.params = params
         self.model = build_model(params)
-        if rated_preload:
-            check_preload_capacity(self.model)
+        if physical_check:
+            check_physical(self.model)
         self.backend: StepBackend = make_backend(self.model, backend)
         self.steps_per_output = int(round(steps))
         self.output_period = self.steps_per_output * dt

@@ -85,7 +85,7 @@ class _Mapping:
     the next node is a key."""
 
     def __init__(self) -> None:
-        self.keys: dict[tuple[str, bool], int | str] = {}
+        self.keys: dict[tuple[str | None, str, bool], int | str] = {}
         self.at_key = True
 
 
@@ -115,7 +115,7 @@ def _check_events(text: str, source: str) -> None:
 def _check_new_key(mapping: _Mapping, event: yaml.ScalarEvent, source: str) -> None:
     """YamlInputError if the key ``event`` is already in ``mapping`` (a plain ``1`` and a
     quoted ``'1'`` are different keys, as the loader sees them)."""
-    key = (event.value, event.style is None)
+    key = (event.tag, event.value, event.implicit[0])   # implicit[0]: a plain scalar
     first = mapping.keys.get(key)
     mapping.keys[key] = _line(event)
     if first is not None:

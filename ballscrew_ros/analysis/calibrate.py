@@ -164,9 +164,9 @@ class AxialMode:
 def axial_mode(params: ModelParams, position: float = 0.5, force_z: float = 0.0) -> AxialMode:
     """The mode of (K_s + K_t) φ = ω² M φ at the static state with the largest share of kinetic
     energy in z_w, at MODEL_PHASES ball phases, and its damping ratio (Modes.damping_ratio)."""
-    # a bracket end of a fit may lie beyond the static rating: only the linearised state here
+    # a bracket end of a fit may lie beyond check_physical: only the linearised state here
     session = Session(params, position=position, backend="reference",
-                      command=AxisCommand(force=(0.0, 0.0, force_z)), rated_preload=False)
+                      command=AxisCommand(force=(0.0, 0.0, force_z)), physical_check=False)
     model, mats, q = session.model, session.matrices, session.state.q
     freqs, zetas, fractions = [], [], []
     for phase in np.arange(MODEL_PHASES) * model.spacing / MODEL_PHASES:

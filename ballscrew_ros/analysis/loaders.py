@@ -484,7 +484,7 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
     """An acceleration topic of a bag, read through the package's one bag reader (chunk CRCs
     checked), deserialised with the rosbags type store."""
     from ballscrew_ros.bag import BagError
-    from ballscrew_ros.bag.reader import read_messages, topic_types
+    from ballscrew_ros.bag.reader import bag_info, read_messages, topic_types
     from ballscrew_ros.bag.types import typestore
 
     if axis not in ("x", "y", "z"):
@@ -497,6 +497,8 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
                         "recording? `ballscrew-bag repair` rebuilds it)")
     store = typestore()
     try:
+        if path.is_dir():   # metadata.yaml must agree with the file, as for info and replay
+            bag_info(path)
         types = topic_types(path)
         topics = sorted(t for t, msgtype in types.items() if msgtype in ACCEL_TYPES)
         if channel is None:

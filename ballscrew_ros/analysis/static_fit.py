@@ -22,6 +22,7 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.model.build import (
     DOF_NAMES,
     STATIC_RATING_PRESSURE,
@@ -79,10 +80,7 @@ def read_load_test(path: str | Path, position: float = 0.5, relative: bool = Fal
     share an unknown zero offset). ``relative`` puts every row in one group. Every problem is an
     AnalysisError naming the file, row and column."""
     path = Path(path)
-    try:
-        text = path.read_text(errors="strict")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise AnalysisError(f"{path}: cannot read as text ({exc})") from None
+    text = read_text(path, MAX_TEXT_BYTES, "load-deflection table", AnalysisError)
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise AnalysisError(f"{path.name}: empty file")

@@ -83,11 +83,29 @@ def preload_share(params: ModelParams, k_hertz: float,
     return pre.axial_preload, q0, (q0 / k_hertz) ** (2.0 / 3.0)
 
 
+def check_physical(model: Model) -> None:
+    """ParameterError naming the key when the parameters describe no screw the model can run:
+    check_ball_count, then check_preload_capacity. (Checks for a run, Session; a fit may build
+    models beyond them while it brackets a value.)"""
+    check_ball_count(model)
+    check_preload_capacity(model)
+
+
+def check_ball_count(model: Model) -> None:
+    """The preload's ball count N is what the loaded turns hold: at most the N_int = ⌊Φ/Δφ⌋
+    balls that fit (one more for rounding), at least every other one (spacer balls)."""
+    n, fit = model.params.geometry.balls_per_section, model.n_int
+    if not math.ceil(fit / 2) <= n <= fit + 1:
+        raise ParameterError(
+            f"geometry.balls_per_section = {n}: the loaded turns (geometry.loaded_turns, lead, "
+            f"pitch_radius, ball_radius) hold N_int = {fit} balls per section; a nut carries "
+            f"from {math.ceil(fit / 2)} (a spacer ball between each two) to {fit + 1}")
+
+
 def check_preload_capacity(model: Model) -> None:
-    """ParameterError when the preload alone loads every ball to the static load rating or
-    beyond (Q0 ≥ Q at p_max = STATIC_RATING_PRESSURE): the elastic Hertz contact of the model
-    no longer holds there, so the parameters describe no screw it can run. (A check for a run,
-    Session; a fit may build models beyond it while it brackets a value.)"""
+    """The preload alone must load every ball below the static load rating (Q0 < Q at
+    p_max = STATIC_RATING_PRESSURE): beyond it the elastic Hertz contact of the model no
+    longer holds."""
     if model.q0 < model.max_ball_load:
         return
     params = model.params
