@@ -1,0 +1,80 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Issue 23 items 7 and 12: a part program's LOAD beyond limits.max_force is refused when it
+is parsed (line and word); two words for one address are refused as a CNC refuses them; a run
+whose model leaves the physical envelope stops with an error (EnvelopeError, exit 3)."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ballscrew_ros.motion.gcode import FEED, Block, Load, Program, ProgramError, parse
+from ballscrew_ros.motion.program import EnvelopeError, run_offline
+from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.params import load_params
+
+FAST = load_params(overrides={"integrator.dt": 1e-4})
+MAX_FORCE = node_defaults()["limits.max_force"]
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("G1 Z5 Z6 F100\n", "line 1: two Z words in one block ('Z5' and 'Z6')"),
+    ("G1 Z5 F100 F200\n", "line 1: two F words in one block"),
+    ("G0 G1 Z5 F100\n", "line 1: two G words of the motion group in one block ('G0' and 'G1')"),
+    ("G20 G21\n", "two G words of the units group"),
+    ("G90 G91\n", "two G words of the distance mode group"),
+    ("G4 P1 P2\n", "two P words"),
+])
+def test_two_words_for_one_address_are_refused(text: str, message: str) -> None:
+    with pytest.raises(ProgramError) as info:
+        parse(text)
+    assert message in str(info.value)
+
+
+def test_repeatable_words_still_pass() -> None:
+    program = parse("N10 G21 G90 G1 Z5 F100 M0 M0\n")
+    assert [b.target for b in program.blocks] == [pytest.approx(0.005)]
+
+
+@pytest.mark.parametrize(("comment", "word"), [
+    ("(LOAD Z=1e12)", "line 2: LOAD Z=1e+12"), ("(LOAD Z=-1e7)", "line 2: LOAD Z=-1e+07"),
+    ("(LOAD Z=25000)", "line 2: LOAD Z=25000"), ("(LOAD AZ=30000 FREQ=100)", "LOAD AZ=30000"),
+])
+def test_a_load_beyond_max_force_is_refused_at_parse(comment: str, word: str) -> None:
+    text = f"G21 G90\nG1 Z5 F100 {comment}\n"
+    with pytest.raises(ProgramError, match=f"{re.escape(word)}: .* N exceeds limits.max_force "
+                                           f"= {MAX_FORCE:g} N"):
+        parse(text, max_force=MAX_FORCE)
+    assert parse(text).blocks     # without a limit (a live node's is checked by run_live)
+    assert parse(f"G1 Z5 F100 (LOAD Z={MAX_FORCE:g})\n", max_force=MAX_FORCE).blocks
+
+
+def test_cli_run_refuses_the_load_with_exit_2(tmp_path: Path) -> None:
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 G90\nG1 Z5 F100 (LOAD Z=1e12)\nM30\n")
+    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog)],
+                       capture_output=True, text=True, timeout=300, check=False)
+    assert r.returncode == 2, r.stderr
+    assert "line 2: LOAD Z=1e+12" in r.stderr and "limits.max_force" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and "final_position_m" not in r.stdout
+
+
+def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:
+    """The 1e12 N load of the issue given past the parser (a Program built by hand): before
+    the fix the run ended normally with the nut 1951 m from program zero on a 1 m screw."""
+    load = Load(force_z=1e12)
+    program = Program([Block(1, FEED, 0.005, 100e-3 / 60, 0.0, load, "G1 Z5 F100")])
+    with pytest.raises(EnvelopeError, match=r"line 1 \(G1 Z5 F100\): the model left the "
+                                            r"physical envelope: at t = .* s "):
+        run_offline(program, FAST)
+
+
+def test_a_run_inside_the_envelope_is_unchanged() -> None:
+    run = run_offline(parse(f"G21 G90\nG1 Z5 F600 (LOAD Z={MAX_FORCE:g})\nM30\n",
+                            max_force=MAX_FORCE), FAST).run
+    # 5 mm and the deflection under 20 kN (about 60 µm: the nut stiffness of MODEL.md)
+    assert run.summary["final_position_m"] == pytest.approx(0.005, abs=1e-4)
