@@ -41,22 +41,40 @@ def _label(ch: ChannelAnalysis) -> str:
     return f"{ch.role}: {ch.source} [{ch.name}]"
 
 
+#: points of a time trace beyond which it is drawn as its min/max per bin: a 10-inch figure
+#: at the report's dpi is about a thousand pixels wide, so the picture is the same, and a
+#: trace of millions of samples no longer costs matplotlib gigabytes of path data
+MAX_TRACE_POINTS = 20_000
+
+
+def _trace(rate: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(t, x) of a trace to draw: the samples, or for a long one the min and max of each of
+    MAX_TRACE_POINTS / 2 bins at the bin's start time (what the pixel column shows)."""
+    if x.size <= MAX_TRACE_POINTS:
+        return np.arange(x.size) / rate, x
+    per = -(-x.size // (MAX_TRACE_POINTS // 2))
+    bins = x.size // per
+    body = x[:bins * per].reshape(bins, per)
+    t = np.repeat(np.arange(bins) * per / rate, 2)
+    return t, np.column_stack([body.min(axis=1), body.max(axis=1)]).ravel()
+
+
 def time_overlay(path: Path, channels: list[ChannelAnalysis],
                  comparison: Comparison | None) -> None:
     """Both records over their aligned overlap (the simulated one shifted by the lag)."""
     fig, ax = plt.subplots(figsize=(10, 4))
     if comparison is not None and len(channels) == 2:
         al = comparison.alignment
-        t = np.arange(al.reference.size) / channels[0].rate
-        ax.plot(t, al.reference, lw=0.6, color=COLOURS["measured"], label=_label(channels[0]))
-        ax.plot(t, al.other, lw=0.6, color=COLOURS["sim"], alpha=0.8,
+        rate = channels[0].rate
+        ax.plot(*_trace(rate, al.reference), lw=0.6, color=COLOURS["measured"],
+                label=_label(channels[0]))
+        ax.plot(*_trace(rate, al.other), lw=0.6, color=COLOURS["sim"], alpha=0.8,
                 label=f"{_label(channels[1])}, shifted {al.lag * 1e3:+.2f} ms")
         ax.set_title(f"Time overlay after alignment (NRMSE {comparison.nrmse:.3g}, "
                      f"r = {comparison.correlation:.3f})")
     else:
         for ch in channels:
-            ax.plot(np.arange(ch.x.size) / ch.rate, ch.x, lw=0.6, color=COLOURS[ch.role],
-                    label=_label(ch))
+            ax.plot(*_trace(ch.rate, ch.x), lw=0.6, color=COLOURS[ch.role], label=_label(ch))
         ax.set_title("Time history")
     ax.set_xlabel("time [s]")
     ax.set_ylabel("acceleration [m/s²]")
@@ -109,6 +127,39 @@ def envelope_plot(path: Path, channels: list[ChannelAnalysis], prediction: Predi
     _save(fig, path)
 
 
+#: the most time columns and frequency rows a spectrogram panel draws (a 10-inch panel is
+#: about a thousand pixels wide): a long record's columns average consecutive segments, and
+#: its rows keep the largest bin of each group, so lines stay visible
+SPECTROGRAM_COLUMNS = 400
+SPECTROGRAM_ROWS = 1000
+
+
+def _spectrogram(x: np.ndarray, rate: float, nperseg: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(f, t, power) of x in segments of nperseg overlapping by half, at most
+    SPECTROGRAM_COLUMNS × SPECTROGRAM_ROWS; a long record is taken a column's segments at a
+    time, so memory follows the picture, not the record."""
+    hop = nperseg - nperseg // 2
+    n_seg = max(1, (x.size - nperseg) // hop + 1)
+    per_column = -(-n_seg // SPECTROGRAM_COLUMNS)
+    columns, times = [], []
+    f = np.zeros(0)
+    for first in range(0, n_seg, per_column):
+        last = min(n_seg, first + per_column)
+        start, stop = first * hop, (last - 1) * hop + nperseg
+        f, _, power = scipy.signal.spectrogram(x[start:stop], fs=rate, nperseg=nperseg,
+                                               noverlap=nperseg - hop, scaling="spectrum")
+        columns.append(power.mean(axis=1))
+        times.append(0.5 * (start + stop) / rate)
+    power = np.column_stack(columns)
+    per_row = -(-f.size // SPECTROGRAM_ROWS)
+    if per_row > 1:
+        rows = f.size // per_row
+        power = power[:rows * per_row].reshape(rows, per_row, -1).max(axis=1)
+        f = f[:rows * per_row:per_row]
+    return f, np.asarray(times), power
+
+
 def spectrogram_plot(path: Path, channels: list[ChannelAnalysis]) -> None:
     """One spectrogram panel per channel (dB re 1 m/s²)."""
     fig, axes = plt.subplots(len(channels), 1, figsize=(10, 3.2 * len(channels)), squeeze=False)
@@ -116,8 +167,7 @@ def spectrogram_plot(path: Path, channels: list[ChannelAnalysis]) -> None:
         # about SPECTROGRAM_SLICES time slices, never finer in frequency than the Welch bins
         slices = 2 ** int(np.floor(np.log2(max(ch.x.size / SPECTROGRAM_SLICES, 64))))
         nperseg = int(max(64, min(slices, ch.rate / ch.welch.resolution, ch.x.size)))
-        f, t, s = scipy.signal.spectrogram(ch.x, fs=ch.rate, nperseg=nperseg,
-                                           noverlap=nperseg // 2, scaling="spectrum")
+        f, t, s = _spectrogram(ch.x, ch.rate, nperseg)
         level = 10 * np.log10(2 * s + 1e-30)
         mesh = ax.pcolormesh(t, f, level, shading="auto", cmap="viridis",
                              vmin=level.max() - SPECTROGRAM_RANGE_DB, vmax=level.max())
