@@ -47,7 +47,7 @@ setup(
     install_requires=["setuptools"],
     # What `colcon test` looks for to run pytest instead of unittest (colcon-core reads the
     # "test" extra; tests_require is deprecated in setuptools). Pins: requirements-test.txt.
-    extras_require={"test": ["pytest", "pytest-timeout"]},
+    extras_require={"test": ["pytest", "pytest-timeout", "hypothesis"]},
     zip_safe=True,
     maintainer="ballscrew_ros maintainers",
     description="Ball-screw feed-drive digital twin for ROS 2",

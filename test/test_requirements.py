@@ -39,6 +39,7 @@ ROSDEP_TO_PIP = {
     # test_depend
     "python3-pytest": "pytest",
     "python3-pytest-timeout": "pytest-timeout",
+    "python3-hypothesis": "hypothesis",
     "python3-websockets": "websockets",
     "python3-ruff-pip": "ruff",
 }
@@ -58,7 +59,8 @@ MODULE_TO_DEP = {
     "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
     "matplotlib": "python3-matplotlib", "numba": "python3-numba", "tqdm": "python3-tqdm",
     "mcap": "mcap-ros2-support", "rosbags": "python3-rosbags-pip",
-    "pytest": "python3-pytest", "websockets": "python3-websockets", "ruff": "python3-ruff-pip",
+    "pytest": "python3-pytest", "hypothesis": "python3-hypothesis",
+    "websockets": "python3-websockets", "ruff": "python3-ruff-pip",
     "distributed": "distributed", "dask": "dask", "zstandard": "python3-zstandard",
     "ruckig": "ruckig", "foxglove": "foxglove-sdk", "setuptools": "python3-setuptools",
 }
