@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ballscrew_ros.model.build import N_DOF, build_model
+from ballscrew_ros.model.build import N_DOF, build_model, check_physical
 from ballscrew_ros.model.dynamics import (
     DampingCoefficients,
     axis_matrices,
@@ -24,7 +24,7 @@ from ballscrew_ros.model.dynamics import (
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.node_settings import default_profile, node_defaults
-from ballscrew_ros.params import ModelParams, ParameterError
+from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import StepBackend, make_backend
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
@@ -32,8 +32,6 @@ from ballscrew_ros.solvers.static import static_equilibrium
 
 #: ξ change after which M and K_s are rebuilt for the new nut position.
 XI_REBUILD = 1e-4
-#: margin between the nut's end and the screw's end at the soft travel limits [m]
-TRAVEL_MARGIN = 0.01
 
 
 @dataclass
@@ -141,8 +139,7 @@ def default_limits(params: ModelParams, max_speed: float | None = None,
     stream of commands)."""
     node = node_defaults()
     g = params.geometry
-    nut_end = max(abs(g.section_start),
-                  abs(g.section_start + (g.section_spacing_leads + g.loaded_turns) * g.lead))
+    nut_end = nut_half_length(g)
     return ServoLimits(max_speed=node["limits.max_speed"] if max_speed is None else max_speed,
                        max_acceleration=(node["limits.max_acceleration"]
                                          if max_acceleration is None else max_acceleration),
@@ -159,12 +156,17 @@ class Session:
     far the nut travels (the paper's assumption); by default ξ follows the travel.
     ``axial_weight`` [N] is a constant force along z on the worktable on top of the command's
     F_0: the table weight m·g_z of a vertical axis (the node's ``axis.gravity_axial``).
+    Parameters that describe no screw the model can run (a ball count the loaded turns do not
+    hold, a preload beyond the contact's static rating) are a ParameterError (check_physical);
+    ``physical_check=False`` skips it for a fit that brackets a value and only takes the
+    linearised state (analysis/calibrate.py), never for a run.
     """
 
     def __init__(self, params: ModelParams, *, position: float = 0.5,
                  output_period: float = 1e-3, limits: ServoLimits | None = None,
                  backend: str = "auto", command: AxisCommand = AxisCommand(),
-                 fixed_position: bool = False, axial_weight: float = 0.0) -> None:
+                 fixed_position: bool = False, axial_weight: float = 0.0,
+                 physical_check: bool = True) -> None:
         if not 0.0 < position < 1.0:
             raise ParameterError(f"position (ξ) = {position:g} is out of range (0, 1)")
         dt = params.integrator.dt
@@ -175,6 +177,8 @@ class Session:
                 f"integrator.dt = {dt:g} s")
         self.params = params
         self.model = build_model(params)
+        if physical_check:
+            check_physical(self.model)
         self.backend: StepBackend = make_backend(self.model, backend)
         self.steps_per_output = int(round(steps))
         self.output_period = self.steps_per_output * dt

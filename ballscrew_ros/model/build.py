@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ballscrew_ros.model import hertz, kinematics, recirculation, shaft
-from ballscrew_ros.params import ModelParams
+from ballscrew_ros.params import ModelParams, ParameterError
 
 #: contact pressure of the static load rating (ISO 76 / ISO 3408-5: a permanent deformation of
 #: 1e-4 of the ball diameter) [Pa]; beyond it the elastic Hertz model no longer holds
@@ -81,6 +81,41 @@ def preload_share(params: ModelParams, k_hertz: float,
     assert pre.axial_preload is not None        # params.py: exactly one form is given
     q0 = pre.axial_preload / share
     return pre.axial_preload, q0, (q0 / k_hertz) ** (2.0 / 3.0)
+
+
+def check_physical(model: Model) -> None:
+    """ParameterError naming the key when the parameters describe no screw the model can run:
+    check_ball_count, then check_preload_capacity. (Checks for a run, Session; a fit may build
+    models beyond them while it brackets a value.)"""
+    check_ball_count(model)
+    check_preload_capacity(model)
+
+
+def check_ball_count(model: Model) -> None:
+    """The preload's ball count N is what the loaded turns hold: at most the N_int = ⌊Φ/Δφ⌋
+    balls that fit (one more for rounding), at least every other one (spacer balls)."""
+    n, fit = model.params.geometry.balls_per_section, model.n_int
+    if not math.ceil(fit / 2) <= n <= fit + 1:
+        raise ParameterError(
+            f"geometry.balls_per_section = {n}: the loaded turns (geometry.loaded_turns, lead, "
+            f"pitch_radius, ball_radius) hold N_int = {fit} balls per section; a nut carries "
+            f"from {math.ceil(fit / 2)} (a spacer ball between each two) to {fit + 1}")
+
+
+def check_preload_capacity(model: Model) -> None:
+    """The preload alone must load every ball below the static load rating (Q0 < Q at
+    p_max = STATIC_RATING_PRESSURE): beyond it the elastic Hertz contact of the model no
+    longer holds."""
+    if model.q0 < model.max_ball_load:
+        return
+    params = model.params
+    form = "interference" if params.preload.interference is not None else "axial_preload"
+    raise ParameterError(
+        f"preload.{form}: the preload F_p = {model.preload_force:.4g} N puts Q0 = "
+        f"{model.q0:.4g} N on each of the geometry.balls_per_section = "
+        f"{params.geometry.balls_per_section} balls, at or beyond the {model.max_ball_load:.4g} N "
+        f"where the Hertz contact pressure reaches the static load rating's "
+        f"{STATIC_RATING_PRESSURE / 1e9:g} GPa; lower the preload or give more balls")
 
 
 def with_contact(model: Model, params: ModelParams) -> Model:
