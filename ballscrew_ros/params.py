@@ -115,6 +115,32 @@ class Integrator:
     tangent_refresh: int = param(lo=0, hi=100000, doc="fast path: keep the Newton factor N steps")
 
 
+#: the two drive models: the paper's imposed nut travel, or the motor driving through the screw
+DRIVE_MODELS = ("kinematic", "servo")
+
+
+@dataclass(frozen=True)
+class Drive:
+    """The drive behind the screw (docs/model.md "Drive"): ``kinematic`` imposes the nut travel
+    (the paper's assumption); ``servo`` adds the motor rotor and the screw's rotation at the nut
+    as DOFs, driven by the motor torque through the coupling and the screw's torsion."""
+
+    model: str = param(choices=DRIVE_MODELS)
+    motor_inertia: float = param(lo=0.0, lo_open=True, hi=10.0, unit="kg m^2", doc="J_m")
+    coupling_stiffness: float = param(lo=0.0, lo_open=True, hi=1e9, unit="N m/rad", doc="k_c")
+    coupling_damping: float = param(lo=0.0, hi=1e6, unit="N m s/rad", doc="c_c")
+    torque_limit: float = param(lo=0.0, lo_open=True, hi=1e5, unit="N m", doc="T_max")
+    torque_constant: float = param(lo=0.0, lo_open=True, hi=1e3, unit="N m/A", doc="K_t")
+    friction_preload_scale: float = param(lo=0.0, hi=10.0,
+                                          doc="preload drag T_p = scale 0.05 tan(λ)^-0.5 F_p "
+                                              "P_h/2π; 0 = off")
+    friction_rolling: float = param(lo=0.0, hi=0.1, doc="μ of the screw's forward efficiency")
+    friction_viscous: float = param(lo=0.0, hi=1e3, unit="N m s/rad", doc="c_v at the motor")
+    friction_coulomb: float = param(lo=0.0, hi=1e3, unit="N m", doc="T_c at the motor")
+    friction_smoothing: float = param(lo=0.0, lo_open=True, hi=1e3, unit="rad/s",
+                                      doc="ω_ε of tanh(ω/ω_ε) in the friction torques")
+
+
 @dataclass(frozen=True)
 class ModelParams:
     """The whole parameter tree of MODEL.md §1 (SI units; names say the unit where not SI)."""
@@ -127,6 +153,7 @@ class ModelParams:
     shaft: Shaft
     damping: Damping
     integrator: Integrator
+    drive: Drive
 
     def replace(self, overrides: Mapping[str, Any]) -> ModelParams:
         """A copy with ``{"group.key": value}`` overrides applied and validated."""

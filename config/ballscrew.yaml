@@ -55,3 +55,16 @@ integrator:
                                 # N > 0 keeps the Newton factor N steps (modified Newton, residual
                                 # still checked every step): 0.8 against 1.2 µs/step, equal to
                                 # 5e-10 relative at dt = 1e-6 s, 1e-7 at dt = 1e-5 s
+drive:                          # the drive behind the screw (docs/model.md "Drive")
+  model: kinematic              # kinematic: the nut travel is imposed (the paper's assumption) |
+                                # servo: motor rotor + screw rotation are DOFs, the motor drives
+  motor_inertia: 1.5e-3         # J_m, rotor [kg·m²]: a 3 kW-class AC servo motor (10–20 kg·cm²)
+  coupling_stiffness: 1.5e+4    # k_c, bellows/disc coupling of a 40 mm screw [N·m/rad]
+  coupling_damping: 0.1         # c_c [N·m·s/rad]: ≈ 2 % of critical in the torsional mode
+  torque_limit: 30.0            # T_max, peak torque of the motor [N·m]
+  torque_constant: 1.5          # K_t [N·m/A]: current = torque / K_t
+  friction_preload_scale: 1.0   # preload drag T_p = scale·0.05·tan(λ)^-½·F_p·P_h/2π (THK); 0 = off
+  friction_rolling: 0.005       # μ, rolling friction of the screw: η = (1 − μ tan λ)/(1 + μ/tan λ)
+  friction_viscous: 5.0e-4      # c_v, viscous torque at the motor [N·m·s/rad]; 0 = off
+  friction_coulomb: 0.1         # T_c, Coulomb torque at the motor (bearings, seals) [N·m]; 0 = off
+  friction_smoothing: 0.1       # ω_ε [rad/s]: friction torques go as tanh(ω/ω_ε) through standstill

@@ -46,7 +46,7 @@ MAX_COHERENCE = 0.99
 #: search interval of a parameter, as factors of its starting value
 SEARCH_FACTORS = (0.05, 20.0)
 #: parameter groups model.build.with_contact keeps (a change elsewhere: a new model)
-WITH_CONTACT_KEEPS = ("geometry", "material", "recirculation", "shaft", "integrator")
+WITH_CONTACT_KEEPS = ("geometry", "material", "recirculation", "shaft", "integrator", "drive")
 #: relative finite-difference step on ln(parameter)
 DIFF_STEP = 1e-4
 #: two fitted parameters whose estimates correlate this strongly cannot be told apart by the

@@ -11,15 +11,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from ballscrew_ros.model import hertz, kinematics, recirculation, shaft
+from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, DriveConstants, drive_constants
 from ballscrew_ros.params import ModelParams
 
 #: contact pressure of the static load rating (ISO 76 / ISO 3408-5: a permanent deformation of
 #: 1e-4 of the ball diameter) [Pa]; beyond it the elastic Hertz model no longer holds
 STATIC_RATING_PRESSURE = 4.2e9
 
-#: DOF order of q (MODEL.md §2).
+#: DOF order of q (MODEL.md §2); drive.model = servo appends model.drive.DRIVE_DOF_NAMES.
 DOF_NAMES = ("x_w", "y_w", "z_w", "x_s", "y_s", "z_s", "theta_x", "theta_y")
-N_DOF = 8
+N_DOF = 8                   # the DOFs of the contact model (q's length in kinematic mode)
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,16 @@ class Model:
     section: shaft.ShaftSection
     mass_table: shaft.ShaftMassTable
     active: np.ndarray          # bool per DOF: which DOFs move (single-DOF switch)
+    drive: DriveConstants | None  # the drive DOFs' constants (drive.model = servo), else None
+
+    @property
+    def n_dof(self) -> int:
+        """Length of q: N_DOF, plus the two drive DOFs in servo mode."""
+        return N_DOF if self.drive is None else N_DOF + len(DRIVE_DOF_NAMES)
+
+    @property
+    def dof_names(self) -> tuple[str, ...]:
+        return DOF_NAMES if self.drive is None else DOF_NAMES + DRIVE_DOF_NAMES
 
     @property
     def n_slots(self) -> int:
@@ -85,14 +96,16 @@ def preload_share(params: ModelParams, k_hertz: float,
 
 def with_contact(model: Model, params: ModelParams) -> Model:
     """The model for ``params`` that differ from ``model.params`` at most in
-    contact.stiffness_scale and the preload: K, F_p, Q0 and δ0 anew, the rest (Hertz
-    geometry, shaft tables) kept — cheap enough for a fit's many evaluations."""
-    for group in ("geometry", "material", "recirculation", "shaft", "integrator"):
+    contact.stiffness_scale and the preload: K, F_p, Q0, δ0 (and the drive's preload drag)
+    anew, the rest (Hertz geometry, shaft tables) kept — cheap enough for a fit's many
+    evaluations."""
+    for group in ("geometry", "material", "recirculation", "shaft", "integrator", "drive"):
         assert getattr(params, group) == getattr(model.params, group), group
     k = params.contact.stiffness_scale * hertz.combined_constant(model.k_screw, model.k_nut)
     f_p, q0, delta0 = preload_share(params, k, model.lead_angle)
+    drive = None if model.drive is None else drive_constants(params, model.lead_angle, f_p)
     return dataclasses.replace(model, params=params, k_hertz=k, preload_force=f_p, q0=q0,
-                               delta0=delta0)
+                               delta0=delta0, drive=drive)
 
 
 def build_model(params: ModelParams) -> Model:
@@ -117,9 +130,10 @@ def build_model(params: ModelParams) -> Model:
     f_p, q0, delta0 = preload_share(params, k, lam)
     section = shaft.shaft_section(params.shaft.diameter, mat.youngs_modulus, mat.density,
                                   g.screw_length)
-    active = np.ones(N_DOF, dtype=bool)
+    servo = params.drive.model == "servo"
+    active = np.ones(N_DOF + (len(DRIVE_DOF_NAMES) if servo else 0), dtype=bool)
     if not params.shaft.deformable:
-        active[:] = False
+        active[:N_DOF] = False
         active[2] = True        # the paper's single-DOF axial model: z_w on the nut stiffness
     return Model(
         params=params, lead_angle=lam, spacing=dphi, loaded_angle=big_phi, n_int=n_int,
@@ -133,4 +147,4 @@ def build_model(params: ModelParams) -> Model:
         max_ball_load=min((STATIC_RATING_PRESSURE / c.pressure_coefficient) ** 3
                           for c in (screw, nut)),
         section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
-        active=active)
+        active=active, drive=drive_constants(params, lam, f_p) if servo else None)

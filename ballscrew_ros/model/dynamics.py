@@ -10,6 +10,7 @@ import numpy as np
 
 from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.contact import ball_frames, contact_state
+from ballscrew_ros.model.drive import MOTOR, NUT
 from ballscrew_ros.model.shaft import shaft_stiffness
 
 
@@ -24,12 +25,26 @@ class DampingCoefficients:
 
 @dataclass(frozen=True)
 class AxisMatrices:
-    """M (diagonal), C (8×8) and K_s (diagonal) at one nut position ξ."""
+    """M (diagonal), C (n×n) and K_s (diagonal) at one nut position ξ; in servo mode also the
+    off-diagonal parts of M (the worktable's lead coupling m p) and of K_s (the torsion spring
+    between θ_m and θ_n), each n×n with a zero diagonal (None in kinematic mode)."""
 
     xi: float
     mass: np.ndarray
     damping: np.ndarray
     stiffness: np.ndarray
+    mass_coupling: np.ndarray | None = None
+    stiffness_coupling: np.ndarray | None = None
+
+    def full_mass(self) -> np.ndarray:
+        """M as an n×n matrix."""
+        m = np.diag(self.mass)
+        return m if self.mass_coupling is None else m + self.mass_coupling
+
+    def full_stiffness(self) -> np.ndarray:
+        """K_s as an n×n matrix."""
+        k = np.diag(self.stiffness)
+        return k if self.stiffness_coupling is None else k + self.stiffness_coupling
 
 
 def nut_axial_stiffness(model: Model) -> float:
@@ -76,7 +91,36 @@ def axis_matrices(model: Model, xi: float, damping: DampingCoefficients) -> Axis
         c[s_dof, w] -= c_i
         c[s_dof, s_dof] += 2.0 * c_i       # relative damper + shaft-to-ground damper
     c[6, 6] = c[7, 7] = damping.rotational
-    return AxisMatrices(xi=xi, mass=mass, damping=c, stiffness=stiffness)
+    if model.drive is None:
+        return AxisMatrices(xi=xi, mass=mass, damping=c, stiffness=stiffness)
+    return _with_drive(model, xi, mass, c, stiffness)
+
+
+def _with_drive(model: Model, xi: float, mass: np.ndarray, c8: np.ndarray,
+                stiffness: np.ndarray) -> AxisMatrices:
+    """The servo mode's 10×10 matrices (docs/model.md "Drive"): T = ½ m (p θ̇_n + ż_w)² adds
+    m p² to θ_n and m p between z_w and θ_n; k_θ(ξ) and c_c between θ_m and θ_n; c_v from θ_m
+    to ground."""
+    d = model.drive
+    assert d is not None
+    n = model.n_dof
+    p = d.lead_per_rad
+    m = model.params.geometry.table_mass
+    j_1, j_2 = d.inertias(xi)
+    k_t = d.torsional_stiffness(xi, model.params.geometry.screw_length)
+    mass = np.concatenate([mass, [j_1, j_2 + m * p * p]])
+    stiffness = np.concatenate([stiffness, [k_t, k_t]])
+    mass_coupling = np.zeros((n, n))
+    mass_coupling[2, NUT] = mass_coupling[NUT, 2] = m * p
+    stiffness_coupling = np.zeros((n, n))
+    stiffness_coupling[MOTOR, NUT] = stiffness_coupling[NUT, MOTOR] = -k_t
+    c = np.zeros((n, n))
+    c[:N_DOF, :N_DOF] = c8
+    c[MOTOR, MOTOR] = d.coupling_damping + d.viscous
+    c[NUT, NUT] = d.coupling_damping
+    c[MOTOR, NUT] = c[NUT, MOTOR] = -d.coupling_damping
+    return AxisMatrices(xi=xi, mass=mass, damping=c, stiffness=stiffness,
+                        mass_coupling=mass_coupling, stiffness_coupling=stiffness_coupling)
 
 
 def external_force(force: np.ndarray, amplitude: np.ndarray, excitation_phase: float,
@@ -86,4 +130,16 @@ def external_force(force: np.ndarray, amplitude: np.ndarray, excitation_phase: f
     f = np.zeros(N_DOF)
     f[0:3] = force + amplitude * math.sin(excitation_phase)
     f[2] -= table_mass * feed_acceleration
+    return f
+
+
+def drive_external_force(table_force: np.ndarray, lead_per_rad: float, motor_torque: float,
+                         friction: tuple[float, float]) -> np.ndarray:
+    """Servo mode's F_e (10): F_0 + A sin ωt on the worktable (no imposed feed motion, so no
+    −m a_feed), p F_z on θ_n (F_z does work on Z = Z_0 + p θ_n + z_w), the motor torque and the
+    friction torques (model.drive.friction_torques) on θ_m and θ_n."""
+    f = np.zeros(N_DOF + 2)
+    f[0:3] = table_force
+    f[MOTOR] = motor_torque + friction[0]
+    f[NUT] = lead_per_rad * table_force[2] + friction[1]
     return f

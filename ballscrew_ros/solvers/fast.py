@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ballscrew_ros.model.build import DOF_NAMES, N_DOF, Model
+from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.dynamics import AxisMatrices
 from ballscrew_ros.solvers.backend import ContactSummary
 from ballscrew_ros.solvers.errors import ConvergenceError
@@ -51,10 +51,13 @@ _JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
 # -- constants of the model in one float array (index names) -------------------------------------
 (_SPACING, _LOADED, _TRANS, _C_LAM, _S_LAM, _C_A0, _S_A0, _PITCH_R, _GROOVE_OFF, _LEAD, _RADIUS0,
  _A0, _K_HERTZ, _OMEGA_GAIN, _OMEGA_SHAPE, _TABLE_MASS, _PRELOAD, _BETA, _GAMMA, _TOL_Q, _TOL_R,
- _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD, _ALPHA0) = range(27)
-_N_GEO = 27
-# integer settings
-_MAX_IT, _REFRESH = range(2)
+ _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD, _ALPHA0,
+ # the drive (servo mode, model/drive.py): p, T_p, 1/η − 1, T_c, ω_ε
+ _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH) = range(32)
+_N_GEO = 32
+# integer settings (_SERVO: 1 in servo mode, 10 DOFs with the drive's couplings)
+_MAX_IT, _REFRESH, _SERVO = range(3)
+_MOTOR, _NUT = 8, 9
 # per-slot constants (rows of `slots`): iΔφ, cos iΔφ, sin iΔφ, s_η,
 # z_η0 + (r_s − r_b) s_η sin α0 cos λ, (r_s − r_b) s_η sin α0, section (0 L, 1 R)
 _SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC = range(7)
@@ -65,10 +68,10 @@ _SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC = range(7)
 _N_FR = 12
 # per-ball results at one q (`balls`): n̂_r, n̂_b, Q, k_n, Q/A
 _BL_NR, _BL_NB, _BL_Q, _BL_KN, _BL_QA = range(5)
-# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed) and q, v, a rows
-_T, _PHASE, _EXC, _TRAVEL, _VFEED = range(5)
-# load: F_0 (3), A (3), ω, a_feed
-_OMEGA, _FEED_ACC = 6, 7
+# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed, F_c,z) and q, v, a rows
+_T, _PHASE, _EXC, _TRAVEL, _VFEED, _AXIAL = range(6)
+# load: F_0 (3), A (3), ω, a_feed, motor torque
+_OMEGA, _FEED_ACC, _TORQUE = 6, 7, 8
 # error report: t, dt, residual, last |Δq|
 _ERR_T, _ERR_DT, _ERR_R, _ERR_STEP = range(4)
 
@@ -221,16 +224,17 @@ def _add_tangent(frames, n, balls, jac) -> None:
 
 @njit(**_JIT)
 def _ldl(jac, factor) -> None:
-    """J = L D Lᵀ, 8×8 (fixed loop lengths, unrolled): factor holds L below the diagonal, 1/D
-    on it and L D above it (factor[j, i] = L_ij D_j). An inactive DOF has a unit row and column
-    in jac, which leaves the rest as the reference's solve on the active submatrix."""
-    for j in range(N_DOF):
+    """J = L D Lᵀ, n×n (8 or 10): factor holds L below the diagonal, 1/D on it and L D above
+    it (factor[j, i] = L_ij D_j). An inactive DOF has a unit row and column in jac, which
+    leaves the rest as the reference's solve on the active submatrix."""
+    n = jac.shape[0]
+    for j in range(n):
         d = jac[j, j]
         for k in range(j):
             d -= factor[j, k] * factor[k, j]
         inv_d = 1.0 / d
         factor[j, j] = inv_d
-        for i in range(j + 1, N_DOF):
+        for i in range(j + 1, n):
             x = jac[i, j]
             for k in range(j):
                 x -= factor[i, k] * factor[k, j]
@@ -241,18 +245,30 @@ def _ldl(jac, factor) -> None:
 @njit(**_JIT)
 def _solve(factor, rhs) -> None:
     """rhs ← (L D Lᵀ)⁻¹ rhs, in place."""
-    for i in range(N_DOF):
+    n = rhs.size
+    for i in range(n):
         x = rhs[i]
         for k in range(i):
             x -= factor[i, k] * rhs[k]
         rhs[i] = x
-    for i in range(N_DOF):
+    for i in range(n):
         rhs[i] *= factor[i, i]
-    for i in range(N_DOF - 1, -1, -1):
+    for i in range(n - 1, -1, -1):
         x = rhs[i]
-        for k in range(i + 1, N_DOF):
+        for k in range(i + 1, n):
             x -= factor[k, i] * rhs[k]
         rhs[i] = x
+
+
+@njit(fastmath=False, **_JIT)
+def _drive_kinematics(dt, scal, qva, load, geo, out_scal) -> None:
+    """newmark.drive_step_loads' phases, in strict arithmetic like _kinematics: θ_m advances
+    with the feed p θ̇_n of the step's start (travel and v_feed follow at acceptance)."""
+    v_start = geo[_P] * qva[1, _NUT]
+    omega_m = geo[_OMEGA_GAIN] * (2.0 * math.pi * v_start / geo[_LEAD]) * geo[_OMEGA_SHAPE]
+    out_scal[_T] = scal[_T] + dt
+    out_scal[_PHASE] = scal[_PHASE] + omega_m * dt
+    out_scal[_EXC] = scal[_EXC] + load[_OMEGA] * dt
 
 
 @njit(fastmath=False, **_JIT)
@@ -270,53 +286,78 @@ def _kinematics(dt, scal, load, geo, out_scal) -> None:
 
 
 @njit(**_JIT)
-def _newton_matrix(dt, beta, gamma, mass, damp, stiff, jac) -> None:
-    """jac = M/(βΔt²) + γC/(βΔt) + K_s, the constant part of the Newton matrix."""
-    for i in range(N_DOF):
-        for k in range(N_DOF):
+def _newton_matrix(dt, beta, gamma, mass, damp, stiff, mass_c, stiff_c, servo, jac) -> None:
+    """jac = M/(βΔt²) + γC/(βΔt) + K_s, the constant part of the Newton matrix (with the
+    off-diagonal M and K_s of the drive in servo mode)."""
+    n = mass.size
+    for i in range(n):
+        for k in range(n):
             jac[i, k] = gamma / (beta * dt) * damp[i, k]
+            if servo:
+                jac[i, k] += mass_c[i, k] / (beta * dt * dt) + stiff_c[i, k]
         jac[i, i] += mass[i] / (beta * dt * dt) + stiff[i]
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, frames,
-                 balls, force, jac, factor, out_scal, out_qva, resid, err, kept) -> int:
+def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, mass_c,
+                 stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
+                 kept) -> int:
     """One step n → n+1 of newmark._newton_step into out_*: the corrections made, or FAILED
     (FAILED_KEPT if it started on a kept factor, so a fresh one may still converge).
 
     ``kept`` (factor age in steps, its dt) carries the kept Newton factor between steps when
     ints[_REFRESH] > 0; kept[0] < 0 means none is kept."""
     beta, gamma = geo[_BETA], geo[_GAMMA]
-    max_it, refresh = ints[_MAX_IT], ints[_REFRESH]
-    _kinematics(dt, scal, load, geo, out_scal)
-    # external_force: F_0 + A sin ωt − m a_feed e_z on the worktable
-    sin_exc = math.sin(out_scal[_EXC])
-    f_e = (load[0] + load[3] * sin_exc, load[1] + load[4] * sin_exc,
-           load[2] + load[5] * sin_exc - geo[_TABLE_MASS] * load[_FEED_ACC])
+    max_it, refresh, servo = ints[_MAX_IT], ints[_REFRESH], ints[_SERVO] != 0
+    n_dof = mass.size
+    sin_exc = 0.0
+    if servo:
+        _drive_kinematics(dt, scal, qva, load, geo, out_scal)
+        sin_exc = math.sin(out_scal[_EXC])
+        # drive_external_force with friction_torques of the start state
+        f_e[0] = load[0] + load[3] * sin_exc
+        f_e[1] = load[1] + load[4] * sin_exc
+        f_e[2] = load[2] + load[5] * sin_exc
+        s_m = math.tanh(qva[1, _MOTOR] / geo[_SMOOTH])
+        s_n = math.tanh(qva[1, _NUT] / geo[_SMOOTH])
+        at_nut = geo[_DRAG] + abs(scal[_AXIAL]) * geo[_P] * geo[_EFF_LOSS]
+        f_e[_MOTOR] = load[_TORQUE] + -geo[_COULOMB] * s_m
+        f_e[_NUT] = geo[_P] * f_e[2] + -at_nut * s_n
+    else:
+        _kinematics(dt, scal, load, geo, out_scal)
+        # external_force: F_0 + A sin ωt − m a_feed e_z on the worktable
+        sin_exc = math.sin(out_scal[_EXC])
+        f_e[0] = load[0] + load[3] * sin_exc
+        f_e[1] = load[1] + load[4] * sin_exc
+        f_e[2] = load[2] + load[5] * sin_exc - geo[_TABLE_MASS] * load[_FEED_ACC]
     tol_r = geo[_TOL_R] * (geo[_PRELOAD] + (abs(f_e[0]) + abs(f_e[1]) + abs(f_e[2])))
     _frames(geo, slots, out_scal[_PHASE], frames)
     n = slots.shape[1]
     q_n, v_n, a_n = qva[0], qva[1], qva[2]
     q, v, a = out_qva[0], out_qva[1], out_qva[2]
-    for i in range(N_DOF):
+    for i in range(n_dof):
         q[i] = (q_n[i] + dt * v_n[i] + 0.5 * dt * dt * a_n[i]) if active[i] else 0.0
     step = np.inf
     r_max = 0.0
     fresh = refresh == 0 or kept[0] < 0 or kept[0] >= refresh or kept[1] != dt
     started_kept = not fresh
     for it in range(max_it + 1):
-        for i in range(N_DOF):
+        for i in range(n_dof):
             a[i] = (q[i] - q_n[i] - dt * v_n[i]) / (beta * dt * dt) - (0.5 / beta - 1.0) * a_n[i]
             v[i] = v_n[i] + dt * ((1.0 - gamma) * a_n[i] + gamma * a[i])
         _contact_force(geo, frames, n, q, balls, force)
         # R = M a + C v + K_s q − F_c − F_e on the active DOFs (0 elsewhere); NaN counts
         r_max = 0.0
         bad = False
-        for i in range(N_DOF):
+        for i in range(n_dof):
             cv = 0.0
-            for k in range(N_DOF):
+            for k in range(n_dof):
                 cv += damp[i, k] * v[k]
-            r = mass[i] * a[i] + cv + stiff[i] * q[i] - force[i] - (f_e[i] if i < 3 else 0.0)
+            if servo:
+                for k in range(n_dof):
+                    cv += mass_c[i, k] * a[k] + stiff_c[i, k] * q[k]
+            r = mass[i] * a[i] + cv + stiff[i] * q[i] - force[i] - (
+                f_e[i] if (i < 3 or servo) else 0.0)
             r = r if active[i] else 0.0
             resid[i] = r
             bad |= r != r
@@ -324,21 +365,25 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stif
         if bad:
             r_max = np.nan
         if (step < geo[_TOL_Q] or it == 0) and r_max <= tol_r:
-            for i in range(N_DOF):
+            for i in range(n_dof):
                 if not active[i]:
                     a[i] = 0.0
                     v[i] = 0.0
+            if servo:
+                out_scal[_TRAVEL] = geo[_P] * q[_NUT]
+                out_scal[_VFEED] = geo[_P] * v[_NUT]
+                out_scal[_AXIAL] = force[2]
             if refresh > 0 and kept[0] >= 0:
                 kept[0] += 1
             return it
         if it == max_it:
             break
         if fresh:
-            _newton_matrix(dt, beta, gamma, mass, damp, stiff, jac)
+            _newton_matrix(dt, beta, gamma, mass, damp, stiff, mass_c, stiff_c, servo, jac)
             _add_tangent(frames, n, balls, jac)
-            for i in range(N_DOF):
+            for i in range(n_dof):
                 if not active[i]:
-                    for k in range(N_DOF):
+                    for k in range(n_dof):
                         jac[i, k] = jac[k, i] = 0.0
                     jac[i, i] = 1.0
             _ldl(jac, factor)
@@ -348,7 +393,7 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stif
         _solve(factor, resid)
         step = 0.0
         bad = False
-        for i in range(N_DOF):
+        for i in range(n_dof):
             q[i] -= resid[i]
             bad |= resid[i] != resid[i]
             step = max(step, abs(resid[i]))
@@ -360,8 +405,9 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stif
 
 
 @njit(**_JIT)
-def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, frames,
-             balls, force, jac, factor, out_scal, out_qva, resid, err, kept, stack):
+def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, mass_c,
+             stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
+             kept, stack):
     """n_steps steps with substep halving (newmark.newmark_step); (status, Newton iterations).
 
     On NOT_CONVERGED, scal/qva hold the last accepted state and out_qva[0] the last iterate."""
@@ -373,19 +419,19 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp,
             depth -= 1
             h = stack[depth]
             it = _newton_step(h, scal, qva, load, geo, ints, slots, active, mass, damp, stiff,
-                              frames, balls, force, jac, factor, out_scal, out_qva,
-                              resid, err, kept)
+                              mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
+                              out_scal, out_qva, resid, err, kept)
             if it == FAILED_KEPT:
                 # the kept factor was stale: retry with a fresh one before halving
                 it = _newton_step(h, scal, qva, load, geo, ints, slots, active, mass, damp,
-                                  stiff, frames, balls, force, jac, factor, out_scal, out_qva,
-                                  resid, err, kept)
+                                  stiff, mass_c, stiff_c, frames, balls, force, f_e, jac,
+                                  factor, out_scal, out_qva, resid, err, kept)
             if it >= 0:
                 # accept (element by element: a whole-array copy may allocate)
                 for i in range(scal.size):
                     scal[i] = out_scal[i]
                 for r in range(3):
-                    for i in range(N_DOF):
+                    for i in range(qva.shape[1]):
                         qva[r, i] = out_qva[r, i]
                 iters += it
                 continue
@@ -457,7 +503,11 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         angle, np.cos(angle), np.sin(angle), model.section_sign,
         model.section_start + off_b * math.cos(model.lead_angle), off_b,
         np.concatenate([np.zeros(n), np.ones(n)])]))
-    ints = np.array([ip.max_iterations, 0], dtype=np.int64)
+    d = model.drive
+    if d is not None:
+        geo[_P], geo[_DRAG], geo[_EFF_LOSS] = d.lead_per_rad, d.preload_drag, d.efficiency_loss
+        geo[_COULOMB], geo[_SMOOTH] = d.coulomb, d.smoothing
+    ints = np.array([ip.max_iterations, 0, 0 if d is None else 1], dtype=np.int64)
     return geo, ints, slots
 
 
@@ -487,15 +537,17 @@ class FastBackend:
         self._active = model.active.copy()
         self._ints[_REFRESH] = tangent_refresh
         n_balls = self._slots.shape[1]
+        n = model.n_dof
         self._frames = constant_frames(self._geo, self._slots)
         self._balls = np.zeros((5, n_balls))
-        self._force = np.zeros(N_DOF)
-        self._jac = np.zeros((N_DOF, N_DOF))
-        self._factor = np.zeros((N_DOF, N_DOF))
-        self._scal, self._out_scal = np.zeros(5), np.zeros(5)
-        self._qva, self._out_qva = np.zeros((3, N_DOF)), np.zeros((3, N_DOF))
-        self._resid = np.zeros(N_DOF)
-        self._load = np.zeros(8)
+        self._force = np.zeros(n)        # F_c; the drive DOFs' entries stay 0
+        self._f_e = np.zeros(n)
+        self._jac = np.zeros((n, n))
+        self._factor = np.zeros((n, n))
+        self._scal, self._out_scal = np.zeros(6), np.zeros(6)
+        self._qva, self._out_qva = np.zeros((3, n)), np.zeros((3, n))
+        self._resid = np.zeros(n)
+        self._load = np.zeros(9)
         self._err = np.zeros(4)
         self._kept = np.array([-1.0, 0.0])
         self._stack = np.zeros(model.params.integrator.max_halvings + 2)
@@ -509,33 +561,39 @@ class FastBackend:
         """n_steps Newmark–Newton steps in one compiled call."""
         if state is not self._returned:   # else the work arrays hold it already (the usual)
             self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
-                             state.feed_velocity)
+                             state.feed_velocity, state.axial_force)
             self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
         self._returned = None             # the work arrays change now
         self._load[0:3], self._load[3:6] = load.force, load.amplitude
         self._load[_OMEGA], self._load[_FEED_ACC] = load.omega, load.feed_acceleration
+        self._load[_TORQUE] = load.motor_torque
         if matrices is not self._kept_for:            # new M, C, K_s: no kept factor
             self._kept[0], self._kept_for = -1.0, matrices
+            n = self.model.n_dof
             self._mck = tuple(np.ascontiguousarray(m, float) for m in (
-                matrices.mass, matrices.damping, matrices.stiffness))
+                matrices.mass, matrices.damping, matrices.stiffness,
+                np.zeros((n, n)) if matrices.mass_coupling is None else matrices.mass_coupling,
+                np.zeros((n, n)) if matrices.stiffness_coupling is None
+                else matrices.stiffness_coupling))
         status, iters = _advance(
             int(n_steps), float(dt), self._scal, self._qva, self._load, self._geo, self._ints,
             self._slots, self._active, *self._mck, self._frames, self._balls, self._force,
-            self._jac, self._factor, self._out_scal, self._out_qva, self._resid, self._err,
-            self._kept, self._stack)
+            self._f_e, self._jac, self._factor, self._out_scal, self._out_qva, self._resid,
+            self._err, self._kept, self._stack)
         if status != OK:
             raise ConvergenceError(self._failure_message())
         s = self._scal
         self._returned = IntegratorState(
             t=float(s[_T]), q=self._qva[0].copy(), v=self._qva[1].copy(), a=self._qva[2].copy(),
             ball_phase=float(s[_PHASE]), excitation_phase=float(s[_EXC]),
-            travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]))
+            travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]),
+            axial_force=float(s[_AXIAL]))
         return self._returned, int(iters)
 
     def _failure_message(self) -> str:
         """newmark._newton_step's message, from the kernel's error report."""
         e = self._err
-        names = ", ".join(f"{n}={x:.6g}" for n, x in zip(DOF_NAMES, self._out_qva[0]))
+        names = ", ".join(f"{n}={x:.6g}" for n, x in zip(self.model.dof_names, self._out_qva[0]))
         return (f"Newton did not converge at t = {e[_ERR_T]:.9g} s (dt = {e[_ERR_DT]:.3g} s) "
                 f"after {int(self._ints[_MAX_IT])} iterations: residual {e[_ERR_R]:.3g} N, "
                 f"last |Δq| {e[_ERR_STEP]:.3g} m; state {names}")
@@ -545,7 +603,8 @@ class FastBackend:
         """F_c (8,) and, if asked, K_t (8, 8) at q and θ_m (new arrays), compiled."""
         _force_tangent(self._geo, self._slots, np.ascontiguousarray(q, float), float(ball_phase),
                        self._frames, self._balls, self._force, self._jac, with_tangent)
-        return self._force.copy(), (self._jac.copy() if with_tangent else None)
+        return (self._force[:N_DOF].copy(),
+                self._jac[:N_DOF, :N_DOF].copy() if with_tangent else None)
 
     def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
         """Contact resultants at q and θ_m (backend.ReferenceBackend.contact, compiled)."""
@@ -553,7 +612,7 @@ class FastBackend:
                          float(ball_phase), self._frames, self._balls, self._force,
                          self._sections)
         sec = self._sections
-        return ContactSummary(force=self._force.copy(),
+        return ContactSummary(force=self._force[:N_DOF].copy(),
                               loaded_balls=(int(sec[0, 0]), int(sec[0, 1])),
                               axial_load=(float(sec[1, 0]), float(sec[1, 1])),
                               mean_contact_angle=(float(sec[2, 0]), float(sec[2, 1])))
