@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.axis.cascade import FEEDBACKS, CascadeSettings
 from ballscrew_ros.params import ParameterError, load_params
 from ballscrew_ros.schema import Spec, check_value
 from ballscrew_ros.servo import ProfileLimits
@@ -101,6 +102,23 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
         unit="m/s^2", change=RUN_TIME),
     "servo.max_jerk": _p(float, "planned motion jerk [{unit}]", 1e-3, 1e6, unit="m/s^3",
                          change=RUN_TIME),
+    # the drive's cascade servo (drive.model = servo; axis/cascade.py): fixed at the start
+    "servo.kv": _p(float, "position loop gain K_v [{unit}] (16.67 = 1 (m/min)/mm)", 0.01, 1000.0,
+                   unit="1/s"),
+    "servo.velocity_gain": _p(float, "velocity loop proportional gain K_p [{unit}]", 1e-6, 1e4,
+                              unit="N m s/rad"),
+    "servo.velocity_integral_time": _p(float, "velocity loop integral time T_i [{unit}]; "
+                                       "0 = no integral action", 0.0, 10.0, unit="s"),
+    "servo.current_loop_bandwidth": _p(float, "torque (current) loop bandwidth, a first-order "
+                                       "lag [{unit}]", 1.0, 1e5, unit="Hz"),
+    "servo.velocity_feedforward": _p(float, "velocity feedforward of the position loop (0-1)",
+                                     0.0, 1.0),
+    "servo.acceleration_feedforward": _p(float, "torque feedforward J_total a/p (0-1)", 0.0,
+                                         1.0),
+    "servo.feedback": _p(str, "position feedback: {choices} (semi-closed | full-closed loop)",
+                         choices=FEEDBACKS),
+    "servo.cycle": _p(float, "drive sample time [{unit}]; a multiple of model.integrator.dt "
+                      "dividing the output period", 1e-6, 0.01, unit="s"),
     "limits.max_force": _p(float, "largest accepted force component [{unit}]", 0.0, 1e6,
                            unit="N", change=RUN_TIME),
     "command_timeout": _p(float, "ramp to 0 without a fresh cmd_vel [{unit} model time]; 0 = off",
@@ -133,6 +151,10 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "foxglove.address": _p(str, "address the live view binds to (127.0.0.1: this machine only)"),
     "model_params_file": _p(str, "model parameter YAML (partial tree); empty = shipped defaults"),
 }
+
+#: the servo.* names of the cascade servo (CascadeSettings' fields)
+CASCADE_KEYS = ("kv", "velocity_gain", "velocity_integral_time", "current_loop_bandwidth",
+                "velocity_feedforward", "acceleration_feedforward", "feedback", "cycle")
 
 #: parameters that may change while the node runs, as one checked set of settings
 RUNTIME = tuple(name for name, p in NODE_PARAMETERS.items() if p.change == RUN_TIME)
@@ -253,6 +275,22 @@ def node_defaults() -> dict[str, Any]:
     """The node's default parameter values (the shipped config/feed_axis.yaml), by name: a
     copy, the file is read once."""
     return copy.deepcopy(_shipped_defaults())
+
+
+def default_cascade(overrides: Mapping[str, Any] | None = None) -> CascadeSettings:
+    """The node's default cascade servo settings (servo.*), for offline runs too; ``overrides``
+    ``{"servo.kv": 30, …}`` (a --set value may be text) are checked like node parameters."""
+    d = node_defaults()
+    values = {name: d[f"servo.{name}"] for name in CASCADE_KEYS}
+    for dotted, value in (overrides or {}).items():
+        name = dotted.removeprefix("servo.")
+        if name not in CASCADE_KEYS:
+            raise ValueError(f"{dotted}: not a cascade servo setting (known: "
+                             f"{', '.join('servo.' + k for k in CASCADE_KEYS)})")
+        p = NODE_PARAMETERS[f"servo.{name}"]
+        values[name] = check_value(f"servo.{name}", p.kind, p.spec, value, ValueError,
+                                   parse_text=True)
+    return CascadeSettings(**values)
 
 
 @functools.cache

@@ -14,16 +14,19 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ballscrew_ros.axis.cascade import CascadeServo, CascadeSettings, DriveOutput
 from ballscrew_ros.model.build import N_DOF, build_model
+from ballscrew_ros.model.drive import MOTOR, NUT
 from ballscrew_ros.model.dynamics import (
     DampingCoefficients,
     axis_matrices,
     damping_coefficients,
+    drive_external_force,
     external_force,
 )
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
-from ballscrew_ros.node_settings import default_profile, node_defaults
+from ballscrew_ros.node_settings import default_cascade, default_profile, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import StepBackend, make_backend
@@ -56,6 +59,12 @@ class Samples:
     #: bit 0 speed, 1 travel, 2 timeout
     limited: np.ndarray = field(default_factory=lambda: np.zeros(0))
     setpoint: np.ndarray = field(default_factory=lambda: np.zeros(0))  # commanded position [m]
+    # the drive (servo mode; in kinematic mode the rigid screw's angle and speed, torque 0)
+    motor_angle: np.ndarray = field(default_factory=lambda: np.zeros(0))     # θ_m [rad]
+    motor_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))  # θ̇_m [rad/s]
+    motor_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))    # [N m]
+    velocity_error: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ω* − ω [rad/s]
+    torque_saturated: np.ndarray = field(default_factory=lambda: np.zeros(0))  # 1 = at the limit
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -85,7 +94,7 @@ def _row_shapes() -> dict[str, tuple[int, ...]]:
     return {f.name: getattr(blank, f.name).shape[1:] for f in fields(Samples)}
 
 
-VELOCITY, POSITION, TRAJECTORY = "velocity", "position", "trajectory"
+VELOCITY, POSITION, TRAJECTORY, TORQUE = "velocity", "position", "trajectory", "torque"
 
 
 @dataclass(frozen=True)
@@ -97,7 +106,9 @@ class AxisCommand:
     - ``position``: move the nut to ``position`` [m from the fixed end], arriving at
       ``target_velocity`` [m/s] (0 for a stop; a joint_commands stream sets it), with the
       jerk-, acceleration- and velocity-limited profile (ruckig, ``limits.profile``);
-    - ``trajectory``: follow ``trajectory`` (times from ``trajectory_start``, model time [s]).
+    - ``trajectory``: follow ``trajectory`` (times from ``trajectory_start``, model time [s]);
+    - ``torque`` (servo mode only): the motor torque ``torque`` [N m], bypassing the loops,
+      within drive.torque_limit; the travel guard still stops the axis inside the soft limits.
     """
 
     feed_velocity: float = 0.0
@@ -109,6 +120,7 @@ class AxisCommand:
     target_velocity: float = 0.0
     trajectory: tuple[TrajectoryPoint, ...] = ()
     trajectory_start: float = 0.0
+    torque: float = 0.0
 
     def check(self) -> None:
         """ValueError naming a value that is not finite, a negative ω or an unknown mode."""
@@ -116,15 +128,16 @@ class AxisCommand:
                             ("position", self.position),
                             ("target_velocity", self.target_velocity),
                             ("trajectory_start", self.trajectory_start),
+                            ("torque", self.torque),
                             *((f"force[{i}]", x) for i, x in enumerate(self.force)),
                             *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude))):
             if not math.isfinite(value):
                 raise ValueError(f"command {name} = {value!r} is not finite")
         if self.omega < 0:
             raise ValueError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
-        if self.mode not in (VELOCITY, POSITION, TRAJECTORY):
+        if self.mode not in (VELOCITY, POSITION, TRAJECTORY, TORQUE):
             raise ValueError(f"command mode = {self.mode!r} is not one of {VELOCITY}, "
-                             f"{POSITION}, {TRAJECTORY}")
+                             f"{POSITION}, {TRAJECTORY}, {TORQUE}")
 
 
 #: the command before the initial one is set (so the first set_command sees a change)
@@ -159,12 +172,18 @@ class Session:
     far the nut travels (the paper's assumption); by default ξ follows the travel.
     ``axial_weight`` [N] is a constant force along z on the worktable on top of the command's
     F_0: the table weight m·g_z of a vertical axis (the node's ``axis.gravity_axial``).
+
+    With ``drive.model = servo`` the motor drives: the commands make a set-point stream (the
+    same velocity ramp, ruckig profile and trajectories, run on the set-point's own state) that
+    the cascade servo (axis/cascade.py, ``cascade``: default the node's servo.*) follows at its
+    cycle, and the nut travel is the screw's rotation at the nut.
     """
 
     def __init__(self, params: ModelParams, *, position: float = 0.5,
                  output_period: float = 1e-3, limits: ServoLimits | None = None,
                  backend: str = "auto", command: AxisCommand = AxisCommand(),
-                 fixed_position: bool = False, axial_weight: float = 0.0) -> None:
+                 fixed_position: bool = False, axial_weight: float = 0.0,
+                 cascade: CascadeSettings | None = None) -> None:
         if not 0.0 < position < 1.0:
             raise ParameterError(f"position (ξ) = {position:g} is out of range (0, 1)")
         dt = params.integrator.dt
@@ -188,7 +207,32 @@ class Session:
         self.weight = np.array([0.0, 0.0, float(axial_weight)])
         self.profile = PositionProfile(self.output_period)
         self.lookahead = max(1, round(LOOKAHEAD / self.output_period)) * self.output_period
+        self.cascade: CascadeServo | None = None
+        if self.model.drive is not None:
+            self.cascade = self._make_cascade(cascade or default_cascade())
+        elif cascade is not None:
+            raise ParameterError("servo settings given, but drive.model is kinematic (set "
+                                 "drive.model=servo)")
         self.reset()
+
+    def _make_cascade(self, settings: CascadeSettings) -> CascadeServo:
+        """The drive's cascade; its cycle a whole number of Newmark steps dividing the period."""
+        dt = self.params.integrator.dt
+        steps = settings.cycle / dt
+        per_period = self.output_period / settings.cycle
+        if (round(steps) < 1 or abs(steps - round(steps)) > 1e-6 * steps
+                or abs(per_period - round(per_period)) > 1e-6 * per_period):
+            raise ParameterError(
+                f"servo.cycle = {settings.cycle:g} s must be a whole multiple of "
+                f"integrator.dt = {dt:g} s and divide the output period "
+                f"{self.output_period:g} s")
+        self.steps_per_cycle = int(round(steps))
+        self.cycles_per_output = int(round(per_period))
+        drive = self.model.drive
+        assert drive is not None
+        return CascadeServo(settings, drive.lead_per_rad,
+                            drive.total_inertia(self.params.geometry.table_mass),
+                            drive.torque_limit)
 
     # -- state ------------------------------------------------------------------------------
     def reset(self) -> None:
@@ -198,17 +242,43 @@ class Session:
         self.held_acceleration = 0.0           # the feed acceleration of the last period
         self._trajectory: Trajectory | None = None
         self.matrices = axis_matrices(self.model, self.start_position, self.damping)
-        f_e = external_force(np.array(self._initial_command.force) + self.weight, np.zeros(3),
-                             0.0, 0.0, self.params.geometry.table_mass)
-        q0 = static_equilibrium(self.model, self.matrices, f_e).q
-        v0 = np.zeros(N_DOF)
-        a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
-        start_velocity = (self._initial_command.feed_velocity
-                          if self._initial_command.mode == VELOCITY else 0.0)
-        self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
-                                     excitation_phase=0.0, travel=0.0,
-                                     feed_velocity=start_velocity)
+        self.limit_stop = False                # servo torque mode: the travel guard took over
+        if self.cascade is not None:
+            self._reset_drive()
+        else:
+            f_e = external_force(np.array(self._initial_command.force) + self.weight,
+                                 np.zeros(3), 0.0, 0.0, self.params.geometry.table_mass)
+            q0 = static_equilibrium(self.model, self.matrices, f_e).q
+            v0 = np.zeros(N_DOF)
+            a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
+            start_velocity = (self._initial_command.feed_velocity
+                              if self._initial_command.mode == VELOCITY else 0.0)
+            self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
+                                         excitation_phase=0.0, travel=0.0,
+                                         feed_velocity=start_velocity)
+        # the set-point stream's own state (servo mode; kinematic mode: the nominal motion)
+        self.reference_position = self.start_position * self.params.geometry.screw_length
+        self.reference_velocity = 0.0
         self.set_command(self._initial_command, velocity_fresh=False)
+
+    def _reset_drive(self) -> None:
+        """Servo mode's start: at rest in the static equilibrium under the initial load with the
+        motor held at θ_m = 0 by its holding torque (the screw twisted by p F_z), the cascade
+        preset to that torque."""
+        drive, cascade = self.model.drive, self.cascade
+        assert drive is not None and cascade is not None
+        table = np.array(self._initial_command.force) + self.weight
+        f_e = drive_external_force(table, drive.lead_per_rad, 0.0, (0.0, 0.0))
+        q0 = static_equilibrium(self.model, self.matrices, f_e).q
+        holding = float((self.matrices.full_stiffness() @ q0)[MOTOR])
+        f_e[MOTOR] = holding
+        v0 = np.zeros(self.model.n_dof)
+        a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
+        contact = self.backend.contact(q0, 0.0)
+        self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
+                                     excitation_phase=0.0, travel=drive.lead_per_rad * q0[NUT],
+                                     feed_velocity=0.0, axial_force=float(contact.force[2]))
+        cascade.preset(holding)
 
     @property
     def t(self) -> float:
@@ -251,18 +321,38 @@ class Session:
             self._trajectory = Trajectory(command.trajectory, self.state.t,
                                           (self.feed_position, self.state.feed_velocity,
                                            self.held_acceleration))
+        if command.mode == TORQUE and self.cascade is None:
+            raise ValueError("torque commands need drive.model = servo (the kinematic axis has "
+                             "no motor)")
         if command.mode != VELOCITY and self.command.mode == VELOCITY:
             self.profile.acceleration = self.held_acceleration
+        if self.cascade is not None and command.mode != self.command.mode:
+            # the set-point stream starts where the position loop sees the axis (no jump)
+            self.reference_position = self._position_feedback()
+            self.reference_velocity = self.state.feed_velocity
+        if not (command.mode == TORQUE and self.limit_stop and self._toward_limit(command)):
+            self.limit_stop = False
         self.command = command
         if velocity_fresh:
             self.command_time = self.state.t
 
+    @property
+    def joint_position(self) -> float:
+        """The worktable's position as joint_states reports it: nut position + z_w [m]."""
+        return self.nut_position + float(self.state.q[2])
+
     def _motion(self) -> tuple[float, float, int]:
         """The feed acceleration over the next period, the set-point at its end (NaN in velocity
-        mode: the nominal nut position) and the limit bits (Samples.limited)."""
+        mode: the nominal nut position) and the limit bits (Samples.limited). Kinematic mode:
+        of the nut's imposed motion; servo mode: of the set-point stream's own state."""
         state, period, lim = self.state, self.output_period, self.limits
         c = self.command
-        p, v = self.feed_position, state.feed_velocity
+        if self.cascade is None:
+            p, v = self.feed_position, state.feed_velocity
+        else:
+            p, v = self.reference_position, self.reference_velocity
+        if c.mode == TORQUE:
+            return 0.0, math.nan, 0
         if c.mode == VELOCITY:
             d = feed_acceleration(lim, c.feed_velocity, state.t - self.command_time, v,
                                   self.nut_position, period)
@@ -291,6 +381,8 @@ class Session:
             out = Samples.empty(n_outputs)
         elif len(out) != n_outputs:
             raise ValueError(f"out has {len(out)} rows, not n_outputs = {n_outputs}")
+        if self.cascade is not None:
+            return self._advance_drive(n_outputs, out)
         dt = self.params.integrator.dt
         force = np.array(self.command.force, dtype=float) + self.weight
         amplitude = np.array(self.command.amplitude, dtype=float)
@@ -319,4 +411,116 @@ class Session:
             out.external_force[row] = force + amplitude * math.sin(state.excitation_phase)
             out.limited[row] = limited
             out.setpoint[row] = self.nut_position if math.isnan(setpoint) else setpoint
+            lead = self.params.geometry.lead / (2.0 * math.pi)
+            out.motor_angle[row] = state.travel / lead
+            out.motor_velocity[row] = state.feed_velocity / lead
         return out
+
+    # -- servo mode -------------------------------------------------------------------------
+    def _toward_limit(self, command: AxisCommand) -> bool:
+        """Whether a torque command pushes toward the soft limit nearer the axis."""
+        lim = self.limits
+        nearer_max = lim.travel_max - self.joint_position < self.joint_position - lim.travel_min
+        return (command.torque > 0.0) == nearer_max
+
+    def _position_feedback(self) -> float:
+        """The position loop's feedback [m]: the motor encoder (p θ_m, semi-closed loop) or the
+        linear scale on the worktable (full-closed loop)."""
+        assert self.cascade is not None and self.model.drive is not None
+        if self.cascade.settings.feedback == "linear_scale":
+            return self.joint_position
+        return (self.start_position * self.params.geometry.screw_length
+                + self.model.drive.lead_per_rad * float(self.state.q[MOTOR]))
+
+    def _drive_cycle(self, x_ref: float, v_ref: float, a_ref: float) -> DriveOutput:
+        """One cycle of the cascade in the command's mode."""
+        cascade = self.cascade
+        assert cascade is not None and self.model.drive is not None
+        speed = float(self.state.v[MOTOR])
+        lead = self.model.drive.lead_per_rad
+        if self.command.mode == TORQUE and not self.limit_stop:
+            return cascade.torque_step(self.command.torque)
+        if self.command.mode in (VELOCITY, TORQUE):
+            return cascade.velocity_step(v_ref / lead, a_ref, speed)
+        return cascade.position_step(x_ref, v_ref, a_ref, self._position_feedback(), speed)
+
+    def _torque_guard(self) -> None:
+        """Torque mode's travel guard: the limit switch of a real axis. When the acceleration
+        the torque would give (p T / J_total) could not stop inside the soft limits, the drive
+        takes over with its velocity loop and brakes (the set-point ramps from the axis' speed
+        to 0 at limits.max_acceleration); it stays so while the torque pushes that way."""
+        drive, cascade = self.model.drive, self.cascade
+        assert drive is not None and cascade is not None
+        if self.command.mode != TORQUE or self.limit_stop:
+            return
+        accel = drive.lead_per_rad * self.command.torque / cascade.total_inertia
+        _, limited = travel_guard(self.limits, accel, self.state.feed_velocity,
+                                  self.joint_position, self.output_period)
+        if limited:
+            self.limit_stop = True
+            self.reference_position = self._position_feedback()
+            self.reference_velocity = self.state.feed_velocity
+
+    def _advance_drive(self, n_outputs: int, out: Samples) -> Samples:
+        """Servo mode's output periods: the set-point stream's acceleration for the period, then
+        each drive cycle: the cascade's torque from the set-point and feedback of that instant,
+        held over the cycle's Newmark steps."""
+        dt = self.params.integrator.dt
+        force = np.array(self.command.force, dtype=float) + self.weight
+        amplitude = np.array(self.command.amplitude, dtype=float)
+        cycle = self.steps_per_cycle * dt
+        for row in range(n_outputs):
+            self._torque_guard()
+            accel, setpoint, limited = self._motion()
+            if self.command.mode == TORQUE and self.limit_stop:
+                accel = feed_acceleration(self.limits, 0.0, 0.0, self.reference_velocity,
+                                          self.joint_position, self.output_period
+                                          ).feed_acceleration
+                limited |= 2
+            self.held_acceleration = accel
+            if abs(self.xi - self.matrices.xi) > XI_REBUILD:
+                self.matrices = axis_matrices(self.model, self.xi, self.damping)
+            x0, v0 = self.reference_position, self.reference_velocity
+            saturated = False
+            iters = 0
+            for k in range(self.cycles_per_output):
+                tau = k * cycle
+                drive = self._drive_cycle(x0 + v0 * tau + 0.5 * accel * tau * tau,
+                                          v0 + accel * tau, accel)
+                saturated |= drive.saturated
+                load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
+                                 feed_acceleration=0.0, motor_torque=drive.torque)
+                self.state, n = self.backend.advance(self.matrices, self.state, load,
+                                                     self.steps_per_cycle, dt)
+                iters += n
+            period = self.output_period
+            self.reference_position = x0 + v0 * period + 0.5 * accel * period * period
+            self.reference_velocity = v0 + accel * period
+            state = self.state
+            contact = self.backend.contact(state.q, state.ball_phase)
+            out.t[row] = state.t
+            out.nut_position[row] = self.nut_position
+            out.feed_velocity[row] = state.feed_velocity
+            out.feed_acceleration[row] = drive_acceleration(state, self.model.drive.lead_per_rad)
+            out.q[row], out.v[row], out.a[row] = state.q[:N_DOF], state.v[:N_DOF], state.a[:N_DOF]
+            out.contact_force[row] = contact.force
+            out.loaded_balls[row] = contact.loaded_balls
+            out.axial_load[row] = contact.axial_load
+            out.mean_contact_angle[row] = contact.mean_contact_angle
+            out.iterations[row] = iters
+            out.external_force[row] = force + amplitude * math.sin(state.excitation_phase)
+            out.limited[row] = limited
+            out.setpoint[row] = (self.joint_position if self.command.mode in (VELOCITY, TORQUE)
+                                 else self.reference_position)
+            out.motor_angle[row] = state.q[MOTOR]
+            out.motor_velocity[row] = state.v[MOTOR]
+            out.motor_torque[row] = drive.torque
+            out.velocity_error[row] = drive.velocity_error
+            out.torque_saturated[row] = float(saturated)
+        return out
+
+
+def drive_acceleration(state: IntegratorState, lead_per_rad: float) -> float:
+    """The nut's feed acceleration in servo mode, p θ̈_n [m/s²] (the worktable's is that plus
+    z̈_w, as in kinematic mode with the imposed feed acceleration)."""
+    return lead_per_rad * float(state.a[NUT])

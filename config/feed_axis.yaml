@@ -30,6 +30,15 @@
       max_velocity: 0.25        # [m/s] (15 m/min, the rapid); capped at limits.max_speed
       max_acceleration: 2.5     # [m/s^2]; capped at limits.max_acceleration
       max_jerk: 100.0           # [m/s^3]
+      # the cascade servo of drive.model = servo (docs/notes/drive.md says how these were tuned)
+      kv: 30.0                  # position loop gain K_v [1/s] (1.8 (m/min)/mm)
+      velocity_gain: 2.0        # velocity loop K_p [N·m·s/rad]: crossover K_p/J_total ≈ 80 Hz
+      velocity_integral_time: 0.008  # T_i [s]; 0 = P only
+      current_loop_bandwidth: 1000.0 # torque loop, first-order lag [Hz]
+      velocity_feedforward: 0.0 # 0-1; 1 removes the v/K_v following error
+      acceleration_feedforward: 0.0  # 0-1; torque feedforward J_total·a/p
+      feedback: motor_encoder   # motor_encoder (semi-closed) | linear_scale (full-closed)
+      cycle: 2.5e-4             # drive sample time [s]: a multiple of model.integrator.dt
     command_timeout: 0.5        # [s model time] without a fresh cmd_vel the axis ramps to 0; 0 = off
     command_max_age: 1.0        # [s] commands stamped further from now are rejected; 0 = off
     max_lag: 0.1                # [s wall] lag after which pacing stops catching up
