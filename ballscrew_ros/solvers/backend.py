@@ -10,7 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
-from ballscrew_ros.model.build import Model
+from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
 from ballscrew_ros.model.dynamics import AxisMatrices
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, newmark_step
@@ -60,7 +60,7 @@ class ReferenceBackend:
 
     def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
         frames = ball_frames(self.model, ball_phase)
-        cs = contact_state(self.model, frames, q, with_tangent=False)
+        cs = contact_state(self.model, frames, q[:N_DOF], with_tangent=False)   # no drive DOFs
         s = section_summary(self.model, frames, cs)
         return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)
 
