@@ -23,13 +23,13 @@ from __future__ import annotations
 
 import copy
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.axis.cascade import FEEDBACKS, CascadeSettings
-from ballscrew_ros.params import ParameterError, load_params
+from ballscrew_ros.params import ModelParams, ParameterError, load_params
 from ballscrew_ros.schema import Spec, check_value
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.yaml_io import YamlInputError, read_yaml_file
@@ -291,6 +291,28 @@ def default_cascade(overrides: Mapping[str, Any] | None = None) -> CascadeSettin
         values[name] = check_value(f"servo.{name}", p.kind, p.spec, value, ValueError,
                                    parse_text=True)
     return CascadeSettings(**values)
+
+
+def cascade_overrides(overrides: Mapping[str, Any]) -> tuple[
+        dict[str, Any], Callable[[ModelParams], CascadeSettings | None]]:
+    """Split an offline tool's ``--set`` items into the model's and the cascade servo's
+    (servo.*): the model overrides, and a function of the loaded parameters that gives the
+    cascade settings in drive.model = servo (None in kinematic mode, where servo.* given is a
+    ParameterError: they would do nothing)."""
+    servo = {k: v for k, v in overrides.items() if k.startswith("servo.")}
+    model = {k: v for k, v in overrides.items() if not k.startswith("servo.")}
+
+    def settings(params: ModelParams) -> CascadeSettings | None:
+        if params.drive.model != "servo":
+            if servo:
+                raise ParameterError(f"{next(iter(servo))}: a cascade servo setting needs "
+                                     "--set drive.model=servo")
+            return None
+        try:
+            return default_cascade(servo)
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
+    return model, settings
 
 
 @functools.cache

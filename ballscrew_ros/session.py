@@ -30,7 +30,12 @@ from ballscrew_ros.node_settings import default_cascade, default_profile, node_d
 from ballscrew_ros.params import ModelParams, ParameterError
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import StepBackend, make_backend
-from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
+from ballscrew_ros.solvers.newmark import (
+    BlockLoad,
+    IntegratorState,
+    initial_acceleration,
+    rebase_angles,
+)
 from ballscrew_ros.solvers.static import static_equilibrium
 
 #: ξ change after which M and K_s are rebuilt for the new nut position.
@@ -430,7 +435,12 @@ class Session:
         if self.cascade.settings.feedback == "linear_scale":
             return self.joint_position
         return (self.start_position * self.params.geometry.screw_length
-                + self.model.drive.lead_per_rad * float(self.state.q[MOTOR]))
+                + self.model.drive.lead_per_rad * self.motor_angle)
+
+    @property
+    def motor_angle(self) -> float:
+        """θ_m from the start [rad] (servo mode)."""
+        return self.state.angle_offset + float(self.state.q[MOTOR])
 
     def _drive_cycle(self, x_ref: float, v_ref: float, a_ref: float) -> DriveOutput:
         """One cycle of the cascade in the command's mode."""
@@ -490,8 +500,9 @@ class Session:
                 saturated |= drive.saturated
                 load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
                                  feed_acceleration=0.0, motor_torque=drive.torque)
-                self.state, n = self.backend.advance(self.matrices, self.state, load,
-                                                     self.steps_per_cycle, dt)
+                state, n = self.backend.advance(self.matrices, self.state, load,
+                                                self.steps_per_cycle, dt)
+                self.state = rebase_angles(state)
                 iters += n
             period = self.output_period
             self.reference_position = x0 + v0 * period + 0.5 * accel * period * period
@@ -512,7 +523,7 @@ class Session:
             out.limited[row] = limited
             out.setpoint[row] = (self.joint_position if self.command.mode in (VELOCITY, TORQUE)
                                  else self.reference_position)
-            out.motor_angle[row] = state.q[MOTOR]
+            out.motor_angle[row] = self.motor_angle
             out.motor_velocity[row] = state.v[MOTOR]
             out.motor_torque[row] = drive.torque
             out.velocity_error[row] = drive.velocity_error

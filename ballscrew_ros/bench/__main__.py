@@ -17,6 +17,7 @@ BENCHMARKS = {
     "model": "fast path vs numpy reference vs solve_ivp, start-up and memory (the default)",
     "node": "the running feed_axis node: publish rates, ticks, RTF, CPU; --axes N for a machine",
     "motion": "following error of feed moves, ruckig's cost per output period",
+    "drive": "servo mode: following error for Kv 10/30/60 at 200-5000 mm/min, motor torque",
     "study": "the study runner's sweep with 1 and 2 workers",
     "bag": "the bag writer's throughput against rosbags and bare mcap; --memory-minutes",
     "flood": "what a stream of invalid commands costs the node",

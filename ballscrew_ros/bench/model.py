@@ -10,7 +10,9 @@ RTF = dt / (time per step). ``ballscrew-bench`` (no benchmark named), ``ballscre
 or ``python -m ballscrew_ros.bench.model``; a table, then one JSON line.
 
 The JSON line: ``us_per_step`` (dt = 1e-6; ``_dt_1e-5`` and ``_wall_`` variants), ``rtf_dt_*``,
-``newton_iters_mean``; ``us_per_step_kept_factor`` and its error against exact Newton
+``newton_iters_mean``; ``us_per_step_{kernel,session}_{kinematic,servo}`` and
+``servo_over_kinematic_{kernel,session}`` (drive.model, dt = 1e-5);
+``us_per_step_kept_factor`` and its error against exact Newton
 (``kept_factor_*``); ``us_per_step_numpy``, ``speedup_vs_numpy`` and ``numpy_max_rel`` (the
 fast path's agreement, relative to each DOF's range); ``solve_ivp_{radau,lsoda}_*`` (CPU s,
 max |Δz_w| nm against the fast path at dt = 1e-6, right-hand sides) and ``speedup_vs_solve_ivp``
@@ -24,6 +26,7 @@ with 1 kHz output into preallocated arrays).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -72,9 +75,10 @@ QUICK = BenchConfig(duration=0.01, reference_steps=100, ivp_duration=0.005, memo
                     memory_dt=1e-5)
 
 
-def scenario(dt: float) -> tuple[Session, BlockLoad]:
-    """The benchmark's session (static equilibrium at t = 0) and its load."""
-    params = load_params(overrides={"integrator.dt": dt})
+def scenario(dt: float, drive: str = "kinematic") -> tuple[Session, BlockLoad]:
+    """The benchmark's session (static equilibrium at t = 0) and its load; ``drive``: the
+    drive.model (servo: the motor's cascade follows the same feed command)."""
+    params = load_params(overrides={"integrator.dt": dt, "drive.model": drive})
     command = AxisCommand(feed_velocity=FEED_VELOCITY, force=(0.0, 0.0, FORCE_Z),
                           amplitude=(0.0, 0.0, AMPLITUDE_Z), omega=OMEGA)
     session = Session(params, position=POSITION, backend="fast", command=command,
@@ -314,9 +318,37 @@ def process_figures(config: BenchConfig) -> dict[str, float]:
             "memory_run_s": config.memory_duration, "memory_run_dt": config.memory_dt}
 
 
+def drive_figures(config: BenchConfig, log: Callable[[str], None]) -> dict[str, float]:
+    """Step cost of the two drive models at dt = 1e-5 (the node's): the kernel alone (blocks of
+    BLOCK_STEPS, 10 DOFs against 8) and a whole Session period by period (1 kHz output; servo
+    mode adds the cascade at servo.cycle and one kernel call per cycle); the target of issue 20
+    is servo ≤ 1.3 × kinematic."""
+    dt = 1e-5
+    out: dict[str, float] = {}
+    n_steps = int(round(config.duration / dt))
+    for drive in ("kinematic", "servo"):
+        session, load = scenario(dt, drive)
+        if drive == "servo":      # the motor holds the constant load: the axis stays put
+            load = dataclasses.replace(load, motor_torque=-session.model.drive.lead_per_rad
+                                       * FORCE_Z)
+        cpu, _ = time_fast(session.backend, session, load, dt, n_steps)  # type: ignore[arg-type]
+        out[f"us_per_step_kernel_{drive}"] = cpu * 1e6
+        periods = max(1, int(round(config.duration / session.output_period)))
+        session.advance(1)                                # compiled and warm
+        cpu, _ = _best_time(lambda s=session, n=periods: s.advance(n), repeats=3)
+        out[f"us_per_step_session_{drive}"] = cpu / (periods * session.steps_per_output) * 1e6
+        log(f"drive.model = {drive}, dt_1e-5: kernel {out[f'us_per_step_kernel_{drive}']:.3f} "
+            f"µs/step, session {out[f'us_per_step_session_{drive}']:.3f} µs/step")
+    for part in ("kernel", "session"):
+        out[f"servo_over_kinematic_{part}"] = (out[f"us_per_step_{part}_servo"]
+                                               / out[f"us_per_step_{part}_kinematic"])
+    return out
+
+
 def run_benchmark(config: BenchConfig, log: Callable[[str], None] = print) -> dict[str, float]:
     """Every figure of the benchmark, as a flat dict (the JSON line)."""
     out, runs = fast_figures(config, log)
+    out.update(drive_figures(config, log))
     session, load, _, q6 = runs[1e-6]
     out.update(kept_factor_figures(config, session, load, q6, log))
     out.update(numpy_figures(config, session, load, log))

@@ -20,6 +20,7 @@ import numpy as np
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import ProgramRun, run_offline
+from ballscrew_ros.node_settings import cascade_overrides
 from ballscrew_ros.params import ParameterError, load_params, parse_overrides
 from ballscrew_ros.solvers.errors import ConvergenceError
 
@@ -28,7 +29,9 @@ COLUMNS = (("block", "block", "{:d}", 1), ("line", "line", "{:d}", 1),
            ("peak FE µm", "peak_following_error_m", "{:.2f}", 1e6),
            ("z RMS µm", "vibration_rms_m", "{:.4f}", 1e6),
            ("z p2p µm", "vibration_p2p_m", "{:.3f}", 1e6),
-           ("loaded balls", "loaded_balls", "{:.1f}", 1))
+           ("loaded balls", "loaded_balls", "{:.1f}", 1),
+           ("T peak N·m", "peak_torque_nm", "{:.2f}", 1),
+           ("T rms N·m", "rms_torque_nm", "{:.2f}", 1))
 
 
 def parser() -> argparse.ArgumentParser:
@@ -42,7 +45,8 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument("--quiet", action="store_true", help="print only the summary JSON line")
         p.add_argument("--params", metavar="FILE", help="model parameter YAML over the defaults")
         p.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE",
-                       help="override a model parameter (repeatable)")
+                       help="override a model parameter, or a cascade servo setting servo.* "
+                            "with --set drive.model=servo (repeatable)")
     run.add_argument("--out", metavar="DIR", help="write the time series, table and PNGs here")
     run.add_argument("--position", type=float, default=0.5,
                      help="program zero: the nut's start position ξ = z/L (default 0.5)")
@@ -115,14 +119,17 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, UnicodeDecodeError) as exc:
             raise ProgramError(f"{args.program}: cannot read the program: {exc}") from None
         program = parse(text, args.axis_letter)
-        params = load_params(args.params, parse_overrides(args.set) or None)
+        model_set, cascade = cascade_overrides(parse_overrides(args.set))
+        params = load_params(args.params, model_set or None)
+        cascade_settings = cascade(params)
         for w in program.warnings:
             print(f"ballscrew-program: warning: {w}", file=sys.stderr)
         if args.command == "run":
             if args.out and Path(args.out).exists() and any(Path(args.out).iterdir()):
                 raise ParameterError(f"--out {args.out}: folder exists and is not empty; "
                                      "choose a new one (nothing is overwritten)")
-            result = run_offline(program, params, position=args.position, backend=args.backend)
+            result = run_offline(program, params, position=args.position, backend=args.backend,
+                                 cascade=cascade_settings)
             run = result.run
             if args.out:
                 write_outputs(Path(args.out), result, run)

@@ -25,6 +25,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
+from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Load, Program, ProgramError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
 from ballscrew_ros.params import ModelParams
@@ -137,14 +138,18 @@ class Series:
     velocity: np.ndarray
     following_error: np.ndarray
     loaded_balls: np.ndarray
+    #: motor torque per joint row [N m] (servo mode offline; None where the run has none)
+    motor_torque: np.ndarray | None = None
 
     @staticmethod
-    def of(s: Samples) -> Series:
-        """From session samples (every row is also a joint row)."""
+    def of(s: Samples, servo: bool = False) -> Series:
+        """From session samples (every row is also a joint row); ``servo``: they carry the
+        motor torque (drive.model = servo)."""
         return Series(t=s.t, deflection_z=s.q[:, 2], acceleration_z=s.feed_acceleration + s.a[:, 2],
                       t_joint=s.t, position=s.nut_position + s.q[:, 2],
                       velocity=s.feed_velocity + s.v[:, 2], following_error=s.following_error(),
-                      loaded_balls=s.loaded_balls.sum(axis=1))
+                      loaded_balls=s.loaded_balls.sum(axis=1),
+                      motor_torque=s.motor_torque if servo else None)
 
 
 @dataclass(frozen=True)
@@ -170,7 +175,8 @@ def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, z
         row = {"block": k, "line": pb.block.line, "kind": pb.block.kind,
                "target_m": pb.block.target, "duration_s": pb.duration,
                "peak_following_error_m": math.nan, "vibration_rms_m": math.nan,
-               "vibration_p2p_m": math.nan, "loaded_balls": math.nan}
+               "vibration_p2p_m": math.nan, "loaded_balls": math.nan,
+               "peak_torque_nm": math.nan, "rms_torque_nm": math.nan}
         if pb.points and math.isfinite(start):
             out = _window(series.t, start + pb.lead, pb.duration)
             joint = _window(series.t_joint, start + pb.lead, pb.duration)
@@ -181,6 +187,10 @@ def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, z
             if joint.any():
                 row["peak_following_error_m"] = float(np.abs(series.following_error[joint]).max())
                 row["loaded_balls"] = float(series.loaded_balls[joint].mean())
+                if series.motor_torque is not None:
+                    torque = series.motor_torque[joint]
+                    row["peak_torque_nm"] = float(np.abs(torque).max())
+                    row["rms_torque_nm"] = float(np.sqrt(np.mean(torque ** 2)))
         rows.append(row)
     summary = {
         "blocks": len(planned),
@@ -204,10 +214,13 @@ class OfflineRun:
 
 def run_offline(program: Program, params: ModelParams, position: float = 0.5,
                 output_period: float = 1e-3, backend: str = "auto",
-                profile: ProfileLimits | None = None, lead: float = LOAD_LEAD) -> OfflineRun:
+                profile: ProfileLimits | None = None, lead: float = LOAD_LEAD,
+                cascade: CascadeSettings | None = None) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
-    as possible; ProgramError for a program that cannot run on this axis."""
-    session = Session(params, position=position, output_period=output_period, backend=backend)
+    as possible; ProgramError for a program that cannot run on this axis. ``cascade``: the
+    drive's servo settings in drive.model = servo (default: the node's servo.*)."""
+    session = Session(params, position=position, output_period=output_period, backend=backend,
+                      cascade=cascade)
     if profile is not None:
         session.limits = ServoLimits(**{**session.limits.__dict__, "profile": profile})
     zero = session.feed_position
@@ -225,5 +238,6 @@ def run_offline(program: Program, params: ModelParams, position: float = 0.5,
     end = session.t
     parts.append(session.advance(max(1, round(SETTLE / period))))
     samples = Samples.concat(parts)
-    return OfflineRun(tabulate(planned, starts, Series.of(samples), zero, end), samples,
+    series = Series.of(samples, servo=session.cascade is not None)
+    return OfflineRun(tabulate(planned, starts, series, zero, end), samples,
                       planned, starts, zero)

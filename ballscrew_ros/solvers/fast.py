@@ -68,8 +68,8 @@ _SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC = range(7)
 _N_FR = 12
 # per-ball results at one q (`balls`): n̂_r, n̂_b, Q, k_n, Q/A
 _BL_NR, _BL_NB, _BL_Q, _BL_KN, _BL_QA = range(5)
-# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed, F_c,z) and q, v, a rows
-_T, _PHASE, _EXC, _TRAVEL, _VFEED, _AXIAL = range(6)
+# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed, F_c,z, angle offset) and q, v, a
+_T, _PHASE, _EXC, _TRAVEL, _VFEED, _AXIAL, _OFFSET = range(7)
 # load: F_0 (3), A (3), ω, a_feed, motor torque
 _OMEGA, _FEED_ACC, _TORQUE = 6, 7, 8
 # error report: t, dt, residual, last |Δq|
@@ -269,6 +269,7 @@ def _drive_kinematics(dt, scal, qva, load, geo, out_scal) -> None:
     out_scal[_T] = scal[_T] + dt
     out_scal[_PHASE] = scal[_PHASE] + omega_m * dt
     out_scal[_EXC] = scal[_EXC] + load[_OMEGA] * dt
+    out_scal[_OFFSET] = scal[_OFFSET]
 
 
 @njit(fastmath=False, **_JIT)
@@ -370,7 +371,7 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stif
                     a[i] = 0.0
                     v[i] = 0.0
             if servo:
-                out_scal[_TRAVEL] = geo[_P] * q[_NUT]
+                out_scal[_TRAVEL] = geo[_P] * (out_scal[_OFFSET] + q[_NUT])
                 out_scal[_VFEED] = geo[_P] * v[_NUT]
                 out_scal[_AXIAL] = force[2]
             if refresh > 0 and kept[0] >= 0:
@@ -544,7 +545,7 @@ class FastBackend:
         self._f_e = np.zeros(n)
         self._jac = np.zeros((n, n))
         self._factor = np.zeros((n, n))
-        self._scal, self._out_scal = np.zeros(6), np.zeros(6)
+        self._scal, self._out_scal = np.zeros(7), np.zeros(7)
         self._qva, self._out_qva = np.zeros((3, n)), np.zeros((3, n))
         self._resid = np.zeros(n)
         self._load = np.zeros(9)
@@ -561,7 +562,7 @@ class FastBackend:
         """n_steps Newmark–Newton steps in one compiled call."""
         if state is not self._returned:   # else the work arrays hold it already (the usual)
             self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
-                             state.feed_velocity, state.axial_force)
+                             state.feed_velocity, state.axial_force, state.angle_offset)
             self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
         self._returned = None             # the work arrays change now
         self._load[0:3], self._load[3:6] = load.force, load.amplitude
@@ -587,7 +588,7 @@ class FastBackend:
             t=float(s[_T]), q=self._qva[0].copy(), v=self._qva[1].copy(), a=self._qva[2].copy(),
             ball_phase=float(s[_PHASE]), excitation_phase=float(s[_EXC]),
             travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]),
-            axial_force=float(s[_AXIAL]))
+            axial_force=float(s[_AXIAL]), angle_offset=float(s[_OFFSET]))
         return self._returned, int(iters)
 
     def _failure_message(self) -> str:
