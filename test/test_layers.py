@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The pure core stays pure: no module under bag/, model/, solvers/ or analysis/ imports rclpy,
-a ROS message or interface package, or the project's adapters (ros/, cli/, bench/) — checked on
-the import statements themselves (ast, every import in the module, also inside functions), and by
-importing the whole core in a fresh interpreter."""
+"""The pure core stays pure: no module under bag/, model/, solvers/, analysis/ or axis/ imports
+rclpy, a ROS message or interface package, or the project's adapters (ros/, cli/, bench/) —
+checked on the import statements themselves (ast, every import in the module, also inside
+functions), and by importing the whole core in a fresh interpreter."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "ballscrew_ros"
-PURE = ("bag", "model", "solvers", "analysis")
+PURE = ("bag", "model", "solvers", "analysis", "axis")
 #: ROS client libraries and tools (the message packages are found by their name's suffix)
 ROS_MODULES = {"rclpy", "rosbag2_py", "launch", "launch_ros", "ament_index_python", "tf2_ros",
                "message_filters", "rosidl_runtime_py", "rosidl_parser", "rpyutils"}
