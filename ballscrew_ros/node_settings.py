@@ -293,6 +293,14 @@ def default_cascade(overrides: Mapping[str, Any] | None = None) -> CascadeSettin
     return CascadeSettings(**values)
 
 
+def node_cascade(values: Mapping[str, Any], params: ModelParams) -> CascadeSettings | None:
+    """The cascade servo settings of a node's parameter values (servo.*) when its model runs
+    drive.model = servo, else None: the node and a replay of its bag build the Session alike."""
+    if params.drive.model != "servo":
+        return None
+    return default_cascade({f"servo.{k}": values[f"servo.{k}"] for k in CASCADE_KEYS})
+
+
 def cascade_overrides(overrides: Mapping[str, Any]) -> tuple[
         dict[str, Any], Callable[[ModelParams], CascadeSettings | None]]:
     """Split an offline tool's ``--set`` items into the model's and the cascade servo's

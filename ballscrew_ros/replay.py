@@ -37,7 +37,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
-from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.node_settings import node_cascade, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import cdr, convert
 from ballscrew_ros.ros.driver import COMMAND_KINDS, AxisDriver, Handover, Received
@@ -156,7 +156,8 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                           output_period=st.output_period, backend=backend or desc.backend,
                           limits=default_limits(desc.model), fixed_position=st.fixed_position,
                           axial_weight=float(parameters["axis.gravity_axial"])
-                          * desc.model.geometry.table_mass)
+                          * desc.model.geometry.table_mass,
+                          cascade=node_cascade(parameters, desc.model))
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
     driver = AxisDriver(session, settings, st.frame_id, st.joint_name)

@@ -58,6 +58,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
+from ballscrew_ros.node_settings import node_cascade
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.ros import cdr, convert, polled
 from ballscrew_ros.ros.driver import (
@@ -196,6 +197,8 @@ class FeedAxisNode(Node):
         values = declare_node_parameters(self)
         self.structure: Structure = structure(values)
         self.model_params: ModelParams = declare_model_parameters(self, values["model_params_file"])
+        #: the drive's cascade servo (servo.*) in drive.model = servo, else None
+        self.cascade = node_cascade(values, self.model_params)
         settings = runtime_settings(values)
         st = self.structure
         self.frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name)
@@ -275,7 +278,7 @@ class FeedAxisNode(Node):
         return Session(self.model_params, position=st.start_position,
                        output_period=st.output_period, backend=st.backend,
                        limits=default_limits(self.model_params), fixed_position=st.fixed_position,
-                       axial_weight=self.axial_weight)
+                       axial_weight=self.axial_weight, cascade=self.cascade)
 
     def prepare(self, cancelled: threading.Event) -> bool:
         """Compile the model before anything is published (numba caches the machine code, so

@@ -1,0 +1,64 @@
+# SPDX-License-Identifier: Apache-2.0
+"""The feed_axis node in drive.model = servo (issue 20), in a real process: a positions-only
+joint_trajectory is followed by the cascade servo, the following error topic shows the
+position loop's lag against the commanded trajectory, and ballscrew-replay of the node's bag
+reproduces its joint_states and following error exactly (the replay builds the same cascade
+from the recorded servo.* parameters)."""
+
+from __future__ import annotations
+
+import numpy as np
+from builtin_interfaces.msg import Duration
+from domains import domain
+from node_harness import AxisProcess, Probe, stamp_s
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ballscrew_ros.bag.reader import read_messages
+from ballscrew_ros.replay import replay
+
+KV = 20.0
+
+
+def test_servo_node_follows_a_trajectory_with_the_position_loops_lag(tmp_path):
+    domain_id = domain(3)
+    bag = tmp_path / "bag"
+    # servo.cycle 0.5 ms: a multiple of the test's coarse Newmark step (0.1 ms)
+    proc = AxisProcess(domain_id, tmp_path / "axis.log", "speed_factor:=0.0", "pose_rate:=1000",
+                       "command_timeout:=0.0", "model.drive.model:=servo",
+                       "servo.cycle:=0.0005", f"servo.kv:={KV}", f"record.path:={bag}",
+                       "qos_overrides./joint_states.publisher.depth:=1000")
+    probe = Probe(domain_id)
+    try:
+        probe.subscribe(JointState, "/joint_states")
+        probe.wait_for(lambda: len(probe.got("/joint_states")) > 10, "joint_states", axis=proc)
+        z0 = probe.got("/joint_states")[-1].position[0]
+        m = JointTrajectory()
+        m.joint_names = ["feed_axis_joint"]
+        m.points.append(JointTrajectoryPoint(positions=[z0 + 0.01],
+                                             time_from_start=Duration(sec=1)))
+        probe.publisher(JointTrajectory, "joint_trajectory").publish(m)
+        probe.wait_for(lambda: probe.got("/joint_states")[-1].position[0] > z0 + 0.0099,
+                       "the move's end", axis=proc)
+        t_end = stamp_s(probe.got("/joint_states")[-1])
+        probe.wait_for(lambda: stamp_s(probe.got("/joint_states")[-1]) > t_end + 0.3,
+                       "settling", axis=proc)
+    finally:
+        probe.close()
+        assert proc.stop() == 0, proc.log()
+    errors = np.array([deserialize_message(r.data, Float64).data
+                       for r in read_messages(bag, topics=["/worktable/following_error"])])
+    velocity = np.array([deserialize_message(r.data, JointState).velocity[0]
+                         for r in read_messages(bag, topics=["/joint_states"])])
+    # 10 mm in 1 s: the position loop lags v/Kv = 0.5 mm while the feed is steady
+    assert np.max(errors) > 0.8 * 0.01 / KV and np.max(errors) < 1.5 * 0.01 / KV
+    assert velocity.min() > -1e-4                  # never against the move's direction
+    r = replay(bag, tmp_path / "replayed")
+    assert r.periods > 1000
+    for topic, cls in (("/joint_states", JointState), ("/worktable/following_error", Float64)):
+        live, again = ([(m.log_time_ns, str(deserialize_message(m.data, cls)))
+                        for m in read_messages(b, topics=[topic])]
+                       for b in (bag, tmp_path / "replayed"))
+        assert live == again and len(live) > 1000, topic
