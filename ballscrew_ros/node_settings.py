@@ -87,6 +87,9 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "imu_frame_id": _p(str, "frame of the accelerometer (nut end face)",
                        namespaced="accelerometer"),
     "joint_name": _p(str, "the prismatic joint in joint_states", namespaced="feed_axis_joint"),
+    "motor_joint_name": _p(str, "the motor's revolute joint in joint_states (rad, rad/s, effort "
+                           "= motor torque N m; drive.model = servo)",
+                           namespaced="feed_axis_motor_joint"),
     "diagnostics_period": _p(float, "/diagnostics period [{unit}, wall clock]", 0.1, 60.0,
                              unit="s"),
     "speed_factor": _p(float, "model time per wall time; 0 = at once [-]", 0.0, 1000.0,

@@ -16,7 +16,8 @@
     fixed_position: false       # hold ξ constant (the paper's assumption)
     backend: auto               # auto (compiled fast path where it exists) | fast | reference
     # Not set here: frame_id (default feed_axis_base; pose, accel, commands), imu_frame_id
-    # (default accelerometer) and joint_name (default feed_axis_joint) take the node's namespace
+    # (default accelerometer), joint_name (default feed_axis_joint) and motor_joint_name
+    # (default feed_axis_motor_joint, in servo mode) take the node's namespace
     # (-r __ns:=/x_axis → x_axis/feed_axis_base), which a value in a params file would not:
     # set them in your own file only to override that (config/machine/x_axis.yaml does).
     diagnostics_period: 1.0     # [s, wall clock]

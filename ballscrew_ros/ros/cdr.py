@@ -29,6 +29,8 @@ _FLOAT64 = struct.Struct("<d")
 _CONTACT = struct.Struct(f"<{len(convert.CONTACT_ROWS) * len(convert.CONTACT_COLUMNS)}d")
 #: JointState's three one-element sequences after the first count: value, (count, pad), ...
 _JOINT_VALUES = struct.Struct("<dI4xdI4xd")
+#: the same with two joints (the prismatic and the motor joint)
+_TWO_JOINT_VALUES = struct.Struct("<2dI4x2dI4x2d")
 _IMU_COV = (-1.0, *(0.0,) * 8)          # covariance[0] = -1: not measured (REP 145)
 _ZERO_COV = (0.0,) * 9
 
@@ -62,11 +64,13 @@ def _after_stamp(frame_id: str) -> bytes:
 
 
 @cache
-def _joint_state_layout(joint: str) -> bytes:
+def _joint_state_layout(*joints: str) -> bytes:
     """sensor_msgs/JointState after its stamp, up to its first value: the frame_id (empty, as
-    joint states have it), name = [joint], the position count (1) and the padding before it."""
-    return bytes(_Cdr().uint32(0).uint32(0).string("").uint32(1).string(joint).uint32(1)
-                 .align(8).data[8:])
+    joint states have it), name = joints, the position count and the padding before it."""
+    c = _Cdr().uint32(0).uint32(0).string("").uint32(len(joints))
+    for joint in joints:
+        c.string(joint)
+    return bytes(c.uint32(len(joints)).align(8).data[8:])
 
 
 @cache
@@ -118,6 +122,11 @@ def pose_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
 def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
     """sensor_msgs/JointState of :func:`convert.joint_state_msg`."""
     position, velocity, effort = convert.joint_values(s, i)
+    if frames.motor_joint:
+        angle, speed, torque = convert.motor_joint_values(s, i)
+        return (ENCAPSULATION + _stamp(t_ns) + _joint_state_layout(frames.joint,
+                                                                   frames.motor_joint)
+                + _TWO_JOINT_VALUES.pack(position, angle, 2, velocity, speed, 2, effort, torque))
     return (ENCAPSULATION + _stamp(t_ns) + _joint_state_layout(frames.joint)
             + _JOINT_VALUES.pack(position, 1, velocity, 1, effort))
 

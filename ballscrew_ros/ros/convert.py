@@ -42,6 +42,7 @@ class Frames:
     base: str    # the axis base frame (pose, accel, commands)
     imu: str     # the accelerometer on the nut end face
     joint: str   # the prismatic joint's name
+    motor_joint: str = ""   # the motor's revolute joint (drive.model = servo), "" = none
 
 
 def stamp(t_ns: int) -> Time:
@@ -116,13 +117,22 @@ def joint_values(s: Samples, i: int) -> tuple[float, float, float]:
             float(s.contact_force[i, 2]))
 
 
+def motor_joint_values(s: Samples, i: int) -> tuple[float, float, float]:
+    """The motor's revolute joint: angle [rad], speed [rad/s], effort = motor torque [N m]."""
+    return float(s.motor_angle[i]), float(s.motor_velocity[i]), float(s.motor_torque[i])
+
+
 def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState:
-    """The prismatic joint of :func:`joint_values`."""
+    """The prismatic joint of :func:`joint_values`, and in servo mode the motor joint of
+    :func:`motor_joint_values`."""
     m = JointState()
     m.header.stamp = stamp(t_ns)
+    joints = [joint_values(s, i)]
     m.name = [frames.joint]
-    position, velocity, effort = joint_values(s, i)
-    m.position, m.velocity, m.effort = [position], [velocity], [effort]
+    if frames.motor_joint:
+        joints.append(motor_joint_values(s, i))
+        m.name.append(frames.motor_joint)
+    m.position, m.velocity, m.effort = ([j[k] for j in joints] for k in range(3))
     return m
 
 

@@ -201,7 +201,8 @@ class FeedAxisNode(Node):
         self.cascade = node_cascade(values, self.model_params)
         settings = runtime_settings(values)
         st = self.structure
-        self.frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name)
+        self.frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
+                                     motor_joint=st.motor_joint_name if self.cascade else "")
         #: the table's weight along the screw [N] (axis.gravity_axial: a vertical axis)
         self.axial_weight = values["axis.gravity_axial"] * self.model_params.geometry.table_mass
         self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name)

@@ -28,6 +28,7 @@ class Structure:
     frame_id: str              # the axis base frame (pose, accel, commands)
     imu_frame_id: str
     joint_name: str
+    motor_joint_name: str      # the motor's revolute joint (joint_states in servo mode)
     diagnostics_period: float  # s, wall clock
 
     @property

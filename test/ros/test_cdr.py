@@ -32,8 +32,10 @@ def samples():
 @pytest.mark.parametrize("frame", ["", "a", "ab", "abc", "abcd", "abcde", "x_axis/base",
                                    "accelerometer"])
 @pytest.mark.parametrize("joint", ["j", "feed_axis_joint", "x_axis/feed_axis_joint"])
-def test_outputs_equal_the_serialized_messages(samples, frame, joint):
-    frames = convert.Frames(base=frame, imu=frame[::-1] + "_imu", joint=joint)
+@pytest.mark.parametrize("motor_joint", ["", "m", "feed_axis_motor_joint"])
+def test_outputs_equal_the_serialized_messages(samples, frame, joint, motor_joint):
+    frames = convert.Frames(base=frame, imu=frame[::-1] + "_imu", joint=joint,
+                            motor_joint=motor_joint)
     t_ns = 1_797_398_651_280_917_637
     ref = convert.output_messages(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)
     got = cdr.output_cdr(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)

@@ -1,13 +1,14 @@
 # SPDX-License-Identifier: Apache-2.0
 """The feed_axis node in drive.model = servo (issue 20), in a real process: a positions-only
 joint_trajectory is followed by the cascade servo, the following error topic shows the
-position loop's lag against the commanded trajectory, and ballscrew-replay of the node's bag
-reproduces its joint_states and following error exactly (the replay builds the same cascade
-from the recorded servo.* parameters)."""
+position loop's lag against the commanded trajectory, joint_states carries the motor joint,
+and ballscrew-replay of the node's bag reproduces its joint_states and following error exactly
+(the replay builds the same cascade from the recorded servo.* parameters)."""
 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from builtin_interfaces.msg import Duration
 from domains import domain
 from node_harness import AxisProcess, Probe, stamp_s
@@ -50,8 +51,14 @@ def test_servo_node_follows_a_trajectory_with_the_position_loops_lag(tmp_path):
         assert proc.stop() == 0, proc.log()
     errors = np.array([deserialize_message(r.data, Float64).data
                        for r in read_messages(bag, topics=["/worktable/following_error"])])
-    velocity = np.array([deserialize_message(r.data, JointState).velocity[0]
-                         for r in read_messages(bag, topics=["/joint_states"])])
+    states = [deserialize_message(r.data, JointState)
+              for r in read_messages(bag, topics=["/joint_states"])]
+    velocity = np.array([m.velocity[0] for m in states])
+    # the motor joint beside the prismatic one: 10 mm of travel is 10/16 of a turn
+    assert all(m.name == ["feed_axis_joint", "feed_axis_motor_joint"] for m in states)
+    turned = states[-1].position[1] - states[0].position[1]
+    assert turned == pytest.approx(2 * np.pi * 0.01 / 0.016, rel=0.01)
+    assert max(abs(m.effort[1]) for m in states) > 0.5       # the motor torque, N·m
     # 10 mm in 1 s: the position loop lags v/Kv = 0.5 mm while the feed is steady
     assert np.max(errors) > 0.8 * 0.01 / KV and np.max(errors) < 1.5 * 0.01 / KV
     assert velocity.min() > -1e-4                  # never against the move's direction
