@@ -55,6 +55,24 @@ def _entry(msg_field, name: str, index: int, n_names: int) -> float | None:
     return _finite(f"{name}[{index}]", float(values[index]))
 
 
+def torque_command(msg: JointState, motor_joint: str, now: float, max_age: float,
+                   torque_limit: float) -> float | None:
+    """The motor torque [N m] of a joint_commands message whose effort names the motor joint
+    (servo mode's torque interface), or None when it gives none; beyond ±torque_limit is
+    refused."""
+    names = list(msg.name)
+    if not motor_joint or motor_joint not in names or not list(msg.effort):
+        return None
+    _check_header("", msg.header, msg.header.frame_id, now, max_age)
+    k = names.index(motor_joint)
+    torque = _entry(msg.effort, "effort", k, len(names))
+    assert torque is not None
+    if abs(torque) > torque_limit:
+        raise CommandRejected(f"effort[{k}] = {torque:g} N·m exceeds drive.torque_limit = "
+                              f"{torque_limit:g} N·m")
+    return torque
+
+
 def joint_command(msg: JointState, joint: str, now: float, max_age: float,
                   limits: ServoLimits) -> JointCommand:
     """The position and/or velocity for ``joint`` in a joint_commands message (other joints'

@@ -17,6 +17,7 @@ from typing import Any
 from ballscrew_ros.ros.command_msgs import (
     joint_command,
     position_command,
+    torque_command,
     trajectory_command,
 )
 from ballscrew_ros.ros.convert import (
@@ -27,6 +28,7 @@ from ballscrew_ros.ros.convert import (
 from ballscrew_ros.ros.settings import Settings
 from ballscrew_ros.session import (
     POSITION,
+    TORQUE,
     TRAJECTORY,
     VELOCITY,
     AxisCommand,
@@ -84,10 +86,12 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
     """
 
     def __init__(self, session: Session, settings: Settings, frame_id: str,
-                 joint_name: str = "feed_axis_joint") -> None:
+                 joint_name: str = "feed_axis_joint", motor_joint_name: str = "") -> None:
         self.session = session
         self.frame_id = frame_id
         self.joint_name = joint_name
+        #: servo mode's motor joint: joint_commands effort for it is a torque command
+        self.motor_joint_name = motor_joint_name
         self.motion = AxisCommand(mode=VELOCITY)   # mode, position, target velocity, trajectory
         #: the last joint_commands position: (model time, position, interval to the one before)
         self._stream: tuple[float, float, float] | None = None
@@ -118,7 +122,7 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         self.session.set_command(AxisCommand(
             feed_velocity=self.velocity, force=self.force, amplitude=s.amplitude, omega=s.omega,
             mode=m.mode, position=m.position, target_velocity=m.target_velocity,
-            trajectory=m.trajectory, trajectory_start=m.trajectory_start),
+            trajectory=m.trajectory, trajectory_start=m.trajectory_start, torque=m.torque),
             velocity_fresh=velocity_fresh)
 
     @property
@@ -139,6 +143,12 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         return f"refused: {reason}" if reason else ""
 
     def _joint(self, msg: Any, now: float) -> None:
+        drive = self.session.model.drive
+        torque = (torque_command(msg, self.motor_joint_name, now, self.settings.command_max_age,
+                                 drive.torque_limit) if drive is not None else None)
+        if torque is not None:
+            self.motion, self._stream = AxisCommand(mode=TORQUE, torque=torque), None
+            return
         lim = self.session.limits
         c = joint_command(msg, self.joint_name, now, self.settings.command_max_age, lim)
         t = self.session.t

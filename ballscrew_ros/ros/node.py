@@ -205,7 +205,8 @@ class FeedAxisNode(Node):
                                      motor_joint=st.motor_joint_name if self.cascade else "")
         #: the table's weight along the screw [N] (axis.gravity_axial: a vertical axis)
         self.axial_weight = values["axis.gravity_axial"] * self.model_params.geometry.table_mass
-        self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name)
+        self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name,
+                                 self.frames.motor_joint)
         #: ROS time [ns] of model time 0 (see the module docstring)
         self.origin_ns = (0 if st.publish_clock or self.get_parameter("use_sim_time").value
                           else self.get_clock().now().nanoseconds)

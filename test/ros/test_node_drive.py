@@ -10,14 +10,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
-from node_harness import AxisProcess, Probe, stamp_s
+from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.reader import read_messages
+from ballscrew_ros.model.build import build_model
+from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
 
 KV = 20.0
@@ -69,3 +72,43 @@ def test_servo_node_follows_a_trajectory_with_the_position_loops_lag(tmp_path):
                         for m in read_messages(b, topics=[topic])]
                        for b in (bag, tmp_path / "replayed"))
         assert live == again and len(live) > 1000, topic
+
+
+def test_torque_commands_through_joint_commands_effort(tmp_path):
+    """joint_commands with an effort for the motor joint is a torque command (ros2_control's
+    effort interface): on a frictionless axis the table accelerates at p T / J_total; a torque
+    beyond drive.torque_limit is refused and counted."""
+    domain_id = domain(4)
+    bag = tmp_path / "bag"
+    frictionless = ("model.drive.friction_preload_scale:=0.0", "model.drive.friction_rolling:=0.0",
+                    "model.drive.friction_viscous:=0.0", "model.drive.friction_coulomb:=0.0")
+    proc = AxisProcess(domain_id, tmp_path / "axis.log", "speed_factor:=0.0", "pose_rate:=1000",
+                       "model.drive.model:=servo", "servo.cycle:=0.0005", *frictionless,
+                       f"record.path:={bag}", "qos_overrides./joint_states.publisher.depth:=1000")
+    probe = Probe(domain_id)
+    torque = 1.0
+    try:
+        probe.subscribe(JointState, "/joint_states")
+        probe.subscribe(DiagnosticArray, "/diagnostics")
+        probe.wait_for(lambda: len(probe.got("/joint_states")) > 10, "joint_states", axis=proc)
+        pub = probe.publisher(JointState, "joint_commands")
+        too_much = JointState(name=["feed_axis_motor_joint"], effort=[1000.0])
+        pub.publish(too_much)
+        probe.wait_for(lambda: probe.got("/diagnostics") and int(diag_values(
+            probe.got("/diagnostics")[-1])["rejected_messages"]) >= 1, "the refusal", axis=proc)
+        pub.publish(JointState(name=["feed_axis_motor_joint"], effort=[torque]))
+        probe.wait_for(lambda: probe.got("/joint_states")[-1].velocity[0] > 0.05,
+                       "the table speeding up", axis=proc)
+    finally:
+        probe.close()
+        assert proc.stop() == 0, proc.log()
+    (start,) = [r.log_time_ns * 1e-9 for r in read_messages(bag, topics=["/joint_commands"])][1:]
+    states = [deserialize_message(r.data, JointState)
+              for r in read_messages(bag, topics=["/joint_states"])]
+    t = np.array([stamp_s(m) for m in states])
+    v = np.array([m.velocity[0] for m in states])
+    window = (t > start + 0.02) & (t < start + 0.07)
+    params = load_params(overrides={"drive.model": "servo"})
+    drive = build_model(params).drive
+    expected = drive.lead_per_rad * torque / drive.total_inertia(params.geometry.table_mass)
+    assert np.polyfit(t[window], v[window], 1)[0] == pytest.approx(expected, rel=0.05)
