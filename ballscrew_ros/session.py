@@ -402,24 +402,32 @@ class Session:
             state, iters = self.backend.advance(self.matrices, state, load,
                                                 self.steps_per_output, dt)
             self.state = state
-            contact = self.backend.contact(state.q, state.ball_phase)
-            out.t[row] = state.t
-            out.nut_position[row] = self.nut_position
-            out.feed_velocity[row] = state.feed_velocity
-            out.feed_acceleration[row] = accel
-            out.q[row], out.v[row], out.a[row] = state.q, state.v, state.a
-            out.contact_force[row] = contact.force
-            out.loaded_balls[row] = contact.loaded_balls
-            out.axial_load[row] = contact.axial_load
-            out.mean_contact_angle[row] = contact.mean_contact_angle
-            out.iterations[row] = iters
-            out.external_force[row] = force + amplitude * math.sin(state.excitation_phase)
-            out.limited[row] = limited
-            out.setpoint[row] = self.nut_position if math.isnan(setpoint) else setpoint
+            self._write_row(out, row, accel, iters, force, amplitude, limited,
+                            self.nut_position if math.isnan(setpoint) else setpoint)
             lead = self.params.geometry.lead / (2.0 * math.pi)
             out.motor_angle[row] = state.travel / lead
             out.motor_velocity[row] = state.feed_velocity / lead
         return out
+
+    def _write_row(self, out: Samples, row: int, feed_acceleration: float, iters: int,
+                   force: np.ndarray, amplitude: np.ndarray, limited: int,
+                   setpoint: float) -> None:
+        """One output row of the state now (both drive models; q, v, a: the 8 contact DOFs)."""
+        state = self.state
+        contact = self.backend.contact(state.q, state.ball_phase)
+        out.t[row] = state.t
+        out.nut_position[row] = self.nut_position
+        out.feed_velocity[row] = state.feed_velocity
+        out.feed_acceleration[row] = feed_acceleration
+        out.q[row], out.v[row], out.a[row] = state.q[:N_DOF], state.v[:N_DOF], state.a[:N_DOF]
+        out.contact_force[row] = contact.force
+        out.loaded_balls[row] = contact.loaded_balls
+        out.axial_load[row] = contact.axial_load
+        out.mean_contact_angle[row] = contact.mean_contact_angle
+        out.iterations[row] = iters
+        out.external_force[row] = force + amplitude * math.sin(state.excitation_phase)
+        out.limited[row] = limited
+        out.setpoint[row] = setpoint
 
     # -- servo mode -------------------------------------------------------------------------
     def _toward_limit(self, command: AxisCommand) -> bool:
@@ -508,21 +516,10 @@ class Session:
             self.reference_position = x0 + v0 * period + 0.5 * accel * period * period
             self.reference_velocity = v0 + accel * period
             state = self.state
-            contact = self.backend.contact(state.q, state.ball_phase)
-            out.t[row] = state.t
-            out.nut_position[row] = self.nut_position
-            out.feed_velocity[row] = state.feed_velocity
-            out.feed_acceleration[row] = drive_acceleration(state, self.model.drive.lead_per_rad)
-            out.q[row], out.v[row], out.a[row] = state.q[:N_DOF], state.v[:N_DOF], state.a[:N_DOF]
-            out.contact_force[row] = contact.force
-            out.loaded_balls[row] = contact.loaded_balls
-            out.axial_load[row] = contact.axial_load
-            out.mean_contact_angle[row] = contact.mean_contact_angle
-            out.iterations[row] = iters
-            out.external_force[row] = force + amplitude * math.sin(state.excitation_phase)
-            out.limited[row] = limited
-            out.setpoint[row] = (self.joint_position if self.command.mode in (VELOCITY, TORQUE)
-                                 else self.reference_position)
+            self._write_row(out, row, drive_acceleration(state, self.model.drive.lead_per_rad),
+                            iters, force, amplitude, limited,
+                            self.joint_position if self.command.mode in (VELOCITY, TORQUE)
+                            else self.reference_position)
             out.motor_angle[row] = self.motor_angle
             out.motor_velocity[row] = state.v[MOTOR]
             out.motor_torque[row] = drive.torque

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ballscrew_ros.model.build import DOF_NAMES, Model
+from ballscrew_ros.node_settings import default_cascade
 from ballscrew_ros.operating_point import (
     EXCITATION_KEYS,
     FEED_KEYS,
@@ -231,8 +232,10 @@ def summarize(result: RunResult) -> dict[str, Any]:
 
 def static_summary(params: ModelParams, position: float,
                    force: tuple[float, float, float]) -> dict[str, Any]:
-    """The static equilibrium at ξ under F_0 (ball phase 0): displacements in µm (µrad)."""
-    session = Session(params, position=position, output_period=params.integrator.dt,
+    """The static equilibrium at ξ under F_0 (ball phase 0): displacements in µm (µrad); in
+    servo mode with the motor held at θ_m = 0 (the screw twisted by the load)."""
+    period = default_cascade().cycle if params.drive.model == "servo" else params.integrator.dt
+    session = Session(params, position=position, output_period=period,
                       backend="reference", command=AxisCommand(force=force))
     q = session.state.q
     contact = session.backend.contact(q, 0.0)
