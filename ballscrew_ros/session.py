@@ -30,12 +30,7 @@ from ballscrew_ros.node_settings import default_cascade, default_profile, node_d
 from ballscrew_ros.params import ModelParams, ParameterError
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import StepBackend, make_backend
-from ballscrew_ros.solvers.newmark import (
-    BlockLoad,
-    IntegratorState,
-    initial_acceleration,
-    rebase_angles,
-)
+from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
 from ballscrew_ros.solvers.static import static_equilibrium
 
 #: ξ change after which M and K_s are rebuilt for the new nut position.
@@ -508,9 +503,8 @@ class Session:
                 saturated |= drive.saturated
                 load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
                                  feed_acceleration=0.0, motor_torque=drive.torque)
-                state, n = self.backend.advance(self.matrices, self.state, load,
-                                                self.steps_per_cycle, dt)
-                self.state = rebase_angles(state)
+                self.state, n = self.backend.advance(self.matrices, self.state, load,
+                                                     self.steps_per_cycle, dt)
                 iters += n
             period = self.output_period
             self.reference_position = x0 + v0 * period + 0.5 * accel * period * period

@@ -371,7 +371,12 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stif
                     a[i] = 0.0
                     v[i] = 0.0
             if servo:
-                out_scal[_TRAVEL] = geo[_P] * (out_scal[_OFFSET] + q[_NUT])
+                # newmark._newton_step: θ_n folded into the angle offset
+                shift = q[_NUT]
+                q[_MOTOR] -= shift
+                q[_NUT] = 0.0
+                out_scal[_OFFSET] += shift
+                out_scal[_TRAVEL] = geo[_P] * out_scal[_OFFSET]
                 out_scal[_VFEED] = geo[_P] * v[_NUT]
                 out_scal[_AXIAL] = force[2]
             if refresh > 0 and kept[0] >= 0:

@@ -4,7 +4,6 @@ implementation of MODEL.md §7, in numpy. The compiled fast path must agree with
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -32,8 +31,8 @@ class IntegratorState:
     travel: float              # nominal worktable travel from the start position [m]
     feed_velocity: float       # nominal feed velocity [m/s]
     axial_force: float = 0.0   # F_c,z of this state [N] (servo mode; 0 in kinematic mode)
-    #: servo mode: rotation [rad] to add to q's θ_m and θ_n for their absolute angles. The
-    #: Session folds θ_n into it every drive cycle (rebase_angles): the equations hold only
+    #: servo mode: rotation [rad] to add to q's θ_m and θ_n for their absolute angles. Every
+    #: accepted step folds θ_n into it (both backends alike): the equations hold only
     #: differences of the two angles and their rates, and the Newmark acceleration
     #: (q − q_n − Δt v_n)/(βΔt²) keeps its precision only while q stays small.
     angle_offset: float = 0.0
@@ -59,16 +58,6 @@ def advance_kinematics(model: Model, state: IntegratorState, dt: float,
     return (v1, state.travel + v_mid * dt,
             state.ball_phase + model.ball_centre_speed(v_mid) * dt,   # θ_m = ∫ω_m dt, ω_m ∝ v
             state.excitation_phase + omega * dt)
-
-
-def rebase_angles(state: IntegratorState) -> IntegratorState:
-    """The same servo-mode state with θ_n folded into ``angle_offset`` (θ_n = 0 after it; θ_m
-    keeps its difference to θ_n). Rates, accelerations and every force are unchanged."""
-    q = state.q.copy()
-    shift = float(q[NUT])
-    q[MOTOR] -= shift
-    q[NUT] = 0.0
-    return dataclasses.replace(state, q=q, angle_offset=state.angle_offset + shift)
 
 
 def drive_step_loads(model: Model, state: IntegratorState, load: BlockLoad,
@@ -144,12 +133,15 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
                 return IntegratorState(t=state.t + dt, q=q, v=v, a=a, ball_phase=ball_phase,
                                        excitation_phase=exc_phase, travel=travel,
                                        feed_velocity=v_feed), it
+            # θ_n folded into the angle offset (θ_m keeps its difference to it)
+            shift = q[NUT]
+            q[MOTOR] -= shift
+            q[NUT] = 0.0
+            offset = state.angle_offset + shift
             return IntegratorState(t=state.t + dt, q=q, v=v, a=a, ball_phase=ball_phase,
-                                   excitation_phase=exc_phase,
-                                   travel=drive.lead_per_rad * (state.angle_offset + q[NUT]),
+                                   excitation_phase=exc_phase, travel=drive.lead_per_rad * offset,
                                    feed_velocity=drive.lead_per_rad * v[NUT],
-                                   axial_force=float(cs.force[2]),
-                                   angle_offset=state.angle_offset), it
+                                   axial_force=float(cs.force[2]), angle_offset=offset), it
         if it == ip.max_iterations:
             break
         assert cs.tangent is not None

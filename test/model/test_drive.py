@@ -15,7 +15,6 @@ import pytest
 from scipy import signal
 
 from ballscrew_ros.model.drive import (
-    MOTOR,
     NUT,
     forward_efficiency,
     preload_drag_torque,
@@ -63,12 +62,13 @@ def test_backends_agree_in_servo_mode():
         b, _ = fast.advance(s.matrices, b, load, 10, 1e-5)
         refs.append(np.concatenate([a.q, a.v, a.a]))
         fasts.append(np.concatenate([b.q, b.v, b.a]))
-    assert abs(a.q[MOTOR]) > 1e-3 and abs(a.v[NUT]) > 0.1       # the drive moved
+    assert abs(a.angle_offset) > 1e-3 and abs(a.v[NUT]) > 0.1     # the drive turned
     r, f = np.array(refs), np.array(fasts)
     scale = np.abs(r).max(axis=0)          # per DOF (and rate), as test/solvers/test_fast.py
     moving = scale > 0
     assert float(np.max(np.abs(f - r)[:, moving].max(axis=0) / scale[moving])) < 1e-9
     assert b.travel == pytest.approx(a.travel, rel=1e-9, abs=1e-15)
+    assert b.angle_offset == pytest.approx(a.angle_offset, rel=1e-9)
     assert b.axial_force == pytest.approx(a.axial_force, rel=1e-9)
 
 
