@@ -122,6 +122,8 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
                          choices=FEEDBACKS),
     "servo.cycle": _p(float, "drive sample time [{unit}]; a multiple of model.integrator.dt "
                       "dividing the output period", 1e-6, 0.01, unit="s"),
+    "servo.stream_stop_after": _p(float, "joint_commands position stream (servo mode): missing "
+                                  "intervals extrapolated before a smooth stop", 0.0, 100.0),
     "limits.max_force": _p(float, "largest accepted force component [{unit}]", 0.0, 1e6,
                            unit="N", change=RUN_TIME),
     "command_timeout": _p(float, "ramp to 0 without a fresh cmd_vel [{unit} model time]; 0 = off",

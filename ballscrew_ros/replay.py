@@ -162,7 +162,8 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
     frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
                             motor_joint=st.motor_joint_name if session.cascade else "")
-    driver = AxisDriver(session, settings, st.frame_id, st.joint_name, frames.motor_joint)
+    driver = AxisDriver(session, settings, st.frame_id, st.joint_name, frames.motor_joint,
+                        float(parameters["servo.stream_stop_after"]))
     inputs = _inputs(bag, desc)
     outputs = {r: desc.topics[r] for r in OUTPUT_ROLES if r in desc.topics}
     custom = {**desc.custom_data, "ballscrew_ros.replay_of": str(bag),

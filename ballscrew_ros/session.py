@@ -95,6 +95,7 @@ def _row_shapes() -> dict[str, tuple[int, ...]]:
 
 
 VELOCITY, POSITION, TRAJECTORY, TORQUE = "velocity", "position", "trajectory", "torque"
+STREAM = "stream"
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,9 @@ class AxisCommand:
       jerk-, acceleration- and velocity-limited profile (ruckig, ``limits.profile``);
     - ``trajectory``: follow ``trajectory`` (times from ``trajectory_start``, model time [s]);
     - ``torque`` (servo mode only): the motor torque ``torque`` [N m], bypassing the loops,
-      within drive.torque_limit; the travel guard still stops the axis inside the soft limits.
+      within drive.torque_limit; the travel guard still stops the axis inside the soft limits;
+    - ``stream`` (servo mode only): the set-point moves linearly to ``position`` over the next
+      output period (a fine interpolator's output, axis/setpoints.py, one period at a time).
     """
 
     feed_velocity: float = 0.0
@@ -135,9 +138,9 @@ class AxisCommand:
                 raise ValueError(f"command {name} = {value!r} is not finite")
         if self.omega < 0:
             raise ValueError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
-        if self.mode not in (VELOCITY, POSITION, TRAJECTORY, TORQUE):
+        if self.mode not in (VELOCITY, POSITION, TRAJECTORY, TORQUE, STREAM):
             raise ValueError(f"command mode = {self.mode!r} is not one of {VELOCITY}, "
-                             f"{POSITION}, {TRAJECTORY}, {TORQUE}")
+                             f"{POSITION}, {TRAJECTORY}, {TORQUE}, {STREAM}")
 
 
 #: the command before the initial one is set (so the first set_command sees a change)
@@ -321,9 +324,12 @@ class Session:
             self._trajectory = Trajectory(command.trajectory, self.state.t,
                                           (self.feed_position, self.state.feed_velocity,
                                            self.held_acceleration))
-        if command.mode == TORQUE and self.cascade is None:
-            raise ValueError("torque commands need drive.model = servo (the kinematic axis has "
-                             "no motor)")
+        if command.mode in (TORQUE, STREAM) and self.cascade is None:
+            raise ValueError(f"{command.mode} commands need drive.model = servo (the kinematic "
+                             "axis has no motor)")
+        if command.mode == STREAM and not lim.travel_min <= command.position <= lim.travel_max:
+            raise ValueError(f"stream set-point {command.position:.9g} m is outside the soft "
+                             f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
         if command.mode != VELOCITY and self.command.mode == VELOCITY:
             self.profile.acceleration = self.held_acceleration
         if self.cascade is not None and command.mode != self.command.mode:
@@ -353,6 +359,10 @@ class Session:
             p, v = self.reference_position, self.reference_velocity
         if c.mode == TORQUE:
             return 0.0, math.nan, 0
+        if c.mode == STREAM:
+            # linear over the period to the stream's set-point: v = Δx/T, no acceleration
+            self.reference_velocity = (c.position - p) / period
+            return 0.0, c.position, 0
         if c.mode == VELOCITY:
             d = feed_acceleration(lim, c.feed_velocity, state.t - self.command_time, v,
                                   self.nut_position, period)

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
 from ballscrew_ros.ros.command_msgs import (
     joint_command,
     position_command,
@@ -28,6 +29,7 @@ from ballscrew_ros.ros.convert import (
 from ballscrew_ros.ros.settings import Settings
 from ballscrew_ros.session import (
     POSITION,
+    STREAM,
     TORQUE,
     TRAJECTORY,
     VELOCITY,
@@ -86,12 +88,16 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
     """
 
     def __init__(self, session: Session, settings: Settings, frame_id: str,
-                 joint_name: str = "feed_axis_joint", motor_joint_name: str = "") -> None:
+                 joint_name: str = "feed_axis_joint", motor_joint_name: str = "",
+                 stream_stop_after: float = 3.0) -> None:
         self.session = session
         self.frame_id = frame_id
         self.joint_name = joint_name
         #: servo mode's motor joint: joint_commands effort for it is a torque command
         self.motor_joint_name = motor_joint_name
+        #: servo mode: a joint_commands position stream goes through the fine interpolator
+        self.stream_stop_after = stream_stop_after
+        self._setpoints: SetpointStream | None = None
         self.motion = AxisCommand(mode=VELOCITY)   # mode, position, target velocity, trajectory
         #: the last joint_commands position: (model time, position, interval to the one before)
         self._stream: tuple[float, float, float] | None = None
@@ -150,6 +156,12 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
             self.motion, self._stream = AxisCommand(mode=TORQUE, torque=torque), None
             return
         lim = self.session.limits
+        if drive is not None:
+            c = joint_command(msg, self.joint_name, now, self.settings.command_max_age, lim)
+            if c.position is not None:
+                self._stream_sample(c.position)
+                return
+        self._setpoints = None
         c = joint_command(msg, self.joint_name, now, self.settings.command_max_age, lim)
         t = self.session.t
         if c.position is None:
@@ -166,6 +178,19 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
             gap = t - last[0] if last is not None and t - last[0] <= STREAM_GAP else STREAM_GAP
             self._stream = (t, c.position, gap)
         self.motion = AxisCommand(mode=POSITION, position=c.position, target_velocity=velocity)
+
+    def _stream_sample(self, position: float) -> None:
+        """Servo mode: a joint_commands position joins the fine interpolator's stream (a new
+        stream starts at rest where the set-point is)."""
+        t = self.session.t
+        if self._setpoints is None or self.motion.mode != STREAM:
+            profile = self.settings.profile
+            self._setpoints = SetpointStream(
+                StreamSettings(stop_after=self.stream_stop_after,
+                               deceleration=profile.acceleration, max_velocity=profile.velocity),
+                self.session.reference_position, t)
+        self._setpoints.push(t, position)
+        self.motion, self._stream = AxisCommand(mode=STREAM, position=position), None
 
     def handover(self, h: Handover) -> list[Rejection]:
         """Apply what arrived; the messages that were not applied, with the reason."""
@@ -222,6 +247,10 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         """One output period: its sample row and its stamp [ns of model time]. The row is the
         driver's own, overwritten by the next period (the node and replay are done with it by
         then; copy it to keep it)."""
+        if self._setpoints is not None and self.motion.mode == STREAM:
+            sp = self._setpoints.sample(self.session.t + self.session.output_period)
+            self.motion = AxisCommand(mode=STREAM, position=sp.position)
+            self._command(velocity_fresh=False)
         out = self.session.advance(1, self._row)
         self.steps += 1
         return out, self.model_time_ns

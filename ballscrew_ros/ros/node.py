@@ -206,7 +206,7 @@ class FeedAxisNode(Node):
         #: the table's weight along the screw [N] (axis.gravity_axial: a vertical axis)
         self.axial_weight = values["axis.gravity_axial"] * self.model_params.geometry.table_mass
         self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name,
-                                 self.frames.motor_joint)
+                                 self.frames.motor_joint, values["servo.stream_stop_after"])
         #: ROS time [ns] of model time 0 (see the module docstring)
         self.origin_ns = (0 if st.publish_clock or self.get_parameter("use_sim_time").value
                           else self.get_clock().now().nanoseconds)
