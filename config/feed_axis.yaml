@@ -16,7 +16,8 @@
     fixed_position: false       # hold ξ constant (the paper's assumption)
     backend: auto               # auto (compiled fast path where it exists) | fast | reference
     # Not set here: frame_id (default feed_axis_base; pose, accel, commands), imu_frame_id
-    # (default accelerometer) and joint_name (default feed_axis_joint) take the node's namespace
+    # (default accelerometer), joint_name (default feed_axis_joint) and motor_joint_name
+    # (default feed_axis_motor_joint, in servo mode) take the node's namespace
     # (-r __ns:=/x_axis → x_axis/feed_axis_base), which a value in a params file would not:
     # set them in your own file only to override that (config/machine/x_axis.yaml does).
     diagnostics_period: 1.0     # [s, wall clock]
@@ -30,6 +31,16 @@
       max_velocity: 0.25        # [m/s] (15 m/min, the rapid); capped at limits.max_speed
       max_acceleration: 2.5     # [m/s^2]; capped at limits.max_acceleration
       max_jerk: 100.0           # [m/s^3]
+      # the cascade servo of drive.model = servo (docs/notes/drive.md says how these were tuned)
+      kv: 30.0                  # position loop gain K_v [1/s] (1.8 (m/min)/mm)
+      velocity_gain: 2.0        # velocity loop K_p [N·m·s/rad]: crossover K_p/J_total ≈ 80 Hz
+      velocity_integral_time: 0.008  # T_i [s]; 0 = P only
+      current_loop_bandwidth: 1000.0 # torque loop, first-order lag [Hz]
+      velocity_feedforward: 0.0 # 0-1; 1 removes the v/K_v following error
+      acceleration_feedforward: 0.0  # 0-1; torque feedforward J_total·a/p
+      feedback: motor_encoder   # motor_encoder (semi-closed) | linear_scale (full-closed)
+      cycle: 2.5e-4             # drive sample time [s]: a multiple of model.integrator.dt
+      stream_stop_after: 3.0    # joint_commands stream: late intervals extrapolated, then a smooth stop
     command_timeout: 0.5        # [s model time] without a fresh cmd_vel the axis ramps to 0; 0 = off
     command_max_age: 1.0        # [s] commands stamped further from now are rejected; 0 = off
     max_lag: 0.1                # [s wall] lag after which pacing stops catching up
