@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from domains import domain
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -104,8 +105,8 @@ def test_ros_children_keep_discovery_local(monkeypatch):
     """What the project starts itself runs with localhost discovery unless the user chose."""
     from ballscrew_ros.ros.environment import DISCOVERY_RANGE, local_ros_env
     monkeypatch.delenv(DISCOVERY_RANGE, raising=False)
-    env = local_ros_env(7)
-    assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == "7"
+    env = local_ros_env(domain(7))
+    assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == str(domain(7))
     monkeypatch.setenv(DISCOVERY_RANGE, "SUBNET")
     assert local_ros_env()[DISCOVERY_RANGE] == "SUBNET"
 

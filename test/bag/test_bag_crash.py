@@ -23,6 +23,7 @@ from bag_support import (
     publisher_command,
     sample_message,
 )
+from domains import domain
 from mcap.reader import make_reader
 
 from ballscrew_ros.bag import BagError
@@ -30,7 +31,7 @@ from ballscrew_ros.bag.reader import bag_info, read_messages, require_topic_type
 from ballscrew_ros.bag.repair import repair, salvage
 
 FLUSH_PERIOD = 0.2  # s
-DOMAIN_ID = 44
+DOMAIN_ID = domain(44)
 
 # A child that records sample messages with wall-clock log times. argv: bag, mode, count.
 # mode "stream": write until killed, pausing 1 ms (`count` 0) or 100 ms after every 20 messages;
@@ -228,7 +229,7 @@ def wait_for_line(stream, text: str, timeout: float = 60.0) -> str:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_record_finalizes_on_signal(tmp_path: Path, sig: signal.Signals) -> None:
     bag = tmp_path / "rec"
-    env = child_env(DOMAIN_ID + (sig == signal.SIGTERM))
+    env = child_env(domain(44 + (sig == signal.SIGTERM)))
     recorder = subprocess.Popen(record_command(bag), stderr=subprocess.PIPE, text=True, env=env)
     publisher = subprocess.Popen(publisher_command(0, 0.005), stdout=subprocess.PIPE, text=True,
                                  env=env)
@@ -254,7 +255,7 @@ def test_record_finalizes_on_signal(tmp_path: Path, sig: signal.Signals) -> None
 
 
 def test_record_rejects_a_wrong_type(tmp_path: Path) -> None:
-    env = child_env(DOMAIN_ID + 2)
+    env = child_env(domain(46))
     publisher = subprocess.Popen(publisher_command(0, 0.05, wait=0), stdout=subprocess.PIPE,
                                  text=True, env=env)
     try:

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Damaged, malformed and hostile files given to the bag tools, replay and compare (issue 16,
 D5-D8 and the minor items): a clear error and exit 2, never a traceback or altered data; repair
-keeps every intact chunk and says what it lost. ROS_DOMAIN_ID 36 for the processes that init
+keeps every intact chunk and says what it lost. ROS_DOMAIN_ID offset 36 for the processes that init
 rclpy."""
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bag_support import PYTHON, TOPICS, child_env, sample_stream, serialized
+from domains import domain
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
@@ -30,7 +31,7 @@ from ballscrew_ros.replay import ReplayError, replay
 from ballscrew_ros.ros import recorder
 from ballscrew_ros.yaml_io import read_yaml_file
 
-DOMAIN_ID = 36
+DOMAIN_ID = domain(36)
 PER_TOPIC = 1500  # 6000 messages in some 70 chunks of 16 KiB
 
 

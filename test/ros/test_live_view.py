@@ -3,7 +3,7 @@
 Foxglove WebSocket protocol written here on plain ``websockets`` (JSON control messages, binary
 message data: opcode 1, uint32 subscription id, uint64 log time, payload). The client decodes
 the CDR with a rosbags type store built only from the advertised ros2msg schema, and compares
-the bytes with what a ROS subscriber on DDS receives (domains 30–31)."""
+the bytes with what a ROS subscriber on DDS receives (domain offsets 30–31)."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from domains import domain
 from node_harness import WAIT, AxisProcess, Probe
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import Imu
@@ -77,8 +78,8 @@ async def foxglove_client(port: int, topic: str, window: float) -> tuple[dict, l
 
 def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
     port = free_port()
-    axis = AxisProcess(30, tmp_path / "axis.log", f"foxglove.port:={port}")
-    probe = Probe(30)
+    axis = AxisProcess(domain(30), tmp_path / "axis.log", f"foxglove.port:={port}")
+    probe = Probe(domain(30))
     try:
         probe.subscribe(Imu, "/worktable/imu", raw=True)
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 0, "imu on DDS", axis=axis)
@@ -137,8 +138,8 @@ def test_a_live_view_that_cannot_bind_leaves_the_node_running(tmp_path):
     taken.bind(("127.0.0.1", 0))
     taken.listen()
     port = taken.getsockname()[1]
-    axis = AxisProcess(31, tmp_path / "axis.log", f"foxglove.port:={port}")
-    probe = Probe(31)
+    axis = AxisProcess(domain(31), tmp_path / "axis.log", f"foxglove.port:={port}")
+    probe = Probe(domain(31))
     try:
         probe.subscribe(Imu, "worktable/imu")
         probe.wait_for(lambda: len(probe.got("worktable/imu")) > 50, "imu messages", axis=axis)

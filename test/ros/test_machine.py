@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The three-axis machine: ballscrew-machine with X, Y, Z in their namespaces, as processes and
-in one process (domains 32–33), observed over ROS; the vertical Z axis' table weight as an axial
-load (Session, no ROS); the launch file's nodes (when launch_ros is installed)."""
+in one process (domain offsets 32–33), observed over ROS; the vertical Z axis' table weight as
+an axial load (Session, no ROS); the launch file's nodes (when launch_ros is installed)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from domains import domain
 from node_harness import FAST_MODEL, AxisProcess, Probe, ros_env
 from sensor_msgs.msg import Imu, JointState
 from test_node_recorder import decoded
@@ -42,7 +43,7 @@ def test_table_weight_is_an_axial_force_on_the_worktable():
     np.testing.assert_allclose(with_weight.advance(20).q, a.q, rtol=0, atol=1e-15)
 
 
-@pytest.mark.parametrize(("domain", "mode"), [(32, []), (33, ["--one-process"])])
+@pytest.mark.parametrize(("domain", "mode"), [(domain(32), []), (domain(33), ["--one-process"])])
 def test_three_axes_in_their_namespaces(tmp_path, domain, mode):
     with open(tmp_path / "machine.log", "w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.machine", *mode,
@@ -73,9 +74,10 @@ def test_three_axes_in_their_namespaces(tmp_path, domain, mode):
 def test_a_vertical_axis_replays_exactly(tmp_path):
     """The weight comes back from the recorded parameters: replay equals the live run."""
     bag = tmp_path / "z"
-    axis = AxisProcess(34, tmp_path / "axis.log", "speed_factor:=0.0", "command_timeout:=0.0",
-                       "axis.gravity_axial:=-9.80665", f"record.path:={bag}")
-    probe = Probe(34)
+    axis = AxisProcess(domain(34), tmp_path / "axis.log", "speed_factor:=0.0",
+                       "command_timeout:=0.0", "axis.gravity_axial:=-9.80665",
+                       f"record.path:={bag}")
+    probe = Probe(domain(34))
     try:
         probe.subscribe(JointState, "joint_states")
         probe.wait_for(lambda: len(probe.got("joint_states")) > 20, "joint_states", axis=axis)

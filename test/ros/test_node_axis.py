@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The feed_axis node in a real process, driven and observed over ROS (domains 60–70).
+"""The feed_axis node in a real process, driven and observed over ROS (domain offsets 60–70).
 
 The node runs with speed_factor 0 (as fast as possible) and a coarse Newmark step
 (model.integrator.dt = 1e-4 s) so each test covers a few hundred ms of model time quickly; all
@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from domains import domain
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
 from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -94,7 +95,7 @@ def start_axis(axis, domain_id: int, *params: str):
 def test_velocity_command_integrates_to_position(axis):
     """After the ramp, the table advances v·Δt: the dynamic displacement z_w changes by less than
     5 µm over 0.1 s (the inertial load of the ramp is ~1 µm), so |Δz − vΔt| < 5 µm."""
-    proc, probe = start_axis(axis, 60, "command_timeout:=0.0")
+    proc, probe = start_axis(axis, domain(60), "command_timeout:=0.0")
     v = 0.05
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(v))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.999 * v, "the commanded speed", axis=proc)
@@ -109,7 +110,7 @@ def test_velocity_command_integrates_to_position(axis):
 def test_force_moves_worktable_by_static_amount(axis):
     """A held 5000 N axial force: 0.3 s after it is applied (the ζ = 0.05 ringing has decayed)
     the table sits where the static model puts it, within 1 % + 20 nm."""
-    proc, probe = start_axis(axis, 61)
+    proc, probe = start_axis(axis, domain(61))
     pub = probe.publisher(WrenchStamped, "cmd_force")
     z_before = joints(probe)[1][-10:].mean()
     effort_before = probe.got("/joint_states")[-1].effort[0]
@@ -135,7 +136,7 @@ def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(ax
     params_file = tmp_path / "params.yaml"
     write_params(params_file, {"contact": {"stiffness_scale": 0.85},
                                "preload": {"interference": 3.0e-6}})
-    proc, probe = start_axis(axis, 70, f"model_params_file:={params_file}")
+    proc, probe = start_axis(axis, domain(70), f"model_params_file:={params_file}")
     probe.wait_for(lambda: probe.got("/diagnostics"), "/diagnostics", axis=proc)
     d = diag_values(probe.got("/diagnostics")[-1])
     model = build_model(load_params(params_file))
@@ -146,7 +147,7 @@ def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(ax
 
 
 def test_command_timeout_ramps_to_zero_and_holds(axis):
-    proc, probe = start_axis(axis, 62, "command_timeout:=0.05")
+    proc, probe = start_axis(axis, domain(62), "command_timeout:=0.05")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.02))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.019, "motion", axis=proc)
     t_moving = joints(probe)[0][np.argmax(joints(probe)[2] >= 0.019)]
@@ -166,7 +167,7 @@ def test_soft_travel_limit_stops_the_axis(axis):
     distance includes the period it decides for, so it does not overshoot)."""
     travel_max = default_limits(TEST_PARAMS).travel_max
     start = 0.93
-    proc, probe = start_axis(axis, 63, "command_timeout:=0.0", f"start_position:={start}")
+    proc, probe = start_axis(axis, domain(63), "command_timeout:=0.0", f"start_position:={start}")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.2))
     probe.wait_for(lambda: joints(probe)[2].max() > 0.1, "motion", axis=proc)
     t0 = last_time(probe, "/joint_states")
@@ -182,7 +183,8 @@ def test_soft_travel_limit_stops_the_axis(axis):
 def test_acceleration_limit(axis):
     """0 → 0.1 m/s at limits.max_acceleration = 2 m/s²: every 5 ms slope of the table's velocity
     stays within 10 % of the limit (dynamic velocity ~1 mm/s), and the ramp reaches it."""
-    proc, probe = start_axis(axis, 64, "command_timeout:=0.0", "limits.max_acceleration:=2.0")
+    proc, probe = start_axis(axis, domain(64), "command_timeout:=0.0",
+                             "limits.max_acceleration:=2.0")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.1))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.0999, "the commanded speed", axis=proc)
     t, _, vel = joints(probe)
@@ -199,7 +201,7 @@ def test_acceleration_limit(axis):
 
 
 def test_bad_messages_rejected_and_counted(axis):
-    proc, probe = start_axis(axis, 65, "command_timeout:=0.0")
+    proc, probe = start_axis(axis, domain(65), "command_timeout:=0.0")
     probe.subscribe(Imu, "/worktable/imu")
     vel = probe.publisher(TwistStamped, "cmd_vel")
     force = probe.publisher(WrenchStamped, "cmd_force")
@@ -243,7 +245,7 @@ def _set(probe: Probe, **values) -> list:
 
 
 def test_parameter_validation_over_the_service(axis):
-    proc, probe = start_axis(axis, 66)
+    proc, probe = start_axis(axis, domain(66))
     probe.subscribe(AccelStamped, "/worktable/accel")
     (r,) = _set(probe, excitation__amplitude=[0.0, 0.0, 1e7])
     assert not r.successful and "excitation.amplitude[z]" in r.reason
@@ -269,7 +271,8 @@ def test_parameter_validation_over_the_service(axis):
 
 def test_speed_factor_zero_publishes_clock(axis):
     # both kept 1000 deep for a probe that falls behind a node running as fast as it can
-    proc, probe = axis(67, "publish_clock:=true", "qos_overrides./clock.publisher.depth:=1000",
+    proc, probe = axis(domain(67), "publish_clock:=true",
+                       "qos_overrides./clock.publisher.depth:=1000",
                        "qos_overrides./worktable/imu.publisher.depth:=1000")
     probe.subscribe(Clock, "/clock")
     probe.subscribe(Imu, "/worktable/imu")
@@ -285,7 +288,7 @@ def test_speed_factor_zero_publishes_clock(axis):
 
 
 def test_reset_service(axis):
-    proc, probe = start_axis(axis, 68, "command_timeout:=0.0")
+    proc, probe = start_axis(axis, domain(68), "command_timeout:=0.0")
     z_start = joints(probe)[1][0]
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.05))
     probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-3, "1 mm of travel", axis=proc)
@@ -304,7 +307,7 @@ def test_reset_service(axis):
 def test_a_command_whose_publisher_is_gone_is_applied(axis):
     # `ros2 topic pub --once`: one command, then the publisher is gone; the simulation thread,
     # which takes the commands itself, still applies it
-    proc, probe = start_axis(axis, 69, "command_timeout:=0.0")
+    proc, probe = start_axis(axis, domain(69), "command_timeout:=0.0")
     pub = probe.publisher(TwistStamped, "cmd_vel")
     pub.publish(twist(0.02))
     pub.wait_for_all_acked(Duration(seconds=10))

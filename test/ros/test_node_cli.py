@@ -1,12 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """The console scripts around the node: ballscrew-demo --quick end to end, and clear errors from
-ballscrew-axis and ballscrew-demo on bad input (domains 75–77)."""
+ballscrew-axis and ballscrew-demo on bad input (domain offsets 75–77)."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
+from domains import domain
 from node_harness import ros_env
 
 from ballscrew_ros.bag.reader import bag_info
@@ -22,7 +23,7 @@ def _run(module: str, *args: str, domain_id: int,
 
 def test_demo_quick_runs_and_records(tmp_path):
     out = tmp_path / "demo"
-    r = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=75)
+    r = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=domain(75))
     assert r.returncode == 0, r.stdout + r.stderr + (out / "axis.log").read_text()
     blocks = len(parse(PROGRAM.read_text()).blocks)
     assert "z RMS µm" in r.stdout and f'"blocks": {blocks}' in r.stdout
@@ -30,23 +31,23 @@ def test_demo_quick_runs_and_records(tmp_path):
     topics = {t.name: t.message_count for t in info.metadata.topics}
     assert topics["/worktable/imu"] > 300 and topics["/joint_trajectory"] == blocks
     assert str(out / "bag") in r.stdout and "Foxglove" in r.stdout
-    again = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=75)
+    again = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=domain(75))
     assert again.returncode != 0 and "refusing to overwrite" in again.stderr
 
 
 def test_axis_rejects_bad_parameters_at_start(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "pose_rate:=7", domain_id=76,
+    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "pose_rate:=7", domain_id=domain(76),
              timeout=120)
     assert r.returncode == 2 and "pose_rate" in r.stderr and "Traceback" not in r.stderr, r.stderr
     r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "model.preload.axial_preload:=-5.0",
-             domain_id=76, timeout=120)
+             domain_id=domain(76), timeout=120)
     assert r.returncode == 2 and "preload.axial_preload" in r.stderr, r.stderr
     r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "speed_factor:=-1.0",
-             domain_id=76, timeout=120)
+             domain_id=domain(76), timeout=120)
     assert r.returncode == 2 and "speed_factor" in r.stderr, r.stderr
     r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "model_params_file:=no_such.yaml",
-             domain_id=76, timeout=120)
+             domain_id=domain(76), timeout=120)
     assert r.returncode == 2 and "no_such.yaml" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -54,7 +55,7 @@ def test_node_bench_quick_reports():
     """The benchmark runs and reports every figure (values are printed, not asserted)."""
     import json
     r = _run("ballscrew_ros.bench.node", "--quick", "--set", "model.integrator.dt:=0.0001",
-             domain_id=77)
+             domain_id=domain(77))
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert result["rates_hz"]["worktable/imu"] > 0 and result["rtf"]

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """Position, joint_commands and joint_trajectory inputs of the feed_axis node in a real process
-(domains 10–14), observed on what it publishes and records; waits are in model time (stamps).
+(domain offsets 10–14), observed on what it publishes and records; waits are in model time (stamps).
 
 The node runs as fast as possible (speed_factor 0) with the coarse test step, and records
 itself, so the model time at which it took a command is read from its bag (the recorded
@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
+from domains import domain
 from geometry_msgs.msg import AccelStamped, PointStamped, TwistStamped
 from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -110,7 +111,7 @@ def assert_replay_exact(bag, out) -> None:
 
 
 def test_position_step_ends_on_target_within_the_limits(axis, tmp_path):
-    proc, probe = axis(10, record=True)
+    proc, probe = axis(domain(10), record=True)
     z0 = joints(probe)[1][-1]
     probe.publisher(PointStamped, "cmd_position").publish(point(z0 + 0.010))
     probe.wait_for(lambda: joints(probe)[2].max() > 0.01, "motion", axis=proc)
@@ -143,7 +144,7 @@ def test_position_step_ends_on_target_within_the_limits(axis, tmp_path):
 def test_joint_commands_stream_is_followed_and_bad_ones_are_counted(axis, tmp_path):
     # model time at 1/20 of the wall clock, and each sample sent 10 ms of model time after the
     # last (seen on joint_states): a 100 Hz stream in model time however loaded the machine
-    proc, probe = axis(11, "speed_factor:=0.05", record=True)
+    proc, probe = axis(domain(11), "speed_factor:=0.05", record=True)
     pub = probe.publisher(JointState, "joint_commands")
     z0 = joints(probe)[1][-1]
     speed, n = 0.02, 30
@@ -176,7 +177,7 @@ def test_joint_commands_stream_is_followed_and_bad_ones_are_counted(axis, tmp_pa
 
 
 def test_three_point_trajectory_and_its_exact_replay(axis, tmp_path):
-    proc, probe = axis(12, record=True)
+    proc, probe = axis(domain(12), record=True)
     z0 = joints(probe)[1][-1]
     pts = [(0.2, z0 + 0.003, 0.02), (0.4, z0 + 0.008, 0.0), (0.6, z0 + 0.002, 0.0)]
     probe.publisher(JointTrajectory, "joint_trajectory").publish(trajectory(pts))
@@ -203,7 +204,7 @@ def test_three_point_trajectory_and_its_exact_replay(axis, tmp_path):
 
 
 def test_bad_motion_input_is_refused_and_nothing_moves(axis):
-    proc, probe = axis(13)
+    proc, probe = axis(domain(13))
     z0 = joints(probe)[1][-1]
     probe.publisher(JointTrajectory, "joint_trajectory").publish(
         trajectory([(0.3, z0 + 0.001, None), (0.2, z0 + 0.002, None)]))
@@ -221,7 +222,8 @@ def test_d3_limit_change_that_cannot_stop_is_refused(axis):
     # issue 16 D3: at 0.5 m/s near the end of the travel, limits.max_acceleration := 1e-6
     # in real time, so the axis is still at speed, far from the limit, when the change arrives
     # (as fast as possible it can reach the soft limit first, where the change is safe)
-    proc, probe = axis(14, "limits.max_speed:=0.5", "speed_factor:=1.0", "command_timeout:=0.0")
+    proc, probe = axis(domain(14), "limits.max_speed:=0.5", "speed_factor:=1.0",
+                       "command_timeout:=0.0")
     probe.publisher(TwistStamped, "cmd_vel").publish(TwistStamped())
     vel = probe.publisher(TwistStamped, "cmd_vel")
     msg = TwistStamped()

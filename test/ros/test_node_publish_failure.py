@@ -12,9 +12,11 @@ import json
 import subprocess
 import sys
 
+from domains import domain
+
 from ballscrew_ros.ros.environment import local_ros_env
 
-DOMAIN = 58
+DOMAIN = domain(58)
 
 SCRIPT = r"""
 import json, threading, time

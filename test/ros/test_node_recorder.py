@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The node's recorder and ballscrew-replay on a bag from a real node run (domains 73–75).
+"""The node's recorder and ballscrew-replay on a bag from a real node run (domain offsets 73–75).
 
 One live run (module fixture) records commands (one rejected), a run-time parameter change and
 a reset; it is read back with rosbags' AnyReader and with mcap's reader, compared with what a
@@ -20,6 +20,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from domains import domain
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from mcap.reader import make_reader
 from node_harness import AxisProcess, Probe
@@ -76,9 +77,9 @@ def live(tmp_path_factory):
     """A recorded live run: (bag path, imu messages the probe received)."""
     tmp = tmp_path_factory.mktemp("live")
     bag = tmp / "run"
-    proc = AxisProcess(73, tmp / "axis.log", "speed_factor:=0.0", "command_timeout:=0.0",
+    proc = AxisProcess(domain(73), tmp / "axis.log", "speed_factor:=0.0", "command_timeout:=0.0",
                        f"record.path:={bag}")
-    probe = Probe(73)
+    probe = Probe(domain(73))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
@@ -171,8 +172,9 @@ def test_replays_in_two_processes_are_equal_byte_for_byte(live, tmp_path):
 
 def test_sigterm_finalizes_the_bag(tmp_path):
     bag = tmp_path / "term"
-    proc = AxisProcess(74, tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}")
-    probe = Probe(74)
+    proc = AxisProcess(domain(74), tmp_path / "axis.log", "speed_factor:=0.0",
+                       f"record.path:={bag}")
+    probe = Probe(domain(74))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 20, "imu", axis=proc)
@@ -224,8 +226,8 @@ def test_record_start_stop_at_run_time(tmp_path):
     bag is refused at once while the simulation goes on; a bag started mid-run is readable but
     replay says it needs one from the start."""
     bag = tmp_path / "later"
-    proc = AxisProcess(78, tmp_path / "axis.log", "speed_factor:=0.0")
-    probe = Probe(78)
+    proc = AxisProcess(domain(78), tmp_path / "axis.log", "speed_factor:=0.0")
+    probe = Probe(domain(78))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)

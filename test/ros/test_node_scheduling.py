@@ -2,7 +2,7 @@
 """thread_priority: the simulation thread runs at SCHED_FIFO where the process may ask for it
 (issue 15's S1: under a flood of commands a normally scheduled thread was woken late), and says
 so in /diagnostics; where it may not, one warning and normal scheduling, the axis runs either way.
-A real node in its own process (domain 59); whether SCHED_FIFO is permitted is found out by a
+A real node in its own process (domain offset 59); whether SCHED_FIFO is permitted is found out by a
 second process trying it, independently of the node."""
 
 from __future__ import annotations
@@ -13,10 +13,11 @@ import subprocess
 import sys
 
 import pytest
+from domains import domain
 
 from ballscrew_ros.ros.environment import local_ros_env
 
-DOMAIN = 59
+DOMAIN = domain(59)
 PRIORITY = 10
 
 SCRIPT = r"""

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """The node's services never block and never drop a call; floods of bad commands are counted,
-not logged one by one; a failed recording is said at once (domains 20–22)."""
+not logged one by one; a failed recording is said at once (domain offsets 20–22)."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import resource
 import signal
 
 from diagnostic_msgs.msg import DiagnosticArray
+from domains import domain
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
 from node_harness import WAIT, AxisProcess, Probe, diag_values
@@ -31,8 +32,8 @@ def test_reset_and_record_50_times_every_call_answers(tmp_path):
     """Issue 11 item 3 / D10: 50 parallel resets all answered; then record start, reset, stop
     50 times in a row while a subscriber counts: every call answers, no NaN, each bag complete
     (summary, metadata.yaml, every output period between its first and last imu)."""
-    proc = AxisProcess(20, tmp_path / "axis.log", "speed_factor:=0.0")
-    probe = Probe(20)
+    proc = AxisProcess(domain(20), tmp_path / "axis.log", "speed_factor:=0.0")
+    probe = Probe(domain(20))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.subscribe(JointState, "/joint_states")
@@ -82,9 +83,9 @@ def test_flood_of_bad_commands_is_counted_not_logged(tmp_path):
     """D1: 3000 NaN commands as fast as one publisher can send them: every one is either
     rejected or counted as lost before the node took it, and the log holds a handful of
     summary lines, not one per message."""
-    proc = AxisProcess(21, tmp_path / "axis.log", "speed_factor:=0.0",
+    proc = AxisProcess(domain(21), tmp_path / "axis.log", "speed_factor:=0.0",
                        "diagnostics_period:=0.2")
-    probe = Probe(21)
+    probe = Probe(domain(21))
     sent = 3000
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
@@ -121,9 +122,9 @@ def test_failed_recording_goes_warn_and_is_logged_once(tmp_path):
     """D9: when the bag cannot grow any more, /diagnostics says WARN 'recording failed' and
     the log says it once; the simulation goes on."""
     bag = tmp_path / "full"
-    proc = AxisProcess(22, tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}",
-                       "diagnostics_period:=0.2", preexec=_file_size_limit)
-    probe = Probe(22)
+    proc = AxisProcess(domain(22), tmp_path / "axis.log", "speed_factor:=0.0",
+                       f"record.path:={bag}", "diagnostics_period:=0.2", preexec=_file_size_limit)
+    probe = Probe(domain(22))
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
 

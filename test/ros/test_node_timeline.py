@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The twin on a ROS timeline (domains 23–28): stamps are the node clock at the start plus
+"""The twin on a ROS timeline (domain offsets 23–28): stamps are the node clock at the start plus
 integer model time; a bag of the node and a bag `ballscrew-record` made of another sensor at
 the same time overlap; /clock is one per graph; two namespaced axes get their own frames;
 shutdown finalizes the bag whatever the signals; bad start-up arguments exit 2."""
@@ -13,6 +13,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from domains import domain
 from mcap.reader import make_reader
 from node_harness import AxisProcess, Probe, diag_values, ros_env
 from sensor_msgs.msg import Imu
@@ -34,8 +35,9 @@ def test_stamps_are_ros_time_on_the_output_grid_and_replay_keeps_them(tmp_path):
     at the recorded start time with the same stamps."""
     bag = tmp_path / "live"
     launched = time.time_ns()
-    proc = AxisProcess(23, tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}")
-    probe = Probe(23)
+    proc = AxisProcess(domain(23), tmp_path / "axis.log", "speed_factor:=0.0",
+                       f"record.path:={bag}")
+    probe = Probe(domain(23))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.subscribe(DiagnosticArray, "/diagnostics")
@@ -68,7 +70,7 @@ def test_node_bag_and_ballscrew_record_share_one_timeline(tmp_path):
     (the sensor runs from before the node started until after its first messages, so this
     holds even when an overloaded machine keeps the model below real time)."""
     node_bag, sensor_bag = tmp_path / "twin", tmp_path / "sensor"
-    probe = Probe(24)
+    probe = Probe(domain(24))
     pub = probe.node.create_publisher(Imu, "/sensor/accel", 10)
     done = threading.Event()
 
@@ -81,14 +83,14 @@ def test_node_bag_and_ballscrew_record_share_one_timeline(tmp_path):
     recorder = subprocess.Popen(
         [sys.executable, "-m", "ballscrew_ros.cli.record", "-o", str(sensor_bag),
          "/sensor/accel", "--type", "/sensor/accel:=sensor_msgs/msg/Imu"],
-        env=ros_env(24), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=ros_env(domain(24)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     publisher = threading.Thread(target=sensor, daemon=True)
     proc = None
     try:
         probe.wait_for(lambda: pub.get_subscription_count() > 0, "ballscrew-record")
         publisher.start()
         time.sleep(1.0)
-        proc = AxisProcess(24, tmp_path / "axis.log", f"record.path:={node_bag}")
+        proc = AxisProcess(domain(24), tmp_path / "axis.log", f"record.path:={node_bag}")
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 100, "imu", axis=proc)
         time.sleep(1.0)
@@ -109,10 +111,11 @@ def test_node_bag_and_ballscrew_record_share_one_timeline(tmp_path):
 def test_two_axes_with_publish_clock_warn_and_have_their_own_frames(tmp_path):
     """D11: /clock stays global (what use_sim_time nodes read), so a second publisher of it is
     a WARN in both axes' diagnostics; frames and joint names default to the namespace."""
-    axes = [AxisProcess(25, tmp_path / f"{ns}.log", "speed_factor:=0.0", "publish_clock:=true",
-                        "diagnostics_period:=0.2", ros=("-r", f"__ns:=/{ns}"))
+    axes = [AxisProcess(domain(25), tmp_path / f"{ns}.log", "speed_factor:=0.0",
+                        "publish_clock:=true", "diagnostics_period:=0.2",
+                        ros=("-r", f"__ns:=/{ns}"))
             for ns in ("x_axis", "y_axis")]
-    probe = Probe(25)
+    probe = Probe(domain(25))
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
         probe.subscribe(Imu, "/x_axis/worktable/imu")
@@ -136,8 +139,9 @@ def test_double_sigint_still_finalizes_the_bag(tmp_path):
     """Issue 14: two SIGINTs 50 ms apart: exit 0, the bag has its summary and metadata.yaml,
     'recording finalized' is logged through ROS (no 'Failed to publish log message')."""
     bag = tmp_path / "twice"
-    proc = AxisProcess(26, tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}")
-    probe = Probe(26)
+    proc = AxisProcess(domain(26), tmp_path / "axis.log", "speed_factor:=0.0",
+                       f"record.path:={bag}")
+    probe = Probe(domain(26))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 100, "imu", axis=proc)
@@ -159,7 +163,7 @@ def test_double_sigint_still_finalizes_the_bag(tmp_path):
 
 def _axis_cli(tmp_path, *ros_args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-                           *ros_args], env=ros_env(27), capture_output=True, text=True,
+                           *ros_args], env=ros_env(domain(27)), capture_output=True, text=True,
                           timeout=120, cwd=tmp_path)
 
 

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""A part program on a live feed_axis node (domain 15) agrees with the offline run of it
+"""A part program on a live feed_axis node (domain offset 15) agrees with the offline run of it
 (final position within 1 µm, per-block vibration RMS within 1 %), and ballscrew-replay of the
 node's recording reproduces the recording exactly."""
 
@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 import pytest
+from domains import domain
 from node_harness import AxisProcess
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -36,13 +37,13 @@ def live(tmp_path_factory):
     prog = tmp / "p.nc"
     prog.write_text(PROGRAM)
     # recording from the start (so that the bag can be replayed); the program finds it
-    proc = AxisProcess(15, tmp / "axis.log", "pose_rate:=1000", "speed_factor:=1.0",
+    proc = AxisProcess(domain(15), tmp / "axis.log", "pose_rate:=1000", "speed_factor:=1.0",
                        f"record.path:={tmp / 'bag'}")
     try:
         r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live", str(prog),
                             "--out", str(tmp), "--set", "integrator.dt=1e-4", "--timeout", "300"],
-                           env=local_ros_env(15), capture_output=True, text=True, timeout=400,
-                           check=False)
+                           env=local_ros_env(domain(15)), capture_output=True, text=True,
+                           timeout=400, check=False)
     finally:
         assert proc.stop() == 0, proc.log()
     assert r.returncode == 0, r.stderr + (tmp / "axis.log").read_text()
@@ -88,15 +89,15 @@ def test_live_on_a_node_not_recording_records_into_out(tmp_path):
     """A node started without record.path: the program sets it to --out/bag (absolute, whatever
     the node's working directory), reads the path back from ~/record/start's answer, and
     tabulates the finalized bag; a program with an unknown G-code before it is refused with
-    its line and moves nothing (domain 16)."""
+    its line and moves nothing (domain offset 16)."""
     (tmp_path / "p.nc").write_text("G21 G91\nN10 G1 Z1 F600\nM30\n")
     (tmp_path / "bad.nc").write_text("G21 G91\nN10 G1 Z1 F600\nN20 G5 Z2\nM30\n")
-    proc = AxisProcess(16, tmp_path / "axis.log", "pose_rate:=1000", "speed_factor:=1.0")
+    proc = AxisProcess(domain(16), tmp_path / "axis.log", "pose_rate:=1000", "speed_factor:=1.0")
 
     def live(program: str) -> subprocess.CompletedProcess:
         return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live",
                                program, "--out", "out", "--set", "integrator.dt=1e-4",
-                               "--timeout", "120"], cwd=tmp_path, env=local_ros_env(16),
+                               "--timeout", "120"], cwd=tmp_path, env=local_ros_env(domain(16)),
                               capture_output=True, text=True, timeout=200, check=False)
     try:
         # an unknown G-code: refused with its line before anything is sent (the good program

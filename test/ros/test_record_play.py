@@ -19,6 +19,7 @@ from bag_support import (
     publisher_command,
     sample_message,
 )
+from domains import domain
 
 from ballscrew_ros.bag.reader import bag_info
 from ballscrew_ros.bag.types import message_type
@@ -50,7 +51,7 @@ HASHES_CHILD = textwrap.dedent("""
 def test_type_hashes_equal_what_rclpy_reports() -> None:
     types = [*TOPICS.values(), "rosgraph_msgs/msg/Clock"]
     out = subprocess.run([PYTHON, "-c", HASHES_CHILD, json.dumps(types)], capture_output=True,
-                         text=True, timeout=120, env=child_env(48), check=True).stdout
+                         text=True, timeout=120, env=child_env(domain(48)), check=True).stdout
     reported = json.loads(out)
     assert reported == {t: message_type(t).type_hash for t in types}
 
@@ -75,7 +76,7 @@ def by_topic(bag: Path) -> dict[str, list]:
 
 
 def test_record_play_record(tmp_path: Path) -> None:
-    env = child_env(46)
+    env = child_env(domain(46))
     first, second = tmp_path / "first", tmp_path / "second"
 
     recorder = start_recorder(first, list(TOPICS), env)
