@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import os
 
+from ballscrew_ros.ros.environment import MAX_LOCAL_DOMAIN
+
 BASE_VARIABLE = "BALLSCREW_TEST_DOMAIN_BASE"
 #: domain IDs the suite may use: 0 .. MAX_DOMAIN
-MAX_DOMAIN = 101
+MAX_DOMAIN = MAX_LOCAL_DOMAIN
 
 
 def base() -> int:

@@ -7,6 +7,8 @@ from __future__ import annotations
 import os
 
 DISCOVERY_RANGE = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+#: the highest ROS_DOMAIN_ID whose Fast DDS ports stay below Linux's ephemeral range (32768)
+MAX_LOCAL_DOMAIN = 101
 
 
 def keep_discovery_local() -> None:

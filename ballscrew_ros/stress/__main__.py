@@ -25,8 +25,10 @@ from ballscrew_ros.stress import (
 )
 from ballscrew_ros.stress.runner import (
     DOMAIN_BASE,
+    MAX_LOCAL_DOMAIN,
     Config,
     Experiment,
+    experiment_domain,
     print_outcome,
     run_isolated,
     summary_line,
@@ -51,7 +53,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--soak-minutes", type=float, default=10.0, metavar="N",
                     help="length of the soak (default 10; --quick: 20 s)")
     ap.add_argument("--domain-base", type=int, default=DOMAIN_BASE, metavar="ID",
-                    help=f"first ROS_DOMAIN_ID (default {DOMAIN_BASE}); experiment i uses ID + i")
+                    help=f"first ROS_DOMAIN_ID (default {DOMAIN_BASE}); experiment i uses ID + i, "
+                         f"wrapped in 0..{MAX_LOCAL_DOMAIN}")
     ap.add_argument("--keep", metavar="DIR",
                     help="keep the work files (node logs, bags) in DIR instead of a temp folder")
     return ap
@@ -67,9 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{ap.prog}: " + (f"unknown experiment(s): {', '.join(unknown)}" if unknown else
                                 "name experiments or give --all"), file=sys.stderr)
         return 2
-    if not args.soak_minutes > 0 or not 0 <= args.domain_base <= 232 - len(EXPERIMENTS):
+    if not args.soak_minutes > 0 or not 0 <= args.domain_base <= MAX_LOCAL_DOMAIN:
         print(f"{ap.prog}: --soak-minutes must be > 0 and --domain-base in 0..."
-              f"{232 - len(EXPERIMENTS)}", file=sys.stderr)
+              f"{MAX_LOCAL_DOMAIN}", file=sys.stderr)
         return 2
     outcomes = []
     with tempfile.TemporaryDirectory(prefix="ballscrew-stress-") as tmp:
@@ -78,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
             i = list(EXPERIMENTS).index(name)
             workdir = root / name
             workdir.mkdir(parents=True, exist_ok=True)
-            config = Config(quick=args.quick, workdir=workdir, domain_id=args.domain_base + i,
+            config = Config(quick=args.quick, workdir=workdir,
+                            domain_id=experiment_domain(args.domain_base, i),
                             soak_minutes=args.soak_minutes)
             limit = LIMIT_S + (60.0 * args.soak_minutes if name == "soak" else 0.0)
             out = run_isolated(name, EXPERIMENTS[name], config, limit)

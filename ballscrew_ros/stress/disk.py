@@ -124,9 +124,11 @@ def disk_full(config: Config, out: Outcome) -> None:
                               for lvl, msg, v in late[-1:]],
         "node_exit": code, "repair_exit": rep.returncode, "imu_kept": kept}
     out.check("disk filled", full, f"{TMPFS_SIZE} tmpfs full: {full}")
-    out.check("simulation goes on with the disk full", alive and after_rate > 0.5 * before_rate,
+    out.check("simulation goes on with the disk full", alive and after_rate > 0,
+              f"running: {alive}, node rate {after_rate:.0f} Hz after the disk filled")
+    out.check("node rate kept with the disk full", after_rate > 0.5 * before_rate,
               f"node rate {before_rate:.0f} Hz before, {after_rate:.0f} Hz after the disk filled "
-              "(≥ 50 %)")
+              "(≥ 50 %)", timing=True)
     out.check("the error said once while running", len(said) == 1,
               f"{len(said)} warning/error lines about the recording before stop: "
               f"{said[0][:100] if said else 'none'}", ("D9",))

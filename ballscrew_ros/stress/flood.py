@@ -73,7 +73,8 @@ def run(config: Config) -> Outcome:
         probe.healthy()
         diag = probe.got(DIAG)
         scheduling = diag_values(diag[-1][1]).get("scheduling", "?") if diag else "?"
-        tag = ("S1",) if scheduling.startswith("SCHED_FIFO") else ("load",)
+        # at SCHED_FIFO a late tick is issue 15's S1; at normal priority the machine's load
+        tag = ("S1",) if scheduling.startswith("SCHED_FIFO") else ()
         out.figures.update({
             "scheduling": scheduling,
             "sent": sent, "send_rate_hz": sent / (end - start),
@@ -84,11 +85,11 @@ def run(config: Config) -> Outcome:
         out.check("node alive", axis.alive, f"running: {axis.alive}")
         out.check("output rate kept", flood[0] >= RATE_SHARE * quiet[0],
                   f"{flood[0]:.0f} Hz under the flood vs {quiet[0]:.0f} Hz quiet "
-                  f"(≥ {RATE_SHARE:.0%}; {scheduling})", tag)
+                  f"(≥ {RATE_SHARE:.0%}; {scheduling})", tag, timing=True)
         limit = max(TICK_P99_MS, 2.0 * quiet[1])
         out.check("tick p99 bounded", flood[1] <= limit,
                   f"{flood[1]:.2f} ms under the flood (≤ {limit:.2f} ms; quiet {quiet[1]:.2f}; "
-                  f"{scheduling})", tag)
+                  f"{scheduling})", tag, timing=True)
         out.check("memory bounded", rss1 - rss0 <= RSS_GROWTH_MB,
                   f"RSS {rss0:.0f} → {rss1:.0f} MB (≤ +{RSS_GROWTH_MB:g} MB)")
     finally:

@@ -126,7 +126,7 @@ def judge(out: Outcome, axis: AxisNode, probe: Probe, sent: dict, window_s: floa
               f"running: {axis.alive}, imu {alive_rate:.0f} Hz after the fuzz")
     out.check("imu rate kept", fuzz_rate >= RATE_SHARE * base_rate,
               f"{fuzz_rate:.0f} Hz under fuzz vs {base_rate:.0f} Hz quiet "
-              f"(≥ {RATE_SHARE:.0%})", ("D1",))
+              f"(≥ {RATE_SHARE:.0%})", ("D1",), timing=True)
     # every invalid one rejected and counted; of the policy-dependent ones (the node's choice,
     # e.g. a target past the travel) any number may be, and no valid one
     out.check("every invalid message counted",

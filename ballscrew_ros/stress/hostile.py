@@ -83,11 +83,11 @@ def judge(out: Outcome, label: str, run: ChildRun, base: ChildRun,
     slow = run.wall_s - base.wall_s
     more = run.peak_rss_mb - base.peak_rss_mb
     problems = [p for p in (
-        err,
-        f"{slow:+.2f} s over the baseline" if slow > SLACK_S else "",
-        f"{more:+.0f} MB peak over the baseline" if more > SLACK_MB else "") if p]
+        err, f"{more:+.0f} MB peak over the baseline" if more > SLACK_MB else "") if p]
     detail = "; ".join(problems) or f"exit 2 in {run.wall_s:.2f} s: {run.message()[:120]}"
     out.check(label, not problems, detail, defects)
+    out.check(f"{label}: time", slow <= SLACK_S, f"{slow:+.2f} s over the baseline "
+              f"(≤ {SLACK_S:g} s)", defects, timing=True)
     out.figures[label] = {"exit": run.returncode, "wall_s": run.wall_s,
                           "over_baseline_s": slow, "peak_rss_mb": run.peak_rss_mb,
                           "killed": run.killed, "message": run.message()[:160]}

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.ros.environment import MAX_LOCAL_DOMAIN
+
 #: first ROS_DOMAIN_ID of the suite; experiment i uses DOMAIN_BASE + i (own domain each)
 DOMAIN_BASE = 90
 
@@ -20,12 +22,15 @@ DOMAIN_BASE = 90
 @dataclass
 class Criterion:
     """One pass/fail judgement; ``defects`` names the issue-16 defects that make it fail on the
-    code before their fixes (so a CI test can tell a known failure from a new one)."""
+    code before their fixes (so a CI test can tell a known failure from a new one); ``timing``
+    marks a judgement of speed (a rate, a latency, wall time) that a loaded machine can fail
+    with nothing wrong, which the report states but a unit test does not assert."""
 
     name: str
     passed: bool
     detail: str
     defects: tuple[str, ...] = ()
+    timing: bool = False
 
 
 @dataclass
@@ -37,8 +42,9 @@ class Outcome:
     error: str = ""         # the experiment itself broke (a bug of the suite or a hang)
     seconds: float = 0.0
 
-    def check(self, name: str, passed: bool, detail: str, defects: tuple[str, ...] = ()) -> None:
-        self.criteria.append(Criterion(name, bool(passed), detail, defects))
+    def check(self, name: str, passed: bool, detail: str, defects: tuple[str, ...] = (),
+              timing: bool = False) -> None:
+        self.criteria.append(Criterion(name, bool(passed), detail, defects, timing))
 
     @property
     def passed(self) -> bool:
@@ -48,7 +54,8 @@ class Outcome:
         return {"passed": self.passed, "seconds": round(self.seconds, 1),
                 "skipped": self.skipped, "error": self.error, "figures": clean(self.figures),
                 "criteria": [{"name": c.name, "passed": c.passed, "detail": c.detail,
-                              "defects": list(c.defects)} for c in self.criteria]}
+                              "defects": list(c.defects), "timing": c.timing}
+                             for c in self.criteria]}
 
 
 @dataclass(frozen=True)
@@ -60,6 +67,12 @@ class Config:
     workdir: Path
     domain_id: int
     soak_minutes: float = 10.0
+
+
+def experiment_domain(base: int, index: int) -> int:
+    """The ROS_DOMAIN_ID of experiment ``index``: ``base + index``, wrapped in 0..MAX_LOCAL_DOMAIN
+    (the range the test suite's domains stay in)."""
+    return (base + index) % (MAX_LOCAL_DOMAIN + 1)
 
 
 Experiment = Callable[[Config], Outcome]
@@ -133,7 +146,8 @@ def print_outcome(out: Outcome) -> None:
     for c in out.criteria:
         tag = "ok  " if c.passed else "FAIL"
         known = f"  [{', '.join(c.defects)}]" if c.defects and not c.passed else ""
-        print(f"   {tag} {c.name}: {c.detail}{known}")
+        timing = "  (a timing criterion: the machine's load can fail it)" if c.timing and not c.passed else ""
+        print(f"   {tag} {c.name}: {c.detail}{known}{timing}")
     if out.error:
         print(f"   ERROR (the experiment broke): {out.error}")
     print(f"{out.name}: {'PASS' if out.passed else 'FAIL'}")

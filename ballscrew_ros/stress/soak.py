@@ -86,7 +86,7 @@ def run(config: Config) -> Outcome:
                                          f"resolve {SLOPE_MB_MIN} MB/min")
     out.check("real time kept", rtf and min(rtf) >= RTF_MIN,
               f"worst RTF {min(rtf, default=0):.3f} (≥ {RTF_MIN}; this depends on the machine's "
-              "load)", ("load",))
+              "load)", timing=True)
     out.check("every imu period in the bag", times and len(times) == round(span),
               f"{len(times)} imu messages for {round(span)} output periods recorded")
     on_grid = min(bagcheck.grid_share(times), bagcheck.grid_share(stamps))
