@@ -137,6 +137,9 @@ def run_isolated(name: str, experiment: Experiment, config: Config, limit_s: flo
         kill_registered(config.workdir / PIDS_FILE)   # what a dead experiment left running
 
 
+TIMING_NOTE = "  (a timing criterion: the machine's load can fail it)"
+
+
 def print_outcome(out: Outcome) -> None:
     print(f"== {out.name} ({out.seconds:.1f} s)")
     for key, value in out.figures.items():
@@ -146,7 +149,7 @@ def print_outcome(out: Outcome) -> None:
     for c in out.criteria:
         tag = "ok  " if c.passed else "FAIL"
         known = f"  [{', '.join(c.defects)}]" if c.defects and not c.passed else ""
-        timing = "  (a timing criterion: the machine's load can fail it)" if c.timing and not c.passed else ""
+        timing = TIMING_NOTE if c.timing and not c.passed else ""
         print(f"   {tag} {c.name}: {c.detail}{known}{timing}")
     if out.error:
         print(f"   ERROR (the experiment broke): {out.error}")
