@@ -39,7 +39,7 @@ def test_rows_filled_in_place_equal_new_rows(coarse):
     for _ in range(30):
         a, b = fresh.advance(1), reused.advance(1, row)
         assert b is row
-        for f in fields(Samples):
+        for f in fields(Samples):      # bit for bit: one process, the same arithmetic
             np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), f.name)
     with pytest.raises(ValueError, match="out has 1 rows, not n_outputs = 2"):
         reused.advance(2, row)
@@ -70,6 +70,7 @@ def test_reset_gives_the_same_run_again(coarse):
     assert s.t == 0.0 and s.nut_position == pytest.approx(0.5 * coarse.geometry.screw_length)
     s.set_command(AxisCommand(feed_velocity=0.02, force=(0.0, 0.0, 5000.0)))
     second = s.advance(20)
+    # bit for bit: a reset run in the same process is what replay relies on
     np.testing.assert_array_equal(first.q, second.q)
     np.testing.assert_array_equal(first.nut_position, second.nut_position)
 

@@ -200,7 +200,7 @@ def test_three_point_trajectory_and_its_exact_replay(axis, tmp_path):
         conns = [c for c in reader.connections if c.topic == "/joint_states"]
         other = [reader.deserialize(raw, c.msgtype).position[0]
                  for c, _, raw in reader.messages(connections=conns)]
-    assert np.array_equal(np.array(other), z)
+    assert np.array_equal(np.array(other), z)     # the same recorded bytes, decoded twice
 
 
 def test_bad_motion_input_is_refused_and_nothing_moves(axis):

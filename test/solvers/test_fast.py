@@ -27,6 +27,9 @@ FEED = 0.16                      # m/s: 600 rpm
 LOAD = BlockLoad(force=np.array([0.0, 0.0, 5000.0]), amplitude=np.array([0.0, 0.0, 5000.0]),
                  omega=100.0, feed_acceleration=0.0)
 REL = 1e-9
+#: the prescribed motion (t, ball phase, travel, feed) is the same arithmetic in both backends,
+#: but numba may order or fuse it differently from numpy on another CPU: equal to rounding
+KINEMATIC_REL = 1e-12
 
 
 def start(overrides: dict | None = None) -> Session:
@@ -57,6 +60,23 @@ def max_relative(ref, fast, name: str) -> float:
     return float(np.max(np.abs(f - r)[:, moving].max(axis=0) / scale[moving]))
 
 
+def assert_same_kinematics(ref, fast, *names: str) -> None:
+    """The prescribed quantities of every state agree to KINEMATIC_REL of their largest value."""
+    for name in names:
+        r = np.array([getattr(s, name) for s in ref], dtype=float)
+        f = np.array([getattr(s, name) for s in fast], dtype=float)
+        np.testing.assert_allclose(f, r, rtol=KINEMATIC_REL,
+                                   atol=KINEMATIC_REL * np.abs(r).max(), err_msg=name)
+
+
+def assert_same_iterations(fast_iters, ref_iters) -> None:
+    """Newton iterations per block equal, but for a step whose convergence test lands within
+    rounding of its tolerance (the backends agree to 1e-9, not bit for bit): there the counts may
+    be one apart, in at most 1 % of the blocks."""
+    diff = np.abs(np.subtract(fast_iters, ref_iters))
+    assert diff.max() <= 1 and np.mean(diff > 0) <= 0.01, (sum(fast_iters), sum(ref_iters))
+
+
 @pytest.fixture(scope="module")
 def lift_off():
     """0.2 s, 600 rpm, 5000 N + 5000 N sin(100 t): the left section lifts off. Both backends,
@@ -71,9 +91,9 @@ def test_states_equal_reference_through_ball_events_and_contact_loss(lift_off):
     session, (ref, ref_iters), (fast, fast_iters) = lift_off
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
-    for name in ("t", "ball_phase", "excitation_phase", "travel", "feed_velocity"):
-        assert [getattr(s, name) for s in fast] == [getattr(s, name) for s in ref], name
-    assert fast_iters == ref_iters
+    assert_same_kinematics(ref, fast, "t", "ball_phase", "excitation_phase", "travel",
+                           "feed_velocity")
+    assert_same_iterations(fast_iters, ref_iters)
     # the run covers what it claims: ball entries/exits and a section losing every contact
     loaded = np.array([ReferenceBackend(session.model).contact(s.q, s.ball_phase).loaded_balls
                        for s in ref[::50]])
@@ -87,7 +107,7 @@ def test_contact_summary_equals_reference(lift_off):
     reference, fast = ReferenceBackend(session.model), FastBackend(session.model)
     for s in ref[::400]:
         a, b = reference.contact(s.q, s.ball_phase), fast.contact(s.q, s.ball_phase)
-        assert b.loaded_balls == a.loaded_balls
+        assert np.abs(np.subtract(b.loaded_balls, a.loaded_balls)).max() <= 1   # rounding at 0
         scale = np.abs(a.force).max()
         assert np.abs(b.force - a.force).max() <= REL * scale
         np.testing.assert_allclose(b.axial_load, a.axial_load, rtol=REL, atol=REL * scale)
@@ -107,8 +127,8 @@ def test_reversal_equals_reference(overrides):
     assert ref[-1].feed_velocity < 0 < ref[0].feed_velocity
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
-    assert [s.ball_phase for s in fast] == [s.ball_phase for s in ref]
-    assert fast_iters == ref_iters
+    assert_same_kinematics(ref, fast, "ball_phase")
+    assert_same_iterations(fast_iters, ref_iters)
 
 
 @pytest.mark.parametrize("overrides", [
@@ -124,7 +144,7 @@ def test_stiffness_scale_and_interference_equal_reference(overrides):
     fast, fast_iters = run(FastBackend(session.model), session, 40, 50)
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
-    assert fast_iters == ref_iters
+    assert_same_iterations(fast_iters, ref_iters)
     contact = [FastBackend(session.model).contact(s.q, s.ball_phase) for s in fast[::10]]
     assert min(c.loaded_balls[0] for c in contact) == 0
 
@@ -135,7 +155,7 @@ def test_single_dof_switch():
     fast, fast_iters = run(FastBackend(session.model), session, 50, 20)
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
-    assert fast_iters == ref_iters
+    assert_same_iterations(fast_iters, ref_iters)
     inactive = ~session.model.active
     assert all(np.all(s.q[inactive] == 0) and np.all(s.a[inactive] == 0) for s in fast)
 
@@ -147,11 +167,12 @@ def test_substep_halving_equals_reference(tol, halvings):
     session = start({"integrator.max_iterations": 1, "integrator.tol_displacement": tol})
     ref, ref_iters = run(ReferenceBackend(session.model), session, 10, 5)
     fast, fast_iters = run(FastBackend(session.model), session, 10, 5)
+    # one correction per substep by construction: the counts are the halvings, not rounding
     assert fast_iters == ref_iters
     assert sum(fast_iters) == 50 * 2 ** halvings
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
-    assert [s.t for s in fast] == [s.t for s in ref]
+    assert_same_kinematics(ref, fast, "t")
 
 
 def test_convergence_error_names_time_and_state_like_the_reference():
@@ -216,8 +237,9 @@ def test_session_samples_equal_with_both_backends():
     for name in ("q", "contact_force", "axial_load"):
         ref, fast = getattr(out[0], name), getattr(out[1], name)
         assert np.abs(fast - ref).max() <= REL * np.abs(ref).max(), name
-    np.testing.assert_array_equal(out[1].loaded_balls, out[0].loaded_balls)
-    np.testing.assert_array_equal(out[1].iterations, out[0].iterations)
+    # a ball count flips only where a ball's deformation is within rounding of zero
+    assert np.abs(out[1].loaded_balls - out[0].loaded_balls).max() <= 1
+    assert_same_iterations(out[1].iterations, out[0].iterations)
 
 
 BENCH_KEYS = ("us_per_step", "rtf_dt_1e-5", "rtf_dt_1e-6", "newton_iters_mean",

@@ -93,19 +93,24 @@ def test_static_summary_fields(params):
 # -- contact.stiffness_scale and the two preload forms (issue 13) ------------------------------
 
 def test_scale_1_and_1690_n_reproduce_todays_numbers():
-    """Written out explicitly, stiffness_scale 1 and axial_preload 1690 N give bit for bit the
-    numbers of the code before the scale existed (values printed by that code)."""
+    """Written out explicitly, stiffness_scale 1 and axial_preload 1690 N give the numbers of the
+    code before the scale existed (values printed by that code, on one machine): the closed-form
+    constants to 1e-12 relative (rounding of another CPU or libm), the static equilibrium to its
+    own convergence test (|Δq| of the last correction, residual ≤ tol_residual·(F_p + |F_e|))."""
     p = load_params(overrides={"contact.stiffness_scale": 1.0, "preload.axial_preload": 1690.0})
     m = build_model(p)
-    assert (m.k_hertz, m.q0, m.delta0) == (8814133962.96283, 52.33757563073631,
-                                           3.27910987986421e-06)
+    assert (m.k_hertz, m.q0, m.delta0) == pytest.approx(
+        (8814133962.96283, 52.33757563073631, 3.27910987986421e-06), rel=1e-12, abs=0)
+    step_um = p.integrator.tol_displacement * 1e-3 * 1e6      # the solver's |Δq| bound, in µm
     for fz, z_um, left, right in ((5000.0, 14.546965229163742, 28.91360752345814,
                                    5028.91360752346),
                                   (-3000.0, -8.568741221328517, 3431.968493182148,
                                    431.9684931821454)):
         out = static_summary(p, 0.5, (0.0, 0.0, fz))
-        assert (out["z_um"], out["axial_load_n"]["left"], out["axial_load_n"]["right"]) == \
-            (z_um, left, right)
+        residual_n = p.integrator.tol_residual * (m.preload_force + abs(fz))
+        assert out["z_um"] == pytest.approx(z_um, rel=1e-12, abs=step_um)
+        assert (out["axial_load_n"]["left"], out["axial_load_n"]["right"]) == pytest.approx(
+            (left, right), rel=1e-12, abs=residual_n)
 
 
 def test_scale_with_force_or_interference():

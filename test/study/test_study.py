@@ -156,7 +156,7 @@ def test_study_resumes_from_its_cache(load_run):
     study, out, first = load_run
     again = run_study(study, out, workers=2)
     assert (again.stats.computed, again.stats.cached) == (0, again.stats.total)
-    for a, b in zip(first.results, again.results, strict=True):
+    for a, b in zip(first.results, again.results, strict=True):   # stored and read back
         np.testing.assert_array_equal(a.amplitude, b.amplitude)
     # an interrupted study: one result missing, one written half → only those two recomputed
     cache = sorted((out / "cache").glob("*.npz"))
@@ -358,7 +358,7 @@ def test_cached_results_come_back_typed_and_equal(tmp_path):
     assert (again.stats.computed, again.stats.cached) == (0, 2)
     for a, b in zip(first.results, again.results, strict=True):
         assert type(a) is type(b) is TimeHistoryResult
-        np.testing.assert_array_equal(a.q, b.q)
+        np.testing.assert_array_equal(a.q, b.q)      # the cache returns what it stored
         assert (a.backend, a.linear_omega, a.ball_passage_hz) == \
             (b.backend, b.linear_omega, b.ball_passage_hz)
     constant, harmonic = again.results
