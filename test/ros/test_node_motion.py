@@ -9,6 +9,7 @@ command's log_time) rather than guessed.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -27,9 +28,14 @@ from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.reader import read_messages
-from ballscrew_ros.node_settings import default_profile
+from ballscrew_ros.node_settings import default_profile, node_defaults
+from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
+from ballscrew_ros.ros.driver import CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.ros.settings import Settings, runtime_settings
+from ballscrew_ros.session import Session, default_limits
 
+FRAME = "feed_axis_base"      # the node's base frame (frame_id)
 LIMITS = default_profile()    # the node's defaults: servo.max_velocity, _acceleration, _jerk
 
 
@@ -218,25 +224,73 @@ def test_bad_motion_input_is_refused_and_nothing_moves(axis):
     assert "points[1].time_from_start = 0.2 s is not after points[0]" in log
 
 
-def test_d3_limit_change_that_cannot_stop_is_refused(axis):
-    # issue 16 D3: at 0.5 m/s near the end of the travel, limits.max_acceleration := 1e-6
-    # in real time, so the axis is still at speed, far from the limit, when the change arrives
-    # (as fast as possible it can reach the soft limit first, where the change is safe)
-    proc, probe = axis(domain(14), "limits.max_speed:=0.5", "speed_factor:=1.0",
-                       "command_timeout:=0.0")
-    probe.publisher(TwistStamped, "cmd_vel").publish(TwistStamped())
-    vel = probe.publisher(TwistStamped, "cmd_vel")
+def _driver_at_speed(speed: float) -> tuple[AxisDriver, Settings]:
+    """An axis driver (the node's, without ROS) on the shipped settings with limits.max_speed
+    = 0.5 m/s, driven by cmd_vel at ``speed`` on its own model-time clock (no wall clock)."""
+    values = {**node_defaults(), "limits.max_speed": 0.5, "command_timeout": 0.0}
+    settings = runtime_settings(values)
+    params = load_params(overrides={"integrator.dt": 1e-4})
+    session = Session(params, position=values["start_position"], output_period=1e-3,
+                      limits=default_limits(params))
+    driver = AxisDriver(session, settings, FRAME)
     msg = TwistStamped()
-    msg.twist.linear.z = 0.5
-    vel.publish(msg)
-    probe.wait_for(lambda: joints(probe)[2].max() > 0.49, "0.5 m/s", axis=proc)
-    req = SetParametersAtomically.Request(parameters=[Parameter(
-        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=1e-6))
-        for name in ("limits.max_acceleration", "servo.max_acceleration")])
-    result = probe.answer(SetParametersAtomically, "/feed_axis/set_parameters_atomically",
-                        req).result
-    assert not result.successful and "to stop" in result.reason
-    until(probe, proc, now(probe) + 1.0)
-    z = joints(probe)[1]
-    assert z.max() < 0.95     # stopped inside the 1 m screw (at the soft limit)
-    assert abs(joints(probe)[2][-1]) < 1e-3
+    msg.header.frame_id = FRAME
+    msg.twist.linear.z = speed
+    assert not driver.handover(Handover(received=[Received(CMD_VEL, msg, 0)]))
+    return driver, settings
+
+
+def test_d3_limit_change_that_cannot_stop_is_refused():
+    """Issue 16 D3, decided on the model-time clock: at 0.5 m/s short of the travel's end,
+    limits.max_acceleration := 1e-6 is refused (it could not stop inside the travel), the axis
+    keeps its limits and stops at the soft limit; there, at rest, the same change is safe."""
+    driver, settings = _driver_at_speed(0.5)
+    slow = dataclasses.replace(settings, max_acceleration=1e-6, profile=dataclasses.replace(
+        settings.profile, acceleration=1e-6))
+    travel_max = driver.travel.travel_max
+    while driver.session.state.feed_velocity < 0.49:
+        driver.advance()
+    assert driver.session.feed_position < travel_max - 0.1     # at speed, far from the end
+    reason = driver.cannot_stop(slow)
+    assert reason.startswith("refused:") and "to stop" in reason, reason
+    highest = driver.session.feed_position
+    for _ in range(3000):          # 3 s of model time: ample to reach the end and stop
+        driver.advance()
+        highest = max(highest, driver.session.feed_position)
+    assert highest <= travel_max + 1e-6 and abs(driver.session.state.feed_velocity) < 1e-3
+    assert driver.cannot_stop(slow) == ""      # at rest at the soft limit: nothing to stop
+
+
+SLOW = 0.002    # m/s
+
+
+def test_d3_the_node_refuses_a_limit_change_it_could_not_stop_under(axis):
+    """The node's parameter service asks the driver (above): at 2 mm/s in real time the axis
+    needs 2 m to stop at 1e-6 m/s² and is over 200 s of model time (>= wall time at
+    speed_factor 1) from the soft limit, so the refusal does not depend on when the call is
+    answered; a change it can stop under is accepted."""
+    proc, probe = axis(domain(14), "speed_factor:=1.0", "command_timeout:=0.0")
+    z0 = joints(probe)[1][-1]
+    msg = TwistStamped()
+    msg.twist.linear.z = SLOW
+    probe.publisher(TwistStamped, "cmd_vel").publish(msg)
+    # positions, not the joint velocity: that carries the table's vibration (~1 mm/s)
+    probe.wait_for(lambda: joints(probe)[1][-1] > z0 + 0.2 * SLOW, "motion", axis=proc)
+
+    def set_acceleration(value: float):
+        req = SetParametersAtomically.Request(parameters=[Parameter(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                            double_value=value))
+            for name in ("limits.max_acceleration", "servo.max_acceleration")])
+        return probe.answer(SetParametersAtomically, "/feed_axis/set_parameters_atomically",
+                            req).result
+
+    result = set_acceleration(1e-6)
+    assert not result.successful and "to stop" in result.reason, result.reason
+    assert set_acceleration(1.0).successful
+    t_set = now(probe)
+    until(probe, proc, t_set + 0.5)
+    t, z, _ = joints(probe)
+    after = t >= t_set
+    speed = (z[after][-1] - z[after][0]) / (t[after][-1] - t[after][0])
+    assert speed == pytest.approx(SLOW, rel=0.1)     # still moving at the commanded speed
