@@ -9,10 +9,10 @@ import dataclasses
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from scripts_support import console_script
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
@@ -248,8 +248,8 @@ BENCH_KEYS = ("us_per_step", "rtf_dt_1e-5", "rtf_dt_1e-6", "newton_iters_mean",
 
 
 def test_bench_quick_prints_the_json_keys():
-    script = Path(sys.executable).with_name("ballscrew-bench")    # the installed console script
-    res = subprocess.run([str(script), "--quick"], capture_output=True, text=True, timeout=300)
+    res = subprocess.run([*console_script("ballscrew-bench"), "--quick"], capture_output=True,
+                         text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     figures = json.loads(res.stdout.strip().splitlines()[-1])
     for key in BENCH_KEYS:
