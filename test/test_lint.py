@@ -24,6 +24,7 @@ def _ruff() -> str:
         return exe
 
 
+@pytest.mark.linter
 def test_ruff():
     done = subprocess.run([_ruff(), "check", "--no-cache", "--output-format", "concise",
                            "ballscrew_ros", "launch", "test"],
