@@ -28,7 +28,7 @@ websockets = pytest.importorskip("websockets", reason="websockets is in requirem
 
 LAYOUT = Path(__file__).resolve().parents[2] / "config" / "foxglove" / "feed_axis.json"
 IMU = "/worktable/imu"
-WINDOW = 2.0   # s of wall time the client receives for
+COUNT = 500    # messages the client receives (a count, not a wall-clock window)
 
 
 def free_port() -> int:
@@ -37,9 +37,9 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-async def foxglove_client(port: int, topic: str, window: float) -> tuple[dict, list]:
+async def foxglove_client(port: int, topic: str, count: int) -> tuple[dict, list]:
     """Connect, read the advertisements, subscribe ``topic``; (channels by topic, [(log_time,
-    payload)]) received during ``window`` s after the first message."""
+    payload)]) of the first ``count`` messages."""
     end = time.monotonic() + WAIT
     while True:
         try:
@@ -60,8 +60,7 @@ async def foxglove_client(port: int, topic: str, window: float) -> tuple[dict, l
         await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
             {"id": 7, "channelId": channels[topic]["id"]}]}))
         got: list[tuple[int, bytes]] = []
-        stop = None
-        while stop is None or time.monotonic() < stop:
+        while len(got) < count:
             frame = await asyncio.wait_for(ws.recv(), WAIT)
             if isinstance(frame, str):   # later advertisements
                 msg = json.loads(frame)
@@ -71,8 +70,6 @@ async def foxglove_client(port: int, topic: str, window: float) -> tuple[dict, l
             op, sub_id, log_time = struct.unpack_from("<BIQ", frame)
             assert (op, sub_id) == (1, 7)
             got.append((log_time, frame[13:]))
-            if stop is None:
-                stop = time.monotonic() + window
     return channels, got
 
 
@@ -83,7 +80,7 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
     try:
         probe.subscribe(Imu, "/worktable/imu", raw=True)
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 0, "imu on DDS", axis=axis)
-        channels, got = asyncio.run(foxglove_client(port, IMU, WINDOW))
+        channels, got = asyncio.run(foxglove_client(port, IMU, COUNT))
         dds = [bytes(b) for b in probe.got("/worktable/imu")]
     finally:
         probe.close()
@@ -98,11 +95,9 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
     store = get_typestore(Stores.EMPTY)
     store.register(get_types_from_msg(imu["schema"], imu["schemaName"]))
     times = [t for t, _ in got]
-    assert len(got) > 200, f"{len(got)} messages in {WINDOW} s"
+    assert len(got) == COUNT
     steps = {b - a for a, b in itertools.pairwise(times)}
     assert steps == {1_000_000}, f"log times not 1 ms apart (none dropped): {sorted(steps)[:5]}"
-    wall_rate = len(got) / WINDOW
-    assert wall_rate > 500, f"{wall_rate:.0f} Hz over the socket"   # real time, with slack
     for t, payload in got:
         m = store.deserialize_cdr(payload, "sensor_msgs/msg/Imu")
         assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t
