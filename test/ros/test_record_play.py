@@ -20,11 +20,11 @@ from bag_support import (
     sample_message,
 )
 from domains import domain
+from scripts_support import console_script
 
 from ballscrew_ros.bag.reader import bag_info
 from ballscrew_ros.bag.types import message_type
 
-SCRIPTS = Path(PYTHON).parent  # the console scripts of this environment
 COUNT = 150  # messages per topic
 
 HASHES_CHILD = textwrap.dedent("""
@@ -57,7 +57,7 @@ def test_type_hashes_equal_what_rclpy_reports() -> None:
 
 
 def start_recorder(bag: Path, topics: list[str], env: dict[str, str]) -> subprocess.Popen:
-    return subprocess.Popen([str(SCRIPTS / "ballscrew-record"), "-o", str(bag), *topics,
+    return subprocess.Popen([*console_script("ballscrew-record"), "-o", str(bag), *topics,
                              "--wait", "10"], stderr=subprocess.PIPE, text=True, env=env)
 
 
@@ -93,7 +93,7 @@ def test_record_play_record(tmp_path: Path) -> None:
 
     recorder = start_recorder(second, [*TOPICS, "/clock"], env)
     try:
-        play = subprocess.run([str(SCRIPTS / "ballscrew-play"), str(first), "--rate", "2",
+        play = subprocess.run([*console_script("ballscrew-play"), str(first), "--rate", "2",
                                "--clock", "--wait-for-subscribers", "30"],
                               capture_output=True, text=True, timeout=180, env=env)
         assert play.returncode == 0, play.stderr
