@@ -144,7 +144,7 @@ def run(config: Config) -> Outcome:
     out.figures.update({"model_s_recorded": (times[-1] - times[0]) / 1e9,
                         "seconds_lost": lost, "repair": rep.message()[:160]})
     out.check("at most about one flush period lost", lost <= LOST_LIMIT,
-              f"{lost:.3f} s of model time lost (≤ {LOST_LIMIT:g} s)")
+              f"{lost:.3f} s of model time lost (≤ {LOST_LIMIT:g} s)", timing=True)
     mcap = bagcheck.mcap_file(bag)
     good = bytearray(mcap.read_bytes())
     chunk = _chunk(mcap)

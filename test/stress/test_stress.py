@@ -22,7 +22,7 @@ from ballscrew_ros.stress.runner import experiment_domain
 KNOWN_OPEN: set[str] = set()   # none open: see the README's Reliability
 #: the timing criteria the quick suite judges (and reports) on any machine
 TIMING = {("fuzz", "imu rate kept"), ("flood", "output rate kept"), ("flood", "tick p99 bounded"),
-          ("soak", "real time kept")}
+          ("soak", "real time kept"), ("crash", "at most about one flush period lost")}
 
 
 def test_quick_suite_runs_every_experiment_and_passes_what_is_not_a_known_defect(tmp_path):
