@@ -52,6 +52,7 @@ def test_an_unknown_benchmark_is_refused(capsys):
     assert "no benchmark 'nod'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_python_m_bench_is_ballscrew_bench():
     res = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench", "study", "--help"],
                          capture_output=True, text=True, timeout=120)

@@ -77,6 +77,7 @@ def test_pure_module_imports_no_ros(path: Path):
         "put ROS-facing code under ballscrew_ros/ros/")
 
 
+@pytest.mark.slow
 def test_importing_the_core_loads_no_ros():
     """Transitively too: importing every pure module pulls in no rclpy and no message package."""
     modules = [".".join(p.relative_to(ROOT).with_suffix("").parts) for p in pure_modules()]

@@ -60,6 +60,7 @@ def _source_configs() -> list[Path]:
     return sorted(p.relative_to(ROOT / "config") for p in (ROOT / "config").rglob("*.yaml"))
 
 
+@pytest.mark.slow
 def test_every_config_file_ships_in_the_package(tmp_path):
     """Every YAML under config/ lands, byte for byte, where the code looks for it in an
     installed package (not through the source tree's ballscrew_ros/config symlink)."""
@@ -122,6 +123,7 @@ def _python(code: str, **env: str) -> str:
     return done.stdout.strip()
 
 
+@pytest.mark.slow
 def test_importing_the_package_changes_nothing_in_the_process():
     out = _python("""
         import os

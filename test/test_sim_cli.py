@@ -19,6 +19,7 @@ def sim(*args, check=True):
     return proc
 
 
+@pytest.mark.slow
 def test_run_writes_outputs_and_summary(tmp_path):
     out = tmp_path / "run"
     proc = sim("run", "--rpm", "600", "--force-z", "5000", "--duration", "0.03", "--dt", "1e-5",
@@ -40,6 +41,7 @@ def test_run_writes_outputs_and_summary(tmp_path):
     assert (out / "z.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow
 def test_ball_passage_from_simulated_spectrum_200_mm_min():
     """1.6967 Hz at 200 mm/min (MODEL.md §8), ±0.5 %, from the spectrum of the simulated z_w."""
     proc = sim("run", "--feed-mm-min", "200", "--force-z", "5000", "--duration", "3.6",
@@ -49,6 +51,7 @@ def test_ball_passage_from_simulated_spectrum_200_mm_min():
     assert summary["ball_passage_hz_measured"] == pytest.approx(1.6967, rel=0.005)
 
 
+@pytest.mark.slow
 def test_scenario_file_and_set(tmp_path):
     scenario = tmp_path / "s.yaml"
     scenario.write_text("feed_mm_min: 400\nforce: [0, 0, 2000]\nduration: 0.01\ndt: 1.0e-5\n"
@@ -59,12 +62,14 @@ def test_scenario_file_and_set(tmp_path):
     assert b["mean_z_um"] < a["mean_z_um"]               # larger α0: stiffer
 
 
+@pytest.mark.slow
 def test_static_json():
     out = json.loads(sim("static", "--position", "0.5", "--force-z", "5000").stdout)
     assert out["z_um"] == pytest.approx(14.55, rel=0.01)
     assert out["loaded_balls"]["right"] > out["loaded_balls"]["left"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("args, words", [
     (["run", "--set", "preload.axial_preload=-1"], ["preload.axial_preload", "out of range"]),
     (["run", "--set", "bogus"], ["dotted.key=value"]),
@@ -84,6 +89,7 @@ def test_bad_input_is_a_clear_error(args, words):
         assert w in proc.stderr
 
 
+@pytest.mark.slow
 def test_bad_scenario_key(tmp_path):
     f = tmp_path / "bad.yaml"
     f.write_text("feed_mm_min: 200\nspeed: 3\n")
@@ -107,6 +113,7 @@ def test_run_size_is_checked_before_allocating():
         Scenario(params=tiny, duration=0.05).check()
 
 
+@pytest.mark.slow
 def test_library_writes_the_folder_and_never_overwrites(tmp_path):
     """sim_outputs.simulate_to_folder (what `run --out` calls): the four files, the summary as
     in summary.json plus `out`; a folder that holds anything is refused before the run."""

@@ -96,6 +96,7 @@ def test_study_files(tmp_path: Path, text: str | bytes, words: list[str]) -> Non
     assert str(path) in str(err.value) and all(w in str(err.value) for w in words)
 
 
+@pytest.mark.slow
 def test_scenario_and_params_files_through_the_simulator_cli(tmp_path: Path) -> None:
     bomb = write(tmp_path / "bomb.yaml", "duration: " + alias_bomb() + "\n")
     nested = write(tmp_path / "deep.yaml", "duration: " + "[" * 950 + "]" * 950 + "\n")

@@ -95,6 +95,7 @@ def check_report(out: Path, roles: set[str]) -> dict:
     return metrics
 
 
+@pytest.mark.slow
 def test_model_output_plus_noise(sim_run: Path, tmp_path: Path) -> None:
     """Measured = the model's sensor reading delayed 2.5 ms, noise at 10 % RMS, stored in g:
     lag exact to one sample, correlation > 0.95, NRMSE 0.10 ± 0.04, passage line within 1 % of
@@ -120,6 +121,7 @@ def test_model_output_plus_noise(sim_run: Path, tmp_path: Path) -> None:
         m["channels"]["sim"]["rms"], rel=0.05)
 
 
+@pytest.mark.slow
 def test_simulated_bag_against_a_faster_measured_log(sim_run: Path, tmp_path: Path) -> None:
     """The run as a bag of /worktable/imu (the project's writer) against a measured log at
     20 kHz: both go to the common 10 kHz rate; lag and correlation as above."""
@@ -137,6 +139,7 @@ def test_simulated_bag_against_a_faster_measured_log(sim_run: Path, tmp_path: Pa
     assert m["comparison"]["correlation"] > 0.95
 
 
+@pytest.mark.slow
 def test_scaled_clean_copy(sim_run: Path, tmp_path: Path) -> None:
     """Twice the model's reading, no delay, no noise: lag 0, correlation 1 (1e-6), NRMSE 0.5
     (the difference is half the measured reference), spectral distance 20 log10 2 = 6.02 dB;
@@ -154,6 +157,7 @@ def test_scaled_clean_copy(sim_run: Path, tmp_path: Path) -> None:
     assert comp["spectral_distance_db"] == pytest.approx(20 * np.log10(2), abs=0.01)
 
 
+@pytest.mark.slow
 def test_log_alone_marks_the_predicted_lines(sim_run: Path, tmp_path: Path) -> None:
     t, _ = sensor_reading(sim_run)
     meas = write_csv(tmp_path / "meas.csv", t, measured_copy(sim_run))
@@ -166,6 +170,7 @@ def test_log_alone_marks_the_predicted_lines(sim_run: Path, tmp_path: Path) -> N
     assert "Predicted ball passage" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_known_excitation_gives_the_frf(tmp_path: Path) -> None:
     """White-noise force through a 300 Hz resonance (ζ = 0.05): the FRF peak within 2 % of
     300 Hz and the coherence at the peak above 0.95."""
@@ -186,6 +191,7 @@ def test_known_excitation_gives_the_frf(tmp_path: Path) -> None:
     assert "Frequency response" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
                                               "is not on this machine")
 def test_mfpt_record_report(tmp_path: Path) -> None:
@@ -202,6 +208,7 @@ def test_mfpt_record_report(tmp_path: Path) -> None:
     assert -1.5 < bp["error_percent"] < -0.3
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
                                               "is not on this machine")
 def test_mfpt_envelope_order(tmp_path: Path) -> None:
@@ -232,6 +239,7 @@ def _order_log(path: Path, feed_mm_min: np.ndarray, rate: float) -> Path:
     return path
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", ["--rpm", "--feed-mm-min", "--speed-channel"])
 def test_orders_from_each_speed_source(speed: str, tmp_path: Path) -> None:
     """--orders with the shaft speed given as rpm, as a feed, or as a column of the log (a
@@ -287,6 +295,7 @@ def _imu_bag(path: Path, t: np.ndarray, a: np.ndarray) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_two_bags_are_aligned_by_their_timestamps(sim_run: Path, tmp_path: Path) -> None:
     """The twin's bag starts 1.3 s after the sensor's on one clock, and the sensor reads 2.5 ms
     late: the timestamps put them together, the cross-correlation finds the 2.5 ms."""
@@ -304,6 +313,7 @@ def test_two_bags_are_aligned_by_their_timestamps(sim_run: Path, tmp_path: Path)
     assert c["correlation"] > 0.99
 
 
+@pytest.mark.slow
 def test_empty_file_fails_cleanly_in_a_real_process(tmp_path: Path) -> None:
     (tmp_path / "empty.csv").write_text("")
     proc = run_cli(["--measured", str(tmp_path / "empty.csv"), "--out", str(tmp_path / "o")])
@@ -312,6 +322,7 @@ def test_empty_file_fails_cleanly_in_a_real_process(tmp_path: Path) -> None:
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_unknown_units_are_refused(tmp_path: Path) -> None:
     proc = run_cli(["--measured", "x.csv", "--units", "mg", "--out", str(tmp_path / "o")])
     assert proc.returncode == 2

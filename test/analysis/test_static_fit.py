@@ -51,6 +51,7 @@ def test_exact_rows_give_back_scale_and_interference(truth):
     assert fit.start_stiffness_scale == 1.0
 
 
+@pytest.mark.slow
 def test_noise_005_um_within_1_percent(truth):
     """0.05 µm gauge noise: both within 1 % and within 3 reported σ."""
     test = static_fit.synthetic_test(truth, FORCES, preload_factor=FACTORS, noise_um=0.05)
@@ -65,6 +66,7 @@ def test_noise_005_um_within_1_percent(truth):
     np.testing.assert_allclose(diff, [r.difference_um for r in fit.rows])
 
 
+@pytest.mark.slow
 def test_relative_with_noise_through_the_cli(truth, tmp_path, capsys):
     """Only differences measured (a 7.3 µm gauge zero) and 0.05 µm noise, `--relative`: both
     within 1 %; the offset is found; params.yaml, the PNG, JSON and residual rows written; the
@@ -101,6 +103,7 @@ def test_relative_with_noise_through_the_cli(truth, tmp_path, capsys):
     assert summary["preload"]["given"] == "interference"
 
 
+@pytest.mark.slow
 def test_preload_as_force_and_groups(truth, tmp_path):
     """`--preload-as force` fits F_p (the truth's 0.85·K δ0^{3/2} share); two groups with their
     own zero offsets."""
@@ -119,6 +122,7 @@ def test_preload_as_force_and_groups(truth, tmp_path):
                                  "preload": {"axial_preload": fit.preload}}
 
 
+@pytest.mark.slow
 def test_a_poorly_separated_fit_is_given_with_a_warning(truth, tmp_path, capsys):
     """Loads of 0.5–3 kN at one preload with 0.05 µm noise: scale and preload correlate beyond
     0.999 (−0.99989, below the refusal at 0.9999; the scale ± 33 %): the values come with a

@@ -174,6 +174,7 @@ def _check_fit(out: Path) -> dict:
     return twin
 
 
+@pytest.mark.slow
 def test_csv_fit_recovers_preload_and_damping(csv_run: Path, start_files: dict[str, Path],
                                               tmp_path: Path) -> None:
     out = tmp_path / "twin"
@@ -187,6 +188,7 @@ def test_csv_fit_recovers_preload_and_damping(csv_run: Path, start_files: dict[s
     assert orders["predicted_ball_passage_order"] > 0
 
 
+@pytest.mark.slow
 def test_bag_fit_from_interference_reports_the_preload_force(
         bag_run: Path, start_files: dict[str, Path], tmp_path: Path) -> None:
     """Starting parameters give the preload as preload.interference: the fit is still of the
@@ -202,6 +204,7 @@ def test_bag_fit_from_interference_reports_the_preload_force(
     assert set(written["preload"]) == {"axial_preload"}
 
 
+@pytest.mark.slow
 def test_stiffness_scale_recovered(csv_run: Path, start_files: dict[str, Path],
                                    tmp_path: Path) -> None:
     """contact.stiffness_scale from 1 to the true 0.85, with the true preload given. The
@@ -233,6 +236,7 @@ def test_preload_and_stiffness_scale_not_separable(csv_run: Path, tmp_path: Path
     assert "Traceback" not in err and not (out / "twin.json").exists()
 
 
+@pytest.mark.slow
 def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "twin"
     params = _params_file(tmp_path / "true.yaml", ts.TRUE)
@@ -257,6 +261,7 @@ def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
         assert s["spectral_distance_db"] < 3.0                               # 1.4–1.7 dB
 
 
+@pytest.mark.slow
 def test_slip_recovered_from_the_ball_passage_order(tmp_path: Path) -> None:
     """A constant-feed run made with slip 0.97 (24 m/min at 2 kN for 0.5 s: 12.5 screw
     revolutions, the passage line 3 % below the pure-rolling order): --fit slip finds the line
@@ -284,6 +289,7 @@ def test_slip_recovered_from_the_ball_passage_order(tmp_path: Path) -> None:
     assert "ball-passage order" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow
 def test_a_sensor_reading_a_constant_over_a_segment(tmp_path: Path) -> None:
     """A standstill where the accelerometer reads digital zeros, then a feed: that segment's
     comparison is null (there is nothing to correlate), the other one is computed."""
@@ -305,6 +311,7 @@ def test_a_sensor_reading_a_constant_over_a_segment(tmp_path: Path) -> None:
     assert moving["correlation"] is not None and moving["metrics"]["comparison"] is not None
 
 
+@pytest.mark.slow
 def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
     """--static-test: a load–deflection test made by the model with the true contact (0.05 µm
     noise; 5 loads at 3 preload settings, kept small for time: σ ≈ 0.3 % on the scale and 0.8 %
@@ -377,6 +384,7 @@ def test_bad_table_input(case: str, tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_short_accelerometer_log(truth: ts.TrueRun, tmp_path: Path,
                                  capsys: pytest.CaptureFixture[str]) -> None:
     """A bag whose Imu stops half-way through the motion."""
@@ -391,6 +399,7 @@ def test_short_accelerometer_log(truth: ts.TrueRun, tmp_path: Path,
     assert "acceleration channel" in err and "less than the motion" in err, err
 
 
+@pytest.mark.slow
 def test_bad_bag_input(bag_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
                        ) -> None:
     base = ["--measured", str(bag_run), "--position-topic", "/joint_states",
@@ -403,6 +412,7 @@ def test_bad_bag_input(bag_run: Path, tmp_path: Path, capsys: pytest.CaptureFixt
     assert "no topic '/nothing'" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_bad_input_in_a_real_process(tmp_path: Path) -> None:
     proc = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.twin", "--measured",
                            str(tmp_path / "absent.csv"), "--position-col", "p",

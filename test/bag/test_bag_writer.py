@@ -50,11 +50,13 @@ def bag(tmp_path_factory: pytest.TempPathFactory, stream: list) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_anyreader_reads_exact_values(bag: Path, stream: list) -> None:
     expected = [(topic, t, normalize(msg)) for topic, t, msg in stream]
     assert anyreader_messages(bag) == expected
 
 
+@pytest.mark.slow
 def test_rclpy_deserializes_the_recorded_bytes(bag: Path, stream: list) -> None:
     from rclpy.serialization import deserialize_message
 
@@ -67,6 +69,7 @@ def test_rclpy_deserializes_the_recorded_bytes(bag: Path, stream: list) -> None:
         assert deserialize_message(message.data, message_class(message.type)) == msg
 
 
+@pytest.mark.slow
 def test_mcap_layout_is_what_rosbag2_writes(bag: Path, stream: list) -> None:
     mcap_path = bag / "run_0.mcap"
     with open(mcap_path, "rb") as f:
@@ -112,6 +115,7 @@ def test_mcap_layout_is_what_rosbag2_writes(bag: Path, stream: list) -> None:
     assert sum(isinstance(r, Metadata) for r in records) == 2
 
 
+@pytest.mark.slow
 def test_metadata_yaml_is_consistent(bag: Path, stream: list) -> None:
     raw = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert raw["version"] == 9 and raw["storage_identifier"] == "mcap"
@@ -265,6 +269,7 @@ def _write_many_chunks(path: Path, chunks: int) -> BagWriter:
     return bag
 
 
+@pytest.mark.slow
 def test_memory_kept_per_chunk_is_its_encoded_index(tmp_path: Path) -> None:
     """Issue 16 D13: what a recording keeps grows only by the summary's chunk index records
     (77 + 10 B per channel per chunk), not by ~1 KB of mcap ChunkIndex objects a chunk. Counts

@@ -86,6 +86,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
                           timeout=600, check=False)
 
 
+@pytest.mark.slow
 def test_cli_run_writes_the_table_and_outputs(tmp_path):
     out = tmp_path / "out"
     r = run_cli("run", str(PROGRAMS / "reversal.nc"), "--out", str(out))
@@ -119,6 +120,7 @@ def test_shipped_programs_parse():
         assert parse(path.read_text()).blocks
 
 
+@pytest.mark.slow
 def test_motion_bench_reports_every_figure():
     """The benchmark runs and reports each feed's figures (values printed, not asserted)."""
     r = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench.motion", "--travel-mm", "0.5",

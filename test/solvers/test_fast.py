@@ -87,6 +87,7 @@ def lift_off():
     return session, ref, fast
 
 
+@pytest.mark.slow
 def test_states_equal_reference_through_ball_events_and_contact_loss(lift_off):
     session, (ref, ref_iters), (fast, fast_iters) = lift_off
     for name in ("q", "v", "a"):
@@ -102,6 +103,7 @@ def test_states_equal_reference_through_ball_events_and_contact_loss(lift_off):
     assert ref[-1].ball_phase > 3 * session.model.spacing
 
 
+@pytest.mark.slow
 def test_contact_summary_equals_reference(lift_off):
     session, (ref, _), _ = lift_off
     reference, fast = ReferenceBackend(session.model), FastBackend(session.model)
@@ -115,6 +117,7 @@ def test_contact_summary_equals_reference(lift_off):
                                    equal_nan=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("overrides", [{}, {"geometry.phase_right": 0.1},
                                        {"recirculation.transition_length": 0.0}],
                          ids=["in_phase", "phase_right", "abrupt"])
@@ -131,6 +134,7 @@ def test_reversal_equals_reference(overrides):
     assert_same_iterations(fast_iters, ref_iters)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("overrides", [
     {"contact.stiffness_scale": 0.85},
     {"contact.stiffness_scale": 0.85, "preload.interference": 3.2e-6},
@@ -149,6 +153,7 @@ def test_stiffness_scale_and_interference_equal_reference(overrides):
     assert min(c.loaded_balls[0] for c in contact) == 0
 
 
+@pytest.mark.slow
 def test_single_dof_switch():
     session = start({"shaft.deformable": False})
     ref, ref_iters = run(ReferenceBackend(session.model), session, 50, 20)
@@ -160,6 +165,7 @@ def test_single_dof_switch():
     assert all(np.all(s.q[inactive] == 0) and np.all(s.a[inactive] == 0) for s in fast)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tol, halvings", [(1e-12, 1), (1e-14, 3)])
 def test_substep_halving_equals_reference(tol, halvings):
     # one Newton correction allowed, and a |Δq| tolerance only a shorter step meets: every
@@ -228,6 +234,7 @@ def test_backend_selection():
         FastBackend(neighbour)
 
 
+@pytest.mark.slow
 def test_session_samples_equal_with_both_backends():
     params = load_params(overrides={"integrator.dt": DT})
     command = AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0),
@@ -247,6 +254,7 @@ BENCH_KEYS = ("us_per_step", "rtf_dt_1e-5", "rtf_dt_1e-6", "newton_iters_mean",
               "warm_start_s", "peak_rss_mb")
 
 
+@pytest.mark.slow
 def test_bench_quick_prints_the_json_keys():
     res = subprocess.run([*console_script("ballscrew-bench"), "--quick"], capture_output=True,
                          text=True, timeout=300)
@@ -260,6 +268,7 @@ def test_bench_quick_prints_the_json_keys():
     assert any(line.split()[0] == "us_per_step" for line in table)
 
 
+@pytest.mark.slow
 def test_bench_module_help():
     res = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench", "--help"],
                          capture_output=True, text=True, timeout=60)

@@ -103,6 +103,7 @@ def linear_axial_frequency(overrides: dict, position: float = 0.5) -> float:
     return linear_modes(session.model, session.matrices, session.state.q).dominant(2)
 
 
+@pytest.mark.slow
 def test_light_load_peaks_at_the_linear_natural_frequency(load_run):
     _, _, run = load_run
     r = _result(run, "light")
@@ -115,6 +116,7 @@ def test_light_load_peaks_at_the_linear_natural_frequency(load_run):
     assert r.linear_omega == pytest.approx(omega_n, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_peak_moves_up_with_the_load(load_run):
     _, _, run = load_run
     light = peak(_result(run, "light").value, _result(run, "light").amplitude)
@@ -125,6 +127,7 @@ def test_peak_moves_up_with_the_load(load_run):
     assert heavy.amplitude / HEAVY_LOAD < light.amplitude / LIGHT_LOAD
 
 
+@pytest.mark.slow
 def test_steady_state_spectrum_and_poincare_points(load_run):
     _, _, run = load_run
     r = _result(run, "light")
@@ -139,6 +142,7 @@ def test_steady_state_spectrum_and_poincare_points(load_run):
     assert np.ptp(pz) < 0.02 * r.amplitude[i]
 
 
+@pytest.mark.slow
 def test_outputs_hold_every_curve(load_run):
     _, out, run = load_run
     with (out / "curves.csv").open() as fh:
@@ -152,6 +156,7 @@ def test_outputs_hold_every_curve(load_run):
     assert "light" in summary and "heavy" in summary and "modal damping" in summary
 
 
+@pytest.mark.slow
 def test_study_resumes_from_its_cache(load_run):
     study, out, first = load_run
     again = run_study(study, out, workers=2)
@@ -182,6 +187,7 @@ sweep:
 """
 
 
+@pytest.mark.slow
 def test_single_dof_up_and_down_sweeps_differ_past_resonance(tmp_path):
     study = load_study(_study_file(tmp_path, "jump.yaml", JUMP_STUDY))
     run = run_study(study, tmp_path / "out", workers=2)
@@ -264,6 +270,7 @@ time_history: {{duration: 0.02, discard: 0.02, output_period: 2.0e-5}}
 """
 
 
+@pytest.mark.slow
 def test_cli_time_history_writes_curves_figures_and_resumes(tmp_path):
     path = _study_file(tmp_path, "history.yaml", HISTORY_STUDY)
     out = tmp_path / "out"
@@ -287,6 +294,7 @@ def test_cli_time_history_writes_curves_figures_and_resumes(tmp_path):
     assert "0 computed" in (out / "summary.md").read_text()
 
 
+@pytest.mark.slow
 def test_time_history_over_a_parameter_gives_poincare_points_and_a_bifurcation_plot(tmp_path):
     data = {**BASE, "kind": "time_history",
             "load": {"amplitude": 1000.0, "omega": 1500.0},
@@ -305,6 +313,7 @@ def test_time_history_over_a_parameter_gives_poincare_points_and_a_bifurcation_p
     assert large.harmonics[0] == pytest.approx(np.ptp(large.q[:, 2]) / 2, rel=0.05)
 
 
+@pytest.mark.slow
 def test_interrupted_study_resumes_where_it_stopped(tmp_path):
     data = {**BASE, "kind": "time_history", "load": {"force": 1000.0},
             "vary": {"key": "load.force", "values": [1000.0, 2000.0, 3000.0, 4000.0]},
@@ -330,6 +339,7 @@ def test_interrupted_study_resumes_where_it_stopped(tmp_path):
     assert f"{4 - done} computed, {done} cached" in again.stdout
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_runs_the_same_tasks(tmp_path):
     distributed = pytest.importorskip("distributed")
     study = load_study(_study_file(tmp_path, "history.yaml", HISTORY_STUDY))
