@@ -50,11 +50,12 @@ def domain_callables(trees: list[ast.Module]) -> dict[str, tuple[int, str]]:
                 if (i := _domain_index(node)) is not None:
                     found[node.name] = (i, _arg_name(node, i))
                 inner = {f.name: f for f in node.body if isinstance(f, ast.FunctionDef)}
-                for stmt in ast.walk(node):
+                for stmt in node.body:     # return start / yield start
                     value = getattr(stmt, "value", None)
-                    if (isinstance(stmt, (ast.Return, ast.Yield)) and isinstance(value, ast.Name)
-                            and value.id in inner and (i := _domain_index(inner[value.id]))
-                            is not None):
+                    if isinstance(value, ast.Yield):
+                        value = value.value
+                    if (isinstance(value, ast.Name) and value.id in inner
+                            and (i := _domain_index(inner[value.id])) is not None):
                         found[node.name] = (i, _arg_name(inner[value.id], i))
     return found
 

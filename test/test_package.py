@@ -136,6 +136,7 @@ def test_importing_the_package_changes_nothing_in_the_process():
     assert out == "svg []"
 
 
+@pytest.mark.slow
 def test_prepare_process_limits_blas_and_picks_agg_unless_the_user_chose():
     code = """
         import os

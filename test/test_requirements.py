@@ -11,6 +11,8 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 #: rosdep key (package.xml) → pip distribution (requirements*.txt). The ROS wheels carry the
@@ -137,6 +139,7 @@ def test_every_requirement_has_its_rosdep_key_or_is_pip_only():
         assert run.get(dist) == version, f"{dist}: requirements.txt and -ros.txt disagree"
 
 
+@pytest.mark.slow
 def test_every_imported_module_is_declared():
     deps = package_xml_deps()
     declared_run = deps["exec"] | PIP_ONLY

@@ -140,6 +140,7 @@ def passage_log(params: ModelParams, feed_mm_min: float, slip: float, duration: 
     return x + rng.normal(0, 0.5 * np.std(x), n)
 
 
+@pytest.mark.slow
 def test_slip_from_three_feeds_merges_with_damping(tmp_path: Path, params: ModelParams,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     """True slip 0.97 at 3000/6000/9000 mm/min, 12 s each: slip within ±0.002 and its σ below
@@ -174,6 +175,7 @@ def test_slip_bad_input(tmp_path: Path, params: ModelParams,
 
 # -- resonance --------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_resonance_exact_frequency_gives_back_the_preload(params: ModelParams,
                                                           tmp_path: Path) -> None:
     """The model's own frequency at F_p = 2500 N as the 'measurement': F_p within 0.1 %; the
@@ -188,6 +190,7 @@ def test_resonance_exact_frequency_gives_back_the_preload(params: ModelParams,
         assert fitted == pytest.approx(value, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_resonance_from_a_noisy_response(params: ModelParams, tmp_path: Path) -> None:
     """Random excitation of a ζ = 0.03 mode at the model's frequency for F_p = 2500 N, 40 s:
     the fitted preload is within 3 reported σ and within 10 % of 2500 N."""
@@ -226,6 +229,7 @@ def test_write_params_into_a_file_under_ballscrew(tmp_path: Path) -> None:
     assert "duration: 0.1" in text and "\npreload:" not in text
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("nested", [False, True], ids=["top", "ballscrew"])
 def test_calibrate_with_params_start_keeps_its_values(tmp_path: Path, params: ModelParams,
                                                       nested: bool) -> None:
@@ -246,6 +250,7 @@ def test_calibrate_with_params_start_keeps_its_values(tmp_path: Path, params: Mo
     assert calibrate.axial_mode(written).frequency_hz == pytest.approx(target, rel=1e-3)
 
 
+@pytest.mark.slow
 def test_fitted_preload_force_replaces_a_start_interference(tmp_path: Path) -> None:
     """A resonance fit of the force into a START that gives the interference: one form only."""
     start = tmp_path / "start.yaml"

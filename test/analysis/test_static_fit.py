@@ -39,6 +39,7 @@ def write_csv(path: Path, test: static_fit.LoadTest, groups: list[str] | None = 
     return path
 
 
+@pytest.mark.slow
 def test_exact_rows_give_back_scale_and_interference(truth):
     """Noise-free rows from a start at the nominal parameters: both to 1e-6."""
     test = static_fit.synthetic_test(truth, FORCES[:21])
@@ -156,6 +157,7 @@ def test_unidentifiable_fits_say_so(truth, forces, words, tmp_path, capsys):
     assert not (out / "params.yaml").exists()
 
 
+@pytest.mark.slow
 def test_one_load_at_several_preloads_is_identified(truth):
     """The same load at three preload settings: the preload change separates the two."""
     test = static_fit.synthetic_test(truth, np.full(6, 8000.0),

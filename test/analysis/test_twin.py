@@ -224,6 +224,7 @@ def test_stiffness_scale_recovered(csv_run: Path, start_files: dict[str, Path],
     assert fitted.preload.axial_preload == ts.TRUE["preload.axial_preload"]
 
 
+@pytest.mark.slow
 def test_preload_and_stiffness_scale_not_separable(csv_run: Path, tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     """The FRF sees the contact only through s^{2/3} F_p^{1/3}: fitting both gives no numbers
@@ -345,6 +346,7 @@ def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
     assert fitted.damping.zeta == ts.TRUE["damping.zeta"]
 
 
+@pytest.mark.slow
 def test_static_test_bad_input(csv_run: Path, tmp_path: Path,
                                capsys: pytest.CaptureFixture[str]) -> None:
     test = _csv(tmp_path / "static.csv", {"force_n": np.array([1e3, 2e3, 3e3]),

@@ -127,6 +127,7 @@ def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],
 
 # -- D7: repair goes on after damage; rebuilds a malformed metadata.yaml ---------------------
 
+@pytest.mark.slow
 def test_a_zeroed_page_costs_only_the_chunks_it_hits(tmp_path: Path) -> None:
     bag = tmp_path / "zeroed"
     count = make_bag(bag)
@@ -302,6 +303,7 @@ class CountedNs(int):
     __hash__ = int.__hash__
 
 
+@pytest.mark.slow
 def test_replay_looks_at_each_input_a_bounded_number_of_times(tmp_path: Path,
                                                               monkeypatch) -> None:
     """The work of the input scan is linear in periods + inputs (it was periods × inputs)."""
@@ -334,6 +336,7 @@ def test_replay_of_a_damaged_bag_exits_2(tmp_path: Path) -> None:
                         "corrupt")
 
 
+@pytest.mark.slow
 def test_replay_refuses_a_bag_damaged_where_only_outputs_are(tmp_path: Path) -> None:
     # the stress suite's flipped chunk: replay reads only the inputs, yet must not pass over a
     # damaged chunk of outputs as if the bag were whole

@@ -79,6 +79,7 @@ def s_bp(p) -> float:
     return build_model(p).ball_passage_hz(FEED_600_RPM)
 
 
+@pytest.mark.slow
 def test_halving_dt_changes_response_little():
     """0.1 s of 600 rpm, 5 kN + 5 kN sin(100 t): dt = 2e-5 vs 1e-5 differ by under 1 % of the
     z_w range (Newmark period error (ωΔt)²/12 at the 2400 rad/s mode is 0.02 %)."""
@@ -103,6 +104,7 @@ def potential_energy(model, matrices, frames, q) -> float:
     return 0.5 * float(q @ (matrices.stiffness * q)) + float(contact)
 
 
+@pytest.mark.slow
 def test_undamped_free_vibration_keeps_energy(params):
     """ζ = 0, balls at rest, no external load: from a 1 µm push the total energy stays within
     the trapezoidal rule's accuracy."""

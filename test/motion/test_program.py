@@ -102,6 +102,7 @@ def test_cli_run_writes_the_table_and_outputs(tmp_path):
     assert q.returncode == 0 and len(q.stdout.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text,message", [("G1 Z1 F100\nG5 Z2", "line 2: unsupported word 'G5'"),
                                           ("G0 Z900", "soft travel limits")])
 def test_cli_bad_program_exits_2_with_the_reason(tmp_path, text, message):

@@ -36,6 +36,7 @@ def test_l4_step_is_4_83_um(params):
     assert steps[0] == pytest.approx(steps[1], rel=0.01)      # equal steps
 
 
+@pytest.mark.slow
 def test_left_section_lifts_off_near_2_to_1_5_preload(params):
     """Under +F_z the left section unloads near 2^{3/2} F_p ≈ 4.78 kN (MODEL.md §8).
 

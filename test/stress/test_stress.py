@@ -14,7 +14,7 @@ import sys
 
 from domains import domain
 
-from ballscrew_ros.ros.environment import local_ros_env
+from ballscrew_ros.ros.environment import MAX_LOCAL_DOMAIN, local_ros_env
 from ballscrew_ros.stress.__main__ import EXPERIMENTS, main
 from ballscrew_ros.stress.runner import experiment_domain
 
@@ -60,5 +60,5 @@ def test_bad_arguments_exit_2(capsys):
     assert main(["no-such-experiment"]) == 2
     assert main([]) == 2
     assert main(["--all", "--soak-minutes", "0"]) == 2
-    assert main(["--all", "--domain-base", "102"]) == 2
+    assert main(["--all", "--domain-base", str(MAX_LOCAL_DOMAIN + 1)]) == 2
     assert "unknown experiment" in capsys.readouterr().err

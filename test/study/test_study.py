@@ -242,6 +242,7 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, env=env, timeout=600)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text, message", [
     ("name: [unclosed", "not valid YAML"),
     ("name: x\nkind: sweep\nload: {amplitude: 100}\n", "sweep: missing"),
