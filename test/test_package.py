@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from domains import domain
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -59,6 +60,7 @@ def _source_configs() -> list[Path]:
     return sorted(p.relative_to(ROOT / "config") for p in (ROOT / "config").rglob("*.yaml"))
 
 
+@pytest.mark.slow
 def test_every_config_file_ships_in_the_package(tmp_path):
     """Every YAML under config/ lands, byte for byte, where the code looks for it in an
     installed package (not through the source tree's ballscrew_ros/config symlink)."""
@@ -104,8 +106,8 @@ def test_ros_children_keep_discovery_local(monkeypatch):
     """What the project starts itself runs with localhost discovery unless the user chose."""
     from ballscrew_ros.ros.environment import DISCOVERY_RANGE, local_ros_env
     monkeypatch.delenv(DISCOVERY_RANGE, raising=False)
-    env = local_ros_env(7)
-    assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == "7"
+    env = local_ros_env(domain(7))
+    assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == str(domain(7))
     monkeypatch.setenv(DISCOVERY_RANGE, "SUBNET")
     assert local_ros_env()[DISCOVERY_RANGE] == "SUBNET"
 
@@ -121,6 +123,7 @@ def _python(code: str, **env: str) -> str:
     return done.stdout.strip()
 
 
+@pytest.mark.slow
 def test_importing_the_package_changes_nothing_in_the_process():
     out = _python("""
         import os
@@ -133,6 +136,7 @@ def test_importing_the_package_changes_nothing_in_the_process():
     assert out == "svg []"
 
 
+@pytest.mark.slow
 def test_prepare_process_limits_blas_and_picks_agg_unless_the_user_chose():
     code = """
         import os

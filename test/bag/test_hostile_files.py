@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Damaged, malformed and hostile files given to the bag tools, replay and compare (issue 16,
 D5-D8 and the minor items): a clear error and exit 2, never a traceback or altered data; repair
-keeps every intact chunk and says what it lost. ROS_DOMAIN_ID 36 for the processes that init
+keeps every intact chunk and says what it lost. ROS_DOMAIN_ID offset 36 for the processes that init
 rclpy."""
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bag_support import PYTHON, TOPICS, child_env, sample_stream, serialized
+from domains import domain
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
@@ -30,7 +31,7 @@ from ballscrew_ros.replay import ReplayError, replay
 from ballscrew_ros.ros import recorder
 from ballscrew_ros.yaml_io import read_yaml_file
 
-DOMAIN_ID = 36
+DOMAIN_ID = domain(36)
 PER_TOPIC = 1500  # 6000 messages in some 70 chunks of 16 KiB
 
 
@@ -126,6 +127,7 @@ def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],
 
 # -- D7: repair goes on after damage; rebuilds a malformed metadata.yaml ---------------------
 
+@pytest.mark.slow
 def test_a_zeroed_page_costs_only_the_chunks_it_hits(tmp_path: Path) -> None:
     bag = tmp_path / "zeroed"
     count = make_bag(bag)
@@ -301,6 +303,7 @@ class CountedNs(int):
     __hash__ = int.__hash__
 
 
+@pytest.mark.slow
 def test_replay_looks_at_each_input_a_bounded_number_of_times(tmp_path: Path,
                                                               monkeypatch) -> None:
     """The work of the input scan is linear in periods + inputs (it was periods × inputs)."""
@@ -333,6 +336,7 @@ def test_replay_of_a_damaged_bag_exits_2(tmp_path: Path) -> None:
                         "corrupt")
 
 
+@pytest.mark.slow
 def test_replay_refuses_a_bag_damaged_where_only_outputs_are(tmp_path: Path) -> None:
     # the stress suite's flipped chunk: replay reads only the inputs, yet must not pass over a
     # damaged chunk of outputs as if the bag were whole

@@ -86,6 +86,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
                           timeout=600, check=False)
 
 
+@pytest.mark.slow
 def test_cli_run_writes_the_table_and_outputs(tmp_path):
     out = tmp_path / "out"
     r = run_cli("run", str(PROGRAMS / "reversal.nc"), "--out", str(out))
@@ -101,6 +102,7 @@ def test_cli_run_writes_the_table_and_outputs(tmp_path):
     assert q.returncode == 0 and len(q.stdout.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text,message", [("G1 Z1 F100\nG5 Z2", "line 2: unsupported word 'G5'"),
                                           ("G0 Z900", "soft travel limits")])
 def test_cli_bad_program_exits_2_with_the_reason(tmp_path, text, message):
@@ -119,6 +121,7 @@ def test_shipped_programs_parse():
         assert parse(path.read_text()).blocks
 
 
+@pytest.mark.slow
 def test_motion_bench_reports_every_figure():
     """The benchmark runs and reports each feed's figures (values printed, not asserted)."""
     r = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench.motion", "--travel-mm", "0.5",

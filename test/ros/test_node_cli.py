@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """The console scripts around the node: ballscrew-demo --quick end to end, and clear errors from
-ballscrew-axis and ballscrew-demo on bad input (domains 75–77)."""
+ballscrew-axis and ballscrew-demo on bad input (domain offsets 75–77)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+from domains import domain
 from node_harness import ros_env
 
 from ballscrew_ros.bag.reader import bag_info
@@ -25,7 +26,7 @@ def test_demo_quick_runs_and_records(tmp_path):
     """... and its bag is in ROS time (issue 22 item 9: not at 1970 on model time)."""
     out = tmp_path / "demo"
     launched = time.time_ns()
-    r = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=75)
+    r = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=domain(75))
     assert r.returncode == 0, r.stdout + r.stderr + (out / "axis.log").read_text()
     meta = bag_info(out / "bag").metadata
     assert launched < int(meta.custom_data["stamp_origin_ns"]) <= meta.start_ns < time.time_ns()
@@ -35,23 +36,23 @@ def test_demo_quick_runs_and_records(tmp_path):
     topics = {t.name: t.message_count for t in info.metadata.topics}
     assert topics["/worktable/imu"] > 300 and topics["/joint_trajectory"] == blocks
     assert str(out / "bag") in r.stdout and "Foxglove" in r.stdout
-    again = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=75)
+    again = _run("ballscrew_ros.cli.demo", "--quick", "--out", str(out), domain_id=domain(75))
     assert again.returncode != 0 and "refusing to overwrite" in again.stderr
 
 
 def test_axis_rejects_bad_parameters_at_start(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "pose_rate:=7", domain_id=76,
+    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "pose_rate:=7", domain_id=domain(76),
              timeout=120)
     assert r.returncode == 2 and "pose_rate" in r.stderr and "Traceback" not in r.stderr, r.stderr
     r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "model.preload.axial_preload:=-5.0",
-             domain_id=76, timeout=120)
+             domain_id=domain(76), timeout=120)
     assert r.returncode == 2 and "preload.axial_preload" in r.stderr, r.stderr
     r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "speed_factor:=-1.0",
-             domain_id=76, timeout=120)
+             domain_id=domain(76), timeout=120)
     assert r.returncode == 2 and "speed_factor" in r.stderr, r.stderr
     r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "model_params_file:=no_such.yaml",
-             domain_id=76, timeout=120)
+             domain_id=domain(76), timeout=120)
     assert r.returncode == 2 and "no_such.yaml" in r.stderr and "Traceback" not in r.stderr
 
 
@@ -59,7 +60,7 @@ def test_node_bench_quick_reports():
     """The benchmark runs and reports every figure (values are printed, not asserted)."""
     import json
     r = _run("ballscrew_ros.bench.node", "--quick", "--set", "model.integrator.dt:=0.0001",
-             domain_id=77)
+             domain_id=domain(77))
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert result["rates_hz"]["worktable/imu"] > 0 and result["rtf"]
