@@ -71,6 +71,7 @@ nav:
       - Recording, replay, repair: guides/recording.md
       - Live view (Foxglove): guides/foxglove.md
       - Three-axis machine: guides/machine.md
+      - Servo drive: guides/servo-drive.md
   - Reference:
       - reference/index.md
       - Topics, services, clock: reference/topics.md
@@ -81,6 +82,7 @@ nav:
       - Sample data: reference/sample-data.md
   - Model: model.md
   - Architecture: architecture.md
+  - Contributing: contributing.md
   - Measured figures:
       - Performance: figures/performance.md
       - Reliability: figures/reliability.md

@@ -31,7 +31,7 @@
       max_velocity: 0.25        # [m/s] (15 m/min, the rapid); capped at limits.max_speed
       max_acceleration: 2.5     # [m/s^2]; capped at limits.max_acceleration
       max_jerk: 100.0           # [m/s^3]
-      # the cascade servo of drive.model = servo (docs/notes/drive.md says how these were tuned)
+      # the cascade servo of drive.model = servo (docs/guides/servo-drive.md: how they were tuned)
       kv: 30.0                  # position loop gain K_v [1/s] (1.8 (m/min)/mm)
       velocity_gain: 2.0        # velocity loop K_p [N·m·s/rad]: crossover K_p/J_total ≈ 80 Hz
       velocity_integral_time: 0.008  # T_i [s]; 0 = P only

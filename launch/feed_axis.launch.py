@@ -6,7 +6,7 @@
 
 ``joint_states_topic`` remaps the node's joint_states (and robot_state_publisher's input with
 it): with ros2_control, joint_state_broadcaster publishes joint_states, so the twin's state goes
-to a topic of its own that TopicBasedSystem reads (docs/notes/rosuser.md shows the wiring).
+to a topic of its own that TopicBasedSystem reads (docs/tutorials/ros2-control.md shows the wiring).
 """
 
 from pathlib import Path

@@ -60,7 +60,8 @@ def _range(spec: schema.Spec) -> str:
         return f"{'>' if spec.lo_open else '≥'} {spec.lo:g}"
     if spec.lo is None:
         return f"≤ {spec.hi:g}"
-    return f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}]"
+    interval = f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}]"
+    return f"0 (off) or {interval}" if spec.zero_off else interval
 
 
 def _value(value: object) -> str:
@@ -97,7 +98,9 @@ def parameters_page() -> str:
         "feed_axis`), generated from `ballscrew_ros.node_settings.NODE_PARAMETERS`; the "
         "defaults are the shipped `config/feed_axis.yaml`, which the node loads first. Set "
         "them with `--ros-args -p name:=value` or `--params-file FILE`; `ros2 param describe` "
-        "shows the same range and text.",
+        "shows the same text and range (a range with 0 (off) from 0: rcl checks that range "
+        "before the node does, and 0 has to get through). A value out of range is refused "
+        "with the reason and the node keeps its setting.",
         "",
         "*changes*: **fixed** = read at the start (read-only); **run-time** = may be set "
         "while the node runs (`ros2 param set`, checked as one set); **when used** = read "

@@ -148,21 +148,30 @@ def test_dask_study(tmp_path: Path) -> None:
     _png(tmp_path / "runs/jump-dask/amplitude_frequency.png")
 
 
-def test_ros2_control_description() -> None:
+def test_ros2_control_descriptions() -> None:
     """The page's ros2_control XML is well-formed and declares what the page says: the
-    TopicBasedSystem on the node's topics, one position command interface on the joint."""
+    TopicBasedSystem on the node's command topic and a state topic of its own; one position
+    command interface on the prismatic joint, then one effort interface on the motor joint, both
+    named as the node names them."""
     import xml.etree.ElementTree as ET
+
+    from ballscrew_ros.node_settings import NODE_PARAMETERS
     blocks = [b for b in code_blocks(TUTORIALS / "ros2-control.md") if b.language == "xml"]
-    assert len(blocks) == 1
-    root = ET.fromstring(blocks[0].text)
-    hardware = root.find("hardware")
-    assert hardware.findtext("plugin") == "topic_based_ros2_control/TopicBasedSystem"
-    params = {p.get("name"): p.text for p in hardware.findall("param")}
-    assert params["joint_commands_topic"] == "/joint_commands"
-    assert float(params["trigger_joint_command_threshold"]) == 0.0
-    joint = root.find("joint")
-    assert joint.get("name") == "feed_axis_joint"
-    assert [c.get("name") for c in joint.findall("command_interface")] == ["position"]
+    assert len(blocks) == 2
+    joints = []
+    for block in blocks:
+        root = ET.fromstring(block.text)
+        hardware = root.find("hardware")
+        assert hardware.findtext("plugin") == "topic_based_ros2_control/TopicBasedSystem"
+        params = {p.get("name"): p.text for p in hardware.findall("param")}
+        assert params["joint_commands_topic"] == "/joint_commands"
+        assert params["joint_states_topic"] == "/topic_based_joint_states"
+        assert float(params["trigger_joint_command_threshold"]) == 0.0
+        (joint,) = root.findall("joint")
+        joints.append((joint.get("name"),
+                       [c.get("name") for c in joint.findall("command_interface")]))
+    assert joints == [(NODE_PARAMETERS["joint_name"].namespaced, ["position"]),
+                      (NODE_PARAMETERS["motor_joint_name"].namespaced, ["effort"])]
 
 
 def test_simulator_guide(tmp_path: Path) -> None:
@@ -173,14 +182,31 @@ def test_simulator_guide(tmp_path: Path) -> None:
     _png(tmp_path / "runs/a/z.png")
 
 
+@pytest.mark.slow
+def test_servo_drive_guide(tmp_path: Path) -> None:
+    """The servo drive's part program offline: every block has its motor torque, and the
+    following error at the program's constant 600 mm/min is v/K_v (K_v = 30 1/s: 333 µm) within
+    2 % (the position loop without feedforward)."""
+    run_page("guides/servo-drive.md", 40, tmp_path)
+    import numpy as np
+    blocks = np.genfromtxt(tmp_path / "runs/servo/blocks.csv", delimiter=",", names=True,
+                           dtype=None, encoding="utf-8")
+    assert blocks.size > 0 and np.all(np.isfinite(blocks["peak_torque_nm"]))
+    assert np.all(blocks["peak_torque_nm"] > 0.0)
+    feeds = blocks[blocks["kind"] == "feed"]
+    assert feeds.size > 0
+    np.testing.assert_allclose(feeds["peak_following_error_m"], 0.01 / 30.0, rtol=0.02)
+
+
 #: every page with commands has its test here (by its path in docs/)
 CHECKS: dict[str, Callable[..., None]] = {
     "tutorials/first-run.md": test_first_run, "tutorials/drive.md": test_drive,
     "tutorials/part-program.md": test_part_program, "tutorials/compare.md": test_compare,
     "tutorials/calibrate-twin.md": test_calibrate_twin,
     "tutorials/dask-study.md": test_dask_study,
-    "tutorials/ros2-control.md": test_ros2_control_description,
+    "tutorials/ros2-control.md": test_ros2_control_descriptions,
     "guides/simulator.md": test_simulator_guide,
+    "guides/servo-drive.md": test_servo_drive_guide,
 }
 
 

@@ -122,7 +122,7 @@ def test_a_far_or_absurd_deadline_neither_kills_nor_hangs_the_thread(ahead):
 def test_the_heap_at_the_start_is_out_of_the_collectors_sight():
     """Issue 23 item 14: a full collection of the node's heap (rclpy, numba, the model) held
     the GIL for ~90 ms CPU in the simulation thread when a recording's objects triggered it;
-    the pacer freezes what exists at its start (the run's figures: docs/notes)."""
+    the pacer freezes what exists at its start (the run's figures: docs/figures/reliability.md)."""
     gc.unfreeze()
     assert gc.get_freeze_count() == 0
     axis = Axis(0.01)
