@@ -9,7 +9,8 @@ range, unit), so one generic checker of ~80 lines does what a new dependency wou
 rosdep key and with the frozen dataclasses the physics already passes around.
 
 A field is declared with :func:`param` (no default: defaults live in the shipped YAML) and
-checked by :func:`build` (a whole group from a mapping), :func:`check_value` (one value against
+checked by :func:`build` (a whole group from a mapping), :func:`check_fields` (the keys a file
+gives of a group: the top level of a scenario file), :func:`check_value` (one value against
 a Spec: the feed_axis node's parameters, node_settings.py) or :func:`check_number` (one number,
 for the hand-made sections of the study and scenario files and the words of a part program).
 Every check raises the error class the caller names, so a parameter file says ParameterError, a
@@ -30,12 +31,14 @@ from typing import Any
 
 @dataclass(frozen=True)
 class Spec:
-    """The allowed values of one field: [lo, hi] (or (lo, hi] with lo_open), or choices;
-    ``zero_off``: 0 too (a setting whose 0 means off, with a smallest useful value above it)."""
+    """The allowed values of one field: [lo, hi] (an end left out with lo_open, hi_open), or
+    choices; ``zero_off``: 0 too (a setting whose 0 means off, with a smallest useful value
+    above it)."""
 
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = False
+    hi_open: bool = False
     zero_off: bool = False
     choices: tuple[str, ...] = ()
     unit: str = ""
@@ -54,6 +57,11 @@ def field_spec(f: dataclasses.Field[Any]) -> Spec:
     return f.metadata.get(SPEC, Spec())
 
 
+def spec_of(cls: type, name: str) -> Spec:
+    """The Spec of field ``name`` of the dataclass ``cls``."""
+    return field_spec(next(f for f in dataclasses.fields(cls) if f.name == name))
+
+
 @functools.cache
 def field_types(cls: type) -> dict[str, tuple[type, bool]]:
     """``{name: (scalar type, may be None)}`` of a dataclass, from its annotations."""
@@ -62,12 +70,12 @@ def field_types(cls: type) -> dict[str, tuple[type, bool]]:
         args = typing.get_args(hint) if isinstance(hint, types.UnionType) else ()
         optional = type(None) in args
         scalar = next((a for a in args if a is not type(None)), hint) if args else hint
-        out[name] = (scalar, optional)
+        out[name] = (typing.get_origin(scalar) or scalar, optional)   # tuple[float, ...]: tuple
     return out
 
 
 def check_number(where: str, value: Any, lo: float | None = None, hi: float | None = None, *,
-                 lo_open: bool = False, whole: bool = False, unit: str = "",
+                 lo_open: bool = False, hi_open: bool = False, whole: bool = False, unit: str = "",
                  parse_text: bool = False, error: type[ValueError] = ValueError,
                  zero_off: bool = False) -> float:
     """``value`` as a finite number in range, else ``error`` naming where, value and range.
@@ -89,14 +97,22 @@ def check_number(where: str, value: Any, lo: float | None = None, hi: float | No
     if zero_off and number == 0.0:
         return number
     if (lo is not None and (number <= lo if lo_open else number < lo)) or \
-            (hi is not None and number > hi):
-        left = "(" if lo_open else "["
+            (hi is not None and (number >= hi if hi_open else number > hi)):
+        left, right = "(" if lo_open else "[", ")" if hi_open else "]"
         lo_s = "-inf" if lo is None else f"{lo:g}"
         hi_s = "inf" if hi is None else f"{hi:g}"
         off = "0 (off) or " if zero_off else ""
         raise error(f"{where} = {number:g}{unit} is out of range {off}{left}{lo_s}, "
-                    f"{hi_s}]{unit}")
+                    f"{hi_s}{right}{unit}")
     return number
+
+
+def check_spec(where: str, value: Any, spec: Spec, error: type[ValueError] = ValueError,
+               whole: bool = False, parse_text: bool = False) -> float:
+    """:func:`check_number` against the range and unit of ``spec``."""
+    return check_number(where, value, spec.lo, spec.hi, lo_open=spec.lo_open,
+                        hi_open=spec.hi_open, whole=whole, unit=spec.unit,
+                        parse_text=parse_text, error=error, zero_off=spec.zero_off)
 
 
 def check_choice(where: str, value: Any, choices: tuple[str, ...],
@@ -108,21 +124,20 @@ def check_choice(where: str, value: Any, choices: tuple[str, ...],
 
 def check_vector3(where: str, value: Any, spec: Spec,
                   error: type[ValueError] = ValueError) -> tuple[float, float, float]:
-    """Three finite numbers (x, y, z), each in ``spec``'s range; ``error`` names the component."""
-    try:
-        vec = [float(x) for x in value]
-    except (TypeError, ValueError):
-        raise error(f"{where}: expected 3 numbers, got {value!r}") from None
-    if len(vec) != 3:
-        raise error(f"{where}: expected 3 numbers (x, y, z), got {len(vec)}")
-    x, y, z = (check_number(f"{where}[{axis}]", v, spec.lo, spec.hi, lo_open=spec.lo_open,
-                            unit=spec.unit, error=error) for axis, v in zip("xyz", vec))
+    """Three finite numbers (x, y, z), each in ``spec``'s range; ``error`` names the component.
+    Only a list or tuple is taken: a text is not iterated ("500" is not (5, 0, 0)), and each
+    component is a number, not a bool (check_number)."""
+    if not isinstance(value, (list, tuple)):
+        raise error(f"{where}: expected 3 numbers [x, y, z], got {value!r}")
+    if len(value) != 3:
+        raise error(f"{where}: expected 3 numbers [x, y, z], got {len(value)}")
+    x, y, z = (check_spec(f"{where}[{axis}]", v, spec, error) for axis, v in zip("xyz", value))
     return (x, y, z)
 
 
 def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[ValueError],
                 optional: bool = False, parse_text: bool = True) -> Any:
-    """One value of type ``kind`` (bool, int, float, str, or list: three numbers x, y, z)
+    """One value of type ``kind`` (bool, int, float, str, or list/tuple: three numbers x, y, z)
     checked against ``spec`` and coerced to ``kind``. ``parse_text``: a text is read as the
     number or true/false it spells (a ``--set`` value)."""
     if optional and value is None:
@@ -139,35 +154,37 @@ def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[Valu
         if not isinstance(value, str):
             raise error(f"{where}: expected a string, got {value!r}")
         return value
-    if kind is list:
+    if kind is list or kind is tuple:
         return check_vector3(where, value, spec, error)
-    number = check_number(where, value, spec.lo, spec.hi, lo_open=spec.lo_open,
-                          whole=kind is int, unit=spec.unit, parse_text=parse_text, error=error,
-                          zero_off=spec.zero_off)
+    number = check_spec(where, value, spec, error, whole=kind is int, parse_text=parse_text)
     return int(number) if kind is int else number
 
 
-def check_field(where: str, f: dataclasses.Field[Any], kind: type, optional: bool, value: Any,
-                error: type[ValueError]) -> Any:
-    """One field's value, coerced to its type (texts of ``--set`` included) and range-checked."""
-    return check_value(where, kind, field_spec(f), value, error, optional)
+def check_fields(cls: type, data: Mapping[str, Any], where: str, error: type[ValueError],
+                 parse_text: bool = True, what: str = "parameter") -> dict[str, Any]:
+    """The fields of the dataclass ``cls`` that ``data`` gives, each coerced to its type and
+    range-checked (a key that is no field is an error); a message names ``where`` + the key.
+    ``parse_text``: as in :func:`check_value` (a ``--set`` text); a file's value is taken as
+    it is typed."""
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(known), key=str)
+    if unknown:
+        raise error(f"{where}{unknown[0]}: unknown {what} (known: {', '.join(sorted(known))})")
+    kinds = field_types(cls)
+    return {name: check_value(f"{where}{name}", kinds[name][0], field_spec(known[name]), value,
+                              error, kinds[name][1], parse_text)
+            for name, value in data.items()}
 
 
 def build(cls: type, data: Any, prefix: str, error: type[ValueError]) -> Any:
     """An instance of the dataclass ``cls`` from a mapping holding every one of its fields."""
     if not isinstance(data, Mapping):
         raise error(f"{prefix}: expected a mapping of parameters, got {data!r}")
-    known = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(set(data) - set(known), key=str)
-    if unknown:
-        raise error(
-            f"{prefix}.{unknown[0]}: unknown parameter (known: {', '.join(sorted(known))})")
-    missing = [name for name in known if name not in data]
+    missing = [f.name for f in dataclasses.fields(cls) if f.name not in data]
+    values = check_fields(cls, data, f"{prefix}.", error)
     if missing:
         raise error(f"{prefix}.{missing[0]}: missing")
-    kinds = field_types(cls)
-    return cls(**{name: check_field(f"{prefix}.{name}", f, *kinds[name], data[name], error)
-                  for name, f in known.items()})
+    return cls(**values)
 
 
 def flatten(tree: Mapping[str, Any], where: str, error: type[ValueError] = ValueError,

@@ -4,6 +4,7 @@ and the summary figures the simulator prints. No ROS, no files (cli/sim.py write
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -18,11 +19,18 @@ from ballscrew_ros.operating_point import (
     EXCITATION_KEYS,
     FEED_KEYS,
     MAX_FEED_M_S,
-    feed_from_units,
-    vector3,
+    OperatingPoint,
+    WorktableLoad,
+    checked_feed,
 )
-from ballscrew_ros.params import ModelParams, ParameterError, default_params, load_params
-from ballscrew_ros.schema import flatten
+from ballscrew_ros.params import (
+    Integrator,
+    ModelParams,
+    ParameterError,
+    default_params,
+    load_params,
+)
+from ballscrew_ros.schema import SPEC, check_fields, flatten, param, spec_of
 from ballscrew_ros.session import AxisCommand, Samples, Session
 
 #: share of the run discarded as the start-up transient before the steady-state figures
@@ -91,29 +99,54 @@ class Scenario:
 
 _SAMPLE_ROW_BYTES = sum(column.nbytes for column in vars(Samples.empty(1)).values())
 
-SCENARIO_KEYS = (*FEED_KEYS, "force", "excitation", "position", "duration", "dt", "output_period",
-                 "fixed_position", "params")
+@dataclass(frozen=True)
+class ScenarioRun:
+    """The keys of a scenario file that are neither the operating point nor the load."""
+
+    duration: float = param(0.0, lo_open=True, unit="s", doc="simulated time")
+    dt: float = dataclasses.field(metadata={SPEC: spec_of(Integrator, "dt")})
+    output_period: float | None = param(0.0, 1.0, lo_open=True, unit="s")
+    fixed_position: bool = param(doc="hold ξ (the paper) instead of following the travel")
+
+
+#: the schema of each value a scenario file gives at its top level
+SCENARIO_SCHEMA: dict[str, type] = {
+    **{f.name: cls for cls in (OperatingPoint, ScenarioRun) for f in dataclasses.fields(cls)},
+    "force": WorktableLoad}
+SCENARIO_KEYS = (*SCENARIO_SCHEMA, "excitation", "params")
+
+
+def checked_scenario_values(values: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """The operating point, load and run values of a scenario (flat: ``amplitude``, ``omega``
+    beside ``force``; None = not given), each checked against its Spec and taken as it is
+    typed: ``"0.01"`` is no duration, ``"no"`` no bool, ``"500"`` no force."""
+    given = {k: v for k, v in values.items() if v is not None}
+    out: dict[str, Any] = {}
+    for key, value in given.items():
+        cls = SCENARIO_SCHEMA.get(key, WorktableLoad)
+        prefix = f"{where}excitation." if key in EXCITATION_KEYS else where
+        out.update(check_fields(cls, {key: value}, prefix, ParameterError, parse_text=False,
+                                what="scenario key"))
+    return out
 
 
 def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> dict[str, Any]:
-    """Scenario YAML → keyword values (checked names; values checked by Scenario.check)."""
+    """Scenario YAML → keyword values, every name and value checked against the schema."""
     unknown = sorted(set(data) - set(SCENARIO_KEYS) - {"ballscrew"}, key=str)
     if unknown:
         raise ParameterError(f"{source}: {unknown[0]}: unknown scenario key "
                              f"(known: {', '.join(SCENARIO_KEYS)})")
-    out: dict[str, Any] = {k: data[k] for k in SCENARIO_KEYS if k in data}
-    if "ballscrew" in data:
-        out["params"] = data["ballscrew"]
-    for key in ("force",):
-        if key in out:
-            out[key] = vector3(f"{source}: {key}", out[key], ParameterError)
-    if "excitation" in out:
-        exc = out.pop("excitation")
+    flat: dict[str, Any] = {k: data[k] for k in SCENARIO_SCHEMA if k in data}
+    if "excitation" in data:
+        exc = data["excitation"]
         if not isinstance(exc, Mapping) or set(exc) - set(EXCITATION_KEYS):
-            raise ParameterError(f"{source}: excitation: expected {{amplitude: [x, y, z], omega}}")
-        out["amplitude"] = vector3(f"{source}: excitation.amplitude",
-                                   exc.get("amplitude", [0, 0, 0]), ParameterError)
-        out["omega"] = _number(exc.get("omega", 0.0), f"{source}: excitation.omega")
+            raise ParameterError(f"{source}: excitation: expected {{amplitude: [x, y, z], "
+                                 f"omega}}, got {exc!r}")
+        flat.update(exc)
+    out = checked_scenario_values(flat, f"{source}: ")
+    for key in ("params", "ballscrew"):
+        if key in data:
+            out["params"] = data[key]
     return out
 
 
@@ -291,20 +324,14 @@ def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
         flat["integrator.dt"] = values["dt"]
     flat.update(overrides)
     params = load_params(params_file, flat)
-    feed = feed_from_units(values.get("feed_mm_min"), values.get("feed_m_s"), values.get("rpm"),
-                           params.geometry.lead, ParameterError)
-    kw = {k: values[k] for k in ("force", "amplitude", "omega", "position", "duration",
-                                 "output_period", "fixed_position") if values.get(k) is not None}
-    for key in ("omega", "position", "duration", "output_period"):
-        if key in kw:
-            kw[key] = _number(kw[key], key)
+    kw = checked_scenario_values({k: values.get(k) for k in (*SCENARIO_SCHEMA, *EXCITATION_KEYS)
+                                  if k != "dt"}, "scenario: ")
+    feeds = [k for k in FEED_KEYS if k in kw]
+    if len(feeds) > 1:
+        raise ParameterError(f"scenario: give one of {', '.join(FEED_KEYS)}, not "
+                             f"{', '.join(feeds)}")
+    feed = (checked_feed(f"scenario: {feeds[0]}", feeds[0], kw.pop(feeds[0]),
+                         params.geometry.lead, ParameterError) if feeds else 0.0)
     return replace(Scenario(params=params, feed_velocity=feed), **kw)
-
-
-def _number(value: Any, name: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}: expected a number, got {value!r}") from None
 
 

@@ -251,7 +251,15 @@ def test_scenario_and_study_take_the_same_feed_keys():
     assert old.cases[0].axis.feed_velocity == feed_from_units(rpm=600, lead=lead)
     with pytest.raises(StudyError, match="axis: give one of"):
         study_from_mapping({**base, "axis": {"rpm": 600, "feed_mm_min": 100}})
-    with pytest.raises(StudyError, match=r"axis\.feed_mm_min.*out of range \[-2, 2\] m/s"):
+    # each feed key is checked in its own unit (a screw speed is no feed velocity)
+    with pytest.raises(StudyError, match=r"axis\.feed_mm_min = 200000 mm/min is out of range "
+                                         r"\[-120000, 120000\] mm/min"):
         study_from_mapping({**base, "axis": {"feed_mm_min": 200000}})
-    with pytest.raises(StudyError, match=r"axis\.rpm = 7000 is out of range \[-6000, 6000\]"):
+    with pytest.raises(StudyError, match=r"axis\.rpm = 7000 1/min is out of range "
+                                         r"\[-6000, 6000\] 1/min"):
         study_from_mapping({**base, "axis": {"rpm": 7000}})
+    # a screw speed in range on a long lead is still too fast a feed: said as what it is
+    with pytest.raises(StudyError, match=r"axis\.rpm = 6000 1/min at geometry\.lead = 0\.05 m "
+                                         r"is a feed velocity of 5 m/s, out of range \[-2, 2\]"):
+        study_from_mapping({**base, "model": {"geometry": {"lead": 0.05}},
+                            "axis": {"rpm": 6000}})

@@ -28,9 +28,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ballscrew_ros.operating_point import EXCITATION_KEYS, FEED_KEYS, axial_load, checked_feed
+from ballscrew_ros.operating_point import (
+    EXCITATION_KEYS,
+    FEED_KEYS,
+    OperatingPoint,
+    axial_load,
+    checked_feed,
+)
 from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
-from ballscrew_ros.schema import check_choice, check_number, flatten
+from ballscrew_ros.schema import check_choice, check_number, check_spec, flatten, spec_of
 
 KINDS = ("sweep", "time_history")
 DIRECTIONS = ("up", "down")
@@ -183,7 +189,7 @@ LOAD_KEYS = ("force", *EXCITATION_KEYS)
 def _axis_value(where: str, key: str, value: Any, lead: float) -> tuple[str, float]:
     """(Axis field, SI value) of one ``axis`` key."""
     if key == "position":
-        return "position", _number(where, value, 0.0, 1.0, lo_open=True)
+        return "position", check_spec(where, value, spec_of(OperatingPoint, key), StudyError)
     if key in AXIS_KEYS:
         feed_key = "rpm" if key == "screw_speed_rpm" else key
         return "feed_velocity", checked_feed(where, feed_key, value, lead, StudyError)
