@@ -26,6 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ballscrew_ros.node_settings import (
+    MODEL_PREFIX,
     NODE_PARAMETERS,
     RUNTIME,
     TYPE_WORDS,
@@ -33,22 +34,50 @@ from ballscrew_ros.node_settings import (
     check_parameter,
     node_defaults,
 )
-from ballscrew_ros.params import ModelParams, ParameterError, load_params, to_dict
+from ballscrew_ros.params import GROUPS, ModelParams, ParameterError, load_params, to_dict
 from ballscrew_ros.ros.settings import runtime_settings
+from ballscrew_ros.schema import Spec, check_fields, field_spec, field_types
+
+
+def _with_range(d: ParameterDescriptor, kind: type, spec: Spec) -> ParameterDescriptor:
+    """``d`` with the range of a float or int ``spec`` (rcl checks it before the package's own
+    check, which also refuses an open end such as lead > 0) and the words of a choice."""
+    lo, hi = spec.lo, spec.hi
+    if spec.zero_off:   # rcl checks the range first: it must let 0 (off) through
+        lo = 0.0
+    if kind is float and lo is not None and hi is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
+    elif kind is int and lo is not None and hi is not None:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi))]
+    if spec.choices:
+        d.additional_constraints = f"one of {' | '.join(spec.choices)}"
+    return d
 
 
 def descriptor(p: NodeParameter) -> ParameterDescriptor:
     """The ROS descriptor of a described parameter: its description (with the unit), read-only
     unless it may change, and the range of a number."""
-    d = ParameterDescriptor(description=p.description(), read_only=p.read_only)
-    lo, hi = p.spec.lo, p.spec.hi
-    if p.spec.zero_off:   # rcl checks the range first: it must let 0 (off) through
-        lo = 0.0
-    if p.kind is float and lo is not None and hi is not None:
-        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
-    elif p.kind is int and lo is not None and hi is not None:
-        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi))]
-    return d
+    return _with_range(ParameterDescriptor(description=p.description(), read_only=p.read_only),
+                       p.kind, p.spec)
+
+
+def model_descriptors(params: ModelParams) -> dict[str, tuple[Any, ParameterDescriptor]]:
+    """``model.<group>.<key>`` → (its value in ``params``, its read-only descriptor): the
+    field's text, unit, range and choices from its Spec (params.py). Dynamically typed: an
+    optional field (preload.interference) may be unset, and a wrong type is refused by the
+    model's own check, with its message."""
+    out = {}
+    for group, keys in to_dict(params).items():
+        cls = type(getattr(params, group))
+        kinds = field_types(cls)
+        for f in fields(cls):
+            spec = field_spec(f)
+            unit = f" [{spec.unit}]" if spec.unit else ""
+            text = f"{spec.doc or f.name}{unit}; see config/ballscrew.yaml"
+            d = ParameterDescriptor(description=text, read_only=True, dynamic_typing=True)
+            out[f"{MODEL_PREFIX}{group}.{f.name}"] = (
+                keys[f.name], _with_range(d, kinds[f.name][0], spec))
+    return out
 
 
 def namespaced(name: str, namespace: str) -> str:
@@ -74,18 +103,11 @@ def declare_model_parameters(node: Node, path: str) -> ModelParams:
     and build the model parameters with the values given to the node. Raises ParameterError."""
     base = load_params(path or None)
     overrides = {}
-    for group, keys in to_dict(base).items():
-        meta = {f.name: f.metadata for f in fields(getattr(base, group))}
-        for key, default in keys.items():
-            m = meta[key]
-            unit = f" [{m['unit']}]" if m.get("unit") else ""
-            text = f"{m.get('doc') or key}{unit}; see config/ballscrew.yaml"
-            name = f"model.{group}.{key}"
-            node.declare_parameter(name, default, ParameterDescriptor(
-                description=text, read_only=True, dynamic_typing=True))
-            value = node.get_parameter(name).value
-            if value != default:
-                overrides[f"{group}.{key}"] = value
+    for name, (default, d) in model_descriptors(base).items():
+        node.declare_parameter(name, default, d)
+        value = node.get_parameter(name).value
+        if value != default:
+            overrides[name.removeprefix(MODEL_PREFIX)] = value
     return load_params(path or None, overrides) if overrides else base
 
 
@@ -115,20 +137,27 @@ def check_overrides(ros_args: list[str]) -> list[str]:
     before rcl sees them: rcl silently drops a value whose type differs from the one in the
     params file loaded first (``-p speed_factor:=banana`` would run at 1.0). An integer for a
     floating-point parameter is written as a float, any value of a string parameter as a quoted
-    string (``record.path:=`` is ''); any other mismatch is a ValueError."""
+    string (``record.path:=`` is ''); any other mismatch is a ValueError. A ``model.*`` value
+    is checked against its field's Spec, so the message says the unit and the open ends that
+    rcl's range cannot."""
     out = list(ros_args)
     for i, arg in enumerate(out[:-1]):
         if arg not in ("-p", "--param") or ":=" not in out[i + 1]:
             continue
         name, text = out[i + 1].split(":=", 1)
         name = name.rsplit(":", 1)[-1]   # node:name:=value
-        if name not in NODE_PARAMETERS:
-            continue
-        kind = NODE_PARAMETERS[name].kind
         try:
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             value = text
+        if name.startswith(MODEL_PREFIX):
+            try:
+                _check_model_value(name, value)
+            except ParameterError as exc:
+                raise ValueError(f"-p {name}:={text}: {exc}") from None
+        if name not in NODE_PARAMETERS:
+            continue
+        kind = NODE_PARAMETERS[name].kind
         if kind is str and not isinstance(value, str):
             out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={json.dumps(text)}"  # '' or '123'
         elif kind is float and type(value) is int:
@@ -140,3 +169,14 @@ def check_overrides(ros_args: list[str]) -> list[str]:
             raise ValueError(f"-p {name}:={text}: expected {TYPE_WORDS[kind]}, "
                              f"got {type(value).__name__} {value!r}")
     return out
+
+
+def _check_model_value(name: str, value: Any) -> None:
+    """A ``model.<group>.<key>`` value against its field's type and Spec (the relations between
+    fields are checked by the model once every value is in); a text is read as the number it
+    spells, as rcl reads ``1e-5``, which YAML 1.1 leaves a string."""
+    group, _, key = name.removeprefix(MODEL_PREFIX).partition(".")
+    if group not in GROUPS:
+        raise ParameterError(f"{MODEL_PREFIX}{group}: unknown parameter group (known: "
+                             f"{', '.join(sorted(GROUPS))})")
+    check_fields(GROUPS[group], {key: value}, f"{MODEL_PREFIX}{group}.", ParameterError)

@@ -130,10 +130,11 @@ def test_output_messages_of_one_period():
 
 def test_typed_overrides_are_checked_before_rcl_drops_them():
     """rcl drops a -p value whose type differs from the params file's: check it first."""
+    model = "model.integrator.max_iterations:=3"
     assert check_overrides(["--ros-args", "-p", "speed_factor:=2", "-p", "record.path:=",
-                            "-p", "excitation.amplitude:=[0, 0, 10]", "-p", "model.x:=3"]) == [
+                            "-p", "excitation.amplitude:=[0, 0, 10]", "-p", model]) == [
         "--ros-args", "-p", "speed_factor:=2.0", "-p", 'record.path:=""',
-        "-p", "excitation.amplitude:=[0.0, 0.0, 10.0]", "-p", "model.x:=3"]
+        "-p", "excitation.amplitude:=[0.0, 0.0, 10.0]", "-p", model]
     with pytest.raises(ValueError, match="speed_factor:=banana: expected a number"):
         check_overrides(["-p", "speed_factor:=banana"])
     with pytest.raises(ValueError, match="publish_clock"):
