@@ -32,6 +32,7 @@ from ballscrew_ros.axis.cascade import FEEDBACKS, CascadeSettings
 from ballscrew_ros.params import ModelParams, ParameterError, load_params
 from ballscrew_ros.schema import Spec, check_value
 from ballscrew_ros.servo import ProfileLimits
+from ballscrew_ros.solvers.backend import BACKENDS
 from ballscrew_ros.yaml_io import YamlInputError, read_yaml_file
 
 NODE_CONFIG = Path(__file__).resolve().parent / "config" / "feed_axis.yaml"
@@ -82,7 +83,7 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "cmd_vel_stamped": _p(bool, "cmd_vel is TwistStamped (false: Twist)"),
     "start_position": _p(float, "nut position ξ = z_nut/L at start [-]", 0.001, 0.999),
     "fixed_position": _p(bool, "hold ξ constant however far the nut travels"),
-    "backend": _p(str, "integrator backend: {choices}", choices=("auto", "fast", "reference")),
+    "backend": _p(str, "integrator backend: {choices}", choices=BACKENDS),
     "frame_id": _p(str, "axis base frame: pose, accel, commands", namespaced="feed_axis_base"),
     "imu_frame_id": _p(str, "frame of the accelerometer (nut end face)",
                        namespaced="accelerometer"),

@@ -22,6 +22,8 @@ from typing import Any
 from ballscrew_ros.schema import check_spec, param, spec_of
 from ballscrew_ros.units import MM_PER_MIN, feed_from_mm_min, feed_from_rpm
 
+#: ξ where a run starts when none is given: the nut at mid-span, as in the paper's cases
+DEFAULT_POSITION = 0.5
 #: |v| of any operating point [m/s]
 MAX_FEED_M_S = 2.0
 #: |n| of a screw speed [1/min]

@@ -27,9 +27,10 @@ from ballscrew_ros.model.dynamics import (
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.node_settings import default_cascade, default_profile, node_defaults
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
-from ballscrew_ros.solvers.backend import StepBackend, make_backend
+from ballscrew_ros.solvers.backend import DEFAULT_BACKEND, StepBackend, make_backend
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
 from ballscrew_ros.solvers.static import static_equilibrium
 
@@ -183,9 +184,9 @@ class Session:
     cycle, and the nut travel is the screw's rotation at the nut.
     """
 
-    def __init__(self, params: ModelParams, *, position: float = 0.5,
+    def __init__(self, params: ModelParams, *, position: float = DEFAULT_POSITION,
                  output_period: float = 1e-3, limits: ServoLimits | None = None,
-                 backend: str = "auto", command: AxisCommand = AxisCommand(),
+                 backend: str = DEFAULT_BACKEND, command: AxisCommand = AxisCommand(),
                  fixed_position: bool = False, axial_weight: float = 0.0,
                  physical_check: bool = True,
                  cascade: CascadeSettings | None = None) -> None:

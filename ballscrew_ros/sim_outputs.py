@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.simulate import RunResult, Scenario, run_scenario, summarize, timeseries_columns
+from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 from ballscrew_ros.units import feed_to_mm_min
 
 
@@ -35,7 +36,8 @@ def check_out_folder(out: Path) -> None:
                              "choose a new one (nothing is overwritten)")
 
 
-def simulate_to_folder(scenario: Scenario, out: Path | None = None, backend: str = "auto",
+def simulate_to_folder(scenario: Scenario, out: Path | None = None,
+                       backend: str = DEFAULT_BACKEND,
                        progress: Callable[[float], None] | None = None) -> SimRun:
     """Run the scenario; with ``out``, write the output folder (checked before the run)."""
     if out is not None:

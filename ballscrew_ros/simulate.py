@@ -16,6 +16,7 @@ import numpy as np
 from ballscrew_ros.model.build import DOF_NAMES, Model
 from ballscrew_ros.node_settings import default_cascade
 from ballscrew_ros.operating_point import (
+    DEFAULT_POSITION,
     EXCITATION_KEYS,
     FEED_KEYS,
     MAX_FEED_M_S,
@@ -32,6 +33,7 @@ from ballscrew_ros.params import (
 )
 from ballscrew_ros.schema import SPEC, check_fields, flatten, param, spec_of
 from ballscrew_ros.session import AxisCommand, Samples, Session
+from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
 #: share of the run discarded as the start-up transient before the steady-state figures
 TRANSIENT_SHARE = 0.2
@@ -52,7 +54,7 @@ class Scenario:
     force: tuple[float, float, float] = (0.0, 0.0, 0.0)        # F_0 [N]
     amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)    # A [N]
     omega: float = 0.0                              # ω [rad/s]
-    position: float = 0.5                           # ξ at the start
+    position: float = DEFAULT_POSITION              # ξ at the start
     duration: float = 0.05                          # s
     output_period: float | None = None              # s; None = DEFAULT_OUTPUT_PERIOD
     fixed_position: bool = False                    # hold ξ (the paper) instead of following travel
@@ -160,7 +162,7 @@ class RunResult:
     backend: str
 
 
-def run_scenario(scenario: Scenario, backend: str = "auto",
+def run_scenario(scenario: Scenario, backend: str = DEFAULT_BACKEND,
                  progress: Callable[[float], None] | None = None) -> RunResult:
     """Run the scenario from the static equilibrium under its constant load, at speed."""
     scenario.check()

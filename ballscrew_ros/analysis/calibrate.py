@@ -21,6 +21,7 @@ from ballscrew_ros.analysis import signals
 from ballscrew_ros.analysis.metrics import passage_match, screw_prediction
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.model.build import DOF_NAMES, build_model
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams, load_params, read_yaml
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.modal import linear_modes
@@ -161,7 +162,8 @@ class AxialMode:
     table_fraction: float        # share of the mode's kinetic energy in z_w
 
 
-def axial_mode(params: ModelParams, position: float = 0.5, force_z: float = 0.0) -> AxialMode:
+def axial_mode(params: ModelParams, position: float = DEFAULT_POSITION,
+               force_z: float = 0.0) -> AxialMode:
     """The mode of (K_s + K_t) φ = ω² M φ at the static state with the largest share of kinetic
     energy in z_w, at MODEL_PHASES ball phases, and its damping ratio (Modes.damping_ratio)."""
     # a bracket end of a fit may lie beyond check_physical: only the linearised state here
@@ -190,7 +192,8 @@ def _solve(fun: Callable[[float], float], lo: float, hi: float, what: str) -> fl
                                        rtol=1e-10))
 
 
-def model_zeta_for(params: ModelParams, modal_zeta: float, position: float = 0.5) -> float:
+def model_zeta_for(params: ModelParams, modal_zeta: float,
+                   position: float = DEFAULT_POSITION) -> float:
     """The damping.zeta parameter whose main axial mode has the modal damping ``modal_zeta``.
     c_z acts across the nut and from the shaft to ground, so the two differ; C ∝ damping.zeta
     and ζ_modal = φᵀCφ/(2ω) is linear in C, so one evaluation gives the factor."""
@@ -238,7 +241,7 @@ def _get(params: ModelParams, dotted: str) -> float:
 
 
 def fit_resonance(params: ModelParams, measured_hz: float, measured_sigma_hz: float,
-                  parameter: str = "preload.axial_preload", position: float = 0.5,
+                  parameter: str = "preload.axial_preload", position: float = DEFAULT_POSITION,
                   force_z: float = 0.0) -> ResonanceFit:
     """Root finding on the parameter so that the model's main axial mode is at measured_hz."""
     if parameter not in RESONANCE_PARAMETERS:

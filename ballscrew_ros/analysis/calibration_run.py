@@ -18,6 +18,7 @@ from typing import Any
 
 from ballscrew_ros.analysis import calibrate, loaders, signals, static_fit
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import load_params
 from ballscrew_ros.units import MM_PER_MIN
 
@@ -35,7 +36,7 @@ class LogInputs:
     units: str = "m/s2"
     axis: str = "z"
     params: str | None = None
-    position: float = 0.5
+    position: float = DEFAULT_POSITION
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,7 +77,7 @@ class StaticInputs:
     measured: str
     out: str
     params: str | None = None
-    position: float = 0.5
+    position: float = DEFAULT_POSITION
     relative: bool = False
     preload_as: str = "interference"
     noise_um: float | None = None

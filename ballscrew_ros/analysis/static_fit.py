@@ -32,6 +32,7 @@ from ballscrew_ros.model.build import (
 )
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.dynamics import DampingCoefficients, axis_matrices
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import ModelParams, ParameterError
 from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.solvers.static import static_equilibrium
@@ -74,7 +75,8 @@ class LoadTest:
         return int(self.force.size)
 
 
-def read_load_test(path: str | Path, position: float = 0.5, relative: bool = False) -> LoadTest:
+def read_load_test(path: str | Path, position: float = DEFAULT_POSITION,
+                   relative: bool = False) -> LoadTest:
     """A CSV/TSV with a header naming ``force_n`` and ``z_um`` (required), ``position`` (ξ;
     default ``position``), ``preload_factor`` (default 1) and ``group`` (text; rows of one group
     share an unknown zero offset). ``relative`` puts every row in one group. Every problem is an
@@ -429,7 +431,7 @@ def plot_fit(params: ModelParams, test: LoadTest, fit: StaticFit, path: Path) ->
     plt.close(fig)
 
 
-def synthetic_test(params: ModelParams, force: np.ndarray, position: float = 0.5,
+def synthetic_test(params: ModelParams, force: np.ndarray, position: float = DEFAULT_POSITION,
                    preload_factor: np.ndarray | None = None, noise_um: float = 0.0,
                    seed: int = 0, offsets_um: np.ndarray | None = None) -> LoadTest:
     """Rows the model itself gives at ``params`` (for tests and studies): z_w at each force,

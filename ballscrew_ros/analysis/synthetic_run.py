@@ -13,8 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
+from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
 TRUE = {"preload.axial_preload": 2000.0, "damping.zeta": 0.03, "contact.stiffness_scale": 0.85}
 DT = 1e-5
@@ -74,7 +76,7 @@ class TrueRun:
     force: Multisine
 
 
-def true_run(position_xi: float = 0.5) -> TrueRun:
+def true_run(position_xi: float = DEFAULT_POSITION) -> TrueRun:
     """The model with the true parameters, driven period by period (the servo follows the
     feed exactly), the force held over each period at its mid-point value. Written out here,
     not through analysis/twin.py's driver, which it is the independent truth for."""
@@ -84,7 +86,7 @@ def true_run(position_xi: float = 0.5) -> TrueRun:
     grid = PERIOD * np.arange(n + 1)
     v = feed(grid)
     f_mid = force(grid[:-1] + PERIOD / 2)
-    s = Session(params, position=position_xi, output_period=PERIOD, backend="auto",
+    s = Session(params, position=position_xi, output_period=PERIOD, backend=DEFAULT_BACKEND,
                 limits=default_limits(params, max_speed=1.0, max_acceleration=50.0),
                 command=AxisCommand(feed_velocity=float(v[0]), force=(0.0, 0.0, float(f_mid[0]))))
     rows = []

@@ -49,8 +49,10 @@ from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
 from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
+from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 from ballscrew_ros.units import feed_to_mm_min
 
 SCHEMA = "ballscrew_ros.twin/1"
@@ -64,9 +66,9 @@ FORCE_BAND_SHARE = 0.4
 
 @dataclass(frozen=True)
 class TwinSettings:
-    position: float = 0.5               # ξ at the log's position zero
+    position: float = DEFAULT_POSITION  # ξ at the log's position zero
     rate: float | None = None           # output (analysis) rate [Hz]; None: the accel's
-    backend: str = "auto"
+    backend: str = DEFAULT_BACKEND
     max_lag: float = 0.05               # [s]
     options: AnalysisOptions = AnalysisOptions(resolution=2.0)
     frf_band: tuple[float, float] | None = None

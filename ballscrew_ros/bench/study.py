@@ -21,6 +21,7 @@ import tempfile
 from pathlib import Path
 
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 from ballscrew_ros.study.runner import run_study
 from ballscrew_ros.study.spec import study_from_mapping
 
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="ballscrew-bench study", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="12 frequencies instead of 60")
     ap.add_argument("--points", type=int, help="frequencies per sweep (default 60)")
-    ap.add_argument("--backend", choices=("auto", "fast", "reference"), default="auto")
+    ap.add_argument("--backend", choices=BACKENDS, default=DEFAULT_BACKEND)
     args = ap.parse_args(argv)
     points = args.points or (12 if args.quick else 60)
     if points < 2:

@@ -39,7 +39,7 @@ def _common(p: argparse.ArgumentParser, several_logs: bool) -> None:
     p.add_argument("--axis", choices=("x", "y", "z"), default=L.axis, help="bag axis (default z)")
     p.add_argument("--params", metavar="FILE", help="model parameters to start from")
     p.add_argument("--position", type=float, default=L.position, metavar="XI",
-                   help="nut position ξ of the measurement (default 0.5)")
+                   help="nut position ξ of the measurement (default %(default)s)")
     p.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
 
 
@@ -94,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "preload_factor, group")
     st.add_argument("--params", metavar="FILE", help="model parameters to start from")
     st.add_argument("--position", type=float, default=St.position, metavar="XI",
-                    help="nut position ξ of rows without a position column (default 0.5)")
+                    help="nut position ξ of rows without a position column (default %(default)s)")
     st.add_argument("--relative", action="store_true",
                     help="only differences were measured: one unknown zero offset for all rows")
     st.add_argument("--preload-as", choices=tuple(static_fit.PRELOAD_AS),

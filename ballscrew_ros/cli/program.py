@@ -28,7 +28,9 @@ from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
 from ballscrew_ros.node_settings import cascade_overrides, node_defaults
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import ParameterError, load_params, parse_overrides
+from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 COLUMNS = (("block", "block", "{:d}", 1), ("line", "line", "{:d}", 1),
@@ -55,9 +57,9 @@ def parser() -> argparse.ArgumentParser:
                        help="override a model parameter, or a cascade servo setting servo.* "
                             "with --set drive.model=servo (repeatable)")
     run.add_argument("--out", metavar="DIR", help="write the time series, table and PNGs here")
-    run.add_argument("--position", type=float, default=0.5,
-                     help="program zero: the nut's start position ξ = z/L (default 0.5)")
-    run.add_argument("--backend", choices=("auto", "fast", "reference"), default="auto")
+    run.add_argument("--position", type=float, default=DEFAULT_POSITION,
+                     help="program zero: the nut's start position ξ = z/L (default %(default)s)")
+    run.add_argument("--backend", choices=BACKENDS, default=DEFAULT_BACKEND)
     live.add_argument("--out", metavar="DIR", default=".",
                       help="where the node records when it is not recording yet (DIR/bag)")
     live.add_argument("--node", default="/feed_axis", help="the node's full name")

@@ -10,13 +10,14 @@ import sys
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.replay import ReplayError, replay
+from ballscrew_ros.solvers.backend import BACKENDS
 
 
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ballscrew-replay", description=__doc__.splitlines()[0])
     ap.add_argument("bag", help="a bag recorded by the feed_axis node (record.path)")
     ap.add_argument("-o", "--out", required=True, help="the new bag directory (must not exist)")
-    ap.add_argument("--backend", choices=("auto", "fast", "reference"),
+    ap.add_argument("--backend", choices=BACKENDS,
                     help="integrator backend (default: the one the run used)")
     return ap
 

@@ -16,7 +16,8 @@ from typing import Any
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError, parse_overrides, read_yaml
 from ballscrew_ros.sim_outputs import simulate_to_folder
-from ballscrew_ros.simulate import build_scenario, scenario_from_mapping, static_summary
+from ballscrew_ros.simulate import Scenario, build_scenario, scenario_from_mapping, static_summary
+from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 
@@ -47,12 +48,13 @@ def parser() -> argparse.ArgumentParser:
                      help="excitation frequency f [Hz] (A sin 2πft), as the node's "
                           "excitation.frequency and a program's FREQ=; a scenario's omega is ω = "
                           "2πf [rad/s]")
-    run.add_argument("--duration", type=float, help="simulated time [s] (default 0.05)")
+    run.add_argument("--duration", type=float,
+                     help=f"simulated time [s] (default {Scenario.duration:g})")
     run.add_argument("--dt", type=float, help="Newmark step [s] (default integrator.dt)")
     run.add_argument("--output-period", type=float, help="output sample period [s]")
     run.add_argument("--fixed-position", action="store_true",
                      help="hold ξ constant (the paper) instead of following the travel")
-    run.add_argument("--backend", choices=("auto", "fast", "reference"), default="auto")
+    run.add_argument("--backend", choices=BACKENDS, default=DEFAULT_BACKEND)
     run.add_argument("--out", metavar="DIR", help="output folder (default: none written)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     _common(run)

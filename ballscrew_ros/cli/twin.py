@@ -25,13 +25,15 @@ from ballscrew_ros.analysis import (
 from ballscrew_ros.analysis.calibrate import write_params
 from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.metrics import AnalysisOptions
-from ballscrew_ros.analysis.motion import DEFAULT_CUTOFF_HZ
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import ParameterError, load_params
+from ballscrew_ros.solvers.backend import BACKENDS
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 PROG = "ballscrew-twin"
+D = twin.TwinSettings            # the defaults of the run
+C = measured_run.RunChannels     # … and of the measured channels
 PARAMS_FILE = "params.yaml"
 
 
@@ -48,30 +50,32 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--velocity-col", "--velocity-topic", dest="velocity", metavar="NAME",
                    help="feed velocity: a column, or a JointState topic (velocity[0])")
     p.add_argument("--position-units", choices=tuple(measured_run.POSITION_UNITS),
-                   default="mm", help="units of the position (default mm; a bag's JointState "
-                                      "is in m: give m)")
+                   default=C.position_units,
+                   help="units of the position (default %(default)s; a bag's JointState is in "
+                        "m: give m)")
     p.add_argument("--velocity-units", choices=tuple(measured_run.VELOCITY_UNITS),
-                   default="mm/min", help="units of the velocity (default mm/min)")
+                   default=C.velocity_units,
+                   help="units of the velocity (default %(default)s)")
     p.add_argument("--force-col", "--force-topic", dest="force", metavar="NAME",
                    help="axial force on the table [N]: a column, or a "
                         "geometry_msgs/WrenchStamped topic (optional)")
     p.add_argument("--accel-col", "--accel-topic", dest="accel", required=True, metavar="NAME",
                    help="worktable acceleration along the axis: a column, or a sensor_msgs/Imu "
                         "topic")
-    p.add_argument("--units", choices=("g", "m/s2"), default="m/s2",
-                   help="units of the acceleration (default m/s2)")
-    p.add_argument("--axis", choices=("x", "y", "z"), default="z",
-                   help="axis of a bag's acceleration and force vectors (default z)")
+    p.add_argument("--units", choices=("g", "m/s2"), default=C.accel_units,
+                   help="units of the acceleration (default %(default)s)")
+    p.add_argument("--axis", choices=("x", "y", "z"), default=C.axis,
+                   help="axis of a bag's acceleration and force vectors (default %(default)s)")
     p.add_argument("--time-col", metavar="NAME", help="time column of a table [s]")
     p.add_argument("--rate", type=float, metavar="HZ", help="sample rate of a table without one")
-    p.add_argument("--position", type=float, default=0.5, metavar="XI",
-                   help="nut position ξ where the log's position is zero (default 0.5)")
+    p.add_argument("--position", type=float, default=D.position, metavar="XI",
+                   help="nut position ξ where the log's position is zero (default %(default)s)")
     p.add_argument("--params", metavar="FILE", help="model parameter YAML to start from")
     p.add_argument("--dt", type=float, metavar="S", help="integrator step (default: the params')")
     p.add_argument("--output-rate", type=float, metavar="HZ",
                    help="rate of the simulated run and of the analysis (default: the "
                         "acceleration's, rounded to whole integrator steps)")
-    p.add_argument("--backend", choices=("auto", "fast", "reference"), default="auto")
+    p.add_argument("--backend", choices=BACKENDS, default=D.backend)
     p.add_argument("--fit", metavar="LIST",
                    help="parameters to identify: damping, preload, stiffness_scale, slip "
                         "(comma-separated; or dotted parameter keys)")
@@ -83,13 +87,13 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the static test's rows share one unknown zero offset")
     p.add_argument("--frf-band", metavar="LO:HI",
                    help="FRF fit band [Hz] (default: around the measured axial resonance)")
-    p.add_argument("--resolution", type=float, default=2.0, metavar="HZ",
-                   help="Welch and FRF bin width (default 2 Hz)")
-    p.add_argument("--max-lag", type=float, default=0.05, metavar="S",
-                   help="largest lag the alignment may find (default 0.05 s)")
-    p.add_argument("--motion-cutoff", type=float, default=DEFAULT_CUTOFF_HZ, metavar="HZ",
-                   help=f"zero-phase low-pass of the motion before differentiating "
-                        f"(default {DEFAULT_CUTOFF_HZ:g} Hz)")
+    p.add_argument("--resolution", type=float, default=D.options.resolution, metavar="HZ",
+                   help="Welch and FRF bin width (default %(default)s Hz)")
+    p.add_argument("--max-lag", type=float, default=D.max_lag, metavar="S",
+                   help="largest lag the alignment may find (default %(default)s s)")
+    p.add_argument("--motion-cutoff", type=float, default=C.cutoff_hz, metavar="HZ",
+                   help="zero-phase low-pass of the motion before differentiating "
+                        "(default %(default)s Hz)")
     p.add_argument("--band", metavar="LO:HI",
                    help="band of the spectral distance [Hz], as ballscrew-compare's (default: 0 "
                         "to Nyquist)")

@@ -29,9 +29,11 @@ from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.model.build import Model
 from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Load, Program, ProgramError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
+from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
 from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
+from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
 SAMPLE = 0.01      # s between the trajectory points of a planned block
 SETTLE = 0.1       # s of rest after the last block before the final position is taken
@@ -260,8 +262,8 @@ class OfflineRun:
     zero: float        # program zero [m from the fixed end]
 
 
-def run_offline(program: Program, params: ModelParams, position: float = 0.5,
-                output_period: float = 1e-3, backend: str = "auto",
+def run_offline(program: Program, params: ModelParams, position: float = DEFAULT_POSITION,
+                output_period: float = 1e-3, backend: str = DEFAULT_BACKEND,
                 profile: ProfileLimits | None = None, lead: float = LOAD_LEAD,
                 cascade: CascadeSettings | None = None) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast

@@ -65,6 +65,12 @@ class ReferenceBackend:
         return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)
 
 
+#: the integrator backends a run may name; ``auto`` (the default everywhere): fast where it
+#: supports the parameters, else the reference
+BACKENDS = ("auto", "fast", "reference")
+DEFAULT_BACKEND = "auto"
+
+
 def make_backend(model: Model, name: str) -> StepBackend:
     """``reference``, ``fast`` (numba), or ``auto``: fast where it supports the parameters."""
     if name == "reference":

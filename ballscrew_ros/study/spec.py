@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.operating_point import (
+    DEFAULT_POSITION,
     EXCITATION_KEYS,
     FEED_KEYS,
     OperatingPoint,
@@ -37,11 +38,11 @@ from ballscrew_ros.operating_point import (
 )
 from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
 from ballscrew_ros.schema import check_choice, check_number, check_spec, flatten, spec_of
+from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
 KINDS = ("sweep", "time_history")
 DIRECTIONS = ("up", "down")
 SWEEP_VARIABLES = ("omega", "amplitude")
-BACKENDS = ("auto", "fast", "reference")
 #: groups a case may change besides the model's own parameter groups
 STUDY_GROUPS = ("axis", "load", "sweep")
 #: sweep keys a case may change (its own frequency or load range)
@@ -56,7 +57,7 @@ class StudyError(ValueError):
 class Axis:
     """Operating point: ξ (held fixed, as the paper does) and the feed velocity [m/s]."""
 
-    position: float = 0.5
+    position: float = DEFAULT_POSITION
     feed_velocity: float = 0.16      # 600 rpm × 16 mm lead
 
 
@@ -151,7 +152,7 @@ class Study:
     description: str = ""
     sweep: Sweep | None = None
     time_history: TimeHistory | None = None
-    backend: str = "auto"
+    backend: str = DEFAULT_BACKEND
     vary_key: str = ""             # the parameter the cases differ in (for bifurcation plots)
 
 
@@ -413,7 +414,7 @@ def study_from_mapping(data: Any) -> Study:
     return Study(name=_text("name", data["name"]), kind=kind, cases=cases,
                  description=str(data.get("description", "")).strip(), sweep=sweep,
                  time_history=time_history,
-                 backend=_choice("backend", data.get("backend", "auto"), BACKENDS),
+                 backend=_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS),
                  vary_key=vary_key)
 
 

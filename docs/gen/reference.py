@@ -60,7 +60,7 @@ def _range(spec: schema.Spec) -> str:
         return f"{'>' if spec.lo_open else '≥'} {spec.lo:g}"
     if spec.lo is None:
         return f"≤ {spec.hi:g}"
-    return f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}]"
+    return f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}{')' if spec.hi_open else ']'}"
 
 
 def _value(value: object) -> str:
