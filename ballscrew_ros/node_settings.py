@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.axis.cascade import FEEDBACKS, CascadeSettings
-from ballscrew_ros.params import ModelParams, ParameterError, load_params
+from ballscrew_ros.params import ModelParams, ParameterError, check_typed, load_params
 from ballscrew_ros.schema import Spec, check_value
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.solvers.backend import BACKENDS
@@ -257,7 +257,8 @@ def _model_overrides(values: Mapping[str, Any], path: str | Path) -> dict[str, A
     against the model tree; ParameterError names the file and the key."""
     model = {k.removeprefix(MODEL_PREFIX): v for k, v in values.items()
              if k.startswith(MODEL_PREFIX)}
-    try:   # names a key that is not the model's, or a value out of its range
+    try:   # names a key that is not the model's, or a value out of its range or of a type
+        check_typed(model)     # other than the file writes (rcl reads "1690" as a string too)
         load_params(overrides=model)
     except ParameterError as exc:
         raise ParameterError(f"{path}: {MODEL_PREFIX}{exc}") from None

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ballscrew_ros.schema import build, field_types, flatten, param
+from ballscrew_ros.schema import build, check_fields, field_types, flatten, param
 from ballscrew_ros.yaml_io import YamlInputError, load_yaml, read_yaml_file
 
 DEFAULT_CONFIG = Path(__file__).resolve().parent / "config" / "ballscrew.yaml"
@@ -280,6 +280,20 @@ def _set_dotted(tree: dict[str, Any], dotted: str, value: Any) -> None:
         raise ParameterError(
             f"{dotted}: unknown parameter (known: {', '.join(sorted(tree[group]))})")
     tree[group][key] = _parse_scalar(value) if isinstance(value, str) else value
+
+
+def check_typed(overrides: Mapping[str, Any], where: str = "") -> None:
+    """``{"group.key": value}`` of a file (a scenario's ``params:``, a study's ``model:``, a
+    node's ``-p model.*``) against each field's type and Spec, taken as typed: unlike a
+    ``--set`` text, ``"1690"`` is no number and ``"no"`` no bool. The relations between fields
+    are checked when the tree is built."""
+    for dotted, value in overrides.items():
+        group, dot, key = str(dotted).partition(".")
+        if not dot or group not in GROUPS:
+            raise ParameterError(f"{where}{group}: unknown parameter group "
+                                 f"(known: {', '.join(sorted(GROUPS))})")
+        check_fields(GROUPS[group], {key: value}, f"{where}{group}.", ParameterError,
+                     parse_text=False)
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:

@@ -28,6 +28,7 @@ from ballscrew_ros.params import (
     Integrator,
     ModelParams,
     ParameterError,
+    check_typed,
     default_params,
     load_params,
 )
@@ -322,6 +323,7 @@ def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
     if tree is not None and not isinstance(tree, Mapping):
         raise ParameterError("scenario: params: expected a mapping of parameter groups")
     flat = flatten(tree or {}, "scenario: params", ParameterError)
+    check_typed(flat, "scenario: params.")        # a file's values, not --set texts
     if "dt" in values:
         flat["integrator.dt"] = values["dt"]
     flat.update(overrides)

@@ -20,7 +20,7 @@ from ballscrew_ros.node_settings import (
 )
 from ballscrew_ros.params import ParameterError, build_params, load_params, read_yaml
 from ballscrew_ros.simulate import build_scenario, scenario_from_mapping
-from ballscrew_ros.study.spec import load_study
+from ballscrew_ros.study.spec import StudyError, load_study, study_from_mapping
 from ballscrew_ros.yaml_io import read_yaml_file
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
@@ -127,3 +127,36 @@ def test_every_shipped_machine_overlay_holds_node_and_model_values(path):
         assert name in NODE_PARAMETERS, f"{path.name}: {name}"
         assert has_yaml_type(NODE_PARAMETERS[name].kind, value), f"{path.name}: {name}"
         check_parameter(name, value, ParameterError)
+
+
+@pytest.mark.parametrize("tree, message", [
+    ({"preload": {"axial_preload": "1690"}},
+     "scenario: params.preload.axial_preload: expected a number, got '1690'"),
+    ({"shaft": {"deformable": "no"}}, "scenario: params.shaft.deformable: expected true or false"),
+    ({"bogus": {"x": 1}}, "scenario: params.bogus: unknown parameter group"),
+])
+def test_a_scenarios_model_values_are_taken_as_typed(tree, message):
+    with pytest.raises(ParameterError) as err:
+        _scenario({"params": tree})
+    assert message in str(err.value)
+
+
+def test_a_studys_model_values_are_taken_as_typed():
+    base = {"name": "s", "kind": "time_history", "time_history": {"duration": 0.01}}
+    with pytest.raises(StudyError, match=r"model: preload\.axial_preload: expected a number, "
+                                         r"got '1690'"):
+        study_from_mapping({**base, "model": {"preload": {"axial_preload": "1690"}}})
+    with pytest.raises(StudyError, match=r"cases\[0\]\.set: shaft\.deformable: expected true "
+                                         r"or false, got 'no'"):
+        study_from_mapping({**base, "cases": [{"label": "a", "set": {"shaft.deformable": "no"}}]})
+    assert study_from_mapping({**base, "model": {"preload": {"axial_preload": 1690}}}).cases
+
+
+def test_a_node_params_files_model_values_are_taken_as_typed(tmp_path):
+    tampered = tmp_path / "feed_axis.yaml"
+    text = (CONFIG / "feed_axis.yaml").read_text()
+    assert "dt: 1.0e-5" in text
+    tampered.write_text(text.replace("dt: 1.0e-5", 'dt: "1.0e-5"'))
+    with pytest.raises(ParameterError, match=r"model\.integrator\.dt: expected a number, "
+                                             r"got '1\.0e-5'"):
+        read_node_defaults(tampered)

@@ -34,9 +34,9 @@ from ballscrew_ros.node_settings import (
     check_parameter,
     node_defaults,
 )
-from ballscrew_ros.params import GROUPS, ModelParams, ParameterError, load_params, to_dict
+from ballscrew_ros.params import ModelParams, ParameterError, check_typed, load_params, to_dict
 from ballscrew_ros.ros.settings import runtime_settings
-from ballscrew_ros.schema import Spec, check_fields, field_spec, field_types
+from ballscrew_ros.schema import Spec, field_spec, field_types
 
 
 def _with_range(d: ParameterDescriptor, kind: type, spec: Spec) -> ParameterDescriptor:
@@ -151,8 +151,8 @@ def check_overrides(ros_args: list[str]) -> list[str]:
         except yaml.YAMLError:
             value = text
         if name.startswith(MODEL_PREFIX):
-            try:
-                _check_model_value(name, value)
+            try:   # a text spells a number as rcl reads it: 1e-5, which YAML 1.1 leaves a text
+                check_typed({name.removeprefix(MODEL_PREFIX): _number_text(value)}, MODEL_PREFIX)
             except ParameterError as exc:
                 raise ValueError(f"-p {name}:={text}: {exc}") from None
         if name not in NODE_PARAMETERS:
@@ -171,12 +171,11 @@ def check_overrides(ros_args: list[str]) -> list[str]:
     return out
 
 
-def _check_model_value(name: str, value: Any) -> None:
-    """A ``model.<group>.<key>`` value against its field's type and Spec (the relations between
-    fields are checked by the model once every value is in); a text is read as the number it
-    spells, as rcl reads ``1e-5``, which YAML 1.1 leaves a string."""
-    group, _, key = name.removeprefix(MODEL_PREFIX).partition(".")
-    if group not in GROUPS:
-        raise ParameterError(f"{MODEL_PREFIX}{group}: unknown parameter group (known: "
-                             f"{', '.join(sorted(GROUPS))})")
-    check_fields(GROUPS[group], {key: value}, f"{MODEL_PREFIX}{group}.", ParameterError)
+def _number_text(value: Any) -> Any:
+    """A text that spells a number, as that number (rcl reads ``1e-5`` as a double)."""
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            pass
+    return value

@@ -36,7 +36,7 @@ from ballscrew_ros.operating_point import (
     axial_load,
     checked_feed,
 )
-from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
+from ballscrew_ros.params import ModelParams, ParameterError, check_typed, load_params, read_yaml
 from ballscrew_ros.schema import check_choice, check_number, check_spec, flatten, spec_of
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
@@ -281,6 +281,7 @@ def _model_tree(raw: Any) -> dict[str, Any]:
 
 def _params(where: str, overrides: Mapping[str, Any]) -> ModelParams:
     try:
+        check_typed(overrides)          # a file's values, not --set texts
         return load_params(overrides=overrides)
     except ParameterError as exc:
         raise StudyError(f"{where}: {exc}") from None
