@@ -150,6 +150,9 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> 
     for key in ("params", "ballscrew"):
         if key in data:
             out["params"] = data[key]
+            if isinstance(data[key], Mapping):   # named by the file; build_scenario checks again
+                check_typed(flatten(data[key], f"{source}: {key}", ParameterError),
+                            f"{source}: {key}.")
     return out
 
 

@@ -131,9 +131,9 @@ def test_every_shipped_machine_overlay_holds_node_and_model_values(path):
 
 @pytest.mark.parametrize("tree, message", [
     ({"preload": {"axial_preload": "1690"}},
-     "scenario: params.preload.axial_preload: expected a number, got '1690'"),
-    ({"shaft": {"deformable": "no"}}, "scenario: params.shaft.deformable: expected true or false"),
-    ({"bogus": {"x": 1}}, "scenario: params.bogus: unknown parameter group"),
+     "s.yaml: params.preload.axial_preload: expected a number, got '1690'"),
+    ({"shaft": {"deformable": "no"}}, "s.yaml: params.shaft.deformable: expected true or false"),
+    ({"bogus": {"x": 1}}, "s.yaml: params.bogus: unknown parameter group"),
 ])
 def test_a_scenarios_model_values_are_taken_as_typed(tree, message):
     with pytest.raises(ParameterError) as err:
