@@ -24,7 +24,7 @@ import functools
 import math
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -125,9 +125,11 @@ def check_choice(where: str, value: Any, choices: tuple[str, ...],
 def check_vector3(where: str, value: Any, spec: Spec,
                   error: type[ValueError] = ValueError) -> tuple[float, float, float]:
     """Three finite numbers (x, y, z), each in ``spec``'s range; ``error`` names the component.
-    Only a list or tuple is taken: a text is not iterated ("500" is not (5, 0, 0)), and each
-    component is a number, not a bool (check_number)."""
-    if not isinstance(value, (list, tuple)):
+    Any ordered collection is taken (a list, a tuple, the array.array rclpy gives for a
+    DOUBLE_ARRAY, a numpy array) but a text, which is not iterated ("500" is not (5, 0, 0)),
+    a mapping or a set; each component is a number, not a bool (check_number)."""
+    if isinstance(value, (str, bytes, Mapping, set, frozenset)) or \
+            not isinstance(value, Collection):
         raise error(f"{where}: expected 3 numbers [x, y, z], got {value!r}")
     if len(value) != 3:
         raise error(f"{where}: expected 3 numbers [x, y, z], got {len(value)}")

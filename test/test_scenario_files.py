@@ -5,8 +5,10 @@ checked in its own unit and an error names the key. And every file shipped in co
 
 from __future__ import annotations
 
+import array
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ballscrew_ros.motion.gcode import parse
@@ -19,6 +21,7 @@ from ballscrew_ros.node_settings import (
     ros_parameters,
 )
 from ballscrew_ros.params import ParameterError, build_params, load_params, read_yaml
+from ballscrew_ros.schema import Spec, check_vector3
 from ballscrew_ros.simulate import build_scenario, scenario_from_mapping
 from ballscrew_ros.study.spec import StudyError, load_study, study_from_mapping
 from ballscrew_ros.yaml_io import read_yaml_file
@@ -160,3 +163,19 @@ def test_a_node_params_files_model_values_are_taken_as_typed(tmp_path):
     with pytest.raises(ParameterError, match=r"model\.integrator\.dt: expected a number, "
                                              r"got '1\.0e-5'"):
         read_node_defaults(tampered)
+
+
+def test_a_vector_is_any_ordered_collection_of_three_numbers():
+    """rclpy gives a DOUBLE_ARRAY parameter set at run time as an array.array: still a vector."""
+    spec = Spec(lo=-10.0, hi=10.0, unit="N")
+    for value in ([0, 0, 1.5], (0.0, 0.0, 1.5), array.array("d", [0, 0, 1.5]),
+                  np.array([0.0, 0.0, 1.5])):
+        assert check_vector3("f", value, spec, ParameterError) == (0.0, 0.0, 1.5)
+    for value, words in (("1.5", "expected 3 numbers [x, y, z], got '1.5'"),
+                         ({"x": 1, "y": 2, "z": 3}, "expected 3 numbers"),
+                         ({1.0, 2.0, 3.0}, "expected 3 numbers"),
+                         ([0, 0, 11], "f[z] = 11 N is out of range [-10, 10] N"),
+                         ([0, None, 1], "f[y]: expected a number, got None")):
+        with pytest.raises(ParameterError) as err:
+            check_vector3("f", value, spec, ParameterError)
+        assert words in str(err.value)
