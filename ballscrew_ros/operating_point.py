@@ -61,20 +61,6 @@ FEED_KEYS = tuple(f.name for f in dataclasses.fields(OperatingPoint))[1:]
 EXCITATION_KEYS = ("amplitude", "omega")
 
 
-def feed_from_units(mm_min: float | None = None, m_s: float | None = None,
-                    rpm: float | None = None, lead: float = 16e-3,
-                    error: type[ValueError] = ValueError) -> float:
-    """The feed velocity [m/s] from mm/min, m/s or screw rpm (v = n P_h / 60); one of them."""
-    given = [x for x in (mm_min, m_s, rpm) if x is not None]
-    if len(given) > 1:
-        raise error("give only one of --feed-mm-min, --feed-m-s, --rpm")
-    if mm_min is not None:
-        return feed_from_mm_min(mm_min)
-    if rpm is not None:
-        return feed_from_rpm(rpm, lead)
-    return m_s or 0.0
-
-
 def checked_feed(where: str, key: str, value: Any, lead: float,
                  error: type[ValueError] = ValueError) -> float:
     """The feed velocity [m/s] of one ``FEED_KEYS`` item, range-checked in its own unit, and,

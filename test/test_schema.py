@@ -21,7 +21,7 @@ from ballscrew_ros.node_settings import (
     read_node_defaults,
     ros_parameters,
 )
-from ballscrew_ros.operating_point import FEED_KEYS, checked_feed, feed_from_units
+from ballscrew_ros.operating_point import FEED_KEYS, checked_feed
 from ballscrew_ros.params import (
     DEFAULT_CONFIG,
     GROUPS,
@@ -38,6 +38,7 @@ from ballscrew_ros.servo import ProfileLimits, ServoLimits
 from ballscrew_ros.session import default_limits
 from ballscrew_ros.simulate import SCENARIO_KEYS, build_scenario, scenario_from_mapping
 from ballscrew_ros.study.spec import StudyError, study_from_mapping
+from ballscrew_ros.units import feed_from_rpm
 from ballscrew_ros.yaml_io import read_yaml_file
 
 REPO_CONFIG = Path(__file__).resolve().parents[1] / "config" / "ballscrew.yaml"
@@ -248,7 +249,7 @@ def test_scenario_and_study_take_the_same_feed_keys():
         assert study.cases[0].axis.feed_velocity == pytest.approx(0.16)
         assert checked_feed(key, key, value, lead) == pytest.approx(0.16)
     old = study_from_mapping({**base, "axis": {"screw_speed_rpm": 600}})
-    assert old.cases[0].axis.feed_velocity == feed_from_units(rpm=600, lead=lead)
+    assert old.cases[0].axis.feed_velocity == feed_from_rpm(600, lead)
     with pytest.raises(StudyError, match="axis: give one of"):
         study_from_mapping({**base, "axis": {"rpm": 600, "feed_mm_min": 100}})
     # each feed key is checked in its own unit (a screw speed is no feed velocity)
