@@ -29,9 +29,10 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.axis.cascade import FEEDBACKS, CascadeSettings
-from ballscrew_ros.params import ModelParams, ParameterError, load_params
+from ballscrew_ros.params import ModelParams, ParameterError, check_typed, load_params
 from ballscrew_ros.schema import Spec, check_value
 from ballscrew_ros.servo import ProfileLimits
+from ballscrew_ros.solvers.backend import BACKENDS
 from ballscrew_ros.yaml_io import YamlInputError, read_yaml_file
 
 NODE_CONFIG = Path(__file__).resolve().parent / "config" / "feed_axis.yaml"
@@ -82,7 +83,7 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "cmd_vel_stamped": _p(bool, "cmd_vel is TwistStamped (false: Twist)"),
     "start_position": _p(float, "nut position ξ = z_nut/L at start [-]", 0.001, 0.999),
     "fixed_position": _p(bool, "hold ξ constant however far the nut travels"),
-    "backend": _p(str, "integrator backend: {choices}", choices=("auto", "fast", "reference")),
+    "backend": _p(str, "integrator backend: {choices}", choices=BACKENDS),
     "frame_id": _p(str, "axis base frame: pose, accel, commands", namespaced="feed_axis_base"),
     "imu_frame_id": _p(str, "frame of the accelerometer (nut end face)",
                        namespaced="accelerometer"),
@@ -256,7 +257,8 @@ def _model_overrides(values: Mapping[str, Any], path: str | Path) -> dict[str, A
     against the model tree; ParameterError names the file and the key."""
     model = {k.removeprefix(MODEL_PREFIX): v for k, v in values.items()
              if k.startswith(MODEL_PREFIX)}
-    try:   # names a key that is not the model's, or a value out of its range
+    try:   # names a key that is not the model's, or a value out of its range or of a type
+        check_typed(model)     # other than the file writes (rcl reads "1690" as a string too)
         load_params(overrides=model)
     except ParameterError as exc:
         raise ParameterError(f"{path}: {MODEL_PREFIX}{exc}") from None

@@ -28,14 +28,21 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from ballscrew_ros.operating_point import EXCITATION_KEYS, FEED_KEYS, axial_load, checked_feed
-from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
-from ballscrew_ros.schema import check_choice, check_number, flatten
+from ballscrew_ros.operating_point import (
+    DEFAULT_POSITION,
+    EXCITATION_KEYS,
+    FEED_KEYS,
+    OperatingPoint,
+    axial_load,
+    checked_feed,
+)
+from ballscrew_ros.params import ModelParams, ParameterError, check_typed, load_params, read_yaml
+from ballscrew_ros.schema import check_choice, check_number, check_spec, flatten, spec_of
+from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
 KINDS = ("sweep", "time_history")
 DIRECTIONS = ("up", "down")
 SWEEP_VARIABLES = ("omega", "amplitude")
-BACKENDS = ("auto", "fast", "reference")
 #: groups a case may change besides the model's own parameter groups
 STUDY_GROUPS = ("axis", "load", "sweep")
 #: sweep keys a case may change (its own frequency or load range)
@@ -50,7 +57,7 @@ class StudyError(ValueError):
 class Axis:
     """Operating point: ξ (held fixed, as the paper does) and the feed velocity [m/s]."""
 
-    position: float = 0.5
+    position: float = DEFAULT_POSITION
     feed_velocity: float = 0.16      # 600 rpm × 16 mm lead
 
 
@@ -145,7 +152,7 @@ class Study:
     description: str = ""
     sweep: Sweep | None = None
     time_history: TimeHistory | None = None
-    backend: str = "auto"
+    backend: str = DEFAULT_BACKEND
     vary_key: str = ""             # the parameter the cases differ in (for bifurcation plots)
 
 
@@ -183,7 +190,7 @@ LOAD_KEYS = ("force", *EXCITATION_KEYS)
 def _axis_value(where: str, key: str, value: Any, lead: float) -> tuple[str, float]:
     """(Axis field, SI value) of one ``axis`` key."""
     if key == "position":
-        return "position", _number(where, value, 0.0, 1.0, lo_open=True)
+        return "position", check_spec(where, value, spec_of(OperatingPoint, key), StudyError)
     if key in AXIS_KEYS:
         feed_key = "rpm" if key == "screw_speed_rpm" else key
         return "feed_velocity", checked_feed(where, feed_key, value, lead, StudyError)
@@ -274,6 +281,7 @@ def _model_tree(raw: Any) -> dict[str, Any]:
 
 def _params(where: str, overrides: Mapping[str, Any]) -> ModelParams:
     try:
+        check_typed(overrides)          # a file's values, not --set texts
         return load_params(overrides=overrides)
     except ParameterError as exc:
         raise StudyError(f"{where}: {exc}") from None
@@ -407,7 +415,7 @@ def study_from_mapping(data: Any) -> Study:
     return Study(name=_text("name", data["name"]), kind=kind, cases=cases,
                  description=str(data.get("description", "")).strip(), sweep=sweep,
                  time_history=time_history,
-                 backend=_choice("backend", data.get("backend", "auto"), BACKENDS),
+                 backend=_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS),
                  vary_key=vary_key)
 
 

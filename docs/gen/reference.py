@@ -60,7 +60,8 @@ def _range(spec: schema.Spec) -> str:
         return f"{'>' if spec.lo_open else '≥'} {spec.lo:g}"
     if spec.lo is None:
         return f"≤ {spec.hi:g}"
-    interval = f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}]"
+    interval = (f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}"
+                f"{')' if spec.hi_open else ']'}")
     return f"0 (off) or {interval}" if spec.zero_off else interval
 
 
