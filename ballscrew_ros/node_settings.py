@@ -309,6 +309,15 @@ def node_cascade(values: Mapping[str, Any], params: ModelParams) -> CascadeSetti
     return default_cascade({f"servo.{k}": values[f"servo.{k}"] for k in CASCADE_KEYS})
 
 
+def drive_period(params: ModelParams, cascade: CascadeSettings | None) -> float:
+    """The shortest output period an offline run can have: integrator.dt, in servo mode the
+    drive's cycle (``cascade``, default the node's servo.cycle), which every output period holds
+    whole."""
+    if params.drive.model != "servo":
+        return params.integrator.dt
+    return (cascade or default_cascade()).cycle
+
+
 def cascade_overrides(overrides: Mapping[str, Any]) -> tuple[
         dict[str, Any], Callable[[ModelParams], CascadeSettings | None]]:
     """Split an offline tool's ``--set`` items into the model's and the cascade servo's

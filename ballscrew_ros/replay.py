@@ -56,7 +56,7 @@ from ballscrew_ros.session import Session, default_limits
 INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")
 #: outputs replay writes (not /diagnostics: wall-clock figures of the live run)
 OUTPUT_ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock",
-                "following_error")
+                "following_error", "servo_state")
 
 
 class ReplayError(ValueError):
@@ -160,8 +160,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                           cascade=node_cascade(parameters, desc.model))
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
-    frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
-                            motor_joint=st.motor_joint_name if session.cascade else "")
+    frames = convert.output_frames(st, desc.model, session.cascade is not None)
     driver = AxisDriver(session, settings, st.frame_id, st.joint_name, frames.motor_joint,
                         float(parameters["servo.stream_stop_after"]))
     inputs = _inputs(bag, desc)

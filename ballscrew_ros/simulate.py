@@ -12,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.model.build import DOF_NAMES, Model
-from ballscrew_ros.node_settings import default_cascade
+from ballscrew_ros.node_settings import cascade_overrides, drive_period
 from ballscrew_ros.operating_point import (
     EXCITATION_KEYS,
     FEED_KEYS,
@@ -49,6 +50,8 @@ class Scenario:
     output_period: float | None = None              # s; None = DEFAULT_OUTPUT_PERIOD
     fixed_position: bool = False                    # hold ξ (the paper) instead of following travel
     params: ModelParams = field(default_factory=default_params)
+    #: the drive's cascade servo in drive.model = servo (None: the node's servo.*)
+    cascade: CascadeSettings | None = None
 
     def command(self) -> AxisCommand:
         """The command the run holds from t = 0."""
@@ -67,9 +70,10 @@ class Scenario:
 
     @property
     def sample_period(self) -> float:
-        """The output period asked for (the Session rounds it to whole steps)."""
-        dt = self.params.integrator.dt
-        return self.output_period or dt * max(1, round(DEFAULT_OUTPUT_PERIOD / dt))
+        """The output period asked for (the Session rounds it to whole steps); by default
+        about DEFAULT_OUTPUT_PERIOD in whole Newmark steps, in servo mode whole drive cycles."""
+        step = drive_period(self.params, self.cascade)
+        return self.output_period or step * max(1, round(DEFAULT_OUTPUT_PERIOD / step))
 
     def _check_size(self) -> None:
         """Refuse, before anything is allocated, a run too large to hold or to finish."""
@@ -135,7 +139,7 @@ def run_scenario(scenario: Scenario, backend: str = "auto",
     start = time.perf_counter()
     session = Session(p, position=scenario.position, output_period=scenario.sample_period,
                       backend=backend, command=scenario.command(),
-                      fixed_position=scenario.fixed_position)
+                      fixed_position=scenario.fixed_position, cascade=scenario.cascade)
     n_out = max(1, int(round(scenario.duration / session.output_period)))
     chunk = max(1, n_out // 100)
     parts = []
@@ -231,12 +235,12 @@ def summarize(result: RunResult) -> dict[str, Any]:
 
 
 def static_summary(params: ModelParams, position: float,
-                   force: tuple[float, float, float]) -> dict[str, Any]:
+                   force: tuple[float, float, float],
+                   cascade: CascadeSettings | None = None) -> dict[str, Any]:
     """The static equilibrium at ξ under F_0 (ball phase 0): displacements in µm (µrad); in
     servo mode with the motor held at θ_m = 0 (the screw twisted by the load)."""
-    period = default_cascade().cycle if params.drive.model == "servo" else params.integrator.dt
-    session = Session(params, position=position, output_period=period,
-                      backend="reference", command=AxisCommand(force=force))
+    session = Session(params, position=position, output_period=drive_period(params, cascade),
+                      backend="reference", command=AxisCommand(force=force), cascade=cascade)
     q = session.state.q
     contact = session.backend.contact(q, 0.0)
     out: dict[str, Any] = {"position": position, "force_n": list(force), "z_um": q[2] * 1e6}
@@ -282,14 +286,17 @@ def timeseries_columns(samples: Samples) -> dict[str, np.ndarray]:
 
 def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
                    params_file: str | None = None) -> Scenario:
-    """Scenario from merged scenario-file and flag values; ``overrides`` are ``--set`` items."""
+    """Scenario from merged scenario-file and flag values; ``overrides`` are ``--set`` items
+    (model parameters, and the cascade servo's servo.* with drive.model = servo: refused
+    without it, as ballscrew-program run does)."""
     tree = values.get("params")
     if tree is not None and not isinstance(tree, Mapping):
         raise ParameterError("scenario: params: expected a mapping of parameter groups")
     flat = flatten(tree or {}, "scenario: params", ParameterError)
     if "dt" in values:
         flat["integrator.dt"] = values["dt"]
-    flat.update(overrides)
+    model_set, cascade = cascade_overrides(overrides)
+    flat.update(model_set)
     params = load_params(params_file, flat)
     feed = feed_from_units(values.get("feed_mm_min"), values.get("feed_m_s"), values.get("rpm"),
                            params.geometry.lead, ParameterError)
@@ -298,7 +305,7 @@ def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
     for key in ("omega", "position", "duration", "output_period"):
         if key in kw:
             kw[key] = _number(kw[key], key)
-    return replace(Scenario(params=params, feed_velocity=feed), **kw)
+    return replace(Scenario(params=params, feed_velocity=feed, cascade=cascade(params)), **kw)
 
 
 def _number(value: Any, name: str) -> float:

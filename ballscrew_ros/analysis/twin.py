@@ -48,7 +48,8 @@ from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Com
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
-from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.axis.cascade import CascadeSettings
+from ballscrew_ros.node_settings import drive_period, node_defaults
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 from ballscrew_ros.units import feed_to_mm_min
@@ -73,6 +74,8 @@ class TwinSettings:
     order_resolution: float | None = None  # [orders]; None: ORDER_BINS_PER_RECORD over the run
     fit: tuple[str, ...] = ()           # parameter keys
     static_test: LoadTest | None = None  # fitted first: stiffness scale and preload
+    #: the drive's cascade servo in drive.model = servo (None: the node's servo.*)
+    cascade: CascadeSettings | None = None
 
 
 @dataclass(frozen=True)
@@ -88,7 +91,8 @@ class SimulatedRun:
 
 
 def output_period(dt: float, rate: float) -> float:
-    """The largest whole multiple of dt not longer than 1/rate (at least dt)."""
+    """The largest whole multiple of dt (a Newmark step or a drive cycle) not longer than
+    1/rate (at least dt)."""
     return dt * max(1, int(math.floor(1.0 / (rate * dt) + 1e-9)))
 
 
@@ -96,7 +100,8 @@ def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> S
     """Session driven offline: each output period the feed velocity target is the measured
     velocity at the period's end (the servo then holds exactly that acceleration) and the axial
     force is the measured one at the period's middle."""
-    period = output_period(params.integrator.dt, settings.rate or run.accel.rate)
+    # whole drive cycles in servo mode (every output period holds them whole)
+    period = output_period(drive_period(params, settings.cascade), settings.rate or run.accel.rate)
     mo = run.motion
     n = int(math.floor((mo.t[-1] - mo.t[0]) / period + 1e-9))
     if n < 16:
@@ -127,7 +132,7 @@ def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> S
             f"travel limits ({limits.travel_min / length:.3f}–{limits.travel_max / length:.3f});"
             " give --position")
     session = Session(params, position=start, output_period=period, limits=limits,
-                      backend=settings.backend,
+                      backend=settings.backend, cascade=settings.cascade,
                       command=AxisCommand(feed_velocity=float(velocity[0]),
                                           force=(0.0, 0.0, float(force[0]))))
     rows = []

@@ -26,7 +26,8 @@ def _common(p: argparse.ArgumentParser) -> None:
         p.add_argument(f"--force-{axis}", type=float,
                        help=f"constant {axis} force on the worktable [N]")
     p.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE",
-                   help="override a parameter of config/ballscrew.yaml (repeatable)")
+                   help="override a parameter of config/ballscrew.yaml, or a cascade servo "
+                        "setting servo.* with --set drive.model=servo (repeatable)")
     p.add_argument("--params", metavar="FILE",
                    help="parameter YAML (partial tree) over the defaults")
 
@@ -95,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         values = _scenario_values(args)
         scenario = build_scenario(values, overrides, args.params)
         if args.command == "static":
-            print(json.dumps(static_summary(scenario.params, scenario.position, scenario.force),
+            print(json.dumps(static_summary(scenario.params, scenario.position, scenario.force,
+                                            scenario.cascade),
                              indent=2))
             return 0
         bar = None

@@ -28,7 +28,8 @@ from ballscrew_ros.analysis.metrics import AnalysisOptions
 from ballscrew_ros.analysis.motion import DEFAULT_CUTOFF_HZ
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.entry import prepare_process
-from ballscrew_ros.params import ParameterError, load_params
+from ballscrew_ros.node_settings import cascade_overrides
+from ballscrew_ros.params import ParameterError, load_params, parse_overrides
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 PROG = "ballscrew-twin"
@@ -68,6 +69,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="nut position ξ where the log's position is zero (default 0.5)")
     p.add_argument("--params", metavar="FILE", help="model parameter YAML to start from")
     p.add_argument("--dt", type=float, metavar="S", help="integrator step (default: the params')")
+    p.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE",
+                   help="override a model parameter, or a cascade servo setting servo.* with "
+                        "--set drive.model=servo (repeatable), as ballscrew-program run")
     p.add_argument("--output-rate", type=float, metavar="HZ",
                    help="rate of the simulated run and of the analysis (default: the "
                         "acceleration's, rounded to whole integrator steps)")
@@ -101,8 +105,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    overrides = {"integrator.dt": args.dt} if args.dt is not None else {}
-    params = load_params(args.params, overrides)
+    model_set, cascade = cascade_overrides(parse_overrides(args.set))
+    if args.dt is not None:
+        model_set["integrator.dt"] = args.dt
+    params = load_params(args.params, model_set)
     if not 0 < args.position < 1:
         raise AnalysisError(f"--position {args.position:g}: ξ must lie in (0, 1)")
     channels = measured_run.RunChannels(
@@ -121,7 +127,8 @@ def run(args: argparse.Namespace) -> int:
         order_resolution=args.order_resolution,
         fit=tuple(identify.parse_fit(args.fit)) if args.fit else (),
         static_test=static_fit.read_load_test(args.static_test, relative=args.static_relative)
-        if args.static_test else None)
+        if args.static_test else None,
+        cascade=cascade(params))
     run_data = measured_run.load_run(args.measured, channels)
     result = twin.run_twin(params, run_data, settings)
     out = Path(args.out)

@@ -27,6 +27,7 @@ _POSE = struct.Struct("<7d")           # geometry_msgs/Pose: position, orientati
 _STAMP = struct.Struct("<iI")          # builtin_interfaces/Time
 _FLOAT64 = struct.Struct("<d")
 _CONTACT = struct.Struct(f"<{len(convert.CONTACT_ROWS) * len(convert.CONTACT_COLUMNS)}d")
+_SERVO_STATE = struct.Struct(f"<{len(convert.SERVO_STATE)}d")
 #: JointState's three one-element sequences after the first count: value, (count, pad), ...
 _JOINT_VALUES = struct.Struct("<dI4xdI4xd")
 #: the same with two joints (the prismatic and the motor joint)
@@ -73,15 +74,17 @@ def _joint_state_layout(*joints: str) -> bytes:
     return bytes(c.uint32(len(joints)).align(8).data[8:])
 
 
-@cache
-def _contact_layout() -> bytes:
-    """std_msgs/Float64MultiArray up to its data: the layout of convert.contact_msg (rows ×
-    columns), data_offset 0 and the data count."""
-    rows, cols = len(convert.CONTACT_ROWS), len(convert.CONTACT_COLUMNS)
-    c = _Cdr().uint32(2)
-    c.string(",".join(convert.CONTACT_ROWS)).uint32(rows).uint32(rows * cols)
-    c.string(",".join(convert.CONTACT_COLUMNS)).uint32(cols).uint32(cols)
-    return ENCAPSULATION + bytes(c.uint32(0).uint32(rows * cols).align(8).data)
+def _array_layout(dims: list[tuple[str, int, int]]) -> bytes:
+    """std_msgs/Float64MultiArray up to its data: the layout ``dims`` (label, size, stride) of
+    convert.labelled_array, data_offset 0 and the data count."""
+    c = _Cdr().uint32(len(dims))
+    for label, size, stride in dims:
+        c.string(label).uint32(size).uint32(stride)
+    return ENCAPSULATION + bytes(c.uint32(0).uint32(dims[0][2]).align(8).data)
+
+
+_CONTACT_LAYOUT = _array_layout(convert.CONTACT_DIMS)
+_SERVO_STATE_LAYOUT = _array_layout(convert.SERVO_STATE_DIMS)
 
 
 def _stamp(t_ns: int) -> bytes:
@@ -133,7 +136,13 @@ def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> by
 
 def contact_cdr(s: Samples, i: int) -> bytes:
     """std_msgs/Float64MultiArray of :func:`convert.contact_msg`."""
-    return _contact_layout() + _CONTACT.pack(*convert.contact_values(s, i))
+    return _CONTACT_LAYOUT + _CONTACT.pack(*convert.contact_values(s, i))
+
+
+def servo_state_cdr(s: Samples, i: int, frames: convert.Frames) -> bytes:
+    """std_msgs/Float64MultiArray of :func:`convert.servo_state_msg`."""
+    return _SERVO_STATE_LAYOUT + _SERVO_STATE.pack(
+        *convert.servo_state_values(s, i, frames.torque_constant))
 
 
 def following_error_cdr(s: Samples, i: int) -> bytes:
@@ -158,6 +167,8 @@ def output_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames,
                 ("joint_states", joint_state_cdr(s, i, t_ns, frames)),
                 ("contact", contact_cdr(s, i)),
                 ("following_error", following_error_cdr(s, i))]
+        if frames.motor_joint:
+            out.append(("servo_state", servo_state_cdr(s, i, frames)))
     if with_clock:
         out.append(("clock", clock_cdr(t_ns)))
     return out

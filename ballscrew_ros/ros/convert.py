@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -28,9 +28,17 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from ballscrew_ros.session import Samples
 
+if TYPE_CHECKING:
+    from ballscrew_ros.params import ModelParams
+    from ballscrew_ros.ros.settings import Structure
+
 #: rows and columns of the worktable/contact array (row-major, data[row * 2 + column])
 CONTACT_ROWS = ("loaded_balls", "axial_load_N", "mean_contact_angle_rad")
 CONTACT_COLUMNS = ("left", "right")
+#: the servo/state array (servo mode): the drive's own quantities, SI, units in the labels; the
+#: same names are the /diagnostics keys
+SERVO_STATE = ("motor_torque_Nm", "motor_current_A", "velocity_error_rad_s", "torque_saturated",
+               "following_error_m")
 
 
 class CommandRejected(ValueError):
@@ -43,6 +51,16 @@ class Frames:
     imu: str     # the accelerometer on the nut end face
     joint: str   # the prismatic joint's name
     motor_joint: str = ""   # the motor's revolute joint (drive.model = servo), "" = none
+    #: K_t [N m/A] of the motor current in servo/state (drive.torque_constant; servo mode)
+    torque_constant: float = 1.0
+
+
+def output_frames(st: Structure, params: ModelParams, servo: bool) -> Frames:
+    """The Frames of a node's (or a replay's) Structure ``st`` and ModelParams ``params``;
+    ``servo``: drive.model = servo (the motor joint and servo/state are published)."""
+    return Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
+                  motor_joint=st.motor_joint_name if servo else "",
+                  torque_constant=params.drive.torque_constant)
 
 
 def stamp(t_ns: int) -> Time:
@@ -143,16 +161,43 @@ def contact_values(s: Samples, i: int) -> list[float]:
             for x in row]
 
 
+def array_dims(*labels: tuple[str, ...]) -> list[tuple[str, int, int]]:
+    """(label, size, stride) of a row-major array whose dimension k is labelled ``labels[k]``
+    (the names joined by commas), as a std_msgs/MultiArrayLayout gives them."""
+    sizes = [len(names) for names in labels]
+    return [(",".join(names), size, math.prod(sizes[k:]))
+            for k, (names, size) in enumerate(zip(labels, sizes))]
+
+
+CONTACT_DIMS = array_dims(CONTACT_ROWS, CONTACT_COLUMNS)
+SERVO_STATE_DIMS = array_dims(SERVO_STATE)
+
+
+def labelled_array(dims: list[tuple[str, int, int]], data: list[float]) -> Float64MultiArray:
+    m = Float64MultiArray()
+    m.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
+                    for label, size, stride in dims]
+    m.data = data
+    return m
+
+
 def contact_msg(s: Samples, i: int) -> Float64MultiArray:
     """:func:`contact_values` with the rows × columns labelled in the layout."""
-    m = Float64MultiArray()
-    n_c = len(CONTACT_COLUMNS)
-    m.layout.dim = [
-        MultiArrayDimension(label=",".join(CONTACT_ROWS), size=len(CONTACT_ROWS),
-                            stride=len(CONTACT_ROWS) * n_c),
-        MultiArrayDimension(label=",".join(CONTACT_COLUMNS), size=n_c, stride=n_c)]
-    m.data = contact_values(s, i)
-    return m
+    return labelled_array(CONTACT_DIMS, contact_values(s, i))
+
+
+def servo_state_values(s: Samples, i: int, torque_constant: float) -> list[float]:
+    """The drive's quantities named by SERVO_STATE: motor torque [N m], motor current = torque /
+    K_t [A], velocity error ω* − ω [rad/s], 1.0 while the torque is at drive.torque_limit else
+    0.0, following error against the commanded position [m]."""
+    torque = float(s.motor_torque[i])
+    return [torque, torque / torque_constant, float(s.velocity_error[i]),
+            float(s.torque_saturated[i]), following_error_value(s, i)]
+
+
+def servo_state_msg(s: Samples, i: int, frames: Frames) -> Float64MultiArray:
+    """servo/state: :func:`servo_state_values`, labelled in the layout."""
+    return labelled_array(SERVO_STATE_DIMS, servo_state_values(s, i, frames.torque_constant))
 
 
 def following_error_value(s: Samples, i: int) -> float:
@@ -184,8 +229,8 @@ def output_messages(s: Samples, i: int, t_ns: int, frames: Frames,
                     gravity: tuple[float, float, float], with_pose: bool,
                     with_clock: bool) -> list[tuple[str, Any]]:
     """(role, message) of one output period, in publishing order: accel, imu, deflection every
-    period; pose, joint_states, contact, following_error when ``with_pose``; clock when
-    ``with_clock``."""
+    period; pose, joint_states, contact, following_error (and servo_state in servo mode: a
+    motor joint in ``frames``) when ``with_pose``; clock when ``with_clock``."""
     out: list[tuple[str, Any]] = [("accel", accel_msg(s, i, t_ns, frames)),
                                   ("imu", imu_msg(s, i, t_ns, frames, gravity)),
                                   ("deflection", deflection_msg(s, i, t_ns, frames))]
@@ -194,6 +239,8 @@ def output_messages(s: Samples, i: int, t_ns: int, frames: Frames,
                 ("joint_states", joint_state_msg(s, i, t_ns, frames)),
                 ("contact", contact_msg(s, i)),
                 ("following_error", following_error_msg(s, i))]
+        if frames.motor_joint:
+            out.append(("servo_state", servo_state_msg(s, i, frames)))
     if with_clock:
         out.append(("clock", clock_msg(t_ns)))
     return out

@@ -226,8 +226,7 @@ class FeedAxisNode(Node):
         self.cascade = node_cascade(values, self.model_params)
         settings = runtime_settings(values)
         st = self.structure
-        self.frames = convert.Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
-                                     motor_joint=st.motor_joint_name if self.cascade else "")
+        self.frames = convert.output_frames(st, self.model_params, self.cascade is not None)
         #: the table's weight along the screw [N] (axis.gravity_axial: a vertical axis)
         self.axial_weight = values["axis.gravity_axial"] * self.model_params.geometry.table_mass
         self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name,
@@ -280,6 +279,8 @@ class FeedAxisNode(Node):
                    "joint_states": (JointState, "joint_states"),
                    "contact": (Float64MultiArray, "worktable/contact"),
                    "following_error": (Float64, "worktable/following_error")}
+        if self.cascade is not None:   # the drive's own quantities (drive.model = servo)
+            outputs["servo_state"] = (Float64MultiArray, "servo/state")
         self.publishers_by_role = {
             role: self.create_publisher(cls, topic, 10, qos_overriding_options=qos)
             for role, (cls, topic) in outputs.items()}
@@ -778,6 +779,7 @@ class FeedAxisNode(Node):
                  "commanded_position_m": f"{d.commanded_position:.9f}",
                  "following_error_m": (f"{convert.following_error_value(s, 0):.9f}"
                                        if s is not None else "n/a"),
+                 **(self._servo_values(s) if self.cascade is not None else {}),
                  **preload_values(d.session.model),
                  "scheduling": (f"SCHED_FIFO {self._pacer.priority}"
                                 if self._pacer is not None and self._pacer.priority else "normal"),
@@ -808,6 +810,17 @@ class FeedAxisNode(Node):
                                       f"{self.get_fully_qualified_name()}: feed axis", level,
                                       message, values, self.hardware_id)
         self._emit("diagnostics", msg, self.stamp_ns(d.model_time_ns))
+
+    def _servo_values(self, s: Samples | None) -> dict[str, str]:
+        """/diagnostics keys of the drive (servo mode): its quantities now (those of
+        servo/state, following_error_m is given with the servo's state) and the output periods
+        spent at the torque limit so far."""
+        now = ({k: f"{v:.9g}" for k, v in zip(
+                    convert.SERVO_STATE, convert.servo_state_values(s, 0,
+                                                                    self.frames.torque_constant))
+                if k != "following_error_m"}
+               if s is not None else dict.fromkeys(convert.SERVO_STATE[:-1], "n/a"))
+        return {**now, "torque_saturated_periods": str(self.report.torque_saturated_periods)}
 
     def _namesake(self) -> str:
         """Another node of this full name in the graph (two axes then follow the same commands,

@@ -55,11 +55,14 @@ from ballscrew_ros.motion.program import (
     tabulate,
 )
 from ballscrew_ros.params import ModelParams
+from ballscrew_ros.ros.convert import SERVO_STATE
 from ballscrew_ros.ros.environment import keep_discovery_local
 from ballscrew_ros.ros.recorder import KEY_TOPICS, STARTED, recording_path
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 
+#: the motor torque's index in servo/state
+SERVO_TORQUE = SERVO_STATE.index("motor_torque_Nm")
 #: how far the axis may be from program zero when a live program starts [m]
 AT_ZERO = 1e-4
 #: model time waited past a block's end before the next is sent [s]
@@ -114,8 +117,9 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
 
 
 def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
-    """The published series of a recording, the model times [s] at which the node took each
-    joint_trajectory, and that of the first command recorded."""
+    """The published series of a recording (with the motor torque of servo/state when the node
+    ran the servo drive), the model times [s] at which the node took each joint_trajectory, and
+    that of the first command recorded."""
     try:
         topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
     except (KeyError, ValueError):
@@ -130,6 +134,8 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
     acc = dict(msgs("accel", AccelStamped))
     fe = dict(msgs("following_error", Float64))
     contact = dict(msgs("contact", Float64MultiArray))
+    # servo mode: the drive's quantities (servo/state, data[0] the motor torque) per joint row
+    servo = dict(msgs("servo_state", Float64MultiArray)) if "servo_state" in topics else None
     t_joint = np.array([t for t, _ in joint])
     t_out = np.array([t for t, _ in defl])
     series = Series(
@@ -138,7 +144,9 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
         t_joint=t_joint, position=np.array([m.position[0] for _, m in joint]),
         velocity=np.array([m.velocity[0] for _, m in joint]),
         following_error=np.array([fe[t].data for t in t_joint]),
-        loaded_balls=np.array([contact[t].data[0] + contact[t].data[1] for t in t_joint]))
+        loaded_balls=np.array([contact[t].data[0] + contact[t].data[1] for t in t_joint]),
+        motor_torque=(None if servo is None
+                      else np.array([servo[t].data[SERVO_TORQUE] for t in t_joint])))
     starts = [t for t, _ in msgs("joint_trajectory", JointTrajectory)]
     first = min([*starts, *(t for t, _ in msgs("cmd_force", WrenchStamped))], default=math.nan)
     return series, starts, first

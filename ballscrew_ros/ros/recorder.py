@@ -91,7 +91,8 @@ def record_topics(names: dict[str, str], node_name: str) -> RecordTopics:
         "cmd_position": "geometry_msgs/msg/PointStamped",
         "joint_commands": "sensor_msgs/msg/JointState",
         "joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
-        "following_error": "std_msgs/msg/Float64"}
+        "following_error": "std_msgs/msg/Float64",
+        "servo_state": "std_msgs/msg/Float64MultiArray"}
     names = {**names, "parameters": f"{node_name}/applied_parameters",
              "reset": f"{node_name}/reset"}
     return RecordTopics(names={r: names[r] for r in types if r in names},

@@ -36,6 +36,7 @@ class AxisReport:
     dropped_commands: int = 0   # hand-over overflow (MAX_PENDING in one period)
     lost_commands: int = 0      # gaps in the publishers' sequence numbers (subscription queue)
     publish_failures: int = 0   # output messages the middleware refused (dropped)
+    torque_saturated_periods: int = 0   # output periods ending at drive.torque_limit (servo)
     model_error: str = ""
     _ticks: list[float] = field(default_factory=list)
     _window_rejected: int = 0
@@ -58,6 +59,8 @@ class AxisReport:
         """Count limit hits and contact loss; the limits newly hit (for a warning)."""
         if 0.0 in s.loaded_balls[i].tolist():   # as Python floats: per period, cheaper
             self.contact_loss_periods += 1
+        if s.torque_saturated[i]:
+            self.torque_saturated_periods += 1
         bits = int(s.limited[i])
         if not bits and not self.limited_now:      # the usual period: nothing limited
             return []

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """docs/reference/topics.md against a real node: the topics and services the page's tables name,
-with their types, are exactly those a running ballscrew-axis (with publish_clock) offers, less
+with their types, are exactly those a running ballscrew-axis (with publish_clock, in servo mode:
+the kinematic axis' outputs and servo/state, which the page marks as servo mode's) offers, less
 what every rclpy node has (/rosout, /parameter_events, the parameter and type-description
 services). Domain offset 43."""
 
@@ -44,13 +45,14 @@ def test_page_tables_parse() -> None:
     tables = page_tables()
     assert tables["Inputs"]["/cmd_vel"] == "geometry_msgs/msg/TwistStamped"
     assert tables["Services"]["/feed_axis/reset"] == "std_srvs/srv/Trigger"
-    assert len(tables["Outputs"]) == 9
+    assert len(tables["Outputs"]) == 10
 
 
 def test_page_names_what_the_node_offers(tmp_path: Path) -> None:
     tables = page_tables()
     domain_id = domain(43)
-    axis = AxisProcess(domain_id, tmp_path / "axis.log", "publish_clock:=true")
+    axis = AxisProcess(domain_id, tmp_path / "axis.log", "publish_clock:=true",
+                       "model.drive.model:=servo", "servo.cycle:=0.0005")
     probe = Probe(domain_id, "reference_probe")
     try:
         graph = probe.node

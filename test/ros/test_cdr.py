@@ -15,7 +15,7 @@ from ballscrew_ros.ros.recorder import record_topics
 from ballscrew_ros.session import AxisCommand, Session
 
 ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "following_error",
-         "clock")
+         "clock", "servo_state")
 TYPES = record_topics({r: f"/{r}" for r in ROLES}, "/n").types
 
 
@@ -35,11 +35,12 @@ def samples():
 @pytest.mark.parametrize("motor_joint", ["", "m", "feed_axis_motor_joint"])
 def test_outputs_equal_the_serialized_messages(samples, frame, joint, motor_joint):
     frames = convert.Frames(base=frame, imu=frame[::-1] + "_imu", joint=joint,
-                            motor_joint=motor_joint)
+                            motor_joint=motor_joint, torque_constant=1.7)
     t_ns = 1_797_398_651_280_917_637
     ref = convert.output_messages(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)
     got = cdr.output_cdr(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)
     assert [r for r, _ in got] == [r for r, _ in ref]
-    assert {r for r, _ in got} == set(ROLES)
+    # servo/state only with a motor joint (servo mode)
+    assert {r for r, _ in got} == set(ROLES) - ({"servo_state"} if not motor_joint else set())
     for (role, msg), (_, data) in zip(ref, got):
         assert data == canonical_cdr(serialize_message(msg), TYPES[role]), role

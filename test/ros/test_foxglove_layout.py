@@ -3,7 +3,9 @@
 64): Foxglove's Plot drops every message of a series whose ``timestampMethod`` is
 ``headerStamp`` when the message has no top-level ``header`` (std_msgs/Float64,
 Float64MultiArray), so every such series must be of a topic whose recorded message definition
-has one. The definitions are read back with rosbags' AnyReader, not the project's reader."""
+has one. The definitions are read back with rosbags' AnyReader, not the project's reader. The
+node runs the servo drive (drive.model = servo), which publishes every output of the kinematic
+axis and servo/state besides."""
 
 from __future__ import annotations
 
@@ -37,8 +39,10 @@ def _has_header(msgtype: str, msgdef: str) -> bool:
 
 def test_every_header_stamp_series_is_of_a_message_with_a_header(tmp_path):
     bag = tmp_path / "bag"
+    # servo.cycle 0.5 ms: a multiple of the harness' coarse Newmark step (0.1 ms)
     proc = AxisProcess(domain(64), tmp_path / "axis.log", "speed_factor:=0.0",
-                       "diagnostics_period:=0.1", f"record.path:={bag}")
+                       "diagnostics_period:=0.1", f"record.path:={bag}",
+                       "model.drive.model:=servo", "servo.cycle:=0.0005")
     probe = Probe(domain(64))
     try:
         probe.subscribe(Imu, "/worktable/imu")

@@ -123,7 +123,8 @@ def test_layout_plots_topics_the_node_serves():
     assert paths, "the layout has no plot series"
     topics = {p.split(".", 1)[0] for p in paths}
     served = {"/worktable/accel", "/worktable/imu", "/worktable/deflection", "/worktable/contact",
-              "/joint_states", "/diagnostics", "/worktable/following_error"}
+              "/joint_states", "/diagnostics", "/worktable/following_error",
+              "/servo/state"}   # servo/state: drive.model = servo
     assert topics <= served, topics - served
     assert any("rtf" in p for p in paths) and any("contact" in p for p in paths)
 

@@ -7,11 +7,12 @@ from __future__ import annotations
 import math
 import re
 
+import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 
-from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.node_settings import default_cascade, node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
@@ -24,7 +25,7 @@ from ballscrew_ros.ros.recorder import (
     settings_message,
 )
 from ballscrew_ros.ros.settings import RUNTIME, runtime_settings, settings_values, structure
-from ballscrew_ros.session import Session
+from ballscrew_ros.session import AxisCommand, Session
 
 DEFAULTS = node_defaults()
 
@@ -126,6 +127,36 @@ def test_output_messages_of_one_period():
                                        ",".join(convert.CONTACT_COLUMNS)]
     assert len(out["contact"].data) == dims[0].stride == 6
     assert out["clock"].clock.nanosec == 1_000_000
+
+
+def test_servo_state_of_one_period():
+    """servo/state (servo mode): the drive's quantities labelled in the layout, the current as
+    torque / K_t, the following error as worktable/following_error; none in kinematic mode."""
+    params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo",
+                                    "drive.torque_limit": 0.5})
+    session = Session(params, output_period=1e-3,
+                      cascade=default_cascade({"servo.cycle": 5e-4}),
+                      command=AxisCommand(feed_velocity=0.05))
+    s = session.advance(20)
+    frames = convert.Frames("base", "acc", "joint", "motor", torque_constant=2.5)
+    for i in (0, 19):
+        out = dict(convert.output_messages(s, i, 1_000_000, frames, (0.0, 0.0, 0.0), True, False))
+        state = out["servo_state"]
+        assert [(d.label, d.size, d.stride) for d in state.layout.dim] == [
+            (",".join(convert.SERVO_STATE), 5, 5)]
+        torque, current, velocity_error, saturated, error = state.data
+        assert torque == out["joint_states"].effort[1] == s.motor_torque[i]
+        assert current == pytest.approx(torque / 2.5, rel=1e-12)
+        assert velocity_error == s.velocity_error[i]
+        assert error == out["following_error"].data
+        assert saturated in (0.0, 1.0) and abs(torque) <= 0.5 + 1e-12
+    # a 0.5 N·m limit against the start of a 50 mm/s move: the velocity loop saturates
+    assert s.torque_saturated.max() == 1.0 and np.abs(s.velocity_error).max() > 1.0
+    kinematic = Session(load_params(overrides={"integrator.dt": 1e-4}), output_period=1e-3)
+    out = convert.output_messages(kinematic.advance(1), 0, 1_000_000,
+                                  convert.Frames("base", "acc", "joint"), (0.0, 0.0, 0.0), True,
+                                  False)
+    assert "servo_state" not in dict(out)
 
 
 def test_typed_overrides_are_checked_before_rcl_drops_them():
