@@ -265,8 +265,14 @@ def preload_summary(model: Model) -> dict[str, Any]:
             "stiffness_scale": p.contact.stiffness_scale}
 
 
-def timeseries_columns(samples: Samples) -> dict[str, np.ndarray]:
-    """Flat named columns of a run (SI: s, m, m/s, m/s², N, rad) for CSV and NPZ."""
+#: the drive's columns of a servo-mode run (Samples fields, SI: rad, rad/s, N m, rad/s, 0/1)
+DRIVE_COLUMNS = ("motor_angle", "motor_velocity", "motor_torque", "velocity_error",
+                 "torque_saturated")
+
+
+def timeseries_columns(samples: Samples, servo: bool = False) -> dict[str, np.ndarray]:
+    """Flat named columns of a run (SI: s, m, m/s, m/s², N, rad) for CSV and NPZ; ``servo``
+    (drive.model = servo): with the drive's DRIVE_COLUMNS."""
     cols: dict[str, np.ndarray] = {"t": samples.t, "nut_position": samples.nut_position,
                                    "feed_velocity": samples.feed_velocity,
                                    "feed_acceleration": samples.feed_acceleration}
@@ -281,6 +287,8 @@ def timeseries_columns(samples: Samples) -> dict[str, np.ndarray]:
         cols[f"axial_load_{side}"] = samples.axial_load[:, j]
         cols[f"contact_angle_{side}"] = samples.mean_contact_angle[:, j]
     cols["newton_iterations"] = samples.iterations
+    if servo:
+        cols.update({name: getattr(samples, name) for name in DRIVE_COLUMNS})
     return cols
 
 

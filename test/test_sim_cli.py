@@ -146,3 +146,30 @@ def test_excite_freq_is_in_hz(tmp_path):
     freqs = np.fft.rfftfreq(z.size, 2e-4)
     peak = freqs[np.argmax(np.abs(np.fft.rfft(z * np.hanning(z.size))))]
     assert abs(peak - 200.0) < 15.0, peak
+
+
+@pytest.mark.slow
+def test_servo_settings_with_set(tmp_path):
+    """Issue 20: --set servo.* reaches the drive, as in ballscrew-program run. A proportional-only
+    velocity loop (servo.velocity_integral_time=0) holds a constant feed under a 1 kN load with
+    the velocity error e = T/K_p its torque needs (K_p = servo.velocity_gain); the default PI
+    loop takes that error out. The output rows are whole drive cycles (servo.cycle); the drive's
+    columns are in the time series. Without drive.model=servo a servo.* setting is refused."""
+    refused = sim("static", "--set", "servo.kv=10", check=False)
+    assert refused.returncode == 2, refused.stderr
+    assert "servo.kv" in refused.stderr and "drive.model=servo" in refused.stderr
+    steady = {}
+    for ti in ("0", "0.008"):
+        out = tmp_path / f"ti_{ti}"
+        sim("run", "--feed-mm-min", "1000", "--force-z", "1000", "--duration", "0.4",
+            "--dt", "1e-4", "--set", "drive.model=servo", "--set", "servo.cycle=5e-4",
+            "--set", "servo.velocity_gain=2.5", "--set", f"servo.velocity_integral_time={ti}",
+            "--out", str(out), "--quiet")
+        data = np.load(out / "timeseries.npz")
+        np.testing.assert_allclose(np.diff(data["t"]), 5e-4, rtol=1e-9)
+        tail = data["t"] > 0.3
+        steady[ti] = (data["velocity_error"][tail].mean(), data["motor_torque"][tail].mean())
+    error, torque = steady["0"]
+    assert abs(torque) > 1.0                                   # N·m: the load's torque
+    assert error == pytest.approx(torque / 2.5, rel=1e-3)
+    assert abs(steady["0.008"][0]) < 1e-3 * abs(error)
