@@ -371,3 +371,53 @@ def test_bad_input_in_a_real_process(tmp_path: Path) -> None:
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "absent.csv" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def _steady_feed_log(path: Path, rate: float = 10_000.0) -> Path:
+    """0.5 s of a feed ramping to 3 m/min in 50 ms and holding it, a noisy accelerometer."""
+    t = np.arange(int(0.5 * rate)) / rate
+    v = 0.05 * np.clip(t / 0.05, 0.0, 1.0)
+    pos_mm = 1e3 * np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / rate)])
+    acc = 0.01 * np.random.default_rng(3).normal(size=t.size)
+    np.savetxt(path, np.column_stack([t, pos_mm, acc]), delimiter=",",
+               header="time,pos_mm,acc", comments="", fmt="%.12g")
+    return path
+
+
+@pytest.mark.slow
+def test_servo_settings_reach_the_twins_drive(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 20: --set drive.model=servo --set servo.* as in ballscrew-program run. The twin's
+    session runs the cascade with those settings: a proportional-only velocity loop
+    (servo.velocity_integral_time=0) holds the measured feed with the velocity error
+    e = T/K_p its friction torque needs, the PI loop takes it out; the output period is whole
+    drive cycles. A servo.* setting without drive.model=servo is refused, naming it."""
+    from ballscrew_ros.analysis import measured_run, twin
+    from ballscrew_ros.node_settings import default_cascade
+
+    log = _steady_feed_log(tmp_path / "log.csv")
+    cols = ["--time-col", "time", "--position-col", "pos_mm", "--accel-col", "acc"]
+    assert main(["--measured", str(log), *cols, "--out", str(tmp_path / "refused"),
+                 "--set", "servo.kv=10"]) == 2
+    err = capsys.readouterr().err
+    assert "servo.kv" in err and "drive.model=servo" in err, err
+    assert main(["--measured", str(log), *cols, "--out", str(tmp_path / "servo"), "--dt",
+                 "1e-4", "--output-rate", "2000", "--set", "drive.model=servo",
+                 "--set", "servo.cycle=5e-4", "--set", "servo.velocity_gain=2.5"]) == 0
+    assert (tmp_path / "servo" / "twin.json").is_file()
+    run = measured_run.load_run(log, measured_run.RunChannels(
+        accel="acc", position="pos_mm", time_column="time"))
+    params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo"})
+    steady = {}
+    for ti in (0.0, 0.008):
+        cascade = default_cascade({"servo.cycle": 5e-4, "servo.velocity_gain": 2.5,
+                                   "servo.velocity_integral_time": ti})
+        sim = twin.simulate(params, run, twin.TwinSettings(rate=3000.0, cascade=cascade))
+        np.testing.assert_allclose(np.diff(sim.t), 5e-4, rtol=1e-9)   # 1/3000 s → one cycle
+        tail = sim.t > sim.t[-1] - 0.2
+        steady[ti] = (sim.samples.velocity_error[tail].mean(),
+                      sim.samples.motor_torque[tail].mean())
+    error, torque = steady[0.0]
+    assert torque > 0.3                                        # N·m: friction at 3 m/min
+    assert error == pytest.approx(torque / 2.5, rel=1e-3)
+    assert abs(steady[0.008][0]) < 1e-3 * abs(error)
