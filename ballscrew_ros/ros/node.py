@@ -476,6 +476,8 @@ class FeedAxisNode(Node):
         at the highest thread_priority of theirs."""
         pacer = Pacer(nodes, max(node.thread_priority for node in nodes))
         for node in nodes:
+            # the watchdog counts a stall from here until the first period beats
+            node._beat = time.monotonic()
             node._pacer = pacer
         refused = pacer.start()
         for node in nodes:
@@ -539,7 +541,8 @@ class FeedAxisNode(Node):
             self.get_logger().error(text)
         msg = convert.diagnostics_msg(self.now_ns(), f"{self.get_fully_qualified_name()}: feed "
                                       "axis", ERROR, text,
-                                      {"model_time_s": f"{self.driver.model_time:.6f}"})
+                                      {"model_time_s": f"{self.driver.model_time:.6f}"},
+                                      self.hardware_id)
         self._publish_one(self.publishers_by_role["diagnostics"], msg)
         if self.failure and self._failure_reports == FAILURE_REPORTS:
             for callback in self._on_fatal:
