@@ -28,7 +28,7 @@ from ballscrew_ros.file_input import MAX_LINE_BYTES, MAX_TABLE_BYTES, open_regul
 #: standard gravity [m/s²] (the factor from g)
 G0 = 9.80665
 #: source unit → factor to SI
-UNIT_SCALE = {"g": G0, "m/s2": 1.0, "N": 1.0}
+UNIT_SCALE = {"g": G0, "m/s2": 1.0, "N": 1.0, "N m": 1.0, "A": 1.0}
 #: names taken as the time column of a table, when no time column is named
 TIME_NAMES = ("t", "time", "time_s", "timestamp", "seconds")
 #: files of the offline simulator's output folder, in the order they are tried

@@ -6,7 +6,7 @@ a bag (topics). Units are converted here, at the edge, to SI."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +37,9 @@ class RunChannels:
     rate: float | None = None             # [Hz], a table without a time column
     axis: str = "z"                       # axis of a bag's acceleration and force vectors
     cutoff_hz: float = motion.DEFAULT_CUTOFF_HZ
+    motor: str | None = None              # measured motor torque or current (optional)
+    motor_units: str = "N m"              # N m | A (a current: torque = K_t · current)
+    motor_joint: str = "feed_axis_motor_joint"   # a bag's JointState: whose effort
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,8 @@ class MeasuredRun:
     motion_from: str                  # "position" or "velocity" and the channel
     accel: Signal                     # [m/s²]
     force: Signal | None              # [N]
+    #: the motor torque [N m] or current [A] (source_units says which), if measured
+    motor: Signal | None = None
 
     @property
     def start(self) -> float:
@@ -56,6 +61,10 @@ class MeasuredRun:
     @property
     def end(self) -> float:
         return float(self.motion.t[-1])
+
+
+#: units of a measured motor channel: a torque, or a current (the twin multiplies by K_t)
+MOTOR_UNITS = ("N m", "A")
 
 
 def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
@@ -88,12 +97,35 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
         force = (loaders.load_signal(path, channels.force, rate=channels.rate, units="N",
                                      time_column=channels.time_column)
                  if channels.force else None)
+    motor = _motor_signal(path, bag, channels) if channels.motor else None
     build = motion.from_position if what == "position" else motion.from_velocity
     feed = build(raw.times, raw.values * scale, channels.cutoff_hz)
     feed = _common_span(feed, [("acceleration", accel)]
-                        + ([("force", force)] if force is not None else []), path.name)
+                        + ([("force", force)] if force is not None else [])
+                        + ([("motor", motor)] if motor is not None else []), path.name)
     return MeasuredRun(source=path.name, motion=feed, motion_from=f"{what} {raw.name!r}",
-                       accel=accel, force=force)
+                       accel=accel, force=force, motor=motor)
+
+
+def _motor_signal(path: Path, bag: bool, channels: RunChannels) -> Signal:
+    """The measured motor torque or current: a table's column, or a bag's JointState effort of
+    the motor joint (the feed_axis node's joint_states carries it in servo mode)."""
+    if channels.motor_units not in MOTOR_UNITS:
+        raise LoadError(f"motor units {channels.motor_units!r}: expected one of "
+                        f"{', '.join(MOTOR_UNITS)}")
+    if not bag:
+        return loaders.load_signal(path, channels.motor, rate=channels.rate,
+                                   units=channels.motor_units, time_column=channels.time_column)
+    joint = channels.motor_joint
+
+    def effort(m: Any) -> float:
+        names = list(m.name)
+        if joint not in names:
+            raise IndexError(joint)   # named by _bag_signal's message
+        return m.effort[names.index(joint)]
+    sig = _bag_signal(path, channels.motor, "sensor_msgs/msg/JointState", effort,
+                      f"an effort of {joint}")
+    return replace(sig, source_units=channels.motor_units)
 
 
 def _unit(table: dict[str, float], units: str, what: str) -> float:

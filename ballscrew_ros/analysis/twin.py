@@ -46,6 +46,12 @@ from ballscrew_ros.analysis.identify import FittedValue, FrfFit
 from ballscrew_ros.analysis.measured_run import MeasuredRun
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Comparison
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
+from ballscrew_ros.analysis.motor_channel import (
+    MotorComparison,
+    check_servo,
+    compare_motor,
+    motor_entry,
+)
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
 from ballscrew_ros.axis.cascade import CascadeSettings
@@ -197,6 +203,8 @@ class TwinResult:
     fitted: list[FittedValue]
     static: StaticFit | None
     params: ModelParams
+    #: the measured motor torque against the drive's (a motor channel given; servo mode)
+    motor: MotorComparison | None = None
 
 
 def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSettings
@@ -300,6 +308,8 @@ def fitted_tree(result: TwinResult) -> dict[str, dict[str, float]]:
 def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> TwinResult:
     """Fit the static test (when given), identify from the run (when asked), simulate with the
     resulting parameters, and compare."""
+    if run.motor is not None:
+        check_servo(params)
     static = None
     if settings.static_test is not None:
         params, static = static_first(params, settings.static_test)
@@ -318,8 +328,10 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
             ("simulated", sim.accel, "a_feed+a_z_w", "twin", "m/s2", rate))]
     comparison = metrics.compare_channels(channels[0], channels[1], opts, settings.max_lag)
     lag = comparison.alignment.lag_samples
-    segments = [_segment(seg, channels, sim.t, lag, params, opts)
-                for seg in constant_feed_segments(run.motion)]
+    feeds = constant_feed_segments(run.motion)
+    segments = [_segment(seg, channels, sim.t, lag, params, opts) for seg in feeds]
+    motor = (compare_motor(run.motor, params, sim.t, sim.samples.motor_torque, feeds)
+             if run.motor is not None else None)
     force_m = None
     frf_m = frf_s = None
     if run.force is not None:
@@ -337,7 +349,7 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
                       comparison=comparison, segments=segments, frf_measured=frf_m,
                       frf_simulated=frf_s, orders_measured=om, orders_simulated=os_,
                       predicted_order=predicted, measured_force=force_m, fit=frf_fit,
-                      fitted=fitted, static=static, params=params)
+                      fitted=fitted, static=static, params=params, motor=motor)
 
 
 def _segment(seg: Segment, channels: list[ChannelAnalysis], t: np.ndarray, lag: int,
@@ -414,6 +426,7 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
         "fit_band_hz": list(result.fit.band) if result.fit else None,
         "fit_rms_log_residual": result.fit.rms_log_residual if result.fit else None,
         "static_fit": _static_entry(result.static, settings.static_test),
+        "motor_torque": motor_entry(result.motor) if result.motor is not None else None,
     }
 
 

@@ -56,6 +56,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force-col", "--force-topic", dest="force", metavar="NAME",
                    help="axial force on the table [N]: a column, or a "
                         "geometry_msgs/WrenchStamped topic (optional)")
+    p.add_argument("--torque-col", "--torque-topic", dest="motor", metavar="NAME",
+                   help="measured motor torque or current to compare with the servo drive's "
+                        "(needs --set drive.model=servo): a column, or a sensor_msgs/JointState "
+                        "topic (the effort of --motor-joint)")
+    p.add_argument("--torque-units", choices=measured_run.MOTOR_UNITS, default="N m",
+                   help="units of the motor channel: N m, or A for a current (torque = "
+                        "drive.torque_constant × current)")
+    p.add_argument("--motor-joint", default="feed_axis_motor_joint", metavar="NAME",
+                   help="the joint whose effort a JointState motor topic gives "
+                        "(default feed_axis_motor_joint)")
     p.add_argument("--accel-col", "--accel-topic", dest="accel", required=True, metavar="NAME",
                    help="worktable acceleration along the axis: a column, or a sensor_msgs/Imu "
                         "topic")
@@ -115,7 +125,8 @@ def run(args: argparse.Namespace) -> int:
         accel=args.accel, position=args.position_channel,
         velocity=args.velocity, force=args.force, accel_units=args.units,
         position_units=args.position_units, velocity_units=args.velocity_units,
-        time_column=args.time_col, rate=args.rate, axis=args.axis, cutoff_hz=args.motion_cutoff)
+        time_column=args.time_col, rate=args.rate, axis=args.axis, cutoff_hz=args.motion_cutoff,
+        motor=args.motor, motor_units=args.torque_units, motor_joint=args.motor_joint)
     settings = twin.TwinSettings(
         position=args.position, rate=args.output_rate, backend=args.backend,
         max_lag=args.max_lag,
@@ -161,6 +172,14 @@ def _summary(entry: dict, out: Path) -> None:
     for key, v in {k: v for k, v in (entry["static_fit"] or {}).items()
                    if isinstance(v, dict)}.items():
         print(f"static test: {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
+    motor = entry["motor_torque"]
+    if motor is not None:
+        print(f"motor torque: measured mean {motor['measured_mean']:.4g}, simulated "
+              f"{motor['simulated_mean']:.4g} N·m, RMS difference {motor['rms_difference']:.4g}"
+              " N·m")
+        for s in motor["segments"]:
+            print(f"  at {s['feed_mm_min']:+.0f} mm/min: measured {s['measured_mean']:.4g}, "
+                  f"simulated {s['simulated_mean']:.4g} N·m")
     for key, v in (entry["fit"] or {}).items():
         print(f"fit {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
     print(f"report: {out / 'report.md'}")

@@ -421,3 +421,50 @@ def test_servo_settings_reach_the_twins_drive(tmp_path: Path,
     assert torque > 0.3                                        # N·m: friction at 3 m/min
     assert error == pytest.approx(torque / 2.5, rel=1e-3)
     assert abs(steady[0.008][0]) < 1e-3 * abs(error)
+
+
+@pytest.mark.slow
+def test_measured_motor_torque_compared_with_the_drive(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """Issue 20 item 4: a motor torque (or current, × K_t) channel against the twin's servo
+    drive. The "measured" run is the servo model's own (3 m/min from rest): the twin gives the
+    segment's mean torque back within 2 %; with drive.friction_coulomb 0.1 → 0.5 N·m its
+    simulated mean rises by the 0.4 N·m the Coulomb term adds at a steady feed. Kinematic: a
+    clear refusal."""
+    from ballscrew_ros.node_settings import default_cascade
+    from ballscrew_ros.simulate import run_scenario
+
+    params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo"})
+    s = run_scenario(Scenario(params=params, feed_velocity=feed_from_mm_min(3000.0),
+                              duration=0.6, output_period=5e-4,
+                              cascade=default_cascade({"servo.cycle": 5e-4}))).samples
+    k_t = params.drive.torque_constant
+    acc = s.feed_acceleration + s.a[:, 2] + 0.01 * np.random.default_rng(5).normal(size=len(s))
+    log = tmp_path / "log.csv"
+    np.savetxt(log, np.column_stack([s.t, 1e3 * (s.nut_position + s.q[:, 2] - 0.5
+                                                 * params.geometry.screw_length),
+                                     acc, s.motor_torque, s.motor_torque / k_t]),
+               delimiter=",", header="time,pos_mm,acc,torque_nm,current_a", comments="",
+               fmt="%.12g")
+    base = ["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
+            "--accel-col", "acc", "--dt", "1e-4", "--output-rate", "2000"]
+    servo = ["--set", "drive.model=servo", "--set", "servo.cycle=5e-4"]
+    assert main([*base, "--torque-col", "torque_nm", "--out", str(tmp_path / "kin")]) == 2
+    assert "drive.model=servo" in capsys.readouterr().err
+    means = {}
+    for name, extra in (("torque", ["--torque-col", "torque_nm"]),
+                        ("current", ["--torque-col", "current_a", "--torque-units", "A"]),
+                        ("coulomb", ["--torque-col", "torque_nm", "--set",
+                                     "drive.friction_coulomb=0.5"])):
+        out = tmp_path / name
+        assert main([*base, *servo, *extra, "--out", str(out)]) == 0
+        motor = json.loads((out / "twin.json").read_text())["motor_torque"]
+        (seg,) = [x for x in motor["segments"] if x["feed_mm_min"] > 2900]
+        means[name] = (seg["measured_mean"], seg["simulated_mean"])
+    measured, simulated = means["torque"]
+    assert measured > 0.5                                     # N·m: friction at 3 m/min
+    assert simulated == pytest.approx(measured, rel=0.02)
+    assert means["current"][0] == pytest.approx(measured, rel=1e-9)
+    assert means["coulomb"][0] == pytest.approx(measured, rel=1e-9)
+    assert means["coulomb"][1] - simulated == pytest.approx(0.4, rel=0.05)
+    assert "motor torque: measured mean" in capsys.readouterr().out
