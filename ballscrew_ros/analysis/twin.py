@@ -46,9 +46,16 @@ from ballscrew_ros.analysis.identify import FittedValue, FrfFit
 from ballscrew_ros.analysis.measured_run import MeasuredRun
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Comparison
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
+from ballscrew_ros.analysis.motor_channel import (
+    MotorComparison,
+    check_servo,
+    compare_motor,
+    motor_entry,
+)
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
-from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.axis.cascade import CascadeSettings
+from ballscrew_ros.node_settings import drive_period, node_defaults
 from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
@@ -75,6 +82,8 @@ class TwinSettings:
     order_resolution: float | None = None  # [orders]; None: ORDER_BINS_PER_RECORD over the run
     fit: tuple[str, ...] = ()           # parameter keys
     static_test: LoadTest | None = None  # fitted first: stiffness scale and preload
+    #: the drive's cascade servo in drive.model = servo (None: the node's servo.*)
+    cascade: CascadeSettings | None = None
 
 
 @dataclass(frozen=True)
@@ -90,7 +99,8 @@ class SimulatedRun:
 
 
 def output_period(dt: float, rate: float) -> float:
-    """The largest whole multiple of dt not longer than 1/rate (at least dt)."""
+    """The largest whole multiple of dt (a Newmark step or a drive cycle) not longer than
+    1/rate (at least dt)."""
     return dt * max(1, int(math.floor(1.0 / (rate * dt) + 1e-9)))
 
 
@@ -98,7 +108,8 @@ def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> S
     """Session driven offline: each output period the feed velocity target is the measured
     velocity at the period's end (the servo then holds exactly that acceleration) and the axial
     force is the measured one at the period's middle."""
-    period = output_period(params.integrator.dt, settings.rate or run.accel.rate)
+    # whole drive cycles in servo mode (every output period holds them whole)
+    period = output_period(drive_period(params, settings.cascade), settings.rate or run.accel.rate)
     mo = run.motion
     n = int(math.floor((mo.t[-1] - mo.t[0]) / period + 1e-9))
     if n < 16:
@@ -129,7 +140,7 @@ def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> S
             f"travel limits ({limits.travel_min / length:.3f}–{limits.travel_max / length:.3f});"
             " give --position")
     session = Session(params, position=start, output_period=period, limits=limits,
-                      backend=settings.backend,
+                      backend=settings.backend, cascade=settings.cascade,
                       command=AxisCommand(feed_velocity=float(velocity[0]),
                                           force=(0.0, 0.0, float(force[0]))))
     rows = []
@@ -194,6 +205,8 @@ class TwinResult:
     fitted: list[FittedValue]
     static: StaticFit | None
     params: ModelParams
+    #: the measured motor torque against the drive's (a motor channel given; servo mode)
+    motor: MotorComparison | None = None
 
 
 def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSettings
@@ -297,6 +310,8 @@ def fitted_tree(result: TwinResult) -> dict[str, dict[str, float]]:
 def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> TwinResult:
     """Fit the static test (when given), identify from the run (when asked), simulate with the
     resulting parameters, and compare."""
+    if run.motor is not None:
+        check_servo(params)
     static = None
     if settings.static_test is not None:
         params, static = static_first(params, settings.static_test)
@@ -315,8 +330,10 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
             ("simulated", sim.accel, "a_feed+a_z_w", "twin", "m/s2", rate))]
     comparison = metrics.compare_channels(channels[0], channels[1], opts, settings.max_lag)
     lag = comparison.alignment.lag_samples
-    segments = [_segment(seg, channels, sim.t, lag, params, opts)
-                for seg in constant_feed_segments(run.motion)]
+    feeds = constant_feed_segments(run.motion)
+    segments = [_segment(seg, channels, sim.t, lag, params, opts) for seg in feeds]
+    motor = (compare_motor(run.motor, params, sim.t, sim.samples.motor_torque, feeds)
+             if run.motor is not None else None)
     force_m = None
     frf_m = frf_s = None
     if run.force is not None:
@@ -334,7 +351,7 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
                       comparison=comparison, segments=segments, frf_measured=frf_m,
                       frf_simulated=frf_s, orders_measured=om, orders_simulated=os_,
                       predicted_order=predicted, measured_force=force_m, fit=frf_fit,
-                      fitted=fitted, static=static, params=params)
+                      fitted=fitted, static=static, params=params, motor=motor)
 
 
 def _segment(seg: Segment, channels: list[ChannelAnalysis], t: np.ndarray, lag: int,
@@ -411,6 +428,7 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
         "fit_band_hz": list(result.fit.band) if result.fit else None,
         "fit_rms_log_residual": result.fit.rms_log_residual if result.fit else None,
         "static_fit": _static_entry(result.static, settings.static_test),
+        "motor_torque": motor_entry(result.motor) if result.motor is not None else None,
     }
 
 

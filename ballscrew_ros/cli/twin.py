@@ -27,7 +27,8 @@ from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.metrics import AnalysisOptions
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.entry import prepare_process
-from ballscrew_ros.params import ParameterError, load_params
+from ballscrew_ros.node_settings import cascade_overrides
+from ballscrew_ros.params import ParameterError, load_params, parse_overrides
 from ballscrew_ros.solvers.backend import BACKENDS
 from ballscrew_ros.solvers.errors import ConvergenceError
 
@@ -59,6 +60,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force-col", "--force-topic", dest="force", metavar="NAME",
                    help="axial force on the table [N]: a column, or a "
                         "geometry_msgs/WrenchStamped topic (optional)")
+    p.add_argument("--torque-col", "--torque-topic", dest="motor", metavar="NAME",
+                   help="measured motor torque or current to compare with the servo drive's "
+                        "(needs --set drive.model=servo): a column, or a sensor_msgs/JointState "
+                        "topic (the effort of --motor-joint)")
+    p.add_argument("--torque-units", choices=measured_run.MOTOR_UNITS, default="N m",
+                   help="units of the motor channel: N m, or A for a current (torque = "
+                        "drive.torque_constant × current)")
+    p.add_argument("--motor-joint", default="feed_axis_motor_joint", metavar="NAME",
+                   help="the joint whose effort a JointState motor topic gives "
+                        "(default feed_axis_motor_joint)")
     p.add_argument("--accel-col", "--accel-topic", dest="accel", required=True, metavar="NAME",
                    help="worktable acceleration along the axis: a column, or a sensor_msgs/Imu "
                         "topic")
@@ -72,6 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="nut position ξ where the log's position is zero (default %(default)s)")
     p.add_argument("--params", metavar="FILE", help="model parameter YAML to start from")
     p.add_argument("--dt", type=float, metavar="S", help="integrator step (default: the params')")
+    p.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE",
+                   help="override a model parameter, or a cascade servo setting servo.* with "
+                        "--set drive.model=servo (repeatable), as ballscrew-program run")
     p.add_argument("--output-rate", type=float, metavar="HZ",
                    help="rate of the simulated run and of the analysis (default: the "
                         "acceleration's, rounded to whole integrator steps)")
@@ -105,15 +119,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    overrides = {"integrator.dt": args.dt} if args.dt is not None else {}
-    params = load_params(args.params, overrides)
+    model_set, cascade = cascade_overrides(parse_overrides(args.set))
+    if args.dt is not None:
+        model_set["integrator.dt"] = args.dt
+    params = load_params(args.params, model_set)
     if not 0 < args.position < 1:
         raise AnalysisError(f"--position {args.position:g}: ξ must lie in (0, 1)")
     channels = measured_run.RunChannels(
         accel=args.accel, position=args.position_channel,
         velocity=args.velocity, force=args.force, accel_units=args.units,
         position_units=args.position_units, velocity_units=args.velocity_units,
-        time_column=args.time_col, rate=args.rate, axis=args.axis, cutoff_hz=args.motion_cutoff)
+        time_column=args.time_col, rate=args.rate, axis=args.axis, cutoff_hz=args.motion_cutoff,
+        motor=args.motor, motor_units=args.torque_units, motor_joint=args.motor_joint)
     settings = twin.TwinSettings(
         position=args.position, rate=args.output_rate, backend=args.backend,
         max_lag=args.max_lag,
@@ -125,7 +142,8 @@ def run(args: argparse.Namespace) -> int:
         order_resolution=args.order_resolution,
         fit=tuple(identify.parse_fit(args.fit)) if args.fit else (),
         static_test=static_fit.read_load_test(args.static_test, relative=args.static_relative)
-        if args.static_test else None)
+        if args.static_test else None,
+        cascade=cascade(params))
     run_data = measured_run.load_run(args.measured, channels)
     result = twin.run_twin(params, run_data, settings)
     out = Path(args.out)
@@ -158,6 +176,14 @@ def _summary(entry: dict, out: Path) -> None:
     for key, v in {k: v for k, v in (entry["static_fit"] or {}).items()
                    if isinstance(v, dict)}.items():
         print(f"static test: {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
+    motor = entry["motor_torque"]
+    if motor is not None:
+        print(f"motor torque: measured mean {motor['measured_mean']:.4g}, simulated "
+              f"{motor['simulated_mean']:.4g} N·m, RMS difference {motor['rms_difference']:.4g}"
+              " N·m")
+        for s in motor["segments"]:
+            print(f"  at {s['feed_mm_min']:+.0f} mm/min: measured {s['measured_mean']:.4g}, "
+                  f"simulated {s['simulated_mean']:.4g} N·m")
     for key, v in (entry["fit"] or {}).items():
         print(f"fit {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
     print(f"report: {out / 'report.md'}")
