@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.schema import build, field_types, flatten, param
 from ballscrew_ros.yaml_io import YamlInputError, load_yaml, read_yaml_file
 
@@ -26,7 +27,7 @@ DEFAULT_CONFIG = Path(__file__).resolve().parent / "config" / "ballscrew.yaml"
 TRAVEL_MARGIN = 0.01
 
 
-class ParameterError(ValueError):
+class ParameterError(BallscrewError, ValueError):
     """A parameter is unknown, of the wrong type, or out of its range."""
 
 

@@ -37,6 +37,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import node_cascade, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import cdr, convert
@@ -59,7 +60,7 @@ OUTPUT_ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact",
                 "following_error")
 
 
-class ReplayError(ValueError):
+class ReplayError(BallscrewError, ValueError):
     """The bag cannot be replayed; the text says why."""
 
 

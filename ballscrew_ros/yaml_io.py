@@ -32,6 +32,7 @@ from typing import Any
 
 import yaml
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.file_input import MAX_YAML_BYTES, read_regular
 
 MAX_DEPTH = 64  # nested mappings/sequences; the deepest file the package writes has 4
@@ -41,7 +42,7 @@ _OPEN = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
 _CLOSE = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
 
 
-class YamlInputError(ValueError):
+class YamlInputError(BallscrewError, ValueError):
     """A YAML text that is malformed, not UTF-8, nested too deeply, uses aliases or gives a
     key twice; or a file that is not a regular one or too large."""
 

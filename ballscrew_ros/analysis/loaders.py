@@ -23,6 +23,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.file_input import MAX_LINE_BYTES, MAX_TABLE_BYTES, open_regular
 
 #: standard gravity [m/s²] (the factor from g)
@@ -39,7 +40,7 @@ SIM_ACCEL = ("a_z_w", "feed_acceleration")
 UNIFORM_TOLERANCE = 1e-3
 
 
-class LoadError(ValueError):
+class LoadError(BallscrewError, ValueError):
     """A record cannot be read: missing file, unknown format or channel, bad values."""
 
 

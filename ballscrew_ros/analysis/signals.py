@@ -13,6 +13,7 @@ import scipy.signal
 import scipy.stats
 
 from ballscrew_ros.analysis.loaders import G0
+from ballscrew_ros.errors import BallscrewError
 
 #: how closely a resampling ratio is approximated by up/down integers
 RESAMPLE_MAX_DENOMINATOR = 50000
@@ -22,7 +23,7 @@ BANDPASS_ORDER = 4
 PEAK_SEPARATION_BINS = 5
 
 
-class AnalysisError(ValueError):
+class AnalysisError(BallscrewError, ValueError):
     """The data cannot give what was asked (too short, bad band, nothing to align)."""
 
 

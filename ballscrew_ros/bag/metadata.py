@@ -12,7 +12,7 @@ import yaml
 from ballscrew_ros.file_input import MAX_YAML_BYTES, read_regular
 from ballscrew_ros.yaml_io import YamlInputError, load_yaml, short_text
 
-from .errors import BagError
+from .errors import BagDiskFullError, BagError, BagNeedsRepairError, is_disk_full
 from .qos import offered_qos_yaml, parse_offered_qos
 from .types import MESSAGE_ENCODING, ROS_DISTRO
 
@@ -114,14 +114,15 @@ def write_metadata(bag_dir: Path, meta: BagMetadata) -> None:
             os.fsync(out.fileno())
         os.replace(tmp, path)
     except OSError as exc:
-        raise BagError(f"cannot write {path}: {exc.strerror or exc}") from None
+        kind = BagDiskFullError if is_disk_full(exc) else BagError
+        raise kind(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
 def read_metadata(bag_dir: Path) -> BagMetadata:
     """Parse metadata.yaml; BagError naming what is missing or malformed."""
     path = Path(bag_dir) / METADATA_FILE
     if not os.path.lexists(path):
-        raise BagError(f"{path} is missing (run `ballscrew-bag repair {bag_dir}`)")
+        raise BagNeedsRepairError(f"{path} is missing (run `ballscrew-bag repair {bag_dir}`)")
     text = read_regular(path, MAX_YAML_BYTES, "metadata.yaml", BagError)
     try:
         info = load_yaml(text, str(path))["rosbag2_bagfile_information"]
@@ -150,10 +151,11 @@ def read_metadata(bag_dir: Path) -> BagMetadata:
             ros_distro=str(info.get("ros_distro", "")),
         )
     except YamlInputError as exc:
-        raise BagError(f"{exc} (run `ballscrew-bag repair {bag_dir}`)") from None
+        raise BagNeedsRepairError(f"{exc} (run `ballscrew-bag repair {bag_dir}`)") from None
     except (TypeError, KeyError, ValueError, IndexError, AttributeError) as exc:
-        raise BagError(f"{path} is malformed ({type(exc).__name__}: {short_text(exc)}); "
-                       f"run `ballscrew-bag repair {bag_dir}`") from None
+        why = f"{type(exc).__name__}: {short_text(exc)}"
+        raise BagNeedsRepairError(f"{path} is malformed ({why}); "
+                                  f"run `ballscrew-bag repair {bag_dir}`") from None
 
 
 def _qos_text(value: object) -> str:

@@ -7,9 +7,10 @@
 - `require_topic_types(bag, {topic: type})`: BagError naming a missing or mistyped topic.
 
 `bag` is a bag directory or its .mcap file. A file that was not closed (kill -9, power loss) has
-no summary: BagError telling to run `ballscrew-bag repair`. Every chunk header is checked
-against the summary's index and every chunk's CRC as it is read, so a damaged chunk is a
-BagError naming the file, never altered or silently missing messages.
+no summary: BagNeedsRepairError telling to run `ballscrew-bag repair`. Every chunk header is
+checked against the summary's index and every chunk's CRC as it is read, so a damaged chunk is a
+BagCorruptError (BagCrcMismatchError for a CRC) naming the file, never altered or silently
+missing messages.
 """
 
 from __future__ import annotations
@@ -24,12 +25,20 @@ from typing import BinaryIO
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
 from mcap.reader import make_reader
+from mcap.stream_reader import CRCValidationError
 from mcap.summary import Summary
 from zstandard import ZstdError
 
 from ballscrew_ros.yaml_io import short_text
 
-from .errors import BagError
+from .errors import (
+    BagCorruptError,
+    BagCrcMismatchError,
+    BagError,
+    BagFormatError,
+    BagNeedsRepairError,
+    BagNotFoundError,
+)
 from .metadata import METADATA_FILE, BagMetadata, read_metadata
 from .types import MESSAGE_ENCODING
 
@@ -73,15 +82,16 @@ def find_mcap(bag: str | os.PathLike[str]) -> Path:
     if path.is_file():
         return path
     if not path.is_dir():
-        raise BagError(f"bag {path} does not exist")
+        raise BagNotFoundError(f"bag {path} does not exist")
     if (path / METADATA_FILE).exists():
         name = read_metadata(path).file_name
         if not (path / name).is_file():
-            raise BagError(f"bag {path}: metadata.yaml names {name!r}, which is missing")
+            raise BagNotFoundError(f"bag {path}: metadata.yaml names {name!r}, which is missing")
         return path / name
     files = sorted(path.glob("*.mcap"))
     if len(files) != 1:
-        raise BagError(f"bag {path} has {len(files)} .mcap files; expected exactly one")
+        kind = BagError if files else BagNotFoundError
+        raise kind(f"bag {path} has {len(files)} .mcap files; expected exactly one")
     return files[0]
 
 
@@ -99,10 +109,10 @@ def check_complete(mcap_path: Path) -> None:
     except OSError as exc:
         raise BagError(f"cannot read {mcap_path}: {exc.strerror or exc}") from None
     if head != MCAP_MAGIC:
-        raise BagError(f"{mcap_path} is not an MCAP file (bad magic)")
+        raise BagFormatError(f"{mcap_path} is not an MCAP file (bad magic)")
     if not tail or tail[-len(MCAP_MAGIC):] != MCAP_MAGIC or tail[0] != FOOTER_OPCODE:
-        raise BagError(f"{mcap_path} is cut off ({size} bytes, no summary: it was not closed); "
-                       f"run `ballscrew-bag repair {mcap_path.parent}`")
+        raise BagNeedsRepairError(f"{mcap_path} is cut off ({size} bytes, no summary: it was "
+                                  f"not closed); run `ballscrew-bag repair {mcap_path.parent}`")
 
 
 def read_summary(mcap_path: Path) -> Summary:
@@ -116,13 +126,14 @@ def read_summary(mcap_path: Path) -> Summary:
     except CORRUPTION_ERRORS as exc:
         raise _corrupt(mcap_path, exc) from None
     if header.profile != "ros2":
-        raise BagError(f"{mcap_path}: MCAP profile is {header.profile!r}, not 'ros2'")
+        raise BagFormatError(f"{mcap_path}: MCAP profile is {header.profile!r}, not 'ros2'")
     if summary is None or summary.statistics is None:
-        raise BagError(f"{mcap_path} has no summary statistics; run `ballscrew-bag repair`")
+        raise BagNeedsRepairError(f"{mcap_path} has no summary statistics; "
+                                  "run `ballscrew-bag repair`")
     for channel in summary.channels.values():
         if channel.message_encoding != MESSAGE_ENCODING:
-            raise BagError(f"{mcap_path}: topic {channel.topic!r} has message encoding "
-                           f"{channel.message_encoding!r}, not 'cdr'")
+            raise BagFormatError(f"{mcap_path}: topic {channel.topic!r} has message encoding "
+                                 f"{channel.message_encoding!r}, not 'cdr'")
     return summary
 
 
@@ -137,9 +148,9 @@ def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
     counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
     listed = {t.name: t.message_count for t in meta.topics if t.message_count}
     if stats.message_count != meta.message_count or counts != listed:
-        raise BagError(f"bag {path}: metadata.yaml ({meta.message_count} messages) disagrees "
-                       f"with {mcap_path.name} ({stats.message_count}); "
-                       f"run `ballscrew-bag repair {path}`")
+        raise BagNeedsRepairError(f"bag {path}: metadata.yaml ({meta.message_count} messages) "
+                                  f"disagrees with {mcap_path.name} ({stats.message_count}); "
+                                  f"run `ballscrew-bag repair {path}`")
     return BagInfo(
         path=path,
         mcap_path=mcap_path,
@@ -157,14 +168,14 @@ def bag_directory(bag: str | os.PathLike[str]) -> Path:
     if path.is_dir():
         return path
     if not path.exists():
-        raise BagError(f"{path} does not exist (expected a bag directory: the folder holding "
-                       "metadata.yaml and the .mcap file)")
+        raise BagNotFoundError(f"{path} does not exist (expected a bag directory: the folder "
+                               "holding metadata.yaml and the .mcap file)")
     if (path.parent / METADATA_FILE).is_file() and \
             read_metadata(path.parent).file_name == path.name:
         return path.parent
-    raise BagError(f"{path} is a file without a bag directory (no {METADATA_FILE} next to it "
-                   "names it); expected a bag directory, or run `ballscrew-bag repair "
-                   f"{path} -o OUT` to make one")
+    raise BagNeedsRepairError(f"{path} is a file without a bag directory (no {METADATA_FILE} "
+                              "next to it names it); expected a bag directory, or run "
+                              f"`ballscrew-bag repair {path} -o OUT` to make one")
 
 
 def topic_types(bag: str | os.PathLike[str]) -> dict[str, str]:
@@ -209,8 +220,9 @@ def verify(bag: str | os.PathLike[str]) -> None:
     expected = read_summary(mcap_path).statistics
     count = sum(1 for _ in read_messages(bag))
     if expected is not None and count != expected.message_count:
-        raise BagError(f"{mcap_path} is corrupt ({count} messages read, the summary says "
-                       f"{expected.message_count}); `ballscrew-bag repair` keeps what is intact")
+        raise BagCorruptError(f"{mcap_path} is corrupt ({count} messages read, the summary "
+                              f"says {expected.message_count}); `ballscrew-bag repair` keeps "
+                              "what is intact")
 
 
 def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None:
@@ -222,12 +234,13 @@ def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None
         fields = _CHUNK_HEAD.unpack(head) if len(head) == _CHUNK_HEAD.size else None
         if fields != (Opcode.CHUNK, index.chunk_length - 9, index.message_start_time,
                       index.message_end_time, index.uncompressed_size):
-            raise BagError(f"{mcap_path} is corrupt (the chunk at byte "
-                           f"{index.chunk_start_offset} does not match its index); "
-                           "`ballscrew-bag repair` keeps what is intact")
+            raise BagCorruptError(f"{mcap_path} is corrupt (the chunk at byte "
+                                  f"{index.chunk_start_offset} does not match its index); "
+                                  "`ballscrew-bag repair` keeps what is intact")
 
 
-def _corrupt(mcap_path: Path, exc: BaseException) -> BagError:
-    """The BagError for damaged bytes in a bag file."""
-    return BagError(f"{mcap_path} is corrupt ({type(exc).__name__}: {short_text(exc)}); "
-                    "`ballscrew-bag repair` keeps what is intact")
+def _corrupt(mcap_path: Path, exc: BaseException) -> BagCorruptError:
+    """The error for damaged bytes in a bag file: a CRC mismatch when mcap's check caught it."""
+    kind = BagCrcMismatchError if isinstance(exc, CRCValidationError) else BagCorruptError
+    return kind(f"{mcap_path} is corrupt ({type(exc).__name__}: {short_text(exc)}); "
+                "`ballscrew-bag repair` keeps what is intact")

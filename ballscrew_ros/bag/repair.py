@@ -40,7 +40,13 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 
-from .errors import BagError
+from .errors import (
+    BagError,
+    BagExistsError,
+    BagFormatError,
+    BagLockedError,
+    BagUnrecoverableError,
+)
 from .metadata import METADATA_FILE, read_metadata
 from .qos import DEFAULT_QOS, TopicQos, parse_offered_qos
 from .reader import MCAP_MAGIC, find_mcap
@@ -129,7 +135,7 @@ class _Scan:
             with open(self.path, "rb") as f:
                 self.file_bytes = os.fstat(f.fileno()).st_size
                 if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-                    raise BagError(f"{self.path} is not an MCAP file (bad magic)")
+                    raise BagFormatError(f"{self.path} is not an MCAP file (bad magic)")
                 self.good_bytes = len(MCAP_MAGIC)
                 if self.file_bytes == len(MCAP_MAGIC):
                     return
@@ -238,7 +244,8 @@ def repair(bag: str | os.PathLike[str],
            output: str | os.PathLike[str] | None = None) -> RepairReport:
     """Rebuild `bag` (a directory, or an .mcap file with `output`) into `output` or in place.
 
-    BagError, with nothing written and the source untouched, when not one message survives.
+    BagUnrecoverableError, with nothing written and the source untouched, when not one message
+    survives.
     """
     source = Path(bag)
     if output is None and not source.is_dir():
@@ -250,7 +257,7 @@ def repair(bag: str | os.PathLike[str],
 
 @contextlib.contextmanager
 def _writer_gone(mcap_path: Path) -> Iterator[None]:
-    """Hold the file's advisory lock for the repair; BagError when its writer still holds it
+    """Hold the file's advisory lock for the repair; BagLockedError when its writer holds it
     (the recording is in progress)."""
     try:
         fd = os.open(mcap_path, os.O_RDONLY)
@@ -260,9 +267,9 @@ def _writer_gone(mcap_path: Path) -> Iterator[None]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise BagError(f"{mcap_path} is still being recorded (its writer holds the file's "
-                           "lock); stop the recording first: a finished recording needs no "
-                           "repair") from None
+            raise BagLockedError(f"{mcap_path} is still being recorded (its writer holds the "
+                                 "file's lock); stop the recording first: a finished recording "
+                                 "needs no repair") from None
         except OSError:
             pass     # a file system without flock (some network mounts): nothing to check
         yield
@@ -284,7 +291,8 @@ def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
                             tuple(scan.damaged), expected)
     backup = mcap_path.with_name(mcap_path.name + ".orig")
     if os.path.lexists(backup):
-        raise BagError(f"{backup} exists from an earlier repair; remove it or repair with -o OUT")
+        raise BagExistsError(f"{backup} exists from an earlier repair; remove it or repair "
+                             "with -o OUT")
     staging = source / ".repair"
     shutil.rmtree(staging, ignore_errors=True)  # left by an interrupted repair of ours
     count, topics = _rewrite(scan.records(), known, staging, file_name=mcap_path.name)
@@ -299,15 +307,16 @@ def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
 
 def _refuse_empty(count: int, mcap_path: Path, scan: _Scan, expected: int | None,
                   written: Path) -> None:
-    """BagError (and the new bag removed) when the repair kept no message."""
+    """BagUnrecoverableError (and the new bag removed) when the repair kept no message."""
     if count:
         return
     shutil.rmtree(written, ignore_errors=True)  # made by this repair: BagWriter refuses old paths
     damaged = sum(end - start for start, end in scan.damaged)
     lost = scan.tail_bytes + damaged
     of = f" of the {expected} recorded" if expected else ""
-    raise BagError(f"{mcap_path}: no message{of} could be recovered ({lost} of "
-                   f"{scan.file_bytes} bytes are damaged or cut off); nothing was written")
+    raise BagUnrecoverableError(f"{mcap_path}: no message{of} could be recovered ({lost} of "
+                                f"{scan.file_bytes} bytes are damaged or cut off); nothing was "
+                                "written")
 
 
 def _recorded_count(bag_dir: Path) -> int | None:

@@ -44,8 +44,9 @@ Threading: every public method takes one lock, so the writer may be used from an
 
 Errors: after a failed write (disk full, I/O error) the file is cut back to the end of the last
 complete chunk, so everything flushed before stays readable after `repair`; the writer is then
-failed: `write()` raises the same BagError at once, `close()` writes nothing more and raises it
-only if it was not raised before. A failure in the flusher thread is raised by the next call.
+failed: `write()` raises the same BagWriteError (BagWriteDiskFullError for a full disk) at once,
+`close()` writes nothing more and raises it only if it was not raised before. A failure in the
+flusher thread is raised by the next call. The error types are in errors.py.
 
 Memory: a recording holds, besides the open chunk, only what the summary at close needs: one
 encoded chunk index record per chunk (147 B with 7 channels; `PackedChunkIndexes` replaces the
@@ -64,7 +65,6 @@ and summary offsets. 80k msg/s is over ten times what the node writes (a few top
 
 from __future__ import annotations
 
-import errno
 import fcntl
 import operator
 import os
@@ -80,7 +80,14 @@ from mcap.writer import CompressionType, Writer
 
 from .. import __version__
 from ..entry import release_free_memory
-from .errors import BagError
+from .errors import (
+    BagDiskFullError,
+    BagError,
+    BagExistsError,
+    BagWriteDiskFullError,
+    BagWriteError,
+    is_disk_full,
+)
 from .metadata import BagMetadata, TopicRecord, serialized_metadata, write_metadata
 from .qos import DEFAULT_QOS, TopicQos, offered_qos_yaml
 from .types import MESSAGE_ENCODING, SCHEMA_ENCODING, MessageType, message_type
@@ -95,9 +102,9 @@ MESSAGE_RECORD_OVERHEAD = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + 2
 
 
 def refuse_existing(path: str | os.PathLike[str]) -> None:
-    """BagError if something is at `path` already: a bag is never overwritten."""
+    """BagExistsError if something is at `path` already: a bag is never overwritten."""
     if os.path.lexists(path):
-        raise BagError(f"bag {path} already exists; refusing to overwrite it")
+        raise BagExistsError(f"bag {path} already exists; refusing to overwrite it")
 
 
 def mcap_file_name(bag_dir: Path) -> str:
@@ -204,8 +211,8 @@ class BagWriter:
                 free = shutil.disk_usage(self.path).free
                 if free < MIN_FREE_BYTES:
                     shutil.rmtree(self.path, ignore_errors=True)
-                    raise BagError(f"cannot create bag {self.path}: disk full "
-                                   f"({free} bytes free in {parent})")
+                    raise BagDiskFullError(f"cannot create bag {self.path}: disk full "
+                                           f"({free} bytes free in {parent})")
                 self._file = _File(self.mcap_path)
                 self._mcap = Writer(self._file, chunk_size=self.chunk_size,
                                     compression=CompressionType.ZSTD)
@@ -220,7 +227,8 @@ class BagWriter:
                 self._abandon()
                 if created:  # nothing of value in it yet
                     shutil.rmtree(self.path, ignore_errors=True)
-                raise BagError(f"cannot create bag {self.path}: {_reason(exc)}") from None
+                kind = BagDiskFullError if is_disk_full(exc) else BagError
+                raise kind(f"cannot create bag {self.path}: {_reason(exc)}") from None
             self._synced_offset = self._file.offset
         self._flusher = threading.Thread(target=self._flush_loop, daemon=True,
                                          name=f"bag-flush {self.path.name}")
@@ -403,20 +411,21 @@ class BagWriter:
             raise self._fail(exc) from None
         write_metadata(self.path, meta)
 
-    def _fail(self, exc: OSError) -> BagError:
+    def _fail(self, exc: OSError) -> BagWriteError:
         """Record a write failure; cut the file back to its last complete chunk."""
-        self._failure = BagError(
+        kind = BagWriteDiskFullError if is_disk_full(exc) else BagWriteError
+        failure = kind(
             f"writing {self.mcap_path} failed: {_reason(exc)}; {self._count} messages recorded, "
             f"the file is kept up to its last complete chunk "
             f"(run `ballscrew-bag repair {self.path}`)")
-        self._failure_raised = True
+        self._failure, self._failure_raised = failure, True
         if self._file is not None:
             try:
                 self._file.truncate(self._synced_offset)
                 self._file.fsync()
             except OSError:
                 pass  # repair drops a partial tail anyway
-        return self._failure
+        return failure
 
     def _abandon(self) -> None:
         if self._file is not None:
@@ -463,7 +472,7 @@ class BagWriter:
 
 def _reason(exc: OSError) -> str:
     """The cause of a failed write in words (a full disk and a file size limit alike)."""
-    if exc.errno in (errno.ENOSPC, errno.EFBIG, errno.EDQUOT):
+    if is_disk_full(exc):
         return f"disk full ({exc.strerror})"
     return exc.strerror or str(exc)
 

@@ -28,6 +28,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.schema import check_number
 
 AXIS_LETTERS = "XYZABCUVW"
@@ -35,7 +36,7 @@ MM, INCH = 1e-3, 25.4e-3       # m per program unit
 RAPID, FEED, DWELL = "rapid", "feed", "dwell"
 
 
-class ProgramError(ValueError):
+class ProgramError(BallscrewError, ValueError):
     """A program that cannot run; the text names the line and the word."""
 
 

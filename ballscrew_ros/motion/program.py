@@ -26,6 +26,7 @@ import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 from ballscrew_ros.axis.cascade import CascadeSettings
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.model.build import Model
 from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Load, Program, ProgramError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
@@ -46,7 +47,7 @@ ENVELOPE_SPEED = 2.0
 ENVELOPE_TRAVEL = TRAVEL_MARGIN
 
 
-class EnvelopeError(RuntimeError):
+class EnvelopeError(BallscrewError, RuntimeError):
     """A run whose model left the physical envelope (travel, speed, contact): the text says
     where and when; what was computed after that point is no axis' motion."""
 

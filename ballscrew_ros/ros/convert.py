@@ -26,6 +26,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.session import Samples
 
 #: rows and columns of the worktable/contact array (row-major, data[row * 2 + column])
@@ -33,7 +34,7 @@ CONTACT_ROWS = ("loaded_balls", "axial_load_N", "mean_contact_angle_rad")
 CONTACT_COLUMNS = ("left", "right")
 
 
-class CommandRejected(ValueError):
+class CommandRejected(BallscrewError, ValueError):
     """A command message that is not applied; the text names the field and the reason."""
 
 

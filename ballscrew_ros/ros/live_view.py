@@ -20,11 +20,12 @@ import foxglove
 from foxglove import Channel, Context, Schema
 
 from ballscrew_ros.bag.types import MESSAGE_ENCODING, SCHEMA_ENCODING, message_type
+from ballscrew_ros.errors import BallscrewError
 
 SUBPROTOCOL = "foxglove.sdk.v1"   # what a client asks for in Sec-WebSocket-Protocol
 
 
-class LiveViewError(RuntimeError):
+class LiveViewError(BallscrewError, RuntimeError):
     """The server could not start (port taken, address not local to this machine...)."""
 
 

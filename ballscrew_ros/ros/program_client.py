@@ -42,6 +42,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.metadata import METADATA_FILE
 from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.motion.gcode import Load, Program, ProgramError, check_loads
 from ballscrew_ros.motion.program import (
     LOAD_LEAD,
@@ -70,7 +71,7 @@ STOPPED_SPEED = 1e-4
 HOLD_WAIT = 30.0
 
 
-class LiveError(RuntimeError):
+class LiveError(BallscrewError, RuntimeError):
     """The node is not there, not at program zero, or stopped answering."""
 
 

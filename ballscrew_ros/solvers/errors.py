@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from ballscrew_ros.errors import BallscrewError
 
-class ConvergenceError(RuntimeError):
+
+class ConvergenceError(BallscrewError, RuntimeError):
     """Newton did not converge; the message names the time and the state."""

@@ -23,12 +23,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.params import to_dict
 from ballscrew_ros.study.spec import Study
 from ballscrew_ros.study.tasks import RESULT_TYPES, Result, Task, run_task, study_tasks, task_key
 
 
-class StudyRunError(RuntimeError):
+class StudyRunError(BallscrewError, RuntimeError):
     """Some tasks failed; the others are cached, so a rerun resumes."""
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.operating_point import EXCITATION_KEYS, FEED_KEYS, axial_load, checked_feed
 from ballscrew_ros.params import ModelParams, ParameterError, load_params, read_yaml
 from ballscrew_ros.schema import check_choice, check_number, flatten
@@ -42,7 +43,7 @@ STUDY_GROUPS = ("axis", "load", "sweep")
 CASE_SWEEP_KEYS = ("start", "stop", "step")
 
 
-class StudyError(ValueError):
+class StudyError(BallscrewError, ValueError):
     """A study file is missing, malformed, or has a key that is unknown or out of range."""
 
 

@@ -46,7 +46,7 @@ WRITER_CHILD = textwrap.dedent("""
     try:
         bag = BagWriter(path, flush_period=FLUSH_PERIOD_S, custom_data={"mode": mode}).open()
     except BagError as exc:
-        print(json.dumps({"open_error": str(exc)}), flush=True)
+        print(json.dumps({"open_error": str(exc), "kind": type(exc).__name__}), flush=True)
         sys.exit(3)
     bag.add_topic("/axis/state", "std_msgs/msg/Float64MultiArray")
     print("open", flush=True)
@@ -56,7 +56,8 @@ WRITER_CHILD = textwrap.dedent("""
         try:
             bag.write("/axis/state", data, time.time_ns())
         except BagError as exc:
-            print(json.dumps({"error": str(exc), "accepted": i}), flush=True)
+            print(json.dumps({"error": str(exc), "kind": type(exc).__name__, "accepted": i}),
+                  flush=True)
             bag.close()  # must not raise the reported failure again
             sys.exit(0)
         i += 1
@@ -148,6 +149,7 @@ def test_full_disk_keeps_what_was_written(tmp_path: Path) -> None:
     assert lines[0] == "open", err
     report = json.loads(lines[1])
     assert "disk full" in report["error"] and "ballscrew-bag repair" in report["error"]
+    assert report["kind"] == "BagWriteDiskFullError"   # told apart by type, not by the text
     assert "Traceback" not in err
     mcap = bag / "full_0.mcap"
     found = salvage(mcap)
@@ -164,6 +166,7 @@ def test_full_disk_at_open_is_an_error_at_once(tmp_path: Path) -> None:
     assert child.returncode == 3
     assert "cannot create bag" in json.loads(out)["open_error"]
     assert "disk full" in json.loads(out)["open_error"]
+    assert json.loads(out)["kind"] == "BagDiskFullError"
     assert not (tmp_path / "tiny").exists()
 
 
