@@ -171,7 +171,7 @@ TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: 
               list: "a list of numbers [x, y, z]"}
 
 
-def check_parameter(name: str, value: Any, error: type[ValueError] = ValueError) -> Any:
+def check_parameter(name: str, value: Any, error: type[ValueError] = ParameterError) -> Any:
     """``value`` of the parameter ``name`` checked against its description (type, range,
     choices) with the schema's checker; ``error`` names the parameter, value and range."""
     p = NODE_PARAMETERS[name]
@@ -293,10 +293,10 @@ def default_cascade(overrides: Mapping[str, Any] | None = None) -> CascadeSettin
     for dotted, value in (overrides or {}).items():
         name = dotted.removeprefix("servo.")
         if name not in CASCADE_KEYS:
-            raise ValueError(f"{dotted}: not a cascade servo setting (known: "
-                             f"{', '.join('servo.' + k for k in CASCADE_KEYS)})")
+            raise ParameterError(f"{dotted}: not a cascade servo setting (known: "
+                                 f"{', '.join('servo.' + k for k in CASCADE_KEYS)})")
         p = NODE_PARAMETERS[f"servo.{name}"]
-        values[name] = check_value(f"servo.{name}", p.kind, p.spec, value, ValueError,
+        values[name] = check_value(f"servo.{name}", p.kind, p.spec, value, ParameterError,
                                    parse_text=True)
     return CascadeSettings(**values)
 

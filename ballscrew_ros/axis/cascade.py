@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ballscrew_ros.params import ParameterError
+
 #: the two position feedbacks: semi-closed (motor encoder) or full-closed (linear scale)
 FEEDBACKS = ("motor_encoder", "linear_scale")
 
@@ -33,21 +35,22 @@ class CascadeSettings:
     cycle: float
 
     def check(self) -> None:
-        """ValueError naming a setting out of range."""
+        """ParameterError naming a setting out of range."""
         for name in ("kv", "velocity_gain", "current_loop_bandwidth", "cycle"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"servo.{name} = {value!r} must be a finite number > 0")
+                raise ParameterError(f"servo.{name} = {value!r} must be a finite number > 0")
         if not (math.isfinite(self.velocity_integral_time) and self.velocity_integral_time >= 0):
-            raise ValueError(f"servo.velocity_integral_time = {self.velocity_integral_time!r} "
-                             "must be ≥ 0 (0 = no integral action)")
+            raise ParameterError(f"servo.velocity_integral_time = "
+                                 f"{self.velocity_integral_time!r} must be ≥ 0 "
+                                 "(0 = no integral action)")
         for name in ("velocity_feedforward", "acceleration_feedforward"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-                raise ValueError(f"servo.{name} = {value!r} must be in [0, 1]")
+                raise ParameterError(f"servo.{name} = {value!r} must be in [0, 1]")
         if self.feedback not in FEEDBACKS:
-            raise ValueError(f"servo.feedback = {self.feedback!r} is not one of "
-                             f"{', '.join(FEEDBACKS)}")
+            raise ParameterError(f"servo.feedback = {self.feedback!r} is not one of "
+                                 f"{', '.join(FEEDBACKS)}")
 
 
 @dataclass(frozen=True)

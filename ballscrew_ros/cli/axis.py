@@ -23,10 +23,10 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import NODE_CONFIG
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.ros.parameters import check_overrides
-from ballscrew_ros.solvers.errors import ConvergenceError
 
 
 def _executor(name: str):
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     opts, ros_args = ap.parse_known_args(argv)
     try:
         ros_args = check_overrides(ros_args)
-    except ValueError as exc:
+    except ParameterError as exc:
         print(f"feed_axis: {exc}", file=sys.stderr)
         return 2
     args = ["feed_axis", "--ros-args", "--params-file", str(NODE_CONFIG), "--", *ros_args]
@@ -88,8 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     with context:
         try:
             node = FeedAxisNode()
-        except (ValueError, ParameterError, ConvergenceError,
-                InvalidParameterValueException, InvalidParameterTypeException) as exc:
+        except (BallscrewError, InvalidParameterValueException,
+                InvalidParameterTypeException) as exc:
             print(f"feed_axis: {exc}", file=sys.stderr)
             return 2
         node.context.on_shutdown(stopping.event.set)

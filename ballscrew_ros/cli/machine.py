@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.params import ParameterError
 from ballscrew_ros.ros.machine import AXES, MACHINE_CONFIG, machine_axes
 
 
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         axes = machine_axes([a.strip() for a in args.axes.split(",") if a.strip()],
                             args.config_dir)
-    except ValueError as exc:
+    except ParameterError as exc:
         print(f"ballscrew-machine: {exc}", file=sys.stderr)
         return 2
     if not axes:

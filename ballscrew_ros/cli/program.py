@@ -24,12 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
 from ballscrew_ros.node_settings import cascade_overrides, node_defaults
 from ballscrew_ros.params import ParameterError, load_params, parse_overrides
-from ballscrew_ros.solvers.errors import ConvergenceError
 
 COLUMNS = (("block", "block", "{:d}", 1), ("line", "line", "{:d}", 1),
            ("target mm", "target_m", "{:.3f}", 1e3), ("duration s", "duration_s", "{:.3f}", 1),
@@ -159,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     except EnvelopeError as exc:
         print(f"ballscrew-program: error: {exc}", file=sys.stderr)
         return 3
-    except (ProgramError, ParameterError, ConvergenceError, ValueError) as exc:
+    except BallscrewError as exc:   # a program, parameter or model failure the message names
         print(f"ballscrew-program: error: {exc}", file=sys.stderr)
         return 2
 

@@ -21,7 +21,9 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import NODE_CONFIG
+from ballscrew_ros.params import ParameterError
 from ballscrew_ros.ros.environment import local_ros_env
 
 CONFIG = Path(__file__).resolve().parent.parent / "config"
@@ -46,15 +48,15 @@ class AxisSpec:
 
 
 def machine_axes(names: list[str], config_dir: Path = MACHINE_CONFIG) -> list[AxisSpec]:
-    """The axes ``names`` with their parameter files; ValueError names a missing one."""
+    """The axes ``names`` with their parameter files; ParameterError names a missing one."""
     axes = []
     for name in names:
         path = config_dir / f"{name}_axis.yaml"
         if not path.is_file():
-            raise ValueError(f"axis {name!r}: no parameter file {path}")
+            raise ParameterError(f"axis {name!r}: no parameter file {path}")
         axes.append(AxisSpec(name, path))
     if len({a.name for a in axes}) != len(axes):
-        raise ValueError(f"axes {names}: each axis once")
+        raise ParameterError(f"axes {names}: each axis once")
     return axes
 
 
@@ -105,10 +107,8 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
     )
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    from ballscrew_ros.params import ParameterError
     from ballscrew_ros.ros.environment import keep_discovery_local
     from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED, FeedAxisNode
-    from ballscrew_ros.solvers.errors import ConvergenceError
 
     keep_discovery_local()
     nodes: list[FeedAxisNode] = []
@@ -118,8 +118,8 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
                 try:
                     nodes.append(FeedAxisNode(cli_args=["--ros-args", "--params-file",
                                                         str(NODE_CONFIG), *a.ros_args(extra)]))
-                except (ValueError, ParameterError, ConvergenceError,
-                        InvalidParameterValueException, InvalidParameterTypeException) as exc:
+                except (BallscrewError, InvalidParameterValueException,
+                        InvalidParameterTypeException) as exc:
                     print(f"ballscrew-machine: {a.namespace}: {exc}", file=sys.stderr)
                     return 2
             executor = SingleThreadedExecutor()

@@ -115,7 +115,7 @@ def check_overrides(ros_args: list[str]) -> list[str]:
     before rcl sees them: rcl silently drops a value whose type differs from the one in the
     params file loaded first (``-p speed_factor:=banana`` would run at 1.0). An integer for a
     floating-point parameter is written as a float, any value of a string parameter as a quoted
-    string (``record.path:=`` is ''); any other mismatch is a ValueError."""
+    string (``record.path:=`` is ''); any other mismatch is a ParameterError."""
     out = list(ros_args)
     for i, arg in enumerate(out[:-1]):
         if arg not in ("-p", "--param") or ":=" not in out[i + 1]:
@@ -137,6 +137,6 @@ def check_overrides(ros_args: list[str]) -> list[str]:
                 type(x) in (int, float) for x in value):
             out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={[float(x) for x in value]!r}"
         elif type(value) is not kind:
-            raise ValueError(f"-p {name}:={text}: expected {TYPE_WORDS[kind]}, "
-                             f"got {type(value).__name__} {value!r}")
+            raise ParameterError(f"-p {name}:={text}: expected {TYPE_WORDS[kind]}, "
+                                 f"got {type(value).__name__} {value!r}")
     return out

@@ -11,6 +11,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from ballscrew_ros.node_settings import RUNTIME, check_parameter
+from ballscrew_ros.params import ParameterError
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
 
 
@@ -87,17 +88,17 @@ def runtime_settings(values: dict[str, Any]) -> Settings:
                               jerk=v["servo.max_jerk"]))
     for axis, a in zip("xyz", s.amplitude):
         if abs(a) > s.max_force:
-            raise ValueError(f"excitation.amplitude[{axis}] = {a:g} N exceeds limits.max_force "
-                             f"= {s.max_force:g} N")
+            raise ParameterError(f"excitation.amplitude[{axis}] = {a:g} N exceeds "
+                                 f"limits.max_force = {s.max_force:g} N")
     return s
 
 
 def structure(values: dict[str, Any]) -> Structure:
-    """The read-only settings; ValueError names what is wrong."""
+    """The read-only settings; ParameterError names what is wrong."""
     st = Structure(**{f.name: check_parameter(f.name, values[f.name]) for f in fields(Structure)})
     if st.publish_rate % st.pose_rate:
-        raise ValueError(f"pose_rate = {st.pose_rate} Hz must divide publish_rate = "
-                         f"{st.publish_rate} Hz")
+        raise ParameterError(f"pose_rate = {st.pose_rate} Hz must divide publish_rate = "
+                             f"{st.publish_rate} Hz")
     return st
 
 
