@@ -48,6 +48,7 @@
   <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-websockets</test_depend>
   <test_depend>python3-ruff-pip</test_depend>
+  <test_depend>python3-mypy</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,12 +1,15 @@
 # SPDX-License-Identifier: Apache-2.0
 """ament_python package; also installs with pip (pip install -r requirements.txt -e .)."""
 
+import xml.etree.ElementTree as ET
 from glob import glob
 from pathlib import Path
 
 from setuptools import find_packages, setup
 
 PACKAGE = "ballscrew_ros"
+#: the version is written once, in package.xml (what colcon and rosdep read)
+VERSION = ET.parse(Path(__file__).resolve().parent / "package.xml").getroot().findtext("version")
 #: config/ and its sub-folders (parameters, scenarios, studies, machine, programs, layouts):
 #: shipped as package data (where the code looks) and to share/ (where ROS users look)
 CONFIG_DIRS = sorted({p.parent.as_posix() for p in Path("config").rglob("*") if p.is_file()})
@@ -32,9 +35,10 @@ SCRIPTS = {
 
 setup(
     name=PACKAGE,
-    version="0.1.0",
+    version=VERSION.strip(),
     packages=find_packages(exclude=["test"]),
-    package_data={PACKAGE: [f"{d}/*" for d in CONFIG_DIRS]},
+    # py.typed: the package's annotations are for its users' type checkers too (PEP 561)
+    package_data={PACKAGE: ["py.typed", *(f"{d}/*" for d in CONFIG_DIRS)]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

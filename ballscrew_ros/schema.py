@@ -51,7 +51,8 @@ def param(lo: float | None = None, hi: float | None = None, **kw: Any) -> Any:
 
 
 def field_spec(f: dataclasses.Field[Any]) -> Spec:
-    return f.metadata.get(SPEC, Spec())
+    spec: Spec = f.metadata.get(SPEC, Spec())   # metadata is a mapping of Any
+    return spec
 
 
 @functools.cache

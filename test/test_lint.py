@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -30,3 +31,13 @@ def test_ruff():
                            "ballscrew_ros", "launch", "test", "examples", "docs/gen"],
                           cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"ruff found problems:\n{done.stdout}{done.stderr}"
+
+
+@pytest.mark.linter
+@pytest.mark.slow
+def test_mypy():
+    """mypy, strict on the modules setup.cfg's [mypy] `files` names (the pure core first)."""
+    pytest.importorskip("mypy", reason="mypy is not installed (it is in requirements-test.txt)")
+    done = subprocess.run([sys.executable, "-m", "mypy", "--config-file", "setup.cfg"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, f"mypy found problems:\n{done.stdout}{done.stderr}"

@@ -77,6 +77,29 @@ def test_every_config_file_ships_in_the_package(tmp_path):
         assert (built / "config" / used.name).is_file(), used.name
 
 
+
+def test_the_version_is_written_once_in_package_xml(monkeypatch):
+    """package.xml holds the version; setup.py (what pip and the distribution metadata see) and
+    ``ballscrew_ros.__version__`` read it, and no other source file spells it."""
+    import ballscrew_ros
+    pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
+    version = ET.parse(ROOT / "package.xml").getroot().findtext("version").strip()
+    assert ballscrew_ros.__version__ == version
+    monkeypatch.chdir(ROOT)
+    dist = importlib.import_module("distutils.core").run_setup(str(ROOT / "setup.py"),
+                                                               stop_after="init")
+    assert dist.get_version() == version
+    spelled = [str(p.relative_to(ROOT)) for p in [ROOT / "setup.py",
+                                                  *sorted((ROOT / "ballscrew_ros").rglob("*.py"))]
+               if f'"{version}"' in p.read_text() or f"'{version}'" in p.read_text()]
+    assert not spelled, f"the version {version} is written again in {spelled}"
+
+
+@pytest.mark.slow
+def test_the_built_package_is_marked_typed(tmp_path):
+    """py.typed (PEP 561) ships with the modules, so a user's type checker reads the hints."""
+    assert (_built_package(tmp_path) / "py.typed").is_file()
+
 def test_share_directory_gets_config_launch_urdf_and_the_marker(monkeypatch):
     """What colcon installs under share/ (setup.py data_files) for ros2 launch and rosdep."""
     pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")

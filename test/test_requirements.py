@@ -43,6 +43,7 @@ ROSDEP_TO_PIP = {
     "python3-hypothesis": "hypothesis",
     "python3-websockets": "websockets",
     "python3-ruff-pip": "ruff",
+    "python3-mypy": "mypy",
 }
 #: used only by launch/feed_axis.launch.py, which runs in a ROS install: no pip-only counterpart
 LAUNCH_ONLY = {"launch", "launch_ros", "ament_index_python", "robot_state_publisher"}
@@ -61,7 +62,7 @@ MODULE_TO_DEP = {
     "matplotlib": "python3-matplotlib", "numba": "python3-numba", "tqdm": "python3-tqdm",
     "mcap": "mcap-ros2-support", "rosbags": "python3-rosbags-pip",
     "pytest": "python3-pytest", "hypothesis": "python3-hypothesis",
-    "websockets": "python3-websockets", "ruff": "python3-ruff-pip",
+    "websockets": "python3-websockets", "ruff": "python3-ruff-pip", "mypy": "python3-mypy",
     "distributed": "distributed", "dask": "dask", "zstandard": "mcap-ros2-support",
     "ruckig": "ruckig", "foxglove": "foxglove-sdk", "setuptools": "python3-setuptools",
 }

@@ -25,7 +25,7 @@ def _ellipse_exact(alpha_r: float) -> tuple[float, float, float]:
     def mismatch(kappa: float) -> float:
         m = 1.0 - 1.0 / kappa ** 2            # scipy's parameter m = e²
         k_e, e_e = ellipk(m), ellipe(m)
-        return (kappa ** 2 * e_e - k_e) / (k_e - e_e) - alpha_r
+        return float((kappa ** 2 * e_e - k_e) / (k_e - e_e) - alpha_r)
     kappa = float(brentq(mismatch, 1.0 + 1e-9, 1e3, xtol=1e-14, rtol=1e-14))
     m = 1.0 - 1.0 / kappa ** 2
     e_int, k_int = float(ellipe(m)), float(ellipk(m))
@@ -71,4 +71,4 @@ def groove_contacts(pitch_radius: float, ball_radius: float, screw_groove_radius
 
 def combined_constant(k_screw: float, k_nut: float) -> float:
     """K = (K_s^{−2/3} + K_n^{−2/3})^{−3/2}: the two contacts of one ball in series  (§4)."""
-    return (k_screw ** (-2.0 / 3.0) + k_nut ** (-2.0 / 3.0)) ** -1.5
+    return float((k_screw ** (-2.0 / 3.0) + k_nut ** (-2.0 / 3.0)) ** -1.5)

@@ -111,7 +111,7 @@ def rayleigh_mass_table(section: ShaftSection, support: str,
         loads[position[2 * node], 2 * j] = 1.0          # unit lateral force
         loads[position[2 * node + 1], 2 * j + 1] = 1.0  # unit moment
     shapes = scipy.linalg.solve(kf, loads, assume_a="pos")
-    out = {"m": [], "j": [], "kx": [], "kt": []}
+    out: dict[str, list[float]] = {"m": [], "j": [], "kx": [], "kt": []}
     for j, node in enumerate(nodes):
         w_force = shapes[:, 2 * j] / shapes[position[2 * node], 2 * j]
         w_moment = shapes[:, 2 * j + 1] / shapes[position[2 * node + 1], 2 * j + 1]

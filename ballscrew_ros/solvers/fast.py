@@ -33,6 +33,7 @@ couples balls); :func:`supports` says so, and ``make_backend(model, "auto")`` ta
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -45,7 +46,7 @@ from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
 
 #: reassociation lets the ball sums vectorise; NaN and infinity keep their IEEE meaning
 _FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
-_JIT = {"nogil": True, "cache": True, "error_model": "numpy"}
+_JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
 # (numba passes a caller's fastmath on to callees that do not set it: the strict ones say False)
 
 # -- constants of the model in one float array (index names) -------------------------------------

@@ -24,7 +24,8 @@ class Modes:
 
     def energy_share(self, dof: int) -> np.ndarray:
         """Per mode, the share of its kinetic energy in one DOF: m_j φ_j² (sums to 1 over j)."""
-        return self.mass[dof] * self.shapes[dof] ** 2
+        share: np.ndarray = self.mass[dof] * self.shapes[dof] ** 2
+        return share
 
     def dominant_index(self, dof: int) -> int:
         """Index of the mode with the largest share of kinetic energy in one DOF (2 = z_w)."""

@@ -162,7 +162,8 @@ def initial_acceleration(model: Model, matrices: AxisMatrices, q: np.ndarray, v:
     """a_0 = M⁻¹(F_e(0) + F_c(q_0, 0) − C v_0 − K_s q_0)  (MODEL.md §7)."""
     cs = contact_state(model, ball_frames(model, ball_phase), q[:N_DOF], with_tangent=False)
     if matrices.mass_coupling is None:
-        a = (f_e + cs.force - matrices.damping @ v - matrices.stiffness * q) / matrices.mass
+        a: np.ndarray = (f_e + cs.force - matrices.damping @ v
+                         - matrices.stiffness * q) / matrices.mass
         a[~model.active] = 0.0
         return a
     contact = np.zeros(model.n_dof)
