@@ -1,12 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The step backends a :class:`~ballscrew_ros.session.Session` advances the integrator with: the
-numpy reference (MODEL.md §7) and the compiled fast path (``solvers/fast.py``), behind one
-protocol, and the contact resultants both report."""
+numpy reference (MODEL.md §7) here and the compiled fast path (``solvers/fast.py``), both behind
+the protocol of ``solvers/step.py`` (re-exported here for the callers), chosen by name."""
 
 from __future__ import annotations
-
-from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
@@ -14,32 +11,9 @@ from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
 from ballscrew_ros.model.dynamics import AxisMatrices
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, newmark_step
+from ballscrew_ros.solvers.step import ContactSummary, StepBackend
 
-
-@dataclass(frozen=True)
-class ContactSummary:
-    """Contact resultants at one state: F_c (8,), and per section (left, right) the loaded
-    balls, the axial load [N] and the mean contact angle of the loaded balls [rad]."""
-
-    force: np.ndarray
-    loaded_balls: tuple[int, int]
-    axial_load: tuple[float, float]
-    mean_contact_angle: tuple[float, float]
-
-
-class StepBackend(Protocol):
-    """Advances the integrator state; the reference (numpy) and the compiled fast path."""
-
-    name: str
-
-    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
-        """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
-        ...
-
-    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
-        """Contact resultants at q and the ball phase θ_m."""
-        ...
+__all__ = ["ContactSummary", "ReferenceBackend", "StepBackend", "make_backend"]
 
 
 class ReferenceBackend:

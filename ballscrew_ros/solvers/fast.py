@@ -40,9 +40,9 @@ from numba import njit
 
 from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.dynamics import AxisMatrices
-from ballscrew_ros.solvers.backend import ContactSummary
 from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
+from ballscrew_ros.solvers.step import ContactSummary
 
 #: reassociation lets the ball sums vectorise; NaN and infinity keep their IEEE meaning
 _FASTMATH = {"reassoc", "contract", "nsz", "arcp"}

@@ -1,0 +1,40 @@
+# SPDX-License-Identifier: Apache-2.0
+"""What a step backend is: the protocol a :class:`~ballscrew_ros.session.Session` advances the
+integrator through, and the contact resultants every backend reports. Its own module, so the
+backends (backend.py's reference, fast.py) depend on it and not on each other."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from ballscrew_ros.model.dynamics import AxisMatrices
+from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
+
+
+@dataclass(frozen=True)
+class ContactSummary:
+    """Contact resultants at one state: F_c (8,), and per section (left, right) the loaded
+    balls, the axial load [N] and the mean contact angle of the loaded balls [rad]."""
+
+    force: np.ndarray
+    loaded_balls: tuple[int, int]
+    axial_load: tuple[float, float]
+    mean_contact_angle: tuple[float, float]
+
+
+class StepBackend(Protocol):
+    """Advances the integrator state; the reference (numpy) and the compiled fast path."""
+
+    name: str
+
+    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+        """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
+        ...
+
+    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
+        """Contact resultants at q and the ball phase θ_m."""
+        ...
