@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -60,11 +61,11 @@ def serialized_metadata(meta: BagMetadata) -> str:
     return _dump(_bagfile_information(meta)).strip()
 
 
-def _dump(data: dict) -> str:
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
+def _dump(data: dict[str, Any]) -> str:
+    return str(yaml.safe_dump(data, sort_keys=False, default_flow_style=False))
 
 
-def _bagfile_information(meta: BagMetadata) -> dict:
+def _bagfile_information(meta: BagMetadata) -> dict[str, Any]:
     start = meta.start_ns if meta.message_count else 0
     info = {
         "version": METADATA_VERSION,

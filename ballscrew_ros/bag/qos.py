@@ -61,7 +61,7 @@ def offered_qos_yaml(profiles: list[TopicQos] | tuple[TopicQos, ...]) -> str:
         items.append(item)
     if not items:
         return ""
-    return yaml.safe_dump(items, sort_keys=False, default_flow_style=False).strip()
+    return str(yaml.safe_dump(items, sort_keys=False, default_flow_style=False)).strip()
 
 
 def parse_offered_qos(text: str) -> list[TopicQos]:

@@ -239,7 +239,7 @@ def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None
                                   "`ballscrew-bag repair` keeps what is intact")
 
 
-def _corrupt(mcap_path: Path, exc: BaseException) -> BagCorruptError:
+def _corrupt(mcap_path: Path, exc: Exception) -> BagCorruptError:
     """The error for damaged bytes in a bag file: a CRC mismatch when mcap's check caught it."""
     kind = BagCrcMismatchError if isinstance(exc, CRCValidationError) else BagCorruptError
     return kind(f"{mcap_path} is corrupt ({type(exc).__name__}: {short_text(exc)}); "

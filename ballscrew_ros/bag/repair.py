@@ -53,10 +53,10 @@ from .reader import MCAP_MAGIC, find_mcap
 from .types import SCHEMA_ENCODING, MessageType, message_type
 from .writer import CUSTOM_DATA_RECORD, BagWriter
 
-_RECORD_TYPES = {
+#: the records a repair keeps, but Message: its read() needs the record's length
+_RECORD_TYPES: dict[int, type[Schema | Channel | Chunk | Metadata]] = {
     Opcode.SCHEMA: Schema,
     Opcode.CHANNEL: Channel,
-    Opcode.MESSAGE: Message,
     Opcode.CHUNK: Chunk,
     Opcode.METADATA: Metadata,
 }
@@ -199,16 +199,18 @@ def _record_at(data: mmap.mmap, pos: int, size: int
     if opcode not in _KNOWN_OPCODES or end > size:
         return None
     record_type = _RECORD_TYPES.get(opcode)
-    if record_type is None:  # header, message index, attachment, ...: nothing to keep
+    if record_type is None and opcode != Opcode.MESSAGE:  # header, message index, ...: dropped
         return opcode, end, []
     if opcode == Opcode.CHUNK and not _chunk_shape(data, pos + 9, length):
         return None
     try:
-        record = record_type.read(ReadDataStream(BytesIO(data[pos + 9:end])))
+        stream = ReadDataStream(BytesIO(data[pos + 9:end]))
+        # a message outside a chunk (an unchunked file): read as mcap's stream reader does
+        record = Message.read(stream, length) if record_type is None else record_type.read(stream)
         parts = breakup_chunk(record, validate_crc=True) if opcode == Opcode.CHUNK else [record]
     except Exception:  # garbage raises struct, zstd, CRC, unicode or key errors alike
         return None
-    return opcode, end, parts
+    return opcode, end, [r for r in parts if isinstance(r, (Schema, Channel, Message, Metadata))]
 
 
 def _chunk_shape(data: mmap.mmap, body: int, length: int) -> bool:

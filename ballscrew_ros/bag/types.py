@@ -16,9 +16,11 @@ import sys
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import Any
 
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-from rosbags.typesys.base import Nodetype, TypesysError
+from rosbags.typesys.base import TypesysError
 from rosbags.typesys.store import Typestore
 
 from .errors import BagError
@@ -103,7 +105,7 @@ def _installed_msg_text(name: str) -> str:
                    f"share/{package}/msg/{type_name}.msg is installed")
 
 
-def _nested_type_names(fields: list) -> list[str]:
+def _nested_type_names(fields: list[Any]) -> list[str]:
     names = []
     for _, desc in fields:
         while desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE):

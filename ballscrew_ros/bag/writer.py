@@ -73,6 +73,7 @@ import threading
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
+from typing import IO, cast
 
 from mcap.data_stream import RecordBuilder
 from mcap.records import Channel, ChunkIndex, Schema
@@ -214,7 +215,8 @@ class BagWriter:
                     raise BagDiskFullError(f"cannot create bag {self.path}: disk full "
                                            f"({free} bytes free in {parent})")
                 self._file = _File(self.mcap_path)
-                self._mcap = Writer(self._file, chunk_size=self.chunk_size,
+                # _File has the write/tell/flush that mcap's Writer calls of a binary file
+                self._mcap = Writer(cast("IO[bytes]", self._file), chunk_size=self.chunk_size,
                                     compression=CompressionType.ZSTD)
                 _pack_chunk_indexes(self._mcap)
                 self._mcap.start(profile=PROFILE, library=LIBRARY)
@@ -320,6 +322,7 @@ class BagWriter:
         with self._lock:
             if self._failure is not None or self._closed or self._mcap is None:
                 self._check_writable()
+            assert self._mcap is not None   # _check_writable raised otherwise
             channel_id = self._channels.get(topic)
             if channel_id is None:
                 raise BagError(f"topic {topic!r} was not added to {self.path} "
