@@ -17,6 +17,7 @@ from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from ballscrew_ros.bag import BagWriter
 from ballscrew_ros.bag.types import typestore
 from ballscrew_ros.ros.environment import local_ros_env
 
@@ -69,6 +70,16 @@ def sample_stream(n_per_topic: int) -> list[tuple[str, int, Any]]:
                         sample_message(topic, i)))
     return out
 
+
+
+def write_sample_bag(path: Path, per_topic: int, chunk_size: int = 16 * 1024) -> int:
+    """A closed bag at ``path`` with ``per_topic`` sample messages on each of TOPICS; the count."""
+    with BagWriter(path, chunk_size=chunk_size) as bag:
+        for topic, msgtype in TOPICS.items():
+            bag.add_topic(topic, msgtype)
+        for topic, ns, msg in sample_stream(per_topic):
+            bag.write(topic, serialized(msg), ns)
+        return bag.message_count
 
 def serialized(msg: Any) -> bytes:
     return serialize_message(msg)

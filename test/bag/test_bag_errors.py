@@ -11,7 +11,7 @@ import struct
 from pathlib import Path
 
 import pytest
-from bag_support import TOPICS, sample_stream, serialized
+from bag_support import TOPICS, sample_stream, serialized, write_sample_bag
 from mcap.reader import make_reader
 
 from ballscrew_ros.bag import BagWriter, errors
@@ -26,12 +26,8 @@ from ballscrew_ros.errors import BallscrewError
 CHUNK_CRC_OFFSET = 1 + 8 + 8 + 8 + 8
 
 
-def make_bag(path: Path, per_topic: int = 40) -> Path:
-    with BagWriter(path, chunk_size=4 * 1024) as bag:
-        for topic, msgtype in TOPICS.items():
-            bag.add_topic(topic, msgtype)
-        for topic, ns, msg in sample_stream(per_topic):
-            bag.write(topic, serialized(msg), ns)
+def make_bag(path: Path) -> Path:
+    write_sample_bag(path, per_topic=40, chunk_size=4 * 1024)
     return path
 
 

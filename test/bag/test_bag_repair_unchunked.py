@@ -7,22 +7,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bag_support import TOPICS, sample_stream, serialized
+from bag_support import write_sample_bag
 from mcap.reader import make_reader
 from mcap.writer import Writer
 
-from ballscrew_ros.bag import BagWriter
 from ballscrew_ros.bag.reader import read_messages
 from ballscrew_ros.bag.repair import repair
 
 
 def test_a_cut_off_unchunked_file_keeps_every_message(tmp_path: Path) -> None:
     chunked = tmp_path / "chunked"
-    with BagWriter(chunked) as bag:
-        for topic, msgtype in TOPICS.items():
-            bag.add_topic(topic, msgtype)
-        for topic, ns, msg in sample_stream(30):
-            bag.write(topic, serialized(msg), ns)
+    write_sample_bag(chunked, per_topic=30)
     source = next(chunked.glob("*.mcap"))
     flat = tmp_path / "flat.mcap"
     with open(source, "rb") as f, open(flat, "wb") as out:

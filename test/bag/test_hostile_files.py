@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bag_support import PYTHON, TOPICS, child_env, sample_stream, serialized
+from bag_support import PYTHON, child_env, write_sample_bag
 from domains import domain
 from geometry_msgs.msg import TwistStamped
 from mcap.reader import make_reader
@@ -36,12 +36,7 @@ PER_TOPIC = 1500  # 6000 messages in some 70 chunks of 16 KiB
 
 
 def make_bag(path: Path, per_topic: int = PER_TOPIC, chunk_size: int = 16 * 1024) -> int:
-    with BagWriter(path, chunk_size=chunk_size) as bag:
-        for topic, msgtype in TOPICS.items():
-            bag.add_topic(topic, msgtype)
-        for topic, ns, msg in sample_stream(per_topic):
-            bag.write(topic, serialized(msg), ns)
-        return bag.message_count
+    return write_sample_bag(path, per_topic, chunk_size)
 
 
 def chunks(mcap: Path) -> list[tuple[int, int]]:
