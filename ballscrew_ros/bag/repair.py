@@ -40,17 +40,23 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import breakup_chunk
 
-from .errors import BagError
+from .errors import (
+    BagError,
+    BagExistsError,
+    BagFormatError,
+    BagLockedError,
+    BagUnrecoverableError,
+)
 from .metadata import METADATA_FILE, read_metadata
 from .qos import DEFAULT_QOS, TopicQos, parse_offered_qos
 from .reader import MCAP_MAGIC, find_mcap
 from .types import SCHEMA_ENCODING, MessageType, message_type
 from .writer import CUSTOM_DATA_RECORD, BagWriter
 
-_RECORD_TYPES = {
+#: the records a repair keeps, but Message: its read() needs the record's length
+_RECORD_TYPES: dict[int, type[Schema | Channel | Chunk | Metadata]] = {
     Opcode.SCHEMA: Schema,
     Opcode.CHANNEL: Channel,
-    Opcode.MESSAGE: Message,
     Opcode.CHUNK: Chunk,
     Opcode.METADATA: Metadata,
 }
@@ -129,7 +135,7 @@ class _Scan:
             with open(self.path, "rb") as f:
                 self.file_bytes = os.fstat(f.fileno()).st_size
                 if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-                    raise BagError(f"{self.path} is not an MCAP file (bad magic)")
+                    raise BagFormatError(f"{self.path} is not an MCAP file (bad magic)")
                 self.good_bytes = len(MCAP_MAGIC)
                 if self.file_bytes == len(MCAP_MAGIC):
                     return
@@ -193,16 +199,18 @@ def _record_at(data: mmap.mmap, pos: int, size: int
     if opcode not in _KNOWN_OPCODES or end > size:
         return None
     record_type = _RECORD_TYPES.get(opcode)
-    if record_type is None:  # header, message index, attachment, ...: nothing to keep
+    if record_type is None and opcode != Opcode.MESSAGE:  # header, message index, ...: dropped
         return opcode, end, []
     if opcode == Opcode.CHUNK and not _chunk_shape(data, pos + 9, length):
         return None
     try:
-        record = record_type.read(ReadDataStream(BytesIO(data[pos + 9:end])))
+        stream = ReadDataStream(BytesIO(data[pos + 9:end]))
+        # a message outside a chunk (an unchunked file): read as mcap's stream reader does
+        record = Message.read(stream, length) if record_type is None else record_type.read(stream)
         parts = breakup_chunk(record, validate_crc=True) if opcode == Opcode.CHUNK else [record]
     except Exception:  # garbage raises struct, zstd, CRC, unicode or key errors alike
         return None
-    return opcode, end, parts
+    return opcode, end, [r for r in parts if isinstance(r, (Schema, Channel, Message, Metadata))]
 
 
 def _chunk_shape(data: mmap.mmap, body: int, length: int) -> bool:
@@ -238,7 +246,8 @@ def repair(bag: str | os.PathLike[str],
            output: str | os.PathLike[str] | None = None) -> RepairReport:
     """Rebuild `bag` (a directory, or an .mcap file with `output`) into `output` or in place.
 
-    BagError, with nothing written and the source untouched, when not one message survives.
+    BagUnrecoverableError, with nothing written and the source untouched, when not one message
+    survives.
     """
     source = Path(bag)
     if output is None and not source.is_dir():
@@ -250,7 +259,7 @@ def repair(bag: str | os.PathLike[str],
 
 @contextlib.contextmanager
 def _writer_gone(mcap_path: Path) -> Iterator[None]:
-    """Hold the file's advisory lock for the repair; BagError when its writer still holds it
+    """Hold the file's advisory lock for the repair; BagLockedError when its writer holds it
     (the recording is in progress)."""
     try:
         fd = os.open(mcap_path, os.O_RDONLY)
@@ -260,9 +269,9 @@ def _writer_gone(mcap_path: Path) -> Iterator[None]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise BagError(f"{mcap_path} is still being recorded (its writer holds the file's "
-                           "lock); stop the recording first: a finished recording needs no "
-                           "repair") from None
+            raise BagLockedError(f"{mcap_path} is still being recorded (its writer holds the "
+                                 "file's lock); stop the recording first: a finished recording "
+                                 "needs no repair") from None
         except OSError:
             pass     # a file system without flock (some network mounts): nothing to check
         yield
@@ -284,7 +293,8 @@ def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
                             tuple(scan.damaged), expected)
     backup = mcap_path.with_name(mcap_path.name + ".orig")
     if os.path.lexists(backup):
-        raise BagError(f"{backup} exists from an earlier repair; remove it or repair with -o OUT")
+        raise BagExistsError(f"{backup} exists from an earlier repair; remove it or repair "
+                             "with -o OUT")
     staging = source / ".repair"
     shutil.rmtree(staging, ignore_errors=True)  # left by an interrupted repair of ours
     count, topics = _rewrite(scan.records(), known, staging, file_name=mcap_path.name)
@@ -299,15 +309,16 @@ def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
 
 def _refuse_empty(count: int, mcap_path: Path, scan: _Scan, expected: int | None,
                   written: Path) -> None:
-    """BagError (and the new bag removed) when the repair kept no message."""
+    """BagUnrecoverableError (and the new bag removed) when the repair kept no message."""
     if count:
         return
     shutil.rmtree(written, ignore_errors=True)  # made by this repair: BagWriter refuses old paths
     damaged = sum(end - start for start, end in scan.damaged)
     lost = scan.tail_bytes + damaged
     of = f" of the {expected} recorded" if expected else ""
-    raise BagError(f"{mcap_path}: no message{of} could be recovered ({lost} of "
-                   f"{scan.file_bytes} bytes are damaged or cut off); nothing was written")
+    raise BagUnrecoverableError(f"{mcap_path}: no message{of} could be recovered ({lost} of "
+                                f"{scan.file_bytes} bytes are damaged or cut off); nothing was "
+                                "written")
 
 
 def _recorded_count(bag_dir: Path) -> int | None:

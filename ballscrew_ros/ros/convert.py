@@ -26,6 +26,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.session import Samples
 
 if TYPE_CHECKING:
@@ -41,7 +42,7 @@ SERVO_STATE = ("motor_torque_Nm", "motor_current_A", "velocity_error_rad_s", "to
                "following_error_m")
 
 
-class CommandRejected(ValueError):
+class CommandRejected(BallscrewError, ValueError):
     """A command message that is not applied; the text names the field and the reason."""
 
 

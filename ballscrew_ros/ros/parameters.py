@@ -137,7 +137,7 @@ def check_overrides(ros_args: list[str]) -> list[str]:
     before rcl sees them: rcl silently drops a value whose type differs from the one in the
     params file loaded first (``-p speed_factor:=banana`` would run at 1.0). An integer for a
     floating-point parameter is written as a float, any value of a string parameter as a quoted
-    string (``record.path:=`` is ''); any other mismatch is a ValueError. A ``model.*`` value
+    string (``record.path:=`` is ''); any other mismatch is a ParameterError. A ``model.*`` value
     is checked against its field's Spec, so the message says the unit and the open ends that
     rcl's range cannot."""
     out = list(ros_args)
@@ -154,7 +154,7 @@ def check_overrides(ros_args: list[str]) -> list[str]:
             try:   # a text spells a number as rcl reads it: 1e-5, which YAML 1.1 leaves a text
                 check_typed({name.removeprefix(MODEL_PREFIX): _number_text(value)}, MODEL_PREFIX)
             except ParameterError as exc:
-                raise ValueError(f"-p {name}:={text}: {exc}") from None
+                raise ParameterError(f"-p {name}:={text}: {exc}") from None
         if name not in NODE_PARAMETERS:
             continue
         kind = NODE_PARAMETERS[name].kind
@@ -166,8 +166,8 @@ def check_overrides(ros_args: list[str]) -> list[str]:
                 type(x) in (int, float) for x in value):
             out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={[float(x) for x in value]!r}"
         elif type(value) is not kind:
-            raise ValueError(f"-p {name}:={text}: expected {TYPE_WORDS[kind]}, "
-                             f"got {type(value).__name__} {value!r}")
+            raise ParameterError(f"-p {name}:={text}: expected {TYPE_WORDS[kind]}, "
+                                 f"got {type(value).__name__} {value!r}")
     return out
 
 

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
     EXCITATION_KEYS,
@@ -49,7 +50,7 @@ STUDY_GROUPS = ("axis", "load", "sweep")
 CASE_SWEEP_KEYS = ("start", "stop", "step")
 
 
-class StudyError(ValueError):
+class StudyError(BallscrewError, ValueError):
     """A study file is missing, malformed, or has a key that is unknown or out of range."""
 
 
