@@ -695,7 +695,7 @@ class FeedAxisNode(Node):
         try:
             rec.open(self.driver.model_time_ns, self.origin_ns)
         except BagError as exc:
-            rec.error = str(exc)
+            rec.error = self.record_failure = str(exc)   # a WARN in /diagnostics, as at start
             if self._recording is rec:
                 self._recording = None
             self.get_logger().error(f"not recording: {exc}")
