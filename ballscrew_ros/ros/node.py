@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import threading
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -508,7 +509,9 @@ class FeedAxisNode(Node):
     def simulation_failed(self, exc: Exception) -> None:
         if not self._stop.is_set() and self.context.ok():   # not the end of a run
             self.failure = repr(exc)
-            self.get_logger().error(f"simulation thread stopped: {exc!r}")
+            # the traceback too: this is a defect, and its report needs where it happened
+            where = "".join(traceback.format_exception(exc)).rstrip()
+            self.get_logger().error(f"simulation thread stopped: {exc!r}\n{where}")
 
     def on_fatal(self, callback: Callable[[], Any]) -> None:
         """Call ``callback()`` (in the executor thread) once the simulation thread has died and
@@ -610,11 +613,13 @@ class FeedAxisNode(Node):
             if lag > settings.max_lag:
                 self._deadline = now
                 if self._throttles["lag"].due(now):
+                    stamp_lag = self._stamp_lag()   # None on /clock: the stamps are the clock
+                    behind = ("ROS time follows it on /clock" if stamp_lag is None else
+                              f"the stamps lag ROS time by {stamp_lag:.3f} s")
                     self.get_logger().warning(
                         f"model behind the wall clock by more than max_lag = "
-                        f"{settings.max_lag:g} s: model time falls behind, the stamps lag ROS "
-                        f"time by {self._stamp_lag():.3f} s (see rtf and stamp_lag_s in "
-                        "/diagnostics)")
+                        f"{settings.max_lag:g} s: model time falls behind, {behind} (see rtf "
+                        "and stamp_lag_s in /diagnostics)")
         return self._deadline
 
     def _stamp_lag(self) -> float | None:

@@ -139,3 +139,29 @@ def test_a_remapped_joint_states_is_where_the_node_publishes(tmp_path):
     assert code == 0, proc.log()
     assert on_default == 0
     assert names == {("feed_axis_joint",)}
+
+
+def test_a_model_behind_max_lag_on_its_own_clock_keeps_running(tmp_path):
+    """On /clock (publish_clock) the stamps are the clock, so there is no stamp lag: the
+    max_lag warning of a model that falls behind the wall clock must say so, not format the
+    missing lag (it killed the simulation thread of both axes in the stress suite's namespace
+    run)."""
+    proc = AxisProcess(domain(71), tmp_path / "axis.log", "speed_factor:=1.0", "backend:=reference",
+                       "model.integrator.dt:=0.000001", "max_lag:=0.01", "publish_clock:=true",
+                       "diagnostics_period:=0.2")
+    probe = Probe(domain(71))
+    try:
+        probe.subscribe(DiagnosticArray, "/diagnostics")
+        probe.wait_for(lambda: "model behind the wall clock" in proc.log(),
+                       "the max_lag warning", axis=proc)
+        seen = len(probe.got("/diagnostics"))
+        probe.wait_for(lambda: len(probe.got("/diagnostics")) > seen + 2,
+                       "diagnostics after the warning", axis=proc)
+    finally:
+        probe.close()
+        code = proc.stop()
+    log = proc.log()
+    assert code == 0, log
+    assert "simulation thread stopped" not in log, log
+    assert "ROS time follows it on /clock" in log
+    assert diag_values(probe.got("/diagnostics")[-1])["stamp_lag_s"].startswith("n/a")
