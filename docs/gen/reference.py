@@ -113,8 +113,12 @@ def parameters_page() -> str:
         "## Model overrides (`model.*`)",
         "",
         "Every model parameter (see [Model parameters](model-parameters.md)) can be set on "
-        "the node as `model.<group>.<key>` (fixed at the start). The shipped params file "
-        "changes these from the model's defaults:",
+        "the node as `model.<group>.<key>` (fixed at the start); `ros2 param describe` "
+        "shows its unit, range and text, e.g. `P_h [m]; see config/ballscrew.yaml`, 0 to "
+        "0.2, for `model.geometry.lead`. A value out of range or a misspelt key is refused "
+        "before the node starts, with the model's own message (`-p "
+        "model.geometry.lead:=5.0: model.geometry.lead = 5 m is out of range (0, 0.2] m`). "
+        "The shipped params file changes these from the model's defaults:",
         "",
         "| parameter | node default |",
         "|---|---|",
