@@ -14,7 +14,13 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from ballscrew_ros.axis.cascade import CascadeServo, CascadeSettings, DriveOutput
+from ballscrew_ros.axis.cascade import (
+    POSITION_LOOP,
+    TORQUE_LOOP,
+    VELOCITY_LOOP,
+    CascadeServo,
+    CascadeSettings,
+)
 from ballscrew_ros.model.build import N_DOF, build_model, check_physical
 from ballscrew_ros.model.drive import MOTOR, NUT
 from ballscrew_ros.model.dynamics import (
@@ -30,7 +36,12 @@ from ballscrew_ros.node_settings import default_cascade, default_profile, node_d
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import StepBackend, make_backend
-from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, initial_acceleration
+from ballscrew_ros.solvers.newmark import (
+    BlockLoad,
+    DriveCycles,
+    IntegratorState,
+    initial_acceleration,
+)
 from ballscrew_ros.solvers.static import static_equilibrium
 
 #: ξ change after which M and K_s are rebuilt for the new nut position.
@@ -445,31 +456,36 @@ class Session:
         nearer_max = lim.travel_max - self.joint_position < self.joint_position - lim.travel_min
         return (command.torque > 0.0) == nearer_max
 
-    def _position_feedback(self) -> float:
-        """The position loop's feedback [m]: the motor encoder (p θ_m, semi-closed loop) or the
-        linear scale on the worktable (full-closed loop)."""
+    def _feedback(self) -> tuple[float, float, float, float]:
+        """The position loop's feedback as DriveCycles.feedback's coefficients: the motor
+        encoder (p θ_m, semi-closed loop) or the linear scale on the worktable (the joint
+        position, full-closed loop), from the start position."""
         assert self.cascade is not None and self.model.drive is not None
+        start = self.start_position * self.params.geometry.screw_length
         if self.cascade.settings.feedback == "linear_scale":
-            return self.joint_position
-        return (self.start_position * self.params.geometry.screw_length
-                + self.model.drive.lead_per_rad * self.motor_angle)
+            return (start, 0.0 if self.fixed_position else 1.0, 1.0, 0.0)
+        return (start, 0.0, 0.0, self.model.drive.lead_per_rad)
+
+    def _position_feedback(self) -> float:
+        """The position loop's feedback now [m] (_feedback at the state)."""
+        f0, f1, f2, f3 = self._feedback()
+        s = self.state
+        return f0 + f1 * s.travel + f2 * float(s.q[2]) + f3 * self.motor_angle
 
     @property
     def motor_angle(self) -> float:
         """θ_m from the start [rad] (servo mode)."""
         return self.state.angle_offset + float(self.state.q[MOTOR])
 
-    def _drive_cycle(self, x_ref: float, v_ref: float, a_ref: float) -> DriveOutput:
-        """One cycle of the cascade in the command's mode."""
-        cascade = self.cascade
-        assert cascade is not None and self.model.drive is not None
-        speed = float(self.state.v[MOTOR])
-        lead = self.model.drive.lead_per_rad
+    def _loop_mode(self) -> int:
+        """The cascade loop the command runs: torque mode bypasses the loops (unless the travel
+        guard took over), velocity commands drive the velocity loop, the rest the position
+        loop."""
         if self.command.mode == TORQUE and not self.limit_stop:
-            return cascade.torque_step(self.command.torque)
+            return TORQUE_LOOP
         if self.command.mode in (VELOCITY, TORQUE):
-            return cascade.velocity_step(v_ref / lead, a_ref, speed)
-        return cascade.position_step(x_ref, v_ref, a_ref, self._position_feedback(), speed)
+            return VELOCITY_LOOP
+        return POSITION_LOOP
 
     def _torque_guard(self) -> None:
         """Torque mode's travel guard: the limit switch of a real axis. When the acceleration
@@ -491,11 +507,11 @@ class Session:
     def _advance_drive(self, n_outputs: int, out: Samples) -> Samples:
         """Servo mode's output periods: the set-point stream's acceleration for the period, then
         each drive cycle: the cascade's torque from the set-point and feedback of that instant,
-        held over the cycle's Newmark steps."""
+        held over the cycle's Newmark steps (the backend runs the cycles of a period in one
+        call: DriveCycles)."""
         dt = self.params.integrator.dt
         force = np.array(self.command.force, dtype=float) + self.weight
         amplitude = np.array(self.command.amplitude, dtype=float)
-        cycle = self.steps_per_cycle * dt
         for row in range(n_outputs):
             self._torque_guard()
             accel, setpoint, limited = self._motion()
@@ -508,31 +524,27 @@ class Session:
             if abs(self.xi - self.matrices.xi) > XI_REBUILD:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
             x0, v0 = self.reference_position, self.reference_velocity
-            saturated = False
-            iters = 0
-            for k in range(self.cycles_per_output):
-                tau = k * cycle
-                drive = self._drive_cycle(x0 + v0 * tau + 0.5 * accel * tau * tau,
-                                          v0 + accel * tau, accel)
-                saturated |= drive.saturated
-                load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
-                                 feed_acceleration=0.0, motor_torque=drive.torque)
-                self.state, n = self.backend.advance(self.matrices, self.state, load,
-                                                     self.steps_per_cycle, dt)
-                iters += n
+            cascade = self.cascade
+            load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
+                             feed_acceleration=0.0)
+            self.state, drive = self.backend.advance_drive(
+                self.matrices, self.state, load, DriveCycles(
+                    self.cycles_per_output, self.steps_per_cycle, x0, v0, accel,
+                    self._loop_mode(), self.command.torque, self._feedback(),
+                    cascade.coefficients, cascade.loop), dt)
             period = self.output_period
             self.reference_position = x0 + v0 * period + 0.5 * accel * period * period
             self.reference_velocity = v0 + accel * period
             state = self.state
             self._write_row(out, row, drive_acceleration(state, self.model.drive.lead_per_rad),
-                            iters, force, amplitude, limited,
+                            drive.iterations, force, amplitude, limited,
                             self.joint_position if self.command.mode in (VELOCITY, TORQUE)
                             else self.reference_position)
             out.motor_angle[row] = self.motor_angle
             out.motor_velocity[row] = state.v[MOTOR]
             out.motor_torque[row] = drive.torque
             out.velocity_error[row] = drive.velocity_error
-            out.torque_saturated[row] = float(saturated)
+            out.torque_saturated[row] = float(drive.saturated)
         return out
 
 

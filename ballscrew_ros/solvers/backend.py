@@ -5,15 +5,23 @@ protocol, and the contact resultants both report."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 import numpy as np
 
+from ballscrew_ros.axis.cascade import cascade_cycle
 from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
+from ballscrew_ros.model.drive import MOTOR
 from ballscrew_ros.model.dynamics import AxisMatrices
-from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, newmark_step
+from ballscrew_ros.solvers.newmark import (
+    BlockLoad,
+    DriveCycles,
+    DrivePeriod,
+    IntegratorState,
+    newmark_step,
+)
 
 
 @dataclass(frozen=True)
@@ -37,6 +45,11 @@ class StepBackend(Protocol):
         """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
         ...
 
+    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+        """Servo mode's output period: the cascade and the steps of each of its cycles."""
+        ...
+
     def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
         """Contact resultants at q and the ball phase θ_m."""
         ...
@@ -58,11 +71,40 @@ class ReferenceBackend:
             iters += n
         return state, iters
 
+    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+        return drive_cycles(self, matrices, state, load, drive, dt)
+
     def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
         frames = ball_frames(self.model, ball_phase)
         cs = contact_state(self.model, frames, q[:N_DOF], with_tangent=False)   # no drive DOFs
         s = section_summary(self.model, frames, cs)
         return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)
+
+
+def drive_cycles(backend: StepBackend, matrices: AxisMatrices, state: IntegratorState,
+                 load: BlockLoad, drive: DriveCycles, dt: float
+                 ) -> tuple[IntegratorState, DrivePeriod]:
+    """DriveCycles one cycle at a time with ``backend.advance`` (the reference's way; the fast
+    path runs the same loop compiled, fast._advance_drive)."""
+    f0, f1, f2, f3 = drive.feedback
+    cycle = drive.steps_per_cycle * dt
+    saturated, iters = False, 0
+    torque = error = 0.0
+    for k in range(drive.cycles):
+        tau = k * cycle
+        position = (f0 + f1 * state.travel + f2 * float(state.q[2])
+                    + f3 * (state.angle_offset + float(state.q[MOTOR])))
+        torque, _, error, cut = cascade_cycle(
+            drive.coefficients, drive.loop, drive.mode,
+            drive.position + drive.velocity * tau + 0.5 * drive.acceleration * tau * tau,
+            drive.velocity + drive.acceleration * tau, drive.acceleration, position,
+            float(state.v[MOTOR]), drive.torque)
+        saturated |= bool(cut)
+        state, n = backend.advance(matrices, state, replace(load, motor_torque=torque),
+                                   drive.steps_per_cycle, dt)
+        iters += n
+    return state, DrivePeriod(torque, error, saturated, iters)
 
 
 def make_backend(model: Model, name: str) -> StepBackend:

@@ -37,11 +37,12 @@ import math
 import numpy as np
 from numba import njit
 
+from ballscrew_ros.axis.cascade import cascade_cycle
 from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.dynamics import AxisMatrices
 from ballscrew_ros.solvers.backend import ContactSummary
 from ballscrew_ros.solvers.errors import ConvergenceError
-from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
+from ballscrew_ros.solvers.newmark import BlockLoad, DriveCycles, DrivePeriod, IntegratorState
 
 #: reassociation lets the ball sums vectorise; NaN and infinity keep their IEEE meaning
 _FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
@@ -449,6 +450,44 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp,
     return OK, iters
 
 
+#: the cascade's cycle compiled: the very function the reference steps (axis/cascade.py)
+_cascade_cycle = njit(fastmath=False, **_JIT)(cascade_cycle)
+
+
+@njit(**_JIT)
+def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback, coef, loop,
+                   result, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, mass_c,
+                   stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid,
+                   err, kept, stack):
+    """Servo mode's output period compiled (backend.drive_cycles, operation for operation):
+    each cycle the cascade from the set-point ref = (x0, v0, a) at its start and the feedback,
+    then its steps with that torque. Status; result = (torque, velocity error, saturated,
+    Newton iterations)."""
+    cycle = steps_per_cycle * dt
+    iters = 0
+    saturated = False
+    torque = error = 0.0
+    status = OK
+    for k in range(cycles):
+        tau = k * cycle
+        position = (feedback[0] + feedback[1] * scal[_TRAVEL] + feedback[2] * qva[0, 2]
+                    + feedback[3] * (scal[_OFFSET] + qva[0, _MOTOR]))
+        torque, _, error, cut = _cascade_cycle(
+            coef, loop, mode, ref[0] + ref[1] * tau + 0.5 * ref[2] * tau * tau,
+            ref[1] + ref[2] * tau, ref[2], position, qva[1, _MOTOR], torque_ref)
+        saturated |= cut
+        load[_TORQUE] = torque
+        status, n = _advance(steps_per_cycle, dt, scal, qva, load, geo, ints, slots, active,
+                             mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac,
+                             factor, out_scal, out_qva, resid, err, kept, stack)
+        iters += n
+        if status != OK:
+            break
+    result[0], result[1] = torque, error
+    result[2], result[3] = 1.0 if saturated else 0.0, iters
+    return status
+
+
 @njit(**_JIT)
 def _contact_summary(geo, slots, q, ball_phase, frames, balls, force, sections) -> None:
     """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls
@@ -561,10 +600,11 @@ class FastBackend:
         self._kept_for: AxisMatrices | None = None   # the matrices of the kept factor
         self._mck: tuple[np.ndarray, ...] = ()   # their M, C, K_s as contiguous arrays
         self._returned: IntegratorState | None = None   # the state the work arrays hold
+        self._ref, self._feedback = np.zeros(3), np.zeros(4)   # advance_drive's inputs
+        self._drive_result = np.zeros(4)
 
-    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
-        """n_steps Newmark–Newton steps in one compiled call."""
+    def _take(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad) -> tuple:
+        """Load state, load and matrices into the work arrays; the arrays a kernel steps."""
         if state is not self._returned:   # else the work arrays hold it already (the usual)
             self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
                              state.feed_velocity, state.axial_force, state.angle_offset)
@@ -581,11 +621,13 @@ class FastBackend:
                 np.zeros((n, n)) if matrices.mass_coupling is None else matrices.mass_coupling,
                 np.zeros((n, n)) if matrices.stiffness_coupling is None
                 else matrices.stiffness_coupling))
-        status, iters = _advance(
-            int(n_steps), float(dt), self._scal, self._qva, self._load, self._geo, self._ints,
-            self._slots, self._active, *self._mck, self._frames, self._balls, self._force,
-            self._f_e, self._jac, self._factor, self._out_scal, self._out_qva, self._resid,
-            self._err, self._kept, self._stack)
+        return (self._scal, self._qva, self._load, self._geo, self._ints, self._slots,
+                self._active, *self._mck, self._frames, self._balls, self._force, self._f_e,
+                self._jac, self._factor, self._out_scal, self._out_qva, self._resid, self._err,
+                self._kept, self._stack)
+
+    def _state(self, status: int) -> IntegratorState:
+        """The work arrays' state after a kernel (ConvergenceError if it did not converge)."""
         if status != OK:
             raise ConvergenceError(self._failure_message())
         s = self._scal
@@ -594,7 +636,26 @@ class FastBackend:
             ball_phase=float(s[_PHASE]), excitation_phase=float(s[_EXC]),
             travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]),
             axial_force=float(s[_AXIAL]), angle_offset=float(s[_OFFSET]))
-        return self._returned, int(iters)
+        return self._returned
+
+    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+        """n_steps Newmark–Newton steps in one compiled call."""
+        status, iters = _advance(int(n_steps), float(dt), *self._take(matrices, state, load))
+        return self._state(status), int(iters)
+
+    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+        """Servo mode's output period, cascade and steps, in one compiled call."""
+        self._ref[:] = (drive.position, drive.velocity, drive.acceleration)
+        self._feedback[:] = drive.feedback
+        status = _advance_drive(int(drive.cycles), int(drive.steps_per_cycle), float(dt),
+                                self._ref, int(drive.mode), float(drive.torque), self._feedback,
+                                drive.coefficients, drive.loop, self._drive_result,
+                                *self._take(matrices, state, load))
+        r = self._drive_result
+        return self._state(status), DrivePeriod(float(r[0]), float(r[1]), bool(r[2]),
+                                                int(r[3]))
 
     def _failure_message(self) -> str:
         """newmark._newton_step's message, from the kernel's error report."""

@@ -50,6 +50,39 @@ class BlockLoad:
     motor_torque: float = 0.0
 
 
+@dataclass(frozen=True)
+class DriveCycles:
+    """One output period of servo mode as a backend runs it: ``cycles`` drive cycles of
+    ``steps_per_cycle`` Newmark steps, the cascade (axis/cascade.py, its ``coefficients`` and
+    ``loop`` arrays, stepped in place) run at each cycle's start and its torque held over the
+    cycle. The set-point at τ from the period's start is x0 + v0 τ + ½ a τ², v0 + a τ, a;
+    ``mode`` the cascade loop (cascade.POSITION_LOOP, ...), ``torque`` torque mode's command;
+    the position feedback is f0 + f1 travel + f2 z_w + f3 (angle offset + θ_m) (``feedback``:
+    the motor encoder or the linear scale, Session._feedback)."""
+
+    cycles: int
+    steps_per_cycle: int
+    position: float
+    velocity: float
+    acceleration: float
+    mode: int
+    torque: float
+    feedback: tuple[float, float, float, float]
+    coefficients: np.ndarray
+    loop: np.ndarray
+
+
+@dataclass(frozen=True)
+class DrivePeriod:
+    """What the cycles of one period give: the last cycle's torque [N m] and velocity error
+    [rad/s], whether the torque limit cut in any cycle, and the Newton iterations."""
+
+    torque: float
+    velocity_error: float
+    saturated: bool
+    iterations: int
+
+
 def advance_kinematics(model: Model, state: IntegratorState, dt: float,
                        feed_acceleration: float, omega: float) -> tuple[float, float, float, float]:
     """Exact integrals over one step with constant feed acceleration: v_feed, travel, θ_m, ωt."""

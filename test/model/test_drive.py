@@ -23,7 +23,7 @@ from ballscrew_ros.model.dynamics import drive_external_force
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
 from ballscrew_ros.node_settings import default_cascade
 from ballscrew_ros.params import load_params
-from ballscrew_ros.session import POSITION, TORQUE, TRAJECTORY, AxisCommand, Session
+from ballscrew_ros.session import POSITION, TORQUE, TRAJECTORY, AxisCommand, Samples, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend
 from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
@@ -70,6 +70,36 @@ def test_backends_agree_in_servo_mode():
     assert b.travel == pytest.approx(a.travel, rel=1e-9, abs=1e-15)
     assert b.angle_offset == pytest.approx(a.angle_offset, rel=1e-9)
     assert b.axial_force == pytest.approx(a.axial_force, rel=1e-9)
+
+
+@pytest.mark.parametrize("feedback", ["motor_encoder", "linear_scale"])
+def test_backends_agree_on_whole_servo_periods(feedback):
+    """The compiled loop over a period's drive cycles (cascade and steps in one call) against
+    the reference's cycle-by-cycle loop: the same samples to 1e-9 relative and the same cascade
+    state, through a move, torque mode and a velocity command (every loop of the cascade)."""
+    runs = []
+    for backend in ("reference", "fast"):
+        cascade = default_cascade({"servo.feedback": feedback,
+                                   "servo.acceleration_feedforward": 0.5})
+        s = Session(servo_params(), backend=backend, cascade=cascade,
+                    command=AxisCommand(force=(0.0, 0.0, -2000.0)))
+        z = s.joint_position
+        s.set_command(AxisCommand(mode=TRAJECTORY, trajectory=(TrajectoryPoint(0.05, z + 1e-3),),
+                                  trajectory_start=s.t, force=(0.0, 0.0, -2000.0)))
+        parts = [s.advance(6)]
+        s.set_command(AxisCommand(mode=TORQUE, torque=3.0))
+        parts.append(s.advance(2))
+        s.set_command(AxisCommand(feed_velocity=0.01))
+        parts.append(s.advance(2))
+        out = Samples.concat(parts)
+        runs.append((np.column_stack([out.nut_position, out.q, out.motor_angle,
+                                      out.motor_velocity, out.motor_torque,
+                                      out.velocity_error]), s.cascade.loop.copy()))
+    (ref, ref_loop), (fast, fast_loop) = runs
+    assert np.abs(ref[:, -2]).max() > 1.0                    # the motor pushed
+    scale = np.abs(ref).max(axis=0)
+    assert float(np.max(np.abs(fast - ref).max(axis=0) / scale)) < 1e-9
+    np.testing.assert_allclose(fast_loop, ref_loop, rtol=1e-9)
 
 
 @pytest.mark.parametrize("kv", [16.67, 30.0])
