@@ -59,6 +59,12 @@
       address: 127.0.0.1        # the live view binds here: this machine only (0.0.0.0: network)
     model_params_file: ""       # model parameter YAML (partial tree); empty = config/ballscrew.yaml
     model:
+      drive:
+        # The node runs the servo drive: a motor, coupling and twisting screw push the nut, and
+        # the cascade servo (servo.* above) follows the commands, as on a CNC axis.
+        # config/ballscrew.yaml stays kinematic (the paper's imposed motion, its figures);
+        # `-p model.drive.model:=kinematic` runs the node that way.
+        model: servo
       integrator:
         # Newmark step: 1e-5 s instead of the paper's 1e-6 s (config/ballscrew.yaml). The live
         # axis must keep up with the wall clock: 1e-5 s is 100 steps per 1 ms output period, a

@@ -18,8 +18,9 @@ from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress import rig
 
 WAIT = 180.0   # s: only a bound against hanging
-#: test settings: a coarse Newmark step so the reference backend runs at a useful speed
-FAST_MODEL = ("-p", "model.integrator.dt:=0.0001")
+#: test settings: a coarse Newmark step so the reference backend runs at a useful speed, and a
+#: drive cycle that is a whole number of those steps (the node runs the servo drive by default)
+FAST_MODEL = ("-p", "model.integrator.dt:=0.0001", "-p", "servo.cycle:=0.0005")
 
 
 ros_env = local_ros_env

@@ -60,7 +60,7 @@ def test_node_bench_quick_reports():
     """The benchmark runs and reports every figure (values are printed, not asserted)."""
     import json
     r = _run("ballscrew_ros.bench.node", "--quick", "--set", "model.integrator.dt:=0.0001",
-             domain_id=domain(77))
+             "--set", "servo.cycle:=0.0005", domain_id=domain(77))
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert result["rates_hz"]["worktable/imu"] > 0 and result["rtf"]

@@ -35,7 +35,7 @@ class Refusing:
         self.pub.publish(data)
 
 rclpy.init(args=["--ros-args", "--params-file", str(NODE_CONFIG), "-p", "speed_factor:=0.0",
-                 "-p", "model.integrator.dt:=0.0001"])
+                 "-p", "model.integrator.dt:=0.0001", "-p", "servo.cycle:=0.0005"])
 node = FeedAxisNode()
 refusing = node.publishers_by_role["deflection"] = Refusing(node.publishers_by_role["deflection"])
 node.prepare(threading.Event())
