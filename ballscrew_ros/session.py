@@ -337,7 +337,7 @@ class Session:
                 raise ValueError(f"trajectory_start = {command.trajectory_start:.9f} s: a new "
                                  f"trajectory starts now ({self.state.t:.9f} s)")
             self._trajectory = Trajectory(command.trajectory, self.state.t,
-                                          (self.feed_position, self.state.feed_velocity,
+                                          (self._trajectory_start(), self.state.feed_velocity,
                                            self.held_acceleration))
         if command.mode in (TORQUE, STREAM) and self.cascade is None:
             raise ValueError(f"{command.mode} commands need drive.model = servo (the kinematic "
@@ -357,6 +357,14 @@ class Session:
         if velocity_fresh:
             self.command_time = self.state.t
 
+    def _trajectory_start(self) -> float:
+        """Where a new trajectory starts: the nut's position (kinematic mode); in servo mode the
+        set-point the position loop follows (where it sees the axis when the mode changes)."""
+        if self.cascade is None:
+            return self.feed_position
+        return (self.reference_position if self.command.mode == TRAJECTORY
+                else self._position_feedback())
+
     @property
     def joint_position(self) -> float:
         """The worktable's position as joint_states reports it: nut position + z_w [m]."""
@@ -374,10 +382,14 @@ class Session:
             p, v = self.reference_position, self.reference_velocity
         if c.mode == TORQUE:
             return 0.0, math.nan, 0
-        if c.mode == STREAM:
-            # linear over the period to the stream's set-point: v = Δx/T, no acceleration
-            self.reference_velocity = (c.position - p) / period
-            return 0.0, c.position, 0
+        if c.mode == STREAM or (c.mode == TRAJECTORY and self.cascade is not None):
+            # linear over the period to the stream's set-point, or in servo mode to the spline's
+            # next sample (a drive takes the JTC's interpolation as it is: no profile aiming at
+            # a velocity step ahead, which backs up and overshoots): v = Δx/T, no acceleration
+            target = (c.position if c.mode == STREAM else
+                      self._trajectory.sample(state.t + period)[0])
+            self.reference_velocity = (target - p) / period
+            return 0.0, target, 0
         if c.mode == VELOCITY:
             d = feed_acceleration(lim, c.feed_velocity, state.t - self.command_time, v,
                                   self.nut_position, period)

@@ -91,11 +91,13 @@ def normalize(value: Any) -> Any:
     return value
 
 
-def anyreader_messages(bag: Path) -> list[tuple[str, int, Any]]:
-    """(topic, log_time_ns, normalized message) as rosbags' AnyReader deserializes them."""
+def anyreader_messages(bag: Path, topics: tuple[str, ...] = ()) -> list[tuple[str, int, Any]]:
+    """(topic, log_time_ns, normalized message) as rosbags' AnyReader deserializes them (of
+    ``topics`` only, if given)."""
     out = []
     with AnyReader([bag], default_typestore=typestore()) as reader:
-        for connection, timestamp, raw in reader.messages():
+        connections = [c for c in reader.connections if not topics or c.topic in topics]
+        for connection, timestamp, raw in reader.messages(connections=connections):
             out.append((connection.topic, timestamp,
                         normalize(reader.deserialize(raw, connection.msgtype))))
     return out

@@ -3,16 +3,30 @@
 executor, no DDS, as ros2_controllers test a controller with update(time, period)): a 100 Hz
 ramp with 10–40 ms random gaps, as topic_based_ros2_control's TopicBasedSystem sends it, is
 followed without moving back, with a steady lag that the following error shows; kinematic mode
-keeps today's stream handling."""
+keeps today's stream handling. A positions-only joint_trajectory in servo mode never backs up and
+overshoots no more than the servo does on a jerk-limited move."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
-from ballscrew_ros.ros.driver import JOINT_COMMANDS, AxisDriver, Handover, Received
+from ballscrew_ros.ros.driver import (
+    CMD_POSITION,
+    JOINT_COMMANDS,
+    JOINT_TRAJECTORY,
+    AxisDriver,
+    Handover,
+    Received,
+)
 from ballscrew_ros.ros.settings import runtime_settings
 from ballscrew_ros.session import POSITION, STREAM, Session
 
@@ -65,3 +79,45 @@ def test_servo_stream_with_random_gaps_never_moves_back_and_lags_steadily():
 def test_kinematic_mode_keeps_todays_stream_handling():
     d, *_ = drive(servo=False, seconds=0.3)
     assert d.session.command.mode == POSITION
+
+
+def move(message: Received, seconds: float = 2.0) -> tuple[float, np.ndarray, np.ndarray]:
+    """Servo mode: one motion command through the driver; (start, joint position, velocity)."""
+    session = Session(load_params(overrides={"integrator.dt": 5e-5, "drive.model": "servo"}),
+                      output_period=1e-3, backend="fast")
+    d = AxisDriver(session, runtime_settings(DEFAULTS), "base")
+    z0 = session.joint_position
+    assert not d.handover(Handover(received=[message]))
+    pos, vel = [], []
+    for _ in range(round(seconds / 1e-3)):
+        out, _ = d.advance()
+        pos.append(out.nut_position[0] + out.q[0, 2])
+        vel.append(out.feed_velocity[0] + out.v[0, 2])
+    return z0, np.array(pos), np.array(vel)
+
+
+@pytest.mark.parametrize("distance, seconds", [(0.05, 1.0), (-0.1, 0.5), (0.2, 1.0)])
+def test_positions_only_trajectory_never_backs_up_nor_overshoots_past_the_servo(distance,
+                                                                              seconds):
+    """A positions-only joint_trajectory (a linear spline: velocity steps at both ends, 0.2 m/s
+    in the last case) never moves against its direction and overshoots its end by no more than
+    the servo's own overshoot: that of a jerk-limited cmd_position move to the same end (1.3 µm
+    with the defaults; ruckig aiming ahead at the velocity steps backed up 2.6 mm and overshot
+    6.7 mm here)."""
+    z0 = Session(load_params(overrides={"drive.model": "servo"})).joint_position
+    end = z0 + distance
+    sign = math.copysign(1.0, distance)
+    msg = JointTrajectory(joint_names=["feed_axis_joint"], points=[JointTrajectoryPoint(
+        positions=[end], time_from_start=Duration(sec=int(seconds),
+                                                  nanosec=round(seconds % 1 * 1e9)))])
+    _, pos, vel = move(Received(JOINT_TRAJECTORY, msg, 0))
+    point = PointStamped()
+    point.header.frame_id = "base"
+    point.point.z = end
+    _, own, _ = move(Received(CMD_POSITION, point, 0))
+    servo_overshoot = float(np.max(sign * (own - end)))
+    assert 0.0 < servo_overshoot < 1e-5
+    assert float(np.min(sign * vel)) > -1e-4                   # never against the direction
+    assert float(np.max(sign * (z0 - pos))) < 1e-6             # never behind its start
+    assert float(np.max(sign * (pos - end))) <= servo_overshoot * 1.05 + 1e-8
+    assert pos[-1] == pytest.approx(end, abs=1e-6)

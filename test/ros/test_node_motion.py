@@ -2,7 +2,8 @@
 """Position, joint_commands and joint_trajectory inputs of the feed_axis node in a real process
 (domain offsets 10–14), observed on what it publishes and records; waits are in model time (stamps).
 
-The node runs as fast as possible (speed_factor 0) with the coarse test step, and records
+The node runs the kinematic axis (drive.model = kinematic: the planned motion imposed, checked to
+the µm), as fast as possible (speed_factor 0) with the coarse test step, and records
 itself, so the model time at which it took a command is read from its bag (the recorded
 command's log_time) rather than guessed.
 """
@@ -49,8 +50,12 @@ def axis(tmp_path):
                   (DiagnosticArray, "/diagnostics"), (Float64, "/worktable/following_error"))
         # keep 1000 messages for a probe that falls behind a node running as fast as it can
         deep = tuple(f"qos_overrides.{topic}.publisher.depth:=1000" for _, topic in topics)
+        # the kinematic axis: these check its planned motion to the µm and the profile's limits
+        # (the servo drive, the node's default, follows with the position loop's lag:
+        # test_node_drive.py, test_node_stream.py)
         proc = AxisProcess(domain_id, tmp_path / f"axis-{domain_id}.log", "speed_factor:=0.0",
-                           "pose_rate:=1000", "command_timeout:=0.0", *deep, *extra, *params)
+                           "pose_rate:=1000", "command_timeout:=0.0",
+                           "model.drive.model:=kinematic", *deep, *extra, *params)
         probe = Probe(domain_id)
         for msg_type, topic in topics:
             probe.subscribe(msg_type, topic)
