@@ -95,7 +95,10 @@ def start_axis(axis, domain_id: int, *params: str):
 def test_velocity_command_integrates_to_position(axis):
     """After the ramp, the table advances v·Δt: the dynamic displacement z_w changes by less than
     5 µm over 0.1 s (the inertial load of the ramp is ~1 µm), so |Δz − vΔt| < 5 µm."""
-    proc, probe = start_axis(axis, domain(60), "command_timeout:=0.0")
+    # the kinematic axis: v·Δt exactly (the servo drive follows a ramp with its velocity loop's
+    # settling, test/model/test_drive.py)
+    proc, probe = start_axis(axis, domain(60), "command_timeout:=0.0",
+                             "model.drive.model:=kinematic")
     v = 0.05
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(v))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.999 * v, "the commanded speed", axis=proc)
@@ -110,7 +113,10 @@ def test_velocity_command_integrates_to_position(axis):
 def test_force_moves_worktable_by_static_amount(axis):
     """A held 5000 N axial force: 0.3 s after it is applied (the ζ = 0.05 ringing has decayed)
     the table sits where the static model puts it, within 1 % + 20 nm."""
-    proc, probe = start_axis(axis, domain(61))
+    # the kinematic axis against its static model (the servo drive at rest under a velocity
+    # command holds the load with its velocity loop's integral: test/model/test_drive.py has
+    # the servo's standstill stiffness)
+    proc, probe = start_axis(axis, domain(61), "model.drive.model:=kinematic")
     pub = probe.publisher(WrenchStamped, "cmd_force")
     z_before = joints(probe)[1][-10:].mean()
     effort_before = probe.got("/joint_states")[-1].effort[0]
@@ -167,7 +173,9 @@ def test_soft_travel_limit_stops_the_axis(axis):
     distance includes the period it decides for, so it does not overshoot)."""
     travel_max = default_limits(TEST_PARAMS).travel_max
     start = 0.93
-    proc, probe = start_axis(axis, domain(63), "command_timeout:=0.0", f"start_position:={start}")
+    # the kinematic axis, to the µm (the servo drive's table stops a few µm further on)
+    proc, probe = start_axis(axis, domain(63), "command_timeout:=0.0", f"start_position:={start}",
+                             "model.drive.model:=kinematic")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.2))
     probe.wait_for(lambda: joints(probe)[2].max() > 0.1, "motion", axis=proc)
     t0 = last_time(probe, "/joint_states")
@@ -183,8 +191,9 @@ def test_soft_travel_limit_stops_the_axis(axis):
 def test_acceleration_limit(axis):
     """0 → 0.1 m/s at limits.max_acceleration = 2 m/s²: every 5 ms slope of the table's velocity
     stays within 10 % of the limit (dynamic velocity ~1 mm/s), and the ramp reaches it."""
+    # the kinematic axis (the servo drive's table overshoots the ramp's acceleration by ~17 %)
     proc, probe = start_axis(axis, domain(64), "command_timeout:=0.0",
-                             "limits.max_acceleration:=2.0")
+                             "limits.max_acceleration:=2.0", "model.drive.model:=kinematic")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.1))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.0999, "the commanded speed", axis=proc)
     t, _, vel = joints(probe)
