@@ -138,4 +138,5 @@ def test_a_remapped_joint_states_is_where_the_node_publishes(tmp_path):
         code = proc.stop()
     assert code == 0, proc.log()
     assert on_default == 0
-    assert names == {("feed_axis_joint",)}
+    # the prismatic joint and, the node running the servo drive, the motor's revolute joint
+    assert names == {("feed_axis_joint", "feed_axis_motor_joint")}
