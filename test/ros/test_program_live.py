@@ -37,8 +37,9 @@ def live(tmp_path_factory):
     prog = tmp / "p.nc"
     prog.write_text(PROGRAM)
     # recording from the start (so that the bag can be replayed); the program finds it
+    # the kinematic axis, as the offline run it is compared with (config/ballscrew.yaml)
     proc = AxisProcess(domain(15), tmp / "axis.log", "pose_rate:=1000", "speed_factor:=1.0",
-                       f"record.path:={tmp / 'bag'}")
+                       "model.drive.model:=kinematic", f"record.path:={tmp / 'bag'}")
     try:
         r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live", str(prog),
                             "--out", str(tmp), "--set", "integrator.dt=1e-4", "--timeout", "300"],
