@@ -124,8 +124,11 @@ def test_shipped_programs_parse():
 @pytest.mark.slow
 def test_motion_bench_reports_every_figure():
     """The benchmark runs and reports each feed's figures (values printed, not asserted)."""
+    # the kinematic axis: the benchmark times its ruckig profile (the servo drive, the node's
+    # default, takes a program's set-points as they are)
     r = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench.motion", "--travel-mm", "0.5",
-                        "--set", "integrator.dt=1e-4"], capture_output=True, text=True,
+                        "--set", "integrator.dt=1e-4", "--set", "drive.model=kinematic"],
+                       capture_output=True, text=True,
                        timeout=600, check=False)
     assert r.returncode == 0, r.stderr
     feeds = json.loads(r.stdout.strip().splitlines()[-1])["feeds"]
