@@ -5,12 +5,22 @@ the protocol of ``solvers/step.py`` (re-exported here for the callers), chosen b
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from ballscrew_ros.axis.cascade import cascade_cycle
 from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.contact import ball_frames, contact_state, section_summary
+from ballscrew_ros.model.drive import MOTOR
 from ballscrew_ros.model.dynamics import AxisMatrices
-from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState, newmark_step
+from ballscrew_ros.solvers.newmark import (
+    BlockLoad,
+    DriveCycles,
+    DrivePeriod,
+    IntegratorState,
+    newmark_step,
+)
 from ballscrew_ros.solvers.step import ContactSummary, StepBackend
 
 __all__ = ["ContactSummary", "ReferenceBackend", "StepBackend", "make_backend"]
@@ -32,6 +42,10 @@ class ReferenceBackend:
             iters += n
         return state, iters
 
+    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+        return drive_cycles(self, matrices, state, load, drive, dt)
+
     def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
         frames = ball_frames(self.model, ball_phase)
         cs = contact_state(self.model, frames, q[:N_DOF], with_tangent=False)   # no drive DOFs
@@ -43,6 +57,31 @@ class ReferenceBackend:
 #: supports the parameters, else the reference
 BACKENDS = ("auto", "fast", "reference")
 DEFAULT_BACKEND = "auto"
+
+
+def drive_cycles(backend: StepBackend, matrices: AxisMatrices, state: IntegratorState,
+                 load: BlockLoad, drive: DriveCycles, dt: float
+                 ) -> tuple[IntegratorState, DrivePeriod]:
+    """DriveCycles one cycle at a time with ``backend.advance`` (the reference's way; the fast
+    path runs the same loop compiled, fast._advance_drive)."""
+    f0, f1, f2, f3 = drive.feedback
+    cycle = drive.steps_per_cycle * dt
+    saturated, iters = False, 0
+    torque = error = 0.0
+    for k in range(drive.cycles):
+        tau = k * cycle
+        position = (f0 + f1 * state.travel + f2 * float(state.q[2])
+                    + f3 * (state.angle_offset + float(state.q[MOTOR])))
+        torque, _, error, cut = cascade_cycle(
+            drive.coefficients, drive.loop, drive.mode,
+            drive.position + drive.velocity * tau + 0.5 * drive.acceleration * tau * tau,
+            drive.velocity + drive.acceleration * tau, drive.acceleration, position,
+            float(state.v[MOTOR]), drive.torque)
+        saturated |= bool(cut)
+        state, n = backend.advance(matrices, state, replace(load, motor_torque=torque),
+                                   drive.steps_per_cycle, dt)
+        iters += n
+    return state, DrivePeriod(torque, error, saturated, iters)
 
 
 def make_backend(model: Model, name: str) -> StepBackend:

@@ -11,7 +11,7 @@ from typing import Protocol
 import numpy as np
 
 from ballscrew_ros.model.dynamics import AxisMatrices
-from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
+from ballscrew_ros.solvers.newmark import BlockLoad, DriveCycles, DrivePeriod, IntegratorState
 
 
 @dataclass(frozen=True)
@@ -33,6 +33,11 @@ class StepBackend(Protocol):
     def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
                 n_steps: int, dt: float) -> tuple[IntegratorState, int]:
         """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
+        ...
+
+    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
+                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+        """Servo mode's output period: the cascade and the steps of each of its cycles."""
         ...
 
     def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
