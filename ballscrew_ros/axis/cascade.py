@@ -75,8 +75,8 @@ POSITION_LOOP, VELOCITY_LOOP, TORQUE_LOOP = 0, 1, 2
 L_INTEGRAL, L_TORQUE = 0, 1
 
 
-def cascade_cycle(coef, loop, mode: int, x_ref: float, v_ref: float, a_ref: float,
-                  position: float, motor_speed: float,
+def cascade_cycle(coef: np.ndarray, loop: np.ndarray, mode: int, x_ref: float, v_ref: float,
+                  a_ref: float, position: float, motor_speed: float,
                   torque_ref: float) -> tuple[float, float, float, bool]:
     """One drive cycle of the cascade on its arrays: (torque held over the next cycle, torque
     asked before the limit, velocity error [rad/s], whether the limit cut). Plain arithmetic on

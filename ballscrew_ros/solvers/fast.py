@@ -604,7 +604,8 @@ class FastBackend:
         self._ref, self._feedback = np.zeros(3), np.zeros(4)   # advance_drive's inputs
         self._drive_result = np.zeros(4)
 
-    def _take(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad) -> tuple:
+    def _take(self, matrices: AxisMatrices, state: IntegratorState,
+              load: BlockLoad) -> tuple[Any, ...]:
         """Load state, load and matrices into the work arrays; the arrays a kernel steps."""
         if state is not self._returned:   # else the work arrays hold it already (the usual)
             self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
