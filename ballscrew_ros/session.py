@@ -45,6 +45,9 @@ from ballscrew_ros.solvers.newmark import (
 )
 from ballscrew_ros.solvers.static import static_equilibrium
 
+#: set-point speed below which a velocity command of 0 has come to rest [m/s] (servo mode:
+#: the ramp's last step leaves a rounding residue, not an exact 0)
+STANDSTILL_SPEED = 1e-12
 #: ξ change after which M and K_s are rebuilt for the new nut position.
 XI_REBUILD = 1e-4
 
@@ -262,6 +265,7 @@ class Session:
         self._trajectory: Trajectory | None = None
         self.matrices = axis_matrices(self.model, self.start_position, self.damping)
         self.limit_stop = False                # servo torque mode: the travel guard took over
+        self.standstill_hold = False           # servo velocity mode at rest: position loop
         if self.cascade is not None:
             self._reset_drive()
         else:
@@ -500,6 +504,20 @@ class Session:
             return VELOCITY_LOOP
         return POSITION_LOOP
 
+    def _standstill(self, loop_mode: int, accel: float) -> int:
+        """The loop a velocity command at rest runs: a CNC drive holds a stopped axis with its
+        position loop at the position where it came to rest (bumpless: the set-point is the
+        feedback then), so a load at standstill meets the servo's stiffness; the velocity loop
+        alone would let it creep by T·T_i/K_p of motor angle."""
+        at_rest = (loop_mode == VELOCITY_LOOP and self.command.mode == VELOCITY
+                   and self.command.feed_velocity == 0.0 and accel == 0.0
+                   and abs(self.reference_velocity) < STANDSTILL_SPEED)
+        if at_rest and not self.standstill_hold:
+            self.reference_position = self._position_feedback()
+            self.reference_velocity = 0.0
+        self.standstill_hold = at_rest
+        return POSITION_LOOP if at_rest else loop_mode
+
     def _torque_guard(self) -> None:
         """Torque mode's travel guard: the limit switch of a real axis. When the acceleration
         the torque would give (p T / J_total) could not stop inside the soft limits, the drive
@@ -536,6 +554,7 @@ class Session:
             self.held_acceleration = accel
             if abs(self.xi - self.matrices.xi) > XI_REBUILD:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
+            loop_mode = self._standstill(self._loop_mode(), accel)
             x0, v0 = self.reference_position, self.reference_velocity
             cascade = self.cascade
             load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
@@ -543,7 +562,7 @@ class Session:
             self.state, drive = self.backend.advance_drive(
                 self.matrices, self.state, load, DriveCycles(
                     self.cycles_per_output, self.steps_per_cycle, x0, v0, accel,
-                    self._loop_mode(), self.command.torque, self._feedback(),
+                    loop_mode, self.command.torque, self._feedback(),
                     cascade.coefficients, cascade.loop), dt)
             period = self.output_period
             self.reference_position = x0 + v0 * period + 0.5 * accel * period * period
@@ -552,7 +571,7 @@ class Session:
             self._write_row(out, row, drive_acceleration(state, self.model.drive.lead_per_rad),
                             drive.iterations, force, amplitude, limited,
                             self.joint_position if self.command.mode in (VELOCITY, TORQUE)
-                            else self.reference_position)
+                            and not self.standstill_hold else self.reference_position)
             out.motor_angle[row] = self.motor_angle
             out.motor_velocity[row] = state.v[MOTOR]
             out.motor_torque[row] = drive.torque

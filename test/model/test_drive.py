@@ -23,7 +23,15 @@ from ballscrew_ros.model.dynamics import drive_external_force
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
 from ballscrew_ros.node_settings import default_cascade
 from ballscrew_ros.params import load_params
-from ballscrew_ros.session import POSITION, TORQUE, TRAJECTORY, AxisCommand, Samples, Session
+from ballscrew_ros.session import (
+    POSITION,
+    TORQUE,
+    TRAJECTORY,
+    VELOCITY,
+    AxisCommand,
+    Samples,
+    Session,
+)
 from ballscrew_ros.solvers.backend import ReferenceBackend
 from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
@@ -164,15 +172,17 @@ def static_offset(session: Session, load: float) -> float:
 
 
 @pytest.mark.parametrize("feedback", ["linear_scale", "motor_encoder"])
-def test_standstill_under_4kN(feedback):
+@pytest.mark.parametrize("mode", [POSITION, VELOCITY])
+def test_standstill_under_4kN(feedback, mode):
     """The load comes on at rest; after 1.2 s (the friction torques' smoothing makes the last
     micrometre settle slowly) the full-closed loop has the table at the commanded position
     within 0.1 µm, the semi-closed loop leaves it at the static deflection of screw, nut and
-    torsion (the static solution with the motor held)."""
+    torsion (the static solution with the motor held). Held by a position command or by a
+    velocity command of 0 (an idle axis): a drive at rest holds with its position loop."""
     s = Session(servo_params(), backend="fast",
                 cascade=default_cascade({"servo.feedback": feedback}))
     start = s.joint_position
-    s.set_command(AxisCommand(mode=POSITION, position=start, force=(0.0, 0.0, 4000.0)))
+    s.set_command(AxisCommand(mode=mode, position=start, force=(0.0, 0.0, 4000.0)))
     out = s.advance(1200)
     offset = float(out.nut_position[-1] + out.q[-1, 2]) - start
     if feedback == "linear_scale":
