@@ -14,6 +14,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from builtin_interfaces.msg import Duration
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
 from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress import rig
 
@@ -99,3 +102,21 @@ def stamp_s(msg: Any) -> float:
 
 def diag_values(msg: Any) -> dict[str, str]:
     return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+def move_and_settle(probe: Any, axis: AxisProcess, dz: float, seconds: float) -> None:
+    """A positions-only joint_trajectory of ``dz`` [m] in ``seconds`` from where the axis is,
+    and its end: the table past 99 % of the move, then 0.3 s of model time of settling (the
+    probe subscribes /joint_states before)."""
+    probe.wait_for(lambda: len(probe.got("/joint_states")) > 10, "joint_states", axis=axis)
+    z0 = probe.got("/joint_states")[-1].position[0]
+    m = JointTrajectory(joint_names=["feed_axis_joint"])
+    whole = int(seconds)
+    m.points.append(JointTrajectoryPoint(positions=[z0 + dz], time_from_start=Duration(
+        sec=whole, nanosec=round((seconds - whole) * 1e9))))
+    probe.publisher(JointTrajectory, "joint_trajectory").publish(m)
+    probe.wait_for(lambda: probe.got("/joint_states")[-1].position[0] > z0 + 0.99 * dz,
+                   "the move's end", axis=axis)
+    t_end = stamp_s(probe.got("/joint_states")[-1])
+    probe.wait_for(lambda: stamp_s(probe.got("/joint_states")[-1]) > t_end + 0.3,
+                   "settling", axis=axis)

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
-from node_harness import AxisProcess, Probe, diag_values, stamp_s
+from node_harness import AxisProcess, Probe, diag_values, move_and_settle, stamp_s
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.bag.reader import read_messages
 from ballscrew_ros.model.build import build_model
@@ -37,18 +35,7 @@ def test_servo_node_follows_a_trajectory_with_the_position_loops_lag(tmp_path):
     probe = Probe(domain_id)
     try:
         probe.subscribe(JointState, "/joint_states")
-        probe.wait_for(lambda: len(probe.got("/joint_states")) > 10, "joint_states", axis=proc)
-        z0 = probe.got("/joint_states")[-1].position[0]
-        m = JointTrajectory()
-        m.joint_names = ["feed_axis_joint"]
-        m.points.append(JointTrajectoryPoint(positions=[z0 + 0.01],
-                                             time_from_start=Duration(sec=1)))
-        probe.publisher(JointTrajectory, "joint_trajectory").publish(m)
-        probe.wait_for(lambda: probe.got("/joint_states")[-1].position[0] > z0 + 0.0099,
-                       "the move's end", axis=proc)
-        t_end = stamp_s(probe.got("/joint_states")[-1])
-        probe.wait_for(lambda: stamp_s(probe.got("/joint_states")[-1]) > t_end + 0.3,
-                       "settling", axis=proc)
+        move_and_settle(probe, proc, 0.01, 1.0)
     finally:
         probe.close()
         assert proc.stop() == 0, proc.log()

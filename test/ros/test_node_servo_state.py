@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
-from node_harness import AxisProcess, Probe, diag_values, stamp_s
+from node_harness import AxisProcess, Probe, diag_values, move_and_settle
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
@@ -51,17 +49,7 @@ def test_servo_state_topic_and_diagnostics(tmp_path):
     try:
         probe.subscribe(JointState, "/joint_states")
         probe.subscribe(DiagnosticArray, "/diagnostics")
-        probe.wait_for(lambda: len(probe.got("/joint_states")) > 10, "joint_states", axis=proc)
-        z0 = probe.got("/joint_states")[-1].position[0]
-        m = JointTrajectory(joint_names=["feed_axis_joint"])
-        m.points.append(JointTrajectoryPoint(positions=[z0 + 0.01],
-                                             time_from_start=Duration(nanosec=100_000_000)))
-        probe.publisher(JointTrajectory, "joint_trajectory").publish(m)
-        probe.wait_for(lambda: probe.got("/joint_states")[-1].position[0] > z0 + 0.0099,
-                       "the move's end", axis=proc)
-        t_end = stamp_s(probe.got("/joint_states")[-1])
-        probe.wait_for(lambda: stamp_s(probe.got("/joint_states")[-1]) > t_end + 0.3,
-                       "settling", axis=proc)
+        move_and_settle(probe, proc, 0.01, 0.1)
         live_diag = diag_values(probe.got("/diagnostics")[-1])
     finally:
         probe.close()
