@@ -509,9 +509,9 @@ class Session:
         position loop at the position where it came to rest (bumpless: the set-point is the
         feedback then), so a load at standstill meets the servo's stiffness; the velocity loop
         alone would let it creep by T·T_i/K_p of motor angle."""
+        # at rest: the set-point stopped and stays (a command of 0, or one that timed out)
         at_rest = (loop_mode == VELOCITY_LOOP and self.command.mode == VELOCITY
-                   and self.command.feed_velocity == 0.0 and accel == 0.0
-                   and abs(self.reference_velocity) < STANDSTILL_SPEED)
+                   and accel == 0.0 and abs(self.reference_velocity) < STANDSTILL_SPEED)
         if at_rest and not self.standstill_hold:
             self.reference_position = self._position_feedback()
             self.reference_velocity = 0.0

@@ -7,10 +7,11 @@ time: the bag lies next to any other recording of the day, not at 1970), and run
 part program config/programs/demo.nc on it live (one joint_trajectory per block,
 ballscrew-program's client): a rapid, feeds at 200/400/600/800 mm/min under a 5000 N axial
 load, and dwells with a 30 N and a 60 N shaker sine at 170, 200 and 230 Hz (the paper's
-harmonic test). Prints the per-block table, the summary JSON line and where the bag is. With the
-node in servo mode (``--set model.drive.model:=servo``) the table gives each block's peak
+harmonic test). Prints the per-block table, the summary JSON line and where the bag is. The
+node runs the servo drive (config/feed_axis.yaml), so the table gives each block's peak
 following error against the commanded position and its peak and RMS motor torque (from the
-node's servo/state). Edges: mm and µm in the table, all else SI.
+node's servo/state); with ``--set model.drive.model:=kinematic`` the torque columns are "-".
+Edges: mm and µm in the table, all else SI.
 """
 
 from __future__ import annotations

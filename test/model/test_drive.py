@@ -31,6 +31,7 @@ from ballscrew_ros.session import (
     AxisCommand,
     Samples,
     Session,
+    default_limits,
 )
 from ballscrew_ros.solvers.backend import ReferenceBackend
 from ballscrew_ros.solvers.fast import FastBackend
@@ -191,6 +192,25 @@ def test_standstill_under_4kN(feedback, mode):
         expected = static_offset(s, 4000.0)
         assert expected > 10e-6                 # the deflection the encoder cannot see
         assert offset == pytest.approx(expected, rel=0.01)
+
+
+@pytest.mark.parametrize("feedback", ["linear_scale", "motor_encoder"])
+def test_a_timed_out_velocity_command_holds_at_rest(feedback):
+    """A cmd_vel that timed out ramps the set-point to rest while the command stays non-zero:
+    the drive holds there with its position loop too, so a load that comes on then meets the
+    servo's stiffness (the table within 0.1 µm of the held set-point on the scale, at the
+    static deflection on the encoder), not the velocity loop's creep of ~0.1 mm."""
+    params = servo_params()
+    s = Session(params, backend="fast", cascade=default_cascade({"servo.feedback": feedback}),
+                limits=default_limits(params, command_timeout=0.02))
+    s.set_command(AxisCommand(feed_velocity=0.002))
+    s.advance(100)                                       # moved, timed out, ramped to rest
+    s.set_command(AxisCommand(feed_velocity=0.002, force=(0.0, 0.0, 4000.0)),
+                  velocity_fresh=False)                  # still timed out
+    s.advance(1200)
+    offset = s.joint_position - s.reference_position
+    expected = 0.0 if feedback == "linear_scale" else static_offset(s, 4000.0)
+    assert offset == pytest.approx(expected, abs=0.1e-6 if expected == 0.0 else 0.01 * expected)
 
 
 def two_mass_hz(session: Session) -> float:
