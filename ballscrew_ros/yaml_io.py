@@ -20,13 +20,15 @@ What it refuses, and why:
 
 The check is one pass over the parser's events (no tree is built, no recursion), then the
 document is loaded with PyYAML's C loader when it is built in (metadata.yaml carries a whole
-parameter set), else with the pure-Python SafeLoader. Errors are `YamlInputError` (a
+parameter set), else with the pure-Python SafeLoader, both reading ``1e-5`` as a float (YAML
+1.2; YAML 1.1 makes it a string). Errors are `YamlInputError` (a
 ValueError) whose text names the source and never includes the loaded data.
 """
 
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +39,17 @@ from ballscrew_ros.file_input import MAX_YAML_BYTES, read_regular
 
 MAX_DEPTH = 64  # nested mappings/sequences; the deepest file the package writes has 4
 
-_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+    """The safe loader with YAML 1.2's floats: PyYAML follows YAML 1.1, where ``1e-5`` (no
+    dot) is a string, while every person and rcl's params parser read it as 1e-05."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"))
 _OPEN = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
 _CLOSE = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
 

@@ -44,7 +44,7 @@ def test_plain_documents_and_anchors_without_aliases_load() -> None:
 def test_the_c_loader_is_used_where_pyyaml_has_it() -> None:
     if not hasattr(yaml, "CSafeLoader"):
         pytest.skip("this PyYAML is built without libyaml")
-    assert yaml_io._Loader is yaml.CSafeLoader
+    assert issubclass(yaml_io._Loader, yaml.CSafeLoader)
 
 
 @pytest.mark.parametrize("text, words", [
@@ -121,3 +121,12 @@ def test_metadata_yaml(tmp_path: Path, text: str | bytes, words: list[str]) -> N
     with pytest.raises(BagError) as err:
         read_metadata(tmp_path)
     assert all(w in str(err.value) for w in words), err.value
+
+
+def test_exponent_floats_without_a_dot_are_numbers():
+    """YAML 1.1 (PyYAML's default) reads ``1e-5`` as a string; a study or scenario file's
+    ``integrator.dt: 1e-5`` must be the number every reader means (and rcl reads), a quoted
+    one stays a string."""
+    doc = load_yaml('dt: 1e-5\nbig: 2E3\nneg: -3e+2\nquoted: "1e-5"\nword: e5\n', "t.yaml")
+    assert doc == {"dt": 1e-5, "big": 2000.0, "neg": -300.0, "quoted": "1e-5", "word": "e5"}
+    assert all(isinstance(doc[k], float) for k in ("dt", "big", "neg"))
