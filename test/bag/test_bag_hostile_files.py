@@ -7,7 +7,6 @@ info and replay do; a 0-sample WAV is a LoadError. The writers are real processe
 from __future__ import annotations
 
 import os
-import resource
 import subprocess
 import sys
 import textwrap
@@ -80,10 +79,14 @@ def test_repair_streams_a_sparse_gigabyte(tmp_path: Path) -> None:
     mcap = next(bag.glob("*.mcap"))
     with open(mcap, "r+b") as f:
         f.truncate(mcap.stat().st_size + (1 << 30))
-    code = (f"from ballscrew_ros.bag.repair import repair; r = repair({str(bag)!r}); "
-            "assert r.message_count > 0, r")
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=600)
-    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    # the peak of the repairing process itself (RUSAGE_CHILDREN would be the largest of every
+    # child this pytest process has waited for, another test's included)
+    code = (f"import resource; from ballscrew_ros.bag.repair import repair; "
+            f"r = repair({str(bag)!r}); assert r.message_count > 0, r; "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    done = subprocess.run([sys.executable, "-c", code], check=True, timeout=600,
+                          capture_output=True, text=True)
+    peak_mb = int(done.stdout.split()[-1]) / 1024
     assert peak_mb < 600, f"repair of a 1 GB file peaked at {peak_mb:.0f} MB RSS"
     assert len(list(read_messages(bag))) == 200 * len(TOPICS)
 
