@@ -133,6 +133,10 @@ class AxisReport:
         return level, "; ".join(problems) or "running", values
 
 
+#: the words of the stamp-lag problem (its readers tell it apart from other problems by them)
+LATE_STAMPS = "behind ROS time"
+
+
 def stamp_lag_problem(lag: float, max_lag: float) -> tuple[int, str] | None:
     """WARN or ERROR and why, when the stamps lag ROS time by ``lag`` s (ROS now − latest
     stamp): WARN past max_lag (the pacing has stopped catching up), ERROR past
@@ -141,7 +145,7 @@ def stamp_lag_problem(lag: float, max_lag: float) -> tuple[int, str] | None:
         return None
     error = lag > max(STAMP_LAG_ERROR_FACTOR * max_lag, STAMP_LAG_ERROR_MIN)
     return (ERROR if error else WARN,
-            f"stamps {lag:.3f} s behind ROS time (the model is slower than real time; "
+            f"stamps {lag:.3f} s {LATE_STAMPS} (the model is slower than real time; "
             f"max_lag {max_lag:g} s): data of this axis is late against other nodes' data")
 
 

@@ -11,6 +11,7 @@ import random
 import time
 from collections import Counter
 
+from ballscrew_ros.ros.report import LATE_STAMPS
 from ballscrew_ros.stress import commands
 from ballscrew_ros.stress.outputs import (
     IMU,
@@ -108,7 +109,12 @@ def judge(out: Outcome, axis: AxisNode, probe: Probe, sent: dict, window_s: floa
     rejected = int(after.get("rejected_messages", -1)) - rejected0
     dropped = int(after.get("dropped_commands", 0))
     nan = non_finite_outputs(probe)
-    errors = [(lvl, msg) for lvl, msg, _ in diagnostics(probe, t_start) if lvl >= 2]
+    # an ERROR for stamps far behind ROS time is the machine's load (a timing criterion of its
+    # own below), not a model error
+    errors, late = [], []
+    for lvl, msg, _ in diagnostics(probe, t_start):
+        if lvl >= 2:
+            (late if LATE_STAMPS in msg else errors).append((lvl, msg))
     log = axis.log()
     lo, hi = commands.travel()
     z = joint_positions(probe)
@@ -137,6 +143,8 @@ def judge(out: Outcome, axis: AxisNode, probe: Probe, sent: dict, window_s: floa
               ", ".join(f"{t} {n}" for t, n in nan.items() if n) or "none", ("D2",))
     out.check("no model error", not errors and "model stopped" not in log,
               errors[0][1][:160] if errors else "none")
+    out.check("stamps kept up with ROS time", not late,
+              late[0][1][:160] if late else "none", timing=True)
     out.check("travel inside the soft limits",
               bool(z) and lo - TRAVEL_TOL <= min(z) and max(z) <= hi + TRAVEL_TOL,
               f"joint position {min(z, default=0):.4f}..{max(z, default=0):.4f} m in "

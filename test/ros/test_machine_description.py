@@ -108,6 +108,7 @@ def test_every_joint_and_frame_the_machine_publishes_is_in_its_description(tmp_p
         codes = [p.stop() for p in procs]
     assert codes == [0, 0, 0], [p.log() for p in procs]
     robot = ET.fromstring(machine_description(URDF))
-    assert len(joints) == 3 and len(frames) == 6, (joints, frames)
+    # per axis the prismatic joint and, the nodes running the servo drive, the motor's
+    assert len(joints) == 6 and len(frames) == 6, (joints, frames)
     assert joints <= {j.get("name") for j in robot.findall("joint")}, joints
     assert frames <= {link.get("name") for link in robot.findall("link")}, frames

@@ -50,8 +50,8 @@ def test_demo_quick_runs_and_records(tmp_path):
     assert launched < int(meta.custom_data["stamp_origin_ns"]) <= meta.start_ns < time.time_ns()
     blocks = len(parse(PROGRAM.read_text()).blocks)
     assert "z RMS µm" in r.stdout and f'"blocks": {blocks}' in r.stdout
-    # kinematic: no motor torque (the columns say "-")
-    assert {row["T peak N·m"] for row in _table(r.stdout)} == {"-"}
+    # the node runs the servo drive by default: every block has its motor torque
+    assert "-" not in {row["T peak N·m"] for row in _table(r.stdout)}
     info = bag_info(out / "bag")
     topics = {t.name: t.message_count for t in info.metadata.topics}
     assert topics["/worktable/imu"] > 300 and topics["/joint_trajectory"] == blocks
