@@ -189,17 +189,10 @@ def start_times() -> tuple[float, float]:
 
 
 _MEMORY_PROBE = """
-import json, os, resource, sys
+import json, sys
 import numpy as np
 from ballscrew_ros.bench.model import scenario
-
-def rss_mb():
-    # resident set now (Linux); elsewhere the high-water mark
-    try:
-        with open("/proc/self/statm") as f:
-            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
-    except OSError:
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+from ballscrew_ros.stress.children import rss_mb
 
 duration, dt = float(sys.argv[1]), float(sys.argv[2])
 session, _ = scenario(dt)
@@ -213,8 +206,8 @@ for start in range(0, n_out, chunk):
     out = session.advance(min(chunk, n_out - start))
     sl = slice(start, start + len(out))
     t[sl], q[sl], v[sl], a[sl], f_c[sl] = out.t, out.q, out.v, out.a, out.contact_force
-    rss.append(rss_mb())
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    rss.append(rss_mb("self"))
+peak = rss_mb("self", "VmHWM")
 print(json.dumps({"peak_rss_mb": peak, "rss_first_s_mb": rss[0], "rss_last_s_mb": rss[-1],
                   "outputs": n_out}))
 """

@@ -12,14 +12,13 @@ launch file's ``respawn`` restarts the axis.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ballscrew_ros.entry import prepare_process
@@ -27,6 +26,7 @@ from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import NODE_CONFIG
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.ros.parameters import check_overrides
+from ballscrew_ros.ros.signals import Stopping, spin_until_shutdown
 
 
 def _executor(name: str):
@@ -37,29 +37,6 @@ def _executor(name: str):
         from rclpy.experimental import EventsExecutor
         return EventsExecutor()
     return SingleThreadedExecutor()
-
-
-class _Stopping:
-    """SIGINT/SIGTERM → set; a repeated signal only says that shutdown is under way (so it
-    cannot interrupt the finalization of a bag)."""
-
-    def __init__(self) -> None:
-        self.event = threading.Event()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, self._on_signal)
-
-    def _on_signal(self, signum: int, _frame) -> None:
-        if self.event.is_set():
-            print("feed_axis: already stopping (finalizing the recording)", file=sys.stderr,
-                  flush=True)
-        self.event.set()
-
-
-def _spin(executor) -> None:
-    try:
-        executor.spin()
-    except (ExternalShutdownException, RCLError):   # the context went first
-        pass
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -79,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args = ["feed_axis", "--ros-args", "--params-file", str(NODE_CONFIG), "--", *ros_args]
     from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED, FeedAxisNode
-    stopping = _Stopping()
+    stopping = Stopping("feed_axis")
     try:
         context = rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     except RCLError as exc:   # an unparsable --params-file, a malformed argument
@@ -96,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
         node.on_fatal(stopping.event.set)   # the simulation thread died: exit, for respawn
         executor = _executor(opts.executor)
         executor.add_node(node)
-        spinner = threading.Thread(target=_spin, args=(executor,), name="executor", daemon=True)
+        spinner = threading.Thread(target=spin_until_shutdown, args=(executor,), name="executor",
+                                   daemon=True)
         try:
             spinner.start()
             if node.prepare(stopping.event):
@@ -111,10 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             executor.shutdown(timeout_sec=1.0)
             spinner.join(timeout=5.0)
             node.destroy_node()
-    # done: the interpreter's finalization restores the default handlers, and a late second
-    # signal would then turn this clean exit into a kill (seen: exit -2 after the bag was final)
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, signal.SIG_IGN)
+    Stopping.ignore_late_signals()
     return EXIT_SIMULATION_FAILED if node.failure else 0
 
 

@@ -10,11 +10,12 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+import threading
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from ballscrew_ros import __version__
 from ballscrew_ros.bag.errors import BagError
@@ -22,6 +23,7 @@ from ballscrew_ros.bag.types import message_type
 from ballscrew_ros.bag.writer import BagWriter, refuse_existing
 from ballscrew_ros.cli.ros_args import split_ros_args
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.ros.signals import Stopping
 from ballscrew_ros.ros.topic_recorder import Recorder, graph_type, parse_type_overrides
 
 
@@ -55,22 +57,22 @@ def main(argv: list[str] | None = None) -> int:
     except BagError as exc:
         print(f"ballscrew-record: {exc}", file=sys.stderr)
         return 2  # bad input, like every other CLI of the package
-    rclpy.init(args=["ballscrew-record", *ros_args])
+    stopping = Stopping("ballscrew-record")   # a signal never lands inside a bag write
+    rclpy.init(args=["ballscrew-record", *ros_args],
+               signal_handler_options=SignalHandlerOptions.NO)
     node = Node("ballscrew_record")
     rc = 0
     opened = False
     try:
-        _wait_for_publishers(node, args.topics, types, args.wait)
+        _wait_for_publishers(node, args.topics, types, args.wait, stopping.event)
         writer.open()
         opened = True
         recorder = Recorder(node, writer, args.topics, types)
         for topic in recorder.waiting:
             node.get_logger().info(f"waiting for a publisher on {topic}")
-        while recorder.error is None and _spin_once(node, 0.1):
-            pass
+        while recorder.error is None and not stopping.event.is_set():
+            rclpy.spin_once(node, timeout_sec=0.1)
         rc = 1 if recorder.error is not None else 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     except BagError as exc:  # a topic of another type than --type says, or no bag possible
         print(f"ballscrew-record: {exc}", file=sys.stderr)
         rc = 2
@@ -79,29 +81,19 @@ def main(argv: list[str] | None = None) -> int:
             rc = _close(writer, rc)
         node.destroy_node()
         rclpy.try_shutdown()
+        Stopping.ignore_late_signals()
     return rc
 
 
 def _wait_for_publishers(node: Node, topics: list[str], types: dict[str, str],
-                         timeout: float) -> None:
-    """Give discovery up to `timeout` s; a type conflict is a BagError before the bag exists."""
+                         timeout: float, stop: threading.Event) -> None:
+    """Give discovery up to `timeout` s (less after a signal); a type conflict is a BagError
+    before the bag exists."""
     end = time.monotonic() + timeout
     missing = list(topics)
-    while missing and time.monotonic() < end and _spin_once(node, 0.05):
+    while missing and time.monotonic() < end and not stop.is_set():
+        rclpy.spin_once(node, timeout_sec=0.05)
         missing = [t for t in missing if graph_type(node, t, types.get(t)) is None]
-
-
-def _spin_once(node: Node, timeout: float) -> bool:
-    """One executor step; False once a signal has shut rclpy down."""
-    if not rclpy.ok():
-        return False
-    try:
-        rclpy.spin_once(node, timeout_sec=timeout)
-    except Exception:
-        if rclpy.ok():
-            raise
-        return False  # the signal came mid-call: rclpy raises RCLError on the dead context
-    return True
 
 
 def _close(writer: BagWriter, rc: int) -> int:

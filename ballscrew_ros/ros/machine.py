@@ -105,15 +105,19 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
         InvalidParameterTypeException,
         InvalidParameterValueException,
     )
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from ballscrew_ros.ros.environment import keep_discovery_local
     from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED, FeedAxisNode
+    from ballscrew_ros.ros.signals import Stopping, spin_until_shutdown
 
     keep_discovery_local()
     nodes: list[FeedAxisNode] = []
+    stopping = Stopping("ballscrew-machine")
     try:
-        with rclpy.init(args=["ballscrew-machine"]):
+        with rclpy.init(args=["ballscrew-machine"],
+                        signal_handler_options=SignalHandlerOptions.NO):
             for a in axes:
                 try:
                     nodes.append(FeedAxisNode(cli_args=["--ros-args", "--params-file",
@@ -122,18 +126,27 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
                         InvalidParameterTypeException) as exc:
                     print(f"ballscrew-machine: {a.namespace}: {exc}", file=sys.stderr)
                     return 2
+            rclpy.get_default_context().on_shutdown(stopping.event.set)
             executor = SingleThreadedExecutor()
             for node in nodes:   # compiled (or loaded from numba's cache) before the pacing
                 node.prepare(threading.Event())   # starts: no lag warning at the start
                 executor.add_node(node)
                 node.get_logger().info("axis running (one process for the machine)")
                 # the simulation thread died: the machine ends (non-zero), as one axis would
-                node.on_fatal(node.context.try_shutdown)
+                node.on_fatal(stopping.event.set)
+            spinner = threading.Thread(target=spin_until_shutdown, args=(executor,),
+                                       name="executor", daemon=True)
+            spinner.start()
             FeedAxisNode.start_together(nodes)
-            executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+            try:
+                stopping.event.wait()
+            finally:
+                for node in nodes:   # finalize the recordings while ROS still runs
+                    node.stop()
+                executor.shutdown(timeout_sec=1.0)
+                spinner.join(timeout=5.0)
     finally:
         for node in nodes:
             node.stop()
+        Stopping.ignore_late_signals()
     return EXIT_SIMULATION_FAILED if any(node.failure for node in nodes) else 0

@@ -86,8 +86,9 @@ def module_argv(module: str, *args: str) -> list[str]:
     return [sys.executable, "-m", module, *args]
 
 
-def rss_mb(pid: int, field: str = "VmRSS") -> float:
-    """Resident set size of a running process [MB] (0 when it is gone); ``VmHWM`` its peak."""
+def rss_mb(pid: int | str, field: str = "VmRSS") -> float:
+    """Resident set size of a running process [MB] (0 when it is gone; ``pid`` "self" is this
+    one); ``VmHWM`` its peak since its exec (ru_maxrss keeps the forking parent's peak)."""
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
             if line.startswith(f"{field}:"):

@@ -79,14 +79,15 @@ def test_repair_streams_a_sparse_gigabyte(tmp_path: Path) -> None:
     mcap = next(bag.glob("*.mcap"))
     with open(mcap, "r+b") as f:
         f.truncate(mcap.stat().st_size + (1 << 30))
-    # the peak of the repairing process itself (RUSAGE_CHILDREN would be the largest of every
-    # child this pytest process has waited for, another test's included)
-    code = (f"import resource; from ballscrew_ros.bag.repair import repair; "
+    # the peak of the repairing process itself since its exec (/proc VmHWM): ru_maxrss keeps
+    # the forking pytest process' peak, hundreds of MB late in a full run
+    code = (f"from ballscrew_ros.bag.repair import repair; "
+            f"from ballscrew_ros.stress.children import rss_mb; "
             f"r = repair({str(bag)!r}); assert r.message_count > 0, r; "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            "print(rss_mb('self', 'VmHWM'))")
     done = subprocess.run([sys.executable, "-c", code], check=True, timeout=600,
                           capture_output=True, text=True)
-    peak_mb = int(done.stdout.split()[-1]) / 1024
+    peak_mb = float(done.stdout.split()[-1])
     assert peak_mb < 600, f"repair of a 1 GB file peaked at {peak_mb:.0f} MB RSS"
     assert len(list(read_messages(bag))) == 200 * len(TOPICS)
 

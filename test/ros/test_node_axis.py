@@ -157,7 +157,9 @@ def test_command_timeout_ramps_to_zero_and_holds(axis):
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.02))
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.019, "motion", axis=proc)
     t_moving = joints(probe)[0][np.argmax(joints(probe)[2] >= 0.019)]
-    until_model_time(probe, proc, "/joint_states", t_moving + 0.2)
+    # the servo's position loop settles the table on the stopped set-point with 1/Kv = 33 ms:
+    # 0.15 s after the stop it still crept 1.1 µm in 50 ms (seen), 0.35 s after, nm
+    until_model_time(probe, proc, "/joint_states", t_moving + 0.4)
     t, z, vel = joints(probe)
     moving = t[vel > 0.01]
     assert moving[-1] - moving[0] < 0.05 + 0.01      # moved for at most the timeout
