@@ -37,6 +37,7 @@ from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND, StepBackend, make_backend
+from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.solvers.newmark import (
     BlockLoad,
     DriveCycles,
@@ -158,6 +159,11 @@ class AxisCommand:
 
 #: the command before the initial one is set (so the first set_command sees a change)
 VELOCITY_HOLD = AxisCommand()
+
+
+class OffTheScrewError(ConvergenceError):
+    """Servo mode: the nut left the screw (its end past the screw's end); the model has no
+    state there, so the run stops as on a Newton failure (the node: model stopped, ~/reset)."""
 
 
 def default_limits(params: ModelParams, max_speed: float | None = None,
@@ -324,6 +330,29 @@ class Session:
         """ξ = z_nut / L."""
         return self.nut_position / self.params.geometry.screw_length
 
+    @property
+    def holding_force(self) -> float:
+        """Servo mode: the largest axial load on the worktable the motor holds at its torque
+        limit, T_max / p with p = P_h/2π (the lead coupling T = F·P_h/2π) [N]; inf in kinematic
+        mode, whose nut motion is imposed."""
+        drive = self.model.drive
+        return math.inf if drive is None else drive.torque_limit / drive.lead_per_rad
+
+    def check_load(self, force: tuple[float, float, float]) -> None:
+        """ValueError when the axial load (``force`` z plus the table's weight) exceeds
+        holding_force: the motor would be back-driven at its torque limit and run the table
+        past its travel off the screw (the model has no end stop: a real axis' following-error
+        alarm and brake, or its hard stop, would end that)."""
+        axial = float(force[2]) + float(self.weight[2])
+        if abs(axial) > self.holding_force:
+            drive = self.model.drive
+            assert drive is not None
+            raise ValueError(
+                f"axial load {axial:.6g} N exceeds what the drive holds at its torque limit: "
+                f"drive.torque_limit {drive.torque_limit:g} N·m / (P_h/2π = "
+                f"{drive.lead_per_rad * 1e3:.6g} mm/rad) = {self.holding_force:.6g} N (raise "
+                "drive.torque_limit or lower the load)")
+
     # -- commands ---------------------------------------------------------------------------
     def set_command(self, command: AxisCommand, velocity_fresh: bool = True) -> None:
         """Hold a new command from now on; ``velocity_fresh`` restarts the command timeout.
@@ -331,6 +360,7 @@ class Session:
         now) from the axis' state. ValueError names what is wrong (then nothing changes)."""
         command.check()
         lim = self.limits
+        self.check_load(command.force)
         if command.mode == POSITION and not lim.travel_min <= command.position <= lim.travel_max:
             raise ValueError(f"target position {command.position:.9g} m is outside the soft "
                              f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
@@ -535,6 +565,18 @@ class Session:
             self.reference_position = self._position_feedback()
             self.reference_velocity = self.state.feed_velocity
 
+    def _check_on_screw(self) -> None:
+        """Servo mode: OffTheScrewError once an end of the nut is past an end of the screw
+        (a load the drive could not hold or stop; the kinematic nut stays in its travel)."""
+        g = self.params.geometry
+        reach = nut_half_length(g)
+        z = self.nut_position
+        if not reach < z < g.screw_length - reach:
+            raise OffTheScrewError(
+                f"t = {self.state.t:.6f} s: the nut ran off the screw (centre at {z:.6f} m, "
+                f"its ends reach ±{reach:.4f} m, the screw is {g.screw_length:g} m) at "
+                f"{self.state.feed_velocity:.4g} m/s; reset the axis")
+
     def _advance_drive(self, n_outputs: int, out: Samples) -> Samples:
         """Servo mode's output periods: the set-point stream's acceleration for the period, then
         each drive cycle: the cascade's torque from the set-point and feedback of that instant,
@@ -552,6 +594,7 @@ class Session:
                                           ).feed_acceleration
                 limited |= 2
             self.held_acceleration = accel
+            self._check_on_screw()
             if abs(self.xi - self.matrices.xi) > XI_REBUILD:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
             loop_mode = self._standstill(self._loop_mode(), accel)

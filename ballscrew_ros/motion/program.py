@@ -278,6 +278,11 @@ def run_offline(program: Program, params: ModelParams, position: float = DEFAULT
         session.limits = ServoLimits(**{**session.limits.__dict__, "profile": profile})
     zero = session.feed_position
     planned = plan(program, zero, session.limits, lead)
+    for pb in planned:   # before the run: servo mode refuses a LOAD its motor cannot hold
+        try:
+            session.check_load(load_command(pb.block.load)["force"])
+        except ValueError as exc:
+            raise ProgramError(f"line {pb.block.line}: {exc}") from None
     parts, starts = [], []
     period = session.output_period
     for pb in planned:

@@ -227,7 +227,12 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
                     self.motion, self._stream = AxisCommand(mode=VELOCITY), None
                     fresh = True
                 elif r.kind == CMD_FORCE:
-                    self.force = force_command(r.msg, self.frame_id, now, max_age, s.max_force)
+                    force = force_command(r.msg, self.frame_id, now, max_age, s.max_force)
+                    try:   # servo mode: no more than the motor holds
+                        self.session.check_load(force)
+                    except ValueError as exc:
+                        raise CommandRejected(f"wrench.force.z: {exc}") from None
+                    self.force = force
                 elif r.kind == CMD_POSITION:
                     self.motion = AxisCommand(mode=POSITION, position=position_command(
                         r.msg, self.frame_id, now, max_age, lim))

@@ -100,7 +100,9 @@ def cmd_force_variants() -> list[Variant]:
 
     return [
         Variant("valid", force(lambda r: r.uniform(-8000.0, 8000.0)), False),
-        Variant("max_force", force(lambda r: r.choice((-MAX_FORCE, MAX_FORCE))), False),
+        # policy-dependent: the servo drive refuses a load beyond what its motor holds
+        # (Session.holding_force, 11.8 kN by default), the kinematic axis takes limits.max_force
+        Variant("max_force", force(lambda r: r.choice((-MAX_FORCE, MAX_FORCE))), None),
         Variant("-0.0", force(-0.0), False),
         Variant("zero stamp", force(5000.0, offset=None), False),
         Variant("NaN", force(NAN), True),

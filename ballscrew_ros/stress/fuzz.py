@@ -141,8 +141,6 @@ def judge(out: Outcome, axis: AxisNode, probe: Probe, sent: dict, window_s: floa
               f"(+ up to {unjudged} policy-dependent; {dropped} dropped counted)", ("D1", "D10"))
     out.check("no NaN/inf in any output", sum(nan.values()) == 0,
               ", ".join(f"{t} {n}" for t, n in nan.items() if n) or "none", ("D2",))
-    # D21 (open): the servo drive (the node's default since issue 20) under this fuzz once
-    # stopped on a Newton failure with the table driven past its soft limits
     out.check("no model error", not errors and "model stopped" not in log,
               errors[0][1][:160] if errors else "none", ("D21",))
     out.check("stamps kept up with ROS time", not late,

@@ -63,6 +63,19 @@ def test_cli_run_refuses_the_load_with_exit_2(tmp_path: Path) -> None:
     assert "Traceback" not in r.stderr and "final_position_m" not in r.stdout
 
 
+def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: Path) -> None:
+    """D21 offline: within limits.max_force, but beyond the servo drive's holding force."""
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 G90\nG1 Z5 F100\nG1 Z6 F100 (LOAD Z=15000)\nM30\n")
+    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog),
+                        "--set", "drive.model=servo"],
+                       capture_output=True, text=True, timeout=300, check=False)
+    assert r.returncode == 2, r.stderr
+    assert re.search(r"line 3: axial load 15000 N exceeds what the drive holds at its torque "
+                     r"limit: .* = 11781 N", r.stderr), r.stderr
+    assert "Traceback" not in r.stderr
+
+
 def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:
     """The 1e12 N load of the issue given past the parser (a Program built by hand): before
     the fix the run ended normally with the nut 1951 m from program zero on a 1 m screw."""

@@ -110,6 +110,22 @@ def test_driver_applies_latest_valid_command_and_resets_continuously():
     assert t_ns == 6_000_000                          # stamps go on across a reset
 
 
+def test_servo_driver_refuses_a_load_its_motor_cannot_hold():
+    """D21: cmd_force within limits.max_force (20 kN) but beyond the servo drive's holding
+    force (11.8 kN) back-drove the axis off the screw; it is rejected with the reason and the
+    load before stays."""
+    params = load_params(overrides={"integrator.dt": 5e-5, "drive.model": "servo"})
+    d = AxisDriver(Session(params, output_period=1e-3), runtime_settings(DEFAULTS), "base")
+    held, beyond = WrenchStamped(), WrenchStamped()
+    held.wrench.force.z, beyond.wrench.force.z = 8000.0, DEFAULTS["limits.max_force"]
+    rejected = d.handover(Handover(received=[Received(CMD_FORCE, held, 0),
+                                             Received(CMD_FORCE, beyond, 0)]))
+    assert [r.received.msg for r in rejected] == [beyond]
+    assert re.match(r"wrench\.force\.z: axial load 20000 N exceeds what the drive holds at its "
+                    r"torque limit: .* = 11781 N", rejected[0].reason), rejected[0].reason
+    assert d.session.command.force[2] == 8000.0
+
+
 def test_output_messages_of_one_period():
     params = load_params(overrides={"integrator.dt": 1e-4})
     s = Session(params, output_period=1e-3).advance(1)

@@ -19,9 +19,9 @@ from ballscrew_ros.stress.__main__ import EXPERIMENTS, main
 from ballscrew_ros.stress.runner import experiment_domain
 
 #: defects of issue 16 open on this branch; a failing criterion tagged with one is expected
-#: D21: the servo drive under the fuzz experiment once stopped on a Newton failure with the
-#: table past its soft limits (seen in one of four quick runs); open, see issue 20's note
-KNOWN_OPEN: set[str] = {"D21"}
+#: (D21, the servo drive back-driven off the screw by a load beyond its holding force under the
+#: fuzz, is fixed: such a load is refused, test/axis/test_runaway.py)
+KNOWN_OPEN: set[str] = set()
 #: the timing criteria the quick suite judges (and reports) on any machine
 TIMING = {("fuzz", "imu rate kept"), ("flood", "output rate kept"), ("flood", "tick p99 bounded"),
           ("soak", "real time kept"), ("crash", "at most about one flush period lost")}
