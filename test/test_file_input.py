@@ -81,6 +81,7 @@ def test_the_read_itself_is_bounded(tmp_path: Path) -> None:
     assert read_regular(path, 100, "test file") == b"x" * 100
 
 
+@pytest.mark.slow   # three CLI processes (~7 s)
 def test_part_program_scenario_and_study_from_dev_zero_exit_2() -> None:
     for args in (("ballscrew_ros.cli.program", "run", "/dev/zero"),
                  ("ballscrew_ros.cli.sim", "run", "--scenario", "/dev/zero"),

@@ -16,6 +16,7 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
+import pytest
 import scipy.io
 import scipy.io.wavfile
 from bag_support import TOPICS, sample_stream, serialized
@@ -212,6 +213,7 @@ def test_wav_loader_on_mutated_files(data: bytes) -> None:
     _load_mutated("log.wav", data)
 
 
+@pytest.mark.slow   # 120 mutated bags (~6 s)
 @fuzz(120)
 @given(st.data())
 def test_bag_reader_on_mutated_files(data) -> None:

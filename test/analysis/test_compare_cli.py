@@ -314,6 +314,7 @@ def test_two_bags_are_aligned_by_their_timestamps(sim_run: Path, tmp_path: Path)
     assert c["alignment_warnings"] == [] and c["lag_window_s"] == pytest.approx(0.1)
 
 
+@pytest.mark.slow   # two recorded bags compared end to end (~11 s)
 def test_bags_on_clocks_further_apart_than_the_refine_window_are_flagged(tmp_path: Path) -> None:
     """Issue 22 item 4: the twin's stamps 250 ms behind the sensor's (a start lag the twin once
     had): the ±0.1 s refine cannot reach the match; the slow part of the signal (a 1 Hz sine,

@@ -70,6 +70,7 @@ def test_repair_refuses_a_bag_whose_writer_is_alive(tmp_path: Path) -> None:
     assert len(list(read_messages(bag))) == report.message_count
 
 
+@pytest.mark.slow   # scans a 1 GB file (~5 s)
 def test_repair_streams_a_sparse_gigabyte(tmp_path: Path) -> None:
     """A cut-off bag followed by 1 GB of zeros (a sparse file): the scan used to keep every
     page it had read mapped, so the repair's peak RSS was the file's size."""

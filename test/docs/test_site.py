@@ -53,6 +53,7 @@ def _parse(page: Path) -> _Links:
     return parser
 
 
+@pytest.mark.slow   # builds the whole site (mkdocs, ~11 s)
 def test_every_internal_link_of_the_built_site_resolves(site: Path) -> None:
     pages = sorted(site.rglob("*.html"))
     assert len(pages) > 15
@@ -86,6 +87,7 @@ def test_the_link_check_finds_a_dead_link(tmp_path: Path) -> None:
     assert links.links == ["b.html", "a.html#nowhere", "#here"] and links.ids == {"here"}
 
 
+@pytest.mark.slow   # builds the whole site (mkdocs, ~11 s)
 def test_generated_reference_covers_the_code(site: Path) -> None:
     from ballscrew_ros import node_settings, params
     from ballscrew_ros.schema import field_types
@@ -108,10 +110,12 @@ def test_generated_reference_covers_the_code(site: Path) -> None:
     assert "Session" in (site / "reference/python-api/index.html").read_text()
 
 
+@pytest.mark.slow   # builds the whole site (mkdocs, ~11 s)
 def test_drafts_and_the_generator_are_not_published(site: Path) -> None:
     assert not (site / "notes").exists() and not (site / "gen").exists()
 
 
+@pytest.mark.slow   # runs every tutorial's Python (~8 s)
 def test_docs_python_examples_run(tmp_path: Path) -> None:
     ran = 0
     for page in sorted(DOCS.rglob("*.md")):
