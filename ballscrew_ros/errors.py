@@ -13,3 +13,8 @@ from __future__ import annotations
 
 class BallscrewError(Exception):
     """An input, file or run the package refuses; the message names what and why."""
+
+
+class CommandError(BallscrewError, ValueError):
+    """A command the axis refuses: not finite, outside its limits, or of a mode its drive does
+    not have; the message names the field. Nothing changed when it is raised."""

@@ -21,6 +21,7 @@ from ballscrew_ros.axis.cascade import (
     CascadeServo,
     CascadeSettings,
 )
+from ballscrew_ros.errors import CommandError
 from ballscrew_ros.model.build import N_DOF, build_model, check_physical
 from ballscrew_ros.model.drive import MOTOR, NUT
 from ballscrew_ros.model.dynamics import (
@@ -140,7 +141,7 @@ class AxisCommand:
     torque: float = 0.0
 
     def check(self) -> None:
-        """ValueError naming a value that is not finite, a negative ω or an unknown mode."""
+        """CommandError naming a value that is not finite, a negative ω or an unknown mode."""
         for name, value in (("feed_velocity", self.feed_velocity), ("omega", self.omega),
                             ("position", self.position),
                             ("target_velocity", self.target_velocity),
@@ -149,11 +150,11 @@ class AxisCommand:
                             *((f"force[{i}]", x) for i, x in enumerate(self.force)),
                             *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude))):
             if not math.isfinite(value):
-                raise ValueError(f"command {name} = {value!r} is not finite")
+                raise CommandError(f"command {name} = {value!r} is not finite")
         if self.omega < 0:
-            raise ValueError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
+            raise CommandError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
         if self.mode not in (VELOCITY, POSITION, TRAJECTORY, TORQUE, STREAM):
-            raise ValueError(f"command mode = {self.mode!r} is not one of {VELOCITY}, "
+            raise CommandError(f"command mode = {self.mode!r} is not one of {VELOCITY}, "
                              f"{POSITION}, {TRAJECTORY}, {TORQUE}, {STREAM}")
 
 
@@ -339,7 +340,7 @@ class Session:
         return math.inf if drive is None else drive.torque_limit / drive.lead_per_rad
 
     def check_load(self, force: tuple[float, float, float]) -> None:
-        """ValueError when the axial load (``force`` z plus the table's weight) exceeds
+        """CommandError when the axial load (``force`` z plus the table's weight) exceeds
         holding_force: the motor would be back-driven at its torque limit and run the table
         past its travel off the screw (the model has no end stop: a real axis' following-error
         alarm and brake, or its hard stop, would end that)."""
@@ -347,7 +348,7 @@ class Session:
         if abs(axial) > self.holding_force:
             drive = self.model.drive
             assert drive is not None
-            raise ValueError(
+            raise CommandError(
                 f"axial load {axial:.6g} N exceeds what the drive holds at its torque limit: "
                 f"drive.torque_limit {drive.torque_limit:g} N·m / (P_h/2π = "
                 f"{drive.lead_per_rad * 1e3:.6g} mm/rad) = {self.holding_force:.6g} N (raise "
@@ -357,28 +358,28 @@ class Session:
     def set_command(self, command: AxisCommand, velocity_fresh: bool = True) -> None:
         """Hold a new command from now on; ``velocity_fresh`` restarts the command timeout.
         A trajectory other than the one followed starts now (its trajectory_start must be
-        now) from the axis' state. ValueError names what is wrong (then nothing changes)."""
+        now) from the axis' state. CommandError names what is wrong (then nothing changes)."""
         command.check()
         lim = self.limits
         self.check_load(command.force)
         if command.mode == POSITION and not lim.travel_min <= command.position <= lim.travel_max:
-            raise ValueError(f"target position {command.position:.9g} m is outside the soft "
+            raise CommandError(f"target position {command.position:.9g} m is outside the soft "
                              f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
         if command.mode == TRAJECTORY and (
                 self.command.mode != TRAJECTORY or command.trajectory != self.command.trajectory
                 or command.trajectory_start != self.command.trajectory_start):
             check_points(command.trajectory, lim)
             if abs(command.trajectory_start - self.state.t) > 1e-12:
-                raise ValueError(f"trajectory_start = {command.trajectory_start:.9f} s: a new "
+                raise CommandError(f"trajectory_start = {command.trajectory_start:.9f} s: a new "
                                  f"trajectory starts now ({self.state.t:.9f} s)")
             self._trajectory = Trajectory(command.trajectory, self.state.t,
                                           (self._trajectory_start(), self.state.feed_velocity,
                                            self.held_acceleration))
         if command.mode in (TORQUE, STREAM) and self.cascade is None:
-            raise ValueError(f"{command.mode} commands need drive.model = servo (the kinematic "
+            raise CommandError(f"{command.mode} commands need drive.model = servo (the kinematic "
                              "axis has no motor)")
         if command.mode == STREAM and not lim.travel_min <= command.position <= lim.travel_max:
-            raise ValueError(f"stream set-point {command.position:.9g} m is outside the soft "
+            raise CommandError(f"stream set-point {command.position:.9g} m is outside the soft "
                              f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
         if command.mode != VELOCITY and self.command.mode == VELOCITY:
             self.profile.acceleration = self.held_acceleration

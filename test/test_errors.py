@@ -19,7 +19,7 @@ from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.bag import BagError
-from ballscrew_ros.errors import BallscrewError
+from ballscrew_ros.errors import BallscrewError, CommandError
 from ballscrew_ros.motion.gcode import ProgramError
 from ballscrew_ros.motion.program import EnvelopeError
 from ballscrew_ros.node_settings import check_parameter, default_cascade
@@ -40,15 +40,13 @@ PACKAGE = Path(ballscrew_ros.__file__).parent
 BUILTIN_BASES = {
     ParameterError: ValueError, ReplayError: ValueError, YamlInputError: ValueError,
     ProgramError: ValueError, LoadError: ValueError, AnalysisError: ValueError,
-    StudyError: ValueError, CommandRejected: ValueError,
+    StudyError: ValueError, CommandRejected: ValueError, CommandError: ValueError,
     ConvergenceError: RuntimeError, EnvelopeError: RuntimeError, StudyRunError: RuntimeError,
     LiveError: RuntimeError, LiveInterrupted: RuntimeError, LiveViewError: RuntimeError,
     BagError: Exception,
 }
 #: main() functions that still catch a bare ValueError, and why
-BARE_VALUE_ERROR = {
-    "sim.py": "the scenario loader (operating_point, schema checks) still raises ValueError",
-}
+BARE_VALUE_ERROR: dict[str, str] = {}
 
 
 def package_exceptions() -> dict[str, type[BaseException]]:

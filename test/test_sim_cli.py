@@ -80,6 +80,9 @@ def test_static_json():
     # sizes are checked before anything is allocated (was: MemoryError, numba TypingError)
     (["run", "--duration", "1e9"], ["1e+13 samples", "GiB", "shorten the duration"]),
     (["run", "--dt", "1e-300"], ["Newmark steps", "raise dt"]),
+    # a command the axis refuses is a CommandError (a BallscrewError), not a bare ValueError
+    (["run", "--set", "drive.model=servo", "--force-z", "20000"],
+     ["axial load 20000 N exceeds what the drive holds", "11781 N"]),
 ])
 def test_bad_input_is_a_clear_error(args, words):
     proc = sim(*args, check=False)

@@ -14,11 +14,11 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.entry import prepare_process
-from ballscrew_ros.params import ParameterError, parse_overrides, read_yaml
+from ballscrew_ros.errors import BallscrewError
+from ballscrew_ros.params import parse_overrides, read_yaml
 from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario, build_scenario, scenario_from_mapping, static_summary
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
-from ballscrew_ros.solvers.errors import ConvergenceError
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
             bar.close()
         print(json.dumps(run.summary))
         return 0
-    except (ParameterError, ConvergenceError, ValueError, OSError) as exc:
+    except (BallscrewError, OSError) as exc:   # what the package refused, a file it cannot write
         print(f"ballscrew-sim: error: {exc}", file=sys.stderr)
         return 2
 

@@ -26,7 +26,7 @@ import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
 from ballscrew_ros.axis.cascade import CascadeSettings
-from ballscrew_ros.errors import BallscrewError
+from ballscrew_ros.errors import BallscrewError, CommandError
 from ballscrew_ros.model.build import Model
 from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Load, Program, ProgramError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
@@ -281,7 +281,7 @@ def run_offline(program: Program, params: ModelParams, position: float = DEFAULT
     for pb in planned:   # before the run: servo mode refuses a LOAD its motor cannot hold
         try:
             session.check_load(load_command(pb.block.load)["force"])
-        except ValueError as exc:
+        except CommandError as exc:
             raise ProgramError(f"line {pb.block.line}: {exc}") from None
     parts, starts = [], []
     period = session.output_period

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ballscrew_ros.errors import CommandError
 from ballscrew_ros.servo import ServoLimits
 
 #: how far ahead on the spline the profile aims [s] (rounded to whole output periods)
@@ -35,20 +36,20 @@ class TrajectoryPoint:
 
 
 def check_points(points: tuple[TrajectoryPoint, ...], limits: ServoLimits) -> None:
-    """ValueError naming the first point that is not finite, goes back in time, asks for a
+    """CommandError naming the first point that is not finite, goes back in time, asks for a
     velocity or acceleration beyond the axis' envelope (limits.max_speed, max_acceleration: a
     spline between points within it that asks for more is clipped by the profile), or lies
     outside the soft travel limits, or fields given on some points only."""
     if not points:
-        raise ValueError("the trajectory has no points")
+        raise CommandError("the trajectory has no points")
     last = -math.inf
     for k, p in enumerate(points):
         for name in ("time", "position", "velocity", "acceleration"):
             value = getattr(p, name)
             if value is not None and not math.isfinite(value):
-                raise ValueError(f"points[{k}].{name} = {value!r} is not finite")
+                raise CommandError(f"points[{k}].{name} = {value!r} is not finite")
         if p.time < 0.0 or p.time <= last:
-            raise ValueError(f"points[{k}].time_from_start = {p.time:g} s is not after "
+            raise CommandError(f"points[{k}].time_from_start = {p.time:g} s is not after "
                              + (f"points[{k - 1}] ({last:g} s)" if k else "0"))
         last = p.time
         for name, value, limit, key, unit in (
@@ -56,15 +57,15 @@ def check_points(points: tuple[TrajectoryPoint, ...], limits: ServoLimits) -> No
                 ("accelerations", p.acceleration, limits.max_acceleration,
                  "limits.max_acceleration", "m/s^2")):
             if value is not None and abs(value) > limit:
-                raise ValueError(f"points[{k}].{name} = {value:g} {unit} exceeds {key} = "
+                raise CommandError(f"points[{k}].{name} = {value:g} {unit} exceeds {key} = "
                                  f"{limit:g} {unit}")
         if not limits.travel_min <= p.position <= limits.travel_max:
-            raise ValueError(f"points[{k}].positions = {p.position:.9g} m is outside the soft "
+            raise CommandError(f"points[{k}].positions = {p.position:.9g} m is outside the soft "
                              f"travel limits [{limits.travel_min:.6f}, {limits.travel_max:.6f}] m")
     for name in ("velocity", "acceleration"):
         given = [getattr(p, name) is not None for p in points]
         if any(given) and not all(given):
-            raise ValueError(f"{name} given on some points only (points[{given.index(False)}] "
+            raise CommandError(f"{name} given on some points only (points[{given.index(False)}] "
                              "has none): give it on every point or on none")
 
 
