@@ -127,7 +127,9 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
                       "dividing the output period", 1e-6, 0.01, unit="s"),
     "servo.stream_stop_after": _p(float, "joint_commands position stream (servo mode): missing "
                                   "intervals extrapolated before a smooth stop", 0.0, 100.0),
-    "limits.max_force": _p(float, "largest accepted force component [{unit}]", 1.0, 1e6,
+    "limits.max_force": _p(float, "largest accepted force component [{unit}]; in servo mode "
+                           "an axial load beyond the drive's holding force "
+                           "drive.torque_limit / (P_h/2π) is refused too", 1.0, 1e6,
                            unit="N", change=RUN_TIME),
     "command_timeout": _p(float, "ramp to 0 without a fresh cmd_vel [{unit} model time], "
                           "0.01-3600; 0 = off", 0.01, 3600.0, unit="s", change=RUN_TIME,
