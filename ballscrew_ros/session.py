@@ -79,6 +79,11 @@ class Samples:
     motor_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))    # [N m]
     velocity_error: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ω* − ω [rad/s]
     torque_saturated: np.ndarray = field(default_factory=lambda: np.zeros(0))  # 1 = at the limit
+    #: the drive DOFs (θ_m, θ_n) as absolute rotations from the start [rad], their rates
+    #: [rad/s] and accelerations [rad/s²] (servo mode; zeros in kinematic mode)
+    drive_q: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    drive_v: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    drive_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -620,6 +625,10 @@ class Session:
             out.motor_torque[row] = drive.torque
             out.velocity_error[row] = drive.velocity_error
             out.torque_saturated[row] = float(drive.saturated)
+            out.drive_q[row] = (out.motor_angle[row],
+                                state.angle_offset + float(state.q[NUT]))
+            out.drive_v[row] = state.v[MOTOR:NUT + 1]
+            out.drive_a[row] = state.a[MOTOR:NUT + 1]
         return out
 
 

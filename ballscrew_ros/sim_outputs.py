@@ -53,7 +53,7 @@ def simulate_to_folder(scenario: Scenario, out: Path | None = None,
 def write_outputs(result: RunResult, summary: dict[str, Any], out: Path) -> None:
     """timeseries.csv / .npz, summary.json and z.png (worktable z displacement and acceleration)."""
     out.mkdir(parents=True, exist_ok=True)
-    cols = timeseries_columns(result.samples, result.scenario.params.drive.model == "servo")
+    cols = timeseries_columns(result.samples, result.scenario.params)
     np.savez_compressed(out / "timeseries.npz", **cols)
     names = list(cols)
     np.savetxt(out / "timeseries.csv", np.column_stack([cols[n] for n in names]), delimiter=",",

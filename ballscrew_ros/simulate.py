@@ -15,6 +15,7 @@ import numpy as np
 
 from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.model.build import DOF_NAMES, Model
+from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, motor_current
 from ballscrew_ros.node_settings import cascade_overrides, drive_period
 from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
@@ -304,20 +305,29 @@ def preload_summary(model: Model) -> dict[str, Any]:
             "stiffness_scale": p.contact.stiffness_scale}
 
 
-#: the drive's columns of a servo-mode run (Samples fields, SI: rad, rad/s, N m, rad/s, 0/1)
+#: the drive's columns of a servo-mode run taken from Samples as they are (SI: rad, rad/s, N m,
+#: rad/s, 0/1); timeseries_columns adds motor_current and the drive DOFs beside them
 DRIVE_COLUMNS = ("motor_angle", "motor_velocity", "motor_torque", "velocity_error",
                  "torque_saturated")
 
 
-def timeseries_columns(samples: Samples, servo: bool = False) -> dict[str, np.ndarray]:
-    """Flat named columns of a run (SI: s, m, m/s, m/s², N, rad) for CSV and NPZ; ``servo``
-    (drive.model = servo): with the drive's DRIVE_COLUMNS."""
+def timeseries_columns(samples: Samples, params: ModelParams) -> dict[str, np.ndarray]:
+    """Flat named columns of a run (SI: s, m, m/s, m/s², N, rad, A) for CSV and NPZ, the one
+    column set of ballscrew-sim and ballscrew-program. In drive.model = servo also the drive:
+    DRIVE_COLUMNS, motor_current = motor_torque / K_t (drive.torque_constant) and the drive
+    DOFs θ_m, θ_n (absolute from the start) with the contact DOFs' v_/a_ prefixes; kinematic
+    mode has none of them (its motor is no DOF)."""
+    servo = params.drive.model == "servo"
     cols: dict[str, np.ndarray] = {"t": samples.t, "nut_position": samples.nut_position,
                                    "feed_velocity": samples.feed_velocity,
                                    "feed_acceleration": samples.feed_acceleration}
-    for prefix, arr in (("", samples.q), ("v_", samples.v), ("a_", samples.a)):
-        for i, name in enumerate(DOF_NAMES):
-            cols[prefix + name] = arr[:, i]
+    dofs = [(DOF_NAMES, samples.q, samples.v, samples.a)]
+    if servo:
+        dofs.append((DRIVE_DOF_NAMES, samples.drive_q, samples.drive_v, samples.drive_a))
+    for prefix, k in (("", 1), ("v_", 2), ("a_", 3)):
+        for group in dofs:
+            for i, name in enumerate(group[0]):
+                cols[prefix + name] = group[k][:, i]
     for i, axis in enumerate("xyz"):
         cols[f"contact_force_{axis}"] = samples.contact_force[:, i]
         cols[f"external_force_{axis}"] = samples.external_force[:, i]
@@ -328,6 +338,7 @@ def timeseries_columns(samples: Samples, servo: bool = False) -> dict[str, np.nd
     cols["newton_iterations"] = samples.iterations
     if servo:
         cols.update({name: getattr(samples, name) for name in DRIVE_COLUMNS})
+        cols["motor_current"] = motor_current(samples.motor_torque, params.drive.torque_constant)
     return cols
 
 

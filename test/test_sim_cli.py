@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from timeseries_support import DRIVE_OUTPUTS, KINEMATIC_COLUMNS, NO_FRICTION
 
 
 def sim(*args, check=True):
@@ -173,3 +174,48 @@ def test_servo_settings_with_set(tmp_path):
     assert abs(torque) > 1.0                                   # N·m: the load's torque
     assert error == pytest.approx(torque / 2.5, rel=1e-3)
     assert abs(steady["0.008"][0]) < 1e-3 * abs(error)
+
+
+@pytest.mark.slow
+def test_servo_time_series_carries_the_drive(tmp_path):
+    """Issue 20: in servo mode timeseries.npz and .csv carry the drive's outputs and DOFs. With
+    every friction term 0, at a constant 1200 mm/min under F_z = 2 kN, the motor torque is the
+    load's T = −F_z P_h/2π (the load pushes along the feed: the motor brakes) within 2 %, the
+    current T/K_t; p θ_n is the nut's travel, p θ̇_n and p θ̈_n its feed velocity and
+    acceleration. A kinematic run's files have exactly the old columns."""
+    from ballscrew_ros.params import default_params
+    out = tmp_path / "servo"
+    sim("run", "--feed-mm-min", "1200", "--force-z", "2000", "--duration", "0.2",
+        "--dt", "1e-4", "--set", "drive.model=servo", "--set", "servo.cycle=5e-4",
+        *NO_FRICTION, "--out", str(out), "--quiet")
+    data = np.load(out / "timeseries.npz")
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header == list(data.keys())
+    for prefix in ("", "v_", "a_"):                              # beside the contact DOFs
+        assert header.index(f"{prefix}theta_m") == header.index(f"{prefix}theta_y") + 1
+    assert set(header) == set(KINEMATIC_COLUMNS) | set(DRIVE_OUTPUTS)
+    g, drive = default_params().geometry, default_params().drive
+    p = g.lead / (2 * np.pi)
+    tail = data["t"] > 0.1
+    expected = -2000.0 * p
+    assert abs(expected) > 5.0                                   # N·m: a torque to measure
+    np.testing.assert_allclose(data["motor_torque"][tail], expected, rtol=0.02)
+    np.testing.assert_allclose(data["motor_current"], data["motor_torque"] / drive.torque_constant,
+                               rtol=1e-12)
+    assert not data["torque_saturated"].any()
+    travel = data["nut_position"] - data["nut_position"][0]
+    np.testing.assert_allclose(p * (data["theta_n"] - data["theta_n"][0]), travel, atol=1e-12)
+    np.testing.assert_allclose(p * data["v_theta_n"], data["feed_velocity"], rtol=1e-12,
+                               atol=1e-15)
+    np.testing.assert_allclose(p * data["a_theta_n"], data["feed_acceleration"], rtol=1e-12,
+                               atol=1e-12)
+    np.testing.assert_array_equal(data["theta_m"], data["motor_angle"])
+    np.testing.assert_array_equal(data["v_theta_m"], data["motor_velocity"])
+    twist = data["theta_m"][tail] - data["theta_n"][tail]        # the screw's torsion under T
+    assert np.all(twist * expected > 0)
+    kinematic = tmp_path / "kinematic"
+    sim("run", "--feed-mm-min", "1200", "--force-z", "2000", "--duration", "0.01",
+        "--dt", "1e-4", "--out", str(kinematic), "--quiet")
+    assert list(np.load(kinematic / "timeseries.npz").keys()) == KINEMATIC_COLUMNS
+    assert ((kinematic / "timeseries.csv").read_text().splitlines()[0].split(",")
+            == KINEMATIC_COLUMNS)

@@ -30,7 +30,7 @@ from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
 from ballscrew_ros.node_settings import cascade_overrides, node_defaults
 from ballscrew_ros.operating_point import DEFAULT_POSITION
-from ballscrew_ros.params import ParameterError, load_params, parse_overrides
+from ballscrew_ros.params import ModelParams, ParameterError, load_params, parse_overrides
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
 COLUMNS = (("block", "block", "{:d}", 1), ("line", "line", "{:d}", 1),
@@ -79,8 +79,9 @@ def format_table(run: ProgramRun) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(out: Path, result, run: ProgramRun) -> None:
-    """Time series (NPZ), the table (CSV), the summary (JSON) and two PNGs."""
+def write_outputs(out: Path, result, run: ProgramRun, params: ModelParams) -> None:
+    """Time series (NPZ: ballscrew-sim's columns, with the drive's in servo mode, and the
+    set-point and following error), the table (CSV), the summary (JSON) and two PNGs."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -88,8 +89,8 @@ def write_outputs(out: Path, result, run: ProgramRun) -> None:
     from ballscrew_ros.simulate import timeseries_columns
     s = result.samples
     out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "timeseries.npz", **timeseries_columns(s), setpoint=s.setpoint,
-                        following_error=s.following_error())
+    np.savez_compressed(out / "timeseries.npz", **timeseries_columns(s, params),
+                        setpoint=s.setpoint, following_error=s.following_error())
     with open(out / "blocks.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(run.rows[0]) if run.rows else ["block"])
         w.writeheader()
@@ -140,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
                                  cascade=cascade_settings)
             run = result.run
             if args.out:
-                write_outputs(Path(args.out), result, run)
+                write_outputs(Path(args.out), result, run, params)
         else:
             from ballscrew_ros.ros.program_client import LiveError, LiveInterrupted, run_live
             try:

@@ -61,6 +61,12 @@ class DriveConstants:
         return self.motor_inertia + self.screw_inertia + table_mass * self.lead_per_rad ** 2
 
 
+def motor_current(torque, torque_constant: float):
+    """I_m = T_m / K_t [A] (the torque constant's definition, T = K_t I, as servo motor
+    catalogues give it); a float or an array of torques."""
+    return torque / torque_constant
+
+
 def forward_efficiency(lead_angle: float, rolling_friction: float) -> float:
     """η = (1 − μ tan λ)/(1 + μ/tan λ): rotation into thrust, μ the rolling friction
     coefficient (THK ball screw catalogue, "efficiency"; = tan λ / tan(λ + ρ) to first order)."""

@@ -27,6 +27,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from ballscrew_ros.errors import BallscrewError
+from ballscrew_ros.model.drive import motor_current
 from ballscrew_ros.session import Samples
 
 if TYPE_CHECKING:
@@ -192,7 +193,7 @@ def servo_state_values(s: Samples, i: int, torque_constant: float) -> list[float
     K_t [A], velocity error ω* − ω [rad/s], 1.0 while the torque is at drive.torque_limit else
     0.0, following error against the commanded position [m]."""
     torque = float(s.motor_torque[i])
-    return [torque, torque / torque_constant, float(s.velocity_error[i]),
+    return [torque, motor_current(torque, torque_constant), float(s.velocity_error[i]),
             float(s.torque_saturated[i]), following_error_value(s, i)]
 
 

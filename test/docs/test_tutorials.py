@@ -186,7 +186,8 @@ def test_simulator_guide(tmp_path: Path) -> None:
 def test_servo_drive_guide(tmp_path: Path) -> None:
     """The servo drive's part program offline: every block has its motor torque, and the
     following error at the program's constant 600 mm/min is v/K_v (K_v = 30 1/s: 333 µm) within
-    2 % (the position loop without feedforward)."""
+    2 % (the position loop without feedforward); the frictionless run's torque and current are
+    the figures the page gives."""
     run_page("guides/servo-drive.md", 40, tmp_path)
     import numpy as np
     blocks = np.genfromtxt(tmp_path / "runs/servo/blocks.csv", delimiter=",", names=True,
@@ -196,6 +197,11 @@ def test_servo_drive_guide(tmp_path: Path) -> None:
     feeds = blocks[blocks["kind"] == "feed"]
     assert feeds.size > 0
     np.testing.assert_allclose(feeds["peak_following_error_m"], 0.01 / 30.0, rtol=0.02)
+    # frictionless, at a constant feed under 2 kN: the load's torque −F_z P_h/2π, as it says
+    series = np.load(tmp_path / "runs/servo_frictionless/timeseries.npz")
+    tail = series["t"] > 0.1
+    np.testing.assert_allclose(series["motor_torque"][tail], -5.0930, rtol=1e-3)
+    np.testing.assert_allclose(series["motor_current"][tail], -3.3953, rtol=1e-3)
 
 
 #: every page with commands has its test here (by its path in docs/)

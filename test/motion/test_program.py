@@ -11,10 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from timeseries_support import DRIVE_OUTPUTS, KINEMATIC_COLUMNS, NO_FRICTION
 
 from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Load, ProgramError, parse
 from ballscrew_ros.motion.program import LOAD_LEAD, PLAN_MARGIN, plan, run_offline
-from ballscrew_ros.params import load_params
+from ballscrew_ros.params import default_params, load_params
 from ballscrew_ros.session import default_limits
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
@@ -112,6 +113,38 @@ def test_cli_bad_program_exits_2_with_the_reason(tmp_path, text, message):
     assert r.returncode == 2 and message in r.stderr and "Traceback" not in r.stderr
     missing = run_cli("run", str(tmp_path / "none.nc"))
     assert missing.returncode == 2 and "cannot read the part program" in missing.stderr
+
+
+@pytest.mark.slow
+def test_cli_servo_outputs_carry_the_drive(tmp_path):
+    """Issue 20: ballscrew-program run in servo mode writes the drive's columns (the same set as
+    ballscrew-sim, with the set-point and following error). Every friction term 0, a 10 mm move
+    at 1200 mm/min under F_z = 2 kN: at the constant feed the motor torque is the load's
+    −F_z P_h/2π within 2 %, the current T/K_t. A kinematic run writes exactly the old columns."""
+    prog = tmp_path / "feed.nc"
+    prog.write_text("G21 G90 (LOAD Z=2000)\nG1 Z10 F1200\nM30\n")
+    servo = tmp_path / "servo"
+    r = run_cli("run", str(prog), "--quiet", "--out", str(servo), "--set", "drive.model=servo",
+                "--set", "servo.cycle=5e-4", *NO_FRICTION)
+    assert r.returncode == 0, r.stderr
+    data = np.load(servo / "timeseries.npz")
+    assert list(data.keys())[-2:] == ["setpoint", "following_error"]
+    assert set(data.keys()) == {*KINEMATIC_COLUMNS, *DRIVE_OUTPUTS, "setpoint",
+                                "following_error"}
+    p = default_params().geometry.lead / (2 * np.pi)
+    cruise = np.abs(data["feed_velocity"] - 0.02) < 1e-3 * 0.02   # at F1200, 0.02 m/s
+    assert cruise.sum() > 100
+    np.testing.assert_allclose(data["motor_torque"][cruise], -2000.0 * p, rtol=0.02)
+    np.testing.assert_allclose(data["motor_current"],
+                               data["motor_torque"] / default_params().drive.torque_constant,
+                               rtol=1e-12)
+    np.testing.assert_allclose(p * (data["theta_n"] - data["theta_n"][0]),
+                               data["nut_position"] - data["nut_position"][0], atol=1e-12)
+    kinematic = tmp_path / "kinematic"
+    r = run_cli("run", str(prog), "--quiet", "--out", str(kinematic))
+    assert r.returncode == 0, r.stderr
+    assert list(np.load(kinematic / "timeseries.npz").keys()) == [
+        *KINEMATIC_COLUMNS, "setpoint", "following_error"]
 
 
 def test_shipped_programs_parse():
