@@ -240,7 +240,8 @@ class FeedAxisNode(Node):
         #: what /diagnostics names the axis by: its joint (namespaced), so axes differ
         self.hardware_id = (st.joint_name if not ns or st.joint_name.startswith(f"{ns}/")
                             else f"{ns}/{st.joint_name}")
-        self.report = AxisReport()
+        self.report = AxisReport(torque_limit=(self.model_params.drive.torque_limit
+                                               if self.cascade is not None else None))
         self.slot = Slot()
         self.gaps = SequenceGaps()
         self.recorder: Recorder | None = None    # simulation thread: the bag being written

@@ -37,12 +37,16 @@ class AxisReport:
     lost_commands: int = 0      # gaps in the publishers' sequence numbers (subscription queue)
     publish_failures: int = 0   # output messages the middleware refused (dropped)
     torque_saturated_periods: int = 0   # output periods ending at drive.torque_limit (servo)
+    #: drive.torque_limit T_max [N m] in servo mode (the WARN names it); None: kinematic
+    torque_limit: float | None = None
     model_error: str = ""
     _ticks: list[float] = field(default_factory=list)
     _window_rejected: int = 0
     _failures_before: int = 0   # publish_failures when the window began
     _window_model: float = 0.0
     _window_wall: float = 0.0
+    _window_periods: int = 0    # output periods sampled in the window
+    _window_saturated: int = 0  # of them at the torque limit
 
     def tick(self, interval: float, model_advance: float) -> None:
         """One output period done, ``interval`` s of wall time after the previous one."""
@@ -59,8 +63,10 @@ class AxisReport:
         """Count limit hits and contact loss; the limits newly hit (for a warning)."""
         if 0.0 in s.loaded_balls[i].tolist():   # as Python floats: per period, cheaper
             self.contact_loss_periods += 1
+        self._window_periods += 1
         if s.torque_saturated[i]:
             self.torque_saturated_periods += 1
+            self._window_saturated += 1
         bits = int(s.limited[i])
         if not bits and not self.limited_now:      # the usual period: nothing limited
             return []
@@ -107,6 +113,10 @@ class AxisReport:
                 "axial_load_right_N": f"{s.axial_load[-1, 1]:.3f}",
                 "contact_loss": ",".join(n for n, b in zip(("left", "right"), lb) if b == 0)
                                 or "none"})
+        saturated = (100.0 * self._window_saturated / self._window_periods
+                     if self._window_periods else 0.0)
+        if self.torque_limit is not None:
+            values["torque_saturated_window_pct"] = f"{saturated:.1f}"
         values.update(extra)
         problems = []
         if self.model_error:
@@ -115,6 +125,11 @@ class AxisReport:
             level = OK
             if self.limited_now:
                 problems.append("limited: " + ",".join(sorted(self.limited_now)))
+            if self._window_saturated:
+                # a CNC drive warns while it runs at its torque limit: the axis cannot follow
+                # its set-points then (the following error grows, a load may back-drive it)
+                problems.append(f"torque limit reached in {saturated:.1f} % of the last window: "
+                                f"T_max = {self.torque_limit:g} N·m")
             if self._window_rejected:
                 problems.append(f"{self._window_rejected} command(s) rejected")
             if self.publish_failures > self._failures_before:
@@ -128,6 +143,7 @@ class AxisReport:
             if errors:
                 level, problems = ERROR, [*errors, *problems]
         self._ticks, self._window_rejected = [], 0
+        self._window_periods = self._window_saturated = 0
         self._failures_before = self.publish_failures
         self._window_model = self._window_wall = 0.0
         return level, "; ".join(problems) or "running", values
