@@ -152,18 +152,21 @@ class Series:
     velocity: np.ndarray
     following_error: np.ndarray
     loaded_balls: np.ndarray
-    #: motor torque per joint row [N m] (servo mode offline; None where the run has none)
+    #: motor torque per joint row [N m] (servo mode; None where the run has none)
     motor_torque: np.ndarray | None = None
+    #: 1 where the joint row's torque was at drive.torque_limit, else 0 (servo mode; or None)
+    torque_saturated: np.ndarray | None = None
 
     @staticmethod
     def of(s: Samples, servo: bool = False) -> Series:
         """From session samples (every row is also a joint row); ``servo``: they carry the
-        motor torque (drive.model = servo)."""
+        motor torque and its saturation (drive.model = servo)."""
         return Series(t=s.t, deflection_z=s.q[:, 2], acceleration_z=s.feed_acceleration + s.a[:, 2],
                       t_joint=s.t, position=s.nut_position + s.q[:, 2],
                       velocity=s.feed_velocity + s.v[:, 2], following_error=s.following_error(),
                       loaded_balls=s.loaded_balls.sum(axis=1),
-                      motor_torque=s.motor_torque if servo else None)
+                      motor_torque=s.motor_torque if servo else None,
+                      torque_saturated=s.torque_saturated if servo else None)
 
 
 def envelope_breach(series: Series, limits: ServoLimits) -> str:
@@ -220,14 +223,24 @@ def _window(t: np.ndarray, start: float, duration: float) -> np.ndarray:
 def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, zero: float,
              program_end: float) -> ProgramRun:
     """Per-block rows and the summary of a run whose blocks started at model times ``starts``
-    (NaN for blocks with nothing to do); the final position is the last joint row's."""
+    (NaN for blocks with nothing to do); the final position is the last joint row's. In servo
+    mode (the series has the torque's saturation) each row also has ``torque_saturated_s``: the
+    time the block spent at the torque limit, each saturated joint row counting the time since
+    the row before it."""
     rows = []
+    saturated = series.torque_saturated
+    if saturated is not None:
+        # a row's stamp ends the time it stands for (the first: the rows' usual spacing)
+        span = np.diff(series.t_joint, prepend=series.t_joint[0] - (
+            np.median(np.diff(series.t_joint)) if series.t_joint.size > 1 else 0.0))
     for k, (pb, start) in enumerate(zip(planned, starts), start=1):
         row = {"block": k, "line": pb.block.line, "kind": pb.block.kind,
                "target_m": pb.block.target, "duration_s": pb.duration,
                "peak_following_error_m": math.nan, "vibration_rms_m": math.nan,
                "vibration_p2p_m": math.nan, "loaded_balls": math.nan,
                "peak_torque_nm": math.nan, "rms_torque_nm": math.nan}
+        if saturated is not None:
+            row["torque_saturated_s"] = math.nan
         if pb.points and math.isfinite(start):
             out = _window(series.t, start + pb.lead, pb.duration)
             joint = _window(series.t_joint, start + pb.lead, pb.duration)
@@ -242,6 +255,8 @@ def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, z
                     torque = series.motor_torque[joint]
                     row["peak_torque_nm"] = float(np.abs(torque).max())
                     row["rms_torque_nm"] = float(np.sqrt(np.mean(torque ** 2)))
+                if saturated is not None:
+                    row["torque_saturated_s"] = float(np.sum(span[joint] * saturated[joint]))
         rows.append(row)
     summary = {
         "blocks": len(planned),

@@ -62,8 +62,9 @@ from ballscrew_ros.ros.recorder import KEY_TOPICS, STARTED, recording_path
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 
-#: the motor torque's index in servo/state
+#: the motor torque's and its saturation's indices in servo/state
 SERVO_TORQUE = SERVO_STATE.index("motor_torque_Nm")
+SERVO_SATURATED = SERVO_STATE.index("torque_saturated")
 #: how far the axis may be from program zero when a live program starts [m]
 AT_ZERO = 1e-4
 #: model time waited past a block's end before the next is sent [s]
@@ -118,9 +119,9 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
 
 
 def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
-    """The published series of a recording (with the motor torque of servo/state when the node
-    ran the servo drive), the model times [s] at which the node took each joint_trajectory, and
-    that of the first command recorded."""
+    """The published series of a recording (with the motor torque and its saturation of
+    servo/state when the node ran the servo drive), the model times [s] at which the node took
+    each joint_trajectory, and that of the first command recorded."""
     try:
         topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
     except (KeyError, ValueError):
@@ -147,7 +148,9 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
         following_error=np.array([fe[t].data for t in t_joint]),
         loaded_balls=np.array([contact[t].data[0] + contact[t].data[1] for t in t_joint]),
         motor_torque=(None if servo is None
-                      else np.array([servo[t].data[SERVO_TORQUE] for t in t_joint])))
+                      else np.array([servo[t].data[SERVO_TORQUE] for t in t_joint])),
+        torque_saturated=(None if servo is None
+                          else np.array([servo[t].data[SERVO_SATURATED] for t in t_joint])))
     starts = [t for t, _ in msgs("joint_trajectory", JointTrajectory)]
     first = min([*starts, *(t for t, _ in msgs("cmd_force", WrenchStamped))], default=math.nan)
     return series, starts, first

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,15 @@ import pytest
 from timeseries_support import DRIVE_OUTPUTS, KINEMATIC_COLUMNS, NO_FRICTION
 
 from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Load, ProgramError, parse
-from ballscrew_ros.motion.program import LOAD_LEAD, PLAN_MARGIN, plan, run_offline
+from ballscrew_ros.motion.program import (
+    LOAD_LEAD,
+    PLAN_MARGIN,
+    Series,
+    plan,
+    run_offline,
+    tabulate,
+)
+from ballscrew_ros.node_settings import default_cascade
 from ballscrew_ros.params import default_params, load_params
 from ballscrew_ros.session import default_limits
 
@@ -81,6 +90,48 @@ def test_offline_run_reaches_the_program_end():
     assert r.run.rows[0]["loaded_balls"] < r.run.rows[2]["loaded_balls"]   # 2 kN unloads some
 
 
+def test_time_at_the_torque_limit_per_block():
+    """Issue 20: in servo mode each block has torque_saturated_s, the time it spent at
+    drive.torque_limit: with a 2 N·m limit a rapid and a F3000 feed both saturate while they
+    accelerate (the output rows at the limit × the output period, counted from the samples
+    here); at the default 30 N·m they never do; a kinematic run has no such column."""
+    program = parse("G21 G90\nG0 Z5\nG1 Z0 F3000\nM30")
+    cascade = default_cascade({"servo.cycle": 5e-4})
+    weak = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo",
+                                  "drive.torque_limit": 2.0})
+    r = run_offline(program, weak, cascade=cascade)
+    s = r.samples
+    assert len(s) > 100 and np.diff(s.t) == pytest.approx(1e-3, rel=1e-9)
+    for row, pb, start in zip(r.run.rows, r.planned, r.starts):
+        window = (s.t > start + pb.lead + 1e-12) & (s.t <= start + pb.total + 1e-9)
+        assert row["torque_saturated_s"] == pytest.approx(
+            1e-3 * s.torque_saturated[window].sum(), rel=1e-9)
+        assert 0.005 < row["torque_saturated_s"] < pb.duration
+        assert row["peak_torque_nm"] == pytest.approx(2.0, rel=1e-9)
+    strong = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo"})
+    assert [row["torque_saturated_s"] for row in
+            run_offline(program, strong, cascade=cascade).run.rows] == [0.0, 0.0]
+    assert "torque_saturated_s" not in run_offline(program, FAST).run.rows[0]
+
+
+def test_time_at_the_torque_limit_counts_each_rows_span():
+    """A saturated joint row stands for the time since the row before it (live recordings'
+    rows need not be evenly spaced); the first row for the usual spacing."""
+    t = np.array([0.01, 0.02, 0.03, 0.05, 0.06, 0.10])
+    sat = np.array([1.0, 0.0, 1.0, 1.0, 0.0, 1.0])
+    zeros = np.zeros(t.size)
+    series = Series(t=t, deflection_z=zeros, acceleration_z=zeros, t_joint=t, position=zeros,
+                    velocity=zeros, following_error=zeros, loaded_balls=zeros,
+                    motor_torque=zeros, torque_saturated=sat)
+    block = plan(parse("G1 Z1 F100"), 0.5, default_limits(FAST))[0]
+    first, rest = (replace(block, duration=d) for d in (0.025, 0.08))
+    run = tabulate([first, rest], [0.0, 0.025], series, 0.5, 0.105)
+    # rows ≤ 0.025: 0.01 (first, 0.01 s) and 0.02 (not); then 0.03 (0.01 s), 0.05 (0.02 s),
+    # 0.10 (0.04 s)
+    assert run.rows[0]["torque_saturated_s"] == pytest.approx(0.01, abs=1e-12)
+    assert run.rows[1]["torque_saturated_s"] == pytest.approx(0.07, abs=1e-12)
+
+
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", *args,
                            "--set", "integrator.dt=1e-4"], capture_output=True, text=True,
@@ -140,9 +191,13 @@ def test_cli_servo_outputs_carry_the_drive(tmp_path):
                                rtol=1e-12)
     np.testing.assert_allclose(p * (data["theta_n"] - data["theta_n"][0]),
                                data["nut_position"] - data["nut_position"][0], atol=1e-12)
+    blocks = (servo / "blocks.csv").read_text().splitlines()
+    assert blocks[0].split(",")[-1] == "torque_saturated_s"
+    assert float(blocks[1].split(",")[-1]) == 0.0                 # 5 N·m of 30: never at it
     kinematic = tmp_path / "kinematic"
     r = run_cli("run", str(prog), "--quiet", "--out", str(kinematic))
     assert r.returncode == 0, r.stderr
+    assert "torque_saturated_s" not in (kinematic / "blocks.csv").read_text()
     assert list(np.load(kinematic / "timeseries.npz").keys()) == [
         *KINEMATIC_COLUMNS, "setpoint", "following_error"]
 
