@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from ballscrew_ros.analysis.identify import FittedValue
 from ballscrew_ros.analysis.loaders import Signal
 from ballscrew_ros.analysis.motion import Segment
 from ballscrew_ros.analysis.signals import AnalysisError
@@ -39,13 +40,19 @@ def check_servo(params: ModelParams) -> None:
                             "is compared with the servo drive's: give --set drive.model=servo")
 
 
-def compare_motor(motor: Signal, params: ModelParams, t: np.ndarray, simulated: np.ndarray,
-                  segments: list[Segment]) -> MotorComparison:
-    """``motor`` (torque or current) on the time base ``t`` by linear interpolation, as torque,
-    beside the ``simulated`` motor torque; the means over each segment."""
+def measured_torque(motor: Signal, params: ModelParams, t: np.ndarray) -> np.ndarray:
+    """``motor`` (torque or current) on the time base ``t`` by linear interpolation, as torque
+    [N m]."""
     scale = params.drive.torque_constant if motor.source_units == "A" else 1.0   # T = K_t I
     times = motor.start_time + np.arange(motor.values.size) / motor.rate
-    measured = scale * np.interp(t, times, motor.values)
+    return scale * np.interp(t, times, motor.values)
+
+
+def compare_motor(motor: Signal, params: ModelParams, t: np.ndarray, simulated: np.ndarray,
+                  segments: list[Segment]) -> MotorComparison:
+    """``motor`` as torque on the time base ``t`` beside the ``simulated`` motor torque; the
+    means over each segment."""
+    measured = measured_torque(motor, params, t)
     means = []
     for seg in segments:
         rows = (t >= seg.t_start) & (t <= seg.t_end)
@@ -73,3 +80,51 @@ def motor_entry(c: MotorComparison) -> dict[str, Any]:
                       "difference": s - m}
                      for seg, m, s in c.segments],
     }
+
+
+#: the motor friction terms a measured torque identifies (docs/model.md "Drive"): the torque
+#: each adds at motor speed ω, c_v ω and T_c tanh(ω/ω_ε)
+FRICTION_KEYS = ("drive.friction_viscous", "drive.friction_coulomb")
+
+
+#: the smallest singular value of the column-normalised regressors, relative to the largest,
+#: that still separates the terms (one feed only leaves ~1e-4: ω's ripple)
+SEPARABLE = 0.01
+
+
+def friction_regressors(key: str, omega: np.ndarray, smoothing: float) -> np.ndarray:
+    """The torque a unit of ``key`` adds at motor speed ω [rad/s]: ω (viscous, c_v ω) or
+    tanh(ω/ω_ε) (Coulomb, T_c tanh(ω/ω_ε), the smoothed sign the model applies)."""
+    return omega if key == "drive.friction_viscous" else np.tanh(omega / smoothing)
+
+
+def fit_friction(keys: list[str], params: ModelParams, omega: np.ndarray,
+                 residual: np.ndarray) -> list[FittedValue]:
+    """Linear least squares of ``residual`` = measured − the model's torque without the
+    friction terms ``keys`` (both on one time base, the model's motor speed ω [rad/s]) on
+    their regressors: the fitted values, σ from the residuals, σ² = RSS/(n − p) (XᵀX)⁻¹ (the
+    residuals are correlated in time, so σ is a lower bound). AnalysisError when the run does
+    not separate the terms (one speed only: ω and sign ω are proportional) or a value comes out
+    negative (the measured torque has less friction than the model's other terms give)."""
+    x = np.column_stack([friction_regressors(k, omega, params.drive.friction_smoothing)
+                         for k in keys])
+    norms = np.linalg.norm(x, axis=0)
+    singular = (np.linalg.svd(x / np.where(norms > 0, norms, 1.0), compute_uv=False)
+                if residual.size > len(keys) else np.zeros(1))
+    if not norms.all() or singular[-1] < SEPARABLE * singular[0]:
+        raise AnalysisError(f"--fit {','.join(keys)}: the constant-feed segments' motor speeds "
+                            "do not separate them; the viscous and the Coulomb term need at "
+                            "least two different feeds (or a reversal)")
+    coef = np.linalg.lstsq(x, residual, rcond=None)[0]
+    scale = float(np.sum((residual - x @ coef) ** 2)) / (residual.size - len(keys))
+    sigma = np.sqrt(np.diag(scale * np.linalg.inv(x.T @ x)))
+    out = [FittedValue(k, float(getattr(params.drive, k.split(".")[1])), float(c), float(s))
+           for k, c, s in zip(keys, coef, sigma)]
+    negative = [v for v in out if v.value < 0.0]
+    if negative:
+        raise AnalysisError(
+            "; ".join(f"fitted {v.key} = {v.value:.4g} ± {v.sigma:.2g} is negative" for v in
+                      negative) + ": the measured torque has less friction at the motor than "
+            "the model's other terms (preload drag, efficiency: drive.friction_preload_scale, "
+            "drive.friction_rolling) give")
+    return out

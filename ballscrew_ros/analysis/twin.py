@@ -47,9 +47,12 @@ from ballscrew_ros.analysis.measured_run import MeasuredRun
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Comparison
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
 from ballscrew_ros.analysis.motor_channel import (
+    FRICTION_KEYS,
     MotorComparison,
     check_servo,
     compare_motor,
+    fit_friction,
+    measured_torque,
     motor_entry,
 )
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
@@ -212,9 +215,11 @@ class TwinResult:
 def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSettings
              ) -> tuple[ModelParams, FrfFit | None, list[FittedValue]]:
     """Fit the keys of settings.fit from the measured run alone (the FRF by the linearised
-    model; the slip by the envelope order): the fitted parameters, the FRF fit, the values."""
-    keys = list(settings.fit)
-    if not keys:
+    model; the motor friction by the measured motor torque; the slip by the envelope order):
+    the fitted parameters, the FRF fit, the values."""
+    keys = [k for k in settings.fit if k not in FRICTION_KEYS]
+    friction = [k for k in settings.fit if k in FRICTION_KEYS]
+    if not keys and not friction:
         return params, None, []
     if "contact.slip_factor" in keys:
         keys.remove("contact.slip_factor")
@@ -257,6 +262,9 @@ def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSet
         frf_fit = replace(frf_fit, values=corrected)
         fitted += corrected
         params = params.replace({v.key: v.value for v in corrected})
+    if friction:
+        fitted += _friction_fit(params, run, settings, friction)
+        params = params.replace({v.key: v.value for v in fitted[-len(friction):]})
     if slip_wanted:
         analysis, predicted = _orders(run.accel.values, run.accel.times, rate, run, params,
                                       settings)
@@ -265,6 +273,25 @@ def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSet
                                         analysis.envelope.resolution))
         params = params.replace({"contact.slip_factor": fitted[-1].value})
     return params, frf_fit, fitted
+
+
+def _friction_fit(params: ModelParams, run: MeasuredRun, settings: TwinSettings,
+                  keys: list[str]) -> list[FittedValue]:
+    """The motor friction terms ``keys`` from the measured motor torque: the twin run once with
+    them 0, and what the measured torque has beyond that run's fitted on their regressors at
+    its motor speed (motor_channel.fit_friction), over the segments of constant feed only:
+    while the feed changes, the inertia torque of the twin's filtered motion differs from the
+    measured one's by far more than the friction (5 N·m against 0.3 N·m in a 50 ms ramp)."""
+    if run.motor is None:
+        raise AnalysisError(f"--fit {','.join(keys)} needs a measured motor torque or current "
+                            "(--torque-col / --torque-topic)")
+    check_servo(params)
+    sim = simulate(params.replace(dict.fromkeys(keys, 0.0)), run, settings)
+    steady = np.zeros(sim.t.size, bool)
+    for seg in constant_feed_segments(run.motion):
+        steady |= (sim.t >= seg.t_start) & (sim.t <= seg.t_end)
+    residual = measured_torque(run.motor, params, sim.t) - sim.samples.motor_torque
+    return fit_friction(keys, params, sim.samples.motor_velocity[steady], residual[steady])
 
 
 def _orders(x: np.ndarray, t: np.ndarray, rate: float, run: MeasuredRun, params: ModelParams,

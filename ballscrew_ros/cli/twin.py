@@ -92,7 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=BACKENDS, default=D.backend)
     p.add_argument("--fit", metavar="LIST",
                    help="parameters to identify: damping, preload, stiffness_scale, slip "
-                        "(comma-separated; or dotted parameter keys)")
+                        "(comma-separated; or dotted parameter keys); drive.friction_viscous "
+                        "and drive.friction_coulomb from the measured motor torque "
+                        "(--torque-col, servo mode)")
     p.add_argument("--static-test", metavar="CSV",
                    help="a load–deflection test (columns force_n, z_um, optional position, "
                         "preload_factor, group; as ballscrew-calibrate static): "

@@ -468,3 +468,72 @@ def test_measured_motor_torque_compared_with_the_drive(tmp_path: Path,
     assert means["coulomb"][0] == pytest.approx(measured, rel=1e-9)
     assert means["coulomb"][1] - simulated == pytest.approx(0.4, rel=0.05)
     assert "motor torque: measured mean" in capsys.readouterr().out
+
+
+#: the motor friction of the synthetic servo run the friction fit is to find [N m s/rad, N m]
+TRUE_VISCOUS, TRUE_COULOMB = 2e-3, 0.3
+
+
+def _servo_friction_log(path: Path, feeds: tuple[float, ...]) -> Path:
+    """A run of the servo model at TRUE_VISCOUS / TRUE_COULOMB: 0.25 s at each feed [m/s]
+    (the velocity loop's ramps between), its table position, a noisy accelerometer and the
+    motor torque, as a measured log."""
+    from ballscrew_ros.node_settings import default_cascade
+    from ballscrew_ros.session import AxisCommand, Samples, Session
+
+    params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo",
+                                    "drive.friction_viscous": TRUE_VISCOUS,
+                                    "drive.friction_coulomb": TRUE_COULOMB})
+    session = Session(params, output_period=5e-4, cascade=default_cascade({"servo.cycle": 5e-4}))
+    parts = []
+    for feed in feeds:
+        session.set_command(AxisCommand(feed_velocity=feed))
+        parts.append(session.advance(500))
+    s = Samples.concat(parts)
+    acc = s.feed_acceleration + s.a[:, 2] + 0.01 * np.random.default_rng(7).normal(size=len(s))
+    position = s.nut_position + s.q[:, 2] - 0.5 * params.geometry.screw_length
+    np.savetxt(path, np.column_stack([s.t, 1e3 * position, acc, s.motor_torque]), delimiter=",",
+               header="time,pos_mm,acc,torque_nm", comments="", fmt="%.12g")
+    return path
+
+
+@pytest.mark.slow
+def test_motor_friction_fitted_from_the_measured_torque(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    """Issue 20: --fit drive.friction_viscous,drive.friction_coulomb from a measured motor
+    torque, by linear least squares of (measured − the twin's torque without them) on
+    [ω, tanh(ω/ω_ε)] over the constant-feed segments. On a servo-model run at c_v = 2e-3
+    N·m·s/rad, T_c = 0.3 N·m (three feeds, one reversed) from the defaults (5e-4, 0.1): both
+    within 5 % and 3 σ, in twin.json and params.yaml, and the twin with them matches the
+    measured segment means. One feed only cannot separate them, and without a torque channel
+    the fit is refused: each a clear message, exit 2."""
+    log = _servo_friction_log(tmp_path / "log.csv", (0.05, 0.015, -0.03))
+    base = ["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
+            "--accel-col", "acc", "--dt", "1e-4", "--output-rate", "2000",
+            "--set", "drive.model=servo", "--set", "servo.cycle=5e-4",
+            "--fit", "drive.friction_viscous,drive.friction_coulomb"]
+    out = tmp_path / "fit"
+    assert main([*base, "--torque-col", "torque_nm", "--out", str(out)]) == 0
+    entry = json.loads((out / "twin.json").read_text())
+    fit = entry["fit"]
+    for key, true, start in (("drive.friction_viscous", TRUE_VISCOUS, 5e-4),
+                             ("drive.friction_coulomb", TRUE_COULOMB, 0.1)):
+        assert fit[key]["start"] == pytest.approx(start)
+        assert fit[key]["value"] == pytest.approx(true, rel=0.05), fit
+        assert abs(fit[key]["value"] - true) < 3 * fit[key]["sigma"] + 1e-3 * true, fit
+        assert 0 < fit[key]["sigma"] < 0.1 * true
+    drive = yaml.safe_load((out / "params.yaml").read_text())["drive"]
+    assert drive["friction_viscous"] == pytest.approx(fit["drive.friction_viscous"]["value"])
+    assert drive["friction_coulomb"] == pytest.approx(fit["drive.friction_coulomb"]["value"])
+    segments = [s for s in entry["motor_torque"]["segments"] if abs(s["feed_mm_min"]) > 500]
+    assert len(segments) == 3
+    for seg in segments:
+        assert seg["simulated_mean"] == pytest.approx(seg["measured_mean"], rel=0.02), seg
+    assert "fit drive.friction_coulomb = " in capsys.readouterr().out
+    one_feed = _servo_friction_log(tmp_path / "one.csv", (0.05,))
+    assert main([*base[:1], str(one_feed), *base[2:], "--torque-col", "torque_nm",
+                 "--out", str(tmp_path / "one")]) == 2
+    assert "at least two different feeds" in capsys.readouterr().err
+    assert main([*base, "--out", str(tmp_path / "none")]) == 2
+    assert "needs a measured motor torque" in capsys.readouterr().err
