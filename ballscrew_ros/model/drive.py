@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import overload
+
+import numpy as np
 
 from ballscrew_ros.params import ModelParams
 
@@ -61,9 +64,13 @@ class DriveConstants:
         return self.motor_inertia + self.screw_inertia + table_mass * self.lead_per_rad ** 2
 
 
-def motor_current(torque, torque_constant: float):
+@overload
+def motor_current(torque: float, torque_constant: float) -> float: ...
+@overload
+def motor_current(torque: np.ndarray, torque_constant: float) -> np.ndarray: ...
+def motor_current(torque: float | np.ndarray, torque_constant: float) -> float | np.ndarray:
     """I_m = T_m / K_t [A] (the torque constant's definition, T = K_t I, as servo motor
-    catalogues give it); a float or an array of torques."""
+    catalogues give it); of a torque or an array of torques [N m]."""
     return torque / torque_constant
 
 
