@@ -85,10 +85,8 @@ def motor_entry(c: MotorComparison) -> dict[str, Any]:
 #: the motor friction terms a measured torque identifies (docs/model.md "Drive"): the torque
 #: each adds at motor speed ω, c_v ω and T_c tanh(ω/ω_ε)
 FRICTION_KEYS = ("drive.friction_viscous", "drive.friction_coulomb")
-
-
 #: the smallest singular value of the column-normalised regressors, relative to the largest,
-#: that still separates the terms (one feed only leaves ~1e-4: ω's ripple)
+#: that still separates the terms (one feed only leaves ~2e-4: ω's ripple; three feeds 0.2)
 SEPARABLE = 0.01
 
 
@@ -109,9 +107,11 @@ def fit_friction(keys: list[str], params: ModelParams, omega: np.ndarray,
     x = np.column_stack([friction_regressors(k, omega, params.drive.friction_smoothing)
                          for k in keys])
     norms = np.linalg.norm(x, axis=0)
-    singular = (np.linalg.svd(x / np.where(norms > 0, norms, 1.0), compute_uv=False)
-                if residual.size > len(keys) else np.zeros(1))
-    if not norms.all() or singular[-1] < SEPARABLE * singular[0]:
+    separable = residual.size > len(keys) and bool(norms.all())
+    if separable:
+        singular = np.linalg.svd(x / norms, compute_uv=False)
+        separable = bool(singular[-1] >= SEPARABLE * singular[0])
+    if not separable:
         raise AnalysisError(f"--fit {','.join(keys)}: the constant-feed segments' motor speeds "
                             "do not separate them; the viscous and the Coulomb term need at "
                             "least two different feeds (or a reversal)")

@@ -537,3 +537,30 @@ def test_motor_friction_fitted_from_the_measured_torque(tmp_path: Path,
     assert "at least two different feeds" in capsys.readouterr().err
     assert main([*base, "--out", str(tmp_path / "none")]) == 2
     assert "needs a measured motor torque" in capsys.readouterr().err
+
+
+def test_friction_least_squares_and_its_refusals() -> None:
+    """motor_channel.fit_friction alone: c_v ω + T_c tanh(ω/ω_ε) plus noise of σ_n at two
+    speeds gives both back within 4 σ, σ near σ_n/√n-scaled; one speed, no rows, or a negative
+    result are refused with what is wrong; one key alone at one speed is fine."""
+    from ballscrew_ros.analysis.motor_channel import FRICTION_KEYS, fit_friction
+    from ballscrew_ros.analysis.signals import AnalysisError
+
+    params = load_params()
+    rng = np.random.default_rng(11)
+    omega = np.r_[np.full(400, 20.0), np.full(400, -8.0)] + 0.01 * rng.normal(size=800)
+    torque = 2e-3 * omega + 0.3 * np.tanh(omega / params.drive.friction_smoothing)
+    noisy = torque + 0.01 * rng.normal(size=omega.size)
+    viscous, coulomb = fit_friction(list(FRICTION_KEYS), params, omega, noisy)
+    for v, true in ((viscous, 2e-3), (coulomb, 0.3)):
+        assert abs(v.value - true) < 4 * v.sigma and 0 < v.sigma < 0.05 * true, v
+    assert (viscous.start, coulomb.start) == (params.drive.friction_viscous,
+                                              params.drive.friction_coulomb)
+    for om, res in ((np.full(100, 20.0), np.full(100, 0.34)), (np.zeros(0), np.zeros(0))):
+        with pytest.raises(AnalysisError, match="at least two different feeds"):
+            fit_friction(list(FRICTION_KEYS), params, om, res)
+    with pytest.raises(AnalysisError, match="drive.friction_coulomb = -0.3 .* is negative"):
+        fit_friction(list(FRICTION_KEYS), params, omega, 2e-3 * omega - 0.3 * np.sign(omega))
+    (only,) = fit_friction(["drive.friction_coulomb"], params, np.full(100, 20.0),
+                           np.full(100, 0.3))
+    assert only.value == pytest.approx(0.3, rel=1e-9)
