@@ -17,6 +17,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import overload
+
+import numpy as np
 
 from ballscrew_ros.params import ModelParams
 
@@ -59,6 +62,16 @@ class DriveConstants:
     def total_inertia(self, table_mass: float) -> float:
         """J_total = J_m + J_sc + m p², everything reflected to the motor shaft [kg m²]."""
         return self.motor_inertia + self.screw_inertia + table_mass * self.lead_per_rad ** 2
+
+
+@overload
+def motor_current(torque: float, torque_constant: float) -> float: ...
+@overload
+def motor_current(torque: np.ndarray, torque_constant: float) -> np.ndarray: ...
+def motor_current(torque: float | np.ndarray, torque_constant: float) -> float | np.ndarray:
+    """I_m = T_m / K_t [A] (the torque constant's definition, T = K_t I, as servo motor
+    catalogues give it); of a torque or an array of torques [N m]."""
+    return torque / torque_constant
 
 
 def forward_efficiency(lead_angle: float, rolling_friction: float) -> float:
