@@ -29,14 +29,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Empty, String
-from trajectory_msgs.msg import JointTrajectory
-
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.bag.types import decode_cdr
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import node_cascade, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
@@ -113,12 +108,12 @@ def describe(bag: str | Path) -> RunDescription:
                           custom_data=custom, end_ns=meta.end_ns)
 
 
-_MSG_TYPES = {"geometry_msgs/msg/TwistStamped": TwistStamped, "geometry_msgs/msg/Twist": Twist,
-              "geometry_msgs/msg/WrenchStamped": WrenchStamped,
-              "std_msgs/msg/String": String, "std_msgs/msg/Empty": Empty,
-              "geometry_msgs/msg/PointStamped": PointStamped,
-              "sensor_msgs/msg/JointState": JointState,
-              "trajectory_msgs/msg/JointTrajectory": JointTrajectory}
+#: the input types replay decodes (with rosbags' type store: no ROS install needed; its message
+#: dataclasses have the ROS field names, and the command checks read fields only)
+INPUT_TYPES = ("geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Twist",
+               "geometry_msgs/msg/WrenchStamped", "std_msgs/msg/String", "std_msgs/msg/Empty",
+               "geometry_msgs/msg/PointStamped", "sensor_msgs/msg/JointState",
+               "trajectory_msgs/msg/JointTrajectory")
 
 
 def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, Any, Any]]]:
@@ -131,11 +126,14 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
         for m in read_messages(bag):
             if m.topic not in by_topic:
                 continue
-            cls = _MSG_TYPES.get(m.type)
-            if cls is None:
+            if m.type not in INPUT_TYPES:
                 raise ReplayError(f"{bag}: {m.topic} has type {m.type!r}, expected one of "
-                                  f"{', '.join(_MSG_TYPES)}")
-            out[m.log_time_ns].append((by_topic[m.topic], deserialize_message(m.data, cls), m))
+                                  f"{', '.join(INPUT_TYPES)}")
+            try:
+                msg = decode_cdr(m.data, m.type)
+            except BagError as exc:
+                raise ReplayError(f"{bag}: {m.topic} at {m.log_time_ns} ns: {exc}") from None
+            out[m.log_time_ns].append((by_topic[m.topic], msg, m))
     except BagError as exc:
         raise ReplayError(str(exc)) from None
     for items in out.values():

@@ -12,6 +12,7 @@ prefix) with all nested types it needs, and hashed the same way.
 from __future__ import annotations
 
 import os
+import struct
 import sys
 from dataclasses import dataclass
 from functools import cache
@@ -19,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from rosbags.interfaces import Nodetype
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.base import TypesysError
 from rosbags.typesys.store import Typestore
@@ -123,3 +125,23 @@ def canonical_cdr(data: bytes, msgtype: str) -> bytes:
     name = normalize_type_name(msgtype)
     return bytes(store.serialize_cdr(store.deserialize_cdr(data, name), name))
 
+
+
+def decode_cdr(data: bytes, msgtype: str) -> Any:
+    """A CDR message as rosbags' message dataclass, read as rclpy reads it: bytes after the end
+    of the message are ignored. rclpy's serializer hands back its buffer at the size it reserved,
+    longer than the message (8 bytes after a JointState's empty float64 sequence, 28 after a
+    two-point JointTrajectory), which rosbags' ``deserialize_cdr`` refuses ("CDR message size
+    mismatch"); the node records the commands it received that way. BagError if the bytes do
+    not hold such a message."""
+    name = normalize_type_name(msgtype)
+    if len(data) < 4 or data[:2] not in (b"\x00\x00", b"\x00\x01"):
+        raise BagError(f"{name}: not a CDR message (encapsulation header {data[:4].hex()!r})")
+    store = typestore()
+    msgdef = store.get_msgdef(name)
+    decode = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
+    try:
+        message, _ = decode(memoryview(data)[4:], 0, msgdef.cls, store)
+    except (SerdeError, struct.error, UnicodeDecodeError, ValueError, IndexError) as exc:
+        raise BagError(f"{name}: the message cannot be decoded: {exc}") from None
+    return message

@@ -270,7 +270,7 @@ def _check_header(prefix: str, header, frame: str, now: float, max_age: float) -
 def velocity_command(msg: TwistStamped | Twist, frame: str, now: float, max_age: float,
                      max_speed: float) -> float:
     """The feed velocity [m/s] of a cmd_vel message (twist.linear.z)."""
-    if isinstance(msg, TwistStamped):
+    if hasattr(msg, "header"):   # TwistStamped (rclpy's or rosbags' class: fields decide)
         _check_header("", msg.header, frame, now, max_age)
         twist, prefix = msg.twist, "twist."
     else:
