@@ -5,7 +5,7 @@ The bag's custom_data (written by the node's recorder) gives the node parameters
 model parameter tree and the backend; its command topics give every command as received, logged
 at the model time of the output-period boundary where the live node took it. Replay rebuilds
 the session and, period by period, hands the same inputs to the same
-:class:`~ballscrew_ros.ros.driver.AxisDriver` the node uses (reset, run-time parameters, then the
+:class:`~ballscrew_ros.axis.driver.AxisDriver` the node uses (reset, run-time parameters, then the
 commands, checked against their recorded receive time), advances one period and writes the same
 output messages (``cdr.output_cdr``, packed as the node packs them) to a new bag, with the
 inputs copied over.
@@ -29,6 +29,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.axis.driver import COMMAND_KINDS, AxisDriver, Handover, Received
+from ballscrew_ros.axis.settings import Structure, runtime_settings, structure
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.bag.types import decode_cdr
@@ -36,7 +38,6 @@ from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import node_cascade, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.ros import cdr, convert
-from ballscrew_ros.ros.driver import COMMAND_KINDS, AxisDriver, Handover, Received
 from ballscrew_ros.ros.recorder import (
     KEY_BACKEND,
     KEY_MODEL,
@@ -46,7 +47,6 @@ from ballscrew_ros.ros.recorder import (
     KEY_TOPICS,
     settings_from_message,
 )
-from ballscrew_ros.ros.settings import Structure, runtime_settings, structure
 from ballscrew_ros.session import Session, default_limits
 
 INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")

@@ -18,6 +18,7 @@ import ballscrew_ros
 from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.axis.cascade import CascadeSettings
+from ballscrew_ros.axis.commands import CommandRejected
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.motion.gcode import ProgramError
@@ -25,7 +26,6 @@ from ballscrew_ros.motion.program import EnvelopeError
 from ballscrew_ros.node_settings import check_parameter, default_cascade
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.replay import ReplayError
-from ballscrew_ros.ros.convert import CommandRejected
 from ballscrew_ros.ros.live_view import LiveViewError
 from ballscrew_ros.ros.machine import machine_axes
 from ballscrew_ros.ros.parameters import check_overrides

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from ballscrew_ros.axis.settings import Settings, Structure, runtime_settings
 from ballscrew_ros.node_settings import (
     NODE_CONFIG,
     NODE_PARAMETERS,
@@ -32,7 +33,6 @@ from ballscrew_ros.params import (
     read_yaml,
     to_dict,
 )
-from ballscrew_ros.ros.settings import Settings, Structure, runtime_settings
 from ballscrew_ros.schema import check_number, field_spec, field_types, flatten
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
 from ballscrew_ros.session import default_limits

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Message conversion for the feed_axis node: a row of :class:`Samples` → the sensor messages,
-and an incoming command message → a checked SI value (or :class:`CommandRejected` naming the
-field). Pure functions on message objects; no node, no publishing.
+"""Message conversion for the feed_axis node: a row of :class:`Samples` → the sensor messages
+(the commands in are checked by ballscrew_ros/axis/commands.py, on any object with the message's
+fields). Pure functions building message objects; no node, no publishing.
 
 Axis frame (MODEL.md): z along the screw, origin at the fixed-bearing end. Everything in SI.
 """
@@ -17,21 +17,17 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (
     AccelStamped,
     PoseStamped,
-    Twist,
-    TwistStamped,
     Vector3Stamped,
-    WrenchStamped,
 )
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
-from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.session import Samples
 
 if TYPE_CHECKING:
+    from ballscrew_ros.axis.settings import Structure
     from ballscrew_ros.params import ModelParams
-    from ballscrew_ros.ros.settings import Structure
 
 #: rows and columns of the worktable/contact array (row-major, data[row * 2 + column])
 CONTACT_ROWS = ("loaded_balls", "axial_load_N", "mean_contact_angle_rad")
@@ -40,10 +36,6 @@ CONTACT_COLUMNS = ("left", "right")
 #: same names are the /diagnostics keys
 SERVO_STATE = ("motor_torque_Nm", "motor_current_A", "velocity_error_rad_s", "torque_saturated",
                "following_error_m")
-
-
-class CommandRejected(BallscrewError, ValueError):
-    """A command message that is not applied; the text names the field and the reason."""
 
 
 @dataclass(frozen=True)
@@ -72,10 +64,6 @@ def stamp(t_ns: int) -> Time:
 def to_ns(t: float) -> int:
     """Model time [s] → integer ns (the stamp and bag log_time of an output)."""
     return int(round(t * 1e9))
-
-
-def stamp_seconds(t: Time) -> float:
-    return t.sec + t.nanosec * 1e-9
 
 
 def worktable_position(s: Samples, i: int) -> tuple[float, float, float]:
@@ -245,59 +233,3 @@ def output_messages(s: Samples, i: int, t_ns: int, frames: Frames,
     if with_clock:
         out.append(("clock", clock_msg(t_ns)))
     return out
-
-
-# -- commands in ---------------------------------------------------------------------------------
-def _finite(name: str, value: float) -> float:
-    if not math.isfinite(value):
-        raise CommandRejected(f"{name} = {value!r} is not finite")
-    return value
-
-
-def _check_header(prefix: str, header, frame: str, now: float, max_age: float) -> None:
-    """Frame must be ``frame`` (or empty); a non-zero stamp within max_age of ``now`` (the
-    driver's window: ``Received.window``)."""
-    if header.frame_id not in ("", frame):
-        raise CommandRejected(f"{prefix}header.frame_id = {header.frame_id!r}, expected "
-                              f"{frame!r} (or empty)")
-    t = stamp_seconds(header.stamp)
-    if max_age > 0.0 and t != 0.0 and abs(t - now) > max_age:
-        raise CommandRejected(f"{prefix}header.stamp = {t:.6f} s is outside {now - max_age:.6f}"
-                              f"–{now + max_age:.6f} s (fresh: within command_max_age of the "
-                              "twin's clock or the node clock)")
-
-
-def velocity_command(msg: TwistStamped | Twist, frame: str, now: float, max_age: float,
-                     max_speed: float) -> float:
-    """The feed velocity [m/s] of a cmd_vel message (twist.linear.z)."""
-    if hasattr(msg, "header"):   # TwistStamped (rclpy's or rosbags' class: fields decide)
-        _check_header("", msg.header, frame, now, max_age)
-        twist, prefix = msg.twist, "twist."
-    else:
-        twist, prefix = msg, ""
-    for part in ("linear", "angular"):
-        vec = getattr(twist, part)
-        for axis in "xyz":
-            _finite(f"{prefix}{part}.{axis}", getattr(vec, axis))
-    v = twist.linear.z
-    if abs(v) > max_speed:
-        raise CommandRejected(f"{prefix}linear.z = {v:g} m/s exceeds limits.max_speed = "
-                              f"{max_speed:g} m/s")
-    return v
-
-
-def force_command(msg: WrenchStamped, frame: str, now: float, max_age: float,
-                  max_force: float) -> tuple[float, float, float]:
-    """The force on the worktable [N] of a cmd_force message (wrench.force; torque unused)."""
-    _check_header("", msg.header, frame, now, max_age)
-    for part in ("force", "torque"):
-        vec = getattr(msg.wrench, part)
-        for axis in "xyz":
-            _finite(f"wrench.{part}.{axis}", getattr(vec, axis))
-    f = msg.wrench.force
-    for axis in "xyz":
-        value = getattr(f, axis)
-        if abs(value) > max_force:
-            raise CommandRejected(f"wrench.force.{axis} = {value:g} N exceeds limits.max_force "
-                                  f"= {max_force:g} N")
-    return f.x, f.y, f.z

@@ -9,7 +9,7 @@ simulation). The command subscriptions are in a callback group the executor leav
 so a stream of commands costs no executor wake-up and no GIL hand-off per message (at 2 kHz of
 commands those cost the model a fifth of its real time). The simulation thread takes the slot
 and the commands once per output period, applies them
-(:class:`~ballscrew_ros.ros.driver.AxisDriver`; recording start/stop too, so only this thread
+(:class:`~ballscrew_ros.axis.driver.AxisDriver`; recording start/stop too, so only this thread
 touches a recorder), advances the model one output period, publishes and records, then sleeps to
 an absolute deadline on the monotonic clock (period / speed_factor apart; :mod:`~ballscrew_ros.
 ros.pacer`, which can also pace several axes in one thread). When the model cannot
@@ -65,12 +65,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
-from ballscrew_ros.bag import BagError
-from ballscrew_ros.bag.writer import refuse_existing
-from ballscrew_ros.node_settings import node_cascade
-from ballscrew_ros.params import ModelParams, to_dict
-from ballscrew_ros.ros import cdr, convert, polled
-from ballscrew_ros.ros.driver import (
+from ballscrew_ros.axis.driver import (
     CMD_FORCE,
     CMD_POSITION,
     CMD_VEL,
@@ -81,6 +76,12 @@ from ballscrew_ros.ros.driver import (
     Handover,
     Received,
 )
+from ballscrew_ros.axis.settings import RUNTIME, Settings, Structure, runtime_settings, structure
+from ballscrew_ros.bag import BagError
+from ballscrew_ros.bag.writer import refuse_existing
+from ballscrew_ros.node_settings import node_cascade
+from ballscrew_ros.params import ModelParams, to_dict
+from ballscrew_ros.ros import cdr, convert, polled
 from ballscrew_ros.ros.live_view import LiveView, LiveViewError
 from ballscrew_ros.ros.pacer import Pacer
 from ballscrew_ros.ros.parameters import (
@@ -91,7 +92,6 @@ from ballscrew_ros.ros.parameters import (
 )
 from ballscrew_ros.ros.recorder import ALREADY, STARTED, Recorder, custom_data, record_topics
 from ballscrew_ros.ros.report import ERROR, AxisReport, preload_values, stamp_lag_problem
-from ballscrew_ros.ros.settings import RUNTIME, Settings, Structure, runtime_settings, structure
 from ballscrew_ros.session import Samples, Session, default_limits
 from ballscrew_ros.solvers.errors import ConvergenceError
 

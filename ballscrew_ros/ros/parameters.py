@@ -25,6 +25,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ballscrew_ros.axis.settings import runtime_settings
 from ballscrew_ros.node_settings import (
     MODEL_PREFIX,
     NODE_PARAMETERS,
@@ -35,7 +36,6 @@ from ballscrew_ros.node_settings import (
     node_defaults,
 )
 from ballscrew_ros.params import ModelParams, ParameterError, check_typed, load_params, to_dict
-from ballscrew_ros.ros.settings import runtime_settings
 from ballscrew_ros.schema import Spec, field_spec, field_types
 
 

@@ -40,10 +40,10 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import Empty, String
 
 from ballscrew_ros import __version__
+from ballscrew_ros.axis.driver import Handover
+from ballscrew_ros.axis.settings import RUNTIME, Settings, runtime_settings, settings_values
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.types import message_type
-from ballscrew_ros.ros.driver import Handover
-from ballscrew_ros.ros.settings import RUNTIME, Settings, runtime_settings, settings_values
 
 #: custom_data keys
 KEY_PARAMETERS = "ballscrew_ros.parameters"       # JSON: every node parameter by name

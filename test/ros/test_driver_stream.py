@@ -17,9 +17,7 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ballscrew_ros.node_settings import node_defaults
-from ballscrew_ros.params import load_params
-from ballscrew_ros.ros.driver import (
+from ballscrew_ros.axis.driver import (
     CMD_POSITION,
     JOINT_COMMANDS,
     JOINT_TRAJECTORY,
@@ -27,7 +25,9 @@ from ballscrew_ros.ros.driver import (
     Handover,
     Received,
 )
-from ballscrew_ros.ros.settings import runtime_settings
+from ballscrew_ros.axis.settings import runtime_settings
+from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.params import load_params
 from ballscrew_ros.session import POSITION, STREAM, Session
 
 DEFAULTS = node_defaults()

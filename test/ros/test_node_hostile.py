@@ -25,7 +25,7 @@ from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED
 #: ballscrew-axis whose simulation thread raises at its 300th output period (a bug, on purpose)
 KILLED_AT_300 = """
 import sys
-from ballscrew_ros.ros import driver
+from ballscrew_ros.axis import driver
 advance = driver.AxisDriver.advance
 def sabotaged(self):
     if self.steps >= 300:

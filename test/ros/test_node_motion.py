@@ -28,12 +28,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ballscrew_ros.axis.driver import CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.axis.settings import Settings, runtime_settings
 from ballscrew_ros.bag.reader import read_messages
 from ballscrew_ros.node_settings import default_profile, node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
-from ballscrew_ros.ros.driver import CMD_VEL, AxisDriver, Handover, Received
-from ballscrew_ros.ros.settings import Settings, runtime_settings
 from ballscrew_ros.session import Session, default_limits
 
 FRAME = "feed_axis_base"      # the node's base frame (frame_id)

@@ -12,10 +12,12 @@ import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 
+from ballscrew_ros.axis import commands
+from ballscrew_ros.axis.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.axis.settings import RUNTIME, runtime_settings, settings_values, structure
 from ballscrew_ros.node_settings import default_cascade, node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.ros import convert
-from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
 from ballscrew_ros.ros.parameters import check_overrides
 from ballscrew_ros.ros.recorder import (
     ALREADY,
@@ -24,7 +26,6 @@ from ballscrew_ros.ros.recorder import (
     settings_from_message,
     settings_message,
 )
-from ballscrew_ros.ros.settings import RUNTIME, runtime_settings, settings_values, structure
 from ballscrew_ros.session import AxisCommand, Session
 
 DEFAULTS = node_defaults()
@@ -33,33 +34,33 @@ DEFAULTS = node_defaults()
 def test_velocity_checks_name_the_field():
     ok = TwistStamped()
     ok.twist.linear.z = 0.1
-    assert convert.velocity_command(ok, "base", 0.0, 1.0, 0.5) == 0.1
+    assert commands.velocity_command(ok, "base", 0.0, 1.0, 0.5) == 0.1
     bad = TwistStamped()
     bad.twist.angular.y = math.inf
-    with pytest.raises(convert.CommandRejected, match=r"twist\.angular\.y"):
-        convert.velocity_command(bad, "base", 0.0, 1.0, 0.5)
+    with pytest.raises(commands.CommandRejected, match=r"twist\.angular\.y"):
+        commands.velocity_command(bad, "base", 0.0, 1.0, 0.5)
     fast = Twist()
     fast.linear.z = -0.6
-    with pytest.raises(convert.CommandRejected, match=r"^linear\.z = -0.6 m/s exceeds"):
-        convert.velocity_command(fast, "base", 0.0, 1.0, 0.5)
+    with pytest.raises(commands.CommandRejected, match=r"^linear\.z = -0.6 m/s exceeds"):
+        commands.velocity_command(fast, "base", 0.0, 1.0, 0.5)
     framed = TwistStamped()
     framed.header.frame_id = "map"
-    with pytest.raises(convert.CommandRejected, match="header.frame_id"):
-        convert.velocity_command(framed, "base", 0.0, 1.0, 0.5)
+    with pytest.raises(commands.CommandRejected, match="header.frame_id"):
+        commands.velocity_command(framed, "base", 0.0, 1.0, 0.5)
     old = TwistStamped()
     old.header.stamp = Time(sec=100)
-    with pytest.raises(convert.CommandRejected, match="header.stamp"):
-        convert.velocity_command(old, "base", 200.0, 1.0, 0.5)
-    assert convert.velocity_command(old, "base", 200.0, 0.0, 0.5) == 0.0   # age check off
+    with pytest.raises(commands.CommandRejected, match="header.stamp"):
+        commands.velocity_command(old, "base", 200.0, 1.0, 0.5)
+    assert commands.velocity_command(old, "base", 200.0, 0.0, 0.5) == 0.0   # age check off
 
 
 def test_force_checks():
     w = WrenchStamped()
     w.wrench.force.y = -3.0e4
-    with pytest.raises(convert.CommandRejected, match=r"wrench\.force\.y .* limits\.max_force"):
-        convert.force_command(w, "", 0.0, 0.0, 2.0e4)
+    with pytest.raises(commands.CommandRejected, match=r"wrench\.force\.y .* limits\.max_force"):
+        commands.force_command(w, "", 0.0, 0.0, 2.0e4)
     w.wrench.force.y = -1.0e4
-    assert convert.force_command(w, "", 0.0, 0.0, 2.0e4) == (0.0, -1.0e4, 0.0)
+    assert commands.force_command(w, "", 0.0, 0.0, 2.0e4) == (0.0, -1.0e4, 0.0)
 
 
 def test_settings_validation_and_round_trip():

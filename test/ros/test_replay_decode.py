@@ -19,12 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from ballscrew_ros.bag import BagError
-from ballscrew_ros.bag.types import decode_cdr, typestore
-from ballscrew_ros.node_settings import node_defaults
-from ballscrew_ros.params import load_params
-from ballscrew_ros.replay import INPUT_TYPES
-from ballscrew_ros.ros.driver import (
+from ballscrew_ros.axis.driver import (
     CMD_FORCE,
     CMD_POSITION,
     CMD_VEL,
@@ -34,8 +29,13 @@ from ballscrew_ros.ros.driver import (
     Handover,
     Received,
 )
+from ballscrew_ros.axis.settings import runtime_settings
+from ballscrew_ros.bag import BagError
+from ballscrew_ros.bag.types import decode_cdr, typestore
+from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.params import load_params
+from ballscrew_ros.replay import INPUT_TYPES
 from ballscrew_ros.ros.recorder import settings_from_message, settings_message
-from ballscrew_ros.ros.settings import runtime_settings
 from ballscrew_ros.session import Session
 
 DEFAULTS = node_defaults()

@@ -6,7 +6,8 @@ messages as received (with the receive time their stamp is checked against), a n
 run-time settings, a reset request — and the driver applies them in that order: reset, settings,
 then each message checked with the settings now in force (the latest valid one wins). Because
 replay feeds the same hand-overs from a bag through the same code, it applies every command at
-the boundary where the live node applied it. No node, no publishing; message classes only.
+the boundary where the live node applied it. No node, no publishing, no ROS import: the
+messages are read by their fields (axis/commands.py), rclpy's and rosbags' alike.
 """
 
 from __future__ import annotations
@@ -14,19 +15,17 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
-from ballscrew_ros.ros.command_msgs import (
+from ballscrew_ros.axis.commands import (
+    CommandRejected,
+    force_command,
     joint_command,
     position_command,
     torque_command,
     trajectory_command,
-)
-from ballscrew_ros.ros.convert import (
-    CommandRejected,
-    force_command,
     velocity_command,
 )
-from ballscrew_ros.ros.settings import Settings
+from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
+from ballscrew_ros.axis.settings import Settings
 from ballscrew_ros.session import (
     POSITION,
     STREAM,
@@ -177,6 +176,7 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         c = joint_command(msg, self.joint_name, now, max_age, lim)
         t = self.session.t
         if c.position is None:
+            assert c.velocity is not None   # joint_command refuses an entry with neither
             self.velocity, self.motion = c.velocity, AxisCommand(mode=VELOCITY)
             self._stream = None
             return

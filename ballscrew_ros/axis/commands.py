@@ -1,9 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Motion command messages in: cmd_position (geometry_msgs/PointStamped),
-joint_commands (sensor_msgs/JointState, as topic_based_ros2_control sends them) and
-joint_trajectory (trajectory_msgs/JointTrajectory) → checked SI values, or
-:class:`~ballscrew_ros.ros.convert.CommandRejected` naming the field; checked as convert.py
-checks cmd_vel (frame, stamp age, finite values, limits). Pure functions on message objects.
+"""Command messages in → checked SI values, or :class:`CommandRejected` naming the field:
+cmd_vel (geometry_msgs/TwistStamped or Twist), cmd_force (geometry_msgs/WrenchStamped),
+cmd_position (geometry_msgs/PointStamped), joint_commands (sensor_msgs/JointState, as
+topic_based_ros2_control sends them) and joint_trajectory (trajectory_msgs/JointTrajectory); each
+checked for frame, stamp age, finite values and limits. Pure functions reading the message's
+fields only, so rclpy's message objects (the node) and rosbags' dataclasses (replay, numpy
+arrays for the float sequences) are checked alike; no ROS import.
 
 Positions are the joint's, as joint_states reports it: the nut's distance from the fixed
 bearing [m], the servo's position coordinate.
@@ -11,15 +13,73 @@ bearing [m], the servo's position coordinate.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Any
 
-from geometry_msgs.msg import PointStamped
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
-
+from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint, check_points
-from ballscrew_ros.ros.convert import CommandRejected, _check_header, _finite
 from ballscrew_ros.servo import ServoLimits
+
+
+class CommandRejected(BallscrewError, ValueError):
+    """A command message that is not applied; the text names the field and the reason."""
+
+
+def _finite(name: str, value: float) -> float:
+    if not math.isfinite(value):
+        raise CommandRejected(f"{name} = {value!r} is not finite")
+    return value
+
+
+def _check_header(prefix: str, header: Any, frame: str, now: float, max_age: float) -> None:
+    """Frame must be ``frame`` (or empty); a non-zero stamp within max_age of ``now`` (the
+    driver's window: ``Received.window``)."""
+    if header.frame_id not in ("", frame):
+        raise CommandRejected(f"{prefix}header.frame_id = {header.frame_id!r}, expected "
+                              f"{frame!r} (or empty)")
+    t = header.stamp.sec + header.stamp.nanosec * 1e-9
+    if max_age > 0.0 and t != 0.0 and abs(t - now) > max_age:
+        raise CommandRejected(f"{prefix}header.stamp = {t:.6f} s is outside {now - max_age:.6f}"
+                              f"–{now + max_age:.6f} s (fresh: within command_max_age of the "
+                              "twin's clock or the node clock)")
+
+
+def velocity_command(msg: Any, frame: str, now: float, max_age: float,
+                     max_speed: float) -> float:
+    """The feed velocity [m/s] of a cmd_vel message (twist.linear.z)."""
+    if hasattr(msg, "header"):   # TwistStamped (rclpy's or rosbags' class: fields decide)
+        _check_header("", msg.header, frame, now, max_age)
+        twist, prefix = msg.twist, "twist."
+    else:
+        twist, prefix = msg, ""
+    for part in ("linear", "angular"):
+        vec = getattr(twist, part)
+        for axis in "xyz":
+            _finite(f"{prefix}{part}.{axis}", getattr(vec, axis))
+    v = float(twist.linear.z)
+    if abs(v) > max_speed:
+        raise CommandRejected(f"{prefix}linear.z = {v:g} m/s exceeds limits.max_speed = "
+                              f"{max_speed:g} m/s")
+    return v
+
+
+def force_command(msg: Any, frame: str, now: float, max_age: float,
+                  max_force: float) -> tuple[float, float, float]:
+    """The force on the worktable [N] of a cmd_force message (wrench.force; torque unused)."""
+    _check_header("", msg.header, frame, now, max_age)
+    for part in ("force", "torque"):
+        vec = getattr(msg.wrench, part)
+        for axis in "xyz":
+            _finite(f"wrench.{part}.{axis}", getattr(vec, axis))
+    f = msg.wrench.force
+    for axis in "xyz":
+        value = getattr(f, axis)
+        if abs(value) > max_force:
+            raise CommandRejected(f"wrench.force.{axis} = {value:g} N exceeds limits.max_force "
+                                  f"= {max_force:g} N")
+    return f.x, f.y, f.z
 
 
 def _in_travel(name: str, position: float, limits: ServoLimits) -> float:
@@ -29,7 +89,7 @@ def _in_travel(name: str, position: float, limits: ServoLimits) -> float:
     return position
 
 
-def position_command(msg: PointStamped, frame: str, now: float, max_age: float,
+def position_command(msg: Any, frame: str, now: float, max_age: float,
                      limits: ServoLimits) -> float:
     """The target joint position [m] of a cmd_position message (point.z)."""
     _check_header("", msg.header, frame, now, max_age)
@@ -46,7 +106,7 @@ class JointCommand:
     velocity: float | None
 
 
-def _entry(msg_field, name: str, index: int, n_names: int) -> float | None:
+def _entry(msg_field: Iterable[float], name: str, index: int, n_names: int) -> float | None:
     values = list(msg_field)
     if not values:
         return None
@@ -55,7 +115,7 @@ def _entry(msg_field, name: str, index: int, n_names: int) -> float | None:
     return _finite(f"{name}[{index}]", float(values[index]))
 
 
-def torque_command(msg: JointState, motor_joint: str, now: float, max_age: float,
+def torque_command(msg: Any, motor_joint: str, now: float, max_age: float,
                    torque_limit: float) -> float | None:
     """The motor torque [N m] of a joint_commands message whose effort names the motor joint
     (servo mode's torque interface), or None when it gives none; beyond ±torque_limit is
@@ -73,7 +133,7 @@ def torque_command(msg: JointState, motor_joint: str, now: float, max_age: float
     return torque
 
 
-def joint_command(msg: JointState, joint: str, now: float, max_age: float,
+def joint_command(msg: Any, joint: str, now: float, max_age: float,
                   limits: ServoLimits) -> JointCommand:
     """The position and/or velocity for ``joint`` in a joint_commands message (other joints'
     entries are checked for their count only)."""
@@ -94,7 +154,7 @@ def joint_command(msg: JointState, joint: str, now: float, max_age: float,
     return JointCommand(position, velocity)
 
 
-def trajectory_command(msg: JointTrajectory, joint: str, now: float, max_age: float,
+def trajectory_command(msg: Any, joint: str, now: float, max_age: float,
                        limits: ServoLimits) -> tuple[TrajectoryPoint, ...]:
     """The points for ``joint`` of a joint_trajectory message (time_from_start [s] from when
     the node takes it: a zero stamp means now; a non-zero one is only checked for its age)."""
