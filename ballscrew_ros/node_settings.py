@@ -5,7 +5,7 @@ Each parameter is described once here (:data:`NODE_PARAMETERS`: type, range, uni
 description, when it may change, whether its default takes the node's namespace); its default
 value is written once, in the shipped ``config/feed_axis.yaml`` (the node's params file, loaded
 by default), and read from there by :func:`node_defaults`. ros/parameters.py turns the
-descriptions into ParameterDescriptors, ros/settings.py checks values with them, and the offline
+descriptions into ParameterDescriptors, axis/settings.py checks values with them, and the offline
 runs (Session, ballscrew-sim, ballscrew-program) take their servo limits from the same defaults
 (:func:`default_profile`, session.default_limits).
 
@@ -41,7 +41,7 @@ ROS_SECTION = ("/**", "ros__parameters")
 MODEL_PREFIX = "model."
 
 #: when a parameter may change: fixed at the start (read-only); a run-time setting (checked as a
-#: whole by ros/settings.runtime_settings); or read when it is used (record.path, by
+#: whole by axis/settings.runtime_settings); or read when it is used (record.path, by
 #: ~/record/start)
 FIXED, RUN_TIME, WHEN_USED = "fixed", "run-time", "when used"
 

@@ -8,7 +8,9 @@ the session and, period by period, hands the same inputs to the same
 :class:`~ballscrew_ros.axis.driver.AxisDriver` the node uses (reset, run-time parameters, then the
 commands, checked against their recorded receive time), advances one period and writes the same
 output messages (``cdr.output_cdr``, packed as the node packs them) to a new bag, with the
-inputs copied over.
+inputs copied over. No ROS install needed: the commands are decoded by rosbags' type store
+(bag/types.py ``decode_cdr``) and checked on their fields by the same code as the node's
+(axis/commands.py); nothing here imports rclpy or a message package.
 
 Why a live run is reproduced exactly: the only approximation between what a controller sent and
 what the model saw is the time quantisation of commands to output periods — a command takes
@@ -30,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.axis.driver import COMMAND_KINDS, AxisDriver, Handover, Received
+from ballscrew_ros.axis.outputs import output_frames
 from ballscrew_ros.axis.settings import Structure, runtime_settings, structure
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
@@ -37,8 +40,7 @@ from ballscrew_ros.bag.types import decode_cdr
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import node_cascade, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
-from ballscrew_ros.ros import cdr, convert
-from ballscrew_ros.ros.recorder import (
+from ballscrew_ros.recording import (
     KEY_BACKEND,
     KEY_MODEL,
     KEY_ORIGIN,
@@ -47,6 +49,7 @@ from ballscrew_ros.ros.recorder import (
     KEY_TOPICS,
     settings_from_message,
 )
+from ballscrew_ros.ros import cdr
 from ballscrew_ros.session import Session, default_limits
 
 INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")
@@ -159,7 +162,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                           cascade=node_cascade(parameters, desc.model))
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
-    frames = convert.output_frames(st, desc.model, session.cascade is not None)
+    frames = output_frames(st, desc.model, session.cascade is not None)
     driver = AxisDriver(session, settings, st.frame_id, st.joint_name, frames.motor_joint,
                         float(parameters["servo.stream_stop_after"]))
     inputs = _inputs(bag, desc)

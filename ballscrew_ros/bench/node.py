@@ -257,12 +257,13 @@ def publish_cost(periods: int, domain_id: int) -> dict[str, float]:
     from rclpy.context import Context
     from sensor_msgs.msg import Imu
 
+    from ballscrew_ros.axis import outputs
     from ballscrew_ros.params import load_params
     from ballscrew_ros.ros import cdr, convert
     from ballscrew_ros.session import Session
 
     s = Session(load_params(overrides={"integrator.dt": 1e-4})).advance(1)
-    frames = convert.Frames(base="feed_axis_base", imu="accelerometer", joint="feed_axis_joint")
+    frames = outputs.Frames(base="feed_axis_base", imu="accelerometer", joint="feed_axis_joint")
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id)
     node = rclpy.create_node("publish_cost", context=ctx)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import struct
 from functools import cache
 
-from ballscrew_ros.ros import convert
+from ballscrew_ros.axis import outputs
 from ballscrew_ros.session import Samples
 
 ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little endian
@@ -26,8 +26,8 @@ _VECTOR3 = struct.Struct("<3d")
 _POSE = struct.Struct("<7d")           # geometry_msgs/Pose: position, orientation (x, y, z, w)
 _STAMP = struct.Struct("<iI")          # builtin_interfaces/Time
 _FLOAT64 = struct.Struct("<d")
-_CONTACT = struct.Struct(f"<{len(convert.CONTACT_ROWS) * len(convert.CONTACT_COLUMNS)}d")
-_SERVO_STATE = struct.Struct(f"<{len(convert.SERVO_STATE)}d")
+_CONTACT = struct.Struct(f"<{len(outputs.CONTACT_ROWS) * len(outputs.CONTACT_COLUMNS)}d")
+_SERVO_STATE = struct.Struct(f"<{len(outputs.SERVO_STATE)}d")
 #: JointState's three one-element sequences after the first count: value, (count, pad), ...
 _JOINT_VALUES = struct.Struct("<dI4xdI4xd")
 #: the same with two joints (the prismatic and the motor joint)
@@ -83,8 +83,8 @@ def _array_layout(dims: list[tuple[str, int, int]]) -> bytes:
     return ENCAPSULATION + bytes(c.uint32(0).uint32(dims[0][2]).align(8).data)
 
 
-_CONTACT_LAYOUT = _array_layout(convert.CONTACT_DIMS)
-_SERVO_STATE_LAYOUT = _array_layout(convert.SERVO_STATE_DIMS)
+_CONTACT_LAYOUT = _array_layout(outputs.CONTACT_DIMS)
+_SERVO_STATE_LAYOUT = _array_layout(outputs.SERVO_STATE_DIMS)
 
 
 def _stamp(t_ns: int) -> bytes:
@@ -95,38 +95,38 @@ def _header(t_ns: int, frame_id: str) -> bytes:
     return ENCAPSULATION + _stamp(t_ns) + _after_stamp(frame_id)
 
 
-def accel_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
+def accel_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
     """geometry_msgs/AccelStamped of :func:`convert.accel_msg`."""
-    return _header(t_ns, frames.base) + _ACCEL.pack(*convert.worktable_acceleration(s, i),
+    return _header(t_ns, frames.base) + _ACCEL.pack(*outputs.worktable_acceleration(s, i),
                                                     0.0, 0.0, 0.0)
 
 
-def imu_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames,
+def imu_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames,
             gravity: tuple[float, float, float]) -> bytes:
     """sensor_msgs/Imu of :func:`convert.imu_msg` (orientation the identity quaternion)."""
-    ax, ay, az = convert.worktable_acceleration(s, i)
+    ax, ay, az = outputs.worktable_acceleration(s, i)
     return _header(t_ns, frames.imu) + _IMU.pack(
         0.0, 0.0, 0.0, 1.0, *_IMU_COV, 0.0, 0.0, 0.0, *_IMU_COV,
         ax + gravity[0], ay + gravity[1], az + gravity[2], *_ZERO_COV)
 
 
-def deflection_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
+def deflection_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
     """geometry_msgs/Vector3Stamped of :func:`convert.deflection_msg`."""
     x, y, z = s.q[i, :3]
     return _header(t_ns, frames.base) + _VECTOR3.pack(float(x), float(y), float(z))
 
 
-def pose_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
+def pose_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
     """geometry_msgs/PoseStamped of :func:`convert.pose_msg`."""
-    return _header(t_ns, frames.base) + _POSE.pack(*convert.worktable_position(s, i),
+    return _header(t_ns, frames.base) + _POSE.pack(*outputs.worktable_position(s, i),
                                                    0.0, 0.0, 0.0, 1.0)
 
 
-def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> bytes:
+def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
     """sensor_msgs/JointState of :func:`convert.joint_state_msg`."""
-    position, velocity, effort = convert.joint_values(s, i)
+    position, velocity, effort = outputs.joint_values(s, i)
     if frames.motor_joint:
-        angle, speed, torque = convert.motor_joint_values(s, i)
+        angle, speed, torque = outputs.motor_joint_values(s, i)
         return (ENCAPSULATION + _stamp(t_ns) + _joint_state_layout(frames.joint,
                                                                    frames.motor_joint)
                 + _TWO_JOINT_VALUES.pack(position, angle, 2, velocity, speed, 2, effort, torque))
@@ -136,18 +136,18 @@ def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames) -> by
 
 def contact_cdr(s: Samples, i: int) -> bytes:
     """std_msgs/Float64MultiArray of :func:`convert.contact_msg`."""
-    return _CONTACT_LAYOUT + _CONTACT.pack(*convert.contact_values(s, i))
+    return _CONTACT_LAYOUT + _CONTACT.pack(*outputs.contact_values(s, i))
 
 
-def servo_state_cdr(s: Samples, i: int, frames: convert.Frames) -> bytes:
+def servo_state_cdr(s: Samples, i: int, frames: outputs.Frames) -> bytes:
     """std_msgs/Float64MultiArray of :func:`convert.servo_state_msg`."""
     return _SERVO_STATE_LAYOUT + _SERVO_STATE.pack(
-        *convert.servo_state_values(s, i, frames.torque_constant))
+        *outputs.servo_state_values(s, i, frames.torque_constant))
 
 
 def following_error_cdr(s: Samples, i: int) -> bytes:
     """std_msgs/Float64 of :func:`convert.following_error_msg`."""
-    return ENCAPSULATION + _FLOAT64.pack(convert.following_error_value(s, i))
+    return ENCAPSULATION + _FLOAT64.pack(outputs.following_error_value(s, i))
 
 
 def clock_cdr(t_ns: int) -> bytes:
@@ -155,7 +155,7 @@ def clock_cdr(t_ns: int) -> bytes:
     return ENCAPSULATION + _stamp(t_ns)
 
 
-def output_cdr(s: Samples, i: int, t_ns: int, frames: convert.Frames,
+def output_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames,
                gravity: tuple[float, float, float], with_pose: bool,
                with_clock: bool) -> list[tuple[str, bytes]]:
     """(role, CDR bytes) of one output period, in the order of :func:`convert.output_messages`."""

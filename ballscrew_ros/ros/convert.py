@@ -3,77 +3,39 @@
 (the commands in are checked by ballscrew_ros/axis/commands.py, on any object with the message's
 fields). Pure functions building message objects; no node, no publishing.
 
-Axis frame (MODEL.md): z along the screw, origin at the fixed-bearing end. Everything in SI.
+The values are axis/outputs.py's (the CDR packer's too); the axis frame (MODEL.md): z along the
+screw, origin at the fixed-bearing end. Everything in SI.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (
-    AccelStamped,
-    PoseStamped,
-    Vector3Stamped,
-)
+from geometry_msgs.msg import AccelStamped, PoseStamped, Vector3Stamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
+from ballscrew_ros.axis.outputs import (
+    CONTACT_DIMS,
+    SERVO_STATE_DIMS,
+    Frames,
+    contact_values,
+    following_error_value,
+    joint_values,
+    motor_joint_values,
+    servo_state_values,
+    worktable_acceleration,
+    worktable_position,
+)
 from ballscrew_ros.session import Samples
-
-if TYPE_CHECKING:
-    from ballscrew_ros.axis.settings import Structure
-    from ballscrew_ros.params import ModelParams
-
-#: rows and columns of the worktable/contact array (row-major, data[row * 2 + column])
-CONTACT_ROWS = ("loaded_balls", "axial_load_N", "mean_contact_angle_rad")
-CONTACT_COLUMNS = ("left", "right")
-#: the servo/state array (servo mode): the drive's own quantities, SI, units in the labels; the
-#: same names are the /diagnostics keys
-SERVO_STATE = ("motor_torque_Nm", "motor_current_A", "velocity_error_rad_s", "torque_saturated",
-               "following_error_m")
-
-
-@dataclass(frozen=True)
-class Frames:
-    base: str    # the axis base frame (pose, accel, commands)
-    imu: str     # the accelerometer on the nut end face
-    joint: str   # the prismatic joint's name
-    motor_joint: str = ""   # the motor's revolute joint (drive.model = servo), "" = none
-    #: K_t [N m/A] of the motor current in servo/state (drive.torque_constant; servo mode)
-    torque_constant: float = 1.0
-
-
-def output_frames(st: Structure, params: ModelParams, servo: bool) -> Frames:
-    """The Frames of a node's (or a replay's) Structure ``st`` and ModelParams ``params``;
-    ``servo``: drive.model = servo (the motor joint and servo/state are published)."""
-    return Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
-                  motor_joint=st.motor_joint_name if servo else "",
-                  torque_constant=params.drive.torque_constant)
 
 
 def stamp(t_ns: int) -> Time:
     """A builtin_interfaces/Time from integer nanoseconds."""
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-def to_ns(t: float) -> int:
-    """Model time [s] → integer ns (the stamp and bag log_time of an output)."""
-    return int(round(t * 1e9))
-
-
-def worktable_position(s: Samples, i: int) -> tuple[float, float, float]:
-    """Nominal travel plus the dynamic displacement (x_w, y_w, nut position + z_w) [m]."""
-    return float(s.q[i, 0]), float(s.q[i, 1]), float(s.nut_position[i] + s.q[i, 2])
-
-
-def worktable_acceleration(s: Samples, i: int) -> tuple[float, float, float]:
-    """Feed acceleration plus the dynamic acceleration [m/s²]."""
-    return float(s.a[i, 0]), float(s.a[i, 1]), float(s.feed_acceleration[i] + s.a[i, 2])
 
 
 def pose_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> PoseStamped:
@@ -118,17 +80,6 @@ def imu_msg(s: Samples, i: int, t_ns: int, frames: Frames,
     return m
 
 
-def joint_values(s: Samples, i: int) -> tuple[float, float, float]:
-    """The prismatic joint: position [m], velocity [m/s], effort = axial contact force [N]."""
-    return (worktable_position(s, i)[2], float(s.feed_velocity[i] + s.v[i, 2]),
-            float(s.contact_force[i, 2]))
-
-
-def motor_joint_values(s: Samples, i: int) -> tuple[float, float, float]:
-    """The motor's revolute joint: angle [rad], speed [rad/s], effort = motor torque [N m]."""
-    return float(s.motor_angle[i]), float(s.motor_velocity[i]), float(s.motor_torque[i])
-
-
 def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState:
     """The prismatic joint of :func:`joint_values`, and in servo mode the motor joint of
     :func:`motor_joint_values`."""
@@ -141,25 +92,6 @@ def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState
         m.name.append(frames.motor_joint)
     m.position, m.velocity, m.effort = ([j[k] for j in joints] for k in range(3))
     return m
-
-
-def contact_values(s: Samples, i: int) -> list[float]:
-    """Loaded balls, axial load [N] and mean contact angle [rad] per nut section, row-major
-    (rows CONTACT_ROWS × columns CONTACT_COLUMNS)."""
-    return [float(x) for row in (s.loaded_balls[i], s.axial_load[i], s.mean_contact_angle[i])
-            for x in row]
-
-
-def array_dims(*labels: tuple[str, ...]) -> list[tuple[str, int, int]]:
-    """(label, size, stride) of a row-major array whose dimension k is labelled ``labels[k]``
-    (the names joined by commas), as a std_msgs/MultiArrayLayout gives them."""
-    sizes = [len(names) for names in labels]
-    return [(",".join(names), size, math.prod(sizes[k:]))
-            for k, (names, size) in enumerate(zip(labels, sizes))]
-
-
-CONTACT_DIMS = array_dims(CONTACT_ROWS, CONTACT_COLUMNS)
-SERVO_STATE_DIMS = array_dims(SERVO_STATE)
 
 
 def labelled_array(dims: list[tuple[str, int, int]], data: list[float]) -> Float64MultiArray:
@@ -175,23 +107,9 @@ def contact_msg(s: Samples, i: int) -> Float64MultiArray:
     return labelled_array(CONTACT_DIMS, contact_values(s, i))
 
 
-def servo_state_values(s: Samples, i: int, torque_constant: float) -> list[float]:
-    """The drive's quantities named by SERVO_STATE: motor torque [N m], motor current = torque /
-    K_t [A], velocity error ω* − ω [rad/s], 1.0 while the torque is at drive.torque_limit else
-    0.0, following error against the commanded position [m]."""
-    torque = float(s.motor_torque[i])
-    return [torque, torque / torque_constant, float(s.velocity_error[i]),
-            float(s.torque_saturated[i]), following_error_value(s, i)]
-
-
 def servo_state_msg(s: Samples, i: int, frames: Frames) -> Float64MultiArray:
     """servo/state: :func:`servo_state_values`, labelled in the layout."""
     return labelled_array(SERVO_STATE_DIMS, servo_state_values(s, i, frames.torque_constant))
-
-
-def following_error_value(s: Samples, i: int) -> float:
-    """worktable/following_error: commanded minus actual joint position [m]."""
-    return float(s.following_error()[i])
 
 
 def following_error_msg(s: Samples, i: int) -> Float64:

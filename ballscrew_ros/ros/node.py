@@ -65,6 +65,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
+from ballscrew_ros.axis import outputs as axis_outputs
 from ballscrew_ros.axis.driver import (
     CMD_FORCE,
     CMD_POSITION,
@@ -81,6 +82,7 @@ from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
 from ballscrew_ros.node_settings import node_cascade
 from ballscrew_ros.params import ModelParams, to_dict
+from ballscrew_ros.recording import custom_data, record_topics
 from ballscrew_ros.ros import cdr, convert, polled
 from ballscrew_ros.ros.live_view import LiveView, LiveViewError
 from ballscrew_ros.ros.pacer import Pacer
@@ -90,7 +92,7 @@ from ballscrew_ros.ros.parameters import (
     parameter_values,
     validate_change,
 )
-from ballscrew_ros.ros.recorder import ALREADY, STARTED, Recorder, custom_data, record_topics
+from ballscrew_ros.ros.recorder import ALREADY, STARTED, Recorder
 from ballscrew_ros.ros.report import ERROR, AxisReport, preload_values, stamp_lag_problem
 from ballscrew_ros.session import Samples, Session, default_limits
 from ballscrew_ros.solvers.errors import ConvergenceError
@@ -227,7 +229,7 @@ class FeedAxisNode(Node):
         self.cascade = node_cascade(values, self.model_params)
         settings = runtime_settings(values)
         st = self.structure
-        self.frames = convert.output_frames(st, self.model_params, self.cascade is not None)
+        self.frames = axis_outputs.output_frames(st, self.model_params, self.cascade is not None)
         #: the table's weight along the screw [N] (axis.gravity_axial: a vertical axis)
         self.axial_weight = values["axis.gravity_axial"] * self.model_params.geometry.table_mass
         self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name,
@@ -785,7 +787,7 @@ class FeedAxisNode(Node):
                  "commanded_velocity_m_s": f"{d.velocity:g}",
                  "motion_mode": d.motion.mode,
                  "commanded_position_m": f"{d.commanded_position:.9f}",
-                 "following_error_m": (f"{convert.following_error_value(s, 0):.9f}"
+                 "following_error_m": (f"{axis_outputs.following_error_value(s, 0):.9f}"
                                        if s is not None else "n/a"),
                  **(self._servo_values(s) if self.cascade is not None else {}),
                  **preload_values(d.session.model),
@@ -824,10 +826,10 @@ class FeedAxisNode(Node):
         servo/state, following_error_m is given with the servo's state) and the output periods
         spent at the torque limit so far."""
         now = ({k: f"{v:.9g}" for k, v in zip(
-                    convert.SERVO_STATE, convert.servo_state_values(s, 0,
+                    axis_outputs.SERVO_STATE, axis_outputs.servo_state_values(s, 0,
                                                                     self.frames.torque_constant))
                 if k != "following_error_m"}
-               if s is not None else dict.fromkeys(convert.SERVO_STATE[:-1], "n/a"))
+               if s is not None else dict.fromkeys(axis_outputs.SERVO_STATE[:-1], "n/a"))
         return {**now, "torque_saturated_periods": str(self.report.torque_saturated_periods)}
 
     def _namesake(self) -> str:

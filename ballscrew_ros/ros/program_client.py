@@ -40,6 +40,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ballscrew_ros.axis.outputs import SERVO_STATE
 from ballscrew_ros.bag.metadata import METADATA_FILE
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.errors import BallscrewError
@@ -56,9 +57,9 @@ from ballscrew_ros.motion.program import (
     tabulate,
 )
 from ballscrew_ros.params import ModelParams
-from ballscrew_ros.ros.convert import SERVO_STATE
+from ballscrew_ros.recording import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
-from ballscrew_ros.ros.recorder import KEY_TOPICS, STARTED, recording_path
+from ballscrew_ros.ros.recorder import STARTED, recording_path
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 

@@ -15,7 +15,7 @@ What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
 - every command as received on ``cmd_vel`` / ``cmd_force``, rejected ones too: log_time is the
   output-period boundary at which the node took it (and applied it, if valid; the stamps'
   clock), publish_time its receive time on the node clock (ROS time; model time on /clock):
-  its stamp was checked against the span between the two (ros/driver.py ``Received``);
+  its stamp was checked against the span between the two (axis/driver.py ``Received``);
 - ``<node>/applied_parameters`` (std_msgs/String, JSON): the full set of run-time parameters
   each time a change takes effect, and ``<node>/reset`` (std_msgs/Empty) at a reset. (Not
   rcl_interfaces/ParameterEvent: rosbags cannot read the CDR rclpy writes for its empty
@@ -25,36 +25,22 @@ What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
 - custom_data (metadata.yaml and an MCAP metadata record): the node's full parameter set, the
   resolved model parameter tree, backend, package version, command line, topic roles, the model
   time at which recording started and ``stamp_origin_ns``. Together these let
-  ``ballscrew-replay`` rerun the run.
+  ``ballscrew-replay`` rerun the run (the keys, roles and texts: ballscrew_ros/recording.py).
 """
 
 from __future__ import annotations
 
-import json
 import os
-import sys
-from dataclasses import dataclass
 from typing import Any
 
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Empty, String
 
-from ballscrew_ros import __version__
 from ballscrew_ros.axis.driver import Handover
-from ballscrew_ros.axis.settings import RUNTIME, Settings, runtime_settings, settings_values
+from ballscrew_ros.axis.settings import Settings
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.types import message_type
-
-#: custom_data keys
-KEY_PARAMETERS = "ballscrew_ros.parameters"       # JSON: every node parameter by name
-KEY_MODEL = "ballscrew_ros.model_params"          # JSON: the resolved model parameter tree
-KEY_BACKEND = "ballscrew_ros.backend"
-KEY_VERSION = "ballscrew_ros.version"
-KEY_COMMAND_LINE = "ballscrew_ros.command_line"   # JSON list
-KEY_NODE = "ballscrew_ros.node"
-KEY_TOPICS = "ballscrew_ros.topics"               # JSON: role → topic name
-KEY_START = "ballscrew_ros.start_time_ns"         # model time of the first recorded boundary
-KEY_ORIGIN = "stamp_origin_ns"                    # ROS time [ns] of model time 0
+from ballscrew_ros.recording import KEY_NODE, KEY_ORIGIN, KEY_START, RecordTopics, settings_json
 
 #: answers of ~/record/start that name the bag (message of a success, and of the refusal)
 STARTED = "recording to {path} from the next output period"
@@ -71,45 +57,9 @@ def recording_path(answer: str) -> str | None:
     return None
 
 
-@dataclass(frozen=True)
-class RecordTopics:
-    """Topic names (resolved) and types by role."""
-
-    names: dict[str, str]
-    types: dict[str, str]
-
-
-def record_topics(names: dict[str, str], node_name: str) -> RecordTopics:
-    """Roles → names and ROS type names; ``names`` has the node's resolved topic names."""
-    types = {
-        "cmd_vel": "geometry_msgs/msg/TwistStamped", "cmd_force": "geometry_msgs/msg/WrenchStamped",
-        "pose": "geometry_msgs/msg/PoseStamped", "accel": "geometry_msgs/msg/AccelStamped",
-        "imu": "sensor_msgs/msg/Imu", "deflection": "geometry_msgs/msg/Vector3Stamped",
-        "joint_states": "sensor_msgs/msg/JointState", "contact": "std_msgs/msg/Float64MultiArray",
-        "diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "clock": "rosgraph_msgs/msg/Clock",
-        "parameters": "std_msgs/msg/String", "reset": "std_msgs/msg/Empty",
-        "cmd_position": "geometry_msgs/msg/PointStamped",
-        "joint_commands": "sensor_msgs/msg/JointState",
-        "joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
-        "following_error": "std_msgs/msg/Float64",
-        "servo_state": "std_msgs/msg/Float64MultiArray"}
-    names = {**names, "parameters": f"{node_name}/applied_parameters",
-             "reset": f"{node_name}/reset"}
-    return RecordTopics(names={r: names[r] for r in types if r in names},
-                        types={r: t for r, t in types.items() if r in names})
-
-
 def settings_message(settings: Settings) -> String:
-    """The run-time parameters in force from now on, as JSON (name → value)."""
-    return String(data=json.dumps(settings_values(settings), sort_keys=True))
-
-
-def settings_from_message(msg: String) -> Settings:
-    """Inverse of :func:`settings_message`; ValueError if the text is not such a set."""
-    values = json.loads(msg.data)
-    if not isinstance(values, dict) or set(values) != set(RUNTIME):
-        raise ValueError(f"applied_parameters: expected the run-time parameters {RUNTIME}")
-    return runtime_settings(values)
+    """The run-time parameters in force from now on (recording.py ``settings_json``)."""
+    return String(data=settings_json(settings))
 
 
 class Recorder:
@@ -187,13 +137,3 @@ class Recorder:
             self.writer.close()
         except BagError as exc:
             self.error = self.error or str(exc)
-
-
-def custom_data(parameters: dict[str, Any], model_tree: dict[str, Any], backend: str,
-                node_name: str, topics: RecordTopics) -> dict[str, str]:
-    """The run's description stored with the bag."""
-    return {KEY_PARAMETERS: json.dumps(parameters, sort_keys=True),
-            KEY_MODEL: json.dumps(model_tree, sort_keys=True),
-            KEY_BACKEND: backend, KEY_VERSION: __version__,
-            KEY_COMMAND_LINE: json.dumps(sys.argv), KEY_NODE: node_name,
-            KEY_TOPICS: json.dumps(topics.names, sort_keys=True)}

@@ -20,6 +20,7 @@ from mcap.reader import make_reader
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu
 
+from ballscrew_ros import recording
 from ballscrew_ros import replay as replay_module
 from ballscrew_ros.analysis.loaders import LoadError, load_signal
 from ballscrew_ros.bag import BagError, BagWriter
@@ -28,7 +29,6 @@ from ballscrew_ros.bag.repair import repair
 from ballscrew_ros.node_settings import NODE_CONFIG, ros_parameters
 from ballscrew_ros.params import load_params, to_dict
 from ballscrew_ros.replay import ReplayError, replay
-from ballscrew_ros.ros import recorder
 from ballscrew_ros.yaml_io import read_yaml_file
 
 DOMAIN_ID = domain(36)
@@ -248,11 +248,11 @@ def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0) -> int
                        "imu_frame_id": "accelerometer", "joint_name": "feed_axis_joint"})
     names = {role: f"/feed_axis/{role}" for role in ("cmd_vel", "cmd_force", "accel", "imu", "pose",
                                                       "deflection", "joint_states", "contact")}
-    topics = recorder.record_topics(names, "/feed_axis")
-    custom = recorder.custom_data(parameters, to_dict(load_params()), "fast", "/feed_axis",
+    topics = recording.record_topics(names, "/feed_axis")
+    custom = recording.custom_data(parameters, to_dict(load_params()), "fast", "/feed_axis",
                                   topics)
     inputs = 0
-    with BagWriter(path, custom_data={**custom, recorder.KEY_START: "0"}) as bag:
+    with BagWriter(path, custom_data={**custom, recording.KEY_START: "0"}) as bag:
         for role, name in topics.names.items():
             bag.add_topic(name, topics.types[role])
         for k in range(periods):

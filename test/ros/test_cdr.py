@@ -8,10 +8,11 @@ from __future__ import annotations
 import pytest
 from rclpy.serialization import serialize_message
 
+from ballscrew_ros.axis import outputs
 from ballscrew_ros.bag.types import canonical_cdr
 from ballscrew_ros.params import load_params
+from ballscrew_ros.recording import record_topics
 from ballscrew_ros.ros import cdr, convert
-from ballscrew_ros.ros.recorder import record_topics
 from ballscrew_ros.session import AxisCommand, Session
 
 ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "following_error",
@@ -34,7 +35,7 @@ def samples():
 @pytest.mark.parametrize("joint", ["j", "feed_axis_joint", "x_axis/feed_axis_joint"])
 @pytest.mark.parametrize("motor_joint", ["", "m", "feed_axis_motor_joint"])
 def test_outputs_equal_the_serialized_messages(samples, frame, joint, motor_joint):
-    frames = convert.Frames(base=frame, imu=frame[::-1] + "_imu", joint=joint,
+    frames = outputs.Frames(base=frame, imu=frame[::-1] + "_imu", joint=joint,
                             motor_joint=motor_joint, torque_constant=1.7)
     t_ns = 1_797_398_651_280_917_637
     ref = convert.output_messages(samples, 3, t_ns, frames, (0.1, -0.2, 9.8), True, True)

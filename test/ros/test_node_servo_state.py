@@ -16,10 +16,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
+from ballscrew_ros.axis.outputs import SERVO_STATE
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
-from ballscrew_ros.ros.convert import SERVO_STATE
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

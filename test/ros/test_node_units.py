@@ -12,20 +12,15 @@ import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 
-from ballscrew_ros.axis import commands
+from ballscrew_ros.axis import commands, outputs
 from ballscrew_ros.axis.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
 from ballscrew_ros.axis.settings import RUNTIME, runtime_settings, settings_values, structure
 from ballscrew_ros.node_settings import default_cascade, node_defaults
 from ballscrew_ros.params import load_params
+from ballscrew_ros.recording import settings_from_message
 from ballscrew_ros.ros import convert
 from ballscrew_ros.ros.parameters import check_overrides
-from ballscrew_ros.ros.recorder import (
-    ALREADY,
-    STARTED,
-    recording_path,
-    settings_from_message,
-    settings_message,
-)
+from ballscrew_ros.ros.recorder import ALREADY, STARTED, recording_path, settings_message
 from ballscrew_ros.session import AxisCommand, Session
 
 DEFAULTS = node_defaults()
@@ -130,7 +125,7 @@ def test_servo_driver_refuses_a_load_its_motor_cannot_hold():
 def test_output_messages_of_one_period():
     params = load_params(overrides={"integrator.dt": 1e-4})
     s = Session(params, output_period=1e-3).advance(1)
-    frames = convert.Frames("base", "acc", "joint")
+    frames = outputs.Frames("base", "acc", "joint")
     out = dict(convert.output_messages(s, 0, 1_000_000, frames, (0.0, 0.0, 9.81), True, True))
     assert set(out) == {"accel", "imu", "deflection", "pose", "joint_states", "contact",
                         "following_error", "clock"}
@@ -140,8 +135,8 @@ def test_output_messages_of_one_period():
     assert out["pose"].pose.position.z == out["joint_states"].position[0]
     assert out["joint_states"].name == ["joint"] and out["imu"].header.frame_id == "acc"
     dims = out["contact"].layout.dim
-    assert [d.label for d in dims] == [",".join(convert.CONTACT_ROWS),
-                                       ",".join(convert.CONTACT_COLUMNS)]
+    assert [d.label for d in dims] == [",".join(outputs.CONTACT_ROWS),
+                                       ",".join(outputs.CONTACT_COLUMNS)]
     assert len(out["contact"].data) == dims[0].stride == 6
     assert out["clock"].clock.nanosec == 1_000_000
 
@@ -155,12 +150,12 @@ def test_servo_state_of_one_period():
                       cascade=default_cascade({"servo.cycle": 5e-4}),
                       command=AxisCommand(feed_velocity=0.05))
     s = session.advance(20)
-    frames = convert.Frames("base", "acc", "joint", "motor", torque_constant=2.5)
+    frames = outputs.Frames("base", "acc", "joint", "motor", torque_constant=2.5)
     for i in (0, 19):
         out = dict(convert.output_messages(s, i, 1_000_000, frames, (0.0, 0.0, 0.0), True, False))
         state = out["servo_state"]
         assert [(d.label, d.size, d.stride) for d in state.layout.dim] == [
-            (",".join(convert.SERVO_STATE), 5, 5)]
+            (",".join(outputs.SERVO_STATE), 5, 5)]
         torque, current, velocity_error, saturated, error = state.data
         assert torque == out["joint_states"].effort[1] == s.motor_torque[i]
         assert current == pytest.approx(torque / 2.5, rel=1e-12)
@@ -171,7 +166,7 @@ def test_servo_state_of_one_period():
     assert s.torque_saturated.max() == 1.0 and np.abs(s.velocity_error).max() > 1.0
     kinematic = Session(load_params(overrides={"integrator.dt": 1e-4}), output_period=1e-3)
     out = convert.output_messages(kinematic.advance(1), 0, 1_000_000,
-                                  convert.Frames("base", "acc", "joint"), (0.0, 0.0, 0.0), True,
+                                  outputs.Frames("base", "acc", "joint"), (0.0, 0.0, 0.0), True,
                                   False)
     assert "servo_state" not in dict(out)
 

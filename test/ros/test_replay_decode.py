@@ -34,8 +34,9 @@ from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.types import decode_cdr, typestore
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
+from ballscrew_ros.recording import settings_from_message
 from ballscrew_ros.replay import INPUT_TYPES
-from ballscrew_ros.ros.recorder import settings_from_message, settings_message
+from ballscrew_ros.ros.recorder import settings_message
 from ballscrew_ros.session import Session
 
 DEFAULTS = node_defaults()

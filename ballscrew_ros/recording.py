@@ -1,0 +1,78 @@
+# SPDX-License-Identifier: Apache-2.0
+"""What a feed_axis recording holds besides the messages: the custom_data keys that describe the
+run, the topic roles and their types, and the applied-parameters text. The contract between the
+node's recorder (ros/recorder.py, which writes it) and replay (which reads it); no ROS import, so
+an offline replay needs no ROS install."""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+from ballscrew_ros import __version__
+from ballscrew_ros.axis.settings import RUNTIME, Settings, runtime_settings, settings_values
+
+#: custom_data keys
+KEY_PARAMETERS = "ballscrew_ros.parameters"       # JSON: every node parameter by name
+KEY_MODEL = "ballscrew_ros.model_params"          # JSON: the resolved model parameter tree
+KEY_BACKEND = "ballscrew_ros.backend"
+KEY_VERSION = "ballscrew_ros.version"
+KEY_COMMAND_LINE = "ballscrew_ros.command_line"   # JSON list
+KEY_NODE = "ballscrew_ros.node"
+KEY_TOPICS = "ballscrew_ros.topics"               # JSON: role → topic name
+KEY_START = "ballscrew_ros.start_time_ns"         # model time of the first recorded boundary
+KEY_ORIGIN = "stamp_origin_ns"                    # ROS time [ns] of model time 0
+
+
+@dataclass(frozen=True)
+class RecordTopics:
+    """Topic names (resolved) and types by role."""
+
+    names: dict[str, str]
+    types: dict[str, str]
+
+
+def record_topics(names: dict[str, str], node_name: str) -> RecordTopics:
+    """Roles → names and ROS type names; ``names`` has the node's resolved topic names."""
+    types = {
+        "cmd_vel": "geometry_msgs/msg/TwistStamped", "cmd_force": "geometry_msgs/msg/WrenchStamped",
+        "pose": "geometry_msgs/msg/PoseStamped", "accel": "geometry_msgs/msg/AccelStamped",
+        "imu": "sensor_msgs/msg/Imu", "deflection": "geometry_msgs/msg/Vector3Stamped",
+        "joint_states": "sensor_msgs/msg/JointState", "contact": "std_msgs/msg/Float64MultiArray",
+        "diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "clock": "rosgraph_msgs/msg/Clock",
+        "parameters": "std_msgs/msg/String", "reset": "std_msgs/msg/Empty",
+        "cmd_position": "geometry_msgs/msg/PointStamped",
+        "joint_commands": "sensor_msgs/msg/JointState",
+        "joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
+        "following_error": "std_msgs/msg/Float64",
+        "servo_state": "std_msgs/msg/Float64MultiArray"}
+    names = {**names, "parameters": f"{node_name}/applied_parameters",
+             "reset": f"{node_name}/reset"}
+    return RecordTopics(names={r: names[r] for r in types if r in names},
+                        types={r: t for r, t in types.items() if r in names})
+
+
+def settings_json(settings: Settings) -> str:
+    """The run-time parameters, as JSON (name → value): the applied_parameters text."""
+    return json.dumps(settings_values(settings), sort_keys=True)
+
+
+def settings_from_message(msg: Any) -> Settings:
+    """The Settings of an applied_parameters message (std_msgs/String: rclpy's or rosbags'),
+    inverse of :func:`settings_json`; ValueError if its text is not such a set."""
+    values = json.loads(msg.data)
+    if not isinstance(values, dict) or set(values) != set(RUNTIME):
+        raise ValueError(f"applied_parameters: expected the run-time parameters {RUNTIME}")
+    return runtime_settings(values)
+
+
+def custom_data(parameters: dict[str, Any], model_tree: dict[str, Any], backend: str,
+                node_name: str, topics: RecordTopics) -> dict[str, str]:
+    """The run's description stored with the bag."""
+    return {KEY_PARAMETERS: json.dumps(parameters, sort_keys=True),
+            KEY_MODEL: json.dumps(model_tree, sort_keys=True),
+            KEY_BACKEND: backend, KEY_VERSION: __version__,
+            KEY_COMMAND_LINE: json.dumps(sys.argv), KEY_NODE: node_name,
+            KEY_TOPICS: json.dumps(topics.names, sort_keys=True)}
