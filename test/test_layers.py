@@ -2,7 +2,8 @@
 """The pure core stays pure: no module under bag/, model/, solvers/, analysis/ or axis/ imports
 rclpy, a ROS message or interface package, or the project's adapters (ros/, cli/, bench/) —
 checked on the import statements themselves (ast, every import in the module, also inside
-functions), and by importing the whole core in a fresh interpreter."""
+functions), and by importing the whole core in a fresh interpreter; and replay, offline, loads
+no ROS either."""
 
 from __future__ import annotations
 
@@ -77,15 +78,39 @@ def test_pure_module_imports_no_ros(path: Path):
         "put ROS-facing code under ballscrew_ros/ros/")
 
 
+#: a module that only ROS gives: a client library, rosidl, a message or interface package, or
+#: a package's generated ``.msg`` module (rosbags' own ``rosbags.typesys.msg`` is its .msg
+#: parser, not a message package)
+LOADED_ROS = ("import sys\n"
+              "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rpyutils')"
+              " or m.split('.')[0].startswith('rosidl_')"
+              " or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))"
+              " or (m.endswith('.msg') and m.split('.')[0] != 'rosbags')))")
+
+
+def ros_modules_loaded_by(modules: list[str]) -> list[str]:
+    """The ROS modules in sys.modules after importing ``modules`` in a fresh interpreter."""
+    code = "".join(f"import {m}\n" for m in modules) + LOADED_ROS
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return ast.literal_eval(done.stdout.strip())
+
+
 @pytest.mark.slow
 def test_importing_the_core_loads_no_ros():
     """Transitively too: importing every pure module pulls in no rclpy and no message package."""
     modules = [".".join(p.relative_to(ROOT).with_suffix("").parts) for p in pure_modules()]
     modules = [m.removesuffix(".__init__") for m in modules]
-    code = ("import sys\n" + "".join(f"import {m}\n" for m in modules)
-            + "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy' "
-              "or m.split('.')[0].endswith(('_msgs', '_srvs', '_interfaces'))))")
-    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
-                          text=True, timeout=300)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip() == "[]"
+    assert ros_modules_loaded_by(modules) == []
+
+
+def test_replay_and_the_axis_load_no_ros():
+    """An offline replay needs no ROS install: ``ballscrew_ros.replay`` (bag in, the driver, bag
+    out) and the axis layer load no rclpy and no message package; the check sees what the node's
+    message conversion loads."""
+    loaded = ros_modules_loaded_by(["ballscrew_ros.replay", "ballscrew_ros.axis",
+                                    "ballscrew_ros.axis.driver", "ballscrew_ros.recording"])
+    assert loaded == [], f"importing replay and the axis layer loaded {', '.join(loaded)}"
+    seen = ros_modules_loaded_by(["ballscrew_ros.ros.convert"])
+    assert {"geometry_msgs", "geometry_msgs.msg", "builtin_interfaces.msg"} <= set(seen), seen
