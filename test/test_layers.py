@@ -88,13 +88,13 @@ LOADED_ROS = ("import sys\n"
               " or (m.endswith('.msg') and m.split('.')[0] != 'rosbags')))")
 
 
-def ros_modules_loaded_by(modules: list[str]) -> list[str]:
-    """The ROS modules in sys.modules after importing ``modules`` in a fresh interpreter."""
-    code = "".join(f"import {m}\n" for m in modules) + LOADED_ROS
+def ros_modules_loaded_by(*steps: list[str]) -> list[list[str]]:
+    """The ROS modules in sys.modules after each step of imports, in one fresh interpreter."""
+    code = "".join("".join(f"import {m}\n" for m in step) + LOADED_ROS + "\n" for step in steps)
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    return ast.literal_eval(done.stdout.strip())
+    return [ast.literal_eval(line) for line in done.stdout.splitlines()]
 
 
 @pytest.mark.slow
@@ -102,15 +102,15 @@ def test_importing_the_core_loads_no_ros():
     """Transitively too: importing every pure module pulls in no rclpy and no message package."""
     modules = [".".join(p.relative_to(ROOT).with_suffix("").parts) for p in pure_modules()]
     modules = [m.removesuffix(".__init__") for m in modules]
-    assert ros_modules_loaded_by(modules) == []
+    assert ros_modules_loaded_by(modules) == [[]]
 
 
 def test_replay_and_the_axis_load_no_ros():
     """An offline replay needs no ROS install: ``ballscrew_ros.replay`` (bag in, the driver, bag
     out) and the axis layer load no rclpy and no message package; the check sees what the node's
-    message conversion loads."""
-    loaded = ros_modules_loaded_by(["ballscrew_ros.replay", "ballscrew_ros.axis",
-                                    "ballscrew_ros.axis.driver", "ballscrew_ros.recording"])
+    message conversion loads, imported next."""
+    loaded, seen = ros_modules_loaded_by(["ballscrew_ros.replay", "ballscrew_ros.axis",
+                                          "ballscrew_ros.axis.driver", "ballscrew_ros.recording"],
+                                         ["ballscrew_ros.ros.convert"])
     assert loaded == [], f"importing replay and the axis layer loaded {', '.join(loaded)}"
-    seen = ros_modules_loaded_by(["ballscrew_ros.ros.convert"])
     assert {"geometry_msgs", "geometry_msgs.msg", "builtin_interfaces.msg"} <= set(seen), seen

@@ -237,11 +237,12 @@ def test_an_empty_or_damaged_npz_is_a_clear_error(tmp_path: Path) -> None:
 
 # -- replay: damaged input and the linear input scan (D5, D8) --------------------------------
 
-def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0) -> int:
+def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0,
+                        cut: int | None = None) -> int:
     """A bag as the node records it (custom_data, topics) with a cmd_vel at every output
     boundary of a 1 kHz run; replay needs no more. The first ``outputs_first`` periods have an
-    imu message instead (a chunk with no input when they fill one). Returns the number of
-    inputs."""
+    imu message instead (a chunk with no input when they fill one); the cmd_vel of period
+    ``cut`` is cut short. Returns the number of inputs."""
     parameters = ros_parameters(read_yaml_file(NODE_CONFIG), str(NODE_CONFIG))
     # the frames and joint default to the node's namespace, so the node records what it derived
     parameters.update({"command_max_age": 0.0, "backend": "fast", "frame_id": "feed_axis_base",
@@ -266,7 +267,8 @@ def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0) -> int
             msg.header.frame_id = parameters["frame_id"]
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
             msg.twist.linear.x = 0.01 * (k % 7)
-            bag.write(names["cmd_vel"], serialize_message(msg), ns, ns)
+            data = serialize_message(msg)
+            bag.write(names["cmd_vel"], data[:30] if k == cut else data, ns, ns)
             inputs += 1
     return inputs
 
@@ -316,6 +318,48 @@ def test_replay_looks_at_each_input_a_bounded_number_of_times(tmp_path: Path,
     # sorting costs n log n; the old scan cost periods * inputs / 2 = 80,000 here
     bound = inputs * np.log2(inputs) + 4 * (periods + inputs)
     assert CountedNs.comparisons <= bound, (CountedNs.comparisons, bound)
+
+
+#: run in a child before anything else: ROS is not installed there (rclpy, rosidl and every
+#: message or interface package cannot be imported)
+NO_ROS = """
+import sys
+class NoRos:
+    def find_spec(self, name, path=None, target=None):
+        top = name.split(".")[0]
+        if (top in ("rclpy", "rpyutils") or top.startswith("rosidl")
+                or top.endswith(("_msgs", "_srvs", "_interfaces"))):
+            raise ModuleNotFoundError(f"No module named {name!r} (no ROS install)")
+        return None
+sys.meta_path.insert(0, NoRos())
+"""
+
+
+@pytest.mark.slow
+def test_replay_needs_no_ros_install(tmp_path: Path) -> None:
+    """ballscrew-replay in a process that cannot import rclpy or a message package replays a
+    recording, and writes the same messages as a replay here (where rclpy is importable)."""
+    feed_axis_recording(tmp_path / "rec", 300)
+    code = NO_ROS + ("from ballscrew_ros.cli.replay import main\n"
+                     "sys.exit(main([sys.argv[1], '-o', sys.argv[2]]))")
+    done = subprocess.run([PYTHON, "-c", code, str(tmp_path / "rec"), str(tmp_path / "a")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    replay(tmp_path / "rec", tmp_path / "b")
+    a, b = ([(m.topic, m.log_time_ns, m.data) for m in read_messages(tmp_path / x)]
+            for x in ("a", "b"))
+    assert len(a) > 600 and a == b
+    # the check blocks what it says: the node's message conversion cannot load there
+    blocked = subprocess.run([PYTHON, "-c", NO_ROS + "import ballscrew_ros.ros.convert"],
+                             capture_output=True, text=True, timeout=300)
+    assert blocked.returncode != 0 and "(no ROS install)" in blocked.stderr, blocked.stderr
+
+
+def test_replay_of_a_cut_command_names_it(tmp_path: Path) -> None:
+    feed_axis_recording(tmp_path / "rec", 50, cut=20)
+    with pytest.raises(ReplayError, match=r"/feed_axis/cmd_vel at 20000000 ns: geometry_msgs/"
+                                          r"msg/TwistStamped: the message cannot be decoded: "):
+        replay(tmp_path / "rec", tmp_path / "out")
 
 
 def test_replay_of_a_damaged_bag_exits_2(tmp_path: Path) -> None:
