@@ -483,10 +483,11 @@ PREFERRED_TOPICS = ("worktable/accel", "worktable/imu")
 
 def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
     """An acceleration topic of a bag, read through the package's one bag reader (chunk CRCs
-    checked), deserialised with the rosbags type store."""
+    checked), deserialised with the rosbags type store (bag/types.py decode_cdr: a message
+    that cannot be decoded is a LoadError, not a traceback)."""
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.bag.reader import bag_info, read_messages, topic_types
-    from ballscrew_ros.bag.types import typestore
+    from ballscrew_ros.bag.types import decode_cdr
 
     if axis not in ("x", "y", "z"):
         raise LoadError(f"axis {axis!r}: expected x, y or z")
@@ -496,7 +497,6 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
     if path.is_dir() and not (path / "metadata.yaml").exists():
         raise LoadError(f"{path.name}: a bag folder without metadata.yaml (an interrupted "
                         "recording? `ballscrew-bag repair` rebuilds it)")
-    store = typestore()
     try:
         if path.is_dir():   # metadata.yaml must agree with the file, as for info and replay
             bag_info(path)
@@ -520,7 +520,7 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
         vector = ACCEL_TYPES[types[topic]]
         times, values = [], []
         for m in read_messages(path, topics=[topic]):
-            msg = store.deserialize_cdr(m.data, m.type)
+            msg = decode_cdr(m.data, m.type)
             stamp = msg.header.stamp
             t = stamp.sec + 1e-9 * stamp.nanosec
             times.append(t if t > 0 else 1e-9 * m.log_time_ns)

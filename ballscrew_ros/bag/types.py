@@ -121,9 +121,8 @@ def canonical_cdr(data: bytes, msgtype: str) -> bytes:
     """The same message re-encoded by rosbags' serializer, which zeroes the CDR alignment
     padding (rclpy's leaves it uninitialised, so equal messages can differ byte for byte across
     processes): equal values, equal bytes."""
-    store = typestore()
     name = normalize_type_name(msgtype)
-    return bytes(store.serialize_cdr(store.deserialize_cdr(data, name), name))
+    return bytes(typestore().serialize_cdr(decode_cdr(data, name), name))
 
 
 

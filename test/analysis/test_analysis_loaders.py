@@ -244,6 +244,20 @@ def test_bag_of_the_project_writer_default_topic(tmp_path: Path) -> None:
     np.testing.assert_allclose(sig.values, x, atol=1e-12)
 
 
+def test_bag_with_a_message_cut_short_is_a_load_error(tmp_path: Path) -> None:
+    """A payload that does not hold its message is named, not a rosbags traceback."""
+    from ballscrew_ros.bag.writer import BagWriter
+
+    store = get_typestore(Stores.ROS2_KILTED)
+    with BagWriter(tmp_path / "rec") as bag:
+        bag.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
+        data = store.serialize_cdr(_imu(store, 1.0, 0.5), "sensor_msgs/msg/Imu")
+        bag.write("/worktable/imu", bytes(data[:40]), 1_000_000_000)
+    with pytest.raises(LoadError, match=r"rec: not a readable bag \(sensor_msgs/msg/Imu: the "
+                                        r"message cannot be decoded: "):
+        load_signal(tmp_path / "rec")
+
+
 # -- simulator output -------------------------------------------------------------------------
 
 def test_simulator_folder_csv_and_npz(tmp_path: Path) -> None:
