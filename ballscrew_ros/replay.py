@@ -5,10 +5,12 @@ The bag's custom_data (written by the node's recorder) gives the node parameters
 model parameter tree and the backend; its command topics give every command as received, logged
 at the model time of the output-period boundary where the live node took it. Replay rebuilds
 the session and, period by period, hands the same inputs to the same
-:class:`~ballscrew_ros.ros.driver.AxisDriver` the node uses (reset, run-time parameters, then the
+:class:`~ballscrew_ros.axis.driver.AxisDriver` the node uses (reset, run-time parameters, then the
 commands, checked against their recorded receive time), advances one period and writes the same
 output messages (``cdr.output_cdr``, packed as the node packs them) to a new bag, with the
-inputs copied over.
+inputs copied over. No ROS install needed: the commands are decoded by rosbags' type store
+(bag/types.py ``decode_cdr``) and checked on their fields by the same code as the node's
+(axis/commands.py); nothing here imports rclpy or a message package.
 
 Why a live run is reproduced exactly: the only approximation between what a controller sent and
 what the model saw is the time quantisation of commands to output periods — a command takes
@@ -29,20 +31,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from geometry_msgs.msg import PointStamped, Twist, TwistStamped, WrenchStamped
-from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Empty, String
-from trajectory_msgs.msg import JointTrajectory
-
+from ballscrew_ros.axis.driver import COMMAND_KINDS, AxisDriver, Handover, Received
+from ballscrew_ros.axis.outputs import output_frames
+from ballscrew_ros.axis.settings import Structure, runtime_settings, structure
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
+from ballscrew_ros.bag.types import decode_cdr
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import node_cascade, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
-from ballscrew_ros.ros import cdr, convert
-from ballscrew_ros.ros.driver import COMMAND_KINDS, AxisDriver, Handover, Received
-from ballscrew_ros.ros.recorder import (
+from ballscrew_ros.recording import (
     KEY_BACKEND,
     KEY_MODEL,
     KEY_ORIGIN,
@@ -51,7 +49,7 @@ from ballscrew_ros.ros.recorder import (
     KEY_TOPICS,
     settings_from_message,
 )
-from ballscrew_ros.ros.settings import Structure, runtime_settings, structure
+from ballscrew_ros.ros import cdr
 from ballscrew_ros.session import Session, default_limits
 
 INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")
@@ -113,12 +111,12 @@ def describe(bag: str | Path) -> RunDescription:
                           custom_data=custom, end_ns=meta.end_ns)
 
 
-_MSG_TYPES = {"geometry_msgs/msg/TwistStamped": TwistStamped, "geometry_msgs/msg/Twist": Twist,
-              "geometry_msgs/msg/WrenchStamped": WrenchStamped,
-              "std_msgs/msg/String": String, "std_msgs/msg/Empty": Empty,
-              "geometry_msgs/msg/PointStamped": PointStamped,
-              "sensor_msgs/msg/JointState": JointState,
-              "trajectory_msgs/msg/JointTrajectory": JointTrajectory}
+#: the input types replay decodes (with rosbags' type store: no ROS install needed; its message
+#: dataclasses have the ROS field names, and the command checks read fields only)
+INPUT_TYPES = ("geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Twist",
+               "geometry_msgs/msg/WrenchStamped", "std_msgs/msg/String", "std_msgs/msg/Empty",
+               "geometry_msgs/msg/PointStamped", "sensor_msgs/msg/JointState",
+               "trajectory_msgs/msg/JointTrajectory")
 
 
 def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, Any, Any]]]:
@@ -131,11 +129,14 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
         for m in read_messages(bag):
             if m.topic not in by_topic:
                 continue
-            cls = _MSG_TYPES.get(m.type)
-            if cls is None:
+            if m.type not in INPUT_TYPES:
                 raise ReplayError(f"{bag}: {m.topic} has type {m.type!r}, expected one of "
-                                  f"{', '.join(_MSG_TYPES)}")
-            out[m.log_time_ns].append((by_topic[m.topic], deserialize_message(m.data, cls), m))
+                                  f"{', '.join(INPUT_TYPES)}")
+            try:
+                msg = decode_cdr(m.data, m.type)
+            except BagError as exc:
+                raise ReplayError(f"{bag}: {m.topic} at {m.log_time_ns} ns: {exc}") from None
+            out[m.log_time_ns].append((by_topic[m.topic], msg, m))
     except BagError as exc:
         raise ReplayError(str(exc)) from None
     for items in out.values():
@@ -161,7 +162,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                           cascade=node_cascade(parameters, desc.model))
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
-    frames = convert.output_frames(st, desc.model, session.cascade is not None)
+    frames = output_frames(st, desc.model, session.cascade is not None)
     driver = AxisDriver(session, settings, st.frame_id, st.joint_name, frames.motor_joint,
                         float(parameters["servo.stream_stop_after"]))
     inputs = _inputs(bag, desc)

@@ -1,92 +1,41 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Message conversion for the feed_axis node: a row of :class:`Samples` → the sensor messages,
-and an incoming command message → a checked SI value (or :class:`CommandRejected` naming the
-field). Pure functions on message objects; no node, no publishing.
+"""Message conversion for the feed_axis node: a row of :class:`Samples` → the sensor messages
+(the commands in are checked by ballscrew_ros/axis/commands.py, on any object with the message's
+fields). Pure functions building message objects; no node, no publishing.
 
-Axis frame (MODEL.md): z along the screw, origin at the fixed-bearing end. Everything in SI.
+The values are axis/outputs.py's (the CDR packer's too); the axis frame (MODEL.md): z along the
+screw, origin at the fixed-bearing end. Everything in SI.
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import (
-    AccelStamped,
-    PoseStamped,
-    Twist,
-    TwistStamped,
-    Vector3Stamped,
-    WrenchStamped,
-)
+from geometry_msgs.msg import AccelStamped, PoseStamped, Vector3Stamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
-from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.model.drive import motor_current
+from ballscrew_ros.axis.outputs import (
+    CONTACT_DIMS,
+    SERVO_STATE_DIMS,
+    Frames,
+    contact_values,
+    following_error_value,
+    joint_values,
+    motor_joint_values,
+    servo_state_values,
+    worktable_acceleration,
+    worktable_position,
+)
 from ballscrew_ros.session import Samples
-
-if TYPE_CHECKING:
-    from ballscrew_ros.params import ModelParams
-    from ballscrew_ros.ros.settings import Structure
-
-#: rows and columns of the worktable/contact array (row-major, data[row * 2 + column])
-CONTACT_ROWS = ("loaded_balls", "axial_load_N", "mean_contact_angle_rad")
-CONTACT_COLUMNS = ("left", "right")
-#: the servo/state array (servo mode): the drive's own quantities, SI, units in the labels; the
-#: same names are the /diagnostics keys
-SERVO_STATE = ("motor_torque_Nm", "motor_current_A", "velocity_error_rad_s", "torque_saturated",
-               "following_error_m")
-
-
-class CommandRejected(BallscrewError, ValueError):
-    """A command message that is not applied; the text names the field and the reason."""
-
-
-@dataclass(frozen=True)
-class Frames:
-    base: str    # the axis base frame (pose, accel, commands)
-    imu: str     # the accelerometer on the nut end face
-    joint: str   # the prismatic joint's name
-    motor_joint: str = ""   # the motor's revolute joint (drive.model = servo), "" = none
-    #: K_t [N m/A] of the motor current in servo/state (drive.torque_constant; servo mode)
-    torque_constant: float = 1.0
-
-
-def output_frames(st: Structure, params: ModelParams, servo: bool) -> Frames:
-    """The Frames of a node's (or a replay's) Structure ``st`` and ModelParams ``params``;
-    ``servo``: drive.model = servo (the motor joint and servo/state are published)."""
-    return Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
-                  motor_joint=st.motor_joint_name if servo else "",
-                  torque_constant=params.drive.torque_constant)
 
 
 def stamp(t_ns: int) -> Time:
     """A builtin_interfaces/Time from integer nanoseconds."""
     return Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
-
-
-def to_ns(t: float) -> int:
-    """Model time [s] → integer ns (the stamp and bag log_time of an output)."""
-    return int(round(t * 1e9))
-
-
-def stamp_seconds(t: Time) -> float:
-    return t.sec + t.nanosec * 1e-9
-
-
-def worktable_position(s: Samples, i: int) -> tuple[float, float, float]:
-    """Nominal travel plus the dynamic displacement (x_w, y_w, nut position + z_w) [m]."""
-    return float(s.q[i, 0]), float(s.q[i, 1]), float(s.nut_position[i] + s.q[i, 2])
-
-
-def worktable_acceleration(s: Samples, i: int) -> tuple[float, float, float]:
-    """Feed acceleration plus the dynamic acceleration [m/s²]."""
-    return float(s.a[i, 0]), float(s.a[i, 1]), float(s.feed_acceleration[i] + s.a[i, 2])
 
 
 def pose_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> PoseStamped:
@@ -131,17 +80,6 @@ def imu_msg(s: Samples, i: int, t_ns: int, frames: Frames,
     return m
 
 
-def joint_values(s: Samples, i: int) -> tuple[float, float, float]:
-    """The prismatic joint: position [m], velocity [m/s], effort = axial contact force [N]."""
-    return (worktable_position(s, i)[2], float(s.feed_velocity[i] + s.v[i, 2]),
-            float(s.contact_force[i, 2]))
-
-
-def motor_joint_values(s: Samples, i: int) -> tuple[float, float, float]:
-    """The motor's revolute joint: angle [rad], speed [rad/s], effort = motor torque [N m]."""
-    return float(s.motor_angle[i]), float(s.motor_velocity[i]), float(s.motor_torque[i])
-
-
 def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState:
     """The prismatic joint of :func:`joint_values`, and in servo mode the motor joint of
     :func:`motor_joint_values`."""
@@ -154,25 +92,6 @@ def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState
         m.name.append(frames.motor_joint)
     m.position, m.velocity, m.effort = ([j[k] for j in joints] for k in range(3))
     return m
-
-
-def contact_values(s: Samples, i: int) -> list[float]:
-    """Loaded balls, axial load [N] and mean contact angle [rad] per nut section, row-major
-    (rows CONTACT_ROWS × columns CONTACT_COLUMNS)."""
-    return [float(x) for row in (s.loaded_balls[i], s.axial_load[i], s.mean_contact_angle[i])
-            for x in row]
-
-
-def array_dims(*labels: tuple[str, ...]) -> list[tuple[str, int, int]]:
-    """(label, size, stride) of a row-major array whose dimension k is labelled ``labels[k]``
-    (the names joined by commas), as a std_msgs/MultiArrayLayout gives them."""
-    sizes = [len(names) for names in labels]
-    return [(",".join(names), size, math.prod(sizes[k:]))
-            for k, (names, size) in enumerate(zip(labels, sizes))]
-
-
-CONTACT_DIMS = array_dims(CONTACT_ROWS, CONTACT_COLUMNS)
-SERVO_STATE_DIMS = array_dims(SERVO_STATE)
 
 
 def labelled_array(dims: list[tuple[str, int, int]], data: list[float]) -> Float64MultiArray:
@@ -188,23 +107,9 @@ def contact_msg(s: Samples, i: int) -> Float64MultiArray:
     return labelled_array(CONTACT_DIMS, contact_values(s, i))
 
 
-def servo_state_values(s: Samples, i: int, torque_constant: float) -> list[float]:
-    """The drive's quantities named by SERVO_STATE: motor torque [N m], motor current = torque /
-    K_t [A], velocity error ω* − ω [rad/s], 1.0 while the torque is at drive.torque_limit else
-    0.0, following error against the commanded position [m]."""
-    torque = float(s.motor_torque[i])
-    return [torque, motor_current(torque, torque_constant), float(s.velocity_error[i]),
-            float(s.torque_saturated[i]), following_error_value(s, i)]
-
-
 def servo_state_msg(s: Samples, i: int, frames: Frames) -> Float64MultiArray:
     """servo/state: :func:`servo_state_values`, labelled in the layout."""
     return labelled_array(SERVO_STATE_DIMS, servo_state_values(s, i, frames.torque_constant))
-
-
-def following_error_value(s: Samples, i: int) -> float:
-    """worktable/following_error: commanded minus actual joint position [m]."""
-    return float(s.following_error()[i])
 
 
 def following_error_msg(s: Samples, i: int) -> Float64:
@@ -246,59 +151,3 @@ def output_messages(s: Samples, i: int, t_ns: int, frames: Frames,
     if with_clock:
         out.append(("clock", clock_msg(t_ns)))
     return out
-
-
-# -- commands in ---------------------------------------------------------------------------------
-def _finite(name: str, value: float) -> float:
-    if not math.isfinite(value):
-        raise CommandRejected(f"{name} = {value!r} is not finite")
-    return value
-
-
-def _check_header(prefix: str, header, frame: str, now: float, max_age: float) -> None:
-    """Frame must be ``frame`` (or empty); a non-zero stamp within max_age of ``now`` (the
-    driver's window: ``Received.window``)."""
-    if header.frame_id not in ("", frame):
-        raise CommandRejected(f"{prefix}header.frame_id = {header.frame_id!r}, expected "
-                              f"{frame!r} (or empty)")
-    t = stamp_seconds(header.stamp)
-    if max_age > 0.0 and t != 0.0 and abs(t - now) > max_age:
-        raise CommandRejected(f"{prefix}header.stamp = {t:.6f} s is outside {now - max_age:.6f}"
-                              f"–{now + max_age:.6f} s (fresh: within command_max_age of the "
-                              "twin's clock or the node clock)")
-
-
-def velocity_command(msg: TwistStamped | Twist, frame: str, now: float, max_age: float,
-                     max_speed: float) -> float:
-    """The feed velocity [m/s] of a cmd_vel message (twist.linear.z)."""
-    if isinstance(msg, TwistStamped):
-        _check_header("", msg.header, frame, now, max_age)
-        twist, prefix = msg.twist, "twist."
-    else:
-        twist, prefix = msg, ""
-    for part in ("linear", "angular"):
-        vec = getattr(twist, part)
-        for axis in "xyz":
-            _finite(f"{prefix}{part}.{axis}", getattr(vec, axis))
-    v = twist.linear.z
-    if abs(v) > max_speed:
-        raise CommandRejected(f"{prefix}linear.z = {v:g} m/s exceeds limits.max_speed = "
-                              f"{max_speed:g} m/s")
-    return v
-
-
-def force_command(msg: WrenchStamped, frame: str, now: float, max_age: float,
-                  max_force: float) -> tuple[float, float, float]:
-    """The force on the worktable [N] of a cmd_force message (wrench.force; torque unused)."""
-    _check_header("", msg.header, frame, now, max_age)
-    for part in ("force", "torque"):
-        vec = getattr(msg.wrench, part)
-        for axis in "xyz":
-            _finite(f"wrench.{part}.{axis}", getattr(vec, axis))
-    f = msg.wrench.force
-    for axis in "xyz":
-        value = getattr(f, axis)
-        if abs(value) > max_force:
-            raise CommandRejected(f"wrench.force.{axis} = {value:g} N exceeds limits.max_force "
-                                  f"= {max_force:g} N")
-    return f.x, f.y, f.z

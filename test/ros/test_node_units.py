@@ -12,19 +12,15 @@ import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, TwistStamped, WrenchStamped
 
+from ballscrew_ros.axis import commands, outputs
+from ballscrew_ros.axis.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
+from ballscrew_ros.axis.settings import RUNTIME, runtime_settings, settings_values, structure
 from ballscrew_ros.node_settings import default_cascade, node_defaults
 from ballscrew_ros.params import load_params
+from ballscrew_ros.recording import settings_from_message
 from ballscrew_ros.ros import convert
-from ballscrew_ros.ros.driver import CMD_FORCE, CMD_VEL, AxisDriver, Handover, Received
 from ballscrew_ros.ros.parameters import check_overrides
-from ballscrew_ros.ros.recorder import (
-    ALREADY,
-    STARTED,
-    recording_path,
-    settings_from_message,
-    settings_message,
-)
-from ballscrew_ros.ros.settings import RUNTIME, runtime_settings, settings_values, structure
+from ballscrew_ros.ros.recorder import ALREADY, STARTED, recording_path, settings_message
 from ballscrew_ros.session import AxisCommand, Session
 
 DEFAULTS = node_defaults()
@@ -33,33 +29,33 @@ DEFAULTS = node_defaults()
 def test_velocity_checks_name_the_field():
     ok = TwistStamped()
     ok.twist.linear.z = 0.1
-    assert convert.velocity_command(ok, "base", 0.0, 1.0, 0.5) == 0.1
+    assert commands.velocity_command(ok, "base", 0.0, 1.0, 0.5) == 0.1
     bad = TwistStamped()
     bad.twist.angular.y = math.inf
-    with pytest.raises(convert.CommandRejected, match=r"twist\.angular\.y"):
-        convert.velocity_command(bad, "base", 0.0, 1.0, 0.5)
+    with pytest.raises(commands.CommandRejected, match=r"twist\.angular\.y"):
+        commands.velocity_command(bad, "base", 0.0, 1.0, 0.5)
     fast = Twist()
     fast.linear.z = -0.6
-    with pytest.raises(convert.CommandRejected, match=r"^linear\.z = -0.6 m/s exceeds"):
-        convert.velocity_command(fast, "base", 0.0, 1.0, 0.5)
+    with pytest.raises(commands.CommandRejected, match=r"^linear\.z = -0.6 m/s exceeds"):
+        commands.velocity_command(fast, "base", 0.0, 1.0, 0.5)
     framed = TwistStamped()
     framed.header.frame_id = "map"
-    with pytest.raises(convert.CommandRejected, match="header.frame_id"):
-        convert.velocity_command(framed, "base", 0.0, 1.0, 0.5)
+    with pytest.raises(commands.CommandRejected, match="header.frame_id"):
+        commands.velocity_command(framed, "base", 0.0, 1.0, 0.5)
     old = TwistStamped()
     old.header.stamp = Time(sec=100)
-    with pytest.raises(convert.CommandRejected, match="header.stamp"):
-        convert.velocity_command(old, "base", 200.0, 1.0, 0.5)
-    assert convert.velocity_command(old, "base", 200.0, 0.0, 0.5) == 0.0   # age check off
+    with pytest.raises(commands.CommandRejected, match="header.stamp"):
+        commands.velocity_command(old, "base", 200.0, 1.0, 0.5)
+    assert commands.velocity_command(old, "base", 200.0, 0.0, 0.5) == 0.0   # age check off
 
 
 def test_force_checks():
     w = WrenchStamped()
     w.wrench.force.y = -3.0e4
-    with pytest.raises(convert.CommandRejected, match=r"wrench\.force\.y .* limits\.max_force"):
-        convert.force_command(w, "", 0.0, 0.0, 2.0e4)
+    with pytest.raises(commands.CommandRejected, match=r"wrench\.force\.y .* limits\.max_force"):
+        commands.force_command(w, "", 0.0, 0.0, 2.0e4)
     w.wrench.force.y = -1.0e4
-    assert convert.force_command(w, "", 0.0, 0.0, 2.0e4) == (0.0, -1.0e4, 0.0)
+    assert commands.force_command(w, "", 0.0, 0.0, 2.0e4) == (0.0, -1.0e4, 0.0)
 
 
 def test_settings_validation_and_round_trip():
@@ -129,7 +125,7 @@ def test_servo_driver_refuses_a_load_its_motor_cannot_hold():
 def test_output_messages_of_one_period():
     params = load_params(overrides={"integrator.dt": 1e-4})
     s = Session(params, output_period=1e-3).advance(1)
-    frames = convert.Frames("base", "acc", "joint")
+    frames = outputs.Frames("base", "acc", "joint")
     out = dict(convert.output_messages(s, 0, 1_000_000, frames, (0.0, 0.0, 9.81), True, True))
     assert set(out) == {"accel", "imu", "deflection", "pose", "joint_states", "contact",
                         "following_error", "clock"}
@@ -139,8 +135,8 @@ def test_output_messages_of_one_period():
     assert out["pose"].pose.position.z == out["joint_states"].position[0]
     assert out["joint_states"].name == ["joint"] and out["imu"].header.frame_id == "acc"
     dims = out["contact"].layout.dim
-    assert [d.label for d in dims] == [",".join(convert.CONTACT_ROWS),
-                                       ",".join(convert.CONTACT_COLUMNS)]
+    assert [d.label for d in dims] == [",".join(outputs.CONTACT_ROWS),
+                                       ",".join(outputs.CONTACT_COLUMNS)]
     assert len(out["contact"].data) == dims[0].stride == 6
     assert out["clock"].clock.nanosec == 1_000_000
 
@@ -154,12 +150,12 @@ def test_servo_state_of_one_period():
                       cascade=default_cascade({"servo.cycle": 5e-4}),
                       command=AxisCommand(feed_velocity=0.05))
     s = session.advance(20)
-    frames = convert.Frames("base", "acc", "joint", "motor", torque_constant=2.5)
+    frames = outputs.Frames("base", "acc", "joint", "motor", torque_constant=2.5)
     for i in (0, 19):
         out = dict(convert.output_messages(s, i, 1_000_000, frames, (0.0, 0.0, 0.0), True, False))
         state = out["servo_state"]
         assert [(d.label, d.size, d.stride) for d in state.layout.dim] == [
-            (",".join(convert.SERVO_STATE), 5, 5)]
+            (",".join(outputs.SERVO_STATE), 5, 5)]
         torque, current, velocity_error, saturated, error = state.data
         assert torque == out["joint_states"].effort[1] == s.motor_torque[i]
         assert current == pytest.approx(torque / 2.5, rel=1e-12)
@@ -170,7 +166,7 @@ def test_servo_state_of_one_period():
     assert s.torque_saturated.max() == 1.0 and np.abs(s.velocity_error).max() > 1.0
     kinematic = Session(load_params(overrides={"integrator.dt": 1e-4}), output_period=1e-3)
     out = convert.output_messages(kinematic.advance(1), 0, 1_000_000,
-                                  convert.Frames("base", "acc", "joint"), (0.0, 0.0, 0.0), True,
+                                  outputs.Frames("base", "acc", "joint"), (0.0, 0.0, 0.0), True,
                                   False)
     assert "servo_state" not in dict(out)
 
