@@ -16,6 +16,7 @@ import numpy as np
 from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.model.build import DOF_NAMES, Model
 from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, motor_current
+from ballscrew_ros.model.frequencies import CharacteristicFrequencies, characteristic_frequencies
 from ballscrew_ros.node_settings import cascade_overrides, drive_period
 from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
@@ -167,8 +168,13 @@ class RunResult:
     samples: Samples
     steps: int
     wall_s: float
-    ball_passage_hz: float
+    frequencies: CharacteristicFrequencies    # the screw's lines at the scenario's feed
     backend: str
+
+    @property
+    def ball_passage_hz(self) -> float:
+        """f_bp, the passage over a nut point (the line the perfect screw shows)."""
+        return self.frequencies.nut_passage_hz
 
 
 def run_scenario(scenario: Scenario, backend: str = DEFAULT_BACKEND,
@@ -193,7 +199,8 @@ def run_scenario(scenario: Scenario, backend: str = DEFAULT_BACKEND,
     wall = time.perf_counter() - start
     return RunResult(scenario=scenario, samples=Samples.concat(parts),
                      steps=n_out * session.steps_per_output, wall_s=wall,
-                     ball_passage_hz=session.model.ball_passage_hz(scenario.feed_velocity),
+                     frequencies=characteristic_frequencies(session.model,
+                                                            scenario.feed_velocity),
                      backend=session.backend.name)
 
 
@@ -260,6 +267,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "p2p_z_um": float(np.ptp(z) * 1e6),
         "ball_passage_hz": f_bp,
         "ball_passage_hz_measured": measured,
+        "characteristic_hz": result.frequencies.as_dict(),
         "steady_periods": round(periods, 3),
         "loaded_balls_min": int(loaded.min()),
         "loaded_balls_max": int(loaded.max()),

@@ -20,7 +20,7 @@ from ballscrew_ros.analysis.loaders import Signal
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.params import load_params
-from ballscrew_ros.units import MM_PER_MIN
+from ballscrew_ros.units import MM_PER_MIN, feed_from_rpm
 
 
 @dataclass(frozen=True)
@@ -147,6 +147,7 @@ def run_compare(inp: CompareInputs) -> CompareResult:
         "channels": {ch.role: metrics.channel_entry(ch, options) for ch in channels},
         "comparison": metrics.comparison_entry(comparison, rate) if comparison else None,
         "frf": None,
+        "characteristic_lines": _characteristic_lines(inp, feed, channels, options),
     }
     if comparison:
         result["comparison"].update(
@@ -172,6 +173,23 @@ def run_compare(inp: CompareInputs) -> CompareResult:
     (out / "report.md").write_text(summary)
     (out / "report.html").write_text(report.html_report(summary))
     return CompareResult(metrics=result, out=out)
+
+
+def _characteristic_lines(inp: CompareInputs, feed: float | None,
+                          channels: list[ChannelAnalysis],
+                          options: AnalysisOptions) -> dict[str, Any] | None:
+    """The screw's characteristic lines at the feed (--feed-mm-min or the simulated run's),
+    else at --rpm; none for a bearing or without a speed."""
+    if inp.bearing:
+        return None
+    params = load_params(inp.params)
+    if feed:
+        speed, source = feed, f"the feed {feed / MM_PER_MIN:g} mm/min"
+    elif inp.rpm:
+        speed, source = feed_from_rpm(inp.rpm, params.geometry.lead), f"--rpm {inp.rpm:g}"
+    else:
+        return None
+    return metrics.characteristic_entry(params, speed, source, channels, options.passage_window)
 
 
 def _shaft_speed(inp: CompareInputs, feed: float | None, lead: float, rate: float,
@@ -244,6 +262,12 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
         if bp.get("order") is not None:
             lines.append(f"{role}: passage order {bp['order']:.5g} vs predicted "
                          f"{bp['predicted_order']:.5g} ({bp['error_percent']:+.2f} %)")
+    block = result.get("characteristic_lines")
+    if block:
+        found = [(line, line["envelope"].get("measured")) for line in block["lines"]]
+        lines.append("predicted lines (model): " + "; ".join(
+            f"{line['label']} {line['predicted_hz']:.5g} Hz"
+            + (f" (envelope {m['hz']:.5g} Hz)" if m else "") for line, m in found))
     if result["comparison"]:
         c = result["comparison"]
         lines.append(f"lag {c['lag_s'] * 1e3:+.3f} ms ({c['aligned_by']}), NRMSE "

@@ -17,7 +17,10 @@ metrics.json (``schema: ballscrew_ros.compare/1``; SI units, accelerations in m/
                  harmonics_orders, channels: {measured|sim: {resolution_orders, revolutions,
                  order_peaks: [{order, amplitude}], envelope_order_peaks: [{order, amplitude}],
                  ball_passage: {predicted_order, order, amplitude, error_percent} | null}}},
-    frf: {units, peak_hz, peak_magnitude, coherence_at_peak, mean_coherence, band_hz} | null
+    frf: {units, peak_hz, peak_magnitude, coherence_at_peak, mean_coherence, band_hz} | null,
+    characteristic_lines (a screw at --feed-mm-min, --rpm or the simulated feed): {source,
+                 screw_rpm, search_window_percent, lines: [{name, label, predicted_hz,
+                 envelope: {measured|sim: {hz, amplitude, error_percent} | null}}]} | null
 
     ENTRY: name, source, source_units (g | m/s2), units, rate_in_hz, rate_hz, samples,
     duration_s, rms, peak, crest_factor, kurtosis (Pearson, 3 for Gaussian),
@@ -47,6 +50,7 @@ import numpy as np
 from ballscrew_ros.analysis import signals
 from ballscrew_ros.analysis.signals import AnalysisError, Peak, Spectrum
 from ballscrew_ros.model.build import build_model
+from ballscrew_ros.model.frequencies import LABELS, characteristic_frequencies
 from ballscrew_ros.params import ModelParams
 
 #: metrics.json format tag
@@ -155,6 +159,26 @@ def passage_match(envelope: Spectrum, predicted_hz: float, window: float) -> Pas
         return PassageMatch(predicted_hz, None, None, None)
     return PassageMatch(predicted_hz, peak.hz, peak.amplitude,
                         100.0 * (peak.hz - predicted_hz) / predicted_hz)
+
+
+def characteristic_entry(params: ModelParams, feed_velocity: float, speed_source: str,
+                         channels: list[ChannelAnalysis], window: float) -> dict[str, Any]:
+    """The screw's characteristic lines at a feed [m/s] (model/frequencies.py), each with the
+    strongest envelope line of every channel within ±window of it: predictions only, apart
+    from the ball-passage match of each channel (which this leaves as it is)."""
+    lines = characteristic_frequencies(build_model(params), feed_velocity).as_dict()
+    out = []
+    for name, hz in lines.items():
+        found = {ch.role: passage_match(ch.envelope, hz, window) if hz > 0 else None
+                 for ch in channels}
+        out.append({"name": name, "label": LABELS[name], "predicted_hz": hz, "envelope": {
+            role: None if m is None or m.measured_hz is None else
+            {"hz": m.measured_hz, "amplitude": m.amplitude, "error_percent": m.error_percent}
+            for role, m in found.items()}})
+    return {"source": f"ball screw model, slip_factor {params.contact.slip_factor:g}, "
+                      f"speed from {speed_source}",
+            "screw_rpm": 60.0 * abs(feed_velocity) / params.geometry.lead,
+            "search_window_percent": 100.0 * window, "lines": out}
 
 
 @dataclass(frozen=True)

@@ -270,6 +270,7 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
                   f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
                   f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB"]
         lines += [f"- **warning**: {text}" for text in comp.get("alignment_warnings", [])]
+    lines += characteristic_section(metrics.get("characteristic_lines"))
     lines += order_section(metrics.get("orders"))
     frf = metrics.get("frf")
     if frf:
@@ -280,6 +281,28 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
     lines += ["", "## Figures", ""]
     lines += [f"![{kind}]({name})" for kind, name in figures.items()]
     return "\n".join(lines) + "\n"
+
+
+def characteristic_section(block: dict[str, Any] | None) -> list[str]:
+    """Markdown lines of the screw's characteristic lines: predicted, with the strongest
+    envelope line of each channel near each (nothing without a screw speed)."""
+    if not block:
+        return []
+    roles = sorted({role for line in block["lines"] for role in line["envelope"]})
+    lines = ["", "## Characteristic lines of the screw (predicted)", "",
+             f"At {block['screw_rpm']:.5g} rpm ({block['source']}); next to each, the strongest "
+             f"envelope line within ±{block['search_window_percent']:g} % of it.", "",
+             "| line | predicted | " + " | ".join(f"{r} envelope" for r in roles) + " |",
+             "|---|---|" + "---|" * len(roles)]
+    for line in block["lines"]:
+        cells = []
+        for role in roles:
+            m = line["envelope"].get(role)
+            cells.append("none" if not m else
+                         f"{m['hz']:.5g} Hz ({_fmt(m['error_percent'], '+.2f')} %)")
+        lines.append(f"| {line['label']} | {line['predicted_hz']:.5g} Hz | "
+                     + " | ".join(cells) + " |")
+    return lines
 
 
 def order_section(orders: dict[str, Any] | None) -> list[str]:

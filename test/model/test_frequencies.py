@@ -15,7 +15,7 @@ from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import LABELS, characteristic_frequencies
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
-from ballscrew_ros.simulate import dominant_frequency
+from ballscrew_ros.simulate import Scenario, dominant_frequency, run_scenario, summarize
 from ballscrew_ros.units import feed_from_rpm
 
 FEEDS = (feed_from_rpm(600.0, 0.016), -0.004, 1e-4, 0.5)     # m/s, either sense
@@ -141,3 +141,17 @@ def test_simulated_acceleration_shows_the_nut_point_line():
     found = dominant_frequency(a[steady], 1 / s.output_period, 0.5 * line, 1.5 * line)
     assert abs(found / line - 1) < 0.01
     assert np.ptp(a[steady]) > 0
+
+
+def test_sim_summary_lists_the_lines():
+    """ballscrew-sim's summary (simulate.summarize) carries every line at the run's feed, and
+    its ball_passage_hz is the nut-point line."""
+    p = load_params(overrides={"integrator.dt": 5e-5})
+    feed = feed_from_rpm(300.0, p.geometry.lead)
+    result = run_scenario(Scenario(params=p, feed_velocity=feed, force=(0.0, 0.0, 2000.0),
+                                   duration=0.005, output_period=5e-4), backend="fast")
+    summary = summarize(result)
+    expected = characteristic_frequencies(build_model(p), feed).as_dict()
+    assert summary["characteristic_hz"] == pytest.approx(expected, rel=1e-12)
+    assert summary["ball_passage_hz"] == expected["nut_passage_hz"]
+    assert summary["characteristic_hz"]["screw_hz"] == pytest.approx(5.0, rel=1e-12)
