@@ -161,26 +161,6 @@ def passage_match(envelope: Spectrum, predicted_hz: float, window: float) -> Pas
                         100.0 * (peak.hz - predicted_hz) / predicted_hz)
 
 
-def characteristic_entry(params: ModelParams, feed_velocity: float, speed_source: str,
-                         channels: list[ChannelAnalysis], window: float) -> dict[str, Any]:
-    """The screw's characteristic lines at a feed [m/s] (model/frequencies.py), each with the
-    strongest envelope line of every channel within ±window of it: predictions only, apart
-    from the ball-passage match of each channel (which this leaves as it is)."""
-    lines = characteristic_frequencies(build_model(params), feed_velocity).as_dict()
-    out = []
-    for name, hz in lines.items():
-        found = {ch.role: passage_match(ch.envelope, hz, window) if hz > 0 else None
-                 for ch in channels}
-        out.append({"name": name, "label": LABELS[name], "predicted_hz": hz, "envelope": {
-            role: None if m is None or m.measured_hz is None else
-            {"hz": m.measured_hz, "amplitude": m.amplitude, "error_percent": m.error_percent}
-            for role, m in found.items()}})
-    return {"source": f"ball screw model, slip_factor {params.contact.slip_factor:g}, "
-                      f"speed from {speed_source}",
-            "screw_rpm": 60.0 * abs(feed_velocity) / params.geometry.lead,
-            "search_window_percent": 100.0 * window, "lines": out}
-
-
 @dataclass(frozen=True)
 class ChannelAnalysis:
     """One channel after preprocessing, with what was computed from it."""
@@ -212,6 +192,26 @@ def analyse_channel(role: str, x: np.ndarray, rate: float, *, name: str, source:
         rate=rate, x=x, stats=signals.waveform_stats(x), welch=welch, envelope=env,
         welch_peaks=signals.spectral_peaks(welch, options.n_peaks),
         envelope_peaks=signals.spectral_peaks(env, options.n_peaks), passage=match)
+
+
+def characteristic_entry(params: ModelParams, feed_velocity: float, speed_source: str,
+                         channels: list[ChannelAnalysis], window: float) -> dict[str, Any]:
+    """The screw's characteristic lines at a feed [m/s] (model/frequencies.py), each with the
+    strongest envelope line of every channel within ±window of it: predictions only, apart
+    from the ball-passage match of each channel (which this leaves as it is)."""
+    lines = characteristic_frequencies(build_model(params), feed_velocity).as_dict()
+    out = []
+    for name, hz in lines.items():
+        found = {ch.role: passage_match(ch.envelope, hz, window) if hz > 0 else None
+                 for ch in channels}
+        out.append({"name": name, "label": LABELS[name], "predicted_hz": hz, "envelope": {
+            role: None if m is None or m.measured_hz is None else
+            {"hz": m.measured_hz, "amplitude": m.amplitude, "error_percent": m.error_percent}
+            for role, m in found.items()}})
+    return {"source": f"ball screw model, slip_factor {params.contact.slip_factor:g}, "
+                      f"speed from {speed_source}",
+            "screw_rpm": 60.0 * abs(feed_velocity) / params.geometry.lead,
+            "search_window_percent": 100.0 * window, "lines": out}
 
 
 @dataclass(frozen=True)

@@ -283,13 +283,15 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def characteristic_section(block: dict[str, Any] | None) -> list[str]:
+def characteristic_section(block: dict[str, Any] | None,
+                           heading: str = "## Characteristic lines of the screw (predicted)"
+                           ) -> list[str]:
     """Markdown lines of the screw's characteristic lines: predicted, with the strongest
     envelope line of each channel near each (nothing without a screw speed)."""
     if not block:
         return []
     roles = sorted({role for line in block["lines"] for role in line["envelope"]})
-    lines = ["", "## Characteristic lines of the screw (predicted)", "",
+    lines = ["", heading, "",
              f"At {block['screw_rpm']:.5g} rpm ({block['source']}); next to each, the strongest "
              f"envelope line within ±{block['search_window_percent']:g} % of it.", "",
              "| line | predicted | " + " | ".join(f"{r} envelope" for r in roles) + " |",
@@ -500,6 +502,10 @@ def twin_markdown(entry: dict[str, Any], figures: dict[str, str]) -> str:
                      f"{_fmt(found[1], '.4g')} |")
     if not entry["segments"]:
         lines.append("| – | – | no segment of constant feed | | | | | | |")
+    for s in entry["segments"]:
+        lines += characteristic_section(
+            s.get("characteristic_lines"), f"### Characteristic lines (predicted), "
+            f"{s['t_start']:.3f}–{s['t_end']:.3f} s")
     lines += ["", f"![segments]({figures['segments']})", "",
               "## The whole run", "",
               f"- lag (twin shifted to match): {entry['lag_s'] * 1e3:+.3f} ms "

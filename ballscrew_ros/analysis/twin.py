@@ -10,6 +10,7 @@ twin.json (``schema: ballscrew_ros.twin/1``; SI units, NaN → null)::
     lag_s, lag_samples,
     segments: [{t_start, t_end, feed_m_s, feed_mm_min, measured_rms, simulated_rms, nrmse,
                 correlation, ball_passage_hz, spectral_distance_db, resolution_hz,
+                characteristic_lines (as metrics.json's, roles measured, simulated) | null,
                 metrics: {measured: ENTRY, simulated: ENTRY, comparison: COMPARISON}}],
     metrics: {measured: ENTRY, simulated: ENTRY (as metrics.json's channels),
               comparison: {lag_s, lag_samples, overlap_s, nrmse, correlation,
@@ -180,6 +181,7 @@ class SegmentResult:
     measured: ChannelAnalysis
     simulated: ChannelAnalysis
     comparison: Comparison | None   # None: a record constant over the segment
+    lines: dict[str, Any] | None    # the screw's characteristic lines at its feed (None: 0)
 
 
 def _segment_options(opts: AnalysisOptions, n: int, rate: float) -> AnalysisOptions:
@@ -400,8 +402,11 @@ def _segment(seg: Segment, channels: list[ChannelAnalysis], t: np.ndarray, lag: 
         comparison = metrics.compare_channels(parts[0], parts[1], seg_opts, 0.0)
     except AnalysisError:   # a sensor that read a constant here: its figures are null
         comparison = None
+    lines = (metrics.characteristic_entry(
+        params, seg.feed_velocity, f"the segment's feed {feed_to_mm_min(seg.feed_velocity):g} "
+        "mm/min", parts, seg_opts.passage_window) if seg.feed_velocity != 0 else None)
     return SegmentResult(segment=seg, options=seg_opts, measured=parts[0], simulated=parts[1],
-                         comparison=comparison)
+                         comparison=comparison, lines=lines)
 
 
 def _segment_entry(s: SegmentResult) -> dict[str, Any]:
@@ -416,6 +421,7 @@ def _segment_entry(s: SegmentResult) -> dict[str, Any]:
         "ball_passage_hz": passage.predicted_hz if passage is not None else 0.0,
         "spectral_distance_db": c.spectral_distance_db if c else math.nan,
         "resolution_hz": s.options.resolution,
+        "characteristic_lines": s.lines,
         "metrics": {"measured": metrics.channel_entry(s.measured, s.options),
                     "simulated": metrics.channel_entry(s.simulated, s.options),
                     "comparison": metrics.comparison_entry(c, s.measured.rate) if c else None}}

@@ -86,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="order spectra (computed order tracking) of the envelope and the record, "
                         "with the predicted ball-passage order marked")
     o.add_argument("--rpm", type=float, metavar="RPM",
-                   help="shaft (screw) speed [1/min] (default: from --feed-mm-min, the "
+                   help="shaft (screw) speed [1/min] for --orders and, without a feed, the "
+                        "screw's characteristic lines (default: from --feed-mm-min, the "
                         "bearing's shaft_hz or the simulated run)")
     o.add_argument("--speed-channel", metavar="NAME",
                    help="a column/field/topic of the measured file with the speed over time")

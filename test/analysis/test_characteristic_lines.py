@@ -69,7 +69,9 @@ def test_a_screw_point_line_is_found_where_predicted(lines, tmp_path):
     text = (out / "report.md").read_text()
     assert "Characteristic lines of the screw (predicted)" in text
     assert "ball passage over a screw point" in text
-    assert "<table>" in (out / "report.html").read_text()
+    page = (out / "report.html").read_text()
+    assert "<h2>Characteristic lines of the screw (predicted)</h2>" in page
+    assert page.count("<table>") == 2            # the channels' and the lines'
     assert any(line.startswith("predicted lines (model):") for line in summary_lines(m))
 
 

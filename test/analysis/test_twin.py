@@ -209,6 +209,14 @@ def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
                                                           abs=2 * s["resolution_hz"])
         assert m["ball_passage"]["predicted_hz"] == pytest.approx(s["ball_passage_hz"])
         assert s["spectral_distance_db"] < 3.0                               # 1.4–1.7 dB
+        # the characteristic lines at the segment's feed, the nut line its passage line
+        lines = {line["name"]: line for line in s["characteristic_lines"]["lines"]}
+        assert lines["nut_passage_hz"]["predicted_hz"] == pytest.approx(s["ball_passage_hz"],
+                                                                        rel=1e-12)
+        assert lines["screw_hz"]["predicted_hz"] == pytest.approx(
+            abs(s["feed_m_s"]) / 0.016, rel=1e-12)
+        assert set(lines["screw_hz"]["envelope"]) == {"measured", "simulated"}
+    assert "### Characteristic lines (predicted)" in (out / "report.md").read_text()
 
 
 @pytest.mark.slow
