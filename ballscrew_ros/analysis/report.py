@@ -270,6 +270,7 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
                   f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
                   f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB"]
         lines += [f"- **warning**: {text}" for text in comp.get("alignment_warnings", [])]
+    lines += characteristic_section(metrics.get("characteristic_lines"))
     lines += order_section(metrics.get("orders"))
     frf = metrics.get("frf")
     if frf:
@@ -280,6 +281,30 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
     lines += ["", "## Figures", ""]
     lines += [f"![{kind}]({name})" for kind, name in figures.items()]
     return "\n".join(lines) + "\n"
+
+
+def characteristic_section(block: dict[str, Any] | None,
+                           heading: str = "## Characteristic lines of the screw (predicted)"
+                           ) -> list[str]:
+    """Markdown lines of the screw's characteristic lines: predicted, with the strongest
+    envelope line of each channel near each (nothing without a screw speed)."""
+    if not block:
+        return []
+    roles = sorted({role for line in block["lines"] for role in line["envelope"]})
+    lines = ["", heading, "",
+             f"At {block['screw_rpm']:.5g} rpm ({block['source']}); next to each, the strongest "
+             f"envelope line within ±{block['search_window_percent']:g} % of it.", "",
+             "| line | predicted | " + " | ".join(f"{r} envelope" for r in roles) + " |",
+             "|---|---|" + "---|" * len(roles)]
+    for line in block["lines"]:
+        cells = []
+        for role in roles:
+            m = line["envelope"].get(role)
+            cells.append("none" if not m else
+                         f"{m['hz']:.5g} Hz ({_fmt(m['error_percent'], '+.2f')} %)")
+        lines.append(f"| {line['label']} | {line['predicted_hz']:.5g} Hz | "
+                     + " | ".join(cells) + " |")
+    return lines
 
 
 def order_section(orders: dict[str, Any] | None) -> list[str]:
@@ -477,6 +502,10 @@ def twin_markdown(entry: dict[str, Any], figures: dict[str, str]) -> str:
                      f"{_fmt(found[1], '.4g')} |")
     if not entry["segments"]:
         lines.append("| – | – | no segment of constant feed | | | | | | |")
+    for s in entry["segments"]:
+        lines += characteristic_section(
+            s.get("characteristic_lines"), f"### Characteristic lines (predicted), "
+            f"{s['t_start']:.3f}–{s['t_end']:.3f} s")
     lines += ["", f"![segments]({figures['segments']})", "",
               "## The whole run", "",
               f"- lag (twin shifted to match): {entry['lag_s'] * 1e3:+.3f} ms "
