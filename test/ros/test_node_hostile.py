@@ -5,6 +5,7 @@ record.path is a WARN naming the reason; two axes of one full name are told (dom
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import time
@@ -22,19 +23,24 @@ from test_node_services import _file_size_limit
 
 from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED
 
-#: ballscrew-axis whose simulation thread raises at its 300th output period (a bug, on purpose)
-KILLED_AT_300 = """
-import sys
+#: ballscrew-axis whose simulation thread raises (a bug, on purpose) at an output period from the
+#: 300th on: at once without a trigger file, else once the test has made the file; it prints the
+#: period it died in
+SABOTAGED = """
+import os, sys
 from ballscrew_ros.axis import driver
 advance = driver.AxisDriver.advance
+TRIGGER = {trigger!r}
 def sabotaged(self):
-    if self.steps >= 300:
+    if self.steps >= 300 and (TRIGGER is None or os.path.exists(TRIGGER)):
+        print(f"sabotage: killed after {{self.steps}} periods", flush=True)
         raise RuntimeError("simulation thread killed on purpose by the test")
     return advance(self)
 driver.AxisDriver.advance = sabotaged
-from ballscrew_ros.cli.axis import main
+from ballscrew_ros.cli.{cli} import main
 sys.exit(main(sys.argv[1:]))
 """
+
 
 WARN_LEVEL, ERROR_LEVEL = b"\x01", b"\x02"
 
@@ -43,12 +49,18 @@ def test_a_dead_simulation_thread_is_reported_and_ends_the_process_non_zero(tmp_
     """Issue 23 item 2: ERROR in /diagnostics (sent by the executor's watchdog: the dead thread
     sends nothing), a log line, the recording finalized with what it held, and exit code 3
     without any signal (so `respawn` restarts the axis)."""
-    bag = tmp_path / "run"
-    proc = AxisProcess(domain(80), tmp_path / "axis.log", "speed_factor:=0.0",
-                       "diagnostics_period:=0.2", f"record.path:={bag}", code=KILLED_AT_300)
+    bag, trigger = tmp_path / "run", tmp_path / "kill-now"
     probe = Probe(domain(80))
+    probe.subscribe(DiagnosticArray, "/diagnostics")
+    proc = AxisProcess(domain(80), tmp_path / "axis.log", "speed_factor:=0.0",
+                       "diagnostics_period:=0.2", f"record.path:={bag}",
+                       code=SABOTAGED.format(trigger=str(trigger), cli="axis"))
     try:
-        probe.subscribe(DiagnosticArray, "/diagnostics")
+        # the thread dies only once the probe hears the node: its few ERROR reports before the
+        # exit cannot fall before the discovery of a loaded machine has matched the two
+        probe.wait_for(lambda: bool(probe.got("/diagnostics")), "the node's /diagnostics",
+                       axis=proc)
+        trigger.touch()
 
         def error_reported() -> bool:
             return any(m.status[0].level == ERROR_LEVEL
@@ -68,8 +80,9 @@ def test_a_dead_simulation_thread_is_reported_and_ends_the_process_non_zero(tmp_
     message = next(m.status[0].message for m in probe.got("/diagnostics")
                    if m.status[0].level == ERROR_LEVEL)
     assert "killed on purpose" in message and f"exits with code {EXIT_SIMULATION_FAILED}" in message
+    periods = int(re.search(r"sabotage: killed after (\d+) periods", log).group(1))
     imu = [t for topic, t, _ in anyreader_messages(bag) if topic == "/worktable/imu"]
-    assert len(imu) == 300, len(imu)   # every period the model ran, recorded and finalized
+    assert len(imu) == periods, (len(imu), periods)  # every period run, recorded and finalized
 
 
 def _set(probe: Probe, name: str, value: ParameterValue) -> SetParametersResult:
@@ -168,7 +181,7 @@ def test_a_second_axis_of_the_same_full_name_is_a_warn(tmp_path):
 def test_a_one_process_machine_whose_simulation_thread_dies_exits_non_zero(tmp_path):
     """Item 2 for `ballscrew-machine --one-process`: its axes share one simulation thread;
     when it dies, each axis reports ERROR and the machine exits with code 3."""
-    code = KILLED_AT_300.replace("ballscrew_ros.cli.axis", "ballscrew_ros.cli.machine")
+    code = SABOTAGED.format(trigger=None, cli="machine")
     log = tmp_path / "machine.log"
     with open(log, "w") as out:
         proc = subprocess.Popen([sys.executable, "-c", code, "--one-process", "--ros-args",
