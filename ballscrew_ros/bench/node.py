@@ -89,7 +89,7 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    from ballscrew_ros.ros import polled
+    from ballscrew_ros.ros import rclpy_private
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id)
@@ -105,7 +105,7 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
         """Take what arrived on every counted topic (polled: this process must not spend the
         CPU it measures on an executor's per-message overhead)."""
         for topic, sub in subs.items():
-            got = polled.take(sub, 100_000)
+            got = rclpy_private.take(sub, 100_000)
             if got:
                 seen.add(topic)
             if counting[0]:
@@ -126,7 +126,7 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
                 w.diags.setdefault(st.name.split(":")[0], []).append(
                     {kv.key: kv.value for kv in st.values})
 
-    group = polled.PolledGroup()
+    group = rclpy_private.PolledGroup()
     subs = {topic: node.create_subscription(msg_type, topic, lambda _m: None, 1000, raw=raw,
                                             callback_group=group)
             for topic, msg_type in topics.items()}

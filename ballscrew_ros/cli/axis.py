@@ -16,7 +16,6 @@ import sys
 import threading
 
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -26,6 +25,7 @@ from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import NODE_CONFIG
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.ros.parameters import check_overrides
+from ballscrew_ros.ros.rclpy_private import RCLError
 from ballscrew_ros.ros.signals import Stopping, spin_until_shutdown
 
 

@@ -5,10 +5,10 @@
 Two threads. The executor thread runs the services and parameter callbacks; they only put what
 arrived into a lock-protected hand-over slot and return at once (no callback ever waits for the
 simulation). The command subscriptions are in a callback group the executor leaves alone
-(:mod:`~ballscrew_ros.ros.polled`): the simulation thread takes the commands that arrived itself,
-so a stream of commands costs no executor wake-up and no GIL hand-off per message (at 2 kHz of
-commands those cost the model a fifth of its real time). The simulation thread takes the slot
-and the commands once per output period, applies them
+(:class:`~ballscrew_ros.ros.rclpy_private.PolledGroup`): the simulation thread takes the
+commands that arrived itself, so a stream of commands costs no executor wake-up and no GIL
+hand-off per message (at 2 kHz of commands those cost the model a fifth of its real time). The
+simulation thread takes the slot and the commands once per output period, applies them
 (:class:`~ballscrew_ros.axis.driver.AxisDriver`; recording start/stop too, so only this thread
 touches a recorder), advances the model one output period, publishes and records, then sleeps to
 an absolute deadline on the monotonic clock (period / speed_factor apart; :mod:`~ballscrew_ros.
@@ -53,7 +53,6 @@ from geometry_msgs.msg import (
     WrenchStamped,
 )
 from rcl_interfaces.msg import SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -83,7 +82,7 @@ from ballscrew_ros.bag.writer import refuse_existing
 from ballscrew_ros.node_settings import node_cascade
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.recording import custom_data, record_topics
-from ballscrew_ros.ros import cdr, convert, polled
+from ballscrew_ros.ros import cdr, convert, rclpy_private
 from ballscrew_ros.ros.live_view import LiveView, LiveViewError
 from ballscrew_ros.ros.pacer import Pacer
 from ballscrew_ros.ros.parameters import (
@@ -296,7 +295,7 @@ class FeedAxisNode(Node):
         self.topics = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
         self.live = self._live_view(values["foxglove.address"], values["foxglove.port"])
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist
-        group = polled.PolledGroup()
+        group = rclpy_private.PolledGroup()
         #: (kind, subscription) of every command input, taken by the simulation thread
         self.command_subscriptions = [
             (kind, self.create_subscription(
@@ -659,7 +658,7 @@ class FeedAxisNode(Node):
             self._published = published
         got: list[tuple[int, str, Any]] = []
         for kind, sub in self._published + self._draining:
-            taken = polled.take(sub, MAX_TAKEN)
+            taken = rclpy_private.take(sub, MAX_TAKEN)
             if len(taken) < MAX_TAKEN and (kind, sub) in self._draining:
                 self._draining.remove((kind, sub))
             for msg, info in taken:
@@ -748,7 +747,7 @@ class FeedAxisNode(Node):
         on. Once the context is gone, the error is the end of the run, as before."""
         try:
             pub.publish(data)
-        except RCLError as exc:
+        except rclpy_private.RCLError as exc:
             if not self.context.ok():
                 raise
             self.report.publish_failures += 1

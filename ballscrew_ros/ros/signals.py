@@ -15,8 +15,9 @@ import sys
 import threading
 from types import FrameType
 
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import Executor, ExternalShutdownException
+
+from ballscrew_ros.ros.rclpy_private import RCLError
 
 
 class Stopping:

@@ -21,9 +21,9 @@ DOMAIN = domain(58)
 SCRIPT = r"""
 import json, threading, time
 import rclpy
-from rclpy._rclpy_pybind11 import RCLError
 from ballscrew_ros.node_settings import NODE_CONFIG
 from ballscrew_ros.ros.node import FeedAxisNode
+from ballscrew_ros.ros.rclpy_private import RCLError
 
 class Refusing:
     def __init__(self, pub):
