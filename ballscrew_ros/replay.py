@@ -33,12 +33,13 @@ from typing import Any
 
 from ballscrew_ros.axis.driver import COMMAND_KINDS, AxisDriver, Handover, Received
 from ballscrew_ros.axis.outputs import output_frames
+from ballscrew_ros.axis.session_factory import axis_session
 from ballscrew_ros.axis.settings import Structure, runtime_settings, structure
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.bag.types import decode_cdr
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.node_settings import node_cascade, node_defaults
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, from_dict
 from ballscrew_ros.recording import (
     KEY_BACKEND,
@@ -50,7 +51,6 @@ from ballscrew_ros.recording import (
     settings_from_message,
 )
 from ballscrew_ros.ros import cdr
-from ballscrew_ros.session import Session, default_limits
 
 INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")
 #: outputs replay writes (not /diagnostics: wall-clock figures of the live run)
@@ -154,12 +154,7 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
     try:
         st: Structure = structure(parameters)
         settings = runtime_settings(parameters)
-        session = Session(desc.model, position=st.start_position,
-                          output_period=st.output_period, backend=backend or desc.backend,
-                          limits=default_limits(desc.model), fixed_position=st.fixed_position,
-                          axial_weight=float(parameters["axis.gravity_axial"])
-                          * desc.model.geometry.table_mass,
-                          cascade=node_cascade(parameters, desc.model))
+        session = axis_session(st, desc.model, parameters, backend=backend or desc.backend)
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
     frames = output_frames(st, desc.model, session.cascade is not None)

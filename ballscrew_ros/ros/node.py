@@ -35,6 +35,7 @@ call even when it prints nothing).
 
 from __future__ import annotations
 
+import functools
 import threading
 import time
 import traceback
@@ -76,10 +77,10 @@ from ballscrew_ros.axis.driver import (
     Handover,
     Received,
 )
+from ballscrew_ros.axis.session_factory import axis_session
 from ballscrew_ros.axis.settings import RUNTIME, Settings, Structure, runtime_settings, structure
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
-from ballscrew_ros.node_settings import node_cascade
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.recording import custom_data, record_topics
 from ballscrew_ros.ros import cdr, convert, rclpy_private
@@ -93,7 +94,7 @@ from ballscrew_ros.ros.parameters import (
 )
 from ballscrew_ros.ros.recorder import ALREADY, STARTED, Recorder
 from ballscrew_ros.ros.report import ERROR, AxisReport, preload_values, stamp_lag_problem
-from ballscrew_ros.session import Samples, Session, default_limits
+from ballscrew_ros.session import Samples
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 #: commands kept in the hand-over slot between two output periods before the oldest are dropped
@@ -224,14 +225,15 @@ class FeedAxisNode(Node):
         values = declare_node_parameters(self)
         self.structure: Structure = structure(values)
         self.model_params: ModelParams = declare_model_parameters(self, values["model_params_file"])
-        #: the drive's cascade servo (servo.*) in drive.model = servo, else None
-        self.cascade = node_cascade(values, self.model_params)
         settings = runtime_settings(values)
         st = self.structure
+        #: a new Session of this axis at the start of its run (prepare's compile run too)
+        self._new_session = functools.partial(axis_session, st, self.model_params, values)
+        session = self._new_session()
+        #: the drive's cascade servo in drive.model = servo, else None
+        self.cascade = session.cascade
         self.frames = axis_outputs.output_frames(st, self.model_params, self.cascade is not None)
-        #: the table's weight along the screw [N] (axis.gravity_axial: a vertical axis)
-        self.axial_weight = values["axis.gravity_axial"] * self.model_params.geometry.table_mass
-        self.driver = AxisDriver(self._new_session(), settings, st.frame_id, st.joint_name,
+        self.driver = AxisDriver(session, settings, st.frame_id, st.joint_name,
                                  self.frames.motor_joint, values["servo.stream_stop_after"])
         #: ROS time [ns] of model time 0 (see the module docstring): 0 on /clock, else taken
         #: when the first output period runs (None until then)
@@ -321,13 +323,6 @@ class FeedAxisNode(Node):
             error = self.start_recording(values["record.path"])
             if error:   # the simulation goes on without a recording (and says so: WARN)
                 self.get_logger().error(f"not recording: {error}")
-
-    def _new_session(self) -> Session:
-        st = self.structure
-        return Session(self.model_params, position=st.start_position,
-                       output_period=st.output_period, backend=st.backend,
-                       limits=default_limits(self.model_params), fixed_position=st.fixed_position,
-                       axial_weight=self.axial_weight, cascade=self.cascade)
 
     def prepare(self, cancelled: threading.Event) -> bool:
         """Compile the model before anything is published (numba caches the machine code, so
