@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from ballscrew_ros.axis.cascade import CascadeSettings
-from ballscrew_ros.model.build import DOF_NAMES, Model
+from ballscrew_ros.model.build import DOF_NAMES, preload_summary
 from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, motor_current
 from ballscrew_ros.model.frequencies import CharacteristicFrequencies, characteristic_frequencies
 from ballscrew_ros.node_settings import cascade_overrides, drive_period
@@ -302,15 +302,6 @@ def static_summary(params: ModelParams, position: float,
         "preload": preload_summary(session.model),
     })
     return out
-
-
-def preload_summary(model: Model) -> dict[str, Any]:
-    """Both forms of the preload (the given one and the one that follows from it and the scaled
-    Hertz constant): F_p [N], δ0 [µm]."""
-    p = model.params
-    return {"given": "interference" if p.preload.interference is not None else "axial_preload",
-            "axial_preload_n": model.preload_force, "interference_um": model.delta0 * 1e6,
-            "stiffness_scale": p.contact.stiffness_scale}
 
 
 #: the drive's columns of a servo-mode run taken from Samples as they are (SI: rad, rad/s, N m,

@@ -114,3 +114,22 @@ def test_replay_and_the_axis_load_no_ros():
                                          ["ballscrew_ros.ros.convert"])
     assert loaded == [], f"importing replay and the axis layer loaded {', '.join(loaded)}"
     assert {"geometry_msgs", "geometry_msgs.msg", "builtin_interfaces.msg"} <= set(seen), seen
+
+
+#: the offline simulator's modules (ballscrew-sim's runs and their outputs)
+OFFLINE_SIMULATOR = ("ballscrew_ros.simulate", "ballscrew_ros.sim_outputs")
+
+
+@pytest.mark.parametrize("path", sorted((PACKAGE / "ros").glob("*.py")),
+                         ids=lambda p: p.relative_to(PACKAGE).as_posix())
+def test_the_node_adapters_import_no_offline_simulator(path: Path):
+    """A model fact the node reports (the preload's two forms in /diagnostics) comes from the
+    model layer, which the offline simulator reads as well, not from the simulator."""
+    found = sorted(n for n in imported_modules(path)
+                   if any(n == m or n.startswith(m + ".") for m in OFFLINE_SIMULATOR))
+    assert found == [], (f"{path.relative_to(ROOT)} imports {found}: take the model's facts "
+                         "from ballscrew_ros/model/")
+
+
+def test_the_simulator_check_sees_an_import_of_it():
+    assert "ballscrew_ros.simulate.static_summary" in imported_modules(PACKAGE / "cli" / "sim.py")

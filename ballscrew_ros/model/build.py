@@ -54,6 +54,13 @@ class Model:
     drive: DriveConstants | None  # the drive DOFs' constants (drive.model = servo), else None
 
     @property
+    def preload_form(self) -> str:
+        """The form the preload was given in (the other follows from it, §4): ``interference``
+        (δ0) or ``axial_preload`` (F_p)."""
+        return ("interference" if self.params.preload.interference is not None
+                else "axial_preload")
+
+    @property
     def n_dof(self) -> int:
         """Length of q: N_DOF, plus the two drive DOFs in servo mode."""
         return N_DOF if self.drive is None else N_DOF + len(DRIVE_DOF_NAMES)
@@ -120,13 +127,21 @@ def check_preload_capacity(model: Model) -> None:
     if model.q0 < model.max_ball_load:
         return
     params = model.params
-    form = "interference" if params.preload.interference is not None else "axial_preload"
     raise ParameterError(
-        f"preload.{form}: the preload F_p = {model.preload_force:.4g} N puts Q0 = "
+        f"preload.{model.preload_form}: the preload F_p = {model.preload_force:.4g} N puts Q0 = "
         f"{model.q0:.4g} N on each of the geometry.balls_per_section = "
         f"{params.geometry.balls_per_section} balls, at or beyond the {model.max_ball_load:.4g} N "
         f"where the Hertz contact pressure reaches the static load rating's "
         f"{STATIC_RATING_PRESSURE / 1e9:g} GPa; lower the preload or give more balls")
+
+
+def preload_summary(model: Model) -> dict[str, str | float]:
+    """Both forms of the preload (the given one and the one that follows from it and the scaled
+    Hertz constant): F_p [N], δ0 [µm]; what `ballscrew-sim static` prints and /diagnostics
+    carries."""
+    return {"given": model.preload_form, "axial_preload_n": model.preload_force,
+            "interference_um": model.delta0 * 1e6,
+            "stiffness_scale": model.params.contact.stiffness_scale}
 
 
 def with_contact(model: Model, params: ModelParams) -> Model:

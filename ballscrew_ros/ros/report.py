@@ -8,9 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ballscrew_ros.model.build import Model
+from ballscrew_ros.model.build import Model, preload_summary
 from ballscrew_ros.session import Samples
-from ballscrew_ros.simulate import preload_summary
 
 OK, WARN, ERROR = 0, 1, 2
 #: bits of Samples.limited (servo.py via session.py)
