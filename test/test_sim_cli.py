@@ -138,6 +138,7 @@ def test_library_writes_the_folder_and_never_overwrites(tmp_path):
         simulate_to_folder(scenario, out)
 
 
+@pytest.mark.slow   # two simulator processes (~4 s)
 def test_excite_freq_is_in_hz(tmp_path):
     """Issue 22 item 10: --excite-freq 200 is f = 200 Hz (as excitation.frequency and FREQ=),
     so the worktable's z response peaks at 200 Hz, not at 200 rad/s = 31.8 Hz."""

@@ -45,6 +45,7 @@ def lines():
                                       feed_from_rpm(RPM, params.geometry.lead))
 
 
+@pytest.mark.slow   # a compare run end to end (~3 s each)
 def test_a_screw_point_line_is_found_where_predicted(lines, tmp_path):
     """Impacts at the screw-point passage rate, the feed given in mm/min: the block lists every
     line with its label; the screw-point line's envelope match is within 0.5 %; the passage
@@ -75,6 +76,7 @@ def test_a_screw_point_line_is_found_where_predicted(lines, tmp_path):
     assert any(line.startswith("predicted lines (model):") for line in summary_lines(m))
 
 
+@pytest.mark.slow   # a compare run end to end (~3 s each)
 def test_rpm_alone_gives_the_lines_but_no_passage_match(lines, tmp_path):
     """--rpm without a feed: the characteristic lines at that speed; the passage prediction and
     match stay off, as they were without a feed."""
@@ -88,6 +90,7 @@ def test_rpm_alone_gives_the_lines_but_no_passage_match(lines, tmp_path):
     assert abs(nut["envelope"]["measured"]["error_percent"]) < 1.0
 
 
+@pytest.mark.slow   # a compare run end to end (~3 s each)
 def test_a_bearing_gets_no_screw_lines(tmp_path):
     log = impact_log(tmp_path / "log.csv", 118.875, seconds=0.25)
     m = run_compare(CompareInputs(
