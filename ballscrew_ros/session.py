@@ -160,7 +160,7 @@ class AxisCommand:
             raise CommandError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
         if self.mode not in (VELOCITY, POSITION, TRAJECTORY, TORQUE, STREAM):
             raise CommandError(f"command mode = {self.mode!r} is not one of {VELOCITY}, "
-                             f"{POSITION}, {TRAJECTORY}, {TORQUE}, {STREAM}")
+                                 f"{POSITION}, {TRAJECTORY}, {TORQUE}, {STREAM}")
 
 
 #: the command before the initial one is set (so the first set_command sees a change)
@@ -369,23 +369,23 @@ class Session:
         self.check_load(command.force)
         if command.mode == POSITION and not lim.travel_min <= command.position <= lim.travel_max:
             raise CommandError(f"target position {command.position:.9g} m is outside the soft "
-                             f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
+                                 f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
         if command.mode == TRAJECTORY and (
                 self.command.mode != TRAJECTORY or command.trajectory != self.command.trajectory
                 or command.trajectory_start != self.command.trajectory_start):
             check_points(command.trajectory, lim)
             if abs(command.trajectory_start - self.state.t) > 1e-12:
                 raise CommandError(f"trajectory_start = {command.trajectory_start:.9f} s: a new "
-                                 f"trajectory starts now ({self.state.t:.9f} s)")
+                                     f"trajectory starts now ({self.state.t:.9f} s)")
             self._trajectory = Trajectory(command.trajectory, self.state.t,
                                           (self._trajectory_start(), self.state.feed_velocity,
                                            self.held_acceleration))
         if command.mode in (TORQUE, STREAM) and self.cascade is None:
             raise CommandError(f"{command.mode} commands need drive.model = servo (the kinematic "
-                             "axis has no motor)")
+                                 "axis has no motor)")
         if command.mode == STREAM and not lim.travel_min <= command.position <= lim.travel_max:
             raise CommandError(f"stream set-point {command.position:.9g} m is outside the soft "
-                             f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
+                                 f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
         if command.mode != VELOCITY and self.command.mode == VELOCITY:
             self.profile.acceleration = self.held_acceleration
         if self.cascade is not None and command.mode != self.command.mode:

@@ -58,15 +58,16 @@ def check_points(points: tuple[TrajectoryPoint, ...], limits: ServoLimits) -> No
                  "limits.max_acceleration", "m/s^2")):
             if value is not None and abs(value) > limit:
                 raise CommandError(f"points[{k}].{name} = {value:g} {unit} exceeds {key} = "
-                                 f"{limit:g} {unit}")
+                                     f"{limit:g} {unit}")
         if not limits.travel_min <= p.position <= limits.travel_max:
             raise CommandError(f"points[{k}].positions = {p.position:.9g} m is outside the soft "
-                             f"travel limits [{limits.travel_min:.6f}, {limits.travel_max:.6f}] m")
+                               f"travel limits [{limits.travel_min:.6f}, "
+                               f"{limits.travel_max:.6f}] m")
     for name in ("velocity", "acceleration"):
         given = [getattr(p, name) is not None for p in points]
         if any(given) and not all(given):
             raise CommandError(f"{name} given on some points only (points[{given.index(False)}] "
-                             "has none): give it on every point or on none")
+                                 "has none): give it on every point or on none")
 
 
 @dataclass(frozen=True)
