@@ -66,8 +66,13 @@
         # `-p model.drive.model:=kinematic` runs the node that way.
         model: servo
       integrator:
-        # Newmark step: 1e-5 s instead of the paper's 1e-6 s (config/ballscrew.yaml). The live
-        # axis must keep up with the wall clock: 1e-5 s is 100 steps per 1 ms output period, a
-        # tenth of the work of 1e-6 s, and the average-acceleration Newmark scheme stays stable at
-        # any step. Use 1e-6 s offline (ballscrew-sim) when the paper's accuracy matters.
-        dt: 1.0e-5
+        # Newmark step: 5e-5 s instead of the paper's 1e-6 s (config/ballscrew.yaml), with the
+        # Newton factor kept 20 steps (modified Newton, residual checked every step). The live
+        # axis must keep up with the wall clock: 20 steps per 1 ms output period, 5 per 250 µs
+        # drive cycle; the average-acceleration scheme is stable at any step. Against 1e-5 s
+        # with the exact tangent, on a 6 m/min move (test/axis/test_node_step.py): following
+        # error within 0.1 µm, motor torque within 3 % of its RMS, the table's acceleration
+        # power below 450 Hz within 2 %. Use 1e-6 s offline (ballscrew-sim) when the paper's
+        # accuracy matters.
+        dt: 5.0e-5
+        tangent_refresh: 20

@@ -157,7 +157,7 @@ def test_the_shipped_node_yaml_and_the_node_descriptions_agree():
     ("    pose_rate: 100 ", "    # pose_rate: 100 ", "pose_rate"),        # missing
     ("    speed_factor:", "    frame_id: base\n    speed_factor:", "frame_id"),  # namespaced
     ("    speed_factor:", "    speed_limit: 1.0\n    speed_factor:", "speed_limit"),  # unknown
-    ("        dt: 1.0e-5", "        dtt: 1.0e-5", "model.integrator.dtt"),  # not in the model
+    ("        dt: 5.0e-5", "        dtt: 1.0e-5", "model.integrator.dtt"),  # not in the model
 ])
 def test_a_tampered_node_yaml_disagrees_and_is_refused(tmp_path, old, new, name):
     text = REPO_NODE_CONFIG.read_text()
@@ -174,7 +174,7 @@ def test_a_tampered_node_yaml_disagrees_and_is_refused(tmp_path, old, new, name)
 
 def test_a_model_value_in_the_node_yaml_is_checked_by_the_model_schema(tmp_path):
     tampered = tmp_path / "feed_axis.yaml"
-    tampered.write_text(REPO_NODE_CONFIG.read_text().replace("dt: 1.0e-5", "dt: -1.0"))
+    tampered.write_text(REPO_NODE_CONFIG.read_text().replace("dt: 5.0e-5", "dt: -1.0"))
     with pytest.raises(ParameterError, match=r"model\.integrator\.dt = -1 s is out of range"):
         read_node_defaults(tampered)
 

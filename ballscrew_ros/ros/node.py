@@ -107,6 +107,10 @@ MAX_TAKEN = 4
 #: output periods between two looks at which inputs have a publisher: a new publisher's first
 #: commands wait up to this many periods (after its discovery took longer)
 SWEEP_EVERY = 10
+#: the outputs published only while they have a subscriber (every output period's topics; not
+#: /diagnostics nor /clock, which commanders on sim time need before they subscribe to anything)
+LAZY_ROLES = frozenset(("accel", "imu", "deflection", "pose", "joint_states", "contact",
+                        "following_error", "servo_state"))
 #: subscription depth of the command topics: 0.5 s of a 2 kHz stream while the simulation stalls
 COMMAND_DEPTH = 1000
 #: request queue of each service: a burst of parallel calls is answered, not dropped
@@ -275,6 +279,7 @@ class FeedAxisNode(Node):
         self._sweep = SWEEP_EVERY - 1
         self._published: list[tuple[str, Any]] = []   # the inputs with a publisher then
         self._draining: list[tuple[str, Any]] = []    # publisher gone, messages maybe left
+        self._listened: set[str] = set()   # the output roles with a subscription then
 
         qos = QoSOverridingOptions.with_default_policies()
         outputs = {"pose": (PoseStamped, "worktable/pose"),
@@ -651,6 +656,11 @@ class FeedAxisNode(Node):
             gone = [i for i in self._published if i not in published]
             self._draining = [i for i in self._draining + gone if i not in published]
             self._published = published
+            # and which outputs have a subscriber: the others are not published (a lazy
+            # publisher: the 1 kHz topics nobody listens to cost ~0.1 core; all are volatile,
+            # so a subscriber that joins misses only what it would have missed in discovery)
+            self._listened = {role for role, pub in self.publishers_by_role.items()
+                              if role in LAZY_ROLES and pub.get_subscription_count()}
         got: list[tuple[int, str, Any]] = []
         for kind, sub in self._published + self._draining:
             taken = rclpy_private.take(sub, MAX_TAKEN)
@@ -721,15 +731,19 @@ class FeedAxisNode(Node):
             print(f"[{self.get_fully_qualified_name()}] {text}", flush=True)
 
     def _emit(self, role: str, msg: Any, t_ns: int) -> None:
-        """Publish one output (a message, or its CDR bytes packed by ros/cdr.py) and give the
-        same bytes to the bag and the live view: serialized once (the one publishing path)."""
+        """Publish one output (a message, or its CDR bytes packed by ros/cdr.py; a LAZY_ROLES
+        one only while it has a subscriber) and give the same bytes to the bag and the live
+        view, which take every one: serialized once (the one publishing path)."""
         pub = self.publishers_by_role[role]
         rec, live = self.recorder, self.live
+        listened = role in self._listened or role not in LAZY_ROLES
         if rec is None and live is None:
-            self._publish_one(pub, msg)
+            if listened:
+                self._publish_one(pub, msg)
             return
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
-        self._publish_one(pub, data)
+        if listened:
+            self._publish_one(pub, data)
         if rec is not None:
             rec.write(pub.topic_name, data, t_ns, t_ns)
         if live is not None:
