@@ -104,9 +104,11 @@ MAX_PENDING = 10000
 #: period is bounded under a flood of valid commands, whose surplus waits in the subscription
 #: queue and, once that is full, is lost there (and counted, by sequence numbers)
 MAX_TAKEN = 4
-#: output periods between two looks at which inputs have a publisher: a new publisher's first
-#: commands wait up to this many periods (after its discovery took longer)
-SWEEP_EVERY = 10
+#: wall-clock time between two looks at which inputs have a publisher and which outputs a
+#: subscriber [s]: a new publisher's first commands, a new subscriber's first outputs wait up to
+#: this long (after its discovery took longer); ten output periods at 1 kHz, and at most one
+#: look per period of a model slower than that
+SWEEP_PERIOD = 0.01
 #: the outputs published only while they have a subscriber (every output period's topics; not
 #: /diagnostics nor /clock, which commanders on sim time need before they subscribe to anything)
 LAZY_ROLES = frozenset(("accel", "imu", "deflection", "pose", "joint_states", "contact",
@@ -275,8 +277,8 @@ class FeedAxisNode(Node):
         self._rejections: dict[str, int] = {}   # each reason (the first few) → count, likewise
         self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag", "publish")}
         self._said_once: set[str] = set()
-        #: output periods since the publishers were counted (mod SWEEP_EVERY; the first period does)
-        self._sweep = SWEEP_EVERY - 1
+        #: monotonic times of the next look at the inputs' publishers, the outputs' subscribers
+        self._next_sweep = self._next_listen = 0.0
         self._published: list[tuple[str, Any]] = []   # the inputs with a publisher then
         self._draining: list[tuple[str, Any]] = []    # publisher gone, messages maybe left
         self._listened: set[str] = set()   # the output roles with a subscription then
@@ -646,9 +648,10 @@ class FeedAxisNode(Node):
     def _take_commands(self) -> list[Received]:
         """The commands that arrived since the last period (at most MAX_TAKEN of each input: the
         rest wait for the next ones), in the order they arrived on any of the inputs."""
-        self._sweep = (self._sweep + 1) % SWEEP_EVERY
-        if not self._sweep:
-            # every SWEEP_EVERY periods: which inputs have a publisher now (even a count costs
+        wall = time.monotonic()
+        if wall >= self._next_sweep:
+            self._next_sweep = wall + SWEEP_PERIOD
+            # every SWEEP_PERIOD: which inputs have a publisher now (even a count costs
             # ~4 µs: five a period were 2 % of a core); only those are taken from, and those
             # whose publisher went away until what it left is taken (a take comes back short)
             published = [(kind, sub) for kind, sub in self.command_subscriptions
@@ -656,11 +659,6 @@ class FeedAxisNode(Node):
             gone = [i for i in self._published if i not in published]
             self._draining = [i for i in self._draining + gone if i not in published]
             self._published = published
-            # and which outputs have a subscriber: the others are not published (a lazy
-            # publisher: the 1 kHz topics nobody listens to cost ~0.1 core; all are volatile,
-            # so a subscriber that joins misses only what it would have missed in discovery)
-            self._listened = {role for role, pub in self.publishers_by_role.items()
-                              if role in LAZY_ROLES and pub.get_subscription_count()}
         got: list[tuple[int, str, Any]] = []
         for kind, sub in self._published + self._draining:
             taken = rclpy_private.take(sub, MAX_TAKEN)
@@ -766,6 +764,14 @@ class FeedAxisNode(Node):
                     "model goes on (see publish_failures in /diagnostics)")
 
     def _publish(self, s: Samples, model_ns: int, with_pose: bool) -> None:
+        wall = time.monotonic()
+        if wall >= self._next_listen:   # looked at as they are published (a slow model's
+            self._next_listen = wall + SWEEP_PERIOD   # period sees who joined during it)
+            # which outputs have a subscriber: the others are not published (a lazy
+            # publisher: the 1 kHz topics nobody listens to cost ~0.1 core; all are volatile,
+            # so a subscriber that joins misses only what it would have missed in discovery)
+            self._listened = {role for role, pub in self.publishers_by_role.items()
+                              if role in LAZY_ROLES and pub.get_subscription_count()}
         t_ns = self.stamp_ns(model_ns)
         out = cdr.output_cdr(s, 0, t_ns, self.frames, self.driver.settings.gravity, with_pose,
                              "clock" in self.publishers_by_role)
