@@ -28,6 +28,8 @@ from ballscrew_ros.ros.rclpy_private import RCLError
 class Refusing:
     def __init__(self, pub):
         self.pub, self.topic_name, self.calls = pub, pub.topic_name, 0
+    def get_subscription_count(self):
+        return 1   # a subscriber (one that does not keep up): the node publishes to it
     def publish(self, data):
         self.calls += 1
         if self.calls % 3 == 0:
