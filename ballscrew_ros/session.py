@@ -509,10 +509,11 @@ class Session:
         nearer_max = lim.travel_max - self.joint_position < self.joint_position - lim.travel_min
         return (command.torque > 0.0) == nearer_max
 
+    @functools.cached_property
     def _feedback(self) -> tuple[float, float, float, float]:
         """The position loop's feedback as DriveCycles.feedback's coefficients: the motor
         encoder (p θ_m, semi-closed loop) or the linear scale on the worktable (the joint
-        position, full-closed loop), from the start position."""
+        position, full-closed loop), from the start position (fixed for the run: once)."""
         assert self.cascade is not None and self.model.drive is not None
         start = self.start_position * self.params.geometry.screw_length
         if self.cascade.settings.feedback == "linear_scale":
@@ -521,7 +522,7 @@ class Session:
 
     def _position_feedback(self) -> float:
         """The position loop's feedback now [m] (_feedback at the state)."""
-        f0, f1, f2, f3 = self._feedback()
+        f0, f1, f2, f3 = self._feedback
         s = self.state
         return f0 + f1 * s.travel + f2 * float(s.q[2]) + f3 * self.motor_angle
 
@@ -571,11 +572,16 @@ class Session:
             self.reference_position = self._position_feedback()
             self.reference_velocity = self.state.feed_velocity
 
+    @functools.cached_property
+    def _nut_reach(self) -> float:
+        """How far the nut's ends reach from its centre [m] (the geometry's: once)."""
+        return nut_half_length(self.params.geometry)
+
     def _check_on_screw(self) -> None:
         """Servo mode: OffTheScrewError once an end of the nut is past an end of the screw
         (a load the drive could not hold or stop; the kinematic nut stays in its travel)."""
         g = self.params.geometry
-        reach = nut_half_length(g)
+        reach = self._nut_reach
         z = self.nut_position
         if not reach < z < g.screw_length - reach:
             raise OffTheScrewError(
@@ -611,7 +617,7 @@ class Session:
             self.state, drive = self.backend.advance_drive(
                 self.matrices, self.state, load, DriveCycles(
                     self.cycles_per_output, self.steps_per_cycle, x0, v0, accel,
-                    loop_mode, self.command.torque, self._feedback(),
+                    loop_mode, self.command.torque, self._feedback,
                     cascade.coefficients, cascade.loop), dt)
             period = self.output_period
             self.reference_position = x0 + v0 * period + 0.5 * accel * period * period

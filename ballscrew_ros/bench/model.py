@@ -11,7 +11,7 @@ or ``python -m ballscrew_ros.bench.model``; a table, then one JSON line.
 
 The JSON line: ``us_per_step`` (dt = 1e-6; ``_dt_1e-5`` and ``_wall_`` variants), ``rtf_dt_*``,
 ``newton_iters_mean``; ``us_per_step_{kernel,session}_{kinematic,servo}`` and
-``servo_over_kinematic_{kernel,session}`` (drive.model, dt = 1e-5);
+``servo_over_kinematic_{kernel,session}`` (drive.model, the node's dt and Newton factor);
 ``us_per_step_kept_factor`` and its error against exact Newton
 (``kept_factor_*``); ``us_per_step_numpy``, ``speedup_vs_numpy`` and ``numpy_max_rel`` (the
 fast path's agreement, relative to each DOF's range); ``solve_ivp_{radau,lsoda}_*`` (CPU s,
@@ -41,6 +41,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ballscrew_ros.entry import prepare_process
+from ballscrew_ros.node_settings import node_model_overrides
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend, StepBackend
@@ -75,10 +76,12 @@ QUICK = BenchConfig(duration=0.01, reference_steps=100, ivp_duration=0.005, memo
                     memory_dt=1e-5)
 
 
-def scenario(dt: float, drive: str = "kinematic") -> tuple[Session, BlockLoad]:
+def scenario(dt: float, drive: str = "kinematic", tangent_refresh: int = 0
+             ) -> tuple[Session, BlockLoad]:
     """The benchmark's session (static equilibrium at t = 0) and its load; ``drive``: the
     drive.model (servo: the motor's cascade follows the same feed command)."""
-    params = load_params(overrides={"integrator.dt": dt, "drive.model": drive})
+    params = load_params(overrides={"integrator.dt": dt, "drive.model": drive,
+                                    "integrator.tangent_refresh": tangent_refresh})
     command = AxisCommand(feed_velocity=FEED_VELOCITY, force=(0.0, 0.0, FORCE_Z),
                           amplitude=(0.0, 0.0, AMPLITUDE_Z), omega=OMEGA)
     session = Session(params, position=POSITION, backend="fast", command=command,
@@ -312,15 +315,17 @@ def process_figures(config: BenchConfig) -> dict[str, float]:
 
 
 def drive_figures(config: BenchConfig, log: Callable[[str], None]) -> dict[str, float]:
-    """Step cost of the two drive models at dt = 1e-5 (the node's): the kernel alone (blocks of
-    BLOCK_STEPS, 10 DOFs against 8) and a whole Session period by period (1 kHz output; servo
-    mode adds the cascade at servo.cycle and one kernel call per cycle); the target of issue 20
-    is servo ≤ 1.3 × kinematic."""
-    dt = 1e-5
+    """Step cost of the two drive models at the node's Newmark step and Newton factor
+    (config/feed_axis.yaml model.integrator): the kernel alone (blocks of BLOCK_STEPS, 10 DOFs
+    against 8) and a whole Session period by period (1 kHz output; servo mode adds the cascade
+    at servo.cycle, the cycles of a period in one compiled call); the target of issue 20 is
+    servo ≤ 1.3 × kinematic."""
+    node = node_model_overrides()
+    dt, refresh = node["integrator.dt"], node.get("integrator.tangent_refresh", 0)
     out: dict[str, float] = {}
     n_steps = int(round(config.duration / dt))
     for drive in ("kinematic", "servo"):
-        session, load = scenario(dt, drive)
+        session, load = scenario(dt, drive, refresh)
         if drive == "servo":      # the motor holds the constant load: the axis stays put
             load = dataclasses.replace(load, motor_torque=-session.model.drive.lead_per_rad
                                        * FORCE_Z)
@@ -330,8 +335,9 @@ def drive_figures(config: BenchConfig, log: Callable[[str], None]) -> dict[str, 
         session.advance(1)                                # compiled and warm
         cpu, _ = _best_time(lambda s=session, n=periods: s.advance(n), repeats=3)
         out[f"us_per_step_session_{drive}"] = cpu / (periods * session.steps_per_output) * 1e6
-        log(f"drive.model = {drive}, dt_1e-5: kernel {out[f'us_per_step_kernel_{drive}']:.3f} "
-            f"µs/step, session {out[f'us_per_step_session_{drive}']:.3f} µs/step")
+        log(f"drive.model = {drive}, the node's dt {dt:g} s: kernel "
+            f"{out[f'us_per_step_kernel_{drive}']:.3f} µs/step, session "
+            f"{out[f'us_per_step_session_{drive}']:.3f} µs/step")
     for part in ("kernel", "session"):
         out[f"servo_over_kinematic_{part}"] = (out[f"us_per_step_{part}_servo"]
                                                / out[f"us_per_step_{part}_kinematic"])
