@@ -1,5 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The feed_axis node in a real process, driven and observed over ROS (domain offsets 60–70).
+"""The feed_axis node in a real process, driven and observed over ROS (domain offsets 60–70):
+what only a process shows (a params file read at start, parameters over the service, /clock,
+the reset service, DDS delivery of commands and their rejection counted in /diagnostics). The
+axis' behaviour under each command (velocity, force, timeout, travel and acceleration limits,
+the rejection reasons) is tested in-process on the model's clock: test/axis/test_driver_*.py.
 
 The node runs with speed_factor 0 (as fast as possible) and a coarse Newmark step
 (model.integrator.dt = 1e-4 s) so each test covers a few hundred ms of model time quickly; all
@@ -12,7 +16,6 @@ import math
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
 from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
@@ -27,9 +30,6 @@ from std_srvs.srv import Trigger
 from ballscrew_ros.analysis.calibrate import write_params
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.params import load_params
-from ballscrew_ros.session import AxisCommand, Session, default_limits
-
-TEST_PARAMS = load_params(overrides={"integrator.dt": 1e-4})
 
 
 @pytest.fixture
@@ -49,18 +49,14 @@ def axis(tmp_path):
         assert proc.stop() == 0, proc.log()
 
 
-def twist(v: float, frame: str = "", stamp: Time | None = None) -> TwistStamped:
+def twist(v: float) -> TwistStamped:
     m = TwistStamped()
-    m.header.frame_id = frame
-    if stamp is not None:
-        m.header.stamp = stamp
     m.twist.linear.z = v
     return m
 
 
-def wrench(fz: float, frame: str = "") -> WrenchStamped:
+def wrench(fz: float) -> WrenchStamped:
     m = WrenchStamped()
-    m.header.frame_id = frame
     m.wrench.force.z = fz
     return m
 
@@ -92,49 +88,6 @@ def start_axis(axis, domain_id: int, *params: str):
     return proc, probe
 
 
-def test_velocity_command_integrates_to_position(axis):
-    """After the ramp, the table advances v·Δt: the dynamic displacement z_w changes by less than
-    5 µm over 0.1 s (the inertial load of the ramp is ~1 µm), so |Δz − vΔt| < 5 µm."""
-    # the kinematic axis: v·Δt exactly (the servo drive follows a ramp with its velocity loop's
-    # settling, test/model/test_drive.py)
-    proc, probe = start_axis(axis, domain(60), "command_timeout:=0.0",
-                             "model.drive.model:=kinematic")
-    v = 0.05
-    probe.publisher(TwistStamped, "cmd_vel").publish(twist(v))
-    probe.wait_for(lambda: joints(probe)[2].max() >= 0.999 * v, "the commanded speed", axis=proc)
-    t_reached = joints(probe)[0][np.argmax(joints(probe)[2] >= 0.999 * v)]
-    until_model_time(probe, proc, "/joint_states", t_reached + 0.12)
-    t, z, _ = joints(probe)
-    i1 = np.searchsorted(t, t_reached + 0.01)
-    i2 = np.searchsorted(t, t_reached + 0.11)
-    assert abs((z[i2] - z[i1]) - v * (t[i2] - t[i1])) < 5e-6
-
-
-def test_force_moves_worktable_by_static_amount(axis):
-    """A held 5000 N axial force: 0.3 s after it is applied (the ζ = 0.05 ringing has decayed)
-    the table sits where the static model puts it, within 1 % + 20 nm."""
-    # the kinematic axis against its static model (the servo drive at rest under a velocity
-    # command holds the load with its velocity loop's integral: test/model/test_drive.py has
-    # the servo's standstill stiffness)
-    proc, probe = start_axis(axis, domain(61), "model.drive.model:=kinematic")
-    pub = probe.publisher(WrenchStamped, "cmd_force")
-    z_before = joints(probe)[1][-10:].mean()
-    effort_before = probe.got("/joint_states")[-1].effort[0]
-    pub.publish(wrench(5000.0))
-
-    def applied() -> list:
-        return [m for m in probe.got("/joint_states") if abs(m.effort[0] - effort_before) > 1000]
-    probe.wait_for(lambda: applied(), "the force in joint_states effort", axis=proc)
-    t_applied = stamp_s(applied()[0])
-    until_model_time(probe, proc, "/joint_states", t_applied + 0.3)
-    t, z, _ = joints(probe)
-    z_after = z[t >= t[-1] - 0.03].mean()
-    static = (Session(TEST_PARAMS, command=AxisCommand(force=(0, 0, 5000.0))).state.q[2]
-              - Session(TEST_PARAMS).state.q[2])
-    assert abs(static) > 1e-6
-    assert abs((z_after - z_before) - static) < 0.01 * abs(static) + 2e-8
-
-
 def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(axis, tmp_path):
     """A params.yaml as ballscrew-calibrate writes it (stiffness scale and interference) as the
     node's model_params_file: /diagnostics gives the preload in both forms, the force being the
@@ -152,92 +105,24 @@ def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(ax
     assert model.preload_force != pytest.approx(load_params().preload.axial_preload, rel=0.01)
 
 
-def test_command_timeout_ramps_to_zero_and_holds(axis):
-    proc, probe = start_axis(axis, domain(62), "command_timeout:=0.05")
-    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.02))
-    probe.wait_for(lambda: joints(probe)[2].max() >= 0.019, "motion", axis=proc)
-    t_moving = joints(probe)[0][np.argmax(joints(probe)[2] >= 0.019)]
-    # the servo's position loop settles the table on the stopped set-point with 1/Kv = 33 ms:
-    # 0.15 s after the stop it still crept 1.1 µm in 50 ms (seen), 0.35 s after, nm
-    until_model_time(probe, proc, "/joint_states", t_moving + 0.4)
-    t, z, vel = joints(probe)
-    moving = t[vel > 0.01]
-    assert moving[-1] - moving[0] < 0.05 + 0.01      # moved for at most the timeout
-    tail = t >= t[-1] - 0.05
-    assert np.abs(vel[tail]).max() < 1e-3             # and holds
-    assert np.ptp(z[tail]) < 1e-6
-    probe.wait_for(lambda: probe.got("/diagnostics") and "timeout" in diag_values(
-        probe.got("/diagnostics")[-1])["limited_now"], "timeout in /diagnostics", axis=proc)
-
-
-def test_soft_travel_limit_stops_the_axis(axis):
-    """0.2 m/s towards the far limit: the axis stops at travel_max (the servo's stopping
-    distance includes the period it decides for, so it does not overshoot)."""
-    travel_max = default_limits(TEST_PARAMS).travel_max
-    start = 0.93
-    # the kinematic axis, to the µm (the servo drive's table stops a few µm further on)
-    proc, probe = start_axis(axis, domain(63), "command_timeout:=0.0", f"start_position:={start}",
-                             "model.drive.model:=kinematic")
-    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.2))
-    probe.wait_for(lambda: joints(probe)[2].max() > 0.1, "motion", axis=proc)
-    t0 = last_time(probe, "/joint_states")
-    until_model_time(probe, proc, "/joint_states", t0 + 0.3)
-    _, z, vel = joints(probe)
-    assert travel_max - 2e-3 < z[-1] < travel_max + 1e-6   # + z_w (µm)
-    assert abs(vel[-1]) < 1e-3
-    probe.wait_for(lambda: probe.got("/diagnostics") and int(diag_values(
-        probe.got("/diagnostics")[-1])["limit_hits_travel"]) >= 1, "a travel limit hit",
-        axis=proc)
-
-
-def test_acceleration_limit(axis):
-    """0 → 0.1 m/s at limits.max_acceleration = 2 m/s²: every 5 ms slope of the table's velocity
-    stays within 10 % of the limit (dynamic velocity ~1 mm/s), and the ramp reaches it."""
-    # the kinematic axis (the servo drive's table overshoots the ramp's acceleration by ~17 %)
-    proc, probe = start_axis(axis, domain(64), "command_timeout:=0.0",
-                             "limits.max_acceleration:=2.0", "model.drive.model:=kinematic")
-    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.1))
-    probe.wait_for(lambda: joints(probe)[2].max() >= 0.0999, "the commanded speed", axis=proc)
-    t, _, vel = joints(probe)
-    # Pairs of joint states >= 5 ms apart in model time, not 5 messages apart: at speed_factor 0
-    # a busy probe may still miss messages, and a window over a gap spans the whole ramp.
-    i = np.arange(len(t))
-    j = np.searchsorted(t, t + 0.005 - 1e-9)
-    i, j = i[j < len(t)], j[j < len(t)]
-    slope = (vel[j] - vel[i]) / (t[j] - t[i])
-    assert slope.max() <= 2.0 * 1.1
-    inside = (vel[i] > 0.005) & (vel[j] < 0.095)   # both ends on the ramp, off its corners
-    assert inside.any(), f"no two joint states 5 ms apart on the ramp: {len(t)} received"
-    assert slope[inside].max() >= 2.0 * 0.9
-
-
-def test_bad_messages_rejected_and_counted(axis):
+def test_bad_messages_are_counted_in_diagnostics_and_logged(axis):
+    """Over DDS: a bad cmd_vel and a bad cmd_force are rejected, counted in /diagnostics with
+    the last reason and summarised in the log (throttled); a good command after them applies.
+    Each field's check, the reasons and the counts: test/axis/test_driver_guards.py."""
     proc, probe = start_axis(axis, domain(65), "command_timeout:=0.0")
-    probe.subscribe(Imu, "/worktable/imu")
-    vel = probe.publisher(TwistStamped, "cmd_vel")
-    force = probe.publisher(WrenchStamped, "cmd_force")
-    vel.publish(twist(math.nan))
-    vel.publish(twist(0.01, frame="map"))
-    vel.publish(twist(0.01, stamp=Time(sec=1)))      # far from now (command_max_age 1 s)
-    vel.publish(twist(5.0))                          # past limits.max_speed
-    force.publish(wrench(1e6))                       # past limits.max_force
-    bad_torque = wrench(0.0)
-    bad_torque.wrench.torque.x = math.inf
-    force.publish(bad_torque)
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(math.nan))
+    probe.publisher(WrenchStamped, "cmd_force").publish(wrench(1e6))    # past limits.max_force
 
     def rejected() -> int:
         got = probe.got("/diagnostics")
         return int(diag_values(got[-1])["rejected_messages"]) if got else 0
-    probe.wait_for(lambda: rejected() >= 6, "6 rejections in /diagnostics", axis=proc)
-    fields = ("twist.linear.z", "header.frame_id", "header.stamp", "wrench.force.z",
-              "wrench.torque.x")
-    last = diag_values(probe.got("/diagnostics")[-1])["last_rejection"]
-    assert any(f in last for f in fields), last
-    assert any(f"not applied: {f}" in proc.log() for f in fields)   # warnings are throttled
-    n_imu = len(probe.got("/worktable/imu"))
-    vel.publish(twist(0.01))                         # a good one after the bad ones applies
+    probe.wait_for(lambda: rejected() >= 2, "2 rejections in /diagnostics", axis=proc)
+    reasons = ("twist.linear.z = nan is not finite",
+               "wrench.force.z = 1e+06 N exceeds limits.max_force = 20000 N")
+    assert diag_values(probe.got("/diagnostics")[-1])["last_rejection"] in reasons
+    assert any(f"not applied: {r}" in proc.log() for r in reasons), proc.log()
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.01))   # a good one applies
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.0099, "the good command", axis=proc)
-    assert len(probe.got("/worktable/imu")) > n_imu
     assert np.all(np.isfinite(joints(probe)[1]))
 
 

@@ -3,7 +3,8 @@
 20 item 4; domain offset 50): a 10 mm positions-only move against a 3 N·m torque limit makes
 the velocity loop saturate; the topic's torque is the motor joint's effort, its current the
 torque / K_t, its following error worktable/following_error's; the bag is read back with
-rosbags (not the project's reader) and ballscrew-replay reproduces the topic exactly."""
+rosbags (not the project's reader) and ballscrew-replay reproduces the topic exactly. The
+saturation's physics and the report's WARN are tested in-process: test/axis/test_driver_servo.py."""
 
 from __future__ import annotations
 
@@ -17,7 +18,6 @@ from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import JointState
 
 from ballscrew_ros.axis.outputs import SERVO_STATE
-from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
 
@@ -65,18 +65,13 @@ def test_servo_state_topic_and_diagnostics(tmp_path):
     errors = dict(got["/worktable/following_error"])
     assert set(states) == set(joints) == set(errors)   # one of each per output period
     rows = np.array([states[t].data for t in sorted(states)])
-    torque, current, velocity_error, saturated, error = rows.T
+    torque, current, _, saturated, error = rows.T
     assert np.array_equal(torque, [joints[t].effort[1] for t in sorted(states)])
     np.testing.assert_allclose(current, torque / k_t, rtol=1e-12)
     assert np.array_equal(error, [errors[t].data for t in sorted(states)])
-    # the start of the move asks more than the limit: saturated, within it, the velocity
-    # loop's error large; settled afterwards
-    assert set(np.unique(saturated)) == {0.0, 1.0}
-    assert np.abs(torque).max() <= TORQUE_LIMIT + 1e-9
-    assert np.abs(torque).max() > 0.9 * TORQUE_LIMIT
-    # the proportional part alone then asks more than the limit: K_p |e_ω| > T_max
-    assert np.abs(velocity_error).max() > TORQUE_LIMIT / node_defaults()["servo.velocity_gain"]
-    assert abs(velocity_error[-1]) < 0.1 and saturated[-1] == 0.0
+    # the saturation itself (within the limit, the velocity loop's error, settled afterwards):
+    # test/axis/test_driver_servo.py, in-process; here it is seen on the topic
+    assert 0.0 in saturated and 1.0 in saturated
     # /diagnostics: the same quantities, units in the names, and the saturated periods so far
     for values in (live_diag, diag_values(got["/diagnostics"][-1][1])):
         assert float(values["motor_current_A"]) == pytest.approx(
