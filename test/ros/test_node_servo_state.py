@@ -78,15 +78,16 @@ def test_servo_state_topic_and_diagnostics(tmp_path):
             float(values["motor_torque_Nm"]) / k_t, rel=1e-6, abs=1e-9)
         assert {"velocity_error_rad_s", "torque_saturated", "following_error_m"} <= set(values)
         assert 0 < int(values["torque_saturated_periods"]) <= int(saturated.sum())
-    # the saturation is a WARN of the window it fell in, naming the share and T_max (which
-    # window that is, the wall clock decides: only that one says so, and each as a WARN)
+    # the saturation is said in the window it fell in, naming the share and T_max (which
+    # window that is, the wall clock decides). Its level is not checked here: a loaded machine
+    # puts the stamps over 1 s behind ROS time, an ERROR that outranks the WARN (seen); the
+    # WARN itself is tested in-process (test/axis/test_driver_servo.py)
     said = [m.status[0] for _, m in got["/diagnostics"]
             if "torque limit reached" in m.status[0].message]
     assert said, [m.status[0].message for _, m in got["/diagnostics"]]
     for status in said:
-        level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
-        assert level == 1 and f"of the last window: T_max = {TORQUE_LIMIT:g} N·m" in \
-            status.message, status.message
+        assert f"of the last window: T_max = {TORQUE_LIMIT:g} N·m" in status.message, \
+            status.message
     r = replay(bag, tmp_path / "replayed")
     assert r.periods > 500
     again = _read(tmp_path / "replayed")["/servo/state"]
