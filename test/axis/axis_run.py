@@ -118,6 +118,7 @@ class AxisRun:
         self._parts: list[Samples] = []
         self.last: Samples | None = None   # the last period's row
         self._handed = False   # the next boundary's hand-over is done (send)
+        self.stamps_ns: list[int] = []   # each period's stamp [ns of model time]
         self.new_limits: list[tuple[float, str]] = []   # (model time, limit newly hit)
 
     @property
@@ -163,7 +164,8 @@ class AxisRun:
         if not self._handed:
             self.driver.handover(Handover())
         self._handed = False
-        out, _ = self.driver.advance()
+        out, t_ns = self.driver.advance()
+        self.stamps_ns.append(t_ns)
         row = Samples.concat([out])
         self._parts.append(row)
         self.last = row

@@ -177,7 +177,8 @@ def test_speed_factor_zero_publishes_clock(axis):
     gaps = np.diff(ns)
     assert gaps.min() > 0
     assert np.all(ns % 1_000_000 == 0)               # on the 1 ms output grid
-    assert np.mean(gaps == 1_000_000) > 0.9          # one per output period (drops aside)
+    # one per output period is tested in-process (test/axis/test_driver_outputs.py): how many
+    # of them a probe gets from a node running as fast as it can depends on the machine's load
     imu = {m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
            for m in probe.got("/worktable/imu")}
     assert len(imu & set(ns.tolist())) > 0.5 * len(ns)
