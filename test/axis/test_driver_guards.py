@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The axis' guards through the driver in-process, on the model's clock (axis_run.py): the
-command timeout, the soft travel limit, a held force, and the rejection of bad commands with
-their reasons and counts in what /diagnostics is made from, as test/ros/test_node_axis.py
-checked them on a node in a subprocess over DDS; the same criteria or tighter, with no
-scheduler between a command and the boundary that takes it."""
+"""The axis' guards and run-time settings through the driver in-process, on the model's clock
+(axis_run.py): the command timeout, the soft travel limit, a held force, the rejection of bad
+commands with their reasons and counts in what /diagnostics is made from, and an excitation
+set at run time, as test/ros/test_node_axis.py checked them on a node in a subprocess over
+DDS; the same criteria or tighter, with no scheduler between a command and the boundary that
+takes it."""
 
 from __future__ import annotations
 
@@ -128,3 +129,24 @@ def test_an_infinite_velocity_is_refused(v):
     run = AxisRun(command_timeout=0.0)
     (r,) = run.send((CMD_VEL, twist(v)))
     assert r.reason == f"twist.linear.z = {v!r} is not finite"
+
+
+def test_an_excitation_set_at_run_time_shakes_the_table_at_its_frequency():
+    """excitation.amplitude := [0, 0, 30] N at excitation.frequency := 200 Hz, handed over as
+    the node hands over a parameter change: the table at rest before, then its acceleration
+    at 200 Hz (a least-squares sine fit leaves < 1 % of it), at an amplitude of the order of
+    30 N on the 58 kg table (0.52 m/s² rigid; seen 0.18 m/s² through the servo's stiffness)."""
+    run = AxisRun(command_timeout=0.0)
+    run.run(0.2)
+    assert np.abs(run.accel()).max() < 1e-9
+    settings = run.settings(excitation__amplitude=[0.0, 0.0, 30.0], excitation__frequency=200.0)
+    assert not run.send(settings=settings)
+    assert run.driver.settings == settings
+    run.run(0.5)
+    t, a = run.samples.t, run.accel()
+    late = t > t[-1] - 0.2                        # the start's transient decayed
+    x = a[late] - a[late].mean()
+    basis = np.c_[np.sin(2 * np.pi * 200.0 * t[late]), np.cos(2 * np.pi * 200.0 * t[late])]
+    coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
+    assert np.std(x - basis @ coef) < 0.01 * np.std(x)
+    assert 0.1 < np.hypot(*coef) < 30.0 / run.params.geometry.table_mass
