@@ -25,7 +25,7 @@ from ballscrew_ros.bag.types import typestore
 from ballscrew_ros.node_settings import MODEL_PREFIX, node_defaults, node_model_overrides
 from ballscrew_ros.params import load_params
 from ballscrew_ros.ros.report import AxisReport
-from ballscrew_ros.session import Samples
+from ballscrew_ros.session import Samples, Session
 
 #: the node tests' model (test/node_harness.py FAST_MODEL): a coarse Newmark step and a drive
 #: cycle that is a whole number of those steps
@@ -122,7 +122,7 @@ class AxisRun:
         self.new_limits: list[tuple[float, str]] = []   # (model time, limit newly hit)
 
     @property
-    def session(self) -> Any:
+    def session(self) -> Session:
         return self.driver.session
 
     @property

@@ -55,6 +55,31 @@ def test_a_fresh_command_within_the_timeout_keeps_the_axis_moving():
     assert not run.new_limits
 
 
+def test_an_idle_axis_with_a_timeout_is_not_limited():
+    """An axis that was never sent a cmd_vel is at rest, not timed out: nothing limited, no
+    limit hit, the report OK (test/ros/test_node_ros_user.py saw this over DDS too)."""
+    run = AxisRun(command_timeout=0.05)
+    run.run(0.5)
+    level, message, values = run.status()
+    assert (level, message) == (0, "running")
+    assert values["limited_now"] == "none" and not run.new_limits
+    assert np.abs(run.joints()[2]).max() < 1e-9
+
+
+def test_a_reset_brings_the_moving_axis_back_to_its_start_and_time_goes_on():
+    run = AxisRun(command_timeout=0.0)
+    run.run(0.001)
+    z_start = run.joints()[1][0]
+    assert not run.send((CMD_VEL, twist(0.05)))
+    run.run(0.1)
+    assert run.joints()[1][-1] > z_start + 1e-3
+    run.send(reset=True)
+    run.run(0.02)
+    _, z, vel, _ = run.joints()
+    assert abs(z[-1] - z_start) < 1e-7 and abs(vel[-1]) < 1e-6
+    assert np.all(np.diff(run.stamps_ns) == 1_000_000)   # model time goes on across it
+
+
 def test_soft_travel_limit_stops_the_axis():
     """0.2 m/s towards the far limit: the kinematic axis stops at travel_max (the servo's
     stopping distance includes the period it decides for, so it does not overshoot), and the
