@@ -33,17 +33,23 @@ couples balls); :func:`supports` says so, and ``make_backend(model, "auto")`` ta
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numba import njit
 
+from ballscrew_ros.axis import cascade
 from ballscrew_ros.axis.cascade import cascade_cycle
 from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.dynamics import AxisMatrices
 from ballscrew_ros.solvers.errors import ConvergenceError
+from ballscrew_ros.solvers.kernel_cache import drop_stale
 from ballscrew_ros.solvers.newmark import BlockLoad, DriveCycles, DrivePeriod, IntegratorState
 from ballscrew_ros.solvers.step import ContactSummary
+
+# every source these kernels compile: an edit of any of them recompiles them all
+drop_stale([Path(__file__), Path(cascade.__file__)])
 
 #: reassociation lets the ball sums vectorise; NaN and infinity keep their IEEE meaning
 _FASTMATH = {"reassoc", "contract", "nsz", "arcp"}
