@@ -23,6 +23,7 @@ import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
 import ballscrew_ros
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.session import AxisCommand, Samples, Session
 from ballscrew_ros.solvers.modal import linear_modes
@@ -129,11 +130,15 @@ RESULT_TYPES: dict[str, type[Result]] = {c.__name__: c for c in (SweepResult, Ti
 
 def task_key(task: Task, sources: str | None = None) -> str:
     """Hash of everything that determines the result: the task (not the label, not the backend:
-    the backends agree to 1e-9), the package version and ``sources`` (default: the digest of
-    this package's :data:`PHYSICS_SOURCES`)."""
+    the backends agree to 1e-9), the axis defaults its Session takes from the node's file (the
+    speed and acceleration limits, the cascade servo: config/feed_axis.yaml ``limits.*``,
+    ``servo.*``), the package version and ``sources`` (default: the digest of this package's
+    :data:`PHYSICS_SOURCES`)."""
     desc = {f.name: getattr(task, f.name) for f in dataclasses.fields(task)
             if f.name not in ("case", "backend")}
     desc["params"] = to_dict(task.params)
+    desc["axis_defaults"] = {name: value for name, value in node_defaults().items()
+                             if name.startswith(("limits.", "servo."))}
     desc.update(type=type(task).__name__, version=CACHE_VERSION,
                 package=ballscrew_ros.__version__,
                 sources=physics_digest() if sources is None else sources)

@@ -407,6 +407,18 @@ def test_physics_digest_follows_every_source_byte(tmp_path):
     assert task_key(task, source_digest(copy)) != task_key(task)
 
 
+def test_the_node_files_axis_defaults_are_in_the_key(monkeypatch):
+    """A study's Session takes its speed limits (and the cascade, in servo mode) from
+    config/feed_axis.yaml: a change there is a cache miss, a change elsewhere in it is not."""
+    from ballscrew_ros.node_settings import node_defaults
+    task = study_tasks(study_from_mapping(SHORT_HISTORY))[0]
+    key = task_key(task, "sources")
+    for name, value in (("limits.max_speed", 0.4), ("servo.kv", 20.0), ("pose_rate", 50)):
+        changed = {**node_defaults(), name: value}
+        monkeypatch.setattr("ballscrew_ros.study.tasks.node_defaults", lambda c=changed: c)
+        assert (task_key(task, "sources") != key) == (name != "pose_rate"), name
+
+
 def test_a_cache_entry_of_another_layout_is_a_miss(tmp_path):
     cache = ResultCache(tmp_path)
     np.savez(cache.path("old"), value=np.arange(3.0), amplitude=np.ones(3))   # a dict of old
