@@ -151,6 +151,38 @@ class Drive:
                                       doc="ω_ε of tanh(ω/ω_ε) in the friction torques")
 
 
+#: the largest ball-diameter deviation a ball of a ball screw has (a grade G100's lot spread is
+#: 2.5 µm): beyond ±50 µm a ball is no ball of the screw's size class [m]
+MAX_BALL_DEVIATION = 5e-5
+
+
+@dataclass(frozen=True)
+class Imperfections:
+    """What makes the screw imperfect (docs/model.md "Imperfections"); every default is off,
+    the perfect screw. Ball-diameter scatter: an explicit deviation per ball of a circuit, or
+    a grade's standard deviation with a seed. Preload loss: a rate per km of nut travel, or a
+    schedule (travel, fraction of the preload), from the travel the screw has done before the
+    run plus the run's own."""
+
+    ball_diameter_deviation: tuple[float, ...] | None = param(
+        lo=-MAX_BALL_DEVIATION, hi=MAX_BALL_DEVIATION, unit="m", sequence=True,
+        doc="Δd_i, one per ball of a circuit (each nut section's circuit has these balls)")
+    ball_diameter_sigma: float = param(lo=0.0, hi=MAX_BALL_DEVIATION / 3, unit="m",
+                                       doc="σ of Δd (a grade: G5 ≈ 1.3e-7); 0 = off")
+    seed: int = param(lo=0, hi=2 ** 31 - 1, doc="random seed of the σ draw")
+    balls_per_circuit: int = param(lo=0, hi=10000,
+                                   doc="balls of one circuit (loaded + return) for the σ draw; "
+                                       "0 = the model's ball slots per section")
+    preload_loss_per_km: float = param(lo=0.0, hi=100.0, unit="1/km",
+                                       doc="fraction of the preload lost per km of nut travel")
+    preload_schedule_km: tuple[float, ...] | None = param(
+        lo=0.0, hi=1e6, unit="km", sequence=True, doc="travel of the schedule's points")
+    preload_schedule_fraction: tuple[float, ...] | None = param(
+        lo=0.0, hi=1.0, sequence=True, doc="preload fraction at each schedule point")
+    initial_travel_km: float = param(lo=0.0, hi=1e6, unit="km",
+                                     doc="nut travel the screw has done before the run")
+
+
 @dataclass(frozen=True)
 class ModelParams:
     """The whole parameter tree of MODEL.md §1 (SI units; names say the unit where not SI)."""
@@ -164,6 +196,7 @@ class ModelParams:
     damping: Damping
     integrator: Integrator
     drive: Drive
+    imperfections: Imperfections
 
     def replace(self, overrides: Mapping[str, Any]) -> ModelParams:
         """A copy with ``{"group.key": value}`` overrides applied and validated."""
@@ -225,6 +258,7 @@ def _check_preload(p: Preload) -> None:
 def _check_consistency(p: ModelParams) -> None:
     """Relations between fields that single ranges cannot express."""
     _check_preload(p.preload)
+    _check_imperfections(p.imperfections)
     g = p.geometry
     if g.screw_groove_radius <= g.ball_radius or g.nut_groove_radius <= g.ball_radius:
         raise ParameterError(
@@ -237,6 +271,33 @@ def _check_consistency(p: ModelParams) -> None:
     if 2 * math.pi * g.pitch_radius < 2 * g.ball_radius * 2:
         raise ParameterError("geometry.pitch_radius: fewer than two balls fit in one turn")
     _check_nut_fits(g)
+
+
+def _check_imperfections(imp: Imperfections) -> None:
+    """One form each of the ball scatter and of the preload loss; a schedule's two lists pair
+    up, its travel increases."""
+    if imp.ball_diameter_deviation is not None and imp.ball_diameter_sigma > 0.0:
+        raise ParameterError(
+            "imperfections: give either imperfections.ball_diameter_deviation (one Δd per ball) "
+            "or imperfections.ball_diameter_sigma (a grade's σ with a seed), not both")
+    km, fraction = imp.preload_schedule_km, imp.preload_schedule_fraction
+    if (km is None) != (fraction is None):
+        raise ParameterError(
+            "imperfections.preload_schedule_km and preload_schedule_fraction: give both lists "
+            "(the schedule's travel and the preload fraction there) or neither")
+    if km is None or fraction is None:
+        return
+    if imp.preload_loss_per_km > 0.0:
+        raise ParameterError(
+            "imperfections: give either imperfections.preload_loss_per_km (a rate) or the "
+            "schedule (preload_schedule_km, preload_schedule_fraction), not both")
+    if len(km) != len(fraction):
+        raise ParameterError(
+            f"imperfections.preload_schedule_km has {len(km)} points, preload_schedule_fraction "
+            f"{len(fraction)}: one fraction per travel")
+    if any(b <= a for a, b in zip(km, km[1:])):
+        raise ParameterError(
+            f"imperfections.preload_schedule_km = {list(km)}: the travel must increase")
 
 
 def nut_half_length(g: Geometry) -> float:
@@ -258,8 +319,10 @@ def _check_nut_fits(g: Geometry) -> None:
 
 
 def to_dict(params: ModelParams) -> dict[str, dict[str, Any]]:
-    """The parameter tree as nested plain dicts (YAML- and JSON-ready)."""
-    return dataclasses.asdict(params)
+    """The parameter tree as nested plain dicts (YAML- and JSON-ready: a list field's tuple
+    becomes a list)."""
+    return dataclasses.asdict(params, dict_factory=lambda items: {
+        k: list(v) if isinstance(v, tuple) else v for k, v in items})
 
 
 def _parse_scalar(text: str) -> Any:

@@ -43,6 +43,8 @@ class Spec:
     choices: tuple[str, ...] = ()
     unit: str = ""
     doc: str = ""
+    #: a list of any length ≥ 1 of numbers, each in [lo, hi] (not the x, y, z of a vector)
+    sequence: bool = False
 
 
 SPEC = "schema"  # the metadata key of a field's Spec
@@ -138,6 +140,17 @@ def check_vector3(where: str, value: Any, spec: Spec,
     return (x, y, z)
 
 
+def check_sequence(where: str, value: Any, spec: Spec,
+                   error: type[ValueError] = ValueError) -> tuple[float, ...]:
+    """One or more finite numbers, each in ``spec``'s range; ``error`` names the entry. Any
+    ordered collection (a YAML list, the array.array rclpy gives for a DOUBLE_ARRAY) but a
+    text, a mapping or a set."""
+    if isinstance(value, (str, bytes, Mapping, set, frozenset)) or \
+            not isinstance(value, Collection) or len(value) == 0:
+        raise error(f"{where}: expected a list of numbers, got {value!r}")
+    return tuple(check_spec(f"{where}[{i}]", v, spec, error) for i, v in enumerate(value))
+
+
 def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[ValueError],
                 optional: bool = False, parse_text: bool = True) -> Any:
     """One value of type ``kind`` (bool, int, float, str, or list/tuple: three numbers x, y, z)
@@ -157,6 +170,8 @@ def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[Valu
         if not isinstance(value, str):
             raise error(f"{where}: expected a string, got {value!r}")
         return value
+    if spec.sequence:
+        return check_sequence(where, value, spec, error)
     if kind is list or kind is tuple:
         return check_vector3(where, value, spec, error)
     number = check_spec(where, value, spec, error, whole=kind is int, parse_text=parse_text)

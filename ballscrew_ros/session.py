@@ -487,7 +487,7 @@ class Session:
                    setpoint: float) -> None:
         """One output row of the state now (both drive models; q, v, a: the 8 contact DOFs)."""
         state = self.state
-        contact = self.backend.contact(state.q, state.ball_phase)
+        contact = self.backend.contact(state.q, state.ball_phase, state.distance)
         out.t[row] = state.t
         out.nut_position[row] = self.nut_position
         out.feed_velocity[row] = state.feed_velocity

@@ -68,3 +68,14 @@ drive:                          # the drive behind the screw (docs/model.md "Dri
   friction_viscous: 5.0e-4      # c_v, viscous torque at the motor [N·m·s/rad]; 0 = off
   friction_coulomb: 0.1         # T_c, Coulomb torque at the motor (bearings, seals) [N·m]; 0 = off
   friction_smoothing: 0.1       # ω_ε [rad/s]: friction torques go as tanh(ω/ω_ε) through standstill
+imperfections:                  # the imperfect screw (docs/model.md "Imperfections"); all off
+  ball_diameter_deviation: null # Δd_i [m], one per ball of a circuit (loaded + return); the
+                                # balls keep theirs through recirculation; each section's circuit
+  ball_diameter_sigma: 0.0      # or σ of Δd [m] drawn with `seed` (G5 ≈ 1.3e-7); 0 = off
+  seed: 0                       # seed of the σ draw (one draw per section's circuit)
+  balls_per_circuit: 0          # balls of a circuit for the σ draw; 0 = the ball slots per section
+  preload_loss_per_km: 0.0      # preload lost per km of nut travel [fraction/km]; 0 = off
+  preload_schedule_km: null     # or a schedule: travel of its points [km] ...
+  preload_schedule_fraction: null  # ... and the preload fraction there (linear between, held
+                                # beyond the ends)
+  initial_travel_km: 0.0        # nut travel before the run [km] (the screw's wear state at t = 0)

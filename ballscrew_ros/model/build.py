@@ -12,6 +12,7 @@ import numpy as np
 
 from ballscrew_ros.model import hertz, kinematics, recirculation, shaft
 from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, DriveConstants, drive_constants
+from ballscrew_ros.model.imperfections import ImperfectionTables, imperfection_tables
 from ballscrew_ros.params import ModelParams, ParameterError
 
 #: contact pressure of the static load rating (ISO 76 / ISO 3408-5: a permanent deformation of
@@ -52,6 +53,8 @@ class Model:
     mass_table: shaft.ShaftMassTable
     active: np.ndarray          # bool per DOF: which DOFs move (single-DOF switch)
     drive: DriveConstants | None  # the drive DOFs' constants (drive.model = servo), else None
+    imperfections: ImperfectionTables   # each ball's Δd, the preload schedule (all off: perfect)
+    metres_per_rad: float       # nut travel per radian of θ_m, 1/(ω_m per m/s of feed) [m]
 
     @property
     def preload_form(self) -> str:
@@ -149,7 +152,8 @@ def with_contact(model: Model, params: ModelParams) -> Model:
     contact.stiffness_scale and the preload: K, F_p, Q0, δ0 (and the drive's preload drag)
     anew, the rest (Hertz geometry, shaft tables) kept — cheap enough for a fit's many
     evaluations."""
-    for group in ("geometry", "material", "recirculation", "shaft", "integrator", "drive"):
+    for group in ("geometry", "material", "recirculation", "shaft", "integrator", "drive",
+                  "imperfections"):
         assert getattr(params, group) == getattr(model.params, group), group
     k = params.contact.stiffness_scale * hertz.combined_constant(model.k_screw, model.k_nut)
     f_p, q0, delta0 = preload_share(params, k, model.lead_angle)
@@ -197,4 +201,8 @@ def build_model(params: ModelParams) -> Model:
         max_ball_load=min((STATIC_RATING_PRESSURE / c.pressure_coefficient) ** 3
                           for c in (screw, nut)),
         section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
-        active=active, drive=drive_constants(params, lam, f_p) if servo else None)
+        active=active, drive=drive_constants(params, lam, f_p) if servo else None,
+        imperfections=imperfection_tables(params.imperfections, n),
+        metres_per_rad=1.0 / kinematics.ball_centre_speed(
+            kinematics.screw_speed(1.0, g.lead), g.pitch_radius, g.ball_radius, g.alpha0,
+            params.contact.slip_factor))

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ballscrew_ros.model.build import Model
+from ballscrew_ros.model.imperfections import ball_deviation, interference_scale
 from ballscrew_ros.model.kinematics import ball_angles
 from ballscrew_ros.model.recirculation import transition_weights
 
@@ -30,18 +31,23 @@ class BallFrames:
     psi: np.ndarray          # ψ_i, both sections (left slots first) [rad]
     weight: np.ndarray       # w(ψ_i)
     rows: np.ndarray         # U_i, shape (n, 2, 8)
-    d0: np.ndarray           # (A0 + δ0) (cos α0, s_η sin α0), shape (n, 2) [m]
+    d0: np.ndarray           # (A0 + δ0(s)) (cos α0, s_η sin α0), shape (n, 2) [m]
+    deviation: np.ndarray    # Δd of the ball in each slot (imperfections.py) [m]
     release_ref: np.ndarray  # index of the working ball whose δ scales the release (neighbour)
 
 
-def ball_frames(model: Model, ball_phase: float) -> BallFrames:
-    """Ball angles (Eq. 3), local frames and groove-centre positions C_s,i (Eqs. 4–7, 10–13)."""
+def ball_frames(model: Model, ball_phase: float, distance: float = 0.0) -> BallFrames:
+    """Ball angles (Eq. 3), local frames and groove-centre positions C_s,i (Eqs. 4–7, 10–13),
+    the ball in each slot's Δd and the interference δ0(s) after the run's nut travel s [m]."""
     g = model.params.geometry
     n = model.n_slots
-    psi = np.concatenate([ball_angles(ball_phase + model.section_phase[0], model.spacing,
-                                      model.ball_index),
-                          ball_angles(ball_phase + model.section_phase[n], model.spacing,
-                                      model.ball_index)])
+    phases = (ball_phase + model.section_phase[0], ball_phase + model.section_phase[n])
+    psi = np.concatenate([ball_angles(phase, model.spacing, model.ball_index)
+                          for phase in phases])
+    tables = model.imperfections
+    deviation = np.concatenate([ball_deviation(tables.deviation, sec, model.ball_index, phase,
+                                               model.spacing)
+                                for sec, phase in enumerate(phases)])
     s = model.section_sign
     c_psi, s_psi = np.cos(psi), np.sin(psi)
     c_lam, s_lam = math.cos(model.lead_angle), math.sin(model.lead_angle)
@@ -61,10 +67,10 @@ def ball_frames(model: Model, ball_phase: float) -> BallFrames:
         rows[:, a, 3:6] = e
         rows[:, a, 6] = -z * e[:, 1] + y * e[:, 2]
         rows[:, a, 7] = z * e[:, 0] - x * e[:, 2]
-    radius0 = model.a0 + model.delta0
+    radius0 = model.a0 + model.delta0 * interference_scale(tables.wear, distance)
     d0 = np.stack([np.full_like(psi, radius0 * c_a0), radius0 * s * s_a0], axis=1)
     weight = transition_weights(psi, model.loaded_angle, model.transition_angle)
-    return BallFrames(psi=psi, weight=weight, rows=rows, d0=d0,
+    return BallFrames(psi=psi, weight=weight, rows=rows, d0=d0, deviation=deviation,
                       release_ref=_release_reference(psi, model.loaded_angle, n))
 
 
@@ -99,7 +105,8 @@ def contact_state(model: Model, frames: BallFrames, q: np.ndarray,
     d = frames.d0 + frames.rows @ q                      # d_i = (A0 + δ0) e0_i + D⊥_i  (Eq. 14)
     big_a = np.hypot(d[:, 0], d[:, 1])                   # A_i = |d_i|  (Eq. 15)
     normal = d / big_a[:, None]
-    delta = big_a - model.a0                             # δ_i = A_i − A0  (Eq. 16)
+    # δ_i = A_i − A0 (Eq. 16) + Δd_i: a ball Δd larger closes each contact by Δd/2
+    delta = big_a - model.a0 + frames.deviation
     w = frames.weight
     neighbour = model.params.recirculation.release == "neighbour"
     eff = delta - (1.0 - w) * delta[frames.release_ref] if neighbour else w * delta

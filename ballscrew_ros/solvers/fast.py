@@ -51,27 +51,31 @@ _JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
 # (numba passes a caller's fastmath on to callees that do not set it: the strict ones say False)
 
 # -- constants of the model in one float array (index names) -------------------------------------
-(_SPACING, _LOADED, _TRANS, _C_LAM, _S_LAM, _C_A0, _S_A0, _PITCH_R, _GROOVE_OFF, _LEAD, _RADIUS0,
+(_SPACING, _LOADED, _TRANS, _C_LAM, _S_LAM, _C_A0, _S_A0, _PITCH_R, _GROOVE_OFF, _LEAD, _DELTA0,
  _A0, _K_HERTZ, _OMEGA_GAIN, _OMEGA_SHAPE, _TABLE_MASS, _PRELOAD, _BETA, _GAMMA, _TOL_Q, _TOL_R,
  _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD, _ALPHA0,
  # the drive (servo mode, model/drive.py): p, T_p, 1/η − 1, T_c, ω_ε
- _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH) = range(32)
-_N_GEO = 32
+ _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH,
+ # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c
+ _M_PER_RAD, _N_CIRCUIT) = range(34)
+_N_GEO = 34
 # integer settings (_SERVO: 1 in servo mode, 10 DOFs with the drive's couplings)
 _MAX_IT, _REFRESH, _SERVO = range(3)
 _MOTOR, _NUT = 8, 9
 # per-slot constants (rows of `slots`): iΔφ, cos iΔφ, sin iΔφ, s_η,
-# z_η0 + (r_s − r_b) s_η sin α0 cos λ, (r_s − r_b) s_η sin α0, section (0 L, 1 R)
-_SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC = range(7)
+# z_η0 + (r_s − r_b) s_η sin α0 cos λ, (r_s − r_b) s_η sin α0, section (0 L, 1 R), i
+_SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC, _SL_INDEX = range(8)
 # per-ball rows of one step (`frames`): V_r = (cψ, sψ, 0, g_r6, g_r7), V_b = (b_x, b_y, b_z, g_b6,
-# g_b7), d0 = (d0_r, d0_b), w
+# g_b7), d0 = (d0_r, d0_b), w, Δd of the ball in the slot
 (_FR_R0, _FR_R1, _FR_R3, _FR_R4, _FR_B0, _FR_B1, _FR_B2, _FR_B3, _FR_B4, _FR_D0R, _FR_D0B,
- _FR_W) = range(12)
-_N_FR = 12
+ _FR_W, _FR_DD) = range(13)
+_N_FR = 13
 # per-ball results at one q (`balls`): n̂_r, n̂_b, Q, k_n, Q/A
 _BL_NR, _BL_NB, _BL_Q, _BL_KN, _BL_QA = range(5)
-# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed, F_c,z, angle offset) and q, v, a
-_T, _PHASE, _EXC, _TRAVEL, _VFEED, _AXIAL, _OFFSET = range(7)
+# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed, F_c,z, angle offset, distance)
+# and q, v, a
+_T, _PHASE, _EXC, _TRAVEL, _VFEED, _AXIAL, _OFFSET, _DIST = range(8)
+_N_SCAL = 8
 # load: F_0 (3), A (3), ω, a_feed, motor torque
 _OMEGA, _FEED_ACC, _TORQUE = 6, 7, 8
 # error report: t, dt, residual, last |Δq|
@@ -95,12 +99,42 @@ def _section_phases(geo, ball_phase) -> tuple[float, float]:
             (ball_phase + geo[_PHASE_R]) % geo[_SPACING])
 
 
+@njit(fastmath=False, **_JIT)
+def _spacings_passed(geo, ball_phase) -> tuple[float, float]:
+    """m = ⌊(θ_m + phase)/Δφ⌋ of each section, the floor of _section_phases' mod
+    (imperfections.ball_deviation)."""
+    return ((ball_phase + geo[_PHASE_L]) // geo[_SPACING],
+            (ball_phase + geo[_PHASE_R]) // geo[_SPACING])
+
+
+@njit(fastmath=False, **_JIT)
+def _interference(geo, wear, distance) -> float:
+    """A0 + δ0 f(s)^{2/3} (imperfections.interference_scale): f linear between the schedule's
+    points and held beyond its ends, np.interp's rule."""
+    k = wear.shape[1]
+    if distance <= wear[0, 0]:
+        f = wear[1, 0]
+    elif distance >= wear[0, k - 1]:
+        f = wear[1, k - 1]
+    else:
+        j = 0
+        while wear[0, j + 1] <= distance:
+            j += 1
+        slope = (wear[1, j + 1] - wear[1, j]) / (wear[0, j + 1] - wear[0, j])
+        f = slope * (distance - wear[0, j]) + wear[1, j]
+    return geo[_A0] + geo[_DELTA0] * f ** (2.0 / 3.0)
+
+
 @njit(fastmath=_FASTMATH, **_JIT)
-def _frames(geo, slots, ball_phase, frames) -> None:
-    """Every slot's rows V_i and weight w_i at θ_m (contact.ball_frames); d0_i and b_z are
-    constant rows set once. Return balls (w = 0) stay in: they add exact zeros, as in the
-    reference, and the loop needs no branches."""
+def _frames(geo, slots, deviation, wear, ball_phase, distance, frames) -> None:
+    """Every slot's rows V_i, weight w_i, d0_i and the Δd of its ball at θ_m and the run's nut
+    travel (contact.ball_frames); b_z is a constant row set once. Return balls (w = 0) stay
+    in: they add exact zeros, as in the reference, and the loop needs no branches."""
     phi_l, phi_r = _section_phases(geo, ball_phase)
+    m_l, m_r = _spacings_passed(geo, ball_phase)
+    radius0 = _interference(geo, wear, distance)
+    d0_r, d0_b = radius0 * geo[_C_A0], radius0 * geo[_S_A0]
+    n_c = geo[_N_CIRCUIT]
     c_l, s_l = math.cos(phi_l), math.sin(phi_l)
     c_r, s_r = (c_l, s_l) if phi_r == phi_l else (math.cos(phi_r), math.sin(phi_r))
     c_lam, s_lam, z_per_rad = geo[_C_LAM], geo[_S_LAM], geo[_Z_PER_RAD]
@@ -112,6 +146,11 @@ def _frames(geo, slots, ball_phase, frames) -> None:
         c_phi = c_r if right else c_l
         s_phi = s_r if right else s_l
         psi = slots[_SL_ANGLE, j] + phi                   # ψ_i = iΔφ + mod(θ_m, Δφ)
+        # the ball in the slot: (i − m) mod N_c (imperfections.py)
+        ball = int((slots[_SL_INDEX, j] - (m_r if right else m_l)) % n_c)
+        frames[_FR_DD, j] = deviation[1 if right else 0, ball]
+        frames[_FR_D0R, j] = d0_r
+        frames[_FR_D0B, j] = d0_b * slots[_SL_SIGN, j]
         c = slots[_SL_COS, j] * c_phi - slots[_SL_SIN, j] * s_phi
         s = slots[_SL_SIN, j] * c_phi + slots[_SL_COS, j] * s_phi
         # C_s = r_p e_r + z_i e_z + (r_s − r_b) e0,  e0 = cos α0 e_r + s_η sin α0 b
@@ -152,7 +191,8 @@ def _contact_force(geo, frames, n, q, balls, force) -> None:
         inv_a = 1.0 / big_a
         n_r, n_b = d_r * inv_a, d_b * inv_a
         w = frames[_FR_W, i]
-        eff = max(w * (big_a - a0), 0.0)                  # [w δ_i]_+
+        # [w δ_i]_+, δ_i = A_i − A0 + Δd_i (contact.contact_state)
+        eff = max(w * (big_a - a0 + frames[_FR_DD, i]), 0.0)
         root = math.sqrt(eff)
         load = k * eff * root                             # Q_i = K [w δ_i]_+^{3/2}
         balls[_BL_NR, i] = n_r
@@ -272,6 +312,7 @@ def _drive_kinematics(dt, scal, qva, load, geo, out_scal) -> None:
     out_scal[_PHASE] = scal[_PHASE] + omega_m * dt
     out_scal[_EXC] = scal[_EXC] + load[_OMEGA] * dt
     out_scal[_OFFSET] = scal[_OFFSET]
+    out_scal[_DIST] = scal[_DIST] + abs(out_scal[_PHASE] - scal[_PHASE]) * geo[_M_PER_RAD]
 
 
 @njit(fastmath=False, **_JIT)
@@ -286,6 +327,7 @@ def _kinematics(dt, scal, load, geo, out_scal) -> None:
     out_scal[_TRAVEL] = scal[_TRAVEL] + v_mid * dt
     out_scal[_PHASE] = scal[_PHASE] + omega_m * dt
     out_scal[_EXC] = scal[_EXC] + load[_OMEGA] * dt
+    out_scal[_DIST] = scal[_DIST] + abs(out_scal[_PHASE] - scal[_PHASE]) * geo[_M_PER_RAD]
 
 
 @njit(**_JIT)
@@ -302,9 +344,9 @@ def _newton_matrix(dt, beta, gamma, mass, damp, stiff, mass_c, stiff_c, servo, j
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, mass_c,
-                 stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
-                 kept) -> int:
+def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, active, mass, damp,
+                 stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor, out_scal,
+                 out_qva, resid, err, kept) -> int:
     """One step n → n+1 of newmark._newton_step into out_*: the corrections made, or FAILED
     (FAILED_KEPT if it started on a kept factor, so a fresh one may still converge).
 
@@ -334,7 +376,7 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stif
         f_e[1] = load[1] + load[4] * sin_exc
         f_e[2] = load[2] + load[5] * sin_exc - geo[_TABLE_MASS] * load[_FEED_ACC]
     tol_r = geo[_TOL_R] * (geo[_PRELOAD] + (abs(f_e[0]) + abs(f_e[1]) + abs(f_e[2])))
-    _frames(geo, slots, out_scal[_PHASE], frames)
+    _frames(geo, slots, deviation, wear, out_scal[_PHASE], out_scal[_DIST], frames)
     n = slots.shape[1]
     q_n, v_n, a_n = qva[0], qva[1], qva[2]
     q, v, a = out_qva[0], out_qva[1], out_qva[2]
@@ -413,9 +455,9 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, active, mass, damp, stif
 
 
 @njit(**_JIT)
-def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, mass_c,
-             stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
-             kept, stack):
+def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, active, mass, damp,
+             stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva,
+             resid, err, kept, stack):
     """n_steps steps with substep halving (newmark.newmark_step); (status, Newton iterations).
 
     On NOT_CONVERGED, scal/qva hold the last accepted state and out_qva[0] the last iterate."""
@@ -426,14 +468,14 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, active, mass, damp,
         while depth > 0:
             depth -= 1
             h = stack[depth]
-            it = _newton_step(h, scal, qva, load, geo, ints, slots, active, mass, damp, stiff,
-                              mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
-                              out_scal, out_qva, resid, err, kept)
+            it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, active,
+                              mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e,
+                              jac, factor, out_scal, out_qva, resid, err, kept)
             if it == FAILED_KEPT:
                 # the kept factor was stale: retry with a fresh one before halving
-                it = _newton_step(h, scal, qva, load, geo, ints, slots, active, mass, damp,
-                                  stiff, mass_c, stiff_c, frames, balls, force, f_e, jac,
-                                  factor, out_scal, out_qva, resid, err, kept)
+                it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear,
+                                  active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
+                                  force, f_e, jac, factor, out_scal, out_qva, resid, err, kept)
             if it >= 0:
                 # accept (element by element: a whole-array copy may allocate)
                 for i in range(scal.size):
@@ -457,9 +499,9 @@ _cascade_cycle = njit(fastmath=False, **_JIT)(cascade_cycle)
 
 @njit(**_JIT)
 def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback, coef, loop,
-                   result, scal, qva, load, geo, ints, slots, active, mass, damp, stiff, mass_c,
-                   stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid,
-                   err, kept, stack):
+                   result, scal, qva, load, geo, ints, slots, deviation, wear, active, mass,
+                   damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
+                   out_scal, out_qva, resid, err, kept, stack):
     """Servo mode's output period compiled (backend.drive_cycles, operation for operation):
     each cycle the cascade from the set-point ref = (x0, v0, a) at its start and the feedback,
     then its steps with that torque. Status; result = (torque, velocity error, saturated,
@@ -478,9 +520,9 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
             ref[1] + ref[2] * tau, ref[2], position, qva[1, _MOTOR], torque_ref)
         saturated |= cut
         load[_TORQUE] = torque
-        status, n = _advance(steps_per_cycle, dt, scal, qva, load, geo, ints, slots, active,
-                             mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac,
-                             factor, out_scal, out_qva, resid, err, kept, stack)
+        status, n = _advance(steps_per_cycle, dt, scal, qva, load, geo, ints, slots, deviation,
+                             wear, active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
+                             force, f_e, jac, factor, out_scal, out_qva, resid, err, kept, stack)
         iters += n
         if status != OK:
             break
@@ -490,10 +532,11 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
 
 
 @njit(**_JIT)
-def _contact_summary(geo, slots, q, ball_phase, frames, balls, force, sections) -> None:
+def _contact_summary(geo, slots, deviation, wear, q, ball_phase, distance, frames, balls, force,
+                     sections) -> None:
     """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls
     (α0 for a section without a loaded ball, as contact.section_summary)."""
-    _frames(geo, slots, ball_phase, frames)
+    _frames(geo, slots, deviation, wear, ball_phase, distance, frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     sections[:, :] = 0.0
     for i in range(slots.shape[1]):
@@ -510,9 +553,10 @@ def _contact_summary(geo, slots, q, ball_phase, frames, balls, force, sections) 
 
 
 @njit(**_JIT)
-def _force_tangent(geo, slots, q, ball_phase, frames, balls, force, tangent, with_tangent) -> None:
+def _force_tangent(geo, slots, deviation, wear, q, ball_phase, distance, frames, balls, force,
+                   tangent, with_tangent) -> None:
     """F_c and (with_tangent) K_t at q and θ_m, for other integrators of the same equations."""
-    _frames(geo, slots, ball_phase, frames)
+    _frames(geo, slots, deviation, wear, ball_phase, distance, frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     if with_tangent:
         tangent[:, :] = 0.0
@@ -531,7 +575,7 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     geo[_C_A0], geo[_S_A0], geo[_ALPHA0] = math.cos(g.alpha0), math.sin(g.alpha0), g.alpha0
     geo[_PITCH_R], geo[_GROOVE_OFF], geo[_LEAD] = g.pitch_radius, \
         g.screw_groove_radius - g.ball_radius, g.lead
-    geo[_RADIUS0], geo[_A0], geo[_K_HERTZ] = model.a0 + model.delta0, model.a0, model.k_hertz
+    geo[_DELTA0], geo[_A0], geo[_K_HERTZ] = model.delta0, model.a0, model.k_hertz
     # ω_m = slip · 0.5 · ω_s · (1 − r_b cos α0 / r_p), kinematics.ball_centre_speed's order
     geo[_OMEGA_GAIN] = p.contact.slip_factor * 0.5
     geo[_OMEGA_SHAPE] = 1.0 - g.ball_radius * math.cos(g.alpha0) / g.pitch_radius
@@ -543,12 +587,15 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     geo[_PHASE_L], geo[_PHASE_R] = model.section_phase[0], model.section_phase[n]
     geo[_INV_TRANS] = 1.0 / model.transition_angle if model.transition_angle > 0 else 0.0
     geo[_Z_PER_RAD] = g.lead / (2.0 * math.pi)
+    geo[_M_PER_RAD] = model.metres_per_rad
+    geo[_N_CIRCUIT] = model.imperfections.balls_per_circuit
     angle = np.concatenate([model.ball_index, model.ball_index]) * model.spacing
     off_b = (g.screw_groove_radius - g.ball_radius) * model.section_sign * math.sin(g.alpha0)
     slots = np.ascontiguousarray(np.stack([
         angle, np.cos(angle), np.sin(angle), model.section_sign,
         model.section_start + off_b * math.cos(model.lead_angle), off_b,
-        np.concatenate([np.zeros(n), np.ones(n)])]))
+        np.concatenate([np.zeros(n), np.ones(n)]),
+        np.concatenate([model.ball_index, model.ball_index])]))
     d = model.drive
     if d is not None:
         geo[_P], geo[_DRAG], geo[_EFF_LOSS] = d.lead_per_rad, d.preload_drag, d.efficiency_loss
@@ -558,10 +605,9 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def constant_frames(geo: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """The frames array with its constant rows set: d0_i = (A0 + δ0)(cos α0, s_η sin α0), b_z."""
+    """The frames array with its constant row set: b_z (d0_i follows the worn preload, so
+    _frames sets it with every step)."""
     frames = np.zeros((_N_FR, slots.shape[1]))
-    frames[_FR_D0R] = geo[_RADIUS0] * geo[_C_A0]
-    frames[_FR_D0B] = geo[_RADIUS0] * slots[_SL_SIGN] * geo[_S_A0]
     frames[_FR_B2] = geo[_C_LAM]
     return frames
 
@@ -585,12 +631,15 @@ class FastBackend:
         n_balls = self._slots.shape[1]
         n = model.n_dof
         self._frames = constant_frames(self._geo, self._slots)
+        tables = model.imperfections
+        self._deviation = np.ascontiguousarray(tables.deviation)
+        self._wear = np.ascontiguousarray(tables.wear)
         self._balls = np.zeros((5, n_balls))
         self._force = np.zeros(n)        # F_c; the drive DOFs' entries stay 0
         self._f_e = np.zeros(n)
         self._jac = np.zeros((n, n))
         self._factor = np.zeros((n, n))
-        self._scal, self._out_scal = np.zeros(7), np.zeros(7)
+        self._scal, self._out_scal = np.zeros(_N_SCAL), np.zeros(_N_SCAL)
         self._qva, self._out_qva = np.zeros((3, n)), np.zeros((3, n))
         self._resid = np.zeros(n)
         self._load = np.zeros(9)
@@ -609,7 +658,8 @@ class FastBackend:
         """Load state, load and matrices into the work arrays; the arrays a kernel steps."""
         if state is not self._returned:   # else the work arrays hold it already (the usual)
             self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
-                             state.feed_velocity, state.axial_force, state.angle_offset)
+                             state.feed_velocity, state.axial_force, state.angle_offset,
+                             state.distance)
             self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
         self._returned = None             # the work arrays change now
         self._load[0:3], self._load[3:6] = load.force, load.amplitude
@@ -624,9 +674,9 @@ class FastBackend:
                 np.zeros((n, n)) if matrices.stiffness_coupling is None
                 else matrices.stiffness_coupling))
         return (self._scal, self._qva, self._load, self._geo, self._ints, self._slots,
-                self._active, *self._mck, self._frames, self._balls, self._force, self._f_e,
-                self._jac, self._factor, self._out_scal, self._out_qva, self._resid, self._err,
-                self._kept, self._stack)
+                self._deviation, self._wear, self._active, *self._mck, self._frames,
+                self._balls, self._force, self._f_e, self._jac, self._factor, self._out_scal,
+                self._out_qva, self._resid, self._err, self._kept, self._stack)
 
     def _state(self, status: int) -> IntegratorState:
         """The work arrays' state after a kernel (ConvergenceError if it did not converge)."""
@@ -637,7 +687,8 @@ class FastBackend:
             t=float(s[_T]), q=self._qva[0].copy(), v=self._qva[1].copy(), a=self._qva[2].copy(),
             ball_phase=float(s[_PHASE]), excitation_phase=float(s[_EXC]),
             travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]),
-            axial_force=float(s[_AXIAL]), angle_offset=float(s[_OFFSET]))
+            axial_force=float(s[_AXIAL]), angle_offset=float(s[_OFFSET]),
+            distance=float(s[_DIST]))
         return self._returned
 
     def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
@@ -667,18 +718,22 @@ class FastBackend:
                 f"after {int(self._ints[_MAX_IT])} iterations: residual {e[_ERR_R]:.3g} N, "
                 f"last |Δq| {e[_ERR_STEP]:.3g} m; state {names}")
 
-    def contact_force(self, q: np.ndarray, ball_phase: float,
-                      with_tangent: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
-        """F_c (8,) and, if asked, K_t (8, 8) at q and θ_m (new arrays), compiled."""
-        _force_tangent(self._geo, self._slots, np.ascontiguousarray(q, float), float(ball_phase),
+    def contact_force(self, q: np.ndarray, ball_phase: float, with_tangent: bool = False,
+                      distance: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
+        """F_c (8,) and, if asked, K_t (8, 8) at q, θ_m and the run's nut travel [m] (new
+        arrays), compiled."""
+        _force_tangent(self._geo, self._slots, self._deviation, self._wear,
+                       np.ascontiguousarray(q, float), float(ball_phase), float(distance),
                        self._frames, self._balls, self._force, self._jac, with_tangent)
         return (self._force[:N_DOF].copy(),
                 self._jac[:N_DOF, :N_DOF].copy() if with_tangent else None)
 
-    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
-        """Contact resultants at q and θ_m (backend.ReferenceBackend.contact, compiled)."""
-        _contact_summary(self._geo, self._slots, np.ascontiguousarray(q, float),
-                         float(ball_phase), self._frames, self._balls, self._force,
+    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0) -> ContactSummary:
+        """Contact resultants at q, θ_m and the run's nut travel [m]
+        (backend.ReferenceBackend.contact, compiled)."""
+        _contact_summary(self._geo, self._slots, self._deviation, self._wear,
+                         np.ascontiguousarray(q, float), float(ball_phase), float(distance),
+                         self._frames, self._balls, self._force,
                          self._sections)
         sec = self._sections
         return ContactSummary(force=self._force[:N_DOF].copy(),

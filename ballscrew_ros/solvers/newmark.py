@@ -13,6 +13,7 @@ from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.drive import MOTOR, NUT, friction_torques
 from ballscrew_ros.model.dynamics import AxisMatrices, drive_external_force, external_force
+from ballscrew_ros.model.imperfections import wear_distance
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 
@@ -36,6 +37,9 @@ class IntegratorState:
     #: differences of the two angles and their rates, and the Newmark acceleration
     #: (q − q_n − Δt v_n)/(βΔt²) keeps its precision only while q stays small.
     angle_offset: float = 0.0
+    #: the nut's travel since the start, of either sense, ∫|v_feed| dt [m]: what wears the
+    #: preload (imperfections.preload_loss_per_km)
+    distance: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -135,7 +139,9 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
                              model.params.geometry.table_mass)
     else:
         ball_phase, exc_phase, f_e = drive_step_loads(model, state, load, dt)
-    frames = ball_frames(model, ball_phase)
+    distance = state.distance + wear_distance(ball_phase - state.ball_phase,
+                                              model.metres_per_rad)
+    frames = ball_frames(model, ball_phase, distance)
     act = model.active
     m, c, k_s = matrices.mass, matrices.damping, matrices.stiffness
     m_c, k_c = matrices.mass_coupling, matrices.stiffness_coupling
@@ -165,7 +171,7 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
             if drive is None:
                 return IntegratorState(t=state.t + dt, q=q, v=v, a=a, ball_phase=ball_phase,
                                        excitation_phase=exc_phase, travel=travel,
-                                       feed_velocity=v_feed), it
+                                       feed_velocity=v_feed, distance=distance), it
             # θ_n folded into the angle offset (θ_m keeps its difference to it)
             shift = q[NUT]
             q[MOTOR] -= shift
@@ -174,7 +180,8 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
             return IntegratorState(t=state.t + dt, q=q, v=v, a=a, ball_phase=ball_phase,
                                    excitation_phase=exc_phase, travel=drive.lead_per_rad * offset,
                                    feed_velocity=drive.lead_per_rad * v[NUT],
-                                   axial_force=float(cs.force[2]), angle_offset=offset), it
+                                   axial_force=float(cs.force[2]), angle_offset=offset,
+                                   distance=distance), it
         if it == ip.max_iterations:
             break
         assert cs.tangent is not None

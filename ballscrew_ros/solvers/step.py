@@ -40,6 +40,7 @@ class StepBackend(Protocol):
         """Servo mode's output period: the cascade and the steps of each of its cycles."""
         ...
 
-    def contact(self, q: np.ndarray, ball_phase: float) -> ContactSummary:
-        """Contact resultants at q and the ball phase θ_m."""
+    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0) -> ContactSummary:
+        """Contact resultants at q, the ball phase θ_m and the run's nut travel (the worn
+        preload) [m]."""
         ...
