@@ -167,7 +167,7 @@ class Imperfections:
     ball_diameter_deviation: tuple[float, ...] | None = param(
         lo=-MAX_BALL_DEVIATION, hi=MAX_BALL_DEVIATION, unit="m", sequence=True,
         doc="Δd_i, one per ball of a circuit (each nut section's circuit has these balls)")
-    ball_diameter_sigma: float = param(lo=0.0, hi=MAX_BALL_DEVIATION / 3, unit="m",
+    ball_diameter_sigma: float = param(lo=0.0, hi=1e-5, unit="m",
                                        doc="σ of Δd (a grade: G5 ≈ 1.3e-7); 0 = off")
     seed: int = param(lo=0, hi=2 ** 31 - 1, doc="random seed of the σ draw")
     balls_per_circuit: int = param(lo=0, hi=10000,
@@ -321,8 +321,11 @@ def _check_nut_fits(g: Geometry) -> None:
 def to_dict(params: ModelParams) -> dict[str, dict[str, Any]]:
     """The parameter tree as nested plain dicts (YAML- and JSON-ready: a list field's tuple
     becomes a list)."""
-    return dataclasses.asdict(params, dict_factory=lambda items: {
-        k: list(v) if isinstance(v, tuple) else v for k, v in items})
+    return dataclasses.asdict(params, dict_factory=_plain_dict)
+
+
+def _plain_dict(items: list[tuple[str, Any]]) -> dict[str, Any]:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in items}
 
 
 def _parse_scalar(text: str) -> Any:

@@ -24,6 +24,9 @@ KEY_NODE = "ballscrew_ros.node"
 KEY_TOPICS = "ballscrew_ros.topics"               # JSON: role → topic name
 KEY_START = "ballscrew_ros.start_time_ns"         # model time of the first recorded boundary
 KEY_ORIGIN = "stamp_origin_ns"                    # ROS time [ns] of model time 0
+#: JSON: the imperfections in effect (their names) and the model's imperfections group, the
+#: recording's label (issue 26 item 7)
+KEY_IMPERFECTIONS = "ballscrew_ros.imperfections"
 
 
 @dataclass(frozen=True)
@@ -75,4 +78,21 @@ def custom_data(parameters: dict[str, Any], model_tree: dict[str, Any], backend:
             KEY_MODEL: json.dumps(model_tree, sort_keys=True),
             KEY_BACKEND: backend, KEY_VERSION: __version__,
             KEY_COMMAND_LINE: json.dumps(sys.argv), KEY_NODE: node_name,
-            KEY_TOPICS: json.dumps(topics.names, sort_keys=True)}
+            KEY_TOPICS: json.dumps(topics.names, sort_keys=True),
+            KEY_IMPERFECTIONS: json.dumps(imperfection_label(model_tree), sort_keys=True)}
+
+
+def imperfection_label(model_tree: dict[str, Any]) -> dict[str, Any]:
+    """``{"in_effect": [...], "parameters": {...}}`` of a model parameter tree: which
+    imperfections the run has (``ball_diameter_scatter``, ``preload_loss``; empty for the
+    perfect screw) and the imperfections group that sets them."""
+    group = model_tree["imperfections"]
+    deviation = group["ball_diameter_deviation"]
+    scatter = (deviation is not None and any(d != 0.0 for d in deviation)) or \
+        group["ball_diameter_sigma"] > 0.0
+    schedule = group["preload_schedule_fraction"]
+    loss = group["preload_loss_per_km"] > 0.0 or \
+        (schedule is not None and any(f != 1.0 for f in schedule))
+    in_effect = [name for name, on in (("ball_diameter_scatter", scatter),
+                                       ("preload_loss", loss)) if on]
+    return {"in_effect": in_effect, "parameters": group}

@@ -75,10 +75,21 @@ QUICK = BenchConfig(duration=0.01, reference_steps=100, ivp_duration=0.005, memo
                     memory_dt=1e-5)
 
 
-def scenario(dt: float, drive: str = "kinematic") -> tuple[Session, BlockLoad]:
+#: the imperfect screw of the step-cost figure: a G5 grade's ball scatter and a preload
+#: schedule the run crosses (docs/notes/imperfect.md)
+IMPERFECT = {"imperfections.ball_diameter_sigma": 1.3e-7, "imperfections.seed": 1,
+             "imperfections.preload_schedule_km": [0.0, 1.0, 2.0],
+             "imperfections.preload_schedule_fraction": [1.0, 0.9, 0.7],
+             "imperfections.initial_travel_km": 1.0}
+
+
+def scenario(dt: float, drive: str = "kinematic",
+             overrides: dict[str, object] | None = None) -> tuple[Session, BlockLoad]:
     """The benchmark's session (static equilibrium at t = 0) and its load; ``drive``: the
-    drive.model (servo: the motor's cascade follows the same feed command)."""
-    params = load_params(overrides={"integrator.dt": dt, "drive.model": drive})
+    drive.model (servo: the motor's cascade follows the same feed command); ``overrides``:
+    more model parameters (the imperfect screw)."""
+    params = load_params(overrides={"integrator.dt": dt, "drive.model": drive,
+                                    **(overrides or {})})
     command = AxisCommand(feed_velocity=FEED_VELOCITY, force=(0.0, 0.0, FORCE_Z),
                           amplitude=(0.0, 0.0, AMPLITUDE_Z), omega=OMEGA)
     session = Session(params, position=POSITION, backend="fast", command=command,
@@ -252,6 +263,18 @@ def fast_figures(config: BenchConfig, log: Callable[[str], None]) -> tuple[dict,
     return out, runs
 
 
+def imperfection_figures(config: BenchConfig, perfect_us: float,
+                         log: Callable[[str], None]) -> dict[str, float]:
+    """The fast path's step cost with ball scatter and a worn preload (IMPERFECT) at
+    dt = 1e-6, and its ratio to the perfect screw's (issue 26: target ≤ 1.2)."""
+    session, load = scenario(1e-6, overrides=IMPERFECT)
+    cpu, _ = time_fast(session.backend, session, load, 1e-6, int(round(config.duration / 1e-6)))
+    ratio = cpu * 1e6 / perfect_us
+    log(f"fast path, imperfect screw (σ = 0.13 µm, worn preload): {cpu * 1e6:.3f} µs/step "
+        f"CPU, {ratio:.3f}× the perfect screw's")
+    return {"us_per_step_imperfect": cpu * 1e6, "imperfect_over_perfect": ratio}
+
+
 def kept_factor_figures(config: BenchConfig, session: Session, load: BlockLoad,
                         q6: np.ndarray, log: Callable[[str], None]) -> dict[str, float]:
     """Modified Newton (factor kept KEPT_FACTOR_STEPS steps) against exact Newton, dt = 1e-6."""
@@ -341,6 +364,7 @@ def drive_figures(config: BenchConfig, log: Callable[[str], None]) -> dict[str, 
 def run_benchmark(config: BenchConfig, log: Callable[[str], None] = print) -> dict[str, float]:
     """Every figure of the benchmark, as a flat dict (the JSON line)."""
     out, runs = fast_figures(config, log)
+    out.update(imperfection_figures(config, out["us_per_step"], log))
     out.update(drive_figures(config, log))
     session, load, _, q6 = runs[1e-6]
     out.update(kept_factor_figures(config, session, load, q6, log))

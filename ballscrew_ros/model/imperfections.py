@@ -38,7 +38,13 @@ class ImperfectionTables:
 
     @property
     def scatter(self) -> bool:
+        """Whether any ball's diameter deviates."""
         return bool(np.any(self.deviation != 0.0))
+
+    @property
+    def worn(self) -> bool:
+        """Whether the preload differs from the given one anywhere on the schedule."""
+        return bool(np.any(self.wear[1] != 1.0))
 
 
 def imperfection_tables(imp: Imperfections, n_slots: int) -> ImperfectionTables:
@@ -87,7 +93,7 @@ def preload_fraction(wear: np.ndarray, distance: float) -> float:
 def interference_scale(wear: np.ndarray, distance: float) -> float:
     """δ0(s)/δ0 = f^{2/3}: a position preload's force goes as Q0 = K δ0^{3/2} (MODEL.md §4),
     so a fraction f of the preload force is the interference δ0 f^{2/3}."""
-    return preload_fraction(wear, distance) ** (2.0 / 3.0)
+    return float(preload_fraction(wear, distance) ** (2.0 / 3.0))
 
 
 def ball_deviation(deviation: np.ndarray, section: int, slot_index: np.ndarray,
@@ -95,7 +101,8 @@ def ball_deviation(deviation: np.ndarray, section: int, slot_index: np.ndarray,
     """Δd of the ball in each slot i of one section: ball (i − ⌊θ/Δφ⌋) mod N_c (module doc)."""
     passed = section_phase // spacing                    # m, the same floor as θ mod Δφ uses
     ball = np.mod(slot_index - passed, deviation.shape[1]).astype(np.int64)
-    return deviation[section, ball]
+    picked: np.ndarray = deviation[section, ball]
+    return picked
 
 
 def wear_distance(ball_phase_step: float, metres_per_rad: float) -> float:

@@ -56,9 +56,10 @@ _JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
  _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD, _ALPHA0,
  # the drive (servo mode, model/drive.py): p, T_p, 1/η − 1, T_c, ω_ε
  _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH,
- # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c
- _M_PER_RAD, _N_CIRCUIT) = range(34)
-_N_GEO = 34
+ # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c (0: no
+ # scatter), 1 where the preload wears (else d0 is constant)
+ _M_PER_RAD, _N_CIRCUIT, _WORN) = range(35)
+_N_GEO = 35
 # integer settings (_SERVO: 1 in servo mode, 10 DOFs with the drive's couplings)
 _MAX_IT, _REFRESH, _SERVO = range(3)
 _MOTOR, _NUT = 8, 9
@@ -100,11 +101,15 @@ def _section_phases(geo, ball_phase) -> tuple[float, float]:
 
 
 @njit(fastmath=False, **_JIT)
-def _spacings_passed(geo, ball_phase) -> tuple[float, float]:
-    """m = ⌊(θ_m + phase)/Δφ⌋ of each section, the floor of _section_phases' mod
-    (imperfections.ball_deviation)."""
-    return ((ball_phase + geo[_PHASE_L]) // geo[_SPACING],
-            (ball_phase + geo[_PHASE_R]) // geo[_SPACING])
+def _first_balls(geo, slots, ball_phase) -> tuple[int, int]:
+    """The ball in each section's first slot, (i_min − m) mod N_c with m = ⌊(θ_m + phase)/Δφ⌋
+    the floor of _section_phases' mod (imperfections.ball_deviation); slot j after it holds
+    ball first + j (the deviation table runs on past N_c, so no index wraps)."""
+    n = slots.shape[1] // 2
+    m_l = (ball_phase + geo[_PHASE_L]) // geo[_SPACING]
+    m_r = (ball_phase + geo[_PHASE_R]) // geo[_SPACING]
+    n_c = geo[_N_CIRCUIT]
+    return int((slots[_SL_INDEX, 0] - m_l) % n_c), int((slots[_SL_INDEX, n] - m_r) % n_c)
 
 
 @njit(fastmath=False, **_JIT)
@@ -122,7 +127,7 @@ def _interference(geo, wear, distance) -> float:
             j += 1
         slope = (wear[1, j + 1] - wear[1, j]) / (wear[0, j + 1] - wear[0, j])
         f = slope * (distance - wear[0, j]) + wear[1, j]
-    return geo[_A0] + geo[_DELTA0] * f ** (2.0 / 3.0)
+    return float(geo[_A0] + geo[_DELTA0] * f ** (2.0 / 3.0))
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
@@ -131,10 +136,6 @@ def _frames(geo, slots, deviation, wear, ball_phase, distance, frames) -> None:
     travel (contact.ball_frames); b_z is a constant row set once. Return balls (w = 0) stay
     in: they add exact zeros, as in the reference, and the loop needs no branches."""
     phi_l, phi_r = _section_phases(geo, ball_phase)
-    m_l, m_r = _spacings_passed(geo, ball_phase)
-    radius0 = _interference(geo, wear, distance)
-    d0_r, d0_b = radius0 * geo[_C_A0], radius0 * geo[_S_A0]
-    n_c = geo[_N_CIRCUIT]
     c_l, s_l = math.cos(phi_l), math.sin(phi_l)
     c_r, s_r = (c_l, s_l) if phi_r == phi_l else (math.cos(phi_r), math.sin(phi_r))
     c_lam, s_lam, z_per_rad = geo[_C_LAM], geo[_S_LAM], geo[_Z_PER_RAD]
@@ -146,11 +147,6 @@ def _frames(geo, slots, deviation, wear, ball_phase, distance, frames) -> None:
         c_phi = c_r if right else c_l
         s_phi = s_r if right else s_l
         psi = slots[_SL_ANGLE, j] + phi                   # ψ_i = iΔφ + mod(θ_m, Δφ)
-        # the ball in the slot: (i − m) mod N_c (imperfections.py)
-        ball = int((slots[_SL_INDEX, j] - (m_r if right else m_l)) % n_c)
-        frames[_FR_DD, j] = deviation[1 if right else 0, ball]
-        frames[_FR_D0R, j] = d0_r
-        frames[_FR_D0B, j] = d0_b * slots[_SL_SIGN, j]
         c = slots[_SL_COS, j] * c_phi - slots[_SL_SIN, j] * s_phi
         s = slots[_SL_SIN, j] * c_phi + slots[_SL_COS, j] * s_phi
         # C_s = r_p e_r + z_i e_z + (r_s − r_b) e0,  e0 = cos α0 e_r + s_η sin α0 b
@@ -172,6 +168,19 @@ def _frames(geo, slots, deviation, wear, ball_phase, distance, frames) -> None:
                        0.0), 1.0)
         inside = 1.0 if (psi >= 0.0 and psi <= loaded) else 0.0
         frames[_FR_W, j] = ramp if trans > 0.0 else inside
+    n = slots.shape[1] // 2
+    if geo[_N_CIRCUIT] > 0.0:
+        # the ball in each slot and its Δd (imperfections.py); without scatter the row stays 0
+        first_l, first_r = _first_balls(geo, slots, ball_phase)
+        for j in range(n):
+            frames[_FR_DD, j] = deviation[0, first_l + j]
+            frames[_FR_DD, n + j] = deviation[1, first_r + j]
+    if geo[_WORN] > 0.0:
+        # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0); without wear the rows stay constant
+        radius0 = _interference(geo, wear, distance)
+        for j in range(2 * n):
+            frames[_FR_D0R, j] = radius0 * geo[_C_A0]
+            frames[_FR_D0B, j] = radius0 * slots[_SL_SIGN, j] * geo[_S_A0]
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
@@ -588,7 +597,9 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     geo[_INV_TRANS] = 1.0 / model.transition_angle if model.transition_angle > 0 else 0.0
     geo[_Z_PER_RAD] = g.lead / (2.0 * math.pi)
     geo[_M_PER_RAD] = model.metres_per_rad
-    geo[_N_CIRCUIT] = model.imperfections.balls_per_circuit
+    tables = model.imperfections
+    geo[_N_CIRCUIT] = tables.balls_per_circuit if tables.scatter else 0.0
+    geo[_WORN] = 1.0 if tables.worn else 0.0
     angle = np.concatenate([model.ball_index, model.ball_index]) * model.spacing
     off_b = (g.screw_groove_radius - g.ball_radius) * model.section_sign * math.sin(g.alpha0)
     slots = np.ascontiguousarray(np.stack([
@@ -605,9 +616,12 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def constant_frames(geo: np.ndarray, slots: np.ndarray) -> np.ndarray:
-    """The frames array with its constant row set: b_z (d0_i follows the worn preload, so
-    _frames sets it with every step)."""
+    """The frames array with its constant rows set: b_z, and d0_i = (A0 + δ0)(cos α0, s_η sin α0)
+    (_frames sets d0_i anew with every step where the preload wears)."""
     frames = np.zeros((_N_FR, slots.shape[1]))
+    radius0 = geo[_A0] + geo[_DELTA0]
+    frames[_FR_D0R] = radius0 * geo[_C_A0]
+    frames[_FR_D0B] = radius0 * slots[_SL_SIGN] * geo[_S_A0]
     frames[_FR_B2] = geo[_C_LAM]
     return frames
 
@@ -632,7 +646,9 @@ class FastBackend:
         n = model.n_dof
         self._frames = constant_frames(self._geo, self._slots)
         tables = model.imperfections
-        self._deviation = np.ascontiguousarray(tables.deviation)
+        # the table runs on by a section's slots, so slot j holds ball first + j unwrapped
+        self._deviation = np.ascontiguousarray(
+            np.concatenate([tables.deviation, tables.deviation[:, :n_balls // 2]], axis=1))
         self._wear = np.ascontiguousarray(tables.wear)
         self._balls = np.zeros((5, n_balls))
         self._force = np.zeros(n)        # F_c; the drive DOFs' entries stay 0

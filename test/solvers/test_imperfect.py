@@ -112,7 +112,8 @@ def test_distance_counts_travel_of_either_sense(backend):
 
 
 def line_amplitudes(sigma: float, seconds: float, block: int = 10):
-    """Axial force spectrum F_c,z of a run at 600 rpm under a constant 5000 N, with scatter σ
+    """Spectrum of the worktable's axial displacement z_w [m] at 600 rpm under a constant
+    5000 N, with scatter σ
     (N_c = 52 balls per circuit, the slots of a section), and the circuit frequency
     f_bp / N_c. A Hann window; the first 0.2 s (the start transient) left out."""
     session = start({"ball_diameter_sigma": sigma, "seed": 11} if sigma else None)
@@ -120,10 +121,10 @@ def line_amplitudes(sigma: float, seconds: float, block: int = 10):
     backend = FastBackend(session.model)
     states = run(backend, session, int(seconds / (block * DT)), block, load)
     skip = int(0.2 / (block * DT))
-    force = np.array([backend.contact(s.q, s.ball_phase).force[2] for s in states[skip:]])
-    force = force - force.mean()
-    spectrum = np.abs(np.fft.rfft(force * np.hanning(force.size))) * 2 / force.size
-    freq = np.fft.rfftfreq(force.size, block * DT)
+    z_w = np.array([s.q[2] for s in states[skip:]])
+    z_w = z_w - z_w.mean()
+    spectrum = np.abs(np.fft.rfft(z_w * np.hanning(z_w.size))) * 2 / z_w.size
+    freq = np.fft.rfftfreq(z_w.size, block * DT)
     lines = characteristic_frequencies(session.model, FEED)
     circuit_hz = lines.nut_passage_hz / session.model.imperfections.balls_per_circuit
     return freq, spectrum, circuit_hz, lines

@@ -1,0 +1,39 @@
+# SPDX-License-Identifier: Apache-2.0
+"""Issue 26 item 7 for the ball scatter and the preload loss: a recording's custom_data names the
+imperfections in effect and carries their parameters, so the bag is labelled."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ballscrew_ros.params import from_dict, load_params, to_dict
+from ballscrew_ros.recording import KEY_IMPERFECTIONS, KEY_MODEL, RecordTopics, custom_data
+
+
+def label(tree):
+    data = custom_data({}, tree, "fast", "feed_axis", RecordTopics(names={}, types={}))
+    assert json.loads(data[KEY_MODEL])["imperfections"] == tree["imperfections"]
+    return json.loads(data[KEY_IMPERFECTIONS])
+
+
+@pytest.mark.parametrize("group, in_effect", [
+    ({}, []),
+    ({"ball_diameter_sigma": 1.3e-7, "seed": 4}, ["ball_diameter_scatter"]),
+    ({"ball_diameter_deviation": [0.0] * 60}, []),
+    ({"ball_diameter_deviation": [1e-7] + [0.0] * 59}, ["ball_diameter_scatter"]),
+    ({"preload_loss_per_km": 0.02, "initial_travel_km": 3.0}, ["preload_loss"]),
+    ({"initial_travel_km": 3.0}, []),
+    ({"preload_schedule_km": [0.0, 5.0], "preload_schedule_fraction": [1.0, 0.8],
+      "ball_diameter_sigma": 1e-7}, ["ball_diameter_scatter", "preload_loss"]),
+], ids=["perfect", "sigma", "zero_list", "one_ball", "rate", "travel_only", "both"])
+def test_recording_names_the_imperfections_in_effect(group, in_effect):
+    tree = to_dict(from_dict({"imperfections": group}))
+    got = label(tree)
+    assert got["in_effect"] == in_effect
+    assert got["parameters"] == tree["imperfections"]
+
+
+def test_perfect_screw_label_is_the_defaults():
+    assert label(to_dict(load_params()))["parameters"]["ball_diameter_sigma"] == 0.0
