@@ -155,6 +155,8 @@ def check_overrides(ros_args: list[str]) -> list[str]:
                 check_typed({name.removeprefix(MODEL_PREFIX): _number_text(value)}, MODEL_PREFIX)
             except ParameterError as exc:
                 raise ParameterError(f"-p {name}:={text}: {exc}") from None
+            if isinstance(value, list):   # rcl refuses [0, 2.5]: one type, a double array
+                out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={[float(x) for x in value]!r}"
         if name not in NODE_PARAMETERS:
             continue
         kind = NODE_PARAMETERS[name].kind

@@ -184,6 +184,15 @@ def test_typed_overrides_are_checked_before_rcl_drops_them():
         check_overrides(["-p", "feed_axis:publish_clock:=1"])
 
 
+def test_model_list_overrides_become_double_arrays():
+    """A model.imperfections list: checked entry by entry, and written as one double array
+    (rcl takes no list of ints and doubles mixed)."""
+    key = "model.imperfections.preload_schedule_km"
+    assert check_overrides(["-p", f"{key}:=[0, 2.5]"]) == ["-p", f"{key}:=[0.0, 2.5]"]
+    with pytest.raises(ValueError, match=r"preload_schedule_fraction\[1\] = 1.5 is out of"):
+        check_overrides(["-p", "model.imperfections.preload_schedule_fraction:=[1, 1.5]"])
+
+
 def test_record_start_answers_name_their_bag():
     for template in (STARTED, ALREADY):
         assert recording_path(template.format(path="/runs/a b/bag")) == "/runs/a b/bag"
