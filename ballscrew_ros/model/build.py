@@ -12,7 +12,11 @@ import numpy as np
 
 from ballscrew_ros.model import hertz, kinematics, recirculation, shaft
 from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, DriveConstants, drive_constants
-from ballscrew_ros.model.imperfections import ImperfectionTables, imperfection_tables
+from ballscrew_ros.model.imperfections import (
+    ImperfectionTables,
+    imperfection_tables,
+    preload_fraction,
+)
 from ballscrew_ros.params import ModelParams, ParameterError
 
 #: contact pressure of the static load rating (ISO 76 / ISO 3408-5: a permanent deformation of
@@ -140,11 +144,13 @@ def check_preload_capacity(model: Model) -> None:
 
 def preload_summary(model: Model) -> dict[str, str | float]:
     """Both forms of the preload (the given one and the one that follows from it and the scaled
-    Hertz constant): F_p [N], δ0 [µm]; what `ballscrew-sim static` prints and /diagnostics
-    carries."""
+    Hertz constant): F_p [N], δ0 [µm], and the fraction of it left at the run's start after
+    imperfections.initial_travel_km (1 unless the preload wears); what `ballscrew-sim static`
+    prints and /diagnostics carries."""
     return {"given": model.preload_form, "axial_preload_n": model.preload_force,
             "interference_um": model.delta0 * 1e6,
-            "stiffness_scale": model.params.contact.stiffness_scale}
+            "stiffness_scale": model.params.contact.stiffness_scale,
+            "fraction_at_start": preload_fraction(model.imperfections.wear, 0.0)}
 
 
 def with_contact(model: Model, params: ModelParams) -> Model:

@@ -170,4 +170,5 @@ def preload_values(model: Model) -> dict[str, str]:
     p = preload_summary(model)
     return {"preload_given": p["given"], "preload_axial_N": f"{p['axial_preload_n']:.3f}",
             "preload_interference_um": f"{p['interference_um']:.6f}",
-            "contact_stiffness_scale": f"{p['stiffness_scale']:g}"}
+            "contact_stiffness_scale": f"{p['stiffness_scale']:g}",
+            "preload_fraction_at_start": f"{p['fraction_at_start']:.6f}"}

@@ -15,6 +15,7 @@ from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import characteristic_frequencies
 from ballscrew_ros.params import from_dict, load_params, to_dict
 from ballscrew_ros.session import AxisCommand, Session
+from ballscrew_ros.simulate import static_summary
 from ballscrew_ros.solvers.backend import ReferenceBackend
 from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.modal import linear_modes
@@ -184,3 +185,15 @@ def test_worn_preload_stiffness_and_resonance_follow_the_static_model(fraction):
     assert f_worn == pytest.approx(f_lower, rel=1e-6)
     assert k_worn / k_fresh == pytest.approx(fraction ** (1 / 3), rel=0.03)
     assert f_worn < f_fresh
+
+
+def test_static_summary_and_diagnostics_report_the_worn_preload():
+    from ballscrew_ros.ros.report import preload_values
+    params = load_params(overrides={"imperfections.preload_loss_per_km": 0.1,
+                                    "imperfections.initial_travel_km": 5.0})
+    out = static_summary(params, 0.5, (0.0, 0.0, 0.0))
+    assert out["preload"]["fraction_at_start"] == pytest.approx(0.5, rel=1e-12)
+    assert out["preload"]["axial_preload_n"] == 1690.0          # the given preload
+    assert preload_values(build_model(params))["preload_fraction_at_start"] == "0.500000"
+    assert static_summary(load_params(), 0.5, (0.0, 0.0, 0.0))["preload"][
+        "fraction_at_start"] == 1.0
