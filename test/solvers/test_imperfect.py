@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from ballscrew_ros.model.build import build_model
+from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.frequencies import characteristic_frequencies
 from ballscrew_ros.params import from_dict, load_params, to_dict
 from ballscrew_ros.session import AxisCommand, Session
@@ -197,3 +198,21 @@ def test_static_summary_and_diagnostics_report_the_worn_preload():
     assert preload_values(build_model(params))["preload_fraction_at_start"] == "0.500000"
     assert static_summary(load_params(), 0.5, (0.0, 0.0, 0.0))["preload"][
         "fraction_at_start"] == 1.0
+
+
+@pytest.mark.parametrize("phase_right", [0.0, 0.1])
+def test_fast_contact_equals_reference_ball_by_ball_event(phase_right):
+    """F_c and K_t of the compiled kernels against contact.contact_state with scatter and a
+    worn schedule, at ball phases over 70 spacings of either sign (every slot's ball changes,
+    the train goes once round the 57-ball circuit), to 1e-9 of the largest entry."""
+    params = from_dict({"imperfections": IMPERFECT,
+                        "geometry": {"phase_right": phase_right}})
+    model = build_model(params)
+    fast = FastBackend(model)
+    q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
+    for phase in np.linspace(-35.0, 35.0, 211) * model.spacing + 0.013:
+        distance = abs(phase) * 2e-4        # 0 … 2.4 mm: across the schedule's steep 2 mm
+        ref = contact_state(model, ball_frames(model, phase, distance), q)
+        force, tangent = fast.contact_force(q, phase, True, distance)
+        assert np.abs(force - ref.force).max() <= REL * np.abs(ref.force).max(), phase
+        assert np.abs(tangent - ref.tangent).max() <= REL * np.abs(ref.tangent).max(), phase
