@@ -216,3 +216,26 @@ def test_fast_contact_equals_reference_ball_by_ball_event(phase_right):
         force, tangent = fast.contact_force(q, phase, True, distance)
         assert np.abs(force - ref.force).max() <= REL * np.abs(ref.force).max(), phase
         assert np.abs(tangent - ref.tangent).max() <= REL * np.abs(ref.tangent).max(), phase
+
+
+def test_servo_mode_fast_equals_reference_with_scatter_and_wear():
+    """drive.model = servo: the ball phase and the wear distance follow the nut's rotation;
+    both backends alike to 1e-9 with scatter and a worn schedule, under a changing torque."""
+    params = from_dict({"imperfections": IMPERFECT, "integrator": {"dt": DT},
+                        "drive": {"model": "servo"}})
+    s = Session(params, backend="reference", command=AxisCommand(force=(0.0, 0.0, -3000.0)))
+    ref, fast = ReferenceBackend(s.model), FastBackend(s.model)
+    a = b = s.state
+    for k in range(60):
+        load = BlockLoad(force=np.array([0.0, 0.0, -3000.0]), amplitude=np.zeros(3),
+                         omega=0.0, feed_acceleration=0.0,
+                         motor_torque=6.0 * np.sin(0.3 * k))
+        a, _ = ref.advance(s.matrices, a, load, 10, DT)
+        b, _ = fast.advance(s.matrices, b, load, 10, DT)
+    # it moved: the wear distance covers the net travel (to the one step the ball phase lags
+    # the nut in servo mode, newmark.drive_step_loads)
+    assert a.distance >= 0.99 * abs(a.travel - s.state.travel) > 0.0
+    assert b.distance == pytest.approx(a.distance, rel=1e-9)
+    for name in ("q", "v", "a"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.abs(y - x).max() <= 1e-9 * np.abs(x).max(), name
