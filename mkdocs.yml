@@ -72,6 +72,7 @@ nav:
       - Live view (Foxglove): guides/foxglove.md
       - Three-axis machine: guides/machine.md
       - Servo drive: guides/servo-drive.md
+      - Imperfect screws: guides/imperfections.md
   - Reference:
       - reference/index.md
       - Topics, services, clock: reference/topics.md
