@@ -11,7 +11,9 @@ or ``python -m ballscrew_ros.bench.model``; a table, then one JSON line.
 
 The JSON line: ``us_per_step`` (dt = 1e-6; ``_dt_1e-5`` and ``_wall_`` variants), ``rtf_dt_*``,
 ``newton_iters_mean``; ``us_per_step_{kernel,session}_{kinematic,servo}`` and
-``servo_over_kinematic_{kernel,session}`` (drive.model, the node's dt and Newton factor);
+``servo_over_kinematic_{kernel,session}`` (drive.model, the node's dt and Newton factor),
+``us_per_period_session_*`` and ``node_step_over_dt_1e-5_session`` (the servo session's 1 ms
+output period at the node's step against dt = 1e-5 with exact Newton);
 ``us_per_step_kept_factor`` and its error against exact Newton
 (``kept_factor_*``); ``us_per_step_numpy``, ``speedup_vs_numpy`` and ``numpy_max_rel`` (the
 fast path's agreement, relative to each DOF's range); ``solve_ivp_{radau,lsoda}_*`` (CPU s,
@@ -360,9 +362,21 @@ def drive_figures(config: BenchConfig, log: Callable[[str], None]) -> dict[str, 
         log(f"drive.model = {drive}, the node's dt {dt:g} s: kernel "
             f"{out[f'us_per_step_kernel_{drive}']:.3f} µs/step, session "
             f"{out[f'us_per_step_session_{drive}']:.3f} µs/step")
+        out[f"us_per_period_session_{drive}"] = cpu / periods * 1e6
     for part in ("kernel", "session"):
         out[f"servo_over_kinematic_{part}"] = (out[f"us_per_step_{part}_servo"]
                                                / out[f"us_per_step_{part}_kinematic"])
+    # what the node's step saves: the servo session's output period at dt = 1e-5, exact Newton
+    fine, _ = scenario(1e-5, "servo")
+    periods = max(1, int(round(config.duration / fine.output_period)))
+    fine.advance(1)
+    cpu, _ = _best_time(lambda s=fine, n=periods: s.advance(n), repeats=3)
+    out["us_per_period_session_servo_dt_1e-5"] = cpu / periods * 1e6
+    out["node_step_over_dt_1e-5_session"] = (out["us_per_period_session_servo"]
+                                             / out["us_per_period_session_servo_dt_1e-5"])
+    log(f"servo session per 1 ms output period: {out['us_per_period_session_servo']:.0f} µs at "
+        f"the node's step, {out['us_per_period_session_servo_dt_1e-5']:.0f} µs at dt 1e-5 s "
+        f"({out['node_step_over_dt_1e-5_session']:.2f}×)")
     return out
 
 
