@@ -154,6 +154,9 @@ class Drive:
 #: the largest ball-diameter deviation a ball of a ball screw has (a grade G100's lot spread is
 #: 2.5 µm): beyond ±50 µm a ball is no ball of the screw's size class [m]
 MAX_BALL_DEVIATION = 5e-5
+#: the largest cumulative lead error: ISO 3408-3's coarsest class (T10) allows 210 µm over
+#: 1 m; ±1 mm over any screw is a calibration in the wrong unit [m]
+MAX_LEAD_ERROR = 1e-3
 
 
 @dataclass(frozen=True)
@@ -181,6 +184,12 @@ class Imperfections:
         lo=0.0, hi=1.0, sequence=True, doc="preload fraction at each schedule point")
     initial_travel_km: float = param(lo=0.0, hi=1e6, unit="km",
                                      doc="nut travel the screw has done before the run")
+    lead_error_position: tuple[float, ...] | None = param(
+        lo=0.0, hi=100.0, unit="m", sequence=True,
+        doc="axial positions of the lead-error table, from the fixed end (increasing)")
+    lead_error: tuple[float, ...] | None = param(
+        lo=-MAX_LEAD_ERROR, hi=MAX_LEAD_ERROR, unit="m", sequence=True,
+        doc="cumulative lead (pitch) error e at each position, as a laser calibration gives it")
 
 
 @dataclass(frozen=True)
@@ -275,7 +284,8 @@ def _check_consistency(p: ModelParams) -> None:
 
 def _check_imperfections(imp: Imperfections) -> None:
     """One form each of the ball scatter and of the preload loss; a schedule's two lists pair
-    up, its travel increases."""
+    up, its travel increases; so do the lead-error table's."""
+    _check_lead_error(imp)
     if imp.ball_diameter_deviation is not None and imp.ball_diameter_sigma > 0.0:
         raise ParameterError(
             "imperfections: give either imperfections.ball_diameter_deviation (one Δd per ball) "
@@ -298,6 +308,25 @@ def _check_imperfections(imp: Imperfections) -> None:
     if any(b <= a for a, b in zip(km, km[1:])):
         raise ParameterError(
             f"imperfections.preload_schedule_km = {list(km)}: the travel must increase")
+
+
+def _check_lead_error(imp: Imperfections) -> None:
+    """The lead-error table: both lists or neither (an empty pair is no error), one error per
+    position, the positions increasing."""
+    z, e = imp.lead_error_position, imp.lead_error
+    if (z is None) != (e is None):
+        raise ParameterError(
+            "imperfections.lead_error_position and lead_error: give both lists (the positions "
+            "from the fixed end and the cumulative lead error there) or neither")
+    if z is None or e is None:
+        return
+    if len(z) != len(e):
+        raise ParameterError(
+            f"imperfections.lead_error_position has {len(z)} points, lead_error {len(e)}: one "
+            f"error per position")
+    if any(b <= a for a, b in zip(z, z[1:])):
+        raise ParameterError(
+            f"imperfections.lead_error_position = {list(z)}: the positions must increase")
 
 
 def nut_half_length(g: Geometry) -> float:

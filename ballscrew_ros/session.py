@@ -283,14 +283,15 @@ class Session:
         else:
             f_e = external_force(np.array(self._initial_command.force) + self.weight,
                                  np.zeros(3), 0.0, 0.0, self.params.geometry.table_mass)
-            q0 = static_equilibrium(self.model, self.matrices, f_e).q
+            q0 = static_equilibrium(self.model, self.matrices, f_e,
+                                    nut_position=self.origin).q
             v0 = np.zeros(N_DOF)
-            a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
+            a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e, self.origin)
             start_velocity = (self._initial_command.feed_velocity
                               if self._initial_command.mode == VELOCITY else 0.0)
             self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
                                          excitation_phase=0.0, travel=0.0,
-                                         feed_velocity=start_velocity)
+                                         feed_velocity=start_velocity, origin=self.origin)
         # the set-point stream's own state (servo mode; kinematic mode: the nominal motion)
         self.reference_position = self.start_position * self.params.geometry.screw_length
         self.reference_velocity = 0.0
@@ -304,20 +305,28 @@ class Session:
         assert drive is not None and cascade is not None
         table = np.array(self._initial_command.force) + self.weight
         f_e = drive_external_force(table, drive.lead_per_rad, 0.0, (0.0, 0.0))
-        q0 = static_equilibrium(self.model, self.matrices, f_e).q
+        q0 = static_equilibrium(self.model, self.matrices, f_e, nut_position=self.origin).q
         holding = float((self.matrices.full_stiffness() @ q0)[MOTOR])
         f_e[MOTOR] = holding
         v0 = np.zeros(self.model.n_dof)
-        a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e)
-        contact = self.backend.contact(q0, 0.0)
+        a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e, self.origin)
+        contact = self.backend.contact(q0, 0.0, 0.0, self.origin)
         self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
                                      excitation_phase=0.0, travel=drive.lead_per_rad * q0[NUT],
-                                     feed_velocity=0.0, axial_force=float(contact.force[2]))
+                                     feed_velocity=0.0, axial_force=float(contact.force[2]),
+                                     origin=self.origin)
         cascade.preset(holding)
 
     @property
     def t(self) -> float:
         return self.state.t
+
+    @property
+    def origin(self) -> float:
+        """The nut centre at travel 0, from the fixed end [m]: the start position (the lead
+        error is read at origin + travel, also with ``fixed_position``: the nut still rides
+        the thread)."""
+        return self.start_position * self.params.geometry.screw_length
 
     @property
     def nut_position(self) -> float:
@@ -487,7 +496,8 @@ class Session:
                    setpoint: float) -> None:
         """One output row of the state now (both drive models; q, v, a: the 8 contact DOFs)."""
         state = self.state
-        contact = self.backend.contact(state.q, state.ball_phase, state.distance)
+        contact = self.backend.contact(state.q, state.ball_phase, state.distance,
+                                       state.origin + state.travel)
         out.t[row] = state.t
         out.nut_position[row] = self.nut_position
         out.feed_velocity[row] = state.feed_velocity

@@ -290,7 +290,7 @@ def static_summary(params: ModelParams, position: float,
     session = Session(params, position=position, output_period=drive_period(params, cascade),
                       backend="reference", command=AxisCommand(force=force), cascade=cascade)
     q = session.state.q
-    contact = session.backend.contact(q, 0.0)
+    contact = session.backend.contact(q, 0.0, 0.0, session.origin)
     out: dict[str, Any] = {"position": position, "force_n": list(force), "z_um": q[2] * 1e6}
     for name, value in zip(DOF_NAMES, q):
         out[f"{name}_{'urad' if name.startswith('theta') else 'um'}"] = float(value * 1e6)

@@ -79,3 +79,6 @@ imperfections:                  # the imperfect screw (docs/model.md "Imperfecti
   preload_schedule_fraction: null  # ... and the preload fraction there (linear between, held
                                 # beyond the ends)
   initial_travel_km: 0.0        # nut travel before the run [km] (the screw's wear state at t = 0)
+  lead_error_position: null     # lead-error table: positions from the fixed end [m] (increasing) ...
+  lead_error: null              # ... and the cumulative lead error e there [m] (a laser
+                                # calibration; linear between, held beyond the ends)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ballscrew_ros.model.build import Model
-from ballscrew_ros.model.imperfections import ball_deviation, interference_scale
+from ballscrew_ros.model.imperfections import ball_deviation, interference_scale, thread_offset
 from ballscrew_ros.model.kinematics import ball_angles
 from ballscrew_ros.model.recirculation import transition_weights
 
@@ -31,14 +31,17 @@ class BallFrames:
     psi: np.ndarray          # ψ_i, both sections (left slots first) [rad]
     weight: np.ndarray       # w(ψ_i)
     rows: np.ndarray         # U_i, shape (n, 2, 8)
-    d0: np.ndarray           # (A0 + δ0(s)) (cos α0, s_η sin α0), shape (n, 2) [m]
+    d0: np.ndarray           # (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e cos λ), (n, 2) [m]
     deviation: np.ndarray    # Δd of the ball in each slot (imperfections.py) [m]
     release_ref: np.ndarray  # index of the working ball whose δ scales the release (neighbour)
 
 
-def ball_frames(model: Model, ball_phase: float, distance: float = 0.0) -> BallFrames:
+def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
+                nut_position: float = 0.0) -> BallFrames:
     """Ball angles (Eq. 3), local frames and groove-centre positions C_s,i (Eqs. 4–7, 10–13),
-    the ball in each slot's Δd and the interference δ0(s) after the run's nut travel s [m]."""
+    the ball in each slot's Δd, the interference δ0(s) after the run's nut travel s [m] and
+    the lead error e at each ball with the nut centre ``nut_position`` [m] from the fixed
+    end."""
     g = model.params.geometry
     n = model.n_slots
     phases = (ball_phase + model.section_phase[0], ball_phase + model.section_phase[n])
@@ -69,6 +72,9 @@ def ball_frames(model: Model, ball_phase: float, distance: float = 0.0) -> BallF
         rows[:, a, 7] = z * e[:, 0] - x * e[:, 2]
     radius0 = model.a0 + model.delta0 * interference_scale(tables.wear, distance)
     d0 = np.stack([np.full_like(psi, radius0 * c_a0), radius0 * s * s_a0], axis=1)
+    if tables.lead_error:
+        # the screw groove displaced by e(z) e_z: D_i += e e_z, whose part ⊥ t is e cos λ b
+        d0[:, 1] += thread_offset(tables.lead, nut_position + z_ball) * c_lam
     weight = transition_weights(psi, model.loaded_angle, model.transition_angle)
     return BallFrames(psi=psi, weight=weight, rows=rows, d0=d0, deviation=deviation,
                       release_ref=_release_reference(psi, model.loaded_angle, n))

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The imperfect screw's constants and per-step look-ups (docs/model.md "Imperfections"):
-each ball's diameter deviation, carried with the ball through recirculation, and the preload
-that falls with the nut's travel.
+each ball's diameter deviation, carried with the ball through recirculation, the preload
+that falls with the nut's travel, and the screw's lead error.
 
 Ball identity: slot i of a section at ball phase θ (θ_m plus the section's phase) holds the
 ball whose place in the ball train is i − m, m = ⌊θ/Δφ⌋ the whole spacings the train has
@@ -27,10 +27,13 @@ KM = 1000.0
 class ImperfectionTables:
     """The arrays both backends read: ``deviation`` (2, N_c) the Δd of each ball of the left
     and the right section's circuit [m]; ``wear`` (2, K) the preload schedule: nut travel [m]
-    and the fraction of the preload there (linear between points, held beyond the ends)."""
+    and the fraction of the preload there (linear between points, held beyond the ends);
+    ``lead`` (2, K) the lead-error table: position from the fixed end [m] and the cumulative
+    error e there [m] (the same rule; one point at e = 0 for none)."""
 
     deviation: np.ndarray
     wear: np.ndarray
+    lead: np.ndarray
 
     @property
     def balls_per_circuit(self) -> int:
@@ -45,6 +48,11 @@ class ImperfectionTables:
     def worn(self) -> bool:
         """Whether the preload differs from the given one anywhere on the schedule."""
         return bool(np.any(self.wear[1] != 1.0))
+
+    @property
+    def lead_error(self) -> bool:
+        """Whether the thread is displaced anywhere along the screw."""
+        return bool(np.any(self.lead[1] != 0.0))
 
 
 def imperfection_tables(imp: Imperfections, n_slots: int) -> ImperfectionTables:
@@ -67,7 +75,15 @@ def imperfection_tables(imp: Imperfections, n_slots: int) -> ImperfectionTables:
             f"{where}: a circuit of {deviation.shape[1]} balls is shorter than the {n_slots} "
             f"ball slots of a section (loaded turns, transitions and one return ball each "
             f"side): give at least {n_slots} balls")
-    return ImperfectionTables(deviation=deviation, wear=_wear_schedule(imp))
+    return ImperfectionTables(deviation=deviation, wear=_wear_schedule(imp),
+                              lead=_lead_table(imp))
+
+
+def _lead_table(imp: Imperfections) -> np.ndarray:
+    """(position [m], e [m]) points of the lead-error table; [[0], [0]] for none."""
+    if imp.lead_error_position is None or imp.lead_error is None:
+        return np.zeros((2, 1))
+    return np.array([imp.lead_error_position, imp.lead_error], dtype=float)
 
 
 def _wear_schedule(imp: Imperfections) -> np.ndarray:
@@ -94,6 +110,13 @@ def interference_scale(wear: np.ndarray, distance: float) -> float:
     """δ0(s)/δ0 = f^{2/3}: a position preload's force goes as Q0 = K δ0^{3/2} (MODEL.md §4),
     so a fraction f of the preload force is the interference δ0 f^{2/3}."""
     return float(preload_fraction(wear, distance) ** (2.0 / 3.0))
+
+
+def thread_offset(lead: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """e(z) [m]: the screw thread's axial displacement at the positions z from the fixed end,
+    linear between the table's points and held beyond its ends (np.interp's rule)."""
+    offset: np.ndarray = np.interp(z, lead[0], lead[1])
+    return offset
 
 
 def ball_deviation(deviation: np.ndarray, section: int, slot_index: np.ndarray,

@@ -46,8 +46,9 @@ class ReferenceBackend:
                       drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
         return drive_cycles(self, matrices, state, load, drive, dt)
 
-    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0) -> ContactSummary:
-        frames = ball_frames(self.model, ball_phase, distance)
+    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0,
+                nut_position: float = 0.0) -> ContactSummary:
+        frames = ball_frames(self.model, ball_phase, distance, nut_position)
         cs = contact_state(self.model, frames, q[:N_DOF], with_tangent=False)   # no drive DOFs
         s = section_summary(self.model, frames, cs)
         return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)

@@ -63,9 +63,9 @@ _JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
  # the drive (servo mode, model/drive.py): p, T_p, 1/η − 1, T_c, ω_ε
  _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH,
  # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c (0: no
- # scatter), 1 where the preload wears (else d0 is constant)
- _M_PER_RAD, _N_CIRCUIT, _WORN) = range(35)
-_N_GEO = 35
+ # scatter), 1 where the preload wears (else d0 is constant), 1 with a lead error
+ _M_PER_RAD, _N_CIRCUIT, _WORN, _LEAD_ERR) = range(36)
+_N_GEO = 36
 # integer settings (_SERVO: 1 in servo mode, 10 DOFs with the drive's couplings)
 _MAX_IT, _REFRESH, _SERVO = range(3)
 _MOTOR, _NUT = 8, 9
@@ -79,10 +79,10 @@ _SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC, _SL_INDEX = r
 _N_FR = 13
 # per-ball results at one q (`balls`): n̂_r, n̂_b, Q, k_n, Q/A
 _BL_NR, _BL_NB, _BL_Q, _BL_KN, _BL_QA = range(5)
-# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed, F_c,z, angle offset, distance)
-# and q, v, a
-_T, _PHASE, _EXC, _TRAVEL, _VFEED, _AXIAL, _OFFSET, _DIST = range(8)
-_N_SCAL = 8
+# the state as numbers: scalars (t, θ_m, ωt, travel, v_feed, F_c,z, angle offset, distance,
+# origin) and q, v, a
+_T, _PHASE, _EXC, _TRAVEL, _VFEED, _AXIAL, _OFFSET, _DIST, _ORIGIN = range(9)
+_N_SCAL = 9
 # load: F_0 (3), A (3), ω, a_feed, motor torque
 _OMEGA, _FEED_ACC, _TORQUE = 6, 7, 8
 # error report: t, dt, residual, last |Δq|
@@ -119,28 +119,39 @@ def _first_balls(geo, slots, ball_phase) -> tuple[int, int]:
 
 
 @njit(fastmath=False, **_JIT)
+def _interp(table, x) -> float:
+    """table[1] at x, linear between the points table[0] and held beyond its ends: np.interp's
+    rule (the preload schedule, the lead-error table)."""
+    k = table.shape[1]
+    if x <= table[0, 0]:
+        return float(table[1, 0])
+    if x >= table[0, k - 1]:
+        return float(table[1, k - 1])
+    lo, hi = 0, k - 1                  # bisect: table[0, lo] <= x < table[0, hi]
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if table[0, mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    j = lo
+    slope = (table[1, j + 1] - table[1, j]) / (table[0, j + 1] - table[0, j])
+    return float(slope * (x - table[0, j]) + table[1, j])
+
+
+@njit(fastmath=False, **_JIT)
 def _interference(geo, wear, distance) -> float:
-    """A0 + δ0 f(s)^{2/3} (imperfections.interference_scale): f linear between the schedule's
-    points and held beyond its ends, np.interp's rule."""
-    k = wear.shape[1]
-    if distance <= wear[0, 0]:
-        f = wear[1, 0]
-    elif distance >= wear[0, k - 1]:
-        f = wear[1, k - 1]
-    else:
-        j = 0
-        while wear[0, j + 1] <= distance:
-            j += 1
-        slope = (wear[1, j + 1] - wear[1, j]) / (wear[0, j + 1] - wear[0, j])
-        f = slope * (distance - wear[0, j]) + wear[1, j]
-    return float(geo[_A0] + geo[_DELTA0] * f ** (2.0 / 3.0))
+    """A0 + δ0 f(s)^{2/3} (imperfections.interference_scale): f of the schedule (_interp)."""
+    return float(geo[_A0] + geo[_DELTA0] * _interp(wear, distance) ** (2.0 / 3.0))
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _frames(geo, slots, deviation, wear, ball_phase, distance, frames) -> None:
-    """Every slot's rows V_i, weight w_i, d0_i and the Δd of its ball at θ_m and the run's nut
-    travel (contact.ball_frames); b_z is a constant row set once. Return balls (w = 0) stay
-    in: they add exact zeros, as in the reference, and the loop needs no branches."""
+def _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_position,
+            frames) -> None:
+    """Every slot's rows V_i, weight w_i, d0_i and the Δd of its ball at θ_m, the run's nut
+    travel and the nut's position (contact.ball_frames); b_z is a constant row set once.
+    Return balls (w = 0) stay in: they add exact zeros, as in the reference, and the loop
+    needs no branches."""
     phi_l, phi_r = _section_phases(geo, ball_phase)
     c_l, s_l = math.cos(phi_l), math.sin(phi_l)
     c_r, s_r = (c_l, s_l) if phi_r == phi_l else (math.cos(phi_r), math.sin(phi_r))
@@ -181,12 +192,19 @@ def _frames(geo, slots, deviation, wear, ball_phase, distance, frames) -> None:
         for j in range(n):
             frames[_FR_DD, j] = deviation[0, first_l + j]
             frames[_FR_DD, n + j] = deviation[1, first_r + j]
-    if geo[_WORN] > 0.0:
-        # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0); without wear the rows stay constant
+    if geo[_WORN] > 0.0 or geo[_LEAD_ERR] > 0.0:
+        # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e(z_i) cos λ); without wear or lead
+        # error the rows stay constant
         radius0 = _interference(geo, wear, distance)
         for j in range(2 * n):
             frames[_FR_D0R, j] = radius0 * geo[_C_A0]
             frames[_FR_D0B, j] = radius0 * slots[_SL_SIGN, j] * geo[_S_A0]
+            if geo[_LEAD_ERR] > 0.0:
+                # the ball centre z_i = C_s,z − (r_s − r_b) s_η sin α0 cos λ, from the fixed end
+                z_ball = (slots[_SL_Z0, j] + z_per_rad * (slots[_SL_ANGLE, j]
+                                                          + (phi_r if j >= n else phi_l))
+                          - slots[_SL_OFF_B, j] * c_lam)
+                frames[_FR_D0B, j] += _interp(lead, nut_position + z_ball) * c_lam
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
@@ -328,6 +346,7 @@ def _drive_kinematics(dt, scal, qva, load, geo, out_scal) -> None:
     out_scal[_EXC] = scal[_EXC] + load[_OMEGA] * dt
     out_scal[_OFFSET] = scal[_OFFSET]
     out_scal[_DIST] = scal[_DIST] + abs(out_scal[_PHASE] - scal[_PHASE]) * geo[_M_PER_RAD]
+    out_scal[_ORIGIN] = scal[_ORIGIN]
 
 
 @njit(fastmath=False, **_JIT)
@@ -343,6 +362,7 @@ def _kinematics(dt, scal, load, geo, out_scal) -> None:
     out_scal[_PHASE] = scal[_PHASE] + omega_m * dt
     out_scal[_EXC] = scal[_EXC] + load[_OMEGA] * dt
     out_scal[_DIST] = scal[_DIST] + abs(out_scal[_PHASE] - scal[_PHASE]) * geo[_M_PER_RAD]
+    out_scal[_ORIGIN] = scal[_ORIGIN]
 
 
 @njit(**_JIT)
@@ -359,7 +379,7 @@ def _newton_matrix(dt, beta, gamma, mass, damp, stiff, mass_c, stiff_c, servo, j
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, active, mass, damp,
+def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, active, mass, damp,
                  stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor, out_scal,
                  out_qva, resid, err, kept) -> int:
     """One step n → n+1 of newmark._newton_step into out_*: the corrections made, or FAILED
@@ -391,7 +411,10 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, active,
         f_e[1] = load[1] + load[4] * sin_exc
         f_e[2] = load[2] + load[5] * sin_exc - geo[_TABLE_MASS] * load[_FEED_ACC]
     tol_r = geo[_TOL_R] * (geo[_PRELOAD] + (abs(f_e[0]) + abs(f_e[1]) + abs(f_e[2])))
-    _frames(geo, slots, deviation, wear, out_scal[_PHASE], out_scal[_DIST], frames)
+    # the nut's position at the step's end (servo mode: its start, like the ball phase)
+    nut_position = scal[_ORIGIN] + (scal[_TRAVEL] if servo else out_scal[_TRAVEL])
+    _frames(geo, slots, deviation, wear, lead, out_scal[_PHASE], out_scal[_DIST], nut_position,
+            frames)
     n = slots.shape[1]
     q_n, v_n, a_n = qva[0], qva[1], qva[2]
     q, v, a = out_qva[0], out_qva[1], out_qva[2]
@@ -470,9 +493,9 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, active,
 
 
 @njit(**_JIT)
-def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, active, mass, damp,
-             stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva,
-             resid, err, kept, stack):
+def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, active,
+             mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
+             out_scal, out_qva, resid, err, kept, stack):
     """n_steps steps with substep halving (newmark.newmark_step); (status, Newton iterations).
 
     On NOT_CONVERGED, scal/qva hold the last accepted state and out_qva[0] the last iterate."""
@@ -483,12 +506,12 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, ac
         while depth > 0:
             depth -= 1
             h = stack[depth]
-            it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, active,
+            it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead, active,
                               mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e,
                               jac, factor, out_scal, out_qva, resid, err, kept)
             if it == FAILED_KEPT:
                 # the kept factor was stale: retry with a fresh one before halving
-                it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear,
+                it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead,
                                   active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
                                   force, f_e, jac, factor, out_scal, out_qva, resid, err, kept)
             if it >= 0:
@@ -514,7 +537,7 @@ _cascade_cycle = njit(fastmath=False, **_JIT)(cascade_cycle)
 
 @njit(**_JIT)
 def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback, coef, loop,
-                   result, scal, qva, load, geo, ints, slots, deviation, wear, active, mass,
+                   result, scal, qva, load, geo, ints, slots, deviation, wear, lead, active, mass,
                    damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
                    out_scal, out_qva, resid, err, kept, stack):
     """Servo mode's output period compiled (backend.drive_cycles, operation for operation):
@@ -536,7 +559,7 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
         saturated |= cut
         load[_TORQUE] = torque
         status, n = _advance(steps_per_cycle, dt, scal, qva, load, geo, ints, slots, deviation,
-                             wear, active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
+                             wear, lead, active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
                              force, f_e, jac, factor, out_scal, out_qva, resid, err, kept, stack)
         iters += n
         if status != OK:
@@ -547,11 +570,11 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
 
 
 @njit(**_JIT)
-def _contact_summary(geo, slots, deviation, wear, q, ball_phase, distance, frames, balls, force,
-                     sections) -> None:
+def _contact_summary(geo, slots, deviation, wear, lead, q, ball_phase, distance, nut_position,
+                     frames, balls, force, sections) -> None:
     """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls
     (α0 for a section without a loaded ball, as contact.section_summary)."""
-    _frames(geo, slots, deviation, wear, ball_phase, distance, frames)
+    _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_position, frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     sections[:, :] = 0.0
     for i in range(slots.shape[1]):
@@ -568,10 +591,10 @@ def _contact_summary(geo, slots, deviation, wear, q, ball_phase, distance, frame
 
 
 @njit(**_JIT)
-def _force_tangent(geo, slots, deviation, wear, q, ball_phase, distance, frames, balls, force,
-                   tangent, with_tangent) -> None:
+def _force_tangent(geo, slots, deviation, wear, lead, q, ball_phase, distance, nut_position,
+                   frames, balls, force, tangent, with_tangent) -> None:
     """F_c and (with_tangent) K_t at q and θ_m, for other integrators of the same equations."""
-    _frames(geo, slots, deviation, wear, ball_phase, distance, frames)
+    _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_position, frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     if with_tangent:
         tangent[:, :] = 0.0
@@ -606,6 +629,7 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     tables = model.imperfections
     geo[_N_CIRCUIT] = tables.balls_per_circuit if tables.scatter else 0.0
     geo[_WORN] = 1.0 if tables.worn else 0.0
+    geo[_LEAD_ERR] = 1.0 if tables.lead_error else 0.0
     angle = np.concatenate([model.ball_index, model.ball_index]) * model.spacing
     off_b = (g.screw_groove_radius - g.ball_radius) * model.section_sign * math.sin(g.alpha0)
     slots = np.ascontiguousarray(np.stack([
@@ -656,6 +680,7 @@ class FastBackend:
         self._deviation = np.ascontiguousarray(
             np.concatenate([tables.deviation, tables.deviation[:, :n_balls // 2]], axis=1))
         self._wear = np.ascontiguousarray(tables.wear)
+        self._lead = np.ascontiguousarray(tables.lead)
         self._balls = np.zeros((5, n_balls))
         self._force = np.zeros(n)        # F_c; the drive DOFs' entries stay 0
         self._f_e = np.zeros(n)
@@ -681,7 +706,7 @@ class FastBackend:
         if state is not self._returned:   # else the work arrays hold it already (the usual)
             self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
                              state.feed_velocity, state.axial_force, state.angle_offset,
-                             state.distance)
+                             state.distance, state.origin)
             self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
         self._returned = None             # the work arrays change now
         self._load[0:3], self._load[3:6] = load.force, load.amplitude
@@ -696,7 +721,7 @@ class FastBackend:
                 np.zeros((n, n)) if matrices.stiffness_coupling is None
                 else matrices.stiffness_coupling))
         return (self._scal, self._qva, self._load, self._geo, self._ints, self._slots,
-                self._deviation, self._wear, self._active, *self._mck, self._frames,
+                self._deviation, self._wear, self._lead, self._active, *self._mck, self._frames,
                 self._balls, self._force, self._f_e, self._jac, self._factor, self._out_scal,
                 self._out_qva, self._resid, self._err, self._kept, self._stack)
 
@@ -710,7 +735,7 @@ class FastBackend:
             ball_phase=float(s[_PHASE]), excitation_phase=float(s[_EXC]),
             travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]),
             axial_force=float(s[_AXIAL]), angle_offset=float(s[_OFFSET]),
-            distance=float(s[_DIST]))
+            distance=float(s[_DIST]), origin=float(s[_ORIGIN]))
         return self._returned
 
     def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
@@ -741,21 +766,24 @@ class FastBackend:
                 f"last |Δq| {e[_ERR_STEP]:.3g} m; state {names}")
 
     def contact_force(self, q: np.ndarray, ball_phase: float, with_tangent: bool = False,
-                      distance: float = 0.0) -> tuple[np.ndarray, np.ndarray | None]:
-        """F_c (8,) and, if asked, K_t (8, 8) at q, θ_m and the run's nut travel [m] (new
-        arrays), compiled."""
-        _force_tangent(self._geo, self._slots, self._deviation, self._wear,
+                      distance: float = 0.0, nut_position: float = 0.0
+                      ) -> tuple[np.ndarray, np.ndarray | None]:
+        """F_c (8,) and, if asked, K_t (8, 8) at q, θ_m, the run's nut travel [m] and the nut's
+        position from the fixed end [m] (new arrays), compiled."""
+        _force_tangent(self._geo, self._slots, self._deviation, self._wear, self._lead,
                        np.ascontiguousarray(q, float), float(ball_phase), float(distance),
-                       self._frames, self._balls, self._force, self._jac, with_tangent)
+                       float(nut_position), self._frames, self._balls, self._force, self._jac,
+                       with_tangent)
         return (self._force[:N_DOF].copy(),
                 self._jac[:N_DOF, :N_DOF].copy() if with_tangent else None)
 
-    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0) -> ContactSummary:
-        """Contact resultants at q, θ_m and the run's nut travel [m]
+    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0,
+                nut_position: float = 0.0) -> ContactSummary:
+        """Contact resultants at q, θ_m, the run's nut travel [m] and the nut's position [m]
         (backend.ReferenceBackend.contact, compiled)."""
-        _contact_summary(self._geo, self._slots, self._deviation, self._wear,
+        _contact_summary(self._geo, self._slots, self._deviation, self._wear, self._lead,
                          np.ascontiguousarray(q, float), float(ball_phase), float(distance),
-                         self._frames, self._balls, self._force,
+                         float(nut_position), self._frames, self._balls, self._force,
                          self._sections)
         sec = self._sections
         return ContactSummary(force=self._force[:N_DOF].copy(),

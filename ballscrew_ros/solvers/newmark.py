@@ -40,6 +40,9 @@ class IntegratorState:
     #: the nut's travel since the start, of either sense, ∫|v_feed| dt [m]: what wears the
     #: preload (imperfections.preload_loss_per_km)
     distance: float = 0.0
+    #: the nut centre's position from the fixed end at travel 0 [m]: the lead error is read at
+    #: origin + travel (imperfections.lead_error)
+    origin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -141,7 +144,9 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
         ball_phase, exc_phase, f_e = drive_step_loads(model, state, load, dt)
     distance = state.distance + wear_distance(ball_phase - state.ball_phase,
                                               model.metres_per_rad)
-    frames = ball_frames(model, ball_phase, distance)
+    # the nut's position at the step's end (servo mode: its start, like the ball phase)
+    nut_position = state.origin + (travel if drive is None else state.travel)
+    frames = ball_frames(model, ball_phase, distance, nut_position)
     act = model.active
     m, c, k_s = matrices.mass, matrices.damping, matrices.stiffness
     m_c, k_c = matrices.mass_coupling, matrices.stiffness_coupling
@@ -171,7 +176,8 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
             if drive is None:
                 return IntegratorState(t=state.t + dt, q=q, v=v, a=a, ball_phase=ball_phase,
                                        excitation_phase=exc_phase, travel=travel,
-                                       feed_velocity=v_feed, distance=distance), it
+                                       feed_velocity=v_feed, distance=distance,
+                                       origin=state.origin), it
             # θ_n folded into the angle offset (θ_m keeps its difference to it)
             shift = q[NUT]
             q[MOTOR] -= shift
@@ -181,7 +187,7 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
                                    excitation_phase=exc_phase, travel=drive.lead_per_rad * offset,
                                    feed_velocity=drive.lead_per_rad * v[NUT],
                                    axial_force=float(cs.force[2]), angle_offset=offset,
-                                   distance=distance), it
+                                   distance=distance, origin=state.origin), it
         if it == ip.max_iterations:
             break
         assert cs.tangent is not None
@@ -198,9 +204,11 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
 
 
 def initial_acceleration(model: Model, matrices: AxisMatrices, q: np.ndarray, v: np.ndarray,
-                         ball_phase: float, f_e: np.ndarray) -> np.ndarray:
+                         ball_phase: float, f_e: np.ndarray,
+                         nut_position: float = 0.0) -> np.ndarray:
     """a_0 = M⁻¹(F_e(0) + F_c(q_0, 0) − C v_0 − K_s q_0)  (MODEL.md §7)."""
-    cs = contact_state(model, ball_frames(model, ball_phase), q[:N_DOF], with_tangent=False)
+    cs = contact_state(model, ball_frames(model, ball_phase, 0.0, nut_position), q[:N_DOF],
+                       with_tangent=False)
     if matrices.mass_coupling is None:
         a: np.ndarray = (f_e + cs.force - matrices.damping @ v
                          - matrices.stiffness * q) / matrices.mass

@@ -25,11 +25,13 @@ class StaticSolution:
 
 def static_equilibrium(model: Model, matrices: AxisMatrices, external: np.ndarray,
                        ball_phase: float = 0.0, q_start: np.ndarray | None = None,
-                       max_iterations: int = 200) -> StaticSolution:
-    """Newton on R = K_s q − F_c(q) − F_e with J = K_s + K_t and a 2 µm step limit. In servo
+                       max_iterations: int = 200,
+                       nut_position: float = 0.0) -> StaticSolution:
+    """Newton on R = K_s q − F_c(q) − F_e with J = K_s + K_t and a 2 µm step limit, with the
+    nut centre ``nut_position`` [m] from the fixed end (where the lead error is read). In servo
     mode the motor angle θ_m is held where q_start has it (the drive holds it) and the screw
     twists under p F_z; F_e then has the drive's 10 entries."""
-    frames = ball_frames(model, ball_phase)
+    frames = ball_frames(model, ball_phase, 0.0, nut_position)
     act = model.active.copy()
     n = model.n_dof
     if model.drive is not None:

@@ -40,7 +40,8 @@ class StepBackend(Protocol):
         """Servo mode's output period: the cascade and the steps of each of its cycles."""
         ...
 
-    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0) -> ContactSummary:
-        """Contact resultants at q, the ball phase θ_m and the run's nut travel (the worn
-        preload) [m]."""
+    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0,
+                nut_position: float = 0.0) -> ContactSummary:
+        """Contact resultants at q, the ball phase θ_m, the run's nut travel (the worn
+        preload) [m] and the nut centre's position from the fixed end (the lead error) [m]."""
         ...

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Issue 26 item 7 for the ball scatter and the preload loss: a recording's custom_data names the
-imperfections in effect and carries their parameters, so the bag is labelled."""
+"""Issue 26 item 7 for the ball scatter, the preload loss and the lead error: a recording's
+custom_data names the imperfections in effect and carries their parameters, so the bag is
+labelled."""
 
 from __future__ import annotations
 
@@ -27,7 +28,12 @@ def label(tree):
     ({"initial_travel_km": 3.0}, []),
     ({"preload_schedule_km": [0.0, 5.0], "preload_schedule_fraction": [1.0, 0.8],
       "ball_diameter_sigma": 1e-7}, ["ball_diameter_scatter", "preload_loss"]),
-], ids=["perfect", "sigma", "zero_list", "one_ball", "rate", "travel_only", "both"])
+    ({"lead_error_position": [0.0, 1.0], "lead_error": [0.0, 2e-5]}, ["lead_error"]),
+    ({"lead_error_position": [0.0, 1.0], "lead_error": [0.0, 0.0]}, []),
+    ({"lead_error_position": [0.2, 0.8], "lead_error": [1e-6, -1e-6],
+      "ball_diameter_sigma": 1e-7}, ["ball_diameter_scatter", "lead_error"]),
+], ids=["perfect", "sigma", "zero_list", "one_ball", "rate", "travel_only", "both", "lead",
+        "zero_lead", "lead_and_scatter"])
 def test_recording_names_the_imperfections_in_effect(group, in_effect):
     tree = to_dict(from_dict({"imperfections": group}))
     got = label(tree)
