@@ -119,30 +119,26 @@ def _first_balls(geo, slots, ball_phase) -> tuple[int, int]:
 
 
 @njit(fastmath=False, **_JIT)
-def _interp(table, x) -> float:
-    """table[1] at x, linear between the points table[0] and held beyond its ends: np.interp's
-    rule (the preload schedule, the lead-error table)."""
+def _interp_from(table, x, j) -> tuple[float, int]:
+    """table[1] at x, linear between the points table[0] and held beyond its ends (np.interp's
+    rule: the preload schedule, the lead-error table), and the segment x lies in, searched
+    from segment j on (x at or beyond table[0, j]: a caller with increasing x walks the
+    table once)."""
     k = table.shape[1]
+    while j < k - 2 and table[0, j + 1] <= x:
+        j += 1
     if x <= table[0, 0]:
-        return float(table[1, 0])
+        return float(table[1, 0]), j
     if x >= table[0, k - 1]:
-        return float(table[1, k - 1])
-    lo, hi = 0, k - 1                  # bisect: table[0, lo] <= x < table[0, hi]
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if table[0, mid] <= x:
-            lo = mid
-        else:
-            hi = mid
-    j = lo
+        return float(table[1, k - 1]), j
     slope = (table[1, j + 1] - table[1, j]) / (table[0, j + 1] - table[0, j])
-    return float(slope * (x - table[0, j]) + table[1, j])
+    return float(slope * (x - table[0, j]) + table[1, j]), j
 
 
 @njit(fastmath=False, **_JIT)
 def _interference(geo, wear, distance) -> float:
     """A0 + δ0 f(s)^{2/3} (imperfections.interference_scale): f of the schedule (_interp)."""
-    return float(geo[_A0] + geo[_DELTA0] * _interp(wear, distance) ** (2.0 / 3.0))
+    return float(geo[_A0] + geo[_DELTA0] * _interp_from(wear, distance, 0)[0] ** (2.0 / 3.0))
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
@@ -196,15 +192,18 @@ def _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_positio
         # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e(z_i) cos λ); without wear or lead
         # error the rows stay constant
         radius0 = _interference(geo, wear, distance)
+        segment = 0
         for j in range(2 * n):
             frames[_FR_D0R, j] = radius0 * geo[_C_A0]
             frames[_FR_D0B, j] = radius0 * slots[_SL_SIGN, j] * geo[_S_A0]
             if geo[_LEAD_ERR] > 0.0:
-                # the ball centre z_i = C_s,z − (r_s − r_b) s_η sin α0 cos λ, from the fixed end
+                # the ball centre z_i = C_s,z − (r_s − r_b) s_η sin α0 cos λ, from the fixed
+                # end; z rises with the slot within a section (the walk restarts at each)
                 z_ball = (slots[_SL_Z0, j] + z_per_rad * (slots[_SL_ANGLE, j]
                                                           + (phi_r if j >= n else phi_l))
                           - slots[_SL_OFF_B, j] * c_lam)
-                frames[_FR_D0B, j] += _interp(lead, nut_position + z_ball) * c_lam
+                e, segment = _interp_from(lead, nut_position + z_ball, 0 if j == n else segment)
+                frames[_FR_D0B, j] += e * c_lam
 
 
 @njit(fastmath=_FASTMATH, **_JIT)

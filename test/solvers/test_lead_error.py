@@ -106,7 +106,7 @@ def test_lead_too_long_by_c_makes_the_table_travel_one_plus_c_times(fixed, force
     """e = c z: the table's position (nominal travel + z_w) against the perfect screw's, over
     24 ball spacings (47 mm) sampled at the same ball angles after 0.1 s, gains c Δz. With ξ
     held (the shaft's stiffness the same at both positions) under 5000 N to 1e-6 of c Δz
-    (3e-8 measured: what is left of the start transient); with ξ following and no load to
+    (5e-7 measured: what is left of the start transient); with ξ following and no load to
     1e-3 (1e-4 measured): the matrices' steps in k_z(ξ) as the nut travels excite a nut
     whose preload the lead error has changed (c × the 48 mm between the sections). Under
     5000 N that is 5e-3 of c Δz (1 nm), docs/notes/lead-error.md."""
