@@ -158,10 +158,10 @@ def test_a_studys_model_values_are_taken_as_typed():
 def test_a_node_params_files_model_values_are_taken_as_typed(tmp_path):
     tampered = tmp_path / "feed_axis.yaml"
     text = (CONFIG / "feed_axis.yaml").read_text()
-    assert "dt: 1.0e-5" in text
-    tampered.write_text(text.replace("dt: 1.0e-5", 'dt: "1.0e-5"'))
+    assert "dt: 5.0e-5" in text
+    tampered.write_text(text.replace("dt: 5.0e-5", 'dt: "5.0e-5"'))
     with pytest.raises(ParameterError, match=r"model\.integrator\.dt: expected a number, "
-                                             r"got '1\.0e-5'"):
+                                             r"got '5\.0e-5'"):
         read_node_defaults(tampered)
 
 
