@@ -157,6 +157,11 @@ MAX_BALL_DEVIATION = 5e-5
 #: the largest cumulative lead error: ISO 3408-3's coarsest class (T10) allows 210 µm over
 #: 1 m; ±1 mm over any screw is a calibration in the wrong unit [m]
 MAX_LEAD_ERROR = 1e-3
+#: the largest waviness amplitude of a groove: a ground raceway's is 0.01–0.5 µm, a worn or
+#: rolled one's a few µm; 20 µm is a groove no ball screw has [m]
+MAX_WAVINESS = 2e-5
+#: the waviness components a groove takes, each one order, amplitude and phase
+WAVINESS_SURFACES = ("screw", "nut")
 
 
 @dataclass(frozen=True)
@@ -165,7 +170,8 @@ class Imperfections:
     the perfect screw. Ball-diameter scatter: an explicit deviation per ball of a circuit, or
     a grade's standard deviation with a seed. Preload loss: a rate per km of nut travel, or a
     schedule (travel, fraction of the preload), from the travel the screw has done before the
-    run plus the run's own."""
+    run plus the run's own. Lead error: a table along the screw. Waviness: orders, amplitudes
+    and phases of the screw groove and of the nut grooves."""
 
     ball_diameter_deviation: tuple[float, ...] | None = param(
         lo=-MAX_BALL_DEVIATION, hi=MAX_BALL_DEVIATION, unit="m", sequence=True,
@@ -190,6 +196,22 @@ class Imperfections:
     lead_error: tuple[float, ...] | None = param(
         lo=-MAX_LEAD_ERROR, hi=MAX_LEAD_ERROR, unit="m", sequence=True,
         doc="cumulative lead (pitch) error e at each position, as a laser calibration gives it")
+    screw_waviness_order: tuple[float, ...] | None = param(
+        lo=1.0, hi=1e4, sequence=True,
+        doc="lobes per turn k of the screw groove (whole numbers): w = Σ a cos(kφ + p)")
+    screw_waviness_amplitude: tuple[float, ...] | None = param(
+        lo=0.0, hi=MAX_WAVINESS, unit="m", sequence=True,
+        doc="a of each screw-groove order: the surface raised toward the ball by a cos(kφ + p)")
+    screw_waviness_phase: tuple[float, ...] | None = param(
+        lo=-1e3, hi=1e3, unit="rad", sequence=True,
+        doc="p of each screw-groove order (none: all 0)")
+    nut_waviness_order: tuple[float, ...] | None = param(
+        lo=1.0, hi=1e4, sequence=True, doc="lobes per turn k of the nut grooves (whole numbers)")
+    nut_waviness_amplitude: tuple[float, ...] | None = param(
+        lo=0.0, hi=MAX_WAVINESS, unit="m", sequence=True, doc="a of each nut-groove order")
+    nut_waviness_phase: tuple[float, ...] | None = param(
+        lo=-1e3, hi=1e3, unit="rad", sequence=True,
+        doc="p of each nut-groove order (none: all 0)")
 
 
 @dataclass(frozen=True)
@@ -286,6 +308,8 @@ def _check_imperfections(imp: Imperfections) -> None:
     """One form each of the ball scatter and of the preload loss; a schedule's two lists pair
     up, its travel increases; so do the lead-error table's."""
     _check_lead_error(imp)
+    for surface in WAVINESS_SURFACES:
+        _check_waviness(imp, surface)
     if imp.ball_diameter_deviation is not None and imp.ball_diameter_sigma > 0.0:
         raise ParameterError(
             "imperfections: give either imperfections.ball_diameter_deviation (one Δd per ball) "
@@ -308,6 +332,30 @@ def _check_imperfections(imp: Imperfections) -> None:
     if any(b <= a for a, b in zip(km, km[1:])):
         raise ParameterError(
             f"imperfections.preload_schedule_km = {list(km)}: the travel must increase")
+
+
+def _check_waviness(imp: Imperfections, surface: str) -> None:
+    """A groove's waviness: orders and amplitudes both or neither, phases (if given) one per
+    order."""
+    name = f"imperfections.{surface}_waviness"
+    order, amplitude, phase = (getattr(imp, f"{surface}_waviness_{part}")
+                               for part in ("order", "amplitude", "phase"))
+    if (order is None) != (amplitude is None):
+        raise ParameterError(
+            f"{name}_order and {surface}_waviness_amplitude: give both lists (the waves per turn "
+            f"and the amplitude of each) or neither")
+    if phase is not None and order is None:
+        raise ParameterError(f"{name}_phase: the phases of no orders (give {name}_order and "
+                             f"{surface}_waviness_amplitude)")
+    if order is not None and any(k != round(k) for k in order):
+        raise ParameterError(
+            f"{name}_order = {list(order)}: whole numbers of lobes per turn (a groove's profile "
+            f"round the axis repeats every turn)")
+    for part, values in (("amplitude", amplitude), ("phase", phase)):
+        if values is not None and order is not None and len(values) != len(order):
+            raise ParameterError(
+                f"{name}_order has {len(order)} orders, {surface}_waviness_{part} "
+                f"{len(values)}: one {part} per order")
 
 
 def _check_lead_error(imp: Imperfections) -> None:

@@ -84,8 +84,9 @@ def custom_data(parameters: dict[str, Any], model_tree: dict[str, Any], backend:
 
 def imperfection_label(model_tree: dict[str, Any]) -> dict[str, Any]:
     """``{"in_effect": [...], "parameters": {...}}`` of a model parameter tree: which
-    imperfections the run has (``ball_diameter_scatter``, ``preload_loss``, ``lead_error``;
-    empty for the perfect screw) and the imperfections group that sets them."""
+    imperfections the run has (``ball_diameter_scatter``, ``preload_loss``, ``lead_error``,
+    ``screw_waviness``, ``nut_waviness``; empty for the perfect screw) and the imperfections
+    group that sets them."""
     group = model_tree["imperfections"]
     deviation = group["ball_diameter_deviation"]
     scatter = (deviation is not None and any(d != 0.0 for d in deviation)) or \
@@ -93,8 +94,14 @@ def imperfection_label(model_tree: dict[str, Any]) -> dict[str, Any]:
     schedule = group["preload_schedule_fraction"]
     loss = group["preload_loss_per_km"] > 0.0 or \
         (schedule is not None and any(f != 1.0 for f in schedule))
-    lead = group.get("lead_error")
-    lead_error = lead is not None and any(e != 0.0 for e in lead)
-    in_effect = [name for name, on in (("ball_diameter_scatter", scatter),
-                                       ("preload_loss", loss), ("lead_error", lead_error)) if on]
+
+    def nonzero(key: str) -> bool:
+        values = group.get(key)    # (a tree of an older version may lack the key)
+        return values is not None and any(v != 0.0 for v in values)
+
+    in_effect = [name for name, on in (
+        ("ball_diameter_scatter", scatter), ("preload_loss", loss),
+        ("lead_error", nonzero("lead_error")),
+        ("screw_waviness", nonzero("screw_waviness_amplitude")),
+        ("nut_waviness", nonzero("nut_waviness_amplitude"))) if on]
     return {"in_effect": in_effect, "parameters": group}

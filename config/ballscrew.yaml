@@ -82,3 +82,9 @@ imperfections:                  # the imperfect screw (docs/model.md "Imperfecti
   lead_error_position: null     # lead-error table: positions from the fixed end [m] (increasing) ...
   lead_error: null              # ... and the cumulative lead error e there [m] (a laser
                                 # calibration; linear between, held beyond the ends)
+  screw_waviness_order: null    # screw-groove waviness w = Σ a cos(kφ + p) round the screw
+  screw_waviness_amplitude: null  # (every turn alike): orders k [lobes/turn, whole], amplitudes
+  screw_waviness_phase: null    # a [m], phases p [rad] (null: 0); the groove raised toward the ball
+  nut_waviness_order: null      # nut-groove waviness, φ the angle round the nut: orders ...
+  nut_waviness_amplitude: null  # ... amplitudes [m] ...
+  nut_waviness_phase: null      # ... and phases [rad] (null: 0)

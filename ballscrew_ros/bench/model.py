@@ -79,14 +79,19 @@ QUICK = BenchConfig(duration=0.01, reference_steps=100, ivp_duration=0.005, memo
 
 
 #: the imperfect screw of the step-cost figure: a G5 grade's ball scatter, a preload
-#: schedule the run crosses (docs/notes/imperfect.md) and a lead-error table of a few µm
-#: (docs/notes/lead-error.md)
+#: schedule the run crosses and a lead-error table of a few µm (docs/guides/imperfections.md)
 IMPERFECT = {"imperfections.ball_diameter_sigma": 1.3e-7, "imperfections.seed": 1,
              "imperfections.preload_schedule_km": [0.0, 1.0, 2.0],
              "imperfections.preload_schedule_fraction": [1.0, 0.9, 0.7],
              "imperfections.initial_travel_km": 1.0,
              "imperfections.lead_error_position": [0.0, 0.25, 0.5, 0.75, 1.0],
              "imperfections.lead_error": [0.0, 4e-6, 2e-6, 7e-6, 5e-6]}
+#: wavy grooves: two screw orders and one nut order of a few 0.1 µm
+WAVY = {"imperfections.screw_waviness_order": [12, 30],
+        "imperfections.screw_waviness_amplitude": [2e-7, 1e-7],
+        "imperfections.nut_waviness_order": [19], "imperfections.nut_waviness_amplitude": [1e-7]}
+#: the step-cost cases of imperfection_figures: name → overrides
+IMPERFECT_CASES = {"imperfect": IMPERFECT, "wavy": WAVY, "all_imperfections": {**IMPERFECT, **WAVY}}
 
 
 def scenario(dt: float, drive: str = "kinematic", tangent_refresh: int = 0,
@@ -272,15 +277,19 @@ def fast_figures(config: BenchConfig, log: Callable[[str], None]) -> tuple[dict,
 
 def imperfection_figures(config: BenchConfig, perfect_us: float,
                          log: Callable[[str], None]) -> dict[str, float]:
-    """The fast path's step cost with ball scatter, a worn preload and a lead error
-    (IMPERFECT) at dt = 1e-6, and its ratio to the perfect screw's (issue 26: target ≤ 1.2)."""
-    session, load = scenario(1e-6, overrides=IMPERFECT)
-    cpu, _ = time_fast(session.backend, session, load, 1e-6, int(round(config.duration / 1e-6)))
-    ratio = cpu * 1e6 / perfect_us
-    log(f"fast path, imperfect screw (σ = 0.13 µm, worn preload, lead error): "
-        f"{cpu * 1e6:.3f} µs/step "
-        f"CPU, {ratio:.3f}× the perfect screw's")
-    return {"us_per_step_imperfect": cpu * 1e6, "imperfect_over_perfect": ratio}
+    """The fast path's step cost at dt = 1e-6 for each of IMPERFECT_CASES (ball scatter, a
+    worn preload and a lead error; wavy grooves; all of them), and its ratio to the perfect
+    screw's (issue 26: target ≤ 1.2)."""
+    out: dict[str, float] = {}
+    for name, overrides in IMPERFECT_CASES.items():
+        session, load = scenario(1e-6, overrides=overrides)
+        cpu, _ = time_fast(session.backend, session, load, 1e-6,
+                           int(round(config.duration / 1e-6)))
+        ratio = cpu * 1e6 / perfect_us
+        log(f"fast path, {name} screw: {cpu * 1e6:.3f} µs/step CPU, {ratio:.3f}× the perfect "
+            f"screw's")
+        out[f"us_per_step_{name}"], out[f"{name}_over_perfect"] = cpu * 1e6, ratio
+    return out
 
 
 def kept_factor_figures(config: BenchConfig, session: Session, load: BlockLoad,

@@ -19,7 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ballscrew_ros.model.build import Model
-from ballscrew_ros.model.imperfections import ball_deviation, interference_scale, thread_offset
+from ballscrew_ros.model.imperfections import (
+    ball_deviation,
+    groove_waviness,
+    interference_scale,
+    thread_offset,
+)
 from ballscrew_ros.model.kinematics import ball_angles
 from ballscrew_ros.model.recirculation import transition_weights
 
@@ -32,7 +37,7 @@ class BallFrames:
     weight: np.ndarray       # w(ψ_i)
     rows: np.ndarray         # U_i, shape (n, 2, 8)
     d0: np.ndarray           # (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e cos λ), (n, 2) [m]
-    deviation: np.ndarray    # Δd of the ball in each slot (imperfections.py) [m]
+    deviation: np.ndarray    # Δd of the ball in each slot + the grooves' waviness under it [m]
     release_ref: np.ndarray  # index of the working ball whose δ scales the release (neighbour)
 
 
@@ -41,7 +46,7 @@ def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
     """Ball angles (Eq. 3), local frames and groove-centre positions C_s,i (Eqs. 4–7, 10–13),
     the ball in each slot's Δd, the interference δ0(s) after the run's nut travel s [m] and
     the lead error e at each ball with the nut centre ``nut_position`` [m] from the fixed
-    end."""
+    end, and the grooves' waviness under each ball."""
     g = model.params.geometry
     n = model.n_slots
     phases = (ball_phase + model.section_phase[0], ball_phase + model.section_phase[n])
@@ -75,6 +80,16 @@ def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
     if tables.lead_error:
         # the screw groove displaced by e(z) e_z: D_i += e e_z, whose part ⊥ t is e cos λ b
         d0[:, 1] += thread_offset(tables.lead, nut_position + z_ball) * c_lam
+    screw_wavy, nut_wavy = tables.wavy
+    if screw_wavy:
+        # the screw groove under ball i: its angle about the axis 2π z_i/P_h less the
+        # screw's turn θ_s = 2π z_nut/P_h (balls pass a screw point at |ω_s − ω_m|)
+        deviation = deviation + groove_waviness(tables.waviness, 0, 2.0 * math.pi
+                                                * (z_ball - nut_position) / g.lead)
+    if nut_wavy:
+        # the nut groove under ball i at its angle about the axis, 2π z_i/P_h
+        deviation = deviation + groove_waviness(tables.waviness, 1,
+                                                2.0 * math.pi * z_ball / g.lead)
     weight = transition_weights(psi, model.loaded_angle, model.transition_angle)
     return BallFrames(psi=psi, weight=weight, rows=rows, d0=d0, deviation=deviation,
                       release_ref=_release_reference(psi, model.loaded_angle, n))

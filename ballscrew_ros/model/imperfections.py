@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The imperfect screw's constants and per-step look-ups (docs/model.md "Imperfections"):
 each ball's diameter deviation, carried with the ball through recirculation, the preload
-that falls with the nut's travel, and the screw's lead error.
+that falls with the nut's travel, the screw's lead error and the grooves' waviness.
 
 Ball identity: slot i of a section at ball phase θ (θ_m plus the section's phase) holds the
 ball whose place in the ball train is i − m, m = ⌊θ/Δφ⌋ the whole spacings the train has
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ballscrew_ros.params import Imperfections, ParameterError
+from ballscrew_ros.params import WAVINESS_SURFACES, Imperfections, ParameterError
 
 #: metres per km (the preload-loss parameters are per km of travel)
 KM = 1000.0
@@ -29,11 +29,14 @@ class ImperfectionTables:
     and the right section's circuit [m]; ``wear`` (2, K) the preload schedule: nut travel [m]
     and the fraction of the preload there (linear between points, held beyond the ends);
     ``lead`` (2, K) the lead-error table: position from the fixed end [m] and the cumulative
-    error e there [m] (the same rule; one point at e = 0 for none)."""
+    error e there [m] (the same rule; one point at e = 0 for none); ``waviness`` (2, 3, K) the
+    orders k, amplitudes a [m] and phases p [rad] of the screw groove's (0) and the nut
+    grooves' (1) waviness, zero amplitudes padding the shorter (K ≥ 1)."""
 
     deviation: np.ndarray
     wear: np.ndarray
     lead: np.ndarray
+    waviness: np.ndarray
 
     @property
     def balls_per_circuit(self) -> int:
@@ -53,6 +56,12 @@ class ImperfectionTables:
     def lead_error(self) -> bool:
         """Whether the thread is displaced anywhere along the screw."""
         return bool(np.any(self.lead[1] != 0.0))
+
+    @property
+    def wavy(self) -> tuple[bool, bool]:
+        """Whether the screw groove, the nut grooves are wavy."""
+        screw, nut = (bool(np.any(self.waviness[s, 1] != 0.0)) for s in range(2))
+        return screw, nut
 
 
 def imperfection_tables(imp: Imperfections, n_slots: int) -> ImperfectionTables:
@@ -76,7 +85,20 @@ def imperfection_tables(imp: Imperfections, n_slots: int) -> ImperfectionTables:
             f"ball slots of a section (loaded turns, transitions and one return ball each "
             f"side): give at least {n_slots} balls")
     return ImperfectionTables(deviation=deviation, wear=_wear_schedule(imp),
-                              lead=_lead_table(imp))
+                              lead=_lead_table(imp), waviness=_waviness_table(imp))
+
+
+def _waviness_table(imp: Imperfections) -> np.ndarray:
+    """(surface, (k, a, p), K) of the screw's and the nut's waviness lists (params.py checks
+    that they pair up); an absent phase list is 0, an absent surface zero amplitudes."""
+    parts = [[getattr(imp, f"{surface}_waviness_{part}") or () for part in
+              ("order", "amplitude", "phase")] for surface in WAVINESS_SURFACES]
+    table = np.zeros((2, 3, max(1, *(len(order) for order, _, _ in parts))))
+    for s, (order, amplitude, phase) in enumerate(parts):
+        table[s, 0, :len(order)] = order
+        table[s, 1, :len(amplitude)] = amplitude
+        table[s, 2, :len(phase)] = phase
+    return table
 
 
 def _lead_table(imp: Imperfections) -> np.ndarray:
@@ -117,6 +139,14 @@ def thread_offset(lead: np.ndarray, z: np.ndarray) -> np.ndarray:
     linear between the table's points and held beyond its ends (np.interp's rule)."""
     offset: np.ndarray = np.interp(z, lead[0], lead[1])
     return offset
+
+
+def groove_waviness(waviness: np.ndarray, surface: int, phi: np.ndarray) -> np.ndarray:
+    """w(φ) = Σ_k a_k cos(k φ + p_k) [m]: how far the groove ``surface`` (0 screw, 1 nut) is
+    raised toward the ball at the helix angle φ (docs/model.md "Waviness")."""
+    k, a, p = waviness[surface]
+    wave: np.ndarray = np.cos(np.multiply.outer(phi, k) + p) @ a
+    return wave
 
 
 def ball_deviation(deviation: np.ndarray, section: int, slot_index: np.ndarray,

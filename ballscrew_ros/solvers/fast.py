@@ -63,9 +63,10 @@ _JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
  # the drive (servo mode, model/drive.py): p, T_p, 1/η − 1, T_c, ω_ε
  _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH,
  # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c (0: no
- # scatter), 1 where the preload wears (else d0 is constant), 1 with a lead error
- _M_PER_RAD, _N_CIRCUIT, _WORN, _LEAD_ERR) = range(36)
-_N_GEO = 36
+ # scatter), 1 where the preload wears (else d0 is constant), 1 with a lead error, 1 with a
+ # wavy screw groove, nut groove
+ _M_PER_RAD, _N_CIRCUIT, _WORN, _LEAD_ERR, _WAVY_S, _WAVY_N) = range(38)
+_N_GEO = 38
 # integer settings (_SERVO: 1 in servo mode, 10 DOFs with the drive's couplings)
 _MAX_IT, _REFRESH, _SERVO = range(3)
 _MOTOR, _NUT = 8, 9
@@ -142,7 +143,27 @@ def _interference(geo, wear, distance) -> float:
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_position,
+def _add_waviness(waviness, surface, first, frames, j0, n) -> None:
+    """frames' Δd row of slots j0 … j0 + n − 1 (n ≥ 2) += w(φ) = Σ a_k cos(k φ + p_k) of one
+    groove (imperfections.groove_waviness) at φ = first + (j − j0) Δφ: two cosines per order,
+    the rest by cos(x + 2θ) = 2 cos θ cos(x + θ) − cos x with θ = kΔφ (kernel_waviness), one
+    multiply-add a slot. Whole orders: k φ is taken with φ mod 2π, a small angle."""
+    first = first % (2.0 * math.pi)
+    for k in range(waviness.shape[2]):
+        amplitude = waviness[surface, 1, k]
+        if amplitude == 0.0:
+            continue
+        angle = waviness[surface, 0, k] * first + waviness[surface, 2, k]
+        before, now = math.cos(angle), math.cos(angle + waviness[surface, 3, k])
+        twice_cos = waviness[surface, 4, k]
+        frames[_FR_DD, j0] += amplitude * before
+        for j in range(j0 + 1, j0 + n):
+            frames[_FR_DD, j] += amplitude * now
+            before, now = now, twice_cos * now - before
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, nut_position,
             frames) -> None:
     """Every slot's rows V_i, weight w_i, d0_i and the Δd of its ball at θ_m, the run's nut
     travel and the nut's position (contact.ball_frames); b_z is a constant row set once.
@@ -182,12 +203,25 @@ def _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_positio
         inside = 1.0 if (psi >= 0.0 and psi <= loaded) else 0.0
         frames[_FR_W, j] = ramp if trans > 0.0 else inside
     n = slots.shape[1] // 2
-    if geo[_N_CIRCUIT] > 0.0:
-        # the ball in each slot and its Δd (imperfections.py); without scatter the row stays 0
-        first_l, first_r = _first_balls(geo, slots, ball_phase)
+    if geo[_N_CIRCUIT] > 0.0 or geo[_WAVY_S] > 0.0 or geo[_WAVY_N] > 0.0:
+        # the ball in each slot and its Δd (imperfections.py; the table is 0 without scatter)
+        # + the grooves' waviness under it (contact.ball_frames); without either the row stays 0
+        first_l, first_r = _first_balls(geo, slots, ball_phase) if geo[_N_CIRCUIT] > 0.0 \
+            else (0, 0)
         for j in range(n):
             frames[_FR_DD, j] = deviation[0, first_l + j]
             frames[_FR_DD, n + j] = deviation[1, first_r + j]
+        for sec in range(2):
+            j0 = sec * n
+            # the angle round the axis 2π z_i/P_h of the section's first ball, z_i =
+            # z_η0 + P_h ψ_i/2π its centre from O2; the next slots' are Δφ apart
+            first = ((slots[_SL_Z0, j0] - slots[_SL_OFF_B, j0] * c_lam) / z_per_rad
+                     + slots[_SL_ANGLE, j0] + (phi_r if sec else phi_l))
+            if geo[_WAVY_S] > 0.0:
+                # on the screw less its turn 2π z_nut/P_h
+                _add_waviness(waviness, 0, first - nut_position / z_per_rad, frames, j0, n)
+            if geo[_WAVY_N] > 0.0:
+                _add_waviness(waviness, 1, first, frames, j0, n)
     if geo[_WORN] > 0.0 or geo[_LEAD_ERR] > 0.0:
         # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e(z_i) cos λ); without wear or lead
         # error the rows stay constant
@@ -378,9 +412,9 @@ def _newton_matrix(dt, beta, gamma, mass, damp, stiff, mass_c, stiff_c, servo, j
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, active, mass, damp,
-                 stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor, out_scal,
-                 out_qva, resid, err, kept) -> int:
+def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness, active,
+                 mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
+                 out_scal, out_qva, resid, err, kept) -> int:
     """One step n → n+1 of newmark._newton_step into out_*: the corrections made, or FAILED
     (FAILED_KEPT if it started on a kept factor, so a fresh one may still converge).
 
@@ -412,8 +446,8 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, a
     tol_r = geo[_TOL_R] * (geo[_PRELOAD] + (abs(f_e[0]) + abs(f_e[1]) + abs(f_e[2])))
     # the nut's position at the step's end (servo mode: its start, like the ball phase)
     nut_position = scal[_ORIGIN] + (scal[_TRAVEL] if servo else out_scal[_TRAVEL])
-    _frames(geo, slots, deviation, wear, lead, out_scal[_PHASE], out_scal[_DIST], nut_position,
-            frames)
+    _frames(geo, slots, deviation, wear, lead, waviness, out_scal[_PHASE], out_scal[_DIST],
+            nut_position, frames)
     n = slots.shape[1]
     q_n, v_n, a_n = qva[0], qva[1], qva[2]
     q, v, a = out_qva[0], out_qva[1], out_qva[2]
@@ -492,8 +526,8 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, a
 
 
 @njit(**_JIT)
-def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, active,
-             mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
+def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness,
+             active, mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
              out_scal, out_qva, resid, err, kept, stack):
     """n_steps steps with substep halving (newmark.newmark_step); (status, Newton iterations).
 
@@ -505,14 +539,15 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, le
         while depth > 0:
             depth -= 1
             h = stack[depth]
-            it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead, active,
-                              mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e,
-                              jac, factor, out_scal, out_qva, resid, err, kept)
+            it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead,
+                              waviness, active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
+                              force, f_e, jac, factor, out_scal, out_qva, resid, err, kept)
             if it == FAILED_KEPT:
                 # the kept factor was stale: retry with a fresh one before halving
                 it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead,
-                                  active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
-                                  force, f_e, jac, factor, out_scal, out_qva, resid, err, kept)
+                                  waviness, active, mass, damp, stiff, mass_c, stiff_c, frames,
+                                  balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
+                                  kept)
             if it >= 0:
                 # accept (element by element: a whole-array copy may allocate)
                 for i in range(scal.size):
@@ -536,7 +571,8 @@ _cascade_cycle = njit(fastmath=False, **_JIT)(cascade_cycle)
 
 @njit(**_JIT)
 def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback, coef, loop,
-                   result, scal, qva, load, geo, ints, slots, deviation, wear, lead, active, mass,
+                   result, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness,
+                   active, mass,
                    damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
                    out_scal, out_qva, resid, err, kept, stack):
     """Servo mode's output period compiled (backend.drive_cycles, operation for operation):
@@ -558,8 +594,9 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
         saturated |= cut
         load[_TORQUE] = torque
         status, n = _advance(steps_per_cycle, dt, scal, qva, load, geo, ints, slots, deviation,
-                             wear, lead, active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
-                             force, f_e, jac, factor, out_scal, out_qva, resid, err, kept, stack)
+                             wear, lead, waviness, active, mass, damp, stiff, mass_c, stiff_c,
+                             frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
+                             kept, stack)
         iters += n
         if status != OK:
             break
@@ -569,11 +606,12 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
 
 
 @njit(**_JIT)
-def _contact_summary(geo, slots, deviation, wear, lead, q, ball_phase, distance, nut_position,
-                     frames, balls, force, sections) -> None:
+def _contact_summary(geo, slots, deviation, wear, lead, waviness, q, ball_phase, distance,
+                     nut_position, frames, balls, force, sections) -> None:
     """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls
     (α0 for a section without a loaded ball, as contact.section_summary)."""
-    _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_position, frames)
+    _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, nut_position,
+            frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     sections[:, :] = 0.0
     for i in range(slots.shape[1]):
@@ -590,10 +628,11 @@ def _contact_summary(geo, slots, deviation, wear, lead, q, ball_phase, distance,
 
 
 @njit(**_JIT)
-def _force_tangent(geo, slots, deviation, wear, lead, q, ball_phase, distance, nut_position,
-                   frames, balls, force, tangent, with_tangent) -> None:
+def _force_tangent(geo, slots, deviation, wear, lead, waviness, q, ball_phase, distance,
+                   nut_position, frames, balls, force, tangent, with_tangent) -> None:
     """F_c and (with_tangent) K_t at q and θ_m, for other integrators of the same equations."""
-    _frames(geo, slots, deviation, wear, lead, ball_phase, distance, nut_position, frames)
+    _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, nut_position,
+            frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     if with_tangent:
         tangent[:, :] = 0.0
@@ -629,6 +668,7 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     geo[_N_CIRCUIT] = tables.balls_per_circuit if tables.scatter else 0.0
     geo[_WORN] = 1.0 if tables.worn else 0.0
     geo[_LEAD_ERR] = 1.0 if tables.lead_error else 0.0
+    geo[_WAVY_S], geo[_WAVY_N] = (1.0 if wavy else 0.0 for wavy in tables.wavy)
     angle = np.concatenate([model.ball_index, model.ball_index]) * model.spacing
     off_b = (g.screw_groove_radius - g.ball_radius) * model.section_sign * math.sin(g.alpha0)
     slots = np.ascontiguousarray(np.stack([
@@ -642,6 +682,14 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         geo[_COULOMB], geo[_SMOOTH] = d.coulomb, d.smoothing
     ints = np.array([ip.max_iterations, 0, 0 if d is None else 1], dtype=np.int64)
     return geo, ints, slots
+
+
+def kernel_waviness(waviness: np.ndarray, spacing: float) -> np.ndarray:
+    """The waviness table (surface, (k, a, p), K) with two more rows, θ = kΔφ and 2 cos θ: the
+    step from one slot to the next (_add_waviness)."""
+    step = waviness[:, 0] * spacing
+    return np.ascontiguousarray(np.concatenate(
+        [waviness, step[:, None], 2.0 * np.cos(step)[:, None]], axis=1))
 
 
 def constant_frames(geo: np.ndarray, slots: np.ndarray) -> np.ndarray:
@@ -680,6 +728,7 @@ class FastBackend:
             np.concatenate([tables.deviation, tables.deviation[:, :n_balls // 2]], axis=1))
         self._wear = np.ascontiguousarray(tables.wear)
         self._lead = np.ascontiguousarray(tables.lead)
+        self._waviness = kernel_waviness(tables.waviness, model.spacing)
         self._balls = np.zeros((5, n_balls))
         self._force = np.zeros(n)        # F_c; the drive DOFs' entries stay 0
         self._f_e = np.zeros(n)
@@ -720,9 +769,9 @@ class FastBackend:
                 np.zeros((n, n)) if matrices.stiffness_coupling is None
                 else matrices.stiffness_coupling))
         return (self._scal, self._qva, self._load, self._geo, self._ints, self._slots,
-                self._deviation, self._wear, self._lead, self._active, *self._mck, self._frames,
-                self._balls, self._force, self._f_e, self._jac, self._factor, self._out_scal,
-                self._out_qva, self._resid, self._err, self._kept, self._stack)
+                self._deviation, self._wear, self._lead, self._waviness, self._active, *self._mck,
+                self._frames, self._balls, self._force, self._f_e, self._jac, self._factor,
+                self._out_scal, self._out_qva, self._resid, self._err, self._kept, self._stack)
 
     def _state(self, status: int) -> IntegratorState:
         """The work arrays' state after a kernel (ConvergenceError if it did not converge)."""
@@ -770,6 +819,7 @@ class FastBackend:
         """F_c (8,) and, if asked, K_t (8, 8) at q, θ_m, the run's nut travel [m] and the nut's
         position from the fixed end [m] (new arrays), compiled."""
         _force_tangent(self._geo, self._slots, self._deviation, self._wear, self._lead,
+                       self._waviness,
                        np.ascontiguousarray(q, float), float(ball_phase), float(distance),
                        float(nut_position), self._frames, self._balls, self._force, self._jac,
                        with_tangent)
@@ -781,6 +831,7 @@ class FastBackend:
         """Contact resultants at q, θ_m, the run's nut travel [m] and the nut's position [m]
         (backend.ReferenceBackend.contact, compiled)."""
         _contact_summary(self._geo, self._slots, self._deviation, self._wear, self._lead,
+                         self._waviness,
                          np.ascontiguousarray(q, float), float(ball_phase), float(distance),
                          float(nut_position), self._frames, self._balls, self._force,
                          self._sections)

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Issue 26 item 7 for the ball scatter, the preload loss and the lead error: a recording's
-custom_data names the imperfections in effect and carries their parameters, so the bag is
-labelled."""
+"""Issue 26 item 7 for the ball scatter, the preload loss, the lead error and the grooves'
+waviness: a recording's custom_data names the imperfections in effect and carries their
+parameters, so the bag is labelled."""
 
 from __future__ import annotations
 
@@ -32,8 +32,12 @@ def label(tree):
     ({"lead_error_position": [0.0, 1.0], "lead_error": [0.0, 0.0]}, []),
     ({"lead_error_position": [0.2, 0.8], "lead_error": [1e-6, -1e-6],
       "ball_diameter_sigma": 1e-7}, ["ball_diameter_scatter", "lead_error"]),
+    ({"screw_waviness_order": [3], "screw_waviness_amplitude": [2e-7],
+      "nut_waviness_order": [19], "nut_waviness_amplitude": [0.0]}, ["screw_waviness"]),
+    ({"nut_waviness_order": [19], "nut_waviness_amplitude": [1e-7], "lead_error_position":
+      [0.0, 1.0], "lead_error": [0.0, 2e-5]}, ["lead_error", "nut_waviness"]),
 ], ids=["perfect", "sigma", "zero_list", "one_ball", "rate", "travel_only", "both", "lead",
-        "zero_lead", "lead_and_scatter"])
+        "zero_lead", "lead_and_scatter", "screw_waves", "nut_waves_and_lead"])
 def test_recording_names_the_imperfections_in_effect(group, in_effect):
     tree = to_dict(from_dict({"imperfections": group}))
     got = label(tree)
