@@ -13,6 +13,7 @@ from typing import Any
 
 from ballscrew_ros import __version__
 from ballscrew_ros.axis.settings import RUNTIME, Settings, runtime_settings, settings_values
+from ballscrew_ros.bag.qos import DEFAULT_QOS, TopicQos
 
 #: custom_data keys
 KEY_PARAMETERS = "ballscrew_ros.parameters"       # JSON: every node parameter by name
@@ -27,6 +28,12 @@ KEY_ORIGIN = "stamp_origin_ns"                    # ROS time [ns] of model time 
 #: JSON: the imperfections in effect (their names) and the model's imperfections group, the
 #: recording's label (issue 26 item 7)
 KEY_IMPERFECTIONS = "ballscrew_ros.imperfections"
+#: the role of ``<node>/imperfections`` (std_msgs/String): the same label, as a latched topic
+LABEL = "imperfections"
+#: the QoS the node offers the label with, and under which a bag records it: REP 2003's latched
+#: pattern (reliable, transient_local, keep_last 1, as robot_description has it), so a late
+#: subscriber gets it, and ``ros2 bag play`` (or ballscrew-play) of the bag latches it again
+LATCHED_QOS = TopicQos(depth=1, durability="transient_local")
 
 
 @dataclass(frozen=True)
@@ -50,11 +57,16 @@ def record_topics(names: dict[str, str], node_name: str) -> RecordTopics:
         "joint_commands": "sensor_msgs/msg/JointState",
         "joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
         "following_error": "std_msgs/msg/Float64",
-        "servo_state": "std_msgs/msg/Float64MultiArray"}
+        "servo_state": "std_msgs/msg/Float64MultiArray", LABEL: "std_msgs/msg/String"}
     names = {**names, "parameters": f"{node_name}/applied_parameters",
              "reset": f"{node_name}/reset"}
     return RecordTopics(names={r: names[r] for r in types if r in names},
                         types={r: t for r, t in types.items() if r in names})
+
+
+def role_qos(role: str) -> tuple[TopicQos, ...]:
+    """The offered QoS a bag records for the topic of ``role``."""
+    return (LATCHED_QOS,) if role == LABEL else (DEFAULT_QOS,)
 
 
 def settings_json(settings: Settings) -> str:
@@ -79,7 +91,12 @@ def custom_data(parameters: dict[str, Any], model_tree: dict[str, Any], backend:
             KEY_BACKEND: backend, KEY_VERSION: __version__,
             KEY_COMMAND_LINE: json.dumps(sys.argv), KEY_NODE: node_name,
             KEY_TOPICS: json.dumps(topics.names, sort_keys=True),
-            KEY_IMPERFECTIONS: json.dumps(imperfection_label(model_tree), sort_keys=True)}
+            KEY_IMPERFECTIONS: label_json(model_tree)}
+
+
+def label_json(model_tree: dict[str, Any]) -> str:
+    """The label's text: :func:`imperfection_label` as JSON (custom_data and the topic)."""
+    return json.dumps(imperfection_label(model_tree), sort_keys=True)
 
 
 def imperfection_label(model_tree: dict[str, Any]) -> dict[str, Any]:

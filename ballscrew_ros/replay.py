@@ -8,9 +8,10 @@ the session and, period by period, hands the same inputs to the same
 :class:`~ballscrew_ros.axis.driver.AxisDriver` the node uses (reset, run-time parameters, then the
 commands, checked against their recorded receive time), advances one period and writes the same
 output messages (``cdr.output_cdr``, packed as the node packs them) to a new bag, with the
-inputs copied over. No ROS install needed: the commands are decoded by rosbags' type store
-(bag/types.py ``decode_cdr``) and checked on their fields by the same code as the node's
-(axis/commands.py); nothing here imports rclpy or a message package.
+inputs and the label (``<node>/imperfections``, latched) copied over. No ROS install needed:
+the commands are decoded by rosbags' type store (bag/types.py ``decode_cdr``) and checked on
+their fields by the same code as the node's (axis/commands.py); nothing here imports rclpy or a
+message package.
 
 Why a live run is reproduced exactly: the only approximation between what a controller sent and
 what the model saw is the time quantisation of commands to output periods — a command takes
@@ -48,11 +49,16 @@ from ballscrew_ros.recording import (
     KEY_PARAMETERS,
     KEY_START,
     KEY_TOPICS,
+    LABEL,
+    role_qos,
     settings_from_message,
 )
 from ballscrew_ros.ros import cdr
 
 INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")
+#: the recorded topics replay copies to its bag as they are: the inputs (which it also applies)
+#: and the run's label (which it does not)
+COPIED_ROLES = (*INPUT_ROLES, LABEL)
 #: outputs replay writes (not /diagnostics: wall-clock figures of the live run)
 OUTPUT_ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock",
                 "following_error", "servo_state")
@@ -120,8 +126,9 @@ INPUT_TYPES = ("geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Twist",
 
 
 def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, Any, Any]]]:
-    """log_time → [(role, message, BagMessage)] of the recorded inputs, in receive order."""
-    by_topic = {desc.topics[r]: r for r in INPUT_ROLES if r in desc.topics}
+    """log_time → [(role, message, BagMessage)] of the recorded inputs (and the label), in
+    receive order."""
+    by_topic = {desc.topics[r]: r for r in COPIED_ROLES if r in desc.topics}
     out: dict[int, list[tuple[str, Any, Any]]] = defaultdict(list)
     try:
         # every chunk is read, so its CRC is checked: a bag damaged where only outputs are
@@ -168,10 +175,10 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
     periods = 0
     t_wall = time.perf_counter()
     with BagWriter(out, flush_period=flush_period, custom_data=custom) as writer:
-        for role in (*INPUT_ROLES, *OUTPUT_ROLES):
+        for role in (*COPIED_ROLES, *OUTPUT_ROLES):
             topic = desc.topics.get(role)
             if topic is not None and topic in desc.types:
-                writer.add_topic(topic, desc.types[topic])
+                writer.add_topic(topic, desc.types[topic], qos=role_qos(role))
         # the input times in order, consumed from the front: each period looks at one time,
         # so the loop is linear in periods + inputs (scanning every pending one was quadratic)
         pending = deque(sorted(inputs))
@@ -186,6 +193,8 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
             taken = inputs[pending.popleft()] if pending and pending[0] == boundary else []
             for role, msg, raw in taken:
                 writer.write(raw.topic, raw.data, raw.log_time_ns, raw.publish_time_ns)
+                if role == LABEL:
+                    continue
                 if role == "reset":
                     h.reset = True
                 elif role == "parameters":

@@ -56,12 +56,12 @@ from geometry_msgs.msg import (
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Float64, Float64MultiArray
+from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -82,7 +82,7 @@ from ballscrew_ros.axis.settings import RUNTIME, Settings, Structure, runtime_se
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
 from ballscrew_ros.params import ModelParams, to_dict
-from ballscrew_ros.recording import custom_data, record_topics
+from ballscrew_ros.recording import LABEL, custom_data, label_json, record_topics
 from ballscrew_ros.ros import cdr, convert, rclpy_private
 from ballscrew_ros.ros.live_view import LiveView, LiveViewError
 from ballscrew_ros.ros.pacer import Pacer
@@ -117,6 +117,9 @@ LAZY_ROLES = frozenset(("accel", "imu", "deflection", "pose", "joint_states", "c
 COMMAND_DEPTH = 1000
 #: request queue of each service: a burst of parallel calls is answered, not dropped
 SERVICE_DEPTH = 1000
+#: the label's QoS: REP 2003's latched pattern, recording.LATCHED_QOS (what a bag records)
+LABEL_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 WARN_PERIOD = 2.0   # s between two summaries of the same kind of warning
 MAX_REASONS = 8     # distinct rejection reasons named in one summary (the rest are counted)
 LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
@@ -302,6 +305,11 @@ class FeedAxisNode(Node):
             self.publishers_by_role["clock"] = self.create_publisher(
                 Clock, "/clock", 10, qos_overriding_options=qos)
         self.topics = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
+        # the imperfections in effect, latched (a late subscriber gets it), the label a bag has
+        # in custom_data. Published once: the model.* parameters are read-only and a reset
+        # restarts the same model, so nothing at run time changes the label
+        self.label_publisher = self.create_publisher(String, f"~/{LABEL}", LABEL_QOS)
+        self.label_publisher.publish(String(data=label_json(to_dict(self.model_params))))
         self.live = self._live_view(values["foxglove.address"], values["foxglove.port"])
         vel_type = TwistStamped if st.cmd_vel_stamped else Twist
         group = rclpy_private.PolledGroup()
@@ -444,7 +452,7 @@ class FeedAxisNode(Node):
             return ALREADY.format(path=current.path)
         if not path:
             return "record.path is empty: set it to a bag directory that does not exist yet"
-        names = {**self.topics, **self.command_topics}
+        names = {**self.topics, **self.command_topics, LABEL: self.label_publisher.topic_name}
         fqn = self.get_fully_qualified_name()
         topics = record_topics(names, fqn)
         info = custom_data(parameter_values(self), to_dict(self.model_params),

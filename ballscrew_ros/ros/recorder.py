@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """In-node recording: the feed_axis node writes its run into a rosbag2/MCAP bag from the
 simulation thread, at the full publish rate, with no DDS round trip (ballscrew_ros.bag.BagWriter).
-Only the simulation thread writes to, and closes, a recorder: start and stop reach it through the
-same hand-over as the commands, so nothing writes into a bag being finalized.
+Once a recorder is handed over, only the simulation thread writes to, and closes, it: start and
+stop reach it through the same hand-over as the commands, so nothing writes into a bag being
+finalized (what :meth:`Recorder.open` writes, it writes before the hand-over).
 
 Time (the contract with replay and with bags of other recorders): every log_time is ROS time,
 ``stamp_origin_ns`` + model time [ns], where ``stamp_origin_ns`` (custom_data key) is the ROS
@@ -22,6 +23,9 @@ What a bag holds (topic names fully resolved, so /x_axis/... under a namespace):
   int64[]/float64[] sequences, so readers other than rclpy would fail on the bag.)
 - every output (imu, accel, deflection, pose, joint_states, contact, /clock) and /diagnostics,
   log_time = publish_time = the message stamp, the same CDR bytes that went to DDS;
+- ``<node>/imperfections`` (std_msgs/String, the custom_data label's text) once, at the first
+  boundary, on a topic whose offered QoS is the node's latched one (transient_local), so
+  ``ros2 bag play`` latches it again for the subscribers of the played bag;
 - custom_data (metadata.yaml and an MCAP metadata record): the node's full parameter set, the
   resolved model parameter tree, backend, package version, command line, topic roles, the model
   time at which recording started and ``stamp_origin_ns``. Together these let
@@ -40,7 +44,16 @@ from ballscrew_ros.axis.driver import Handover
 from ballscrew_ros.axis.settings import Settings
 from ballscrew_ros.bag import BagError, BagWriter
 from ballscrew_ros.bag.types import message_type
-from ballscrew_ros.recording import KEY_NODE, KEY_ORIGIN, KEY_START, RecordTopics, settings_json
+from ballscrew_ros.recording import (
+    KEY_IMPERFECTIONS,
+    KEY_NODE,
+    KEY_ORIGIN,
+    KEY_START,
+    LABEL,
+    RecordTopics,
+    role_qos,
+    settings_json,
+)
 
 #: answers of ~/record/start that name the bag (message of a success, and of the refusal)
 STARTED = "recording to {path} from the next output period"
@@ -85,13 +98,18 @@ class Recorder:
 
     def open(self, start_ns: int, origin_ns: int) -> None:
         """Make the bag: ``start_ns`` is the model time of its first boundary, ``origin_ns`` the
-        ROS time of model time 0. BagError at once: exists, read-only, disk full."""
+        ROS time of model time 0; the label goes in at that boundary, its first message.
+        BagError at once: exists, read-only, disk full."""
         writer = BagWriter(self.path, flush_period=self._flush_period, custom_data={
             **self._custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
         writer.open()
         try:
             for role, name in self.topics.names.items():
-                writer.add_topic(name, self._types[role])
+                writer.add_topic(name, self._types[role], qos=role_qos(role))
+            if LABEL in self.topics.names:
+                boundary_ns = origin_ns + start_ns
+                writer.write(self.topics.names[LABEL], serialize_message(
+                    String(data=self._custom_data[KEY_IMPERFECTIONS])), boundary_ns, boundary_ns)
         except BagError:
             writer.close()
             raise
