@@ -45,7 +45,7 @@ def test_page_tables_parse() -> None:
     tables = page_tables()
     assert tables["Inputs"]["/cmd_vel"] == "geometry_msgs/msg/TwistStamped"
     assert tables["Services"]["/feed_axis/reset"] == "std_srvs/srv/Trigger"
-    assert len(tables["Outputs"]) == 10
+    assert len(tables["Outputs"]) == 11
 
 
 def test_page_names_what_the_node_offers(tmp_path: Path) -> None:
