@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """What a feed_axis recording holds besides the messages: the custom_data keys that describe the
-run, the topic roles and their types, and the applied-parameters text. The contract between the
-node's recorder (ros/recorder.py, which writes it) and replay (which reads it); no ROS import, so
-an offline replay needs no ROS install."""
+run, the topic roles, their types and offered QoS, and the texts of the applied parameters and
+of the label. The contract between the node's recorder (ros/recorder.py, which writes it) and
+replay (which reads it); no ROS import, so an offline replay needs no ROS install."""
 
 from __future__ import annotations
 
