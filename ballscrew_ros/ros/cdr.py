@@ -14,6 +14,7 @@ writes these bytes too, so two replays of a bag are equal byte for byte).
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable, Collection
 from functools import cache
 
 from ballscrew_ros.axis import outputs
@@ -157,18 +158,20 @@ def clock_cdr(t_ns: int) -> bytes:
 
 def output_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames,
                gravity: tuple[float, float, float], with_pose: bool,
-               with_clock: bool) -> list[tuple[str, bytes]]:
-    """(role, CDR bytes) of one output period, in the order of :func:`convert.output_messages`."""
-    out = [("accel", accel_cdr(s, i, t_ns, frames)),
-           ("imu", imu_cdr(s, i, t_ns, frames, gravity)),
-           ("deflection", deflection_cdr(s, i, t_ns, frames))]
+               with_clock: bool, skip: Collection[str] = ()) -> list[tuple[str, bytes]]:
+    """(role, CDR bytes) of one output period, in the order of :func:`convert.output_messages`;
+    the roles in ``skip`` are not packed (the node's outputs that nobody takes this period)."""
+    packers: list[tuple[str, Callable[[], bytes]]] = [
+        ("accel", lambda: accel_cdr(s, i, t_ns, frames)),
+        ("imu", lambda: imu_cdr(s, i, t_ns, frames, gravity)),
+        ("deflection", lambda: deflection_cdr(s, i, t_ns, frames))]
     if with_pose:
-        out += [("pose", pose_cdr(s, i, t_ns, frames)),
-                ("joint_states", joint_state_cdr(s, i, t_ns, frames)),
-                ("contact", contact_cdr(s, i)),
-                ("following_error", following_error_cdr(s, i))]
+        packers += [("pose", lambda: pose_cdr(s, i, t_ns, frames)),
+                    ("joint_states", lambda: joint_state_cdr(s, i, t_ns, frames)),
+                    ("contact", lambda: contact_cdr(s, i)),
+                    ("following_error", lambda: following_error_cdr(s, i))]
         if frames.motor_joint:
-            out.append(("servo_state", servo_state_cdr(s, i, frames)))
+            packers.append(("servo_state", lambda: servo_state_cdr(s, i, frames)))
     if with_clock:
-        out.append(("clock", clock_cdr(t_ns)))
-    return out
+        packers.append(("clock", lambda: clock_cdr(t_ns)))
+    return [(role, pack()) for role, pack in packers if role not in skip]

@@ -781,8 +781,11 @@ class FeedAxisNode(Node):
             self._listened = {role for role, pub in self.publishers_by_role.items()
                               if role in LAZY_ROLES and pub.get_subscription_count()}
         t_ns = self.stamp_ns(model_ns)
+        # a lazy output nobody takes (no subscriber, no bag, no live view) is not even packed
+        taken_whole = self.recorder is not None or self.live is not None
         out = cdr.output_cdr(s, 0, t_ns, self.frames, self.driver.settings.gravity, with_pose,
-                             "clock" in self.publishers_by_role)
+                             "clock" in self.publishers_by_role,
+                             skip=() if taken_whole else LAZY_ROLES - self._listened)
         for role, data in out:
             self._emit(role, data, t_ns)
         self._check_recorder()

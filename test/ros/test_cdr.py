@@ -45,3 +45,14 @@ def test_outputs_equal_the_serialized_messages(samples, frame, joint, motor_join
     assert {r for r, _ in got} == set(ROLES) - ({"servo_state"} if not motor_joint else set())
     for (role, msg), (_, data) in zip(ref, got):
         assert data == canonical_cdr(serialize_message(msg), TYPES[role]), role
+
+
+def test_skipped_roles_are_not_packed_and_the_rest_are_unchanged(samples):
+    """The node skips the lazy outputs nobody takes: exactly those are missing, in order."""
+    frames = outputs.Frames(base="base", imu="imu", joint="j", motor_joint="m",
+                            torque_constant=1.7)
+    every = cdr.output_cdr(samples, 2, 123, frames, (0.0, 0.0, 9.8), True, True)
+    some = cdr.output_cdr(samples, 2, 123, frames, (0.0, 0.0, 9.8), True, True,
+                          skip={"imu", "contact", "servo_state"})
+    assert some == [(r, d) for r, d in every if r not in {"imu", "contact", "servo_state"}]
+    assert len(some) == len(every) - 3
