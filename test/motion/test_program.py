@@ -114,6 +114,30 @@ def test_time_at_the_torque_limit_per_block():
     assert "torque_saturated_s" not in run_offline(program, FAST).run.rows[0]
 
 
+@pytest.mark.slow
+def test_demo_program_feeds_under_load_are_backdriven():
+    """Issue 20 item 5, the demo's program offline (its load and trajectory are one command,
+    so no race between two topics moves the load step into a block): the feeds under 5000 N
+    take |T| = F p (1 − (1/η − 1)) − T_p − T_c (the drive's friction, docs/model.md), to 3 %
+    RMS; the dwells without load need next to nothing."""
+    from ballscrew_ros.cli.demo import PROGRAM
+    from ballscrew_ros.model.build import build_model
+
+    params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo"})
+    rows = run_offline(parse(PROGRAM.read_text()), params,
+                       cascade=default_cascade({"servo.cycle": 5e-4})).run.rows
+    drive = build_model(params).drive
+    backdriven = (5000.0 * drive.lead_per_rad * (1.0 - drive.efficiency_loss)
+                  - drive.preload_drag - drive.coulomb)
+    feeds = [row for row in rows if row["line"] in (7, 8, 9, 10)]   # N30-N60
+    assert len(feeds) == 4
+    for row in feeds:
+        assert row["rms_torque_nm"] == pytest.approx(backdriven, rel=0.03), row
+        assert row["rms_torque_nm"] <= row["peak_torque_nm"] < drive.torque_limit
+    dwells = [row for row in rows if row["line"] in (13, 14, 15, 16)]  # N90-N120
+    assert dwells and all(row["peak_torque_nm"] < 0.5 for row in dwells)
+
+
 def test_time_at_the_torque_limit_counts_each_rows_span():
     """A saturated joint row stands for the time since the row before it (live recordings'
     rows need not be evenly spaced); the first row for the usual spacing."""

@@ -64,8 +64,11 @@ def test_demo_quick_runs_and_records(tmp_path):
 def test_demo_in_servo_mode_shows_following_error_and_torque_per_block(tmp_path):
     """Issue 20 item 5: with the node in drive.model = servo the demo's table gives each block's
     peak following error and peak/RMS motor torque (read from servo/state). Under the program's
-    5000 N the feeds are backdriven by the load: |T| = F p (1 − (1/η − 1)) − T_p − T_c (the
-    drive's friction, docs/model.md), the dwells without load need next to nothing."""
+    5000 N the feeds are backdriven by the load, between |T| = F p (1 − (1/η − 1)) − T_p − T_c
+    moving and F p at rest: the client sends the load and the trajectory on two topics, so on a
+    loaded machine the node may take the load a period or more after the move began and the
+    load step's transient falls into the block (11.5 quiet, 12.6 N·m seen under load for the
+    first feed). The 3 % figure is test_program's, offline, where both are one command."""
     out = tmp_path / "demo"
     r = _run("ballscrew_ros.cli.demo", "--quick", "--speed-factor", "0", "--out", str(out),
              "--set", "model.drive.model:=servo", "--set", "model.integrator.dt:=1e-4",
@@ -78,8 +81,9 @@ def test_demo_in_servo_mode_shows_following_error_and_torque_per_block(tmp_path)
                   - drive.preload_drag - drive.coulomb)
     feeds = [row for row in rows if row["line"] in ("7", "8", "9", "10")]   # N30-N60
     assert len(feeds) == 4
+    held = 5000.0 * drive.lead_per_rad
     for row in feeds:
-        assert float(row["T rms N·m"]) == pytest.approx(backdriven, rel=0.03), row
+        assert 0.97 * backdriven <= float(row["T rms N·m"]) <= 1.05 * held, row
         assert float(row["T rms N·m"]) <= float(row["T peak N·m"]) < drive.torque_limit
         assert float(row["peak FE µm"]) > 10.0   # the position loop's lag at the feed
     dwells = [row for row in rows if row["line"] in ("13", "14", "15", "16")]  # N90-N120
