@@ -162,6 +162,14 @@ MAX_LEAD_ERROR = 1e-3
 MAX_WAVINESS = 2e-5
 #: the waviness components a groove takes, each one order, amplitude and phase
 WAVINESS_SURFACES = ("screw", "nut")
+#: the surfaces a spall lies on, in the order of their codes in imperfections.spall_surface (a
+#: ROS parameter holds no list of mappings and the schema's lists are numbers: one code each)
+SPALL_SURFACES = ("nut", "screw", "ball")
+#: the deepest spall: a flaked raceway's pit is 10–200 µm deep; 1 mm is a broken ball [m]
+MAX_SPALL_DEPTH = 1e-3
+#: the longest spall along the groove: 20 mm is some three ball diameters, far less than a
+#: turn [m]
+MAX_SPALL_LENGTH = 2e-2
 
 
 @dataclass(frozen=True)
@@ -171,7 +179,8 @@ class Imperfections:
     a grade's standard deviation with a seed. Preload loss: a rate per km of nut travel, or a
     schedule (travel, fraction of the preload), from the travel the screw has done before the
     run plus the run's own. Lead error: a table along the screw. Waviness: orders, amplitudes
-    and phases of the screw groove and of the nut grooves."""
+    and phases of the screw groove and of the nut grooves. Spalls: parallel lists, one entry
+    per spall (surface code, depth, length, and where it lies)."""
 
     ball_diameter_deviation: tuple[float, ...] | None = param(
         lo=-MAX_BALL_DEVIATION, hi=MAX_BALL_DEVIATION, unit="m", sequence=True,
@@ -212,6 +221,28 @@ class Imperfections:
     nut_waviness_phase: tuple[float, ...] | None = param(
         lo=-1e3, hi=1e3, unit="rad", sequence=True,
         doc="p of each nut-groove order (none: all 0)")
+    spall_surface: tuple[float, ...] | None = param(
+        lo=0.0, hi=len(SPALL_SURFACES) - 1, sequence=True,
+        doc="the surface of each spall: 0 nut groove, 1 screw groove, 2 ball")
+    spall_depth: tuple[float, ...] | None = param(
+        lo=0.0, hi=MAX_SPALL_DEPTH, unit="m", sequence=True, doc="D of each spall")
+    spall_length: tuple[float, ...] | None = param(
+        lo=0.0, lo_open=True, hi=MAX_SPALL_LENGTH, unit="m", sequence=True,
+        doc="L of each spall, along the groove (ball: along its rolling circle)")
+    spall_angle: tuple[float, ...] | None = param(
+        lo=-1e3, hi=1e3, unit="rad", sequence=True,
+        doc="angle of each spall round the nut (nut) or the screw (screw); unused for a ball "
+            "(none: all 0)")
+    spall_axial_position: tuple[float, ...] | None = param(
+        lo=0.0, hi=100.0, unit="m", sequence=True,
+        doc="screw spalls: the position from the fixed end whose turn holds the spall")
+    spall_section: tuple[float, ...] | None = param(
+        lo=0.0, hi=1.0, sequence=True,
+        doc="nut and ball spalls: the section (0 left, 1 right) whose groove or circuit holds "
+            "it (none: all 0)")
+    spall_ball: tuple[float, ...] | None = param(
+        lo=0.0, hi=1e4, sequence=True,
+        doc="ball spalls: the ball's number in its circuit (imperfections.py, ball identity)")
 
 
 @dataclass(frozen=True)
@@ -310,6 +341,7 @@ def _check_imperfections(imp: Imperfections) -> None:
     _check_lead_error(imp)
     for surface in WAVINESS_SURFACES:
         _check_waviness(imp, surface)
+    _check_spalls(imp)
     if imp.ball_diameter_deviation is not None and imp.ball_diameter_sigma > 0.0:
         raise ParameterError(
             "imperfections: give either imperfections.ball_diameter_deviation (one Δd per ball) "
@@ -356,6 +388,47 @@ def _check_waviness(imp: Imperfections, surface: str) -> None:
             raise ParameterError(
                 f"{name}_order has {len(order)} orders, {surface}_waviness_{part} "
                 f"{len(values)}: one {part} per order")
+
+
+#: the spall lists beside spall_surface: given, each holds one entry per spall
+SPALL_LISTS = ("depth", "length", "angle", "axial_position", "section", "ball")
+
+
+def _check_spalls(imp: Imperfections) -> None:
+    """The spall lists: surface, depth and length given together, every given list one entry
+    per spall, whole codes, sections and ball numbers; a screw spall's axial position, a ball
+    spall's ball number."""
+    surface = imp.spall_surface
+    lists = {part: getattr(imp, f"spall_{part}") for part in SPALL_LISTS}
+    if surface is None:
+        given = [part for part, values in lists.items() if values is not None]
+        if given:
+            raise ParameterError(
+                f"imperfections.spall_{given[0]}: the {given[0]} of no spalls (give "
+                f"imperfections.spall_surface, spall_depth and spall_length, one entry per "
+                f"spall)")
+        return
+    for part in ("depth", "length"):
+        if lists[part] is None:
+            raise ParameterError(
+                f"imperfections.spall_{part}: missing (imperfections.spall_surface lists "
+                f"{len(surface)} spalls; give one {part} per spall)")
+    for part, values in lists.items():
+        if values is not None and len(values) != len(surface):
+            raise ParameterError(
+                f"imperfections.spall_surface lists {len(surface)} spalls, spall_{part} "
+                f"{len(values)}: one {part} per spall")
+    for part, values in (("surface", surface), ("section", lists["section"]),
+                         ("ball", lists["ball"])):
+        if values is not None and any(v != round(v) for v in values):
+            raise ParameterError(
+                f"imperfections.spall_{part} = {list(values)}: whole numbers"
+                + (" (0 nut, 1 screw, 2 ball)" if part == "surface" else ""))
+    for code, part in ((1, "axial_position"), (2, "ball")):
+        if code in surface and lists[part] is None:
+            raise ParameterError(
+                f"imperfections.spall_{part}: missing (spall {list(surface).index(code)} lies on "
+                f"the {SPALL_SURFACES[code]}, which needs it)")
 
 
 def _check_lead_error(imp: Imperfections) -> None:

@@ -14,6 +14,7 @@ from typing import Any
 from ballscrew_ros import __version__
 from ballscrew_ros.axis.settings import RUNTIME, Settings, runtime_settings, settings_values
 from ballscrew_ros.bag.qos import DEFAULT_QOS, TopicQos
+from ballscrew_ros.params import SPALL_SURFACES
 
 #: custom_data keys
 KEY_PARAMETERS = "ballscrew_ros.parameters"       # JSON: every node parameter by name
@@ -102,8 +103,8 @@ def label_json(model_tree: dict[str, Any]) -> str:
 def imperfection_label(model_tree: dict[str, Any]) -> dict[str, Any]:
     """``{"in_effect": [...], "parameters": {...}}`` of a model parameter tree: which
     imperfections the run has (``ball_diameter_scatter``, ``preload_loss``, ``lead_error``,
-    ``screw_waviness``, ``nut_waviness``; empty for the perfect screw) and the imperfections
-    group that sets them."""
+    ``screw_waviness``, ``nut_waviness``, ``nut_spall``, ``screw_spall``, ``ball_spall``; empty
+    for the perfect screw) and the imperfections group that sets them."""
     group = model_tree["imperfections"]
     deviation = group["ball_diameter_deviation"]
     scatter = (deviation is not None and any(d != 0.0 for d in deviation)) or \
@@ -116,9 +117,17 @@ def imperfection_label(model_tree: dict[str, Any]) -> dict[str, Any]:
         values = group.get(key)    # (a tree of an older version may lack the key)
         return values is not None and any(v != 0.0 for v in values)
 
+    def spalled(code: int) -> bool:
+        """Whether a spall of the surface ``code`` has a depth."""
+        surface, depth = group.get("spall_surface"), group.get("spall_depth")
+        return surface is not None and depth is not None and \
+            any(c == code and d > 0.0 for c, d in zip(surface, depth))
+
     in_effect = [name for name, on in (
         ("ball_diameter_scatter", scatter), ("preload_loss", loss),
         ("lead_error", nonzero("lead_error")),
         ("screw_waviness", nonzero("screw_waviness_amplitude")),
-        ("nut_waviness", nonzero("nut_waviness_amplitude"))) if on]
+        ("nut_waviness", nonzero("nut_waviness_amplitude")),
+        *((f"{surface}_spall", spalled(code)) for code, surface in enumerate(SPALL_SURFACES)))
+        if on]
     return {"in_effect": in_effect, "parameters": group}

@@ -14,6 +14,7 @@ from ballscrew_ros.model import hertz, kinematics, recirculation, shaft
 from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, DriveConstants, drive_constants
 from ballscrew_ros.model.imperfections import (
     ImperfectionTables,
+    SpallGeometry,
     imperfection_tables,
     preload_fraction,
 )
@@ -208,7 +209,29 @@ def build_model(params: ModelParams) -> Model:
                           for c in (screw, nut)),
         section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
         active=active, drive=drive_constants(params, lam, f_p) if servo else None,
-        imperfections=imperfection_tables(params.imperfections, n),
+        imperfections=imperfection_tables(params.imperfections, n, spall_geometry(
+            params, lam, big_phi, (g.section_start, z_right))),
         metres_per_rad=1.0 / kinematics.ball_centre_speed(
             kinematics.screw_speed(1.0, g.lead), g.pitch_radius, g.ball_radius, g.alpha0,
             params.contact.slip_factor))
+
+
+def spall_geometry(params: ModelParams, lead_angle: float, loaded_angle: float,
+                   section_start: tuple[float, float]) -> SpallGeometry:
+    """The constants that place a spall (imperfections.SpallGeometry): the helix length per
+    radian √(r² + (P_h/2π)²) at the contact radii r = r_p ± r_b cos α0 (nut +, screw −), each
+    section's middle z_η0 + (P_h/2π) Φ/2, and ω_b/ω_m at a unit feed
+    (kinematics.ball_spin_speed; both speeds go with the feed, their ratio does not)."""
+    g = params.geometry
+    turn = g.lead / (2.0 * math.pi)
+    radial = g.ball_radius * math.cos(g.alpha0)
+    omega_s = kinematics.screw_speed(1.0, g.lead)
+    omega_m = kinematics.ball_centre_speed(omega_s, g.pitch_radius, g.ball_radius, g.alpha0,
+                                           params.contact.slip_factor)
+    spin = kinematics.ball_spin_speed(omega_s, omega_m, g.pitch_radius, g.ball_radius, g.alpha0,
+                           lead_angle)
+    left, right = (start + turn * 0.5 * loaded_angle for start in section_start)
+    return SpallGeometry(lead=g.lead, ball_radius=g.ball_radius,
+                         nut_arc=math.hypot(g.pitch_radius + radial, turn),
+                         screw_arc=math.hypot(g.pitch_radius - radial, turn),
+                         middle=(left, right), spin_per_rad=spin / omega_m)

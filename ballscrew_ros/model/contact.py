@@ -23,6 +23,8 @@ from ballscrew_ros.model.imperfections import (
     ball_deviation,
     groove_waviness,
     interference_scale,
+    slot_balls,
+    spall_drops,
     thread_offset,
 )
 from ballscrew_ros.model.kinematics import ball_angles
@@ -37,7 +39,8 @@ class BallFrames:
     weight: np.ndarray       # w(ψ_i)
     rows: np.ndarray         # U_i, shape (n, 2, 8)
     d0: np.ndarray           # (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e cos λ), (n, 2) [m]
-    deviation: np.ndarray    # Δd of the ball in each slot + the grooves' waviness under it [m]
+    deviation: np.ndarray    # Δd of the ball in each slot + the grooves' waviness under it
+                             # − the spalls' drops h [m]
     release_ref: np.ndarray  # index of the working ball whose δ scales the release (neighbour)
 
 
@@ -46,7 +49,7 @@ def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
     """Ball angles (Eq. 3), local frames and groove-centre positions C_s,i (Eqs. 4–7, 10–13),
     the ball in each slot's Δd, the interference δ0(s) after the run's nut travel s [m] and
     the lead error e at each ball with the nut centre ``nut_position`` [m] from the fixed
-    end, and the grooves' waviness under each ball."""
+    end, and the grooves' waviness and the spalls under each ball."""
     g = model.params.geometry
     n = model.n_slots
     phases = (ball_phase + model.section_phase[0], ball_phase + model.section_phase[n])
@@ -90,6 +93,13 @@ def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
         # the nut groove under ball i at its angle about the axis, 2π z_i/P_h
         deviation = deviation + groove_waviness(tables.waviness, 1,
                                                 2.0 * math.pi * z_ball / g.lead)
+    if tables.spalled:
+        # δ_i −= h of every spall under the ball (docs/model.md "Spalls")
+        sections = np.repeat([0, 1], n)
+        balls = np.concatenate([slot_balls(tables.balls_per_circuit, model.ball_index, phase,
+                                           model.spacing) for phase in phases])
+        deviation = deviation - spall_drops(tables.spalls, g.lead, z_ball, nut_position,
+                                            sections, balls, np.repeat(phases, n))
     weight = transition_weights(psi, model.loaded_angle, model.transition_angle)
     return BallFrames(psi=psi, weight=weight, rows=rows, d0=d0, deviation=deviation,
                       release_ref=_release_reference(psi, model.loaded_angle, n))

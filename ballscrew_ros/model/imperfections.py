@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """The imperfect screw's constants and per-step look-ups (docs/model.md "Imperfections"):
 each ball's diameter deviation, carried with the ball through recirculation, the preload
-that falls with the nut's travel, the screw's lead error and the grooves' waviness.
+that falls with the nut's travel, the screw's lead error, the grooves' waviness and the
+spalls of nut, screw and balls.
 
 Ball identity: slot i of a section at ball phase θ (θ_m plus the section's phase) holds the
 ball whose place in the ball train is i − m, m = ⌊θ/Δφ⌋ the whole spacings the train has
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ballscrew_ros.params import WAVINESS_SURFACES, Imperfections, ParameterError
+from ballscrew_ros.params import SPALL_SURFACES, WAVINESS_SURFACES, Imperfections, ParameterError
 
 #: metres per km (the preload-loss parameters are per km of travel)
 KM = 1000.0
@@ -31,12 +32,14 @@ class ImperfectionTables:
     ``lead`` (2, K) the lead-error table: position from the fixed end [m] and the cumulative
     error e there [m] (the same rule; one point at e = 0 for none); ``waviness`` (2, 3, K) the
     orders k, amplitudes a [m] and phases p [rad] of the screw groove's (0) and the nut
-    grooves' (1) waviness, zero amplitudes padding the shorter (K ≥ 1)."""
+    grooves' (1) waviness, zero amplitudes padding the shorter (K ≥ 1); ``spalls`` (S, 9) one
+    row per spall (SP_* columns, _spall_table)."""
 
     deviation: np.ndarray
     wear: np.ndarray
     lead: np.ndarray
     waviness: np.ndarray
+    spalls: np.ndarray
 
     @property
     def balls_per_circuit(self) -> int:
@@ -63,12 +66,49 @@ class ImperfectionTables:
         screw, nut = (bool(np.any(self.waviness[s, 1] != 0.0)) for s in range(2))
         return screw, nut
 
+    @property
+    def spalled(self) -> bool:
+        """Whether any spall has a depth."""
+        return bool(np.any(self.spalls[:, SP_DEPTH] > 0.0))
 
-def imperfection_tables(imp: Imperfections, n_slots: int) -> ImperfectionTables:
+    @property
+    def ball_spalled(self) -> bool:
+        """Whether a ball has a spall (the ball in each slot is then tracked)."""
+        ball = self.spalls[:, SP_SURFACE] == SPALL_SURFACES.index("ball")
+        return bool(np.any(self.spalls[ball, SP_DEPTH] > 0.0))
+
+
+@dataclass(frozen=True)
+class SpallGeometry:
+    """What places a spall (model/build.py): the lead P_h and ball radius r_b [m]; the helix's
+    length per radian round the axis at the nut's and at the screw's contact radius,
+    √(r² + (P_h/2π)²) with r = r_p ± r_b cos α0 [m/rad]; the middle of each section's loaded
+    turns from O2 [m]; a ball's spin angle per radian of its travel round the axis, ω_b/ω_m."""
+
+    lead: float
+    ball_radius: float
+    nut_arc: float
+    screw_arc: float
+    middle: tuple[float, float]
+    spin_per_rad: float
+
+
+#: the columns of a spall row: surface code (SPALL_SURFACES), D [m], L/2 [m], r_b [m], arc per
+#: radian ρ [m/rad], centre [m] (nut: the spall's z from O2; screw: the axial position z_a
+#: from the fixed end whose turn holds it), angle [rad] (nut, screw: the helix angle φ_c of
+#: its centre, 2π z/P_h round the nut, the screw's body angle; ball: its spin per radian of
+#: travel, ω_b/ω_m), section, ball number
+(SP_SURFACE, SP_DEPTH, SP_HALF, SP_RADIUS, SP_ARC, SP_CENTRE, SP_ANGLE, SP_SECTION,
+ SP_BALL) = range(9)
+N_SP = 9
+
+
+def imperfection_tables(imp: Imperfections, n_slots: int,
+                        spall_geometry: SpallGeometry) -> ImperfectionTables:
     """The tables of the parameters. N_c is the explicit list's length, else balls_per_circuit
     (0: the model's n_slots ball slots per section); it must be at least n_slots, or one ball
     would sit in two slots at once. σ draws N(0, σ²) for each ball of each section's circuit
-    from numpy's default generator seeded with ``seed``."""
+    from numpy's default generator seeded with ``seed``. A ball spall's ball is one of N_c."""
     if imp.ball_diameter_deviation is not None:
         circuit = np.asarray(imp.ball_diameter_deviation, dtype=float)
         deviation = np.stack([circuit, circuit])
@@ -84,8 +124,59 @@ def imperfection_tables(imp: Imperfections, n_slots: int) -> ImperfectionTables:
             f"{where}: a circuit of {deviation.shape[1]} balls is shorter than the {n_slots} "
             f"ball slots of a section (loaded turns, transitions and one return ball each "
             f"side): give at least {n_slots} balls")
+    spalls = _spall_table(imp, spall_geometry)
+    ball = spalls[:, SP_SURFACE] == SPALL_SURFACES.index("ball")
+    if np.any(spalls[ball, SP_BALL] >= deviation.shape[1]):
+        raise ParameterError(
+            f"imperfections.spall_ball = {list(imp.spall_ball or ())}: a circuit has balls 0 … "
+            f"{deviation.shape[1] - 1}")
     return ImperfectionTables(deviation=deviation, wear=_wear_schedule(imp),
-                              lead=_lead_table(imp), waviness=_waviness_table(imp))
+                              lead=_lead_table(imp), waviness=_waviness_table(imp),
+                              spalls=spalls)
+
+
+def _spall_table(imp: Imperfections, geo: SpallGeometry) -> np.ndarray:
+    """(S, N_SP) rows of the spall lists (params.py checks that they pair up). A nut spall
+    lies on the turn through its section's middle z_m: centre z = z_m + P_h wrap(a − 2π z_m/P_h)
+    /2π, so its angle round the nut is a. A screw spall at angle a on the turn through z_a is
+    the screw point of helix angle φ_c = a + 2πk, k = round((−2π z_a/P_h − a)/2π): under ball
+    i when 2π (z_i − z_nut)/P_h = φ_c, at z_i ≈ z_nut − z_a, i.e. at the nut's centre when
+    z_nut = z_a (the screw's turn 2π z_nut/P_h follows the nut, the convention of the
+    waviness, contact.ball_frames)."""
+    surface = imp.spall_surface or ()
+    table = np.zeros((len(surface), N_SP))
+    if not surface:
+        return table
+    count = len(surface)
+    angle = np.asarray(imp.spall_angle or [0.0] * count, dtype=float)
+    section = np.asarray(imp.spall_section or [0.0] * count, dtype=float)
+    table[:, SP_SURFACE] = surface
+    table[:, SP_DEPTH] = imp.spall_depth or ()
+    table[:, SP_HALF] = 0.5 * np.asarray(imp.spall_length, dtype=float)
+    table[:, SP_RADIUS] = geo.ball_radius
+    table[:, SP_SECTION] = section
+    table[:, SP_BALL] = imp.spall_ball or [0.0] * count
+    table[:, SP_CENTRE] = imp.spall_axial_position or [0.0] * count
+    table[:, SP_ANGLE] = angle
+    nut, screw, ball = (table[:, SP_SURFACE] == code for code in range(len(SPALL_SURFACES)))
+    middle = np.asarray(geo.middle)[section.astype(np.int64)]
+    turn = geo.lead / (2.0 * math.pi)                         # P_h/2π [m/rad]
+    table[nut, SP_CENTRE] = (middle + turn * wrap(angle - middle / turn))[nut]
+    table[nut, SP_ANGLE] = table[nut, SP_CENTRE] / turn
+    table[nut, SP_ARC] = geo.nut_arc
+    table[screw, SP_ANGLE] = (angle + 2.0 * math.pi * np.round(
+        (-table[:, SP_CENTRE] / turn - angle) / (2.0 * math.pi)))[screw]
+    table[screw, SP_ARC] = geo.screw_arc
+    table[ball, SP_ARC] = geo.ball_radius
+    table[ball, SP_ANGLE] = geo.spin_per_rad
+    table[ball, SP_CENTRE] = 0.0
+    return table
+
+
+def wrap(angle: np.ndarray) -> np.ndarray:
+    """An angle in [−π, π)."""
+    wrapped: np.ndarray = np.mod(angle + math.pi, 2.0 * math.pi) - math.pi
+    return wrapped
 
 
 def _waviness_table(imp: Imperfections) -> np.ndarray:
@@ -149,13 +240,62 @@ def groove_waviness(waviness: np.ndarray, surface: int, phi: np.ndarray) -> np.n
     return wave
 
 
+def slot_balls(n_circuit: int, slot_index: np.ndarray, section_phase: float,
+               spacing: float) -> np.ndarray:
+    """The ball in each slot i of one section: ball (i − ⌊θ/Δφ⌋) mod N_c (module doc)."""
+    passed = section_phase // spacing                    # m, the same floor as θ mod Δφ uses
+    ball: np.ndarray = np.mod(slot_index - passed, n_circuit).astype(np.int64)
+    return ball
+
+
 def ball_deviation(deviation: np.ndarray, section: int, slot_index: np.ndarray,
                    section_phase: float, spacing: float) -> np.ndarray:
-    """Δd of the ball in each slot i of one section: ball (i − ⌊θ/Δφ⌋) mod N_c (module doc)."""
-    passed = section_phase // spacing                    # m, the same floor as θ mod Δφ uses
-    ball = np.mod(slot_index - passed, deviation.shape[1]).astype(np.int64)
-    picked: np.ndarray = deviation[section, ball]
+    """Δd of the ball in each slot i of one section (slot_balls)."""
+    picked: np.ndarray = deviation[section, slot_balls(deviation.shape[1], slot_index,
+                                                       section_phase, spacing)]
     return picked
+
+
+def spall_profile(depth: float, half: float, radius: float, s: np.ndarray) -> np.ndarray:
+    """h(s) = min(D, r_b − √(r_b² − x²)), x = min(L/2 − |s|, r_b) clipped at 0 (h = 0 beyond
+    the edges) [m]:
+    how far the ball's centre drops into a spall of depth D and length L when its contact
+    point is s from the spall's centre along the groove. The ball rests on the nearer edge
+    (Sawalhi & Randall 2011: it rolls over the leading edge, then is lifted by the trailing
+    one) or on the bottom; it bridges a short spall, dropping at most r_b − √(r_b² − L²/4).
+    h is continuous, with dh/ds = 0 at the edges."""
+    x = np.clip(half - np.abs(s), 0.0, radius)
+    profile: np.ndarray = np.minimum(depth, radius - np.sqrt(radius * radius - x * x))
+    return profile
+
+
+def spall_drops(spalls: np.ndarray, lead: float, z_ball: np.ndarray, nut_position: float,
+                section: np.ndarray, ball: np.ndarray, travel: np.ndarray) -> np.ndarray:
+    """Σ h [m] of the spalls under each ball slot (docs/model.md "Spalls"), from the ball
+    centre z_i from O2 [m], the nut centre's position z_nut [m], each slot's section, the ball
+    in it and its travel round the axis since t = 0 (θ_m + the section's phase) [rad]. The
+    contact point's distance s from a spall's centre along the groove:
+    nut: s = ρ_n (2π z_i/P_h − φ_c) on the spall's section;
+    screw: s = ρ_s (2π (z_i − z_nut)/P_h − φ_c);
+    ball: s = r_b wrap(χ) and r_b wrap(χ − π), χ = (ω_b/ω_m) travel, on its ball."""
+    drops = np.zeros(z_ball.size)
+    turn = lead / (2.0 * math.pi)
+    for row in spalls:
+        code = SPALL_SURFACES[int(row[SP_SURFACE])]
+        if code == "nut":
+            on = section == row[SP_SECTION]
+            s = [row[SP_ARC] * (z_ball / turn - row[SP_ANGLE])]
+        elif code == "screw":
+            on = np.ones(z_ball.size, dtype=bool)
+            s = [row[SP_ARC] * ((z_ball - nut_position) / turn - row[SP_ANGLE])]
+        else:
+            on = (section == row[SP_SECTION]) & (ball == row[SP_BALL])
+            spin = row[SP_ANGLE] * travel
+            s = [row[SP_ARC] * wrap(spin), row[SP_ARC] * wrap(spin - math.pi)]
+        for distance in s:
+            drops += np.where(on, spall_profile(row[SP_DEPTH], row[SP_HALF], row[SP_RADIUS],
+                                                distance), 0.0)
+    return drops
 
 
 def wear_distance(ball_phase_step: float, metres_per_rad: float) -> float:

@@ -45,3 +45,23 @@ def ball_index_range(loaded_angle: float, transition_angle: float,
 def ball_angles(ball_phase: float, spacing: float, index: np.ndarray) -> np.ndarray:
     """ψ_i = i Δφ + mod(θ_m, Δφ)  (Eq. 3 with the integrated ball phase θ_m = ∫ω_m dt)."""
     return index * spacing + ball_phase % spacing
+
+
+def ball_spin_speed(screw_omega: float, train_omega: float, pitch_radius: float,
+                    ball_radius: float, alpha0: float, lead_angle: float) -> float:
+    """ω_b [rad/s], a ball's rotation relative to the ball train, about the axis normal to its
+    contact line and to the helix tangent.
+
+    In the ball train's frame (a screw motion of rate ω_m and lead P_h) the screw groove moves
+    along the helix tangent at (ω_s − ω_m) h_c at the screw contact and the nut groove at
+    −ω_m h_n at the nut contact, with h_{c,n} = r_p/cos λ ∓ r_b cos α0 cos λ the tangential
+    lever of a screw motion at the contact radius r_p ∓ r_b cos α0. A ball that slides equally
+    at both contacts (a lag of the ball train is a translation of the ball, the same slip at
+    either) spins at the mean of the two rolling rates:
+        ω_b = [(ω_s − ω_m) h_c + ω_m h_n] / (2 r_b).
+    With pure rolling and λ → 0 this is the bearing's ball spin (D/2d) ω_s (1 − (d cos α/D)²),
+    D = 2 r_p, d = 2 r_b (Harris & Kotzalas, Rolling Bearing Analysis, 2007)."""
+    radial = ball_radius * math.cos(alpha0) * math.cos(lead_angle)
+    helix = pitch_radius / math.cos(lead_angle)
+    h_screw, h_nut = helix - radial, helix + radial            # h_c, h_n
+    return ((screw_omega - train_omega) * h_screw + train_omega * h_nut) / (2.0 * ball_radius)

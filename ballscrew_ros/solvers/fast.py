@@ -43,6 +43,18 @@ from ballscrew_ros.axis import cascade
 from ballscrew_ros.axis.cascade import cascade_cycle
 from ballscrew_ros.model.build import N_DOF, Model
 from ballscrew_ros.model.dynamics import AxisMatrices
+from ballscrew_ros.model.imperfections import (
+    N_SP,
+    SP_ANGLE,
+    SP_ARC,
+    SP_BALL,
+    SP_DEPTH,
+    SP_HALF,
+    SP_RADIUS,
+    SP_SECTION,
+    SP_SURFACE,
+)
+from ballscrew_ros.params import SPALL_SURFACES
 from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.solvers.kernel_cache import drop_stale
 from ballscrew_ros.solvers.newmark import BlockLoad, DriveCycles, DrivePeriod, IntegratorState
@@ -64,9 +76,11 @@ _JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
  _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH,
  # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c (0: no
  # scatter), 1 where the preload wears (else d0 is constant), 1 with a lead error, 1 with a
- # wavy screw groove, nut groove
- _M_PER_RAD, _N_CIRCUIT, _WORN, _LEAD_ERR, _WAVY_S, _WAVY_N) = range(38)
-_N_GEO = 38
+ # wavy screw groove, nut groove, 1 with a spall
+ _M_PER_RAD, _N_CIRCUIT, _WORN, _LEAD_ERR, _WAVY_S, _WAVY_N, _SPALLED) = range(39)
+_N_GEO = 39
+# the spall surfaces' codes (the rows of the spalls table: imperfections.SP_*)
+_NUT_SPALL, _BALL_SPALL = SPALL_SURFACES.index("nut"), SPALL_SURFACES.index("ball")
 # integer settings (_SERVO: 1 in servo mode, 10 DOFs with the drive's couplings)
 _MAX_IT, _REFRESH, _SERVO = range(3)
 _MOTOR, _NUT = 8, 9
@@ -163,7 +177,58 @@ def _add_waviness(waviness, surface, first, frames, j0, n) -> None:
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, nut_position,
+def _spall_profile(depth, half, radius, s) -> float:
+    """h(s) = min(D, r_b − √(r_b² − x²)), x = L/2 − |s| clipped to [0, r_b] (imperfections.
+    spall_profile, one point)."""
+    x = min(max(half - abs(s), 0.0), radius)
+    return float(min(depth, radius - math.sqrt(radius * radius - x * x)))
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _wrap(angle) -> float:
+    """An angle in [−π, π) (imperfections.wrap)."""
+    return float((angle + math.pi) % (2.0 * math.pi) - math.pi)
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _add_spalls(geo, slots, spalls, ball_phase, first_l, first_r, nut_position, frames) -> None:
+    """frames' Δd row −= h of every spall under each slot's ball (imperfections.spall_drops):
+    a nut spall on its section's slots, a screw spall on every slot, a ball spall on the slot
+    holding its ball (none while the ball is in the return), at both races."""
+    n = slots.shape[1] // 2
+    z_per_rad, c_lam = geo[_Z_PER_RAD], geo[_C_LAM]
+    phi_l, phi_r = _section_phases(geo, ball_phase)
+    for k in range(spalls.shape[0]):
+        depth, half, radius = spalls[k, SP_DEPTH], spalls[k, SP_HALF], spalls[k, SP_RADIUS]
+        arc, angle = spalls[k, SP_ARC], spalls[k, SP_ANGLE]
+        code, sec = int(spalls[k, SP_SURFACE]), int(spalls[k, SP_SECTION])
+        if depth == 0.0:
+            continue
+        if code == _BALL_SPALL:
+            # slot j' of the section holds ball (first + j') mod N_c (_first_balls)
+            n_c = int(geo[_N_CIRCUIT])
+            j = (int(spalls[k, SP_BALL]) - (first_r if sec else first_l)) % n_c
+            if j >= n:
+                continue
+            # its spin angle χ = (ω_b/ω_m)(θ_m + the section's phase)
+            spin = angle * (ball_phase + (geo[_PHASE_R] if sec else geo[_PHASE_L]))
+            frames[_FR_DD, sec * n + j] -= (
+                _spall_profile(depth, half, radius, arc * _wrap(spin))
+                + _spall_profile(depth, half, radius, arc * _wrap(spin - math.pi)))
+            continue
+        nut = code == _NUT_SPALL
+        for j in range(sec * n if nut else 0, (sec + 1) * n if nut else 2 * n):
+            # the ball centre z_i from O2 (as for the lead error)
+            z_ball = (slots[_SL_Z0, j] + z_per_rad * (slots[_SL_ANGLE, j]
+                                                      + (phi_r if j >= n else phi_l))
+                      - slots[_SL_OFF_B, j] * c_lam)
+            # ρ (φ − φ_c), φ = 2π z_i/P_h round the nut, less 2π z_nut/P_h on the screw
+            phi = (z_ball if nut else z_ball - nut_position) / z_per_rad
+            frames[_FR_DD, j] -= _spall_profile(depth, half, radius, arc * (phi - angle))
+
+
+@njit(fastmath=_FASTMATH, **_JIT)
+def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, distance, nut_position,
             frames) -> None:
     """Every slot's rows V_i, weight w_i, d0_i and the Δd of its ball at θ_m, the run's nut
     travel and the nut's position (contact.ball_frames); b_z is a constant row set once.
@@ -203,9 +268,10 @@ def _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, n
         inside = 1.0 if (psi >= 0.0 and psi <= loaded) else 0.0
         frames[_FR_W, j] = ramp if trans > 0.0 else inside
     n = slots.shape[1] // 2
-    if geo[_N_CIRCUIT] > 0.0 or geo[_WAVY_S] > 0.0 or geo[_WAVY_N] > 0.0:
+    if geo[_N_CIRCUIT] > 0.0 or geo[_WAVY_S] > 0.0 or geo[_WAVY_N] > 0.0 or geo[_SPALLED] > 0.0:
         # the ball in each slot and its Δd (imperfections.py; the table is 0 without scatter)
-        # + the grooves' waviness under it (contact.ball_frames); without either the row stays 0
+        # + the grooves' waviness under it − the spalls' drops (contact.ball_frames); without
+        # any of them the row stays 0
         first_l, first_r = _first_balls(geo, slots, ball_phase) if geo[_N_CIRCUIT] > 0.0 \
             else (0, 0)
         for j in range(n):
@@ -222,6 +288,8 @@ def _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, n
                 _add_waviness(waviness, 0, first - nut_position / z_per_rad, frames, j0, n)
             if geo[_WAVY_N] > 0.0:
                 _add_waviness(waviness, 1, first, frames, j0, n)
+        if geo[_SPALLED] > 0.0:
+            _add_spalls(geo, slots, spalls, ball_phase, first_l, first_r, nut_position, frames)
     if geo[_WORN] > 0.0 or geo[_LEAD_ERR] > 0.0:
         # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e(z_i) cos λ); without wear or lead
         # error the rows stay constant
@@ -412,8 +480,8 @@ def _newton_matrix(dt, beta, gamma, mass, damp, stiff, mass_c, stiff_c, servo, j
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness, active,
-                 mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
+def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness, spalls,
+                 active, mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
                  out_scal, out_qva, resid, err, kept) -> int:
     """One step n → n+1 of newmark._newton_step into out_*: the corrections made, or FAILED
     (FAILED_KEPT if it started on a kept factor, so a fresh one may still converge).
@@ -446,7 +514,7 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, w
     tol_r = geo[_TOL_R] * (geo[_PRELOAD] + (abs(f_e[0]) + abs(f_e[1]) + abs(f_e[2])))
     # the nut's position at the step's end (servo mode: its start, like the ball phase)
     nut_position = scal[_ORIGIN] + (scal[_TRAVEL] if servo else out_scal[_TRAVEL])
-    _frames(geo, slots, deviation, wear, lead, waviness, out_scal[_PHASE], out_scal[_DIST],
+    _frames(geo, slots, deviation, wear, lead, waviness, spalls, out_scal[_PHASE], out_scal[_DIST],
             nut_position, frames)
     n = slots.shape[1]
     q_n, v_n, a_n = qva[0], qva[1], qva[2]
@@ -527,8 +595,8 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, w
 
 @njit(**_JIT)
 def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness,
-             active, mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
-             out_scal, out_qva, resid, err, kept, stack):
+             spalls, active, mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac,
+             factor, out_scal, out_qva, resid, err, kept, stack):
     """n_steps steps with substep halving (newmark.newmark_step); (status, Newton iterations).
 
     On NOT_CONVERGED, scal/qva hold the last accepted state and out_qva[0] the last iterate."""
@@ -540,14 +608,15 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, le
             depth -= 1
             h = stack[depth]
             it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead,
-                              waviness, active, mass, damp, stiff, mass_c, stiff_c, frames, balls,
-                              force, f_e, jac, factor, out_scal, out_qva, resid, err, kept)
+                              waviness, spalls, active, mass, damp, stiff, mass_c, stiff_c,
+                              frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid,
+                              err, kept)
             if it == FAILED_KEPT:
                 # the kept factor was stale: retry with a fresh one before halving
                 it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead,
-                                  waviness, active, mass, damp, stiff, mass_c, stiff_c, frames,
-                                  balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
-                                  kept)
+                                  waviness, spalls, active, mass, damp, stiff, mass_c, stiff_c,
+                                  frames, balls, force, f_e, jac, factor, out_scal, out_qva,
+                                  resid, err, kept)
             if it >= 0:
                 # accept (element by element: a whole-array copy may allocate)
                 for i in range(scal.size):
@@ -572,7 +641,7 @@ _cascade_cycle = njit(fastmath=False, **_JIT)(cascade_cycle)
 @njit(**_JIT)
 def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback, coef, loop,
                    result, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness,
-                   active, mass,
+                   spalls, active, mass,
                    damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
                    out_scal, out_qva, resid, err, kept, stack):
     """Servo mode's output period compiled (backend.drive_cycles, operation for operation):
@@ -594,9 +663,9 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
         saturated |= cut
         load[_TORQUE] = torque
         status, n = _advance(steps_per_cycle, dt, scal, qva, load, geo, ints, slots, deviation,
-                             wear, lead, waviness, active, mass, damp, stiff, mass_c, stiff_c,
-                             frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid, err,
-                             kept, stack)
+                             wear, lead, waviness, spalls, active, mass, damp, stiff, mass_c,
+                             stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva,
+                             resid, err, kept, stack)
         iters += n
         if status != OK:
             break
@@ -606,11 +675,11 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
 
 
 @njit(**_JIT)
-def _contact_summary(geo, slots, deviation, wear, lead, waviness, q, ball_phase, distance,
+def _contact_summary(geo, slots, deviation, wear, lead, waviness, spalls, q, ball_phase, distance,
                      nut_position, frames, balls, force, sections) -> None:
     """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls
     (α0 for a section without a loaded ball, as contact.section_summary)."""
-    _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, nut_position,
+    _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, distance, nut_position,
             frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     sections[:, :] = 0.0
@@ -628,10 +697,10 @@ def _contact_summary(geo, slots, deviation, wear, lead, waviness, q, ball_phase,
 
 
 @njit(**_JIT)
-def _force_tangent(geo, slots, deviation, wear, lead, waviness, q, ball_phase, distance,
+def _force_tangent(geo, slots, deviation, wear, lead, waviness, spalls, q, ball_phase, distance,
                    nut_position, frames, balls, force, tangent, with_tangent) -> None:
     """F_c and (with_tangent) K_t at q and θ_m, for other integrators of the same equations."""
-    _frames(geo, slots, deviation, wear, lead, waviness, ball_phase, distance, nut_position,
+    _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, distance, nut_position,
             frames)
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     if with_tangent:
@@ -665,10 +734,11 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     geo[_Z_PER_RAD] = g.lead / (2.0 * math.pi)
     geo[_M_PER_RAD] = model.metres_per_rad
     tables = model.imperfections
-    geo[_N_CIRCUIT] = tables.balls_per_circuit if tables.scatter else 0.0
+    geo[_N_CIRCUIT] = tables.balls_per_circuit if tables.scatter or tables.ball_spalled else 0.0
     geo[_WORN] = 1.0 if tables.worn else 0.0
     geo[_LEAD_ERR] = 1.0 if tables.lead_error else 0.0
     geo[_WAVY_S], geo[_WAVY_N] = (1.0 if wavy else 0.0 for wavy in tables.wavy)
+    geo[_SPALLED] = 1.0 if tables.spalled else 0.0
     angle = np.concatenate([model.ball_index, model.ball_index]) * model.spacing
     off_b = (g.screw_groove_radius - g.ball_radius) * model.section_sign * math.sin(g.alpha0)
     slots = np.ascontiguousarray(np.stack([
@@ -729,6 +799,8 @@ class FastBackend:
         self._wear = np.ascontiguousarray(tables.wear)
         self._lead = np.ascontiguousarray(tables.lead)
         self._waviness = kernel_waviness(tables.waviness, model.spacing)
+        self._spalls = np.ascontiguousarray(tables.spalls if tables.spalled
+                                            else np.zeros((0, N_SP)))
         self._balls = np.zeros((5, n_balls))
         self._force = np.zeros(n)        # F_c; the drive DOFs' entries stay 0
         self._f_e = np.zeros(n)
@@ -769,7 +841,8 @@ class FastBackend:
                 np.zeros((n, n)) if matrices.stiffness_coupling is None
                 else matrices.stiffness_coupling))
         return (self._scal, self._qva, self._load, self._geo, self._ints, self._slots,
-                self._deviation, self._wear, self._lead, self._waviness, self._active, *self._mck,
+                self._deviation, self._wear, self._lead, self._waviness, self._spalls, self._active,
+                *self._mck,
                 self._frames, self._balls, self._force, self._f_e, self._jac, self._factor,
                 self._out_scal, self._out_qva, self._resid, self._err, self._kept, self._stack)
 
@@ -819,7 +892,7 @@ class FastBackend:
         """F_c (8,) and, if asked, K_t (8, 8) at q, θ_m, the run's nut travel [m] and the nut's
         position from the fixed end [m] (new arrays), compiled."""
         _force_tangent(self._geo, self._slots, self._deviation, self._wear, self._lead,
-                       self._waviness,
+                       self._waviness, self._spalls,
                        np.ascontiguousarray(q, float), float(ball_phase), float(distance),
                        float(nut_position), self._frames, self._balls, self._force, self._jac,
                        with_tangent)
@@ -831,7 +904,7 @@ class FastBackend:
         """Contact resultants at q, θ_m, the run's nut travel [m] and the nut's position [m]
         (backend.ReferenceBackend.contact, compiled)."""
         _contact_summary(self._geo, self._slots, self._deviation, self._wear, self._lead,
-                         self._waviness,
+                         self._waviness, self._spalls,
                          np.ascontiguousarray(q, float), float(ball_phase), float(distance),
                          float(nut_position), self._frames, self._balls, self._force,
                          self._sections)

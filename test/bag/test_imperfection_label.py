@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Issue 26 item 7 for the ball scatter, the preload loss, the lead error and the grooves'
-waviness: a recording's custom_data names the imperfections in effect and carries their
-parameters, so the bag is labelled."""
+"""Issue 26 item 7 for the ball scatter, the preload loss, the lead error, the grooves'
+waviness and the spalls: a recording's custom_data names the imperfections in effect and
+carries their parameters, so the bag is labelled."""
 
 from __future__ import annotations
 
@@ -36,8 +36,13 @@ def label(tree):
       "nut_waviness_order": [19], "nut_waviness_amplitude": [0.0]}, ["screw_waviness"]),
     ({"nut_waviness_order": [19], "nut_waviness_amplitude": [1e-7], "lead_error_position":
       [0.0, 1.0], "lead_error": [0.0, 2e-5]}, ["lead_error", "nut_waviness"]),
+    ({"spall_surface": [2, 0], "spall_depth": [1e-5, 2e-5], "spall_length": [1e-3, 1e-3],
+      "spall_ball": [3, 0]}, ["nut_spall", "ball_spall"]),
+    ({"spall_surface": [1, 0], "spall_depth": [1e-5, 0.0], "spall_length": [1e-3, 1e-3],
+      "spall_axial_position": [0.5, 0.0]}, ["screw_spall"]),
 ], ids=["perfect", "sigma", "zero_list", "one_ball", "rate", "travel_only", "both", "lead",
-        "zero_lead", "lead_and_scatter", "screw_waves", "nut_waves_and_lead"])
+        "zero_lead", "lead_and_scatter", "screw_waves", "nut_waves_and_lead", "nut_and_ball_spall",
+        "screw_spall_and_a_depth_0"])
 def test_recording_names_the_imperfections_in_effect(group, in_effect):
     tree = to_dict(from_dict({"imperfections": group}))
     got = label(tree)
