@@ -80,7 +80,7 @@ _JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
  _M_PER_RAD, _N_CIRCUIT, _WORN, _LEAD_ERR, _WAVY_S, _WAVY_N, _SPALLED) = range(39)
 _N_GEO = 39
 # the spall surfaces' codes (the rows of the spalls table: imperfections.SP_*)
-_NUT_SPALL, _BALL_SPALL = SPALL_SURFACES.index("nut"), SPALL_SURFACES.index("ball")
+_SCREW_SPALL, _BALL_SPALL = SPALL_SURFACES.index("screw"), SPALL_SURFACES.index("ball")
 # integer settings (_SERVO: 1 in servo mode, 10 DOFs with the drive's couplings)
 _MAX_IT, _REFRESH, _SERVO = range(3)
 _MOTOR, _NUT = 8, 9
@@ -191,40 +191,38 @@ def _wrap(angle) -> float:
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _add_spalls(geo, slots, spalls, ball_phase, first_l, first_r, nut_position, frames) -> None:
-    """frames' Δd row −= h of every spall under each slot's ball (imperfections.spall_drops):
-    a nut spall on its section's slots, a screw spall on every slot, a ball spall on the slot
-    holding its ball (none while the ball is in the return), at both races."""
-    n = slots.shape[1] // 2
-    z_per_rad, c_lam = geo[_Z_PER_RAD], geo[_C_LAM]
-    phi_l, phi_r = _section_phases(geo, ball_phase)
+def _add_spalls(geo, spalls, sec, first, first_ball, travel, nut_position, frames, j0,
+                n) -> None:
+    """frames' Δd row of section ``sec``'s slots j0 … j0 + n − 1 −= h of every spall under their
+    balls (imperfections.spall_drops): ``first`` the angle 2π z_i/P_h of the first slot's ball
+    (the next slots' are Δφ apart), ``first_ball`` the ball in it (_first_balls), ``travel``
+    θ_m + the section's phase. A groove spall visits only the slots within L/2 of its centre
+    (h = 0 beyond), a ball spall the slot holding its ball (none while the ball is in the
+    return), at both races."""
+    spacing = geo[_SPACING]
     for k in range(spalls.shape[0]):
         depth, half, radius = spalls[k, SP_DEPTH], spalls[k, SP_HALF], spalls[k, SP_RADIUS]
         arc, angle = spalls[k, SP_ARC], spalls[k, SP_ANGLE]
-        code, sec = int(spalls[k, SP_SURFACE]), int(spalls[k, SP_SECTION])
-        if depth == 0.0:
+        code = int(spalls[k, SP_SURFACE])
+        if depth == 0.0 or (code != _SCREW_SPALL and int(spalls[k, SP_SECTION]) != sec):
             continue
         if code == _BALL_SPALL:
             # slot j' of the section holds ball (first + j') mod N_c (_first_balls)
-            n_c = int(geo[_N_CIRCUIT])
-            j = (int(spalls[k, SP_BALL]) - (first_r if sec else first_l)) % n_c
-            if j >= n:
-                continue
-            # its spin angle χ = (ω_b/ω_m)(θ_m + the section's phase)
-            spin = angle * (ball_phase + (geo[_PHASE_R] if sec else geo[_PHASE_L]))
-            frames[_FR_DD, sec * n + j] -= (
-                _spall_profile(depth, half, radius, arc * _wrap(spin))
-                + _spall_profile(depth, half, radius, arc * _wrap(spin - math.pi)))
+            j = (int(spalls[k, SP_BALL]) - first_ball) % int(geo[_N_CIRCUIT])
+            if j < n:
+                spin = angle * travel                       # χ = (ω_b/ω_m)(θ_m + phase)
+                frames[_FR_DD, j0 + j] -= (
+                    _spall_profile(depth, half, radius, arc * _wrap(spin))
+                    + _spall_profile(depth, half, radius, arc * _wrap(spin - math.pi)))
             continue
-        nut = code == _NUT_SPALL
-        for j in range(sec * n if nut else 0, (sec + 1) * n if nut else 2 * n):
-            # the ball centre z_i from O2 (as for the lead error)
-            z_ball = (slots[_SL_Z0, j] + z_per_rad * (slots[_SL_ANGLE, j]
-                                                      + (phi_r if j >= n else phi_l))
-                      - slots[_SL_OFF_B, j] * c_lam)
-            # ρ (φ − φ_c), φ = 2π z_i/P_h round the nut, less 2π z_nut/P_h on the screw
-            phi = (z_ball if nut else z_ball - nut_position) / z_per_rad
-            frames[_FR_DD, j] -= _spall_profile(depth, half, radius, arc * (phi - angle))
+        # s = ρ (φ − φ_c), φ = 2π z_i/P_h round the nut, less 2π z_nut/P_h on the screw
+        phi0 = first - (nut_position / geo[_Z_PER_RAD] if code == _SCREW_SPALL else 0.0)
+        centre = (angle - phi0) / spacing                   # the slot at the centre
+        reach = half / (arc * spacing) + 1.0                # the slots within L/2, and one
+        for j in range(max(0, int(math.ceil(centre - reach))),
+                       min(n, int(math.floor(centre + reach)) + 1)):
+            frames[_FR_DD, j0 + j] -= _spall_profile(
+                depth, half, radius, arc * (phi0 + j * spacing - angle))
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
@@ -288,8 +286,10 @@ def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, dis
                 _add_waviness(waviness, 0, first - nut_position / z_per_rad, frames, j0, n)
             if geo[_WAVY_N] > 0.0:
                 _add_waviness(waviness, 1, first, frames, j0, n)
-        if geo[_SPALLED] > 0.0:
-            _add_spalls(geo, slots, spalls, ball_phase, first_l, first_r, nut_position, frames)
+            if geo[_SPALLED] > 0.0:
+                _add_spalls(geo, spalls, sec, first, first_r if sec else first_l,
+                            ball_phase + (geo[_PHASE_R] if sec else geo[_PHASE_L]),
+                            nut_position, frames, j0, n)
     if geo[_WORN] > 0.0 or geo[_LEAD_ERR] > 0.0:
         # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e(z_i) cos λ); without wear or lead
         # error the rows stay constant
