@@ -90,8 +90,20 @@ IMPERFECT = {"imperfections.ball_diameter_sigma": 1.3e-7, "imperfections.seed": 
 WAVY = {"imperfections.screw_waviness_order": [12, 30],
         "imperfections.screw_waviness_amplitude": [2e-7, 1e-7],
         "imperfections.nut_waviness_order": [19], "imperfections.nut_waviness_amplitude": [1e-7]}
+#: one nut spall, 20 µm deep and 1 mm long, on the left section
+SPALL = {"imperfections.spall_surface": [0], "imperfections.spall_depth": [2e-5],
+         "imperfections.spall_length": [1e-3]}
+#: ten spalls: four on the nut (both sections), four on the screw's turns under the nut
+#: (POSITION), two on balls
+SPALLS = {"imperfections.spall_surface": [0, 0, 0, 0, 1, 1, 1, 1, 2, 2],
+          "imperfections.spall_depth": [2e-5] * 10, "imperfections.spall_length": [1e-3] * 10,
+          "imperfections.spall_angle": [0.0, 1.6, 3.1, 4.7, 0.0, 1.6, 3.1, 4.7, 0.0, 0.0],
+          "imperfections.spall_axial_position": [POSITION] * 10,
+          "imperfections.spall_section": [0, 0, 1, 1, 0, 0, 0, 0, 0, 1],
+          "imperfections.spall_ball": [0, 0, 0, 0, 0, 0, 0, 0, 3, 7]}
 #: the step-cost cases of imperfection_figures: name → overrides
-IMPERFECT_CASES = {"imperfect": IMPERFECT, "wavy": WAVY, "all_imperfections": {**IMPERFECT, **WAVY}}
+IMPERFECT_CASES = {"imperfect": IMPERFECT, "wavy": WAVY, "all_imperfections": {**IMPERFECT, **WAVY},
+                   "spall": SPALL, "spalls": SPALLS}
 
 
 def scenario(dt: float, drive: str = "kinematic", tangent_refresh: int = 0,
