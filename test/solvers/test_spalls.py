@@ -191,3 +191,23 @@ def test_a_screw_spall_shows_at_the_screw_passage_frequency(lines):
 def test_a_ball_spall_shows_at_twice_the_ball_spin(lines):
     """Ball 7 of the right section: 2 f_b = 58.41 Hz (measured 58.4)."""
     assert strongest_envelope_line(BALL) == pytest.approx(lines.twice_spin_hz, rel=0.01)
+
+
+def test_a_deep_long_spall_stays_solvable_under_load():
+    """A ball drops the full 0.1 mm into a 4 mm spall (no bridge) at 5 kN: the left section
+    loses balls while they are in it (fewer loaded balls than the perfect screw's fewest) and
+    takes them back at the edge, and Newton needs no more iterations than on the perfect screw
+    (h is a function of time only, continuous: the step halving is never needed)."""
+    deep = {"spall_surface": [0, 0], "spall_depth": [1e-4, 1e-4], "spall_length": [4e-3, 4e-3],
+            "spall_section": [0, 1]}
+    runs = []
+    for imperfections in (deep, {}):
+        s = Session(from_dict({"integrator": {"dt": DT}, "imperfections": imperfections}),
+                    position=0.3, output_period=1e-4, backend="fast",
+                    command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)))
+        runs.append(s.advance(1000))
+    spalled, perfect = runs
+    assert np.all(np.isfinite(spalled.a))
+    # Newton iterations per output period (10 steps)
+    assert spalled.iterations.max() <= perfect.iterations.max()
+    assert spalled.loaded_balls[:, 0].min() < perfect.loaded_balls[:, 0].min()
