@@ -336,9 +336,14 @@ def _check_consistency(p: ModelParams) -> None:
 
 
 def _check_imperfections(imp: Imperfections) -> None:
-    """One form each of the ball scatter and of the preload loss; a schedule's two lists pair
-    up, its travel increases; so do the lead-error table's."""
-    _check_lead_error(imp)
+    """One form each of the ball scatter and of the preload loss; the preload schedule's and the
+    lead-error table's lists pair up, their first increases; the waviness and spall lists."""
+    schedule = _check_table(imp, "preload_schedule_km", "preload_schedule_fraction",
+                            "the schedule's travel and the preload fraction there",
+                            "fraction per travel", "travel")
+    _check_table(imp, "lead_error_position", "lead_error",
+                 "the positions from the fixed end and the cumulative lead error there",
+                 "error per position", "positions")
     for surface in WAVINESS_SURFACES:
         _check_waviness(imp, surface)
     _check_spalls(imp)
@@ -346,24 +351,28 @@ def _check_imperfections(imp: Imperfections) -> None:
         raise ParameterError(
             "imperfections: give either imperfections.ball_diameter_deviation (one Δd per ball) "
             "or imperfections.ball_diameter_sigma (a grade's σ with a seed), not both")
-    km, fraction = imp.preload_schedule_km, imp.preload_schedule_fraction
-    if (km is None) != (fraction is None):
-        raise ParameterError(
-            "imperfections.preload_schedule_km and preload_schedule_fraction: give both lists "
-            "(the schedule's travel and the preload fraction there) or neither")
-    if km is None or fraction is None:
-        return
-    if imp.preload_loss_per_km > 0.0:
+    if schedule and imp.preload_loss_per_km > 0.0:
         raise ParameterError(
             "imperfections: give either imperfections.preload_loss_per_km (a rate) or the "
             "schedule (preload_schedule_km, preload_schedule_fraction), not both")
-    if len(km) != len(fraction):
+
+
+def _check_table(imp: Imperfections, x: str, y: str, meaning: str, per: str,
+                 x_word: str) -> bool:
+    """A table of the two lists imperfections.<x> and <y>: both or neither (``meaning`` says
+    what they are), one <y> per <x> point (``per``), the <x> increasing (``x_word``); whether
+    it is given."""
+    xs, ys = getattr(imp, x), getattr(imp, y)
+    if (xs is None) != (ys is None):
+        raise ParameterError(f"imperfections.{x} and {y}: give both lists ({meaning}) or neither")
+    if xs is None or ys is None:
+        return False
+    if len(xs) != len(ys):
         raise ParameterError(
-            f"imperfections.preload_schedule_km has {len(km)} points, preload_schedule_fraction "
-            f"{len(fraction)}: one fraction per travel")
-    if any(b <= a for a, b in zip(km, km[1:])):
-        raise ParameterError(
-            f"imperfections.preload_schedule_km = {list(km)}: the travel must increase")
+            f"imperfections.{x} has {len(xs)} points, {y} {len(ys)}: one {per}")
+    if any(b <= a for a, b in zip(xs, xs[1:])):
+        raise ParameterError(f"imperfections.{x} = {list(xs)}: the {x_word} must increase")
+    return True
 
 
 def _check_waviness(imp: Imperfections, surface: str) -> None:
@@ -429,25 +438,6 @@ def _check_spalls(imp: Imperfections) -> None:
             raise ParameterError(
                 f"imperfections.spall_{part}: missing (spall {list(surface).index(code)} lies on "
                 f"the {SPALL_SURFACES[code]}, which needs it)")
-
-
-def _check_lead_error(imp: Imperfections) -> None:
-    """The lead-error table: both lists or neither (an empty pair is no error), one error per
-    position, the positions increasing."""
-    z, e = imp.lead_error_position, imp.lead_error
-    if (z is None) != (e is None):
-        raise ParameterError(
-            "imperfections.lead_error_position and lead_error: give both lists (the positions "
-            "from the fixed end and the cumulative lead error there) or neither")
-    if z is None or e is None:
-        return
-    if len(z) != len(e):
-        raise ParameterError(
-            f"imperfections.lead_error_position has {len(z)} points, lead_error {len(e)}: one "
-            f"error per position")
-    if any(b <= a for a, b in zip(z, z[1:])):
-        raise ParameterError(
-            f"imperfections.lead_error_position = {list(z)}: the positions must increase")
 
 
 def nut_half_length(g: Geometry) -> float:
