@@ -10,9 +10,9 @@ import dataclasses
 
 import numpy as np
 import pytest
+from backend_support import assert_contact_agrees, assert_states_agree
 
 from ballscrew_ros.model.build import build_model
-from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.frequencies import characteristic_frequencies
 from ballscrew_ros.params import from_dict, load_params, to_dict
 from ballscrew_ros.session import AxisCommand, Session
@@ -212,10 +212,7 @@ def test_fast_contact_equals_reference_ball_by_ball_event(phase_right):
     q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
     for phase in np.linspace(-35.0, 35.0, 211) * model.spacing + 0.013:
         distance = abs(phase) * 2e-4        # 0 … 2.4 mm: across the schedule's steep 2 mm
-        ref = contact_state(model, ball_frames(model, phase, distance), q)
-        force, tangent = fast.contact_force(q, phase, True, distance)
-        assert np.abs(force - ref.force).max() <= REL * np.abs(ref.force).max(), phase
-        assert np.abs(tangent - ref.tangent).max() <= REL * np.abs(ref.tangent).max(), phase
+        assert_contact_agrees(model, fast, q, phase, distance)
 
 
 def test_servo_mode_fast_equals_reference_with_scatter_and_wear():
@@ -236,6 +233,4 @@ def test_servo_mode_fast_equals_reference_with_scatter_and_wear():
     # the nut in servo mode, newmark.drive_step_loads)
     assert a.distance >= 0.99 * abs(a.travel - s.state.travel) > 0.0
     assert b.distance == pytest.approx(a.distance, rel=1e-9)
-    for name in ("q", "v", "a"):
-        x, y = getattr(a, name), getattr(b, name)
-        assert np.abs(y - x).max() <= 1e-9 * np.abs(x).max(), name
+    assert_states_agree(a, b)

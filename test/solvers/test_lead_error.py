@@ -10,9 +10,10 @@ import math
 
 import numpy as np
 import pytest
+from backend_support import assert_contact_agrees, assert_states_agree
 
 from ballscrew_ros.model.build import build_model
-from ballscrew_ros.model.contact import ball_frames, contact_state
+from ballscrew_ros.model.contact import ball_frames
 from ballscrew_ros.params import from_dict
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend
@@ -20,7 +21,7 @@ from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 
 DT = 1e-5
-REL = 1e-9
+
 #: a calibration-like table: a few µm of cumulative error, wavy, across the whole screw
 TABLE = {"lead_error_position": [0.0, 0.2, 0.45, 0.5, 0.7, 1.0],
          "lead_error": [0.0, 3e-6, -1e-6, 2e-6, 6e-6, 4e-6]}
@@ -49,14 +50,12 @@ def test_fast_equals_reference_with_a_lead_error():
     for _ in range(20):
         a, _ = ref.advance(s.matrices, a, load, 50, DT)
         b, _ = fast.advance(s.matrices, b, load, 50, DT)
-        for name in ("q", "v", "a"):
-            x, y = getattr(a, name), getattr(b, name)
-            assert np.abs(y - x).max() <= REL * np.abs(x).max(), name
+        assert_states_agree(a, b)
     assert b.origin == a.origin and a.travel > 1.5e-3
     for backend in (ref, fast):
         c = backend.contact(a.q, a.ball_phase, a.distance, a.origin + a.travel)
         r = ref.contact(a.q, a.ball_phase, a.distance, a.origin + a.travel)
-        np.testing.assert_allclose(c.axial_load, r.axial_load, rtol=REL)
+        np.testing.assert_allclose(c.axial_load, r.axial_load, rtol=1e-9)
 
 
 def test_fast_contact_equals_reference_along_the_screw():
@@ -68,10 +67,7 @@ def test_fast_contact_equals_reference_along_the_screw():
     q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
     for k, nut in enumerate(np.linspace(-0.05, 1.05, 45)):
         phase = 0.37 * k * model.spacing
-        ref = contact_state(model, ball_frames(model, phase, 1e-3 * k, nut), q)
-        force, tangent = fast.contact_force(q, phase, True, 1e-3 * k, nut)
-        assert np.abs(force - ref.force).max() <= REL * np.abs(ref.force).max(), nut
-        assert np.abs(tangent - ref.tangent).max() <= REL * np.abs(ref.tangent).max(), nut
+        assert_contact_agrees(model, fast, q, phase, 1e-3 * k, nut)
 
 
 def test_servo_mode_fast_equals_reference_with_a_lead_error():
@@ -88,9 +84,7 @@ def test_servo_mode_fast_equals_reference_with_a_lead_error():
         a, _ = ref.advance(s.matrices, a, load, 10, DT)
         b, _ = fast.advance(s.matrices, b, load, 10, DT)
     assert a.travel != 0.0 and a.origin == b.origin == pytest.approx(0.45)
-    for name in ("q", "v", "a"):
-        x, y = getattr(a, name), getattr(b, name)
-        assert np.abs(y - x).max() <= REL * np.abs(x).max(), name
+    assert_states_agree(a, b)
 
 
 def phase_locked_feed(steps_per_spacing: int) -> float:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from backend_support import assert_contact_agrees, assert_states_agree
 
 from ballscrew_ros.analysis.signals import envelope_spectrum, spectral_peaks
 from ballscrew_ros.model.build import build_model
@@ -24,7 +25,6 @@ from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 
 DT = 1e-5
-REL = 1e-9
 FEED = 0.16                      # 600 rpm of the 16 mm lead: f_s = 10 Hz
 DEPTH, LENGTH = 2e-5, 1e-3       # a 20 µm deep, 1 mm long spall
 #: one spall of each kind: the nut's left section, the screw's turn through 0.5 m, ball 7 of
@@ -124,10 +124,7 @@ def test_fast_contact_equals_reference_on_the_spall_and_its_edges(group, where):
         drop = ball_frames(perfect, phase, 0.0, nut).deviation - frames.deviation
         on_edge += int(np.sum((drop > 1e-9) & (drop < 0.999 * DEPTH)))
         on_bottom += int(np.sum(drop >= 0.999 * DEPTH))
-        ref = contact_state(model, frames, Q)
-        force, tangent = fast.contact_force(Q, phase, True, 0.0, nut)
-        assert np.abs(force - ref.force).max() <= REL * np.abs(ref.force).max(), phase
-        assert np.abs(tangent - ref.tangent).max() <= REL * np.abs(ref.tangent).max(), phase
+        assert_contact_agrees(model, fast, Q, phase, nut=nut, frames=frames)
     assert on_edge > 10 and on_bottom > 0
 
 
@@ -154,9 +151,7 @@ def test_fast_equals_reference_with_spalls():
         a, _ = ref.advance(s.matrices, a, load, 50, DT)
         b, _ = fast.advance(s.matrices, b, load, 50, DT)
         c, _ = perfect.advance(s.matrices, c, load, 50, DT)
-        for name in ("q", "v", "a"):
-            x, y = getattr(a, name), getattr(b, name)
-            assert np.abs(y - x).max() <= REL * np.abs(x).max(), name
+        assert_states_agree(a, b)
     assert np.abs(b.a - c.a).max() > 1e-3 * np.abs(c.a).max()
 
 

@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 import pytest
+from backend_support import assert_contact_agrees, assert_states_agree
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.contact import ball_frames, contact_state
@@ -28,7 +29,6 @@ from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 
 DT = 1e-5
-REL = 1e-9
 FEED = 0.16                      # 600 rpm of the 16 mm lead: f_s = 10 Hz
 #: both grooves wavy, two screw orders with phases (the nut's phases left at 0)
 WAVY = {"screw_waviness_order": [3, 40], "screw_waviness_amplitude": [5e-7, 2e-7],
@@ -80,10 +80,7 @@ def test_fast_contact_equals_reference_along_the_screw(extra):
     q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
     for k, nut in enumerate(np.linspace(-0.05, 1.05, 45)):
         phase = 0.37 * k * model.spacing
-        ref = contact_state(model, ball_frames(model, phase, 0.0, nut), q)
-        force, tangent = fast.contact_force(q, phase, True, 0.0, nut)
-        assert np.abs(force - ref.force).max() <= REL * np.abs(ref.force).max(), nut
-        assert np.abs(tangent - ref.tangent).max() <= REL * np.abs(ref.tangent).max(), nut
+        assert_contact_agrees(model, fast, q, phase, nut=nut)
 
 
 def session(imperfections: dict | None, backend: str = "fast") -> Session:
@@ -104,9 +101,7 @@ def test_fast_equals_reference_with_wavy_grooves():
     for _ in range(20):
         a, _ = ref.advance(s.matrices, a, load, 50, DT)
         b, _ = fast.advance(s.matrices, b, load, 50, DT)
-        for name in ("q", "v", "a"):
-            x, y = getattr(a, name), getattr(b, name)
-            assert np.abs(y - x).max() <= REL * np.abs(x).max(), name
+        assert_states_agree(a, b)
 
 
 def line(imperfections: dict, perfect: np.ndarray) -> tuple[float, float]:
