@@ -5,12 +5,16 @@ CPU or the kernels' reassociation gives other last bits)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 
 from ballscrew_ros.model.build import Model
 from ballscrew_ros.model.contact import BallFrames, ball_frames, contact_state
+from ballscrew_ros.session import Session
+from ballscrew_ros.solvers.backend import ReferenceBackend
 from ballscrew_ros.solvers.fast import FastBackend
-from ballscrew_ros.solvers.newmark import IntegratorState
+from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
 
 #: fast against reference, relative to the largest entry
 REL = 1e-9
@@ -33,3 +37,26 @@ def assert_states_agree(ref: IntegratorState, fast: IntegratorState, rel: float 
     for name in ("q", "v", "a"):
         x, y = getattr(ref, name), getattr(fast, name)
         assert np.abs(y - x).max() <= rel * np.abs(x).max(), name
+
+
+def servo_torque_loads(blocks: int, force_z: float = -3000.0) -> list[BlockLoad]:
+    """Servo mode's loads of the solver tests: a constant axial force and a motor torque that
+    swings ±6 N·m over the blocks (the nut turns both ways)."""
+    return [BlockLoad(force=np.array([0.0, 0.0, force_z]), amplitude=np.zeros(3), omega=0.0,
+                      feed_acceleration=0.0, motor_torque=6.0 * np.sin(0.3 * k))
+            for k in range(blocks)]
+
+
+def advance_both(session: Session, loads: Iterable[BlockLoad], steps: int, dt: float,
+                 every_block: bool = False) -> tuple[IntegratorState, IntegratorState]:
+    """The reference's and the fast backend's states after one block of ``steps`` per load from
+    the session's state, checked equal at the end (``every_block``: after each block too)."""
+    ref, fast = ReferenceBackend(session.model), FastBackend(session.model)
+    a = b = session.state
+    for load in loads:
+        a, _ = ref.advance(session.matrices, a, load, steps, dt)
+        b, _ = fast.advance(session.matrices, b, load, steps, dt)
+        if every_block:
+            assert_states_agree(a, b)
+    assert_states_agree(a, b)
+    return a, b

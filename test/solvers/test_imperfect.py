@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from backend_support import assert_contact_agrees, assert_states_agree
+from backend_support import advance_both, assert_contact_agrees, servo_torque_loads
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import characteristic_frequencies
@@ -221,16 +221,8 @@ def test_servo_mode_fast_equals_reference_with_scatter_and_wear():
     params = from_dict({"imperfections": IMPERFECT, "integrator": {"dt": DT},
                         "drive": {"model": "servo"}})
     s = Session(params, backend="reference", command=AxisCommand(force=(0.0, 0.0, -3000.0)))
-    ref, fast = ReferenceBackend(s.model), FastBackend(s.model)
-    a = b = s.state
-    for k in range(60):
-        load = BlockLoad(force=np.array([0.0, 0.0, -3000.0]), amplitude=np.zeros(3),
-                         omega=0.0, feed_acceleration=0.0,
-                         motor_torque=6.0 * np.sin(0.3 * k))
-        a, _ = ref.advance(s.matrices, a, load, 10, DT)
-        b, _ = fast.advance(s.matrices, b, load, 10, DT)
+    a, b = advance_both(s, servo_torque_loads(60), 10, DT)
     # it moved: the wear distance covers the net travel (to the one step the ball phase lags
     # the nut in servo mode, newmark.drive_step_loads)
     assert a.distance >= 0.99 * abs(a.travel - s.state.travel) > 0.0
     assert b.distance == pytest.approx(a.distance, rel=1e-9)
-    assert_states_agree(a, b)

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from backend_support import assert_contact_agrees, assert_states_agree
+from backend_support import advance_both, assert_contact_agrees, servo_torque_loads
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.contact import ball_frames
@@ -45,17 +45,11 @@ def test_fast_equals_reference_with_a_lead_error():
     assert s.state.origin == pytest.approx(0.445)
     load = BlockLoad(force=np.array([0.0, 0.0, 5000.0]), amplitude=np.array([0.0, 0.0, 2e3]),
                      omega=100.0, feed_acceleration=0.0)
-    ref, fast = ReferenceBackend(s.model), FastBackend(s.model)
-    a = b = s.state
-    for _ in range(20):
-        a, _ = ref.advance(s.matrices, a, load, 50, DT)
-        b, _ = fast.advance(s.matrices, b, load, 50, DT)
-        assert_states_agree(a, b)
+    a, b = advance_both(s, [load] * 20, 50, DT, every_block=True)
     assert b.origin == a.origin and a.travel > 1.5e-3
-    for backend in (ref, fast):
-        c = backend.contact(a.q, a.ball_phase, a.distance, a.origin + a.travel)
-        r = ref.contact(a.q, a.ball_phase, a.distance, a.origin + a.travel)
-        np.testing.assert_allclose(c.axial_load, r.axial_load, rtol=1e-9)
+    at = (a.q, a.ball_phase, a.distance, a.origin + a.travel)
+    np.testing.assert_allclose(FastBackend(s.model).contact(*at).axial_load,
+                               ReferenceBackend(s.model).contact(*at).axial_load, rtol=1e-9)
 
 
 def test_fast_contact_equals_reference_along_the_screw():
@@ -75,16 +69,8 @@ def test_servo_mode_fast_equals_reference_with_a_lead_error():
                         "drive": {"model": "servo"}})
     s = Session(params, position=0.45, backend="reference",
                 command=AxisCommand(force=(0.0, 0.0, -3000.0)))
-    ref, fast = ReferenceBackend(s.model), FastBackend(s.model)
-    a = b = s.state
-    for k in range(40):
-        load = BlockLoad(force=np.array([0.0, 0.0, -3000.0]), amplitude=np.zeros(3),
-                         omega=0.0, feed_acceleration=0.0,
-                         motor_torque=6.0 * np.sin(0.3 * k))
-        a, _ = ref.advance(s.matrices, a, load, 10, DT)
-        b, _ = fast.advance(s.matrices, b, load, 10, DT)
+    a, b = advance_both(s, servo_torque_loads(40), 10, DT)
     assert a.travel != 0.0 and a.origin == b.origin == pytest.approx(0.45)
-    assert_states_agree(a, b)
 
 
 def phase_locked_feed(steps_per_spacing: int) -> float:

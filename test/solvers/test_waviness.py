@@ -17,14 +17,13 @@ import math
 
 import numpy as np
 import pytest
-from backend_support import assert_contact_agrees, assert_states_agree
+from backend_support import advance_both, assert_contact_agrees
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.frequencies import characteristic_frequencies
 from ballscrew_ros.params import ParameterError, from_dict
 from ballscrew_ros.session import AxisCommand, Session
-from ballscrew_ros.solvers.backend import ReferenceBackend
 from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 
@@ -96,12 +95,7 @@ def test_fast_equals_reference_with_wavy_grooves():
     s = session(WAVY, backend="reference")
     load = BlockLoad(force=np.array([0.0, 0.0, 3000.0]), amplitude=np.zeros(3), omega=0.0,
                      feed_acceleration=0.0)
-    ref, fast = ReferenceBackend(s.model), FastBackend(s.model)
-    a = b = s.state
-    for _ in range(20):
-        a, _ = ref.advance(s.matrices, a, load, 50, DT)
-        b, _ = fast.advance(s.matrices, b, load, 50, DT)
-        assert_states_agree(a, b)
+    advance_both(s, [load] * 20, 50, DT, every_block=True)
 
 
 def line(imperfections: dict, perfect: np.ndarray) -> tuple[float, float]:
