@@ -32,6 +32,17 @@ def assert_contact_agrees(model: Model, fast: FastBackend, q: np.ndarray, phase:
     assert np.abs(tangent - ref.tangent).max() <= rel * np.abs(ref.tangent).max(), where
 
 
+def max_relative(ref: list[IntegratorState], fast: list[IntegratorState], name: str) -> float:
+    """max over a run of |fast − ref| per DOF, relative to that DOF's largest |ref|; DOFs that
+    never move (exact zeros) must stay exact zeros."""
+    r = np.array([getattr(s, name) for s in ref])
+    f = np.array([getattr(s, name) for s in fast])
+    scale = np.abs(r).max(axis=0)
+    moving = scale > 0
+    assert np.all(f[:, ~moving] == 0.0)
+    return float(np.max(np.abs(f - r)[:, moving].max(axis=0) / scale[moving]))
+
+
 def assert_states_agree(ref: IntegratorState, fast: IntegratorState, rel: float = REL) -> None:
     """q, v and a of two integrator states equal, relative to the reference's largest entry."""
     for name in ("q", "v", "a"):

@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 import pytest
+from backend_support import max_relative
 from scripts_support import console_script
 
 from ballscrew_ros.model.build import build_model
@@ -47,17 +48,6 @@ def run(backend, session: Session, n_blocks: int, block: int, load: BlockLoad = 
         states.append(state)
         iters.append(n)
     return states, iters
-
-
-def max_relative(ref, fast, name: str) -> float:
-    """max over the run of |fast − ref| per DOF, relative to that DOF's largest |ref|; DOFs that
-    never move (exact zeros) must stay exact zeros."""
-    r = np.array([getattr(s, name) for s in ref])
-    f = np.array([getattr(s, name) for s in fast])
-    scale = np.abs(r).max(axis=0)
-    moving = scale > 0
-    assert np.all(f[:, ~moving] == 0.0)
-    return float(np.max(np.abs(f - r)[:, moving].max(axis=0) / scale[moving]))
 
 
 def assert_same_kinematics(ref, fast, *names: str) -> None:

@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from backend_support import advance_both, assert_contact_agrees, servo_torque_loads
+from backend_support import advance_both, assert_contact_agrees, max_relative, servo_torque_loads
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import characteristic_frequencies
@@ -49,15 +49,6 @@ def run(backend, session: Session, n_blocks: int, block: int, load: BlockLoad = 
         state, _ = backend.advance(session.matrices, state, load, block, DT)
         states.append(state)
     return states
-
-
-def max_relative(ref, other, name: str) -> float:
-    r = np.array([getattr(s, name) for s in ref])
-    f = np.array([getattr(s, name) for s in other])
-    scale = np.abs(r).max(axis=0)
-    moving = scale > 0
-    assert np.all(f[:, ~moving] == 0.0)
-    return float(np.max(np.abs(f - r)[:, moving].max(axis=0) / scale[moving]))
 
 
 @pytest.mark.parametrize("backend", [ReferenceBackend, FastBackend])
