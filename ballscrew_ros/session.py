@@ -293,7 +293,7 @@ class Session:
                                          excitation_phase=0.0, travel=0.0,
                                          feed_velocity=start_velocity, origin=self.origin)
         # the set-point stream's own state (servo mode; kinematic mode: the nominal motion)
-        self.reference_position = self.start_position * self.params.geometry.screw_length
+        self.reference_position = self.origin
         self.reference_velocity = 0.0
         self.set_command(self._initial_command, velocity_fresh=False)
 
@@ -332,13 +332,13 @@ class Session:
     def nut_position(self) -> float:
         """Nut centre from the fixed end [m] (the start position when ``fixed_position``)."""
         travel = 0.0 if self.fixed_position else self.state.travel
-        return self.start_position * self.params.geometry.screw_length + travel
+        return self.origin + travel
 
     @property
     def feed_position(self) -> float:
         """The servo's position: nut centre from the fixed end from the travel [m] (also with
         ``fixed_position``, where only the matrices stay at the start)."""
-        return self.start_position * self.params.geometry.screw_length + self.state.travel
+        return self.origin + self.state.travel
 
     @property
     def xi(self) -> float:
@@ -525,10 +525,9 @@ class Session:
         encoder (p θ_m, semi-closed loop) or the linear scale on the worktable (the joint
         position, full-closed loop), from the start position (fixed for the run: once)."""
         assert self.cascade is not None and self.model.drive is not None
-        start = self.start_position * self.params.geometry.screw_length
         if self.cascade.settings.feedback == "linear_scale":
-            return (start, 0.0 if self.fixed_position else 1.0, 1.0, 0.0)
-        return (start, 0.0, 0.0, self.model.drive.lead_per_rad)
+            return (self.origin, 0.0 if self.fixed_position else 1.0, 1.0, 0.0)
+        return (self.origin, 0.0, 0.0, self.model.drive.lead_per_rad)
 
     def _position_feedback(self) -> float:
         """The position loop's feedback now [m] (_feedback at the state)."""

@@ -196,6 +196,10 @@ def build_model(params: ModelParams) -> Model:
     if not params.shaft.deformable:
         active[:N_DOF] = False
         active[2] = True        # the paper's single-DOF axial model: z_w on the nut stiffness
+    # ω_m at a unit feed (Eq. 2): the ball train's radians per metre of nut travel
+    train_per_metre = kinematics.ball_centre_speed(
+        kinematics.screw_speed(1.0, g.lead), g.pitch_radius, g.ball_radius, g.alpha0,
+        params.contact.slip_factor)
     return Model(
         params=params, lead_angle=lam, spacing=dphi, loaded_angle=big_phi, n_int=n_int,
         remaining_angle=big_phi - n_int * dphi, transition_angle=phi_t, ball_index=index,
@@ -210,26 +214,22 @@ def build_model(params: ModelParams) -> Model:
         section=section, mass_table=shaft.rayleigh_mass_table(section, params.shaft.support),
         active=active, drive=drive_constants(params, lam, f_p) if servo else None,
         imperfections=imperfection_tables(params.imperfections, n, spall_geometry(
-            params, lam, big_phi, (g.section_start, z_right))),
-        metres_per_rad=1.0 / kinematics.ball_centre_speed(
-            kinematics.screw_speed(1.0, g.lead), g.pitch_radius, g.ball_radius, g.alpha0,
-            params.contact.slip_factor))
+            params, lam, big_phi, (g.section_start, z_right), train_per_metre)),
+        metres_per_rad=1.0 / train_per_metre)
 
 
 def spall_geometry(params: ModelParams, lead_angle: float, loaded_angle: float,
-                   section_start: tuple[float, float]) -> SpallGeometry:
+                   section_start: tuple[float, float], omega_m: float) -> SpallGeometry:
     """The constants that place a spall (imperfections.SpallGeometry): the helix length per
     radian √(r² + (P_h/2π)²) at the contact radii r = r_p ± r_b cos α0 (nut +, screw −), each
-    section's middle z_η0 + (P_h/2π) Φ/2, and ω_b/ω_m at a unit feed
-    (kinematics.ball_spin_speed; both speeds go with the feed, their ratio does not)."""
+    section's middle z_η0 + (P_h/2π) Φ/2, and ω_b/ω_m at a unit feed, ``omega_m`` the ball
+    train's speed there (kinematics.ball_spin_speed; both speeds go with the feed, their ratio
+    does not)."""
     g = params.geometry
     turn = g.lead / (2.0 * math.pi)
     radial = g.ball_radius * math.cos(g.alpha0)
-    omega_s = kinematics.screw_speed(1.0, g.lead)
-    omega_m = kinematics.ball_centre_speed(omega_s, g.pitch_radius, g.ball_radius, g.alpha0,
-                                           params.contact.slip_factor)
-    spin = kinematics.ball_spin_speed(omega_s, omega_m, g.pitch_radius, g.ball_radius, g.alpha0,
-                           lead_angle)
+    spin = kinematics.ball_spin_speed(kinematics.screw_speed(1.0, g.lead), omega_m,
+                                      g.pitch_radius, g.ball_radius, g.alpha0, lead_angle)
     left, right = (start + turn * 0.5 * loaded_angle for start in section_start)
     return SpallGeometry(lead=g.lead, ball_radius=g.ball_radius,
                          nut_arc=math.hypot(g.pitch_radius + radial, turn),
