@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from backend_support import assert_contact_agrees, assert_states_agree
 
-from ballscrew_ros.analysis.signals import envelope_spectrum, spectral_peaks
+from ballscrew_ros.analysis.signals import envelope, envelope_spectrum, spectral_peaks
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.frequencies import characteristic_frequencies
@@ -186,6 +186,64 @@ def test_a_screw_spall_shows_at_the_screw_passage_frequency(lines):
 def test_a_ball_spall_shows_at_twice_the_ball_spin(lines):
     """Ball 7 of the right section: 2 f_b = 58.41 Hz (measured 58.4)."""
     assert strongest_envelope_line(BALL) == pytest.approx(lines.twice_spin_hz, rel=0.01)
+
+
+#: a radial load on the table [N, along x]: it loads one side of the nut more than the other
+#: (a load zone fixed in the nut), as the weight of a horizontal axis' table does
+RADIAL = 1000.0
+
+
+def load_zone_modulation(imperfections: dict, radial: float, frequency: float,
+                         start: float) -> complex:
+    """The envelope of the table's acceleration (z) over two periods of ``frequency`` from
+    ``start`` [s]: its Fourier coefficient at ``frequency`` over its mean (|·| the modulation
+    depth, the angle its phase)."""
+    s = Session(from_dict({"integrator": {"dt": DT}, "imperfections": imperfections}),
+                position=0.3, output_period=1e-4, backend="fast",
+                command=AxisCommand(feed_velocity=FEED, force=(radial, 0.0, 0.0)))
+    a = s.advance(round((start + 2.0 / frequency) / 1e-4) + 1).a[:, 2]
+    t = np.arange(a.size) * 1e-4
+    window = (t >= start) & (t < start + 2.0 / frequency)
+    env = envelope(a - a.mean())[window]
+    return complex(2.0 * np.mean(env * np.exp(-2j * np.pi * frequency * t[window])) / env.mean())
+
+
+def assert_follows_the_load_zone(imperfections: dict, frequency: float, start: float) -> complex:
+    """Under a radial load the impacts are strongest where the defect passes the loaded side:
+    the envelope is modulated at ``frequency`` (deeper than without the load, by twice), and
+    reversing the load moves the modulation by half a period (π ± 0.7 rad). Returns the
+    modulation under the load."""
+    free, pushed, pulled = (load_zone_modulation(imperfections, f, frequency, start)
+                            for f in (0.0, RADIAL, -RADIAL))
+    assert min(abs(pushed), abs(pulled)) > 0.45, (abs(pushed), abs(pulled))
+    assert abs(free) < 0.5 * min(abs(pushed), abs(pulled)), (abs(free), abs(pushed))
+    shift = abs(np.angle(pushed / pulled))
+    assert shift == pytest.approx(np.pi, abs=0.7)
+    return pushed
+
+
+@pytest.mark.slow
+def test_a_screw_spall_is_modulated_at_the_screw_frequency_under_a_radial_load(lines):
+    """The spall turns with the screw through the nut's load zone once per screw turn: the
+    sidebands at f_s of a rolling bearing's inner-race defect. A nut section holds the spall
+    for its n_c = 2.5 turns only (0.25 s here), too short to resolve f ± f_s lines 10 Hz apart
+    in an envelope spectrum, so the modulation is read in the time domain over two turns while
+    the spall is inside the section (measured depth 0.61 and 0.80 against 0.20 unloaded, shift
+    2.8 rad)."""
+    spall = {**SCREW, "spall_axial_position": [0.3]}
+    assert_follows_the_load_zone(spall, lines.screw_hz, start=0.04)
+
+
+@pytest.mark.slow
+def test_a_ball_spall_is_modulated_at_the_ball_train_frequency_under_a_radial_load(lines):
+    """The spalled ball goes round the screw with the ball train (f_m relative to the nut)
+    through the load zone: the cage-frequency modulation of a rolling bearing's ball defect
+    (measured depth 0.64 and 0.71 against 0.12 unloaded, shift 3.5 rad; ball 7 is in the
+    loaded zone over the first 0.5 s). At the screw frequency it is not modulated so (0.20):
+    what tells a ball defect from a screw defect."""
+    pushed = assert_follows_the_load_zone(BALL, lines.train_hz, start=0.02)
+    at_screw = load_zone_modulation(BALL, RADIAL, lines.screw_hz, start=0.02)
+    assert abs(at_screw) < 0.5 * abs(pushed), (abs(at_screw), abs(pushed))
 
 
 def test_a_deep_long_spall_stays_solvable_under_load():
