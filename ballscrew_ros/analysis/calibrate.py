@@ -172,7 +172,7 @@ def axial_mode(params: ModelParams, position: float = DEFAULT_POSITION,
     model, mats, q = session.model, session.matrices, session.state.q
     freqs, zetas, fractions = [], [], []
     for phase in np.arange(MODEL_PHASES) * model.spacing / MODEL_PHASES:
-        modes = linear_modes(model, mats, q, float(phase))
+        modes = linear_modes(model, mats, q, float(phase), nut_position=session.origin)
         i = modes.dominant_index(Z_W)
         freqs.append(float(modes.omega[i]) / (2 * math.pi))
         fractions.append(float(modes.energy_share(Z_W)[i]))

@@ -131,10 +131,13 @@ class LinearModel:
                                  damping_coefficients(model, self.position))
             f_e = external_force(np.array([0.0, 0.0, self.force_z]), np.zeros(3), 0.0, 0.0,
                                  params.geometry.table_mass)
-            q = static_equilibrium(model, mats, f_e).q
+            # the nut where the lead error and a screw spall are read, as a Session puts it
+            nut = self.position * params.geometry.screw_length
+            q = static_equilibrium(model, mats, f_e, nut_position=nut).q
             tangent = np.zeros((N_DOF, N_DOF))
             for phase in np.arange(MODEL_PHASES) * model.spacing / MODEL_PHASES:
-                tangent += contact_state(model, ball_frames(model, float(phase)), q).tangent
+                frames = ball_frames(model, float(phase), 0.0, nut)
+                tangent += contact_state(model, frames, q).tangent
             act = model.active
             k = (np.diag(mats.stiffness) + tangent / MODEL_PHASES)[np.ix_(act, act)]
             self._cache[key] = (np.diag(mats.mass[act]), k, mats.damping[np.ix_(act, act)],

@@ -172,7 +172,8 @@ class StaticModel:
     def row_state(self, test: LoadTest, r: int, scale: float, preload: float,
                   models: dict[float, Model] | None = None,
                   q_start: np.ndarray | None = None) -> tuple[np.ndarray, Model]:
-        """(q, model) of row r; ``models`` caches the model per preload factor."""
+        """(q, model) of row r, the nut at the row's ξ (where the lead error is read: the
+        centre nut_position(test, r)); ``models`` caches the model per preload factor."""
         f = float(test.preload_factor[r])
         models = {} if models is None else models
         if f not in models:
@@ -181,7 +182,13 @@ class StaticModel:
         matrices = axis_matrices(model, float(test.position[r]), DampingCoefficients(0, 0, 0))
         external = np.zeros(len(DOF_NAMES))
         external[Z_W] = test.force[r]
-        return static_equilibrium(model, matrices, external, q_start=q_start).q, model
+        return static_equilibrium(model, matrices, external, q_start=q_start,
+                                  nut_position=nut_position(test, r, model)).q, model
+
+
+def nut_position(test: LoadTest, r: int, model: Model) -> float:
+    """The nut centre of row r from the fixed end [m]: ξ L."""
+    return float(test.position[r]) * model.params.geometry.screw_length
 
 
 def check_range(static: StaticModel, test: LoadTest, scale: float, preload: float) -> None:
@@ -194,7 +201,8 @@ def check_range(static: StaticModel, test: LoadTest, scale: float, preload: floa
         except ConvergenceError:
             raise AnalysisError(f"{where}: beyond the model's range (its static equilibrium "
                                 "does not converge)") from None
-        load = contact_state(model, ball_frames(model, 0.0), q, with_tangent=False).load
+        frames = ball_frames(model, 0.0, 0.0, nut_position(test, r, model))
+        load = contact_state(model, frames, q, with_tangent=False).load
         if load.max() > model.max_ball_load:
             raise AnalysisError(
                 f"{where}: beyond the model's range: the largest ball load {load.max():.4g} N "

@@ -43,10 +43,15 @@ class Modes:
 
 
 def linear_modes(model: Model, matrices: AxisMatrices, q: np.ndarray,
-                 ball_phase: float = 0.0) -> Modes:
-    """Modes of the model linearised at q (the contact tangent K_t plus the shaft K_s)."""
+                 ball_phase: float = 0.0, *, distance: float = 0.0,
+                 nut_position: float = 0.0) -> Modes:
+    """Modes of the model linearised at q (the contact tangent K_t plus the shaft K_s), with
+    the balls where ``ball_phase``, the travel ``distance`` [m] (the worn preload) and the nut
+    centre ``nut_position`` [m from the fixed end] (the lead error, a screw spall) put them:
+    the same frames as the state q was found or integrated with."""
     act = model.active
-    tangent = contact_state(model, ball_frames(model, ball_phase), q).tangent
+    tangent = contact_state(model, ball_frames(model, ball_phase, distance, nut_position),
+                            q).tangent
     k = (np.diag(matrices.stiffness) + tangent)[np.ix_(act, act)]
     m = np.diag(matrices.mass[act])
     w2, vec = scipy.linalg.eigh(0.5 * (k + k.T), m)

@@ -214,8 +214,9 @@ def _command(axis: Axis, load: Load, *, amplitude: float | None = None,
 def linear_summary(session: Session) -> tuple[float, float]:
     """(ω_n [rad/s], modal damping ratio) of the axial (z_w) mode linearised at the session's
     current state; MODEL.md §8 asks for the modal ratio next to ζ."""
-    modes = linear_modes(session.model, session.matrices, session.state.q,
-                         session.state.ball_phase)
+    state = session.state
+    modes = linear_modes(session.model, session.matrices, state.q, state.ball_phase,
+                         distance=state.distance, nut_position=state.origin + state.travel)
     mode = modes.dominant_index(Z_W)
     return float(modes.omega[mode]), modes.damping_ratio(mode, session.matrices.damping)
 
