@@ -24,6 +24,7 @@ from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.frequencies import characteristic_frequencies
 from ballscrew_ros.params import ParameterError, from_dict
 from ballscrew_ros.session import AxisCommand, Session
+from ballscrew_ros.solvers import fast as fast_kernels
 from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 
@@ -33,6 +34,9 @@ FEED = 0.16                      # 600 rpm of the 16 mm lead: f_s = 10 Hz
 WAVY = {"screw_waviness_order": [3, 40], "screw_waviness_amplitude": [5e-7, 2e-7],
         "screw_waviness_phase": [0.3, 1.0], "nut_waviness_order": [7, 19],
         "nut_waviness_amplitude": [3e-7, 1e-7]}
+
+#: a state with every DOF displaced (a few µm and µrad)
+Q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
 
 
 @pytest.mark.parametrize("group, message", [
@@ -61,7 +65,7 @@ def test_zero_amplitudes_are_the_perfect_screw():
         "nut_waviness_order": [5], "nut_waviness_amplitude": [0.0]}}))
     perfect = build_model(from_dict({}))
     assert model.imperfections.wavy == (False, False)
-    q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
+    q = Q
     for phase in (0.0, 0.3, 1.1):
         a = contact_state(model, ball_frames(model, phase, 0.0, 0.4), q).force
         b = contact_state(perfect, ball_frames(perfect, phase, 0.0, 0.4), q).force
@@ -76,10 +80,26 @@ def test_fast_contact_equals_reference_along_the_screw(extra):
     over the screw and ball phases over many spacings."""
     model = build_model(from_dict({"imperfections": {**WAVY, **extra}}))
     fast = FastBackend(model)
-    q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
     for k, nut in enumerate(np.linspace(-0.05, 1.05, 45)):
         phase = 0.37 * k * model.spacing
-        assert_contact_agrees(model, fast, q, phase, nut=nut)
+        assert_contact_agrees(model, fast, Q, phase, nut=nut)
+
+
+@pytest.mark.parametrize("turns, slots", [(2.15, 45), (2.2, 46), (2.25, 47), (2.5, 52)])
+def test_fast_waviness_takes_every_slot_of_any_section(turns, slots):
+    """The fast path's cosine recurrence runs over every slot of a section: in a section of
+    45, 46, 47 and 52 slots its Δd row equals the reference's on every slot (return slots too,
+    whose force is 0 and so would not show a slot left out)."""
+    model = build_model(from_dict({"geometry": {"loaded_turns": turns},
+                                   "imperfections": WAVY}))
+    assert model.n_slots == slots
+    fast = FastBackend(model)
+    for k in range(12):
+        phase, nut = 0.29 * k * model.spacing, 0.3 + 0.01 * k
+        fast.contact_force(Q, phase, False, 0.0, nut)
+        reference = ball_frames(model, phase, 0.0, nut).deviation
+        np.testing.assert_allclose(fast._frames[fast_kernels._FR_DD], reference, rtol=0.0,
+                                   atol=1e-9 * np.abs(reference).max())
 
 
 def session(imperfections: dict | None, backend: str = "fast") -> Session:
