@@ -8,18 +8,21 @@ Feed, one of (converted at this edge to the feed velocity v [m/s]):
 - ``feed_mm_min``: v [mm/min];
 - ``feed_m_s``: v [m/s].
 
-Load on the worktable: ``force`` F_0 [N] and ``excitation: {amplitude: A [N], omega: ω [rad/s]}``
-(F = F_0 + A sin ωt). A scenario gives them as vectors [x, y, z]; a study drives the axial (z)
-component only and gives numbers, each checked against the range of one vector component.
+The one :class:`Load` on the worktable, F = F_0 + A sin ωt: ``force`` F_0 [N] and
+``excitation: {amplitude: A [N], omega: ω [rad/s]}``. A scenario gives them as vectors
+[x, y, z]; a study drives the axial (z) component only and gives numbers, each checked against
+the range of one vector component; a G-code LOAD comment gives F_z, A_z and f [Hz]; the node
+has excitation.amplitude [x, y, z] N and excitation.frequency [Hz].
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 from typing import Any
 
-from ballscrew_ros.schema import check_spec, param, spec_of
+from ballscrew_ros.schema import check_number, check_spec, param, spec_of
 from ballscrew_ros.units import MM_PER_MIN, feed_from_mm_min, feed_from_rpm
 
 #: ξ where a run starts when none is given: the nut at mid-span, as in the paper's cases
@@ -32,6 +35,10 @@ MAX_RPM = 6000.0
 MAX_FORCE_N = 1e6
 #: ω of any excitation [rad/s]
 MAX_OMEGA = 1e6
+#: rad per cycle: ω = 2π f
+TWO_PI = 2.0 * math.pi
+#: a load vector with no component
+ZERO3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -47,12 +54,57 @@ class OperatingPoint:
 
 
 @dataclass(frozen=True)
-class WorktableLoad:
-    """The load keys: F_0 and A [N] per axis (x, y, z), ω [rad/s]."""
+class Load:
+    """The load on the worktable, F = F_0 + A sin ωt: F_0 and A [N] per axis (x, y, z), ω
+    [rad/s]; the default is no load.
 
-    force: tuple[float, float, float] = param(-MAX_FORCE_N, MAX_FORCE_N, unit="N", doc="F_0")
-    amplitude: tuple[float, float, float] = param(-MAX_FORCE_N, MAX_FORCE_N, unit="N", doc="A")
-    omega: float = param(0.0, MAX_OMEGA, unit="rad/s", doc="ω")
+    The frequency is held as ω [rad/s], not f [Hz]: the scenario and study files give ω, the
+    session's command and the integrator's sin ωt take it, so everything inside stays SI. Only
+    two edges speak Hz, the node's excitation.frequency and the G-code FREQ= word, and both
+    directions occur there: :meth:`from_hz` reads a frequency in (the parser, the node's
+    parameters, --excite-freq), :attr:`frequency_hz` writes one out (a program sent to a live
+    node sets excitation.frequency).
+    """
+
+    force: tuple[float, float, float] = param(-MAX_FORCE_N, MAX_FORCE_N, default=ZERO3,
+                                              unit="N", doc="F_0")
+    amplitude: tuple[float, float, float] = param(-MAX_FORCE_N, MAX_FORCE_N, default=ZERO3,
+                                                  unit="N", doc="A")
+    omega: float = param(0.0, MAX_OMEGA, default=0.0, unit="rad/s", doc="ω")
+
+    @classmethod
+    def axial(cls, force: float = 0.0, amplitude: float = 0.0, omega: float = 0.0) -> Load:
+        """F_z + A_z sin ωt: the load of a study or a G-code program (z only)."""
+        return cls((0.0, 0.0, force), (0.0, 0.0, amplitude), omega)
+
+    @classmethod
+    def from_hz(cls, force: tuple[float, float, float] = ZERO3,
+                amplitude: tuple[float, float, float] = ZERO3, frequency: float = 0.0) -> Load:
+        """The load with its frequency given as f [Hz] (ω = 2π f)."""
+        return cls(force, amplitude, TWO_PI * frequency)
+
+    @property
+    def frequency_hz(self) -> float:
+        """f = ω / 2π [Hz]."""
+        return self.omega / TWO_PI
+
+    @property
+    def harmonic(self) -> bool:
+        """True if the load has a harmonic part (A ≠ 0 at ω > 0)."""
+        return self.omega > 0.0 and any(self.amplitude)
+
+    @property
+    def fields(self) -> dict[str, Any]:
+        """force, amplitude, omega by name: the keywords of an AxisCommand holding the load."""
+        return {"force": self.force, "amplitude": self.amplitude, "omega": self.omega}
+
+    def with_axial(self, key: str, value: float) -> Load:
+        """The load with the z component of ``force`` or ``amplitude`` [N], or ``omega``
+        [rad/s], set to ``value`` (the others kept)."""
+        if key == "omega":
+            return replace(self, omega=value)
+        x, y, _ = getattr(self, key)
+        return replace(self, **{key: (x, y, value)})
 
 
 #: the keys that set the feed (one of them)
@@ -76,7 +128,17 @@ def checked_feed(where: str, key: str, value: Any, lead: float,
     return v
 
 
-def axial_load(where: str, key: str, value: Any, error: type[ValueError] = ValueError) -> float:
-    """A study's axial ``force``, ``amplitude`` [N] or ``omega`` [rad/s], range-checked as one
-    component of a scenario's vector."""
-    return check_spec(where, value, spec_of(WorktableLoad, key), error)
+def axial_load(where: str, key: str, value: Any, error: type[ValueError] = ValueError,
+               parse_text: bool = False) -> float:
+    """An axial ``force``, ``amplitude`` [N] or ``omega`` [rad/s] (a study's numbers, a G-code
+    LOAD word), range-checked as one component of a scenario's vector."""
+    return check_spec(where, value, spec_of(Load, key), error, parse_text=parse_text)
+
+
+def checked_hz(where: str, value: Any, error: type[ValueError] = ValueError,
+               parse_text: bool = False) -> float:
+    """ω [rad/s] of a frequency f given in Hz (the G-code's FREQ=), f checked against the
+    range of :attr:`Load.omega` in Hz (the message names Hz, the unit that was written)."""
+    hz = check_number(where, value, 0.0, MAX_OMEGA / TWO_PI, unit="Hz", parse_text=parse_text,
+                      error=error)
+    return TWO_PI * hz

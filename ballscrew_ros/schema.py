@@ -50,9 +50,11 @@ class Spec:
 SPEC = "schema"  # the metadata key of a field's Spec
 
 
-def param(lo: float | None = None, hi: float | None = None, **kw: Any) -> Any:
-    """A dataclass field (required: its default comes from a shipped YAML file) with its Spec."""
-    return dataclasses.field(metadata={SPEC: Spec(lo, hi, **kw)})
+def param(lo: float | None = None, hi: float | None = None, *,
+          default: Any = dataclasses.MISSING, **kw: Any) -> Any:
+    """A dataclass field with its Spec: required (its default comes from a shipped YAML file)
+    unless ``default`` is given (a value that is no setting, such as the zero load)."""
+    return dataclasses.field(default=default, metadata={SPEC: Spec(lo, hi, **kw)})
 
 
 def field_spec(f: dataclasses.Field[Any]) -> Spec:

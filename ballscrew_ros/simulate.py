@@ -23,8 +23,8 @@ from ballscrew_ros.operating_point import (
     EXCITATION_KEYS,
     FEED_KEYS,
     MAX_FEED_M_S,
+    Load,
     OperatingPoint,
-    WorktableLoad,
     checked_feed,
 )
 from ballscrew_ros.params import (
@@ -121,7 +121,7 @@ class ScenarioRun:
 #: the schema of each value a scenario file gives at its top level
 SCENARIO_SCHEMA: dict[str, type] = {
     **{f.name: cls for cls in (OperatingPoint, ScenarioRun) for f in dataclasses.fields(cls)},
-    "force": WorktableLoad}
+    "force": Load}
 SCENARIO_KEYS = (*SCENARIO_SCHEMA, "excitation", "params")
 
 
@@ -132,7 +132,7 @@ def checked_scenario_values(values: Mapping[str, Any], where: str) -> dict[str, 
     given = {k: v for k, v in values.items() if v is not None}
     out: dict[str, Any] = {}
     for key, value in given.items():
-        cls = SCENARIO_SCHEMA.get(key, WorktableLoad)
+        cls = SCENARIO_SCHEMA.get(key, Load)
         prefix = f"{where}excitation." if key in EXCITATION_KEYS else where
         out.update(check_fields(cls, {key: value}, prefix, ParameterError, parse_text=False,
                                 what="scenario key"))
