@@ -297,8 +297,8 @@ def summary_markdown(run: StudyRun, files: list[str]) -> str:
         first.setdefault(task.case, r)
     for c in s.cases:
         r = first[c.label]
-        lines.append(f"| {c.label} | {c.axis.position:g} | {c.load.force:g} | "
-                     f"{c.load.amplitude:g} | {_fmt(r.linear_omega)} | "
+        lines.append(f"| {c.label} | {c.axis.position:g} | {c.load.force[2]:g} | "
+                     f"{c.load.amplitude[2]:g} | {_fmt(r.linear_omega)} | "
                      f"{_fmt(r.modal_damping, 3)} | {c.params.damping.zeta:g} |")
     lines.append("")
     lines += _sweep_summary(run) if s.kind == "sweep" else _history_summary(run)

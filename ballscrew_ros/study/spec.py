@@ -6,7 +6,8 @@ A study is one *kind* of computation (stepped-sine ``sweep`` or ``time_history``
 drawn as overlaid curves. The operating point and load use the vocabulary of the scenario files
 (:mod:`ballscrew_ros.operating_point`): the feed as one of ``axis.rpm``, ``axis.feed_mm_min``,
 ``axis.feed_m_s`` (``axis.screw_speed_rpm`` is the older name of ``axis.rpm``), the axial load as
-``load.force``, ``load.amplitude``, ``load.omega`` [N, rad/s]. Other keys are SI. Every error
+``load.force``, ``load.amplitude``, ``load.omega`` [N, rad/s] (read into the z component of the
+one :class:`~ballscrew_ros.operating_point.Load`). Other keys are SI. Every error
 is a :class:`StudyError` whose message names the file and the key.
 
 ```yaml
@@ -33,6 +34,7 @@ from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
     EXCITATION_KEYS,
     FEED_KEYS,
+    Load,
     OperatingPoint,
     axial_load,
     checked_feed,
@@ -60,15 +62,6 @@ class Axis:
 
     position: float = DEFAULT_POSITION
     feed_velocity: float = 0.16      # 600 rpm × 16 mm lead
-
-
-@dataclass(frozen=True)
-class Load:
-    """F_z + A_z sin(ωt) on the worktable [N, rad/s]."""
-
-    force: float = 0.0
-    amplitude: float = 0.0
-    omega: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -311,7 +304,7 @@ def _apply(where: str, base: _Base, changes: Mapping[str, Any], lead: float) -> 
             attr, si = _axis_value(at, name, value, lead)
             axis = replace(axis, **{attr: si})
         elif group == "load":
-            load = replace(load, **{name: _load_value(at, name, value)})
+            load = load.with_axial(name, _load_value(at, name, value))
         elif group == "sweep":
             if name not in CASE_SWEEP_KEYS:
                 raise StudyError(f"{at}: a case may change only sweep."
@@ -398,8 +391,8 @@ def study_from_mapping(data: Any) -> Study:
     for key, value in axis_data.items():
         attr, si = _axis_value(f"axis.{key}", key, value, lead)
         axis = replace(axis, **{attr: si})
-    load = Load(**{k: _load_value(f"load.{k}", k, v)
-                   for k, v in _mapping("load", data.get("load", {}), LOAD_KEYS).items()})
+    load = Load.axial(**{k: _load_value(f"load.{k}", k, v)
+                         for k, v in _mapping("load", data.get("load", {}), LOAD_KEYS).items()})
     sweep = time_history = None
     if kind == "sweep":
         if "sweep" not in data:
@@ -425,7 +418,7 @@ def _check_case(case: Case, sweep: Sweep | None, th: TimeHistory | None) -> None
     where = f"case {case.label!r}"
     if sweep is not None and sweep.variable == "amplitude" and case.load.omega <= 0.0:
         raise StudyError(f"load.omega: {where}: an amplitude sweep needs load.omega > 0")
-    if sweep is not None and sweep.variable == "omega" and case.load.amplitude == 0.0:
+    if sweep is not None and sweep.variable == "omega" and not any(case.load.amplitude):
         raise StudyError(f"load.amplitude: {where}: a frequency sweep needs a harmonic load")
     if th is not None:
         out = th.output_period or dt

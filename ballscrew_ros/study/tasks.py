@@ -24,10 +24,11 @@ from scipy.interpolate import CubicHermiteSpline
 
 import ballscrew_ros
 from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.session import AxisCommand, Samples, Session
 from ballscrew_ros.solvers.modal import linear_modes
-from ballscrew_ros.study.spec import Axis, Load, SteadyState, Study
+from ballscrew_ros.study.spec import Axis, SteadyState, Study
 
 #: bump when the layout of a cached result changes (the physics is covered by PHYSICS_SOURCES)
 CACHE_VERSION = 3
@@ -204,11 +205,8 @@ def run_task(task: Task) -> Result:
 
 
 # -- shared pieces --------------------------------------------------------------------------
-def _command(axis: Axis, load: Load, *, amplitude: float | None = None,
-             omega: float | None = None) -> AxisCommand:
-    return AxisCommand(feed_velocity=axis.feed_velocity, force=(0.0, 0.0, load.force),
-                       amplitude=(0.0, 0.0, load.amplitude if amplitude is None else amplitude),
-                       omega=load.omega if omega is None else omega)
+def _command(axis: Axis, load: Load) -> AxisCommand:
+    return AxisCommand(feed_velocity=axis.feed_velocity, **load.fields)
 
 
 def linear_summary(session: Session) -> tuple[float, float]:
@@ -308,10 +306,8 @@ def run_sweep(task: SweepTask) -> SweepResult:
     omegas = task.values if task.variable == "omega" else (task.load.omega,)
     steps = max(1, int(2.0 * math.pi / max(omegas) / (task.samples_per_period * dt)))
 
-    def command(value: float) -> AxisCommand:
-        if task.variable == "omega":
-            return _command(task.axis, task.load, omega=value)
-        return _command(task.axis, task.load, amplitude=value)
+    def command(value: float) -> AxisCommand:   # the variable is omega or the axial amplitude
+        return _command(task.axis, task.load.with_axial(task.variable, value))
 
     session = Session(p, position=task.axis.position, output_period=steps * dt,
                       backend=task.backend, command=command(task.values[0]), fixed_position=True)
@@ -378,7 +374,7 @@ def run_time_history(task: TimeHistoryTask) -> TimeHistoryResult:
     spec = np.abs(np.fft.rfft((z - z.mean()) * window)) * 2.0 / window.sum()
     freq = 2.0 * math.pi * np.fft.rfftfreq(z.size, session.output_period)
     poincare_z = poincare_v = harmonics = None
-    if task.load.omega > 0 and task.load.amplitude != 0:
+    if task.load.harmonic:
         poincare_z, poincare_v = poincare_points(s.t, z, v, s.a[:, Z_W], task.load.omega,
                                                  session.state.excitation_phase)
         # exact harmonics 1…5 of ω (the window should span whole load periods)
