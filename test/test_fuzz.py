@@ -56,7 +56,7 @@ def test_gcode_parser_on_programs_of_its_own_words(text: str, max_force: float) 
         return
     for block in program.blocks:
         assert math.isfinite(block.target) and math.isfinite(block.dwell)
-        assert abs(block.load.force_z) <= max_force
+        assert abs(block.load.force[2]) <= max_force
 
 
 @fuzz(300)

@@ -10,7 +10,9 @@ rejected naming its line and word.
 
 A comment ``(LOAD Z=5000)`` or ``(LOAD Z=5000 AZ=60 FREQ=200)`` sets the axial force on the
 worktable F_z [N], a harmonic shaker amplitude A_z [N] and its frequency [Hz] from that line's
-block on (keys not given keep their value).
+block on (keys not given keep their value): the z components of the one
+:class:`~ballscrew_ros.operating_point.Load`, each checked against its range (FREQ in Hz,
+converted to ω here).
 
 Coordinates are travel from program zero [m]; M0 (program stop) is taken as an end of block
 with no wait (nobody presses cycle start), M2/M30 end the program.
@@ -29,6 +31,7 @@ import re
 from dataclasses import dataclass, field
 
 from ballscrew_ros.errors import BallscrewError
+from ballscrew_ros.operating_point import Load, axial_load, checked_hz
 from ballscrew_ros.schema import check_number
 
 AXIS_LETTERS = "XYZABCUVW"
@@ -41,18 +44,9 @@ class ProgramError(BallscrewError, ValueError):
 
 
 @dataclass(frozen=True)
-class Load:
-    """Load on the worktable from a block on: F_z [N], shaker amplitude A_z [N] at [Hz]."""
-
-    force_z: float = 0.0
-    amplitude_z: float = 0.0
-    frequency: float = 0.0
-
-
-@dataclass(frozen=True)
 class Block:
     """A block that takes time: a rapid or feed move to ``target`` [m of travel from program
-    zero] at ``feed`` [m/s, None = rapid], or a dwell of ``dwell`` [s]; with its load."""
+    zero] at ``feed`` [m/s, None = rapid], or a dwell of ``dwell`` [s]; with its load (z only)."""
 
     line: int
     kind: str
@@ -65,7 +59,8 @@ class Block:
 
 @dataclass(frozen=True)
 class LoadWord:
-    """One ``KEY=value`` word of a LOAD comment, where it was written (line, text)."""
+    """One ``KEY=value`` word of a LOAD comment, where it was written (line, text), the value
+    as written (N, or Hz for FREQ)."""
 
     line: int
     key: str
@@ -98,9 +93,8 @@ def scaled(program: Program, factor: float) -> Program:
 
 
 _WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
-_LOAD_KEYS = {"Z": "force_z", "AZ": "amplitude_z", "FREQ": "frequency"}
-#: the lowest value [unit] of each LOAD key (None: any finite number)
-_LOAD_RANGES = {"force_z": (None, "N"), "amplitude_z": (None, "N"), "frequency": (0.0, "Hz")}
+#: the Load field whose z component (or ω) each LOAD key sets
+_LOAD_KEYS = {"Z": "force", "AZ": "amplitude", "FREQ": "omega"}
 
 
 def _load_comment(text: str, line: int, load: Load, words: list[LoadWord]) -> Load:
@@ -109,18 +103,19 @@ def _load_comment(text: str, line: int, load: Load, words: list[LoadWord]) -> Lo
     body = text.strip()
     if not body.upper().startswith("LOAD"):
         return load
-    values = dict(load.__dict__)
     for item in body[4:].split():
         key, _, value = item.partition("=")
-        name = _LOAD_KEYS.get(key.upper())
+        word = key.upper()
+        name = _LOAD_KEYS.get(word)
         if name is None:
             raise ProgramError(f"line {line}: LOAD comment word {item!r}: expected Z=<N>, "
                                "AZ=<N> or FREQ=<Hz>")
-        lo, unit = _LOAD_RANGES[name]
-        values[name] = check_number(f"line {line}: LOAD {key.upper()}", value, lo, unit=unit,
-                                    parse_text=True, error=ProgramError)
-        words.append(LoadWord(line, key.upper(), values[name]))
-    return Load(**values)
+        where = f"line {line}: LOAD {word}"
+        number = (checked_hz(where, value, ProgramError, parse_text=True) if name == "omega"
+                  else axial_load(where, name, value, ProgramError, parse_text=True))
+        load = load.with_axial(name, number)
+        words.append(LoadWord(line, word, load.frequency_hz if name == "omega" else number))
+    return load
 
 
 def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:

@@ -28,9 +28,9 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.errors import BallscrewError, CommandError
 from ballscrew_ros.model.build import Model
-from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Load, Program, ProgramError
+from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Program, ProgramError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
-from ballscrew_ros.operating_point import DEFAULT_POSITION
+from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
 from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
@@ -130,12 +130,6 @@ def _plan_block(b: Block, position: float, zero: float, limits: ServoLimits,
         points.append(TrajectoryPoint(t, p, v, a))
     points[-1] = TrajectoryPoint(move.duration, target, 0.0, 0.0)
     return PlannedBlock(b, tuple(points), move.duration)
-
-
-def load_command(load: Load) -> dict:
-    """Session command fields of a load: F_0 = (0, 0, F_z), A = (0, 0, A_z), ω = 2πf."""
-    return {"force": (0.0, 0.0, load.force_z), "amplitude": (0.0, 0.0, load.amplitude_z),
-            "omega": 2.0 * math.pi * load.frequency}
 
 
 @dataclass
@@ -295,7 +289,7 @@ def run_offline(program: Program, params: ModelParams, position: float = DEFAULT
     planned = plan(program, zero, session.limits, lead)
     for pb in planned:   # before the run: servo mode refuses a LOAD its motor cannot hold
         try:
-            session.check_load(load_command(pb.block.load)["force"])
+            session.check_load(pb.block.load.force)
         except CommandError as exc:
             raise ProgramError(f"line {pb.block.line}: {exc}") from None
     parts, starts = [], []
@@ -305,7 +299,7 @@ def run_offline(program: Program, params: ModelParams, position: float = DEFAULT
             starts.append(math.nan)
             continue
         starts.append(session.t)
-        session.set_command(AxisCommand(**load_command(pb.block.load), mode=TRAJECTORY,
+        session.set_command(AxisCommand(**pb.block.load.fields, mode=TRAJECTORY,
                                         trajectory=pb.points, trajectory_start=session.t))
         parts.append(session.advance(max(1, math.ceil(pb.total / period - 1e-9))))
         _check_envelope(parts[-1], session, pb.block)

@@ -44,7 +44,7 @@ from ballscrew_ros.axis.outputs import SERVO_STATE
 from ballscrew_ros.bag.metadata import METADATA_FILE
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.motion.gcode import Load, Program, ProgramError, check_loads
+from ballscrew_ros.motion.gcode import Program, ProgramError, check_loads
 from ballscrew_ros.motion.program import (
     LOAD_LEAD,
     SETTLE,
@@ -56,6 +56,7 @@ from ballscrew_ros.motion.program import (
     plan,
     tabulate,
 )
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.recording import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
@@ -320,14 +321,14 @@ def _run_live(c: _Client, program: Program, params: ModelParams, out: Path, node
             if pb.block.load != load:
                 load = pb.block.load
                 res = c.call(SetParameters, c.set_params, SetParameters.Request(parameters=[
-                    _double("excitation.amplitude", [0.0, 0.0, load.amplitude_z]),
-                    _double("excitation.frequency", load.frequency)]))
+                    _double("excitation.amplitude", list(load.amplitude)),
+                    _double("excitation.frequency", load.frequency_hz)]))
                 refused = [r.reason for r in res.results if not r.successful]
                 if refused:
                     raise ProgramError(f"line {pb.block.line}: the node refused the load: "
                                        f"{refused[0]}")
                 force = WrenchStamped()
-                force.wrench.force.z = load.force_z
+                force.wrench.force.x, force.wrench.force.y, force.wrench.force.z = load.force
                 c.pub_force.publish(force)
             where = f"in line {pb.block.line} ({pb.block.text})"
             c.pub_traj.publish(trajectory_msg(pb, p["joint_name"]))

@@ -5,6 +5,7 @@ distance modes, dwells and LOAD comments, planned durations, the offline run and
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from dataclasses import replace
@@ -14,7 +15,7 @@ import numpy as np
 import pytest
 from timeseries_support import DRIVE_OUTPUTS, KINEMATIC_COLUMNS, NO_FRICTION
 
-from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Load, ProgramError, parse
+from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, ProgramError, parse
 from ballscrew_ros.motion.program import (
     LOAD_LEAD,
     PLAN_MARGIN,
@@ -24,6 +25,7 @@ from ballscrew_ros.motion.program import (
     tabulate,
 )
 from ballscrew_ros.node_settings import default_cascade
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import default_params, load_params
 from ballscrew_ros.session import default_limits
 
@@ -53,8 +55,8 @@ def test_modes_units_dwell_and_loads():
     assert p.blocks[1].feed == pytest.approx(0.6 / 60) and p.blocks[3].feed == pytest.approx(
         10 * 0.0254 / 60)
     assert p.blocks[2].dwell == 0.5
-    assert p.blocks[0].load == Load(force_z=5000.0)
-    assert p.blocks[2].load == Load(5000.0, 60.0, 200.0) == p.blocks[3].load
+    assert p.blocks[0].load == Load.axial(force=5000.0)
+    assert p.blocks[2].load == Load.axial(5000.0, 60.0, 2 * math.pi * 200.0) == p.blocks[3].load
     assert len(p.warnings) == 1 and "X3" in p.warnings[0]     # one warning for the program
     with pytest.raises(ProgramError, match="line 2: .*after the program's end"):
         parse("M2\nG0 Z1")

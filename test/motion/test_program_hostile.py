@@ -12,9 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from ballscrew_ros.motion.gcode import FEED, Block, Load, Program, ProgramError, parse
+from ballscrew_ros.motion.gcode import FEED, Block, Program, ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, run_offline
 from ballscrew_ros.node_settings import node_defaults
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
@@ -41,7 +42,7 @@ def test_repeatable_words_still_pass() -> None:
 
 
 @pytest.mark.parametrize(("comment", "word"), [
-    ("(LOAD Z=1e12)", "line 2: LOAD Z=1e+12"), ("(LOAD Z=-1e7)", "line 2: LOAD Z=-1e+07"),
+    ("(LOAD Z=5e5)", "line 2: LOAD Z=500000"), ("(LOAD Z=-1e6)", "line 2: LOAD Z=-1e+06"),
     ("(LOAD Z=25000)", "line 2: LOAD Z=25000"), ("(LOAD AZ=30000 FREQ=100)", "LOAD AZ=30000"),
 ])
 def test_a_load_beyond_max_force_is_refused_at_parse(comment: str, word: str) -> None:
@@ -55,11 +56,11 @@ def test_a_load_beyond_max_force_is_refused_at_parse(comment: str, word: str) ->
 
 def test_cli_run_refuses_the_load_with_exit_2(tmp_path: Path) -> None:
     prog = tmp_path / "p.nc"
-    prog.write_text("G21 G90\nG1 Z5 F100 (LOAD Z=1e12)\nM30\n")
+    prog.write_text("G21 G90\nG1 Z5 F100 (LOAD Z=5e5)\nM30\n")
     r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog)],
                        capture_output=True, text=True, timeout=300, check=False)
     assert r.returncode == 2, r.stderr
-    assert "line 2: LOAD Z=1e+12" in r.stderr and "limits.max_force" in r.stderr, r.stderr
+    assert "line 2: LOAD Z=500000" in r.stderr and "limits.max_force" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr and "final_position_m" not in r.stdout
 
 
@@ -79,7 +80,7 @@ def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: P
 def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:
     """The 1e12 N load of the issue given past the parser (a Program built by hand): before
     the fix the run ended normally with the nut 1951 m from program zero on a 1 m screw."""
-    load = Load(force_z=1e12)
+    load = Load.axial(force=1e12)
     program = Program([Block(1, FEED, 0.005, 100e-3 / 60, 0.0, load, "G1 Z5 F100")])
     with pytest.raises(EnvelopeError, match=r"line 1 \(G1 Z5 F100\): the model left the "
                                             r"physical envelope: at t = .* s "):
