@@ -109,8 +109,9 @@ class Load:
 
 #: the keys that set the feed (one of them)
 FEED_KEYS = tuple(f.name for f in dataclasses.fields(OperatingPoint))[1:]
-#: the keys of the harmonic part of the load
-EXCITATION_KEYS = ("amplitude", "omega")
+#: the keys of the load: the constant part, then the harmonic part (a scenario's excitation)
+LOAD_KEYS = tuple(f.name for f in dataclasses.fields(Load))
+EXCITATION_KEYS = LOAD_KEYS[1:]
 
 
 def checked_feed(where: str, key: str, value: Any, lead: float,

@@ -68,7 +68,7 @@ def write_outputs(result: RunResult, summary: dict[str, Any], out: Path) -> None
     ax2.set_ylabel("worktable z acceleration [m/s²]")
     ax2.set_xlabel("time [s]")
     ax1.set_title(f"feed {feed_to_mm_min(result.scenario.feed_velocity):.0f} mm/min, "
-                  f"F0 = {result.scenario.force[2]:.0f} N, ξ = {result.scenario.position:g}; "
+                  f"F0 = {result.scenario.load.force[2]:.0f} N, ξ = {result.scenario.position:g}; "
                   f"ball passage {result.ball_passage_hz:.4g} Hz")
     fig.tight_layout()
     fig.savefig(out / "z.png", dpi=110)

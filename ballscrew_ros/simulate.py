@@ -22,6 +22,7 @@ from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
     EXCITATION_KEYS,
     FEED_KEYS,
+    LOAD_KEYS,
     MAX_FEED_M_S,
     Load,
     OperatingPoint,
@@ -55,9 +56,7 @@ class Scenario:
     """One offline run (SI units): constant feed, constant + harmonic worktable load."""
 
     feed_velocity: float = 0.0                      # m/s
-    force: tuple[float, float, float] = (0.0, 0.0, 0.0)        # F_0 [N]
-    amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)    # A [N]
-    omega: float = 0.0                              # ω [rad/s]
+    load: Load = Load()                             # F_0 + A sin ωt on the worktable
     position: float = DEFAULT_POSITION              # ξ at the start
     duration: float = 0.05                          # s
     output_period: float | None = None              # s; None = DEFAULT_OUTPUT_PERIOD
@@ -68,8 +67,7 @@ class Scenario:
 
     def command(self) -> AxisCommand:
         """The command the run holds from t = 0."""
-        return AxisCommand(feed_velocity=self.feed_velocity, force=self.force,
-                           amplitude=self.amplitude, omega=self.omega)
+        return AxisCommand(feed_velocity=self.feed_velocity, **self.load.fields)
 
     def check(self) -> None:
         """What the Session does not check itself (it checks the command and the position)."""
@@ -254,8 +252,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
     window = steady_window(s, 1.0 / f_bp if f_bp > 0 else math.inf)
     z = s.q[window, 2]
     sc = result.scenario
-    z_passage = (without_harmonics(z, sc.omega * s.t[window])
-                 if sc.omega > 0 and any(sc.amplitude) else z)
+    z_passage = without_harmonics(z, sc.load.omega * s.t[window]) if sc.load.harmonic else z
     rate = 1.0 / float(np.median(np.diff(s.t))) if len(s) > 1 else 0.0
     periods = (s.t[-1] - s.t[window.start]) * f_bp if f_bp > 0 else 0.0
     measured = (dominant_frequency(z_passage, rate, 0.5 * f_bp, 1.5 * f_bp)
@@ -364,6 +361,8 @@ def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
                              f"{', '.join(feeds)}")
     feed = (checked_feed(f"scenario: {feeds[0]}", feeds[0], kw.pop(feeds[0]),
                          params.geometry.lead, ParameterError) if feeds else 0.0)
-    return replace(Scenario(params=params, feed_velocity=feed, cascade=cascade(params)), **kw)
+    load = Load(**{k: kw.pop(k) for k in LOAD_KEYS if k in kw})
+    return replace(Scenario(params=params, feed_velocity=feed, load=load,
+                            cascade=cascade(params)), **kw)
 
 

@@ -20,6 +20,7 @@ from ballscrew_ros.node_settings import (
     read_node_defaults,
     ros_parameters,
 )
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ParameterError, build_params, load_params, read_yaml
 from ballscrew_ros.schema import Spec, check_vector3
 from ballscrew_ros.simulate import build_scenario, scenario_from_mapping
@@ -75,8 +76,8 @@ def test_a_good_scenario_is_taken_in_si():
                    "fixed_position": False, "duration": 0.01, "dt": 1e-5,
                    "output_period": None})
     assert s.feed_velocity == pytest.approx(600 * 0.016 / 60, rel=1e-12)
-    assert s.force == (0.0, 0.0, 5000.0) and s.amplitude == (0.0, 0.0, 100.0)
-    assert (s.omega, s.position, s.duration, s.fixed_position) == (50.0, 0.25, 0.01, False)
+    assert s.load == Load((0.0, 0.0, 5000.0), (0.0, 0.0, 100.0), 50.0)
+    assert (s.position, s.duration, s.fixed_position) == (0.25, 0.01, False)
     assert s.params.integrator.dt == 1e-5 and s.output_period is None
 
 
@@ -97,7 +98,7 @@ def _files(folder: str, pattern: str) -> list[Path]:
 def test_every_shipped_scenario_loads(path):
     s = build_scenario(scenario_from_mapping(read_yaml(path), str(path)), {})
     s.check()
-    assert s.duration > 0 and any(s.force)
+    assert s.duration > 0 and any(s.load.force)
 
 
 @pytest.mark.parametrize("path", _files("studies", "*.yaml"), ids=lambda p: p.name)

@@ -121,12 +121,13 @@ def test_run_size_is_checked_before_allocating():
 def test_library_writes_the_folder_and_never_overwrites(tmp_path):
     """sim_outputs.simulate_to_folder (what `run --out` calls): the four files, the summary as
     in summary.json plus `out`; a folder that holds anything is refused before the run."""
+    from ballscrew_ros.operating_point import Load
     from ballscrew_ros.params import ParameterError, load_params
     from ballscrew_ros.sim_outputs import simulate_to_folder
     from ballscrew_ros.simulate import Scenario
 
     scenario = Scenario(params=load_params(overrides={"integrator.dt": 1e-5}),
-                        force=(0.0, 0.0, 5000.0), duration=0.005)
+                        load=Load.axial(force=5000.0), duration=0.005)
     out = tmp_path / "run"
     run = simulate_to_folder(scenario, out, backend="reference")
     assert sorted(p.name for p in out.iterdir()) == [

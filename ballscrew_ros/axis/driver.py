@@ -26,6 +26,7 @@ from ballscrew_ros.axis.commands import (
 )
 from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
 from ballscrew_ros.axis.settings import Settings
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.session import (
     POSITION,
     STREAM,
@@ -136,9 +137,10 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
 
     def _command(self, velocity_fresh: bool) -> None:
         s, m = self.settings, self.motion
+        load = Load.from_hz(self.force, s.amplitude, s.frequency)   # the parameters are in Hz
         self.session.set_command(AxisCommand(
-            feed_velocity=self.velocity, force=self.force, amplitude=s.amplitude, omega=s.omega,
-            mode=m.mode, position=m.position, target_velocity=m.target_velocity,
+            feed_velocity=self.velocity, **load.fields, mode=m.mode, position=m.position,
+            target_velocity=m.target_velocity,
             trajectory=m.trajectory, trajectory_start=m.trajectory_start, torque=m.torque),
             velocity_fresh=velocity_fresh)
 

@@ -6,7 +6,6 @@ and replay build these from parameter values by name."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -54,13 +53,9 @@ class Settings:
     command_max_age: float                    # s, |stamp − now| allowed, 0 = off
     max_lag: float                            # s of wall time the pacing may fall behind
     amplitude: tuple[float, float, float]     # N, harmonic excitation A (x, y, z)
-    frequency: float                          # Hz, excitation f (ω = 2πf)
+    frequency: float                          # Hz, excitation f (the driver's Load.from_hz)
     gravity: tuple[float, float, float]       # m/s², added to the IMU's linear_acceleration
     profile: ProfileLimits                    # servo.max_velocity/_acceleration/_jerk
-
-    @property
-    def omega(self) -> float:
-        return 2.0 * math.pi * self.frequency
 
     def limits(self, travel: ServoLimits) -> ServoLimits:
         """The servo limits: these settings plus the soft travel limits of ``travel``; the

@@ -44,6 +44,7 @@ from scipy.integrate import solve_ivp
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.node_settings import node_model_overrides
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend, StepBackend
@@ -114,8 +115,8 @@ def scenario(dt: float, drive: str = "kinematic", tangent_refresh: int = 0,
     params = load_params(overrides={"integrator.dt": dt, "drive.model": drive,
                                     "integrator.tangent_refresh": tangent_refresh,
                                     **(overrides or {})})
-    command = AxisCommand(feed_velocity=FEED_VELOCITY, force=(0.0, 0.0, FORCE_Z),
-                          amplitude=(0.0, 0.0, AMPLITUDE_Z), omega=OMEGA)
+    command = AxisCommand(feed_velocity=FEED_VELOCITY,
+                          **Load.axial(FORCE_Z, AMPLITUDE_Z, OMEGA).fields)
     session = Session(params, position=POSITION, backend="fast", command=command,
                       fixed_position=True)
     load = BlockLoad(force=np.array(command.force), amplitude=np.array(command.amplitude),

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import parse_overrides, read_yaml
 from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario, build_scenario, scenario_from_mapping, static_summary
@@ -80,7 +80,7 @@ def _scenario_values(args: argparse.Namespace) -> dict[str, Any]:
         for k in ("feed_mm_min", "feed_m_s", "rpm"):
             values[k] = getattr(args, k)
     if getattr(args, "excite_freq", None) is not None:   # f [Hz] → the scenario's ω [rad/s]
-        values["omega"] = 2.0 * math.pi * args.excite_freq
+        values["omega"] = Load.from_hz(frequency=args.excite_freq).omega
     for flag, key in (("position", "position"),
                       ("duration", "duration"), ("dt", "dt"), ("output_period", "output_period")):
         if getattr(args, flag, None) is not None:
@@ -98,9 +98,8 @@ def main(argv: list[str] | None = None) -> int:
         values = _scenario_values(args)
         scenario = build_scenario(values, overrides, args.params)
         if args.command == "static":
-            print(json.dumps(static_summary(scenario.params, scenario.position, scenario.force,
-                                            scenario.cascade),
-                             indent=2))
+            print(json.dumps(static_summary(scenario.params, scenario.position,
+                                            scenario.load.force, scenario.cascade), indent=2))
             return 0
         bar = None
         if not args.quiet and sys.stderr.isatty():

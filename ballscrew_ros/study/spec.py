@@ -32,8 +32,8 @@ from typing import Any
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
-    EXCITATION_KEYS,
     FEED_KEYS,
+    LOAD_KEYS,
     Load,
     OperatingPoint,
     axial_load,
@@ -178,7 +178,6 @@ def _text(where: str, value: Any) -> str:
 # -- sections -------------------------------------------------------------------------------
 #: ``screw_speed_rpm``: the older name of ``rpm``, kept for existing study files
 AXIS_KEYS = ("position", *FEED_KEYS, "screw_speed_rpm")
-LOAD_KEYS = ("force", *EXCITATION_KEYS)
 
 
 def _axis_value(where: str, key: str, value: Any, lead: float) -> tuple[str, float]:

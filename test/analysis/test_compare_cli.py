@@ -20,6 +20,7 @@ from ballscrew_ros.analysis import orders
 from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare, summary_lines
 from ballscrew_ros.analysis.loaders import G0
 from ballscrew_ros.cli.compare import main
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario
@@ -37,7 +38,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("sim") / "run"
     scenario = Scenario(params=load_params(overrides={"integrator.dt": 1e-5}),
-                        feed_velocity=feed_from_mm_min(FEED), force=(0.0, 0.0, 2000.0),
+                        feed_velocity=feed_from_mm_min(FEED), load=Load.axial(force=2000.0),
                         duration=0.4, output_period=1e-4)
     simulate_to_folder(scenario, out)
     return out

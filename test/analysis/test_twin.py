@@ -25,6 +25,7 @@ from ballscrew_ros.analysis import static_fit
 from ballscrew_ros.analysis import synthetic_run as ts
 from ballscrew_ros.cli.twin import main
 from ballscrew_ros.model.build import build_model
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario
@@ -227,7 +228,7 @@ def test_slip_recovered_from_the_ball_passage_order(tmp_path: Path) -> None:
     v = feed_from_mm_min(24000.0)
     scenario = Scenario(params=load_params(overrides={"integrator.dt": ts.DT,
                                                       "contact.slip_factor": 0.97}),
-                        feed_velocity=v, force=(0.0, 0.0, 2000.0), duration=0.5,
+                        feed_velocity=v, load=Load.axial(force=2000.0), duration=0.5,
                         output_period=1.0 / RATE)
     simulate_to_folder(scenario, tmp_path / "sim")
     data = np.load(tmp_path / "sim" / "timeseries.npz")

@@ -13,6 +13,7 @@ import pytest
 from ballscrew_ros.analysis.metrics import BearingGeometry
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import LABELS, characteristic_frequencies
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.simulate import Scenario, dominant_frequency, run_scenario, summarize
@@ -148,7 +149,7 @@ def test_sim_summary_lists_the_lines():
     its ball_passage_hz is the nut-point line."""
     p = load_params(overrides={"integrator.dt": 5e-5})
     feed = feed_from_rpm(300.0, p.geometry.lead)
-    result = run_scenario(Scenario(params=p, feed_velocity=feed, force=(0.0, 0.0, 2000.0),
+    result = run_scenario(Scenario(params=p, feed_velocity=feed, load=Load.axial(force=2000.0),
                                    duration=0.005, output_period=5e-4), backend="fast")
     summary = summarize(result)
     expected = characteristic_frequencies(build_model(p), feed).as_dict()
