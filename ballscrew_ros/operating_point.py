@@ -60,10 +60,11 @@ class Load:
 
     The frequency is held as ω [rad/s], not f [Hz]: the scenario and study files give ω, the
     session's command and the integrator's sin ωt take it, so everything inside stays SI. Only
-    two edges speak Hz, the node's excitation.frequency and the G-code FREQ= word, and both
-    directions occur there: :meth:`from_hz` reads a frequency in (the parser, the node's
-    parameters, --excite-freq), :attr:`frequency_hz` writes one out (a program sent to a live
-    node sets excitation.frequency).
+    two edges speak Hz, the node's excitation.frequency and the G-code FREQ= word (and
+    ballscrew-sim's --excite-freq, named after them), and both directions occur there:
+    :meth:`from_hz` takes the node's checked parameter in, :func:`checked_hz` a written one
+    with its range (FREQ=, --excite-freq), :attr:`frequency_hz` writes one out (a program sent
+    to a live node sets excitation.frequency).
     """
 
     force: tuple[float, float, float] = param(-MAX_FORCE_N, MAX_FORCE_N, default=ZERO3,
@@ -138,8 +139,8 @@ def axial_load(where: str, key: str, value: Any, error: type[ValueError] = Value
 
 def checked_hz(where: str, value: Any, error: type[ValueError] = ValueError,
                parse_text: bool = False) -> float:
-    """ω [rad/s] of a frequency f given in Hz (the G-code's FREQ=), f checked against the
-    range of :attr:`Load.omega` in Hz (the message names Hz, the unit that was written)."""
+    """ω [rad/s] of a frequency f written in Hz (the G-code's FREQ=, --excite-freq), f checked
+    against the range of :attr:`Load.omega` in Hz (the message names Hz, the unit written)."""
     hz = check_number(where, value, 0.0, MAX_OMEGA / TWO_PI, unit="Hz", parse_text=parse_text,
                       error=error)
     return TWO_PI * hz

@@ -101,3 +101,12 @@ def test_the_load_helpers():
     assert (command.force, command.amplitude, command.omega) == (
         load.force, load.amplitude, load.omega)
     assert Load() == Load.axial() == Load.from_hz()   # no load
+
+
+def test_excite_freq_is_checked_in_hz(capsys):
+    """ballscrew-sim's --excite-freq is f [Hz] as FREQ= is: refused in Hz, before any run."""
+    from ballscrew_ros.cli.sim import main
+
+    assert main(["run", "--excite-freq", "-5"]) == 2
+    assert (f"--excite-freq = -5 Hz is out of range {_range('omega', 'Hz', 1 / (2 * math.pi))}"
+            in capsys.readouterr().err)

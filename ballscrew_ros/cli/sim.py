@@ -14,8 +14,8 @@ from typing import Any
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.operating_point import Load
-from ballscrew_ros.params import parse_overrides, read_yaml
+from ballscrew_ros.operating_point import checked_hz
+from ballscrew_ros.params import ParameterError, parse_overrides, read_yaml
 from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario, build_scenario, scenario_from_mapping, static_summary
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
@@ -80,7 +80,7 @@ def _scenario_values(args: argparse.Namespace) -> dict[str, Any]:
         for k in ("feed_mm_min", "feed_m_s", "rpm"):
             values[k] = getattr(args, k)
     if getattr(args, "excite_freq", None) is not None:   # f [Hz] → the scenario's ω [rad/s]
-        values["omega"] = Load.from_hz(frequency=args.excite_freq).omega
+        values["omega"] = checked_hz("--excite-freq", args.excite_freq, ParameterError)
     for flag, key in (("position", "position"),
                       ("duration", "duration"), ("dt", "dt"), ("output_period", "output_period")):
         if getattr(args, flag, None) is not None:
