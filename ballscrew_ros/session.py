@@ -34,7 +34,7 @@ from ballscrew_ros.model.dynamics import (
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.node_settings import default_cascade, default_profile, node_defaults
-from ballscrew_ros.operating_point import DEFAULT_POSITION
+from ballscrew_ros.operating_point import DEFAULT_POSITION, ZERO3
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND, StepBackend, make_backend
@@ -135,8 +135,9 @@ class AxisCommand:
     """
 
     feed_velocity: float = 0.0
-    force: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    amplitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # the fields of an operating_point.Load (AxisCommand(**load.fields)), by default no load
+    force: tuple[float, float, float] = ZERO3
+    amplitude: tuple[float, float, float] = ZERO3
     omega: float = 0.0
     mode: str = VELOCITY
     position: float = 0.0

@@ -14,7 +14,7 @@ from typing import Any
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.operating_point import checked_hz
+from ballscrew_ros.operating_point import Load, checked_hz
 from ballscrew_ros.params import ParameterError, parse_overrides, read_yaml
 from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario, build_scenario, scenario_from_mapping, static_summary
@@ -68,8 +68,8 @@ def _scenario_values(args: argparse.Namespace) -> dict[str, Any]:
     values: dict[str, Any] = {}
     if getattr(args, "scenario", None):
         values = scenario_from_mapping(read_yaml(args.scenario), args.scenario)
-    force = list(values.get("force", (0.0, 0.0, 0.0)))
-    amplitude = list(values.get("amplitude", (0.0, 0.0, 0.0)))
+    force = list(values.get("force", Load().force))     # a flag sets one component
+    amplitude = list(values.get("amplitude", Load().amplitude))
     for i, axis in enumerate("xyz"):
         if getattr(args, f"force_{axis}") is not None:
             force[i] = getattr(args, f"force_{axis}")
