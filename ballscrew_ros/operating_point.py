@@ -79,8 +79,8 @@ class Load:
         return cls((0.0, 0.0, force), (0.0, 0.0, amplitude), omega)
 
     @classmethod
-    def from_hz(cls, force: tuple[float, float, float] = ZERO3,
-                amplitude: tuple[float, float, float] = ZERO3, frequency: float = 0.0) -> Load:
+    def from_hz(cls, force: tuple[float, float, float], amplitude: tuple[float, float, float],
+                frequency: float) -> Load:
         """The load with its frequency given as f [Hz] (ω = 2π f)."""
         return cls(force, amplitude, TWO_PI * frequency)
 

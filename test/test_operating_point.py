@@ -14,7 +14,7 @@ import pytest
 
 import ballscrew_ros
 from ballscrew_ros.motion.gcode import ProgramError, parse
-from ballscrew_ros.operating_point import LOAD_KEYS, TWO_PI, Load
+from ballscrew_ros.operating_point import LOAD_KEYS, TWO_PI, ZERO3, Load
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.schema import spec_of
 from ballscrew_ros.session import AxisCommand
@@ -100,7 +100,7 @@ def test_the_load_helpers():
     command = AxisCommand(feed_velocity=0.1, **load.fields)
     assert (command.force, command.amplitude, command.omega) == (
         load.force, load.amplitude, load.omega)
-    assert Load() == Load.axial() == Load.from_hz()   # no load
+    assert Load() == Load.axial() == Load.from_hz(ZERO3, ZERO3, 0.0)   # no load
 
 
 def test_excite_freq_is_checked_in_hz(capsys):
