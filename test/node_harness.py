@@ -1,14 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Test harness for the feed_axis node: the node in its own process (the venv's python), and a
-probe node in the test process on its own context, both on the test's ROS_DOMAIN_ID with
-localhost discovery. Waits have generous timeouts only so that a broken node fails the test
-instead of hanging it; nothing asserts on speed."""
+"""Test harness for the feed_axis node, on the stress rig (ballscrew_ros/stress/rig.py): the node
+in its own process (the venv's python), and a probe node in the test process on its own context,
+both on the test's ROS_DOMAIN_ID with localhost discovery. What is the tests' own: their model
+settings, and waits that fail the test with the node's log. Waits have generous timeouts only so
+that a broken node fails the test instead of hanging it; nothing asserts on speed."""
 
 from __future__ import annotations
 
-import signal
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -26,43 +24,24 @@ WAIT = 180.0   # s: only a bound against hanging
 FAST_MODEL = ("-p", "model.integrator.dt:=0.0001", "-p", "servo.cycle:=0.0005")
 
 
+# the rig's, under the names the tests import from here
 ros_env = local_ros_env
+stamp_s = rig.stamp_s
+diag_values = rig.diag_values
 
 
-class AxisProcess:
-    """``ballscrew-axis`` in a subprocess; its output goes to ``log``."""
+class AxisProcess(rig.AxisNode):
+    """The rig's node process with the tests' model (FAST_MODEL) and their way of writing
+    parameters."""
 
     def __init__(self, domain_id: int, log: Path, *params: str,
                  extra: tuple[str, ...] = (), ros: tuple[str, ...] = (),
                  preexec: Callable[[], None] | None = None, code: str = "") -> None:
         """``params``: name:=value; ``extra``: options of ballscrew-axis; ``ros``: further ROS
-        arguments (``-r __ns:=/x_axis``); ``preexec`` runs in the child before the node;
-        ``code``: a Python program run instead of ``-m ballscrew_ros.cli.axis`` (one that
-        alters the node, then calls that main with its arguments)."""
-        self.log_path = log
-        self._log = open(log, "w")
-        run = ["-c", code] if code else ["-m", "ballscrew_ros.cli.axis"]
-        args = [sys.executable, *run, *extra, "--ros-args",
-                *FAST_MODEL, *(x for p in params for x in ("-p", p)), *ros]
-        self.proc = subprocess.Popen(args, env=ros_env(domain_id), stdout=self._log,
-                                     stderr=subprocess.STDOUT, preexec_fn=preexec)
-
-    def log(self) -> str:
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text()
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 60.0) -> int:
-        """Send ``sig`` and wait; the exit code."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-            try:
-                self.proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self._log.close()
-        return self.proc.returncode
+        arguments (``-r __ns:=/x_axis``); ``preexec`` and ``code``: as the rig's."""
+        super().__init__(domain_id, log, ros_args=(*FAST_MODEL, *(x for p in params
+                                                                  for x in ("-p", p)), *ros),
+                         options=extra, preexec=preexec, code=code)
 
 
 class Probe(rig.Probe):
@@ -94,14 +73,6 @@ class Probe(rig.Probe):
         if response is None:
             raise AssertionError(f"no answer of {name} within {seconds:.0f} s")
         return response
-
-
-def stamp_s(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-
-
-def diag_values(msg: Any) -> dict[str, str]:
-    return {kv.key: kv.value for kv in msg.status[0].values}
 
 
 def move_and_settle(probe: Any, axis: AxisProcess, dz: float, seconds: float) -> None:

@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The rig of the node experiments: the feed_axis node in its own process (this interpreter,
-the shipped parameters, localhost discovery, the experiment's ROS_DOMAIN_ID) and a probe node in
-this process on its own rclpy context that publishes commands, calls services and keeps what
-arrives. Every wait is bounded, so a hung node fails an experiment instead of hanging it."""
+"""The rig of every node process the project starts to probe it (the stress experiments, the
+node benchmarks, the tests): the feed_axis node in its own process (this interpreter, the shipped
+parameters, localhost discovery, the caller's ROS_DOMAIN_ID) and a probe node in this process on
+its own rclpy context that publishes commands, calls services and keeps what arrives. Every wait
+is bounded, so a hung node fails a run instead of hanging it."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import sys
 import threading
 import time
 from collections import defaultdict
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,26 +24,36 @@ from ballscrew_ros.stress.children import kill_group, module_argv, register, rss
 START_TIMEOUT = 120.0   # s for the node to publish its first imu message (numba compile, load)
 CLIENT_DEPTH = 1000      # responses a service client keeps (the storms' bursts are 50)
 SETTLE = 1.0            # s after a publisher matched, for discovery to finish both ways
+AXIS_MODULE = "ballscrew_ros.cli.axis"   # ballscrew-axis
 
 
 class AxisNode:
-    """``ballscrew-axis`` in a subprocess of its own session; its output goes to ``log_path``."""
+    """``ballscrew-axis`` in a subprocess of its own session (so a stop takes what it started
+    with it); its output goes to ``log_path``. Every user of a node process starts it here: the
+    stress experiments, the node benchmarks and the tests (test/node_harness.py adds the tests'
+    model settings)."""
 
-    def __init__(self, domain_id: int, log_path: Path, params: dict[str, Any] | None = None,
-                 namespace: str = "", extra_ros_args: tuple[str, ...] = ()) -> None:
+    def __init__(self, domain_id: int, log_path: Path, params: Mapping[str, Any] | None = None,
+                 namespace: str = "", ros_args: Sequence[str] = (), options: Sequence[str] = (),
+                 preexec: Callable[[], None] | None = None, code: str = "") -> None:
+        """``params``: node parameters (name → value); ``ros_args``: further ROS arguments
+        (``-p name:=value``, ``-r joint_states:=/x``); ``options``: those of ballscrew-axis
+        before ``--ros-args``; ``preexec`` runs in the child before the node (a resource
+        limit); ``code``: a Python program run instead of the node's module (one that alters
+        the node, then calls its main with these arguments)."""
         self.log_path = log_path
         self.namespace = namespace
-        args = ["--ros-args"]
+        args = [*options, "--ros-args"]
         if namespace:
             args += ["-r", f"__ns:={namespace}"]
         for name, value in (params or {}).items():
             args += ["-p", f"{name}:={_ros_value(value)}"]
-        args += list(extra_ros_args)
+        args += ros_args
+        argv = [sys.executable, "-c", code, *args] if code else module_argv(AXIS_MODULE, *args)
         self._log = open(log_path, "w")  # noqa: SIM115 - open for the child's life
-        self.proc = subprocess.Popen(module_argv("ballscrew_ros.cli.axis", *args),
-                                     env=local_ros_env(domain_id), stdout=self._log,
+        self.proc = subprocess.Popen(argv, env=local_ros_env(domain_id), stdout=self._log,
                                      stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     start_new_session=True)
+                                     start_new_session=True, preexec_fn=preexec)
         register(self.proc.pid)
 
     @property
@@ -61,16 +72,17 @@ class AxisNode:
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait(30)
 
-    def stop(self, timeout: float = 60.0) -> int | None:
-        """SIGINT (the node finalizes a recording), SIGKILL past ``timeout``; the exit code."""
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 60.0) -> int:
+        """``sig`` (SIGINT: the node finalizes a recording), SIGKILL to its process group past
+        ``timeout``; the exit code."""
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.proc.send_signal(sig)
             try:
                 self.proc.wait(timeout)
             except subprocess.TimeoutExpired:
                 kill_group(self.proc)
                 self.proc.wait(30)
-        kill_group(self.proc)
+        kill_group(self.proc)   # what it left behind in its group
         if not self._log.closed:
             self._log.close()
         return self.proc.returncode
