@@ -8,8 +8,9 @@ model RTF, CPU per process. Prints a table and, last, one JSON line.
 (or ``python -m ballscrew_ros.bench.node``).
 
 The nodes run in their own processes on their own ROS_DOMAIN_ID (unless one is set) with
-localhost discovery; a subscriber in this process counts what arrives. Tick intervals and RTF are
-the nodes' own figures from /diagnostics (the simulation thread's output periods, wall clock).
+localhost discovery; a subscriber in this process (the rig's probe, ballscrew_ros/stress/rig.py)
+counts what arrives. Tick intervals and RTF are the nodes' own figures from /diagnostics (the
+simulation thread's output periods, wall clock).
 
 With ``--axes N`` the first N axes of the machine (ballscrew_ros.ros.machine: /x_axis, ...) run
 as ``ballscrew-machine`` does, in each mode of ``--modes``, after a baseline of the X axis alone
@@ -36,6 +37,7 @@ import numpy as np
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.ros.environment import local_ros_env
+from ballscrew_ros.stress.rig import AxisNode, Probe
 
 BENCH_DOMAIN = 101
 TOPICS = ("worktable/imu", "worktable/accel", "worktable/deflection", "worktable/pose",
@@ -43,6 +45,7 @@ TOPICS = ("worktable/imu", "worktable/accel", "worktable/deflection", "worktable
 MODES = ("processes", "one-process")
 START_TIMEOUT = 300.0   # s: only a bound against a node that never publishes
 WARMUP = 2.0            # s past the first message (start-up, numba cache load)
+DIAG = "/diagnostics"
 
 
 def cpu_seconds(pid: int) -> float:
@@ -83,76 +86,61 @@ class Window:
 def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, type],
             seconds: float, raw: bool) -> Window:
     """Subscribe ``topics`` (name → type), wait for every one to flow, warm up, then count for
-    ``seconds``; the processes are stopped (SIGINT) at the end."""
-    import rclpy
+    ``seconds``; the processes are stopped (SIGINT) at the end. The rig's probe spins only
+    /diagnostics: the counted topics are polled from this thread (this process must not spend
+    the CPU it measures on an executor's per-message overhead)."""
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
 
     from ballscrew_ros.ros import rclpy_private
 
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain_id)
-    node = rclpy.create_node("node_bench", context=ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
+    probe = Probe(domain_id, "node_bench")
     w = Window(counts=dict.fromkeys(topics, 0))
     seen: set[str] = set()
-    counting = [False]
     first_topic = next(iter(topics))
+    group = rclpy_private.PolledGroup()
+    subs = {topic: probe.node.create_subscription(msg_type, topic, lambda _m: None, 1000,
+                                                  raw=raw, callback_group=group)
+            for topic, msg_type in topics.items()}
+    probe.subscribe(DiagnosticArray, DIAG, depth=100)
 
-    def count() -> None:
-        """Take what arrived on every counted topic (polled: this process must not spend the
-        CPU it measures on an executor's per-message overhead)."""
+    def take(counting: bool, pause: float) -> None:
+        """Take what arrived on every counted topic, then sleep ``pause``."""
         for topic, sub in subs.items():
             got = rclpy_private.take(sub, 100_000)
             if got:
                 seen.add(topic)
-            if counting[0]:
+            if counting:
                 w.counts[topic] += len(got)
                 if topic == first_topic:
                     w.arrivals += [info["received_timestamp"] * 1e-9 for _, info in got]
                     if not raw:
                         w.ages += [(info["received_timestamp"] - m.header.stamp.sec * 10 ** 9
                                     - m.header.stamp.nanosec) * 1e-9 for m, info in got]
+        time.sleep(pause)
 
-    def pump(timeout: float) -> None:
-        ex.spin_once(timeout_sec=timeout)   # /diagnostics
-        count()
-
-    def on_diag(m) -> None:
-        if counting[0]:
-            for st in m.status:
-                w.diags.setdefault(st.name.split(":")[0], []).append(
-                    {kv.key: kv.value for kv in st.values})
-
-    group = rclpy_private.PolledGroup()
-    subs = {topic: node.create_subscription(msg_type, topic, lambda _m: None, 1000, raw=raw,
-                                            callback_group=group)
-            for topic, msg_type in topics.items()}
-    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     try:
         end = time.monotonic() + START_TIMEOUT
         while len(seen) < len(topics):
-            pump(0.1)
+            take(False, 0.1)
             if any(p.poll() is not None for p in procs) or time.monotonic() > end:
                 raise RuntimeError(f"the node(s) did not start publishing "
                                    f"{sorted(set(topics) - seen)}")
         warm = time.monotonic() + WARMUP
         while time.monotonic() < warm:
-            pump(0.05)
-        counting[0] = True
+            take(False, 0.05)
         t0, s0 = time.monotonic(), time.process_time()
         c0 = {p.pid: cpu_seconds(p.pid) for p in procs}
         while time.monotonic() < t0 + seconds:
-            pump(0.01)
+            take(True, 0.01)
         w.wall = time.monotonic() - t0
         w.cpu = {pid: cpu_seconds(pid) - c for pid, c in c0.items()}
         w.own_cpu = time.process_time() - s0
+        for _, m in probe.got(DIAG, t0):
+            for st in m.status:
+                w.diags.setdefault(st.name.split(":")[0], []).append(
+                    {kv.key: kv.value for kv in st.values})
     finally:
-        ex.shutdown(timeout_sec=1.0)
-        node.destroy_node()
-        ctx.try_shutdown()
+        probe.close()
         for p in procs:
             if p.poll() is None:
                 p.send_signal(signal.SIGINT)
@@ -178,16 +166,20 @@ def _median(values: list[str]) -> float:
 
 
 def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
-    """One plain feed_axis node, every output topic counted."""
+    """One plain feed_axis node (the rig's AxisNode), every output topic counted."""
     from geometry_msgs.msg import AccelStamped, PoseStamped, Vector3Stamped
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Float64MultiArray
 
-    proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-                             *node_args], env=local_ros_env(domain_id),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     types = (Imu, AccelStamped, Vector3Stamped, PoseStamped, JointState, Float64MultiArray)
-    w = observe([proc], domain_id, dict(zip(TOPICS, types)), seconds, raw=False)
+    with tempfile.TemporaryDirectory(prefix="ballscrew-bench-") as tmp:
+        axis = AxisNode(domain_id, Path(tmp) / "node.log", ros_args=node_args)
+        try:
+            w = observe([axis.proc], domain_id, dict(zip(TOPICS, types)), seconds, raw=False)
+        except RuntimeError as exc:
+            raise RuntimeError(f"{exc}; the node's log ends:\n{axis.log()[-2000:]}") from exc
+        finally:
+            axis.stop()
     gaps = np.diff(w.arrivals) * 1e3 if len(w.arrivals) > 2 else np.array([np.nan])
     diags = next(iter(w.diags.values()), [])
     last = diags[-1] if diags else {}
@@ -207,7 +199,7 @@ def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
         "imu_age_ms": _percentiles_ms(w.ages),
         "step_overruns": int(last.get("step_overruns", -1)),
         "backend": last.get("backend", "?"),
-        "cpu_percent": {"node": round(100 * w.cpu[proc.pid] / w.wall, 1),
+        "cpu_percent": {"node": round(100 * w.cpu[axis.proc.pid] / w.wall, 1),
                         "subscriber": round(100 * w.own_cpu / w.wall, 1)},
     }
 
@@ -219,6 +211,8 @@ def measure_machine(n_axes: int, mode: str, seconds: float, node_args: list[str]
 
     from ballscrew_ros.ros.machine import AXES, machine_axes, start_processes
     axes = machine_axes(list(AXES[:n_axes]))
+    # not the rig's AxisNode: what is measured is the machine as ballscrew-machine starts it
+    # (its processes from ros/machine.py, or its one process)
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
     if mode == "processes":
         procs = start_processes(axes, node_args, domain_id, **quiet)
