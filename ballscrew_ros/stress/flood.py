@@ -91,11 +91,11 @@ def window(probe: Probe, since: float, until: float) -> Window:
     diags = [(t, diag_values(m)) for t, m in probe.got(DIAG)]
     before = [v for t, v in diags if t < since + DIAG_LAG]
     inside = [v for t, v in diags if since + DIAG_LAG <= t <= until]
+    first = before[-1] if before else {}
+    last = inside[-1] if inside else first
 
     def counted(key: str) -> int:
-        def at(values: list[dict[str, str]]) -> int:
-            return int(values[-1].get(key, 0)) if values else 0
-        return at(inside) - at(before) if inside else 0
+        return int(last.get(key, 0)) - int(first.get(key, 0))
     rtf = [float(v.get("rtf", "nan")) for v in inside]
     return Window(
         rtf=sum(rtf) / len(rtf) if rtf else math.nan,
