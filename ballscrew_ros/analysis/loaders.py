@@ -454,10 +454,19 @@ def _load_wav(path: Path, channel: str | None) -> Signal:
     import scipy.io.wavfile
 
     try:
-        rate, data = scipy.io.wavfile.read(path)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", scipy.io.wavfile.WavFileWarning)
+            rate, data = scipy.io.wavfile.read(path)
     except Exception as exc:  # noqa: BLE001 — as for .mat: assorted errors on junk
         raise LoadError(f"{path.name}: not a readable WAV file "
                         f"({type(exc).__name__}: {exc})") from None
+    # a recording cut short (scipy reads what is there and warns without the file's name): the
+    # samples read are good, so they are used, and the warning says which file and how many;
+    # a chunk scipy does not know (LIST, cue) holds no samples and is passed over quietly
+    cut = [str(w.message) for w in caught if "EOF prematurely" in str(w.message)]
+    if cut:
+        warnings.warn(f"{path.name}: a truncated WAV file ({cut[0]}): using the "
+                      f"{data.shape[0]} samples it holds", UserWarning, stacklevel=2)
     if np.issubdtype(data.dtype, np.integer):
         # full scale = 1: int16 by 32768, uint8 about its mid-point 128
         info = np.iinfo(data.dtype)

@@ -310,3 +310,19 @@ def test_bag_folder_without_metadata(tmp_path: Path) -> None:
     (bag / "metadata.yaml").unlink()
     with pytest.raises(LoadError, match="without metadata.yaml"):
         load_signal(bag, "/rig/imu")
+
+
+def test_a_truncated_wav_is_read_with_a_warning_naming_the_file(tmp_path: Path) -> None:
+    """A recording cut short: the samples that are there are used, and the warning names the
+    file and how many (scipy's own warning names neither)."""
+    x = np.sin(np.arange(400) * 0.1)
+    whole = tmp_path / "whole.wav"
+    scipy.io.wavfile.write(whole, int(RATE), (x * 16000).astype(np.int16))
+    cut = tmp_path / "cut.wav"
+    cut.write_bytes(whole.read_bytes()[:44 + 2 * 300])     # the header and 300 of 400 samples
+    with pytest.warns(UserWarning, match=r"cut\.wav: a truncated WAV file .*: using the 300 "
+                                         r"samples it holds") as caught:
+        sig = load_signal(cut)
+    assert not [w for w in caught if "EOF prematurely" in str(w.message)
+                and "cut.wav" not in str(w.message)], "scipy's own warning still shows"
+    np.testing.assert_allclose(sig.values, load_signal(whole).values[:300], atol=0.0)
