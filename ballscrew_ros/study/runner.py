@@ -15,7 +15,7 @@ import signal
 import sys
 import time
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -39,10 +39,12 @@ RESULT_TYPE = "result_type"
 
 class ResultCache:
     """``<dir>/<key>.npz`` per task (the result's fields: arrays and scalars, None left out)
-    and ``<key>.json`` describing the task."""
+    and ``<key>.json`` describing the task. ``types``: the result classes it may hold, by name
+    (a study's by default; a dataset passes its own)."""
 
-    def __init__(self, directory: Path) -> None:
+    def __init__(self, directory: Path, types: Mapping[str, type] = RESULT_TYPES) -> None:
         self.directory = Path(directory)
+        self.types = types
 
     def path(self, key: str) -> Path:
         return self.directory / f"{key}.npz"
@@ -56,7 +58,7 @@ class ResultCache:
             with np.load(path, allow_pickle=False) as data:
                 stored = {k: (data[k].item() if data[k].ndim == 0 else data[k])
                           for k in data.files}
-            return RESULT_TYPES[stored.pop(RESULT_TYPE)](**stored)
+            return self.types[stored.pop(RESULT_TYPE)](**stored)
         except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile):
             return None     # unreadable, or written by another layout: computed again
 
@@ -108,12 +110,13 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _local(todo: list[Task], workers: int) -> Iterator[tuple[int, Result | BaseException]]:
+def _local(todo: list[Task], workers: int,
+           run: Callable[[Task], Result]) -> Iterator[tuple[int, Result | BaseException]]:
     """(index in todo, result or the exception) as tasks finish; one worker runs in-process."""
     if workers <= 1 or len(todo) == 1:
         for i, task in enumerate(todo):
             try:
-                yield i, run_task(task)
+                yield i, run(task)
             except Exception as exc:          # reported with the task's name by the caller
                 yield i, exc
         return
@@ -129,7 +132,7 @@ def _local(todo: list[Task], workers: int) -> Iterator[tuple[int, Result | BaseE
             # one task per idle worker, so an interrupt leaves nothing queued behind
             item = next(queue, None)
             if item is not None:
-                pending[pool.submit(run_task, item[1])] = item[0]
+                pending[pool.submit(run, item[1])] = item[0]
 
         for _ in range(n_workers):
             submit_next()
@@ -151,12 +154,13 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _dask(todo: list[Task], address: str) -> Iterator[tuple[int, Result | BaseException]]:
+def _dask(todo: list[Task], address: str,
+          run: Callable[[Task], Result]) -> Iterator[tuple[int, Result | BaseException]]:
     """The same tasks on a Dask distributed cluster at ``address``."""
     from distributed import Client, as_completed
 
     with Client(address, timeout="30s") as client:
-        futures = {client.submit(run_task, t, key=f"ballscrew-study-{task_key(t)}"): i
+        futures = {client.submit(run, t, key=f"ballscrew-study-{task_key(t)}"): i
                    for i, t in enumerate(todo)}
         try:
             for fut in as_completed(futures):
@@ -174,9 +178,11 @@ def _describe(task: Task) -> str:
 
 def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = None,
               dask_address: str | None = None, progress: bool = False,
-              label: str = "study") -> tuple[list[Result], RunStats]:
+              label: str = "study", run: Callable[[Task], Result] = run_task,
+              ) -> tuple[list[Result], RunStats]:
     """Results of all tasks, in order: cached ones loaded, the rest computed (each distinct
-    task once) and cached."""
+    task once, by ``run``: a module-level function, so that it pickles to a worker) and
+    cached."""
     start = time.perf_counter()
     keys = [task_key(t) for t in tasks]
     found = {k: cache.load(k) for k in dict.fromkeys(keys)}
@@ -185,9 +191,9 @@ def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = No
     stats = RunStats(total=len(found), cached=len(found) - len(missing))
     source: Callable[[], Iterator[tuple[int, Result | BaseException]]]
     if dask_address:
-        source = lambda: _dask(todo, dask_address)          # noqa: E731
+        source = lambda: _dask(todo, dask_address, run)     # noqa: E731
     else:
-        source = lambda: _local(todo, workers or default_workers())   # noqa: E731
+        source = lambda: _local(todo, workers or default_workers(), run)  # noqa: E731
     bar = tqdm(total=stats.total, initial=stats.cached, desc=label, unit="task",
                disable=not progress, file=sys.stderr)
     with bar:

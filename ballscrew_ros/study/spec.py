@@ -158,12 +158,14 @@ class Study:
 
 
 # -- small checked readers ------------------------------------------------------------------
-def _mapping(where: str, value: Any, known: tuple[str, ...]) -> Mapping[str, Any]:
+def checked_mapping(where: str, value: Any, known: tuple[str, ...],
+                    error: type[StudyError] = StudyError) -> Mapping[str, Any]:
+    """``value`` as a mapping with only ``known`` keys (a study's, or a dataset's, section)."""
     if not isinstance(value, Mapping):
-        raise StudyError(f"{where}: expected a mapping, got {value!r}")
-    unknown = sorted(set(value) - set(known))
+        raise error(f"{where}: expected a mapping, got {value!r}")
+    unknown = sorted(set(value) - set(known), key=str)
     if unknown:
-        raise StudyError(f"{where}.{unknown[0]}: unknown key (known: {', '.join(known)})")
+        raise error(f"{where}.{unknown[0]}: unknown key (known: {', '.join(known)})")
     return value
 
 
@@ -176,9 +178,9 @@ def _choice(where: str, value: Any, choices: tuple[str, ...]) -> str:
     return check_choice(where, value, choices, StudyError)
 
 
-def _text(where: str, value: Any) -> str:
+def checked_text(where: str, value: Any, error: type[StudyError] = StudyError) -> str:
     if not isinstance(value, str) or not value.strip():
-        raise StudyError(f"{where}: expected a non-empty text, got {value!r}")
+        raise error(f"{where}: expected a non-empty text, got {value!r}")
     return value.strip()
 
 
@@ -205,7 +207,7 @@ def _load_value(where: str, key: str, value: Any) -> float:
 
 
 def _grid(where: str, raw: Any) -> Grid:
-    data = _mapping(where, raw, ("start", "stop", "step"))
+    data = checked_mapping(where, raw, ("start", "stop", "step"))
     for key in ("start", "stop", "step"):
         if key not in data:
             raise StudyError(f"{where}.{key}: missing")
@@ -223,13 +225,13 @@ STEADY_KEYS = ("discard_periods", "window_periods", "tolerance", "max_periods")
 
 
 def _sweep(raw: Any) -> Sweep:
-    data = _mapping("sweep", raw, SWEEP_KEYS)
+    data = checked_mapping("sweep", raw, SWEEP_KEYS)
     grid = _grid("sweep", {k: data[k] for k in ("start", "stop", "step") if k in data})
     refine = data.get("refine", [])
     if not isinstance(refine, list):
         raise StudyError(f"sweep.refine: expected a list of {{start, stop, step}}, got {refine!r}")
     s = data.get("steady_state", {})
-    s = _mapping("sweep.steady_state", s, STEADY_KEYS)
+    s = checked_mapping("sweep.steady_state", s, STEADY_KEYS)
     steady = SteadyState(**{k: (_number(f"sweep.steady_state.{k}", s[k], 0.0, 1.0, lo_open=True)
                                 if k == "tolerance" else
                                 int(_number(f"sweep.steady_state.{k}", s[k], 1, 1e6, whole=True)))
@@ -260,7 +262,7 @@ def _sweep(raw: Any) -> Sweep:
 
 
 def _time_history(raw: Any) -> TimeHistory:
-    data = _mapping("time_history", raw, ("duration", "discard", "output_period"))
+    data = checked_mapping("time_history", raw, ("duration", "discard", "output_period"))
     if "duration" not in data:
         raise StudyError("time_history.duration: missing")
     out = data.get("output_period")
@@ -271,21 +273,23 @@ def _time_history(raw: Any) -> TimeHistory:
                                                        1.0, lo_open=True))
 
 
-def _model_tree(raw: Any) -> dict[str, Any]:
+def checked_model_tree(raw: Any, error: type[StudyError] = StudyError) -> dict[str, Any]:
     """``model:`` as dotted overrides; accepts nested groups or ``group.key`` keys."""
     if raw is None:
         return {}
     if not isinstance(raw, Mapping):
-        raise StudyError(f"model: expected a mapping of parameters, got {raw!r}")
-    return flatten(raw, "model", StudyError, dotted_ok=True)
+        raise error(f"model: expected a mapping of parameters, got {raw!r}")
+    return flatten(raw, "model", error, dotted_ok=True)
 
 
-def _params(where: str, overrides: Mapping[str, Any]) -> ModelParams:
+def checked_params(where: str, overrides: Mapping[str, Any],
+                   error: type[StudyError] = StudyError) -> ModelParams:
+    """The defaults with ``overrides`` (dotted keys, a file's typed values)."""
     try:
         check_typed(overrides)          # a file's values, not --set texts
         return load_params(overrides=overrides)
     except ParameterError as exc:
-        raise StudyError(f"{where}: {exc}") from None
+        raise error(f"{where}: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -338,10 +342,10 @@ def _cases(data: Mapping[str, Any], base: _Base, lead: float) -> tuple[tuple[Cas
     raw_cases: list[tuple[str, str, Mapping[str, Any], Any]] = []
     vary_key = ""
     if "vary" in data:
-        vary = _mapping("vary", data["vary"], ("key", "values", "labels"))
+        vary = checked_mapping("vary", data["vary"], ("key", "values", "labels"))
         if "key" not in vary or "values" not in vary:
             raise StudyError("vary: needs key and values")
-        vary_key = _text("vary.key", vary["key"])
+        vary_key = checked_text("vary.key", vary["key"])
         values = vary["values"]
         if not isinstance(values, list) or not values:
             raise StudyError(f"vary.values: expected a non-empty list, got {values!r}")
@@ -355,18 +359,18 @@ def _cases(data: Mapping[str, Any], base: _Base, lead: float) -> tuple[tuple[Cas
         if not isinstance(items, list) or not items:
             raise StudyError(f"cases: expected a non-empty list, got {items!r}")
         for i, item in enumerate(items):
-            item = _mapping(f"cases[{i}]", item, ("label", "set"))
+            item = checked_mapping(f"cases[{i}]", item, ("label", "set"))
             changes = item.get("set", {})
             if not isinstance(changes, Mapping):
                 raise StudyError(f"cases[{i}].set: expected a mapping of group.key: value")
-            raw_cases.append((f"cases[{i}].set", _text(f"cases[{i}].label",
+            raw_cases.append((f"cases[{i}].set", checked_text(f"cases[{i}].label",
                                                         item.get("label")), changes, None))
     else:
         raw_cases = [("", "base", {}, None)]
     cases = []
     for where, label, changes, value in raw_cases:
         b = _apply(where, base, changes, lead)
-        params = _params(where or "model", b.model)
+        params = checked_params(where or "model", b.model)
         cases.append(Case(label=label, params=params,
                           model_overrides=tuple(sorted(b.model.items())), axis=b.axis,
                           load=b.load, grid=b.grid, value=value))
@@ -382,16 +386,16 @@ TOP_KEYS = ("name", "description", "kind", "model", "axis", "load", "vary", "cas
 
 def study_from_mapping(data: Any) -> Study:
     """Validate a parsed study file."""
-    data = _mapping("study", data, TOP_KEYS)
+    data = checked_mapping("study", data, TOP_KEYS)
     if "name" not in data:
         raise StudyError("name: missing")
     if "kind" not in data:
         raise StudyError(f"kind: missing (one of {', '.join(KINDS)})")
     kind = _choice("kind", data["kind"], KINDS)
-    model = _model_tree(data.get("model"))
-    lead = _params("model", model).geometry.lead
+    model = checked_model_tree(data.get("model"))
+    lead = checked_params("model", model).geometry.lead
     axis = Axis()
-    axis_data = _mapping("axis", data.get("axis", {}), AXIS_KEYS)
+    axis_data = checked_mapping("axis", data.get("axis", {}), AXIS_KEYS)
     feeds = [key for key in AXIS_KEYS[1:] if key in axis_data]
     if len(feeds) > 1:
         raise StudyError(f"axis: give one of {', '.join(AXIS_KEYS[1:])}, not {', '.join(feeds)}")
@@ -399,7 +403,7 @@ def study_from_mapping(data: Any) -> Study:
         attr, si = _axis_value(f"axis.{key}", key, value, lead)
         axis = replace(axis, **{attr: si})
     load = Load(**{k: _load_value(f"load.{k}", k, v)
-                   for k, v in _mapping("load", data.get("load", {}), LOAD_KEYS).items()})
+                   for k, v in checked_mapping("load", data.get("load", {}), LOAD_KEYS).items()})
     sweep = time_history = None
     if kind == "sweep":
         if "sweep" not in data:
@@ -413,7 +417,7 @@ def study_from_mapping(data: Any) -> Study:
     cases, vary_key = _cases(data, base, lead)
     for case in cases:
         _check_case(case, sweep, time_history)
-    return Study(name=_text("name", data["name"]), kind=kind, cases=cases,
+    return Study(name=checked_text("name", data["name"]), kind=kind, cases=cases,
                  description=str(data.get("description", "")).strip(), sweep=sweep,
                  time_history=time_history,
                  backend=_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS),
