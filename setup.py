@@ -18,6 +18,7 @@ CONFIG_DIRS = sorted({p.parent.as_posix() for p in Path("config").rglob("*") if 
 SCRIPTS = {
     "ballscrew-sim": "ballscrew_ros.cli.sim:main",
     "ballscrew-study": "ballscrew_ros.cli.study:main",
+    "ballscrew-dataset": "ballscrew_ros.cli.dataset:main",
     "ballscrew-bag": "ballscrew_ros.cli.bag:main",
     "ballscrew-record": "ballscrew_ros.cli.record:main",
     "ballscrew-play": "ballscrew_ros.cli.play:main",

@@ -32,8 +32,10 @@ from ballscrew_ros.study.spec import Axis, Load, SteadyState, Study
 #: bump when the layout of a cached result changes (the physics is covered by PHYSICS_SOURCES)
 CACHE_VERSION = 3
 #: the sources (relative to the package) whose code determines a result: a change in any of them
-#: changes every task key, so changed physics never serves a stale cached curve
-PHYSICS_SOURCES = ("model", "solvers", "session.py", "servo.py", "params.py", "study/tasks.py")
+#: changes every task key, so changed physics never serves a stale cached curve (a dataset's
+#: run too: its task function and the table acceleration it takes)
+PHYSICS_SOURCES = ("model", "solvers", "session.py", "servo.py", "params.py", "study/tasks.py",
+                   "study/dataset_run.py", "axis/outputs.py")
 PACKAGE_ROOT = Path(ballscrew_ros.__file__).resolve().parent
 #: DOF index of z_w in q
 Z_W = 2
