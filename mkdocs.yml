@@ -65,6 +65,7 @@ nav:
       - Compare with an accelerometer log: tutorials/compare.md
       - Calibrate and fit a twin: tutorials/calibrate-twin.md
       - A study on a Dask cluster: tutorials/dask-study.md
+      - A labelled fault dataset: tutorials/fault-dataset.md
   - Guides:
       - Installing in a ROS workspace: guides/ros-install.md
       - Offline simulator: guides/simulator.md

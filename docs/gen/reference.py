@@ -40,6 +40,7 @@ COMMANDS = {
     "ballscrew-calibrate": "ballscrew_ros.cli.calibrate",
     "ballscrew-twin": "ballscrew_ros.cli.twin",
     "ballscrew-study": "ballscrew_ros.cli.study",
+    "ballscrew-dataset": "ballscrew_ros.cli.dataset",
     **{f"ballscrew-bench {name}": f"ballscrew_ros.bench.{name}" for name in BENCHMARKS},
 }
 

@@ -2,10 +2,11 @@
 """Every tutorial's commands, as written, on the shipped sample data: each page's bash blocks run
 in order as one script (``set -euo pipefail``) in a fresh folder that has the repository's
 ``examples`` and ``config`` and the installed commands on PATH, with its own ROS_DOMAIN_ID
-(offsets 37-42) and localhost discovery; then what the page says they make is checked. A block
-marked "not run by the tutorial tests" must say why, and may hold only what needs a ROS install
-or makes the environment these tests run in. The Dask tutorial's port 8786 is replaced by a
-free port, so that the test cannot meet another scheduler."""
+(offsets 37-42; the dataset page shares the Dask page's: neither uses ROS) and localhost
+discovery; then what the page says they make is checked. A block marked "not run by the
+tutorial tests" must say why, and may hold only what needs a ROS install or makes the
+environment these tests run in. The Dask pages' port 8786 is replaced by a free port, so that
+the test cannot meet another scheduler."""
 
 from __future__ import annotations
 
@@ -148,6 +149,31 @@ def test_dask_study(tmp_path: Path) -> None:
     _png(tmp_path / "runs/jump-dask/amplitude_frequency.png")
 
 
+@pytest.mark.slow
+def test_fault_dataset(tmp_path: Path) -> None:
+    """The page's runs: 20 cases locally and on Dask, the same manifest (numbers to 1e-9), the
+    files and labels the page names, and the rerun all cached."""
+    r = run_page("fault-dataset.md", 42, tmp_path, replace={"8786": str(_free_port())})
+    assert "20 runs (0 computed, 20 cached)" in r.stdout
+    import csv
+
+    import numpy as np
+    local, dask = ([*csv.DictReader((tmp_path / "runs" / out / "manifest.csv").open())]
+                   for out in ("spalls", "spalls-dask"))
+    assert len(local) == len(dask) == 20
+    assert {row["label"] for row in local} == {"perfect", "nut_spall", "screw_spall",
+                                               "ball_spall"}
+    for a, b in zip(local, dask, strict=True):
+        assert (a["case"], a["label"], a["file"]) == (b["case"], b["label"], b["file"])
+        numbers = [k for k in a if k.endswith(("_m_s2", "_hz")) or k in ("kurtosis",
+                                                                          "crest_factor")]
+        np.testing.assert_allclose([float(b[k]) for k in numbers],
+                                   [float(a[k]) for k in numbers], rtol=1e-9, atol=0.0)
+    with np.load(tmp_path / "runs" / "spalls" / local[8]["file"]) as run:
+        assert run["acceleration"].shape == (5000, 3)
+        assert str(run["case"]) == "0008_nut_spall_1_600rpm_0N_seed0"
+
+
 def test_ros2_control_descriptions() -> None:
     """The page's ros2_control XML is well-formed and declares what the page says: the
     TopicBasedSystem on the node's command topic and a state topic of its own; one position
@@ -210,6 +236,7 @@ CHECKS: dict[str, Callable[..., None]] = {
     "tutorials/part-program.md": test_part_program, "tutorials/compare.md": test_compare,
     "tutorials/calibrate-twin.md": test_calibrate_twin,
     "tutorials/dask-study.md": test_dask_study,
+    "tutorials/fault-dataset.md": test_fault_dataset,
     "tutorials/ros2-control.md": test_ros2_control_descriptions,
     "guides/simulator.md": test_simulator_guide,
     "guides/servo-drive.md": test_servo_drive_guide,
