@@ -37,7 +37,7 @@ def run_dataset(dataset: Dataset, out_dir: Path, *, workers: int | None = None,
     """Every case's run, cached under ``out_dir/cache``. The local pool starts its workers with
     ``spawn``: from a script, call this under ``if __name__ == "__main__":``."""
     results, stats = run_tasks(dataset_tasks(dataset),
-                               ResultCache(Path(out_dir) / "cache", RESULT_TYPES),
+                               ResultCache(Path(out_dir) / "cache", RESULT_TYPES), run_labelled,
                                workers=workers, dask_address=dask_address, progress=progress,
-                               label=dataset.name, run=run_labelled)
+                               label=dataset.name)
     return DatasetRun(dataset=dataset, results=results, stats=stats)

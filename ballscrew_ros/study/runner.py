@@ -19,6 +19,7 @@ from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 from tqdm import tqdm
@@ -27,6 +28,11 @@ from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.params import to_dict
 from ballscrew_ros.study.spec import Study
 from ballscrew_ros.study.tasks import RESULT_TYPES, Result, Task, run_task, study_tasks, task_key
+
+#: a task: a frozen dataclass with ``case`` and ``params`` (what task_key and the cache read)
+T = TypeVar("T")
+#: its result: a frozen dataclass of arrays and scalars (what the cache stores)
+R = TypeVar("R")
 
 
 class StudyRunError(BallscrewError, RuntimeError):
@@ -49,8 +55,9 @@ class ResultCache:
     def path(self, key: str) -> Path:
         return self.directory / f"{key}.npz"
 
-    def load(self, key: str) -> Result | None:
-        """The cached result, or None when missing or unreadable (it is then recomputed)."""
+    def load(self, key: str) -> Any:
+        """The cached result (of one of ``types``), or None when missing or unreadable (it is
+        then recomputed)."""
         path = self.path(key)
         if not path.exists():
             return None
@@ -62,7 +69,7 @@ class ResultCache:
         except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile):
             return None     # unreadable, or written by another layout: computed again
 
-    def save(self, key: str, task: Task, result: Result) -> None:
+    def save(self, key: str, task: Any, result: Any) -> None:
         """Write atomically (temporary file, then rename), so an interrupted write is no hit."""
         self.directory.mkdir(parents=True, exist_ok=True)
         # not named *.npz, so nothing that lists the results takes a half-written one
@@ -110,8 +117,8 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _local(todo: list[Task], workers: int,
-           run: Callable[[Task], Result]) -> Iterator[tuple[int, Result | BaseException]]:
+def _local(todo: list[T], workers: int,
+           run: Callable[[T], R]) -> Iterator[tuple[int, R | BaseException]]:
     """(index in todo, result or the exception) as tasks finish; one worker runs in-process."""
     if workers <= 1 or len(todo) == 1:
         for i, task in enumerate(todo):
@@ -154,8 +161,8 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _dask(todo: list[Task], address: str,
-          run: Callable[[Task], Result]) -> Iterator[tuple[int, Result | BaseException]]:
+def _dask(todo: list[T], address: str,
+          run: Callable[[T], R]) -> Iterator[tuple[int, R | BaseException]]:
     """The same tasks on a Dask distributed cluster at ``address``."""
     from distributed import Client, as_completed
 
@@ -171,15 +178,14 @@ def _dask(todo: list[Task], address: str,
             raise
 
 
-def _describe(task: Task) -> str:
+def _describe(task: Any) -> str:
     direction = getattr(task, "direction", "")
     return f"{task.case}" + (f" ({direction})" if direction else "")
 
 
-def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = None,
-              dask_address: str | None = None, progress: bool = False,
-              label: str = "study", run: Callable[[Task], Result] = run_task,
-              ) -> tuple[list[Result], RunStats]:
+def run_tasks(tasks: list[T], cache: ResultCache, run: Callable[[T], R], *,
+              workers: int | None = None, dask_address: str | None = None,
+              progress: bool = False, label: str = "study") -> tuple[list[R], RunStats]:
     """Results of all tasks, in order: cached ones loaded, the rest computed (each distinct
     task once, by ``run``: a module-level function, so that it pickles to a worker) and
     cached."""
@@ -189,7 +195,7 @@ def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = No
     missing = [k for k, r in found.items() if r is None]
     todo = [tasks[keys.index(k)] for k in missing]
     stats = RunStats(total=len(found), cached=len(found) - len(missing))
-    source: Callable[[], Iterator[tuple[int, Result | BaseException]]]
+    source: Callable[[], Iterator[tuple[int, R | BaseException]]]
     if dask_address:
         source = lambda: _dask(todo, dask_address, run)     # noqa: E731
     else:
@@ -219,7 +225,8 @@ def run_study(study: Study, out_dir: Path, *, workers: int | None = None,
     """Run every task of ``study``, caching under ``out_dir/cache``. The local pool starts its
     workers with ``spawn``: from a script, call this under ``if __name__ == "__main__":``."""
     tasks = study_tasks(study)
-    results, stats = run_tasks(tasks, ResultCache(Path(out_dir) / "cache"), workers=workers,
-                               dask_address=dask_address, progress=progress, label=study.name)
+    results, stats = run_tasks(tasks, ResultCache(Path(out_dir) / "cache"), run_task,
+                               workers=workers, dask_address=dask_address, progress=progress,
+                               label=study.name)
     return StudyRun(study=study, tasks=tasks, results=results, stats=stats)
 
