@@ -48,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "check":
         print(f"{dataset.name}: {len(dataset.cases)} cases, {dataset.duration:g} s each "
               f"at {1.0 / dataset.output_period:g} Hz")
+        if dataset.description:
+            print(f"  {dataset.description}")
         for c in dataset.cases:
             print(f"  {c.case}: {c.label}")
         return 0

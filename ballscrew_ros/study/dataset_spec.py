@@ -250,6 +250,12 @@ def _cases(data: Mapping[str, Any], model: dict[str, Any], lead: float) -> tuple
                     case=case, fault=fault.name, severity_key=fault.severity_key,
                     severity=severity, speed=speed, load=load, seed=seed, label=label,
                     params=params))
+    # an id names its speed and load with 6 digits: values closer than that would share a file
+    stems = [c.case.partition("_")[2] for c in cases]
+    if len(set(stems)) != len(stems):
+        twin = next(s for s in stems if stems.count(s) > 1)
+        raise DatasetError(f"speeds, loads: two cases would both be {twin!r}: give values that "
+                           "differ in their first 6 digits")
     return tuple(cases)
 
 

@@ -75,13 +75,15 @@ def _with(change: dict) -> dict:
     ({"speeds": {"rpm": [600], "feed_m_s": [0.1]}}, r"speeds: give one of"),
     ({"speeds": {"rpm": [0]}}, r"speeds\.rpm\[0\]: 0: at standstill"),
     ({"loads": [1e9]}, r"loads\[0\] = 1e\+09 N is out of range"),
+    ({"loads": [1000.0, 1000.0001]}, r"speeds, loads: two cases would both be "
+                                     r"'healthy_0_600rpm_1000N_seed0'"),
     ({"seeds": [0, 1]}, r"seeds: \[0, 1\]: a seed changes only the ball diameters"),
     ({"envelope_resolution": 1.0}, r"envelope_resolution: record of 0\.2 s is too short"),
     ({"output_period": 1.5e-5}, r"output_period = 1\.5e-05 s: must be a whole multiple"),
     ({"model": {"integrator": {"dt": -1}}}, r"integrator\.dt"),
 ], ids=["unknown_key", "no_healthy", "healthy_severities", "empty_severities", "list_severity",
         "repeated_severity", "negative_severity", "negative_depth", "severity_key", "set_key",
-        "severity_key_set", "name", "no_effect", "two_speed_keys", "standstill", "load",
+        "severity_key_set", "name", "no_effect", "two_speed_keys", "standstill", "load", "same_id",
         "seeds_without_scatter", "resolution", "output_period", "model"])
 def test_bad_dataset_gives_an_error_naming_the_key(change, message):
     with pytest.raises(DatasetError, match=message):
