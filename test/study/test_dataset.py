@@ -250,9 +250,15 @@ def test_dask_local_cluster_makes_the_same_manifest_and_survives_a_killed_worker
                               tmp_path / "dask" / "manifest.csv")
 
         out = tmp_path / "killed"
-        runs: list = []
-        worker = threading.Thread(target=lambda: runs.append(
-            run_dataset(ds, out, dask_address=cluster.scheduler_address)))
+        runs: list = []        # the run, or what it raised
+
+        def run() -> None:
+            try:
+                runs.append(run_dataset(ds, out, dask_address=cluster.scheduler_address))
+            except Exception as exc:        # raised again below, in the test's thread
+                runs.append(exc)
+
+        worker = threading.Thread(target=run)
         worker.start()
         while worker.is_alive() and not list((out / "cache").glob("*.npz")):
             time.sleep(0.02)
@@ -264,6 +270,8 @@ def test_dask_local_cluster_makes_the_same_manifest_and_survives_a_killed_worker
         worker.join(timeout=600)
         assert done_at_kill < 8, "the run had finished before the kill"
         (run,) = runs
+        if isinstance(run, Exception):
+            raise run
         assert (run.stats.computed, run.stats.failed) == (8, [])
         write_dataset(out, ds, run.results)
     _assert_same_manifest(tmp_path / "local" / "manifest.csv", out / "manifest.csv")
