@@ -1,6 +1,6 @@
 # A small labelled fault dataset (ballscrew-dataset run config/dataset_example.yaml --out DIR):
 # the perfect screw and a spall of each kind, at two speeds and two axial loads; 20 runs of
-# 0.5 s at 10 kHz, a minute or two on one core. docs/tutorials/fault-dataset.md explains it.
+# 0.5 s at 10 kHz, under half a minute on one core. docs/tutorials/fault-dataset.md explains it.
 name: spall_example
 description: healthy screw and nut, screw and ball spalls at 600 and 1200 rpm, 0 and 2 kN
 model: {integrator: {dt: 1.0e-5}}   # a partial parameter tree (config/ballscrew.yaml)
