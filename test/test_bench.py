@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """``ballscrew-bench [BENCHMARK]``: the first word picks a module of ballscrew_ros/bench/ (none:
 the model benchmark), the rest are its options. Only --help here: the benchmarks themselves run
-in test_fast.py (model), test_program.py (motion) and test_node_cli.py (node)."""
+in test_fast.py (model), test_program.py (motion), test_node_cli.py (node) and test_dataset.py
+(dataset)."""
 
 from __future__ import annotations
 

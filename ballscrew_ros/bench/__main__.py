@@ -19,6 +19,7 @@ BENCHMARKS = {
     "motion": "following error of feed moves, ruckig's cost per output period",
     "drive": "servo mode: following error for Kv 10/30/60 at 200-5000 mm/min, motor torque",
     "study": "the study runner's sweep with 1 and 2 workers",
+    "dataset": "runs per minute of the example fault dataset with 1 and 2 workers",
     "bag": "the bag writer's throughput against rosbags and bare mcap; --memory-minutes",
     "flood": "what a stream of invalid commands costs the node",
 }

@@ -58,10 +58,10 @@ def main(argv: list[str] | None = None) -> int:
     times: dict[int, tuple[float, float]] = {}
     backend = ""
     for workers in (1, 2):
-        cpu0 = _cpu_seconds()
+        cpu0 = cpu_seconds()
         with tempfile.TemporaryDirectory(prefix="study_bench_") as tmp:
             run = run_study(study, Path(tmp), workers=workers)
-        times[workers] = (run.stats.seconds, _cpu_seconds() - cpu0)
+        times[workers] = (run.stats.seconds, cpu_seconds() - cpu0)
         backend = str(run.results[0].backend)
         n_points = sum(int(r.value.size) for r in run.results)
     ratio = times[1][0] / times[2][0]
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _cpu_seconds() -> float:
+def cpu_seconds() -> float:
     """CPU time of this process and its finished children (the pool's workers) [s]."""
     own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
         resource.RUSAGE_CHILDREN)

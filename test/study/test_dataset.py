@@ -10,6 +10,7 @@ from __future__ import annotations
 import copy
 import csv
 import itertools
+import json
 import os
 import signal
 import subprocess
@@ -275,3 +276,14 @@ def test_dask_local_cluster_makes_the_same_manifest_and_survives_a_killed_worker
         assert (run.stats.computed, run.stats.failed) == (8, [])
         write_dataset(out, ds, run.results)
     _assert_same_manifest(tmp_path / "local" / "manifest.csv", out / "manifest.csv")
+
+
+@pytest.mark.slow
+def test_the_dataset_benchmark_reports_runs_per_minute():
+    done = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench", "dataset", "--quick"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.splitlines()[-1])
+    assert (result["bench"], result["runs"]) == ("dataset", 8)
+    assert result["runs_per_min_1_worker"] > 0 and result["runs_per_min_2_workers"] > 0
+    assert "8 runs of 0.5 s at 10000 Hz" in done.stdout
