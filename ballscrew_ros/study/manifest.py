@@ -18,7 +18,7 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -124,7 +124,7 @@ def _replace(path: Path, write: Callable[[BinaryIO], object]) -> None:
 
 def write_run(path: Path, dataset: Dataset, case: DatasetCase, run: LabelledRun) -> None:
     """``runs/<case>.npz``: the samples and the labels (numpy only)."""
-    arrays = {
+    arrays: dict[str, Any] = {    # (Any: savez's typing would take one for allow_pickle)
         "t": run.t, "acceleration": run.acceleration,
         "sample_rate_hz": np.asarray(1.0 / dataset.output_period),
         "case": np.asarray(case.case), "fault": np.asarray(case.fault),
