@@ -206,45 +206,53 @@ def _speeds(raw: Any, lead: float) -> tuple[Speed, ...]:
     return tuple(speeds)
 
 
-def _cases(data: Mapping[str, Any], model: dict[str, Any], lead: float) -> tuple[DatasetCase,
-                                                                                 ...]:
-    raw_faults = _list("faults", data.get("faults"))
-    faults = [_fault(f"faults[{i}]", f) for i, f in enumerate(raw_faults)]
+def _seeds(raw: Any, base: ModelParams) -> tuple[int, ...]:
+    spec = spec_of(Imperfections, "seed")
+    seeds = tuple(int(check_spec(f"seeds[{i}]", v, spec, DatasetError, whole=True))
+                  for i, v in enumerate(_list("seeds", raw)))
+    if len(seeds) > 1 and base.imperfections.ball_diameter_sigma == 0.0:
+        raise DatasetError(f"seeds: {list(seeds)}: a seed changes only the ball diameters drawn "
+                           "with imperfections.ball_diameter_sigma, which is 0 in model: the "
+                           "cases would be the same")
+    return seeds
+
+
+def _labelled(where: str, fault: FaultKind, changes: dict[str, Any],
+              healthy: list[str]) -> tuple[ModelParams, str]:
+    """The model of a fault case and its label; a fault must put in effect more than the
+    healthy case has (``healthy``: the base model's imperfections in effect)."""
+    params = checked_params(where, changes, DatasetError)
+    in_effect = imperfection_label(to_dict(params))["in_effect"]
+    if fault.name != HEALTHY and in_effect == healthy:
+        raise DatasetError(f"{where}: {fault.name} puts no imperfection in effect beyond the "
+                           f"{HEALTHY} case's")
+    return params, "+".join(in_effect) or "perfect"
+
+
+def _cases(data: Mapping[str, Any], model: dict[str, Any],
+           base: ModelParams) -> tuple[DatasetCase, ...]:
+    faults = [_fault(f"faults[{i}]", f) for i, f in enumerate(_list("faults", data.get("faults")))]
     names = [f.name for f in faults]
     if len(set(names)) != len(names):
         raise DatasetError(f"faults: names must differ, got {names}")
     if HEALTHY not in names:
         raise DatasetError(f"faults: no {{name: {HEALTHY}}} entry (the base model, the case "
                            "every fault is told from)")
-    speeds = _speeds(data.get("speeds"), lead)
+    speeds = _speeds(data.get("speeds"), base.geometry.lead)
     loads = tuple(axial_load(f"loads[{i}]", "force", v, DatasetError)
                   for i, v in enumerate(_list("loads", data.get("loads"))))
-    base = checked_params("model", model, DatasetError)
-    seed_spec = spec_of(Imperfections, "seed")
-    seeds = tuple(int(check_spec(f"seeds[{i}]", v, seed_spec, DatasetError, whole=True))
-                  for i, v in enumerate(_list("seeds", data.get("seeds",
-                                                                [base.imperfections.seed]))))
-    if len(seeds) > 1 and base.imperfections.ball_diameter_sigma == 0.0:
-        raise DatasetError(f"seeds: {list(seeds)}: a seed changes only the ball diameters drawn "
-                           "with imperfections.ball_diameter_sigma, which is 0 in model: the "
-                           "cases would be the same")
+    seeds = _seeds(data.get("seeds", [base.imperfections.seed]), base)
     healthy = imperfection_label(to_dict(base))["in_effect"]
     cases = []
     index = itertools.count()
     for i, fault in enumerate(faults):
         for j, severity in enumerate(fault.severities):
-            kind_params = []
-            for seed in seeds:
-                where = f"faults[{i}]" + (f".severities[{j}]" if fault.severity_key else "")
-                params = checked_params(where, {**model, **_severity_changes(fault, severity),
-                                                "imperfections.seed": seed}, DatasetError)
-                in_effect = imperfection_label(to_dict(params))["in_effect"]
-                if fault.name != HEALTHY and in_effect == healthy:
-                    raise DatasetError(f"{where}: {fault.name} puts no imperfection in effect "
-                                       f"beyond the {HEALTHY} case's")
-                kind_params.append((seed, params, "+".join(in_effect) or "perfect"))
-            for speed, load, (seed, params, label) in itertools.product(speeds, loads,
-                                                                        kind_params):
+            where = f"faults[{i}]" + (f".severities[{j}]" if fault.severity_key else "")
+            models = {seed: _labelled(where, fault, {**model, **_severity_changes(fault, severity),
+                                                     "imperfections.seed": seed}, healthy)
+                      for seed in seeds}
+            for speed, load, seed in itertools.product(speeds, loads, seeds):
+                params, label = models[seed]
                 case = f"{next(index):04d}_{fault.name}_{j}_{speed.text}_{load:g}N_seed{seed}"
                 cases.append(DatasetCase(
                     case=case, fault=fault.name, severity_key=fault.severity_key,
@@ -267,7 +275,7 @@ def dataset_from_mapping(data: Any) -> Dataset:
             raise DatasetError(f"{key}: missing")
     model = checked_model_tree(data.get("model"), DatasetError)
     base = checked_params("model", model, DatasetError)
-    dt, lead = base.integrator.dt, base.geometry.lead
+    dt = base.integrator.dt
     duration = _number("duration", data["duration"], 0.0, 100.0, lo_open=True)
     output_period = _number("output_period", data.get("output_period", DEFAULT_OUTPUT_PERIOD),
                             0.0, 1.0, lo_open=True)
@@ -284,7 +292,7 @@ def dataset_from_mapping(data: Any) -> Dataset:
     return Dataset(
         name=checked_text("name", data["name"], DatasetError),
         description=str(data.get("description", "")).strip(),
-        cases=_cases(data, model, lead),
+        cases=_cases(data, model, base),
         position=check_spec("position", data.get("position", DEFAULT_POSITION),
                             spec_of(OperatingPoint, "position"), DatasetError),
         duration=duration,

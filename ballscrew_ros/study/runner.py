@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Runs a study's tasks: a local process pool (all cores by default) or a Dask cluster.
+"""Runs a study's tasks (or a dataset's runs: any task function and result classes the caller
+gives): a local process pool (all cores by default) or a Dask cluster.
 
 Each finished task is cached on disk under the hash of its parameters (``task_key``), so a
 study that is interrupted, or run again, computes only what is missing. Results travel back
