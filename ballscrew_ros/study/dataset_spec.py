@@ -42,6 +42,8 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.analysis.signals import AnalysisError, segment_length
+from ballscrew_ros.model.build import build_model
+from ballscrew_ros.model.frequencies import characteristic_frequencies
 from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
     FEED_KEYS,
@@ -289,10 +291,12 @@ def dataset_from_mapping(data: Any) -> Dataset:
         segment_length(round(duration / output_period), 1.0 / output_period, resolution)
     except AnalysisError as exc:
         raise DatasetError(f"envelope_resolution: {exc}") from None
+    cases = _cases(data, model, base)
+    _check_lines_sampled(cases, output_period)
     return Dataset(
         name=checked_text("name", data["name"], DatasetError),
         description=str(data.get("description", "")).strip(),
-        cases=_cases(data, model, base),
+        cases=cases,
         position=check_spec("position", data.get("position", DEFAULT_POSITION),
                             spec_of(OperatingPoint, "position"), DatasetError),
         duration=duration,
@@ -301,6 +305,20 @@ def dataset_from_mapping(data: Any) -> Dataset:
         envelope_resolution=resolution,
         backend=check_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS,
                              DatasetError))
+
+
+def _check_lines_sampled(cases: tuple[DatasetCase, ...], output_period: float) -> None:
+    """Every characteristic line of the fastest case below the Nyquist frequency, so that the
+    envelope spectrum has each line the manifest reports."""
+    fastest = max(cases, key=lambda c: abs(c.speed.feed_velocity))
+    lines = characteristic_frequencies(build_model(fastest.params),
+                                       fastest.speed.feed_velocity).as_dict()
+    name, hz = max(lines.items(), key=lambda item: item[1])
+    nyquist = 0.5 / output_period
+    if hz >= nyquist:
+        raise DatasetError(f"output_period = {output_period:g} s: the {name} line of "
+                           f"{fastest.speed.key} {fastest.speed.value:g} is {hz:.4g} Hz, above "
+                           f"the sample rate's Nyquist frequency {nyquist:g} Hz")
 
 
 def load_dataset(path: str | Path) -> Dataset:

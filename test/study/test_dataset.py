@@ -81,11 +81,14 @@ def _with(change: dict) -> dict:
     ({"seeds": [0, 1]}, r"seeds: \[0, 1\]: a seed changes only the ball diameters"),
     ({"envelope_resolution": 1.0}, r"envelope_resolution: record of 0\.2 s is too short"),
     ({"output_period": 1.5e-5}, r"output_period = 1\.5e-05 s: must be a whole multiple"),
+    ({"output_period": 5e-3, "duration": 1.0},
+     r"output_period = 0\.005 s: the screw_passage_hz line of rpm 600 is 103\.8 Hz, above the "
+     r"sample rate's Nyquist frequency 100 Hz"),
     ({"model": {"integrator": {"dt": -1}}}, r"integrator\.dt"),
 ], ids=["unknown_key", "no_healthy", "healthy_severities", "empty_severities", "list_severity",
         "repeated_severity", "negative_severity", "negative_depth", "severity_key", "set_key",
         "severity_key_set", "name", "no_effect", "two_speed_keys", "standstill", "load", "same_id",
-        "seeds_without_scatter", "resolution", "output_period", "model"])
+        "seeds_without_scatter", "resolution", "output_period", "nyquist", "model"])
 def test_bad_dataset_gives_an_error_naming_the_key(change, message):
     with pytest.raises(DatasetError, match=message):
         dataset_from_mapping(_with(change))
