@@ -44,6 +44,7 @@ from typing import Any
 from ballscrew_ros.analysis.signals import AnalysisError, segment_length
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import characteristic_frequencies
+from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
     FEED_KEYS,
@@ -198,12 +199,16 @@ def _speeds(raw: Any, lead: float) -> tuple[Speed, ...]:
     if len(data) != 1:
         raise DatasetError(f"speeds: give one of {', '.join(FEED_KEYS)}, got {sorted(data)}")
     ((key, values),) = data.items()
+    max_speed = node_defaults()["limits.max_speed"]
     speeds = []
     for i, value in enumerate(_list(f"speeds.{key}", values)):
         where = f"speeds.{key}[{i}]"
         v = checked_feed(where, key, value, lead, DatasetError)
         if v == 0.0:
             raise DatasetError(f"{where}: 0: at standstill no ball passes a defect")
+        if abs(v) > max_speed:     # the run would slow down to it: its label's speed untrue
+            raise DatasetError(f"{where} = {value:g}: a feed of {v:g} m/s, above the axis' "
+                               f"limits.max_speed = {max_speed:g} m/s (config/feed_axis.yaml)")
         speeds.append(Speed(key=key, value=float(value), feed_velocity=v))
     return tuple(speeds)
 

@@ -75,6 +75,8 @@ def _with(change: dict) -> dict:
      r"faults\[1\]\.severities\[0\]: worn puts no imperfection in effect"),
     ({"speeds": {"rpm": [600], "feed_m_s": [0.1]}}, r"speeds: give one of"),
     ({"speeds": {"rpm": [0]}}, r"speeds\.rpm\[0\]: 0: at standstill"),
+    ({"speeds": {"rpm": [600, 3000]}},
+     r"speeds\.rpm\[1\] = 3000: a feed of 0\.8 m/s, above the axis' limits\.max_speed = 0\.5"),
     ({"loads": [1e9]}, r"loads\[0\] = 1e\+09 N is out of range"),
     ({"loads": [1000.0, 1000.0001]}, r"speeds, loads: two cases would both be "
                                      r"'healthy_0_600rpm_1000N_seed0'"),
@@ -87,8 +89,9 @@ def _with(change: dict) -> dict:
     ({"model": {"integrator": {"dt": -1}}}, r"integrator\.dt"),
 ], ids=["unknown_key", "no_healthy", "healthy_severities", "empty_severities", "list_severity",
         "repeated_severity", "negative_severity", "negative_depth", "severity_key", "set_key",
-        "severity_key_set", "name", "no_effect", "two_speed_keys", "standstill", "load", "same_id",
-        "seeds_without_scatter", "resolution", "output_period", "nyquist", "model"])
+        "severity_key_set", "name", "no_effect", "two_speed_keys", "standstill", "too_fast",
+        "load", "same_id", "seeds_without_scatter", "resolution", "output_period", "nyquist",
+        "model"])
 def test_bad_dataset_gives_an_error_naming_the_key(change, message):
     with pytest.raises(DatasetError, match=message):
         dataset_from_mapping(_with(change))
