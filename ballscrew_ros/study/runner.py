@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Runs a study's tasks: a local process pool (all cores by default) or a Dask cluster.
+"""Runs a study's tasks (or a dataset's runs: any task function and result classes the caller
+gives): a local process pool (all cores by default) or a Dask cluster.
 
 Each finished task is cached on disk under the hash of its parameters (``task_key``), so a
 study that is interrupted, or run again, computes only what is missing. Results travel back
@@ -15,10 +16,11 @@ import signal
 import sys
 import time
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 from tqdm import tqdm
@@ -27,6 +29,11 @@ from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.params import to_dict
 from ballscrew_ros.study.spec import Study
 from ballscrew_ros.study.tasks import RESULT_TYPES, Result, Task, run_task, study_tasks, task_key
+
+#: a task: a frozen dataclass with ``case`` and ``params`` (what task_key and the cache read)
+T = TypeVar("T")
+#: its result: a frozen dataclass of arrays and scalars (what the cache stores)
+R = TypeVar("R")
 
 
 class StudyRunError(BallscrewError, RuntimeError):
@@ -39,16 +46,19 @@ RESULT_TYPE = "result_type"
 
 class ResultCache:
     """``<dir>/<key>.npz`` per task (the result's fields: arrays and scalars, None left out)
-    and ``<key>.json`` describing the task."""
+    and ``<key>.json`` describing the task. ``types``: the result classes it may hold, by name
+    (a study's by default; a dataset passes its own)."""
 
-    def __init__(self, directory: Path) -> None:
+    def __init__(self, directory: Path, types: Mapping[str, type] = RESULT_TYPES) -> None:
         self.directory = Path(directory)
+        self.types = types
 
     def path(self, key: str) -> Path:
         return self.directory / f"{key}.npz"
 
-    def load(self, key: str) -> Result | None:
-        """The cached result, or None when missing or unreadable (it is then recomputed)."""
+    def load(self, key: str) -> Any:
+        """The cached result (of one of ``types``), or None when missing or unreadable (it is
+        then recomputed)."""
         path = self.path(key)
         if not path.exists():
             return None
@@ -56,11 +66,11 @@ class ResultCache:
             with np.load(path, allow_pickle=False) as data:
                 stored = {k: (data[k].item() if data[k].ndim == 0 else data[k])
                           for k in data.files}
-            return RESULT_TYPES[stored.pop(RESULT_TYPE)](**stored)
+            return self.types[stored.pop(RESULT_TYPE)](**stored)
         except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile):
             return None     # unreadable, or written by another layout: computed again
 
-    def save(self, key: str, task: Task, result: Result) -> None:
+    def save(self, key: str, task: Any, result: Any) -> None:
         """Write atomically (temporary file, then rename), so an interrupted write is no hit."""
         self.directory.mkdir(parents=True, exist_ok=True)
         # not named *.npz, so nothing that lists the results takes a half-written one
@@ -108,12 +118,13 @@ def default_workers() -> int:
         return os.cpu_count() or 1
 
 
-def _local(todo: list[Task], workers: int) -> Iterator[tuple[int, Result | BaseException]]:
+def _local(todo: list[T], workers: int,
+           run: Callable[[T], R]) -> Iterator[tuple[int, R | BaseException]]:
     """(index in todo, result or the exception) as tasks finish; one worker runs in-process."""
     if workers <= 1 or len(todo) == 1:
         for i, task in enumerate(todo):
             try:
-                yield i, run_task(task)
+                yield i, run(task)
             except Exception as exc:          # reported with the task's name by the caller
                 yield i, exc
         return
@@ -129,7 +140,7 @@ def _local(todo: list[Task], workers: int) -> Iterator[tuple[int, Result | BaseE
             # one task per idle worker, so an interrupt leaves nothing queued behind
             item = next(queue, None)
             if item is not None:
-                pending[pool.submit(run_task, item[1])] = item[0]
+                pending[pool.submit(run, item[1])] = item[0]
 
         for _ in range(n_workers):
             submit_next()
@@ -151,12 +162,13 @@ def _worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def _dask(todo: list[Task], address: str) -> Iterator[tuple[int, Result | BaseException]]:
+def _dask(todo: list[T], address: str,
+          run: Callable[[T], R]) -> Iterator[tuple[int, R | BaseException]]:
     """The same tasks on a Dask distributed cluster at ``address``."""
     from distributed import Client, as_completed
 
     with Client(address, timeout="30s") as client:
-        futures = {client.submit(run_task, t, key=f"ballscrew-study-{task_key(t)}"): i
+        futures = {client.submit(run, t, key=f"ballscrew-study-{task_key(t)}"): i
                    for i, t in enumerate(todo)}
         try:
             for fut in as_completed(futures):
@@ -167,27 +179,28 @@ def _dask(todo: list[Task], address: str) -> Iterator[tuple[int, Result | BaseEx
             raise
 
 
-def _describe(task: Task) -> str:
+def _describe(task: Any) -> str:
     direction = getattr(task, "direction", "")
     return f"{task.case}" + (f" ({direction})" if direction else "")
 
 
-def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = None,
-              dask_address: str | None = None, progress: bool = False,
-              label: str = "study") -> tuple[list[Result], RunStats]:
+def run_tasks(tasks: list[T], cache: ResultCache, run: Callable[[T], R], *,
+              workers: int | None = None, dask_address: str | None = None,
+              progress: bool = False, label: str = "study") -> tuple[list[R], RunStats]:
     """Results of all tasks, in order: cached ones loaded, the rest computed (each distinct
-    task once) and cached."""
+    task once, by ``run``: a module-level function, so that it pickles to a worker) and
+    cached."""
     start = time.perf_counter()
     keys = [task_key(t) for t in tasks]
     found = {k: cache.load(k) for k in dict.fromkeys(keys)}
     missing = [k for k, r in found.items() if r is None]
     todo = [tasks[keys.index(k)] for k in missing]
     stats = RunStats(total=len(found), cached=len(found) - len(missing))
-    source: Callable[[], Iterator[tuple[int, Result | BaseException]]]
+    source: Callable[[], Iterator[tuple[int, R | BaseException]]]
     if dask_address:
-        source = lambda: _dask(todo, dask_address)          # noqa: E731
+        source = lambda: _dask(todo, dask_address, run)     # noqa: E731
     else:
-        source = lambda: _local(todo, workers or default_workers())   # noqa: E731
+        source = lambda: _local(todo, workers or default_workers(), run)  # noqa: E731
     bar = tqdm(total=stats.total, initial=stats.cached, desc=label, unit="task",
                disable=not progress, file=sys.stderr)
     with bar:
@@ -213,7 +226,8 @@ def run_study(study: Study, out_dir: Path, *, workers: int | None = None,
     """Run every task of ``study``, caching under ``out_dir/cache``. The local pool starts its
     workers with ``spawn``: from a script, call this under ``if __name__ == "__main__":``."""
     tasks = study_tasks(study)
-    results, stats = run_tasks(tasks, ResultCache(Path(out_dir) / "cache"), workers=workers,
-                               dask_address=dask_address, progress=progress, label=study.name)
+    results, stats = run_tasks(tasks, ResultCache(Path(out_dir) / "cache"), run_task,
+                               workers=workers, dask_address=dask_address, progress=progress,
+                               label=study.name)
     return StudyRun(study=study, tasks=tasks, results=results, stats=stats)
 
