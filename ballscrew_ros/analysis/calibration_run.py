@@ -28,6 +28,7 @@ PARAMS_FILE = "params.yaml"
 @dataclass(frozen=True, kw_only=True)
 class LogInputs:
     """What every fit from an accelerometer log takes (``ballscrew-calibrate``'s options)."""
+
     out: str
     measured: str | None = None
     channel: str | None = None
@@ -42,6 +43,7 @@ class LogInputs:
 @dataclass(frozen=True, kw_only=True)
 class HammerInputs(LogInputs):
     """Damping from an impulse response (``measured``) or a measured FRF table (``frf``)."""
+
     frf: str | None = None
     excitation: str | None = None
     excitation_channel: str | None = None
@@ -52,6 +54,7 @@ class HammerInputs(LogInputs):
 @dataclass(frozen=True, kw_only=True)
 class SlipInputs(LogInputs):
     """The slip factor from logs at several feeds, one ``feed_mm_min`` per ``measured`` log."""
+
     measured: list[str] = field(default_factory=list)
     feed_mm_min: list[float] = field(default_factory=list)
     resolution: float = 0.1
@@ -63,6 +66,7 @@ class SlipInputs(LogInputs):
 @dataclass(frozen=True, kw_only=True)
 class ResonanceInputs(LogInputs):
     """The preload (or a stiffness parameter) that puts the main axial mode at the measured one."""
+
     measured_hz: float | None = None
     measured_sigma_hz: float | None = None
     band: str | None = None
@@ -74,6 +78,7 @@ class ResonanceInputs(LogInputs):
 @dataclass(frozen=True, kw_only=True)
 class StaticInputs:
     """Contact stiffness scale and preload from a static load–deflection test (CSV)."""
+
     measured: str
     out: str
     params: str | None = None
@@ -87,6 +92,7 @@ class StaticInputs:
 class Calibration:
     """A fit: the fitted values (with ``<name>_sigma`` uncertainties), details, the parameter
     tree to merge, its source(s) and, for the static test, the residual table."""
+
     kind: str
     fitted: dict[str, float]
     details: dict[str, Any]
@@ -94,7 +100,7 @@ class Calibration:
     source: str | None = None
     sources: list[str] | None = None
     table: str | None = None
-    notes: list[str] = field(default_factory=list)   # said after the values
+    notes: list[str] = field(default_factory=list)  # said after the values
 
     def as_dict(self) -> dict[str, Any]:
         """The calibration_<kind>.json document."""
@@ -116,14 +122,16 @@ class Calibration:
         for name, value in self.fitted.items():
             if not name.endswith("_sigma"):
                 sigma = self.fitted.get(f"{name}_sigma")
-                lines.append(f"{name} = {value:.6g}"
-                             + (f" ± {sigma:.3g}" if sigma is not None else ""))
+                lines.append(
+                    f"{name} = {value:.6g}" + (f" ± {sigma:.3g}" if sigma is not None else "")
+                )
         return lines
 
 
 def _load(inp: LogInputs, path: str) -> loaders.Signal:
-    return loaders.load_signal(path, inp.channel, rate=inp.rate, rate_field=inp.rate_field,
-                               units=inp.units, axis=inp.axis)
+    return loaders.load_signal(
+        path, inp.channel, rate=inp.rate, rate_field=inp.rate_field, units=inp.units, axis=inp.axis
+    )
 
 
 def hammer(inp: HammerInputs) -> Calibration:
@@ -138,8 +146,14 @@ def hammer(inp: HammerInputs) -> Calibration:
         resp = _load(inp, inp.measured)
         force = None
         if inp.excitation:
-            exc = loaders.load_signal(inp.excitation, inp.excitation_channel, rate=inp.rate,
-                                      rate_field=inp.rate_field, units="N", axis=inp.axis)
+            exc = loaders.load_signal(
+                inp.excitation,
+                inp.excitation_channel,
+                rate=inp.rate,
+                rate_field=inp.rate_field,
+                units="N",
+                axis=inp.axis,
+            )
             force = signals.resample(exc.values, exc.rate, resp.rate)
         hp = calibrate.hammer_damping(signals.remove_offset(resp.values), resp.rate, force, band)
         source = resp.source
@@ -148,24 +162,37 @@ def hammer(inp: HammerInputs) -> Calibration:
     model_zeta = calibrate.model_zeta_for(params, hp.zeta, inp.position)
     scale = model_zeta / hp.zeta
     return Calibration(
-        kind="hammer", source=source,
-        fitted={"modal_zeta": hp.zeta, "modal_zeta_sigma": hp.zeta_sigma,
-                "damping_coefficient_n_s_per_m": c,
-                "damping_coefficient_sigma": c * hp.zeta_sigma / hp.zeta,
-                "damping.zeta": model_zeta, "damping.zeta_sigma": hp.zeta_sigma * scale},
-        details={"peak_hz": hp.peak_hz, "half_power_hz": [hp.lower_hz, hp.upper_hz],
-                 "zeta_sdof_fit": hp.zeta_fit, "peak_sdof_fit_hz": hp.peak_fit_hz,
-                 "mass_kg": mass, "position": inp.position,
-                 "note": "damping.zeta sets c_z = 2ζ√(k_eq m); the value here gives the "
-                         "model's main axial mode the measured modal damping"},
-        params={"damping": {"zeta": model_zeta}})
+        kind="hammer",
+        source=source,
+        fitted={
+            "modal_zeta": hp.zeta,
+            "modal_zeta_sigma": hp.zeta_sigma,
+            "damping_coefficient_n_s_per_m": c,
+            "damping_coefficient_sigma": c * hp.zeta_sigma / hp.zeta,
+            "damping.zeta": model_zeta,
+            "damping.zeta_sigma": hp.zeta_sigma * scale,
+        },
+        details={
+            "peak_hz": hp.peak_hz,
+            "half_power_hz": [hp.lower_hz, hp.upper_hz],
+            "zeta_sdof_fit": hp.zeta_fit,
+            "peak_sdof_fit_hz": hp.peak_fit_hz,
+            "mass_kg": mass,
+            "position": inp.position,
+            "note": "damping.zeta sets c_z = 2ζ√(k_eq m); the value here gives the "
+            "model's main axial mode the measured modal damping",
+        },
+        params={"damping": {"zeta": model_zeta}},
+    )
 
 
 def slip(inp: SlipInputs) -> Calibration:
     params = load_params(inp.params)
     if len(inp.measured) != len(inp.feed_mm_min):
-        raise AnalysisError(f"{len(inp.measured)} --measured logs but "
-                            f"{len(inp.feed_mm_min)} --feed-mm-min values: give one each")
+        raise AnalysisError(
+            f"{len(inp.measured)} --measured logs but "
+            f"{len(inp.feed_mm_min)} --feed-mm-min values: give one each"
+        )
     if inp.harmonic < 1 or not 0 < inp.window < 100:
         raise AnalysisError("--harmonic must be ≥ 1 and --window in (0, 100)")
     band = signals.parse_band(inp.envelope_band) if inp.envelope_band else None
@@ -174,21 +201,43 @@ def slip(inp: SlipInputs) -> Calibration:
         if not (math.isfinite(feed) and feed != 0):
             raise AnalysisError(f"--feed-mm-min {feed!r}: a slip log needs a non-zero feed")
         sig = _load(inp, path)
-        points.append(calibrate.slip_point(signals.remove_offset(sig.values), sig.rate,
-                                           feed * MM_PER_MIN, params, inp.resolution,
-                                           inp.window / 100.0, band, inp.harmonic))
+        points.append(
+            calibrate.slip_point(
+                signals.remove_offset(sig.values),
+                sig.rate,
+                feed * MM_PER_MIN,
+                params,
+                inp.resolution,
+                inp.window / 100.0,
+                band,
+                inp.harmonic,
+            )
+        )
     fit = calibrate.fit_slip(points, params.contact.slip_factor)
     return Calibration(
-        kind="slip", sources=[Path(p).name for p in inp.measured],
-        fitted={"contact.slip_factor": fit.slip, "contact.slip_factor_sigma": fit.sigma,
-                "ratio_measured_to_predicted": fit.ratio},
-        details={"start_slip_factor": fit.start_slip, "harmonic": inp.harmonic,
-                 "points": [{"feed_mm_min": pt.feed_velocity / MM_PER_MIN,
-                             "predicted_hz": pt.predicted_hz, "measured_hz": pt.measured_hz,
-                             "sigma_hz": pt.sigma_hz,
-                             "error_percent": 100 * (pt.measured_hz / pt.predicted_hz - 1)}
-                            for pt in fit.points]},
-        params={"contact": {"slip_factor": fit.slip}})
+        kind="slip",
+        sources=[Path(p).name for p in inp.measured],
+        fitted={
+            "contact.slip_factor": fit.slip,
+            "contact.slip_factor_sigma": fit.sigma,
+            "ratio_measured_to_predicted": fit.ratio,
+        },
+        details={
+            "start_slip_factor": fit.start_slip,
+            "harmonic": inp.harmonic,
+            "points": [
+                {
+                    "feed_mm_min": pt.feed_velocity / MM_PER_MIN,
+                    "predicted_hz": pt.predicted_hz,
+                    "measured_hz": pt.measured_hz,
+                    "sigma_hz": pt.sigma_hz,
+                    "error_percent": 100 * (pt.measured_hz / pt.predicted_hz - 1),
+                }
+                for pt in fit.points
+            ],
+        },
+        params={"contact": {"slip_factor": fit.slip}},
+    )
 
 
 def resonance(inp: ResonanceInputs) -> Calibration:
@@ -201,28 +250,39 @@ def resonance(inp: ResonanceInputs) -> Calibration:
         if not inp.band:
             raise AnalysisError("--band LO:HI is needed to find the resonance in --measured")
         sig = _load(inp, inp.measured)
-        f_meas, sigma = calibrate.resonance_peak(signals.remove_offset(sig.values), sig.rate,
-                                                 inp.resolution, signals.parse_band(inp.band))
+        f_meas, sigma = calibrate.resonance_peak(
+            signals.remove_offset(sig.values),
+            sig.rate,
+            inp.resolution,
+            signals.parse_band(inp.band),
+        )
         source = sig.source
     else:
         raise AnalysisError("give --measured FILE --band LO:HI, or --measured-hz F")
     if inp.measured_sigma_hz is not None:
         sigma = inp.measured_sigma_hz
-    fit = calibrate.fit_resonance(params, f_meas, sigma, inp.parameter, inp.position,
-                                  inp.force_z)
+    fit = calibrate.fit_resonance(params, f_meas, sigma, inp.parameter, inp.position, inp.force_z)
     group, key = fit.parameter.split(".")
     fitted: dict[str, Any] = {fit.parameter: fit.value, f"{fit.parameter}_sigma": fit.sigma}
     if fit.parameter == "material.youngs_modulus":
         fitted["stiffness_scale"] = fit.value / fit.start_value
     return Calibration(
-        kind="resonance", source=source, fitted=fitted,
-        details={"start_value": fit.start_value, "measured_hz": fit.measured_hz,
-                 "measured_sigma_hz": fit.measured_sigma_hz,
-                 "model_start_hz": fit.model_start_hz, "model_fit_hz": fit.model_fit_hz,
-                 "model_ball_phase_spread_hz": fit.model_spread_hz,
-                 "sensitivity_hz_per_unit": fit.sensitivity, "position": inp.position,
-                 "force_z_n": inp.force_z},
-        params={group: {key: fit.value}})
+        kind="resonance",
+        source=source,
+        fitted=fitted,
+        details={
+            "start_value": fit.start_value,
+            "measured_hz": fit.measured_hz,
+            "measured_sigma_hz": fit.measured_sigma_hz,
+            "model_start_hz": fit.model_start_hz,
+            "model_fit_hz": fit.model_fit_hz,
+            "model_ball_phase_spread_hz": fit.model_spread_hz,
+            "sensitivity_hz_per_unit": fit.sensitivity,
+            "position": inp.position,
+            "force_z_n": inp.force_z,
+        },
+        params={group: {key: fit.value}},
+    )
 
 
 def static(inp: StaticInputs) -> Calibration:
@@ -237,27 +297,41 @@ def static(inp: StaticInputs) -> Calibration:
     out.mkdir(parents=True, exist_ok=True)
     static_fit.plot_fit(params, test, fit, out / "static_fit.png")
     return Calibration(
-        kind="static", source=test.source,
-        fitted={"contact.stiffness_scale": fit.stiffness_scale,
-                "contact.stiffness_scale_sigma": fit.stiffness_scale_sigma,
-                key: fit.preload, f"{key}_sigma": fit.preload_sigma},
-        details={"preload_as": fit.preload_as, "axial_preload_n": fit.axial_preload_n,
-                 "interference_um": fit.interference_m * 1e6,
-                 "correlation_scale_preload": fit.correlation, "rms_um": fit.rms_um,
-                 "start_stiffness_scale": fit.start_stiffness_scale,
-                 "start_preload": fit.start_preload,
-                 "offsets_um": {g: {"offset": v, "sigma": e}
-                                for g, (v, e) in fit.offsets_um.items()},
-                 "rows": [dataclasses.asdict(r) for r in fit.rows]},
+        kind="static",
+        source=test.source,
+        fitted={
+            "contact.stiffness_scale": fit.stiffness_scale,
+            "contact.stiffness_scale_sigma": fit.stiffness_scale_sigma,
+            key: fit.preload,
+            f"{key}_sigma": fit.preload_sigma,
+        },
+        details={
+            "preload_as": fit.preload_as,
+            "axial_preload_n": fit.axial_preload_n,
+            "interference_um": fit.interference_m * 1e6,
+            "correlation_scale_preload": fit.correlation,
+            "rms_um": fit.rms_um,
+            "start_stiffness_scale": fit.start_stiffness_scale,
+            "start_preload": fit.start_preload,
+            "offsets_um": {g: {"offset": v, "sigma": e} for g, (v, e) in fit.offsets_um.items()},
+            "rows": [dataclasses.asdict(r) for r in fit.rows],
+        },
         params=fit.params_tree(),
-        table=static_fit.residual_table(fit), notes=fit.notes())
+        table=static_fit.residual_table(fit),
+        notes=fit.notes(),
+    )
 
 
 def markdown(cal: Calibration, params_path: Path) -> str:
     """calibration_<kind>.md: the fitted values with their 1σ, the details, what was merged."""
-    lines = [f"# Calibration: {cal.kind}", "",
-             f"Source: {cal.source or ', '.join(cal.sources or [])}", "",
-             "| quantity | value | uncertainty (1σ) |", "|---|---|---|"]
+    lines = [
+        f"# Calibration: {cal.kind}",
+        "",
+        f"Source: {cal.source or ', '.join(cal.sources or [])}",
+        "",
+        "| quantity | value | uncertainty (1σ) |",
+        "|---|---|---|",
+    ]
     for name, value in cal.fitted.items():
         if name.endswith("_sigma"):
             continue
@@ -270,8 +344,10 @@ def markdown(cal: Calibration, params_path: Path) -> str:
     lines += ["", "Details:", ""]
     for name, value in cal.details.items():
         lines.append(f"- {name}: {json.dumps(value)}")
-    lines += ["", f"Parameters written (merged) to `{params_path.name}`: "
-                  f"`{json.dumps(cal.params)}`"]
+    lines += [
+        "",
+        f"Parameters written (merged) to `{params_path.name}`: `{json.dumps(cal.params)}`",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -282,16 +358,20 @@ def write_calibration(cal: Calibration, out: Path, start: Path | None = None) ->
     params_path = out / PARAMS_FILE
     calibrate.write_params(params_path, cal.params, start)
     (out / f"calibration_{cal.kind}.json").write_text(
-        json.dumps(cal.as_dict(), indent=2, default=float) + "\n")
+        json.dumps(cal.as_dict(), indent=2, default=float) + "\n"
+    )
     (out / f"calibration_{cal.kind}.md").write_text(markdown(cal, params_path))
     return params_path
 
 
 #: the fit of each kind of measurement, by its inputs' type
-FITS = {HammerInputs: hammer, SlipInputs: slip, ResonanceInputs: resonance,
-        StaticInputs: static}
-KINDS = {"hammer": HammerInputs, "slip": SlipInputs, "resonance": ResonanceInputs,
-         "static": StaticInputs}
+FITS = {HammerInputs: hammer, SlipInputs: slip, ResonanceInputs: resonance, StaticInputs: static}
+KINDS = {
+    "hammer": HammerInputs,
+    "slip": SlipInputs,
+    "resonance": ResonanceInputs,
+    "static": StaticInputs,
+}
 
 
 def run_calibration(inp: LogInputs | StaticInputs) -> tuple[Calibration, Path]:

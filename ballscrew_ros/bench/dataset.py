@@ -34,11 +34,17 @@ QUICK_CASES = 8
 
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
-    ap = argparse.ArgumentParser(prog="ballscrew-bench dataset",
-                                 description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="ballscrew-bench dataset", description=__doc__.splitlines()[0]
+    )
     ap.add_argument("--quick", action="store_true", help=f"the first {QUICK_CASES} cases only")
-    ap.add_argument("--file", type=Path, default=EXAMPLE, metavar="DATASET.yaml",
-                    help="the dataset to time (default: config/dataset_example.yaml)")
+    ap.add_argument(
+        "--file",
+        type=Path,
+        default=EXAMPLE,
+        metavar="DATASET.yaml",
+        help="the dataset to time (default: config/dataset_example.yaml)",
+    )
     args = ap.parse_args(argv)
     try:
         dataset = load_dataset(args.file)
@@ -55,19 +61,33 @@ def main(argv: list[str] | None = None) -> int:
             run = run_dataset(dataset, Path(tmp), workers=workers)
         times[workers] = (run.stats.seconds, cpu_seconds() - cpu0)
     n = len(dataset.cases)
-    print(f"{dataset.name}: {n} runs of {dataset.duration:g} s at "
-          f"{1.0 / dataset.output_period:g} Hz, dt {dataset.cases[0].params.integrator.dt:g} s, "
-          f"backend {run.results[0].backend}; load average {load_before:.1f} on "
-          f"{os.cpu_count()} cores")
+    print(
+        f"{dataset.name}: {n} runs of {dataset.duration:g} s at "
+        f"{1.0 / dataset.output_period:g} Hz, dt {dataset.cases[0].params.integrator.dt:g} s, "
+        f"backend {run.results[0].backend}; load average {load_before:.1f} on "
+        f"{os.cpu_count()} cores"
+    )
     print(f"{'workers':>8} {'wall [s]':>10} {'runs/min':>9} {'CPU [s]':>9} {'CPU/wall':>9}")
     for w, (wall, cpu) in times.items():
         print(f"{w:>8} {wall:>10.2f} {60.0 * n / wall:>9.1f} {cpu:>9.2f} {cpu / wall:>9.2f}")
-    print(json.dumps({"bench": "dataset", "dataset": dataset.name, "runs": n,
-                      "load_average": round(load_before, 2),
-                      **{f"runs_per_min_{w}_worker{'s' if w > 1 else ''}":
-                         round(60.0 * n / wall, 1) for w, (wall, _) in times.items()},
-                      **{f"cpu_per_wall_{w}_worker{'s' if w > 1 else ''}":
-                         round(cpu / wall, 2) for w, (wall, cpu) in times.items()}}))
+    print(
+        json.dumps(
+            {
+                "bench": "dataset",
+                "dataset": dataset.name,
+                "runs": n,
+                "load_average": round(load_before, 2),
+                **{
+                    f"runs_per_min_{w}_worker{'s' if w > 1 else ''}": round(60.0 * n / wall, 1)
+                    for w, (wall, _) in times.items()
+                },
+                **{
+                    f"cpu_per_wall_{w}_worker{'s' if w > 1 else ''}": round(cpu / wall, 2)
+                    for w, (wall, cpu) in times.items()
+                },
+            }
+        )
+    )
     return 0
 
 

@@ -27,10 +27,17 @@ def parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run every case; writes runs/*.npz and manifest.csv to --out")
     run.add_argument("dataset", metavar="DATASET.yaml")
     run.add_argument("--out", required=True, metavar="DIR", help="output folder (and its cache)")
-    run.add_argument("--workers", type=int, metavar="N",
-                     help="local worker processes (default: all cores; 1 runs in-process)")
-    run.add_argument("--dask", metavar="ADDRESS",
-                     help="run the cases on this Dask scheduler (e.g. tcp://host:8786)")
+    run.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (default: all cores; 1 runs in-process)",
+    )
+    run.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="run the cases on this Dask scheduler (e.g. tcp://host:8786)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     check = sub.add_parser("check", help="validate a dataset file and list its cases")
     check.add_argument("dataset", metavar="DATASET.yaml")
@@ -46,8 +53,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ballscrew-dataset: {exc}", file=sys.stderr)
         return 2
     if args.command == "check":
-        print(f"{dataset.name}: {len(dataset.cases)} cases, {dataset.duration:g} s each "
-              f"at {1.0 / dataset.output_period:g} Hz")
+        print(
+            f"{dataset.name}: {len(dataset.cases)} cases, {dataset.duration:g} s each "
+            f"at {1.0 / dataset.output_period:g} Hz"
+        )
         if dataset.description:
             print(f"  {dataset.description}")
         for c in dataset.cases:
@@ -63,23 +72,32 @@ def main(argv: list[str] | None = None) -> int:
 
     out = Path(args.out)
     try:
-        run = run_dataset(dataset, out, workers=args.workers, dask_address=args.dask,
-                          progress=not args.quiet and sys.stderr.isatty())
+        run = run_dataset(
+            dataset,
+            out,
+            workers=args.workers,
+            dask_address=args.dask,
+            progress=not args.quiet and sys.stderr.isatty(),
+        )
         write_dataset(out, dataset, run.results)
     except (StudyRunError, ConvergenceError) as exc:
         print(f"ballscrew-dataset: {exc}", file=sys.stderr)
         return 1
-    except OSError as exc:          # the output folder, or a Dask scheduler out of reach
+    except OSError as exc:  # the output folder, or a Dask scheduler out of reach
         print(f"ballscrew-dataset: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("ballscrew-dataset: interrupted; finished runs are cached, run again to resume",
-              file=sys.stderr)
+        print(
+            "ballscrew-dataset: interrupted; finished runs are cached, run again to resume",
+            file=sys.stderr,
+        )
         return 130
     st = run.stats
     if not args.quiet:
-        print(f"{dataset.name}: {st.total} runs ({st.computed} computed, {st.cached} cached) "
-              f"in {st.seconds:.1f} s; {out / 'manifest.csv'}")
+        print(
+            f"{dataset.name}: {st.total} runs ({st.computed} computed, {st.cached} cached) "
+            f"in {st.seconds:.1f} s; {out / 'manifest.csv'}"
+        )
     return 0
 
 

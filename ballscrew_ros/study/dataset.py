@@ -25,19 +25,39 @@ class DatasetRun:
 
 def dataset_tasks(dataset: Dataset) -> list[LabelledRunTask]:
     """One task per case, in the dataset's case order."""
-    return [LabelledRunTask(case=c.case, params=c.params, position=dataset.position,
-                            feed_velocity=c.speed.feed_velocity, force=c.load,
-                            duration=dataset.duration, discard=dataset.discard,
-                            output_period=dataset.output_period, backend=dataset.backend)
-            for c in dataset.cases]
+    return [
+        LabelledRunTask(
+            case=c.case,
+            params=c.params,
+            position=dataset.position,
+            feed_velocity=c.speed.feed_velocity,
+            force=c.load,
+            duration=dataset.duration,
+            discard=dataset.discard,
+            output_period=dataset.output_period,
+            backend=dataset.backend,
+        )
+        for c in dataset.cases
+    ]
 
 
-def run_dataset(dataset: Dataset, out_dir: Path, *, workers: int | None = None,
-                dask_address: str | None = None, progress: bool = False) -> DatasetRun:
+def run_dataset(
+    dataset: Dataset,
+    out_dir: Path,
+    *,
+    workers: int | None = None,
+    dask_address: str | None = None,
+    progress: bool = False,
+) -> DatasetRun:
     """Every case's run, cached under ``out_dir/cache``. The local pool starts its workers with
     ``spawn``: from a script, call this under ``if __name__ == "__main__":``."""
-    results, stats = run_tasks(dataset_tasks(dataset),
-                               ResultCache(Path(out_dir) / "cache", RESULT_TYPES), run_labelled,
-                               workers=workers, dask_address=dask_address, progress=progress,
-                               label=dataset.name)
+    results, stats = run_tasks(
+        dataset_tasks(dataset),
+        ResultCache(Path(out_dir) / "cache", RESULT_TYPES),
+        run_labelled,
+        workers=workers,
+        dask_address=dask_address,
+        progress=progress,
+        label=dataset.name,
+    )
     return DatasetRun(dataset=dataset, results=results, stats=stats)

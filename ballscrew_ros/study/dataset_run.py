@@ -28,11 +28,11 @@ class LabelledRunTask:
     case: str
     params: ModelParams
     position: float
-    feed_velocity: float    # [m/s]
-    force: float            # F_z [N]
-    duration: float         # [s]
-    discard: float          # [s]
-    output_period: float    # [s]
+    feed_velocity: float  # [m/s]
+    force: float  # F_z [N]
+    duration: float  # [s]
+    discard: float  # [s]
+    output_period: float  # [s]
     backend: str
 
 
@@ -40,10 +40,10 @@ class LabelledRunTask:
 class LabelledRun:
     """The samples of a run and the lines its defects show at."""
 
-    t: np.ndarray               # model time [s] (the discarded start-up before it)
-    acceleration: np.ndarray    # (samples, 3): the worktable's x, y, z acceleration [m/s²]
-    line_hz: np.ndarray         # the CharacteristicFrequencies fields, in their order [Hz]
-    backend: str                # the integrator that ran
+    t: np.ndarray  # model time [s] (the discarded start-up before it)
+    acceleration: np.ndarray  # (samples, 3): the worktable's x, y, z acceleration [m/s²]
+    line_hz: np.ndarray  # the CharacteristicFrequencies fields, in their order [Hz]
+    backend: str  # the integrator that ran
 
     @property
     def lines(self) -> CharacteristicFrequencies:
@@ -56,10 +56,14 @@ RESULT_TYPES: dict[str, type] = {LabelledRun.__name__: LabelledRun}
 
 def run_labelled(task: LabelledRunTask) -> LabelledRun:
     """Compute one run (in whatever process runs it)."""
-    session = Session(task.params, position=task.position, output_period=task.output_period,
-                      backend=task.backend, fixed_position=True,
-                      command=AxisCommand(feed_velocity=task.feed_velocity,
-                                          **Load.axial(task.force).fields))
+    session = Session(
+        task.params,
+        position=task.position,
+        output_period=task.output_period,
+        backend=task.backend,
+        fixed_position=True,
+        command=AxisCommand(feed_velocity=task.feed_velocity, **Load.axial(task.force).fields),
+    )
     if task.discard > 0:
         session.advance(max(1, round(task.discard / session.output_period)))
     s = session.advance(max(2, round(task.duration / session.output_period)))
@@ -68,4 +72,5 @@ def run_labelled(task: LabelledRunTask) -> LabelledRun:
         t=s.t,
         acceleration=np.array([worktable_acceleration(s, i) for i in range(s.t.size)]),
         line_hz=np.array([getattr(lines, f.name) for f in dataclasses.fields(lines)]),
-        backend=session.backend.name)
+        backend=session.backend.name,
+    )

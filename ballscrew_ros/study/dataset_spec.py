@@ -67,11 +67,24 @@ from ballscrew_ros.study.spec import (
 #: the fault kind every dataset has: the reference the faults are told from
 HEALTHY = "healthy"
 FAULT_KEYS = ("name", "set", "severity_key", "severities")
-TOP_KEYS = ("name", "description", "model", "position", "duration", "discard", "output_period",
-            "envelope_resolution", "backend", "faults", "speeds", "loads", "seeds")
+TOP_KEYS = (
+    "name",
+    "description",
+    "model",
+    "position",
+    "duration",
+    "discard",
+    "output_period",
+    "envelope_resolution",
+    "backend",
+    "faults",
+    "speeds",
+    "loads",
+    "seeds",
+)
 #: the defaults of the optional keys
-DEFAULT_OUTPUT_PERIOD = 1e-4        # s: 10 kHz, an accelerometer's rate
-DEFAULT_ENVELOPE_RESOLUTION = 2.5   # Hz
+DEFAULT_OUTPUT_PERIOD = 1e-4  # s: 10 kHz, an accelerometer's rate
+DEFAULT_ENVELOPE_RESOLUTION = 2.5  # Hz
 #: the compiled backend by default: a dataset is many runs, and the backends agree to 1e-9
 DEFAULT_BACKEND = "fast"
 #: a fault kind's name is part of the case id and file name
@@ -119,9 +132,9 @@ class DatasetCase:
     severity_key: str
     severity: float
     speed: Speed
-    load: float                  # F_z [N]
+    load: float  # F_z [N]
     seed: int
-    label: str                   # the imperfections in effect (recording.imperfection_label)
+    label: str  # the imperfections in effect (recording.imperfection_label)
     params: ModelParams
 
     @property
@@ -133,7 +146,7 @@ class DatasetCase:
 @dataclass(frozen=True)
 class Dataset:
     name: str
-    cases: tuple[DatasetCase, ...]   # in grid order: faults, severities, speeds, loads, seeds
+    cases: tuple[DatasetCase, ...]  # in grid order: faults, severities, speeds, loads, seeds
     position: float
     duration: float
     discard: float
@@ -151,8 +164,9 @@ def _list(where: str, value: Any) -> list[Any]:
     return value
 
 
-def _number(where: str, value: Any, lo: float | None = None, hi: float | None = None,
-            lo_open: bool = False) -> float:
+def _number(
+    where: str, value: Any, lo: float | None = None, hi: float | None = None, lo_open: bool = False
+) -> float:
     return check_number(where, value, lo, hi, lo_open=lo_open, error=DatasetError)
 
 
@@ -160,27 +174,33 @@ def _fault(where: str, raw: Any) -> FaultKind:
     data = checked_mapping(where, raw, FAULT_KEYS, DatasetError)
     name = checked_text(f"{where}.name", data.get("name"), DatasetError)
     if not NAME_PATTERN.fullmatch(name):
-        raise DatasetError(f"{where}.name: {name!r}: letters, digits and _ only (it names the "
-                           "case files)")
+        raise DatasetError(
+            f"{where}.name: {name!r}: letters, digits and _ only (it names the case files)"
+        )
     if name == HEALTHY:
         extra = sorted(set(data) - {"name"})
         if extra:
-            raise DatasetError(f"{where}.{extra[0]}: the {HEALTHY} kind is the base model; it "
-                               "sets nothing and has no severities")
+            raise DatasetError(
+                f"{where}.{extra[0]}: the {HEALTHY} kind is the base model; it "
+                "sets nothing and has no severities"
+            )
         return FaultKind(name=name, changes=(), severity_key="", severities=(0.0,))
     for key in ("severity_key", "severities"):
         if key not in data:
             raise DatasetError(f"{where}.{key}: missing")
-    changes = checked_mapping(f"{where}.set", data.get("set", {}), IMPERFECTION_KEYS,
-                              DatasetError)
-    key = check_choice(f"{where}.severity_key", data["severity_key"], IMPERFECTION_KEYS,
-                       DatasetError)
+    changes = checked_mapping(f"{where}.set", data.get("set", {}), IMPERFECTION_KEYS, DatasetError)
+    key = check_choice(
+        f"{where}.severity_key", data["severity_key"], IMPERFECTION_KEYS, DatasetError
+    )
     if key in changes:
         raise DatasetError(f"{where}.set.{key}: the severity key is set by severities")
-    severities = tuple(_number(f"{where}.severities[{i}]", v, 0.0, lo_open=True) for i, v in
-                       enumerate(_list(f"{where}.severities", data["severities"])))
-    return FaultKind(name=name, changes=tuple(changes.items()), severity_key=key,
-                     severities=severities)
+    severities = tuple(
+        _number(f"{where}.severities[{i}]", v, 0.0, lo_open=True)
+        for i, v in enumerate(_list(f"{where}.severities", data["severities"]))
+    )
+    return FaultKind(
+        name=name, changes=tuple(changes.items()), severity_key=key, severities=severities
+    )
 
 
 def _severity_changes(fault: FaultKind, severity: float) -> dict[str, Any]:
@@ -206,48 +226,61 @@ def _speeds(raw: Any, lead: float) -> tuple[Speed, ...]:
         v = checked_feed(where, key, value, lead, DatasetError)
         if v == 0.0:
             raise DatasetError(f"{where}: 0: at standstill no ball passes a defect")
-        if abs(v) > max_speed:     # the run would slow down to it: its label's speed untrue
-            raise DatasetError(f"{where} = {value:g}: a feed of {v:g} m/s, above the axis' "
-                               f"limits.max_speed = {max_speed:g} m/s (config/feed_axis.yaml)")
+        if abs(v) > max_speed:  # the run would slow down to it: its label's speed untrue
+            raise DatasetError(
+                f"{where} = {value:g}: a feed of {v:g} m/s, above the axis' "
+                f"limits.max_speed = {max_speed:g} m/s (config/feed_axis.yaml)"
+            )
         speeds.append(Speed(key=key, value=float(value), feed_velocity=v))
     return tuple(speeds)
 
 
 def _seeds(raw: Any, base: ModelParams) -> tuple[int, ...]:
     spec = spec_of(Imperfections, "seed")
-    seeds = tuple(int(check_spec(f"seeds[{i}]", v, spec, DatasetError, whole=True))
-                  for i, v in enumerate(_list("seeds", raw)))
+    seeds = tuple(
+        int(check_spec(f"seeds[{i}]", v, spec, DatasetError, whole=True))
+        for i, v in enumerate(_list("seeds", raw))
+    )
     if len(seeds) > 1 and base.imperfections.ball_diameter_sigma == 0.0:
-        raise DatasetError(f"seeds: {list(seeds)}: a seed changes only the ball diameters drawn "
-                           "with imperfections.ball_diameter_sigma, which is 0 in model: the "
-                           "cases would be the same")
+        raise DatasetError(
+            f"seeds: {list(seeds)}: a seed changes only the ball diameters drawn "
+            "with imperfections.ball_diameter_sigma, which is 0 in model: the "
+            "cases would be the same"
+        )
     return seeds
 
 
-def _labelled(where: str, fault: FaultKind, changes: dict[str, Any],
-              healthy: list[str]) -> tuple[ModelParams, str]:
+def _labelled(
+    where: str, fault: FaultKind, changes: dict[str, Any], healthy: list[str]
+) -> tuple[ModelParams, str]:
     """The model of a fault case and its label; a fault must put in effect more than the
     healthy case has (``healthy``: the base model's imperfections in effect)."""
     params = checked_params(where, changes, DatasetError)
     in_effect = imperfection_label(to_dict(params))["in_effect"]
     if fault.name != HEALTHY and in_effect == healthy:
-        raise DatasetError(f"{where}: {fault.name} puts no imperfection in effect beyond the "
-                           f"{HEALTHY} case's")
+        raise DatasetError(
+            f"{where}: {fault.name} puts no imperfection in effect beyond the {HEALTHY} case's"
+        )
     return params, "+".join(in_effect) or "perfect"
 
 
-def _cases(data: Mapping[str, Any], model: dict[str, Any],
-           base: ModelParams) -> tuple[DatasetCase, ...]:
+def _cases(
+    data: Mapping[str, Any], model: dict[str, Any], base: ModelParams
+) -> tuple[DatasetCase, ...]:
     faults = [_fault(f"faults[{i}]", f) for i, f in enumerate(_list("faults", data.get("faults")))]
     names = [f.name for f in faults]
     if len(set(names)) != len(names):
         raise DatasetError(f"faults: names must differ, got {names}")
     if HEALTHY not in names:
-        raise DatasetError(f"faults: no {{name: {HEALTHY}}} entry (the base model, the case "
-                           "every fault is told from)")
+        raise DatasetError(
+            f"faults: no {{name: {HEALTHY}}} entry (the base model, the case "
+            "every fault is told from)"
+        )
     speeds = _speeds(data.get("speeds"), base.geometry.lead)
-    loads = tuple(axial_load(f"loads[{i}]", "force", v, DatasetError)
-                  for i, v in enumerate(_list("loads", data.get("loads"))))
+    loads = tuple(
+        axial_load(f"loads[{i}]", "force", v, DatasetError)
+        for i, v in enumerate(_list("loads", data.get("loads")))
+    )
     seeds = _seeds(data.get("seeds", [base.imperfections.seed]), base)
     healthy = imperfection_label(to_dict(base))["in_effect"]
     cases = []
@@ -255,22 +288,39 @@ def _cases(data: Mapping[str, Any], model: dict[str, Any],
     for i, fault in enumerate(faults):
         for j, severity in enumerate(fault.severities):
             where = f"faults[{i}]" + (f".severities[{j}]" if fault.severity_key else "")
-            models = {seed: _labelled(where, fault, {**model, **_severity_changes(fault, severity),
-                                                     "imperfections.seed": seed}, healthy)
-                      for seed in seeds}
+            models = {
+                seed: _labelled(
+                    where,
+                    fault,
+                    {**model, **_severity_changes(fault, severity), "imperfections.seed": seed},
+                    healthy,
+                )
+                for seed in seeds
+            }
             for speed, load, seed in itertools.product(speeds, loads, seeds):
                 params, label = models[seed]
                 case = f"{next(index):04d}_{fault.name}_{j}_{speed.text}_{load:g}N_seed{seed}"
-                cases.append(DatasetCase(
-                    case=case, fault=fault.name, severity_key=fault.severity_key,
-                    severity=severity, speed=speed, load=load, seed=seed, label=label,
-                    params=params))
+                cases.append(
+                    DatasetCase(
+                        case=case,
+                        fault=fault.name,
+                        severity_key=fault.severity_key,
+                        severity=severity,
+                        speed=speed,
+                        load=load,
+                        seed=seed,
+                        label=label,
+                        params=params,
+                    )
+                )
     # an id names its speed and load with 6 digits: values closer than that would share a file
     stems = [c.case.partition("_")[2] for c in cases]
     if len(set(stems)) != len(stems):
         twin = next(s for s in stems if stems.count(s) > 1)
-        raise DatasetError(f"speeds, loads: two cases would both be {twin!r}: give values that "
-                           "differ in their first 6 digits")
+        raise DatasetError(
+            f"speeds, loads: two cases would both be {twin!r}: give values that "
+            "differ in their first 6 digits"
+        )
     return tuple(cases)
 
 
@@ -284,15 +334,21 @@ def dataset_from_mapping(data: Any) -> Dataset:
     base = checked_params("model", model, DatasetError)
     dt = base.integrator.dt
     duration = _number("duration", data["duration"], 0.0, 100.0, lo_open=True)
-    output_period = _number("output_period", data.get("output_period", DEFAULT_OUTPUT_PERIOD),
-                            0.0, 1.0, lo_open=True)
+    output_period = _number(
+        "output_period", data.get("output_period", DEFAULT_OUTPUT_PERIOD), 0.0, 1.0, lo_open=True
+    )
     if abs(output_period / dt - round(output_period / dt)) > 1e-6 * output_period / dt:
-        raise DatasetError(f"output_period = {output_period:g} s: must be a whole multiple of "
-                           f"integrator.dt = {dt:g} s")
-    resolution = _number("envelope_resolution",
-                         data.get("envelope_resolution", DEFAULT_ENVELOPE_RESOLUTION), 0.0,
-                         lo_open=True)
-    try:     # the features' rule: a record holds at least one spectrum segment
+        raise DatasetError(
+            f"output_period = {output_period:g} s: must be a whole multiple of "
+            f"integrator.dt = {dt:g} s"
+        )
+    resolution = _number(
+        "envelope_resolution",
+        data.get("envelope_resolution", DEFAULT_ENVELOPE_RESOLUTION),
+        0.0,
+        lo_open=True,
+    )
+    try:  # the features' rule: a record holds at least one spectrum segment
         segment_length(round(duration / output_period), 1.0 / output_period, resolution)
     except AnalysisError as exc:
         raise DatasetError(f"envelope_resolution: {exc}") from None
@@ -302,28 +358,37 @@ def dataset_from_mapping(data: Any) -> Dataset:
         name=checked_text("name", data["name"], DatasetError),
         description=str(data.get("description", "")).strip(),
         cases=cases,
-        position=check_spec("position", data.get("position", DEFAULT_POSITION),
-                            spec_of(OperatingPoint, "position"), DatasetError),
+        position=check_spec(
+            "position",
+            data.get("position", DEFAULT_POSITION),
+            spec_of(OperatingPoint, "position"),
+            DatasetError,
+        ),
         duration=duration,
         discard=_number("discard", data.get("discard", 0.0), 0.0, 100.0),
         output_period=output_period,
         envelope_resolution=resolution,
-        backend=check_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS,
-                             DatasetError))
+        backend=check_choice(
+            "backend", data.get("backend", DEFAULT_BACKEND), BACKENDS, DatasetError
+        ),
+    )
 
 
 def _check_lines_sampled(cases: tuple[DatasetCase, ...], output_period: float) -> None:
     """Every characteristic line of the fastest case below the Nyquist frequency, so that the
     envelope spectrum has each line the manifest reports."""
     fastest = max(cases, key=lambda c: abs(c.speed.feed_velocity))
-    lines = characteristic_frequencies(build_model(fastest.params),
-                                       fastest.speed.feed_velocity).as_dict()
+    lines = characteristic_frequencies(
+        build_model(fastest.params), fastest.speed.feed_velocity
+    ).as_dict()
     name, hz = max(lines.items(), key=lambda item: item[1])
     nyquist = 0.5 / output_period
     if hz >= nyquist:
-        raise DatasetError(f"output_period = {output_period:g} s: the {name} line of "
-                           f"{fastest.speed.key} {fastest.speed.value:g} is {hz:.4g} Hz, above "
-                           f"the sample rate's Nyquist frequency {nyquist:g} Hz")
+        raise DatasetError(
+            f"output_period = {output_period:g} s: the {name} line of "
+            f"{fastest.speed.key} {fastest.speed.value:g} is {hz:.4g} Hz, above "
+            f"the sample rate's Nyquist frequency {nyquist:g} Hz"
+        )
 
 
 def load_dataset(path: str | Path) -> Dataset:

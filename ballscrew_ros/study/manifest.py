@@ -34,17 +34,35 @@ from ballscrew_ros.study.dataset_spec import Dataset, DatasetCase
 
 #: the characteristic lines whose envelope amplitude is a feature (CharacteristicFrequencies
 #: field → column stem)
-LINES = {"nut_passage_hz": "nut_passage", "screw_passage_hz": "screw_passage",
-         "twice_spin_hz": "twice_spin", "train_hz": "train", "screw_hz": "screw"}
+LINES = {
+    "nut_passage_hz": "nut_passage",
+    "screw_passage_hz": "screw_passage",
+    "twice_spin_hz": "twice_spin",
+    "train_hz": "train",
+    "screw_hz": "screw",
+}
 #: a line's amplitude is the envelope spectrum's largest bin within ± this fraction of its
 #: frequency (ballscrew-compare's search window) ...
 LINE_WINDOW = AnalysisOptions().passage_window
 #: ... or within ± one bin, if wider: a low line (the ball train's) still has bins
 LINE_WINDOW_BINS = 1.0
-COLUMNS = ("case", "fault", "severity_key", "severity", "rpm", "feed_m_s", "load_N", "seed",
-           "label", "file", "rms_m_s2", "kurtosis", "crest_factor",
-           *(f"{stem}_hz" for stem in LINES.values()),
-           *(f"envelope_{stem}_m_s2" for stem in LINES.values()))
+COLUMNS = (
+    "case",
+    "fault",
+    "severity_key",
+    "severity",
+    "rpm",
+    "feed_m_s",
+    "load_N",
+    "seed",
+    "label",
+    "file",
+    "rms_m_s2",
+    "kurtosis",
+    "crest_factor",
+    *(f"{stem}_hz" for stem in LINES.values()),
+    *(f"envelope_{stem}_m_s2" for stem in LINES.values()),
+)
 #: significant digits of every number in the manifest
 DIGITS = 12
 
@@ -53,11 +71,11 @@ DIGITS = 12
 class Features:
     """What the manifest reports of a run's z acceleration (its mean removed)."""
 
-    rms: float                      # [m/s²]
-    kurtosis: float                 # Pearson's (3 for a Gaussian)
-    crest_factor: float             # peak / RMS
-    line_hz: dict[str, float]       # LINES key → the line [Hz]
-    envelope: dict[str, float]      # LINES key → the envelope spectrum's amplitude there [m/s²]
+    rms: float  # [m/s²]
+    kurtosis: float  # Pearson's (3 for a Gaussian)
+    crest_factor: float  # peak / RMS
+    line_hz: dict[str, float]  # LINES key → the line [Hz]
+    envelope: dict[str, float]  # LINES key → the envelope spectrum's amplitude there [m/s²]
 
 
 def line_amplitude(spec: Spectrum, hz: float) -> float:
@@ -75,9 +93,13 @@ def features(run: LabelledRun, rate: float, resolution: float) -> Features:
     stats = waveform_stats(z)
     env = envelope_spectrum(z, rate, resolution)
     lines = run.lines.as_dict()
-    return Features(rms=stats.rms, kurtosis=stats.kurtosis, crest_factor=stats.crest_factor,
-                    line_hz={name: lines[name] for name in LINES},
-                    envelope={name: line_amplitude(env, lines[name]) for name in LINES})
+    return Features(
+        rms=stats.rms,
+        kurtosis=stats.kurtosis,
+        crest_factor=stats.crest_factor,
+        line_hz={name: lines[name] for name in LINES},
+        envelope={name: line_amplitude(env, lines[name]) for name in LINES},
+    )
 
 
 def run_file(case: DatasetCase) -> str:
@@ -90,12 +112,23 @@ def _number(x: float) -> str:
 
 
 def manifest_row(case: DatasetCase, f: Features) -> list[str]:
-    return [case.case, case.fault, case.severity_key, _number(case.severity),
-            _number(case.rpm), _number(case.speed.feed_velocity),
-            _number(case.load), str(case.seed), case.label, run_file(case),
-            _number(f.rms), _number(f.kurtosis), _number(f.crest_factor),
-            *(_number(f.line_hz[name]) for name in LINES),
-            *(_number(f.envelope[name]) for name in LINES)]
+    return [
+        case.case,
+        case.fault,
+        case.severity_key,
+        _number(case.severity),
+        _number(case.rpm),
+        _number(case.speed.feed_velocity),
+        _number(case.load),
+        str(case.seed),
+        case.label,
+        run_file(case),
+        _number(f.rms),
+        _number(f.kurtosis),
+        _number(f.crest_factor),
+        *(_number(f.line_hz[name]) for name in LINES),
+        *(_number(f.envelope[name]) for name in LINES),
+    ]
 
 
 def manifest_text(dataset: Dataset, runs: list[LabelledRun]) -> str:
@@ -124,14 +157,20 @@ def _replace(path: Path, write: Callable[[BinaryIO], object]) -> None:
 
 def write_run(path: Path, dataset: Dataset, case: DatasetCase, run: LabelledRun) -> None:
     """``runs/<case>.npz``: the samples and the labels (numpy only)."""
-    arrays: dict[str, Any] = {    # (Any: savez's typing would take one for allow_pickle)
-        "t": run.t, "acceleration": run.acceleration,
+    arrays: dict[str, Any] = {  # (Any: savez's typing would take one for allow_pickle)
+        "t": run.t,
+        "acceleration": run.acceleration,
         "sample_rate_hz": np.asarray(1.0 / dataset.output_period),
-        "case": np.asarray(case.case), "fault": np.asarray(case.fault),
-        "severity_key": np.asarray(case.severity_key), "severity": np.asarray(case.severity),
-        "rpm": np.asarray(case.rpm), "feed_m_s": np.asarray(case.speed.feed_velocity),
+        "case": np.asarray(case.case),
+        "fault": np.asarray(case.fault),
+        "severity_key": np.asarray(case.severity_key),
+        "severity": np.asarray(case.severity),
+        "rpm": np.asarray(case.rpm),
+        "feed_m_s": np.asarray(case.speed.feed_velocity),
         "load_N": np.asarray(case.load),
-        "seed": np.asarray(case.seed), "label": np.asarray(case.label)}
+        "seed": np.asarray(case.seed),
+        "label": np.asarray(case.label),
+    }
     _replace(path, lambda file: np.savez(file, **arrays))
 
 
