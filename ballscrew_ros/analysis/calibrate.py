@@ -18,6 +18,7 @@ import scipy.optimize
 import yaml
 
 from ballscrew_ros.analysis import signals
+from ballscrew_ros.analysis.fitting import Fitted
 from ballscrew_ros.analysis.metrics import passage_match, screw_prediction
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.model.build import DOF_NAMES, build_model
@@ -219,12 +220,10 @@ RESONANCE_SEGMENTS_PER_PART = 3
 
 @dataclass(frozen=True)
 class ResonanceFit:
-    """A parameter value that puts the model's main axial mode at the measured frequency."""
+    """A parameter value that puts the model's main axial mode at the measured frequency; its σ
+    from the measured frequency's uncertainty and the mode's spread over the ball phases."""
 
-    parameter: str
-    start_value: float
-    value: float
-    sigma: float                 # from the measured frequency's uncertainty and the phase spread
+    fitted: Fitted
     measured_hz: float
     measured_sigma_hz: float
     model_start_hz: float
@@ -256,15 +255,15 @@ def fit_resonance(params: ModelParams, measured_hz: float, measured_sigma_hz: fl
 
     value = _solve(lambda v: model_hz(v) - measured_hz, lo, hi,
                    f"{parameter} (main axial mode in Hz minus the measured {measured_hz:.5g} Hz)")
-    fitted = axial_mode(params.replace({parameter: value}), position, force_z)
+    mode = axial_mode(params.replace({parameter: value}), position, force_z)
     h = 1e-3 * value
     slope = (model_hz(value + h) - model_hz(value - h)) / (2 * h)
-    sigma = math.hypot(measured_sigma_hz, fitted.frequency_spread_hz) / abs(slope)
-    return ResonanceFit(parameter=parameter, start_value=start, value=value, sigma=sigma,
-                        measured_hz=measured_hz, measured_sigma_hz=measured_sigma_hz,
+    sigma = math.hypot(measured_sigma_hz, mode.frequency_spread_hz) / abs(slope)
+    return ResonanceFit(fitted=Fitted(parameter, value, sigma, start), measured_hz=measured_hz,
+                        measured_sigma_hz=measured_sigma_hz,
                         model_start_hz=axial_mode(params, position, force_z).frequency_hz,
-                        model_fit_hz=fitted.frequency_hz,
-                        model_spread_hz=fitted.frequency_spread_hz, sensitivity=slope)
+                        model_fit_hz=mode.frequency_hz,
+                        model_spread_hz=mode.frequency_spread_hz, sensitivity=slope)
 
 
 def resonance_peak(x: np.ndarray, rate: float, resolution: float,
@@ -305,17 +304,6 @@ class SlipPoint:
     sigma_hz: float
 
 
-@dataclass(frozen=True)
-class SlipFit:
-    """The slip factor that scales the predicted passage lines onto the measured ones."""
-
-    start_slip: float
-    slip: float              # the new contact.slip_factor
-    sigma: float
-    ratio: float             # measured / predicted, the common factor fitted
-    points: list[SlipPoint]
-
-
 def slip_point(x: np.ndarray, rate: float, feed_velocity: float, params: ModelParams,
                resolution: float, window: float, band: tuple[float, float] | None,
                harmonic: int = 1) -> SlipPoint:
@@ -329,23 +317,6 @@ def slip_point(x: np.ndarray, rate: float, feed_velocity: float, params: ModelPa
                             f"±{100 * window:g} % of {harmonic * predicted:.5g} Hz")
     return SlipPoint(feed_velocity, predicted, match.measured_hz / harmonic,
                      env.resolution / math.sqrt(12.0) / harmonic)
-
-
-def fit_slip(points: list[SlipPoint], start_slip: float) -> SlipFit:
-    """Weighted least squares through the origin, f_meas = r · f_pred; slip = r · start_slip.
-    The uncertainty is the formal one, scaled up by the scatter when it exceeds it."""
-    if not points:
-        raise AnalysisError("slip fit needs at least one log")
-    p = np.array([pt.predicted_hz for pt in points])
-    f = np.array([pt.measured_hz for pt in points])
-    w = 1.0 / np.array([pt.sigma_hz for pt in points]) ** 2
-    ratio = float(np.sum(w * p * f) / np.sum(w * p * p))
-    sigma = math.sqrt(1.0 / float(np.sum(w * p * p)))
-    if len(points) > 1:
-        chi2 = float(np.sum(w * (f - ratio * p) ** 2)) / (len(points) - 1)
-        sigma *= math.sqrt(max(chi2, 1.0))
-    return SlipFit(start_slip=start_slip, slip=ratio * start_slip, sigma=sigma * start_slip,
-                   ratio=ratio, points=points)
 
 
 # -- output ----------------------------------------------------------------------------------

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.analysis import calibrate, loaders, signals, static_fit
+from ballscrew_ros.analysis.fitting import Fitted, fit_slip
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import load_params
@@ -85,16 +86,26 @@ class StaticInputs:
 
 @dataclass(frozen=True)
 class Calibration:
-    """A fit: the fitted values (with ``<name>_sigma`` uncertainties), details, the parameter
-    tree to merge, its source(s) and, for the static test, the residual table."""
+    """A fit: the fitted values with their 1σ, the values derived from them (no σ of their
+    own), details, the parameter tree to merge, its source(s) and, for the static test, the
+    residual table."""
     kind: str
-    fitted: dict[str, float]
+    values: list[Fitted]
     details: dict[str, Any]
     params: dict[str, dict[str, Any]]
+    derived: dict[str, float] = field(default_factory=dict)
     source: str | None = None
     sources: list[str] | None = None
     table: str | None = None
     notes: list[str] = field(default_factory=list)   # said after the values
+
+    @property
+    def fitted(self) -> dict[str, float]:
+        """The document's ``fitted``: each value and its ``<name>_sigma``, then the derived."""
+        doc: dict[str, float] = {}
+        for v in self.values:
+            doc.update({v.key: v.value, f"{v.key}_sigma": v.sigma})
+        return doc | self.derived
 
     def as_dict(self) -> dict[str, Any]:
         """The calibration_<kind>.json document."""
@@ -111,14 +122,9 @@ class Calibration:
         return doc
 
     def value_lines(self) -> list[str]:
-        """``name = value ± sigma`` for each fitted value."""
-        lines = []
-        for name, value in self.fitted.items():
-            if not name.endswith("_sigma"):
-                sigma = self.fitted.get(f"{name}_sigma")
-                lines.append(f"{name} = {value:.6g}"
-                             + (f" ± {sigma:.3g}" if sigma is not None else ""))
-        return lines
+        """``name = value ± sigma`` for each fitted value, ``name = value`` for each derived."""
+        return ([f"{v.key} = {v.value:.6g} ± {v.sigma:.3g}" for v in self.values]
+                + [f"{name} = {value:.6g}" for name, value in self.derived.items()])
 
 
 def _load(inp: LogInputs, path: str) -> loaders.Signal:
@@ -149,10 +155,10 @@ def hammer(inp: HammerInputs) -> Calibration:
     scale = model_zeta / hp.zeta
     return Calibration(
         kind="hammer", source=source,
-        fitted={"modal_zeta": hp.zeta, "modal_zeta_sigma": hp.zeta_sigma,
-                "damping_coefficient_n_s_per_m": c,
-                "damping_coefficient_sigma": c * hp.zeta_sigma / hp.zeta,
-                "damping.zeta": model_zeta, "damping.zeta_sigma": hp.zeta_sigma * scale},
+        values=[Fitted("modal_zeta", hp.zeta, hp.zeta_sigma),
+                Fitted("damping_coefficient_n_s_per_m", c, c * hp.zeta_sigma / hp.zeta),
+                Fitted("damping.zeta", model_zeta, hp.zeta_sigma * scale,
+                       params.damping.zeta)],
         details={"peak_hz": hp.peak_hz, "half_power_hz": [hp.lower_hz, hp.upper_hz],
                  "zeta_sdof_fit": hp.zeta_fit, "peak_sdof_fit_hz": hp.peak_fit_hz,
                  "mass_kg": mass, "position": inp.position,
@@ -177,18 +183,18 @@ def slip(inp: SlipInputs) -> Calibration:
         points.append(calibrate.slip_point(signals.remove_offset(sig.values), sig.rate,
                                            feed * MM_PER_MIN, params, inp.resolution,
                                            inp.window / 100.0, band, inp.harmonic))
-    fit = calibrate.fit_slip(points, params.contact.slip_factor)
+    fit = fit_slip(params.contact.slip_factor, [pt.predicted_hz for pt in points],
+                   [pt.measured_hz for pt in points], [pt.sigma_hz for pt in points])
     return Calibration(
-        kind="slip", sources=[Path(p).name for p in inp.measured],
-        fitted={"contact.slip_factor": fit.slip, "contact.slip_factor_sigma": fit.sigma,
-                "ratio_measured_to_predicted": fit.ratio},
-        details={"start_slip_factor": fit.start_slip, "harmonic": inp.harmonic,
+        kind="slip", sources=[Path(p).name for p in inp.measured], values=[fit.slip],
+        derived={"ratio_measured_to_predicted": fit.ratio},
+        details={"start_slip_factor": fit.slip.start, "harmonic": inp.harmonic,
                  "points": [{"feed_mm_min": pt.feed_velocity / MM_PER_MIN,
                              "predicted_hz": pt.predicted_hz, "measured_hz": pt.measured_hz,
                              "sigma_hz": pt.sigma_hz,
                              "error_percent": 100 * (pt.measured_hz / pt.predicted_hz - 1)}
-                            for pt in fit.points]},
-        params={"contact": {"slip_factor": fit.slip}})
+                            for pt in points]},
+        params={"contact": {"slip_factor": fit.slip.value}})
 
 
 def resonance(inp: ResonanceInputs) -> Calibration:
@@ -210,19 +216,19 @@ def resonance(inp: ResonanceInputs) -> Calibration:
         sigma = inp.measured_sigma_hz
     fit = calibrate.fit_resonance(params, f_meas, sigma, inp.parameter, inp.position,
                                   inp.force_z)
-    group, key = fit.parameter.split(".")
-    fitted: dict[str, Any] = {fit.parameter: fit.value, f"{fit.parameter}_sigma": fit.sigma}
-    if fit.parameter == "material.youngs_modulus":
-        fitted["stiffness_scale"] = fit.value / fit.start_value
+    value = fit.fitted
+    group, key = value.key.split(".")
+    derived = ({"stiffness_scale": value.value / value.start}
+               if value.key == "material.youngs_modulus" and value.start else {})
     return Calibration(
-        kind="resonance", source=source, fitted=fitted,
-        details={"start_value": fit.start_value, "measured_hz": fit.measured_hz,
+        kind="resonance", source=source, values=[value], derived=derived,
+        details={"start_value": value.start, "measured_hz": fit.measured_hz,
                  "measured_sigma_hz": fit.measured_sigma_hz,
                  "model_start_hz": fit.model_start_hz, "model_fit_hz": fit.model_fit_hz,
                  "model_ball_phase_spread_hz": fit.model_spread_hz,
                  "sensitivity_hz_per_unit": fit.sensitivity, "position": inp.position,
                  "force_z_n": inp.force_z},
-        params={group: {key: fit.value}})
+        params={group: {key: value.value}})
 
 
 def static(inp: StaticInputs) -> Calibration:
@@ -238,9 +244,9 @@ def static(inp: StaticInputs) -> Calibration:
     static_fit.plot_fit(params, test, fit, out / "static_fit.png")
     return Calibration(
         kind="static", source=test.source,
-        fitted={"contact.stiffness_scale": fit.stiffness_scale,
-                "contact.stiffness_scale_sigma": fit.stiffness_scale_sigma,
-                key: fit.preload, f"{key}_sigma": fit.preload_sigma},
+        values=[Fitted("contact.stiffness_scale", fit.stiffness_scale,
+                       fit.stiffness_scale_sigma, fit.start_stiffness_scale),
+                Fitted(key, fit.preload, fit.preload_sigma, fit.start_preload)],
         details={"preload_as": fit.preload_as, "axial_preload_n": fit.axial_preload_n,
                  "interference_um": fit.interference_m * 1e6,
                  "correlation_scale_preload": fit.correlation, "rms_um": fit.rms_um,
@@ -258,11 +264,8 @@ def markdown(cal: Calibration, params_path: Path) -> str:
     lines = [f"# Calibration: {cal.kind}", "",
              f"Source: {cal.source or ', '.join(cal.sources or [])}", "",
              "| quantity | value | uncertainty (1σ) |", "|---|---|---|"]
-    for name, value in cal.fitted.items():
-        if name.endswith("_sigma"):
-            continue
-        sigma = cal.fitted.get(f"{name}_sigma")
-        lines.append(f"| {name} | {value:.6g} | {'–' if sigma is None else f'{sigma:.3g}'} |")
+    lines += [f"| {v.key} | {v.value:.6g} | {v.sigma:.3g} |" for v in cal.values]
+    lines += [f"| {name} | {value:.6g} | – |" for name, value in cal.derived.items()]
     if cal.notes:
         lines += [""] + [f"- {note}" for note in cal.notes]
     if cal.table is not None:

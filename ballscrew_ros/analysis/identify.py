@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Model parameters identified from a measured run: the FRF from the axial force to the worktable
 acceleration around the main axial resonance, fitted by the linearised model (damping.zeta,
-preload.axial_preload and any other numeric parameter, e.g. contact.stiffness_scale), and the
-slip factor from the ball-passage order of the envelope.
+preload.axial_preload and any other numeric parameter, e.g. contact.stiffness_scale). (The slip
+factor from the ball-passage order of the envelope is fitting.fit_slip's, as the calibration's.)
 
 The linearised model is the one of :func:`ballscrew_ros.analysis.calibrate.axial_mode`: the
 static state under the mean axial force, the contact tangent K_t averaged over the ball phases,
@@ -19,6 +19,7 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.calibrate import MODEL_PHASES, Z_W
+from ballscrew_ros.analysis.fitting import Fitted
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.model.build import N_DOF, Model, build_model, with_contact
 from ballscrew_ros.model.contact import ball_frames, contact_state
@@ -57,18 +58,10 @@ MAX_CORRELATION = 0.99
 
 
 @dataclass(frozen=True)
-class FittedValue:
-    key: str
-    start: float
-    value: float
-    sigma: float
-
-
-@dataclass(frozen=True)
 class FrfFit:
     """The fitted values and the FRFs of the fit band: measured, model at start and fitted."""
 
-    values: list[FittedValue]
+    values: list[Fitted]
     band: tuple[float, float]
     f: np.ndarray
     measured: np.ndarray        # complex H1 [m/s² per N]
@@ -216,7 +209,7 @@ def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
     s2 = float(np.sum(sol.fun ** 2)) / dof
     sig_log = np.sqrt(np.diag(_covariance(sol.jac, keys, band)) * s2)
     values = np.exp(sol.x)
-    fitted = [FittedValue(k, float(s), float(v), float(v * sl))
+    fitted = [Fitted(k, float(v), float(v * sl), float(s))
               for k, s, v, sl in zip(keys, starts, values, sig_log)]
     return FrfFit(values=fitted, band=band, f=f, measured=h_meas,
                   start_model=model.accelerance(base, f),
@@ -260,16 +253,3 @@ def _covariance(jac: np.ndarray, keys: list[str], band: tuple[float, float]) -> 
                     "one combination of them); fit one of them and take the other from the "
                     "parameters or from a static load–deflection test")
     return cov
-
-
-def fit_slip(start_slip: float, predicted_order: float, measured_order: float | None,
-             resolution: float) -> FittedValue:
-    """contact.slip_factor scaled by measured/predicted passage order (the order ∝ slip);
-    σ from the order bin over √12."""
-    if measured_order is None:
-        raise AnalysisError("--fit slip: no ball-passage line in the envelope order spectrum "
-                            "near the predicted order (not visible in this log)")
-    ratio = measured_order / predicted_order
-    return FittedValue("contact.slip_factor", start_slip, start_slip * ratio,
-                       start_slip * resolution / math.sqrt(12.0) / predicted_order)
-

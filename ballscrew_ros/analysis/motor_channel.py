@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis.identify import FittedValue
+from ballscrew_ros.analysis.fitting import Fitted
 from ballscrew_ros.analysis.loaders import Signal
 from ballscrew_ros.analysis.motion import Segment
 from ballscrew_ros.analysis.signals import AnalysisError
@@ -97,7 +97,7 @@ def friction_regressors(key: str, omega: np.ndarray, smoothing: float) -> np.nda
 
 
 def fit_friction(keys: list[str], params: ModelParams, omega: np.ndarray,
-                 residual: np.ndarray) -> list[FittedValue]:
+                 residual: np.ndarray) -> list[Fitted]:
     """Linear least squares of ``residual`` = measured − the model's torque without the
     friction terms ``keys`` (both on one time base, the model's motor speed ω [rad/s]) on
     their regressors: the fitted values, σ from the residuals, σ² = RSS/(n − p) (XᵀX)⁻¹ (the
@@ -118,7 +118,7 @@ def fit_friction(keys: list[str], params: ModelParams, omega: np.ndarray,
     coef = np.linalg.lstsq(x, residual, rcond=None)[0]
     scale = float(np.sum((residual - x @ coef) ** 2)) / (residual.size - len(keys))
     sigma = np.sqrt(np.diag(scale * np.linalg.inv(x.T @ x)))
-    out = [FittedValue(k, float(getattr(params.drive, k.split(".")[1])), float(c), float(s))
+    out = [Fitted(k, float(c), float(s), float(getattr(params.drive, k.split(".")[1])))
            for k, c, s in zip(keys, coef, sigma)]
     negative = [v for v in out if v.value < 0.0]
     if negative:

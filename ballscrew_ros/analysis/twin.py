@@ -43,7 +43,8 @@ import numpy as np
 
 from ballscrew_ros.analysis import identify, metrics, orders, signals, static_fit
 from ballscrew_ros.analysis.calibrate import axial_mode
-from ballscrew_ros.analysis.identify import FittedValue, FrfFit
+from ballscrew_ros.analysis.fitting import Fitted, fit_slip
+from ballscrew_ros.analysis.identify import FrfFit
 from ballscrew_ros.analysis.measured_run import MeasuredRun
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Comparison
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
@@ -207,7 +208,7 @@ class TwinResult:
     predicted_order: float
     measured_force: np.ndarray | None    # on the twin's time base [N]
     fit: FrfFit | None
-    fitted: list[FittedValue]
+    fitted: list[Fitted]
     static: StaticFit | None
     params: ModelParams
     #: the measured motor torque against the drive's (a motor channel given; servo mode)
@@ -215,7 +216,7 @@ class TwinResult:
 
 
 def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSettings
-             ) -> tuple[ModelParams, FrfFit | None, list[FittedValue]]:
+             ) -> tuple[ModelParams, FrfFit | None, list[Fitted]]:
     """Fit the keys of settings.fit from the measured run alone (the FRF by the linearised
     model; the motor friction by the measured motor torque; the slip by the envelope order):
     the fitted parameters, the FRF fit, the values."""
@@ -228,7 +229,7 @@ def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSet
         slip_wanted = True
     else:
         slip_wanted = False
-    fitted: list[FittedValue] = []
+    fitted: list[Fitted] = []
     frf_fit = None
     rate = run.accel.rate
     if keys:
@@ -258,9 +259,8 @@ def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSet
         corrected = []
         for v, w in zip(frf_fit.values, seen.values):
             value = v.value * v.value / w.value
-            corrected.append(FittedValue(v.key, v.start, value,
-                                         math.hypot(v.sigma / v.value, w.sigma / w.value)
-                                         * value))
+            corrected.append(replace(v, value=value, sigma=math.hypot(
+                v.sigma / v.value, w.sigma / w.value) * value))
         frf_fit = replace(frf_fit, values=corrected)
         fitted += corrected
         params = params.replace({v.key: v.value for v in corrected})
@@ -270,15 +270,19 @@ def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSet
     if slip_wanted:
         analysis, predicted = _orders(run.accel.values, run.accel.times, rate, run, params,
                                       settings)
-        fitted.append(identify.fit_slip(params.contact.slip_factor, predicted,
-                                        analysis.passage.order if analysis.passage else None,
-                                        analysis.envelope.resolution))
+        if analysis.passage is None:
+            raise AnalysisError("--fit slip: no ball-passage line in the envelope order "
+                                "spectrum near the predicted order (not visible in this log)")
+        # one line, its σ the order bin over √12 (a uniform error within the bin)
+        fitted.append(fit_slip(params.contact.slip_factor, [predicted],
+                               [analysis.passage.order],
+                               [analysis.envelope.resolution / math.sqrt(12.0)]).slip)
         params = params.replace({"contact.slip_factor": fitted[-1].value})
     return params, frf_fit, fitted
 
 
 def _friction_fit(params: ModelParams, run: MeasuredRun, settings: TwinSettings,
-                  keys: list[str]) -> list[FittedValue]:
+                  keys: list[str]) -> list[Fitted]:
     """The motor friction terms ``keys`` from the measured motor torque: the twin run once with
     them 0, and what the measured torque has beyond that run's fitted on their regressors at
     its motor speed (motor_channel.fit_friction), over the segments of constant feed only:
@@ -456,8 +460,7 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
             "simulated": metrics.channel_entry(result.simulated, opts),
             "comparison": metrics.comparison_entry(result.comparison, result.rate),
             "frf": frf, "orders": order_block},
-        "fit": {v.key: {"value": v.value, "sigma": v.sigma, "start": v.start}
-                for v in result.fitted} or None,
+        "fit": {v.key: v.entry() for v in result.fitted} or None,
         "fit_band_hz": list(result.fit.band) if result.fit else None,
         "fit_rms_log_residual": result.fit.rms_log_residual if result.fit else None,
         "static_fit": _static_entry(result.static, settings.static_test),
