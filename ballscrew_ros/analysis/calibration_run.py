@@ -238,20 +238,17 @@ def static(inp: StaticInputs) -> Calibration:
         raise AnalysisError("--noise-um must be a positive number of µm")
     test = static_fit.read_load_test(inp.measured, inp.position, inp.relative)
     fit = static_fit.fit_static(params, test, inp.preload_as, inp.noise_um)
-    key = static_fit.PRELOAD_AS[fit.preload_as]
     out = Path(inp.out)
     out.mkdir(parents=True, exist_ok=True)
     static_fit.plot_fit(params, test, fit, out / "static_fit.png")
     return Calibration(
         kind="static", source=test.source,
-        values=[Fitted("contact.stiffness_scale", fit.stiffness_scale,
-                       fit.stiffness_scale_sigma, fit.start_stiffness_scale),
-                Fitted(key, fit.preload, fit.preload_sigma, fit.start_preload)],
+        values=[fit.stiffness_scale, fit.preload],
         details={"preload_as": fit.preload_as, "axial_preload_n": fit.axial_preload_n,
                  "interference_um": fit.interference_m * 1e6,
                  "correlation_scale_preload": fit.correlation, "rms_um": fit.rms_um,
-                 "start_stiffness_scale": fit.start_stiffness_scale,
-                 "start_preload": fit.start_preload,
+                 "start_stiffness_scale": fit.stiffness_scale.start,
+                 "start_preload": fit.preload.start,
                  "offsets_um": {g: {"offset": v, "sigma": e}
                                 for g, (v, e) in fit.offsets_um.items()},
                  "rows": [dataclasses.asdict(r) for r in fit.rows]},

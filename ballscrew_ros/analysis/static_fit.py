@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import scipy.optimize
 
+from ballscrew_ros.analysis.fitting import Fitted
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.model.build import (
@@ -227,22 +228,19 @@ class RowResidual:
 
 @dataclass(frozen=True)
 class StaticFit:
-    """Fitted stiffness scale and preload with 1σ uncertainties, both preload forms at the fit,
-    the group offsets [µm] (added to the model to give the measured values) and the rows."""
+    """Fitted stiffness scale and preload with 1σ uncertainties and their start values, both
+    preload forms at the fit, the group offsets [µm] (added to the model to give the measured
+    values) and the rows."""
 
     preload_as: str                 # "interference" or "force": the fitted form
-    stiffness_scale: float
-    stiffness_scale_sigma: float
-    preload: float                  # δ0 [m] or F_p [N], the fitted form
-    preload_sigma: float
+    stiffness_scale: Fitted         # contact.stiffness_scale
+    preload: Fitted                 # δ0 [m] or F_p [N], the fitted form (PRELOAD_AS's key)
     axial_preload_n: float          # F_p at the fit (given or following)
     interference_m: float           # δ0 at the fit
     correlation: float              # between the two fitted parameters
     offsets_um: dict[str, tuple[float, float]]   # group → (offset, σ)
     rows: list[RowResidual]
     rms_um: float
-    start_stiffness_scale: float
-    start_preload: float
     iterations: int
 
     def notes(self) -> list[str]:
@@ -251,7 +249,7 @@ class StaticFit:
         other = (f"preload.axial_preload = {self.axial_preload_n:.6g} N follows"
                  if self.preload_as == "interference" else
                  f"preload.interference = {self.interference_m * 1e6:.6g} µm follows")
-        lines = [f"{other} (at contact.stiffness_scale {self.stiffness_scale:.6g})"]
+        lines = [f"{other} (at contact.stiffness_scale {self.stiffness_scale.value:.6g})"]
         lines += [f"zero offset of group {g!r} = {v:.4g} ± {e:.2g} µm"
                   for g, (v, e) in self.offsets_um.items()]
         if abs(self.correlation) > WEAK_CORRELATION:
@@ -264,8 +262,8 @@ class StaticFit:
     def params_tree(self) -> dict[str, dict[str, float]]:
         """The partial parameter tree of the fit (write_params merges it)."""
         group, key = PRELOAD_AS[self.preload_as].split(".")
-        return {"contact": {"stiffness_scale": self.stiffness_scale},
-                group: {key: self.preload}}
+        return {"contact": {"stiffness_scale": self.stiffness_scale.value},
+                group: {key: self.preload.value}}
 
 
 def _unknowns(test: LoadTest, preload_as: str) -> list[str]:
@@ -341,13 +339,14 @@ def fit_static(params: ModelParams, test: LoadTest, preload_as: str = "interfere
                         float(measured_um[r]), float(fitted_um[r]), float(-sol.fun[r]))
             for r in range(test.rows)]
     return StaticFit(
-        preload_as=preload_as, stiffness_scale=scale, stiffness_scale_sigma=scale * sd[0],
-        preload=preload, preload_sigma=preload * sd[1], axial_preload_n=fitted.preload_force,
+        preload_as=preload_as,
+        stiffness_scale=Fitted("contact.stiffness_scale", scale, scale * sd[0], s0),
+        preload=Fitted(PRELOAD_AS[preload_as], preload, preload * sd[1], p0),
+        axial_preload_n=fitted.preload_force,
         interference_m=fitted.delta0, correlation=corr,
         offsets_um={g: (float(sol.x[2 + i]), float(sd[2 + i]))
                     for i, g in enumerate(test.group_names)},
-        rows=rows, rms_um=math.sqrt(ssr / test.rows), start_stiffness_scale=s0,
-        start_preload=p0, iterations=int(sol.nfev))
+        rows=rows, rms_um=math.sqrt(ssr / test.rows), iterations=int(sol.nfev))
 
 
 def _jacobian(fun: Any, x: np.ndarray) -> np.ndarray:
@@ -414,7 +413,7 @@ def plot_fit(params: ModelParams, test: LoadTest, fit: StaticFit, path: Path) ->
         grid = np.linspace(test.force[sel].min(), test.force[sel].max(), CURVE_POINTS)
         rows = LoadTest(grid, np.zeros(grid.size), np.full(grid.size, xi),
                         np.full(grid.size, factor), np.full(grid.size, -1), (), "curve")
-        z = static.solve_rows(rows, fit.stiffness_scale, fit.preload)[:, Z_W] * 1e6
+        z = static.solve_rows(rows, fit.stiffness_scale.value, fit.preload.value)[:, Z_W] * 1e6
         ax.plot(grid / 1e3, z, color=color, lw=1.2,
                 label=f"fitted, preload × {factor:g}, ξ = {xi:g}")
         ax.plot(test.force[sel] / 1e3, measured[sel], "o", color=color, ms=4,
@@ -423,10 +422,10 @@ def plot_fit(params: ModelParams, test: LoadTest, fit: StaticFit, path: Path) ->
                                           for i in np.flatnonzero(sel)], "o", color=color, ms=3)
     ax.set_ylabel("worktable z displacement [µm]")
     unit = "µm" if fit.preload_as == "interference" else "N"
-    shown = fit.preload * 1e6 if fit.preload_as == "interference" else fit.preload
-    sigma = fit.preload_sigma * 1e6 if fit.preload_as == "interference" else fit.preload_sigma
-    ax.set_title(f"{test.source}: stiffness scale {fit.stiffness_scale:.4f} ± "
-                 f"{fit.stiffness_scale_sigma:.2g}, {fit.preload_as} {shown:.4g} ± {sigma:.2g} "
+    to_unit = 1e6 if fit.preload_as == "interference" else 1.0
+    ax.set_title(f"{test.source}: stiffness scale {fit.stiffness_scale.value:.4f} ± "
+                 f"{fit.stiffness_scale.sigma:.2g}, {fit.preload_as} "
+                 f"{fit.preload.value * to_unit:.4g} ± {fit.preload.sigma * to_unit:.2g} "
                  f"{unit}", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)

@@ -471,13 +471,10 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
 def _static_entry(fit: StaticFit | None, test: LoadTest | None) -> dict[str, Any] | None:
     if fit is None or test is None:
         return None
-    key = static_fit.PRELOAD_AS[fit.preload_as]
     return {"source": test.source, "rows": test.rows,
             "rms_um": fit.rms_um, "correlation": fit.correlation,
-            "contact.stiffness_scale": {"value": fit.stiffness_scale,
-                                        "sigma": fit.stiffness_scale_sigma,
-                                        "start": fit.start_stiffness_scale},
-            key: {"value": fit.preload, "sigma": fit.preload_sigma, "start": fit.start_preload},
+            fit.stiffness_scale.key: fit.stiffness_scale.entry(),
+            fit.preload.key: fit.preload.entry(),
             "axial_preload_n": fit.axial_preload_n, "interference_m": fit.interference_m}
 
 

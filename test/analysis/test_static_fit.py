@@ -44,12 +44,12 @@ def test_exact_rows_give_back_scale_and_interference(truth):
     """Noise-free rows from a start at the nominal parameters: both to 1e-6."""
     test = static_fit.synthetic_test(truth, FORCES[:21])
     fit = static_fit.fit_static(load_params(), test)
-    assert fit.stiffness_scale == pytest.approx(SCALE, rel=1e-6)
-    assert fit.preload == pytest.approx(INTERFERENCE, rel=1e-6)
-    assert fit.interference_m == fit.preload
+    assert fit.stiffness_scale.value == pytest.approx(SCALE, rel=1e-6)
+    assert fit.preload.value == pytest.approx(INTERFERENCE, rel=1e-6)
+    assert fit.interference_m == fit.preload.value
     assert fit.axial_preload_n == pytest.approx(build_model(truth).preload_force, rel=1e-6)
     assert fit.rms_um < 1e-6
-    assert fit.start_stiffness_scale == 1.0
+    assert fit.stiffness_scale.start == 1.0
 
 
 @pytest.mark.slow
@@ -57,8 +57,8 @@ def test_noise_005_um_within_1_percent(truth):
     """0.05 µm gauge noise: both within 1 % and within 3 reported σ."""
     test = static_fit.synthetic_test(truth, FORCES, preload_factor=FACTORS, noise_um=0.05)
     fit = static_fit.fit_static(load_params(), test)
-    for value, sigma, true in ((fit.stiffness_scale, fit.stiffness_scale_sigma, SCALE),
-                               (fit.preload, fit.preload_sigma, INTERFERENCE)):
+    for value, sigma, true in ((fit.stiffness_scale.value, fit.stiffness_scale.sigma, SCALE),
+                               (fit.preload.value, fit.preload.sigma, INTERFERENCE)):
         assert value == pytest.approx(true, rel=0.01)
         assert 0 < sigma < 0.01 * true and abs(value - true) < 3 * sigma
     assert 0.03 < fit.rms_um < 0.07                      # the noise, not a misfit
@@ -115,12 +115,12 @@ def test_preload_as_force_and_groups(truth, tmp_path):
     csv = write_csv(tmp_path / "g.csv", shifted, groups)
     fit = static_fit.fit_static(load_params(), static_fit.read_load_test(csv), "force")
     assert fit.preload_as == "force"
-    assert fit.preload == pytest.approx(build_model(truth).preload_force, rel=1e-5)
+    assert fit.preload.value == pytest.approx(build_model(truth).preload_force, rel=1e-5)
     assert fit.interference_m == pytest.approx(INTERFERENCE, rel=1e-5)
     assert fit.offsets_um["a"][0] == pytest.approx(2.0, abs=1e-4)
     assert fit.offsets_um["b"][0] == pytest.approx(-5.0, abs=1e-4)
-    assert fit.params_tree() == {"contact": {"stiffness_scale": fit.stiffness_scale},
-                                 "preload": {"axial_preload": fit.preload}}
+    assert fit.params_tree() == {"contact": {"stiffness_scale": fit.stiffness_scale.value},
+                                 "preload": {"axial_preload": fit.preload.value}}
 
 
 @pytest.mark.slow
@@ -163,7 +163,7 @@ def test_one_load_at_several_preloads_is_identified(truth):
     test = static_fit.synthetic_test(truth, np.full(6, 8000.0),
                                      preload_factor=np.array([0.5, 0.8, 1.0, 1.4, 2.0, 3.0]))
     fit = static_fit.fit_static(load_params(), test)
-    assert fit.stiffness_scale == pytest.approx(SCALE, rel=1e-4)
+    assert fit.stiffness_scale.value == pytest.approx(SCALE, rel=1e-4)
 
 
 @pytest.mark.parametrize("text, words", [
