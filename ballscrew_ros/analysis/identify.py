@@ -218,7 +218,9 @@ def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
 
 
 def _jacobian(residual: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
-    """Forward differences of the residual in ln(parameters)."""
+    """Forward differences of the residual in ln(parameters), steps DIFF_STEP·max(1, |x|). Not
+    least_squares(max_nfev=1).jac: scipy's step is diff_step·|x|, so at ln 1 = 0 (a stiffness
+    scale's start) √eps ≈ 1.5e-8, below what the linearisation's static solution resolves."""
     r0 = residual(x)
     cols = []
     for i in range(x.size):

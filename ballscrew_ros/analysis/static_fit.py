@@ -350,7 +350,9 @@ def fit_static(params: ModelParams, test: LoadTest, preload_as: str = "interfere
 
 
 def _jacobian(fun: Any, x: np.ndarray) -> np.ndarray:
-    """Central differences (the offsets enter linearly: exact)."""
+    """Central differences, steps DIFF_STEP·max(1, |x|) (the offsets enter linearly: exact).
+    Not sol.jac: "lm" returns forward differences of step diff_step·|x|, √eps ≈ 1.5e-8 at
+    ln s = 0, where the rows change by less than the static solution resolves (1e-6 µm)."""
     cols = []
     for i in range(x.size):
         h = DIFF_STEP * max(1.0, abs(x[i]))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.optimize
 
 from ballscrew_ros.analysis.calibration_run import Calibration, markdown
 from ballscrew_ros.analysis.fitting import SLIP_KEY, Fitted, fit_slip
@@ -67,3 +68,18 @@ def test_every_fitted_value_shows_its_sigma(tmp_path: Path) -> None:
     table = markdown(cal, tmp_path / "params.yaml")
     assert "| damping_coefficient_n_s_per_m | 120 | 6 |" in table
     assert "| ratio | 1.5 | – |" in table
+
+
+@pytest.mark.parametrize("method", ["trf", "lm"])
+def test_scipy_steps_by_sqrt_eps_at_zero(method: str) -> None:
+    """Why identify's and static_fit's Jacobians stay hand-written: least_squares' step is
+    diff_step·|x|, and at x = 0 (the logarithm of a start value 1) √eps, not diff_step."""
+    steps = []
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        steps.append(x[0])
+        return np.array([x[0] - 0.5, 2.0 * x[0], 1.0])
+
+    scipy.optimize.least_squares(residual, np.zeros(1), method=method, diff_step=1e-4,
+                                 max_nfev=1 if method == "trf" else None)
+    assert steps[1] == pytest.approx(math.sqrt(np.finfo(float).eps), rel=1e-6)
