@@ -214,8 +214,7 @@ def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
     first, offset = _first_row(raw, path.name)
     if first is None:
         raise LoadError(f"{path.name}: empty file")
-    delimiter = "\t" if path.suffix.lower() == ".tsv" or "\t" in first else (
-        ";" if first.count(";") > first.count(",") else ",")
+    delimiter = table_delimiter(first, path)
     cells = next(csv.reader([first], delimiter=delimiter))
     width = len(cells)
     has_header = not all(_is_number(cell) for cell in cells)
@@ -227,13 +226,13 @@ def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
         # numpy's reader takes no blank or comment lines: again without them, and if it still
         # refuses the rows, find what is wrong, row by row
         with _text(raw, body) as text:
-            data = _parse_rows(_content_lines(text), delimiter, width)
+            data = _parse_rows(content_lines(text), delimiter, width)
     if data is None:
         with _text(raw, body) as text:
-            if next(_content_lines(text), None) is None:
+            if next(content_lines(text), None) is None:
                 raise LoadError(f"{path.name}: a header but no data rows")
         with _text(raw, body) as text:
-            _refuse_rows(_content_lines(text), delimiter, width, names, path.name)
+            _refuse_rows(content_lines(text), delimiter, width, names, path.name)
     return {name: data[:, i] for i, name in enumerate(names)}
 
 
@@ -248,8 +247,16 @@ def _text(raw: BinaryIO, start: int) -> Iterator[io.TextIOWrapper]:
         text.detach()
 
 
-def _content_lines(lines: Iterable[str]) -> Iterator[str]:
-    """The lines that are neither blank nor ``#`` comments."""
+def table_delimiter(first: str, path: Path) -> str:
+    """The delimiter of a table (this reader's and static_fit's) from its first content row: a
+    tab (or a .tsv name), else ``;`` where it outnumbers ``,``, else ``,``."""
+    if path.suffix.lower() == ".tsv" or "\t" in first:
+        return "\t"
+    return ";" if first.count(";") > first.count(",") else ","
+
+
+def content_lines(lines: Iterable[str]) -> Iterator[str]:
+    """The lines of a table that are neither blank nor ``#`` comments."""
     return (ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#"))
 
 

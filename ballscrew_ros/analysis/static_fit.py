@@ -12,7 +12,6 @@ further unknowns when only differences were measured. SI inside; µm at the edge
 from __future__ import annotations
 
 import csv
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.fitting import Fitted
+from ballscrew_ros.analysis.loaders import content_lines, table_delimiter
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.model.build import (
@@ -81,14 +81,14 @@ def read_load_test(path: str | Path, position: float = DEFAULT_POSITION,
     """A CSV/TSV with a header naming ``force_n`` and ``z_um`` (required), ``position`` (ξ;
     default ``position``), ``preload_factor`` (default 1) and ``group`` (text; rows of one group
     share an unknown zero offset). ``relative`` puts every row in one group. Every problem is an
-    AnalysisError naming the file, row and column."""
+    AnalysisError naming the file, row and column. The comment lines and the delimiter follow
+    loaders.read_table's rules; its reader itself does not fit (numbers only, header optional)."""
     path = Path(path)
     text = read_text(path, MAX_TEXT_BYTES, "load-deflection table", AnalysisError)
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = list(content_lines(text.splitlines()))
     if not lines:
         raise AnalysisError(f"{path.name}: empty file")
-    delimiter = "\t" if "\t" in lines[0] else (";" if ";" in lines[0] else ",")
-    table = list(csv.reader(io.StringIO("\n".join(lines)), delimiter=delimiter))
+    table = list(csv.reader(lines, delimiter=table_delimiter(lines[0], path)))
     names = [c.strip().lower() for c in table[0]]
     missing = [c for c in COLUMNS[:2] if c not in names]
     if missing:

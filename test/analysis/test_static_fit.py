@@ -201,3 +201,16 @@ def test_ball_load_beyond_the_static_rating_is_out_of_range(truth):
                               test.preload_factor, test.group, (), "t.csv")
     with pytest.raises(AnalysisError, match="data row 4.*beyond the model's range"):
         static_fit.fit_static(load_params(), big)
+
+
+@pytest.mark.parametrize("name, sep", [("t.csv", ","), ("t.csv", ";"), ("t.tsv", "\t"),
+                                       ("t.txt", "\t")])
+def test_load_test_reads_as_every_table(tmp_path, name, sep):
+    """The comment lines and the delimiter of loaders.read_table; the text column kept."""
+    path = tmp_path / name
+    path.write_text(f"# gauge 1\n\nforce_n{sep}z_um{sep}group\n1000{sep}2.5{sep}a\n"
+                    f"# a comment between rows\n-1000{sep}-2.5{sep}b\n")
+    test = static_fit.read_load_test(path)
+    assert test.force.tolist() == [1000.0, -1000.0]
+    assert test.z.tolist() == pytest.approx([2.5e-6, -2.5e-6])
+    assert test.group_names == ("a", "b") and test.group.tolist() == [0, 1]
