@@ -53,11 +53,10 @@ class HalfPower:
     peak_hz: float
     lower_hz: float
     upper_hz: float
-    zeta: float
+    zeta: Fitted             # modal_zeta, σ: the fit's standard error ⊕ |ζ − ζ_fit|
     zeta_fit: float          # least-squares single-DOF fit
-    zeta_sigma: float        # uncertainty: fit standard error ⊕ |ζ − ζ_fit|
-    peak_fit_hz: float       # natural frequency of the single-DOF fit
-    peak_fit_sigma_hz: float  # its standard error (NaN when the fit failed)
+    peak_fit: Fitted         # peak_fit_hz: the single-DOF fit's natural frequency ± its
+                             # standard error (NaN when the fit failed)
 
 
 def impulse_frf(response: np.ndarray, rate: float, excitation: np.ndarray | None = None,
@@ -126,8 +125,9 @@ def half_power_damping(f: np.ndarray, mag: np.ndarray,
         zeta_fit = fn_fit = fit_sigma = fn_sigma = float("nan")
     sigma = math.hypot(fit_sigma, zeta - zeta_fit) if math.isfinite(zeta_fit) else \
         (spec.resolution / math.sqrt(6.0)) / (2 * peak.hz)
-    return HalfPower(peak_hz=peak.hz, lower_hz=f1, upper_hz=f2, zeta=zeta, zeta_fit=zeta_fit,
-                     zeta_sigma=sigma, peak_fit_hz=fn_fit, peak_fit_sigma_hz=fn_sigma)
+    return HalfPower(peak_hz=peak.hz, lower_hz=f1, upper_hz=f2,
+                     zeta=Fitted("modal_zeta", zeta, sigma), zeta_fit=zeta_fit,
+                     peak_fit=Fitted("peak_fit_hz", fn_fit, fn_sigma))
 
 
 def hammer_damping(response: np.ndarray, rate: float, excitation: np.ndarray | None = None,
@@ -138,7 +138,7 @@ def hammer_damping(response: np.ndarray, rate: float, excitation: np.ndarray | N
     zero-padded to HALF_POWER_BINS bins per half-power bandwidth."""
     first = half_power_damping(*impulse_frf(response, rate, excitation), band)
     onset = int(np.argmax(np.abs(response)))
-    tau = 1.0 / (max(first.zeta, 1e-6) * 2 * math.pi * first.peak_hz)
+    tau = 1.0 / (max(first.zeta.value, 1e-6) * 2 * math.pi * first.peak_hz)
     end = min(response.size, onset + int(math.ceil(TRUNCATE_DECAYS * tau * rate)))
     bandwidth = max(first.upper_hz - first.lower_hz, 1e-9)
     n_fft = min(MAX_FFT, int(2 ** math.ceil(math.log2(HALF_POWER_BINS * rate / bandwidth))))
@@ -287,8 +287,8 @@ def _resonance_fit(x: np.ndarray, rate: float, resolution: float,
                    band: tuple[float, float]) -> tuple[float, float]:
     spec = signals.amplitude_spectrum(x, rate, resolution)
     hp = half_power_damping(spec.f, spec.amplitude, band)
-    if math.isfinite(hp.peak_fit_hz) and math.isfinite(hp.peak_fit_sigma_hz):
-        return hp.peak_fit_hz, hp.peak_fit_sigma_hz
+    if math.isfinite(hp.peak_fit.value) and math.isfinite(hp.peak_fit.sigma):
+        return hp.peak_fit.value, hp.peak_fit.sigma
     return hp.peak_hz, spec.resolution / math.sqrt(12.0)
 
 

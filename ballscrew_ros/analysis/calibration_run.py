@@ -150,17 +150,17 @@ def hammer(inp: HammerInputs) -> Calibration:
         hp = calibrate.hammer_damping(signals.remove_offset(resp.values), resp.rate, force, band)
         source = resp.source
     mass = inp.mass if inp.mass is not None else params.geometry.table_mass
-    c = calibrate.damping_coefficient(hp.zeta, mass, hp.peak_hz)
-    model_zeta = calibrate.model_zeta_for(params, hp.zeta, inp.position)
-    scale = model_zeta / hp.zeta
+    zeta = hp.zeta
+    c = calibrate.damping_coefficient(zeta.value, mass, hp.peak_hz)
+    model_zeta = calibrate.model_zeta_for(params, zeta.value, inp.position)
+    scale = model_zeta / zeta.value
     return Calibration(
         kind="hammer", source=source,
-        values=[Fitted("modal_zeta", hp.zeta, hp.zeta_sigma),
-                Fitted("damping_coefficient_n_s_per_m", c, c * hp.zeta_sigma / hp.zeta),
-                Fitted("damping.zeta", model_zeta, hp.zeta_sigma * scale,
-                       params.damping.zeta)],
+        values=[zeta,
+                Fitted("damping_coefficient_n_s_per_m", c, c * zeta.sigma / zeta.value),
+                Fitted("damping.zeta", model_zeta, zeta.sigma * scale, params.damping.zeta)],
         details={"peak_hz": hp.peak_hz, "half_power_hz": [hp.lower_hz, hp.upper_hz],
-                 "zeta_sdof_fit": hp.zeta_fit, "peak_sdof_fit_hz": hp.peak_fit_hz,
+                 "zeta_sdof_fit": hp.zeta_fit, "peak_sdof_fit_hz": hp.peak_fit.value,
                  "mass_kg": mass, "position": inp.position,
                  "note": "damping.zeta sets c_z = 2ζ√(k_eq m); the value here gives the "
                          "model's main axial mode the measured modal damping"},

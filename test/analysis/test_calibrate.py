@@ -69,9 +69,9 @@ def test_half_power_on_an_analytic_frf() -> None:
     r = f / 380.0
     mag = r ** 2 / np.sqrt((1 - r ** 2) ** 2 + (2 * 0.03 * r) ** 2)
     hp = calibrate.half_power_damping(f, mag, (200, 600))
-    assert hp.zeta == pytest.approx(0.03, rel=0.01)
+    assert hp.zeta.value == pytest.approx(0.03, rel=0.01)
     assert hp.zeta_fit == pytest.approx(0.03, rel=1e-3)
-    assert hp.peak_fit_hz == pytest.approx(380, rel=1e-4)
+    assert hp.peak_fit.value == pytest.approx(380, rel=1e-4)
 
 
 @pytest.mark.parametrize("zeta, seed", [(0.01, 0), (0.05, 1)])
@@ -79,8 +79,8 @@ def test_hammer_impulse_response_with_noise(zeta: float, seed: int) -> None:
     """Noise at 1 % of the first peak: ζ within 4 %, with a non-zero uncertainty."""
     x = decay(380.0, zeta, 10_000.0, 2.0, 0.01, seed)
     hp = calibrate.hammer_damping(x, 10_000.0, None, (200, 600))
-    assert hp.zeta == pytest.approx(zeta, rel=0.04)
-    assert 0 < hp.zeta_sigma < 0.2 * zeta
+    assert hp.zeta.value == pytest.approx(zeta, rel=0.04)
+    assert 0 < hp.zeta.sigma < 0.2 * zeta
 
 
 def test_hammer_with_a_force_record(tmp_path: Path) -> None:
