@@ -34,6 +34,8 @@ class Fitted:
 
 @dataclass(frozen=True)
 class SlipFit:
+    """The slip factor that scales the predicted passage lines onto the measured ones."""
+
     slip: Fitted       # contact.slip_factor
     ratio: float       # measured / predicted: the common factor fitted
 

@@ -14,6 +14,7 @@ import scipy.optimize
 
 from ballscrew_ros.analysis.calibration_run import Calibration, markdown
 from ballscrew_ros.analysis.fitting import SLIP_KEY, Fitted, fit_slip
+from ballscrew_ros.analysis.signals import AnalysisError
 
 
 def test_one_line_is_the_ratio_with_its_own_sigma() -> None:
@@ -50,7 +51,7 @@ def test_sigma_grows_with_the_scatter() -> None:
 
 
 def test_no_line_is_refused() -> None:
-    with pytest.raises(Exception, match="at least one log"):
+    with pytest.raises(AnalysisError, match="at least one log"):
         fit_slip(1.0, [], [], [])
 
 
