@@ -5,7 +5,6 @@ Importing it changes nothing in the importer's process: the entry points set up 
 (BLAS threads, plot backend) with :func:`ballscrew_ros.entry.prepare_process`.
 """
 
-
 from importlib import metadata as _metadata
 from pathlib import Path as _Path
 
@@ -16,6 +15,7 @@ def _version() -> str:
     source = _Path(__file__).resolve().parents[1] / "package.xml"
     if source.is_file():
         import xml.etree.ElementTree as ET
+
         version = ET.parse(source).getroot().findtext("version")
         if version:
             return version.strip()

@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 MACHINE_ROOT = "machine"
-AXIS_ROOT = "feed_axis_base"   # the root link of urdf/ballscrew_axis.urdf
+AXIS_ROOT = "feed_axis_base"  # the root link of urdf/ballscrew_axis.urdf
 
 
 @dataclass(frozen=True)
@@ -34,9 +34,9 @@ class Mount:
 #: rotations are the point (REP 103 directions); the positions only keep the screws apart
 #: (each 1 m long, from its base along its direction).
 MACHINE_MOUNTS = {
-    "x": Mount((-0.5, 0.0, 0.0), (0.0, math.pi / 2, 0.0)),    # screw z → machine +x
+    "x": Mount((-0.5, 0.0, 0.0), (0.0, math.pi / 2, 0.0)),  # screw z → machine +x
     "y": Mount((0.0, -0.5, 0.15), (-math.pi / 2, 0.0, 0.0)),  # screw z → machine +y
-    "z": Mount((0.0, 0.6, 0.0), (0.0, 0.0, 0.0)),             # screw z = machine +z (up)
+    "z": Mount((0.0, 0.6, 0.0), (0.0, 0.0, 0.0)),  # screw z = machine +z (up)
 }
 
 
@@ -73,7 +73,11 @@ def machine_description(urdf: str, mounts: dict[str, Mount] = MACHINE_MOUNTS) ->
         joint = ET.SubElement(machine, "joint", name=f"{ns}/mount", type="fixed")
         ET.SubElement(joint, "parent", link=MACHINE_ROOT)
         ET.SubElement(joint, "child", link=f"{ns}/{AXIS_ROOT}")
-        ET.SubElement(joint, "origin", xyz=" ".join(f"{v:g}" for v in mount.xyz),
-                      rpy=" ".join(f"{v:.17g}" for v in mount.rpy))
+        ET.SubElement(
+            joint,
+            "origin",
+            xyz=" ".join(f"{v:g}" for v in mount.xyz),
+            rpy=" ".join(f"{v:.17g}" for v in mount.rpy),
+        )
     ET.indent(machine)
     return ET.tostring(machine, encoding="unicode")

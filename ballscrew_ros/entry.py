@@ -26,8 +26,8 @@ import sys
 from collections.abc import Iterator
 
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
-MMAP_THRESHOLD = 256 * 1024   # bytes: glibc's default start (128 KiB) ×2, below a bag chunk
-_M_MMAP_THRESHOLD = -3        # mallopt's parameter number (malloc.h)
+MMAP_THRESHOLD = 256 * 1024  # bytes: glibc's default start (128 KiB) ×2, below a bag chunk
+_M_MMAP_THRESHOLD = -3  # mallopt's parameter number (malloc.h)
 #: the thread-count calls of OpenBLAS builds: plain, 64-bit-integer, numpy/scipy's wheel builds
 _OPENBLAS_PREFIXES = ("openblas", "scipy_openblas")
 _OPENBLAS_SUFFIXES = ("", "64_")
@@ -41,9 +41,9 @@ def prepare_process() -> None:
         for set_threads, _ in _openblas_calls():
             set_threads(1)
     if "MPLBACKEND" not in os.environ:
-        os.environ["MPLBACKEND"] = "Agg"        # read when matplotlib is imported …
+        os.environ["MPLBACKEND"] = "Agg"  # read when matplotlib is imported …
         matplotlib = sys.modules.get("matplotlib")
-        if matplotlib is not None:              # … so set it where that has happened
+        if matplotlib is not None:  # … so set it where that has happened
             matplotlib.use("Agg")
     if "MALLOC_MMAP_THRESHOLD_" not in os.environ:
         fix_mmap_threshold(MMAP_THRESHOLD)

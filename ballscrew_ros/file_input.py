@@ -33,21 +33,26 @@ MAX_TABLE_BYTES = 4096 * MiB
 #: one line of a table's header (its column names)
 MAX_LINE_BYTES = 1 * MiB
 
-_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
-          (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
-          (stat.S_ISSOCK, "a socket"))
+_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISSOCK, "a socket"),
+)
 
 
 def _kind(mode: int) -> str:
     return next((name for test, name in _KINDS if test(mode)), "not a regular file")
 
 
-def open_regular(path: str | os.PathLike[str], limit: int, what: str,
-                 error: type[Exception] = ValueError) -> BinaryIO:
+def open_regular(
+    path: str | os.PathLike[str], limit: int, what: str, error: type[Exception] = ValueError
+) -> BinaryIO:
     """``path`` opened for binary reading; ``error`` unless it is a regular file of at most
     ``limit`` bytes (``what`` names the kind of file in the message)."""
     try:
-        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)   # a FIFO must not block the open
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not block the open
     except OSError as exc:
         raise error(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
     try:
@@ -55,8 +60,9 @@ def open_regular(path: str | os.PathLike[str], limit: int, what: str,
         if not stat.S_ISREG(info.st_mode):
             raise error(f"{path}: {_kind(info.st_mode)}, not a regular file; expected a {what}")
         if info.st_size > limit:
-            raise error(f"{path}: {info.st_size} bytes, more than the {limit} bytes a {what} "
-                        "may have")
+            raise error(
+                f"{path}: {info.st_size} bytes, more than the {limit} bytes a {what} may have"
+            )
         os.set_blocking(fd, True)
         return os.fdopen(fd, "rb")
     except BaseException:
@@ -64,8 +70,9 @@ def open_regular(path: str | os.PathLike[str], limit: int, what: str,
         raise
 
 
-def read_regular(path: str | os.PathLike[str], limit: int, what: str,
-                 error: type[Exception] = ValueError) -> bytes:
+def read_regular(
+    path: str | os.PathLike[str], limit: int, what: str, error: type[Exception] = ValueError
+) -> bytes:
     """The bytes of a regular file of at most ``limit`` bytes (see :func:`open_regular`); a
     file that grows past the limit while it is read is refused too."""
     with open_regular(path, limit, what, error) as f:
@@ -74,17 +81,20 @@ def read_regular(path: str | os.PathLike[str], limit: int, what: str,
         except OSError as exc:
             raise error(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
     if len(data) > limit:
-        raise error(f"{path}: more than the {limit} bytes a {what} may have (it grew while "
-                    "it was read)")
+        raise error(
+            f"{path}: more than the {limit} bytes a {what} may have (it grew while it was read)"
+        )
     return data
 
 
-def read_text(path: str | os.PathLike[str], limit: int, what: str,
-              error: type[Exception] = ValueError) -> str:
+def read_text(
+    path: str | os.PathLike[str], limit: int, what: str, error: type[Exception] = ValueError
+) -> str:
     """:func:`read_regular` decoded as UTF-8; ``error`` names the offset of a bad byte."""
     data = read_regular(path, limit, what, error)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise error(f"{Path(path)}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
-                    f"{exc.start})") from None
+        raise error(
+            f"{Path(path)}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None

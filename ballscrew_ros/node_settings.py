@@ -66,112 +66,238 @@ class NodeParameter:
         return self.spec.doc.format(unit=self.spec.unit, choices=" | ".join(self.spec.choices))
 
 
-def _p(kind: type, doc: str, lo: float | None = None, hi: float | None = None, *,
-       unit: str = "", change: str = FIXED, choices: tuple[str, ...] = (),
-       namespaced: str = "", zero_off: bool = False) -> NodeParameter:
-    return NodeParameter(kind, Spec(lo, hi, choices=choices, unit=unit, doc=doc,
-                                    zero_off=zero_off), change, namespaced)
+def _p(
+    kind: type,
+    doc: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    unit: str = "",
+    change: str = FIXED,
+    choices: tuple[str, ...] = (),
+    namespaced: str = "",
+    zero_off: bool = False,
+) -> NodeParameter:
+    return NodeParameter(
+        kind,
+        Spec(lo, hi, choices=choices, unit=unit, doc=doc, zero_off=zero_off),
+        change,
+        namespaced,
+    )
 
 
 #: every parameter of the node but ``model.*``, by name (declared in this order)
 NODE_PARAMETERS: dict[str, NodeParameter] = {
-    "publish_rate": _p(int, "imu, accel, deflection = model output rate [{unit}]", 1, 20000,
-                       unit="Hz"),
-    "pose_rate": _p(int, "pose, joint_states, contact [{unit}]; divides publish_rate", 1, 20000,
-                    unit="Hz"),
+    "publish_rate": _p(
+        int, "imu, accel, deflection = model output rate [{unit}]", 1, 20000, unit="Hz"
+    ),
+    "pose_rate": _p(
+        int, "pose, joint_states, contact [{unit}]; divides publish_rate", 1, 20000, unit="Hz"
+    ),
     "publish_clock": _p(bool, "publish /clock (model time)"),
     "cmd_vel_stamped": _p(bool, "cmd_vel is TwistStamped (false: Twist)"),
     "start_position": _p(float, "nut position ξ = z_nut/L at start [-]", 0.001, 0.999),
     "fixed_position": _p(bool, "hold ξ constant however far the nut travels"),
     "backend": _p(str, "integrator backend: {choices}", choices=BACKENDS),
     "frame_id": _p(str, "axis base frame: pose, accel, commands", namespaced="feed_axis_base"),
-    "imu_frame_id": _p(str, "frame of the accelerometer (nut end face)",
-                       namespaced="accelerometer"),
+    "imu_frame_id": _p(
+        str, "frame of the accelerometer (nut end face)", namespaced="accelerometer"
+    ),
     "joint_name": _p(str, "the prismatic joint in joint_states", namespaced="feed_axis_joint"),
-    "motor_joint_name": _p(str, "the motor's revolute joint in joint_states (rad, rad/s, effort "
-                           "= motor torque N m; drive.model = servo)",
-                           namespaced="feed_axis_motor_joint"),
-    "diagnostics_period": _p(float, "/diagnostics period [{unit}, wall clock]", 0.1, 60.0,
-                             unit="s"),
+    "motor_joint_name": _p(
+        str,
+        "the motor's revolute joint in joint_states (rad, rad/s, effort "
+        "= motor torque N m; drive.model = servo)",
+        namespaced="feed_axis_motor_joint",
+    ),
+    "diagnostics_period": _p(
+        float, "/diagnostics period [{unit}, wall clock]", 0.1, 60.0, unit="s"
+    ),
     # run-time ranges are what a working axis can live with (issue 23): below them a command
     # is stale or timed out before it arrives, or a period lasts for ever
-    "speed_factor": _p(float, "model time per wall time, 0.01-1000; 0 = at once [-]", 0.01,
-                       1000.0, change=RUN_TIME, zero_off=True),
-    "limits.max_speed": _p(float, "feed speed limit [{unit}]", 1e-6, 10.0, unit="m/s",
-                           change=RUN_TIME),
-    "limits.max_acceleration": _p(float, "feed acceleration limit [{unit}]", 1e-6, 1000.0,
-                                  unit="m/s^2", change=RUN_TIME),
-    "servo.max_velocity": _p(float, "planned motion, rapids [{unit}]; capped at limits.max_speed",
-                             1e-6, 10.0, unit="m/s", change=RUN_TIME),
+    "speed_factor": _p(
+        float,
+        "model time per wall time, 0.01-1000; 0 = at once [-]",
+        0.01,
+        1000.0,
+        change=RUN_TIME,
+        zero_off=True,
+    ),
+    "limits.max_speed": _p(
+        float, "feed speed limit [{unit}]", 1e-6, 10.0, unit="m/s", change=RUN_TIME
+    ),
+    "limits.max_acceleration": _p(
+        float, "feed acceleration limit [{unit}]", 1e-6, 1000.0, unit="m/s^2", change=RUN_TIME
+    ),
+    "servo.max_velocity": _p(
+        float,
+        "planned motion, rapids [{unit}]; capped at limits.max_speed",
+        1e-6,
+        10.0,
+        unit="m/s",
+        change=RUN_TIME,
+    ),
     "servo.max_acceleration": _p(
-        float, "planned motion [{unit}]; capped at limits.max_acceleration", 1e-6, 1000.0,
-        unit="m/s^2", change=RUN_TIME),
-    "servo.max_jerk": _p(float, "planned motion jerk [{unit}]", 1e-3, 1e6, unit="m/s^3",
-                         change=RUN_TIME),
+        float,
+        "planned motion [{unit}]; capped at limits.max_acceleration",
+        1e-6,
+        1000.0,
+        unit="m/s^2",
+        change=RUN_TIME,
+    ),
+    "servo.max_jerk": _p(
+        float, "planned motion jerk [{unit}]", 1e-3, 1e6, unit="m/s^3", change=RUN_TIME
+    ),
     # the drive's cascade servo (drive.model = servo; axis/cascade.py): fixed at the start
-    "servo.kv": _p(float, "position loop gain K_v [{unit}] (16.67 = 1 (m/min)/mm)", 0.01, 1000.0,
-                   unit="1/s"),
-    "servo.velocity_gain": _p(float, "velocity loop proportional gain K_p [{unit}]", 1e-6, 1e4,
-                              unit="N m s/rad"),
-    "servo.velocity_integral_time": _p(float, "velocity loop integral time T_i [{unit}]; "
-                                       "0 = no integral action", 0.0, 10.0, unit="s"),
-    "servo.current_loop_bandwidth": _p(float, "torque (current) loop bandwidth, a first-order "
-                                       "lag [{unit}]", 1.0, 1e5, unit="Hz"),
-    "servo.velocity_feedforward": _p(float, "velocity feedforward of the position loop (0-1)",
-                                     0.0, 1.0),
-    "servo.acceleration_feedforward": _p(float, "torque feedforward J_total a/p (0-1)", 0.0,
-                                         1.0),
-    "servo.feedback": _p(str, "position feedback: {choices} (semi-closed | full-closed loop)",
-                         choices=FEEDBACKS),
-    "servo.cycle": _p(float, "drive sample time [{unit}]; a multiple of model.integrator.dt "
-                      "dividing the output period", 1e-6, 0.01, unit="s"),
-    "servo.stream_stop_after": _p(float, "joint_commands position stream (servo mode): missing "
-                                  "intervals extrapolated before a smooth stop", 0.0, 100.0),
-    "limits.max_force": _p(float, "largest accepted force component [{unit}]; in servo mode "
-                           "an axial load beyond the drive's holding force "
-                           "drive.torque_limit / (P_h/2π) is refused too", 1.0, 1e6,
-                           unit="N", change=RUN_TIME),
-    "command_timeout": _p(float, "ramp to 0 without a fresh cmd_vel [{unit} model time], "
-                          "0.01-3600; 0 = off", 0.01, 3600.0, unit="s", change=RUN_TIME,
-                          zero_off=True),
+    "servo.kv": _p(
+        float, "position loop gain K_v [{unit}] (16.67 = 1 (m/min)/mm)", 0.01, 1000.0, unit="1/s"
+    ),
+    "servo.velocity_gain": _p(
+        float, "velocity loop proportional gain K_p [{unit}]", 1e-6, 1e4, unit="N m s/rad"
+    ),
+    "servo.velocity_integral_time": _p(
+        float,
+        "velocity loop integral time T_i [{unit}]; 0 = no integral action",
+        0.0,
+        10.0,
+        unit="s",
+    ),
+    "servo.current_loop_bandwidth": _p(
+        float, "torque (current) loop bandwidth, a first-order lag [{unit}]", 1.0, 1e5, unit="Hz"
+    ),
+    "servo.velocity_feedforward": _p(
+        float, "velocity feedforward of the position loop (0-1)", 0.0, 1.0
+    ),
+    "servo.acceleration_feedforward": _p(float, "torque feedforward J_total a/p (0-1)", 0.0, 1.0),
+    "servo.feedback": _p(
+        str, "position feedback: {choices} (semi-closed | full-closed loop)", choices=FEEDBACKS
+    ),
+    "servo.cycle": _p(
+        float,
+        "drive sample time [{unit}]; a multiple of model.integrator.dt dividing the output period",
+        1e-6,
+        0.01,
+        unit="s",
+    ),
+    "servo.stream_stop_after": _p(
+        float,
+        "joint_commands position stream (servo mode): missing "
+        "intervals extrapolated before a smooth stop",
+        0.0,
+        100.0,
+    ),
+    "limits.max_force": _p(
+        float,
+        "largest accepted force component [{unit}]; in servo mode "
+        "an axial load beyond the drive's holding force "
+        "drive.torque_limit / (P_h/2π) is refused too",
+        1.0,
+        1e6,
+        unit="N",
+        change=RUN_TIME,
+    ),
+    "command_timeout": _p(
+        float,
+        "ramp to 0 without a fresh cmd_vel [{unit} model time], 0.01-3600; 0 = off",
+        0.01,
+        3600.0,
+        unit="s",
+        change=RUN_TIME,
+        zero_off=True,
+    ),
     "command_max_age": _p(
-        float, "reject commands stamped further than this from now [{unit}], 0.01-1e9; 0 = off",
-        0.01, 1e9, unit="s", change=RUN_TIME, zero_off=True),
+        float,
+        "reject commands stamped further than this from now [{unit}], 0.01-1e9; 0 = off",
+        0.01,
+        1e9,
+        unit="s",
+        change=RUN_TIME,
+        zero_off=True,
+    ),
     "thread_priority": _p(
-        int, "SCHED_FIFO priority of the simulation thread, as ros2_control's thread_priority; "
+        int,
+        "SCHED_FIFO priority of the simulation thread, as ros2_control's thread_priority; "
         "0 = normal scheduling. Needs CAP_SYS_NICE or an rtprio limit (else one warning and "
         "normal scheduling); a model slower than real time, or speed_factor 0, then holds a "
-        "core at that priority", 0, 99),
+        "core at that priority",
+        0,
+        99,
+    ),
     "max_lag": _p(
-        float, "wall time the pacing may fall behind before it stops catching up [{unit}]", 0.001,
-        60.0, unit="s", change=RUN_TIME),
-    "excitation.amplitude": _p(list, "harmonic force amplitude on the worktable x, y, z [{unit}]",
-                               unit="N", change=RUN_TIME),
-    "excitation.frequency": _p(float, "harmonic force frequency f [{unit}], ω=2πf", 0.0, 20000.0,
-                               unit="Hz", change=RUN_TIME),
-    "imu.gravity": _p(list, "added to the IMU reading (piezo: 0) x, y, z [{unit}]", -100.0,
-                      100.0, unit="m/s^2", change=RUN_TIME),
-    "record.path": _p(str, "bag directory to record to (must not exist); empty = off",
-                      change=WHEN_USED),
-    "record.flush_period": _p(float, "bag flush period: at most this much is lost on a kill "
-                              "[{unit}]", 0.01, 60.0, unit="s"),
+        float,
+        "wall time the pacing may fall behind before it stops catching up [{unit}]",
+        0.001,
+        60.0,
+        unit="s",
+        change=RUN_TIME,
+    ),
+    "excitation.amplitude": _p(
+        list,
+        "harmonic force amplitude on the worktable x, y, z [{unit}]",
+        unit="N",
+        change=RUN_TIME,
+    ),
+    "excitation.frequency": _p(
+        float,
+        "harmonic force frequency f [{unit}], ω=2πf",
+        0.0,
+        20000.0,
+        unit="Hz",
+        change=RUN_TIME,
+    ),
+    "imu.gravity": _p(
+        list,
+        "added to the IMU reading (piezo: 0) x, y, z [{unit}]",
+        -100.0,
+        100.0,
+        unit="m/s^2",
+        change=RUN_TIME,
+    ),
+    "record.path": _p(
+        str, "bag directory to record to (must not exist); empty = off", change=WHEN_USED
+    ),
+    "record.flush_period": _p(
+        float,
+        "bag flush period: at most this much is lost on a kill [{unit}]",
+        0.01,
+        60.0,
+        unit="s",
+    ),
     "axis.gravity_axial": _p(
-        float, "gravity along the screw axis z [{unit}]: the table weight m·g_z is an axial load; "
-        "0 = horizontal axis, -9.80665 = vertical, z up", -20.0, 20.0, unit="m/s^2"),
+        float,
+        "gravity along the screw axis z [{unit}]: the table weight m·g_z is an axial load; "
+        "0 = horizontal axis, -9.80665 = vertical, z up",
+        -20.0,
+        20.0,
+        unit="m/s^2",
+    ),
     "foxglove.port": _p(int, "Foxglove WebSocket live view port (e.g. 8765); 0 = off", 0, 65535),
     "foxglove.address": _p(str, "address the live view binds to (127.0.0.1: this machine only)"),
     "model_params_file": _p(str, "model parameter YAML (partial tree); empty = shipped defaults"),
 }
 
 #: the servo.* names of the cascade servo (CascadeSettings' fields)
-CASCADE_KEYS = ("kv", "velocity_gain", "velocity_integral_time", "current_loop_bandwidth",
-                "velocity_feedforward", "acceleration_feedforward", "feedback", "cycle")
+CASCADE_KEYS = (
+    "kv",
+    "velocity_gain",
+    "velocity_integral_time",
+    "current_loop_bandwidth",
+    "velocity_feedforward",
+    "acceleration_feedforward",
+    "feedback",
+    "cycle",
+)
 
 #: parameters that may change while the node runs, as one checked set of settings
 RUNTIME = tuple(name for name, p in NODE_PARAMETERS.items() if p.change == RUN_TIME)
 #: what each type is called in a message
-TYPE_WORDS = {bool: "true or false", int: "an integer", float: "a number", str: "a string",
-              list: "a list of numbers [x, y, z]"}
+TYPE_WORDS = {
+    bool: "true or false",
+    int: "an integer",
+    float: "a number",
+    str: "a string",
+    list: "a list of numbers [x, y, z]",
+}
 
 
 def check_parameter(name: str, value: Any, error: type[ValueError] = ParameterError) -> Any:
@@ -232,21 +358,25 @@ def _node_defaults(values: Mapping[str, Any], path: str | Path) -> dict[str, Any
     for name, p in NODE_PARAMETERS.items():
         if p.namespaced:
             if name in values:
-                raise ParameterError(f"{path}: {name}: defaults to {p.namespaced!r} under the "
-                                     "node's namespace; a value here would not be prefixed")
+                raise ParameterError(
+                    f"{path}: {name}: defaults to {p.namespaced!r} under the "
+                    "node's namespace; a value here would not be prefixed"
+                )
             out[name] = p.namespaced
             continue
         if name not in values:
             raise ParameterError(f"{path}: {name}: missing")
         value = values[name]
         if not has_yaml_type(p.kind, value):
-            raise ParameterError(f"{path}: {name}: expected {TYPE_WORDS[p.kind]} (YAML type "
-                                 f"{p.kind.__name__}), got {type(value).__name__} {value!r}")
+            raise ParameterError(
+                f"{path}: {name}: expected {TYPE_WORDS[p.kind]} (YAML type "
+                f"{p.kind.__name__}), got {type(value).__name__} {value!r}"
+            )
         try:
             out[name] = check_parameter(name, value, ParameterError)
         except ParameterError as exc:
             raise ParameterError(f"{path}: {exc}") from None
-        if p.kind is list:   # declared as the list rcl reads (a DOUBLE_ARRAY)
+        if p.kind is list:  # declared as the list rcl reads (a DOUBLE_ARRAY)
             out[name] = list(out[name])
     unknown = [k for k in values if k not in NODE_PARAMETERS and not k.startswith(MODEL_PREFIX)]
     if unknown:
@@ -257,10 +387,11 @@ def _node_defaults(values: Mapping[str, Any], path: str | Path) -> dict[str, Any
 def _model_overrides(values: Mapping[str, Any], path: str | Path) -> dict[str, Any]:
     """The ``model.*`` values of a params file as model overrides (group.key → value), checked
     against the model tree; ParameterError names the file and the key."""
-    model = {k.removeprefix(MODEL_PREFIX): v for k, v in values.items()
-             if k.startswith(MODEL_PREFIX)}
-    try:   # names a key that is not the model's, or a value out of its range or of a type
-        check_typed(model)     # other than the file writes (rcl reads "1690" as a string too)
+    model = {
+        k.removeprefix(MODEL_PREFIX): v for k, v in values.items() if k.startswith(MODEL_PREFIX)
+    }
+    try:  # names a key that is not the model's, or a value out of its range or of a type
+        check_typed(model)  # other than the file writes (rcl reads "1690" as a string too)
         load_params(overrides=model)
     except ParameterError as exc:
         raise ParameterError(f"{path}: {MODEL_PREFIX}{exc}") from None
@@ -297,11 +428,14 @@ def default_cascade(overrides: Mapping[str, Any] | None = None) -> CascadeSettin
     for dotted, value in (overrides or {}).items():
         name = dotted.removeprefix("servo.")
         if name not in CASCADE_KEYS:
-            raise ParameterError(f"{dotted}: not a cascade servo setting (known: "
-                                 f"{', '.join('servo.' + k for k in CASCADE_KEYS)})")
+            raise ParameterError(
+                f"{dotted}: not a cascade servo setting (known: "
+                f"{', '.join('servo.' + k for k in CASCADE_KEYS)})"
+            )
         p = NODE_PARAMETERS[f"servo.{name}"]
-        values[name] = check_value(f"servo.{name}", p.kind, p.spec, value, ParameterError,
-                                   parse_text=True)
+        values[name] = check_value(
+            f"servo.{name}", p.kind, p.spec, value, ParameterError, parse_text=True
+        )
     return CascadeSettings(**values)
 
 
@@ -322,8 +456,9 @@ def drive_period(params: ModelParams, cascade: CascadeSettings | None) -> float:
     return (cascade or default_cascade()).cycle
 
 
-def cascade_overrides(overrides: Mapping[str, Any]) -> tuple[
-        dict[str, Any], Callable[[ModelParams], CascadeSettings | None]]:
+def cascade_overrides(
+    overrides: Mapping[str, Any],
+) -> tuple[dict[str, Any], Callable[[ModelParams], CascadeSettings | None]]:
     """Split an offline tool's ``--set`` items into the model's and the cascade servo's
     (servo.*): the model overrides, and a function of the loaded parameters that gives the
     cascade settings in drive.model = servo (None in kinematic mode, where servo.* given is a
@@ -334,13 +469,15 @@ def cascade_overrides(overrides: Mapping[str, Any]) -> tuple[
     def settings(params: ModelParams) -> CascadeSettings | None:
         if params.drive.model != "servo":
             if servo:
-                raise ParameterError(f"{next(iter(servo))}: a cascade servo setting needs "
-                                     "--set drive.model=servo")
+                raise ParameterError(
+                    f"{next(iter(servo))}: a cascade servo setting needs --set drive.model=servo"
+                )
             return None
         try:
             return default_cascade(servo)
         except ValueError as exc:
             raise ParameterError(str(exc)) from None
+
     return model, settings
 
 
@@ -348,5 +485,8 @@ def cascade_overrides(overrides: Mapping[str, Any]) -> tuple[
 def default_profile() -> ProfileLimits:
     """The node's default limits of planned motion (servo.*), for offline runs too."""
     d = node_defaults()
-    return ProfileLimits(velocity=d["servo.max_velocity"],
-                         acceleration=d["servo.max_acceleration"], jerk=d["servo.max_jerk"])
+    return ProfileLimits(
+        velocity=d["servo.max_velocity"],
+        acceleration=d["servo.max_acceleration"],
+        jerk=d["servo.max_jerk"],
+    )

@@ -47,8 +47,7 @@ class OperatingPoint:
 
     position: float = param(0.0, 1.0, lo_open=True, hi_open=True, doc="ξ = z_nut/L at the start")
 
-    feed_mm_min: float = param(-MAX_FEED_M_S / MM_PER_MIN, MAX_FEED_M_S / MM_PER_MIN,
-                               unit="mm/min")
+    feed_mm_min: float = param(-MAX_FEED_M_S / MM_PER_MIN, MAX_FEED_M_S / MM_PER_MIN, unit="mm/min")
     feed_m_s: float = param(-MAX_FEED_M_S, MAX_FEED_M_S, unit="m/s")
     rpm: float = param(-MAX_RPM, MAX_RPM, unit="1/min", doc="screw speed n")
 
@@ -67,10 +66,12 @@ class Load:
     to a live node sets excitation.frequency).
     """
 
-    force: tuple[float, float, float] = param(-MAX_FORCE_N, MAX_FORCE_N, default=ZERO3,
-                                              unit="N", doc="F_0")
-    amplitude: tuple[float, float, float] = param(-MAX_FORCE_N, MAX_FORCE_N, default=ZERO3,
-                                                  unit="N", doc="A")
+    force: tuple[float, float, float] = param(
+        -MAX_FORCE_N, MAX_FORCE_N, default=ZERO3, unit="N", doc="F_0"
+    )
+    amplitude: tuple[float, float, float] = param(
+        -MAX_FORCE_N, MAX_FORCE_N, default=ZERO3, unit="N", doc="A"
+    )
     omega: float = param(0.0, MAX_OMEGA, default=0.0, unit="rad/s", doc="ω")
 
     @classmethod
@@ -79,8 +80,12 @@ class Load:
         return cls((0.0, 0.0, force), (0.0, 0.0, amplitude), omega)
 
     @classmethod
-    def from_hz(cls, force: tuple[float, float, float], amplitude: tuple[float, float, float],
-                frequency: float) -> Load:
+    def from_hz(
+        cls,
+        force: tuple[float, float, float],
+        amplitude: tuple[float, float, float],
+        frequency: float,
+    ) -> Load:
         """The load with its frequency given as f [Hz] (ω = 2π f)."""
         return cls(force, amplitude, TWO_PI * frequency)
 
@@ -115,32 +120,43 @@ LOAD_KEYS = tuple(f.name for f in dataclasses.fields(Load))
 EXCITATION_KEYS = LOAD_KEYS[1:]
 
 
-def checked_feed(where: str, key: str, value: Any, lead: float,
-                 error: type[ValueError] = ValueError) -> float:
+def checked_feed(
+    where: str, key: str, value: Any, lead: float, error: type[ValueError] = ValueError
+) -> float:
     """The feed velocity [m/s] of one ``FEED_KEYS`` item, range-checked in its own unit, and,
     for a screw speed, the feed velocity it makes at ``lead`` too."""
     spec = spec_of(OperatingPoint, key)
     number = check_spec(where, value, spec, error)
-    v = (feed_from_rpm(number, lead) if key == "rpm" else
-         feed_from_mm_min(number) if key == "feed_mm_min" else number)
-    if abs(v) > MAX_FEED_M_S:   # only a screw speed on a long lead gets here
-        raise error(f"{where} = {number:g} {spec.unit} at geometry.lead = {lead:g} m is a feed "
-                    f"velocity of {v:g} m/s, out of range [{-MAX_FEED_M_S:g}, "
-                    f"{MAX_FEED_M_S:g}] m/s")
+    v = (
+        feed_from_rpm(number, lead)
+        if key == "rpm"
+        else feed_from_mm_min(number)
+        if key == "feed_mm_min"
+        else number
+    )
+    if abs(v) > MAX_FEED_M_S:  # only a screw speed on a long lead gets here
+        raise error(
+            f"{where} = {number:g} {spec.unit} at geometry.lead = {lead:g} m is a feed "
+            f"velocity of {v:g} m/s, out of range [{-MAX_FEED_M_S:g}, "
+            f"{MAX_FEED_M_S:g}] m/s"
+        )
     return v
 
 
-def axial_load(where: str, key: str, value: Any, error: type[ValueError] = ValueError,
-               parse_text: bool = False) -> float:
+def axial_load(
+    where: str, key: str, value: Any, error: type[ValueError] = ValueError, parse_text: bool = False
+) -> float:
     """An axial ``force``, ``amplitude`` [N] or ``omega`` [rad/s] (a study's numbers, a G-code
     LOAD word), range-checked as one component of a scenario's vector."""
     return check_spec(where, value, spec_of(Load, key), error, parse_text=parse_text)
 
 
-def checked_hz(where: str, value: Any, error: type[ValueError] = ValueError,
-               parse_text: bool = False) -> float:
+def checked_hz(
+    where: str, value: Any, error: type[ValueError] = ValueError, parse_text: bool = False
+) -> float:
     """ω [rad/s] of a frequency f written in Hz (the G-code's FREQ=, --excite-freq), f checked
     against the range of :attr:`Load.omega` in Hz (the message names Hz, the unit written)."""
-    hz = check_number(where, value, 0.0, MAX_OMEGA / TWO_PI, unit="Hz", parse_text=parse_text,
-                      error=error)
+    hz = check_number(
+        where, value, 0.0, MAX_OMEGA / TWO_PI, unit="Hz", parse_text=parse_text, error=error
+    )
     return TWO_PI * hz

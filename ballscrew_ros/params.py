@@ -77,15 +77,17 @@ class Preload:
     (the normal approach of every ball at q = 0); exactly one of the two is set."""
 
     axial_preload: float | None = param(lo=0.0, lo_open=True, hi=1e6, unit="N", doc="F_p")
-    interference: float | None = param(lo=0.0, lo_open=True, hi=1e-4, unit="m",
-                                    doc="delta0 (instead of F_p)")
+    interference: float | None = param(
+        lo=0.0, lo_open=True, hi=1e-4, unit="m", doc="delta0 (instead of F_p)"
+    )
 
 
 @dataclass(frozen=True)
 class Contact:
     hertz_method: str = param(choices=("exact", "hamrock_brewe"))
-    stiffness_scale: float = param(lo=0.0, lo_open=True, hi=10.0,
-                                doc="multiplies the Hertz constant K of every ball")
+    stiffness_scale: float = param(
+        lo=0.0, lo_open=True, hi=10.0, doc="multiplies the Hertz constant K of every ball"
+    )
     slip_factor: float = param(lo=0.5, hi=1.5, doc="scales the ball-centre speed")
 
 
@@ -141,14 +143,15 @@ class Drive:
     coupling_damping: float = param(lo=0.0, hi=1e6, unit="N m s/rad", doc="c_c")
     torque_limit: float = param(lo=0.0, lo_open=True, hi=1e5, unit="N m", doc="T_max")
     torque_constant: float = param(lo=0.0, lo_open=True, hi=1e3, unit="N m/A", doc="K_t")
-    friction_preload_scale: float = param(lo=0.0, hi=10.0,
-                                          doc="preload drag T_p = scale 0.05 tan(λ)^-0.5 F_p "
-                                              "P_h/2π; 0 = off")
+    friction_preload_scale: float = param(
+        lo=0.0, hi=10.0, doc="preload drag T_p = scale 0.05 tan(λ)^-0.5 F_p P_h/2π; 0 = off"
+    )
     friction_rolling: float = param(lo=0.0, hi=0.1, doc="μ of the screw's forward efficiency")
     friction_viscous: float = param(lo=0.0, hi=1e3, unit="N m s/rad", doc="c_v at the motor")
     friction_coulomb: float = param(lo=0.0, hi=1e3, unit="N m", doc="T_c at the motor")
-    friction_smoothing: float = param(lo=0.0, lo_open=True, hi=1e3, unit="rad/s",
-                                      doc="ω_ε of tanh(ω/ω_ε) in the friction torques")
+    friction_smoothing: float = param(
+        lo=0.0, lo_open=True, hi=1e3, unit="rad/s", doc="ω_ε of tanh(ω/ω_ε) in the friction torques"
+    )
 
 
 #: the largest ball-diameter deviation a ball of a ball screw has (a grade G100's lot spread is
@@ -183,66 +186,118 @@ class Imperfections:
     per spall (surface code, depth, length, and where it lies)."""
 
     ball_diameter_deviation: tuple[float, ...] | None = param(
-        lo=-MAX_BALL_DEVIATION, hi=MAX_BALL_DEVIATION, unit="m", sequence=True,
-        doc="Δd_i, one per ball of a circuit (each nut section's circuit has these balls)")
-    ball_diameter_sigma: float = param(lo=0.0, hi=1e-5, unit="m",
-                                       doc="σ of Δd (a grade: G5 ≈ 1.3e-7); 0 = off")
-    seed: int = param(lo=0, hi=2 ** 31 - 1, doc="random seed of the σ draw")
-    balls_per_circuit: int = param(lo=0, hi=10000,
-                                   doc="balls of one circuit (loaded + return) for the σ draw; "
-                                       "0 = the model's ball slots per section")
-    preload_loss_per_km: float = param(lo=0.0, hi=100.0, unit="1/km",
-                                       doc="fraction of the preload lost per km of nut travel")
+        lo=-MAX_BALL_DEVIATION,
+        hi=MAX_BALL_DEVIATION,
+        unit="m",
+        sequence=True,
+        doc="Δd_i, one per ball of a circuit (each nut section's circuit has these balls)",
+    )
+    ball_diameter_sigma: float = param(
+        lo=0.0, hi=1e-5, unit="m", doc="σ of Δd (a grade: G5 ≈ 1.3e-7); 0 = off"
+    )
+    seed: int = param(lo=0, hi=2**31 - 1, doc="random seed of the σ draw")
+    balls_per_circuit: int = param(
+        lo=0,
+        hi=10000,
+        doc="balls of one circuit (loaded + return) for the σ draw; "
+        "0 = the model's ball slots per section",
+    )
+    preload_loss_per_km: float = param(
+        lo=0.0, hi=100.0, unit="1/km", doc="fraction of the preload lost per km of nut travel"
+    )
     preload_schedule_km: tuple[float, ...] | None = param(
-        lo=0.0, hi=1e6, unit="km", sequence=True, doc="travel of the schedule's points")
+        lo=0.0, hi=1e6, unit="km", sequence=True, doc="travel of the schedule's points"
+    )
     preload_schedule_fraction: tuple[float, ...] | None = param(
-        lo=0.0, hi=1.0, sequence=True, doc="preload fraction at each schedule point")
-    initial_travel_km: float = param(lo=0.0, hi=1e6, unit="km",
-                                     doc="nut travel the screw has done before the run")
+        lo=0.0, hi=1.0, sequence=True, doc="preload fraction at each schedule point"
+    )
+    initial_travel_km: float = param(
+        lo=0.0, hi=1e6, unit="km", doc="nut travel the screw has done before the run"
+    )
     lead_error_position: tuple[float, ...] | None = param(
-        lo=0.0, hi=100.0, unit="m", sequence=True,
-        doc="axial positions of the lead-error table, from the fixed end (increasing)")
+        lo=0.0,
+        hi=100.0,
+        unit="m",
+        sequence=True,
+        doc="axial positions of the lead-error table, from the fixed end (increasing)",
+    )
     lead_error: tuple[float, ...] | None = param(
-        lo=-MAX_LEAD_ERROR, hi=MAX_LEAD_ERROR, unit="m", sequence=True,
-        doc="cumulative lead (pitch) error e at each position, as a laser calibration gives it")
+        lo=-MAX_LEAD_ERROR,
+        hi=MAX_LEAD_ERROR,
+        unit="m",
+        sequence=True,
+        doc="cumulative lead (pitch) error e at each position, as a laser calibration gives it",
+    )
     screw_waviness_order: tuple[float, ...] | None = param(
-        lo=1.0, hi=1e4, sequence=True,
-        doc="lobes per turn k of the screw groove (whole numbers): w = Σ a cos(kφ + p)")
+        lo=1.0,
+        hi=1e4,
+        sequence=True,
+        doc="lobes per turn k of the screw groove (whole numbers): w = Σ a cos(kφ + p)",
+    )
     screw_waviness_amplitude: tuple[float, ...] | None = param(
-        lo=0.0, hi=MAX_WAVINESS, unit="m", sequence=True,
-        doc="a of each screw-groove order: the surface raised toward the ball by a cos(kφ + p)")
+        lo=0.0,
+        hi=MAX_WAVINESS,
+        unit="m",
+        sequence=True,
+        doc="a of each screw-groove order: the surface raised toward the ball by a cos(kφ + p)",
+    )
     screw_waviness_phase: tuple[float, ...] | None = param(
-        lo=-1e3, hi=1e3, unit="rad", sequence=True,
-        doc="p of each screw-groove order (none: all 0)")
+        lo=-1e3, hi=1e3, unit="rad", sequence=True, doc="p of each screw-groove order (none: all 0)"
+    )
     nut_waviness_order: tuple[float, ...] | None = param(
-        lo=1.0, hi=1e4, sequence=True, doc="lobes per turn k of the nut grooves (whole numbers)")
+        lo=1.0, hi=1e4, sequence=True, doc="lobes per turn k of the nut grooves (whole numbers)"
+    )
     nut_waviness_amplitude: tuple[float, ...] | None = param(
-        lo=0.0, hi=MAX_WAVINESS, unit="m", sequence=True, doc="a of each nut-groove order")
+        lo=0.0, hi=MAX_WAVINESS, unit="m", sequence=True, doc="a of each nut-groove order"
+    )
     nut_waviness_phase: tuple[float, ...] | None = param(
-        lo=-1e3, hi=1e3, unit="rad", sequence=True,
-        doc="p of each nut-groove order (none: all 0)")
+        lo=-1e3, hi=1e3, unit="rad", sequence=True, doc="p of each nut-groove order (none: all 0)"
+    )
     spall_surface: tuple[float, ...] | None = param(
-        lo=0.0, hi=len(SPALL_SURFACES) - 1, sequence=True,
-        doc="the surface of each spall: 0 nut groove, 1 screw groove, 2 ball")
+        lo=0.0,
+        hi=len(SPALL_SURFACES) - 1,
+        sequence=True,
+        doc="the surface of each spall: 0 nut groove, 1 screw groove, 2 ball",
+    )
     spall_depth: tuple[float, ...] | None = param(
-        lo=0.0, hi=MAX_SPALL_DEPTH, unit="m", sequence=True, doc="D of each spall")
+        lo=0.0, hi=MAX_SPALL_DEPTH, unit="m", sequence=True, doc="D of each spall"
+    )
     spall_length: tuple[float, ...] | None = param(
-        lo=0.0, lo_open=True, hi=MAX_SPALL_LENGTH, unit="m", sequence=True,
-        doc="L of each spall, along the groove (ball: along its rolling circle)")
+        lo=0.0,
+        lo_open=True,
+        hi=MAX_SPALL_LENGTH,
+        unit="m",
+        sequence=True,
+        doc="L of each spall, along the groove (ball: along its rolling circle)",
+    )
     spall_angle: tuple[float, ...] | None = param(
-        lo=-1e3, hi=1e3, unit="rad", sequence=True,
+        lo=-1e3,
+        hi=1e3,
+        unit="rad",
+        sequence=True,
         doc="angle of each spall round the nut (nut) or the screw (screw); unused for a ball "
-            "(none: all 0)")
+        "(none: all 0)",
+    )
     spall_axial_position: tuple[float, ...] | None = param(
-        lo=0.0, hi=100.0, unit="m", sequence=True,
-        doc="screw spalls: the position from the fixed end whose turn holds the spall")
+        lo=0.0,
+        hi=100.0,
+        unit="m",
+        sequence=True,
+        doc="screw spalls: the position from the fixed end whose turn holds the spall",
+    )
     spall_section: tuple[float, ...] | None = param(
-        lo=0.0, hi=1.0, sequence=True,
+        lo=0.0,
+        hi=1.0,
+        sequence=True,
         doc="nut and ball spalls: the section (0 left, 1 right) whose groove or circuit holds "
-            "it (none: all 0)")
+        "it (none: all 0)",
+    )
     spall_ball: tuple[float, ...] | None = param(
-        lo=0.0, hi=1e4, sequence=True,
-        doc="ball spalls: the ball's number in its circuit (imperfections.py, ball identity)")
+        lo=0.0,
+        hi=1e4,
+        sequence=True,
+        doc="ball spalls: the ball's number in its circuit (imperfections.py, ball identity)",
+    )
 
 
 @dataclass(frozen=True)
@@ -278,12 +333,14 @@ def build_params(tree: Any) -> ModelParams:
     unknown = sorted(set(tree) - set(GROUPS), key=str)
     if unknown:
         raise ParameterError(
-            f"{unknown[0]}: unknown parameter group (known: {', '.join(sorted(GROUPS))})")
+            f"{unknown[0]}: unknown parameter group (known: {', '.join(sorted(GROUPS))})"
+        )
     missing = [name for name in GROUPS if name not in tree]
     if missing:
         raise ParameterError(f"{missing[0]}: missing parameter group")
-    params = ModelParams(**{name: build(cls, tree[name], name, ParameterError)
-                            for name, cls in GROUPS.items()})
+    params = ModelParams(
+        **{name: build(cls, tree[name], name, ParameterError) for name, cls in GROUPS.items()}
+    )
     _check_consistency(params)
     return params
 
@@ -304,7 +361,7 @@ def from_dict(tree: Mapping[str, Any]) -> ModelParams:
         if name in merged and isinstance(values, Mapping):
             merged[name].update(values)
         else:
-            merged[name] = values        # build_params names the unknown group or bad value
+            merged[name] = values  # build_params names the unknown group or bad value
     return build_params(merged)
 
 
@@ -314,7 +371,8 @@ def _check_preload(p: Preload) -> None:
     if len(given) != 1:
         raise ParameterError(
             "preload: give either preload.axial_preload (the force F_p, N) or "
-            "preload.interference (δ0, m), " + ("not both" if given else "one of them"))
+            "preload.interference (δ0, m), " + ("not both" if given else "one of them")
+        )
 
 
 def _check_consistency(p: ModelParams) -> None:
@@ -325,11 +383,13 @@ def _check_consistency(p: ModelParams) -> None:
     if g.screw_groove_radius <= g.ball_radius or g.nut_groove_radius <= g.ball_radius:
         raise ParameterError(
             f"geometry.screw_groove_radius/nut_groove_radius ({g.screw_groove_radius:g}, "
-            f"{g.nut_groove_radius:g} m) must exceed geometry.ball_radius ({g.ball_radius:g} m)")
+            f"{g.nut_groove_radius:g} m) must exceed geometry.ball_radius ({g.ball_radius:g} m)"
+        )
     if g.ball_radius * 2 >= g.pitch_radius:
         raise ParameterError(
             f"geometry.ball_radius = {g.ball_radius:g} m is too large for "
-            f"geometry.pitch_radius = {g.pitch_radius:g} m (needs 2 r_b < r_p)")
+            f"geometry.pitch_radius = {g.pitch_radius:g} m (needs 2 r_b < r_p)"
+        )
     if 2 * math.pi * g.pitch_radius < 2 * g.ball_radius * 2:
         raise ParameterError("geometry.pitch_radius: fewer than two balls fit in one turn")
     _check_nut_fits(g)
@@ -338,27 +398,38 @@ def _check_consistency(p: ModelParams) -> None:
 def _check_imperfections(imp: Imperfections) -> None:
     """One form each of the ball scatter and of the preload loss; the preload schedule's and the
     lead-error table's lists pair up, their first increases; the waviness and spall lists."""
-    schedule = _check_table(imp, "preload_schedule_km", "preload_schedule_fraction",
-                            "the schedule's travel and the preload fraction there",
-                            "fraction per travel", "travel")
-    _check_table(imp, "lead_error_position", "lead_error",
-                 "the positions from the fixed end and the cumulative lead error there",
-                 "error per position", "positions")
+    schedule = _check_table(
+        imp,
+        "preload_schedule_km",
+        "preload_schedule_fraction",
+        "the schedule's travel and the preload fraction there",
+        "fraction per travel",
+        "travel",
+    )
+    _check_table(
+        imp,
+        "lead_error_position",
+        "lead_error",
+        "the positions from the fixed end and the cumulative lead error there",
+        "error per position",
+        "positions",
+    )
     for surface in WAVINESS_SURFACES:
         _check_waviness(imp, surface)
     _check_spalls(imp)
     if imp.ball_diameter_deviation is not None and imp.ball_diameter_sigma > 0.0:
         raise ParameterError(
             "imperfections: give either imperfections.ball_diameter_deviation (one Δd per ball) "
-            "or imperfections.ball_diameter_sigma (a grade's σ with a seed), not both")
+            "or imperfections.ball_diameter_sigma (a grade's σ with a seed), not both"
+        )
     if schedule and imp.preload_loss_per_km > 0.0:
         raise ParameterError(
             "imperfections: give either imperfections.preload_loss_per_km (a rate) or the "
-            "schedule (preload_schedule_km, preload_schedule_fraction), not both")
+            "schedule (preload_schedule_km, preload_schedule_fraction), not both"
+        )
 
 
-def _check_table(imp: Imperfections, x: str, y: str, meaning: str, per: str,
-                 x_word: str) -> bool:
+def _check_table(imp: Imperfections, x: str, y: str, meaning: str, per: str, x_word: str) -> bool:
     """A table of the two lists imperfections.<x> and <y>: both or neither (``meaning`` says
     what they are), one <y> per <x> point (``per``), the <x> increasing (``x_word``); whether
     it is given."""
@@ -368,8 +439,7 @@ def _check_table(imp: Imperfections, x: str, y: str, meaning: str, per: str,
     if xs is None or ys is None:
         return False
     if len(xs) != len(ys):
-        raise ParameterError(
-            f"imperfections.{x} has {len(xs)} points, {y} {len(ys)}: one {per}")
+        raise ParameterError(f"imperfections.{x} has {len(xs)} points, {y} {len(ys)}: one {per}")
     if any(b <= a for a, b in zip(xs, xs[1:])):
         raise ParameterError(f"imperfections.{x} = {list(xs)}: the {x_word} must increase")
     return True
@@ -379,24 +449,30 @@ def _check_waviness(imp: Imperfections, surface: str) -> None:
     """A groove's waviness: orders and amplitudes both or neither, phases (if given) one per
     order."""
     name = f"imperfections.{surface}_waviness"
-    order, amplitude, phase = (getattr(imp, f"{surface}_waviness_{part}")
-                               for part in ("order", "amplitude", "phase"))
+    order, amplitude, phase = (
+        getattr(imp, f"{surface}_waviness_{part}") for part in ("order", "amplitude", "phase")
+    )
     if (order is None) != (amplitude is None):
         raise ParameterError(
             f"{name}_order and {surface}_waviness_amplitude: give both lists (the waves per turn "
-            f"and the amplitude of each) or neither")
+            f"and the amplitude of each) or neither"
+        )
     if phase is not None and order is None:
-        raise ParameterError(f"{name}_phase: the phases of no orders (give {name}_order and "
-                             f"{surface}_waviness_amplitude)")
+        raise ParameterError(
+            f"{name}_phase: the phases of no orders (give {name}_order and "
+            f"{surface}_waviness_amplitude)"
+        )
     if order is not None and any(k != round(k) for k in order):
         raise ParameterError(
             f"{name}_order = {list(order)}: whole numbers of lobes per turn (a groove's profile "
-            f"round the axis repeats every turn)")
+            f"round the axis repeats every turn)"
+        )
     for part, values in (("amplitude", amplitude), ("phase", phase)):
         if values is not None and order is not None and len(values) != len(order):
             raise ParameterError(
                 f"{name}_order has {len(order)} orders, {surface}_waviness_{part} "
-                f"{len(values)}: one {part} per order")
+                f"{len(values)}: one {part} per order"
+            )
 
 
 #: the spall lists beside spall_surface: given, each holds one entry per spall
@@ -415,37 +491,47 @@ def _check_spalls(imp: Imperfections) -> None:
             raise ParameterError(
                 f"imperfections.spall_{given[0]}: the {given[0]} of no spalls (give "
                 f"imperfections.spall_surface, spall_depth and spall_length, one entry per "
-                f"spall)")
+                f"spall)"
+            )
         return
     for part in ("depth", "length"):
         if lists[part] is None:
             raise ParameterError(
                 f"imperfections.spall_{part}: missing (imperfections.spall_surface lists "
-                f"{len(surface)} spalls; give one {part} per spall)")
+                f"{len(surface)} spalls; give one {part} per spall)"
+            )
     for part, values in lists.items():
         if values is not None and len(values) != len(surface):
             raise ParameterError(
                 f"imperfections.spall_surface lists {len(surface)} spalls, spall_{part} "
-                f"{len(values)}: one {part} per spall")
-    for part, values in (("surface", surface), ("section", lists["section"]),
-                         ("ball", lists["ball"])):
+                f"{len(values)}: one {part} per spall"
+            )
+    for part, values in (
+        ("surface", surface),
+        ("section", lists["section"]),
+        ("ball", lists["ball"]),
+    ):
         if values is not None and any(v != round(v) for v in values):
             raise ParameterError(
                 f"imperfections.spall_{part} = {list(values)}: whole numbers"
-                + (" (0 nut, 1 screw, 2 ball)" if part == "surface" else ""))
+                + (" (0 nut, 1 screw, 2 ball)" if part == "surface" else "")
+            )
     for code, part in ((1, "axial_position"), (2, "ball")):
         if code in surface and lists[part] is None:
             raise ParameterError(
                 f"imperfections.spall_{part}: missing (spall {list(surface).index(code)} lies on "
-                f"the {SPALL_SURFACES[code]}, which needs it)")
+                f"the {SPALL_SURFACES[code]}, which needs it)"
+            )
 
 
 def nut_half_length(g: Geometry) -> float:
     """How far the nut reaches either side of its centre O2 [m]: the farther end of its two
     loaded sections (section_start, and the right section's end loaded_turns leads after
     its start)."""
-    return max(abs(g.section_start),
-               abs(g.section_start + (g.section_spacing_leads + g.loaded_turns) * g.lead))
+    return max(
+        abs(g.section_start),
+        abs(g.section_start + (g.section_spacing_leads + g.loaded_turns) * g.lead),
+    )
 
 
 def _check_nut_fits(g: Geometry) -> None:
@@ -455,7 +541,8 @@ def _check_nut_fits(g: Geometry) -> None:
         raise ParameterError(
             f"geometry.screw_length = {g.screw_length:g} m is too short for the nut: its loaded "
             f"sections (geometry.section_start, section_spacing_leads, loaded_turns, lead) and "
-            f"{TRAVEL_MARGIN:g} m of travel margin at each end need more than {need:.4g} m")
+            f"{TRAVEL_MARGIN:g} m of travel margin at each end need more than {need:.4g} m"
+        )
 
 
 def to_dict(params: ModelParams) -> dict[str, dict[str, Any]]:
@@ -485,7 +572,8 @@ def _set_dotted(tree: dict[str, Any], dotted: str, value: Any) -> None:
         raise ParameterError(f"{group}: unknown parameter group (known: {', '.join(sorted(tree))})")
     if key not in tree[group]:
         raise ParameterError(
-            f"{dotted}: unknown parameter (known: {', '.join(sorted(tree[group]))})")
+            f"{dotted}: unknown parameter (known: {', '.join(sorted(tree[group]))})"
+        )
     tree[group][key] = _parse_scalar(value) if isinstance(value, str) else value
 
 
@@ -497,10 +585,12 @@ def check_typed(overrides: Mapping[str, Any], where: str = "") -> None:
     for dotted, value in overrides.items():
         group, dot, key = str(dotted).partition(".")
         if not dot or group not in GROUPS:
-            raise ParameterError(f"{where}{group}: unknown parameter group "
-                                 f"(known: {', '.join(sorted(GROUPS))})")
-        check_fields(GROUPS[group], {key: value}, f"{where}{group}.", ParameterError,
-                     parse_text=False)
+            raise ParameterError(
+                f"{where}{group}: unknown parameter group (known: {', '.join(sorted(GROUPS))})"
+            )
+        check_fields(
+            GROUPS[group], {key: value}, f"{where}{group}.", ParameterError, parse_text=False
+        )
 
 
 def parse_overrides(items: list[str]) -> dict[str, Any]:
@@ -528,8 +618,9 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     return data
 
 
-def load_params(path: str | Path | None = None,
-                overrides: Mapping[str, Any] | None = None) -> ModelParams:
+def load_params(
+    path: str | Path | None = None, overrides: Mapping[str, Any] | None = None
+) -> ModelParams:
     """Defaults from the shipped YAML, then ``path`` (partial trees allowed), then overrides.
 
     A file may hold the tree at the top level or under a ``ballscrew:`` key (so one YAML can
@@ -540,8 +631,9 @@ def load_params(path: str | Path | None = None,
         user = _user_tree(path)
         unknown = sorted(set(user) - set(tree), key=str)
         if unknown:
-            raise ParameterError(f"{path}: {unknown[0]}: unknown parameter group "
-                                 f"(known: {', '.join(sorted(tree))})")
+            raise ParameterError(
+                f"{path}: {unknown[0]}: unknown parameter group (known: {', '.join(sorted(tree))})"
+            )
         _apply_layer(tree, flatten(user, str(path), ParameterError), str(path))
     _apply_layer(tree, overrides or {}, "overrides")
     return build_params(tree)
@@ -556,8 +648,10 @@ def _user_tree(path: str | Path) -> dict[str, Any]:
         if not isinstance(user, Mapping):
             raise ParameterError(f"{path}: ballscrew: expected a mapping of parameter groups")
     if not user:
-        raise ParameterError(f"{path}: no parameters given (the file is empty); name no file "
-                             "to run with the defaults")
+        raise ParameterError(
+            f"{path}: no parameters given (the file is empty); name no file "
+            "to run with the defaults"
+        )
     return dict(user)
 
 
@@ -569,7 +663,8 @@ def _apply_layer(tree: dict[str, Any], layer: Mapping[str, Any], source: str) ->
     if len(forms) > 1:
         raise ParameterError(
             f"{source}: preload: give either preload.axial_preload (the force F_p, N) or "
-            "preload.interference (δ0, m), not both")
+            "preload.interference (δ0, m), not both"
+        )
     for dotted, value in layer.items():
         _set_dotted(tree, dotted, value)
     for other in PRELOAD_FORMS:

@@ -17,15 +17,15 @@ from ballscrew_ros.bag.qos import DEFAULT_QOS, TopicQos
 from ballscrew_ros.params import SPALL_SURFACES
 
 #: custom_data keys
-KEY_PARAMETERS = "ballscrew_ros.parameters"       # JSON: every node parameter by name
-KEY_MODEL = "ballscrew_ros.model_params"          # JSON: the resolved model parameter tree
+KEY_PARAMETERS = "ballscrew_ros.parameters"  # JSON: every node parameter by name
+KEY_MODEL = "ballscrew_ros.model_params"  # JSON: the resolved model parameter tree
 KEY_BACKEND = "ballscrew_ros.backend"
 KEY_VERSION = "ballscrew_ros.version"
-KEY_COMMAND_LINE = "ballscrew_ros.command_line"   # JSON list
+KEY_COMMAND_LINE = "ballscrew_ros.command_line"  # JSON list
 KEY_NODE = "ballscrew_ros.node"
-KEY_TOPICS = "ballscrew_ros.topics"               # JSON: role → topic name
-KEY_START = "ballscrew_ros.start_time_ns"         # model time of the first recorded boundary
-KEY_ORIGIN = "stamp_origin_ns"                    # ROS time [ns] of model time 0
+KEY_TOPICS = "ballscrew_ros.topics"  # JSON: role → topic name
+KEY_START = "ballscrew_ros.start_time_ns"  # model time of the first recorded boundary
+KEY_ORIGIN = "stamp_origin_ns"  # ROS time [ns] of model time 0
 #: JSON: the imperfections in effect (their names) and the model's imperfections group, the
 #: recording's label (issue 26 item 7)
 KEY_IMPERFECTIONS = "ballscrew_ros.imperfections"
@@ -48,21 +48,34 @@ class RecordTopics:
 def record_topics(names: dict[str, str], node_name: str) -> RecordTopics:
     """Roles → names and ROS type names; ``names`` has the node's resolved topic names."""
     types = {
-        "cmd_vel": "geometry_msgs/msg/TwistStamped", "cmd_force": "geometry_msgs/msg/WrenchStamped",
-        "pose": "geometry_msgs/msg/PoseStamped", "accel": "geometry_msgs/msg/AccelStamped",
-        "imu": "sensor_msgs/msg/Imu", "deflection": "geometry_msgs/msg/Vector3Stamped",
-        "joint_states": "sensor_msgs/msg/JointState", "contact": "std_msgs/msg/Float64MultiArray",
-        "diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "clock": "rosgraph_msgs/msg/Clock",
-        "parameters": "std_msgs/msg/String", "reset": "std_msgs/msg/Empty",
+        "cmd_vel": "geometry_msgs/msg/TwistStamped",
+        "cmd_force": "geometry_msgs/msg/WrenchStamped",
+        "pose": "geometry_msgs/msg/PoseStamped",
+        "accel": "geometry_msgs/msg/AccelStamped",
+        "imu": "sensor_msgs/msg/Imu",
+        "deflection": "geometry_msgs/msg/Vector3Stamped",
+        "joint_states": "sensor_msgs/msg/JointState",
+        "contact": "std_msgs/msg/Float64MultiArray",
+        "diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+        "clock": "rosgraph_msgs/msg/Clock",
+        "parameters": "std_msgs/msg/String",
+        "reset": "std_msgs/msg/Empty",
         "cmd_position": "geometry_msgs/msg/PointStamped",
         "joint_commands": "sensor_msgs/msg/JointState",
         "joint_trajectory": "trajectory_msgs/msg/JointTrajectory",
         "following_error": "std_msgs/msg/Float64",
-        "servo_state": "std_msgs/msg/Float64MultiArray", LABEL: "std_msgs/msg/String"}
-    names = {**names, "parameters": f"{node_name}/applied_parameters",
-             "reset": f"{node_name}/reset"}
-    return RecordTopics(names={r: names[r] for r in types if r in names},
-                        types={r: t for r, t in types.items() if r in names})
+        "servo_state": "std_msgs/msg/Float64MultiArray",
+        LABEL: "std_msgs/msg/String",
+    }
+    names = {
+        **names,
+        "parameters": f"{node_name}/applied_parameters",
+        "reset": f"{node_name}/reset",
+    }
+    return RecordTopics(
+        names={r: names[r] for r in types if r in names},
+        types={r: t for r, t in types.items() if r in names},
+    )
 
 
 def role_qos(role: str) -> tuple[TopicQos, ...]:
@@ -84,15 +97,24 @@ def settings_from_message(msg: Any) -> Settings:
     return runtime_settings(values)
 
 
-def custom_data(parameters: dict[str, Any], model_tree: dict[str, Any], backend: str,
-                node_name: str, topics: RecordTopics) -> dict[str, str]:
+def custom_data(
+    parameters: dict[str, Any],
+    model_tree: dict[str, Any],
+    backend: str,
+    node_name: str,
+    topics: RecordTopics,
+) -> dict[str, str]:
     """The run's description stored with the bag."""
-    return {KEY_PARAMETERS: json.dumps(parameters, sort_keys=True),
-            KEY_MODEL: json.dumps(model_tree, sort_keys=True),
-            KEY_BACKEND: backend, KEY_VERSION: __version__,
-            KEY_COMMAND_LINE: json.dumps(sys.argv), KEY_NODE: node_name,
-            KEY_TOPICS: json.dumps(topics.names, sort_keys=True),
-            KEY_IMPERFECTIONS: label_json(model_tree)}
+    return {
+        KEY_PARAMETERS: json.dumps(parameters, sort_keys=True),
+        KEY_MODEL: json.dumps(model_tree, sort_keys=True),
+        KEY_BACKEND: backend,
+        KEY_VERSION: __version__,
+        KEY_COMMAND_LINE: json.dumps(sys.argv),
+        KEY_NODE: node_name,
+        KEY_TOPICS: json.dumps(topics.names, sort_keys=True),
+        KEY_IMPERFECTIONS: label_json(model_tree),
+    }
 
 
 def label_json(model_tree: dict[str, Any]) -> str:
@@ -107,27 +129,37 @@ def imperfection_label(model_tree: dict[str, Any]) -> dict[str, Any]:
     for the perfect screw) and the imperfections group that sets them."""
     group = model_tree["imperfections"]
     deviation = group["ball_diameter_deviation"]
-    scatter = (deviation is not None and any(d != 0.0 for d in deviation)) or \
-        group["ball_diameter_sigma"] > 0.0
+    scatter = (deviation is not None and any(d != 0.0 for d in deviation)) or group[
+        "ball_diameter_sigma"
+    ] > 0.0
     schedule = group["preload_schedule_fraction"]
-    loss = group["preload_loss_per_km"] > 0.0 or \
-        (schedule is not None and any(f != 1.0 for f in schedule))
+    loss = group["preload_loss_per_km"] > 0.0 or (
+        schedule is not None and any(f != 1.0 for f in schedule)
+    )
 
     def nonzero(key: str) -> bool:
-        values = group.get(key)    # (a tree of an older version may lack the key)
+        values = group.get(key)  # (a tree of an older version may lack the key)
         return values is not None and any(v != 0.0 for v in values)
 
     def spalled(code: int) -> bool:
         """Whether a spall of the surface ``code`` has a depth."""
         surface, depth = group.get("spall_surface"), group.get("spall_depth")
-        return surface is not None and depth is not None and \
-            any(c == code and d > 0.0 for c, d in zip(surface, depth))
+        return (
+            surface is not None
+            and depth is not None
+            and any(c == code and d > 0.0 for c, d in zip(surface, depth))
+        )
 
-    in_effect = [name for name, on in (
-        ("ball_diameter_scatter", scatter), ("preload_loss", loss),
-        ("lead_error", nonzero("lead_error")),
-        ("screw_waviness", nonzero("screw_waviness_amplitude")),
-        ("nut_waviness", nonzero("nut_waviness_amplitude")),
-        *((f"{surface}_spall", spalled(code)) for code, surface in enumerate(SPALL_SURFACES)))
-        if on]
+    in_effect = [
+        name
+        for name, on in (
+            ("ball_diameter_scatter", scatter),
+            ("preload_loss", loss),
+            ("lead_error", nonzero("lead_error")),
+            ("screw_waviness", nonzero("screw_waviness_amplitude")),
+            ("nut_waviness", nonzero("nut_waviness_amplitude")),
+            *((f"{surface}_spall", spalled(code)) for code, surface in enumerate(SPALL_SURFACES)),
+        )
+        if on
+    ]
     return {"in_effect": in_effect, "parameters": group}

@@ -60,8 +60,17 @@ INPUT_ROLES = (*COMMAND_KINDS, "parameters", "reset")
 #: and the run's label (which it does not)
 COPIED_ROLES = (*INPUT_ROLES, LABEL)
 #: outputs replay writes (not /diagnostics: wall-clock figures of the live run)
-OUTPUT_ROLES = ("accel", "imu", "deflection", "pose", "joint_states", "contact", "clock",
-                "following_error", "servo_state")
+OUTPUT_ROLES = (
+    "accel",
+    "imu",
+    "deflection",
+    "pose",
+    "joint_states",
+    "contact",
+    "clock",
+    "following_error",
+    "servo_state",
+)
 
 
 class ReplayError(BallscrewError, ValueError):
@@ -75,18 +84,18 @@ class RunDescription:
     parameters: dict[str, Any]
     model: ModelParams
     backend: str
-    topics: dict[str, str]      # role → topic
-    types: dict[str, str]       # topic → type name
+    topics: dict[str, str]  # role → topic
+    types: dict[str, str]  # topic → type name
     custom_data: dict[str, str]
-    end_ns: int                 # log time of the last recorded message
+    end_ns: int  # log time of the last recorded message
 
 
 @dataclass(frozen=True)
 class ReplayResult:
     messages: int
     periods: int
-    model_time: float   # s
-    wall_time: float    # s, of the replay loop (without loading)
+    model_time: float  # s
+    wall_time: float  # s, of the replay loop (without loading)
 
 
 def describe(bag: str | Path) -> RunDescription:
@@ -97,32 +106,51 @@ def describe(bag: str | Path) -> RunDescription:
         raise ReplayError(str(exc)) from None
     meta = info.metadata
     custom = dict(meta.custom_data)
-    missing = [k for k in (KEY_PARAMETERS, KEY_MODEL, KEY_BACKEND, KEY_TOPICS, KEY_START)
-               if k not in custom]
+    missing = [
+        k
+        for k in (KEY_PARAMETERS, KEY_MODEL, KEY_BACKEND, KEY_TOPICS, KEY_START)
+        if k not in custom
+    ]
     if missing:
-        raise ReplayError(f"{bag}: not a feed_axis recording (custom_data lacks "
-                          f"{', '.join(missing)}); record with the node's record.path")
+        raise ReplayError(
+            f"{bag}: not a feed_axis recording (custom_data lacks "
+            f"{', '.join(missing)}); record with the node's record.path"
+        )
     if int(custom[KEY_START]) != 0:
-        raise ReplayError(f"{bag}: recording started at model time "
-                          f"{int(custom[KEY_START]) * 1e-9:.6f} s; replay needs a recording "
-                          "from the start of the run (record.path set when the node starts)")
+        raise ReplayError(
+            f"{bag}: recording started at model time "
+            f"{int(custom[KEY_START]) * 1e-9:.6f} s; replay needs a recording "
+            "from the start of the run (record.path set when the node starts)"
+        )
     try:
         model = from_dict(json.loads(custom[KEY_MODEL]))
         parameters = json.loads(custom[KEY_PARAMETERS])
         topics = json.loads(custom[KEY_TOPICS])
     except (ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: custom_data is unreadable: {exc}") from None
-    return RunDescription(parameters=parameters, model=model, backend=custom[KEY_BACKEND],
-                          topics=topics, types={t.name: t.type for t in meta.topics},
-                          custom_data=custom, end_ns=meta.end_ns)
+    return RunDescription(
+        parameters=parameters,
+        model=model,
+        backend=custom[KEY_BACKEND],
+        topics=topics,
+        types={t.name: t.type for t in meta.topics},
+        custom_data=custom,
+        end_ns=meta.end_ns,
+    )
 
 
 #: the input types replay decodes (with rosbags' type store: no ROS install needed; its message
 #: dataclasses have the ROS field names, and the command checks read fields only)
-INPUT_TYPES = ("geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Twist",
-               "geometry_msgs/msg/WrenchStamped", "std_msgs/msg/String", "std_msgs/msg/Empty",
-               "geometry_msgs/msg/PointStamped", "sensor_msgs/msg/JointState",
-               "trajectory_msgs/msg/JointTrajectory")
+INPUT_TYPES = (
+    "geometry_msgs/msg/TwistStamped",
+    "geometry_msgs/msg/Twist",
+    "geometry_msgs/msg/WrenchStamped",
+    "std_msgs/msg/String",
+    "std_msgs/msg/Empty",
+    "geometry_msgs/msg/PointStamped",
+    "sensor_msgs/msg/JointState",
+    "trajectory_msgs/msg/JointTrajectory",
+)
 
 
 def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, Any, Any]]]:
@@ -137,8 +165,10 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
             if m.topic not in by_topic:
                 continue
             if m.type not in INPUT_TYPES:
-                raise ReplayError(f"{bag}: {m.topic} has type {m.type!r}, expected one of "
-                                  f"{', '.join(INPUT_TYPES)}")
+                raise ReplayError(
+                    f"{bag}: {m.topic} has type {m.type!r}, expected one of "
+                    f"{', '.join(INPUT_TYPES)}"
+                )
             try:
                 msg = decode_cdr(m.data, m.type)
             except BagError as exc:
@@ -151,8 +181,9 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
     return out
 
 
-def replay(bag: str | Path, out: str | Path, backend: str | None = None,
-           flush_period: float = 1.0) -> ReplayResult:
+def replay(
+    bag: str | Path, out: str | Path, backend: str | None = None, flush_period: float = 1.0
+) -> ReplayResult:
     """Replay ``bag`` into a new bag ``out`` (never overwritten); ReplayError/BagError."""
     desc = describe(bag)
     # a parameter newer than the recording (axis.gravity_axial, foxglove.*, ...) has the
@@ -165,13 +196,22 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
     except (KeyError, ValueError, ParameterError) as exc:
         raise ReplayError(f"{bag}: cannot rebuild the run: {exc}") from None
     frames = output_frames(st, desc.model, session.cascade is not None)
-    driver = AxisDriver(session, settings, st.frame_id, st.joint_name, frames.motor_joint,
-                        float(parameters["servo.stream_stop_after"]))
+    driver = AxisDriver(
+        session,
+        settings,
+        st.frame_id,
+        st.joint_name,
+        frames.motor_joint,
+        float(parameters["servo.stream_stop_after"]),
+    )
     inputs = _inputs(bag, desc)
     outputs = {r: desc.topics[r] for r in OUTPUT_ROLES if r in desc.topics}
-    custom = {**desc.custom_data, "ballscrew_ros.replay_of": str(bag),
-              KEY_BACKEND: session.backend.name}
-    origin = int(desc.custom_data.get(KEY_ORIGIN, "0"))   # ROS time of model time 0
+    custom = {
+        **desc.custom_data,
+        "ballscrew_ros.replay_of": str(bag),
+        KEY_BACKEND: session.backend.name,
+    }
+    origin = int(desc.custom_data.get(KEY_ORIGIN, "0"))  # ROS time of model time 0
     periods = 0
     t_wall = time.perf_counter()
     with BagWriter(out, flush_period=flush_period, custom_data=custom) as writer:
@@ -185,8 +225,10 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
         while True:
             boundary = origin + driver.model_time_ns
             if pending and pending[0] < boundary:
-                raise ReplayError(f"{bag}: input logged at {pending[0] * 1e-9:.9f} s is not on "
-                                  "an output-period boundary of the run")
+                raise ReplayError(
+                    f"{bag}: input logged at {pending[0] * 1e-9:.9f} s is not on "
+                    "an output-period boundary of the run"
+                )
             if boundary >= desc.end_ns:
                 break
             h = Handover()
@@ -201,8 +243,9 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
                     try:
                         h.settings = settings_from_message(msg)
                     except ValueError as exc:
-                        raise ReplayError(f"{bag}: {raw.topic} at {raw.log_time_ns} ns: "
-                                          f"{exc}") from None
+                        raise ReplayError(
+                            f"{bag}: {raw.topic} at {raw.log_time_ns} ns: {exc}"
+                        ) from None
                 else:
                     # taken at the boundary (log time) on the stamps' clock, received at its
                     # publish time on the node clock (ros/recorder.py)
@@ -212,11 +255,22 @@ def replay(bag: str | Path, out: str | Path, backend: str | None = None,
             t_ns = origin + model_ns
             # the node's own packing (canonical bytes: two replays of one bag are equal byte
             # for byte); an output the recording lacks (an older bag) is not written
-            for role, data in cdr.output_cdr(samples, 0, t_ns, frames, driver.settings.gravity,
-                                             periods % st.pose_every == 0, "clock" in outputs):
+            for role, data in cdr.output_cdr(
+                samples,
+                0,
+                t_ns,
+                frames,
+                driver.settings.gravity,
+                periods % st.pose_every == 0,
+                "clock" in outputs,
+            ):
                 if role in outputs:
                     writer.write(outputs[role], data, t_ns, t_ns)
             periods += 1
         count = writer.message_count
-    return ReplayResult(messages=count, periods=periods, model_time=driver.model_time,
-                        wall_time=time.perf_counter() - t_wall)
+    return ReplayResult(
+        messages=count,
+        periods=periods,
+        model_time=driver.model_time,
+        wall_time=time.perf_counter() - t_wall,
+    )

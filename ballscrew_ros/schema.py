@@ -50,15 +50,20 @@ class Spec:
 SPEC = "schema"  # the metadata key of a field's Spec
 
 
-def param(lo: float | None = None, hi: float | None = None, *,
-          default: Any = dataclasses.MISSING, **kw: Any) -> Any:
+def param(
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    default: Any = dataclasses.MISSING,
+    **kw: Any,
+) -> Any:
     """A dataclass field with its Spec: required (its default comes from a shipped YAML file)
     unless ``default`` is given (a value that is no setting, such as the zero load)."""
     return dataclasses.field(default=default, metadata={SPEC: Spec(lo, hi, **kw)})
 
 
 def field_spec(f: dataclasses.Field[Any]) -> Spec:
-    spec: Spec = f.metadata.get(SPEC, Spec())   # metadata is a mapping of Any
+    spec: Spec = f.metadata.get(SPEC, Spec())  # metadata is a mapping of Any
     return spec
 
 
@@ -75,14 +80,24 @@ def field_types(cls: type) -> dict[str, tuple[type, bool]]:
         args = typing.get_args(hint) if isinstance(hint, types.UnionType) else ()
         optional = type(None) in args
         scalar = next((a for a in args if a is not type(None)), hint) if args else hint
-        out[name] = (typing.get_origin(scalar) or scalar, optional)   # tuple[float, ...]: tuple
+        out[name] = (typing.get_origin(scalar) or scalar, optional)  # tuple[float, ...]: tuple
     return out
 
 
-def check_number(where: str, value: Any, lo: float | None = None, hi: float | None = None, *,
-                 lo_open: bool = False, hi_open: bool = False, whole: bool = False, unit: str = "",
-                 parse_text: bool = False, error: type[ValueError] = ValueError,
-                 zero_off: bool = False) -> float:
+def check_number(
+    where: str,
+    value: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    hi_open: bool = False,
+    whole: bool = False,
+    unit: str = "",
+    parse_text: bool = False,
+    error: type[ValueError] = ValueError,
+    zero_off: bool = False,
+) -> float:
     """``value`` as a finite number in range, else ``error`` naming where, value and range.
     ``parse_text``: a string is read as a number (a ``--set`` value); ``zero_off``: 0 is
     allowed too (Spec.zero_off)."""
@@ -101,40 +116,61 @@ def check_number(where: str, value: Any, lo: float | None = None, hi: float | No
     unit = f" {unit}" if unit else ""
     if zero_off and number == 0.0:
         return number
-    if (lo is not None and (number <= lo if lo_open else number < lo)) or \
-            (hi is not None and (number >= hi if hi_open else number > hi)):
+    if (lo is not None and (number <= lo if lo_open else number < lo)) or (
+        hi is not None and (number >= hi if hi_open else number > hi)
+    ):
         left, right = "(" if lo_open else "[", ")" if hi_open else "]"
         lo_s = "-inf" if lo is None else f"{lo:g}"
         hi_s = "inf" if hi is None else f"{hi:g}"
         off = "0 (off) or " if zero_off else ""
-        raise error(f"{where} = {number:g}{unit} is out of range {off}{left}{lo_s}, "
-                    f"{hi_s}{right}{unit}")
+        raise error(
+            f"{where} = {number:g}{unit} is out of range {off}{left}{lo_s}, {hi_s}{right}{unit}"
+        )
     return number
 
 
-def check_spec(where: str, value: Any, spec: Spec, error: type[ValueError] = ValueError,
-               whole: bool = False, parse_text: bool = False) -> float:
+def check_spec(
+    where: str,
+    value: Any,
+    spec: Spec,
+    error: type[ValueError] = ValueError,
+    whole: bool = False,
+    parse_text: bool = False,
+) -> float:
     """:func:`check_number` against the range and unit of ``spec``."""
-    return check_number(where, value, spec.lo, spec.hi, lo_open=spec.lo_open,
-                        hi_open=spec.hi_open, whole=whole, unit=spec.unit,
-                        parse_text=parse_text, error=error, zero_off=spec.zero_off)
+    return check_number(
+        where,
+        value,
+        spec.lo,
+        spec.hi,
+        lo_open=spec.lo_open,
+        hi_open=spec.hi_open,
+        whole=whole,
+        unit=spec.unit,
+        parse_text=parse_text,
+        error=error,
+        zero_off=spec.zero_off,
+    )
 
 
-def check_choice(where: str, value: Any, choices: tuple[str, ...],
-                 error: type[ValueError] = ValueError) -> str:
+def check_choice(
+    where: str, value: Any, choices: tuple[str, ...], error: type[ValueError] = ValueError
+) -> str:
     if not isinstance(value, str) or value not in choices:
         raise error(f"{where}: {value!r} is not one of {', '.join(choices)}")
     return value
 
 
-def check_vector3(where: str, value: Any, spec: Spec,
-                  error: type[ValueError] = ValueError) -> tuple[float, float, float]:
+def check_vector3(
+    where: str, value: Any, spec: Spec, error: type[ValueError] = ValueError
+) -> tuple[float, float, float]:
     """Three finite numbers (x, y, z), each in ``spec``'s range; ``error`` names the component.
     Any ordered collection is taken (a list, a tuple, the array.array rclpy gives for a
     DOUBLE_ARRAY, a numpy array) but a text, which is not iterated ("500" is not (5, 0, 0)),
     a mapping or a set; each component is a number, not a bool (check_number)."""
-    if isinstance(value, (str, bytes, Mapping, set, frozenset)) or \
-            not isinstance(value, Collection):
+    if isinstance(value, (str, bytes, Mapping, set, frozenset)) or not isinstance(
+        value, Collection
+    ):
         raise error(f"{where}: expected 3 numbers [x, y, z], got {value!r}")
     if len(value) != 3:
         raise error(f"{where}: expected 3 numbers [x, y, z], got {len(value)}")
@@ -142,19 +178,30 @@ def check_vector3(where: str, value: Any, spec: Spec,
     return (x, y, z)
 
 
-def check_sequence(where: str, value: Any, spec: Spec,
-                   error: type[ValueError] = ValueError) -> tuple[float, ...]:
+def check_sequence(
+    where: str, value: Any, spec: Spec, error: type[ValueError] = ValueError
+) -> tuple[float, ...]:
     """One or more finite numbers, each in ``spec``'s range; ``error`` names the entry. Any
     ordered collection (a YAML list, the array.array rclpy gives for a DOUBLE_ARRAY) but a
     text, a mapping or a set."""
-    if isinstance(value, (str, bytes, Mapping, set, frozenset)) or \
-            not isinstance(value, Collection) or len(value) == 0:
+    if (
+        isinstance(value, (str, bytes, Mapping, set, frozenset))
+        or not isinstance(value, Collection)
+        or len(value) == 0
+    ):
         raise error(f"{where}: expected a list of numbers, got {value!r}")
     return tuple(check_spec(f"{where}[{i}]", v, spec, error) for i, v in enumerate(value))
 
 
-def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[ValueError],
-                optional: bool = False, parse_text: bool = True) -> Any:
+def check_value(
+    where: str,
+    kind: type,
+    spec: Spec,
+    value: Any,
+    error: type[ValueError],
+    optional: bool = False,
+    parse_text: bool = True,
+) -> Any:
     """One value of type ``kind`` (bool, int, float, str, or list/tuple: three numbers x, y, z)
     checked against ``spec`` and coerced to ``kind``. ``parse_text``: a text is read as the
     number or true/false it spells (a ``--set`` value)."""
@@ -180,8 +227,14 @@ def check_value(where: str, kind: type, spec: Spec, value: Any, error: type[Valu
     return int(number) if kind is int else number
 
 
-def check_fields(cls: type, data: Mapping[str, Any], where: str, error: type[ValueError],
-                 parse_text: bool = True, what: str = "parameter") -> dict[str, Any]:
+def check_fields(
+    cls: type,
+    data: Mapping[str, Any],
+    where: str,
+    error: type[ValueError],
+    parse_text: bool = True,
+    what: str = "parameter",
+) -> dict[str, Any]:
     """The fields of the dataclass ``cls`` that ``data`` gives, each coerced to its type and
     range-checked (a key that is no field is an error); a message names ``where`` + the key.
     ``parse_text``: as in :func:`check_value` (a ``--set`` text); a file's value is taken as
@@ -191,9 +244,18 @@ def check_fields(cls: type, data: Mapping[str, Any], where: str, error: type[Val
     if unknown:
         raise error(f"{where}{unknown[0]}: unknown {what} (known: {', '.join(sorted(known))})")
     kinds = field_types(cls)
-    return {name: check_value(f"{where}{name}", kinds[name][0], field_spec(known[name]), value,
-                              error, kinds[name][1], parse_text)
-            for name, value in data.items()}
+    return {
+        name: check_value(
+            f"{where}{name}",
+            kinds[name][0],
+            field_spec(known[name]),
+            value,
+            error,
+            kinds[name][1],
+            parse_text,
+        )
+        for name, value in data.items()
+    }
 
 
 def build(cls: type, data: Any, prefix: str, error: type[ValueError]) -> Any:
@@ -207,8 +269,12 @@ def build(cls: type, data: Any, prefix: str, error: type[ValueError]) -> Any:
     return cls(**values)
 
 
-def flatten(tree: Mapping[str, Any], where: str, error: type[ValueError] = ValueError,
-            dotted_ok: bool = False) -> dict[str, Any]:
+def flatten(
+    tree: Mapping[str, Any],
+    where: str,
+    error: type[ValueError] = ValueError,
+    dotted_ok: bool = False,
+) -> dict[str, Any]:
     """``{group: {key: value}}`` → ``{"group.key": value}``. A value that is not a mapping is an
     error, or with ``dotted_ok`` a key already written as ``group.key``."""
     out: dict[str, Any] = {}

@@ -50,9 +50,11 @@ class ServoLimits:
         room = self.travel_max - position if velocity > 0 else position - self.travel_min
         need = self.stopping_distance(velocity)
         if velocity != 0.0 and need > room:
-            return (f"at {velocity:g} m/s the axis needs {need:.4g} m to stop at "
-                    f"max_acceleration = {self.max_acceleration:g} m/s^2 but has {room:.4g} m "
-                    "of travel left")
+            return (
+                f"at {velocity:g} m/s the axis needs {need:.4g} m to stop at "
+                f"max_acceleration = {self.max_acceleration:g} m/s^2 but has {room:.4g} m "
+                "of travel left"
+            )
         return ""
 
 
@@ -73,22 +75,24 @@ def _largest_acceleration(room: float, velocity: float, brake: float, period: fl
     stopping distance d(u) = u²/(2b) + uT/2 bounds that of braking at b per period and ending
     with a partial one, and p + d(v) ≤ limit then holds every period: the root of
     vT + aT²/2 + d(v + aT) = room (constant acceleration per period)."""
-    reach = room - 0.5 * velocity * period        # room left if the period ends at rest
+    reach = room - 0.5 * velocity * period  # room left if the period ends at rest
     if reach <= 0.0:
         # even stopping within this period reaches the limit: stop now (the least overshoot),
         # and at rest at the limit do not accelerate toward it
         return -velocity / period if velocity > 0.0 else 0.0
     # u = v + aT solves u²/(2b) + uT − reach = 0
-    u = brake * (-period + math.sqrt(period ** 2 + 2.0 * reach / brake))
+    u = brake * (-period + math.sqrt(period**2 + 2.0 * reach / brake))
     return (u - velocity) / period
 
 
-def travel_guard(limits: ServoLimits, acceleration: float, velocity: float, position: float,
-                 period: float) -> tuple[float, bool]:
+def travel_guard(
+    limits: ServoLimits, acceleration: float, velocity: float, position: float, period: float
+) -> tuple[float, bool]:
     """``acceleration`` bounded so the axis can still stop inside the soft travel limits after
     this period; and whether it was lowered. The braking deceleration is max_acceleration, or,
     when that cannot stop in the travel left (a limit lowered while moving), the constant
     deceleration that stops exactly at the limit."""
+
     def brake(room: float, speed: float) -> float:
         free = room - 0.5 * speed * period
         if speed <= 0.0 or free <= 0.0:
@@ -103,14 +107,21 @@ def travel_guard(limits: ServoLimits, acceleration: float, velocity: float, posi
     return bounded, bounded != acceleration
 
 
-def feed_acceleration(limits: ServoLimits, commanded: float, command_age: float,
-                      velocity: float, position: float, period: float) -> ServoDecision:
+def feed_acceleration(
+    limits: ServoLimits,
+    commanded: float,
+    command_age: float,
+    velocity: float,
+    position: float,
+    period: float,
+) -> ServoDecision:
     """Acceleration-limited tracking of the commanded feed velocity over one period (velocity
     mode), bounded by :func:`travel_guard`; with no fresh command (age > timeout) the target
     is 0. A held command of 0 (an idle axis, or one never commanded) does not time out: there
     is no motion to stop, so nothing is limited."""
-    timed_out = (limits.command_timeout > 0.0 and command_age > limits.command_timeout
-                 and commanded != 0.0)
+    timed_out = (
+        limits.command_timeout > 0.0 and command_age > limits.command_timeout and commanded != 0.0
+    )
     target = 0.0 if timed_out else commanded
     speed_limited = abs(target) > limits.max_speed
     target = max(-limits.max_speed, min(limits.max_speed, target))

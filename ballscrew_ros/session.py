@@ -59,7 +59,7 @@ class Samples:
     """Decimated outputs, one row per output period (SI units)."""
 
     t: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    nut_position: np.ndarray = field(default_factory=lambda: np.zeros(0))   # m from the fixed end
+    nut_position: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m from the fixed end
     feed_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m/s
     feed_acceleration: np.ndarray = field(default_factory=lambda: np.zeros(0))  # m/s²
     q: np.ndarray = field(default_factory=lambda: np.zeros((0, N_DOF)))
@@ -75,9 +75,9 @@ class Samples:
     limited: np.ndarray = field(default_factory=lambda: np.zeros(0))
     setpoint: np.ndarray = field(default_factory=lambda: np.zeros(0))  # commanded position [m]
     # the drive (servo mode; in kinematic mode the rigid screw's angle and speed, torque 0)
-    motor_angle: np.ndarray = field(default_factory=lambda: np.zeros(0))     # θ_m [rad]
+    motor_angle: np.ndarray = field(default_factory=lambda: np.zeros(0))  # θ_m [rad]
     motor_velocity: np.ndarray = field(default_factory=lambda: np.zeros(0))  # θ̇_m [rad/s]
-    motor_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))    # [N m]
+    motor_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))  # [N m]
     velocity_error: np.ndarray = field(default_factory=lambda: np.zeros(0))  # ω* − ω [rad/s]
     torque_saturated: np.ndarray = field(default_factory=lambda: np.zeros(0))  # 1 = at the limit
     #: the drive DOFs (θ_m, θ_n) as absolute rotations from the start [rad], their rates
@@ -103,8 +103,9 @@ class Samples:
     def concat(parts: list[Samples]) -> Samples:
         if not parts:
             return Samples()
-        return Samples(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                          for f in fields(Samples)})
+        return Samples(
+            **{f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Samples)}
+        )
 
 
 @functools.cache
@@ -148,20 +149,25 @@ class AxisCommand:
 
     def check(self) -> None:
         """CommandError naming a value that is not finite, a negative ω or an unknown mode."""
-        for name, value in (("feed_velocity", self.feed_velocity), ("omega", self.omega),
-                            ("position", self.position),
-                            ("target_velocity", self.target_velocity),
-                            ("trajectory_start", self.trajectory_start),
-                            ("torque", self.torque),
-                            *((f"force[{i}]", x) for i, x in enumerate(self.force)),
-                            *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude))):
+        for name, value in (
+            ("feed_velocity", self.feed_velocity),
+            ("omega", self.omega),
+            ("position", self.position),
+            ("target_velocity", self.target_velocity),
+            ("trajectory_start", self.trajectory_start),
+            ("torque", self.torque),
+            *((f"force[{i}]", x) for i, x in enumerate(self.force)),
+            *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude)),
+        ):
             if not math.isfinite(value):
                 raise CommandError(f"command {name} = {value!r} is not finite")
         if self.omega < 0:
             raise CommandError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
         if self.mode not in (VELOCITY, POSITION, TRAJECTORY, TORQUE, STREAM):
-            raise CommandError(f"command mode = {self.mode!r} is not one of {VELOCITY}, "
-                                 f"{POSITION}, {TRAJECTORY}, {TORQUE}, {STREAM}")
+            raise CommandError(
+                f"command mode = {self.mode!r} is not one of {VELOCITY}, "
+                f"{POSITION}, {TRAJECTORY}, {TORQUE}, {STREAM}"
+            )
 
 
 #: the command before the initial one is set (so the first set_command sees a change)
@@ -173,9 +179,13 @@ class OffTheScrewError(ConvergenceError):
     state there, so the run stops as on a Newton failure (the node: model stopped, ~/reset)."""
 
 
-def default_limits(params: ModelParams, max_speed: float | None = None,
-                   max_acceleration: float | None = None, command_timeout: float = 0.0,
-                   profile: ProfileLimits | None = None) -> ServoLimits:
+def default_limits(
+    params: ModelParams,
+    max_speed: float | None = None,
+    max_acceleration: float | None = None,
+    command_timeout: float = 0.0,
+    profile: ProfileLimits | None = None,
+) -> ServoLimits:
     """Soft travel limits from the screw and nut lengths: the nut's ends stay TRAVEL_MARGIN
     inside the screw. The speed, acceleration and planned-motion limits not given are the
     node's defaults (limits.*, servo.* of config/feed_axis.yaml); the command timeout is off
@@ -184,12 +194,16 @@ def default_limits(params: ModelParams, max_speed: float | None = None,
     node = node_defaults()
     g = params.geometry
     nut_end = nut_half_length(g)
-    return ServoLimits(max_speed=node["limits.max_speed"] if max_speed is None else max_speed,
-                       max_acceleration=(node["limits.max_acceleration"]
-                                         if max_acceleration is None else max_acceleration),
-                       travel_min=nut_end + TRAVEL_MARGIN,
-                       travel_max=g.screw_length - nut_end - TRAVEL_MARGIN,
-                       command_timeout=command_timeout, profile=profile or default_profile())
+    return ServoLimits(
+        max_speed=node["limits.max_speed"] if max_speed is None else max_speed,
+        max_acceleration=(
+            node["limits.max_acceleration"] if max_acceleration is None else max_acceleration
+        ),
+        travel_min=nut_end + TRAVEL_MARGIN,
+        travel_max=g.screw_length - nut_end - TRAVEL_MARGIN,
+        command_timeout=command_timeout,
+        profile=profile or default_profile(),
+    )
 
 
 class Session:
@@ -211,12 +225,20 @@ class Session:
     cycle, and the nut travel is the screw's rotation at the nut.
     """
 
-    def __init__(self, params: ModelParams, *, position: float = DEFAULT_POSITION,
-                 output_period: float = 1e-3, limits: ServoLimits | None = None,
-                 backend: str = DEFAULT_BACKEND, command: AxisCommand = AxisCommand(),
-                 fixed_position: bool = False, axial_weight: float = 0.0,
-                 physical_check: bool = True,
-                 cascade: CascadeSettings | None = None) -> None:
+    def __init__(
+        self,
+        params: ModelParams,
+        *,
+        position: float = DEFAULT_POSITION,
+        output_period: float = 1e-3,
+        limits: ServoLimits | None = None,
+        backend: str = DEFAULT_BACKEND,
+        command: AxisCommand = AxisCommand(),
+        fixed_position: bool = False,
+        axial_weight: float = 0.0,
+        physical_check: bool = True,
+        cascade: CascadeSettings | None = None,
+    ) -> None:
         if not 0.0 < position < 1.0:
             raise ParameterError(f"position (ξ) = {position:g} is out of range (0, 1)")
         dt = params.integrator.dt
@@ -224,7 +246,8 @@ class Session:
         if output_period <= 0 or abs(steps - round(steps)) > 1e-6 * steps or round(steps) < 1:
             raise ParameterError(
                 f"output_period = {output_period:g} s must be a whole multiple of "
-                f"integrator.dt = {dt:g} s")
+                f"integrator.dt = {dt:g} s"
+            )
         self.params = params
         self.model = build_model(params)
         if physical_check:
@@ -246,8 +269,9 @@ class Session:
         if self.model.drive is not None:
             self.cascade = self._make_cascade(cascade or default_cascade())
         elif cascade is not None:
-            raise ParameterError("servo settings given, but drive.model is kinematic (set "
-                                 "drive.model=servo)")
+            raise ParameterError(
+                "servo settings given, but drive.model is kinematic (set drive.model=servo)"
+            )
         self.reset()
 
     def _make_cascade(self, settings: CascadeSettings) -> CascadeServo:
@@ -255,44 +279,66 @@ class Session:
         dt = self.params.integrator.dt
         steps = settings.cycle / dt
         per_period = self.output_period / settings.cycle
-        if (round(steps) < 1 or abs(steps - round(steps)) > 1e-6 * steps
-                or abs(per_period - round(per_period)) > 1e-6 * per_period):
+        if (
+            round(steps) < 1
+            or abs(steps - round(steps)) > 1e-6 * steps
+            or abs(per_period - round(per_period)) > 1e-6 * per_period
+        ):
             raise ParameterError(
                 f"servo.cycle = {settings.cycle:g} s must be a whole multiple of "
                 f"integrator.dt = {dt:g} s and divide the output period "
-                f"{self.output_period:g} s")
+                f"{self.output_period:g} s"
+            )
         self.steps_per_cycle = int(round(steps))
         self.cycles_per_output = int(round(per_period))
         drive = self.model.drive
         assert drive is not None
-        return CascadeServo(settings, drive.lead_per_rad,
-                            drive.total_inertia(self.params.geometry.table_mass),
-                            drive.torque_limit)
+        return CascadeServo(
+            settings,
+            drive.lead_per_rad,
+            drive.total_inertia(self.params.geometry.table_mass),
+            drive.torque_limit,
+        )
 
     # -- state ------------------------------------------------------------------------------
     def reset(self) -> None:
         """Back to the static equilibrium at the start position, t = 0, with the initial command."""
         self.command = VELOCITY_HOLD
         self.command_time = 0.0
-        self.held_acceleration = 0.0           # the feed acceleration of the last period
+        self.held_acceleration = 0.0  # the feed acceleration of the last period
         self._trajectory: Trajectory | None = None
         self.matrices = axis_matrices(self.model, self.start_position, self.damping)
-        self.limit_stop = False                # servo torque mode: the travel guard took over
-        self.standstill_hold = False           # servo velocity mode at rest: position loop
+        self.limit_stop = False  # servo torque mode: the travel guard took over
+        self.standstill_hold = False  # servo velocity mode at rest: position loop
         if self.cascade is not None:
             self._reset_drive()
         else:
-            f_e = external_force(np.array(self._initial_command.force) + self.weight,
-                                 np.zeros(3), 0.0, 0.0, self.params.geometry.table_mass)
-            q0 = static_equilibrium(self.model, self.matrices, f_e,
-                                    nut_position=self.origin).q
+            f_e = external_force(
+                np.array(self._initial_command.force) + self.weight,
+                np.zeros(3),
+                0.0,
+                0.0,
+                self.params.geometry.table_mass,
+            )
+            q0 = static_equilibrium(self.model, self.matrices, f_e, nut_position=self.origin).q
             v0 = np.zeros(N_DOF)
             a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e, self.origin)
-            start_velocity = (self._initial_command.feed_velocity
-                              if self._initial_command.mode == VELOCITY else 0.0)
-            self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
-                                         excitation_phase=0.0, travel=0.0,
-                                         feed_velocity=start_velocity, origin=self.origin)
+            start_velocity = (
+                self._initial_command.feed_velocity
+                if self._initial_command.mode == VELOCITY
+                else 0.0
+            )
+            self.state = IntegratorState(
+                t=0.0,
+                q=q0,
+                v=v0,
+                a=a0,
+                ball_phase=0.0,
+                excitation_phase=0.0,
+                travel=0.0,
+                feed_velocity=start_velocity,
+                origin=self.origin,
+            )
         # the set-point stream's own state (servo mode; kinematic mode: the nominal motion)
         self.reference_position = self.origin
         self.reference_velocity = 0.0
@@ -312,10 +358,18 @@ class Session:
         v0 = np.zeros(self.model.n_dof)
         a0 = initial_acceleration(self.model, self.matrices, q0, v0, 0.0, f_e, self.origin)
         contact = self.backend.contact(q0, 0.0, 0.0, self.origin)
-        self.state = IntegratorState(t=0.0, q=q0, v=v0, a=a0, ball_phase=0.0,
-                                     excitation_phase=0.0, travel=drive.lead_per_rad * q0[NUT],
-                                     feed_velocity=0.0, axial_force=float(contact.force[2]),
-                                     origin=self.origin)
+        self.state = IntegratorState(
+            t=0.0,
+            q=q0,
+            v=v0,
+            a=a0,
+            ball_phase=0.0,
+            excitation_phase=0.0,
+            travel=drive.lead_per_rad * q0[NUT],
+            feed_velocity=0.0,
+            axial_force=float(contact.force[2]),
+            origin=self.origin,
+        )
         cascade.preset(holding)
 
     @property
@@ -367,7 +421,8 @@ class Session:
                 f"axial load {axial:.6g} N exceeds what the drive holds at its torque limit: "
                 f"drive.torque_limit {drive.torque_limit:g} N·m / (P_h/2π = "
                 f"{drive.lead_per_rad * 1e3:.6g} mm/rad) = {self.holding_force:.6g} N (raise "
-                "drive.torque_limit or lower the load)")
+                "drive.torque_limit or lower the load)"
+            )
 
     # -- commands ---------------------------------------------------------------------------
     def set_command(self, command: AxisCommand, velocity_fresh: bool = True) -> None:
@@ -378,24 +433,36 @@ class Session:
         lim = self.limits
         self.check_load(command.force)
         if command.mode == POSITION and not lim.travel_min <= command.position <= lim.travel_max:
-            raise CommandError(f"target position {command.position:.9g} m is outside the soft "
-                                 f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
+            raise CommandError(
+                f"target position {command.position:.9g} m is outside the soft "
+                f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m"
+            )
         if command.mode == TRAJECTORY and (
-                self.command.mode != TRAJECTORY or command.trajectory != self.command.trajectory
-                or command.trajectory_start != self.command.trajectory_start):
+            self.command.mode != TRAJECTORY
+            or command.trajectory != self.command.trajectory
+            or command.trajectory_start != self.command.trajectory_start
+        ):
             check_points(command.trajectory, lim)
             if abs(command.trajectory_start - self.state.t) > 1e-12:
-                raise CommandError(f"trajectory_start = {command.trajectory_start:.9f} s: a new "
-                                     f"trajectory starts now ({self.state.t:.9f} s)")
-            self._trajectory = Trajectory(command.trajectory, self.state.t,
-                                          (self._trajectory_start(), self.state.feed_velocity,
-                                           self.held_acceleration))
+                raise CommandError(
+                    f"trajectory_start = {command.trajectory_start:.9f} s: a new "
+                    f"trajectory starts now ({self.state.t:.9f} s)"
+                )
+            self._trajectory = Trajectory(
+                command.trajectory,
+                self.state.t,
+                (self._trajectory_start(), self.state.feed_velocity, self.held_acceleration),
+            )
         if command.mode in (TORQUE, STREAM) and self.cascade is None:
-            raise CommandError(f"{command.mode} commands need drive.model = servo (the kinematic "
-                                 "axis has no motor)")
+            raise CommandError(
+                f"{command.mode} commands need drive.model = servo (the kinematic "
+                "axis has no motor)"
+            )
         if command.mode == STREAM and not lim.travel_min <= command.position <= lim.travel_max:
-            raise CommandError(f"stream set-point {command.position:.9g} m is outside the soft "
-                                 f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m")
+            raise CommandError(
+                f"stream set-point {command.position:.9g} m is outside the soft "
+                f"travel limits [{lim.travel_min:.6f}, {lim.travel_max:.6f}] m"
+            )
         if command.mode != VELOCITY and self.command.mode == VELOCITY:
             self.profile.acceleration = self.held_acceleration
         if self.cascade is not None and command.mode != self.command.mode:
@@ -413,8 +480,11 @@ class Session:
         set-point the position loop follows (where it sees the axis when the mode changes)."""
         if self.cascade is None:
             return self.feed_position
-        return (self.reference_position if self.command.mode == TRAJECTORY
-                else self._position_feedback())
+        return (
+            self.reference_position
+            if self.command.mode == TRAJECTORY
+            else self._position_feedback()
+        )
 
     @property
     def joint_position(self) -> float:
@@ -437,23 +507,29 @@ class Session:
             # linear over the period to the stream's set-point, or in servo mode to the spline's
             # next sample (a drive takes the JTC's interpolation as it is: no profile aiming at
             # a velocity step ahead, which backs up and overshoots): v = Δx/T, no acceleration
-            target = (c.position if c.mode == STREAM else
-                      self._trajectory.sample(state.t + period)[0])
+            target = (
+                c.position if c.mode == STREAM else self._trajectory.sample(state.t + period)[0]
+            )
             self.reference_velocity = (target - p) / period
             return 0.0, target, 0
         if c.mode == VELOCITY:
-            d = feed_acceleration(lim, c.feed_velocity, state.t - self.command_time, v,
-                                  self.nut_position, period)
-            return d.feed_acceleration, math.nan, (
-                d.speed_limited | d.travel_limited << 1 | d.timed_out << 2)
+            d = feed_acceleration(
+                lim, c.feed_velocity, state.t - self.command_time, v, self.nut_position, period
+            )
+            return (
+                d.feed_acceleration,
+                math.nan,
+                (d.speed_limited | d.travel_limited << 1 | d.timed_out << 2),
+            )
         if c.mode == POSITION:
             step = self.profile.step(lim.profile, p, v, c.position, c.target_velocity)
             setpoint = step.setpoint
         else:
             traj = self._trajectory
             ahead = traj.sample(state.t + self.lookahead)
-            step = self.profile.step(lim.profile, p, v, ahead[0], ahead[1], ahead[2],
-                                     self.lookahead)
+            step = self.profile.step(
+                lim.profile, p, v, ahead[0], ahead[1], ahead[2], self.lookahead
+            )
             setpoint = traj.sample(state.t + period)[0]
         a, travel_limited = travel_guard(lim, step.acceleration, v, p, period)
         if travel_limited:
@@ -480,25 +556,44 @@ class Session:
             self.held_acceleration = accel
             if abs(self.xi - self.matrices.xi) > XI_REBUILD:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
-            load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
-                             feed_acceleration=accel)
-            state, iters = self.backend.advance(self.matrices, state, load,
-                                                self.steps_per_output, dt)
+            load = BlockLoad(
+                force=force, amplitude=amplitude, omega=self.command.omega, feed_acceleration=accel
+            )
+            state, iters = self.backend.advance(
+                self.matrices, state, load, self.steps_per_output, dt
+            )
             self.state = state
-            self._write_row(out, row, accel, iters, force, amplitude, limited,
-                            self.nut_position if math.isnan(setpoint) else setpoint)
+            self._write_row(
+                out,
+                row,
+                accel,
+                iters,
+                force,
+                amplitude,
+                limited,
+                self.nut_position if math.isnan(setpoint) else setpoint,
+            )
             lead = self.params.geometry.lead / (2.0 * math.pi)
             out.motor_angle[row] = state.travel / lead
             out.motor_velocity[row] = state.feed_velocity / lead
         return out
 
-    def _write_row(self, out: Samples, row: int, feed_acceleration: float, iters: int,
-                   force: np.ndarray, amplitude: np.ndarray, limited: int,
-                   setpoint: float) -> None:
+    def _write_row(
+        self,
+        out: Samples,
+        row: int,
+        feed_acceleration: float,
+        iters: int,
+        force: np.ndarray,
+        amplitude: np.ndarray,
+        limited: int,
+        setpoint: float,
+    ) -> None:
         """One output row of the state now (both drive models; q, v, a: the 8 contact DOFs)."""
         state = self.state
-        contact = self.backend.contact(state.q, state.ball_phase, state.distance,
-                                       state.origin + state.travel)
+        contact = self.backend.contact(
+            state.q, state.ball_phase, state.distance, state.origin + state.travel
+        )
         out.t[row] = state.t
         out.nut_position[row] = self.nut_position
         out.feed_velocity[row] = state.feed_velocity
@@ -557,8 +652,12 @@ class Session:
         feedback then), so a load at standstill meets the servo's stiffness; the velocity loop
         alone would let it creep by T·T_i/K_p of motor angle."""
         # at rest: the set-point stopped and stays (a command of 0, or one that timed out)
-        at_rest = (loop_mode == VELOCITY_LOOP and self.command.mode == VELOCITY
-                   and accel == 0.0 and abs(self.reference_velocity) < STANDSTILL_SPEED)
+        at_rest = (
+            loop_mode == VELOCITY_LOOP
+            and self.command.mode == VELOCITY
+            and accel == 0.0
+            and abs(self.reference_velocity) < STANDSTILL_SPEED
+        )
         if at_rest and not self.standstill_hold:
             self.reference_position = self._position_feedback()
             self.reference_velocity = 0.0
@@ -575,8 +674,9 @@ class Session:
         if self.command.mode != TORQUE or self.limit_stop:
             return
         accel = drive.lead_per_rad * self.command.torque / cascade.total_inertia
-        _, limited = travel_guard(self.limits, accel, self.state.feed_velocity,
-                                  self.joint_position, self.output_period)
+        _, limited = travel_guard(
+            self.limits, accel, self.state.feed_velocity, self.joint_position, self.output_period
+        )
         if limited:
             self.limit_stop = True
             self.reference_position = self._position_feedback()
@@ -597,7 +697,8 @@ class Session:
             raise OffTheScrewError(
                 f"t = {self.state.t:.6f} s: the nut ran off the screw (centre at {z:.6f} m, "
                 f"its ends reach ±{reach:.4f} m, the screw is {g.screw_length:g} m) at "
-                f"{self.state.feed_velocity:.4g} m/s; reset the axis")
+                f"{self.state.feed_velocity:.4g} m/s; reset the axis"
+            )
 
     def _advance_drive(self, n_outputs: int, out: Samples) -> Samples:
         """Servo mode's output periods: the set-point stream's acceleration for the period, then
@@ -611,9 +712,14 @@ class Session:
             self._torque_guard()
             accel, setpoint, limited = self._motion()
             if self.command.mode == TORQUE and self.limit_stop:
-                accel = feed_acceleration(self.limits, 0.0, 0.0, self.reference_velocity,
-                                          self.joint_position, self.output_period
-                                          ).feed_acceleration
+                accel = feed_acceleration(
+                    self.limits,
+                    0.0,
+                    0.0,
+                    self.reference_velocity,
+                    self.joint_position,
+                    self.output_period,
+                ).feed_acceleration
                 limited |= 2
             self.held_acceleration = accel
             self._check_on_screw()
@@ -622,30 +728,51 @@ class Session:
             loop_mode = self._standstill(self._loop_mode(), accel)
             x0, v0 = self.reference_position, self.reference_velocity
             cascade = self.cascade
-            load = BlockLoad(force=force, amplitude=amplitude, omega=self.command.omega,
-                             feed_acceleration=0.0)
+            load = BlockLoad(
+                force=force, amplitude=amplitude, omega=self.command.omega, feed_acceleration=0.0
+            )
             self.state, drive = self.backend.advance_drive(
-                self.matrices, self.state, load, DriveCycles(
-                    self.cycles_per_output, self.steps_per_cycle, x0, v0, accel,
-                    loop_mode, self.command.torque, self._feedback,
-                    cascade.coefficients, cascade.loop), dt)
+                self.matrices,
+                self.state,
+                load,
+                DriveCycles(
+                    self.cycles_per_output,
+                    self.steps_per_cycle,
+                    x0,
+                    v0,
+                    accel,
+                    loop_mode,
+                    self.command.torque,
+                    self._feedback,
+                    cascade.coefficients,
+                    cascade.loop,
+                ),
+                dt,
+            )
             period = self.output_period
             self.reference_position = x0 + v0 * period + 0.5 * accel * period * period
             self.reference_velocity = v0 + accel * period
             state = self.state
-            self._write_row(out, row, drive_acceleration(state, self.model.drive.lead_per_rad),
-                            drive.iterations, force, amplitude, limited,
-                            self.joint_position if self.command.mode in (VELOCITY, TORQUE)
-                            and not self.standstill_hold else self.reference_position)
+            self._write_row(
+                out,
+                row,
+                drive_acceleration(state, self.model.drive.lead_per_rad),
+                drive.iterations,
+                force,
+                amplitude,
+                limited,
+                self.joint_position
+                if self.command.mode in (VELOCITY, TORQUE) and not self.standstill_hold
+                else self.reference_position,
+            )
             out.motor_angle[row] = self.motor_angle
             out.motor_velocity[row] = state.v[MOTOR]
             out.motor_torque[row] = drive.torque
             out.velocity_error[row] = drive.velocity_error
             out.torque_saturated[row] = float(drive.saturated)
-            out.drive_q[row] = (out.motor_angle[row],
-                                state.angle_offset + float(state.q[NUT]))
-            out.drive_v[row] = state.v[MOTOR:NUT + 1]
-            out.drive_a[row] = state.a[MOTOR:NUT + 1]
+            out.drive_q[row] = (out.motor_angle[row], state.angle_offset + float(state.q[NUT]))
+            out.drive_v[row] = state.v[MOTOR : NUT + 1]
+            out.drive_a[row] = state.a[MOTOR : NUT + 1]
         return out
 
 

@@ -55,12 +55,12 @@ MAX_STEPS = 10**11
 class Scenario:
     """One offline run (SI units): constant feed, constant + harmonic worktable load."""
 
-    feed_velocity: float = 0.0                      # m/s
-    load: Load = Load()                             # F_0 + A sin ωt on the worktable
-    position: float = DEFAULT_POSITION              # ξ at the start
-    duration: float = 0.05                          # s
-    output_period: float | None = None              # s; None = DEFAULT_OUTPUT_PERIOD
-    fixed_position: bool = False                    # hold ξ (the paper) instead of following travel
+    feed_velocity: float = 0.0  # m/s
+    load: Load = Load()  # F_0 + A sin ωt on the worktable
+    position: float = DEFAULT_POSITION  # ξ at the start
+    duration: float = 0.05  # s
+    output_period: float | None = None  # s; None = DEFAULT_OUTPUT_PERIOD
+    fixed_position: bool = False  # hold ξ (the paper) instead of following travel
     params: ModelParams = field(default_factory=default_params)
     #: the drive's cascade servo in drive.model = servo (None: the node's servo.*)
     cascade: CascadeSettings | None = None
@@ -75,8 +75,10 @@ class Scenario:
         if not self.duration > 0.0 or not math.isfinite(self.duration):
             raise ParameterError(f"duration = {self.duration:g} s must be > 0 and finite")
         if abs(self.feed_velocity) > MAX_FEED_M_S:
-            raise ParameterError(f"feed velocity = {self.feed_velocity:g} m/s is out of range "
-                                 f"[{-MAX_FEED_M_S:g}, {MAX_FEED_M_S:g}] m/s")
+            raise ParameterError(
+                f"feed velocity = {self.feed_velocity:g} m/s is out of range "
+                f"[{-MAX_FEED_M_S:g}, {MAX_FEED_M_S:g}] m/s"
+            )
         self._check_size()
 
     @property
@@ -96,15 +98,18 @@ class Scenario:
                 f"duration = {self.duration:g} s at an output period of {period:g} s is "
                 f"{rows:.3g} samples ({size / 2**30:.3g} GiB); at most "
                 f"{MAX_SAMPLE_BYTES / 2**30:g} GiB are kept: shorten the duration or raise "
-                "the output period")
+                "the output period"
+            )
         steps = self.duration / dt
         if steps > MAX_STEPS:
             raise ParameterError(
                 f"duration = {self.duration:g} s at integrator.dt = {dt:g} s is {steps:.3g} "
-                f"Newmark steps (at most {MAX_STEPS:.0e}): shorten the duration or raise dt")
+                f"Newmark steps (at most {MAX_STEPS:.0e}): shorten the duration or raise dt"
+            )
 
 
 _SAMPLE_ROW_BYTES = sum(column.nbytes for column in vars(Samples.empty(1)).values())
+
 
 @dataclass(frozen=True)
 class ScenarioRun:
@@ -119,7 +124,8 @@ class ScenarioRun:
 #: the schema of each value a scenario file gives at its top level
 SCENARIO_SCHEMA: dict[str, type] = {
     **{f.name: cls for cls in (OperatingPoint, ScenarioRun) for f in dataclasses.fields(cls)},
-    "force": Load}
+    "force": Load,
+}
 SCENARIO_KEYS = (*SCENARIO_SCHEMA, "excitation", "params")
 
 
@@ -132,8 +138,11 @@ def checked_scenario_values(values: Mapping[str, Any], where: str) -> dict[str, 
     for key, value in given.items():
         cls = SCENARIO_SCHEMA.get(key, Load)
         prefix = f"{where}excitation." if key in EXCITATION_KEYS else where
-        out.update(check_fields(cls, {key: value}, prefix, ParameterError, parse_text=False,
-                                what="scenario key"))
+        out.update(
+            check_fields(
+                cls, {key: value}, prefix, ParameterError, parse_text=False, what="scenario key"
+            )
+        )
     return out
 
 
@@ -141,22 +150,25 @@ def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> 
     """Scenario YAML → keyword values, every name and value checked against the schema."""
     unknown = sorted(set(data) - set(SCENARIO_KEYS) - {"ballscrew"}, key=str)
     if unknown:
-        raise ParameterError(f"{source}: {unknown[0]}: unknown scenario key "
-                             f"(known: {', '.join(SCENARIO_KEYS)})")
+        raise ParameterError(
+            f"{source}: {unknown[0]}: unknown scenario key (known: {', '.join(SCENARIO_KEYS)})"
+        )
     flat: dict[str, Any] = {k: data[k] for k in SCENARIO_SCHEMA if k in data}
     if "excitation" in data:
         exc = data["excitation"]
         if not isinstance(exc, Mapping) or set(exc) - set(EXCITATION_KEYS):
-            raise ParameterError(f"{source}: excitation: expected {{amplitude: [x, y, z], "
-                                 f"omega}}, got {exc!r}")
+            raise ParameterError(
+                f"{source}: excitation: expected {{amplitude: [x, y, z], omega}}, got {exc!r}"
+            )
         flat.update(exc)
     out = checked_scenario_values(flat, f"{source}: ")
     for key in ("params", "ballscrew"):
         if key in data:
             out["params"] = data[key]
-            if isinstance(data[key], Mapping):   # named by the file; build_scenario checks again
-                check_typed(flatten(data[key], f"{source}: {key}", ParameterError),
-                            f"{source}: {key}.")
+            if isinstance(data[key], Mapping):  # named by the file; build_scenario checks again
+                check_typed(
+                    flatten(data[key], f"{source}: {key}", ParameterError), f"{source}: {key}."
+                )
     return out
 
 
@@ -166,7 +178,7 @@ class RunResult:
     samples: Samples
     steps: int
     wall_s: float
-    frequencies: CharacteristicFrequencies    # the screw's lines at the scenario's feed
+    frequencies: CharacteristicFrequencies  # the screw's lines at the scenario's feed
     backend: str
 
     @property
@@ -175,15 +187,24 @@ class RunResult:
         return self.frequencies.nut_passage_hz
 
 
-def run_scenario(scenario: Scenario, backend: str = DEFAULT_BACKEND,
-                 progress: Callable[[float], None] | None = None) -> RunResult:
+def run_scenario(
+    scenario: Scenario,
+    backend: str = DEFAULT_BACKEND,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
     """Run the scenario from the static equilibrium under its constant load, at speed."""
     scenario.check()
     p = scenario.params
     start = time.perf_counter()
-    session = Session(p, position=scenario.position, output_period=scenario.sample_period,
-                      backend=backend, command=scenario.command(),
-                      fixed_position=scenario.fixed_position, cascade=scenario.cascade)
+    session = Session(
+        p,
+        position=scenario.position,
+        output_period=scenario.sample_period,
+        backend=backend,
+        command=scenario.command(),
+        fixed_position=scenario.fixed_position,
+        cascade=scenario.cascade,
+    )
     n_out = max(1, int(round(scenario.duration / session.output_period)))
     chunk = max(1, n_out // 100)
     parts = []
@@ -195,11 +216,14 @@ def run_scenario(scenario: Scenario, backend: str = DEFAULT_BACKEND,
         if progress:
             progress(done / n_out)
     wall = time.perf_counter() - start
-    return RunResult(scenario=scenario, samples=Samples.concat(parts),
-                     steps=n_out * session.steps_per_output, wall_s=wall,
-                     frequencies=characteristic_frequencies(session.model,
-                                                            scenario.feed_velocity),
-                     backend=session.backend.name)
+    return RunResult(
+        scenario=scenario,
+        samples=Samples.concat(parts),
+        steps=n_out * session.steps_per_output,
+        wall_s=wall,
+        frequencies=characteristic_frequencies(session.model, scenario.feed_velocity),
+        backend=session.backend.name,
+    )
 
 
 def dominant_frequency(x: np.ndarray, rate: float, lo: float, hi: float) -> float:
@@ -217,7 +241,7 @@ def dominant_frequency(x: np.ndarray, rate: float, lo: float, hi: float) -> floa
     step = grid[1] - grid[0]
     a, b = best - step, best + step
     golden = (math.sqrt(5) - 1) / 2
-    for _ in range(60):                      # golden-section search on the refined bracket
+    for _ in range(60):  # golden-section search on the refined bracket
         c, d = b - golden * (b - a), a + golden * (b - a)
         if power(c) > power(d):
             b = d
@@ -229,8 +253,10 @@ def dominant_frequency(x: np.ndarray, rate: float, lo: float, hi: float) -> floa
 def without_harmonics(x: np.ndarray, phase: np.ndarray, orders: int = 8) -> np.ndarray:
     """x less its least-squares fit of sin/cos(k·phase), k = 1…orders: takes the forced
     response to a harmonic load out, so the ball-passage line can be found in what is left."""
-    basis = np.column_stack([np.ones_like(phase)] + [f(k * phase) for k in range(1, orders + 1)
-                                                     for f in (np.sin, np.cos)])
+    basis = np.column_stack(
+        [np.ones_like(phase)]
+        + [f(k * phase) for k in range(1, orders + 1) for f in (np.sin, np.cos)]
+    )
     coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
     return x - basis @ coef
 
@@ -255,8 +281,11 @@ def summarize(result: RunResult) -> dict[str, Any]:
     z_passage = without_harmonics(z, sc.load.omega * s.t[window]) if sc.load.harmonic else z
     rate = 1.0 / float(np.median(np.diff(s.t))) if len(s) > 1 else 0.0
     periods = (s.t[-1] - s.t[window.start]) * f_bp if f_bp > 0 else 0.0
-    measured = (dominant_frequency(z_passage, rate, 0.5 * f_bp, 1.5 * f_bp)
-                if f_bp > 0 and periods >= 2 and z.size > 16 else None)
+    measured = (
+        dominant_frequency(z_passage, rate, 0.5 * f_bp, 1.5 * f_bp)
+        if f_bp > 0 and periods >= 2 and z.size > 16
+        else None
+    )
     loaded = s.loaded_balls.sum(axis=1)
     simulated = s.t[-1] if len(s) else 0.0
     return {
@@ -279,32 +308,49 @@ def summarize(result: RunResult) -> dict[str, Any]:
     }
 
 
-def static_summary(params: ModelParams, position: float,
-                   force: tuple[float, float, float],
-                   cascade: CascadeSettings | None = None) -> dict[str, Any]:
+def static_summary(
+    params: ModelParams,
+    position: float,
+    force: tuple[float, float, float],
+    cascade: CascadeSettings | None = None,
+) -> dict[str, Any]:
     """The static equilibrium at ξ under F_0 (ball phase 0): displacements in µm (µrad); in
     servo mode with the motor held at θ_m = 0 (the screw twisted by the load)."""
-    session = Session(params, position=position, output_period=drive_period(params, cascade),
-                      backend="reference", command=AxisCommand(force=force), cascade=cascade)
+    session = Session(
+        params,
+        position=position,
+        output_period=drive_period(params, cascade),
+        backend="reference",
+        command=AxisCommand(force=force),
+        cascade=cascade,
+    )
     q = session.state.q
     contact = session.backend.contact(q, 0.0, 0.0, session.origin)
     out: dict[str, Any] = {"position": position, "force_n": list(force), "z_um": q[2] * 1e6}
     for name, value in zip(DOF_NAMES, q):
         out[f"{name}_{'urad' if name.startswith('theta') else 'um'}"] = float(value * 1e6)
-    out.update({
-        "loaded_balls": {"left": contact.loaded_balls[0], "right": contact.loaded_balls[1]},
-        "axial_load_n": {"left": contact.axial_load[0], "right": contact.axial_load[1]},
-        "mean_contact_angle_deg": {k: math.degrees(v) for k, v in
-                                   zip(("left", "right"), contact.mean_contact_angle)},
-        "preload": preload_summary(session.model),
-    })
+    out.update(
+        {
+            "loaded_balls": {"left": contact.loaded_balls[0], "right": contact.loaded_balls[1]},
+            "axial_load_n": {"left": contact.axial_load[0], "right": contact.axial_load[1]},
+            "mean_contact_angle_deg": {
+                k: math.degrees(v) for k, v in zip(("left", "right"), contact.mean_contact_angle)
+            },
+            "preload": preload_summary(session.model),
+        }
+    )
     return out
 
 
 #: the drive's columns of a servo-mode run taken from Samples as they are (SI: rad, rad/s, N m,
 #: rad/s, 0/1); timeseries_columns adds motor_current and the drive DOFs beside them
-DRIVE_COLUMNS = ("motor_angle", "motor_velocity", "motor_torque", "velocity_error",
-                 "torque_saturated")
+DRIVE_COLUMNS = (
+    "motor_angle",
+    "motor_velocity",
+    "motor_torque",
+    "velocity_error",
+    "torque_saturated",
+)
 
 
 def timeseries_columns(samples: Samples, params: ModelParams) -> dict[str, np.ndarray]:
@@ -314,9 +360,12 @@ def timeseries_columns(samples: Samples, params: ModelParams) -> dict[str, np.nd
     DOFs θ_m, θ_n (absolute from the start) with the contact DOFs' v_/a_ prefixes; kinematic
     mode has none of them (its motor is no DOF)."""
     servo = params.drive.model == "servo"
-    cols: dict[str, np.ndarray] = {"t": samples.t, "nut_position": samples.nut_position,
-                                   "feed_velocity": samples.feed_velocity,
-                                   "feed_acceleration": samples.feed_acceleration}
+    cols: dict[str, np.ndarray] = {
+        "t": samples.t,
+        "nut_position": samples.nut_position,
+        "feed_velocity": samples.feed_velocity,
+        "feed_acceleration": samples.feed_acceleration,
+    }
     dofs = [(DOF_NAMES, samples.q, samples.v, samples.a)]
     if servo:
         dofs.append((DRIVE_DOF_NAMES, samples.drive_q, samples.drive_v, samples.drive_a))
@@ -338,8 +387,9 @@ def timeseries_columns(samples: Samples, params: ModelParams) -> dict[str, np.nd
     return cols
 
 
-def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
-                   params_file: str | None = None) -> Scenario:
+def build_scenario(
+    values: Mapping[str, Any], overrides: Mapping[str, Any], params_file: str | None = None
+) -> Scenario:
     """Scenario from merged scenario-file and flag values; ``overrides`` are ``--set`` items
     (model parameters, and the cascade servo's servo.* with drive.model = servo: refused
     without it, as ballscrew-program run does)."""
@@ -347,22 +397,32 @@ def build_scenario(values: Mapping[str, Any], overrides: Mapping[str, Any],
     if tree is not None and not isinstance(tree, Mapping):
         raise ParameterError("scenario: params: expected a mapping of parameter groups")
     flat = flatten(tree or {}, "scenario: params", ParameterError)
-    check_typed(flat, "scenario: params.")        # a file's values, not --set texts
+    check_typed(flat, "scenario: params.")  # a file's values, not --set texts
     if "dt" in values:
         flat["integrator.dt"] = values["dt"]
     model_set, cascade = cascade_overrides(overrides)
     flat.update(model_set)
     params = load_params(params_file, flat)
-    kw = checked_scenario_values({k: values.get(k) for k in (*SCENARIO_SCHEMA, *EXCITATION_KEYS)
-                                  if k != "dt"}, "scenario: ")
+    kw = checked_scenario_values(
+        {k: values.get(k) for k in (*SCENARIO_SCHEMA, *EXCITATION_KEYS) if k != "dt"}, "scenario: "
+    )
     feeds = [k for k in FEED_KEYS if k in kw]
     if len(feeds) > 1:
-        raise ParameterError(f"scenario: give one of {', '.join(FEED_KEYS)}, not "
-                             f"{', '.join(feeds)}")
-    feed = (checked_feed(f"scenario: {feeds[0]}", feeds[0], kw.pop(feeds[0]),
-                         params.geometry.lead, ParameterError) if feeds else 0.0)
+        raise ParameterError(
+            f"scenario: give one of {', '.join(FEED_KEYS)}, not {', '.join(feeds)}"
+        )
+    feed = (
+        checked_feed(
+            f"scenario: {feeds[0]}",
+            feeds[0],
+            kw.pop(feeds[0]),
+            params.geometry.lead,
+            ParameterError,
+        )
+        if feeds
+        else 0.0
+    )
     load = Load(**{k: kw.pop(k) for k in LOAD_KEYS if k in kw})
-    return replace(Scenario(params=params, feed_velocity=feed, load=load,
-                            cascade=cascade(params)), **kw)
-
-
+    return replace(
+        Scenario(params=params, feed_velocity=feed, load=load, cascade=cascade(params)), **kw
+    )

@@ -40,7 +40,6 @@ from ballscrew_ros.file_input import MAX_YAML_BYTES, read_regular
 MAX_DEPTH = 64  # nested mappings/sequences; the deepest file the package writes has 4
 
 
-
 class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
     """The safe loader with YAML 1.2's floats: PyYAML follows YAML 1.1, where ``1e-5`` (no
     dot) is a string, while every person and rcl's params parser read it as 1e-05."""
@@ -49,7 +48,8 @@ class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[mi
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"))
+    list("-+0123456789"),
+)
 _OPEN = (yaml.MappingStartEvent, yaml.SequenceStartEvent)
 _CLOSE = (yaml.MappingEndEvent, yaml.SequenceEndEvent)
 
@@ -89,8 +89,9 @@ def _decode(data: bytes, source: str) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as exc:
-        raise YamlInputError(f"{source}: not UTF-8 text (byte 0x{data[exc.start]:02x} at "
-                             f"offset {exc.start})") from None
+        raise YamlInputError(
+            f"{source}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
 
 
 class _Mapping:
@@ -103,11 +104,13 @@ class _Mapping:
 
 
 def _check_events(text: str, source: str) -> None:
-    open_nodes: list[_Mapping | None] = []   # one entry per open collection (None: a sequence)
+    open_nodes: list[_Mapping | None] = []  # one entry per open collection (None: a sequence)
     for event in yaml.parse(text, Loader=_Loader):
         if isinstance(event, yaml.AliasEvent):
-            raise YamlInputError(f"{source}: line {_line(event)}: YAML aliases (*{event.anchor}) "
-                                 "are not accepted; write the value out")
+            raise YamlInputError(
+                f"{source}: line {_line(event)}: YAML aliases (*{event.anchor}) "
+                "are not accepted; write the value out"
+            )
         if isinstance(event, _CLOSE):
             open_nodes.pop()
             continue
@@ -121,19 +124,22 @@ def _check_events(text: str, source: str) -> None:
         if isinstance(event, _OPEN):
             open_nodes.append(_Mapping() if isinstance(event, yaml.MappingStartEvent) else None)
             if len(open_nodes) > MAX_DEPTH:
-                raise YamlInputError(f"{source}: line {_line(event)}: nested more than "
-                                     f"{MAX_DEPTH} levels deep")
+                raise YamlInputError(
+                    f"{source}: line {_line(event)}: nested more than {MAX_DEPTH} levels deep"
+                )
 
 
 def _check_new_key(mapping: _Mapping, event: yaml.ScalarEvent, source: str) -> None:
     """YamlInputError if the key ``event`` is already in ``mapping`` (a plain ``1`` and a
     quoted ``'1'`` are different keys, as the loader sees them)."""
-    key = (event.tag, event.value, event.implicit[0])   # implicit[0]: a plain scalar
+    key = (event.tag, event.value, event.implicit[0])  # implicit[0]: a plain scalar
     first = mapping.keys.get(key)
     mapping.keys[key] = _line(event)
     if first is not None:
-        raise YamlInputError(f"{source}: line {_line(event)}: key {short_text(event.value, 60)!r} "
-                             f"is given twice in one mapping (first at line {first})")
+        raise YamlInputError(
+            f"{source}: line {_line(event)}: key {short_text(event.value, 60)!r} "
+            f"is given twice in one mapping (first at line {first})"
+        )
 
 
 def _line(event: yaml.Event) -> int | str:

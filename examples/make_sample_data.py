@@ -35,11 +35,17 @@ def true_params_tree() -> dict[str, dict[str, float]]:
 
 
 def write_load_deflection(path: Path) -> Path:
-    test = static_fit.synthetic_test(load_params(overrides=run.TRUE), FORCES,
-                                     preload_factor=FACTORS, noise_um=GAUGE_NOISE_UM, seed=3)
+    test = static_fit.synthetic_test(
+        load_params(overrides=run.TRUE),
+        FORCES,
+        preload_factor=FACTORS,
+        noise_um=GAUGE_NOISE_UM,
+        seed=3,
+    )
     lines = ["force_n,z_um,preload_factor"]
-    lines += [f"{f:.1f},{z * 1e6:.4f},{k:g}"
-              for f, z, k in zip(test.force, test.z, test.preload_factor)]
+    lines += [
+        f"{f:.1f},{z * 1e6:.4f},{k:g}" for f, z, k in zip(test.force, test.z, test.preload_factor)
+    ]
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -51,7 +57,8 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "true_params.yaml").write_text(
         "# the parameters the sample data was made with (the rest: config/ballscrew.yaml)\n"
-        + yaml.safe_dump(true_params_tree()))
+        + yaml.safe_dump(true_params_tree())
+    )
     truth = run.true_run()
     run.write_table(out / "measured_run.csv", run.table(truth))
     shutil.rmtree(out / "sensor_bag", ignore_errors=True)

@@ -22,22 +22,30 @@ from ballscrew_ros.model.frequencies import characteristic_frequencies  # noqa: 
 from ballscrew_ros.params import from_dict  # noqa: E402
 from ballscrew_ros.session import AxisCommand, Session  # noqa: E402
 
-FEED = 0.16                      # m/s: 600 rpm of the 16 mm lead
-RATE = 1e4                       # output rate [Hz]
+FEED = 0.16  # m/s: 600 rpm of the 16 mm lead
+RATE = 1e4  # output rate [Hz]
 SPALL = {"spall_depth": [2e-5], "spall_length": [1e-3]}
 #: label, the spall, the line it should show (a characteristic_frequencies field)
-CASES = [("nut groove", {"spall_surface": [0], "spall_angle": [1.0]}, "nut_passage_hz"),
-         ("screw groove", {"spall_surface": [1], "spall_angle": [1.0],
-                           "spall_axial_position": [0.3]}, "screw_passage_hz"),
-         ("ball", {"spall_surface": [2], "spall_ball": [7], "spall_section": [1]},
-          "twice_spin_hz")]
+CASES = [
+    ("nut groove", {"spall_surface": [0], "spall_angle": [1.0]}, "nut_passage_hz"),
+    (
+        "screw groove",
+        {"spall_surface": [1], "spall_angle": [1.0], "spall_axial_position": [0.3]},
+        "screw_passage_hz",
+    ),
+    ("ball", {"spall_surface": [2], "spall_ball": [7], "spall_section": [1]}, "twice_spin_hz"),
+]
 
 
 def table_acceleration(spall: dict) -> object:
     """z acceleration of the table [m/s²] over 0.02–0.52 s at the feed, nut at 0.3 m."""
-    s = Session(from_dict({"integrator": {"dt": 1e-5}, "imperfections": {**SPALL, **spall}}),
-                position=0.3, output_period=1.0 / RATE, backend="fast",
-                command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 0.0)))
+    s = Session(
+        from_dict({"integrator": {"dt": 1e-5}, "imperfections": {**SPALL, **spall}}),
+        position=0.3,
+        output_period=1.0 / RATE,
+        backend="fast",
+        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 0.0)),
+    )
     return s.advance(5200).a[200:, 2]
 
 
@@ -54,8 +62,13 @@ def main() -> None:
         print(f"{label} spall: strongest envelope line {peak.hz:.2f} Hz, {line} {expected:.2f} Hz")
         keep = spectrum.f <= 500.0
         ax.plot(spectrum.f[keep], spectrum.amplitude[keep], lw=0.8)
-        ax.axvline(expected, color="C3", ls="--", lw=0.8,
-                   label=f"{line.removesuffix('_hz').replace('_', ' ')} {expected:.1f} Hz")
+        ax.axvline(
+            expected,
+            color="C3",
+            ls="--",
+            lw=0.8,
+            label=f"{line.removesuffix('_hz').replace('_', ' ')} {expected:.1f} Hz",
+        )
         ax.set_title(f"{label} spall", fontsize=10)
         ax.set_ylabel("m/s²")
         ax.legend(loc="upper right", fontsize=8)

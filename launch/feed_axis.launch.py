@@ -23,18 +23,26 @@ from launch import LaunchDescription
 def generate_launch_description() -> LaunchDescription:
     share = Path(get_package_share_directory("ballscrew_ros"))
     urdf = (share / "urdf" / "ballscrew_axis.urdf").read_text()
-    return LaunchDescription([
-        DeclareLaunchArgument("namespace", default_value="",
-                              description="namespace of the axis, e.g. x_axis"),
-        DeclareLaunchArgument("params_file",
-                              default_value=str(share / "config" / "feed_axis.yaml"),
-                              description="feed_axis parameters (/**: ros__parameters:)"),
-        DeclareLaunchArgument("joint_states_topic", default_value="joint_states",
-                              description="where the twin publishes its joint state, e.g. "
-                                          "/topic_based_joint_states next to ros2_control's "
-                                          "joint_state_broadcaster"),
-        OpaqueFunction(function=_nodes, args=[urdf]),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument(
+                "namespace", default_value="", description="namespace of the axis, e.g. x_axis"
+            ),
+            DeclareLaunchArgument(
+                "params_file",
+                default_value=str(share / "config" / "feed_axis.yaml"),
+                description="feed_axis parameters (/**: ros__parameters:)",
+            ),
+            DeclareLaunchArgument(
+                "joint_states_topic",
+                default_value="joint_states",
+                description="where the twin publishes its joint state, e.g. "
+                "/topic_based_joint_states next to ros2_control's "
+                "joint_state_broadcaster",
+            ),
+            OpaqueFunction(function=_nodes, args=[urdf]),
+        ]
+    )
 
 
 def _nodes(context, urdf: str) -> list[Node]:
@@ -43,10 +51,24 @@ def _nodes(context, urdf: str) -> list[Node]:
     ns = LaunchConfiguration("namespace").perform(context).strip("/")
     params_file = LaunchConfiguration("params_file").perform(context)
     remap = [("joint_states", LaunchConfiguration("joint_states_topic").perform(context))]
-    return [Node(package="ballscrew_ros", executable="feed_axis", name="feed_axis",
-                 namespace=ns, parameters=[params_file], remappings=remap, output="screen",
-                 emulate_tty=True),
-            Node(package="robot_state_publisher", executable="robot_state_publisher",
-                 name="robot_state_publisher", namespace=ns, remappings=remap,
-                 parameters=[{"robot_description": axis_description(urdf, ns)}],
-                 output="screen")]
+    return [
+        Node(
+            package="ballscrew_ros",
+            executable="feed_axis",
+            name="feed_axis",
+            namespace=ns,
+            parameters=[params_file],
+            remappings=remap,
+            output="screen",
+            emulate_tty=True,
+        ),
+        Node(
+            package="robot_state_publisher",
+            executable="robot_state_publisher",
+            name="robot_state_publisher",
+            namespace=ns,
+            remappings=remap,
+            parameters=[{"robot_description": axis_description(urdf, ns)}],
+            output="screen",
+        ),
+    ]

@@ -26,12 +26,25 @@ def generate_launch_description() -> LaunchDescription:
     for axis in MACHINE_MOUNTS:
         ns = f"{axis}_axis"
         nodes += [
-            Node(package="ballscrew_ros", executable="feed_axis", name="feed_axis",
-                 namespace=ns, output="screen", emulate_tty=True,
-                 parameters=[str(share / "config" / "feed_axis.yaml"),
-                             str(share / "config" / "machine" / f"{ns}.yaml")]),
-            Node(package="robot_state_publisher", executable="robot_state_publisher",
-                 name="robot_state_publisher", namespace=ns, output="screen",
-                 parameters=[{"robot_description": machine}]),
+            Node(
+                package="ballscrew_ros",
+                executable="feed_axis",
+                name="feed_axis",
+                namespace=ns,
+                output="screen",
+                emulate_tty=True,
+                parameters=[
+                    str(share / "config" / "feed_axis.yaml"),
+                    str(share / "config" / "machine" / f"{ns}.yaml"),
+                ],
+            ),
+            Node(
+                package="robot_state_publisher",
+                executable="robot_state_publisher",
+                name="robot_state_publisher",
+                namespace=ns,
+                output="screen",
+                parameters=[{"robot_description": machine}],
+            ),
         ]
     return LaunchDescription(nodes)

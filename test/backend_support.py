@@ -20,9 +20,16 @@ from ballscrew_ros.solvers.newmark import BlockLoad, IntegratorState
 REL = 1e-9
 
 
-def assert_contact_agrees(model: Model, fast: FastBackend, q: np.ndarray, phase: float,
-                          distance: float = 0.0, nut: float = 0.0,
-                          frames: BallFrames | None = None, rel: float = REL) -> None:
+def assert_contact_agrees(
+    model: Model,
+    fast: FastBackend,
+    q: np.ndarray,
+    phase: float,
+    distance: float = 0.0,
+    nut: float = 0.0,
+    frames: BallFrames | None = None,
+    rel: float = REL,
+) -> None:
     """F_c and K_t of the compiled kernels equal contact.contact_state's at q, the ball phase,
     the run's nut travel and the nut's position (``frames``: the reference's, if at hand)."""
     ref = contact_state(model, frames or ball_frames(model, phase, distance, nut), q)
@@ -53,13 +60,21 @@ def assert_states_agree(ref: IntegratorState, fast: IntegratorState, rel: float 
 def servo_torque_loads(blocks: int, force_z: float = -3000.0) -> list[BlockLoad]:
     """Servo mode's loads of the solver tests: a constant axial force and a motor torque that
     swings ±6 N·m over the blocks (the nut turns both ways)."""
-    return [BlockLoad(force=np.array([0.0, 0.0, force_z]), amplitude=np.zeros(3), omega=0.0,
-                      feed_acceleration=0.0, motor_torque=6.0 * np.sin(0.3 * k))
-            for k in range(blocks)]
+    return [
+        BlockLoad(
+            force=np.array([0.0, 0.0, force_z]),
+            amplitude=np.zeros(3),
+            omega=0.0,
+            feed_acceleration=0.0,
+            motor_torque=6.0 * np.sin(0.3 * k),
+        )
+        for k in range(blocks)
+    ]
 
 
-def advance_both(session: Session, loads: Iterable[BlockLoad], steps: int, dt: float,
-                 every_block: bool = False) -> tuple[IntegratorState, IntegratorState]:
+def advance_both(
+    session: Session, loads: Iterable[BlockLoad], steps: int, dt: float, every_block: bool = False
+) -> tuple[IntegratorState, IntegratorState]:
     """The reference's and the fast backend's states after one block of ``steps`` per load from
     the session's state, checked equal at the end (``every_block``: after each block too)."""
     ref, fast = ReferenceBackend(session.model), FastBackend(session.model)

@@ -49,10 +49,16 @@ def sample_message(topic: str, i: int) -> Any:
         m.twist.angular.z = -2.5e-9 * i
         return m
     if topic == "/diagnostics":
-        status = DiagnosticStatus(level=bytes([i % 3]), name="ballscrew/axis",
-                                  message=f"step {i} ünïcode", hardware_id="sim")
-        status.values = [KeyValue(key="contact_force_N", value=repr(1234.5 + i)),
-                         KeyValue(key="loaded_balls", value=str(40 + i % 5))]
+        status = DiagnosticStatus(
+            level=bytes([i % 3]),
+            name="ballscrew/axis",
+            message=f"step {i} ünïcode",
+            hardware_id="sim",
+        )
+        status.values = [
+            KeyValue(key="contact_force_N", value=repr(1234.5 + i)),
+            KeyValue(key="loaded_balls", value=str(40 + i % 5)),
+        ]
         m = DiagnosticArray(status=[status] * (1 + i % 2))
         m.header.stamp.sec, m.header.stamp.nanosec = sec, nanosec
         return m
@@ -66,10 +72,10 @@ def sample_stream(n_per_topic: int) -> list[tuple[str, int, Any]]:
     out = []
     for i in range(n_per_topic):
         for k, topic in enumerate(TOPICS):
-            out.append((topic, 1_000_000_000 + (i * len(TOPICS) + k) * 250_000,
-                        sample_message(topic, i)))
+            out.append(
+                (topic, 1_000_000_000 + (i * len(TOPICS) + k) * 250_000, sample_message(topic, i))
+            )
     return out
-
 
 
 def write_sample_bag(path: Path, per_topic: int, chunk_size: int = 16 * 1024) -> int:
@@ -80,6 +86,7 @@ def write_sample_bag(path: Path, per_topic: int, chunk_size: int = 16 * 1024) ->
         for topic, ns, msg in sample_stream(per_topic):
             bag.write(topic, serialized(msg), ns)
         return bag.message_count
+
 
 def serialized(msg: Any) -> bytes:
     return serialize_message(msg)
@@ -109,8 +116,13 @@ def anyreader_messages(bag: Path, topics: tuple[str, ...] = ()) -> list[tuple[st
     with AnyReader([bag], default_typestore=typestore()) as reader:
         connections = [c for c in reader.connections if not topics or c.topic in topics]
         for connection, timestamp, raw in reader.messages(connections=connections):
-            out.append((connection.topic, timestamp,
-                        normalize(reader.deserialize(raw, connection.msgtype))))
+            out.append(
+                (
+                    connection.topic,
+                    timestamp,
+                    normalize(reader.deserialize(raw, connection.msgtype)),
+                )
+            )
     return out
 
 
@@ -131,8 +143,14 @@ def child_env(domain_id: int) -> dict[str, str]:
 
 def publisher_command(count: int, period: float, wait: float = 20.0) -> list[str]:
     """A real rclpy publisher process of the sample stream (count 0: until killed)."""
-    return [PYTHON, "-c", "import bag_support; bag_support.publish_main()",
-            str(count), str(period), str(wait)]
+    return [
+        PYTHON,
+        "-c",
+        "import bag_support; bag_support.publish_main()",
+        str(count),
+        str(period),
+        str(wait),
+    ]
 
 
 def publish_main() -> None:
@@ -143,6 +161,7 @@ def publish_main() -> None:
     from rclpy.duration import Duration
 
     from ballscrew_ros.bag.rosmsg import message_class
+
     count, period, wait = int(sys.argv[1]), float(sys.argv[2]), float(sys.argv[3])
     rclpy.init()
     node = rclpy.create_node("bag_test_publisher")

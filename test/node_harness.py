@@ -18,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress import rig
 
-WAIT = 180.0   # s: only a bound against hanging
+WAIT = 180.0  # s: only a bound against hanging
 #: test settings: a coarse Newmark step so the reference backend runs at a useful speed, and a
 #: drive cycle that is a whole number of those steps (the node runs the servo drive by default)
 FAST_MODEL = ("-p", "model.integrator.dt:=0.0001", "-p", "servo.cycle:=0.0005")
@@ -34,14 +34,26 @@ class AxisProcess(rig.AxisNode):
     """The rig's node process with the tests' model (FAST_MODEL) and their way of writing
     parameters."""
 
-    def __init__(self, domain_id: int, log: Path, *params: str,
-                 extra: tuple[str, ...] = (), ros: tuple[str, ...] = (),
-                 preexec: Callable[[], None] | None = None, code: str = "") -> None:
+    def __init__(
+        self,
+        domain_id: int,
+        log: Path,
+        *params: str,
+        extra: tuple[str, ...] = (),
+        ros: tuple[str, ...] = (),
+        preexec: Callable[[], None] | None = None,
+        code: str = "",
+    ) -> None:
         """``params``: name:=value; ``extra``: options of ballscrew-axis; ``ros``: further ROS
         arguments (``-r __ns:=/x_axis``); ``preexec`` and ``code``: as the rig's."""
-        super().__init__(domain_id, log, ros_args=(*FAST_MODEL, *(x for p in params
-                                                                  for x in ("-p", p)), *ros),
-                         options=extra, preexec=preexec, code=code)
+        super().__init__(
+            domain_id,
+            log,
+            ros_args=(*FAST_MODEL, *(x for p in params for x in ("-p", p)), *ros),
+            options=extra,
+            preexec=preexec,
+            code=code,
+        )
 
 
 class Probe(rig.Probe):
@@ -49,15 +61,26 @@ class Probe(rig.Probe):
     rclpy needs) with what the tests ask of it: the messages of a topic, waits that fail the
     test (naming what was awaited and the node's log) and answered service calls."""
 
-    def subscribe(self, msg_type: type, topic: str, keep: bool | Callable[[Any], Any] = True,
-                  depth: int = 10000, raw: bool = False) -> None:
-        super().subscribe(msg_type, topic, keep, depth, raw)   # deep: every message is kept
+    def subscribe(
+        self,
+        msg_type: type,
+        topic: str,
+        keep: bool | Callable[[Any], Any] = True,
+        depth: int = 10000,
+        raw: bool = False,
+    ) -> None:
+        super().subscribe(msg_type, topic, keep, depth, raw)  # deep: every message is kept
 
     def got(self, topic: str) -> list[Any]:  # type: ignore[override]
         return [m for _, m in super().got(topic)]
 
-    def wait_for(self, predicate: Callable[[], bool], what: str, timeout: float = WAIT,
-                 axis: AxisProcess | None = None) -> None:
+    def wait_for(
+        self,
+        predicate: Callable[[], bool],
+        what: str,
+        timeout: float = WAIT,
+        axis: AxisProcess | None = None,
+    ) -> None:
         end = time.monotonic() + timeout
         while not predicate():
             if axis is not None and axis.proc.poll() is not None:
@@ -83,11 +106,19 @@ def move_and_settle(probe: Any, axis: AxisProcess, dz: float, seconds: float) ->
     z0 = probe.got("/joint_states")[-1].position[0]
     m = JointTrajectory(joint_names=["feed_axis_joint"])
     whole = int(seconds)
-    m.points.append(JointTrajectoryPoint(positions=[z0 + dz], time_from_start=Duration(
-        sec=whole, nanosec=round((seconds - whole) * 1e9))))
+    m.points.append(
+        JointTrajectoryPoint(
+            positions=[z0 + dz],
+            time_from_start=Duration(sec=whole, nanosec=round((seconds - whole) * 1e9)),
+        )
+    )
     probe.publisher(JointTrajectory, "joint_trajectory").publish(m)
-    probe.wait_for(lambda: probe.got("/joint_states")[-1].position[0] > z0 + 0.99 * dz,
-                   "the move's end", axis=axis)
+    probe.wait_for(
+        lambda: probe.got("/joint_states")[-1].position[0] > z0 + 0.99 * dz,
+        "the move's end",
+        axis=axis,
+    )
     t_end = stamp_s(probe.got("/joint_states")[-1])
-    probe.wait_for(lambda: stamp_s(probe.got("/joint_states")[-1]) > t_end + 0.3,
-                   "settling", axis=axis)
+    probe.wait_for(
+        lambda: stamp_s(probe.got("/joint_states")[-1]) > t_end + 0.3, "settling", axis=axis
+    )

@@ -13,7 +13,9 @@ def console_script(name: str) -> list[str]:
     package's metadata, called by this interpreter as the generated script calls it."""
     found = entry_points(group="console_scripts", name=name)
     if not found:
-        raise AssertionError(f"{name}: no such console script in the installed package's "
-                             "metadata (pip install -e . or colcon build)")
+        raise AssertionError(
+            f"{name}: no such console script in the installed package's "
+            "metadata (pip install -e . or colcon build)"
+        )
     module, _, attr = next(iter(found)).value.partition(":")
     return [sys.executable, "-c", f"import sys; from {module} import {attr}; sys.exit({attr}())"]

@@ -38,11 +38,12 @@ def test_the_first_word_picks_the_benchmark(name, capsys, monkeypatch):
 
 def test_no_word_is_the_model_benchmark(capsys, monkeypatch):
     import ballscrew_ros.bench.model as model
+
     ran = []
     monkeypatch.setattr(model, "main", lambda argv: ran.append(argv) or 0)
     assert main(["--quick"]) == 0 and ran == [["--quick"]]
     assert main([]) == 0 and ran[-1] == []
-    main(["--help"])                             # the list of benchmarks, then the model's help
+    main(["--help"])  # the list of benchmarks, then the model's help
     out = capsys.readouterr().out
     assert all(f"\n  {name} " in out for name in BENCHMARKS) and ran[-1] == ["--help"]
 
@@ -54,6 +55,10 @@ def test_an_unknown_benchmark_is_refused(capsys):
 
 @pytest.mark.slow
 def test_python_m_bench_is_ballscrew_bench():
-    res = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench", "study", "--help"],
-                         capture_output=True, text=True, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.bench", "study", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0 and "--points" in res.stdout, res.stderr

@@ -26,8 +26,9 @@ def _sources() -> list[tuple[Path, ast.AST]]:
 
 
 def _is(node: ast.AST | None, value: object) -> bool:
-    return isinstance(node, ast.Constant) and type(node.value) is type(value) and \
-        node.value == value
+    return (
+        isinstance(node, ast.Constant) and type(node.value) is type(value) and node.value == value
+    )
 
 
 def _position_defaults(tree: ast.AST) -> list[int]:
@@ -38,8 +39,12 @@ def _position_defaults(tree: ast.AST) -> list[int]:
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
             args = node.args
             positional = args.posonlyargs + args.args
-            pairs += list(zip([a.arg for a in positional[len(positional) - len(args.defaults):]],
-                              args.defaults))
+            pairs += list(
+                zip(
+                    [a.arg for a in positional[len(positional) - len(args.defaults) :]],
+                    args.defaults,
+                )
+            )
             pairs += [(a.arg, d) for a, d in zip(args.kwonlyargs, args.kw_defaults)]
         elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
             pairs.append((node.target.id, node.value))
@@ -47,41 +52,66 @@ def _position_defaults(tree: ast.AST) -> list[int]:
             first = node.args[0] if node.args else None
             flag = first.value if isinstance(first, ast.Constant) else ""
             pairs += [(str(flag), k.value) for k in node.keywords if k.arg == "default"]
-        lines += [node.lineno for name, value in pairs
-                  if ("position" in name or "xi" in name) and _is(value, 0.5)]
+        lines += [
+            node.lineno
+            for name, value in pairs
+            if ("position" in name or "xi" in name) and _is(value, 0.5)
+        ]
     return lines
 
 
 def test_the_start_position_default_is_written_once():
-    found = [f"{path.relative_to(PACKAGE)}:{line}" for path, tree in _sources()
-             if path != HOMES["position"] for line in _position_defaults(tree)]
+    found = [
+        f"{path.relative_to(PACKAGE)}:{line}"
+        for path, tree in _sources()
+        if path != HOMES["position"]
+        for line in _position_defaults(tree)
+    ]
     assert not found, f"ξ = 0.5 written again (use operating_point.DEFAULT_POSITION): {found}"
 
 
 def _auto_literals(tree: ast.AST) -> list[int]:
     """Lines of the text "auto" in code (docstrings and matplotlib's shading= aside)."""
-    docstrings = {id(n.body[0].value) for n in ast.walk(tree)
-                  if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef))
-                  and n.body and isinstance(n.body[0], ast.Expr)}
-    shading = {id(k.value) for n in ast.walk(tree) if isinstance(n, ast.Call)
-               for k in n.keywords if k.arg == "shading"}
-    return [n.lineno for n in ast.walk(tree) if _is(n, "auto")
-            and id(n) not in docstrings and id(n) not in shading]
+    docstrings = {
+        id(n.body[0].value)
+        for n in ast.walk(tree)
+        if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef))
+        and n.body
+        and isinstance(n.body[0], ast.Expr)
+    }
+    shading = {
+        id(k.value)
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call)
+        for k in n.keywords
+        if k.arg == "shading"
+    }
+    return [
+        n.lineno
+        for n in ast.walk(tree)
+        if _is(n, "auto") and id(n) not in docstrings and id(n) not in shading
+    ]
 
 
 def test_the_backend_default_and_choices_are_written_once():
-    found = [f"{path.relative_to(PACKAGE)}:{line}" for path, tree in _sources()
-             if path != HOMES["backend"] for line in _auto_literals(tree)]
+    found = [
+        f"{path.relative_to(PACKAGE)}:{line}"
+        for path, tree in _sources()
+        if path != HOMES["backend"]
+        for line in _auto_literals(tree)
+    ]
     assert not found, f'"auto" written again (use solvers.backend.DEFAULT_BACKEND): {found}'
     home = _auto_literals(ast.parse(HOMES["backend"].read_text()))
-    assert len(home) == 2       # BACKENDS and DEFAULT_BACKEND
+    assert len(home) == 2  # BACKENDS and DEFAULT_BACKEND
 
 
 def test_a_scan_finds_what_it_looks_for():
     """The scans above can fail: they find a written-again default."""
-    tree = ast.parse('def f(position: float = 0.5, backend: str = "auto"): pass\n'
-                     "class C:\n    xi: float = 0.5\n"
-                     'p.add_argument("--position", default=0.5)\n')
+    tree = ast.parse(
+        'def f(position: float = 0.5, backend: str = "auto"): pass\n'
+        "class C:\n    xi: float = 0.5\n"
+        'p.add_argument("--position", default=0.5)\n'
+    )
     assert _position_defaults(tree) == [1, 3, 4] and _auto_literals(tree) == [1]
 
 
@@ -92,9 +122,16 @@ def _defaults(parser: argparse.ArgumentParser) -> dict[str, object]:
 def test_the_twin_cli_takes_its_defaults_from_its_inputs_dataclasses():
     got = _defaults(twin_cli.build_parser())
     run, channels = TwinSettings(), RunChannels(accel="a")
-    expected = {"position": run.position, "backend": run.backend, "max_lag": run.max_lag,
-                "resolution": run.options.resolution, "units": channels.accel_units,
-                "axis": channels.axis, "position_units": channels.position_units,
-                "velocity_units": channels.velocity_units, "motion_cutoff": channels.cutoff_hz}
+    expected = {
+        "position": run.position,
+        "backend": run.backend,
+        "max_lag": run.max_lag,
+        "resolution": run.options.resolution,
+        "units": channels.accel_units,
+        "axis": channels.axis,
+        "position_units": channels.position_units,
+        "velocity_units": channels.velocity_units,
+        "motion_cutoff": channels.cutoff_hz,
+    }
     assert {k: got[k] for k in expected} == expected
     assert {f.name for f in dataclasses.fields(TwinSettings)} >= {"position", "backend"}

@@ -24,7 +24,8 @@ def _is_number(node: ast.AST) -> bool:
     """An int literal, or a string literal of digits (an environment value)."""
     return isinstance(node, ast.Constant) and (
         (isinstance(node.value, int) and not isinstance(node.value, bool))
-        or (isinstance(node.value, str) and node.value.strip().isdigit()))
+        or (isinstance(node.value, str) and node.value.strip().isdigit())
+    )
 
 
 def _domain_index(fn: ast.FunctionDef | ast.AsyncFunctionDef) -> int | None:
@@ -42,20 +43,29 @@ def domain_callables(trees: list[ast.Module]) -> dict[str, tuple[int, str]]:
     for tree in trees:
         for node in ast.walk(tree):
             if isinstance(node, ast.ClassDef):
-                init = next((f for f in node.body if isinstance(f, ast.FunctionDef)
-                             and f.name == "__init__"), None)
+                init = next(
+                    (
+                        f
+                        for f in node.body
+                        if isinstance(f, ast.FunctionDef) and f.name == "__init__"
+                    ),
+                    None,
+                )
                 if init is not None and (i := _domain_index(init)) is not None:
                     found[node.name] = (i, _arg_name(init, i))
             elif isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
                 if (i := _domain_index(node)) is not None:
                     found[node.name] = (i, _arg_name(node, i))
                 inner = {f.name: f for f in node.body if isinstance(f, ast.FunctionDef)}
-                for stmt in node.body:     # return start / yield start
+                for stmt in node.body:  # return start / yield start
                     value = getattr(stmt, "value", None)
                     if isinstance(value, ast.Yield):
                         value = value.value
-                    if (isinstance(value, ast.Name) and value.id in inner
-                            and (i := _domain_index(inner[value.id])) is not None):
+                    if (
+                        isinstance(value, ast.Name)
+                        and value.id in inner
+                        and (i := _domain_index(inner[value.id])) is not None
+                    ):
                         found[node.name] = (i, _arg_name(inner[value.id], i))
     return found
 
@@ -82,8 +92,11 @@ def hard_coded_domains(tree: ast.Module, callables: dict[str, tuple[int, str]]) 
             for target in node.targets:
                 if isinstance(target, ast.Name) and "DOMAIN" in target.id.upper():
                     say(node, f"{target.id} = {node.value.value!r}")
-                if (isinstance(target, ast.Subscript) and isinstance(target.slice, ast.Constant)
-                        and target.slice.value == ENV_NAME):
+                if (
+                    isinstance(target, ast.Subscript)
+                    and isinstance(target.slice, ast.Constant)
+                    and target.slice.value == ENV_NAME
+                ):
                     say(node, f"[{ENV_NAME!r}] = {node.value.value!r}")
         elif isinstance(node, ast.Dict):
             for key, value in zip(node.keys, node.values):
@@ -92,14 +105,22 @@ def hard_coded_domains(tree: ast.Module, callables: dict[str, tuple[int, str]]) 
         elif isinstance(node, (ast.List, ast.Tuple)):
             items = node.elts
             for option, value in zip(items, items[1:]):
-                if (isinstance(option, ast.Constant) and option.value in DOMAIN_OPTIONS
-                        and _is_number(value)):
+                if (
+                    isinstance(option, ast.Constant)
+                    and option.value in DOMAIN_OPTIONS
+                    and _is_number(value)
+                ):
                     say(node, f"{option.value} {value.value!r}")
         elif isinstance(node, ast.Call):
             name = _callee(node)
             args = node.args
-            if name in ("setenv", "putenv", "setdefault") and len(args) >= 2 and isinstance(
-                    args[0], ast.Constant) and args[0].value == ENV_NAME and _is_number(args[1]):
+            if (
+                name in ("setenv", "putenv", "setdefault")
+                and len(args) >= 2
+                and isinstance(args[0], ast.Constant)
+                and args[0].value == ENV_NAME
+                and _is_number(args[1])
+            ):
                 say(node, f"{name}({ENV_NAME!r}, {args[1].value!r})")
             if name in callables:
                 index, keyword = callables[name]
@@ -109,11 +130,13 @@ def hard_coded_domains(tree: ast.Module, callables: dict[str, tuple[int, str]]) 
                 if kw.arg in DOMAIN_PARAMETERS and _is_number(kw.value):
                     say(node, f"{name}({kw.arg}={kw.value.value!r})")
             if name == "parametrize" and args and isinstance(args[0], (ast.Constant, ast.Tuple)):
-                names = (args[0].value.replace(" ", "").split(",")
-                         if isinstance(args[0], ast.Constant)
-                         else [getattr(e, "value", "") for e in args[0].elts])
+                names = (
+                    args[0].value.replace(" ", "").split(",")
+                    if isinstance(args[0], ast.Constant)
+                    else [getattr(e, "value", "") for e in args[0].elts]
+                )
                 slots = [i for i, n in enumerate(names) if n in DOMAIN_PARAMETERS]
-                for case in (args[1].elts if len(args) > 1 and hasattr(args[1], "elts") else []):
+                for case in args[1].elts if len(args) > 1 and hasattr(args[1], "elts") else []:
                     values = case.elts if isinstance(case, ast.Tuple) else [case]
                     for i in slots:
                         if i < len(values) and _is_number(values[i]):
@@ -134,14 +157,17 @@ def _suite_callables() -> dict[str, tuple[int, str]]:
 def test_no_test_file_hard_codes_a_domain():
     callables = _suite_callables()
     assert {"AxisProcess", "Probe", "local_ros_env", "child_env", "axis"} <= callables.keys()
-    found = {str(p.relative_to(ROOT)): hits
-             for p in sorted(TESTS.rglob("*.py")) if p.name != "domains.py"
-             if (hits := hard_coded_domains(ast.parse(p.read_text()), callables))}
+    found = {
+        str(p.relative_to(ROOT)): hits
+        for p in sorted(TESTS.rglob("*.py"))
+        if p.name != "domains.py"
+        if (hits := hard_coded_domains(ast.parse(p.read_text()), callables))
+    }
     listed = "\n".join(f"{path} {hit}" for path, hits in found.items() for hit in hits)
     assert not found, f"ROS_DOMAIN_IDs written as numbers (use domains.domain(offset)):\n{listed}"
 
 
-HARD_CODED = '''
+HARD_CODED = """
 DOMAIN_ID = 44
 env["ROS_DOMAIN_ID"] = "7"
 monkeypatch.setenv("ROS_DOMAIN_ID", "12")
@@ -153,8 +179,8 @@ proc, probe = axis(10, record=True)
 proc, probe = start_axis(axis, 60, "command_timeout:=0.0")
 @pytest.mark.parametrize(("domain", "mode"), [(32, []), (33, ["--one-process"])])
 def test_x(domain, mode): ...
-'''
-DERIVED = '''
+"""
+DERIVED = """
 DOMAIN_ID = domain(44)
 env["ROS_DOMAIN_ID"] = str(domain(7))
 proc = AxisProcess(domain(20), log, "pose_rate:=1000")
@@ -162,8 +188,8 @@ proc, probe = axis(domain(10), record=True)
 argv = ["ballscrew-bench", "node", "--domain", str(domain(29))]
 @pytest.mark.parametrize(("domain_id", "mode"), [(domain(32), []), (domain(33), ["-x"])])
 def test_x(domain_id, mode): ...
-'''
-HARNESS = '''
+"""
+HARNESS = """
 class AxisProcess:
     def __init__(self, domain_id, log, *params): ...
 class Probe:
@@ -173,14 +199,14 @@ def start_axis(axis, domain_id, *params): ...
 def axis(tmp_path):
     def start(domain_id, *params, record=False): ...
     yield start
-'''
+"""
 
 
 def test_the_scan_finds_each_way_of_writing_a_domain():
     callables = domain_callables([ast.parse(HARNESS)])
     hits = hard_coded_domains(ast.parse(textwrap.dedent(HARD_CODED)), callables)
     lines = {int(h.split()[1].rstrip(":")) for h in hits}
-    assert lines == set(range(2, 12)), hits    # every line of HARD_CODED but the def
+    assert lines == set(range(2, 12)), hits  # every line of HARD_CODED but the def
     assert hard_coded_domains(ast.parse(textwrap.dedent(DERIVED)), callables) == []
 
 

@@ -38,11 +38,21 @@ from ballscrew_ros.yaml_io import YamlInputError
 PACKAGE = Path(ballscrew_ros.__file__).parent
 #: the built-in base each error type had before the package base: callers catch these
 BUILTIN_BASES = {
-    ParameterError: ValueError, ReplayError: ValueError, YamlInputError: ValueError,
-    ProgramError: ValueError, LoadError: ValueError, AnalysisError: ValueError,
-    StudyError: ValueError, CommandRejected: ValueError, CommandError: ValueError,
-    ConvergenceError: RuntimeError, EnvelopeError: RuntimeError, StudyRunError: RuntimeError,
-    LiveError: RuntimeError, LiveInterrupted: RuntimeError, LiveViewError: RuntimeError,
+    ParameterError: ValueError,
+    ReplayError: ValueError,
+    YamlInputError: ValueError,
+    ProgramError: ValueError,
+    LoadError: ValueError,
+    AnalysisError: ValueError,
+    StudyError: ValueError,
+    CommandRejected: ValueError,
+    CommandError: ValueError,
+    ConvergenceError: RuntimeError,
+    EnvelopeError: RuntimeError,
+    StudyRunError: RuntimeError,
+    LiveError: RuntimeError,
+    LiveInterrupted: RuntimeError,
+    LiveViewError: RuntimeError,
     BagError: Exception,
 }
 #: main() functions that still catch a bare ValueError, and why
@@ -57,15 +67,19 @@ def package_exceptions() -> dict[str, type[BaseException]]:
             continue
         module = importlib.import_module(info.name)
         for name, obj in vars(module).items():
-            if (inspect.isclass(obj) and issubclass(obj, BaseException)
-                    and obj.__module__ == module.__name__ and not name.startswith("_")):
+            if (
+                inspect.isclass(obj)
+                and issubclass(obj, BaseException)
+                and obj.__module__ == module.__name__
+                and not name.startswith("_")
+            ):
                 found[f"{module.__name__}.{name}"] = obj
     return found
 
 
 def test_every_package_exception_is_a_ballscrew_error() -> None:
     found = package_exceptions()
-    assert len(found) >= len(BUILTIN_BASES) + 10   # the bag errors too: the walk saw them
+    assert len(found) >= len(BUILTIN_BASES) + 10  # the bag errors too: the walk saw them
     outside = sorted(name for name, cls in found.items() if not issubclass(cls, BallscrewError))
     assert not outside, f"not under BallscrewError: {outside}"
 
@@ -112,7 +126,9 @@ def test_parameter_checks_raise_parameter_error(tmp_path: Path) -> None:
 
 
 def test_the_machine_tool_reports_a_missing_axis_file_with_exit_2(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from ballscrew_ros.cli.machine import main
+
     assert main(["--axes", "x", "--config-dir", str(tmp_path)]) == 2
     assert "ballscrew-machine: axis 'x': no parameter file" in capsys.readouterr().err

@@ -21,16 +21,24 @@ from ballscrew_ros.file_input import MAX_YAML_BYTES, read_regular
 from ballscrew_ros.params import ParameterError, load_params
 from ballscrew_ros.yaml_io import YamlInputError, read_yaml_file
 
-MEMORY_BOUND = 3 << 30   # bytes of address space a child may take (the package loads in ~1.5)
+MEMORY_BOUND = 3 << 30  # bytes of address space a child may take (the package loads in ~1.5)
 
 
 def bounded(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     """A console module in a child with RLIMIT_AS = MEMORY_BOUND: an unbounded read of an
     endless file ends in MemoryError there, not in a swapping machine."""
+
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (MEMORY_BOUND, MEMORY_BOUND))
-    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True,
-                          timeout=timeout, preexec_fn=limit, check=False)
+
+    return subprocess.run(
+        [sys.executable, "-m", *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=limit,
+        check=False,
+    )
 
 
 @pytest.fixture()
@@ -62,12 +70,14 @@ def test_a_fifo_is_refused_without_blocking(fifo: Path) -> None:
         load_params(fifo)
 
 
-def test_a_directory_and_a_file_over_the_limit_are_refused(tmp_path: Path,
-                                                           sparse: Path) -> None:
+def test_a_directory_and_a_file_over_the_limit_are_refused(tmp_path: Path, sparse: Path) -> None:
     with pytest.raises(ParameterError, match="a directory, not a regular file"):
         load_params(tmp_path)
-    with pytest.raises(ParameterError, match=rf"{MAX_YAML_BYTES + 1} bytes, more than the "
-                                             rf"{MAX_YAML_BYTES} bytes a YAML file may have"):
+    with pytest.raises(
+        ParameterError,
+        match=rf"{MAX_YAML_BYTES + 1} bytes, more than the "
+        rf"{MAX_YAML_BYTES} bytes a YAML file may have",
+    ):
         load_params(sparse)
 
 
@@ -81,12 +91,14 @@ def test_the_read_itself_is_bounded(tmp_path: Path) -> None:
     assert read_regular(path, 100, "test file") == b"x" * 100
 
 
-@pytest.mark.slow   # three CLI processes (~7 s)
+@pytest.mark.slow  # three CLI processes (~7 s)
 def test_part_program_scenario_and_study_from_dev_zero_exit_2() -> None:
-    for args in (("ballscrew_ros.cli.program", "run", "/dev/zero"),
-                 ("ballscrew_ros.cli.sim", "run", "--scenario", "/dev/zero"),
-                 ("ballscrew_ros.cli.study", "run", "/dev/zero", "--out", "/nonexistent/x"),
-                 ("ballscrew_ros.cli.program", "run", "prog.nc", "--params", "/dev/zero")):
+    for args in (
+        ("ballscrew_ros.cli.program", "run", "/dev/zero"),
+        ("ballscrew_ros.cli.sim", "run", "--scenario", "/dev/zero"),
+        ("ballscrew_ros.cli.study", "run", "/dev/zero", "--out", "/nonexistent/x"),
+        ("ballscrew_ros.cli.program", "run", "prog.nc", "--params", "/dev/zero"),
+    ):
         r = bounded(*args)
         assert r.returncode == 2, (args, r.returncode, r.stderr[-2000:])
         assert "Traceback" not in r.stderr and "MemoryError" not in r.stderr, r.stderr

@@ -34,17 +34,65 @@ from ballscrew_ros.yaml_io import YamlInputError, load_yaml
 
 def fuzz(examples: int):
     """The settings of every fuzz test: deterministic, a fixed number of examples."""
-    return settings(max_examples=examples, derandomize=True, database=None, deadline=None,
-                    suppress_health_check=[HealthCheck.too_slow])
+    return settings(
+        max_examples=examples,
+        derandomize=True,
+        database=None,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow],
+    )
 
 
 # -- G-code ------------------------------------------------------------------------------------
 
-GCODE_WORDS = st.sampled_from([
-    "G0", "G1", "G4", "G20", "G21", "G90", "G91", "G5", "M0", "M2", "M30", "M3", "N10", "Z5",
-    "Z-3.5", "Z1e3", "X1", "A2", "F100", "F0", "F-5", "P0.5", "P-1", "Q1", "(LOAD Z=5000)",
-    "(LOAD Z=1e12 AZ=60 FREQ=200)", "(LOAD FREQ=-1)", "(LOAD Q=1)", "(comment", ")", "(a (b))",
-    "; rest", "%", "Z", "G", ".5", "+", "Z.5", "Znan", "Zinf", "F1e400", "\t", " ", "\n"])
+GCODE_WORDS = st.sampled_from(
+    [
+        "G0",
+        "G1",
+        "G4",
+        "G20",
+        "G21",
+        "G90",
+        "G91",
+        "G5",
+        "M0",
+        "M2",
+        "M30",
+        "M3",
+        "N10",
+        "Z5",
+        "Z-3.5",
+        "Z1e3",
+        "X1",
+        "A2",
+        "F100",
+        "F0",
+        "F-5",
+        "P0.5",
+        "P-1",
+        "Q1",
+        "(LOAD Z=5000)",
+        "(LOAD Z=1e12 AZ=60 FREQ=200)",
+        "(LOAD FREQ=-1)",
+        "(LOAD Q=1)",
+        "(comment",
+        ")",
+        "(a (b))",
+        "; rest",
+        "%",
+        "Z",
+        "G",
+        ".5",
+        "+",
+        "Z.5",
+        "Znan",
+        "Zinf",
+        "F1e400",
+        "\t",
+        " ",
+        "\n",
+    ]
+)
 
 
 @fuzz(400)
@@ -72,9 +120,11 @@ def test_gcode_parser_on_any_text(text: str, axis: str) -> None:
 
 ANY_VALUE = st.recursive(
     st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
-    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner,
-                                                                 max_size=3),
-    max_leaves=10)
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=5), inner, max_size=3)
+    ),
+    max_leaves=10,
+)
 BOUNDS = st.one_of(st.none(), st.floats(-1e6, 1e6))
 
 
@@ -82,8 +132,16 @@ BOUNDS = st.one_of(st.none(), st.floats(-1e6, 1e6))
 @given(ANY_VALUE, BOUNDS, BOUNDS, st.booleans(), st.booleans())
 def test_schema_number_checks(value, lo, hi, lo_open: bool, whole: bool) -> None:
     try:
-        number = check_number("field", value, lo, hi, lo_open=lo_open, whole=whole,
-                              parse_text=True, error=ParameterError)
+        number = check_number(
+            "field",
+            value,
+            lo,
+            hi,
+            lo_open=lo_open,
+            whole=whole,
+            parse_text=True,
+            error=ParameterError,
+        )
     except ParameterError as exc:
         assert str(exc).startswith("field")
         return
@@ -96,20 +154,44 @@ def test_schema_number_checks(value, lo, hi, lo_open: bool, whole: bool) -> None
 @given(ANY_VALUE, st.sampled_from([bool, int, float, str, list]), st.booleans())
 def test_schema_value_vector_and_choice_checks(value, kind: type, optional: bool) -> None:
     spec = Spec(lo=-10.0, hi=10.0, choices=("a", "b") if kind is str else ())
-    for check in (lambda: check_value("f", kind, spec, value, ParameterError, optional),
-                  lambda: check_vector3("f", value, spec, ParameterError),
-                  lambda: check_choice("f", value, ("a", "b"), ParameterError)):
+    for check in (
+        lambda: check_value("f", kind, spec, value, ParameterError, optional),
+        lambda: check_vector3("f", value, spec, ParameterError),
+        lambda: check_choice("f", value, ("a", "b"), ParameterError),
+    ):
         try:
             check()
         except ParameterError:
             pass
 
 
-YAML_PIECES = st.sampled_from([
-    "geometry:", "preload:", "  axial_preload: 2000", "  axial_preload: 1e400", "  lead: -1",
-    "  table_mass: 1e-30", "  balls_per_section: 1", "  screw_length: 0.05", "ballscrew:",
-    "  interference: 1e-5", "integrator: {dt: 1e-4}", "&a [1]", "*a", "[[[[", "- x", "? a",
-    "  : b", "!!python/object:os.system", "'\\x00'", "key: value", "  unknown: 1", "\t", ""])
+YAML_PIECES = st.sampled_from(
+    [
+        "geometry:",
+        "preload:",
+        "  axial_preload: 2000",
+        "  axial_preload: 1e400",
+        "  lead: -1",
+        "  table_mass: 1e-30",
+        "  balls_per_section: 1",
+        "  screw_length: 0.05",
+        "ballscrew:",
+        "  interference: 1e-5",
+        "integrator: {dt: 1e-4}",
+        "&a [1]",
+        "*a",
+        "[[[[",
+        "- x",
+        "? a",
+        "  : b",
+        "!!python/object:os.system",
+        "'\\x00'",
+        "key: value",
+        "  unknown: 1",
+        "\t",
+        "",
+    ]
+)
 
 
 @fuzz(300)
@@ -135,10 +217,13 @@ def test_yaml_loader_on_any_bytes(data) -> None:
 
 # -- loaders and the bag reader on mutated files -----------------------------------------------
 
+
 def _csv() -> bytes:
     t = np.arange(200) / 1000.0
-    return ("time,accel\n" + "".join(f"{a:.6f},{b:.6f}\n" for a, b in
-                                     zip(t, np.sin(2 * np.pi * 50 * t)))).encode()
+    return (
+        "time,accel\n"
+        + "".join(f"{a:.6f},{b:.6f}\n" for a, b in zip(t, np.sin(2 * np.pi * 50 * t)))
+    ).encode()
 
 
 def _mat() -> bytes:
@@ -176,7 +261,7 @@ def mutated(draw, original: bytes) -> bytes:
         if kind == "set" and data:
             data[at] = draw(st.integers(0, 255))
         elif kind == "delete":
-            del data[at:at + draw(st.integers(1, 64))]
+            del data[at : at + draw(st.integers(1, 64))]
         elif kind == "insert":
             data[at:at] = draw(st.binary(min_size=1, max_size=64))
         else:
@@ -213,7 +298,7 @@ def test_wav_loader_on_mutated_files(data: bytes) -> None:
     _load_mutated("log.wav", data)
 
 
-@pytest.mark.slow   # 120 mutated bags (~6 s)
+@pytest.mark.slow  # 120 mutated bags (~6 s)
 @fuzz(120)
 @given(st.data())
 def test_bag_reader_on_mutated_files(data) -> None:

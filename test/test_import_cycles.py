@@ -31,10 +31,11 @@ def import_graph() -> dict[str, set[str]]:
             elif isinstance(node, ast.ImportFrom):
                 base = node.module or ""
                 if node.level:
-                    up = package.split(".")[:len(package.split(".")) - node.level + 1]
+                    up = package.split(".")[: len(package.split(".")) - node.level + 1]
                     base = ".".join(up + ([node.module] if node.module else []))
-                found.update(f"{base}.{a.name}" if f"{base}.{a.name}" in paths else base
-                             for a in node.names)
+                found.update(
+                    f"{base}.{a.name}" if f"{base}.{a.name}" in paths else base for a in node.names
+                )
         graph[name] = {m for m in found if m in paths and m != name}
     return graph
 
@@ -82,7 +83,7 @@ def test_the_cycle_finder_finds_a_cycle() -> None:
 def test_the_graph_sees_function_level_and_relative_imports() -> None:
     graph = import_graph()
     assert "ballscrew_ros.solvers.fast" in graph["ballscrew_ros.solvers.backend"]  # in a function
-    assert "ballscrew_ros.bag.errors" in graph["ballscrew_ros.bag.reader"]        # from .errors
+    assert "ballscrew_ros.bag.errors" in graph["ballscrew_ros.bag.reader"]  # from .errors
     assert "ballscrew_ros.solvers.step" in graph["ballscrew_ros.solvers.fast"]
 
 

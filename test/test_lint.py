@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def _ruff() -> str:
     try:
         from ruff.__main__ import find_ruff_bin  # the ruff wheel
+
         return find_ruff_bin()
     except (ImportError, FileNotFoundError):
         exe = shutil.which("ruff")
@@ -27,9 +28,24 @@ def _ruff() -> str:
 
 @pytest.mark.linter
 def test_ruff():
-    done = subprocess.run([_ruff(), "check", "--no-cache", "--output-format", "concise",
-                           "ballscrew_ros", "launch", "test", "examples", "docs/gen"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [
+            _ruff(),
+            "check",
+            "--no-cache",
+            "--output-format",
+            "concise",
+            "ballscrew_ros",
+            "launch",
+            "test",
+            "examples",
+            "docs/gen",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, f"ruff found problems:\n{done.stdout}{done.stderr}"
 
 
@@ -38,6 +54,11 @@ def test_ruff():
 def test_mypy():
     """mypy, strict on the modules setup.cfg's [mypy] `files` names (the pure core first)."""
     pytest.importorskip("mypy", reason="mypy is not installed (it is in requirements-test.txt)")
-    done = subprocess.run([sys.executable, "-m", "mypy", "--config-file", "setup.cfg"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, "-m", "mypy", "--config-file", "setup.cfg"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert done.returncode == 0, f"mypy found problems:\n{done.stdout}{done.stderr}"

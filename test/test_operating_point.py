@@ -24,8 +24,11 @@ from ballscrew_ros.study.spec import StudyError, study_from_mapping
 PACKAGE = Path(ballscrew_ros.__file__).resolve().parent
 #: the classes that may hold a load's force and amplitude: the Load, the integrator's per-block
 #: arrays and the session's command (its fields are a Load's, AxisCommand(**load.fields))
-LOAD_HOLDERS = {("operating_point.py", "Load"), ("solvers/newmark.py", "BlockLoad"),
-                ("session.py", "AxisCommand")}
+LOAD_HOLDERS = {
+    ("operating_point.py", "Load"),
+    ("solvers/newmark.py", "BlockLoad"),
+    ("session.py", "AxisCommand"),
+}
 
 
 def _classes_with_fields() -> dict[tuple[str, str], set[str]]:
@@ -35,15 +38,20 @@ def _classes_with_fields() -> dict[tuple[str, str], set[str]]:
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ClassDef):
                 out[(path.relative_to(PACKAGE).as_posix(), node.name)] = {
-                    s.target.id for s in node.body
-                    if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)}
+                    s.target.id
+                    for s in node.body
+                    if isinstance(s, ast.AnnAssign) and isinstance(s.target, ast.Name)
+                }
     return out
 
 
 def test_the_one_load_is_the_only_load_dataclass():
     classes = _classes_with_fields()
-    loads = {key for key, names in classes.items()
-             if key[1].endswith("Load") and names & {"force", "amplitude"}}
+    loads = {
+        key
+        for key, names in classes.items()
+        if key[1].endswith("Load") and names & {"force", "amplitude"}
+    }
     assert loads == LOAD_HOLDERS - {("session.py", "AxisCommand")}
     holders = {key for key, names in classes.items() if {"force", "amplitude"} <= names}
     assert holders == LOAD_HOLDERS
@@ -61,31 +69,31 @@ def test_the_scenario_checker_enforces_the_load_spec():
         build_scenario(scenario_from_mapping({"force": [0.0, 0.0, 2e6]}, "s.yaml"), {})
     assert str(err.value) == f"s.yaml: force[z] = 2e+06 N is out of range {_range('force')}"
     with pytest.raises(ParameterError) as err:
-        scenario_from_mapping({"excitation": {"amplitude": [0.0, 0.0, 1.0], "omega": -5}},
-                              "s.yaml")
-    assert str(err.value) == (f"s.yaml: excitation.omega = -5 rad/s is out of range "
-                              f"{_range('omega')}")
+        scenario_from_mapping({"excitation": {"amplitude": [0.0, 0.0, 1.0], "omega": -5}}, "s.yaml")
+    assert str(err.value) == (
+        f"s.yaml: excitation.omega = -5 rad/s is out of range {_range('omega')}"
+    )
 
 
 def test_the_study_reader_enforces_the_load_spec():
     base = {"name": "s", "kind": "time_history", "time_history": {"duration": 0.01}}
     with pytest.raises(StudyError) as err:
         study_from_mapping({**base, "load": {"amplitude": -2e6, "omega": 50.0}})
-    assert str(err.value) == (f"load.amplitude = -2e+06 N is out of range "
-                              f"{_range('amplitude')}")
-    study = study_from_mapping({**base, "load": {"force": 100.0, "amplitude": 5.0,
-                                                 "omega": 50.0}})
-    assert study.cases[0].load == Load.axial(100.0, 5.0, 50.0)   # the file's axial numbers
+    assert str(err.value) == (f"load.amplitude = -2e+06 N is out of range {_range('amplitude')}")
+    study = study_from_mapping({**base, "load": {"force": 100.0, "amplitude": 5.0, "omega": 50.0}})
+    assert study.cases[0].load == Load.axial(100.0, 5.0, 50.0)  # the file's axial numbers
 
 
 def test_the_gcode_parser_enforces_the_load_spec():
     with pytest.raises(ProgramError) as err:
         parse("G0 Z1 (LOAD AZ=2e6)")
     assert str(err.value) == f"line 1: LOAD AZ = 2e+06 N is out of range {_range('amplitude')}"
-    with pytest.raises(ProgramError) as err:     # FREQ in Hz: ω's range over 2π
+    with pytest.raises(ProgramError) as err:  # FREQ in Hz: ω's range over 2π
         parse("G0 Z1 (LOAD FREQ=2e5)")
-    assert str(err.value) == (f"line 1: LOAD FREQ = 200000 Hz is out of range "
-                              f"{_range('omega', 'Hz', 1.0 / (2 * math.pi))}")
+    assert str(err.value) == (
+        f"line 1: LOAD FREQ = 200000 Hz is out of range "
+        f"{_range('omega', 'Hz', 1.0 / (2 * math.pi))}"
+    )
     (block,) = parse("G0 Z1 (LOAD Z=-300 FREQ=50)").blocks
     assert block.load == Load.axial(force=-300.0, omega=2 * math.pi * 50.0)
 
@@ -99,8 +107,11 @@ def test_the_load_helpers():
     assert load.with_axial("omega", 9.0).omega == 9.0
     command = AxisCommand(feed_velocity=0.1, **load.fields)
     assert (command.force, command.amplitude, command.omega) == (
-        load.force, load.amplitude, load.omega)
-    assert Load() == Load.axial() == Load.from_hz(ZERO3, ZERO3, 0.0)   # no load
+        load.force,
+        load.amplitude,
+        load.omega,
+    )
+    assert Load() == Load.axial() == Load.from_hz(ZERO3, ZERO3, 0.0)  # no load
 
 
 def test_excite_freq_is_checked_in_hz(capsys):
@@ -108,5 +119,7 @@ def test_excite_freq_is_checked_in_hz(capsys):
     from ballscrew_ros.cli.sim import main
 
     assert main(["run", "--excite-freq", "-5"]) == 2
-    assert (f"--excite-freq = -5 Hz is out of range {_range('omega', 'Hz', 1 / (2 * math.pi))}"
-            in capsys.readouterr().err)
+    assert (
+        f"--excite-freq = -5 Hz is out of range {_range('omega', 'Hz', 1 / (2 * math.pi))}"
+        in capsys.readouterr().err
+    )

@@ -31,8 +31,18 @@ def test_package_xml_is_format_3_with_ros_dependencies():
     root = ET.parse(ROOT / "package.xml").getroot()
     assert root.get("format") == "3" and root.findtext("name") == "ballscrew_ros"
     deps = {e.text for e in root.findall("exec_depend")}
-    for dep in ("rclpy", "std_msgs", "geometry_msgs", "sensor_msgs", "diagnostic_msgs",
-                "rosgraph_msgs", "std_srvs", "python3-numpy", "python3-scipy", "python3-yaml"):
+    for dep in (
+        "rclpy",
+        "std_msgs",
+        "geometry_msgs",
+        "sensor_msgs",
+        "diagnostic_msgs",
+        "rosgraph_msgs",
+        "std_srvs",
+        "python3-numpy",
+        "python3-scipy",
+        "python3-yaml",
+    ):
         assert dep in deps
     assert root.find("export/build_type").text == "ament_python"
     assert (ROOT / "resource" / "ballscrew_ros").exists()
@@ -51,8 +61,13 @@ def _built_package(tmp_path: Path) -> Path:
     """The package as setuptools lays it out for pip and colcon (build_py: modules and
     package_data), built from the sources into ``tmp_path``."""
     pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
-    subprocess.run([sys.executable, "setup.py", "-q", "build_py", "--build-lib", str(tmp_path)],
-                   cwd=ROOT, check=True, capture_output=True, timeout=300)
+    subprocess.run(
+        [sys.executable, "setup.py", "-q", "build_py", "--build-lib", str(tmp_path)],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        timeout=300,
+    )
     return tmp_path / "ballscrew_ros"
 
 
@@ -77,21 +92,24 @@ def test_every_config_file_ships_in_the_package(tmp_path):
         assert (built / "config" / used.name).is_file(), used.name
 
 
-
 def test_the_version_is_written_once_in_package_xml(monkeypatch):
     """package.xml holds the version; setup.py (what pip and the distribution metadata see) and
     ``ballscrew_ros.__version__`` read it, and no other source file spells it."""
     import ballscrew_ros
+
     pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
     version = ET.parse(ROOT / "package.xml").getroot().findtext("version").strip()
     assert ballscrew_ros.__version__ == version
     monkeypatch.chdir(ROOT)
-    dist = importlib.import_module("distutils.core").run_setup(str(ROOT / "setup.py"),
-                                                               stop_after="init")
+    dist = importlib.import_module("distutils.core").run_setup(
+        str(ROOT / "setup.py"), stop_after="init"
+    )
     assert dist.get_version() == version
-    spelled = [str(p.relative_to(ROOT)) for p in [ROOT / "setup.py",
-                                                  *sorted((ROOT / "ballscrew_ros").rglob("*.py"))]
-               if f'"{version}"' in p.read_text() or f"'{version}'" in p.read_text()]
+    spelled = [
+        str(p.relative_to(ROOT))
+        for p in [ROOT / "setup.py", *sorted((ROOT / "ballscrew_ros").rglob("*.py"))]
+        if f'"{version}"' in p.read_text() or f"'{version}'" in p.read_text()
+    ]
     assert not spelled, f"the version {version} is written again in {spelled}"
 
 
@@ -100,19 +118,25 @@ def test_the_built_package_is_marked_typed(tmp_path):
     """py.typed (PEP 561) ships with the modules, so a user's type checker reads the hints."""
     assert (_built_package(tmp_path) / "py.typed").is_file()
 
+
 def test_share_directory_gets_config_launch_urdf_and_the_marker(monkeypatch):
     """What colcon installs under share/ (setup.py data_files) for ros2 launch and rosdep."""
     pytest.importorskip("setuptools", reason="setuptools builds the package (python3-setuptools)")
     run_setup = importlib.import_module("distutils.core").run_setup
-    monkeypatch.chdir(ROOT)              # setup.py globs relative to the working directory
+    monkeypatch.chdir(ROOT)  # setup.py globs relative to the working directory
     dist = run_setup(str(ROOT / "setup.py"), stop_after="init")
     installed = {str(Path(d) / Path(f).name) for d, files in dist.data_files for f in files}
     share = "share/ballscrew_ros"
     for rel in _source_configs():
         assert f"{share}/config/{rel}" in installed, rel
-    for path in ("package.xml", *(str(p.relative_to(ROOT)) for p in
-                                  sorted((ROOT / "launch").glob("*.launch.py"))
-                                  + sorted((ROOT / "urdf").iterdir()))):
+    for path in (
+        "package.xml",
+        *(
+            str(p.relative_to(ROOT))
+            for p in sorted((ROOT / "launch").glob("*.launch.py"))
+            + sorted((ROOT / "urdf").iterdir())
+        ),
+    ):
         assert f"{share}/{path}" in installed, path
     assert "share/ament_index/resource_index/packages/ballscrew_ros" in installed
 
@@ -128,6 +152,7 @@ def test_requirements_are_pinned():
 def test_ros_children_keep_discovery_local(monkeypatch):
     """What the project starts itself runs with localhost discovery unless the user chose."""
     from ballscrew_ros.ros.environment import DISCOVERY_RANGE, local_ros_env
+
     monkeypatch.delenv(DISCOVERY_RANGE, raising=False)
     env = local_ros_env(domain(7))
     assert env[DISCOVERY_RANGE] == "LOCALHOST" and env["ROS_DOMAIN_ID"] == str(domain(7))
@@ -139,9 +164,15 @@ def _python(code: str, **env: str) -> str:
     """Run ``code`` in a fresh interpreter with no BLAS-thread or plot-backend variables set
     (except those given); returns its stdout."""
     from ballscrew_ros.entry import BLAS_THREAD_VARS
+
     base = {k: v for k, v in os.environ.items() if k not in (*BLAS_THREAD_VARS, "MPLBACKEND")}
-    done = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True,
-                          text=True, timeout=120, env={**base, **env})
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**base, **env},
+    )
     assert done.returncode == 0, done.stderr
     return done.stdout.strip()
 
@@ -181,6 +212,7 @@ def test_prepare_process_fixes_the_mmap_threshold_unless_the_user_chose(monkeypa
     # issue 16 D13: a recording frees MiB-sized buffers all the time; glibc's dynamic threshold
     # then serves them from the heap, which they fragment (the stress soak measures the slope)
     from ballscrew_ros import entry
+
     calls = []
     monkeypatch.setattr(entry, "fix_mmap_threshold", calls.append)
     monkeypatch.delenv("MALLOC_MMAP_THRESHOLD_", raising=False)
@@ -190,7 +222,7 @@ def test_prepare_process_fixes_the_mmap_threshold_unless_the_user_chose(monkeypa
     assert calls == [entry.MMAP_THRESHOLD]
     monkeypatch.undo()
     if platform.libc_ver()[0] == "glibc":
-        assert entry.fix_mmap_threshold(entry.MMAP_THRESHOLD)   # glibc took it
+        assert entry.fix_mmap_threshold(entry.MMAP_THRESHOLD)  # glibc took it
 
 
 @pytest.mark.skipif(platform.libc_ver()[0] != "glibc", reason="malloc_trim is glibc's")
@@ -227,8 +259,10 @@ def test_release_free_memory_returns_pages_free_would_keep():
     if full - freed > 30:
         # the pins did not land between the blocks (glibc's layout depends on what the
         # interpreter left in its bins): free() gave the pages back itself
-        pytest.skip(f"free() returned {full - freed:.0f} MiB itself here: no holes were left "
-                    "for malloc_trim to give back")
+        pytest.skip(
+            f"free() returned {full - freed:.0f} MiB itself here: no holes were left "
+            "for malloc_trim to give back"
+        )
     # free() kept the holes; malloc_trim gave them back
     assert freed - trimmed > 70, (full, freed, trimmed)
 
@@ -236,18 +270,25 @@ def test_release_free_memory_returns_pages_free_would_keep():
 def test_every_source_file_names_its_license():
     """package.xml and setup.py say Apache-2.0; LICENSE holds the text; each source says it too."""
     assert "Apache License" in (ROOT / "LICENSE").read_text()
-    sources = sorted(p for d in ("ballscrew_ros", "test", "launch")
-                     for p in (ROOT / d).rglob("*.py"))
-    missing = [str(p.relative_to(ROOT)) for p in sources + [ROOT / "setup.py"]
-               if "SPDX-License-Identifier: Apache-2.0" not in p.read_text().splitlines()[0]]
+    sources = sorted(
+        p for d in ("ballscrew_ros", "test", "launch") for p in (ROOT / d).rglob("*.py")
+    )
+    missing = [
+        str(p.relative_to(ROOT))
+        for p in sources + [ROOT / "setup.py"]
+        if "SPDX-License-Identifier: Apache-2.0" not in p.read_text().splitlines()[0]
+    ]
     assert not missing, f"first line '# SPDX-License-Identifier: Apache-2.0' missing: {missing}"
 
 
 def test_every_command_line_main_prepares_its_process():
     """Importing the package changes nothing, so each entry point (console scripts, benchmarks)
     calls prepare_process()."""
-    mains = [p for layer in ("cli", "bench")
-             for p in sorted((ROOT / "ballscrew_ros" / layer).glob("*.py"))
-             if "\ndef main(" in p.read_text()]
+    mains = [
+        p
+        for layer in ("cli", "bench")
+        for p in sorted((ROOT / "ballscrew_ros" / layer).glob("*.py"))
+        if "\ndef main(" in p.read_text()
+    ]
     missing = [p.name for p in mains if "    prepare_process()\n" not in p.read_text()]
     assert mains and not missing, f"main() without prepare_process(): {missing}"

@@ -12,8 +12,13 @@ from ballscrew_ros.params import ParameterError, load_params, parse_overrides, t
 
 def test_defaults_are_table_1(params):
     g = params.geometry
-    assert (g.table_mass, g.lead, g.screw_length, g.pitch_radius, g.ball_radius) == \
-        (58.0, 0.016, 1.0, 0.021, 0.00357)
+    assert (g.table_mass, g.lead, g.screw_length, g.pitch_radius, g.ball_radius) == (
+        58.0,
+        0.016,
+        1.0,
+        0.021,
+        0.00357,
+    )
     assert math.isclose(g.alpha0, math.pi / 4)
     assert params.preload.axial_preload == 1690.0
     assert params.integrator.dt == 1e-6 and params.integrator.tol_displacement == 1e-9
@@ -25,17 +30,20 @@ def test_override_and_roundtrip():
     assert to_dict(p)["preload"]["axial_preload"] == 2000.0
 
 
-@pytest.mark.parametrize("overrides, words", [
-    ({"preload.axial_preload": -5}, ["preload.axial_preload", "-5", "out of range", "(0"]),
-    ({"geometry.contact_angle_deg": 95}, ["geometry.contact_angle_deg", "95", "[5, 85]"]),
-    ({"shaft.support": "clamped"}, ["shaft.support", "clamped", "fixed_pinned"]),
-    ({"preload.axial_preloud": 1}, ["preload.axial_preloud", "unknown parameter"]),
-    ({"nonsense.key": 1}, ["nonsense", "unknown parameter group"]),
-    ({"integrator.dt": "fast"}, ["integrator.dt", "expected a number", "fast"]),
-    ({"integrator.max_iterations": 2.5}, ["integrator.max_iterations", "whole number"]),
-    ({"shaft.deformable": "perhaps"}, ["shaft.deformable", "true or false"]),
-    ({"integrator.dt": float("nan")}, ["integrator.dt", "not finite"]),
-])
+@pytest.mark.parametrize(
+    "overrides, words",
+    [
+        ({"preload.axial_preload": -5}, ["preload.axial_preload", "-5", "out of range", "(0"]),
+        ({"geometry.contact_angle_deg": 95}, ["geometry.contact_angle_deg", "95", "[5, 85]"]),
+        ({"shaft.support": "clamped"}, ["shaft.support", "clamped", "fixed_pinned"]),
+        ({"preload.axial_preloud": 1}, ["preload.axial_preloud", "unknown parameter"]),
+        ({"nonsense.key": 1}, ["nonsense", "unknown parameter group"]),
+        ({"integrator.dt": "fast"}, ["integrator.dt", "expected a number", "fast"]),
+        ({"integrator.max_iterations": 2.5}, ["integrator.max_iterations", "whole number"]),
+        ({"shaft.deformable": "perhaps"}, ["shaft.deformable", "true or false"]),
+        ({"integrator.dt": float("nan")}, ["integrator.dt", "not finite"]),
+    ],
+)
 def test_bad_values_name_field_value_and_range(overrides, words):
     with pytest.raises(ParameterError) as err:
         load_params(overrides=overrides)
@@ -78,7 +86,7 @@ def test_preload_as_force_or_interference(tmp_path):
     f = tmp_path / "interference.yaml"
     f.write_text("ballscrew:\n  preload:\n    interference: 4.0e-6\n")
     assert load_params(f).preload.interference == 4e-6
-    back = load_params(f, {"preload.axial_preload": 2000})        # the override's form wins
+    back = load_params(f, {"preload.axial_preload": 2000})  # the override's form wins
     assert back.preload.axial_preload == 2000.0 and back.preload.interference is None
     assert p.replace({"preload.axial_preload": 1500}).preload.interference is None
     both = {"preload.axial_preload": 2000, "preload.interference": 3e-6}

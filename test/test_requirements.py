@@ -52,27 +52,43 @@ LAUNCH_ONLY = {"launch", "launch_ros", "ament_index_python", "robot_state_publis
 PIP_ONLY = {"dask", "distributed", "ruckig", "foxglove-sdk"}
 #: pinned in requirements.txt for a reproducible pip-only install, brought in a ROS install by the
 #: package named here
-TRANSITIVE: dict[str, str] = {"zstandard": "mcap"}   # mcap requires zstandard
+TRANSITIVE: dict[str, str] = {"zstandard": "mcap"}  # mcap requires zstandard
 #: the pip-only install's DDS layer; a ROS install brings its own RMW
 PIP_ONLY_INSTALL = {"ros-rmw-fastrtps-cpp"}
 
 #: top-level module → the rosdep key or pip-only distribution that provides it
 MODULE_TO_DEP = {
-    "numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
-    "matplotlib": "python3-matplotlib", "numba": "python3-numba", "tqdm": "python3-tqdm",
-    "mcap": "mcap-ros2-support", "rosbags": "python3-rosbags-pip",
-    "pytest": "python3-pytest", "hypothesis": "python3-hypothesis",
-    "websockets": "python3-websockets", "ruff": "python3-ruff-pip", "mypy": "python3-mypy",
-    "distributed": "distributed", "dask": "dask", "zstandard": "mcap-ros2-support",
-    "ruckig": "ruckig", "foxglove": "foxglove-sdk", "setuptools": "python3-setuptools",
+    "numpy": "python3-numpy",
+    "scipy": "python3-scipy",
+    "yaml": "python3-yaml",
+    "matplotlib": "python3-matplotlib",
+    "numba": "python3-numba",
+    "tqdm": "python3-tqdm",
+    "mcap": "mcap-ros2-support",
+    "rosbags": "python3-rosbags-pip",
+    "pytest": "python3-pytest",
+    "hypothesis": "python3-hypothesis",
+    "websockets": "python3-websockets",
+    "ruff": "python3-ruff-pip",
+    "mypy": "python3-mypy",
+    "distributed": "distributed",
+    "dask": "dask",
+    "zstandard": "mcap-ros2-support",
+    "ruckig": "ruckig",
+    "foxglove": "foxglove-sdk",
+    "setuptools": "python3-setuptools",
 }
 
 
 def package_xml_deps() -> dict[str, set[str]]:
     root = ET.parse(ROOT / "package.xml").getroot()
     deps: dict[str, set[str]] = {"build": set(), "exec": set(), "test": set()}
-    for tag, kind in (("buildtool_depend", "build"), ("exec_depend", "exec"), ("depend", "exec"),
-                      ("test_depend", "test")):
+    for tag, kind in (
+        ("buildtool_depend", "build"),
+        ("exec_depend", "exec"),
+        ("depend", "exec"),
+        ("test_depend", "test"),
+    ):
         deps[kind] |= {(e.text or "").strip() for e in root.findall(tag)}
     return deps
 
@@ -100,14 +116,14 @@ def _imported_modules(paths: list[Path]) -> set[str]:
 
 
 def _third_party(names: set[str]) -> set[str]:
-    local = {"ballscrew_ros"} | {p.stem for p in (ROOT / "test").rglob("*.py")}   # test helpers
+    local = {"ballscrew_ros"} | {p.stem for p in (ROOT / "test").rglob("*.py")}  # test helpers
     return {n for n in names if n not in sys.stdlib_module_names and n not in local}
 
 
 def _dep_of_module(module: str) -> str:
     if module in MODULE_TO_DEP:
         return MODULE_TO_DEP[module]
-    return module      # ROS packages: module name == ROS package name == rosdep key
+    return module  # ROS packages: module name == ROS package name == rosdep key
 
 
 def test_every_rosdep_key_has_its_pip_counterpart():
@@ -124,8 +140,10 @@ def test_every_requirement_has_its_rosdep_key_or_is_pip_only():
     deps = package_xml_deps()
     pip_of = {ROSDEP_TO_PIP[k]: k for k in deps["exec"] | deps["test"] if k in ROSDEP_TO_PIP}
     ros_only = requirements("requirements-ros.txt")
-    for name, kind, allowed in (("requirements.txt", "exec", PIP_ONLY | PIP_ONLY_INSTALL),
-                                ("requirements-test.txt", "test", set())):
+    for name, kind, allowed in (
+        ("requirements.txt", "exec", PIP_ONLY | PIP_ONLY_INSTALL),
+        ("requirements-test.txt", "test", set()),
+    ):
         for dist in requirements(name):
             if dist in allowed:
                 continue
@@ -145,16 +163,20 @@ def test_every_requirement_has_its_rosdep_key_or_is_pip_only():
 def test_every_imported_module_is_declared():
     deps = package_xml_deps()
     declared_run = deps["exec"] | PIP_ONLY
-    package = _third_party(_imported_modules(sorted((ROOT / "ballscrew_ros").rglob("*.py"))
-                                             + sorted((ROOT / "launch").glob("*.py"))))
+    package = _third_party(
+        _imported_modules(
+            sorted((ROOT / "ballscrew_ros").rglob("*.py")) + sorted((ROOT / "launch").glob("*.py"))
+        )
+    )
     for module in sorted(package):
         dep = _dep_of_module(module)
         assert dep in declared_run, f"ballscrew_ros imports {module}: declare {dep}"
     tests = _third_party(_imported_modules(sorted((ROOT / "test").rglob("*.py"))))
     for module in sorted(tests - package):
         dep = _dep_of_module(module)
-        assert dep in deps["test"] | deps["build"] | declared_run, \
+        assert dep in deps["test"] | deps["build"] | declared_run, (
             f"the tests import {module}: declare {dep}"
+        )
 
 
 def test_pytest_timeout_is_declared_because_setup_cfg_sets_a_timeout():
@@ -185,4 +207,4 @@ def test_docs_requirements_are_pinned_and_installed_with_the_test_ones():
     assert {"mkdocs", "mkdocs-material", "mkdocstrings", "mkdocstrings-python"} <= set(docs)
     assert all(re.fullmatch(r"\d+(\.\d+)+", v) for v in docs.values()), docs
     setup = (ROOT / "scripts" / "setup.sh").read_text()
-    assert setup.count('"$ROOT/requirements-docs.txt"') == 2      # the stamp and the install
+    assert setup.count('"$ROOT/requirements-docs.txt"') == 2  # the stamp and the install

@@ -13,8 +13,16 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ROOT / "test" / "data" / "rosdistro_keys.txt"
 #: every dependency tag of package format 3 (REP 149)
-DEPEND_TAGS = ("depend", "build_depend", "build_export_depend", "buildtool_depend",
-               "buildtool_export_depend", "exec_depend", "test_depend", "doc_depend")
+DEPEND_TAGS = (
+    "depend",
+    "build_depend",
+    "build_export_depend",
+    "buildtool_depend",
+    "buildtool_export_depend",
+    "exec_depend",
+    "test_depend",
+    "doc_depend",
+)
 
 
 def rosdistro_names(path: Path = KEYS) -> tuple[str, dict[str, set[str]]]:
@@ -58,17 +66,22 @@ def test_every_package_xml_dependency_is_a_rosdep_key_or_a_ros_package():
     keys = package_xml_keys()
     assert len(keys) > 10
     missing = unresolvable(keys, sections)
-    assert not missing, (f"package.xml names {', '.join(missing)}: no rosdep key or ROS package "
-                         "of that name in test/data/rosdistro_keys.txt, so `rosdep install` "
-                         "would stop there (a pip-only module goes into requirements-ros.txt)")
+    assert not missing, (
+        f"package.xml names {', '.join(missing)}: no rosdep key or ROS package "
+        "of that name in test/data/rosdistro_keys.txt, so `rosdep install` "
+        "would stop there (a pip-only module goes into requirements-ros.txt)"
+    )
 
 
 def test_a_missing_key_is_named(tmp_path):
     """The check can fail: a package.xml with a key rosdistro does not have (the zstandard key
     this package once named) is reported by tag and key."""
     xml = tmp_path / "package.xml"
-    xml.write_text('<package format="3"><exec_depend>rclpy</exec_depend>'
-                   "<exec_depend>python3-zstandard</exec_depend></package>")
+    xml.write_text(
+        '<package format="3"><exec_depend>rclpy</exec_depend>'
+        "<exec_depend>python3-zstandard</exec_depend></package>"
+    )
     _, sections = rosdistro_names()
     assert unresolvable(package_xml_keys(xml), sections) == [
-        "<exec_depend>python3-zstandard</exec_depend>"]
+        "<exec_depend>python3-zstandard</exec_depend>"
+    ]

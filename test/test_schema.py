@@ -60,7 +60,7 @@ def test_the_package_reads_the_repository_file():
 
 def test_the_shipped_values_have_the_field_types_and_lie_in_range():
     shipped = read_yaml_file(REPO_CONFIG)
-    params = build_params(shipped)         # every key required, every value checked
+    params = build_params(shipped)  # every key required, every value checked
     for group, cls in GROUPS.items():
         kinds = field_types(cls)
         for f in dataclasses.fields(cls):
@@ -82,8 +82,9 @@ def test_the_shipped_values_have_the_field_types_and_lie_in_range():
 def test_the_dataclasses_carry_no_defaults_of_their_own():
     for cls in (ModelParams, *GROUPS.values()):
         for f in dataclasses.fields(cls):
-            assert f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING, \
+            assert f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING, (
                 f"{cls.__name__}.{f.name} has a default outside config/ballscrew.yaml"
+            )
     with pytest.raises(TypeError):
         ModelParams()  # type: ignore[call-arg]
 
@@ -115,8 +116,13 @@ def _node_disagreements(path: Path) -> list[str]:
     out = []
     for name, p in NODE_PARAMETERS.items():
         if p.namespaced or name not in values:
-            out += [f"{name}: set, but namespaced"] if name in values else \
-                [] if p.namespaced else [f"{name}: missing"]
+            out += (
+                [f"{name}: set, but namespaced"]
+                if name in values
+                else []
+                if p.namespaced
+                else [f"{name}: missing"]
+            )
             continue
         value, spec = values[name], p.spec
         if p.kind is list:
@@ -126,15 +132,17 @@ def _node_disagreements(path: Path) -> list[str]:
         if not ok:
             out.append(f"{name}: {value!r} is not of type {p.kind.__name__}")
         elif p.kind in (int, float) and not (
-                (spec.lo is None or value >= spec.lo) and (spec.hi is None or value <= spec.hi)):
+            (spec.lo is None or value >= spec.lo) and (spec.hi is None or value <= spec.hi)
+        ):
             out.append(f"{name}: {value!r} out of range")
         elif spec.choices and value not in spec.choices:
             out.append(f"{name}: {value!r} not a choice")
     for key in values:
         if key.startswith("model."):
             group, _, field = key.removeprefix("model.").partition(".")
-            if group not in GROUPS or field not in {f.name for f in dataclasses.fields(
-                    GROUPS[group])}:
+            if group not in GROUPS or field not in {
+                f.name for f in dataclasses.fields(GROUPS[group])
+            }:
                 out.append(f"{key}: not a model parameter")
         elif key not in NODE_PARAMETERS:
             out.append(f"{key}: not described")
@@ -148,17 +156,20 @@ def test_the_shipped_node_yaml_and_the_node_descriptions_agree():
     assert set(node_defaults()) == set(NODE_PARAMETERS)
 
 
-@pytest.mark.parametrize("old, new, name", [
-    ("max_speed: 0.5 ", "max_speed: 50.0 ", "limits.max_speed"),          # out of range
-    ("publish_rate: 1000 ", "publish_rate: 1000.0 ", "publish_rate"),     # float for an int
-    ("max_jerk: 100.0 ", "max_jerk: 100 ", "servo.max_jerk"),             # int for a float
-    ("gravity: [0.0, 0.0, 0.0]", "gravity: [0.0, 0.0]", "imu.gravity"),   # two numbers
-    ("backend: auto ", "backend: fastest ", "backend"),                   # not a choice
-    ("    pose_rate: 100 ", "    # pose_rate: 100 ", "pose_rate"),        # missing
-    ("    speed_factor:", "    frame_id: base\n    speed_factor:", "frame_id"),  # namespaced
-    ("    speed_factor:", "    speed_limit: 1.0\n    speed_factor:", "speed_limit"),  # unknown
-    ("        dt: 5.0e-5", "        dtt: 1.0e-5", "model.integrator.dtt"),  # not in the model
-])
+@pytest.mark.parametrize(
+    "old, new, name",
+    [
+        ("max_speed: 0.5 ", "max_speed: 50.0 ", "limits.max_speed"),  # out of range
+        ("publish_rate: 1000 ", "publish_rate: 1000.0 ", "publish_rate"),  # float for an int
+        ("max_jerk: 100.0 ", "max_jerk: 100 ", "servo.max_jerk"),  # int for a float
+        ("gravity: [0.0, 0.0, 0.0]", "gravity: [0.0, 0.0]", "imu.gravity"),  # two numbers
+        ("backend: auto ", "backend: fastest ", "backend"),  # not a choice
+        ("    pose_rate: 100 ", "    # pose_rate: 100 ", "pose_rate"),  # missing
+        ("    speed_factor:", "    frame_id: base\n    speed_factor:", "frame_id"),  # namespaced
+        ("    speed_factor:", "    speed_limit: 1.0\n    speed_factor:", "speed_limit"),  # unknown
+        ("        dt: 5.0e-5", "        dtt: 1.0e-5", "model.integrator.dtt"),  # not in the model
+    ],
+)
 def test_a_tampered_node_yaml_disagrees_and_is_refused(tmp_path, old, new, name):
     text = REPO_NODE_CONFIG.read_text()
     assert text.count(old) == 1, old
@@ -181,21 +192,22 @@ def test_a_model_value_in_the_node_yaml_is_checked_by_the_model_schema(tmp_path)
 
 def test_every_node_parameter_is_described_for_ros():
     """What ros/parameters.py needs to build a descriptor, and what the YAML says of the rest."""
-    text = " ".join(line.strip().lstrip("#").strip()
-                    for line in REPO_NODE_CONFIG.read_text().splitlines())
+    text = " ".join(
+        line.strip().lstrip("#").strip() for line in REPO_NODE_CONFIG.read_text().splitlines()
+    )
     for name, p in NODE_PARAMETERS.items():
         spec = p.spec
         assert p.kind in (bool, int, float, str, list), name
-        if p.kind in (int, float):     # a ROS range needs both ends
+        if p.kind in (int, float):  # a ROS range needs both ends
             assert spec.lo is not None and spec.hi is not None, name
-        elif p.kind is not list:       # a vector's range bounds each component (imu.gravity)
+        elif p.kind is not list:  # a vector's range bounds each component (imu.gravity)
             assert spec.lo is None and spec.hi is None, name
         assert bool(spec.unit) == ("{unit}" in spec.doc), f"{name}: the unit in the description"
         assert bool(spec.choices) == ("{choices}" in spec.doc), name
         assert p.description() and "{" not in p.description(), name
         if p.change == RUN_TIME:
             assert not p.read_only
-        if p.namespaced:   # the file's comment names the base name the schema holds
+        if p.namespaced:  # the file's comment names the base name the schema holds
             assert p.kind is str and p.read_only and f"{name} (default {p.namespaced}" in text
     assert [n for n, p in NODE_PARAMETERS.items() if p.change == WHEN_USED] == ["record.path"]
 
@@ -205,24 +217,30 @@ def test_no_default_of_the_node_or_the_servo_is_written_in_code():
     node's, from config/feed_axis.yaml."""
     for cls in (ServoLimits, ProfileLimits, Settings, Structure):
         for f in dataclasses.fields(cls):
-            assert f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING, \
+            assert f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING, (
                 f"{cls.__name__}.{f.name} has a default outside config/feed_axis.yaml"
+            )
     node = node_defaults()
     offline = default_limits(build_params(read_yaml(REPO_CONFIG)))
     assert offline.profile == default_profile() == runtime_settings(node).profile
     assert (offline.max_speed, offline.max_acceleration) == (
-        node["limits.max_speed"], node["limits.max_acceleration"])
-    assert offline.command_timeout == 0.0       # an offline run holds its command
+        node["limits.max_speed"],
+        node["limits.max_acceleration"],
+    )
+    assert offline.command_timeout == 0.0  # an offline run holds its command
 
 
-@pytest.mark.parametrize("kw, words", [
-    ({"value": 3.0, "lo": 0.0, "hi": 2.0, "unit": "m/s"}, ["v = 3 m/s", "[0, 2] m/s"]),
-    ({"value": 0.0, "lo": 0.0, "lo_open": True}, ["v = 0", "(0, inf]"]),
-    ({"value": "x", "parse_text": True}, ["v: expected a number", "'x'"]),
-    ({"value": True}, ["expected a number"]),
-    ({"value": 2.5, "whole": True}, ["whole number", "2.5"]),
-    ({"value": math.inf}, ["not finite"]),
-])
+@pytest.mark.parametrize(
+    "kw, words",
+    [
+        ({"value": 3.0, "lo": 0.0, "hi": 2.0, "unit": "m/s"}, ["v = 3 m/s", "[0, 2] m/s"]),
+        ({"value": 0.0, "lo": 0.0, "lo_open": True}, ["v = 0", "(0, inf]"]),
+        ({"value": "x", "parse_text": True}, ["v: expected a number", "'x'"]),
+        ({"value": True}, ["expected a number"]),
+        ({"value": 2.5, "whole": True}, ["whole number", "2.5"]),
+        ({"value": math.inf}, ["not finite"]),
+    ],
+)
 def test_the_one_validator_names_field_value_and_range(kw, words):
     value = kw.pop("value")
     with pytest.raises(ValueError) as err:
@@ -240,8 +258,12 @@ def test_the_flattener():
 def test_scenario_and_study_take_the_same_feed_keys():
     assert set(FEED_KEYS) <= set(SCENARIO_KEYS)
     lead = 0.016
-    base = {"name": "s", "kind": "time_history", "load": {"amplitude": 100.0, "omega": 50.0},
-            "time_history": {"duration": 0.01}}
+    base = {
+        "name": "s",
+        "kind": "time_history",
+        "load": {"amplitude": 100.0, "omega": 50.0},
+        "time_history": {"duration": 0.01},
+    }
     for key, value in (("rpm", 600), ("feed_mm_min", 9600), ("feed_m_s", 0.16)):
         scenario = build_scenario(scenario_from_mapping({key: value}), {})
         study = study_from_mapping({**base, "axis": {key: value}})
@@ -253,14 +275,22 @@ def test_scenario_and_study_take_the_same_feed_keys():
     with pytest.raises(StudyError, match="axis: give one of"):
         study_from_mapping({**base, "axis": {"rpm": 600, "feed_mm_min": 100}})
     # each feed key is checked in its own unit (a screw speed is no feed velocity)
-    with pytest.raises(StudyError, match=r"axis\.feed_mm_min = 200000 mm/min is out of range "
-                                         r"\[-120000, 120000\] mm/min"):
+    with pytest.raises(
+        StudyError,
+        match=r"axis\.feed_mm_min = 200000 mm/min is out of range "
+        r"\[-120000, 120000\] mm/min",
+    ):
         study_from_mapping({**base, "axis": {"feed_mm_min": 200000}})
-    with pytest.raises(StudyError, match=r"axis\.rpm = 7000 1/min is out of range "
-                                         r"\[-6000, 6000\] 1/min"):
+    with pytest.raises(
+        StudyError,
+        match=r"axis\.rpm = 7000 1/min is out of range "
+        r"\[-6000, 6000\] 1/min",
+    ):
         study_from_mapping({**base, "axis": {"rpm": 7000}})
     # a screw speed in range on a long lead is still too fast a feed: said as what it is
-    with pytest.raises(StudyError, match=r"axis\.rpm = 6000 1/min at geometry\.lead = 0\.05 m "
-                                         r"is a feed velocity of 5 m/s, out of range \[-2, 2\]"):
-        study_from_mapping({**base, "model": {"geometry": {"lead": 0.05}},
-                            "axis": {"rpm": 6000}})
+    with pytest.raises(
+        StudyError,
+        match=r"axis\.rpm = 6000 1/min at geometry\.lead = 0\.05 m "
+        r"is a feed velocity of 5 m/s, out of range \[-2, 2\]",
+    ):
+        study_from_mapping({**base, "model": {"geometry": {"lead": 0.05}}, "axis": {"rpm": 6000}})

@@ -9,18 +9,24 @@ import pytest
 
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 
-LIMITS = ServoLimits(max_speed=0.5, max_acceleration=5.0, travel_min=0.1, travel_max=0.9,
-                     command_timeout=0.5,
-                     profile=ProfileLimits(velocity=0.25, acceleration=2.5, jerk=100.0))
+LIMITS = ServoLimits(
+    max_speed=0.5,
+    max_acceleration=5.0,
+    travel_min=0.1,
+    travel_max=0.9,
+    command_timeout=0.5,
+    profile=ProfileLimits(velocity=0.25, acceleration=2.5, jerk=100.0),
+)
 
 
 def drive(commanded, position=0.5, velocity=0.0, period=1e-3, seconds=2.0, age=0.0):
     """Integrate the servo's decisions (exact for constant acceleration per period)."""
     trace = []
     for k in range(int(seconds / period)):
-        d = feed_acceleration(LIMITS, commanded, age + k * period if age else 0.0, velocity,
-                              position, period)
-        position += velocity * period + 0.5 * d.feed_acceleration * period ** 2
+        d = feed_acceleration(
+            LIMITS, commanded, age + k * period if age else 0.0, velocity, position, period
+        )
+        position += velocity * period + 0.5 * d.feed_acceleration * period**2
         velocity += d.feed_acceleration * period
         trace.append((position, velocity, d))
     return trace
@@ -57,7 +63,7 @@ def integrate(limits, accel_of, position, velocity, period=1e-3, seconds=2.0):
     trace = []
     for _ in range(int(seconds / period)):
         a = accel_of(position, velocity)
-        position += velocity * period + 0.5 * a * period ** 2
+        position += velocity * period + 0.5 * a * period**2
         velocity += a * period
         trace.append((position, velocity))
     return trace
@@ -67,9 +73,13 @@ def integrate(limits, accel_of, position, velocity, period=1e-3, seconds=2.0):
 def test_d3_a_lowered_acceleration_limit_still_stops_inside_the_travel(a_max):
     # issue 16 D3: at 0.5 m/s near the end a limit of 1e-6 m/s² used to run the nut off the screw
     limits = dataclasses.replace(LIMITS, max_acceleration=a_max, command_timeout=0.0)
-    trace = integrate(limits, lambda p, v: feed_acceleration(limits, 0.5, 0.0, v, p,
-                                                             1e-3).feed_acceleration,
-                      position=0.80, velocity=0.5, seconds=3.0)
+    trace = integrate(
+        limits,
+        lambda p, v: feed_acceleration(limits, 0.5, 0.0, v, p, 1e-3).feed_acceleration,
+        position=0.80,
+        velocity=0.5,
+        seconds=3.0,
+    )
     assert max(p for p, _ in trace) <= limits.travel_max + 1e-12
     assert abs(trace[-1][1]) < 1e-9 and trace[-1][0] == pytest.approx(0.9, abs=1e-6)
 
@@ -84,8 +94,13 @@ def test_cannot_stop_names_the_shortfall():
 @pytest.mark.parametrize("accel", [100.0, -100.0, 0.0])
 def test_travel_guard_holds_any_requested_acceleration(accel):
     # whatever a mode asks for, the guard keeps the nut inside [travel_min, travel_max]
-    trace = integrate(LIMITS, lambda p, v: travel_guard(LIMITS, accel, v, p, 1e-3)[0],
-                      position=0.85, velocity=0.4, seconds=2.0)
+    trace = integrate(
+        LIMITS,
+        lambda p, v: travel_guard(LIMITS, accel, v, p, 1e-3)[0],
+        position=0.85,
+        velocity=0.4,
+        seconds=2.0,
+    )
     positions = [p for p, _ in trace]
     assert LIMITS.travel_min - 1e-12 <= min(positions)
     assert max(positions) <= LIMITS.travel_max + 1e-12

@@ -33,13 +33,14 @@ def test_rows_filled_in_place_equal_new_rows(coarse):
     """The node fills one row a period in place (Session.advance(1, out)): the same numbers as
     a new Samples each period; a row count that does not match is refused."""
     from dataclasses import fields
+
     command = AxisCommand(feed_velocity=0.05, force=(0.0, 0.0, 5000.0))
     fresh, reused = Session(coarse, command=command), Session(coarse, command=command)
     row = Samples.empty(1)
     for _ in range(30):
         a, b = fresh.advance(1), reused.advance(1, row)
         assert b is row
-        for f in fields(Samples):      # bit for bit: one process, the same arithmetic
+        for f in fields(Samples):  # bit for bit: one process, the same arithmetic
             np.testing.assert_array_equal(getattr(a, f.name), getattr(b, f.name), f.name)
     with pytest.raises(ValueError, match="out has 1 rows, not n_outputs = 2"):
         reused.advance(2, row)
@@ -58,7 +59,7 @@ def test_a_command_takes_effect_at_the_next_period(coarse):
     s.set_command(AxisCommand(feed_velocity=0.01, force=(0.0, 0.0, 5000.0)))
     after = s.advance(3)
     assert np.all(before.feed_velocity == 0.0)
-    assert after.feed_velocity[0] > 0.0     # accelerating from the first period after the command
+    assert after.feed_velocity[0] > 0.0  # accelerating from the first period after the command
     assert np.all(np.diff(after.nut_position) > 0.0)
 
 

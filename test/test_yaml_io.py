@@ -47,14 +47,17 @@ def test_the_c_loader_is_used_where_pyyaml_has_it() -> None:
     assert issubclass(yaml_io._Loader, yaml.CSafeLoader)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("a: " + alias_bomb() + "\n", ["line 1", "aliases (*a0)", "not accepted"]),
-    (deep(100), ["line 1", "nested more than 64 levels"]),
-    (deep(100_000), ["nest"]),  # libyaml's own limit (1000) may answer first
-    ("a: [unclosed\n", ["not valid YAML at line"]),
-    ("a: 1" + "0" * 5000 + "\n", ["cannot be converted"]),
-    (b"a: \xff\xfe\n", ["not UTF-8", "0xff at offset 3"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("a: " + alias_bomb() + "\n", ["line 1", "aliases (*a0)", "not accepted"]),
+        (deep(100), ["line 1", "nested more than 64 levels"]),
+        (deep(100_000), ["nest"]),  # libyaml's own limit (1000) may answer first
+        ("a: [unclosed\n", ["not valid YAML at line"]),
+        ("a: 1" + "0" * 5000 + "\n", ["cannot be converted"]),
+        (b"a: \xff\xfe\n", ["not UTF-8", "0xff at offset 3"]),
+    ],
+)
 def test_hostile_text_is_a_short_clear_error(text: str | bytes, words: list[str]) -> None:
     start = time.perf_counter()
     with pytest.raises(YamlInputError) as err:
@@ -72,11 +75,14 @@ def write(path: Path, text: str | bytes) -> Path:
     return path
 
 
-@pytest.mark.parametrize("text, words", [
-    ("geometry:\n  pitch_radius: " + alias_bomb() + "\n", ["aliases"]),
-    ("geometry:\n  pitch_radius: " + "[" * 950 + "]" * 950 + "\n", ["nested more than"]),
-    (b"preload:\n  axial_preload: 2000 # \xe9\n", ["not UTF-8"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("geometry:\n  pitch_radius: " + alias_bomb() + "\n", ["aliases"]),
+        ("geometry:\n  pitch_radius: " + "[" * 950 + "]" * 950 + "\n", ["nested more than"]),
+        (b"preload:\n  axial_preload: 2000 # \xe9\n", ["not UTF-8"]),
+    ],
+)
 def test_parameter_files(tmp_path: Path, text: str | bytes, words: list[str]) -> None:
     path = write(tmp_path / "p.yaml", text)
     with pytest.raises(ParameterError) as err:
@@ -84,11 +90,14 @@ def test_parameter_files(tmp_path: Path, text: str | bytes, words: list[str]) ->
     assert str(path) in str(err.value) and all(w in str(err.value) for w in words)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("name: bomb\nkind: sweep\nload: " + alias_bomb() + "\n", ["aliases"]),
-    ("name: deep\nkind: " + "[" * 950 + "]" * 950 + "\n", ["nested more than"]),
-    (b"name: caf\xe9\nkind: sweep\n", ["not UTF-8"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("name: bomb\nkind: sweep\nload: " + alias_bomb() + "\n", ["aliases"]),
+        ("name: deep\nkind: " + "[" * 950 + "]" * 950 + "\n", ["nested more than"]),
+        (b"name: caf\xe9\nkind: sweep\n", ["not UTF-8"]),
+    ],
+)
 def test_study_files(tmp_path: Path, text: str | bytes, words: list[str]) -> None:
     path = write(tmp_path / "s.yaml", text)
     with pytest.raises(StudyError) as err:
@@ -101,21 +110,34 @@ def test_scenario_and_params_files_through_the_simulator_cli(tmp_path: Path) -> 
     bomb = write(tmp_path / "bomb.yaml", "duration: " + alias_bomb() + "\n")
     nested = write(tmp_path / "deep.yaml", "duration: " + "[" * 950 + "]" * 950 + "\n")
     latin1 = write(tmp_path / "latin1.yaml", b"duration: 0.01 # \xe9t\xe9\n")
-    for flag, path, word in (("--scenario", bomb, "aliases"), ("--params", bomb, "aliases"),
-                             ("--scenario", nested, "nested more than"),
-                             ("--scenario", latin1, "not UTF-8")):
-        proc = subprocess.run([sys.executable, "-m", "ballscrew_ros.sim", "run", flag, str(path)],
-                              capture_output=True, text=True, timeout=300)
+    for flag, path, word in (
+        ("--scenario", bomb, "aliases"),
+        ("--params", bomb, "aliases"),
+        ("--scenario", nested, "nested more than"),
+        ("--scenario", latin1, "not UTF-8"),
+    ):
+        proc = subprocess.run(
+            [sys.executable, "-m", "ballscrew_ros.sim", "run", flag, str(path)],
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
         assert proc.returncode == 2, proc.stderr
         assert word in proc.stderr and "Traceback" not in proc.stderr
 
 
-@pytest.mark.parametrize("text, words", [
-    ("rosbag2_bagfile_information: " + alias_bomb() + "\n", ["aliases", "ballscrew-bag repair"]),
-    ("rosbag2_bagfile_information: " + "[" * 950 + "]" * 950 + "\n", ["nested more than"]),
-    (b"rosbag2_bagfile_information:\n  version: 9 \xff\n", ["not UTF-8"]),
-    ("rosbag2_bagfile_information:\n  version: 9\n", ["malformed", "KeyError"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        (
+            "rosbag2_bagfile_information: " + alias_bomb() + "\n",
+            ["aliases", "ballscrew-bag repair"],
+        ),
+        ("rosbag2_bagfile_information: " + "[" * 950 + "]" * 950 + "\n", ["nested more than"]),
+        (b"rosbag2_bagfile_information:\n  version: 9 \xff\n", ["not UTF-8"]),
+        ("rosbag2_bagfile_information:\n  version: 9\n", ["malformed", "KeyError"]),
+    ],
+)
 def test_metadata_yaml(tmp_path: Path, text: str | bytes, words: list[str]) -> None:
     write(tmp_path / "metadata.yaml", text)
     with pytest.raises(BagError) as err:

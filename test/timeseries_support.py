@@ -13,11 +13,31 @@ KINEMATIC_COLUMNS = (
     "a_z_s,a_theta_x,a_theta_y,contact_force_x,external_force_x,contact_force_y,"
     "external_force_y,contact_force_z,external_force_z,loaded_balls_left,axial_load_left,"
     "contact_angle_left,loaded_balls_right,axial_load_right,contact_angle_right,"
-    "newton_iterations").split(",")
+    "newton_iterations"
+).split(",")
 #: the drive's columns of a servo-mode run (rad, rad/s, rad/s², N m, A, 0/1)
-DRIVE_OUTPUTS = ("theta_m", "theta_n", "v_theta_m", "v_theta_n", "a_theta_m", "a_theta_n",
-                 "motor_angle", "motor_velocity", "motor_torque", "motor_current",
-                 "velocity_error", "torque_saturated")
+DRIVE_OUTPUTS = (
+    "theta_m",
+    "theta_n",
+    "v_theta_m",
+    "v_theta_n",
+    "a_theta_m",
+    "a_theta_n",
+    "motor_angle",
+    "motor_velocity",
+    "motor_torque",
+    "motor_current",
+    "velocity_error",
+    "torque_saturated",
+)
 #: every friction term of the drive off (config/ballscrew.yaml, drive.friction_*)
-NO_FRICTION = ("--set", "drive.friction_preload_scale=0", "--set", "drive.friction_rolling=0",
-               "--set", "drive.friction_viscous=0", "--set", "drive.friction_coulomb=0")
+NO_FRICTION = (
+    "--set",
+    "drive.friction_preload_scale=0",
+    "--set",
+    "drive.friction_rolling=0",
+    "--set",
+    "drive.friction_viscous=0",
+    "--set",
+    "drive.friction_coulomb=0",
+)

@@ -35,7 +35,7 @@ TRUNCATE_DECAYS = 8.0
 #: spectral lines per half-power bandwidth in the second pass
 HALF_POWER_BINS = 50
 #: ... but no FFT longer than this (memory)
-MAX_FFT = 2 ** 22
+MAX_FFT = 2**22
 #: ball phases (over one ball spacing) at which the linearised model is evaluated
 MODEL_PHASES = 8
 #: the worktable's axial DOF
@@ -46,6 +46,7 @@ REFERENCE_ZETA = 0.05
 
 # -- hammer test: half-power damping ---------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class HalfPower:
     """ζ = (ω2 − ω1)/(2ωp) from the −3 dB points, and a single-DOF fit as a cross-check."""
@@ -53,14 +54,18 @@ class HalfPower:
     peak_hz: float
     lower_hz: float
     upper_hz: float
-    zeta: Fitted             # modal_zeta, σ: the fit's standard error ⊕ |ζ − ζ_fit|
-    zeta_fit: float          # least-squares single-DOF fit
-    peak_fit: Fitted         # peak_fit_hz: the single-DOF fit's natural frequency ± its
-                             # standard error (NaN when the fit failed)
+    zeta: Fitted  # modal_zeta, σ: the fit's standard error ⊕ |ζ − ζ_fit|
+    zeta_fit: float  # least-squares single-DOF fit
+    peak_fit: Fitted  # peak_fit_hz: the single-DOF fit's natural frequency ± its
+    # standard error (NaN when the fit failed)
 
 
-def impulse_frf(response: np.ndarray, rate: float, excitation: np.ndarray | None = None,
-                n_fft: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def impulse_frf(
+    response: np.ndarray,
+    rate: float,
+    excitation: np.ndarray | None = None,
+    n_fft: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """(f, |H|) of a hammer record: |Y/X| with a force record, else |Y| (a short hit has a flat
     force spectrum), over the whole zero-padded record (rectangular window: it decays)."""
     n = max(n_fft or 0, response.size * IMPULSE_ZERO_PAD)
@@ -81,30 +86,33 @@ def _crossing(f: np.ndarray, mag: np.ndarray, level: float, start: int, step: in
         i += step
     j = i + step
     if not 0 <= j < mag.size:
-        raise AnalysisError("the half-power point lies outside the spectrum: widen the band "
-                            "or use a longer record")
+        raise AnalysisError(
+            "the half-power point lies outside the spectrum: widen the band or use a longer record"
+        )
     # linear interpolation between bins i (above the level) and j (below)
     return float(f[i] + (f[j] - f[i]) * (mag[i] - level) / (mag[i] - mag[j]))
 
 
-def _sdof_magnitude(f: np.ndarray, amp: float, power: float, fn: float,
-                    zeta: float) -> np.ndarray:
+def _sdof_magnitude(f: np.ndarray, amp: float, power: float, fn: float, zeta: float) -> np.ndarray:
     """A r^b / √((1 − r²)² + (2ζr)²), r = f/fn: a single-DOF receptance (b = 0), mobility
     (b = 1) or accelerance (b = 2); b is fitted, so the response quantity need not be known."""
     r = f / fn
-    return amp * r ** power / np.sqrt((1 - r ** 2) ** 2 + (2 * zeta * r) ** 2)
+    return amp * r**power / np.sqrt((1 - r**2) ** 2 + (2 * zeta * r) ** 2)
 
 
-def half_power_damping(f: np.ndarray, mag: np.ndarray,
-                       band: tuple[float, float] | None = None) -> HalfPower:
+def half_power_damping(
+    f: np.ndarray, mag: np.ndarray, band: tuple[float, float] | None = None
+) -> HalfPower:
     """Half-power bandwidth of the highest peak of |H| in ``band``: ζ = (f2 − f1)/(2 f_p)."""
     sel = np.flatnonzero((f > 0) if band is None else (f >= band[0]) & (f <= band[1]))
     if sel.size < 5:
         raise AnalysisError("the band holds fewer than 5 spectral lines: widen it")
     p = int(sel[np.argmax(mag[sel])])
     if p in (sel[0], sel[-1]):
-        raise AnalysisError(f"the highest |H| in the band is at its edge ({f[p]:.4g} Hz): "
-                            "no resonance peak inside the band")
+        raise AnalysisError(
+            f"the highest |H| in the band is at its edge ({f[p]:.4g} Hz): "
+            "no resonance peak inside the band"
+        )
     spec = signals.Spectrum(f=f, amplitude=mag, resolution=float(f[1] - f[0]))
     peak = signals.refine_peak(spec, p)
     level = peak.amplitude / math.sqrt(2.0)
@@ -116,22 +124,37 @@ def half_power_damping(f: np.ndarray, mag: np.ndarray,
     near = (f >= peak.hz - 3 * width) & (f <= peak.hz + 3 * width) & (f > 0)
     try:
         popt, pcov = scipy.optimize.curve_fit(
-            _sdof_magnitude, f[near], mag[near],
+            _sdof_magnitude,
+            f[near],
+            mag[near],
             p0=(peak.amplitude * 2 * zeta, 0.0, peak.hz, zeta),
-            bounds=([0, -4, f[near][0], 1e-5], [np.inf, 4, f[near][-1], 1.0]))
+            bounds=([0, -4, f[near][0], 1e-5], [np.inf, 4, f[near][-1], 1.0]),
+        )
         zeta_fit, fn_fit = float(popt[3]), float(popt[2])
         fit_sigma, fn_sigma = float(np.sqrt(pcov[3, 3])), float(np.sqrt(pcov[2, 2]))
     except (RuntimeError, ValueError):
         zeta_fit = fn_fit = fit_sigma = fn_sigma = float("nan")
-    sigma = math.hypot(fit_sigma, zeta - zeta_fit) if math.isfinite(zeta_fit) else \
-        (spec.resolution / math.sqrt(6.0)) / (2 * peak.hz)
-    return HalfPower(peak_hz=peak.hz, lower_hz=f1, upper_hz=f2,
-                     zeta=Fitted("modal_zeta", zeta, sigma), zeta_fit=zeta_fit,
-                     peak_fit=Fitted("peak_fit_hz", fn_fit, fn_sigma))
+    sigma = (
+        math.hypot(fit_sigma, zeta - zeta_fit)
+        if math.isfinite(zeta_fit)
+        else (spec.resolution / math.sqrt(6.0)) / (2 * peak.hz)
+    )
+    return HalfPower(
+        peak_hz=peak.hz,
+        lower_hz=f1,
+        upper_hz=f2,
+        zeta=Fitted("modal_zeta", zeta, sigma),
+        zeta_fit=zeta_fit,
+        peak_fit=Fitted("peak_fit_hz", fn_fit, fn_sigma),
+    )
 
 
-def hammer_damping(response: np.ndarray, rate: float, excitation: np.ndarray | None = None,
-                   band: tuple[float, float] | None = None) -> HalfPower:
+def hammer_damping(
+    response: np.ndarray,
+    rate: float,
+    excitation: np.ndarray | None = None,
+    band: tuple[float, float] | None = None,
+) -> HalfPower:
     """Half-power damping of a hammer record, in two passes: the whole record gives a first ζ
     and f_p; then the record is cut TRUNCATE_DECAYS time constants 1/(ζω_p) after the hit
     (beyond that it holds only noise, which would notch the half-power points) and
@@ -153,23 +176,30 @@ def damping_coefficient(zeta: float, mass: float, peak_hz: float) -> float:
 
 # -- the model's main axial mode -------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class AxialMode:
     """The linearised model's main worktable-z mode, over MODEL_PHASES ball phases."""
 
-    frequency_hz: float          # mean over the ball phases
-    frequency_spread_hz: float   # standard deviation over the ball phases
-    modal_damping: float         # ζ of that mode, mean over the phases
-    table_fraction: float        # share of the mode's kinetic energy in z_w
+    frequency_hz: float  # mean over the ball phases
+    frequency_spread_hz: float  # standard deviation over the ball phases
+    modal_damping: float  # ζ of that mode, mean over the phases
+    table_fraction: float  # share of the mode's kinetic energy in z_w
 
 
-def axial_mode(params: ModelParams, position: float = DEFAULT_POSITION,
-               force_z: float = 0.0) -> AxialMode:
+def axial_mode(
+    params: ModelParams, position: float = DEFAULT_POSITION, force_z: float = 0.0
+) -> AxialMode:
     """The mode of (K_s + K_t) φ = ω² M φ at the static state with the largest share of kinetic
     energy in z_w, at MODEL_PHASES ball phases, and its damping ratio (Modes.damping_ratio)."""
     # a bracket end of a fit may lie beyond check_physical: only the linearised state here
-    session = Session(params, position=position, backend="reference",
-                      command=AxisCommand(force=(0.0, 0.0, force_z)), physical_check=False)
+    session = Session(
+        params,
+        position=position,
+        backend="reference",
+        command=AxisCommand(force=(0.0, 0.0, force_z)),
+        physical_check=False,
+    )
     model, mats, q = session.model, session.matrices, session.state.q
     freqs, zetas, fractions = [], [], []
     for phase in np.arange(MODEL_PHASES) * model.spacing / MODEL_PHASES:
@@ -178,23 +208,28 @@ def axial_mode(params: ModelParams, position: float = DEFAULT_POSITION,
         freqs.append(float(modes.omega[i]) / (2 * math.pi))
         fractions.append(float(modes.energy_share(Z_W)[i]))
         zetas.append(modes.damping_ratio(i, mats.damping))
-    return AxialMode(frequency_hz=float(np.mean(freqs)),
-                     frequency_spread_hz=float(np.std(freqs)),
-                     modal_damping=float(np.mean(zetas)), table_fraction=float(np.mean(fractions)))
+    return AxialMode(
+        frequency_hz=float(np.mean(freqs)),
+        frequency_spread_hz=float(np.std(freqs)),
+        modal_damping=float(np.mean(zetas)),
+        table_fraction=float(np.mean(fractions)),
+    )
 
 
 def _solve(fun: Callable[[float], float], lo: float, hi: float, what: str) -> float:
     """Root of fun in [lo, hi]; no sign change is an AnalysisError naming ``what``."""
     f_lo, f_hi = fun(lo), fun(hi)
     if f_lo * f_hi > 0:
-        raise AnalysisError(f"no {what} in [{lo:.4g}, {hi:.4g}] reaches the target "
-                            f"(misfit {f_lo:+.4g} at the low end, {f_hi:+.4g} at the high end)")
-    return float(scipy.optimize.brentq(fun, lo, hi, xtol=1e-10 * max(abs(lo), abs(hi)),
-                                       rtol=1e-10))
+        raise AnalysisError(
+            f"no {what} in [{lo:.4g}, {hi:.4g}] reaches the target "
+            f"(misfit {f_lo:+.4g} at the low end, {f_hi:+.4g} at the high end)"
+        )
+    return float(scipy.optimize.brentq(fun, lo, hi, xtol=1e-10 * max(abs(lo), abs(hi)), rtol=1e-10))
 
 
-def model_zeta_for(params: ModelParams, modal_zeta: float,
-                   position: float = DEFAULT_POSITION) -> float:
+def model_zeta_for(
+    params: ModelParams, modal_zeta: float, position: float = DEFAULT_POSITION
+) -> float:
     """The damping.zeta parameter whose main axial mode has the modal damping ``modal_zeta``.
     c_z acts across the nut and from the shaft to ground, so the two differ; C ∝ damping.zeta
     and ζ_modal = φᵀCφ/(2ω) is linear in C, so one evaluation gives the factor."""
@@ -207,9 +242,9 @@ def model_zeta_for(params: ModelParams, modal_zeta: float,
 #: parameters a resonance fit may move, with their search interval as factors of the start value
 RESONANCE_PARAMETERS = {
     "preload.axial_preload": (0.02, 50.0),
-    "material.youngs_modulus": (0.1, 10.0),     # a stiffness scale of the nut and the shaft
+    "material.youngs_modulus": (0.1, 10.0),  # a stiffness scale of the nut and the shaft
     "shaft.diameter": (0.3, 3.0),
-    "geometry.contact_angle_deg": None,          # absolute bounds below
+    "geometry.contact_angle_deg": None,  # absolute bounds below
 }
 CONTACT_ANGLE_BOUNDS = (10.0, 80.0)
 #: the record is split into this many parts to estimate the measured frequency's error
@@ -229,23 +264,29 @@ class ResonanceFit:
     model_start_hz: float
     model_fit_hz: float
     model_spread_hz: float
-    sensitivity: float           # d f / d parameter [Hz per unit]
+    sensitivity: float  # d f / d parameter [Hz per unit]
 
 
 def _get(params: ModelParams, dotted: str) -> float:
-    if dotted == "preload.axial_preload":        # F_p also when the preload is an interference
+    if dotted == "preload.axial_preload":  # F_p also when the preload is an interference
         return build_model(params).preload_force
     group, key = dotted.split(".")
     return float(getattr(getattr(params, group), key))
 
 
-def fit_resonance(params: ModelParams, measured_hz: float, measured_sigma_hz: float,
-                  parameter: str = "preload.axial_preload", position: float = DEFAULT_POSITION,
-                  force_z: float = 0.0) -> ResonanceFit:
+def fit_resonance(
+    params: ModelParams,
+    measured_hz: float,
+    measured_sigma_hz: float,
+    parameter: str = "preload.axial_preload",
+    position: float = DEFAULT_POSITION,
+    force_z: float = 0.0,
+) -> ResonanceFit:
     """Root finding on the parameter so that the model's main axial mode is at measured_hz."""
     if parameter not in RESONANCE_PARAMETERS:
-        raise AnalysisError(f"resonance parameter {parameter!r}: expected one of "
-                            f"{', '.join(RESONANCE_PARAMETERS)}")
+        raise AnalysisError(
+            f"resonance parameter {parameter!r}: expected one of {', '.join(RESONANCE_PARAMETERS)}"
+        )
     start = _get(params, parameter)
     factors = RESONANCE_PARAMETERS[parameter]
     lo, hi = CONTACT_ANGLE_BOUNDS if factors is None else (start * factors[0], start * factors[1])
@@ -253,21 +294,30 @@ def fit_resonance(params: ModelParams, measured_hz: float, measured_sigma_hz: fl
     def model_hz(value: float) -> float:
         return axial_mode(params.replace({parameter: value}), position, force_z).frequency_hz
 
-    value = _solve(lambda v: model_hz(v) - measured_hz, lo, hi,
-                   f"{parameter} (main axial mode in Hz minus the measured {measured_hz:.5g} Hz)")
+    value = _solve(
+        lambda v: model_hz(v) - measured_hz,
+        lo,
+        hi,
+        f"{parameter} (main axial mode in Hz minus the measured {measured_hz:.5g} Hz)",
+    )
     mode = axial_mode(params.replace({parameter: value}), position, force_z)
     h = 1e-3 * value
     slope = (model_hz(value + h) - model_hz(value - h)) / (2 * h)
     sigma = math.hypot(measured_sigma_hz, mode.frequency_spread_hz) / abs(slope)
-    return ResonanceFit(fitted=Fitted(parameter, value, sigma, start), measured_hz=measured_hz,
-                        measured_sigma_hz=measured_sigma_hz,
-                        model_start_hz=axial_mode(params, position, force_z).frequency_hz,
-                        model_fit_hz=mode.frequency_hz,
-                        model_spread_hz=mode.frequency_spread_hz, sensitivity=slope)
+    return ResonanceFit(
+        fitted=Fitted(parameter, value, sigma, start),
+        measured_hz=measured_hz,
+        measured_sigma_hz=measured_sigma_hz,
+        model_start_hz=axial_mode(params, position, force_z).frequency_hz,
+        model_fit_hz=mode.frequency_hz,
+        model_spread_hz=mode.frequency_spread_hz,
+        sensitivity=slope,
+    )
 
 
-def resonance_peak(x: np.ndarray, rate: float, resolution: float,
-                   band: tuple[float, float]) -> tuple[float, float]:
+def resonance_peak(
+    x: np.ndarray, rate: float, resolution: float, band: tuple[float, float]
+) -> tuple[float, float]:
     """(natural frequency, its standard error) [Hz] of the highest resonance in the band: a
     single-DOF fit to the Welch amplitude spectrum (the undamped natural frequency, as the
     model's). The error comes from the scatter of the same fit over RESONANCE_PARTS disjoint
@@ -275,16 +325,19 @@ def resonance_peak(x: np.ndarray, rate: float, resolution: float,
     a record too short to split falls back on that covariance, or on a bin over √12."""
     whole = _resonance_fit(x, rate, resolution, band)
     part_len = x.size // RESONANCE_PARTS
-    nperseg = rate / resolution      # Welch segments overlap by half
+    nperseg = rate / resolution  # Welch segments overlap by half
     if part_len >= (RESONANCE_SEGMENTS_PER_PART + 1) / 2 * nperseg:
-        parts = [_resonance_fit(x[k * part_len:(k + 1) * part_len], rate, resolution, band)[0]
-                 for k in range(RESONANCE_PARTS)]
+        parts = [
+            _resonance_fit(x[k * part_len : (k + 1) * part_len], rate, resolution, band)[0]
+            for k in range(RESONANCE_PARTS)
+        ]
         return whole[0], float(np.std(parts, ddof=1)) / math.sqrt(RESONANCE_PARTS)
     return whole
 
 
-def _resonance_fit(x: np.ndarray, rate: float, resolution: float,
-                   band: tuple[float, float]) -> tuple[float, float]:
+def _resonance_fit(
+    x: np.ndarray, rate: float, resolution: float, band: tuple[float, float]
+) -> tuple[float, float]:
     spec = signals.amplitude_spectrum(x, rate, resolution)
     hp = half_power_damping(spec.f, spec.amplitude, band)
     if math.isfinite(hp.peak_fit.value) and math.isfinite(hp.peak_fit.sigma):
@@ -294,35 +347,54 @@ def _resonance_fit(x: np.ndarray, rate: float, resolution: float,
 
 # -- ball slip --------------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class SlipPoint:
     """One log's measured ball-passage line against the model's prediction."""
 
-    feed_velocity: float     # [m/s]
-    predicted_hz: float      # with the starting slip factor
+    feed_velocity: float  # [m/s]
+    predicted_hz: float  # with the starting slip factor
     measured_hz: float
     sigma_hz: float
 
 
-def slip_point(x: np.ndarray, rate: float, feed_velocity: float, params: ModelParams,
-               resolution: float, window: float, band: tuple[float, float] | None,
-               harmonic: int = 1) -> SlipPoint:
+def slip_point(
+    x: np.ndarray,
+    rate: float,
+    feed_velocity: float,
+    params: ModelParams,
+    resolution: float,
+    window: float,
+    band: tuple[float, float] | None,
+    harmonic: int = 1,
+) -> SlipPoint:
     """The measured ball-passage line of one log (its ``harmonic``-th multiple, divided back)."""
     predicted = screw_prediction(params, feed_velocity).ball_passage_hz
     env = signals.envelope_spectrum(x, rate, resolution, band)
     match = passage_match(env, harmonic * predicted, window)
     if match.measured_hz is None:
-        raise AnalysisError(f"feed {feed_to_mm_min(feed_velocity):g} mm/min: no envelope line "
-                            "within "
-                            f"±{100 * window:g} % of {harmonic * predicted:.5g} Hz")
-    return SlipPoint(feed_velocity, predicted, match.measured_hz / harmonic,
-                     env.resolution / math.sqrt(12.0) / harmonic)
+        raise AnalysisError(
+            f"feed {feed_to_mm_min(feed_velocity):g} mm/min: no envelope line "
+            "within "
+            f"±{100 * window:g} % of {harmonic * predicted:.5g} Hz"
+        )
+    return SlipPoint(
+        feed_velocity,
+        predicted,
+        match.measured_hz / harmonic,
+        env.resolution / math.sqrt(12.0) / harmonic,
+    )
 
 
 # -- output ----------------------------------------------------------------------------------
 
-def write_params(path: Path, tree: dict[str, dict[str, Any]],
-                 start: Path | None = None, tool: str = "ballscrew-calibrate") -> dict[str, Any]:
+
+def write_params(
+    path: Path,
+    tree: dict[str, dict[str, Any]],
+    start: Path | None = None,
+    tool: str = "ballscrew-calibrate",
+) -> dict[str, Any]:
     """Merge a partial parameter tree into the YAML at ``path`` and return the document written.
 
     The base is the file at ``path`` if it exists, else the starting parameter file ``start``
@@ -333,7 +405,7 @@ def write_params(path: Path, tree: dict[str, dict[str, Any]],
     base = path if path.exists() else start
     document: dict[str, Any] = {}
     if base is not None:
-        load_params(base)       # the base must be a valid tree before we add to it
+        load_params(base)  # the base must be a valid tree before we add to it
         document = read_yaml(base)
     merged = document.setdefault("ballscrew", {}) if "ballscrew" in document else document
     for group, values in tree.items():
@@ -343,10 +415,11 @@ def write_params(path: Path, tree: dict[str, dict[str, Any]],
                 if form not in values:
                     target.pop(form, None)
         target.update({k: None if v is None else float(v) for k, v in values.items()})
-    text = (f"# Fitted by {tool}; load with load_params(path) or --params.\n"
-            + yaml.safe_dump(document, sort_keys=True))
+    text = f"# Fitted by {tool}; load with load_params(path) or --params.\n" + yaml.safe_dump(
+        document, sort_keys=True
+    )
     tmp = path.with_suffix(".tmp")
     tmp.write_text(text)
-    load_params(tmp)            # raises ParameterError if a fitted value is out of range
+    load_params(tmp)  # raises ParameterError if a fitted value is out of range
     tmp.replace(path)
     return document

@@ -29,6 +29,7 @@ PARAMS_FILE = "params.yaml"
 @dataclass(frozen=True, kw_only=True)
 class LogInputs:
     """What every fit from an accelerometer log takes (``ballscrew-calibrate``'s options)."""
+
     out: str
     measured: str | None = None
     channel: str | None = None
@@ -43,6 +44,7 @@ class LogInputs:
 @dataclass(frozen=True, kw_only=True)
 class HammerInputs(LogInputs):
     """Damping from an impulse response (``measured``) or a measured FRF table (``frf``)."""
+
     frf: str | None = None
     excitation: str | None = None
     excitation_channel: str | None = None
@@ -53,6 +55,7 @@ class HammerInputs(LogInputs):
 @dataclass(frozen=True, kw_only=True)
 class SlipInputs(LogInputs):
     """The slip factor from logs at several feeds, one ``feed_mm_min`` per ``measured`` log."""
+
     measured: list[str] = field(default_factory=list)
     feed_mm_min: list[float] = field(default_factory=list)
     resolution: float = 0.1
@@ -64,6 +67,7 @@ class SlipInputs(LogInputs):
 @dataclass(frozen=True, kw_only=True)
 class ResonanceInputs(LogInputs):
     """The preload (or a stiffness parameter) that puts the main axial mode at the measured one."""
+
     measured_hz: float | None = None
     measured_sigma_hz: float | None = None
     band: str | None = None
@@ -75,6 +79,7 @@ class ResonanceInputs(LogInputs):
 @dataclass(frozen=True, kw_only=True)
 class StaticInputs:
     """Contact stiffness scale and preload from a static load–deflection test (CSV)."""
+
     measured: str
     out: str
     params: str | None = None
@@ -89,6 +94,7 @@ class Calibration:
     """A fit: the fitted values with their 1σ, the values derived from them (no σ of their
     own), details, the parameter tree to merge, its source(s) and, for the static test, the
     residual table."""
+
     kind: str
     values: list[Fitted]
     details: dict[str, Any]
@@ -97,7 +103,7 @@ class Calibration:
     source: str | None = None
     sources: list[str] | None = None
     table: str | None = None
-    notes: list[str] = field(default_factory=list)   # said after the values
+    notes: list[str] = field(default_factory=list)  # said after the values
 
     @property
     def fitted(self) -> dict[str, float]:
@@ -123,13 +129,15 @@ class Calibration:
 
     def value_lines(self) -> list[str]:
         """``name = value ± sigma`` for each fitted value, ``name = value`` for each derived."""
-        return ([f"{v.key} = {v.value:.6g} ± {v.sigma:.3g}" for v in self.values]
-                + [f"{name} = {value:.6g}" for name, value in self.derived.items()])
+        return [f"{v.key} = {v.value:.6g} ± {v.sigma:.3g}" for v in self.values] + [
+            f"{name} = {value:.6g}" for name, value in self.derived.items()
+        ]
 
 
 def _load(inp: LogInputs, path: str) -> loaders.Signal:
-    return loaders.load_signal(path, inp.channel, rate=inp.rate, rate_field=inp.rate_field,
-                               units=inp.units, axis=inp.axis)
+    return loaders.load_signal(
+        path, inp.channel, rate=inp.rate, rate_field=inp.rate_field, units=inp.units, axis=inp.axis
+    )
 
 
 def hammer(inp: HammerInputs) -> Calibration:
@@ -144,8 +152,14 @@ def hammer(inp: HammerInputs) -> Calibration:
         resp = _load(inp, inp.measured)
         force = None
         if inp.excitation:
-            exc = loaders.load_signal(inp.excitation, inp.excitation_channel, rate=inp.rate,
-                                      rate_field=inp.rate_field, units="N", axis=inp.axis)
+            exc = loaders.load_signal(
+                inp.excitation,
+                inp.excitation_channel,
+                rate=inp.rate,
+                rate_field=inp.rate_field,
+                units="N",
+                axis=inp.axis,
+            )
             force = signals.resample(exc.values, exc.rate, resp.rate)
         hp = calibrate.hammer_damping(signals.remove_offset(resp.values), resp.rate, force, band)
         source = resp.source
@@ -155,23 +169,34 @@ def hammer(inp: HammerInputs) -> Calibration:
     model_zeta = calibrate.model_zeta_for(params, zeta.value, inp.position)
     scale = model_zeta / zeta.value
     return Calibration(
-        kind="hammer", source=source,
-        values=[zeta,
-                Fitted("damping_coefficient_n_s_per_m", c, c * zeta.sigma / zeta.value),
-                Fitted("damping.zeta", model_zeta, zeta.sigma * scale, params.damping.zeta)],
-        details={"peak_hz": hp.peak_hz, "half_power_hz": [hp.lower_hz, hp.upper_hz],
-                 "zeta_sdof_fit": hp.zeta_fit, "peak_sdof_fit_hz": hp.peak_fit.value,
-                 "mass_kg": mass, "position": inp.position,
-                 "note": "damping.zeta sets c_z = 2ζ√(k_eq m); the value here gives the "
-                         "model's main axial mode the measured modal damping"},
-        params={"damping": {"zeta": model_zeta}})
+        kind="hammer",
+        source=source,
+        values=[
+            zeta,
+            Fitted("damping_coefficient_n_s_per_m", c, c * zeta.sigma / zeta.value),
+            Fitted("damping.zeta", model_zeta, zeta.sigma * scale, params.damping.zeta),
+        ],
+        details={
+            "peak_hz": hp.peak_hz,
+            "half_power_hz": [hp.lower_hz, hp.upper_hz],
+            "zeta_sdof_fit": hp.zeta_fit,
+            "peak_sdof_fit_hz": hp.peak_fit.value,
+            "mass_kg": mass,
+            "position": inp.position,
+            "note": "damping.zeta sets c_z = 2ζ√(k_eq m); the value here gives the "
+            "model's main axial mode the measured modal damping",
+        },
+        params={"damping": {"zeta": model_zeta}},
+    )
 
 
 def slip(inp: SlipInputs) -> Calibration:
     params = load_params(inp.params)
     if len(inp.measured) != len(inp.feed_mm_min):
-        raise AnalysisError(f"{len(inp.measured)} --measured logs but "
-                            f"{len(inp.feed_mm_min)} --feed-mm-min values: give one each")
+        raise AnalysisError(
+            f"{len(inp.measured)} --measured logs but "
+            f"{len(inp.feed_mm_min)} --feed-mm-min values: give one each"
+        )
     if inp.harmonic < 1 or not 0 < inp.window < 100:
         raise AnalysisError("--harmonic must be ≥ 1 and --window in (0, 100)")
     band = signals.parse_band(inp.envelope_band) if inp.envelope_band else None
@@ -180,21 +205,45 @@ def slip(inp: SlipInputs) -> Calibration:
         if not (math.isfinite(feed) and feed != 0):
             raise AnalysisError(f"--feed-mm-min {feed!r}: a slip log needs a non-zero feed")
         sig = _load(inp, path)
-        points.append(calibrate.slip_point(signals.remove_offset(sig.values), sig.rate,
-                                           feed * MM_PER_MIN, params, inp.resolution,
-                                           inp.window / 100.0, band, inp.harmonic))
-    fit = fit_slip(params.contact.slip_factor, [pt.predicted_hz for pt in points],
-                   [pt.measured_hz for pt in points], [pt.sigma_hz for pt in points])
+        points.append(
+            calibrate.slip_point(
+                signals.remove_offset(sig.values),
+                sig.rate,
+                feed * MM_PER_MIN,
+                params,
+                inp.resolution,
+                inp.window / 100.0,
+                band,
+                inp.harmonic,
+            )
+        )
+    fit = fit_slip(
+        params.contact.slip_factor,
+        [pt.predicted_hz for pt in points],
+        [pt.measured_hz for pt in points],
+        [pt.sigma_hz for pt in points],
+    )
     return Calibration(
-        kind="slip", sources=[Path(p).name for p in inp.measured], values=[fit.slip],
+        kind="slip",
+        sources=[Path(p).name for p in inp.measured],
+        values=[fit.slip],
         derived={"ratio_measured_to_predicted": fit.ratio},
-        details={"start_slip_factor": fit.slip.start, "harmonic": inp.harmonic,
-                 "points": [{"feed_mm_min": pt.feed_velocity / MM_PER_MIN,
-                             "predicted_hz": pt.predicted_hz, "measured_hz": pt.measured_hz,
-                             "sigma_hz": pt.sigma_hz,
-                             "error_percent": 100 * (pt.measured_hz / pt.predicted_hz - 1)}
-                            for pt in points]},
-        params={"contact": {"slip_factor": fit.slip.value}})
+        details={
+            "start_slip_factor": fit.slip.start,
+            "harmonic": inp.harmonic,
+            "points": [
+                {
+                    "feed_mm_min": pt.feed_velocity / MM_PER_MIN,
+                    "predicted_hz": pt.predicted_hz,
+                    "measured_hz": pt.measured_hz,
+                    "sigma_hz": pt.sigma_hz,
+                    "error_percent": 100 * (pt.measured_hz / pt.predicted_hz - 1),
+                }
+                for pt in points
+            ],
+        },
+        params={"contact": {"slip_factor": fit.slip.value}},
+    )
 
 
 def resonance(inp: ResonanceInputs) -> Calibration:
@@ -207,28 +256,43 @@ def resonance(inp: ResonanceInputs) -> Calibration:
         if not inp.band:
             raise AnalysisError("--band LO:HI is needed to find the resonance in --measured")
         sig = _load(inp, inp.measured)
-        f_meas, sigma = calibrate.resonance_peak(signals.remove_offset(sig.values), sig.rate,
-                                                 inp.resolution, signals.parse_band(inp.band))
+        f_meas, sigma = calibrate.resonance_peak(
+            signals.remove_offset(sig.values),
+            sig.rate,
+            inp.resolution,
+            signals.parse_band(inp.band),
+        )
         source = sig.source
     else:
         raise AnalysisError("give --measured FILE --band LO:HI, or --measured-hz F")
     if inp.measured_sigma_hz is not None:
         sigma = inp.measured_sigma_hz
-    fit = calibrate.fit_resonance(params, f_meas, sigma, inp.parameter, inp.position,
-                                  inp.force_z)
+    fit = calibrate.fit_resonance(params, f_meas, sigma, inp.parameter, inp.position, inp.force_z)
     value = fit.fitted
     group, key = value.key.split(".")
-    derived = ({"stiffness_scale": value.value / value.start}
-               if value.key == "material.youngs_modulus" and value.start else {})
+    derived = (
+        {"stiffness_scale": value.value / value.start}
+        if value.key == "material.youngs_modulus" and value.start
+        else {}
+    )
     return Calibration(
-        kind="resonance", source=source, values=[value], derived=derived,
-        details={"start_value": value.start, "measured_hz": fit.measured_hz,
-                 "measured_sigma_hz": fit.measured_sigma_hz,
-                 "model_start_hz": fit.model_start_hz, "model_fit_hz": fit.model_fit_hz,
-                 "model_ball_phase_spread_hz": fit.model_spread_hz,
-                 "sensitivity_hz_per_unit": fit.sensitivity, "position": inp.position,
-                 "force_z_n": inp.force_z},
-        params={group: {key: value.value}})
+        kind="resonance",
+        source=source,
+        values=[value],
+        derived=derived,
+        details={
+            "start_value": value.start,
+            "measured_hz": fit.measured_hz,
+            "measured_sigma_hz": fit.measured_sigma_hz,
+            "model_start_hz": fit.model_start_hz,
+            "model_fit_hz": fit.model_fit_hz,
+            "model_ball_phase_spread_hz": fit.model_spread_hz,
+            "sensitivity_hz_per_unit": fit.sensitivity,
+            "position": inp.position,
+            "force_z_n": inp.force_z,
+        },
+        params={group: {key: value.value}},
+    )
 
 
 def static(inp: StaticInputs) -> Calibration:
@@ -242,25 +306,36 @@ def static(inp: StaticInputs) -> Calibration:
     out.mkdir(parents=True, exist_ok=True)
     static_fit.plot_fit(params, test, fit, out / "static_fit.png")
     return Calibration(
-        kind="static", source=test.source,
+        kind="static",
+        source=test.source,
         values=[fit.stiffness_scale, fit.preload],
-        details={"preload_as": fit.preload_as, "axial_preload_n": fit.axial_preload_n,
-                 "interference_um": fit.interference_m * 1e6,
-                 "correlation_scale_preload": fit.correlation, "rms_um": fit.rms_um,
-                 "start_stiffness_scale": fit.stiffness_scale.start,
-                 "start_preload": fit.preload.start,
-                 "offsets_um": {g: {"offset": v, "sigma": e}
-                                for g, (v, e) in fit.offsets_um.items()},
-                 "rows": [dataclasses.asdict(r) for r in fit.rows]},
+        details={
+            "preload_as": fit.preload_as,
+            "axial_preload_n": fit.axial_preload_n,
+            "interference_um": fit.interference_m * 1e6,
+            "correlation_scale_preload": fit.correlation,
+            "rms_um": fit.rms_um,
+            "start_stiffness_scale": fit.stiffness_scale.start,
+            "start_preload": fit.preload.start,
+            "offsets_um": {g: {"offset": v, "sigma": e} for g, (v, e) in fit.offsets_um.items()},
+            "rows": [dataclasses.asdict(r) for r in fit.rows],
+        },
         params=fit.params_tree(),
-        table=static_fit.residual_table(fit), notes=fit.notes())
+        table=static_fit.residual_table(fit),
+        notes=fit.notes(),
+    )
 
 
 def markdown(cal: Calibration, params_path: Path) -> str:
     """calibration_<kind>.md: the fitted values with their 1σ, the details, what was merged."""
-    lines = [f"# Calibration: {cal.kind}", "",
-             f"Source: {cal.source or ', '.join(cal.sources or [])}", "",
-             "| quantity | value | uncertainty (1σ) |", "|---|---|---|"]
+    lines = [
+        f"# Calibration: {cal.kind}",
+        "",
+        f"Source: {cal.source or ', '.join(cal.sources or [])}",
+        "",
+        "| quantity | value | uncertainty (1σ) |",
+        "|---|---|---|",
+    ]
     lines += [f"| {v.key} | {v.value:.6g} | {v.sigma:.3g} |" for v in cal.values]
     lines += [f"| {name} | {value:.6g} | – |" for name, value in cal.derived.items()]
     if cal.notes:
@@ -270,8 +345,10 @@ def markdown(cal: Calibration, params_path: Path) -> str:
     lines += ["", "Details:", ""]
     for name, value in cal.details.items():
         lines.append(f"- {name}: {json.dumps(value)}")
-    lines += ["", f"Parameters written (merged) to `{params_path.name}`: "
-                  f"`{json.dumps(cal.params)}`"]
+    lines += [
+        "",
+        f"Parameters written (merged) to `{params_path.name}`: `{json.dumps(cal.params)}`",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -282,16 +359,20 @@ def write_calibration(cal: Calibration, out: Path, start: Path | None = None) ->
     params_path = out / PARAMS_FILE
     calibrate.write_params(params_path, cal.params, start)
     (out / f"calibration_{cal.kind}.json").write_text(
-        json.dumps(cal.as_dict(), indent=2, default=float) + "\n")
+        json.dumps(cal.as_dict(), indent=2, default=float) + "\n"
+    )
     (out / f"calibration_{cal.kind}.md").write_text(markdown(cal, params_path))
     return params_path
 
 
 #: the fit of each kind of measurement, by its inputs' type
-FITS = {HammerInputs: hammer, SlipInputs: slip, ResonanceInputs: resonance,
-        StaticInputs: static}
-KINDS = {"hammer": HammerInputs, "slip": SlipInputs, "resonance": ResonanceInputs,
-         "static": StaticInputs}
+FITS = {HammerInputs: hammer, SlipInputs: slip, ResonanceInputs: resonance, StaticInputs: static}
+KINDS = {
+    "hammer": HammerInputs,
+    "slip": SlipInputs,
+    "resonance": ResonanceInputs,
+    "static": StaticInputs,
+}
 
 
 def run_calibration(inp: LogInputs | StaticInputs) -> tuple[Calibration, Path]:

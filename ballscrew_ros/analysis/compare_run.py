@@ -26,6 +26,7 @@ from ballscrew_ros.units import MM_PER_MIN, feed_from_rpm
 @dataclass(frozen=True)
 class CompareInputs:
     """What to compare and how (the fields are ``ballscrew-compare``'s options)."""
+
     measured: str
     out: str
     sim: str | None = None
@@ -65,6 +66,7 @@ class CompareInputs:
 @dataclass(frozen=True)
 class CompareResult:
     """A finished comparison: the metrics block as written to metrics.json, and the folder."""
+
     metrics: dict[str, Any]
     out: Path
 
@@ -73,8 +75,7 @@ class CompareResult:
         return self.out / "report.md"
 
 
-def _prepare(sig: Signal, rate: float, offset: str,
-             band: tuple[float, float] | None) -> np.ndarray:
+def _prepare(sig: Signal, rate: float, offset: str, band: tuple[float, float] | None) -> np.ndarray:
     """Resample (anti-aliased), remove the offset, band-pass."""
     x = signals.remove_offset(signals.resample(sig.values, sig.rate, rate), offset)
     return signals.bandpass(x, rate, band) if band is not None else x
@@ -83,30 +84,47 @@ def _prepare(sig: Signal, rate: float, offset: str,
 def run_compare(inp: CompareInputs) -> CompareResult:
     """Load, analyse, compare; write metrics.json, the PNGs, report.md and report.html."""
     options = AnalysisOptions(
-        resolution=inp.resolution, envelope_resolution=inp.envelope_resolution,
+        resolution=inp.resolution,
+        envelope_resolution=inp.envelope_resolution,
         n_peaks=inp.peaks,
         envelope_band=signals.parse_band(inp.envelope_band) if inp.envelope_band else None,
         distance_band=signals.parse_band(inp.band) if inp.band else None,
-        passage_window=inp.passage_window / 100.0, harmonics=inp.harmonics)
+        passage_window=inp.passage_window / 100.0,
+        harmonics=inp.harmonics,
+    )
     if inp.peaks < 1 or inp.harmonics < 0 or not 0 < inp.passage_window < 100:
         raise AnalysisError("--peaks must be ≥ 1, --harmonics ≥ 0, --passage-window in (0, 100)")
-    measured = loaders.load_signal(inp.measured, inp.channel, rate=inp.rate,
-                                   rate_field=inp.rate_field, units=inp.units,
-                                   time_column=inp.time_column, axis=inp.axis)
-    sim = (loaders.load_signal(inp.sim, inp.sim_channel, units="m/s2", axis=inp.axis)
-           if inp.sim else None)
+    measured = loaders.load_signal(
+        inp.measured,
+        inp.channel,
+        rate=inp.rate,
+        rate_field=inp.rate_field,
+        units=inp.units,
+        time_column=inp.time_column,
+        axis=inp.axis,
+    )
+    sim = (
+        loaders.load_signal(inp.sim, inp.sim_channel, units="m/s2", axis=inp.axis)
+        if inp.sim
+        else None
+    )
     rate = inp.common_rate or min(s.rate for s in (measured, sim) if s is not None)
     rate = signals.resampled_rate(measured.rate, rate)
     if inp.common_rate is not None and inp.common_rate > measured.rate:
-        raise AnalysisError(f"--common-rate {inp.common_rate:g} Hz is above the measured "
-                            f"rate {measured.rate:g} Hz")
+        raise AnalysisError(
+            f"--common-rate {inp.common_rate:g} Hz is above the measured rate {measured.rate:g} Hz"
+        )
     bandpass = signals.parse_band(inp.bandpass) if inp.bandpass else None
 
-    feed = inp.feed_mm_min * MM_PER_MIN if inp.feed_mm_min is not None else (
-        sim.feed_velocity if sim is not None else None)
+    feed = (
+        inp.feed_mm_min * MM_PER_MIN
+        if inp.feed_mm_min is not None
+        else (sim.feed_velocity if sim is not None else None)
+    )
     if inp.bearing:
-        prediction = metrics.bearing_prediction(metrics.parse_bearing(inp.bearing),
-                                                inp.bearing_ring)
+        prediction = metrics.bearing_prediction(
+            metrics.parse_bearing(inp.bearing), inp.bearing_ring
+        )
     elif feed is not None and feed != 0:
         prediction = metrics.screw_prediction(load_params(inp.params), feed)
     else:
@@ -117,33 +135,66 @@ def run_compare(inp: CompareInputs) -> CompareResult:
         if sig is None:
             continue
         x = _prepare(sig, rate, inp.offset, bandpass)
-        channels.append(metrics.analyse_channel(
-            role, x, rate, name=sig.name, source=sig.source, source_units=sig.source_units,
-            rate_in=sig.rate, options=options, prediction=prediction))
+        channels.append(
+            metrics.analyse_channel(
+                role,
+                x,
+                rate,
+                name=sig.name,
+                source=sig.source,
+                source_units=sig.source_units,
+                rate_in=sig.rate,
+                options=options,
+                prediction=prediction,
+            )
+        )
     aligned_by, start_offset, start = "xcorr", None, measured.start_time
     if len(channels) == 2 and metrics.is_bag(inp.measured) and metrics.is_bag(inp.sim):
-        overlap = metrics.timestamp_overlap(channels[0].x, measured.start_time, channels[1].x,
-                                            sim.start_time, rate)
-        channels = [metrics.analyse_channel(
-            ch.role, x, rate, name=ch.name, source=ch.source, source_units=ch.source_units,
-            rate_in=ch.rate_in, options=options, prediction=prediction)
-            for ch, x in zip(channels, (overlap.measured, overlap.sim), strict=True)]
+        overlap = metrics.timestamp_overlap(
+            channels[0].x, measured.start_time, channels[1].x, sim.start_time, rate
+        )
+        channels = [
+            metrics.analyse_channel(
+                ch.role,
+                x,
+                rate,
+                name=ch.name,
+                source=ch.source,
+                source_units=ch.source_units,
+                rate_in=ch.rate_in,
+                options=options,
+                prediction=prediction,
+            )
+            for ch, x in zip(channels, (overlap.measured, overlap.sim), strict=True)
+        ]
         aligned_by, start_offset, start = "timestamps+xcorr", overlap.start_offset, overlap.start
-    max_lag = inp.max_lag if inp.max_lag is not None or aligned_by == "xcorr" else \
-        inp.timestamp_refine
-    comparison = (metrics.compare_channels(channels[0], channels[1], options, max_lag)
-                  if len(channels) == 2 else None)
+    max_lag = (
+        inp.max_lag if inp.max_lag is not None or aligned_by == "xcorr" else inp.timestamp_refine
+    )
+    comparison = (
+        metrics.compare_channels(channels[0], channels[1], options, max_lag)
+        if len(channels) == 2
+        else None
+    )
 
     out = Path(inp.out)
     out.mkdir(parents=True, exist_ok=True)
     result = {
-        "schema": metrics.SCHEMA, "units": "m/s^2", "rate_hz": rate, "offset": inp.offset,
+        "schema": metrics.SCHEMA,
+        "units": "m/s^2",
+        "rate_hz": rate,
+        "offset": inp.offset,
         "bandpass_hz": list(bandpass) if bandpass else None,
         "feed_mm_min": feed / MM_PER_MIN if feed is not None else None,
-        "prediction": None if prediction is None else {
-            "ball_passage_hz": prediction.ball_passage_hz, "source": prediction.source,
-            "harmonics_hz": [k * prediction.ball_passage_hz
-                             for k in range(1, options.harmonics + 1)]},
+        "prediction": None
+        if prediction is None
+        else {
+            "ball_passage_hz": prediction.ball_passage_hz,
+            "source": prediction.source,
+            "harmonics_hz": [
+                k * prediction.ball_passage_hz for k in range(1, options.harmonics + 1)
+            ],
+        },
         "channels": {ch.role: metrics.channel_entry(ch, options) for ch in channels},
         "comparison": metrics.comparison_entry(comparison, rate) if comparison else None,
         "frf": None,
@@ -151,19 +202,28 @@ def run_compare(inp: CompareInputs) -> CompareResult:
     }
     if comparison:
         result["comparison"].update(
-            aligned_by=aligned_by, start_offset_s=start_offset, lag_window_s=max_lag,
-            alignment_warnings=metrics.alignment_warnings(comparison, max_lag))
-    order_analyses = _orders(inp, channels, rate, start, sim, feed, options) \
-        if inp.orders else None
+            aligned_by=aligned_by,
+            start_offset_s=start_offset,
+            lag_window_s=max_lag,
+            alignment_warnings=metrics.alignment_warnings(comparison, max_lag),
+        )
+    order_analyses = _orders(inp, channels, rate, start, sim, feed, options) if inp.orders else None
     if order_analyses is not None:
         result["orders"], analyses, predicted = order_analyses
     if inp.excitation:
-        force = loaders.load_signal(inp.excitation, inp.excitation_channel, rate=inp.rate,
-                                    rate_field=inp.rate_field, units="N")
-        frf = signals.frf_h1(_prepare(force, rate, "mean", None), channels[0].x, rate,
-                             options.resolution)
+        force = loaders.load_signal(
+            inp.excitation,
+            inp.excitation_channel,
+            rate=inp.rate,
+            rate_field=inp.rate_field,
+            units="N",
+        )
+        frf = signals.frf_h1(
+            _prepare(force, rate, "mean", None), channels[0].x, rate, options.resolution
+        )
         result["frf"] = metrics.frf_entry(
-            frf, signals.parse_band(inp.frf_band) if inp.frf_band else None, "N")
+            frf, signals.parse_band(inp.frf_band) if inp.frf_band else None, "N"
+        )
     metrics.write_metrics(out / "metrics.json", result)
     figures = report.write_figures(out, channels, comparison, prediction, options.harmonics)
     if order_analyses is not None:
@@ -175,9 +235,12 @@ def run_compare(inp: CompareInputs) -> CompareResult:
     return CompareResult(metrics=result, out=out)
 
 
-def _characteristic_lines(inp: CompareInputs, feed: float | None,
-                          channels: list[ChannelAnalysis],
-                          options: AnalysisOptions) -> dict[str, Any] | None:
+def _characteristic_lines(
+    inp: CompareInputs,
+    feed: float | None,
+    channels: list[ChannelAnalysis],
+    options: AnalysisOptions,
+) -> dict[str, Any] | None:
     """The screw's characteristic lines at the feed (--feed-mm-min or the simulated run's),
     else at --rpm; none for a bearing or without a speed."""
     if inp.bearing:
@@ -192,30 +255,46 @@ def _characteristic_lines(inp: CompareInputs, feed: float | None,
     return metrics.characteristic_entry(params, speed, source, channels, options.passage_window)
 
 
-def _shaft_speed(inp: CompareInputs, feed: float | None, lead: float, rate: float,
-                 start: float, n: int) -> tuple[np.ndarray, str]:
+def _shaft_speed(
+    inp: CompareInputs, feed: float | None, lead: float, rate: float, start: float, n: int
+) -> tuple[np.ndarray, str]:
     """Shaft speed [rev/s] at n samples (at ``rate`` from the time ``start``)."""
     if inp.speed_channel:
-        sig = loaders.load_signal(inp.measured, inp.speed_channel, rate=inp.rate,
-                                  rate_field=inp.rate_field, time_column=inp.time_column,
-                                  axis=inp.axis)
+        sig = loaders.load_signal(
+            inp.measured,
+            inp.speed_channel,
+            rate=inp.rate,
+            rate_field=inp.rate_field,
+            time_column=inp.time_column,
+            axis=inp.axis,
+        )
         scale = {"rpm": 1 / 60.0, "mm/min": MM_PER_MIN / lead, "m/s": 1 / lead}[inp.speed_units]
         t = start + np.arange(n) / rate
-        return (np.abs(np.interp(t, sig.times, sig.values)) * scale,
-                f"the speed channel {sig.name!r} [{inp.speed_units}]")
+        return (
+            np.abs(np.interp(t, sig.times, sig.values)) * scale,
+            f"the speed channel {sig.name!r} [{inp.speed_units}]",
+        )
     if inp.rpm is not None:
         return np.full(n, abs(inp.rpm) / 60.0), f"--rpm {inp.rpm:g}"
     if inp.bearing:
         return np.full(n, metrics.parse_bearing(inp.bearing).shaft_hz), "the bearing's shaft_hz"
     if feed is not None and feed != 0:
         return np.full(n, abs(feed) / lead), f"the feed {feed / MM_PER_MIN:g} mm/min"
-    raise AnalysisError("--orders needs a speed: --rpm, --feed-mm-min, --speed-channel, "
-                        "--bearing or a simulated run with a feed")
+    raise AnalysisError(
+        "--orders needs a speed: --rpm, --feed-mm-min, --speed-channel, "
+        "--bearing or a simulated run with a feed"
+    )
 
 
-def _orders(inp: CompareInputs, channels: list[ChannelAnalysis], rate: float,
-            start: float, sim: Signal | None, feed: float | None,
-            options: AnalysisOptions) -> tuple[dict, dict, float]:
+def _orders(
+    inp: CompareInputs,
+    channels: list[ChannelAnalysis],
+    rate: float,
+    start: float,
+    sim: Signal | None,
+    feed: float | None,
+    options: AnalysisOptions,
+) -> tuple[dict, dict, float]:
     """Order analysis of each channel: (metrics block, analyses by role, predicted order)."""
     params = load_params(inp.params)
     lead = params.geometry.lead
@@ -228,22 +307,32 @@ def _orders(inp: CompareInputs, channels: list[ChannelAnalysis], rate: float,
     for ch in channels:
         if ch.role == "sim" and inp.speed_channel:
             if not sim.feed_velocity:
-                continue      # the speed channel is the measured run's; the simulated one's
-            speed = np.full(ch.x.size, abs(sim.feed_velocity) / lead)   # is its own feed
+                continue  # the speed channel is the measured run's; the simulated one's
+            speed = np.full(ch.x.size, abs(sim.feed_velocity) / lead)  # is its own feed
         else:
             speed, source_ch = _shaft_speed(inp, feed, lead, rate, start, ch.x.size)
             shaft_mean, source = float(np.mean(speed)), source_ch
-        angle = 2 * np.pi * np.concatenate(
-            [[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) / rate)])
+        angle = (
+            2 * np.pi * np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) / rate)])
+        )
         analyses[ch.role] = orders.analyse_orders(
-            ch.x, angle, rate, resolution=inp.order_resolution,
+            ch.x,
+            angle,
+            rate,
+            resolution=inp.order_resolution,
             samples_per_rev=orders.samples_per_rev_for(rate, float(np.max(speed))),
-            n_peaks=options.n_peaks, predicted=predicted, window=options.passage_window,
-            envelope_band=options.envelope_band)
-    block = {"speed_source": source, "shaft_hz_mean": shaft_mean,
-             "predicted_ball_passage_order": predicted,
-             "harmonics_orders": [k * predicted for k in range(1, options.harmonics + 1)],
-             "channels": {role: orders.order_entry(a) for role, a in analyses.items()}}
+            n_peaks=options.n_peaks,
+            predicted=predicted,
+            window=options.passage_window,
+            envelope_band=options.envelope_band,
+        )
+    block = {
+        "speed_source": source,
+        "shaft_hz_mean": shaft_mean,
+        "predicted_ball_passage_order": predicted,
+        "harmonics_orders": [k * predicted for k in range(1, options.harmonics + 1)],
+        "channels": {role: orders.order_entry(a) for role, a in analyses.items()},
+    }
     return block, analyses, predicted
 
 
@@ -254,24 +343,35 @@ def summary_lines(result: dict[str, Any]) -> list[str]:
         bp = ch.get("ball_passage")
         line = f"{role}: RMS {ch['rms']:.4g} m/s², kurtosis {ch['kurtosis']:.3g}"
         if bp and bp["measured_hz"] is not None:
-            line += (f"; passage line {bp['measured_hz']:.5g} Hz vs predicted "
-                     f"{bp['predicted_hz']:.5g} Hz ({bp['error_percent']:+.2f} %)")
+            line += (
+                f"; passage line {bp['measured_hz']:.5g} Hz vs predicted "
+                f"{bp['predicted_hz']:.5g} Hz ({bp['error_percent']:+.2f} %)"
+            )
         lines.append(line)
     for role, ch in (result.get("orders") or {}).get("channels", {}).items():
         bp = ch["ball_passage"] or {}
         if bp.get("order") is not None:
-            lines.append(f"{role}: passage order {bp['order']:.5g} vs predicted "
-                         f"{bp['predicted_order']:.5g} ({bp['error_percent']:+.2f} %)")
+            lines.append(
+                f"{role}: passage order {bp['order']:.5g} vs predicted "
+                f"{bp['predicted_order']:.5g} ({bp['error_percent']:+.2f} %)"
+            )
     block = result.get("characteristic_lines")
     if block:
         found = [(line, line["envelope"].get("measured")) for line in block["lines"]]
-        lines.append("predicted lines (model): " + "; ".join(
-            f"{line['label']} {line['predicted_hz']:.5g} Hz"
-            + (f" (envelope {m['hz']:.5g} Hz)" if m else "") for line, m in found))
+        lines.append(
+            "predicted lines (model): "
+            + "; ".join(
+                f"{line['label']} {line['predicted_hz']:.5g} Hz"
+                + (f" (envelope {m['hz']:.5g} Hz)" if m else "")
+                for line, m in found
+            )
+        )
     if result["comparison"]:
         c = result["comparison"]
-        lines.append(f"lag {c['lag_s'] * 1e3:+.3f} ms ({c['aligned_by']}), NRMSE "
-                     f"{c['nrmse']:.4g}, correlation {c['correlation']:.4f}, spectral distance "
-                     f"{c['spectral_distance_db']:.3g} dB")
+        lines.append(
+            f"lag {c['lag_s'] * 1e3:+.3f} ms ({c['aligned_by']}), NRMSE "
+            f"{c['nrmse']:.4g}, correlation {c['correlation']:.4f}, spectral distance "
+            f"{c['spectral_distance_db']:.3g} dB"
+        )
         lines += [f"WARNING: {text}" for text in c.get("alignment_warnings", [])]
     return lines

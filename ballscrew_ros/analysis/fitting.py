@@ -36,12 +36,13 @@ class Fitted:
 class SlipFit:
     """The slip factor that scales the predicted passage lines onto the measured ones."""
 
-    slip: Fitted       # contact.slip_factor
-    ratio: float       # measured / predicted: the common factor fitted
+    slip: Fitted  # contact.slip_factor
+    ratio: float  # measured / predicted: the common factor fitted
 
 
-def fit_slip(start_slip: float, predicted: Sequence[float], measured: Sequence[float],
-             sigma: Sequence[float]) -> SlipFit:
+def fit_slip(
+    start_slip: float, predicted: Sequence[float], measured: Sequence[float], sigma: Sequence[float]
+) -> SlipFit:
     """The slip factor from one or more ball-passage lines (frequencies or orders, each
     measured ± σ against its prediction at ``start_slip``; the line ∝ slip): weighted least
     squares through the origin, measured = r · predicted with weights 1/σ², slip = r ·
@@ -57,5 +58,4 @@ def fit_slip(start_slip: float, predicted: Sequence[float], measured: Sequence[f
     if p.size > 1:
         chi2 = float(np.sum(w * (f - ratio * p) ** 2)) / (p.size - 1)
         sigma_r *= math.sqrt(max(chi2, 1.0))
-    return SlipFit(Fitted(SLIP_KEY, ratio * start_slip, sigma_r * start_slip, start_slip),
-                   ratio)
+    return SlipFit(Fitted(SLIP_KEY, ratio * start_slip, sigma_r * start_slip, start_slip), ratio)

@@ -64,10 +64,10 @@ class FrfFit:
     values: list[Fitted]
     band: tuple[float, float]
     f: np.ndarray
-    measured: np.ndarray        # complex H1 [m/s² per N]
+    measured: np.ndarray  # complex H1 [m/s² per N]
     start_model: np.ndarray
     fitted_model: np.ndarray
-    rms_log_residual: float     # weighted RMS of ln|H_model/H_measured| at the fit
+    rms_log_residual: float  # weighted RMS of ln|H_model/H_measured| at the fit
 
 
 def parse_fit(text: str) -> list[str]:
@@ -78,8 +78,10 @@ def parse_fit(text: str) -> list[str]:
             continue
         key = FIT_KEYS.get(item, item)
         if "." not in key:
-            raise AnalysisError(f"--fit {item!r}: expected {', '.join(FIT_KEYS)} or a "
-                                "parameter key such as damping.zeta")
+            raise AnalysisError(
+                f"--fit {item!r}: expected {', '.join(FIT_KEYS)} or a "
+                "parameter key such as damping.zeta"
+            )
         keys.append(key)
     if not keys:
         raise AnalysisError("--fit names no parameter")
@@ -120,10 +122,14 @@ class LinearModel:
         key = tuple(sorted((k, v) for k, v in _flat(params).items() if k != "damping.zeta"))
         if key not in self._cache:
             model = self._model(params)
-            mats = axis_matrices(model, self.position,
-                                 damping_coefficients(model, self.position))
-            f_e = external_force(np.array([0.0, 0.0, self.force_z]), np.zeros(3), 0.0, 0.0,
-                                 params.geometry.table_mass)
+            mats = axis_matrices(model, self.position, damping_coefficients(model, self.position))
+            f_e = external_force(
+                np.array([0.0, 0.0, self.force_z]),
+                np.zeros(3),
+                0.0,
+                0.0,
+                params.geometry.table_mass,
+            )
             # the nut where the lead error and a screw spall are read, as a Session puts it
             nut = self.position * params.geometry.screw_length
             q = static_equilibrium(model, mats, f_e, nut_position=nut).q
@@ -133,8 +139,12 @@ class LinearModel:
                 tangent += contact_state(model, frames, q).tangent
             act = model.active
             k = (np.diag(mats.stiffness) + tangent / MODEL_PHASES)[np.ix_(act, act)]
-            self._cache[key] = (np.diag(mats.mass[act]), k, mats.damping[np.ix_(act, act)],
-                                params.damping.zeta)
+            self._cache[key] = (
+                np.diag(mats.mass[act]),
+                k,
+                mats.damping[np.ix_(act, act)],
+                params.damping.zeta,
+            )
             self._zw = int(np.flatnonzero(act).tolist().index(Z_W))
         return self._cache[key]
 
@@ -153,8 +163,9 @@ def _flat(params: ModelParams) -> dict[str, object]:
     return {f"{g}.{k}": v for g, group in vars(params).items() for k, v in vars(group).items()}
 
 
-def fit_band(frf: FrequencyResponse, band: tuple[float, float] | None,
-             model_hz: float, nyquist: float) -> tuple[float, float]:
+def fit_band(
+    frf: FrequencyResponse, band: tuple[float, float] | None, model_hz: float, nyquist: float
+) -> tuple[float, float]:
     """The given band, or BAND_FACTORS around the highest |H1| (of bins with coherence ≥ 0.5)
     within SEARCH_BAND of the model's main axial mode ``model_hz``."""
     if band is not None:
@@ -162,17 +173,25 @@ def fit_band(frf: FrequencyResponse, band: tuple[float, float] | None,
     search = (SEARCH_BAND[0] * model_hz, min(SEARCH_BAND[1] * model_hz, nyquist))
     sel = (frf.f >= search[0]) & (frf.f <= search[1]) & (frf.coherence >= 0.5)
     if np.count_nonzero(sel) < 5:
-        raise AnalysisError("the force → acceleration FRF has no coherent band to fit "
-                            f"(coherence ≥ 0.5 between {search[0]:.4g} and {search[1]:.4g} Hz, "
-                            f"around the model's axial mode at {model_hz:.4g} Hz); give "
-                            "--frf-band")
+        raise AnalysisError(
+            "the force → acceleration FRF has no coherent band to fit "
+            f"(coherence ≥ 0.5 between {search[0]:.4g} and {search[1]:.4g} Hz, "
+            f"around the model's axial mode at {model_hz:.4g} Hz); give "
+            "--frf-band"
+        )
     idx = np.flatnonzero(sel)
     peak = float(frf.f[idx[np.argmax(np.abs(frf.h[idx]))]])
     return BAND_FACTORS[0] * peak, min(BAND_FACTORS[1] * peak, nyquist)
 
 
-def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
-            band: tuple[float, float], position: float, force_z: float) -> FrfFit:
+def fit_frf(
+    base: ModelParams,
+    keys: list[str],
+    measured: FrequencyResponse,
+    band: tuple[float, float],
+    position: float,
+    force_z: float,
+) -> FrfFit:
     """Least squares of ln|H_model| − ln|H_measured| over the band, each bin weighted by
     √(γ²/(1 − γ²)) (the H1 estimate's relative scatter), in the logarithms of the parameters.
     The uncertainties are the formal ones, from the Jacobian and the residual scatter. Keys the
@@ -180,8 +199,10 @@ def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
     raise AnalysisError instead of giving numbers."""
     sel = (measured.f >= band[0]) & (measured.f <= band[1]) & (measured.f > 0)
     if np.count_nonzero(sel) < len(keys) + 3:
-        raise AnalysisError(f"the FRF band {band[0]:g}–{band[1]:g} Hz holds too few lines for "
-                            f"{len(keys)} parameters")
+        raise AnalysisError(
+            f"the FRF band {band[0]:g}–{band[1]:g} Hz holds too few lines for "
+            f"{len(keys)} parameters"
+        )
     f, h_meas = measured.f[sel], measured.h[sel]
     coh = np.clip(measured.coherence[sel], 1e-6, MAX_COHERENCE)
     weight = np.sqrt(coh / (1 - coh))
@@ -199,22 +220,30 @@ def fit_frf(base: ModelParams, keys: list[str], measured: FrequencyResponse,
 
     x0 = np.log(starts)
     lo, hi = x0 + math.log(SEARCH_FACTORS[0]), x0 + math.log(SEARCH_FACTORS[1])
-    for i, key in enumerate(keys):           # keep inside the parameter's own valid range
+    for i, key in enumerate(keys):  # keep inside the parameter's own valid range
         if key == "damping.zeta":
             hi[i] = min(hi[i], math.log(1.0))
-    _covariance(_jacobian(residual, x0), keys, band)    # fail before the search, not after
-    sol = scipy.optimize.least_squares(residual, x0, bounds=(lo, hi), diff_step=DIFF_STEP,
-                                       x_scale=1.0, xtol=1e-10, ftol=1e-12)
+    _covariance(_jacobian(residual, x0), keys, band)  # fail before the search, not after
+    sol = scipy.optimize.least_squares(
+        residual, x0, bounds=(lo, hi), diff_step=DIFF_STEP, x_scale=1.0, xtol=1e-10, ftol=1e-12
+    )
     dof = max(sol.fun.size - len(keys), 1)
-    s2 = float(np.sum(sol.fun ** 2)) / dof
+    s2 = float(np.sum(sol.fun**2)) / dof
     sig_log = np.sqrt(np.diag(_covariance(sol.jac, keys, band)) * s2)
     values = np.exp(sol.x)
-    fitted = [Fitted(k, float(v), float(v * sl), float(s))
-              for k, s, v, sl in zip(keys, starts, values, sig_log)]
-    return FrfFit(values=fitted, band=band, f=f, measured=h_meas,
-                  start_model=model.accelerance(base, f),
-                  fitted_model=model.accelerance(params_at(sol.x), f),
-                  rms_log_residual=float(np.sqrt(np.mean(sol.fun ** 2))))
+    fitted = [
+        Fitted(k, float(v), float(v * sl), float(s))
+        for k, s, v, sl in zip(keys, starts, values, sig_log)
+    ]
+    return FrfFit(
+        values=fitted,
+        band=band,
+        f=f,
+        measured=h_meas,
+        start_model=model.accelerance(base, f),
+        fitted_model=model.accelerance(params_at(sol.x), f),
+        rms_log_residual=float(np.sqrt(np.mean(sol.fun**2))),
+    )
 
 
 def _jacobian(residual: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np.ndarray:
@@ -237,12 +266,15 @@ def _covariance(jac: np.ndarray, keys: list[str], band: tuple[float, float]) -> 
     norms = np.linalg.norm(jac, axis=0)
     if np.any(norms == 0):
         dead = [k for k, n in zip(keys, norms) if n == 0]
-        raise AnalysisError(f"cannot identify {', '.join(dead)} {where}: the FRF does not "
-                            "depend on it")
+        raise AnalysisError(
+            f"cannot identify {', '.join(dead)} {where}: the FRF does not depend on it"
+        )
     scaled = jac / norms
     if np.linalg.cond(scaled) > 1e12:
-        raise AnalysisError(f"cannot identify {', '.join(keys)} {where}: the FRF determines "
-                            "only a combination of them")
+        raise AnalysisError(
+            f"cannot identify {', '.join(keys)} {where}: the FRF determines "
+            "only a combination of them"
+        )
     cov = np.linalg.inv(scaled.T @ scaled) / np.outer(norms, norms)
     sd = np.sqrt(np.diag(cov))
     corr = cov / np.outer(sd, sd)
@@ -253,5 +285,6 @@ def _covariance(jac: np.ndarray, keys: list[str], band: tuple[float, float]) -> 
                     f"cannot identify {keys[i]} and {keys[j]} separately {where}: their "
                     f"estimates correlate {corr[i, j]:+.4f} (the axial resonance sees nearly "
                     "one combination of them); fit one of them and take the other from the "
-                    "parameters or from a static load–deflection test")
+                    "parameters or from a static load–deflection test"
+                )
     return cov

@@ -48,11 +48,11 @@ class LoadError(BallscrewError, ValueError):
 class Signal:
     """A uniformly sampled channel in SI units."""
 
-    values: np.ndarray      # samples [m/s²] (or [N] for a force)
-    rate: float             # sample rate [Hz]
-    name: str               # channel name as found in the source
-    source: str             # file name (no directory)
-    source_units: str       # unit in the file: g, m/s2 or N
+    values: np.ndarray  # samples [m/s²] (or [N] for a force)
+    rate: float  # sample rate [Hz]
+    name: str  # channel name as found in the source
+    source: str  # file name (no directory)
+    source_units: str  # unit in the file: g, m/s2 or N
     start_time: float = 0.0  # time of the first sample in the source's clock [s]
     feed_velocity: float | None = None  # mean worktable feed in the record, if it says [m/s]
 
@@ -73,9 +73,16 @@ def unit_scale(units: str) -> float:
         raise LoadError(f"unknown units {units!r} (known: {', '.join(UNIT_SCALE)})") from None
 
 
-def load_signal(path: str | Path, channel: str | None = None, *, rate: float | None = None,
-                rate_field: str | None = None, units: str = "m/s2",
-                time_column: str | None = None, axis: str = "z") -> Signal:
+def load_signal(
+    path: str | Path,
+    channel: str | None = None,
+    *,
+    rate: float | None = None,
+    rate_field: str | None = None,
+    units: str = "m/s2",
+    time_column: str | None = None,
+    axis: str = "z",
+) -> Signal:
     """Read one channel from any supported record; the format follows the file name.
 
     ``channel``: a column (name or 0-based index), a .mat variable or struct field
@@ -96,8 +103,10 @@ def load_signal(path: str | Path, channel: str | None = None, *, rate: float | N
         elif any((path / name).exists() for name in SIM_FILES):
             sig = _load_sim_dir(path, channel)
         else:
-            raise LoadError(f"{path}: a folder that is neither a rosbag2 bag nor simulator "
-                            f"output ({' or '.join(SIM_FILES)})")
+            raise LoadError(
+                f"{path}: a folder that is neither a rosbag2 bag nor simulator "
+                f"output ({' or '.join(SIM_FILES)})"
+            )
     elif suffix in (".csv", ".tsv", ".txt"):
         sig = _load_table(path, channel, rate, time_column)
     elif suffix == ".npz":
@@ -109,12 +118,20 @@ def load_signal(path: str | Path, channel: str | None = None, *, rate: float | N
     elif suffix in (".mcap", ".db3"):
         sig = _load_bag(path, channel, axis)
     else:
-        raise LoadError(f"{path}: unknown record format {suffix!r} "
-                        "(csv, tsv, txt, npz, mat, wav, mcap, or a bag or simulator folder)")
+        raise LoadError(
+            f"{path}: unknown record format {suffix!r} "
+            "(csv, tsv, txt, npz, mat, wav, mcap, or a bag or simulator folder)"
+        )
     values = _finite(sig.values, f"{path.name}: channel {sig.name!r}") * scale
-    return Signal(values=values, rate=sig.rate, name=sig.name, source=path.name,
-                  source_units=units, start_time=sig.start_time,
-                  feed_velocity=sig.feed_velocity)
+    return Signal(
+        values=values,
+        rate=sig.rate,
+        name=sig.name,
+        source=path.name,
+        source_units=units,
+        start_time=sig.start_time,
+        feed_velocity=sig.feed_velocity,
+    )
 
 
 def _finite(values: np.ndarray, where: str) -> np.ndarray:
@@ -123,8 +140,9 @@ def _finite(values: np.ndarray, where: str) -> np.ndarray:
         raise LoadError(f"{where}: no samples")
     bad = np.flatnonzero(~np.isfinite(values))
     if bad.size:
-        raise LoadError(f"{where}: {bad.size} sample(s) are NaN or infinite "
-                        f"(the first at sample {bad[0]})")
+        raise LoadError(
+            f"{where}: {bad.size} sample(s) are NaN or infinite (the first at sample {bad[0]})"
+        )
     return values
 
 
@@ -135,8 +153,10 @@ def uniform(times: np.ndarray, values: np.ndarray, where: str) -> tuple[float, n
         raise LoadError(f"{where}: fewer than two samples")
     step = np.diff(times)
     if np.any(step <= 0):
-        raise LoadError(f"{where}: the time column is not strictly increasing "
-                        f"(at sample {int(np.flatnonzero(step <= 0)[0]) + 1})")
+        raise LoadError(
+            f"{where}: the time column is not strictly increasing "
+            f"(at sample {int(np.flatnonzero(step <= 0)[0]) + 1})"
+        )
     dt = float(np.median(step))
     if np.max(np.abs(step - dt)) <= UNIFORM_TOLERANCE * dt:
         return 1.0 / dt, values
@@ -163,8 +183,14 @@ def _pick(names: list[str], channel: str | None, where: str, default: str | None
     raise LoadError(f"{where}: no channel {channel!r} (available: {', '.join(names)})")
 
 
-def _table_signal(columns: dict[str, np.ndarray], channel: str | None, rate: float | None,
-                  time_column: str | None, where: str, default: str | None = None) -> Signal:
+def _table_signal(
+    columns: dict[str, np.ndarray],
+    channel: str | None,
+    rate: float | None,
+    time_column: str | None,
+    where: str,
+    default: str | None = None,
+) -> Signal:
     """A channel of named columns, timed by a time column or by ``rate``."""
     names = list(columns)
     if time_column is not None:
@@ -191,11 +217,11 @@ def _table_signal(columns: dict[str, np.ndarray], channel: str | None, rate: flo
     return Signal(values, fs, name, where, "", float(times[0]), feed_velocity)
 
 
-def _load_table(path: Path, channel: str | None, rate: float | None,
-                time_column: str | None) -> Signal:
+def _load_table(
+    path: Path, channel: str | None, rate: float | None, time_column: str | None
+) -> Signal:
     columns = read_table(path)
-    return _table_signal(columns, channel, rate, time_column, path.name,
-                         _sim_default(columns))
+    return _table_signal(columns, channel, rate, time_column, path.name, _sim_default(columns))
 
 
 def read_table(path: Path) -> dict[str, np.ndarray]:
@@ -206,8 +232,9 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
         try:
             return _read_table(raw, path)
         except UnicodeDecodeError as exc:
-            raise LoadError(f"{path.name}: cannot read as text ({exc.reason} in the data "
-                            "rows: not UTF-8)") from None
+            raise LoadError(
+                f"{path.name}: cannot read as text ({exc.reason} in the data rows: not UTF-8)"
+            ) from None
 
 
 def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
@@ -269,13 +296,16 @@ def _first_row(raw: BinaryIO, where: str) -> tuple[str | None, int]:
         if not data:
             return None, offset
         if len(data) > MAX_LINE_BYTES:
-            raise LoadError(f"{where}: a line of more than {MAX_LINE_BYTES} bytes before the "
-                            "first data row; not a table")
+            raise LoadError(
+                f"{where}: a line of more than {MAX_LINE_BYTES} bytes before the "
+                "first data row; not a table"
+            )
         try:
             line = data.decode("utf-8").rstrip("\r\n")
         except UnicodeDecodeError as exc:
-            raise LoadError(f"{where}: cannot read as text (not UTF-8 at byte "
-                            f"{offset + exc.start})") from None
+            raise LoadError(
+                f"{where}: cannot read as text (not UTF-8 at byte {offset + exc.start})"
+            ) from None
         if line.strip() and not line.lstrip().startswith("#"):
             return line, offset
 
@@ -285,10 +315,11 @@ def _parse_rows(lines: Iterable[str], delimiter: str, width: int) -> np.ndarray 
     cell by cell, and in chunks: it never holds the text); None when it refuses them (a ragged
     row, a cell that is not a number, no rows)."""
     try:
-        with warnings.catch_warnings():   # no rows: the caller says so, naming the file
+        with warnings.catch_warnings():  # no rows: the caller says so, naming the file
             warnings.simplefilter("ignore", UserWarning)
-            data = np.loadtxt(lines, delimiter=delimiter, dtype=float, comments=None,
-                              quotechar='"', ndmin=2)
+            data = np.loadtxt(
+                lines, delimiter=delimiter, dtype=float, comments=None, quotechar='"', ndmin=2
+            )
     except UnicodeDecodeError:
         raise
     except ValueError:
@@ -296,13 +327,15 @@ def _parse_rows(lines: Iterable[str], delimiter: str, width: int) -> np.ndarray 
     return data if data.shape[1] == width and data.shape[0] else None
 
 
-def _refuse_rows(body: Iterator[str], delimiter: str, width: int, names: list[str],
-                 where: str) -> None:
+def _refuse_rows(
+    body: Iterator[str], delimiter: str, width: int, names: list[str], where: str
+) -> None:
     """Raise the LoadError naming the first bad row (and column) of a table numpy refused."""
     for r, row in enumerate(csv.reader(body, delimiter=delimiter)):
         if len(row) != width:
-            raise LoadError(f"{where}: data row {r + 1} has {len(row)} fields, "
-                            f"the first row {width}")
+            raise LoadError(
+                f"{where}: data row {r + 1} has {len(row)} fields, the first row {width}"
+            )
         for c, cell in enumerate(row):
             _number(cell, where, r + 1, names[c])
     raise LoadError(f"{where}: the data rows cannot be read as numbers")
@@ -323,13 +356,20 @@ def load_frf(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     f_name = next((n for n in FRF_FREQUENCY if n in columns), None)
     m_name = next((n for n in FRF_MAGNITUDE if n in columns), None)
     if f_name is None or (m_name is None and not {"real", "imag"} <= set(columns)):
-        raise LoadError(f"{path.name}: an FRF table needs a frequency column "
-                        f"({', '.join(FRF_FREQUENCY)}) and a magnitude ({', '.join(FRF_MAGNITUDE)})"
-                        f" or real and imag columns; found {', '.join(columns)}")
+        raise LoadError(
+            f"{path.name}: an FRF table needs a frequency column "
+            f"({', '.join(FRF_FREQUENCY)}) and a magnitude ({', '.join(FRF_MAGNITUDE)})"
+            f" or real and imag columns; found {', '.join(columns)}"
+        )
     f = _finite(columns[f_name], f"{path.name}: column {f_name!r}")
-    mag = (_finite(columns[m_name], f"{path.name}: column {m_name!r}") if m_name else
-           np.hypot(_finite(columns["real"], f"{path.name}: real"),
-                    _finite(columns["imag"], f"{path.name}: imag")))
+    mag = (
+        _finite(columns[m_name], f"{path.name}: column {m_name!r}")
+        if m_name
+        else np.hypot(
+            _finite(columns["real"], f"{path.name}: real"),
+            _finite(columns["imag"], f"{path.name}: imag"),
+        )
+    )
     if np.any(np.diff(f) <= 0):
         raise LoadError(f"{path.name}: frequencies must increase strictly")
     if f.size > 1 and np.ptp(np.diff(f)) > UNIFORM_TOLERANCE * np.median(np.diff(f)) * 10:
@@ -351,23 +391,28 @@ def _number(cell: str, where: str, row: int, column: str) -> float:
     try:
         return float(cell)
     except ValueError:
-        raise LoadError(f"{where}: data row {row}, column {column!r}: {cell!r} is not a number"
-                        ) from None
+        raise LoadError(
+            f"{where}: data row {row}, column {column!r}: {cell!r} is not a number"
+        ) from None
 
 
 def _sim_default(columns: dict[str, Any]) -> str | None:
     return SIM_ACCEL[0] if SIM_ACCEL[0] in columns else None
 
 
-def _load_npz(path: Path, channel: str | None, rate: float | None,
-              time_column: str | None) -> Signal:
+def _load_npz(
+    path: Path, channel: str | None, rate: float | None, time_column: str | None
+) -> Signal:
     try:
         data = np.load(path, allow_pickle=False)
         if not isinstance(data, np.lib.npyio.NpzFile):
             raise ValueError("a single .npy array, not an archive")
         with data:
-            columns = {k: np.asarray(data[k], dtype=float) for k in data.files
-                       if np.asarray(data[k]).ndim == 1}
+            columns = {
+                k: np.asarray(data[k], dtype=float)
+                for k in data.files
+                if np.asarray(data[k]).ndim == 1
+            }
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
         reason = "the file is empty" if path.stat().st_size == 0 else str(exc)[:200]
         raise LoadError(f"{path.name}: not a readable .npz archive ({reason})") from None
@@ -385,8 +430,15 @@ def _load_sim_dir(path: Path, channel: str | None) -> Signal:
     if channel is None and sig.name == SIM_ACCEL[0]:
         feed = loader(file, SIM_ACCEL[1], None, None) if _has_column(file, SIM_ACCEL[1]) else None
         if feed is not None and feed.values.size == sig.values.size:
-            sig = Signal(sig.values + feed.values, sig.rate, "+".join(SIM_ACCEL), sig.source,
-                         "", sig.start_time, sig.feed_velocity)
+            sig = Signal(
+                sig.values + feed.values,
+                sig.rate,
+                "+".join(SIM_ACCEL),
+                sig.source,
+                "",
+                sig.start_time,
+                sig.feed_velocity,
+            )
     return sig
 
 
@@ -411,8 +463,10 @@ def _mat_field(root: Any, dotted: str, where: str) -> Any:
             node = node[part]
         elif hasattr(node, "_fieldnames"):
             if part not in node._fieldnames:
-                raise LoadError(f"{where}: {'.'.join(done)} has no field {part!r} "
-                                f"(fields: {', '.join(node._fieldnames)})")
+                raise LoadError(
+                    f"{where}: {'.'.join(done)} has no field {part!r} "
+                    f"(fields: {', '.join(node._fieldnames)})"
+                )
             node = getattr(node, part)
         else:
             raise LoadError(f"{where}: {'.'.join(done)} is not a struct, cannot take {part!r}")
@@ -420,25 +474,34 @@ def _mat_field(root: Any, dotted: str, where: str) -> Any:
     return node
 
 
-def _load_mat(path: Path, channel: str | None, rate: float | None,
-              rate_field: str | None) -> Signal:
+def _load_mat(
+    path: Path, channel: str | None, rate: float | None, rate_field: str | None
+) -> Signal:
     import scipy.io
 
     try:
         data = scipy.io.loadmat(path, squeeze_me=True, struct_as_record=False)
     except NotImplementedError:
-        raise LoadError(f"{path.name}: MATLAB v7.3 (HDF5) files are not supported; "
-                        "save with -v7 or export as CSV") from None
+        raise LoadError(
+            f"{path.name}: MATLAB v7.3 (HDF5) files are not supported; "
+            "save with -v7 or export as CSV"
+        ) from None
     except Exception as exc:  # noqa: BLE001 — scipy's reader raises assorted errors on junk
-        raise LoadError(f"{path.name}: not a readable MATLAB file "
-                        f"({type(exc).__name__}: {exc})") from None
+        raise LoadError(
+            f"{path.name}: not a readable MATLAB file ({type(exc).__name__}: {exc})"
+        ) from None
     variables = [k for k in data if not k.startswith("__")]
     if channel is None:
-        arrays = [k for k in variables if np.asarray(data[k]).size > 1
-                  and np.issubdtype(np.asarray(data[k]).dtype, np.number)]
+        arrays = [
+            k
+            for k in variables
+            if np.asarray(data[k]).size > 1 and np.issubdtype(np.asarray(data[k]).dtype, np.number)
+        ]
         if len(arrays) != 1:
-            raise LoadError(f"{path.name}: name the variable or struct field (--channel); "
-                            f"variables: {', '.join(variables)}")
+            raise LoadError(
+                f"{path.name}: name the variable or struct field (--channel); "
+                f"variables: {', '.join(variables)}"
+            )
         channel = arrays[0]
     values = np.asarray(_mat_field(data, channel, path.name))
     if not np.issubdtype(values.dtype, np.number):
@@ -463,8 +526,9 @@ def _load_wav(path: Path, channel: str | None) -> Signal:
     try:
         rate, data = scipy.io.wavfile.read(path)
     except Exception as exc:  # noqa: BLE001 — as for .mat: assorted errors on junk
-        raise LoadError(f"{path.name}: not a readable WAV file "
-                        f"({type(exc).__name__}: {exc})") from None
+        raise LoadError(
+            f"{path.name}: not a readable WAV file ({type(exc).__name__}: {exc})"
+        ) from None
     if np.issubdtype(data.dtype, np.integer):
         # full scale = 1: int16 by 32768, uint8 about its mid-point 128
         info = np.iinfo(data.dtype)
@@ -499,13 +563,17 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
     if axis not in ("x", "y", "z"):
         raise LoadError(f"axis {axis!r}: expected x, y or z")
     if path.suffix.lower() == ".db3":
-        raise LoadError(f"{path.name}: SQLite bags are not read; record with `-s mcap` or "
-                        "convert it with `ros2 bag convert`")
+        raise LoadError(
+            f"{path.name}: SQLite bags are not read; record with `-s mcap` or "
+            "convert it with `ros2 bag convert`"
+        )
     if path.is_dir() and not (path / "metadata.yaml").exists():
-        raise LoadError(f"{path.name}: a bag folder without metadata.yaml (an interrupted "
-                        "recording? `ballscrew-bag repair` rebuilds it)")
+        raise LoadError(
+            f"{path.name}: a bag folder without metadata.yaml (an interrupted "
+            "recording? `ballscrew-bag repair` rebuilds it)"
+        )
     try:
-        if path.is_dir():   # metadata.yaml must agree with the file, as for info and replay
+        if path.is_dir():  # metadata.yaml must agree with the file, as for info and replay
             bag_info(path)
         types = topic_types(path)
         topics = sorted(t for t, msgtype in types.items() if msgtype in ACCEL_TYPES)
@@ -514,15 +582,19 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
             if len(topics) == 1 or preferred:
                 channel = (preferred or topics)[0]
             else:
-                raise LoadError(f"{path.name}: name the topic (--channel); acceleration "
-                                f"topics: {', '.join(topics) or 'none'} "
-                                f"(all: {', '.join(sorted(types)) or 'none'})")
+                raise LoadError(
+                    f"{path.name}: name the topic (--channel); acceleration "
+                    f"topics: {', '.join(topics) or 'none'} "
+                    f"(all: {', '.join(sorted(types)) or 'none'})"
+                )
         wanted = {channel, "/" + channel.lstrip("/"), channel.lstrip("/")}
         found = [t for t in topics if t in wanted]
         if not found:
-            raise LoadError(f"{path.name}: no sensor_msgs/Imu or geometry_msgs/AccelStamped "
-                            f"topic {channel!r} (acceleration topics: "
-                            f"{', '.join(topics) or 'none'})")
+            raise LoadError(
+                f"{path.name}: no sensor_msgs/Imu or geometry_msgs/AccelStamped "
+                f"topic {channel!r} (acceleration topics: "
+                f"{', '.join(topics) or 'none'})"
+            )
         topic = found[0]
         vector = ACCEL_TYPES[types[topic]]
         times, values = [], []

@@ -30,16 +30,16 @@ class RunChannels:
     position: str | None = None
     velocity: str | None = None
     force: str | None = None
-    accel_units: str = "m/s2"             # g | m/s2
-    position_units: str = "mm"            # mm | m
-    velocity_units: str = "mm/min"        # mm/min | m/s
+    accel_units: str = "m/s2"  # g | m/s2
+    position_units: str = "mm"  # mm | m
+    velocity_units: str = "mm/min"  # mm/min | m/s
     time_column: str | None = None
-    rate: float | None = None             # [Hz], a table without a time column
-    axis: str = "z"                       # axis of a bag's acceleration and force vectors
+    rate: float | None = None  # [Hz], a table without a time column
+    axis: str = "z"  # axis of a bag's acceleration and force vectors
     cutoff_hz: float = motion.DEFAULT_CUTOFF_HZ
-    motor: str | None = None              # measured motor torque or current (optional)
-    motor_units: str = "N m"              # N m | A (a current: torque = K_t · current)
-    motor_joint: str = "feed_axis_motor_joint"   # a bag's JointState: whose effort
+    motor: str | None = None  # measured motor torque or current (optional)
+    motor_units: str = "N m"  # N m | A (a current: torque = K_t · current)
+    motor_joint: str = "feed_axis_motor_joint"  # a bag's JointState: whose effort
 
 
 @dataclass(frozen=True)
@@ -48,9 +48,9 @@ class MeasuredRun:
 
     source: str
     motion: motion.FeedMotion
-    motion_from: str                  # "position" or "velocity" and the channel
-    accel: Signal                     # [m/s²]
-    force: Signal | None              # [N]
+    motion_from: str  # "position" or "velocity" and the channel
+    accel: Signal  # [m/s²]
+    force: Signal | None  # [N]
     #: the motor torque [N m] or current [A] (source_units says which), if measured
     motor: Signal | None = None
 
@@ -74,9 +74,14 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
     if (channels.position is None) == (channels.velocity is None):
         raise LoadError("give exactly one of the position and the velocity channel")
     bag = path.exists() and is_bag(path)
-    accel = loaders.load_signal(path, channels.accel, rate=channels.rate,
-                                units=channels.accel_units, time_column=channels.time_column,
-                                axis=channels.axis)
+    accel = loaders.load_signal(
+        path,
+        channels.accel,
+        rate=channels.rate,
+        units=channels.accel_units,
+        time_column=channels.time_column,
+        axis=channels.axis,
+    )
     if channels.position is not None:
         scale = _unit(POSITION_UNITS, channels.position_units, "position")
         what, name = "position", channels.position
@@ -84,47 +89,83 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
         scale = _unit(VELOCITY_UNITS, channels.velocity_units, "velocity")
         what, name = "velocity", channels.velocity
     if bag:
-        raw = _bag_signal(path, name, "sensor_msgs/msg/JointState",
-                          lambda m: (m.position if what == "position" else m.velocity)[0],
-                          f"JointState.{what}[0]")
-        force = (_bag_signal(path, channels.force, "geometry_msgs/msg/WrenchStamped",
-                             lambda m: getattr(m.wrench.force, channels.axis),
-                             f"wrench.force.{channels.axis}")
-                 if channels.force else None)
+        raw = _bag_signal(
+            path,
+            name,
+            "sensor_msgs/msg/JointState",
+            lambda m: (m.position if what == "position" else m.velocity)[0],
+            f"JointState.{what}[0]",
+        )
+        force = (
+            _bag_signal(
+                path,
+                channels.force,
+                "geometry_msgs/msg/WrenchStamped",
+                lambda m: getattr(m.wrench.force, channels.axis),
+                f"wrench.force.{channels.axis}",
+            )
+            if channels.force
+            else None
+        )
     else:
-        raw = loaders.load_signal(path, name, rate=channels.rate,
-                                  time_column=channels.time_column)
-        force = (loaders.load_signal(path, channels.force, rate=channels.rate, units="N",
-                                     time_column=channels.time_column)
-                 if channels.force else None)
+        raw = loaders.load_signal(path, name, rate=channels.rate, time_column=channels.time_column)
+        force = (
+            loaders.load_signal(
+                path,
+                channels.force,
+                rate=channels.rate,
+                units="N",
+                time_column=channels.time_column,
+            )
+            if channels.force
+            else None
+        )
     motor = _motor_signal(path, bag, channels) if channels.motor else None
     build = motion.from_position if what == "position" else motion.from_velocity
     feed = build(raw.times, raw.values * scale, channels.cutoff_hz)
-    feed = _common_span(feed, [("acceleration", accel)]
-                        + ([("force", force)] if force is not None else [])
-                        + ([("motor", motor)] if motor is not None else []), path.name)
-    return MeasuredRun(source=path.name, motion=feed, motion_from=f"{what} {raw.name!r}",
-                       accel=accel, force=force, motor=motor)
+    feed = _common_span(
+        feed,
+        [("acceleration", accel)]
+        + ([("force", force)] if force is not None else [])
+        + ([("motor", motor)] if motor is not None else []),
+        path.name,
+    )
+    return MeasuredRun(
+        source=path.name,
+        motion=feed,
+        motion_from=f"{what} {raw.name!r}",
+        accel=accel,
+        force=force,
+        motor=motor,
+    )
 
 
 def _motor_signal(path: Path, bag: bool, channels: RunChannels) -> Signal:
     """The measured motor torque or current: a table's column, or a bag's JointState effort of
     the motor joint (the feed_axis node's joint_states carries it in servo mode)."""
     if channels.motor_units not in MOTOR_UNITS:
-        raise LoadError(f"motor units {channels.motor_units!r}: expected one of "
-                        f"{', '.join(MOTOR_UNITS)}")
+        raise LoadError(
+            f"motor units {channels.motor_units!r}: expected one of {', '.join(MOTOR_UNITS)}"
+        )
     if not bag:
-        return loaders.load_signal(path, channels.motor, rate=channels.rate,
-                                   units=channels.motor_units, time_column=channels.time_column)
+        return loaders.load_signal(
+            path,
+            channels.motor,
+            rate=channels.rate,
+            units=channels.motor_units,
+            time_column=channels.time_column,
+        )
     joint = channels.motor_joint
 
     def effort(m: Any) -> float:
         names = list(m.name)
         if joint not in names:
-            raise IndexError(joint)   # named by _bag_signal's message
+            raise IndexError(joint)  # named by _bag_signal's message
         return m.effort[names.index(joint)]
-    sig = _bag_signal(path, channels.motor, "sensor_msgs/msg/JointState", effort,
-                      f"an effort of {joint}")
+
+    sig = _bag_signal(
+        path, channels.motor, "sensor_msgs/msg/JointState", effort, f"an effort of {joint}"
+    )
     return replace(sig, source_units=channels.motor_units)
 
 
@@ -139,8 +180,9 @@ def _unit(table: dict[str, float], units: str, what: str) -> float:
 COVER_SLACK = 0.05
 
 
-def _common_span(feed: motion.FeedMotion, others: list[tuple[str, Signal]],
-                 where: str) -> motion.FeedMotion:
+def _common_span(
+    feed: motion.FeedMotion, others: list[tuple[str, Signal]], where: str
+) -> motion.FeedMotion:
     """The motion cut to the span every channel covers; a channel that covers less than the
     motion by more than COVER_SLACK is a LoadError naming it."""
     lo, hi = float(feed.t[0]), float(feed.t[-1])
@@ -149,15 +191,21 @@ def _common_span(feed: motion.FeedMotion, others: list[tuple[str, Signal]],
         if sig.start_time > feed.t[0] + COVER_SLACK or end < feed.t[-1] - COVER_SLACK:
             raise LoadError(
                 f"{where}: the {what} channel {sig.name!r} covers {sig.start_time:.6g}–"
-                f"{end:.6g} s, less than the motion ({feed.t[0]:.6g}–{feed.t[-1]:.6g} s)")
+                f"{end:.6g} s, less than the motion ({feed.t[0]:.6g}–{feed.t[-1]:.6g} s)"
+            )
         lo, hi = max(lo, sig.start_time), min(hi, end)
     keep = (feed.t >= lo) & (feed.t <= hi)
-    return motion.FeedMotion(t=feed.t[keep], position=feed.position[keep],
-                             velocity=feed.velocity[keep], acceleration=feed.acceleration[keep])
+    return motion.FeedMotion(
+        t=feed.t[keep],
+        position=feed.position[keep],
+        velocity=feed.velocity[keep],
+        acceleration=feed.acceleration[keep],
+    )
 
 
-def _bag_signal(path: Path, topic: str, msgtype: str, value: Callable[[Any], float],
-                field: str) -> Signal:
+def _bag_signal(
+    path: Path, topic: str, msgtype: str, value: Callable[[Any], float], field: str
+) -> Signal:
     """One value per message of a topic of type ``msgtype``, timed by the header stamps (the
     log time where a stamp is zero)."""
     from rosbags.highlevel import AnyReader, AnyReaderError
@@ -172,8 +220,9 @@ def _bag_signal(path: Path, topic: str, msgtype: str, value: Callable[[Any], flo
                 known = ", ".join(sorted({f"{c.topic} ({c.msgtype})" for c in reader.connections}))
                 raise LoadError(f"{path.name}: no topic {topic!r} (topics: {known or 'none'})")
             if any(c.msgtype != msgtype for c in conns):
-                raise LoadError(f"{path.name}: topic {topic!r} is {conns[0].msgtype}, "
-                                f"expected {msgtype}")
+                raise LoadError(
+                    f"{path.name}: topic {topic!r} is {conns[0].msgtype}, expected {msgtype}"
+                )
             times, values = [], []
             for conn, log_time, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
@@ -182,8 +231,9 @@ def _bag_signal(path: Path, topic: str, msgtype: str, value: Callable[[Any], flo
                 try:
                     values.append(float(value(msg)))
                 except IndexError:
-                    raise LoadError(f"{path.name}: topic {topic!r}: a message without "
-                                    f"{field}") from None
+                    raise LoadError(
+                        f"{path.name}: topic {topic!r}: a message without {field}"
+                    ) from None
                 times.append(t if t > 0 else 1e-9 * log_time)
     except (AnyReaderError, ReaderError) as exc:
         raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
@@ -194,7 +244,8 @@ def _bag_signal(path: Path, topic: str, msgtype: str, value: Callable[[Any], flo
     t_arr = np.asarray(times)[order]
     v = np.asarray(values)[order]
     if not np.all(np.isfinite(v)):
-        raise LoadError(f"{where}: {np.count_nonzero(~np.isfinite(v))} value(s) of {field} are "
-                        "NaN or infinite")
+        raise LoadError(
+            f"{where}: {np.count_nonzero(~np.isfinite(v))} value(s) of {field} are NaN or infinite"
+        )
     rate, v = loaders.uniform(t_arr, v, where)
     return Signal(v, rate, f"{conns[0].topic}:{field}", path.name, "", float(t_arr[0]))

@@ -61,13 +61,13 @@ SCHEMA = "ballscrew_ros.compare/1"
 class AnalysisOptions:
     """What to compute and how finely."""
 
-    resolution: float = 1.0                         # Welch bin width [Hz]
-    envelope_resolution: float | None = None        # envelope bin width [Hz]; None: resolution
-    n_peaks: int = 10                               # peaks listed per spectrum
+    resolution: float = 1.0  # Welch bin width [Hz]
+    envelope_resolution: float | None = None  # envelope bin width [Hz]; None: resolution
+    n_peaks: int = 10  # peaks listed per spectrum
     envelope_band: tuple[float, float] | None = None  # band-pass before the envelope [Hz]
     distance_band: tuple[float, float] | None = None  # spectral distance band [Hz]; None: all
-    passage_window: float = 0.05                    # search ± this fraction of the prediction
-    harmonics: int = 3                              # predicted lines marked: f, 2f, … [count]
+    passage_window: float = 0.05  # search ± this fraction of the prediction
+    harmonics: int = 3  # predicted lines marked: f, 2f, … [count]
 
     @property
     def envelope_bin(self) -> float:
@@ -79,15 +79,16 @@ class Prediction:
     """The ball-passage line the model (or a bearing's geometry) predicts."""
 
     ball_passage_hz: float
-    source: str                   # what the prediction comes from
-    feed_velocity: float | None   # [m/s], for a ball screw
+    source: str  # what the prediction comes from
+    feed_velocity: float | None  # [m/s], for a ball screw
 
 
 def screw_prediction(params: ModelParams, feed_velocity: float) -> Prediction:
     """f_bp = ω_m/Δφ of the ball screw at a worktable feed [m/s] (MODEL.md §3)."""
     hz = build_model(params).ball_passage_hz(feed_velocity)
-    return Prediction(hz, f"ball screw model, slip_factor {params.contact.slip_factor:g}",
-                      feed_velocity)
+    return Prediction(
+        hz, f"ball screw model, slip_factor {params.contact.slip_factor:g}", feed_velocity
+    )
 
 
 @dataclass(frozen=True)
@@ -95,10 +96,10 @@ class BearingGeometry:
     """A radial ball bearing, for logs that are not of a ball screw (SI units)."""
 
     balls: int
-    ball_diameter: float     # [m]
-    pitch_diameter: float    # [m]
-    contact_angle: float     # [rad]
-    shaft_hz: float          # inner-ring speed [Hz], outer ring fixed
+    ball_diameter: float  # [m]
+    pitch_diameter: float  # [m]
+    contact_angle: float  # [rad]
+    shaft_hz: float  # inner-ring speed [Hz], outer ring fixed
 
     def passage_hz(self, ring: str = "inner") -> float:
         """Balls passing a point of the inner (rotating) or outer (fixed) ring per second:
@@ -129,18 +130,28 @@ def parse_bearing(text: str) -> BearingGeometry:
     missing = [k for k in BEARING_KEYS if k not in values]
     if missing:
         raise AnalysisError(f"--bearing: missing {', '.join(missing)}")
-    if values["balls"] < 1 or values["ball_mm"] <= 0 or values["pitch_mm"] <= values["ball_mm"] \
-            or values["shaft_hz"] <= 0:
-        raise AnalysisError(f"--bearing {text!r}: needs balls ≥ 1, 0 < ball_mm < pitch_mm, "
-                            "shaft_hz > 0")
-    return BearingGeometry(int(values["balls"]), values["ball_mm"] * 1e-3,
-                           values["pitch_mm"] * 1e-3, math.radians(values["angle_deg"]),
-                           values["shaft_hz"])
+    if (
+        values["balls"] < 1
+        or values["ball_mm"] <= 0
+        or values["pitch_mm"] <= values["ball_mm"]
+        or values["shaft_hz"] <= 0
+    ):
+        raise AnalysisError(
+            f"--bearing {text!r}: needs balls ≥ 1, 0 < ball_mm < pitch_mm, shaft_hz > 0"
+        )
+    return BearingGeometry(
+        int(values["balls"]),
+        values["ball_mm"] * 1e-3,
+        values["pitch_mm"] * 1e-3,
+        math.radians(values["angle_deg"]),
+        values["shaft_hz"],
+    )
 
 
 def bearing_prediction(geometry: BearingGeometry, ring: str = "inner") -> Prediction:
-    return Prediction(geometry.passage_hz(ring), f"bearing geometry, passage over the {ring} ring",
-                      None)
+    return Prediction(
+        geometry.passage_hz(ring), f"bearing geometry, passage over the {ring} ring", None
+    )
 
 
 @dataclass(frozen=True)
@@ -148,30 +159,32 @@ class PassageMatch:
     predicted_hz: float
     measured_hz: float | None
     amplitude: float | None
-    error_percent: float | None   # (measured − predicted)/predicted × 100
+    error_percent: float | None  # (measured − predicted)/predicted × 100
 
 
 def passage_match(envelope: Spectrum, predicted_hz: float, window: float) -> PassageMatch:
     """The strongest envelope line within ±window·f of the prediction, and its error."""
-    peak = signals.strongest_peak_in(envelope, predicted_hz * (1 - window),
-                                     predicted_hz * (1 + window))
+    peak = signals.strongest_peak_in(
+        envelope, predicted_hz * (1 - window), predicted_hz * (1 + window)
+    )
     if peak is None:
         return PassageMatch(predicted_hz, None, None, None)
-    return PassageMatch(predicted_hz, peak.hz, peak.amplitude,
-                        100.0 * (peak.hz - predicted_hz) / predicted_hz)
+    return PassageMatch(
+        predicted_hz, peak.hz, peak.amplitude, 100.0 * (peak.hz - predicted_hz) / predicted_hz
+    )
 
 
 @dataclass(frozen=True)
 class ChannelAnalysis:
     """One channel after preprocessing, with what was computed from it."""
 
-    role: str                  # measured | sim
+    role: str  # measured | sim
     name: str
     source: str
     source_units: str
-    rate_in: float             # the file's sample rate [Hz]
-    rate: float                # the analysis rate [Hz]
-    x: np.ndarray              # preprocessed samples [m/s²]
+    rate_in: float  # the file's sample rate [Hz]
+    rate: float  # the analysis rate [Hz]
+    x: np.ndarray  # preprocessed samples [m/s²]
     stats: signals.WaveformStats
     welch: Spectrum
     envelope: Spectrum
@@ -180,38 +193,82 @@ class ChannelAnalysis:
     passage: PassageMatch | None
 
 
-def analyse_channel(role: str, x: np.ndarray, rate: float, *, name: str, source: str,
-                    source_units: str, rate_in: float, options: AnalysisOptions,
-                    prediction: Prediction | None) -> ChannelAnalysis:
+def analyse_channel(
+    role: str,
+    x: np.ndarray,
+    rate: float,
+    *,
+    name: str,
+    source: str,
+    source_units: str,
+    rate_in: float,
+    options: AnalysisOptions,
+    prediction: Prediction | None,
+) -> ChannelAnalysis:
     welch = signals.amplitude_spectrum(x, rate, options.resolution)
     env = signals.envelope_spectrum(x, rate, options.envelope_bin, options.envelope_band)
-    match = (passage_match(env, prediction.ball_passage_hz, options.passage_window)
-             if prediction is not None else None)
+    match = (
+        passage_match(env, prediction.ball_passage_hz, options.passage_window)
+        if prediction is not None
+        else None
+    )
     return ChannelAnalysis(
-        role=role, name=name, source=source, source_units=source_units, rate_in=rate_in,
-        rate=rate, x=x, stats=signals.waveform_stats(x), welch=welch, envelope=env,
+        role=role,
+        name=name,
+        source=source,
+        source_units=source_units,
+        rate_in=rate_in,
+        rate=rate,
+        x=x,
+        stats=signals.waveform_stats(x),
+        welch=welch,
+        envelope=env,
         welch_peaks=signals.spectral_peaks(welch, options.n_peaks),
-        envelope_peaks=signals.spectral_peaks(env, options.n_peaks), passage=match)
+        envelope_peaks=signals.spectral_peaks(env, options.n_peaks),
+        passage=match,
+    )
 
 
-def characteristic_entry(params: ModelParams, feed_velocity: float, speed_source: str,
-                         channels: list[ChannelAnalysis], window: float) -> dict[str, Any]:
+def characteristic_entry(
+    params: ModelParams,
+    feed_velocity: float,
+    speed_source: str,
+    channels: list[ChannelAnalysis],
+    window: float,
+) -> dict[str, Any]:
     """The screw's characteristic lines at a feed [m/s] (model/frequencies.py), each with the
     strongest envelope line of every channel within ±window of it: predictions only, apart
     from the ball-passage match of each channel (which this leaves as it is)."""
     lines = characteristic_frequencies(build_model(params), feed_velocity).as_dict()
     out = []
     for name, hz in lines.items():
-        found = {ch.role: passage_match(ch.envelope, hz, window) if hz > 0 else None
-                 for ch in channels}
-        out.append({"name": name, "label": LABELS[name], "predicted_hz": hz, "envelope": {
-            role: None if m is None or m.measured_hz is None else
-            {"hz": m.measured_hz, "amplitude": m.amplitude, "error_percent": m.error_percent}
-            for role, m in found.items()}})
-    return {"source": f"ball screw model, slip_factor {params.contact.slip_factor:g}, "
-                      f"speed from {speed_source}",
-            "screw_rpm": 60.0 * abs(feed_velocity) / params.geometry.lead,
-            "search_window_percent": 100.0 * window, "lines": out}
+        found = {
+            ch.role: passage_match(ch.envelope, hz, window) if hz > 0 else None for ch in channels
+        }
+        out.append(
+            {
+                "name": name,
+                "label": LABELS[name],
+                "predicted_hz": hz,
+                "envelope": {
+                    role: None
+                    if m is None or m.measured_hz is None
+                    else {
+                        "hz": m.measured_hz,
+                        "amplitude": m.amplitude,
+                        "error_percent": m.error_percent,
+                    }
+                    for role, m in found.items()
+                },
+            }
+        )
+    return {
+        "source": f"ball screw model, slip_factor {params.contact.slip_factor:g}, "
+        f"speed from {speed_source}",
+        "screw_rpm": 60.0 * abs(feed_velocity) / params.geometry.lead,
+        "search_window_percent": 100.0 * window,
+        "lines": out,
+    }
 
 
 @dataclass(frozen=True)
@@ -225,8 +282,12 @@ class Comparison:
     spectral_distance_db: float
 
 
-def compare_channels(measured: ChannelAnalysis, sim: ChannelAnalysis, options: AnalysisOptions,
-                     max_lag: float | None = None) -> Comparison:
+def compare_channels(
+    measured: ChannelAnalysis,
+    sim: ChannelAnalysis,
+    options: AnalysisOptions,
+    max_lag: float | None = None,
+) -> Comparison:
     """Lag by cross-correlation, then NRMSE and correlation over the overlap, and the
     log-spectral distance of the Welch PSDs in a band."""
     if not math.isclose(measured.rate, sim.rate, rel_tol=1e-9):
@@ -236,10 +297,13 @@ def compare_channels(measured: ChannelAnalysis, sim: ChannelAnalysis, options: A
     signals.check_band(band, measured.rate, "spectral-distance band")
     f, p_meas = signals.power_spectral_density(measured.x, measured.rate, options.resolution)
     _, p_sim = signals.power_spectral_density(sim.x, sim.rate, options.resolution)
-    return Comparison(alignment=al, nrmse=signals.nrmse(al.reference, al.other),
-                      correlation=signals.correlation(al.reference, al.other),
-                      distance_band=band,
-                      spectral_distance_db=signals.spectral_distance_db(f, p_meas, p_sim, band))
+    return Comparison(
+        alignment=al,
+        nrmse=signals.nrmse(al.reference, al.other),
+        correlation=signals.correlation(al.reference, al.other),
+        distance_band=band,
+        spectral_distance_db=signals.spectral_distance_db(f, p_meas, p_sim, band),
+    )
 
 
 def is_bag(path: str | Path) -> bool:
@@ -257,12 +321,13 @@ class TimeOverlap:
 
     measured: np.ndarray
     sim: np.ndarray
-    start: float             # time of the first sample of both [s]
-    start_offset: float      # the simulated record's first stamp minus the measured one's [s]
+    start: float  # time of the first sample of both [s]
+    start_offset: float  # the simulated record's first stamp minus the measured one's [s]
 
 
-def timestamp_overlap(measured: np.ndarray, measured_start: float, sim: np.ndarray,
-                      sim_start: float, rate: float) -> TimeOverlap:
+def timestamp_overlap(
+    measured: np.ndarray, measured_start: float, sim: np.ndarray, sim_start: float, rate: float
+) -> TimeOverlap:
     """Both records (at ``rate``) on their common time span, the simulated one interpolated
     onto the measured one's sample times."""
     t_meas = measured_start + np.arange(measured.size) / rate
@@ -272,10 +337,15 @@ def timestamp_overlap(measured: np.ndarray, measured_start: float, sim: np.ndarr
     if hi <= lo or np.count_nonzero(keep) < 2:
         raise AnalysisError(
             f"the records' timestamps do not overlap (measured {t_meas[0]:.6f}–{t_meas[-1]:.6f} "
-            f"s, simulated {t_sim[0]:.6f}–{t_sim[-1]:.6f} s)")
+            f"s, simulated {t_sim[0]:.6f}–{t_sim[-1]:.6f} s)"
+        )
     t = t_meas[keep]
-    return TimeOverlap(measured=measured[keep], sim=np.interp(t, t_sim, sim), start=float(t[0]),
-                       start_offset=sim_start - measured_start)
+    return TimeOverlap(
+        measured=measured[keep],
+        sim=np.interp(t, t_sim, sim),
+        start=float(t[0]),
+        start_offset=sim_start - measured_start,
+    )
 
 
 def _peaks(peaks: list[Peak]) -> list[dict[str, float]]:
@@ -285,12 +355,20 @@ def _peaks(peaks: list[Peak]) -> list[dict[str, float]]:
 def channel_entry(ch: ChannelAnalysis, options: AnalysisOptions) -> dict[str, Any]:
     """One channel of metrics.json."""
     entry: dict[str, Any] = {
-        "name": ch.name, "source": ch.source, "source_units": ch.source_units,
-        "units": "m/s^2", "rate_in_hz": ch.rate_in, "rate_hz": ch.rate,
-        "samples": int(ch.x.size), "duration_s": ch.x.size / ch.rate,
-        "rms": ch.stats.rms, "peak": ch.stats.peak, "crest_factor": ch.stats.crest_factor,
+        "name": ch.name,
+        "source": ch.source,
+        "source_units": ch.source_units,
+        "units": "m/s^2",
+        "rate_in_hz": ch.rate_in,
+        "rate_hz": ch.rate,
+        "samples": int(ch.x.size),
+        "duration_s": ch.x.size / ch.rate,
+        "rms": ch.stats.rms,
+        "peak": ch.stats.peak,
+        "crest_factor": ch.stats.crest_factor,
         "kurtosis": ch.stats.kurtosis,
-        "welch_resolution_hz": ch.welch.resolution, "welch_peaks": _peaks(ch.welch_peaks),
+        "welch_resolution_hz": ch.welch.resolution,
+        "welch_peaks": _peaks(ch.welch_peaks),
         "envelope_resolution_hz": ch.envelope.resolution,
         "envelope_band_hz": list(options.envelope_band) if options.envelope_band else None,
         "envelope_peaks": _peaks(ch.envelope_peaks),
@@ -298,9 +376,12 @@ def channel_entry(ch: ChannelAnalysis, options: AnalysisOptions) -> dict[str, An
     }
     if ch.passage is not None:
         entry["ball_passage"] = {
-            "predicted_hz": ch.passage.predicted_hz, "measured_hz": ch.passage.measured_hz,
-            "amplitude": ch.passage.amplitude, "error_percent": ch.passage.error_percent,
-            "search_window_percent": 100.0 * options.passage_window}
+            "predicted_hz": ch.passage.predicted_hz,
+            "measured_hz": ch.passage.measured_hz,
+            "amplitude": ch.passage.amplitude,
+            "error_percent": ch.passage.error_percent,
+            "search_window_percent": 100.0 * options.passage_window,
+        }
     return entry
 
 
@@ -318,41 +399,54 @@ def alignment_warnings(c: Comparison, max_lag: float | None) -> list[str]:
     out = []
     lag = c.alignment.lag
     if max_lag is not None and abs(lag) >= EDGE_SHARE * max_lag:
-        out.append(f"the lag {lag * 1e3:+.3f} ms is at the edge of the ±{max_lag * 1e3:g} ms "
-                   "search window: the records' clocks differ by more, or they do not match; "
-                   "check that both were recorded at the same time on one clock (their stamps), "
-                   "or widen the search with --max-lag")
-    if not c.correlation >= LOW_CORRELATION:   # NaN too
-        out.append(f"correlation after alignment {c.correlation:.4f} < {LOW_CORRELATION:g}: the "
-                   "records do not show the same motion; the NRMSE and lag mean little (same run "
-                   "and channel? a --bandpass around the shared content may help)")
+        out.append(
+            f"the lag {lag * 1e3:+.3f} ms is at the edge of the ±{max_lag * 1e3:g} ms "
+            "search window: the records' clocks differ by more, or they do not match; "
+            "check that both were recorded at the same time on one clock (their stamps), "
+            "or widen the search with --max-lag"
+        )
+    if not c.correlation >= LOW_CORRELATION:  # NaN too
+        out.append(
+            f"correlation after alignment {c.correlation:.4f} < {LOW_CORRELATION:g}: the "
+            "records do not show the same motion; the NRMSE and lag mean little (same run "
+            "and channel? a --bandpass around the shared content may help)"
+        )
     return out
 
 
 def comparison_entry(c: Comparison, rate: float) -> dict[str, Any]:
     """The comparison block of metrics.json (``rate``: the common analysis rate [Hz])."""
-    return {"lag_s": c.alignment.lag, "lag_samples": c.alignment.lag_samples,
-            "overlap_s": c.alignment.reference.size / rate,
-            "nrmse": c.nrmse, "correlation": c.correlation,
-            "spectral_distance_db": c.spectral_distance_db,
-            "distance_band_hz": list(c.distance_band)}
+    return {
+        "lag_s": c.alignment.lag,
+        "lag_samples": c.alignment.lag_samples,
+        "overlap_s": c.alignment.reference.size / rate,
+        "nrmse": c.nrmse,
+        "correlation": c.correlation,
+        "spectral_distance_db": c.spectral_distance_db,
+        "distance_band_hz": list(c.distance_band),
+    }
 
 
-def frf_entry(frf: signals.FrequencyResponse, band: tuple[float, float] | None,
-              excitation_units: str) -> dict[str, Any]:
+def frf_entry(
+    frf: signals.FrequencyResponse, band: tuple[float, float] | None, excitation_units: str
+) -> dict[str, Any]:
     """The main peak of |H1| (in a band) and the coherence there and on average."""
-    sel = np.ones(frf.f.size, dtype=bool) if band is None else \
-        (frf.f >= band[0]) & (frf.f <= band[1])
+    sel = (
+        np.ones(frf.f.size, dtype=bool) if band is None else (frf.f >= band[0]) & (frf.f <= band[1])
+    )
     sel[0] = False
     if not np.any(sel):
         raise AnalysisError("the FRF band holds no spectral line")
     idx = np.flatnonzero(sel)
     i = int(idx[np.argmax(np.abs(frf.h[idx]))])
-    return {"units": f"m/s^2 per {excitation_units}", "peak_hz": float(frf.f[i]),
-            "peak_magnitude": float(np.abs(frf.h[i])),
-            "coherence_at_peak": float(frf.coherence[i]),
-            "mean_coherence": float(np.mean(frf.coherence[idx])),
-            "band_hz": list(band) if band else None}
+    return {
+        "units": f"m/s^2 per {excitation_units}",
+        "peak_hz": float(frf.f[i]),
+        "peak_magnitude": float(np.abs(frf.h[i])),
+        "coherence_at_peak": float(frf.coherence[i]),
+        "mean_coherence": float(np.mean(frf.coherence[idx])),
+        "band_hz": list(band) if band else None,
+    }
 
 
 def _json_safe(value: Any) -> Any:

@@ -50,8 +50,9 @@ def _lowpass(x: np.ndarray, rate: float, cutoff: float) -> np.ndarray:
     return scipy.signal.sosfiltfilt(sos, x, padtype="odd", padlen=pad)
 
 
-def from_position(t: np.ndarray, position: np.ndarray,
-                  cutoff: float = DEFAULT_CUTOFF_HZ) -> FeedMotion:
+def from_position(
+    t: np.ndarray, position: np.ndarray, cutoff: float = DEFAULT_CUTOFF_HZ
+) -> FeedMotion:
     """v = d/dt of the zero-phase low-passed position (central differences), a = dv/dt."""
     _check(t, position, "position")
     rate = (t.size - 1) / (t[-1] - t[0])
@@ -60,8 +61,9 @@ def from_position(t: np.ndarray, position: np.ndarray,
     return FeedMotion(t=t, position=x, velocity=v, acceleration=np.gradient(v, t))
 
 
-def from_velocity(t: np.ndarray, velocity: np.ndarray,
-                  cutoff: float = DEFAULT_CUTOFF_HZ) -> FeedMotion:
+def from_velocity(
+    t: np.ndarray, velocity: np.ndarray, cutoff: float = DEFAULT_CUTOFF_HZ
+) -> FeedMotion:
     """The velocity as given (low-passed with zero phase), integrated for the position."""
     _check(t, velocity, "velocity")
     rate = (t.size - 1) / (t[-1] - t[0])
@@ -86,8 +88,11 @@ class Segment:
     feed_velocity: float
 
 
-def constant_feed_segments(motion: FeedMotion, max_acceleration: float = CONSTANT_ACCELERATION,
-                           min_duration: float = MIN_SEGMENT) -> list[Segment]:
+def constant_feed_segments(
+    motion: FeedMotion,
+    max_acceleration: float = CONSTANT_ACCELERATION,
+    min_duration: float = MIN_SEGMENT,
+) -> list[Segment]:
     """Maximal runs with |a_feed| ≤ max_acceleration lasting min_duration or longer, with the
     axis moving (a standstill is a segment of feed 0)."""
     steady = np.abs(motion.acceleration) <= max_acceleration

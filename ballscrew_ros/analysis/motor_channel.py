@@ -26,30 +26,37 @@ from ballscrew_ros.units import feed_to_mm_min
 class MotorComparison:
     """The measured and the simulated motor torque on the twin's time base t [s], [N m]."""
 
-    name: str                  # the measured channel
-    source_units: str          # N m or A
+    name: str  # the measured channel
+    source_units: str  # N m or A
     measured: np.ndarray
     simulated: np.ndarray
-    segments: list[tuple[Segment, float, float]]   # (segment, measured, simulated mean)
+    segments: list[tuple[Segment, float, float]]  # (segment, measured, simulated mean)
 
 
 def check_servo(params: ModelParams) -> None:
     """A motor channel needs the servo drive: the kinematic axis has no motor torque."""
     if params.drive.model != "servo":
-        raise AnalysisError("a measured motor torque or current (--torque-col/--torque-topic) "
-                            "is compared with the servo drive's: give --set drive.model=servo")
+        raise AnalysisError(
+            "a measured motor torque or current (--torque-col/--torque-topic) "
+            "is compared with the servo drive's: give --set drive.model=servo"
+        )
 
 
 def measured_torque(motor: Signal, params: ModelParams, t: np.ndarray) -> np.ndarray:
     """``motor`` (torque or current) on the time base ``t`` by linear interpolation, as torque
     [N m]."""
-    scale = params.drive.torque_constant if motor.source_units == "A" else 1.0   # T = K_t I
+    scale = params.drive.torque_constant if motor.source_units == "A" else 1.0  # T = K_t I
     times = motor.start_time + np.arange(motor.values.size) / motor.rate
     return scale * np.interp(t, times, motor.values)
 
 
-def compare_motor(motor: Signal, params: ModelParams, t: np.ndarray, simulated: np.ndarray,
-                  segments: list[Segment]) -> MotorComparison:
+def compare_motor(
+    motor: Signal,
+    params: ModelParams,
+    t: np.ndarray,
+    simulated: np.ndarray,
+    segments: list[Segment],
+) -> MotorComparison:
     """``motor`` as torque on the time base ``t`` beside the ``simulated`` motor torque; the
     means over each segment."""
     measured = measured_torque(motor, params, t)
@@ -58,8 +65,13 @@ def compare_motor(motor: Signal, params: ModelParams, t: np.ndarray, simulated: 
         rows = (t >= seg.t_start) & (t <= seg.t_end)
         if rows.any():
             means.append((seg, float(measured[rows].mean()), float(simulated[rows].mean())))
-    return MotorComparison(name=motor.name, source_units=motor.source_units, measured=measured,
-                           simulated=np.asarray(simulated, float), segments=means)
+    return MotorComparison(
+        name=motor.name,
+        source_units=motor.source_units,
+        measured=measured,
+        simulated=np.asarray(simulated, float),
+        segments=means,
+    )
 
 
 def motor_entry(c: MotorComparison) -> dict[str, Any]:
@@ -67,18 +79,26 @@ def motor_entry(c: MotorComparison) -> dict[str, Any]:
     diff = c.simulated - c.measured
     both_vary = np.std(c.measured) > 0 and np.std(c.simulated) > 0
     return {
-        "channel": c.name, "source_units": c.source_units, "units": "N m",
-        "measured_mean": float(c.measured.mean()), "simulated_mean": float(c.simulated.mean()),
-        "measured_rms": float(np.sqrt(np.mean(c.measured ** 2))),
-        "simulated_rms": float(np.sqrt(np.mean(c.simulated ** 2))),
-        "rms_difference": float(np.sqrt(np.mean(diff ** 2))),
-        "correlation": (float(np.corrcoef(c.measured, c.simulated)[0, 1]) if both_vary
-                        else None),
-        "segments": [{"t_start": seg.t_start, "t_end": seg.t_end,
-                      "feed_mm_min": feed_to_mm_min(seg.feed_velocity),
-                      "measured_mean": m, "simulated_mean": s,
-                      "difference": s - m}
-                     for seg, m, s in c.segments],
+        "channel": c.name,
+        "source_units": c.source_units,
+        "units": "N m",
+        "measured_mean": float(c.measured.mean()),
+        "simulated_mean": float(c.simulated.mean()),
+        "measured_rms": float(np.sqrt(np.mean(c.measured**2))),
+        "simulated_rms": float(np.sqrt(np.mean(c.simulated**2))),
+        "rms_difference": float(np.sqrt(np.mean(diff**2))),
+        "correlation": (float(np.corrcoef(c.measured, c.simulated)[0, 1]) if both_vary else None),
+        "segments": [
+            {
+                "t_start": seg.t_start,
+                "t_end": seg.t_end,
+                "feed_mm_min": feed_to_mm_min(seg.feed_velocity),
+                "measured_mean": m,
+                "simulated_mean": s,
+                "difference": s - m,
+            }
+            for seg, m, s in c.segments
+        ],
     }
 
 
@@ -96,35 +116,44 @@ def friction_regressors(key: str, omega: np.ndarray, smoothing: float) -> np.nda
     return omega if key == "drive.friction_viscous" else np.tanh(omega / smoothing)
 
 
-def fit_friction(keys: list[str], params: ModelParams, omega: np.ndarray,
-                 residual: np.ndarray) -> list[Fitted]:
+def fit_friction(
+    keys: list[str], params: ModelParams, omega: np.ndarray, residual: np.ndarray
+) -> list[Fitted]:
     """Linear least squares of ``residual`` = measured − the model's torque without the
     friction terms ``keys`` (both on one time base, the model's motor speed ω [rad/s]) on
     their regressors: the fitted values, σ from the residuals, σ² = RSS/(n − p) (XᵀX)⁻¹ (the
     residuals are correlated in time, so σ is a lower bound). AnalysisError when the run does
     not separate the terms (one speed only: ω and sign ω are proportional) or a value comes out
     negative (the measured torque has less friction than the model's other terms give)."""
-    x = np.column_stack([friction_regressors(k, omega, params.drive.friction_smoothing)
-                         for k in keys])
+    x = np.column_stack(
+        [friction_regressors(k, omega, params.drive.friction_smoothing) for k in keys]
+    )
     norms = np.linalg.norm(x, axis=0)
     separable = residual.size > len(keys) and bool(norms.all())
     if separable:
         singular = np.linalg.svd(x / norms, compute_uv=False)
         separable = bool(singular[-1] >= SEPARABLE * singular[0])
     if not separable:
-        raise AnalysisError(f"--fit {','.join(keys)}: the constant-feed segments' motor speeds "
-                            "do not separate them; the viscous and the Coulomb term need at "
-                            "least two different feeds (or a reversal)")
+        raise AnalysisError(
+            f"--fit {','.join(keys)}: the constant-feed segments' motor speeds "
+            "do not separate them; the viscous and the Coulomb term need at "
+            "least two different feeds (or a reversal)"
+        )
     coef = np.linalg.lstsq(x, residual, rcond=None)[0]
     scale = float(np.sum((residual - x @ coef) ** 2)) / (residual.size - len(keys))
     sigma = np.sqrt(np.diag(scale * np.linalg.inv(x.T @ x)))
-    out = [Fitted(k, float(c), float(s), float(getattr(params.drive, k.split(".")[1])))
-           for k, c, s in zip(keys, coef, sigma)]
+    out = [
+        Fitted(k, float(c), float(s), float(getattr(params.drive, k.split(".")[1])))
+        for k, c, s in zip(keys, coef, sigma)
+    ]
     negative = [v for v in out if v.value < 0.0]
     if negative:
         raise AnalysisError(
-            "; ".join(f"fitted {v.key} = {v.value:.4g} ± {v.sigma:.2g} is negative" for v in
-                      negative) + ": the measured torque has less friction at the motor than "
+            "; ".join(
+                f"fitted {v.key} = {v.value:.4g} ± {v.sigma:.2g} is negative" for v in negative
+            )
+            + ": the measured torque has less friction at the motor than "
             "the model's other terms (preload drag, efficiency: drive.friction_preload_scale, "
-            "drive.friction_rolling) give")
+            "drive.friction_rolling) give"
+        )
     return out

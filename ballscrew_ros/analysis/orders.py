@@ -40,8 +40,8 @@ class OrderSpectrum:
 
     order: np.ndarray
     amplitude: np.ndarray
-    resolution: float        # bin width [orders]
-    revolutions: float       # revolutions of the record
+    resolution: float  # bin width [orders]
+    revolutions: float  # revolutions of the record
 
 
 @dataclass(frozen=True)
@@ -72,8 +72,10 @@ def angle_resample(x: np.ndarray, angle: np.ndarray, samples_per_rev: float) -> 
         raise AnalysisError("the shaft angle must not decrease (use the absolute speed)")
     revolutions = float(angle[-1] - angle[0]) / (2.0 * math.pi)
     if revolutions < MIN_REVOLUTIONS:
-        raise AnalysisError(f"the record covers {revolutions:.3g} shaft revolutions; order "
-                            f"tracking needs at least {MIN_REVOLUTIONS:g}")
+        raise AnalysisError(
+            f"the record covers {revolutions:.3g} shaft revolutions; order "
+            f"tracking needs at least {MIN_REVOLUTIONS:g}"
+        )
     n = int(math.floor(revolutions * samples_per_rev)) + 1
     grid = angle[0] + 2.0 * math.pi * np.arange(n) / samples_per_rev
     # where the shaft stands still the angle repeats: keep the first sample of each angle
@@ -83,37 +85,41 @@ def angle_resample(x: np.ndarray, angle: np.ndarray, samples_per_rev: float) -> 
 
 def order_spectrum(record: AngleRecord, resolution: float) -> OrderSpectrum:
     """Welch amplitude spectrum of an angle record, bins ``resolution`` orders wide."""
-    spec = signals.amplitude_spectrum(record.x, record.samples_per_rev, resolution,
-                                      signals.ANGLE)
-    return OrderSpectrum(order=spec.f, amplitude=spec.amplitude, resolution=spec.resolution,
-                         revolutions=record.revolutions)
+    spec = signals.amplitude_spectrum(record.x, record.samples_per_rev, resolution, signals.ANGLE)
+    return OrderSpectrum(
+        order=spec.f,
+        amplitude=spec.amplitude,
+        resolution=spec.resolution,
+        revolutions=record.revolutions,
+    )
 
 
 def _as_spectrum(spec: OrderSpectrum) -> Spectrum:
     return Spectrum(f=spec.order, amplitude=spec.amplitude, resolution=spec.resolution)
 
 
-def order_peaks(spec: OrderSpectrum, n: int, lo: float | None = None,
-                hi: float | None = None) -> list[Peak]:
+def order_peaks(
+    spec: OrderSpectrum, n: int, lo: float | None = None, hi: float | None = None
+) -> list[Peak]:
     """The n strongest order lines (``Peak.hz`` holds the order), strongest first."""
     return signals.spectral_peaks(_as_spectrum(spec), n, lo, hi)
 
 
 def order_match(spec: OrderSpectrum, predicted: float, window: float) -> OrderMatch:
     """The strongest line within ± window·predicted of the predicted order."""
-    peak = signals.strongest_peak_in(_as_spectrum(spec), predicted * (1 - window),
-                                     predicted * (1 + window))
+    peak = signals.strongest_peak_in(
+        _as_spectrum(spec), predicted * (1 - window), predicted * (1 + window)
+    )
     if peak is None:
         return OrderMatch(predicted, None, None, None)
-    return OrderMatch(predicted, peak.hz, peak.amplitude,
-                      100.0 * (peak.hz - predicted) / predicted)
+    return OrderMatch(predicted, peak.hz, peak.amplitude, 100.0 * (peak.hz - predicted) / predicted)
 
 
 def screw_passage_order(params: ModelParams) -> float:
     """Ball passages per screw revolution, f_bp / f_screw with f_screw = v/P_h (MODEL.md §3):
     the same at every speed."""
     model = build_model(params)
-    v = 1.0   # any nonzero feed: the ratio is speed-independent
+    v = 1.0  # any nonzero feed: the ratio is speed-independent
     return model.ball_passage_hz(v) * params.geometry.lead / v
 
 
@@ -123,15 +129,23 @@ class OrderAnalysis:
 
     spectrum: OrderSpectrum
     envelope: OrderSpectrum
-    peaks: list[Peak]            # Peak.hz: order
+    peaks: list[Peak]  # Peak.hz: order
     envelope_peaks: list[Peak]
     passage: OrderMatch | None
 
 
-def analyse_orders(x: np.ndarray, angle: np.ndarray, rate: float, *, resolution: float,
-                   samples_per_rev: float, n_peaks: int, predicted: float | None,
-                   window: float, envelope_band: tuple[float, float] | None = None
-                   ) -> OrderAnalysis:
+def analyse_orders(
+    x: np.ndarray,
+    angle: np.ndarray,
+    rate: float,
+    *,
+    resolution: float,
+    samples_per_rev: float,
+    n_peaks: int,
+    predicted: float | None,
+    window: float,
+    envelope_band: tuple[float, float] | None = None,
+) -> OrderAnalysis:
     """Order spectrum of a time record x (at ``rate``) sampled at the shaft angles ``angle``
     [rad], and the order spectrum of its envelope. The envelope is taken in time, at the full
     rate (band-passed around ``envelope_band`` [Hz] first when given), and then resampled by
@@ -142,9 +156,12 @@ def analyse_orders(x: np.ndarray, angle: np.ndarray, rate: float, *, resolution:
     env_record = angle_resample(env_time - np.mean(env_time), angle, samples_per_rev)
     env = order_spectrum(env_record, resolution)
     return OrderAnalysis(
-        spectrum=spec, envelope=env, peaks=order_peaks(spec, n_peaks),
+        spectrum=spec,
+        envelope=env,
+        peaks=order_peaks(spec, n_peaks),
         envelope_peaks=order_peaks(env, n_peaks),
-        passage=order_match(env, predicted, window) if predicted is not None else None)
+        passage=order_match(env, predicted, window) if predicted is not None else None,
+    )
 
 
 def samples_per_rev_for(rate: float, shaft_hz_max: float) -> float:
@@ -161,9 +178,15 @@ def order_entry(analysis: OrderAnalysis) -> dict:
         "resolution_orders": analysis.spectrum.resolution,
         "revolutions": analysis.spectrum.revolutions,
         "order_peaks": [{"order": p.hz, "amplitude": p.amplitude} for p in analysis.peaks],
-        "envelope_order_peaks": [{"order": p.hz, "amplitude": p.amplitude}
-                                 for p in analysis.envelope_peaks],
-        "ball_passage": None if m is None else {
-            "predicted_order": m.predicted_order, "order": m.order, "amplitude": m.amplitude,
-            "error_percent": m.error_percent},
+        "envelope_order_peaks": [
+            {"order": p.hz, "amplitude": p.amplitude} for p in analysis.envelope_peaks
+        ],
+        "ball_passage": None
+        if m is None
+        else {
+            "predicted_order": m.predicted_order,
+            "order": m.order,
+            "amplitude": m.amplitude,
+            "error_percent": m.error_percent,
+        },
     }

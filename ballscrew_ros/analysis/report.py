@@ -54,24 +54,36 @@ def _trace(rate: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.arange(x.size) / rate, x
     per = -(-x.size // (MAX_TRACE_POINTS // 2))
     bins = x.size // per
-    body = x[:bins * per].reshape(bins, per)
+    body = x[: bins * per].reshape(bins, per)
     t = np.repeat(np.arange(bins) * per / rate, 2)
     return t, np.column_stack([body.min(axis=1), body.max(axis=1)]).ravel()
 
 
-def time_overlay(path: Path, channels: list[ChannelAnalysis],
-                 comparison: Comparison | None) -> None:
+def time_overlay(
+    path: Path, channels: list[ChannelAnalysis], comparison: Comparison | None
+) -> None:
     """Both records over their aligned overlap (the simulated one shifted by the lag)."""
     fig, ax = plt.subplots(figsize=(10, 4))
     if comparison is not None and len(channels) == 2:
         al = comparison.alignment
         rate = channels[0].rate
-        ax.plot(*_trace(rate, al.reference), lw=0.6, color=COLOURS["measured"],
-                label=_label(channels[0]))
-        ax.plot(*_trace(rate, al.other), lw=0.6, color=COLOURS["sim"], alpha=0.8,
-                label=f"{_label(channels[1])}, shifted {al.lag * 1e3:+.2f} ms")
-        ax.set_title(f"Time overlay after alignment (NRMSE {comparison.nrmse:.3g}, "
-                     f"r = {comparison.correlation:.3f})")
+        ax.plot(
+            *_trace(rate, al.reference),
+            lw=0.6,
+            color=COLOURS["measured"],
+            label=_label(channels[0]),
+        )
+        ax.plot(
+            *_trace(rate, al.other),
+            lw=0.6,
+            color=COLOURS["sim"],
+            alpha=0.8,
+            label=f"{_label(channels[1])}, shifted {al.lag * 1e3:+.2f} ms",
+        )
+        ax.set_title(
+            f"Time overlay after alignment (NRMSE {comparison.nrmse:.3g}, "
+            f"r = {comparison.correlation:.3f})"
+        )
     else:
         for ch in channels:
             ax.plot(*_trace(ch.rate, ch.x), lw=0.6, color=COLOURS[ch.role], label=_label(ch))
@@ -86,10 +98,16 @@ def spectra_overlay(path: Path, channels: list[ChannelAnalysis]) -> None:
     """Welch amplitude spectra on a log scale, with the top peaks marked."""
     fig, ax = plt.subplots(figsize=(10, 4))
     for ch in channels:
-        ax.semilogy(ch.welch.f, ch.welch.amplitude, lw=0.7, color=COLOURS[ch.role],
-                    label=_label(ch))
-        ax.plot([p.hz for p in ch.welch_peaks[:5]], [p.amplitude for p in ch.welch_peaks[:5]],
-                "v", ms=5, color=COLOURS[ch.role])
+        ax.semilogy(
+            ch.welch.f, ch.welch.amplitude, lw=0.7, color=COLOURS[ch.role], label=_label(ch)
+        )
+        ax.plot(
+            [p.hz for p in ch.welch_peaks[:5]],
+            [p.amplitude for p in ch.welch_peaks[:5]],
+            "v",
+            ms=5,
+            color=COLOURS[ch.role],
+        )
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("amplitude [m/s²]")
     ax.set_title(f"Welch spectra ({channels[0].welch.resolution:.3g} Hz bins)")
@@ -97,27 +115,39 @@ def spectra_overlay(path: Path, channels: list[ChannelAnalysis]) -> None:
     _save(fig, path)
 
 
-def envelope_plot(path: Path, channels: list[ChannelAnalysis], prediction: Prediction | None,
-                  harmonics: int) -> None:
+def envelope_plot(
+    path: Path, channels: list[ChannelAnalysis], prediction: Prediction | None, harmonics: int
+) -> None:
     """Envelope spectra with the predicted ball-passage line and its harmonics."""
     fig, ax = plt.subplots(figsize=(10, 4))
     top = 0.0
     for ch in channels:
-        ax.plot(ch.envelope.f, ch.envelope.amplitude, lw=0.7, color=COLOURS[ch.role],
-                label=_label(ch))
+        ax.plot(
+            ch.envelope.f, ch.envelope.amplitude, lw=0.7, color=COLOURS[ch.role], label=_label(ch)
+        )
         if ch.passage is not None and ch.passage.measured_hz is not None:
-            ax.plot(ch.passage.measured_hz, ch.passage.amplitude, "o", mfc="none", ms=9,
-                    color=COLOURS[ch.role],
-                    label=f"{ch.role} line {ch.passage.measured_hz:.4g} Hz "
-                          f"({ch.passage.error_percent:+.2f} %)")
+            ax.plot(
+                ch.passage.measured_hz,
+                ch.passage.amplitude,
+                "o",
+                mfc="none",
+                ms=9,
+                color=COLOURS[ch.role],
+                label=f"{ch.role} line {ch.passage.measured_hz:.4g} Hz "
+                f"({ch.passage.error_percent:+.2f} %)",
+            )
         top = max(top, ch.envelope.f[-1])
     xmax = top
     if prediction is not None:
         f0 = prediction.ball_passage_hz
         for k in range(1, harmonics + 1):
-            ax.axvline(k * f0, color="tab:red", ls="--", lw=0.8,
-                       label=f"predicted ball passage {f0:.4g} Hz and harmonics" if k == 1
-                       else None)
+            ax.axvline(
+                k * f0,
+                color="tab:red",
+                ls="--",
+                lw=0.8,
+                label=f"predicted ball passage {f0:.4g} Hz and harmonics" if k == 1 else None,
+            )
         xmax = min(top, (harmonics + 1.5) * f0)
     ax.set_xlim(0, xmax)
     ax.set_xlabel("frequency [Hz]")
@@ -134,8 +164,9 @@ SPECTROGRAM_COLUMNS = 400
 SPECTROGRAM_ROWS = 1000
 
 
-def _spectrogram(x: np.ndarray, rate: float, nperseg: int
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _spectrogram(
+    x: np.ndarray, rate: float, nperseg: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(f, t, power) of x in segments of nperseg overlapping by half, at most
     SPECTROGRAM_COLUMNS × SPECTROGRAM_ROWS; a long record is taken a column's segments at a
     time, so memory follows the picture, not the record."""
@@ -147,16 +178,17 @@ def _spectrogram(x: np.ndarray, rate: float, nperseg: int
     for first in range(0, n_seg, per_column):
         last = min(n_seg, first + per_column)
         start, stop = first * hop, (last - 1) * hop + nperseg
-        f, _, power = scipy.signal.spectrogram(x[start:stop], fs=rate, nperseg=nperseg,
-                                               noverlap=nperseg - hop, scaling="spectrum")
+        f, _, power = scipy.signal.spectrogram(
+            x[start:stop], fs=rate, nperseg=nperseg, noverlap=nperseg - hop, scaling="spectrum"
+        )
         columns.append(power.mean(axis=1))
         times.append(0.5 * (start + stop) / rate)
     power = np.column_stack(columns)
     per_row = -(-f.size // SPECTROGRAM_ROWS)
     if per_row > 1:
         rows = f.size // per_row
-        power = power[:rows * per_row].reshape(rows, per_row, -1).max(axis=1)
-        f = f[:rows * per_row:per_row]
+        power = power[: rows * per_row].reshape(rows, per_row, -1).max(axis=1)
+        f = f[: rows * per_row : per_row]
     return f, np.asarray(times), power
 
 
@@ -169,8 +201,15 @@ def spectrogram_plot(path: Path, channels: list[ChannelAnalysis]) -> None:
         nperseg = int(max(64, min(slices, ch.rate / ch.welch.resolution, ch.x.size)))
         f, t, s = _spectrogram(ch.x, ch.rate, nperseg)
         level = 10 * np.log10(2 * s + 1e-30)
-        mesh = ax.pcolormesh(t, f, level, shading="auto", cmap="viridis",
-                             vmin=level.max() - SPECTROGRAM_RANGE_DB, vmax=level.max())
+        mesh = ax.pcolormesh(
+            t,
+            f,
+            level,
+            shading="auto",
+            cmap="viridis",
+            vmin=level.max() - SPECTROGRAM_RANGE_DB,
+            vmax=level.max(),
+        )
         fig.colorbar(mesh, ax=ax, label="dB re 1 m/s²")
         ax.set_ylabel("frequency [Hz]")
         ax.set_title(_label(ch), fontsize=9)
@@ -178,28 +217,42 @@ def spectrogram_plot(path: Path, channels: list[ChannelAnalysis]) -> None:
     _save(fig, path)
 
 
-def order_plot(path: Path, analyses: dict[str, OrderAnalysis], predicted: float | None,
-               harmonics: int) -> None:
+def order_plot(
+    path: Path, analyses: dict[str, OrderAnalysis], predicted: float | None, harmonics: int
+) -> None:
     """Order spectra (top) and envelope order spectra (bottom) of each channel, with the
     predicted ball-passage order and its harmonics marked."""
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5))
     xmax = 0.0
     for role, a in analyses.items():
-        top.semilogy(a.spectrum.order, a.spectrum.amplitude, lw=0.7, color=COLOURS[role],
-                     label=role)
-        bottom.plot(a.envelope.order, a.envelope.amplitude, lw=0.7, color=COLOURS[role],
-                    label=role)
+        top.semilogy(
+            a.spectrum.order, a.spectrum.amplitude, lw=0.7, color=COLOURS[role], label=role
+        )
+        bottom.plot(a.envelope.order, a.envelope.amplitude, lw=0.7, color=COLOURS[role], label=role)
         if a.passage is not None and a.passage.order is not None:
-            bottom.plot(a.passage.order, a.passage.amplitude, "o", mfc="none", ms=9,
-                        color=COLOURS[role], label=f"{role} line at order {a.passage.order:.4g} "
-                                                   f"({a.passage.error_percent:+.2f} %)")
+            bottom.plot(
+                a.passage.order,
+                a.passage.amplitude,
+                "o",
+                mfc="none",
+                ms=9,
+                color=COLOURS[role],
+                label=f"{role} line at order {a.passage.order:.4g} "
+                f"({a.passage.error_percent:+.2f} %)",
+            )
         xmax = max(xmax, float(a.spectrum.order[-1]))
     if predicted is not None:
         for ax in (top, bottom):
             for k in range(1, harmonics + 1):
-                ax.axvline(k * predicted, color="tab:red", ls="--", lw=0.8,
-                           label=f"predicted ball-passage order {predicted:.4g} and harmonics"
-                           if k == 1 else None)
+                ax.axvline(
+                    k * predicted,
+                    color="tab:red",
+                    ls="--",
+                    lw=0.8,
+                    label=f"predicted ball-passage order {predicted:.4g} and harmonics"
+                    if k == 1
+                    else None,
+                )
         xmax = min(xmax, (harmonics + 1.5) * predicted)
     for ax, what in ((top, "amplitude [m/s²]"), (bottom, "envelope amplitude [m/s²]")):
         ax.set_xlim(0, xmax)
@@ -207,14 +260,21 @@ def order_plot(path: Path, analyses: dict[str, OrderAnalysis], predicted: float 
         ax.set_ylabel(what)
         ax.legend(loc="upper right", fontsize=8)
     first = next(iter(analyses.values()))
-    top.set_title(f"Order spectra ({first.spectrum.resolution:.3g} order bins, "
-                  f"{first.spectrum.revolutions:.4g} revolutions)")
+    top.set_title(
+        f"Order spectra ({first.spectrum.resolution:.3g} order bins, "
+        f"{first.spectrum.revolutions:.4g} revolutions)"
+    )
     bottom.set_title("Envelope order spectra")
     _save(fig, path)
 
 
-def write_figures(out: Path, channels: list[ChannelAnalysis], comparison: Comparison | None,
-                  prediction: Prediction | None, harmonics: int) -> dict[str, str]:
+def write_figures(
+    out: Path,
+    channels: list[ChannelAnalysis],
+    comparison: Comparison | None,
+    prediction: Prediction | None,
+    harmonics: int,
+) -> dict[str, str]:
     """All four PNGs into ``out``; returns {kind: file name}."""
     time_overlay(out / FIGURES["time"], channels, comparison)
     spectra_overlay(out / FIGURES["spectra"], channels)
@@ -236,18 +296,25 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
     lines = ["# Comparison report", ""]
     pred = metrics.get("prediction")
     feed = metrics.get("feed_mm_min")
-    lines.append(f"Units: all accelerations in m/s² (converted from the source units listed); "
-                 f"analysis rate {metrics['rate_hz']:.6g} Hz; offset removal "
-                 f"`{metrics['offset']}`; band-pass "
-                 f"{metrics['bandpass_hz'] or 'none'}.")
+    lines.append(
+        f"Units: all accelerations in m/s² (converted from the source units listed); "
+        f"analysis rate {metrics['rate_hz']:.6g} Hz; offset removal "
+        f"`{metrics['offset']}`; band-pass "
+        f"{metrics['bandpass_hz'] or 'none'}."
+    )
     if feed is not None:
         lines.append(f"Feed: {feed:g} mm/min.")
     if pred:
-        lines.append(f"Predicted ball passage: **{pred['ball_passage_hz']:.5g} Hz** "
-                     f"({pred['source']}).")
-    lines += ["", "## Channels", "",
-              "| | source | units in | RMS | peak | crest | kurtosis | passage line | error |",
-              "|---|---|---|---|---|---|---|---|---|"]
+        lines.append(
+            f"Predicted ball passage: **{pred['ball_passage_hz']:.5g} Hz** ({pred['source']})."
+        )
+    lines += [
+        "",
+        "## Channels",
+        "",
+        "| | source | units in | RMS | peak | crest | kurtosis | passage line | error |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for role, ch in metrics["channels"].items():
         bp = ch.get("ball_passage") or {}
         err = bp.get("error_percent")
@@ -255,55 +322,71 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
             f"| {role} | {ch['source']} [{ch['name']}] | {ch['source_units']} | "
             f"{_fmt(ch['rms'])} | {_fmt(ch['peak'])} | {_fmt(ch['crest_factor'], '.3g')} | "
             f"{_fmt(ch['kurtosis'], '.3g')} | {_fmt(bp.get('measured_hz'), '.5g')} Hz | "
-            f"{_fmt(err, '+.2f')} % |")
+            f"{_fmt(err, '+.2f')} % |"
+        )
     lines.append("")
     for role, ch in metrics["channels"].items():
         lines.append(f"- {role}, Welch peaks: {_peak_list(ch['welch_peaks'])}")
         lines.append(f"- {role}, envelope peaks: {_peak_list(ch['envelope_peaks'])}")
     comp = metrics.get("comparison")
     if comp:
-        lines += ["", "## Measured against simulated", "",
-                  f"- lag (simulated shifted to match): {comp['lag_s'] * 1e3:+.3f} ms "
-                  f"over an overlap of {comp['overlap_s']:.4g} s",
-                  f"- NRMSE (RMS of the difference / RMS measured): {comp['nrmse']:.4g}",
-                  f"- correlation: {comp['correlation']:.4f}",
-                  f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
-                  f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB"]
+        lines += [
+            "",
+            "## Measured against simulated",
+            "",
+            f"- lag (simulated shifted to match): {comp['lag_s'] * 1e3:+.3f} ms "
+            f"over an overlap of {comp['overlap_s']:.4g} s",
+            f"- NRMSE (RMS of the difference / RMS measured): {comp['nrmse']:.4g}",
+            f"- correlation: {comp['correlation']:.4f}",
+            f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
+            f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB",
+        ]
         lines += [f"- **warning**: {text}" for text in comp.get("alignment_warnings", [])]
     lines += characteristic_section(metrics.get("characteristic_lines"))
     lines += order_section(metrics.get("orders"))
     frf = metrics.get("frf")
     if frf:
-        lines += ["", "## Frequency response (known excitation)", "",
-                  f"- main peak {frf['peak_hz']:.5g} Hz, |H1| = {frf['peak_magnitude']:.4g} "
-                  f"{frf['units']}, coherence there {frf['coherence_at_peak']:.3f} "
-                  f"(mean {frf['mean_coherence']:.3f})"]
+        lines += [
+            "",
+            "## Frequency response (known excitation)",
+            "",
+            f"- main peak {frf['peak_hz']:.5g} Hz, |H1| = {frf['peak_magnitude']:.4g} "
+            f"{frf['units']}, coherence there {frf['coherence_at_peak']:.3f} "
+            f"(mean {frf['mean_coherence']:.3f})",
+        ]
     lines += ["", "## Figures", ""]
     lines += [f"![{kind}]({name})" for kind, name in figures.items()]
     return "\n".join(lines) + "\n"
 
 
-def characteristic_section(block: dict[str, Any] | None,
-                           heading: str = "## Characteristic lines of the screw (predicted)"
-                           ) -> list[str]:
+def characteristic_section(
+    block: dict[str, Any] | None, heading: str = "## Characteristic lines of the screw (predicted)"
+) -> list[str]:
     """Markdown lines of the screw's characteristic lines: predicted, with the strongest
     envelope line of each channel near each (nothing without a screw speed)."""
     if not block:
         return []
     roles = sorted({role for line in block["lines"] for role in line["envelope"]})
-    lines = ["", heading, "",
-             f"At {block['screw_rpm']:.5g} rpm ({block['source']}); next to each, the strongest "
-             f"envelope line within ±{block['search_window_percent']:g} % of it.", "",
-             "| line | predicted | " + " | ".join(f"{r} envelope" for r in roles) + " |",
-             "|---|---|" + "---|" * len(roles)]
+    lines = [
+        "",
+        heading,
+        "",
+        f"At {block['screw_rpm']:.5g} rpm ({block['source']}); next to each, the strongest "
+        f"envelope line within ±{block['search_window_percent']:g} % of it.",
+        "",
+        "| line | predicted | " + " | ".join(f"{r} envelope" for r in roles) + " |",
+        "|---|---|" + "---|" * len(roles),
+    ]
     for line in block["lines"]:
         cells = []
         for role in roles:
             m = line["envelope"].get(role)
-            cells.append("none" if not m else
-                         f"{m['hz']:.5g} Hz ({_fmt(m['error_percent'], '+.2f')} %)")
-        lines.append(f"| {line['label']} | {line['predicted_hz']:.5g} Hz | "
-                     + " | ".join(cells) + " |")
+            cells.append(
+                "none" if not m else f"{m['hz']:.5g} Hz ({_fmt(m['error_percent'], '+.2f')} %)"
+            )
+        lines.append(
+            f"| {line['label']} | {line['predicted_hz']:.5g} Hz | " + " | ".join(cells) + " |"
+        )
     return lines
 
 
@@ -312,19 +395,29 @@ def order_section(orders: dict[str, Any] | None) -> list[str]:
     if not orders:
         return []
     pred = orders.get("predicted_ball_passage_order")
-    lines = ["", "## Order analysis", "",
-             f"Shaft speed from {orders['speed_source']}"
-             + (f" (mean {orders['shaft_hz_mean']:.4g} rev/s)"
-                if np.isfinite(orders["shaft_hz_mean"]) else "")
-             + f"; predicted ball-passage order **{_fmt(pred, '.5g')}**.", "",
-             "| | strongest orders | envelope orders | passage order found | error |",
-             "|---|---|---|---|---|"]
+    lines = [
+        "",
+        "## Order analysis",
+        "",
+        f"Shaft speed from {orders['speed_source']}"
+        + (
+            f" (mean {orders['shaft_hz_mean']:.4g} rev/s)"
+            if np.isfinite(orders["shaft_hz_mean"])
+            else ""
+        )
+        + f"; predicted ball-passage order **{_fmt(pred, '.5g')}**.",
+        "",
+        "| | strongest orders | envelope orders | passage order found | error |",
+        "|---|---|---|---|---|",
+    ]
     for role, ch in orders["channels"].items():
         bp = ch.get("ball_passage") or {}
         peaks = ", ".join(f"{p['order']:.4g}" for p in ch["order_peaks"][:4]) or "none"
         env = ", ".join(f"{p['order']:.4g}" for p in ch["envelope_order_peaks"][:4]) or "none"
-        lines.append(f"| {role} | {peaks} | {env} | {_fmt(bp.get('order'), '.5g')} | "
-                     f"{_fmt(bp.get('error_percent'), '+.2f')} % |")
+        lines.append(
+            f"| {role} | {peaks} | {env} | {_fmt(bp.get('order'), '.5g')} | "
+            f"{_fmt(bp.get('error_percent'), '+.2f')} % |"
+        )
     return lines
 
 
@@ -359,16 +452,21 @@ def html_report(markdown: str) -> str:
             body.append(f"<li>{_inline(line[2:])}</li>")
         elif line.startswith("!["):
             alt, _, src = line[2:].partition("](")
-            body.append(f'<p><img src="{html.escape(src.rstrip(")"))}" '
-                        f'alt="{html.escape(alt)}" style="max-width:100%"></p>')
+            body.append(
+                f'<p><img src="{html.escape(src.rstrip(")"))}" '
+                f'alt="{html.escape(alt)}" style="max-width:100%"></p>'
+            )
         elif line.strip():
             body.append(f"<p>{_inline(line)}</p>")
     body += ["</ul>"] * in_list + ["</table>"] * in_table
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto}"
-             "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}")
-    return (f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>Comparison report"
-            f"</title><style>{style}</style></head><body>\n" + "\n".join(body)
-            + "\n</body></html>\n")
+    style = (
+        "body{font-family:sans-serif;max-width:1100px;margin:auto}"
+        "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}"
+    )
+    return (
+        f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>Comparison report"
+        f"</title><style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
+    )
 
 
 def _inline(text: str) -> str:
@@ -398,8 +496,12 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
     written: dict[str, str] = {}
     t = result.sim.t
     fig, (ax_v, ax_x) = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
-    ax_v.plot(result.run.motion.t, feed_to_mm_min(result.run.motion.velocity), lw=0.9,
-              label="measured (reconstructed)")
+    ax_v.plot(
+        result.run.motion.t,
+        feed_to_mm_min(result.run.motion.velocity),
+        lw=0.9,
+        label="measured (reconstructed)",
+    )
     ax_v.plot(t, feed_to_mm_min(result.sim.feed_velocity), lw=0.9, ls="--", label="twin")
     for s in result.segments:
         ax_v.axvspan(s.segment.t_start, s.segment.t_end, color="tab:green", alpha=0.12)
@@ -415,26 +517,34 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
     segs = result.segments or []
     lag = result.comparison.alignment.lag_samples
     rows = max(1, len(segs))
-    fig, axes = plt.subplots(rows, 2, figsize=(12, 2.6 * rows), squeeze=False,
-                             gridspec_kw={"width_ratios": (3, 2)})
+    fig, axes = plt.subplots(
+        rows, 2, figsize=(12, 2.6 * rows), squeeze=False, gridspec_kw={"width_ratios": (3, 2)}
+    )
     windows = [(s.segment.t_start, s.segment.feed_velocity) for s in segs] or [(t[0], 0.0)]
     for ax, (t0, feed) in zip(axes[:, 0], windows):
         i = np.flatnonzero((t >= t0) & (t <= t0 + SEGMENT_WINDOW))
         i = i[(i - lag >= 0) & (i - lag < t.size)]
         ax.plot(t[i], result.measured.x[i], lw=0.7, color=COLOURS["measured"], label="measured")
-        ax.plot(t[i], result.simulated.x[i - lag], lw=0.7, color=COLOURS["sim"], alpha=0.85,
-                label=f"twin, shifted {result.comparison.alignment.lag * 1e3:+.2f} ms")
+        ax.plot(
+            t[i],
+            result.simulated.x[i - lag],
+            lw=0.7,
+            color=COLOURS["sim"],
+            alpha=0.85,
+            label=f"twin, shifted {result.comparison.alignment.lag * 1e3:+.2f} ms",
+        )
         ax.set_title(f"segment at {feed_to_mm_min(feed):+.0f} mm/min", fontsize=9)
         ax.set_ylabel("accel [m/s²]")
         ax.legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("time [s]")
-    for ax, seg in zip(axes[:, 1], segs):   # the segment's spectra, the predicted line marked
+    for ax, seg in zip(axes[:, 1], segs):  # the segment's spectra, the predicted line marked
         for ch, role in ((seg.measured, "measured"), (seg.simulated, "sim")):
             ax.semilogy(ch.welch.f[1:], ch.welch.amplitude[1:], lw=0.7, color=COLOURS[role])
         if seg.measured.passage is not None:
             ax.axvline(seg.measured.passage.predicted_hz, color="0.4", ls=":", lw=0.8)
-        ax.set_title(f"spectra ({seg.options.resolution:.3g} Hz bins; dotted: ball passage)",
-                     fontsize=9)
+        ax.set_title(
+            f"spectra ({seg.options.resolution:.3g} Hz bins; dotted: ball passage)", fontsize=9
+        )
         ax.set_ylabel("amplitude [m/s²]")
     axes[-1, 1].set_xlabel("frequency [Hz]")
     if not segs:
@@ -445,14 +555,29 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
     if result.frf_measured is not None:
         fig, (ax_h, ax_c) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
         for frf, role in ((result.frf_measured, "measured"), (result.frf_simulated, "sim")):
-            ax_h.semilogy(frf.f[1:], np.abs(frf.h[1:]), lw=0.8, color=COLOURS[role],
-                          label=role.replace("sim", "twin"))
+            ax_h.semilogy(
+                frf.f[1:],
+                np.abs(frf.h[1:]),
+                lw=0.8,
+                color=COLOURS[role],
+                label=role.replace("sim", "twin"),
+            )
             ax_c.plot(frf.f[1:], frf.coherence[1:], lw=0.8, color=COLOURS[role])
         if result.fit is not None:
-            ax_h.semilogy(result.fit.f, np.abs(result.fit.start_model), "k:", lw=0.9,
-                          label="linearised model, start values")
-            ax_h.semilogy(result.fit.f, np.abs(result.fit.fitted_model), "k--", lw=0.9,
-                          label="linearised model, first fit")
+            ax_h.semilogy(
+                result.fit.f,
+                np.abs(result.fit.start_model),
+                "k:",
+                lw=0.9,
+                label="linearised model, start values",
+            )
+            ax_h.semilogy(
+                result.fit.f,
+                np.abs(result.fit.fitted_model),
+                "k--",
+                lw=0.9,
+                label="linearised model, first fit",
+            )
             for ax in (ax_h, ax_c):
                 ax.axvspan(*result.fit.band, color="tab:green", alpha=0.1)
         top = min(result.rate / 2, 4 * (result.fit.band[1] if result.fit else result.rate / 8))
@@ -466,9 +591,12 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
         written["frf"] = TWIN_FIGURES["frf"]
 
     if result.orders_measured is not None:
-        order_plot(out / ORDER_FIGURE, {"measured": result.orders_measured,
-                                        "simulated": result.orders_simulated},
-                   result.predicted_order, 3)
+        order_plot(
+            out / ORDER_FIGURE,
+            {"measured": result.orders_measured, "simulated": result.orders_simulated},
+            result.predicted_order,
+            3,
+        )
         written["orders"] = ORDER_FIGURE
     channels = [result.measured, result.simulated]
     spectra_overlay(out / TWIN_FIGURES["spectra"], channels)
@@ -480,70 +608,114 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
 def twin_markdown(entry: dict[str, Any], figures: dict[str, str]) -> str:
     """The twin's report: what was driven, the table per segment, the whole run, the fit."""
     comp = entry["metrics"]["comparison"]
-    lines = ["# Twin of a measured run", "",
-             f"Measured run `{entry['source']}` ({entry['motion_from']}), "
-             f"{entry['t_start_s']:.4f}–{entry['t_end_s']:.4f} s; model parameters from "
-             f"`{entry['params_source']}`, nut at ξ = {entry['position_xi']:g} where the log's "
-             f"position is zero; integrator step {entry['dt_s']:g} s, analysis rate "
-             f"{entry['rate_hz']:.6g} Hz. Accelerations in m/s², forces in N.", "",
-             f"![speed profile]({figures['speed']})", "",
-             "## Segments of constant feed", "",
-             "| from [s] | to [s] | feed [mm/min] | RMS measured | RMS twin | NRMSE | r | "
-             "spectral distance [dB] | ball passage [Hz]: predicted, measured, twin |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# Twin of a measured run",
+        "",
+        f"Measured run `{entry['source']}` ({entry['motion_from']}), "
+        f"{entry['t_start_s']:.4f}–{entry['t_end_s']:.4f} s; model parameters from "
+        f"`{entry['params_source']}`, nut at ξ = {entry['position_xi']:g} where the log's "
+        f"position is zero; integrator step {entry['dt_s']:g} s, analysis rate "
+        f"{entry['rate_hz']:.6g} Hz. Accelerations in m/s², forces in N.",
+        "",
+        f"![speed profile]({figures['speed']})",
+        "",
+        "## Segments of constant feed",
+        "",
+        "| from [s] | to [s] | feed [mm/min] | RMS measured | RMS twin | NRMSE | r | "
+        "spectral distance [dB] | ball passage [Hz]: predicted, measured, twin |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for s in entry["segments"]:
-        found = [(c["ball_passage"] or {}).get("measured_hz")
-                 for c in (s["metrics"]["measured"], s["metrics"]["simulated"])]
-        lines.append(f"| {s['t_start']:.3f} | {s['t_end']:.3f} | {s['feed_mm_min']:+.0f} | "
-                     f"{_fmt(s['measured_rms'])} | {_fmt(s['simulated_rms'])} | "
-                     f"{_fmt(s['nrmse'], '.3g')} | {_fmt(s['correlation'], '.3f')} | "
-                     f"{_fmt(s['spectral_distance_db'], '.3g')} | "
-                     f"{_fmt(s['ball_passage_hz'], '.4g')}, {_fmt(found[0], '.4g')}, "
-                     f"{_fmt(found[1], '.4g')} |")
+        found = [
+            (c["ball_passage"] or {}).get("measured_hz")
+            for c in (s["metrics"]["measured"], s["metrics"]["simulated"])
+        ]
+        lines.append(
+            f"| {s['t_start']:.3f} | {s['t_end']:.3f} | {s['feed_mm_min']:+.0f} | "
+            f"{_fmt(s['measured_rms'])} | {_fmt(s['simulated_rms'])} | "
+            f"{_fmt(s['nrmse'], '.3g')} | {_fmt(s['correlation'], '.3f')} | "
+            f"{_fmt(s['spectral_distance_db'], '.3g')} | "
+            f"{_fmt(s['ball_passage_hz'], '.4g')}, {_fmt(found[0], '.4g')}, "
+            f"{_fmt(found[1], '.4g')} |"
+        )
     if not entry["segments"]:
         lines.append("| – | – | no segment of constant feed | | | | | | |")
     for s in entry["segments"]:
         lines += characteristic_section(
-            s.get("characteristic_lines"), f"### Characteristic lines (predicted), "
-            f"{s['t_start']:.3f}–{s['t_end']:.3f} s")
-    lines += ["", f"![segments]({figures['segments']})", "",
-              "## The whole run", "",
-              f"- lag (twin shifted to match): {entry['lag_s'] * 1e3:+.3f} ms "
-              f"({entry['lag_samples']} samples)",
-              f"- NRMSE {comp['nrmse']:.4g}, correlation {comp['correlation']:.4f} over "
-              f"{comp['overlap_s']:.4g} s",
-              f"- log-spectral distance: {comp['spectral_distance_db']:.3g} dB"]
+            s.get("characteristic_lines"),
+            f"### Characteristic lines (predicted), {s['t_start']:.3f}–{s['t_end']:.3f} s",
+        )
+    lines += [
+        "",
+        f"![segments]({figures['segments']})",
+        "",
+        "## The whole run",
+        "",
+        f"- lag (twin shifted to match): {entry['lag_s'] * 1e3:+.3f} ms "
+        f"({entry['lag_samples']} samples)",
+        f"- NRMSE {comp['nrmse']:.4g}, correlation {comp['correlation']:.4f} over "
+        f"{comp['overlap_s']:.4g} s",
+        f"- log-spectral distance: {comp['spectral_distance_db']:.3g} dB",
+    ]
     frf = entry["metrics"].get("frf")
     if frf:
-        lines += ["", "## Frequency response, force → acceleration", "",
-                  "| | peak [Hz] | peak |H1| | coherence at peak | mean coherence |",
-                  "|---|---|---|---|---|"]
+        lines += [
+            "",
+            "## Frequency response, force → acceleration",
+            "",
+            "| | peak [Hz] | peak |H1| | coherence at peak | mean coherence |",
+            "|---|---|---|---|---|",
+        ]
         for role, f in frf.items():
-            lines.append(f"| {role} | {f['peak_hz']:.5g} | {f['peak_magnitude']:.4g} | "
-                         f"{f['coherence_at_peak']:.3f} | {f['mean_coherence']:.3f} |")
+            lines.append(
+                f"| {role} | {f['peak_hz']:.5g} | {f['peak_magnitude']:.4g} | "
+                f"{f['coherence_at_peak']:.3f} | {f['mean_coherence']:.3f} |"
+            )
         lines += ["", f"![frf]({figures['frf']})"]
     if entry.get("fit"):
         band = entry["fit_band_hz"]
-        how = [f"FRF fit band {band[0]:.4g}–{band[1]:.4g} Hz (linearised model, corrected for "
-               "its bias against the nonlinear twin)"] if band else []
+        how = (
+            [
+                f"FRF fit band {band[0]:.4g}–{band[1]:.4g} Hz (linearised model, corrected for "
+                "its bias against the nonlinear twin)"
+            ]
+            if band
+            else []
+        )
         if "contact.slip_factor" in entry["fit"]:
-            how.append("the slip from the ball-passage order found in the envelope order "
-                       "spectrum")
-        lines += ["", "## Identified parameters", "",
-                  "; ".join(how) + "; the time-domain check is the comparison above, made with "
-                  "these values. Written to "
-                  f"`{entry.get('params_file', 'params.yaml')}`.", "",
-                  "| parameter | start | fitted | σ |", "|---|---|---|---|"]
+            how.append("the slip from the ball-passage order found in the envelope order spectrum")
+        lines += [
+            "",
+            "## Identified parameters",
+            "",
+            "; ".join(how) + "; the time-domain check is the comparison above, made with "
+            "these values. Written to "
+            f"`{entry.get('params_file', 'params.yaml')}`.",
+            "",
+            "| parameter | start | fitted | σ |",
+            "|---|---|---|---|",
+        ]
         for key, v in entry["fit"].items():
-            lines.append(f"| `{key}` | {v['start']:.5g} | **{v['value']:.5g}** | "
-                         f"{v['sigma']:.2g} |")
+            lines.append(
+                f"| `{key}` | {v['start']:.5g} | **{v['value']:.5g}** | {v['sigma']:.2g} |"
+            )
     orders_block = entry["metrics"].get("orders")
     if orders_block:
-        lines += order_section({"speed_source": "the reconstructed feed motion",
-                                "shaft_hz_mean": float("nan"), **orders_block})
+        lines += order_section(
+            {
+                "speed_source": "the reconstructed feed motion",
+                "shaft_hz_mean": float("nan"),
+                **orders_block,
+            }
+        )
         lines += ["", f"![orders]({figures['orders']})"]
     else:
         lines += ["", "Order analysis: the run covers too few screw revolutions."]
-    lines += ["", "## Spectra", "", f"![spectra]({figures['spectra']})",
-              f"![envelope]({figures['envelope']})"]
+    lines += [
+        "",
+        "## Spectra",
+        "",
+        f"![spectra]({figures['spectra']})",
+        f"![envelope]({figures['envelope']})",
+    ]
     return "\n".join(lines) + "\n"

@@ -51,9 +51,9 @@ class Peak:
 class Spectrum:
     """A one-sided amplitude spectrum: a sinusoid A sin(2πft) shows as a peak of height ≈ A."""
 
-    f: np.ndarray           # [Hz]
-    amplitude: np.ndarray   # [unit of the signal]
-    resolution: float       # bin width [Hz]
+    f: np.ndarray  # [Hz]
+    amplitude: np.ndarray  # [unit of the signal]
+    resolution: float  # bin width [Hz]
 
 
 def resample(x: np.ndarray, rate: float, new_rate: float) -> np.ndarray:
@@ -65,8 +65,9 @@ def resample(x: np.ndarray, rate: float, new_rate: float) -> np.ndarray:
     ratio = Fraction(new_rate / rate).limit_denominator(RESAMPLE_MAX_DENOMINATOR)
     if ratio.numerator == 0:
         raise AnalysisError(f"cannot resample {rate:g} Hz to {new_rate:g} Hz")
-    return scipy.signal.resample_poly(np.asarray(x, dtype=float), ratio.numerator,
-                                      ratio.denominator)
+    return scipy.signal.resample_poly(
+        np.asarray(x, dtype=float), ratio.numerator, ratio.denominator
+    )
 
 
 def resampled_rate(rate: float, new_rate: float) -> float:
@@ -99,8 +100,9 @@ def check_band(band: tuple[float, float], rate: float, what: str = "band") -> No
     if not (0 <= lo < hi):
         raise AnalysisError(f"{what} {lo:g}:{hi:g} Hz: expected 0 ≤ low < high")
     if hi > rate / 2:
-        raise AnalysisError(f"{what} {lo:g}:{hi:g} Hz reaches above the Nyquist frequency "
-                            f"{rate / 2:g} Hz")
+        raise AnalysisError(
+            f"{what} {lo:g}:{hi:g} Hz reaches above the Nyquist frequency {rate / 2:g} Hz"
+        )
 
 
 def bandpass(x: np.ndarray, rate: float, band: tuple[float, float]) -> np.ndarray:
@@ -131,21 +133,25 @@ def segment_length(n: int, rate: float, resolution: float, domain: Domain = TIME
         raise AnalysisError(
             f"record of {n / rate:.4g} {domain.span_unit} is too short for a resolution of "
             f"{resolution:g} {domain.bin_unit} (needs at least {1 / resolution:.4g} "
-            f"{domain.span_unit}); ask for a coarser {domain.option}")
+            f"{domain.span_unit}); ask for a coarser {domain.option}"
+        )
     return nperseg
 
 
-def amplitude_spectrum(x: np.ndarray, rate: float, resolution: float,
-                       domain: Domain = TIME) -> Spectrum:
+def amplitude_spectrum(
+    x: np.ndarray, rate: float, resolution: float, domain: Domain = TIME
+) -> Spectrum:
     """Welch (Hann, 50 % overlap) power spectrum as peak amplitude √(2 P)."""
     nperseg = segment_length(x.size, rate, resolution, domain)
-    f, p = scipy.signal.welch(x, fs=rate, window="hann", nperseg=nperseg, scaling="spectrum",
-                              detrend="constant")
+    f, p = scipy.signal.welch(
+        x, fs=rate, window="hann", nperseg=nperseg, scaling="spectrum", detrend="constant"
+    )
     return Spectrum(f=f, amplitude=np.sqrt(2.0 * p), resolution=rate / nperseg)
 
 
-def power_spectral_density(x: np.ndarray, rate: float,
-                           resolution: float) -> tuple[np.ndarray, np.ndarray]:
+def power_spectral_density(
+    x: np.ndarray, rate: float, resolution: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Welch PSD [unit²/Hz] (Hann, 50 % overlap)."""
     nperseg = segment_length(x.size, rate, resolution)
     return scipy.signal.welch(x, fs=rate, window="hann", nperseg=nperseg, detrend="constant")
@@ -156,8 +162,9 @@ def envelope(x: np.ndarray) -> np.ndarray:
     return np.abs(scipy.signal.hilbert(x))
 
 
-def envelope_spectrum(x: np.ndarray, rate: float, resolution: float,
-                      band: tuple[float, float] | None = None) -> Spectrum:
+def envelope_spectrum(
+    x: np.ndarray, rate: float, resolution: float, band: tuple[float, float] | None = None
+) -> Spectrum:
     """Amplitude spectrum of the Hilbert envelope of x (band-passed first when a band is given):
     repeated impacts show at their repetition rate even where resonances dominate the raw
     spectrum."""
@@ -166,8 +173,9 @@ def envelope_spectrum(x: np.ndarray, rate: float, resolution: float,
     return amplitude_spectrum(env - np.mean(env), rate, resolution)
 
 
-def spectral_peaks(spec: Spectrum, n: int, fmin: float | None = None,
-                   fmax: float | None = None) -> list[Peak]:
+def spectral_peaks(
+    spec: Spectrum, n: int, fmin: float | None = None, fmax: float | None = None
+) -> list[Peak]:
     """The n highest local maxima in [fmin, fmax] (default: above two bins), at least
     PEAK_SEPARATION_BINS apart, strongest first;
     frequency and height refined by a parabola through the log amplitudes of three bins."""
@@ -184,9 +192,9 @@ def spectral_peaks(spec: Spectrum, n: int, fmin: float | None = None,
 def refine_peak(spec: Spectrum, i: int) -> Peak:
     """Peak at bin i, interpolated with a parabola through ln|A| of bins i−1, i, i+1."""
     amp = spec.amplitude
-    if i <= 0 or i >= amp.size - 1 or min(amp[i - 1:i + 2]) <= 0:
+    if i <= 0 or i >= amp.size - 1 or min(amp[i - 1 : i + 2]) <= 0:
         return Peak(float(spec.f[i]), float(amp[i]))
-    a, b, c = np.log(amp[i - 1:i + 2])
+    a, b, c = np.log(amp[i - 1 : i + 2])
     denom = a - 2 * b + c
     shift = 0.5 * (a - c) / denom if denom < 0 else 0.0
     height = math.exp(b - 0.25 * (a - c) * shift)
@@ -202,17 +210,18 @@ def strongest_peak_in(spec: Spectrum, lo: float, hi: float) -> Peak | None:
 @dataclass(frozen=True)
 class WaveformStats:
     rms: float
-    peak: float           # max |x|
-    crest_factor: float   # peak / rms
-    kurtosis: float       # Pearson's (3 for a Gaussian)
+    peak: float  # max |x|
+    crest_factor: float  # peak / rms
+    kurtosis: float  # Pearson's (3 for a Gaussian)
 
 
 def waveform_stats(x: np.ndarray) -> WaveformStats:
-    rms = float(np.sqrt(np.mean(x ** 2)))
+    rms = float(np.sqrt(np.mean(x**2)))
     peak = float(np.max(np.abs(x)))
     kurt = float(scipy.stats.kurtosis(x, fisher=False)) if np.ptp(x) > 0 else float("nan")
-    return WaveformStats(rms=rms, peak=peak, crest_factor=peak / rms if rms > 0 else float("nan"),
-                         kurtosis=kurt)
+    return WaveformStats(
+        rms=rms, peak=peak, crest_factor=peak / rms if rms > 0 else float("nan"), kurtosis=kurt
+    )
 
 
 @dataclass(frozen=True)
@@ -220,14 +229,15 @@ class Alignment:
     """``other`` delayed by ``lag`` seconds matches ``reference``: ref[n] ≈ other[n − lag·rate]."""
 
     lag_samples: int
-    lag: float            # [s]
+    lag: float  # [s]
     peak_correlation: float
     reference: np.ndarray  # the overlapping parts, same length
     other: np.ndarray
 
 
-def align(reference: np.ndarray, other: np.ndarray, rate: float,
-          max_lag: float | None = None) -> Alignment:
+def align(
+    reference: np.ndarray, other: np.ndarray, rate: float, max_lag: float | None = None
+) -> Alignment:
     """Time alignment by the maximum of the cross-correlation (within ±max_lag seconds)."""
     a = reference - np.mean(reference)
     b = other - np.mean(other)
@@ -246,14 +256,19 @@ def align(reference: np.ndarray, other: np.ndarray, rate: float,
     n = min(ref_part.size, other_part.size)
     if n < 2:
         raise AnalysisError("the aligned records do not overlap")
-    norm = math.sqrt(float(np.sum(a ** 2) * np.sum(b ** 2)))
-    return Alignment(lag_samples=k, lag=k / rate, peak_correlation=float(np.max(corr)) / norm,
-                     reference=ref_part[:n], other=other_part[:n])
+    norm = math.sqrt(float(np.sum(a**2) * np.sum(b**2)))
+    return Alignment(
+        lag_samples=k,
+        lag=k / rate,
+        peak_correlation=float(np.max(corr)) / norm,
+        reference=ref_part[:n],
+        other=other_part[:n],
+    )
 
 
 def nrmse(reference: np.ndarray, other: np.ndarray) -> float:
     """RMS of the difference over the RMS of the reference."""
-    return float(np.sqrt(np.mean((other - reference) ** 2)) / np.sqrt(np.mean(reference ** 2)))
+    return float(np.sqrt(np.mean((other - reference) ** 2)) / np.sqrt(np.mean(reference**2)))
 
 
 def correlation(reference: np.ndarray, other: np.ndarray) -> float:
@@ -261,26 +276,28 @@ def correlation(reference: np.ndarray, other: np.ndarray) -> float:
     return float(np.corrcoef(reference, other)[0, 1])
 
 
-def spectral_distance_db(f: np.ndarray, psd_ref: np.ndarray, psd_other: np.ndarray,
-                         band: tuple[float, float]) -> float:
+def spectral_distance_db(
+    f: np.ndarray, psd_ref: np.ndarray, psd_other: np.ndarray, band: tuple[float, float]
+) -> float:
     """Log-spectral distance √mean[(10 log10(P_other/P_ref))²] over the band [dB]."""
     sel = (f >= band[0]) & (f <= band[1])
     if np.count_nonzero(sel) < 1:
         raise AnalysisError(f"band {band[0]:g}:{band[1]:g} Hz holds no spectral line")
     tiny = np.finfo(float).tiny
     ratio = 10 * np.log10((psd_other[sel] + tiny) / (psd_ref[sel] + tiny))
-    return float(np.sqrt(np.mean(ratio ** 2)))
+    return float(np.sqrt(np.mean(ratio**2)))
 
 
 @dataclass(frozen=True)
 class FrequencyResponse:
-    f: np.ndarray           # [Hz]
-    h: np.ndarray           # H1 = S_xy / S_xx (complex), [response unit / excitation unit]
-    coherence: np.ndarray   # γ² in [0, 1]
+    f: np.ndarray  # [Hz]
+    h: np.ndarray  # H1 = S_xy / S_xx (complex), [response unit / excitation unit]
+    coherence: np.ndarray  # γ² in [0, 1]
 
 
-def frf_h1(excitation: np.ndarray, response: np.ndarray, rate: float,
-           resolution: float) -> FrequencyResponse:
+def frf_h1(
+    excitation: np.ndarray, response: np.ndarray, rate: float, resolution: float
+) -> FrequencyResponse:
     """H1 estimate and ordinary coherence from Welch cross spectra (Hann, 50 % overlap)."""
     n = min(excitation.size, response.size)
     x, y = excitation[:n], response[:n]

@@ -79,13 +79,13 @@ FORCE_BAND_SHARE = 0.4
 @dataclass(frozen=True)
 class TwinSettings:
     position: float = DEFAULT_POSITION  # ξ at the log's position zero
-    rate: float | None = None           # output (analysis) rate [Hz]; None: the accel's
+    rate: float | None = None  # output (analysis) rate [Hz]; None: the accel's
     backend: str = DEFAULT_BACKEND
-    max_lag: float = 0.05               # [s]
+    max_lag: float = 0.05  # [s]
     options: AnalysisOptions = AnalysisOptions(resolution=2.0)
     frf_band: tuple[float, float] | None = None
     order_resolution: float | None = None  # [orders]; None: ORDER_BINS_PER_RECORD over the run
-    fit: tuple[str, ...] = ()           # parameter keys
+    fit: tuple[str, ...] = ()  # parameter keys
     static_test: LoadTest | None = None  # fitted first: stiffness scale and preload
     #: the drive's cascade servo in drive.model = servo (None: the node's servo.*)
     cascade: CascadeSettings | None = None
@@ -96,8 +96,8 @@ class SimulatedRun:
     """The model's response on the twin's time base t [s] (the measured clock)."""
 
     t: np.ndarray
-    accel: np.ndarray        # what a worktable accelerometer reads: a_feed + a_z_w [m/s²]
-    force: np.ndarray        # axial force applied [N]
+    accel: np.ndarray  # what a worktable accelerometer reads: a_feed + a_z_w [m/s²]
+    force: np.ndarray  # axial force applied [N]
     feed_velocity: np.ndarray
     nut_xi: np.ndarray
     samples: Samples
@@ -133,34 +133,47 @@ def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> S
     length = params.geometry.screw_length
     start = settings.position + float(np.interp(grid[0], mo.t, mo.position)) / length
     v_max, a_max = speed_bounds(mo)
-    node = node_defaults()   # at least the node's limits (config/feed_axis.yaml)
-    limits = default_limits(params, max_speed=max(node["limits.max_speed"], LIMIT_MARGIN * v_max),
-                            max_acceleration=max(node["limits.max_acceleration"],
-                                                 LIMIT_MARGIN * a_max))
+    node = node_defaults()  # at least the node's limits (config/feed_axis.yaml)
+    limits = default_limits(
+        params,
+        max_speed=max(node["limits.max_speed"], LIMIT_MARGIN * v_max),
+        max_acceleration=max(node["limits.max_acceleration"], LIMIT_MARGIN * a_max),
+    )
     travel = start * length + (mo.position - float(np.interp(grid[0], mo.t, mo.position)))
     if travel.min() < limits.travel_min or travel.max() > limits.travel_max:
         raise AnalysisError(
             f"the measured motion takes the nut to {travel.min() / length:.3f}–"
             f"{travel.max() / length:.3f} of the screw from ξ = {start:.3f}, beyond the soft "
             f"travel limits ({limits.travel_min / length:.3f}–{limits.travel_max / length:.3f});"
-            " give --position")
-    session = Session(params, position=start, output_period=period, limits=limits,
-                      backend=settings.backend, cascade=settings.cascade,
-                      command=AxisCommand(feed_velocity=float(velocity[0]),
-                                          force=(0.0, 0.0, float(force[0]))))
+            " give --position"
+        )
+    session = Session(
+        params,
+        position=start,
+        output_period=period,
+        limits=limits,
+        backend=settings.backend,
+        cascade=settings.cascade,
+        command=AxisCommand(feed_velocity=float(velocity[0]), force=(0.0, 0.0, float(force[0]))),
+    )
     rows = []
     for k in range(n):
-        session.set_command(AxisCommand(feed_velocity=float(velocity[k + 1]),
-                                        force=(0.0, 0.0, float(force[k]))))
+        session.set_command(
+            AxisCommand(feed_velocity=float(velocity[k + 1]), force=(0.0, 0.0, float(force[k])))
+        )
         rows.append(session.advance(1))
     out = Samples.concat(rows)
-    return SimulatedRun(t=grid[1:], accel=out.feed_acceleration + out.a[:, 2],
-                        force=out.external_force[:, 2], feed_velocity=out.feed_velocity,
-                        nut_xi=out.nut_position / length, samples=out)
+    return SimulatedRun(
+        t=grid[1:],
+        accel=out.feed_acceleration + out.a[:, 2],
+        force=out.external_force[:, 2],
+        feed_velocity=out.feed_velocity,
+        nut_xi=out.nut_position / length,
+        samples=out,
+    )
 
 
-def on_grid(sig_values: np.ndarray, sig_rate: float, sig_start: float,
-            t: np.ndarray) -> np.ndarray:
+def on_grid(sig_values: np.ndarray, sig_rate: float, sig_start: float, t: np.ndarray) -> np.ndarray:
     """A channel brought onto the times t: resampled (anti-aliased) to their rate, then
     interpolated for the fractional offset."""
     rate = (t.size - 1) / (t[-1] - t[0])
@@ -178,18 +191,21 @@ class SegmentResult:
     """One segment of constant feed, measured and simulated (shifted by the run's lag)."""
 
     segment: Segment
-    options: AnalysisOptions   # the run's, with bin widths the segment's length allows
+    options: AnalysisOptions  # the run's, with bin widths the segment's length allows
     measured: ChannelAnalysis
     simulated: ChannelAnalysis
-    comparison: Comparison | None   # None: a record constant over the segment
-    lines: dict[str, Any] | None    # the screw's characteristic lines at its feed (None: 0)
+    comparison: Comparison | None  # None: a record constant over the segment
+    lines: dict[str, Any] | None  # the screw's characteristic lines at its feed (None: 0)
 
 
 def _segment_options(opts: AnalysisOptions, n: int, rate: float) -> AnalysisOptions:
     """The run's options with bin widths no finer than SEGMENT_WINDOWS windows of n samples."""
     floor = (SEGMENT_WINDOWS + 1) / 2 * rate / n
-    return replace(opts, resolution=max(opts.resolution, floor),
-                   envelope_resolution=max(opts.envelope_bin, floor))
+    return replace(
+        opts,
+        resolution=max(opts.resolution, floor),
+        envelope_resolution=max(opts.envelope_bin, floor),
+    )
 
 
 @dataclass(frozen=True)
@@ -206,7 +222,7 @@ class TwinResult:
     orders_measured: orders.OrderAnalysis | None
     orders_simulated: orders.OrderAnalysis | None
     predicted_order: float
-    measured_force: np.ndarray | None    # on the twin's time base [N]
+    measured_force: np.ndarray | None  # on the twin's time base [N]
     fit: FrfFit | None
     fitted: list[Fitted]
     static: StaticFit | None
@@ -215,8 +231,9 @@ class TwinResult:
     motor: MotorComparison | None = None
 
 
-def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSettings
-             ) -> tuple[ModelParams, FrfFit | None, list[Fitted]]:
+def identify_parameters(
+    params: ModelParams, run: MeasuredRun, settings: TwinSettings
+) -> tuple[ModelParams, FrfFit | None, list[Fitted]]:
     """Fit the keys of settings.fit from the measured run alone (the FRF by the linearised
     model; the motor friction by the measured motor torque; the slip by the envelope order):
     the fitted parameters, the FRF fit, the values."""
@@ -234,16 +251,20 @@ def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSet
     rate = run.accel.rate
     if keys:
         if run.force is None:
-            raise AnalysisError("--fit " + ",".join(keys) + " needs the measured force "
-                                "(--force-col / --force-topic)")
+            raise AnalysisError(
+                "--fit " + ",".join(keys) + " needs the measured force "
+                "(--force-col / --force-topic)"
+            )
         t = run.accel.times
         t = t[(t >= run.start) & (t <= run.end)]
         force = on_grid(run.force.values, run.force.rate, run.force.start_time, t)
         accel = np.interp(t, run.accel.times, run.accel.values)
-        frf = signals.frf_h1(force - force.mean(), accel - accel.mean(), rate,
-                             settings.options.resolution)
-        xi_mean = settings.position + float(np.mean(run.motion.position)) / \
-            params.geometry.screw_length
+        frf = signals.frf_h1(
+            force - force.mean(), accel - accel.mean(), rate, settings.options.resolution
+        )
+        xi_mean = (
+            settings.position + float(np.mean(run.motion.position)) / params.geometry.screw_length
+        )
         model_hz = axial_mode(params, xi_mean, float(np.mean(force))).frequency_hz
         band = identify.fit_band(frf, settings.frf_band, model_hz, 0.45 * rate)
         frf_fit = identify.fit_frf(params, keys, frf, band, xi_mean, float(np.mean(force)))
@@ -253,44 +274,62 @@ def identify_parameters(params: ModelParams, run: MeasuredRun, settings: TwinSet
         # take the difference off, in the logarithms (one correction: the bias varies slowly)
         sim = simulate(first, run, settings)
         sim_rate = 1.0 / (sim.t[1] - sim.t[0])
-        frf_sim = signals.frf_h1(sim.force - sim.force.mean(), sim.accel - sim.accel.mean(),
-                                 sim_rate, settings.options.resolution)
+        frf_sim = signals.frf_h1(
+            sim.force - sim.force.mean(),
+            sim.accel - sim.accel.mean(),
+            sim_rate,
+            settings.options.resolution,
+        )
         seen = identify.fit_frf(first, keys, frf_sim, band, xi_mean, float(np.mean(force)))
         corrected = []
         for v, w in zip(frf_fit.values, seen.values):
             value = v.value * v.value / w.value
-            corrected.append(replace(v, value=value, sigma=math.hypot(
-                v.sigma / v.value, w.sigma / w.value) * value))
+            corrected.append(
+                replace(
+                    v, value=value, sigma=math.hypot(v.sigma / v.value, w.sigma / w.value) * value
+                )
+            )
         frf_fit = replace(frf_fit, values=corrected)
         fitted += corrected
         params = params.replace({v.key: v.value for v in corrected})
     if friction:
         fitted += _friction_fit(params, run, settings, friction)
-        params = params.replace({v.key: v.value for v in fitted[-len(friction):]})
+        params = params.replace({v.key: v.value for v in fitted[-len(friction) :]})
     if slip_wanted:
-        analysis, predicted = _orders(run.accel.values, run.accel.times, rate, run, params,
-                                      settings)
+        analysis, predicted = _orders(
+            run.accel.values, run.accel.times, rate, run, params, settings
+        )
         if analysis.passage is None:
-            raise AnalysisError("--fit slip: no ball-passage line in the envelope order "
-                                "spectrum near the predicted order (not visible in this log)")
+            raise AnalysisError(
+                "--fit slip: no ball-passage line in the envelope order "
+                "spectrum near the predicted order (not visible in this log)"
+            )
         # one line, its σ the order bin over √12 (a uniform error within the bin)
-        fitted.append(fit_slip(params.contact.slip_factor, [predicted],
-                               [analysis.passage.order],
-                               [analysis.envelope.resolution / math.sqrt(12.0)]).slip)
+        fitted.append(
+            fit_slip(
+                params.contact.slip_factor,
+                [predicted],
+                [analysis.passage.order],
+                [analysis.envelope.resolution / math.sqrt(12.0)],
+            ).slip
+        )
         params = params.replace({"contact.slip_factor": fitted[-1].value})
     return params, frf_fit, fitted
 
 
-def _friction_fit(params: ModelParams, run: MeasuredRun, settings: TwinSettings,
-                  keys: list[str]) -> list[Fitted]:
+def _friction_fit(
+    params: ModelParams, run: MeasuredRun, settings: TwinSettings, keys: list[str]
+) -> list[Fitted]:
     """The motor friction terms ``keys`` from the measured motor torque: the twin run once with
     them 0, and what the measured torque has beyond that run's fitted on their regressors at
     its motor speed (motor_channel.fit_friction), over the segments of constant feed only:
     while the feed changes, the inertia torque of the twin's filtered motion differs from the
     measured one's by far more than the friction (5 N·m against 0.3 N·m in a 50 ms ramp)."""
     if run.motor is None:
-        raise AnalysisError(f"--fit {','.join(keys)} needs a measured motor torque or current "
-                            "(--torque-col / --torque-topic)")
+        raise AnalysisError(
+            f"--fit {','.join(keys)} needs a measured motor torque or current "
+            "(--torque-col / --torque-topic)"
+        )
     check_servo(params)
     sim = simulate(params.replace(dict.fromkeys(keys, 0.0)), run, settings)
     steady = np.zeros(sim.t.size, bool)
@@ -300,19 +339,30 @@ def _friction_fit(params: ModelParams, run: MeasuredRun, settings: TwinSettings,
     return fit_friction(keys, params, sim.samples.motor_velocity[steady], residual[steady])
 
 
-def _orders(x: np.ndarray, t: np.ndarray, rate: float, run: MeasuredRun, params: ModelParams,
-            settings: TwinSettings) -> tuple[orders.OrderAnalysis, float]:
+def _orders(
+    x: np.ndarray,
+    t: np.ndarray,
+    rate: float,
+    run: MeasuredRun,
+    params: ModelParams,
+    settings: TwinSettings,
+) -> tuple[orders.OrderAnalysis, float]:
     lead = params.geometry.lead
     v = np.interp(t, run.motion.t, run.motion.velocity)
     angle = orders.screw_angle(t, v, lead)
     predicted = orders.screw_passage_order(params)
     revolutions = float(angle[-1]) / (2 * math.pi)
     analysis = orders.analyse_orders(
-        x - np.mean(x), angle, rate,
+        x - np.mean(x),
+        angle,
+        rate,
         resolution=settings.order_resolution or ORDER_BINS_PER_RECORD / max(revolutions, 1e-9),
         samples_per_rev=orders.samples_per_rev_for(rate, float(np.max(np.abs(v))) / lead),
-        n_peaks=settings.options.n_peaks, predicted=predicted,
-        window=settings.options.passage_window, envelope_band=settings.options.envelope_band)
+        n_peaks=settings.options.n_peaks,
+        predicted=predicted,
+        window=settings.options.passage_window,
+        envelope_band=settings.options.envelope_band,
+    )
     return analysis, predicted
 
 
@@ -354,81 +404,144 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
     meas = on_grid(run.accel.values, run.accel.rate, run.accel.start_time, sim.t)
     opts = settings.options
     prediction = None
-    channels = [metrics.analyse_channel(
-        role, x - np.mean(x), rate, name=name, source=source, source_units=units,
-        rate_in=rate_in, options=opts, prediction=prediction)
+    channels = [
+        metrics.analyse_channel(
+            role,
+            x - np.mean(x),
+            rate,
+            name=name,
+            source=source,
+            source_units=units,
+            rate_in=rate_in,
+            options=opts,
+            prediction=prediction,
+        )
         for role, x, name, source, units, rate_in in (
-            ("measured", meas, run.accel.name, run.source, run.accel.source_units,
-             run.accel.rate),
-            ("simulated", sim.accel, "a_feed+a_z_w", "twin", "m/s2", rate))]
+            ("measured", meas, run.accel.name, run.source, run.accel.source_units, run.accel.rate),
+            ("simulated", sim.accel, "a_feed+a_z_w", "twin", "m/s2", rate),
+        )
+    ]
     comparison = metrics.compare_channels(channels[0], channels[1], opts, settings.max_lag)
     lag = comparison.alignment.lag_samples
     feeds = constant_feed_segments(run.motion)
     segments = [_segment(seg, channels, sim.t, lag, params, opts) for seg in feeds]
-    motor = (compare_motor(run.motor, params, sim.t, sim.samples.motor_torque, feeds)
-             if run.motor is not None else None)
+    motor = (
+        compare_motor(run.motor, params, sim.t, sim.samples.motor_torque, feeds)
+        if run.motor is not None
+        else None
+    )
     force_m = None
     frf_m = frf_s = None
     if run.force is not None:
         force_m = on_grid(run.force.values, run.force.rate, run.force.start_time, sim.t)
         frf_m = signals.frf_h1(force_m - force_m.mean(), channels[0].x, rate, opts.resolution)
-        frf_s = signals.frf_h1(sim.force - sim.force.mean(), channels[1].x, rate,
-                               opts.resolution)
+        frf_s = signals.frf_h1(sim.force - sim.force.mean(), channels[1].x, rate, opts.resolution)
     try:
         om, predicted = _orders(channels[0].x, sim.t, rate, run, params, settings)
         os_, _ = _orders(channels[1].x, sim.t, rate, run, params, settings)
-    except AnalysisError:          # too few revolutions: no order analysis, said in the report
+    except AnalysisError:  # too few revolutions: no order analysis, said in the report
         om = os_ = None
         predicted = orders.screw_passage_order(params)
-    return TwinResult(run=run, sim=sim, rate=rate, measured=channels[0], simulated=channels[1],
-                      comparison=comparison, segments=segments, frf_measured=frf_m,
-                      frf_simulated=frf_s, orders_measured=om, orders_simulated=os_,
-                      predicted_order=predicted, measured_force=force_m, fit=frf_fit,
-                      fitted=fitted, static=static, params=params, motor=motor)
+    return TwinResult(
+        run=run,
+        sim=sim,
+        rate=rate,
+        measured=channels[0],
+        simulated=channels[1],
+        comparison=comparison,
+        segments=segments,
+        frf_measured=frf_m,
+        frf_simulated=frf_s,
+        orders_measured=om,
+        orders_simulated=os_,
+        predicted_order=predicted,
+        measured_force=force_m,
+        fit=frf_fit,
+        fitted=fitted,
+        static=static,
+        params=params,
+        motor=motor,
+    )
 
 
-def _segment(seg: Segment, channels: list[ChannelAnalysis], t: np.ndarray, lag: int,
-             params: ModelParams, opts: AnalysisOptions) -> SegmentResult:
+def _segment(
+    seg: Segment,
+    channels: list[ChannelAnalysis],
+    t: np.ndarray,
+    lag: int,
+    params: ModelParams,
+    opts: AnalysisOptions,
+) -> SegmentResult:
     """One segment analysed and compared as a whole record is, the simulated record shifted by
     the run's lag (so the comparison aligns nothing itself: max_lag 0)."""
     measured, simulated = channels
     i = np.flatnonzero((t >= seg.t_start) & (t <= seg.t_end))
     i = i[(i - lag >= 0) & (i - lag < simulated.x.size)]
     seg_opts = _segment_options(opts, i.size, measured.rate)
-    prediction = (metrics.screw_prediction(params, seg.feed_velocity)
-                  if seg.feed_velocity != 0 else None)
-    parts = [metrics.analyse_channel(
-        ch.role, x - x.mean(), ch.rate, name=ch.name, source=ch.source,
-        source_units=ch.source_units, rate_in=ch.rate_in, options=seg_opts,
-        prediction=prediction) for ch, x in ((measured, measured.x[i]),
-                                             (simulated, simulated.x[i - lag]))]
+    prediction = (
+        metrics.screw_prediction(params, seg.feed_velocity) if seg.feed_velocity != 0 else None
+    )
+    parts = [
+        metrics.analyse_channel(
+            ch.role,
+            x - x.mean(),
+            ch.rate,
+            name=ch.name,
+            source=ch.source,
+            source_units=ch.source_units,
+            rate_in=ch.rate_in,
+            options=seg_opts,
+            prediction=prediction,
+        )
+        for ch, x in ((measured, measured.x[i]), (simulated, simulated.x[i - lag]))
+    ]
     try:
         comparison = metrics.compare_channels(parts[0], parts[1], seg_opts, 0.0)
-    except AnalysisError:   # a sensor that read a constant here: its figures are null
+    except AnalysisError:  # a sensor that read a constant here: its figures are null
         comparison = None
-    lines = (metrics.characteristic_entry(
-        params, seg.feed_velocity, f"the segment's feed {feed_to_mm_min(seg.feed_velocity):g} "
-        "mm/min", parts, seg_opts.passage_window) if seg.feed_velocity != 0 else None)
-    return SegmentResult(segment=seg, options=seg_opts, measured=parts[0], simulated=parts[1],
-                         comparison=comparison, lines=lines)
+    lines = (
+        metrics.characteristic_entry(
+            params,
+            seg.feed_velocity,
+            f"the segment's feed {feed_to_mm_min(seg.feed_velocity):g} mm/min",
+            parts,
+            seg_opts.passage_window,
+        )
+        if seg.feed_velocity != 0
+        else None
+    )
+    return SegmentResult(
+        segment=seg,
+        options=seg_opts,
+        measured=parts[0],
+        simulated=parts[1],
+        comparison=comparison,
+        lines=lines,
+    )
 
 
 def _segment_entry(s: SegmentResult) -> dict[str, Any]:
     """One segment of twin.json: the figures of the table, then its metrics as metrics.json's."""
     passage, c = s.measured.passage, s.comparison
     return {
-        "t_start": s.segment.t_start, "t_end": s.segment.t_end,
+        "t_start": s.segment.t_start,
+        "t_end": s.segment.t_end,
         "feed_m_s": s.segment.feed_velocity,
         "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
-        "measured_rms": s.measured.stats.rms, "simulated_rms": s.simulated.stats.rms,
-        "nrmse": c.nrmse if c else math.nan, "correlation": c.correlation if c else math.nan,
+        "measured_rms": s.measured.stats.rms,
+        "simulated_rms": s.simulated.stats.rms,
+        "nrmse": c.nrmse if c else math.nan,
+        "correlation": c.correlation if c else math.nan,
         "ball_passage_hz": passage.predicted_hz if passage is not None else 0.0,
         "spectral_distance_db": c.spectral_distance_db if c else math.nan,
         "resolution_hz": s.options.resolution,
         "characteristic_lines": s.lines,
-        "metrics": {"measured": metrics.channel_entry(s.measured, s.options),
-                    "simulated": metrics.channel_entry(s.simulated, s.options),
-                    "comparison": metrics.comparison_entry(c, s.measured.rate) if c else None}}
+        "metrics": {
+            "measured": metrics.channel_entry(s.measured, s.options),
+            "simulated": metrics.channel_entry(s.simulated, s.options),
+            "comparison": metrics.comparison_entry(c, s.measured.rate) if c else None,
+        },
+    }
 
 
 def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -> dict[str, Any]:
@@ -437,29 +550,41 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
     frf = None
     if result.frf_measured is not None:
         band = settings.frf_band or (result.fit.band if result.fit else None)
-        frf = {"measured": metrics.frf_entry(result.frf_measured, band, "N"),
-               "simulated": metrics.frf_entry(result.frf_simulated, band, "N")}
+        frf = {
+            "measured": metrics.frf_entry(result.frf_measured, band, "N"),
+            "simulated": metrics.frf_entry(result.frf_simulated, band, "N"),
+        }
     order_block = None
     if result.orders_measured is not None:
         order_block = {
             "predicted_ball_passage_order": result.predicted_order,
-            "harmonics_orders": [k * result.predicted_order
-                                 for k in range(1, opts.harmonics + 1)],
-            "channels": {"measured": orders.order_entry(result.orders_measured),
-                         "simulated": orders.order_entry(result.orders_simulated)}}
+            "harmonics_orders": [k * result.predicted_order for k in range(1, opts.harmonics + 1)],
+            "channels": {
+                "measured": orders.order_entry(result.orders_measured),
+                "simulated": orders.order_entry(result.orders_simulated),
+            },
+        }
     al = result.comparison.alignment
     return {
-        "schema": SCHEMA, "source": result.run.source, "params_source": params_source,
-        "rate_hz": result.rate, "dt_s": result.params.integrator.dt,
-        "position_xi": settings.position, "motion_from": result.run.motion_from,
-        "t_start_s": float(result.sim.t[0]), "t_end_s": float(result.sim.t[-1]),
-        "lag_s": al.lag, "lag_samples": al.lag_samples,
+        "schema": SCHEMA,
+        "source": result.run.source,
+        "params_source": params_source,
+        "rate_hz": result.rate,
+        "dt_s": result.params.integrator.dt,
+        "position_xi": settings.position,
+        "motion_from": result.run.motion_from,
+        "t_start_s": float(result.sim.t[0]),
+        "t_end_s": float(result.sim.t[-1]),
+        "lag_s": al.lag,
+        "lag_samples": al.lag_samples,
         "segments": [_segment_entry(s) for s in result.segments],
         "metrics": {
             "measured": metrics.channel_entry(result.measured, opts),
             "simulated": metrics.channel_entry(result.simulated, opts),
             "comparison": metrics.comparison_entry(result.comparison, result.rate),
-            "frf": frf, "orders": order_block},
+            "frf": frf,
+            "orders": order_block,
+        },
         "fit": {v.key: v.entry() for v in result.fitted} or None,
         "fit_band_hz": list(result.fit.band) if result.fit else None,
         "fit_rms_log_residual": result.fit.rms_log_residual if result.fit else None,
@@ -471,21 +596,36 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
 def _static_entry(fit: StaticFit | None, test: LoadTest | None) -> dict[str, Any] | None:
     if fit is None or test is None:
         return None
-    return {"source": test.source, "rows": test.rows,
-            "rms_um": fit.rms_um, "correlation": fit.correlation,
-            fit.stiffness_scale.key: fit.stiffness_scale.entry(),
-            fit.preload.key: fit.preload.entry(),
-            "axial_preload_n": fit.axial_preload_n, "interference_m": fit.interference_m}
+    return {
+        "source": test.source,
+        "rows": test.rows,
+        "rms_um": fit.rms_um,
+        "correlation": fit.correlation,
+        fit.stiffness_scale.key: fit.stiffness_scale.entry(),
+        fit.preload.key: fit.preload.entry(),
+        "axial_preload_n": fit.axial_preload_n,
+        "interference_m": fit.interference_m,
+    }
 
 
 def write_timeseries(path: Path, result: TwinResult) -> None:
     """The simulated run next to the measured one, on the same time base (CSV, SI units)."""
-    cols = {"t": result.sim.t, "measured_accel": result.measured.x + 0.0,
-            "simulated_accel": result.simulated.x, "feed_velocity": result.sim.feed_velocity,
-            "nut_xi": result.sim.nut_xi, "force_applied": result.sim.force}
+    cols = {
+        "t": result.sim.t,
+        "measured_accel": result.measured.x + 0.0,
+        "simulated_accel": result.simulated.x,
+        "feed_velocity": result.sim.feed_velocity,
+        "nut_xi": result.sim.nut_xi,
+        "force_applied": result.sim.force,
+    }
     if result.measured_force is not None:
         cols["force_measured"] = result.measured_force
     header = ",".join(cols)
-    np.savetxt(path, np.column_stack(list(cols.values())), delimiter=",", header=header,
-               comments="# accelerations in m/s^2 (offset removed), velocity m/s, force N\n",
-               fmt="%.10g")
+    np.savetxt(
+        path,
+        np.column_stack(list(cols.values())),
+        delimiter=",",
+        header=header,
+        comments="# accelerations in m/s^2 (offset removed), velocity m/s, force N\n",
+        fmt="%.10g",
+    )

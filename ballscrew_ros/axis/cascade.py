@@ -43,16 +43,19 @@ class CascadeSettings:
             if not (math.isfinite(value) and value > 0.0):
                 raise ParameterError(f"servo.{name} = {value!r} must be a finite number > 0")
         if not (math.isfinite(self.velocity_integral_time) and self.velocity_integral_time >= 0):
-            raise ParameterError(f"servo.velocity_integral_time = "
-                                 f"{self.velocity_integral_time!r} must be ≥ 0 "
-                                 "(0 = no integral action)")
+            raise ParameterError(
+                f"servo.velocity_integral_time = "
+                f"{self.velocity_integral_time!r} must be ≥ 0 "
+                "(0 = no integral action)"
+            )
         for name in ("velocity_feedforward", "acceleration_feedforward"):
             value = getattr(self, name)
             if not (math.isfinite(value) and 0.0 <= value <= 1.0):
                 raise ParameterError(f"servo.{name} = {value!r} must be in [0, 1]")
         if self.feedback not in FEEDBACKS:
-            raise ParameterError(f"servo.feedback = {self.feedback!r} is not one of "
-                                 f"{', '.join(FEEDBACKS)}")
+            raise ParameterError(
+                f"servo.feedback = {self.feedback!r} is not one of {', '.join(FEEDBACKS)}"
+            )
 
 
 @dataclass(frozen=True)
@@ -75,9 +78,17 @@ POSITION_LOOP, VELOCITY_LOOP, TORQUE_LOOP = 0, 1, 2
 L_INTEGRAL, L_TORQUE = 0, 1
 
 
-def cascade_cycle(coef: np.ndarray, loop: np.ndarray, mode: int, x_ref: float, v_ref: float,
-                  a_ref: float, position: float, motor_speed: float,
-                  torque_ref: float) -> tuple[float, float, float, bool]:
+def cascade_cycle(
+    coef: np.ndarray,
+    loop: np.ndarray,
+    mode: int,
+    x_ref: float,
+    v_ref: float,
+    a_ref: float,
+    position: float,
+    motor_speed: float,
+    torque_ref: float,
+) -> tuple[float, float, float, bool]:
     """One drive cycle of the cascade on its arrays: (torque held over the next cycle, torque
     asked before the limit, velocity error [rad/s], whether the limit cut). Plain arithmetic on
     floats and two arrays, so the compiled fast path runs this very function in its loop over
@@ -124,8 +135,13 @@ class CascadeServo:
     constants in ``coefficients`` (cascade_cycle's arrays), which the fast path steps in place.
     """
 
-    def __init__(self, settings: CascadeSettings, lead_per_rad: float, total_inertia: float,
-                 torque_limit: float) -> None:
+    def __init__(
+        self,
+        settings: CascadeSettings,
+        lead_per_rad: float,
+        total_inertia: float,
+        torque_limit: float,
+    ) -> None:
         settings.check()
         self.settings = settings
         self.lead_per_rad = lead_per_rad
@@ -156,30 +172,63 @@ class CascadeServo:
         at zero velocity error, and the current loop holds it."""
         s = self.settings
         self.loop[L_TORQUE] = torque
-        self.loop[L_INTEGRAL] = (torque * s.velocity_integral_time / s.velocity_gain
-                                 if s.velocity_integral_time > 0.0 else 0.0)
+        self.loop[L_INTEGRAL] = (
+            torque * s.velocity_integral_time / s.velocity_gain
+            if s.velocity_integral_time > 0.0
+            else 0.0
+        )
 
-    def cycle(self, mode: int, x_ref: float = 0.0, v_ref: float = 0.0, a_ref: float = 0.0,
-              position: float = 0.0, motor_speed: float = 0.0,
-              torque_ref: float = 0.0) -> DriveOutput:
+    def cycle(
+        self,
+        mode: int,
+        x_ref: float = 0.0,
+        v_ref: float = 0.0,
+        a_ref: float = 0.0,
+        position: float = 0.0,
+        motor_speed: float = 0.0,
+        torque_ref: float = 0.0,
+    ) -> DriveOutput:
         """One cycle in ``mode`` (POSITION_LOOP, VELOCITY_LOOP, TORQUE_LOOP)."""
         torque, wanted, error, saturated = cascade_cycle(
-            self.coefficients, self.loop, mode, x_ref, v_ref, a_ref, position, motor_speed,
-            torque_ref)
-        return DriveOutput(torque=torque, torque_command=wanted, velocity_error=error,
-                           saturated=bool(saturated))
+            self.coefficients,
+            self.loop,
+            mode,
+            x_ref,
+            v_ref,
+            a_ref,
+            position,
+            motor_speed,
+            torque_ref,
+        )
+        return DriveOutput(
+            torque=torque, torque_command=wanted, velocity_error=error, saturated=bool(saturated)
+        )
 
-    def position_step(self, position_ref: float, velocity_ref: float, acceleration_ref: float,
-                      position: float, motor_speed: float) -> DriveOutput:
+    def position_step(
+        self,
+        position_ref: float,
+        velocity_ref: float,
+        acceleration_ref: float,
+        position: float,
+        motor_speed: float,
+    ) -> DriveOutput:
         """One cycle of the position loop (cascade_cycle)."""
-        return self.cycle(POSITION_LOOP, position_ref, velocity_ref, acceleration_ref, position,
-                          motor_speed)
+        return self.cycle(
+            POSITION_LOOP, position_ref, velocity_ref, acceleration_ref, position, motor_speed
+        )
 
-    def velocity_step(self, speed_ref: float, acceleration_ref: float,
-                      motor_speed: float) -> DriveOutput:
+    def velocity_step(
+        self, speed_ref: float, acceleration_ref: float, motor_speed: float
+    ) -> DriveOutput:
         """One cycle of the velocity loop at ω* = ``speed_ref`` [rad/s] (cascade_cycle)."""
-        return self.cycle(VELOCITY_LOOP, speed_ref * self.lead_per_rad, speed_ref
-                          * self.lead_per_rad, acceleration_ref, 0.0, motor_speed)
+        return self.cycle(
+            VELOCITY_LOOP,
+            speed_ref * self.lead_per_rad,
+            speed_ref * self.lead_per_rad,
+            acceleration_ref,
+            0.0,
+            motor_speed,
+        )
 
     def torque_step(self, torque_ref: float) -> DriveOutput:
         """Torque mode: the command goes to the current loop within ±T_max; the velocity loop

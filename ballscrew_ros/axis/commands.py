@@ -37,19 +37,21 @@ def _check_header(prefix: str, header: Any, frame: str, now: float, max_age: flo
     """Frame must be ``frame`` (or empty); a non-zero stamp within max_age of ``now`` (the
     driver's window: ``Received.window``)."""
     if header.frame_id not in ("", frame):
-        raise CommandRejected(f"{prefix}header.frame_id = {header.frame_id!r}, expected "
-                              f"{frame!r} (or empty)")
+        raise CommandRejected(
+            f"{prefix}header.frame_id = {header.frame_id!r}, expected {frame!r} (or empty)"
+        )
     t = header.stamp.sec + header.stamp.nanosec * 1e-9
     if max_age > 0.0 and t != 0.0 and abs(t - now) > max_age:
-        raise CommandRejected(f"{prefix}header.stamp = {t:.6f} s is outside {now - max_age:.6f}"
-                              f"–{now + max_age:.6f} s (fresh: within command_max_age of the "
-                              "twin's clock or the node clock)")
+        raise CommandRejected(
+            f"{prefix}header.stamp = {t:.6f} s is outside {now - max_age:.6f}"
+            f"–{now + max_age:.6f} s (fresh: within command_max_age of the "
+            "twin's clock or the node clock)"
+        )
 
 
-def velocity_command(msg: Any, frame: str, now: float, max_age: float,
-                     max_speed: float) -> float:
+def velocity_command(msg: Any, frame: str, now: float, max_age: float, max_speed: float) -> float:
     """The feed velocity [m/s] of a cmd_vel message (twist.linear.z)."""
-    if hasattr(msg, "header"):   # TwistStamped (rclpy's or rosbags' class: fields decide)
+    if hasattr(msg, "header"):  # TwistStamped (rclpy's or rosbags' class: fields decide)
         _check_header("", msg.header, frame, now, max_age)
         twist, prefix = msg.twist, "twist."
     else:
@@ -60,13 +62,15 @@ def velocity_command(msg: Any, frame: str, now: float, max_age: float,
             _finite(f"{prefix}{part}.{axis}", getattr(vec, axis))
     v = float(twist.linear.z)
     if abs(v) > max_speed:
-        raise CommandRejected(f"{prefix}linear.z = {v:g} m/s exceeds limits.max_speed = "
-                              f"{max_speed:g} m/s")
+        raise CommandRejected(
+            f"{prefix}linear.z = {v:g} m/s exceeds limits.max_speed = {max_speed:g} m/s"
+        )
     return v
 
 
-def force_command(msg: Any, frame: str, now: float, max_age: float,
-                  max_force: float) -> tuple[float, float, float]:
+def force_command(
+    msg: Any, frame: str, now: float, max_age: float, max_force: float
+) -> tuple[float, float, float]:
     """The force on the worktable [N] of a cmd_force message (wrench.force; torque unused)."""
     _check_header("", msg.header, frame, now, max_age)
     for part in ("force", "torque"):
@@ -77,20 +81,24 @@ def force_command(msg: Any, frame: str, now: float, max_age: float,
     for axis in "xyz":
         value = getattr(f, axis)
         if abs(value) > max_force:
-            raise CommandRejected(f"wrench.force.{axis} = {value:g} N exceeds limits.max_force "
-                                  f"= {max_force:g} N")
+            raise CommandRejected(
+                f"wrench.force.{axis} = {value:g} N exceeds limits.max_force = {max_force:g} N"
+            )
     return f.x, f.y, f.z
 
 
 def _in_travel(name: str, position: float, limits: ServoLimits) -> float:
     if not limits.travel_min <= position <= limits.travel_max:
-        raise CommandRejected(f"{name} = {position:.9g} m is outside the soft travel limits "
-                              f"[{limits.travel_min:.6f}, {limits.travel_max:.6f}] m")
+        raise CommandRejected(
+            f"{name} = {position:.9g} m is outside the soft travel limits "
+            f"[{limits.travel_min:.6f}, {limits.travel_max:.6f}] m"
+        )
     return position
 
 
-def position_command(msg: Any, frame: str, now: float, max_age: float,
-                     limits: ServoLimits) -> float:
+def position_command(
+    msg: Any, frame: str, now: float, max_age: float, limits: ServoLimits
+) -> float:
     """The target joint position [m] of a cmd_position message (point.z)."""
     _check_header("", msg.header, frame, now, max_age)
     for axis in "xyz":
@@ -115,8 +123,9 @@ def _entry(msg_field: Iterable[float], name: str, index: int, n_names: int) -> f
     return _finite(f"{name}[{index}]", float(values[index]))
 
 
-def torque_command(msg: Any, motor_joint: str, now: float, max_age: float,
-                   torque_limit: float) -> float | None:
+def torque_command(
+    msg: Any, motor_joint: str, now: float, max_age: float, torque_limit: float
+) -> float | None:
     """The motor torque [N m] of a joint_commands message whose effort names the motor joint
     (servo mode's torque interface), or None when it gives none; beyond ±torque_limit is
     refused."""
@@ -128,13 +137,15 @@ def torque_command(msg: Any, motor_joint: str, now: float, max_age: float,
     torque = _entry(msg.effort, "effort", k, len(names))
     assert torque is not None
     if abs(torque) > torque_limit:
-        raise CommandRejected(f"effort[{k}] = {torque:g} N·m exceeds drive.torque_limit = "
-                              f"{torque_limit:g} N·m")
+        raise CommandRejected(
+            f"effort[{k}] = {torque:g} N·m exceeds drive.torque_limit = {torque_limit:g} N·m"
+        )
     return torque
 
 
-def joint_command(msg: Any, joint: str, now: float, max_age: float,
-                  limits: ServoLimits) -> JointCommand:
+def joint_command(
+    msg: Any, joint: str, now: float, max_age: float, limits: ServoLimits
+) -> JointCommand:
     """The position and/or velocity for ``joint`` in a joint_commands message (other joints'
     entries are checked for their count only)."""
     _check_header("", msg.header, msg.header.frame_id, now, max_age)
@@ -149,13 +160,15 @@ def joint_command(msg: Any, joint: str, now: float, max_age: float,
     if position is not None:
         _in_travel(f"position[{k}]", position, limits)
     if velocity is not None and abs(velocity) > limits.max_speed:
-        raise CommandRejected(f"velocity[{k}] = {velocity:g} m/s exceeds limits.max_speed = "
-                              f"{limits.max_speed:g} m/s")
+        raise CommandRejected(
+            f"velocity[{k}] = {velocity:g} m/s exceeds limits.max_speed = {limits.max_speed:g} m/s"
+        )
     return JointCommand(position, velocity)
 
 
-def trajectory_command(msg: Any, joint: str, now: float, max_age: float,
-                       limits: ServoLimits) -> tuple[TrajectoryPoint, ...]:
+def trajectory_command(
+    msg: Any, joint: str, now: float, max_age: float, limits: ServoLimits
+) -> tuple[TrajectoryPoint, ...]:
     """The points for ``joint`` of a joint_trajectory message (time_from_start [s] from when
     the node takes it: a zero stamp means now; a non-zero one is only checked for its age)."""
     _check_header("", msg.header, msg.header.frame_id, now, max_age)
@@ -170,11 +183,16 @@ def trajectory_command(msg: Any, joint: str, now: float, max_age: float,
         if position is None:
             raise CommandRejected(f"{pre}positions is empty")
         t = p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
-        points.append(TrajectoryPoint(t, position, _entry(p.velocities, pre + "velocities", k, n),
-                                      _entry(p.accelerations, pre + "accelerations", k, n)))
+        points.append(
+            TrajectoryPoint(
+                t,
+                position,
+                _entry(p.velocities, pre + "velocities", k, n),
+                _entry(p.accelerations, pre + "accelerations", k, n),
+            )
+        )
     try:
         check_points(tuple(points), limits)
     except ValueError as exc:
         raise CommandRejected(str(exc)) from None
     return tuple(points)
-

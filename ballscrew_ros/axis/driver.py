@@ -57,7 +57,7 @@ class Received:
     between the two: a command stamped with the twin's own latest stamp, and one stamped with
     another node's ROS time, while the model lags (:meth:`window`)."""
 
-    kind: str          # one of COMMAND_KINDS
+    kind: str  # one of COMMAND_KINDS
     msg: Any
     receive_ns: int
     node_ns: int | None = None
@@ -88,20 +88,26 @@ class Rejection:
 
 class AxisDriver:
     """The session plus the held command values; stamps are model time, continuous over resets:
-    integer ns = output periods since the start (``steps``) × the output period, never a float
-    sum, so every stamp lies on the output grid.
+        integer ns = output periods since the start (``steps``) × the output period, never a float
+        sum, so every stamp lies on the output grid.
 
-    The motion mode is the last valid motion command's: cmd_vel (and a velocity-only
-    joint_commands) → velocity mode; cmd_position and a joint_commands position → position mode
-    (ruckig); joint_trajectory → trajectory mode. A joint_commands position stream without
-    velocities arrives at the velocity estimated from its last two positions (their model times),
-    so a 100 Hz stream is followed smoothly rather than stopped at every sample; when no sample
-follows within 1.5 of the stream's interval, the last one becomes a stop there.
+        The motion mode is the last valid motion command's: cmd_vel (and a velocity-only
+        joint_commands) → velocity mode; cmd_position and a joint_commands position → position mode
+        (ruckig); joint_trajectory → trajectory mode. A joint_commands position stream without
+        velocities arrives at the velocity estimated from its last two positions (their model times),
+        so a 100 Hz stream is followed smoothly rather than stopped at every sample; when no sample
+    follows within 1.5 of the stream's interval, the last one becomes a stop there.
     """
 
-    def __init__(self, session: Session, settings: Settings, frame_id: str,
-                 joint_name: str = "feed_axis_joint", motor_joint_name: str = "",
-                 stream_stop_after: float = 3.0) -> None:
+    def __init__(
+        self,
+        session: Session,
+        settings: Settings,
+        frame_id: str,
+        joint_name: str = "feed_axis_joint",
+        motor_joint_name: str = "",
+        stream_stop_after: float = 3.0,
+    ) -> None:
         self.session = session
         self.frame_id = frame_id
         self.joint_name = joint_name
@@ -110,7 +116,7 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         #: servo mode: a joint_commands position stream goes through the fine interpolator
         self.stream_stop_after = stream_stop_after
         self._setpoints: SetpointStream | None = None
-        self.motion = AxisCommand(mode=VELOCITY)   # mode, position, target velocity, trajectory
+        self.motion = AxisCommand(mode=VELOCITY)  # mode, position, target velocity, trajectory
         #: the last joint_commands position: (model time, position, interval to the one before)
         self._stream: tuple[float, float, float] | None = None
         self.travel = session.limits
@@ -119,7 +125,7 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         self.force = session.command.force
         self.steps = 0
         self.last_velocity_time = 0.0
-        self._row = Samples.empty(1)   # each period's outputs (see advance)
+        self._row = Samples.empty(1)  # each period's outputs (see advance)
         self._use(settings)
         self._command(velocity_fresh=False)
 
@@ -137,12 +143,20 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
 
     def _command(self, velocity_fresh: bool) -> None:
         s, m = self.settings, self.motion
-        load = Load.from_hz(self.force, s.amplitude, s.frequency)   # the parameters are in Hz
-        self.session.set_command(AxisCommand(
-            feed_velocity=self.velocity, **load.fields, mode=m.mode, position=m.position,
-            target_velocity=m.target_velocity,
-            trajectory=m.trajectory, trajectory_start=m.trajectory_start, torque=m.torque),
-            velocity_fresh=velocity_fresh)
+        load = Load.from_hz(self.force, s.amplitude, s.frequency)  # the parameters are in Hz
+        self.session.set_command(
+            AxisCommand(
+                feed_velocity=self.velocity,
+                **load.fields,
+                mode=m.mode,
+                position=m.position,
+                target_velocity=m.target_velocity,
+                trajectory=m.trajectory,
+                trajectory_start=m.trajectory_start,
+                torque=m.torque,
+            ),
+            velocity_fresh=velocity_fresh,
+        )
 
     @property
     def commanded_position(self) -> float:
@@ -157,14 +171,18 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
     def cannot_stop(self, settings: Settings) -> str:
         """Why ``settings`` cannot take effect now (the axis could not stop inside the travel
         at its limits), or ''."""
-        reason = settings.limits(self.travel).cannot_stop(self.session.feed_position,
-                                                          self.session.state.feed_velocity)
+        reason = settings.limits(self.travel).cannot_stop(
+            self.session.feed_position, self.session.state.feed_velocity
+        )
         return f"refused: {reason}" if reason else ""
 
     def _joint(self, msg: Any, now: float, max_age: float) -> None:
         drive = self.session.model.drive
-        torque = (torque_command(msg, self.motor_joint_name, now, max_age,
-                                 drive.torque_limit) if drive is not None else None)
+        torque = (
+            torque_command(msg, self.motor_joint_name, now, max_age, drive.torque_limit)
+            if drive is not None
+            else None
+        )
         if torque is not None:
             self.motion, self._stream = AxisCommand(mode=TORQUE, torque=torque), None
             return
@@ -178,16 +196,19 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         c = joint_command(msg, self.joint_name, now, max_age, lim)
         t = self.session.t
         if c.position is None:
-            assert c.velocity is not None   # joint_command refuses an entry with neither
+            assert c.velocity is not None  # joint_command refuses an entry with neither
             self.velocity, self.motion = c.velocity, AxisCommand(mode=VELOCITY)
             self._stream = None
             return
         velocity, last = c.velocity, self._stream
-        if velocity is None and last is not None and last[0] == t:   # two in one period
+        if velocity is None and last is not None and last[0] == t:  # two in one period
             velocity = self.motion.target_velocity
         elif velocity is None:
-            velocity = ((c.position - last[1]) / (t - last[0])
-                        if last is not None and t - last[0] <= STREAM_GAP else 0.0)
+            velocity = (
+                (c.position - last[1]) / (t - last[0])
+                if last is not None and t - last[0] <= STREAM_GAP
+                else 0.0
+            )
         if last is None or last[0] != t:
             gap = t - last[0] if last is not None and t - last[0] <= STREAM_GAP else STREAM_GAP
             self._stream = (t, c.position, gap)
@@ -200,9 +221,14 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
         if self._setpoints is None or self.motion.mode != STREAM:
             profile = self.settings.profile
             self._setpoints = SetpointStream(
-                StreamSettings(stop_after=self.stream_stop_after,
-                               deceleration=profile.acceleration, max_velocity=profile.velocity),
-                self.session.reference_position, t)
+                StreamSettings(
+                    stop_after=self.stream_stop_after,
+                    deceleration=profile.acceleration,
+                    max_velocity=profile.velocity,
+                ),
+                self.session.reference_position,
+                t,
+            )
         self._setpoints.push(t, position)
         self.motion, self._stream = AxisCommand(mode=STREAM, position=position), None
 
@@ -224,38 +250,46 @@ follows within 1.5 of the stream's interval, the last one becomes a stop there.
             now, max_age = r.window(s.command_max_age)
             try:
                 if r.kind == CMD_VEL:
-                    self.velocity = velocity_command(r.msg, self.frame_id, now, max_age,
-                                                     s.max_speed)
+                    self.velocity = velocity_command(
+                        r.msg, self.frame_id, now, max_age, s.max_speed
+                    )
                     self.motion, self._stream = AxisCommand(mode=VELOCITY), None
                     fresh = True
                 elif r.kind == CMD_FORCE:
                     force = force_command(r.msg, self.frame_id, now, max_age, s.max_force)
-                    try:   # servo mode: no more than the motor holds
+                    try:  # servo mode: no more than the motor holds
                         self.session.check_load(force)
                     except ValueError as exc:
                         raise CommandRejected(f"wrench.force.z: {exc}") from None
                     self.force = force
                 elif r.kind == CMD_POSITION:
-                    self.motion = AxisCommand(mode=POSITION, position=position_command(
-                        r.msg, self.frame_id, now, max_age, lim))
+                    self.motion = AxisCommand(
+                        mode=POSITION,
+                        position=position_command(r.msg, self.frame_id, now, max_age, lim),
+                    )
                     self._stream = None
                 elif r.kind == JOINT_COMMANDS:
                     self._joint(r.msg, now, max_age)
                     fresh = self.motion.mode == VELOCITY
                 else:
-                    self.motion = AxisCommand(mode=TRAJECTORY, trajectory=trajectory_command(
-                        r.msg, self.joint_name, now, max_age, lim),
-                        trajectory_start=self.session.t)
+                    self.motion = AxisCommand(
+                        mode=TRAJECTORY,
+                        trajectory=trajectory_command(r.msg, self.joint_name, now, max_age, lim),
+                        trajectory_start=self.session.t,
+                    )
                     self._stream = None
             except CommandRejected as exc:
                 rejected.append(Rejection(r, str(exc)))
         stream, m = self._stream, self.motion
-        stream_ended = (stream is not None and m.mode == POSITION and m.target_velocity != 0.0
-                        and self.session.t - stream[0] > 1.5 * stream[2])
+        stream_ended = (
+            stream is not None
+            and m.mode == POSITION
+            and m.target_velocity != 0.0
+            and self.session.t - stream[0] > 1.5 * stream[2]
+        )
         if stream_ended:
             self.motion = AxisCommand(mode=POSITION, position=m.position)
-        if (h.reset or h.settings is not None or len(rejected) < len(h.received)
-                or stream_ended):
+        if h.reset or h.settings is not None or len(rejected) < len(h.received) or stream_ended:
             self._command(velocity_fresh=fresh)
         if fresh:
             self.last_velocity_time = self.model_time

@@ -19,16 +19,21 @@ CONTACT_ROWS = ("loaded_balls", "axial_load_N", "mean_contact_angle_rad")
 CONTACT_COLUMNS = ("left", "right")
 #: the servo/state array (servo mode): the drive's own quantities, SI, units in the labels; the
 #: same names are the /diagnostics keys
-SERVO_STATE = ("motor_torque_Nm", "motor_current_A", "velocity_error_rad_s", "torque_saturated",
-               "following_error_m")
+SERVO_STATE = (
+    "motor_torque_Nm",
+    "motor_current_A",
+    "velocity_error_rad_s",
+    "torque_saturated",
+    "following_error_m",
+)
 
 
 @dataclass(frozen=True)
 class Frames:
-    base: str    # the axis base frame (pose, accel, commands)
-    imu: str     # the accelerometer on the nut end face
-    joint: str   # the prismatic joint's name
-    motor_joint: str = ""   # the motor's revolute joint (drive.model = servo), "" = none
+    base: str  # the axis base frame (pose, accel, commands)
+    imu: str  # the accelerometer on the nut end face
+    joint: str  # the prismatic joint's name
+    motor_joint: str = ""  # the motor's revolute joint (drive.model = servo), "" = none
     #: K_t [N m/A] of the motor current in servo/state (drive.torque_constant; servo mode)
     torque_constant: float = 1.0
 
@@ -36,9 +41,13 @@ class Frames:
 def output_frames(st: Structure, params: ModelParams, servo: bool) -> Frames:
     """The Frames of a node's (or a replay's) Structure ``st`` and ModelParams ``params``;
     ``servo``: drive.model = servo (the motor joint and servo/state are published)."""
-    return Frames(base=st.frame_id, imu=st.imu_frame_id, joint=st.joint_name,
-                  motor_joint=st.motor_joint_name if servo else "",
-                  torque_constant=params.drive.torque_constant)
+    return Frames(
+        base=st.frame_id,
+        imu=st.imu_frame_id,
+        joint=st.joint_name,
+        motor_joint=st.motor_joint_name if servo else "",
+        torque_constant=params.drive.torque_constant,
+    )
 
 
 def worktable_position(s: Samples, i: int) -> tuple[float, float, float]:
@@ -53,8 +62,11 @@ def worktable_acceleration(s: Samples, i: int) -> tuple[float, float, float]:
 
 def joint_values(s: Samples, i: int) -> tuple[float, float, float]:
     """The prismatic joint: position [m], velocity [m/s], effort = axial contact force [N]."""
-    return (worktable_position(s, i)[2], float(s.feed_velocity[i] + s.v[i, 2]),
-            float(s.contact_force[i, 2]))
+    return (
+        worktable_position(s, i)[2],
+        float(s.feed_velocity[i] + s.v[i, 2]),
+        float(s.contact_force[i, 2]),
+    )
 
 
 def motor_joint_values(s: Samples, i: int) -> tuple[float, float, float]:
@@ -65,16 +77,21 @@ def motor_joint_values(s: Samples, i: int) -> tuple[float, float, float]:
 def contact_values(s: Samples, i: int) -> list[float]:
     """Loaded balls, axial load [N] and mean contact angle [rad] per nut section, row-major
     (rows CONTACT_ROWS × columns CONTACT_COLUMNS)."""
-    return [float(x) for row in (s.loaded_balls[i], s.axial_load[i], s.mean_contact_angle[i])
-            for x in row]
+    return [
+        float(x)
+        for row in (s.loaded_balls[i], s.axial_load[i], s.mean_contact_angle[i])
+        for x in row
+    ]
 
 
 def array_dims(*labels: tuple[str, ...]) -> list[tuple[str, int, int]]:
     """(label, size, stride) of a row-major array whose dimension k is labelled ``labels[k]``
     (the names joined by commas), as a std_msgs/MultiArrayLayout gives them."""
     sizes = [len(names) for names in labels]
-    return [(",".join(names), size, math.prod(sizes[k:]))
-            for k, (names, size) in enumerate(zip(labels, sizes))]
+    return [
+        (",".join(names), size, math.prod(sizes[k:]))
+        for k, (names, size) in enumerate(zip(labels, sizes))
+    ]
 
 
 CONTACT_DIMS = array_dims(CONTACT_ROWS, CONTACT_COLUMNS)
@@ -86,8 +103,13 @@ def servo_state_values(s: Samples, i: int, torque_constant: float) -> list[float
     K_t [A], velocity error ω* − ω [rad/s], 1.0 while the torque is at drive.torque_limit else
     0.0, following error against the commanded position [m]."""
     torque = float(s.motor_torque[i])
-    return [torque, motor_current(torque, torque_constant), float(s.velocity_error[i]),
-            float(s.torque_saturated[i]), following_error_value(s, i)]
+    return [
+        torque,
+        motor_current(torque, torque_constant),
+        float(s.velocity_error[i]),
+        float(s.torque_saturated[i]),
+        following_error_value(s, i),
+    ]
 
 
 def following_error_value(s: Samples, i: int) -> float:

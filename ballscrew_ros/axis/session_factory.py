@@ -13,14 +13,21 @@ from ballscrew_ros.params import ModelParams
 from ballscrew_ros.session import Session, default_limits
 
 
-def axis_session(st: Structure, params: ModelParams, values: Mapping[str, Any],
-                 backend: str | None = None) -> Session:
+def axis_session(
+    st: Structure, params: ModelParams, values: Mapping[str, Any], backend: str | None = None
+) -> Session:
     """A Session at the start of a run of the axis ``st`` with model ``params``; ``values`` gives
     axis.gravity_axial and, in drive.model = servo, the cascade's servo.*; ``backend`` replaces
     the structure's (a replay on another backend). ParameterError/ValueError name what is wrong."""
     # F_w = g_axial · m_table: the table's weight along the screw (a vertical axis), on F_0
     axial_weight = float(values["axis.gravity_axial"]) * params.geometry.table_mass
-    return Session(params, position=st.start_position, output_period=st.output_period,
-                   backend=backend or st.backend, limits=default_limits(params),
-                   fixed_position=st.fixed_position, axial_weight=axial_weight,
-                   cascade=node_cascade(values, params))
+    return Session(
+        params,
+        position=st.start_position,
+        output_period=st.output_period,
+        backend=backend or st.backend,
+        limits=default_limits(params),
+        fixed_position=st.fixed_position,
+        axial_weight=axial_weight,
+        cascade=node_cascade(values, params),
+    )

@@ -77,18 +77,20 @@ class SetpointStream:
         if len(self._samples) == 1 or t1 <= t0:
             return x1, 0.0
         v = (x1 - x0) / (t1 - t0)
-        if tau <= t1:                                       # interpolation
+        if tau <= t1:  # interpolation
             return x0 + v * max(tau - t0, 0.0), v
         late = tau - t1
         run = s.stop_after * self.interval
-        if late <= run:                                     # extrapolation
+        if late <= run:  # extrapolation
             return x1 + v * late, v
-        braking = late - run                                # smooth stop, never reversing
+        braking = late - run  # smooth stop, never reversing
         stop = abs(v) / s.deceleration
         b = min(braking, stop)
         sign = math.copysign(1.0, v)
-        return (x1 + v * run + sign * (abs(v) * b - 0.5 * s.deceleration * b * b),
-                sign * max(abs(v) - s.deceleration * braking, 0.0))
+        return (
+            x1 + v * run + sign * (abs(v) * b - 0.5 * s.deceleration * b * b),
+            sign * max(abs(v) - s.deceleration * braking, 0.0),
+        )
 
     def sample(self, t: float) -> Setpoint:
         """The set-point at t (t increasing from call to call)."""
@@ -98,12 +100,15 @@ class SetpointStream:
         direction = math.copysign(1.0, x1 - x0) if x1 != x0 else 0.0
         step = x_track - self._position
         if direction != 0.0 and step * direction < 0.0:
-            step = 0.0                                      # wait: no unasked reversal
+            step = 0.0  # wait: no unasked reversal
         reach = self.settings.max_velocity * dt
         limited = max(-reach, min(reach, step))
         previous = self._position
         self._position += limited
         self._time = t
-        velocity = v_track if limited == step and step != 0.0 else (
-            (self._position - previous) / dt if dt > 0 else 0.0)
+        velocity = (
+            v_track
+            if limited == step and step != 0.0
+            else ((self._position - previous) / dt if dt > 0 else 0.0)
+        )
         return Setpoint(self._position, velocity)

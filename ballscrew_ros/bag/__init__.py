@@ -19,8 +19,19 @@ from .qos import DEFAULT_QOS, TopicQos
 from .writer import BagWriter
 
 __all__ = [
-    "BagCorruptError", "BagCrcMismatchError", "BagDiskFullError", "BagError", "BagExistsError",
-    "BagFormatError", "BagLockedError", "BagNeedsRepairError", "BagNotFoundError",
-    "BagUnrecoverableError", "BagWriteDiskFullError", "BagWriteError", "BagWriter", "DEFAULT_QOS",
+    "BagCorruptError",
+    "BagCrcMismatchError",
+    "BagDiskFullError",
+    "BagError",
+    "BagExistsError",
+    "BagFormatError",
+    "BagLockedError",
+    "BagNeedsRepairError",
+    "BagNotFoundError",
+    "BagUnrecoverableError",
+    "BagWriteDiskFullError",
+    "BagWriteError",
+    "BagWriter",
+    "DEFAULT_QOS",
     "TopicQos",
 ]

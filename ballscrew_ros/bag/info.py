@@ -23,8 +23,11 @@ def format_info(info: BagInfo) -> str:
         f"End:               {_stamp(end_ns)}",
         f"Messages:          {meta.message_count}",
     ]
-    topics = [f"Topic: {t.name} | Type: {t.type} | Count: {t.message_count} | "
-              f"Serialization Format: {t.serialization_format}" for t in meta.topics]
+    topics = [
+        f"Topic: {t.name} | Type: {t.type} | Count: {t.message_count} | "
+        f"Serialization Format: {t.serialization_format}"
+        for t in meta.topics
+    ]
     lines.append("Topic information: " + ("\n                   ".join(topics) if topics else ""))
     lines.append("Service:           0")
     lines.append("Service information: ")

@@ -155,8 +155,9 @@ def read_metadata(bag_dir: Path) -> BagMetadata:
         raise BagNeedsRepairError(f"{exc} (run `ballscrew-bag repair {bag_dir}`)") from None
     except (TypeError, KeyError, ValueError, IndexError, AttributeError) as exc:
         why = f"{type(exc).__name__}: {short_text(exc)}"
-        raise BagNeedsRepairError(f"{path} is malformed ({why}); "
-                                  f"run `ballscrew-bag repair {bag_dir}`") from None
+        raise BagNeedsRepairError(
+            f"{path} is malformed ({why}); run `ballscrew-bag repair {bag_dir}`"
+        ) from None
 
 
 def _qos_text(value: object) -> str:

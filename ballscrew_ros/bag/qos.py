@@ -43,8 +43,14 @@ _CODES = {
     "history": ["system_default", "keep_last", "keep_all", "unknown"],
     "reliability": ["system_default", "reliable", "best_effort", "unknown", "best_available"],
     "durability": ["system_default", "transient_local", "volatile", "unknown", "best_available"],
-    "liveliness": ["system_default", "automatic", "manual_by_node", "manual_by_topic", "unknown",
-                   "best_available"],
+    "liveliness": [
+        "system_default",
+        "automatic",
+        "manual_by_node",
+        "manual_by_topic",
+        "unknown",
+        "best_available",
+    ],
 }
 
 
@@ -78,9 +84,10 @@ def parse_offered_qos(text: str) -> list[TopicQos]:
 
 
 def _profile(item: dict[str, Any]) -> TopicQos:
-    fields: dict[str, Any] = {"depth": int(item["depth"]),
-                              "avoid_ros_namespace_conventions":
-                                  bool(item.get("avoid_ros_namespace_conventions", False))}
+    fields: dict[str, Any] = {
+        "depth": int(item["depth"]),
+        "avoid_ros_namespace_conventions": bool(item.get("avoid_ros_namespace_conventions", False)),
+    }
     for key, names in _CODES.items():
         value = item[key]
         fields[key] = names[value] if isinstance(value, int) else str(value).lower()

@@ -49,8 +49,17 @@ FOOTER_RECORD_SIZE = 1 + 8 + 20
 _CHUNK_HEAD = struct.Struct("<BQQQQ")
 #: what mcap's reader raises on damaged bytes: its own errors, CRC mismatches (ValueError),
 #: zstd/struct errors of garbage, unknown ids, and a huge allocation for a garbage length
-CORRUPTION_ERRORS = (McapError, OSError, ValueError, EOFError, struct.error, ZstdError, KeyError,
-                     IndexError, MemoryError)
+CORRUPTION_ERRORS = (
+    McapError,
+    OSError,
+    ValueError,
+    EOFError,
+    struct.error,
+    ZstdError,
+    KeyError,
+    IndexError,
+    MemoryError,
+)
 
 
 @dataclass(frozen=True)
@@ -110,9 +119,11 @@ def check_complete(mcap_path: Path) -> None:
         raise BagError(f"cannot read {mcap_path}: {exc.strerror or exc}") from None
     if head != MCAP_MAGIC:
         raise BagFormatError(f"{mcap_path} is not an MCAP file (bad magic)")
-    if not tail or tail[-len(MCAP_MAGIC):] != MCAP_MAGIC or tail[0] != FOOTER_OPCODE:
-        raise BagNeedsRepairError(f"{mcap_path} is cut off ({size} bytes, no summary: it was "
-                                  f"not closed); run `ballscrew-bag repair {mcap_path.parent}`")
+    if not tail or tail[-len(MCAP_MAGIC) :] != MCAP_MAGIC or tail[0] != FOOTER_OPCODE:
+        raise BagNeedsRepairError(
+            f"{mcap_path} is cut off ({size} bytes, no summary: it was "
+            f"not closed); run `ballscrew-bag repair {mcap_path.parent}`"
+        )
 
 
 def read_summary(mcap_path: Path) -> Summary:
@@ -128,12 +139,15 @@ def read_summary(mcap_path: Path) -> Summary:
     if header.profile != "ros2":
         raise BagFormatError(f"{mcap_path}: MCAP profile is {header.profile!r}, not 'ros2'")
     if summary is None or summary.statistics is None:
-        raise BagNeedsRepairError(f"{mcap_path} has no summary statistics; "
-                                  "run `ballscrew-bag repair`")
+        raise BagNeedsRepairError(
+            f"{mcap_path} has no summary statistics; run `ballscrew-bag repair`"
+        )
     for channel in summary.channels.values():
         if channel.message_encoding != MESSAGE_ENCODING:
-            raise BagFormatError(f"{mcap_path}: topic {channel.topic!r} has message encoding "
-                                 f"{channel.message_encoding!r}, not 'cdr'")
+            raise BagFormatError(
+                f"{mcap_path}: topic {channel.topic!r} has message encoding "
+                f"{channel.message_encoding!r}, not 'cdr'"
+            )
     return summary
 
 
@@ -148,9 +162,11 @@ def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
     counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
     listed = {t.name: t.message_count for t in meta.topics if t.message_count}
     if stats.message_count != meta.message_count or counts != listed:
-        raise BagNeedsRepairError(f"bag {path}: metadata.yaml ({meta.message_count} messages) "
-                                  f"disagrees with {mcap_path.name} ({stats.message_count}); "
-                                  f"run `ballscrew-bag repair {path}`")
+        raise BagNeedsRepairError(
+            f"bag {path}: metadata.yaml ({meta.message_count} messages) "
+            f"disagrees with {mcap_path.name} ({stats.message_count}); "
+            f"run `ballscrew-bag repair {path}`"
+        )
     return BagInfo(
         path=path,
         mcap_path=mcap_path,
@@ -168,21 +184,29 @@ def bag_directory(bag: str | os.PathLike[str]) -> Path:
     if path.is_dir():
         return path
     if not path.exists():
-        raise BagNotFoundError(f"{path} does not exist (expected a bag directory: the folder "
-                               "holding metadata.yaml and the .mcap file)")
-    if (path.parent / METADATA_FILE).is_file() and \
-            read_metadata(path.parent).file_name == path.name:
+        raise BagNotFoundError(
+            f"{path} does not exist (expected a bag directory: the folder "
+            "holding metadata.yaml and the .mcap file)"
+        )
+    if (path.parent / METADATA_FILE).is_file() and read_metadata(
+        path.parent
+    ).file_name == path.name:
         return path.parent
-    raise BagNeedsRepairError(f"{path} is a file without a bag directory (no {METADATA_FILE} "
-                              "next to it names it); expected a bag directory, or run "
-                              f"`ballscrew-bag repair {path} -o OUT` to make one")
+    raise BagNeedsRepairError(
+        f"{path} is a file without a bag directory (no {METADATA_FILE} "
+        "next to it names it); expected a bag directory, or run "
+        f"`ballscrew-bag repair {path} -o OUT` to make one"
+    )
 
 
 def topic_types(bag: str | os.PathLike[str]) -> dict[str, str]:
     """{topic: 'pkg/msg/Type'} of a complete bag file."""
     summary = read_summary(find_mcap(bag))
-    return {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()
-            if c.schema_id in summary.schemas}
+    return {
+        c.topic: summary.schemas[c.schema_id].name
+        for c in summary.channels.values()
+        if c.schema_id in summary.schemas
+    }
 
 
 def require_topic_types(bag: str | os.PathLike[str], expected: Mapping[str, str]) -> None:
@@ -192,12 +216,14 @@ def require_topic_types(bag: str | os.PathLike[str], expected: Mapping[str, str]
         if topic not in found:
             raise BagError(f"bag {bag} has no topic {topic!r} (it has {sorted(found)})")
         if found[topic] != msgtype:
-            raise BagError(f"bag {bag}: topic {topic!r} has type {found[topic]}, "
-                           f"expected {msgtype}")
+            raise BagError(
+                f"bag {bag}: topic {topic!r} has type {found[topic]}, expected {msgtype}"
+            )
 
 
-def read_messages(bag: str | os.PathLike[str],
-                  topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
+def read_messages(
+    bag: str | os.PathLike[str], topics: Iterable[str] | None = None
+) -> Iterator[BagMessage]:
     """Messages of a complete bag in log-time order (only `topics` if given)."""
     mcap_path = find_mcap(bag)
     summary = read_summary(mcap_path)
@@ -207,8 +233,13 @@ def read_messages(bag: str | os.PathLike[str],
             reader = make_reader(f, validate_crcs=True)  # reads the magic here
             _check_chunk_headers(f, summary, mcap_path)
             for schema, channel, message in reader.iter_messages(topics=wanted):
-                yield BagMessage(channel.topic, schema.name if schema else "", message.data,
-                                 message.log_time, message.publish_time)
+                yield BagMessage(
+                    channel.topic,
+                    schema.name if schema else "",
+                    message.data,
+                    message.log_time,
+                    message.publish_time,
+                )
     except CORRUPTION_ERRORS as exc:
         raise _corrupt(mcap_path, exc) from None
 
@@ -220,9 +251,11 @@ def verify(bag: str | os.PathLike[str]) -> None:
     expected = read_summary(mcap_path).statistics
     count = sum(1 for _ in read_messages(bag))
     if expected is not None and count != expected.message_count:
-        raise BagCorruptError(f"{mcap_path} is corrupt ({count} messages read, the summary "
-                              f"says {expected.message_count}); `ballscrew-bag repair` keeps "
-                              "what is intact")
+        raise BagCorruptError(
+            f"{mcap_path} is corrupt ({count} messages read, the summary "
+            f"says {expected.message_count}); `ballscrew-bag repair` keeps "
+            "what is intact"
+        )
 
 
 def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None:
@@ -232,15 +265,24 @@ def _check_chunk_headers(f: BinaryIO, summary: Summary, mcap_path: Path) -> None
         f.seek(index.chunk_start_offset)
         head = f.read(_CHUNK_HEAD.size)
         fields = _CHUNK_HEAD.unpack(head) if len(head) == _CHUNK_HEAD.size else None
-        if fields != (Opcode.CHUNK, index.chunk_length - 9, index.message_start_time,
-                      index.message_end_time, index.uncompressed_size):
-            raise BagCorruptError(f"{mcap_path} is corrupt (the chunk at byte "
-                                  f"{index.chunk_start_offset} does not match its index); "
-                                  "`ballscrew-bag repair` keeps what is intact")
+        if fields != (
+            Opcode.CHUNK,
+            index.chunk_length - 9,
+            index.message_start_time,
+            index.message_end_time,
+            index.uncompressed_size,
+        ):
+            raise BagCorruptError(
+                f"{mcap_path} is corrupt (the chunk at byte "
+                f"{index.chunk_start_offset} does not match its index); "
+                "`ballscrew-bag repair` keeps what is intact"
+            )
 
 
 def _corrupt(mcap_path: Path, exc: Exception) -> BagCorruptError:
     """The error for damaged bytes in a bag file: a CRC mismatch when mcap's check caught it."""
     kind = BagCrcMismatchError if isinstance(exc, CRCValidationError) else BagCorruptError
-    return kind(f"{mcap_path} is corrupt ({type(exc).__name__}: {short_text(exc)}); "
-                "`ballscrew-bag repair` keeps what is intact")
+    return kind(
+        f"{mcap_path} is corrupt ({type(exc).__name__}: {short_text(exc)}); "
+        "`ballscrew-bag repair` keeps what is intact"
+    )

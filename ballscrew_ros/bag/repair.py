@@ -123,7 +123,7 @@ class _Scan:
         self.file_bytes = 0
         self.complete = False
         self.damaged: list[tuple[int, int]] = []
-        self._released = 0   # the mapped pages before this offset were given back
+        self._released = 0  # the mapped pages before this offset were given back
 
     @property
     def tail_bytes(self) -> int:
@@ -189,12 +189,13 @@ class _Scan:
         return None
 
 
-def _record_at(data: mmap.mmap, pos: int, size: int
-               ) -> tuple[int, int, list[Schema | Channel | Message | Metadata]] | None:
+def _record_at(
+    data: mmap.mmap, pos: int, size: int
+) -> tuple[int, int, list[Schema | Channel | Message | Metadata]] | None:
     """(opcode, end offset, records kept) of an intact record at `pos`, else None."""
     if pos + 9 > size:
         return None
-    opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], "little")
+    opcode, length = data[pos], int.from_bytes(data[pos + 1 : pos + 9], "little")
     end = pos + 9 + length
     if opcode not in _KNOWN_OPCODES or end > size:
         return None
@@ -204,7 +205,7 @@ def _record_at(data: mmap.mmap, pos: int, size: int
     if opcode == Opcode.CHUNK and not _chunk_shape(data, pos + 9, length):
         return None
     try:
-        stream = ReadDataStream(BytesIO(data[pos + 9:end]))
+        stream = ReadDataStream(BytesIO(data[pos + 9 : end]))
         # a message outside a chunk (an unchunked file): read as mcap's stream reader does
         record = Message.read(stream, length) if record_type is None else record_type.read(stream)
         parts = breakup_chunk(record, validate_crc=True) if opcode == Opcode.CHUNK else [record]
@@ -218,14 +219,16 @@ def _chunk_shape(data: mmap.mmap, body: int, length: int) -> bool:
     if length < _CHUNK_FIXED + 4 + 8:
         return False
     at = body + _CHUNK_FIXED
-    name_len = int.from_bytes(data[at:at + 4], "little")
+    name_len = int.from_bytes(data[at : at + 4], "little")
     if name_len > 4:
         return False
-    name = data[at + 4:at + 4 + name_len]
+    name = data[at + 4 : at + 4 + name_len]
     at += 4 + name_len
-    records_len = int.from_bytes(data[at:at + 8], "little")
-    return (name.decode("ascii", "replace") in _CHUNK_COMPRESSIONS
-            and at + 8 + records_len == body + length)
+    records_len = int.from_bytes(data[at : at + 8], "little")
+    return (
+        name.decode("ascii", "replace") in _CHUNK_COMPRESSIONS
+        and at + 8 + records_len == body + length
+    )
 
 
 def _summary_topics(mcap_path: Path) -> tuple[list[Schema | Channel], int | None]:
@@ -242,8 +245,9 @@ def _summary_topics(mcap_path: Path) -> tuple[list[Schema | Channel], int | None
     return [*summary.schemas.values(), *summary.channels.values()], count
 
 
-def repair(bag: str | os.PathLike[str],
-           output: str | os.PathLike[str] | None = None) -> RepairReport:
+def repair(
+    bag: str | os.PathLike[str], output: str | os.PathLike[str] | None = None
+) -> RepairReport:
     """Rebuild `bag` (a directory, or an .mcap file with `output`) into `output` or in place.
 
     BagUnrecoverableError, with nothing written and the source untouched, when not one message
@@ -269,18 +273,19 @@ def _writer_gone(mcap_path: Path) -> Iterator[None]:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise BagLockedError(f"{mcap_path} is still being recorded (its writer holds the "
-                                 "file's lock); stop the recording first: a finished recording "
-                                 "needs no repair") from None
+            raise BagLockedError(
+                f"{mcap_path} is still being recorded (its writer holds the "
+                "file's lock); stop the recording first: a finished recording "
+                "needs no repair"
+            ) from None
         except OSError:
-            pass     # a file system without flock (some network mounts): nothing to check
+            pass  # a file system without flock (some network mounts): nothing to check
         yield
     finally:
         os.close(fd)
 
 
-def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
-            ) -> RepairReport:
+def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None) -> RepairReport:
     known, expected = _summary_topics(mcap_path)
     if expected is None and source.is_dir():
         expected = _recorded_count(source)
@@ -289,12 +294,14 @@ def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
         out = Path(output)
         count, topics = _rewrite(scan.records(), known, out, file_name=None)
         _refuse_empty(count, mcap_path, scan, expected, out)
-        return RepairReport(mcap_path, out, count, topics, scan.tail_bytes, None,
-                            tuple(scan.damaged), expected)
+        return RepairReport(
+            mcap_path, out, count, topics, scan.tail_bytes, None, tuple(scan.damaged), expected
+        )
     backup = mcap_path.with_name(mcap_path.name + ".orig")
     if os.path.lexists(backup):
-        raise BagExistsError(f"{backup} exists from an earlier repair; remove it or repair "
-                             "with -o OUT")
+        raise BagExistsError(
+            f"{backup} exists from an earlier repair; remove it or repair with -o OUT"
+        )
     staging = source / ".repair"
     shutil.rmtree(staging, ignore_errors=True)  # left by an interrupted repair of ours
     count, topics = _rewrite(scan.records(), known, staging, file_name=mcap_path.name)
@@ -303,12 +310,14 @@ def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
     os.replace(staging / mcap_path.name, mcap_path)
     os.replace(staging / METADATA_FILE, source / METADATA_FILE)
     staging.rmdir()
-    return RepairReport(backup, source, count, topics, scan.tail_bytes, backup,
-                        tuple(scan.damaged), expected)
+    return RepairReport(
+        backup, source, count, topics, scan.tail_bytes, backup, tuple(scan.damaged), expected
+    )
 
 
-def _refuse_empty(count: int, mcap_path: Path, scan: _Scan, expected: int | None,
-                  written: Path) -> None:
+def _refuse_empty(
+    count: int, mcap_path: Path, scan: _Scan, expected: int | None, written: Path
+) -> None:
     """BagUnrecoverableError (and the new bag removed) when the repair kept no message."""
     if count:
         return
@@ -316,9 +325,11 @@ def _refuse_empty(count: int, mcap_path: Path, scan: _Scan, expected: int | None
     damaged = sum(end - start for start, end in scan.damaged)
     lost = scan.tail_bytes + damaged
     of = f" of the {expected} recorded" if expected else ""
-    raise BagUnrecoverableError(f"{mcap_path}: no message{of} could be recovered ({lost} of "
-                                f"{scan.file_bytes} bytes are damaged or cut off); nothing was "
-                                "written")
+    raise BagUnrecoverableError(
+        f"{mcap_path}: no message{of} could be recovered ({lost} of "
+        f"{scan.file_bytes} bytes are damaged or cut off); nothing was "
+        "written"
+    )
 
 
 def _recorded_count(bag_dir: Path) -> int | None:
@@ -338,14 +349,20 @@ def _source_mcap(source: Path) -> Path:
         except BagError:
             files = sorted(source.glob("*.mcap"))
             if len(files) != 1:
-                raise BagError(f"bag {source} has no readable metadata.yaml and {len(files)} "
-                               ".mcap files; expected exactly one") from None
+                raise BagError(
+                    f"bag {source} has no readable metadata.yaml and {len(files)} "
+                    ".mcap files; expected exactly one"
+                ) from None
             return files[0]
     return find_mcap(source)
 
 
-def _rewrite(records: Iterator[Schema | Channel | Message | Metadata],
-             known: list[Schema | Channel], out: Path, file_name: str | None) -> tuple[int, int]:
+def _rewrite(
+    records: Iterator[Schema | Channel | Message | Metadata],
+    known: list[Schema | Channel],
+    out: Path,
+    file_name: str | None,
+) -> tuple[int, int]:
     """Write the records through BagWriter; the leading custom_data records become its own.
     `known` (the summary's schemas and channels) are registered first, so messages whose
     channel record was in a damaged chunk are kept too."""
@@ -367,12 +384,14 @@ def _rewrite(records: Iterator[Schema | Channel | Message | Metadata],
                 if record.schema_id not in schemas:
                     continue  # its schema was in a lost chunk: its messages cannot be typed
                 definition = _definition(record, schemas[record.schema_id])
-                writer.add_topic(record.topic, definition.name, qos=_qos(record),
-                                 definition=definition)
+                writer.add_topic(
+                    record.topic, definition.name, qos=_qos(record), definition=definition
+                )
                 topics[record.id] = record.topic
             elif isinstance(record, Message) and record.channel_id in topics:
-                writer.write(topics[record.channel_id], record.data, record.log_time,
-                             record.publish_time)
+                writer.write(
+                    topics[record.channel_id], record.data, record.log_time, record.publish_time
+                )
         count = writer.message_count
     return count, len(topics)
 
@@ -384,7 +403,9 @@ def _qos(channel: Channel) -> list[TopicQos]:
 
 def _definition(channel: Channel, schema: Schema) -> MessageType:
     if schema.encoding != SCHEMA_ENCODING:
-        raise BagError(f"topic {channel.topic!r}: schema encoding {schema.encoding!r} is not "
-                       f"supported (only {SCHEMA_ENCODING})")
+        raise BagError(
+            f"topic {channel.topic!r}: schema encoding {schema.encoding!r} is not "
+            f"supported (only {SCHEMA_ENCODING})"
+        )
     type_hash = channel.metadata.get("topic_type_hash") or message_type(schema.name).type_hash
     return MessageType(schema.name, schema.data.decode(), type_hash)

@@ -17,8 +17,9 @@ def message_class(type_name: str) -> Any:
         module = importlib.import_module(f"{package}.msg")
         return getattr(module, name)
     except (ImportError, AttributeError):
-        raise BagError(f"message type {type_name!r} is not installed for rclpy "
-                       f"(no {package}.msg.{name})") from None
+        raise BagError(
+            f"message type {type_name!r} is not installed for rclpy (no {package}.msg.{name})"
+        ) from None
 
 
 def type_hash_text(type_hash: Any) -> str:

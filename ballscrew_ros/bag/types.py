@@ -84,8 +84,9 @@ def register_installed_type(store: Typestore, name: str) -> None:
         try:
             types = get_types_from_msg(text, current)
         except TypesysError as exc:
-            raise BagError(f"message type {current!r}: cannot parse its .msg file "
-                           f"({exc})") from None
+            raise BagError(
+                f"message type {current!r}: cannot parse its .msg file ({exc})"
+            ) from None
         store.register(types)
         for _, fields in types.values():
             pending.extend(t for t in _nested_type_names(fields) if t not in store.fielddefs)
@@ -101,10 +102,13 @@ def _installed_msg_text(name: str) -> str:
             try:
                 return path.read_text(encoding="utf-8")
             except OSError as exc:
-                raise BagError(f"message type {name!r}: cannot read {path}: "
-                               f"{exc.strerror}") from None
-    raise BagError(f"message type {name!r} is unknown: not in the type store and no "
-                   f"share/{package}/msg/{type_name}.msg is installed")
+                raise BagError(
+                    f"message type {name!r}: cannot read {path}: {exc.strerror}"
+                ) from None
+    raise BagError(
+        f"message type {name!r} is unknown: not in the type store and no "
+        f"share/{package}/msg/{type_name}.msg is installed"
+    )
 
 
 def _nested_type_names(fields: list[Any]) -> list[str]:
@@ -123,7 +127,6 @@ def canonical_cdr(data: bytes, msgtype: str) -> bytes:
     processes): equal values, equal bytes."""
     name = normalize_type_name(msgtype)
     return bytes(typestore().serialize_cdr(decode_cdr(data, name), name))
-
 
 
 def decode_cdr(data: bytes, msgtype: str) -> Any:

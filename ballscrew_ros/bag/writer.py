@@ -122,7 +122,7 @@ class _File:
 
     def __init__(self, path: Path) -> None:
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)   # a new file: nobody else has it
+        fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # a new file: nobody else has it
         self.offset = 0
 
     def write(self, data: bytes) -> int:
@@ -212,12 +212,16 @@ class BagWriter:
                 free = shutil.disk_usage(self.path).free
                 if free < MIN_FREE_BYTES:
                     shutil.rmtree(self.path, ignore_errors=True)
-                    raise BagDiskFullError(f"cannot create bag {self.path}: disk full "
-                                           f"({free} bytes free in {parent})")
+                    raise BagDiskFullError(
+                        f"cannot create bag {self.path}: disk full ({free} bytes free in {parent})"
+                    )
                 self._file = _File(self.mcap_path)
                 # _File has the write/tell/flush that mcap's Writer calls of a binary file
-                self._mcap = Writer(cast("IO[bytes]", self._file), chunk_size=self.chunk_size,
-                                    compression=CompressionType.ZSTD)
+                self._mcap = Writer(
+                    cast("IO[bytes]", self._file),
+                    chunk_size=self.chunk_size,
+                    compression=CompressionType.ZSTD,
+                )
                 _pack_chunk_indexes(self._mcap)
                 self._mcap.start(profile=PROFILE, library=LIBRARY)
                 if self.custom_data:
@@ -232,8 +236,9 @@ class BagWriter:
                 kind = BagDiskFullError if is_disk_full(exc) else BagError
                 raise kind(f"cannot create bag {self.path}: {_reason(exc)}") from None
             self._synced_offset = self._file.offset
-        self._flusher = threading.Thread(target=self._flush_loop, daemon=True,
-                                         name=f"bag-flush {self.path.name}")
+        self._flusher = threading.Thread(
+            target=self._flush_loop, daemon=True, name=f"bag-flush {self.path.name}"
+        )
         self._flusher.start()
         return self
 
@@ -260,14 +265,23 @@ class BagWriter:
     def __enter__(self) -> BagWriter:
         return self.open()
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         self.close()
 
     # -- writing ---------------------------------------------------------------------------
 
-    def add_topic(self, topic: str, msgtype: str, qos: Sequence[TopicQos] = (DEFAULT_QOS,),
-                  definition: MessageType | None = None) -> None:
+    def add_topic(
+        self,
+        topic: str,
+        msgtype: str,
+        qos: Sequence[TopicQos] = (DEFAULT_QOS,),
+        definition: MessageType | None = None,
+    ) -> None:
         """Register a topic before writing to it (definition and hash from the type store, or
         `definition` as given, e.g. copied from another bag; then `msgtype` is not used)."""
         mtype = definition or message_type(msgtype)
@@ -276,8 +290,10 @@ class BagWriter:
             known = self._topics.get(topic)
             if known is not None:
                 if known.type != mtype.name:
-                    raise BagError(f"topic {topic!r} is already in {self.path} with type "
-                                   f"{known.type}, not {mtype.name}")
+                    raise BagError(
+                        f"topic {topic!r} is already in {self.path} with type "
+                        f"{known.type}, not {mtype.name}"
+                    )
                 return
             qos_text = offered_qos_yaml(list(qos))
             metadata = {"offered_qos_profiles": qos_text, "topic_type_hash": mtype.type_hash}
@@ -291,42 +307,55 @@ class BagWriter:
                 if schema_id is None:
                     schema_id = self._mcap.register_schema(mtype.name, SCHEMA_ENCODING, data)
                     self._schemas[mtype.name] = schema_id
-                    self._chunk_bytes += _record_size(Schema(id=schema_id, name=mtype.name,
-                                                             encoding=SCHEMA_ENCODING, data=data))
-                channel_id = self._mcap.register_channel(topic, MESSAGE_ENCODING, schema_id,
-                                                         metadata)
-                self._chunk_bytes += _record_size(Channel(
-                    id=channel_id, topic=topic, message_encoding=MESSAGE_ENCODING,
-                    metadata=metadata, schema_id=schema_id))
+                    self._chunk_bytes += _record_size(
+                        Schema(id=schema_id, name=mtype.name, encoding=SCHEMA_ENCODING, data=data)
+                    )
+                channel_id = self._mcap.register_channel(
+                    topic, MESSAGE_ENCODING, schema_id, metadata
+                )
+                self._chunk_bytes += _record_size(
+                    Channel(
+                        id=channel_id,
+                        topic=topic,
+                        message_encoding=MESSAGE_ENCODING,
+                        metadata=metadata,
+                        schema_id=schema_id,
+                    )
+                )
             except OSError as exc:
                 raise self._fail(exc) from None
             self._channels[topic] = channel_id
             self._topics[topic] = TopicRecord(topic, mtype.name, mtype.type_hash, qos_text)
 
-    def write(self, topic: str, data: bytes, log_time_ns: int,
-              publish_time_ns: int | None = None) -> None:
+    def write(
+        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
+    ) -> None:
         """Append one serialized (CDR) message; see the module docstring."""
         if type(data) is not bytes:  # the common case skips the isinstance checks
             if not isinstance(data, (bytearray, memoryview)):
-                raise BagError(f"message on {topic!r} must be serialized bytes, "
-                               f"got {type(data).__name__}")
+                raise BagError(
+                    f"message on {topic!r} must be serialized bytes, got {type(data).__name__}"
+                )
             data = bytes(data)
         if publish_time_ns is None:
             publish_time_ns = log_time_ns
         if type(log_time_ns) is not int or type(publish_time_ns) is not int:
             log_time_ns, publish_time_ns = _ns(topic, log_time_ns), _ns(topic, publish_time_ns)
         if log_time_ns < 0 or publish_time_ns < 0:
-            raise BagError(f"message on {topic!r} has a negative time "
-                           f"({log_time_ns}, {publish_time_ns})")
+            raise BagError(
+                f"message on {topic!r} has a negative time ({log_time_ns}, {publish_time_ns})"
+            )
         record = MESSAGE_RECORD_OVERHEAD + len(data)
         with self._lock:
             if self._failure is not None or self._closed or self._mcap is None:
                 self._check_writable()
-            assert self._mcap is not None   # _check_writable raised otherwise
+            assert self._mcap is not None  # _check_writable raised otherwise
             channel_id = self._channels.get(topic)
             if channel_id is None:
-                raise BagError(f"topic {topic!r} was not added to {self.path} "
-                               f"(known: {sorted(self._channels)})")
+                raise BagError(
+                    f"topic {topic!r} was not added to {self.path} "
+                    f"(known: {sorted(self._channels)})"
+                )
             try:
                 if self._chunk_bytes and self._chunk_bytes + record > self.chunk_size:
                     self._write_chunk()
@@ -406,8 +435,9 @@ class BagWriter:
         assert self._mcap is not None and self._file is not None
         meta = self.metadata()
         try:
-            self._mcap.add_metadata(ROSBAG2_RECORD,
-                                    {"serialized_metadata": serialized_metadata(meta)})
+            self._mcap.add_metadata(
+                ROSBAG2_RECORD, {"serialized_metadata": serialized_metadata(meta)}
+            )
             self._mcap.finish()
             self._file.fsync()
         except OSError as exc:
@@ -420,7 +450,8 @@ class BagWriter:
         failure = kind(
             f"writing {self.mcap_path} failed: {_reason(exc)}; {self._count} messages recorded, "
             f"the file is kept up to its last complete chunk "
-            f"(run `ballscrew-bag repair {self.path}`)")
+            f"(run `ballscrew-bag repair {self.path}`)"
+        )
         self._failure, self._failure_raised = failure, True
         if self._file is not None:
             try:
@@ -485,8 +516,9 @@ def _ns(topic: str, value: object) -> int:
     try:
         return operator.index(value)  # type: ignore[arg-type]
     except TypeError:
-        raise BagError(f"message on {topic!r}: time {value!r} is not an integer "
-                       "number of nanoseconds") from None
+        raise BagError(
+            f"message on {topic!r}: time {value!r} is not an integer number of nanoseconds"
+        ) from None
 
 
 class PackedChunkIndexes:

@@ -27,8 +27,10 @@ BENCHMARKS = {
 def usage() -> str:
     width = max(map(len, BENCHMARKS))
     rows = "\n".join(f"  {name:<{width}}  {what}" for name, what in BENCHMARKS.items())
-    return (f"usage: ballscrew-bench [BENCHMARK] [options]   (ballscrew-bench BENCHMARK --help "
-            f"for its options)\n\nbenchmarks:\n{rows}\n")
+    return (
+        f"usage: ballscrew-bench [BENCHMARK] [options]   (ballscrew-bench BENCHMARK --help "
+        f"for its options)\n\nbenchmarks:\n{rows}\n"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -36,13 +38,13 @@ def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else list(argv)
     if args and args[0] in BENCHMARKS:
         name, args = args[0], args[1:]
-    elif args and not args[0].startswith("-"):     # the default takes no positional argument
+    elif args and not args[0].startswith("-"):  # the default takes no positional argument
         print(f"{usage()}\nballscrew-bench: no benchmark {args[0]!r}", file=sys.stderr)
         return 2
     else:
         name = DEFAULT
         if args[:1] in (["-h"], ["--help"]):
-            print(usage())            # the list of benchmarks, then the default's options
+            print(usage())  # the list of benchmarks, then the default's options
     return importlib.import_module(f"ballscrew_ros.bench.{name}").main(args)
 
 

@@ -82,8 +82,9 @@ def bench_bare_mcap(path: Path, data: list[bytes]) -> None:
         writer.finish()
 
 
-def rates(fns: dict[str, Callable[[Path, list[bytes]], None]], data: list[bytes],
-          repeats: int) -> dict[str, float]:
+def rates(
+    fns: dict[str, Callable[[Path, list[bytes]], None]], data: list[bytes], repeats: int
+) -> dict[str, float]:
     """Best of `repeats` runs per writer in messages per second; the writers take turns, so a
     busy moment of the (shared) machine does not favour one of them."""
     best = dict.fromkeys(fns, float("inf"))
@@ -110,8 +111,9 @@ def rss_mb() -> float:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
-def record_like_the_node(kind: str, seconds: float, speed: float,
-                         out: multiprocessing.Queue) -> None:
+def record_like_the_node(
+    kind: str, seconds: float, speed: float, out: multiprocessing.Queue
+) -> None:
     """Child process: write `seconds` of node-like traffic, paced at `speed` times real time;
     put (recorded s, RSS MB) samples and the chunk count on `out`."""
     rnd = random.Random(1)
@@ -127,6 +129,7 @@ def record_like_the_node(kind: str, seconds: float, speed: float,
 
             def write(i: int, t: int, data: bytes) -> None:
                 bag.write(topics[i], data, t)
+
             flush_each_second, finish = None, bag.close
         else:
             f = open(Path(tmp) / "bare.mcap", "wb")  # noqa: SIM115 (closed by finish)
@@ -141,6 +144,7 @@ def record_like_the_node(kind: str, seconds: float, speed: float,
             def finish() -> None:
                 mcap.finish()
                 f.close()
+
             flush_each_second = mcap.flush
         for step in range(steps):
             if step % 10 == 0:  # pace in batches of 10 ms of recording
@@ -179,8 +183,12 @@ def memory_slopes(minutes: float, speed: float) -> dict[str, tuple[float, float,
         child.start()
         samples, wall = queue.get()
         child.join()
-        result[kind] = (slope_mb_min(samples, 0.2), slope_mb_min(samples, 0.5),
-                        samples[-1][1], wall)
+        result[kind] = (
+            slope_mb_min(samples, 0.2),
+            slope_mb_min(samples, 0.5),
+            samples[-1][1],
+            wall,
+        )
     return result
 
 
@@ -189,29 +197,46 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="ballscrew-bench bag", description=__doc__.splitlines()[0])
     ap.add_argument("--messages", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--memory-minutes", type=float, metavar="M",
-                    help="record M minutes like the node and print the RSS slope instead")
-    ap.add_argument("--speed", type=float, default=10.0, metavar="S",
-                    help="with --memory-minutes: times faster than real time (default 10)")
+    ap.add_argument(
+        "--memory-minutes",
+        type=float,
+        metavar="M",
+        help="record M minutes like the node and print the RSS slope instead",
+    )
+    ap.add_argument(
+        "--speed",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="with --memory-minutes: times faster than real time (default 10)",
+    )
     args = ap.parse_args(argv)
     if args.memory_minutes is not None:
         if not (args.memory_minutes > 0 and args.speed > 0):
             ap.error("--memory-minutes and --speed must be > 0")
-        print(f"{args.memory_minutes:g} recorded minutes, 7 topics at {NODE_RATE} Hz, "
-              f"{args.speed:g}x real time; RSS slope after the first fifth "
-              "(and over the second half), MB per recorded minute:")
-        names = {"bagwriter": "BagWriter (flusher thread)",
-                 "bare": "bare mcap Writer, flush() each second"}
+        print(
+            f"{args.memory_minutes:g} recorded minutes, 7 topics at {NODE_RATE} Hz, "
+            f"{args.speed:g}x real time; RSS slope after the first fifth "
+            "(and over the second half), MB per recorded minute:"
+        )
+        names = {
+            "bagwriter": "BagWriter (flusher thread)",
+            "bare": "bare mcap Writer, flush() each second",
+        }
         figures = memory_slopes(args.memory_minutes, args.speed)
         for kind, (slope, late, end, wall) in figures.items():
-            print(f"  {names[kind]:40s} {slope:7.3f} ({late:6.3f}) MB/min, "
-                  f"RSS at end {end:6.1f} MB, {wall:5.0f} s wall")
+            print(
+                f"  {names[kind]:40s} {slope:7.3f} ({late:6.3f}) MB/min, "
+                f"RSS at end {end:6.1f} MB, {wall:5.0f} s wall"
+            )
         return 0
     data = payloads(args.messages)
     print(f"{args.messages} Imu messages of {len(data[0])} bytes, best of {args.repeats}:")
-    fns = {"BagWriter (mcap Writer, flusher, checks)": bench_bagwriter,
-           "rosbags rosbag2 Writer v9 mcap": bench_rosbags,
-           "bare mcap Writer": bench_bare_mcap}
+    fns = {
+        "BagWriter (mcap Writer, flusher, checks)": bench_bagwriter,
+        "rosbags rosbag2 Writer v9 mcap": bench_rosbags,
+        "bare mcap Writer": bench_bare_mcap,
+    }
     for name, value in rates(fns, data, args.repeats).items():
         print(f"  {name:42s} {value:10.0f} msg/s")
     return 0

@@ -26,16 +26,20 @@ DT = 5e-5
 MOVE_S = 1.0
 
 
-def following_error(kv: float, feed_mm_min: float, velocity_feedforward: float
-                    ) -> tuple[float, float]:
+def following_error(
+    kv: float, feed_mm_min: float, velocity_feedforward: float
+) -> tuple[float, float]:
     """(steady following error [m], mean motor torque [N m]) of one constant-feed move."""
     params = load_params(overrides={"integrator.dt": DT, "drive.model": "servo"})
     cascade = default_cascade({"servo.kv": kv, "servo.velocity_feedforward": velocity_feedforward})
     session = Session(params, backend="fast", cascade=cascade)
     v = feed_from_mm_min(feed_mm_min)
     end = session.joint_position + 2.0 * v
-    session.set_command(AxisCommand(mode=TRAJECTORY, trajectory=(TrajectoryPoint(2.0, end),),
-                                    trajectory_start=session.t))
+    session.set_command(
+        AxisCommand(
+            mode=TRAJECTORY, trajectory=(TrajectoryPoint(2.0, end),), trajectory_start=session.t
+        )
+    )
     out = session.advance(round(MOVE_S / session.output_period))
     tail = slice(-round(0.1 / session.output_period), None)
     return float(out.following_error()[tail].mean()), float(out.motor_torque[tail].mean())
@@ -52,16 +56,19 @@ def run_benchmark(log=print) -> dict[str, float]:
                 figures[f"fe_um_{key}"] = error * 1e6
                 figures[f"fe_over_law_{key}"] = error / law
                 figures[f"torque_nm_{key}"] = torque
-                log(f"Kv {kv:g} 1/s, F{feed:g} mm/min, velocity feedforward {vff:g}: "
+                log(
+                    f"Kv {kv:g} 1/s, F{feed:g} mm/min, velocity feedforward {vff:g}: "
                     f"following error {error * 1e6:.3f} µm (v/Kv {law * 1e6:.3f} µm, ratio "
-                    f"{error / law:.4f}), torque {torque:.3f} N·m")
+                    f"{error / law:.4f}), torque {torque:.3f} N·m"
+                )
     return figures
 
 
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
-    parser = argparse.ArgumentParser(prog="ballscrew-bench drive", description=__doc__.split(
-        "\n\n")[0].replace("\n", " "))
+    parser = argparse.ArgumentParser(
+        prog="ballscrew-bench drive", description=__doc__.split("\n\n")[0].replace("\n", " ")
+    )
     parser.parse_args(argv)
     figures = run_benchmark(log=lambda line: print(line, file=sys.stderr))
     width = max(len(k) for k in figures)

@@ -24,8 +24,10 @@ from ballscrew_ros.stress.rig import AxisNode, Probe
 
 
 def print_window(name: str, w: Window) -> None:
-    print(f"{name:>22}: imu {w.received_imu_hz:7.1f} Hz  rtf {w.rtf:.3f}  tick p99 "
-          f"{w.tick_p99_ms:8.2f} ms  rejected {w.rejected}  lost {w.lost}")
+    print(
+        f"{name:>22}: imu {w.received_imu_hz:7.1f} Hz  rtf {w.rtf:.3f}  tick p99 "
+        f"{w.tick_p99_ms:8.2f} ms  rejected {w.rejected}  lost {w.lost}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -34,8 +36,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seconds", type=float, default=15.0, help="each phase [s, wall]")
     ap.add_argument("--rate", type=float, default=2000.0, help="NaN cmd_vel per second [Hz]")
     ap.add_argument("--domain", type=int, default=29, help="ROS_DOMAIN_ID")
-    ap.add_argument("--dt", type=float, help="model.integrator.dt [s] (default: the node's; a "
-                    "servo drive needs servo.cycle a whole multiple of it)")
+    ap.add_argument(
+        "--dt",
+        type=float,
+        help="model.integrator.dt [s] (default: the node's; a "
+        "servo drive needs servo.cycle a whole multiple of it)",
+    )
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="ballscrew-flood-") as tmp:
         params = {"diagnostics_period": 1.0}
@@ -54,8 +60,16 @@ def main(argv: list[str] | None = None) -> int:
     print_window("quiet", f.quiet)
     print_window(f"{args.rate:g} Hz NaN cmd_vel", f.flooded)
     print(f"rtf under flood / quiet: {f.rtf_ratio:.3f}")
-    print(json.dumps({"quiet": dataclasses.asdict(f.quiet), "flood": dataclasses.asdict(f.flooded),
-                      "rtf_ratio": f.rtf_ratio, "sent": f.sent}))
+    print(
+        json.dumps(
+            {
+                "quiet": dataclasses.asdict(f.quiet),
+                "flood": dataclasses.asdict(f.flooded),
+                "rtf_ratio": f.rtf_ratio,
+                "sent": f.sent,
+            }
+        )
+    )
     return 0
 
 

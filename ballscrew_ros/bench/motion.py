@@ -51,12 +51,14 @@ def main(argv: list[str] | None = None) -> int:
     params = load_params(None, {**node_model_overrides(), **parse_overrides(args.set)})
     out = {"dt_s": params.integrator.dt, "travel_mm": args.travel_mm, "feeds": {}}
     import ballscrew_ros.session as session_module
+
     timed: list[_TimedProfile] = []
 
     def make(period: float) -> _TimedProfile:
         timed.append(_TimedProfile(period))
         return timed[-1]
-    session_module.PositionProfile = make          # the sessions below time their profile
+
+    session_module.PositionProfile = make  # the sessions below time their profile
     for feed in FEEDS_MM_MIN:
         t0 = time.process_time()
         r = run_offline(parse(f"G21 G90 G1 Z{args.travel_mm} F{feed}"), params, lead=0.0)
@@ -68,8 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         prof = timed[-1]
         out["feeds"][str(feed)] = {
             "peak_following_error_um": float(np.abs(fe).max() * 1e6),
-            "steady_following_error_um": (float(np.mean(fe[steady]) * 1e6) if steady.any()
-                                          else None),
+            "steady_following_error_um": (
+                float(np.mean(fe[steady]) * 1e6) if steady.any() else None
+            ),
             "duration_s": r.run.summary["duration_s"],
             "ruckig_us_per_period": prof.seconds / prof.calls * 1e6,
             "period_compute_us": wall / len(s) * 1e6,

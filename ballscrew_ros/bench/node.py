@@ -40,11 +40,17 @@ from ballscrew_ros.ros.environment import local_ros_env
 from ballscrew_ros.stress.rig import AxisNode, Probe
 
 BENCH_DOMAIN = 101
-TOPICS = ("worktable/imu", "worktable/accel", "worktable/deflection", "worktable/pose",
-          "joint_states", "worktable/contact")
+TOPICS = (
+    "worktable/imu",
+    "worktable/accel",
+    "worktable/deflection",
+    "worktable/pose",
+    "joint_states",
+    "worktable/contact",
+)
 MODES = ("processes", "one-process")
-START_TIMEOUT = 300.0   # s: only a bound against a node that never publishes
-WARMUP = 2.0            # s past the first message (start-up, numba cache load)
+START_TIMEOUT = 300.0  # s: only a bound against a node that never publishes
+WARMUP = 2.0  # s past the first message (start-up, numba cache load)
 DIAG = "/diagnostics"
 
 
@@ -59,13 +65,26 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--quick", action="store_true", help="a 3 s window (CI)")
     ap.add_argument("--seconds", type=float, default=10.0, help="measurement window [s]")
     ap.add_argument("--record", action="store_true", help="record to a bag meanwhile")
-    ap.add_argument("--axes", type=int, default=0, metavar="N",
-                    help="run the first N machine axes (x, y, z) instead of one plain node")
-    ap.add_argument("--modes", default=",".join(MODES),
-                    help=f"with --axes: comma-separated, of {', '.join(MODES)} (default: "
-                    "both; the last line's top-level figures are the last mode's)")
-    ap.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
-                    help="node parameter (repeatable), e.g. speed_factor:=0.0")
+    ap.add_argument(
+        "--axes",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run the first N machine axes (x, y, z) instead of one plain node",
+    )
+    ap.add_argument(
+        "--modes",
+        default=",".join(MODES),
+        help=f"with --axes: comma-separated, of {', '.join(MODES)} (default: "
+        "both; the last line's top-level figures are the last mode's)",
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="node parameter (repeatable), e.g. speed_factor:=0.0",
+    )
     return ap
 
 
@@ -75,16 +94,21 @@ class Window:
 
     wall: float = 0.0
     counts: dict[str, int] = field(default_factory=dict)
-    arrivals: list[float] = field(default_factory=list)        # imu of the first topic
+    arrivals: list[float] = field(default_factory=list)  # imu of the first topic
     #: arrival − header stamp of each message of the first topic [s] (deserialized only)
     ages: list[float] = field(default_factory=list)
-    diags: dict[str, list[dict[str, str]]] = field(default_factory=dict)   # by node name
-    cpu: dict[int, float] = field(default_factory=dict)        # pid → CPU s in the window
+    diags: dict[str, list[dict[str, str]]] = field(default_factory=dict)  # by node name
+    cpu: dict[int, float] = field(default_factory=dict)  # pid → CPU s in the window
     own_cpu: float = 0.0
 
 
-def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, type],
-            seconds: float, raw: bool) -> Window:
+def observe(
+    procs: list[subprocess.Popen],
+    domain_id: int,
+    topics: dict[str, type],
+    seconds: float,
+    raw: bool,
+) -> Window:
     """Subscribe ``topics`` (name → type), wait for every one to flow, warm up, then count for
     ``seconds``; the processes are stopped (SIGINT) at the end. The rig's probe spins only
     /diagnostics: the counted topics are polled from this thread (this process must not spend
@@ -98,9 +122,12 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
     seen: set[str] = set()
     first_topic = next(iter(topics))
     group = rclpy_private.PolledGroup()
-    subs = {topic: probe.node.create_subscription(msg_type, topic, lambda _m: None, 1000,
-                                                  raw=raw, callback_group=group)
-            for topic, msg_type in topics.items()}
+    subs = {
+        topic: probe.node.create_subscription(
+            msg_type, topic, lambda _m: None, 1000, raw=raw, callback_group=group
+        )
+        for topic, msg_type in topics.items()
+    }
     probe.subscribe(DiagnosticArray, DIAG, depth=100)
 
     def take(counting: bool, pause: float) -> None:
@@ -114,8 +141,15 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
                 if topic == first_topic:
                     w.arrivals += [info["received_timestamp"] * 1e-9 for _, info in got]
                     if not raw:
-                        w.ages += [(info["received_timestamp"] - m.header.stamp.sec * 10 ** 9
-                                    - m.header.stamp.nanosec) * 1e-9 for m, info in got]
+                        w.ages += [
+                            (
+                                info["received_timestamp"]
+                                - m.header.stamp.sec * 10**9
+                                - m.header.stamp.nanosec
+                            )
+                            * 1e-9
+                            for m, info in got
+                        ]
         time.sleep(pause)
 
     try:
@@ -123,8 +157,9 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
         while len(seen) < len(topics):
             take(False, 0.1)
             if any(p.poll() is not None for p in procs) or time.monotonic() > end:
-                raise RuntimeError(f"the node(s) did not start publishing "
-                                   f"{sorted(set(topics) - seen)}")
+                raise RuntimeError(
+                    f"the node(s) did not start publishing {sorted(set(topics) - seen)}"
+                )
         warm = time.monotonic() + WARMUP
         while time.monotonic() < warm:
             take(False, 0.05)
@@ -138,7 +173,8 @@ def observe(procs: list[subprocess.Popen], domain_id: int, topics: dict[str, typ
         for _, m in probe.got(DIAG, t0):
             for st in m.status:
                 w.diags.setdefault(st.name.split(":")[0], []).append(
-                    {kv.key: kv.value for kv in st.values})
+                    {kv.key: kv.value for kv in st.values}
+                )
     finally:
         probe.close()
         for p in procs:
@@ -156,8 +192,11 @@ def _percentiles_ms(seconds: list[float]) -> dict[str, float]:
     x = np.array(seconds, dtype=float) * 1e3
     if not x.size:
         return dict.fromkeys(("p50", "p99", "max"), float("nan"))
-    return {"p50": round(float(np.percentile(x, 50)), 4),
-            "p99": round(float(np.percentile(x, 99)), 4), "max": round(float(x.max()), 4)}
+    return {
+        "p50": round(float(np.percentile(x, 50)), 4),
+        "p99": round(float(np.percentile(x, 99)), 4),
+        "max": round(float(x.max()), 4),
+    }
 
 
 def _median(values: list[str]) -> float:
@@ -186,30 +225,42 @@ def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
     return {
         "window_s": round(w.wall, 3),
         "rates_hz": {t: round(n / w.wall, 1) for t, n in w.counts.items()},
-        "imu_arrival_ms": {"p50": round(float(np.percentile(gaps, 50)), 4),
-                           "p99": round(float(np.percentile(gaps, 99)), 4),
-                           "max": round(float(gaps.max()), 4)},
-        "node_tick_ms": {k: float(last.get(f"tick_interval_{k}_ms", "nan"))
-                         for k in ("p50", "p99", "max")},
+        "imu_arrival_ms": {
+            "p50": round(float(np.percentile(gaps, 50)), 4),
+            "p99": round(float(np.percentile(gaps, 99)), 4),
+            "max": round(float(gaps.max()), 4),
+        },
+        "node_tick_ms": {
+            k: float(last.get(f"tick_interval_{k}_ms", "nan")) for k in ("p50", "p99", "max")
+        },
         "rtf": [float(d["rtf"]) for d in diags],
         # the node's ROS now − latest stamp at each /diagnostics (stamps on the node clock)
-        "stamp_lag_ms": _percentiles_ms([float(d["stamp_lag_s"]) for d in diags
-                                         if not d.get("stamp_lag_s", "n/a").startswith("n")]),
+        "stamp_lag_ms": _percentiles_ms(
+            [
+                float(d["stamp_lag_s"])
+                for d in diags
+                if not d.get("stamp_lag_s", "n/a").startswith("n")
+            ]
+        ),
         # this subscriber's arrival time − each imu's stamp (DDS transport included)
         "imu_age_ms": _percentiles_ms(w.ages),
         "step_overruns": int(last.get("step_overruns", -1)),
         "backend": last.get("backend", "?"),
-        "cpu_percent": {"node": round(100 * w.cpu[axis.proc.pid] / w.wall, 1),
-                        "subscriber": round(100 * w.own_cpu / w.wall, 1)},
+        "cpu_percent": {
+            "node": round(100 * w.cpu[axis.proc.pid] / w.wall, 1),
+            "subscriber": round(100 * w.own_cpu / w.wall, 1),
+        },
     }
 
 
-def measure_machine(n_axes: int, mode: str, seconds: float, node_args: list[str],
-                    domain_id: int) -> dict:
+def measure_machine(
+    n_axes: int, mode: str, seconds: float, node_args: list[str], domain_id: int
+) -> dict:
     """The first ``n_axes`` machine axes in ``mode``: per axis imu rate, RTF, ticks; total CPU."""
     from sensor_msgs.msg import Imu
 
     from ballscrew_ros.ros.machine import AXES, machine_axes, start_processes
+
     axes = machine_axes(list(AXES[:n_axes]))
     # not the rig's AxisNode: what is measured is the machine as ballscrew-machine starts it
     # (its processes from ros/machine.py, or its one process)
@@ -217,28 +268,48 @@ def measure_machine(n_axes: int, mode: str, seconds: float, node_args: list[str]
     if mode == "processes":
         procs = start_processes(axes, node_args, domain_id, **quiet)
     else:
-        procs = [subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.machine",
-                                   "--one-process", "--axes", ",".join(a.name for a in axes),
-                                   "--ros-args", *node_args], env=local_ros_env(domain_id),
-                                  **quiet)]
+        procs = [
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "ballscrew_ros.cli.machine",
+                    "--one-process",
+                    "--axes",
+                    ",".join(a.name for a in axes),
+                    "--ros-args",
+                    *node_args,
+                ],
+                env=local_ros_env(domain_id),
+                **quiet,
+            )
+        ]
     topics = {f"{a.namespace}/worktable/imu": Imu for a in axes}
     w = observe(procs, domain_id, topics, seconds, raw=True)
     rows = []
     for a in axes:
         d = w.diags.get(f"{a.namespace}/feed_axis", [])
-        rows.append({"name": a.namespace.strip("/"),
-                     "imu_hz": round(w.counts[f"{a.namespace}/worktable/imu"] / w.wall, 1),
-                     "rtf": _median([x["rtf"] for x in d]),
-                     "tick_p50_ms": _median([x["tick_interval_p50_ms"] for x in d]),
-                     "tick_p99_ms": _median([x["tick_interval_p99_ms"] for x in d]),
-                     "step_overruns": int(d[-1]["step_overruns"]) if d else -1})
+        rows.append(
+            {
+                "name": a.namespace.strip("/"),
+                "imu_hz": round(w.counts[f"{a.namespace}/worktable/imu"] / w.wall, 1),
+                "rtf": _median([x["rtf"] for x in d]),
+                "tick_p50_ms": _median([x["tick_interval_p50_ms"] for x in d]),
+                "tick_p99_ms": _median([x["tick_interval_p99_ms"] for x in d]),
+                "step_overruns": int(d[-1]["step_overruns"]) if d else -1,
+            }
+        )
     cores = sum(w.cpu.values()) / w.wall
     rtf_sum = sum(r["rtf"] for r in rows)
-    return {"mode": mode, "window_s": round(w.wall, 3), "axes": rows,
-            "cpu_cores_total": round(cores, 3),
-            # what one axis costs per second of model time: comparable under any load
-            "cores_per_axis_at_rtf_1": round(cores / rtf_sum, 3) if rtf_sum > 0 else None,
-            "subscriber_cores": round(w.own_cpu / w.wall, 3)}
+    return {
+        "mode": mode,
+        "window_s": round(w.wall, 3),
+        "axes": rows,
+        "cpu_cores_total": round(cores, 3),
+        # what one axis costs per second of model time: comparable under any load
+        "cores_per_axis_at_rtf_1": round(cores / rtf_sum, 3) if rtf_sum > 0 else None,
+        "subscriber_cores": round(w.own_cpu / w.wall, 3),
+    }
 
 
 def publish_cost(periods: int, domain_id: int) -> dict[str, float]:
@@ -268,8 +339,9 @@ def publish_cost(periods: int, domain_id: int) -> dict[str, float]:
             node.create_subscription(t, f"cost/{r}", lambda _m: None, 10)
 
         def messages(t_ns: int) -> None:
-            for role, msg in convert.output_messages(s, 0, t_ns, frames, (0.0, 0.0, 0.0),
-                                                     False, False):
+            for role, msg in convert.output_messages(
+                s, 0, t_ns, frames, (0.0, 0.0, 0.0), False, False
+            ):
                 pubs[role].publish(msg)
 
         def packed(t_ns: int) -> None:
@@ -298,28 +370,39 @@ def print_table(r: dict) -> None:
     print(f"node tick interval [ms]   p50 {t['p50']:.3f}  p99 {t['p99']:.3f}  max {t['max']:.3f}")
     print(f"imu arrival gap [ms]      p50 {a['p50']:.3f}  p99 {a['p99']:.3f}  max {a['max']:.3f}")
     print(f"model RTF per diagnostics period: {', '.join(f'{x:.3f}' for x in r['rtf']) or '-'}")
-    for key, text in (("stamp_lag_ms", "ROS now - stamp (node)"),
-                      ("imu_age_ms", "imu age at arrival")):
+    for key, text in (
+        ("stamp_lag_ms", "ROS now - stamp (node)"),
+        ("imu_age_ms", "imu age at arrival"),
+    ):
         x = r[key]
         print(f"{text + ' [ms]':<26}p50 {x['p50']:.3f}  p99 {x['p99']:.3f}  max {x['max']:.3f}")
     print(f"step overruns (total): {r['step_overruns']}")
-    print(f"CPU: node {r['cpu_percent']['node']:.1f} %, subscriber "
-          f"{r['cpu_percent']['subscriber']:.1f} % (of one core)")
+    print(
+        f"CPU: node {r['cpu_percent']['node']:.1f} %, subscriber "
+        f"{r['cpu_percent']['subscriber']:.1f} % (of one core)"
+    )
 
 
 def print_machine(label: str, r: dict) -> None:
-    print(f"{label}: {len(r['axes'])} axis(es), {r['mode']}, {r['window_s']:.1f} s window; "
-          f"node CPU {r['cpu_cores_total']:.3f} cores (subscriber {r['subscriber_cores']:.3f}); "
-          f"{r['cores_per_axis_at_rtf_1']} cores per axis at RTF 1")
-    print(f"  {'axis':<8}{'imu [Hz]':>10}{'RTF':>8}{'tick p50':>10}{'tick p99 [ms]':>15}"
-          f"{'overruns':>10}")
+    print(
+        f"{label}: {len(r['axes'])} axis(es), {r['mode']}, {r['window_s']:.1f} s window; "
+        f"node CPU {r['cpu_cores_total']:.3f} cores (subscriber {r['subscriber_cores']:.3f}); "
+        f"{r['cores_per_axis_at_rtf_1']} cores per axis at RTF 1"
+    )
+    print(
+        f"  {'axis':<8}{'imu [Hz]':>10}{'RTF':>8}{'tick p50':>10}{'tick p99 [ms]':>15}"
+        f"{'overruns':>10}"
+    )
     for a in r["axes"]:
-        print(f"  {a['name']:<8}{a['imu_hz']:>10.1f}{a['rtf']:>8.3f}{a['tick_p50_ms']:>10.3f}"
-              f"{a['tick_p99_ms']:>15.3f}{a['step_overruns']:>10}")
+        print(
+            f"  {a['name']:<8}{a['imu_hz']:>10.1f}{a['rtf']:>8.3f}{a['tick_p50_ms']:>10.3f}"
+            f"{a['tick_p99_ms']:>15.3f}{a['step_overruns']:>10}"
+        )
 
 
-def run_machine(args: argparse.Namespace, seconds: float, node_args: list[str],
-                domain: int) -> dict[str, Any]:
+def run_machine(
+    args: argparse.Namespace, seconds: float, node_args: list[str], domain: int
+) -> dict[str, Any]:
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
     bad = [m for m in modes if m not in MODES]
     if bad or not modes:
@@ -327,9 +410,11 @@ def run_machine(args: argparse.Namespace, seconds: float, node_args: list[str],
     if not 1 <= args.axes <= 3:
         raise ValueError(f"--axes {args.axes}: 1 to 3 (x, y, z)")
     cost = publish_cost(5000, domain)
-    print(f"per output period, accel + imu + deflection built and published: "
-          f"{cost['messages_us']:.1f} µs as rclpy messages, {cost['cdr_us']:.1f} µs packed to "
-          "CDR (CPU time)")
+    print(
+        f"per output period, accel + imu + deflection built and published: "
+        f"{cost['messages_us']:.1f} µs as rclpy messages, {cost['cdr_us']:.1f} µs packed to "
+        "CDR (CPU time)"
+    )
     baseline = measure_machine(1, "processes", seconds, node_args, domain)
     print_machine("baseline", baseline)
     runs = []
@@ -339,14 +424,23 @@ def run_machine(args: argparse.Namespace, seconds: float, node_args: list[str],
         runs.append(r)
     cores = os.cpu_count() or 1
     load = os.getloadavg()[0]
-    print(f"load average {load:.2f} on {cores} cores (other work on the machine slows every "
-          "figure; compare with the baseline above)")
+    print(
+        f"load average {load:.2f} on {cores} cores (other work on the machine slows every "
+        "figure; compare with the baseline above)"
+    )
     last = runs[-1]
-    return {"axes": [{k: a[k] for k in ("name", "imu_hz", "rtf", "tick_p50_ms", "tick_p99_ms")}
-                     for a in last["axes"]],
-            "cpu_cores_total": last["cpu_cores_total"], "mode": last["mode"],
-            "runs": runs, "baseline_1_axis": baseline, "publish_cost": cost,
-            "load_average": round(load, 2)}
+    return {
+        "axes": [
+            {k: a[k] for k in ("name", "imu_hz", "rtf", "tick_p50_ms", "tick_p99_ms")}
+            for a in last["axes"]
+        ],
+        "cpu_cores_total": last["cpu_cores_total"],
+        "mode": last["mode"],
+        "runs": runs,
+        "baseline_1_axis": baseline,
+        "publish_cost": cost,
+        "load_average": round(load, 2),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -361,8 +455,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             if args.axes:
                 if args.record:
-                    raise ValueError("--record is for one node (the axes would share a bag "
-                                     "path)")
+                    raise ValueError("--record is for one node (the axes would share a bag path)")
                 result = run_machine(args, seconds, node_args, domain)
             else:
                 result = measure(seconds, node_args, domain)

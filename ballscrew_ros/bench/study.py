@@ -25,7 +25,7 @@ from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 from ballscrew_ros.study.runner import run_study
 from ballscrew_ros.study.spec import study_from_mapping
 
-OMEGA_START, OMEGA_STOP = 2000.0, 2885.0      # rad/s
+OMEGA_START, OMEGA_STOP = 2000.0, 2885.0  # rad/s
 
 
 def bench_study(points: int, backend: str) -> dict:
@@ -37,8 +37,12 @@ def bench_study(points: int, backend: str) -> dict:
         "model": {"integrator": {"dt": 1e-5}},
         "axis": {"position": 0.5, "screw_speed_rpm": 600},
         "load": {"amplitude": 3000.0},
-        "sweep": {"start": OMEGA_START, "stop": OMEGA_STOP,
-                  "step": (OMEGA_STOP - OMEGA_START) / (points - 1), "directions": ["up", "down"]},
+        "sweep": {
+            "start": OMEGA_START,
+            "stop": OMEGA_STOP,
+            "step": (OMEGA_STOP - OMEGA_START) / (points - 1),
+            "directions": ["up", "down"],
+        },
     }
 
 
@@ -65,27 +69,44 @@ def main(argv: list[str] | None = None) -> int:
         backend = str(run.results[0].backend)
         n_points = sum(int(r.value.size) for r in run.results)
     ratio = times[1][0] / times[2][0]
-    print(f"stepped-sine sweep, {points} frequencies up and down ({n_points} points), "
-          f"backend {backend}; load average {load_before:.1f} on {os.cpu_count()} cores")
+    print(
+        f"stepped-sine sweep, {points} frequencies up and down ({n_points} points), "
+        f"backend {backend}; load average {load_before:.1f} on {os.cpu_count()} cores"
+    )
     print(f"{'workers':>8} {'wall [s]':>10} {'s/point':>9} {'CPU [s]':>9} {'CPU/wall':>9}")
     for w, (wall, cpu) in times.items():
         print(f"{w:>8} {wall:>10.2f} {wall / n_points:>9.3f} {cpu:>9.2f} {cpu / wall:>9.2f}")
-    print(f"scaling ratio t(1)/t(2) = {ratio:.2f}  (CPU/wall is the cores the run really got; "
-          "on a shared machine it bounds the scaling)")
-    print(json.dumps({"bench": "study_sweep", "frequencies": points, "points": n_points,
-                      "backend": backend, "load_average": round(load_before, 2),
-                      "wall_s_1_worker": round(times[1][0], 3),
-                      "wall_s_2_workers": round(times[2][0], 3),
-                      "cpu_s_1_worker": round(times[1][1], 3),
-                      "cpu_s_2_workers": round(times[2][1], 3), "scaling": round(ratio, 3)}))
+    print(
+        f"scaling ratio t(1)/t(2) = {ratio:.2f}  (CPU/wall is the cores the run really got; "
+        "on a shared machine it bounds the scaling)"
+    )
+    print(
+        json.dumps(
+            {
+                "bench": "study_sweep",
+                "frequencies": points,
+                "points": n_points,
+                "backend": backend,
+                "load_average": round(load_before, 2),
+                "wall_s_1_worker": round(times[1][0], 3),
+                "wall_s_2_workers": round(times[2][0], 3),
+                "cpu_s_1_worker": round(times[1][1], 3),
+                "cpu_s_2_workers": round(times[2][1], 3),
+                "scaling": round(ratio, 3),
+            }
+        )
+    )
     return 0
 
 
 def _cpu_seconds() -> float:
     """CPU time of this process and its finished children (the pool's workers) [s]."""
-    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(
-        resource.RUSAGE_CHILDREN)
+    own, kids = (
+        resource.getrusage(resource.RUSAGE_SELF),
+        resource.getrusage(resource.RUSAGE_CHILDREN),
+    )
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -35,6 +35,7 @@ def _executor(name: str):
     not deliver messages published by other processes, so it is opt-in (``--executor events``)."""
     if name == "events":
         from rclpy.experimental import EventsExecutor
+
         return EventsExecutor()
     return SingleThreadedExecutor()
 
@@ -42,12 +43,19 @@ def _executor(name: str):
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
     argv = sys.argv[1:] if argv is None else argv
-    ap = argparse.ArgumentParser(prog="ballscrew-axis", description=__doc__.splitlines()[0],
-                                 allow_abbrev=False,
-                                 epilog="ROS arguments follow --ros-args (-p name:=value, "
-                                        "--params-file FILE, -r __ns:=/x_axis).")
-    ap.add_argument("--executor", choices=("single", "events"), default="single",
-                    help="rclpy executor for callbacks (default single)")
+    ap = argparse.ArgumentParser(
+        prog="ballscrew-axis",
+        description=__doc__.splitlines()[0],
+        allow_abbrev=False,
+        epilog="ROS arguments follow --ros-args (-p name:=value, "
+        "--params-file FILE, -r __ns:=/x_axis).",
+    )
+    ap.add_argument(
+        "--executor",
+        choices=("single", "events"),
+        default="single",
+        help="rclpy executor for callbacks (default single)",
+    )
     opts, ros_args = ap.parse_known_args(argv)
     try:
         ros_args = check_overrides(ros_args)
@@ -56,25 +64,30 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args = ["feed_axis", "--ros-args", "--params-file", str(NODE_CONFIG), "--", *ros_args]
     from ballscrew_ros.ros.node import EXIT_SIMULATION_FAILED, FeedAxisNode
+
     stopping = Stopping("feed_axis")
     try:
         context = rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:   # an unparsable --params-file, a malformed argument
+    except RCLError as exc:  # an unparsable --params-file, a malformed argument
         print(f"feed_axis: bad ROS arguments: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
     with context:
         try:
             node = FeedAxisNode()
-        except (BallscrewError, InvalidParameterValueException,
-                InvalidParameterTypeException) as exc:
+        except (
+            BallscrewError,
+            InvalidParameterValueException,
+            InvalidParameterTypeException,
+        ) as exc:
             print(f"feed_axis: {exc}", file=sys.stderr)
             return 2
         node.context.on_shutdown(stopping.event.set)
-        node.on_fatal(stopping.event.set)   # the simulation thread died: exit, for respawn
+        node.on_fatal(stopping.event.set)  # the simulation thread died: exit, for respawn
         executor = _executor(opts.executor)
         executor.add_node(node)
-        spinner = threading.Thread(target=spin_until_shutdown, args=(executor,), name="executor",
-                                   daemon=True)
+        spinner = threading.Thread(
+            target=spin_until_shutdown, args=(executor,), name="executor", daemon=True
+        )
         try:
             spinner.start()
             if node.prepare(stopping.event):
@@ -82,10 +95,11 @@ def main(argv: list[str] | None = None) -> int:
                 node.get_logger().info(
                     f"feed axis running: backend {node.driver.session.backend.name}, output "
                     f"period {node.driver.session.output_period * 1e3:g} ms, speed_factor "
-                    f"{node.driver.settings.speed_factor:g}")
+                    f"{node.driver.settings.speed_factor:g}"
+                )
             stopping.event.wait()
         finally:
-            node.stop()   # finalizes the recording and says so while ROS still runs
+            node.stop()  # finalizes the recording and says so while ROS still runs
             executor.shutdown(timeout_sec=1.0)
             spinner.join(timeout=5.0)
             node.destroy_node()

@@ -30,25 +30,42 @@ from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.params import DEFAULT_CONFIG
 from ballscrew_ros.ros.environment import local_ros_env
 
-DEFAULT_DOMAINS = range(90, 102)   # the demo's own domain when ROS_DOMAIN_ID is not set
+DEFAULT_DOMAINS = range(90, 102)  # the demo's own domain when ROS_DOMAIN_ID is not set
 PROGRAM = DEFAULT_CONFIG.parent / "programs" / "demo.nc"
-START_POSITION = 0.3               # ξ: program zero
-QUICK = 0.1                        # --quick: a tenth of every travel and dwell,
-QUICK_LEAD = 0.05                  # and a shorter rest under each new load [s]
+START_POSITION = 0.3  # ξ: program zero
+QUICK = 0.1  # --quick: a tenth of every travel and dwell,
+QUICK_LEAD = 0.05  # and a shorter rest under each new load [s]
 
 
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ballscrew-demo", description=__doc__.splitlines()[0])
-    ap.add_argument("--out", metavar="DIR",
-                    help="run folder (default runs/demo-<timestamp>; never overwritten)")
-    ap.add_argument("--quick", action="store_true",
-                    help="a tenth of every travel and dwell, 50 ms rest per new load (CI)")
-    ap.add_argument("--program", default=str(PROGRAM), metavar="FILE.nc",
-                    help="part program to run (default: the shipped demo.nc)")
-    ap.add_argument("--speed-factor", type=float, default=1.0,
-                    help="model time per wall time; 0 = as fast as possible (default 1)")
-    ap.add_argument("--set", action="append", default=[], metavar="NAME:=VALUE",
-                    help="extra node parameter, e.g. model.integrator.dt:=1e-5 (repeatable)")
+    ap.add_argument(
+        "--out", metavar="DIR", help="run folder (default runs/demo-<timestamp>; never overwritten)"
+    )
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="a tenth of every travel and dwell, 50 ms rest per new load (CI)",
+    )
+    ap.add_argument(
+        "--program",
+        default=str(PROGRAM),
+        metavar="FILE.nc",
+        help="part program to run (default: the shipped demo.nc)",
+    )
+    ap.add_argument(
+        "--speed-factor",
+        type=float,
+        default=1.0,
+        help="model time per wall time; 0 = as fast as possible (default 1)",
+    )
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="extra node parameter, e.g. model.integrator.dt:=1e-5 (repeatable)",
+    )
     return ap
 
 
@@ -60,8 +77,11 @@ def _domain_env() -> dict[str, str]:
 
 def _model_overrides(items: list[str]) -> dict[str, str]:
     """The model.* node parameters of --set, as model parameter overrides (for planning)."""
-    return {name.removeprefix("model."): value for name, _, value in
-            (item.partition(":=") for item in items) if name.startswith("model.")}
+    return {
+        name.removeprefix("model."): value
+        for name, _, value in (item.partition(":=") for item in items)
+        if name.startswith("model.")
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -73,13 +93,12 @@ def main(argv: list[str] | None = None) -> int:
     from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
     from ballscrew_ros.motion.gcode import ProgramError, parse, scaled
     from ballscrew_ros.params import ParameterError, load_params
+
     if args.speed_factor < 0 or not math.isfinite(args.speed_factor):
-        print(f"ballscrew-demo: --speed-factor {args.speed_factor:g} must be ≥ 0",
-              file=sys.stderr)
+        print(f"ballscrew-demo: --speed-factor {args.speed_factor:g} must be ≥ 0", file=sys.stderr)
         return 2
     try:
-        program = parse(read_text(args.program, MAX_TEXT_BYTES, "part program",
-                                  ProgramError))
+        program = parse(read_text(args.program, MAX_TEXT_BYTES, "part program", ProgramError))
         params = load_params(None, _model_overrides(args.set) or None)
     except (OSError, UnicodeDecodeError, ProgramError, ParameterError) as exc:
         print(f"ballscrew-demo: {args.program}: {exc}", file=sys.stderr)
@@ -97,18 +116,34 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     bag = out.resolve() / "bag"
     env = _domain_env()
-    cmd = [sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-           "-p", f"speed_factor:={args.speed_factor}",
-           "-p", f"start_position:={START_POSITION}", "-p", f"record.path:={bag}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "ballscrew_ros.cli.axis",
+        "--ros-args",
+        "-p",
+        f"speed_factor:={args.speed_factor}",
+        "-p",
+        f"start_position:={START_POSITION}",
+        "-p",
+        f"record.path:={bag}",
+    ]
     for item in args.set:
         cmd += ["-p", item]
     print(f"feed_axis on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; node log: {out / 'axis.log'}")
     from ballscrew_ros.ros.program_client import LiveError, run_live
+
     with open(out / "axis.log", "w") as log:
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
         try:
-            live = run_live(program, params, out.resolve(), domain_id=int(env["ROS_DOMAIN_ID"]),
-                            wait=300.0, **({"lead": QUICK_LEAD} if args.quick else {}))
+            live = run_live(
+                program,
+                params,
+                out.resolve(),
+                domain_id=int(env["ROS_DOMAIN_ID"]),
+                wait=300.0,
+                **({"lead": QUICK_LEAD} if args.quick else {}),
+            )
         except (LiveError, ProgramError) as exc:
             print(f"ballscrew-demo: {exc} (see {out / 'axis.log'})", file=sys.stderr)
             return 1
@@ -128,10 +163,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"ballscrew-demo: the recording is not readable: {exc}", file=sys.stderr)
         return 1
     meta = info.metadata
-    print(f"\nrecorded {meta.message_count} messages on {len(meta.topics)} topics, "
-          f"{meta.duration_ns * 1e-9:.3f} s of model time: {bag}")
-    print(f"open {info.mcap_path} in Foxglove or Lichtblick (Open local file), or: "
-          f"ballscrew-bag info {bag}")
+    print(
+        f"\nrecorded {meta.message_count} messages on {len(meta.topics)} topics, "
+        f"{meta.duration_ns * 1e-9:.3f} s of model time: {bag}"
+    )
+    print(
+        f"open {info.mcap_path} in Foxglove or Lichtblick (Open local file), or: "
+        f"ballscrew-bag info {bag}"
+    )
     return 0
 
 

@@ -21,26 +21,39 @@ from ballscrew_ros.ros.machine import AXES, MACHINE_CONFIG, machine_axes
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="ballscrew-machine", description=__doc__.splitlines()[0],
-                                 allow_abbrev=False)
-    ap.add_argument("--axes", default=",".join(AXES),
-                    help="comma-separated axes, each with <axis>_axis.yaml (default x,y,z)")
-    ap.add_argument("--config-dir", type=Path, default=MACHINE_CONFIG,
-                    help="folder of the <axis>_axis.yaml files (default: the shipped ones)")
-    ap.add_argument("--one-process", action="store_true",
-                    help="every axis in this process on one executor (default: a process each)")
+    ap = argparse.ArgumentParser(
+        prog="ballscrew-machine", description=__doc__.splitlines()[0], allow_abbrev=False
+    )
+    ap.add_argument(
+        "--axes",
+        default=",".join(AXES),
+        help="comma-separated axes, each with <axis>_axis.yaml (default x,y,z)",
+    )
+    ap.add_argument(
+        "--config-dir",
+        type=Path,
+        default=MACHINE_CONFIG,
+        help="folder of the <axis>_axis.yaml files (default: the shipped ones)",
+    )
+    ap.add_argument(
+        "--one-process",
+        action="store_true",
+        help="every axis in this process on one executor (default: a process each)",
+    )
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
     argv = sys.argv[1:] if argv is None else argv
-    ours, ros = (argv[:argv.index("--ros-args")], argv[argv.index("--ros-args") + 1:]) \
-        if "--ros-args" in argv else (argv, [])
+    ours, ros = (
+        (argv[: argv.index("--ros-args")], argv[argv.index("--ros-args") + 1 :])
+        if "--ros-args" in argv
+        else (argv, [])
+    )
     args = parser().parse_args(ours)
     try:
-        axes = machine_axes([a.strip() for a in args.axes.split(",") if a.strip()],
-                            args.config_dir)
+        axes = machine_axes([a.strip() for a in args.axes.split(",") if a.strip()], args.config_dir)
     except ParameterError as exc:
         print(f"ballscrew-machine: {exc}", file=sys.stderr)
         return 2
@@ -49,8 +62,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.one_process:
         from ballscrew_ros.ros.machine import run_one_process
+
         return run_one_process(axes, ros)
     from ballscrew_ros.ros.machine import start_processes, wait_processes
+
     return wait_processes(start_processes(axes, ros))
 
 

@@ -21,11 +21,23 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ballscrew-play", description=__doc__.splitlines()[0])
     ap.add_argument("bag", help="bag directory")
     ap.add_argument("--rate", type=float, default=1.0, help="speed factor (2: twice as fast)")
-    ap.add_argument("--clock", type=float, nargs="?", const=40.0, default=0.0, metavar="HZ",
-                    help="publish /clock with the bag time at HZ (default 40 Hz)")
+    ap.add_argument(
+        "--clock",
+        type=float,
+        nargs="?",
+        const=40.0,
+        default=0.0,
+        metavar="HZ",
+        help="publish /clock with the bag time at HZ (default 40 Hz)",
+    )
     ap.add_argument("--loop", action="store_true", help="play again and again")
-    ap.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
-                    help="wait up to S seconds until every topic has a subscriber [s]")
+    ap.add_argument(
+        "--wait-for-subscribers",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds until every topic has a subscriber [s]",
+    )
     return ap
 
 
@@ -33,8 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     prepare_process()
     own, ros_args = split_ros_args(argv)
     args = parser().parse_args(own)
-    options = PlayOptions(rate=args.rate, clock_hz=args.clock, loop=args.loop,
-                          wait_for_subscribers=args.wait_for_subscribers)
+    options = PlayOptions(
+        rate=args.rate,
+        clock_hz=args.clock,
+        loop=args.loop,
+        wait_for_subscribers=args.wait_for_subscribers,
+    )
     rclpy.init(args=["ballscrew-play", *ros_args])
     node = Node("ballscrew_play")
     try:

@@ -33,14 +33,18 @@ from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import ModelParams, ParameterError, load_params, parse_overrides
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
-COLUMNS = (("block", "block", "{:d}", 1), ("line", "line", "{:d}", 1),
-           ("target mm", "target_m", "{:.3f}", 1e3), ("duration s", "duration_s", "{:.3f}", 1),
-           ("peak FE µm", "peak_following_error_m", "{:.2f}", 1e6),
-           ("z RMS µm", "vibration_rms_m", "{:.4f}", 1e6),
-           ("z p2p µm", "vibration_p2p_m", "{:.3f}", 1e6),
-           ("loaded balls", "loaded_balls", "{:.1f}", 1),
-           ("T peak N·m", "peak_torque_nm", "{:.2f}", 1),
-           ("T rms N·m", "rms_torque_nm", "{:.2f}", 1))
+COLUMNS = (
+    ("block", "block", "{:d}", 1),
+    ("line", "line", "{:d}", 1),
+    ("target mm", "target_m", "{:.3f}", 1e3),
+    ("duration s", "duration_s", "{:.3f}", 1),
+    ("peak FE µm", "peak_following_error_m", "{:.2f}", 1e6),
+    ("z RMS µm", "vibration_rms_m", "{:.4f}", 1e6),
+    ("z p2p µm", "vibration_p2p_m", "{:.3f}", 1e6),
+    ("loaded balls", "loaded_balls", "{:.1f}", 1),
+    ("T peak N·m", "peak_torque_nm", "{:.2f}", 1),
+    ("T rms N·m", "rms_torque_nm", "{:.2f}", 1),
+)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -53,15 +57,28 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument("--axis-letter", default="Z", help="the axis word driven (default Z)")
         p.add_argument("--quiet", action="store_true", help="print only the summary JSON line")
         p.add_argument("--params", metavar="FILE", help="model parameter YAML over the defaults")
-        p.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE",
-                       help="override a model parameter, or a cascade servo setting servo.* "
-                            "with --set drive.model=servo (repeatable)")
+        p.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="GROUP.KEY=VALUE",
+            help="override a model parameter, or a cascade servo setting servo.* "
+            "with --set drive.model=servo (repeatable)",
+        )
     run.add_argument("--out", metavar="DIR", help="write the time series, table and PNGs here")
-    run.add_argument("--position", type=float, default=DEFAULT_POSITION,
-                     help="program zero: the nut's start position ξ = z/L (default %(default)s)")
+    run.add_argument(
+        "--position",
+        type=float,
+        default=DEFAULT_POSITION,
+        help="program zero: the nut's start position ξ = z/L (default %(default)s)",
+    )
     run.add_argument("--backend", choices=BACKENDS, default=DEFAULT_BACKEND)
-    live.add_argument("--out", metavar="DIR", default=".",
-                      help="where the node records when it is not recording yet (DIR/bag)")
+    live.add_argument(
+        "--out",
+        metavar="DIR",
+        default=".",
+        help="where the node records when it is not recording yet (DIR/bag)",
+    )
     live.add_argument("--node", default="/feed_axis", help="the node's full name")
     live.add_argument("--timeout", type=float, default=600.0, help="give up after this [s]")
     return ap
@@ -69,11 +86,20 @@ def parser() -> argparse.ArgumentParser:
 
 def format_table(run: ProgramRun) -> str:
     head = [c[0] for c in COLUMNS]
-    body = [[("-" if isinstance(r[key], float) and math.isnan(r[key])
-              else fmt.format(r[key] * scale if scale != 1 else r[key]))
-             for _, key, fmt, scale in COLUMNS] for r in run.rows]
-    width = [max(len(h), *(len(b[i]) for b in body)) if body else len(h)
-             for i, h in enumerate(head)]
+    body = [
+        [
+            (
+                "-"
+                if isinstance(r[key], float) and math.isnan(r[key])
+                else fmt.format(r[key] * scale if scale != 1 else r[key])
+            )
+            for _, key, fmt, scale in COLUMNS
+        ]
+        for r in run.rows
+    ]
+    width = [
+        max(len(h), *(len(b[i]) for b in body)) if body else len(h) for i, h in enumerate(head)
+    ]
     lines = ["  ".join(h.rjust(w) for h, w in zip(head, width))]
     lines += ["  ".join(x.rjust(w) for x, w in zip(b, width)) for b in body]
     return "\n".join(lines)
@@ -83,14 +109,20 @@ def write_outputs(out: Path, result, run: ProgramRun, params: ModelParams) -> No
     """Time series (NPZ: ballscrew-sim's columns, with the drive's in servo mode, and the
     set-point and following error), the table (CSV), the summary (JSON) and two PNGs."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from ballscrew_ros.simulate import timeseries_columns
+
     s = result.samples
     out.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out / "timeseries.npz", **timeseries_columns(s, params),
-                        setpoint=s.setpoint, following_error=s.following_error())
+    np.savez_compressed(
+        out / "timeseries.npz",
+        **timeseries_columns(s, params),
+        setpoint=s.setpoint,
+        following_error=s.following_error(),
+    )
     with open(out / "blocks.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(run.rows[0]) if run.rows else ["block"])
         w.writeheader()
@@ -126,8 +158,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         text = read_text(args.program, MAX_TEXT_BYTES, "part program", ProgramError)
         # offline: the shipped limits.max_force; live: the node's, checked by run_live
-        program = parse(text, args.axis_letter, max_force=(
-            node_defaults()["limits.max_force"] if args.command == "run" else None))
+        program = parse(
+            text,
+            args.axis_letter,
+            max_force=(node_defaults()["limits.max_force"] if args.command == "run" else None),
+        )
         model_set, cascade = cascade_overrides(parse_overrides(args.set))
         params = load_params(args.params, model_set or None)
         cascade_settings = cascade(params)
@@ -135,18 +170,27 @@ def main(argv: list[str] | None = None) -> int:
             print(f"ballscrew-program: warning: {w}", file=sys.stderr)
         if args.command == "run":
             if args.out and Path(args.out).exists() and any(Path(args.out).iterdir()):
-                raise ParameterError(f"--out {args.out}: folder exists and is not empty; "
-                                     "choose a new one (nothing is overwritten)")
-            result = run_offline(program, params, position=args.position, backend=args.backend,
-                                 cascade=cascade_settings)
+                raise ParameterError(
+                    f"--out {args.out}: folder exists and is not empty; "
+                    "choose a new one (nothing is overwritten)"
+                )
+            result = run_offline(
+                program,
+                params,
+                position=args.position,
+                backend=args.backend,
+                cascade=cascade_settings,
+            )
             run = result.run
             if args.out:
                 write_outputs(Path(args.out), result, run, params)
         else:
             from ballscrew_ros.ros.program_client import LiveError, LiveInterrupted, run_live
+
             try:
-                live = run_live(program, params, Path(args.out).resolve(), node=args.node,
-                                wait=args.timeout)
+                live = run_live(
+                    program, params, Path(args.out).resolve(), node=args.node, wait=args.timeout
+                )
             except LiveInterrupted as exc:
                 print(f"ballscrew-program: {exc}", file=sys.stderr)
                 return exc.exit_code
@@ -162,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
     except EnvelopeError as exc:
         print(f"ballscrew-program: error: {exc}", file=sys.stderr)
         return 3
-    except BallscrewError as exc:   # a program, parameter or model failure the message names
+    except BallscrewError as exc:  # a program, parameter or model failure the message names
         print(f"ballscrew-program: error: {exc}", file=sys.stderr)
         return 2
 

@@ -30,15 +30,34 @@ from ballscrew_ros.ros.topic_recorder import Recorder, graph_type, parse_type_ov
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ballscrew-record", description=__doc__.splitlines()[0])
     ap.add_argument("topics", nargs="+", metavar="TOPIC", help="topics to record")
-    ap.add_argument("-o", "--output", required=True, metavar="BAG",
-                    help="bag directory to create (never overwritten)")
-    ap.add_argument("--type", action="append", default=[], metavar="TOPIC:=pkg/msg/Type",
-                    help="type of a topic instead of the one on the graph (repeatable)")
-    ap.add_argument("--wait", type=float, default=2.0, metavar="S",
-                    help="wait up to S seconds for the topics' publishers before starting [s]")
-    ap.add_argument("--flush-period", type=float, default=1.0, metavar="S",
-                    help="write and fsync the open chunk this often; a kill loses at most "
-                         "about this much [s]")
+    ap.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        metavar="BAG",
+        help="bag directory to create (never overwritten)",
+    )
+    ap.add_argument(
+        "--type",
+        action="append",
+        default=[],
+        metavar="TOPIC:=pkg/msg/Type",
+        help="type of a topic instead of the one on the graph (repeatable)",
+    )
+    ap.add_argument(
+        "--wait",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="wait up to S seconds for the topics' publishers before starting [s]",
+    )
+    ap.add_argument(
+        "--flush-period",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="write and fsync the open chunk this often; a kill loses at most about this much [s]",
+    )
     return ap
 
 
@@ -52,14 +71,16 @@ def main(argv: list[str] | None = None) -> int:
             message_type(type_name)  # an unknown type fails before anything starts
         refuse_existing(args.output)  # at once, not after the discovery wait
         command = sys.argv if argv is None else ["ballscrew-record", *argv]
-        writer = BagWriter(args.output, flush_period=args.flush_period, custom_data={
-            "package_version": __version__, "command_line": shlex.join(command)})
+        writer = BagWriter(
+            args.output,
+            flush_period=args.flush_period,
+            custom_data={"package_version": __version__, "command_line": shlex.join(command)},
+        )
     except BagError as exc:
         print(f"ballscrew-record: {exc}", file=sys.stderr)
         return 2  # bad input, like every other CLI of the package
-    stopping = Stopping("ballscrew-record")   # a signal never lands inside a bag write
-    rclpy.init(args=["ballscrew-record", *ros_args],
-               signal_handler_options=SignalHandlerOptions.NO)
+    stopping = Stopping("ballscrew-record")  # a signal never lands inside a bag write
+    rclpy.init(args=["ballscrew-record", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
     node = Node("ballscrew_record")
     rc = 0
     opened = False
@@ -85,8 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     return rc
 
 
-def _wait_for_publishers(node: Node, topics: list[str], types: dict[str, str],
-                         timeout: float, stop: threading.Event) -> None:
+def _wait_for_publishers(
+    node: Node, topics: list[str], types: dict[str, str], timeout: float, stop: threading.Event
+) -> None:
     """Give discovery up to `timeout` s (less after a signal); a type conflict is a BagError
     before the bag exists."""
     end = time.monotonic() + timeout
@@ -103,8 +125,10 @@ def _close(writer: BagWriter, rc: int) -> int:
         print(f"ballscrew-record: {exc}", file=sys.stderr)
         return 1
     if writer.failure is None:
-        print(f"ballscrew-record: wrote {writer.message_count} messages to {writer.path}",
-              file=sys.stderr)
+        print(
+            f"ballscrew-record: wrote {writer.message_count} messages to {writer.path}",
+            file=sys.stderr,
+        )
     return rc
 
 

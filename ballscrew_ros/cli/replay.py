@@ -17,8 +17,9 @@ def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="ballscrew-replay", description=__doc__.splitlines()[0])
     ap.add_argument("bag", help="a bag recorded by the feed_axis node (record.path)")
     ap.add_argument("-o", "--out", required=True, help="the new bag directory (must not exist)")
-    ap.add_argument("--backend", choices=BACKENDS,
-                    help="integrator backend (default: the one the run used)")
+    ap.add_argument(
+        "--backend", choices=BACKENDS, help="integrator backend (default: the one the run used)"
+    )
     return ap
 
 
@@ -30,9 +31,11 @@ def main(argv: list[str] | None = None) -> int:
     except (ReplayError, BagError) as exc:
         print(f"ballscrew-replay: {exc}", file=sys.stderr)
         return 2
-    print(f"replayed {r.periods} output periods ({r.model_time:.6f} s of model time) in "
-          f"{r.wall_time:.2f} s (RTF {r.model_time / r.wall_time:.2f}); "
-          f"wrote {r.messages} messages to {args.out}")
+    print(
+        f"replayed {r.periods} output periods ({r.model_time:.6f} s of model time) in "
+        f"{r.wall_time:.2f} s (RTF {r.model_time / r.wall_time:.2f}); "
+        f"wrote {r.messages} messages to {args.out}"
+    )
     return 0
 
 

@@ -20,4 +20,4 @@ def split_ros_args(argv: list[str] | None) -> tuple[list[str], list[str]]:
         return args, []
     start = args.index(ROS_ARGS)
     end = args.index("--", start) if "--" in args[start:] else len(args)
-    return args[:start] + args[end + 1:], args[start:end]
+    return args[:start] + args[end + 1 :], args[start:end]

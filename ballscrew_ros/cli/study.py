@@ -26,10 +26,17 @@ def parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a study; writes CSV, PNG and summary.md to --out")
     run.add_argument("study", metavar="STUDY.yaml")
     run.add_argument("--out", required=True, metavar="DIR", help="output folder (and its cache)")
-    run.add_argument("--workers", type=int, metavar="N",
-                     help="local worker processes (default: all cores; 1 runs in-process)")
-    run.add_argument("--dask", metavar="ADDRESS",
-                     help="run the tasks on this Dask scheduler (e.g. tcp://host:8786)")
+    run.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="local worker processes (default: all cores; 1 runs in-process)",
+    )
+    run.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="run the tasks on this Dask scheduler (e.g. tcp://host:8786)",
+    )
     run.add_argument("--quiet", action="store_true", help="no progress bar or file list")
     check = sub.add_parser("check", help="validate a study file and list its tasks")
     check.add_argument("study", metavar="STUDY.yaml")
@@ -48,8 +55,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.command == "check":
         print(f"{study.name}: {study.kind}, {len(study.cases)} cases, {len(tasks)} tasks")
         for t in tasks:
-            print(f"  {t.case}" + (f" ({t.direction}, {len(t.values)} points)"
-                                   if hasattr(t, "direction") else ""))
+            print(
+                f"  {t.case}"
+                + (f" ({t.direction}, {len(t.values)} points)" if hasattr(t, "direction") else "")
+            )
         return 0
     if args.workers is not None and args.workers < 1:
         print(f"ballscrew-study: --workers {args.workers}: must be ≥ 1", file=sys.stderr)
@@ -59,23 +68,32 @@ def main(argv: list[str] | None = None) -> int:
     from ballscrew_ros.study.runner import StudyRunError, run_study
 
     try:
-        run = run_study(study, Path(args.out), workers=args.workers, dask_address=args.dask,
-                        progress=not args.quiet and sys.stderr.isatty())
+        run = run_study(
+            study,
+            Path(args.out),
+            workers=args.workers,
+            dask_address=args.dask,
+            progress=not args.quiet and sys.stderr.isatty(),
+        )
         files = write_outputs(run, Path(args.out))
     except (StudyRunError, ConvergenceError) as exc:
         print(f"ballscrew-study: {exc}", file=sys.stderr)
         return 1
-    except OSError as exc:          # the output folder, or a Dask scheduler out of reach
+    except OSError as exc:  # the output folder, or a Dask scheduler out of reach
         print(f"ballscrew-study: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("ballscrew-study: interrupted; finished tasks are cached, run again to resume",
-              file=sys.stderr)
+        print(
+            "ballscrew-study: interrupted; finished tasks are cached, run again to resume",
+            file=sys.stderr,
+        )
         return 130
     st = run.stats
     if not args.quiet:
-        print(f"{study.name}: {st.total} tasks ({st.computed} computed, {st.cached} cached) "
-              f"in {st.seconds:.1f} s")
+        print(
+            f"{study.name}: {st.total} tasks ({st.computed} computed, {st.cached} cached) "
+            f"in {st.seconds:.1f} s"
+        )
         for f in files:
             print(f"  {f}")
     return 0

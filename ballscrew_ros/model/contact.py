@@ -35,17 +35,18 @@ from ballscrew_ros.model.recirculation import transition_weights
 class BallFrames:
     """What depends on the ball phase only (not on q): angles, weights, the rows U_i."""
 
-    psi: np.ndarray          # ψ_i, both sections (left slots first) [rad]
-    weight: np.ndarray       # w(ψ_i)
-    rows: np.ndarray         # U_i, shape (n, 2, 8)
-    d0: np.ndarray           # (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e cos λ), (n, 2) [m]
-    deviation: np.ndarray    # Δd of the ball in each slot + the grooves' waviness under it
-                             # − the spalls' drops h [m]
+    psi: np.ndarray  # ψ_i, both sections (left slots first) [rad]
+    weight: np.ndarray  # w(ψ_i)
+    rows: np.ndarray  # U_i, shape (n, 2, 8)
+    d0: np.ndarray  # (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e cos λ), (n, 2) [m]
+    deviation: np.ndarray  # Δd of the ball in each slot + the grooves' waviness under it
+    # − the spalls' drops h [m]
     release_ref: np.ndarray  # index of the working ball whose δ scales the release (neighbour)
 
 
-def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
-                nut_position: float = 0.0) -> BallFrames:
+def ball_frames(
+    model: Model, ball_phase: float, distance: float = 0.0, nut_position: float = 0.0
+) -> BallFrames:
     """Ball angles (Eq. 3), local frames and groove-centre positions C_s,i (Eqs. 4–7, 10–13),
     the ball in each slot's Δd, the interference δ0(s) after the run's nut travel s [m] and
     the lead error e at each ball with the nut centre ``nut_position`` [m] from the fixed
@@ -53,12 +54,14 @@ def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
     g = model.params.geometry
     n = model.n_slots
     phases = (ball_phase + model.section_phase[0], ball_phase + model.section_phase[n])
-    psi = np.concatenate([ball_angles(phase, model.spacing, model.ball_index)
-                          for phase in phases])
+    psi = np.concatenate([ball_angles(phase, model.spacing, model.ball_index) for phase in phases])
     tables = model.imperfections
-    deviation = np.concatenate([ball_deviation(tables.deviation, sec, model.ball_index, phase,
-                                               model.spacing)
-                                for sec, phase in enumerate(phases)])
+    deviation = np.concatenate(
+        [
+            ball_deviation(tables.deviation, sec, model.ball_index, phase, model.spacing)
+            for sec, phase in enumerate(phases)
+        ]
+    )
     s = model.section_sign
     c_psi, s_psi = np.cos(psi), np.sin(psi)
     c_lam, s_lam = math.cos(model.lead_angle), math.sin(model.lead_angle)
@@ -87,22 +90,33 @@ def ball_frames(model: Model, ball_phase: float, distance: float = 0.0,
     if screw_wavy:
         # the screw groove under ball i: its angle about the axis 2π z_i/P_h less the
         # screw's turn θ_s = 2π z_nut/P_h (balls pass a screw point at |ω_s − ω_m|)
-        deviation = deviation + groove_waviness(tables.waviness, 0, 2.0 * math.pi
-                                                * (z_ball - nut_position) / g.lead)
+        deviation = deviation + groove_waviness(
+            tables.waviness, 0, 2.0 * math.pi * (z_ball - nut_position) / g.lead
+        )
     if nut_wavy:
         # the nut groove under ball i at its angle about the axis, 2π z_i/P_h
-        deviation = deviation + groove_waviness(tables.waviness, 1,
-                                                2.0 * math.pi * z_ball / g.lead)
+        deviation = deviation + groove_waviness(tables.waviness, 1, 2.0 * math.pi * z_ball / g.lead)
     if tables.spalled:
         # δ_i −= h of every spall under the ball (docs/model.md "Spalls")
         sections = np.repeat([0, 1], n)
-        balls = np.concatenate([slot_balls(tables.balls_per_circuit, model.ball_index, phase,
-                                           model.spacing) for phase in phases])
-        deviation = deviation - spall_drops(tables.spalls, g.lead, z_ball, nut_position,
-                                            sections, balls, np.repeat(phases, n))
+        balls = np.concatenate(
+            [
+                slot_balls(tables.balls_per_circuit, model.ball_index, phase, model.spacing)
+                for phase in phases
+            ]
+        )
+        deviation = deviation - spall_drops(
+            tables.spalls, g.lead, z_ball, nut_position, sections, balls, np.repeat(phases, n)
+        )
     weight = transition_weights(psi, model.loaded_angle, model.transition_angle)
-    return BallFrames(psi=psi, weight=weight, rows=rows, d0=d0, deviation=deviation,
-                      release_ref=_release_reference(psi, model.loaded_angle, n))
+    return BallFrames(
+        psi=psi,
+        weight=weight,
+        rows=rows,
+        d0=d0,
+        deviation=deviation,
+        release_ref=_release_reference(psi, model.loaded_angle, n),
+    )
 
 
 def _release_reference(psi: np.ndarray, loaded_angle: float, n: int) -> np.ndarray:
@@ -111,8 +125,9 @@ def _release_reference(psi: np.ndarray, loaded_angle: float, n: int) -> np.ndarr
     for start in (0, n):
         sec = slice(start, start + n)
         working = np.flatnonzero((psi[sec] >= 0.0) & (psi[sec] <= loaded_angle)) + start
-        ref[sec] = np.where(psi[sec] < 0.0, working[0],
-                            np.where(psi[sec] > loaded_angle, working[-1], ref[sec]))
+        ref[sec] = np.where(
+            psi[sec] < 0.0, working[0], np.where(psi[sec] > loaded_angle, working[-1], ref[sec])
+        )
     return ref
 
 
@@ -120,21 +135,22 @@ def _release_reference(psi: np.ndarray, loaded_angle: float, n: int) -> np.ndarr
 class ContactState:
     """Per-ball contact quantities at one q, and the resultants on the 8 DOFs."""
 
-    approach: np.ndarray        # δ_i = A_i − A0 [m]
-    effective: np.ndarray       # w δ_i (own) or δ_i − (1 − w) δ_ref (neighbour) [m]
-    load: np.ndarray            # Q_i [N]
-    normal: np.ndarray          # n̂_i = (cos α_i, s_η sin α_i) in (e_r, b), shape (n, 2)
-    contact_angle: np.ndarray   # α_i [rad]
-    force: np.ndarray           # F_c (8,) [N, N·m]
+    approach: np.ndarray  # δ_i = A_i − A0 [m]
+    effective: np.ndarray  # w δ_i (own) or δ_i − (1 − w) δ_ref (neighbour) [m]
+    load: np.ndarray  # Q_i [N]
+    normal: np.ndarray  # n̂_i = (cos α_i, s_η sin α_i) in (e_r, b), shape (n, 2)
+    contact_angle: np.ndarray  # α_i [rad]
+    force: np.ndarray  # F_c (8,) [N, N·m]
     tangent: np.ndarray | None  # K_t = −∂F_c/∂q (8, 8)
 
 
-def contact_state(model: Model, frames: BallFrames, q: np.ndarray,
-                  with_tangent: bool = True) -> ContactState:
+def contact_state(
+    model: Model, frames: BallFrames, q: np.ndarray, with_tangent: bool = True
+) -> ContactState:
     """Deformation, Hertz load with contact loss, contact angle, F_c and K_t
     (Eqs. 14–19, 27–29)."""
-    d = frames.d0 + frames.rows @ q                      # d_i = (A0 + δ0) e0_i + D⊥_i  (Eq. 14)
-    big_a = np.hypot(d[:, 0], d[:, 1])                   # A_i = |d_i|  (Eq. 15)
+    d = frames.d0 + frames.rows @ q  # d_i = (A0 + δ0) e0_i + D⊥_i  (Eq. 14)
+    big_a = np.hypot(d[:, 0], d[:, 1])  # A_i = |d_i|  (Eq. 15)
     normal = d / big_a[:, None]
     # δ_i = A_i − A0 (Eq. 16) + Δd_i: a ball Δd larger closes each contact by Δd/2
     delta = big_a - model.a0 + frames.deviation
@@ -143,15 +159,15 @@ def contact_state(model: Model, frames: BallFrames, q: np.ndarray,
     eff = delta - (1.0 - w) * delta[frames.release_ref] if neighbour else w * delta
     eff_pos = np.maximum(eff, 0.0)
     k = model.k_hertz
-    load = k * eff_pos ** 1.5                            # Q_i = K [w δ_i]_+^{3/2}  (Eq. 17)
+    load = k * eff_pos**1.5  # Q_i = K [w δ_i]_+^{3/2}  (Eq. 17)
     s = model.section_sign
-    alpha = np.arctan2(s * d[:, 1], d[:, 0])             # α_i  (Eqs. 18–19)
+    alpha = np.arctan2(s * d[:, 1], d[:, 0])  # α_i  (Eqs. 18–19)
     f2 = load[:, None] * normal
-    force = -np.einsum("kai,ka->i", frames.rows, f2)     # F_c = −Σ U_iᵀ Q_i n̂_i  (Eqs. 27–29)
+    force = -np.einsum("kai,ka->i", frames.rows, f2)  # F_c = −Σ U_iᵀ Q_i n̂_i  (Eqs. 27–29)
     tangent = None
     if with_tangent:
-        dq_de = 1.5 * k * np.sqrt(eff_pos)               # ∂Q/∂(effective δ)
-        k_n = dq_de if neighbour else dq_de * w          # k_n = 1.5 K w^{3/2} δ^{1/2}
+        dq_de = 1.5 * k * np.sqrt(eff_pos)  # ∂Q/∂(effective δ)
+        k_n = dq_de if neighbour else dq_de * w  # k_n = 1.5 K w^{3/2} δ^{1/2}
         nn = normal[:, :, None] * normal[:, None, :]
         h = k_n[:, None, None] * nn + (load / big_a)[:, None, None] * (np.eye(2) - nn)
         tangent = np.einsum("kai,kab,kbj->ij", frames.rows, h, frames.rows)
@@ -160,8 +176,15 @@ def contact_state(model: Model, frames: BallFrames, q: np.ndarray,
             ref = frames.release_ref
             left = np.einsum("kai,ka->ki", frames.rows, normal)
             tangent -= np.einsum("ki,k,kj->ij", left, dq_de * (1.0 - w), left[ref])
-    return ContactState(approach=delta, effective=eff, load=load, normal=normal,
-                        contact_angle=alpha, force=force, tangent=tangent)
+    return ContactState(
+        approach=delta,
+        effective=eff,
+        load=load,
+        normal=normal,
+        contact_angle=alpha,
+        force=force,
+        tangent=tangent,
+    )
 
 
 @dataclass(frozen=True)
@@ -185,6 +208,9 @@ def section_summary(model: Model, frames: BallFrames, state: ContactState) -> Se
         loaded = state.load[sec] > 0.0
         out["n"].append(int(loaded.sum()))
         out["fz"].append(abs(float(np.sum(state.load[sec] * state.normal[sec, 1] * c_lam))))
-        out["alpha"].append(float(state.contact_angle[sec][loaded].mean()) if loaded.any()
-                            else model.params.geometry.alpha0)
+        out["alpha"].append(
+            float(state.contact_angle[sec][loaded].mean())
+            if loaded.any()
+            else model.params.geometry.alpha0
+        )
     return SectionSummary(tuple(out["n"]), tuple(out["fz"]), tuple(out["alpha"]))  # type: ignore[arg-type]

@@ -25,7 +25,7 @@ from ballscrew_ros.params import ModelParams
 
 #: names of the two drive DOFs, appended to model.build.DOF_NAMES in servo mode
 DRIVE_DOF_NAMES = ("theta_m", "theta_n")
-MOTOR, NUT = 8, 9          # their indices in q
+MOTOR, NUT = 8, 9  # their indices in q
 #: the preload drag coefficient of the catalogue form K = 0.05 tan(λ)^-1/2 (THK)
 PRELOAD_DRAG_GAIN = 0.05
 
@@ -34,19 +34,19 @@ PRELOAD_DRAG_GAIN = 0.05
 class DriveConstants:
     """What the drive equations need, in SI units (derived once from the parameters)."""
 
-    lead_per_rad: float          # p = P_h / 2π [m/rad]
-    motor_inertia: float         # J_m [kg m²]
-    screw_inertia: float         # J_sc = ρ J_p L, the whole screw about its axis [kg m²]
-    torsional_rigidity: float    # G J_p [N m²], G = E / 2(1 + ν), J_p = π d⁴/32
-    coupling_stiffness: float    # k_c [N m/rad]
-    coupling_damping: float      # c_c [N m s/rad]
-    viscous: float               # c_v at the motor [N m s/rad]
-    coulomb: float               # T_c at the motor [N m]
-    preload_drag: float          # T_p = K F_p p [N m]
-    efficiency_loss: float       # 1/η − 1 of the forward efficiency η
-    smoothing: float             # ω_ε [rad/s]
-    torque_limit: float          # [N m]
-    torque_constant: float       # K_t [N m/A]
+    lead_per_rad: float  # p = P_h / 2π [m/rad]
+    motor_inertia: float  # J_m [kg m²]
+    screw_inertia: float  # J_sc = ρ J_p L, the whole screw about its axis [kg m²]
+    torsional_rigidity: float  # G J_p [N m²], G = E / 2(1 + ν), J_p = π d⁴/32
+    coupling_stiffness: float  # k_c [N m/rad]
+    coupling_damping: float  # c_c [N m s/rad]
+    viscous: float  # c_v at the motor [N m s/rad]
+    coulomb: float  # T_c at the motor [N m]
+    preload_drag: float  # T_p = K F_p p [N m]
+    efficiency_loss: float  # 1/η − 1 of the forward efficiency η
+    smoothing: float  # ω_ε [rad/s]
+    torque_limit: float  # [N m]
+    torque_constant: float  # K_t [N m/A]
 
     def torsional_stiffness(self, xi: float, length: float) -> float:
         """k_θ = (1/k_c + ξL/(G J_p))⁻¹: coupling in series with the screw's torsion from the
@@ -56,12 +56,14 @@ class DriveConstants:
     def inertias(self, xi: float) -> tuple[float, float]:
         """(J_1, J_2) on θ_m and θ_n: the twisted length ξL lumped half to each end, the screw
         beyond the nut turning with θ_n: J_1 = J_m + J_sc ξ/2, J_2 = J_sc (1 − ξ/2)."""
-        return (self.motor_inertia + 0.5 * xi * self.screw_inertia,
-                self.screw_inertia * (1.0 - 0.5 * xi))
+        return (
+            self.motor_inertia + 0.5 * xi * self.screw_inertia,
+            self.screw_inertia * (1.0 - 0.5 * xi),
+        )
 
     def total_inertia(self, table_mass: float) -> float:
         """J_total = J_m + J_sc + m p², everything reflected to the motor shaft [kg m²]."""
-        return self.motor_inertia + self.screw_inertia + table_mass * self.lead_per_rad ** 2
+        return self.motor_inertia + self.screw_inertia + table_mass * self.lead_per_rad**2
 
 
 @overload
@@ -81,33 +83,48 @@ def forward_efficiency(lead_angle: float, rolling_friction: float) -> float:
     return (1.0 - rolling_friction * t) / (1.0 + rolling_friction / t)
 
 
-def preload_drag_torque(lead_angle: float, preload_force: float, lead: float,
-                        scale: float) -> float:
+def preload_drag_torque(
+    lead_angle: float, preload_force: float, lead: float, scale: float
+) -> float:
     """T_p = K F_p P_h/2π with K = 0.05 tan(λ)^-1/2 (THK catalogue, preload torque), × scale."""
-    return scale * PRELOAD_DRAG_GAIN / math.sqrt(math.tan(lead_angle)) * preload_force * lead \
+    return (
+        scale
+        * PRELOAD_DRAG_GAIN
+        / math.sqrt(math.tan(lead_angle))
+        * preload_force
+        * lead
         / (2.0 * math.pi)
+    )
 
 
 def drive_constants(params: ModelParams, lead_angle: float, preload_force: float) -> DriveConstants:
     """The drive constants of a parameter tree (screw inertia and torsion from shaft.diameter
     and the material, like EA and EI)."""
     d, g, mat = params.drive, params.geometry, params.material
-    polar = math.pi * params.shaft.diameter ** 4 / 32.0                # J_p
-    shear = mat.youngs_modulus / (2.0 * (1.0 + mat.poisson_ratio))     # G
+    polar = math.pi * params.shaft.diameter**4 / 32.0  # J_p
+    shear = mat.youngs_modulus / (2.0 * (1.0 + mat.poisson_ratio))  # G
     return DriveConstants(
-        lead_per_rad=g.lead / (2.0 * math.pi), motor_inertia=d.motor_inertia,
-        screw_inertia=mat.density * polar * g.screw_length, torsional_rigidity=shear * polar,
-        coupling_stiffness=d.coupling_stiffness, coupling_damping=d.coupling_damping,
-        viscous=d.friction_viscous, coulomb=d.friction_coulomb,
-        preload_drag=preload_drag_torque(lead_angle, preload_force, g.lead,
-                                         d.friction_preload_scale),
+        lead_per_rad=g.lead / (2.0 * math.pi),
+        motor_inertia=d.motor_inertia,
+        screw_inertia=mat.density * polar * g.screw_length,
+        torsional_rigidity=shear * polar,
+        coupling_stiffness=d.coupling_stiffness,
+        coupling_damping=d.coupling_damping,
+        viscous=d.friction_viscous,
+        coulomb=d.friction_coulomb,
+        preload_drag=preload_drag_torque(
+            lead_angle, preload_force, g.lead, d.friction_preload_scale
+        ),
         efficiency_loss=1.0 / forward_efficiency(lead_angle, d.friction_rolling) - 1.0,
-        smoothing=d.friction_smoothing, torque_limit=d.torque_limit,
-        torque_constant=d.torque_constant)
+        smoothing=d.friction_smoothing,
+        torque_limit=d.torque_limit,
+        torque_constant=d.torque_constant,
+    )
 
 
-def friction_torques(drive: DriveConstants, motor_speed: float, nut_speed: float,
-                     axial_force: float) -> tuple[float, float]:
+def friction_torques(
+    drive: DriveConstants, motor_speed: float, nut_speed: float, axial_force: float
+) -> tuple[float, float]:
     """(on θ_m, on θ_n) [N m], each against its rotation, smoothed through standstill by
     tanh(ω/ω_ε): the motor's Coulomb torque T_c (its viscous c_v is in C), and at the nut the
     preload drag T_p plus the efficiency loss |F_axial| p (1/η − 1), F_axial the contact force on

@@ -64,8 +64,9 @@ def damping_coefficients(model: Model, xi: float) -> DampingCoefficients:
     k_z = shaft_stiffness(xi, model.section, p.shaft.support)[0]
     k_eq = 1.0 / (1.0 / nut_axial_stiffness(model) + 1.0 / k_z)
     c_z = 2.0 * p.damping.zeta * math.sqrt(k_eq * p.geometry.table_mass)
-    return DampingCoefficients(radial=p.damping.radial_ratio * c_z, axial=c_z,
-                               rotational=p.damping.rotational_ratio * c_z)
+    return DampingCoefficients(
+        radial=p.damping.radial_ratio * c_z, axial=c_z, rotational=p.damping.rotational_ratio * c_z
+    )
 
 
 def shaft_masses(model: Model, xi: float) -> tuple[float, float, float]:
@@ -89,15 +90,16 @@ def axis_matrices(model: Model, xi: float, damping: DampingCoefficients) -> Axis
         c[w, w] += c_i
         c[w, s_dof] -= c_i
         c[s_dof, w] -= c_i
-        c[s_dof, s_dof] += 2.0 * c_i       # relative damper + shaft-to-ground damper
+        c[s_dof, s_dof] += 2.0 * c_i  # relative damper + shaft-to-ground damper
     c[6, 6] = c[7, 7] = damping.rotational
     if model.drive is None:
         return AxisMatrices(xi=xi, mass=mass, damping=c, stiffness=stiffness)
     return _with_drive(model, xi, mass, c, stiffness)
 
 
-def _with_drive(model: Model, xi: float, mass: np.ndarray, c8: np.ndarray,
-                stiffness: np.ndarray) -> AxisMatrices:
+def _with_drive(
+    model: Model, xi: float, mass: np.ndarray, c8: np.ndarray, stiffness: np.ndarray
+) -> AxisMatrices:
     """The servo mode's 10×10 matrices (docs/model.md "Drive"): T = ½ m (p θ̇_n + ż_w)² adds
     m p² to θ_n and m p between z_w and θ_n; k_θ(ξ) and c_c between θ_m and θ_n; c_v from θ_m
     to ground."""
@@ -119,12 +121,23 @@ def _with_drive(model: Model, xi: float, mass: np.ndarray, c8: np.ndarray,
     c[MOTOR, MOTOR] = d.coupling_damping + d.viscous
     c[NUT, NUT] = d.coupling_damping
     c[MOTOR, NUT] = c[NUT, MOTOR] = -d.coupling_damping
-    return AxisMatrices(xi=xi, mass=mass, damping=c, stiffness=stiffness,
-                        mass_coupling=mass_coupling, stiffness_coupling=stiffness_coupling)
+    return AxisMatrices(
+        xi=xi,
+        mass=mass,
+        damping=c,
+        stiffness=stiffness,
+        mass_coupling=mass_coupling,
+        stiffness_coupling=stiffness_coupling,
+    )
 
 
-def external_force(force: np.ndarray, amplitude: np.ndarray, excitation_phase: float,
-                   feed_acceleration: float, table_mass: float) -> np.ndarray:
+def external_force(
+    force: np.ndarray,
+    amplitude: np.ndarray,
+    excitation_phase: float,
+    feed_acceleration: float,
+    table_mass: float,
+) -> np.ndarray:
     """F_e = F_0 + A sin(ωt) on the worktable, with ωt = ∫ω dt, plus the inertial load −m a_feed
     of the nominal feed motion along z (the DOFs are deviations from it; beyond the paper)."""
     f = np.zeros(N_DOF)
@@ -133,8 +146,9 @@ def external_force(force: np.ndarray, amplitude: np.ndarray, excitation_phase: f
     return f
 
 
-def drive_external_force(table_force: np.ndarray, lead_per_rad: float, motor_torque: float,
-                         friction: tuple[float, float]) -> np.ndarray:
+def drive_external_force(
+    table_force: np.ndarray, lead_per_rad: float, motor_torque: float, friction: tuple[float, float]
+) -> np.ndarray:
     """Servo mode's F_e (10): F_0 + A sin ωt on the worktable (no imposed feed motion, so no
     −m a_feed), p F_z on θ_n (F_z does work on Z = Z_0 + p θ_n + z_w), the motor torque and the
     friction torques (model.drive.friction_torques) on θ_m and θ_n."""

@@ -98,13 +98,15 @@ class SpallGeometry:
 #: from the fixed end whose turn holds it), angle [rad] (nut, screw: the helix angle φ_c of
 #: its centre, 2π z/P_h round the nut, the screw's body angle; ball: its spin per radian of
 #: travel, ω_b/ω_m), section, ball number
-(SP_SURFACE, SP_DEPTH, SP_HALF, SP_RADIUS, SP_ARC, SP_CENTRE, SP_ANGLE, SP_SECTION,
- SP_BALL) = range(9)
+(SP_SURFACE, SP_DEPTH, SP_HALF, SP_RADIUS, SP_ARC, SP_CENTRE, SP_ANGLE, SP_SECTION, SP_BALL) = (
+    range(9)
+)
 N_SP = 9
 
 
-def imperfection_tables(imp: Imperfections, n_slots: int,
-                        spall_geometry: SpallGeometry) -> ImperfectionTables:
+def imperfection_tables(
+    imp: Imperfections, n_slots: int, spall_geometry: SpallGeometry
+) -> ImperfectionTables:
     """The tables of the parameters. N_c is the explicit list's length, else balls_per_circuit
     (0: the model's n_slots ball slots per section); it must be at least n_slots, or one ball
     would sit in two slots at once. σ draws N(0, σ²) for each ball of each section's circuit
@@ -115,24 +117,32 @@ def imperfection_tables(imp: Imperfections, n_slots: int,
         where = "imperfections.ball_diameter_deviation"
     else:
         n_c = imp.balls_per_circuit or n_slots
-        deviation = (np.random.default_rng(imp.seed).normal(0.0, imp.ball_diameter_sigma,
-                                                             (2, n_c))
-                     if imp.ball_diameter_sigma > 0.0 else np.zeros((2, n_c)))
+        deviation = (
+            np.random.default_rng(imp.seed).normal(0.0, imp.ball_diameter_sigma, (2, n_c))
+            if imp.ball_diameter_sigma > 0.0
+            else np.zeros((2, n_c))
+        )
         where = "imperfections.balls_per_circuit"
     if deviation.shape[1] < n_slots:
         raise ParameterError(
             f"{where}: a circuit of {deviation.shape[1]} balls is shorter than the {n_slots} "
             f"ball slots of a section (loaded turns, transitions and one return ball each "
-            f"side): give at least {n_slots} balls")
+            f"side): give at least {n_slots} balls"
+        )
     spalls = _spall_table(imp, spall_geometry)
     ball = spalls[:, SP_SURFACE] == SPALL_SURFACES.index("ball")
     if np.any(spalls[ball, SP_BALL] >= deviation.shape[1]):
         raise ParameterError(
             f"imperfections.spall_ball = {list(imp.spall_ball or ())}: a circuit has balls 0 … "
-            f"{deviation.shape[1] - 1}")
-    return ImperfectionTables(deviation=deviation, wear=_wear_schedule(imp),
-                              lead=_lead_table(imp), waviness=_waviness_table(imp),
-                              spalls=spalls)
+            f"{deviation.shape[1] - 1}"
+        )
+    return ImperfectionTables(
+        deviation=deviation,
+        wear=_wear_schedule(imp),
+        lead=_lead_table(imp),
+        waviness=_waviness_table(imp),
+        spalls=spalls,
+    )
 
 
 def _spall_table(imp: Imperfections, geo: SpallGeometry) -> np.ndarray:
@@ -160,12 +170,13 @@ def _spall_table(imp: Imperfections, geo: SpallGeometry) -> np.ndarray:
     table[:, SP_ANGLE] = angle
     nut, screw, ball = (table[:, SP_SURFACE] == code for code in range(len(SPALL_SURFACES)))
     middle = np.asarray(geo.middle)[section.astype(np.int64)]
-    turn = geo.lead / (2.0 * math.pi)                         # P_h/2π [m/rad]
+    turn = geo.lead / (2.0 * math.pi)  # P_h/2π [m/rad]
     table[nut, SP_CENTRE] = (middle + turn * wrap(angle - middle / turn))[nut]
     table[nut, SP_ANGLE] = table[nut, SP_CENTRE] / turn
     table[nut, SP_ARC] = geo.nut_arc
-    table[screw, SP_ANGLE] = (angle + 2.0 * math.pi * np.round(
-        (-table[:, SP_CENTRE] / turn - angle) / (2.0 * math.pi)))[screw]
+    table[screw, SP_ANGLE] = (
+        angle + 2.0 * math.pi * np.round((-table[:, SP_CENTRE] / turn - angle) / (2.0 * math.pi))
+    )[screw]
     table[screw, SP_ARC] = geo.screw_arc
     table[ball, SP_ARC] = geo.ball_radius
     table[ball, SP_ANGLE] = geo.spin_per_rad
@@ -182,13 +193,18 @@ def wrap(angle: np.ndarray) -> np.ndarray:
 def _waviness_table(imp: Imperfections) -> np.ndarray:
     """(surface, (k, a, p), K) of the screw's and the nut's waviness lists (params.py checks
     that they pair up); an absent phase list is 0, an absent surface zero amplitudes."""
-    parts = [[getattr(imp, f"{surface}_waviness_{part}") or () for part in
-              ("order", "amplitude", "phase")] for surface in WAVINESS_SURFACES]
+    parts = [
+        [
+            getattr(imp, f"{surface}_waviness_{part}") or ()
+            for part in ("order", "amplitude", "phase")
+        ]
+        for surface in WAVINESS_SURFACES
+    ]
     table = np.zeros((2, 3, max(1, *(len(order) for order, _, _ in parts))))
     for s, (order, amplitude, phase) in enumerate(parts):
-        table[s, 0, :len(order)] = order
-        table[s, 1, :len(amplitude)] = amplitude
-        table[s, 2, :len(phase)] = phase
+        table[s, 0, : len(order)] = order
+        table[s, 1, : len(amplitude)] = amplitude
+        table[s, 2, : len(phase)] = phase
     return table
 
 
@@ -208,7 +224,7 @@ def _wear_schedule(imp: Imperfections) -> np.ndarray:
         km = np.asarray(imp.preload_schedule_km, dtype=float) * KM - start
         return np.stack([km, np.asarray(imp.preload_schedule_fraction, dtype=float)])
     if imp.preload_loss_per_km > 0.0:
-        gone = KM / imp.preload_loss_per_km               # travel at which f reaches 0 [m]
+        gone = KM / imp.preload_loss_per_km  # travel at which f reaches 0 [m]
         return np.array([[-start, gone - start], [1.0, 0.0]])
     return np.array([[0.0], [1.0]])
 
@@ -240,19 +256,26 @@ def groove_waviness(waviness: np.ndarray, surface: int, phi: np.ndarray) -> np.n
     return wave
 
 
-def slot_balls(n_circuit: int, slot_index: np.ndarray, section_phase: float,
-               spacing: float) -> np.ndarray:
+def slot_balls(
+    n_circuit: int, slot_index: np.ndarray, section_phase: float, spacing: float
+) -> np.ndarray:
     """The ball in each slot i of one section: ball (i − ⌊θ/Δφ⌋) mod N_c (module doc)."""
-    passed = section_phase // spacing                    # m, the same floor as θ mod Δφ uses
+    passed = section_phase // spacing  # m, the same floor as θ mod Δφ uses
     ball: np.ndarray = np.mod(slot_index - passed, n_circuit).astype(np.int64)
     return ball
 
 
-def ball_deviation(deviation: np.ndarray, section: int, slot_index: np.ndarray,
-                   section_phase: float, spacing: float) -> np.ndarray:
+def ball_deviation(
+    deviation: np.ndarray,
+    section: int,
+    slot_index: np.ndarray,
+    section_phase: float,
+    spacing: float,
+) -> np.ndarray:
     """Δd of the ball in each slot i of one section (slot_balls)."""
-    picked: np.ndarray = deviation[section, slot_balls(deviation.shape[1], slot_index,
-                                                       section_phase, spacing)]
+    picked: np.ndarray = deviation[
+        section, slot_balls(deviation.shape[1], slot_index, section_phase, spacing)
+    ]
     return picked
 
 
@@ -269,8 +292,15 @@ def spall_profile(depth: float, half: float, radius: float, s: np.ndarray) -> np
     return profile
 
 
-def spall_drops(spalls: np.ndarray, lead: float, z_ball: np.ndarray, nut_position: float,
-                section: np.ndarray, ball: np.ndarray, travel: np.ndarray) -> np.ndarray:
+def spall_drops(
+    spalls: np.ndarray,
+    lead: float,
+    z_ball: np.ndarray,
+    nut_position: float,
+    section: np.ndarray,
+    ball: np.ndarray,
+    travel: np.ndarray,
+) -> np.ndarray:
     """Σ h [m] of the spalls under each ball slot (docs/model.md "Spalls"), from the ball
     centre z_i from O2 [m], the nut centre's position z_nut [m], each slot's section, the ball
     in it and its travel round the axis since t = 0 (θ_m + the section's phase) [rad]. The
@@ -293,8 +323,9 @@ def spall_drops(spalls: np.ndarray, lead: float, z_ball: np.ndarray, nut_positio
             spin = row[SP_ANGLE] * travel
             s = [row[SP_ARC] * wrap(spin), row[SP_ARC] * wrap(spin - math.pi)]
         for distance in s:
-            drops += np.where(on, spall_profile(row[SP_DEPTH], row[SP_HALF], row[SP_RADIUS],
-                                                distance), 0.0)
+            drops += np.where(
+                on, spall_profile(row[SP_DEPTH], row[SP_HALF], row[SP_RADIUS], distance), 0.0
+            )
     return drops
 
 

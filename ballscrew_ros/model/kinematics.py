@@ -16,9 +16,14 @@ def lead_angle(lead: float, pitch_radius: float) -> float:
 
 def ball_spacing(lead: float, pitch_radius: float, ball_radius: float) -> float:
     """Δφ of touching balls on the helix: (2 r_p sin(Δφ/2))² + (P_h Δφ/2π)² = (2 r_b)²  (§3)."""
+
     def chord_gap(dphi: float) -> float:
-        return ((2 * pitch_radius * math.sin(dphi / 2)) ** 2
-                + (lead * dphi / (2 * math.pi)) ** 2 - (2 * ball_radius) ** 2)
+        return (
+            (2 * pitch_radius * math.sin(dphi / 2)) ** 2
+            + (lead * dphi / (2 * math.pi)) ** 2
+            - (2 * ball_radius) ** 2
+        )
+
     return float(brentq(chord_gap, 1e-9, math.pi, xtol=1e-15, rtol=1e-15))
 
 
@@ -28,14 +33,20 @@ def screw_speed(feed_velocity: float, lead: float) -> float:
     return 2.0 * math.pi * feed_velocity / lead
 
 
-def ball_centre_speed(screw_omega: float, pitch_radius: float, ball_radius: float,
-                      alpha0: float, slip_factor: float = 1.0) -> float:
+def ball_centre_speed(
+    screw_omega: float,
+    pitch_radius: float,
+    ball_radius: float,
+    alpha0: float,
+    slip_factor: float = 1.0,
+) -> float:
     """ω_m = (ω_s/2)(1 − r_b cos α0 / r_p)  (Eq. 2), scaled by the calibrated slip factor."""
     return slip_factor * 0.5 * screw_omega * (1.0 - ball_radius * math.cos(alpha0) / pitch_radius)
 
 
-def ball_index_range(loaded_angle: float, transition_angle: float,
-                     spacing: float) -> tuple[int, int]:
+def ball_index_range(
+    loaded_angle: float, transition_angle: float, spacing: float
+) -> tuple[int, int]:
     """i_min = −ceil(φ_t/Δφ) − 1, i_max = ceil((Φ + φ_t)/Δφ) + 1  (§3)."""
     i_min = -math.ceil(transition_angle / spacing) - 1
     i_max = math.ceil((loaded_angle + transition_angle) / spacing) + 1
@@ -47,8 +58,14 @@ def ball_angles(ball_phase: float, spacing: float, index: np.ndarray) -> np.ndar
     return index * spacing + ball_phase % spacing
 
 
-def ball_spin_speed(screw_omega: float, train_omega: float, pitch_radius: float,
-                    ball_radius: float, alpha0: float, lead_angle: float) -> float:
+def ball_spin_speed(
+    screw_omega: float,
+    train_omega: float,
+    pitch_radius: float,
+    ball_radius: float,
+    alpha0: float,
+    lead_angle: float,
+) -> float:
     """ω_b [rad/s], a ball's rotation relative to the ball train, about the axis normal to its
     contact line and to the helix tangent.
 
@@ -63,5 +80,5 @@ def ball_spin_speed(screw_omega: float, train_omega: float, pitch_radius: float,
     D = 2 r_p, d = 2 r_b (Harris & Kotzalas, Rolling Bearing Analysis, 2007)."""
     radial = ball_radius * math.cos(alpha0) * math.cos(lead_angle)
     helix = pitch_radius / math.cos(lead_angle)
-    h_screw, h_nut = helix - radial, helix + radial            # h_c, h_n
+    h_screw, h_nut = helix - radial, helix + radial  # h_c, h_n
     return ((screw_omega - train_omega) * h_screw + train_omega * h_nut) / (2.0 * ball_radius)

@@ -35,7 +35,7 @@ from ballscrew_ros.operating_point import Load, axial_load, checked_hz
 from ballscrew_ros.schema import check_number
 
 AXIS_LETTERS = "XYZABCUVW"
-MM, INCH = 1e-3, 25.4e-3       # m per program unit
+MM, INCH = 1e-3, 25.4e-3  # m per program unit
 RAPID, FEED, DWELL = "rapid", "feed", "dwell"
 
 
@@ -80,15 +80,19 @@ def check_loads(program: Program, max_force: float) -> None:
     cmd_force and excitation.amplitude)."""
     for w in program.load_words:
         if w.key in ("Z", "AZ") and abs(w.value) > max_force:
-            raise ProgramError(f"line {w.line}: LOAD {w.key}={w.value:g}: {abs(w.value):g} N "
-                               f"exceeds limits.max_force = {max_force:g} N")
+            raise ProgramError(
+                f"line {w.line}: LOAD {w.key}={w.value:g}: {abs(w.value):g} N "
+                f"exceeds limits.max_force = {max_force:g} N"
+            )
 
 
 def scaled(program: Program, factor: float) -> Program:
     """Every travel and dwell times ``factor`` (feeds and loads kept): a shorter run of the
     same program (the demo's --quick)."""
-    blocks = [Block(b.line, b.kind, b.target * factor, b.feed, b.dwell * factor, b.load, b.text)
-              for b in program.blocks]
+    blocks = [
+        Block(b.line, b.kind, b.target * factor, b.feed, b.dwell * factor, b.load, b.text)
+        for b in program.blocks
+    ]
     return Program(blocks, list(program.warnings), list(program.load_words))
 
 
@@ -108,11 +112,15 @@ def _load_comment(text: str, line: int, load: Load, words: list[LoadWord]) -> Lo
         word = key.upper()
         name = _LOAD_KEYS.get(word)
         if name is None:
-            raise ProgramError(f"line {line}: LOAD comment word {item!r}: expected Z=<N>, "
-                               "AZ=<N> or FREQ=<Hz>")
+            raise ProgramError(
+                f"line {line}: LOAD comment word {item!r}: expected Z=<N>, AZ=<N> or FREQ=<Hz>"
+            )
         where = f"line {line}: LOAD {word}"
-        number = (checked_hz(where, value, ProgramError, parse_text=True) if name == "omega"
-                  else axial_load(where, name, value, ProgramError, parse_text=True))
+        number = (
+            checked_hz(where, value, ProgramError, parse_text=True)
+            if name == "omega"
+            else axial_load(where, name, value, ProgramError, parse_text=True)
+        )
         load = load.with_axial(name, number)
         words.append(LoadWord(line, word, load.frequency_hz if name == "omega" else number))
     return load
@@ -123,7 +131,7 @@ def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
     code, comments, depth, current = [], [], 0, []
     for ch in raw:
         if depth == 0 and ch == ";":
-            comments.append("".join(raw[raw.index(";") + 1:]))
+            comments.append("".join(raw[raw.index(";") + 1 :]))
             break
         if ch == "(":
             if depth:
@@ -142,8 +150,15 @@ def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
 
 
 #: the G words of one modal group: a block may give at most one of each group
-_MODAL_GROUPS = {0: "motion", 1: "motion", 4: "dwell", 20: "units", 21: "units",
-                 90: "distance mode", 91: "distance mode"}
+_MODAL_GROUPS = {
+    0: "motion",
+    1: "motion",
+    4: "dwell",
+    20: "units",
+    21: "units",
+    90: "distance mode",
+    91: "distance mode",
+}
 
 
 def _refuse_repeats(words: list[tuple[str, float]], line: int) -> None:
@@ -156,8 +171,9 @@ def _refuse_repeats(words: list[tuple[str, float]], line: int) -> None:
         slot = f"G {_MODAL_GROUPS.get(value, value)}" if letter == "G" else letter
         word = f"{letter}{value:g}"
         if slot in seen:
-            what = (f"two G words of the {slot[2:]} group" if letter == "G"
-                    else f"two {letter} words")
+            what = (
+                f"two G words of the {slot[2:]} group" if letter == "G" else f"two {letter} words"
+            )
             raise ProgramError(f"line {line}: {what} in one block ({seen[slot]!r} and {word!r})")
         seen[slot] = word
 
@@ -170,7 +186,7 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
         raise ProgramError(f"--axis-letter {axis_letter!r} is not one of {AXIS_LETTERS}")
     program = Program()
     unit, absolute, motion = MM, True, None
-    feed: float | None = None        # m/s
+    feed: float | None = None  # m/s
     position, load, ended = 0.0, Load(), False
     ignored = False
     for line, raw in enumerate(text.splitlines(), start=1):
@@ -199,7 +215,7 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
                 if value in (0, 1):
                     new_motion = RAPID if value == 0 else FEED
                 elif value == 4:
-                    dwell = math.nan      # P follows
+                    dwell = math.nan  # P follows
                 elif value in (20, 21):
                     unit = INCH if value == 20 else MM
                 elif value in (90, 91):
@@ -214,8 +230,13 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
                 else:
                     raise ProgramError(f"line {line}: unsupported word {word!r}")
             elif letter == "F":
-                feed = check_number(f"line {line}: feed F", value, 0.0, lo_open=True,
-                                    error=ProgramError) * unit / 60.0
+                feed = (
+                    check_number(
+                        f"line {line}: feed F", value, 0.0, lo_open=True, error=ProgramError
+                    )
+                    * unit
+                    / 60.0
+                )
             elif letter == "P":
                 p_word = value
             elif letter == axis:
@@ -223,8 +244,10 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
             elif letter in AXIS_LETTERS:
                 if not ignored:
                     ignored = True
-                    program.warnings.append(f"line {line}: axis word {word!r} ignored (only "
-                                            f"{axis} is driven), and every other axis word")
+                    program.warnings.append(
+                        f"line {line}: axis word {word!r} ignored (only "
+                        f"{axis} is driven), and every other axis word"
+                    )
             else:
                 raise ProgramError(f"line {line}: unsupported word {word!r}")
         if dwell is not None:
@@ -245,8 +268,9 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
         if motion == FEED and feed is None:
             raise ProgramError(f"line {line}: G1 with no feed rate (F) in force")
         position = target if absolute else position + target
-        program.blocks.append(Block(line, motion, position, feed if motion == FEED else None,
-                                    0.0, load, code))
+        program.blocks.append(
+            Block(line, motion, position, feed if motion == FEED else None, 0.0, load, code)
+        )
     if max_force is not None:
         check_loads(program, max_force)
     return program

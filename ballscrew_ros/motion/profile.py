@@ -43,9 +43,16 @@ class PositionProfile:
         #: acceleration when the profile takes over from another mode
         self.acceleration = 0.0
 
-    def step(self, limits: ProfileLimits, position: float, velocity: float,
-             target: float, target_velocity: float = 0.0,
-             target_acceleration: float = 0.0, duration: float | None = None) -> ProfileStep:
+    def step(
+        self,
+        limits: ProfileLimits,
+        position: float,
+        velocity: float,
+        target: float,
+        target_velocity: float = 0.0,
+        target_acceleration: float = 0.0,
+        duration: float | None = None,
+    ) -> ProfileStep:
         """The next period from the state (position [m], velocity [m/s]) toward ``target`` [m],
         reached at ``target_velocity`` and ``target_acceleration`` (clipped to the limits).
         A state outside the limits (a limit lowered while moving) is brought back inside by
@@ -66,7 +73,7 @@ class PositionProfile:
         i.minimum_duration = duration
         try:
             result = self._otg.update(i, self._out)
-        except RuckigError:   # an input ruckig refuses (a target state rounded at a limit)
+        except RuckigError:  # an input ruckig refuses (a target state rounded at a limit)
             result = Result.ErrorInvalidInput
         if result not in (Result.Working, Result.Finished) and (v_f or a_f or duration):
             # the state aimed at cannot be reached: aim at rest there instead (always possible)
@@ -77,17 +84,22 @@ class PositionProfile:
             except RuckigError:
                 result = Result.ErrorInvalidInput
         if result not in (Result.Working, Result.Finished):
-            raise ValueError(f"ruckig found no profile to {target:.6f} m from {position:.6f} m "
-                             f"at {velocity:g} m/s: {result.name}")
+            raise ValueError(
+                f"ruckig found no profile to {target:.6f} m from {position:.6f} m "
+                f"at {velocity:g} m/s: {result.name}"
+            )
         v1 = self._out.new_velocity[0]
         self.acceleration = self._out.new_acceleration[0]
-        return ProfileStep(acceleration=(v1 - velocity) / self.period,
-                           setpoint=self._out.new_position[0],
-                           finished=result == Result.Finished)
+        return ProfileStep(
+            acceleration=(v1 - velocity) / self.period,
+            setpoint=self._out.new_position[0],
+            finished=result == Result.Finished,
+        )
 
 
-def reachable_target(limits: ProfileLimits, velocity: float,
-                     acceleration: float) -> tuple[float, float]:
+def reachable_target(
+    limits: ProfileLimits, velocity: float, acceleration: float
+) -> tuple[float, float]:
     """The target velocity and acceleration clipped to a state ruckig can reach within the
     limits: |v_f| ≤ v_max, |a_f| ≤ a_max, and an acceleration that a jerk-limited approach
     can have at v_f. Arriving at v_f with a_f against the motion means having been faster
@@ -95,7 +107,7 @@ def reachable_target(limits: ProfileLimits, velocity: float,
     v_max, a_max, j_max = limits.velocity, limits.acceleration, limits.jerk
     v_f = max(-v_max, min(v_max, velocity))
     a_f = max(-a_max, min(a_max, acceleration))
-    if a_f < 0.0:    # decelerating into the target: v_f + a_f²/(2j) ≤ v_max
+    if a_f < 0.0:  # decelerating into the target: v_f + a_f²/(2j) ≤ v_max
         a_f = max(a_f, -math.sqrt(2.0 * j_max * max(0.0, v_max - v_f)))
     elif a_f > 0.0:  # v_f − a_f²/(2j) ≥ −v_max
         a_f = min(a_f, math.sqrt(2.0 * j_max * max(0.0, v_max + v_f)))
@@ -109,8 +121,11 @@ def profile_duration(limits: ProfileLimits, distance: float) -> float:
     i = InputParameter(1)
     i.current_position, i.current_velocity, i.current_acceleration = [0.0], [0.0], [0.0]
     i.target_position, i.target_velocity, i.target_acceleration = [distance], [0.0], [0.0]
-    i.max_velocity, i.max_acceleration, i.max_jerk = ([limits.velocity], [limits.acceleration],
-                                                     [limits.jerk])
+    i.max_velocity, i.max_acceleration, i.max_jerk = (
+        [limits.velocity],
+        [limits.acceleration],
+        [limits.jerk],
+    )
     trajectory = Trajectory(1)
     otg.calculate(i, trajectory)
     return trajectory.duration

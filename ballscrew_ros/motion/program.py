@@ -36,9 +36,9 @@ from ballscrew_ros.servo import ProfileLimits, ServoLimits
 from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
-SAMPLE = 0.01      # s between the trajectory points of a planned block
-SETTLE = 0.1       # s of rest after the last block before the final position is taken
-LOAD_LEAD = 0.2    # s at rest with a new load before the block's move: the step response of
+SAMPLE = 0.01  # s between the trajectory points of a planned block
+SETTLE = 0.1  # s of rest after the last block before the final position is taken
+LOAD_LEAD = 0.2  # s at rest with a new load before the block's move: the step response of
 #                    the drive (≈380 Hz, ×1/30 per 50 ms) is below 10 pm by then, so a live
 #                    node taking the load a period or two before the trajectory changes nothing
 PLAN_MARGIN = 0.8  # share of the servo's acceleration and jerk limits a planned move uses
@@ -80,13 +80,15 @@ def _move(start: float, target: float, velocity: float, limits: ProfileLimits) -
     trajectory = Trajectory(1)
     result = Ruckig(1).calculate(i, trajectory)
     if result not in (Result.Working, Result.Finished):
-        raise ProgramError(f"ruckig found no move from {start:.6f} m to {target:.6f} m: "
-                           f"{result.name}")
+        raise ProgramError(
+            f"ruckig found no move from {start:.6f} m to {target:.6f} m: {result.name}"
+        )
     return trajectory
 
 
-def plan(program: Program, zero: float, limits: ServoLimits,
-         lead: float = LOAD_LEAD) -> list[PlannedBlock]:
+def plan(
+    program: Program, zero: float, limits: ServoLimits, lead: float = LOAD_LEAD
+) -> list[PlannedBlock]:
     """The program's blocks as trajectories from program zero ``zero`` [m from the fixed end],
     with ``lead`` at rest before a block with a new load; ProgramError for a target outside the
     soft travel limits."""
@@ -97,16 +99,20 @@ def plan(program: Program, zero: float, limits: ServoLimits,
         if planned.points and b.load != load and lead > 0:
             load = b.load
             hold = TrajectoryPoint(lead, position, 0.0, 0.0)
-            planned = replace(planned, lead=lead, points=(hold, *(
-                replace(p, time=p.time + lead) for p in planned.points)))
+            planned = replace(
+                planned,
+                lead=lead,
+                points=(hold, *(replace(p, time=p.time + lead) for p in planned.points)),
+            )
         out.append(planned)
         if planned.points:
             position = planned.points[-1].position
     return out
 
 
-def _plan_block(b: Block, position: float, zero: float, limits: ServoLimits,
-                prof: ProfileLimits) -> PlannedBlock:
+def _plan_block(
+    b: Block, position: float, zero: float, limits: ServoLimits, prof: ProfileLimits
+) -> PlannedBlock:
     """One block from rest at ``position``, without a lead."""
     if b.kind == DWELL:
         points = (TrajectoryPoint(b.dwell, position, 0.0, 0.0),) if b.dwell > 0 else ()
@@ -116,7 +122,8 @@ def _plan_block(b: Block, position: float, zero: float, limits: ServoLimits,
         raise ProgramError(
             f"line {b.line}: travel {b.target * 1e3:.3f} mm puts the nut at {target:.6f} m, "
             f"outside the soft travel limits [{limits.travel_min:.6f}, "
-            f"{limits.travel_max:.6f}] m")
+            f"{limits.travel_max:.6f}] m"
+        )
     if target == position:
         return PlannedBlock(b, (), 0.0)
     velocity = prof.velocity if b.kind == RAPID else min(b.feed, prof.velocity)
@@ -155,12 +162,18 @@ class Series:
     def of(s: Samples, servo: bool = False) -> Series:
         """From session samples (every row is also a joint row); ``servo``: they carry the
         motor torque and its saturation (drive.model = servo)."""
-        return Series(t=s.t, deflection_z=s.q[:, 2], acceleration_z=s.feed_acceleration + s.a[:, 2],
-                      t_joint=s.t, position=s.nut_position + s.q[:, 2],
-                      velocity=s.feed_velocity + s.v[:, 2], following_error=s.following_error(),
-                      loaded_balls=s.loaded_balls.sum(axis=1),
-                      motor_torque=s.motor_torque if servo else None,
-                      torque_saturated=s.torque_saturated if servo else None)
+        return Series(
+            t=s.t,
+            deflection_z=s.q[:, 2],
+            acceleration_z=s.feed_acceleration + s.a[:, 2],
+            t_joint=s.t,
+            position=s.nut_position + s.q[:, 2],
+            velocity=s.feed_velocity + s.v[:, 2],
+            following_error=s.following_error(),
+            loaded_balls=s.loaded_balls.sum(axis=1),
+            motor_torque=s.motor_torque if servo else None,
+            torque_saturated=s.torque_saturated if servo else None,
+        )
 
 
 def envelope_breach(series: Series, limits: ServoLimits) -> str:
@@ -172,15 +185,21 @@ def envelope_breach(series: Series, limits: ServoLimits) -> str:
     lo, hi = limits.travel_min - ENVELOPE_TRAVEL, limits.travel_max + ENVELOPE_TRAVEL
     outside = (position < lo) | (position > hi)
     fast = np.abs(velocity) > ENVELOPE_SPEED * limits.max_speed
-    for rows, what in ((bad, "the model's state is not finite"),
-                       (outside, f"the nut is at {{p:.6g}} m, off the screw (its travel ends "
-                                 f"at [{lo:.6g}, {hi:.6g}] m)"),
-                       (fast, f"the axis moves at {{v:.4g}} m/s, beyond {ENVELOPE_SPEED:g} × "
-                              f"limits.max_speed = {limits.max_speed:g} m/s")):
+    for rows, what in (
+        (bad, "the model's state is not finite"),
+        (
+            outside,
+            f"the nut is at {{p:.6g}} m, off the screw (its travel ends at [{lo:.6g}, {hi:.6g}] m)",
+        ),
+        (
+            fast,
+            f"the axis moves at {{v:.4g}} m/s, beyond {ENVELOPE_SPEED:g} × "
+            f"limits.max_speed = {limits.max_speed:g} m/s",
+        ),
+    ):
         if rows.any():
             k = int(np.flatnonzero(rows)[0])
-            return (f"at t = {series.t_joint[k]:.3f} s " +
-                    what.format(p=position[k], v=velocity[k]))
+            return f"at t = {series.t_joint[k]:.3f} s " + what.format(p=position[k], v=velocity[k])
     return ""
 
 
@@ -191,13 +210,15 @@ def contact_breach(samples: Samples, model: Model) -> str:
     per_ball = math.sin(g.alpha0) * math.cos(model.lead_angle)
     with np.errstate(divide="ignore", invalid="ignore"):
         load = np.abs(samples.axial_load) / (np.maximum(samples.loaded_balls, 1.0) * per_ball)
-    over = ~(load <= model.max_ball_load)      # NaN counts as over
+    over = ~(load <= model.max_ball_load)  # NaN counts as over
     if not over.any():
         return ""
     k, side = (int(x[0]) for x in np.nonzero(over))
-    return (f"at t = {samples.t[k]:.3f} s the {'left' if side == 0 else 'right'} nut section's "
-            f"balls carry {load[k, side]:.4g} N each, beyond the {model.max_ball_load:.4g} N of "
-            "the contact model's static load rating")
+    return (
+        f"at t = {samples.t[k]:.3f} s the {'left' if side == 0 else 'right'} nut section's "
+        f"balls carry {load[k, side]:.4g} N each, beyond the {model.max_ball_load:.4g} N of "
+        "the contact model's static load rating"
+    )
 
 
 @dataclass(frozen=True)
@@ -214,8 +235,13 @@ def _window(t: np.ndarray, start: float, duration: float) -> np.ndarray:
     return (t > start + 1e-12) & (t <= start + duration + 1e-9)
 
 
-def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, zero: float,
-             program_end: float) -> ProgramRun:
+def tabulate(
+    planned: list[PlannedBlock],
+    starts: list[float],
+    series: Series,
+    zero: float,
+    program_end: float,
+) -> ProgramRun:
     """Per-block rows and the summary of a run whose blocks started at model times ``starts``
     (NaN for blocks with nothing to do); the final position is the last joint row's. In servo
     mode (the series has the torque's saturation) each row also has ``torque_saturated_s``: the
@@ -225,14 +251,25 @@ def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, z
     saturated = series.torque_saturated
     if saturated is not None:
         # a row's stamp ends the time it stands for (the first: the rows' usual spacing)
-        span = np.diff(series.t_joint, prepend=series.t_joint[0] - (
-            np.median(np.diff(series.t_joint)) if series.t_joint.size > 1 else 0.0))
+        span = np.diff(
+            series.t_joint,
+            prepend=series.t_joint[0]
+            - (np.median(np.diff(series.t_joint)) if series.t_joint.size > 1 else 0.0),
+        )
     for k, (pb, start) in enumerate(zip(planned, starts), start=1):
-        row = {"block": k, "line": pb.block.line, "kind": pb.block.kind,
-               "target_m": pb.block.target, "duration_s": pb.duration,
-               "peak_following_error_m": math.nan, "vibration_rms_m": math.nan,
-               "vibration_p2p_m": math.nan, "loaded_balls": math.nan,
-               "peak_torque_nm": math.nan, "rms_torque_nm": math.nan}
+        row = {
+            "block": k,
+            "line": pb.block.line,
+            "kind": pb.block.kind,
+            "target_m": pb.block.target,
+            "duration_s": pb.duration,
+            "peak_following_error_m": math.nan,
+            "vibration_rms_m": math.nan,
+            "vibration_p2p_m": math.nan,
+            "loaded_balls": math.nan,
+            "peak_torque_nm": math.nan,
+            "rms_torque_nm": math.nan,
+        }
         if saturated is not None:
             row["torque_saturated_s"] = math.nan
         if pb.points and math.isfinite(start):
@@ -248,7 +285,7 @@ def tabulate(planned: list[PlannedBlock], starts: list[float], series: Series, z
                 if series.motor_torque is not None:
                     torque = series.motor_torque[joint]
                     row["peak_torque_nm"] = float(np.abs(torque).max())
-                    row["rms_torque_nm"] = float(np.sqrt(np.mean(torque ** 2)))
+                    row["rms_torque_nm"] = float(np.sqrt(np.mean(torque**2)))
                 if saturated is not None:
                     row["torque_saturated_s"] = float(np.sum(span[joint] * saturated[joint]))
         rows.append(row)
@@ -269,25 +306,32 @@ class OfflineRun:
     samples: Samples
     planned: list[PlannedBlock]
     starts: list[float]
-    zero: float        # program zero [m from the fixed end]
+    zero: float  # program zero [m from the fixed end]
 
 
-def run_offline(program: Program, params: ModelParams, position: float = DEFAULT_POSITION,
-                output_period: float = 1e-3, backend: str = DEFAULT_BACKEND,
-                profile: ProfileLimits | None = None, lead: float = LOAD_LEAD,
-                cascade: CascadeSettings | None = None) -> OfflineRun:
+def run_offline(
+    program: Program,
+    params: ModelParams,
+    position: float = DEFAULT_POSITION,
+    output_period: float = 1e-3,
+    backend: str = DEFAULT_BACKEND,
+    profile: ProfileLimits | None = None,
+    lead: float = LOAD_LEAD,
+    cascade: CascadeSettings | None = None,
+) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
     as possible; ProgramError for a program that cannot run on this axis, EnvelopeError (at
     the end of the block in which it happened) for a run whose model leaves the physical
     envelope. ``cascade``: the drive's servo settings in drive.model = servo (default: the
     node's servo.*)."""
-    session = Session(params, position=position, output_period=output_period, backend=backend,
-                      cascade=cascade)
+    session = Session(
+        params, position=position, output_period=output_period, backend=backend, cascade=cascade
+    )
     if profile is not None:
         session.limits = ServoLimits(**{**session.limits.__dict__, "profile": profile})
     zero = session.feed_position
     planned = plan(program, zero, session.limits, lead)
-    for pb in planned:   # before the run: servo mode refuses a LOAD its motor cannot hold
+    for pb in planned:  # before the run: servo mode refuses a LOAD its motor cannot hold
         try:
             session.check_load(pb.block.load.force)
         except CommandError as exc:
@@ -299,8 +343,14 @@ def run_offline(program: Program, params: ModelParams, position: float = DEFAULT
             starts.append(math.nan)
             continue
         starts.append(session.t)
-        session.set_command(AxisCommand(**pb.block.load.fields, mode=TRAJECTORY,
-                                        trajectory=pb.points, trajectory_start=session.t))
+        session.set_command(
+            AxisCommand(
+                **pb.block.load.fields,
+                mode=TRAJECTORY,
+                trajectory=pb.points,
+                trajectory_start=session.t,
+            )
+        )
         parts.append(session.advance(max(1, math.ceil(pb.total / period - 1e-9))))
         _check_envelope(parts[-1], session, pb.block)
     end = session.t
@@ -308,13 +358,13 @@ def run_offline(program: Program, params: ModelParams, position: float = DEFAULT
     _check_envelope(parts[-1], session, None)
     samples = Samples.concat(parts)
     series = Series.of(samples, servo=session.cascade is not None)
-    return OfflineRun(tabulate(planned, starts, series, zero, end), samples,
-                      planned, starts, zero)
+    return OfflineRun(tabulate(planned, starts, series, zero, end), samples, planned, starts, zero)
 
 
 def _check_envelope(part: Samples, session: Session, block: Block | None) -> None:
     why = envelope_breach(Series.of(part), session.limits) or contact_breach(part, session.model)
     if why:
         where = f"line {block.line} ({block.text})" if block else "the settling after the end"
-        raise EnvelopeError(f"{where}: the model left the physical envelope: {why}; "
-                            "the run is stopped")
+        raise EnvelopeError(
+            f"{where}: the model left the physical envelope: {why}; the run is stopped"
+        )

@@ -49,25 +49,38 @@ def check_points(points: tuple[TrajectoryPoint, ...], limits: ServoLimits) -> No
             if value is not None and not math.isfinite(value):
                 raise CommandError(f"points[{k}].{name} = {value!r} is not finite")
         if p.time < 0.0 or p.time <= last:
-            raise CommandError(f"points[{k}].time_from_start = {p.time:g} s is not after "
-                             + (f"points[{k - 1}] ({last:g} s)" if k else "0"))
+            raise CommandError(
+                f"points[{k}].time_from_start = {p.time:g} s is not after "
+                + (f"points[{k - 1}] ({last:g} s)" if k else "0")
+            )
         last = p.time
         for name, value, limit, key, unit in (
-                ("velocities", p.velocity, limits.max_speed, "limits.max_speed", "m/s"),
-                ("accelerations", p.acceleration, limits.max_acceleration,
-                 "limits.max_acceleration", "m/s^2")):
+            ("velocities", p.velocity, limits.max_speed, "limits.max_speed", "m/s"),
+            (
+                "accelerations",
+                p.acceleration,
+                limits.max_acceleration,
+                "limits.max_acceleration",
+                "m/s^2",
+            ),
+        ):
             if value is not None and abs(value) > limit:
-                raise CommandError(f"points[{k}].{name} = {value:g} {unit} exceeds {key} = "
-                                     f"{limit:g} {unit}")
+                raise CommandError(
+                    f"points[{k}].{name} = {value:g} {unit} exceeds {key} = {limit:g} {unit}"
+                )
         if not limits.travel_min <= p.position <= limits.travel_max:
-            raise CommandError(f"points[{k}].positions = {p.position:.9g} m is outside the soft "
-                               f"travel limits [{limits.travel_min:.6f}, "
-                               f"{limits.travel_max:.6f}] m")
+            raise CommandError(
+                f"points[{k}].positions = {p.position:.9g} m is outside the soft "
+                f"travel limits [{limits.travel_min:.6f}, "
+                f"{limits.travel_max:.6f}] m"
+            )
     for name in ("velocity", "acceleration"):
         given = [getattr(p, name) is not None for p in points]
         if any(given) and not all(given):
-            raise CommandError(f"{name} given on some points only (points[{given.index(False)}] "
-                                 "has none): give it on every point or on none")
+            raise CommandError(
+                f"{name} given on some points only (points[{given.index(False)}] "
+                "has none): give it on every point or on none"
+            )
 
 
 @dataclass(frozen=True)
@@ -81,45 +94,57 @@ class _Segment:
     def sample(self, t: float) -> tuple[float, float, float]:
         tau = min(max(t - self.t0, 0.0), self.t1 - self.t0)
         c = self.coefficients
-        p = sum(ck * tau ** k for k, ck in enumerate(c))
+        p = sum(ck * tau**k for k, ck in enumerate(c))
         v = sum(k * ck * tau ** (k - 1) for k, ck in enumerate(c) if k >= 1)
         a = sum(k * (k - 1) * ck * tau ** (k - 2) for k, ck in enumerate(c) if k >= 2)
         return p, v, a
 
 
-def _coefficients(a: tuple[float, float, float], b: tuple[float, float, float], duration: float,
-                  order: int) -> tuple[float, ...]:
+def _coefficients(
+    a: tuple[float, float, float], b: tuple[float, float, float], duration: float, order: int
+) -> tuple[float, ...]:
     """Linear (order 1), cubic (3) or quintic (5) from state a = (p, v, acc) to b over T."""
     (p0, v0, a0), (p1, v1, a1), T = a, b, duration
     if order == 1:
         return p0, (p1 - p0) / T
     if order == 3:
-        return (p0, v0, (3 * (p1 - p0) - (2 * v0 + v1) * T) / T ** 2,
-                (2 * (p0 - p1) + (v0 + v1) * T) / T ** 3)
-    return (p0, v0, a0 / 2,
-            (20 * (p1 - p0) - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T ** 2) / (2 * T ** 3),
-            (30 * (p0 - p1) + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T ** 2) / (2 * T ** 4),
-            (12 * (p1 - p0) - 6 * (v1 + v0) * T - (a0 - a1) * T ** 2) / (2 * T ** 5))
+        return (
+            p0,
+            v0,
+            (3 * (p1 - p0) - (2 * v0 + v1) * T) / T**2,
+            (2 * (p0 - p1) + (v0 + v1) * T) / T**3,
+        )
+    return (
+        p0,
+        v0,
+        a0 / 2,
+        (20 * (p1 - p0) - (8 * v1 + 12 * v0) * T - (3 * a0 - a1) * T**2) / (2 * T**3),
+        (30 * (p0 - p1) + (14 * v1 + 16 * v0) * T + (3 * a0 - 2 * a1) * T**2) / (2 * T**4),
+        (12 * (p1 - p0) - 6 * (v1 + v0) * T - (a0 - a1) * T**2) / (2 * T**5),
+    )
 
 
 class Trajectory:
     """The spline through ``points`` starting at model time ``start`` from the state
     (position, velocity, acceleration); check the points first (:func:`check_points`)."""
 
-    def __init__(self, points: tuple[TrajectoryPoint, ...], start: float,
-                 state: tuple[float, float, float]) -> None:
+    def __init__(
+        self, points: tuple[TrajectoryPoint, ...], start: float, state: tuple[float, float, float]
+    ) -> None:
         self.points = points
         self.start = start
-        order = (5 if points[0].acceleration is not None else
-                 3 if points[0].velocity is not None else 1)
+        order = (
+            5 if points[0].acceleration is not None else 3 if points[0].velocity is not None else 1
+        )
         self.order = order
         segments = []
         t, prev = 0.0, state
         for p in points:
             now = (p.position, p.velocity or 0.0, p.acceleration or 0.0)
             if p.time > t:
-                segments.append(_Segment(start + t, start + p.time,
-                                         _coefficients(prev, now, p.time - t, order)))
+                segments.append(
+                    _Segment(start + t, start + p.time, _coefficients(prev, now, p.time - t, order))
+                )
             t, prev = p.time, now
         self._segments = segments
         self._hold = points[-1].position

@@ -44,22 +44,27 @@ class PlayOptions:
     wait_for_subscribers: float = 0.0
 
 
-def play(node: Node, bag: str | os.PathLike[str], options: PlayOptions,
-         keep_going: Callable[[], bool] = rclpy.ok) -> int:
+def play(
+    node: Node,
+    bag: str | os.PathLike[str],
+    options: PlayOptions,
+    keep_going: Callable[[], bool] = rclpy.ok,
+) -> int:
     """Publish the bag; returns the number of messages published."""
     if not options.rate > 0:
         raise BagError(f"--rate must be > 0, got {options.rate}")
     info = bag_info(bag)
     if options.clock_hz > 0 and any(t.name == CLOCK_TOPIC for t in info.metadata.topics):
         raise BagError(f"bag {bag} has its own {CLOCK_TOPIC}; play it without --clock")
-    publishers = {t.name: node.create_publisher(message_class(t.type), t.name, _qos(t.offered_qos))
-                  for t in info.metadata.topics}
+    publishers = {
+        t.name: node.create_publisher(message_class(t.type), t.name, _qos(t.offered_qos))
+        for t in info.metadata.topics
+    }
     clock = node.create_publisher(Clock, CLOCK_TOPIC, 10) if options.clock_hz > 0 else None
     _wait_for_subscribers(list(publishers.values()), options.wait_for_subscribers, keep_going)
     published = 0
     while keep_going():
-        published += _play_once(bag, info.metadata.start_ns, publishers, clock, options,
-                                keep_going)
+        published += _play_once(bag, info.metadata.start_ns, publishers, clock, options, keep_going)
         if not options.loop:
             break
     if keep_going():  # let reliable subscribers receive the tail (not after a shutdown)
@@ -68,9 +73,14 @@ def play(node: Node, bag: str | os.PathLike[str], options: PlayOptions,
     return published
 
 
-def _play_once(bag: str | os.PathLike[str], start_ns: int, publishers: dict[str, Publisher],
-               clock: Publisher | None, options: PlayOptions,
-               keep_going: Callable[[], bool]) -> int:
+def _play_once(
+    bag: str | os.PathLike[str],
+    start_ns: int,
+    publishers: dict[str, Publisher],
+    clock: Publisher | None,
+    options: PlayOptions,
+    keep_going: Callable[[], bool],
+) -> int:
     messages = read_messages(bag)
     first = next(messages, None)
     if first is None:
@@ -98,8 +108,9 @@ def _play_once(bag: str | os.PathLike[str], start_ns: int, publishers: dict[str,
 class _ClockTicker:
     """/clock at a fixed wall-clock rate plus before each message; never goes backwards."""
 
-    def __init__(self, publisher: Publisher, start_ns: int, t0: float,
-                 options: PlayOptions) -> None:
+    def __init__(
+        self, publisher: Publisher, start_ns: int, t0: float, options: PlayOptions
+    ) -> None:
         self.publisher = publisher
         self.start_ns, self.t0, self.rate = start_ns, t0, options.rate
         self.period = 1.0 / options.clock_hz
@@ -118,8 +129,9 @@ class _ClockTicker:
     def publish(self, ns: int) -> None:
         ns = max(ns, self.last_ns)
         self.last_ns = ns
-        self.publisher.publish(Clock(clock=Time(sec=ns // 1_000_000_000,
-                                                nanosec=ns % 1_000_000_000)))
+        self.publisher.publish(
+            Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000))
+        )
 
 
 def _qos(offered: str) -> QoSProfile:
@@ -135,8 +147,9 @@ def _qos(offered: str) -> QoSProfile:
     )
 
 
-def _wait_for_subscribers(publishers: list[Publisher], timeout: float,
-                          keep_going: Callable[[], bool]) -> None:
+def _wait_for_subscribers(
+    publishers: list[Publisher], timeout: float, keep_going: Callable[[], bool]
+) -> None:
     """Up to `timeout` s until every publisher has a subscriber (so nothing is sent to no one)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end and keep_going():

@@ -20,12 +20,12 @@ from functools import cache
 from ballscrew_ros.axis import outputs
 from ballscrew_ros.session import Samples
 
-ENCAPSULATION = b"\x00\x01\x00\x00"   # CDR, little endian
-_ACCEL = struct.Struct("<6d")         # geometry_msgs/Accel: linear, angular
+ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little endian
+_ACCEL = struct.Struct("<6d")  # geometry_msgs/Accel: linear, angular
 _IMU = struct.Struct("<4d9d3d9d3d9d")  # orientation, cov, angular_velocity, cov, linear_acc, cov
 _VECTOR3 = struct.Struct("<3d")
-_POSE = struct.Struct("<7d")           # geometry_msgs/Pose: position, orientation (x, y, z, w)
-_STAMP = struct.Struct("<iI")          # builtin_interfaces/Time
+_POSE = struct.Struct("<7d")  # geometry_msgs/Pose: position, orientation (x, y, z, w)
+_STAMP = struct.Struct("<iI")  # builtin_interfaces/Time
 _FLOAT64 = struct.Struct("<d")
 _CONTACT = struct.Struct(f"<{len(outputs.CONTACT_ROWS) * len(outputs.CONTACT_COLUMNS)}d")
 _SERVO_STATE = struct.Struct(f"<{len(outputs.SERVO_STATE)}d")
@@ -33,7 +33,7 @@ _SERVO_STATE = struct.Struct(f"<{len(outputs.SERVO_STATE)}d")
 _JOINT_VALUES = struct.Struct("<dI4xdI4xd")
 #: the same with two joints (the prismatic and the motor joint)
 _TWO_JOINT_VALUES = struct.Struct("<2dI4x2dI4x2d")
-_IMU_COV = (-1.0, *(0.0,) * 8)          # covariance[0] = -1: not measured (REP 145)
+_IMU_COV = (-1.0, *(0.0,) * 8)  # covariance[0] = -1: not measured (REP 145)
 _ZERO_COV = (0.0,) * 9
 
 
@@ -98,17 +98,31 @@ def _header(t_ns: int, frame_id: str) -> bytes:
 
 def accel_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
     """geometry_msgs/AccelStamped of :func:`convert.accel_msg`."""
-    return _header(t_ns, frames.base) + _ACCEL.pack(*outputs.worktable_acceleration(s, i),
-                                                    0.0, 0.0, 0.0)
+    return _header(t_ns, frames.base) + _ACCEL.pack(
+        *outputs.worktable_acceleration(s, i), 0.0, 0.0, 0.0
+    )
 
 
-def imu_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames,
-            gravity: tuple[float, float, float]) -> bytes:
+def imu_cdr(
+    s: Samples, i: int, t_ns: int, frames: outputs.Frames, gravity: tuple[float, float, float]
+) -> bytes:
     """sensor_msgs/Imu of :func:`convert.imu_msg` (orientation the identity quaternion)."""
     ax, ay, az = outputs.worktable_acceleration(s, i)
     return _header(t_ns, frames.imu) + _IMU.pack(
-        0.0, 0.0, 0.0, 1.0, *_IMU_COV, 0.0, 0.0, 0.0, *_IMU_COV,
-        ax + gravity[0], ay + gravity[1], az + gravity[2], *_ZERO_COV)
+        0.0,
+        0.0,
+        0.0,
+        1.0,
+        *_IMU_COV,
+        0.0,
+        0.0,
+        0.0,
+        *_IMU_COV,
+        ax + gravity[0],
+        ay + gravity[1],
+        az + gravity[2],
+        *_ZERO_COV,
+    )
 
 
 def deflection_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
@@ -119,8 +133,9 @@ def deflection_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> byt
 
 def pose_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
     """geometry_msgs/PoseStamped of :func:`convert.pose_msg`."""
-    return _header(t_ns, frames.base) + _POSE.pack(*outputs.worktable_position(s, i),
-                                                   0.0, 0.0, 0.0, 1.0)
+    return _header(t_ns, frames.base) + _POSE.pack(
+        *outputs.worktable_position(s, i), 0.0, 0.0, 0.0, 1.0
+    )
 
 
 def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> bytes:
@@ -128,11 +143,18 @@ def joint_state_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames) -> by
     position, velocity, effort = outputs.joint_values(s, i)
     if frames.motor_joint:
         angle, speed, torque = outputs.motor_joint_values(s, i)
-        return (ENCAPSULATION + _stamp(t_ns) + _joint_state_layout(frames.joint,
-                                                                   frames.motor_joint)
-                + _TWO_JOINT_VALUES.pack(position, angle, 2, velocity, speed, 2, effort, torque))
-    return (ENCAPSULATION + _stamp(t_ns) + _joint_state_layout(frames.joint)
-            + _JOINT_VALUES.pack(position, 1, velocity, 1, effort))
+        return (
+            ENCAPSULATION
+            + _stamp(t_ns)
+            + _joint_state_layout(frames.joint, frames.motor_joint)
+            + _TWO_JOINT_VALUES.pack(position, angle, 2, velocity, speed, 2, effort, torque)
+        )
+    return (
+        ENCAPSULATION
+        + _stamp(t_ns)
+        + _joint_state_layout(frames.joint)
+        + _JOINT_VALUES.pack(position, 1, velocity, 1, effort)
+    )
 
 
 def contact_cdr(s: Samples, i: int) -> bytes:
@@ -143,7 +165,8 @@ def contact_cdr(s: Samples, i: int) -> bytes:
 def servo_state_cdr(s: Samples, i: int, frames: outputs.Frames) -> bytes:
     """std_msgs/Float64MultiArray of :func:`convert.servo_state_msg`."""
     return _SERVO_STATE_LAYOUT + _SERVO_STATE.pack(
-        *outputs.servo_state_values(s, i, frames.torque_constant))
+        *outputs.servo_state_values(s, i, frames.torque_constant)
+    )
 
 
 def following_error_cdr(s: Samples, i: int) -> bytes:
@@ -156,20 +179,30 @@ def clock_cdr(t_ns: int) -> bytes:
     return ENCAPSULATION + _stamp(t_ns)
 
 
-def output_cdr(s: Samples, i: int, t_ns: int, frames: outputs.Frames,
-               gravity: tuple[float, float, float], with_pose: bool,
-               with_clock: bool, skip: Collection[str] = ()) -> list[tuple[str, bytes]]:
+def output_cdr(
+    s: Samples,
+    i: int,
+    t_ns: int,
+    frames: outputs.Frames,
+    gravity: tuple[float, float, float],
+    with_pose: bool,
+    with_clock: bool,
+    skip: Collection[str] = (),
+) -> list[tuple[str, bytes]]:
     """(role, CDR bytes) of one output period, in the order of :func:`convert.output_messages`;
     the roles in ``skip`` are not packed (the node's outputs that nobody takes this period)."""
     packers: list[tuple[str, Callable[[], bytes]]] = [
         ("accel", lambda: accel_cdr(s, i, t_ns, frames)),
         ("imu", lambda: imu_cdr(s, i, t_ns, frames, gravity)),
-        ("deflection", lambda: deflection_cdr(s, i, t_ns, frames))]
+        ("deflection", lambda: deflection_cdr(s, i, t_ns, frames)),
+    ]
     if with_pose:
-        packers += [("pose", lambda: pose_cdr(s, i, t_ns, frames)),
-                    ("joint_states", lambda: joint_state_cdr(s, i, t_ns, frames)),
-                    ("contact", lambda: contact_cdr(s, i)),
-                    ("following_error", lambda: following_error_cdr(s, i))]
+        packers += [
+            ("pose", lambda: pose_cdr(s, i, t_ns, frames)),
+            ("joint_states", lambda: joint_state_cdr(s, i, t_ns, frames)),
+            ("contact", lambda: contact_cdr(s, i)),
+            ("following_error", lambda: following_error_cdr(s, i)),
+        ]
         if frames.motor_joint:
             packers.append(("servo_state", lambda: servo_state_cdr(s, i, frames)))
     if with_clock:

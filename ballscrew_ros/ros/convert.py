@@ -64,8 +64,9 @@ def accel_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> AccelStamped:
     return m
 
 
-def imu_msg(s: Samples, i: int, t_ns: int, frames: Frames,
-            gravity: tuple[float, float, float]) -> Imu:
+def imu_msg(
+    s: Samples, i: int, t_ns: int, frames: Frames, gravity: tuple[float, float, float]
+) -> Imu:
     """A piezoelectric accelerometer: acceleration only (plus ``gravity`` if set); orientation
     and angular velocity unknown (covariance[0] = −1, REP 145)."""
     m = Imu()
@@ -96,8 +97,9 @@ def joint_state_msg(s: Samples, i: int, t_ns: int, frames: Frames) -> JointState
 
 def labelled_array(dims: list[tuple[str, int, int]], data: list[float]) -> Float64MultiArray:
     m = Float64MultiArray()
-    m.layout.dim = [MultiArrayDimension(label=label, size=size, stride=stride)
-                    for label, size, stride in dims]
+    m.layout.dim = [
+        MultiArrayDimension(label=label, size=size, stride=stride) for label, size, stride in dims
+    ]
     m.data = data
     return m
 
@@ -120,32 +122,49 @@ def clock_msg(t_ns: int) -> Clock:
     return Clock(clock=stamp(t_ns))
 
 
-def diagnostics_msg(t_ns: int, name: str, level: int, message: str,
-                    values: dict[str, str], hardware_id: str) -> DiagnosticArray:
+def diagnostics_msg(
+    t_ns: int, name: str, level: int, message: str, values: dict[str, str], hardware_id: str
+) -> DiagnosticArray:
     """One DiagnosticStatus (``level`` as DiagnosticStatus.OK/WARN/ERROR) with key/values;
     ``hardware_id`` tells the axes of a machine apart (the aggregator, Foxglove's panel)."""
     m = DiagnosticArray()
     m.header.stamp = stamp(t_ns)
-    m.status = [DiagnosticStatus(level=bytes([level]), name=name, message=message,
-                                 hardware_id=hardware_id,
-                                 values=[KeyValue(key=k, value=v) for k, v in values.items()])]
+    m.status = [
+        DiagnosticStatus(
+            level=bytes([level]),
+            name=name,
+            message=message,
+            hardware_id=hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+        )
+    ]
     return m
 
 
-def output_messages(s: Samples, i: int, t_ns: int, frames: Frames,
-                    gravity: tuple[float, float, float], with_pose: bool,
-                    with_clock: bool) -> list[tuple[str, Any]]:
+def output_messages(
+    s: Samples,
+    i: int,
+    t_ns: int,
+    frames: Frames,
+    gravity: tuple[float, float, float],
+    with_pose: bool,
+    with_clock: bool,
+) -> list[tuple[str, Any]]:
     """(role, message) of one output period, in publishing order: accel, imu, deflection every
     period; pose, joint_states, contact, following_error (and servo_state in servo mode: a
     motor joint in ``frames``) when ``with_pose``; clock when ``with_clock``."""
-    out: list[tuple[str, Any]] = [("accel", accel_msg(s, i, t_ns, frames)),
-                                  ("imu", imu_msg(s, i, t_ns, frames, gravity)),
-                                  ("deflection", deflection_msg(s, i, t_ns, frames))]
+    out: list[tuple[str, Any]] = [
+        ("accel", accel_msg(s, i, t_ns, frames)),
+        ("imu", imu_msg(s, i, t_ns, frames, gravity)),
+        ("deflection", deflection_msg(s, i, t_ns, frames)),
+    ]
     if with_pose:
-        out += [("pose", pose_msg(s, i, t_ns, frames)),
-                ("joint_states", joint_state_msg(s, i, t_ns, frames)),
-                ("contact", contact_msg(s, i)),
-                ("following_error", following_error_msg(s, i))]
+        out += [
+            ("pose", pose_msg(s, i, t_ns, frames)),
+            ("joint_states", joint_state_msg(s, i, t_ns, frames)),
+            ("contact", contact_msg(s, i)),
+            ("following_error", following_error_msg(s, i)),
+        ]
         if frames.motor_joint:
             out.append(("servo_state", servo_state_msg(s, i, frames)))
     if with_clock:

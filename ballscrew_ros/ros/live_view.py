@@ -22,7 +22,7 @@ from foxglove import Channel, Context, Schema
 from ballscrew_ros.bag.types import MESSAGE_ENCODING, SCHEMA_ENCODING, message_type
 from ballscrew_ros.errors import BallscrewError
 
-SUBPROTOCOL = "foxglove.sdk.v1"   # what a client asks for in Sec-WebSocket-Protocol
+SUBPROTOCOL = "foxglove.sdk.v1"  # what a client asks for in Sec-WebSocket-Protocol
 
 
 class LiveViewError(BallscrewError, RuntimeError):
@@ -36,10 +36,14 @@ class LiveView:
         self._context = Context()
         self._channels: dict[str, Channel] = {}
         try:
-            self._server = foxglove.start_server(name=name, host=address, port=port,
-                                                 context=self._context,
-                                                 supported_encodings=[MESSAGE_ENCODING])
-        except RuntimeError as exc:   # FoxgloveError: address in use, unknown host
+            self._server = foxglove.start_server(
+                name=name,
+                host=address,
+                port=port,
+                context=self._context,
+                supported_encodings=[MESSAGE_ENCODING],
+            )
+        except RuntimeError as exc:  # FoxgloveError: address in use, unknown host
             raise LiveViewError(f"foxglove server on {address}:{port}: {exc}") from None
 
     @property
@@ -51,8 +55,9 @@ class LiveView:
         """Advertise ``topic`` (fully resolved) of ROS type ``type_name`` ('pkg/msg/Type')."""
         t = message_type(type_name)
         schema = Schema(name=t.name, encoding=SCHEMA_ENCODING, data=t.definition.encode())
-        self._channels[topic] = Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
-                                        context=self._context)
+        self._channels[topic] = Channel(
+            topic, schema=schema, message_encoding=MESSAGE_ENCODING, context=self._context
+        )
 
     def publish(self, topic: str, cdr: bytes, log_time_ns: int) -> None:
         """Send one serialized message to the clients subscribed to ``topic``."""

@@ -35,7 +35,7 @@ AXES = ("x", "y", "z")
 class AxisSpec:
     """One axis of the machine."""
 
-    name: str          # "x"
+    name: str  # "x"
     params_file: Path  # on top of config/feed_axis.yaml
 
     @property
@@ -60,15 +60,22 @@ def machine_axes(names: list[str], config_dir: Path = MACHINE_CONFIG) -> list[Ax
     return axes
 
 
-def start_processes(axes: list[AxisSpec], extra: list[str], domain_id: int | None = None,
-                    **popen) -> list[subprocess.Popen]:
+def start_processes(
+    axes: list[AxisSpec], extra: list[str], domain_id: int | None = None, **popen
+) -> list[subprocess.Popen]:
     """One ``ballscrew-axis`` process per axis (localhost discovery), each in a session of its
     own: a Ctrl-C at the terminal reaches only this process, which passes one SIGINT on
     (:func:`wait_processes`), so no axis is interrupted a second time while it closes its bag."""
     env = local_ros_env(domain_id)
-    return [subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-                              *a.ros_args(extra)], env=env, start_new_session=True, **popen)
-            for a in axes]
+    return [
+        subprocess.Popen(
+            [sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args", *a.ros_args(extra)],
+            env=env,
+            start_new_session=True,
+            **popen,
+        )
+        for a in axes
+    ]
 
 
 def wait_processes(procs: list[subprocess.Popen]) -> int:
@@ -77,6 +84,7 @@ def wait_processes(procs: list[subprocess.Popen]) -> int:
 
     def on_signal(_sig, _frame) -> None:
         stop[0] = True
+
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         while not stop[0] and all(p.poll() is None for p in procs):
@@ -116,32 +124,43 @@ def run_one_process(axes: list[AxisSpec], extra: list[str]) -> int:
     nodes: list[FeedAxisNode] = []
     stopping = Stopping("ballscrew-machine")
     try:
-        with rclpy.init(args=["ballscrew-machine"],
-                        signal_handler_options=SignalHandlerOptions.NO):
+        with rclpy.init(args=["ballscrew-machine"], signal_handler_options=SignalHandlerOptions.NO):
             for a in axes:
                 try:
-                    nodes.append(FeedAxisNode(cli_args=["--ros-args", "--params-file",
-                                                        str(NODE_CONFIG), *a.ros_args(extra)]))
-                except (BallscrewError, InvalidParameterValueException,
-                        InvalidParameterTypeException) as exc:
+                    nodes.append(
+                        FeedAxisNode(
+                            cli_args=[
+                                "--ros-args",
+                                "--params-file",
+                                str(NODE_CONFIG),
+                                *a.ros_args(extra),
+                            ]
+                        )
+                    )
+                except (
+                    BallscrewError,
+                    InvalidParameterValueException,
+                    InvalidParameterTypeException,
+                ) as exc:
                     print(f"ballscrew-machine: {a.namespace}: {exc}", file=sys.stderr)
                     return 2
             rclpy.get_default_context().on_shutdown(stopping.event.set)
             executor = SingleThreadedExecutor()
-            for node in nodes:   # compiled (or loaded from numba's cache) before the pacing
-                node.prepare(threading.Event())   # starts: no lag warning at the start
+            for node in nodes:  # compiled (or loaded from numba's cache) before the pacing
+                node.prepare(threading.Event())  # starts: no lag warning at the start
                 executor.add_node(node)
                 node.get_logger().info("axis running (one process for the machine)")
                 # the simulation thread died: the machine ends (non-zero), as one axis would
                 node.on_fatal(stopping.event.set)
-            spinner = threading.Thread(target=spin_until_shutdown, args=(executor,),
-                                       name="executor", daemon=True)
+            spinner = threading.Thread(
+                target=spin_until_shutdown, args=(executor,), name="executor", daemon=True
+            )
             spinner.start()
             FeedAxisNode.start_together(nodes)
             try:
                 stopping.event.wait()
             finally:
-                for node in nodes:   # finalize the recordings while ROS still runs
+                for node in nodes:  # finalize the recordings while ROS still runs
                     node.stop()
                 executor.shutdown(timeout_sec=1.0)
                 spinner.join(timeout=5.0)

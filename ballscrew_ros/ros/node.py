@@ -111,20 +111,33 @@ MAX_TAKEN = 4
 SWEEP_PERIOD = 0.01
 #: the outputs published only while they have a subscriber (every output period's topics; not
 #: /diagnostics nor /clock, which commanders on sim time need before they subscribe to anything)
-LAZY_ROLES = frozenset(("accel", "imu", "deflection", "pose", "joint_states", "contact",
-                        "following_error", "servo_state"))
+LAZY_ROLES = frozenset(
+    (
+        "accel",
+        "imu",
+        "deflection",
+        "pose",
+        "joint_states",
+        "contact",
+        "following_error",
+        "servo_state",
+    )
+)
 #: subscription depth of the command topics: 0.5 s of a 2 kHz stream while the simulation stalls
 COMMAND_DEPTH = 1000
 #: request queue of each service: a burst of parallel calls is answered, not dropped
 SERVICE_DEPTH = 1000
 #: the label's QoS: REP 2003's latched pattern, recording.LATCHED_QOS (what a bag records)
-LABEL_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-WARN_PERIOD = 2.0   # s between two summaries of the same kind of warning
-MAX_REASONS = 8     # distinct rejection reasons named in one summary (the rest are counted)
-LIMIT_TEXT = {"speed": "speed limit (limits.max_speed) reached",
-              "travel": "soft travel limit reached: decelerating to a stop",
-              "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding"}
+LABEL_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+WARN_PERIOD = 2.0  # s between two summaries of the same kind of warning
+MAX_REASONS = 8  # distinct rejection reasons named in one summary (the rest are counted)
+LIMIT_TEXT = {
+    "speed": "speed limit (limits.max_speed) reached",
+    "travel": "soft travel limit reached: decelerating to a stop",
+    "timeout": "no fresh cmd_vel within command_timeout: ramping to 0 and holding",
+}
 #: a stopped model (ConvergenceError) looks for a ~/reset this often [s]
 MODEL_ERROR_POLL = 0.05
 #: exit code of the process whose simulation thread died (cli/axis.py): not 0, so a launch
@@ -134,7 +147,7 @@ EXIT_SIMULATION_FAILED = 3
 FAILURE_REPORTS = 3
 #: the simulation thread counts as stalled when a period is this late [s, wall clock]
 STALL_AFTER = 5.0
-STOP = None   # a record operation: detach and finalize the recorder
+STOP = None  # a record operation: detach and finalize the recorder
 #: a bag asked for before the first period is made with the origin this far ahead [s], and the
 #: first period waits for it: making a bag takes up to ~0.1 s, which must not delay the stamps
 OPEN_AHEAD = 0.25
@@ -242,68 +255,86 @@ class FeedAxisNode(Node):
         #: the drive's cascade servo in drive.model = servo, else None
         self.cascade = session.cascade
         self.frames = axis_outputs.output_frames(st, self.model_params, self.cascade is not None)
-        self.driver = AxisDriver(session, settings, st.frame_id, st.joint_name,
-                                 self.frames.motor_joint, values["servo.stream_stop_after"])
+        self.driver = AxisDriver(
+            session,
+            settings,
+            st.frame_id,
+            st.joint_name,
+            self.frames.motor_joint,
+            values["servo.stream_stop_after"],
+        )
         #: ROS time [ns] of model time 0 (see the module docstring): 0 on /clock, else taken
         #: when the first output period runs (None until then)
         self.origin_ns: int | None = (
-            0 if st.publish_clock or self.get_parameter("use_sim_time").value else None)
+            0 if st.publish_clock or self.get_parameter("use_sim_time").value else None
+        )
         ns = self.get_namespace().strip("/")
         #: what /diagnostics names the axis by: its joint (namespaced), so axes differ
-        self.hardware_id = (st.joint_name if not ns or st.joint_name.startswith(f"{ns}/")
-                            else f"{ns}/{st.joint_name}")
-        self.report = AxisReport(torque_limit=(self.model_params.drive.torque_limit
-                                               if self.cascade is not None else None))
+        self.hardware_id = (
+            st.joint_name
+            if not ns or st.joint_name.startswith(f"{ns}/")
+            else f"{ns}/{st.joint_name}"
+        )
+        self.report = AxisReport(
+            torque_limit=(
+                self.model_params.drive.torque_limit if self.cascade is not None else None
+            )
+        )
         self.slot = Slot()
         self.gaps = SequenceGaps()
-        self.recorder: Recorder | None = None    # simulation thread: the bag being written
+        self.recorder: Recorder | None = None  # simulation thread: the bag being written
         self._recording: Recorder | None = None  # executor thread: started and not stopped
         #: why the last recording asked for could not start ('' once one does): a WARN
         self.record_failure = ""
         self._stop = threading.Event()
-        self._pacer: Pacer | None = None   # the simulation thread, once started
+        self._pacer: Pacer | None = None  # the simulation thread, once started
         #: why the simulation thread stopped ('' while it runs); set by that thread as it dies
         self.failure = ""
-        self._failure_reports = 0           # watchdog: ERROR reports sent about it
-        self._on_fatal: list[Callable[[], Any]] = []   # called once the reports are out
+        self._failure_reports = 0  # watchdog: ERROR reports sent about it
+        self._on_fatal: list[Callable[[], Any]] = []  # called once the reports are out
         # the simulation thread's heartbeat: monotonic time of its last period and the next due
         self._beat = self._due = 0.0
         #: what the watchdog saw of another node of this full name ('' = none): a WARN
         self.namesake = ""
-        self.thread_priority: int = values["thread_priority"]   # asked for (0: normal)
-        self._finished = False             # the recording finalized (simulation thread)
+        self.thread_priority: int = values["thread_priority"]  # asked for (0: normal)
+        self._finished = False  # the recording finalized (simulation thread)
         # pacing state of the simulation thread (begin_periods)
         self._deadline = self._last = self._next_diag = 0.0
-        self._samples: Samples | None = None   # the last period's outputs
+        self._samples: Samples | None = None  # the last period's outputs
         self._periods = 0
-        self._rejected = 0            # since the last rejection summary
-        self._rejections: dict[str, int] = {}   # each reason (the first few) → count, likewise
+        self._rejected = 0  # since the last rejection summary
+        self._rejections: dict[str, int] = {}  # each reason (the first few) → count, likewise
         self._throttles = {k: Throttle() for k in ("rejected", "limit", "lag", "publish")}
         self._said_once: set[str] = set()
         #: monotonic times of the next look at the inputs' publishers, the outputs' subscribers
         self._next_sweep = self._next_listen = 0.0
-        self._published: list[tuple[str, Any]] = []   # the inputs with a publisher then
-        self._draining: list[tuple[str, Any]] = []    # publisher gone, messages maybe left
-        self._listened: set[str] = set()   # the output roles with a subscription then
+        self._published: list[tuple[str, Any]] = []  # the inputs with a publisher then
+        self._draining: list[tuple[str, Any]] = []  # publisher gone, messages maybe left
+        self._listened: set[str] = set()  # the output roles with a subscription then
 
         qos = QoSOverridingOptions.with_default_policies()
-        outputs = {"pose": (PoseStamped, "worktable/pose"),
-                   "accel": (AccelStamped, "worktable/accel"),
-                   "imu": (Imu, "worktable/imu"),
-                   "deflection": (Vector3Stamped, "worktable/deflection"),
-                   "joint_states": (JointState, "joint_states"),
-                   "contact": (Float64MultiArray, "worktable/contact"),
-                   "following_error": (Float64, "worktable/following_error")}
-        if self.cascade is not None:   # the drive's own quantities (drive.model = servo)
+        outputs = {
+            "pose": (PoseStamped, "worktable/pose"),
+            "accel": (AccelStamped, "worktable/accel"),
+            "imu": (Imu, "worktable/imu"),
+            "deflection": (Vector3Stamped, "worktable/deflection"),
+            "joint_states": (JointState, "joint_states"),
+            "contact": (Float64MultiArray, "worktable/contact"),
+            "following_error": (Float64, "worktable/following_error"),
+        }
+        if self.cascade is not None:  # the drive's own quantities (drive.model = servo)
             outputs["servo_state"] = (Float64MultiArray, "servo/state")
         self.publishers_by_role = {
             role: self.create_publisher(cls, topic, 10, qos_overriding_options=qos)
-            for role, (cls, topic) in outputs.items()}
+            for role, (cls, topic) in outputs.items()
+        }
         self.publishers_by_role["diagnostics"] = self.create_publisher(
-            DiagnosticArray, "/diagnostics", 10)
-        if st.publish_clock:   # global by design: one /clock per ROS graph (see _clock_check)
+            DiagnosticArray, "/diagnostics", 10
+        )
+        if st.publish_clock:  # global by design: one /clock per ROS graph (see _clock_check)
             self.publishers_by_role["clock"] = self.create_publisher(
-                Clock, "/clock", 10, qos_overriding_options=qos)
+                Clock, "/clock", 10, qos_overriding_options=qos
+            )
         self.topics = {role: pub.topic_name for role, pub in self.publishers_by_role.items()}
         # the imperfections in effect, latched (a late subscriber gets it), the label a bag has
         # in custom_data. Published once: the model.* parameters are read-only and a reset
@@ -315,19 +346,31 @@ class FeedAxisNode(Node):
         group = rclpy_private.PolledGroup()
         #: (kind, subscription) of every command input, taken by the simulation thread
         self.command_subscriptions = [
-            (kind, self.create_subscription(
-                msg_type, kind, lambda m, i, kind=kind: self._receive(kind, m, i),
-                COMMAND_DEPTH, callback_group=group))
-            for kind, msg_type in ((CMD_VEL, vel_type), (CMD_FORCE, WrenchStamped),
-                                   (CMD_POSITION, PointStamped), (JOINT_COMMANDS, JointState),
-                                   (JOINT_TRAJECTORY, JointTrajectory))]
+            (
+                kind,
+                self.create_subscription(
+                    msg_type,
+                    kind,
+                    lambda m, i, kind=kind: self._receive(kind, m, i),
+                    COMMAND_DEPTH,
+                    callback_group=group,
+                ),
+            )
+            for kind, msg_type in (
+                (CMD_VEL, vel_type),
+                (CMD_FORCE, WrenchStamped),
+                (CMD_POSITION, PointStamped),
+                (JOINT_COMMANDS, JointState),
+                (JOINT_TRAJECTORY, JointTrajectory),
+            )
+        ]
         self.command_topics = {kind: self.topic(kind) for kind in COMMAND_KINDS}
         service_qos = QoSProfile(depth=SERVICE_DEPTH)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos)
-        self.create_service(Trigger, "~/record/start", self._on_record_start,
-                            qos_profile=service_qos)
-        self.create_service(Trigger, "~/record/stop", self._on_record_stop,
-                            qos_profile=service_qos)
+        self.create_service(
+            Trigger, "~/record/start", self._on_record_start, qos_profile=service_qos
+        )
+        self.create_service(Trigger, "~/record/stop", self._on_record_stop, qos_profile=service_qos)
         # the watchdog runs in the executor: it reports a dead or stalled simulation thread,
         # which can no longer report itself
         self.create_timer(self.structure.diagnostics_period, self._watchdog)
@@ -336,7 +379,7 @@ class FeedAxisNode(Node):
         self.context.on_shutdown(self._stop.set)
         if values["record.path"]:
             error = self.start_recording(values["record.path"])
-            if error:   # the simulation goes on without a recording (and says so: WARN)
+            if error:  # the simulation goes on without a recording (and says so: WARN)
                 self.get_logger().error(f"not recording: {error}")
 
     def prepare(self, cancelled: threading.Event) -> bool:
@@ -345,7 +388,7 @@ class FeedAxisNode(Node):
         if self.driver.session.backend.name != "reference":
             self.get_logger().info("compiling the model (first start only) ...")
             t0 = time.monotonic()
-            self._new_session().advance(1)   # a throwaway run: the axis' state is untouched
+            self._new_session().advance(1)  # a throwaway run: the axis' state is untouched
             self.get_logger().info(f"model ready in {time.monotonic() - t0:.1f} s")
         return not cancelled.is_set()
 
@@ -381,7 +424,7 @@ class FeedAxisNode(Node):
             return None
         try:
             live = LiveView(address, port, self.get_fully_qualified_name())
-        except LiveViewError as exc:   # the simulation goes on without it
+        except LiveViewError as exc:  # the simulation goes on without it
             self.get_logger().error(f"no live view: {exc}")
             return None
         topics = record_topics(self.topics, self.get_fully_qualified_name())
@@ -403,12 +446,16 @@ class FeedAxisNode(Node):
         # refused use_sim_time never reaches the clock
         sim_time = next((p for p in changes if p.name == "use_sim_time"), None)
         if sim_time is not None and sim_time.value != self.get_parameter("use_sim_time").value:
-            return SetParametersResult(successful=False, reason=(
-                "use_sim_time is fixed at the start: it sets the clock of every stamp and their "
-                "origin (stamp_origin_ns); restart the node with -p use_sim_time:="
-                f"{str(sim_time.value).lower()}"))
+            return SetParametersResult(
+                successful=False,
+                reason=(
+                    "use_sim_time is fixed at the start: it sets the clock of every stamp and their "
+                    "origin (stamp_origin_ns); restart the node with -p use_sim_time:="
+                    f"{str(sim_time.value).lower()}"
+                ),
+            )
         reason = validate_change(self, changes)
-        if not reason and any(p.name in RUNTIME for p in changes):   # issue 16 D3
+        if not reason and any(p.name in RUNTIME for p in changes):  # issue 16 D3
             values = {name: self.get_parameter(name).value for name in RUNTIME}
             values.update({p.name: p.value for p in changes if p.name in RUNTIME})
             reason = self.driver.cannot_stop(runtime_settings(values))
@@ -416,14 +463,17 @@ class FeedAxisNode(Node):
 
     def _apply_parameters(self, changes: list[Parameter]) -> None:
         if any(p.name in RUNTIME for p in changes):
-            self.slot.put_settings(runtime_settings(
-                {name: self.get_parameter(name).value for name in RUNTIME}))
+            self.slot.put_settings(
+                runtime_settings({name: self.get_parameter(name).value for name in RUNTIME})
+            )
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.slot.put_reset()
         response.success = True
-        response.message = (f"reset queued: the model restarts from its initial state at the "
-                            f"next output period (model time > {self.driver.model_time:.6f} s)")
+        response.message = (
+            f"reset queued: the model restarts from its initial state at the "
+            f"next output period (model time > {self.driver.model_time:.6f} s)"
+        )
         return response
 
     def _on_record_start(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
@@ -440,14 +490,16 @@ class FeedAxisNode(Node):
         self._recording = None
         self.slot.put_record(STOP)
         res.success = True
-        res.message = (f"stopping: {rec.path} is finalized at the next output period "
-                       "(log line 'recording finalized')")
+        res.message = (
+            f"stopping: {rec.path} is finalized at the next output period "
+            "(log line 'recording finalized')"
+        )
         return res
 
     def start_recording(self, path: str) -> str:
         """Open a new bag at ``path`` and hand it to the simulation thread, which records from
         the next output period on; '' or the error (executor thread or before :meth:`start`)."""
-        current = self._recording   # one that failed (disk full) may be replaced
+        current = self._recording  # one that failed (disk full) may be replaced
         if current is not None and not current.error:
             return ALREADY.format(path=current.path)
         if not path:
@@ -455,15 +507,24 @@ class FeedAxisNode(Node):
         names = {**self.topics, **self.command_topics, LABEL: self.label_publisher.topic_name}
         fqn = self.get_fully_qualified_name()
         topics = record_topics(names, fqn)
-        info = custom_data(parameter_values(self), to_dict(self.model_params),
-                           self.driver.session.backend.name, fqn, topics)
-        vel_type = ("geometry_msgs/msg/TwistStamped" if self.structure.cmd_vel_stamped
-                    else "geometry_msgs/msg/Twist")
+        info = custom_data(
+            parameter_values(self),
+            to_dict(self.model_params),
+            self.driver.session.backend.name,
+            fqn,
+            topics,
+        )
+        vel_type = (
+            "geometry_msgs/msg/TwistStamped"
+            if self.structure.cmd_vel_stamped
+            else "geometry_msgs/msg/Twist"
+        )
         try:
             refuse_existing(path)
-            rec = Recorder(path, self.get_parameter("record.flush_period").value, topics, info,
-                           vel_type)
-            if self.origin_ns is not None:   # else opened at the first period (_record_ops)
+            rec = Recorder(
+                path, self.get_parameter("record.flush_period").value, topics, info, vel_type
+            )
+            if self.origin_ns is not None:  # else opened at the first period (_record_ops)
                 # model time of the first recorded boundary: the one the simulation thread is
                 # heading for (it attaches there)
                 rec.open(self.driver.model_time_ns, self.origin_ns)
@@ -501,7 +562,7 @@ class FeedAxisNode(Node):
         """Stop the simulation; the recording is finalized before this returns."""
         self._stop.set()
         if not (self._pacer is not None and self._pacer.wait(self)):
-            self.finish()   # never ran: finalize what start_recording opened
+            self.finish()  # never ran: finalize what start_recording opened
         if self.live is not None:
             self.live.close()
             self.live = None
@@ -519,7 +580,7 @@ class FeedAxisNode(Node):
         return self.slot.urgent()
 
     def simulation_failed(self, exc: Exception) -> None:
-        if not self._stop.is_set() and self.context.ok():   # not the end of a run
+        if not self._stop.is_set() and self.context.ok():  # not the end of a run
             self.failure = repr(exc)
             # the traceback too: this is a defect, and its report needs where it happened
             where = "".join(traceback.format_exception(exc)).rstrip()
@@ -544,20 +605,28 @@ class FeedAxisNode(Node):
         if not self.failure and not self._pacer.alive():
             self.failure = "the simulation thread ended"
         if self.failure:
-            text = (f"simulation thread stopped: {self.failure}; no outputs any more, the node "
-                    f"exits with code {EXIT_SIMULATION_FAILED} (respawn restarts it)")
+            text = (
+                f"simulation thread stopped: {self.failure}; no outputs any more, the node "
+                f"exits with code {EXIT_SIMULATION_FAILED} (respawn restarts it)"
+            )
         elif now > max(self._beat, self._due) + STALL_AFTER:
-            text = (f"simulation thread stalled: no output period for "
-                    f"{now - self._beat:.1f} s (wall clock)")
+            text = (
+                f"simulation thread stalled: no output period for "
+                f"{now - self._beat:.1f} s (wall clock)"
+            )
         else:
             return
         self._failure_reports += 1
         if self._failure_reports == 1 or not self.failure:
             self.get_logger().error(text)
-        msg = convert.diagnostics_msg(self.now_ns(), f"{self.get_fully_qualified_name()}: feed "
-                                      "axis", ERROR, text,
-                                      {"model_time_s": f"{self.driver.model_time:.6f}"},
-                                      self.hardware_id)
+        msg = convert.diagnostics_msg(
+            self.now_ns(),
+            f"{self.get_fully_qualified_name()}: feed axis",
+            ERROR,
+            text,
+            {"model_time_s": f"{self.driver.model_time:.6f}"},
+            self.hardware_id,
+        )
         self._publish_one(self.publishers_by_role["diagnostics"], msg)
         if self.failure and self._failure_reports == FAILURE_REPORTS:
             for callback in self._on_fatal:
@@ -568,7 +637,7 @@ class FeedAxisNode(Node):
         if self._finished:
             return
         self._finished = True
-        self._take_origin()   # never ran: the bag start_recording made is still opened
+        self._take_origin()  # never ran: the bag start_recording made is still opened
         self._record_ops(self.slot.take().record)
         self._close_recorder()
 
@@ -580,7 +649,7 @@ class FeedAxisNode(Node):
             ahead = (self.origin_ns - self.get_clock().now().nanoseconds) * 1e-9
             if ahead > 0:
                 time.sleep(ahead)
-            now = time.monotonic() + min(ahead, 0.0)   # late: the pacing catches up
+            now = time.monotonic() + min(ahead, 0.0)  # late: the pacing catches up
         self._take_origin()
         self._deadline = self._last = now
         self._next_diag = now + self.structure.diagnostics_period
@@ -593,7 +662,7 @@ class FeedAxisNode(Node):
         taken.handover.received += self._take_commands()
         self._handover(taken)
         if taken.handover.settings is not None:
-            self._deadline = time.monotonic()   # a new speed_factor paces from now
+            self._deadline = time.monotonic()  # a new speed_factor paces from now
         if not self.report.model_error:
             try:
                 samples, t_ns = self.driver.advance()
@@ -616,7 +685,7 @@ class FeedAxisNode(Node):
         settings = self.driver.settings
         if self.report.model_error:
             return now + MODEL_ERROR_POLL
-        if settings.speed_factor <= 0:   # as fast as it goes
+        if settings.speed_factor <= 0:  # as fast as it goes
             return now
         self._deadline += period / settings.speed_factor
         lag = now - self._deadline
@@ -625,13 +694,17 @@ class FeedAxisNode(Node):
             if lag > settings.max_lag:
                 self._deadline = now
                 if self._throttles["lag"].due(now):
-                    stamp_lag = self._stamp_lag()   # None on /clock: the stamps are the clock
-                    behind = ("ROS time follows it on /clock" if stamp_lag is None else
-                              f"the stamps lag ROS time by {stamp_lag:.3f} s")
+                    stamp_lag = self._stamp_lag()  # None on /clock: the stamps are the clock
+                    behind = (
+                        "ROS time follows it on /clock"
+                        if stamp_lag is None
+                        else f"the stamps lag ROS time by {stamp_lag:.3f} s"
+                    )
                     self.get_logger().warning(
                         f"model behind the wall clock by more than max_lag = "
                         f"{settings.max_lag:g} s: model time falls behind, {behind} (see rtf "
-                        "and stamp_lag_s in /diagnostics)")
+                        "and stamp_lag_s in /diagnostics)"
+                    )
         return self._deadline
 
     def _stamp_lag(self) -> float | None:
@@ -647,7 +720,8 @@ class FeedAxisNode(Node):
             reasons = "; ".join(f"{text} (×{n})" for text, n in self._rejections.items())
             self.get_logger().warning(
                 f"{reasons} ({self._rejected} command(s) not applied since the last "
-                "report; see rejected_messages in /diagnostics)")
+                "report; see rejected_messages in /diagnostics)"
+            )
             self._rejected, self._rejections = 0, {}
         if now >= self._next_diag:
             self._next_diag = now + self.structure.diagnostics_period
@@ -662,8 +736,11 @@ class FeedAxisNode(Node):
             # every SWEEP_PERIOD: which inputs have a publisher now (even a count costs
             # ~4 µs: five a period were 2 % of a core); only those are taken from, and those
             # whose publisher went away until what it left is taken (a take comes back short)
-            published = [(kind, sub) for kind, sub in self.command_subscriptions
-                         if sub.handle.get_publisher_count()]
+            published = [
+                (kind, sub)
+                for kind, sub in self.command_subscriptions
+                if sub.handle.get_publisher_count()
+            ]
             gone = [i for i in self._published if i not in published]
             self._draining = [i for i in self._draining + gone if i not in published]
             self._published = published
@@ -677,7 +754,7 @@ class FeedAxisNode(Node):
                 got.append((info.get("received_timestamp", 0), kind, msg))
         if not got:
             return []
-        got.sort(key=lambda g: g[0])   # stable: one input's messages keep their order
+        got.sort(key=lambda g: g[0])  # stable: one input's messages keep their order
         now, node_now = self.now_ns(), self._node_ns()
         return [Received(kind, msg, now, node_now) for _, kind, msg in got]
 
@@ -691,8 +768,10 @@ class FeedAxisNode(Node):
         for r in rejected:
             self.report.reject(r.reason)
             self._rejected += 1
-            text = (f"{self.command_topics.get(r.received.kind, r.received.kind)} not applied: "
-                    f"{r.reason}")
+            text = (
+                f"{self.command_topics.get(r.received.kind, r.received.kind)} not applied: "
+                f"{r.reason}"
+            )
             if text in self._rejections or len(self._rejections) < MAX_REASONS:
                 self._rejections[text] = self._rejections.get(text, 0) + 1
         if h.reset:
@@ -703,7 +782,7 @@ class FeedAxisNode(Node):
             if op is STOP:
                 self._close_recorder()
             else:
-                self._close_recorder()   # never two: the executor thread stops one first
+                self._close_recorder()  # never two: the executor thread stops one first
                 if op.writer is None and (op.error or not self._open(op)):
                     continue
                 self.recorder = op
@@ -713,7 +792,7 @@ class FeedAxisNode(Node):
         try:
             rec.open(self.driver.model_time_ns, self.origin_ns)
         except BagError as exc:
-            rec.error = self.record_failure = str(exc)   # a WARN in /diagnostics, as at start
+            rec.error = self.record_failure = str(exc)  # a WARN in /diagnostics, as at start
             if self._recording is rec:
                 self._recording = None
             self.get_logger().error(f"not recording: {exc}")
@@ -769,23 +848,34 @@ class FeedAxisNode(Node):
             if self._throttles["publish"].due(time.monotonic()):
                 self.get_logger().warning(
                     f"{pub.topic_name}: message not published ({str(exc).split(',')[0]}); the "
-                    "model goes on (see publish_failures in /diagnostics)")
+                    "model goes on (see publish_failures in /diagnostics)"
+                )
 
     def _publish(self, s: Samples, model_ns: int, with_pose: bool) -> None:
         wall = time.monotonic()
-        if wall >= self._next_listen:   # looked at as they are published (a slow model's
-            self._next_listen = wall + SWEEP_PERIOD   # period sees who joined during it)
+        if wall >= self._next_listen:  # looked at as they are published (a slow model's
+            self._next_listen = wall + SWEEP_PERIOD  # period sees who joined during it)
             # which outputs have a subscriber: the others are not published (a lazy
             # publisher: the 1 kHz topics nobody listens to cost ~0.1 core; all are volatile,
             # so a subscriber that joins misses only what it would have missed in discovery)
-            self._listened = {role for role, pub in self.publishers_by_role.items()
-                              if role in LAZY_ROLES and pub.get_subscription_count()}
+            self._listened = {
+                role
+                for role, pub in self.publishers_by_role.items()
+                if role in LAZY_ROLES and pub.get_subscription_count()
+            }
         t_ns = self.stamp_ns(model_ns)
         # a lazy output nobody takes (no subscriber, no bag, no live view) is not even packed
         taken_whole = self.recorder is not None or self.live is not None
-        out = cdr.output_cdr(s, 0, t_ns, self.frames, self.driver.settings.gravity, with_pose,
-                             "clock" in self.publishers_by_role,
-                             skip=() if taken_whole else LAZY_ROLES - self._listened)
+        out = cdr.output_cdr(
+            s,
+            0,
+            t_ns,
+            self.frames,
+            self.driver.settings.gravity,
+            with_pose,
+            "clock" in self.publishers_by_role,
+            skip=() if taken_whole else LAZY_ROLES - self._listened,
+        )
         for role, data in out:
             self._emit(role, data, t_ns)
         self._check_recorder()
@@ -794,32 +884,40 @@ class FeedAxisNode(Node):
             for name in new:
                 self.get_logger().warning(
                     f"{LIMIT_TEXT[name]} at model time {model_ns * 1e-9:.4f} s (nut at "
-                    f"{s.nut_position[0]:.4f} m)")
+                    f"{s.nut_position[0]:.4f} m)"
+                )
 
     def _check_recorder(self) -> None:
         """A failed recording (disk full, ...) is said once, when it happens."""
         rec = self.recorder
         if rec is not None and rec.error and rec.path not in self._said_once:
             self._said_once.add(rec.path)
-            self.get_logger().error(f"recording {rec.path} failed, the simulation goes on: "
-                                    f"{rec.error}")
+            self.get_logger().error(
+                f"recording {rec.path} failed, the simulation goes on: {rec.error}"
+            )
 
     def _diagnostics(self, s: Samples | None) -> None:
         self.report.dropped_commands = self.slot.dropped
         self.report.lost_commands = self.gaps.lost
         d = self.driver
-        extra = {"backend": d.session.backend.name,
-                 "command_age_s": f"{d.model_time - d.last_velocity_time:.6f}",
-                 "commanded_velocity_m_s": f"{d.velocity:g}",
-                 "motion_mode": d.motion.mode,
-                 "commanded_position_m": f"{d.commanded_position:.9f}",
-                 "following_error_m": (f"{axis_outputs.following_error_value(s, 0):.9f}"
-                                       if s is not None else "n/a"),
-                 **(self._servo_values(s) if self.cascade is not None else {}),
-                 **preload_values(d.session.model),
-                 "scheduling": (f"SCHED_FIFO {self._pacer.priority}"
-                                if self._pacer is not None and self._pacer.priority else "normal"),
-                 "stamp_origin_ns": str(self.origin_ns)}
+        extra = {
+            "backend": d.session.backend.name,
+            "command_age_s": f"{d.model_time - d.last_velocity_time:.6f}",
+            "commanded_velocity_m_s": f"{d.velocity:g}",
+            "motion_mode": d.motion.mode,
+            "commanded_position_m": f"{d.commanded_position:.9f}",
+            "following_error_m": (
+                f"{axis_outputs.following_error_value(s, 0):.9f}" if s is not None else "n/a"
+            ),
+            **(self._servo_values(s) if self.cascade is not None else {}),
+            **preload_values(d.session.model),
+            "scheduling": (
+                f"SCHED_FIFO {self._pacer.priority}"
+                if self._pacer is not None and self._pacer.priority
+                else "normal"
+            ),
+            "stamp_origin_ns": str(self.origin_ns),
+        }
         problems = []
         rec = self.recorder
         extra.update(rec.status() if rec is not None else {"recording": "off"})
@@ -840,22 +938,35 @@ class FeedAxisNode(Node):
                 (errors if late[0] == ERROR else problems).append(late[1])
         if self.namesake:
             problems.append(self.namesake)
-        level, message, values = self.report.summary(s, d.settings.speed_factor, extra, problems,
-                                                     errors)
-        msg = convert.diagnostics_msg(self.stamp_ns(d.model_time_ns),
-                                      f"{self.get_fully_qualified_name()}: feed axis", level,
-                                      message, values, self.hardware_id)
+        level, message, values = self.report.summary(
+            s, d.settings.speed_factor, extra, problems, errors
+        )
+        msg = convert.diagnostics_msg(
+            self.stamp_ns(d.model_time_ns),
+            f"{self.get_fully_qualified_name()}: feed axis",
+            level,
+            message,
+            values,
+            self.hardware_id,
+        )
         self._emit("diagnostics", msg, self.stamp_ns(d.model_time_ns))
 
     def _servo_values(self, s: Samples | None) -> dict[str, str]:
         """/diagnostics keys of the drive (servo mode): its quantities now (those of
         servo/state, following_error_m is given with the servo's state) and the output periods
         spent at the torque limit so far."""
-        now = ({k: f"{v:.9g}" for k, v in zip(
-                    axis_outputs.SERVO_STATE, axis_outputs.servo_state_values(s, 0,
-                                                                    self.frames.torque_constant))
-                if k != "following_error_m"}
-               if s is not None else dict.fromkeys(axis_outputs.SERVO_STATE[:-1], "n/a"))
+        now = (
+            {
+                k: f"{v:.9g}"
+                for k, v in zip(
+                    axis_outputs.SERVO_STATE,
+                    axis_outputs.servo_state_values(s, 0, self.frames.torque_constant),
+                )
+                if k != "following_error_m"
+            }
+            if s is not None
+            else dict.fromkeys(axis_outputs.SERVO_STATE[:-1], "n/a")
+        )
         return {**now, "torque_saturated_periods": str(self.report.torque_saturated_periods)}
 
     def _namesake(self) -> str:
@@ -867,9 +978,11 @@ class FeedAxisNode(Node):
         same = sum(1 for n, s in self.get_node_names_and_namespaces() if (n, s) == (name, ns))
         if same < 2:
             return ""
-        text = (f"{same - 1} other node(s) named {self.get_fully_qualified_name()} in this ROS "
-                "domain: they follow the same commands and publish on the same topics; give "
-                "each axis its own namespace (-r __ns:=/x_axis) or name")
+        text = (
+            f"{same - 1} other node(s) named {self.get_fully_qualified_name()} in this ROS "
+            "domain: they follow the same commands and publish on the same topics; give "
+            "each axis its own namespace (-r __ns:=/x_axis) or name"
+        )
         if "namesake" not in self._said_once:
             self._said_once.add("namesake")
             self.get_logger().warning(text)
@@ -883,8 +996,10 @@ class FeedAxisNode(Node):
         others = self.count_publishers("/clock") - 1
         if others <= 0:
             return ""
-        text = (f"{others} other publisher(s) of /clock: time jumps between them; set "
-                "publish_clock on one axis only (or remap /clock)")
+        text = (
+            f"{others} other publisher(s) of /clock: time jumps between them; set "
+            "publish_clock on one axis only (or remap /clock)"
+        )
         if "clock" not in self._said_once:
             self._said_once.add("clock")
             self.get_logger().warning(text)

@@ -56,9 +56,9 @@ class Pacer:
     def __init__(self, axes: list[PacedAxis], priority: int = 0) -> None:
         self._axes = list(axes)
         self.priority = priority
-        self._finished: set[int] = set()   # id() of the axes finalized
+        self._finished: set[int] = set()  # id() of the axes finalized
         self._done = threading.Condition()
-        self._ended = False   # the thread's loop is over
+        self._ended = False  # the thread's loop is over
         self._thread = threading.Thread(target=self._run, name="feed_axis_sim", daemon=True)
 
     def start(self) -> str:
@@ -74,10 +74,11 @@ class Pacer:
         self._thread.start()
         if not self.priority:
             return ""
-        try:   # Linux: a thread's native id is a pid to the scheduler calls
-            os.sched_setscheduler(self._thread.native_id, os.SCHED_FIFO,
-                                  os.sched_param(self.priority))
-        except (AttributeError, OSError) as exc:   # no SCHED_FIFO here, or not permitted
+        try:  # Linux: a thread's native id is a pid to the scheduler calls
+            os.sched_setscheduler(
+                self._thread.native_id, os.SCHED_FIFO, os.sched_param(self.priority)
+            )
+        except (AttributeError, OSError) as exc:  # no SCHED_FIFO here, or not permitted
             self.priority = 0
             return f"SCHED_FIFO priority refused ({exc}); normal scheduling"
         return ""
@@ -89,8 +90,9 @@ class Pacer:
     def wait(self, axis: PacedAxis) -> bool:
         """Until ``axis`` (which is stopping) is finalized; False if the thread never ran it."""
         with self._done:
-            self._done.wait_for(lambda: id(axis) in self._finished or self._ended
-                                or not self._thread.is_alive())
+            self._done.wait_for(
+                lambda: id(axis) in self._finished or self._ended or not self._thread.is_alive()
+            )
             return id(axis) in self._finished
 
     def _run(self) -> None:
@@ -109,18 +111,18 @@ class Pacer:
                     elif due[id(axis)] <= time.monotonic() or axis.handed_over():
                         try:
                             due[id(axis)] = axis.run_period()
-                        except Exception as exc:   # the context went away, or a bug
+                        except Exception as exc:  # the context went away, or a bug
                             axis.simulation_failed(exc)
                             axes.remove(axis)
                             self._finish(axis)
-                if axes:   # MAX_SLEEP first: min() keeps it against a NaN deadline too
+                if axes:  # MAX_SLEEP first: min() keeps it against a NaN deadline too
                     wait = min(MAX_SLEEP, *(due[id(a)] - time.monotonic() for a in axes))
                     if wait > 0:
                         time.sleep(wait)
         finally:
             for axis in axes:
                 self._finish(axis)
-            gc.unfreeze()   # the run is over: the interpreter's last collection sees it all
+            gc.unfreeze()  # the run is over: the interpreter's last collection sees it all
             with self._done:
                 self._ended = True
                 self._done.notify_all()

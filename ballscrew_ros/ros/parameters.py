@@ -43,7 +43,7 @@ def _with_range(d: ParameterDescriptor, kind: type, spec: Spec) -> ParameterDesc
     """``d`` with the range of a float or int ``spec`` (rcl checks it before the package's own
     check, which also refuses an open end such as lead > 0) and the words of a choice."""
     lo, hi = spec.lo, spec.hi
-    if spec.zero_off:   # rcl checks the range first: it must let 0 (off) through
+    if spec.zero_off:  # rcl checks the range first: it must let 0 (off) through
         lo = 0.0
     if kind is float and lo is not None and hi is not None:
         d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi))]
@@ -57,8 +57,9 @@ def _with_range(d: ParameterDescriptor, kind: type, spec: Spec) -> ParameterDesc
 def descriptor(p: NodeParameter) -> ParameterDescriptor:
     """The ROS descriptor of a described parameter: its description (with the unit), read-only
     unless it may change, and the range of a number."""
-    return _with_range(ParameterDescriptor(description=p.description(), read_only=p.read_only),
-                       p.kind, p.spec)
+    return _with_range(
+        ParameterDescriptor(description=p.description(), read_only=p.read_only), p.kind, p.spec
+    )
 
 
 def model_descriptors(params: ModelParams) -> dict[str, tuple[Any, ParameterDescriptor]]:
@@ -76,7 +77,9 @@ def model_descriptors(params: ModelParams) -> dict[str, tuple[Any, ParameterDesc
             text = f"{spec.doc or f.name}{unit}; see config/ballscrew.yaml"
             d = ParameterDescriptor(description=text, read_only=True, dynamic_typing=True)
             out[f"{MODEL_PREFIX}{group}.{f.name}"] = (
-                keys[f.name], _with_range(d, kinds[f.name][0], spec))
+                keys[f.name],
+                _with_range(d, kinds[f.name][0], spec),
+            )
     return out
 
 
@@ -113,8 +116,7 @@ def declare_model_parameters(node: Node, path: str) -> ModelParams:
 
 def parameter_values(node: Node) -> dict[str, Any]:
     """Every parameter of the node by name (for recording)."""
-    return {name: p.value for name, p in
-            sorted(node.get_parameters_by_prefix("").items())}
+    return {name: p.value for name, p in sorted(node.get_parameters_by_prefix("").items())}
 
 
 def validate_change(node: Node, changes: list[Parameter]) -> str:
@@ -145,17 +147,17 @@ def check_overrides(ros_args: list[str]) -> list[str]:
         if arg not in ("-p", "--param") or ":=" not in out[i + 1]:
             continue
         name, text = out[i + 1].split(":=", 1)
-        name = name.rsplit(":", 1)[-1]   # node:name:=value
+        name = name.rsplit(":", 1)[-1]  # node:name:=value
         try:
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             value = text
         if name.startswith(MODEL_PREFIX):
-            try:   # a text spells a number as rcl reads it: 1e-5, which YAML 1.1 leaves a text
+            try:  # a text spells a number as rcl reads it: 1e-5, which YAML 1.1 leaves a text
                 check_typed({name.removeprefix(MODEL_PREFIX): _number_text(value)}, MODEL_PREFIX)
             except ParameterError as exc:
                 raise ParameterError(f"-p {name}:={text}: {exc}") from None
-            if isinstance(value, list):   # rcl refuses [0, 2.5]: one type, a double array
+            if isinstance(value, list):  # rcl refuses [0, 2.5]: one type, a double array
                 out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={[float(x) for x in value]!r}"
         if name not in NODE_PARAMETERS:
             continue
@@ -164,12 +166,15 @@ def check_overrides(ros_args: list[str]) -> list[str]:
             out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={json.dumps(text)}"  # '' or '123'
         elif kind is float and type(value) is int:
             out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={float(value)!r}"
-        elif kind is list and isinstance(value, list) and all(
-                type(x) in (int, float) for x in value):
+        elif (
+            kind is list and isinstance(value, list) and all(type(x) in (int, float) for x in value)
+        ):
             out[i + 1] = f"{out[i + 1].split(':=', 1)[0]}:={[float(x) for x in value]!r}"
         elif type(value) is not kind:
-            raise ParameterError(f"-p {name}:={text}: expected {TYPE_WORDS[kind]}, "
-                                 f"got {type(value).__name__} {value!r}")
+            raise ParameterError(
+                f"-p {name}:={text}: expected {TYPE_WORDS[kind]}, "
+                f"got {type(value).__name__} {value!r}"
+            )
     return out
 
 

@@ -114,9 +114,14 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
     m = JointTrajectory(joint_names=[joint])
     for p in pb.points:
         sec, nsec = divmod(round(p.time * 1e9), 1_000_000_000)
-        m.points.append(JointTrajectoryPoint(
-            positions=[p.position], velocities=[p.velocity], accelerations=[p.acceleration],
-            time_from_start=Duration(sec=sec, nanosec=nsec)))
+        m.points.append(
+            JointTrajectoryPoint(
+                positions=[p.position],
+                velocities=[p.velocity],
+                accelerations=[p.acceleration],
+                time_from_start=Duration(sec=sec, nanosec=nsec),
+            )
+        )
     return m
 
 
@@ -127,12 +132,16 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
     try:
         topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
     except (KeyError, ValueError):
-        raise LiveError(f"{bag}: not a feed_axis recording (no topic roles in custom_data)") \
-            from None
+        raise LiveError(
+            f"{bag}: not a feed_axis recording (no topic roles in custom_data)"
+        ) from None
 
     def msgs(role: str, cls):
-        return [(m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
-                for m in read_messages(bag, topics=[topics[role]])]
+        return [
+            (m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
+            for m in read_messages(bag, topics=[topics[role]])
+        ]
+
     joint = msgs("joint_states", JointState)
     defl = msgs("deflection", Vector3Stamped)
     acc = dict(msgs("accel", AccelStamped))
@@ -143,16 +152,21 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
     t_joint = np.array([t for t, _ in joint])
     t_out = np.array([t for t, _ in defl])
     series = Series(
-        t=t_out, deflection_z=np.array([m.vector.z for _, m in defl]),
+        t=t_out,
+        deflection_z=np.array([m.vector.z for _, m in defl]),
         acceleration_z=np.array([acc[t].accel.linear.z for t in t_out]),
-        t_joint=t_joint, position=np.array([m.position[0] for _, m in joint]),
+        t_joint=t_joint,
+        position=np.array([m.position[0] for _, m in joint]),
         velocity=np.array([m.velocity[0] for _, m in joint]),
         following_error=np.array([fe[t].data for t in t_joint]),
         loaded_balls=np.array([contact[t].data[0] + contact[t].data[1] for t in t_joint]),
-        motor_torque=(None if servo is None
-                      else np.array([servo[t].data[SERVO_TORQUE] for t in t_joint])),
-        torque_saturated=(None if servo is None
-                          else np.array([servo[t].data[SERVO_SATURATED] for t in t_joint])))
+        motor_torque=(
+            None if servo is None else np.array([servo[t].data[SERVO_TORQUE] for t in t_joint])
+        ),
+        torque_saturated=(
+            None if servo is None else np.array([servo[t].data[SERVO_SATURATED] for t in t_joint])
+        ),
+    )
     starts = [t for t, _ in msgs("joint_trajectory", JointTrajectory)]
     first = min([*starts, *(t for t, _ in msgs("cmd_force", WrenchStamped))], default=math.nan)
     return series, starts, first
@@ -167,8 +181,8 @@ class _Client:
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.deadline = time.monotonic() + wait
-        self.signalled: int | None = None      # set by the signal handlers of run_live
-        self.holding = False                   # a feed hold is under way: signals wait
+        self.signalled: int | None = None  # set by the signal handlers of run_live
+        self.holding = False  # a feed hold is under way: signals wait
         self.name = node.rstrip("/")
         ns = self.name.rsplit("/", 1)[0]
         self.last: JointState | None = None
@@ -215,10 +229,16 @@ class _Client:
 
 def _double(name: str, value) -> Parameter:
     if isinstance(value, list):
-        return Parameter(name=name, value=ParameterValue(
-            type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value))
-    return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                     double_value=float(value)))
+        return Parameter(
+            name=name,
+            value=ParameterValue(
+                type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=value
+            ),
+        )
+    return Parameter(
+        name=name,
+        value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=float(value)),
+    )
 
 
 @contextmanager
@@ -240,8 +260,9 @@ def _signals_noted(c: _Client) -> Iterator[None]:
             signal.signal(sig, handler)
 
 
-def _feed_hold(c: _Client, joint: str, bag: Path | None, started: bool, where: str,
-               zero: float, signum: int) -> LiveInterrupted:
+def _feed_hold(
+    c: _Client, joint: str, bag: Path | None, started: bool, where: str, zero: float, signum: int
+) -> LiveInterrupted:
     """Stop the axis (velocity 0 at limits.max_acceleration), stop the recording when this
     client started it, and the LiveInterrupted that says where the axis stopped."""
     c.holding = True
@@ -250,8 +271,10 @@ def _feed_hold(c: _Client, joint: str, bag: Path | None, started: bool, where: s
     try:
         c.pub_joint.publish(JointState(name=[joint], velocity=[0.0]))
         c.spin_until(lambda: abs(c.last.velocity[0]) < STOPPED_SPEED, "the axis to stop")
-        notes.append(f"the axis stopped at {(c.last.position[0] - zero) * 1e3:.3f} mm from "
-                     f"program zero ({c.last.position[0]:.6f} m)")
+        notes.append(
+            f"the axis stopped at {(c.last.position[0] - zero) * 1e3:.3f} mm from "
+            f"program zero ({c.last.position[0]:.6f} m)"
+        )
         if bag is not None and started:
             stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
             if stopped.success:
@@ -267,9 +290,16 @@ def _feed_hold(c: _Client, joint: str, bag: Path | None, started: bool, where: s
     return LiveInterrupted(f"{name}: program stopped {where}; " + "; ".join(notes), signum)
 
 
-def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/feed_axis",
-             domain_id: int | None = None, wait: float = 600.0,
-             lead: float = LOAD_LEAD) -> LiveRun:
+def run_live(
+    program: Program,
+    params: ModelParams,
+    out: Path,
+    *,
+    node: str = "/feed_axis",
+    domain_id: int | None = None,
+    wait: float = 600.0,
+    lead: float = LOAD_LEAD,
+) -> LiveRun:
     """Send ``program`` to the running node ``node`` and tabulate its recording; the node must
     be at program zero, its start position (call its ~/reset first). LiveError, ProgramError
     (a LOAD beyond the node's limits.max_force too), EnvelopeError (the node's model left the
@@ -279,38 +309,67 @@ def run_live(program: Program, params: ModelParams, out: Path, *, node: str = "/
         return _run_live(c, program, params, out, node, lead)
 
 
-def _run_live(c: _Client, program: Program, params: ModelParams, out: Path, node: str,
-              lead: float) -> LiveRun:
+def _run_live(
+    c: _Client, program: Program, params: ModelParams, out: Path, node: str, lead: float
+) -> LiveRun:
     bag: Path | None = None
     p: dict = {}
     we_started, where, zero = False, "before its first block", math.nan
     try:
         c.spin_until(lambda: c.last is not None, f"{node}'s joint_states")
-        p = c.parameters(["start_position", "joint_name", "servo.max_velocity",
-                          "servo.max_acceleration", "servo.max_jerk", "limits.max_speed",
-                          "limits.max_acceleration", "limits.max_force"])
+        p = c.parameters(
+            [
+                "start_position",
+                "joint_name",
+                "servo.max_velocity",
+                "servo.max_acceleration",
+                "servo.max_jerk",
+                "limits.max_speed",
+                "limits.max_acceleration",
+                "limits.max_force",
+            ]
+        )
         check_loads(program, p["limits.max_force"])
-        limits = default_limits(params, profile=ProfileLimits(   # as the node caps them
-            min(p["servo.max_velocity"], p["limits.max_speed"]),
-            min(p["servo.max_acceleration"], p["limits.max_acceleration"]), p["servo.max_jerk"]))
+        limits = default_limits(
+            params,
+            profile=ProfileLimits(  # as the node caps them
+                min(p["servo.max_velocity"], p["limits.max_speed"]),
+                min(p["servo.max_acceleration"], p["limits.max_acceleration"]),
+                p["servo.max_jerk"],
+            ),
+        )
         zero = p["start_position"] * params.geometry.screw_length
         planned = plan(program, zero, limits, lead)
         if abs(c.last.position[0] - zero) > AT_ZERO:
-            raise LiveError(f"the axis is at {c.last.position[0]:.6f} m, program zero (its start "
-                            f"position) is {zero:.6f} m: call {node}/reset first")
+            raise LiveError(
+                f"the axis is at {c.last.position[0]:.6f} m, program zero (its start "
+                f"position) is {zero:.6f} m: call {node}/reset first"
+            )
         started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
         named = recording_path(started.message)
-        if named is None:   # not recording, and no usable record.path: record into --out
+        if named is None:  # not recording, and no usable record.path: record into --out
             out.mkdir(parents=True, exist_ok=True)
-            res = c.call(SetParameters, c.set_params, SetParameters.Request(
-                parameters=[Parameter(name="record.path", value=ParameterValue(
-                    type=ParameterType.PARAMETER_STRING,
-                    string_value=str((out / "bag").absolute())))]))
+            res = c.call(
+                SetParameters,
+                c.set_params,
+                SetParameters.Request(
+                    parameters=[
+                        Parameter(
+                            name="record.path",
+                            value=ParameterValue(
+                                type=ParameterType.PARAMETER_STRING,
+                                string_value=str((out / "bag").absolute()),
+                            ),
+                        )
+                    ]
+                ),
+            )
             started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
             named = recording_path(started.message)
             if named is None:
-                raise LiveError(f"the node cannot record: {started.message} "
-                                f"({res.results[0].reason})")
+                raise LiveError(
+                    f"the node cannot record: {started.message} ({res.results[0].reason})"
+                )
         bag = Path(named)
         we_started = started.message == STARTED.format(path=named)
         c.spin_until(lambda: c.pub_traj.get_subscription_count() > 0, "joint_trajectory")
@@ -320,13 +379,21 @@ def _run_live(c: _Client, program: Program, params: ModelParams, out: Path, node
                 continue
             if pb.block.load != load:
                 load = pb.block.load
-                res = c.call(SetParameters, c.set_params, SetParameters.Request(parameters=[
-                    _double("excitation.amplitude", list(load.amplitude)),
-                    _double("excitation.frequency", load.frequency_hz)]))
+                res = c.call(
+                    SetParameters,
+                    c.set_params,
+                    SetParameters.Request(
+                        parameters=[
+                            _double("excitation.amplitude", list(load.amplitude)),
+                            _double("excitation.frequency", load.frequency_hz),
+                        ]
+                    ),
+                )
                 refused = [r.reason for r in res.results if not r.successful]
                 if refused:
-                    raise ProgramError(f"line {pb.block.line}: the node refused the load: "
-                                       f"{refused[0]}")
+                    raise ProgramError(
+                        f"line {pb.block.line}: the node refused the load: {refused[0]}"
+                    )
                 force = WrenchStamped()
                 force.wrench.force.x, force.wrench.force.y, force.wrench.force.z = load.force
                 c.pub_force.publish(force)
@@ -345,18 +412,20 @@ def _run_live(c: _Client, program: Program, params: ModelParams, out: Path, node
         # bag, and metadata.yaml (written atomically) is the last thing it writes
         c.spin_until(lambda: (bag / METADATA_FILE).is_file(), f"{bag} to be finalized")
     except _Signalled as sig:
-        if not p:    # nothing was sent yet: nothing to hold
-            raise LiveInterrupted(f"{signal.Signals(sig.signum).name}: program stopped before "
-                                  "anything was sent to the node", sig.signum) from None
-        raise _feed_hold(c, p["joint_name"], bag, we_started, where, zero, sig.signum) \
-            from None
+        if not p:  # nothing was sent yet: nothing to hold
+            raise LiveInterrupted(
+                f"{signal.Signals(sig.signum).name}: program stopped before "
+                "anything was sent to the node",
+                sig.signum,
+            ) from None
+        raise _feed_hold(c, p["joint_name"], bag, we_started, where, zero, sig.signum) from None
     finally:
         c.close()
     series, starts, first = series_from_bag(bag)
     breach = envelope_breach(series, limits)
     if breach:
         raise EnvelopeError(f"the node's model left the physical envelope: {breach}")
-    starts = iter(starts[-sum(1 for pb in planned if pb.points):])
+    starts = iter(starts[-sum(1 for pb in planned if pb.points) :])
     block_starts = [next(starts) if pb.points else math.nan for pb in planned]
     ends = [s + pb.total for s, pb in zip(block_starts, planned) if pb.points]
     run = tabulate(planned, block_starts, series, zero, (max(ends) - first) if ends else 0.0)

@@ -51,7 +51,7 @@ def take(sub: Any, limit: int) -> list[tuple[Any, dict[str, Any]]]:
     per message."""
     out = []
     handle = sub.handle
-    with handle:   # the handle is not destroyed while it is in use
+    with handle:  # the handle is not destroyed while it is in use
         for _ in range(limit):
             taken = handle.take_message(sub.msg_type, sub.raw)
             if taken is None:

@@ -66,7 +66,7 @@ def recording_path(answer: str) -> str | None:
     for template in (STARTED, ALREADY):
         head, tail = template.split("{path}")
         if answer.startswith(head) and answer.endswith(tail) and len(answer) > len(head + tail):
-            return answer[len(head):len(answer) - len(tail)]
+            return answer[len(head) : len(answer) - len(tail)]
     return None
 
 
@@ -81,35 +81,48 @@ class Recorder:
     by :meth:`open`, which needs the stamp origin: at once when the node runs, else when the
     simulation thread attaches it at the first output period (the origin is taken there)."""
 
-    def __init__(self, path: str, flush_period: float, topics: RecordTopics,
-                 custom_data: dict[str, str], cmd_vel_type: str) -> None:
+    def __init__(
+        self,
+        path: str,
+        flush_period: float,
+        topics: RecordTopics,
+        custom_data: dict[str, str],
+        cmd_vel_type: str,
+    ) -> None:
         self.topics = topics
         self.node_name = custom_data[KEY_NODE]
         self._types = {**topics.types, "cmd_vel": cmd_vel_type}
-        for msgtype in set(self._types.values()):   # BagError now; and open() is quick then
-            message_type(msgtype)   # cached: the definitions take 0.5 s the first time
+        for msgtype in set(self._types.values()):  # BagError now; and open() is quick then
+            message_type(msgtype)  # cached: the definitions take 0.5 s the first time
         self._flush_period = flush_period
         self._custom_data = custom_data
         self.error = ""
         #: absolute: the path is said to clients (~/record/start) that may run elsewhere
         self.path = os.path.abspath(path)
-        self.writer: BagWriter | None = None   # once opened
+        self.writer: BagWriter | None = None  # once opened
         self._by_topic = {name: role for role, name in topics.names.items()}
 
     def open(self, start_ns: int, origin_ns: int) -> None:
         """Make the bag: ``start_ns`` is the model time of its first boundary, ``origin_ns`` the
         ROS time of model time 0; the label goes in at that boundary, its first message.
         BagError at once: exists, read-only, disk full."""
-        writer = BagWriter(self.path, flush_period=self._flush_period, custom_data={
-            **self._custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)})
+        writer = BagWriter(
+            self.path,
+            flush_period=self._flush_period,
+            custom_data={**self._custom_data, KEY_START: str(start_ns), KEY_ORIGIN: str(origin_ns)},
+        )
         writer.open()
         try:
             for role, name in self.topics.names.items():
                 writer.add_topic(name, self._types[role], qos=role_qos(role))
             if LABEL in self.topics.names:
                 boundary_ns = origin_ns + start_ns
-                writer.write(self.topics.names[LABEL], serialize_message(
-                    String(data=self._custom_data[KEY_IMPERFECTIONS])), boundary_ns, boundary_ns)
+                writer.write(
+                    self.topics.names[LABEL],
+                    serialize_message(String(data=self._custom_data[KEY_IMPERFECTIONS])),
+                    boundary_ns,
+                    boundary_ns,
+                )
         except BagError:
             writer.close()
             raise
@@ -133,20 +146,23 @@ class Recorder:
         if h.reset:
             self._write(names["reset"], Empty(), boundary_ns, boundary_ns)
         if h.settings is not None:
-            self._write(names["parameters"], settings_message(h.settings), boundary_ns,
-                        boundary_ns)
+            self._write(names["parameters"], settings_message(h.settings), boundary_ns, boundary_ns)
         for r in h.received:
-            self._write(names[r.kind], r.msg, boundary_ns,
-                        r.receive_ns if r.node_ns is None else r.node_ns)
+            self._write(
+                names[r.kind], r.msg, boundary_ns, r.receive_ns if r.node_ns is None else r.node_ns
+            )
 
     @property
     def message_count(self) -> int:
         return self.writer.message_count if self.writer is not None else 0
 
     def status(self) -> dict[str, str]:
-        return {"recording": "failed" if self.error else self.path, "record_path": self.path,
-                "messages_recorded": str(self.message_count),
-                "record_error": self.error or "none"}
+        return {
+            "recording": "failed" if self.error else self.path,
+            "record_path": self.path,
+            "messages_recorded": str(self.message_count),
+            "record_error": self.error or "none",
+        }
 
     def close(self) -> None:
         if self.writer is None:

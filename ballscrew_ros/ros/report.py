@@ -19,7 +19,7 @@ LIMIT_BITS = {"speed": 0, "travel": 1, "timeout": 2}
 STAMP_LAG_TOLERANCE = 2e-3
 #: stamps this many max_lag behind ROS time, and at least STAMP_LAG_ERROR_MIN, are an ERROR
 STAMP_LAG_ERROR_FACTOR = 10.0
-STAMP_LAG_ERROR_MIN = 1.0   # s
+STAMP_LAG_ERROR_MIN = 1.0  # s
 
 
 @dataclass
@@ -32,19 +32,19 @@ class AxisReport:
     contact_loss_periods: int = 0
     limit_hits: dict[str, int] = field(default_factory=lambda: dict.fromkeys(LIMIT_BITS, 0))
     limited_now: set[str] = field(default_factory=set)
-    dropped_commands: int = 0   # hand-over overflow (MAX_PENDING in one period)
-    lost_commands: int = 0      # gaps in the publishers' sequence numbers (subscription queue)
-    publish_failures: int = 0   # output messages the middleware refused (dropped)
-    torque_saturated_periods: int = 0   # output periods ending at drive.torque_limit (servo)
+    dropped_commands: int = 0  # hand-over overflow (MAX_PENDING in one period)
+    lost_commands: int = 0  # gaps in the publishers' sequence numbers (subscription queue)
+    publish_failures: int = 0  # output messages the middleware refused (dropped)
+    torque_saturated_periods: int = 0  # output periods ending at drive.torque_limit (servo)
     #: drive.torque_limit T_max [N m] in servo mode (the WARN names it); None: kinematic
     torque_limit: float | None = None
     model_error: str = ""
     _ticks: list[float] = field(default_factory=list)
     _window_rejected: int = 0
-    _failures_before: int = 0   # publish_failures when the window began
+    _failures_before: int = 0  # publish_failures when the window began
     _window_model: float = 0.0
     _window_wall: float = 0.0
-    _window_periods: int = 0    # output periods sampled in the window
+    _window_periods: int = 0  # output periods sampled in the window
     _window_saturated: int = 0  # of them at the torque limit
 
     def tick(self, interval: float, model_advance: float) -> None:
@@ -60,14 +60,14 @@ class AxisReport:
 
     def sample(self, s: Samples, i: int) -> list[str]:
         """Count limit hits and contact loss; the limits newly hit (for a warning)."""
-        if 0.0 in s.loaded_balls[i].tolist():   # as Python floats: per period, cheaper
+        if 0.0 in s.loaded_balls[i].tolist():  # as Python floats: per period, cheaper
             self.contact_loss_periods += 1
         self._window_periods += 1
         if s.torque_saturated[i]:
             self.torque_saturated_periods += 1
             self._window_saturated += 1
         bits = int(s.limited[i])
-        if not bits and not self.limited_now:      # the usual period: nothing limited
+        if not bits and not self.limited_now:  # the usual period: nothing limited
             return []
         now = {name for name, b in LIMIT_BITS.items() if bits >> b & 1}
         new = sorted(now - self.limited_now)
@@ -76,9 +76,14 @@ class AxisReport:
         self.limited_now = now
         return new
 
-    def summary(self, s: Samples | None, speed_factor: float, extra: dict[str, str],
-                warnings: list[str] = (), errors: list[str] = (),
-                ) -> tuple[int, str, dict[str, str]]:
+    def summary(
+        self,
+        s: Samples | None,
+        speed_factor: float,
+        extra: dict[str, str],
+        warnings: list[str] = (),
+        errors: list[str] = (),
+    ) -> tuple[int, str, dict[str, str]]:
         """Level, message and key/values for the window that ends now; starts a new window.
         ``warnings``/``errors``: further problems of the caller (a failed recording, stamps far
         behind ROS time, ...), each a WARN/an ERROR."""
@@ -103,17 +108,22 @@ class AxisReport:
         }
         if s is not None and len(s):
             lb = s.loaded_balls[-1]
-            values.update({
-                "model_time_s": f"{s.t[-1]:.6f}",
-                "nut_position_m": f"{s.nut_position[-1]:.6f}",
-                "feed_velocity_m_s": f"{s.feed_velocity[-1]:.6f}",
-                "loaded_balls_left": str(int(lb[0])), "loaded_balls_right": str(int(lb[1])),
-                "axial_load_left_N": f"{s.axial_load[-1, 0]:.3f}",
-                "axial_load_right_N": f"{s.axial_load[-1, 1]:.3f}",
-                "contact_loss": ",".join(n for n, b in zip(("left", "right"), lb) if b == 0)
-                                or "none"})
-        saturated = (100.0 * self._window_saturated / self._window_periods
-                     if self._window_periods else 0.0)
+            values.update(
+                {
+                    "model_time_s": f"{s.t[-1]:.6f}",
+                    "nut_position_m": f"{s.nut_position[-1]:.6f}",
+                    "feed_velocity_m_s": f"{s.feed_velocity[-1]:.6f}",
+                    "loaded_balls_left": str(int(lb[0])),
+                    "loaded_balls_right": str(int(lb[1])),
+                    "axial_load_left_N": f"{s.axial_load[-1, 0]:.3f}",
+                    "axial_load_right_N": f"{s.axial_load[-1, 1]:.3f}",
+                    "contact_loss": ",".join(n for n, b in zip(("left", "right"), lb) if b == 0)
+                    or "none",
+                }
+            )
+        saturated = (
+            100.0 * self._window_saturated / self._window_periods if self._window_periods else 0.0
+        )
         if self.torque_limit is not None:
             values["torque_saturated_window_pct"] = f"{saturated:.1f}"
         values.update(extra)
@@ -127,13 +137,17 @@ class AxisReport:
             if self._window_saturated:
                 # a CNC drive warns while it runs at its torque limit: the axis cannot follow
                 # its set-points then (the following error grows, a load may back-drive it)
-                problems.append(f"torque limit reached in {saturated:.1f} % of the last window: "
-                                f"T_max = {self.torque_limit:g} N·m")
+                problems.append(
+                    f"torque limit reached in {saturated:.1f} % of the last window: "
+                    f"T_max = {self.torque_limit:g} N·m"
+                )
             if self._window_rejected:
                 problems.append(f"{self._window_rejected} command(s) rejected")
             if self.publish_failures > self._failures_before:
-                problems.append(f"{self.publish_failures - self._failures_before} output "
-                                "message(s) not published (the middleware refused them)")
+                problems.append(
+                    f"{self.publish_failures - self._failures_before} output "
+                    "message(s) not published (the middleware refused them)"
+                )
             if speed_factor > 0 and ticks.size and rtf < 0.9 * speed_factor:
                 problems.append(f"behind real time (RTF {rtf:.3g} < speed_factor {speed_factor:g})")
             problems += warnings
@@ -159,16 +173,21 @@ def stamp_lag_problem(lag: float, max_lag: float) -> tuple[int, str] | None:
     if lag <= max(max_lag, STAMP_LAG_TOLERANCE):
         return None
     error = lag > max(STAMP_LAG_ERROR_FACTOR * max_lag, STAMP_LAG_ERROR_MIN)
-    return (ERROR if error else WARN,
-            f"stamps {lag:.3f} s {LATE_STAMPS} (the model is slower than real time; "
-            f"max_lag {max_lag:g} s): data of this axis is late against other nodes' data")
+    return (
+        ERROR if error else WARN,
+        f"stamps {lag:.3f} s {LATE_STAMPS} (the model is slower than real time; "
+        f"max_lag {max_lag:g} s): data of this axis is late against other nodes' data",
+    )
 
 
 def preload_values(model: Model) -> dict[str, str]:
     """/diagnostics key/values of the preload in both forms (the given one and the one that
     follows from it with the scaled Hertz constant): F_p [N], δ0 [µm]."""
     p = preload_summary(model)
-    return {"preload_given": p["given"], "preload_axial_N": f"{p['axial_preload_n']:.3f}",
-            "preload_interference_um": f"{p['interference_um']:.6f}",
-            "contact_stiffness_scale": f"{p['stiffness_scale']:g}",
-            "preload_fraction_at_start": f"{p['fraction_at_start']:.6f}"}
+    return {
+        "preload_given": p["given"],
+        "preload_axial_N": f"{p['axial_preload_n']:.3f}",
+        "preload_interference_um": f"{p['interference_um']:.6f}",
+        "contact_stiffness_scale": f"{p['stiffness_scale']:g}",
+        "preload_fraction_at_start": f"{p['fraction_at_start']:.6f}",
+    }

@@ -32,8 +32,11 @@ class Stopping:
 
     def _on_signal(self, signum: int, _frame: FrameType | None) -> None:
         if self.event.is_set():
-            print(f"{self.program}: already stopping (finalizing the recording)",
-                  file=sys.stderr, flush=True)
+            print(
+                f"{self.program}: already stopping (finalizing the recording)",
+                file=sys.stderr,
+                flush=True,
+            )
         self.event.set()
 
     @staticmethod
@@ -49,5 +52,5 @@ def spin_until_shutdown(executor: Executor) -> None:
     """``executor.spin()`` (for a thread of its own) until the executor or the context ends."""
     try:
         executor.spin()
-    except (ExternalShutdownException, RCLError):   # the context went first
+    except (ExternalShutdownException, RCLError):  # the context went first
         pass

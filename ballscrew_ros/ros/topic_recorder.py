@@ -46,20 +46,24 @@ def graph_type(node: Node, topic: str, wanted: str | None) -> str | None:
         return None
     if wanted is not None:
         if wanted not in types:
-            raise BagError(f"topic {topic!r} has type {', '.join(types)} on the ROS graph, "
-                           f"not {wanted} as given by --type")
+            raise BagError(
+                f"topic {topic!r} has type {', '.join(types)} on the ROS graph, "
+                f"not {wanted} as given by --type"
+            )
         return wanted
     if len(types) > 1:
-        raise BagError(f"topic {topic!r} has several types ({', '.join(types)}); "
-                       "choose one with --type")
+        raise BagError(
+            f"topic {topic!r} has several types ({', '.join(types)}); choose one with --type"
+        )
     return types[0]
 
 
 class Recorder:
     """Subscribes to `topics` on `node` and writes every message to `writer`."""
 
-    def __init__(self, node: Node, writer: BagWriter, topics: Sequence[str],
-                 types: Mapping[str, str]) -> None:
+    def __init__(
+        self, node: Node, writer: BagWriter, topics: Sequence[str], types: Mapping[str, str]
+    ) -> None:
         self.node = node
         self.writer = writer
         self.types = dict(types)
@@ -88,19 +92,30 @@ class Recorder:
             self._waiting.remove(topic)
 
     def _subscribe(self, topic: str, type_name: str) -> None:
-        publishers = [info for info in self.node.get_publishers_info_by_topic(topic)
-                      if info.topic_type == type_name]
+        publishers = [
+            info
+            for info in self.node.get_publishers_info_by_topic(topic)
+            if info.topic_type == type_name
+        ]
         definition = message_type(type_name)
         for info in publishers:
             offered = type_hash_text(info.topic_type_hash)
             if offered.startswith("RIHS01_") and offered != definition.type_hash:
-                raise BagError(f"topic {topic!r}: the publisher's type hash {offered} differs "
-                               f"from the installed {type_name} ({definition.type_hash})")
+                raise BagError(
+                    f"topic {topic!r}: the publisher's type hash {offered} differs "
+                    f"from the installed {type_name} ({definition.type_hash})"
+                )
         offered_qos = [qos_from_rclpy(info.qos_profile) for info in publishers] or [DEFAULT_QOS]
         self.writer.add_topic(topic, type_name, qos=offered_qos, definition=definition)
-        self._subscriptions.append(self.node.create_subscription(
-            message_class(type_name), topic, self._callback(topic),
-            _subscription_qos(publishers), raw=True))
+        self._subscriptions.append(
+            self.node.create_subscription(
+                message_class(type_name),
+                topic,
+                self._callback(topic),
+                _subscription_qos(publishers),
+                raw=True,
+            )
+        )
         self.node.get_logger().info(f"recording {topic} [{type_name}]")
 
     def _callback(self, topic: str) -> Any:
@@ -108,19 +123,22 @@ class Recorder:
             if self.error is not None:
                 return
             try:
-                self.writer.write(topic, data, self._clock.now().nanoseconds,
-                                  int(info["source_timestamp"]))
+                self.writer.write(
+                    topic, data, self._clock.now().nanoseconds, int(info["source_timestamp"])
+                )
             except BagError as exc:
                 self.error = exc
                 self.node.get_logger().error(str(exc))
+
         return on_message
 
 
 def _subscription_qos(publishers: Sequence[Any]) -> QoSProfile:
     profiles = [p.qos_profile for p in publishers]
     reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in profiles)
-    latched = bool(profiles) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                                     for q in profiles)
+    latched = bool(profiles) and all(
+        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in profiles
+    )
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=SUBSCRIPTION_DEPTH,

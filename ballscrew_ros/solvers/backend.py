@@ -34,22 +34,35 @@ class ReferenceBackend:
     def __init__(self, model: Model) -> None:
         self.model = model
 
-    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+    def advance(
+        self,
+        matrices: AxisMatrices,
+        state: IntegratorState,
+        load: BlockLoad,
+        n_steps: int,
+        dt: float,
+    ) -> tuple[IntegratorState, int]:
         iters = 0
         for _ in range(n_steps):
             state, n = newmark_step(self.model, matrices, state, load, dt)
             iters += n
         return state, iters
 
-    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+    def advance_drive(
+        self,
+        matrices: AxisMatrices,
+        state: IntegratorState,
+        load: BlockLoad,
+        drive: DriveCycles,
+        dt: float,
+    ) -> tuple[IntegratorState, DrivePeriod]:
         return drive_cycles(self, matrices, state, load, drive, dt)
 
-    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0,
-                nut_position: float = 0.0) -> ContactSummary:
+    def contact(
+        self, q: np.ndarray, ball_phase: float, distance: float = 0.0, nut_position: float = 0.0
+    ) -> ContactSummary:
         frames = ball_frames(self.model, ball_phase, distance, nut_position)
-        cs = contact_state(self.model, frames, q[:N_DOF], with_tangent=False)   # no drive DOFs
+        cs = contact_state(self.model, frames, q[:N_DOF], with_tangent=False)  # no drive DOFs
         s = section_summary(self.model, frames, cs)
         return ContactSummary(cs.force, s.loaded_balls, s.axial_load, s.mean_contact_angle)
 
@@ -60,9 +73,14 @@ BACKENDS = ("auto", "fast", "reference")
 DEFAULT_BACKEND = "auto"
 
 
-def drive_cycles(backend: StepBackend, matrices: AxisMatrices, state: IntegratorState,
-                 load: BlockLoad, drive: DriveCycles, dt: float
-                 ) -> tuple[IntegratorState, DrivePeriod]:
+def drive_cycles(
+    backend: StepBackend,
+    matrices: AxisMatrices,
+    state: IntegratorState,
+    load: BlockLoad,
+    drive: DriveCycles,
+    dt: float,
+) -> tuple[IntegratorState, DrivePeriod]:
     """DriveCycles one cycle at a time with ``backend.advance`` (the reference's way; the fast
     path runs the same loop compiled, fast._advance_drive)."""
     f0, f1, f2, f3 = drive.feedback
@@ -71,16 +89,27 @@ def drive_cycles(backend: StepBackend, matrices: AxisMatrices, state: Integrator
     torque = error = 0.0
     for k in range(drive.cycles):
         tau = k * cycle
-        position = (f0 + f1 * state.travel + f2 * float(state.q[2])
-                    + f3 * (state.angle_offset + float(state.q[MOTOR])))
+        position = (
+            f0
+            + f1 * state.travel
+            + f2 * float(state.q[2])
+            + f3 * (state.angle_offset + float(state.q[MOTOR]))
+        )
         torque, _, error, cut = cascade_cycle(
-            drive.coefficients, drive.loop, drive.mode,
+            drive.coefficients,
+            drive.loop,
+            drive.mode,
             drive.position + drive.velocity * tau + 0.5 * drive.acceleration * tau * tau,
-            drive.velocity + drive.acceleration * tau, drive.acceleration, position,
-            float(state.v[MOTOR]), drive.torque)
+            drive.velocity + drive.acceleration * tau,
+            drive.acceleration,
+            position,
+            float(state.v[MOTOR]),
+            drive.torque,
+        )
         saturated |= bool(cut)
-        state, n = backend.advance(matrices, state, replace(load, motor_torque=torque),
-                                   drive.steps_per_cycle, dt)
+        state, n = backend.advance(
+            matrices, state, replace(load, motor_torque=torque), drive.steps_per_cycle, dt
+        )
         iters += n
     return state, DrivePeriod(torque, error, saturated, iters)
 

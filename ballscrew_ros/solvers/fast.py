@@ -69,15 +69,51 @@ _JIT: dict[str, Any] = {"nogil": True, "cache": True, "error_model": "numpy"}
 # (numba passes a caller's fastmath on to callees that do not set it: the strict ones say False)
 
 # -- constants of the model in one float array (index names) -------------------------------------
-(_SPACING, _LOADED, _TRANS, _C_LAM, _S_LAM, _C_A0, _S_A0, _PITCH_R, _GROOVE_OFF, _LEAD, _DELTA0,
- _A0, _K_HERTZ, _OMEGA_GAIN, _OMEGA_SHAPE, _TABLE_MASS, _PRELOAD, _BETA, _GAMMA, _TOL_Q, _TOL_R,
- _DT_MIN, _PHASE_L, _PHASE_R, _INV_TRANS, _Z_PER_RAD, _ALPHA0,
- # the drive (servo mode, model/drive.py): p, T_p, 1/η − 1, T_c, ω_ε
- _P, _DRAG, _EFF_LOSS, _COULOMB, _SMOOTH,
- # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c (0: no
- # scatter), 1 where the preload wears (else d0 is constant), 1 with a lead error, 1 with a
- # wavy screw groove, nut groove, 1 with a spall
- _M_PER_RAD, _N_CIRCUIT, _WORN, _LEAD_ERR, _WAVY_S, _WAVY_N, _SPALLED) = range(39)
+(
+    _SPACING,
+    _LOADED,
+    _TRANS,
+    _C_LAM,
+    _S_LAM,
+    _C_A0,
+    _S_A0,
+    _PITCH_R,
+    _GROOVE_OFF,
+    _LEAD,
+    _DELTA0,
+    _A0,
+    _K_HERTZ,
+    _OMEGA_GAIN,
+    _OMEGA_SHAPE,
+    _TABLE_MASS,
+    _PRELOAD,
+    _BETA,
+    _GAMMA,
+    _TOL_Q,
+    _TOL_R,
+    _DT_MIN,
+    _PHASE_L,
+    _PHASE_R,
+    _INV_TRANS,
+    _Z_PER_RAD,
+    _ALPHA0,
+    # the drive (servo mode, model/drive.py): p, T_p, 1/η − 1, T_c, ω_ε
+    _P,
+    _DRAG,
+    _EFF_LOSS,
+    _COULOMB,
+    _SMOOTH,
+    # the imperfections (model/imperfections.py): nut travel per rad of θ_m, N_c (0: no
+    # scatter), 1 where the preload wears (else d0 is constant), 1 with a lead error, 1 with a
+    # wavy screw groove, nut groove, 1 with a spall
+    _M_PER_RAD,
+    _N_CIRCUIT,
+    _WORN,
+    _LEAD_ERR,
+    _WAVY_S,
+    _WAVY_N,
+    _SPALLED,
+) = range(39)
 _N_GEO = 39
 # the spall surfaces' codes (the rows of the spalls table: imperfections.SP_*)
 _SCREW_SPALL, _BALL_SPALL = SPALL_SURFACES.index("screw"), SPALL_SURFACES.index("ball")
@@ -89,8 +125,21 @@ _MOTOR, _NUT = 8, 9
 _SL_ANGLE, _SL_COS, _SL_SIN, _SL_SIGN, _SL_Z0, _SL_OFF_B, _SL_SEC, _SL_INDEX = range(8)
 # per-ball rows of one step (`frames`): V_r = (cψ, sψ, 0, g_r6, g_r7), V_b = (b_x, b_y, b_z, g_b6,
 # g_b7), d0 = (d0_r, d0_b), w, Δd of the ball in the slot
-(_FR_R0, _FR_R1, _FR_R3, _FR_R4, _FR_B0, _FR_B1, _FR_B2, _FR_B3, _FR_B4, _FR_D0R, _FR_D0B,
- _FR_W, _FR_DD) = range(13)
+(
+    _FR_R0,
+    _FR_R1,
+    _FR_R3,
+    _FR_R4,
+    _FR_B0,
+    _FR_B1,
+    _FR_B2,
+    _FR_B3,
+    _FR_B4,
+    _FR_D0R,
+    _FR_D0B,
+    _FR_W,
+    _FR_DD,
+) = range(13)
 _N_FR = 13
 # per-ball results at one q (`balls`): n̂_r, n̂_b, Q, k_n, Q/A
 _BL_NR, _BL_NB, _BL_Q, _BL_KN, _BL_QA = range(5)
@@ -103,8 +152,8 @@ _OMEGA, _FEED_ACC, _TORQUE = 6, 7, 8
 # error report: t, dt, residual, last |Δq|
 _ERR_T, _ERR_DT, _ERR_R, _ERR_STEP = range(4)
 
-OK, NOT_CONVERGED = 0, 1              # status of a block
-FAILED, FAILED_KEPT = -1, -2          # a step that did not converge (fresh / kept factor)
+OK, NOT_CONVERGED = 0, 1  # status of a block
+FAILED, FAILED_KEPT = -1, -2  # a step that did not converge (fresh / kept factor)
 
 
 def supports(model: Model) -> bool:
@@ -117,8 +166,10 @@ def supports(model: Model) -> bool:
 def _section_phases(geo, ball_phase) -> tuple[float, float]:
     """φ = mod(θ_m + phase, Δφ) of each section (kinematics.ball_angles), in strict arithmetic so
     that every ball enters and leaves at the same step as in the reference."""
-    return ((ball_phase + geo[_PHASE_L]) % geo[_SPACING],
-            (ball_phase + geo[_PHASE_R]) % geo[_SPACING])
+    return (
+        (ball_phase + geo[_PHASE_L]) % geo[_SPACING],
+        (ball_phase + geo[_PHASE_R]) % geo[_SPACING],
+    )
 
 
 @njit(fastmath=False, **_JIT)
@@ -191,8 +242,7 @@ def _wrap(angle) -> float:
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _add_spalls(geo, spalls, sec, first, first_ball, travel, nut_position, frames, j0,
-                n) -> None:
+def _add_spalls(geo, spalls, sec, first, first_ball, travel, nut_position, frames, j0, n) -> None:
     """frames' Δd row of section ``sec``'s slots j0 … j0 + n − 1 −= h of every spall under their
     balls (imperfections.spall_drops): ``first`` the angle 2π z_i/P_h of the first slot's ball
     (the next slots' are Δφ apart), ``first_ball`` the ball in it (_first_balls), ``travel``
@@ -210,24 +260,27 @@ def _add_spalls(geo, spalls, sec, first, first_ball, travel, nut_position, frame
             # slot j' of the section holds ball (first + j') mod N_c (_first_balls)
             j = (int(spalls[k, SP_BALL]) - first_ball) % int(geo[_N_CIRCUIT])
             if j < n:
-                spin = angle * travel                       # χ = (ω_b/ω_m)(θ_m + phase)
-                frames[_FR_DD, j0 + j] -= (
-                    _spall_profile(depth, half, radius, arc * _wrap(spin))
-                    + _spall_profile(depth, half, radius, arc * _wrap(spin - math.pi)))
+                spin = angle * travel  # χ = (ω_b/ω_m)(θ_m + phase)
+                frames[_FR_DD, j0 + j] -= _spall_profile(
+                    depth, half, radius, arc * _wrap(spin)
+                ) + _spall_profile(depth, half, radius, arc * _wrap(spin - math.pi))
             continue
         # s = ρ (φ − φ_c), φ = 2π z_i/P_h round the nut, less 2π z_nut/P_h on the screw
         phi0 = first - (nut_position / geo[_Z_PER_RAD] if code == _SCREW_SPALL else 0.0)
-        centre = (angle - phi0) / spacing                   # the slot at the centre
-        reach = half / (arc * spacing) + 1.0                # the slots within L/2, and one
-        for j in range(max(0, int(math.ceil(centre - reach))),
-                       min(n, int(math.floor(centre + reach)) + 1)):
+        centre = (angle - phi0) / spacing  # the slot at the centre
+        reach = half / (arc * spacing) + 1.0  # the slots within L/2, and one
+        for j in range(
+            max(0, int(math.ceil(centre - reach))), min(n, int(math.floor(centre + reach)) + 1)
+        ):
             frames[_FR_DD, j0 + j] -= _spall_profile(
-                depth, half, radius, arc * (phi0 + j * spacing - angle))
+                depth, half, radius, arc * (phi0 + j * spacing - angle)
+            )
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, distance, nut_position,
-            frames) -> None:
+def _frames(
+    geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, distance, nut_position, frames
+) -> None:
     """Every slot's rows V_i, weight w_i, d0_i and the Δd of its ball at θ_m, the run's nut
     travel and the nut's position (contact.ball_frames); b_z is a constant row set once.
     Return balls (w = 0) stay in: they add exact zeros, as in the reference, and the loop
@@ -237,21 +290,21 @@ def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, dis
     c_r, s_r = (c_l, s_l) if phi_r == phi_l else (math.cos(phi_r), math.sin(phi_r))
     c_lam, s_lam, z_per_rad = geo[_C_LAM], geo[_S_LAM], geo[_Z_PER_RAD]
     loaded, trans, inv_trans = geo[_LOADED], geo[_TRANS], geo[_INV_TRANS]
-    radius = geo[_PITCH_R] + geo[_GROOVE_OFF] * geo[_C_A0]   # r_p + (r_s − r_b) cos α0
+    radius = geo[_PITCH_R] + geo[_GROOVE_OFF] * geo[_C_A0]  # r_p + (r_s − r_b) cos α0
     for j in range(slots.shape[1]):
         right = slots[_SL_SEC, j] > 0.0
         phi = phi_r if right else phi_l
         c_phi = c_r if right else c_l
         s_phi = s_r if right else s_l
-        psi = slots[_SL_ANGLE, j] + phi                   # ψ_i = iΔφ + mod(θ_m, Δφ)
+        psi = slots[_SL_ANGLE, j] + phi  # ψ_i = iΔφ + mod(θ_m, Δφ)
         c = slots[_SL_COS, j] * c_phi - slots[_SL_SIN, j] * s_phi
         s = slots[_SL_SIN, j] * c_phi + slots[_SL_COS, j] * s_phi
         # C_s = r_p e_r + z_i e_z + (r_s − r_b) e0,  e0 = cos α0 e_r + s_η sin α0 b
-        off_b = slots[_SL_OFF_B, j]                       # (r_s − r_b) s_η sin α0
+        off_b = slots[_SL_OFF_B, j]  # (r_s − r_b) s_η sin α0
         bx, by = s_lam * s, -s_lam * c
         x = radius * c + off_b * bx
         y = radius * s + off_b * by
-        z = slots[_SL_Z0, j] + z_per_rad * psi            # z_η0 + P_h ψ/2π + off_b cos λ
+        z = slots[_SL_Z0, j] + z_per_rad * psi  # z_η0 + P_h ψ/2π + off_b cos λ
         frames[_FR_R0, j] = c
         frames[_FR_R1, j] = s
         frames[_FR_R3, j] = -z * s
@@ -261,8 +314,9 @@ def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, dis
         frames[_FR_B3, j] = -z * by + y * c_lam
         frames[_FR_B4, j] = z * bx - x * c_lam
         # w(ψ) (recirculation.transition_weights): the ramps, or abrupt with φ_t = 0
-        ramp = min(max(min((psi + trans) * inv_trans, (loaded + trans - psi) * inv_trans),
-                       0.0), 1.0)
+        ramp = min(
+            max(min((psi + trans) * inv_trans, (loaded + trans - psi) * inv_trans), 0.0), 1.0
+        )
         inside = 1.0 if (psi >= 0.0 and psi <= loaded) else 0.0
         frames[_FR_W, j] = ramp if trans > 0.0 else inside
     n = slots.shape[1] // 2
@@ -270,8 +324,7 @@ def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, dis
         # the ball in each slot and its Δd (imperfections.py; the table is 0 without scatter)
         # + the grooves' waviness under it − the spalls' drops (contact.ball_frames); without
         # any of them the row stays 0
-        first_l, first_r = _first_balls(geo, slots, ball_phase) if geo[_N_CIRCUIT] > 0.0 \
-            else (0, 0)
+        first_l, first_r = _first_balls(geo, slots, ball_phase) if geo[_N_CIRCUIT] > 0.0 else (0, 0)
         for j in range(n):
             frames[_FR_DD, j] = deviation[0, first_l + j]
             frames[_FR_DD, n + j] = deviation[1, first_r + j]
@@ -279,17 +332,29 @@ def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, dis
             j0 = sec * n
             # the angle round the axis 2π z_i/P_h of the section's first ball, z_i =
             # z_η0 + P_h ψ_i/2π its centre from O2; the next slots' are Δφ apart
-            first = ((slots[_SL_Z0, j0] - slots[_SL_OFF_B, j0] * c_lam) / z_per_rad
-                     + slots[_SL_ANGLE, j0] + (phi_r if sec else phi_l))
+            first = (
+                (slots[_SL_Z0, j0] - slots[_SL_OFF_B, j0] * c_lam) / z_per_rad
+                + slots[_SL_ANGLE, j0]
+                + (phi_r if sec else phi_l)
+            )
             if geo[_WAVY_S] > 0.0:
                 # on the screw less its turn 2π z_nut/P_h
                 _add_waviness(waviness, 0, first - nut_position / z_per_rad, frames, j0, n)
             if geo[_WAVY_N] > 0.0:
                 _add_waviness(waviness, 1, first, frames, j0, n)
             if geo[_SPALLED] > 0.0:
-                _add_spalls(geo, spalls, sec, first, first_r if sec else first_l,
-                            ball_phase + (geo[_PHASE_R] if sec else geo[_PHASE_L]),
-                            nut_position, frames, j0, n)
+                _add_spalls(
+                    geo,
+                    spalls,
+                    sec,
+                    first,
+                    first_r if sec else first_l,
+                    ball_phase + (geo[_PHASE_R] if sec else geo[_PHASE_L]),
+                    nut_position,
+                    frames,
+                    j0,
+                    n,
+                )
     if geo[_WORN] > 0.0 or geo[_LEAD_ERR] > 0.0:
         # d0_i = (A0 + δ0(s)) (cos α0, s_η sin α0) + (0, e(z_i) cos λ); without wear or lead
         # error the rows stay constant
@@ -301,9 +366,11 @@ def _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, dis
             if geo[_LEAD_ERR] > 0.0:
                 # the ball centre z_i = C_s,z − (r_s − r_b) s_η sin α0 cos λ, from the fixed
                 # end; z rises with the slot within a section (the walk restarts at each)
-                z_ball = (slots[_SL_Z0, j] + z_per_rad * (slots[_SL_ANGLE, j]
-                                                          + (phi_r if j >= n else phi_l))
-                          - slots[_SL_OFF_B, j] * c_lam)
+                z_ball = (
+                    slots[_SL_Z0, j]
+                    + z_per_rad * (slots[_SL_ANGLE, j] + (phi_r if j >= n else phi_l))
+                    - slots[_SL_OFF_B, j] * c_lam
+                )
                 e, segment = _interp_from(lead, nut_position + z_ball, 0 if j == n else segment)
                 frames[_FR_D0B, j] += e * c_lam
 
@@ -321,18 +388,18 @@ def _contact_force(geo, frames, n, q, balls, force) -> None:
         b3, b4 = frames[_FR_B3, i], frames[_FR_B4, i]
         d_r = frames[_FR_D0R, i] + r0 * u0 + r1 * u1 + r3 * t0 + r4 * t1
         d_b = frames[_FR_D0B, i] + b0 * u0 + b1 * u1 + b2 * u2 + b3 * t0 + b4 * t1
-        big_a = math.sqrt(d_r * d_r + d_b * d_b)          # A_i = |d_i|
+        big_a = math.sqrt(d_r * d_r + d_b * d_b)  # A_i = |d_i|
         inv_a = 1.0 / big_a
         n_r, n_b = d_r * inv_a, d_b * inv_a
         w = frames[_FR_W, i]
         # [w δ_i]_+, δ_i = A_i − A0 + Δd_i (contact.contact_state)
         eff = max(w * (big_a - a0 + frames[_FR_DD, i]), 0.0)
         root = math.sqrt(eff)
-        load = k * eff * root                             # Q_i = K [w δ_i]_+^{3/2}
+        load = k * eff * root  # Q_i = K [w δ_i]_+^{3/2}
         balls[_BL_NR, i] = n_r
         balls[_BL_NB, i] = n_b
         balls[_BL_Q, i] = load
-        balls[_BL_KN, i] = 1.5 * k * root * w             # k_n = ∂Q/∂δ = 1.5 K w^{3/2} δ^{1/2}
+        balls[_BL_KN, i] = 1.5 * k * root * w  # k_n = ∂Q/∂δ = 1.5 K w^{3/2} δ^{1/2}
         balls[_BL_QA, i] = load * inv_a
         f_r, f_b = load * n_r, load * n_b
         p0 += f_r * r0 + f_b * b0
@@ -379,8 +446,13 @@ def _add_tangent(frames, n, balls, jac) -> None:
         s33 += r3 * w3 + b3 * x3
         s34 += r3 * w4 + b3 * x4
         s44 += r4 * w4 + b4 * x4
-    s = ((s00, s01, s02, s03, s04), (s01, s11, s12, s13, s14), (s02, s12, s22, s23, s24),
-         (s03, s13, s23, s33, s34), (s04, s14, s24, s34, s44))
+    s = (
+        (s00, s01, s02, s03, s04),
+        (s01, s11, s12, s13, s14),
+        (s02, s12, s22, s23, s24),
+        (s03, s13, s23, s33, s34),
+        (s04, s14, s24, s34, s44),
+    )
     # K_t = Tᵀ S T with T q = (q_s − q_w, θ)
     for a in range(3):
         for b in range(3):
@@ -480,9 +552,37 @@ def _newton_matrix(dt, beta, gamma, mass, damp, stiff, mass_c, stiff_c, servo, j
 
 
 @njit(fastmath=_FASTMATH, **_JIT)
-def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness, spalls,
-                 active, mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
-                 out_scal, out_qva, resid, err, kept) -> int:
+def _newton_step(
+    dt,
+    scal,
+    qva,
+    load,
+    geo,
+    ints,
+    slots,
+    deviation,
+    wear,
+    lead,
+    waviness,
+    spalls,
+    active,
+    mass,
+    damp,
+    stiff,
+    mass_c,
+    stiff_c,
+    frames,
+    balls,
+    force,
+    f_e,
+    jac,
+    factor,
+    out_scal,
+    out_qva,
+    resid,
+    err,
+    kept,
+) -> int:
     """One step n → n+1 of newmark._newton_step into out_*: the corrections made, or FAILED
     (FAILED_KEPT if it started on a kept factor, so a fresh one may still converge).
 
@@ -514,8 +614,19 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, w
     tol_r = geo[_TOL_R] * (geo[_PRELOAD] + (abs(f_e[0]) + abs(f_e[1]) + abs(f_e[2])))
     # the nut's position at the step's end (servo mode: its start, like the ball phase)
     nut_position = scal[_ORIGIN] + (scal[_TRAVEL] if servo else out_scal[_TRAVEL])
-    _frames(geo, slots, deviation, wear, lead, waviness, spalls, out_scal[_PHASE], out_scal[_DIST],
-            nut_position, frames)
+    _frames(
+        geo,
+        slots,
+        deviation,
+        wear,
+        lead,
+        waviness,
+        spalls,
+        out_scal[_PHASE],
+        out_scal[_DIST],
+        nut_position,
+        frames,
+    )
     n = slots.shape[1]
     q_n, v_n, a_n = qva[0], qva[1], qva[2]
     q, v, a = out_qva[0], out_qva[1], out_qva[2]
@@ -540,8 +651,13 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, w
             if servo:
                 for k in range(n_dof):
                     cv += mass_c[i, k] * a[k] + stiff_c[i, k] * q[k]
-            r = mass[i] * a[i] + cv + stiff[i] * q[i] - force[i] - (
-                f_e[i] if (i < 3 or servo) else 0.0)
+            r = (
+                mass[i] * a[i]
+                + cv
+                + stiff[i] * q[i]
+                - force[i]
+                - (f_e[i] if (i < 3 or servo) else 0.0)
+            )
             r = r if active[i] else 0.0
             resid[i] = r
             bad |= r != r
@@ -594,9 +710,39 @@ def _newton_step(dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, w
 
 
 @njit(**_JIT)
-def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness,
-             spalls, active, mass, damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac,
-             factor, out_scal, out_qva, resid, err, kept, stack):
+def _advance(
+    n_steps,
+    dt,
+    scal,
+    qva,
+    load,
+    geo,
+    ints,
+    slots,
+    deviation,
+    wear,
+    lead,
+    waviness,
+    spalls,
+    active,
+    mass,
+    damp,
+    stiff,
+    mass_c,
+    stiff_c,
+    frames,
+    balls,
+    force,
+    f_e,
+    jac,
+    factor,
+    out_scal,
+    out_qva,
+    resid,
+    err,
+    kept,
+    stack,
+):
     """n_steps steps with substep halving (newmark.newmark_step); (status, Newton iterations).
 
     On NOT_CONVERGED, scal/qva hold the last accepted state and out_qva[0] the last iterate."""
@@ -607,16 +753,70 @@ def _advance(n_steps, dt, scal, qva, load, geo, ints, slots, deviation, wear, le
         while depth > 0:
             depth -= 1
             h = stack[depth]
-            it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead,
-                              waviness, spalls, active, mass, damp, stiff, mass_c, stiff_c,
-                              frames, balls, force, f_e, jac, factor, out_scal, out_qva, resid,
-                              err, kept)
+            it = _newton_step(
+                h,
+                scal,
+                qva,
+                load,
+                geo,
+                ints,
+                slots,
+                deviation,
+                wear,
+                lead,
+                waviness,
+                spalls,
+                active,
+                mass,
+                damp,
+                stiff,
+                mass_c,
+                stiff_c,
+                frames,
+                balls,
+                force,
+                f_e,
+                jac,
+                factor,
+                out_scal,
+                out_qva,
+                resid,
+                err,
+                kept,
+            )
             if it == FAILED_KEPT:
                 # the kept factor was stale: retry with a fresh one before halving
-                it = _newton_step(h, scal, qva, load, geo, ints, slots, deviation, wear, lead,
-                                  waviness, spalls, active, mass, damp, stiff, mass_c, stiff_c,
-                                  frames, balls, force, f_e, jac, factor, out_scal, out_qva,
-                                  resid, err, kept)
+                it = _newton_step(
+                    h,
+                    scal,
+                    qva,
+                    load,
+                    geo,
+                    ints,
+                    slots,
+                    deviation,
+                    wear,
+                    lead,
+                    waviness,
+                    spalls,
+                    active,
+                    mass,
+                    damp,
+                    stiff,
+                    mass_c,
+                    stiff_c,
+                    frames,
+                    balls,
+                    force,
+                    f_e,
+                    jac,
+                    factor,
+                    out_scal,
+                    out_qva,
+                    resid,
+                    err,
+                    kept,
+                )
             if it >= 0:
                 # accept (element by element: a whole-array copy may allocate)
                 for i in range(scal.size):
@@ -639,11 +839,47 @@ _cascade_cycle = njit(fastmath=False, **_JIT)(cascade_cycle)
 
 
 @njit(**_JIT)
-def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback, coef, loop,
-                   result, scal, qva, load, geo, ints, slots, deviation, wear, lead, waviness,
-                   spalls, active, mass,
-                   damp, stiff, mass_c, stiff_c, frames, balls, force, f_e, jac, factor,
-                   out_scal, out_qva, resid, err, kept, stack):
+def _advance_drive(
+    cycles,
+    steps_per_cycle,
+    dt,
+    ref,
+    mode,
+    torque_ref,
+    feedback,
+    coef,
+    loop,
+    result,
+    scal,
+    qva,
+    load,
+    geo,
+    ints,
+    slots,
+    deviation,
+    wear,
+    lead,
+    waviness,
+    spalls,
+    active,
+    mass,
+    damp,
+    stiff,
+    mass_c,
+    stiff_c,
+    frames,
+    balls,
+    force,
+    f_e,
+    jac,
+    factor,
+    out_scal,
+    out_qva,
+    resid,
+    err,
+    kept,
+    stack,
+):
     """Servo mode's output period compiled (backend.drive_cycles, operation for operation):
     each cycle the cascade from the set-point ref = (x0, v0, a) at its start and the feedback,
     then its steps with that torque. Status; result = (torque, velocity error, saturated,
@@ -655,17 +891,58 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
     status = OK
     for k in range(cycles):
         tau = k * cycle
-        position = (feedback[0] + feedback[1] * scal[_TRAVEL] + feedback[2] * qva[0, 2]
-                    + feedback[3] * (scal[_OFFSET] + qva[0, _MOTOR]))
+        position = (
+            feedback[0]
+            + feedback[1] * scal[_TRAVEL]
+            + feedback[2] * qva[0, 2]
+            + feedback[3] * (scal[_OFFSET] + qva[0, _MOTOR])
+        )
         torque, _, error, cut = _cascade_cycle(
-            coef, loop, mode, ref[0] + ref[1] * tau + 0.5 * ref[2] * tau * tau,
-            ref[1] + ref[2] * tau, ref[2], position, qva[1, _MOTOR], torque_ref)
+            coef,
+            loop,
+            mode,
+            ref[0] + ref[1] * tau + 0.5 * ref[2] * tau * tau,
+            ref[1] + ref[2] * tau,
+            ref[2],
+            position,
+            qva[1, _MOTOR],
+            torque_ref,
+        )
         saturated |= cut
         load[_TORQUE] = torque
-        status, n = _advance(steps_per_cycle, dt, scal, qva, load, geo, ints, slots, deviation,
-                             wear, lead, waviness, spalls, active, mass, damp, stiff, mass_c,
-                             stiff_c, frames, balls, force, f_e, jac, factor, out_scal, out_qva,
-                             resid, err, kept, stack)
+        status, n = _advance(
+            steps_per_cycle,
+            dt,
+            scal,
+            qva,
+            load,
+            geo,
+            ints,
+            slots,
+            deviation,
+            wear,
+            lead,
+            waviness,
+            spalls,
+            active,
+            mass,
+            damp,
+            stiff,
+            mass_c,
+            stiff_c,
+            frames,
+            balls,
+            force,
+            f_e,
+            jac,
+            factor,
+            out_scal,
+            out_qva,
+            resid,
+            err,
+            kept,
+            stack,
+        )
         iters += n
         if status != OK:
             break
@@ -675,12 +952,38 @@ def _advance_drive(cycles, steps_per_cycle, dt, ref, mode, torque_ref, feedback,
 
 
 @njit(**_JIT)
-def _contact_summary(geo, slots, deviation, wear, lead, waviness, spalls, q, ball_phase, distance,
-                     nut_position, frames, balls, force, sections) -> None:
+def _contact_summary(
+    geo,
+    slots,
+    deviation,
+    wear,
+    lead,
+    waviness,
+    spalls,
+    q,
+    ball_phase,
+    distance,
+    nut_position,
+    frames,
+    balls,
+    force,
+    sections,
+) -> None:
     """F_c at q, and per section: loaded balls, |Σ Q n̂_b cos λ|, mean α of the loaded balls
     (α0 for a section without a loaded ball, as contact.section_summary)."""
-    _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, distance, nut_position,
-            frames)
+    _frames(
+        geo,
+        slots,
+        deviation,
+        wear,
+        lead,
+        waviness,
+        spalls,
+        ball_phase,
+        distance,
+        nut_position,
+        frames,
+    )
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     sections[:, :] = 0.0
     for i in range(slots.shape[1]):
@@ -688,20 +991,47 @@ def _contact_summary(geo, slots, deviation, wear, lead, waviness, spalls, q, bal
         sections[1, sec] += balls[_BL_Q, i] * balls[_BL_NB, i] * geo[_C_LAM]
         if balls[_BL_Q, i] > 0.0:
             sections[0, sec] += 1.0
-            sections[2, sec] += math.atan2(slots[_SL_SIGN, i] * balls[_BL_NB, i],
-                                           balls[_BL_NR, i])
+            sections[2, sec] += math.atan2(slots[_SL_SIGN, i] * balls[_BL_NB, i], balls[_BL_NR, i])
     for sec in range(2):
         sections[1, sec] = abs(sections[1, sec])
-        sections[2, sec] = (sections[2, sec] / sections[0, sec] if sections[0, sec] > 0
-                            else geo[_ALPHA0])
+        sections[2, sec] = (
+            sections[2, sec] / sections[0, sec] if sections[0, sec] > 0 else geo[_ALPHA0]
+        )
 
 
 @njit(**_JIT)
-def _force_tangent(geo, slots, deviation, wear, lead, waviness, spalls, q, ball_phase, distance,
-                   nut_position, frames, balls, force, tangent, with_tangent) -> None:
+def _force_tangent(
+    geo,
+    slots,
+    deviation,
+    wear,
+    lead,
+    waviness,
+    spalls,
+    q,
+    ball_phase,
+    distance,
+    nut_position,
+    frames,
+    balls,
+    force,
+    tangent,
+    with_tangent,
+) -> None:
     """F_c and (with_tangent) K_t at q and θ_m, for other integrators of the same equations."""
-    _frames(geo, slots, deviation, wear, lead, waviness, spalls, ball_phase, distance, nut_position,
-            frames)
+    _frames(
+        geo,
+        slots,
+        deviation,
+        wear,
+        lead,
+        waviness,
+        spalls,
+        ball_phase,
+        distance,
+        nut_position,
+        frames,
+    )
     _contact_force(geo, frames, slots.shape[1], q, balls, force)
     if with_tangent:
         tangent[:, :] = 0.0
@@ -714,20 +1044,30 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     p = model.params
     g, ip = p.geometry, p.integrator
     geo = np.zeros(_N_GEO)
-    geo[_SPACING], geo[_LOADED], geo[_TRANS] = model.spacing, model.loaded_angle, \
-        model.transition_angle
+    geo[_SPACING], geo[_LOADED], geo[_TRANS] = (
+        model.spacing,
+        model.loaded_angle,
+        model.transition_angle,
+    )
     geo[_C_LAM], geo[_S_LAM] = math.cos(model.lead_angle), math.sin(model.lead_angle)
     geo[_C_A0], geo[_S_A0], geo[_ALPHA0] = math.cos(g.alpha0), math.sin(g.alpha0), g.alpha0
-    geo[_PITCH_R], geo[_GROOVE_OFF], geo[_LEAD] = g.pitch_radius, \
-        g.screw_groove_radius - g.ball_radius, g.lead
+    geo[_PITCH_R], geo[_GROOVE_OFF], geo[_LEAD] = (
+        g.pitch_radius,
+        g.screw_groove_radius - g.ball_radius,
+        g.lead,
+    )
     geo[_DELTA0], geo[_A0], geo[_K_HERTZ] = model.delta0, model.a0, model.k_hertz
     # ω_m = slip · 0.5 · ω_s · (1 − r_b cos α0 / r_p), kinematics.ball_centre_speed's order
     geo[_OMEGA_GAIN] = p.contact.slip_factor * 0.5
     geo[_OMEGA_SHAPE] = 1.0 - g.ball_radius * math.cos(g.alpha0) / g.pitch_radius
     geo[_TABLE_MASS], geo[_PRELOAD] = g.table_mass, model.preload_force
-    geo[_BETA], geo[_GAMMA], geo[_TOL_Q], geo[_TOL_R] = ip.beta, ip.gamma, ip.tol_displacement, \
-        ip.tol_residual
-    geo[_DT_MIN] = ip.dt / 2 ** ip.max_halvings
+    geo[_BETA], geo[_GAMMA], geo[_TOL_Q], geo[_TOL_R] = (
+        ip.beta,
+        ip.gamma,
+        ip.tol_displacement,
+        ip.tol_residual,
+    )
+    geo[_DT_MIN] = ip.dt / 2**ip.max_halvings
     n = model.n_slots
     geo[_PHASE_L], geo[_PHASE_R] = model.section_phase[0], model.section_phase[n]
     geo[_INV_TRANS] = 1.0 / model.transition_angle if model.transition_angle > 0 else 0.0
@@ -741,11 +1081,20 @@ def kernel_constants(model: Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     geo[_SPALLED] = 1.0 if tables.spalled else 0.0
     angle = np.concatenate([model.ball_index, model.ball_index]) * model.spacing
     off_b = (g.screw_groove_radius - g.ball_radius) * model.section_sign * math.sin(g.alpha0)
-    slots = np.ascontiguousarray(np.stack([
-        angle, np.cos(angle), np.sin(angle), model.section_sign,
-        model.section_start + off_b * math.cos(model.lead_angle), off_b,
-        np.concatenate([np.zeros(n), np.ones(n)]),
-        np.concatenate([model.ball_index, model.ball_index])]))
+    slots = np.ascontiguousarray(
+        np.stack(
+            [
+                angle,
+                np.cos(angle),
+                np.sin(angle),
+                model.section_sign,
+                model.section_start + off_b * math.cos(model.lead_angle),
+                off_b,
+                np.concatenate([np.zeros(n), np.ones(n)]),
+                np.concatenate([model.ball_index, model.ball_index]),
+            ]
+        )
+    )
     d = model.drive
     if d is not None:
         geo[_P], geo[_DRAG], geo[_EFF_LOSS] = d.lead_per_rad, d.preload_drag, d.efficiency_loss
@@ -758,8 +1107,9 @@ def kernel_waviness(waviness: np.ndarray, spacing: float) -> np.ndarray:
     """The waviness table (surface, (k, a, p), K) with two more rows, θ = kΔφ and 2 cos θ: the
     step from one slot to the next (_add_waviness)."""
     step = waviness[:, 0] * spacing
-    return np.ascontiguousarray(np.concatenate(
-        [waviness, step[:, None], 2.0 * np.cos(step)[:, None]], axis=1))
+    return np.ascontiguousarray(
+        np.concatenate([waviness, step[:, None], 2.0 * np.cos(step)[:, None]], axis=1)
+    )
 
 
 def constant_frames(geo: np.ndarray, slots: np.ndarray) -> np.ndarray:
@@ -780,8 +1130,10 @@ class FastBackend:
 
     def __init__(self, model: Model, tangent_refresh: int = 0) -> None:
         if not supports(model):
-            raise ValueError("the fast backend does not implement recirculation.release = "
-                             "'neighbour'; use the reference backend")
+            raise ValueError(
+                "the fast backend does not implement recirculation.release = "
+                "'neighbour'; use the reference backend"
+            )
         if tangent_refresh < 0:
             raise ValueError(f"tangent_refresh = {tangent_refresh} must be ≥ 0")
         self.model = model
@@ -795,14 +1147,16 @@ class FastBackend:
         tables = model.imperfections
         # the table runs on by a section's slots, so slot j holds ball first + j unwrapped
         self._deviation = np.ascontiguousarray(
-            np.concatenate([tables.deviation, tables.deviation[:, :n_balls // 2]], axis=1))
+            np.concatenate([tables.deviation, tables.deviation[:, : n_balls // 2]], axis=1)
+        )
         self._wear = np.ascontiguousarray(tables.wear)
         self._lead = np.ascontiguousarray(tables.lead)
         self._waviness = kernel_waviness(tables.waviness, model.spacing)
-        self._spalls = np.ascontiguousarray(tables.spalls if tables.spalled
-                                            else np.zeros((0, N_SP)))
+        self._spalls = np.ascontiguousarray(
+            tables.spalls if tables.spalled else np.zeros((0, N_SP))
+        )
         self._balls = np.zeros((5, n_balls))
-        self._force = np.zeros(n)        # F_c; the drive DOFs' entries stay 0
+        self._force = np.zeros(n)  # F_c; the drive DOFs' entries stay 0
         self._f_e = np.zeros(n)
         self._jac = np.zeros((n, n))
         self._factor = np.zeros((n, n))
@@ -814,37 +1168,75 @@ class FastBackend:
         self._kept = np.array([-1.0, 0.0])
         self._stack = np.zeros(model.params.integrator.max_halvings + 2)
         self._sections = np.zeros((3, 2))
-        self._kept_for: AxisMatrices | None = None   # the matrices of the kept factor
-        self._mck: tuple[np.ndarray, ...] = ()   # their M, C, K_s as contiguous arrays
-        self._returned: IntegratorState | None = None   # the state the work arrays hold
-        self._ref, self._feedback = np.zeros(3), np.zeros(4)   # advance_drive's inputs
+        self._kept_for: AxisMatrices | None = None  # the matrices of the kept factor
+        self._mck: tuple[np.ndarray, ...] = ()  # their M, C, K_s as contiguous arrays
+        self._returned: IntegratorState | None = None  # the state the work arrays hold
+        self._ref, self._feedback = np.zeros(3), np.zeros(4)  # advance_drive's inputs
         self._drive_result = np.zeros(4)
 
-    def _take(self, matrices: AxisMatrices, state: IntegratorState,
-              load: BlockLoad) -> tuple[Any, ...]:
+    def _take(
+        self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad
+    ) -> tuple[Any, ...]:
         """Load state, load and matrices into the work arrays; the arrays a kernel steps."""
-        if state is not self._returned:   # else the work arrays hold it already (the usual)
-            self._scal[:] = (state.t, state.ball_phase, state.excitation_phase, state.travel,
-                             state.feed_velocity, state.axial_force, state.angle_offset,
-                             state.distance, state.origin)
+        if state is not self._returned:  # else the work arrays hold it already (the usual)
+            self._scal[:] = (
+                state.t,
+                state.ball_phase,
+                state.excitation_phase,
+                state.travel,
+                state.feed_velocity,
+                state.axial_force,
+                state.angle_offset,
+                state.distance,
+                state.origin,
+            )
             self._qva[0], self._qva[1], self._qva[2] = state.q, state.v, state.a
-        self._returned = None             # the work arrays change now
+        self._returned = None  # the work arrays change now
         self._load[0:3], self._load[3:6] = load.force, load.amplitude
         self._load[_OMEGA], self._load[_FEED_ACC] = load.omega, load.feed_acceleration
         self._load[_TORQUE] = load.motor_torque
-        if matrices is not self._kept_for:            # new M, C, K_s: no kept factor
+        if matrices is not self._kept_for:  # new M, C, K_s: no kept factor
             self._kept[0], self._kept_for = -1.0, matrices
             n = self.model.n_dof
-            self._mck = tuple(np.ascontiguousarray(m, float) for m in (
-                matrices.mass, matrices.damping, matrices.stiffness,
-                np.zeros((n, n)) if matrices.mass_coupling is None else matrices.mass_coupling,
-                np.zeros((n, n)) if matrices.stiffness_coupling is None
-                else matrices.stiffness_coupling))
-        return (self._scal, self._qva, self._load, self._geo, self._ints, self._slots,
-                self._deviation, self._wear, self._lead, self._waviness, self._spalls, self._active,
-                *self._mck,
-                self._frames, self._balls, self._force, self._f_e, self._jac, self._factor,
-                self._out_scal, self._out_qva, self._resid, self._err, self._kept, self._stack)
+            self._mck = tuple(
+                np.ascontiguousarray(m, float)
+                for m in (
+                    matrices.mass,
+                    matrices.damping,
+                    matrices.stiffness,
+                    np.zeros((n, n)) if matrices.mass_coupling is None else matrices.mass_coupling,
+                    np.zeros((n, n))
+                    if matrices.stiffness_coupling is None
+                    else matrices.stiffness_coupling,
+                )
+            )
+        return (
+            self._scal,
+            self._qva,
+            self._load,
+            self._geo,
+            self._ints,
+            self._slots,
+            self._deviation,
+            self._wear,
+            self._lead,
+            self._waviness,
+            self._spalls,
+            self._active,
+            *self._mck,
+            self._frames,
+            self._balls,
+            self._force,
+            self._f_e,
+            self._jac,
+            self._factor,
+            self._out_scal,
+            self._out_qva,
+            self._resid,
+            self._err,
+            self._kept,
+            self._stack,
+        )
 
     def _state(self, status: int) -> IntegratorState:
         """The work arrays' state after a kernel (ConvergenceError if it did not converge)."""
@@ -852,64 +1244,129 @@ class FastBackend:
             raise ConvergenceError(self._failure_message())
         s = self._scal
         self._returned = IntegratorState(
-            t=float(s[_T]), q=self._qva[0].copy(), v=self._qva[1].copy(), a=self._qva[2].copy(),
-            ball_phase=float(s[_PHASE]), excitation_phase=float(s[_EXC]),
-            travel=float(s[_TRAVEL]), feed_velocity=float(s[_VFEED]),
-            axial_force=float(s[_AXIAL]), angle_offset=float(s[_OFFSET]),
-            distance=float(s[_DIST]), origin=float(s[_ORIGIN]))
+            t=float(s[_T]),
+            q=self._qva[0].copy(),
+            v=self._qva[1].copy(),
+            a=self._qva[2].copy(),
+            ball_phase=float(s[_PHASE]),
+            excitation_phase=float(s[_EXC]),
+            travel=float(s[_TRAVEL]),
+            feed_velocity=float(s[_VFEED]),
+            axial_force=float(s[_AXIAL]),
+            angle_offset=float(s[_OFFSET]),
+            distance=float(s[_DIST]),
+            origin=float(s[_ORIGIN]),
+        )
         return self._returned
 
-    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+    def advance(
+        self,
+        matrices: AxisMatrices,
+        state: IntegratorState,
+        load: BlockLoad,
+        n_steps: int,
+        dt: float,
+    ) -> tuple[IntegratorState, int]:
         """n_steps Newmark–Newton steps in one compiled call."""
         status, iters = _advance(int(n_steps), float(dt), *self._take(matrices, state, load))
         return self._state(status), int(iters)
 
-    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+    def advance_drive(
+        self,
+        matrices: AxisMatrices,
+        state: IntegratorState,
+        load: BlockLoad,
+        drive: DriveCycles,
+        dt: float,
+    ) -> tuple[IntegratorState, DrivePeriod]:
         """Servo mode's output period, cascade and steps, in one compiled call."""
         self._ref[:] = (drive.position, drive.velocity, drive.acceleration)
         self._feedback[:] = drive.feedback
-        status = _advance_drive(int(drive.cycles), int(drive.steps_per_cycle), float(dt),
-                                self._ref, int(drive.mode), float(drive.torque), self._feedback,
-                                drive.coefficients, drive.loop, self._drive_result,
-                                *self._take(matrices, state, load))
+        status = _advance_drive(
+            int(drive.cycles),
+            int(drive.steps_per_cycle),
+            float(dt),
+            self._ref,
+            int(drive.mode),
+            float(drive.torque),
+            self._feedback,
+            drive.coefficients,
+            drive.loop,
+            self._drive_result,
+            *self._take(matrices, state, load),
+        )
         r = self._drive_result
-        return self._state(status), DrivePeriod(float(r[0]), float(r[1]), bool(r[2]),
-                                                int(r[3]))
+        return self._state(status), DrivePeriod(float(r[0]), float(r[1]), bool(r[2]), int(r[3]))
 
     def _failure_message(self) -> str:
         """newmark._newton_step's message, from the kernel's error report."""
         e = self._err
         names = ", ".join(f"{n}={x:.6g}" for n, x in zip(self.model.dof_names, self._out_qva[0]))
-        return (f"Newton did not converge at t = {e[_ERR_T]:.9g} s (dt = {e[_ERR_DT]:.3g} s) "
-                f"after {int(self._ints[_MAX_IT])} iterations: residual {e[_ERR_R]:.3g} N, "
-                f"last |Δq| {e[_ERR_STEP]:.3g} m; state {names}")
+        return (
+            f"Newton did not converge at t = {e[_ERR_T]:.9g} s (dt = {e[_ERR_DT]:.3g} s) "
+            f"after {int(self._ints[_MAX_IT])} iterations: residual {e[_ERR_R]:.3g} N, "
+            f"last |Δq| {e[_ERR_STEP]:.3g} m; state {names}"
+        )
 
-    def contact_force(self, q: np.ndarray, ball_phase: float, with_tangent: bool = False,
-                      distance: float = 0.0, nut_position: float = 0.0
-                      ) -> tuple[np.ndarray, np.ndarray | None]:
+    def contact_force(
+        self,
+        q: np.ndarray,
+        ball_phase: float,
+        with_tangent: bool = False,
+        distance: float = 0.0,
+        nut_position: float = 0.0,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """F_c (8,) and, if asked, K_t (8, 8) at q, θ_m, the run's nut travel [m] and the nut's
         position from the fixed end [m] (new arrays), compiled."""
-        _force_tangent(self._geo, self._slots, self._deviation, self._wear, self._lead,
-                       self._waviness, self._spalls,
-                       np.ascontiguousarray(q, float), float(ball_phase), float(distance),
-                       float(nut_position), self._frames, self._balls, self._force, self._jac,
-                       with_tangent)
-        return (self._force[:N_DOF].copy(),
-                self._jac[:N_DOF, :N_DOF].copy() if with_tangent else None)
+        _force_tangent(
+            self._geo,
+            self._slots,
+            self._deviation,
+            self._wear,
+            self._lead,
+            self._waviness,
+            self._spalls,
+            np.ascontiguousarray(q, float),
+            float(ball_phase),
+            float(distance),
+            float(nut_position),
+            self._frames,
+            self._balls,
+            self._force,
+            self._jac,
+            with_tangent,
+        )
+        return (
+            self._force[:N_DOF].copy(),
+            self._jac[:N_DOF, :N_DOF].copy() if with_tangent else None,
+        )
 
-    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0,
-                nut_position: float = 0.0) -> ContactSummary:
+    def contact(
+        self, q: np.ndarray, ball_phase: float, distance: float = 0.0, nut_position: float = 0.0
+    ) -> ContactSummary:
         """Contact resultants at q, θ_m, the run's nut travel [m] and the nut's position [m]
         (backend.ReferenceBackend.contact, compiled)."""
-        _contact_summary(self._geo, self._slots, self._deviation, self._wear, self._lead,
-                         self._waviness, self._spalls,
-                         np.ascontiguousarray(q, float), float(ball_phase), float(distance),
-                         float(nut_position), self._frames, self._balls, self._force,
-                         self._sections)
+        _contact_summary(
+            self._geo,
+            self._slots,
+            self._deviation,
+            self._wear,
+            self._lead,
+            self._waviness,
+            self._spalls,
+            np.ascontiguousarray(q, float),
+            float(ball_phase),
+            float(distance),
+            float(nut_position),
+            self._frames,
+            self._balls,
+            self._force,
+            self._sections,
+        )
         sec = self._sections
-        return ContactSummary(force=self._force[:N_DOF].copy(),
-                              loaded_balls=(int(sec[0, 0]), int(sec[0, 1])),
-                              axial_load=(float(sec[1, 0]), float(sec[1, 1])),
-                              mean_contact_angle=(float(sec[2, 0]), float(sec[2, 1])))
+        return ContactSummary(
+            force=self._force[:N_DOF].copy(),
+            loaded_balls=(int(sec[0, 0]), int(sec[0, 1])),
+            axial_load=(float(sec[1, 0]), float(sec[1, 1])),
+            mean_contact_angle=(float(sec[2, 0]), float(sec[2, 1])),
+        )

@@ -40,7 +40,7 @@ def drop_stale(sources: list[Path]) -> bool:
         if marker.read_text().strip() == digest:
             return False
     except OSError:
-        pass   # no marker yet: whatever is cached was built from unknown sources
+        pass  # no marker yet: whatever is cached was built from unknown sources
     dropped = False
     try:
         for source in sources:

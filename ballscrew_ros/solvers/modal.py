@@ -42,19 +42,26 @@ class Modes:
         return float(phi @ damping @ phi) / (2.0 * omega) if omega > 0 else 0.0
 
 
-def linear_modes(model: Model, matrices: AxisMatrices, q: np.ndarray,
-                 ball_phase: float = 0.0, *, distance: float = 0.0,
-                 nut_position: float = 0.0) -> Modes:
+def linear_modes(
+    model: Model,
+    matrices: AxisMatrices,
+    q: np.ndarray,
+    ball_phase: float = 0.0,
+    *,
+    distance: float = 0.0,
+    nut_position: float = 0.0,
+) -> Modes:
     """Modes of the model linearised at q (the contact tangent K_t plus the shaft K_s), with
     the balls where ``ball_phase``, the travel ``distance`` [m] (the worn preload) and the nut
     centre ``nut_position`` [m from the fixed end] (the lead error, a screw spall) put them:
     the same frames as the state q was found or integrated with."""
     act = model.active
-    tangent = contact_state(model, ball_frames(model, ball_phase, distance, nut_position),
-                            q).tangent
+    tangent = contact_state(
+        model, ball_frames(model, ball_phase, distance, nut_position), q
+    ).tangent
     k = (np.diag(matrices.stiffness) + tangent)[np.ix_(act, act)]
     m = np.diag(matrices.mass[act])
     w2, vec = scipy.linalg.eigh(0.5 * (k + k.T), m)
     shapes = np.zeros((N_DOF, w2.size))
-    shapes[act] = vec                                   # eigh: vᵀ M v = 1
+    shapes[act] = vec  # eigh: vᵀ M v = 1
     return Modes(omega=np.sqrt(np.maximum(w2, 0.0)), shapes=shapes, mass=matrices.mass.copy())

@@ -27,11 +27,11 @@ class IntegratorState:
     q: np.ndarray
     v: np.ndarray
     a: np.ndarray
-    ball_phase: float          # θ_m = ∫ω_m dt [rad]
-    excitation_phase: float    # ∫ω dt of the harmonic load [rad]
-    travel: float              # nominal worktable travel from the start position [m]
-    feed_velocity: float       # nominal feed velocity [m/s]
-    axial_force: float = 0.0   # F_c,z of this state [N] (servo mode; 0 in kinematic mode)
+    ball_phase: float  # θ_m = ∫ω_m dt [rad]
+    excitation_phase: float  # ∫ω dt of the harmonic load [rad]
+    travel: float  # nominal worktable travel from the start position [m]
+    feed_velocity: float  # nominal feed velocity [m/s]
+    axial_force: float = 0.0  # F_c,z of this state [N] (servo mode; 0 in kinematic mode)
     #: servo mode: rotation [rad] to add to q's θ_m and θ_n for their absolute angles. Every
     #: accepted step folds θ_n into it (both backends alike): the equations hold only
     #: differences of the two angles and their rates, and the Newmark acceleration
@@ -90,18 +90,23 @@ class DrivePeriod:
     iterations: int
 
 
-def advance_kinematics(model: Model, state: IntegratorState, dt: float,
-                       feed_acceleration: float, omega: float) -> tuple[float, float, float, float]:
+def advance_kinematics(
+    model: Model, state: IntegratorState, dt: float, feed_acceleration: float, omega: float
+) -> tuple[float, float, float, float]:
     """Exact integrals over one step with constant feed acceleration: v_feed, travel, θ_m, ωt."""
     v1 = state.feed_velocity + feed_acceleration * dt
     v_mid = 0.5 * (state.feed_velocity + v1)
-    return (v1, state.travel + v_mid * dt,
-            state.ball_phase + model.ball_centre_speed(v_mid) * dt,   # θ_m = ∫ω_m dt, ω_m ∝ v
-            state.excitation_phase + omega * dt)
+    return (
+        v1,
+        state.travel + v_mid * dt,
+        state.ball_phase + model.ball_centre_speed(v_mid) * dt,  # θ_m = ∫ω_m dt, ω_m ∝ v
+        state.excitation_phase + omega * dt,
+    )
 
 
-def drive_step_loads(model: Model, state: IntegratorState, load: BlockLoad,
-                     dt: float) -> tuple[float, float, np.ndarray]:
+def drive_step_loads(
+    model: Model, state: IntegratorState, load: BlockLoad, dt: float
+) -> tuple[float, float, np.ndarray]:
     """Servo mode's θ_m (ball phase) and ωt at the step's end and F_e (10): the ball phase
     advances with the feed p θ̇_n at the step's start and the friction torques are those of the
     start state (both one step late, docs/model.md "Drive")."""
@@ -111,17 +116,21 @@ def drive_step_loads(model: Model, state: IntegratorState, load: BlockLoad,
     exc_phase = state.excitation_phase + load.omega * dt
     table = load.force + load.amplitude * math.sin(exc_phase)
     friction = friction_torques(d, state.v[MOTOR], state.v[NUT], state.axial_force)
-    return ball_phase, exc_phase, drive_external_force(table, d.lead_per_rad,
-                                                       load.motor_torque, friction)
+    return (
+        ball_phase,
+        exc_phase,
+        drive_external_force(table, d.lead_per_rad, load.motor_torque, friction),
+    )
 
 
-def newmark_step(model: Model, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                 dt: float) -> tuple[IntegratorState, int]:
+def newmark_step(
+    model: Model, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad, dt: float
+) -> tuple[IntegratorState, int]:
     """One step n → n+1; retried with halved substeps when Newton fails (MODEL.md §7)."""
     try:
         return _newton_step(model, matrices, state, load, dt)
     except ConvergenceError:
-        if dt <= model.params.integrator.dt / 2 ** model.params.integrator.max_halvings:
+        if dt <= model.params.integrator.dt / 2**model.params.integrator.max_halvings:
             raise
     iters = 0
     for _ in range(2):
@@ -130,20 +139,26 @@ def newmark_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
     return state, iters
 
 
-def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                 dt: float) -> tuple[IntegratorState, int]:
+def _newton_step(
+    model: Model, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad, dt: float
+) -> tuple[IntegratorState, int]:
     ip = model.params.integrator
     beta, gamma = ip.beta, ip.gamma
     drive = model.drive
     if drive is None:
         v_feed, travel, ball_phase, exc_phase = advance_kinematics(
-            model, state, dt, load.feed_acceleration, load.omega)
-        f_e = external_force(load.force, load.amplitude, exc_phase, load.feed_acceleration,
-                             model.params.geometry.table_mass)
+            model, state, dt, load.feed_acceleration, load.omega
+        )
+        f_e = external_force(
+            load.force,
+            load.amplitude,
+            exc_phase,
+            load.feed_acceleration,
+            model.params.geometry.table_mass,
+        )
     else:
         ball_phase, exc_phase, f_e = drive_step_loads(model, state, load, dt)
-    distance = state.distance + wear_distance(ball_phase - state.ball_phase,
-                                              model.metres_per_rad)
+    distance = state.distance + wear_distance(ball_phase - state.ball_phase, model.metres_per_rad)
     # the nut's position at the step's end (servo mode: its start, like the ball phase)
     nut_position = state.origin + (travel if drive is None else state.travel)
     frames = ball_frames(model, ball_phase, distance, nut_position)
@@ -153,11 +168,11 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
     jac_const = np.diag(m / (beta * dt * dt) + k_s) + gamma / (beta * dt) * c
     if m_c is not None and k_c is not None:
         jac_const += m_c / (beta * dt * dt) + k_c
-    contact = np.zeros(model.n_dof)         # F_c on every DOF (the drive DOFs take none)
+    contact = np.zeros(model.n_dof)  # F_c on every DOF (the drive DOFs take none)
     tangent = np.zeros((model.n_dof, model.n_dof))
     tol_r = ip.tol_residual * (model.preload_force + float(np.abs(f_e[:3]).sum()))
     q_n, v_n, a_n = state.q, state.v, state.a
-    q = q_n + dt * v_n + 0.5 * dt * dt * a_n                        # predictor
+    q = q_n + dt * v_n + 0.5 * dt * dt * a_n  # predictor
     q[~act] = 0.0
     step = np.inf
     for it in range(ip.max_iterations + 1):
@@ -174,20 +189,37 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
             a[~act] = 0.0
             v[~act] = 0.0
             if drive is None:
-                return IntegratorState(t=state.t + dt, q=q, v=v, a=a, ball_phase=ball_phase,
-                                       excitation_phase=exc_phase, travel=travel,
-                                       feed_velocity=v_feed, distance=distance,
-                                       origin=state.origin), it
+                return IntegratorState(
+                    t=state.t + dt,
+                    q=q,
+                    v=v,
+                    a=a,
+                    ball_phase=ball_phase,
+                    excitation_phase=exc_phase,
+                    travel=travel,
+                    feed_velocity=v_feed,
+                    distance=distance,
+                    origin=state.origin,
+                ), it
             # θ_n folded into the angle offset (θ_m keeps its difference to it)
             shift = q[NUT]
             q[MOTOR] -= shift
             q[NUT] = 0.0
             offset = state.angle_offset + shift
-            return IntegratorState(t=state.t + dt, q=q, v=v, a=a, ball_phase=ball_phase,
-                                   excitation_phase=exc_phase, travel=drive.lead_per_rad * offset,
-                                   feed_velocity=drive.lead_per_rad * v[NUT],
-                                   axial_force=float(cs.force[2]), angle_offset=offset,
-                                   distance=distance, origin=state.origin), it
+            return IntegratorState(
+                t=state.t + dt,
+                q=q,
+                v=v,
+                a=a,
+                ball_phase=ball_phase,
+                excitation_phase=exc_phase,
+                travel=drive.lead_per_rad * offset,
+                feed_velocity=drive.lead_per_rad * v[NUT],
+                axial_force=float(cs.force[2]),
+                angle_offset=offset,
+                distance=distance,
+                origin=state.origin,
+            ), it
         if it == ip.max_iterations:
             break
         assert cs.tangent is not None
@@ -200,18 +232,27 @@ def _newton_step(model: Model, matrices: AxisMatrices, state: IntegratorState, l
     raise ConvergenceError(
         f"Newton did not converge at t = {state.t + dt:.9g} s (dt = {dt:.3g} s) after "
         f"{ip.max_iterations} iterations: residual {r_max:.3g} N, last |Δq| {step:.3g} m; "
-        f"state {names}")
+        f"state {names}"
+    )
 
 
-def initial_acceleration(model: Model, matrices: AxisMatrices, q: np.ndarray, v: np.ndarray,
-                         ball_phase: float, f_e: np.ndarray,
-                         nut_position: float = 0.0) -> np.ndarray:
+def initial_acceleration(
+    model: Model,
+    matrices: AxisMatrices,
+    q: np.ndarray,
+    v: np.ndarray,
+    ball_phase: float,
+    f_e: np.ndarray,
+    nut_position: float = 0.0,
+) -> np.ndarray:
     """a_0 = M⁻¹(F_e(0) + F_c(q_0, 0) − C v_0 − K_s q_0)  (MODEL.md §7)."""
-    cs = contact_state(model, ball_frames(model, ball_phase, 0.0, nut_position), q[:N_DOF],
-                       with_tangent=False)
+    cs = contact_state(
+        model, ball_frames(model, ball_phase, 0.0, nut_position), q[:N_DOF], with_tangent=False
+    )
     if matrices.mass_coupling is None:
-        a: np.ndarray = (f_e + cs.force - matrices.damping @ v
-                         - matrices.stiffness * q) / matrices.mass
+        a: np.ndarray = (
+            f_e + cs.force - matrices.damping @ v - matrices.stiffness * q
+        ) / matrices.mass
         a[~model.active] = 0.0
         return a
     contact = np.zeros(model.n_dof)
@@ -223,8 +264,14 @@ def initial_acceleration(model: Model, matrices: AxisMatrices, q: np.ndarray, v:
     return a
 
 
-def run_reference(model: Model, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                  n_steps: int, dt: float | None = None) -> tuple[list[IntegratorState], int]:
+def run_reference(
+    model: Model,
+    matrices: AxisMatrices,
+    state: IntegratorState,
+    load: BlockLoad,
+    n_steps: int,
+    dt: float | None = None,
+) -> tuple[list[IntegratorState], int]:
     """n_steps reference steps; returns every state and the total Newton iterations."""
     dt = model.params.integrator.dt if dt is None else dt
     states, iters = [], 0
@@ -233,5 +280,3 @@ def run_reference(model: Model, matrices: AxisMatrices, state: IntegratorState, 
         iters += n
         states.append(state)
     return states, iters
-
-

@@ -13,7 +13,7 @@ from ballscrew_ros.model.drive import MOTOR
 from ballscrew_ros.model.dynamics import AxisMatrices
 from ballscrew_ros.solvers.errors import ConvergenceError
 
-STEP_LIMIT = 2e-6   # m: the largest Newton step on a translation (MODEL.md §7)
+STEP_LIMIT = 2e-6  # m: the largest Newton step on a translation (MODEL.md §7)
 
 
 @dataclass(frozen=True)
@@ -23,10 +23,15 @@ class StaticSolution:
     residual: float
 
 
-def static_equilibrium(model: Model, matrices: AxisMatrices, external: np.ndarray,
-                       ball_phase: float = 0.0, q_start: np.ndarray | None = None,
-                       max_iterations: int = 200,
-                       nut_position: float = 0.0) -> StaticSolution:
+def static_equilibrium(
+    model: Model,
+    matrices: AxisMatrices,
+    external: np.ndarray,
+    ball_phase: float = 0.0,
+    q_start: np.ndarray | None = None,
+    max_iterations: int = 200,
+    nut_position: float = 0.0,
+) -> StaticSolution:
     """Newton on R = K_s q − F_c(q) − F_e with J = K_s + K_t and a 2 µm step limit, with the
     nut centre ``nut_position`` [m] from the fixed end (where the lead error is read). In servo
     mode the motor angle θ_m is held where q_start has it (the drive holds it) and the screw
@@ -58,7 +63,7 @@ def static_equilibrium(model: Model, matrices: AxisMatrices, external: np.ndarra
         tangent[:N_DOF, :N_DOF] = cs.tangent
         jac = (stiffness + tangent)[np.ix_(act, act)]
         dq = np.linalg.solve(jac, resid)
-        big = float(np.max(np.abs(dq[:min(6, dq.size)]))) if dq.size else 0.0   # translations
+        big = float(np.max(np.abs(dq[: min(6, dq.size)]))) if dq.size else 0.0  # translations
         if big > STEP_LIMIT:
             dq *= STEP_LIMIT / big
         q[act] -= dq
@@ -66,4 +71,5 @@ def static_equilibrium(model: Model, matrices: AxisMatrices, external: np.ndarra
     state = ", ".join(f"{n}={v:.4g}" for n, v in zip(model.dof_names, q))
     raise ConvergenceError(
         f"static equilibrium did not converge in {max_iterations} iterations "
-        f"(residual {r_max:.3g} N, last step {step:.3g} m; {state})")
+        f"(residual {r_max:.3g} N, last step {step:.3g} m; {state})"
+    )

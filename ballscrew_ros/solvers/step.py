@@ -30,18 +30,31 @@ class StepBackend(Protocol):
 
     name: str
 
-    def advance(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                n_steps: int, dt: float) -> tuple[IntegratorState, int]:
+    def advance(
+        self,
+        matrices: AxisMatrices,
+        state: IntegratorState,
+        load: BlockLoad,
+        n_steps: int,
+        dt: float,
+    ) -> tuple[IntegratorState, int]:
         """n_steps Newmark–Newton steps; the new state and the Newton iterations they took."""
         ...
 
-    def advance_drive(self, matrices: AxisMatrices, state: IntegratorState, load: BlockLoad,
-                      drive: DriveCycles, dt: float) -> tuple[IntegratorState, DrivePeriod]:
+    def advance_drive(
+        self,
+        matrices: AxisMatrices,
+        state: IntegratorState,
+        load: BlockLoad,
+        drive: DriveCycles,
+        dt: float,
+    ) -> tuple[IntegratorState, DrivePeriod]:
         """Servo mode's output period: the cascade and the steps of each of its cycles."""
         ...
 
-    def contact(self, q: np.ndarray, ball_phase: float, distance: float = 0.0,
-                nut_position: float = 0.0) -> ContactSummary:
+    def contact(
+        self, q: np.ndarray, ball_phase: float, distance: float = 0.0, nut_position: float = 0.0
+    ) -> ContactSummary:
         """Contact resultants at q, the ball phase θ_m, the run's nut travel (the worn
         preload) [m] and the nut centre's position from the fixed end (the lead error) [m]."""
         ...

@@ -34,29 +34,54 @@ from ballscrew_ros.stress.runner import (
     summary_line,
 )
 
-LIMIT_S = 900.0   # s an experiment may take (the soak: plus its minutes) before it is killed
+LIMIT_S = 900.0  # s an experiment may take (the soak: plus its minutes) before it is killed
 #: the experiments in the order --all runs them; experiment i runs on ROS_DOMAIN_ID base + i
 EXPERIMENTS: dict[str, Experiment] = {
-    "fuzz": fuzz.run, "flood": flood.run, "soak": soak.run, "crash": crash.run,
-    "disk": disk.run, "storm": storm.run, "hostile": hostile.run, "namespaces": namespaces.run,
+    "fuzz": fuzz.run,
+    "flood": flood.run,
+    "soak": soak.run,
+    "crash": crash.run,
+    "disk": disk.run,
+    "storm": storm.run,
+    "hostile": hostile.run,
+    "namespaces": namespaces.run,
 }
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python -m ballscrew_ros.stress",
-                                 description=__doc__.splitlines()[0])
-    ap.add_argument("experiments", nargs="*", metavar="NAME",
-                    help=f"experiments to run: {', '.join(EXPERIMENTS)}")
+    ap = argparse.ArgumentParser(
+        prog="python -m ballscrew_ros.stress", description=__doc__.splitlines()[0]
+    )
+    ap.add_argument(
+        "experiments",
+        nargs="*",
+        metavar="NAME",
+        help=f"experiments to run: {', '.join(EXPERIMENTS)}",
+    )
     ap.add_argument("--all", action="store_true", help="run every experiment")
-    ap.add_argument("--quick", action="store_true",
-                    help="the short variant (CI): seconds instead of minutes")
-    ap.add_argument("--soak-minutes", type=float, default=10.0, metavar="N",
-                    help="length of the soak (default 10; --quick: 20 s)")
-    ap.add_argument("--domain-base", type=int, default=DOMAIN_BASE, metavar="ID",
-                    help=f"first ROS_DOMAIN_ID (default {DOMAIN_BASE}); experiment i uses ID + i, "
-                         f"wrapped in 0..{MAX_LOCAL_DOMAIN}")
-    ap.add_argument("--keep", metavar="DIR",
-                    help="keep the work files (node logs, bags) in DIR instead of a temp folder")
+    ap.add_argument(
+        "--quick", action="store_true", help="the short variant (CI): seconds instead of minutes"
+    )
+    ap.add_argument(
+        "--soak-minutes",
+        type=float,
+        default=10.0,
+        metavar="N",
+        help="length of the soak (default 10; --quick: 20 s)",
+    )
+    ap.add_argument(
+        "--domain-base",
+        type=int,
+        default=DOMAIN_BASE,
+        metavar="ID",
+        help=f"first ROS_DOMAIN_ID (default {DOMAIN_BASE}); experiment i uses ID + i, "
+        f"wrapped in 0..{MAX_LOCAL_DOMAIN}",
+    )
+    ap.add_argument(
+        "--keep",
+        metavar="DIR",
+        help="keep the work files (node logs, bags) in DIR instead of a temp folder",
+    )
     return ap
 
 
@@ -67,12 +92,21 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in names if n not in EXPERIMENTS]
     if not names or unknown:
         ap.print_usage(sys.stderr)
-        print(f"{ap.prog}: " + (f"unknown experiment(s): {', '.join(unknown)}" if unknown else
-                                "name experiments or give --all"), file=sys.stderr)
+        print(
+            f"{ap.prog}: "
+            + (
+                f"unknown experiment(s): {', '.join(unknown)}"
+                if unknown
+                else "name experiments or give --all"
+            ),
+            file=sys.stderr,
+        )
         return 2
     if not args.soak_minutes > 0 or not 0 <= args.domain_base <= MAX_LOCAL_DOMAIN:
-        print(f"{ap.prog}: --soak-minutes must be > 0 and --domain-base in 0..."
-              f"{MAX_LOCAL_DOMAIN}", file=sys.stderr)
+        print(
+            f"{ap.prog}: --soak-minutes must be > 0 and --domain-base in 0...{MAX_LOCAL_DOMAIN}",
+            file=sys.stderr,
+        )
         return 2
     outcomes = []
     with tempfile.TemporaryDirectory(prefix="ballscrew-stress-") as tmp:
@@ -81,9 +115,12 @@ def main(argv: list[str] | None = None) -> int:
             i = list(EXPERIMENTS).index(name)
             workdir = root / name
             workdir.mkdir(parents=True, exist_ok=True)
-            config = Config(quick=args.quick, workdir=workdir,
-                            domain_id=experiment_domain(args.domain_base, i),
-                            soak_minutes=args.soak_minutes)
+            config = Config(
+                quick=args.quick,
+                workdir=workdir,
+                domain_id=experiment_domain(args.domain_base, i),
+                soak_minutes=args.soak_minutes,
+            )
             limit = LIMIT_S + (60.0 * args.soak_minutes if name == "soak" else 0.0)
             out = run_isolated(name, EXPERIMENTS[name], config, limit)
             print_outcome(out)

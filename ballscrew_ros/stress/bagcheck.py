@@ -16,6 +16,7 @@ def log_times(bag: Path, topic: str, header_stamps: type | None = None) -> list[
     """Log times [ns] of ``topic``'s messages in the bag, in file order (raises on a bad file);
     with ``header_stamps`` (the message class) their header stamps instead."""
     from mcap.reader import make_reader
+
     path = mcap_file(bag)
     if path is None:
         raise FileNotFoundError(f"no .mcap file in {bag}")
@@ -25,6 +26,7 @@ def log_times(bag: Path, topic: str, header_stamps: type | None = None) -> list[
         if header_stamps is None:
             return [m.log_time for _, _, m in messages]
         from rclpy.serialization import deserialize_message
+
         stamps = (deserialize_message(m.data, header_stamps).header.stamp for _, _, m in messages)
         return [s.sec * 1_000_000_000 + s.nanosec for s in stamps]
 

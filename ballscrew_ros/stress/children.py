@@ -14,7 +14,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-POLL = 0.02   # s between the checks of a running child
+POLL = 0.02  # s between the checks of a running child
 #: a file where every child started records its pid (its process group: each is a session
 #: leader), so that the runner can kill what an experiment killed mid-way left behind
 PIDS_ENV = "BALLSCREW_STRESS_PIDS"
@@ -34,8 +34,10 @@ def kill_registered(path: Path) -> int:
     if path.is_file():
         for pid in {int(x) for x in path.read_text().split()}:
             try:
-                ours = (b"ballscrew_ros" in Path(f"/proc/{pid}/cmdline").read_bytes()
-                        and os.getpgid(pid) == pid)
+                ours = (
+                    b"ballscrew_ros" in Path(f"/proc/{pid}/cmdline").read_bytes()
+                    and os.getpgid(pid) == pid
+                )
             except (OSError, ProcessLookupError):
                 ours = False
             if not ours:
@@ -51,12 +53,12 @@ def kill_registered(path: Path) -> int:
 @dataclass
 class ChildRun:
     argv: list[str]
-    returncode: int | None     # None: killed by the suite (see ``killed``)
+    returncode: int | None  # None: killed by the suite (see ``killed``)
     stdout: str
     stderr: str
     wall_s: float
-    peak_rss_mb: float         # the child's VmHWM, sampled every POLL s
-    killed: str = ""           # why the suite killed it: timeout or memory
+    peak_rss_mb: float  # the child's VmHWM, sampled every POLL s
+    killed: str = ""  # why the suite killed it: timeout or memory
 
     @property
     def traceback(self) -> bool:
@@ -105,17 +107,26 @@ def kill_group(proc: subprocess.Popen, sig: int = signal.SIGKILL) -> None:
         pass
 
 
-def run_bounded(argv: list[str], timeout: float, rss_limit_mb: float = 1500.0,
-                env: dict[str, str] | None = None, cwd: Path | None = None) -> ChildRun:
+def run_bounded(
+    argv: list[str],
+    timeout: float,
+    rss_limit_mb: float = 1500.0,
+    env: dict[str, str] | None = None,
+    cwd: Path | None = None,
+) -> ChildRun:
     """Run ``argv`` to its end, killing it (and its group) past ``timeout`` s or past
     ``rss_limit_mb`` of resident memory; stdout and stderr go through files (no pipe stalls).
     The peak is the child's own high-water mark (/proc VmHWM, reset by exec), sampled while it
     runs: ru_maxrss of a forked child starts at the parent's size, which hides the child's."""
-    with (open(os.devnull, "rb") as stdin, tempfile.TemporaryFile() as out,
-          tempfile.TemporaryFile() as err):
+    with (
+        open(os.devnull, "rb") as stdin,
+        tempfile.TemporaryFile() as out,
+        tempfile.TemporaryFile() as err,
+    ):
         t0 = time.monotonic()
-        proc = subprocess.Popen(argv, stdin=stdin, stdout=out, stderr=err, env=env, cwd=cwd,
-                                start_new_session=True)
+        proc = subprocess.Popen(
+            argv, stdin=stdin, stdout=out, stderr=err, env=env, cwd=cwd, start_new_session=True
+        )
         register(proc.pid)
         killed, peak, status = "", 0.0, None
         while status is None:
@@ -136,10 +147,15 @@ def run_bounded(argv: list[str], timeout: float, rss_limit_mb: float = 1500.0,
             time.sleep(POLL)
         wall = time.monotonic() - t0
         proc.returncode = os.waitstatus_to_exitcode(status)
-        kill_group(proc)   # anything it left behind in its group
+        kill_group(proc)  # anything it left behind in its group
         out.seek(0)
         err.seek(0)
-        return ChildRun(argv, None if killed else proc.returncode,
-                        out.read().decode(errors="replace"), err.read().decode(errors="replace"),
-                        wall, peak, killed)
-
+        return ChildRun(
+            argv,
+            None if killed else proc.returncode,
+            out.read().decode(errors="replace"),
+            err.read().decode(errors="replace"),
+            wall,
+            peak,
+            killed,
+        )

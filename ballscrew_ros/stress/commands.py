@@ -18,11 +18,12 @@ from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import default_limits
 
-_NODE = node_defaults()            # the node's defaults, outside a namespace
+_NODE = node_defaults()  # the node's defaults, outside a namespace
 FRAME, JOINT = _NODE["frame_id"], _NODE["joint_name"]
-MAX_SPEED, MAX_FORCE, MAX_AGE = (_NODE[k] for k in ("limits.max_speed", "limits.max_force",
-                                                   "command_max_age"))
-STALE = 5.0                        # s: an old or future stamp, well past command_max_age
+MAX_SPEED, MAX_FORCE, MAX_AGE = (
+    _NODE[k] for k in ("limits.max_speed", "limits.max_force", "command_max_age")
+)
+STALE = 5.0  # s: an old or future stamp, well past command_max_age
 NAN, INF = math.nan, math.inf
 
 
@@ -35,7 +36,7 @@ def travel() -> tuple[float, float]:
 @dataclass
 class Variant:
     name: str
-    make: Callable[[random.Random], Any]   # builds the message (stamped now)
+    make: Callable[[random.Random], Any]  # builds the message (stamped now)
     invalid: bool | None
 
 
@@ -49,16 +50,22 @@ def _stamp(header: Any, offset: float | None, frame: str) -> None:
 
 def cmd_vel_variants() -> list[Variant]:
     from geometry_msgs.msg import TwistStamped
+
     flip = [1.0]
 
-    def vel(z: float | Callable[[random.Random], float], offset: float | None = 0.0,
-            frame: str = FRAME, angular: float = 0.0) -> Callable[[random.Random], Any]:
+    def vel(
+        z: float | Callable[[random.Random], float],
+        offset: float | None = 0.0,
+        frame: str = FRAME,
+        angular: float = 0.0,
+    ) -> Callable[[random.Random], Any]:
         def make(rng: random.Random) -> Any:
             m = TwistStamped()
             _stamp(m.header, offset, frame)
             m.twist.linear.z = float(z(rng) if callable(z) else z)
             m.twist.angular.x = angular
             return m
+
         return make
 
     def reversal(_rng: random.Random) -> float:
@@ -86,9 +93,13 @@ def cmd_vel_variants() -> list[Variant]:
 def cmd_force_variants() -> list[Variant]:
     from geometry_msgs.msg import WrenchStamped
 
-    def force(z: float | Callable[[random.Random], float], x: float = 0.0,
-              offset: float | None = 0.0, frame: str = FRAME, torque: float = 0.0
-              ) -> Callable[[random.Random], Any]:
+    def force(
+        z: float | Callable[[random.Random], float],
+        x: float = 0.0,
+        offset: float | None = 0.0,
+        frame: str = FRAME,
+        torque: float = 0.0,
+    ) -> Callable[[random.Random], Any]:
         def make(rng: random.Random) -> Any:
             m = WrenchStamped()
             _stamp(m.header, offset, frame)
@@ -96,6 +107,7 @@ def cmd_force_variants() -> list[Variant]:
             m.wrench.force.x = x
             m.wrench.torque.y = torque
             return m
+
         return make
 
     return [
@@ -119,16 +131,22 @@ def cmd_force_variants() -> list[Variant]:
 
 def cmd_position_variants() -> list[Variant]:
     from geometry_msgs.msg import PointStamped
+
     lo, hi = travel()
 
-    def point(z: float | Callable[[random.Random], float], offset: float | None = 0.0,
-              frame: str = FRAME, x: float = 0.0) -> Callable[[random.Random], Any]:
+    def point(
+        z: float | Callable[[random.Random], float],
+        offset: float | None = 0.0,
+        frame: str = FRAME,
+        x: float = 0.0,
+    ) -> Callable[[random.Random], Any]:
         def make(rng: random.Random) -> Any:
             m = PointStamped()
             _stamp(m.header, offset, frame)
             m.point.z = float(z(rng) if callable(z) else z)
             m.point.x = x
             return m
+
         return make
 
     return [
@@ -146,11 +164,14 @@ def cmd_position_variants() -> list[Variant]:
 
 def joint_commands_variants() -> list[Variant]:
     from sensor_msgs.msg import JointState
+
     lo, hi = travel()
 
-    def joint(position: list[float] | Callable[[random.Random], list[float]],
-              velocity: list[float] = (), name: tuple[str, ...] = (JOINT,)
-              ) -> Callable[[random.Random], Any]:
+    def joint(
+        position: list[float] | Callable[[random.Random], list[float]],
+        velocity: list[float] = (),
+        name: tuple[str, ...] = (JOINT,),
+    ) -> Callable[[random.Random], Any]:
         def make(rng: random.Random) -> Any:
             m = JointState()
             _stamp(m.header, 0.0, "")
@@ -158,6 +179,7 @@ def joint_commands_variants() -> list[Variant]:
             m.position = list(position(rng) if callable(position) else position)
             m.velocity = list(velocity)
             return m
+
         return make
 
     return [
@@ -174,17 +196,24 @@ def joint_commands_variants() -> list[Variant]:
 def joint_trajectory_variants() -> list[Variant]:
     from builtin_interfaces.msg import Duration
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
     lo, hi = travel()
 
-    def trajectory(positions: list[float] | Callable[[random.Random], list[float]]
-                   ) -> Callable[[random.Random], Any]:
+    def trajectory(
+        positions: list[float] | Callable[[random.Random], list[float]],
+    ) -> Callable[[random.Random], Any]:
         def make(rng: random.Random) -> Any:
             m = JointTrajectory()
             m.joint_names = [JOINT]
             values = positions(rng) if callable(positions) else positions
-            m.points = [JointTrajectoryPoint(positions=[p], time_from_start=Duration(
-                sec=0, nanosec=int((i + 1) * 2e8))) for i, p in enumerate(values)]
+            m.points = [
+                JointTrajectoryPoint(
+                    positions=[p], time_from_start=Duration(sec=0, nanosec=int((i + 1) * 2e8))
+                )
+                for i, p in enumerate(values)
+            ]
             return m
+
         return make
 
     return [
@@ -209,4 +238,5 @@ INPUTS: dict[str, tuple[str, Callable[[], list[Variant]]]] = {
 def message_class(type_name: str) -> type:
     package, _, name = type_name.split("/")
     import importlib
+
     return getattr(importlib.import_module(f"{package}.msg"), name)

@@ -21,31 +21,44 @@ from ballscrew_ros.stress.commands import FRAME
 from ballscrew_ros.stress.rig import AxisNode, Probe, stamp_s
 from ballscrew_ros.stress.runner import Config, Outcome
 
-FLUSH_PERIOD = 1.0      # s, the node's default record.flush_period
-LOST_LIMIT = 1.5 * FLUSH_PERIOD   # README: "at most about one flush period"
+FLUSH_PERIOD = 1.0  # s, the node's default record.flush_period
+LOST_LIMIT = 1.5 * FLUSH_PERIOD  # README: "at most about one flush period"
 IMU_TOPIC = "/worktable/imu"
 
 #: tool → (command line for a bag and a fresh output path, timeout [s])
 TOOLS: dict[str, tuple[Callable[[Path, Path], list[str]], float]] = {
     "info": (lambda b, o: module_argv("ballscrew_ros.cli.bag", "info", str(b)), 30.0),
-    "repair": (lambda b, o: module_argv("ballscrew_ros.cli.bag", "repair", str(b), "-o", str(o)),
-               60.0),
+    "repair": (
+        lambda b, o: module_argv("ballscrew_ros.cli.bag", "repair", str(b), "-o", str(o)),
+        60.0,
+    ),
     "replay": (lambda b, o: module_argv("ballscrew_ros.cli.replay", str(b), "-o", str(o)), 120.0),
-    "compare": (lambda b, o: module_argv("ballscrew_ros.cli.compare", "--measured", str(b),
-                                         "--channel", IMU_TOPIC, "--out", str(o)), 120.0),
+    "compare": (
+        lambda b, o: module_argv(
+            "ballscrew_ros.cli.compare",
+            "--measured",
+            str(b),
+            "--channel",
+            IMU_TOPIC,
+            "--out",
+            str(o),
+        ),
+        120.0,
+    ),
 }
 
 
 def _chunk(mcap: Path) -> tuple[int, int]:
     """(offset, length) of the first chunk record, from the summary of a good file."""
     from mcap.reader import make_reader
+
     with open(mcap, "rb") as f:
         index = make_reader(f).get_summary().chunk_indexes[0]
     return index.chunk_start_offset, index.chunk_length
 
 
 def _truncate(data: bytearray, chunk: tuple[int, int]) -> bytes:
-    return bytes(data[:len(data) // 2])
+    return bytes(data[: len(data) // 2])
 
 
 def _header_only(data: bytearray, chunk: tuple[int, int]) -> bytes:
@@ -54,18 +67,18 @@ def _header_only(data: bytearray, chunk: tuple[int, int]) -> bytes:
 
 def _flip(data: bytearray, chunk: tuple[int, int]) -> bytes:
     at = chunk[0] + chunk[1] // 2
-    data[at:at + 16] = bytes(b ^ 0xFF for b in data[at:at + 16])
+    data[at : at + 16] = bytes(b ^ 0xFF for b in data[at : at + 16])
     return bytes(data)
 
 
 def _zero_page(data: bytearray, chunk: tuple[int, int]) -> bytes:
     at = len(data) // 4
-    data[at:at + 4096] = bytes(4096)
+    data[at : at + 4096] = bytes(4096)
     return bytes(data)
 
 
 def _huge_length(data: bytearray, chunk: tuple[int, int]) -> bytes:
-    data[chunk[0] + 1:chunk[0] + 9] = (0xFFFFFFF0).to_bytes(8, "little")
+    data[chunk[0] + 1 : chunk[0] + 9] = (0xFFFFFFF0).to_bytes(8, "little")
     return bytes(data)
 
 
@@ -91,9 +104,13 @@ def record_and_kill(config: Config, seconds: float) -> tuple[Path, float]:
     last imu message received before the kill."""
     from geometry_msgs.msg import TwistStamped
     from sensor_msgs.msg import Imu
+
     bag = config.workdir / "killed_bag"
-    axis = AxisNode(config.domain_id, config.workdir / "crash_node.log",
-                    {"record.path": str(bag), "record.flush_period": FLUSH_PERIOD})
+    axis = AxisNode(
+        config.domain_id,
+        config.workdir / "crash_node.log",
+        {"record.path": str(bag), "record.flush_period": FLUSH_PERIOD},
+    )
     probe = Probe(config.domain_id, "stress_crash")
     try:
         probe.subscribe(Imu, "worktable/imu", keep=stamp_s, depth=2000)
@@ -115,19 +132,28 @@ def record_and_kill(config: Config, seconds: float) -> tuple[Path, float]:
     return bag, last
 
 
-def judge_tool(out: Outcome, label: str, tool: str, r: ChildRun, made: Path,
-               defects: tuple[str, ...]) -> None:
+def judge_tool(
+    out: Outcome, label: str, tool: str, r: ChildRun, made: Path, defects: tuple[str, ...]
+) -> None:
     problem = r.clear_error()
     if tool == "repair" and r.returncode == 0 and not r.traceback:
-        try:       # a repair that succeeds must leave a readable bag that keeps something
+        try:  # a repair that succeeds must leave a readable bag that keeps something
             kept = len(bagcheck.log_times(made, IMU_TOPIC))
             problem = "" if kept else "exit 0 with no imu message kept"
         except Exception as exc:  # noqa: BLE001 - the mcap reader refusing the result
             problem = f"exit 0 but the result does not read: {exc!r}"[:160]
-    out.check(label, not problem, problem or f"exit {r.returncode} in {r.wall_s:.1f} s: "
-              f"{r.message()[:110]}", defects)
-    out.figures[label] = {"exit": r.returncode, "wall_s": r.wall_s, "killed": r.killed,
-                          "message": r.message()[:160]}
+    out.check(
+        label,
+        not problem,
+        problem or f"exit {r.returncode} in {r.wall_s:.1f} s: {r.message()[:110]}",
+        defects,
+    )
+    out.figures[label] = {
+        "exit": r.returncode,
+        "wall_s": r.wall_s,
+        "killed": r.killed,
+        "message": r.message()[:160],
+    }
 
 
 def run(config: Config) -> Outcome:
@@ -135,26 +161,41 @@ def run(config: Config) -> Outcome:
     bag, last_live = record_and_kill(config, 4.0 if config.quick else 15.0)
     env = local_ros_env(config.domain_id)
     rep = run_bounded(module_argv("ballscrew_ros.cli.bag", "repair", str(bag)), 60.0, env=env)
-    out.check("repair after kill -9", rep.returncode == 0 and not rep.traceback,
-              f"exit {rep.returncode}: {rep.message()[:120]}")
+    out.check(
+        "repair after kill -9",
+        rep.returncode == 0 and not rep.traceback,
+        f"exit {rep.returncode}: {rep.message()[:120]}",
+    )
     if rep.returncode != 0:
         return out
     times = bagcheck.log_times(bag, IMU_TOPIC)
     lost = last_live - times[-1] / 1e9
-    out.figures.update({"model_s_recorded": (times[-1] - times[0]) / 1e9,
-                        "seconds_lost": lost, "repair": rep.message()[:160]})
-    out.check("at most about one flush period lost", lost <= LOST_LIMIT,
-              f"{lost:.3f} s of model time lost (≤ {LOST_LIMIT:g} s)", timing=True)
+    out.figures.update(
+        {
+            "model_s_recorded": (times[-1] - times[0]) / 1e9,
+            "seconds_lost": lost,
+            "repair": rep.message()[:160],
+        }
+    )
+    out.check(
+        "at most about one flush period lost",
+        lost <= LOST_LIMIT,
+        f"{lost:.3f} s of model time lost (≤ {LOST_LIMIT:g} s)",
+        timing=True,
+    )
     mcap = bagcheck.mcap_file(bag)
     good = bytearray(mcap.read_bytes())
     chunk = _chunk(mcap)
     root = config.workdir / "damaged"
     root.mkdir()
-    for tool, (argv, timeout) in TOOLS.items():   # the tools work on the good bag
+    for tool, (argv, timeout) in TOOLS.items():  # the tools work on the good bag
         made = root / f"good-{tool}"
         r = run_bounded(argv(bag, made), timeout, env=env)
-        out.check(f"{tool} on the good bag", r.returncode == 0,
-                  f"exit {r.returncode} in {r.wall_s:.1f} s {r.message()[:100]}")
+        out.check(
+            f"{tool} on the good bag",
+            r.returncode == 0,
+            f"exit {r.returncode} in {r.wall_s:.1f} s {r.message()[:100]}",
+        )
     for n, damage in enumerate(QUICK_DAMAGE if config.quick else DAMAGE):
         make, defects = DAMAGE[damage]
         copy = root / f"copy{n}"

@@ -35,8 +35,13 @@ def mount_tmpfs(where: Path, options: str) -> str:
     """Mount a tmpfs at ``where``; '' or why it could not."""
     where.mkdir(parents=True, exist_ok=True)
     try:
-        r = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)],
-                           capture_output=True, text=True, timeout=20, check=False)
+        r = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)],
+            capture_output=True,
+            text=True,
+            timeout=20,
+            check=False,
+        )
     except (OSError, subprocess.TimeoutExpired) as exc:
         return f"mount failed: {exc}"
     return "" if r.returncode == 0 else f"mount -t tmpfs not allowed here: {r.stderr.strip()}"
@@ -63,6 +68,7 @@ def record_failed(probe: Probe) -> bool:
 
 def drive(probe: Probe) -> object:
     from geometry_msgs.msg import TwistStamped
+
     pub = probe.publisher(TwistStamped, "cmd_vel")
     m = TwistStamped()
     m.header.frame_id = FRAME
@@ -78,18 +84,20 @@ def disk_full(config: Config, out: Outcome) -> None:
         return
     try:
         bag = where / "bag"
-        axis = AxisNode(config.domain_id, config.workdir / "full_node.log",
-                        {"record.path": str(bag)})
+        axis = AxisNode(
+            config.domain_id, config.workdir / "full_node.log", {"record.path": str(bag)}
+        )
         probe = Probe(config.domain_id, "stress_disk_full")
         try:
             watch_outputs(probe)
             probe.wait_started(axis, IMU)
             send = drive(probe)
-            time.sleep(3.0)   # a quiet rate before the fill
+            time.sleep(3.0)  # a quiet rate before the fill
             (where / "filler").write_bytes(bytes(max(0, free_bytes(where) - LEAVE_FREE)))
             t0 = time.monotonic()
-            full = wait_until(lambda: send() or free_bytes(where) < 8192 or record_failed(probe),
-                              FILL_TIMEOUT)
+            full = wait_until(
+                lambda: send() or free_bytes(where) < 8192 or record_failed(probe), FILL_TIMEOUT
+            )
             t_full = time.monotonic()
             before_rate = node_rate_hz(probe, t0 - 3.0, t_full)
             log_at_full = len(problem_lines(axis.log()))
@@ -108,49 +116,84 @@ def disk_full(config: Config, out: Outcome) -> None:
     finally:
         umount(where)
     if not copy.is_dir():
-        out.check("recording started", False, f"no bag at {bag.name}: "
-                  f"{(problem_lines(axis.log()) or ['no log line'])[0][:160]}")
+        out.check(
+            "recording started",
+            False,
+            f"no bag at {bag.name}: {(problem_lines(axis.log()) or ['no log line'])[0][:160]}",
+        )
         return
-    rep = run_bounded(module_argv("ballscrew_ros.cli.bag", "repair", str(copy)), 60.0,
-                      env=local_ros_env(config.domain_id))
+    rep = run_bounded(
+        module_argv("ballscrew_ros.cli.bag", "repair", str(copy)),
+        60.0,
+        env=local_ros_env(config.domain_id),
+    )
     try:
         kept = len(bagcheck.log_times(copy, "/worktable/imu"))
     except Exception as exc:  # noqa: BLE001 - what the reader says about the result is the figure
         kept = f"unreadable: {exc!r}"[:120]
     out.figures["disk_full"] = {
-        "filled": full, "imu_rate_before_hz": before_rate, "imu_rate_after_hz": after_rate,
-        "problem_log_lines": len(said), "problem_log_lines_at_full": log_at_full,
-        "diagnostics_after": [(lvl, msg[:80], v.get("record_error", "")[:80])
-                              for lvl, msg, v in late[-1:]],
-        "node_exit": code, "repair_exit": rep.returncode, "imu_kept": kept}
+        "filled": full,
+        "imu_rate_before_hz": before_rate,
+        "imu_rate_after_hz": after_rate,
+        "problem_log_lines": len(said),
+        "problem_log_lines_at_full": log_at_full,
+        "diagnostics_after": [
+            (lvl, msg[:80], v.get("record_error", "")[:80]) for lvl, msg, v in late[-1:]
+        ],
+        "node_exit": code,
+        "repair_exit": rep.returncode,
+        "imu_kept": kept,
+    }
     out.check("disk filled", full, f"{TMPFS_SIZE} tmpfs full: {full}")
-    out.check("simulation goes on with the disk full", alive and after_rate > 0,
-              f"running: {alive}, node rate {after_rate:.0f} Hz after the disk filled")
-    out.check("node rate kept with the disk full", after_rate > 0.5 * before_rate,
-              f"node rate {before_rate:.0f} Hz before, {after_rate:.0f} Hz after the disk filled "
-              "(≥ 50 %)", timing=True)
-    out.check("the error said once while running", len(said) == 1,
-              f"{len(said)} warning/error lines about the recording before stop: "
-              f"{said[0][:100] if said else 'none'}", ("D9",))
-    said_there = [(lvl, msg) for lvl, msg, _ in late
-                  if lvl >= 1 and re.search(r"record|bag|disk", msg, re.IGNORECASE)]
-    out.check("/diagnostics warns about the recording", bool(late) and len(said_there) == len(late),
-              f"after the fill: {[(lvl, msg[:60]) for lvl, msg, _ in late[-2:]]}", ("D9",))
-    out.check("what was written is readable after repair",
-              rep.returncode == 0 and isinstance(kept, int) and kept > 0,
-              f"repair exit {rep.returncode}, {kept} imu messages read back")
+    out.check(
+        "simulation goes on with the disk full",
+        alive and after_rate > 0,
+        f"running: {alive}, node rate {after_rate:.0f} Hz after the disk filled",
+    )
+    out.check(
+        "node rate kept with the disk full",
+        after_rate > 0.5 * before_rate,
+        f"node rate {before_rate:.0f} Hz before, {after_rate:.0f} Hz after the disk filled "
+        "(≥ 50 %)",
+        timing=True,
+    )
+    out.check(
+        "the error said once while running",
+        len(said) == 1,
+        f"{len(said)} warning/error lines about the recording before stop: "
+        f"{said[0][:100] if said else 'none'}",
+        ("D9",),
+    )
+    said_there = [
+        (lvl, msg)
+        for lvl, msg, _ in late
+        if lvl >= 1 and re.search(r"record|bag|disk", msg, re.IGNORECASE)
+    ]
+    out.check(
+        "/diagnostics warns about the recording",
+        bool(late) and len(said_there) == len(late),
+        f"after the fill: {[(lvl, msg[:60]) for lvl, msg, _ in late[-2:]]}",
+        ("D9",),
+    )
+    out.check(
+        "what was written is readable after repair",
+        rep.returncode == 0 and isinstance(kept, int) and kept > 0,
+        f"repair exit {rep.returncode}, {kept} imu messages read back",
+    )
 
 
 def read_only(config: Config, out: Outcome) -> None:
     from std_srvs.srv import Trigger
+
     where = config.workdir / "ro"
     why = mount_tmpfs(where, "ro,size=16m")
     if why:
         out.skipped += f"read-only: {why}. "
         return
     try:
-        axis = AxisNode(config.domain_id, config.workdir / "ro_node.log",
-                        {"record.path": str(where / "bag")})
+        axis = AxisNode(
+            config.domain_id, config.workdir / "ro_node.log", {"record.path": str(where / "bag")}
+        )
         probe = Probe(config.domain_id, "stress_disk_ro")
         try:
             watch_outputs(probe)
@@ -167,17 +210,30 @@ def read_only(config: Config, out: Outcome) -> None:
             axis.stop()
     finally:
         umount(where)
-    out.figures["read_only"] = {"imu_rate_hz": rate, "problem_log_lines": len(said),
-                                "record_start": [res.success, res.message[:120]] if res else None}
-    out.check("simulation runs with a read-only record.path", alive and rate > 0,
-              f"imu {rate:.0f} Hz")
-    out.check("the read-only error said once", len(said) == 1,
-              f"{len(said)} lines: {said[0][:120] if said else 'none'}")
-    out.check("~/record/start refuses with a reason", res is not None and not res.success
-              and bool(res.message), f"{res.message[:120] if res else 'no answer'}")
+    out.figures["read_only"] = {
+        "imu_rate_hz": rate,
+        "problem_log_lines": len(said),
+        "record_start": [res.success, res.message[:120]] if res else None,
+    }
+    out.check(
+        "simulation runs with a read-only record.path", alive and rate > 0, f"imu {rate:.0f} Hz"
+    )
+    out.check(
+        "the read-only error said once",
+        len(said) == 1,
+        f"{len(said)} lines: {said[0][:120] if said else 'none'}",
+    )
+    out.check(
+        "~/record/start refuses with a reason",
+        res is not None and not res.success and bool(res.message),
+        f"{res.message[:120] if res else 'no answer'}",
+    )
     named = res is not None and re.search(r"read-only|permission", res.message, re.IGNORECASE)
-    out.check("the reason names the read-only folder", bool(named),
-              f"{res.message[:120] if res else 'no answer'}")
+    out.check(
+        "the reason names the read-only folder",
+        bool(named),
+        f"{res.message[:120] if res else 'no answer'}",
+    )
 
 
 def run(config: Config) -> Outcome:
@@ -186,5 +242,3 @@ def run(config: Config) -> Outcome:
     read_only(config, out)
     out.skipped = out.skipped.strip()
     return out
-
-

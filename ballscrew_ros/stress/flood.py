@@ -29,14 +29,14 @@ from ballscrew_ros.stress.runner import Config, Outcome
 #: polled, the saturated cores woke it late
 QUIET_S = 3.0
 THREAD_PRIORITY = 50
-RATE_SHARE = 0.9       # output rate under the flood at least this share of the quiet one
-TICK_P99_MS = 5.0      # tick p99 under the flood within max(this, 2 × the quiet p99)
+RATE_SHARE = 0.9  # output rate under the flood at least this share of the quiet one
+TICK_P99_MS = 5.0  # tick p99 under the flood within max(this, 2 × the quiet p99)
 RSS_GROWTH_MB = 20.0
-OUTPUT_HZ = 1000.0     # the node's imu rate at RTF 1
+OUTPUT_HZ = 1000.0  # the node's imu rate at RTF 1
 #: s from the start of a window to its first /diagnostics (each one reports the period before
 #: it; diagnostics_period is 1 s)
 DIAG_LAG = 1.0
-BURST = 0.01           # s between the bursts of a flood at a set rate
+BURST = 0.01  # s between the bursts of a flood at a set rate
 
 
 def valid_command(msg: Any, k: int) -> None:
@@ -59,10 +59,10 @@ COMMANDS: dict[str, Callable[[Any, int], None]] = {"valid": valid_command, "nan"
 class Window:
     """What the node reported, and this probe received, over a window of the run."""
 
-    rtf: float             # mean model RTF of the window's /diagnostics
-    tick_p99_ms: float     # their worst tick-interval p99
-    rejected: int          # commands the node refused in the window
-    lost: int              # and those it counted lost (gaps in the sequence numbers)
+    rtf: float  # mean model RTF of the window's /diagnostics
+    tick_p99_ms: float  # their worst tick-interval p99
+    rejected: int  # commands the node refused in the window
+    lost: int  # and those it counted lost (gaps in the sequence numbers)
     received_imu_hz: float
 
     @property
@@ -77,8 +77,8 @@ class Flood:
     flooded: Window
     sent: int
     send_rate_hz: float
-    rss_mb: tuple[float, float]   # the node's, before and after the flood
-    scheduling: str               # its simulation thread's, as /diagnostics reports it
+    rss_mb: tuple[float, float]  # the node's, before and after the flood
+    scheduling: str  # its simulation thread's, as /diagnostics reports it
 
     @property
     def rtf_ratio(self) -> float:
@@ -96,20 +96,24 @@ def window(probe: Probe, since: float, until: float) -> Window:
 
     def counted(key: str) -> int:
         return int(last.get(key, 0)) - int(first.get(key, 0))
+
     rtf = [float(v.get("rtf", "nan")) for v in inside]
     return Window(
         rtf=sum(rtf) / len(rtf) if rtf else math.nan,
-        tick_p99_ms=max((float(v.get("tick_interval_p99_ms", "nan")) for v in inside),
-                        default=math.nan),
-        rejected=counted("rejected_messages"), lost=counted("lost_commands"),
-        received_imu_hz=probe.count(IMU, since, until) / (until - since))
+        tick_p99_ms=max(
+            (float(v.get("tick_interval_p99_ms", "nan")) for v in inside), default=math.nan
+        ),
+        rejected=counted("rejected_messages"),
+        lost=counted("lost_commands"),
+        received_imu_hz=probe.count(IMU, since, until) / (until - since),
+    )
 
 
-def send(pub: Any, command: Callable[[Any, int], None], rate: float | None,
-         seconds: float) -> int:
+def send(pub: Any, command: Callable[[Any, int], None], rate: float | None, seconds: float) -> int:
     """Publish ``command`` messages for ``seconds``: at ``rate`` Hz in bursts every BURST s, or
     (None) as fast as this thread can; how many."""
     from geometry_msgs.msg import TwistStamped
+
     msg = TwistStamped()
     sent, start = 0, time.monotonic()
     while (now := time.monotonic()) < start + seconds:
@@ -123,13 +127,20 @@ def send(pub: Any, command: Callable[[Any, int], None], rate: float | None,
     return sent
 
 
-def flood(axis: AxisNode, probe: Probe, command: str, rate: float | None, seconds: float,
-          quiet_s: float = QUIET_S) -> Flood:
+def flood(
+    axis: AxisNode,
+    probe: Probe,
+    command: str,
+    rate: float | None,
+    seconds: float,
+    quiet_s: float = QUIET_S,
+) -> Flood:
     """Once the node runs, ``quiet_s`` quietly (its first second skipped: discovery settling),
     then ``seconds`` of ``command`` (a key of COMMANDS) at ``rate`` Hz (None: as fast as one
     publisher can)."""
     from geometry_msgs.msg import TwistStamped
     from sensor_msgs.msg import Imu
+
     # the flooder's process watches only what the figures need (imu as bytes, unparsed, and
     # /diagnostics): a subscriber to every output at 1 kHz would take from the flood the core
     # it shares with the node
@@ -146,15 +157,21 @@ def flood(axis: AxisNode, probe: Probe, command: str, rate: float | None, second
     rss1 = axis.rss_mb()
     probe.healthy()
     diag = probe.got(DIAG)
-    return Flood(quiet=window(probe, t0 + 1.0, start), flooded=window(probe, start, end),
-                 sent=sent, send_rate_hz=sent / (end - start), rss_mb=(rss0, rss1),
-                 scheduling=diag_values(diag[-1][1]).get("scheduling", "?") if diag else "?")
+    return Flood(
+        quiet=window(probe, t0 + 1.0, start),
+        flooded=window(probe, start, end),
+        sent=sent,
+        send_rate_hz=sent / (end - start),
+        rss_mb=(rss0, rss1),
+        scheduling=diag_values(diag[-1][1]).get("scheduling", "?") if diag else "?",
+    )
 
 
 def run(config: Config) -> Outcome:
     out = Outcome("flood")
-    axis = AxisNode(config.domain_id, config.workdir / "flood_node.log",
-                    {"thread_priority": THREAD_PRIORITY})
+    axis = AxisNode(
+        config.domain_id, config.workdir / "flood_node.log", {"thread_priority": THREAD_PRIORITY}
+    )
     probe = Probe(config.domain_id, "stress_flood")
     try:
         f = flood(axis, probe, "valid", None, 3.0 if config.quick else 20.0)
@@ -162,22 +179,40 @@ def run(config: Config) -> Outcome:
         rss0, rss1 = f.rss_mb
         # at SCHED_FIFO a late tick is issue 15's S1; at normal priority the machine's load
         tag = ("S1",) if f.scheduling.startswith("SCHED_FIFO") else ()
-        out.figures.update({
-            "scheduling": f.scheduling, "sent": f.sent, "send_rate_hz": f.send_rate_hz,
-            "node_imu_rate_hz": {"quiet": quiet.node_imu_hz, "flood": flooded.node_imu_hz},
-            "tick_p99_ms": {"quiet": quiet.tick_p99_ms, "flood": flooded.tick_p99_ms},
-            "imu_received_hz_flood": flooded.received_imu_hz,
-            "rss_mb": {"before": rss0, "after": rss1, "growth": rss1 - rss0}})
+        out.figures.update(
+            {
+                "scheduling": f.scheduling,
+                "sent": f.sent,
+                "send_rate_hz": f.send_rate_hz,
+                "node_imu_rate_hz": {"quiet": quiet.node_imu_hz, "flood": flooded.node_imu_hz},
+                "tick_p99_ms": {"quiet": quiet.tick_p99_ms, "flood": flooded.tick_p99_ms},
+                "imu_received_hz_flood": flooded.received_imu_hz,
+                "rss_mb": {"before": rss0, "after": rss1, "growth": rss1 - rss0},
+            }
+        )
         out.check("node alive", axis.alive, f"running: {axis.alive}")
-        out.check("output rate kept", flooded.node_imu_hz >= RATE_SHARE * quiet.node_imu_hz,
-                  f"{flooded.node_imu_hz:.0f} Hz under the flood vs {quiet.node_imu_hz:.0f} Hz "
-                  f"quiet (≥ {RATE_SHARE:.0%}; {f.scheduling})", tag, timing=True)
+        out.check(
+            "output rate kept",
+            flooded.node_imu_hz >= RATE_SHARE * quiet.node_imu_hz,
+            f"{flooded.node_imu_hz:.0f} Hz under the flood vs {quiet.node_imu_hz:.0f} Hz "
+            f"quiet (≥ {RATE_SHARE:.0%}; {f.scheduling})",
+            tag,
+            timing=True,
+        )
         limit = max(TICK_P99_MS, 2.0 * quiet.tick_p99_ms)
-        out.check("tick p99 bounded", flooded.tick_p99_ms <= limit,
-                  f"{flooded.tick_p99_ms:.2f} ms under the flood (≤ {limit:.2f} ms; quiet "
-                  f"{quiet.tick_p99_ms:.2f}; {f.scheduling})", tag, timing=True)
-        out.check("memory bounded", rss1 - rss0 <= RSS_GROWTH_MB,
-                  f"RSS {rss0:.0f} → {rss1:.0f} MB (≤ +{RSS_GROWTH_MB:g} MB)")
+        out.check(
+            "tick p99 bounded",
+            flooded.tick_p99_ms <= limit,
+            f"{flooded.tick_p99_ms:.2f} ms under the flood (≤ {limit:.2f} ms; quiet "
+            f"{quiet.tick_p99_ms:.2f}; {f.scheduling})",
+            tag,
+            timing=True,
+        )
+        out.check(
+            "memory bounded",
+            rss1 - rss0 <= RSS_GROWTH_MB,
+            f"RSS {rss0:.0f} → {rss1:.0f} MB (≤ +{RSS_GROWTH_MB:g} MB)",
+        )
     finally:
         probe.close()
         axis.stop()

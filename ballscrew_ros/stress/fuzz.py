@@ -28,13 +28,18 @@ from ballscrew_ros.stress.runner import Config, Outcome
 
 RATE_HZ = 2000.0
 BASELINE_S = 3.0
-RATE_SHARE = 0.9        # imu rate under fuzz at least this share of the quiet baseline
+RATE_SHARE = 0.9  # imu rate under fuzz at least this share of the quiet baseline
 #: m: joint_states carries the worktable position, the nut position plus the deflection, which
 #: reaches ~0.2 mm under the 20 kN the fuzz may apply; an overrun of the servo is far larger
 TRAVEL_TOL = 1e-3
 #: share of the messages per input (renormalised over the inputs the node offers)
-WEIGHTS = {"cmd_vel": 0.5, "cmd_force": 0.3, "cmd_position": 0.1, "joint_commands": 0.05,
-           "joint_trajectory": 0.05}
+WEIGHTS = {
+    "cmd_vel": 0.5,
+    "cmd_force": 0.3,
+    "cmd_position": 0.1,
+    "joint_commands": 0.05,
+    "joint_trajectory": 0.05,
+}
 
 
 def run(config: Config) -> Outcome:
@@ -46,12 +51,12 @@ def run(config: Config) -> Outcome:
         watch_outputs(probe)
         probe.wait_started(axis, IMU)
         offered = node_inputs(probe)
-        inputs = {t: (ty, make) for t, (ty, make) in commands.INPUTS.items()
-                  if offered.get(t) == ty}
+        inputs = {
+            t: (ty, make) for t, (ty, make) in commands.INPUTS.items() if offered.get(t) == ty
+        }
         out.figures["inputs_fuzzed"] = sorted(inputs)
         out.figures["inputs_offered"] = offered
-        pubs = {t: probe.publisher(commands.message_class(ty), t) for t, (ty, _) in
-                inputs.items()}
+        pubs = {t: probe.publisher(commands.message_class(ty), t) for t, (ty, _) in inputs.items()}
         variants = {t: make() for t, (_, make) in inputs.items()}
         t0 = time.monotonic()
         time.sleep(BASELINE_S)
@@ -72,8 +77,17 @@ def run(config: Config) -> Outcome:
         after = last_diag(probe)
         alive_rate = probe.count(IMU, time.monotonic() - 1.0) / 1.0
         probe.healthy()
-        judge(out, axis, probe, sent, t_end - t_start, (base_rate, fuzz_rate, alive_rate),
-              rejected0, after, t_start)
+        judge(
+            out,
+            axis,
+            probe,
+            sent,
+            t_end - t_start,
+            (base_rate, fuzz_rate, alive_rate),
+            rejected0,
+            after,
+            t_start,
+        )
     finally:
         probe.close()
         axis.stop()
@@ -99,9 +113,17 @@ def fuzz(pubs: dict, variants: dict, seconds: float, rng: random.Random) -> dict
     return {**sent, "_wall_start": start, "_wall_end": time.monotonic()}
 
 
-def judge(out: Outcome, axis: AxisNode, probe: Probe, sent: dict, window_s: float,
-          rates: tuple[float, float, float], rejected0: int, after: dict, t_start: float
-          ) -> None:
+def judge(
+    out: Outcome,
+    axis: AxisNode,
+    probe: Probe,
+    sent: dict,
+    window_s: float,
+    rates: tuple[float, float, float],
+    rejected0: int,
+    after: dict,
+    t_start: float,
+) -> None:
     base_rate, fuzz_rate, alive_rate = rates
     total = sum(sent.values())
     invalid = sum(n for (_, _, bad), n in sent.items() if bad)
@@ -118,35 +140,64 @@ def judge(out: Outcome, axis: AxisNode, probe: Probe, sent: dict, window_s: floa
     log = axis.log()
     lo, hi = commands.travel()
     z = joint_positions(probe)
-    out.figures.update({
-        "sent": total, "send_rate_hz": total / window_s, "invalid_sent": invalid,
-        "sent_policy_dependent": unjudged, "rejected_counted": rejected,
-        "dropped_counted": dropped, "node_imu_rate_quiet_hz": base_rate,
-        "node_imu_rate_fuzz_hz": fuzz_rate, "imu_rate_after_hz": alive_rate,
-        "non_finite_messages": nan, "model_errors": len(errors),
-        "travel_m": [min(z, default=float("nan")), max(z, default=float("nan"))],
-        "soft_limits_m": [lo, hi],
-        "sent_by_variant": {f"{t} {name}": n for (t, name, _), n in sorted(sent.items())},
-    })
-    out.check("node alive", axis.alive and alive_rate > 0,
-              f"running: {axis.alive}, imu {alive_rate:.0f} Hz after the fuzz")
-    out.check("imu rate kept", fuzz_rate >= RATE_SHARE * base_rate,
-              f"{fuzz_rate:.0f} Hz under fuzz vs {base_rate:.0f} Hz quiet "
-              f"(≥ {RATE_SHARE:.0%})", ("D1",), timing=True)
+    out.figures.update(
+        {
+            "sent": total,
+            "send_rate_hz": total / window_s,
+            "invalid_sent": invalid,
+            "sent_policy_dependent": unjudged,
+            "rejected_counted": rejected,
+            "dropped_counted": dropped,
+            "node_imu_rate_quiet_hz": base_rate,
+            "node_imu_rate_fuzz_hz": fuzz_rate,
+            "imu_rate_after_hz": alive_rate,
+            "non_finite_messages": nan,
+            "model_errors": len(errors),
+            "travel_m": [min(z, default=float("nan")), max(z, default=float("nan"))],
+            "soft_limits_m": [lo, hi],
+            "sent_by_variant": {f"{t} {name}": n for (t, name, _), n in sorted(sent.items())},
+        }
+    )
+    out.check(
+        "node alive",
+        axis.alive and alive_rate > 0,
+        f"running: {axis.alive}, imu {alive_rate:.0f} Hz after the fuzz",
+    )
+    out.check(
+        "imu rate kept",
+        fuzz_rate >= RATE_SHARE * base_rate,
+        f"{fuzz_rate:.0f} Hz under fuzz vs {base_rate:.0f} Hz quiet (≥ {RATE_SHARE:.0%})",
+        ("D1",),
+        timing=True,
+    )
     # every invalid one rejected and counted; of the policy-dependent ones (the node's choice,
     # e.g. a target past the travel) any number may be, and no valid one
-    out.check("every invalid message counted",
-              invalid <= rejected <= invalid + unjudged,
-              f"{invalid} invalid sent, {rejected} rejected in /diagnostics "
-              f"(+ up to {unjudged} policy-dependent; {dropped} dropped counted)", ("D1", "D10"))
-    out.check("no NaN/inf in any output", sum(nan.values()) == 0,
-              ", ".join(f"{t} {n}" for t, n in nan.items() if n) or "none", ("D2",))
-    out.check("no model error", not errors and "model stopped" not in log,
-              errors[0][1][:160] if errors else "none", ("D21",))
-    out.check("stamps kept up with ROS time", not late,
-              late[0][1][:160] if late else "none", timing=True)
-    out.check("travel inside the soft limits",
-              bool(z) and lo - TRAVEL_TOL <= min(z) and max(z) <= hi + TRAVEL_TOL,
-              f"joint position {min(z, default=0):.4f}..{max(z, default=0):.4f} m in "
-              f"[{lo:.4f}, {hi:.4f}] m", ("D21",))
-
+    out.check(
+        "every invalid message counted",
+        invalid <= rejected <= invalid + unjudged,
+        f"{invalid} invalid sent, {rejected} rejected in /diagnostics "
+        f"(+ up to {unjudged} policy-dependent; {dropped} dropped counted)",
+        ("D1", "D10"),
+    )
+    out.check(
+        "no NaN/inf in any output",
+        sum(nan.values()) == 0,
+        ", ".join(f"{t} {n}" for t, n in nan.items() if n) or "none",
+        ("D2",),
+    )
+    out.check(
+        "no model error",
+        not errors and "model stopped" not in log,
+        errors[0][1][:160] if errors else "none",
+        ("D21",),
+    )
+    out.check(
+        "stamps kept up with ROS time", not late, late[0][1][:160] if late else "none", timing=True
+    )
+    out.check(
+        "travel inside the soft limits",
+        bool(z) and lo - TRAVEL_TOL <= min(z) and max(z) <= hi + TRAVEL_TOL,
+        f"joint position {min(z, default=0):.4f}..{max(z, default=0):.4f} m in "
+        f"[{lo:.4f}, {hi:.4f}] m",
+        ("D21",),
+    )

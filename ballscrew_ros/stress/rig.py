@@ -21,10 +21,10 @@ from typing import Any
 from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
 from ballscrew_ros.stress.children import kill_group, module_argv, register, rss_mb
 
-START_TIMEOUT = 120.0   # s for the node to publish its first imu message (numba compile, load)
-CLIENT_DEPTH = 1000      # responses a service client keeps (the storms' bursts are 50)
-SETTLE = 1.0            # s after a publisher matched, for discovery to finish both ways
-AXIS_MODULE = "ballscrew_ros.cli.axis"   # ballscrew-axis
+START_TIMEOUT = 120.0  # s for the node to publish its first imu message (numba compile, load)
+CLIENT_DEPTH = 1000  # responses a service client keeps (the storms' bursts are 50)
+SETTLE = 1.0  # s after a publisher matched, for discovery to finish both ways
+AXIS_MODULE = "ballscrew_ros.cli.axis"  # ballscrew-axis
 
 
 class AxisNode:
@@ -33,9 +33,17 @@ class AxisNode:
     stress experiments, the node benchmarks and the tests (test/node_harness.py adds the tests'
     model settings)."""
 
-    def __init__(self, domain_id: int, log_path: Path, params: Mapping[str, Any] | None = None,
-                 namespace: str = "", ros_args: Sequence[str] = (), options: Sequence[str] = (),
-                 preexec: Callable[[], None] | None = None, code: str = "") -> None:
+    def __init__(
+        self,
+        domain_id: int,
+        log_path: Path,
+        params: Mapping[str, Any] | None = None,
+        namespace: str = "",
+        ros_args: Sequence[str] = (),
+        options: Sequence[str] = (),
+        preexec: Callable[[], None] | None = None,
+        code: str = "",
+    ) -> None:
         """``params``: node parameters (name → value); ``ros_args``: further ROS arguments
         (``-p name:=value``, ``-r joint_states:=/x``); ``options``: those of ballscrew-axis
         before ``--ros-args``; ``preexec`` runs in the child before the node (a resource
@@ -51,9 +59,15 @@ class AxisNode:
         args += ros_args
         argv = [sys.executable, "-c", code, *args] if code else module_argv(AXIS_MODULE, *args)
         self._log = open(log_path, "w")  # noqa: SIM115 - open for the child's life
-        self.proc = subprocess.Popen(argv, env=local_ros_env(domain_id), stdout=self._log,
-                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     start_new_session=True, preexec_fn=preexec)
+        self.proc = subprocess.Popen(
+            argv,
+            env=local_ros_env(domain_id),
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            preexec_fn=preexec,
+        )
         register(self.proc.pid)
 
     @property
@@ -82,7 +96,7 @@ class AxisNode:
             except subprocess.TimeoutExpired:
                 kill_group(self.proc)
                 self.proc.wait(30)
-        kill_group(self.proc)   # what it left behind in its group
+        kill_group(self.proc)  # what it left behind in its group
         if not self._log.closed:
             self._log.close()
         return self.proc.returncode
@@ -124,12 +138,19 @@ class Probe:
             if self.context.ok():
                 self.spin_error = repr(exc)
 
-    def subscribe(self, msg_type: type, topic: str, keep: bool | Callable[[Any], Any] = True,
-                  depth: int = 1000, raw: bool = False) -> None:
+    def subscribe(
+        self,
+        msg_type: type,
+        topic: str,
+        keep: bool | Callable[[Any], Any] = True,
+        depth: int = 1000,
+        raw: bool = False,
+    ) -> None:
         """Count every message with its monotonic arrival time, and store the message (``keep``
         True), nothing (False) or what ``keep`` makes of it (a callable); ``raw``: the message
         as its CDR bytes."""
         from rclpy.qos import QoSProfile, ReliabilityPolicy
+
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
         counts = self.msgs[topic]
 
@@ -137,6 +158,7 @@ class Probe:
             kept = keep(m) if callable(keep) else (m if keep else None)
             with self.lock:
                 counts.append((time.monotonic(), kept))
+
         self.node.create_subscription(msg_type, topic, on_msg, qos, raw=raw)
 
     def got(self, topic: str, since: float = 0.0) -> list[tuple[float, Any]]:
@@ -158,15 +180,18 @@ class Probe:
             # a burst of calls needs a response history as deep as the burst: with the default
             # depth 10 the client itself drops answers the node sent (KEEP_LAST)
             from rclpy.qos import QoSProfile
-            client = self.node.create_client(srv_type, name,
-                                             qos_profile=QoSProfile(depth=CLIENT_DEPTH))
+
+            client = self.node.create_client(
+                srv_type, name, qos_profile=QoSProfile(depth=CLIENT_DEPTH)
+            )
             if not client.wait_for_service(timeout_sec=60.0):
                 raise RuntimeError(f"service {name} did not appear")
             self._clients[name] = client
         return self._clients[name]
 
-    def call(self, srv_type: type, name: str, request: Any, timeout: float = 30.0
-             ) -> tuple[Any, float]:
+    def call(
+        self, srv_type: type, name: str, request: Any, timeout: float = 30.0
+    ) -> tuple[Any, float]:
         """(response or None when unanswered within ``timeout``, seconds to the answer)."""
         future = self.client(srv_type, name).call_async(request)
         t0 = time.monotonic()
@@ -175,12 +200,14 @@ class Probe:
 
     def wait_started(self, axis: AxisNode, imu_topic: str) -> None:
         """Until the node published on ``imu_topic`` (subscribed before)."""
+
         def started() -> bool:
             if not axis.alive:
                 raise RuntimeError(f"the node exited at start:\n{axis.log()[-2000:]}")
             if self.spin_error:
                 raise RuntimeError(f"the probe stopped: {self.spin_error}")
             return self.count(imu_topic) > 0
+
         wait_for(started, f"the first message on {imu_topic}", START_TIMEOUT)
 
     def healthy(self) -> None:
@@ -193,9 +220,8 @@ class Probe:
         (destroying them under a callback in flight can crash the process)."""
         self.executor.shutdown(timeout_sec=5.0)
         self._thread.join(10.0)
-        if self._thread.is_alive():   # a wait set still holds them: leave them to the process
-            print("probe: the spinning thread did not stop; node left undestroyed",
-                  file=sys.stderr)
+        if self._thread.is_alive():  # a wait set still holds them: leave them to the process
+            print("probe: the spinning thread did not stop; node left undestroyed", file=sys.stderr)
             return
         self.node.destroy_node()
         self.context.try_shutdown()

@@ -38,12 +38,18 @@ class Outcome:
     name: str
     figures: dict[str, Any] = field(default_factory=dict)
     criteria: list[Criterion] = field(default_factory=list)
-    skipped: str = ""       # why the experiment (or part of it) could not run
-    error: str = ""         # the experiment itself broke (a bug of the suite or a hang)
+    skipped: str = ""  # why the experiment (or part of it) could not run
+    error: str = ""  # the experiment itself broke (a bug of the suite or a hang)
     seconds: float = 0.0
 
-    def check(self, name: str, passed: bool, detail: str, defects: tuple[str, ...] = (),
-              timing: bool = False) -> None:
+    def check(
+        self,
+        name: str,
+        passed: bool,
+        detail: str,
+        defects: tuple[str, ...] = (),
+        timing: bool = False,
+    ) -> None:
         self.criteria.append(Criterion(name, bool(passed), detail, defects, timing))
 
     @property
@@ -51,11 +57,23 @@ class Outcome:
         return not self.error and all(c.passed for c in self.criteria)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"passed": self.passed, "seconds": round(self.seconds, 1),
-                "skipped": self.skipped, "error": self.error, "figures": clean(self.figures),
-                "criteria": [{"name": c.name, "passed": c.passed, "detail": c.detail,
-                              "defects": list(c.defects), "timing": c.timing}
-                             for c in self.criteria]}
+        return {
+            "passed": self.passed,
+            "seconds": round(self.seconds, 1),
+            "skipped": self.skipped,
+            "error": self.error,
+            "figures": clean(self.figures),
+            "criteria": [
+                {
+                    "name": c.name,
+                    "passed": c.passed,
+                    "detail": c.detail,
+                    "defects": list(c.defects),
+                    "timing": c.timing,
+                }
+                for c in self.criteria
+            ],
+        }
 
 
 @dataclass(frozen=True)
@@ -108,6 +126,7 @@ def _child(name: str, experiment: Experiment, config: Config, results: Any) -> N
     import os
 
     from ballscrew_ros.stress.children import PIDS_ENV
+
     os.environ[PIDS_ENV] = str(config.workdir / PIDS_FILE)
     results.put(run_experiment(name, experiment, config))
 
@@ -117,6 +136,7 @@ def run_isolated(name: str, experiment: Experiment, config: Config, limit_s: flo
     in one experiment becomes that experiment's error instead of ending the suite."""
     import multiprocessing
     import queue
+
     ctx = multiprocessing.get_context("spawn")
     results = ctx.Queue()
     t0 = time.monotonic()
@@ -125,8 +145,11 @@ def run_isolated(name: str, experiment: Experiment, config: Config, limit_s: flo
     try:
         return results.get(timeout=limit_s)
     except queue.Empty:
-        why = (f"the experiment process died (exit code {proc.exitcode})" if not proc.is_alive()
-               else f"no result within {limit_s:g} s: killed")
+        why = (
+            f"the experiment process died (exit code {proc.exitcode})"
+            if not proc.is_alive()
+            else f"no result within {limit_s:g} s: killed"
+        )
         return Outcome(name, error=why, seconds=time.monotonic() - t0)
     finally:
         proc.join(10.0)
@@ -134,7 +157,8 @@ def run_isolated(name: str, experiment: Experiment, config: Config, limit_s: flo
             proc.kill()
             proc.join(10.0)
         from ballscrew_ros.stress.children import kill_registered
-        kill_registered(config.workdir / PIDS_FILE)   # what a dead experiment left running
+
+        kill_registered(config.workdir / PIDS_FILE)  # what a dead experiment left running
 
 
 TIMING_NOTE = "  (a timing criterion: the machine's load can fail it)"
@@ -157,5 +181,10 @@ def print_outcome(out: Outcome) -> None:
 
 
 def summary_line(outcomes: list[Outcome], quick: bool) -> str:
-    return json.dumps({"stress": {o.name: o.as_dict() for o in outcomes}, "quick": quick,
-                       "passed": all(o.passed for o in outcomes)})
+    return json.dumps(
+        {
+            "stress": {o.name: o.as_dict() for o in outcomes},
+            "quick": quick,
+            "passed": all(o.passed for o in outcomes),
+        }
+    )

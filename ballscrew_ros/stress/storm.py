@@ -18,16 +18,16 @@ from ballscrew_ros.stress.runner import Config, Outcome
 
 #: S2 (found by this suite, not in issue 16): a stop shortly after a start can answer "bag ... is
 #: not open" (1 in 30 cycles on the pre-fix code)
-ANSWER_S = 15.0   # s a call may take before it counts as unanswered
+ANSWER_S = 15.0  # s a call may take before it counts as unanswered
 #: (name, value, accepted?) of the parameter storm, cycled
 PARAMETER_SETS = [
     ("speed_factor", 1.0, True),
-    ("speed_factor", -1.0, False),            # outside its range
+    ("speed_factor", -1.0, False),  # outside its range
     ("limits.max_speed", 0.4, True),
-    ("speed_factor", "banana", False),        # wrong type
+    ("speed_factor", "banana", False),  # wrong type
     ("limits.max_speed", math.nan, False),
     ("limits.max_speed", 0.5, True),
-    ("publish_rate", 500, False),             # read-only
+    ("publish_rate", 500, False),  # read-only
     ("limits.max_acceleration", 1e9, False),  # outside its range
     ("excitation.frequency", 50.0, True),
     ("excitation.frequency", math.inf, False),
@@ -51,14 +51,18 @@ def timed_burst(probe: Probe, srv_type: type, name: str, requests: list) -> list
 
 def latency(values: list[float | None]) -> dict[str, float | int]:
     got = [v for v in values if v is not None]
-    return {"answered": len(got), "calls": len(values),
-            "p50_ms": float(np.percentile(got, 50)) * 1e3 if got else float("nan"),
-            "max_ms": max(got) * 1e3 if got else float("nan")}
+    return {
+        "answered": len(got),
+        "calls": len(values),
+        "p50_ms": float(np.percentile(got, 50)) * 1e3 if got else float("nan"),
+        "max_ms": max(got) * 1e3 if got else float("nan"),
+    }
 
 
 def set_parameter(probe: Probe, name: str, value: object) -> tuple[bool | None, float]:
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
+
     kind = Parameter.Type.from_parameter_value(value)
     req = SetParameters.Request(parameters=[Parameter(name, kind, value).to_parameter_msg()])
     res, dt = probe.call(SetParameters, "/feed_axis/set_parameters", req, ANSWER_S)
@@ -69,6 +73,7 @@ def limit_change_at_speed(probe: Probe) -> dict[str, float]:
     """Drive at full speed towards the far end and, past 0.8 m, set an acceleration limit that
     cannot stop in the travel left (inside its declared range); the highest joint position."""
     from geometry_msgs.msg import TwistStamped
+
     pub = probe.publisher(TwistStamped, "cmd_vel")
     m = TwistStamped()
     m.twist.linear.z = 0.5
@@ -82,13 +87,16 @@ def limit_change_at_speed(probe: Probe) -> dict[str, float]:
             end = time.monotonic() + 3.0
         time.sleep(0.01)
     z = joint_positions(probe)
-    return {"changed_at_m": changed[0] if changed else float("nan"),
-            "change_accepted": changed[1] if changed else None,
-            "highest_m": max(z, default=float("nan"))}
+    return {
+        "changed_at_m": changed[0] if changed else float("nan"),
+        "change_accepted": changed[1] if changed else None,
+        "highest_m": max(z, default=float("nan")),
+    }
 
 
 def run(config: Config) -> Outcome:
     from std_srvs.srv import Trigger
+
     out = Outcome("storm")
     resets, cycles, sets = (50, 10, 44) if config.quick else (50, 30, 220)
     axis = AxisNode(config.domain_id, config.workdir / "storm_node.log")
@@ -96,16 +104,18 @@ def run(config: Config) -> Outcome:
     try:
         watch_outputs(probe)
         probe.wait_started(axis, IMU)
-        reset = timed_burst(probe, Trigger, "/feed_axis/reset",
-                            [Trigger.Request() for _ in range(resets)])
+        reset = timed_burst(
+            probe, Trigger, "/feed_axis/reset", [Trigger.Request() for _ in range(resets)]
+        )
         record: list[float | None] = []
         record_failed = []
         for i in range(cycles):
             ok, dt = set_parameter(probe, "record.path", str(config.workdir / f"bag_{i}"))
             record.append(dt if ok is not None else None)
             for srv in ("start", "stop"):
-                res, dt = probe.call(Trigger, f"/feed_axis/record/{srv}", Trigger.Request(),
-                                     ANSWER_S)
+                res, dt = probe.call(
+                    Trigger, f"/feed_axis/record/{srv}", Trigger.Request(), ANSWER_S
+                )
                 record.append(dt if res is not None else None)
                 if res is not None and not res.success:
                     record_failed.append(f"{srv} {i}: {res.message}")
@@ -125,31 +135,54 @@ def run(config: Config) -> Outcome:
         probe.close()
         axis.stop()
     log = axis.log()
-    exceptions = [line for line in log.splitlines()
-                  if "Traceback" in line or "Exception" in line or "Error:" in line]
-    out.figures.update({"reset_burst": latency(reset), "record_start_stop": latency(record),
-                        "parameter_sets": latency(params), "imu_after_1s": after,
-                        "log_exceptions": len(exceptions)})
+    exceptions = [
+        line
+        for line in log.splitlines()
+        if "Traceback" in line or "Exception" in line or "Error:" in line
+    ]
+    out.figures.update(
+        {
+            "reset_burst": latency(reset),
+            "record_start_stop": latency(record),
+            "parameter_sets": latency(params),
+            "imu_after_1s": after,
+            "log_exceptions": len(exceptions),
+        }
+    )
     lr, lc, lp = latency(reset), latency(record), latency(params)
-    out.check("every ~/reset of the burst answered", lr["answered"] == resets,
-              f"{lr['answered']} of {resets} within {ANSWER_S:g} s (max {lr['max_ms']:.0f} ms)",
-              ("D10",))
-    out.check("every record start/stop answered and done",
-              lc["answered"] == 3 * cycles and not record_failed,
-              f"{lc['answered']} of {3 * cycles} answered (max {lc['max_ms']:.0f} ms); "
-              f"failed: {record_failed[:2] or 'none'}", ("S2",))
-    out.check("every parameter set answered as it should", lp["answered"] == sets and not wrong,
-              f"{lp['answered']} of {sets} answered (max {lp['max_ms']:.0f} ms); "
-              f"wrong: {wrong[:3] or 'none'}")
+    out.check(
+        "every ~/reset of the burst answered",
+        lr["answered"] == resets,
+        f"{lr['answered']} of {resets} within {ANSWER_S:g} s (max {lr['max_ms']:.0f} ms)",
+        ("D10",),
+    )
+    out.check(
+        "every record start/stop answered and done",
+        lc["answered"] == 3 * cycles and not record_failed,
+        f"{lc['answered']} of {3 * cycles} answered (max {lc['max_ms']:.0f} ms); "
+        f"failed: {record_failed[:2] or 'none'}",
+        ("S2",),
+    )
+    out.check(
+        "every parameter set answered as it should",
+        lp["answered"] == sets and not wrong,
+        f"{lp['answered']} of {sets} answered (max {lp['max_ms']:.0f} ms); "
+        f"wrong: {wrong[:3] or 'none'}",
+    )
     out.figures["limit_change_at_speed"] = overrun
     hi = travel()[1]
-    out.check("soft travel kept after a limit change at speed",
-              overrun["highest_m"] <= hi + TRAVEL_TOL,
-              f"max_acceleration := 1e-6 at {overrun['changed_at_m']:.3f} m while at 0.5 m/s "
-              f"({'accepted' if overrun['change_accepted'] else 'refused'}): highest "
-              f"{overrun['highest_m']:.4f} m, soft limit {hi:.4f} m", ("D3",))
-    out.check("no exception in the node log", not exceptions,
-              exceptions[0][:160] if exceptions else "none")
-    out.check("node alive and publishing", alive and after > 0,
-              f"imu in the last second: {after}")
+    out.check(
+        "soft travel kept after a limit change at speed",
+        overrun["highest_m"] <= hi + TRAVEL_TOL,
+        f"max_acceleration := 1e-6 at {overrun['changed_at_m']:.3f} m while at 0.5 m/s "
+        f"({'accepted' if overrun['change_accepted'] else 'refused'}): highest "
+        f"{overrun['highest_m']:.4f} m, soft limit {hi:.4f} m",
+        ("D3",),
+    )
+    out.check(
+        "no exception in the node log",
+        not exceptions,
+        exceptions[0][:160] if exceptions else "none",
+    )
+    out.check("node alive and publishing", alive and after > 0, f"imu in the last second: {after}")
     return out

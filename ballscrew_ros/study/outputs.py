@@ -21,8 +21,8 @@ import numpy as np
 from ballscrew_ros.study.runner import StudyRun
 from ballscrew_ros.study.tasks import Result, SweepResult, SweepTask, Task
 
-UM = 1e6        # m → µm
-MS = 1e3        # s → ms
+UM = 1e6  # m → µm
+MS = 1e3  # s → ms
 #: up and down sweeps "differ" where their amplitudes differ by more than this fraction
 JUMP_THRESHOLD = 0.10
 VARIABLE_LABEL = {"omega": "excitation ω [rad/s]", "amplitude": "load amplitude A [N]"}
@@ -30,8 +30,8 @@ VARIABLE_LABEL = {"omega": "excitation ω [rad/s]", "amplitude": "load amplitude
 
 @dataclass(frozen=True)
 class Peak:
-    value: float          # sweep value at the peak (ω [rad/s] or A [N])
-    amplitude: float      # [m]
+    value: float  # sweep value at the peak (ω [rad/s] or A [N])
+    amplitude: float  # [m]
 
 
 def peak(values: np.ndarray, amplitude: np.ndarray) -> Peak:
@@ -41,15 +41,16 @@ def peak(values: np.ndarray, amplitude: np.ndarray) -> Peak:
     x, y = np.asarray(values)[order], np.asarray(amplitude)[order]
     i = int(np.argmax(y))
     if 0 < i < x.size - 1 and min(y[i - 1], y[i + 1]) >= 0.5 * y[i]:
-        c2, c1, c0 = np.polyfit(x[i - 1:i + 2] - x[i], y[i - 1:i + 2], 2)
+        c2, c1, c0 = np.polyfit(x[i - 1 : i + 2] - x[i], y[i - 1 : i + 2], 2)
         if c2 < 0:
             dx = -c1 / (2 * c2)
             return Peak(float(x[i] + dx), float(c0 + c1 * dx + c2 * dx * dx))
     return Peak(float(x[i]), float(y[i]))
 
 
-def differing_range(up: SweepResult, down: SweepResult,
-                    threshold: float = JUMP_THRESHOLD) -> tuple[float, float] | None:
+def differing_range(
+    up: SweepResult, down: SweepResult, threshold: float = JUMP_THRESHOLD
+) -> tuple[float, float] | None:
     """The span of sweep values where the up and down sweeps' amplitudes differ by more than
     ``threshold`` (relative to the larger one): the hysteresis of a jump; None if nowhere."""
     x = np.asarray(up.value)
@@ -105,31 +106,68 @@ def _sweep_csv(run: StudyRun, out: Path) -> list[Path]:
     for task, r in _pairs(run):
         assert isinstance(task, SweepTask)
         for i, value in enumerate(r.value):
-            curves.append([task.case, task.direction, var, value, r.omega[i],
-                           r.amplitude[i], r.mean[i], bool(r.converged[i]),
-                           int(r.periods[i])])
+            curves.append(
+                [
+                    task.case,
+                    task.direction,
+                    var,
+                    value,
+                    r.omega[i],
+                    r.amplitude[i],
+                    r.mean[i],
+                    bool(r.converged[i]),
+                    int(r.periods[i]),
+                ]
+            )
             for order, amp in zip(r.orders, r.spectrum[i], strict=True):
-                spectra.append([task.case, task.direction, value, r.omega[i], order,
-                                order * r.omega[i], amp])
+                spectra.append(
+                    [task.case, task.direction, value, r.omega[i], order, order * r.omega[i], amp]
+                )
             for k, (z, v) in enumerate(zip(r.poincare_z[i], r.poincare_v[i], strict=True)):
                 if math.isfinite(z):
                     poincare.append([task.case, task.direction, value, k, z, v])
     return [
-        _write_csv(out / "curves.csv", ["case", "direction", "variable", "value",
-                                        "omega_rad_s", "amplitude_m", "mean_m", "converged",
-                                        "periods"], curves),
-        _write_csv(out / "spectra.csv", ["case", "direction", "value", "omega_rad_s", "order",
-                                         "response_omega_rad_s", "amplitude_m"], spectra),
-        _write_csv(out / "poincare.csv", ["case", "direction", "value", "index", "z_m",
-                                          "v_m_s"], poincare),
+        _write_csv(
+            out / "curves.csv",
+            [
+                "case",
+                "direction",
+                "variable",
+                "value",
+                "omega_rad_s",
+                "amplitude_m",
+                "mean_m",
+                "converged",
+                "periods",
+            ],
+            curves,
+        ),
+        _write_csv(
+            out / "spectra.csv",
+            [
+                "case",
+                "direction",
+                "value",
+                "omega_rad_s",
+                "order",
+                "response_omega_rad_s",
+                "amplitude_m",
+            ],
+            spectra,
+        ),
+        _write_csv(
+            out / "poincare.csv", ["case", "direction", "value", "index", "z_m", "v_m_s"], poincare
+        ),
     ]
 
 
 def _case_colours(run: StudyRun) -> dict[str, Any]:
     cmap = plt.get_cmap("viridis" if len(run.study.cases) > 4 else "tab10")
     n = max(1, len(run.study.cases) - 1)
-    return {c.label: cmap(i / n if len(run.study.cases) > 4 else i)
-            for i, c in enumerate(run.study.cases)}
+    return {
+        c.label: cmap(i / n if len(run.study.cases) > 4 else i)
+        for i, c in enumerate(run.study.cases)
+    }
 
 
 def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
@@ -140,8 +178,15 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
     for task, r in _pairs(run):
         assert isinstance(task, SweepTask)
         up = task.direction == "up"
-        ax.plot(r.value, r.amplitude * UM, "-" if up else "--", marker="." if up else "x",
-                ms=4, color=colours[task.case], label=f"{task.case} ({task.direction})")
+        ax.plot(
+            r.value,
+            r.amplitude * UM,
+            "-" if up else "--",
+            marker="." if up else "x",
+            ms=4,
+            color=colours[task.case],
+            label=f"{task.case} ({task.direction})",
+        )
     ax.set_xlabel(VARIABLE_LABEL[var])
     ax.set_ylabel("amplitude of z_w, (max − min)/2 [µm]")
     ax.set_title(run.study.name)
@@ -154,9 +199,15 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
         assert isinstance(task, SweepTask)
         x = np.repeat(r.value[:, None], r.poincare_z.shape[1], axis=1)
         up = task.direction == "up"
-        ax.plot(x.ravel(), r.poincare_z.ravel() * UM, "." if up else "x", ms=3 if up else 5,
-                alpha=1.0 if up else 0.6, color=colours[task.case],
-                label=f"{task.case} ({task.direction})")
+        ax.plot(
+            x.ravel(),
+            r.poincare_z.ravel() * UM,
+            "." if up else "x",
+            ms=3 if up else 5,
+            alpha=1.0 if up else 0.6,
+            color=colours[task.case],
+            label=f"{task.case} ({task.direction})",
+        )
     ax.set_xlabel(VARIABLE_LABEL[var])
     ax.set_ylabel("Poincaré section z_w (once per period) [µm]")
     ax.set_title(f"{run.study.name}: bifurcation diagram")
@@ -170,11 +221,16 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
             continue
         fig = plt.figure(figsize=(8, 6))
         ax3 = fig.add_subplot(projection="3d")
-        ac = r.orders > 0          # the mean (order 0) is in curves.csv
+        ac = r.orders > 0  # the mean (order 0) is in curves.csv
         for i in range(r.value.size):
             omega = r.omega[i]
-            ax3.plot(r.orders[ac] * omega, np.full(int(ac.sum()), omega),
-                     r.spectrum[i][ac] * UM, lw=0.8, color=colours[task.case])
+            ax3.plot(
+                r.orders[ac] * omega,
+                np.full(int(ac.sum()), omega),
+                r.spectrum[i][ac] * UM,
+                lw=0.8,
+                color=colours[task.case],
+            )
         ax3.set_xlabel("response ω [rad/s]")
         ax3.set_ylabel("excitation ω [rad/s]")
         ax3.set_zlabel("amplitude [µm]")
@@ -188,18 +244,43 @@ def _history_csv(run: StudyRun, out: Path) -> list[Path]:
     hist, spec, poin = [], [], []
     for task, r in _pairs(run):
         for i in range(r.t.size):
-            hist.append([task.case, r.t[i], r.q[i, 2], r.v_z[i], r.a_z[i],
-                         r.external_force_z[i], r.axial_load[i, 0], r.axial_load[i, 1],
-                         int(r.loaded_balls[i, 0]), int(r.loaded_balls[i, 1])])
+            hist.append(
+                [
+                    task.case,
+                    r.t[i],
+                    r.q[i, 2],
+                    r.v_z[i],
+                    r.a_z[i],
+                    r.external_force_z[i],
+                    r.axial_load[i, 0],
+                    r.axial_load[i, 1],
+                    int(r.loaded_balls[i, 0]),
+                    int(r.loaded_balls[i, 1]),
+                ]
+            )
         spec.extend([task.case, w, a] for w, a in zip(r.spectrum_omega, r.spectrum, strict=True))
         if r.poincare_z is not None:
-            poin.extend([task.case, k, z, v] for k, (z, v) in
-                        enumerate(zip(r.poincare_z, r.poincare_v, strict=True)))
+            poin.extend(
+                [task.case, k, z, v]
+                for k, (z, v) in enumerate(zip(r.poincare_z, r.poincare_v, strict=True))
+            )
     files = [
-        _write_csv(out / "time_history.csv",
-                   ["case", "t_s", "z_w_m", "v_z_m_s", "a_z_m_s2", "force_z_N",
-                    "axial_load_left_N", "axial_load_right_N", "loaded_balls_left",
-                    "loaded_balls_right"], hist),
+        _write_csv(
+            out / "time_history.csv",
+            [
+                "case",
+                "t_s",
+                "z_w_m",
+                "v_z_m_s",
+                "a_z_m_s2",
+                "force_z_N",
+                "axial_load_left_N",
+                "axial_load_right_N",
+                "loaded_balls_left",
+                "loaded_balls_right",
+            ],
+            hist,
+        ),
         _write_csv(out / "spectrum.csv", ["case", "omega_rad_s", "amplitude_m"], spec),
     ]
     if poin:
@@ -212,8 +293,9 @@ def _history_figures(run: StudyRun, out: Path) -> list[Path]:
     pairs = _pairs(run)
     files = []
     # one panel per case: the ball-passage fluctuations are nanometres on micrometres
-    fig, axes = plt.subplots(len(pairs), 1, figsize=(8, 1.2 + 2.2 * len(pairs)), sharex=True,
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(pairs), 1, figsize=(8, 1.2 + 2.2 * len(pairs)), sharex=True, squeeze=False
+    )
     for ax, (task, r) in zip(axes[:, 0], pairs, strict=True):
         ax.plot(r.t * MS, r.q[:, 2] * UM, lw=0.8, color=colours[task.case])
         ax.set_ylabel("z_w [µm]")
@@ -225,11 +307,16 @@ def _history_figures(run: StudyRun, out: Path) -> list[Path]:
 
     fig, ax = plt.subplots(figsize=(6, 5))
     for task, r in pairs:
-        ax.plot(r.q[:, 2] * UM, r.v_z * MS, lw=0.6, color=colours[task.case],
-                label=task.case)
+        ax.plot(r.q[:, 2] * UM, r.v_z * MS, lw=0.6, color=colours[task.case], label=task.case)
         if r.poincare_z is not None:
-            ax.plot(r.poincare_z * UM, r.poincare_v * MS, "o", ms=3, mfc="none",
-                    color=colours[task.case])
+            ax.plot(
+                r.poincare_z * UM,
+                r.poincare_v * MS,
+                "o",
+                ms=3,
+                mfc="none",
+                color=colours[task.case],
+            )
     ax.set_xlabel("z_w [µm]")
     ax.set_ylabel("ż_w [mm/s]")
     ax.set_title("phase portrait (circles: Poincaré section)")
@@ -240,8 +327,13 @@ def _history_figures(run: StudyRun, out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for task, r in pairs:
         keep = r.spectrum_omega > 0
-        ax.semilogy(r.spectrum_omega[keep], np.maximum(r.spectrum[keep] * UM, 1e-9),
-                    lw=0.8, color=colours[task.case], label=task.case)
+        ax.semilogy(
+            r.spectrum_omega[keep],
+            np.maximum(r.spectrum[keep] * UM, 1e-9),
+            lw=0.8,
+            color=colours[task.case],
+            label=task.case,
+        )
     ax.set_xlabel("ω [rad/s]")
     ax.set_ylabel("amplitude of z_w [µm] (Hann window)")
     ax.set_title("response spectrum")
@@ -259,8 +351,11 @@ def _parameter_bifurcation(run: StudyRun) -> Any:
     or None when the study has no such parameter."""
     values = {c.label: c.value for c in run.study.cases}
     pairs = [(values[t.case], r) for t, r in _pairs(run) if r.poincare_z is not None]
-    if not run.study.vary_key or not pairs or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v, _ in pairs):
+    if (
+        not run.study.vary_key
+        or not pairs
+        or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v, _ in pairs)
+    ):
         return None
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for value, r in pairs:
@@ -286,20 +381,28 @@ def summary_markdown(run: StudyRun, files: list[str]) -> str:
     st = run.stats
     backends = ", ".join(sorted({str(r.backend) for r in run.results}))
     steps = ", ".join(sorted({_fmt(c.params.integrator.dt) for c in s.cases}))
-    lines += [f"- kind: {s.kind}; cases: {len(s.cases)}; tasks: {st.total} "
-              f"({st.computed} computed, {st.cached} from the cache) in {st.seconds:.1f} s",
-              f"- backend: {backends}; integrator dt: {steps} s", ""]
-    lines += ["## Cases (linearised at the static state)", "",
-              "| case | ξ | F_z [N] | A_z [N] | ω_n axial [rad/s] | modal damping ratio | ζ |",
-              "|---|---|---|---|---|---|---|"]
+    lines += [
+        f"- kind: {s.kind}; cases: {len(s.cases)}; tasks: {st.total} "
+        f"({st.computed} computed, {st.cached} from the cache) in {st.seconds:.1f} s",
+        f"- backend: {backends}; integrator dt: {steps} s",
+        "",
+    ]
+    lines += [
+        "## Cases (linearised at the static state)",
+        "",
+        "| case | ξ | F_z [N] | A_z [N] | ω_n axial [rad/s] | modal damping ratio | ζ |",
+        "|---|---|---|---|---|---|---|",
+    ]
     first = {}
     for task, r in _pairs(run):
         first.setdefault(task.case, r)
     for c in s.cases:
         r = first[c.label]
-        lines.append(f"| {c.label} | {c.axis.position:g} | {c.load.force[2]:g} | "
-                     f"{c.load.amplitude[2]:g} | {_fmt(r.linear_omega)} | "
-                     f"{_fmt(r.modal_damping, 3)} | {c.params.damping.zeta:g} |")
+        lines.append(
+            f"| {c.label} | {c.axis.position:g} | {c.load.force[2]:g} | "
+            f"{c.load.amplitude[2]:g} | {_fmt(r.linear_omega)} | "
+            f"{_fmt(r.modal_damping, 3)} | {c.params.damping.zeta:g} |"
+        )
     lines.append("")
     lines += _sweep_summary(run) if s.kind == "sweep" else _history_summary(run)
     lines += ["## Files", ""] + [f"- `{f}`" for f in files] + [""]
@@ -309,20 +412,29 @@ def summary_markdown(run: StudyRun, files: list[str]) -> str:
 def _sweep_summary(run: StudyRun) -> list[str]:
     var = run.study.sweep.variable if run.study.sweep else "omega"
     unit = "rad/s" if var == "omega" else "N"
-    lines = ["## Sweeps", "",
-             f"| case | direction | points | converged | peak at [{unit}] | peak amplitude [µm] |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "## Sweeps",
+        "",
+        f"| case | direction | points | converged | peak at [{unit}] | peak amplitude [µm] |",
+        "|---|---|---|---|---|---|",
+    ]
     by_case: dict[str, dict[str, SweepResult]] = {}
     for task, r in _pairs(run):
         assert isinstance(task, SweepTask)
         by_case.setdefault(task.case, {})[task.direction] = r
         p = peak(r.value, r.amplitude)
-        lines.append(f"| {task.case} | {task.direction} | {r.value.size} | "
-                     f"{int(np.sum(r.converged))} | {p.value:.1f} | {p.amplitude * UM:.3f} |")
+        lines.append(
+            f"| {task.case} | {task.direction} | {r.value.size} | "
+            f"{int(np.sum(r.converged))} | {p.value:.1f} | {p.amplitude * UM:.3f} |"
+        )
     both = {case: d for case, d in by_case.items() if "up" in d and "down" in d}
     if both:
-        lines += ["", f"Up and down sweeps differing by more than {JUMP_THRESHOLD:.0%} "
-                  "(jumps with hysteresis):", ""]
+        lines += [
+            "",
+            f"Up and down sweeps differing by more than {JUMP_THRESHOLD:.0%} "
+            "(jumps with hysteresis):",
+            "",
+        ]
     for case, d in both.items():
         span = differing_range(d["up"], d["down"])
         text = "none" if span is None else f"{span[0]:.1f}–{span[1]:.1f} {unit}"
@@ -331,17 +443,23 @@ def _sweep_summary(run: StudyRun) -> list[str]:
 
 
 def _history_summary(run: StudyRun) -> list[str]:
-    lines = ["## Time histories", "",
-             "| case | mean z_w [µm] | max − min [µm] | ball passage [Hz] | "
-             "largest spectral peak [rad/s] | H3/H1 of the load frequency |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "## Time histories",
+        "",
+        "| case | mean z_w [µm] | max − min [µm] | ball passage [Hz] | "
+        "largest spectral peak [rad/s] | H3/H1 of the load frequency |",
+        "|---|---|---|---|---|---|",
+    ]
     for task, r in _pairs(run):
         z = r.q[:, 2]
         keep = r.spectrum_omega > 0
-        w_peak = r.spectrum_omega[keep][int(np.argmax(r.spectrum[keep]))] if keep.any() \
-            else float("nan")
+        w_peak = (
+            r.spectrum_omega[keep][int(np.argmax(r.spectrum[keep]))] if keep.any() else float("nan")
+        )
         h = r.harmonics
         ratio = f"{h[2] / h[0]:.2e}" if h is not None and h[0] > 0 else "–"
-        lines.append(f"| {task.case} | {z.mean() * UM:.4f} | {(z.max() - z.min()) * UM:.4f} | "
-                     f"{r.ball_passage_hz:.4f} | {w_peak:.1f} | {ratio} |")
+        lines.append(
+            f"| {task.case} | {z.mean() * UM:.4f} | {(z.max() - z.min()) * UM:.4f} | "
+            f"{r.ball_passage_hz:.4f} | {w_peak:.1f} | {ratio} |"
+        )
     return lines + [""]

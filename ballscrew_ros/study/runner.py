@@ -54,25 +54,27 @@ class ResultCache:
             return None
         try:
             with np.load(path, allow_pickle=False) as data:
-                stored = {k: (data[k].item() if data[k].ndim == 0 else data[k])
-                          for k in data.files}
+                stored = {k: (data[k].item() if data[k].ndim == 0 else data[k]) for k in data.files}
             return RESULT_TYPES[stored.pop(RESULT_TYPE)](**stored)
         except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile):
-            return None     # unreadable, or written by another layout: computed again
+            return None  # unreadable, or written by another layout: computed again
 
     def save(self, key: str, task: Task, result: Result) -> None:
         """Write atomically (temporary file, then rename), so an interrupted write is no hit."""
         self.directory.mkdir(parents=True, exist_ok=True)
         # not named *.npz, so nothing that lists the results takes a half-written one
         tmp = self.directory / f".{key}.{os.getpid()}.npz.tmp"
-        arrays = {f.name: np.asarray(getattr(result, f.name)) for f in fields(result)
-                  if getattr(result, f.name) is not None}
+        arrays = {
+            f.name: np.asarray(getattr(result, f.name))
+            for f in fields(result)
+            if getattr(result, f.name) is not None
+        }
         try:
-            with open(tmp, "wb") as file:   # a file object: savez would append ".npz" to a name
+            with open(tmp, "wb") as file:  # a file object: savez would append ".npz" to a name
                 np.savez(file, **arrays, **{RESULT_TYPE: np.asarray(type(result).__name__)})
             os.replace(tmp, self.path(key))
         except BaseException:
-            tmp.unlink(missing_ok=True)     # interrupted (Ctrl-C) or failed: leave no litter
+            tmp.unlink(missing_ok=True)  # interrupted (Ctrl-C) or failed: leave no litter
             raise
         desc = {**asdict(task), "params": to_dict(task.params), "key": key}
         (self.directory / f"{key}.json").write_text(json.dumps(desc, indent=1, default=str))
@@ -104,7 +106,7 @@ def default_workers() -> int:
     """All cores this process may use."""
     try:
         return len(os.sched_getaffinity(0))
-    except AttributeError:      # not on Linux
+    except AttributeError:  # not on Linux
         return os.cpu_count() or 1
 
 
@@ -114,15 +116,16 @@ def _local(todo: list[Task], workers: int) -> Iterator[tuple[int, Result | BaseE
         for i, task in enumerate(todo):
             try:
                 yield i, run_task(task)
-            except Exception as exc:          # reported with the task's name by the caller
+            except Exception as exc:  # reported with the task's name by the caller
                 yield i, exc
         return
     # spawn: the parent may hold threads (numba, tqdm); fork would copy their locks
     ctx = multiprocessing.get_context("spawn")
     n_workers = min(workers, len(todo))
     queue = iter(enumerate(todo))
-    with ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx,
-                             initializer=_worker_init) as pool:
+    with ProcessPoolExecutor(
+        max_workers=n_workers, mp_context=ctx, initializer=_worker_init
+    ) as pool:
         pending: dict[Future, int] = {}
 
         def submit_next() -> None:
@@ -156,8 +159,10 @@ def _dask(todo: list[Task], address: str) -> Iterator[tuple[int, Result | BaseEx
     from distributed import Client, as_completed
 
     with Client(address, timeout="30s") as client:
-        futures = {client.submit(run_task, t, key=f"ballscrew-study-{task_key(t)}"): i
-                   for i, t in enumerate(todo)}
+        futures = {
+            client.submit(run_task, t, key=f"ballscrew-study-{task_key(t)}"): i
+            for i, t in enumerate(todo)
+        }
         try:
             for fut in as_completed(futures):
                 exc = fut.exception()
@@ -172,9 +177,15 @@ def _describe(task: Task) -> str:
     return f"{task.case}" + (f" ({direction})" if direction else "")
 
 
-def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = None,
-              dask_address: str | None = None, progress: bool = False,
-              label: str = "study") -> tuple[list[Result], RunStats]:
+def run_tasks(
+    tasks: list[Task],
+    cache: ResultCache,
+    *,
+    workers: int | None = None,
+    dask_address: str | None = None,
+    progress: bool = False,
+    label: str = "study",
+) -> tuple[list[Result], RunStats]:
     """Results of all tasks, in order: cached ones loaded, the rest computed (each distinct
     task once) and cached."""
     start = time.perf_counter()
@@ -185,17 +196,24 @@ def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = No
     stats = RunStats(total=len(found), cached=len(found) - len(missing))
     source: Callable[[], Iterator[tuple[int, Result | BaseException]]]
     if dask_address:
-        source = lambda: _dask(todo, dask_address)          # noqa: E731
+        source = lambda: _dask(todo, dask_address)  # noqa: E731
     else:
-        source = lambda: _local(todo, workers or default_workers())   # noqa: E731
-    bar = tqdm(total=stats.total, initial=stats.cached, desc=label, unit="task",
-               disable=not progress, file=sys.stderr)
+        source = lambda: _local(todo, workers or default_workers())  # noqa: E731
+    bar = tqdm(
+        total=stats.total,
+        initial=stats.cached,
+        desc=label,
+        unit="task",
+        disable=not progress,
+        file=sys.stderr,
+    )
     with bar:
         if todo:
             for j, outcome in source():
                 if isinstance(outcome, BaseException):
-                    stats.failed.append(f"{_describe(todo[j])}: {type(outcome).__name__}: "
-                                        f"{outcome}")
+                    stats.failed.append(
+                        f"{_describe(todo[j])}: {type(outcome).__name__}: {outcome}"
+                    )
                 else:
                     cache.save(missing[j], todo[j], outcome)
                     found[missing[j]] = outcome
@@ -203,17 +221,30 @@ def run_tasks(tasks: list[Task], cache: ResultCache, *, workers: int | None = No
                 bar.update(1)
     stats.seconds = time.perf_counter() - start
     if stats.failed:
-        raise StudyRunError(f"{len(stats.failed)} of {stats.total} tasks failed (the others are "
-                            "cached; a rerun resumes): " + "; ".join(stats.failed))
+        raise StudyRunError(
+            f"{len(stats.failed)} of {stats.total} tasks failed (the others are "
+            "cached; a rerun resumes): " + "; ".join(stats.failed)
+        )
     return [found[k] for k in keys], stats  # type: ignore[misc]
 
 
-def run_study(study: Study, out_dir: Path, *, workers: int | None = None,
-              dask_address: str | None = None, progress: bool = False) -> StudyRun:
+def run_study(
+    study: Study,
+    out_dir: Path,
+    *,
+    workers: int | None = None,
+    dask_address: str | None = None,
+    progress: bool = False,
+) -> StudyRun:
     """Run every task of ``study``, caching under ``out_dir/cache``. The local pool starts its
     workers with ``spawn``: from a script, call this under ``if __name__ == "__main__":``."""
     tasks = study_tasks(study)
-    results, stats = run_tasks(tasks, ResultCache(Path(out_dir) / "cache"), workers=workers,
-                               dask_address=dask_address, progress=progress, label=study.name)
+    results, stats = run_tasks(
+        tasks,
+        ResultCache(Path(out_dir) / "cache"),
+        workers=workers,
+        dask_address=dask_address,
+        progress=progress,
+        label=study.name,
+    )
     return StudyRun(study=study, tasks=tasks, results=results, stats=stats)
-

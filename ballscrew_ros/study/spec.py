@@ -61,7 +61,7 @@ class Axis:
     """Operating point: ξ (held fixed, as the paper does) and the feed velocity [m/s]."""
 
     position: float = DEFAULT_POSITION
-    feed_velocity: float = 0.16      # 600 rpm × 16 mm lead
+    feed_velocity: float = 0.16  # 600 rpm × 16 mm lead
 
 
 @dataclass(frozen=True)
@@ -98,13 +98,13 @@ class Sweep:
 
     grid: Grid
     variable: str = "omega"
-    refine: tuple[Grid, ...] = ()            # finer grids near the expected peak
-    max_change: float = 0.0                  # > 0: insert points where |ΔA|/A exceeds it
-    min_step: float = 5.0                    # … down to this spacing
+    refine: tuple[Grid, ...] = ()  # finer grids near the expected peak
+    max_change: float = 0.0  # > 0: insert points where |ΔA|/A exceeds it
+    min_step: float = 5.0  # … down to this spacing
     directions: tuple[str, ...] = DIRECTIONS
     steady: SteadyState = field(default_factory=SteadyState)
     samples_per_period: int = 32
-    spectrum_orders: float = 5.0             # waterfall up to this multiple of ω
+    spectrum_orders: float = 5.0  # waterfall up to this multiple of ω
 
     def values(self, grid: Grid | None = None) -> tuple[float, ...]:
         """The merged grid, ascending."""
@@ -131,11 +131,11 @@ class Case:
 
     label: str
     params: ModelParams
-    model_overrides: tuple[tuple[str, Any], ...]   # dotted keys over the defaults (for hashing)
+    model_overrides: tuple[tuple[str, Any], ...]  # dotted keys over the defaults (for hashing)
     axis: Axis
     load: Load
-    grid: Grid | None = None       # the case's own sweep range, if it has one
-    value: Any = None              # the value of the study's ``vary.key`` for this case
+    grid: Grid | None = None  # the case's own sweep range, if it has one
+    value: Any = None  # the value of the study's ``vary.key`` for this case
 
 
 @dataclass(frozen=True)
@@ -147,7 +147,7 @@ class Study:
     sweep: Sweep | None = None
     time_history: TimeHistory | None = None
     backend: str = DEFAULT_BACKEND
-    vary_key: str = ""             # the parameter the cases differ in (for bifurcation plots)
+    vary_key: str = ""  # the parameter the cases differ in (for bifurcation plots)
 
 
 # -- small checked readers ------------------------------------------------------------------
@@ -160,8 +160,14 @@ def _mapping(where: str, value: Any, known: tuple[str, ...]) -> Mapping[str, Any
     return value
 
 
-def _number(where: str, value: Any, lo: float | None = None, hi: float | None = None,
-            lo_open: bool = False, whole: bool = False) -> float:
+def _number(
+    where: str,
+    value: Any,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    whole: bool = False,
+) -> float:
     return check_number(where, value, lo, hi, lo_open=lo_open, whole=whole, error=StudyError)
 
 
@@ -201,16 +207,29 @@ def _grid(where: str, raw: Any) -> Grid:
     for key in ("start", "stop", "step"):
         if key not in data:
             raise StudyError(f"{where}.{key}: missing")
-    grid = Grid(start=_number(f"{where}.start", data["start"], 0.0),
-                stop=_number(f"{where}.stop", data["stop"], 0.0),
-                step=_number(f"{where}.step", data["step"], 0.0, lo_open=True))
+    grid = Grid(
+        start=_number(f"{where}.start", data["start"], 0.0),
+        stop=_number(f"{where}.stop", data["stop"], 0.0),
+        step=_number(f"{where}.step", data["step"], 0.0, lo_open=True),
+    )
     if len(grid.values()) > 5000:
         raise StudyError(f"{where}: {len(grid.values())} points; at most 5000")
     return grid
 
 
-SWEEP_KEYS = ("variable", "start", "stop", "step", "refine", "max_change", "min_step",
-              "directions", "steady_state", "samples_per_period", "spectrum_orders")
+SWEEP_KEYS = (
+    "variable",
+    "start",
+    "stop",
+    "step",
+    "refine",
+    "max_change",
+    "min_step",
+    "directions",
+    "steady_state",
+    "samples_per_period",
+    "spectrum_orders",
+)
 STEADY_KEYS = ("discard_periods", "window_periods", "tolerance", "max_periods")
 
 
@@ -222,14 +241,23 @@ def _sweep(raw: Any) -> Sweep:
         raise StudyError(f"sweep.refine: expected a list of {{start, stop, step}}, got {refine!r}")
     s = data.get("steady_state", {})
     s = _mapping("sweep.steady_state", s, STEADY_KEYS)
-    steady = SteadyState(**{k: (_number(f"sweep.steady_state.{k}", s[k], 0.0, 1.0, lo_open=True)
-                                if k == "tolerance" else
-                                int(_number(f"sweep.steady_state.{k}", s[k], 1, 1e6, whole=True)))
-                            for k in STEADY_KEYS if k in s})
+    steady = SteadyState(
+        **{
+            k: (
+                _number(f"sweep.steady_state.{k}", s[k], 0.0, 1.0, lo_open=True)
+                if k == "tolerance"
+                else int(_number(f"sweep.steady_state.{k}", s[k], 1, 1e6, whole=True))
+            )
+            for k in STEADY_KEYS
+            if k in s
+        }
+    )
     if steady.max_periods < steady.discard_periods + 2 * steady.window_periods:
-        raise StudyError(f"sweep.steady_state.max_periods = {steady.max_periods} must be at least "
-                         "discard_periods + 2 window_periods "
-                         f"({steady.discard_periods + 2 * steady.window_periods})")
+        raise StudyError(
+            f"sweep.steady_state.max_periods = {steady.max_periods} must be at least "
+            "discard_periods + 2 window_periods "
+            f"({steady.discard_periods + 2 * steady.window_periods})"
+        )
     directions = data.get("directions", list(DIRECTIONS))
     if not isinstance(directions, list) or not directions:
         raise StudyError(f"sweep.directions: expected a list of up/down, got {directions!r}")
@@ -239,13 +267,21 @@ def _sweep(raw: Any) -> Sweep:
         refine=tuple(_grid(f"sweep.refine[{i}]", r) for i, r in enumerate(refine)),
         max_change=_number("sweep.max_change", data.get("max_change", 0.0), 0.0, 10.0),
         min_step=_number("sweep.min_step", data.get("min_step", 5.0), 0.0, lo_open=True),
-        directions=tuple(dict.fromkeys(_choice(f"sweep.directions[{i}]", d, DIRECTIONS)
-                                       for i, d in enumerate(directions))),
+        directions=tuple(
+            dict.fromkeys(
+                _choice(f"sweep.directions[{i}]", d, DIRECTIONS) for i, d in enumerate(directions)
+            )
+        ),
         steady=steady,
-        samples_per_period=int(_number("sweep.samples_per_period",
-                                       data.get("samples_per_period", 32), 8, 10000, whole=True)),
-        spectrum_orders=_number("sweep.spectrum_orders", data.get("spectrum_orders", 5.0),
-                                1.0, 50.0))
+        samples_per_period=int(
+            _number(
+                "sweep.samples_per_period", data.get("samples_per_period", 32), 8, 10000, whole=True
+            )
+        ),
+        spectrum_orders=_number(
+            "sweep.spectrum_orders", data.get("spectrum_orders", 5.0), 1.0, 50.0
+        ),
+    )
     if sweep.variable == "omega" and min(grid.values()) <= 0.0:
         raise StudyError("sweep.start: the excitation ω must be > 0 rad/s")
     return sweep
@@ -259,8 +295,10 @@ def _time_history(raw: Any) -> TimeHistory:
     return TimeHistory(
         duration=_number("time_history.duration", data["duration"], 0.0, 100.0, lo_open=True),
         discard=_number("time_history.discard", data.get("discard", 0.0), 0.0, 100.0),
-        output_period=None if out is None else _number("time_history.output_period", out, 0.0,
-                                                       1.0, lo_open=True))
+        output_period=None
+        if out is None
+        else _number("time_history.output_period", out, 0.0, 1.0, lo_open=True),
+    )
 
 
 def _model_tree(raw: Any) -> dict[str, Any]:
@@ -274,7 +312,7 @@ def _model_tree(raw: Any) -> dict[str, Any]:
 
 def _params(where: str, overrides: Mapping[str, Any]) -> ModelParams:
     try:
-        check_typed(overrides)          # a file's values, not --set texts
+        check_typed(overrides)  # a file's values, not --set texts
         return load_params(overrides=overrides)
     except ParameterError as exc:
         raise StudyError(f"{where}: {exc}") from None
@@ -297,8 +335,9 @@ def _apply(where: str, base: _Base, changes: Mapping[str, Any], lead: float) -> 
         at = f"{where}.{key}"
         group, dot, name = str(key).partition(".")
         if not dot or not name:
-            raise StudyError(f"{at}: expected group.key (e.g. load.amplitude, "
-                             "preload.axial_preload)")
+            raise StudyError(
+                f"{at}: expected group.key (e.g. load.amplitude, preload.axial_preload)"
+            )
         if group == "axis":
             attr, si = _axis_value(at, name, value, lead)
             axis = replace(axis, **{attr: si})
@@ -306,8 +345,9 @@ def _apply(where: str, base: _Base, changes: Mapping[str, Any], lead: float) -> 
             load = load.with_axial(name, _load_value(at, name, value))
         elif group == "sweep":
             if name not in CASE_SWEEP_KEYS:
-                raise StudyError(f"{at}: a case may change only sweep."
-                                 f"{', sweep.'.join(CASE_SWEEP_KEYS)}")
+                raise StudyError(
+                    f"{at}: a case may change only sweep.{', sweep.'.join(CASE_SWEEP_KEYS)}"
+                )
             grid_changes[name] = value
         else:
             model[str(key)] = value
@@ -340,8 +380,10 @@ def _cases(data: Mapping[str, Any], base: _Base, lead: float) -> tuple[tuple[Cas
         labels = vary.get("labels", [f"{vary_key} = {_label(v)}" for v in values])
         if not isinstance(labels, list) or len(labels) != len(values):
             raise StudyError("vary.labels: expected one label per value")
-        raw_cases = [(f"vary.values[{i}]", str(lab), {vary_key: v}, v)
-                     for i, (v, lab) in enumerate(zip(values, labels))]
+        raw_cases = [
+            (f"vary.values[{i}]", str(lab), {vary_key: v}, v)
+            for i, (v, lab) in enumerate(zip(values, labels))
+        ]
     elif "cases" in data:
         items = data["cases"]
         if not isinstance(items, list) or not items:
@@ -351,25 +393,45 @@ def _cases(data: Mapping[str, Any], base: _Base, lead: float) -> tuple[tuple[Cas
             changes = item.get("set", {})
             if not isinstance(changes, Mapping):
                 raise StudyError(f"cases[{i}].set: expected a mapping of group.key: value")
-            raw_cases.append((f"cases[{i}].set", _text(f"cases[{i}].label",
-                                                        item.get("label")), changes, None))
+            raw_cases.append(
+                (f"cases[{i}].set", _text(f"cases[{i}].label", item.get("label")), changes, None)
+            )
     else:
         raw_cases = [("", "base", {}, None)]
     cases = []
     for where, label, changes, value in raw_cases:
         b = _apply(where, base, changes, lead)
         params = _params(where or "model", b.model)
-        cases.append(Case(label=label, params=params,
-                          model_overrides=tuple(sorted(b.model.items())), axis=b.axis,
-                          load=b.load, grid=b.grid, value=value))
+        cases.append(
+            Case(
+                label=label,
+                params=params,
+                model_overrides=tuple(sorted(b.model.items())),
+                axis=b.axis,
+                load=b.load,
+                grid=b.grid,
+                value=value,
+            )
+        )
     labels = [c.label for c in cases]
     if len(set(labels)) != len(labels):
         raise StudyError(f"cases: labels must differ, got {labels}")
     return tuple(cases), vary_key
 
 
-TOP_KEYS = ("name", "description", "kind", "model", "axis", "load", "vary", "cases", "sweep",
-            "time_history", "backend")
+TOP_KEYS = (
+    "name",
+    "description",
+    "kind",
+    "model",
+    "axis",
+    "load",
+    "vary",
+    "cases",
+    "sweep",
+    "time_history",
+    "backend",
+)
 
 
 def study_from_mapping(data: Any) -> Study:
@@ -390,8 +452,12 @@ def study_from_mapping(data: Any) -> Study:
     for key, value in axis_data.items():
         attr, si = _axis_value(f"axis.{key}", key, value, lead)
         axis = replace(axis, **{attr: si})
-    load = Load.axial(**{k: _load_value(f"load.{k}", k, v)
-                         for k, v in _mapping("load", data.get("load", {}), LOAD_KEYS).items()})
+    load = Load.axial(
+        **{
+            k: _load_value(f"load.{k}", k, v)
+            for k, v in _mapping("load", data.get("load", {}), LOAD_KEYS).items()
+        }
+    )
     sweep = time_history = None
     if kind == "sweep":
         if "sweep" not in data:
@@ -405,11 +471,16 @@ def study_from_mapping(data: Any) -> Study:
     cases, vary_key = _cases(data, base, lead)
     for case in cases:
         _check_case(case, sweep, time_history)
-    return Study(name=_text("name", data["name"]), kind=kind, cases=cases,
-                 description=str(data.get("description", "")).strip(), sweep=sweep,
-                 time_history=time_history,
-                 backend=_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS),
-                 vary_key=vary_key)
+    return Study(
+        name=_text("name", data["name"]),
+        kind=kind,
+        cases=cases,
+        description=str(data.get("description", "")).strip(),
+        sweep=sweep,
+        time_history=time_history,
+        backend=_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS),
+        vary_key=vary_key,
+    )
 
 
 def _check_case(case: Case, sweep: Sweep | None, th: TimeHistory | None) -> None:
@@ -422,8 +493,10 @@ def _check_case(case: Case, sweep: Sweep | None, th: TimeHistory | None) -> None
     if th is not None:
         out = th.output_period or dt
         if abs(out / dt - round(out / dt)) > 1e-6 * out / dt:
-            raise StudyError(f"time_history.output_period = {out:g} s: {where}: must be a whole "
-                             f"multiple of integrator.dt = {dt:g} s")
+            raise StudyError(
+                f"time_history.output_period = {out:g} s: {where}: must be a whole "
+                f"multiple of integrator.dt = {dt:g} s"
+            )
 
 
 def load_study(path: str | Path) -> Study:
@@ -436,4 +509,3 @@ def load_study(path: str | Path) -> Study:
         return study_from_mapping(data)
     except StudyError as exc:
         raise StudyError(f"{path}: {exc}") from None
-

@@ -83,45 +83,45 @@ Task = SweepTask | TimeHistoryTask
 class Linearised:
     """What every result reports of its case: the axial mode linearised at the start."""
 
-    linear_omega: float     # ω_n of the axial (z_w) mode [rad/s]
-    modal_damping: float    # its modal damping ratio
-    zeta: float             # the damping parameter ζ of the case
-    backend: str            # the integrator that ran
+    linear_omega: float  # ω_n of the axial (z_w) mode [rad/s]
+    modal_damping: float  # its modal damping ratio
+    zeta: float  # the damping parameter ζ of the case
+    backend: str  # the integrator that ran
 
 
 @dataclass(frozen=True)
 class SweepResult(Linearised):
     """One sweep direction: a row per sweep point, in sweep order."""
 
-    value: np.ndarray       # sweep values (ω [rad/s] or A [N])
-    omega: np.ndarray       # excitation ω at each point [rad/s]
-    amplitude: np.ndarray   # (max − min)/2 of z_w [m]
-    mean: np.ndarray        # mean z_w [m]
-    converged: np.ndarray   # the steady-state test passed
-    periods: np.ndarray     # excitation periods run
+    value: np.ndarray  # sweep values (ω [rad/s] or A [N])
+    omega: np.ndarray  # excitation ω at each point [rad/s]
+    amplitude: np.ndarray  # (max − min)/2 of z_w [m]
+    mean: np.ndarray  # mean z_w [m]
+    converged: np.ndarray  # the steady-state test passed
+    periods: np.ndarray  # excitation periods run
     poincare_z: np.ndarray  # (points, 2·window + 1) once-per-period z_w [m], NaN-padded
     poincare_v: np.ndarray  # the same for ż_w [m/s]
-    orders: np.ndarray      # harmonic orders of the spectrum columns
-    spectrum: np.ndarray    # (points, orders) amplitude of z_w [m]
+    orders: np.ndarray  # harmonic orders of the spectrum columns
+    spectrum: np.ndarray  # (points, orders) amplitude of z_w [m]
 
 
 @dataclass(frozen=True)
 class TimeHistoryResult(Linearised):
     """A time history; the Poincaré points and harmonics only under a harmonic load."""
 
-    t: np.ndarray                   # [s]
-    q: np.ndarray                   # (samples, 8) generalised coordinates [m, rad]
-    v_z: np.ndarray                 # ż_w [m/s]
-    a_z: np.ndarray                 # z̈_w [m/s²]
-    external_force_z: np.ndarray    # [N]
-    axial_load: np.ndarray          # (samples, 2) left, right nut section [N]
-    loaded_balls: np.ndarray        # (samples, 2)
-    spectrum_omega: np.ndarray      # [rad/s]
-    spectrum: np.ndarray            # Hann-windowed amplitude of z_w [m]
+    t: np.ndarray  # [s]
+    q: np.ndarray  # (samples, 8) generalised coordinates [m, rad]
+    v_z: np.ndarray  # ż_w [m/s]
+    a_z: np.ndarray  # z̈_w [m/s²]
+    external_force_z: np.ndarray  # [N]
+    axial_load: np.ndarray  # (samples, 2) left, right nut section [N]
+    loaded_balls: np.ndarray  # (samples, 2)
+    spectrum_omega: np.ndarray  # [rad/s]
+    spectrum: np.ndarray  # Hann-windowed amplitude of z_w [m]
     ball_passage_hz: float
     poincare_z: np.ndarray | None = None
     poincare_v: np.ndarray | None = None
-    harmonics: np.ndarray | None = None     # amplitude of z_w at 1…HARMONICS × ω [m]
+    harmonics: np.ndarray | None = None  # amplitude of z_w at 1…HARMONICS × ω [m]
 
 
 Result = SweepResult | TimeHistoryResult
@@ -135,14 +135,23 @@ def task_key(task: Task, sources: str | None = None) -> str:
     speed and acceleration limits, the cascade servo: config/feed_axis.yaml ``limits.*``,
     ``servo.*``), the package version and ``sources`` (default: the digest of this package's
     :data:`PHYSICS_SOURCES`)."""
-    desc = {f.name: getattr(task, f.name) for f in dataclasses.fields(task)
-            if f.name not in ("case", "backend")}
+    desc = {
+        f.name: getattr(task, f.name)
+        for f in dataclasses.fields(task)
+        if f.name not in ("case", "backend")
+    }
     desc["params"] = to_dict(task.params)
-    desc["axis_defaults"] = {name: value for name, value in node_defaults().items()
-                             if name.startswith(("limits.", "servo."))}
-    desc.update(type=type(task).__name__, version=CACHE_VERSION,
-                package=ballscrew_ros.__version__,
-                sources=physics_digest() if sources is None else sources)
+    desc["axis_defaults"] = {
+        name: value
+        for name, value in node_defaults().items()
+        if name.startswith(("limits.", "servo."))
+    }
+    desc.update(
+        type=type(task).__name__,
+        version=CACHE_VERSION,
+        package=ballscrew_ros.__version__,
+        sources=physics_digest() if sources is None else sources,
+    )
     text = json.dumps(desc, sort_keys=True, default=_jsonable)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
@@ -168,7 +177,7 @@ def source_digest(root: Path) -> str:
 
 def _jsonable(obj: Any) -> Any:
     if dataclasses.is_dataclass(obj):
-        return dataclasses.asdict(obj)      # type: ignore[arg-type]
+        return dataclasses.asdict(obj)  # type: ignore[arg-type]
     raise TypeError(f"cannot hash {type(obj).__name__}")
 
 
@@ -181,19 +190,38 @@ def study_tasks(study: Study) -> list[Task]:
             ascending = sw.values(case.grid)
             for direction in sw.directions:
                 values = ascending if direction == "up" else ascending[::-1]
-                tasks.append(SweepTask(
-                    case=case.label, direction=direction, params=case.params, axis=case.axis,
-                    load=case.load, variable=sw.variable, values=values, steady=sw.steady,
-                    max_change=sw.max_change, min_step=sw.min_step,
-                    samples_per_period=sw.samples_per_period,
-                    spectrum_orders=sw.spectrum_orders, backend=study.backend))
+                tasks.append(
+                    SweepTask(
+                        case=case.label,
+                        direction=direction,
+                        params=case.params,
+                        axis=case.axis,
+                        load=case.load,
+                        variable=sw.variable,
+                        values=values,
+                        steady=sw.steady,
+                        max_change=sw.max_change,
+                        min_step=sw.min_step,
+                        samples_per_period=sw.samples_per_period,
+                        spectrum_orders=sw.spectrum_orders,
+                        backend=study.backend,
+                    )
+                )
         else:
             th = study.time_history
             assert th is not None
-            tasks.append(TimeHistoryTask(
-                case=case.label, params=case.params, axis=case.axis, load=case.load,
-                duration=th.duration, discard=th.discard, output_period=th.output_period,
-                backend=study.backend))
+            tasks.append(
+                TimeHistoryTask(
+                    case=case.label,
+                    params=case.params,
+                    axis=case.axis,
+                    load=case.load,
+                    duration=th.duration,
+                    discard=th.discard,
+                    output_period=th.output_period,
+                    backend=study.backend,
+                )
+            )
     return tasks
 
 
@@ -213,8 +241,14 @@ def linear_summary(session: Session) -> tuple[float, float]:
     """(ω_n [rad/s], modal damping ratio) of the axial (z_w) mode linearised at the session's
     current state; MODEL.md §8 asks for the modal ratio next to ζ."""
     state = session.state
-    modes = linear_modes(session.model, session.matrices, state.q, state.ball_phase,
-                         distance=state.distance, nut_position=state.origin + state.travel)
+    modes = linear_modes(
+        session.model,
+        session.matrices,
+        state.q,
+        state.ball_phase,
+        distance=state.distance,
+        nut_position=state.origin + state.travel,
+    )
     mode = modes.dominant_index(Z_W)
     return float(modes.omega[mode]), modes.damping_ratio(mode, session.matrices.damping)
 
@@ -235,8 +269,9 @@ def _extreme(z: np.ndarray) -> float:
     return float(z[i])
 
 
-def poincare_points(t: np.ndarray, z: np.ndarray, v: np.ndarray, a: np.ndarray, omega: float,
-                    phase_end: float) -> tuple[np.ndarray, np.ndarray]:
+def poincare_points(
+    t: np.ndarray, z: np.ndarray, v: np.ndarray, a: np.ndarray, omega: float, phase_end: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(z, v) once per excitation period, where ∫ω dt crosses a multiple of 2π; ``phase_end`` is
     the excitation phase at t[-1]. Cubic Hermite interpolation with the sampled derivatives."""
     phase = phase_end - omega * (t[-1] - t)
@@ -261,23 +296,24 @@ class SweepPoint:
     """The steady state at one sweep value."""
 
     omega: float
-    amplitude: float        # (max − min)/2 of z_w over the last window [m]
-    mean: float             # mean z_w [m]
-    converged: bool         # the two last windows agreed within the tolerance
-    periods: int            # excitation periods run at this point
+    amplitude: float  # (max − min)/2 of z_w over the last window [m]
+    mean: float  # mean z_w [m]
+    converged: bool  # the two last windows agreed within the tolerance
+    periods: int  # excitation periods run at this point
     poincare_z: np.ndarray
     poincare_v: np.ndarray
-    spectrum: np.ndarray    # at spectrum orders · ω
+    spectrum: np.ndarray  # at spectrum orders · ω
 
 
-def steady_point(session: Session, command: AxisCommand, steady: SteadyState,
-                 orders: np.ndarray) -> SweepPoint:
+def steady_point(
+    session: Session, command: AxisCommand, steady: SteadyState, orders: np.ndarray
+) -> SweepPoint:
     """Run ``command`` from the session's state until the steady-state test passes: discard
     ``discard_periods``, then compare consecutive ``window_periods`` windows of (max − min)/2 of
     z_w until they agree within ``tolerance`` or ``max_periods`` have run."""
     session.set_command(command)
     omega = command.omega
-    per_period = 2.0 * math.pi / omega / session.output_period     # samples per period
+    per_period = 2.0 * math.pi / omega / session.output_period  # samples per period
     session.advance(max(1, round(steady.discard_periods * per_period)))
     window = max(2, round(steady.window_periods * per_period))
     periods = steady.discard_periods + steady.window_periods
@@ -293,9 +329,16 @@ def steady_point(session: Session, command: AxisCommand, steady: SteadyState,
     both = Samples.concat([prev, cur])
     t, z, v = both.t, both.q[:, Z_W], both.v[:, Z_W]
     pz, pv = poincare_points(t, z, v, both.a[:, Z_W], omega, session.state.excitation_phase)
-    return SweepPoint(omega=omega, amplitude=a_cur, mean=float(cur.q[:, Z_W].mean()),
-                      converged=converged, periods=periods, poincare_z=pz, poincare_v=pv,
-                      spectrum=harmonic_spectrum(t, z, omega, orders))
+    return SweepPoint(
+        omega=omega,
+        amplitude=a_cur,
+        mean=float(cur.q[:, Z_W].mean()),
+        converged=converged,
+        periods=periods,
+        poincare_z=pz,
+        poincare_v=pv,
+        spectrum=harmonic_spectrum(t, z, omega, orders),
+    )
 
 
 def run_sweep(task: SweepTask) -> SweepResult:
@@ -307,11 +350,17 @@ def run_sweep(task: SweepTask) -> SweepResult:
     omegas = task.values if task.variable == "omega" else (task.load.omega,)
     steps = max(1, int(2.0 * math.pi / max(omegas) / (task.samples_per_period * dt)))
 
-    def command(value: float) -> AxisCommand:   # the variable is omega or the axial amplitude
+    def command(value: float) -> AxisCommand:  # the variable is omega or the axial amplitude
         return _command(task.axis, task.load.with_axial(task.variable, value))
 
-    session = Session(p, position=task.axis.position, output_period=steps * dt,
-                      backend=task.backend, command=command(task.values[0]), fixed_position=True)
+    session = Session(
+        p,
+        position=task.axis.position,
+        output_period=steps * dt,
+        backend=task.backend,
+        command=command(task.values[0]),
+        fixed_position=True,
+    )
     omega_n, modal_damping = linear_summary(session)
     n_bins = int(round(task.spectrum_orders * 2 * task.steady.window_periods))
     orders = np.arange(n_bins + 1) / (2.0 * task.steady.window_periods)
@@ -325,7 +374,8 @@ def run_sweep(task: SweepTask) -> SweepResult:
         point = steady_point(session, command(value), task.steady, orders)
         if points and task.max_change > 0 and abs(value - values[-1]) >= 2 * task.min_step:
             change = abs(point.amplitude - points[-1].amplitude) / max(
-                point.amplitude, points[-1].amplitude, 1e-15)
+                point.amplitude, points[-1].amplitude, 1e-15
+            )
             if change > task.max_change:
                 pending.insert(0, 0.5 * (value + values[-1]))
                 continue
@@ -345,7 +395,9 @@ def run_sweep(task: SweepTask) -> SweepResult:
         poincare_v=_padded([pt.poincare_v for pt in points], n_poincare),
         orders=orders,
         spectrum=np.array([pt.spectrum for pt in points]),
-        linear_omega=omega_n, modal_damping=modal_damping, zeta=p.damping.zeta,
+        linear_omega=omega_n,
+        modal_damping=modal_damping,
+        zeta=p.damping.zeta,
         backend=session.backend.name,
     )
 
@@ -353,7 +405,7 @@ def run_sweep(task: SweepTask) -> SweepResult:
 def _padded(rows: list[np.ndarray], width: int) -> np.ndarray:
     out = np.full((len(rows), width), np.nan)
     for i, r in enumerate(rows):
-        out[i, :min(width, r.size)] = r[:width]
+        out[i, : min(width, r.size)] = r[:width]
     return out
 
 
@@ -363,9 +415,14 @@ def run_time_history(task: TimeHistoryTask) -> TimeHistoryResult:
     response spectrum when the load is harmonic."""
     p = task.params
     out_period = task.output_period or p.integrator.dt
-    session = Session(p, position=task.axis.position, output_period=out_period,
-                      backend=task.backend, command=_command(task.axis, task.load),
-                      fixed_position=True)
+    session = Session(
+        p,
+        position=task.axis.position,
+        output_period=out_period,
+        backend=task.backend,
+        command=_command(task.axis, task.load),
+        fixed_position=True,
+    )
     omega_n, modal_damping = linear_summary(session)
     if task.discard > 0:
         session.advance(max(1, round(task.discard / session.output_period)))
@@ -376,16 +433,27 @@ def run_time_history(task: TimeHistoryTask) -> TimeHistoryResult:
     freq = 2.0 * math.pi * np.fft.rfftfreq(z.size, session.output_period)
     poincare_z = poincare_v = harmonics = None
     if task.load.harmonic:
-        poincare_z, poincare_v = poincare_points(s.t, z, v, s.a[:, Z_W], task.load.omega,
-                                                 session.state.excitation_phase)
+        poincare_z, poincare_v = poincare_points(
+            s.t, z, v, s.a[:, Z_W], task.load.omega, session.state.excitation_phase
+        )
         # exact harmonics 1…5 of ω (the window should span whole load periods)
         harmonics = harmonic_spectrum(s.t, z, task.load.omega, np.arange(1.0, HARMONICS + 1))
     return TimeHistoryResult(
-        t=s.t, q=s.q, v_z=v, a_z=s.a[:, Z_W], external_force_z=s.external_force[:, 2],
-        axial_load=s.axial_load, loaded_balls=s.loaded_balls,
-        spectrum_omega=freq, spectrum=spec,
+        t=s.t,
+        q=s.q,
+        v_z=v,
+        a_z=s.a[:, Z_W],
+        external_force_z=s.external_force[:, 2],
+        axial_load=s.axial_load,
+        loaded_balls=s.loaded_balls,
+        spectrum_omega=freq,
+        spectrum=spec,
         ball_passage_hz=session.model.ball_passage_hz(task.axis.feed_velocity),
-        linear_omega=omega_n, modal_damping=modal_damping, zeta=p.damping.zeta,
+        linear_omega=omega_n,
+        modal_damping=modal_damping,
+        zeta=p.damping.zeta,
         backend=session.backend.name,
-        poincare_z=poincare_z, poincare_v=poincare_v, harmonics=harmonics,
+        poincare_z=poincare_z,
+        poincare_v=poincare_v,
+        harmonics=harmonics,
     )

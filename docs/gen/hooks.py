@@ -19,6 +19,9 @@ ROOT = Path(__file__).resolve().parents[2]
 def on_files(files: Files, config: MkDocsConfig) -> Files:
     for path, page in reference.PAGES.items():
         files.append(File.generated(config, path, content=page()))
-    files.append(File.generated(config, "changelog.md",
-                                content=(ROOT / "CHANGELOG.md").read_text(encoding="utf-8")))
+    files.append(
+        File.generated(
+            config, "changelog.md", content=(ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
+        )
+    )
     return files

@@ -47,8 +47,9 @@ COMMANDS = {
 def _cell(text: object) -> str:
     """A value as the text of one Markdown table cell: ``<`` outside code is text, not HTML."""
     parts = str(text).replace("|", "\\|").replace("\n", " ").split("`")
-    return "`".join(p if i % 2 else p.replace("<", "&lt;").replace(">", "&gt;")
-                    for i, p in enumerate(parts))
+    return "`".join(
+        p if i % 2 else p.replace("<", "&lt;").replace(">", "&gt;") for i, p in enumerate(parts)
+    )
 
 
 def _range(spec: schema.Spec) -> str:
@@ -60,8 +61,9 @@ def _range(spec: schema.Spec) -> str:
         return f"{'>' if spec.lo_open else '≥'} {spec.lo:g}"
     if spec.lo is None:
         return f"≤ {spec.hi:g}"
-    interval = (f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}"
-                f"{')' if spec.hi_open else ']'}")
+    interval = (
+        f"{'(' if spec.lo_open else '['}{spec.lo:g}, {spec.hi:g}{')' if spec.hi_open else ']'}"
+    )
     return f"0 (off) or {interval}" if spec.zero_off else interval
 
 
@@ -83,76 +85,113 @@ def _value(value: object) -> str:
 def parameters_page() -> str:
     """The node's parameters: name, type, default, range, unit, when it may change, text."""
     defaults = node_settings.node_defaults()
-    rows = ["| parameter | type | default | range | unit | changes | description |",
-            "|---|---|---|---|---|---|---|"]
+    rows = [
+        "| parameter | type | default | range | unit | changes | description |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name, p in node_settings.NODE_PARAMETERS.items():
-        default = (f"`<namespace>/{p.namespaced}`" if p.namespaced else _value(defaults[name]))
-        rows.append("| " + " | ".join(_cell(c) for c in (
-            f"`{name}`", node_settings.TYPE_WORDS[p.kind], default, _range(p.spec),
-            p.spec.unit, p.change, p.description())) + " |")
+        default = f"`<namespace>/{p.namespaced}`" if p.namespaced else _value(defaults[name])
+        rows.append(
+            "| "
+            + " | ".join(
+                _cell(c)
+                for c in (
+                    f"`{name}`",
+                    node_settings.TYPE_WORDS[p.kind],
+                    default,
+                    _range(p.spec),
+                    p.spec.unit,
+                    p.change,
+                    p.description(),
+                )
+            )
+            + " |"
+        )
     overrides = node_settings.node_model_overrides()
     model_rows = [f"| `model.{key}` | {_value(value)} |" for key, value in overrides.items()]
-    return "\n".join([
-        "# Node parameters",
-        "",
-        "The `feed_axis` node's parameters (`ballscrew-axis`, `ros2 run ballscrew_ros "
-        "feed_axis`), generated from `ballscrew_ros.node_settings.NODE_PARAMETERS`; the "
-        "defaults are the shipped `config/feed_axis.yaml`, which the node loads first. Set "
-        "them with `--ros-args -p name:=value` or `--params-file FILE`; `ros2 param describe` "
-        "shows the same text and range (a range with 0 (off) from 0: rcl checks that range "
-        "before the node does, and 0 has to get through). A value out of range is refused "
-        "with the reason and the node keeps its setting.",
-        "",
-        "*changes*: **fixed** = read at the start (read-only); **run-time** = may be set "
-        "while the node runs (`ros2 param set`, checked as one set); **when used** = read "
-        "when it is used (`record.path`, by `~/record/start`). A `namespaced` default takes "
-        "the node's namespace: in `/x_axis` the frame is `x_axis/feed_axis_base`.",
-        "",
-        *rows,
-        "",
-        "## Model overrides (`model.*`)",
-        "",
-        "Every model parameter (see [Model parameters](model-parameters.md)) can be set on "
-        "the node as `model.<group>.<key>` (fixed at the start); `ros2 param describe` "
-        "shows its unit, range and text, e.g. `P_h [m]; see config/ballscrew.yaml`, 0 to "
-        "0.2, for `model.geometry.lead`. A value out of range or a misspelt key is refused "
-        "before the node starts, with the model's own message (`-p "
-        "model.geometry.lead:=5.0: model.geometry.lead = 5 m is out of range (0, 0.2] m`). "
-        "The shipped params file changes these from the model's defaults:",
-        "",
-        "| parameter | node default |",
-        "|---|---|",
-        *model_rows,
-        "",
-    ])
+    return "\n".join(
+        [
+            "# Node parameters",
+            "",
+            "The `feed_axis` node's parameters (`ballscrew-axis`, `ros2 run ballscrew_ros "
+            "feed_axis`), generated from `ballscrew_ros.node_settings.NODE_PARAMETERS`; the "
+            "defaults are the shipped `config/feed_axis.yaml`, which the node loads first. Set "
+            "them with `--ros-args -p name:=value` or `--params-file FILE`; `ros2 param describe` "
+            "shows the same text and range (a range with 0 (off) from 0: rcl checks that range "
+            "before the node does, and 0 has to get through). A value out of range is refused "
+            "with the reason and the node keeps its setting.",
+            "",
+            "*changes*: **fixed** = read at the start (read-only); **run-time** = may be set "
+            "while the node runs (`ros2 param set`, checked as one set); **when used** = read "
+            "when it is used (`record.path`, by `~/record/start`). A `namespaced` default takes "
+            "the node's namespace: in `/x_axis` the frame is `x_axis/feed_axis_base`.",
+            "",
+            *rows,
+            "",
+            "## Model overrides (`model.*`)",
+            "",
+            "Every model parameter (see [Model parameters](model-parameters.md)) can be set on "
+            "the node as `model.<group>.<key>` (fixed at the start); `ros2 param describe` "
+            "shows its unit, range and text, e.g. `P_h [m]; see config/ballscrew.yaml`, 0 to "
+            "0.2, for `model.geometry.lead`. A value out of range or a misspelt key is refused "
+            "before the node starts, with the model's own message (`-p "
+            "model.geometry.lead:=5.0: model.geometry.lead = 5 m is out of range (0, 0.2] m`). "
+            "The shipped params file changes these from the model's defaults:",
+            "",
+            "| parameter | node default |",
+            "|---|---|",
+            *model_rows,
+            "",
+        ]
+    )
 
 
 def model_parameters_page() -> str:
     """The model's parameter tree: one table per group, from params.py's field specs."""
     defaults = params.to_dict(params.default_params())
-    out = ["# Model parameters",
-           "",
-           "The model's parameter tree (MODEL.md §1), generated from the `schema.param` fields "
-           "of `ballscrew_ros/params.py`; the defaults are the shipped `config/ballscrew.yaml`. "
-           "A parameter YAML file (`--params FILE`, the node's `model_params_file`) gives any "
-           "part of the tree; `--set group.key=value` (offline tools) and "
-           "`-p model.group.key:=value` (the node) change one value. SI units; the symbols "
-           "are [the model's](../model.md).",
-           ""]
+    out = [
+        "# Model parameters",
+        "",
+        "The model's parameter tree (MODEL.md §1), generated from the `schema.param` fields "
+        "of `ballscrew_ros/params.py`; the defaults are the shipped `config/ballscrew.yaml`. "
+        "A parameter YAML file (`--params FILE`, the node's `model_params_file`) gives any "
+        "part of the tree; `--set group.key=value` (offline tools) and "
+        "`-p model.group.key:=value` (the node) change one value. SI units; the symbols "
+        "are [the model's](../model.md).",
+        "",
+    ]
     for group, kind in params.GROUPS.items():
-        out += [f"## `{group}`", "",
-                "| key | type | default | range | unit | symbol / meaning |",
-                "|---|---|---|---|---|---|"]
+        out += [
+            f"## `{group}`",
+            "",
+            "| key | type | default | range | unit | symbol / meaning |",
+            "|---|---|---|---|---|---|",
+        ]
         types = schema.field_types(kind)
         for f in dataclasses.fields(kind):
             spec = schema.field_spec(f)
             scalar, optional = types[f.name]
-            out.append("| " + " | ".join(_cell(c) for c in (
-                f"`{group}.{f.name}`", scalar.__name__ + (" or null" if optional else ""),
-                _value(defaults[group][f.name]), _range(spec), spec.unit, spec.doc)) + " |")
+            out.append(
+                "| "
+                + " | ".join(
+                    _cell(c)
+                    for c in (
+                        f"`{group}.{f.name}`",
+                        scalar.__name__ + (" or null" if optional else ""),
+                        _value(defaults[group][f.name]),
+                        _range(spec),
+                        spec.unit,
+                        spec.doc,
+                    )
+                )
+                + " |"
+            )
         out.append("")
-    out += ["The preload is given as `preload.axial_preload` [N] or `preload.interference` [m]: "
-            "exactly one of the two.", ""]
+    out += [
+        "The preload is given as `preload.axial_preload` [N] or `preload.interference` [m]: "
+        "exactly one of the two.",
+        "",
+    ]
     return "\n".join(out)
 
 
@@ -170,8 +209,8 @@ def _capturing() -> Iterator[None]:
     def capture(self: argparse.ArgumentParser, *args: object, **kwargs: object) -> None:
         raise _Captured(self)
 
-    argparse.ArgumentParser.parse_args = capture            # type: ignore[method-assign]
-    argparse.ArgumentParser.parse_known_args = capture      # type: ignore[method-assign]
+    argparse.ArgumentParser.parse_args = capture  # type: ignore[method-assign]
+    argparse.ArgumentParser.parse_known_args = capture  # type: ignore[method-assign]
     try:
         yield
     finally:
@@ -196,16 +235,21 @@ def _option_rows(parser: argparse.ArgumentParser) -> list[str]:
     for action in parser._actions:
         if isinstance(action, (argparse._HelpAction, argparse._SubParsersAction)):
             continue
-        names = (", ".join(f"`{s}`" for s in action.option_strings)
-                 or f"`{action.metavar or action.dest}`")
+        names = (
+            ", ".join(f"`{s}`" for s in action.option_strings)
+            or f"`{action.metavar or action.dest}`"
+        )
         if action.nargs == 0 or not action.option_strings:
             value = ""
         elif action.choices:
             value = " | ".join(f"`{c}`" for c in action.choices)
         else:
             value = f"`{action.metavar or action.dest.upper()}`"
-        default = ("" if action.default in (None, argparse.SUPPRESS, False, [])
-                   or action.required else _value(action.default))
+        default = (
+            ""
+            if action.default in (None, argparse.SUPPRESS, False, []) or action.required
+            else _value(action.default)
+        )
         text = parser._get_formatter()._expand_help(action) if action.help else ""
         if action.required and action.option_strings:
             text = f"**required**. {text}"
@@ -214,10 +258,20 @@ def _option_rows(parser: argparse.ArgumentParser) -> list[str]:
 
 
 def _parser_section(parser: argparse.ArgumentParser, level: str, text: str) -> list[str]:
-    out = [f"{level} `{parser.prog}`", "", _cell(text), "",
-           "```text", parser.format_usage().strip(), "```", ""]
-    if any(not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction))
-           for a in parser._actions):
+    out = [
+        f"{level} `{parser.prog}`",
+        "",
+        _cell(text),
+        "",
+        "```text",
+        parser.format_usage().strip(),
+        "```",
+        "",
+    ]
+    if any(
+        not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction))
+        for a in parser._actions
+    ):
         out += [*_option_rows(parser), ""]
     if parser.epilog:
         out += [_cell(parser.epilog), ""]
@@ -231,14 +285,16 @@ def _parser_section(parser: argparse.ArgumentParser, level: str, text: str) -> l
 
 def cli_page() -> str:
     """Every console script's usage and options, from its parser."""
-    out = ["# Command-line tools",
-           "",
-           "Generated from each tool's argparse parser (the same text as `--help`). In a ROS "
-           "install each is also `ros2 run ballscrew_ros <name>`; `feed_axis` is "
-           "`ballscrew-axis`. Units at the command line are the ones each option names "
-           "(mm/min, µm, g at the edges); everything else is SI. Every tool exits 2 with a "
-           "message on bad input.",
-           ""]
+    out = [
+        "# Command-line tools",
+        "",
+        "Generated from each tool's argparse parser (the same text as `--help`). In a ROS "
+        "install each is also `ros2 run ballscrew_ros <name>`; `feed_axis` is "
+        "`ballscrew-axis`. Units at the command line are the ones each option names "
+        "(mm/min, µm, g at the edges); everything else is SI. Every tool exits 2 with a "
+        "message on bad input.",
+        "",
+    ]
     for module in COMMANDS.values():
         parser = command_parser(module)
         doc = importlib.import_module(module).__doc__ or parser.description or ""

@@ -15,8 +15,14 @@ from rosbags.typesys import Stores, get_typestore
 
 from ballscrew_ros.analysis.loaders import G0, LoadError, load_frf, load_signal
 
-MFPT = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mfpt-inner-race" / \
-    "InnerRaceFault_vload_1.mat"
+MFPT = (
+    Path(__file__).resolve().parents[2]
+    / ".."
+    / "shared"
+    / "data"
+    / "mfpt-inner-race"
+    / "InnerRaceFault_vload_1.mat"
+)
 RATE = 2000.0
 
 
@@ -30,6 +36,7 @@ def write_csv(path: Path, header: str, rows: np.ndarray, delimiter: str = ",") -
 
 
 # -- tables -----------------------------------------------------------------------------------
+
 
 def test_csv_time_column_in_g_by_name_and_index(tmp_path: Path) -> None:
     x = tone()
@@ -65,11 +72,14 @@ def test_jittered_time_stamps_are_regridded(tmp_path: Path) -> None:
     np.testing.assert_allclose(sig.values, np.sin(2 * np.pi * 20 * sig.times), atol=2e-3)
 
 
-@pytest.mark.parametrize("content", [
-    "# logged by a DAQ\ntime;acc\n0;1.5\n\n# a comment line\n0.001;-2\n0.002;3e-1\n",
-    'time,acc\n"0","1.5"\n0.001 , -2\n"0.002",3e-1\n',
-    "time\tacc\n0\t1.5\n0.001\t-2\n0.002\t3e-1\n",
-])
+@pytest.mark.parametrize(
+    "content",
+    [
+        "# logged by a DAQ\ntime;acc\n0;1.5\n\n# a comment line\n0.001;-2\n0.002;3e-1\n",
+        'time,acc\n"0","1.5"\n0.001 , -2\n"0.002",3e-1\n',
+        "time\tacc\n0\t1.5\n0.001\t-2\n0.002\t3e-1\n",
+    ],
+)
 def test_table_dialects_read_alike(tmp_path: Path, content: str) -> None:
     """Comment and blank lines, ';' or tab delimiters, quoted cells, spaces around a number."""
     path = tmp_path / "dialect.csv"
@@ -86,15 +96,18 @@ def test_headerless_single_column_and_single_row(tmp_path: Path) -> None:
     assert load_signal(tmp_path / "row.csv", "b", rate=RATE).values.tolist() == [2.0]
 
 
-@pytest.mark.parametrize("content, channel, message", [
-    ("", "a", "empty file"),
-    ("t,a\n", "a", "no data rows"),
-    ("t,a\n0,1\n0.001,2\n", "b", "no channel 'b'.*available: t, a"),
-    ("t,a\n0,1\n0.001,nan\n0.002,1\n", "a", "NaN or infinite.*sample 1"),
-    ("t,a\n0,1\n0.001,x\n", "a", "data row 2, column 'a': 'x' is not a number"),
-    ("t,a\n0,1\n0,2\n", "a", "not strictly increasing"),
-    ("t,a\n0,1\n0.001\n", "a", "data row 2 has 1 fields"),
-])
+@pytest.mark.parametrize(
+    "content, channel, message",
+    [
+        ("", "a", "empty file"),
+        ("t,a\n", "a", "no data rows"),
+        ("t,a\n0,1\n0.001,2\n", "b", "no channel 'b'.*available: t, a"),
+        ("t,a\n0,1\n0.001,nan\n0.002,1\n", "a", "NaN or infinite.*sample 1"),
+        ("t,a\n0,1\n0.001,x\n", "a", "data row 2, column 'a': 'x' is not a number"),
+        ("t,a\n0,1\n0,2\n", "a", "not strictly increasing"),
+        ("t,a\n0,1\n0.001\n", "a", "data row 2 has 1 fields"),
+    ],
+)
 def test_bad_tables_are_refused(tmp_path: Path, content: str, channel: str, message: str) -> None:
     path = tmp_path / "bad.csv"
     path.write_text(content)
@@ -115,8 +128,11 @@ def test_unknown_units_and_missing_file(tmp_path: Path) -> None:
 
 def test_frf_table(tmp_path: Path) -> None:
     f = np.linspace(0, 100, 101)
-    path = write_csv(tmp_path / "frf.csv", "frequency,real,imag",
-                     np.column_stack([f, 3 * np.ones_like(f), 4 * np.ones_like(f)]))
+    path = write_csv(
+        tmp_path / "frf.csv",
+        "frequency,real,imag",
+        np.column_stack([f, 3 * np.ones_like(f), 4 * np.ones_like(f)]),
+    )
     ff, mag = load_frf(path)
     np.testing.assert_allclose(ff, f)
     np.testing.assert_allclose(mag, 5.0)
@@ -126,6 +142,7 @@ def test_frf_table(tmp_path: Path) -> None:
 
 
 # -- MATLAB, WAV ------------------------------------------------------------------------------
+
 
 def test_mat_struct_field_with_rate_field(tmp_path: Path) -> None:
     x = tone()
@@ -168,6 +185,7 @@ def test_wav_int16_and_float(tmp_path: Path) -> None:
 
 # -- bags -------------------------------------------------------------------------------------
 
+
 def _imu(store, t: float, z: float):
     imu = store.types["sensor_msgs/msg/Imu"]
     header = store.types["std_msgs/msg/Header"]
@@ -175,11 +193,17 @@ def _imu(store, t: float, z: float):
     vec = store.types["geometry_msgs/msg/Vector3"]
     quat = store.types["geometry_msgs/msg/Quaternion"]
     cov = np.zeros(9)
-    return imu(header=header(stamp=stamp(sec=int(t), nanosec=int(round((t % 1) * 1e9))),
-                             frame_id="worktable"),
-               orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0), orientation_covariance=cov,
-               angular_velocity=vec(x=0.0, y=0.0, z=0.0), angular_velocity_covariance=cov,
-               linear_acceleration=vec(x=0.0, y=1.0, z=z), linear_acceleration_covariance=cov)
+    return imu(
+        header=header(
+            stamp=stamp(sec=int(t), nanosec=int(round((t % 1) * 1e9))), frame_id="worktable"
+        ),
+        orientation=quat(x=0.0, y=0.0, z=0.0, w=1.0),
+        orientation_covariance=cov,
+        angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+        angular_velocity_covariance=cov,
+        linear_acceleration=vec(x=0.0, y=1.0, z=z),
+        linear_acceleration_covariance=cov,
+    )
 
 
 def _accel(store, t: float, z: float):
@@ -187,10 +211,14 @@ def _accel(store, t: float, z: float):
     header = store.types["std_msgs/msg/Header"]
     stamp = store.types["builtin_interfaces/msg/Time"]
     vec = store.types["geometry_msgs/msg/Vector3"]
-    return acc(header=header(stamp=stamp(sec=int(t), nanosec=int(round((t % 1) * 1e9))),
-                             frame_id="worktable"),
-               accel=store.types["geometry_msgs/msg/Accel"](linear=vec(x=0.0, y=0.0, z=z),
-                                                            angular=vec(x=0.0, y=0.0, z=0.0)))
+    return acc(
+        header=header(
+            stamp=stamp(sec=int(t), nanosec=int(round((t % 1) * 1e9))), frame_id="worktable"
+        ),
+        accel=store.types["geometry_msgs/msg/Accel"](
+            linear=vec(x=0.0, y=0.0, z=z), angular=vec(x=0.0, y=0.0, z=0.0)
+        ),
+    )
 
 
 def write_rosbags_bag(path: Path, x: np.ndarray, rate: float) -> Path:
@@ -204,8 +232,11 @@ def write_rosbags_bag(path: Path, x: np.ndarray, rate: float) -> Path:
             t = 100.0 + i / rate
             ns = int(round(t * 1e9))
             w.write(c_imu, ns, store.serialize_cdr(_imu(store, t, z), "sensor_msgs/msg/Imu"))
-            w.write(c_acc, ns, store.serialize_cdr(_accel(store, t, 2 * z),
-                                                   "geometry_msgs/msg/AccelStamped"))
+            w.write(
+                c_acc,
+                ns,
+                store.serialize_cdr(_accel(store, t, 2 * z), "geometry_msgs/msg/AccelStamped"),
+            )
     return path
 
 
@@ -236,9 +267,11 @@ def test_bag_of_the_project_writer_default_topic(tmp_path: Path) -> None:
         bag.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
         for i, z in enumerate(x):
             t = 1.0 + i / RATE
-            bag.write("/worktable/imu", store.serialize_cdr(_imu(store, t, z),
-                                                            "sensor_msgs/msg/Imu"),
-                      int(round(t * 1e9)))
+            bag.write(
+                "/worktable/imu",
+                store.serialize_cdr(_imu(store, t, z), "sensor_msgs/msg/Imu"),
+                int(round(t * 1e9)),
+            )
     sig = load_signal(tmp_path / "rec")
     assert sig.name == "/worktable/imu:z"
     np.testing.assert_allclose(sig.values, x, atol=1e-12)
@@ -253,26 +286,36 @@ def test_bag_with_a_message_cut_short_is_a_load_error(tmp_path: Path) -> None:
         bag.add_topic("/worktable/imu", "sensor_msgs/msg/Imu")
         data = store.serialize_cdr(_imu(store, 1.0, 0.5), "sensor_msgs/msg/Imu")
         bag.write("/worktable/imu", bytes(data[:40]), 1_000_000_000)
-    with pytest.raises(LoadError, match=r"rec: not a readable bag \(sensor_msgs/msg/Imu: the "
-                                        r"message cannot be decoded: "):
+    with pytest.raises(
+        LoadError,
+        match=r"rec: not a readable bag \(sensor_msgs/msg/Imu: the "
+        r"message cannot be decoded: ",
+    ):
         load_signal(tmp_path / "rec")
 
 
 # -- simulator output -------------------------------------------------------------------------
 
+
 def test_simulator_folder_csv_and_npz(tmp_path: Path) -> None:
     n = 500
     t = (np.arange(n) + 1) * 1e-3
-    cols = {"t": t, "feed_velocity": np.full(n, 0.1), "feed_acceleration": np.full(n, 0.5),
-            "z_w": np.zeros(n), "a_z_w": tone(n, 1000.0)}
+    cols = {
+        "t": t,
+        "feed_velocity": np.full(n, 0.1),
+        "feed_acceleration": np.full(n, 0.5),
+        "z_w": np.zeros(n),
+        "a_z_w": tone(n, 1000.0),
+    }
     for kind in ("csv", "npz"):
         folder = tmp_path / kind
         folder.mkdir()
         if kind == "npz":
             np.savez(folder / "timeseries.npz", **cols)
         else:
-            write_csv(folder / "timeseries.csv", ",".join(cols),
-                      np.column_stack(list(cols.values())))
+            write_csv(
+                folder / "timeseries.csv", ",".join(cols), np.column_stack(list(cols.values()))
+            )
         sig = load_signal(folder)
         assert sig.rate == pytest.approx(1000.0, rel=1e-9)
         assert sig.feed_velocity == pytest.approx(0.1)
@@ -285,20 +328,24 @@ def test_simulator_folder_csv_and_npz(tmp_path: Path) -> None:
         load_signal(empty)
 
 
-@pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
-                                              "is not on this machine")
+@pytest.mark.skipif(
+    not MFPT.exists(), reason="the MFPT record (../shared next to the repo) is not on this machine"
+)
 def test_mfpt_record() -> None:
     sig = load_signal(MFPT, "bearing.gs", rate_field="bearing.sr", units="g")
     assert sig.rate == 48828.0
     assert sig.values.size == 146484
-    assert 5 < np.std(sig.values) < 50      # m/s²: a few g of vibration
+    assert 5 < np.std(sig.values) < 50  # m/s²: a few g of vibration
 
 
-@pytest.mark.parametrize("name, message", [
-    ("x.mat", "not a readable MATLAB file"),
-    ("x.wav", "not a readable WAV file"),
-    ("x.mcap", "not a readable bag"),
-])
+@pytest.mark.parametrize(
+    "name, message",
+    [
+        ("x.mat", "not a readable MATLAB file"),
+        ("x.wav", "not a readable WAV file"),
+        ("x.mcap", "not a readable bag"),
+    ],
+)
 def test_corrupt_files(tmp_path: Path, name: str, message: str) -> None:
     (tmp_path / name).write_bytes(b"not really a record\n")
     with pytest.raises(LoadError, match=message):

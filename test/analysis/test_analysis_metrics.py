@@ -15,15 +15,28 @@ from ballscrew_ros.analysis import metrics, signals
 from ballscrew_ros.analysis.loaders import load_signal
 from ballscrew_ros.analysis.signals import AnalysisError
 
-MFPT = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mfpt-inner-race" / \
-    "InnerRaceFault_vload_1.mat"
+MFPT = (
+    Path(__file__).resolve().parents[2]
+    / ".."
+    / "shared"
+    / "data"
+    / "mfpt-inner-race"
+    / "InnerRaceFault_vload_1.mat"
+)
 MFPT_BEARING = "balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25"
 RATE = 10_000.0
 RNG = np.random.default_rng(42)
 
 
-def impact_train(rate: float, duration: float, repetition_hz: float, carrier_hz: float,
-                 zeta: float = 0.03, noise: float = 0.0, jitter: float = 0.0) -> np.ndarray:
+def impact_train(
+    rate: float,
+    duration: float,
+    repetition_hz: float,
+    carrier_hz: float,
+    zeta: float = 0.03,
+    noise: float = 0.0,
+    jitter: float = 0.0,
+) -> np.ndarray:
     """Decaying bursts of a resonance, one per period of repetition_hz: what ball passages
     through a load zone excite."""
     n = int(rate * duration)
@@ -35,7 +48,7 @@ def impact_train(rate: float, duration: float, repetition_hz: float, carrier_hz:
         i = int(round((k / repetition_hz + RNG.normal(0, jitter)) * rate))
         if 0 <= i < n:
             seg = burst[: n - i]
-            x[i:i + seg.size] += seg
+            x[i : i + seg.size] += seg
     return x + RNG.normal(0, noise, n)
 
 
@@ -51,8 +64,12 @@ def test_amplitude_spectrum_of_an_off_bin_tone() -> None:
 
 def test_peaks_strongest_first() -> None:
     t = np.arange(int(2 * RATE)) / RATE
-    x = np.sin(2 * math.pi * 300 * t) + 3 * np.sin(2 * math.pi * 1200 * t) \
-        + 2 * np.sin(2 * math.pi * 50 * t) + RNG.normal(0, 0.01, t.size)
+    x = (
+        np.sin(2 * math.pi * 300 * t)
+        + 3 * np.sin(2 * math.pi * 1200 * t)
+        + 2 * np.sin(2 * math.pi * 50 * t)
+        + RNG.normal(0, 0.01, t.size)
+    )
     peaks = signals.spectral_peaks(signals.amplitude_spectrum(x, RATE, 2.0), 3)
     assert [round(p.hz) for p in peaks] == [1200, 50, 300]
     assert peaks[0].amplitude > peaks[1].amplitude > peaks[2].amplitude
@@ -115,8 +132,9 @@ def test_offsets_and_bandpass() -> None:
     x = 9.80665 + np.sin(2 * math.pi * 10 * t)
     assert abs(np.mean(signals.remove_offset(x, "gravity"))) < 1e-3
     assert abs(np.mean(signals.remove_offset(x + 3, "mean"))) < 1e-12
-    y = signals.bandpass(np.sin(2 * math.pi * 10 * t) + np.sin(2 * math.pi * 1000 * t), RATE,
-                         (500, 2000))
+    y = signals.bandpass(
+        np.sin(2 * math.pi * 10 * t) + np.sin(2 * math.pi * 1000 * t), RATE, (500, 2000)
+    )
     assert np.std(y[1000:-1000]) * math.sqrt(2) == pytest.approx(1.0, rel=0.02)
     with pytest.raises(AnalysisError, match="Nyquist"):
         signals.bandpass(x, RATE, (100, 6000))
@@ -128,8 +146,7 @@ def test_spectral_distance() -> None:
     f = np.linspace(0, 100, 101)
     p = 1 + f
     assert signals.spectral_distance_db(f, p, p, (10, 50)) == pytest.approx(0.0)
-    assert signals.spectral_distance_db(f, p, 4 * p, (10, 50)) == pytest.approx(
-        10 * math.log10(4))
+    assert signals.spectral_distance_db(f, p, 4 * p, (10, 50)) == pytest.approx(10 * math.log10(4))
 
 
 def test_frf_h1_of_a_known_filter() -> None:
@@ -178,28 +195,52 @@ def test_channel_and_comparison_entries_have_the_schema() -> None:
     options = metrics.AnalysisOptions(resolution=1.0, n_peaks=5)
     x = impact_train(RATE, 3.0, 40.0, 1500.0, noise=0.01)
     pred = metrics.Prediction(40.0, "test", None)
-    ch = metrics.analyse_channel("measured", x, RATE, name="a", source="f.csv",
-                                 source_units="g", rate_in=RATE, options=options,
-                                 prediction=pred)
+    ch = metrics.analyse_channel(
+        "measured",
+        x,
+        RATE,
+        name="a",
+        source="f.csv",
+        source_units="g",
+        rate_in=RATE,
+        options=options,
+        prediction=pred,
+    )
     entry = metrics.channel_entry(ch, options)
-    for key in ("rms", "peak", "crest_factor", "kurtosis", "welch_peaks", "envelope_peaks",
-                "ball_passage"):
+    for key in (
+        "rms",
+        "peak",
+        "crest_factor",
+        "kurtosis",
+        "welch_peaks",
+        "envelope_peaks",
+        "ball_passage",
+    ):
         assert key in entry
     assert len(entry["welch_peaks"]) == 5
     amps = [p["amplitude"] for p in entry["envelope_peaks"]]
     assert amps == sorted(amps, reverse=True)
     assert set(entry["envelope_peaks"][0]) == {"hz", "amplitude"}
     assert abs(entry["ball_passage"]["error_percent"]) < 0.5
-    sim = metrics.analyse_channel("sim", np.roll(x, 50), RATE, name="b", source="s",
-                                  source_units="m/s2", rate_in=RATE, options=options,
-                                  prediction=pred)
+    sim = metrics.analyse_channel(
+        "sim",
+        np.roll(x, 50),
+        RATE,
+        name="b",
+        source="s",
+        source_units="m/s2",
+        rate_in=RATE,
+        options=options,
+        prediction=pred,
+    )
     comp = metrics.comparison_entry(metrics.compare_channels(ch, sim, options, 0.1), RATE)
     assert comp["lag_samples"] == -50
     assert comp["correlation"] > 0.99
 
 
-@pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
-                                              "is not on this machine")
+@pytest.mark.skipif(
+    not MFPT.exists(), reason="the MFPT record (../shared next to the repo) is not on this machine"
+)
 def test_mfpt_inner_race_line_is_just_below_the_prediction() -> None:
     """SOURCE.md: the passage line sits about 1 % below 118.9 Hz (ball slip); accept
     −1.5 … −0.3 %."""

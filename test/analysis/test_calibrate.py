@@ -23,8 +23,14 @@ RATE = 5000.0
 
 
 def write_csv(path: Path, x: np.ndarray, rate: float = RATE) -> Path:
-    np.savetxt(path, np.column_stack([np.arange(x.size) / rate, x]), delimiter=",",
-               header="t,a", comments="", fmt="%.9g")
+    np.savetxt(
+        path,
+        np.column_stack([np.arange(x.size) / rate, x]),
+        delimiter=",",
+        header="t,a",
+        comments="",
+        fmt="%.9g",
+    )
     return path
 
 
@@ -32,23 +38,29 @@ def sdof_acceleration(force: np.ndarray, hz: float, zeta: float, rate: float) ->
     """Acceleration of a single-DOF oscillator driven by ``force`` (exact pole locations:
     zero-order-hold discretisation)."""
     w = 2 * math.pi * hz
-    num, den, _ = scipy.signal.cont2discrete(([1.0, 0.0, 0.0], [1.0, 2 * zeta * w, w * w]),
-                                             1.0 / rate, method="zoh")
+    num, den, _ = scipy.signal.cont2discrete(
+        ([1.0, 0.0, 0.0], [1.0, 2 * zeta * w, w * w]), 1.0 / rate, method="zoh"
+    )
     return scipy.signal.lfilter(num[0], den, force)
 
 
-def decay(hz: float, zeta: float, rate: float, duration: float, noise: float,
-          seed: int) -> np.ndarray:
+def decay(
+    hz: float, zeta: float, rate: float, duration: float, noise: float, seed: int
+) -> np.ndarray:
     """A hammer response: 0.1 s of quiet, then e^(−ζωt) sin(ω_d t), plus white noise."""
     rng = np.random.default_rng(seed)
     t = np.arange(int(duration * rate)) / rate
     w = 2 * math.pi * hz
-    x = np.where(t >= 0.1, np.exp(-zeta * w * (t - 0.1)) *
-                 np.sin(w * math.sqrt(1 - zeta ** 2) * (t - 0.1)), 0.0)
+    x = np.where(
+        t >= 0.1,
+        np.exp(-zeta * w * (t - 0.1)) * np.sin(w * math.sqrt(1 - zeta**2) * (t - 0.1)),
+        0.0,
+    )
     return x + rng.normal(0, noise, t.size)
 
 
 # -- the model's axial mode -------------------------------------------------------------------
+
 
 def test_axial_mode_matches_model_md(params: ModelParams) -> None:
     """MODEL.md §8: about 2400 rad/s at ξ = 0.5 and 2990 rad/s at ξ = 0.25 (±2 %); modal
@@ -58,16 +70,18 @@ def test_axial_mode_matches_model_md(params: ModelParams) -> None:
     assert mode.modal_damping == pytest.approx(0.029, abs=1e-3)
     assert mode.table_fraction > 0.5
     assert 2 * math.pi * calibrate.axial_mode(params, 0.25).frequency_hz == pytest.approx(
-        2990, rel=0.02)
+        2990, rel=0.02
+    )
 
 
 # -- hammer -----------------------------------------------------------------------------------
+
 
 def test_half_power_on_an_analytic_frf() -> None:
     """An exact single-DOF accelerance, ζ = 0.03: half-power ζ within 1 %, the fit within 0.1 %."""
     f = np.linspace(0, 1000, 20001)
     r = f / 380.0
-    mag = r ** 2 / np.sqrt((1 - r ** 2) ** 2 + (2 * 0.03 * r) ** 2)
+    mag = r**2 / np.sqrt((1 - r**2) ** 2 + (2 * 0.03 * r) ** 2)
     hp = calibrate.half_power_damping(f, mag, (200, 600))
     assert hp.zeta.value == pytest.approx(0.03, rel=0.01)
     assert hp.zeta_fit == pytest.approx(0.03, rel=1e-3)
@@ -90,34 +104,48 @@ def test_hammer_with_a_force_record(tmp_path: Path) -> None:
     n = int(2 * rate)
     force = np.zeros(n)
     pulse = np.sin(np.pi * np.arange(int(5e-4 * rate)) / int(5e-4 * rate))
-    force[2000:2000 + pulse.size] = 1000 * pulse
+    force[2000 : 2000 + pulse.size] = 1000 * pulse
     resp = sdof_acceleration(force, 380.0, 0.02, rate) / 58.0
     resp += np.random.default_rng(3).normal(0, 1e-3 * np.max(np.abs(resp)), n)
     write_csv(tmp_path / "force.csv", force, rate)
     write_csv(tmp_path / "resp.csv", resp, rate)
     out = tmp_path / "cal"
-    run_calibration(HammerInputs(measured=str(tmp_path / "resp.csv"), channel="a",
-                                 excitation=str(tmp_path / "force.csv"), excitation_channel="a",
-                                 band="200:600", out=str(out)))
+    run_calibration(
+        HammerInputs(
+            measured=str(tmp_path / "resp.csv"),
+            channel="a",
+            excitation=str(tmp_path / "force.csv"),
+            excitation_channel="a",
+            band="200:600",
+            out=str(out),
+        )
+    )
     result = json.loads((out / "calibration_hammer.json").read_text())
     fitted = result["fitted"]
     assert fitted["modal_zeta"] == pytest.approx(0.02, rel=0.04)
     peak = result["details"]["peak_hz"]
     assert fitted["damping_coefficient_n_s_per_m"] == pytest.approx(
-        2 * fitted["modal_zeta"] * 58.0 * 2 * math.pi * peak, rel=1e-9)
+        2 * fitted["modal_zeta"] * 58.0 * 2 * math.pi * peak, rel=1e-9
+    )
     loaded = load_params(out / "params.yaml")
     assert loaded.damping.zeta == pytest.approx(fitted["damping.zeta"])
     assert calibrate.axial_mode(loaded).modal_damping == pytest.approx(
-        fitted["modal_zeta"], rel=1e-6)
+        fitted["modal_zeta"], rel=1e-6
+    )
     assert "modal_zeta" in (out / "calibration_hammer.md").read_text()
 
 
 def test_hammer_from_an_frf_table(tmp_path: Path) -> None:
     f = np.linspace(0, 1000, 4001)
     r = f / 400.0
-    mag = r ** 2 / np.sqrt((1 - r ** 2) ** 2 + (2 * 0.04 * r) ** 2)
-    np.savetxt(tmp_path / "frf.csv", np.column_stack([f, mag]), delimiter=",",
-               header="frequency,magnitude", comments="")
+    mag = r**2 / np.sqrt((1 - r**2) ** 2 + (2 * 0.04 * r) ** 2)
+    np.savetxt(
+        tmp_path / "frf.csv",
+        np.column_stack([f, mag]),
+        delimiter=",",
+        header="frequency,magnitude",
+        comments="",
+    )
     out = tmp_path / "cal"
     run_calibration(HammerInputs(frf=str(tmp_path / "frf.csv"), band="250:600", out=str(out)))
     fitted = json.loads((out / "calibration_hammer.json").read_text())["fitted"]
@@ -126,8 +154,10 @@ def test_hammer_from_an_frf_table(tmp_path: Path) -> None:
 
 # -- slip -------------------------------------------------------------------------------------
 
-def passage_log(params: ModelParams, feed_mm_min: float, slip: float, duration: float,
-                seed: int) -> np.ndarray:
+
+def passage_log(
+    params: ModelParams, feed_mm_min: float, slip: float, duration: float, seed: int
+) -> np.ndarray:
     """Ball passages at slip × the model's rate, each ringing a 380 Hz resonance, noise at half
     the RMS."""
     rng = np.random.default_rng(seed)
@@ -141,8 +171,9 @@ def passage_log(params: ModelParams, feed_mm_min: float, slip: float, duration: 
 
 
 @pytest.mark.slow
-def test_slip_from_three_feeds_merges_with_damping(tmp_path: Path, params: ModelParams,
-                                                   capsys: pytest.CaptureFixture[str]) -> None:
+def test_slip_from_three_feeds_merges_with_damping(
+    tmp_path: Path, params: ModelParams, capsys: pytest.CaptureFixture[str]
+) -> None:
     """True slip 0.97 at 3000/6000/9000 mm/min, 12 s each: slip within ±0.002 and its σ below
     0.002; the fitted value goes into the same params.yaml as an earlier damping fit."""
     out = tmp_path / "cal"
@@ -162,26 +193,63 @@ def test_slip_from_three_feeds_merges_with_damping(tmp_path: Path, params: Model
     assert loaded.damping.zeta == 0.04
 
 
-def test_slip_bad_input(tmp_path: Path, params: ModelParams,
-                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_slip_bad_input(
+    tmp_path: Path, params: ModelParams, capsys: pytest.CaptureFixture[str]
+) -> None:
     path = write_csv(tmp_path / "a.csv", passage_log(params, 6000.0, 1.0, 2.0, 0))
-    assert main(["slip", "--measured", str(path), "--feed-mm-min", "6000",
-                 "--feed-mm-min", "9000", "--channel", "a", "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                "slip",
+                "--measured",
+                str(path),
+                "--feed-mm-min",
+                "6000",
+                "--feed-mm-min",
+                "9000",
+                "--channel",
+                "a",
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     assert "1 --measured logs but 2 --feed-mm-min" in capsys.readouterr().err
-    assert main(["slip", "--measured", str(path), "--feed-mm-min", "6000", "--channel", "a",
-                 "--resolution", "0.1", "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                "slip",
+                "--measured",
+                str(path),
+                "--feed-mm-min",
+                "6000",
+                "--channel",
+                "a",
+                "--resolution",
+                "0.1",
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     assert "too short for a resolution of 0.1 Hz" in capsys.readouterr().err
 
 
 # -- resonance --------------------------------------------------------------------------------
 
+
 @pytest.mark.slow
-def test_resonance_exact_frequency_gives_back_the_preload(params: ModelParams,
-                                                          tmp_path: Path) -> None:
+def test_resonance_exact_frequency_gives_back_the_preload(
+    params: ModelParams, tmp_path: Path
+) -> None:
     """The model's own frequency at F_p = 2500 N as the 'measurement': F_p within 0.1 %; the
     Young's modulus scale 1.2 likewise."""
-    for name, value in (("preload.axial_preload", 2500.0),
-                        ("material.youngs_modulus", 1.2 * 206e9)):
+    for name, value in (
+        ("preload.axial_preload", 2500.0),
+        ("material.youngs_modulus", 1.2 * 206e9),
+    ):
         target = calibrate.axial_mode(params.replace({name: value})).frequency_hz
         out = tmp_path / name
         run_calibration(ResonanceInputs(measured_hz=target, parameter=name, out=str(out)))
@@ -199,8 +267,14 @@ def test_resonance_from_a_noisy_response(params: ModelParams, tmp_path: Path) ->
     n = int(40 * RATE)
     x = sdof_acceleration(rng.normal(0, 1, n), target, 0.03, RATE) + rng.normal(0, 0.05, n)
     out = tmp_path / "cal"
-    run_calibration(ResonanceInputs(measured=str(write_csv(tmp_path / "r.csv", x)), channel="a",
-                                    band="300:500", out=str(out)))
+    run_calibration(
+        ResonanceInputs(
+            measured=str(write_csv(tmp_path / "r.csv", x)),
+            channel="a",
+            band="300:500",
+            out=str(out),
+        )
+    )
     fitted = json.loads((out / "calibration_resonance.json").read_text())["fitted"]
     value, sigma = fitted["preload.axial_preload"], fitted["preload.axial_preload_sigma"]
     assert abs(value - 2500) < 3 * sigma
@@ -217,6 +291,7 @@ def test_resonance_out_of_reach(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 # -- writing the parameter file (issue 14) ----------------------------------------------------
 
+
 def test_write_params_into_a_file_under_ballscrew(tmp_path: Path) -> None:
     """The fitted preload goes under `ballscrew:` where load_params reads it (it was written at
     the top level and ignored: 2500 N written, 1690 N loaded); the document's rest stays."""
@@ -231,18 +306,23 @@ def test_write_params_into_a_file_under_ballscrew(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("nested", [False, True], ids=["top", "ballscrew"])
-def test_calibrate_with_params_start_keeps_its_values(tmp_path: Path, params: ModelParams,
-                                                      nested: bool) -> None:
+def test_calibrate_with_params_start_keeps_its_values(
+    tmp_path: Path, params: ModelParams, nested: bool
+) -> None:
     """--params START: params.yaml is START with the fitted value merged in, so it can replace
     START (its preload of 2000 N and its contact angle stay)."""
     start = tmp_path / "start.yaml"
     tree = "preload:\n  axial_preload: 2000.0\ngeometry:\n  contact_angle_deg: 40.0\n"
-    start.write_text("ballscrew:\n" + "".join(f"  {line}\n" for line in tree.splitlines())
-                     if nested else tree)
+    start.write_text(
+        "ballscrew:\n" + "".join(f"  {line}\n" for line in tree.splitlines()) if nested else tree
+    )
     target = calibrate.axial_mode(load_params(start)).frequency_hz * 1.01
     out = tmp_path / "cal"
-    run_calibration(ResonanceInputs(measured_hz=target, parameter="material.youngs_modulus",
-                                    params=str(start), out=str(out)))
+    run_calibration(
+        ResonanceInputs(
+            measured_hz=target, parameter="material.youngs_modulus", params=str(start), out=str(out)
+        )
+    )
     written = load_params(out / "params.yaml")
     assert written.preload.axial_preload == 2000.0
     assert written.geometry.contact_angle_deg == 40.0

@@ -26,20 +26,30 @@ from ballscrew_ros.sim_outputs import simulate_to_folder
 from ballscrew_ros.simulate import Scenario
 from ballscrew_ros.units import feed_from_mm_min
 
-MFPT = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "mfpt-inner-race" / \
-    "InnerRaceFault_vload_1.mat"
-FEED = 6000.0        # mm/min: ball passage ≈ 50.9 Hz
+MFPT = (
+    Path(__file__).resolve().parents[2]
+    / ".."
+    / "shared"
+    / "data"
+    / "mfpt-inner-race"
+    / "InnerRaceFault_vload_1.mat"
+)
+FEED = 6000.0  # mm/min: ball passage ≈ 50.9 Hz
 SIM_RATE = 10_000.0  # Hz (output period 1e-4 s)
-LAG = 25             # samples of the simulated rate
+LAG = 25  # samples of the simulated rate
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
 def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("sim") / "run"
-    scenario = Scenario(params=load_params(overrides={"integrator.dt": 1e-5}),
-                        feed_velocity=feed_from_mm_min(FEED), load=Load.axial(force=2000.0),
-                        duration=0.4, output_period=1e-4)
+    scenario = Scenario(
+        params=load_params(overrides={"integrator.dt": 1e-5}),
+        feed_velocity=feed_from_mm_min(FEED),
+        load=Load.axial(force=2000.0),
+        duration=0.4,
+        output_period=1e-4,
+    )
     simulate_to_folder(scenario, out)
     return out
 
@@ -63,14 +73,19 @@ def measured_copy(sim_run: Path, noise: float = 0.1, seed: int = 0) -> np.ndarra
 
 
 def write_csv(path: Path, t: np.ndarray, x: np.ndarray, header: str = "time,acc") -> Path:
-    np.savetxt(path, np.column_stack([t, x]), delimiter=",", header=header, comments="",
-               fmt="%.12g")
+    np.savetxt(
+        path, np.column_stack([t, x]), delimiter=",", header=header, comments="", fmt="%.12g"
+    )
     return path
 
 
 def run_cli(argv: list[str]) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.compare", *argv],
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.compare", *argv],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def check_report(out: Path, roles: set[str]) -> dict:
@@ -79,14 +94,26 @@ def check_report(out: Path, roles: set[str]) -> dict:
     assert metrics["units"] == "m/s^2"
     assert set(metrics["channels"]) == roles
     for entry in metrics["channels"].values():
-        for key in ("rms", "peak", "crest_factor", "kurtosis", "welch_peaks", "envelope_peaks",
-                    "ball_passage", "source_units"):
+        for key in (
+            "rms",
+            "peak",
+            "crest_factor",
+            "kurtosis",
+            "welch_peaks",
+            "envelope_peaks",
+            "ball_passage",
+            "source_units",
+        ):
             assert key in entry
         assert entry["welch_peaks"] and set(entry["welch_peaks"][0]) == {"hz", "amplitude"}
         amps = [p["amplitude"] for p in entry["envelope_peaks"]]
         assert amps == sorted(amps, reverse=True)
-    for name in ("time_overlay.png", "spectra_overlay.png", "envelope_spectrum.png",
-                 "spectrogram.png"):
+    for name in (
+        "time_overlay.png",
+        "spectra_overlay.png",
+        "envelope_spectrum.png",
+        "spectrogram.png",
+    ):
         data = (out / name).read_bytes()
         assert data.startswith(PNG) and len(data) > 5000
     text = (out / "report.md").read_text()
@@ -105,8 +132,17 @@ def test_model_output_plus_noise(sim_run: Path, tmp_path: Path) -> None:
     t, _ = sensor_reading(sim_run)
     meas = write_csv(tmp_path / "meas.csv", t, measured_copy(sim_run) / G0)
     out = tmp_path / "report"
-    compare(measured=str(meas), channel="acc", units="g", sim=str(sim_run), feed_mm_min=FEED,
-            resolution=5.0, band="0:500", max_lag=0.05, out=str(out))
+    compare(
+        measured=str(meas),
+        channel="acc",
+        units="g",
+        sim=str(sim_run),
+        feed_mm_min=FEED,
+        resolution=5.0,
+        band="0:500",
+        max_lag=0.05,
+        out=str(out),
+    )
     m = check_report(out, {"measured", "sim"})
     comp = m["comparison"]
     assert comp["lag_s"] == pytest.approx(LAG / SIM_RATE, abs=1.01 / SIM_RATE)
@@ -118,8 +154,7 @@ def test_model_output_plus_noise(sim_run: Path, tmp_path: Path) -> None:
     for role in ("measured", "sim"):
         assert abs(m["channels"][role]["ball_passage"]["error_percent"]) < 1.0
     assert m["channels"]["measured"]["source_units"] == "g"
-    assert m["channels"]["measured"]["rms"] == pytest.approx(
-        m["channels"]["sim"]["rms"], rel=0.05)
+    assert m["channels"]["measured"]["rms"] == pytest.approx(m["channels"]["sim"]["rms"], rel=0.05)
 
 
 @pytest.mark.slow
@@ -131,8 +166,15 @@ def test_simulated_bag_against_a_faster_measured_log(sim_run: Path, tmp_path: Pa
     fast = scipy.signal.resample_poly(measured_copy(sim_run, seed=1), 2, 1)
     meas = write_csv(tmp_path / "fast.csv", t[0] + np.arange(fast.size) / (2 * SIM_RATE), fast)
     out = tmp_path / "report"
-    compare(measured=str(meas), channel="acc", sim=str(bag), feed_mm_min=FEED, resolution=5.0,
-            max_lag=0.05, out=str(out))
+    compare(
+        measured=str(meas),
+        channel="acc",
+        sim=str(bag),
+        feed_mm_min=FEED,
+        resolution=5.0,
+        max_lag=0.05,
+        out=str(out),
+    )
     m = check_report(out, {"measured", "sim"})
     assert m["rate_hz"] == pytest.approx(SIM_RATE)
     assert m["channels"]["measured"]["rate_in_hz"] == pytest.approx(2 * SIM_RATE)
@@ -167,7 +209,8 @@ def test_log_alone_marks_the_predicted_lines(sim_run: Path, tmp_path: Path) -> N
     m = check_report(out, {"measured"})
     assert m["comparison"] is None
     assert m["prediction"]["harmonics_hz"][1] == pytest.approx(
-        2 * m["prediction"]["ball_passage_hz"])
+        2 * m["prediction"]["ball_passage_hz"]
+    )
     assert "Predicted ball passage" in (out / "report.md").read_text()
 
 
@@ -182,9 +225,15 @@ def test_known_excitation_gives_the_frf(tmp_path: Path) -> None:
     response = scipy.signal.lfilter(b, a, force) / 58.0 + rng.normal(0, 0.01, force.size)
     t = np.arange(force.size) / rate
     out = tmp_path / "report"
-    compare(measured=str(write_csv(tmp_path / "acc.csv", t, response)), channel="acc",
-            excitation=str(write_csv(tmp_path / "force.csv", t, force, header="time,force")),
-            excitation_channel="force", frf_band="100:1000", resolution=2.0, out=str(out))
+    compare(
+        measured=str(write_csv(tmp_path / "acc.csv", t, response)),
+        channel="acc",
+        excitation=str(write_csv(tmp_path / "force.csv", t, force, header="time,force")),
+        excitation_channel="force",
+        frf_band="100:1000",
+        resolution=2.0,
+        out=str(out),
+    )
     frf = json.loads((out / "metrics.json").read_text())["frf"]
     assert frf["peak_hz"] == pytest.approx(300, rel=0.02)
     assert frf["coherence_at_peak"] > 0.95
@@ -193,15 +242,30 @@ def test_known_excitation_gives_the_frf(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
-                                              "is not on this machine")
+@pytest.mark.skipif(
+    not MFPT.exists(), reason="the MFPT record (../shared next to the repo) is not on this machine"
+)
 def test_mfpt_record_report(tmp_path: Path) -> None:
     """A real bearing record: the inner-race passage line about 1 % below 118.9 Hz."""
     out = tmp_path / "mfpt"
-    proc = run_cli(["--measured", str(MFPT), "--channel", "bearing.gs",
-                    "--rate-field", "bearing.sr", "--units", "g", "--resolution", "0.5",
-                    "--bearing", "balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
-                    "--out", str(out)])
+    proc = run_cli(
+        [
+            "--measured",
+            str(MFPT),
+            "--channel",
+            "bearing.gs",
+            "--rate-field",
+            "bearing.sr",
+            "--units",
+            "g",
+            "--resolution",
+            "0.5",
+            "--bearing",
+            "balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
+            "--out",
+            str(out),
+        ]
+    )
     assert proc.returncode == 0, proc.stderr
     m = check_report(out, {"measured"})
     bp = m["channels"]["measured"]["ball_passage"]
@@ -210,21 +274,30 @@ def test_mfpt_record_report(tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not MFPT.exists(), reason="the MFPT record (../shared next to the repo) "
-                                              "is not on this machine")
+@pytest.mark.skipif(
+    not MFPT.exists(), reason="the MFPT record (../shared next to the repo) is not on this machine"
+)
 def test_mfpt_envelope_order(tmp_path: Path) -> None:
     """--orders at the record's constant 25 Hz shaft speed: the envelope order spectrum's line
     is the inner-race order 4.755 within 1 %."""
     out = tmp_path / "mfpt_orders"
-    compare(measured=str(MFPT), channel="bearing.gs", rate_field="bearing.sr", units="g",
-            orders=True, envelope_band="2000:8000",
-            bearing="balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25", out=str(out))
+    compare(
+        measured=str(MFPT),
+        channel="bearing.gs",
+        rate_field="bearing.sr",
+        units="g",
+        orders=True,
+        envelope_band="2000:8000",
+        bearing="balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
+        out=str(out),
+    )
     orders = json.loads((out / "metrics.json").read_text())["orders"]
     assert orders["predicted_ball_passage_order"] == pytest.approx(118.875 / 25, rel=1e-4)
     bp = orders["channels"]["measured"]["ball_passage"]
     assert abs(bp["error_percent"]) < 1.0
-    assert orders["channels"]["measured"]["envelope_order_peaks"][0]["order"] == \
-        pytest.approx(bp["order"])
+    assert orders["channels"]["measured"]["envelope_order_peaks"][0]["order"] == pytest.approx(
+        bp["order"]
+    )
     assert (out / "order_spectrum.png").read_bytes().startswith(PNG)
 
 
@@ -235,8 +308,14 @@ def _order_log(path: Path, feed_mm_min: np.ndarray, rate: float) -> Path:
     order = orders.screw_passage_order(params)
     t = np.arange(feed_mm_min.size) / rate
     angle = orders.screw_angle(t, feed_from_mm_min(feed_mm_min), params.geometry.lead)
-    np.savetxt(path, np.column_stack([t, np.sin(order * angle), feed_mm_min]), delimiter=",",
-               header="time,acc,feed", comments="", fmt="%.12g")
+    np.savetxt(
+        path,
+        np.column_stack([t, np.sin(order * angle), feed_mm_min]),
+        delimiter=",",
+        header="time,acc,feed",
+        comments="",
+        fmt="%.12g",
+    )
     return path
 
 
@@ -249,11 +328,32 @@ def test_orders_from_each_speed_source(speed: str, tmp_path: Path) -> None:
     lead_mm = load_params().geometry.lead * 1e3
     feed = np.full(n, 9000.0) if speed != "--speed-channel" else np.linspace(3000, 12000, n)
     log = _order_log(tmp_path / "log.csv", feed, rate)
-    value = {"--rpm": [str(9000.0 / lead_mm)], "--feed-mm-min": ["9000"],
-             "--speed-channel": ["feed", "--speed-units", "mm/min"]}[speed]
+    value = {
+        "--rpm": [str(9000.0 / lead_mm)],
+        "--feed-mm-min": ["9000"],
+        "--speed-channel": ["feed", "--speed-units", "mm/min"],
+    }[speed]
     out = tmp_path / "out"
-    assert main(["--measured", str(log), "--channel", "acc", "--time-column", "time",
-                 "--orders", "--order-resolution", "0.1", speed, *value, "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(log),
+                "--channel",
+                "acc",
+                "--time-column",
+                "time",
+                "--orders",
+                "--order-resolution",
+                "0.1",
+                speed,
+                *value,
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     block = json.loads((out / "metrics.json").read_text())["orders"]
     predicted = block["predicted_ball_passage_order"]
     top = block["channels"]["measured"]["order_peaks"][0]
@@ -262,12 +362,28 @@ def test_orders_from_each_speed_source(speed: str, tmp_path: Path) -> None:
     assert abs(block["channels"]["measured"]["ball_passage"]["error_percent"]) < 1.0
 
 
-def test_order_bins_finer_than_the_record_are_refused_in_orders(tmp_path: Path,
-                                                                capsys: pytest.CaptureFixture[str]
-                                                                ) -> None:
-    log = _order_log(tmp_path / "log.csv", np.full(5000, 9000.0), 5000.0)   # 9.4 revolutions
-    assert main(["--measured", str(log), "--channel", "acc", "--time-column", "time",
-                 "--orders", "--feed-mm-min", "9000", "--out", str(tmp_path / "out")]) == 2
+def test_order_bins_finer_than_the_record_are_refused_in_orders(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    log = _order_log(tmp_path / "log.csv", np.full(5000, 9000.0), 5000.0)  # 9.4 revolutions
+    assert (
+        main(
+            [
+                "--measured",
+                str(log),
+                "--channel",
+                "acc",
+                "--time-column",
+                "time",
+                "--orders",
+                "--feed-mm-min",
+                "9000",
+                "--out",
+                str(tmp_path / "out"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "revolutions" in err and "orders" in err and "--order-resolution" in err, err
 
@@ -284,14 +400,16 @@ def _imu_bag(path: Path, t: np.ndarray, a: np.ndarray) -> Path:
             ns = int(round(ti * 1e9))
             msg = types["sensor_msgs/msg/Imu"](
                 header=types["std_msgs/msg/Header"](
-                    stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10 ** 9,
-                                                               nanosec=ns % 10 ** 9),
-                    frame_id="worktable"),
+                    stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+                    frame_id="worktable",
+                ),
                 orientation=types["geometry_msgs/msg/Quaternion"](x=0.0, y=0.0, z=0.0, w=1.0),
-                orientation_covariance=np.zeros(9), angular_velocity=vec(x=0.0, y=0.0, z=0.0),
+                orientation_covariance=np.zeros(9),
+                angular_velocity=vec(x=0.0, y=0.0, z=0.0),
                 angular_velocity_covariance=np.zeros(9),
                 linear_acceleration=vec(x=0.0, y=0.0, z=float(ai)),
-                linear_acceleration_covariance=np.zeros(9))
+                linear_acceleration_covariance=np.zeros(9),
+            )
             writer.write("/worktable/imu", store.serialize_cdr(msg, "sensor_msgs/msg/Imu"), ns)
     return path
 
@@ -315,7 +433,7 @@ def test_two_bags_are_aligned_by_their_timestamps(sim_run: Path, tmp_path: Path)
     assert c["alignment_warnings"] == [] and c["lag_window_s"] == pytest.approx(0.1)
 
 
-@pytest.mark.slow   # two recorded bags compared end to end (~11 s)
+@pytest.mark.slow  # two recorded bags compared end to end (~11 s)
 def test_bags_on_clocks_further_apart_than_the_refine_window_are_flagged(tmp_path: Path) -> None:
     """Issue 22 item 4: the twin's stamps 250 ms behind the sensor's (a start lag the twin once
     had): the ±0.1 s refine cannot reach the match; the slow part of the signal (a 1 Hz sine,
@@ -328,8 +446,9 @@ def test_bags_on_clocks_further_apart_than_the_refine_window_are_flagged(tmp_pat
     sensor = _imu_bag(tmp_path / "sensor", epoch + t, a)
     twin = _imu_bag(tmp_path / "twin", epoch + t + shift, a)
     out = tmp_path / "report"
-    result = compare(measured=str(sensor), sim=str(twin), feed_mm_min=FEED, resolution=5.0,
-                     out=str(out))
+    result = compare(
+        measured=str(sensor), sim=str(twin), feed_mm_min=FEED, resolution=5.0, out=str(out)
+    )
     c = json.loads((out / "metrics.json").read_text())["comparison"]
     assert abs(c["lag_s"]) >= 0.09
     warnings = c["alignment_warnings"]
@@ -356,14 +475,18 @@ def test_unknown_units_are_refused(tmp_path: Path) -> None:
     assert "Traceback" not in proc.stderr
 
 
-@pytest.mark.parametrize("case, message", [
-    ("missing_column", "no channel 'acc'"),
-    ("nan", "NaN or infinite"),
-    ("too_short", "too short for a resolution of 0.2 Hz"),
-    ("bad_band", "band '3000'"),
-])
-def test_bad_input(case: str, message: str, tmp_path: Path,
-                   capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("missing_column", "no channel 'acc'"),
+        ("nan", "NaN or infinite"),
+        ("too_short", "too short for a resolution of 0.2 Hz"),
+        ("bad_band", "band '3000'"),
+    ],
+)
+def test_bad_input(
+    case: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     t = np.arange(2000) / 1000.0
     x = np.sin(2 * np.pi * 20 * t)
     argv = ["--channel", "acc", "--out", str(tmp_path / "o")]

@@ -22,9 +22,12 @@ def test_one_line_is_the_ratio_with_its_own_sigma() -> None:
     start, predicted, measured, resolution = 0.98, 7.3, 7.1, 0.05
     fit = fit_slip(start, [predicted], [measured], [resolution / math.sqrt(12.0)])
     assert fit.ratio == pytest.approx(measured / predicted, rel=1e-15)
-    assert fit.slip == Fitted(SLIP_KEY, pytest.approx(start * measured / predicted, rel=1e-15),
-                              pytest.approx(start * resolution / math.sqrt(12) / predicted,
-                                            rel=1e-15), start)
+    assert fit.slip == Fitted(
+        SLIP_KEY,
+        pytest.approx(start * measured / predicted, rel=1e-15),
+        pytest.approx(start * resolution / math.sqrt(12) / predicted, rel=1e-15),
+        start,
+    )
 
 
 def test_several_lines_are_the_weighted_mean_ratio() -> None:
@@ -33,20 +36,25 @@ def test_several_lines_are_the_weighted_mean_ratio() -> None:
     sigma = np.array([0.1, 0.2, 0.1])
     fit = fit_slip(1.0, list(p), list(0.97 * p), list(sigma))
     assert fit.ratio == pytest.approx(0.97, rel=1e-12)
-    assert fit.slip.sigma == pytest.approx(1 / math.sqrt(np.sum(p ** 2 / sigma ** 2)), rel=1e-12)
-    w = 1 / sigma ** 2
+    assert fit.slip.sigma == pytest.approx(1 / math.sqrt(np.sum(p**2 / sigma**2)), rel=1e-12)
+    w = 1 / sigma**2
     f = 0.97 * p + np.array([0.05, -0.04, 0.03])
     assert fit_slip(1.0, list(p), list(f), list(sigma)).ratio == pytest.approx(
-        np.sum(w * p * f) / np.sum(w * p * p), rel=1e-12)
+        np.sum(w * p * f) / np.sum(w * p * p), rel=1e-12
+    )
 
 
 def test_sigma_grows_with_the_scatter() -> None:
     """Scatter of 0, ½, 2 and 8 σ about the line."""
     p = [40.0, 80.0, 120.0, 160.0]
     sigma = [0.05] * 4
-    sigmas = [fit_slip(1.0, p, [0.97 * x + k * 0.05 * d for x, d in zip(p, (1, -1, 1, -1))],
-                       sigma).slip.sigma for k in (0.0, 0.5, 2.0, 8.0)]
-    assert sigmas[0] == sigmas[1]          # scatter within the stated σ: the formal σ
+    sigmas = [
+        fit_slip(
+            1.0, p, [0.97 * x + k * 0.05 * d for x, d in zip(p, (1, -1, 1, -1))], sigma
+        ).slip.sigma
+        for k in (0.0, 0.5, 2.0, 8.0)
+    ]
+    assert sigmas[0] == sigmas[1]  # scatter within the stated σ: the formal σ
     assert sigmas[1] < sigmas[2] < sigmas[3]
 
 
@@ -58,14 +66,29 @@ def test_no_line_is_refused() -> None:
 def test_every_fitted_value_shows_its_sigma(tmp_path: Path) -> None:
     """The JSON's ``<name>_sigma`` and the Markdown's uncertainty column come from one Fitted
     (the hammer's damping coefficient had its σ under another name, and no σ in the table)."""
-    cal = Calibration(kind="hammer", values=[Fitted("damping_coefficient_n_s_per_m", 120.0, 6.0),
-                                             Fitted("damping.zeta", 0.03, 0.002, 0.05)],
-                      derived={"ratio": 1.5}, details={}, params={}, source="x.csv")
-    assert cal.fitted == {"damping_coefficient_n_s_per_m": 120.0,
-                          "damping_coefficient_n_s_per_m_sigma": 6.0,
-                          "damping.zeta": 0.03, "damping.zeta_sigma": 0.002, "ratio": 1.5}
-    assert cal.value_lines() == ["damping_coefficient_n_s_per_m = 120 ± 6",
-                                 "damping.zeta = 0.03 ± 0.002", "ratio = 1.5"]
+    cal = Calibration(
+        kind="hammer",
+        values=[
+            Fitted("damping_coefficient_n_s_per_m", 120.0, 6.0),
+            Fitted("damping.zeta", 0.03, 0.002, 0.05),
+        ],
+        derived={"ratio": 1.5},
+        details={},
+        params={},
+        source="x.csv",
+    )
+    assert cal.fitted == {
+        "damping_coefficient_n_s_per_m": 120.0,
+        "damping_coefficient_n_s_per_m_sigma": 6.0,
+        "damping.zeta": 0.03,
+        "damping.zeta_sigma": 0.002,
+        "ratio": 1.5,
+    }
+    assert cal.value_lines() == [
+        "damping_coefficient_n_s_per_m = 120 ± 6",
+        "damping.zeta = 0.03 ± 0.002",
+        "ratio = 1.5",
+    ]
     table = markdown(cal, tmp_path / "params.yaml")
     assert "| damping_coefficient_n_s_per_m | 120 | 6 |" in table
     assert "| ratio | 1.5 | – |" in table
@@ -81,6 +104,11 @@ def test_scipy_steps_by_sqrt_eps_at_zero(method: str) -> None:
         steps.append(x[0])
         return np.array([x[0] - 0.5, 2.0 * x[0], 1.0])
 
-    scipy.optimize.least_squares(residual, np.zeros(1), method=method, diff_step=1e-4,
-                                 max_nfev=1 if method == "trf" else None)
+    scipy.optimize.least_squares(
+        residual,
+        np.zeros(1),
+        method=method,
+        diff_step=1e-4,
+        max_nfev=1 if method == "trf" else None,
+    )
     assert steps[1] == pytest.approx(math.sqrt(np.finfo(float).eps), rel=1e-6)

@@ -12,7 +12,7 @@ from ballscrew_ros.analysis import motion
 
 @pytest.mark.parametrize("rate", [1000.0, 10_000.0])
 def test_constant_feed_from_the_first_sample(rate: float) -> None:
-    t = 3.7 + np.arange(int(0.5 * rate)) / rate          # a log's clock, 0.5 s at 0.4 m/s
+    t = 3.7 + np.arange(int(0.5 * rate)) / rate  # a log's clock, 0.5 s at 0.4 m/s
     m = motion.from_position(t, 0.123 + 0.4 * (t - t[0]))
     assert np.abs(m.velocity - 0.4).max() < 1e-6 * 0.4
     assert np.abs(m.acceleration).max() < 1e-3

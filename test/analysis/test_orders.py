@@ -24,7 +24,7 @@ def ramp() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Shaft speed 5 → 25 Hz linearly: times, speed [rev/s], angle [rad] (exact integral)."""
     t = np.arange(int(DURATION * RATE)) / RATE
     speed = 5.0 + 5.0 * t
-    angle = 2 * math.pi * (5.0 * t + 2.5 * t ** 2)
+    angle = 2 * math.pi * (5.0 * t + 2.5 * t**2)
     return t, speed, angle
 
 
@@ -33,8 +33,9 @@ def test_a_line_that_follows_the_speed_is_one_line_in_orders() -> None:
     rng = np.random.default_rng(3)
     x = np.sin(ORDER * angle) + 0.05 * rng.normal(size=t.size)
     spr = orders.samples_per_rev_for(RATE, speed.max())
-    result = orders.analyse_orders(x, angle, RATE, resolution=0.1, samples_per_rev=spr,
-                                   n_peaks=5, predicted=ORDER, window=0.05)
+    result = orders.analyse_orders(
+        x, angle, RATE, resolution=0.1, samples_per_rev=spr, n_peaks=5, predicted=ORDER, window=0.05
+    )
     top = result.peaks[0]
     assert top.hz == pytest.approx(ORDER, abs=0.05)
     assert top.amplitude == pytest.approx(1.0, rel=0.15)
@@ -54,9 +55,17 @@ def test_envelope_order_of_a_modulated_carrier() -> None:
     modulation = 1.0 + 0.8 * np.cos(4.756 * angle)
     x = modulation * np.sin(2 * math.pi * 1800.0 * t)
     spr = orders.samples_per_rev_for(RATE, speed.max())
-    result = orders.analyse_orders(x, angle, RATE, resolution=0.05, samples_per_rev=spr,
-                                   n_peaks=3, predicted=4.756, window=0.03,
-                                   envelope_band=(1500.0, 2100.0))
+    result = orders.analyse_orders(
+        x,
+        angle,
+        RATE,
+        resolution=0.05,
+        samples_per_rev=spr,
+        n_peaks=3,
+        predicted=4.756,
+        window=0.03,
+        envelope_band=(1500.0, 2100.0),
+    )
     assert result.passage is not None and result.passage.order is not None
     assert abs(result.passage.error_percent) < 1.0
     assert result.envelope_peaks[0].hz == pytest.approx(4.756, rel=0.01)
@@ -64,7 +73,7 @@ def test_envelope_order_of_a_modulated_carrier() -> None:
 
 def test_screw_angle_through_a_reversal() -> None:
     t = np.linspace(0.0, 2.0, 2001)
-    v = 0.016 * np.cos(math.pi * t)      # one lead per second peak, reversing at t = 0.5, 1.5
+    v = 0.016 * np.cos(math.pi * t)  # one lead per second peak, reversing at t = 0.5, 1.5
     angle = orders.screw_angle(t, v, lead=0.016)
     assert np.all(np.diff(angle) >= 0)
     # ∫|cos πt| dt over 0..2 = 4/π leads

@@ -26,15 +26,18 @@ FACTORS = np.repeat([0.5, 1.0, 2.0], 21)
 
 @pytest.fixture(scope="module")
 def truth():
-    return load_params(overrides={"contact.stiffness_scale": SCALE,
-                                  "preload.interference": INTERFERENCE})
+    return load_params(
+        overrides={"contact.stiffness_scale": SCALE, "preload.interference": INTERFERENCE}
+    )
 
 
 def write_csv(path: Path, test: static_fit.LoadTest, groups: list[str] | None = None) -> Path:
     lines = ["force_n,z_um,preload_factor" + (",group" if groups else "")]
     for r in range(test.rows):
-        lines.append(f"{test.force[r]:.6f},{test.z[r] * 1e6:.9f},{test.preload_factor[r]:g}"
-                     + (f",{groups[r]}" if groups else ""))
+        lines.append(
+            f"{test.force[r]:.6f},{test.z[r] * 1e6:.9f},{test.preload_factor[r]:g}"
+            + (f",{groups[r]}" if groups else "")
+        )
     path.write_text("\n".join(lines) + "\n")
     return path
 
@@ -57,11 +60,13 @@ def test_noise_005_um_within_1_percent(truth):
     """0.05 µm gauge noise: both within 1 % and within 3 reported σ."""
     test = static_fit.synthetic_test(truth, FORCES, preload_factor=FACTORS, noise_um=0.05)
     fit = static_fit.fit_static(load_params(), test)
-    for value, sigma, true in ((fit.stiffness_scale.value, fit.stiffness_scale.sigma, SCALE),
-                               (fit.preload.value, fit.preload.sigma, INTERFERENCE)):
+    for value, sigma, true in (
+        (fit.stiffness_scale.value, fit.stiffness_scale.sigma, SCALE),
+        (fit.preload.value, fit.preload.sigma, INTERFERENCE),
+    ):
         assert value == pytest.approx(true, rel=0.01)
         assert 0 < sigma < 0.01 * true and abs(value - true) < 3 * sigma
-    assert 0.03 < fit.rms_um < 0.07                      # the noise, not a misfit
+    assert 0.03 < fit.rms_um < 0.07  # the noise, not a misfit
     assert len(fit.rows) == FORCES.size
     diff = np.array([r.measured_um - r.fitted_um for r in fit.rows])
     np.testing.assert_allclose(diff, [r.difference_um for r in fit.rows])
@@ -72,12 +77,19 @@ def test_relative_with_noise_through_the_cli(truth, tmp_path, capsys):
     """Only differences measured (a 7.3 µm gauge zero) and 0.05 µm noise, `--relative`: both
     within 1 %; the offset is found; params.yaml, the PNG, JSON and residual rows written; the
     simulator takes the params and gives the fitted z of a row."""
-    test = static_fit.synthetic_test(truth, FORCES, preload_factor=FACTORS, noise_um=0.05,
-                                     seed=3, offsets_um=np.full(FORCES.size, 7.3))
+    test = static_fit.synthetic_test(
+        truth,
+        FORCES,
+        preload_factor=FACTORS,
+        noise_um=0.05,
+        seed=3,
+        offsets_um=np.full(FORCES.size, 7.3),
+    )
     csv = write_csv(tmp_path / "test.csv", test)
     out = tmp_path / "cal"
-    assert calibrate_cli.main(["static", "--measured", str(csv), "--relative",
-                               "--out", str(out)]) == 0
+    assert (
+        calibrate_cli.main(["static", "--measured", str(csv), "--relative", "--out", str(out)]) == 0
+    )
     printed = capsys.readouterr().out
     assert "contact.stiffness_scale = 0.8" in printed and "measured_um" in printed
     # the form that follows from the fit and the gauge zero are said too
@@ -94,10 +106,20 @@ def test_relative_with_noise_through_the_cli(truth, tmp_path, capsys):
     assert params.contact.stiffness_scale == pytest.approx(fitted["contact.stiffness_scale"])
     assert params.preload.interference == pytest.approx(fitted["preload.interference"])
     assert params.preload.axial_preload is None
-    first_full = result["details"]["rows"][21 + 15]     # rows 22–42: preload factor 1
+    first_full = result["details"]["rows"][21 + 15]  # rows 22–42: preload factor 1
     assert first_full["preload_factor"] == 1.0
-    assert sim_cli.main(["static", "--params", str(out / "params.yaml"), "--force-z",
-                         str(first_full["force_n"])]) == 0
+    assert (
+        sim_cli.main(
+            [
+                "static",
+                "--params",
+                str(out / "params.yaml"),
+                "--force-z",
+                str(first_full["force_n"]),
+            ]
+        )
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     offset = result["details"]["offsets_um"]["all"]["offset"]
     assert summary["z_um"] == pytest.approx(first_full["fitted_um"] - offset, abs=1e-6)
@@ -110,8 +132,15 @@ def test_preload_as_force_and_groups(truth, tmp_path):
     own zero offsets."""
     test = static_fit.synthetic_test(truth, FORCES[:21])
     groups = ["a" if r % 2 == 0 else "b" for r in range(21)]
-    shifted = static_fit.LoadTest(test.force, test.z + np.where(np.arange(21) % 2, -5e-6, 2e-6),
-                                  test.position, test.preload_factor, test.group, (), "")
+    shifted = static_fit.LoadTest(
+        test.force,
+        test.z + np.where(np.arange(21) % 2, -5e-6, 2e-6),
+        test.position,
+        test.preload_factor,
+        test.group,
+        (),
+        "",
+    )
     csv = write_csv(tmp_path / "g.csv", shifted, groups)
     fit = static_fit.fit_static(load_params(), static_fit.read_load_test(csv), "force")
     assert fit.preload_as == "force"
@@ -119,8 +148,10 @@ def test_preload_as_force_and_groups(truth, tmp_path):
     assert fit.interference_m == pytest.approx(INTERFERENCE, rel=1e-5)
     assert fit.offsets_um["a"][0] == pytest.approx(2.0, abs=1e-4)
     assert fit.offsets_um["b"][0] == pytest.approx(-5.0, abs=1e-4)
-    assert fit.params_tree() == {"contact": {"stiffness_scale": fit.stiffness_scale.value},
-                                 "preload": {"axial_preload": fit.preload.value}}
+    assert fit.params_tree() == {
+        "contact": {"stiffness_scale": fit.stiffness_scale.value},
+        "preload": {"axial_preload": fit.preload.value},
+    }
 
 
 @pytest.mark.slow
@@ -131,28 +162,42 @@ def test_a_poorly_separated_fit_is_given_with_a_warning(truth, tmp_path, capsys)
     test = static_fit.synthetic_test(truth, np.linspace(500.0, 3000.0, 11), noise_um=0.05, seed=1)
     fit = static_fit.fit_static(load_params(), test)
     assert static_fit.WEAK_CORRELATION < abs(fit.correlation) < static_fit.MAX_CORRELATION
-    assert any(n.startswith("warning: contact.stiffness_scale and the preload are poorly "
-                            "separated") for n in fit.notes())
+    assert any(
+        n.startswith("warning: contact.stiffness_scale and the preload are poorly separated")
+        for n in fit.notes()
+    )
     out = tmp_path / "cal"
-    assert calibrate_cli.main(["static", "--measured", str(write_csv(tmp_path / "t.csv", test)),
-                               "--out", str(out)]) == 0
+    assert (
+        calibrate_cli.main(
+            ["static", "--measured", str(write_csv(tmp_path / "t.csv", test)), "--out", str(out)]
+        )
+        == 0
+    )
     assert "warning: contact.stiffness_scale and the preload" in capsys.readouterr().out
     assert "poorly separated" in (out / "calibration_static.md").read_text()
 
 
-@pytest.mark.parametrize("forces, words", [
-    ([3000.0], "from 1 row(s)"),
-    ([3000.0] * 6, "determine only 1 combination"),
-    ([0.0] * 4, "do not depend"),
-], ids=["one_row", "one_load", "no_load"])
+@pytest.mark.parametrize(
+    "forces, words",
+    [
+        ([3000.0], "from 1 row(s)"),
+        ([3000.0] * 6, "determine only 1 combination"),
+        ([0.0] * 4, "do not depend"),
+    ],
+    ids=["one_row", "one_load", "no_load"],
+)
 def test_unidentifiable_fits_say_so(truth, forces, words, tmp_path, capsys):
     test = static_fit.synthetic_test(truth, np.array(forces))
     with pytest.raises(AnalysisError, match="cannot identify") as err:
         static_fit.fit_static(load_params(), test)
     assert words in str(err.value)
     out = tmp_path / "cal"
-    assert calibrate_cli.main(["static", "--measured", str(write_csv(tmp_path / "t.csv", test)),
-                               "--out", str(out)]) == 2
+    assert (
+        calibrate_cli.main(
+            ["static", "--measured", str(write_csv(tmp_path / "t.csv", test)), "--out", str(out)]
+        )
+        == 2
+    )
     assert "cannot identify" in capsys.readouterr().err
     assert not (out / "params.yaml").exists()
 
@@ -160,23 +205,31 @@ def test_unidentifiable_fits_say_so(truth, forces, words, tmp_path, capsys):
 @pytest.mark.slow
 def test_one_load_at_several_preloads_is_identified(truth):
     """The same load at three preload settings: the preload change separates the two."""
-    test = static_fit.synthetic_test(truth, np.full(6, 8000.0),
-                                     preload_factor=np.array([0.5, 0.8, 1.0, 1.4, 2.0, 3.0]))
+    test = static_fit.synthetic_test(
+        truth, np.full(6, 8000.0), preload_factor=np.array([0.5, 0.8, 1.0, 1.4, 2.0, 3.0])
+    )
     fit = static_fit.fit_static(load_params(), test)
     assert fit.stiffness_scale.value == pytest.approx(SCALE, rel=1e-4)
 
 
-@pytest.mark.parametrize("text, words", [
-    ("force_n,deflection\n1000,1\n", ["missing column 'z_um'"]),
-    ("force_n,z_um\n1000,nan\n2000,2\n", ["data row 1", "'z_um'", "not finite"]),
-    ("force_n,z_um\n1000,x\n", ["data row 1", "'x' is not a number"]),
-    ("force_n,z_um\n-500000,-900\n1000,2\n2000,4\n4000,8\n", ["data row 1", "-500000 N",
-                                                              "beyond the model's range"]),
-    ("force_n,z_um,preload_factor\n1000,2,0\n", ["data row 1", "preload_factor = 0",
-                                                 "must be > 0"]),
-    ("force_n,z_um,position\n1000,2,1.5\n", ["position", "1.5", "out of range"]),
-    ("", ["empty file"]),
-])
+@pytest.mark.parametrize(
+    "text, words",
+    [
+        ("force_n,deflection\n1000,1\n", ["missing column 'z_um'"]),
+        ("force_n,z_um\n1000,nan\n2000,2\n", ["data row 1", "'z_um'", "not finite"]),
+        ("force_n,z_um\n1000,x\n", ["data row 1", "'x' is not a number"]),
+        (
+            "force_n,z_um\n-500000,-900\n1000,2\n2000,4\n4000,8\n",
+            ["data row 1", "-500000 N", "beyond the model's range"],
+        ),
+        (
+            "force_n,z_um,preload_factor\n1000,2,0\n",
+            ["data row 1", "preload_factor = 0", "must be > 0"],
+        ),
+        ("force_n,z_um,position\n1000,2,1.5\n", ["position", "1.5", "out of range"]),
+        ("", ["empty file"]),
+    ],
+)
 def test_bad_input_exit_2(tmp_path, capsys, text, words):
     csv = tmp_path / "bad.csv"
     csv.write_text(text)
@@ -187,8 +240,10 @@ def test_bad_input_exit_2(tmp_path, capsys, text, words):
     for w in words:
         assert w in err
     assert not (out / "params.yaml").exists()
-    assert calibrate_cli.main(["static", "--measured", str(tmp_path / "none.csv"),
-                               "--out", str(out)]) == 2
+    assert (
+        calibrate_cli.main(["static", "--measured", str(tmp_path / "none.csv"), "--out", str(out)])
+        == 2
+    )
     assert "cannot read" in capsys.readouterr().err
 
 
@@ -197,19 +252,29 @@ def test_ball_load_beyond_the_static_rating_is_out_of_range(truth):
     model = build_model(load_params())
     assert 3e3 < model.max_ball_load < 6e3
     test = static_fit.synthetic_test(load_params(), np.array([1e3, 2e3, 3e3, 4e3]))
-    big = static_fit.LoadTest(np.array([1e3, 2e3, 3e3, -1.6e5]), test.z, test.position,
-                              test.preload_factor, test.group, (), "t.csv")
+    big = static_fit.LoadTest(
+        np.array([1e3, 2e3, 3e3, -1.6e5]),
+        test.z,
+        test.position,
+        test.preload_factor,
+        test.group,
+        (),
+        "t.csv",
+    )
     with pytest.raises(AnalysisError, match="data row 4.*beyond the model's range"):
         static_fit.fit_static(load_params(), big)
 
 
-@pytest.mark.parametrize("name, sep", [("t.csv", ","), ("t.csv", ";"), ("t.tsv", "\t"),
-                                       ("t.txt", "\t")])
+@pytest.mark.parametrize(
+    "name, sep", [("t.csv", ","), ("t.csv", ";"), ("t.tsv", "\t"), ("t.txt", "\t")]
+)
 def test_load_test_reads_as_every_table(tmp_path, name, sep):
     """The comment lines and the delimiter of loaders.read_table; the text column kept."""
     path = tmp_path / name
-    path.write_text(f"# gauge 1\n\nforce_n{sep}z_um{sep}group\n1000{sep}2.5{sep}a\n"
-                    f"# a comment between rows\n-1000{sep}-2.5{sep}b\n")
+    path.write_text(
+        f"# gauge 1\n\nforce_n{sep}z_um{sep}group\n1000{sep}2.5{sep}a\n"
+        f"# a comment between rows\n-1000{sep}-2.5{sep}b\n"
+    )
     test = static_fit.read_load_test(path)
     assert test.force.tolist() == [1000.0, -1000.0]
     assert test.z.tolist() == pytest.approx([2.5e-6, -2.5e-6])

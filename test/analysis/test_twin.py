@@ -32,7 +32,7 @@ from ballscrew_ros.simulate import Scenario
 from ballscrew_ros.units import feed_from_mm_min
 
 PNG = b"\x89PNG\r\n\x1a\n"
-RATE = 10_000.0      # the twin's output rate [Hz]: one sample is 0.1 ms
+RATE = 10_000.0  # the twin's output rate [Hz]: one sample is 0.1 ms
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -70,8 +70,16 @@ def _params_file(path: Path, values: dict[str, float]) -> Path:
 COMMON = ["--dt", str(ts.DT), "--output-rate", str(RATE)]
 #: the preload the fits start from [N] (the shipped one)
 START_PRELOAD = 1690.0
-CSV_ARGS = ["--position-col", "pos_mm", "--force-col", "force_n", "--accel-col", "acc_g",
-            "--units", "g"]
+CSV_ARGS = [
+    "--position-col",
+    "pos_mm",
+    "--force-col",
+    "force_n",
+    "--accel-col",
+    "acc_g",
+    "--units",
+    "g",
+]
 
 
 @pytest.fixture(scope="module")
@@ -83,10 +91,13 @@ def start_files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     d = tmp_path_factory.mktemp("params")
     return {
         "force": _params_file(d / "force.yaml", {"contact.stiffness_scale": scale}),
-        "interference": _params_file(d / "interference.yaml", {
-            "contact.stiffness_scale": scale, "preload.interference": delta0}),
+        "interference": _params_file(
+            d / "interference.yaml",
+            {"contact.stiffness_scale": scale, "preload.interference": delta0},
+        ),
         "preload": _params_file(
-            d / "preload.yaml", {"preload.axial_preload": ts.TRUE["preload.axial_preload"]}),
+            d / "preload.yaml", {"preload.axial_preload": ts.TRUE["preload.axial_preload"]}
+        ),
     }
 
 
@@ -100,8 +111,13 @@ def _check_run(out: Path) -> dict:
     assert feeds == [-3000, 2400, 4800]
     for s in twin["segments"]:
         assert s["simulated_rms"] == pytest.approx(s["measured_rms"], rel=0.15)
-    for name in ("speed_profile.png", "segment_overlay.png", "frf.png", "order_spectrum.png",
-                 "spectra_overlay.png"):
+    for name in (
+        "speed_profile.png",
+        "segment_overlay.png",
+        "frf.png",
+        "order_spectrum.png",
+        "spectra_overlay.png",
+    ):
         assert (out / name).read_bytes().startswith(PNG)
     report = (out / "report.md").read_text()
     assert "| from [s]" in report and all(key in report for key in twin["fit"])
@@ -117,7 +133,7 @@ def _check_fit(out: Path) -> dict:
     assert preload["value"] == pytest.approx(2000.0, rel=0.05)
     assert 0 < preload["sigma"] < 200
     assert preload["start"] == pytest.approx(START_PRELOAD, rel=1e-9)
-    fitted = load_params(out / "params.yaml")     # the simulator and the node accept it
+    fitted = load_params(out / "params.yaml")  # the simulator and the node accept it
     assert fitted.preload.axial_preload == pytest.approx(preload["value"])
     assert fitted.preload.interference is None
     assert fitted.contact.stiffness_scale == ts.TRUE["contact.stiffness_scale"]  # --params kept
@@ -125,29 +141,65 @@ def _check_fit(out: Path) -> dict:
 
 
 @pytest.mark.slow
-def test_csv_fit_recovers_preload_and_damping(csv_run: Path, start_files: dict[str, Path],
-                                              tmp_path: Path) -> None:
+def test_csv_fit_recovers_preload_and_damping(
+    csv_run: Path, start_files: dict[str, Path], tmp_path: Path
+) -> None:
     out = tmp_path / "twin"
-    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(start_files["force"]),
-                 "--fit", "damping,preload", "--out", str(out), *COMMON]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(csv_run),
+                *CSV_ARGS,
+                "--params",
+                str(start_files["force"]),
+                "--fit",
+                "damping,preload",
+                "--out",
+                str(out),
+                *COMMON,
+            ]
+        )
+        == 0
+    )
     twin = _check_fit(out)
-    series = np.genfromtxt(out / "twin_timeseries.csv", delimiter=",", names=True,
-                           skip_header=1)
-    assert series["t"][0] == pytest.approx(ts.T0 + ts.ACCEL_DELAY, abs=1e-3)   # the log's clock
+    series = np.genfromtxt(out / "twin_timeseries.csv", delimiter=",", names=True, skip_header=1)
+    assert series["t"][0] == pytest.approx(ts.T0 + ts.ACCEL_DELAY, abs=1e-3)  # the log's clock
     orders = twin["metrics"]["orders"]
     assert orders["predicted_ball_passage_order"] > 0
 
 
 @pytest.mark.slow
 def test_bag_fit_from_interference_reports_the_preload_force(
-        bag_run: Path, start_files: dict[str, Path], tmp_path: Path) -> None:
+    bag_run: Path, start_files: dict[str, Path], tmp_path: Path
+) -> None:
     """Starting parameters give the preload as preload.interference: the fit is still of the
     force preload.axial_preload [N], and params.yaml holds that form alone."""
     out = tmp_path / "twin"
-    assert main(["--measured", str(bag_run), "--position-topic", "/joint_states",
-                 "--position-units", "m", "--force-topic", "/table/wrench",
-                 "--accel-topic", "/worktable/imu", "--fit", "damping,preload",
-                 "--params", str(start_files["interference"]), "--out", str(out), *COMMON]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(bag_run),
+                "--position-topic",
+                "/joint_states",
+                "--position-units",
+                "m",
+                "--force-topic",
+                "/table/wrench",
+                "--accel-topic",
+                "/worktable/imu",
+                "--fit",
+                "damping,preload",
+                "--params",
+                str(start_files["interference"]),
+                "--out",
+                str(out),
+                *COMMON,
+            ]
+        )
+        == 0
+    )
     twin = _check_fit(out)
     assert "preload.interference" not in twin["fit"]
     written = yaml.safe_load((out / "params.yaml").read_text())
@@ -155,15 +207,31 @@ def test_bag_fit_from_interference_reports_the_preload_force(
 
 
 @pytest.mark.slow
-def test_stiffness_scale_recovered(csv_run: Path, start_files: dict[str, Path],
-                                   tmp_path: Path) -> None:
+def test_stiffness_scale_recovered(
+    csv_run: Path, start_files: dict[str, Path], tmp_path: Path
+) -> None:
     """contact.stiffness_scale from 1 to the true 0.85, with the true preload given. The
     tolerance 2.5 % is the issue's 5 % on the preload carried to the scale (the resonance sees
     s^{2/3} F_p^{1/3}, so a relative error of F_p maps to half of it in s); the fit's σ is
     about 0.6 %, so that is some 4σ."""
     out = tmp_path / "twin"
-    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(start_files["preload"]),
-                 "--fit", "damping,stiffness_scale", "--out", str(out), *COMMON]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(csv_run),
+                *CSV_ARGS,
+                "--params",
+                str(start_files["preload"]),
+                "--fit",
+                "damping,stiffness_scale",
+                "--out",
+                str(out),
+                *COMMON,
+            ]
+        )
+        == 0
+    )
     twin = _check_run(out)
     scale = twin["fit"]["contact.stiffness_scale"]
     assert scale["start"] == 1.0
@@ -175,13 +243,27 @@ def test_stiffness_scale_recovered(csv_run: Path, start_files: dict[str, Path],
 
 
 @pytest.mark.slow
-def test_preload_and_stiffness_scale_not_separable(csv_run: Path, tmp_path: Path,
-                                                   capsys: pytest.CaptureFixture[str]) -> None:
+def test_preload_and_stiffness_scale_not_separable(
+    csv_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """The FRF sees the contact only through s^{2/3} F_p^{1/3}: fitting both gives no numbers
     but a message, exit 2, and nothing written."""
     out = tmp_path / "twin"
-    assert main(["--measured", str(csv_run), *CSV_ARGS, "--fit", "preload,stiffness_scale",
-                 "--out", str(out), *COMMON]) == 2
+    assert (
+        main(
+            [
+                "--measured",
+                str(csv_run),
+                *CSV_ARGS,
+                "--fit",
+                "preload,stiffness_scale",
+                "--out",
+                str(out),
+                *COMMON,
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "cannot identify preload.axial_preload and contact.stiffness_scale separately" in err
     assert "Traceback" not in err and not (out / "twin.json").exists()
@@ -191,13 +273,28 @@ def test_preload_and_stiffness_scale_not_separable(csv_run: Path, tmp_path: Path
 def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "twin"
     params = _params_file(tmp_path / "true.yaml", ts.TRUE)
-    band = f"{ts.F_BAND[0]:g}:{ts.F_BAND[1]:g}"     # the spectral distance where the force is
-    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(params),
-                 "--out", str(out), "--band", band, *COMMON]) == 0
+    band = f"{ts.F_BAND[0]:g}:{ts.F_BAND[1]:g}"  # the spectral distance where the force is
+    assert (
+        main(
+            [
+                "--measured",
+                str(csv_run),
+                *CSV_ARGS,
+                "--params",
+                str(params),
+                "--out",
+                str(out),
+                "--band",
+                band,
+                *COMMON,
+            ]
+        )
+        == 0
+    )
     twin = json.loads((out / "twin.json").read_text())
     assert twin["metrics"]["comparison"]["correlation"] > 0.95
     assert twin["metrics"]["comparison"]["distance_band_hz"] == list(ts.F_BAND)
-    assert twin["metrics"]["comparison"]["spectral_distance_db"] < 3.0   # 1.4 dB (sensor noise)
+    assert twin["metrics"]["comparison"]["spectral_distance_db"] < 3.0  # 1.4 dB (sensor noise)
     assert twin["fit"] is None and not (out / "params.yaml").exists()
     assert all(s["correlation"] > 0.95 for s in twin["segments"])
     # each segment analysed as a record: spectra at a bin its length allows, the same
@@ -206,16 +303,19 @@ def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
         m, sim = s["metrics"]["measured"], s["metrics"]["simulated"]
         assert s["resolution_hz"] >= 0.99 * 2.0 / (s["t_end"] - s["t_start"])
         assert m["welch_resolution_hz"] == pytest.approx(s["resolution_hz"], rel=0.01)
-        assert m["welch_peaks"][0]["hz"] == pytest.approx(sim["welch_peaks"][0]["hz"],
-                                                          abs=2 * s["resolution_hz"])
+        assert m["welch_peaks"][0]["hz"] == pytest.approx(
+            sim["welch_peaks"][0]["hz"], abs=2 * s["resolution_hz"]
+        )
         assert m["ball_passage"]["predicted_hz"] == pytest.approx(s["ball_passage_hz"])
-        assert s["spectral_distance_db"] < 3.0                               # 1.4–1.7 dB
+        assert s["spectral_distance_db"] < 3.0  # 1.4–1.7 dB
         # the characteristic lines at the segment's feed, the nut line its passage line
         lines = {line["name"]: line for line in s["characteristic_lines"]["lines"]}
-        assert lines["nut_passage_hz"]["predicted_hz"] == pytest.approx(s["ball_passage_hz"],
-                                                                        rel=1e-12)
+        assert lines["nut_passage_hz"]["predicted_hz"] == pytest.approx(
+            s["ball_passage_hz"], rel=1e-12
+        )
         assert lines["screw_hz"]["predicted_hz"] == pytest.approx(
-            abs(s["feed_m_s"]) / 0.016, rel=1e-12)
+            abs(s["feed_m_s"]) / 0.016, rel=1e-12
+        )
         assert set(lines["screw_hz"]["envelope"]) == {"measured", "simulated"}
     assert "### Characteristic lines (predicted)" in (out / "report.md").read_text()
 
@@ -226,19 +326,47 @@ def test_slip_recovered_from_the_ball_passage_order(tmp_path: Path) -> None:
     revolutions, the passage line 3 % below the pure-rolling order): --fit slip finds the line
     in the envelope order spectrum and gives the slip back within 1 % (σ ≈ 1.2 %)."""
     v = feed_from_mm_min(24000.0)
-    scenario = Scenario(params=load_params(overrides={"integrator.dt": ts.DT,
-                                                      "contact.slip_factor": 0.97}),
-                        feed_velocity=v, load=Load.axial(force=2000.0), duration=0.5,
-                        output_period=1.0 / RATE)
+    scenario = Scenario(
+        params=load_params(overrides={"integrator.dt": ts.DT, "contact.slip_factor": 0.97}),
+        feed_velocity=v,
+        load=Load.axial(force=2000.0),
+        duration=0.5,
+        output_period=1.0 / RATE,
+    )
     simulate_to_folder(scenario, tmp_path / "sim")
     data = np.load(tmp_path / "sim" / "timeseries.npz")
     log = tmp_path / "log.csv"
-    np.savetxt(log, np.column_stack([data["t"], 1e3 * v * data["t"],
-                                     data["a_z_w"] + data["feed_acceleration"]]),
-               delimiter=",", header="time,pos_mm,acc", comments="", fmt="%.12g")
+    np.savetxt(
+        log,
+        np.column_stack(
+            [data["t"], 1e3 * v * data["t"], data["a_z_w"] + data["feed_acceleration"]]
+        ),
+        delimiter=",",
+        header="time,pos_mm,acc",
+        comments="",
+        fmt="%.12g",
+    )
     out = tmp_path / "twin"
-    assert main(["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
-                 "--accel-col", "acc", "--fit", "slip", "--out", str(out), *COMMON]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(log),
+                "--time-col",
+                "time",
+                "--position-col",
+                "pos_mm",
+                "--accel-col",
+                "acc",
+                "--fit",
+                "slip",
+                "--out",
+                str(out),
+                *COMMON,
+            ]
+        )
+        == 0
+    )
     twin = json.loads((out / "twin.json").read_text())
     slip = twin["fit"]["contact.slip_factor"]
     assert slip["value"] == pytest.approx(0.97, rel=0.01)
@@ -258,11 +386,33 @@ def test_a_sensor_reading_a_constant_over_a_segment(tmp_path: Path) -> None:
     pos_mm = 1e3 * np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / rate)])
     acc = np.where(t < 0.25, 0.0, 0.01 * np.random.default_rng(0).normal(size=t.size))
     log = tmp_path / "log.csv"
-    np.savetxt(log, np.column_stack([t, pos_mm, acc]), delimiter=",",
-               header="time,pos_mm,acc", comments="", fmt="%.12g")
+    np.savetxt(
+        log,
+        np.column_stack([t, pos_mm, acc]),
+        delimiter=",",
+        header="time,pos_mm,acc",
+        comments="",
+        fmt="%.12g",
+    )
     out = tmp_path / "twin"
-    assert main(["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
-                 "--accel-col", "acc", "--out", str(out), *COMMON]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(log),
+                "--time-col",
+                "time",
+                "--position-col",
+                "pos_mm",
+                "--accel-col",
+                "acc",
+                "--out",
+                str(out),
+                *COMMON,
+            ]
+        )
+        == 0
+    )
     still, moving = json.loads((out / "twin.json").read_text())["segments"]
     assert still["feed_mm_min"] == pytest.approx(0.0, abs=1.0)
     assert still["correlation"] is None and still["metrics"]["comparison"] is None
@@ -278,22 +428,42 @@ def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
     simulated; the twin with them matches the run, and params.yaml carries them."""
     truth = load_params(overrides=ts.TRUE)
     factors = np.repeat([0.5, 1.0, 2.0], 5)
-    rows = static_fit.synthetic_test(truth, np.tile(np.linspace(-20e3, 20e3, 5), 3),
-                                     preload_factor=factors, noise_um=0.05)
-    test = _csv(tmp_path / "static.csv", {"force_n": rows.force, "z_um": rows.z * 1e6,
-                                          "preload_factor": factors})
+    rows = static_fit.synthetic_test(
+        truth, np.tile(np.linspace(-20e3, 20e3, 5), 3), preload_factor=factors, noise_um=0.05
+    )
+    test = _csv(
+        tmp_path / "static.csv",
+        {"force_n": rows.force, "z_um": rows.z * 1e6, "preload_factor": factors},
+    )
     out = tmp_path / "twin"
     params = _params_file(tmp_path / "zeta.yaml", {"damping.zeta": ts.TRUE["damping.zeta"]})
-    assert main(["--measured", str(csv_run), *CSV_ARGS, "--params", str(params),
-                 "--static-test", str(test), "--out", str(out), *COMMON]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(csv_run),
+                *CSV_ARGS,
+                "--params",
+                str(params),
+                "--static-test",
+                str(test),
+                "--out",
+                str(out),
+                *COMMON,
+            ]
+        )
+        == 0
+    )
     twin = json.loads((out / "twin.json").read_text())
     static = twin["static_fit"]
     assert static["source"] == "static.csv" and static["rows"] == 15
     assert static["contact.stiffness_scale"]["start"] == 1.0
     assert static["contact.stiffness_scale"]["value"] == pytest.approx(
-        ts.TRUE["contact.stiffness_scale"], rel=0.02)
+        ts.TRUE["contact.stiffness_scale"], rel=0.02
+    )
     assert static["preload.axial_preload"]["value"] == pytest.approx(
-        ts.TRUE["preload.axial_preload"], rel=0.02)
+        ts.TRUE["preload.axial_preload"], rel=0.02
+    )
     assert 0 < static["preload.axial_preload"]["sigma"] < 40
     assert twin["fit"] is None
     assert twin["metrics"]["comparison"]["correlation"] > 0.95
@@ -305,19 +475,41 @@ def test_static_test_fitted_first(csv_run: Path, tmp_path: Path) -> None:
 
 
 @pytest.mark.slow
-def test_static_test_bad_input(csv_run: Path, tmp_path: Path,
-                               capsys: pytest.CaptureFixture[str]) -> None:
-    test = _csv(tmp_path / "static.csv", {"force_n": np.array([1e3, 2e3, 3e3]),
-                                          "z_mm": np.array([1.0, 2.0, 3.0])})
-    assert main(["--measured", str(csv_run), *CSV_ARGS, "--static-test", str(test),
-                 "--out", str(tmp_path / "o"), *COMMON]) == 2
+def test_static_test_bad_input(
+    csv_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    test = _csv(
+        tmp_path / "static.csv",
+        {"force_n": np.array([1e3, 2e3, 3e3]), "z_mm": np.array([1.0, 2.0, 3.0])},
+    )
+    assert (
+        main(
+            [
+                "--measured",
+                str(csv_run),
+                *CSV_ARGS,
+                "--static-test",
+                str(test),
+                "--out",
+                str(tmp_path / "o"),
+                *COMMON,
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "static.csv" in err and "missing column 'z_um'" in err, err
 
 
 def _csv(path: Path, columns: dict[str, np.ndarray]) -> Path:
-    np.savetxt(path, np.column_stack(list(columns.values())), delimiter=",",
-               header=",".join(columns), comments="", fmt="%.12g")
+    np.savetxt(
+        path,
+        np.column_stack(list(columns.values())),
+        delimiter=",",
+        header=",".join(columns),
+        comments="",
+        fmt="%.12g",
+    )
     return path
 
 
@@ -329,8 +521,11 @@ def _bad_tables(tmp_path: Path) -> dict[str, tuple[Path, list[str], str]]:
     cols = ["--position-col", "pos", "--force-col", "force", "--accel-col", "acc"]
     return {
         "backwards": (_csv(tmp_path / "back.csv", back), cols, "not strictly increasing"),
-        "missing": (_csv(tmp_path / "good.csv", good),
-                    ["--position-col", "pos", "--accel-col", "accel_z"], "no channel 'accel_z'"),
+        "missing": (
+            _csv(tmp_path / "good.csv", good),
+            ["--position-col", "pos", "--accel-col", "accel_z"],
+            "no channel 'accel_z'",
+        ),
         "all_nan": (_csv(tmp_path / "nan.csv", nan), cols, "'force'"),
     }
 
@@ -345,26 +540,51 @@ def test_bad_table_input(case: str, tmp_path: Path, capsys: pytest.CaptureFixtur
 
 
 @pytest.mark.slow
-def test_short_accelerometer_log(truth: ts.TrueRun, tmp_path: Path,
-                                 capsys: pytest.CaptureFixture[str]) -> None:
+def test_short_accelerometer_log(
+    truth: ts.TrueRun, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """A bag whose Imu stops half-way through the motion."""
     series = ts.topic_series(truth)
     t, a = series["accel"]
     series["accel"] = (t[: t.size // 2], a[: t.size // 2])
     bag = ts.write_bag(tmp_path / "short_bag", series)
-    assert main(["--measured", str(bag), "--position-topic", "/joint_states",
-                 "--position-units", "m", "--accel-topic", "/worktable/imu",
-                 "--out", str(tmp_path / "o"), *COMMON]) == 2
+    assert (
+        main(
+            [
+                "--measured",
+                str(bag),
+                "--position-topic",
+                "/joint_states",
+                "--position-units",
+                "m",
+                "--accel-topic",
+                "/worktable/imu",
+                "--out",
+                str(tmp_path / "o"),
+                *COMMON,
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "acceleration channel" in err and "less than the motion" in err, err
 
 
 @pytest.mark.slow
-def test_bad_bag_input(bag_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-                       ) -> None:
-    base = ["--measured", str(bag_run), "--position-topic", "/joint_states",
-            "--position-units", "m", "--accel-topic", "/worktable/imu",
-            "--out", str(tmp_path / "o"), *COMMON]
+def test_bad_bag_input(bag_run: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    base = [
+        "--measured",
+        str(bag_run),
+        "--position-topic",
+        "/joint_states",
+        "--position-units",
+        "m",
+        "--accel-topic",
+        "/worktable/imu",
+        "--out",
+        str(tmp_path / "o"),
+        *COMMON,
+    ]
     assert main([*base, "--force-topic", "/empty/wrench"]) == 2
     err = capsys.readouterr().err
     assert "/empty/wrench" in err and "no messages" in err, err
@@ -374,10 +594,24 @@ def test_bad_bag_input(bag_run: Path, tmp_path: Path, capsys: pytest.CaptureFixt
 
 @pytest.mark.slow
 def test_bad_input_in_a_real_process(tmp_path: Path) -> None:
-    proc = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.twin", "--measured",
-                           str(tmp_path / "absent.csv"), "--position-col", "p",
-                           "--accel-col", "a", "--out", str(tmp_path / "o")],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ballscrew_ros.cli.twin",
+            "--measured",
+            str(tmp_path / "absent.csv"),
+            "--position-col",
+            "p",
+            "--accel-col",
+            "a",
+            "--out",
+            str(tmp_path / "o"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2
     assert "absent.csv" in proc.stderr and "Traceback" not in proc.stderr
 
@@ -388,14 +622,21 @@ def _steady_feed_log(path: Path, rate: float = 10_000.0) -> Path:
     v = 0.05 * np.clip(t / 0.05, 0.0, 1.0)
     pos_mm = 1e3 * np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) / rate)])
     acc = 0.01 * np.random.default_rng(3).normal(size=t.size)
-    np.savetxt(path, np.column_stack([t, pos_mm, acc]), delimiter=",",
-               header="time,pos_mm,acc", comments="", fmt="%.12g")
+    np.savetxt(
+        path,
+        np.column_stack([t, pos_mm, acc]),
+        delimiter=",",
+        header="time,pos_mm,acc",
+        comments="",
+        fmt="%.12g",
+    )
     return path
 
 
 @pytest.mark.slow
-def test_servo_settings_reach_the_twins_drive(tmp_path: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_servo_settings_reach_the_twins_drive(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """Issue 20: --set drive.model=servo --set servo.* as in ballscrew-program run. The twin's
     session runs the cascade with those settings: a proportional-only velocity loop
     (servo.velocity_integral_time=0) holds the measured feed with the velocity error
@@ -406,35 +647,71 @@ def test_servo_settings_reach_the_twins_drive(tmp_path: Path,
 
     log = _steady_feed_log(tmp_path / "log.csv")
     cols = ["--time-col", "time", "--position-col", "pos_mm", "--accel-col", "acc"]
-    assert main(["--measured", str(log), *cols, "--out", str(tmp_path / "refused"),
-                 "--set", "servo.kv=10"]) == 2
+    assert (
+        main(
+            [
+                "--measured",
+                str(log),
+                *cols,
+                "--out",
+                str(tmp_path / "refused"),
+                "--set",
+                "servo.kv=10",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "servo.kv" in err and "drive.model=servo" in err, err
-    assert main(["--measured", str(log), *cols, "--out", str(tmp_path / "servo"), "--dt",
-                 "1e-4", "--output-rate", "2000", "--set", "drive.model=servo",
-                 "--set", "servo.cycle=5e-4", "--set", "servo.velocity_gain=2.5"]) == 0
+    assert (
+        main(
+            [
+                "--measured",
+                str(log),
+                *cols,
+                "--out",
+                str(tmp_path / "servo"),
+                "--dt",
+                "1e-4",
+                "--output-rate",
+                "2000",
+                "--set",
+                "drive.model=servo",
+                "--set",
+                "servo.cycle=5e-4",
+                "--set",
+                "servo.velocity_gain=2.5",
+            ]
+        )
+        == 0
+    )
     assert (tmp_path / "servo" / "twin.json").is_file()
-    run = measured_run.load_run(log, measured_run.RunChannels(
-        accel="acc", position="pos_mm", time_column="time"))
+    run = measured_run.load_run(
+        log, measured_run.RunChannels(accel="acc", position="pos_mm", time_column="time")
+    )
     params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo"})
     steady = {}
     for ti in (0.0, 0.008):
-        cascade = default_cascade({"servo.cycle": 5e-4, "servo.velocity_gain": 2.5,
-                                   "servo.velocity_integral_time": ti})
+        cascade = default_cascade(
+            {"servo.cycle": 5e-4, "servo.velocity_gain": 2.5, "servo.velocity_integral_time": ti}
+        )
         sim = twin.simulate(params, run, twin.TwinSettings(rate=3000.0, cascade=cascade))
-        np.testing.assert_allclose(np.diff(sim.t), 5e-4, rtol=1e-9)   # 1/3000 s → one cycle
+        np.testing.assert_allclose(np.diff(sim.t), 5e-4, rtol=1e-9)  # 1/3000 s → one cycle
         tail = sim.t > sim.t[-1] - 0.2
-        steady[ti] = (sim.samples.velocity_error[tail].mean(),
-                      sim.samples.motor_torque[tail].mean())
+        steady[ti] = (
+            sim.samples.velocity_error[tail].mean(),
+            sim.samples.motor_torque[tail].mean(),
+        )
     error, torque = steady[0.0]
-    assert torque > 0.3                                        # N·m: friction at 3 m/min
+    assert torque > 0.3  # N·m: friction at 3 m/min
     assert error == pytest.approx(torque / 2.5, rel=1e-3)
     assert abs(steady[0.008][0]) < 1e-3 * abs(error)
 
 
 @pytest.mark.slow
-def test_measured_motor_torque_compared_with_the_drive(tmp_path: Path,
-                                                       capsys: pytest.CaptureFixture[str]) -> None:
+def test_measured_motor_torque_compared_with_the_drive(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """Issue 20 item 4: a motor torque (or current, × K_t) channel against the twin's servo
     drive. The "measured" run is the servo model's own (3 m/min from rest): the twin gives the
     segment's mean torque back within 2 %; with drive.friction_coulomb 0.1 → 0.5 N·m its
@@ -444,34 +721,64 @@ def test_measured_motor_torque_compared_with_the_drive(tmp_path: Path,
     from ballscrew_ros.simulate import run_scenario
 
     params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo"})
-    s = run_scenario(Scenario(params=params, feed_velocity=feed_from_mm_min(3000.0),
-                              duration=0.6, output_period=5e-4,
-                              cascade=default_cascade({"servo.cycle": 5e-4}))).samples
+    s = run_scenario(
+        Scenario(
+            params=params,
+            feed_velocity=feed_from_mm_min(3000.0),
+            duration=0.6,
+            output_period=5e-4,
+            cascade=default_cascade({"servo.cycle": 5e-4}),
+        )
+    ).samples
     k_t = params.drive.torque_constant
     acc = s.feed_acceleration + s.a[:, 2] + 0.01 * np.random.default_rng(5).normal(size=len(s))
     log = tmp_path / "log.csv"
-    np.savetxt(log, np.column_stack([s.t, 1e3 * (s.nut_position + s.q[:, 2] - 0.5
-                                                 * params.geometry.screw_length),
-                                     acc, s.motor_torque, s.motor_torque / k_t]),
-               delimiter=",", header="time,pos_mm,acc,torque_nm,current_a", comments="",
-               fmt="%.12g")
-    base = ["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
-            "--accel-col", "acc", "--dt", "1e-4", "--output-rate", "2000"]
+    np.savetxt(
+        log,
+        np.column_stack(
+            [
+                s.t,
+                1e3 * (s.nut_position + s.q[:, 2] - 0.5 * params.geometry.screw_length),
+                acc,
+                s.motor_torque,
+                s.motor_torque / k_t,
+            ]
+        ),
+        delimiter=",",
+        header="time,pos_mm,acc,torque_nm,current_a",
+        comments="",
+        fmt="%.12g",
+    )
+    base = [
+        "--measured",
+        str(log),
+        "--time-col",
+        "time",
+        "--position-col",
+        "pos_mm",
+        "--accel-col",
+        "acc",
+        "--dt",
+        "1e-4",
+        "--output-rate",
+        "2000",
+    ]
     servo = ["--set", "drive.model=servo", "--set", "servo.cycle=5e-4"]
     assert main([*base, "--torque-col", "torque_nm", "--out", str(tmp_path / "kin")]) == 2
     assert "drive.model=servo" in capsys.readouterr().err
     means = {}
-    for name, extra in (("torque", ["--torque-col", "torque_nm"]),
-                        ("current", ["--torque-col", "current_a", "--torque-units", "A"]),
-                        ("coulomb", ["--torque-col", "torque_nm", "--set",
-                                     "drive.friction_coulomb=0.5"])):
+    for name, extra in (
+        ("torque", ["--torque-col", "torque_nm"]),
+        ("current", ["--torque-col", "current_a", "--torque-units", "A"]),
+        ("coulomb", ["--torque-col", "torque_nm", "--set", "drive.friction_coulomb=0.5"]),
+    ):
         out = tmp_path / name
         assert main([*base, *servo, *extra, "--out", str(out)]) == 0
         motor = json.loads((out / "twin.json").read_text())["motor_torque"]
         (seg,) = [x for x in motor["segments"] if x["feed_mm_min"] > 2900]
         means[name] = (seg["measured_mean"], seg["simulated_mean"])
     measured, simulated = means["torque"]
-    assert measured > 0.5                                     # N·m: friction at 3 m/min
+    assert measured > 0.5  # N·m: friction at 3 m/min
     assert simulated == pytest.approx(measured, rel=0.02)
     assert means["current"][0] == pytest.approx(measured, rel=1e-9)
     assert means["coulomb"][0] == pytest.approx(measured, rel=1e-9)
@@ -490,9 +797,14 @@ def _servo_friction_log(path: Path, feeds: tuple[float, ...]) -> Path:
     from ballscrew_ros.node_settings import default_cascade
     from ballscrew_ros.session import AxisCommand, Samples, Session
 
-    params = load_params(overrides={"integrator.dt": 1e-4, "drive.model": "servo",
-                                    "drive.friction_viscous": TRUE_VISCOUS,
-                                    "drive.friction_coulomb": TRUE_COULOMB})
+    params = load_params(
+        overrides={
+            "integrator.dt": 1e-4,
+            "drive.model": "servo",
+            "drive.friction_viscous": TRUE_VISCOUS,
+            "drive.friction_coulomb": TRUE_COULOMB,
+        }
+    )
     session = Session(params, output_period=5e-4, cascade=default_cascade({"servo.cycle": 5e-4}))
     parts = []
     for feed in feeds:
@@ -501,15 +813,21 @@ def _servo_friction_log(path: Path, feeds: tuple[float, ...]) -> Path:
     s = Samples.concat(parts)
     acc = s.feed_acceleration + s.a[:, 2] + 0.01 * np.random.default_rng(7).normal(size=len(s))
     position = s.nut_position + s.q[:, 2] - 0.5 * params.geometry.screw_length
-    np.savetxt(path, np.column_stack([s.t, 1e3 * position, acc, s.motor_torque]), delimiter=",",
-               header="time,pos_mm,acc,torque_nm", comments="", fmt="%.12g")
+    np.savetxt(
+        path,
+        np.column_stack([s.t, 1e3 * position, acc, s.motor_torque]),
+        delimiter=",",
+        header="time,pos_mm,acc,torque_nm",
+        comments="",
+        fmt="%.12g",
+    )
     return path
 
 
 @pytest.mark.slow
-def test_motor_friction_fitted_from_the_measured_torque(tmp_path: Path,
-                                                        capsys: pytest.CaptureFixture[str]
-                                                        ) -> None:
+def test_motor_friction_fitted_from_the_measured_torque(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """Issue 20: --fit drive.friction_viscous,drive.friction_coulomb from a measured motor
     torque, by linear least squares of (measured − the twin's torque without them) on
     [ω, tanh(ω/ω_ε)] over the constant-feed segments. On a servo-model run at c_v = 2e-3
@@ -518,16 +836,34 @@ def test_motor_friction_fitted_from_the_measured_torque(tmp_path: Path,
     measured segment means. One feed only cannot separate them, and without a torque channel
     the fit is refused: each a clear message, exit 2."""
     log = _servo_friction_log(tmp_path / "log.csv", (0.05, 0.015, -0.03))
-    base = ["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm",
-            "--accel-col", "acc", "--dt", "1e-4", "--output-rate", "2000",
-            "--set", "drive.model=servo", "--set", "servo.cycle=5e-4",
-            "--fit", "drive.friction_viscous,drive.friction_coulomb"]
+    base = [
+        "--measured",
+        str(log),
+        "--time-col",
+        "time",
+        "--position-col",
+        "pos_mm",
+        "--accel-col",
+        "acc",
+        "--dt",
+        "1e-4",
+        "--output-rate",
+        "2000",
+        "--set",
+        "drive.model=servo",
+        "--set",
+        "servo.cycle=5e-4",
+        "--fit",
+        "drive.friction_viscous,drive.friction_coulomb",
+    ]
     out = tmp_path / "fit"
     assert main([*base, "--torque-col", "torque_nm", "--out", str(out)]) == 0
     entry = json.loads((out / "twin.json").read_text())
     fit = entry["fit"]
-    for key, true, start in (("drive.friction_viscous", TRUE_VISCOUS, 5e-4),
-                             ("drive.friction_coulomb", TRUE_COULOMB, 0.1)):
+    for key, true, start in (
+        ("drive.friction_viscous", TRUE_VISCOUS, 5e-4),
+        ("drive.friction_coulomb", TRUE_COULOMB, 0.1),
+    ):
         assert fit[key]["start"] == pytest.approx(start)
         assert fit[key]["value"] == pytest.approx(true, rel=0.05), fit
         assert abs(fit[key]["value"] - true) < 3 * fit[key]["sigma"] + 1e-3 * true, fit
@@ -541,8 +877,20 @@ def test_motor_friction_fitted_from_the_measured_torque(tmp_path: Path,
         assert seg["simulated_mean"] == pytest.approx(seg["measured_mean"], rel=0.02), seg
     assert "fit drive.friction_coulomb = " in capsys.readouterr().out
     one_feed = _servo_friction_log(tmp_path / "one.csv", (0.05,))
-    assert main([*base[:1], str(one_feed), *base[2:], "--torque-col", "torque_nm",
-                 "--out", str(tmp_path / "one")]) == 2
+    assert (
+        main(
+            [
+                *base[:1],
+                str(one_feed),
+                *base[2:],
+                "--torque-col",
+                "torque_nm",
+                "--out",
+                str(tmp_path / "one"),
+            ]
+        )
+        == 2
+    )
     assert "at least two different feeds" in capsys.readouterr().err
     assert main([*base, "--out", str(tmp_path / "none")]) == 2
     assert "needs a measured motor torque" in capsys.readouterr().err
@@ -563,13 +911,16 @@ def test_friction_least_squares_and_its_refusals() -> None:
     viscous, coulomb = fit_friction(list(FRICTION_KEYS), params, omega, noisy)
     for v, true in ((viscous, 2e-3), (coulomb, 0.3)):
         assert abs(v.value - true) < 4 * v.sigma and 0 < v.sigma < 0.05 * true, v
-    assert (viscous.start, coulomb.start) == (params.drive.friction_viscous,
-                                              params.drive.friction_coulomb)
+    assert (viscous.start, coulomb.start) == (
+        params.drive.friction_viscous,
+        params.drive.friction_coulomb,
+    )
     for om, res in ((np.full(100, 20.0), np.full(100, 0.34)), (np.zeros(0), np.zeros(0))):
         with pytest.raises(AnalysisError, match="at least two different feeds"):
             fit_friction(list(FRICTION_KEYS), params, om, res)
     with pytest.raises(AnalysisError, match="drive.friction_coulomb = -0.3 .* is negative"):
         fit_friction(list(FRICTION_KEYS), params, omega, 2e-3 * omega - 0.3 * np.sign(omega))
-    (only,) = fit_friction(["drive.friction_coulomb"], params, np.full(100, 20.0),
-                           np.full(100, 0.3))
+    (only,) = fit_friction(
+        ["drive.friction_coulomb"], params, np.full(100, 20.0), np.full(100, 0.3)
+    )
     assert only.value == pytest.approx(0.3, rel=1e-9)

@@ -42,7 +42,8 @@ def _header(frame: str = "", stamp_s: float = 0.0) -> Any:
     sec = int(stamp_s // 1)
     return _type("std_msgs/msg/Header")(
         stamp=_type("builtin_interfaces/msg/Time")(sec=sec, nanosec=round((stamp_s - sec) * 1e9)),
-        frame_id=frame)
+        frame_id=frame,
+    )
 
 
 def _vector(name: str, x: float = 0.0, y: float = 0.0, z: float = 0.0) -> Any:
@@ -53,46 +54,67 @@ def twist(v: float, frame: str = "", stamp_s: float = 0.0, angular_y: float = 0.
     """A cmd_vel TwistStamped: feed velocity v [m/s] on linear.z."""
     vec = "geometry_msgs/msg/Vector3"
     return _type("geometry_msgs/msg/TwistStamped")(
-        header=_header(frame, stamp_s), twist=_type("geometry_msgs/msg/Twist")(
-            linear=_vector(vec, z=v), angular=_vector(vec, y=angular_y)))
+        header=_header(frame, stamp_s),
+        twist=_type("geometry_msgs/msg/Twist")(
+            linear=_vector(vec, z=v), angular=_vector(vec, y=angular_y)
+        ),
+    )
 
 
 def wrench(fz: float, frame: str = "", torque_x: float = 0.0) -> Any:
     """A cmd_force WrenchStamped: force.z [N] (torque.x, which the axis ignores but checks)."""
     vec = "geometry_msgs/msg/Vector3"
     return _type("geometry_msgs/msg/WrenchStamped")(
-        header=_header(frame), wrench=_type("geometry_msgs/msg/Wrench")(
-            force=_vector(vec, z=fz), torque=_vector(vec, x=torque_x)))
+        header=_header(frame),
+        wrench=_type("geometry_msgs/msg/Wrench")(
+            force=_vector(vec, z=fz), torque=_vector(vec, x=torque_x)
+        ),
+    )
 
 
 def point(z: float, frame: str = "") -> Any:
     """A cmd_position PointStamped: the joint position target [m] on point.z."""
     return _type("geometry_msgs/msg/PointStamped")(
-        header=_header(frame), point=_vector("geometry_msgs/msg/Point", z=z))
+        header=_header(frame), point=_vector("geometry_msgs/msg/Point", z=z)
+    )
 
 
-def joint_state(names: Sequence[str], position: Sequence[float] = (),
-                velocity: Sequence[float] = (), effort: Sequence[float] = ()) -> Any:
+def joint_state(
+    names: Sequence[str],
+    position: Sequence[float] = (),
+    velocity: Sequence[float] = (),
+    effort: Sequence[float] = (),
+) -> Any:
     """A joint_commands JointState (the float sequences as numpy arrays, as rosbags gives)."""
     return _type("sensor_msgs/msg/JointState")(
-        header=_header(), name=list(names), position=np.array(position, dtype=float),
-        velocity=np.array(velocity, dtype=float), effort=np.array(effort, dtype=float))
+        header=_header(),
+        name=list(names),
+        position=np.array(position, dtype=float),
+        velocity=np.array(velocity, dtype=float),
+        effort=np.array(effort, dtype=float),
+    )
 
 
-def trajectory(points: Sequence[tuple[float, float, float | None]],
-               joint: str = JOINT) -> Any:
+def trajectory(points: Sequence[tuple[float, float, float | None]], joint: str = JOINT) -> Any:
     """A joint_trajectory of (time_from_start [s], position [m], velocity [m/s] or None)."""
     empty = np.zeros(0)
     pts = []
     for t, p, v in points:
         sec = int(t // 1)
-        pts.append(_type("trajectory_msgs/msg/JointTrajectoryPoint")(
-            positions=np.array([p]), velocities=empty if v is None else np.array([v]),
-            accelerations=empty, effort=empty,
-            time_from_start=_type("builtin_interfaces/msg/Duration")(
-                sec=sec, nanosec=round((t - sec) * 1e9))))
+        pts.append(
+            _type("trajectory_msgs/msg/JointTrajectoryPoint")(
+                positions=np.array([p]),
+                velocities=empty if v is None else np.array([v]),
+                accelerations=empty,
+                effort=empty,
+                time_from_start=_type("builtin_interfaces/msg/Duration")(
+                    sec=sec, nanosec=round((t - sec) * 1e9)
+                ),
+            )
+        )
     return _type("trajectory_msgs/msg/JointTrajectory")(
-        header=_header(), joint_names=[joint], points=pts)
+        header=_header(), joint_names=[joint], points=pts
+    )
 
 
 class AxisRun:
@@ -103,23 +125,33 @@ class AxisRun:
     def __init__(self, **values: Any) -> None:
         given = {k.replace("__", "."): v for k, v in values.items()}
         self.values = {**node_defaults(), **FAST_MODEL, **given}
-        model = {k.removeprefix(MODEL_PREFIX): v for k, v in self.values.items()
-                 if k.startswith(MODEL_PREFIX)}
+        model = {
+            k.removeprefix(MODEL_PREFIX): v
+            for k, v in self.values.items()
+            if k.startswith(MODEL_PREFIX)
+        }
         self.params = load_params(overrides={**node_model_overrides(), **model})
         self.structure = structure(self.values)
         session = axis_session(self.structure, self.params, self.values)
-        self.frames = outputs.output_frames(self.structure, self.params,
-                                            session.cascade is not None)
-        self.driver = AxisDriver(session, runtime_settings(self.values),
-                                 self.structure.frame_id, self.structure.joint_name,
-                                 self.frames.motor_joint, self.values["servo.stream_stop_after"])
-        self.report = AxisReport(torque_limit=(self.params.drive.torque_limit
-                                               if session.cascade is not None else None))
+        self.frames = outputs.output_frames(
+            self.structure, self.params, session.cascade is not None
+        )
+        self.driver = AxisDriver(
+            session,
+            runtime_settings(self.values),
+            self.structure.frame_id,
+            self.structure.joint_name,
+            self.frames.motor_joint,
+            self.values["servo.stream_stop_after"],
+        )
+        self.report = AxisReport(
+            torque_limit=(self.params.drive.torque_limit if session.cascade is not None else None)
+        )
         self._parts: list[Samples] = []
-        self.last: Samples | None = None   # the last period's row
-        self._handed = False   # the next boundary's hand-over is done (send)
-        self.stamps_ns: list[int] = []   # each period's stamp [ns of model time]
-        self.new_limits: list[tuple[float, str]] = []   # (model time, limit newly hit)
+        self.last: Samples | None = None  # the last period's row
+        self._handed = False  # the next boundary's hand-over is done (send)
+        self.stamps_ns: list[int] = []  # each period's stamp [ns of model time]
+        self.new_limits: list[tuple[float, str]] = []  # (model time, limit newly hit)
 
     @property
     def session(self) -> Session:
@@ -132,11 +164,13 @@ class AxisRun:
 
     def settings(self, **values: Any) -> Settings:
         """Run-time settings: the current parameter values with ``values`` changed."""
-        return runtime_settings({**self.values, **{k.replace("__", "."): v
-                                                   for k, v in values.items()}})
+        return runtime_settings(
+            {**self.values, **{k.replace("__", "."): v for k, v in values.items()}}
+        )
 
-    def send(self, *commands: tuple[str, Any], settings: Settings | None = None,
-             reset: bool = False) -> list[Rejection]:
+    def send(
+        self, *commands: tuple[str, Any], settings: Settings | None = None, reset: bool = False
+    ) -> list[Rejection]:
         """Hand over at the next boundary what arrived, as the node does: each (kind, message)
         received then (on /clock's timeline: stamps are model time); rejections are counted in
         the report. One hand-over per boundary, as the node's: at most one send between two
@@ -144,9 +178,13 @@ class AxisRun:
         assert not self._handed, "one hand-over per boundary"
         self._handed = True
         now = self.driver.model_time_ns
-        rejected = self.driver.handover(Handover(
-            received=[Received(kind, msg, now) for kind, msg in commands],
-            settings=settings, reset=reset))
+        rejected = self.driver.handover(
+            Handover(
+                received=[Received(kind, msg, now) for kind, msg in commands],
+                settings=settings,
+                reset=reset,
+            )
+        )
         if settings is not None:
             self.values.update(settings_values(settings))
         for r in rejected:

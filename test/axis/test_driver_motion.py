@@ -32,7 +32,7 @@ from ballscrew_ros.node_settings import default_profile, node_defaults
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import POSITION, TRAJECTORY, Session, default_limits
 
-LIMITS = default_profile()    # the node's defaults: servo.max_velocity, _acceleration, _jerk
+LIMITS = default_profile()  # the node's defaults: servo.max_velocity, _acceleration, _jerk
 
 
 def kinematic(**values) -> AxisRun:
@@ -52,7 +52,7 @@ def test_velocity_command_integrates_to_position():
     t, z, vel, _ = run.joints()
     assert vel.max() >= 0.999 * v
     t_reached = t[np.argmax(vel >= 0.999 * v)]
-    assert t_reached < 0.1                       # the ramp at limits.max_acceleration
+    assert t_reached < 0.1  # the ramp at limits.max_acceleration
     i1 = np.searchsorted(t, t_reached + 0.01)
     i2 = np.searchsorted(t, t_reached + 0.11)
     assert abs((z[i2] - z[i1]) - v * (t[i2] - t[i1])) < 5e-6
@@ -66,12 +66,12 @@ def test_acceleration_limit():
     run.run(0.1)
     t, _, vel, _ = run.joints()
     assert vel.max() >= 0.0999
-    step = 5                                     # periods: 5 ms, every period seen
+    step = 5  # periods: 5 ms, every period seen
     slope = (vel[step:] - vel[:-step]) / (t[step:] - t[:-step])
     assert slope.max() <= 2.0 * 1.1
-    inside = (vel[:-step] > 0.005) & (vel[step:] < 0.095)   # both ends on the ramp
-    assert inside.sum() > 30                     # the 50 ms ramp, off its corners
-    assert slope[inside].min() >= 2.0 * 0.9      # every slope on the ramp at the limit
+    inside = (vel[:-step] > 0.005) & (vel[step:] < 0.095)  # both ends on the ramp
+    assert inside.sum() > 30  # the 50 ms ramp, off its corners
+    assert slope[inside].min() >= 2.0 * 0.9  # every slope on the ramp at the limit
 
 
 def test_position_step_ends_on_target_within_the_limits():
@@ -91,7 +91,7 @@ def test_position_step_ends_on_target_within_the_limits():
     # the drive's ringing (a few hundred Hz)
     jerk = np.abs(np.diff(np.convolve(acc, np.ones(5) / 5, mode="valid"))) / 1e-3
     assert np.max(jerk) <= LIMITS.jerk * 1.05
-    assert np.max(jerk) >= LIMITS.jerk * 0.5     # the profile is jerk-limited, not a step
+    assert np.max(jerk) >= LIMITS.jerk * 0.5  # the profile is jerk-limited, not a step
     fe = run.samples.following_error()
     assert np.all(np.isfinite(fe)) and np.abs(fe).max() < 1e-4
 
@@ -106,8 +106,9 @@ def test_joint_commands_stream_is_followed_and_bad_ones_are_refused():
     t0 = run.t
     for k in range(1, n + 1):
         run.run(0.01)
-        assert not run.send((JOINT_COMMANDS, joint_state(["feed_axis_joint"],
-                                                         position=[z0 + speed * 0.01 * k])))
+        assert not run.send(
+            (JOINT_COMMANDS, joint_state(["feed_axis_joint"], position=[z0 + speed * 0.01 * k]))
+        )
     last = z0 + speed * 0.01 * n
     run.run(0.3)
     t, z, v, _ = run.joints()
@@ -116,12 +117,15 @@ def test_joint_commands_stream_is_followed_and_bad_ones_are_refused():
     # followed smoothly (no stop at every sample), at the stream's speed
     assert t[moving][-1] - t[moving][0] > 0.8 * 0.01 * (n - 1)
     assert np.median(v[moving]) == pytest.approx(speed, rel=0.05)
-    assert t[moving][0] > t0                     # not before the first sample
-    rejected = run.send((JOINT_COMMANDS, joint_state(["other_joint"], position=[last])),
-                        (JOINT_COMMANDS, joint_state(["feed_axis_joint"], position=[math.nan])))
+    assert t[moving][0] > t0  # not before the first sample
+    rejected = run.send(
+        (JOINT_COMMANDS, joint_state(["other_joint"], position=[last])),
+        (JOINT_COMMANDS, joint_state(["feed_axis_joint"], position=[math.nan])),
+    )
     assert [r.reason for r in rejected] == [
         "name = ['other_joint'] does not name the joint 'feed_axis_joint'",
-        "position[0] = nan is not finite"]
+        "position[0] = nan is not finite",
+    ]
     assert run.diagnostics()["rejected_messages"] == "2"
     run.run(0.05)
     assert abs(run.joints()[1][-1] - last) < 1e-6
@@ -136,10 +140,10 @@ def test_three_point_trajectory_passes_its_points_at_their_times():
     assert run.driver.motion.mode == TRAJECTORY
     run.run(0.8)
     t, z, _, _ = run.joints()
-    for tp, p, _ in pts:        # at its time within one output period, within 5 µm
+    for tp, p, _ in pts:  # at its time within one output period, within 5 µm
         near = np.abs(t - (start + tp)) <= 1e-3 + 1e-9
         assert near.any() and np.abs(z[near] - p).min() < 5e-6, (tp, np.abs(z[near] - p).min())
-    assert abs(z[-1] - pts[-1][1]) < 1e-6        # and rests on the last one
+    assert abs(z[-1] - pts[-1][1]) < 1e-6  # and rests on the last one
 
 
 def test_bad_motion_input_is_refused_and_nothing_moves():
@@ -147,17 +151,21 @@ def test_bad_motion_input_is_refused_and_nothing_moves():
     z0 = run.joints()[1][-1]
     rejected = run.send(
         (JOINT_TRAJECTORY, trajectory([(0.3, z0 + 0.001, None), (0.2, z0 + 0.002, None)])),
-        (CMD_POSITION, point(0.99)))
+        (CMD_POSITION, point(0.99)),
+    )
     assert len(rejected) == 2
     assert rejected[0].reason.startswith(
-        "points[1].time_from_start = 0.2 s is not after points[0]"), rejected[0].reason
-    assert re.match(r"point\.z = 0\.99 m is outside the soft travel limits \[0\.\d+, 0\.\d+\] m",
-                    rejected[1].reason), rejected[1].reason
+        "points[1].time_from_start = 0.2 s is not after points[0]"
+    ), rejected[0].reason
+    assert re.match(
+        r"point\.z = 0\.99 m is outside the soft travel limits \[0\.\d+, 0\.\d+\] m",
+        rejected[1].reason,
+    ), rejected[1].reason
     assert run.diagnostics()["rejected_messages"] == "2"
     before = len(run.samples)
     run.run(0.1)
     _, z, v, _ = run.joints()
-    assert np.abs(v[before:]).max() < 1e-6 and np.ptp(z[before:]) < 1e-7   # nothing moved
+    assert np.abs(v[before:]).max() < 1e-6 and np.ptp(z[before:]) < 1e-7  # nothing moved
 
 
 def _driver_at_speed(speed: float) -> tuple[AxisDriver, Settings]:
@@ -166,8 +174,9 @@ def _driver_at_speed(speed: float) -> tuple[AxisDriver, Settings]:
     values = {**node_defaults(), "limits.max_speed": 0.5, "command_timeout": 0.0}
     settings = runtime_settings(values)
     params = load_params(overrides={"integrator.dt": 1e-4})
-    session = Session(params, position=values["start_position"], output_period=1e-3,
-                      limits=default_limits(params))
+    session = Session(
+        params, position=values["start_position"], output_period=1e-3, limits=default_limits(params)
+    )
     driver = AxisDriver(session, settings, "feed_axis_base")
     assert not driver.handover(Handover(received=[Received(CMD_VEL, twist(speed), 0)]))
     return driver, settings
@@ -178,17 +187,20 @@ def test_d3_limit_change_that_cannot_stop_is_refused():
     limits.max_acceleration := 1e-6 is refused (it could not stop inside the travel), the axis
     keeps its limits and stops at the soft limit; there, at rest, the same change is safe."""
     driver, settings = _driver_at_speed(0.5)
-    slow = dataclasses.replace(settings, max_acceleration=1e-6, profile=dataclasses.replace(
-        settings.profile, acceleration=1e-6))
+    slow = dataclasses.replace(
+        settings,
+        max_acceleration=1e-6,
+        profile=dataclasses.replace(settings.profile, acceleration=1e-6),
+    )
     travel_max = driver.travel.travel_max
     while driver.session.state.feed_velocity < 0.49:
         driver.advance()
-    assert driver.session.feed_position < travel_max - 0.1     # at speed, far from the end
+    assert driver.session.feed_position < travel_max - 0.1  # at speed, far from the end
     reason = driver.cannot_stop(slow)
     assert reason.startswith("refused:") and "to stop" in reason, reason
     highest = driver.session.feed_position
-    for _ in range(3000):          # 3 s of model time: ample to reach the end and stop
+    for _ in range(3000):  # 3 s of model time: ample to reach the end and stop
         driver.advance()
         highest = max(highest, driver.session.feed_position)
     assert highest <= travel_max + 1e-6 and abs(driver.session.state.feed_velocity) < 1e-3
-    assert driver.cannot_stop(slow) == ""      # at rest at the soft limit: nothing to stop
+    assert driver.cannot_stop(slow) == ""  # at rest at the soft limit: nothing to stop

@@ -30,9 +30,17 @@ def test_one_clock_per_output_period_on_the_output_grid():
         if k == 151:
             run.send(reset=True)
         row = run.period()
-        out = dict(cdr.output_cdr(row, 0, run.stamps_ns[-1], run.frames,
-                                  run.driver.settings.gravity, (k - 1) % every == 0,
-                                  run.structure.publish_clock))
+        out = dict(
+            cdr.output_cdr(
+                row,
+                0,
+                run.stamps_ns[-1],
+                run.frames,
+                run.driver.settings.gravity,
+                (k - 1) % every == 0,
+                run.structure.publish_clock,
+            )
+        )
         clock = _ns(decode_cdr(out["clock"], "rosgraph_msgs/msg/Clock").clock)
         imu = _ns(decode_cdr(out["imu"], "sensor_msgs/msg/Imu").header.stamp)
         seen.append((clock, imu, "joint_states" in out))

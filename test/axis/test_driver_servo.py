@@ -30,7 +30,7 @@ def test_servo_follows_a_trajectory_with_the_position_loops_lag():
     z0 = run.joints()[1][-1]
     first = len(run.samples)
     assert not run.send((JOINT_TRAJECTORY, trajectory([(1.0, z0 + 0.01, None)])))
-    run.run(1.3)                                  # the move and 0.3 s of settling
+    run.run(1.3)  # the move and 0.3 s of settling
     s = run.samples
     _, z, velocity, _ = run.joints()
     motor = np.array([outputs.motor_joint_values(s, i) for i in range(len(s))])
@@ -38,19 +38,26 @@ def test_servo_follows_a_trajectory_with_the_position_loops_lag():
     # the motor joint beside the prismatic one: 10 mm of travel is 10/16 of a turn
     turned = motor[-1, 0] - motor[first, 0]
     assert turned == pytest.approx(2 * np.pi * 0.01 / 0.016, rel=0.01)
-    assert np.abs(motor[:, 2]).max() > 0.5        # the motor torque, N·m
+    assert np.abs(motor[:, 2]).max() > 0.5  # the motor torque, N·m
     # 10 mm in 1 s: the position loop lags v/Kv = 0.5 mm while the feed is steady
     assert 0.8 * 0.01 / KV < errors.max() < 1.5 * 0.01 / KV
-    assert velocity[first:].min() > -1e-4          # never against the move's direction
-    assert z[-1] == pytest.approx(z0 + 0.01, abs=2e-6)   # settled on the end
+    assert velocity[first:].min() > -1e-4  # never against the move's direction
+    assert z[-1] == pytest.approx(z0 + 0.01, abs=2e-6)  # settled on the end
 
 
 def test_torque_commands_through_joint_commands_effort():
     """joint_commands with an effort for the motor joint is a torque command (ros2_control's
     effort interface): on a frictionless axis the table accelerates at p T / J_total; a torque
     beyond drive.torque_limit is refused, counted and changes nothing."""
-    frictionless = {f"model.drive.{k}": 0.0 for k in (
-        "friction_preload_scale", "friction_rolling", "friction_viscous", "friction_coulomb")}
+    frictionless = {
+        f"model.drive.{k}": 0.0
+        for k in (
+            "friction_preload_scale",
+            "friction_rolling",
+            "friction_viscous",
+            "friction_coulomb",
+        )
+    }
     run = AxisRun(**frictionless)
     run.run(0.01)
     (r,) = run.send((JOINT_COMMANDS, joint_state([MOTOR_JOINT], effort=[1000.0])))
@@ -82,15 +89,16 @@ def test_a_move_beyond_the_torque_limit_saturates_and_the_report_warns():
     assert not run.send((JOINT_TRAJECTORY, trajectory([(0.1, z0 + 0.01, None)])))
     run.run(0.5)
     s = run.samples
-    rows = np.array([outputs.servo_state_values(s, i, run.frames.torque_constant)
-                     for i in range(len(s))])
+    rows = np.array(
+        [outputs.servo_state_values(s, i, run.frames.torque_constant) for i in range(len(s))]
+    )
     torque, _, velocity_error, saturated, _ = rows.T
     assert set(np.unique(saturated)) == {0.0, 1.0}
     assert np.abs(torque).max() <= limit + 1e-9
     assert np.abs(torque).max() > 0.9 * limit
     assert np.abs(velocity_error).max() > limit / node_defaults()["servo.velocity_gain"]
     assert abs(velocity_error[-1]) < 0.1 and saturated[-1] == 0.0
-    assert run.joints()[1][-1] == pytest.approx(z0 + 0.01, abs=2e-6)   # it got there
+    assert run.joints()[1][-1] == pytest.approx(z0 + 0.01, abs=2e-6)  # it got there
     assert run.report.torque_saturated_periods == int(saturated.sum())
     level, message, values = run.status()
     share = 100.0 * saturated.sum() / len(saturated)

@@ -25,8 +25,13 @@ def node_run(**integrator) -> Samples:
     values = {**node_defaults(), "backend": "fast", "start_position": 0.3}
     overrides = {**node_model_overrides(), **{f"integrator.{k}": v for k, v in integrator.items()}}
     s = axis_session(structure(values), load_params(overrides=overrides), values)
-    s.set_command(AxisCommand(mode=TRAJECTORY, trajectory_start=s.t,
-                              trajectory=(TrajectoryPoint(DURATION, s.joint_position + MOVE),)))
+    s.set_command(
+        AxisCommand(
+            mode=TRAJECTORY,
+            trajectory_start=s.t,
+            trajectory=(TrajectoryPoint(DURATION, s.joint_position + MOVE),),
+        )
+    )
     return s.advance(PERIODS)
 
 
@@ -42,7 +47,7 @@ def test_the_node_step_gives_the_outputs_of_a_five_times_finer_one():
     assert np.max(np.abs(fe_fine)) > 1e-3
     assert np.max(np.abs(fe_live - fe_fine)) < 5e-7
     # motor torque: within 5 % of its RMS, everywhere
-    rms = float(np.sqrt(np.mean(fine.motor_torque ** 2)))
+    rms = float(np.sqrt(np.mean(fine.motor_torque**2)))
     assert rms > 0.1 and np.max(np.abs(live.motor_torque - fine.motor_torque)) < 0.05 * rms
     # the accelerometer (1 kHz): the power below 450 Hz of the table's axial and lateral
     # acceleration within 5 %, and the signals themselves alike (correlation ≥ 0.98)

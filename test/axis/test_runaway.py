@@ -20,8 +20,9 @@ from ballscrew_ros.session import AxisCommand, OffTheScrewError, Session
 
 
 def servo_session(**kw) -> Session:
-    params = load_params(overrides={**node_model_overrides(), "integrator.dt": 5e-5,
-                                    "drive.model": "servo"})
+    params = load_params(
+        overrides={**node_model_overrides(), "integrator.dt": 5e-5, "drive.model": "servo"}
+    )
     return Session(params, output_period=1e-3, backend="fast", **kw)
 
 
@@ -45,19 +46,21 @@ def test_a_load_just_below_the_holding_force_is_held_in_place():
     assert abs(out.nut_position[-1] + out.q[-1, 2] - z0) < 2e-4
     assert abs(out.feed_velocity[-200:]).max() < 1e-4
     assert out.torque_saturated[-200:].max() == 0.0
-    assert abs(out.motor_torque[-1]) == pytest.approx(0.95 * s.model.drive.torque_limit,
-                                                      rel=0.05)
+    assert abs(out.motor_torque[-1]) == pytest.approx(0.95 * s.model.drive.torque_limit, rel=0.05)
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_a_load_beyond_the_holding_force_is_refused_with_both_figures(sign):
     s = servo_session()
     before = s.command
-    with pytest.raises(ValueError, match=r"axial load -?20000 N exceeds what the drive holds at "
-                                         r"its torque limit: drive\.torque_limit 30 N·m .* "
-                                         r"= 11781 N"):
+    with pytest.raises(
+        ValueError,
+        match=r"axial load -?20000 N exceeds what the drive holds at "
+        r"its torque limit: drive\.torque_limit 30 N·m .* "
+        r"= 11781 N",
+    ):
         s.set_command(AxisCommand(force=(0.0, 0.0, sign * 20000.0)))
-    assert s.command == before                      # nothing changed
+    assert s.command == before  # nothing changed
     z0 = s.joint_position
     s.advance(200)
     assert abs(s.joint_position - z0) < 1e-5
@@ -70,7 +73,7 @@ def test_a_start_under_a_load_beyond_the_holding_force_is_refused():
 
 def test_the_table_weight_counts_toward_the_load():
     s = servo_session(axial_weight=-0.5 * 11781.0)
-    s.set_command(AxisCommand(force=(0.0, 0.0, -0.45 * s.holding_force)))   # 95 % in all
+    s.set_command(AxisCommand(force=(0.0, 0.0, -0.45 * s.holding_force)))  # 95 % in all
     with pytest.raises(ValueError, match="exceeds what the drive holds"):
         s.set_command(AxisCommand(force=(0.0, 0.0, -0.55 * s.holding_force)))
 
@@ -88,8 +91,12 @@ def test_a_nut_past_the_end_of_the_screw_stops_the_run_and_says_so():
     # put the nut 1 mm past where its far end meets the screw's end (no command can: see above)
     g = s.params.geometry
     from ballscrew_ros.params import nut_half_length
+
     beyond = g.screw_length - nut_half_length(g) + 1e-3 - s.nut_position
     s.state = dataclasses.replace(s.state, travel=s.state.travel + beyond)
-    with pytest.raises(OffTheScrewError, match=r"the nut ran off the screw \(centre at "
-                                               r"0\.9\d+ m"):
+    with pytest.raises(
+        OffTheScrewError,
+        match=r"the nut ran off the screw \(centre at "
+        r"0\.9\d+ m",
+    ):
         s.advance(1)

@@ -11,8 +11,8 @@ import pytest
 
 from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
 
-PERIOD = 1e-3                          # the node's output period
-FEED = 0.05                            # m/s (3 m/min)
+PERIOD = 1e-3  # the node's output period
+FEED = 0.05  # m/s (3 m/min)
 SETTINGS = StreamSettings(stop_after=3, deceleration=2.5, max_velocity=0.25)
 
 
@@ -37,9 +37,9 @@ def run(arrivals: np.ndarray, positions: np.ndarray, until: float) -> tuple[np.n
 def test_ramp_with_random_gaps_never_moves_back_and_lags_steadily():
     rng = np.random.default_rng(20)
     arrivals = np.concatenate([[0.0], np.cumsum(rng.uniform(0.010, 0.040, 120))])
-    positions = 0.5 + FEED * arrivals            # what the commander wants at each send time
+    positions = 0.5 + FEED * arrivals  # what the commander wants at each send time
     t, x, v = run(arrivals, positions, arrivals[-1])
-    assert np.all(np.diff(x) >= 0.0) and np.all(v >= 0.0)       # never backwards
+    assert np.all(np.diff(x) >= 0.0) and np.all(v >= 0.0)  # never backwards
     lag = 0.5 + FEED * t - x
     steady = lag[t > 0.5]
     # about one mean interval (25 ms) behind, within one longest gap of the stream
@@ -59,17 +59,17 @@ def test_a_stream_that_stops_ends_in_a_smooth_stop():
     positions = 0.5 + FEED * arrivals
     t, x, v = run(arrivals, positions, 1.0)
     after = t > arrivals[-1]
-    assert np.all(np.diff(v[after]) <= 1e-12)                  # the speed only falls
+    assert np.all(np.diff(v[after]) <= 1e-12)  # the speed only falls
     assert v[-1] == 0.0 and np.all(np.diff(x) >= 0.0)
     # extrapolated for stop_after intervals, then braked at the deceleration
     overrun = x[-1] - positions[-1]
-    expected = FEED * 3 * 0.01 + FEED ** 2 / (2 * SETTINGS.deceleration)
+    expected = FEED * 3 * 0.01 + FEED**2 / (2 * SETTINGS.deceleration)
     assert overrun == pytest.approx(expected, rel=0.05)
 
 
 def test_a_stream_that_reverses_reverses_the_setpoint():
     arrivals = np.arange(0.0, 1.0, 0.01)
-    positions = 0.5 + FEED * np.minimum(arrivals, 1.0 - arrivals)   # up, then down
+    positions = 0.5 + FEED * np.minimum(arrivals, 1.0 - arrivals)  # up, then down
     t, x, v = run(arrivals, positions, 1.0)
     assert v.min() < -0.9 * FEED and v.max() > 0.9 * FEED
     assert x[-1] < x.max() - 0.01

@@ -73,9 +73,15 @@ def start_writer(bag: Path, mode: str, count: int = 0, file_limit: int | None = 
     def limit() -> None:
         if file_limit is not None:
             resource.setrlimit(resource.RLIMIT_FSIZE, (file_limit, file_limit))
-    return subprocess.Popen([PYTHON, "-c", WRITER_CHILD, str(bag), mode, str(count)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=child_env(DOMAIN_ID), preexec_fn=limit)
+
+    return subprocess.Popen(
+        [PYTHON, "-c", WRITER_CHILD, str(bag), mode, str(count)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=child_env(DOMAIN_ID),
+        preexec_fn=limit,
+    )
 
 
 def seqs(bag: Path) -> list[int]:
@@ -83,8 +89,7 @@ def seqs(bag: Path) -> list[int]:
 
 
 @pytest.mark.parametrize("slow", [False, True], ids=["chunks-fill", "flusher-only"])
-def test_sigkill_while_writing_keeps_a_gap_free_prefix(tmp_path: Path,
-                                                                   slow: bool) -> None:
+def test_sigkill_while_writing_keeps_a_gap_free_prefix(tmp_path: Path, slow: bool) -> None:
     """Fast: full chunks are written as they fill. Slow (200 msg/s, no chunk fills in the
     run): only the periodic flush puts messages on disk. Killed once something is on disk (a
     wait, not a sleep); how much time was lost is printed, and judged by the stress suite's
@@ -96,7 +101,7 @@ def test_sigkill_while_writing_keeps_a_gap_free_prefix(tmp_path: Path,
     while not any(hasattr(r, "log_time") for r in salvage(bag / "killed_0.mcap").records):
         assert time.monotonic() < deadline, "nothing reached the disk in 60 s"
         time.sleep(FLUSH_PERIOD / 4)
-    time.sleep(FLUSH_PERIOD)     # a kill in the middle of writing, not right after a flush
+    time.sleep(FLUSH_PERIOD)  # a kill in the middle of writing, not right after a flush
     kill_ns = time.time_ns()
     child.send_signal(signal.SIGKILL)
     child.wait(timeout=30)
@@ -115,12 +120,15 @@ def test_sigkill_while_writing_keeps_a_gap_free_prefix(tmp_path: Path,
         assert summary.statistics.message_count == len(got)
         assert all(c.message_index_offsets for c in summary.chunk_indexes)
         last_ns = max(m.log_time for _, _, m in reader.iter_messages())
-        assert {m.name: m.metadata for m in reader.iter_metadata()}["custom_data"] == \
-            {"mode": "stream"}
+        assert {m.name: m.metadata for m in reader.iter_metadata()}["custom_data"] == {
+            "mode": "stream"
+        }
     assert bag_info(bag).metadata.message_count == len(got)
     lost_s = (kill_ns - last_ns) / 1e9
-    print(f"SIGKILL ({'slow' if slow else 'fast'}) after {len(got)} recovered messages: the "
-          f"last {lost_s:.3f} s were lost (flush period {FLUSH_PERIOD} s)")
+    print(
+        f"SIGKILL ({'slow' if slow else 'fast'}) after {len(got)} recovered messages: the "
+        f"last {lost_s:.3f} s were lost (flush period {FLUSH_PERIOD} s)"
+    )
 
 
 def test_sigkill_after_a_pause_loses_nothing(tmp_path: Path) -> None:
@@ -149,7 +157,7 @@ def test_full_disk_keeps_what_was_written(tmp_path: Path) -> None:
     assert lines[0] == "open", err
     report = json.loads(lines[1])
     assert "disk full" in report["error"] and "ballscrew-bag repair" in report["error"]
-    assert report["kind"] == "BagWriteDiskFullError"   # told apart by type, not by the text
+    assert report["kind"] == "BagWriteDiskFullError"  # told apart by type, not by the text
     assert "Traceback" not in err
     mcap = bag / "full_0.mcap"
     found = salvage(mcap)
@@ -171,12 +179,14 @@ def test_full_disk_at_open_is_an_error_at_once(tmp_path: Path) -> None:
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([PYTHON, "-m", *args], capture_output=True, text=True, timeout=120,
-                          env=child_env(DOMAIN_ID))
+    return subprocess.run(
+        [PYTHON, "-m", *args], capture_output=True, text=True, timeout=120, env=child_env(DOMAIN_ID)
+    )
 
 
 def test_cli_errors_are_clear(tmp_path: Path) -> None:
     from ballscrew_ros.bag import BagWriter
+
     with BagWriter(tmp_path / "good") as bag:
         bag.add_topic("/axis/state", TOPICS["/axis/state"])
         for i in range(100):
@@ -216,8 +226,19 @@ def test_cli_errors_are_clear(tmp_path: Path) -> None:
 
 
 def record_command(bag: Path, *extra: str) -> list[str]:
-    return [PYTHON, "-m", "ballscrew_ros.cli.record", "-o", str(bag), *TOPICS, "--wait", "10",
-            "--flush-period", str(FLUSH_PERIOD), *extra]
+    return [
+        PYTHON,
+        "-m",
+        "ballscrew_ros.cli.record",
+        "-o",
+        str(bag),
+        *TOPICS,
+        "--wait",
+        "10",
+        "--flush-period",
+        str(FLUSH_PERIOD),
+        *extra,
+    ]
 
 
 def wait_for_line(stream, text: str, timeout: float = 60.0) -> str:
@@ -239,8 +260,9 @@ def test_record_finalizes_on_signal(tmp_path: Path, sig: signal.Signals) -> None
     bag = tmp_path / "rec"
     env = child_env(domain(44 + (sig == signal.SIGTERM)))
     recorder = subprocess.Popen(record_command(bag), stderr=subprocess.PIPE, text=True, env=env)
-    publisher = subprocess.Popen(publisher_command(0, 0.005), stdout=subprocess.PIPE, text=True,
-                                 env=env)
+    publisher = subprocess.Popen(
+        publisher_command(0, 0.005), stdout=subprocess.PIPE, text=True, env=env
+    )
     try:
         assert publisher.stdout.readline().strip() == "publishing"
         time.sleep(1.0)
@@ -264,22 +286,33 @@ def test_record_finalizes_on_signal(tmp_path: Path, sig: signal.Signals) -> None
 
 def test_record_rejects_a_wrong_type(tmp_path: Path) -> None:
     env = child_env(domain(46))
-    publisher = subprocess.Popen(publisher_command(0, 0.05, wait=0), stdout=subprocess.PIPE,
-                                 text=True, env=env)
+    publisher = subprocess.Popen(
+        publisher_command(0, 0.05, wait=0), stdout=subprocess.PIPE, text=True, env=env
+    )
     try:
         assert publisher.stdout.readline().strip() == "publishing"
-        result = subprocess.run(record_command(tmp_path / "wrong", "--type",
-                                               "/axis/state:=sensor_msgs/msg/Imu"),
-                                capture_output=True, text=True, timeout=120, env=env)
+        result = subprocess.run(
+            record_command(tmp_path / "wrong", "--type", "/axis/state:=sensor_msgs/msg/Imu"),
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=env,
+        )
         assert result.returncode == 2
         assert "'/axis/state' has type std_msgs/msg/Float64MultiArray" in result.stderr
         assert "Traceback" not in result.stderr and not (tmp_path / "wrong").exists()
-        result = subprocess.run(record_command(tmp_path / "bad", "--type", "/axis/state=Imu"),
-                                capture_output=True, text=True, timeout=120, env=env)
+        result = subprocess.run(
+            record_command(tmp_path / "bad", "--type", "/axis/state=Imu"),
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=env,
+        )
         assert result.returncode == 2 and "TOPIC:=pkg/msg/Type" in result.stderr
         (tmp_path / "taken").mkdir()
-        result = subprocess.run(record_command(tmp_path / "taken"), capture_output=True,
-                                text=True, timeout=120, env=env)
+        result = subprocess.run(
+            record_command(tmp_path / "taken"), capture_output=True, text=True, timeout=120, env=env
+        )
         assert result.returncode == 2 and "already exists" in result.stderr
     finally:
         publisher.kill()

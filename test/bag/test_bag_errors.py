@@ -66,7 +66,7 @@ def test_a_wrong_chunk_crc_is_a_crc_mismatch(tmp_path: Path) -> None:
     raw = bytearray(mcap.read_bytes())
     at = first_chunk_offset(mcap) + CHUNK_CRC_OFFSET
     crc = struct.unpack_from("<I", raw, at)[0]
-    assert crc != 0   # 0 would mean "no CRC": the check would be skipped
+    assert crc != 0  # 0 would mean "no CRC": the check would be skipped
     struct.pack_into("<I", raw, at, crc ^ 0xFFFF)
     mcap.write_bytes(bytes(raw))
     exc = raised(read_messages, bag)
@@ -79,7 +79,7 @@ def test_damaged_bytes_are_corrupt_without_being_a_crc_mismatch(tmp_path: Path) 
     mcap = mcap_of(bag)
     raw = bytearray(mcap.read_bytes())
     at = first_chunk_offset(mcap)
-    raw[at:at + 9] = bytes(9)   # the chunk header no longer matches its index
+    raw[at : at + 9] = bytes(9)  # the chunk header no longer matches its index
     mcap.write_bytes(bytes(raw))
     exc = raised(read_messages, bag)
     assert type(exc) is errors.BagCorruptError and "does not match its index" in str(exc), repr(exc)
@@ -117,7 +117,7 @@ def test_repair_failures_are_typed(tmp_path: Path) -> None:
     mcap.with_name(mcap.name + ".orig").write_bytes(b"")
     assert type(raised(repair, bag)) is errors.BagExistsError
     mcap.with_name(mcap.name + ".orig").unlink()
-    with BagWriter(tmp_path / "live") as live:   # its writer holds the lock while it is open
+    with BagWriter(tmp_path / "live") as live:  # its writer holds the lock while it is open
         live.add_topic("/axis/state", TOPICS["/axis/state"])
         assert type(raised(repair, tmp_path / "live")) is errors.BagLockedError
     mcap.write_bytes(mcap.read_bytes()[:8] + bytes(4096))
@@ -125,25 +125,27 @@ def test_repair_failures_are_typed(tmp_path: Path) -> None:
     assert type(exc) is errors.BagUnrecoverableError and "no message" in str(exc), repr(exc)
 
 
-def test_a_full_disk_at_open_is_disk_full(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-                                          ) -> None:
+def test_a_full_disk_at_open_is_disk_full(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     usage = shutil.disk_usage(tmp_path)
-    monkeypatch.setattr(writer_module.shutil, "disk_usage",
-                        lambda _path: usage._replace(free=0))
+    monkeypatch.setattr(writer_module.shutil, "disk_usage", lambda _path: usage._replace(free=0))
     exc = raised(BagWriter(tmp_path / "full").open)
     assert type(exc) is errors.BagDiskFullError and "disk full" in str(exc), repr(exc)
     assert not (tmp_path / "full").exists()
 
 
-@pytest.mark.parametrize(("code", "kind"), [(errno.ENOSPC, errors.BagWriteDiskFullError),
-                                            (errno.EIO, errors.BagWriteError)])
+@pytest.mark.parametrize(
+    ("code", "kind"),
+    [(errno.ENOSPC, errors.BagWriteDiskFullError), (errno.EIO, errors.BagWriteError)],
+)
 def test_a_failed_write_needs_repair_and_says_if_the_disk_was_full(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, code: int, kind: type) -> None:
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, code: int, kind: type
+) -> None:
     bag = BagWriter(tmp_path / "w", chunk_size=1024, flush_period=3600.0).open()
     bag.add_topic("/axis/state", TOPICS["/axis/state"])
 
     def failing_write(_self: object, _data: bytes) -> int:
         raise OSError(code, "simulated")
+
     monkeypatch.setattr(writer_module._File, "write", failing_write)
     with pytest.raises(errors.BagError) as info:
         for topic, ns, msg in sample_stream(200):
@@ -153,4 +155,4 @@ def test_a_failed_write_needs_repair_and_says_if_the_disk_was_full(
     assert isinstance(info.value, errors.BagNeedsRepairError)
     assert ("disk full" in str(info.value)) == (code == errno.ENOSPC)
     monkeypatch.undo()
-    bag.close()   # raises nothing more: the failure was raised already
+    bag.close()  # raises nothing more: the failure was raised already

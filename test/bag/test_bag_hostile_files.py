@@ -41,24 +41,32 @@ LIVE_WRITER = textwrap.dedent("""
 
 
 def live_writer(bag: Path, end: str) -> subprocess.Popen:
-    proc = subprocess.Popen([PYTHON, "-c", LIVE_WRITER, str(bag), end], stdin=subprocess.PIPE,
-                            stdout=subprocess.PIPE, text=True,
-                            env={**os.environ,
-                                 "PYTHONPATH": str(Path(__file__).resolve().parents[1])})
+    proc = subprocess.Popen(
+        [PYTHON, "-c", LIVE_WRITER, str(bag), end],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])},
+    )
     assert proc.stdout.readline().strip() == "written"
     return proc
 
 
 def test_repair_refuses_a_bag_whose_writer_is_alive(tmp_path: Path) -> None:
     bag = tmp_path / "rec"
-    proc = live_writer(bag, "exit")       # leaves without close(): a cut-off recording
+    proc = live_writer(bag, "exit")  # leaves without close(): a cut-off recording
     try:
         mcap = next(bag.glob("*.mcap"))
         before = mcap.read_bytes()
         with pytest.raises(BagError, match="is still being recorded .* stop the recording"):
             repair(bag)
-        r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.bag", "repair", str(bag)],
-                           capture_output=True, text=True, timeout=120, check=False)
+        r = subprocess.run(
+            [sys.executable, "-m", "ballscrew_ros.cli.bag", "repair", str(bag)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
         assert r.returncode == 2 and "still being recorded" in r.stderr, r.stderr
         assert "Traceback" not in r.stderr
         assert mcap.read_bytes() == before and not list(bag.glob("*.orig"))
@@ -70,7 +78,7 @@ def test_repair_refuses_a_bag_whose_writer_is_alive(tmp_path: Path) -> None:
     assert len(list(read_messages(bag))) == report.message_count
 
 
-@pytest.mark.slow   # scans a 1 GB file (~5 s)
+@pytest.mark.slow  # scans a 1 GB file (~5 s)
 def test_repair_streams_a_sparse_gigabyte(tmp_path: Path) -> None:
     """A cut-off bag followed by 1 GB of zeros (a sparse file): the scan used to keep every
     page it had read mapped, so the repair's peak RSS was the file's size."""
@@ -82,12 +90,15 @@ def test_repair_streams_a_sparse_gigabyte(tmp_path: Path) -> None:
         f.truncate(mcap.stat().st_size + (1 << 30))
     # the peak of the repairing process itself since its exec (/proc VmHWM): ru_maxrss keeps
     # the forking pytest process' peak, hundreds of MB late in a full run
-    code = (f"from ballscrew_ros.bag.repair import repair; "
-            f"from ballscrew_ros.stress.children import rss_mb; "
-            f"r = repair({str(bag)!r}); assert r.message_count > 0, r; "
-            "print(rss_mb('self', 'VmHWM'))")
-    done = subprocess.run([sys.executable, "-c", code], check=True, timeout=600,
-                          capture_output=True, text=True)
+    code = (
+        f"from ballscrew_ros.bag.repair import repair; "
+        f"from ballscrew_ros.stress.children import rss_mb; "
+        f"r = repair({str(bag)!r}); assert r.message_count > 0, r; "
+        "print(rss_mb('self', 'VmHWM'))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], check=True, timeout=600, capture_output=True, text=True
+    )
     peak_mb = float(done.stdout.split()[-1])
     assert peak_mb < 600, f"repair of a 1 GB file peaked at {peak_mb:.0f} MB RSS"
     assert len(list(read_messages(bag))) == 200 * len(TOPICS)

@@ -28,19 +28,22 @@ def test_a_cut_off_unchunked_file_keeps_every_message(tmp_path: Path) -> None:
         expected = []
         for schema, channel, message in make_reader(f).iter_messages():
             if schema.id not in schemas:
-                schemas[schema.id] = writer.register_schema(schema.name, schema.encoding,
-                                                            schema.data)
+                schemas[schema.id] = writer.register_schema(
+                    schema.name, schema.encoding, schema.data
+                )
             if channel.id not in channels:
                 channels[channel.id] = writer.register_channel(
-                    channel.topic, channel.message_encoding, schemas[schema.id], channel.metadata)
-            writer.add_message(channels[channel.id], message.log_time, message.data,
-                               message.publish_time)
+                    channel.topic, channel.message_encoding, schemas[schema.id], channel.metadata
+                )
+            writer.add_message(
+                channels[channel.id], message.log_time, message.data, message.publish_time
+            )
             expected.append((channel.topic, message.log_time, message.data))
         writer.finish()
     raw = flat.read_bytes()
-    flat.write_bytes(raw[:len(raw) * 9 // 10])   # the summary and the last messages are gone
+    flat.write_bytes(raw[: len(raw) * 9 // 10])  # the summary and the last messages are gone
     report = repair(flat, tmp_path / "repaired")
     kept = [(m.topic, m.log_time_ns, m.data) for m in read_messages(tmp_path / "repaired")]
     assert report.message_count == len(kept) > 0.8 * len(expected)
-    assert kept == expected[:len(kept)]   # written in log-time order: a prefix survives
-    assert not report.damaged   # a cut-off tail only: nothing inside was taken for damage
+    assert kept == expected[: len(kept)]  # written in log-time order: a prefix survives
+    assert not report.damaged  # a cut-off tail only: nothing inside was taken for damage

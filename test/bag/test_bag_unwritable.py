@@ -19,7 +19,7 @@ from ballscrew_ros.bag import BagError, BagWriter
 def _open_error(path: Path) -> str:
     with pytest.raises(BagError) as info:
         BagWriter(path).open()
-    assert not os.path.exists(path)   # (False for a name too long, where Path.exists raises)
+    assert not os.path.exists(path)  # (False for a name too long, where Path.exists raises)
     return str(info.value)
 
 
@@ -38,11 +38,16 @@ def test_a_read_only_mount_is_called_read_only(tmp_path: Path) -> None:
     unshare = shutil.which("unshare")
     mount_point = tmp_path / "ro"
     mount_point.mkdir()
-    probe = subprocess.run([unshare or "unshare", "-m", "true"], capture_output=True) \
-        if unshare else None
+    probe = (
+        subprocess.run([unshare or "unshare", "-m", "true"], capture_output=True)
+        if unshare
+        else None
+    )
     if probe is None or probe.returncode != 0:
-        pytest.skip("no mount namespace here (unshare -m needs CAP_SYS_ADMIN): cannot mount "
-                    "a read-only file system for the test")
+        pytest.skip(
+            "no mount namespace here (unshare -m needs CAP_SYS_ADMIN): cannot mount "
+            "a read-only file system for the test"
+        )
     code = textwrap.dedent(f"""
         from ballscrew_ros.bag import BagWriter, BagError
         try:
@@ -52,7 +57,11 @@ def test_a_read_only_mount_is_called_read_only(tmp_path: Path) -> None:
     """)
     # small, as read-only mounts often report little or nothing free
     script = 'mount -t tmpfs -o ro,size=4k tmpfs "$1" && exec "$2" -c "$3"'
-    out = subprocess.run([unshare, "-m", "sh", "-c", script, "sh", str(mount_point), PYTHON,
-                          code], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [unshare, "-m", "sh", "-c", script, "sh", str(mount_point), PYTHON, code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert "cannot create bag" in out.stdout and "Read-only file system" in out.stdout, out
     assert "disk full" not in out.stdout, out

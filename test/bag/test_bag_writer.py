@@ -23,8 +23,11 @@ from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.bag.types import message_type
 from ballscrew_ros.bag.writer import MAX_CHUNK_SIZE
 
-CUSTOM = {"parameters": "integrator:\n  dt: 1.0e-05\n", "package_version": "0.1.0",
-          "command_line": "ballscrew-sim run"}
+CUSTOM = {
+    "parameters": "integrator:\n  dt: 1.0e-05\n",
+    "package_version": "0.1.0",
+    "command_line": "ballscrew-sim run",
+}
 BEST_EFFORT = TopicQos(reliability="best_effort", depth=5)
 
 
@@ -61,11 +64,15 @@ def test_rclpy_deserializes_the_recorded_bytes(bag: Path, stream: list) -> None:
     from rclpy.serialization import deserialize_message
 
     from ballscrew_ros.bag.rosmsg import message_class
+
     got = list(read_messages(bag))
     assert len(got) == len(stream)
     for message, (topic, log_time, msg) in zip(got, stream):
-        assert (message.topic, message.log_time_ns, message.publish_time_ns) == \
-            (topic, log_time, log_time - 1000)
+        assert (message.topic, message.log_time_ns, message.publish_time_ns) == (
+            topic,
+            log_time,
+            log_time - 1000,
+        )
         assert deserialize_message(message.data, message_class(message.type)) == msg
 
 
@@ -89,14 +96,19 @@ def test_mcap_layout_is_what_rosbag2_writes(bag: Path, stream: list) -> None:
             qos = parse_offered_qos(channel.metadata["offered_qos_profiles"])
             assert qos == [BEST_EFFORT if topic == "/axis/imu" else TopicQos()]
         imu_schema = summary.schemas[by_topic["/axis/imu"].schema_id].data.decode()
-        for nested in ("MSG: std_msgs/Header", "MSG: builtin_interfaces/Time",
-                       "MSG: geometry_msgs/Quaternion", "MSG: geometry_msgs/Vector3"):
+        for nested in (
+            "MSG: std_msgs/Header",
+            "MSG: builtin_interfaces/Time",
+            "MSG: geometry_msgs/Quaternion",
+            "MSG: geometry_msgs/Vector3",
+        ):
             assert nested in imu_schema
         stats = summary.statistics
         assert stats.message_count == len(stream)
         assert stats.message_start_time == stream[0][1] and stats.message_end_time == stream[-1][1]
-        assert {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()} \
-            == {t: len(stream) // len(TOPICS) for t in TOPICS}
+        assert {summary.channels[c].topic: n for c, n in stats.channel_message_counts.items()} == {
+            t: len(stream) // len(TOPICS) for t in TOPICS
+        }
         chunks = summary.chunk_indexes
         assert len(chunks) >= 2 and stats.chunk_count == len(chunks)
         assert all(c.compression == "zstd" for c in chunks)
@@ -145,6 +157,7 @@ def test_oversize_message_gets_a_chunk_of_its_own(tmp_path: Path) -> None:
 
 def _array(n: int):
     from std_msgs.msg import Float64MultiArray
+
     return Float64MultiArray(data=[float(i) for i in range(n)])
 
 
@@ -197,8 +210,19 @@ def test_read_only_directory_is_an_error_at_open(tmp_path: Path) -> None:
             except BagError as exc:
                 print(exc)
         """)
-        out = subprocess.run([setpriv, "--bounding-set", "-dac_override,-dac_read_search,-fowner",
-                              PYTHON, "-c", code], capture_output=True, text=True, timeout=120)
+        out = subprocess.run(
+            [
+                setpriv,
+                "--bounding-set",
+                "-dac_override,-dac_read_search,-fowner",
+                PYTHON,
+                "-c",
+                code,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert "cannot create bag" in out.stdout and "Permission denied" in out.stdout, out
         assert not (read_only / "bag").exists()
     finally:
@@ -225,6 +249,7 @@ def test_installed_msg_files_give_the_store_definitions() -> None:
     from rosbags.typesys import Stores, get_typestore
 
     from ballscrew_ros.bag.types import register_installed_type
+
     empty = get_typestore(Stores.EMPTY)
     for msgtype in TOPICS.values():
         register_installed_type(empty, msgtype)
@@ -241,6 +266,7 @@ def test_reads_and_repairs_a_bag_written_by_rosbags(tmp_path: Path) -> None:
 
     from ballscrew_ros.bag.repair import repair
     from ballscrew_ros.bag.types import typestore
+
     stream = sample_stream(50)
     with RosbagsWriter(tmp_path / "rb", version=9, storage_plugin=StoragePlugin.MCAP) as bag:
         conns = {t: bag.add_connection(t, ty, typestore=typestore()) for t, ty in TOPICS.items()}
@@ -249,8 +275,9 @@ def test_reads_and_repairs_a_bag_written_by_rosbags(tmp_path: Path) -> None:
     info = bag_info(tmp_path / "rb")
     assert info.metadata.message_count == len(stream)
     assert {t.name: t.type for t in info.metadata.topics} == TOPICS
-    assert [(m.topic, m.log_time_ns) for m in read_messages(tmp_path / "rb")] == \
-        [(topic, t) for topic, t, _ in stream]
+    assert [(m.topic, m.log_time_ns) for m in read_messages(tmp_path / "rb")] == [
+        (topic, t) for topic, t, _ in stream
+    ]
     (tmp_path / "rb" / "metadata.yaml").unlink()
     assert repair(tmp_path / "rb").message_count == len(stream)
     assert anyreader_messages(tmp_path / "rb") == [(tp, t, normalize(m)) for tp, t, m in stream]
@@ -275,6 +302,7 @@ def test_memory_kept_per_chunk_is_its_encoded_index(tmp_path: Path) -> None:
     (77 + 10 B per channel per chunk), not by ~1 KB of mcap ChunkIndex objects a chunk. Counts
     Python allocations still held (tracemalloc), so the test does not depend on RSS."""
     import tracemalloc
+
     chunks = 1500
     bag = _write_many_chunks(tmp_path / "warm", 20)  # imports, type store, first allocations
     tracemalloc.start()

@@ -48,21 +48,29 @@ def chunks(mcap: Path) -> list[tuple[int, int]]:
 
 def damage(mcap: Path, offset: int, data: bytes) -> None:
     raw = bytearray(mcap.read_bytes())
-    raw[offset:offset + len(data)] = data
+    raw[offset : offset + len(data)] = data
     mcap.write_bytes(bytes(raw))
 
 
 def flip(mcap: Path, offset: int, n: int = 16) -> None:
     raw = mcap.read_bytes()
-    damage(mcap, offset, bytes(b ^ 0xFF for b in raw[offset:offset + n]))
+    damage(mcap, offset, bytes(b ^ 0xFF for b in raw[offset : offset + n]))
 
 
 def cli(*args: str, limit_bytes: int | None = None) -> subprocess.CompletedProcess:
     def limit() -> None:
         if limit_bytes is not None:
             resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
-    return subprocess.run([PYTHON, "-m", *args], capture_output=True, text=True, timeout=300,
-                          env=child_env(DOMAIN_ID), preexec_fn=limit, check=False)
+
+    return subprocess.run(
+        [PYTHON, "-m", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=child_env(DOMAIN_ID),
+        preexec_fn=limit,
+        check=False,
+    )
 
 
 def assert_clean_exit_2(result: subprocess.CompletedProcess, *words: str) -> None:
@@ -87,6 +95,7 @@ def flipped(tmp_path: Path) -> tuple[Path, int]:
 
 # -- D6: CRCs are checked on read ------------------------------------------------------------
 
+
 def test_a_flipped_chunk_is_an_error_not_altered_payloads(flipped: tuple[Path, int]) -> None:
     bag, _ = flipped
     with pytest.raises(BagError, match="is corrupt"):
@@ -101,8 +110,9 @@ def test_a_flipped_chunk_is_an_error_not_altered_payloads(flipped: tuple[Path, i
     assert pristine.returncode == 0 and "Messages:" in pristine.stdout, pristine.stderr
 
 
-def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],
-                                                      tmp_path: Path) -> None:
+def test_repair_of_a_flipped_chunk_says_what_was_lost(
+    flipped: tuple[Path, int], tmp_path: Path
+) -> None:
     bag, count = flipped
     report = repair(bag, tmp_path / "out")
     assert report.expected_messages == count
@@ -122,6 +132,7 @@ def test_repair_of_a_flipped_chunk_says_what_was_lost(flipped: tuple[Path, int],
 
 # -- D7: repair goes on after damage; rebuilds a malformed metadata.yaml ---------------------
 
+
 @pytest.mark.slow
 def test_a_zeroed_page_costs_only_the_chunks_it_hits(tmp_path: Path) -> None:
     bag = tmp_path / "zeroed"
@@ -140,14 +151,18 @@ def test_a_zeroed_page_costs_only_the_chunks_it_hits(tmp_path: Path) -> None:
     assert bag_info(bag).metadata.message_count == report.message_count
 
 
-@pytest.mark.parametrize("metadata", [
-    b"rosbag2_bagfile_information: \xff\xfe\n",
-    b"rosbag2_bagfile_information: [&a [x, x], [*a, *a]]\n",
-    b"rosbag2_bagfile_information:\n  version: 9\n",
-    b"\x00" * 64,
-])
-def test_a_malformed_metadata_yaml_is_an_error_and_repair_rebuilds_it(tmp_path: Path,
-                                                                      metadata: bytes) -> None:
+@pytest.mark.parametrize(
+    "metadata",
+    [
+        b"rosbag2_bagfile_information: \xff\xfe\n",
+        b"rosbag2_bagfile_information: [&a [x, x], [*a, *a]]\n",
+        b"rosbag2_bagfile_information:\n  version: 9\n",
+        b"\x00" * 64,
+    ],
+)
+def test_a_malformed_metadata_yaml_is_an_error_and_repair_rebuilds_it(
+    tmp_path: Path, metadata: bytes
+) -> None:
     bag = tmp_path / "bag"
     count = make_bag(bag, per_topic=50)
     (bag / "metadata.yaml").write_bytes(metadata)
@@ -160,20 +175,32 @@ def test_a_malformed_metadata_yaml_is_an_error_and_repair_rebuilds_it(tmp_path: 
 
 # -- D5: damaged lengths, random bytes, empty files ------------------------------------------
 
+
 def test_a_garbage_record_length_does_not_allocate(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     make_bag(bag)
     mcap = next(bag.glob("*.mcap"))
     offset, length = chunks(mcap)[2]
     cut = tmp_path / "cut.mcap"  # three chunks, then a chunk header claiming ~4 GiB
-    cut.write_bytes(mcap.read_bytes()[:offset + length]
-                    + b"\x06" + (0xFFFFFFF0).to_bytes(8, "little") + bytes(100))
+    cut.write_bytes(
+        mcap.read_bytes()[: offset + length]
+        + b"\x06"
+        + (0xFFFFFFF0).to_bytes(8, "little")
+        + bytes(100)
+    )
     with open(mcap, "rb") as f:
-        first_three = sum(1 for m in make_reader(f).iter_messages()
-                          if m[2].log_time <= _last_time(mcap, 2))
+        first_three = sum(
+            1 for m in make_reader(f).iter_messages() if m[2].log_time <= _last_time(mcap, 2)
+        )
     # 2 GiB of address space: reading the claimed length would be a MemoryError
-    result = cli("ballscrew_ros.cli.bag", "repair", str(cut), "-o", str(tmp_path / "out"),
-                 limit_bytes=2 << 30)
+    result = cli(
+        "ballscrew_ros.cli.bag",
+        "repair",
+        str(cut),
+        "-o",
+        str(tmp_path / "out"),
+        limit_bytes=2 << 30,
+    )
     assert result.returncode == 0, result.stderr
     assert f"{first_three} messages" in result.stdout
     assert "cut-off tail of 109 bytes" in result.stdout
@@ -190,12 +217,17 @@ def test_random_bytes_after_the_magic_are_refused(tmp_path: Path) -> None:
     mcap = bag / "random_0.mcap"
     mcap.write_bytes(b"\x89MCAP0\r\n" + np.random.default_rng(1).bytes(200_000))
     before = mcap.read_bytes()
-    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "repair", str(bag)),
-                        "no message could be recovered", "nothing was written")
+    assert_clean_exit_2(
+        cli("ballscrew_ros.cli.bag", "repair", str(bag)),
+        "no message could be recovered",
+        "nothing was written",
+    )
     assert mcap.read_bytes() == before and sorted(p.name for p in bag.iterdir()) == [mcap.name]
     out = tmp_path / "out"
-    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "repair", str(mcap), "-o", str(out)),
-                        "no message could be recovered")
+    assert_clean_exit_2(
+        cli("ballscrew_ros.cli.bag", "repair", str(mcap), "-o", str(out)),
+        "no message could be recovered",
+    )
     assert not out.exists()
 
 
@@ -208,10 +240,12 @@ def test_info_takes_the_mcap_file_or_says_what_it_expects(tmp_path: Path) -> Non
     assert f"Messages:          {count}" in result.stdout
     lone = tmp_path / "lone.mcap"
     shutil.copy(mcap, lone)
-    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "info", str(lone)),
-                        "expected a bag directory")
-    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "info", str(tmp_path / "none")),
-                        "does not exist", "expected a bag directory")
+    assert_clean_exit_2(cli("ballscrew_ros.cli.bag", "info", str(lone)), "expected a bag directory")
+    assert_clean_exit_2(
+        cli("ballscrew_ros.cli.bag", "info", str(tmp_path / "none")),
+        "does not exist",
+        "expected a bag directory",
+    )
 
 
 def test_an_empty_or_damaged_npz_is_a_clear_error(tmp_path: Path) -> None:
@@ -230,28 +264,56 @@ def test_an_empty_or_damaged_npz_is_a_clear_error(tmp_path: Path) -> None:
     sim = tmp_path / "sim"
     sim.mkdir()
     (sim / "timeseries.npz").write_bytes(b"")
-    result = cli("ballscrew_ros.cli.compare", "--measured", str(empty), "--rate", "1000",
-                 "--sim", str(sim), "--out", str(tmp_path / "o"))
+    result = cli(
+        "ballscrew_ros.cli.compare",
+        "--measured",
+        str(empty),
+        "--rate",
+        "1000",
+        "--sim",
+        str(sim),
+        "--out",
+        str(tmp_path / "o"),
+    )
     assert_clean_exit_2(result, "not a readable .npz archive")
 
 
 # -- replay: damaged input and the linear input scan (D5, D8) --------------------------------
 
-def feed_axis_recording(path: Path, periods: int, outputs_first: int = 0,
-                        cut: int | None = None) -> int:
+
+def feed_axis_recording(
+    path: Path, periods: int, outputs_first: int = 0, cut: int | None = None
+) -> int:
     """A bag as the node records it (custom_data, topics) with a cmd_vel at every output
     boundary of a 1 kHz run; replay needs no more. The first ``outputs_first`` periods have an
     imu message instead (a chunk with no input when they fill one); the cmd_vel of period
     ``cut`` is cut short. Returns the number of inputs."""
     parameters = ros_parameters(read_yaml_file(NODE_CONFIG), str(NODE_CONFIG))
     # the frames and joint default to the node's namespace, so the node records what it derived
-    parameters.update({"command_max_age": 0.0, "backend": "fast", "frame_id": "feed_axis_base",
-                       "imu_frame_id": "accelerometer", "joint_name": "feed_axis_joint"})
-    names = {role: f"/feed_axis/{role}" for role in ("cmd_vel", "cmd_force", "accel", "imu", "pose",
-                                                      "deflection", "joint_states", "contact")}
+    parameters.update(
+        {
+            "command_max_age": 0.0,
+            "backend": "fast",
+            "frame_id": "feed_axis_base",
+            "imu_frame_id": "accelerometer",
+            "joint_name": "feed_axis_joint",
+        }
+    )
+    names = {
+        role: f"/feed_axis/{role}"
+        for role in (
+            "cmd_vel",
+            "cmd_force",
+            "accel",
+            "imu",
+            "pose",
+            "deflection",
+            "joint_states",
+            "contact",
+        )
+    }
     topics = recording.record_topics(names, "/feed_axis")
-    custom = recording.custom_data(parameters, to_dict(load_params()), "fast", "/feed_axis",
-                                  topics)
+    custom = recording.custom_data(parameters, to_dict(load_params()), "fast", "/feed_axis", topics)
     inputs = 0
     with BagWriter(path, custom_data={**custom, recording.KEY_START: "0"}) as bag:
         for role, name in topics.names.items():
@@ -301,8 +363,7 @@ class CountedNs(int):
 
 
 @pytest.mark.slow
-def test_replay_looks_at_each_input_a_bounded_number_of_times(tmp_path: Path,
-                                                              monkeypatch) -> None:
+def test_replay_looks_at_each_input_a_bounded_number_of_times(tmp_path: Path, monkeypatch) -> None:
     """The work of the input scan is linear in periods + inputs (it was periods × inputs)."""
     periods = 400
     inputs = feed_axis_recording(tmp_path / "rec", periods)
@@ -340,25 +401,39 @@ def test_replay_needs_no_ros_install(tmp_path: Path) -> None:
     """ballscrew-replay in a process that cannot import rclpy or a message package replays a
     recording, and writes the same messages as a replay here (where rclpy is importable)."""
     feed_axis_recording(tmp_path / "rec", 300)
-    code = NO_ROS + ("from ballscrew_ros.cli.replay import main\n"
-                     "sys.exit(main([sys.argv[1], '-o', sys.argv[2]]))")
-    done = subprocess.run([PYTHON, "-c", code, str(tmp_path / "rec"), str(tmp_path / "a")],
-                          capture_output=True, text=True, timeout=300)
+    code = NO_ROS + (
+        "from ballscrew_ros.cli.replay import main\n"
+        "sys.exit(main([sys.argv[1], '-o', sys.argv[2]]))"
+    )
+    done = subprocess.run(
+        [PYTHON, "-c", code, str(tmp_path / "rec"), str(tmp_path / "a")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     replay(tmp_path / "rec", tmp_path / "b")
-    a, b = ([(m.topic, m.log_time_ns, m.data) for m in read_messages(tmp_path / x)]
-            for x in ("a", "b"))
+    a, b = (
+        [(m.topic, m.log_time_ns, m.data) for m in read_messages(tmp_path / x)] for x in ("a", "b")
+    )
     assert len(a) > 600 and a == b
     # the check blocks what it says: the node's message conversion cannot load there
-    blocked = subprocess.run([PYTHON, "-c", NO_ROS + "import ballscrew_ros.ros.convert"],
-                             capture_output=True, text=True, timeout=300)
+    blocked = subprocess.run(
+        [PYTHON, "-c", NO_ROS + "import ballscrew_ros.ros.convert"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert blocked.returncode != 0 and "(no ROS install)" in blocked.stderr, blocked.stderr
 
 
 def test_replay_of_a_cut_command_names_it(tmp_path: Path) -> None:
     feed_axis_recording(tmp_path / "rec", 50, cut=20)
-    with pytest.raises(ReplayError, match=r"/feed_axis/cmd_vel at 20000000 ns: geometry_msgs/"
-                                          r"msg/TwistStamped: the message cannot be decoded: "):
+    with pytest.raises(
+        ReplayError,
+        match=r"/feed_axis/cmd_vel at 20000000 ns: geometry_msgs/"
+        r"msg/TwistStamped: the message cannot be decoded: ",
+    ):
         replay(tmp_path / "rec", tmp_path / "out")
 
 
@@ -371,8 +446,9 @@ def test_replay_of_a_damaged_bag_exits_2(tmp_path: Path) -> None:
     with pytest.raises(ReplayError, match="corrupt"):
         replay(bag, tmp_path / "out")
     assert not (tmp_path / "out").exists()
-    assert_clean_exit_2(cli("ballscrew_ros.cli.replay", str(bag), "-o", str(tmp_path / "o2")),
-                        "corrupt")
+    assert_clean_exit_2(
+        cli("ballscrew_ros.cli.replay", str(bag), "-o", str(tmp_path / "o2")), "corrupt"
+    )
 
 
 @pytest.mark.slow
@@ -384,9 +460,12 @@ def test_replay_refuses_a_bag_damaged_where_only_outputs_are(tmp_path: Path) -> 
     mcap = next(bag.glob("*.mcap"))
     with open(mcap, "rb") as f:
         summary = make_reader(f).get_summary()
-    imu_only = [c for c in summary.chunk_indexes
-                if set(c.message_index_offsets) == {next(i for i, ch in summary.channels.items()
-                                                         if ch.topic.endswith("/imu"))}]
+    imu_only = [
+        c
+        for c in summary.chunk_indexes
+        if set(c.message_index_offsets)
+        == {next(i for i, ch in summary.channels.items() if ch.topic.endswith("/imu"))}
+    ]
     assert imu_only, "the bag has no chunk of outputs only"
     flip(mcap, imu_only[0].chunk_start_offset + imu_only[0].chunk_length // 2)
     with pytest.raises(ReplayError, match="corrupt"):

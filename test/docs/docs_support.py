@@ -18,14 +18,14 @@ FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```\s*$", re.S | re.M)
 class Block:
     language: str
     text: str
-    not_run: str          # why it is not run; empty = run
+    not_run: str  # why it is not run; empty = run
 
 
 def code_blocks(page: Path) -> list[Block]:
     source = page.read_text(encoding="utf-8")
     out, end = [], 0
     for match in FENCE.finditer(source):
-        before = source[end:match.start()]
+        before = source[end : match.start()]
         reason = NOT_RUN.search(before)
         out.append(Block(match.group(1), match.group(2), reason.group(1) if reason else ""))
         end = match.end()

@@ -11,8 +11,10 @@ from docs_support import DOCS, ROOT
 
 README_MAX_LINES = 200
 #: the reliability review's and the stress suite's defect ids, and what only a history says
-DEV_LOG = re.compile(r"\[(?:D\d+|S\d+)\b|\b(?:D1[0-3]|D[1-9]|S[12])\b(?= fixed|\]|,)|pre-fix|"
-                     r"issue[- ]1\d\b|py-spy")
+DEV_LOG = re.compile(
+    r"\[(?:D\d+|S\d+)\b|\b(?:D1[0-3]|D[1-9]|S[12])\b(?= fixed|\]|,)|pre-fix|"
+    r"issue[- ]1\d\b|py-spy"
+)
 
 
 def test_readme_shows_the_drive_example_as_it_is() -> None:
@@ -32,15 +34,18 @@ def test_readme_is_short_and_links_resolve() -> None:
 
 
 def test_user_docs_name_no_defect_ids() -> None:
-    pages = [ROOT / "README.md", *(p for p in DOCS.rglob("*.md")
-                                   if "notes" not in p.relative_to(DOCS).parts)]
+    pages = [
+        ROOT / "README.md",
+        *(p for p in DOCS.rglob("*.md") if "notes" not in p.relative_to(DOCS).parts),
+    ]
     for page in pages:
         for number, line in enumerate(page.read_text(encoding="utf-8").splitlines(), 1):
             assert not DEV_LOG.search(line), f"{page.relative_to(ROOT)}:{number}: {line}"
-    assert DEV_LOG.search("| soak | … | ≤ 0.05: ok [D13 fixed] |")     # the check can fail
+    assert DEV_LOG.search("| soak | … | ≤ 0.05: ok [D13 fixed] |")  # the check can fail
 
 
 def test_readme_and_the_ros2_control_tutorial_show_one_hardware_description() -> None:
     def xml(path):
         return re.search(r"```xml\n(.*?)```", path.read_text(encoding="utf-8"), re.S).group(1)
+
     assert xml(ROOT / "README.md") == xml(DOCS / "tutorials" / "ros2-control.md")

@@ -51,8 +51,13 @@ def test_page_tables_parse() -> None:
 def test_page_names_what_the_node_offers(tmp_path: Path) -> None:
     tables = page_tables()
     domain_id = domain(43)
-    axis = AxisProcess(domain_id, tmp_path / "axis.log", "publish_clock:=true",
-                       "model.drive.model:=servo", "servo.cycle:=0.0005")
+    axis = AxisProcess(
+        domain_id,
+        tmp_path / "axis.log",
+        "publish_clock:=true",
+        "model.drive.model:=servo",
+        "servo.cycle:=0.0005",
+    )
     probe = Probe(domain_id, "reference_probe")
     try:
         graph = probe.node
@@ -73,8 +78,11 @@ def test_page_names_what_the_node_offers(tmp_path: Path) -> None:
         offered = {
             "Inputs": {k: v[0] for k, v in seen["Inputs"].items() if k not in EVERY_NODE_TOPICS},
             "Outputs": {k: v[0] for k, v in seen["Outputs"].items() if k not in EVERY_NODE_TOPICS},
-            "Services": {k: v[0] for k, v in seen["Services"].items()
-                         if not v[0].startswith(EVERY_NODE_SERVICE_PACKAGES)},
+            "Services": {
+                k: v[0]
+                for k, v in seen["Services"].items()
+                if not v[0].startswith(EVERY_NODE_SERVICE_PACKAGES)
+            },
         }
         for section, listed in tables.items():
             assert offered[section] == listed, f"{section}: the node offers {offered[section]}"

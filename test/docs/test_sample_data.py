@@ -22,9 +22,11 @@ DATA = ROOT / "examples" / "data"
 MAX_BYTES = 2 * 1024 * 1024
 TOPICS = {"/worktable/imu": 9600, "/joint_states": 1201, "/table/wrench": 4801}
 #: the value a tutorial reads from each topic's message
-VALUE = {"/worktable/imu": lambda m: m.linear_acceleration.z,
-         "/joint_states": lambda m: m.position[0],
-         "/table/wrench": lambda m: m.wrench.force.z}
+VALUE = {
+    "/worktable/imu": lambda m: m.linear_acceleration.z,
+    "/joint_states": lambda m: m.position[0],
+    "/table/wrench": lambda m: m.wrench.force.z,
+}
 
 
 def test_sample_data_is_small() -> None:
@@ -56,23 +58,30 @@ def test_sensor_bag_reads_with_rosbags() -> None:
     assert table.dtype.names == ("time", "acc_g", "pos_mm", "force_n")
     # the CSV's accelerometer is the bag's, in g
     n = min(table.size, values["/worktable/imu"].size)
-    np.testing.assert_allclose(table["acc_g"][:n] * 9.80665, values["/worktable/imu"][:n],
-                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        table["acc_g"][:n] * 9.80665, values["/worktable/imu"][:n], rtol=1e-9, atol=1e-9
+    )
 
 
 @pytest.mark.slow
 def test_make_sample_data_makes_the_shipped_files(tmp_path: Path) -> None:
-    r = subprocess.run([sys.executable, str(ROOT / "examples" / "make_sample_data.py"),
-                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=900)
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "make_sample_data.py"), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "true_params.yaml").read_text() == (DATA / "true_params.yaml").read_text()
     for name, rtol, atol in (("measured_run.csv", 1e-6, 1e-6), ("load_deflection.csv", 0, 2e-4)):
-        made, shipped = (np.genfromtxt(d / name, delimiter=",", names=True)
-                         for d in (tmp_path, DATA))
+        made, shipped = (
+            np.genfromtxt(d / name, delimiter=",", names=True) for d in (tmp_path, DATA)
+        )
         assert made.dtype.names == shipped.dtype.names and made.size == shipped.size
         for column in made.dtype.names:
-            np.testing.assert_allclose(made[column], shipped[column], rtol=rtol, atol=atol,
-                                       err_msg=f"{name}: {column}")
+            np.testing.assert_allclose(
+                made[column], shipped[column], rtol=rtol, atol=atol, err_msg=f"{name}: {column}"
+            )
     made, shipped = _values(tmp_path / "sensor_bag"), _values(DATA / "sensor_bag")
     for topic in TOPICS:
         np.testing.assert_allclose(made[topic], shipped[topic], rtol=1e-6, atol=1e-6)

@@ -22,12 +22,19 @@ NO_DOCS_TOOLS = "MkDocs is not installed (pip install -r requirements-docs.txt)"
 pytest.importorskip("mkdocs", reason=NO_DOCS_TOOLS)
 pytest.importorskip("material", reason=NO_DOCS_TOOLS)
 
+
 @pytest.fixture(scope="module")
 def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("site")
     env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
-    r = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)],
-                       cwd=ROOT, capture_output=True, text=True, env=env, timeout=600)
+    r = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     return out
 
@@ -53,7 +60,7 @@ def _parse(page: Path) -> _Links:
     return parser
 
 
-@pytest.mark.slow   # builds the whole site (mkdocs, ~11 s)
+@pytest.mark.slow  # builds the whole site (mkdocs, ~11 s)
 def test_every_internal_link_of_the_built_site_resolves(site: Path) -> None:
     pages = sorted(site.rglob("*.html"))
     assert len(pages) > 15
@@ -63,7 +70,7 @@ def test_every_internal_link_of_the_built_site_resolves(site: Path) -> None:
         for link in links.links:
             url = urllib.parse.urlsplit(link)
             if url.scheme or url.netloc or link.startswith("mailto:"):
-                continue                               # external: not this check's business
+                continue  # external: not this check's business
             path = urllib.parse.unquote(url.path)
             # an absolute path (404.html's) is the site's, served at its root
             base = site if path.startswith("/") else page.parent
@@ -81,16 +88,19 @@ def test_every_internal_link_of_the_built_site_resolves(site: Path) -> None:
 
 def test_the_link_check_finds_a_dead_link(tmp_path: Path) -> None:
     """The check above can fail: a page with a dead link and a dead anchor is caught."""
-    (tmp_path / "a.html").write_text('<a href="b.html">b</a><a href="a.html#nowhere">x</a>'
-                                     '<p id="here"></p><a href="#here">ok</a>')
+    (tmp_path / "a.html").write_text(
+        '<a href="b.html">b</a><a href="a.html#nowhere">x</a>'
+        '<p id="here"></p><a href="#here">ok</a>'
+    )
     links = _parse(tmp_path / "a.html")
     assert links.links == ["b.html", "a.html#nowhere", "#here"] and links.ids == {"here"}
 
 
-@pytest.mark.slow   # builds the whole site (mkdocs, ~11 s)
+@pytest.mark.slow  # builds the whole site (mkdocs, ~11 s)
 def test_generated_reference_covers_the_code(site: Path) -> None:
     from ballscrew_ros import node_settings, params
     from ballscrew_ros.schema import field_types
+
     parameters = (site / "reference/parameters/index.html").read_text()
     for name in node_settings.NODE_PARAMETERS:
         assert f"<code>{name}</code>" in parameters, name
@@ -99,23 +109,24 @@ def test_generated_reference_covers_the_code(site: Path) -> None:
         for key in field_types(kind):
             assert f"<code>{group}.{key}</code>" in model, f"{group}.{key}"
     cli = (site / "reference/cli/index.html").read_text()
-    scripts = ast.literal_eval(re.search(r"SCRIPTS = (\{.*?\})", (ROOT / "setup.py").read_text(),
-                                         re.S).group(1))
-    for name in set(scripts) - {"feed_axis"}:     # ballscrew-axis' ROS name
+    scripts = ast.literal_eval(
+        re.search(r"SCRIPTS = (\{.*?\})", (ROOT / "setup.py").read_text(), re.S).group(1)
+    )
+    for name in set(scripts) - {"feed_axis"}:  # ballscrew-axis' ROS name
         assert f"<code>{name}" in cli, name
     for option in ("--measured", "--fit", "--dask", "--one-process", "--memory-minutes"):
         assert f"<code>{option}</code>" in cli, option
-    assert "&lt;axis&gt;_axis.yaml" in cli             # help text with <...> shown, not eaten
+    assert "&lt;axis&gt;_axis.yaml" in cli  # help text with <...> shown, not eaten
     assert (site / "changelog/index.html").read_text().count("Keep a Changelog") == 1
     assert "Session" in (site / "reference/python-api/index.html").read_text()
 
 
-@pytest.mark.slow   # builds the whole site (mkdocs, ~11 s)
+@pytest.mark.slow  # builds the whole site (mkdocs, ~11 s)
 def test_drafts_and_the_generator_are_not_published(site: Path) -> None:
     assert not (site / "notes").exists() and not (site / "gen").exists()
 
 
-@pytest.mark.slow   # runs every tutorial's Python (~8 s)
+@pytest.mark.slow  # runs every tutorial's Python (~8 s)
 def test_docs_python_examples_run(tmp_path: Path) -> None:
     ran = 0
     for page in sorted(DOCS.rglob("*.md")):
@@ -123,9 +134,14 @@ def test_docs_python_examples_run(tmp_path: Path) -> None:
             continue
         for block in code_blocks(page):
             if block.language != "python" or block.text.lstrip().startswith("--8<--"):
-                continue                                # an included file has its own test
-            r = subprocess.run([sys.executable, "-c", block.text], cwd=tmp_path,
-                               capture_output=True, text=True, timeout=600)
+                continue  # an included file has its own test
+            r = subprocess.run(
+                [sys.executable, "-c", block.text],
+                cwd=tmp_path,
+                capture_output=True,
+                text=True,
+                timeout=600,
+            )
             assert r.returncode == 0, f"{page.relative_to(DOCS)}:\n{block.text}\n{r.stderr}"
             ran += 1
     assert ran >= 1

@@ -18,8 +18,12 @@ SCRIPT = ROOT / "examples" / "spall_envelopes.py"
 @pytest.mark.slow
 def test_spall_figure_shows_each_line(tmp_path: Path) -> None:
     out = tmp_path / "spalls.png"
-    r = subprocess.run([sys.executable, str(SCRIPT), "--out", str(out)], capture_output=True,
-                       text=True, timeout=600)
+    r = subprocess.run(
+        [sys.executable, str(SCRIPT), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     found = re.findall(r"strongest envelope line (\S+) Hz, \w+ (\S+) Hz", r.stdout)

@@ -28,7 +28,7 @@ from ballscrew_ros.ros.environment import local_ros_env
 
 TUTORIALS = DOCS / "tutorials"
 PNG = b"\x89PNG\r\n\x1a\n"
-TIMEOUT = 900.0   # s: only a bound against hanging
+TIMEOUT = 900.0  # s: only a bound against hanging
 #: what a block that is not run may start with: the set-up these tests run in, or a ROS install
 NOT_RUN_COMMANDS = ("bash scripts/demo", "source ", "ros2 ", "rosdep ", "colcon ")
 
@@ -39,8 +39,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def run_page(name: str, offset: int, tmp_path: Path,
-             replace: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+def run_page(
+    name: str, offset: int, tmp_path: Path, replace: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
     """The page's commands in ``tmp_path``; every process they start is ended afterwards."""
     script = bash_script(DOCS / name if "/" in name else TUTORIALS / name)
     assert script.strip(), f"{name}: no command to run"
@@ -51,15 +52,23 @@ def run_page(name: str, offset: int, tmp_path: Path,
     env = local_ros_env(domain(offset))
     env["PATH"] = f"{Path(sys.executable).parent}{os.pathsep}{env.get('PATH', '')}"
     if shutil.which("ballscrew-sim", path=env["PATH"]) is None:
-        pytest.skip("the ballscrew-* commands are not on PATH (a colcon install keeps them in "
-                    "lib/ballscrew_ros, for ros2 run); the tutorials call them by name")
-    proc = subprocess.Popen(["bash", "-euo", "pipefail", "-c", script], cwd=tmp_path, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)
+        pytest.skip(
+            "the ballscrew-* commands are not on PATH (a colcon install keeps them in "
+            "lib/ballscrew_ros, for ros2 run); the tutorials call them by name"
+        )
+    proc = subprocess.Popen(
+        ["bash", "-euo", "pipefail", "-c", script],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
     try:
         out, _ = proc.communicate(timeout=TIMEOUT)
     finally:
-        try:    # what the script left running (a node, a scheduler), by its process group
+        try:  # what the script left running (a node, a scheduler), by its process group
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:
             pass
@@ -111,7 +120,7 @@ def test_part_program(tmp_path: Path) -> None:
 def test_compare(tmp_path: Path) -> None:
     run_page("compare.md", 40, tmp_path)
     metrics = json.loads((tmp_path / "runs/compare-log/metrics.json").read_text())
-    assert 300.0 < metrics["frf"]["peak_hz"] < 450.0            # the axial mode, as the page says
+    assert 300.0 < metrics["frf"]["peak_hz"] < 450.0  # the axial mode, as the page says
     assert metrics["frf"]["coherence_at_peak"] > 0.8
     assert metrics["prediction"]["ball_passage_hz"] == pytest.approx(20.4, abs=0.05)
     for out in ("compare-log", "compare-bag"):
@@ -124,6 +133,7 @@ def test_calibrate_twin(tmp_path: Path) -> None:
     show (stiffness scale 0.85, preload 2000 N, ζ 0.03)."""
     run_page("calibrate-twin.md", 41, tmp_path)
     import yaml
+
     cal = yaml.safe_load((tmp_path / "runs/cal/params.yaml").read_text())
     assert cal["contact"]["stiffness_scale"] == pytest.approx(0.85, rel=0.02)
     assert cal["preload"]["axial_preload"] == pytest.approx(2000.0, rel=0.03)
@@ -138,11 +148,19 @@ def test_calibrate_twin(tmp_path: Path) -> None:
 def test_dask_study(tmp_path: Path) -> None:
     run_page("dask-study.md", 42, tmp_path, replace={"8786": str(_free_port())})
     import numpy as np
-    local, dask = (np.genfromtxt(tmp_path / "runs" / out / "curves.csv", delimiter=",",
-                                 names=True, dtype=None, encoding="utf-8")
-                   for out in ("jump-local", "jump-dask"))
+
+    local, dask = (
+        np.genfromtxt(
+            tmp_path / "runs" / out / "curves.csv",
+            delimiter=",",
+            names=True,
+            dtype=None,
+            encoding="utf-8",
+        )
+        for out in ("jump-local", "jump-dask")
+    )
     assert local.size == dask.size > 10
-    for name in local.dtype.names:     # the same results (to rounding) on either runner
+    for name in local.dtype.names:  # the same results (to rounding) on either runner
         if local.dtype[name].kind == "f":
             np.testing.assert_allclose(dask[name], local[name], rtol=1e-9, atol=1e-15)
     _png(tmp_path / "runs/jump-dask/amplitude_frequency.png")
@@ -156,6 +174,7 @@ def test_ros2_control_descriptions() -> None:
     import xml.etree.ElementTree as ET
 
     from ballscrew_ros.node_settings import NODE_PARAMETERS
+
     blocks = [b for b in code_blocks(TUTORIALS / "ros2-control.md") if b.language == "xml"]
     assert len(blocks) == 2
     joints = []
@@ -168,17 +187,20 @@ def test_ros2_control_descriptions() -> None:
         assert params["joint_states_topic"] == "/topic_based_joint_states"
         assert float(params["trigger_joint_command_threshold"]) == 0.0
         (joint,) = root.findall("joint")
-        joints.append((joint.get("name"),
-                       [c.get("name") for c in joint.findall("command_interface")]))
-    assert joints == [(NODE_PARAMETERS["joint_name"].namespaced, ["position"]),
-                      (NODE_PARAMETERS["motor_joint_name"].namespaced, ["effort"])]
+        joints.append(
+            (joint.get("name"), [c.get("name") for c in joint.findall("command_interface")])
+        )
+    assert joints == [
+        (NODE_PARAMETERS["joint_name"].namespaced, ["position"]),
+        (NODE_PARAMETERS["motor_joint_name"].namespaced, ["effort"]),
+    ]
 
 
 def test_simulator_guide(tmp_path: Path) -> None:
     r = run_page("guides/simulator.md", 40, tmp_path)
     runs = [json.loads(line) for line in r.stdout.splitlines() if line.startswith('{"')]
-    assert len(runs) == 3 and all(run["steps"] > 0 for run in runs)     # the three runs
-    assert '"force_n"' in r.stdout                                       # the static solution
+    assert len(runs) == 3 and all(run["steps"] > 0 for run in runs)  # the three runs
+    assert '"force_n"' in r.stdout  # the static solution
     _png(tmp_path / "runs/a/z.png")
 
 
@@ -190,8 +212,10 @@ def test_servo_drive_guide(tmp_path: Path) -> None:
     the figures the page gives."""
     run_page("guides/servo-drive.md", 40, tmp_path)
     import numpy as np
-    blocks = np.genfromtxt(tmp_path / "runs/servo/blocks.csv", delimiter=",", names=True,
-                           dtype=None, encoding="utf-8")
+
+    blocks = np.genfromtxt(
+        tmp_path / "runs/servo/blocks.csv", delimiter=",", names=True, dtype=None, encoding="utf-8"
+    )
     assert blocks.size > 0 and np.all(np.isfinite(blocks["peak_torque_nm"]))
     assert np.all(blocks["peak_torque_nm"] > 0.0)
     feeds = blocks[blocks["kind"] == "feed"]
@@ -206,8 +230,10 @@ def test_servo_drive_guide(tmp_path: Path) -> None:
 
 #: every page with commands has its test here (by its path in docs/)
 CHECKS: dict[str, Callable[..., None]] = {
-    "tutorials/first-run.md": test_first_run, "tutorials/drive.md": test_drive,
-    "tutorials/part-program.md": test_part_program, "tutorials/compare.md": test_compare,
+    "tutorials/first-run.md": test_first_run,
+    "tutorials/drive.md": test_drive,
+    "tutorials/part-program.md": test_part_program,
+    "tutorials/compare.md": test_compare,
     "tutorials/calibrate-twin.md": test_calibrate_twin,
     "tutorials/dask-study.md": test_dask_study,
     "tutorials/ros2-control.md": test_ros2_control_descriptions,
@@ -217,8 +243,11 @@ CHECKS: dict[str, Callable[..., None]] = {
 
 
 def test_every_tutorial_and_page_with_commands_is_run() -> None:
-    pages = {p.relative_to(DOCS).as_posix() for p in DOCS.rglob("*.md")
-             if "notes" not in p.relative_to(DOCS).parts}
+    pages = {
+        p.relative_to(DOCS).as_posix()
+        for p in DOCS.rglob("*.md")
+        if "notes" not in p.relative_to(DOCS).parts
+    }
     with_commands = {page for page in pages if bash_script(DOCS / page).strip()}
     tutorials = {f"tutorials/{p.name}" for p in TUTORIALS.glob("*.md")}
     assert sorted(CHECKS) == sorted(with_commands | tutorials)

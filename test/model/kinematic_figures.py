@@ -28,18 +28,27 @@ def figures() -> dict[str, list[float]]:
     model = build_model(params)
     for xi in (0.25, 0.5, 0.75):
         m = axis_matrices(model, xi, damping_coefficients(model, xi))
-        f_e = external_force(np.array([0.0, 0.0, 5000.0]), np.zeros(3), 0.0, 0.0,
-                             params.geometry.table_mass)
+        f_e = external_force(
+            np.array([0.0, 0.0, 5000.0]), np.zeros(3), 0.0, 0.0, params.geometry.table_mass
+        )
         out[f"static_{xi}"] = [float(x) for x in static_equilibrium(model, m, f_e).q]
     for backend in ("reference", "fast"):
-        s = Session(params, backend=backend,
-                    command=AxisCommand(feed_velocity=0.16, force=(0.0, 0.0, 5000.0),
-                                        amplitude=(0.0, 0.0, 5000.0), omega=100.0))
+        s = Session(
+            params,
+            backend=backend,
+            command=AxisCommand(
+                feed_velocity=0.16,
+                force=(0.0, 0.0, 5000.0),
+                amplitude=(0.0, 0.0, 5000.0),
+                omega=100.0,
+            ),
+        )
         run = s.advance(30)
         out[f"dynamic_{backend}_z_w"] = [float(x) for x in run.q[:, 2]]
-        out[f"dynamic_{backend}_final"] = [float(x) for x in (*s.state.q, *s.state.v,
-                                                              *s.state.a, s.state.travel,
-                                                              s.state.ball_phase)]
+        out[f"dynamic_{backend}_final"] = [
+            float(x)
+            for x in (*s.state.q, *s.state.v, *s.state.a, s.state.travel, s.state.ball_phase)
+        ]
     s = Session(params, backend="fast")
     s.set_command(AxisCommand(mode=POSITION, position=0.505))
     run = s.advance(40)

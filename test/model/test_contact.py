@@ -41,7 +41,7 @@ def test_transition_weights_ramp_and_abrupt(model):
 def test_entry_weight_is_papers_eq_21(model):
     """Ball 0 of the paper ('approaching the inlet', our i = −1) carries δ (1 − Δ/δ): zero
     until t_r = t_Δφ − t_l, then a linear ramp to full load at t_r = t_Δφ (Eq. 21)."""
-    omega_m = 1.0                                 # any speed: the law is in t_r ω_m
+    omega_m = 1.0  # any speed: the law is in t_r ω_m
     t_dphi, t_l = model.spacing / omega_m, model.transition_angle / omega_m
     for t_r in np.linspace(0, t_dphi, 23, endpoint=False):
         psi = -model.spacing + omega_m * t_r
@@ -60,10 +60,10 @@ def test_two_sections_in_phase_and_opposite_flanks(model):
 
 def test_contact_loss_is_exact_zero(model):
     q = np.zeros(8)
-    q[2] = 30e-6                                 # pull the nut far along +z: left section opens
+    q[2] = 30e-6  # pull the nut far along +z: left section opens
     st = contact_state(model, ball_frames(model, 0.1), q)
     assert np.all(st.load[: model.n_slots] == 0.0)
-    assert np.all(st.load[model.n_slots:][st.effective[model.n_slots:] > 0] > 0)
+    assert np.all(st.load[model.n_slots :][st.effective[model.n_slots :] > 0] > 0)
 
 
 def finite_difference_jacobian(model, frames, q, h=1e-10):
@@ -71,8 +71,10 @@ def finite_difference_jacobian(model, frames, q, h=1e-10):
     for j in range(8):
         dq = np.zeros(8)
         dq[j] = h
-        jac[:, j] = -(contact_state(model, frames, q + dq, False).force
-                      - contact_state(model, frames, q - dq, False).force) / (2 * h)
+        jac[:, j] = -(
+            contact_state(model, frames, q + dq, False).force
+            - contact_state(model, frames, q - dq, False).force
+        ) / (2 * h)
     return jac
 
 
@@ -83,7 +85,7 @@ def test_tangent_matches_finite_differences(release):
     for phase in (0.05, 0.2, 0.31):
         frames = ball_frames(model, phase)
         q = np.concatenate([rng.normal(0, 1e-6, 6), rng.normal(0, 2e-5, 2)])
-        q[2] += 4e-6                             # partly unloaded left section
+        q[2] += 4e-6  # partly unloaded left section
         st = contact_state(model, frames, q)
         fd = finite_difference_jacobian(model, frames, q)
         scale = np.abs(st.tangent).max()
@@ -149,10 +151,9 @@ def test_unloaded_section_reports_the_nominal_angle():
     force gives finite contact outputs from the session (reference and fast backends)."""
     params = load_params(overrides={"integrator.dt": 1e-5})
     for backend in ("reference", "fast"):
-        session = Session(params, backend=backend,
-                          command=AxisCommand(force=(0.0, 0.0, 20000.0)))
+        session = Session(params, backend=backend, command=AxisCommand(force=(0.0, 0.0, 20000.0)))
         out = session.advance(3)
-        assert np.all(out.loaded_balls[:, 0] == 0), backend       # the left section is off
+        assert np.all(out.loaded_balls[:, 0] == 0), backend  # the left section is off
         assert np.all(np.isfinite(out.mean_contact_angle)), backend
         assert np.all(out.mean_contact_angle[:, 0] == params.geometry.alpha0), backend
         assert np.all(np.isfinite(out.axial_load)) and np.all(np.isfinite(out.contact_force))

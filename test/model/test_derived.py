@@ -26,7 +26,7 @@ def test_geometry_constants(model):
     assert model.n_int == 46
     assert model.remaining_angle == pytest.approx(0.1081, abs=5e-5)
     assert model.transition_angle == pytest.approx(0.3375, abs=5e-5)
-    assert model.remaining_angle + model.transition_angle > model.spacing   # exit Case 1
+    assert model.remaining_angle + model.transition_angle > model.spacing  # exit Case 1
 
 
 def test_hertz_constants(model):
@@ -50,28 +50,31 @@ def test_hamrock_brewe_is_selectable():
 def test_stiffness_at_preload(model):
     st = contact_state(model, ball_frames(model, 0.0), np.zeros(8))
     working = (st.load > 0) & np.isclose(st.effective, model.delta0)
-    k_ball = 1.5 * model.k_hertz * model.delta0 ** 0.5
+    k_ball = 1.5 * model.k_hertz * model.delta0**0.5
     assert k_ball == pytest.approx(2.39e7, rel=2e-3)
     assert working.sum() >= 2 * model.n_int
     assert nut_axial_stiffness(model) == pytest.approx(1.1e9, rel=0.05)
 
 
 def test_ball_passage_frequency(model):
-    f = model.ball_passage_hz(200e-3 / 60)      # 200 mm/min
+    f = model.ball_passage_hz(200e-3 / 60)  # 200 mm/min
     assert f == pytest.approx(1.6980, abs=5e-4)
-    assert rel(f, 1.6967) < 0.005               # the paper's value, ±0.5 %
+    assert rel(f, 1.6967) < 0.005  # the paper's value, ±0.5 %
 
 
 def test_shaft_stiffness_closed_forms_and_fe(model):
     sec = model.section
     assert sec.axial_rigidity / sec.length == pytest.approx(2.589e8, rel=5e-4)
     assert sec.bending_rigidity == pytest.approx(2.589e4, rel=5e-4)
-    expected = {0.25: (1.036e9, 9.43e6, 2.43e5), 0.5: (5.177e8, 2.84e6, 3.31e5),
-                0.75: (3.452e8, 3.63e6, 2.85e5)}
+    expected = {
+        0.25: (1.036e9, 9.43e6, 2.43e5),
+        0.5: (5.177e8, 2.84e6, 3.31e5),
+        0.75: (3.452e8, 3.63e6, 2.85e5),
+    }
     for xi, (kz, kx, kt) in expected.items():
         got = shaft_stiffness(xi, sec, "fixed_pinned")
         assert got == pytest.approx((kz, kx, kt), rel=2e-3)
-    for support in SUPPORTS:             # the closed forms agree with the FE model
+    for support in SUPPORTS:  # the closed forms agree with the FE model
         table = rayleigh_mass_table(sec, support)
         for xi in (0.25, 0.5, 0.75):
             kz, kx, kt = shaft_stiffness(xi, sec, support)
@@ -89,4 +92,4 @@ def test_rayleigh_masses_and_damping(model):
     assert c.axial == pytest.approx(14.3e3, rel=5e-3)
     assert c.radial == c.axial and c.rotational == pytest.approx(0.01 * c.axial)
     rigid = build_model(load_params(overrides={"shaft.deformable": False}))
-    assert damping_coefficients(rigid, 0.5).axial == pytest.approx(c.axial)   # same dampers
+    assert damping_coefficients(rigid, 0.5).axial == pytest.approx(c.axial)  # same dampers

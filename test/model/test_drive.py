@@ -39,8 +39,12 @@ from ballscrew_ros.solvers.newmark import BlockLoad
 from ballscrew_ros.solvers.static import static_equilibrium
 
 COARSE = 5e-5
-FRICTIONLESS = {"drive.friction_preload_scale": 0.0, "drive.friction_rolling": 0.0,
-                "drive.friction_viscous": 0.0, "drive.friction_coulomb": 0.0}
+FRICTIONLESS = {
+    "drive.friction_preload_scale": 0.0,
+    "drive.friction_rolling": 0.0,
+    "drive.friction_viscous": 0.0,
+    "drive.friction_coulomb": 0.0,
+}
 
 
 def servo_params(dt: float = COARSE, **overrides):
@@ -50,9 +54,14 @@ def servo_params(dt: float = COARSE, **overrides):
 def ramp(session: Session, feed: float) -> None:
     """A positions-only trajectory at constant feed from where the axis is."""
     end = session.joint_position + 2.0 * feed
-    session.set_command(AxisCommand(mode=TRAJECTORY, trajectory=(TrajectoryPoint(2.0, end),),
-                                    trajectory_start=session.t,
-                                    force=session.command.force))
+    session.set_command(
+        AxisCommand(
+            mode=TRAJECTORY,
+            trajectory=(TrajectoryPoint(2.0, end),),
+            trajectory_start=session.t,
+            force=session.command.force,
+        )
+    )
 
 
 def test_backends_agree_in_servo_mode():
@@ -64,16 +73,20 @@ def test_backends_agree_in_servo_mode():
     a = b = s.state
     refs, fasts = [], []
     for k in range(60):
-        load = BlockLoad(force=np.array([0.0, 0.0, -3000.0]),
-                         amplitude=np.array([0.0, 0.0, 2000.0]), omega=300.0,
-                         feed_acceleration=0.0, motor_torque=4.0 * math.sin(0.3 * k))
+        load = BlockLoad(
+            force=np.array([0.0, 0.0, -3000.0]),
+            amplitude=np.array([0.0, 0.0, 2000.0]),
+            omega=300.0,
+            feed_acceleration=0.0,
+            motor_torque=4.0 * math.sin(0.3 * k),
+        )
         a, _ = ref.advance(s.matrices, a, load, 10, 1e-5)
         b, _ = fast.advance(s.matrices, b, load, 10, 1e-5)
         refs.append(np.concatenate([a.q, a.v, a.a]))
         fasts.append(np.concatenate([b.q, b.v, b.a]))
-    assert abs(a.angle_offset) > 1e-3 and abs(a.v[NUT]) > 0.1     # the drive turned
+    assert abs(a.angle_offset) > 1e-3 and abs(a.v[NUT]) > 0.1  # the drive turned
     r, f = np.array(refs), np.array(fasts)
-    scale = np.abs(r).max(axis=0)          # per DOF (and rate), as test/solvers/test_fast.py
+    scale = np.abs(r).max(axis=0)  # per DOF (and rate), as test/solvers/test_fast.py
     moving = scale > 0
     assert float(np.max(np.abs(f - r)[:, moving].max(axis=0) / scale[moving])) < 1e-9
     assert b.travel == pytest.approx(a.travel, rel=1e-9, abs=1e-15)
@@ -88,24 +101,47 @@ def test_backends_agree_on_whole_servo_periods(feedback):
     state, through a move, torque mode and a velocity command (every loop of the cascade)."""
     runs = []
     for backend in ("reference", "fast"):
-        cascade = default_cascade({"servo.feedback": feedback,
-                                   "servo.acceleration_feedforward": 0.5})
-        s = Session(servo_params(), backend=backend, cascade=cascade,
-                    command=AxisCommand(force=(0.0, 0.0, -2000.0)))
+        cascade = default_cascade(
+            {"servo.feedback": feedback, "servo.acceleration_feedforward": 0.5}
+        )
+        s = Session(
+            servo_params(),
+            backend=backend,
+            cascade=cascade,
+            command=AxisCommand(force=(0.0, 0.0, -2000.0)),
+        )
         z = s.joint_position
-        s.set_command(AxisCommand(mode=TRAJECTORY, trajectory=(TrajectoryPoint(0.05, z + 1e-3),),
-                                  trajectory_start=s.t, force=(0.0, 0.0, -2000.0)))
+        s.set_command(
+            AxisCommand(
+                mode=TRAJECTORY,
+                trajectory=(TrajectoryPoint(0.05, z + 1e-3),),
+                trajectory_start=s.t,
+                force=(0.0, 0.0, -2000.0),
+            )
+        )
         parts = [s.advance(6)]
         s.set_command(AxisCommand(mode=TORQUE, torque=3.0))
         parts.append(s.advance(2))
         s.set_command(AxisCommand(feed_velocity=0.01))
         parts.append(s.advance(2))
         out = Samples.concat(parts)
-        runs.append((np.column_stack([out.nut_position, out.q, out.motor_angle,
-                                      out.motor_velocity, out.motor_torque,
-                                      out.velocity_error]), s.cascade.loop.copy()))
+        runs.append(
+            (
+                np.column_stack(
+                    [
+                        out.nut_position,
+                        out.q,
+                        out.motor_angle,
+                        out.motor_velocity,
+                        out.motor_torque,
+                        out.velocity_error,
+                    ]
+                ),
+                s.cascade.loop.copy(),
+            )
+        )
     (ref, ref_loop), (fast, fast_loop) = runs
-    assert np.abs(ref[:, -2]).max() > 1.0                    # the motor pushed
+    assert np.abs(ref[:, -2]).max() > 1.0  # the motor pushed
     scale = np.abs(ref).max(axis=0)
     assert float(np.max(np.abs(fast - ref).max(axis=0) / scale)) < 1e-9
     np.testing.assert_allclose(fast_loop, ref_loop, rtol=1e-9)
@@ -116,10 +152,15 @@ def test_kv_law(kv):
     """F1000 mm/min, feedforward 0: the steady following error is v/Kv within 2 %; with
     velocity feedforward 1 below 1 % of that."""
     feed = 1.0 / 60.0
-    for vff, check in ((0.0, lambda e: e == pytest.approx(feed / kv, rel=0.02)),
-                       (1.0, lambda e: abs(e) < 0.01 * feed / kv)):
-        s = Session(servo_params(), backend="fast",
-                    cascade=default_cascade({"servo.kv": kv, "servo.velocity_feedforward": vff}))
+    for vff, check in (
+        (0.0, lambda e: e == pytest.approx(feed / kv, rel=0.02)),
+        (1.0, lambda e: abs(e) < 0.01 * feed / kv),
+    ):
+        s = Session(
+            servo_params(),
+            backend="fast",
+            cascade=default_cascade({"servo.kv": kv, "servo.velocity_feedforward": vff}),
+        )
         ramp(s, feed)
         out = s.advance(500)
         assert check(float(out.following_error()[-100:].mean())), (kv, vff)
@@ -127,8 +168,9 @@ def test_kv_law(kv):
 
 def steady_torque(overrides: dict, load: float, feed: float = 0.05) -> tuple[float, Session]:
     """Mean motor torque over the last 100 ms of a 0.5 s ramp against an axial load."""
-    s = Session(servo_params(**overrides), backend="fast",
-                command=AxisCommand(force=(0.0, 0.0, -load)))
+    s = Session(
+        servo_params(**overrides), backend="fast", command=AxisCommand(force=(0.0, 0.0, -load))
+    )
     ramp(s, feed)
     out = s.advance(500)
     return float(out.motor_torque[-100:].mean()), s
@@ -148,10 +190,11 @@ def test_friction_terms_add_what_their_formulas_say():
     eta = forward_efficiency(s.model.lead_angle, s.params.drive.friction_rolling)
     # the contact carries the load (F_c,z = F) and the preload drag, efficiency, Coulomb and
     # viscous torques at the steady motor speed v/p
-    expected = (load * p + d.preload_drag + load * p * (1 / eta - 1) + d.coulomb
-                + d.viscous * feed / p)
+    expected = (
+        load * p + d.preload_drag + load * p * (1 / eta - 1) + d.coulomb + d.viscous * feed / p
+    )
     assert torque == pytest.approx(expected, rel=0.01)
-    assert expected - load * p > 0.05 * load * p        # the friction terms are not negligible
+    assert expected - load * p > 0.05 * load * p  # the friction terms are not negligible
 
 
 def test_friction_formulas():
@@ -180,8 +223,9 @@ def test_standstill_under_4kN(feedback, mode):
     within 0.1 µm, the semi-closed loop leaves it at the static deflection of screw, nut and
     torsion (the static solution with the motor held). Held by a position command or by a
     velocity command of 0 (an idle axis): a drive at rest holds with its position loop."""
-    s = Session(servo_params(), backend="fast",
-                cascade=default_cascade({"servo.feedback": feedback}))
+    s = Session(
+        servo_params(), backend="fast", cascade=default_cascade({"servo.feedback": feedback})
+    )
     start = s.joint_position
     s.set_command(AxisCommand(mode=mode, position=start, force=(0.0, 0.0, 4000.0)))
     out = s.advance(1200)
@@ -190,7 +234,7 @@ def test_standstill_under_4kN(feedback, mode):
         assert abs(offset) < 0.1e-6
     else:
         expected = static_offset(s, 4000.0)
-        assert expected > 10e-6                 # the deflection the encoder cannot see
+        assert expected > 10e-6  # the deflection the encoder cannot see
         assert offset == pytest.approx(expected, rel=0.01)
 
 
@@ -201,12 +245,17 @@ def test_a_timed_out_velocity_command_holds_at_rest(feedback):
     servo's stiffness (the table within 0.1 µm of the held set-point on the scale, at the
     static deflection on the encoder), not the velocity loop's creep of ~0.1 mm."""
     params = servo_params()
-    s = Session(params, backend="fast", cascade=default_cascade({"servo.feedback": feedback}),
-                limits=default_limits(params, command_timeout=0.02))
+    s = Session(
+        params,
+        backend="fast",
+        cascade=default_cascade({"servo.feedback": feedback}),
+        limits=default_limits(params, command_timeout=0.02),
+    )
     s.set_command(AxisCommand(feed_velocity=0.002))
-    s.advance(100)                                       # moved, timed out, ramped to rest
-    s.set_command(AxisCommand(feed_velocity=0.002, force=(0.0, 0.0, 4000.0)),
-                  velocity_fresh=False)                  # still timed out
+    s.advance(100)  # moved, timed out, ramped to rest
+    s.set_command(
+        AxisCommand(feed_velocity=0.002, force=(0.0, 0.0, 4000.0)), velocity_fresh=False
+    )  # still timed out
     s.advance(1200)
     offset = s.joint_position - s.reference_position
     expected = 0.0 if feedback == "linear_scale" else static_offset(s, 4000.0)
@@ -257,7 +306,7 @@ def test_first_axial_torsional_resonance_matches_two_mass_model_and_moves():
     far, model_far = first_resonance_hz(0.7)
     assert near == pytest.approx(model_near, rel=0.05)
     assert far == pytest.approx(model_far, rel=0.05)
-    assert model_near - model_far > 0.05 * model_near       # it moves, and the FRF follows
+    assert model_near - model_far > 0.05 * model_near  # it moves, and the FRF follows
     assert near > far
 
 
@@ -271,7 +320,7 @@ def test_torque_mode_accelerates_total_inertia_until_the_guard_stops_it():
     expected = torque / d.total_inertia(params.geometry.table_mass) * d.lead_per_rad
     slope = np.polyfit(out.t[20:], out.feed_velocity[20:], 1)[0]
     assert slope == pytest.approx(expected, rel=0.02)
-    more = s.advance(1500)                              # long enough to reach the soft limit
+    more = s.advance(1500)  # long enough to reach the soft limit
     lim = s.limits
     assert int(more.limited[-1]) & 2
     position = more.nut_position + more.q[:, 2]

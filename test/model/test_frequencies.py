@@ -19,15 +19,19 @@ from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.simulate import Scenario, dominant_frequency, run_scenario, summarize
 from ballscrew_ros.units import feed_from_rpm
 
-FEEDS = (feed_from_rpm(600.0, 0.016), -0.004, 1e-4, 0.5)     # m/s, either sense
+FEEDS = (feed_from_rpm(600.0, 0.016), -0.004, 1e-4, 0.5)  # m/s, either sense
 
 
 def bearing_of(model, feed: float) -> BearingGeometry:
     """The rolling bearing the screw is the analogue of: 2π/Δφ balls on the pitch diameter."""
     g = model.params.geometry
-    return BearingGeometry(balls=2 * math.pi / model.spacing, ball_diameter=2 * g.ball_radius,
-                           pitch_diameter=2 * g.pitch_radius, contact_angle=g.alpha0,
-                           shaft_hz=abs(feed) / g.lead)
+    return BearingGeometry(
+        balls=2 * math.pi / model.spacing,
+        ball_diameter=2 * g.ball_radius,
+        pitch_diameter=2 * g.pitch_radius,
+        contact_angle=g.alpha0,
+        shaft_hz=abs(feed) / g.lead,
+    )
 
 
 @pytest.mark.parametrize("feed", FEEDS)
@@ -50,8 +54,9 @@ def test_screw_and_nut_point_lines_add_up_to_the_balls_per_turn(slip):
     for feed in FEEDS:
         f = characteristic_frequencies(model, feed)
         per_turn = 2 * math.pi / model.spacing
-        assert f.nut_passage_hz + f.screw_passage_hz == pytest.approx(per_turn * f.screw_hz,
-                                                                      rel=1e-12)
+        assert f.nut_passage_hz + f.screw_passage_hz == pytest.approx(
+            per_turn * f.screw_hz, rel=1e-12
+        )
 
 
 def test_ball_spin_is_the_bearing_ball_spin_when_the_lead_angle_vanishes():
@@ -62,8 +67,8 @@ def test_ball_spin_is_the_bearing_ball_spin_when_the_lead_angle_vanishes():
     g = model.params.geometry
     for rpm in (60.0, 600.0, 3000.0):
         f = characteristic_frequencies(model, feed_from_rpm(rpm, g.lead))
-        ratio = g.ball_radius * math.cos(g.alpha0) / g.pitch_radius          # d cos α / D
-        bsf = g.pitch_radius / (2 * g.ball_radius) * (rpm / 60) * (1 - ratio ** 2)
+        ratio = g.ball_radius * math.cos(g.alpha0) / g.pitch_radius  # d cos α / D
+        bsf = g.pitch_radius / (2 * g.ball_radius) * (rpm / 60) * (1 - ratio**2)
         assert f.ball_spin_hz == pytest.approx(bsf, rel=1e-9)
         assert f.twice_spin_hz == pytest.approx(2 * bsf, rel=1e-9)
 
@@ -76,11 +81,12 @@ def test_slip_scales_the_ball_train_as_the_simulation_does(params):
     slipped_model = build_model(load_params(overrides={"contact.slip_factor": 0.9}))
     slipped = characteristic_frequencies(slipped_model, feed)
     assert slipped.train_hz == pytest.approx(
-        abs(slipped_model.ball_centre_speed(feed)) / (2 * math.pi), rel=1e-12)
+        abs(slipped_model.ball_centre_speed(feed)) / (2 * math.pi), rel=1e-12
+    )
     assert slipped.train_hz == pytest.approx(0.9 * base.train_hz, rel=1e-12)
     assert slipped.nut_passage_hz == pytest.approx(0.9 * base.nut_passage_hz, rel=1e-12)
     assert slipped.screw_hz == base.screw_hz
-    assert slipped.screw_passage_hz > base.screw_passage_hz       # the train lags the screw more
+    assert slipped.screw_passage_hz > base.screw_passage_hz  # the train lags the screw more
     assert slipped.ball_spin_hz != pytest.approx(base.ball_spin_hz, rel=1e-6)
 
 
@@ -94,8 +100,8 @@ def chord_spacing(r_p: float, r_b: float, lead: float) -> float:
     """Δφ of touching balls, (2 r_p sin(Δφ/2))² + (P_h Δφ/2π)² = (2 r_b)², by Newton."""
     x = 2 * math.asin(r_b / r_p)
     for _ in range(50):
-        g = (2 * r_p * math.sin(x / 2)) ** 2 + (lead * x / (2 * math.pi)) ** 2 - 4 * r_b ** 2
-        dg = 2 * r_p ** 2 * math.sin(x) + 2 * x * (lead / (2 * math.pi)) ** 2
+        g = (2 * r_p * math.sin(x / 2)) ** 2 + (lead * x / (2 * math.pi)) ** 2 - 4 * r_b**2
+        dg = 2 * r_p**2 * math.sin(x) + 2 * x * (lead / (2 * math.pi)) ** 2
         x -= g / dg
     return x
 
@@ -107,10 +113,10 @@ def test_shipped_screw_at_600_rpm_by_hand(model, capsys):
     with capsys.disabled():
         print("\n600 rpm: " + ", ".join(f"{LABELS[k]} {v:.6g} Hz" for k, v in f.as_dict().items()))
     f_s = 10.0
-    gamma = r_b * math.cos(alpha) / r_p                          # 0.120208
-    f_c = 0.5 * f_s * (1 - gamma)                                # Eq. 2 / 2π
-    per_turn = 2 * math.pi / chord_spacing(r_p, r_b, lead)       # 18.527 slots per turn
-    lam = math.atan(lead / (2 * math.pi * r_p))                  # 6.914°
+    gamma = r_b * math.cos(alpha) / r_p  # 0.120208
+    f_c = 0.5 * f_s * (1 - gamma)  # Eq. 2 / 2π
+    per_turn = 2 * math.pi / chord_spacing(r_p, r_b, lead)  # 18.527 slots per turn
+    lam = math.atan(lead / (2 * math.pi * r_p))  # 6.914°
     h_c = r_p / math.cos(lam) - r_b * math.cos(alpha) * math.cos(lam)
     h_n = r_p / math.cos(lam) + r_b * math.cos(alpha) * math.cos(lam)
     f_b = ((f_s - f_c) * h_c + f_c * h_n) / (2 * r_b)
@@ -122,8 +128,9 @@ def test_shipped_screw_at_600_rpm_by_hand(model, capsys):
     assert f.twice_spin_hz == pytest.approx(2 * f_b, rel=1e-12)
     # the rounded figures, and the helix's share of the spin: +0.76 % on the bearing's BSF
     assert (f.train_hz, f.nut_passage_hz, f.screw_passage_hz, f.ball_spin_hz) == pytest.approx(
-        (4.39896, 81.500, 103.77, 29.205), rel=2e-4)
-    bsf = r_p / (2 * r_b) * f_s * (1 - gamma ** 2)
+        (4.39896, 81.500, 103.77, 29.205), rel=2e-4
+    )
+    bsf = r_p / (2 * r_b) * f_s * (1 - gamma**2)
     assert f.ball_spin_hz / bsf - 1 == pytest.approx(0.0076, abs=5e-4)
 
 
@@ -133,8 +140,13 @@ def test_simulated_acceleration_shows_the_nut_point_line():
     line within 1 %."""
     p = load_params(overrides={"integrator.dt": 5e-5})
     feed = feed_from_rpm(600.0, p.geometry.lead)
-    s = Session(p, output_period=5e-5, backend="fast", fixed_position=True,
-                command=AxisCommand(feed_velocity=feed, force=(0.0, 0.0, 5000.0)))
+    s = Session(
+        p,
+        output_period=5e-5,
+        backend="fast",
+        fixed_position=True,
+        command=AxisCommand(feed_velocity=feed, force=(0.0, 0.0, 5000.0)),
+    )
     out = s.advance(6000)
     a = out.a[:, 2] + out.feed_acceleration
     steady = out.t >= 0.05
@@ -149,8 +161,16 @@ def test_sim_summary_lists_the_lines():
     its ball_passage_hz is the nut-point line."""
     p = load_params(overrides={"integrator.dt": 5e-5})
     feed = feed_from_rpm(300.0, p.geometry.lead)
-    result = run_scenario(Scenario(params=p, feed_velocity=feed, load=Load.axial(force=2000.0),
-                                   duration=0.005, output_period=5e-4), backend="fast")
+    result = run_scenario(
+        Scenario(
+            params=p,
+            feed_velocity=feed,
+            load=Load.axial(force=2000.0),
+            duration=0.005,
+            output_period=5e-4,
+        ),
+        backend="fast",
+    )
     summary = summarize(result)
     expected = characteristic_frequencies(build_model(p), feed).as_dict()
     assert summary["characteristic_hz"] == pytest.approx(expected, rel=1e-12)

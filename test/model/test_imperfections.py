@@ -27,34 +27,59 @@ def test_defaults_are_the_perfect_screw():
     assert interference_scale(tables.wear, 1e6) == 1.0
 
 
-@pytest.mark.parametrize("group, message", [
-    ({"ball_diameter_deviation": [1e-6] * 60, "ball_diameter_sigma": 1e-7}, "not both"),
-    ({"ball_diameter_deviation": [1e-6] * 10}, "shorter than the 52 ball slots"),
-    ({"ball_diameter_sigma": 1e-7, "balls_per_circuit": 20}, "imperfections.balls_per_circuit"),
-    ({"ball_diameter_deviation": [1e-3] * 60}, r"ball_diameter_deviation\[0\] = 0.001 m"),
-    ({"ball_diameter_deviation": []}, "expected a list of numbers"),
-    ({"ball_diameter_deviation": "1e-6"}, "expected a list of numbers"),
-    ({"preload_schedule_km": [0.0, 1.0]}, "give both lists"),
-    ({"preload_schedule_km": [0.0, 1.0], "preload_schedule_fraction": [1.0]}, "one fraction"),
-    ({"preload_schedule_km": [1.0, 0.5], "preload_schedule_fraction": [1.0, 0.9]},
-     "must increase"),
-    ({"preload_schedule_km": [0.0, 1.0], "preload_schedule_fraction": [1.0, 1.2]},
-     r"preload_schedule_fraction\[1\] = 1.2"),
-    ({"preload_schedule_km": [0.0, 1.0], "preload_schedule_fraction": [1.0, 0.9],
-      "preload_loss_per_km": 0.1}, "not both"),
-], ids=["both_scatter_forms", "short_list", "short_circuit", "huge", "empty", "text",
-        "schedule_half", "schedule_lengths", "schedule_order", "fraction_range",
-        "both_loss_forms"])
+@pytest.mark.parametrize(
+    "group, message",
+    [
+        ({"ball_diameter_deviation": [1e-6] * 60, "ball_diameter_sigma": 1e-7}, "not both"),
+        ({"ball_diameter_deviation": [1e-6] * 10}, "shorter than the 52 ball slots"),
+        ({"ball_diameter_sigma": 1e-7, "balls_per_circuit": 20}, "imperfections.balls_per_circuit"),
+        ({"ball_diameter_deviation": [1e-3] * 60}, r"ball_diameter_deviation\[0\] = 0.001 m"),
+        ({"ball_diameter_deviation": []}, "expected a list of numbers"),
+        ({"ball_diameter_deviation": "1e-6"}, "expected a list of numbers"),
+        ({"preload_schedule_km": [0.0, 1.0]}, "give both lists"),
+        ({"preload_schedule_km": [0.0, 1.0], "preload_schedule_fraction": [1.0]}, "one fraction"),
+        (
+            {"preload_schedule_km": [1.0, 0.5], "preload_schedule_fraction": [1.0, 0.9]},
+            "must increase",
+        ),
+        (
+            {"preload_schedule_km": [0.0, 1.0], "preload_schedule_fraction": [1.0, 1.2]},
+            r"preload_schedule_fraction\[1\] = 1.2",
+        ),
+        (
+            {
+                "preload_schedule_km": [0.0, 1.0],
+                "preload_schedule_fraction": [1.0, 0.9],
+                "preload_loss_per_km": 0.1,
+            },
+            "not both",
+        ),
+    ],
+    ids=[
+        "both_scatter_forms",
+        "short_list",
+        "short_circuit",
+        "huge",
+        "empty",
+        "text",
+        "schedule_half",
+        "schedule_lengths",
+        "schedule_order",
+        "fraction_range",
+        "both_loss_forms",
+    ],
+)
 def test_bad_imperfections_are_named(group, message):
     with pytest.raises(ParameterError, match=message):
         model_with(**group)
 
 
 def test_lists_round_trip_through_the_tree():
-    params = from_dict({"imperfections": {"preload_schedule_km": [0, 2.5],
-                                          "preload_schedule_fraction": [1, 0.8]}})
+    params = from_dict(
+        {"imperfections": {"preload_schedule_km": [0, 2.5], "preload_schedule_fraction": [1, 0.8]}}
+    )
     tree = to_dict(params)
-    assert tree["imperfections"]["preload_schedule_km"] == [0.0, 2.5]   # a list, for YAML
+    assert tree["imperfections"]["preload_schedule_km"] == [0.0, 2.5]  # a list, for YAML
     assert from_dict(tree) == params
 
 
@@ -69,8 +94,9 @@ def test_each_ball_keeps_its_deviation_through_recirculation():
         now = ball_frames(model, theta).deviation[:n]
         later = ball_frames(model, theta + dphi).deviation[:n]
         np.testing.assert_array_equal(later[1:], now[:-1])
-        np.testing.assert_array_equal(ball_frames(model, theta + n_c * dphi).deviation,
-                                      ball_frames(model, theta).deviation)
+        np.testing.assert_array_equal(
+            ball_frames(model, theta + n_c * dphi).deviation, ball_frames(model, theta).deviation
+        )
         # every slot holds a different ball of the circuit
         assert len(set(now)) == n
     # at t = 0 ball k of the list sits in slot i = k (ball 0 at the inlet ψ = 0), the slots
@@ -87,8 +113,8 @@ def test_sigma_draw_is_seeded_and_per_section():
     c = model_with(ball_diameter_sigma=1.3e-7, seed=4).imperfections.deviation
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
-    assert not np.array_equal(a[0], a[1])                 # each section its own circuit
-    assert a.std() == pytest.approx(1.3e-7, rel=0.25)     # 104 draws
+    assert not np.array_equal(a[0], a[1])  # each section its own circuit
+    assert a.std() == pytest.approx(1.3e-7, rel=0.25)  # 104 draws
 
 
 def test_oversized_balls_are_a_larger_interference():
@@ -109,25 +135,25 @@ def test_oversized_balls_are_a_larger_interference():
         a = contact_state(big, ball_frames(big, phase), q)
         b = contact_state(same, ball_frames(same, phase), q)
         np.testing.assert_allclose(a.load, b.load, rtol=1e-5, atol=1e-9 * b.load.max())
-        np.testing.assert_allclose(a.tangent, b.tangent, rtol=1e-4,
-                                   atol=1e-6 * np.abs(b.tangent).max())
+        np.testing.assert_allclose(
+            a.tangent, b.tangent, rtol=1e-4, atol=1e-6 * np.abs(b.tangent).max()
+        )
         assert a.load.sum() > contact_state(perfect, ball_frames(perfect, phase), q).load.sum()
 
 
 def test_one_small_ball_carries_less():
     perfect = build_model(load_params())
     deviation = np.zeros(perfect.n_slots)
-    deviation[10] = -1e-6                                 # ball 10: in slot i = 10 at t = 0
+    deviation[10] = -1e-6  # ball 10: in slot i = 10 at t = 0
     model = model_with(ball_diameter_deviation=deviation.tolist())
     frames = ball_frames(model, 0.0)
     loads = contact_state(model, frames, np.zeros(8)).load
     ref = contact_state(perfect, ball_frames(perfect, 0.0), np.zeros(8)).load
     changed = np.flatnonzero(loads != ref)
     slot = int(np.flatnonzero(perfect.ball_index == 10)[0])
-    assert set(changed) == {slot, slot + perfect.n_slots}   # that ball in both circuits
+    assert set(changed) == {slot, slot + perfect.n_slots}  # that ball in both circuits
     # Q = K (δ0 − 1 µm)^{3/2}
-    assert loads[slot] == pytest.approx(perfect.k_hertz * (perfect.delta0 - 1e-6) ** 1.5,
-                                        rel=1e-9)
+    assert loads[slot] == pytest.approx(perfect.k_hertz * (perfect.delta0 - 1e-6) ** 1.5, rel=1e-9)
 
 
 @pytest.mark.parametrize("km, fraction", [(0.0, 1.0), (0.5, 0.8), (1.0, 0.6), (3.0, 0.0)])
@@ -137,12 +163,14 @@ def test_preload_loss_rate(km, fraction):
 
 
 def test_preload_schedule_with_travel_before_the_run():
-    wear = model_with(preload_schedule_km=[0.0, 2.0, 4.0],
-                      preload_schedule_fraction=[1.0, 0.9, 0.5],
-                      initial_travel_km=1.0).imperfections.wear
-    assert preload_fraction(wear, 0.0) == pytest.approx(0.95)         # 1 km in
-    assert preload_fraction(wear, 2000.0) == pytest.approx(0.7)       # 3 km
-    assert preload_fraction(wear, 1e7) == pytest.approx(0.5)          # held beyond the end
+    wear = model_with(
+        preload_schedule_km=[0.0, 2.0, 4.0],
+        preload_schedule_fraction=[1.0, 0.9, 0.5],
+        initial_travel_km=1.0,
+    ).imperfections.wear
+    assert preload_fraction(wear, 0.0) == pytest.approx(0.95)  # 1 km in
+    assert preload_fraction(wear, 2000.0) == pytest.approx(0.7)  # 3 km
+    assert preload_fraction(wear, 1e7) == pytest.approx(0.5)  # held beyond the end
     assert interference_scale(wear, 2000.0) == pytest.approx(0.7 ** (2 / 3))
 
 

@@ -19,7 +19,7 @@ def now() -> dict[str, list[float]]:
     return figures()
 
 
-@pytest.mark.slow   # the module's runs take ~7 s (the full suite keeps the 1e-9 check)
+@pytest.mark.slow  # the module's runs take ~7 s (the full suite keeps the 1e-9 check)
 @pytest.mark.parametrize("name", sorted(json.loads(BASELINE.read_text())))
 def test_kinematic_mode_reproduces_main(now, name):
     before = np.array(json.loads(BASELINE.read_text())[name])

@@ -21,19 +21,35 @@ def model_with(**imperfections):
     return build_model(from_dict({"imperfections": imperfections}))
 
 
-@pytest.mark.parametrize("group, message", [
-    ({"lead_error_position": [0.0, 1.0]}, "give both lists"),
-    ({"lead_error": [0.0, 1e-6]}, "give both lists"),
-    ({"lead_error_position": [0.0, 1.0], "lead_error": [0.0]}, "one error per position"),
-    ({"lead_error_position": [0.5, 0.2], "lead_error": [0.0, 1e-6]}, "must increase"),
-    ({"lead_error_position": [0.0, 0.0], "lead_error": [0.0, 1e-6]}, "must increase"),
-    ({"lead_error_position": [0.0, 1.0], "lead_error": [0.0, 0.01]},
-     r"lead_error\[1\] = 0.01 m"),
-    ({"lead_error_position": [-0.1, 1.0], "lead_error": [0.0, 1e-6]},
-     r"lead_error_position\[0\] = -0.1 m"),
-    ({"lead_error_position": [], "lead_error": []}, "expected a list of numbers"),
-], ids=["positions_only", "errors_only", "lengths", "order", "repeated", "huge", "negative",
-        "empty"])
+@pytest.mark.parametrize(
+    "group, message",
+    [
+        ({"lead_error_position": [0.0, 1.0]}, "give both lists"),
+        ({"lead_error": [0.0, 1e-6]}, "give both lists"),
+        ({"lead_error_position": [0.0, 1.0], "lead_error": [0.0]}, "one error per position"),
+        ({"lead_error_position": [0.5, 0.2], "lead_error": [0.0, 1e-6]}, "must increase"),
+        ({"lead_error_position": [0.0, 0.0], "lead_error": [0.0, 1e-6]}, "must increase"),
+        (
+            {"lead_error_position": [0.0, 1.0], "lead_error": [0.0, 0.01]},
+            r"lead_error\[1\] = 0.01 m",
+        ),
+        (
+            {"lead_error_position": [-0.1, 1.0], "lead_error": [0.0, 1e-6]},
+            r"lead_error_position\[0\] = -0.1 m",
+        ),
+        ({"lead_error_position": [], "lead_error": []}, "expected a list of numbers"),
+    ],
+    ids=[
+        "positions_only",
+        "errors_only",
+        "lengths",
+        "order",
+        "repeated",
+        "huge",
+        "negative",
+        "empty",
+    ],
+)
 def test_bad_lead_error_tables_are_named(group, message):
     with pytest.raises(ParameterError, match=message):
         model_with(**group)
@@ -43,11 +59,12 @@ def test_table_is_linear_between_points_and_held_beyond():
     tables = model_with(**TABLE).imperfections
     assert tables.lead_error
     z = np.array([0.0, 0.1, 0.3, 0.5, 0.8, 0.9, 1.0])
-    np.testing.assert_allclose(thread_offset(tables.lead, z),
-                               [0.0, 0.0, 2e-6, 4e-6, -0.5e-6, -2e-6, -2e-6], atol=1e-18)
+    np.testing.assert_allclose(
+        thread_offset(tables.lead, z), [0.0, 0.0, 2e-6, 4e-6, -0.5e-6, -2e-6, -2e-6], atol=1e-18
+    )
     assert not build_model(load_params()).imperfections.lead_error
     tree = to_dict(from_dict({"imperfections": TABLE}))
-    assert tree["imperfections"]["lead_error"] == [0.0, 4e-6, -2e-6]   # a list, for YAML
+    assert tree["imperfections"]["lead_error"] == [0.0, 4e-6, -2e-6]  # a list, for YAML
 
 
 def test_each_ball_sees_the_thread_displaced_by_e_at_its_own_position():
@@ -60,8 +77,9 @@ def test_each_ball_sees_the_thread_displaced_by_e_at_its_own_position():
         z = nut + model.section_start + g.lead * a.psi / (2 * math.pi)
         expected = np.interp(z, TABLE["lead_error_position"], TABLE["lead_error"])
         np.testing.assert_allclose(b.d0[:, 0], a.d0[:, 0], rtol=0, atol=0)
-        np.testing.assert_allclose((b.d0[:, 1] - a.d0[:, 1]) / math.cos(model.lead_angle),
-                                   expected, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(
+            (b.d0[:, 1] - a.d0[:, 1]) / math.cos(model.lead_angle), expected, rtol=0, atol=1e-15
+        )
 
 
 def test_uniform_lead_error_moves_the_equilibrium_rigidly():

@@ -67,14 +67,17 @@ def test_target_beyond_the_soft_limits_is_refused_and_nothing_moves():
 
 @pytest.mark.parametrize("with_acc", [False, True])
 def test_three_point_trajectory_passes_its_points(with_acc):
-    s = Session(FAST, position=0.5, output_period=1e-3)     # the default limits
+    s = Session(FAST, position=0.5, output_period=1e-3)  # the default limits
     p0 = s.feed_position
     acc = 0.0 if with_acc else None
-    pts = (TrajectoryPoint(0.3, p0 + 0.004, 0.02, acc), TrajectoryPoint(0.6, p0 + 0.010, 0.0, acc),
-           TrajectoryPoint(0.9, p0 + 0.002, 0.0, acc))
+    pts = (
+        TrajectoryPoint(0.3, p0 + 0.004, 0.02, acc),
+        TrajectoryPoint(0.6, p0 + 0.010, 0.0, acc),
+        TrajectoryPoint(0.9, p0 + 0.002, 0.0, acc),
+    )
     s.set_command(AxisCommand(mode=TRAJECTORY, trajectory=pts, trajectory_start=s.t))
     out = run(s, 1.2)
-    for p in pts:   # at its time (within one output period), within 5 µm of its position
+    for p in pts:  # at its time (within one output period), within 5 µm of its position
         row = round(p.time / s.output_period) - 1
         assert out.t[row] == pytest.approx(p.time, abs=1e-12)
         assert min(abs(out.nut_position[r] - p.position) for r in (row - 1, row, row + 1)) < 5e-6
@@ -93,8 +96,9 @@ def test_trajectory_checks_name_the_point():
         check_points((TrajectoryPoint(0.5, 0.5, 0.0), TrajectoryPoint(0.6, 0.5)), lim)
 
 
-@pytest.mark.parametrize("order,fields", [(1, {}), (3, {"velocity": 0.0}),
-                                          (5, {"velocity": 0.0, "acceleration": 0.0})])
+@pytest.mark.parametrize(
+    "order,fields", [(1, {}), (3, {"velocity": 0.0}), (5, {"velocity": 0.0, "acceleration": 0.0})]
+)
 def test_spline_meets_the_points(order, fields):
     pts = (TrajectoryPoint(1.0, 0.6, **fields), TrajectoryPoint(2.0, 0.4, **fields))
     tr = Trajectory(pts, 10.0, (0.5, 0.0, 0.0))
@@ -115,14 +119,17 @@ def test_profile_respects_its_limits_per_period():
     assert step.finished and p == pytest.approx(0.02, abs=1e-9)
 
 
-@pytest.mark.parametrize("points", [
-    ((1.0, 0.7, 0.25), (2.0, 0.8, 0.0)),   # issue 23: a point at servo.max_velocity
-    ((1.0, 0.7, 0.2), (2.0, 0.9, 0.2)),    # a cubic that asks for more than the limits between
-])
+@pytest.mark.parametrize(
+    "points",
+    [
+        ((1.0, 0.7, 0.25), (2.0, 0.8, 0.0)),  # issue 23: a point at servo.max_velocity
+        ((1.0, 0.7, 0.2), (2.0, 0.9, 0.2)),  # a cubic that asks for more than the limits between
+    ],
+)
 def test_a_spline_at_or_beyond_the_limits_is_clipped_not_fatal(points):
     """Spline states ruckig cannot reach (at the velocity limit with an acceleration against
     the motion) are clipped to reachable ones: the axis follows within the limits to the end."""
-    s = Session(FAST, position=0.5, output_period=1e-3)     # the default limits
+    s = Session(FAST, position=0.5, output_period=1e-3)  # the default limits
     pts = tuple(TrajectoryPoint(*p) for p in points)
     s.set_command(AxisCommand(mode=TRAJECTORY, trajectory=pts, trajectory_start=s.t))
     out = run(s, 3.0)
@@ -134,13 +141,20 @@ def test_a_spline_at_or_beyond_the_limits_is_clipped_not_fatal(points):
 
 def test_trajectory_points_beyond_the_axis_envelope_are_refused():
     lim = default_limits(FAST)
-    with pytest.raises(ValueError, match=r"points\[0\].velocities = 1e\+300 m/s exceeds "
-                                         "limits.max_speed"):
+    with pytest.raises(
+        ValueError,
+        match=r"points\[0\].velocities = 1e\+300 m/s exceeds "
+        "limits.max_speed",
+    ):
         check_points((TrajectoryPoint(1.0, 0.7, 1e300), TrajectoryPoint(2.0, 0.8, 0.0)), lim)
-    with pytest.raises(ValueError, match=r"points\[0\].accelerations = 1e\+308 m/s\^2 exceeds "
-                                         "limits.max_acceleration"):
-        check_points((TrajectoryPoint(1.0, 0.7, 0.0, 1e308),
-                      TrajectoryPoint(2.0, 0.8, 0.0, 0.0)), lim)
+    with pytest.raises(
+        ValueError,
+        match=r"points\[0\].accelerations = 1e\+308 m/s\^2 exceeds "
+        "limits.max_acceleration",
+    ):
+        check_points(
+            (TrajectoryPoint(1.0, 0.7, 0.0, 1e308), TrajectoryPoint(2.0, 0.8, 0.0, 0.0)), lim
+        )
 
 
 def test_reachable_target_obeys_ruckigs_target_check():
@@ -150,4 +164,4 @@ def test_reachable_target_obeys_ruckigs_target_check():
         assert abs(vf) <= lim.velocity and abs(af) <= lim.acceleration
         # ruckig's v_at_a_zero of the target state stays inside ±v_max (to rounding)
         assert abs(vf - af * abs(af) / (2 * lim.jerk)) <= lim.velocity * (1 + 1e-12)
-    assert reachable_target(lim, 0.1, 0.5) == (0.1, 0.5)   # within: untouched
+    assert reachable_target(lim, 0.1, 0.5) == (0.1, 0.5)  # within: untouched

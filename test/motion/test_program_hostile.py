@@ -22,14 +22,17 @@ FAST = load_params(overrides={"integrator.dt": 1e-4})
 MAX_FORCE = node_defaults()["limits.max_force"]
 
 
-@pytest.mark.parametrize(("text", "message"), [
-    ("G1 Z5 Z6 F100\n", "line 1: two Z words in one block ('Z5' and 'Z6')"),
-    ("G1 Z5 F100 F200\n", "line 1: two F words in one block"),
-    ("G0 G1 Z5 F100\n", "line 1: two G words of the motion group in one block ('G0' and 'G1')"),
-    ("G20 G21\n", "two G words of the units group"),
-    ("G90 G91\n", "two G words of the distance mode group"),
-    ("G4 P1 P2\n", "two P words"),
-])
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("G1 Z5 Z6 F100\n", "line 1: two Z words in one block ('Z5' and 'Z6')"),
+        ("G1 Z5 F100 F200\n", "line 1: two F words in one block"),
+        ("G0 G1 Z5 F100\n", "line 1: two G words of the motion group in one block ('G0' and 'G1')"),
+        ("G20 G21\n", "two G words of the units group"),
+        ("G90 G91\n", "two G words of the distance mode group"),
+        ("G4 P1 P2\n", "two P words"),
+    ],
+)
 def test_two_words_for_one_address_are_refused(text: str, message: str) -> None:
     with pytest.raises(ProgramError) as info:
         parse(text)
@@ -41,24 +44,35 @@ def test_repeatable_words_still_pass() -> None:
     assert [b.target for b in program.blocks] == [pytest.approx(0.005)]
 
 
-@pytest.mark.parametrize(("comment", "word"), [
-    ("(LOAD Z=5e5)", "line 2: LOAD Z=500000"), ("(LOAD Z=-1e6)", "line 2: LOAD Z=-1e+06"),
-    ("(LOAD Z=25000)", "line 2: LOAD Z=25000"), ("(LOAD AZ=30000 FREQ=100)", "LOAD AZ=30000"),
-])
+@pytest.mark.parametrize(
+    ("comment", "word"),
+    [
+        ("(LOAD Z=5e5)", "line 2: LOAD Z=500000"),
+        ("(LOAD Z=-1e6)", "line 2: LOAD Z=-1e+06"),
+        ("(LOAD Z=25000)", "line 2: LOAD Z=25000"),
+        ("(LOAD AZ=30000 FREQ=100)", "LOAD AZ=30000"),
+    ],
+)
 def test_a_load_beyond_max_force_is_refused_at_parse(comment: str, word: str) -> None:
     text = f"G21 G90\nG1 Z5 F100 {comment}\n"
-    with pytest.raises(ProgramError, match=f"{re.escape(word)}: .* N exceeds limits.max_force "
-                                           f"= {MAX_FORCE:g} N"):
+    with pytest.raises(
+        ProgramError, match=f"{re.escape(word)}: .* N exceeds limits.max_force = {MAX_FORCE:g} N"
+    ):
         parse(text, max_force=MAX_FORCE)
-    assert parse(text).blocks     # without a limit (a live node's is checked by run_live)
+    assert parse(text).blocks  # without a limit (a live node's is checked by run_live)
     assert parse(f"G1 Z5 F100 (LOAD Z={MAX_FORCE:g})\n", max_force=MAX_FORCE).blocks
 
 
 def test_cli_run_refuses_the_load_with_exit_2(tmp_path: Path) -> None:
     prog = tmp_path / "p.nc"
     prog.write_text("G21 G90\nG1 Z5 F100 (LOAD Z=5e5)\nM30\n")
-    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog)],
-                       capture_output=True, text=True, timeout=300, check=False)
+    r = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert r.returncode == 2, r.stderr
     assert "line 2: LOAD Z=500000" in r.stderr and "limits.max_force" in r.stderr, r.stderr
     assert "Traceback" not in r.stderr and "final_position_m" not in r.stdout
@@ -68,12 +82,27 @@ def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: P
     """D21 offline: within limits.max_force, but beyond the servo drive's holding force."""
     prog = tmp_path / "p.nc"
     prog.write_text("G21 G90\nG1 Z5 F100\nG1 Z6 F100 (LOAD Z=15000)\nM30\n")
-    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog),
-                        "--set", "drive.model=servo"],
-                       capture_output=True, text=True, timeout=300, check=False)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ballscrew_ros.cli.program",
+            "run",
+            str(prog),
+            "--set",
+            "drive.model=servo",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert r.returncode == 2, r.stderr
-    assert re.search(r"line 3: axial load 15000 N exceeds what the drive holds at its torque "
-                     r"limit: .* = 11781 N", r.stderr), r.stderr
+    assert re.search(
+        r"line 3: axial load 15000 N exceeds what the drive holds at its torque "
+        r"limit: .* = 11781 N",
+        r.stderr,
+    ), r.stderr
     assert "Traceback" not in r.stderr
 
 
@@ -82,13 +111,17 @@ def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:
     the fix the run ended normally with the nut 1951 m from program zero on a 1 m screw."""
     load = Load.axial(force=1e12)
     program = Program([Block(1, FEED, 0.005, 100e-3 / 60, 0.0, load, "G1 Z5 F100")])
-    with pytest.raises(EnvelopeError, match=r"line 1 \(G1 Z5 F100\): the model left the "
-                                            r"physical envelope: at t = .* s "):
+    with pytest.raises(
+        EnvelopeError,
+        match=r"line 1 \(G1 Z5 F100\): the model left the "
+        r"physical envelope: at t = .* s ",
+    ):
         run_offline(program, FAST)
 
 
 def test_a_run_inside_the_envelope_is_unchanged() -> None:
-    run = run_offline(parse(f"G21 G90\nG1 Z5 F600 (LOAD Z={MAX_FORCE:g})\nM30\n",
-                            max_force=MAX_FORCE), FAST).run
+    run = run_offline(
+        parse(f"G21 G90\nG1 Z5 F600 (LOAD Z={MAX_FORCE:g})\nM30\n", max_force=MAX_FORCE), FAST
+    ).run
     # 5 mm and the deflection under 20 kN (about 60 µm: the nut stiffness of MODEL.md)
     assert run.summary["final_position_m"] == pytest.approx(0.005, abs=1e-4)

@@ -31,11 +31,12 @@ from ballscrew_ros.params import load_params
 from ballscrew_ros.session import POSITION, STREAM, Session
 
 DEFAULTS = node_defaults()
-FEED = 0.02                      # m/s (1.2 m/min)
+FEED = 0.02  # m/s (1.2 m/min)
 
 
-def drive(servo: bool, seconds: float = 1.5) -> tuple[AxisDriver, np.ndarray, np.ndarray,
-                                                       np.ndarray]:
+def drive(
+    servo: bool, seconds: float = 1.5
+) -> tuple[AxisDriver, np.ndarray, np.ndarray, np.ndarray]:
     """The ramp stream, one period at a time; (driver, joint position, velocity, following
     error) per period."""
     overrides = {"integrator.dt": 5e-5, **({"drive.model": "servo"} if servo else {})}
@@ -49,8 +50,13 @@ def drive(servo: bool, seconds: float = 1.5) -> tuple[AxisDriver, np.ndarray, np
         t = session.t
         received = []
         if t >= next_sample - 1e-12:
-            received.append(Received(JOINT_COMMANDS, JointState(
-                name=["feed_axis_joint"], position=[z0 + FEED * t]), 0))
+            received.append(
+                Received(
+                    JOINT_COMMANDS,
+                    JointState(name=["feed_axis_joint"], position=[z0 + FEED * t]),
+                    0,
+                )
+            )
             next_sample = t + rng.uniform(0.010, 0.040)
         assert not d.handover(Handover(received=received))
         out, _ = d.advance()
@@ -63,7 +69,7 @@ def drive(servo: bool, seconds: float = 1.5) -> tuple[AxisDriver, np.ndarray, np
 def test_servo_stream_with_random_gaps_never_moves_back_and_lags_steadily():
     d, pos, vel, fe = drive(servo=True)
     assert d.session.command.mode == STREAM
-    assert vel.min() > -1e-4                           # no reversal the commands did not ask
+    assert vel.min() > -1e-4  # no reversal the commands did not ask
     travelled = pos[-1] - pos[0]
     assert travelled > 0.8 * FEED * 1.5
     # the commanded ramp minus the table, steady over the last half second: one stream
@@ -73,7 +79,7 @@ def test_servo_stream_with_random_gaps_never_moves_back_and_lags_steadily():
     steady = lag[-500:]
     assert 0.02 * FEED < steady.mean() < 0.10 * FEED
     assert steady.max() - steady.min() < 0.04 * FEED
-    assert fe[-500:].mean() > 0.5 * FEED / DEFAULTS["servo.kv"]   # the loop's lag shows
+    assert fe[-500:].mean() > 0.5 * FEED / DEFAULTS["servo.kv"]  # the loop's lag shows
 
 
 def test_kinematic_mode_keeps_todays_stream_handling():
@@ -83,8 +89,11 @@ def test_kinematic_mode_keeps_todays_stream_handling():
 
 def move(message: Received, seconds: float = 2.0) -> tuple[float, np.ndarray, np.ndarray]:
     """Servo mode: one motion command through the driver; (start, joint position, velocity)."""
-    session = Session(load_params(overrides={"integrator.dt": 5e-5, "drive.model": "servo"}),
-                      output_period=1e-3, backend="fast")
+    session = Session(
+        load_params(overrides={"integrator.dt": 5e-5, "drive.model": "servo"}),
+        output_period=1e-3,
+        backend="fast",
+    )
     d = AxisDriver(session, runtime_settings(DEFAULTS), "base")
     z0 = session.joint_position
     assert not d.handover(Handover(received=[message]))
@@ -97,8 +106,7 @@ def move(message: Received, seconds: float = 2.0) -> tuple[float, np.ndarray, np
 
 
 @pytest.mark.parametrize("distance, seconds", [(0.05, 1.0), (-0.1, 0.5), (0.2, 1.0)])
-def test_positions_only_trajectory_never_backs_up_nor_overshoots_past_the_servo(distance,
-                                                                              seconds):
+def test_positions_only_trajectory_never_backs_up_nor_overshoots_past_the_servo(distance, seconds):
     """A positions-only joint_trajectory (a linear spline: velocity steps at both ends, 0.2 m/s
     in the last case) never moves against its direction and overshoots its end by no more than
     the servo's own overshoot: that of a jerk-limited cmd_position move to the same end (1.3 µm
@@ -107,9 +115,15 @@ def test_positions_only_trajectory_never_backs_up_nor_overshoots_past_the_servo(
     z0 = Session(load_params(overrides={"drive.model": "servo"})).joint_position
     end = z0 + distance
     sign = math.copysign(1.0, distance)
-    msg = JointTrajectory(joint_names=["feed_axis_joint"], points=[JointTrajectoryPoint(
-        positions=[end], time_from_start=Duration(sec=int(seconds),
-                                                  nanosec=round(seconds % 1 * 1e9)))])
+    msg = JointTrajectory(
+        joint_names=["feed_axis_joint"],
+        points=[
+            JointTrajectoryPoint(
+                positions=[end],
+                time_from_start=Duration(sec=int(seconds), nanosec=round(seconds % 1 * 1e9)),
+            )
+        ],
+    )
     _, pos, vel = move(Received(JOINT_TRAJECTORY, msg, 0))
     point = PointStamped()
     point.header.frame_id = "base"
@@ -117,7 +131,7 @@ def test_positions_only_trajectory_never_backs_up_nor_overshoots_past_the_servo(
     _, own, _ = move(Received(CMD_POSITION, point, 0))
     servo_overshoot = float(np.max(sign * (own - end)))
     assert 0.0 < servo_overshoot < 1e-5
-    assert float(np.min(sign * vel)) > -1e-4                   # never against the direction
-    assert float(np.max(sign * (z0 - pos))) < 1e-6             # never behind its start
+    assert float(np.min(sign * vel)) > -1e-4  # never against the direction
+    assert float(np.max(sign * (z0 - pos))) < 1e-6  # never behind its start
     assert float(np.max(sign * (pos - end))) <= servo_overshoot * 1.05 + 1e-8
     assert pos[-1] == pytest.approx(end, abs=1e-6)

@@ -40,9 +40,15 @@ def _has_header(msgtype: str, msgdef: str) -> bool:
 def test_every_header_stamp_series_is_of_a_message_with_a_header(tmp_path):
     bag = tmp_path / "bag"
     # servo.cycle 0.5 ms: a multiple of the harness' coarse Newmark step (0.1 ms)
-    proc = AxisProcess(domain(64), tmp_path / "axis.log", "speed_factor:=0.0",
-                       "diagnostics_period:=0.1", f"record.path:={bag}",
-                       "model.drive.model:=servo", "servo.cycle:=0.0005")
+    proc = AxisProcess(
+        domain(64),
+        tmp_path / "axis.log",
+        "speed_factor:=0.0",
+        "diagnostics_period:=0.1",
+        f"record.path:={bag}",
+        "model.drive.model:=servo",
+        "servo.cycle:=0.0005",
+    )
     probe = Probe(domain(64))
     try:
         probe.subscribe(Imu, "/worktable/imu")
@@ -60,5 +66,7 @@ def test_every_header_stamp_series_is_of_a_message_with_a_header(tmp_path):
         assert s.get("timestampMethod") in ("headerStamp", "receiveTime"), s
         assert _topic(s["value"]) in definitions, f"{s['value']}: the node records no such topic"
     headerless = [p for p in stamped if not _has_header(*definitions[_topic(p)])]
-    assert not headerless, (f"{headerless}: timestampMethod headerStamp on messages without a "
-                            "header, which Foxglove's Plot drops; use receiveTime")
+    assert not headerless, (
+        f"{headerless}: timestampMethod headerStamp on messages without a "
+        "header, which Foxglove's Plot drops; use receiveTime"
+    )

@@ -28,7 +28,7 @@ websockets = pytest.importorskip("websockets", reason="websockets is in requirem
 
 LAYOUT = Path(__file__).resolve().parents[2] / "config" / "foxglove" / "feed_axis.json"
 IMU = "/worktable/imu"
-COUNT = 500    # messages the client receives (a count, not a wall-clock window)
+COUNT = 500  # messages the client receives (a count, not a wall-clock window)
 
 
 def free_port() -> int:
@@ -43,8 +43,9 @@ async def foxglove_client(port: int, topic: str, count: int) -> tuple[dict, list
     end = time.monotonic() + WAIT
     while True:
         try:
-            ws = await websockets.connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL],
-                                          max_size=None)
+            ws = await websockets.connect(
+                f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], max_size=None
+            )
             break
         except OSError:
             if time.monotonic() > end:
@@ -57,12 +58,18 @@ async def foxglove_client(port: int, topic: str, count: int) -> tuple[dict, list
             msg = json.loads(await asyncio.wait_for(ws.recv(), WAIT))
             if msg["op"] == "advertise":
                 channels.update({c["topic"]: c for c in msg["channels"]})
-        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-            {"id": 7, "channelId": channels[topic]["id"]}]}))
+        await ws.send(
+            json.dumps(
+                {
+                    "op": "subscribe",
+                    "subscriptions": [{"id": 7, "channelId": channels[topic]["id"]}],
+                }
+            )
+        )
         got: list[tuple[int, bytes]] = []
         while len(got) < count:
             frame = await asyncio.wait_for(ws.recv(), WAIT)
-            if isinstance(frame, str):   # later advertisements
+            if isinstance(frame, str):  # later advertisements
                 msg = json.loads(frame)
                 if msg["op"] == "advertise":
                     channels.update({c["topic"]: c for c in msg["channels"]})
@@ -87,9 +94,17 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
         assert axis.stop() == 0, axis.log()
     imu = channels[IMU]
     assert (imu["encoding"], imu["schemaName"], imu["schemaEncoding"]) == (
-        "cdr", "sensor_msgs/msg/Imu", "ros2msg")
-    assert {"/worktable/accel", "/worktable/deflection", "/worktable/contact", "/joint_states",
-            "/diagnostics"} <= set(channels)
+        "cdr",
+        "sensor_msgs/msg/Imu",
+        "ros2msg",
+    )
+    assert {
+        "/worktable/accel",
+        "/worktable/deflection",
+        "/worktable/contact",
+        "/joint_states",
+        "/diagnostics",
+    } <= set(channels)
 
     # decode with a store that knows only what the server advertised
     store = get_typestore(Stores.EMPTY)
@@ -118,13 +133,19 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
 
 def test_layout_plots_topics_the_node_serves():
     layout = json.loads(LAYOUT.read_text())
-    paths = [s["value"] for cfg in layout["configById"].values()
-             for s in cfg.get("paths", [])]
+    paths = [s["value"] for cfg in layout["configById"].values() for s in cfg.get("paths", [])]
     assert paths, "the layout has no plot series"
     topics = {p.split(".", 1)[0] for p in paths}
-    served = {"/worktable/accel", "/worktable/imu", "/worktable/deflection", "/worktable/contact",
-              "/joint_states", "/diagnostics", "/worktable/following_error",
-              "/servo/state"}   # servo/state: drive.model = servo
+    served = {
+        "/worktable/accel",
+        "/worktable/imu",
+        "/worktable/deflection",
+        "/worktable/contact",
+        "/joint_states",
+        "/diagnostics",
+        "/worktable/following_error",
+        "/servo/state",
+    }  # servo/state: drive.model = servo
     assert topics <= served, topics - served
     assert any("rtf" in p for p in paths) and any("contact" in p for p in paths)
 

@@ -38,25 +38,40 @@ def test_table_weight_is_an_axial_force_on_the_worktable():
     np.testing.assert_allclose(a.contact_force, b.contact_force, rtol=0, atol=1e-9)
     # at rest the screw carries the weight: the axial contact force changes by m·g
     assert abs(abs(a.contact_force[-1, 2] - h.contact_force[-1, 2]) - abs(weight)) < 0.02 * abs(
-        weight)
-    with_weight.reset()       # back to the equilibrium under the weight
+        weight
+    )
+    with_weight.reset()  # back to the equilibrium under the weight
     np.testing.assert_allclose(with_weight.advance(20).q, a.q, rtol=0, atol=1e-15)
 
 
 @pytest.mark.parametrize(("domain", "mode"), [(domain(32), []), (domain(33), ["--one-process"])])
 def test_three_axes_in_their_namespaces(tmp_path, domain, mode):
     with open(tmp_path / "machine.log", "w") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "ballscrew_ros.cli.machine", *mode,
-                                 "--ros-args", *FAST_MODEL, "-p", "speed_factor:=0.0"],
-                                env=ros_env(domain), stdout=log, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "ballscrew_ros.cli.machine",
+                *mode,
+                "--ros-args",
+                *FAST_MODEL,
+                "-p",
+                "speed_factor:=0.0",
+            ],
+            env=ros_env(domain),
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
         probe = Probe(domain)
         try:
             for a in "xyz":
                 probe.subscribe(Imu, f"/{a}_axis/worktable/imu")
                 probe.subscribe(JointState, f"/{a}_axis/joint_states")
             for a in "xyz":
-                probe.wait_for(lambda a=a: len(probe.got(f"/{a}_axis/joint_states")) > 20,
-                               f"/{a}_axis/joint_states")
+                probe.wait_for(
+                    lambda a=a: len(probe.got(f"/{a}_axis/joint_states")) > 20,
+                    f"/{a}_axis/joint_states",
+                )
             imu = {a: probe.got(f"/{a}_axis/worktable/imu")[-1] for a in "xyz"}
             effort = {a: probe.got(f"/{a}_axis/joint_states")[-1].effort[0] for a in "xyz"}
         finally:
@@ -65,18 +80,24 @@ def test_three_axes_in_their_namespaces(tmp_path, domain, mode):
             code = proc.wait(120)
     assert code == 0, (tmp_path / "machine.log").read_text()
     assert {a: m.header.frame_id for a, m in imu.items()} == {
-        a: f"{a}_axis/accelerometer" for a in "xyz"}
+        a: f"{a}_axis/accelerometer" for a in "xyz"
+    }
     weight = load_params().geometry.table_mass * G
-    assert abs(effort["x"] - effort["y"]) < 0.02 * weight     # horizontal axes alike
+    assert abs(effort["x"] - effort["y"]) < 0.02 * weight  # horizontal axes alike
     assert abs(abs(effort["z"] - effort["x"]) - weight) < 0.05 * weight, effort
 
 
 def test_a_vertical_axis_replays_exactly(tmp_path):
     """The weight comes back from the recorded parameters: replay equals the live run."""
     bag = tmp_path / "z"
-    axis = AxisProcess(domain(34), tmp_path / "axis.log", "speed_factor:=0.0",
-                       "command_timeout:=0.0", "axis.gravity_axial:=-9.80665",
-                       f"record.path:={bag}")
+    axis = AxisProcess(
+        domain(34),
+        tmp_path / "axis.log",
+        "speed_factor:=0.0",
+        "command_timeout:=0.0",
+        "axis.gravity_axial:=-9.80665",
+        f"record.path:={bag}",
+    )
     probe = Probe(domain(34))
     try:
         probe.subscribe(JointState, "joint_states")
@@ -95,13 +116,17 @@ def test_an_unknown_axis_is_refused(capsys):
     assert "axis 'w'" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(importlib.util.find_spec("launch_ros") is None,
-                    reason="launch_ros is not installed (a ROS install has it; pip-only has not)")
+@pytest.mark.skipif(
+    importlib.util.find_spec("launch_ros") is None,
+    reason="launch_ros is not installed (a ROS install has it; pip-only has not)",
+)
 def test_the_launch_file_starts_three_axes_with_tf():
-    spec = importlib.util.spec_from_file_location("machine_launch",
-                                                  ROOT / "launch" / "machine.launch.py")
+    spec = importlib.util.spec_from_file_location(
+        "machine_launch", ROOT / "launch" / "machine.launch.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     from launch_ros.actions import Node
+
     nodes = [e for e in module.generate_launch_description().entities if isinstance(e, Node)]
-    assert len(nodes) == 6   # feed_axis and robot_state_publisher per axis
+    assert len(nodes) == 6  # feed_axis and robot_state_publisher per axis

@@ -41,7 +41,7 @@ def _tree(urdf: str) -> tuple[set[str], dict[str, ET.Element]]:
 
 def _roots(urdf: str) -> set[str]:
     links, parent_joint = _tree(urdf)
-    for link in links:   # every link reaches a root (no cycles)
+    for link in links:  # every link reaches a root (no cycles)
         seen = set()
         while link in parent_joint:
             assert link not in seen, f"a cycle through {link}"
@@ -53,8 +53,14 @@ def _roots(urdf: str) -> set[str]:
 def _rotation(rpy: str) -> np.ndarray:
     """URDF rpy (fixed axes x, y, z) → rotation matrix Rz(y)·Ry(p)·Rx(r)."""
     r, p, y = (float(v) for v in rpy.split())
-    cx, sx, cy, sy, cz, sz = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
-        math.cos(y), math.sin(y)
+    cx, sx, cy, sy, cz, sz = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
     rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
     ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
     rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
@@ -72,8 +78,9 @@ def test_the_machine_is_one_tree_with_each_screw_in_its_rep103_direction():
         screw = _rotation(mount.find("origin").get("rpy")) @ np.array([0.0, 0.0, 1.0])
         np.testing.assert_allclose(screw, DIRECTION[axis], atol=1e-9)
         joint = parent_joint[f"{axis}_axis/worktable"]
-        assert joint.get("type") == "prismatic" and joint.get("name") == \
-            f"{axis}_axis/feed_axis_joint"
+        assert (
+            joint.get("type") == "prismatic" and joint.get("name") == f"{axis}_axis/feed_axis_joint"
+        )
 
 
 def test_an_axis_under_a_namespace_names_what_its_node_names():
@@ -87,22 +94,32 @@ def test_every_joint_and_frame_the_machine_publishes_is_in_its_description(tmp_p
     """The three axes, each with its machine parameter file and namespace: the joint names of
     their joint_states and the frames of imu and accel are links/joints of the description."""
     axes = machine_axes(list(AXES))
-    procs = [AxisProcess(domain(63), tmp_path / f"{a.name}.log", "speed_factor:=0.0",
-                         ros=tuple(a.ros_args([]))) for a in axes]
+    procs = [
+        AxisProcess(
+            domain(63), tmp_path / f"{a.name}.log", "speed_factor:=0.0", ros=tuple(a.ros_args([]))
+        )
+        for a in axes
+    ]
     probe = Probe(domain(63))
     try:
         for a in axes:
-            for msg_type, topic in ((JointState, "joint_states"), (Imu, "worktable/imu"),
-                                    (AccelStamped, "worktable/accel")):
+            for msg_type, topic in (
+                (JointState, "joint_states"),
+                (Imu, "worktable/imu"),
+                (AccelStamped, "worktable/accel"),
+            ):
                 probe.subscribe(msg_type, f"{a.namespace}/{topic}")
         for a, proc in zip(axes, procs):
             for topic in ("joint_states", "worktable/imu", "worktable/accel"):
                 name = f"{a.namespace}/{topic}"
                 probe.wait_for(lambda name=name: probe.got(name), name, axis=proc)
-        joints = {n for a in axes for m in probe.got(f"{a.namespace}/joint_states")
-                  for n in m.name}
-        frames = {m.header.frame_id for a in axes for topic in ("worktable/imu",
-                  "worktable/accel") for m in probe.got(f"{a.namespace}/{topic}")}
+        joints = {n for a in axes for m in probe.got(f"{a.namespace}/joint_states") for n in m.name}
+        frames = {
+            m.header.frame_id
+            for a in axes
+            for topic in ("worktable/imu", "worktable/accel")
+            for m in probe.got(f"{a.namespace}/{topic}")
+        }
     finally:
         probe.close()
         codes = [p.stop() for p in procs]

@@ -50,8 +50,10 @@ def test_a_few_descriptors_read_as_the_schema_says():
     descriptors = model_descriptors(default_params())
     _, lead = descriptors["model.geometry.lead"]
     assert lead.description == "P_h [m]; see config/ballscrew.yaml"
-    assert (lead.floating_point_range[0].from_value, lead.floating_point_range[0].to_value) \
-        == (0.0, pytest.approx(0.2, rel=1e-12))
+    assert (lead.floating_point_range[0].from_value, lead.floating_point_range[0].to_value) == (
+        0.0,
+        pytest.approx(0.2, rel=1e-12),
+    )
     _, balls = descriptors["model.geometry.balls_per_section"]
     assert (balls.integer_range[0].from_value, balls.integer_range[0].to_value) == (1, 2000)
     _, hertz = descriptors["model.contact.hertz_method"]
@@ -90,8 +92,13 @@ rclpy.shutdown()
 
 
 def _declare(*ros_args: str) -> dict:
-    run = subprocess.run([sys.executable, "-c", SCRIPT, *ros_args], env=local_ros_env(DOMAIN),
-                         capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        [sys.executable, "-c", SCRIPT, *ros_args],
+        env=local_ros_env(DOMAIN),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stderr
     return json.loads(run.stdout.strip().splitlines()[-1])
 
@@ -102,9 +109,11 @@ def test_a_node_declares_the_model_parameters_with_their_descriptors():
     assert lead["description"] == "P_h [m]; see config/ballscrew.yaml" and lead["read_only"]
     assert lead["float"] == [[0.0, pytest.approx(0.2, rel=1e-12)]] and not lead["int"]
     assert got["model.integrator.max_iterations"]["int"] == [[1, 1000]]
-    assert got["model.shaft.support"]["constraints"] == \
-        "one of fixed_pinned | pinned_pinned | fixed_free"
-    assert got["lead"] == pytest.approx(0.02, rel=1e-12)   # the -p value reaches the model
+    assert (
+        got["model.shaft.support"]["constraints"]
+        == "one of fixed_pinned | pinned_pinned | fixed_free"
+    )
+    assert got["lead"] == pytest.approx(0.02, rel=1e-12)  # the -p value reaches the model
 
 
 def test_rcl_refuses_a_model_value_outside_the_declared_range_naming_it():
@@ -112,14 +121,19 @@ def test_rcl_refuses_a_model_value_outside_the_declared_range_naming_it():
     assert "model.geometry.lead" in got["refused"], got
 
 
-@pytest.mark.parametrize("arg, words", [
-    ("model.geometry.lead:=5.0", "-p model.geometry.lead:=5.0: model.geometry.lead = 5 m is out "
-                                 "of range (0, 0.2] m"),
-    ("model.geometry.lead:=0.0", "model.geometry.lead = 0 m is out of range (0, 0.2] m"),
-    ("model.shaft.deformable:=yes_please", "model.shaft.deformable: expected true or false"),
-    ("model.geometry.bogus:=1", "model.geometry.bogus: unknown parameter (known: "),
-    ("model.bogus.lead:=1", "model.bogus: unknown parameter group"),
-])
+@pytest.mark.parametrize(
+    "arg, words",
+    [
+        (
+            "model.geometry.lead:=5.0",
+            "-p model.geometry.lead:=5.0: model.geometry.lead = 5 m is out of range (0, 0.2] m",
+        ),
+        ("model.geometry.lead:=0.0", "model.geometry.lead = 0 m is out of range (0, 0.2] m"),
+        ("model.shaft.deformable:=yes_please", "model.shaft.deformable: expected true or false"),
+        ("model.geometry.bogus:=1", "model.geometry.bogus: unknown parameter (known: "),
+        ("model.bogus.lead:=1", "model.bogus: unknown parameter group"),
+    ],
+)
 def test_a_model_override_is_checked_by_its_spec_before_rcl_sees_it(arg, words):
     with pytest.raises(ValueError) as err:
         check_overrides(["--ros-args", "-p", arg])
@@ -127,6 +141,11 @@ def test_a_model_override_is_checked_by_its_spec_before_rcl_sees_it(arg, words):
 
 
 def test_a_model_override_in_range_passes_unchanged():
-    args = ["--ros-args", "-p", "model.integrator.dt:=1e-5",
-            "-p", "model.shaft.support:=fixed_free"]
+    args = [
+        "--ros-args",
+        "-p",
+        "model.integrator.dt:=1e-5",
+        "-p",
+        "model.shaft.support:=fixed_free",
+    ]
     assert check_overrides(args) == args

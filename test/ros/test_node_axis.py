@@ -38,11 +38,13 @@ def axis(tmp_path):
     started = []
 
     def start(domain_id: int, *params: str):
-        proc = AxisProcess(domain_id, tmp_path / f"axis-{domain_id}.log", "speed_factor:=0.0",
-                           *params)
+        proc = AxisProcess(
+            domain_id, tmp_path / f"axis-{domain_id}.log", "speed_factor:=0.0", *params
+        )
         probe = Probe(domain_id)
         started.append((proc, probe))
         return proc, probe
+
     yield start
     for proc, probe in started:
         probe.close()
@@ -67,21 +69,26 @@ def last_time(probe: Probe, topic: str) -> float:
 
 
 def until_model_time(probe: Probe, proc: AxisProcess, topic: str, t: float) -> None:
-    probe.wait_for(lambda: last_time(probe, topic) >= t, f"model time {t:.3f} s on {topic}",
-                   axis=proc)
+    probe.wait_for(
+        lambda: last_time(probe, topic) >= t, f"model time {t:.3f} s on {topic}", axis=proc
+    )
 
 
 def joints(probe: Probe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stamps, positions and velocities of the received joint states."""
     got = probe.got("/joint_states")
-    return (np.array([stamp_s(m) for m in got]), np.array([m.position[0] for m in got]),
-            np.array([m.velocity[0] for m in got]))
+    return (
+        np.array([stamp_s(m) for m in got]),
+        np.array([m.position[0] for m in got]),
+        np.array([m.velocity[0] for m in got]),
+    )
 
 
 def start_axis(axis, domain_id: int, *params: str):
     # joint_states kept 1000 deep for a probe that falls behind a node running as fast as it can
-    proc, probe = axis(domain_id, "pose_rate:=1000",
-                       "qos_overrides./joint_states.publisher.depth:=1000", *params)
+    proc, probe = axis(
+        domain_id, "pose_rate:=1000", "qos_overrides./joint_states.publisher.depth:=1000", *params
+    )
     probe.subscribe(JointState, "/joint_states")
     probe.subscribe(DiagnosticArray, "/diagnostics")
     until_model_time(probe, proc, "/joint_states", 0.001)
@@ -93,8 +100,9 @@ def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(ax
     node's model_params_file: /diagnostics gives the preload in both forms, the force being the
     one the static model derives (issue 13)."""
     params_file = tmp_path / "params.yaml"
-    write_params(params_file, {"contact": {"stiffness_scale": 0.85},
-                               "preload": {"interference": 3.0e-6}})
+    write_params(
+        params_file, {"contact": {"stiffness_scale": 0.85}, "preload": {"interference": 3.0e-6}}
+    )
     proc, probe = start_axis(axis, domain(70), f"model_params_file:={params_file}")
     probe.wait_for(lambda: probe.got("/diagnostics"), "/diagnostics", axis=proc)
     d = diag_values(probe.got("/diagnostics")[-1])
@@ -111,17 +119,20 @@ def test_bad_messages_are_counted_in_diagnostics_and_logged(axis):
     Each field's check, the reasons and the counts: test/axis/test_driver_guards.py."""
     proc, probe = start_axis(axis, domain(65), "command_timeout:=0.0")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(math.nan))
-    probe.publisher(WrenchStamped, "cmd_force").publish(wrench(1e6))    # past limits.max_force
+    probe.publisher(WrenchStamped, "cmd_force").publish(wrench(1e6))  # past limits.max_force
 
     def rejected() -> int:
         got = probe.got("/diagnostics")
         return int(diag_values(got[-1])["rejected_messages"]) if got else 0
+
     probe.wait_for(lambda: rejected() >= 2, "2 rejections in /diagnostics", axis=proc)
-    reasons = ("twist.linear.z = nan is not finite",
-               "wrench.force.z = 1e+06 N exceeds limits.max_force = 20000 N")
+    reasons = (
+        "twist.linear.z = nan is not finite",
+        "wrench.force.z = 1e+06 N exceeds limits.max_force = 20000 N",
+    )
     assert diag_values(probe.got("/diagnostics")[-1])["last_rejection"] in reasons
     assert any(f"not applied: {r}" in proc.log() for r in reasons), proc.log()
-    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.01))   # a good one applies
+    probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.01))  # a good one applies
     probe.wait_for(lambda: joints(probe)[2].max() >= 0.0099, "the good command", axis=proc)
     assert np.all(np.isfinite(joints(probe)[1]))
 
@@ -162,25 +173,30 @@ def test_parameter_validation_over_the_service(axis):
     t1 = last_time(probe, "/worktable/accel")
     got = [m for m in probe.got("/worktable/accel") if stamp_s(m) > t1 - 0.05]
     a = np.array([m.accel.linear.z for m in got])
-    assert a.size > 20 and a.std() > 0.1   # 30 N on ~58 kg: ~0.5 m/s² amplitude
+    assert a.size > 20 and a.std() > 0.1  # 30 N on ~58 kg: ~0.5 m/s² amplitude
 
 
 def test_speed_factor_zero_publishes_clock(axis):
     # both kept 1000 deep for a probe that falls behind a node running as fast as it can
-    proc, probe = axis(domain(67), "publish_clock:=true",
-                       "qos_overrides./clock.publisher.depth:=1000",
-                       "qos_overrides./worktable/imu.publisher.depth:=1000")
+    proc, probe = axis(
+        domain(67),
+        "publish_clock:=true",
+        "qos_overrides./clock.publisher.depth:=1000",
+        "qos_overrides./worktable/imu.publisher.depth:=1000",
+    )
     probe.subscribe(Clock, "/clock")
     probe.subscribe(Imu, "/worktable/imu")
     probe.wait_for(lambda: len(probe.got("/clock")) >= 200, "200 /clock messages", axis=proc)
     ns = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in probe.got("/clock")])
     gaps = np.diff(ns)
     assert gaps.min() > 0
-    assert np.all(ns % 1_000_000 == 0)               # on the 1 ms output grid
+    assert np.all(ns % 1_000_000 == 0)  # on the 1 ms output grid
     # one per output period is tested in-process (test/axis/test_driver_outputs.py): how many
     # of them a probe gets from a node running as fast as it can depends on the machine's load
-    imu = {m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-           for m in probe.got("/worktable/imu")}
+    imu = {
+        m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        for m in probe.got("/worktable/imu")
+    }
     assert len(imu & set(ns.tolist())) > 0.5 * len(ns)
 
 
@@ -193,11 +209,12 @@ def test_reset_service(axis):
     assert res.success, res.message
     # the answer says the reset is queued; the probe may still be receiving periods from before
     # it (the node runs ahead of its subscribers at speed_factor 0), so wait for the reset itself
-    probe.wait_for(lambda: abs(joints(probe)[1][-1] - z_start) < 1e-7, "the start position",
-                   axis=proc)
+    probe.wait_for(
+        lambda: abs(joints(probe)[1][-1] - z_start) < 1e-7, "the start position", axis=proc
+    )
     until_model_time(probe, proc, "/joint_states", last_time(probe, "/joint_states") + 0.02)
     t, z, vel = joints(probe)
-    assert np.all(np.diff(t) > 0)                    # model time goes on across the reset
+    assert np.all(np.diff(t) > 0)  # model time goes on across the reset
     assert abs(z[-1] - z_start) < 1e-7 and abs(vel[-1]) < 1e-6
 
 

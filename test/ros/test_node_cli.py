@@ -20,10 +20,16 @@ from ballscrew_ros.motion.gcode import parse
 from ballscrew_ros.params import load_params
 
 
-def _run(module: str, *args: str, domain_id: int,
-         timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True,
-                          env=ros_env(domain_id), timeout=timeout)
+def _run(
+    module: str, *args: str, domain_id: int, timeout: float = 600
+) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        capture_output=True,
+        text=True,
+        env=ros_env(domain_id),
+        timeout=timeout,
+    )
 
 
 def _table(stdout: str) -> list[dict[str, str]]:
@@ -32,7 +38,7 @@ def _table(stdout: str) -> list[dict[str, str]]:
     head = next(k for k, line in enumerate(lines) if line.split()[:2] == ["block", "line"])
     names = [h.strip() for h in lines[head].split("  ") if h.strip()]
     rows = []
-    for line in lines[head + 1:]:
+    for line in lines[head + 1 :]:
         cells = line.split()
         if not cells[0].isdigit():
             break
@@ -70,22 +76,37 @@ def test_demo_in_servo_mode_shows_following_error_and_torque_per_block(tmp_path)
     load step's transient falls into the block (11.5 quiet, 12.6 N·m seen under load for the
     first feed). The 3 % figure is test_program's, offline, where both are one command."""
     out = tmp_path / "demo"
-    r = _run("ballscrew_ros.cli.demo", "--quick", "--speed-factor", "0", "--out", str(out),
-             "--set", "model.drive.model:=servo", "--set", "model.integrator.dt:=1e-4",
-             "--set", "servo.cycle:=0.0005", domain_id=domain(51))
+    r = _run(
+        "ballscrew_ros.cli.demo",
+        "--quick",
+        "--speed-factor",
+        "0",
+        "--out",
+        str(out),
+        "--set",
+        "model.drive.model:=servo",
+        "--set",
+        "model.integrator.dt:=1e-4",
+        "--set",
+        "servo.cycle:=0.0005",
+        domain_id=domain(51),
+    )
     assert r.returncode == 0, r.stdout + r.stderr + (out / "axis.log").read_text()
     rows = _table(r.stdout)
     assert len(rows) == len(parse(PROGRAM.read_text()).blocks)
     drive = build_model(load_params(overrides={"drive.model": "servo"})).drive
-    backdriven = (5000.0 * drive.lead_per_rad * (1.0 - drive.efficiency_loss)
-                  - drive.preload_drag - drive.coulomb)
-    feeds = [row for row in rows if row["line"] in ("7", "8", "9", "10")]   # N30-N60
+    backdriven = (
+        5000.0 * drive.lead_per_rad * (1.0 - drive.efficiency_loss)
+        - drive.preload_drag
+        - drive.coulomb
+    )
+    feeds = [row for row in rows if row["line"] in ("7", "8", "9", "10")]  # N30-N60
     assert len(feeds) == 4
     held = 5000.0 * drive.lead_per_rad
     for row in feeds:
         assert 0.97 * backdriven <= float(row["T rms N·m"]) <= 1.05 * held, row
         assert float(row["T rms N·m"]) <= float(row["T peak N·m"]) < drive.torque_limit
-        assert float(row["peak FE µm"]) > 10.0   # the position loop's lag at the feed
+        assert float(row["peak FE µm"]) > 10.0  # the position loop's lag at the feed
     dwells = [row for row in rows if row["line"] in ("13", "14", "15", "16")]  # N90-N120
     assert dwells and all(float(row["T peak N·m"]) < 0.5 for row in dwells)
     topics = {t.name for t in bag_info(out / "bag").metadata.topics}
@@ -94,25 +115,57 @@ def test_demo_in_servo_mode_shows_following_error_and_torque_per_block(tmp_path)
 
 def test_axis_rejects_bad_parameters_at_start(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "pose_rate:=7", domain_id=domain(76),
-             timeout=120)
+    r = _run(
+        "ballscrew_ros.cli.axis",
+        "--ros-args",
+        "-p",
+        "pose_rate:=7",
+        domain_id=domain(76),
+        timeout=120,
+    )
     assert r.returncode == 2 and "pose_rate" in r.stderr and "Traceback" not in r.stderr, r.stderr
-    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "model.preload.axial_preload:=-5.0",
-             domain_id=domain(76), timeout=120)
+    r = _run(
+        "ballscrew_ros.cli.axis",
+        "--ros-args",
+        "-p",
+        "model.preload.axial_preload:=-5.0",
+        domain_id=domain(76),
+        timeout=120,
+    )
     assert r.returncode == 2 and "preload.axial_preload" in r.stderr, r.stderr
-    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "speed_factor:=-1.0",
-             domain_id=domain(76), timeout=120)
+    r = _run(
+        "ballscrew_ros.cli.axis",
+        "--ros-args",
+        "-p",
+        "speed_factor:=-1.0",
+        domain_id=domain(76),
+        timeout=120,
+    )
     assert r.returncode == 2 and "speed_factor" in r.stderr, r.stderr
-    r = _run("ballscrew_ros.cli.axis", "--ros-args", "-p", "model_params_file:=no_such.yaml",
-             domain_id=domain(76), timeout=120)
+    r = _run(
+        "ballscrew_ros.cli.axis",
+        "--ros-args",
+        "-p",
+        "model_params_file:=no_such.yaml",
+        domain_id=domain(76),
+        timeout=120,
+    )
     assert r.returncode == 2 and "no_such.yaml" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_node_bench_quick_reports():
     """The benchmark runs and reports every figure (values are printed, not asserted)."""
     import json
-    r = _run("ballscrew_ros.bench.node", "--quick", "--set", "model.integrator.dt:=0.0001",
-             "--set", "servo.cycle:=0.0005", domain_id=domain(77))
+
+    r = _run(
+        "ballscrew_ros.bench.node",
+        "--quick",
+        "--set",
+        "model.integrator.dt:=0.0001",
+        "--set",
+        "servo.cycle:=0.0005",
+        domain_id=domain(77),
+    )
     assert r.returncode == 0, r.stderr
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert result["rates_hz"]["worktable/imu"] > 0 and result["rtf"]

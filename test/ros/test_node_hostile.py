@@ -52,20 +52,29 @@ def test_a_dead_simulation_thread_is_reported_and_ends_the_process_non_zero(tmp_
     bag, trigger = tmp_path / "run", tmp_path / "kill-now"
     probe = Probe(domain(80))
     probe.subscribe(DiagnosticArray, "/diagnostics")
-    proc = AxisProcess(domain(80), tmp_path / "axis.log", "speed_factor:=0.0",
-                       "diagnostics_period:=0.2", f"record.path:={bag}",
-                       code=SABOTAGED.format(trigger=str(trigger), cli="axis"))
+    proc = AxisProcess(
+        domain(80),
+        tmp_path / "axis.log",
+        "speed_factor:=0.0",
+        "diagnostics_period:=0.2",
+        f"record.path:={bag}",
+        code=SABOTAGED.format(trigger=str(trigger), cli="axis"),
+    )
     try:
         # the thread dies only once the probe hears the node: its few ERROR reports before the
         # exit cannot fall before the discovery of a loaded machine has matched the two
-        probe.wait_for(lambda: bool(probe.got("/diagnostics")), "the node's /diagnostics",
-                       axis=proc)
+        probe.wait_for(
+            lambda: bool(probe.got("/diagnostics")), "the node's /diagnostics", axis=proc
+        )
         trigger.touch()
 
         def error_reported() -> bool:
-            return any(m.status[0].level == ERROR_LEVEL
-                       and "simulation thread stopped" in m.status[0].message
-                       for m in probe.got("/diagnostics"))
+            return any(
+                m.status[0].level == ERROR_LEVEL
+                and "simulation thread stopped" in m.status[0].message
+                for m in probe.got("/diagnostics")
+            )
+
         probe.wait_for(error_reported, "an ERROR saying the simulation thread stopped")
         try:
             code = proc.proc.wait(WAIT)
@@ -77,8 +86,9 @@ def test_a_dead_simulation_thread_is_reported_and_ends_the_process_non_zero(tmp_
     log = proc.log()
     assert code == EXIT_SIMULATION_FAILED, log
     assert "simulation thread stopped: RuntimeError('simulation thread killed on purpose" in log
-    message = next(m.status[0].message for m in probe.got("/diagnostics")
-                   if m.status[0].level == ERROR_LEVEL)
+    message = next(
+        m.status[0].message for m in probe.got("/diagnostics") if m.status[0].level == ERROR_LEVEL
+    )
     assert "killed on purpose" in message and f"exits with code {EXIT_SIMULATION_FAILED}" in message
     periods = int(re.search(r"sabotage: killed after (\d+) periods", log).group(1))
     imu = [t for topic, t, _ in anyreader_messages(bag) if topic == "/worktable/imu"]
@@ -98,16 +108,21 @@ def test_use_sim_time_is_refused_at_run_time(tmp_path):
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
-        result = _set(probe, "use_sim_time", ParameterValue(type=ParameterType.PARAMETER_BOOL,
-                                                            bool_value=True))
+        result = _set(
+            probe,
+            "use_sim_time",
+            ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=True),
+        )
         assert not result.successful
         assert "use_sim_time is fixed at the start" in result.reason
-        get = probe.answer(GetParameters, "/feed_axis/get_parameters",
-                           GetParameters.Request(names=["use_sim_time"]))
+        get = probe.answer(
+            GetParameters,
+            "/feed_axis/get_parameters",
+            GetParameters.Request(names=["use_sim_time"]),
+        )
         assert get.values[0].bool_value is False
         n = len(probe.got("/worktable/imu"))
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 100, "imu goes on",
-                       axis=proc)
+        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 100, "imu goes on", axis=proc)
         wall = time.time()
         # stamps stay on the node clock (ROS time = wall time here), not on an absent /clock
         assert abs(stamp_s(probe.got("/worktable/imu")[-1]) - wall) < 60.0
@@ -128,9 +143,14 @@ def test_an_unwritable_record_path_is_a_warn_and_a_failed_recording_can_be_repla
     new recording starts."""
     regular = tmp_path / "file"
     regular.write_text("x")
-    proc = AxisProcess(domain(82), tmp_path / "axis.log", "speed_factor:=0.0",
-                       "diagnostics_period:=0.2", f"record.path:={regular / 'bag'}",
-                       preexec=_file_size_limit)
+    proc = AxisProcess(
+        domain(82),
+        tmp_path / "axis.log",
+        "speed_factor:=0.0",
+        "diagnostics_period:=0.2",
+        f"record.path:={regular / 'bag'}",
+        preexec=_file_size_limit,
+    )
     probe = Probe(domain(82))
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
@@ -138,8 +158,12 @@ def test_an_unwritable_record_path_is_a_warn_and_a_failed_recording_can_be_repla
         def last_says(*words: str) -> bool:
             got = probe.got("/diagnostics")
             return bool(got) and all(w in got[-1].status[0].message for w in words)
-        probe.wait_for(lambda: last_says("not recording", "Not a directory"),
-                       "a WARN naming why the recording did not start", axis=proc)
+
+        probe.wait_for(
+            lambda: last_says("not recording", "Not a directory"),
+            "a WARN naming why the recording did not start",
+            axis=proc,
+        )
         assert probe.got("/diagnostics")[-1].status[0].level == WARN_LEVEL
         assert "Not a directory" in diag_values(probe.got("/diagnostics")[-1])["record_error"]
         for k in (1, 2):
@@ -147,9 +171,12 @@ def test_an_unwritable_record_path_is_a_warn_and_a_failed_recording_can_be_repla
             assert _set(probe, "record.path", _string(str(bag))).successful
             answer = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
             assert answer.success and answer.message.startswith(f"recording to {bag}"), answer
+
             def failed(bag: Path = bag) -> bool:
                 return last_says("recording failed", "disk full") and diag_values(
-                    probe.got("/diagnostics")[-1])["record_path"] == str(bag)
+                    probe.got("/diagnostics")[-1]
+                )["record_path"] == str(bag)
+
             probe.wait_for(failed, f"recording {k} failing (256 KiB)", axis=proc)
     finally:
         probe.close()
@@ -160,16 +187,23 @@ def test_an_unwritable_record_path_is_a_warn_and_a_failed_recording_can_be_repla
 def test_a_second_axis_of_the_same_full_name_is_a_warn(tmp_path):
     """Issue 23 item 11: two /feed_axis in one domain ran side by side without a word; each now
     says WARN in /diagnostics (and logs it once) while it sees the other."""
-    axes = [AxisProcess(domain(83), tmp_path / f"axis{k}.log", "speed_factor:=0.0",
-                        "diagnostics_period:=0.2") for k in (1, 2)]
+    axes = [
+        AxisProcess(
+            domain(83), tmp_path / f"axis{k}.log", "speed_factor:=0.0", "diagnostics_period:=0.2"
+        )
+        for k in (1, 2)
+    ]
     probe = Probe(domain(83))
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
 
         def warned() -> bool:
-            return any(m.status[0].level == WARN_LEVEL
-                       and "other node(s) named /feed_axis" in m.status[0].message
-                       for m in probe.got("/diagnostics"))
+            return any(
+                m.status[0].level == WARN_LEVEL
+                and "other node(s) named /feed_axis" in m.status[0].message
+                for m in probe.got("/diagnostics")
+            )
+
         probe.wait_for(warned, "a WARN about the namesake", axis=axes[0])
     finally:
         probe.close()
@@ -184,10 +218,23 @@ def test_a_one_process_machine_whose_simulation_thread_dies_exits_non_zero(tmp_p
     code = SABOTAGED.format(trigger=None, cli="machine")
     log = tmp_path / "machine.log"
     with open(log, "w") as out:
-        proc = subprocess.Popen([sys.executable, "-c", code, "--one-process", "--ros-args",
-                                 *FAST_MODEL, "-p", "speed_factor:=0.0", "-p",
-                                 "diagnostics_period:=0.2"], env=ros_env(domain(84)),
-                                stdout=out, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-c",
+                code,
+                "--one-process",
+                "--ros-args",
+                *FAST_MODEL,
+                "-p",
+                "speed_factor:=0.0",
+                "-p",
+                "diagnostics_period:=0.2",
+            ],
+            env=ros_env(domain(84)),
+            stdout=out,
+            stderr=subprocess.STDOUT,
+        )
         try:
             exit_code = proc.wait(WAIT)
         except subprocess.TimeoutExpired:

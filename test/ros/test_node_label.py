@@ -26,13 +26,16 @@ from ballscrew_ros.recording import KEY_IMPERFECTIONS, KEY_ORIGIN, KEY_START
 
 pytestmark = pytest.mark.ros
 
-LEAD = ("model.imperfections.lead_error_position:=[0.0, 1.0]",
-        "model.imperfections.lead_error:=[0.0, 2.0e-5]")
+LEAD = (
+    "model.imperfections.lead_error_position:=[0.0, 1.0]",
+    "model.imperfections.lead_error:=[0.0, 2.0e-5]",
+)
 TOPIC = "/feed_axis/imperfections"
 PERFECT = "/perfect/feed_axis/imperfections"
 #: what a late subscriber asks for: transient_local, or a latched message is not delivered
-LATE = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATE = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 
 @pytest.fixture(scope="module")
@@ -40,24 +43,35 @@ def run(tmp_path_factory):
     """(the labels a late subscriber got by topic, the lead-error axis' publisher QoS, its bag)"""
     tmp = tmp_path_factory.mktemp("label")
     bag = tmp / "run"
-    axes = [AxisProcess(domain(47), tmp / "lead.log", "speed_factor:=0.0", *LEAD,
-                        f"record.path:={bag}"),
-            AxisProcess(domain(47), tmp / "perfect.log", "speed_factor:=0.0",
-                        ros=("-r", "__ns:=/perfect"))]
+    axes = [
+        AxisProcess(
+            domain(47), tmp / "lead.log", "speed_factor:=0.0", *LEAD, f"record.path:={bag}"
+        ),
+        AxisProcess(
+            domain(47), tmp / "perfect.log", "speed_factor:=0.0", ros=("-r", "__ns:=/perfect")
+        ),
+    ]
     probe = Probe(domain(47))
     try:
-        for ns, axis in zip(("", "/perfect"), axes):   # both up and past their first periods
+        for ns, axis in zip(("", "/perfect"), axes):  # both up and past their first periods
             probe.subscribe(Imu, f"{ns}/worktable/imu")
-            probe.wait_for(lambda ns=ns: len(probe.got(f"{ns}/worktable/imu")) > 20,
-                           f"{ns}/worktable/imu", axis=axis)
+            probe.wait_for(
+                lambda ns=ns: len(probe.got(f"{ns}/worktable/imu")) > 20,
+                f"{ns}/worktable/imu",
+                axis=axis,
+            )
         labels: dict[str, list[str]] = {TOPIC: [], PERFECT: []}
-        for topic in (TOPIC, PERFECT):   # only now: long after the nodes published their labels
-            probe.node.create_subscription(String, topic, lambda m, t=topic: labels[t].append(
-                m.data), LATE)
-        probe.wait_for(lambda: all(labels.values()), "the latched labels", timeout=30.0,
-                       axis=axes[0])
-        offered = [qos_from_rclpy(info.qos_profile)
-                   for info in probe.node.get_publishers_info_by_topic(TOPIC)]
+        for topic in (TOPIC, PERFECT):  # only now: long after the nodes published their labels
+            probe.node.create_subscription(
+                String, topic, lambda m, t=topic: labels[t].append(m.data), LATE
+            )
+        probe.wait_for(
+            lambda: all(labels.values()), "the latched labels", timeout=30.0, axis=axes[0]
+        )
+        offered = [
+            qos_from_rclpy(info.qos_profile)
+            for info in probe.node.get_publishers_info_by_topic(TOPIC)
+        ]
     finally:
         probe.close()
         codes = [axis.stop(signal.SIGINT) for axis in axes]
@@ -88,13 +102,18 @@ def test_the_bag_holds_the_label_once_latched(run):
     first = int(custom[KEY_ORIGIN]) + int(custom[KEY_START])
     assert got[0].log_time == first
     recorded = parse_offered_qos(channels[0].metadata["offered_qos_profiles"])
-    assert [(q.durability, q.reliability, q.history, q.depth) for q in recorded] == \
-        [("transient_local", "reliable", "keep_last", 1)]
+    assert [(q.durability, q.reliability, q.history, q.depth) for q in recorded] == [
+        ("transient_local", "reliable", "keep_last", 1)
+    ]
     # discovery tells durability and reliability (not history and depth)
-    assert [(q.durability, q.reliability) for q in offered] == \
-        [(q.durability, q.reliability) for q in recorded]
+    assert [(q.durability, q.reliability) for q in offered] == [
+        (q.durability, q.reliability) for q in recorded
+    ]
     with AnyReader([bag]) as rb:
-        texts = [rb.deserialize(raw, c.msgtype).data
-                 for c, _, raw in rb.messages(connections=[c for c in rb.connections
-                                                           if c.topic == TOPIC])]
+        texts = [
+            rb.deserialize(raw, c.msgtype).data
+            for c, _, raw in rb.messages(
+                connections=[c for c in rb.connections if c.topic == TOPIC]
+            )
+        ]
     assert texts == [custom[KEY_IMPERFECTIONS]] == labels[TOPIC]

@@ -53,13 +53,20 @@ rclpy.shutdown()
 
 def test_an_output_without_a_subscriber_is_recorded_but_not_published(tmp_path):
     bag = tmp_path / "bag"
-    run = subprocess.run([sys.executable, "-c", SCRIPT, str(bag)], env=local_ros_env(DOMAIN),
-                         capture_output=True, text=True, timeout=180)
+    run = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(bag)],
+        env=local_ros_env(DOMAIN),
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout.strip().splitlines()[-1])
     assert got["periods"] > 100, run.stderr
     assert got["imu"] == 0 and got["accel"] == got["periods"]
     recorded = anyreader_messages(bag, ("/worktable/imu", "/worktable/accel"))
-    counts = {t: sum(1 for topic, _, _ in recorded if topic == t)
-              for t in ("/worktable/imu", "/worktable/accel")}
+    counts = {
+        t: sum(1 for topic, _, _ in recorded if topic == t)
+        for t in ("/worktable/imu", "/worktable/accel")
+    }
     assert counts == {"/worktable/imu": got["periods"], "/worktable/accel": got["periods"]}

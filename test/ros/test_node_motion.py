@@ -19,7 +19,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 from sensor_msgs.msg import JointState
 
-SLOW = 0.002    # m/s
+SLOW = 0.002  # m/s
 
 
 @pytest.fixture
@@ -28,14 +28,21 @@ def axis(tmp_path):
 
     def start(domain_id: int, *params: str):
         # keep 1000 messages for a probe that falls behind the node
-        proc = AxisProcess(domain_id, tmp_path / f"axis-{domain_id}.log", "pose_rate:=1000",
-                           "command_timeout:=0.0", "model.drive.model:=kinematic",
-                           "qos_overrides./joint_states.publisher.depth:=1000", *params)
+        proc = AxisProcess(
+            domain_id,
+            tmp_path / f"axis-{domain_id}.log",
+            "pose_rate:=1000",
+            "command_timeout:=0.0",
+            "model.drive.model:=kinematic",
+            "qos_overrides./joint_states.publisher.depth:=1000",
+            *params,
+        )
         probe = Probe(domain_id)
         probe.subscribe(JointState, "/joint_states")
         started.append((proc, probe))
         until(probe, proc, 0.001)
         return proc, probe
+
     yield start
     for proc, probe in started:
         probe.close()
@@ -53,8 +60,11 @@ def until(probe: Probe, proc: AxisProcess, t: float) -> None:
 
 def joints(probe: Probe) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     got = probe.got("/joint_states")
-    return (np.array([stamp_s(m) for m in got]), np.array([m.position[0] for m in got]),
-            np.array([m.velocity[0] for m in got]))
+    return (
+        np.array([stamp_s(m) for m in got]),
+        np.array([m.position[0] for m in got]),
+        np.array([m.velocity[0] for m in got]),
+    )
 
 
 def test_d3_the_node_refuses_a_limit_change_it_could_not_stop_under(axis):
@@ -71,12 +81,18 @@ def test_d3_the_node_refuses_a_limit_change_it_could_not_stop_under(axis):
     probe.wait_for(lambda: joints(probe)[1][-1] > z0 + 0.2 * SLOW, "motion", axis=proc)
 
     def set_acceleration(value: float):
-        req = SetParametersAtomically.Request(parameters=[Parameter(
-            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                            double_value=value))
-            for name in ("limits.max_acceleration", "servo.max_acceleration")])
-        return probe.answer(SetParametersAtomically, "/feed_axis/set_parameters_atomically",
-                            req).result
+        req = SetParametersAtomically.Request(
+            parameters=[
+                Parameter(
+                    name=name,
+                    value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value),
+                )
+                for name in ("limits.max_acceleration", "servo.max_acceleration")
+            ]
+        )
+        return probe.answer(
+            SetParametersAtomically, "/feed_axis/set_parameters_atomically", req
+        ).result
 
     result = set_acceleration(1e-6)
     assert not result.successful and "to stop" in result.reason, result.reason
@@ -86,4 +102,4 @@ def test_d3_the_node_refuses_a_limit_change_it_could_not_stop_under(axis):
     t, z, _ = joints(probe)
     after = t >= t_set
     speed = (z[after][-1] - z[after][0]) / (t[after][-1] - t[after][0])
-    assert speed == pytest.approx(SLOW, rel=0.1)     # still moving at the commanded speed
+    assert speed == pytest.approx(SLOW, rel=0.1)  # still moving at the commanded speed

@@ -53,13 +53,18 @@ rclpy.shutdown()
 
 
 def test_a_refused_message_is_counted_and_the_model_goes_on():
-    run = subprocess.run([sys.executable, "-c", SCRIPT], env=local_ros_env(DOMAIN),
-                         capture_output=True, text=True, timeout=180)
+    run = subprocess.run(
+        [sys.executable, "-c", SCRIPT],
+        env=local_ros_env(DOMAIN),
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout.strip().splitlines()[-1])
     assert got["alive"], run.stderr
-    assert got["periods"] > 100 and got["calls"] == got["periods"]   # deflection every period
+    assert got["periods"] > 100 and got["calls"] == got["periods"]  # deflection every period
     assert got["failures"] == got["calls"] // 3
     warnings = [line for line in run.stderr.splitlines() if "message not published" in line]
-    assert 1 <= len(warnings) <= 2, run.stderr            # once per WARN_PERIOD (2 s)
+    assert 1 <= len(warnings) <= 2, run.stderr  # once per WARN_PERIOD (2 s)
     assert "/worktable/deflection" in warnings[0] and "publish_failures" in warnings[0]

@@ -47,8 +47,9 @@ def bits(value):
     if isinstance(value, float):
         return struct.pack("<d", value)
     if hasattr(value, "get_fields_and_field_types"):
-        return tuple((name, bits(getattr(value, name)))
-                     for name in value.get_fields_and_field_types())
+        return tuple(
+            (name, bits(getattr(value, name))) for name in value.get_fields_and_field_types()
+        )
     if isinstance(value, (list, tuple)) or hasattr(value, "tolist") or hasattr(value, "typecode"):
         return tuple(bits(x) for x in value)
     return value
@@ -77,33 +78,48 @@ def live(tmp_path_factory):
     """A recorded live run: (bag path, imu messages the probe received)."""
     tmp = tmp_path_factory.mktemp("live")
     bag = tmp / "run"
-    proc = AxisProcess(domain(73), tmp / "axis.log", "speed_factor:=0.0", "command_timeout:=0.0",
-                       f"record.path:={bag}")
+    proc = AxisProcess(
+        domain(73),
+        tmp / "axis.log",
+        "speed_factor:=0.0",
+        "command_timeout:=0.0",
+        f"record.path:={bag}",
+    )
     probe = Probe(domain(73))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
         vel = probe.publisher(TwistStamped, "cmd_vel")
         vel.publish(twist(0.02))
-        vel.publish(twist(math.nan))                      # rejected, recorded
+        vel.publish(twist(math.nan))  # rejected, recorded
         force = WrenchStamped()
         force.wrench.force.z = 3000.0
         probe.publisher(WrenchStamped, "cmd_force").publish(force)
-        req = SetParameters.Request(parameters=[
-            Parameter(name="excitation.amplitude", value=ParameterValue(
-                type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=[0.0, 0.0, 40.0])),
-            Parameter(name="excitation.frequency", value=ParameterValue(
-                type=ParameterType.PARAMETER_DOUBLE, double_value=200.0))])
-        assert all(r.successful for r in probe.answer(SetParameters, "/feed_axis/set_parameters",
-                                                    req).results)
+        req = SetParameters.Request(
+            parameters=[
+                Parameter(
+                    name="excitation.amplitude",
+                    value=ParameterValue(
+                        type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                        double_array_value=[0.0, 0.0, 40.0],
+                    ),
+                ),
+                Parameter(
+                    name="excitation.frequency",
+                    value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=200.0),
+                ),
+            ]
+        )
+        assert all(
+            r.successful
+            for r in probe.answer(SetParameters, "/feed_axis/set_parameters", req).results
+        )
         n = len(probe.got("/worktable/imu"))
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 50, "50 more imu",
-                       axis=proc)
+        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 50, "50 more imu", axis=proc)
         assert probe.answer(Trigger, "/feed_axis/reset", Trigger.Request()).success
         vel.publish(twist(-0.01))
         n = len(probe.got("/worktable/imu"))
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 50, "50 more imu",
-                       axis=proc)
+        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 50, "50 more imu", axis=proc)
     finally:
         imu = probe.got("/worktable/imu")
         probe.close()
@@ -114,7 +130,7 @@ def live(tmp_path_factory):
 
 def test_bag_reads_back_with_rosbags_and_mcap(live):
     bag, imu_received = live
-    info = bag_info(bag)                                  # complete: summary + metadata.yaml
+    info = bag_info(bag)  # complete: summary + metadata.yaml
     custom = info.metadata.custom_data
     params = json.loads(custom["ballscrew_ros.parameters"])
     assert params["speed_factor"] == 0.0 and params["model.integrator.dt"] == 1e-4
@@ -135,8 +151,10 @@ def test_bag_reads_back_with_rosbags_and_mcap(live):
     # simulation thread may take them at one output boundary or at two
     assert counts["/feed_axis/reset"] == 1 and counts["/feed_axis/applied_parameters"] in (1, 2)
     with open(next(bag.glob("*.mcap")), "rb") as f:
-        mc_imu = {m.log_time: deserialize_message(m.data, Imu).linear_acceleration.z
-                  for _, _, m in make_reader(f).iter_messages(topics=["/worktable/imu"])}
+        mc_imu = {
+            m.log_time: deserialize_message(m.data, Imu).linear_acceleration.z
+            for _, _, m in make_reader(f).iter_messages(topics=["/worktable/imu"])
+        }
     assert mc_imu == rb_imu
     # what went over DDS is in the bag, exactly, at its stamp (log_time = model time)
     for m in imu_received:
@@ -166,14 +184,17 @@ def test_replays_in_two_processes_are_equal_byte_for_byte(live, tmp_path):
         assert proc.returncode == 0, proc.stderr
     one, two = (list(read_messages(tmp_path / n)) for n in ("p1", "p2"))
     assert len(one) == len(two) > 100
-    assert all((a.topic, a.log_time_ns, a.data) == (b.topic, b.log_time_ns, b.data)
-               for a, b in zip(one, two))
+    assert all(
+        (a.topic, a.log_time_ns, a.data) == (b.topic, b.log_time_ns, b.data)
+        for a, b in zip(one, two)
+    )
 
 
 def test_sigterm_finalizes_the_bag(tmp_path):
     bag = tmp_path / "term"
-    proc = AxisProcess(domain(74), tmp_path / "axis.log", "speed_factor:=0.0",
-                       f"record.path:={bag}")
+    proc = AxisProcess(
+        domain(74), tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}"
+    )
     probe = Probe(domain(74))
     try:
         probe.subscribe(Imu, "/worktable/imu")
@@ -188,8 +209,12 @@ def test_sigterm_finalizes_the_bag(tmp_path):
 
 
 def _replay_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.replay", *args],
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.replay", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_replay_errors_are_clear(live, tmp_path):
@@ -233,19 +258,27 @@ def test_record_start_stop_at_run_time(tmp_path):
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
         res = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
         assert not res.success and "record.path" in res.message
-        req = SetParameters.Request(parameters=[Parameter(name="record.path", value=ParameterValue(
-            type=ParameterType.PARAMETER_STRING, string_value=str(bag)))])
+        req = SetParameters.Request(
+            parameters=[
+                Parameter(
+                    name="record.path",
+                    value=ParameterValue(
+                        type=ParameterType.PARAMETER_STRING, string_value=str(bag)
+                    ),
+                )
+            ]
+        )
         assert probe.answer(SetParameters, "/feed_axis/set_parameters", req).results[0].successful
         assert probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request()).success
         n = len(probe.got("/worktable/imu"))
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 30, "30 more imu",
-                       axis=proc)
+        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 30, "30 more imu", axis=proc)
         assert probe.answer(Trigger, "/feed_axis/record/stop", Trigger.Request()).success
         res = probe.answer(Trigger, "/feed_axis/record/start", Trigger.Request())
         assert not res.success and "exists" in res.message
         n = len(probe.got("/worktable/imu"))
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 10, "the node goes on",
-                       axis=proc)
+        probe.wait_for(
+            lambda: len(probe.got("/worktable/imu")) > n + 10, "the node goes on", axis=proc
+        )
     finally:
         probe.close()
         assert proc.stop() == 0, proc.log()

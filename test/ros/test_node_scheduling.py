@@ -51,20 +51,31 @@ rclpy.shutdown()
 
 
 def _fifo_permitted() -> bool:
-    probe = subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, "
-                            f"os.SCHED_FIFO, os.sched_param({PRIORITY}))"],
-                           capture_output=True, timeout=30)
+    probe = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            f"import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param({PRIORITY}))",
+        ],
+        capture_output=True,
+        timeout=30,
+    )
     return probe.returncode == 0
 
 
 @pytest.mark.skipif(not hasattr(os, "SCHED_FIFO"), reason="no SCHED_FIFO on this platform")
 @pytest.mark.parametrize("priority", [0, PRIORITY])
 def test_thread_priority_takes_sched_fifo_where_permitted(priority):
-    run = subprocess.run([sys.executable, "-c", SCRIPT, str(priority)],
-                         env=local_ros_env(DOMAIN), capture_output=True, text=True, timeout=180)
+    run = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(priority)],
+        env=local_ros_env(DOMAIN),
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout.strip().splitlines()[-1])
-    assert got["running"] and got["periods"] > 500, got   # real time, ~1.5 s at 1 kHz
+    assert got["running"] and got["periods"] > 500, got  # real time, ~1.5 s at 1 kHz
     refused = [line for line in run.stderr.splitlines() if "SCHED_FIFO priority refused" in line]
     if priority and _fifo_permitted():
         assert got["fifo"] and got["scheduling"] == f"SCHED_FIFO {priority}", got

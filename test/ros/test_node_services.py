@@ -23,8 +23,14 @@ from ballscrew_ros.bag.reader import bag_info
 
 
 def _set_path(probe: Probe, path: str) -> bool:
-    req = SetParameters.Request(parameters=[Parameter(name="record.path", value=ParameterValue(
-        type=ParameterType.PARAMETER_STRING, string_value=path))])
+    req = SetParameters.Request(
+        parameters=[
+            Parameter(
+                name="record.path",
+                value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=path),
+            )
+        ]
+    )
     return probe.answer(SetParameters, "/feed_axis/set_parameters", req).results[0].successful
 
 
@@ -39,8 +45,9 @@ def test_reset_and_record_50_times_every_call_answers(tmp_path):
         probe.subscribe(JointState, "/joint_states")
         probe.wait_for(lambda: probe.got("/worktable/imu"), "imu", axis=proc)
         # the client's own response queue must hold 50 answers too (the default keeps 10)
-        client = probe.node.create_client(Trigger, "/feed_axis/reset",
-                                          qos_profile=QoSProfile(depth=100))
+        client = probe.node.create_client(
+            Trigger, "/feed_axis/reset", qos_profile=QoSProfile(depth=100)
+        )
         assert client.wait_for_service(timeout_sec=WAIT)
         futures = [client.call_async(Trigger.Request()) for _ in range(50)]
         probe.wait_for(lambda: all(f.done() for f in futures), "50 parallel resets", axis=proc)
@@ -53,8 +60,9 @@ def test_reset_and_record_50_times_every_call_answers(tmp_path):
             res = probe.answer(Trigger, "/feed_axis/record/stop", Trigger.Request())
             assert res.success, res.message
         n = len(probe.got("/worktable/imu"))
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > n + 20, "the node goes on",
-                       axis=proc)
+        probe.wait_for(
+            lambda: len(probe.got("/worktable/imu")) > n + 20, "the node goes on", axis=proc
+        )
     finally:
         imu = probe.got("/worktable/imu")
         joints = probe.got("/joint_states")
@@ -69,12 +77,13 @@ def test_reset_and_record_50_times_every_call_answers(tmp_path):
         bag = tmp_path / f"bag{i:02d}"
         info = bag_info(bag)
         assert sum(t.message_count for t in info.metadata.topics) == info.metadata.message_count
-        with open(next(bag.glob("*.mcap")), "rb") as f:   # a second reader: summary present
+        with open(next(bag.glob("*.mcap")), "rb") as f:  # a second reader: summary present
             reader = make_reader(f)
             summary = reader.get_summary()
             assert summary is not None and summary.statistics is not None
-            times = sorted(m.log_time for _, ch, m in reader.iter_messages()
-                           if ch.topic == "/worktable/imu")
+            times = sorted(
+                m.log_time for _, ch, m in reader.iter_messages() if ch.topic == "/worktable/imu"
+            )
         assert summary.statistics.message_count == info.metadata.message_count
         assert all(b - a == 1_000_000 for a, b in zip(times, times[1:])), bag
 
@@ -83,8 +92,9 @@ def test_flood_of_bad_commands_is_counted_not_logged(tmp_path):
     """D1: 3000 NaN commands as fast as one publisher can send them: every one is either
     rejected or counted as lost before the node took it, and the log holds a handful of
     summary lines, not one per message."""
-    proc = AxisProcess(domain(21), tmp_path / "axis.log", "speed_factor:=0.0",
-                       "diagnostics_period:=0.2")
+    proc = AxisProcess(
+        domain(21), tmp_path / "axis.log", "speed_factor:=0.0", "diagnostics_period:=0.2"
+    )
     probe = Probe(domain(21))
     sent = 3000
     try:
@@ -99,8 +109,10 @@ def test_flood_of_bad_commands_is_counted_not_logged(tmp_path):
         def accounted() -> int:
             got = probe.got("/diagnostics")
             v = diag_values(got[-1]) if got else {}
-            return sum(int(v.get(k, 0)) for k in ("rejected_messages", "lost_commands",
-                                                  "dropped_commands"))
+            return sum(
+                int(v.get(k, 0)) for k in ("rejected_messages", "lost_commands", "dropped_commands")
+            )
+
         probe.wait_for(lambda: accounted() >= sent, f"{sent} commands accounted for", axis=proc)
         assert accounted() == sent
     finally:
@@ -122,8 +134,14 @@ def test_failed_recording_goes_warn_and_is_logged_once(tmp_path):
     """D9: when the bag cannot grow any more, /diagnostics says WARN 'recording failed' and
     the log says it once; the simulation goes on."""
     bag = tmp_path / "full"
-    proc = AxisProcess(domain(22), tmp_path / "axis.log", "speed_factor:=0.0",
-                       f"record.path:={bag}", "diagnostics_period:=0.2", preexec=_file_size_limit)
+    proc = AxisProcess(
+        domain(22),
+        tmp_path / "axis.log",
+        "speed_factor:=0.0",
+        f"record.path:={bag}",
+        "diagnostics_period:=0.2",
+        preexec=_file_size_limit,
+    )
     probe = Probe(domain(22))
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
@@ -131,14 +149,16 @@ def test_failed_recording_goes_warn_and_is_logged_once(tmp_path):
         def failed() -> bool:
             got = probe.got("/diagnostics")
             return bool(got) and "recording failed" in got[-1].status[0].message
+
         probe.wait_for(failed, "diagnostics saying the recording failed", axis=proc)
         last = probe.got("/diagnostics")[-1]
         assert last.status[0].level == b"\x01"
         assert diag_values(last)["recording"] == "failed"
         assert "disk full" in diag_values(last)["record_error"]
         n = len(probe.got("/diagnostics"))
-        probe.wait_for(lambda: len(probe.got("/diagnostics")) > n + 3, "the node goes on",
-                       axis=proc)
+        probe.wait_for(
+            lambda: len(probe.got("/diagnostics")) > n + 3, "the node goes on", axis=proc
+        )
     finally:
         probe.close()
         code = proc.stop()

@@ -23,7 +23,7 @@ from ballscrew_ros.replay import replay
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-TORQUE_LIMIT = 3.0   # N·m: below what a 10 mm move in 0.1 s asks at its start
+TORQUE_LIMIT = 3.0  # N·m: below what a 10 mm move in 0.1 s asks at its start
 TOPICS = ("/servo/state", "/joint_states", "/worktable/following_error", "/diagnostics")
 
 
@@ -41,10 +41,18 @@ def test_servo_state_topic_and_diagnostics(tmp_path):
     domain_id = domain(50)
     bag = tmp_path / "bag"
     # servo.cycle 0.5 ms: a multiple of the harness' coarse Newmark step (0.1 ms)
-    proc = AxisProcess(domain_id, tmp_path / "axis.log", "speed_factor:=0.0", "pose_rate:=1000",
-                       "command_timeout:=0.0", "diagnostics_period:=0.1",
-                       "model.drive.model:=servo", "servo.cycle:=0.0005",
-                       f"model.drive.torque_limit:={TORQUE_LIMIT}", f"record.path:={bag}")
+    proc = AxisProcess(
+        domain_id,
+        tmp_path / "axis.log",
+        "speed_factor:=0.0",
+        "pose_rate:=1000",
+        "command_timeout:=0.0",
+        "diagnostics_period:=0.1",
+        "model.drive.model:=servo",
+        "servo.cycle:=0.0005",
+        f"model.drive.torque_limit:={TORQUE_LIMIT}",
+        f"record.path:={bag}",
+    )
     probe = Probe(domain_id)
     try:
         probe.subscribe(JointState, "/joint_states")
@@ -59,11 +67,12 @@ def test_servo_state_topic_and_diagnostics(tmp_path):
     assert len(states) > 500
     first = next(iter(states.values()))
     assert [(d.label, d.size, d.stride) for d in first.layout.dim] == [
-        (",".join(SERVO_STATE), len(SERVO_STATE), len(SERVO_STATE))]
+        (",".join(SERVO_STATE), len(SERVO_STATE), len(SERVO_STATE))
+    ]
     k_t = load_params().drive.torque_constant
     joints = dict(got["/joint_states"])
     errors = dict(got["/worktable/following_error"])
-    assert set(states) == set(joints) == set(errors)   # one of each per output period
+    assert set(states) == set(joints) == set(errors)  # one of each per output period
     rows = np.array([states[t].data for t in sorted(states)])
     torque, current, _, saturated, error = rows.T
     assert np.array_equal(torque, [joints[t].effort[1] for t in sorted(states)])
@@ -75,21 +84,23 @@ def test_servo_state_topic_and_diagnostics(tmp_path):
     # /diagnostics: the same quantities, units in the names, and the saturated periods so far
     for values in (live_diag, diag_values(got["/diagnostics"][-1][1])):
         assert float(values["motor_current_A"]) == pytest.approx(
-            float(values["motor_torque_Nm"]) / k_t, rel=1e-6, abs=1e-9)
+            float(values["motor_torque_Nm"]) / k_t, rel=1e-6, abs=1e-9
+        )
         assert {"velocity_error_rad_s", "torque_saturated", "following_error_m"} <= set(values)
         assert 0 < int(values["torque_saturated_periods"]) <= int(saturated.sum())
     # the saturation is said in the window it fell in, naming the share and T_max (which
     # window that is, the wall clock decides). Its level is not checked here: a loaded machine
     # puts the stamps over 1 s behind ROS time, an ERROR that outranks the WARN (seen); the
     # WARN itself is tested in-process (test/axis/test_driver_servo.py)
-    said = [m.status[0] for _, m in got["/diagnostics"]
-            if "torque limit reached" in m.status[0].message]
+    said = [
+        m.status[0] for _, m in got["/diagnostics"] if "torque limit reached" in m.status[0].message
+    ]
     assert said, [m.status[0].message for _, m in got["/diagnostics"]]
     for status in said:
-        assert f"of the last window: T_max = {TORQUE_LIMIT:g} N·m" in status.message, \
-            status.message
+        assert f"of the last window: T_max = {TORQUE_LIMIT:g} N·m" in status.message, status.message
     r = replay(bag, tmp_path / "replayed")
     assert r.periods > 500
     again = _read(tmp_path / "replayed")["/servo/state"]
-    assert [(t, list(m.data)) for t, m in again] == [(t, list(m.data)) for t, m in
-                                                     got["/servo/state"]]
+    assert [(t, list(m.data)) for t, m in again] == [
+        (t, list(m.data)) for t, m in got["/servo/state"]
+    ]

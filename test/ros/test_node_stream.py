@@ -23,8 +23,8 @@ from sensor_msgs.msg import JointState
 from ballscrew_ros.bag.reader import read_messages
 from ballscrew_ros.node_settings import node_defaults
 
-SPEED = 0.02                     # m/s of the ramp (1.2 m/min)
-SECONDS = 1.5                    # model time the commander streams the ramp
+SPEED = 0.02  # m/s of the ramp (1.2 m/min)
+SECONDS = 1.5  # model time the commander streams the ramp
 KV = node_defaults()["servo.kv"]
 
 #: the commander: a separate rclpy process, positions only, on the twin's clock (the stamps of
@@ -67,18 +67,28 @@ rclpy.shutdown()
 def test_position_stream_with_random_gaps_from_a_real_commander(tmp_path):
     domain_id = domain(55)
     bag = tmp_path / "bag"
-    proc = AxisProcess(domain_id, tmp_path / "axis.log", "speed_factor:=1.0",
-                       "command_timeout:=0.0", "command_max_age:=0.0", f"record.path:={bag}")
+    proc = AxisProcess(
+        domain_id,
+        tmp_path / "axis.log",
+        "speed_factor:=1.0",
+        "command_timeout:=0.0",
+        "command_max_age:=0.0",
+        f"record.path:={bag}",
+    )
     probe = Probe(domain_id)
     try:
         probe.subscribe(JointState, "/joint_states")
         probe.wait_for(lambda: len(probe.got("/joint_states")) > 10, "joint_states", axis=proc)
         z0 = probe.got("/joint_states")[-1].position[0]
-        commander = subprocess.run([sys.executable, "-c", COMMANDER, repr(z0), repr(SPEED),
-                                    repr(SECONDS)], env=ros_env(domain_id), capture_output=True,
-                                   text=True, timeout=180)
+        commander = subprocess.run(
+            [sys.executable, "-c", COMMANDER, repr(z0), repr(SPEED), repr(SECONDS)],
+            env=ros_env(domain_id),
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
         assert commander.returncode == 0, commander.stderr
-        assert int(commander.stdout.split()[-1]) > 50        # about 100 samples
+        assert int(commander.stdout.split()[-1]) > 50  # about 100 samples
     finally:
         probe.close()
         assert proc.stop() == 0, proc.log()
@@ -86,22 +96,28 @@ def test_position_stream_with_random_gaps_from_a_real_commander(tmp_path):
     # rclpy's own CDR of a JointState with empty velocity and effort: 8 bytes of alignment
     # padding after the empty double sequences that it does not expect)
     messages = anyreader_messages(bag, ("/joint_states", "/worktable/following_error"))
-    commands = [(r.log_time_ns * 1e-9, deserialize_message(r.data, JointState).position[0])
-                for r in read_messages(bag, topics=["/joint_commands"])]
-    states = [(t * 1e-9, m["position"][0], m["velocity"][0]) for topic, t, m in messages
-              if topic == "/joint_states"]
-    errors = [(t * 1e-9, m["data"]) for topic, t, m in messages
-              if topic == "/worktable/following_error"]
+    commands = [
+        (r.log_time_ns * 1e-9, deserialize_message(r.data, JointState).position[0])
+        for r in read_messages(bag, topics=["/joint_commands"])
+    ]
+    states = [
+        (t * 1e-9, m["position"][0], m["velocity"][0])
+        for topic, t, m in messages
+        if topic == "/joint_states"
+    ]
+    errors = [
+        (t * 1e-9, m["data"]) for topic, t, m in messages if topic == "/worktable/following_error"
+    ]
     tc, zc = np.array(commands).T
     t, z, v = np.array(states).T
     te, fe = np.array(errors).T
     # the stream's speed in model time (the node took each sample at a model time: its bag)
-    ramp = np.flatnonzero(np.diff(zc) > 0)[-1] + 2         # the samples up to the ramp's end
+    ramp = np.flatnonzero(np.diff(zc) > 0)[-1] + 2  # the samples up to the ramp's end
     tc, zc = tc[:ramp], zc[:ramp]
     speed = (zc[-1] - zc[0]) / (tc[-1] - tc[0])
     assert speed == pytest.approx(SPEED, rel=0.1)
-    assert v.min() > -1e-4                                  # never back: no unasked reversal
-    assert z[-1] == pytest.approx(zc[-1], abs=2e-6)        # and it ends where sent
+    assert v.min() > -1e-4  # never back: no unasked reversal
+    assert z[-1] == pytest.approx(zc[-1], abs=2e-6)  # and it ends where sent
     # steady lag behind the commands, from 0.5 s in to the last sample: the table always
     # behind, by about one stream interval plus v/K_v, varying by less than 60 ms of motion
     window = (t > tc[0] + 0.5) & (t < tc[-1])
@@ -112,6 +128,8 @@ def test_position_stream_with_random_gaps_from_a_real_commander(tmp_path):
     steady = (te > tc[0] + 0.5) & (te < tc[-1])
     assert fe[steady].min() > 1e-6
     assert fe[steady].mean() == pytest.approx(speed / KV, rel=0.3)
-    print(f"stream: {len(tc)} samples, {speed * 1e3:.2f} mm/s in model time, lag "
-          f"{lag.mean() * 1e3:.3f} mm (spread {(lag.max() - lag.min()) * 1e3:.3f} mm), "
-          f"following error {fe[steady].mean() * 1e3:.3f} mm (v/K_v {speed / KV * 1e3:.3f})")
+    print(
+        f"stream: {len(tc)} samples, {speed * 1e3:.2f} mm/s in model time, lag "
+        f"{lag.mean() * 1e3:.3f} mm (spread {(lag.max() - lag.min()) * 1e3:.3f} mm), "
+        f"following error {fe[steady].mean() * 1e3:.3f} mm (v/K_v {speed / KV * 1e3:.3f})"
+    )

@@ -35,14 +35,18 @@ def test_stamps_are_ros_time_on_the_output_grid_and_replay_keeps_them(tmp_path):
     at the recorded start time with the same stamps."""
     bag = tmp_path / "live"
     launched = time.time_ns()
-    proc = AxisProcess(domain(23), tmp_path / "axis.log", "speed_factor:=0.0",
-                       f"record.path:={bag}")
+    proc = AxisProcess(
+        domain(23), tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}"
+    )
     probe = Probe(domain(23))
     try:
         probe.subscribe(Imu, "/worktable/imu")
         probe.subscribe(DiagnosticArray, "/diagnostics")
-        probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 200 and probe.got(
-            "/diagnostics"), "imu and diagnostics", axis=proc)
+        probe.wait_for(
+            lambda: len(probe.got("/worktable/imu")) > 200 and probe.got("/diagnostics"),
+            "imu and diagnostics",
+            axis=proc,
+        )
         first_seen = time.time_ns()
         origin = int(diag_values(probe.got("/diagnostics")[-1])["stamp_origin_ns"])
     finally:
@@ -60,8 +64,9 @@ def test_stamps_are_ros_time_on_the_output_grid_and_replay_keeps_them(tmp_path):
     replay(bag, tmp_path / "replayed")
     again = bag_info(tmp_path / "replayed").metadata
     assert again.start_ns == info.metadata.start_ns
-    assert [m.log_time_ns for m in read_messages(tmp_path / "replayed",
-                                                 topics=["/worktable/imu"])] == recorded
+    assert [
+        m.log_time_ns for m in read_messages(tmp_path / "replayed", topics=["/worktable/imu"])
+    ] == recorded
 
 
 def test_node_bag_and_ballscrew_record_share_one_timeline(tmp_path):
@@ -80,10 +85,23 @@ def test_node_bag_and_ballscrew_record_share_one_timeline(tmp_path):
             m.header.stamp = probe.node.get_clock().now().to_msg()
             m.header.frame_id = "sensor"
             pub.publish(m)
+
     recorder = subprocess.Popen(
-        [sys.executable, "-m", "ballscrew_ros.cli.record", "-o", str(sensor_bag),
-         "/sensor/accel", "--type", "/sensor/accel:=sensor_msgs/msg/Imu"],
-        env=ros_env(domain(24)), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        [
+            sys.executable,
+            "-m",
+            "ballscrew_ros.cli.record",
+            "-o",
+            str(sensor_bag),
+            "/sensor/accel",
+            "--type",
+            "/sensor/accel:=sensor_msgs/msg/Imu",
+        ],
+        env=ros_env(domain(24)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     publisher = threading.Thread(target=sensor, daemon=True)
     proc = None
     try:
@@ -111,10 +129,17 @@ def test_node_bag_and_ballscrew_record_share_one_timeline(tmp_path):
 def test_two_axes_with_publish_clock_warn_and_have_their_own_frames(tmp_path):
     """D11: /clock stays global (what use_sim_time nodes read), so a second publisher of it is
     a WARN in both axes' diagnostics; frames and joint names default to the namespace."""
-    axes = [AxisProcess(domain(25), tmp_path / f"{ns}.log", "speed_factor:=0.0",
-                        "publish_clock:=true", "diagnostics_period:=0.2",
-                        ros=("-r", f"__ns:=/{ns}"))
-            for ns in ("x_axis", "y_axis")]
+    axes = [
+        AxisProcess(
+            domain(25),
+            tmp_path / f"{ns}.log",
+            "speed_factor:=0.0",
+            "publish_clock:=true",
+            "diagnostics_period:=0.2",
+            ros=("-r", f"__ns:=/{ns}"),
+        )
+        for ns in ("x_axis", "y_axis")
+    ]
     probe = Probe(domain(25))
     try:
         probe.subscribe(DiagnosticArray, "/diagnostics")
@@ -122,12 +147,19 @@ def test_two_axes_with_publish_clock_warn_and_have_their_own_frames(tmp_path):
         probe.subscribe(Imu, "/y_axis/worktable/imu")
 
         def warned(ns: str) -> bool:
-            return any(s.name.startswith(f"/{ns}/") and "publisher(s) of /clock" in s.message
-                       for m in probe.got("/diagnostics") for s in m.status)
+            return any(
+                s.name.startswith(f"/{ns}/") and "publisher(s) of /clock" in s.message
+                for m in probe.got("/diagnostics")
+                for s in m.status
+            )
+
         for ns in ("x_axis", "y_axis"):
             probe.wait_for(lambda ns=ns: warned(ns), f"{ns} warning about /clock", axis=axes[0])
-        frames = {m.header.frame_id for ns in ("x_axis", "y_axis")
-                  for m in probe.got(f"/{ns}/worktable/imu")}
+        frames = {
+            m.header.frame_id
+            for ns in ("x_axis", "y_axis")
+            for m in probe.got(f"/{ns}/worktable/imu")
+        }
     finally:
         probe.close()
         codes = [a.stop() for a in axes]
@@ -139,8 +171,9 @@ def test_double_sigint_still_finalizes_the_bag(tmp_path):
     """Issue 14: two SIGINTs 50 ms apart: exit 0, the bag has its summary and metadata.yaml,
     'recording finalized' is logged through ROS (no 'Failed to publish log message')."""
     bag = tmp_path / "twice"
-    proc = AxisProcess(domain(26), tmp_path / "axis.log", "speed_factor:=0.0",
-                       f"record.path:={bag}")
+    proc = AxisProcess(
+        domain(26), tmp_path / "axis.log", "speed_factor:=0.0", f"record.path:={bag}"
+    )
     probe = Probe(domain(26))
     try:
         probe.subscribe(Imu, "/worktable/imu")
@@ -157,14 +190,21 @@ def test_double_sigint_still_finalizes_the_bag(tmp_path):
     assert (bag / "metadata.yaml").is_file()
     with open(next(bag.glob("*.mcap")), "rb") as f:
         summary = make_reader(f).get_summary()
-    assert summary is not None and summary.statistics.message_count == \
-        bag_info(bag).metadata.message_count > 100
+    assert (
+        summary is not None
+        and summary.statistics.message_count == bag_info(bag).metadata.message_count > 100
+    )
 
 
 def _axis_cli(tmp_path, *ros_args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args",
-                           *ros_args], env=ros_env(domain(27)), capture_output=True, text=True,
-                          timeout=120, cwd=tmp_path)
+    return subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.axis", "--ros-args", *ros_args],
+        env=ros_env(domain(27)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
 
 
 def test_bad_start_arguments_exit_2_with_a_clear_message(tmp_path):

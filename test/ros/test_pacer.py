@@ -26,7 +26,7 @@ class Axis:
         self.stop = threading.Event()
         self.deadline = 0.0
         self.urgent = False
-        self.late: list[float] = []     # s each period ran after it was due (never < 0)
+        self.late: list[float] = []  # s each period ran after it was due (never < 0)
 
     def begin_periods(self, now: float) -> None:
         self.deadline = now
@@ -69,16 +69,16 @@ def test_axes_in_one_thread_keep_their_own_periods():
         assert min(axis.late) >= 0.0, f"a period of {axis.period} s ran early: {min(axis.late)}"
     assert (fast.finished, slow.finished) == (1, 1)
     assert isinstance(failing.failed, RuntimeError) and failing.finished == 1
-    assert failing.periods == 3                      # dropped when it failed
+    assert failing.periods == 3  # dropped when it failed
     assert fast.failed is None and slow.failed is None
-    assert pacer.wait(failing)                        # the thread is over: returns at once
+    assert pacer.wait(failing)  # the thread is over: returns at once
 
 
 def test_wait_on_a_pacer_never_started_returns_false():
     axis = Axis(0.001)
     axis.stop.set()
     assert not Pacer([axis]).wait(axis)
-    assert axis.finished == 0                         # the caller finalizes it then
+    assert axis.finished == 0  # the caller finalizes it then
 
 
 class FarAxis(Axis):
@@ -111,7 +111,7 @@ def test_a_far_or_absurd_deadline_neither_kills_nor_hangs_the_thread(ahead):
     end = time.monotonic() + 30.0
     while axis.periods < 1 and time.monotonic() < end:
         time.sleep(0.01)
-    axis.urgent = True                       # new settings handed over: run a period now
+    axis.urgent = True  # new settings handed over: run a period now
     while axis.periods < 2 and time.monotonic() < end:
         time.sleep(0.01)
     assert axis.periods == 2 and axis.failed is None

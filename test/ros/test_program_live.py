@@ -38,13 +38,35 @@ def live(tmp_path_factory):
     prog.write_text(PROGRAM)
     # recording from the start (so that the bag can be replayed); the program finds it
     # the kinematic axis, as the offline run it is compared with (config/ballscrew.yaml)
-    proc = AxisProcess(domain(15), tmp / "axis.log", "pose_rate:=1000", "speed_factor:=1.0",
-                       "model.drive.model:=kinematic", f"record.path:={tmp / 'bag'}")
+    proc = AxisProcess(
+        domain(15),
+        tmp / "axis.log",
+        "pose_rate:=1000",
+        "speed_factor:=1.0",
+        "model.drive.model:=kinematic",
+        f"record.path:={tmp / 'bag'}",
+    )
     try:
-        r = subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live", str(prog),
-                            "--out", str(tmp), "--set", "integrator.dt=1e-4", "--timeout", "300"],
-                           env=local_ros_env(domain(15)), capture_output=True, text=True,
-                           timeout=400, check=False)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "ballscrew_ros.cli.program",
+                "live",
+                str(prog),
+                "--out",
+                str(tmp),
+                "--set",
+                "integrator.dt=1e-4",
+                "--timeout",
+                "300",
+            ],
+            env=local_ros_env(domain(15)),
+            capture_output=True,
+            text=True,
+            timeout=400,
+            check=False,
+        )
     finally:
         assert proc.stop() == 0, proc.log()
     assert r.returncode == 0, r.stderr + (tmp / "axis.log").read_text()
@@ -57,8 +79,9 @@ def test_live_agrees_with_offline(live):
     assert "z RMS µm" in stdout and summary["blocks"] == 3
     assert abs(summary["final_position_m"] - offline.summary["final_position_m"]) < 1e-6
     assert summary["final_position_m"] == pytest.approx(0.0005, abs=2e-6)
-    assert summary["max_velocity_m_s"] == pytest.approx(offline.summary["max_velocity_m_s"],
-                                                        rel=0.01)
+    assert summary["max_velocity_m_s"] == pytest.approx(
+        offline.summary["max_velocity_m_s"], rel=0.01
+    )
 
 
 def test_live_block_vibration_within_one_percent(live):
@@ -66,6 +89,7 @@ def test_live_block_vibration_within_one_percent(live):
     from ballscrew_ros.motion.program import plan, tabulate
     from ballscrew_ros.ros.program_client import series_from_bag
     from ballscrew_ros.session import default_limits
+
     series, starts, _ = series_from_bag(tmp / "bag")
     zero = 0.5 * FAST.geometry.screw_length
     planned = plan(parse(PROGRAM), zero, default_limits(FAST))
@@ -80,9 +104,13 @@ def test_replay_of_the_live_bag_is_exact(live, tmp_path):
     bag = tmp / "bag"
     r = replay(bag, tmp_path / "replayed")
     assert r.periods > 500
-    got = [[(m.log_time_ns, str(deserialize_message(m.data, JointState)))
-            for m in read_messages(b, topics=["/joint_states"])]
-           for b in (bag, tmp_path / "replayed")]
+    got = [
+        [
+            (m.log_time_ns, str(deserialize_message(m.data, JointState)))
+            for m in read_messages(b, topics=["/joint_states"])
+        ]
+        for b in (bag, tmp_path / "replayed")
+    ]
     assert got[0] == got[1] and len(got[0]) > 500
 
 
@@ -96,10 +124,28 @@ def test_live_on_a_node_not_recording_records_into_out(tmp_path):
     proc = AxisProcess(domain(16), tmp_path / "axis.log", "pose_rate:=1000", "speed_factor:=1.0")
 
     def live(program: str) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.program", "live",
-                               program, "--out", "out", "--set", "integrator.dt=1e-4",
-                               "--timeout", "120"], cwd=tmp_path, env=local_ros_env(domain(16)),
-                              capture_output=True, text=True, timeout=200, check=False)
+        return subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "ballscrew_ros.cli.program",
+                "live",
+                program,
+                "--out",
+                "out",
+                "--set",
+                "integrator.dt=1e-4",
+                "--timeout",
+                "120",
+            ],
+            cwd=tmp_path,
+            env=local_ros_env(domain(16)),
+            capture_output=True,
+            text=True,
+            timeout=200,
+            check=False,
+        )
+
     try:
         # an unknown G-code: refused with its line before anything is sent (the good program
         # below then finds the axis still at program zero)

@@ -40,7 +40,8 @@ def test_rcl_error_is_what_a_failed_rcl_call_raises():
         rclpy.init(args=["x", "--ros-args", "-p", "no-assignment"], context=context)
     assert type(caught.value) is rclpy_private.RCLError, (
         f"{WHEEL}: rclpy.init raised {type(caught.value).__module__}."
-        f"{type(caught.value).__qualname__}, not RCLError")
+        f"{type(caught.value).__qualname__}, not RCLError"
+    )
     assert "parse" in str(caught.value), WHEEL
     assert not context.ok()
 
@@ -52,16 +53,18 @@ def test_subscription_handle_takes_a_message_with_its_info():
     assert isinstance(inspect.getattr_static(Subscription, "handle"), property), WHEEL
     for name in ("msg_type", "raw"):
         assert name in inspect.signature(Subscription.__init__).parameters, (
-            f"{WHEEL}: Subscription.__init__ no longer takes {name!r}")
+            f"{WHEEL}: Subscription.__init__ no longer takes {name!r}"
+        )
     handle = rclpy_implementation.Subscription
     assert hasattr(handle, "__enter__") and hasattr(handle, "__exit__"), WHEEL
     take_message = getattr(handle, "take_message", None)
     assert take_message is not None, f"{WHEEL}: the subscription handle has no take_message"
     # pybind11 writes the signature as the docstring's first line
     signature = (take_message.__doc__ or "").splitlines()[0]
-    arguments = signature[signature.index("(") + 1:signature.index(")")].split(", ")
+    arguments = signature[signature.index("(") + 1 : signature.index(")")].split(", ")
     assert len(arguments) == 3 and arguments[2].endswith(": bool"), (
-        f"{WHEEL}: take_message is now {signature!r}")
+        f"{WHEEL}: take_message is now {signature!r}"
+    )
 
 
 def test_polled_group_keeps_its_subscriptions_from_the_executor():
@@ -69,16 +72,19 @@ def test_polled_group_keeps_its_subscriptions_from_the_executor():
     (Executor.can_execute): a PolledGroup's are never waited on nor run, an ordinary group's
     are (so the check can fail)."""
     polled = SimpleNamespace(_executor_event=False, callback_group=rclpy_private.PolledGroup())
-    assert Executor.can_execute(None, polled) is False, WHEEL   # type: ignore[arg-type]
+    assert Executor.can_execute(None, polled) is False, WHEEL  # type: ignore[arg-type]
     from rclpy.callback_groups import ReentrantCallbackGroup
+
     ordinary = SimpleNamespace(_executor_event=False, callback_group=ReentrantCallbackGroup())
-    assert Executor.can_execute(None, ordinary) is True, (   # type: ignore[arg-type]
-        f"{WHEEL}: Executor.can_execute no longer asks the entity's callback group")
+    assert Executor.can_execute(None, ordinary) is True, (  # type: ignore[arg-type]
+        f"{WHEEL}: Executor.can_execute no longer asks the entity's callback group"
+    )
     assert polled.callback_group.beginning_execution(polled) is False
 
 
 def test_take_stops_at_the_first_empty_take_and_at_the_limit():
     """take's own loop, on a stand-in handle (the real one needs DDS: the node tests)."""
+
     class Handle:
         def __init__(self, waiting: int) -> None:
             self.waiting, self.calls, self.held = waiting, [], False

@@ -50,15 +50,25 @@ HASHES_CHILD = textwrap.dedent("""
 
 def test_type_hashes_equal_what_rclpy_reports() -> None:
     types = [*TOPICS.values(), "rosgraph_msgs/msg/Clock"]
-    out = subprocess.run([PYTHON, "-c", HASHES_CHILD, json.dumps(types)], capture_output=True,
-                         text=True, timeout=120, env=child_env(domain(48)), check=True).stdout
+    out = subprocess.run(
+        [PYTHON, "-c", HASHES_CHILD, json.dumps(types)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=child_env(domain(48)),
+        check=True,
+    ).stdout
     reported = json.loads(out)
     assert reported == {t: message_type(t).type_hash for t in types}
 
 
 def start_recorder(bag: Path, topics: list[str], env: dict[str, str]) -> subprocess.Popen:
-    return subprocess.Popen([*console_script("ballscrew-record"), "-o", str(bag), *topics,
-                             "--wait", "10"], stderr=subprocess.PIPE, text=True, env=env)
+    return subprocess.Popen(
+        [*console_script("ballscrew-record"), "-o", str(bag), *topics, "--wait", "10"],
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
 
 
 def stop(recorder: subprocess.Popen) -> str:
@@ -81,8 +91,9 @@ def test_record_play_record(tmp_path: Path) -> None:
 
     recorder = start_recorder(first, list(TOPICS), env)
     try:
-        publisher = subprocess.run(publisher_command(COUNT, 0.004), capture_output=True,
-                                   text=True, timeout=180, env=env)
+        publisher = subprocess.run(
+            publisher_command(COUNT, 0.004), capture_output=True, text=True, timeout=180, env=env
+        )
         assert publisher.stdout.split()[-2:] == ["done", str(COUNT)], publisher.stderr
     finally:
         err = stop(recorder)
@@ -93,9 +104,21 @@ def test_record_play_record(tmp_path: Path) -> None:
 
     recorder = start_recorder(second, [*TOPICS, "/clock"], env)
     try:
-        play = subprocess.run([*console_script("ballscrew-play"), str(first), "--rate", "2",
-                               "--clock", "--wait-for-subscribers", "30"],
-                              capture_output=True, text=True, timeout=180, env=env)
+        play = subprocess.run(
+            [
+                *console_script("ballscrew-play"),
+                str(first),
+                "--rate",
+                "2",
+                "--clock",
+                "--wait-for-subscribers",
+                "30",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=180,
+            env=env,
+        )
         assert play.returncode == 0, play.stderr
         assert f"published {COUNT * len(TOPICS)} messages" in play.stderr
     finally:
@@ -109,5 +132,7 @@ def test_record_play_record(tmp_path: Path) -> None:
     assert ticks and ticks == sorted(ticks)
     assert first_meta.start_ns <= ticks[0] and ticks[-1] <= first_meta.end_ns
     second_meta = bag_info(second).metadata
-    print(f"recorded {first_meta.duration_ns / 1e9:.3f} s; played at rate 2 in "
-          f"{second_meta.duration_ns / 1e9:.3f} s with {len(ticks)} /clock ticks")
+    print(
+        f"recorded {first_meta.duration_ns / 1e9:.3f} s; played at rate 2 in "
+        f"{second_meta.duration_ns / 1e9:.3f} s with {len(ticks)} /clock ticks"
+    )

@@ -18,7 +18,7 @@ from ballscrew_ros.recording import KEY_IMPERFECTIONS, LABEL, custom_data, recor
 from ballscrew_ros.replay import replay
 from ballscrew_ros.ros.recorder import Recorder
 
-ORIGIN = 1_700_000_000_000_000_000   # ROS time of model time 0 [ns]
+ORIGIN = 1_700_000_000_000_000_000  # ROS time of model time 0 [ns]
 MS = 1_000_000
 NAMES = {"imu": "/worktable/imu", "cmd_vel": "/cmd_vel", LABEL: "/feed_axis/imperfections"}
 
@@ -32,15 +32,21 @@ def recorded(bag: Path, topic: str) -> tuple[list, list]:
 
 
 def test_a_recording_holds_the_label_once_latched_and_replay_copies_it(tmp_path):
-    tree = to_dict(load_params(overrides={"integrator.dt": 1e-4,
-                                          "imperfections.lead_error_position": [0.0, 1.0],
-                                          "imperfections.lead_error": [0.0, 2e-5]}))
+    tree = to_dict(
+        load_params(
+            overrides={
+                "integrator.dt": 1e-4,
+                "imperfections.lead_error_position": [0.0, 1.0],
+                "imperfections.lead_error": [0.0, 2e-5],
+            }
+        )
+    )
     topics = record_topics(NAMES, "/feed_axis")
     info = custom_data({"servo.cycle": 0.0005}, tree, "reference", "/feed_axis", topics)
     rec = Recorder(str(tmp_path / "run"), 1.0, topics, info, "geometry_msgs/msg/TwistStamped")
     rec.open(0, ORIGIN)
     imu = Imu()
-    for k in (1, 2, 3):   # outputs, as the node writes them: the run to replay
+    for k in (1, 2, 3):  # outputs, as the node writes them: the run to replay
         imu.header.stamp.sec, imu.header.stamp.nanosec = divmod(ORIGIN + k * MS, 1_000_000_000)
         rec.write(NAMES["imu"], serialize_message(imu), ORIGIN + k * MS, ORIGIN + k * MS)
     rec.close()

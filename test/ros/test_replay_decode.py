@@ -41,12 +41,12 @@ from ballscrew_ros.session import Session
 
 DEFAULTS = node_defaults()
 JOINT, MOTOR = "feed_axis_joint", "motor_joint"
-PERIODS = 4   # output periods after each hand-over
+PERIODS = 4  # output periods after each hand-over
 
 
 def type_name(msg: object) -> str:
     """The ROS type name of an rclpy message object (geometry_msgs/msg/Twist)."""
-    module = type(msg).__module__.split(".")   # geometry_msgs.msg._twist
+    module = type(msg).__module__.split(".")  # geometry_msgs.msg._twist
     return f"{module[0]}/msg/{type(msg).__name__}"
 
 
@@ -70,10 +70,16 @@ def point(z: float) -> PointStamped:
 
 def trajectory(z0: float, offsets: list[float | None]) -> JointTrajectory:
     """Points 0.1 s apart for ["other", JOINT]; None = a point without positions."""
-    return JointTrajectory(joint_names=["other", JOINT], points=[
-        JointTrajectoryPoint(positions=[] if dz is None else [0.0, z0 + dz],
-                             time_from_start=Duration(sec=0, nanosec=(k + 1) * 100_000_000))
-        for k, dz in enumerate(offsets)])
+    return JointTrajectory(
+        joint_names=["other", JOINT],
+        points=[
+            JointTrajectoryPoint(
+                positions=[] if dz is None else [0.0, z0 + dz],
+                time_from_start=Duration(sec=0, nanosec=(k + 1) * 100_000_000),
+            )
+            for k, dz in enumerate(offsets)
+        ],
+    )
 
 
 def kinematic_commands(z0: float) -> list[tuple[str, object]]:
@@ -81,14 +87,19 @@ def kinematic_commands(z0: float) -> list[tuple[str, object]]:
     twist, nan_twist = Twist(), Twist()
     twist.linear.z, nan_twist.angular.y = -0.01, math.nan
     return [
-        (CMD_VEL, twist_stamped(0.01)), (CMD_VEL, twist_stamped(0.01, "elsewhere")),
-        (CMD_VEL, twist), (CMD_VEL, nan_twist), (CMD_VEL, twist_stamped(99.0)),
-        (CMD_FORCE, wrench(150.0)), (CMD_FORCE, wrench(1e9)),
-        (CMD_POSITION, point(z0 + 0.001)), (CMD_POSITION, point(-1.0)),
+        (CMD_VEL, twist_stamped(0.01)),
+        (CMD_VEL, twist_stamped(0.01, "elsewhere")),
+        (CMD_VEL, twist),
+        (CMD_VEL, nan_twist),
+        (CMD_VEL, twist_stamped(99.0)),
+        (CMD_FORCE, wrench(150.0)),
+        (CMD_FORCE, wrench(1e9)),
+        (CMD_POSITION, point(z0 + 0.001)),
+        (CMD_POSITION, point(-1.0)),
         (JOINT_COMMANDS, JointState(name=["other", JOINT], position=[0.0, z0 + 0.0005])),
         (JOINT_COMMANDS, JointState(name=[JOINT], position=[z0 + 0.0007], velocity=[0.002])),
         (JOINT_COMMANDS, JointState(name=[JOINT], velocity=[0.003])),
-        (JOINT_COMMANDS, JointState(name=["other", JOINT], position=[z0])),   # count
+        (JOINT_COMMANDS, JointState(name=["other", JOINT], position=[z0])),  # count
         (JOINT_COMMANDS, JointState(name=["other"], position=[z0])),
         (JOINT_TRAJECTORY, trajectory(z0, [0.0002, 0.0004])),
         (JOINT_TRAJECTORY, trajectory(z0, [0.0002, None])),
@@ -102,7 +113,7 @@ def servo_commands(z0: float) -> list[tuple[str, object]]:
         (JOINT_COMMANDS, JointState(name=[JOINT], position=[z0 + 0.0002])),
         (JOINT_COMMANDS, JointState(name=[JOINT, MOTOR], effort=[0.0, 0.2])),
         (JOINT_COMMANDS, JointState(name=[JOINT, MOTOR], effort=[0.0, 1e6])),
-        (JOINT_COMMANDS, JointState(name=[JOINT, MOTOR], effort=[0.0])),   # count
+        (JOINT_COMMANDS, JointState(name=[JOINT, MOTOR], effort=[0.0])),  # count
     ]
 
 
@@ -122,15 +133,27 @@ def run(driver: AxisDriver, handovers: list[Handover]) -> tuple[list[list[str]],
         reasons.append([r.reason for r in driver.handover(h)])
         for _ in range(PERIODS):
             out, _ = driver.advance()
-            rows.append(np.concatenate([out.nut_position, out.q[0], out.v[0], out.a[0],
-                                        out.feed_velocity, out.contact_force[0],
-                                        out.motor_torque]))
+            rows.append(
+                np.concatenate(
+                    [
+                        out.nut_position,
+                        out.q[0],
+                        out.v[0],
+                        out.a[0],
+                        out.feed_velocity,
+                        out.contact_force[0],
+                        out.motor_torque,
+                    ]
+                )
+            )
     return reasons, np.array(rows)
 
 
 def driver(servo: bool) -> AxisDriver:
-    overrides = {"integrator.dt": 5e-5 if servo else 1e-4,
-                 **({"drive.model": "servo"} if servo else {})}
+    overrides = {
+        "integrator.dt": 5e-5 if servo else 1e-4,
+        **({"drive.model": "servo"} if servo else {}),
+    }
     session = Session(load_params(overrides=overrides), output_period=1e-3, backend="fast")
     return AxisDriver(session, runtime_settings(DEFAULTS), "", JOINT, MOTOR if servo else "")
 
@@ -158,8 +181,8 @@ def test_rosbags_and_rclpy_messages_drive_the_axis_alike(servo: bool) -> None:
     assert reasons_a == reasons_b
     # both valid and rejected commands were met (so equality above says something)
     assert any(reasons_a) and not all(reasons_a), reasons_a
-    np.testing.assert_array_equal(rows_a, rows_b)   # bit for bit
-    assert np.ptp(rows_a[:, 0]) > 1e-5   # the commands moved the nut
+    np.testing.assert_array_equal(rows_a, rows_b)  # bit for bit
+    assert np.ptp(rows_a[:, 0]) > 1e-5  # the commands moved the nut
 
 
 def test_decoded_sequences_are_numpy_arrays() -> None:
@@ -177,8 +200,11 @@ def test_decode_ignores_rclpys_tail_and_refuses_a_cut_message() -> None:
         typestore().deserialize_cdr(data, "trajectory_msgs/msg/JointTrajectory")
     back = decode_cdr(data, "trajectory_msgs/msg/JointTrajectory")
     assert [list(p.positions) for p in back.points] == [list(p.positions) for p in msg.points]
-    with pytest.raises(BagError, match=r"^trajectory_msgs/msg/JointTrajectory: the message "
-                                       r"cannot be decoded: "):
+    with pytest.raises(
+        BagError,
+        match=r"^trajectory_msgs/msg/JointTrajectory: the message "
+        r"cannot be decoded: ",
+    ):
         decode_cdr(data[:40], "trajectory_msgs/msg/JointTrajectory")
     with pytest.raises(BagError, match="not a CDR message"):
         decode_cdr(b"\x07", "std_msgs/msg/Empty")

@@ -9,13 +9,20 @@ from ballscrew_ros.ros.report import ERROR, OK, WARN, AxisReport, stamp_lag_prob
 from ballscrew_ros.session import Samples
 
 
-@pytest.mark.parametrize(("lag", "max_lag", "level"), [
-    (0.001, 0.0, None),     # pacing jitter: within the 2 ms tolerance even with max_lag 0
-    (0.05, 0.1, None), (0.2, 0.1, WARN), (0.99, 0.1, WARN), (1.5, 0.1, ERROR),
-    (0.5, 0.01, WARN),      # the ERROR threshold is at least 1 s
-    (3.0, 0.5, WARN), (6.0, 0.5, ERROR),
-    (-0.5, 0.1, None),      # stamps ahead (speed_factor > 1): no lag
-])
+@pytest.mark.parametrize(
+    ("lag", "max_lag", "level"),
+    [
+        (0.001, 0.0, None),  # pacing jitter: within the 2 ms tolerance even with max_lag 0
+        (0.05, 0.1, None),
+        (0.2, 0.1, WARN),
+        (0.99, 0.1, WARN),
+        (1.5, 0.1, ERROR),
+        (0.5, 0.01, WARN),  # the ERROR threshold is at least 1 s
+        (3.0, 0.5, WARN),
+        (6.0, 0.5, ERROR),
+        (-0.5, 0.1, None),  # stamps ahead (speed_factor > 1): no lag
+    ],
+)
 def test_stamp_lag_levels(lag, max_lag, level):
     got = stamp_lag_problem(lag, max_lag)
     assert (got[0] if got else None) == level
@@ -53,8 +60,9 @@ def test_torque_saturation_warns_for_its_window():
     assert report.torque_saturated_periods == 2
     _periods(report, [True])
     level, message, _ = report.summary(None, 0.0, {}, ["stamps late"])
-    assert level == WARN and message == ("torque limit reached in 100.0 % of the last window: "
-                                         "T_max = 30 N·m; stamps late")
+    assert level == WARN and message == (
+        "torque limit reached in 100.0 % of the last window: T_max = 30 N·m; stamps late"
+    )
 
 
 def test_torque_saturation_under_a_model_error_and_in_kinematic_mode():

@@ -24,9 +24,13 @@ from ballscrew_ros.solvers.fast import FastBackend, supports
 from ballscrew_ros.solvers.newmark import BlockLoad
 
 DT = 1e-5
-FEED = 0.16                      # m/s: 600 rpm
-LOAD = BlockLoad(force=np.array([0.0, 0.0, 5000.0]), amplitude=np.array([0.0, 0.0, 5000.0]),
-                 omega=100.0, feed_acceleration=0.0)
+FEED = 0.16  # m/s: 600 rpm
+LOAD = BlockLoad(
+    force=np.array([0.0, 0.0, 5000.0]),
+    amplitude=np.array([0.0, 0.0, 5000.0]),
+    omega=100.0,
+    feed_acceleration=0.0,
+)
 REL = 1e-9
 #: the prescribed motion (t, ball phase, travel, feed) is the same arithmetic in both backends,
 #: but numba may order or fuse it differently from numpy on another CPU: equal to rounding
@@ -36,8 +40,11 @@ KINEMATIC_REL = 1e-12
 def start(overrides: dict | None = None) -> Session:
     """A session at the static equilibrium under the constant 5000 N (reference backend)."""
     params = load_params(overrides={"integrator.dt": DT, **(overrides or {})})
-    return Session(params, backend="reference",
-                   command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)))
+    return Session(
+        params,
+        backend="reference",
+        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)),
+    )
 
 
 def run(backend, session: Session, n_blocks: int, block: int, load: BlockLoad = LOAD):
@@ -55,8 +62,9 @@ def assert_same_kinematics(ref, fast, *names: str) -> None:
     for name in names:
         r = np.array([getattr(s, name) for s in ref], dtype=float)
         f = np.array([getattr(s, name) for s in fast], dtype=float)
-        np.testing.assert_allclose(f, r, rtol=KINEMATIC_REL,
-                                   atol=KINEMATIC_REL * np.abs(r).max(), err_msg=name)
+        np.testing.assert_allclose(
+            f, r, rtol=KINEMATIC_REL, atol=KINEMATIC_REL * np.abs(r).max(), err_msg=name
+        )
 
 
 def assert_same_iterations(fast_iters, ref_iters) -> None:
@@ -82,12 +90,14 @@ def test_states_equal_reference_through_ball_events_and_contact_loss(lift_off):
     session, (ref, ref_iters), (fast, fast_iters) = lift_off
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
-    assert_same_kinematics(ref, fast, "t", "ball_phase", "excitation_phase", "travel",
-                           "feed_velocity")
+    assert_same_kinematics(
+        ref, fast, "t", "ball_phase", "excitation_phase", "travel", "feed_velocity"
+    )
     assert_same_iterations(fast_iters, ref_iters)
     # the run covers what it claims: ball entries/exits and a section losing every contact
-    loaded = np.array([ReferenceBackend(session.model).contact(s.q, s.ball_phase).loaded_balls
-                       for s in ref[::50]])
+    loaded = np.array(
+        [ReferenceBackend(session.model).contact(s.q, s.ball_phase).loaded_balls for s in ref[::50]]
+    )
     assert loaded[:, 0].min() == 0 and loaded[:, 0].max() > 40
     assert len(set(loaded[:, 1])) >= 2
     assert ref[-1].ball_phase > 3 * session.model.spacing
@@ -99,18 +109,21 @@ def test_contact_summary_equals_reference(lift_off):
     reference, fast = ReferenceBackend(session.model), FastBackend(session.model)
     for s in ref[::400]:
         a, b = reference.contact(s.q, s.ball_phase), fast.contact(s.q, s.ball_phase)
-        assert np.abs(np.subtract(b.loaded_balls, a.loaded_balls)).max() <= 1   # rounding at 0
+        assert np.abs(np.subtract(b.loaded_balls, a.loaded_balls)).max() <= 1  # rounding at 0
         scale = np.abs(a.force).max()
         assert np.abs(b.force - a.force).max() <= REL * scale
         np.testing.assert_allclose(b.axial_load, a.axial_load, rtol=REL, atol=REL * scale)
-        np.testing.assert_allclose(b.mean_contact_angle, a.mean_contact_angle, rtol=REL,
-                                   equal_nan=True)
+        np.testing.assert_allclose(
+            b.mean_contact_angle, a.mean_contact_angle, rtol=REL, equal_nan=True
+        )
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("overrides", [{}, {"geometry.phase_right": 0.1},
-                                       {"recirculation.transition_length": 0.0}],
-                         ids=["in_phase", "phase_right", "abrupt"])
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"geometry.phase_right": 0.1}, {"recirculation.transition_length": 0.0}],
+    ids=["in_phase", "phase_right", "abrupt"],
+)
 def test_reversal_equals_reference(overrides):
     # decelerating through zero feed: θ_m turns back and the balls enter at the other end
     session = start(overrides)
@@ -125,10 +138,14 @@ def test_reversal_equals_reference(overrides):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("overrides", [
-    {"contact.stiffness_scale": 0.85},
-    {"contact.stiffness_scale": 0.85, "preload.interference": 3.2e-6},
-], ids=["scale_force", "scale_interference"])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"contact.stiffness_scale": 0.85},
+        {"contact.stiffness_scale": 0.85, "preload.interference": 3.2e-6},
+    ],
+    ids=["scale_force", "scale_interference"],
+)
 def test_stiffness_scale_and_interference_equal_reference(overrides):
     """Issue 13: the scaled K and the preload from the interference reach the kernels; the
     states equal the reference's to 1e-9 through ball events and the left section lifting off."""
@@ -165,15 +182,20 @@ def test_substep_halving_equals_reference(tol, halvings):
     fast, fast_iters = run(FastBackend(session.model), session, 10, 5)
     # one correction per substep by construction: the counts are the halvings, not rounding
     assert fast_iters == ref_iters
-    assert sum(fast_iters) == 50 * 2 ** halvings
+    assert sum(fast_iters) == 50 * 2**halvings
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
     assert_same_kinematics(ref, fast, "t")
 
 
 def test_convergence_error_names_time_and_state_like_the_reference():
-    session = start({"integrator.max_iterations": 1, "integrator.tol_displacement": 1e-14,
-                     "integrator.max_halvings": 2})
+    session = start(
+        {
+            "integrator.max_iterations": 1,
+            "integrator.tol_displacement": 1e-14,
+            "integrator.max_halvings": 2,
+        }
+    )
     errors = []
     for backend in (ReferenceBackend(session.model), FastBackend(session.model)):
         with pytest.raises(ConvergenceError) as info:
@@ -208,7 +230,7 @@ def test_kept_factor_falls_back_to_a_fresh_factor_and_substeps():
     load = dataclasses.replace(LOAD, omega=3000.0, amplitude=np.array([0.0, 0.0, 9000.0]))
     exact, _ = run(FastBackend(session.model), session, 20, 50, load)
     kept, iters = run(FastBackend(session.model, tangent_refresh=100), session, 20, 50, load)
-    assert sum(iters) > 2 * 1000                # most steps split
+    assert sum(iters) > 2 * 1000  # most steps split
     q_e, q_k = np.array([s.q for s in exact]), np.array([s.q for s in kept])
     assert np.abs(q_k - q_e).max() < tol
 
@@ -227,10 +249,12 @@ def test_backend_selection():
 @pytest.mark.slow
 def test_session_samples_equal_with_both_backends():
     params = load_params(overrides={"integrator.dt": DT})
-    command = AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0),
-                          amplitude=(0.0, 0.0, 5000.0), omega=100.0)
-    out = [Session(params, backend=name, command=command).advance(20)
-           for name in ("reference", "fast")]
+    command = AxisCommand(
+        feed_velocity=FEED, force=(0.0, 0.0, 5000.0), amplitude=(0.0, 0.0, 5000.0), omega=100.0
+    )
+    out = [
+        Session(params, backend=name, command=command).advance(20) for name in ("reference", "fast")
+    ]
     for name in ("q", "contact_force", "axial_load"):
         ref, fast = getattr(out[0], name), getattr(out[1], name)
         assert np.abs(fast - ref).max() <= REL * np.abs(ref).max(), name
@@ -239,20 +263,30 @@ def test_session_samples_equal_with_both_backends():
     assert_same_iterations(out[1].iterations, out[0].iterations)
 
 
-BENCH_KEYS = ("us_per_step", "rtf_dt_1e-5", "rtf_dt_1e-6", "newton_iters_mean",
-              "speedup_vs_numpy", "speedup_vs_solve_ivp", "err_dt_1e-5_nm", "cold_start_s",
-              "warm_start_s", "peak_rss_mb")
+BENCH_KEYS = (
+    "us_per_step",
+    "rtf_dt_1e-5",
+    "rtf_dt_1e-6",
+    "newton_iters_mean",
+    "speedup_vs_numpy",
+    "speedup_vs_solve_ivp",
+    "err_dt_1e-5_nm",
+    "cold_start_s",
+    "warm_start_s",
+    "peak_rss_mb",
+)
 
 
 @pytest.mark.slow
 def test_bench_quick_prints_the_json_keys():
-    res = subprocess.run([*console_script("ballscrew-bench"), "--quick"], capture_output=True,
-                         text=True, timeout=300)
+    res = subprocess.run(
+        [*console_script("ballscrew-bench"), "--quick"], capture_output=True, text=True, timeout=300
+    )
     assert res.returncode == 0, res.stderr
     figures = json.loads(res.stdout.strip().splitlines()[-1])
     for key in BENCH_KEYS:
         assert key in figures and np.isfinite(figures[key]), key
-    assert figures["numpy_max_rel"] < REL        # the benchmark's own agreement check
+    assert figures["numpy_max_rel"] < REL  # the benchmark's own agreement check
     assert figures["us_per_step"] > 0 and figures["peak_rss_mb"] > 0
     table = res.stdout.strip().splitlines()[:-1]
     assert any(line.split()[0] == "us_per_step" for line in table)
@@ -260,6 +294,10 @@ def test_bench_quick_prints_the_json_keys():
 
 @pytest.mark.slow
 def test_bench_module_help():
-    res = subprocess.run([sys.executable, "-m", "ballscrew_ros.bench", "--help"],
-                         capture_output=True, text=True, timeout=60)
+    res = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.bench", "--help"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert res.returncode == 0 and "--quick" in res.stdout

@@ -23,15 +23,24 @@ from ballscrew_ros.solvers.modal import linear_modes
 from ballscrew_ros.solvers.newmark import BlockLoad
 
 DT = 1e-5
-FEED = 0.16                      # m/s: 600 rpm
-LOAD = BlockLoad(force=np.array([0.0, 0.0, 5000.0]), amplitude=np.array([0.0, 0.0, 2000.0]),
-                 omega=100.0, feed_acceleration=0.0)
+FEED = 0.16  # m/s: 600 rpm
+LOAD = BlockLoad(
+    force=np.array([0.0, 0.0, 5000.0]),
+    amplitude=np.array([0.0, 0.0, 2000.0]),
+    omega=100.0,
+    feed_acceleration=0.0,
+)
 REL = 1e-9
 #: the imperfections of the fast-versus-reference runs: scatter, and a schedule the run's
 #: 8 mm of travel crosses from 0.5 km in
-IMPERFECT = {"ball_diameter_sigma": 2e-7, "seed": 7, "balls_per_circuit": 57,
-             "preload_schedule_km": [0.0, 0.5, 0.500002],
-             "preload_schedule_fraction": [1.0, 0.9, 0.6], "initial_travel_km": 0.5}
+IMPERFECT = {
+    "ball_diameter_sigma": 2e-7,
+    "seed": 7,
+    "balls_per_circuit": 57,
+    "preload_schedule_km": [0.0, 0.5, 0.500002],
+    "preload_schedule_fraction": [1.0, 0.9, 0.6],
+    "initial_travel_km": 0.5,
+}
 
 
 def start(imperfections: dict | None = None, **overrides) -> Session:
@@ -39,8 +48,11 @@ def start(imperfections: dict | None = None, **overrides) -> Session:
     if imperfections is not None:
         tree["imperfections"] = imperfections
     params = from_dict(tree).replace(overrides)
-    return Session(params, backend="reference",
-                   command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)))
+    return Session(
+        params,
+        backend="reference",
+        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)),
+    )
 
 
 def run(backend, session: Session, n_blocks: int, block: int, load: BlockLoad = LOAD):
@@ -71,8 +83,7 @@ def test_fast_equals_reference_with_scatter_and_wear():
     fast = run(FastBackend(session.model), session, 100, 50)
     for name in ("q", "v", "a"):
         assert max_relative(ref, fast, name) < REL, name
-    np.testing.assert_allclose([s.distance for s in fast], [s.distance for s in ref],
-                               rtol=1e-12)
+    np.testing.assert_allclose([s.distance for s in fast], [s.distance for s in ref], rtol=1e-12)
     # the run crossed the schedule's steep segment and the circuit's balls entered
     assert ref[-1].distance > 2e-3 and ref[-1].ball_phase > 3 * session.model.spacing
     reference, compiled = ReferenceBackend(session.model), FastBackend(session.model)
@@ -98,7 +109,7 @@ def test_distance_counts_travel_of_either_sense(backend):
     load = dataclasses.replace(LOAD, feed_acceleration=-16.0)
     end = run(backend(session.model), session, 30, 50, load)[-1]
     t, v0, acc = end.t, FEED, 16.0
-    expected = v0 ** 2 / (2 * acc) + (acc * t - v0) ** 2 / (2 * acc)
+    expected = v0**2 / (2 * acc) + (acc * t - v0) ** 2 / (2 * acc)
     assert end.feed_velocity < 0.0
     assert end.distance == pytest.approx(expected, rel=1e-9)
     assert end.travel == pytest.approx(v0 * t - 0.5 * acc * t * t, rel=1e-9)
@@ -157,16 +168,25 @@ def test_worn_preload_stiffness_and_resonance_follow_the_static_model(fraction):
     stiffness ΔF/Δz_w and the axial resonance are the static model's at the preload f F_p; the
     stiffness of the position preload goes as F_p^{1/3} (Q ∝ δ^{3/2}: dQ/dδ ∝ Q^{1/3})."""
     rate = 0.5
-    worn = load_params(overrides={"imperfections.preload_loss_per_km": rate,
-                                  "imperfections.initial_travel_km": (1 - fraction) / rate,
-                                  "shaft.deformable": False})
-    lower = load_params(overrides={"preload.axial_preload": 1690.0 * fraction,
-                                   "shaft.deformable": False})
+    worn = load_params(
+        overrides={
+            "imperfections.preload_loss_per_km": rate,
+            "imperfections.initial_travel_km": (1 - fraction) / rate,
+            "shaft.deformable": False,
+        }
+    )
+    lower = load_params(
+        overrides={"preload.axial_preload": 1690.0 * fraction, "shaft.deformable": False}
+    )
     fresh = load_params(overrides={"shaft.deformable": False})
 
     def stiffness_and_mode(params):
-        z = [Session(params, backend="reference",
-                     command=AxisCommand(force=(0.0, 0.0, f))).state.q[2] for f in (0.0, 200.0)]
+        z = [
+            Session(params, backend="reference", command=AxisCommand(force=(0.0, 0.0, f))).state.q[
+                2
+            ]
+            for f in (0.0, 200.0)
+        ]
         s = Session(params, backend="reference")
         return 200.0 / (z[1] - z[0]), linear_modes(s.model, s.matrices, s.state.q).dominant(2)
 
@@ -181,14 +201,17 @@ def test_worn_preload_stiffness_and_resonance_follow_the_static_model(fraction):
 
 def test_static_summary_and_diagnostics_report_the_worn_preload():
     from ballscrew_ros.ros.report import preload_values
-    params = load_params(overrides={"imperfections.preload_loss_per_km": 0.1,
-                                    "imperfections.initial_travel_km": 5.0})
+
+    params = load_params(
+        overrides={"imperfections.preload_loss_per_km": 0.1, "imperfections.initial_travel_km": 5.0}
+    )
     out = static_summary(params, 0.5, (0.0, 0.0, 0.0))
     assert out["preload"]["fraction_at_start"] == pytest.approx(0.5, rel=1e-12)
-    assert out["preload"]["axial_preload_n"] == 1690.0          # the given preload
+    assert out["preload"]["axial_preload_n"] == 1690.0  # the given preload
     assert preload_values(build_model(params))["preload_fraction_at_start"] == "0.500000"
-    assert static_summary(load_params(), 0.5, (0.0, 0.0, 0.0))["preload"][
-        "fraction_at_start"] == 1.0
+    assert (
+        static_summary(load_params(), 0.5, (0.0, 0.0, 0.0))["preload"]["fraction_at_start"] == 1.0
+    )
 
 
 @pytest.mark.parametrize("phase_right", [0.0, 0.1])
@@ -196,21 +219,21 @@ def test_fast_contact_equals_reference_ball_by_ball_event(phase_right):
     """F_c and K_t of the compiled kernels against contact.contact_state with scatter and a
     worn schedule, at ball phases over 70 spacings of either sign (every slot's ball changes,
     the train goes once round the 57-ball circuit), to 1e-9 of the largest entry."""
-    params = from_dict({"imperfections": IMPERFECT,
-                        "geometry": {"phase_right": phase_right}})
+    params = from_dict({"imperfections": IMPERFECT, "geometry": {"phase_right": phase_right}})
     model = build_model(params)
     fast = FastBackend(model)
     q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
     for phase in np.linspace(-35.0, 35.0, 211) * model.spacing + 0.013:
-        distance = abs(phase) * 2e-4        # 0 … 2.4 mm: across the schedule's steep 2 mm
+        distance = abs(phase) * 2e-4  # 0 … 2.4 mm: across the schedule's steep 2 mm
         assert_contact_agrees(model, fast, q, phase, distance)
 
 
 def test_servo_mode_fast_equals_reference_with_scatter_and_wear():
     """drive.model = servo: the ball phase and the wear distance follow the nut's rotation;
     both backends alike to 1e-9 with scatter and a worn schedule, under a changing torque."""
-    params = from_dict({"imperfections": IMPERFECT, "integrator": {"dt": DT},
-                        "drive": {"model": "servo"}})
+    params = from_dict(
+        {"imperfections": IMPERFECT, "integrator": {"dt": DT}, "drive": {"model": "servo"}}
+    )
     s = Session(params, backend="reference", command=AxisCommand(force=(0.0, 0.0, -3000.0)))
     a, b = advance_both(s, servo_torque_loads(60), 10, DT)
     # it moved: the wear distance covers the net travel (to the one step the ball phase lags

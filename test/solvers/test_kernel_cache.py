@@ -25,7 +25,7 @@ def test_the_cache_of_the_sources_is_dropped_when_one_of_them_changes(tmp_path):
     for source in (kernels, callee):
         (source.parent / "__pycache__").mkdir(parents=True)
         source.write_text(f"# {source.stem}\n")
-    other = tmp_path / "axis" / "__pycache__" / "other.f-1.py311.nbi"   # not one of the sources
+    other = tmp_path / "axis" / "__pycache__" / "other.f-1.py311.nbi"  # not one of the sources
 
     def fill() -> None:
         for name in ("fast._advance-1.py311.nbi", "fast._advance-1.py311.1.nbc"):
@@ -34,15 +34,15 @@ def test_the_cache_of_the_sources_is_dropped_when_one_of_them_changes(tmp_path):
         other.write_text("")
 
     fill()
-    assert drop_stale([kernels, callee])            # no digest yet: built from unknown sources
+    assert drop_stale([kernels, callee])  # no digest yet: built from unknown sources
     assert cached_files(kernels.parent) == set()
     assert cached_files(callee.parent) == {other.name}
     assert (kernels.parent / "__pycache__" / DIGEST_NAME).read_text().strip()
     fill()
-    assert not drop_stale([kernels, callee])        # the sources it was built from: kept
+    assert not drop_stale([kernels, callee])  # the sources it was built from: kept
     assert len(cached_files(kernels.parent)) == 2
     callee.write_text("# cascade, edited\n")
-    assert drop_stale([kernels, callee])            # the callee changed: the caller goes too
+    assert drop_stale([kernels, callee])  # the callee changed: the caller goes too
     assert cached_files(kernels.parent) == set()
     assert cached_files(callee.parent) == {other.name}
 
@@ -68,9 +68,14 @@ def test_an_edit_of_the_cascade_reaches_the_compiled_drive_kernel(tmp_path):
     shutil.copytree(Path(ballscrew_ros.__file__).parent, package)
 
     def torque() -> float:
-        run = subprocess.run([sys.executable, "-c", PROBE], cwd=tmp_path, capture_output=True,
-                             text=True, timeout=900, env={"PYTHONPATH": str(tmp_path),
-                                                          "PATH": "/usr/bin:/bin"})
+        run = subprocess.run(
+            [sys.executable, "-c", PROBE],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=900,
+            env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin"},
+        )
         assert run.returncode == 0, run.stderr
         return float(run.stdout.split()[-1])
 

@@ -23,19 +23,33 @@ from ballscrew_ros.solvers.newmark import BlockLoad
 DT = 1e-5
 
 #: a calibration-like table: a few µm of cumulative error, wavy, across the whole screw
-TABLE = {"lead_error_position": [0.0, 0.2, 0.45, 0.5, 0.7, 1.0],
-         "lead_error": [0.0, 3e-6, -1e-6, 2e-6, 6e-6, 4e-6]}
+TABLE = {
+    "lead_error_position": [0.0, 0.2, 0.45, 0.5, 0.7, 1.0],
+    "lead_error": [0.0, 3e-6, -1e-6, 2e-6, 6e-6, 4e-6],
+}
 
 
-def session(imperfections: dict | None, feed: float, position: float = 0.5,
-            period: float = 1e-3, force: float = 5000.0, fixed: bool = False,
-            backend: str = "fast", **tree) -> Session:
+def session(
+    imperfections: dict | None,
+    feed: float,
+    position: float = 0.5,
+    period: float = 1e-3,
+    force: float = 5000.0,
+    fixed: bool = False,
+    backend: str = "fast",
+    **tree,
+) -> Session:
     tree = {"integrator": {"dt": DT}, **tree}
     if imperfections is not None:
         tree["imperfections"] = imperfections
-    return Session(from_dict(tree), position=position, output_period=period, backend=backend,
-                   fixed_position=fixed,
-                   command=AxisCommand(feed_velocity=feed, force=(0.0, 0.0, force)))
+    return Session(
+        from_dict(tree),
+        position=position,
+        output_period=period,
+        backend=backend,
+        fixed_position=fixed,
+        command=AxisCommand(feed_velocity=feed, force=(0.0, 0.0, force)),
+    )
 
 
 def test_fast_equals_reference_with_a_lead_error():
@@ -43,20 +57,30 @@ def test_fast_equals_reference_with_a_lead_error():
     the balls."""
     s = session(TABLE, 0.16, position=0.445, backend="reference")
     assert s.state.origin == pytest.approx(0.445)
-    load = BlockLoad(force=np.array([0.0, 0.0, 5000.0]), amplitude=np.array([0.0, 0.0, 2e3]),
-                     omega=100.0, feed_acceleration=0.0)
+    load = BlockLoad(
+        force=np.array([0.0, 0.0, 5000.0]),
+        amplitude=np.array([0.0, 0.0, 2e3]),
+        omega=100.0,
+        feed_acceleration=0.0,
+    )
     a, b = advance_both(s, [load] * 20, 50, DT, every_block=True)
     assert b.origin == a.origin and a.travel > 1.5e-3
     at = (a.q, a.ball_phase, a.distance, a.origin + a.travel)
-    np.testing.assert_allclose(FastBackend(s.model).contact(*at).axial_load,
-                               ReferenceBackend(s.model).contact(*at).axial_load, rtol=1e-9)
+    np.testing.assert_allclose(
+        FastBackend(s.model).contact(*at).axial_load,
+        ReferenceBackend(s.model).contact(*at).axial_load,
+        rtol=1e-9,
+    )
 
 
 def test_fast_contact_equals_reference_along_the_screw():
     """F_c and K_t of the compiled kernels against contact.contact_state with a lead error
     (and a worn preload) at nut positions over the whole table and beyond its ends."""
-    model = build_model(from_dict({"imperfections": {
-        **TABLE, "preload_loss_per_km": 0.2, "initial_travel_km": 1.0}}))
+    model = build_model(
+        from_dict(
+            {"imperfections": {**TABLE, "preload_loss_per_km": 0.2, "initial_travel_km": 1.0}}
+        )
+    )
     fast = FastBackend(model)
     q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
     for k, nut in enumerate(np.linspace(-0.05, 1.05, 45)):
@@ -65,10 +89,12 @@ def test_fast_contact_equals_reference_along_the_screw():
 
 
 def test_servo_mode_fast_equals_reference_with_a_lead_error():
-    params = from_dict({"imperfections": TABLE, "integrator": {"dt": DT},
-                        "drive": {"model": "servo"}})
-    s = Session(params, position=0.45, backend="reference",
-                command=AxisCommand(force=(0.0, 0.0, -3000.0)))
+    params = from_dict(
+        {"imperfections": TABLE, "integrator": {"dt": DT}, "drive": {"model": "servo"}}
+    )
+    s = Session(
+        params, position=0.45, backend="reference", command=AxisCommand(force=(0.0, 0.0, -3000.0))
+    )
     a, b = advance_both(s, servo_torque_loads(40), 10, DT)
     assert a.travel != 0.0 and a.origin == b.origin == pytest.approx(0.45)
 
@@ -80,8 +106,11 @@ def phase_locked_feed(steps_per_spacing: int) -> float:
     return model.spacing * model.metres_per_rad / (steps_per_spacing * DT)
 
 
-@pytest.mark.parametrize("fixed, force, tolerance", [(True, 5000.0, 1e-6), (False, 0.0, 1e-3)],
-                         ids=["xi_held", "xi_follows"])
+@pytest.mark.parametrize(
+    "fixed, force, tolerance",
+    [(True, 5000.0, 1e-6), (False, 0.0, 1e-3)],
+    ids=["xi_held", "xi_follows"],
+)
 def test_lead_too_long_by_c_makes_the_table_travel_one_plus_c_times(fixed, force, tolerance):
     """e = c z: the table's position (nominal travel + z_w) against the perfect screw's, over
     24 ball spacings (47 mm) sampled at the same ball angles after 0.1 s, gains c Δz. With ξ
@@ -93,9 +122,10 @@ def test_lead_too_long_by_c_makes_the_table_travel_one_plus_c_times(fixed, force
     c, steps = 2e-5, 2000
     feed = phase_locked_feed(steps)
     lead = {"lead_error_position": [0.0, 1.0], "lead_error": [0.0, c]}
-    runs = [session(imp, feed, position=0.3, period=steps * DT, fixed=fixed,
-                    force=force).advance(30)
-            for imp in (lead, None)]
+    runs = [
+        session(imp, feed, position=0.3, period=steps * DT, fixed=fixed, force=force).advance(30)
+        for imp in (lead, None)
+    ]
     shift = runs[0].q[:, 2] - runs[1].q[:, 2]
     # the nominal travel (also with ξ held): the rigid screw's angle × P_h/2π
     travel = runs[0].motor_angle * 0.016 / (2 * math.pi)
@@ -114,14 +144,16 @@ def nut_averaging(params, wavelength: float) -> float:
     for phase in np.linspace(0.0, model.spacing, 8, endpoint=False):
         frames = ball_frames(model, phase)
         z = model.section_start + g.lead * frames.psi / (2 * math.pi)
-        values.append(abs(np.sum(frames.weight * np.exp(2j * np.pi * z / wavelength)))
-                      / frames.weight.sum())
+        values.append(
+            abs(np.sum(frames.weight * np.exp(2j * np.pi * z / wavelength))) / frames.weight.sum()
+        )
     return float(np.mean(values))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("wavelength, feed, bare", [(0.5, 0.16, True), (0.15, 0.32, False)],
-                         ids=["long", "short"])
+@pytest.mark.parametrize(
+    "wavelength, feed, bare", [(0.5, 0.16, True), (0.15, 0.32, False)], ids=["long", "short"]
+)
 def test_periodic_lead_error_is_a_line_at_v_over_lambda(wavelength, feed, bare):
     """e = A sin(2π z/λ) at feed v and no load: the table's axial acceleration has the line
     v/λ (0.32 and 2.13 Hz, far below the axial mode near 380 Hz and the ball passage) with
@@ -130,18 +162,21 @@ def test_periodic_lead_error_is_a_line_at_v_over_lambda(wavelength, feed, bare):
     (H = 0.47). The amplitude from a least-squares fit over whole periods of the line."""
     amp = 5e-6
     z = np.linspace(0.0, 1.0, 401)
-    imp = {"lead_error_position": list(z),
-           "lead_error": list(amp * np.sin(2 * np.pi * z / wavelength))}
+    imp = {
+        "lead_error_position": list(z),
+        "lead_error": list(amp * np.sin(2 * np.pi * z / wavelength)),
+    }
     s = session(imp, feed, position=0.12, force=0.0)
     hz = feed / wavelength
     periods = math.floor(0.72 / wavelength)
     settle, period = 0.2, s.output_period
     out = s.advance(int(round((settle + periods / hz) / period)))
     keep = out.t > settle - 1e-9
-    t, acc = out.t[keep][:int(round(periods / hz / period))], out.a[keep, 2]
-    acc = acc[:t.size]
-    basis = np.stack([np.sin(2 * np.pi * hz * t), np.cos(2 * np.pi * hz * t), np.ones_like(t)],
-                     axis=1)
+    t, acc = out.t[keep][: int(round(periods / hz / period))], out.a[keep, 2]
+    acc = acc[: t.size]
+    basis = np.stack(
+        [np.sin(2 * np.pi * hz * t), np.cos(2 * np.pi * hz * t), np.ones_like(t)], axis=1
+    )
     coef = np.linalg.lstsq(basis, acc, rcond=None)[0]
     got = math.hypot(coef[0], coef[1])
     expected = (2 * np.pi * hz) ** 2 * amp

@@ -25,45 +25,97 @@ from ballscrew_ros.solvers.fast import FastBackend
 from ballscrew_ros.solvers.newmark import BlockLoad
 
 DT = 1e-5
-FEED = 0.16                      # 600 rpm of the 16 mm lead: f_s = 10 Hz
-DEPTH, LENGTH = 2e-5, 1e-3       # a 20 µm deep, 1 mm long spall
+FEED = 0.16  # 600 rpm of the 16 mm lead: f_s = 10 Hz
+DEPTH, LENGTH = 2e-5, 1e-3  # a 20 µm deep, 1 mm long spall
 #: one spall of each kind: the nut's left section, the screw's turn through 0.5 m, ball 7 of
 #: the right section's circuit
-NUT = {"spall_surface": [0], "spall_depth": [DEPTH], "spall_length": [LENGTH],
-       "spall_angle": [1.0]}
-SCREW = {"spall_surface": [1], "spall_depth": [DEPTH], "spall_length": [LENGTH],
-         "spall_angle": [1.0], "spall_axial_position": [0.5]}
-BALL = {"spall_surface": [2], "spall_depth": [DEPTH], "spall_length": [LENGTH],
-        "spall_ball": [7], "spall_section": [1]}
-ALL = {"spall_surface": [0, 1, 2, 0], "spall_depth": [DEPTH, 3e-5, DEPTH, 1e-5],
-       "spall_length": [LENGTH, 2e-3, LENGTH, 3e-3], "spall_angle": [1.0, -2.0, 0.0, 4.0],
-       "spall_axial_position": [0.0, 0.5, 0.0, 0.0], "spall_section": [0, 0, 1, 1],
-       "spall_ball": [0, 0, 7, 0]}
+NUT = {"spall_surface": [0], "spall_depth": [DEPTH], "spall_length": [LENGTH], "spall_angle": [1.0]}
+SCREW = {
+    "spall_surface": [1],
+    "spall_depth": [DEPTH],
+    "spall_length": [LENGTH],
+    "spall_angle": [1.0],
+    "spall_axial_position": [0.5],
+}
+BALL = {
+    "spall_surface": [2],
+    "spall_depth": [DEPTH],
+    "spall_length": [LENGTH],
+    "spall_ball": [7],
+    "spall_section": [1],
+}
+ALL = {
+    "spall_surface": [0, 1, 2, 0],
+    "spall_depth": [DEPTH, 3e-5, DEPTH, 1e-5],
+    "spall_length": [LENGTH, 2e-3, LENGTH, 3e-3],
+    "spall_angle": [1.0, -2.0, 0.0, 4.0],
+    "spall_axial_position": [0.0, 0.5, 0.0, 0.0],
+    "spall_section": [0, 0, 1, 1],
+    "spall_ball": [0, 0, 7, 0],
+}
 Q = np.array([1e-7, -2e-7, 3e-7, 0.0, 1e-7, -1e-7, 2e-6, -1e-6])
 
 
-@pytest.mark.parametrize("group, message", [
-    ({"spall_depth": [1e-5]}, "the depth of no spalls"),
-    ({"spall_surface": [0], "spall_length": [1e-3]}, r"spall_depth: missing"),
-    ({"spall_surface": [0], "spall_depth": [1e-5]}, r"spall_length: missing"),
-    ({"spall_surface": [0, 1], "spall_depth": [1e-5], "spall_length": [1e-3, 1e-3],
-      "spall_axial_position": [0.5, 0.5]}, "lists 2 spalls, spall_depth 1: one depth"),
-    ({"spall_surface": [0.5], "spall_depth": [1e-5], "spall_length": [1e-3]},
-     "whole numbers"),
-    ({"spall_surface": [3], "spall_depth": [1e-5], "spall_length": [1e-3]},
-     r"spall_surface\[0\] = 3"),
-    ({"spall_surface": [1], "spall_depth": [1e-5], "spall_length": [1e-3]},
-     "spall_axial_position: missing"),
-    ({"spall_surface": [2], "spall_depth": [1e-5], "spall_length": [1e-3]},
-     "spall_ball: missing"),
-    ({"spall_surface": [0], "spall_depth": [1e-5], "spall_length": [0.0]},
-     r"spall_length\[0\] = 0 m"),
-    ({"spall_surface": [0], "spall_depth": [5e-3], "spall_length": [1e-3]},
-     r"spall_depth\[0\] = 0.005 m"),
-    ({"spall_surface": [0], "spall_depth": [1e-5], "spall_length": [1e-3],
-      "spall_section": [2]}, r"spall_section\[0\] = 2"),
-], ids=["depth_only", "no_depth", "no_length", "lengths", "fraction", "code", "screw_where",
-        "ball_which", "zero_length", "deep", "section"])
+@pytest.mark.parametrize(
+    "group, message",
+    [
+        ({"spall_depth": [1e-5]}, "the depth of no spalls"),
+        ({"spall_surface": [0], "spall_length": [1e-3]}, r"spall_depth: missing"),
+        ({"spall_surface": [0], "spall_depth": [1e-5]}, r"spall_length: missing"),
+        (
+            {
+                "spall_surface": [0, 1],
+                "spall_depth": [1e-5],
+                "spall_length": [1e-3, 1e-3],
+                "spall_axial_position": [0.5, 0.5],
+            },
+            "lists 2 spalls, spall_depth 1: one depth",
+        ),
+        ({"spall_surface": [0.5], "spall_depth": [1e-5], "spall_length": [1e-3]}, "whole numbers"),
+        (
+            {"spall_surface": [3], "spall_depth": [1e-5], "spall_length": [1e-3]},
+            r"spall_surface\[0\] = 3",
+        ),
+        (
+            {"spall_surface": [1], "spall_depth": [1e-5], "spall_length": [1e-3]},
+            "spall_axial_position: missing",
+        ),
+        (
+            {"spall_surface": [2], "spall_depth": [1e-5], "spall_length": [1e-3]},
+            "spall_ball: missing",
+        ),
+        (
+            {"spall_surface": [0], "spall_depth": [1e-5], "spall_length": [0.0]},
+            r"spall_length\[0\] = 0 m",
+        ),
+        (
+            {"spall_surface": [0], "spall_depth": [5e-3], "spall_length": [1e-3]},
+            r"spall_depth\[0\] = 0.005 m",
+        ),
+        (
+            {
+                "spall_surface": [0],
+                "spall_depth": [1e-5],
+                "spall_length": [1e-3],
+                "spall_section": [2],
+            },
+            r"spall_section\[0\] = 2",
+        ),
+    ],
+    ids=[
+        "depth_only",
+        "no_depth",
+        "no_length",
+        "lengths",
+        "fraction",
+        "code",
+        "screw_where",
+        "ball_which",
+        "zero_length",
+        "deep",
+        "section",
+    ],
+)
 def test_bad_spalls_are_named(group, message):
     with pytest.raises(ParameterError, match=message):
         from_dict({"imperfections": group})
@@ -80,19 +132,30 @@ def test_the_drop_bridges_a_short_spall_and_is_continuous():
     r_b = 3.57e-3
     s = np.linspace(-1e-3, 1e-3, 20001)
     short = spall_profile(1e-4, 0.5e-3, r_b, s)
-    bridge = r_b - np.sqrt(r_b ** 2 - 0.5e-3 ** 2)            # 35 µm
+    bridge = r_b - np.sqrt(r_b**2 - 0.5e-3**2)  # 35 µm
     assert short.max() == pytest.approx(bridge, rel=1e-12)
     assert np.all(short[np.abs(s) >= 0.5e-3] == 0.0)
-    assert np.abs(np.diff(short)).max() < 1e-3 * bridge       # no step anywhere
+    assert np.abs(np.diff(short)).max() < 1e-3 * bridge  # no step anywhere
     edge = spall_profile(1e-4, 0.5e-3, r_b, np.array([0.5e-3 - 1e-6]))[0]
-    assert edge == pytest.approx(1e-12 / (2 * r_b), rel=1e-3)   # x²/2r_b: flat at the edge
+    assert edge == pytest.approx(1e-12 / (2 * r_b), rel=1e-3)  # x²/2r_b: flat at the edge
     assert spall_profile(2e-5, 0.5e-3, r_b, np.array([0.0]))[0] == 2e-5
     assert spall_profile(2e-5, 5e-3, r_b, np.array([0.0]))[0] == 2e-5
 
 
-@pytest.mark.parametrize("group", [
-    {"spall_surface": [0, 1, 2], "spall_depth": [0.0, 0.0, 0.0], "spall_length": [1e-3] * 3,
-     "spall_axial_position": [0.4] * 3, "spall_ball": [3] * 3}, {}], ids=["depth_0", "none"])
+@pytest.mark.parametrize(
+    "group",
+    [
+        {
+            "spall_surface": [0, 1, 2],
+            "spall_depth": [0.0, 0.0, 0.0],
+            "spall_length": [1e-3] * 3,
+            "spall_axial_position": [0.4] * 3,
+            "spall_ball": [3] * 3,
+        },
+        {},
+    ],
+    ids=["depth_0", "none"],
+)
 def test_no_spall_is_the_perfect_screw(group):
     """Depth-0 spalls (or none) switch nothing on: the same forces in both backends."""
     model = build_model(from_dict({"imperfections": group}))
@@ -108,8 +171,11 @@ def test_no_spall_is_the_perfect_screw(group):
         np.testing.assert_allclose(c, d, rtol=1e-12, atol=0.0)
 
 
-@pytest.mark.parametrize("group, where", [(NUT, 0.4), (SCREW, 0.5), (BALL, 0.4), (ALL, 0.5)],
-                         ids=["nut", "screw", "ball", "all"])
+@pytest.mark.parametrize(
+    "group, where",
+    [(NUT, 0.4), (SCREW, 0.5), (BALL, 0.4), (ALL, 0.5)],
+    ids=["nut", "screw", "ball", "all"],
+)
 def test_fast_contact_equals_reference_on_the_spall_and_its_edges(group, where):
     """F_c and K_t of the compiled kernels against contact.contact_state at ball phases over
     many spacings and nut positions round the spall; the phases include balls on the spall's
@@ -128,22 +194,28 @@ def test_fast_contact_equals_reference_on_the_spall_and_its_edges(group, where):
     assert on_edge > 10 and on_bottom > 0
 
 
-def session(imperfections: dict | None, position: float = 0.3,
-            backend: str = "fast") -> Session:
+def session(imperfections: dict | None, position: float = 0.3, backend: str = "fast") -> Session:
     tree: dict = {"integrator": {"dt": DT}}
     if imperfections is not None:
         tree["imperfections"] = imperfections
-    return Session(from_dict(tree), position=position, output_period=1e-4, backend=backend,
-                   command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 0.0)))
+    return Session(
+        from_dict(tree),
+        position=position,
+        output_period=1e-4,
+        backend=backend,
+        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 0.0)),
+    )
 
 
 def test_fast_equals_reference_with_spalls():
     """Kinematic mode at 600 rpm, 2000 steps, a spall of each kind under the nut (the balls
     meet them: the run leaves the perfect screw's)."""
-    s = session({**ALL, "spall_axial_position": [0.0, 0.3, 0.0, 0.0]}, position=0.3,
-                backend="reference")
-    load = BlockLoad(force=np.array([0.0, 0.0, 3000.0]), amplitude=np.zeros(3), omega=0.0,
-                     feed_acceleration=0.0)
+    s = session(
+        {**ALL, "spall_axial_position": [0.0, 0.3, 0.0, 0.0]}, position=0.3, backend="reference"
+    )
+    load = BlockLoad(
+        force=np.array([0.0, 0.0, 3000.0]), amplitude=np.zeros(3), omega=0.0, feed_acceleration=0.0
+    )
     ref, fast = ReferenceBackend(s.model), FastBackend(s.model)
     perfect = FastBackend(build_model(from_dict({"integrator": {"dt": DT}})))
     a = b = c = s.state
@@ -193,14 +265,19 @@ def test_a_ball_spall_shows_at_twice_the_ball_spin(lines):
 RADIAL = 1000.0
 
 
-def load_zone_modulation(imperfections: dict, radial: float, frequency: float,
-                         start: float) -> complex:
+def load_zone_modulation(
+    imperfections: dict, radial: float, frequency: float, start: float
+) -> complex:
     """The envelope of the table's acceleration (z) over two periods of ``frequency`` from
     ``start`` [s]: its Fourier coefficient at ``frequency`` over its mean (|·| the modulation
     depth, the angle its phase)."""
-    s = Session(from_dict({"integrator": {"dt": DT}, "imperfections": imperfections}),
-                position=0.3, output_period=1e-4, backend="fast",
-                command=AxisCommand(feed_velocity=FEED, force=(radial, 0.0, 0.0)))
+    s = Session(
+        from_dict({"integrator": {"dt": DT}, "imperfections": imperfections}),
+        position=0.3,
+        output_period=1e-4,
+        backend="fast",
+        command=AxisCommand(feed_velocity=FEED, force=(radial, 0.0, 0.0)),
+    )
     a = s.advance(round((start + 2.0 / frequency) / 1e-4) + 1).a[:, 2]
     t = np.arange(a.size) * 1e-4
     window = (t >= start) & (t < start + 2.0 / frequency)
@@ -213,8 +290,9 @@ def assert_follows_the_load_zone(imperfections: dict, frequency: float, start: f
     the envelope is modulated at ``frequency`` (deeper than without the load, by twice), and
     reversing the load moves the modulation by half a period (π ± 0.7 rad). Returns the
     modulation under the load."""
-    free, pushed, pulled = (load_zone_modulation(imperfections, f, frequency, start)
-                            for f in (0.0, RADIAL, -RADIAL))
+    free, pushed, pulled = (
+        load_zone_modulation(imperfections, f, frequency, start) for f in (0.0, RADIAL, -RADIAL)
+    )
     assert min(abs(pushed), abs(pulled)) > 0.45, (abs(pushed), abs(pulled))
     assert abs(free) < 0.5 * min(abs(pushed), abs(pulled)), (abs(free), abs(pushed))
     shift = abs(np.angle(pushed / pulled))
@@ -251,13 +329,21 @@ def test_a_deep_long_spall_stays_solvable_under_load():
     loses balls while they are in it (fewer loaded balls than the perfect screw's fewest) and
     takes them back at the edge, and Newton needs no more iterations than on the perfect screw
     (h is a function of time only, continuous: the step halving is never needed)."""
-    deep = {"spall_surface": [0, 0], "spall_depth": [1e-4, 1e-4], "spall_length": [4e-3, 4e-3],
-            "spall_section": [0, 1]}
+    deep = {
+        "spall_surface": [0, 0],
+        "spall_depth": [1e-4, 1e-4],
+        "spall_length": [4e-3, 4e-3],
+        "spall_section": [0, 1],
+    }
     runs = []
     for imperfections in (deep, {}):
-        s = Session(from_dict({"integrator": {"dt": DT}, "imperfections": imperfections}),
-                    position=0.3, output_period=1e-4, backend="fast",
-                    command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)))
+        s = Session(
+            from_dict({"integrator": {"dt": DT}, "imperfections": imperfections}),
+            position=0.3,
+            output_period=1e-4,
+            backend="fast",
+            command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)),
+        )
         runs.append(s.advance(1000))
     spalled, perfect = runs
     assert np.all(np.isfinite(spalled.a))

@@ -23,15 +23,34 @@ from ballscrew_ros.stress.runner import experiment_domain
 #: fuzz, is fixed: such a load is refused, test/axis/test_runaway.py)
 KNOWN_OPEN: set[str] = set()
 #: the timing criteria the quick suite judges (and reports) on any machine
-TIMING = {("fuzz", "imu rate kept"), ("flood", "output rate kept"), ("flood", "tick p99 bounded"),
-          ("soak", "real time kept"), ("crash", "at most about one flush period lost")}
+TIMING = {
+    ("fuzz", "imu rate kept"),
+    ("flood", "output rate kept"),
+    ("flood", "tick p99 bounded"),
+    ("soak", "real time kept"),
+    ("crash", "at most about one flush period lost"),
+}
 
 
 def test_quick_suite_runs_every_experiment_and_passes_what_is_not_a_known_defect(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "ballscrew_ros.stress", "--all", "--quick",
-                        "--keep", str(tmp_path), "--domain-base", str(domain(90))],
-                       check=False, env=local_ros_env(),
-                       capture_output=True, text=True, timeout=1200)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ballscrew_ros.stress",
+            "--all",
+            "--quick",
+            "--keep",
+            str(tmp_path),
+            "--domain-base",
+            str(domain(90)),
+        ],
+        check=False,
+        env=local_ros_env(),
+        capture_output=True,
+        text=True,
+        timeout=1200,
+    )
     assert r.returncode in (0, 1), r.stderr[-3000:]
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
     summary = json.loads(r.stdout.strip().splitlines()[-1])
@@ -45,10 +64,13 @@ def test_quick_suite_runs_every_experiment_and_passes_what_is_not_a_known_defect
     judged = {(name, c["name"]): c for name, res in results.items() for c in res["criteria"]}
     timing = {key for key, c in judged.items() if c["timing"]}
     assert TIMING <= timing, f"timing criteria not judged: {TIMING - timing}"
-    for key in timing:     # reported with its figure; pass or fail is the machine's
+    for key in timing:  # reported with its figure; pass or fail is the machine's
         assert judged[key]["detail"] and f"{key[1]}" in r.stdout, key
-    unexpected = [f"{name}: {c['name']}: {c['detail']}" for (name, _), c in judged.items()
-                  if not c["passed"] and not c["timing"] and not set(c["defects"]) & KNOWN_OPEN]
+    unexpected = [
+        f"{name}: {c['name']}: {c['detail']}"
+        for (name, _), c in judged.items()
+        if not c["passed"] and not c["timing"] and not set(c["defects"]) & KNOWN_OPEN
+    ]
     assert not unexpected, "\n".join(unexpected)
     assert summary["passed"] == all(res["passed"] for res in results.values())
 

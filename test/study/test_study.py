@@ -39,9 +39,9 @@ from ballscrew_ros.study.tasks import (
 )
 
 DT = 1e-5
-LIGHT_LOAD = 200.0      # N: the contact stays close to linear (lift-off is near 4.8 kN)
-HEAVY_LOAD = 5000.0     # N
-JUMP_LOAD = 3000.0      # N: MODEL.md §8, single-DOF loop over about 4580–4930 rad/s
+LIGHT_LOAD = 200.0  # N: the contact stays close to linear (lift-off is near 4.8 kN)
+HEAVY_LOAD = 5000.0  # N
+JUMP_LOAD = 3000.0  # N: MODEL.md §8, single-DOF loop over about 4580–4930 rad/s
 #: peak of the light-load sweep against the linearised ω_n: the contact stiffness varies with
 #: the ball phase (ball passage), the load is small but not zero, and the peak is found by a
 #: parabola through 10 rad/s grid points; damping itself moves a displacement peak by only
@@ -98,8 +98,9 @@ def _result(run, case: str, direction: str = "up"):
 
 def linear_axial_frequency(overrides: dict, position: float = 0.5) -> float:
     """ω_n of the mode that z_w moves most in: (K_s + K_t) φ = ω² M φ at the static state."""
-    session = Session(load_params(overrides=overrides), position=position, output_period=DT,
-                      backend="reference")
+    session = Session(
+        load_params(overrides=overrides), position=position, output_period=DT, backend="reference"
+    )
     return linear_modes(session.model, session.matrices, session.state.q).dominant(2)
 
 
@@ -108,11 +109,11 @@ def test_light_load_peaks_at_the_linear_natural_frequency(load_run):
     _, _, run = load_run
     r = _result(run, "light")
     omega_n = linear_axial_frequency({"integrator.dt": DT})
-    assert 2300 < omega_n < 2500          # MODEL.md §8: about 2400 rad/s at ξ = 0.5
+    assert 2300 < omega_n < 2500  # MODEL.md §8: about 2400 rad/s at ξ = 0.5
     p = peak(r.value, r.amplitude)
     assert abs(p.value - omega_n) <= PEAK_TOLERANCE * omega_n, (p.value, omega_n)
     assert r.converged.all()
-    assert (r.periods >= 30 + 2 * 10).all()     # discard 30, then two 10-period windows
+    assert (r.periods >= 30 + 2 * 10).all()  # discard 30, then two 10-period windows
     assert r.linear_omega == pytest.approx(omega_n, rel=1e-6)
 
 
@@ -161,7 +162,7 @@ def test_study_resumes_from_its_cache(load_run):
     study, out, first = load_run
     again = run_study(study, out, workers=2)
     assert (again.stats.computed, again.stats.cached) == (0, again.stats.total)
-    for a, b in zip(first.results, again.results, strict=True):   # stored and read back
+    for a, b in zip(first.results, again.results, strict=True):  # stored and read back
         np.testing.assert_array_equal(a.amplitude, b.amplitude)
     # an interrupted study: one result missing, one written half → only those two recomputed
     cache = sorted((out / "cache").glob("*.npz"))
@@ -193,10 +194,10 @@ def test_single_dof_up_and_down_sweeps_differ_past_resonance(tmp_path):
     run = run_study(study, tmp_path / "out", workers=2)
     up, down = _result(run, "base", "up"), _result(run, "base", "down")
     omega_n = linear_axial_frequency({"integrator.dt": DT, "shaft.deformable": False})
-    assert 4200 < omega_n < 4600          # MODEL.md §8: rigid shaft about 4370 rad/s
+    assert 4200 < omega_n < 4600  # MODEL.md §8: rigid shaft about 4370 rad/s
     span = differing_range(up, down)
     assert span is not None, "up and down sweeps agree everywhere: no jump"
-    assert span[0] > omega_n, span         # the hysteresis lies past the main resonance
+    assert span[0] > omega_n, span  # the hysteresis lies past the main resonance
     # on the up sweep the high branch survives to a higher frequency than on the way down
     x = up.value
     a_down = np.interp(x, down.value[::-1], down.amplitude[::-1])
@@ -207,19 +208,24 @@ def test_single_dof_up_and_down_sweeps_differ_past_resonance(tmp_path):
     assert up.amplitude[0] == pytest.approx(down.amplitude[-1], rel=0.01)
 
 
-@pytest.mark.parametrize("change, key", [
-    ({"sweeps": {}}, "sweeps"),
-    ({"kind": "sweeep"}, "kind"),
-    ({"sweep": {"start": 2000, "stop": 2100, "step": -5}}, "sweep.step"),
-    ({"sweep": {"start": 2000, "stop": 2100}}, "sweep.step"),
-    ({"sweep": {"start": 2000, "stop": 2100, "step": 50, "steady_state": {"tolerance": 2}}},
-     "sweep.steady_state.tolerance"),
-    ({"model": {"integrator": {"dt": -1}}}, "integrator.dt"),
-    ({"vary": {"key": "preload.axial_prelod", "values": [1000]}}, "axial_prelod"),
-    ({"vary": {"key": "axis.position", "values": [1.5]}}, "axis.position"),
-    ({"load": {"amplitude": 0.0}}, "load.amplitude"),
-    ({"cases": [{"label": "a", "set": {"load.amplitud": 3}}]}, "load.amplitud"),
-])
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"sweeps": {}}, "sweeps"),
+        ({"kind": "sweeep"}, "kind"),
+        ({"sweep": {"start": 2000, "stop": 2100, "step": -5}}, "sweep.step"),
+        ({"sweep": {"start": 2000, "stop": 2100}}, "sweep.step"),
+        (
+            {"sweep": {"start": 2000, "stop": 2100, "step": 50, "steady_state": {"tolerance": 2}}},
+            "sweep.steady_state.tolerance",
+        ),
+        ({"model": {"integrator": {"dt": -1}}}, "integrator.dt"),
+        ({"vary": {"key": "preload.axial_prelod", "values": [1000]}}, "axial_prelod"),
+        ({"vary": {"key": "axis.position", "values": [1.5]}}, "axis.position"),
+        ({"load": {"amplitude": 0.0}}, "load.amplitude"),
+        ({"cases": [{"label": "a", "set": {"load.amplitud": 3}}]}, "load.amplitud"),
+    ],
+)
 def test_bad_study_gives_an_error_naming_the_key(change, key):
     data = {**BASE, "sweep": {"start": 2000, "stop": 2100, "step": 50}, **change}
     with pytest.raises(StudyError, match=key.replace(".", r"\.")):
@@ -238,16 +244,24 @@ def test_ready_made_study_files_are_valid(path):
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "MPLBACKEND": "Agg"}
-    return subprocess.run([sys.executable, "-m", "ballscrew_ros.cli.study", *args],
-                          capture_output=True, text=True, env=env, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.study", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("text, message", [
-    ("name: [unclosed", "not valid YAML"),
-    ("name: x\nkind: sweep\nload: {amplitude: 100}\n", "sweep: missing"),
-    ("- a list\n", "expected a mapping"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("name: [unclosed", "not valid YAML"),
+        ("name: x\nkind: sweep\nload: {amplitude: 100}\n", "sweep: missing"),
+        ("- a list\n", "expected a mapping"),
+    ],
+)
 def test_cli_reports_a_bad_study_file_without_a_traceback(tmp_path, text, message):
     path = _study_file(tmp_path, "bad.yaml", text)
     done = _cli("run", str(path), "--out", str(tmp_path / "out"), "--quiet")
@@ -278,14 +292,21 @@ def test_cli_time_history_writes_curves_figures_and_resumes(tmp_path):
     first = _cli("run", str(path), "--out", str(out), "--workers", "2")
     assert first.returncode == 0, first.stderr
     assert "2 computed" in first.stdout
-    for name in ("time_history.csv", "spectrum.csv", "poincare.csv", "time_history.png",
-                 "phase_portrait.png", "spectrum.png", "summary.md"):
+    for name in (
+        "time_history.csv",
+        "spectrum.csv",
+        "poincare.csv",
+        "time_history.png",
+        "phase_portrait.png",
+        "spectrum.png",
+        "summary.md",
+    ):
         assert (out / name).stat().st_size > 0, name
     with (out / "spectrum.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if r["case"] == "harmonic"]
     w = np.array([float(r["omega_rad_s"]) for r in rows])
     a = np.array([float(r["amplitude_m"]) for r in rows])
-    assert w[np.argmax(a)] == pytest.approx(1500.0, abs=2 * np.pi / 0.02)   # one bin
+    assert w[np.argmax(a)] == pytest.approx(1500.0, abs=2 * np.pi / 0.02)  # one bin
     with (out / "time_history.csv").open() as fh:
         constant = [float(r["z_w_m"]) for r in csv.DictReader(fh) if r["case"] == "constant"]
     # 3 kN on ≈ 3.5e8 N/m (nut and shaft in series): about 8.6 µm, a few per cent of ripple
@@ -297,10 +318,13 @@ def test_cli_time_history_writes_curves_figures_and_resumes(tmp_path):
 
 @pytest.mark.slow
 def test_time_history_over_a_parameter_gives_poincare_points_and_a_bifurcation_plot(tmp_path):
-    data = {**BASE, "kind": "time_history",
-            "load": {"amplitude": 1000.0, "omega": 1500.0},
-            "vary": {"key": "load.amplitude", "values": [1000.0, 2000.0]},
-            "time_history": {"duration": 0.0126, "discard": 0.1, "output_period": 2e-5}}
+    data = {
+        **BASE,
+        "kind": "time_history",
+        "load": {"amplitude": 1000.0, "omega": 1500.0},
+        "vary": {"key": "load.amplitude", "values": [1000.0, 2000.0]},
+        "time_history": {"duration": 0.0126, "discard": 0.1, "output_period": 2e-5},
+    }
     run = run_study(study_from_mapping(data), tmp_path, workers=1)
     files = {p.name for p in write_outputs(run, tmp_path)}
     assert {"bifurcation.png", "poincare.csv", "phase_portrait.png"} <= files
@@ -316,18 +340,36 @@ def test_time_history_over_a_parameter_gives_poincare_points_and_a_bifurcation_p
 
 @pytest.mark.slow
 def test_interrupted_study_resumes_where_it_stopped(tmp_path):
-    data = {**BASE, "kind": "time_history", "load": {"force": 1000.0},
-            "vary": {"key": "load.force", "values": [1000.0, 2000.0, 3000.0, 4000.0]},
-            "time_history": {"duration": 1.0, "output_period": 1e-3}}
+    data = {
+        **BASE,
+        "kind": "time_history",
+        "load": {"force": 1000.0},
+        "vary": {"key": "load.force", "values": [1000.0, 2000.0, 3000.0, 4000.0]},
+        "time_history": {"duration": 1.0, "output_period": 1e-3},
+    }
     path = _study_file(tmp_path, "long.yaml", yaml.safe_dump(data))
     out = tmp_path / "out"
     cache = out / "cache"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ballscrew_ros.cli.study", "run", str(path), "--out", str(out),
-         "--workers", "1", "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        [
+            sys.executable,
+            "-m",
+            "ballscrew_ros.cli.study",
+            "run",
+            str(path),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     while proc.poll() is None and not list(cache.glob("*.npz")):
-        time.sleep(0.05)                  # waits for an event, asserts nothing about time
+        time.sleep(0.05)  # waits for an event, asserts nothing about time
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
@@ -345,21 +387,28 @@ def test_dask_local_cluster_runs_the_same_tasks(tmp_path):
     distributed = pytest.importorskip("distributed")
     study = load_study(_study_file(tmp_path, "history.yaml", HISTORY_STUDY))
     local = run_study(study, tmp_path / "local", workers=1)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         remote = run_study(study, tmp_path / "dask", dask_address=cluster.scheduler_address)
     assert remote.stats.computed == len(remote.tasks) == 2
     for a, b in zip(local.results, remote.results, strict=True):
         np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-12)
-    assert sorted(p.name for p in (tmp_path / "dask" / "cache").glob("*.npz")) == \
-        sorted(p.name for p in (tmp_path / "local" / "cache").glob("*.npz"))
+    assert sorted(p.name for p in (tmp_path / "dask" / "cache").glob("*.npz")) == sorted(
+        p.name for p in (tmp_path / "local" / "cache").glob("*.npz")
+    )
 
 
-SHORT_HISTORY = {**BASE, "kind": "time_history", "load": {"force": 1000.0},
-                 "cases": [{"label": "constant", "set": {}},
-                           {"label": "harmonic", "set": {"load.amplitude": 500.0,
-                                                         "load.omega": 2000.0}}],
-                 "time_history": {"duration": 0.004, "output_period": 1e-4}}
+SHORT_HISTORY = {
+    **BASE,
+    "kind": "time_history",
+    "load": {"force": 1000.0},
+    "cases": [
+        {"label": "constant", "set": {}},
+        {"label": "harmonic", "set": {"load.amplitude": 500.0, "load.omega": 2000.0}},
+    ],
+    "time_history": {"duration": 0.004, "output_period": 1e-4},
+}
 
 
 def test_cached_results_come_back_typed_and_equal(tmp_path):
@@ -369,11 +418,14 @@ def test_cached_results_come_back_typed_and_equal(tmp_path):
     assert (again.stats.computed, again.stats.cached) == (0, 2)
     for a, b in zip(first.results, again.results, strict=True):
         assert type(a) is type(b) is TimeHistoryResult
-        np.testing.assert_array_equal(a.q, b.q)      # the cache returns what it stored
-        assert (a.backend, a.linear_omega, a.ball_passage_hz) == \
-            (b.backend, b.linear_omega, b.ball_passage_hz)
+        np.testing.assert_array_equal(a.q, b.q)  # the cache returns what it stored
+        assert (a.backend, a.linear_omega, a.ball_passage_hz) == (
+            b.backend,
+            b.linear_omega,
+            b.ball_passage_hz,
+        )
     constant, harmonic = again.results
-    assert constant.poincare_z is None and constant.harmonics is None      # constant load
+    assert constant.poincare_z is None and constant.harmonics is None  # constant load
     assert harmonic.poincare_z is not None and harmonic.harmonics.shape == (5,)
 
 
@@ -411,6 +463,7 @@ def test_the_node_files_axis_defaults_are_in_the_key(monkeypatch):
     """A study's Session takes its speed limits (and the cascade, in servo mode) from
     config/feed_axis.yaml: a change there is a cache miss, a change elsewhere in it is not."""
     from ballscrew_ros.node_settings import node_defaults
+
     task = study_tasks(study_from_mapping(SHORT_HISTORY))[0]
     key = task_key(task, "sources")
     for name, value in (("limits.max_speed", 0.4), ("servo.kv", 20.0), ("pose_rate", 50)):
@@ -421,6 +474,6 @@ def test_the_node_files_axis_defaults_are_in_the_key(monkeypatch):
 
 def test_a_cache_entry_of_another_layout_is_a_miss(tmp_path):
     cache = ResultCache(tmp_path)
-    np.savez(cache.path("old"), value=np.arange(3.0), amplitude=np.ones(3))   # a dict of old
+    np.savez(cache.path("old"), value=np.arange(3.0), amplitude=np.ones(3))  # a dict of old
     assert cache.load("old") is None
     assert SweepResult.__dataclass_fields__.keys() >= {"value", "amplitude", "backend"}
