@@ -18,6 +18,7 @@ import scipy.optimize
 import yaml
 
 from ballscrew_ros.analysis import signals
+from ballscrew_ros.analysis.fitting import Fitted
 from ballscrew_ros.analysis.metrics import passage_match, screw_prediction
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.model.build import DOF_NAMES, build_model
@@ -53,11 +54,10 @@ class HalfPower:
     peak_hz: float
     lower_hz: float
     upper_hz: float
-    zeta: float
+    zeta: Fitted  # modal_zeta, σ: the fit's standard error ⊕ |ζ − ζ_fit|
     zeta_fit: float  # least-squares single-DOF fit
-    zeta_sigma: float  # uncertainty: fit standard error ⊕ |ζ − ζ_fit|
-    peak_fit_hz: float  # natural frequency of the single-DOF fit
-    peak_fit_sigma_hz: float  # its standard error (NaN when the fit failed)
+    peak_fit: Fitted  # peak_fit_hz: the single-DOF fit's natural frequency ± its
+    # standard error (NaN when the fit failed)
 
 
 def impulse_frf(
@@ -143,11 +143,9 @@ def half_power_damping(
         peak_hz=peak.hz,
         lower_hz=f1,
         upper_hz=f2,
-        zeta=zeta,
+        zeta=Fitted("modal_zeta", zeta, sigma),
         zeta_fit=zeta_fit,
-        zeta_sigma=sigma,
-        peak_fit_hz=fn_fit,
-        peak_fit_sigma_hz=fn_sigma,
+        peak_fit=Fitted("peak_fit_hz", fn_fit, fn_sigma),
     )
 
 
@@ -163,7 +161,7 @@ def hammer_damping(
     zero-padded to HALF_POWER_BINS bins per half-power bandwidth."""
     first = half_power_damping(*impulse_frf(response, rate, excitation), band)
     onset = int(np.argmax(np.abs(response)))
-    tau = 1.0 / (max(first.zeta, 1e-6) * 2 * math.pi * first.peak_hz)
+    tau = 1.0 / (max(first.zeta.value, 1e-6) * 2 * math.pi * first.peak_hz)
     end = min(response.size, onset + int(math.ceil(TRUNCATE_DECAYS * tau * rate)))
     bandwidth = max(first.upper_hz - first.lower_hz, 1e-9)
     n_fft = min(MAX_FFT, int(2 ** math.ceil(math.log2(HALF_POWER_BINS * rate / bandwidth))))
@@ -257,12 +255,10 @@ RESONANCE_SEGMENTS_PER_PART = 3
 
 @dataclass(frozen=True)
 class ResonanceFit:
-    """A parameter value that puts the model's main axial mode at the measured frequency."""
+    """A parameter value that puts the model's main axial mode at the measured frequency; its σ
+    from the measured frequency's uncertainty and the mode's spread over the ball phases."""
 
-    parameter: str
-    start_value: float
-    value: float
-    sigma: float  # from the measured frequency's uncertainty and the phase spread
+    fitted: Fitted
     measured_hz: float
     measured_sigma_hz: float
     model_start_hz: float
@@ -304,20 +300,17 @@ def fit_resonance(
         hi,
         f"{parameter} (main axial mode in Hz minus the measured {measured_hz:.5g} Hz)",
     )
-    fitted = axial_mode(params.replace({parameter: value}), position, force_z)
+    mode = axial_mode(params.replace({parameter: value}), position, force_z)
     h = 1e-3 * value
     slope = (model_hz(value + h) - model_hz(value - h)) / (2 * h)
-    sigma = math.hypot(measured_sigma_hz, fitted.frequency_spread_hz) / abs(slope)
+    sigma = math.hypot(measured_sigma_hz, mode.frequency_spread_hz) / abs(slope)
     return ResonanceFit(
-        parameter=parameter,
-        start_value=start,
-        value=value,
-        sigma=sigma,
+        fitted=Fitted(parameter, value, sigma, start),
         measured_hz=measured_hz,
         measured_sigma_hz=measured_sigma_hz,
         model_start_hz=axial_mode(params, position, force_z).frequency_hz,
-        model_fit_hz=fitted.frequency_hz,
-        model_spread_hz=fitted.frequency_spread_hz,
+        model_fit_hz=mode.frequency_hz,
+        model_spread_hz=mode.frequency_spread_hz,
         sensitivity=slope,
     )
 
@@ -347,8 +340,8 @@ def _resonance_fit(
 ) -> tuple[float, float]:
     spec = signals.amplitude_spectrum(x, rate, resolution)
     hp = half_power_damping(spec.f, spec.amplitude, band)
-    if math.isfinite(hp.peak_fit_hz) and math.isfinite(hp.peak_fit_sigma_hz):
-        return hp.peak_fit_hz, hp.peak_fit_sigma_hz
+    if math.isfinite(hp.peak_fit.value) and math.isfinite(hp.peak_fit.sigma):
+        return hp.peak_fit.value, hp.peak_fit.sigma
     return hp.peak_hz, spec.resolution / math.sqrt(12.0)
 
 
@@ -363,17 +356,6 @@ class SlipPoint:
     predicted_hz: float  # with the starting slip factor
     measured_hz: float
     sigma_hz: float
-
-
-@dataclass(frozen=True)
-class SlipFit:
-    """The slip factor that scales the predicted passage lines onto the measured ones."""
-
-    start_slip: float
-    slip: float  # the new contact.slip_factor
-    sigma: float
-    ratio: float  # measured / predicted, the common factor fitted
-    points: list[SlipPoint]
 
 
 def slip_point(
@@ -401,28 +383,6 @@ def slip_point(
         predicted,
         match.measured_hz / harmonic,
         env.resolution / math.sqrt(12.0) / harmonic,
-    )
-
-
-def fit_slip(points: list[SlipPoint], start_slip: float) -> SlipFit:
-    """Weighted least squares through the origin, f_meas = r · f_pred; slip = r · start_slip.
-    The uncertainty is the formal one, scaled up by the scatter when it exceeds it."""
-    if not points:
-        raise AnalysisError("slip fit needs at least one log")
-    p = np.array([pt.predicted_hz for pt in points])
-    f = np.array([pt.measured_hz for pt in points])
-    w = 1.0 / np.array([pt.sigma_hz for pt in points]) ** 2
-    ratio = float(np.sum(w * p * f) / np.sum(w * p * p))
-    sigma = math.sqrt(1.0 / float(np.sum(w * p * p)))
-    if len(points) > 1:
-        chi2 = float(np.sum(w * (f - ratio * p) ** 2)) / (len(points) - 1)
-        sigma *= math.sqrt(max(chi2, 1.0))
-    return SlipFit(
-        start_slip=start_slip,
-        slip=ratio * start_slip,
-        sigma=sigma * start_slip,
-        ratio=ratio,
-        points=points,
     )
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.analysis import calibrate, loaders, signals, static_fit
+from ballscrew_ros.analysis.fitting import Fitted, fit_slip
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.operating_point import DEFAULT_POSITION
 from ballscrew_ros.params import load_params
@@ -90,17 +91,27 @@ class StaticInputs:
 
 @dataclass(frozen=True)
 class Calibration:
-    """A fit: the fitted values (with ``<name>_sigma`` uncertainties), details, the parameter
-    tree to merge, its source(s) and, for the static test, the residual table."""
+    """A fit: the fitted values with their 1σ, the values derived from them (no σ of their
+    own), details, the parameter tree to merge, its source(s) and, for the static test, the
+    residual table."""
 
     kind: str
-    fitted: dict[str, float]
+    values: list[Fitted]
     details: dict[str, Any]
     params: dict[str, dict[str, Any]]
+    derived: dict[str, float] = field(default_factory=dict)
     source: str | None = None
     sources: list[str] | None = None
     table: str | None = None
     notes: list[str] = field(default_factory=list)  # said after the values
+
+    @property
+    def fitted(self) -> dict[str, float]:
+        """The document's ``fitted``: each value and its ``<name>_sigma``, then the derived."""
+        doc: dict[str, float] = {}
+        for v in self.values:
+            doc.update({v.key: v.value, f"{v.key}_sigma": v.sigma})
+        return doc | self.derived
 
     def as_dict(self) -> dict[str, Any]:
         """The calibration_<kind>.json document."""
@@ -117,15 +128,10 @@ class Calibration:
         return doc
 
     def value_lines(self) -> list[str]:
-        """``name = value ± sigma`` for each fitted value."""
-        lines = []
-        for name, value in self.fitted.items():
-            if not name.endswith("_sigma"):
-                sigma = self.fitted.get(f"{name}_sigma")
-                lines.append(
-                    f"{name} = {value:.6g}" + (f" ± {sigma:.3g}" if sigma is not None else "")
-                )
-        return lines
+        """``name = value ± sigma`` for each fitted value, ``name = value`` for each derived."""
+        return [f"{v.key} = {v.value:.6g} ± {v.sigma:.3g}" for v in self.values] + [
+            f"{name} = {value:.6g}" for name, value in self.derived.items()
+        ]
 
 
 def _load(inp: LogInputs, path: str) -> loaders.Signal:
@@ -158,25 +164,23 @@ def hammer(inp: HammerInputs) -> Calibration:
         hp = calibrate.hammer_damping(signals.remove_offset(resp.values), resp.rate, force, band)
         source = resp.source
     mass = inp.mass if inp.mass is not None else params.geometry.table_mass
-    c = calibrate.damping_coefficient(hp.zeta, mass, hp.peak_hz)
-    model_zeta = calibrate.model_zeta_for(params, hp.zeta, inp.position)
-    scale = model_zeta / hp.zeta
+    zeta = hp.zeta
+    c = calibrate.damping_coefficient(zeta.value, mass, hp.peak_hz)
+    model_zeta = calibrate.model_zeta_for(params, zeta.value, inp.position)
+    scale = model_zeta / zeta.value
     return Calibration(
         kind="hammer",
         source=source,
-        fitted={
-            "modal_zeta": hp.zeta,
-            "modal_zeta_sigma": hp.zeta_sigma,
-            "damping_coefficient_n_s_per_m": c,
-            "damping_coefficient_sigma": c * hp.zeta_sigma / hp.zeta,
-            "damping.zeta": model_zeta,
-            "damping.zeta_sigma": hp.zeta_sigma * scale,
-        },
+        values=[
+            zeta,
+            Fitted("damping_coefficient_n_s_per_m", c, c * zeta.sigma / zeta.value),
+            Fitted("damping.zeta", model_zeta, zeta.sigma * scale, params.damping.zeta),
+        ],
         details={
             "peak_hz": hp.peak_hz,
             "half_power_hz": [hp.lower_hz, hp.upper_hz],
             "zeta_sdof_fit": hp.zeta_fit,
-            "peak_sdof_fit_hz": hp.peak_fit_hz,
+            "peak_sdof_fit_hz": hp.peak_fit.value,
             "mass_kg": mass,
             "position": inp.position,
             "note": "damping.zeta sets c_z = 2ζ√(k_eq m); the value here gives the "
@@ -213,17 +217,19 @@ def slip(inp: SlipInputs) -> Calibration:
                 inp.harmonic,
             )
         )
-    fit = calibrate.fit_slip(points, params.contact.slip_factor)
+    fit = fit_slip(
+        params.contact.slip_factor,
+        [pt.predicted_hz for pt in points],
+        [pt.measured_hz for pt in points],
+        [pt.sigma_hz for pt in points],
+    )
     return Calibration(
         kind="slip",
         sources=[Path(p).name for p in inp.measured],
-        fitted={
-            "contact.slip_factor": fit.slip,
-            "contact.slip_factor_sigma": fit.sigma,
-            "ratio_measured_to_predicted": fit.ratio,
-        },
+        values=[fit.slip],
+        derived={"ratio_measured_to_predicted": fit.ratio},
         details={
-            "start_slip_factor": fit.start_slip,
+            "start_slip_factor": fit.slip.start,
             "harmonic": inp.harmonic,
             "points": [
                 {
@@ -233,10 +239,10 @@ def slip(inp: SlipInputs) -> Calibration:
                     "sigma_hz": pt.sigma_hz,
                     "error_percent": 100 * (pt.measured_hz / pt.predicted_hz - 1),
                 }
-                for pt in fit.points
+                for pt in points
             ],
         },
-        params={"contact": {"slip_factor": fit.slip}},
+        params={"contact": {"slip_factor": fit.slip.value}},
     )
 
 
@@ -262,16 +268,20 @@ def resonance(inp: ResonanceInputs) -> Calibration:
     if inp.measured_sigma_hz is not None:
         sigma = inp.measured_sigma_hz
     fit = calibrate.fit_resonance(params, f_meas, sigma, inp.parameter, inp.position, inp.force_z)
-    group, key = fit.parameter.split(".")
-    fitted: dict[str, Any] = {fit.parameter: fit.value, f"{fit.parameter}_sigma": fit.sigma}
-    if fit.parameter == "material.youngs_modulus":
-        fitted["stiffness_scale"] = fit.value / fit.start_value
+    value = fit.fitted
+    group, key = value.key.split(".")
+    derived = (
+        {"stiffness_scale": value.value / value.start}
+        if value.key == "material.youngs_modulus" and value.start
+        else {}
+    )
     return Calibration(
         kind="resonance",
         source=source,
-        fitted=fitted,
+        values=[value],
+        derived=derived,
         details={
-            "start_value": fit.start_value,
+            "start_value": value.start,
             "measured_hz": fit.measured_hz,
             "measured_sigma_hz": fit.measured_sigma_hz,
             "model_start_hz": fit.model_start_hz,
@@ -281,7 +291,7 @@ def resonance(inp: ResonanceInputs) -> Calibration:
             "position": inp.position,
             "force_z_n": inp.force_z,
         },
-        params={group: {key: fit.value}},
+        params={group: {key: value.value}},
     )
 
 
@@ -292,27 +302,21 @@ def static(inp: StaticInputs) -> Calibration:
         raise AnalysisError("--noise-um must be a positive number of µm")
     test = static_fit.read_load_test(inp.measured, inp.position, inp.relative)
     fit = static_fit.fit_static(params, test, inp.preload_as, inp.noise_um)
-    key = static_fit.PRELOAD_AS[fit.preload_as]
     out = Path(inp.out)
     out.mkdir(parents=True, exist_ok=True)
     static_fit.plot_fit(params, test, fit, out / "static_fit.png")
     return Calibration(
         kind="static",
         source=test.source,
-        fitted={
-            "contact.stiffness_scale": fit.stiffness_scale,
-            "contact.stiffness_scale_sigma": fit.stiffness_scale_sigma,
-            key: fit.preload,
-            f"{key}_sigma": fit.preload_sigma,
-        },
+        values=[fit.stiffness_scale, fit.preload],
         details={
             "preload_as": fit.preload_as,
             "axial_preload_n": fit.axial_preload_n,
             "interference_um": fit.interference_m * 1e6,
             "correlation_scale_preload": fit.correlation,
             "rms_um": fit.rms_um,
-            "start_stiffness_scale": fit.start_stiffness_scale,
-            "start_preload": fit.start_preload,
+            "start_stiffness_scale": fit.stiffness_scale.start,
+            "start_preload": fit.preload.start,
             "offsets_um": {g: {"offset": v, "sigma": e} for g, (v, e) in fit.offsets_um.items()},
             "rows": [dataclasses.asdict(r) for r in fit.rows],
         },
@@ -332,11 +336,8 @@ def markdown(cal: Calibration, params_path: Path) -> str:
         "| quantity | value | uncertainty (1σ) |",
         "|---|---|---|",
     ]
-    for name, value in cal.fitted.items():
-        if name.endswith("_sigma"):
-            continue
-        sigma = cal.fitted.get(f"{name}_sigma")
-        lines.append(f"| {name} | {value:.6g} | {'–' if sigma is None else f'{sigma:.3g}'} |")
+    lines += [f"| {v.key} | {v.value:.6g} | {v.sigma:.3g} |" for v in cal.values]
+    lines += [f"| {name} | {value:.6g} | – |" for name, value in cal.derived.items()]
     if cal.notes:
         lines += [""] + [f"- {note}" for note in cal.notes]
     if cal.table is not None:

@@ -12,7 +12,6 @@ further unknowns when only differences were measured. SI inside; µm at the edge
 from __future__ import annotations
 
 import csv
-import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +20,8 @@ from typing import Any
 import numpy as np
 import scipy.optimize
 
+from ballscrew_ros.analysis.fitting import Fitted
+from ballscrew_ros.analysis.loaders import content_lines, table_delimiter
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.model.build import (
@@ -81,14 +82,14 @@ def read_load_test(
     """A CSV/TSV with a header naming ``force_n`` and ``z_um`` (required), ``position`` (ξ;
     default ``position``), ``preload_factor`` (default 1) and ``group`` (text; rows of one group
     share an unknown zero offset). ``relative`` puts every row in one group. Every problem is an
-    AnalysisError naming the file, row and column."""
+    AnalysisError naming the file, row and column. The comment lines and the delimiter follow
+    loaders.read_table's rules; its reader itself does not fit (numbers only, header optional)."""
     path = Path(path)
     text = read_text(path, MAX_TEXT_BYTES, "load-deflection table", AnalysisError)
-    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    lines = list(content_lines(text.splitlines()))
     if not lines:
         raise AnalysisError(f"{path.name}: empty file")
-    delimiter = "\t" if "\t" in lines[0] else (";" if ";" in lines[0] else ",")
-    table = list(csv.reader(io.StringIO("\n".join(lines)), delimiter=delimiter))
+    table = list(csv.reader(lines, delimiter=table_delimiter(lines[0], path)))
     names = [c.strip().lower() for c in table[0]]
     missing = [c for c in COLUMNS[:2] if c not in names]
     if missing:
@@ -250,22 +251,19 @@ class RowResidual:
 
 @dataclass(frozen=True)
 class StaticFit:
-    """Fitted stiffness scale and preload with 1σ uncertainties, both preload forms at the fit,
-    the group offsets [µm] (added to the model to give the measured values) and the rows."""
+    """Fitted stiffness scale and preload with 1σ uncertainties and their start values, both
+    preload forms at the fit, the group offsets [µm] (added to the model to give the measured
+    values) and the rows."""
 
     preload_as: str  # "interference" or "force": the fitted form
-    stiffness_scale: float
-    stiffness_scale_sigma: float
-    preload: float  # δ0 [m] or F_p [N], the fitted form
-    preload_sigma: float
+    stiffness_scale: Fitted  # contact.stiffness_scale
+    preload: Fitted  # δ0 [m] or F_p [N], the fitted form (PRELOAD_AS's key)
     axial_preload_n: float  # F_p at the fit (given or following)
     interference_m: float  # δ0 at the fit
     correlation: float  # between the two fitted parameters
     offsets_um: dict[str, tuple[float, float]]  # group → (offset, σ)
     rows: list[RowResidual]
     rms_um: float
-    start_stiffness_scale: float
-    start_preload: float
     iterations: int
 
     def notes(self) -> list[str]:
@@ -276,7 +274,7 @@ class StaticFit:
             if self.preload_as == "interference"
             else f"preload.interference = {self.interference_m * 1e6:.6g} µm follows"
         )
-        lines = [f"{other} (at contact.stiffness_scale {self.stiffness_scale:.6g})"]
+        lines = [f"{other} (at contact.stiffness_scale {self.stiffness_scale.value:.6g})"]
         lines += [
             f"zero offset of group {g!r} = {v:.4g} ± {e:.2g} µm"
             for g, (v, e) in self.offsets_um.items()
@@ -292,7 +290,10 @@ class StaticFit:
     def params_tree(self) -> dict[str, dict[str, float]]:
         """The partial parameter tree of the fit (write_params merges it)."""
         group, key = PRELOAD_AS[self.preload_as].split(".")
-        return {"contact": {"stiffness_scale": self.stiffness_scale}, group: {key: self.preload}}
+        return {
+            "contact": {"stiffness_scale": self.stiffness_scale.value},
+            group: {key: self.preload.value},
+        }
 
 
 def _unknowns(test: LoadTest, preload_as: str) -> list[str]:
@@ -389,10 +390,8 @@ def fit_static(
     ]
     return StaticFit(
         preload_as=preload_as,
-        stiffness_scale=scale,
-        stiffness_scale_sigma=scale * sd[0],
-        preload=preload,
-        preload_sigma=preload * sd[1],
+        stiffness_scale=Fitted("contact.stiffness_scale", scale, scale * sd[0], s0),
+        preload=Fitted(PRELOAD_AS[preload_as], preload, preload * sd[1], p0),
         axial_preload_n=fitted.preload_force,
         interference_m=fitted.delta0,
         correlation=corr,
@@ -401,14 +400,14 @@ def fit_static(
         },
         rows=rows,
         rms_um=math.sqrt(ssr / test.rows),
-        start_stiffness_scale=s0,
-        start_preload=p0,
         iterations=int(sol.nfev),
     )
 
 
 def _jacobian(fun: Any, x: np.ndarray) -> np.ndarray:
-    """Central differences (the offsets enter linearly: exact)."""
+    """Central differences, steps DIFF_STEP·max(1, |x|) (the offsets enter linearly: exact).
+    Not sol.jac: "lm" returns forward differences of step diff_step·|x|, √eps ≈ 1.5e-8 at
+    ln s = 0, where the rows change by less than the static solution resolves (1e-6 µm)."""
     cols = []
     for i in range(x.size):
         h = DIFF_STEP * max(1.0, abs(x[i]))
@@ -489,7 +488,7 @@ def plot_fit(params: ModelParams, test: LoadTest, fit: StaticFit, path: Path) ->
             (),
             "curve",
         )
-        z = static.solve_rows(rows, fit.stiffness_scale, fit.preload)[:, Z_W] * 1e6
+        z = static.solve_rows(rows, fit.stiffness_scale.value, fit.preload.value)[:, Z_W] * 1e6
         ax.plot(
             grid / 1e3, z, color=color, lw=1.2, label=f"fitted, preload × {factor:g}, ξ = {xi:g}"
         )
@@ -511,11 +510,11 @@ def plot_fit(params: ModelParams, test: LoadTest, fit: StaticFit, path: Path) ->
         )
     ax.set_ylabel("worktable z displacement [µm]")
     unit = "µm" if fit.preload_as == "interference" else "N"
-    shown = fit.preload * 1e6 if fit.preload_as == "interference" else fit.preload
-    sigma = fit.preload_sigma * 1e6 if fit.preload_as == "interference" else fit.preload_sigma
+    to_unit = 1e6 if fit.preload_as == "interference" else 1.0
     ax.set_title(
-        f"{test.source}: stiffness scale {fit.stiffness_scale:.4f} ± "
-        f"{fit.stiffness_scale_sigma:.2g}, {fit.preload_as} {shown:.4g} ± {sigma:.2g} "
+        f"{test.source}: stiffness scale {fit.stiffness_scale.value:.4f} ± "
+        f"{fit.stiffness_scale.sigma:.2g}, {fit.preload_as} "
+        f"{fit.preload.value * to_unit:.4g} ± {fit.preload.sigma * to_unit:.2g} "
         f"{unit}",
         fontsize=9,
     )

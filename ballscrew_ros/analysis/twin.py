@@ -43,7 +43,8 @@ import numpy as np
 
 from ballscrew_ros.analysis import identify, metrics, orders, signals, static_fit
 from ballscrew_ros.analysis.calibrate import axial_mode
-from ballscrew_ros.analysis.identify import FittedValue, FrfFit
+from ballscrew_ros.analysis.fitting import Fitted, fit_slip
+from ballscrew_ros.analysis.identify import FrfFit
 from ballscrew_ros.analysis.measured_run import MeasuredRun
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis, Comparison
 from ballscrew_ros.analysis.motion import Segment, constant_feed_segments, speed_bounds
@@ -223,7 +224,7 @@ class TwinResult:
     predicted_order: float
     measured_force: np.ndarray | None  # on the twin's time base [N]
     fit: FrfFit | None
-    fitted: list[FittedValue]
+    fitted: list[Fitted]
     static: StaticFit | None
     params: ModelParams
     #: the measured motor torque against the drive's (a motor channel given; servo mode)
@@ -232,7 +233,7 @@ class TwinResult:
 
 def identify_parameters(
     params: ModelParams, run: MeasuredRun, settings: TwinSettings
-) -> tuple[ModelParams, FrfFit | None, list[FittedValue]]:
+) -> tuple[ModelParams, FrfFit | None, list[Fitted]]:
     """Fit the keys of settings.fit from the measured run alone (the FRF by the linearised
     model; the motor friction by the measured motor torque; the slip by the envelope order):
     the fitted parameters, the FRF fit, the values."""
@@ -245,7 +246,7 @@ def identify_parameters(
         slip_wanted = True
     else:
         slip_wanted = False
-    fitted: list[FittedValue] = []
+    fitted: list[Fitted] = []
     frf_fit = None
     rate = run.accel.rate
     if keys:
@@ -284,8 +285,8 @@ def identify_parameters(
         for v, w in zip(frf_fit.values, seen.values):
             value = v.value * v.value / w.value
             corrected.append(
-                FittedValue(
-                    v.key, v.start, value, math.hypot(v.sigma / v.value, w.sigma / w.value) * value
+                replace(
+                    v, value=value, sigma=math.hypot(v.sigma / v.value, w.sigma / w.value) * value
                 )
             )
         frf_fit = replace(frf_fit, values=corrected)
@@ -298,13 +299,19 @@ def identify_parameters(
         analysis, predicted = _orders(
             run.accel.values, run.accel.times, rate, run, params, settings
         )
-        fitted.append(
-            identify.fit_slip(
-                params.contact.slip_factor,
-                predicted,
-                analysis.passage.order if analysis.passage else None,
-                analysis.envelope.resolution,
+        if analysis.passage is None:
+            raise AnalysisError(
+                "--fit slip: no ball-passage line in the envelope order "
+                "spectrum near the predicted order (not visible in this log)"
             )
+        # one line, its σ the order bin over √12 (a uniform error within the bin)
+        fitted.append(
+            fit_slip(
+                params.contact.slip_factor,
+                [predicted],
+                [analysis.passage.order],
+                [analysis.envelope.resolution / math.sqrt(12.0)],
+            ).slip
         )
         params = params.replace({"contact.slip_factor": fitted[-1].value})
     return params, frf_fit, fitted
@@ -312,7 +319,7 @@ def identify_parameters(
 
 def _friction_fit(
     params: ModelParams, run: MeasuredRun, settings: TwinSettings, keys: list[str]
-) -> list[FittedValue]:
+) -> list[Fitted]:
     """The motor friction terms ``keys`` from the measured motor torque: the twin run once with
     them 0, and what the measured torque has beyond that run's fitted on their regressors at
     its motor speed (motor_channel.fit_friction), over the segments of constant feed only:
@@ -578,10 +585,7 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
             "frf": frf,
             "orders": order_block,
         },
-        "fit": {
-            v.key: {"value": v.value, "sigma": v.sigma, "start": v.start} for v in result.fitted
-        }
-        or None,
+        "fit": {v.key: v.entry() for v in result.fitted} or None,
         "fit_band_hz": list(result.fit.band) if result.fit else None,
         "fit_rms_log_residual": result.fit.rms_log_residual if result.fit else None,
         "static_fit": _static_entry(result.static, settings.static_test),
@@ -592,18 +596,13 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
 def _static_entry(fit: StaticFit | None, test: LoadTest | None) -> dict[str, Any] | None:
     if fit is None or test is None:
         return None
-    key = static_fit.PRELOAD_AS[fit.preload_as]
     return {
         "source": test.source,
         "rows": test.rows,
         "rms_um": fit.rms_um,
         "correlation": fit.correlation,
-        "contact.stiffness_scale": {
-            "value": fit.stiffness_scale,
-            "sigma": fit.stiffness_scale_sigma,
-            "start": fit.start_stiffness_scale,
-        },
-        key: {"value": fit.preload, "sigma": fit.preload_sigma, "start": fit.start_preload},
+        fit.stiffness_scale.key: fit.stiffness_scale.entry(),
+        fit.preload.key: fit.preload.entry(),
         "axial_preload_n": fit.axial_preload_n,
         "interference_m": fit.interference_m,
     }

@@ -47,12 +47,12 @@ def test_exact_rows_give_back_scale_and_interference(truth):
     """Noise-free rows from a start at the nominal parameters: both to 1e-6."""
     test = static_fit.synthetic_test(truth, FORCES[:21])
     fit = static_fit.fit_static(load_params(), test)
-    assert fit.stiffness_scale == pytest.approx(SCALE, rel=1e-6)
-    assert fit.preload == pytest.approx(INTERFERENCE, rel=1e-6)
-    assert fit.interference_m == fit.preload
+    assert fit.stiffness_scale.value == pytest.approx(SCALE, rel=1e-6)
+    assert fit.preload.value == pytest.approx(INTERFERENCE, rel=1e-6)
+    assert fit.interference_m == fit.preload.value
     assert fit.axial_preload_n == pytest.approx(build_model(truth).preload_force, rel=1e-6)
     assert fit.rms_um < 1e-6
-    assert fit.start_stiffness_scale == 1.0
+    assert fit.stiffness_scale.start == 1.0
 
 
 @pytest.mark.slow
@@ -61,8 +61,8 @@ def test_noise_005_um_within_1_percent(truth):
     test = static_fit.synthetic_test(truth, FORCES, preload_factor=FACTORS, noise_um=0.05)
     fit = static_fit.fit_static(load_params(), test)
     for value, sigma, true in (
-        (fit.stiffness_scale, fit.stiffness_scale_sigma, SCALE),
-        (fit.preload, fit.preload_sigma, INTERFERENCE),
+        (fit.stiffness_scale.value, fit.stiffness_scale.sigma, SCALE),
+        (fit.preload.value, fit.preload.sigma, INTERFERENCE),
     ):
         assert value == pytest.approx(true, rel=0.01)
         assert 0 < sigma < 0.01 * true and abs(value - true) < 3 * sigma
@@ -144,13 +144,13 @@ def test_preload_as_force_and_groups(truth, tmp_path):
     csv = write_csv(tmp_path / "g.csv", shifted, groups)
     fit = static_fit.fit_static(load_params(), static_fit.read_load_test(csv), "force")
     assert fit.preload_as == "force"
-    assert fit.preload == pytest.approx(build_model(truth).preload_force, rel=1e-5)
+    assert fit.preload.value == pytest.approx(build_model(truth).preload_force, rel=1e-5)
     assert fit.interference_m == pytest.approx(INTERFERENCE, rel=1e-5)
     assert fit.offsets_um["a"][0] == pytest.approx(2.0, abs=1e-4)
     assert fit.offsets_um["b"][0] == pytest.approx(-5.0, abs=1e-4)
     assert fit.params_tree() == {
-        "contact": {"stiffness_scale": fit.stiffness_scale},
-        "preload": {"axial_preload": fit.preload},
+        "contact": {"stiffness_scale": fit.stiffness_scale.value},
+        "preload": {"axial_preload": fit.preload.value},
     }
 
 
@@ -209,7 +209,7 @@ def test_one_load_at_several_preloads_is_identified(truth):
         truth, np.full(6, 8000.0), preload_factor=np.array([0.5, 0.8, 1.0, 1.4, 2.0, 3.0])
     )
     fit = static_fit.fit_static(load_params(), test)
-    assert fit.stiffness_scale == pytest.approx(SCALE, rel=1e-4)
+    assert fit.stiffness_scale.value == pytest.approx(SCALE, rel=1e-4)
 
 
 @pytest.mark.parametrize(
@@ -263,3 +263,19 @@ def test_ball_load_beyond_the_static_rating_is_out_of_range(truth):
     )
     with pytest.raises(AnalysisError, match="data row 4.*beyond the model's range"):
         static_fit.fit_static(load_params(), big)
+
+
+@pytest.mark.parametrize(
+    "name, sep", [("t.csv", ","), ("t.csv", ";"), ("t.tsv", "\t"), ("t.txt", "\t")]
+)
+def test_load_test_reads_as_every_table(tmp_path, name, sep):
+    """The comment lines and the delimiter of loaders.read_table; the text column kept."""
+    path = tmp_path / name
+    path.write_text(
+        f"# gauge 1\n\nforce_n{sep}z_um{sep}group\n1000{sep}2.5{sep}a\n"
+        f"# a comment between rows\n-1000{sep}-2.5{sep}b\n"
+    )
+    test = static_fit.read_load_test(path)
+    assert test.force.tolist() == [1000.0, -1000.0]
+    assert test.z.tolist() == pytest.approx([2.5e-6, -2.5e-6])
+    assert test.group_names == ("a", "b") and test.group.tolist() == [0, 1]
