@@ -309,7 +309,7 @@ class FeedAxisNode(Node):
         #: monotonic times of the next look at the inputs' publishers, the outputs' subscribers
         self._next_sweep = self._next_listen = 0.0
         self._published: list[tuple[str, Any]] = []  # the inputs with a publisher then
-        self._draining: list[tuple[str, Any]] = []  # publisher gone, messages maybe left
+        self._draining: list[tuple[str, Any]] = []  # no publisher: taken from once a sweep
         self._listened: set[str] = set()  # the output roles with a subscription then
 
         qos = QoSOverridingOptions.with_default_policies()
@@ -734,15 +734,17 @@ class FeedAxisNode(Node):
         if wall >= self._next_sweep:
             self._next_sweep = wall + SWEEP_PERIOD
             # every SWEEP_PERIOD: which inputs have a publisher now (even a count costs
-            # ~4 µs: five a period were 2 % of a core); only those are taken from, and those
-            # whose publisher went away until what it left is taken (a take comes back short)
+            # ~4 µs: five a period were 2 % of a core); those are taken from every period, and
+            # every other input once a sweep, until a take comes back short: what a publisher
+            # left that went away, also one that came and went between two sweeps
+            # (`ros2 topic pub --once` on a busy machine), whose command would else wait in
+            # the reader for ever
             published = [
                 (kind, sub)
                 for kind, sub in self.command_subscriptions
                 if sub.handle.get_publisher_count()
             ]
-            gone = [i for i in self._published if i not in published]
-            self._draining = [i for i in self._draining + gone if i not in published]
+            self._draining = [i for i in self.command_subscriptions if i not in published]
             self._published = published
         got: list[tuple[int, str, Any]] = []
         for kind, sub in self._published + self._draining:

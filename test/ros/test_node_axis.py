@@ -219,11 +219,14 @@ def test_reset_service(axis):
 
 
 def test_a_command_whose_publisher_is_gone_is_applied(axis):
-    # `ros2 topic pub --once`: one command, then the publisher is gone; the simulation thread,
-    # which takes the commands itself, still applies it
+    """`ros2 topic pub --once`: one command, then the publisher is gone; the simulation thread,
+    which takes the commands itself, still applies it. No settling time after the match: the
+    publisher may come and go before the node has looked at who publishes (a busy machine),
+    and the command, in the node's reader once acknowledged, is taken all the same."""
     proc, probe = start_axis(axis, domain(69), "command_timeout:=0.0")
-    pub = probe.publisher(TwistStamped, "cmd_vel")
+    pub = probe.node.create_publisher(TwistStamped, "cmd_vel", 10)
+    probe.wait_for(lambda: pub.get_subscription_count() > 0, "the node's cmd_vel", axis=proc)
     pub.publish(twist(0.02))
-    pub.wait_for_all_acked(Duration(seconds=10))
+    assert pub.wait_for_all_acked(Duration(seconds=60)), "the node's reader did not acknowledge"
     probe.node.destroy_publisher(pub)
     probe.wait_for(lambda: joints(probe)[2].max() > 0.019, "the commanded speed", axis=proc)
