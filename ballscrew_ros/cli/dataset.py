@@ -15,10 +15,14 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from ballscrew_ros.cli.cached_run import add_run_options, bad_workers, run_cached
 from ballscrew_ros.entry import prepare_process
-from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.study.dataset_spec import DatasetError, load_dataset
+
+if TYPE_CHECKING:
+    from ballscrew_ros.study.dataset import DatasetRun
 
 
 def parser() -> argparse.ArgumentParser:
@@ -26,19 +30,7 @@ def parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run every case; writes runs/*.npz and manifest.csv to --out")
     run.add_argument("dataset", metavar="DATASET.yaml")
-    run.add_argument("--out", required=True, metavar="DIR", help="output folder (and its cache)")
-    run.add_argument(
-        "--workers",
-        type=int,
-        metavar="N",
-        help="local worker processes (default: all cores; 1 runs in-process)",
-    )
-    run.add_argument(
-        "--dask",
-        metavar="ADDRESS",
-        help="run the cases on this Dask scheduler (e.g. tcp://host:8786)",
-    )
-    run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    add_run_options(run, "cases", "no progress bar or summary")
     check = sub.add_parser("check", help="validate a dataset file and list its cases")
     check.add_argument("dataset", metavar="DATASET.yaml")
     return ap
@@ -62,16 +54,15 @@ def main(argv: list[str] | None = None) -> int:
         for c in dataset.cases:
             print(f"  {c.case}: {c.label}")
         return 0
-    if args.workers is not None and args.workers < 1:
-        print(f"ballscrew-dataset: --workers {args.workers}: must be ≥ 1", file=sys.stderr)
+    if bad_workers("ballscrew-dataset", args.workers):
         return 2
     # imported here: the pool and the features are not needed to check a file
     from ballscrew_ros.study.dataset import run_dataset
     from ballscrew_ros.study.manifest import write_dataset
-    from ballscrew_ros.study.runner import StudyRunError
 
     out = Path(args.out)
-    try:
+
+    def work() -> DatasetRun:
         run = run_dataset(
             dataset,
             out,
@@ -80,18 +71,11 @@ def main(argv: list[str] | None = None) -> int:
             progress=not args.quiet and sys.stderr.isatty(),
         )
         write_dataset(out, dataset, run.results)
-    except (StudyRunError, ConvergenceError) as exc:
-        print(f"ballscrew-dataset: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:  # the output folder, or a Dask scheduler out of reach
-        print(f"ballscrew-dataset: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(
-            "ballscrew-dataset: interrupted; finished runs are cached, run again to resume",
-            file=sys.stderr,
-        )
-        return 130
+        return run
+
+    code, run = run_cached("ballscrew-dataset", "runs", work)
+    if run is None:
+        return code
     st = run.stats
     if not args.quiet:
         print(

@@ -13,11 +13,15 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from ballscrew_ros.cli.cached_run import add_run_options, bad_workers, run_cached
 from ballscrew_ros.entry import prepare_process
-from ballscrew_ros.solvers.errors import ConvergenceError
 from ballscrew_ros.study.spec import StudyError, load_study
 from ballscrew_ros.study.tasks import study_tasks
+
+if TYPE_CHECKING:
+    from ballscrew_ros.study.runner import StudyRun
 
 
 def parser() -> argparse.ArgumentParser:
@@ -25,19 +29,7 @@ def parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a study; writes CSV, PNG and summary.md to --out")
     run.add_argument("study", metavar="STUDY.yaml")
-    run.add_argument("--out", required=True, metavar="DIR", help="output folder (and its cache)")
-    run.add_argument(
-        "--workers",
-        type=int,
-        metavar="N",
-        help="local worker processes (default: all cores; 1 runs in-process)",
-    )
-    run.add_argument(
-        "--dask",
-        metavar="ADDRESS",
-        help="run the tasks on this Dask scheduler (e.g. tcp://host:8786)",
-    )
-    run.add_argument("--quiet", action="store_true", help="no progress bar or file list")
+    add_run_options(run, "tasks", "no progress bar or file list")
     check = sub.add_parser("check", help="validate a study file and list its tasks")
     check.add_argument("study", metavar="STUDY.yaml")
     return ap
@@ -60,14 +52,13 @@ def main(argv: list[str] | None = None) -> int:
                 + (f" ({t.direction}, {len(t.values)} points)" if hasattr(t, "direction") else "")
             )
         return 0
-    if args.workers is not None and args.workers < 1:
-        print(f"ballscrew-study: --workers {args.workers}: must be ≥ 1", file=sys.stderr)
+    if bad_workers("ballscrew-study", args.workers):
         return 2
     # imported here: matplotlib and the pool are not needed to check a file
     from ballscrew_ros.study.outputs import write_outputs
-    from ballscrew_ros.study.runner import StudyRunError, run_study
+    from ballscrew_ros.study.runner import run_study
 
-    try:
+    def work() -> tuple[StudyRun, list[Path]]:
         run = run_study(
             study,
             Path(args.out),
@@ -75,19 +66,12 @@ def main(argv: list[str] | None = None) -> int:
             dask_address=args.dask,
             progress=not args.quiet and sys.stderr.isatty(),
         )
-        files = write_outputs(run, Path(args.out))
-    except (StudyRunError, ConvergenceError) as exc:
-        print(f"ballscrew-study: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:  # the output folder, or a Dask scheduler out of reach
-        print(f"ballscrew-study: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(
-            "ballscrew-study: interrupted; finished tasks are cached, run again to resume",
-            file=sys.stderr,
-        )
-        return 130
+        return run, write_outputs(run, Path(args.out))
+
+    code, done = run_cached("ballscrew-study", "tasks", work)
+    if done is None:
+        return code
+    run, files = done
     st = run.stats
     if not args.quiet:
         print(
