@@ -5,12 +5,14 @@ started in its own session so the whole process group can be killed."""
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +20,29 @@ POLL = 0.02  # s between the checks of a running child
 #: a file where every child started records its pid (its process group: each is a session
 #: leader), so that the runner can kill what an experiment killed mid-way left behind
 PIDS_ENV = "BALLSCREW_STRESS_PIDS"
+
+
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal a process gets when its parent ends
+
+
+def die_with_parent(then: Callable[[], None] | None = None) -> Callable[[], None]:
+    """A ``preexec_fn`` that has the kernel SIGKILL the child when the thread that started it
+    ends, then runs ``then``. A parent ended by os._exit (pytest-timeout's thread method) or
+    SIGKILL runs no clean-up of its own, and a child in a session of its own survives it: a
+    node left running at speed after its test. The signal is set in the child, so check that
+    the parent has not already gone in between (its parent is then another process)."""
+    parent = os.getpid()
+
+    def preexec() -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG)")
+        if os.getppid() != parent:
+            os._exit(1)
+        if then is not None:
+            then()
+
+    return preexec
 
 
 def register(pid: int) -> None:
@@ -125,7 +150,14 @@ def run_bounded(
     ):
         t0 = time.monotonic()
         proc = subprocess.Popen(
-            argv, stdin=stdin, stdout=out, stderr=err, env=env, cwd=cwd, start_new_session=True
+            argv,
+            stdin=stdin,
+            stdout=out,
+            stderr=err,
+            env=env,
+            cwd=cwd,
+            start_new_session=True,
+            preexec_fn=die_with_parent(),
         )
         register(proc.pid)
         killed, peak, status = "", 0.0, None

@@ -19,7 +19,13 @@ from pathlib import Path
 from typing import Any
 
 from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
-from ballscrew_ros.stress.children import kill_group, module_argv, register, rss_mb
+from ballscrew_ros.stress.children import (
+    die_with_parent,
+    kill_group,
+    module_argv,
+    register,
+    rss_mb,
+)
 
 START_TIMEOUT = 120.0  # s for the node to publish its first imu message (numba compile, load)
 CLIENT_DEPTH = 1000  # responses a service client keeps (the storms' bursts are 50)
@@ -29,7 +35,8 @@ AXIS_MODULE = "ballscrew_ros.cli.axis"  # ballscrew-axis
 
 class AxisNode:
     """``ballscrew-axis`` in a subprocess of its own session (so a stop takes what it started
-    with it); its output goes to ``log_path``. Every user of a node process starts it here: the
+    with it) that the kernel kills when its starter ends however it ends; its output goes to
+    ``log_path``. Every user of a node process starts it here: the
     stress experiments, the node benchmarks and the tests (test/node_harness.py adds the tests'
     model settings)."""
 
@@ -66,7 +73,7 @@ class AxisNode:
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
             start_new_session=True,
-            preexec_fn=preexec,
+            preexec_fn=die_with_parent(preexec),  # no node outlives its starter
         )
         register(self.proc.pid)
 
