@@ -32,6 +32,7 @@ SCRIPTS = {
     "ballscrew-twin": "ballscrew_ros.cli.twin:main",
     "ballscrew-machine": "ballscrew_ros.cli.machine:main",
     "ballscrew-program": "ballscrew_ros.cli.program:main",
+    "ballscrew-stress": "ballscrew_ros.stress.__main__:main",
 }
 
 setup(

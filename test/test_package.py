@@ -57,6 +57,20 @@ def test_every_console_script_resolves():
         assert callable(getattr(importlib.import_module(module), func)), name
 
 
+def test_the_stress_script_is_the_module_form():
+    """`ballscrew-stress` runs `python -m ballscrew_ros.stress`'s main: same options, same exit
+    codes, one name in their messages."""
+    assert scripts()["ballscrew-stress"] == "ballscrew_ros.stress.__main__:main"
+    r = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.stress", "no-such-experiment"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert r.returncode == 2
+    assert "ballscrew-stress: unknown experiment(s): no-such-experiment" in r.stderr
+
+
 def _built_package(tmp_path: Path) -> Path:
     """The package as setuptools lays it out for pip and colcon (build_py: modules and
     package_data), built from the sources into ``tmp_path``."""

@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
 """The stress suite: repeatable hostile and long runs of the node and the tools.
 
-``python -m ballscrew_ros.stress --all`` (or experiment names). Each experiment prints its figures
-and a pass/fail line; the run ends with one JSON line. Exit 0 when every experiment passed, 1
-otherwise, 2 on bad arguments."""
+``ballscrew-stress --all`` (or experiment names; ``python -m ballscrew_ros.stress`` is the same
+command). Each experiment prints its figures and a pass/fail line; the run ends with one JSON
+line. Exit 0 when every experiment passed, 1 otherwise, 2 on bad arguments."""
 
 from __future__ import annotations
 
@@ -49,9 +49,7 @@ EXPERIMENTS: dict[str, Experiment] = {
 
 
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        prog="python -m ballscrew_ros.stress", description=__doc__.splitlines()[0]
-    )
+    ap = argparse.ArgumentParser(prog="ballscrew-stress", description=__doc__.splitlines()[0])
     ap.add_argument(
         "experiments",
         nargs="*",
@@ -108,6 +106,8 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    # the experiments' children (nodes, tools) print as they go, into the logs an outcome cites
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
     outcomes = []
     with tempfile.TemporaryDirectory(prefix="ballscrew-stress-") as tmp:
         root = Path(args.keep) if args.keep else Path(tmp)
@@ -131,5 +131,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    os.environ.setdefault("PYTHONUNBUFFERED", "1")
     sys.exit(main())

@@ -41,6 +41,7 @@ COMMANDS = {
     "ballscrew-twin": "ballscrew_ros.cli.twin",
     "ballscrew-study": "ballscrew_ros.cli.study",
     "ballscrew-dataset": "ballscrew_ros.cli.dataset",
+    "ballscrew-stress": "ballscrew_ros.stress.__main__",
     **{f"ballscrew-bench {name}": f"ballscrew_ros.bench.{name}" for name in BENCHMARKS},
 }
 
