@@ -36,8 +36,12 @@ from ballscrew_ros.solvers.backend import BACKENDS
 from ballscrew_ros.yaml_io import YamlInputError, read_yaml_file
 
 NODE_CONFIG = Path(__file__).resolve().parent / "config" / "feed_axis.yaml"
+#: the node's name (its full name: /feed_axis, or /x_axis/feed_axis under -r __ns:=/x_axis)
+NODE_NAME = "feed_axis"
 #: the section of a ROS params file that applies to every node
-ROS_SECTION = ("/**", "ros__parameters")
+ALL_NODES = "/**"
+PARAMETERS_KEY = "ros__parameters"
+ROS_SECTION = (ALL_NODES, PARAMETERS_KEY)
 MODEL_PREFIX = "model."
 
 #: when a parameter may change: fixed at the start (read-only); a run-time setting (checked as a
@@ -366,22 +370,31 @@ def _node_defaults(values: Mapping[str, Any], path: str | Path) -> dict[str, Any
             continue
         if name not in values:
             raise ParameterError(f"{path}: {name}: missing")
-        value = values[name]
-        if not has_yaml_type(p.kind, value):
-            raise ParameterError(
-                f"{path}: {name}: expected {TYPE_WORDS[p.kind]} (YAML type "
-                f"{p.kind.__name__}), got {type(value).__name__} {value!r}"
-            )
-        try:
-            out[name] = check_parameter(name, value, ParameterError)
-        except ParameterError as exc:
-            raise ParameterError(f"{path}: {exc}") from None
-        if p.kind is list:  # declared as the list rcl reads (a DOUBLE_ARRAY)
-            out[name] = list(out[name])
+        out[name] = _file_value(name, values[name], path)
+    _refuse_unknown(values, path)
+    return out
+
+
+def _file_value(name: str, value: Any, path: str | Path) -> Any:
+    """A params file's value of the node parameter ``name`` checked as the node checks it: of
+    the exact type rcl reads (else InvalidParameterTypeException), then its range and choices."""
+    p = NODE_PARAMETERS[name]
+    if not has_yaml_type(p.kind, value):
+        raise ParameterError(
+            f"{path}: {name}: expected {TYPE_WORDS[p.kind]} (YAML type "
+            f"{p.kind.__name__}), got {type(value).__name__} {value!r}"
+        )
+    try:
+        checked = check_parameter(name, value, ParameterError)
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+    return list(checked) if p.kind is list else checked  # the list rcl reads (DOUBLE_ARRAY)
+
+
+def _refuse_unknown(values: Mapping[str, Any], path: str | Path) -> None:
     unknown = [k for k in values if k not in NODE_PARAMETERS and not k.startswith(MODEL_PREFIX)]
     if unknown:
         raise ParameterError(f"{path}: {unknown[0]}: not a parameter of the node")
-    return out
 
 
 def _model_overrides(values: Mapping[str, Any], path: str | Path) -> dict[str, Any]:
@@ -420,10 +433,13 @@ def node_defaults() -> dict[str, Any]:
     return copy.deepcopy(_shipped_defaults())
 
 
-def default_cascade(overrides: Mapping[str, Any] | None = None) -> CascadeSettings:
-    """The node's default cascade servo settings (servo.*), for offline runs too; ``overrides``
-    ``{"servo.kv": 30, …}`` (a --set value may be text) are checked like node parameters."""
-    d = node_defaults()
+def default_cascade(
+    overrides: Mapping[str, Any] | None = None, values: Mapping[str, Any] | None = None
+) -> CascadeSettings:
+    """The node's cascade servo settings (servo.*) of the parameter values ``values`` (default
+    the shipped ones), for offline runs too; ``overrides`` ``{"servo.kv": 30, …}`` (a --set
+    value may be text) are checked like node parameters."""
+    d = node_defaults() if values is None else values
     values = {name: d[f"servo.{name}"] for name in CASCADE_KEYS}
     for dotted, value in (overrides or {}).items():
         name = dotted.removeprefix("servo.")
@@ -457,12 +473,13 @@ def drive_period(params: ModelParams, cascade: CascadeSettings | None) -> float:
 
 
 def cascade_overrides(
-    overrides: Mapping[str, Any],
+    overrides: Mapping[str, Any], values: Mapping[str, Any] | None = None
 ) -> tuple[dict[str, Any], Callable[[ModelParams], CascadeSettings | None]]:
     """Split an offline tool's ``--set`` items into the model's and the cascade servo's
     (servo.*): the model overrides, and a function of the loaded parameters that gives the
     cascade settings in drive.model = servo (None in kinematic mode, where servo.* given is a
-    ParameterError: they would do nothing)."""
+    ParameterError: they would do nothing), the ``--set`` items on the node parameter values
+    ``values`` (default the shipped ones)."""
     servo = {k: v for k, v in overrides.items() if k.startswith("servo.")}
     model = {k: v for k, v in overrides.items() if not k.startswith("servo.")}
 
@@ -474,19 +491,104 @@ def cascade_overrides(
                 )
             return None
         try:
-            return default_cascade(servo)
+            return default_cascade(servo, values)
         except ValueError as exc:
             raise ParameterError(str(exc)) from None
 
     return model, settings
 
 
+def node_profile(values: Mapping[str, Any]) -> ProfileLimits:
+    """The limits of planned motion (servo.*) of node parameter values, capped at the axis'
+    envelope (limits.*) as the node caps them (axis/settings.Settings.limits)."""
+    return ProfileLimits(
+        velocity=min(values["servo.max_velocity"], values["limits.max_speed"]),
+        acceleration=min(values["servo.max_acceleration"], values["limits.max_acceleration"]),
+        jerk=values["servo.max_jerk"],
+    )
+
+
 @functools.cache
 def default_profile() -> ProfileLimits:
     """The node's default limits of planned motion (servo.*), for offline runs too."""
-    d = node_defaults()
-    return ProfileLimits(
-        velocity=d["servo.max_velocity"],
-        acceleration=d["servo.max_acceleration"],
-        jerk=d["servo.max_jerk"],
-    )
+    return node_profile(node_defaults())
+
+
+@dataclass(frozen=True)
+class NodeValues:
+    """The node parameters an offline run takes: every node parameter's value by name, the
+    model overrides (group.key → value) and the file they came from. By default
+    (:func:`offline_defaults`) the shipped values and no model override: an offline run keeps
+    config/ballscrew.yaml as it is (the paper's model); ``--node-params FILE``
+    (:func:`read_node_file`) gives the node's, model.* included."""
+
+    values: Mapping[str, Any]
+    model: Mapping[str, Any]
+    source: str
+
+    def load(self, params_file: str | None, overrides: Mapping[str, Any]) -> ModelParams:
+        """The run's model parameters: ``params_file`` (else the node's model_params_file, else
+        config/ballscrew.yaml), the node's model.* on it, ``overrides`` (--set) on top."""
+        path = params_file or self.values["model_params_file"] or None
+        return load_params(path, {**self.model, **overrides} or None)
+
+
+def offline_defaults() -> NodeValues:
+    """What an offline run takes without ``--node-params``: the shipped values, no model.*."""
+    return NodeValues(node_defaults(), {}, str(NODE_CONFIG))
+
+
+def read_node_file(path: str | Path) -> NodeValues:
+    """The node's parameters when it starts with the params file ``path`` on top of the shipped
+    one (``ballscrew-axis --ros-args --params-file path``, in the namespace the file's section
+    names): the file's values checked as the node checks them (a parameter it does not have, a
+    type other than rcl reads, out of range: ParameterError naming the file and the parameter),
+    its model.* on the shipped ones, checked against the model tree."""
+    try:
+        tree = read_yaml_file(path)
+    except YamlInputError as exc:
+        raise ParameterError(str(exc)) from None
+    given: dict[str, Any] = {}
+    for section in _node_sections(tree, str(path)):
+        given.update(_dotted(section, ""))
+    _refuse_unknown(given, path)
+    values = node_defaults()
+    values.update({k: _file_value(k, v, path) for k, v in given.items() if k in NODE_PARAMETERS})
+    model = _model_overrides({**_shipped_values(), **given}, path)
+    return NodeValues(values, model, str(path))
+
+
+def _node_sections(tree: Any, source: str) -> list[Mapping[str, Any]]:
+    """The ``ros__parameters`` sections of a params file the node takes, in the order rclpy
+    applies them: ``/**`` first, then the node's full name (``feed_axis`` is ``/feed_axis``);
+    ``/x_axis/feed_axis`` is taken as the node in /x_axis takes it. rclpy reads no other
+    wildcard, and an offline run is one axis: such files are refused, saying so."""
+    if not isinstance(tree, Mapping):
+        raise ParameterError(f"{source}: expected a mapping of node names ('/**:', 'feed_axis:')")
+    names = {key: key if str(key).startswith("/") else f"/{key}" for key in tree}
+    wild = [k for k, name in names.items() if "*" in name and name != ALL_NODES]
+    if wild:
+        raise ParameterError(
+            f"{source}: {wild[0]}: a wildcard node name; the node (rclpy) takes only "
+            f"'{ALL_NODES}' and its own full name, e.g. /{NODE_NAME} or /x_axis/{NODE_NAME}"
+        )
+    axes = sorted({n for n in names.values() if n.rsplit("/", 1)[-1] == NODE_NAME})
+    if len(axes) > 1:
+        raise ParameterError(
+            f"{source}: sections for {' and '.join(axes)}: an offline run is one axis; "
+            "give a file with one of them (or '/**:')"
+        )
+    fqn = axes[0] if axes else f"/{NODE_NAME}"
+    keys = [k for k in tree if names[k] == ALL_NODES] + [k for k in tree if names[k] == fqn]
+    if not keys:
+        raise ParameterError(
+            f"{source}: no section for the node: expected '{ALL_NODES}:' or '{NODE_NAME}:' "
+            f"(or '/NAMESPACE/{NODE_NAME}:'), found {', '.join(map(str, tree)) or 'none'}"
+        )
+    sections = []
+    for key in keys:
+        section = tree[key]
+        if not isinstance(section, Mapping) or not isinstance(section.get(PARAMETERS_KEY), Mapping):
+            raise ParameterError(f"{source}: {key}: expected a '{PARAMETERS_KEY}:' mapping")
+        sections.append(section[PARAMETERS_KEY])
+    return sections

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
@@ -33,7 +35,7 @@ from ballscrew_ros.model.dynamics import (
 )
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
-from ballscrew_ros.node_settings import default_cascade, default_profile, node_defaults
+from ballscrew_ros.node_settings import default_cascade, node_defaults, node_profile
 from ballscrew_ros.operating_point import DEFAULT_POSITION, ZERO3
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
@@ -185,13 +187,15 @@ def default_limits(
     max_acceleration: float | None = None,
     command_timeout: float = 0.0,
     profile: ProfileLimits | None = None,
+    node: Mapping[str, Any] | None = None,
 ) -> ServoLimits:
     """Soft travel limits from the screw and nut lengths: the nut's ends stay TRAVEL_MARGIN
     inside the screw. The speed, acceleration and planned-motion limits not given are the
-    node's defaults (limits.*, servo.* of config/feed_axis.yaml); the command timeout is off
-    unless given, as an offline run holds its command (the node's command_timeout is for a
-    stream of commands)."""
-    node = node_defaults()
+    node's (limits.*, servo.* of the parameter values ``node``, default the shipped
+    config/feed_axis.yaml's); the command timeout is off unless given, as an offline run holds
+    its command (the node's command_timeout is for a stream of commands)."""
+    if node is None:
+        node = node_defaults()
     g = params.geometry
     nut_end = nut_half_length(g)
     return ServoLimits(
@@ -202,7 +206,7 @@ def default_limits(
         travel_min=nut_end + TRAVEL_MARGIN,
         travel_max=g.screw_length - nut_end - TRAVEL_MARGIN,
         command_timeout=command_timeout,
-        profile=profile or default_profile(),
+        profile=profile or node_profile(node),
     )
 
 

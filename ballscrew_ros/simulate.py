@@ -17,7 +17,12 @@ from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.model.build import DOF_NAMES, preload_summary
 from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, motor_current
 from ballscrew_ros.model.frequencies import CharacteristicFrequencies, characteristic_frequencies
-from ballscrew_ros.node_settings import cascade_overrides, drive_period
+from ballscrew_ros.node_settings import (
+    NodeValues,
+    cascade_overrides,
+    drive_period,
+    offline_defaults,
+)
 from ballscrew_ros.operating_point import (
     DEFAULT_POSITION,
     EXCITATION_KEYS,
@@ -34,10 +39,10 @@ from ballscrew_ros.params import (
     ParameterError,
     check_typed,
     default_params,
-    load_params,
 )
 from ballscrew_ros.schema import SPEC, check_fields, flatten, param, spec_of
-from ballscrew_ros.session import AxisCommand, Samples, Session
+from ballscrew_ros.servo import ServoLimits
+from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
 #: share of the run discarded as the start-up transient before the steady-state figures
@@ -64,6 +69,8 @@ class Scenario:
     params: ModelParams = field(default_factory=default_params)
     #: the drive's cascade servo in drive.model = servo (None: the node's servo.*)
     cascade: CascadeSettings | None = None
+    #: the servo limits (None: the node's shipped limits.*, servo.*; session.default_limits)
+    limits: ServoLimits | None = None
 
     def command(self) -> AxisCommand:
         """The command the run holds from t = 0."""
@@ -203,6 +210,7 @@ def run_scenario(
         backend=backend,
         command=scenario.command(),
         fixed_position=scenario.fixed_position,
+        limits=scenario.limits,
         cascade=scenario.cascade,
     )
     n_out = max(1, int(round(scenario.duration / session.output_period)))
@@ -388,11 +396,17 @@ def timeseries_columns(samples: Samples, params: ModelParams) -> dict[str, np.nd
 
 
 def build_scenario(
-    values: Mapping[str, Any], overrides: Mapping[str, Any], params_file: str | None = None
+    values: Mapping[str, Any],
+    overrides: Mapping[str, Any],
+    params_file: str | None = None,
+    node: NodeValues | None = None,
 ) -> Scenario:
     """Scenario from merged scenario-file and flag values; ``overrides`` are ``--set`` items
     (model parameters, and the cascade servo's servo.* with drive.model = servo: refused
-    without it, as ballscrew-program run does)."""
+    without it, as ballscrew-program run does). ``node``: the node parameters the run takes
+    (its limits, cascade servo, model.* under the scenario's params and --set, start position;
+    default :func:`node_settings.offline_defaults`)."""
+    node = node or offline_defaults()
     tree = values.get("params")
     if tree is not None and not isinstance(tree, Mapping):
         raise ParameterError("scenario: params: expected a mapping of parameter groups")
@@ -400,9 +414,9 @@ def build_scenario(
     check_typed(flat, "scenario: params.")  # a file's values, not --set texts
     if "dt" in values:
         flat["integrator.dt"] = values["dt"]
-    model_set, cascade = cascade_overrides(overrides)
+    model_set, cascade = cascade_overrides(overrides, node.values)
     flat.update(model_set)
-    params = load_params(params_file, flat)
+    params = node.load(params_file, flat)
     kw = checked_scenario_values(
         {k: values.get(k) for k in (*SCENARIO_SCHEMA, *EXCITATION_KEYS) if k != "dt"}, "scenario: "
     )
@@ -423,6 +437,12 @@ def build_scenario(
         else 0.0
     )
     load = Load(**{k: kw.pop(k) for k in LOAD_KEYS if k in kw})
-    return replace(
-        Scenario(params=params, feed_velocity=feed, load=load, cascade=cascade(params)), **kw
+    start = Scenario(
+        params=params,
+        feed_velocity=feed,
+        load=load,
+        position=node.values["start_position"],
+        cascade=cascade(params),
+        limits=default_limits(params, node=node.values),
     )
+    return replace(start, **kw)

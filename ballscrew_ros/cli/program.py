@@ -23,14 +23,15 @@ from pathlib import Path
 
 import numpy as np
 
+from ballscrew_ros.cli.node_params import add_node_params, node_values
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
 from ballscrew_ros.node_settings import cascade_overrides, node_defaults
-from ballscrew_ros.operating_point import DEFAULT_POSITION
-from ballscrew_ros.params import ModelParams, ParameterError, load_params, parse_overrides
+from ballscrew_ros.params import ModelParams, ParameterError, parse_overrides
+from ballscrew_ros.session import default_limits
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
 COLUMNS = (
@@ -66,11 +67,12 @@ def parser() -> argparse.ArgumentParser:
             "with --set drive.model=servo (repeatable)",
         )
     run.add_argument("--out", metavar="DIR", help="write the time series, table and PNGs here")
+    add_node_params(run)
     run.add_argument(
         "--position",
         type=float,
-        default=DEFAULT_POSITION,
-        help="program zero: the nut's start position ξ = z/L (default %(default)s)",
+        help="program zero: the nut's start position ξ = z/L (default: the node's "
+        f"start_position, {node_defaults()['start_position']:g} shipped)",
     )
     run.add_argument("--backend", choices=BACKENDS, default=DEFAULT_BACKEND)
     live.add_argument(
@@ -157,14 +159,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
         text = read_text(args.program, MAX_TEXT_BYTES, "part program", ProgramError)
-        # offline: the shipped limits.max_force; live: the node's, checked by run_live
+        # offline: the node's parameters (--node-params, else the shipped); live: the node's own
+        node = node_values(getattr(args, "node_params", None))
         program = parse(
             text,
             args.axis_letter,
-            max_force=(node_defaults()["limits.max_force"] if args.command == "run" else None),
+            max_force=(node.values["limits.max_force"] if args.command == "run" else None),
         )
-        model_set, cascade = cascade_overrides(parse_overrides(args.set))
-        params = load_params(args.params, model_set or None)
+        model_set, cascade = cascade_overrides(parse_overrides(args.set), node.values)
+        params = node.load(args.params, model_set)
         cascade_settings = cascade(params)
         for w in program.warnings:
             print(f"ballscrew-program: warning: {w}", file=sys.stderr)
@@ -177,8 +180,10 @@ def main(argv: list[str] | None = None) -> int:
             result = run_offline(
                 program,
                 params,
-                position=args.position,
+                position=node.values["start_position"] if args.position is None else args.position,
+                output_period=1.0 / node.values["publish_rate"],
                 backend=args.backend,
+                limits=default_limits(params, node=node.values),
                 cascade=cascade_settings,
             )
             run = result.run

@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ballscrew_ros.cli.node_params import add_node_params, node_values
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.operating_point import Load, checked_hz
@@ -22,7 +23,11 @@ from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
 
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--position", type=float, help="nut position ξ = z_nut/L at the start (0–1)")
+    p.add_argument(
+        "--position",
+        type=float,
+        help="nut position ξ = z_nut/L at the start (0–1; default: the node's start_position)",
+    )
     for axis in "xyz":
         p.add_argument(
             f"--force-{axis}", type=float, help=f"constant {axis} force on the worktable [N]"
@@ -38,6 +43,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--params", metavar="FILE", help="parameter YAML (partial tree) over the defaults"
     )
+    add_node_params(p)
 
 
 def parser() -> argparse.ArgumentParser:
@@ -117,7 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         overrides = parse_overrides(args.set)
         values = _scenario_values(args)
-        scenario = build_scenario(values, overrides, args.params)
+        scenario = build_scenario(values, overrides, args.params, node_values(args.node_params))
         if args.command == "static":
             print(
                 json.dumps(

@@ -26,9 +26,10 @@ from ballscrew_ros.analysis.calibrate import write_params
 from ballscrew_ros.analysis.loaders import LoadError
 from ballscrew_ros.analysis.metrics import AnalysisOptions
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.cli.node_params import add_node_params, node_values
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.node_settings import cascade_overrides
-from ballscrew_ros.params import ParameterError, load_params, parse_overrides
+from ballscrew_ros.params import ParameterError, parse_overrides
 from ballscrew_ros.solvers.backend import BACKENDS
 from ballscrew_ros.solvers.errors import ConvergenceError
 
@@ -136,6 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="nut position ξ where the log's position is zero (default %(default)s)",
     )
     p.add_argument("--params", metavar="FILE", help="model parameter YAML to start from")
+    add_node_params(p)
     p.add_argument("--dt", type=float, metavar="S", help="integrator step (default: the params')")
     p.add_argument(
         "--set",
@@ -219,10 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    model_set, cascade = cascade_overrides(parse_overrides(args.set))
+    node = node_values(args.node_params)
+    model_set, cascade = cascade_overrides(parse_overrides(args.set), node.values)
     if args.dt is not None:
         model_set["integrator.dt"] = args.dt
-    params = load_params(args.params, model_set)
+    params = node.load(args.params, model_set)
     if not 0 < args.position < 1:
         raise AnalysisError(f"--position {args.position:g}: ξ must lie in (0, 1)")
     channels = measured_run.RunChannels(

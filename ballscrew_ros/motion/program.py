@@ -315,20 +315,23 @@ def run_offline(
     position: float = DEFAULT_POSITION,
     output_period: float = 1e-3,
     backend: str = DEFAULT_BACKEND,
-    profile: ProfileLimits | None = None,
+    limits: ServoLimits | None = None,
     lead: float = LOAD_LEAD,
     cascade: CascadeSettings | None = None,
 ) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
     as possible; ProgramError for a program that cannot run on this axis, EnvelopeError (at
     the end of the block in which it happened) for a run whose model leaves the physical
-    envelope. ``cascade``: the drive's servo settings in drive.model = servo (default: the
-    node's servo.*)."""
+    envelope. ``limits`` and ``cascade``: the servo limits and, in drive.model = servo, the
+    drive's servo settings (default: the node's limits.*, servo.*)."""
     session = Session(
-        params, position=position, output_period=output_period, backend=backend, cascade=cascade
+        params,
+        position=position,
+        output_period=output_period,
+        backend=backend,
+        limits=limits,
+        cascade=cascade,
     )
-    if profile is not None:
-        session.limits = ServoLimits(**{**session.limits.__dict__, "profile": profile})
     zero = session.feed_position
     planned = plan(program, zero, session.limits, lead)
     for pb in planned:  # before the run: servo mode refuses a LOAD its motor cannot hold
