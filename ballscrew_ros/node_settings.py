@@ -463,6 +463,12 @@ def node_cascade(values: Mapping[str, Any], params: ModelParams) -> CascadeSetti
     return default_cascade({f"servo.{k}": values[f"servo.{k}"] for k in CASCADE_KEYS})
 
 
+def axial_weight(values: Mapping[str, Any], params: ModelParams) -> float:
+    """The table's weight along the screw [N] of node parameter values: F_w = g_axial m_table
+    (axis.gravity_axial; a vertical axis), a constant axial load on the commands' F_0."""
+    return float(values["axis.gravity_axial"]) * params.geometry.table_mass
+
+
 def drive_period(params: ModelParams, cascade: CascadeSettings | None) -> float:
     """The shortest output period an offline run can have: integrator.dt, in servo mode the
     drive's cycle (``cascade``, default the node's servo.cycle), which every output period holds

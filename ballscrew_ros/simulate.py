@@ -19,6 +19,7 @@ from ballscrew_ros.model.drive import DRIVE_DOF_NAMES, motor_current
 from ballscrew_ros.model.frequencies import CharacteristicFrequencies, characteristic_frequencies
 from ballscrew_ros.node_settings import (
     NodeValues,
+    axial_weight,
     cascade_overrides,
     drive_period,
     offline_defaults,
@@ -71,6 +72,8 @@ class Scenario:
     cascade: CascadeSettings | None = None
     #: the servo limits (None: the node's shipped limits.*, servo.*; session.default_limits)
     limits: ServoLimits | None = None
+    #: the table's weight along the screw [N] on F_0 (the node's axis.gravity_axial; Session)
+    axial_weight: float = 0.0
 
     def command(self) -> AxisCommand:
         """The command the run holds from t = 0."""
@@ -211,6 +214,7 @@ def run_scenario(
         command=scenario.command(),
         fixed_position=scenario.fixed_position,
         limits=scenario.limits,
+        axial_weight=scenario.axial_weight,
         cascade=scenario.cascade,
     )
     n_out = max(1, int(round(scenario.duration / session.output_period)))
@@ -321,9 +325,11 @@ def static_summary(
     position: float,
     force: tuple[float, float, float],
     cascade: CascadeSettings | None = None,
+    axial_weight: float = 0.0,
 ) -> dict[str, Any]:
-    """The static equilibrium at ξ under F_0 (ball phase 0): displacements in µm (µrad); in
-    servo mode with the motor held at θ_m = 0 (the screw twisted by the load)."""
+    """The static equilibrium at ξ under F_0 (ball phase 0) and the table's weight along the
+    screw ``axial_weight`` [N]: displacements in µm (µrad); in servo mode with the motor held
+    at θ_m = 0 (the screw twisted by the load)."""
     session = Session(
         params,
         position=position,
@@ -331,6 +337,7 @@ def static_summary(
         backend="reference",
         command=AxisCommand(force=force),
         cascade=cascade,
+        axial_weight=axial_weight,
     )
     q = session.state.q
     contact = session.backend.contact(q, 0.0, 0.0, session.origin)
@@ -404,8 +411,8 @@ def build_scenario(
     """Scenario from merged scenario-file and flag values; ``overrides`` are ``--set`` items
     (model parameters, and the cascade servo's servo.* with drive.model = servo: refused
     without it, as ballscrew-program run does). ``node``: the node parameters the run takes
-    (its limits, cascade servo, model.* under the scenario's params and --set, start position;
-    default :func:`node_settings.offline_defaults`)."""
+    (its limits, cascade servo, model.* under the scenario's params and --set, start position,
+    the table's weight along the screw; default :func:`node_settings.offline_defaults`)."""
     node = node or offline_defaults()
     tree = values.get("params")
     if tree is not None and not isinstance(tree, Mapping):
@@ -444,5 +451,6 @@ def build_scenario(
         position=node.values["start_position"],
         cascade=cascade(params),
         limits=default_limits(params, node=node.values),
+        axial_weight=axial_weight(node.values, params),
     )
     return replace(start, **kw)

@@ -193,3 +193,16 @@ def test_sim_is_the_files_node(tmp_path, capsys):
         json.loads(capsys.readouterr().out)["dt"] == node_values(str(node)).model["integrator.dt"]
     )
     assert "motor_torque" in np.load(run / "timeseries.npz")
+
+
+def test_a_vertical_axis_carries_its_tables_weight(capsys):
+    """config/machine/z_axis.yaml: axis.gravity_axial = -9.80665 m/s², so the table's weight
+    m g loads the screw as the node loads it, on F_0 (here 1 kN up)."""
+    z_axis = Path(__file__).resolve().parents[1] / "config" / "machine" / "z_axis.yaml"
+    assert sim.main(["static", "--force-z", "1000", "--node-params", str(z_axis)]) == 0
+    node = json.loads(capsys.readouterr().out)
+    weight = -9.80665 * load_params().geometry.table_mass
+    argv = ["static", "--position", "0.3", "--set", "drive.model=servo"]
+    assert sim.main([*argv, "--force-z", str(1000 + weight)]) == 0
+    assert node["z_um"] == pytest.approx(json.loads(capsys.readouterr().out)["z_um"], rel=1e-9)
+    assert node["force_n"] == [0.0, 0.0, 1000.0]

@@ -8,7 +8,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ballscrew_ros.axis.settings import Structure
-from ballscrew_ros.node_settings import node_cascade
+from ballscrew_ros.node_settings import axial_weight, node_cascade
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.session import Session, default_limits
 
@@ -19,8 +19,6 @@ def axis_session(
     """A Session at the start of a run of the axis ``st`` with model ``params``; ``values`` gives
     axis.gravity_axial and, in drive.model = servo, the cascade's servo.*; ``backend`` replaces
     the structure's (a replay on another backend). ParameterError/ValueError name what is wrong."""
-    # F_w = g_axial · m_table: the table's weight along the screw (a vertical axis), on F_0
-    axial_weight = float(values["axis.gravity_axial"]) * params.geometry.table_mass
     return Session(
         params,
         position=st.start_position,
@@ -28,6 +26,6 @@ def axis_session(
         backend=backend or st.backend,
         limits=default_limits(params),
         fixed_position=st.fixed_position,
-        axial_weight=axial_weight,
+        axial_weight=axial_weight(values, params),
         cascade=node_cascade(values, params),
     )

@@ -29,7 +29,7 @@ from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
-from ballscrew_ros.node_settings import cascade_overrides, node_defaults
+from ballscrew_ros.node_settings import axial_weight, cascade_overrides, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, parse_overrides
 from ballscrew_ros.session import default_limits
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
@@ -185,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
                 backend=args.backend,
                 limits=default_limits(params, node=node.values),
                 cascade=cascade_settings,
+                axial_weight=axial_weight(node.values, params),
             )
             run = result.run
             if args.out:

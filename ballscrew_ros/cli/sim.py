@@ -128,7 +128,11 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 json.dumps(
                     static_summary(
-                        scenario.params, scenario.position, scenario.load.force, scenario.cascade
+                        scenario.params,
+                        scenario.position,
+                        scenario.load.force,
+                        scenario.cascade,
+                        scenario.axial_weight,
                     ),
                     indent=2,
                 )

@@ -318,12 +318,14 @@ def run_offline(
     limits: ServoLimits | None = None,
     lead: float = LOAD_LEAD,
     cascade: CascadeSettings | None = None,
+    axial_weight: float = 0.0,
 ) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
     as possible; ProgramError for a program that cannot run on this axis, EnvelopeError (at
     the end of the block in which it happened) for a run whose model leaves the physical
     envelope. ``limits`` and ``cascade``: the servo limits and, in drive.model = servo, the
-    drive's servo settings (default: the node's limits.*, servo.*)."""
+    drive's servo settings (default: the node's limits.*, servo.*); ``axial_weight`` [N]: the
+    table's weight along the screw (Session)."""
     session = Session(
         params,
         position=position,
@@ -331,6 +333,7 @@ def run_offline(
         backend=backend,
         limits=limits,
         cascade=cascade,
+        axial_weight=axial_weight,
     )
     zero = session.feed_position
     planned = plan(program, zero, session.limits, lead)
