@@ -7,7 +7,8 @@ value is written once, in the shipped ``config/feed_axis.yaml`` (the node's para
 by default), and read from there by :func:`node_defaults`. ros/parameters.py turns the
 descriptions into ParameterDescriptors, axis/settings.py checks values with them, and the offline
 runs (Session, ballscrew-sim, ballscrew-program) take their servo limits from the same defaults
-(:func:`default_profile`, session.default_limits).
+(:func:`default_profile`, session.default_limits), or with ``--node-params FILE`` from a user's
+params file read as the node reads it (:func:`read_node_file`).
 
 Two exceptions, both by design:
 
@@ -440,7 +441,7 @@ def default_cascade(
     the shipped ones), for offline runs too; ``overrides`` ``{"servo.kv": 30, …}`` (a --set
     value may be text) are checked like node parameters."""
     d = node_defaults() if values is None else values
-    values = {name: d[f"servo.{name}"] for name in CASCADE_KEYS}
+    settings = {name: d[f"servo.{name}"] for name in CASCADE_KEYS}
     for dotted, value in (overrides or {}).items():
         name = dotted.removeprefix("servo.")
         if name not in CASCADE_KEYS:
@@ -449,10 +450,10 @@ def default_cascade(
                 f"{', '.join('servo.' + k for k in CASCADE_KEYS)})"
             )
         p = NODE_PARAMETERS[f"servo.{name}"]
-        values[name] = check_value(
+        settings[name] = check_value(
             f"servo.{name}", p.kind, p.spec, value, ParameterError, parse_text=True
         )
-    return CascadeSettings(**values)
+    return CascadeSettings(**settings)
 
 
 def node_cascade(values: Mapping[str, Any], params: ModelParams) -> CascadeSettings | None:

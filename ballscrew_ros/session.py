@@ -192,8 +192,9 @@ def default_limits(
     """Soft travel limits from the screw and nut lengths: the nut's ends stay TRAVEL_MARGIN
     inside the screw. The speed, acceleration and planned-motion limits not given are the
     node's (limits.*, servo.* of the parameter values ``node``, default the shipped
-    config/feed_axis.yaml's); the command timeout is off unless given, as an offline run holds
-    its command (the node's command_timeout is for a stream of commands)."""
+    config/feed_axis.yaml's; servo.* capped at limits.* as the node caps them); the command
+    timeout is off unless given, as an offline run holds its command (the node's
+    command_timeout is for a stream of commands)."""
     if node is None:
         node = node_defaults()
     g = params.geometry
