@@ -1,6 +1,7 @@
 # Parameters of the feed_axis node, and the only place their defaults are written: the node
 # declares them with these values, and the offline runs (Session, ballscrew-sim,
-# ballscrew-program) take their servo limits (limits.*, servo.*) from here too.
+# ballscrew-program) take their servo limits (limits.*, servo.*) from here too; with
+# `--node-params FILE` they take your params file on top of this one, as the node does.
 # ballscrew_ros/node_settings.py describes every name (type, range, unit, description);
 # `ros2 param describe /feed_axis <name>` prints it; test/test_schema.py checks that this file
 # and those descriptions agree (every parameter here, of its type, in range; nothing else).
