@@ -206,3 +206,20 @@ def test_a_vertical_axis_carries_its_tables_weight(capsys):
     assert sim.main([*argv, "--force-z", str(1000 + weight)]) == 0
     assert node["z_um"] == pytest.approx(json.loads(capsys.readouterr().out)["z_um"], rel=1e-9)
     assert node["force_n"] == [0.0, 0.0, 1000.0]
+
+
+@pytest.mark.slow  # one servo-mode run of a 5 mm move, ~2 s
+def test_program_run_keeps_the_files_limits(tmp_path, capsys):
+    """limits.max_speed caps the planned feed (servo.max_velocity is capped at it, as on the
+    node) and limits.max_force refuses a program's LOAD beyond it, at the line."""
+    node = _file(
+        tmp_path,
+        "/**:\n  ros__parameters:\n    limits: {max_speed: 0.01, max_force: 1000.0}\n",
+    )
+    prog = _file(tmp_path, MOVE, "move.nc")
+    assert program.main(["run", str(prog), "--quiet", "--node-params", str(node)]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert 0.009 < summary["max_velocity_m_s"] <= 0.01 * 1.001
+    loaded = _file(tmp_path, "G21 G90\nG1 Z5 F600 (LOAD Z=2000)\nM30\n", "loaded.nc")
+    assert program.main(["run", str(loaded), "--node-params", str(node)]) == 2
+    assert "limits.max_force" in capsys.readouterr().err
