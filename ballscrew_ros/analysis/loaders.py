@@ -16,7 +16,7 @@ import math
 import warnings
 import zipfile
 import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -82,13 +82,15 @@ def load_signal(
     units: str = "m/s2",
     time_column: str | None = None,
     axis: str = "z",
+    bag_field: BagField | None = None,
 ) -> Signal:
     """Read one channel from any supported record; the format follows the file name.
 
     ``channel``: a column (name or 0-based index), a .mat variable or struct field
     (``bearing.gs``), a bag topic, or a WAV channel index. ``rate`` [Hz] or ``rate_field`` (a .mat
     field) give the sample rate where the file has no time column. ``axis``: x, y or z of a
-    bag's acceleration vector.
+    bag's acceleration vector; ``bag_field``: what else to take from a bag's messages (the
+    acceleration by default).
     """
     path = Path(path)
     scale = unit_scale(units)
@@ -99,7 +101,7 @@ def load_signal(
     suffix = path.suffix.lower()
     if path.is_dir():
         if (path / "metadata.yaml").exists() or any(path.glob("*.mcap")):
-            sig = _load_bag(path, channel, axis)
+            sig = bag_signal(path, channel, bag_field or accel_field(axis))
         elif any((path / name).exists() for name in SIM_FILES):
             sig = _load_sim_dir(path, channel)
         else:
@@ -116,7 +118,7 @@ def load_signal(
     elif suffix == ".wav":
         sig = _load_wav(path, channel)
     elif suffix in (".mcap", ".db3"):
-        sig = _load_bag(path, channel, axis)
+        sig = bag_signal(path, channel, bag_field or accel_field(axis))
     else:
         raise LoadError(
             f"{path}: unknown record format {suffix!r} "
@@ -555,8 +557,21 @@ def _load_wav(path: Path, channel: str | None) -> Signal:
     return Signal(data[:, index].astype(float), float(rate), names[index], path.name, "")
 
 
-#: message type → how to get the acceleration vector from a deserialised message
-ACCEL_TYPES = {
+@dataclass(frozen=True)
+class BagField:
+    """One number per message of a bag topic: the message types the topic may have, each with
+    how to take the number from a deserialised message (an IndexError there means the message
+    lacks it), and the field's name for messages and the signal's name."""
+
+    what: str  # the channel, as messages name it: "acceleration", "position"
+    types: Mapping[str, Callable[[Any], float]]
+    field: str  # "z", "JointState.position[0]"
+    #: topics taken, in this order, when none is named and several have one of the types
+    preferred: tuple[str, ...] = ()
+
+
+#: message type → the acceleration vector of a deserialised message
+ACCEL_TYPES: dict[str, Callable[[Any], Any]] = {
     "sensor_msgs/msg/Imu": lambda m: m.linear_acceleration,
     "geometry_msgs/msg/AccelStamped": lambda m: m.accel.linear,
 }
@@ -565,16 +580,29 @@ ACCEL_TYPES = {
 PREFERRED_TOPICS = ("worktable/accel", "worktable/imu")
 
 
-def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
-    """An acceleration topic of a bag, read through the package's one bag reader (chunk CRCs
-    checked), deserialised with the rosbags type store (bag/types.py decode_cdr: a message
-    that cannot be decoded is a LoadError, not a traceback)."""
+def accel_field(axis: str) -> BagField:
+    """The ``axis`` (x, y or z) component of a bag's Imu or AccelStamped acceleration."""
+    if axis not in ("x", "y", "z"):
+        raise LoadError(f"axis {axis!r}: expected x, y or z")
+    return BagField(
+        "acceleration",
+        {t: lambda m, vector=vector: getattr(vector(m), axis) for t, vector in ACCEL_TYPES.items()},
+        axis,
+        PREFERRED_TOPICS,
+    )
+
+
+def bag_signal(path: Path, topic: str | None, field: BagField) -> Signal:
+    """One value per message of a bag topic, timed by the header stamps (the log time where a
+    stamp is zero), on a uniform grid. The one bag path of analysis/: read through the
+    package's bag reader (chunk CRCs checked, metadata.yaml checked against the file),
+    deserialised with the rosbags type store (bag/types.py decode_cdr: a message that cannot
+    be decoded is a LoadError, not a traceback). A missing or mistyped topic, a topic without
+    messages, a message without the field and a damaged bag are LoadErrors naming the file."""
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.bag.reader import bag_info, read_messages, topic_types
     from ballscrew_ros.bag.types import decode_cdr
 
-    if axis not in ("x", "y", "z"):
-        raise LoadError(f"axis {axis!r}: expected x, y or z")
     if path.suffix.lower() == ".db3":
         raise LoadError(
             f"{path.name}: SQLite bags are not read; record with `-s mcap` or "
@@ -589,40 +617,54 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
         if path.is_dir():  # metadata.yaml must agree with the file, as for info and replay
             bag_info(path)
         types = topic_types(path)
-        topics = sorted(t for t, msgtype in types.items() if msgtype in ACCEL_TYPES)
-        if channel is None:
-            preferred = [t for name in PREFERRED_TOPICS for t in topics if t.lstrip("/") == name]
-            if len(topics) == 1 or preferred:
-                channel = (preferred or topics)[0]
-            else:
-                raise LoadError(
-                    f"{path.name}: name the topic (--channel); acceleration "
-                    f"topics: {', '.join(topics) or 'none'} "
-                    f"(all: {', '.join(sorted(types)) or 'none'})"
-                )
-        wanted = {channel, "/" + channel.lstrip("/"), channel.lstrip("/")}
-        found = [t for t in topics if t in wanted]
-        if not found:
-            raise LoadError(
-                f"{path.name}: no sensor_msgs/Imu or geometry_msgs/AccelStamped "
-                f"topic {channel!r} (acceleration topics: "
-                f"{', '.join(topics) or 'none'})"
-            )
-        topic = found[0]
-        vector = ACCEL_TYPES[types[topic]]
+        name = _bag_topic(path, types, topic, field)
+        value = field.types[types[name]]
         times, values = [], []
-        for m in read_messages(path, topics=[topic]):
+        for m in read_messages(path, topics=[name]):
             msg = decode_cdr(m.data, m.type)
             stamp = msg.header.stamp
             t = stamp.sec + 1e-9 * stamp.nanosec
+            try:
+                values.append(float(value(msg)))
+            except IndexError:
+                raise LoadError(
+                    f"{path.name}: topic {name!r}: a message without {field.field}"
+                ) from None
             times.append(t if t > 0 else 1e-9 * m.log_time_ns)
-            values.append(getattr(vector(msg), axis))
     except BagError as exc:
         raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
-    where = f"{path.name}: topic {topic}"
+    where = f"{path.name}: topic {name}"
     if not values:
         raise LoadError(f"{where}: no messages")
     order = np.argsort(times, kind="stable")
     t_arr = np.asarray(times)[order]
     fs, v = uniform(t_arr, _finite(np.asarray(values)[order], where), where)
-    return Signal(v, fs, f"{topic}:{axis}", path.name, "", float(t_arr[0]))
+    return Signal(v, fs, f"{name}:{field.field}", path.name, "", float(t_arr[0]))
+
+
+def _bag_topic(path: Path, types: dict[str, str], topic: str | None, field: BagField) -> str:
+    """The topic of the bag meant by ``topic`` (with or without its leading slash), checked to
+    have one of the field's types; when none is named, the only topic of those types or the
+    first preferred one."""
+    fitting = sorted(t for t, msgtype in types.items() if msgtype in field.types)
+    if topic is None:
+        preferred = [t for name in field.preferred for t in fitting if t.lstrip("/") == name]
+        if len(fitting) == 1 or preferred:
+            return (preferred or fitting)[0]
+        raise LoadError(
+            f"{path.name}: name the topic (--channel); {field.what} "
+            f"topics: {', '.join(fitting) or 'none'} "
+            f"(all: {', '.join(sorted(types)) or 'none'})"
+        )
+    wanted = {topic, "/" + topic.lstrip("/"), topic.lstrip("/")}
+    found = sorted(t for t in types if t in wanted)
+    if not found:
+        known = ", ".join(f"{t} ({msgtype})" for t, msgtype in sorted(types.items()))
+        raise LoadError(f"{path.name}: no topic {topic!r} (topics: {known or 'none'})")
+    name = found[0]
+    if types[name] not in field.types:
+        raise LoadError(
+            f"{path.name}: topic {name!r} is {types[name]}, expected "
+            f"{' or '.join(field.types)} (the {field.what})"
+        )
+    return name

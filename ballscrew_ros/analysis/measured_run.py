@@ -5,16 +5,12 @@ a bag (topics). Units are converted here, at the edge, to SI."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ballscrew_ros.analysis import loaders, motion
 from ballscrew_ros.analysis.loaders import LoadError, Signal
-from ballscrew_ros.analysis.metrics import is_bag
 from ballscrew_ros.units import MM_PER_MIN
 
 #: position and velocity units → factor to m, m/s
@@ -73,7 +69,6 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
     path = Path(path)
     if (channels.position is None) == (channels.velocity is None):
         raise LoadError("give exactly one of the position and the velocity channel")
-    bag = path.exists() and is_bag(path)
     accel = loaders.load_signal(
         path,
         channels.accel,
@@ -88,39 +83,26 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
     else:
         scale = _unit(VELOCITY_UNITS, channels.velocity_units, "velocity")
         what, name = "velocity", channels.velocity
-    if bag:
-        raw = _bag_signal(
+    raw = loaders.load_signal(
+        path,
+        name,
+        rate=channels.rate,
+        time_column=channels.time_column,
+        bag_field=joint_field(what),
+    )
+    force = (
+        loaders.load_signal(
             path,
-            name,
-            "sensor_msgs/msg/JointState",
-            lambda m: (m.position if what == "position" else m.velocity)[0],
-            f"JointState.{what}[0]",
+            channels.force,
+            rate=channels.rate,
+            units="N",
+            time_column=channels.time_column,
+            bag_field=force_field(channels.axis),
         )
-        force = (
-            _bag_signal(
-                path,
-                channels.force,
-                "geometry_msgs/msg/WrenchStamped",
-                lambda m: getattr(m.wrench.force, channels.axis),
-                f"wrench.force.{channels.axis}",
-            )
-            if channels.force
-            else None
-        )
-    else:
-        raw = loaders.load_signal(path, name, rate=channels.rate, time_column=channels.time_column)
-        force = (
-            loaders.load_signal(
-                path,
-                channels.force,
-                rate=channels.rate,
-                units="N",
-                time_column=channels.time_column,
-            )
-            if channels.force
-            else None
-        )
-    motor = _motor_signal(path, bag, channels) if channels.motor else None
+        if channels.force
+        else None
+    )
+    motor = _motor_signal(path, channels) if channels.motor else None
     build = motion.from_position if what == "position" else motion.from_velocity
     feed = build(raw.times, raw.values * scale, channels.cutoff_hz)
     feed = _common_span(
@@ -140,33 +122,21 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
     )
 
 
-def _motor_signal(path: Path, bag: bool, channels: RunChannels) -> Signal:
+def _motor_signal(path: Path, channels: RunChannels) -> Signal:
     """The measured motor torque or current: a table's column, or a bag's JointState effort of
-    the motor joint (the feed_axis node's joint_states carries it in servo mode)."""
+    the motor joint."""
     if channels.motor_units not in MOTOR_UNITS:
         raise LoadError(
             f"motor units {channels.motor_units!r}: expected one of {', '.join(MOTOR_UNITS)}"
         )
-    if not bag:
-        return loaders.load_signal(
-            path,
-            channels.motor,
-            rate=channels.rate,
-            units=channels.motor_units,
-            time_column=channels.time_column,
-        )
-    joint = channels.motor_joint
-
-    def effort(m: Any) -> float:
-        names = list(m.name)
-        if joint not in names:
-            raise IndexError(joint)  # named by _bag_signal's message
-        return m.effort[names.index(joint)]
-
-    sig = _bag_signal(
-        path, channels.motor, "sensor_msgs/msg/JointState", effort, f"an effort of {joint}"
+    return loaders.load_signal(
+        path,
+        channels.motor,
+        rate=channels.rate,
+        units=channels.motor_units,
+        time_column=channels.time_column,
+        bag_field=effort_field(channels.motor_joint),
     )
-    return replace(sig, source_units=channels.motor_units)
 
 
 def _unit(table: dict[str, float], units: str, what: str) -> float:
@@ -203,49 +173,33 @@ def _common_span(
     )
 
 
-def _bag_signal(
-    path: Path, topic: str, msgtype: str, value: Callable[[Any], float], field: str
-) -> Signal:
-    """One value per message of a topic of type ``msgtype``, timed by the header stamps (the
-    log time where a stamp is zero)."""
-    from rosbags.highlevel import AnyReader, AnyReaderError
-    from rosbags.rosbag2 import ReaderError
-    from rosbags.typesys import Stores, get_typestore
+JOINT_STATE = "sensor_msgs/msg/JointState"
 
-    wanted = {topic, "/" + topic.lstrip("/"), topic.lstrip("/")}
-    try:
-        with AnyReader([path], default_typestore=get_typestore(Stores.LATEST)) as reader:
-            conns = [c for c in reader.connections if c.topic in wanted]
-            if not conns:
-                known = ", ".join(sorted({f"{c.topic} ({c.msgtype})" for c in reader.connections}))
-                raise LoadError(f"{path.name}: no topic {topic!r} (topics: {known or 'none'})")
-            if any(c.msgtype != msgtype for c in conns):
-                raise LoadError(
-                    f"{path.name}: topic {topic!r} is {conns[0].msgtype}, expected {msgtype}"
-                )
-            times, values = [], []
-            for conn, log_time, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
-                stamp = msg.header.stamp
-                t = stamp.sec + 1e-9 * stamp.nanosec
-                try:
-                    values.append(float(value(msg)))
-                except IndexError:
-                    raise LoadError(
-                        f"{path.name}: topic {topic!r}: a message without {field}"
-                    ) from None
-                times.append(t if t > 0 else 1e-9 * log_time)
-    except (AnyReaderError, ReaderError) as exc:
-        raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
-    where = f"{path.name}: topic {conns[0].topic}"
-    if not values:
-        raise LoadError(f"{where}: no messages")
-    order = np.argsort(times, kind="stable")
-    t_arr = np.asarray(times)[order]
-    v = np.asarray(values)[order]
-    if not np.all(np.isfinite(v)):
-        raise LoadError(
-            f"{where}: {np.count_nonzero(~np.isfinite(v))} value(s) of {field} are NaN or infinite"
-        )
-    rate, v = loaders.uniform(t_arr, v, where)
-    return Signal(v, rate, f"{conns[0].topic}:{field}", path.name, "", float(t_arr[0]))
+
+def joint_field(what: str) -> loaders.BagField:
+    """A JointState's first position [m] or velocity [m/s]: the feed axis's joint_states."""
+    return loaders.BagField(
+        what, {JOINT_STATE: lambda m: getattr(m, what)[0]}, f"JointState.{what}[0]"
+    )
+
+
+def force_field(axis: str) -> loaders.BagField:
+    """The ``axis`` component of a WrenchStamped's force [N]."""
+    return loaders.BagField(
+        "force",
+        {"geometry_msgs/msg/WrenchStamped": lambda m: getattr(m.wrench.force, axis)},
+        f"wrench.force.{axis}",
+    )
+
+
+def effort_field(joint: str) -> loaders.BagField:
+    """The effort of ``joint`` in a JointState (the feed_axis node's joint_states carries the
+    motor's in servo mode)."""
+
+    def effort(m: Any) -> float:
+        names = list(m.name)
+        if joint not in names:
+            raise IndexError(joint)  # named by bag_signal's message
+        return float(m.effort[names.index(joint)])
+
+    return loaders.BagField("motor", {JOINT_STATE: effort}, f"an effort of {joint}")

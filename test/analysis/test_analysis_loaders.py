@@ -254,7 +254,9 @@ def test_bag_topics_by_name_and_the_mcap_file(tmp_path: Path) -> None:
     np.testing.assert_allclose(load_signal(mcap, "/rig/imu").values, x, atol=1e-12)
     with pytest.raises(LoadError, match="name the topic.*/rig/accel, /rig/imu"):
         load_signal(bag)
-    with pytest.raises(LoadError, match="no sensor_msgs/Imu or geometry_msgs/AccelStamped topic"):
+    with pytest.raises(
+        LoadError, match=r"bag: no topic ./rig/none. \(topics: /rig/accel \(geometry_msgs"
+    ):
         load_signal(bag, "/rig/none")
 
 
