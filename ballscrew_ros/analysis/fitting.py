@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
-"""What every fit gives: a value ± 1σ (:class:`Fitted`), and the one slip fit, which the
-calibration (several logs at several feeds) and the twin (one run's envelope order) share."""
+"""What every fit gives: a value ± 1σ (:class:`Fitted`); the one covariance of a nonlinear
+least-squares fit, checked for what its data do not identify (:func:`covariance`, the FRF fit's
+and the static fit's); and the one slip fit, which the calibration (several logs at several
+feeds) and the twin (one run's envelope order) share."""
 
 from __future__ import annotations
 
@@ -30,6 +32,50 @@ class Fitted:
     def entry(self) -> dict[str, Any]:
         """The ``{value, sigma, start}`` block of the reports' JSON."""
         return {"value": self.value, "sigma": self.sigma, "start": self.start}
+
+
+@dataclass(frozen=True)
+class Identifiability:
+    """When a fit's data identify its unknowns, judged on the Jacobian J of its residuals (rows)
+    by its unknowns (columns), and why not in its words: the AnalysisError says ``cannot
+    identify <unknowns> <where>: <reason>``."""
+
+    #: a column norm of J at or below this: the data do not depend on that unknown
+    min_sensitivity: float
+    #: the smallest singular value of the column-normalised J, relative to the largest, that
+    #: still tells the unknowns apart
+    min_singular_ratio: float
+    #: the reason when the data do not depend on an unknown
+    insensitive: str
+    #: the reason when they determine only combinations of the unknowns; ``{rank}`` is how many
+    degenerate: str
+
+
+def covariance(
+    jac: np.ndarray, names: Sequence[str], where: str, rules: Identifiability
+) -> np.ndarray:
+    """(JᵀJ)⁻¹ of a least-squares fit (times the residual variance, the unknowns' covariance),
+    computed on the column-normalised J: the columns' scales differ by orders (a logarithm
+    against an offset in µm). AnalysisError naming the unknowns the data do not depend on, or
+    all of them when the data determine only combinations of them."""
+    norms = np.linalg.norm(jac, axis=0)
+    dead = [n for n, v in zip(names, norms) if v <= rules.min_sensitivity]
+    if dead:
+        raise AnalysisError(f"cannot identify {', '.join(dead)} {where}: {rules.insensitive}")
+    scaled = jac / norms
+    sv = np.linalg.svd(scaled, compute_uv=False)
+    if sv[-1] < rules.min_singular_ratio * sv[0]:
+        rank = int(np.sum(sv >= rules.min_singular_ratio * sv[0]))
+        raise AnalysisError(
+            f"cannot identify {', '.join(names)} {where}: {rules.degenerate.format(rank=rank)}"
+        )
+    return np.linalg.inv(scaled.T @ scaled) / np.outer(norms, norms)
+
+
+def correlation(cov: np.ndarray) -> np.ndarray:
+    """The correlation matrix of a covariance (of (JᵀJ)⁻¹ too: the residual variance cancels)."""
+    sd = np.sqrt(np.diag(cov))
+    return cov / np.outer(sd, sd)
 
 
 @dataclass(frozen=True)

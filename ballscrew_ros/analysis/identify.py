@@ -19,7 +19,7 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.calibrate import MODEL_PHASES, Z_W
-from ballscrew_ros.analysis.fitting import Fitted
+from ballscrew_ros.analysis.fitting import Fitted, Identifiability, correlation, covariance
 from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.model.build import N_DOF, Model, build_model, with_contact
 from ballscrew_ros.model.contact import ball_frames, contact_state
@@ -259,25 +259,22 @@ def _jacobian(residual: Callable[[np.ndarray], np.ndarray], x: np.ndarray) -> np
     return np.column_stack(cols)
 
 
+#: what the FRF fit identifies: a key the FRF depends on at all, a Jacobian within 1e12 of
+#: singular
+FRF_IDENTIFIABILITY = Identifiability(
+    min_sensitivity=0.0,
+    min_singular_ratio=1e-12,
+    insensitive="the FRF does not depend on it",
+    degenerate="the FRF determines only a combination of them",
+)
+
+
 def _covariance(jac: np.ndarray, keys: list[str], band: tuple[float, float]) -> np.ndarray:
     """(JᵀJ)⁻¹ of the fit in ln(parameters); AnalysisError where the FRF in the band does not
     depend on a key, or determines only a combination of two."""
     where = f"from the FRF in {band[0]:.4g}–{band[1]:.4g} Hz"
-    norms = np.linalg.norm(jac, axis=0)
-    if np.any(norms == 0):
-        dead = [k for k, n in zip(keys, norms) if n == 0]
-        raise AnalysisError(
-            f"cannot identify {', '.join(dead)} {where}: the FRF does not depend on it"
-        )
-    scaled = jac / norms
-    if np.linalg.cond(scaled) > 1e12:
-        raise AnalysisError(
-            f"cannot identify {', '.join(keys)} {where}: the FRF determines "
-            "only a combination of them"
-        )
-    cov = np.linalg.inv(scaled.T @ scaled) / np.outer(norms, norms)
-    sd = np.sqrt(np.diag(cov))
-    corr = cov / np.outer(sd, sd)
+    cov = covariance(jac, keys, where, FRF_IDENTIFIABILITY)
+    corr = correlation(cov)
     for i in range(len(keys)):
         for j in range(i + 1, len(keys)):
             if abs(corr[i, j]) > MAX_CORRELATION:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import scipy.optimize
 
-from ballscrew_ros.analysis.fitting import Fitted
+from ballscrew_ros.analysis.fitting import Fitted, Identifiability, covariance
 from ballscrew_ros.analysis.loaders import content_lines, table_delimiter
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
@@ -52,6 +52,14 @@ RANK_TOLERANCE = 1e-6
 #: below this change of the rows [µm] per unit change of an unknown (ln s, ln P, an offset in
 #: µm) the rows do not depend on it (the static solution resolves 1e-6 µm)
 MIN_SENSITIVITY_UM = 1e-4
+#: what the rows identify, and why not
+ROWS_IDENTIFIABILITY = Identifiability(
+    min_sensitivity=MIN_SENSITIVITY_UM,
+    min_singular_ratio=RANK_TOLERANCE,
+    insensitive="the rows do not depend on it (e.g. every force is zero)",
+    degenerate="the rows determine only {rank} combination(s) of them (e.g. every row at one "
+    "load without a preload change: measure at several loads)",
+)
 #: fitted parameters this strongly correlated cannot be told apart by the rows
 MAX_CORRELATION = 0.9999
 #: ... and this strongly, only poorly: the fit is given, with a warning
@@ -343,7 +351,7 @@ def fit_static(
 
     x0 = np.zeros(n_par)
     x0[2:] = [float(np.mean(measured_um[test.group == g])) for g in range(len(test.group_names))]
-    _identified(_jacobian(residual, x0), names, "at the start values")
+    covariance(_jacobian(residual, x0), names, "at the start values", ROWS_IDENTIFIABILITY)
     try:
         sol = scipy.optimize.least_squares(
             residual,
@@ -359,14 +367,13 @@ def fit_static(
         raise AnalysisError(f"the fit left the model's range: {exc}") from None
     if not sol.success:
         raise AnalysisError(f"the fit did not converge ({sol.message})")
-    jac = _jacobian(residual, sol.x)
-    _identified(jac, names, "at the fit")
+    # (JᵀJ)⁻¹ gives the correlation even of noise-free rows, whose variance is zero
+    inverse = covariance(_jacobian(residual, sol.x), names, "at the fit", ROWS_IDENTIFIABILITY)
     dof = test.rows - n_par
     ssr = float(sol.fun @ sol.fun)
     variance = noise_um**2 if noise_um else (ssr / dof if dof > 0 else 0.0)
-    cov = np.linalg.inv(jac.T @ jac) * variance
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    corr = float(cov[0, 1] / (sd[0] * sd[1])) if sd[0] > 0 and sd[1] > 0 else _correlation(jac)
+    sd = np.sqrt(np.diag(inverse) * variance)
+    corr = float(inverse[0, 1] / math.sqrt(inverse[0, 0] * inverse[1, 1]))
     if abs(corr) > MAX_CORRELATION:
         raise AnalysisError(
             f"cannot identify contact.stiffness_scale and the preload separately: their "
@@ -416,30 +423,6 @@ def _jacobian(fun: Any, x: np.ndarray) -> np.ndarray:
         down[i] -= h
         cols.append((fun(up) - fun(down)) / (2 * h))
     return np.column_stack(cols)
-
-
-def _correlation(jac: np.ndarray) -> float:
-    """Correlation of the first two unknowns from (JᵀJ)⁻¹ alone (for noise-free rows)."""
-    cov = np.linalg.inv(jac.T @ jac)
-    return float(cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1]))
-
-
-def _identified(jac: np.ndarray, names: list[str], when: str) -> None:
-    """AnalysisError unless the column-scaled Jacobian has full rank."""
-    norms = np.linalg.norm(jac, axis=0)
-    if np.any(norms < MIN_SENSITIVITY_UM):
-        dead = [n for n, v in zip(names, norms) if v < MIN_SENSITIVITY_UM]
-        raise AnalysisError(
-            f"cannot identify {', '.join(dead)} {when}: the rows do not depend "
-            "on it (e.g. every force is zero)"
-        )
-    sv = np.linalg.svd(jac / norms, compute_uv=False)
-    if sv[-1] < RANK_TOLERANCE * sv[0]:
-        raise AnalysisError(
-            f"cannot identify {', '.join(names)} {when}: the rows determine only "
-            f"{int(np.sum(sv >= RANK_TOLERANCE * sv[0]))} combination(s) of them (e.g. every "
-            "row at one load without a preload change: measure at several loads)"
-        )
 
 
 def residual_table(fit: StaticFit) -> str:

@@ -7,13 +7,21 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 import scipy.optimize
 
 from ballscrew_ros.analysis.calibration_run import Calibration, markdown
-from ballscrew_ros.analysis.fitting import SLIP_KEY, Fitted, fit_slip
+from ballscrew_ros.analysis.fitting import (
+    SLIP_KEY,
+    Fitted,
+    Identifiability,
+    correlation,
+    covariance,
+    fit_slip,
+)
 from ballscrew_ros.analysis.signals import AnalysisError
 
 
@@ -112,3 +120,45 @@ def test_scipy_steps_by_sqrt_eps_at_zero(method: str) -> None:
         max_nfev=1 if method == "trf" else None,
     )
     assert steps[1] == pytest.approx(math.sqrt(np.finfo(float).eps), rel=1e-6)
+
+
+#: rules as a fit states them (the static fit's words, the FRF fit's tolerance is 1e-12)
+RULES = Identifiability(
+    min_sensitivity=1e-4,
+    min_singular_ratio=1e-6,
+    insensitive="the rows do not depend on it",
+    degenerate="the rows determine only {rank} combination(s) of them",
+)
+
+
+def test_covariance_is_the_inverse_normal_matrix_whatever_the_column_scales() -> None:
+    """Columns a factor 1e8 apart (ln s against an offset in µm) give (JᵀJ)⁻¹ to rounding."""
+    rng = np.random.default_rng(5)
+    jac = rng.normal(size=(20, 3)) * np.array([1e-4, 1.0, 1e4])
+    cov = covariance(jac, ["a", "b", "c"], "here", RULES)
+    np.testing.assert_allclose(cov, np.linalg.inv(jac.T @ jac), rtol=1e-9)
+    corr = correlation(cov)
+    np.testing.assert_allclose(np.diag(corr), 1.0)
+    assert np.all(np.abs(corr) <= 1.0 + 1e-12)
+
+
+@pytest.mark.parametrize(
+    ("columns", "message"),
+    [
+        # b's column below min_sensitivity: only b is named
+        (
+            lambda x: [x, 1e-5 * x**2, np.ones_like(x)],
+            "cannot identify b at the fit: the rows do not depend on it",
+        ),
+        # c = 2a: all are named, with how many combinations the rows determine
+        (
+            lambda x: [x, x**2, 2 * x],
+            "cannot identify a, b, c at the fit: the rows determine only 2 combination(s) of them",
+        ),
+    ],
+)
+def test_what_the_rows_do_not_identify_is_named(columns: Any, message: str) -> None:
+    jac = np.column_stack(columns(np.linspace(1.0, 2.0, 10)))
+    with pytest.raises(AnalysisError) as err:
+        covariance(jac, ["a", "b", "c"], "at the fit", RULES)
+    assert str(err.value) == message
