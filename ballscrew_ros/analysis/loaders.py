@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Acceleration records from files: CSV/TSV, MATLAB .mat, WAV, rosbag2/MCAP, simulator output.
+"""Log input of analysis/, every format: CSV/TSV, NPZ, MATLAB .mat, WAV, rosbag2/MCAP, simulator
+output (and read_text_table for tables with text cells, load_frf for frequency responses).
 
 Every loader returns a :class:`Signal`: uniformly sampled values in SI units (m/s², or N for a
 force channel) and the sample rate. Units are converted here, at the edge, and the source unit is
-kept so reports can state it. Anything wrong with the input is a :class:`LoadError` whose message
-names the file and what was wrong.
+kept so reports can state it. A bag is read by :func:`bag_signal` only, on bag/reader (chunk
+CRCs checked); what it takes from each message is a :class:`BagField`. Anything wrong with the
+input is a :class:`LoadError` whose message names the file and what was wrong.
 """
 
 from __future__ import annotations
@@ -24,7 +26,13 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.file_input import MAX_LINE_BYTES, MAX_TABLE_BYTES, open_regular
+from ballscrew_ros.file_input import (
+    MAX_LINE_BYTES,
+    MAX_TABLE_BYTES,
+    MAX_TEXT_BYTES,
+    open_regular,
+    read_text,
+)
 
 #: standard gravity [m/s²] (the factor from g)
 G0 = 9.80665
@@ -277,11 +285,22 @@ def _text(raw: BinaryIO, start: int) -> Iterator[io.TextIOWrapper]:
 
 
 def table_delimiter(first: str, path: Path) -> str:
-    """The delimiter of a table (this reader's and static_fit's) from its first content row: a
-    tab (or a .tsv name), else ``;`` where it outnumbers ``,``, else ``,``."""
+    """The delimiter of a table (read_table's and read_text_table's) from its first content
+    row: a tab (or a .tsv name), else ``;`` where it outnumbers ``,``, else ``,``."""
     if path.suffix.lower() == ".tsv" or "\t" in first:
         return "\t"
     return ";" if first.count(";") > first.count(",") else ","
+
+
+def read_text_table(path: Path, what: str, error: type[Exception]) -> list[list[str]]:
+    """The rows of a small CSV/TSV whose cells are not all numbers (a header, a text column),
+    each a list of cells, by read_table's comment and delimiter rules; a file over
+    MAX_TEXT_BYTES, not text, or without a content row is ``error`` naming the file."""
+    text = read_text(path, MAX_TEXT_BYTES, what, error)
+    lines = list(content_lines(text.splitlines()))
+    if not lines:
+        raise error(f"{path.name}: empty file")
+    return list(csv.reader(lines, delimiter=table_delimiter(lines[0], path)))
 
 
 def content_lines(lines: Iterable[str]) -> Iterator[str]:

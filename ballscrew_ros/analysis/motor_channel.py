@@ -46,8 +46,7 @@ def measured_torque(motor: Signal, params: ModelParams, t: np.ndarray) -> np.nda
     """``motor`` (torque or current) on the time base ``t`` by linear interpolation, as torque
     [N m]."""
     scale = params.drive.torque_constant if motor.source_units == "A" else 1.0  # T = K_t I
-    times = motor.start_time + np.arange(motor.values.size) / motor.rate
-    return scale * np.interp(t, times, motor.values)
+    return scale * np.interp(t, motor.times, motor.values)
 
 
 def compare_motor(

@@ -11,7 +11,6 @@ further unknowns when only differences were measured. SI inside; µm at the edge
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,9 +20,8 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.fitting import Fitted, Identifiability, covariance
-from ballscrew_ros.analysis.loaders import content_lines, table_delimiter
+from ballscrew_ros.analysis.loaders import read_text_table
 from ballscrew_ros.analysis.signals import AnalysisError
-from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.model.build import (
     DOF_NAMES,
     STATIC_RATING_PRESSURE,
@@ -91,13 +89,9 @@ def read_load_test(
     default ``position``), ``preload_factor`` (default 1) and ``group`` (text; rows of one group
     share an unknown zero offset). ``relative`` puts every row in one group. Every problem is an
     AnalysisError naming the file, row and column. The comment lines and the delimiter follow
-    loaders.read_table's rules; its reader itself does not fit (numbers only, header optional)."""
+    loaders.read_table's rules (loaders.read_text_table reads it: the group column is text)."""
     path = Path(path)
-    text = read_text(path, MAX_TEXT_BYTES, "load-deflection table", AnalysisError)
-    lines = list(content_lines(text.splitlines()))
-    if not lines:
-        raise AnalysisError(f"{path.name}: empty file")
-    table = list(csv.reader(lines, delimiter=table_delimiter(lines[0], path)))
+    table = read_text_table(path, "load-deflection table", AnalysisError)
     names = [c.strip().lower() for c in table[0]]
     missing = [c for c in COLUMNS[:2] if c not in names]
     if missing:
