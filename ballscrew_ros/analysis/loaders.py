@@ -611,6 +611,36 @@ def accel_field(axis: str) -> BagField:
     )
 
 
+JOINT_STATE = "sensor_msgs/msg/JointState"
+
+
+def joint_field(what: str) -> BagField:
+    """A JointState's first position [m] or velocity [m/s]: the feed axis's joint_states."""
+    return BagField(what, {JOINT_STATE: lambda m: getattr(m, what)[0]}, f"JointState.{what}[0]")
+
+
+def force_field(axis: str) -> BagField:
+    """The ``axis`` component of a WrenchStamped's force [N]."""
+    return BagField(
+        "force",
+        {"geometry_msgs/msg/WrenchStamped": lambda m: getattr(m.wrench.force, axis)},
+        f"wrench.force.{axis}",
+    )
+
+
+def effort_field(joint: str) -> BagField:
+    """The effort of ``joint`` in a JointState (the feed_axis node's joint_states carries the
+    motor's in servo mode)."""
+
+    def effort(m: Any) -> float:
+        names = list(m.name)
+        if joint not in names:
+            raise IndexError(joint)  # named by bag_signal's message
+        return float(m.effort[names.index(joint)])
+
+    return BagField("motor", {JOINT_STATE: effort}, f"an effort of {joint}")
+
+
 def bag_signal(path: Path, topic: str | None, field: BagField) -> Signal:
     """One value per message of a bag topic, timed by the header stamps (the log time where a
     stamp is zero), on a uniform grid. The one bag path of analysis/: read through the

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from ballscrew_ros.analysis import loaders, motion
 from ballscrew_ros.analysis.loaders import LoadError, Signal
@@ -88,7 +87,7 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
         name,
         rate=channels.rate,
         time_column=channels.time_column,
-        bag_field=joint_field(what),
+        bag_field=loaders.joint_field(what),
     )
     force = (
         loaders.load_signal(
@@ -97,7 +96,7 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
             rate=channels.rate,
             units="N",
             time_column=channels.time_column,
-            bag_field=force_field(channels.axis),
+            bag_field=loaders.force_field(channels.axis),
         )
         if channels.force
         else None
@@ -135,7 +134,7 @@ def _motor_signal(path: Path, channels: RunChannels) -> Signal:
         rate=channels.rate,
         units=channels.motor_units,
         time_column=channels.time_column,
-        bag_field=effort_field(channels.motor_joint),
+        bag_field=loaders.effort_field(channels.motor_joint),
     )
 
 
@@ -171,35 +170,3 @@ def _common_span(
         velocity=feed.velocity[keep],
         acceleration=feed.acceleration[keep],
     )
-
-
-JOINT_STATE = "sensor_msgs/msg/JointState"
-
-
-def joint_field(what: str) -> loaders.BagField:
-    """A JointState's first position [m] or velocity [m/s]: the feed axis's joint_states."""
-    return loaders.BagField(
-        what, {JOINT_STATE: lambda m: getattr(m, what)[0]}, f"JointState.{what}[0]"
-    )
-
-
-def force_field(axis: str) -> loaders.BagField:
-    """The ``axis`` component of a WrenchStamped's force [N]."""
-    return loaders.BagField(
-        "force",
-        {"geometry_msgs/msg/WrenchStamped": lambda m: getattr(m.wrench.force, axis)},
-        f"wrench.force.{axis}",
-    )
-
-
-def effort_field(joint: str) -> loaders.BagField:
-    """The effort of ``joint`` in a JointState (the feed_axis node's joint_states carries the
-    motor's in servo mode)."""
-
-    def effort(m: Any) -> float:
-        names = list(m.name)
-        if joint not in names:
-            raise IndexError(joint)  # named by bag_signal's message
-        return float(m.effort[names.index(joint)])
-
-    return loaders.BagField("motor", {JOINT_STATE: effort}, f"an effort of {joint}")

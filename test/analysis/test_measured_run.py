@@ -15,14 +15,14 @@ import pytest
 from mcap.reader import make_reader
 
 from ballscrew_ros.analysis import synthetic_run
-from ballscrew_ros.analysis.loaders import LoadError, bag_signal
-from ballscrew_ros.analysis.measured_run import (
-    RunChannels,
+from ballscrew_ros.analysis.loaders import (
+    LoadError,
+    bag_signal,
     effort_field,
     force_field,
     joint_field,
-    load_run,
 )
+from ballscrew_ros.analysis.measured_run import RunChannels, load_run
 from ballscrew_ros.cli import twin
 
 RATE = 1000.0
