@@ -663,13 +663,14 @@ def bag_signal(path: Path, topic: str | None, field: BagField) -> Signal:
             "recording? `ballscrew-bag repair` rebuilds it)"
         )
     try:
-        if path.is_dir():  # metadata.yaml must agree with the file, as for info and replay
-            bag_info(path)
-        types = topic_types(path)
+        # metadata.yaml must agree with the file, as for info and replay; then the file itself
+        # is read (metadata.yaml is read once, not again to find the file)
+        mcap = bag_info(path).mcap_path if path.is_dir() else path
+        types = topic_types(mcap)
         name = _bag_topic(path, types, topic, field)
         value = field.types[types[name]]
         times, values = [], []
-        for m in read_messages(path, topics=[name]):
+        for m in read_messages(mcap, topics=[name]):
             msg = decode_cdr(m.data, m.type)
             stamp = msg.header.stamp
             t = stamp.sec + 1e-9 * stamp.nanosec
