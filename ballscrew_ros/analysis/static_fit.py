@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import scipy.optimize
 
-from ballscrew_ros.analysis.fitting import Fitted, Identifiability, covariance
+from ballscrew_ros.analysis.fitting import Fitted, Identifiability, correlation, covariance
 from ballscrew_ros.analysis.loaders import read_text_table
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.model.build import (
@@ -367,7 +367,7 @@ def fit_static(
     ssr = float(sol.fun @ sol.fun)
     variance = noise_um**2 if noise_um else (ssr / dof if dof > 0 else 0.0)
     sd = np.sqrt(np.diag(inverse) * variance)
-    corr = float(inverse[0, 1] / math.sqrt(inverse[0, 0] * inverse[1, 1]))
+    corr = float(correlation(inverse)[0, 1])
     if abs(corr) > MAX_CORRELATION:
         raise AnalysisError(
             f"cannot identify contact.stiffness_scale and the preload separately: their "
