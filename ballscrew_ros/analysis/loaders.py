@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Acceleration records from files: CSV/TSV, MATLAB .mat, WAV, rosbag2/MCAP, simulator output.
+"""Log input of analysis/, every format: CSV/TSV, NPZ, MATLAB .mat, WAV, rosbag2/MCAP, simulator
+output (and read_text_table for tables with text cells, load_frf for frequency responses).
 
 Every loader returns a :class:`Signal`: uniformly sampled values in SI units (m/s², or N for a
 force channel) and the sample rate. Units are converted here, at the edge, and the source unit is
-kept so reports can state it. Anything wrong with the input is a :class:`LoadError` whose message
-names the file and what was wrong.
+kept so reports can state it. A bag is read by :func:`bag_signal` only, on bag/reader (chunk
+CRCs checked); what it takes from each message is a :class:`BagField`. Anything wrong with the
+input is a :class:`LoadError` whose message names the file and what was wrong.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import math
 import warnings
 import zipfile
 import zlib
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -24,7 +26,13 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.file_input import MAX_LINE_BYTES, MAX_TABLE_BYTES, open_regular
+from ballscrew_ros.file_input import (
+    MAX_LINE_BYTES,
+    MAX_TABLE_BYTES,
+    MAX_TEXT_BYTES,
+    open_regular,
+    read_text,
+)
 
 #: standard gravity [m/s²] (the factor from g)
 G0 = 9.80665
@@ -82,13 +90,15 @@ def load_signal(
     units: str = "m/s2",
     time_column: str | None = None,
     axis: str = "z",
+    bag_field: BagField | None = None,
 ) -> Signal:
     """Read one channel from any supported record; the format follows the file name.
 
     ``channel``: a column (name or 0-based index), a .mat variable or struct field
     (``bearing.gs``), a bag topic, or a WAV channel index. ``rate`` [Hz] or ``rate_field`` (a .mat
     field) give the sample rate where the file has no time column. ``axis``: x, y or z of a
-    bag's acceleration vector.
+    bag's acceleration vector; ``bag_field``: what else to take from a bag's messages (the
+    acceleration by default).
     """
     path = Path(path)
     scale = unit_scale(units)
@@ -99,7 +109,7 @@ def load_signal(
     suffix = path.suffix.lower()
     if path.is_dir():
         if (path / "metadata.yaml").exists() or any(path.glob("*.mcap")):
-            sig = _load_bag(path, channel, axis)
+            sig = bag_signal(path, channel, bag_field or accel_field(axis))
         elif any((path / name).exists() for name in SIM_FILES):
             sig = _load_sim_dir(path, channel)
         else:
@@ -116,7 +126,7 @@ def load_signal(
     elif suffix == ".wav":
         sig = _load_wav(path, channel)
     elif suffix in (".mcap", ".db3"):
-        sig = _load_bag(path, channel, axis)
+        sig = bag_signal(path, channel, bag_field or accel_field(axis))
     else:
         raise LoadError(
             f"{path}: unknown record format {suffix!r} "
@@ -275,11 +285,22 @@ def _text(raw: BinaryIO, start: int) -> Iterator[io.TextIOWrapper]:
 
 
 def table_delimiter(first: str, path: Path) -> str:
-    """The delimiter of a table (this reader's and static_fit's) from its first content row: a
-    tab (or a .tsv name), else ``;`` where it outnumbers ``,``, else ``,``."""
+    """The delimiter of a table (read_table's and read_text_table's) from its first content
+    row: a tab (or a .tsv name), else ``;`` where it outnumbers ``,``, else ``,``."""
     if path.suffix.lower() == ".tsv" or "\t" in first:
         return "\t"
     return ";" if first.count(";") > first.count(",") else ","
+
+
+def read_text_table(path: Path, what: str, error: type[Exception]) -> list[list[str]]:
+    """The rows of a small CSV/TSV whose cells are not all numbers (a header, a text column),
+    each a list of cells, by read_table's comment and delimiter rules; a file over
+    MAX_TEXT_BYTES, not text, or without a content row is ``error`` naming the file."""
+    text = read_text(path, MAX_TEXT_BYTES, what, error)
+    lines = list(content_lines(text.splitlines()))
+    if not lines:
+        raise error(f"{path.name}: empty file")
+    return list(csv.reader(lines, delimiter=table_delimiter(lines[0], path)))
 
 
 def content_lines(lines: Iterable[str]) -> Iterator[str]:
@@ -555,8 +576,21 @@ def _load_wav(path: Path, channel: str | None) -> Signal:
     return Signal(data[:, index].astype(float), float(rate), names[index], path.name, "")
 
 
-#: message type → how to get the acceleration vector from a deserialised message
-ACCEL_TYPES = {
+@dataclass(frozen=True)
+class BagField:
+    """One number per message of a bag topic: the message types the topic may have, each with
+    how to take the number from a deserialised message (an IndexError there means the message
+    lacks it), and the field's name for messages and the signal's name."""
+
+    what: str  # the channel, as messages name it: "acceleration", "position"
+    types: Mapping[str, Callable[[Any], float]]
+    field: str  # "z", "JointState.position[0]"
+    #: topics taken, in this order, when none is named and several have one of the types
+    preferred: tuple[str, ...] = ()
+
+
+#: message type → the acceleration vector of a deserialised message
+ACCEL_TYPES: dict[str, Callable[[Any], Any]] = {
     "sensor_msgs/msg/Imu": lambda m: m.linear_acceleration,
     "geometry_msgs/msg/AccelStamped": lambda m: m.accel.linear,
 }
@@ -565,16 +599,59 @@ ACCEL_TYPES = {
 PREFERRED_TOPICS = ("worktable/accel", "worktable/imu")
 
 
-def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
-    """An acceleration topic of a bag, read through the package's one bag reader (chunk CRCs
-    checked), deserialised with the rosbags type store (bag/types.py decode_cdr: a message
-    that cannot be decoded is a LoadError, not a traceback)."""
+def accel_field(axis: str) -> BagField:
+    """The ``axis`` (x, y or z) component of a bag's Imu or AccelStamped acceleration."""
+    if axis not in ("x", "y", "z"):
+        raise LoadError(f"axis {axis!r}: expected x, y or z")
+    return BagField(
+        "acceleration",
+        {t: lambda m, vector=vector: getattr(vector(m), axis) for t, vector in ACCEL_TYPES.items()},
+        axis,
+        PREFERRED_TOPICS,
+    )
+
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+
+
+def joint_field(what: str) -> BagField:
+    """A JointState's first position [m] or velocity [m/s]: the feed axis's joint_states."""
+    return BagField(what, {JOINT_STATE: lambda m: getattr(m, what)[0]}, f"JointState.{what}[0]")
+
+
+def force_field(axis: str) -> BagField:
+    """The ``axis`` component of a WrenchStamped's force [N]."""
+    return BagField(
+        "force",
+        {"geometry_msgs/msg/WrenchStamped": lambda m: getattr(m.wrench.force, axis)},
+        f"wrench.force.{axis}",
+    )
+
+
+def effort_field(joint: str) -> BagField:
+    """The effort of ``joint`` in a JointState (the feed_axis node's joint_states carries the
+    motor's in servo mode)."""
+
+    def effort(m: Any) -> float:
+        names = list(m.name)
+        if joint not in names:
+            raise IndexError(joint)  # named by bag_signal's message
+        return float(m.effort[names.index(joint)])
+
+    return BagField("motor", {JOINT_STATE: effort}, f"an effort of {joint}")
+
+
+def bag_signal(path: Path, topic: str | None, field: BagField) -> Signal:
+    """One value per message of a bag topic, timed by the header stamps (the log time where a
+    stamp is zero), on a uniform grid. The one bag path of analysis/: read through the
+    package's bag reader (chunk CRCs checked, metadata.yaml checked against the file),
+    deserialised with the rosbags type store (bag/types.py decode_cdr: a message that cannot
+    be decoded is a LoadError, not a traceback). A missing or mistyped topic, a topic without
+    messages, a message without the field and a damaged bag are LoadErrors naming the file."""
     from ballscrew_ros.bag import BagError
     from ballscrew_ros.bag.reader import bag_info, read_messages, topic_types
     from ballscrew_ros.bag.types import decode_cdr
 
-    if axis not in ("x", "y", "z"):
-        raise LoadError(f"axis {axis!r}: expected x, y or z")
     if path.suffix.lower() == ".db3":
         raise LoadError(
             f"{path.name}: SQLite bags are not read; record with `-s mcap` or "
@@ -586,43 +663,58 @@ def _load_bag(path: Path, channel: str | None, axis: str) -> Signal:
             "recording? `ballscrew-bag repair` rebuilds it)"
         )
     try:
-        if path.is_dir():  # metadata.yaml must agree with the file, as for info and replay
-            bag_info(path)
-        types = topic_types(path)
-        topics = sorted(t for t, msgtype in types.items() if msgtype in ACCEL_TYPES)
-        if channel is None:
-            preferred = [t for name in PREFERRED_TOPICS for t in topics if t.lstrip("/") == name]
-            if len(topics) == 1 or preferred:
-                channel = (preferred or topics)[0]
-            else:
-                raise LoadError(
-                    f"{path.name}: name the topic (--channel); acceleration "
-                    f"topics: {', '.join(topics) or 'none'} "
-                    f"(all: {', '.join(sorted(types)) or 'none'})"
-                )
-        wanted = {channel, "/" + channel.lstrip("/"), channel.lstrip("/")}
-        found = [t for t in topics if t in wanted]
-        if not found:
-            raise LoadError(
-                f"{path.name}: no sensor_msgs/Imu or geometry_msgs/AccelStamped "
-                f"topic {channel!r} (acceleration topics: "
-                f"{', '.join(topics) or 'none'})"
-            )
-        topic = found[0]
-        vector = ACCEL_TYPES[types[topic]]
+        # metadata.yaml must agree with the file, as for info and replay; then the file itself
+        # is read (metadata.yaml is read once, not again to find the file)
+        mcap = bag_info(path).mcap_path if path.is_dir() else path
+        types = topic_types(mcap)
+        name = _bag_topic(path, types, topic, field)
+        value = field.types[types[name]]
         times, values = [], []
-        for m in read_messages(path, topics=[topic]):
+        for m in read_messages(mcap, topics=[name]):
             msg = decode_cdr(m.data, m.type)
             stamp = msg.header.stamp
             t = stamp.sec + 1e-9 * stamp.nanosec
+            try:
+                values.append(float(value(msg)))
+            except IndexError:
+                raise LoadError(
+                    f"{path.name}: topic {name!r}: a message without {field.field}"
+                ) from None
             times.append(t if t > 0 else 1e-9 * m.log_time_ns)
-            values.append(getattr(vector(msg), axis))
     except BagError as exc:
         raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
-    where = f"{path.name}: topic {topic}"
+    where = f"{path.name}: topic {name}"
     if not values:
         raise LoadError(f"{where}: no messages")
     order = np.argsort(times, kind="stable")
     t_arr = np.asarray(times)[order]
     fs, v = uniform(t_arr, _finite(np.asarray(values)[order], where), where)
-    return Signal(v, fs, f"{topic}:{axis}", path.name, "", float(t_arr[0]))
+    return Signal(v, fs, f"{name}:{field.field}", path.name, "", float(t_arr[0]))
+
+
+def _bag_topic(path: Path, types: dict[str, str], topic: str | None, field: BagField) -> str:
+    """The topic of the bag meant by ``topic`` (with or without its leading slash), checked to
+    have one of the field's types; when none is named, the only topic of those types or the
+    first preferred one."""
+    fitting = sorted(t for t, msgtype in types.items() if msgtype in field.types)
+    if topic is None:
+        preferred = [t for name in field.preferred for t in fitting if t.lstrip("/") == name]
+        if len(fitting) == 1 or preferred:
+            return (preferred or fitting)[0]
+        raise LoadError(
+            f"{path.name}: name the topic (--channel); {field.what} "
+            f"topics: {', '.join(fitting) or 'none'} "
+            f"(all: {', '.join(sorted(types)) or 'none'})"
+        )
+    wanted = {topic, "/" + topic.lstrip("/"), topic.lstrip("/")}
+    found = sorted(t for t in types if t in wanted)
+    if not found:
+        known = ", ".join(f"{t} ({msgtype})" for t, msgtype in sorted(types.items()))
+        raise LoadError(f"{path.name}: no topic {topic!r} (topics: {known or 'none'})")
+    name = found[0]
+    if types[name] not in field.types:
+        raise LoadError(
+            f"{path.name}: topic {name!r} is {types[name]}, expected "
+            f"{' or '.join(field.types)} (the {field.what})"
+        )
+    return name
