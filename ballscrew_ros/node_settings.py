@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -566,27 +567,23 @@ def read_node_file(path: str | Path) -> NodeValues:
 
 
 def _node_sections(tree: Any, source: str) -> list[Mapping[str, Any]]:
-    """The ``ros__parameters`` sections of a params file the node takes, in the order rclpy
-    applies them: ``/**`` first, then the node's full name (``feed_axis`` is ``/feed_axis``);
-    ``/x_axis/feed_axis`` is taken as the node in /x_axis takes it. rclpy reads no other
-    wildcard, and an offline run is one axis: such files are refused, saying so."""
+    """The ``ros__parameters`` sections of a params file the node takes, as rclpy takes them
+    (rclpy Node.get_parameters): every section whose name, with ``/*`` read as one name and
+    ``/**`` as any number, matches the node's full name, in the file's order, a later one
+    overriding an earlier (``feed_axis`` is ``/feed_axis``). The full name is ``/feed_axis``, or
+    ``/NS/feed_axis`` when the file has a section of that name: an offline run is one axis, so a
+    file with sections for two is refused, saying so."""
     if not isinstance(tree, Mapping):
         raise ParameterError(f"{source}: expected a mapping of node names ('/**:', 'feed_axis:')")
     names = {key: key if str(key).startswith("/") else f"/{key}" for key in tree}
-    wild = [k for k, name in names.items() if "*" in name and name != ALL_NODES]
-    if wild:
-        raise ParameterError(
-            f"{source}: {wild[0]}: a wildcard node name; the node (rclpy) takes only "
-            f"'{ALL_NODES}' and its own full name, e.g. /{NODE_NAME} or /x_axis/{NODE_NAME}"
-        )
-    axes = sorted({n for n in names.values() if n.rsplit("/", 1)[-1] == NODE_NAME})
+    axes = sorted({n for n in names.values() if "*" not in n and n.rsplit("/", 1)[-1] == NODE_NAME})
     if len(axes) > 1:
         raise ParameterError(
             f"{source}: sections for {' and '.join(axes)}: an offline run is one axis; "
             "give a file with one of them (or '/**:')"
         )
     fqn = axes[0] if axes else f"/{NODE_NAME}"
-    keys = [k for k in tree if names[k] == ALL_NODES] + [k for k in tree if names[k] == fqn]
+    keys = [k for k in tree if re.fullmatch(names[k].replace("/*", r"(/\w+)"), fqn)]
     if not keys:
         raise ParameterError(
             f"{source}: no section for the node: expected '{ALL_NODES}:' or '{NODE_NAME}:' "

@@ -58,29 +58,53 @@ def test_a_file_goes_on_the_shipped_values_and_model_as_the_node_takes_it(tmp_pa
     assert offline_defaults().load(None, {}) == load_params()
 
 
-def test_the_nodes_own_section_wins_over_every_nodes(tmp_path):
-    """rclpy applies '/**' first, then the node's full name; 'feed_axis' is '/feed_axis', and a
-    file for the node in /x_axis is taken as that node takes it (the namespaced frames too)."""
-    for name in ("feed_axis", "/feed_axis", "/x_axis/feed_axis"):
-        node = read_node_file(
-            _file(
-                tmp_path,
-                f"""\
-                {name}:
-                  ros__parameters:
-                    servo: {{kv: 20.0}}
-                    frame_id: x_axis/base
-                /**:
-                  ros__parameters:
-                    servo: {{kv: 60.0, velocity_feedforward: 0.5}}
-                robot_state_publisher:
-                  ros__parameters: {{frame_prefix: x_axis/}}
-                """,
-            )
+#: sections in the order that decides: rclpy applies every section matching the node's full name
+#: in the file's order, a later one overriding an earlier; /*/feed_axis matches only a node in a
+#: namespace, /**/feed_axis any; another node's section is not taken
+ORDERED = """\
+{name}:
+  ros__parameters:
+    servo: {{kv: 20.0}}
+    frame_id: x_axis/base
+/**:
+  ros__parameters:
+    servo: {{kv: 60.0, velocity_feedforward: 0.5}}
+/*/feed_axis:
+  ros__parameters:
+    servo: {{velocity_feedforward: 0.25}}
+/**/feed_axis:
+  ros__parameters:
+    servo: {{acceleration_feedforward: 0.75}}
+robot_state_publisher:
+  ros__parameters: {{frame_prefix: x_axis/}}
+"""
+#: what ORDERED gives a node /feed_axis (no namespace) and /x_axis/feed_axis: servo.kv,
+#: servo.velocity_feedforward, servo.acceleration_feedforward, frame_id
+ORDERED_RESULT = {
+    "/feed_axis": (60.0, 0.5, 0.75, "x_axis/base"),
+    "/x_axis/feed_axis": (60.0, 0.25, 0.75, "x_axis/base"),
+}
+
+
+def ordered_values(values: dict) -> tuple:
+    return tuple(
+        values[k]
+        for k in (
+            "servo.kv",
+            "servo.velocity_feedforward",
+            "servo.acceleration_feedforward",
+            "frame_id",
         )
-        assert node.values["servo.kv"] == 20.0, name
-        assert node.values["servo.velocity_feedforward"] == 0.5
-        assert node.values["frame_id"] == "x_axis/base"
+    )
+
+
+@pytest.mark.parametrize("name", ["feed_axis", "/feed_axis", "/x_axis/feed_axis"])
+def test_sections_apply_in_the_files_order_as_rclpy_applies_them(tmp_path, name):
+    """'feed_axis' is '/feed_axis'; a file for the node in /x_axis is taken as that node takes
+    it; the later '/**' overrides the node's own section written before it (rclpy's rule; the
+    real node's reading of the same file is test/ros/test_node_params_file.py)."""
+    node = read_node_file(_file(tmp_path, ORDERED.format(name=name)))
+    assert ordered_values(node.values) == ORDERED_RESULT["/" + name.lstrip("/")]
 
 
 def test_the_shipped_and_machine_files_read_as_the_node_reads_them():
@@ -114,10 +138,6 @@ def test_the_shipped_and_machine_files_read_as_the_node_reads_them():
         ),
         ("/**:\n  servo: {kv: 30.0}\n", "/**: expected a 'ros__parameters:' mapping"),
         ("other_node:\n  ros__parameters: {a: 1}\n", "no section for the node"),
-        (
-            "/**/feed_axis:\n  ros__parameters: {}\n",
-            "a wildcard node name; the node (rclpy) takes only '/**'",
-        ),
         (
             "/x_axis/feed_axis:\n  ros__parameters: {}\n/y_axis/feed_axis:\n"
             "  ros__parameters: {}\n",
