@@ -509,11 +509,10 @@ def cascade_overrides(
 def node_profile(values: Mapping[str, Any]) -> ProfileLimits:
     """The limits of planned motion (servo.*) of node parameter values, capped at the axis'
     envelope (limits.*) as the node caps them (axis/settings.Settings.limits)."""
-    return ProfileLimits(
-        velocity=min(values["servo.max_velocity"], values["limits.max_speed"]),
-        acceleration=min(values["servo.max_acceleration"], values["limits.max_acceleration"]),
-        jerk=values["servo.max_jerk"],
+    planned = ProfileLimits(
+        values["servo.max_velocity"], values["servo.max_acceleration"], values["servo.max_jerk"]
     )
+    return planned.within(values["limits.max_speed"], values["limits.max_acceleration"])
 
 
 @functools.cache

@@ -24,6 +24,13 @@ class ProfileLimits:
     acceleration: float
     jerk: float
 
+    def within(self, max_speed: float, max_acceleration: float) -> ProfileLimits:
+        """These limits capped at the axis' envelope (limits.max_speed, limits.max_acceleration),
+        as the node applies them: planned motion never asks more than the velocity mode may."""
+        return ProfileLimits(
+            min(self.velocity, max_speed), min(self.acceleration, max_acceleration), self.jerk
+        )
+
 
 @dataclass(frozen=True)
 class ServoLimits:

@@ -60,18 +60,13 @@ class Settings:
     def limits(self, travel: ServoLimits) -> ServoLimits:
         """The servo limits: these settings plus the soft travel limits of ``travel``; the
         planned-motion limits (servo.*) capped at limits.max_speed / limits.max_acceleration."""
-        p = self.profile  # planned motion within the axis' envelope (limits.*)
         return ServoLimits(
             max_speed=self.max_speed,
             max_acceleration=self.max_acceleration,
             travel_min=travel.travel_min,
             travel_max=travel.travel_max,
             command_timeout=self.command_timeout,
-            profile=ProfileLimits(
-                velocity=min(p.velocity, self.max_speed),
-                acceleration=min(p.acceleration, self.max_acceleration),
-                jerk=p.jerk,
-            ),
+            profile=self.profile.within(self.max_speed, self.max_acceleration),
         )
 
 

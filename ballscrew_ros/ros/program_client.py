@@ -56,12 +56,12 @@ from ballscrew_ros.motion.program import (
     plan,
     tabulate,
 )
+from ballscrew_ros.node_settings import node_profile
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.recording import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
 from ballscrew_ros.ros.recorder import STARTED, recording_path
-from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.session import default_limits
 
 #: the motor torque's and its saturation's indices in servo/state
@@ -330,14 +330,7 @@ def _run_live(
             ]
         )
         check_loads(program, p["limits.max_force"])
-        limits = default_limits(
-            params,
-            profile=ProfileLimits(  # as the node caps them
-                min(p["servo.max_velocity"], p["limits.max_speed"]),
-                min(p["servo.max_acceleration"], p["limits.max_acceleration"]),
-                p["servo.max_jerk"],
-            ),
-        )
+        limits = default_limits(params, profile=node_profile(p))  # as the node caps them
         zero = p["start_position"] * params.geometry.screw_length
         planned = plan(program, zero, limits, lead)
         if abs(c.last.position[0] - zero) > AT_ZERO:
