@@ -79,6 +79,12 @@ def parser() -> argparse.ArgumentParser:
         "both; the last line's top-level figures are the last mode's)",
     )
     ap.add_argument(
+        "--best-effort",
+        action="store_true",
+        help="subscribe the outputs best effort, as REP 2003's sensor-data subscriber (a "
+        "plot, a controller) does, instead of reliably as a recorder does",
+    )
+    ap.add_argument(
         "--set",
         action="append",
         default=[],
@@ -108,12 +114,16 @@ def observe(
     topics: dict[str, type],
     seconds: float,
     raw: bool,
+    best_effort: bool = False,
 ) -> Window:
     """Subscribe ``topics`` (name → type), wait for every one to flow, warm up, then count for
     ``seconds``; the processes are stopped (SIGINT) at the end. The rig's probe spins only
     /diagnostics: the counted topics are polled from this thread (this process must not spend
-    the CPU it measures on an executor's per-message overhead)."""
+    the CPU it measures on an executor's per-message overhead). ``best_effort``: the counted
+    subscriptions are best effort (the node's reliable writers then send them no heartbeats and
+    wait for no acknowledgements), else reliable."""
     from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from ballscrew_ros.ros import rclpy_private
 
@@ -122,9 +132,11 @@ def observe(
     seen: set[str] = set()
     first_topic = next(iter(topics))
     group = rclpy_private.PolledGroup()
+    reliability = ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE
+    qos = QoSProfile(depth=1000, reliability=reliability)  # deep: 10 ms between takes
     subs = {
         topic: probe.node.create_subscription(
-            msg_type, topic, lambda _m: None, 1000, raw=raw, callback_group=group
+            msg_type, topic, lambda _m: None, qos, raw=raw, callback_group=group
         )
         for topic, msg_type in topics.items()
     }
@@ -204,7 +216,9 @@ def _median(values: list[str]) -> float:
     return round(float(np.median(x)), 4) if x else float("nan")
 
 
-def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
+def measure(
+    seconds: float, node_args: list[str], domain_id: int, best_effort: bool = False
+) -> dict:
     """One plain feed_axis node (the rig's AxisNode), every output topic counted."""
     from geometry_msgs.msg import AccelStamped, PoseStamped, Vector3Stamped
     from sensor_msgs.msg import Imu, JointState
@@ -214,7 +228,9 @@ def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
     with tempfile.TemporaryDirectory(prefix="ballscrew-bench-") as tmp:
         axis = AxisNode(domain_id, Path(tmp) / "node.log", ros_args=node_args)
         try:
-            w = observe([axis.proc], domain_id, dict(zip(TOPICS, types)), seconds, raw=False)
+            w = observe(
+                [axis.proc], domain_id, dict(zip(TOPICS, types)), seconds, False, best_effort
+            )
         except RuntimeError as exc:
             raise RuntimeError(f"{exc}; the node's log ends:\n{axis.log()[-2000:]}") from exc
         finally:
@@ -254,7 +270,12 @@ def measure(seconds: float, node_args: list[str], domain_id: int) -> dict:
 
 
 def measure_machine(
-    n_axes: int, mode: str, seconds: float, node_args: list[str], domain_id: int
+    n_axes: int,
+    mode: str,
+    seconds: float,
+    node_args: list[str],
+    domain_id: int,
+    best_effort: bool = False,
 ) -> dict:
     """The first ``n_axes`` machine axes in ``mode``: per axis imu rate, RTF, ticks; total CPU."""
     from sensor_msgs.msg import Imu
@@ -285,7 +306,7 @@ def measure_machine(
             )
         ]
     topics = {f"{a.namespace}/worktable/imu": Imu for a in axes}
-    w = observe(procs, domain_id, topics, seconds, raw=True)
+    w = observe(procs, domain_id, topics, seconds, True, best_effort)
     rows = []
     for a in axes:
         d = w.diags.get(f"{a.namespace}/feed_axis", [])
@@ -415,11 +436,11 @@ def run_machine(
         f"{cost['messages_us']:.1f} µs as rclpy messages, {cost['cdr_us']:.1f} µs packed to "
         "CDR (CPU time)"
     )
-    baseline = measure_machine(1, "processes", seconds, node_args, domain)
+    baseline = measure_machine(1, "processes", seconds, node_args, domain, args.best_effort)
     print_machine("baseline", baseline)
     runs = []
     for mode in modes:
-        r = measure_machine(args.axes, mode, seconds, node_args, domain)
+        r = measure_machine(args.axes, mode, seconds, node_args, domain, args.best_effort)
         print_machine("machine", r)
         runs.append(r)
     cores = os.cpu_count() or 1
@@ -458,7 +479,7 @@ def main(argv: list[str] | None = None) -> int:
                     raise ValueError("--record is for one node (the axes would share a bag path)")
                 result = run_machine(args, seconds, node_args, domain)
             else:
-                result = measure(seconds, node_args, domain)
+                result = measure(seconds, node_args, domain, args.best_effort)
                 result["recording"] = args.record
                 print_table(result)
         except ValueError as exc:
@@ -467,6 +488,7 @@ def main(argv: list[str] | None = None) -> int:
         except RuntimeError as exc:
             print(f"ballscrew-bench node: {exc}", file=sys.stderr)
             return 1
+    result["subscribers"] = "best_effort" if args.best_effort else "reliable"
     print(json.dumps(result))
     return 0
 
