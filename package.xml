@@ -33,6 +33,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- the reports' HTML page (analysis/reports.py) -->
+  <exec_depend>python3-markdown</exec_depend>
   <!-- the bag reader/writer: mcap (brought by mcap-ros2-support, with zstandard, which mcap
        requires; rosdistro has no zstandard key) and rosbags, both pip keys.
        test/test_rosdep_keys.py checks every key here against rosdistro's lists. -->

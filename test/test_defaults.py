@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ballscrew_ros.analysis.measured_run import RunChannels
 from ballscrew_ros.analysis.twin import TwinSettings
+from ballscrew_ros.analysis.twin_run import TwinInputs
 from ballscrew_ros.cli import twin as twin_cli
 
 PACKAGE = Path(__file__).resolve().parents[1] / "ballscrew_ros"
@@ -135,3 +136,10 @@ def test_the_twin_cli_takes_its_defaults_from_its_inputs_dataclasses():
     }
     assert {k: got[k] for k in expected} == expected
     assert {f.name for f in dataclasses.fields(TwinSettings)} >= {"position", "backend"}
+    # every option is a field of the run's inputs, with the field's default: an option the
+    # parser has but TwinInputs lacks would be parsed and then dropped
+    fields = {f.name: f for f in dataclasses.fields(TwinInputs)}
+    assert set(got) - {"help"} == set(fields)
+    for name, f in fields.items():
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        assert got[name] == (None if default is dataclasses.MISSING else default), name

@@ -35,6 +35,7 @@ ROSDEP_TO_PIP = {
     "python3-matplotlib": "matplotlib",
     "python3-numba": "numba",
     "python3-tqdm": "tqdm",
+    "python3-markdown": "Markdown",
     "mcap-ros2-support": "mcap",
     "python3-rosbags-pip": "rosbags",
     # test_depend
@@ -64,6 +65,7 @@ MODULE_TO_DEP = {
     "matplotlib": "python3-matplotlib",
     "numba": "python3-numba",
     "tqdm": "python3-tqdm",
+    "markdown": "python3-markdown",
     "mcap": "mcap-ros2-support",
     "rosbags": "python3-rosbags-pip",
     "pytest": "python3-pytest",

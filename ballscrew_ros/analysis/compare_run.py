@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis import loaders, metrics, orders, report, signals
+from ballscrew_ros.analysis import figures, loaders, metrics, orders, reports, signals
 from ballscrew_ros.analysis.loaders import Signal
 from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis
 from ballscrew_ros.analysis.signals import AnalysisError
@@ -225,13 +225,13 @@ def run_compare(inp: CompareInputs) -> CompareResult:
             frf, signals.parse_band(inp.frf_band) if inp.frf_band else None, "N"
         )
     metrics.write_metrics(out / "metrics.json", result)
-    figures = report.write_figures(out, channels, comparison, prediction, options.harmonics)
+    drawn = figures.write_figures(out, channels, comparison, prediction, options.harmonics)
     if order_analyses is not None:
-        report.order_plot(out / report.ORDER_FIGURE, analyses, predicted, options.harmonics)
-        figures["orders"] = report.ORDER_FIGURE
-    summary = report.markdown_report(result, figures)
+        figures.order_plot(out / figures.ORDER_FIGURE, analyses, predicted, options.harmonics)
+        drawn["orders"] = figures.ORDER_FIGURE
+    summary = reports.markdown_report(result, drawn)
     (out / "report.md").write_text(summary)
-    (out / "report.html").write_text(report.html_report(summary))
+    (out / "report.html").write_text(reports.html_report(summary))
     return CompareResult(metrics=result, out=out)
 
 

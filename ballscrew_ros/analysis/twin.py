@@ -197,6 +197,25 @@ class SegmentResult:
     comparison: Comparison | None  # None: a record constant over the segment
     lines: dict[str, Any] | None  # the screw's characteristic lines at its feed (None: 0)
 
+    # the comparison's figures, NaN where the segment has none (a record constant over it)
+    @property
+    def nrmse(self) -> float:
+        return self.comparison.nrmse if self.comparison else math.nan
+
+    @property
+    def correlation(self) -> float:
+        return self.comparison.correlation if self.comparison else math.nan
+
+    @property
+    def spectral_distance_db(self) -> float:
+        return self.comparison.spectral_distance_db if self.comparison else math.nan
+
+    @property
+    def ball_passage_hz(self) -> float:
+        """The ball-passage line predicted at the segment's feed (0: no feed)."""
+        passage = self.measured.passage
+        return passage.predicted_hz if passage is not None else 0.0
+
 
 def _segment_options(opts: AnalysisOptions, n: int, rate: float) -> AnalysisOptions:
     """The run's options with bin widths no finer than SEGMENT_WINDOWS windows of n samples."""
@@ -229,6 +248,11 @@ class TwinResult:
     params: ModelParams
     #: the measured motor torque against the drive's (a motor channel given; servo mode)
     motor: MotorComparison | None = None
+
+    @property
+    def overlap(self) -> float:
+        """The aligned overlap of the measured and the simulated record [s]."""
+        return self.comparison.alignment.reference.size / self.rate
 
 
 def identify_parameters(
@@ -522,7 +546,7 @@ def _segment(
 
 def _segment_entry(s: SegmentResult) -> dict[str, Any]:
     """One segment of twin.json: the figures of the table, then its metrics as metrics.json's."""
-    passage, c = s.measured.passage, s.comparison
+    c = s.comparison
     return {
         "t_start": s.segment.t_start,
         "t_end": s.segment.t_end,
@@ -530,10 +554,10 @@ def _segment_entry(s: SegmentResult) -> dict[str, Any]:
         "feed_mm_min": feed_to_mm_min(s.segment.feed_velocity),
         "measured_rms": s.measured.stats.rms,
         "simulated_rms": s.simulated.stats.rms,
-        "nrmse": c.nrmse if c else math.nan,
-        "correlation": c.correlation if c else math.nan,
-        "ball_passage_hz": passage.predicted_hz if passage is not None else 0.0,
-        "spectral_distance_db": c.spectral_distance_db if c else math.nan,
+        "nrmse": s.nrmse,
+        "correlation": s.correlation,
+        "ball_passage_hz": s.ball_passage_hz,
+        "spectral_distance_db": s.spectral_distance_db,
         "resolution_hz": s.options.resolution,
         "characteristic_lines": s.lines,
         "metrics": {
@@ -544,31 +568,62 @@ def _segment_entry(s: SegmentResult) -> dict[str, Any]:
     }
 
 
-def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -> dict[str, Any]:
-    """The content of twin.json."""
-    opts = settings.options
-    frf = None
-    if result.frf_measured is not None:
-        band = settings.frf_band or (result.fit.band if result.fit else None)
-        frf = {
-            "measured": metrics.frf_entry(result.frf_measured, band, "N"),
-            "simulated": metrics.frf_entry(result.frf_simulated, band, "N"),
-        }
-    order_block = None
-    if result.orders_measured is not None:
-        order_block = {
-            "predicted_ball_passage_order": result.predicted_order,
-            "harmonics_orders": [k * result.predicted_order for k in range(1, opts.harmonics + 1)],
-            "channels": {
-                "measured": orders.order_entry(result.orders_measured),
-                "simulated": orders.order_entry(result.orders_simulated),
-            },
-        }
-    al = result.comparison.alignment
+@dataclass(frozen=True)
+class TwinRun:
+    """A finished twin run as its files tell it: the result, the settings it was made with,
+    where the starting parameters came from, its folder and, when anything was fitted, the
+    parameter file written there."""
+
+    result: TwinResult
+    settings: TwinSettings
+    params_source: str  # the --params file, or "defaults"
+    out: Path
+    params_file: str | None = None
+
+    @property
+    def report_path(self) -> Path:
+        return self.out / "report.md"
+
+
+def frf_peaks(run: TwinRun) -> dict[str, dict[str, Any]] | None:
+    """The main |H1| peak of the measured and of the simulated FRF, in the --frf-band or the
+    fit's band (None without a measured force)."""
+    result = run.result
+    if result.frf_measured is None or result.frf_simulated is None:
+        return None
+    band = run.settings.frf_band or (result.fit.band if result.fit else None)
     return {
+        "measured": metrics.frf_entry(result.frf_measured, band, "N"),
+        "simulated": metrics.frf_entry(result.frf_simulated, band, "N"),
+    }
+
+
+def order_block(run: TwinRun) -> dict[str, Any] | None:
+    """The order analysis of both channels (None: the run covers too few revolutions)."""
+    result = run.result
+    if result.orders_measured is None or result.orders_simulated is None:
+        return None
+    return {
+        "predicted_ball_passage_order": result.predicted_order,
+        "harmonics_orders": [
+            k * result.predicted_order for k in range(1, run.settings.options.harmonics + 1)
+        ],
+        "channels": {
+            "measured": orders.order_entry(result.orders_measured),
+            "simulated": orders.order_entry(result.orders_simulated),
+        },
+    }
+
+
+def twin_entry(run: TwinRun) -> dict[str, Any]:
+    """The content of twin.json: the JSON form of the run, made only where it is written."""
+    result, settings = run.result, run.settings
+    opts = settings.options
+    al = result.comparison.alignment
+    entry = {
         "schema": SCHEMA,
         "source": result.run.source,
-        "params_source": params_source,
+        "params_source": run.params_source,
         "rate_hz": result.rate,
         "dt_s": result.params.integrator.dt,
         "position_xi": settings.position,
@@ -582,8 +637,8 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
             "measured": metrics.channel_entry(result.measured, opts),
             "simulated": metrics.channel_entry(result.simulated, opts),
             "comparison": metrics.comparison_entry(result.comparison, result.rate),
-            "frf": frf,
-            "orders": order_block,
+            "frf": frf_peaks(run),
+            "orders": order_block(run),
         },
         "fit": {v.key: v.entry() for v in result.fitted} or None,
         "fit_band_hz": list(result.fit.band) if result.fit else None,
@@ -591,6 +646,9 @@ def twin_entry(result: TwinResult, settings: TwinSettings, params_source: str) -
         "static_fit": _static_entry(result.static, settings.static_test),
         "motor_torque": motor_entry(result.motor) if result.motor is not None else None,
     }
+    if run.params_file is not None:
+        entry["params_file"] = run.params_file
+    return entry
 
 
 def _static_entry(fit: StaticFit | None, test: LoadTest | None) -> dict[str, Any] | None:

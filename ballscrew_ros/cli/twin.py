@@ -5,37 +5,26 @@ measured acceleration (per segment of constant feed and over the run), parameter
 Writes DIR/twin.json, DIR/twin_timeseries.csv (simulated next to measured, one time base),
 PNGs, DIR/report.md and, with --fit, DIR/params.yaml. Units at the edges: --position-units,
 --velocity-units, --units of the measured file; everything inside and in the outputs is SI.
+The run itself is analysis/twin_run.py's: this module parses, calls it and prints.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
-from pathlib import Path
 
-from ballscrew_ros.analysis import (
-    identify,
-    measured_run,
-    metrics,
-    report,
-    signals,
-    static_fit,
-    twin,
-)
-from ballscrew_ros.analysis.calibrate import write_params
+from ballscrew_ros.analysis import measured_run
 from ballscrew_ros.analysis.loaders import LoadError
-from ballscrew_ros.analysis.metrics import AnalysisOptions
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.analysis.twin_run import TwinInputs, run_twin_folder, summary_lines
 from ballscrew_ros.entry import prepare_process
-from ballscrew_ros.node_settings import cascade_overrides
-from ballscrew_ros.params import ParameterError, load_params, parse_overrides
+from ballscrew_ros.params import ParameterError
 from ballscrew_ros.solvers.backend import BACKENDS
 from ballscrew_ros.solvers.errors import ConvergenceError
 
 PROG = "ballscrew-twin"
-D = twin.TwinSettings  # the defaults of the run
-C = measured_run.RunChannels  # … and of the measured channels
-PARAMS_FILE = "params.yaml"
+D = TwinInputs  # the defaults
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,13 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--position-units",
         choices=tuple(measured_run.POSITION_UNITS),
-        default=C.position_units,
+        default=D.position_units,
         help="units of the position (default %(default)s; a bag's JointState is in m: give m)",
     )
     p.add_argument(
         "--velocity-units",
         choices=tuple(measured_run.VELOCITY_UNITS),
-        default=C.velocity_units,
+        default=D.velocity_units,
         help="units of the velocity (default %(default)s)",
     )
     p.add_argument(
@@ -95,13 +84,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--torque-units",
         choices=measured_run.MOTOR_UNITS,
-        default="N m",
+        default=D.torque_units,
         help="units of the motor channel: N m, or A for a current (torque = "
         "drive.torque_constant × current)",
     )
     p.add_argument(
         "--motor-joint",
-        default="feed_axis_motor_joint",
+        default=D.motor_joint,
         metavar="NAME",
         help="the joint whose effort a JointState motor topic gives "
         "(default feed_axis_motor_joint)",
@@ -117,13 +106,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--units",
         choices=("g", "m/s2"),
-        default=C.accel_units,
+        default=D.units,
         help="units of the acceleration (default %(default)s)",
     )
     p.add_argument(
         "--axis",
         choices=("x", "y", "z"),
-        default=C.axis,
+        default=D.axis,
         help="axis of a bag's acceleration and force vectors (default %(default)s)",
     )
     p.add_argument("--time-col", metavar="NAME", help="time column of a table [s]")
@@ -181,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--resolution",
         type=float,
-        default=D.options.resolution,
+        default=D.resolution,
         metavar="HZ",
         help="Welch and FRF bin width (default %(default)s Hz)",
     )
@@ -195,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--motion-cutoff",
         type=float,
-        default=C.cutoff_hz,
+        default=D.motion_cutoff,
         metavar="HZ",
         help="zero-phase low-pass of the motion before differentiating (default %(default)s Hz)",
     )
@@ -219,99 +208,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    model_set, cascade = cascade_overrides(parse_overrides(args.set))
-    if args.dt is not None:
-        model_set["integrator.dt"] = args.dt
-    params = load_params(args.params, model_set)
-    if not 0 < args.position < 1:
-        raise AnalysisError(f"--position {args.position:g}: ξ must lie in (0, 1)")
-    channels = measured_run.RunChannels(
-        accel=args.accel,
-        position=args.position_channel,
-        velocity=args.velocity,
-        force=args.force,
-        accel_units=args.units,
-        position_units=args.position_units,
-        velocity_units=args.velocity_units,
-        time_column=args.time_col,
-        rate=args.rate,
-        axis=args.axis,
-        cutoff_hz=args.motion_cutoff,
-        motor=args.motor,
-        motor_units=args.torque_units,
-        motor_joint=args.motor_joint,
+    done = run_twin_folder(
+        TwinInputs(**{f.name: getattr(args, f.name) for f in dataclasses.fields(TwinInputs)})
     )
-    settings = twin.TwinSettings(
-        position=args.position,
-        rate=args.output_rate,
-        backend=args.backend,
-        max_lag=args.max_lag,
-        options=AnalysisOptions(
-            resolution=args.resolution,
-            envelope_band=signals.parse_band(args.envelope_band) if args.envelope_band else None,
-            distance_band=signals.parse_band(args.band) if args.band else None,
-        ),
-        frf_band=signals.parse_band(args.frf_band) if args.frf_band else None,
-        order_resolution=args.order_resolution,
-        fit=tuple(identify.parse_fit(args.fit)) if args.fit else (),
-        static_test=static_fit.read_load_test(args.static_test, relative=args.static_relative)
-        if args.static_test
-        else None,
-        cascade=cascade(params),
-    )
-    run_data = measured_run.load_run(args.measured, channels)
-    result = twin.run_twin(params, run_data, settings)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    entry = twin.twin_entry(result, settings, args.params or "defaults")
-    tree = twin.fitted_tree(result)
-    if tree:
-        (out / PARAMS_FILE).unlink(missing_ok=True)
-        # the starting file with the fitted values merged (a fitted preload force replaces
-        # its interference), so that it can replace --params
-        write_params(
-            out / PARAMS_FILE, tree, Path(args.params) if args.params else None, "ballscrew-twin"
-        )
-        entry["params_file"] = PARAMS_FILE
-    metrics.write_metrics(out / "twin.json", entry)
-    twin.write_timeseries(out / "twin_timeseries.csv", result)
-    figures = report.twin_figures(out, result)
-    (out / "report.md").write_text(report.twin_markdown(entry, figures))
-    _summary(entry, out)
+    for line in summary_lines(done):
+        print(line)
+    print(f"report: {done.report_path}")
     return 0
-
-
-def _summary(entry: dict, out: Path) -> None:
-    comp = entry["metrics"]["comparison"]
-    print(
-        f"lag {entry['lag_s'] * 1e3:+.3f} ms, NRMSE {comp['nrmse']:.4g}, "
-        f"correlation {comp['correlation']:.4f} over {comp['overlap_s']:.4g} s"
-    )
-    for s in entry["segments"]:
-        print(
-            f"segment {s['t_start']:.3f}–{s['t_end']:.3f} s at {s['feed_mm_min']:+.0f} mm/min: "
-            f"RMS measured {s['measured_rms']:.4g}, simulated {s['simulated_rms']:.4g} m/s², "
-            f"r = {s['correlation']:.3f}"
-        )
-    for key, v in {
-        k: v for k, v in (entry["static_fit"] or {}).items() if isinstance(v, dict)
-    }.items():
-        print(f"static test: {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
-    motor = entry["motor_torque"]
-    if motor is not None:
-        print(
-            f"motor torque: measured mean {motor['measured_mean']:.4g}, simulated "
-            f"{motor['simulated_mean']:.4g} N·m, RMS difference {motor['rms_difference']:.4g}"
-            " N·m"
-        )
-        for s in motor["segments"]:
-            print(
-                f"  at {s['feed_mm_min']:+.0f} mm/min: measured {s['measured_mean']:.4g}, "
-                f"simulated {s['simulated_mean']:.4g} N·m"
-            )
-    for key, v in (entry["fit"] or {}).items():
-        print(f"fit {key} = {v['value']:.5g} ± {v['sigma']:.2g} (from {v['start']:.5g})")
-    print(f"report: {out / 'report.md'}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.signal
+from html_support import parse_page
 from rosbags.typesys import Stores, get_typestore
 
 from ballscrew_ros.analysis import orders
@@ -119,7 +120,8 @@ def check_report(out: Path, roles: set[str]) -> dict:
     text = (out / "report.md").read_text()
     assert "m/s²" in text and "envelope_spectrum.png" in text
     page = (out / "report.html").read_text()
-    assert page.startswith("<!DOCTYPE html>") and '<img src="spectrogram.png"' in page
+    assert page.startswith("<!DOCTYPE html>")
+    assert "spectrogram.png" in {img.attrs["src"] for img in parse_page(page).all("img")}
     return metrics
 
 

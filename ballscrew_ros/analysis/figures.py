@@ -1,11 +1,9 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The comparison report: PNG figures (matplotlib, Agg backend), a Markdown summary and the same
-summary as HTML."""
+"""The figures of the comparison and of the twin: PNGs drawn with matplotlib (Agg backend) from
+the analyses' results, which they only read."""
 
 from __future__ import annotations
 
-import html
-import re
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +13,7 @@ import scipy.signal
 
 from ballscrew_ros.analysis.metrics import ChannelAnalysis, Comparison, Prediction
 from ballscrew_ros.analysis.orders import OrderAnalysis
+from ballscrew_ros.analysis.twin import TwinResult
 from ballscrew_ros.units import feed_to_mm_min
 
 #: figure files, in the order the report shows them
@@ -283,201 +282,6 @@ def write_figures(
     return dict(FIGURES)
 
 
-def _fmt(value: Any, spec: str = ".4g") -> str:
-    return "–" if value is None else format(value, spec)
-
-
-def _peak_list(peaks: list[dict[str, float]], n: int = 5) -> str:
-    return ", ".join(f"{p['hz']:.4g} Hz ({p['amplitude']:.3g})" for p in peaks[:n]) or "none"
-
-
-def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
-    """The summary: what was compared, the numbers of metrics.json, the figures."""
-    lines = ["# Comparison report", ""]
-    pred = metrics.get("prediction")
-    feed = metrics.get("feed_mm_min")
-    lines.append(
-        f"Units: all accelerations in m/s² (converted from the source units listed); "
-        f"analysis rate {metrics['rate_hz']:.6g} Hz; offset removal "
-        f"`{metrics['offset']}`; band-pass "
-        f"{metrics['bandpass_hz'] or 'none'}."
-    )
-    if feed is not None:
-        lines.append(f"Feed: {feed:g} mm/min.")
-    if pred:
-        lines.append(
-            f"Predicted ball passage: **{pred['ball_passage_hz']:.5g} Hz** ({pred['source']})."
-        )
-    lines += [
-        "",
-        "## Channels",
-        "",
-        "| | source | units in | RMS | peak | crest | kurtosis | passage line | error |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for role, ch in metrics["channels"].items():
-        bp = ch.get("ball_passage") or {}
-        err = bp.get("error_percent")
-        lines.append(
-            f"| {role} | {ch['source']} [{ch['name']}] | {ch['source_units']} | "
-            f"{_fmt(ch['rms'])} | {_fmt(ch['peak'])} | {_fmt(ch['crest_factor'], '.3g')} | "
-            f"{_fmt(ch['kurtosis'], '.3g')} | {_fmt(bp.get('measured_hz'), '.5g')} Hz | "
-            f"{_fmt(err, '+.2f')} % |"
-        )
-    lines.append("")
-    for role, ch in metrics["channels"].items():
-        lines.append(f"- {role}, Welch peaks: {_peak_list(ch['welch_peaks'])}")
-        lines.append(f"- {role}, envelope peaks: {_peak_list(ch['envelope_peaks'])}")
-    comp = metrics.get("comparison")
-    if comp:
-        lines += [
-            "",
-            "## Measured against simulated",
-            "",
-            f"- lag (simulated shifted to match): {comp['lag_s'] * 1e3:+.3f} ms "
-            f"over an overlap of {comp['overlap_s']:.4g} s",
-            f"- NRMSE (RMS of the difference / RMS measured): {comp['nrmse']:.4g}",
-            f"- correlation: {comp['correlation']:.4f}",
-            f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
-            f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB",
-        ]
-        lines += [f"- **warning**: {text}" for text in comp.get("alignment_warnings", [])]
-    lines += characteristic_section(metrics.get("characteristic_lines"))
-    lines += order_section(metrics.get("orders"))
-    frf = metrics.get("frf")
-    if frf:
-        lines += [
-            "",
-            "## Frequency response (known excitation)",
-            "",
-            f"- main peak {frf['peak_hz']:.5g} Hz, |H1| = {frf['peak_magnitude']:.4g} "
-            f"{frf['units']}, coherence there {frf['coherence_at_peak']:.3f} "
-            f"(mean {frf['mean_coherence']:.3f})",
-        ]
-    lines += ["", "## Figures", ""]
-    lines += [f"![{kind}]({name})" for kind, name in figures.items()]
-    return "\n".join(lines) + "\n"
-
-
-def characteristic_section(
-    block: dict[str, Any] | None, heading: str = "## Characteristic lines of the screw (predicted)"
-) -> list[str]:
-    """Markdown lines of the screw's characteristic lines: predicted, with the strongest
-    envelope line of each channel near each (nothing without a screw speed)."""
-    if not block:
-        return []
-    roles = sorted({role for line in block["lines"] for role in line["envelope"]})
-    lines = [
-        "",
-        heading,
-        "",
-        f"At {block['screw_rpm']:.5g} rpm ({block['source']}); next to each, the strongest "
-        f"envelope line within ±{block['search_window_percent']:g} % of it.",
-        "",
-        "| line | predicted | " + " | ".join(f"{r} envelope" for r in roles) + " |",
-        "|---|---|" + "---|" * len(roles),
-    ]
-    for line in block["lines"]:
-        cells = []
-        for role in roles:
-            m = line["envelope"].get(role)
-            cells.append(
-                "none" if not m else f"{m['hz']:.5g} Hz ({_fmt(m['error_percent'], '+.2f')} %)"
-            )
-        lines.append(
-            f"| {line['label']} | {line['predicted_hz']:.5g} Hz | " + " | ".join(cells) + " |"
-        )
-    return lines
-
-
-def order_section(orders: dict[str, Any] | None) -> list[str]:
-    """Markdown lines of the order analysis (nothing without one)."""
-    if not orders:
-        return []
-    pred = orders.get("predicted_ball_passage_order")
-    lines = [
-        "",
-        "## Order analysis",
-        "",
-        f"Shaft speed from {orders['speed_source']}"
-        + (
-            f" (mean {orders['shaft_hz_mean']:.4g} rev/s)"
-            if np.isfinite(orders["shaft_hz_mean"])
-            else ""
-        )
-        + f"; predicted ball-passage order **{_fmt(pred, '.5g')}**.",
-        "",
-        "| | strongest orders | envelope orders | passage order found | error |",
-        "|---|---|---|---|---|",
-    ]
-    for role, ch in orders["channels"].items():
-        bp = ch.get("ball_passage") or {}
-        peaks = ", ".join(f"{p['order']:.4g}" for p in ch["order_peaks"][:4]) or "none"
-        env = ", ".join(f"{p['order']:.4g}" for p in ch["envelope_order_peaks"][:4]) or "none"
-        lines.append(
-            f"| {role} | {peaks} | {env} | {_fmt(bp.get('order'), '.5g')} | "
-            f"{_fmt(bp.get('error_percent'), '+.2f')} % |"
-        )
-    return lines
-
-
-def html_report(markdown: str) -> str:
-    """The Markdown summary as a standalone HTML page (only the constructs markdown_report
-    writes: headings, one table, lists, images, bold and code spans)."""
-    body: list[str] = []
-    in_list = in_table = False
-    for line in markdown.splitlines():
-        if in_list and not line.startswith("- "):
-            body.append("</ul>")
-            in_list = False
-        if in_table and not line.startswith("|"):
-            body.append("</table>")
-            in_table = False
-        if line.startswith("#"):
-            level = len(line) - len(line.lstrip("#"))
-            body.append(f"<h{level}>{_inline(line[level:].strip())}</h{level}>")
-        elif line.startswith("|"):
-            cells = [c.strip() for c in line.strip("|").split("|")]
-            if set("".join(cells)) <= set("-"):
-                continue
-            tag = "td" if in_table else "th"
-            if not in_table:
-                body.append("<table>")
-                in_table = True
-            body.append("<tr>" + "".join(f"<{tag}>{_inline(c)}</{tag}>" for c in cells) + "</tr>")
-        elif line.startswith("- "):
-            if not in_list:
-                body.append("<ul>")
-                in_list = True
-            body.append(f"<li>{_inline(line[2:])}</li>")
-        elif line.startswith("!["):
-            alt, _, src = line[2:].partition("](")
-            body.append(
-                f'<p><img src="{html.escape(src.rstrip(")"))}" '
-                f'alt="{html.escape(alt)}" style="max-width:100%"></p>'
-            )
-        elif line.strip():
-            body.append(f"<p>{_inline(line)}</p>")
-    body += ["</ul>"] * in_list + ["</table>"] * in_table
-    style = (
-        "body{font-family:sans-serif;max-width:1100px;margin:auto}"
-        "table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:2px 6px}"
-    )
-    return (
-        f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>Comparison report"
-        f"</title><style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
-    )
-
-
-def _inline(text: str) -> str:
-    """**bold** and `code` spans, HTML-escaped."""
-    out = html.escape(text)
-    out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
-    return re.sub(r"`(.+?)`", r"<code>\1</code>", out)
-
-
-# -- the twin of a measured run ----------------------------------------------------------------
-
 #: the twin's figure files, in the order the report shows them
 TWIN_FIGURES = {
     "speed": "speed_profile.png",
@@ -491,8 +295,8 @@ TWIN_FIGURES = {
 SEGMENT_WINDOW = 0.05
 
 
-def twin_figures(out: Path, result: Any) -> dict[str, str]:
-    """The twin's PNGs (a TwinResult); returns {kind: file name} of those written."""
+def twin_figures(out: Path, result: TwinResult) -> dict[str, str]:
+    """The twin's PNGs; returns {kind: file name} of those written."""
     written: dict[str, str] = {}
     t = result.sim.t
     fig, (ax_v, ax_x) = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
@@ -603,119 +407,3 @@ def twin_figures(out: Path, result: Any) -> dict[str, str]:
     envelope_plot(out / TWIN_FIGURES["envelope"], channels, None, 0)
     written["spectra"], written["envelope"] = TWIN_FIGURES["spectra"], TWIN_FIGURES["envelope"]
     return written
-
-
-def twin_markdown(entry: dict[str, Any], figures: dict[str, str]) -> str:
-    """The twin's report: what was driven, the table per segment, the whole run, the fit."""
-    comp = entry["metrics"]["comparison"]
-    lines = [
-        "# Twin of a measured run",
-        "",
-        f"Measured run `{entry['source']}` ({entry['motion_from']}), "
-        f"{entry['t_start_s']:.4f}–{entry['t_end_s']:.4f} s; model parameters from "
-        f"`{entry['params_source']}`, nut at ξ = {entry['position_xi']:g} where the log's "
-        f"position is zero; integrator step {entry['dt_s']:g} s, analysis rate "
-        f"{entry['rate_hz']:.6g} Hz. Accelerations in m/s², forces in N.",
-        "",
-        f"![speed profile]({figures['speed']})",
-        "",
-        "## Segments of constant feed",
-        "",
-        "| from [s] | to [s] | feed [mm/min] | RMS measured | RMS twin | NRMSE | r | "
-        "spectral distance [dB] | ball passage [Hz]: predicted, measured, twin |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for s in entry["segments"]:
-        found = [
-            (c["ball_passage"] or {}).get("measured_hz")
-            for c in (s["metrics"]["measured"], s["metrics"]["simulated"])
-        ]
-        lines.append(
-            f"| {s['t_start']:.3f} | {s['t_end']:.3f} | {s['feed_mm_min']:+.0f} | "
-            f"{_fmt(s['measured_rms'])} | {_fmt(s['simulated_rms'])} | "
-            f"{_fmt(s['nrmse'], '.3g')} | {_fmt(s['correlation'], '.3f')} | "
-            f"{_fmt(s['spectral_distance_db'], '.3g')} | "
-            f"{_fmt(s['ball_passage_hz'], '.4g')}, {_fmt(found[0], '.4g')}, "
-            f"{_fmt(found[1], '.4g')} |"
-        )
-    if not entry["segments"]:
-        lines.append("| – | – | no segment of constant feed | | | | | | |")
-    for s in entry["segments"]:
-        lines += characteristic_section(
-            s.get("characteristic_lines"),
-            f"### Characteristic lines (predicted), {s['t_start']:.3f}–{s['t_end']:.3f} s",
-        )
-    lines += [
-        "",
-        f"![segments]({figures['segments']})",
-        "",
-        "## The whole run",
-        "",
-        f"- lag (twin shifted to match): {entry['lag_s'] * 1e3:+.3f} ms "
-        f"({entry['lag_samples']} samples)",
-        f"- NRMSE {comp['nrmse']:.4g}, correlation {comp['correlation']:.4f} over "
-        f"{comp['overlap_s']:.4g} s",
-        f"- log-spectral distance: {comp['spectral_distance_db']:.3g} dB",
-    ]
-    frf = entry["metrics"].get("frf")
-    if frf:
-        lines += [
-            "",
-            "## Frequency response, force → acceleration",
-            "",
-            "| | peak [Hz] | peak |H1| | coherence at peak | mean coherence |",
-            "|---|---|---|---|---|",
-        ]
-        for role, f in frf.items():
-            lines.append(
-                f"| {role} | {f['peak_hz']:.5g} | {f['peak_magnitude']:.4g} | "
-                f"{f['coherence_at_peak']:.3f} | {f['mean_coherence']:.3f} |"
-            )
-        lines += ["", f"![frf]({figures['frf']})"]
-    if entry.get("fit"):
-        band = entry["fit_band_hz"]
-        how = (
-            [
-                f"FRF fit band {band[0]:.4g}–{band[1]:.4g} Hz (linearised model, corrected for "
-                "its bias against the nonlinear twin)"
-            ]
-            if band
-            else []
-        )
-        if "contact.slip_factor" in entry["fit"]:
-            how.append("the slip from the ball-passage order found in the envelope order spectrum")
-        lines += [
-            "",
-            "## Identified parameters",
-            "",
-            "; ".join(how) + "; the time-domain check is the comparison above, made with "
-            "these values. Written to "
-            f"`{entry.get('params_file', 'params.yaml')}`.",
-            "",
-            "| parameter | start | fitted | σ |",
-            "|---|---|---|---|",
-        ]
-        for key, v in entry["fit"].items():
-            lines.append(
-                f"| `{key}` | {v['start']:.5g} | **{v['value']:.5g}** | {v['sigma']:.2g} |"
-            )
-    orders_block = entry["metrics"].get("orders")
-    if orders_block:
-        lines += order_section(
-            {
-                "speed_source": "the reconstructed feed motion",
-                "shaft_hz_mean": float("nan"),
-                **orders_block,
-            }
-        )
-        lines += ["", f"![orders]({figures['orders']})"]
-    else:
-        lines += ["", "Order analysis: the run covers too few screw revolutions."]
-    lines += [
-        "",
-        "## Spectra",
-        "",
-        f"![spectra]({figures['spectra']})",
-        f"![envelope]({figures['envelope']})",
-    ]
-    return "\n".join(lines) + "\n"
