@@ -21,7 +21,9 @@ twin.json (``schema: ballscrew_ros.twin/1``; SI units, NaN → null)::
     fit: {parameter key: {value, sigma, start}} | null, fit_band_hz, fit_rms_log_residual,
     static_fit: {source, rows, rms_um, correlation, contact.stiffness_scale: {value, sigma,
                  start}, preload key: {value, sigma, start}, axial_preload_n,
-                 interference_m} | null  (the load–deflection test fitted first)
+                 interference_m} | null  (the load–deflection test fitted first),
+    motor_torque: {...} | null (motor_channel.motor_entry),
+    params_file: the fitted parameter file in the folder (only when anything was fitted)
 
 Each segment is analysed as ``ballscrew-compare`` analyses a record (spectra, envelope spectra,
 the ball-passage line predicted at the segment's feed, NRMSE, correlation, spectral distance),
