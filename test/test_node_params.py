@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ballscrew_ros.axis.settings import node_values
 from ballscrew_ros.cli import program, sim, twin
-from ballscrew_ros.cli.node_params import node_values
 from ballscrew_ros.node_settings import (
     node_defaults,
     node_model_overrides,

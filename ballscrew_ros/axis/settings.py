@@ -9,7 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any
 
-from ballscrew_ros.node_settings import RUNTIME, check_parameter
+from ballscrew_ros.node_settings import (
+    RUNTIME,
+    NodeValues,
+    check_parameter,
+    offline_defaults,
+    read_node_file,
+)
 from ballscrew_ros.params import ParameterError
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
 
@@ -126,3 +132,18 @@ def settings_values(s: Settings) -> dict[str, Any]:
         "servo.max_acceleration": s.profile.acceleration,
         "servo.max_jerk": s.profile.jerk,
     }
+
+
+def node_values(path: str | None) -> NodeValues:
+    """The node parameters of an offline run: the file ``path``'s, with the node's checks of
+    the whole set (pose_rate divides publish_rate, the excitation within limits.max_force), or
+    without a file the offline defaults. ParameterError names the file and the parameter."""
+    if path is None:
+        return offline_defaults()
+    node = read_node_file(path)
+    try:
+        structure(dict(node.values))
+        runtime_settings(dict(node.values))
+    except ValueError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+    return node

@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ballscrew_ros.cli.node_params import add_node_params, node_values
+from ballscrew_ros.axis.settings import node_values
+from ballscrew_ros.cli.node_params import add_node_params
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text

@@ -12,7 +12,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ballscrew_ros.cli.node_params import add_node_params, node_values
+from ballscrew_ros.axis.settings import node_values
+from ballscrew_ros.cli.node_params import add_node_params
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.operating_point import Load, checked_hz
