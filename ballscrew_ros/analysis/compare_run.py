@@ -217,6 +217,7 @@ def run_compare(inp: CompareInputs) -> CompareResult:
             rate=inp.rate,
             rate_field=inp.rate_field,
             units="N",
+            bag_field=loaders.force_field(inp.axis),  # a bag's WrenchStamped, not an Imu
         )
         frf = signals.frf_h1(
             _prepare(force, rate, "mean", None), channels[0].x, rate, options.resolution
@@ -267,6 +268,7 @@ def _shaft_speed(
             rate_field=inp.rate_field,
             time_column=inp.time_column,
             axis=inp.axis,
+            bag_field=loaders.joint_field("velocity"),  # a bag's joint_states [m/s]
         )
         scale = {"rpm": 1 / 60.0, "mm/min": MM_PER_MIN / lead, "m/s": 1 / lead}[inp.speed_units]
         t = start + np.arange(n) / rate

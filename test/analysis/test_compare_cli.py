@@ -17,7 +17,7 @@ import scipy.signal
 from html_support import parse_page
 from rosbags.typesys import Stores, get_typestore
 
-from ballscrew_ros.analysis import orders
+from ballscrew_ros.analysis import orders, synthetic_run
 from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare, summary_lines
 from ballscrew_ros.analysis.loaders import G0
 from ballscrew_ros.cli.compare import main
@@ -241,6 +241,34 @@ def test_known_excitation_gives_the_frf(tmp_path: Path) -> None:
     assert frf["coherence_at_peak"] > 0.95
     assert frf["units"] == "m/s^2 per N"
     assert "Frequency response" in (out / "report.md").read_text()
+
+
+def test_a_bags_wrench_topic_is_the_excitation(tmp_path: Path) -> None:
+    """Measured run and excitation from one bag (Imu and WrenchStamped topics, as the node and
+    a force sensor's driver record them): the force is read as a WrenchStamped's force, not
+    refused as "not an Imu"; the 300 Hz resonance of the test above is found in its FRF."""
+    rate = 2000.0
+    rng = np.random.default_rng(5)
+    force = rng.normal(0, 100.0, int(8 * rate))
+    b, a = scipy.signal.iirpeak(300.0, 10.0, fs=rate)
+    response = scipy.signal.lfilter(b, a, force) / 58.0
+    t = 1.0 + np.arange(force.size) / rate
+    bag = synthetic_run.write_bag(
+        tmp_path / "run", {"accel": (t, response), "position": (t, 0 * t), "force": (t, force)}
+    )
+    out = tmp_path / "report"
+    compare(
+        measured=str(bag),
+        channel="/worktable/imu",
+        excitation=str(bag),
+        excitation_channel="/table/wrench",
+        frf_band="100:900",
+        resolution=2.0,
+        out=str(out),
+    )
+    frf = json.loads((out / "metrics.json").read_text())["frf"]
+    assert frf["peak_hz"] == pytest.approx(300, rel=0.02)
+    assert frf["coherence_at_peak"] > 0.95
 
 
 @pytest.mark.slow
