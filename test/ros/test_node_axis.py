@@ -132,8 +132,11 @@ def test_bad_messages_are_counted_in_diagnostics_and_logged(axis):
     )
     assert diag_values(probe.got("/diagnostics")[-1])["last_rejection"] in reasons
     assert any(f"not applied: {r}" in proc.log() for r in reasons), proc.log()
+    z_start = joints(probe)[1][0]
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.01))  # a good one applies
-    probe.wait_for(lambda: joints(probe)[2].max() >= 0.0099, "the good command", axis=proc)
+    # travel, not the speed: at speed_factor 0 the move may be over (the soft limit) before a
+    # probe on a loaded machine gets a message of it; the travel stays
+    probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-3, "the good command", axis=proc)
     assert np.all(np.isfinite(joints(probe)[1]))
 
 
@@ -224,9 +227,12 @@ def test_a_command_whose_publisher_is_gone_is_applied(axis):
     publisher may come and go before the node has looked at who publishes (a busy machine),
     and the command, in the node's reader once acknowledged, is taken all the same."""
     proc, probe = start_axis(axis, domain(69), "command_timeout:=0.0")
+    z_start = joints(probe)[1][0]
     pub = probe.node.create_publisher(TwistStamped, "cmd_vel", 10)
     probe.wait_for(lambda: pub.get_subscription_count() > 0, "the node's cmd_vel", axis=proc)
     pub.publish(twist(0.02))
     assert pub.wait_for_all_acked(Duration(seconds=60)), "the node's reader did not acknowledge"
     probe.node.destroy_publisher(pub)
-    probe.wait_for(lambda: joints(probe)[2].max() > 0.019, "the commanded speed", axis=proc)
+    # the travel it made, which stays: at speed_factor 0 the whole move to the soft limit may
+    # be over before a probe on a loaded machine takes one message of it (a run did so)
+    probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-2, "1 cm of travel", axis=proc)
