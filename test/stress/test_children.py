@@ -62,40 +62,26 @@ def started_pid(out: str) -> int:
     return int(out.split()[0])
 
 
+def run(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run(list(argv), capture_output=True, text=True, timeout=120, env=env())
+
+
 def test_a_guarded_child_dies_with_its_starter() -> None:
-    run = subprocess.run(
-        [sys.executable, "-c", STARTER, "guarded"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=env(),
-    )
-    assert run.returncode == 3, run.stderr
-    assert gone_within(started_pid(run.stdout), 10.0)
+    started = run(sys.executable, "-c", STARTER, "guarded")
+    assert started.returncode == 3, started.stderr
+    assert gone_within(started_pid(started.stdout), 10.0)
 
 
 def test_an_unguarded_child_survives_and_reap_kills_it() -> None:
     """The counter-case (what the guard is for), then the reaper: the command's exit code, the
     orphan killed and named."""
-    run = subprocess.run(
-        [sys.executable, "-c", STARTER, "unguarded"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=env(),
-    )
-    orphan = started_pid(run.stdout)
+    started = run(sys.executable, "-c", STARTER, "unguarded")
+    orphan = started_pid(started.stdout)
     try:
         assert not gone_within(orphan, 1.0)  # nothing kills it: it would run for 10 min
     finally:
         os.kill(orphan, signal.SIGKILL)
-    reaped = subprocess.run(
-        [sys.executable, str(REAP), sys.executable, "-c", STARTER, "unguarded"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=env(),
-    )
+    reaped = run(sys.executable, str(REAP), sys.executable, "-c", STARTER, "unguarded")
     assert reaped.returncode == 3, reaped.stderr
     assert not running(started_pid(reaped.stdout))
     assert "killed 1 process(es) the run left behind" in reaped.stderr
@@ -103,19 +89,11 @@ def test_an_unguarded_child_survives_and_reap_kills_it() -> None:
 
 
 def test_reap_passes_the_exit_code_and_leaves_nothing_when_nothing_was_left() -> None:
-    done = subprocess.run(
-        [sys.executable, str(REAP), sys.executable, "-c", "raise SystemExit(5)"],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    done = run(sys.executable, str(REAP), sys.executable, "-c", "raise SystemExit(5)")
     assert done.returncode == 5
     assert "left behind" not in done.stderr
-    killed = subprocess.run(
-        [sys.executable, str(REAP), sys.executable, "-c", "import os; os.kill(os.getpid(), 9)"],
-        capture_output=True,
-        text=True,
-        timeout=60,
+    killed = run(
+        sys.executable, str(REAP), sys.executable, "-c", "import os; os.kill(os.getpid(), 9)"
     )
     assert killed.returncode == 128 + signal.SIGKILL
 
@@ -131,12 +109,6 @@ def test_a_node_of_the_rig_dies_with_the_test_process_that_started_it(tmp_path: 
         print(node.proc.pid, flush=True)
         os._exit(3)
     """)
-    run = subprocess.run(
-        [sys.executable, "-c", code, str(tmp_path / "node.log")],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        env=env(),
-    )
-    assert run.returncode == 3, run.stderr
-    assert gone_within(started_pid(run.stdout), 10.0), (tmp_path / "node.log").read_text()
+    started = run(sys.executable, "-c", code, str(tmp_path / "node.log"))
+    assert started.returncode == 3, started.stderr
+    assert gone_within(started_pid(started.stdout), 10.0), (tmp_path / "node.log").read_text()
