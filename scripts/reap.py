@@ -77,12 +77,16 @@ def main(argv: list[str]) -> int:
     if libc.prctl(PR_SET_CHILD_SUBREAPER, 1, 0, 0, 0) != 0:
         raise OSError(ctypes.get_errno(), "prctl(PR_SET_CHILD_SUBREAPER)")
     proc = subprocess.Popen(argv)
-    while True:
+    status = None
+    while status is None:
         try:
-            code = proc.wait()
-            break
+            # every orphan that ends meanwhile is collected here too (no zombies pile up)
+            pid, st = os.waitpid(-1, 0)
         except KeyboardInterrupt:  # Ctrl-C reaches the command too: let it finish its way
             continue
+        if pid == proc.pid:
+            status = st
+    code = os.waitstatus_to_exitcode(status)
     killed = reap_all()
     if killed:
         print(f"reap.py: killed {len(killed)} process(es) the run left behind:", file=sys.stderr)

@@ -88,6 +88,33 @@ def test_an_unguarded_child_survives_and_reap_kills_it() -> None:
     assert "time.sleep(600)" in reaped.stderr
 
 
+#: a command under reap.py: an orphan that ends at once (its parent gone first), then how many
+#: zombies reap.py (this command's parent) holds half a second later
+ORPHAN_THAT_ENDS = textwrap.dedent("""
+    import os, subprocess, sys, time
+    from pathlib import Path
+    subprocess.Popen([sys.executable, "-c", "import subprocess, sys; "
+                      "subprocess.Popen([sys.executable, '-c', 'pass'])"]).wait()
+    time.sleep(0.5)
+    zombies = 0
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            state, ppid = stat.read_text().rpartition(")")[2].split()[:2]
+        except OSError:
+            continue
+        zombies += int(ppid) == os.getppid() and state == "Z"
+    print(zombies)
+""")
+
+
+def test_reap_collects_orphans_that_end_during_the_run() -> None:
+    """A long run's ended orphans (every node a test stopped) are collected as they end, not
+    held as zombies to the end."""
+    done = run(sys.executable, str(REAP), sys.executable, "-c", ORPHAN_THAT_ENDS)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["0"]
+
+
 def test_reap_passes_the_exit_code_and_leaves_nothing_when_nothing_was_left() -> None:
     done = run(sys.executable, str(REAP), sys.executable, "-c", "raise SystemExit(5)")
     assert done.returncode == 5
