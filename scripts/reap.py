@@ -8,8 +8,9 @@ pytest-timeout's thread method ends a hung run with os._exit: no fixture or atex
 runs, and what a test started in a session of its own (a node, a recorder, a bash tutorial)
 would go on running, a node at full speed, for as long as the machine is up. This process makes
 itself the subreaper of everything below it (prctl PR_SET_CHILD_SUBREAPER: orphans are
-re-parented here, not to init), waits for the command, then SIGKILLs each orphan until none is
-left and names them on stderr. The exit code is the command's. Linux only, as the ROS wheels."""
+re-parented here, not to init), waits for the command, gives the orphans GRACE s to end by
+themselves, then SIGKILLs each one until none is left and names them on stderr. The exit code is
+the command's. Linux only, as the ROS wheels."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import time
 from pathlib import Path
 
 PR_SET_CHILD_SUBREAPER = 36  # prctl(2)
+GRACE = 2.0  # s for what the command left to end by itself before it is killed
 
 
 def children() -> dict[int, str]:
@@ -43,8 +45,14 @@ def children() -> dict[int, str]:
 
 
 def reap_all() -> list[str]:
-    """SIGKILL every child (each orphan's own children come up to us in turn) and collect the
-    exit statuses; the command lines killed."""
+    """Give the orphans GRACE s to end by themselves (a multiprocessing resource tracker ends
+    once the pipe of the process it served closes), then SIGKILL every one left (each
+    orphan's own children come up to us in turn) and collect the exit statuses; the command
+    lines killed."""
+    end = time.monotonic() + GRACE
+    while children() and time.monotonic() < end:
+        time.sleep(0.05)
+        _collect()
     killed = []
     while left := children():
         for pid, cmdline in left.items():

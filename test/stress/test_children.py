@@ -115,6 +115,18 @@ def test_reap_collects_orphans_that_end_during_the_run() -> None:
     assert done.stdout.split() == ["0"]
 
 
+def test_reap_waits_for_an_orphan_that_ends_by_itself() -> None:
+    """What ends within the grace period (a multiprocessing resource tracker once its process is
+    gone) is neither killed nor named."""
+    code = (
+        "import subprocess, sys; subprocess.Popen([sys.executable, '-c', "
+        "'import time; time.sleep(0.5)'], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)"
+    )
+    done = run(sys.executable, str(REAP), sys.executable, "-c", code)
+    assert done.returncode == 0
+    assert "left behind" not in done.stderr
+
+
 def test_reap_passes_the_exit_code_and_leaves_nothing_when_nothing_was_left() -> None:
     done = run(sys.executable, str(REAP), sys.executable, "-c", "raise SystemExit(5)")
     assert done.returncode == 5
