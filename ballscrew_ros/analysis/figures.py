@@ -114,6 +114,17 @@ def spectra_overlay(path: Path, channels: list[ChannelAnalysis]) -> None:
     _save(fig, path)
 
 
+def _found_line(ax: Any, x: float, amplitude: float, role: str, label: str) -> None:
+    """The line a channel's spectrum shows, ringed in its colour."""
+    ax.plot(x, amplitude, "o", mfc="none", ms=9, color=COLOURS[role], label=label)
+
+
+def _predicted_lines(ax: Any, x0: float, harmonics: int, label: str) -> None:
+    """The predicted line ``x0`` and its harmonics, dashed, labelled once."""
+    for k in range(1, harmonics + 1):
+        ax.axvline(k * x0, color="tab:red", ls="--", lw=0.8, label=label if k == 1 else None)
+
+
 def envelope_plot(
     path: Path, channels: list[ChannelAnalysis], prediction: Prediction | None, harmonics: int
 ) -> None:
@@ -125,28 +136,19 @@ def envelope_plot(
             ch.envelope.f, ch.envelope.amplitude, lw=0.7, color=COLOURS[ch.role], label=_label(ch)
         )
         if ch.passage is not None and ch.passage.measured_hz is not None:
-            ax.plot(
+            _found_line(
+                ax,
                 ch.passage.measured_hz,
                 ch.passage.amplitude,
-                "o",
-                mfc="none",
-                ms=9,
-                color=COLOURS[ch.role],
-                label=f"{ch.role} line {ch.passage.measured_hz:.4g} Hz "
+                ch.role,
+                f"{ch.role} line {ch.passage.measured_hz:.4g} Hz "
                 f"({ch.passage.error_percent:+.2f} %)",
             )
         top = max(top, ch.envelope.f[-1])
     xmax = top
     if prediction is not None:
         f0 = prediction.ball_passage_hz
-        for k in range(1, harmonics + 1):
-            ax.axvline(
-                k * f0,
-                color="tab:red",
-                ls="--",
-                lw=0.8,
-                label=f"predicted ball passage {f0:.4g} Hz and harmonics" if k == 1 else None,
-            )
+        _predicted_lines(ax, f0, harmonics, f"predicted ball passage {f0:.4g} Hz and harmonics")
         xmax = min(top, (harmonics + 1.5) * f0)
     ax.set_xlim(0, xmax)
     ax.set_xlabel("frequency [Hz]")
@@ -229,29 +231,22 @@ def order_plot(
         )
         bottom.plot(a.envelope.order, a.envelope.amplitude, lw=0.7, color=COLOURS[role], label=role)
         if a.passage is not None and a.passage.order is not None:
-            bottom.plot(
+            _found_line(
+                bottom,
                 a.passage.order,
                 a.passage.amplitude,
-                "o",
-                mfc="none",
-                ms=9,
-                color=COLOURS[role],
-                label=f"{role} line at order {a.passage.order:.4g} "
-                f"({a.passage.error_percent:+.2f} %)",
+                role,
+                f"{role} line at order {a.passage.order:.4g} ({a.passage.error_percent:+.2f} %)",
             )
         xmax = max(xmax, float(a.spectrum.order[-1]))
     if predicted is not None:
         for ax in (top, bottom):
-            for k in range(1, harmonics + 1):
-                ax.axvline(
-                    k * predicted,
-                    color="tab:red",
-                    ls="--",
-                    lw=0.8,
-                    label=f"predicted ball-passage order {predicted:.4g} and harmonics"
-                    if k == 1
-                    else None,
-                )
+            _predicted_lines(
+                ax,
+                predicted,
+                harmonics,
+                f"predicted ball-passage order {predicted:.4g} and harmonics",
+            )
         xmax = min(xmax, (harmonics + 1.5) * predicted)
     for ax, what in ((top, "amplitude [m/s²]"), (bottom, "envelope amplitude [m/s²]")):
         ax.set_xlim(0, xmax)
