@@ -23,7 +23,8 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from typing import Any, cast
 
 BLAS_THREAD_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
 MMAP_THRESHOLD = 256 * 1024  # bytes: glibc's default start (128 KiB) ×2, below a bag chunk
@@ -66,7 +67,7 @@ def release_free_memory() -> bool:
     return True
 
 
-def _libc_function(name: str, argtypes: list) -> ctypes._CFuncPtr | None:
+def _libc_function(name: str, argtypes: list[type[Any]]) -> Callable[..., int] | None:
     """A function of the C library this process runs on, returning int; None where it has
     none of that name (not glibc)."""
     try:
@@ -74,7 +75,7 @@ def _libc_function(name: str, argtypes: list) -> ctypes._CFuncPtr | None:
     except (OSError, AttributeError):
         return None
     function.argtypes, function.restype = argtypes, ctypes.c_int
-    return function
+    return cast("Callable[..., int]", function)
 
 
 def blas_threads() -> int | None:
@@ -84,7 +85,7 @@ def blas_threads() -> int | None:
     return None
 
 
-def _openblas_calls() -> Iterator[tuple[ctypes._CFuncPtr, ctypes._CFuncPtr]]:
+def _openblas_calls() -> Iterator[tuple[Callable[..., int], Callable[..., int]]]:
     """(set_num_threads, get_num_threads) of each OpenBLAS library mapped into this process."""
     for path in _loaded_libraries():
         if "openblas" not in os.path.basename(path).lower():

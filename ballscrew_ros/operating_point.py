@@ -109,8 +109,11 @@ class Load:
         [rad/s], set to ``value`` (the others kept)."""
         if key == "omega":
             return replace(self, omega=value)
-        x, y, _ = getattr(self, key)
-        return replace(self, **{key: (x, y, value)})
+        if key == "force":
+            return replace(self, force=(*self.force[:2], value))
+        if key == "amplitude":
+            return replace(self, amplitude=(*self.amplitude[:2], value))
+        raise KeyError(key)
 
 
 #: the keys that set the feed (one of them)

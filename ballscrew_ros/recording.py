@@ -12,8 +12,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from ballscrew_ros import __version__
-from ballscrew_ros.axis.settings import RUNTIME, Settings, runtime_settings, settings_values
+from ballscrew_ros.axis.settings import Settings, runtime_settings, settings_values
 from ballscrew_ros.bag.qos import DEFAULT_QOS, TopicQos
+from ballscrew_ros.node_settings import RUNTIME
 from ballscrew_ros.params import SPALL_SURFACES
 
 #: custom_data keys

@@ -60,7 +60,7 @@ def write_outputs(result: RunResult, summary: dict[str, Any], out: Path) -> None
     """timeseries.csv / .npz, summary.json and z.png (worktable z displacement and acceleration)."""
     out.mkdir(parents=True, exist_ok=True)
     cols = timeseries_columns(result.samples, result.scenario.params)
-    np.savez_compressed(out / "timeseries.npz", **cols)
+    np.savez_compressed(out / "timeseries.npz", allow_pickle=False, **cols)
     names = list(cols)
     np.savetxt(
         out / "timeseries.csv",

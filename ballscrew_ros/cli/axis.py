@@ -17,7 +17,7 @@ import threading
 
 import rclpy
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ballscrew_ros.entry import prepare_process
@@ -29,12 +29,12 @@ from ballscrew_ros.ros.rclpy_private import RCLError
 from ballscrew_ros.ros.signals import Stopping, spin_until_shutdown
 
 
-def _executor(name: str):
+def _executor(name: str) -> Executor:
     """The executor for subscriptions, services and parameters. ``single`` by default: with the
     Kilted wheels here, rclpy.experimental.EventsExecutor (a third of the cost per message) did
     not deliver messages published by other processes, so it is opt-in (``--executor events``)."""
     if name == "events":
-        from rclpy.experimental import EventsExecutor
+        from rclpy.experimental.events_executor import EventsExecutor
 
         return EventsExecutor()
     return SingleThreadedExecutor()

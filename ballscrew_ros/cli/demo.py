@@ -131,6 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     for item in args.set:
         cmd += ["-p", item]
     print(f"feed_axis on ROS_DOMAIN_ID={env['ROS_DOMAIN_ID']}; node log: {out / 'axis.log'}")
+    from ballscrew_ros.motion.program import LOAD_LEAD
     from ballscrew_ros.ros.program_client import LiveError, run_live
 
     with open(out / "axis.log", "w") as log:
@@ -142,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
                 out.resolve(),
                 domain_id=int(env["ROS_DOMAIN_ID"]),
                 wait=300.0,
-                **({"lead": QUICK_LEAD} if args.quick else {}),
+                lead=QUICK_LEAD if args.quick else LOAD_LEAD,
             )
         except (LiveError, ProgramError) as exc:
             print(f"ballscrew-demo: {exc} (see {out / 'axis.log'})", file=sys.stderr)

@@ -29,7 +29,7 @@ from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
-from ballscrew_ros.motion.program import EnvelopeError, ProgramRun, run_offline
+from ballscrew_ros.motion.program import EnvelopeError, OfflineRun, ProgramRun, run_offline
 from ballscrew_ros.node_settings import axial_weight, cascade_overrides, node_defaults
 from ballscrew_ros.params import ModelParams, ParameterError, parse_overrides
 from ballscrew_ros.session import default_limits
@@ -108,7 +108,7 @@ def format_table(run: ProgramRun) -> str:
     return "\n".join(lines)
 
 
-def write_outputs(out: Path, result, run: ProgramRun, params: ModelParams) -> None:
+def write_outputs(out: Path, result: OfflineRun, run: ProgramRun, params: ModelParams) -> None:
     """Time series (NPZ: ballscrew-sim's columns, with the drive's in servo mode, and the
     set-point and following error), the table (CSV), the summary (JSON) and two PNGs."""
     import matplotlib
@@ -122,6 +122,7 @@ def write_outputs(out: Path, result, run: ProgramRun, params: ModelParams) -> No
     out.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(
         out / "timeseries.npz",
+        allow_pickle=False,
         **timeseries_columns(s, params),
         setpoint=s.setpoint,
         following_error=s.following_error(),

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from ballscrew_ros.cli.cached_run import add_run_options, bad_workers, run_cached
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.study.spec import StudyError, load_study
-from ballscrew_ros.study.tasks import study_tasks
+from ballscrew_ros.study.tasks import SweepTask, study_tasks
 
 if TYPE_CHECKING:
     from ballscrew_ros.study.runner import StudyRun
@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> int:
         for t in tasks:
             print(
                 f"  {t.case}"
-                + (f" ({t.direction}, {len(t.values)} points)" if hasattr(t, "direction") else "")
+                + (f" ({t.direction}, {len(t.values)} points)" if isinstance(t, SweepTask) else "")
             )
         return 0
     if bad_workers("ballscrew-study", args.workers):

@@ -128,7 +128,10 @@ def _load_comment(text: str, line: int, load: Load, words: list[LoadWord]) -> Lo
 
 def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
     """The code of a line without comments, and the comments' texts."""
-    code, comments, depth, current = [], [], 0, []
+    code: list[str] = []
+    comments: list[str] = []
+    current: list[str] = []
+    depth = 0
     for ch in raw:
         if depth == 0 and ch == ";":
             comments.append("".join(raw[raw.index(";") + 1 :]))
@@ -150,7 +153,7 @@ def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
 
 
 #: the G words of one modal group: a block may give at most one of each group
-_MODAL_GROUPS = {
+_MODAL_GROUPS: dict[float, str] = {
     0: "motion",
     1: "motion",
     4: "dwell",

@@ -128,4 +128,4 @@ def profile_duration(limits: ProfileLimits, distance: float) -> float:
     )
     trajectory = Trajectory(1)
     otg.calculate(i, trajectory)
-    return trajectory.duration
+    return float(trajectory.duration)

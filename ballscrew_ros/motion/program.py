@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from ruckig import InputParameter, Result, Ruckig, Trajectory
@@ -28,7 +29,7 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.errors import BallscrewError, CommandError
 from ballscrew_ros.model.build import Model
-from ballscrew_ros.motion.gcode import DWELL, RAPID, Block, Program, ProgramError
+from ballscrew_ros.motion.gcode import DWELL, Block, Program, ProgramError
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
 from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams
@@ -126,17 +127,17 @@ def _plan_block(
         )
     if target == position:
         return PlannedBlock(b, (), 0.0)
-    velocity = prof.velocity if b.kind == RAPID else min(b.feed, prof.velocity)
+    velocity = prof.velocity if b.feed is None else min(b.feed, prof.velocity)  # None: a rapid
     move = _move(position, target, velocity, prof)
     times = [k * SAMPLE for k in range(1, int(move.duration / SAMPLE) + 1)]
     if not times or times[-1] < move.duration - 1e-9:
         times.append(move.duration)
-    points = []
+    samples = []
     for t in times:
         p, v, a = (x[0] for x in move.at_time(t))
-        points.append(TrajectoryPoint(t, p, v, a))
-    points[-1] = TrajectoryPoint(move.duration, target, 0.0, 0.0)
-    return PlannedBlock(b, tuple(points), move.duration)
+        samples.append(TrajectoryPoint(t, p, v, a))
+    samples[-1] = TrajectoryPoint(move.duration, target, 0.0, 0.0)
+    return PlannedBlock(b, tuple(samples), move.duration)
 
 
 @dataclass
@@ -225,8 +226,8 @@ def contact_breach(samples: Samples, model: Model) -> str:
 class ProgramRun:
     """A run's per-block table and summary (SI; the CLI converts to mm, µm)."""
 
-    rows: list[dict]
-    summary: dict
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
 
 
 def _window(t: np.ndarray, start: float, duration: float) -> np.ndarray:

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ballscrew_ros.study.runner import StudyRun
-from ballscrew_ros.study.tasks import Result, SweepResult, SweepTask, Task
+from ballscrew_ros.study.tasks import Result, SweepResult, SweepTask, Task, TimeHistoryResult
 
 UM = 1e6  # m → µm
 MS = 1e3  # s → ms
@@ -79,6 +79,26 @@ def _pairs(run: StudyRun) -> list[tuple[Task, Result]]:
     return list(zip(run.tasks, run.results, strict=True))
 
 
+def _sweep_pairs(run: StudyRun) -> list[tuple[SweepTask, SweepResult]]:
+    """The tasks and results of a sweep study, typed (a study runs one kind of task)."""
+    pairs = []
+    for task, r in _pairs(run):
+        if not isinstance(task, SweepTask) or not isinstance(r, SweepResult):
+            raise TypeError(f"{task.case}: a {type(r).__name__} in a sweep study")
+        pairs.append((task, r))
+    return pairs
+
+
+def _history_pairs(run: StudyRun) -> list[tuple[Task, TimeHistoryResult]]:
+    """The tasks and results of a time-history study, typed."""
+    pairs = []
+    for task, r in _pairs(run):
+        if not isinstance(r, TimeHistoryResult):
+            raise TypeError(f"{task.case}: a {type(r).__name__} in a time-history study")
+        pairs.append((task, r))
+    return pairs
+
+
 def _save(fig: Any, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -103,8 +123,7 @@ def write_outputs(run: StudyRun, out_dir: Path) -> list[Path]:
 def _sweep_csv(run: StudyRun, out: Path) -> list[Path]:
     var = run.study.sweep.variable if run.study.sweep else "omega"
     curves, spectra, poincare = [], [], []
-    for task, r in _pairs(run):
-        assert isinstance(task, SweepTask)
+    for task, r in _sweep_pairs(run):
         for i, value in enumerate(r.value):
             curves.append(
                 [
@@ -175,8 +194,7 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
     colours = _case_colours(run)
     files = []
     fig, ax = plt.subplots(figsize=(8, 5))
-    for task, r in _pairs(run):
-        assert isinstance(task, SweepTask)
+    for task, r in _sweep_pairs(run):
         up = task.direction == "up"
         ax.plot(
             r.value,
@@ -195,8 +213,7 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
     files.append(_save(fig, out / "amplitude_frequency.png"))
 
     fig, ax = plt.subplots(figsize=(8, 5))
-    for task, r in _pairs(run):
-        assert isinstance(task, SweepTask)
+    for task, r in _sweep_pairs(run):
         x = np.repeat(r.value[:, None], r.poincare_z.shape[1], axis=1)
         up = task.direction == "up"
         ax.plot(
@@ -215,9 +232,9 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
     ax.legend(fontsize=7, markerscale=2)
     files.append(_save(fig, out / "bifurcation.png"))
 
-    for task, r in _pairs(run):
-        assert isinstance(task, SweepTask)
-        if var != "omega" or task.direction != run.study.sweep.directions[0]:
+    first_direction = run.study.sweep.directions[0] if run.study.sweep else "up"
+    for task, r in _sweep_pairs(run):
+        if var != "omega" or task.direction != first_direction:
             continue
         fig = plt.figure(figsize=(8, 6))
         ax3 = fig.add_subplot(projection="3d")
@@ -241,8 +258,10 @@ def _sweep_figures(run: StudyRun, out: Path) -> list[Path]:
 
 # -- time histories -------------------------------------------------------------------------
 def _history_csv(run: StudyRun, out: Path) -> list[Path]:
-    hist, spec, poin = [], [], []
-    for task, r in _pairs(run):
+    hist: list[list[Any]] = []
+    spec: list[list[Any]] = []
+    poin: list[list[Any]] = []
+    for task, r in _history_pairs(run):
         for i in range(r.t.size):
             hist.append(
                 [
@@ -259,7 +278,7 @@ def _history_csv(run: StudyRun, out: Path) -> list[Path]:
                 ]
             )
         spec.extend([task.case, w, a] for w, a in zip(r.spectrum_omega, r.spectrum, strict=True))
-        if r.poincare_z is not None:
+        if r.poincare_z is not None and r.poincare_v is not None:
             poin.extend(
                 [task.case, k, z, v]
                 for k, (z, v) in enumerate(zip(r.poincare_z, r.poincare_v, strict=True))
@@ -290,7 +309,7 @@ def _history_csv(run: StudyRun, out: Path) -> list[Path]:
 
 def _history_figures(run: StudyRun, out: Path) -> list[Path]:
     colours = _case_colours(run)
-    pairs = _pairs(run)
+    pairs = _history_pairs(run)
     files = []
     # one panel per case: the ball-passage fluctuations are nanometres on micrometres
     fig, axes = plt.subplots(
@@ -308,7 +327,7 @@ def _history_figures(run: StudyRun, out: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(6, 5))
     for task, r in pairs:
         ax.plot(r.q[:, 2] * UM, r.v_z * MS, lw=0.6, color=colours[task.case], label=task.case)
-        if r.poincare_z is not None:
+        if r.poincare_z is not None and r.poincare_v is not None:
             ax.plot(
                 r.poincare_z * UM,
                 r.poincare_v * MS,
@@ -350,7 +369,9 @@ def _parameter_bifurcation(run: StudyRun) -> Any:
     """Poincaré points of z_w against the varied parameter (harmonic loads, numeric values),
     or None when the study has no such parameter."""
     values = {c.label: c.value for c in run.study.cases}
-    pairs = [(values[t.case], r) for t, r in _pairs(run) if r.poincare_z is not None]
+    pairs = [
+        (values[t.case], r.poincare_z) for t, r in _history_pairs(run) if r.poincare_z is not None
+    ]
     if (
         not run.study.vary_key
         or not pairs
@@ -358,8 +379,8 @@ def _parameter_bifurcation(run: StudyRun) -> Any:
     ):
         return None
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for value, r in pairs:
-        ax.plot(np.full(r.poincare_z.size, value), r.poincare_z * UM, "k.", ms=3)
+    for value, z in pairs:
+        ax.plot(np.full(z.size, value), z * UM, "k.", ms=3)
     ax.set_xlabel(run.study.vary_key)
     ax.set_ylabel("Poincaré section z_w (once per load period) [µm]")
     ax.set_title(f"{run.study.name}: bifurcation diagram")
@@ -393,7 +414,7 @@ def summary_markdown(run: StudyRun, files: list[str]) -> str:
         "| case | ξ | F_z [N] | A_z [N] | ω_n axial [rad/s] | modal damping ratio | ζ |",
         "|---|---|---|---|---|---|---|",
     ]
-    first = {}
+    first: dict[str, Result] = {}
     for task, r in _pairs(run):
         first.setdefault(task.case, r)
     for c in s.cases:
@@ -419,8 +440,7 @@ def _sweep_summary(run: StudyRun) -> list[str]:
         "|---|---|---|---|---|---|",
     ]
     by_case: dict[str, dict[str, SweepResult]] = {}
-    for task, r in _pairs(run):
-        assert isinstance(task, SweepTask)
+    for task, r in _sweep_pairs(run):
         by_case.setdefault(task.case, {})[task.direction] = r
         p = peak(r.value, r.amplitude)
         lines.append(
@@ -450,7 +470,7 @@ def _history_summary(run: StudyRun) -> list[str]:
         "largest spectral peak [rad/s] | H3/H1 of the load frequency |",
         "|---|---|---|---|---|---|",
     ]
-    for task, r in _pairs(run):
+    for task, r in _history_pairs(run):
         z = r.q[:, 2]
         keep = r.spectrum_omega > 0
         w_peak = (

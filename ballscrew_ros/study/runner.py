@@ -28,10 +28,18 @@ from tqdm import tqdm
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.params import to_dict
 from ballscrew_ros.study.spec import Study
-from ballscrew_ros.study.tasks import RESULT_TYPES, Result, Task, run_task, study_tasks, task_key
+from ballscrew_ros.study.tasks import (
+    RESULT_TYPES,
+    CachedTask,
+    Result,
+    Task,
+    run_task,
+    study_tasks,
+    task_key,
+)
 
 #: a task: a frozen dataclass with ``case`` and ``params`` (what task_key and the cache read)
-T = TypeVar("T")
+T = TypeVar("T", bound=CachedTask)
 #: its result: a frozen dataclass of arrays and scalars (what the cache stores)
 R = TypeVar("R")
 
@@ -81,7 +89,8 @@ class ResultCache:
         }
         try:
             with open(tmp, "wb") as file:  # a file object: savez would append ".npz" to a name
-                np.savez(file, **arrays, **{RESULT_TYPE: np.asarray(type(result).__name__)})
+                arrays[RESULT_TYPE] = np.asarray(type(result).__name__)
+                np.savez(file, allow_pickle=False, **arrays)
             os.replace(tmp, self.path(key))
         except BaseException:
             tmp.unlink(missing_ok=True)  # interrupted (Ctrl-C) or failed: leave no litter
@@ -138,7 +147,7 @@ def _local(
     with ProcessPoolExecutor(
         max_workers=n_workers, mp_context=ctx, initializer=_worker_init
     ) as pool:
-        pending: dict[Future, int] = {}
+        pending: dict[Future[R], int] = {}
 
         def submit_next() -> None:
             # one task per idle worker, so an interrupt leaves nothing queued behind
@@ -154,8 +163,8 @@ def _local(
                 for fut in done:
                     i = pending.pop(fut)
                     submit_next()
-                    exc = fut.exception()
-                    yield i, (exc if exc is not None else fut.result())
+                    error = fut.exception()
+                    yield i, (error if error is not None else fut.result())
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)
             raise
@@ -241,7 +250,7 @@ def run_tasks(
             f"{len(stats.failed)} of {stats.total} tasks failed (the others are "
             "cached; a rerun resumes): " + "; ".join(stats.failed)
         )
-    return [found[k] for k in keys], stats  # type: ignore[misc]
+    return [found[k] for k in keys], stats
 
 
 def run_study(

@@ -244,17 +244,16 @@ def _sweep(raw: Any) -> Sweep:
         raise StudyError(f"sweep.refine: expected a list of {{start, stop, step}}, got {refine!r}")
     s = data.get("steady_state", {})
     s = checked_mapping("sweep.steady_state", s, STEADY_KEYS)
-    steady = SteadyState(
-        **{
-            k: (
-                _number(f"sweep.steady_state.{k}", s[k], 0.0, 1.0, lo_open=True)
-                if k == "tolerance"
-                else int(_number(f"sweep.steady_state.{k}", s[k], 1, 1e6, whole=True))
-            )
-            for k in STEADY_KEYS
-            if k in s
-        }
-    )
+    given: dict[str, Any] = {
+        k: (
+            _number(f"sweep.steady_state.{k}", s[k], 0.0, 1.0, lo_open=True)
+            if k == "tolerance"
+            else int(_number(f"sweep.steady_state.{k}", s[k], 1, 1e6, whole=True))
+        )
+        for k in STEADY_KEYS
+        if k in s
+    }
+    steady = SteadyState(**given)
     if steady.max_periods < steady.discard_periods + 2 * steady.window_periods:
         raise StudyError(
             f"sweep.steady_state.max_periods = {steady.max_periods} must be at least "

@@ -17,7 +17,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
@@ -139,7 +139,20 @@ Result = SweepResult | TimeHistoryResult
 RESULT_TYPES: dict[str, type[Result]] = {c.__name__: c for c in (SweepResult, TimeHistoryResult)}
 
 
-def task_key(task: Task, sources: str | None = None) -> str:
+class CachedTask(Protocol):
+    """What :func:`task_key` and the result cache read of a task (a study's, a dataset's): a
+    frozen dataclass with a case label and the model parameters."""
+
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+    @property
+    def case(self) -> str: ...
+
+    @property
+    def params(self) -> ModelParams: ...
+
+
+def task_key(task: CachedTask, sources: str | None = None) -> str:
     """Hash of everything that determines the result: the task (not the label, not the backend:
     the backends agree to 1e-9), the axis defaults its Session takes from the node's file (the
     speed and acceleration limits, the cascade servo: config/feed_axis.yaml ``limits.*``,
@@ -295,7 +308,7 @@ def harmonic_spectrum(t: np.ndarray, z: np.ndarray, omega: float, orders: np.nda
     window is a whole number of excitation periods, so integer and half orders fall on bins)."""
     x = z - z.mean()
     basis = np.exp(-1j * omega * np.outer(orders, t - t[0]))
-    amp = 2.0 / z.size * np.abs(basis @ x)
+    amp: np.ndarray = 2.0 / z.size * np.abs(basis @ x)
     amp[orders == 0] = abs(float(z.mean()))
     return amp
 
