@@ -99,11 +99,6 @@ class Load:
         """True if the load has a harmonic part (A ≠ 0 at ω > 0)."""
         return self.omega > 0.0 and any(self.amplitude)
 
-    @property
-    def fields(self) -> dict[str, Any]:
-        """force, amplitude, omega by name: the keywords of an AxisCommand holding the load."""
-        return {"force": self.force, "amplitude": self.amplitude, "omega": self.omega}
-
     def with_axial(self, key: str, value: float) -> Load:
         """The load with the z component of ``force`` or ``amplitude`` [N], or ``omega``
         [rad/s], set to ``value`` (the others kept)."""

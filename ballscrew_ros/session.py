@@ -36,7 +36,7 @@ from ballscrew_ros.model.dynamics import (
 from ballscrew_ros.motion.profile import PositionProfile
 from ballscrew_ros.motion.trajectory import LOOKAHEAD, Trajectory, TrajectoryPoint, check_points
 from ballscrew_ros.node_settings import default_cascade, node_defaults, node_profile
-from ballscrew_ros.operating_point import DEFAULT_POSITION, ZERO3
+from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams, ParameterError, nut_half_length
 from ballscrew_ros.servo import ProfileLimits, ServoLimits, feed_acceleration, travel_guard
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND, StepBackend, make_backend
@@ -123,8 +123,8 @@ STREAM = "stream"
 
 @dataclass(frozen=True)
 class AxisCommand:
-    """What the axis is told to do (SI): the constant force on the worktable F_0 [N] and the
-    harmonic excitation A [N] at ω [rad/s], and the motion in one of three modes:
+    """What the axis is told to do (SI): the ``load`` on the worktable (F_0 + A sin ωt, F_0 and
+    A [N], ω [rad/s]; by default none), and the motion in one of these modes:
 
     - ``velocity``: feed velocity target [m/s], acceleration-limited (``limits.*``);
     - ``position``: move the nut to ``position`` [m from the fixed end], arriving at
@@ -138,10 +138,7 @@ class AxisCommand:
     """
 
     feed_velocity: float = 0.0
-    # the fields of an operating_point.Load (AxisCommand(**load.fields)), by default no load
-    force: tuple[float, float, float] = ZERO3
-    amplitude: tuple[float, float, float] = ZERO3
-    omega: float = 0.0
+    load: Load = Load()
     mode: str = VELOCITY
     position: float = 0.0
     target_velocity: float = 0.0
@@ -153,18 +150,18 @@ class AxisCommand:
         """CommandError naming a value that is not finite, a negative ω or an unknown mode."""
         for name, value in (
             ("feed_velocity", self.feed_velocity),
-            ("omega", self.omega),
+            ("omega", self.load.omega),
             ("position", self.position),
             ("target_velocity", self.target_velocity),
             ("trajectory_start", self.trajectory_start),
             ("torque", self.torque),
-            *((f"force[{i}]", x) for i, x in enumerate(self.force)),
-            *((f"amplitude[{i}]", x) for i, x in enumerate(self.amplitude)),
+            *((f"force[{i}]", x) for i, x in enumerate(self.load.force)),
+            *((f"amplitude[{i}]", x) for i, x in enumerate(self.load.amplitude)),
         ):
             if not math.isfinite(value):
                 raise CommandError(f"command {name} = {value!r} is not finite")
-        if self.omega < 0:
-            raise CommandError(f"command omega = {self.omega:g} rad/s must be ≥ 0")
+        if self.load.omega < 0:
+            raise CommandError(f"command omega = {self.load.omega:g} rad/s must be ≥ 0")
         if self.mode not in (VELOCITY, POSITION, TRAJECTORY, TORQUE, STREAM):
             raise CommandError(
                 f"command mode = {self.mode!r} is not one of {VELOCITY}, "
@@ -319,7 +316,7 @@ class Session:
             self._reset_drive()
         else:
             f_e = external_force(
-                np.array(self._initial_command.force) + self.weight,
+                np.array(self._initial_command.load.force) + self.weight,
                 np.zeros(3),
                 0.0,
                 0.0,
@@ -355,7 +352,7 @@ class Session:
         preset to that torque."""
         drive, cascade = self.model.drive, self.cascade
         assert drive is not None and cascade is not None
-        table = np.array(self._initial_command.force) + self.weight
+        table = np.array(self._initial_command.load.force) + self.weight
         f_e = drive_external_force(table, drive.lead_per_rad, 0.0, (0.0, 0.0))
         q0 = static_equilibrium(self.model, self.matrices, f_e, nut_position=self.origin).q
         holding = float((self.matrices.full_stiffness() @ q0)[MOTOR])
@@ -436,7 +433,7 @@ class Session:
         now) from the axis' state. CommandError names what is wrong (then nothing changes)."""
         command.check()
         lim = self.limits
-        self.check_load(command.force)
+        self.check_load(command.load.force)
         if command.mode == POSITION and not lim.travel_min <= command.position <= lim.travel_max:
             raise CommandError(
                 f"target position {command.position:.9g} m is outside the soft "
@@ -553,8 +550,8 @@ class Session:
         if self.cascade is not None:
             return self._advance_drive(n_outputs, out)
         dt = self.params.integrator.dt
-        force = np.array(self.command.force, dtype=float) + self.weight
-        amplitude = np.array(self.command.amplitude, dtype=float)
+        force = np.array(self.command.load.force, dtype=float) + self.weight
+        amplitude = np.array(self.command.load.amplitude, dtype=float)
         for row in range(n_outputs):
             state = self.state
             accel, setpoint, limited = self._motion()
@@ -562,7 +559,10 @@ class Session:
             if abs(self.xi - self.matrices.xi) > XI_REBUILD:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
             load = BlockLoad(
-                force=force, amplitude=amplitude, omega=self.command.omega, feed_acceleration=accel
+                force=force,
+                amplitude=amplitude,
+                omega=self.command.load.omega,
+                feed_acceleration=accel,
             )
             state, iters = self.backend.advance(
                 self.matrices, state, load, self.steps_per_output, dt
@@ -711,8 +711,8 @@ class Session:
         held over the cycle's Newmark steps (the backend runs the cycles of a period in one
         call: DriveCycles)."""
         dt = self.params.integrator.dt
-        force = np.array(self.command.force, dtype=float) + self.weight
-        amplitude = np.array(self.command.amplitude, dtype=float)
+        force = np.array(self.command.load.force, dtype=float) + self.weight
+        amplitude = np.array(self.command.load.amplitude, dtype=float)
         for row in range(n_outputs):
             self._torque_guard()
             accel, setpoint, limited = self._motion()
@@ -734,7 +734,10 @@ class Session:
             x0, v0 = self.reference_position, self.reference_velocity
             cascade = self.cascade
             load = BlockLoad(
-                force=force, amplitude=amplitude, omega=self.command.omega, feed_acceleration=0.0
+                force=force,
+                amplitude=amplitude,
+                omega=self.command.load.omega,
+                feed_acceleration=0.0,
             )
             self.state, drive = self.backend.advance_drive(
                 self.matrices,

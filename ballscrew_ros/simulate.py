@@ -77,7 +77,7 @@ class Scenario:
 
     def command(self) -> AxisCommand:
         """The command the run holds from t = 0."""
-        return AxisCommand(feed_velocity=self.feed_velocity, **self.load.fields)
+        return AxisCommand(feed_velocity=self.feed_velocity, load=self.load)
 
     def check(self) -> None:
         """What the Session does not check itself (it checks the command and the position)."""
@@ -335,7 +335,7 @@ def static_summary(
         position=position,
         output_period=drive_period(params, cascade),
         backend="reference",
-        command=AxisCommand(force=force),
+        command=AxisCommand(load=Load(force=force)),
         cascade=cascade,
         axial_weight=axial_weight,
     )

@@ -44,7 +44,7 @@ def table_acceleration(spall: dict) -> object:
         position=0.3,
         output_period=1.0 / RATE,
         backend="fast",
-        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 0.0)),
+        command=AxisCommand(feed_velocity=FEED),
     )
     return s.advance(5200).a[200:, 2]
 

@@ -22,12 +22,11 @@ from ballscrew_ros.simulate import build_scenario, scenario_from_mapping
 from ballscrew_ros.study.spec import StudyError, study_from_mapping
 
 PACKAGE = Path(ballscrew_ros.__file__).resolve().parent
-#: the classes that may hold a load's force and amplitude: the Load, the integrator's per-block
-#: arrays and the session's command (its fields are a Load's, AxisCommand(**load.fields))
+#: the classes that may hold a load's force and amplitude: the Load and the integrator's
+#: per-block arrays (the session's command holds a Load: AxisCommand.load)
 LOAD_HOLDERS = {
     ("operating_point.py", "Load"),
     ("solvers/newmark.py", "BlockLoad"),
-    ("session.py", "AxisCommand"),
 }
 
 
@@ -52,7 +51,7 @@ def test_the_one_load_is_the_only_load_dataclass():
         for key, names in classes.items()
         if key[1].endswith("Load") and names & {"force", "amplitude"}
     }
-    assert loads == LOAD_HOLDERS - {("session.py", "AxisCommand")}
+    assert loads == LOAD_HOLDERS
     holders = {key for key, names in classes.items() if {"force", "amplitude"} <= names}
     assert holders == LOAD_HOLDERS
     assert [key for key in classes if key[1] == "Load"] == [("operating_point.py", "Load")]
@@ -105,12 +104,8 @@ def test_the_load_helpers():
     assert load.harmonic and not Load.axial(force=5.0, omega=10.0).harmonic
     assert load.with_axial("force", 7.0).force == (1.0, 2.0, 7.0)
     assert load.with_axial("omega", 9.0).omega == 9.0
-    command = AxisCommand(feed_velocity=0.1, **load.fields)
-    assert (command.force, command.amplitude, command.omega) == (
-        load.force,
-        load.amplitude,
-        load.omega,
-    )
+    assert AxisCommand(feed_velocity=0.1, load=load).load is load
+    assert AxisCommand().load == Load()  # no load by default
     assert Load() == Load.axial() == Load.from_hz(ZERO3, ZERO3, 0.0)  # no load
 
 

@@ -8,10 +8,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ParameterError, load_params
 from ballscrew_ros.session import POSITION, AxisCommand, Samples, Session
 
-LOAD = AxisCommand(force=(0.0, 0.0, 5000.0))
+LOAD = AxisCommand(load=Load.axial(5000.0))
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +35,7 @@ def test_rows_filled_in_place_equal_new_rows(coarse):
     a new Samples each period; a row count that does not match is refused."""
     from dataclasses import fields
 
-    command = AxisCommand(feed_velocity=0.05, force=(0.0, 0.0, 5000.0))
+    command = AxisCommand(feed_velocity=0.05, load=Load.axial(5000.0))
     fresh, reused = Session(coarse, command=command), Session(coarse, command=command)
     row = Samples.empty(1)
     for _ in range(30):
@@ -56,7 +57,7 @@ def test_output_period_must_be_a_whole_number_of_steps(coarse):
 def test_a_command_takes_effect_at_the_next_period(coarse):
     s = Session(coarse, command=LOAD)
     before = s.advance(3)
-    s.set_command(AxisCommand(feed_velocity=0.01, force=(0.0, 0.0, 5000.0)))
+    s.set_command(AxisCommand(feed_velocity=0.01, load=Load.axial(5000.0)))
     after = s.advance(3)
     assert np.all(before.feed_velocity == 0.0)
     assert after.feed_velocity[0] > 0.0  # accelerating from the first period after the command
@@ -65,11 +66,11 @@ def test_a_command_takes_effect_at_the_next_period(coarse):
 
 def test_reset_gives_the_same_run_again(coarse):
     s = Session(coarse, command=LOAD)
-    s.set_command(AxisCommand(feed_velocity=0.02, force=(0.0, 0.0, 5000.0)))
+    s.set_command(AxisCommand(feed_velocity=0.02, load=Load.axial(5000.0)))
     first = s.advance(20)
     s.reset()
     assert s.t == 0.0 and s.nut_position == pytest.approx(0.5 * coarse.geometry.screw_length)
-    s.set_command(AxisCommand(feed_velocity=0.02, force=(0.0, 0.0, 5000.0)))
+    s.set_command(AxisCommand(feed_velocity=0.02, load=Load.axial(5000.0)))
     second = s.advance(20)
     # bit for bit: a reset run in the same process is what replay relies on
     np.testing.assert_array_equal(first.q, second.q)
@@ -83,11 +84,11 @@ def test_a_refused_command_changes_nothing(coarse):
     with pytest.raises(ValueError, match="not finite"):
         s.set_command(AxisCommand(feed_velocity=float("nan")))
     with pytest.raises(ValueError, match="soft travel limits"):
-        s.set_command(AxisCommand(mode=POSITION, position=10.0, force=(0.0, 0.0, 5000.0)))
+        s.set_command(AxisCommand(mode=POSITION, position=10.0, load=Load.axial(5000.0)))
     assert s.command is held
 
 
 def test_the_axial_weight_adds_to_the_commanded_force(coarse):
     weighted = Session(coarse, axial_weight=-569.0).advance(2)
-    commanded = Session(coarse, command=AxisCommand(force=(0.0, 0.0, -569.0))).advance(2)
+    commanded = Session(coarse, command=AxisCommand(load=Load.axial(-569.0))).advance(2)
     np.testing.assert_allclose(weighted.q, commanded.q, rtol=0, atol=1e-15)

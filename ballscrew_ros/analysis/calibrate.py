@@ -22,7 +22,7 @@ from ballscrew_ros.analysis.fitting import Fitted
 from ballscrew_ros.analysis.metrics import passage_match, screw_prediction
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.model.build import DOF_NAMES, build_model
-from ballscrew_ros.operating_point import DEFAULT_POSITION
+from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams, load_params, read_yaml
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.modal import linear_modes
@@ -197,7 +197,7 @@ def axial_mode(
         params,
         position=position,
         backend="reference",
-        command=AxisCommand(force=(0.0, 0.0, force_z)),
+        command=AxisCommand(load=Load.axial(force_z)),
         physical_check=False,
     )
     model, mats, q = session.model, session.matrices, session.state.q

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ballscrew_ros.operating_point import DEFAULT_POSITION
+from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
@@ -93,11 +93,11 @@ def true_run(position_xi: float = DEFAULT_POSITION) -> TrueRun:
         output_period=PERIOD,
         backend=DEFAULT_BACKEND,
         limits=default_limits(params, max_speed=1.0, max_acceleration=50.0),
-        command=AxisCommand(feed_velocity=float(v[0]), force=(0.0, 0.0, float(f_mid[0]))),
+        command=AxisCommand(feed_velocity=float(v[0]), load=Load.axial(float(f_mid[0]))),
     )
     rows = []
     for k in range(n):
-        s.set_command(AxisCommand(feed_velocity=float(v[k + 1]), force=(0.0, 0.0, float(f_mid[k]))))
+        s.set_command(AxisCommand(feed_velocity=float(v[k + 1]), load=Load.axial(float(f_mid[k]))))
         rows.append(s.advance(1))
     out = Samples.concat(rows)
     return TrueRun(t=grid[1:], accel=out.feed_acceleration + out.a[:, 2], force=force)

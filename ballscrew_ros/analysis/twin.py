@@ -63,7 +63,7 @@ from ballscrew_ros.analysis.signals import AnalysisError, FrequencyResponse
 from ballscrew_ros.analysis.static_fit import LoadTest, StaticFit
 from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.node_settings import drive_period, node_defaults
-from ballscrew_ros.operating_point import DEFAULT_POSITION
+from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import PRELOAD_FORMS, ModelParams
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
@@ -156,12 +156,12 @@ def simulate(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> S
         limits=limits,
         backend=settings.backend,
         cascade=settings.cascade,
-        command=AxisCommand(feed_velocity=float(velocity[0]), force=(0.0, 0.0, float(force[0]))),
+        command=AxisCommand(feed_velocity=float(velocity[0]), load=Load.axial(float(force[0]))),
     )
     rows = []
     for k in range(n):
         session.set_command(
-            AxisCommand(feed_velocity=float(velocity[k + 1]), force=(0.0, 0.0, float(force[k])))
+            AxisCommand(feed_velocity=float(velocity[k + 1]), load=Load.axial(float(force[k])))
         )
         rows.append(session.advance(1))
     out = Samples.concat(rows)

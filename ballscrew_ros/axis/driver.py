@@ -12,7 +12,7 @@ messages are read by their fields (axis/commands.py), rclpy's and rosbags' alike
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from ballscrew_ros.axis.commands import (
@@ -116,13 +116,15 @@ class AxisDriver:
         #: servo mode: a joint_commands position stream goes through the fine interpolator
         self.stream_stop_after = stream_stop_after
         self._setpoints: SetpointStream | None = None
-        self.motion = AxisCommand(mode=VELOCITY)  # mode, position, target velocity, trajectory
+        #: the motion of the command (mode, position, target velocity, trajectory, torque); the
+        #: command sent is it with the driver's feed velocity and load
+        self.motion = AxisCommand(mode=VELOCITY)
         #: the last joint_commands position: (model time, position, interval to the one before)
         self._stream: tuple[float, float, float] | None = None
         self.travel = session.limits
         self.settings = settings
         self.velocity = session.command.feed_velocity
-        self.force = session.command.force
+        self.force = session.command.load.force
         self.steps = 0
         self.last_velocity_time = 0.0
         self._row = Samples.empty(1)  # each period's outputs (see advance)
@@ -145,17 +147,7 @@ class AxisDriver:
         s, m = self.settings, self.motion
         load = Load.from_hz(self.force, s.amplitude, s.frequency)  # the parameters are in Hz
         self.session.set_command(
-            AxisCommand(
-                feed_velocity=self.velocity,
-                **load.fields,
-                mode=m.mode,
-                position=m.position,
-                target_velocity=m.target_velocity,
-                trajectory=m.trajectory,
-                trajectory_start=m.trajectory_start,
-                torque=m.torque,
-            ),
-            velocity_fresh=velocity_fresh,
+            replace(m, feed_velocity=self.velocity, load=load), velocity_fresh=velocity_fresh
         )
 
     @property
@@ -237,7 +229,7 @@ class AxisDriver:
         if h.reset:
             self.session.reset()
             self.velocity = self.session.command.feed_velocity
-            self.force = self.session.command.force
+            self.force = self.session.command.load.force
             self.motion, self._stream = AxisCommand(mode=VELOCITY), None
             self.last_velocity_time = self.model_time
         if h.settings is not None:

@@ -143,15 +143,13 @@ def scenario(
             **(overrides or {}),
         }
     )
-    command = AxisCommand(
-        feed_velocity=FEED_VELOCITY, **Load.axial(FORCE_Z, AMPLITUDE_Z, OMEGA).fields
-    )
+    command = AxisCommand(feed_velocity=FEED_VELOCITY, load=Load.axial(FORCE_Z, AMPLITUDE_Z, OMEGA))
     session = Session(
         params, position=POSITION, backend="fast", command=command, fixed_position=True
     )
     load = BlockLoad(
-        force=np.array(command.force),
-        amplitude=np.array(command.amplitude),
+        force=np.array(command.load.force),
+        amplitude=np.array(command.load.amplitude),
         omega=OMEGA,
         feed_acceleration=0.0,
     )

@@ -351,7 +351,7 @@ def run_offline(
         starts.append(session.t)
         session.set_command(
             AxisCommand(
-                **pb.block.load.fields,
+                load=pb.block.load,
                 mode=TRAJECTORY,
                 trajectory=pb.points,
                 trajectory_start=session.t,

@@ -62,7 +62,7 @@ def run_labelled(task: LabelledRunTask) -> LabelledRun:
         output_period=task.output_period,
         backend=task.backend,
         fixed_position=True,
-        command=AxisCommand(feed_velocity=task.feed_velocity, **Load.axial(task.force).fields),
+        command=AxisCommand(feed_velocity=task.feed_velocity, load=Load.axial(task.force)),
     )
     if task.discard > 0:
         session.advance(max(1, round(task.discard / session.output_period)))

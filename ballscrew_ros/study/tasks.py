@@ -244,7 +244,7 @@ def run_task(task: Task) -> Result:
 
 # -- shared pieces --------------------------------------------------------------------------
 def _command(axis: Axis, load: Load) -> AxisCommand:
-    return AxisCommand(feed_velocity=axis.feed_velocity, **load.fields)
+    return AxisCommand(feed_velocity=axis.feed_velocity, load=load)
 
 
 def linear_summary(session: Session) -> tuple[float, float]:
@@ -322,7 +322,7 @@ def steady_point(
     ``discard_periods``, then compare consecutive ``window_periods`` windows of (max − min)/2 of
     z_w until they agree within ``tolerance`` or ``max_periods`` have run."""
     session.set_command(command)
-    omega = command.omega
+    omega = command.load.omega
     per_period = 2.0 * math.pi / omega / session.output_period  # samples per period
     session.advance(max(1, round(steady.discard_periods * per_period)))
     window = max(2, round(steady.window_periods * per_period))

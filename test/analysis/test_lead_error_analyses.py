@@ -11,6 +11,7 @@ import pytest
 from ballscrew_ros.analysis.calibrate import axial_mode
 from ballscrew_ros.analysis.identify import LinearModel
 from ballscrew_ros.analysis.static_fit import synthetic_test
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import from_dict
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.study.tasks import linear_summary
@@ -51,7 +52,7 @@ def test_a_studys_linear_summary(position, changed):
             from_dict(tree),
             position=position,
             backend="reference",
-            command=AxisCommand(force=(0.0, 0.0, 1000.0)),
+            command=AxisCommand(load=Load.axial(1000.0)),
         )
         return linear_summary(session)[0]
 

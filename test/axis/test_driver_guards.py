@@ -15,6 +15,7 @@ import pytest
 from axis_run import AxisRun, twist, wrench
 
 from ballscrew_ros.axis.driver import CMD_FORCE, CMD_VEL
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.session import AxisCommand, Session
 
 
@@ -111,7 +112,7 @@ def test_force_moves_worktable_by_static_amount():
     assert abs(effort[-1] - effort[49]) > 1000  # the force in joint_states' effort
     z_after = z[t >= t[-1] - 0.03].mean()
     static = (
-        Session(run.params, command=AxisCommand(force=(0, 0, 5000.0))).state.q[2]
+        Session(run.params, command=AxisCommand(load=Load.axial(5000.0))).state.q[2]
         - Session(run.params).state.q[2]
     )
     assert abs(static) > 1e-6

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from ballscrew_ros.node_settings import node_model_overrides
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, OffTheScrewError, Session
 
@@ -37,7 +38,7 @@ def test_the_holding_force_is_the_torque_limit_through_the_lead():
 def test_a_load_just_below_the_holding_force_is_held_in_place():
     s = servo_session()
     z0 = s.joint_position
-    s.set_command(AxisCommand(force=(0.0, 0.0, 0.95 * s.holding_force)))
+    s.set_command(AxisCommand(load=Load.axial(0.95 * s.holding_force)))
     out = s.advance(2500)
     # the step load saturates the torque for a while (the loop's response overshoots the 95 %:
     # seen 1.2 s at the limit, the table pushed 0.3 mm and brought back), then the position
@@ -59,7 +60,7 @@ def test_a_load_beyond_the_holding_force_is_refused_with_both_figures(sign):
         r"its torque limit: drive\.torque_limit 30 N·m .* "
         r"= 11781 N",
     ):
-        s.set_command(AxisCommand(force=(0.0, 0.0, sign * 20000.0)))
+        s.set_command(AxisCommand(load=Load.axial(sign * 20000.0)))
     assert s.command == before  # nothing changed
     z0 = s.joint_position
     s.advance(200)
@@ -68,21 +69,21 @@ def test_a_load_beyond_the_holding_force_is_refused_with_both_figures(sign):
 
 def test_a_start_under_a_load_beyond_the_holding_force_is_refused():
     with pytest.raises(ValueError, match="exceeds what the drive holds"):
-        servo_session(command=AxisCommand(force=(0.0, 0.0, 15000.0)))
+        servo_session(command=AxisCommand(load=Load.axial(15000.0)))
 
 
 def test_the_table_weight_counts_toward_the_load():
     s = servo_session(axial_weight=-0.5 * 11781.0)
-    s.set_command(AxisCommand(force=(0.0, 0.0, -0.45 * s.holding_force)))  # 95 % in all
+    s.set_command(AxisCommand(load=Load.axial(-0.45 * s.holding_force)))  # 95 % in all
     with pytest.raises(ValueError, match="exceeds what the drive holds"):
-        s.set_command(AxisCommand(force=(0.0, 0.0, -0.55 * s.holding_force)))
+        s.set_command(AxisCommand(load=Load.axial(-0.55 * s.holding_force)))
 
 
 def test_the_kinematic_axis_takes_any_load():
     params = load_params(overrides={"integrator.dt": 5e-5})
     s = Session(params, output_period=1e-3, backend="fast")
     assert s.holding_force == np.inf
-    s.set_command(AxisCommand(force=(0.0, 0.0, 20000.0)))
+    s.set_command(AxisCommand(load=Load.axial(20000.0)))
 
 
 def test_a_nut_past_the_end_of_the_screw_stops_the_run_and_says_so():

@@ -13,6 +13,7 @@ import numpy as np
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.dynamics import axis_matrices, damping_coefficients, external_force
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import POSITION, AxisCommand, Session
 from ballscrew_ros.solvers.static import static_equilibrium
@@ -36,12 +37,7 @@ def figures() -> dict[str, list[float]]:
         s = Session(
             params,
             backend=backend,
-            command=AxisCommand(
-                feed_velocity=0.16,
-                force=(0.0, 0.0, 5000.0),
-                amplitude=(0.0, 0.0, 5000.0),
-                omega=100.0,
-            ),
+            command=AxisCommand(feed_velocity=0.16, load=Load.axial(5000.0, 5000.0, 100.0)),
         )
         run = s.advance(30)
         out[f"dynamic_{backend}_z_w"] = [float(x) for x in run.q[:, 2]]

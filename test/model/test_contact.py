@@ -12,6 +12,7 @@ from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.kinematics import ball_angles
 from ballscrew_ros.model.recirculation import transition_weights
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 
@@ -151,7 +152,7 @@ def test_unloaded_section_reports_the_nominal_angle():
     force gives finite contact outputs from the session (reference and fast backends)."""
     params = load_params(overrides={"integrator.dt": 1e-5})
     for backend in ("reference", "fast"):
-        session = Session(params, backend=backend, command=AxisCommand(force=(0.0, 0.0, 20000.0)))
+        session = Session(params, backend=backend, command=AxisCommand(load=Load.axial(20000.0)))
         out = session.advance(3)
         assert np.all(out.loaded_balls[:, 0] == 0), backend  # the left section is off
         assert np.all(np.isfinite(out.mean_contact_angle)), backend

@@ -22,6 +22,7 @@ from ballscrew_ros.model.drive import (
 from ballscrew_ros.model.dynamics import drive_external_force
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
 from ballscrew_ros.node_settings import default_cascade
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import (
     POSITION,
@@ -59,7 +60,7 @@ def ramp(session: Session, feed: float) -> None:
             mode=TRAJECTORY,
             trajectory=(TrajectoryPoint(2.0, end),),
             trajectory_start=session.t,
-            force=session.command.force,
+            load=session.command.load,
         )
     )
 
@@ -68,7 +69,7 @@ def test_backends_agree_in_servo_mode():
     """Per-block states of the numpy reference and the compiled path to 1e-9 relative, with a
     changing motor torque, a harmonic load and friction (every drive term on)."""
     params = servo_params(dt=1e-5)
-    s = Session(params, backend="reference", command=AxisCommand(force=(0.0, 0.0, -3000.0)))
+    s = Session(params, backend="reference", command=AxisCommand(load=Load.axial(-3000.0)))
     ref, fast = ReferenceBackend(s.model), FastBackend(s.model)
     a = b = s.state
     refs, fasts = [], []
@@ -108,7 +109,7 @@ def test_backends_agree_on_whole_servo_periods(feedback):
             servo_params(),
             backend=backend,
             cascade=cascade,
-            command=AxisCommand(force=(0.0, 0.0, -2000.0)),
+            command=AxisCommand(load=Load.axial(-2000.0)),
         )
         z = s.joint_position
         s.set_command(
@@ -116,7 +117,7 @@ def test_backends_agree_on_whole_servo_periods(feedback):
                 mode=TRAJECTORY,
                 trajectory=(TrajectoryPoint(0.05, z + 1e-3),),
                 trajectory_start=s.t,
-                force=(0.0, 0.0, -2000.0),
+                load=Load.axial(-2000.0),
             )
         )
         parts = [s.advance(6)]
@@ -169,7 +170,7 @@ def test_kv_law(kv):
 def steady_torque(overrides: dict, load: float, feed: float = 0.05) -> tuple[float, Session]:
     """Mean motor torque over the last 100 ms of a 0.5 s ramp against an axial load."""
     s = Session(
-        servo_params(**overrides), backend="fast", command=AxisCommand(force=(0.0, 0.0, -load))
+        servo_params(**overrides), backend="fast", command=AxisCommand(load=Load.axial(-load))
     )
     ramp(s, feed)
     out = s.advance(500)
@@ -227,7 +228,7 @@ def test_standstill_under_4kN(feedback, mode):
         servo_params(), backend="fast", cascade=default_cascade({"servo.feedback": feedback})
     )
     start = s.joint_position
-    s.set_command(AxisCommand(mode=mode, position=start, force=(0.0, 0.0, 4000.0)))
+    s.set_command(AxisCommand(mode=mode, position=start, load=Load.axial(4000.0)))
     out = s.advance(1200)
     offset = float(out.nut_position[-1] + out.q[-1, 2]) - start
     if feedback == "linear_scale":
@@ -254,7 +255,7 @@ def test_a_timed_out_velocity_command_holds_at_rest(feedback):
     s.set_command(AxisCommand(feed_velocity=0.002))
     s.advance(100)  # moved, timed out, ramped to rest
     s.set_command(
-        AxisCommand(feed_velocity=0.002, force=(0.0, 0.0, 4000.0)), velocity_fresh=False
+        AxisCommand(feed_velocity=0.002, load=Load.axial(4000.0)), velocity_fresh=False
     )  # still timed out
     s.advance(1200)
     offset = s.joint_position - s.reference_position

@@ -11,6 +11,7 @@ from scipy.signal import find_peaks
 
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.dynamics import external_force
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.errors import ConvergenceError
@@ -39,7 +40,7 @@ def test_two_fluctuations_per_ball_period_quasi_static(params):
         params,
         backend="reference",
         output_period=params.integrator.dt,
-        command=AxisCommand(force=LOAD),
+        command=AxisCommand(load=Load(force=LOAD)),
     )
     f_e = external_force(np.array(LOAD), np.zeros(3), 0.0, 0.0, params.geometry.table_mass)
     q, z = s.state.q, []
@@ -54,7 +55,7 @@ def test_two_fluctuations_per_ball_period_quasi_static(params):
         abrupt,
         backend="reference",
         output_period=abrupt.integrator.dt,
-        command=AxisCommand(force=LOAD),
+        command=AxisCommand(load=Load(force=LOAD)),
     )
     z0 = [
         static_equilibrium(s0.model, s0.matrices, f_e, ph, q_start=s0.state.q).q[2]
@@ -79,7 +80,7 @@ def test_two_fluctuations_per_ball_period_dynamic():
     """The same in a time history at 600 rpm: after smoothing the axial ringing (one 2400 rad/s
     period), z_w peaks every half ball period."""
     p = load_params(overrides={"integrator.dt": 1e-5})
-    s, out = run(p, 4.2 / s_bp(p), force=LOAD, feed_velocity=FEED_600_RPM)
+    s, out = run(p, 4.2 / s_bp(p), load=Load(force=LOAD), feed_velocity=FEED_600_RPM)
     period = 1.0 / s.model.ball_passage_hz(FEED_600_RPM)
     kernel = np.ones(int(round(2 * math.pi / 2400 / s.output_period)))
     smooth = np.convolve(out.q[:, 2], kernel / kernel.size, mode="valid")
@@ -108,7 +109,8 @@ def test_halving_dt_changes_response_little():
             backend="auto",
             fixed_position=True,
             command=AxisCommand(
-                feed_velocity=FEED_600_RPM, force=LOAD, amplitude=(0, 0, 5000.0), omega=100.0
+                feed_velocity=FEED_600_RPM,
+                load=Load(force=LOAD, amplitude=(0, 0, 5000.0), omega=100.0),
             ),
         )
         outs.append(s.advance(5000).q[:, 2])
@@ -163,7 +165,7 @@ def test_failure_names_time_and_state(params):
         }
     )
     s = Session(p, backend="reference", output_period=1e-4)
-    s.set_command(AxisCommand(force=(0.0, 0.0, 2e5)))
+    s.set_command(AxisCommand(load=Load.axial(2e5)))
     with pytest.raises(ConvergenceError) as err:
         s.advance(3)
     msg = str(err.value)
@@ -174,6 +176,6 @@ def test_substeps_rescue_a_hard_step(params):
     """A step that needs more iterations than allowed is retried in halves and converges."""
     p = load_params(overrides={"integrator.max_iterations": 2, "integrator.dt": 1e-4})
     s = Session(p, backend="reference", output_period=1e-4)
-    s.set_command(AxisCommand(force=(0.0, 0.0, 2e4)))
+    s.set_command(AxisCommand(load=Load.axial(2e4)))
     out = s.advance(5)
     assert np.all(np.isfinite(out.q)) and out.q[-1, 2] > 0

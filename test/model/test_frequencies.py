@@ -145,7 +145,7 @@ def test_simulated_acceleration_shows_the_nut_point_line():
         output_period=5e-5,
         backend="fast",
         fixed_position=True,
-        command=AxisCommand(feed_velocity=feed, force=(0.0, 0.0, 5000.0)),
+        command=AxisCommand(feed_velocity=feed, load=Load.axial(5000.0)),
     )
     out = s.advance(6000)
     a = out.a[:, 2] + out.feed_acceleration

@@ -10,6 +10,7 @@ from rclpy.serialization import serialize_message
 
 from ballscrew_ros.axis import outputs
 from ballscrew_ros.bag.types import canonical_cdr
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.recording import record_topics
 from ballscrew_ros.ros import cdr, convert
@@ -34,7 +35,8 @@ def samples():
     s = Session(
         load_params(overrides={"integrator.dt": 1e-4}),
         command=AxisCommand(
-            feed_velocity=0.1, force=(10.0, -20.0, 3000.0), amplitude=(0.0, 0.0, 50.0), omega=600.0
+            feed_velocity=0.1,
+            load=Load(force=(10.0, -20.0, 3000.0), amplitude=(0.0, 0.0, 50.0), omega=600.0),
         ),
     )
     return s.advance(5)

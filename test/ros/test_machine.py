@@ -19,6 +19,7 @@ from sensor_msgs.msg import Imu, JointState
 from test_node_recorder import decoded
 
 from ballscrew_ros.cli.machine import main as machine_main
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.replay import replay
 from ballscrew_ros.session import AxisCommand, Session
@@ -31,7 +32,7 @@ def test_table_weight_is_an_axial_force_on_the_worktable():
     params = load_params(overrides={"integrator.dt": 1e-4})
     weight = -params.geometry.table_mass * G
     with_weight = Session(params, axial_weight=weight)
-    as_command = Session(params, command=AxisCommand(force=(0.0, 0.0, weight)))
+    as_command = Session(params, command=AxisCommand(load=Load.axial(weight)))
     horizontal = Session(params)
     a, b, h = (s.advance(20) for s in (with_weight, as_command, horizontal))
     np.testing.assert_allclose(a.q, b.q, rtol=0, atol=1e-15)

@@ -105,7 +105,7 @@ def test_driver_applies_latest_valid_command_and_resets_continuously():
         )
     )
     assert [r.received.msg for r in rejected] == [nan]
-    assert d.session.command.feed_velocity == 0.02 and d.session.command.force[2] == 100.0
+    assert d.session.command.feed_velocity == 0.02 and d.session.command.load.force[2] == 100.0
     for _ in range(5):
         _, t_ns = d.advance()
     assert t_ns == 5_000_000
@@ -132,7 +132,7 @@ def test_servo_driver_refuses_a_load_its_motor_cannot_hold():
         r"torque limit: .* = 11781 N",
         rejected[0].reason,
     ), rejected[0].reason
-    assert d.session.command.force[2] == 8000.0
+    assert d.session.command.load.force[2] == 8000.0
 
 
 def test_output_messages_of_one_period():

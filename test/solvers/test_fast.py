@@ -16,6 +16,7 @@ from backend_support import max_relative
 from scripts_support import console_script
 
 from ballscrew_ros.model.build import build_model
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend, make_backend
@@ -43,7 +44,7 @@ def start(overrides: dict | None = None) -> Session:
     return Session(
         params,
         backend="reference",
-        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)),
+        command=AxisCommand(feed_velocity=FEED, load=Load.axial(5000.0)),
     )
 
 
@@ -249,9 +250,7 @@ def test_backend_selection():
 @pytest.mark.slow
 def test_session_samples_equal_with_both_backends():
     params = load_params(overrides={"integrator.dt": DT})
-    command = AxisCommand(
-        feed_velocity=FEED, force=(0.0, 0.0, 5000.0), amplitude=(0.0, 0.0, 5000.0), omega=100.0
-    )
+    command = AxisCommand(feed_velocity=FEED, load=Load.axial(5000.0, 5000.0, 100.0))
     out = [
         Session(params, backend=name, command=command).advance(20) for name in ("reference", "fast")
     ]

@@ -14,6 +14,7 @@ from backend_support import advance_both, assert_contact_agrees, max_relative, s
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import characteristic_frequencies
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import from_dict, load_params, to_dict
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.simulate import static_summary
@@ -51,7 +52,7 @@ def start(imperfections: dict | None = None, **overrides) -> Session:
     return Session(
         params,
         backend="reference",
-        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)),
+        command=AxisCommand(feed_velocity=FEED, load=Load.axial(5000.0)),
     )
 
 
@@ -182,9 +183,7 @@ def test_worn_preload_stiffness_and_resonance_follow_the_static_model(fraction):
 
     def stiffness_and_mode(params):
         z = [
-            Session(params, backend="reference", command=AxisCommand(force=(0.0, 0.0, f))).state.q[
-                2
-            ]
+            Session(params, backend="reference", command=AxisCommand(load=Load.axial(f))).state.q[2]
             for f in (0.0, 200.0)
         ]
         s = Session(params, backend="reference")
@@ -234,7 +233,7 @@ def test_servo_mode_fast_equals_reference_with_scatter_and_wear():
     params = from_dict(
         {"imperfections": IMPERFECT, "integrator": {"dt": DT}, "drive": {"model": "servo"}}
     )
-    s = Session(params, backend="reference", command=AxisCommand(force=(0.0, 0.0, -3000.0)))
+    s = Session(params, backend="reference", command=AxisCommand(load=Load.axial(-3000.0)))
     a, b = advance_both(s, servo_torque_loads(60), 10, DT)
     # it moved: the wear distance covers the net travel (to the one step the ball phase lags
     # the nut in servo mode, newmark.drive_step_loads)

@@ -14,6 +14,7 @@ from backend_support import advance_both, assert_contact_agrees, servo_torque_lo
 
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.contact import ball_frames
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import from_dict
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend
@@ -48,7 +49,7 @@ def session(
         output_period=period,
         backend=backend,
         fixed_position=fixed,
-        command=AxisCommand(feed_velocity=feed, force=(0.0, 0.0, force)),
+        command=AxisCommand(feed_velocity=feed, load=Load.axial(force)),
     )
 
 
@@ -93,7 +94,7 @@ def test_servo_mode_fast_equals_reference_with_a_lead_error():
         {"imperfections": TABLE, "integrator": {"dt": DT}, "drive": {"model": "servo"}}
     )
     s = Session(
-        params, position=0.45, backend="reference", command=AxisCommand(force=(0.0, 0.0, -3000.0))
+        params, position=0.45, backend="reference", command=AxisCommand(load=Load.axial(-3000.0))
     )
     a, b = advance_both(s, servo_torque_loads(40), 10, DT)
     assert a.travel != 0.0 and a.origin == b.origin == pytest.approx(0.45)

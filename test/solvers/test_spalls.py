@@ -18,6 +18,7 @@ from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.contact import ball_frames, contact_state
 from ballscrew_ros.model.frequencies import characteristic_frequencies
 from ballscrew_ros.model.imperfections import spall_profile
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ParameterError, from_dict
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.solvers.backend import ReferenceBackend
@@ -203,7 +204,7 @@ def session(imperfections: dict | None, position: float = 0.3, backend: str = "f
         position=position,
         output_period=1e-4,
         backend=backend,
-        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 0.0)),
+        command=AxisCommand(feed_velocity=FEED),
     )
 
 
@@ -276,7 +277,7 @@ def load_zone_modulation(
         position=0.3,
         output_period=1e-4,
         backend="fast",
-        command=AxisCommand(feed_velocity=FEED, force=(radial, 0.0, 0.0)),
+        command=AxisCommand(feed_velocity=FEED, load=Load(force=(radial, 0.0, 0.0))),
     )
     a = s.advance(round((start + 2.0 / frequency) / 1e-4) + 1).a[:, 2]
     t = np.arange(a.size) * 1e-4
@@ -342,7 +343,7 @@ def test_a_deep_long_spall_stays_solvable_under_load():
             position=0.3,
             output_period=1e-4,
             backend="fast",
-            command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 5000.0)),
+            command=AxisCommand(feed_velocity=FEED, load=Load.axial(5000.0)),
         )
         runs.append(s.advance(1000))
     spalled, perfect = runs

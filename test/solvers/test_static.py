@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from ballscrew_ros.model.build import build_model
+from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Session
 from ballscrew_ros.simulate import static_summary
@@ -19,7 +20,7 @@ def static(params, position, fz):
         position=position,
         output_period=params.integrator.dt,
         backend="reference",
-        command=AxisCommand(force=(0.0, 0.0, fz)),
+        command=AxisCommand(load=Load.axial(fz)),
     )
     return s, s.state.q, s.backend.contact(s.state.q, 0.0)
 

@@ -154,7 +154,7 @@ def session(imperfections: dict | None, backend: str = "fast") -> Session:
         position=0.3,
         output_period=1e-4,
         backend=backend,
-        command=AxisCommand(feed_velocity=FEED, force=(0.0, 0.0, 0.0)),
+        command=AxisCommand(feed_velocity=FEED),
     )
 
 
