@@ -62,6 +62,12 @@ def param(
     return dataclasses.field(default=default, metadata={SPEC: Spec(lo, hi, **kw)})
 
 
+def spec_field(spec: Spec) -> Any:
+    """A required dataclass field checked by ``spec``: a key that takes another class's
+    setting as it is (a scenario's ``dt`` is the integrator's)."""
+    return dataclasses.field(metadata={SPEC: spec})
+
+
 def field_spec(f: dataclasses.Field[Any]) -> Spec:
     spec: Spec = f.metadata.get(SPEC, Spec())  # metadata is a mapping of Any
     return spec

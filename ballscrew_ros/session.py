@@ -94,7 +94,8 @@ class Samples:
     def following_error(self) -> np.ndarray:
         """Commanded minus actual travel [m]: the set-point less the joint position (nut
         position plus the worktable's dynamic displacement z_w), as joint_states reports it."""
-        return self.setpoint - (self.nut_position + self.q[:, 2])
+        error: np.ndarray = self.setpoint - (self.nut_position + self.q[:, 2])
+        return error
 
     @staticmethod
     def empty(n: int) -> Samples:
@@ -510,7 +511,9 @@ class Session:
             # next sample (a drive takes the JTC's interpolation as it is: no profile aiming at
             # a velocity step ahead, which backs up and overshoots): v = Δx/T, no acceleration
             target = (
-                c.position if c.mode == STREAM else self._trajectory.sample(state.t + period)[0]
+                c.position
+                if c.mode == STREAM
+                else self._loaded_trajectory.sample(state.t + period)[0]
             )
             self.reference_velocity = (target - p) / period
             return 0.0, target, 0
@@ -527,7 +530,7 @@ class Session:
             step = self.profile.step(lim.profile, p, v, c.position, c.target_velocity)
             setpoint = step.setpoint
         else:
-            traj = self._trajectory
+            traj = self._loaded_trajectory
             ahead = traj.sample(state.t + self.lookahead)
             step = self.profile.step(
                 lim.profile, p, v, ahead[0], ahead[1], ahead[2], self.lookahead
@@ -705,12 +708,20 @@ class Session:
                 f"{self.state.feed_velocity:.4g} m/s; reset the axis"
             )
 
+    @property
+    def _loaded_trajectory(self) -> Trajectory:
+        """The trajectory of a ``trajectory`` command (set_command loads it with the command)."""
+        assert self._trajectory is not None, "a trajectory command without its trajectory"
+        return self._trajectory
+
     def _advance_drive(self, n_outputs: int, out: Samples) -> Samples:
         """Servo mode's output periods: the set-point stream's acceleration for the period, then
         each drive cycle: the cascade's torque from the set-point and feedback of that instant,
         held over the cycle's Newmark steps (the backend runs the cycles of a period in one
         call: DriveCycles)."""
         dt = self.params.integrator.dt
+        cascade, drive_constants = self.cascade, self.model.drive
+        assert cascade is not None and drive_constants is not None  # servo mode has both
         force = np.array(self.command.load.force, dtype=float) + self.weight
         amplitude = np.array(self.command.load.amplitude, dtype=float)
         for row in range(n_outputs):
@@ -732,7 +743,6 @@ class Session:
                 self.matrices = axis_matrices(self.model, self.xi, self.damping)
             loop_mode = self._standstill(self._loop_mode(), accel)
             x0, v0 = self.reference_position, self.reference_velocity
-            cascade = self.cascade
             load = BlockLoad(
                 force=force,
                 amplitude=amplitude,
@@ -764,7 +774,7 @@ class Session:
             self._write_row(
                 out,
                 row,
-                drive_acceleration(state, self.model.drive.lead_per_rad),
+                drive_acceleration(state, drive_constants.lead_per_rad),
                 drive.iterations,
                 force,
                 amplitude,

@@ -41,7 +41,7 @@ from ballscrew_ros.params import (
     check_typed,
     default_params,
 )
-from ballscrew_ros.schema import SPEC, check_fields, flatten, param, spec_of
+from ballscrew_ros.schema import check_fields, flatten, param, spec_field, spec_of
 from ballscrew_ros.servo import ServoLimits
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
@@ -126,7 +126,7 @@ class ScenarioRun:
     """The keys of a scenario file that are neither the operating point nor the load."""
 
     duration: float = param(0.0, lo_open=True, unit="s", doc="simulated time")
-    dt: float = dataclasses.field(metadata={SPEC: spec_of(Integrator, "dt")})
+    dt: float = spec_field(spec_of(Integrator, "dt"))
     output_period: float | None = param(0.0, 1.0, lo_open=True, unit="s")
     fixed_position: bool = param(doc="hold ξ (the paper) instead of following the travel")
 
@@ -259,7 +259,7 @@ def dominant_frequency(x: np.ndarray, rate: float, lo: float, hi: float) -> floa
             b = d
         else:
             a = c
-    return 0.5 * (a + b)
+    return float(0.5 * (a + b))
 
 
 def without_harmonics(x: np.ndarray, phase: np.ndarray, orders: int = 8) -> np.ndarray:
@@ -270,7 +270,8 @@ def without_harmonics(x: np.ndarray, phase: np.ndarray, orders: int = 8) -> np.n
         + [f(k * phase) for k in range(1, orders + 1) for f in (np.sin, np.cos)]
     )
     coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
-    return x - basis @ coef
+    residual: np.ndarray = x - basis @ coef
+    return residual
 
 
 def steady_window(samples: Samples, period: float) -> slice:
@@ -381,13 +382,15 @@ def timeseries_columns(samples: Samples, params: ModelParams) -> dict[str, np.nd
         "feed_velocity": samples.feed_velocity,
         "feed_acceleration": samples.feed_acceleration,
     }
-    dofs = [(DOF_NAMES, samples.q, samples.v, samples.a)]
+    dofs: list[tuple[tuple[str, ...], tuple[np.ndarray, ...]]] = [
+        (DOF_NAMES, (samples.q, samples.v, samples.a))
+    ]
     if servo:
-        dofs.append((DRIVE_DOF_NAMES, samples.drive_q, samples.drive_v, samples.drive_a))
-    for prefix, k in (("", 1), ("v_", 2), ("a_", 3)):
-        for group in dofs:
-            for i, name in enumerate(group[0]):
-                cols[prefix + name] = group[k][:, i]
+        dofs.append((DRIVE_DOF_NAMES, (samples.drive_q, samples.drive_v, samples.drive_a)))
+    for k, prefix in enumerate(("", "v_", "a_")):
+        for names, columns in dofs:
+            for i, name in enumerate(names):
+                cols[prefix + name] = columns[k][:, i]
     for i, axis in enumerate("xyz"):
         cols[f"contact_force_{axis}"] = samples.contact_force[:, i]
         cols[f"external_force_{axis}"] = samples.external_force[:, i]
