@@ -11,13 +11,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from ballscrew_ros.analysis import figures, loaders, metrics, orders, reports, signals
 from ballscrew_ros.analysis.loaders import Signal
-from ballscrew_ros.analysis.metrics import AnalysisOptions, ChannelAnalysis
+from ballscrew_ros.analysis.metrics import (
+    AlignedComparison,
+    AnalysisOptions,
+    ChannelAnalysis,
+    CharacteristicLines,
+    CompareResult,
+    Comparison,
+    FrfPeak,
+)
+from ballscrew_ros.analysis.orders import OrderResult
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.params import load_params
 from ballscrew_ros.units import MM_PER_MIN, feed_from_rpm
@@ -61,18 +69,6 @@ class CompareInputs:
     speed_channel: str | None = None
     speed_units: str = "mm/min"
     order_resolution: float = 0.02
-
-
-@dataclass(frozen=True)
-class CompareResult:
-    """A finished comparison: the metrics block as written to metrics.json, and the folder."""
-
-    metrics: dict[str, Any]
-    out: Path
-
-    @property
-    def report_path(self) -> Path:
-        return self.out / "report.md"
 
 
 def _prepare(sig: Signal, rate: float, offset: str, band: tuple[float, float] | None) -> np.ndarray:
@@ -172,68 +168,93 @@ def run_compare(inp: CompareInputs) -> CompareResult:
         inp.max_lag if inp.max_lag is not None or aligned_by == "xcorr" else inp.timestamp_refine
     )
     comparison = (
-        metrics.compare_channels(channels[0], channels[1], options, max_lag)
+        _aligned(
+            metrics.compare_channels(channels[0], channels[1], options, max_lag),
+            aligned_by,
+            start_offset,
+            max_lag,
+        )
         if len(channels) == 2
         else None
     )
+    # in this order, so that of two faults in the inputs the same one is reported as before
+    lines = _characteristic_lines(inp, feed, channels, options)
+    order_result = _orders(inp, channels, rate, start, sim, feed, options) if inp.orders else None
+    frf = _frf(inp, inp.excitation, rate, channels[0], options) if inp.excitation else None
+    result = CompareResult(
+        rate=rate,
+        offset=inp.offset,
+        bandpass=bandpass,
+        feed_velocity=feed,
+        prediction=prediction,
+        options=options,
+        channels=channels,
+        comparison=comparison,
+        frf=frf,
+        lines=lines,
+        orders=order_result,
+        out=Path(inp.out),
+    )
+    _write(result)
+    return result
 
-    out = Path(inp.out)
+
+def _aligned(
+    comparison: Comparison, aligned_by: str, start_offset: float | None, max_lag: float | None
+) -> AlignedComparison:
+    return AlignedComparison(
+        comparison,
+        aligned_by,
+        start_offset,
+        max_lag,
+        metrics.alignment_warnings(comparison, max_lag),
+    )
+
+
+def _frf(
+    inp: CompareInputs,
+    excitation: str,
+    rate: float,
+    measured: ChannelAnalysis,
+    options: AnalysisOptions,
+) -> FrfPeak:
+    """The FRF H1 of the measured channel against the force in ``excitation`` (--excitation),
+    and its main peak."""
+    force = loaders.load_signal(
+        excitation,
+        inp.excitation_channel,
+        rate=inp.rate,
+        rate_field=inp.rate_field,
+        units="N",
+        bag_field=loaders.force_field(inp.axis),  # a bag's WrenchStamped, not an Imu
+    )
+    frf = signals.frf_h1(_prepare(force, rate, "mean", None), measured.x, rate, options.resolution)
+    return metrics.frf_peak(frf, signals.parse_band(inp.frf_band) if inp.frf_band else None, "N")
+
+
+def _write(result: CompareResult) -> None:
+    """metrics.json, the PNGs, report.md and report.html into the result's folder."""
+    out = result.out
     out.mkdir(parents=True, exist_ok=True)
-    result = {
-        "schema": metrics.SCHEMA,
-        "units": "m/s^2",
-        "rate_hz": rate,
-        "offset": inp.offset,
-        "bandpass_hz": list(bandpass) if bandpass else None,
-        "feed_mm_min": feed / MM_PER_MIN if feed is not None else None,
-        "prediction": None
-        if prediction is None
-        else {
-            "ball_passage_hz": prediction.ball_passage_hz,
-            "source": prediction.source,
-            "harmonics_hz": [
-                k * prediction.ball_passage_hz for k in range(1, options.harmonics + 1)
-            ],
-        },
-        "channels": {ch.role: metrics.channel_entry(ch, options) for ch in channels},
-        "comparison": metrics.comparison_entry(comparison, rate) if comparison else None,
-        "frf": None,
-        "characteristic_lines": _characteristic_lines(inp, feed, channels, options),
-    }
-    if comparison:
-        result["comparison"].update(
-            aligned_by=aligned_by,
-            start_offset_s=start_offset,
-            lag_window_s=max_lag,
-            alignment_warnings=metrics.alignment_warnings(comparison, max_lag),
+    metrics.write_metrics(out / "metrics.json", metrics.compare_entry(result))
+    drawn = figures.write_figures(
+        out,
+        result.channels,
+        result.comparison.comparison if result.comparison else None,
+        result.prediction,
+        result.options.harmonics,
+    )
+    if result.orders is not None:
+        figures.order_plot(
+            out / figures.ORDER_FIGURE,
+            result.orders.channels,
+            result.orders.predicted,
+            result.options.harmonics,
         )
-    order_analyses = _orders(inp, channels, rate, start, sim, feed, options) if inp.orders else None
-    if order_analyses is not None:
-        result["orders"], analyses, predicted = order_analyses
-    if inp.excitation:
-        force = loaders.load_signal(
-            inp.excitation,
-            inp.excitation_channel,
-            rate=inp.rate,
-            rate_field=inp.rate_field,
-            units="N",
-            bag_field=loaders.force_field(inp.axis),  # a bag's WrenchStamped, not an Imu
-        )
-        frf = signals.frf_h1(
-            _prepare(force, rate, "mean", None), channels[0].x, rate, options.resolution
-        )
-        result["frf"] = metrics.frf_entry(
-            frf, signals.parse_band(inp.frf_band) if inp.frf_band else None, "N"
-        )
-    metrics.write_metrics(out / "metrics.json", result)
-    drawn = figures.write_figures(out, channels, comparison, prediction, options.harmonics)
-    if order_analyses is not None:
-        figures.order_plot(out / figures.ORDER_FIGURE, analyses, predicted, options.harmonics)
         drawn["orders"] = figures.ORDER_FIGURE
     summary = reports.markdown_report(result, drawn)
     (out / "report.md").write_text(summary)
     (out / "report.html").write_text(reports.html_report(summary))
-    return CompareResult(metrics=result, out=out)
 
 
 def _characteristic_lines(
@@ -241,7 +262,7 @@ def _characteristic_lines(
     feed: float | None,
     channels: list[ChannelAnalysis],
     options: AnalysisOptions,
-) -> dict[str, Any] | None:
+) -> CharacteristicLines | None:
     """The screw's characteristic lines at the feed (--feed-mm-min or the simulated run's),
     else at --rpm; none for a bearing or without a speed."""
     if inp.bearing:
@@ -253,7 +274,7 @@ def _characteristic_lines(
         speed, source = feed_from_rpm(inp.rpm, params.geometry.lead), f"--rpm {inp.rpm:g}"
     else:
         return None
-    return metrics.characteristic_entry(params, speed, source, channels, options.passage_window)
+    return metrics.characteristic_lines(params, speed, source, channels, options.passage_window)
 
 
 def _shaft_speed(
@@ -296,8 +317,8 @@ def _orders(
     sim: Signal | None,
     feed: float | None,
     options: AnalysisOptions,
-) -> tuple[dict, dict, float]:
-    """Order analysis of each channel: (metrics block, analyses by role, predicted order)."""
+) -> OrderResult:
+    """Order analysis of each channel."""
     params = load_params(inp.params)
     lead = params.geometry.lead
     if inp.bearing:
@@ -328,52 +349,43 @@ def _orders(
             window=options.passage_window,
             envelope_band=options.envelope_band,
         )
-    block = {
-        "speed_source": source,
-        "shaft_hz_mean": shaft_mean,
-        "predicted_ball_passage_order": predicted,
-        "harmonics_orders": [k * predicted for k in range(1, options.harmonics + 1)],
-        "channels": {role: orders.order_entry(a) for role, a in analyses.items()},
-    }
-    return block, analyses, predicted
+    return OrderResult(source, shaft_mean, predicted, options.harmonics, analyses)
 
 
-def summary_lines(result: dict[str, Any]) -> list[str]:
-    """The lines ``ballscrew-compare`` prints for a metrics block."""
+def summary_lines(result: CompareResult) -> list[str]:
+    """The lines ``ballscrew-compare`` prints for a result."""
     lines = []
-    for role, ch in result["channels"].items():
-        bp = ch.get("ball_passage")
-        line = f"{role}: RMS {ch['rms']:.4g} m/s², kurtosis {ch['kurtosis']:.3g}"
-        if bp and bp["measured_hz"] is not None:
+    for ch in result.channels:
+        bp = ch.passage
+        line = f"{ch.role}: RMS {ch.stats.rms:.4g} m/s², kurtosis {ch.stats.kurtosis:.3g}"
+        if bp is not None and bp.measured_hz is not None:
             line += (
-                f"; passage line {bp['measured_hz']:.5g} Hz vs predicted "
-                f"{bp['predicted_hz']:.5g} Hz ({bp['error_percent']:+.2f} %)"
+                f"; passage line {bp.measured_hz:.5g} Hz vs predicted "
+                f"{bp.predicted_hz:.5g} Hz ({bp.error_percent:+.2f} %)"
             )
         lines.append(line)
-    for role, ch in (result.get("orders") or {}).get("channels", {}).items():
-        bp = ch["ball_passage"] or {}
-        if bp.get("order") is not None:
+    for role, a in (result.orders.channels if result.orders else {}).items():
+        m = a.passage
+        if m is not None and m.order is not None:
             lines.append(
-                f"{role}: passage order {bp['order']:.5g} vs predicted "
-                f"{bp['predicted_order']:.5g} ({bp['error_percent']:+.2f} %)"
+                f"{role}: passage order {m.order:.5g} vs predicted "
+                f"{m.predicted_order:.5g} ({m.error_percent:+.2f} %)"
             )
-    block = result.get("characteristic_lines")
-    if block:
-        found = [(line, line["envelope"].get("measured")) for line in block["lines"]]
+    if result.lines:
         lines.append(
             "predicted lines (model): "
             + "; ".join(
-                f"{line['label']} {line['predicted_hz']:.5g} Hz"
-                + (f" (envelope {m['hz']:.5g} Hz)" if m else "")
-                for line, m in found
+                f"{line.label} {line.predicted_hz:.5g} Hz"
+                + (f" (envelope {f.measured_hz:.5g} Hz)" if (f := line.found("measured")) else "")
+                for line in result.lines.lines
             )
         )
-    if result["comparison"]:
-        c = result["comparison"]
+    if result.comparison:
+        c = result.comparison
         lines.append(
-            f"lag {c['lag_s'] * 1e3:+.3f} ms ({c['aligned_by']}), NRMSE "
-            f"{c['nrmse']:.4g}, correlation {c['correlation']:.4f}, spectral distance "
-            f"{c['spectral_distance_db']:.3g} dB"
+            f"lag {c.comparison.alignment.lag * 1e3:+.3f} ms ({c.aligned_by}), NRMSE "
+            f"{c.comparison.nrmse:.4g}, correlation {c.comparison.correlation:.4f}, spectral "
+            f"distance {c.comparison.spectral_distance_db:.3g} dB"
         )
-        lines += [f"WARNING: {text}" for text in c.get("alignment_warnings", [])]
+        lines += [f"WARNING: {text}" for text in c.warnings]
     return lines

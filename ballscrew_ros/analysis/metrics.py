@@ -47,11 +47,12 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis import signals
+from ballscrew_ros.analysis import orders, signals
 from ballscrew_ros.analysis.signals import AnalysisError, Peak, Spectrum
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import LABELS, characteristic_frequencies
 from ballscrew_ros.params import ModelParams
+from ballscrew_ros.units import MM_PER_MIN
 
 #: metrics.json format tag
 SCHEMA = "ballscrew_ros.compare/1"
@@ -229,45 +230,87 @@ def analyse_channel(
     )
 
 
-def characteristic_entry(
+@dataclass(frozen=True)
+class CharacteristicLine:
+    """One predicted line and, by channel role, the envelope line searched near it (None: the
+    line is at 0 Hz, nothing to search)."""
+
+    name: str
+    label: str
+    predicted_hz: float
+    envelope: dict[str, PassageMatch | None]
+
+    def found(self, role: str) -> PassageMatch | None:
+        """The envelope line found near this one in a channel (None: none within the window)."""
+        m = self.envelope.get(role)
+        return None if m is None or m.measured_hz is None else m
+
+
+@dataclass(frozen=True)
+class CharacteristicLines:
+    """The screw's characteristic lines at one speed, each with what the channels show near it."""
+
+    source: str
+    screw_rpm: float
+    window: float  # searched within ± this fraction of each line
+    lines: list[CharacteristicLine]
+
+
+def characteristic_lines(
     params: ModelParams,
     feed_velocity: float,
     speed_source: str,
     channels: list[ChannelAnalysis],
     window: float,
-) -> dict[str, Any]:
+) -> CharacteristicLines:
     """The screw's characteristic lines at a feed [m/s] (model/frequencies.py), each with the
     strongest envelope line of every channel within ±window of it: predictions only, apart
     from the ball-passage match of each channel (which this leaves as it is)."""
     lines = characteristic_frequencies(build_model(params), feed_velocity).as_dict()
-    out = []
-    for name, hz in lines.items():
-        found = {
-            ch.role: passage_match(ch.envelope, hz, window) if hz > 0 else None for ch in channels
-        }
-        out.append(
+    return CharacteristicLines(
+        source=f"ball screw model, slip_factor {params.contact.slip_factor:g}, "
+        f"speed from {speed_source}",
+        screw_rpm=60.0 * abs(feed_velocity) / params.geometry.lead,
+        window=window,
+        lines=[
+            CharacteristicLine(
+                name,
+                LABELS[name],
+                hz,
+                {
+                    ch.role: passage_match(ch.envelope, hz, window) if hz > 0 else None
+                    for ch in channels
+                },
+            )
+            for name, hz in lines.items()
+        ],
+    )
+
+
+def characteristic_entry(block: CharacteristicLines) -> dict[str, Any]:
+    """The characteristic_lines block of metrics.json (and of a twin segment)."""
+    return {
+        "source": block.source,
+        "screw_rpm": block.screw_rpm,
+        "search_window_percent": 100.0 * block.window,
+        "lines": [
             {
-                "name": name,
-                "label": LABELS[name],
-                "predicted_hz": hz,
+                "name": line.name,
+                "label": line.label,
+                "predicted_hz": line.predicted_hz,
                 "envelope": {
                     role: None
-                    if m is None or m.measured_hz is None
+                    if (m := line.found(role)) is None
                     else {
                         "hz": m.measured_hz,
                         "amplitude": m.amplitude,
                         "error_percent": m.error_percent,
                     }
-                    for role, m in found.items()
+                    for role in line.envelope
                 },
             }
-        )
-    return {
-        "source": f"ball screw model, slip_factor {params.contact.slip_factor:g}, "
-        f"speed from {speed_source}",
-        "screw_rpm": 60.0 * abs(feed_velocity) / params.geometry.lead,
-        "search_window_percent": 100.0 * window,
-        "lines": out,
+            for line in block.lines
+        ],
     }
 
 
@@ -414,12 +457,17 @@ def alignment_warnings(c: Comparison, max_lag: float | None) -> list[str]:
     return out
 
 
+def overlap_s(c: Comparison, rate: float) -> float:
+    """How long the aligned records overlap [s] (``rate``: the common analysis rate [Hz])."""
+    return c.alignment.reference.size / rate
+
+
 def comparison_entry(c: Comparison, rate: float) -> dict[str, Any]:
     """The comparison block of metrics.json (``rate``: the common analysis rate [Hz])."""
     return {
         "lag_s": c.alignment.lag,
         "lag_samples": c.alignment.lag_samples,
-        "overlap_s": c.alignment.reference.size / rate,
+        "overlap_s": overlap_s(c, rate),
         "nrmse": c.nrmse,
         "correlation": c.correlation,
         "spectral_distance_db": c.spectral_distance_db,
@@ -427,9 +475,21 @@ def comparison_entry(c: Comparison, rate: float) -> dict[str, Any]:
     }
 
 
-def frf_entry(
+@dataclass(frozen=True)
+class FrfPeak:
+    """The main peak of |H1| (in a band) and the coherence there and on average."""
+
+    units: str  # of |H1|: "m/s^2 per N"
+    peak_hz: float
+    peak_magnitude: float
+    coherence_at_peak: float
+    mean_coherence: float
+    band: tuple[float, float] | None  # searched [Hz]; None: all lines
+
+
+def frf_peak(
     frf: signals.FrequencyResponse, band: tuple[float, float] | None, excitation_units: str
-) -> dict[str, Any]:
+) -> FrfPeak:
     """The main peak of |H1| (in a band) and the coherence there and on average."""
     sel = (
         np.ones(frf.f.size, dtype=bool) if band is None else (frf.f >= band[0]) & (frf.f <= band[1])
@@ -439,14 +499,99 @@ def frf_entry(
         raise AnalysisError("the FRF band holds no spectral line")
     idx = np.flatnonzero(sel)
     i = int(idx[np.argmax(np.abs(frf.h[idx]))])
+    return FrfPeak(
+        units=f"m/s^2 per {excitation_units}",
+        peak_hz=float(frf.f[i]),
+        peak_magnitude=float(np.abs(frf.h[i])),
+        coherence_at_peak=float(frf.coherence[i]),
+        mean_coherence=float(np.mean(frf.coherence[idx])),
+        band=band,
+    )
+
+
+def frf_entry(peak: FrfPeak) -> dict[str, Any]:
+    """An FRF block of metrics.json (and of twin.json)."""
     return {
-        "units": f"m/s^2 per {excitation_units}",
-        "peak_hz": float(frf.f[i]),
-        "peak_magnitude": float(np.abs(frf.h[i])),
-        "coherence_at_peak": float(frf.coherence[i]),
-        "mean_coherence": float(np.mean(frf.coherence[idx])),
-        "band_hz": list(band) if band else None,
+        "units": peak.units,
+        "peak_hz": peak.peak_hz,
+        "peak_magnitude": peak.peak_magnitude,
+        "coherence_at_peak": peak.coherence_at_peak,
+        "mean_coherence": peak.mean_coherence,
+        "band_hz": list(peak.band) if peak.band else None,
     }
+
+
+@dataclass(frozen=True)
+class AlignedComparison:
+    """Measured against simulated, and how the two were put on one time base."""
+
+    comparison: Comparison
+    aligned_by: str  # timestamps+xcorr (two bags) | xcorr
+    start_offset: float | None  # bags: simulated first stamp − measured first stamp [s]
+    lag_window: float | None  # the ± lag search window [s]; None: the whole record
+    warnings: list[str]  # why the alignment may not be one (empty: trustworthy)
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    """A finished comparison (what ``ballscrew-compare`` found), and the folder of its files."""
+
+    rate: float  # the common analysis rate [Hz]
+    offset: str  # offset removal mode
+    bandpass: tuple[float, float] | None  # applied to both records first [Hz]
+    feed_velocity: float | None  # [m/s]
+    prediction: Prediction | None
+    options: AnalysisOptions
+    channels: list[ChannelAnalysis]  # measured, then sim (with a simulated run)
+    comparison: AlignedComparison | None  # with a simulated run
+    frf: FrfPeak | None  # with a known excitation
+    lines: CharacteristicLines | None  # a screw with a speed
+    orders: orders.OrderResult | None  # with --orders
+    out: Path
+
+    @property
+    def report_path(self) -> Path:
+        return self.out / "report.md"
+
+
+def compare_entry(result: CompareResult) -> dict[str, Any]:
+    """The content of metrics.json: the JSON form of the result, made only where it is written
+    (the layout in this module's docstring)."""
+    pred, options, c = result.prediction, result.options, result.comparison
+    entry: dict[str, Any] = {
+        "schema": SCHEMA,
+        "units": "m/s^2",
+        "rate_hz": result.rate,
+        "offset": result.offset,
+        "bandpass_hz": list(result.bandpass) if result.bandpass else None,
+        "feed_mm_min": result.feed_velocity / MM_PER_MIN
+        if result.feed_velocity is not None
+        else None,
+        "prediction": None
+        if pred is None
+        else {
+            "ball_passage_hz": pred.ball_passage_hz,
+            "source": pred.source,
+            "harmonics_hz": [k * pred.ball_passage_hz for k in range(1, options.harmonics + 1)],
+        },
+        "channels": {ch.role: channel_entry(ch, options) for ch in result.channels},
+        "comparison": None
+        if c is None
+        else {
+            **comparison_entry(c.comparison, result.rate),
+            "aligned_by": c.aligned_by,
+            "start_offset_s": c.start_offset,
+            "lag_window_s": c.lag_window,
+            "alignment_warnings": c.warnings,
+        },
+        "frf": frf_entry(result.frf) if result.frf is not None else None,
+        "characteristic_lines": characteristic_entry(result.lines)
+        if result.lines is not None
+        else None,
+    }
+    if result.orders is not None:
+        entry["orders"] = orders.orders_entry(result.orders)
+    return entry
 
 
 def _json_safe(value: Any) -> Any:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -171,7 +172,7 @@ def samples_per_rev_for(rate: float, shaft_hz_max: float) -> float:
     return float(max(8, int(math.ceil(rate / shaft_hz_max))))
 
 
-def order_entry(analysis: OrderAnalysis) -> dict:
+def order_entry(analysis: OrderAnalysis) -> dict[str, Any]:
     """One channel's block of metrics.json (``orders``)."""
     m = analysis.passage
     return {
@@ -189,4 +190,26 @@ def order_entry(analysis: OrderAnalysis) -> dict:
             "amplitude": m.amplitude,
             "error_percent": m.error_percent,
         },
+    }
+
+
+@dataclass(frozen=True)
+class OrderResult:
+    """The order analysis of a comparison's channels at one shaft speed."""
+
+    speed_source: str  # what the shaft speed was taken from
+    shaft_hz_mean: float  # [rev/s]; NaN: not one speed to tell
+    predicted: float  # the ball-passage order
+    harmonics: int  # predicted orders listed: 1×, 2×, … [count]
+    channels: dict[str, OrderAnalysis]  # by role
+
+
+def orders_entry(block: OrderResult) -> dict[str, Any]:
+    """The orders block of metrics.json."""
+    return {
+        "speed_source": block.speed_source,
+        "shaft_hz_mean": block.shaft_hz_mean,
+        "predicted_ball_passage_order": block.predicted,
+        "harmonics_orders": [k * block.predicted for k in range(1, block.harmonics + 1)],
+        "channels": {role: order_entry(a) for role, a in block.channels.items()},
     }

@@ -1,45 +1,47 @@
 # SPDX-License-Identifier: Apache-2.0
-"""The reports of the comparison and of the twin: Markdown text made from the results (the
-comparison's metrics block, the twin's run), and the same text as a standalone HTML page."""
+"""The reports of the comparison and of the twin: Markdown text made from the typed results (the
+comparison's, the twin's run), and the same text as a standalone HTML page."""
 
 from __future__ import annotations
 
 import html
+from collections.abc import Mapping
 from typing import Any
 
 import markdown
 import numpy as np
 
-from ballscrew_ros.analysis import twin
+from ballscrew_ros.analysis import metrics, twin
+from ballscrew_ros.analysis.metrics import CharacteristicLines, CompareResult
+from ballscrew_ros.analysis.orders import OrderAnalysis
+from ballscrew_ros.analysis.signals import Peak
 from ballscrew_ros.analysis.twin import TwinRun
-from ballscrew_ros.units import feed_to_mm_min
+from ballscrew_ros.units import MM_PER_MIN, feed_to_mm_min
 
 
 def _fmt(value: Any, spec: str = ".4g") -> str:
     return "–" if value is None else format(value, spec)
 
 
-def _peak_list(peaks: list[dict[str, float]], n: int = 5) -> str:
-    return ", ".join(f"{p['hz']:.4g} Hz ({p['amplitude']:.3g})" for p in peaks[:n]) or "none"
+def _peak_list(peaks: list[Peak], n: int = 5) -> str:
+    return ", ".join(f"{p.hz:.4g} Hz ({p.amplitude:.3g})" for p in peaks[:n]) or "none"
 
 
-def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
+def markdown_report(result: CompareResult, figures: dict[str, str]) -> str:
     """The summary: what was compared, the numbers of metrics.json, the figures."""
     lines = ["# Comparison report", ""]
-    pred = metrics.get("prediction")
-    feed = metrics.get("feed_mm_min")
+    pred = result.prediction
+    feed = result.feed_velocity
     lines.append(
         f"Units: all accelerations in m/s² (converted from the source units listed); "
-        f"analysis rate {metrics['rate_hz']:.6g} Hz; offset removal "
-        f"`{metrics['offset']}`; band-pass "
-        f"{metrics['bandpass_hz'] or 'none'}."
+        f"analysis rate {result.rate:.6g} Hz; offset removal "
+        f"`{result.offset}`; band-pass "
+        f"{list(result.bandpass) if result.bandpass else 'none'}."
     )
     if feed is not None:
-        lines.append(f"Feed: {feed:g} mm/min.")
+        lines.append(f"Feed: {feed / MM_PER_MIN:g} mm/min.")
     if pred:
-        lines.append(
-            f"Predicted ball passage: **{pred['ball_passage_hz']:.5g} Hz** ({pred['source']})."
-        )
+        lines.append(f"Predicted ball passage: **{pred.ball_passage_hz:.5g} Hz** ({pred.source}).")
     lines += [
         "",
         "## Channels",
@@ -47,44 +49,45 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
         "| | source | units in | RMS | peak | crest | kurtosis | passage line | error |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for role, ch in metrics["channels"].items():
-        bp = ch.get("ball_passage") or {}
-        err = bp.get("error_percent")
+    for ch in result.channels:
+        bp, st = ch.passage, ch.stats
         lines.append(
-            f"| {role} | {ch['source']} [{ch['name']}] | {ch['source_units']} | "
-            f"{_fmt(ch['rms'])} | {_fmt(ch['peak'])} | {_fmt(ch['crest_factor'], '.3g')} | "
-            f"{_fmt(ch['kurtosis'], '.3g')} | {_fmt(bp.get('measured_hz'), '.5g')} Hz | "
-            f"{_fmt(err, '+.2f')} % |"
+            f"| {ch.role} | {ch.source} [{ch.name}] | {ch.source_units} | "
+            f"{_fmt(st.rms)} | {_fmt(st.peak)} | {_fmt(st.crest_factor, '.3g')} | "
+            f"{_fmt(st.kurtosis, '.3g')} | {_fmt(bp.measured_hz if bp else None, '.5g')} Hz | "
+            f"{_fmt(bp.error_percent if bp else None, '+.2f')} % |"
         )
     lines.append("")
-    for role, ch in metrics["channels"].items():
-        lines.append(f"- {role}, Welch peaks: {_peak_list(ch['welch_peaks'])}")
-        lines.append(f"- {role}, envelope peaks: {_peak_list(ch['envelope_peaks'])}")
-    comp = metrics.get("comparison")
-    if comp:
+    for ch in result.channels:
+        lines.append(f"- {ch.role}, Welch peaks: {_peak_list(ch.welch_peaks)}")
+        lines.append(f"- {ch.role}, envelope peaks: {_peak_list(ch.envelope_peaks)}")
+    if result.comparison:
+        c = result.comparison.comparison
+        lo, hi = c.distance_band
         lines += [
             "",
             "## Measured against simulated",
             "",
-            f"- lag (simulated shifted to match): {comp['lag_s'] * 1e3:+.3f} ms "
-            f"over an overlap of {comp['overlap_s']:.4g} s",
-            f"- NRMSE (RMS of the difference / RMS measured): {comp['nrmse']:.4g}",
-            f"- correlation: {comp['correlation']:.4f}",
-            f"- log-spectral distance {comp['distance_band_hz'][0]:g}–"
-            f"{comp['distance_band_hz'][1]:g} Hz: {comp['spectral_distance_db']:.3g} dB",
+            f"- lag (simulated shifted to match): {c.alignment.lag * 1e3:+.3f} ms "
+            f"over an overlap of {metrics.overlap_s(c, result.rate):.4g} s",
+            f"- NRMSE (RMS of the difference / RMS measured): {c.nrmse:.4g}",
+            f"- correlation: {c.correlation:.4f}",
+            f"- log-spectral distance {lo:g}–{hi:g} Hz: {c.spectral_distance_db:.3g} dB",
         ]
-        lines += [f"- **warning**: {text}" for text in comp.get("alignment_warnings", [])]
-    lines += characteristic_section(metrics.get("characteristic_lines"))
-    lines += order_section(metrics.get("orders"))
-    frf = metrics.get("frf")
+        lines += [f"- **warning**: {text}" for text in result.comparison.warnings]
+    lines += characteristic_section(result.lines)
+    if result.orders:
+        o = result.orders
+        lines += order_section(o.speed_source, o.shaft_hz_mean, o.predicted, o.channels)
+    frf = result.frf
     if frf:
         lines += [
             "",
             "## Frequency response (known excitation)",
             "",
-            f"- main peak {frf['peak_hz']:.5g} Hz, |H1| = {frf['peak_magnitude']:.4g} "
-            f"{frf['units']}, coherence there {frf['coherence_at_peak']:.3f} "
-            f"(mean {frf['mean_coherence']:.3f})",
+            f"- main peak {frf.peak_hz:.5g} Hz, |H1| = {frf.peak_magnitude:.4g} "
+            f"{frf.units}, coherence there {frf.coherence_at_peak:.3f} "
+            f"(mean {frf.mean_coherence:.3f})",
         ]
     lines += ["", "## Figures", ""]
     lines += [f"![{kind}]({name})" for kind, name in figures.items()]
@@ -92,63 +95,62 @@ def markdown_report(metrics: dict[str, Any], figures: dict[str, str]) -> str:
 
 
 def characteristic_section(
-    block: dict[str, Any] | None, heading: str = "## Characteristic lines of the screw (predicted)"
+    block: CharacteristicLines | None,
+    heading: str = "## Characteristic lines of the screw (predicted)",
 ) -> list[str]:
     """Markdown lines of the screw's characteristic lines: predicted, with the strongest
     envelope line of each channel near each (nothing without a screw speed)."""
     if not block:
         return []
-    roles = sorted({role for line in block["lines"] for role in line["envelope"]})
+    roles = sorted({role for line in block.lines for role in line.envelope})
     lines = [
         "",
         heading,
         "",
-        f"At {block['screw_rpm']:.5g} rpm ({block['source']}); next to each, the strongest "
-        f"envelope line within ±{block['search_window_percent']:g} % of it.",
+        f"At {block.screw_rpm:.5g} rpm ({block.source}); next to each, the strongest "
+        f"envelope line within ±{100.0 * block.window:g} % of it.",
         "",
         "| line | predicted | " + " | ".join(f"{r} envelope" for r in roles) + " |",
         "|---|---|" + "---|" * len(roles),
     ]
-    for line in block["lines"]:
+    for line in block.lines:
         cells = []
         for role in roles:
-            m = line["envelope"].get(role)
+            m = line.found(role)
             cells.append(
-                "none" if not m else f"{m['hz']:.5g} Hz ({_fmt(m['error_percent'], '+.2f')} %)"
+                "none"
+                if m is None
+                else f"{m.measured_hz:.5g} Hz ({_fmt(m.error_percent, '+.2f')} %)"
             )
-        lines.append(
-            f"| {line['label']} | {line['predicted_hz']:.5g} Hz | " + " | ".join(cells) + " |"
-        )
+        lines.append(f"| {line.label} | {line.predicted_hz:.5g} Hz | " + " | ".join(cells) + " |")
     return lines
 
 
-def order_section(orders: dict[str, Any] | None) -> list[str]:
-    """Markdown lines of the order analysis (nothing without one)."""
-    if not orders:
-        return []
-    pred = orders.get("predicted_ball_passage_order")
+def order_section(
+    speed_source: str,
+    shaft_hz_mean: float,
+    predicted: float,
+    channels: Mapping[str, OrderAnalysis],
+) -> list[str]:
+    """Markdown lines of an order analysis (``shaft_hz_mean`` NaN: not one speed to tell)."""
     lines = [
         "",
         "## Order analysis",
         "",
-        f"Shaft speed from {orders['speed_source']}"
-        + (
-            f" (mean {orders['shaft_hz_mean']:.4g} rev/s)"
-            if np.isfinite(orders["shaft_hz_mean"])
-            else ""
-        )
-        + f"; predicted ball-passage order **{_fmt(pred, '.5g')}**.",
+        f"Shaft speed from {speed_source}"
+        + (f" (mean {shaft_hz_mean:.4g} rev/s)" if np.isfinite(shaft_hz_mean) else "")
+        + f"; predicted ball-passage order **{_fmt(predicted, '.5g')}**.",
         "",
         "| | strongest orders | envelope orders | passage order found | error |",
         "|---|---|---|---|---|",
     ]
-    for role, ch in orders["channels"].items():
-        bp = ch.get("ball_passage") or {}
-        peaks = ", ".join(f"{p['order']:.4g}" for p in ch["order_peaks"][:4]) or "none"
-        env = ", ".join(f"{p['order']:.4g}" for p in ch["envelope_order_peaks"][:4]) or "none"
+    for role, a in channels.items():
+        m = a.passage
+        peaks = ", ".join(f"{p.hz:.4g}" for p in a.peaks[:4]) or "none"
+        env = ", ".join(f"{p.hz:.4g}" for p in a.envelope_peaks[:4]) or "none"
         lines.append(
-            f"| {role} | {peaks} | {env} | {_fmt(bp.get('order'), '.5g')} | "
-            f"{_fmt(bp.get('error_percent'), '+.2f')} % |"
+            f"| {role} | {peaks} | {env} | {_fmt(m.order if m else None, '.5g')} | "
+            f"{_fmt(m.error_percent if m else None, '+.2f')} % |"
         )
     return lines
 
@@ -264,14 +266,12 @@ def twin_markdown(run: TwinRun, figures: dict[str, str]) -> str:
             f"| `{v.key}` | {v.start:.5g} | **{v.value:.5g}** | {v.sigma:.2g} |"
             for v in result.fitted
         ]
-    orders_block = twin.order_block(run)
-    if orders_block:
+    if result.orders_measured is not None and result.orders_simulated is not None:
         lines += order_section(
-            {
-                "speed_source": "the reconstructed feed motion",
-                "shaft_hz_mean": float("nan"),
-                **orders_block,
-            }
+            "the reconstructed feed motion",
+            float("nan"),
+            result.predicted_order,
+            {"measured": result.orders_measured, "simulated": result.orders_simulated},
         )
         lines += ["", f"![orders]({figures['orders']})"]
     else:

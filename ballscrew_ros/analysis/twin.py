@@ -197,7 +197,7 @@ class SegmentResult:
     measured: ChannelAnalysis
     simulated: ChannelAnalysis
     comparison: Comparison | None  # None: a record constant over the segment
-    lines: dict[str, Any] | None  # the screw's characteristic lines at its feed (None: 0)
+    lines: metrics.CharacteristicLines | None  # the screw's lines at its feed (None: 0)
 
     # the comparison's figures, NaN where the segment has none (a record constant over it)
     @property
@@ -526,7 +526,7 @@ def _segment(
     except AnalysisError:  # a sensor that read a constant here: its figures are null
         comparison = None
     lines = (
-        metrics.characteristic_entry(
+        metrics.characteristic_lines(
             params,
             seg.feed_velocity,
             f"the segment's feed {feed_to_mm_min(seg.feed_velocity):g} mm/min",
@@ -561,7 +561,7 @@ def _segment_entry(s: SegmentResult) -> dict[str, Any]:
         "ball_passage_hz": s.ball_passage_hz,
         "spectral_distance_db": s.spectral_distance_db,
         "resolution_hz": s.options.resolution,
-        "characteristic_lines": s.lines,
+        "characteristic_lines": metrics.characteristic_entry(s.lines) if s.lines else None,
         "metrics": {
             "measured": metrics.channel_entry(s.measured, s.options),
             "simulated": metrics.channel_entry(s.simulated, s.options),
@@ -595,8 +595,8 @@ def frf_peaks(run: TwinRun) -> dict[str, dict[str, Any]] | None:
         return None
     band = run.settings.frf_band or (result.fit.band if result.fit else None)
     return {
-        "measured": metrics.frf_entry(result.frf_measured, band, "N"),
-        "simulated": metrics.frf_entry(result.frf_simulated, band, "N"),
+        "measured": metrics.frf_entry(metrics.frf_peak(result.frf_measured, band, "N")),
+        "simulated": metrics.frf_entry(metrics.frf_peak(result.frf_simulated, band, "N")),
     }
 
 

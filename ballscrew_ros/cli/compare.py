@@ -202,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
     result = run_compare(
         CompareInputs(**{f.name: getattr(args, f.name) for f in dataclasses.fields(CompareInputs)})
     )
-    for line in summary_lines(result.metrics):
+    for line in summary_lines(result):
         print(line)
     print(f"report: {result.report_path}")
     return 0

@@ -165,8 +165,7 @@ def test_frf_h1_of_a_known_filter() -> None:
     assert np.min(frf.coherence[off_peak]) > 0.98
     noisy = signals.frf_h1(x, y + RNG.normal(0, np.std(y), y.size), RATE, 5.0)
     assert np.mean(noisy.coherence[off_peak]) < 0.5
-    entry = metrics.frf_entry(frf, (500, 1500), "N")
-    assert entry["peak_hz"] == pytest.approx(1000, abs=5)
+    assert metrics.frf_peak(frf, (500, 1500), "N").peak_hz == pytest.approx(1000, abs=5)
 
 
 def test_too_short_for_the_resolution() -> None:

@@ -13,6 +13,7 @@ import pytest
 import scipy.signal
 
 from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare, summary_lines
+from ballscrew_ros.analysis.metrics import compare_entry
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import LABELS, characteristic_frequencies
 from ballscrew_ros.params import load_params
@@ -53,9 +54,10 @@ def test_a_screw_point_line_is_found_where_predicted(lines, tmp_path):
     log = impact_log(tmp_path / "log.csv", lines.screw_passage_hz)
     feed_mm_min = RPM * 16.0  # 600 rpm on the 16 mm lead
     out = tmp_path / "report"
-    m = run_compare(
+    result = run_compare(
         CompareInputs(measured=str(log), channel="acc", feed_mm_min=feed_mm_min, out=str(out))
-    ).metrics
+    )
+    m = compare_entry(result)
     block = m["characteristic_lines"]
     assert block["screw_rpm"] == pytest.approx(RPM, rel=1e-12)
     by_name = {line["name"]: line for line in block["lines"]}
@@ -75,7 +77,7 @@ def test_a_screw_point_line_is_found_where_predicted(lines, tmp_path):
     page = (out / "report.html").read_text()
     assert "<h2>Characteristic lines of the screw (predicted)</h2>" in page
     assert page.count("<table>") == 2  # the channels' and the lines'
-    assert any(line.startswith("predicted lines (model):") for line in summary_lines(m))
+    assert any(line.startswith("predicted lines (model):") for line in summary_lines(result))
 
 
 @pytest.mark.slow  # a compare run end to end (~3 s each)
@@ -83,9 +85,11 @@ def test_rpm_alone_gives_the_lines_but_no_passage_match(lines, tmp_path):
     """--rpm without a feed: the characteristic lines at that speed; the passage prediction and
     match stay off, as they were without a feed."""
     log = impact_log(tmp_path / "log.csv", lines.nut_passage_hz, seconds=1.0)
-    m = run_compare(
-        CompareInputs(measured=str(log), channel="acc", rpm=RPM, out=str(tmp_path / "r"))
-    ).metrics
+    m = compare_entry(
+        run_compare(
+            CompareInputs(measured=str(log), channel="acc", rpm=RPM, out=str(tmp_path / "r"))
+        )
+    )
     assert m["prediction"] is None and m["channels"]["measured"]["ball_passage"] is None
     nut = next(
         line for line in m["characteristic_lines"]["lines"] if line["name"] == "nut_passage_hz"
@@ -97,13 +101,15 @@ def test_rpm_alone_gives_the_lines_but_no_passage_match(lines, tmp_path):
 @pytest.mark.slow  # a compare run end to end (~3 s each)
 def test_a_bearing_gets_no_screw_lines(tmp_path):
     log = impact_log(tmp_path / "log.csv", 118.875, seconds=0.25)
-    m = run_compare(
-        CompareInputs(
-            measured=str(log),
-            channel="acc",
-            out=str(tmp_path / "r"),
-            resolution=5.0,
-            bearing="balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
+    m = compare_entry(
+        run_compare(
+            CompareInputs(
+                measured=str(log),
+                channel="acc",
+                out=str(tmp_path / "r"),
+                resolution=5.0,
+                bearing="balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0,shaft_hz=25",
+            )
         )
-    ).metrics
+    )
     assert m["characteristic_lines"] is None

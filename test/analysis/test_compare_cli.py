@@ -20,6 +20,7 @@ from rosbags.typesys import Stores, get_typestore
 from ballscrew_ros.analysis import orders, synthetic_run
 from ballscrew_ros.analysis.compare_run import CompareInputs, run_compare, summary_lines
 from ballscrew_ros.analysis.loaders import G0
+from ballscrew_ros.analysis.metrics import CompareResult
 from ballscrew_ros.cli.compare import main
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
@@ -55,9 +56,9 @@ def sim_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-def compare(**inputs) -> dict:
-    """The library's comparison; its metrics block (also in OUT/metrics.json)."""
-    return run_compare(CompareInputs(**inputs)).metrics
+def compare(**inputs) -> CompareResult:
+    """The library's comparison (its metrics block in OUT/metrics.json)."""
+    return run_compare(CompareInputs(**inputs))
 
 
 def sensor_reading(sim_run: Path) -> tuple[np.ndarray, np.ndarray]:
