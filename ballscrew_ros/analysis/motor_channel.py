@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ballscrew_ros.analysis.fitting import Fitted
+from ballscrew_ros.analysis.fitting import Fitted, Identifiability, covariance
 from ballscrew_ros.analysis.loaders import Signal
 from ballscrew_ros.analysis.motion import Segment
 from ballscrew_ros.analysis.signals import AnalysisError
@@ -107,6 +107,18 @@ FRICTION_KEYS = ("drive.friction_viscous", "drive.friction_coulomb")
 #: the smallest singular value of the column-normalised regressors, relative to the largest,
 #: that still separates the terms (one feed only leaves ~2e-4: ω's ripple; three feeds 0.2)
 SEPARABLE = 0.01
+#: what the constant-feed segments identify (analysis/fitting.covariance, the FRF and the
+#: static fits' check): a term whose regressor is zero there (the motor stood still) is not
+#: seen; below SEPARABLE the terms are not told apart
+FRICTION_IDENTIFIABILITY = Identifiability(
+    min_sensitivity=0.0,
+    min_singular_ratio=SEPARABLE,
+    insensitive="the motor torque there does not depend on it (the motor stood still)",
+    degenerate="their motor speeds determine only {rank} combination(s) of them; the viscous "
+    "and the Coulomb term need at least two different feeds (or a reversal)",
+)
+#: where the friction terms are identified from, in the refusals
+FRICTION_ROWS = "from the constant-feed segments"
 
 
 def friction_regressors(key: str, omega: np.ndarray, smoothing: float) -> np.ndarray:
@@ -121,26 +133,23 @@ def fit_friction(
     """Linear least squares of ``residual`` = measured − the model's torque without the
     friction terms ``keys`` (both on one time base, the model's motor speed ω [rad/s]) on
     their regressors: the fitted values, σ from the residuals, σ² = RSS/(n − p) (XᵀX)⁻¹ (the
-    residuals are correlated in time, so σ is a lower bound). AnalysisError when the run does
-    not separate the terms (one speed only: ω and sign ω are proportional) or a value comes out
-    negative (the measured torque has less friction than the model's other terms give)."""
+    residuals are correlated in time, so σ is a lower bound). AnalysisError ("cannot identify
+    …", fitting.covariance's) when the rows are too few, a term's regressor is zero or the run
+    does not separate the terms (one speed only: ω and sign ω are proportional); and when a
+    value comes out negative (the measured torque has less friction than the model's other
+    terms give)."""
     x = np.column_stack(
         [friction_regressors(k, omega, params.drive.friction_smoothing) for k in keys]
     )
-    norms = np.linalg.norm(x, axis=0)
-    separable = residual.size > len(keys) and bool(norms.all())
-    if separable:
-        singular = np.linalg.svd(x / norms, compute_uv=False)
-        separable = bool(singular[-1] >= SEPARABLE * singular[0])
-    if not separable:
+    if residual.size <= len(keys):  # σ² = RSS/(n − p) needs a row more than the unknowns
         raise AnalysisError(
-            f"--fit {','.join(keys)}: the constant-feed segments' motor speeds "
-            "do not separate them; the viscous and the Coulomb term need at "
-            "least two different feeds (or a reversal)"
+            f"cannot identify {', '.join(keys)} {FRICTION_ROWS}: {residual.size} row(s) there, "
+            f"{len(keys)} unknown(s) need at least {len(keys) + 1}"
         )
+    inverse = covariance(x, keys, FRICTION_ROWS, FRICTION_IDENTIFIABILITY)  # (XᵀX)⁻¹
     coef = np.linalg.lstsq(x, residual, rcond=None)[0]
     scale = float(np.sum((residual - x @ coef) ** 2)) / (residual.size - len(keys))
-    sigma = np.sqrt(np.diag(scale * np.linalg.inv(x.T @ x)))
+    sigma = np.sqrt(np.diag(scale * inverse))
     out = [
         Fitted(k, float(c), float(s), float(getattr(params.drive, k.split(".")[1])))
         for k, c, s in zip(keys, coef, sigma)

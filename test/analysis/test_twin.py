@@ -899,7 +899,8 @@ def test_motor_friction_fitted_from_the_measured_torque(
 def test_friction_least_squares_and_its_refusals() -> None:
     """motor_channel.fit_friction alone: c_v ω + T_c tanh(ω/ω_ε) plus noise of σ_n at two
     speeds gives both back within 4 σ, σ near σ_n/√n-scaled; one speed, no rows, or a negative
-    result are refused with what is wrong; one key alone at one speed is fine."""
+    result are refused with what is wrong (one speed and a motor at rest by fitting.covariance,
+    the FRF and the static fits' check); one key alone at one speed is fine."""
     from ballscrew_ros.analysis.motor_channel import FRICTION_KEYS, fit_friction
     from ballscrew_ros.analysis.signals import AnalysisError
 
@@ -915,9 +916,21 @@ def test_friction_least_squares_and_its_refusals() -> None:
         params.drive.friction_viscous,
         params.drive.friction_coulomb,
     )
-    for om, res in ((np.full(100, 20.0), np.full(100, 0.34)), (np.zeros(0), np.zeros(0))):
-        with pytest.raises(AnalysisError, match="at least two different feeds"):
-            fit_friction(list(FRICTION_KEYS), params, om, res)
+    both = "cannot identify drive.friction_viscous, drive.friction_coulomb from the "
+    with pytest.raises(AnalysisError) as one_speed:  # ω ∝ tanh(ω/ω_ε): rank 1
+        fit_friction(list(FRICTION_KEYS), params, np.full(100, 20.0), np.full(100, 0.34))
+    assert str(one_speed.value) == (
+        both + "constant-feed segments: their motor speeds determine only 1 combination(s) of "
+        "them; the viscous and the Coulomb term need at least two different feeds (or a reversal)"
+    )
+    with pytest.raises(AnalysisError, match="^" + both + ".*: 0 row.*need at least 3$"):
+        fit_friction(list(FRICTION_KEYS), params, np.zeros(0), np.zeros(0))
+    with pytest.raises(  # the data do not depend on c_v: the motor stood still
+        AnalysisError,
+        match="^cannot identify drive.friction_viscous from .*: the motor torque there does "
+        "not depend on it",
+    ):
+        fit_friction(["drive.friction_viscous"], params, np.zeros(100), np.full(100, 0.1))
     with pytest.raises(AnalysisError, match="drive.friction_coulomb = -0.3 .* is negative"):
         fit_friction(list(FRICTION_KEYS), params, omega, 2e-3 * omega - 0.3 * np.sign(omega))
     (only,) = fit_friction(
