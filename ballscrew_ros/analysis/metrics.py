@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """The numbers of a comparison: per-channel metrics, predicted ball-passage lines, the distances
-between a measured and a simulated record, and metrics.json.
+between a measured and a simulated record, a comparison run's typed result (CompareResult), and
+metrics.json, made from that result only where it is written (compare_entry).
 
 metrics.json (``schema: ballscrew_ros.compare/1``; SI units, accelerations in m/s², NaN → null)::
 
