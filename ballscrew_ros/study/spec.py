@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +40,19 @@ from ballscrew_ros.operating_point import (
     checked_feed,
 )
 from ballscrew_ros.params import ModelParams, ParameterError, check_typed, load_params, read_yaml
-from ballscrew_ros.schema import check_choice, check_number, check_spec, flatten, spec_of
+from ballscrew_ros.schema import (
+    SPEC,
+    check_choice,
+    check_fields,
+    check_number,
+    check_spec,
+    flatten,
+    param,
+    spec_field,
+    spec_of,
+)
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
+from ballscrew_ros.study.defaults import file_defaults
 
 KINDS = ("sweep", "time_history")
 DIRECTIONS = ("up", "down")
@@ -58,10 +69,11 @@ class StudyError(BallscrewError, ValueError):
 
 @dataclass(frozen=True)
 class Axis:
-    """Operating point: ξ (held fixed, as the paper does) and the feed velocity [m/s]."""
+    """Operating point: ξ (held fixed, as the paper does) and the feed velocity [m/s] (a file
+    gives it as one of FEED_KEYS; by default a screw speed, so that it follows the lead)."""
 
-    position: float = DEFAULT_POSITION
-    feed_velocity: float = 0.16  # 600 rpm × 16 mm lead
+    position: float = spec_field(spec_of(OperatingPoint, "position"))
+    feed_velocity: float = spec_field(spec_of(OperatingPoint, "feed_m_s"))
 
 
 @dataclass(frozen=True)
@@ -86,10 +98,12 @@ class Grid:
 class SteadyState:
     """The steady-state test of MODEL.md §8: discard, then compare consecutive windows."""
 
-    discard_periods: int = 30
-    window_periods: int = 10
-    tolerance: float = 0.005
-    max_periods: int = 400
+    discard_periods: int = param(1, 1e6, doc="excitation periods dropped at each point")
+    window_periods: int = param(1, 1e6, doc="periods of each window compared")
+    tolerance: float = param(
+        0.0, 1.0, lo_open=True, doc="(max − min)/2 of z_w of consecutive windows agrees within it"
+    )
+    max_periods: int = param(1, 1e6, doc="a point ends here, converged or not")
 
 
 @dataclass(frozen=True)
@@ -97,14 +111,14 @@ class Sweep:
     """A stepped-sine sweep of ``variable`` (ω [rad/s] or the load amplitude A [N])."""
 
     grid: Grid
-    variable: str = "omega"
-    refine: tuple[Grid, ...] = ()  # finer grids near the expected peak
-    max_change: float = 0.0  # > 0: insert points where |ΔA|/A exceeds it
-    min_step: float = 5.0  # … down to this spacing
-    directions: tuple[str, ...] = DIRECTIONS
-    steady: SteadyState = field(default_factory=SteadyState)
-    samples_per_period: int = 32
-    spectrum_orders: float = 5.0  # waterfall up to this multiple of ω
+    refine: tuple[Grid, ...]  # finer grids near the expected peak
+    directions: tuple[str, ...]  # of DIRECTIONS; each one task, a continuation
+    steady: SteadyState  # the file's steady_state
+    variable: str = param(choices=SWEEP_VARIABLES, doc="ω [rad/s] or the load amplitude A [N]")
+    max_change: float = param(0.0, 10.0, doc="> 0: insert points where |ΔA|/A exceeds it")
+    min_step: float = param(0.0, lo_open=True, doc="… down to this spacing (the variable's unit)")
+    samples_per_period: int = param(8, 10000, doc="output samples per excitation period")
+    spectrum_orders: float = param(1.0, 50.0, doc="waterfall up to this multiple of ω")
 
     def values(self, grid: Grid | None = None) -> tuple[float, ...]:
         """The merged grid, ascending."""
@@ -118,11 +132,11 @@ class Sweep:
 @dataclass(frozen=True)
 class TimeHistory:
     """A run of ``duration`` seconds after ``discard`` seconds of start-up, sampled every
-    ``output_period`` (default: every step)."""
+    ``output_period`` (None: every step)."""
 
-    duration: float
-    discard: float = 0.0
-    output_period: float | None = None
+    duration: float = param(0.0, 100.0, lo_open=True, unit="s", doc="time recorded")
+    discard: float = param(0.0, 100.0, unit="s", doc="start-up dropped before it")
+    output_period: float | None = param(0.0, 1.0, lo_open=True, unit="s", doc="null: every step")
 
 
 @dataclass(frozen=True)
@@ -143,11 +157,12 @@ class Study:
     name: str
     kind: str
     cases: tuple[Case, ...]
-    description: str = ""
-    sweep: Sweep | None = None
-    time_history: TimeHistory | None = None
-    backend: str = DEFAULT_BACKEND
-    vary_key: str = ""  # the parameter the cases differ in (for bifurcation plots)
+    description: str
+    sweep: Sweep | None
+    time_history: TimeHistory | None
+    vary_key: str  # the parameter the cases differ in (for bifurcation plots); "" for none
+    #: default solvers.backend.DEFAULT_BACKEND, every run's (not the study defaults file's)
+    backend: str = param(choices=BACKENDS, doc="the solver (the backends agree to 1e-9)")
 
 
 # -- small checked readers ------------------------------------------------------------------
@@ -233,56 +248,49 @@ SWEEP_KEYS = (
     "samples_per_period",
     "spectrum_orders",
 )
-STEADY_KEYS = ("discard_periods", "window_periods", "tolerance", "max_periods")
+STEADY_KEYS = tuple(f.name for f in fields(SteadyState))
 
 
-def _sweep(raw: Any) -> Sweep:
-    data = checked_mapping("sweep", raw, SWEEP_KEYS)
-    grid = _grid("sweep", {k: data[k] for k in ("start", "stop", "step") if k in data})
-    refine = data.get("refine", [])
-    if not isinstance(refine, list):
-        raise StudyError(f"sweep.refine: expected a list of {{start, stop, step}}, got {refine!r}")
-    s = data.get("steady_state", {})
-    s = checked_mapping("sweep.steady_state", s, STEADY_KEYS)
-    given: dict[str, Any] = {
-        k: (
-            _number(f"sweep.steady_state.{k}", s[k], 0.0, 1.0, lo_open=True)
-            if k == "tolerance"
-            else int(_number(f"sweep.steady_state.{k}", s[k], 1, 1e6, whole=True))
-        )
-        for k in STEADY_KEYS
-        if k in s
-    }
-    steady = SteadyState(**given)
+def _settings(cls: type, data: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """The ``cls`` fields with a Spec that ``data`` (a file's section over its defaults)
+    holds, each checked against it and taken as the file types it."""
+    names = {f.name for f in fields(cls) if SPEC in f.metadata}
+    return check_fields(
+        cls, {k: v for k, v in data.items() if k in names}, where, StudyError, parse_text=False
+    )
+
+
+def _steady(raw: Any) -> SteadyState:
+    given = checked_mapping("sweep.steady_state", raw, STEADY_KEYS)
+    data = {**file_defaults("sweep")["steady_state"], **given}
+    steady = SteadyState(**_settings(SteadyState, data, "sweep.steady_state."))
     if steady.max_periods < steady.discard_periods + 2 * steady.window_periods:
         raise StudyError(
             f"sweep.steady_state.max_periods = {steady.max_periods} must be at least "
             "discard_periods + 2 window_periods "
             f"({steady.discard_periods + 2 * steady.window_periods})"
         )
-    directions = data.get("directions", list(DIRECTIONS))
+    return steady
+
+
+def _sweep(raw: Any) -> Sweep:
+    data = {**file_defaults("sweep"), **checked_mapping("sweep", raw, SWEEP_KEYS)}
+    grid = _grid("sweep", {k: data[k] for k in ("start", "stop", "step") if k in data})
+    refine, directions = data["refine"], data["directions"]
+    if not isinstance(refine, list):
+        raise StudyError(f"sweep.refine: expected a list of {{start, stop, step}}, got {refine!r}")
     if not isinstance(directions, list) or not directions:
         raise StudyError(f"sweep.directions: expected a list of up/down, got {directions!r}")
     sweep = Sweep(
         grid=grid,
-        variable=_choice("sweep.variable", data.get("variable", "omega"), SWEEP_VARIABLES),
         refine=tuple(_grid(f"sweep.refine[{i}]", r) for i, r in enumerate(refine)),
-        max_change=_number("sweep.max_change", data.get("max_change", 0.0), 0.0, 10.0),
-        min_step=_number("sweep.min_step", data.get("min_step", 5.0), 0.0, lo_open=True),
         directions=tuple(
             dict.fromkeys(
                 _choice(f"sweep.directions[{i}]", d, DIRECTIONS) for i, d in enumerate(directions)
             )
         ),
-        steady=steady,
-        samples_per_period=int(
-            _number(
-                "sweep.samples_per_period", data.get("samples_per_period", 32), 8, 10000, whole=True
-            )
-        ),
-        spectrum_orders=_number(
-            "sweep.spectrum_orders", data.get("spectrum_orders", 5.0), 1.0, 50.0
-        ),
+        steady=_steady(data["steady_state"]),
+        **_settings(Sweep, data, "sweep."),
     )
     if sweep.variable == "omega" and min(grid.values()) <= 0.0:
         raise StudyError("sweep.start: the excitation ω must be > 0 rad/s")
@@ -290,17 +298,22 @@ def _sweep(raw: Any) -> Sweep:
 
 
 def _time_history(raw: Any) -> TimeHistory:
-    data = checked_mapping("time_history", raw, ("duration", "discard", "output_period"))
-    if "duration" not in data:
+    given = checked_mapping("time_history", raw, tuple(f.name for f in fields(TimeHistory)))
+    if "duration" not in given:
         raise StudyError("time_history.duration: missing")
-    out = data.get("output_period")
-    return TimeHistory(
-        duration=_number("time_history.duration", data["duration"], 0.0, 100.0, lo_open=True),
-        discard=_number("time_history.discard", data.get("discard", 0.0), 0.0, 100.0),
-        output_period=None
-        if out is None
-        else _number("time_history.output_period", out, 0.0, 1.0, lo_open=True),
-    )
+    data = {**file_defaults("time_history"), **given}
+    return TimeHistory(**_settings(TimeHistory, data, "time_history."))
+
+
+def _axis(raw: Any, lead: float) -> Axis:
+    """The study's axis: ξ, and the feed of the file's one feed key, else of the default one
+    (a screw speed at the base model's lead)."""
+    given = checked_mapping("axis", raw, AXIS_KEYS)
+    feeds = [key for key in AXIS_KEYS[1:] if key in given]
+    if len(feeds) > 1:
+        raise StudyError(f"axis: give one of {', '.join(AXIS_KEYS[1:])}, not {', '.join(feeds)}")
+    data = {"position": DEFAULT_POSITION, **({} if feeds else file_defaults("axis")), **given}
+    return Axis(**dict(_axis_value(f"axis.{key}", key, value, lead) for key, value in data.items()))
 
 
 def checked_model_tree(raw: Any, error: type[StudyError] = StudyError) -> dict[str, Any]:
@@ -454,14 +467,7 @@ def study_from_mapping(data: Any) -> Study:
     kind = _choice("kind", data["kind"], KINDS)
     model = checked_model_tree(data.get("model"))
     lead = checked_params("model", model).geometry.lead
-    axis = Axis()
-    axis_data = checked_mapping("axis", data.get("axis", {}), AXIS_KEYS)
-    feeds = [key for key in AXIS_KEYS[1:] if key in axis_data]
-    if len(feeds) > 1:
-        raise StudyError(f"axis: give one of {', '.join(AXIS_KEYS[1:])}, not {', '.join(feeds)}")
-    for key, value in axis_data.items():
-        attr, si = _axis_value(f"axis.{key}", key, value, lead)
-        axis = replace(axis, **{attr: si})
+    axis = _axis(data.get("axis", {}), lead)
     load = Load.axial(
         **{
             k: _load_value(f"load.{k}", k, v)
@@ -488,8 +494,8 @@ def study_from_mapping(data: Any) -> Study:
         description=str(data.get("description", "")).strip(),
         sweep=sweep,
         time_history=time_history,
-        backend=_choice("backend", data.get("backend", DEFAULT_BACKEND), BACKENDS),
         vary_key=vary_key,
+        **_settings(Study, {"backend": data.get("backend", DEFAULT_BACKEND)}, ""),
     )
 
 
