@@ -54,8 +54,19 @@ from ballscrew_ros.operating_point import (
 )
 from ballscrew_ros.params import Imperfections, ModelParams, ParameterError, read_yaml, to_dict
 from ballscrew_ros.recording import imperfection_label
-from ballscrew_ros.schema import check_choice, check_number, check_spec, spec_of
+from ballscrew_ros.schema import (
+    SPEC,
+    check_choice,
+    check_fields,
+    check_number,
+    check_spec,
+    param,
+    spec_field,
+    spec_of,
+)
+from ballscrew_ros.simulate import DEFAULT_OUTPUT_PERIOD
 from ballscrew_ros.solvers.backend import BACKENDS
+from ballscrew_ros.study.defaults import file_defaults
 from ballscrew_ros.study.spec import (
     StudyError,
     checked_mapping,
@@ -82,11 +93,6 @@ TOP_KEYS = (
     "loads",
     "seeds",
 )
-#: the defaults of the optional keys
-DEFAULT_OUTPUT_PERIOD = 1e-4  # s: 10 kHz, an accelerometer's rate
-DEFAULT_ENVELOPE_RESOLUTION = 2.5  # Hz
-#: the compiled backend by default: a dataset is many runs, and the backends agree to 1e-9
-DEFAULT_BACKEND = "fast"
 #: a fault kind's name is part of the case id and file name
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_]+")
 #: unit suffix of a speed in the case id
@@ -145,15 +151,23 @@ class DatasetCase:
 
 @dataclass(frozen=True)
 class Dataset:
+    """The cases and the run settings they share (the file's top-level keys of the same
+    names; the defaults of the optional ones: config/study_defaults.yaml ``dataset``, ξ
+    DEFAULT_POSITION, the output period simulate.DEFAULT_OUTPUT_PERIOD)."""
+
     name: str
+    description: str
     cases: tuple[DatasetCase, ...]  # in grid order: faults, severities, speeds, loads, seeds
-    position: float
-    duration: float
-    discard: float
-    output_period: float
-    envelope_resolution: float
-    backend: str
-    description: str = ""
+    position: float = spec_field(spec_of(OperatingPoint, "position"))
+    duration: float = param(0.0, 100.0, lo_open=True, unit="s", doc="time recorded")
+    discard: float = param(0.0, 100.0, unit="s", doc="start-up dropped before it")
+    output_period: float = param(
+        0.0, 1.0, lo_open=True, unit="s", doc="between samples, a whole multiple of dt"
+    )
+    envelope_resolution: float = param(
+        0.0, lo_open=True, unit="Hz", doc="the envelope spectrum's bin"
+    )
+    backend: str = param(choices=BACKENDS, doc="the solver (the backends agree to 1e-9)")
 
 
 def _list(where: str, value: Any) -> list[Any]:
@@ -332,24 +346,29 @@ def dataset_from_mapping(data: Any) -> Dataset:
             raise DatasetError(f"{key}: missing")
     model = checked_model_tree(data.get("model"), DatasetError)
     base = checked_params("model", model, DatasetError)
-    dt = base.integrator.dt
-    duration = _number("duration", data["duration"], 0.0, 100.0, lo_open=True)
-    output_period = _number(
-        "output_period", data.get("output_period", DEFAULT_OUTPUT_PERIOD), 0.0, 1.0, lo_open=True
+    settings = {f.name for f in fields(Dataset) if SPEC in f.metadata}
+    run = check_fields(
+        Dataset,
+        {
+            "position": DEFAULT_POSITION,
+            "output_period": DEFAULT_OUTPUT_PERIOD,
+            **file_defaults("dataset"),
+            **{k: v for k, v in data.items() if k in settings},
+        },
+        "",
+        DatasetError,
+        parse_text=False,
     )
+    dt, duration, output_period = base.integrator.dt, run["duration"], run["output_period"]
     if abs(output_period / dt - round(output_period / dt)) > 1e-6 * output_period / dt:
         raise DatasetError(
             f"output_period = {output_period:g} s: must be a whole multiple of "
             f"integrator.dt = {dt:g} s"
         )
-    resolution = _number(
-        "envelope_resolution",
-        data.get("envelope_resolution", DEFAULT_ENVELOPE_RESOLUTION),
-        0.0,
-        lo_open=True,
-    )
     try:  # the features' rule: a record holds at least one spectrum segment
-        segment_length(round(duration / output_period), 1.0 / output_period, resolution)
+        segment_length(
+            round(duration / output_period), 1.0 / output_period, run["envelope_resolution"]
+        )
     except AnalysisError as exc:
         raise DatasetError(f"envelope_resolution: {exc}") from None
     cases = _cases(data, model, base)
@@ -358,19 +377,7 @@ def dataset_from_mapping(data: Any) -> Dataset:
         name=checked_text("name", data["name"], DatasetError),
         description=str(data.get("description", "")).strip(),
         cases=cases,
-        position=check_spec(
-            "position",
-            data.get("position", DEFAULT_POSITION),
-            spec_of(OperatingPoint, "position"),
-            DatasetError,
-        ),
-        duration=duration,
-        discard=_number("discard", data.get("discard", 0.0), 0.0, 100.0),
-        output_period=output_period,
-        envelope_resolution=resolution,
-        backend=check_choice(
-            "backend", data.get("backend", DEFAULT_BACKEND), BACKENDS, DatasetError
-        ),
+        **run,
     )
 
 
