@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: Apache-2.0
 """Defaults written once: ξ = 0.5 is operating_point.DEFAULT_POSITION, the backend "auto" is
-solvers/backend.DEFAULT_BACKEND (with the choices in BACKENDS), and a CLI's defaults are its
-inputs dataclass's (``default=D.x``), checked on the package's source (ast) and on the parsers."""
+solvers/backend.DEFAULT_BACKEND (with the choices in BACKENDS), a study's and a dataset's
+optional keys are config/study_defaults.yaml's, and a CLI's defaults are its inputs
+dataclass's (``default=D.x``), checked on the package's source (ast) and on the parsers."""
 
 from __future__ import annotations
 
@@ -15,6 +16,9 @@ from ballscrew_ros.analysis.measured_run import RunChannels
 from ballscrew_ros.analysis.twin import TwinSettings
 from ballscrew_ros.analysis.twin_run import TwinInputs
 from ballscrew_ros.cli import twin as twin_cli
+from ballscrew_ros.schema import SPEC
+from ballscrew_ros.study import dataset_spec, spec
+from ballscrew_ros.study.defaults import SECTIONS, file_defaults
 
 PACKAGE = Path(__file__).resolve().parents[1] / "ballscrew_ros"
 #: where each default is written, the one place
@@ -143,3 +147,76 @@ def test_the_twin_cli_takes_its_defaults_from_its_inputs_dataclasses():
     for name, f in fields.items():
         default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
         assert got[name] == (None if default is dataclasses.MISSING else default), name
+
+
+#: the defaults of a study's and a dataset's keys that other files share, by key: each is
+#: read from its one home in Python, by name
+SHARED_HOMES = {
+    "position": "DEFAULT_POSITION",
+    "backend": "DEFAULT_BACKEND",
+    "output_period": "DEFAULT_OUTPUT_PERIOD",
+}
+
+
+def _study_default_keys() -> set[str]:
+    """Every key config/study_defaults.yaml gives a default (its sections' and steady_state's)."""
+    keys = {k for section in SECTIONS for k in file_defaults(section)}
+    return keys | set(file_defaults("sweep")["steady_state"])
+
+
+def _gets_with_a_default(tree: ast.AST, keys: set[str]) -> list[int]:
+    """Lines of ``x.get("key", default)`` for one of ``keys``, the default anything but the
+    name of its home (SHARED_HOMES): a default written again beside the file that holds it."""
+    return [
+        node.lineno
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Call)
+        and getattr(node.func, "attr", "") == "get"
+        and len(node.args) == 2
+        and isinstance(node.args[0], ast.Constant)
+        and node.args[0].value in keys
+        and not (
+            isinstance(node.args[1], ast.Name)
+            and node.args[1].id == SHARED_HOMES.get(node.args[0].value)
+        )
+    ]
+
+
+def test_the_study_and_dataset_defaults_are_written_once():
+    keys = _study_default_keys() | set(SHARED_HOMES)
+    found = [
+        f"{path.relative_to(PACKAGE)}:{line}"
+        for path, tree in _sources()
+        if path.parent.name == "study"
+        for line in _gets_with_a_default(tree, keys)
+    ]
+    assert not found, f"a study default written again (config/study_defaults.yaml): {found}"
+    # the settings' dataclasses hold none: a field without a default is filled by the parser
+    for cls in (spec.Axis, spec.SteadyState, spec.Sweep, spec.TimeHistory, spec.Study):
+        assert all(f.default is dataclasses.MISSING for f in dataclasses.fields(cls)), cls
+    assert all(f.default is dataclasses.MISSING for f in dataclasses.fields(dataset_spec.Dataset))
+
+
+def test_the_study_defaults_file_holds_the_optional_keys_and_no_other():
+    """Each section holds a default of each optional key of its part of the file format."""
+    sweep = file_defaults("sweep")
+    assert set(sweep) == set(spec.SWEEP_KEYS) - {"start", "stop", "step"}
+    assert set(sweep["steady_state"]) == set(spec.STEADY_KEYS)
+    assert set(file_defaults("time_history")) == {
+        f.name for f in dataclasses.fields(spec.TimeHistory)
+    } - {"duration"}
+    settings = {f.name for f in dataclasses.fields(dataset_spec.Dataset) if SPEC in f.metadata}
+    # a dataset's backend is its own ("fast": many runs), not the runs' DEFAULT_BACKEND
+    assert set(file_defaults("dataset")) == settings - {"duration", "position", "output_period"}
+    assert list(file_defaults("axis")) == ["rpm"]  # one feed key, that follows the lead
+
+
+def test_the_study_defaults_scan_finds_a_default_written_again():
+    tree = ast.parse(
+        'a = d.get("min_step", 5.0)\n'
+        'b = d.get("backend", "auto")\n'
+        'c = d.get("backend", DEFAULT_BACKEND)\n'
+        'e = d.get("label", "x")\n'
+        'f = d.get("tolerance", TOLERANCE)\n'
+    )
+    assert _gets_with_a_default(tree, _study_default_keys() | set(SHARED_HOMES)) == [1, 2, 5]

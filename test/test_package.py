@@ -95,6 +95,7 @@ def test_every_config_file_ships_in_the_package(tmp_path):
     installed package (not through the source tree's ballscrew_ros/config symlink)."""
     from ballscrew_ros.node_settings import NODE_CONFIG
     from ballscrew_ros.params import DEFAULT_CONFIG
+    from ballscrew_ros.study.defaults import STUDY_DEFAULTS
 
     built = _built_package(tmp_path)
     shipped = sorted(p.relative_to(built / "config") for p in (built / "config").rglob("*.yaml"))
@@ -102,7 +103,7 @@ def test_every_config_file_ships_in_the_package(tmp_path):
     for rel in shipped:
         assert (built / "config" / rel).read_bytes() == (ROOT / "config" / rel).read_bytes()
     assert not (built / "config").is_symlink()
-    for used in (DEFAULT_CONFIG, NODE_CONFIG):
+    for used in (DEFAULT_CONFIG, NODE_CONFIG, STUDY_DEFAULTS):
         assert (built / "config" / used.name).is_file(), used.name
 
 

@@ -155,6 +155,14 @@ def test_bad_dataset_gives_an_error_naming_the_key(change, message):
         dataset_from_mapping(_with(change))
 
 
+def test_a_dataset_without_its_optional_keys_takes_the_shipped_defaults():
+    optional = ("discard", "output_period", "envelope_resolution")
+    data = {k: v for k, v in SMALL.items() if k not in optional}
+    dataset = dataset_from_mapping({**data, "duration": 1.0})  # a 2.5 Hz bin needs 0.4 s
+    assert (dataset.position, dataset.discard, dataset.output_period) == (0.5, 0.0, 1e-4)
+    assert (dataset.envelope_resolution, dataset.backend, dataset.description) == (2.5, "fast", "")
+
+
 def test_a_missing_file_and_bad_yaml_name_the_file(tmp_path):
     with pytest.raises(DatasetError, match="cannot read"):
         load_dataset(tmp_path / "none.yaml")

@@ -232,6 +232,27 @@ def test_bad_study_gives_an_error_naming_the_key(change, key):
         study_from_mapping(data)
 
 
+def test_a_study_without_its_optional_keys_takes_the_shipped_defaults():
+    """config/study_defaults.yaml fills what the file leaves out, and its feed is a screw speed:
+    600 rpm is 0.16 m/s at the 16 mm lead and follows a case's model's lead."""
+    data = {"name": "d", "kind": "sweep", "load": {"amplitude": LIGHT_LOAD}}
+    study = study_from_mapping({**data, "sweep": {"start": 2000, "stop": 2100, "step": 50}})
+    sweep = study.sweep
+    assert sweep is not None and study.backend == "auto"
+    assert (sweep.variable, sweep.refine, sweep.directions) == ("omega", (), ("up", "down"))
+    assert (sweep.max_change, sweep.min_step, sweep.samples_per_period) == (0.0, 5.0, 32)
+    assert sweep.spectrum_orders == 5.0 and sweep.steady.max_periods == 400
+    assert study.cases[0].axis.position == 0.5
+    assert study.cases[0].axis.feed_velocity == pytest.approx(0.16, rel=1e-12)
+    long_lead = study_from_mapping(
+        {**data, "model": {"geometry": {"lead": 0.02}}, "kind": "time_history"}
+        | {"time_history": {"duration": 0.01}}
+    )
+    assert long_lead.cases[0].axis.feed_velocity == pytest.approx(0.2, rel=1e-12)  # 600 rpm
+    th = long_lead.time_history
+    assert th is not None and (th.discard, th.output_period) == (0.0, None)
+
+
 STUDY_FILES = sorted((Path(__file__).resolve().parents[2] / "config" / "studies").glob("*.yaml"))
 
 
