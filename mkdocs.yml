@@ -79,6 +79,7 @@ nav:
       - Topics, services, clock: reference/topics.md
       - Node parameters: reference/parameters.md
       - Model parameters: reference/model-parameters.md
+      - Study and dataset files: reference/study-files.md
       - Command-line tools: reference/cli.md
       - Python API: reference/python-api.md
       - Sample data: reference/sample-data.md

@@ -2,8 +2,9 @@
 """The docs site's generated reference pages, written from the code at build time (mkdocs hook
 docs/gen/hooks.py), so they cannot drift from it: the node's parameters from
 ``node_settings.NODE_PARAMETERS`` and the shipped config/feed_axis.yaml, the model's parameters
-from the ``schema.param`` fields of params.py and config/ballscrew.yaml, and every console
-script's options from its own argparse parser.
+from the ``schema.param`` fields of params.py and config/ballscrew.yaml, the study and dataset
+files' settings from the ``schema.param`` fields of study/spec.py, study/dataset_spec.py and
+config/study_defaults.yaml, and every console script's options from its own argparse parser.
 
 Each ``*_page()`` returns the Markdown of one page; :data:`PAGES` maps the page's path in the
 site to its function."""
@@ -21,6 +22,11 @@ from pathlib import Path
 
 from ballscrew_ros import node_settings, params, schema
 from ballscrew_ros.bench.__main__ import BENCHMARKS
+from ballscrew_ros.operating_point import DEFAULT_POSITION, FEED_KEYS, OperatingPoint
+from ballscrew_ros.simulate import DEFAULT_OUTPUT_PERIOD
+from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
+from ballscrew_ros.study import dataset_spec, spec
+from ballscrew_ros.study.defaults import file_defaults
 
 PACKAGE_DIR = Path(node_settings.__file__).resolve().parent
 
@@ -197,6 +203,97 @@ def model_parameters_page() -> str:
     return "\n".join(out)
 
 
+def _setting_rows(
+    prefix: str,
+    specs: dict[str, tuple[str, schema.Spec]],
+    defaults: dict[str, object],
+    required: bool = True,
+) -> list[str]:
+    """One row per key: ``specs`` {key: (type, Spec)}; a key ``defaults`` lacks is required
+    (or, not ``required``, one of alternatives)."""
+    rows = ["| key | type | default | range | unit | meaning |", "|---|---|---|---|---|---|"]
+    for key, (kind, sp) in specs.items():
+        default = _value(defaults[key]) if key in defaults else "**required**" if required else ""
+        cells = (f"`{prefix}{key}`", kind, default, _range(sp), sp.unit, sp.doc)
+        rows.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    return [*rows, ""]
+
+
+def _field_specs(cls: type) -> dict[str, tuple[str, schema.Spec]]:
+    """{field: (type, Spec)} of the fields of ``cls`` that carry a Spec."""
+    types = schema.field_types(cls)
+    return {
+        f.name: (types[f.name][0].__name__ + (" or null" if types[f.name][1] else ""), spec_)
+        for f in dataclasses.fields(cls)
+        if schema.SPEC in f.metadata
+        for spec_ in [schema.field_spec(f)]
+    }
+
+
+def study_files_page() -> str:
+    """The settings of a study and a dataset file: key, type, default, range, unit, meaning."""
+    sweep = file_defaults("sweep")
+    axis_specs = {
+        key: ("float", schema.spec_of(OperatingPoint, key)) for key in ("position", *FEED_KEYS)
+    }
+    return "\n".join(
+        [
+            "# Study and dataset files",
+            "",
+            "The settings of a study file (`ballscrew-study`, `config/studies/*.yaml`) and a "
+            "dataset file (`ballscrew-dataset`, `config/dataset_example.yaml`), generated from "
+            "the `schema.param` fields of `ballscrew_ros/study/spec.py` and "
+            "`ballscrew_ros/study/dataset_spec.py`. A key left out takes its default from the "
+            "shipped `config/study_defaults.yaml`; ξ, a study's backend and a dataset's output "
+            "period are the ones the scenarios share. The file format itself (cases, `vary`, "
+            "faults, speeds) is in `config/studies/README.md` and the "
+            "[fault dataset tutorial](../tutorials/fault-dataset.md).",
+            "",
+            "## Study: top level",
+            "",
+            *_setting_rows("", _field_specs(spec.Study), {"backend": DEFAULT_BACKEND}),
+            "## Study: `axis`",
+            "",
+            "One feed key at most: without one the feed is the default screw speed at the "
+            "model's `geometry.lead`, so that it follows the lead.",
+            "",
+            *_setting_rows(
+                "axis.",
+                axis_specs,
+                {"position": DEFAULT_POSITION, **file_defaults("axis")},
+                required=False,
+            ),
+            "## Study: `sweep`",
+            "",
+            "`start`, `stop`, `step` are required; `refine` (default "
+            f"`{sweep['refine']}`) is a list of finer `{{start, stop, step}}` grids, "
+            "`directions` (default "
+            f"`[{', '.join(sweep['directions'])}]`) a list of `up`, `down`, each one task.",
+            "",
+            *_setting_rows("sweep.", _field_specs(spec.Sweep), sweep),
+            *_setting_rows(
+                "sweep.steady_state.", _field_specs(spec.SteadyState), sweep["steady_state"]
+            ),
+            "## Study: `time_history`",
+            "",
+            *_setting_rows(
+                "time_history.", _field_specs(spec.TimeHistory), file_defaults("time_history")
+            ),
+            "## Dataset: top level",
+            "",
+            *_setting_rows(
+                "",
+                _field_specs(dataset_spec.Dataset),
+                {
+                    "position": DEFAULT_POSITION,
+                    "output_period": DEFAULT_OUTPUT_PERIOD,
+                    **file_defaults("dataset"),
+                },
+            ),
+        ]
+    )
+
+
 class _Captured(Exception):
     def __init__(self, parser: argparse.ArgumentParser) -> None:
         super().__init__(parser.prog)
@@ -308,5 +405,6 @@ def cli_page() -> str:
 PAGES: dict[str, Callable[[], str]] = {
     "reference/parameters.md": parameters_page,
     "reference/model-parameters.md": model_parameters_page,
+    "reference/study-files.md": study_files_page,
     "reference/cli.md": cli_page,
 }

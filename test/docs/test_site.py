@@ -108,6 +108,9 @@ def test_generated_reference_covers_the_code(site: Path) -> None:
     for group, kind in params.GROUPS.items():
         for key in field_types(kind):
             assert f"<code>{group}.{key}</code>" in model, f"{group}.{key}"
+    studies = (site / "reference/study-files/index.html").read_text()
+    for key in ("backend", "axis.rpm", "sweep.steady_state.tolerance", "envelope_resolution"):
+        assert f"<code>{key}</code>" in studies, key
     cli = (site / "reference/cli/index.html").read_text()
     scripts = ast.literal_eval(
         re.search(r"SCRIPTS = (\{.*?\})", (ROOT / "setup.py").read_text(), re.S).group(1)
