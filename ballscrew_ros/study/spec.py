@@ -44,7 +44,6 @@ from ballscrew_ros.schema import (
     SPEC,
     check_choice,
     check_fields,
-    check_number,
     check_spec,
     flatten,
     param,
@@ -81,9 +80,9 @@ class Grid:
     """start … stop in steps of step, both ends included (either order; sweeps run both
     ways through ``Sweep.directions``)."""
 
-    start: float
-    stop: float
-    step: float
+    start: float = param(0.0, doc="the variable's first value (rad/s or N)")
+    stop: float = param(0.0, doc="its last value")
+    step: float = param(0.0, lo_open=True, doc="the spacing")
 
     def values(self) -> tuple[float, ...]:
         lo, hi = sorted((self.start, self.stop))
@@ -178,17 +177,6 @@ def checked_mapping(
     return value
 
 
-def _number(
-    where: str,
-    value: Any,
-    lo: float | None = None,
-    hi: float | None = None,
-    lo_open: bool = False,
-    whole: bool = False,
-) -> float:
-    return check_number(where, value, lo, hi, lo_open=lo_open, whole=whole, error=StudyError)
-
-
 def _choice(where: str, value: Any, choices: tuple[str, ...]) -> str:
     return check_choice(where, value, choices, StudyError)
 
@@ -225,11 +213,7 @@ def _grid(where: str, raw: Any) -> Grid:
     for key in ("start", "stop", "step"):
         if key not in data:
             raise StudyError(f"{where}.{key}: missing")
-    grid = Grid(
-        start=_number(f"{where}.start", data["start"], 0.0),
-        stop=_number(f"{where}.stop", data["stop"], 0.0),
-        step=_number(f"{where}.step", data["step"], 0.0, lo_open=True),
-    )
+    grid = Grid(**_settings(Grid, data, f"{where}."))
     if len(grid.values()) > 5000:
         raise StudyError(f"{where}: {len(grid.values())} points; at most 5000")
     return grid

@@ -265,12 +265,14 @@ def study_files_page() -> str:
             ),
             "## Study: `sweep`",
             "",
-            "`start`, `stop`, `step` are required; `refine` (default "
+            "`refine` (default "
             f"`{sweep['refine']}`) is a list of finer `{{start, stop, step}}` grids, "
             "`directions` (default "
             f"`[{', '.join(sweep['directions'])}]`) a list of `up`, `down`, each one task.",
             "",
-            *_setting_rows("sweep.", _field_specs(spec.Sweep), sweep),
+            *_setting_rows(
+                "sweep.", {**_field_specs(spec.Grid), **_field_specs(spec.Sweep)}, sweep
+            ),
             *_setting_rows(
                 "sweep.steady_state.", _field_specs(spec.SteadyState), sweep["steady_state"]
             ),
