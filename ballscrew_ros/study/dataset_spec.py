@@ -55,9 +55,7 @@ from ballscrew_ros.operating_point import (
 from ballscrew_ros.params import Imperfections, ModelParams, ParameterError, read_yaml, to_dict
 from ballscrew_ros.recording import imperfection_label
 from ballscrew_ros.schema import (
-    SPEC,
     check_choice,
-    check_fields,
     check_number,
     check_spec,
     param,
@@ -72,6 +70,7 @@ from ballscrew_ros.study.spec import (
     checked_mapping,
     checked_model_tree,
     checked_params,
+    checked_settings,
     checked_text,
 )
 
@@ -346,18 +345,16 @@ def dataset_from_mapping(data: Any) -> Dataset:
             raise DatasetError(f"{key}: missing")
     model = checked_model_tree(data.get("model"), DatasetError)
     base = checked_params("model", model, DatasetError)
-    settings = {f.name for f in fields(Dataset) if SPEC in f.metadata}
-    run = check_fields(
+    run = checked_settings(
         Dataset,
         {
             "position": DEFAULT_POSITION,
             "output_period": DEFAULT_OUTPUT_PERIOD,
             **file_defaults("dataset"),
-            **{k: v for k, v in data.items() if k in settings},
+            **data,
         },
         "",
         DatasetError,
-        parse_text=False,
     )
     dt, duration, output_period = base.integrator.dt, run["duration"], run["output_period"]
     if abs(output_period / dt - round(output_period / dt)) > 1e-6 * output_period / dt:

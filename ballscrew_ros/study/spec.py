@@ -213,7 +213,7 @@ def _grid(where: str, raw: Any) -> Grid:
     for key in ("start", "stop", "step"):
         if key not in data:
             raise StudyError(f"{where}.{key}: missing")
-    grid = Grid(**_settings(Grid, data, f"{where}."))
+    grid = Grid(**checked_settings(Grid, data, f"{where}."))
     if len(grid.values()) > 5000:
         raise StudyError(f"{where}: {len(grid.values())} points; at most 5000")
     return grid
@@ -235,19 +235,21 @@ SWEEP_KEYS = (
 STEADY_KEYS = tuple(f.name for f in fields(SteadyState))
 
 
-def _settings(cls: type, data: Mapping[str, Any], where: str) -> dict[str, Any]:
+def checked_settings(
+    cls: type, data: Mapping[str, Any], where: str, error: type[StudyError] = StudyError
+) -> dict[str, Any]:
     """The ``cls`` fields with a Spec that ``data`` (a file's section over its defaults)
     holds, each checked against it and taken as the file types it."""
     names = {f.name for f in fields(cls) if SPEC in f.metadata}
     return check_fields(
-        cls, {k: v for k, v in data.items() if k in names}, where, StudyError, parse_text=False
+        cls, {k: v for k, v in data.items() if k in names}, where, error, parse_text=False
     )
 
 
 def _steady(raw: Any) -> SteadyState:
     given = checked_mapping("sweep.steady_state", raw, STEADY_KEYS)
     data = {**file_defaults("sweep")["steady_state"], **given}
-    steady = SteadyState(**_settings(SteadyState, data, "sweep.steady_state."))
+    steady = SteadyState(**checked_settings(SteadyState, data, "sweep.steady_state."))
     if steady.max_periods < steady.discard_periods + 2 * steady.window_periods:
         raise StudyError(
             f"sweep.steady_state.max_periods = {steady.max_periods} must be at least "
@@ -274,7 +276,7 @@ def _sweep(raw: Any) -> Sweep:
             )
         ),
         steady=_steady(data["steady_state"]),
-        **_settings(Sweep, data, "sweep."),
+        **checked_settings(Sweep, data, "sweep."),
     )
     if sweep.variable == "omega" and min(grid.values()) <= 0.0:
         raise StudyError("sweep.start: the excitation ω must be > 0 rad/s")
@@ -286,7 +288,7 @@ def _time_history(raw: Any) -> TimeHistory:
     if "duration" not in given:
         raise StudyError("time_history.duration: missing")
     data = {**file_defaults("time_history"), **given}
-    return TimeHistory(**_settings(TimeHistory, data, "time_history."))
+    return TimeHistory(**checked_settings(TimeHistory, data, "time_history."))
 
 
 def _axis(raw: Any, lead: float) -> Axis:
@@ -479,7 +481,7 @@ def study_from_mapping(data: Any) -> Study:
         sweep=sweep,
         time_history=time_history,
         vary_key=vary_key,
-        **_settings(Study, {"backend": data.get("backend", DEFAULT_BACKEND)}, ""),
+        **checked_settings(Study, {"backend": data.get("backend", DEFAULT_BACKEND)}, ""),
     )
 
 
