@@ -28,10 +28,10 @@ PARAMS_FILE = "params.yaml"
 
 @dataclass(frozen=True, kw_only=True)
 class LogInputs:
-    """What every fit from an accelerometer log takes (``ballscrew-calibrate``'s options)."""
+    """What every fit from an accelerometer log takes (``ballscrew-calibrate``'s options);
+    ``measured``, the log, is each fit's own: one file, or one per feed for the slip."""
 
     out: str
-    measured: str | None = None
     channel: str | None = None
     rate: float | None = None
     rate_field: str | None = None
@@ -45,6 +45,7 @@ class LogInputs:
 class HammerInputs(LogInputs):
     """Damping from an impulse response (``measured``) or a measured FRF table (``frf``)."""
 
+    measured: str | None = None
     frf: str | None = None
     excitation: str | None = None
     excitation_channel: str | None = None
@@ -68,6 +69,7 @@ class SlipInputs(LogInputs):
 class ResonanceInputs(LogInputs):
     """The preload (or a stiffness parameter) that puts the main axial mode at the measured one."""
 
+    measured: str | None = None
     measured_hz: float | None = None
     measured_sigma_hz: float | None = None
     band: str | None = None
@@ -143,12 +145,10 @@ def _load(inp: LogInputs, path: str) -> loaders.Signal:
 def hammer(inp: HammerInputs) -> Calibration:
     params = load_params(inp.params)
     band = signals.parse_band(inp.band) if inp.band else None
-    if (inp.frf is None) == (inp.measured is None):
-        raise AnalysisError("give either --measured (an impulse response) or --frf")
-    if inp.frf:
+    if inp.frf is not None and inp.measured is None:
         hp = calibrate.half_power_damping(*loaders.load_frf(inp.frf), band)
         source = Path(inp.frf).name
-    else:
+    elif inp.measured is not None and inp.frf is None:
         resp = _load(inp, inp.measured)
         force = None
         if inp.excitation:
@@ -163,6 +163,8 @@ def hammer(inp: HammerInputs) -> Calibration:
             force = signals.resample(exc.values, exc.rate, resp.rate)
         hp = calibrate.hammer_damping(signals.remove_offset(resp.values), resp.rate, force, band)
         source = resp.source
+    else:
+        raise AnalysisError("give either --measured (an impulse response) or --frf")
     mass = inp.mass if inp.mass is not None else params.geometry.table_mass
     zeta = hp.zeta
     c = calibrate.damping_coefficient(zeta.value, mass, hp.peak_hz)
@@ -365,9 +367,9 @@ def write_calibration(cal: Calibration, out: Path, start: Path | None = None) ->
     return params_path
 
 
-#: the fit of each kind of measurement, by its inputs' type
-FITS = {HammerInputs: hammer, SlipInputs: slip, ResonanceInputs: resonance, StaticInputs: static}
-KINDS = {
+#: the inputs of each kind of measurement
+FitInputs = HammerInputs | SlipInputs | ResonanceInputs | StaticInputs
+KINDS: dict[str, type[FitInputs]] = {
     "hammer": HammerInputs,
     "slip": SlipInputs,
     "resonance": ResonanceInputs,
@@ -375,7 +377,20 @@ KINDS = {
 }
 
 
-def run_calibration(inp: LogInputs | StaticInputs) -> tuple[Calibration, Path]:
+def calibration(inp: FitInputs) -> Calibration:
+    """The fit of the kind of measurement ``inp`` describes."""
+    match inp:
+        case HammerInputs():
+            return hammer(inp)
+        case SlipInputs():
+            return slip(inp)
+        case ResonanceInputs():
+            return resonance(inp)
+        case StaticInputs():
+            return static(inp)
+
+
+def run_calibration(inp: FitInputs) -> tuple[Calibration, Path]:
     """Fit and write the files: (the calibration, the merged parameter file)."""
-    cal = FITS[type(inp)](inp)
+    cal = calibration(inp)
     return cal, write_calibration(cal, Path(inp.out), Path(inp.params) if inp.params else None)

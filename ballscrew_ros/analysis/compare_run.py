@@ -145,7 +145,8 @@ def run_compare(inp: CompareInputs) -> CompareResult:
             )
         )
     aligned_by, start_offset, start = "xcorr", None, measured.start_time
-    if len(channels) == 2 and metrics.is_bag(inp.measured) and metrics.is_bag(inp.sim):
+    # two channels: the simulated run was given (inp.sim) and read (sim)
+    if sim is not None and inp.sim and metrics.is_bag(inp.measured) and metrics.is_bag(inp.sim):
         overlap = metrics.timestamp_overlap(
             channels[0].x, measured.start_time, channels[1].x, sim.start_time, rate
         )
@@ -328,7 +329,7 @@ def _orders(
         predicted = orders.screw_passage_order(params)
     analyses, shaft_mean, source = {}, 0.0, ""
     for ch in channels:
-        if ch.role == "sim" and inp.speed_channel:
+        if ch.role == "sim" and sim is not None and inp.speed_channel:
             if not sim.feed_velocity:
                 continue  # the speed channel is the measured run's; the simulated one's
             speed = np.full(ch.x.size, abs(sim.feed_velocity) / lead)  # is its own feed

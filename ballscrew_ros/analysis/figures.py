@@ -14,7 +14,7 @@ import scipy.signal
 from ballscrew_ros.analysis.metrics import ChannelAnalysis, Comparison, Prediction
 from ballscrew_ros.analysis.orders import OrderAnalysis
 from ballscrew_ros.analysis.twin import TwinResult
-from ballscrew_ros.units import feed_to_mm_min
+from ballscrew_ros.units import MM_PER_MIN, feed_to_mm_min
 
 #: figure files, in the order the report shows them
 FIGURES = {
@@ -135,7 +135,12 @@ def envelope_plot(
         ax.plot(
             ch.envelope.f, ch.envelope.amplitude, lw=0.7, color=COLOURS[ch.role], label=_label(ch)
         )
-        if ch.passage is not None and ch.passage.measured_hz is not None:
+        # a match's line, its amplitude and its error are found together or not at all
+        if (
+            ch.passage is not None
+            and ch.passage.measured_hz is not None
+            and ch.passage.amplitude is not None
+        ):
             _found_line(
                 ax,
                 ch.passage.measured_hz,
@@ -230,7 +235,11 @@ def order_plot(
             a.spectrum.order, a.spectrum.amplitude, lw=0.7, color=COLOURS[role], label=role
         )
         bottom.plot(a.envelope.order, a.envelope.amplitude, lw=0.7, color=COLOURS[role], label=role)
-        if a.passage is not None and a.passage.order is not None:
+        if (
+            a.passage is not None
+            and a.passage.order is not None
+            and a.passage.amplitude is not None
+        ):
             _found_line(
                 bottom,
                 a.passage.order,
@@ -297,11 +306,11 @@ def twin_figures(out: Path, result: TwinResult) -> dict[str, str]:
     fig, (ax_v, ax_x) = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
     ax_v.plot(
         result.run.motion.t,
-        feed_to_mm_min(result.run.motion.velocity),
+        result.run.motion.velocity / MM_PER_MIN,
         lw=0.9,
         label="measured (reconstructed)",
     )
-    ax_v.plot(t, feed_to_mm_min(result.sim.feed_velocity), lw=0.9, ls="--", label="twin")
+    ax_v.plot(t, result.sim.feed_velocity / MM_PER_MIN, lw=0.9, ls="--", label="twin")
     for s in result.segments:
         ax_v.axvspan(s.segment.t_start, s.segment.t_end, color="tab:green", alpha=0.12)
     ax_v.set_ylabel("feed [mm/min]")
@@ -351,7 +360,8 @@ def twin_figures(out: Path, result: TwinResult) -> dict[str, str]:
     _save(fig, out / TWIN_FIGURES["segments"])
     written["segments"] = TWIN_FIGURES["segments"]
 
-    if result.frf_measured is not None:
+    # the twin's FRF is computed wherever the measured one is (the measured force)
+    if result.frf_measured is not None and result.frf_simulated is not None:
         fig, (ax_h, ax_c) = plt.subplots(2, 1, figsize=(10, 5.5), sharex=True)
         for frf, role in ((result.frf_measured, "measured"), (result.frf_simulated, "sim")):
             ax_h.semilogy(
@@ -389,7 +399,8 @@ def twin_figures(out: Path, result: TwinResult) -> dict[str, str]:
         _save(fig, out / TWIN_FIGURES["frf"])
         written["frf"] = TWIN_FIGURES["frf"]
 
-    if result.orders_measured is not None:
+    # the two order analyses are made, or refused, together
+    if result.orders_measured is not None and result.orders_simulated is not None:
         order_plot(
             out / ORDER_FIGURE,
             {"measured": result.orders_measured, "simulated": result.orders_simulated},

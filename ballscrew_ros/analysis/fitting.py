@@ -75,7 +75,8 @@ def covariance(
 def correlation(cov: np.ndarray) -> np.ndarray:
     """The correlation matrix of a covariance (of (JᵀJ)⁻¹ too: the residual variance cancels)."""
     sd = np.sqrt(np.diag(cov))
-    return cov / np.outer(sd, sd)
+    corr: np.ndarray = cov / np.outer(sd, sd)
+    return corr
 
 
 @dataclass(frozen=True)

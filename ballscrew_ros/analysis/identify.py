@@ -110,7 +110,9 @@ class LinearModel:
     def __init__(self, base: ModelParams, position: float, force_z: float) -> None:
         self.base, self.position, self.force_z = base, position, force_z
         self._base_model = build_model(base)
-        self._cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        self._cache: dict[
+            tuple[tuple[str, object], ...], tuple[np.ndarray, np.ndarray, np.ndarray, float]
+        ] = {}
 
     def _model(self, params: ModelParams) -> Model:
         same = all(getattr(params, g) == getattr(self.base, g) for g in WITH_CONTACT_KEEPS)
@@ -136,7 +138,9 @@ class LinearModel:
             tangent = np.zeros((N_DOF, N_DOF))
             for phase in np.arange(MODEL_PHASES) * model.spacing / MODEL_PHASES:
                 frames = ball_frames(model, float(phase), 0.0, nut)
-                tangent += contact_state(model, frames, q).tangent
+                cs = contact_state(model, frames, q)
+                assert cs.tangent is not None
+                tangent += cs.tangent
             act = model.active
             k = (np.diag(mats.stiffness) + tangent / MODEL_PHASES)[np.ix_(act, act)]
             self._cache[key] = (
@@ -216,7 +220,8 @@ def fit_frf(
 
     def residual(x: np.ndarray) -> np.ndarray:
         h = model.accelerance(params_at(x), f)
-        return weight * np.log(np.abs(h) / np.abs(h_meas))
+        r: np.ndarray = weight * np.log(np.abs(h) / np.abs(h_meas))
+        return r
 
     x0 = np.log(starts)
     lo, hi = x0 + math.log(SEARCH_FACTORS[0]), x0 + math.log(SEARCH_FACTORS[1])

@@ -21,7 +21,7 @@ import zlib
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, NoReturn
 
 import numpy as np
 
@@ -350,7 +350,7 @@ def _parse_rows(lines: Iterable[str], delimiter: str, width: int) -> np.ndarray 
 
 def _refuse_rows(
     body: Iterator[str], delimiter: str, width: int, names: list[str], where: str
-) -> None:
+) -> NoReturn:
     """Raise the LoadError naming the first bad row (and column) of a table numpy refused."""
     for r, row in enumerate(csv.reader(body, delimiter=delimiter)):
         if len(row) != width:
@@ -599,13 +599,18 @@ ACCEL_TYPES: dict[str, Callable[[Any], Any]] = {
 PREFERRED_TOPICS = ("worktable/accel", "worktable/imu")
 
 
+def _component(vector: Callable[[Any], Any], axis: str) -> Callable[[Any], float]:
+    """The ``axis`` component of the vector ``vector`` takes from a message."""
+    return lambda m: getattr(vector(m), axis)
+
+
 def accel_field(axis: str) -> BagField:
     """The ``axis`` (x, y or z) component of a bag's Imu or AccelStamped acceleration."""
     if axis not in ("x", "y", "z"):
         raise LoadError(f"axis {axis!r}: expected x, y or z")
     return BagField(
         "acceleration",
-        {t: lambda m, vector=vector: getattr(vector(m), axis) for t, vector in ACCEL_TYPES.items()},
+        {t: _component(vector, axis) for t, vector in ACCEL_TYPES.items()},
         axis,
         PREFERRED_TOPICS,
     )

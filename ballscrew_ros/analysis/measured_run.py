@@ -80,6 +80,7 @@ def load_run(path: str | Path, channels: RunChannels) -> MeasuredRun:
         scale = _unit(POSITION_UNITS, channels.position_units, "position")
         what, name = "position", channels.position
     else:
+        assert channels.velocity is not None  # exactly one of the two, checked above
         scale = _unit(VELOCITY_UNITS, channels.velocity_units, "velocity")
         what, name = "velocity", channels.velocity
     raw = loaders.load_signal(

@@ -47,7 +47,8 @@ def _lowpass(x: np.ndarray, rate: float, cutoff: float) -> np.ndarray:
     # scipy's default pad (27 samples here) is far shorter than the filter's settling time:
     # a log that starts at a constant feed would start with a spurious velocity transient
     pad = min(x.size - 1, math.ceil(PAD_PERIODS * rate / cutoff))
-    return scipy.signal.sosfiltfilt(sos, x, padtype="odd", padlen=pad)
+    filtered: np.ndarray = scipy.signal.sosfiltfilt(sos, x, padtype="odd", padlen=pad)
+    return filtered
 
 
 def from_position(

@@ -46,7 +46,8 @@ def measured_torque(motor: Signal, params: ModelParams, t: np.ndarray) -> np.nda
     """``motor`` (torque or current) on the time base ``t`` by linear interpolation, as torque
     [N m]."""
     scale = params.drive.torque_constant if motor.source_units == "A" else 1.0  # T = K_t I
-    return scale * np.interp(t, motor.times, motor.values)
+    torque: np.ndarray = scale * np.interp(t, motor.times, motor.values)
+    return torque
 
 
 def compare_motor(

@@ -65,9 +65,10 @@ def resample(x: np.ndarray, rate: float, new_rate: float) -> np.ndarray:
     ratio = Fraction(new_rate / rate).limit_denominator(RESAMPLE_MAX_DENOMINATOR)
     if ratio.numerator == 0:
         raise AnalysisError(f"cannot resample {rate:g} Hz to {new_rate:g} Hz")
-    return scipy.signal.resample_poly(
+    resampled: np.ndarray = scipy.signal.resample_poly(
         np.asarray(x, dtype=float), ratio.numerator, ratio.denominator
     )
+    return resampled
 
 
 def resampled_rate(rate: float, new_rate: float) -> float:
@@ -85,11 +86,14 @@ OFFSET_MODES = ("mean", "linear", "gravity", "none")
 def remove_offset(x: np.ndarray, mode: str = "mean") -> np.ndarray:
     """Remove the DC part (``mean``), a linear drift, or exactly 1 g (``gravity``)."""
     if mode == "mean":
-        return x - np.mean(x)
+        centred: np.ndarray = x - np.mean(x)
+        return centred
     if mode == "linear":
-        return scipy.signal.detrend(x, type="linear")
+        detrended: np.ndarray = scipy.signal.detrend(x, type="linear")
+        return detrended
     if mode == "gravity":
-        return x - G0
+        without_g: np.ndarray = x - G0
+        return without_g
     if mode == "none":
         return x
     raise AnalysisError(f"offset mode {mode!r}: expected one of {', '.join(OFFSET_MODES)}")
@@ -118,7 +122,8 @@ def bandpass(x: np.ndarray, rate: float, band: tuple[float, float]) -> np.ndarra
         sos = scipy.signal.butter(BANDPASS_ORDER, lo, "highpass", fs=rate, output="sos")
     else:
         sos = scipy.signal.butter(BANDPASS_ORDER, (lo, hi), "bandpass", fs=rate, output="sos")
-    return scipy.signal.sosfiltfilt(sos, x)
+    filtered: np.ndarray = scipy.signal.sosfiltfilt(sos, x)
+    return filtered
 
 
 def segment_length(n: int, rate: float, resolution: float, domain: Domain = TIME) -> int:
@@ -154,12 +159,14 @@ def power_spectral_density(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Welch PSD [unit²/Hz] (Hann, 50 % overlap)."""
     nperseg = segment_length(x.size, rate, resolution)
-    return scipy.signal.welch(x, fs=rate, window="hann", nperseg=nperseg, detrend="constant")
+    f, psd = scipy.signal.welch(x, fs=rate, window="hann", nperseg=nperseg, detrend="constant")
+    return f, psd
 
 
 def envelope(x: np.ndarray) -> np.ndarray:
     """|x + i H[x]|: the Hilbert envelope."""
-    return np.abs(scipy.signal.hilbert(x))
+    env: np.ndarray = np.abs(scipy.signal.hilbert(x))
+    return env
 
 
 def envelope_spectrum(

@@ -341,7 +341,8 @@ def fit_static(
     def residual(x: np.ndarray) -> np.ndarray:
         q = static.solve_rows(test, s0 * math.exp(x[0]), p0 * math.exp(x[1]), warm)
         warm[:] = q
-        return q[:, Z_W] * 1e6 + onehot @ x[2:] - measured_um
+        r: np.ndarray = q[:, Z_W] * 1e6 + onehot @ x[2:] - measured_um
+        return r
 
     x0 = np.zeros(n_par)
     x0[2:] = [float(np.mean(measured_um[test.group == g])) for g in range(len(test.group_names))]

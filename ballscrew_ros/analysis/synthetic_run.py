@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
+
+if TYPE_CHECKING:  # rosbags names its message protocol for type checkers only
+    from rosbags.typesys.store import MsgType
 
 TRUE = {"preload.axial_preload": 2000.0, "damping.zeta": 0.03, "contact.stiffness_scale": 0.85}
 DT = 1e-5
@@ -44,7 +48,8 @@ def position(t: np.ndarray) -> np.ndarray:
     """∫feed dt from 0 [m] (fine trapezoid, exact enough at 1e-10 m)."""
     fine = np.linspace(0.0, DURATION + 0.01, 200_001)
     x = np.concatenate([[0.0], np.cumsum(0.5 * (feed(fine)[1:] + feed(fine)[:-1]) * np.diff(fine))])
-    return np.interp(t, fine, x)
+    on_t: np.ndarray = np.interp(t, fine, x)
+    return on_t
 
 
 @dataclass(frozen=True)
@@ -154,7 +159,7 @@ def write_table(path: Path, tab: dict[str, np.ndarray]) -> Path:
     return path
 
 
-def _stamp(types: dict, t: float) -> object:
+def _stamp(types: dict[str, type[MsgType]], t: float) -> MsgType:
     ns = int(round(t * 1e9))
     return types["std_msgs/msg/Header"](
         stamp=types["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),

@@ -181,7 +181,8 @@ def on_grid(sig_values: np.ndarray, sig_rate: float, sig_start: float, t: np.nda
     rate = (t.size - 1) / (t[-1] - t[0])
     x = signals.resample(sig_values, sig_rate, rate)
     fs = signals.resampled_rate(sig_rate, rate)
-    return np.interp(t, sig_start + np.arange(x.size) / fs, x)
+    on_t: np.ndarray = np.interp(t, sig_start + np.arange(x.size) / fs, x)
+    return on_t
 
 
 #: Welch windows (half-overlapping) a segment's spectra average at least
@@ -325,7 +326,9 @@ def identify_parameters(
         analysis, predicted = _orders(
             run.accel.values, run.accel.times, rate, run, params, settings
         )
-        if analysis.passage is None:
+        # a match without a line (order None) is what a log where it is not visible gives
+        line = analysis.passage.order if analysis.passage is not None else None
+        if line is None:
             raise AnalysisError(
                 "--fit slip: no ball-passage line in the envelope order "
                 "spectrum near the predicted order (not visible in this log)"
@@ -335,7 +338,7 @@ def identify_parameters(
             fit_slip(
                 params.contact.slip_factor,
                 [predicted],
-                [analysis.passage.order],
+                [line],
                 [analysis.envelope.resolution / math.sqrt(12.0)],
             ).slip
         )
@@ -462,6 +465,8 @@ def run_twin(params: ModelParams, run: MeasuredRun, settings: TwinSettings) -> T
         force_m = on_grid(run.force.values, run.force.rate, run.force.start_time, sim.t)
         frf_m = signals.frf_h1(force_m - force_m.mean(), channels[0].x, rate, opts.resolution)
         frf_s = signals.frf_h1(sim.force - sim.force.mean(), channels[1].x, rate, opts.resolution)
+    om: orders.OrderAnalysis | None
+    os_: orders.OrderAnalysis | None
     try:
         om, predicted = _orders(channels[0].x, sim.t, rate, run, params, settings)
         os_, _ = _orders(channels[1].x, sim.t, rate, run, params, settings)

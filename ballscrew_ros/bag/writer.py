@@ -328,7 +328,11 @@ class BagWriter:
             self._topics[topic] = TopicRecord(topic, mtype.name, mtype.type_hash, qos_text)
 
     def write(
-        self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int | None = None
+        self,
+        topic: str,
+        data: bytes | bytearray | memoryview,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
     ) -> None:
         """Append one serialized (CDR) message; see the module docstring."""
         if type(data) is not bytes:  # the common case skips the isinstance checks

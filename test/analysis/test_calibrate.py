@@ -152,6 +152,26 @@ def test_hammer_from_an_frf_table(tmp_path: Path) -> None:
     assert fitted["modal_zeta"] == pytest.approx(0.04, rel=0.01)
 
 
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        ([], "give either --measured (an impulse response) or --frf"),
+        (["--frf", "a.csv", "--measured", "b.csv"], "give either --measured"),
+        # an empty --frf is a file name like any other (it was read as "no --frf" and the
+        # missing --measured ended in a TypeError)
+        (["--frf", ""], "no such file"),
+    ],
+    ids=["neither", "both", "empty-frf"],
+)
+def test_hammer_bad_input(
+    args: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["hammer", *args, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ballscrew-calibrate: error:") and message in err, err
+    assert "Traceback" not in err
+
+
 # -- slip -------------------------------------------------------------------------------------
 
 

@@ -376,6 +376,31 @@ def test_slip_recovered_from_the_ball_passage_order(tmp_path: Path) -> None:
     assert "ball-passage order" in (out / "report.md").read_text()
 
 
+def test_slip_fit_without_a_passage_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """--fit slip on a run whose accelerometer reads zeros: its envelope order spectrum has no
+    line near the predicted order, and that is the error (it was a NaN slip factor, refused
+    by the parameter check as "nan is not finite")."""
+    t = np.arange(int(0.5 * RATE)) / RATE
+    log = tmp_path / "log.csv"
+    np.savetxt(
+        log,
+        np.column_stack([t, 1e3 * 0.4 * t, np.zeros_like(t)]),
+        delimiter=",",
+        header="time,pos_mm,acc",
+        comments="",
+        fmt="%.12g",
+    )
+    out = tmp_path / "twin"
+    args = ["--measured", str(log), "--time-col", "time", "--position-col", "pos_mm"]
+    args += ["--accel-col", "acc", "--fit", "slip", "--out", str(out), *COMMON]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "--fit slip: no ball-passage line in the envelope order spectrum" in err, err
+    assert "Traceback" not in err and not (out / "twin.json").exists()
+
+
 @pytest.mark.slow
 def test_a_sensor_reading_a_constant_over_a_segment(tmp_path: Path) -> None:
     """A standstill where the accelerometer reads digital zeros, then a feed: that segment's
