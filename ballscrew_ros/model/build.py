@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
+from typing import TypedDict
 
 import numpy as np
 
@@ -146,7 +147,17 @@ def check_preload_capacity(model: Model) -> None:
     )
 
 
-def preload_summary(model: Model) -> dict[str, str | float]:
+class PreloadSummary(TypedDict):
+    """:func:`preload_summary`'s keys."""
+
+    given: str  # the preload's form: "axial_preload" or "interference"
+    axial_preload_n: float
+    interference_um: float
+    stiffness_scale: float
+    fraction_at_start: float
+
+
+def preload_summary(model: Model) -> PreloadSummary:
     """Both forms of the preload (the given one and the one that follows from it and the scaled
     Hertz constant): F_p [N], δ0 [µm], and the fraction of it left at the run's start after
     imperfections.initial_travel_km (1 unless the preload wears); what `ballscrew-sim static`

@@ -15,6 +15,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
@@ -76,8 +77,8 @@ def play(
 def _play_once(
     bag: str | os.PathLike[str],
     start_ns: int,
-    publishers: dict[str, Publisher],
-    clock: Publisher | None,
+    publishers: dict[str, Publisher[Any]],
+    clock: Publisher[Clock] | None,
     options: PlayOptions,
     keep_going: Callable[[], bool],
 ) -> int:
@@ -109,7 +110,7 @@ class _ClockTicker:
     """/clock at a fixed wall-clock rate plus before each message; never goes backwards."""
 
     def __init__(
-        self, publisher: Publisher, start_ns: int, t0: float, options: PlayOptions
+        self, publisher: Publisher[Clock], start_ns: int, t0: float, options: PlayOptions
     ) -> None:
         self.publisher = publisher
         self.start_ns, self.t0, self.rate = start_ns, t0, options.rate
@@ -148,7 +149,7 @@ def _qos(offered: str) -> QoSProfile:
 
 
 def _wait_for_subscribers(
-    publishers: list[Publisher], timeout: float, keep_going: Callable[[], bool]
+    publishers: list[Publisher[Any]], timeout: float, keep_going: Callable[[], bool]
 ) -> None:
     """Up to `timeout` s until every publisher has a subscriber (so nothing is sent to no one)."""
     end = time.monotonic() + timeout

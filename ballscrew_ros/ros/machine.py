@@ -20,6 +20,8 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
+from typing import Any
 
 from ballscrew_ros.errors import BallscrewError
 from ballscrew_ros.node_settings import NODE_CONFIG
@@ -61,8 +63,8 @@ def machine_axes(names: list[str], config_dir: Path = MACHINE_CONFIG) -> list[Ax
 
 
 def start_processes(
-    axes: list[AxisSpec], extra: list[str], domain_id: int | None = None, **popen
-) -> list[subprocess.Popen]:
+    axes: list[AxisSpec], extra: list[str], domain_id: int | None = None, **popen: Any
+) -> list[subprocess.Popen[bytes]]:
     """One ``ballscrew-axis`` process per axis (localhost discovery), each in a session of its
     own: a Ctrl-C at the terminal reaches only this process, which passes one SIGINT on
     (:func:`wait_processes`), so no axis is interrupted a second time while it closes its bag."""
@@ -78,11 +80,11 @@ def start_processes(
     ]
 
 
-def wait_processes(procs: list[subprocess.Popen]) -> int:
+def wait_processes(procs: list[subprocess.Popen[bytes]]) -> int:
     """Until one exits, or SIGINT/SIGTERM here; then SIGINT to the rest and wait. Worst code."""
     stop = [False]
 
-    def on_signal(_sig, _frame) -> None:
+    def on_signal(_sig: int, _frame: FrameType | None) -> None:
         stop[0] = True
 
     old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}

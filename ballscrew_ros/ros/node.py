@@ -78,9 +78,10 @@ from ballscrew_ros.axis.driver import (
     Received,
 )
 from ballscrew_ros.axis.session_factory import axis_session
-from ballscrew_ros.axis.settings import RUNTIME, Settings, Structure, runtime_settings, structure
+from ballscrew_ros.axis.settings import Settings, Structure, runtime_settings, structure
 from ballscrew_ros.bag import BagError
 from ballscrew_ros.bag.writer import refuse_existing
+from ballscrew_ros.node_settings import RUNTIME
 from ballscrew_ros.params import ModelParams, to_dict
 from ballscrew_ros.recording import LABEL, custom_data, label_json, record_topics
 from ballscrew_ros.ros import cdr, convert, rclpy_private
@@ -395,7 +396,9 @@ class FeedAxisNode(Node):
     # -- time ---------------------------------------------------------------------------------
     def stamp_ns(self, model_ns: int) -> int:
         """The stamp (ROS time) of model time ``model_ns``."""
-        return self.origin_ns + model_ns
+        origin = self.origin_ns
+        assert origin is not None  # taken before the first period (begin_periods)
+        return origin + model_ns
 
     def now_ns(self) -> int:
         """Now on the stamps' clock: origin + model time (model time on /clock); before the
@@ -441,7 +444,7 @@ class FeedAxisNode(Node):
             self.gaps.seen(info)
         self.slot.put(Received(kind, msg, self.now_ns(), self._node_ns()))
 
-    def _check_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+    def _check_parameters(self, changes: list[Parameter[Any]]) -> SetParametersResult:
         # runs before rclpy's TimeSource callback (callbacks added later run first), so a
         # refused use_sim_time never reaches the clock
         sim_time = next((p for p in changes if p.name == "use_sim_time"), None)
@@ -461,7 +464,7 @@ class FeedAxisNode(Node):
             reason = self.driver.cannot_stop(runtime_settings(values))
         return SetParametersResult(successful=not reason, reason=reason)
 
-    def _apply_parameters(self, changes: list[Parameter]) -> None:
+    def _apply_parameters(self, changes: list[Parameter[Any]]) -> None:
         if any(p.name in RUNTIME for p in changes):
             self.slot.put_settings(
                 runtime_settings({name: self.get_parameter(name).value for name in RUNTIME})
@@ -479,7 +482,13 @@ class FeedAxisNode(Node):
     def _on_record_start(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
         error = self.start_recording(self.get_parameter("record.path").value)
         res.success = not error
-        res.message = error or STARTED.format(path=self._recording.path)
+        if error:
+            res.message = error
+        else:
+            rec = self._recording
+            # start_recording's; cleared only where opening it fails at the first period
+            assert rec is not None
+            res.message = STARTED.format(path=rec.path)
         return res
 
     def _on_record_stop(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
@@ -791,6 +800,7 @@ class FeedAxisNode(Node):
 
     def _open(self, rec: Recorder) -> bool:
         """Open a bag asked for before the first period, now that the origin is known."""
+        assert self.origin_ns is not None  # begin_periods and finish take it first
         try:
             rec.open(self.driver.model_time_ns, self.origin_ns)
         except BagError as exc:
@@ -933,7 +943,7 @@ class FeedAxisNode(Node):
             problems.append(clock)
         lag = self._stamp_lag()
         extra["stamp_lag_s"] = "n/a (stamps are /clock)" if lag is None else f"{lag:.6f}"
-        errors = []
+        errors: list[str] = []
         if lag is not None:
             late = stamp_lag_problem(lag, d.settings.max_lag)
             if late is not None:

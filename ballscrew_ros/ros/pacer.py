@@ -15,6 +15,7 @@ import os
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from typing import Protocol
 
 #: GIL switch interval while an axis runs [s]: a thread waiting for the GIL asks its holder to
@@ -53,7 +54,7 @@ class Pacer:
     """One simulation thread for ``axes``, at SCHED_FIFO ``priority`` (0: normal scheduling);
     :meth:`start` it, :meth:`wait` for an axis."""
 
-    def __init__(self, axes: list[PacedAxis], priority: int = 0) -> None:
+    def __init__(self, axes: Sequence[PacedAxis], priority: int = 0) -> None:
         self._axes = list(axes)
         self.priority = priority
         self._finished: set[int] = set()  # id() of the axes finalized
@@ -74,10 +75,10 @@ class Pacer:
         self._thread.start()
         if not self.priority:
             return ""
+        native_id = self._thread.native_id
+        assert native_id is not None  # set before start() returns
         try:  # Linux: a thread's native id is a pid to the scheduler calls
-            os.sched_setscheduler(
-                self._thread.native_id, os.SCHED_FIFO, os.sched_param(self.priority)
-            )
+            os.sched_setscheduler(native_id, os.SCHED_FIFO, os.sched_param(self.priority))
         except (AttributeError, OSError) as exc:  # no SCHED_FIFO here, or not permitted
             self.priority = 0
             return f"SCHED_FIFO priority refused ({exc}); normal scheduling"

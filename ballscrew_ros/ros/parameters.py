@@ -69,7 +69,7 @@ def model_descriptors(params: ModelParams) -> dict[str, tuple[Any, ParameterDesc
     model's own check, with its message."""
     out = {}
     for group, keys in to_dict(params).items():
-        cls = type(getattr(params, group))
+        cls: type = type(getattr(params, group))
         kinds = field_types(cls)
         for f in fields(cls):
             spec = field_spec(f)
@@ -119,7 +119,7 @@ def parameter_values(node: Node) -> dict[str, Any]:
     return {name: p.value for name, p in sorted(node.get_parameters_by_prefix("").items())}
 
 
-def validate_change(node: Node, changes: list[Parameter]) -> str:
+def validate_change(node: Node, changes: list[Parameter[Any]]) -> str:
     """The reason a proposed change is refused, or '' when it is fine."""
     values = {name: node.get_parameter(name).value for name in RUNTIME}
     try:

@@ -21,10 +21,12 @@ import math
 import signal
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -32,6 +34,7 @@ from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import AccelStamped, Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
@@ -136,7 +139,7 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
             f"{bag}: not a feed_axis recording (no topic roles in custom_data)"
         ) from None
 
-    def msgs(role: str, cls):
+    def msgs(role: str, cls: type) -> list[tuple[float, Any]]:
         return [
             (m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
             for m in read_messages(bag, topics=[topics[role]])
@@ -176,7 +179,7 @@ class _Client:
     def __init__(self, domain_id: int | None, node: str, wait: float) -> None:
         keep_discovery_local()
         self.ctx = Context()
-        rclpy.init(context=self.ctx, **({} if domain_id is None else {"domain_id": domain_id}))
+        rclpy.init(context=self.ctx, domain_id=domain_id)
         self.node = rclpy.create_node("ballscrew_program", context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
@@ -191,18 +194,29 @@ class _Client:
         self.pub_traj = self.node.create_publisher(JointTrajectory, f"{ns}/joint_trajectory", 10)
         self.pub_force = self.node.create_publisher(WrenchStamped, f"{ns}/cmd_force", 10)
         self.pub_joint = self.node.create_publisher(JointState, f"{ns}/joint_commands", 10)
-        self.set_params = self.node.create_client(SetParameters, f"{self.name}/set_parameters")
-        self.get_params = self.node.create_client(GetParameters, f"{self.name}/get_parameters")
+        self.set_params: Client[SetParameters.Request, SetParameters.Response] = (
+            self.node.create_client(SetParameters, f"{self.name}/set_parameters")
+        )
+        self.get_params: Client[GetParameters.Request, GetParameters.Response] = (
+            self.node.create_client(GetParameters, f"{self.name}/get_parameters")
+        )
 
     def _joint(self, m: JointState) -> None:
         self.last = m
 
     @property
-    def now(self) -> float:
-        s = self.last.header.stamp
-        return s.sec + s.nanosec * 1e-9
+    def latest(self) -> JointState:
+        """The newest joint state (read once the first has arrived: the program waits for it)."""
+        assert self.last is not None
+        return self.last
 
-    def spin_until(self, done, what: str) -> None:
+    @property
+    def now(self) -> float:
+        s = self.latest.header.stamp
+        t: float = s.sec + s.nanosec * 1e-9
+        return t
+
+    def spin_until(self, done: Callable[[], bool], what: str) -> None:
         while not done():
             if self.signalled is not None and not self.holding:
                 raise _Signalled(self.signalled)
@@ -210,14 +224,19 @@ class _Client:
             if time.monotonic() > self.deadline:
                 raise LiveError(f"timed out waiting for {what}")
 
-    def call(self, srv, name: str, request):
+    def spin_until_time(self, t: float, what: str) -> None:
+        """Until the node's model time (its joint_states stamp) reaches ``t`` [s]."""
+        self.spin_until(lambda: self.now >= t, what)
+
+    def call(self, srv: type, name: str | Client[Any, Any], request: Any) -> Any:
+        """The response of the service ``name`` (or of a client made before) to ``request``."""
         client = self.node.create_client(srv, name) if isinstance(name, str) else name
         self.spin_until(client.service_is_ready, f"the service {getattr(client, 'srv_name', name)}")
         future = client.call_async(request)
         self.spin_until(future.done, f"an answer from {client.srv_name}")
         return future.result()
 
-    def parameters(self, names: list[str]) -> dict:
+    def parameters(self, names: list[str]) -> dict[str, Any]:
         res = self.call(GetParameters, self.get_params, GetParameters.Request(names=names))
         return {n: rclpy.parameter.parameter_value_to_python(v) for n, v in zip(names, res.values)}
 
@@ -227,7 +246,7 @@ class _Client:
         self.ctx.try_shutdown()
 
 
-def _double(name: str, value) -> Parameter:
+def _double(name: str, value: float | list[float]) -> Parameter:
     if isinstance(value, list):
         return Parameter(
             name=name,
@@ -249,7 +268,7 @@ def _signals_noted(c: _Client) -> Iterator[None]:
         yield
         return
 
-    def note(signum: int, _frame) -> None:
+    def note(signum: int, _frame: FrameType | None) -> None:
         c.signalled = signum
 
     previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -270,10 +289,10 @@ def _feed_hold(
     notes = []
     try:
         c.pub_joint.publish(JointState(name=[joint], velocity=[0.0]))
-        c.spin_until(lambda: abs(c.last.velocity[0]) < STOPPED_SPEED, "the axis to stop")
+        c.spin_until(lambda: abs(c.latest.velocity[0]) < STOPPED_SPEED, "the axis to stop")
         notes.append(
-            f"the axis stopped at {(c.last.position[0] - zero) * 1e3:.3f} mm from "
-            f"program zero ({c.last.position[0]:.6f} m)"
+            f"the axis stopped at {(c.latest.position[0] - zero) * 1e3:.3f} mm from "
+            f"program zero ({c.latest.position[0]:.6f} m)"
         )
         if bag is not None and started:
             stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
@@ -313,7 +332,7 @@ def _run_live(
     c: _Client, program: Program, params: ModelParams, out: Path, node: str, lead: float
 ) -> LiveRun:
     bag: Path | None = None
-    p: dict = {}
+    p: dict[str, Any] = {}
     we_started, where, zero = False, "before its first block", math.nan
     try:
         c.spin_until(lambda: c.last is not None, f"{node}'s joint_states")
@@ -333,9 +352,9 @@ def _run_live(
         limits = default_limits(params, profile=node_profile(p))  # as the node caps them
         zero = p["start_position"] * params.geometry.screw_length
         planned = plan(program, zero, limits, lead)
-        if abs(c.last.position[0] - zero) > AT_ZERO:
+        if abs(c.latest.position[0] - zero) > AT_ZERO:
             raise LiveError(
-                f"the axis is at {c.last.position[0]:.6f} m, program zero (its start "
+                f"the axis is at {c.latest.position[0]:.6f} m, program zero (its start "
                 f"position) is {zero:.6f} m: call {node}/reset first"
             )
         started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
@@ -394,10 +413,9 @@ def _run_live(
             c.pub_traj.publish(trajectory_msg(pb, p["joint_name"]))
             # the node takes it at c.now or a little later: wait a margin past the block
             t_end = c.now + pb.total + END_MARGIN
-            c.spin_until(lambda end=t_end: c.now >= end, f"the end of line {pb.block.line}")
+            c.spin_until_time(t_end, f"the end of line {pb.block.line}")
         where = "after its last block, while the axis settled"
-        settle = t_end + SETTLE
-        c.spin_until(lambda: c.now >= settle, "the axis to settle")
+        c.spin_until_time(t_end + SETTLE, "the axis to settle")
         stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
         if not stopped.success:
             raise LiveError(f"the recording did not finalize: {stopped.message}")
@@ -418,8 +436,8 @@ def _run_live(
     breach = envelope_breach(series, limits)
     if breach:
         raise EnvelopeError(f"the node's model left the physical envelope: {breach}")
-    starts = iter(starts[-sum(1 for pb in planned if pb.points) :])
-    block_starts = [next(starts) if pb.points else math.nan for pb in planned]
+    taken = iter(starts[-sum(1 for pb in planned if pb.points) :])
+    block_starts = [next(taken) if pb.points else math.nan for pb in planned]
     ends = [s + pb.total for s, pb in zip(block_starts, planned) if pb.points]
     run = tabulate(planned, block_starts, series, zero, (max(ends) - first) if ends else 0.0)
     return LiveRun(run, bag, planned)

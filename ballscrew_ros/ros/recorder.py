@@ -132,6 +132,7 @@ class Recorder:
         """One serialized message; a failure is kept in ``error`` and ends the recording."""
         if self.error:
             return
+        assert self.writer is not None  # the node records with a Recorder once it is open
         try:
             self.writer.write(topic, data, log_ns, publish_ns)
         except BagError as exc:

@@ -4,6 +4,7 @@ simulation thread and summarised once per diagnostics period. Pure; no ROS."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -81,8 +82,8 @@ class AxisReport:
         s: Samples | None,
         speed_factor: float,
         extra: dict[str, str],
-        warnings: list[str] = (),
-        errors: list[str] = (),
+        warnings: Sequence[str] = (),
+        errors: Sequence[str] = (),
     ) -> tuple[int, str, dict[str, str]]:
         """Level, message and key/values for the window that ends now; starts a new window.
         ``warnings``/``errors``: further problems of the caller (a failed recording, stamps far
