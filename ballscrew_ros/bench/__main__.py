@@ -46,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
         name = DEFAULT
         if args[:1] in (["-h"], ["--help"]):
             print(usage())  # the list of benchmarks, then the default's options
-    return importlib.import_module(f"ballscrew_ros.bench.{name}").main(args)
+    code: int = importlib.import_module(f"ballscrew_ros.bench.{name}").main(args)
+    return code
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import multiprocessing
 import random
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -83,7 +83,7 @@ def bench_bare_mcap(path: Path, data: list[bytes]) -> None:
 
 
 def rates(
-    fns: dict[str, Callable[[Path, list[bytes]], None]], data: list[bytes], repeats: int
+    fns: Mapping[str, Callable[[Path, list[bytes]], None]], data: list[bytes], repeats: int
 ) -> dict[str, float]:
     """Best of `repeats` runs per writer in messages per second; the writers take turns, so a
     busy moment of the (shared) machine does not favour one of them."""
@@ -112,7 +112,10 @@ def rss_mb() -> float:
 
 
 def record_like_the_node(
-    kind: str, seconds: float, speed: float, out: multiprocessing.Queue
+    kind: str,
+    seconds: float,
+    speed: float,
+    out: multiprocessing.Queue[tuple[list[tuple[float, float]], float]],
 ) -> None:
     """Child process: write `seconds` of node-like traffic, paced at `speed` times real time;
     put (recorded s, RSS MB) samples and the chunk count on `out`."""
@@ -145,7 +148,10 @@ def record_like_the_node(
                 mcap.finish()
                 f.close()
 
-            flush_each_second = mcap.flush
+            def flush() -> None:  # once a recorded second (BagWriter flushes on its own)
+                mcap.flush()
+
+            flush_each_second = flush
         for step in range(steps):
             if step % 10 == 0:  # pace in batches of 10 ms of recording
                 lag = start + step / NODE_RATE / speed - time.monotonic()

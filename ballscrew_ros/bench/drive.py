@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
@@ -45,7 +46,7 @@ def following_error(
     return float(out.following_error()[tail].mean()), float(out.motor_torque[tail].mean())
 
 
-def run_benchmark(log=print) -> dict[str, float]:
+def run_benchmark(log: Callable[[str], None] = print) -> dict[str, float]:
     figures: dict[str, float] = {}
     for kv in KVS:
         for feed in FEEDS_MM_MIN:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import json
 import math
 import os
@@ -181,7 +182,7 @@ def trajectory(
 
 
 def time_fast(
-    backend: FastBackend, session: Session, load: BlockLoad, dt: float, n_steps: int
+    backend: StepBackend, session: Session, load: BlockLoad, dt: float, n_steps: int
 ) -> tuple[float, float]:
     """(CPU, wall) time per step [s] of the fast path, in blocks of BLOCK_STEPS."""
     block = min(BLOCK_STEPS, n_steps)
@@ -308,7 +309,8 @@ def memory_run(duration: float, dt: float) -> dict[str, float]:
         capture_output=True,
         text=True,
     )
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    figures: dict[str, float] = json.loads(res.stdout.strip().splitlines()[-1])
+    return figures
 
 
 def _tag(dt: float) -> str:
@@ -316,10 +318,14 @@ def _tag(dt: float) -> str:
     return f"dt_{dt:.0e}".replace("e-0", "e-")
 
 
-def fast_figures(config: BenchConfig, log: Callable[[str], None]) -> tuple[dict, dict]:
+#: dt → (the session, its load, t, q every 1e-5 s) of the fast path's runs
+Runs = dict[float, tuple[Session, BlockLoad, np.ndarray, np.ndarray]]
+
+
+def fast_figures(config: BenchConfig, log: Callable[[str], None]) -> tuple[dict[str, float], Runs]:
     """Speed, iterations and the dt error of the fast path; and the trajectories (every 1e-5 s)."""
     out: dict[str, float] = {}
-    runs = {}
+    runs: Runs = {}
     for dt in (1e-6, 1e-5):
         session, load = scenario(dt)
         n_steps = int(round(config.duration / dt))
@@ -403,11 +409,13 @@ def numpy_figures(
 
 
 def solve_ivp_figures(
-    config: BenchConfig, runs: dict, log: Callable[[str], None]
+    config: BenchConfig, runs: Runs, log: Callable[[str], None]
 ) -> dict[str, float]:
     """Radau and LSODA (rtol 1e-8) against the fast path at dt = 1e-6 over the same interval;
     and LSODA loosened (rtol 1e-4, about the error of dt = 1e-5) against the fast path there."""
     session, _, t6, q6 = runs[1e-6]
+    backend = session.backend
+    assert isinstance(backend, FastBackend)  # scenario's: its compiled F_c and Jacobian
     n = int(round(config.ivp_duration / 1e-5))
     t_eval = t6[:n]
     out: dict[str, float] = {}
@@ -416,7 +424,7 @@ def solve_ivp_figures(
         ("LSODA", 1e-8, "lsoda"),
         ("LSODA", 1e-4, "lsoda_coarse"),
     ):
-        z, cpu, nfev = solve_ivp_run(method, session.backend, session, t_eval, rtol=rtol)
+        z, cpu, nfev = solve_ivp_run(method, backend, session, t_eval, rtol=rtol)
         out[f"solve_ivp_{key}_s"] = cpu
         out[f"solve_ivp_{key}_err_nm"] = float(np.max(np.abs(z - q6[:n, 2]))) * 1e9
         out[f"solve_ivp_{key}_nfev"] = nfev
@@ -455,14 +463,14 @@ def drive_figures(config: BenchConfig, log: Callable[[str], None]) -> dict[str, 
     for drive in ("kinematic", "servo"):
         session, load = scenario(dt, drive, refresh)
         if drive == "servo":  # the motor holds the constant load: the axis stays put
-            load = dataclasses.replace(
-                load, motor_torque=-session.model.drive.lead_per_rad * FORCE_Z
-            )
-        cpu, _ = time_fast(session.backend, session, load, dt, n_steps)  # type: ignore[arg-type]
+            constants = session.model.drive
+            assert constants is not None  # drive.model = servo
+            load = dataclasses.replace(load, motor_torque=-constants.lead_per_rad * FORCE_Z)
+        cpu, _ = time_fast(session.backend, session, load, dt, n_steps)
         out[f"us_per_step_kernel_{drive}"] = cpu * 1e6
         periods = max(1, int(round(config.duration / session.output_period)))
         session.advance(1)  # compiled and warm
-        cpu, _ = _best_time(lambda s=session, n=periods: s.advance(n), repeats=3)
+        cpu, _ = _best_time(functools.partial(session.advance, periods), repeats=3)
         out[f"us_per_step_session_{drive}"] = cpu / (periods * session.steps_per_output) * 1e6
         log(
             f"drive.model = {drive}, the node's dt {dt:g} s: kernel "
@@ -478,7 +486,7 @@ def drive_figures(config: BenchConfig, log: Callable[[str], None]) -> dict[str, 
     fine, _ = scenario(1e-5, "servo")
     periods = max(1, int(round(config.duration / fine.output_period)))
     fine.advance(1)
-    cpu, _ = _best_time(lambda s=fine, n=periods: s.advance(n), repeats=3)
+    cpu, _ = _best_time(functools.partial(fine.advance, periods), repeats=3)
     out["us_per_period_session_servo_dt_1e-5"] = cpu / periods * 1e6
     out["node_step_over_dt_1e-5_session"] = (
         out["us_per_period_session_servo"] / out["us_per_period_session_servo_dt_1e-5"]

@@ -17,10 +17,11 @@ import numpy as np
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.gcode import parse
-from ballscrew_ros.motion.profile import PositionProfile
+from ballscrew_ros.motion.profile import PositionProfile, ProfileStep
 from ballscrew_ros.motion.program import run_offline
 from ballscrew_ros.node_settings import node_model_overrides
 from ballscrew_ros.params import load_params, parse_overrides
+from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.units import feed_from_mm_min
 
 FEEDS_MM_MIN = (200, 400, 600, 800)
@@ -33,9 +34,20 @@ class _TimedProfile(PositionProfile):
         super().__init__(period)
         self.seconds, self.calls = 0.0, 0
 
-    def step(self, *args, **kwargs):
+    def step(
+        self,
+        limits: ProfileLimits,
+        position: float,
+        velocity: float,
+        target: float,
+        target_velocity: float = 0.0,
+        target_acceleration: float = 0.0,
+        duration: float | None = None,
+    ) -> ProfileStep:
         t0 = time.process_time()
-        out = super().step(*args, **kwargs)
+        out = super().step(
+            limits, position, velocity, target, target_velocity, target_acceleration, duration
+        )
         self.seconds += time.process_time() - t0
         self.calls += 1
         return out
@@ -58,7 +70,9 @@ def main(argv: list[str] | None = None) -> int:
         timed.append(_TimedProfile(period))
         return timed[-1]
 
-    session_module.PositionProfile = make  # the sessions below time their profile
+    # the sessions below time their profile: a factory in the class's place, which mypy cannot
+    # follow (session.py imports the name, and a factory is not the class)
+    session_module.PositionProfile = make  # type: ignore[attr-defined,assignment]
     for feed in FEEDS_MM_MIN:
         t0 = time.process_time()
         r = run_offline(parse(f"G21 G90 G1 Z{args.travel_mm} F{feed}"), params, lead=0.0)

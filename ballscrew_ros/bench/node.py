@@ -109,7 +109,7 @@ class Window:
 
 
 def observe(
-    procs: list[subprocess.Popen],
+    procs: list[subprocess.Popen[bytes]],
     domain_id: int,
     topics: dict[str, type],
     seconds: float,
@@ -218,7 +218,7 @@ def _median(values: list[str]) -> float:
 
 def measure(
     seconds: float, node_args: list[str], domain_id: int, best_effort: bool = False
-) -> dict:
+) -> dict[str, Any]:
     """One plain feed_axis node (the rig's AxisNode), every output topic counted."""
     from geometry_msgs.msg import AccelStamped, PoseStamped, Vector3Stamped
     from sensor_msgs.msg import Imu, JointState
@@ -276,7 +276,7 @@ def measure_machine(
     node_args: list[str],
     domain_id: int,
     best_effort: bool = False,
-) -> dict:
+) -> dict[str, Any]:
     """The first ``n_axes`` machine axes in ``mode``: per axis imu rate, RTF, ticks; total CPU."""
     from sensor_msgs.msg import Imu
 
@@ -285,7 +285,7 @@ def measure_machine(
     axes = machine_axes(list(AXES[:n_axes]))
     # not the rig's AxisNode: what is measured is the machine as ballscrew-machine starts it
     # (its processes from ros/machine.py, or its one process)
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    quiet: dict[str, Any] = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
     if mode == "processes":
         procs = start_processes(axes, node_args, domain_id, **quiet)
     else:
@@ -307,7 +307,7 @@ def measure_machine(
         ]
     topics = {f"{a.namespace}/worktable/imu": Imu for a in axes}
     w = observe(procs, domain_id, topics, seconds, True, best_effort)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for a in axes:
         d = w.diags.get(f"{a.namespace}/feed_axis", [])
         rows.append(
@@ -382,7 +382,7 @@ def publish_cost(periods: int, domain_id: int) -> dict[str, float]:
         ctx.try_shutdown()
 
 
-def print_table(r: dict) -> None:
+def print_table(r: dict[str, Any]) -> None:
     print(f"feed_axis node ({r['backend']} backend), {r['window_s']:.1f} s window")
     print(f"{'topic':<24}{'rate [Hz]':>10}")
     for topic, rate in r["rates_hz"].items():
@@ -404,7 +404,7 @@ def print_table(r: dict) -> None:
     )
 
 
-def print_machine(label: str, r: dict) -> None:
+def print_machine(label: str, r: dict[str, Any]) -> None:
     print(
         f"{label}: {len(r['axes'])} axis(es), {r['mode']}, {r['window_s']:.1f} s window; "
         f"node CPU {r['cpu_cores_total']:.3f} cores (subscriber {r['subscriber_cores']:.3f}); "

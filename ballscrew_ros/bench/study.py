@@ -19,16 +19,18 @@ import resource
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 from ballscrew_ros.study.runner import run_study
 from ballscrew_ros.study.spec import study_from_mapping
+from ballscrew_ros.study.tasks import SweepResult
 
 OMEGA_START, OMEGA_STOP = 2000.0, 2885.0  # rad/s
 
 
-def bench_study(points: int, backend: str) -> dict:
+def bench_study(points: int, backend: str) -> dict[str, Any]:
     """The study file of the benchmark, as a mapping."""
     return {
         "name": "bench_sweep",
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
             run = run_study(study, Path(tmp), workers=workers)
         times[workers] = (run.stats.seconds, cpu_seconds() - cpu0)
         backend = str(run.results[0].backend)
-        n_points = sum(int(r.value.size) for r in run.results)
+        n_points = sum(int(r.value.size) for r in run.results if isinstance(r, SweepResult))
     ratio = times[1][0] / times[2][0]
     print(
         f"stepped-sine sweep, {points} frequencies up and down ({n_points} points), "
