@@ -13,6 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from ballscrew_ros.ros.environment import MAX_LOCAL_DOMAIN
 from ballscrew_ros.stress import (
     crash,
     disk,
@@ -25,7 +26,6 @@ from ballscrew_ros.stress import (
 )
 from ballscrew_ros.stress.runner import (
     DOMAIN_BASE,
-    MAX_LOCAL_DOMAIN,
     Config,
     Experiment,
     experiment_domain,

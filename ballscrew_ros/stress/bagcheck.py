@@ -4,7 +4,9 @@ CRCs checked): the log times of one topic."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 
 def mcap_file(bag: Path) -> Path | None:
@@ -27,7 +29,9 @@ def log_times(bag: Path, topic: str, header_stamps: type | None = None) -> list[
             return [m.log_time for _, _, m in messages]
         from rclpy.serialization import deserialize_message
 
-        stamps = (deserialize_message(m.data, header_stamps).header.stamp for _, _, m in messages)
+        stamps: Iterator[Any] = (
+            deserialize_message(m.data, header_stamps).header.stamp for _, _, m in messages
+        )
         return [s.sec * 1_000_000_000 + s.nanosec for s in stamps]
 
 

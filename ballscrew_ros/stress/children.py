@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 POLL = 0.02  # s between the checks of a running child
 #: a file where every child started records its pid (its process group: each is a session
@@ -125,7 +126,7 @@ def rss_mb(pid: int | str, field: str = "VmRSS") -> float:
     return 0.0
 
 
-def kill_group(proc: subprocess.Popen, sig: int = signal.SIGKILL) -> None:
+def kill_group(proc: subprocess.Popen[Any], sig: int = signal.SIGKILL) -> None:
     try:
         os.killpg(proc.pid, sig)
     except (ProcessLookupError, PermissionError):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import random
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -70,7 +70,8 @@ def cmd_vel_variants() -> list[Variant]:
 
     def reversal(_rng: random.Random) -> float:
         flip[0] = -flip[0]
-        return flip[0] * MAX_SPEED
+        speed: float = flip[0] * MAX_SPEED
+        return speed
 
     return [
         Variant("valid", vel(lambda r: r.uniform(-0.4, 0.4)), False),
@@ -169,7 +170,7 @@ def joint_commands_variants() -> list[Variant]:
 
     def joint(
         position: list[float] | Callable[[random.Random], list[float]],
-        velocity: list[float] = (),
+        velocity: Sequence[float] = (),
         name: tuple[str, ...] = (JOINT,),
     ) -> Callable[[random.Random], Any]:
         def make(rng: random.Random) -> Any:
@@ -239,4 +240,5 @@ def message_class(type_name: str) -> type:
     package, _, name = type_name.split("/")
     import importlib
 
-    return getattr(importlib.import_module(f"{package}.msg"), name)
+    cls: type = getattr(importlib.import_module(f"{package}.msg"), name)
+    return cls

@@ -53,7 +53,10 @@ def _chunk(mcap: Path) -> tuple[int, int]:
     from mcap.reader import make_reader
 
     with open(mcap, "rb") as f:
-        index = make_reader(f).get_summary().chunk_indexes[0]
+        summary = make_reader(f).get_summary()
+    if summary is None:
+        raise RuntimeError(f"{mcap}: no summary (a good file has one)")
+    index = summary.chunk_indexes[0]
     return index.chunk_start_offset, index.chunk_length
 
 
@@ -184,6 +187,8 @@ def run(config: Config) -> Outcome:
         timing=True,
     )
     mcap = bagcheck.mcap_file(bag)
+    if mcap is None:  # repaired above: log_times read it
+        raise FileNotFoundError(f"no .mcap file in {bag}")
     good = bytearray(mcap.read_bytes())
     chunk = _chunk(mcap)
     root = config.workdir / "damaged"
@@ -200,7 +205,9 @@ def run(config: Config) -> Outcome:
         make, defects = DAMAGE[damage]
         copy = root / f"copy{n}"
         shutil.copytree(bag, copy, ignore=shutil.ignore_patterns("*.orig"))
-        bagcheck.mcap_file(copy).write_bytes(make(bytearray(good), chunk))
+        copied = bagcheck.mcap_file(copy)
+        assert copied is not None  # a copy of the bag read above
+        copied.write_bytes(make(bytearray(good), chunk))
         for tool, (argv, timeout) in TOOLS.items():
             made = root / f"copy{n}-{tool}"
             r = run_bounded(argv(copy, made), timeout, env=env)

@@ -12,6 +12,7 @@ import re
 import shutil
 import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from ballscrew_ros.ros.environment import local_ros_env
@@ -66,7 +67,7 @@ def record_failed(probe: Probe) -> bool:
     return bool(d) and d[-1][2].get("record_error", "none") != "none"
 
 
-def drive(probe: Probe) -> object:
+def drive(probe: Probe) -> Callable[[], None]:
     from geometry_msgs.msg import TwistStamped
 
     pub = probe.publisher(TwistStamped, "cmd_vel")
@@ -95,13 +96,20 @@ def disk_full(config: Config, out: Outcome) -> None:
             time.sleep(3.0)  # a quiet rate before the fill
             (where / "filler").write_bytes(bytes(max(0, free_bytes(where) - LEAVE_FREE)))
             t0 = time.monotonic()
-            full = wait_until(
-                lambda: send() or free_bytes(where) < 8192 or record_failed(probe), FILL_TIMEOUT
-            )
+
+            def filled() -> bool:  # sending all the while
+                send()
+                return free_bytes(where) < 8192 or record_failed(probe)
+
+            def sending() -> bool:
+                send()
+                return False
+
+            full = wait_until(filled, FILL_TIMEOUT)
             t_full = time.monotonic()
             before_rate = node_rate_hz(probe, t0 - 3.0, t_full)
             log_at_full = len(problem_lines(axis.log()))
-            wait_until(lambda: send() and False, AFTER_FULL_S)
+            wait_until(sending, AFTER_FULL_S)
             after_rate = node_rate_hz(probe, t_full + 1.5, time.monotonic())
             said = problem_lines(axis.log())
             late = diagnostics(probe, t_full + 1.5)
@@ -127,6 +135,7 @@ def disk_full(config: Config, out: Outcome) -> None:
         60.0,
         env=local_ros_env(config.domain_id),
     )
+    kept: int | str
     try:
         kept = len(bagcheck.log_times(copy, "/worktable/imu"))
     except Exception as exc:  # noqa: BLE001 - what the reader says about the result is the figure

@@ -10,6 +10,8 @@ from __future__ import annotations
 import random
 import time
 from collections import Counter
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 from ballscrew_ros.ros.report import LATE_STAMPS
 from ballscrew_ros.stress import commands
@@ -25,6 +27,12 @@ from ballscrew_ros.stress.outputs import (
 )
 from ballscrew_ros.stress.rig import AxisNode, Probe, wait_until
 from ballscrew_ros.stress.runner import Config, Outcome
+
+if TYPE_CHECKING:  # rclpy is imported where a probe starts
+    from rclpy.publisher import Publisher
+
+#: what fuzz counts a message by: (topic, variant name, invalid: True, False or None unjudged)
+Sent = tuple[str, str, bool | None]
 
 RATE_HZ = 2000.0
 BASELINE_S = 3.0
@@ -64,9 +72,7 @@ def run(config: Config) -> Outcome:
         received_base = probe.count(IMU, t0, time.monotonic()) / (time.monotonic() - t0)
         before = last_diag(probe)
         rejected0 = int(before.get("rejected_messages", 0))
-        sent = fuzz(pubs, variants, seconds, random.Random(15))
-        t_end = sent.pop("_wall_end")
-        t_start = sent.pop("_wall_start")
+        sent, t_start, t_end = fuzz(pubs, variants, seconds, random.Random(15))
         # the diagnostics windows that end inside the fuzz (1 s each), and what arrived here
         fuzz_rate = node_rate_hz(probe, t_start + 1.0, t_end + 0.5)
         received = probe.count(IMU, t_start, t_end) / (t_end - t_start)
@@ -94,11 +100,17 @@ def run(config: Config) -> Outcome:
     return out
 
 
-def fuzz(pubs: dict, variants: dict, seconds: float, rng: random.Random) -> dict:
-    """Publish for ``seconds`` at RATE_HZ; sent counts by (topic, variant) plus the window."""
+def fuzz(
+    pubs: Mapping[str, Publisher[Any]],
+    variants: Mapping[str, list[commands.Variant]],
+    seconds: float,
+    rng: random.Random,
+) -> tuple[Counter[Sent], float, float]:
+    """Publish for ``seconds`` at RATE_HZ; sent counts by (topic, variant), and the window's
+    wall start and end."""
     topics = list(pubs)
     weights = [WEIGHTS[t] for t in topics]
-    sent: Counter = Counter()
+    sent: Counter[Sent] = Counter()
     period = 1.0 / RATE_HZ
     start = next_t = time.monotonic()
     end = start + seconds
@@ -110,18 +122,18 @@ def fuzz(pubs: dict, variants: dict, seconds: float, rng: random.Random) -> dict
         next_t += period
         if next_t > now:
             time.sleep(next_t - now)
-    return {**sent, "_wall_start": start, "_wall_end": time.monotonic()}
+    return sent, start, time.monotonic()
 
 
 def judge(
     out: Outcome,
     axis: AxisNode,
     probe: Probe,
-    sent: dict,
+    sent: Mapping[Sent, int],
     window_s: float,
     rates: tuple[float, float, float],
     rejected0: int,
-    after: dict,
+    after: dict[str, str],
     t_start: float,
 ) -> None:
     base_rate, fuzz_rate, alive_rate = rates
@@ -133,7 +145,8 @@ def judge(
     nan = non_finite_outputs(probe)
     # an ERROR for stamps far behind ROS time is the machine's load (a timing criterion of its
     # own below), not a model error
-    errors, late = [], []
+    errors: list[tuple[int, str]] = []
+    late: list[tuple[int, str]] = []
     for lvl, msg, _ in diagnostics(probe, t_start):
         if lvl >= 2:
             (late if LATE_STAMPS in msg else errors).append((lvl, msg))

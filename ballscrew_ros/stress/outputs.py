@@ -58,7 +58,7 @@ def joint_positions(probe: Probe, ns: str = "") -> list[float]:
 
 def diagnostics(
     probe: Probe, since: float = 0.0, name_part: str = ""
-) -> list[tuple[int, str, dict]]:
+) -> list[tuple[int, str, dict[str, str]]]:
     """(level, message, values) of the axis's /diagnostics since ``since``, in order."""
     out = []
     for _, m in probe.got(DIAG, since):

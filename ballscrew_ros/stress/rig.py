@@ -16,9 +16,13 @@ import time
 from collections import defaultdict
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ballscrew_ros.ros.environment import keep_discovery_local, local_ros_env
+
+if TYPE_CHECKING:  # rclpy is imported where a probe starts (the runner imports this module)
+    from rclpy.client import Client
+    from rclpy.publisher import Publisher
 from ballscrew_ros.stress.children import (
     die_with_parent,
     kill_group,
@@ -177,7 +181,7 @@ class Probe:
             return sum(1 for t, _ in self.msgs[topic] if since <= t < until)
 
     def publisher(self, msg_type: type, topic: str, depth: int = 10) -> Any:
-        pub = self.node.create_publisher(msg_type, topic, depth)
+        pub: Publisher[Any] = self.node.create_publisher(msg_type, topic, depth)
         wait_for(lambda: pub.get_subscription_count() > 0, f"a subscriber on {topic}", 60.0)
         time.sleep(SETTLE)
         return pub
@@ -188,7 +192,7 @@ class Probe:
             # depth 10 the client itself drops answers the node sent (KEEP_LAST)
             from rclpy.qos import QoSProfile
 
-            client = self.node.create_client(
+            client: Client[Any, Any] = self.node.create_client(
                 srv_type, name, qos_profile=QoSProfile(depth=CLIENT_DEPTH)
             )
             if not client.wait_for_service(timeout_sec=60.0):
@@ -268,4 +272,5 @@ def diag_values(msg: Any) -> dict[str, str]:
 
 
 def stamp_s(msg: Any) -> float:
-    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    t: float = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    return t

@@ -143,7 +143,8 @@ def run_isolated(name: str, experiment: Experiment, config: Config, limit_s: flo
     proc = ctx.Process(target=_child, args=(name, experiment, config, results), daemon=True)
     proc.start()
     try:
-        return results.get(timeout=limit_s)
+        outcome: Outcome = results.get(timeout=limit_s)
+        return outcome
     except queue.Empty:
         why = (
             f"the experiment process died (exit code {proc.exitcode})"

@@ -103,13 +103,13 @@ def run(config: Config) -> Outcome:
         )
     out.check(
         "real time kept",
-        rtf and min(rtf) >= RTF_MIN,
+        bool(rtf) and min(rtf) >= RTF_MIN,
         f"worst RTF {min(rtf, default=0):.3f} (≥ {RTF_MIN}; this depends on the machine's load)",
         timing=True,
     )
     out.check(
         "every imu period in the bag",
-        times and len(times) == round(span),
+        bool(times) and len(times) == round(span),
         f"{len(times)} imu messages for {round(span)} output periods recorded",
     )
     on_grid = min(bagcheck.grid_share(times), bagcheck.grid_share(stamps))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Any, TypedDict
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from ballscrew_ros.stress.runner import Config, Outcome
 #: not open" (1 in 30 cycles on the pre-fix code)
 ANSWER_S = 15.0  # s a call may take before it counts as unanswered
 #: (name, value, accepted?) of the parameter storm, cycled
-PARAMETER_SETS = [
+PARAMETER_SETS: list[tuple[str, float | str, bool]] = [
     ("speed_factor", 1.0, True),
     ("speed_factor", -1.0, False),  # outside its range
     ("limits.max_speed", 0.4, True),
@@ -35,7 +36,7 @@ PARAMETER_SETS = [
 ]
 
 
-def timed_burst(probe: Probe, srv_type: type, name: str, requests: list) -> list[float | None]:
+def timed_burst(probe: Probe, srv_type: type, name: str, requests: list[Any]) -> list[float | None]:
     """Send every request at once; the seconds to each answer (None: none within ANSWER_S)."""
     client = probe.client(srv_type, name)
     t0 = time.monotonic()
@@ -59,7 +60,7 @@ def latency(values: list[float | None]) -> dict[str, float | int]:
     }
 
 
-def set_parameter(probe: Probe, name: str, value: object) -> tuple[bool | None, float]:
+def set_parameter(probe: Probe, name: str, value: float | str) -> tuple[bool | None, float]:
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
@@ -69,7 +70,15 @@ def set_parameter(probe: Probe, name: str, value: object) -> tuple[bool | None, 
     return (None if res is None else bool(res.results[0].successful)), dt
 
 
-def limit_change_at_speed(probe: Probe) -> dict[str, float]:
+class LimitChange(TypedDict):
+    """:func:`limit_change_at_speed`'s figures."""
+
+    changed_at_m: float  # where the limit was set (NaN: never got that far)
+    change_accepted: bool | None  # None: no answer
+    highest_m: float
+
+
+def limit_change_at_speed(probe: Probe) -> LimitChange:
     """Drive at full speed towards the far end and, past 0.8 m, set an acceleration limit that
     cannot stop in the travel left (inside its declared range); the highest joint position."""
     from geometry_msgs.msg import TwistStamped
