@@ -7,6 +7,7 @@ in test_fast.py (model), test_program.py (motion), test_node_cli.py (node) and t
 from __future__ import annotations
 
 import importlib
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -63,3 +64,19 @@ def test_python_m_bench_is_ballscrew_bench():
         timeout=120,
     )
     assert res.returncode == 0 and "--points" in res.stdout, res.stderr
+
+
+@pytest.mark.slow
+def test_the_motion_benchmark_times_ruckig_on_the_kinematic_axis(capsys):
+    """It runs the node's model with drive.model: kinematic, where ruckig plans the motion (in
+    servo mode it plans nothing: it once divided by that zero count)."""
+    from ballscrew_ros.bench import motion
+
+    assert motion.main(["--travel-mm", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["drive_model"] == "kinematic"
+    for feed in out["feeds"].values():
+        assert feed["ruckig_us_per_period"] > 0 and 0 < feed["ruckig_share_of_period_compute"] < 1
+    assert motion.main(["--travel-mm", "1", "--set", "drive.model=servo"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert all(feed["ruckig_us_per_period"] is None for feed in out["feeds"].values())

@@ -1,10 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """Motion benchmark (`ballscrew-bench motion`, `python -m ballscrew_ros.bench.motion`): the
-following error of feed moves at 200–800 mm/min with the node's default limits, and what ruckig
-costs per output period against the whole period (model step included), both offline through
-Session as the node runs it, with the node's default model (its Newmark step). Prints one JSON
-line; figures, no pass/fail (CPU time of this process, so other load matters less; the share of
-the period is the figure to compare).
+following error of feed moves at 200–800 mm/min with the node's default limits on the kinematic
+axis, and what ruckig costs per output period against the whole period (model step included),
+both offline through Session as the node runs it, with the node's default model (its Newmark
+step) but ``drive.model: kinematic``: ruckig plans the nut's motion only there (the servo drive
+follows a program's trajectory linearly, session.py), so in servo mode (``--set
+drive.model=servo``) the ruckig figures are null. Prints one JSON line; figures, no pass/fail
+(CPU time of this process, so other load matters less; the share of the period is the figure
+to compare).
 """
 
 from __future__ import annotations
@@ -60,8 +63,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="GROUP.KEY=VALUE")
     args = ap.parse_args(argv)
     # the model the node runs by default (its Newmark step), then --set
-    params = load_params(None, {**node_model_overrides(), **parse_overrides(args.set)})
-    out = {"dt_s": params.integrator.dt, "travel_mm": args.travel_mm, "feeds": {}}
+    params = load_params(
+        None, {**node_model_overrides(), "drive.model": "kinematic", **parse_overrides(args.set)}
+    )
+    out = {
+        "dt_s": params.integrator.dt,
+        "drive_model": params.drive.model,
+        "travel_mm": args.travel_mm,
+        "feeds": {},
+    }
     import ballscrew_ros.session as session_module
 
     timed: list[_TimedProfile] = []
@@ -88,9 +98,9 @@ def main(argv: list[str] | None = None) -> int:
                 float(np.mean(fe[steady]) * 1e6) if steady.any() else None
             ),
             "duration_s": r.run.summary["duration_s"],
-            "ruckig_us_per_period": prof.seconds / prof.calls * 1e6,
+            "ruckig_us_per_period": prof.seconds / prof.calls * 1e6 if prof.calls else None,
             "period_compute_us": wall / len(s) * 1e6,
-            "ruckig_share_of_period_compute": prof.seconds / wall,
+            "ruckig_share_of_period_compute": prof.seconds / wall if prof.calls else None,
         }
     print(json.dumps(out))
     return 0

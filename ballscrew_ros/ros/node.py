@@ -36,6 +36,7 @@ call even when it prints nothing).
 from __future__ import annotations
 
 import functools
+import os
 import threading
 import time
 import traceback
@@ -480,15 +481,12 @@ class FeedAxisNode(Node):
         return response
 
     def _on_record_start(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
-        error = self.start_recording(self.get_parameter("record.path").value)
+        path = self.get_parameter("record.path").value
+        error = self.start_recording(path)
         res.success = not error
-        if error:
-            res.message = error
-        else:
-            rec = self._recording
-            # start_recording's; cleared only where opening it fails at the first period
-            assert rec is not None
-            res.message = STARTED.format(path=rec.path)
+        # named from the path given, not from self._recording: the simulation thread clears
+        # that when the bag fails to open at the first period, which may happen meanwhile
+        res.message = error or STARTED.format(path=os.path.abspath(path))
         return res
 
     def _on_record_stop(self, _req: Trigger.Request, res: Trigger.Response) -> Trigger.Response:
