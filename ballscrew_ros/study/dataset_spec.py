@@ -169,6 +169,16 @@ class Dataset:
     backend: str = param(choices=BACKENDS, doc="the solver (the backends agree to 1e-9)")
 
 
+def dataset_defaults() -> dict[str, Any]:
+    """The run settings a dataset file may leave out, by key: ξ and the output period shared
+    with the scenarios, the rest from config/study_defaults.yaml ``dataset``."""
+    return {
+        "position": DEFAULT_POSITION,
+        "output_period": DEFAULT_OUTPUT_PERIOD,
+        **file_defaults("dataset"),
+    }
+
+
 def _list(where: str, value: Any) -> list[Any]:
     if not isinstance(value, list) or not value:
         raise DatasetError(f"{where}: expected a non-empty list, got {value!r}")
@@ -345,17 +355,7 @@ def dataset_from_mapping(data: Any) -> Dataset:
             raise DatasetError(f"{key}: missing")
     model = checked_model_tree(data.get("model"), DatasetError)
     base = checked_params("model", model, DatasetError)
-    run = checked_settings(
-        Dataset,
-        {
-            "position": DEFAULT_POSITION,
-            "output_period": DEFAULT_OUTPUT_PERIOD,
-            **file_defaults("dataset"),
-            **data,
-        },
-        "",
-        DatasetError,
-    )
+    run = checked_settings(Dataset, {**dataset_defaults(), **data}, "", DatasetError)
     dt, duration, output_period = base.integrator.dt, run["duration"], run["output_period"]
     if abs(output_period / dt - round(output_period / dt)) > 1e-6 * output_period / dt:
         raise DatasetError(

@@ -291,6 +291,12 @@ def _time_history(raw: Any) -> TimeHistory:
     return TimeHistory(**checked_settings(TimeHistory, data, "time_history."))
 
 
+def axis_defaults() -> dict[str, Any]:
+    """A study's ``axis`` when the file leaves it out: ξ shared with the scenarios and the
+    default feed key of config/study_defaults.yaml ``axis``."""
+    return {"position": DEFAULT_POSITION, **file_defaults("axis")}
+
+
 def _axis(raw: Any, lead: float) -> Axis:
     """The study's axis: ξ, and the feed of the file's one feed key, else of the default one
     (a screw speed at the base model's lead)."""
@@ -298,7 +304,9 @@ def _axis(raw: Any, lead: float) -> Axis:
     feeds = [key for key in AXIS_KEYS[1:] if key in given]
     if len(feeds) > 1:
         raise StudyError(f"axis: give one of {', '.join(AXIS_KEYS[1:])}, not {', '.join(feeds)}")
-    data = {"position": DEFAULT_POSITION, **({} if feeds else file_defaults("axis")), **given}
+    # the file's own feed key stands for the default one
+    defaults = {k: v for k, v in axis_defaults().items() if not (feeds and k in AXIS_KEYS[1:])}
+    data = {**defaults, **given}
     return Axis(**dict(_axis_value(f"axis.{key}", key, value, lead) for key, value in data.items()))
 
 

@@ -22,8 +22,7 @@ from pathlib import Path
 
 from ballscrew_ros import node_settings, params, schema
 from ballscrew_ros.bench.__main__ import BENCHMARKS
-from ballscrew_ros.operating_point import DEFAULT_POSITION, FEED_KEYS, OperatingPoint
-from ballscrew_ros.simulate import DEFAULT_OUTPUT_PERIOD
+from ballscrew_ros.operating_point import FEED_KEYS, OperatingPoint
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 from ballscrew_ros.study import dataset_spec, spec
 from ballscrew_ros.study.defaults import file_defaults
@@ -257,12 +256,7 @@ def study_files_page() -> str:
             "One feed key at most: without one the feed is the default screw speed at the "
             "model's `geometry.lead`, so that it follows the lead.",
             "",
-            *_setting_rows(
-                "axis.",
-                axis_specs,
-                {"position": DEFAULT_POSITION, **file_defaults("axis")},
-                required=False,
-            ),
+            *_setting_rows("axis.", axis_specs, spec.axis_defaults(), required=False),
             "## Study: `sweep`",
             "",
             "`refine` (default "
@@ -283,15 +277,7 @@ def study_files_page() -> str:
             ),
             "## Dataset: top level",
             "",
-            *_setting_rows(
-                "",
-                _field_specs(dataset_spec.Dataset),
-                {
-                    "position": DEFAULT_POSITION,
-                    "output_period": DEFAULT_OUTPUT_PERIOD,
-                    **file_defaults("dataset"),
-                },
-            ),
+            *_setting_rows("", _field_specs(dataset_spec.Dataset), dataset_spec.dataset_defaults()),
         ]
     )
 
