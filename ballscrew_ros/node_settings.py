@@ -187,8 +187,8 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     ),
     "servo.stream_stop_after": _p(
         float,
-        "joint_commands position stream (servo mode): missing "
-        "intervals extrapolated before a smooth stop",
+        "joint_commands position stream (servo mode): the most missing "
+        "intervals the playout buffer bridges before a smooth stop on the newest sample",
         0.0,
         100.0,
     ),

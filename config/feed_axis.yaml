@@ -41,7 +41,7 @@
       acceleration_feedforward: 0.0  # 0-1; torque feedforward J_total·a/p
       feedback: motor_encoder   # motor_encoder (semi-closed) | linear_scale (full-closed)
       cycle: 2.5e-4             # drive sample time [s]: a multiple of model.integrator.dt
-      stream_stop_after: 3.0    # joint_commands stream: late intervals extrapolated, then a smooth stop
+      stream_stop_after: 3.0    # joint_commands stream: late intervals bridged, then a smooth stop
     command_timeout: 0.5        # [s model time] without a fresh cmd_vel the axis ramps to 0; 0 = off
     command_max_age: 1.0        # [s] commands stamped further from now are rejected; 0 = off
     max_lag: 0.1                # [s wall] lag after which pacing stops catching up

@@ -4,16 +4,23 @@
 at every output period, as a CNC drive's fine interpolator turns the coarse interpolator's
 points into position-loop set-points.
 
-- **Interpolation**: the set-point plays one sample interval T behind the newest sample and
-  interpolates linearly between the received samples (T is the stream's interval, a running
-  mean of the gaps between samples).
-- **Extrapolation over a late sample**: when the next sample is late, the set-point goes on with
-  the last segment's velocity, for up to ``stop_after`` intervals past the newest sample.
-- **Smooth stop**: after that the set-point brakes to rest at ``deceleration``.
+- **Interpolation behind a playout delay**: the set-point plays the stream a delay D behind
+  the newest sample and interpolates linearly between the received samples. D is one stream
+  interval T (a running mean of the gaps between samples), plus twice the stream's jitter J (a
+  running mean of how far a gap is from T, as an adaptive jitter buffer sizes itself; at most
+  ``stop_after`` intervals), plus the braking time v/(2a) from the stream's speed v. D changes
+  at no more than half the playout speed, so the set-point slows or hurries while the buffer
+  grows or shrinks, never jumps.
+- **A late sample is bridged by the buffer**: while the next sample is late, the set-point goes
+  on through the samples it holds; it is never extrapolated past the newest sample, which a
+  stream that stops there would have to be reversed to reach.
+- **Smooth stop**: the set-point's speed is held to what lets it stop at the newest sample at
+  ``deceleration`` (v ≤ √(2·a·d), d the distance left to it), so a stream that stays late ends
+  in a braked stop at its newest position, and the axis ends where the commands sent it.
 - **No reversal the commands did not ask for**: the set-point never moves against the direction
-  of the newest segment (a late sample that the extrapolation overran is waited for, not
-  stepped back to), and it never moves faster than ``max_velocity`` towards the track (catching
-  up after a stop). A stream whose samples reverse reverses the set-point.
+  of the stream's last motion (a hold sample does not end it), and it catches up after a stall
+  at no more than ``CATCH_UP`` times the stream's mean speed along its path and no faster than
+  ``max_velocity``. A stream whose samples reverse reverses the set-point.
 
 Pure and ROS-free, in model time; called once per output period (test/axis/test_setpoints.py
 drives it on a synthetic clock).
@@ -22,16 +29,26 @@ drives it on a synthetic clock).
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
-#: weight of the newest gap in the running mean of the stream's interval
+#: weight of the newest gap in the running means of the stream's interval and jitter
 INTERVAL_WEIGHT = 0.2
+#: the playout delay is the interval plus this many times the jitter
+JITTER_MARGIN = 2.0
+#: the playout delay changes at most this fast [s/s]: the set-point plays at 0.5–1.5× speed
+DELAY_RATE = 0.5
+#: the set-point catches up after a stall at no more than this many times the stream's speed
+CATCH_UP = 2.0
+#: samples held for the interpolation (the buffer is a few intervals long)
+HISTORY = 16
 
 
 @dataclass(frozen=True)
 class StreamSettings:
-    """``stop_after`` missing intervals before the smooth stop; its deceleration [m/s²]; the
-    largest set-point speed [m/s]; the interval assumed until two samples arrived [s]."""
+    """``stop_after``: the most missing intervals the playout buffer bridges before the smooth
+    stop; its deceleration [m/s²]; the largest set-point speed [m/s]; the interval assumed until
+    two samples arrived [s]."""
 
     stop_after: float
     deceleration: float
@@ -53,62 +70,71 @@ class SetpointStream:
     def __init__(self, settings: StreamSettings, position: float, t: float) -> None:
         self.settings = settings
         self.interval = settings.nominal_interval
-        self._samples: list[tuple[float, float]] = [(t, position)]
+        self.jitter = 0.0
+        self.delay = self.interval
+        self._times = [t]
+        self._positions = [position]
+        self._direction = 0.0
+        self.speed = 0.0
         self._position = position
         self._time = t
 
     def push(self, t: float, position: float) -> None:
         """A sample received at model time t (a second one at the same time replaces it)."""
-        last_t, _ = self._samples[-1]
+        last_t, last_x = self._times[-1], self._positions[-1]
         if t <= last_t:
-            self._samples[-1] = (last_t, position)
-            return
-        if len(self._samples) > 1:
-            self.interval += INTERVAL_WEIGHT * ((t - last_t) - self.interval)
+            self._positions[-1] = position
         else:
-            self.interval = t - last_t if t - last_t < 4 * self.interval else self.interval
-        self._samples = [self._samples[-1], (t, position)]
+            gap = t - last_t
+            if len(self._times) > 1:
+                self.jitter += INTERVAL_WEIGHT * (abs(gap - self.interval) - self.jitter)
+                self.interval += INTERVAL_WEIGHT * (gap - self.interval)
+            elif gap < 4 * self.interval:
+                self.interval = gap
+            self._times.append(t)
+            self._positions.append(position)
+            del self._times[:-HISTORY], self._positions[:-HISTORY]
+        if position != last_x:  # the direction of the stream's last motion
+            self._direction = math.copysign(1.0, position - last_x)
+        times, xs = self._times, self._positions
+        span = times[-1] - times[0]
+        path = sum(abs(b - a) for a, b in zip(xs, xs[1:]))
+        #: the stream's mean speed along its path over the samples held [m/s]
+        self.speed = path / span if span > 0 else 0.0
 
-    def _track(self, t: float) -> tuple[float, float]:
-        """Where the interpolated (or extrapolated, or stopping) stream is at t: (x, v)."""
-        s = self.settings
-        (t0, x0), (t1, x1) = self._samples[0], self._samples[-1]
-        tau = t - self.interval
-        if len(self._samples) == 1 or t1 <= t0:
-            return x1, 0.0
-        v = (x1 - x0) / (t1 - t0)
-        if tau <= t1:  # interpolation
-            return x0 + v * max(tau - t0, 0.0), v
-        late = tau - t1
-        run = s.stop_after * self.interval
-        if late <= run:  # extrapolation
-            return x1 + v * late, v
-        braking = late - run  # smooth stop, never reversing
-        stop = abs(v) / s.deceleration
-        b = min(braking, stop)
-        sign = math.copysign(1.0, v)
-        return (
-            x1 + v * run + sign * (abs(v) * b - 0.5 * s.deceleration * b * b),
-            sign * max(abs(v) - s.deceleration * braking, 0.0),
-        )
+    def _track(self, tau: float) -> float:
+        """The stream interpolated at tau, held at its first and newest samples."""
+        times, xs = self._times, self._positions
+        k = bisect_right(times, tau)
+        if k == 0:
+            return xs[0]
+        if k == len(times):
+            return xs[-1]
+        t0, t1, x0, x1 = times[k - 1], times[k], xs[k - 1], xs[k]
+        return x0 + (x1 - x0) * (tau - t0) / (t1 - t0)
 
     def sample(self, t: float) -> Setpoint:
         """The set-point at t (t increasing from call to call)."""
+        s = self.settings
         dt = t - self._time
-        x_track, v_track = self._track(t)
-        (_, x0), (_, x1) = self._samples[0], self._samples[-1]
-        direction = math.copysign(1.0, x1 - x0) if x1 != x0 else 0.0
+        # T plus the jitter margin (the late intervals bridged), plus the braking time v/(2a)
+        # that lets the set-point stop at the newest sample from the stream's speed
+        bridged = min(s.stop_after * self.interval, JITTER_MARGIN * self.jitter)
+        target = self.interval + bridged + self.speed / (2.0 * s.deceleration)
+        change = max(-DELAY_RATE * dt, min(DELAY_RATE * dt, target - self.delay))
+        self.delay += change
+        x_track = self._track(t - self.delay)
         step = x_track - self._position
+        direction = self._direction
         if direction != 0.0 and step * direction < 0.0:
             step = 0.0  # wait: no unasked reversal
-        reach = self.settings.max_velocity * dt
+        # as fast as lets it stop at the newest sample, and no faster than max_velocity
+        left = max((self._positions[-1] - self._position) * math.copysign(1.0, step), 0.0)
+        # catching up after a stall: at most CATCH_UP times the stream's speed
+        catch_up = CATCH_UP * self.speed if self.speed > 0.0 else s.max_velocity
+        reach = min(s.max_velocity, catch_up, math.sqrt(2.0 * s.deceleration * left)) * dt
         limited = max(-reach, min(reach, step))
         previous = self._position
         self._position += limited
         self._time = t
-        velocity = (
-            v_track
-            if limited == step and step != 0.0
-            else ((self._position - previous) / dt if dt > 0 else 0.0)
-        )
-        return Setpoint(self._position, velocity)
+        return Setpoint(self._position, (self._position - previous) / dt if dt > 0 else 0.0)

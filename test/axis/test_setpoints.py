@@ -1,15 +1,17 @@
 # SPDX-License-Identifier: Apache-2.0
 """The fine interpolator for joint_commands streams (axis/setpoints.py) on a synthetic clock:
 a 100 Hz position-only ramp with 10–40 ms random gaps (as TopicBasedSystem sends it) gives a
-set-point that never moves back and lags steadily; an on-time stream is followed exactly one
-interval behind; a stream that stops ends in a smooth stop; a stream that reverses reverses."""
+set-point that never moves back and lags steadily; so does one whose samples a loaded machine
+delivers late and in bunches, and it still ends on the last sample; an on-time stream is
+followed exactly one interval plus the braking time behind; a stream that stops ends in a
+smooth stop on its last sample; a stream that reverses reverses."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
+from ballscrew_ros.axis.setpoints import CATCH_UP, SetpointStream, StreamSettings
 
 PERIOD = 1e-3  # the node's output period
 FEED = 0.05  # m/s (3 m/min)
@@ -42,29 +44,56 @@ def test_ramp_with_random_gaps_never_moves_back_and_lags_steadily():
     assert np.all(np.diff(x) >= 0.0) and np.all(v >= 0.0)  # never backwards
     lag = 0.5 + FEED * t - x
     steady = lag[t > 0.5]
-    # about one mean interval (25 ms) behind, within one longest gap of the stream
+    # the playout delay behind (interval 25 ms + 2 × jitter + v/(2a)), within 60 ms of motion
     assert 0.010 * FEED < steady.mean() < 0.060 * FEED
     assert steady.max() - steady.min() < 0.060 * FEED
 
 
-def test_on_time_stream_is_followed_one_interval_behind():
+def test_late_and_bunched_samples_never_move_it_back_and_it_ends_on_the_last():
+    """A loaded machine: the commander's samples (positions at their send times) arrive up to
+    80 ms late, a late one together with the next; the ramp then holds its end position, as a
+    controller at rest streams it. The set-point never moves back (before, an extrapolation
+    past the ramp's end was stepped back at max_velocity once the hold samples came), catches
+    up at no more than CATCH_UP times the stream's speed, and ends on the last sample."""
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        sent = np.concatenate([[0.0], np.cumsum(rng.uniform(0.010, 0.040, 60))])
+        sent = np.concatenate([sent, sent[-1] + 0.01 * np.arange(1, 50)])  # the hold
+        positions = 0.5 + FEED * np.minimum(sent, sent[60])
+        late = rng.uniform(0.0, 0.08, sent.size) * (rng.random(sent.size) < 0.3)
+        arrivals = np.maximum.accumulate(sent + late)
+        t, x, v = run(arrivals, positions, arrivals[-1] + 0.5)
+        assert np.all(np.diff(x) >= 0.0) and v.min() >= 0.0, seed
+        # (the stream's speed is estimated from arrival times: a late first sample in the
+        # buffer makes it up to a fifth faster than the stream)
+        assert v.max() <= CATCH_UP * FEED * 1.25, seed
+        assert x[-1] == pytest.approx(positions[-1], abs=1e-12), seed
+
+
+def test_on_time_stream_is_followed_one_interval_and_the_braking_time_behind():
+    """On time, the playout delay is the interval T plus v/(2a), the time in which the
+    set-point brakes to a stop at the newest sample should the next one not come."""
     arrivals = np.arange(0.0, 1.0, 0.01)
     t, x, _ = run(arrivals, 0.5 + FEED * arrivals, 0.9)
     steady = t > 0.2
-    assert np.allclose(x[steady], 0.5 + FEED * (t[steady] - 0.01), atol=1e-12)
+    delay = 0.01 + FEED / (2 * SETTINGS.deceleration)
+    assert np.allclose(x[steady], 0.5 + FEED * (t[steady] - delay), atol=1e-9)
 
 
-def test_a_stream_that_stops_ends_in_a_smooth_stop():
+def test_a_stream_that_stops_ends_in_a_smooth_stop_on_its_last_sample():
     arrivals = np.arange(0.0, 0.5, 0.01)
     positions = 0.5 + FEED * arrivals
     t, x, v = run(arrivals, positions, 1.0)
     after = t > arrivals[-1]
     assert np.all(np.diff(v[after]) <= 1e-12)  # the speed only falls
+    # braked at no more than the deceleration (a discrete envelope: one period's rounding)
+    assert -np.diff(v[after]).max() <= SETTINGS.deceleration * PERIOD * 1.1
     assert v[-1] == 0.0 and np.all(np.diff(x) >= 0.0)
-    # extrapolated for stop_after intervals, then braked at the deceleration
-    overrun = x[-1] - positions[-1]
-    expected = FEED * 3 * 0.01 + FEED**2 / (2 * SETTINGS.deceleration)
-    assert overrun == pytest.approx(expected, rel=0.05)
+    assert x[-1] == pytest.approx(positions[-1], abs=1e-12)  # no overrun to step back from
+    # the buffer bridged the missing samples at full speed for one interval T; then the
+    # set-point braked over v/a to its stop
+    stopped = t[np.flatnonzero(v > 0.0)[-1]]
+    assert stopped - arrivals[-1] == pytest.approx(0.01 + FEED / SETTINGS.deceleration, abs=0.004)
 
 
 def test_a_stream_that_reverses_reverses_the_setpoint():

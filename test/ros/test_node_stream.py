@@ -119,7 +119,8 @@ def test_position_stream_with_random_gaps_from_a_real_commander(tmp_path):
     assert v.min() > -1e-4  # never back: no unasked reversal
     assert z[-1] == pytest.approx(zc[-1], abs=2e-6)  # and it ends where sent
     # steady lag behind the commands, from 0.5 s in to the last sample: the table always
-    # behind, by about one stream interval plus v/K_v, varying by less than 60 ms of motion
+    # behind, by the fine interpolator's playout delay plus v/K_v, varying by less than 60 ms
+    # of motion
     window = (t > tc[0] + 0.5) & (t < tc[-1])
     lag = np.interp(t[window], tc, zc) - z[window]
     assert lag.min() > 0.0
