@@ -19,8 +19,8 @@ points into position-loop set-points.
   in a braked stop at its newest position, and the axis ends where the commands sent it.
 - **No reversal the commands did not ask for**: the set-point never moves against the direction
   of the stream's last motion (a hold sample does not end it), and it catches up after a stall
-  at no more than ``CATCH_UP`` times the stream's mean speed along its path and no faster than
-  ``max_velocity``. A stream whose samples reverse reverses the set-point.
+  at no more than ``CATCH_UP`` times the stream's recent speed along its path and no faster
+  than ``max_velocity``. A stream whose samples reverse reverses the set-point.
 
 Pure and ROS-free, in model time; called once per output period (test/axis/test_setpoints.py
 drives it on a synthetic clock).
@@ -40,6 +40,9 @@ JITTER_MARGIN = 2.0
 DELAY_RATE = 0.5
 #: the set-point catches up after a stall at no more than this many times the stream's speed
 CATCH_UP = 2.0
+#: the newest samples the stream's speed is taken over: long enough that a late sample and
+#: the one bunched with it do not make a fast stream of it, short enough to follow a start
+SPEED_WINDOW = 8
 #: samples held for the interpolation (the buffer is a few intervals long)
 HISTORY = 16
 
@@ -96,10 +99,10 @@ class SetpointStream:
             del self._times[:-HISTORY], self._positions[:-HISTORY]
         if position != last_x:  # the direction of the stream's last motion
             self._direction = math.copysign(1.0, position - last_x)
-        times, xs = self._times, self._positions
+        times, xs = self._times[-SPEED_WINDOW:], self._positions[-SPEED_WINDOW:]
         span = times[-1] - times[0]
         path = sum(abs(b - a) for a, b in zip(xs, xs[1:]))
-        #: the stream's mean speed along its path over the samples held [m/s]
+        #: the stream's recent speed along its path [m/s]
         self.speed = path / span if span > 0 else 0.0
 
     def _track(self, tau: float) -> float:

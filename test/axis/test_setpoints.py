@@ -64,20 +64,29 @@ def test_late_and_bunched_samples_never_move_it_back_and_it_ends_on_the_last():
         arrivals = np.maximum.accumulate(sent + late)
         t, x, v = run(arrivals, positions, arrivals[-1] + 0.5)
         assert np.all(np.diff(x) >= 0.0) and v.min() >= 0.0, seed
-        # (the stream's speed is estimated from arrival times: a late first sample in the
-        # buffer makes it up to a fifth faster than the stream)
-        assert v.max() <= CATCH_UP * FEED * 1.25, seed
+        # at most CATCH_UP times the stream's recent speed, which the arrival times of late
+        # samples make up to 1.5 times the stream's (before: max_velocity, 5 times FEED)
+        assert v.max() <= 1.5 * CATCH_UP * FEED, seed
         assert x[-1] == pytest.approx(positions[-1], abs=1e-12), seed
 
 
 def test_on_time_stream_is_followed_one_interval_and_the_braking_time_behind():
     """On time, the playout delay is the interval T plus v/(2a), the time in which the
-    set-point brakes to a stop at the newest sample should the next one not come."""
-    arrivals = np.arange(0.0, 1.0, 0.01)
-    t, x, _ = run(arrivals, 0.5 + FEED * arrivals, 0.9)
-    steady = t > 0.2
+    set-point brakes to a stop at the newest sample should the next one not come. A ramp that
+    starts after the stream held still is followed so from its start (the speed is the recent
+    samples': over the whole buffer, the hold made the start 20 ms late, then 1.6 times fast)."""
+
+    def ideal(t: np.ndarray) -> np.ndarray:  # at rest, then a ramp from 0.3 s
+        return 0.5 + FEED * np.maximum(t - 0.3, 0.0)
+
+    arrivals = np.arange(0.0, 1.2, 0.01)
+    t, x, v = run(arrivals, ideal(arrivals), 1.1)
     delay = 0.01 + FEED / (2 * SETTINGS.deceleration)
-    assert np.allclose(x[steady], 0.5 + FEED * (t[steady] - delay), atol=1e-9)
+    steady = t > 0.5
+    assert np.allclose(x[steady], ideal(t[steady] - delay), atol=1e-9)
+    starting = t > 0.35
+    assert np.all(ideal(t[starting] - delay) - x[starting] < FEED * 0.003)
+    assert v.max() <= 1.5 * FEED
 
 
 def test_a_stream_that_stops_ends_in_a_smooth_stop_on_its_last_sample():
