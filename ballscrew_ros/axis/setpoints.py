@@ -43,8 +43,10 @@ CATCH_UP = 2.0
 #: the newest samples the stream's speed is taken over: long enough that a late sample and
 #: the one bunched with it do not make a fast stream of it, short enough to follow a start
 SPEED_WINDOW = 8
-#: samples held for the interpolation (the buffer is a few intervals long)
-HISTORY = 16
+#: samples held for the interpolation: the playout delay is at most (1 + stop_after) intervals
+#: plus the braking time (50 ms at 0.25 m/s and 2.5 m/s²), which 64 samples of a stream as fast
+#: as the node's 1 kHz output still cover
+HISTORY = 64
 
 
 @dataclass(frozen=True)

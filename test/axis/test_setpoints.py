@@ -3,8 +3,9 @@
 a 100 Hz position-only ramp with 10–40 ms random gaps (as TopicBasedSystem sends it) gives a
 set-point that never moves back and lags steadily; so does one whose samples a loaded machine
 delivers late and in bunches, and it still ends on the last sample; an on-time stream is
-followed exactly one interval plus the braking time behind; a stream that stops ends in a
-smooth stop on its last sample; a stream that reverses reverses."""
+followed exactly one interval plus the braking time behind, from a ramp's start after a hold
+and at 1 kHz and rapid feed too; a stream that stops ends in a smooth stop on its last sample;
+a stream that reverses reverses."""
 
 from __future__ import annotations
 
@@ -87,6 +88,19 @@ def test_on_time_stream_is_followed_one_interval_and_the_braking_time_behind():
     starting = t > 0.35
     assert np.all(ideal(t[starting] - delay) - x[starting] < FEED * 0.003)
     assert v.max() <= 1.5 * FEED
+
+
+def test_a_1_khz_stream_at_rapid_feed_is_followed_the_whole_playout_delay_behind():
+    """As fast as the node's output (one sample a period) at 0.2 m/s: the buffer holds the 41 ms
+    of samples the playout delay T + v/(2a) reaches back, and the set-point moves at the
+    stream's speed."""
+    feed = 0.2
+    arrivals = np.arange(0.0, 1.0, PERIOD)
+    t, x, v = run(arrivals, 0.5 + feed * arrivals, 1.0)
+    steady = (t > 0.4) & (t < 0.9)
+    delay = PERIOD + feed / (2 * SETTINGS.deceleration)
+    assert np.allclose(x[steady], 0.5 + feed * (t[steady] - delay), atol=feed * 2e-4)
+    assert np.allclose(v[steady], feed, rtol=1e-6)
 
 
 def test_a_stream_that_stops_ends_in_a_smooth_stop_on_its_last_sample():
