@@ -14,13 +14,13 @@ points into position-loop set-points.
 - **A late sample is bridged by the buffer**: while the next sample is late, the set-point goes
   on through the samples it holds; it is never extrapolated past the newest sample, which a
   stream that stops there would have to be reversed to reach.
-- **Smooth stop**: the set-point's speed is held to what lets it stop at the newest sample at
-  ``deceleration`` (v ≤ √(2·a·d), d the distance left to it), so a stream that stays late ends
-  in a braked stop at its newest position, and the axis ends where the commands sent it.
-- **No reversal the commands did not ask for**: the set-point never moves against the direction
-  of the stream's last motion (a hold sample does not end it), and it catches up after a stall
-  at no more than ``CATCH_UP`` times the stream's recent speed along its path and no faster
-  than ``max_velocity``. A stream whose samples reverse reverses the set-point.
+- **Smooth stop**: the set-point's speed is held to what lets it stop where the samples ahead
+  of it end or turn, at ``deceleration`` (v ≤ √(2·a·d), d the distance left to there), so a
+  stream that stays late ends in a braked stop at its newest position, and the axis ends where
+  the commands sent it.
+- **No reversal the commands did not ask for**: the set-point follows the interpolated stream,
+  never passing it, so it moves back only where the samples do. It closes a gap (a stall, a
+  jump of the commands) within that braking envelope and ``max_velocity``.
 
 Pure and ROS-free, in model time; called once per output period (test/axis/test_setpoints.py
 drives it on a synthetic clock).
@@ -38,10 +38,8 @@ INTERVAL_WEIGHT = 0.2
 JITTER_MARGIN = 2.0
 #: the playout delay changes at most this fast [s/s]: the set-point plays at 0.5–1.5× speed
 DELAY_RATE = 0.5
-#: the set-point catches up after a stall at no more than this many times the stream's speed
-CATCH_UP = 2.0
-#: the newest samples the stream's speed is taken over: long enough that a late sample and
-#: the one bunched with it do not make a fast stream of it, short enough to follow a start
+#: the newest samples the stream's speed (for the braking time) is taken over: long enough
+#: that a late sample and the one bunched with it do not make a fast stream of it
 SPEED_WINDOW = 8
 #: samples held for the interpolation: the playout delay is at most (1 + stop_after) intervals
 #: plus the braking time (50 ms at 0.25 m/s and 2.5 m/s²), which 64 samples of a stream as fast
@@ -79,14 +77,13 @@ class SetpointStream:
         self.delay = self.interval
         self._times = [t]
         self._positions = [position]
-        self._direction = 0.0
         self.speed = 0.0
         self._position = position
         self._time = t
 
     def push(self, t: float, position: float) -> None:
         """A sample received at model time t (a second one at the same time replaces it)."""
-        last_t, last_x = self._times[-1], self._positions[-1]
+        last_t = self._times[-1]
         if t <= last_t:
             self._positions[-1] = position
         else:
@@ -99,24 +96,23 @@ class SetpointStream:
             self._times.append(t)
             self._positions.append(position)
             del self._times[:-HISTORY], self._positions[:-HISTORY]
-        if position != last_x:  # the direction of the stream's last motion
-            self._direction = math.copysign(1.0, position - last_x)
         times, xs = self._times[-SPEED_WINDOW:], self._positions[-SPEED_WINDOW:]
         span = times[-1] - times[0]
         path = sum(abs(b - a) for a, b in zip(xs, xs[1:]))
         #: the stream's recent speed along its path [m/s]
         self.speed = path / span if span > 0 else 0.0
 
-    def _track(self, tau: float) -> float:
-        """The stream interpolated at tau, held at its first and newest samples."""
+    def _track(self, tau: float) -> tuple[float, int]:
+        """The stream interpolated at tau, held at its first and newest samples; and the index
+        of the first sample still ahead of tau."""
         times, xs = self._times, self._positions
         k = bisect_right(times, tau)
         if k == 0:
-            return xs[0]
+            return xs[0], 0
         if k == len(times):
-            return xs[-1]
+            return xs[-1], k
         t0, t1, x0, x1 = times[k - 1], times[k], xs[k - 1], xs[k]
-        return x0 + (x1 - x0) * (tau - t0) / (t1 - t0)
+        return x0 + (x1 - x0) * (tau - t0) / (t1 - t0), k
 
     def sample(self, t: float) -> Setpoint:
         """The set-point at t (t increasing from call to call)."""
@@ -128,16 +124,14 @@ class SetpointStream:
         target = self.interval + bridged + self.speed / (2.0 * s.deceleration)
         change = max(-DELAY_RATE * dt, min(DELAY_RATE * dt, target - self.delay))
         self.delay += change
-        x_track = self._track(t - self.delay)
+        x_track, ahead = self._track(t - self.delay)
         step = x_track - self._position
-        direction = self._direction
-        if direction != 0.0 and step * direction < 0.0:
-            step = 0.0  # wait: no unasked reversal
-        # as fast as lets it stop at the newest sample, and no faster than max_velocity
-        left = max((self._positions[-1] - self._position) * math.copysign(1.0, step), 0.0)
-        # catching up after a stall: at most CATCH_UP times the stream's speed
-        catch_up = CATCH_UP * self.speed if self.speed > 0.0 else s.max_velocity
-        reach = min(s.max_velocity, catch_up, math.sqrt(2.0 * s.deceleration * left)) * dt
+        # as fast as lets it stop where the samples ahead turn or end (the newest sample, on a
+        # stream that goes one way), and no faster than max_velocity
+        buffered = self._positions[max(ahead - 1, 0) :]
+        turn = max(buffered) if step > 0.0 else min(buffered)
+        left = max((turn - self._position) * math.copysign(1.0, step), 0.0)
+        reach = min(s.max_velocity, math.sqrt(2.0 * s.deceleration * left)) * dt
         limited = max(-reach, min(reach, step))
         previous = self._position
         self._position += limited

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from ballscrew_ros.axis.setpoints import CATCH_UP, SetpointStream, StreamSettings
+from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
 
 PERIOD = 1e-3  # the node's output period
 FEED = 0.05  # m/s (3 m/min)
@@ -54,8 +56,8 @@ def test_late_and_bunched_samples_never_move_it_back_and_it_ends_on_the_last():
     """A loaded machine: the commander's samples (positions at their send times) arrive up to
     80 ms late, a late one together with the next; the ramp then holds its end position, as a
     controller at rest streams it. The set-point never moves back (before, an extrapolation
-    past the ramp's end was stepped back at max_velocity once the hold samples came), catches
-    up at no more than CATCH_UP times the stream's speed, and ends on the last sample."""
+    past the ramp's end was stepped back at max_velocity once the hold samples came) and ends
+    on the last sample."""
     for seed in range(20):
         rng = np.random.default_rng(seed)
         sent = np.concatenate([[0.0], np.cumsum(rng.uniform(0.010, 0.040, 60))])
@@ -65,17 +67,13 @@ def test_late_and_bunched_samples_never_move_it_back_and_it_ends_on_the_last():
         arrivals = np.maximum.accumulate(sent + late)
         t, x, v = run(arrivals, positions, arrivals[-1] + 0.5)
         assert np.all(np.diff(x) >= 0.0) and v.min() >= 0.0, seed
-        # at most CATCH_UP times the stream's recent speed, which the arrival times of late
-        # samples make up to 1.5 times the stream's (before: max_velocity, 5 times FEED)
-        assert v.max() <= 1.5 * CATCH_UP * FEED, seed
         assert x[-1] == pytest.approx(positions[-1], abs=1e-12), seed
 
 
 def test_on_time_stream_is_followed_one_interval_and_the_braking_time_behind():
     """On time, the playout delay is the interval T plus v/(2a), the time in which the
     set-point brakes to a stop at the newest sample should the next one not come. A ramp that
-    starts after the stream held still is followed so from its start (the speed is the recent
-    samples': over the whole buffer, the hold made the start 20 ms late, then 1.6 times fast)."""
+    starts after the stream held still is followed so from its start, without a burst."""
 
     def ideal(t: np.ndarray) -> np.ndarray:  # at rest, then a ramp from 0.3 s
         return 0.5 + FEED * np.maximum(t - 0.3, 0.0)
@@ -119,9 +117,49 @@ def test_a_stream_that_stops_ends_in_a_smooth_stop_on_its_last_sample():
     assert stopped - arrivals[-1] == pytest.approx(0.01 + FEED / SETTINGS.deceleration, abs=0.004)
 
 
+def test_a_stream_that_starts_behind_the_setpoint_moving_away_is_reached():
+    """A commander that starts 50 mm below where the axis is, streaming upwards: the set-point
+    goes down to the stream and follows it (before, the guard against reversals held it 33 mm
+    short for good: it moved down while the samples moved up)."""
+    arrivals = np.concatenate([[0.0], 0.01 * np.arange(1, 30)])
+    positions = np.concatenate([[0.5], 0.45 + 0.0005 * np.arange(29)])
+    t, x, _ = run(arrivals, positions, 2.0)
+    assert x[-1] == pytest.approx(positions[-1], abs=1e-12)
+
+
 def test_a_stream_that_reverses_reverses_the_setpoint():
     arrivals = np.arange(0.0, 1.0, 0.01)
     positions = 0.5 + FEED * np.minimum(arrivals, 1.0 - arrivals)  # up, then down
     t, x, v = run(arrivals, positions, 1.0)
     assert v.min() < -0.9 * FEED and v.max() > 0.9 * FEED
     assert x[-1] < x.max() - 0.01
+
+
+@settings(max_examples=300, deadline=None, derandomize=True)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(0.0, 0.12),  # gap to the sample before [s]: bunched to 12 stalled periods
+            st.floats(-0.02, 0.02),  # its step [m]
+        ),
+        min_size=1,
+        max_size=40,
+    )
+)
+def test_any_stream_keeps_the_setpoint_among_its_samples_and_ends_on_the_last(samples):
+    """Whatever the arrivals and positions (a hostile or broken commander): the set-point never
+    leaves the range of the start and the samples received, never moves more than
+    max_velocity a period, and, once the stream rests, comes to rest on its last sample."""
+    gaps, steps = (np.array(v) for v in zip(*samples))
+    arrivals = np.cumsum(gaps)
+    positions = 0.5 + np.cumsum(steps)
+    positions = np.concatenate([[0.5], positions])
+    arrivals = np.concatenate([[0.0], arrivals])
+    until = arrivals[-1] + 2.0  # at 2.5 m/s² and 0.25 m/s, 40 × 2 cm is reached by then
+    t, x, v = run(arrivals, positions, until)
+    received = np.searchsorted(arrivals, t - PERIOD + 1e-12, side="right")  # pushed so far
+    low = np.minimum.accumulate(positions)[received - 1]
+    high = np.maximum.accumulate(positions)[received - 1]
+    assert np.all(x >= low - 1e-12) and np.all(x <= high + 1e-12)
+    assert np.all(np.abs(v) <= SETTINGS.max_velocity * (1 + 1e-9))
+    assert x[-1] == pytest.approx(positions[-1], abs=1e-9)
