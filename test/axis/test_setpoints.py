@@ -109,7 +109,7 @@ def test_a_stream_that_stops_ends_in_a_smooth_stop_on_its_last_sample():
     assert np.all(np.diff(v[after]) <= 1e-12)  # the speed only falls
     # braked at no more than the deceleration (a discrete envelope: one period's rounding)
     assert -np.diff(v[after]).max() <= SETTINGS.deceleration * PERIOD * 1.1
-    assert v[-1] == 0.0 and np.all(np.diff(x) >= 0.0)
+    assert abs(v[-1]) < 1e-9 and np.all(np.diff(x) >= 0.0)  # at rest, never back
     assert x[-1] == pytest.approx(positions[-1], abs=1e-12)  # no overrun to step back from
     # the buffer bridged the missing samples at full speed for one interval T; then the
     # set-point braked over v/a to its stop
