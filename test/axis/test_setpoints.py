@@ -113,7 +113,7 @@ def test_a_stream_that_stops_ends_in_a_smooth_stop_on_its_last_sample():
     assert x[-1] == pytest.approx(positions[-1], abs=1e-12)  # no overrun to step back from
     # the buffer bridged the missing samples at full speed for one interval T; then the
     # set-point braked over v/a to its stop
-    stopped = t[np.flatnonzero(v > 0.0)[-1]]
+    stopped = t[np.flatnonzero(v > 1e-9)[-1]]
     assert stopped - arrivals[-1] == pytest.approx(0.01 + FEED / SETTINGS.deceleration, abs=0.004)
 
 
