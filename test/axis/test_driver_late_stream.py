@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from axis_run import AxisRun, joint_state
+from late_streams import late_ramp
 
 from ballscrew_ros.axis.driver import JOINT_COMMANDS
 
@@ -24,14 +25,9 @@ def test_late_and_bunched_stream_never_moves_the_table_back(seed):
     run = AxisRun(command_timeout=0.0, command_max_age=0.0)
     run.run(0.02)
     z0 = run.joints()[1][-1]
-    rng = np.random.default_rng(seed)
-    sent = np.concatenate([[0.0], np.cumsum(rng.uniform(0.010, 0.040, 40))])
-    ramp_end = sent[-1]
-    sent = np.concatenate([sent, ramp_end + 0.01 * np.arange(1, 30)])  # the hold
-    positions = z0 + SPEED * np.minimum(sent, ramp_end)
-    late = rng.uniform(0.0, 0.08, sent.size) * (rng.random(sent.size) < 0.3)
     start, period = run.t, run.session.output_period
-    arrivals = start + np.maximum.accumulate(sent + late)
+    arrivals, positions = late_ramp(seed, 40, 29, z0, SPEED)
+    arrivals = start + arrivals
     first = len(run.samples)
     # each sample is handed over at the first boundary at or after its arrival; those that
     # arrive within one period together, as the node hands over what arrived

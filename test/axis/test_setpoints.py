@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from late_streams import late_ramp
 
 from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
 
@@ -59,12 +60,7 @@ def test_late_and_bunched_samples_never_move_it_back_and_it_ends_on_the_last():
     past the ramp's end was stepped back at max_velocity once the hold samples came) and ends
     on the last sample."""
     for seed in range(20):
-        rng = np.random.default_rng(seed)
-        sent = np.concatenate([[0.0], np.cumsum(rng.uniform(0.010, 0.040, 60))])
-        sent = np.concatenate([sent, sent[-1] + 0.01 * np.arange(1, 50)])  # the hold
-        positions = 0.5 + FEED * np.minimum(sent, sent[60])
-        late = rng.uniform(0.0, 0.08, sent.size) * (rng.random(sent.size) < 0.3)
-        arrivals = np.maximum.accumulate(sent + late)
+        arrivals, positions = late_ramp(seed, 60, 49, 0.5, FEED)
         t, x, v = run(arrivals, positions, arrivals[-1] + 0.5)
         assert np.all(np.diff(x) >= 0.0) and v.min() >= 0.0, seed
         assert x[-1] == pytest.approx(positions[-1], abs=1e-12), seed
