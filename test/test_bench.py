@@ -55,6 +55,19 @@ def test_an_unknown_benchmark_is_refused(capsys):
     assert "no benchmark 'nod'" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "args, why",
+    [
+        (["--set", "model.drive.model:=kinematic"], "leave model.drive.model to the config"),
+        (["--axes", "1"], "for one node, not with --axes"),
+    ],
+)
+def test_the_kinematic_baseline_is_refused_where_it_compares_nothing(args, why, capsys):
+    """Refused before any node starts: the node against itself, or a machine of axes."""
+    assert main(["node", "--kinematic-baseline", *args]) == 2
+    assert why in capsys.readouterr().err
+
+
 @pytest.mark.slow
 def test_python_m_bench_is_ballscrew_bench():
     res = subprocess.run(

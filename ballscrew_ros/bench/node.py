@@ -3,6 +3,7 @@
 model RTF, CPU per process. Prints a table and, last, one JSON line.
 
     ballscrew-bench node [--quick] [--seconds S] [--record] [--set name:=value ...]
+    ballscrew-bench node --kinematic-baseline [--seconds S]
     ballscrew-bench node --axes 3 [--modes processes,one-process] [--seconds S]
 
 (or ``python -m ballscrew_ros.bench.node``).
@@ -17,6 +18,12 @@ as ``ballscrew-machine`` does, in each mode of ``--modes``, after a baseline of 
 measured in the same run (the machine is shared, so compare with that, not with other runs);
 the subscriber takes only each axis' imu (raw CDR, not deserialized: it must not steal the CPU
 it measures) and /diagnostics. CPU is the node processes' user + system time over the window.
+
+With ``--kinematic-baseline`` the same node runs first as the kinematic axis
+(``model.drive.model:=kinematic``), then as configured (the servo drive by default), and the
+last line gives the node CPU of the servo drive over the kinematic axis', each per second of
+model time: what the drive costs, on any machine's speed (the absolute figures of one shared
+machine move 1.5× between sittings).
 """
 
 from __future__ import annotations
@@ -52,6 +59,8 @@ MODES = ("processes", "one-process")
 START_TIMEOUT = 300.0  # s: only a bound against a node that never publishes
 WARMUP = 2.0  # s past the first message (start-up, numba cache load)
 DIAG = "/diagnostics"
+#: the parameter that makes the node the kinematic axis (--kinematic-baseline)
+KINEMATIC = "model.drive.model:=kinematic"
 
 
 def cpu_seconds(pid: int) -> float:
@@ -83,6 +92,12 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="subscribe the outputs best effort, as REP 2003's sensor-data subscriber (a "
         "plot, a controller) does, instead of reliably as a recorder does",
+    )
+    ap.add_argument(
+        "--kinematic-baseline",
+        action="store_true",
+        help="measure the kinematic axis first, in the same run, and report the node's CPU "
+        "over it (one node, not with --axes)",
     )
     ap.add_argument(
         "--set",
@@ -266,7 +281,16 @@ def measure(
             "node": round(100 * w.cpu[axis.proc.pid] / w.wall, 1),
             "subscriber": round(100 * w.own_cpu / w.wall, 1),
         },
+        # what the node costs per second of model time: comparable at any RTF
+        "cores_at_rtf_1": _per_model_second(w.cpu[axis.proc.pid] / w.wall, diags),
     }
+
+
+def _per_model_second(cores: float, diags: list[dict[str, str]]) -> float | None:
+    """``cores`` over the mean RTF of the /diagnostics windows (None without any)."""
+    rtf = [float(d["rtf"]) for d in diags]
+    mean = sum(rtf) / len(rtf) if rtf else 0.0
+    return round(cores / mean, 3) if mean > 0 else None
 
 
 def measure_machine(
@@ -400,7 +424,8 @@ def print_table(r: dict[str, Any]) -> None:
     print(f"step overruns (total): {r['step_overruns']}")
     print(
         f"CPU: node {r['cpu_percent']['node']:.1f} %, subscriber "
-        f"{r['cpu_percent']['subscriber']:.1f} % (of one core)"
+        f"{r['cpu_percent']['subscriber']:.1f} % (of one core); node per second of model "
+        f"time {r['cores_at_rtf_1']} cores"
     )
 
 
@@ -464,6 +489,41 @@ def run_machine(
     }
 
 
+def run_node(
+    args: argparse.Namespace, seconds: float, node_args: list[str], domain: int, tmp: Path
+) -> dict[str, Any]:
+    """The plain node (after the kinematic axis with --kinematic-baseline): its figures."""
+    if args.kinematic_baseline and any(a.startswith("model.drive.model:=") for a in node_args):
+        raise ValueError(
+            "--kinematic-baseline compares the node as configured with the kinematic axis: "
+            "leave model.drive.model to the config"
+        )
+
+    def run(extra: list[str], bag: str) -> dict[str, Any]:
+        record = ["-p", f"record.path:={tmp / bag}"] if args.record else []
+        r = measure(seconds, [*node_args, *extra, *record], domain, args.best_effort)
+        r["recording"] = args.record
+        return r
+
+    baseline = run(["-p", KINEMATIC], "kinematic") if args.kinematic_baseline else None
+    result = run([], "bench")
+    print_table(result)
+    if baseline is not None:
+        ratio = (
+            result["cores_at_rtf_1"] / baseline["cores_at_rtf_1"]
+            if result["cores_at_rtf_1"] and baseline["cores_at_rtf_1"]
+            else None
+        )
+        result["kinematic_baseline"] = baseline
+        result["cpu_over_kinematic"] = round(ratio, 3) if ratio else None
+        print(
+            f"node CPU per second of model time: {result['cores_at_rtf_1']} cores, the kinematic "
+            f"axis in this run {baseline['cores_at_rtf_1']} (CPU {baseline['cpu_percent']['node']}"
+            f" %): {result['cpu_over_kinematic']}× the kinematic axis"
+        )
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     prepare_process()
     args = parser().parse_args(argv)
@@ -471,17 +531,15 @@ def main(argv: list[str] | None = None) -> int:
     node_args = [x for item in args.set for x in ("-p", item)]
     domain = int(os.environ.get("ROS_DOMAIN_ID", BENCH_DOMAIN))
     with tempfile.TemporaryDirectory() as tmp:
-        if args.record:
-            node_args += ["-p", f"record.path:={Path(tmp) / 'bench'}"]
         try:
             if args.axes:
                 if args.record:
                     raise ValueError("--record is for one node (the axes would share a bag path)")
+                if args.kinematic_baseline:
+                    raise ValueError("--kinematic-baseline is for one node, not with --axes")
                 result = run_machine(args, seconds, node_args, domain)
             else:
-                result = measure(seconds, node_args, domain, args.best_effort)
-                result["recording"] = args.record
-                print_table(result)
+                result = run_node(args, seconds, node_args, domain, Path(tmp))
         except ValueError as exc:
             print(f"ballscrew-bench node: {exc}", file=sys.stderr)
             return 2

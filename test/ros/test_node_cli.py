@@ -154,12 +154,14 @@ def test_axis_rejects_bad_parameters_at_start(tmp_path, monkeypatch):
 
 
 def test_node_bench_quick_reports():
-    """The benchmark runs and reports every figure (values are printed, not asserted)."""
+    """The benchmark runs and reports every figure, the kinematic axis' in the same run too
+    (values are printed, not asserted)."""
     import json
 
     r = _run(
         "ballscrew_ros.bench.node",
         "--quick",
+        "--kinematic-baseline",
         "--set",
         "model.integrator.dt:=0.0001",
         "--set",
@@ -170,4 +172,6 @@ def test_node_bench_quick_reports():
     result = json.loads(r.stdout.strip().splitlines()[-1])
     assert result["rates_hz"]["worktable/imu"] > 0 and result["rtf"]
     assert set(result["node_tick_ms"]) == {"p50", "p99", "max"}
-    assert result["cpu_percent"]["node"] > 0
+    assert result["cpu_percent"]["node"] > 0 and result["cores_at_rtf_1"] > 0
+    assert result["kinematic_baseline"]["cpu_percent"]["node"] > 0
+    assert result["cpu_over_kinematic"] > 0 and "× the kinematic axis" in r.stdout
