@@ -253,6 +253,8 @@ def measure(
     gaps = np.diff(w.arrivals) * 1e3 if len(w.arrivals) > 2 else np.array([np.nan])
     diags = next(iter(w.diags.values()), [])
     last = diags[-1] if diags else {}
+    rtf = [float(d["rtf"]) for d in diags]
+    cores = w.cpu[axis.proc.pid] / w.wall
     return {
         "window_s": round(w.wall, 3),
         "rates_hz": {t: round(n / w.wall, 1) for t, n in w.counts.items()},
@@ -264,7 +266,7 @@ def measure(
         "node_tick_ms": {
             k: float(last.get(f"tick_interval_{k}_ms", "nan")) for k in ("p50", "p99", "max")
         },
-        "rtf": [float(d["rtf"]) for d in diags],
+        "rtf": rtf,
         # the node's ROS now − latest stamp at each /diagnostics (stamps on the node clock)
         "stamp_lag_ms": _percentiles_ms(
             [
@@ -278,19 +280,18 @@ def measure(
         "step_overruns": int(last.get("step_overruns", -1)),
         "backend": last.get("backend", "?"),
         "cpu_percent": {
-            "node": round(100 * w.cpu[axis.proc.pid] / w.wall, 1),
+            "node": round(100 * cores, 1),
             "subscriber": round(100 * w.own_cpu / w.wall, 1),
         },
         # what the node costs per second of model time: comparable at any RTF
-        "cores_at_rtf_1": _per_model_second(w.cpu[axis.proc.pid] / w.wall, diags),
+        "cores_at_rtf_1": _per_model_second(cores, sum(rtf) / len(rtf) if rtf else 0.0),
     }
 
 
-def _per_model_second(cores: float, diags: list[dict[str, str]]) -> float | None:
-    """``cores`` over the mean RTF of the /diagnostics windows (None without any)."""
-    rtf = [float(d["rtf"]) for d in diags]
-    mean = sum(rtf) / len(rtf) if rtf else 0.0
-    return round(cores / mean, 3) if mean > 0 else None
+def _per_model_second(cores: float, model_rate: float) -> float | None:
+    """``cores`` per second of model time, at ``model_rate`` seconds of model time per second
+    (an RTF, or the sum of several axes' for a per-axis figure; None at 0: nothing ran)."""
+    return round(cores / model_rate, 3) if model_rate > 0 else None
 
 
 def measure_machine(
@@ -345,14 +346,13 @@ def measure_machine(
             }
         )
     cores = sum(w.cpu.values()) / w.wall
-    rtf_sum = sum(r["rtf"] for r in rows)
     return {
         "mode": mode,
         "window_s": round(w.wall, 3),
         "axes": rows,
         "cpu_cores_total": round(cores, 3),
         # what one axis costs per second of model time: comparable under any load
-        "cores_per_axis_at_rtf_1": round(cores / rtf_sum, 3) if rtf_sum > 0 else None,
+        "cores_per_axis_at_rtf_1": _per_model_second(cores, sum(r["rtf"] for r in rows)),
         "subscriber_cores": round(w.own_cpu / w.wall, 3),
     }
 
@@ -509,13 +509,9 @@ def run_node(
     result = run([], "bench")
     print_table(result)
     if baseline is not None:
-        ratio = (
-            result["cores_at_rtf_1"] / baseline["cores_at_rtf_1"]
-            if result["cores_at_rtf_1"] and baseline["cores_at_rtf_1"]
-            else None
-        )
+        cores, kinematic = result["cores_at_rtf_1"], baseline["cores_at_rtf_1"]
         result["kinematic_baseline"] = baseline
-        result["cpu_over_kinematic"] = round(ratio, 3) if ratio else None
+        result["cpu_over_kinematic"] = round(cores / kinematic, 3) if cores and kinematic else None
         print(
             f"node CPU per second of model time: {result['cores_at_rtf_1']} cores, the kinematic "
             f"axis in this run {baseline['cores_at_rtf_1']} (CPU {baseline['cpu_percent']['node']}"
