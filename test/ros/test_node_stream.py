@@ -29,8 +29,10 @@ KV = node_defaults()["servo.kv"]
 
 #: the commander: a separate rclpy process, positions only, on the twin's clock (the stamps of
 #: its joint_states, as the issue's ros2_control trial did, so that the machine's load does not
-#: change the stream in model time), with gaps from a seeded generator; then it holds the last
-#: position for 0.5 s, as the stream of a controller at rest goes on
+#: change the stream in model time; its subscription keeps only the newest state, as a controller
+#: reads the latest joint state, so that a loaded start's backlog does not date its samples), with
+#: gaps from a seeded generator; then it holds the last position for 0.5 s, as the stream of a
+#: controller at rest goes on
 COMMANDER = """
 import sys
 import numpy as np
@@ -43,7 +45,7 @@ pub = node.create_publisher(JointState, "joint_commands", 10)
 now = []
 node.create_subscription(JointState, "joint_states",
                          lambda m: now.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9),
-                         100)
+                         1)
 while not now or pub.get_subscription_count() == 0:
     rclpy.spin_once(node, timeout_sec=0.1)
 rng = np.random.default_rng(20)
@@ -111,10 +113,13 @@ def test_position_stream_with_random_gaps_from_a_real_commander(tmp_path):
     tc, zc = np.array(commands).T
     t, z, v = np.array(states).T
     te, fe = np.array(errors).T
-    # the stream's speed in model time (the node took each sample at a model time: its bag)
+    # the stream's speed in model time (the node took each sample at a model time: its bag),
+    # fitted over the ramp past its first 0.5 s, the window the lag is judged in below (on a
+    # loaded machine the first samples can reach the node up to 0.15 s late)
     ramp = np.flatnonzero(np.diff(zc) > 0)[-1] + 2  # the samples up to the ramp's end
     tc, zc = tc[:ramp], zc[:ramp]
-    speed = (zc[-1] - zc[0]) / (tc[-1] - tc[0])
+    fitted = tc > tc[0] + 0.5
+    speed = np.polyfit(tc[fitted], zc[fitted], 1)[0]
     assert speed == pytest.approx(SPEED, rel=0.1)
     assert v.min() > -1e-4  # never back: no unasked reversal
     assert z[-1] == pytest.approx(zc[-1], abs=2e-6)  # and it ends where sent
