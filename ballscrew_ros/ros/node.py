@@ -41,6 +41,7 @@ import threading
 import time
 import traceback
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -285,6 +286,8 @@ class FeedAxisNode(Node):
         self.slot = Slot()
         self.gaps = SequenceGaps()
         self.recorder: Recorder | None = None  # simulation thread: the bag being written
+        #: finalizes the bags the simulation thread detached, one after another, in order
+        self._finalizer = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bag_finalize")
         self._recording: Recorder | None = None  # executor thread: started and not stopped
         #: why the last recording asked for could not start ('' once one does): a WARN
         self.record_failure = ""
@@ -498,7 +501,7 @@ class FeedAxisNode(Node):
         self.slot.put_record(STOP)
         res.success = True
         res.message = (
-            f"stopping: {rec.path} is finalized at the next output period "
+            f"stopping: {rec.path} ends at the next output period and is finalized then "
             "(log line 'recording finalized')"
         )
         return res
@@ -570,6 +573,7 @@ class FeedAxisNode(Node):
         self._stop.set()
         if not (self._pacer is not None and self._pacer.wait(self)):
             self.finish()  # never ran: finalize what start_recording opened
+        self._finalizer.shutdown(wait=True)  # every bag detached so far is finalized
         if self.live is not None:
             self.live.close()
             self.live = None
@@ -810,9 +814,16 @@ class FeedAxisNode(Node):
         return True
 
     def _close_recorder(self) -> None:
+        """Detach the bag (its last message is this boundary's) and finalize it on the
+        finalizer thread: the summary and the fsyncs wait on the disk, which this real-time
+        thread must not (on a loaded disk a bag's close took 0.3 s, and a burst of record
+        start/stop cycles held the model still, its periods unrun)."""
         rec, self.recorder = self.recorder, None
-        if rec is None:
-            return
+        if rec is not None:
+            self._finalizer.submit(self._finalize, rec)
+
+    def _finalize(self, rec: Recorder) -> None:
+        """Finalizer thread: close ``rec``, and say so."""
         rec.close()
         self._say(f"recording finalized: {rec.path} ({rec.message_count} messages)")
         if rec.error:
