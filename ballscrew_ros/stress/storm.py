@@ -7,10 +7,12 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from typing import Any, TypedDict
 
 import numpy as np
 
+from ballscrew_ros.stress.bagcheck import log_times
 from ballscrew_ros.stress.commands import travel
 from ballscrew_ros.stress.fuzz import TRAVEL_TOL
 from ballscrew_ros.stress.outputs import IMU, joint_positions, watch_outputs
@@ -37,16 +39,21 @@ PARAMETER_SETS: list[tuple[str, float | str, bool]] = [
 
 
 def timed_burst(probe: Probe, srv_type: type, name: str, requests: list[Any]) -> list[float | None]:
-    """Send every request at once; the seconds to each answer (None: none within ANSWER_S)."""
+    """Send every request at once; the seconds to each answer (None: none within ANSWER_S),
+    to within the 10 ms the futures are polled at. Polled, not timed by a done callback: rclpy
+    runs the callback of a future answered before the callback was added later, as an executor
+    task, so an answer could count as missing (1 of 50 under load)."""
     client = probe.client(srv_type, name)
     t0 = time.monotonic()
+    futures = [client.call_async(req) for req in requests]
     answered: dict[int, float] = {}
-    futures = []
-    for i, req in enumerate(requests):
-        f = client.call_async(req)
-        f.add_done_callback(lambda _f, i=i: answered.setdefault(i, time.monotonic() - t0))
-        futures.append(f)
-    wait_until(lambda: all(f.done() for f in futures), ANSWER_S)
+
+    def all_answered() -> bool:
+        now = time.monotonic() - t0
+        answered.update({i: now for i, f in enumerate(futures) if i not in answered and f.done()})
+        return len(answered) == len(futures)
+
+    wait_until(all_answered, ANSWER_S)
     return [answered.get(i) for i in range(len(requests))]
 
 
@@ -103,6 +110,17 @@ def limit_change_at_speed(probe: Probe) -> LimitChange:
     }
 
 
+def imu_per_bag(bags: list[Path]) -> list[int | None]:
+    """The imu messages in each bag, read back with the mcap package (None: unreadable)."""
+    counts: list[int | None] = []
+    for bag in bags:
+        try:
+            counts.append(len(log_times(bag, "/" + IMU)))
+        except Exception:  # any failure to read a bag back is what this counts
+            counts.append(None)
+    return counts
+
+
 def run(config: Config) -> Outcome:
     from std_srvs.srv import Trigger
 
@@ -110,6 +128,7 @@ def run(config: Config) -> Outcome:
     resets, cycles, sets = (50, 10, 44) if config.quick else (50, 30, 220)
     axis = AxisNode(config.domain_id, config.workdir / "storm_node.log")
     probe = Probe(config.domain_id, "stress_storm")
+    bags = [config.workdir / f"bag_{i}" for i in range(cycles)]
     try:
         watch_outputs(probe)
         probe.wait_started(axis, IMU)
@@ -118,8 +137,8 @@ def run(config: Config) -> Outcome:
         )
         record: list[float | None] = []
         record_failed = []
-        for i in range(cycles):
-            ok, dt = set_parameter(probe, "record.path", str(config.workdir / f"bag_{i}"))
+        for i, bag in enumerate(bags):
+            ok, dt = set_parameter(probe, "record.path", str(bag))
             record.append(dt if ok is not None else None)
             for srv in ("start", "stop"):
                 res, dt = probe.call(
@@ -144,6 +163,8 @@ def run(config: Config) -> Outcome:
         probe.close()
         axis.stop()
     log = axis.log()
+    imu = imu_per_bag(bags)  # finalized: the node's stop waits for its bags
+    readable = [n for n in imu if n is not None]
     exceptions = [
         line
         for line in log.splitlines()
@@ -155,6 +176,11 @@ def run(config: Config) -> Outcome:
             "record_start_stop": latency(record),
             "parameter_sets": latency(params),
             "imu_after_1s": after,
+            # the model runs on through the cycles (a bag of the label alone: it stood still)
+            "imu_per_cycle_bag": {
+                "min": min(readable, default=0),
+                "median": float(np.median(readable)) if readable else 0.0,
+            },
             "log_exceptions": len(exceptions),
         }
     )
@@ -171,6 +197,11 @@ def run(config: Config) -> Outcome:
         f"{lc['answered']} of {3 * cycles} answered (max {lc['max_ms']:.0f} ms); "
         f"failed: {record_failed[:2] or 'none'}",
         ("S2",),
+    )
+    out.check(
+        "every record cycle's bag reads back (mcap, CRCs checked)",
+        len(readable) == cycles,
+        f"{len(readable)} of {cycles}; imu per bag {readable}",
     )
     out.check(
         "every parameter set answered as it should",
