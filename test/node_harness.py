@@ -7,6 +7,9 @@ that a broken node fails the test instead of hanging it; nothing asserts on spee
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -122,3 +125,20 @@ def move_and_settle(probe: Any, axis: AxisProcess, dz: float, seconds: float) ->
     probe.wait_for(
         lambda: stamp_s(probe.got("/joint_states")[-1]) > t_end + 0.3, "settling", axis=axis
     )
+
+
+def run_node_script(
+    script: str, domain_id: int, *args: str, timeout: float = 180.0
+) -> tuple[dict[str, Any], str]:
+    """Run ``script`` (a Python program that makes the node in its own process, drives it in
+    process and prints a JSON object last) with ``args`` on ``domain_id``, localhost discovery;
+    (that object, the script's stderr: the node's log). A failed script fails the test."""
+    run = subprocess.run(
+        [sys.executable, "-c", script, *args],
+        env=local_ros_env(domain_id),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    assert run.returncode == 0, run.stderr
+    return json.loads(run.stdout.strip().splitlines()[-1]), run.stderr

@@ -7,14 +7,9 @@ accel); the bag read back with rosbags."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-
 from bag_support import anyreader_messages
 from domains import domain
-
-from ballscrew_ros.ros.environment import local_ros_env
+from node_harness import run_node_script
 
 DOMAIN = domain(59)
 
@@ -53,16 +48,8 @@ rclpy.shutdown()
 
 def test_an_output_without_a_subscriber_is_recorded_but_not_published(tmp_path):
     bag = tmp_path / "bag"
-    run = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(bag)],
-        env=local_ros_env(DOMAIN),
-        capture_output=True,
-        text=True,
-        timeout=180,
-    )
-    assert run.returncode == 0, run.stderr
-    got = json.loads(run.stdout.strip().splitlines()[-1])
-    assert got["periods"] > 100, run.stderr
+    got, log = run_node_script(SCRIPT, DOMAIN, str(bag))
+    assert got["periods"] > 100, log
     assert got["imu"] == 0 and got["accel"] == got["periods"]
     recorded = anyreader_messages(bag, ("/worktable/imu", "/worktable/accel"))
     counts = {

@@ -8,13 +8,8 @@ publishers wrapped so that every third message is refused."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-
 from domains import domain
-
-from ballscrew_ros.ros.environment import local_ros_env
+from node_harness import run_node_script
 
 DOMAIN = domain(58)
 
@@ -53,18 +48,10 @@ rclpy.shutdown()
 
 
 def test_a_refused_message_is_counted_and_the_model_goes_on():
-    run = subprocess.run(
-        [sys.executable, "-c", SCRIPT],
-        env=local_ros_env(DOMAIN),
-        capture_output=True,
-        text=True,
-        timeout=180,
-    )
-    assert run.returncode == 0, run.stderr
-    got = json.loads(run.stdout.strip().splitlines()[-1])
-    assert got["alive"], run.stderr
+    got, log = run_node_script(SCRIPT, DOMAIN)
+    assert got["alive"], log
     assert got["periods"] > 100 and got["calls"] == got["periods"]  # deflection every period
     assert got["failures"] == got["calls"] // 3
-    warnings = [line for line in run.stderr.splitlines() if "message not published" in line]
-    assert 1 <= len(warnings) <= 2, run.stderr  # once per WARN_PERIOD (2 s)
+    warnings = [line for line in log.splitlines() if "message not published" in line]
+    assert 1 <= len(warnings) <= 2, log  # once per WARN_PERIOD (2 s)
     assert "/worktable/deflection" in warnings[0] and "publish_failures" in warnings[0]

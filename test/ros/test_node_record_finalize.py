@@ -10,13 +10,8 @@ periods run or it does not."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-
 from domains import domain
-
-from ballscrew_ros.ros.environment import local_ros_env
+from node_harness import run_node_script
 
 DOMAIN = domain(86)
 
@@ -78,19 +73,10 @@ rclpy.shutdown()
 
 
 def test_the_model_runs_on_while_a_bag_is_finalized_and_stop_waits_for_it(tmp_path):
-    run = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(tmp_path)],
-        env=local_ros_env(DOMAIN),
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert run.returncode == 0, run.stderr
-    got = json.loads(run.stdout.strip().splitlines()[-1])
+    got, log = run_node_script(SCRIPT, DOMAIN, str(tmp_path), timeout=300)
     assert got["started"] == "" and got["second_started"] == "", got
     assert got["close_began"] and got["second_close_began"], got
     assert got["periods_while_held"], f"the model stood still while a bag closed: {got}"
     assert not got["stop_returned_while_held"] and got["stop_returned"], got
     assert got["finalized"] == [True, True], got
-    log = run.stderr + run.stdout
     assert log.count("recording finalized") == 2, log

@@ -7,15 +7,13 @@ second process trying it, independently of the node."""
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
 
 import pytest
 from domains import domain
-
-from ballscrew_ros.ros.environment import local_ros_env
+from node_harness import run_node_script
 
 DOMAIN = domain(59)
 PRIORITY = 10
@@ -66,20 +64,12 @@ def _fifo_permitted() -> bool:
 @pytest.mark.skipif(not hasattr(os, "SCHED_FIFO"), reason="no SCHED_FIFO on this platform")
 @pytest.mark.parametrize("priority", [0, PRIORITY])
 def test_thread_priority_takes_sched_fifo_where_permitted(priority):
-    run = subprocess.run(
-        [sys.executable, "-c", SCRIPT, str(priority)],
-        env=local_ros_env(DOMAIN),
-        capture_output=True,
-        text=True,
-        timeout=180,
-    )
-    assert run.returncode == 0, run.stderr
-    got = json.loads(run.stdout.strip().splitlines()[-1])
+    got, log = run_node_script(SCRIPT, DOMAIN, str(priority))
     assert got["running"] and got["periods"] > 500, got  # real time, ~1.5 s at 1 kHz
-    refused = [line for line in run.stderr.splitlines() if "SCHED_FIFO priority refused" in line]
+    refused = [line for line in log.splitlines() if "SCHED_FIFO priority refused" in line]
     if priority and _fifo_permitted():
         assert got["fifo"] and got["scheduling"] == f"SCHED_FIFO {priority}", got
         assert not refused
     else:
         assert not got["fifo"] and got["scheduling"] == "normal", got
-        assert len(refused) == (1 if priority else 0), run.stderr
+        assert len(refused) == (1 if priority else 0), log
