@@ -26,7 +26,8 @@ refused for the model's lag; ``Received.window``).
 When the model falls behind, stamps stay origin + model time (no jump: stamp − origin is exact
 model time, which replay and the bag's readers rely on) and the lag is reported:
 ``stamp_lag_s`` (ROS now − latest stamp) in /diagnostics, WARN past ``max_lag``, ERROR past
-a second threshold (:func:`~ballscrew_ros.ros.report.stamp_lag_problem`).
+a second threshold (:func:`~ballscrew_ros.ros.report.stamp_lag_problem`), judged at
+speed_factor 1 (at another the stamps leave ROS time by request).
 
 Logging from the simulation thread is counted, not per event: rejected commands, limit hits and
 lag are summarised at most once per ``WARN_PERIOD`` (rclpy's throttled logging costs ~0.3 ms a
@@ -954,7 +955,7 @@ class FeedAxisNode(Node):
         extra["stamp_lag_s"] = "n/a (stamps are /clock)" if lag is None else f"{lag:.6f}"
         errors: list[str] = []
         if lag is not None:
-            late = stamp_lag_problem(lag, d.settings.max_lag)
+            late = stamp_lag_problem(lag, d.settings.max_lag, d.settings.speed_factor)
             if late is not None:
                 (errors if late[0] == ERROR else problems).append(late[1])
         if self.namesake:

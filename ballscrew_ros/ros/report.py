@@ -167,16 +167,20 @@ class AxisReport:
 LATE_STAMPS = "behind ROS time"
 
 
-def stamp_lag_problem(lag: float, max_lag: float) -> tuple[int, str] | None:
+def stamp_lag_problem(
+    lag: float, max_lag: float, speed_factor: float = 1.0
+) -> tuple[int, str] | None:
     """WARN or ERROR and why, when the stamps lag ROS time by ``lag`` s (ROS now − latest
     stamp): WARN past max_lag (the pacing has stopped catching up), ERROR past
-    STAMP_LAG_ERROR_FACTOR × max_lag (at least STAMP_LAG_ERROR_MIN); None within max_lag."""
-    if lag <= max(max_lag, STAMP_LAG_TOLERANCE):
+    STAMP_LAG_ERROR_FACTOR × max_lag (at least STAMP_LAG_ERROR_MIN); None within max_lag, and
+    at any ``speed_factor`` but 1: there the stamps leave ROS time by request (slow motion, as
+    fast as it goes), and whether the model keeps that pace is the RTF's problem to say."""
+    if speed_factor != 1.0 or lag <= max(max_lag, STAMP_LAG_TOLERANCE):
         return None
     error = lag > max(STAMP_LAG_ERROR_FACTOR * max_lag, STAMP_LAG_ERROR_MIN)
     return (
         ERROR if error else WARN,
-        f"stamps {lag:.3f} s {LATE_STAMPS} (the model is slower than real time; "
+        f"stamps {lag:.3f} s {LATE_STAMPS} (the model has run slower than real time; "
         f"max_lag {max_lag:g} s): data of this axis is late against other nodes' data",
     )
 

@@ -30,6 +30,15 @@ def test_stamp_lag_levels(lag, max_lag, level):
         assert f"{lag:.3f} s behind ROS time" in got[1]
 
 
+@pytest.mark.parametrize("speed_factor", [0.0, 0.5, 2.0])
+def test_stamps_that_leave_ros_time_by_request_are_no_problem(speed_factor):
+    """At a speed_factor other than 1 (0: as fast as it goes) the stamps run behind or ahead of
+    ROS time by request: slow motion for 20 s puts them 10 s behind, and that is no ERROR (an
+    unpaced model on a loaded machine read ERROR in a disk-full test that expected its WARN)."""
+    assert stamp_lag_problem(10.0, 0.1, speed_factor) is None
+    assert stamp_lag_problem(10.0, 0.1, 1.0)[0] == ERROR
+
+
 def test_an_error_of_the_caller_makes_the_summary_an_error():
     level, message, _ = AxisReport().summary(None, 1.0, {}, ["a warning"], ["an error"])
     assert level == ERROR and message.startswith("an error") and "a warning" in message
