@@ -176,6 +176,14 @@ class Probe:
         with self.lock:
             return [x for x in self.msgs[topic] if x[0] >= since]
 
+    def latest(self, topic: str) -> Any:
+        """The newest message kept of ``topic`` (None before the first), without copying the
+        rest: for waits that poll while a fast node's messages pile up (a copy of them all per
+        poll, under load, starved the probe's own spinning thread of the GIL)."""
+        with self.lock:
+            got = self.msgs[topic]
+            return got[-1][1] if got else None
+
     def count(self, topic: str, since: float = 0.0, until: float = math.inf) -> int:
         with self.lock:
             return sum(1 for t, _ in self.msgs[topic] if since <= t < until)

@@ -80,6 +80,13 @@ async def foxglove_client(port: int, topic: str, count: int) -> tuple[dict, list
     return channels, got
 
 
+def _stamp_ns(cdr: bytes) -> int:
+    """The header stamp [ns] of a serialized stamped message (sec, nanosec after the 4-byte
+    encapsulation header)."""
+    sec, nanosec = struct.unpack_from("<iI", cdr, 4)
+    return sec * 10**9 + nanosec
+
+
 def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
     port = free_port()
     axis = AxisProcess(domain(30), tmp_path / "axis.log", f"foxglove.port:={port}")
@@ -88,6 +95,13 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
         probe.subscribe(Imu, "/worktable/imu", raw=True)
         probe.wait_for(lambda: len(probe.got("/worktable/imu")) > 0, "imu on DDS", axis=axis)
         channels, got = asyncio.run(foxglove_client(port, IMU, COUNT))
+        # DDS and the live view deliver on threads of their own: under load the probe's
+        # subscription was hundreds of messages behind the live view (69 of 500 in common)
+        probe.wait_for(
+            lambda: _stamp_ns(probe.latest("/worktable/imu")) >= got[-1][0],
+            "DDS up to the live view's last stamp",
+            axis=axis,
+        )
         dds = [bytes(b) for b in probe.got("/worktable/imu")]
     finally:
         probe.close()
@@ -119,13 +133,9 @@ def test_imu_live_at_1khz_decoded_from_the_advertised_schema(tmp_path):
         assert m.header.frame_id == "accelerometer"
         assert m.orientation_covariance[0] == -1.0
         assert math.isfinite(m.linear_acceleration.z)
-    # the very bytes DDS carried, message for message (by stamp: sec, nanosec after the
-    # 4-byte encapsulation header)
+    # the very bytes DDS carried, message for message (by stamp)
     by_time = dict(got)
-    on_dds = {}
-    for b in dds:
-        sec, nanosec = struct.unpack_from("<iI", b, 4)
-        on_dds[sec * 10**9 + nanosec] = b
+    on_dds = {_stamp_ns(b): b for b in dds}
     both = sorted(set(on_dds) & set(by_time))
     assert len(both) > 0.5 * len(got), f"only {len(both)} of {len(got)} stamps also on DDS"
     assert all(on_dds[t] == by_time[t] for t in both)

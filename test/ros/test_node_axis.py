@@ -64,8 +64,14 @@ def wrench(fz: float) -> WrenchStamped:
 
 
 def last_time(probe: Probe, topic: str) -> float:
-    got = probe.got(topic)
-    return stamp_s(got[-1]) if got else -1.0
+    m = probe.latest(topic)
+    return stamp_s(m) if m is not None else -1.0
+
+
+def position(probe: Probe) -> float:
+    """The newest joint position received (what a wait polls: a fast node's joint states pile
+    up, and converting them all per poll starved the probe under load)."""
+    return float(probe.latest("/joint_states").position[0])
 
 
 def until_model_time(probe: Probe, proc: AxisProcess, topic: str, t: float) -> None:
@@ -136,7 +142,7 @@ def test_bad_messages_are_counted_in_diagnostics_and_logged(axis):
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.01))  # a good one applies
     # travel, not the speed: at speed_factor 0 the move may be over (the soft limit) before a
     # probe on a loaded machine gets a message of it; the travel stays
-    probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-3, "the good command", axis=proc)
+    probe.wait_for(lambda: position(probe) > z_start + 1e-3, "the good command", axis=proc)
     assert np.all(np.isfinite(joints(probe)[1]))
 
 
@@ -207,14 +213,12 @@ def test_reset_service(axis):
     proc, probe = start_axis(axis, domain(68), "command_timeout:=0.0")
     z_start = joints(probe)[1][0]
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.05))
-    probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-3, "1 mm of travel", axis=proc)
+    probe.wait_for(lambda: position(probe) > z_start + 1e-3, "1 mm of travel", axis=proc)
     res = probe.answer(Trigger, "/feed_axis/reset", Trigger.Request())
     assert res.success, res.message
     # the answer says the reset is queued; the probe may still be receiving periods from before
     # it (the node runs ahead of its subscribers at speed_factor 0), so wait for the reset itself
-    probe.wait_for(
-        lambda: abs(joints(probe)[1][-1] - z_start) < 1e-7, "the start position", axis=proc
-    )
+    probe.wait_for(lambda: abs(position(probe) - z_start) < 1e-7, "the start position", axis=proc)
     until_model_time(probe, proc, "/joint_states", last_time(probe, "/joint_states") + 0.02)
     t, z, vel = joints(probe)
     assert np.all(np.diff(t) > 0)  # model time goes on across the reset
@@ -235,4 +239,4 @@ def test_a_command_whose_publisher_is_gone_is_applied(axis):
     probe.node.destroy_publisher(pub)
     # the travel it made, which stays: at speed_factor 0 the whole move to the soft limit may
     # be over before a probe on a loaded machine takes one message of it (a run did so)
-    probe.wait_for(lambda: joints(probe)[1].max() > z_start + 1e-2, "1 cm of travel", axis=proc)
+    probe.wait_for(lambda: position(probe) > z_start + 1e-2, "1 cm of travel", axis=proc)
