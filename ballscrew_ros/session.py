@@ -120,6 +120,8 @@ def _row_shapes() -> dict[str, tuple[int, ...]]:
 
 VELOCITY, POSITION, TRAJECTORY, TORQUE = "velocity", "position", "trajectory", "torque"
 STREAM = "stream"
+#: the command modes servo mode follows with its position loop
+POSITION_LOOP_MODES = (POSITION, TRAJECTORY, STREAM)
 
 
 @dataclass(frozen=True)
@@ -454,7 +456,7 @@ class Session:
             self._trajectory = Trajectory(
                 command.trajectory,
                 self.state.t,
-                (self._trajectory_start(), self.state.feed_velocity, self.held_acceleration),
+                (*self.set_point_start(TRAJECTORY), self.held_acceleration),
             )
         if command.mode in (TORQUE, STREAM) and self.cascade is None:
             raise CommandError(
@@ -469,25 +471,32 @@ class Session:
         if command.mode != VELOCITY and self.command.mode == VELOCITY:
             self.profile.acceleration = self.held_acceleration
         if self.cascade is not None and command.mode != self.command.mode:
-            # the set-point stream starts where the position loop sees the axis (no jump)
-            self.reference_position = self._position_feedback()
-            self.reference_velocity = self.state.feed_velocity
+            self.reference_position, self.reference_velocity = self.set_point_start(command.mode)
         if not (command.mode == TORQUE and self.limit_stop and self._toward_limit(command)):
             self.limit_stop = False
         self.command = command
         if velocity_fresh:
             self.command_time = self.state.t
 
-    def _trajectory_start(self) -> float:
-        """Where a new trajectory starts: the nut's position (kinematic mode); in servo mode the
-        set-point the position loop follows (where it sees the axis when the mode changes)."""
+    def set_point_start(self, mode: str) -> tuple[float, float]:
+        """Where the set-point of a new command in ``mode`` starts: position [m], velocity [m/s].
+        Kinematic mode: the nut's motion. Servo mode: so that the drive changes loops without a
+        jump (bumpless transfer). A position-loop command after a position-loop one (or after
+        the standstill hold) goes on from that set-point, its following error kept; one after
+        the velocity or torque loop starts ahead of the feedback by the following error its
+        loop needs at the axis' speed v, e = (1 − k_v) v / K_v, so that its first speed demand
+        K_v e + k_v v is the speed the axis has (from the feedback itself, the demand would
+        drop to k_v v and the drive brake at its torque limit, then surge to catch up). The
+        velocity and torque loops start from the feedback at the axis' speed."""
+        v = self.state.feed_velocity
         if self.cascade is None:
-            return self.feed_position
-        return (
-            self.reference_position
-            if self.command.mode == TRAJECTORY
-            else self._position_feedback()
-        )
+            return self.feed_position, v
+        if mode in (VELOCITY, TORQUE):
+            return self._position_feedback(), v
+        if self.command.mode in POSITION_LOOP_MODES or self.standstill_hold:
+            return self.reference_position, self.reference_velocity
+        s = self.cascade.settings
+        return self._position_feedback() + (1.0 - s.velocity_feedforward) * v / s.kv, v
 
     @property
     def joint_position(self) -> float:

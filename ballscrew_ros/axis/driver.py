@@ -208,7 +208,7 @@ class AxisDriver:
 
     def _stream_sample(self, position: float) -> None:
         """Servo mode: a joint_commands position joins the fine interpolator's stream (a new
-        stream starts at rest where the set-point is)."""
+        stream starts at rest where the session's set-point goes on from)."""
         t = self.session.t
         if self._setpoints is None or self.motion.mode != STREAM:
             profile = self.settings.profile
@@ -218,7 +218,7 @@ class AxisDriver:
                     deceleration=profile.acceleration,
                     max_velocity=profile.velocity,
                 ),
-                self.session.reference_position,
+                self.session.set_point_start(STREAM)[0],
                 t,
             )
         self._setpoints.push(t, position)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from axis_run import MOTOR_JOINT, AxisRun, joint_state, trajectory
+from axis_run import JOINT, MOTOR_JOINT, AxisRun, joint_state, point, trajectory, twist
 
 from ballscrew_ros.axis import outputs
 from ballscrew_ros.axis.driver import JOINT_COMMANDS, JOINT_TRAJECTORY
@@ -105,3 +105,67 @@ def test_a_move_beyond_the_torque_limit_saturates_and_the_report_warns():
     assert level == WARN
     assert message == f"torque limit reached in {share:.1f} % of the last window: T_max = 3 N·m"
     assert values["torque_saturated_window_pct"] == f"{share:.1f}"
+
+
+#: the feed of the moves the loop changes below [m/s] (3 m/min)
+FEED = 0.05
+
+
+def _stream(run: AxisRun, start: float, seconds: float) -> None:
+    """A 100 Hz joint_commands position stream going on at FEED from ``start`` for ``seconds``."""
+    for k in range(round(seconds / 0.01)):
+        assert not run.send(
+            (JOINT_COMMANDS, joint_state([JOINT], position=[start + FEED * k * 0.01]))
+        )
+        run.run(0.01)
+
+
+@pytest.mark.parametrize(
+    "first, then",
+    [
+        ("cmd_vel", "cmd_position"),
+        ("cmd_vel", "joint_trajectory"),
+        ("cmd_position", "joint_trajectory"),
+        ("joint_trajectory", "cmd_position"),
+        ("joint_trajectory", "joint_commands"),
+    ],
+)
+def test_a_command_of_another_kind_mid_move_changes_loops_without_a_jump(first, then):
+    """Bumpless transfer: a move at FEED taken over mid-way by a command of another kind that
+    goes on the same way. Between position-loop commands the set-point goes on from where it
+    was (the following error kept); from the velocity loop it starts ahead of the feedback by
+    the error the position loop needs at that speed, v/K_v. Either way the table never backs
+    up and its acceleration stays within the axis' limits; a set-point taken from the feedback
+    instead dropped the loop's speed demand to 0, braked the table at the torque limit
+    (~43 m/s²) and moved it back before it caught up."""
+    run = AxisRun(command_timeout=0.0, servo__kv=KV)
+    run.run(0.01)
+
+    def move(kind: str, distance: float, seconds: float) -> None:
+        """``distance`` on from the set-point now (a trajectory in ``seconds``)."""
+        end = run.samples.setpoint[-1] + distance
+        message = {
+            "cmd_vel": lambda: twist(FEED),
+            "cmd_position": lambda: point(end),
+            "joint_trajectory": lambda: trajectory([(seconds, end, None)]),
+        }[kind]()
+        assert not run.send((kind, message))
+
+    move(first, 0.05, 1.0)
+    run.run(0.3)
+    switch = len(run.samples)
+    error_before = run.samples.following_error()[-1]
+    if then == "joint_commands":
+        _stream(run, run.samples.setpoint[-1], 0.3)
+    else:
+        move(then, 0.03, 0.6)
+    run.run(0.6)
+    t, _, v, _ = run.joints()
+    after = slice(switch - 1, None)
+    assert v[after].min() > -1e-4  # never against the move
+    acceleration = np.diff(v[after]) / np.diff(t[after])
+    assert np.abs(acceleration).max() < node_defaults()["limits.max_acceleration"]
+    # the following error goes on: kept, or from the velocity loop the position loop's v/K_v
+    error_after = run.samples.following_error()[switch]
+    expected = FEED / KV if first == "cmd_vel" else error_before
+    assert error_after == pytest.approx(expected, rel=0.1)
