@@ -17,7 +17,8 @@ converted to ω here).
 Coordinates are travel from program zero [m]; M0 (program stop) is taken as an end of block
 with no wait (nobody presses cycle start), M2/M30 end the program.
 
-As a CNC does, a block may not give one address twice (``G1 Z5 Z6``, two F or P words) nor two
+As on a CNC, a block's G words hold for all its words whatever their order (``Z1 G20`` is an
+inch), and a block may not give one address twice (``G1 Z5 Z6``, two F or P words) nor two
 G words of one modal group (``G0 G1``, ``G20 G21``, ``G90 G91``). A LOAD force or amplitude
 beyond the axis' ``limits.max_force`` is refused when the program is parsed (``max_force``;
 `check_loads` for a limit known later, a live node's), naming the line and the word: it is the
@@ -210,22 +211,24 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
         dwell: float | None = None
         p_word: float | None = None
         new_motion = None
+        # the G words first: as on a CNC, a block's units and modes hold for all its words,
+        # wherever they stand in it (Z1 G20 is an inch)
+        for value in (v for letter, v in words if letter == "G"):
+            if value in (0, 1):
+                new_motion = RAPID if value == 0 else FEED
+            elif value == 4:
+                dwell = math.nan  # P follows
+            elif value in (20, 21):
+                unit = INCH if value == 20 else MM
+            elif value in (90, 91):
+                absolute = value == 90
+            else:
+                raise ProgramError(f"line {line}: unsupported word 'G{value:g}'")
         for letter, value in words:
             word = f"{letter}{value:g}"
-            if letter == "N":
+            if letter in "GN":
                 continue
-            if letter == "G":
-                if value in (0, 1):
-                    new_motion = RAPID if value == 0 else FEED
-                elif value == 4:
-                    dwell = math.nan  # P follows
-                elif value in (20, 21):
-                    unit = INCH if value == 20 else MM
-                elif value in (90, 91):
-                    absolute = value == 90
-                else:
-                    raise ProgramError(f"line {line}: unsupported word {word!r}")
-            elif letter == "M":
+            if letter == "M":
                 if value == 0:
                     continue
                 if value in (2, 30):

@@ -45,6 +45,17 @@ def test_repeatable_words_still_pass() -> None:
 
 
 @pytest.mark.parametrize(
+    "block", ["G20 G1 Z1 F10", "G1 Z1 F10 G20", "Z1 F10 G1 G20", "F10 Z1 G20 G1"]
+)
+def test_a_blocks_units_hold_for_all_its_words_wherever_they_stand(block: str) -> None:
+    """As on a CNC, the order of a block's words does not matter: before the fix the words
+    ahead of G20 were read in mm (Z1 G20 moved 1 mm, not 25.4)."""
+    (move,) = parse(f"G21 G90\n{block}\n").blocks
+    assert move.target == pytest.approx(0.0254, rel=1e-9)
+    assert move.feed == pytest.approx(10 * 0.0254 / 60, rel=1e-9)
+
+
+@pytest.mark.parametrize(
     ("comment", "word"),
     [
         ("(LOAD Z=5e5)", "line 2: LOAD Z=500000"),
