@@ -256,6 +256,7 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
                     )
             else:
                 raise ProgramError(f"line {line}: unsupported word {word!r}")
+        motion = new_motion or motion  # modal: a G0/G1 beside G4 holds for the next blocks
         if dwell is not None:
             if p_word is None:
                 raise ProgramError(f"line {line}: G4 needs P<seconds ≥ 0>")
@@ -266,7 +267,6 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
             continue
         if p_word is not None:
             raise ProgramError(f"line {line}: word 'P{p_word:g}' without G4")
-        motion = new_motion or motion
         if target is None:
             continue
         if motion is None:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from ballscrew_ros.motion.gcode import FEED, Block, Program, ProgramError, parse
+from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Block, Program, ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, run_offline
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.operating_point import Load
@@ -53,6 +53,13 @@ def test_a_blocks_units_hold_for_all_its_words_wherever_they_stand(block: str) -
     (move,) = parse(f"G21 G90\n{block}\n").blocks
     assert move.target == pytest.approx(0.0254, rel=1e-9)
     assert move.feed == pytest.approx(10 * 0.0254 / 60, rel=1e-9)
+
+
+def test_a_motion_word_beside_a_dwell_stays_in_force() -> None:
+    """G0 G4 P0.5 dwells and leaves G0 in force: before the fix the next Z10 was fed at F100."""
+    program = parse("G21 G90\nG1 Z1 F100\nG0 G4 P0.5\nZ10\n")
+    assert [b.kind for b in program.blocks] == [FEED, DWELL, RAPID]
+    assert program.blocks[2].feed is None
 
 
 @pytest.mark.parametrize(
