@@ -54,6 +54,11 @@ from ballscrew_ros.solvers.static import static_equilibrium
 STANDSTILL_SPEED = 1e-12
 #: ξ change after which M and K_s are rebuilt for the new nut position.
 XI_REBUILD = 1e-4
+#: the most output a run keeps in memory (the samples; concatenating them needs twice that)
+MAX_SAMPLE_BYTES = 1 << 30
+#: the most Newmark steps a run may take (about a day on the fast path): beyond it the duration
+#: or the step is a typo, and a step count this large no longer fits the kernels' integers
+MAX_STEPS = 10**11
 
 
 @dataclass
@@ -116,6 +121,16 @@ def _row_shapes() -> dict[str, tuple[int, ...]]:
     """The shape of one row of each Samples field (once: the node makes a Samples per period)."""
     blank = Samples()
     return {f.name: getattr(blank, f.name).shape[1:] for f in fields(Samples)}
+
+
+#: the bytes of one Samples row
+SAMPLE_ROW_BYTES: int = sum(column.nbytes for column in vars(Samples.empty(1)).values())
+
+
+def max_run_duration(period: float, dt: float) -> float:
+    """The longest run [s] whose samples at the output ``period`` [s] fit MAX_SAMPLE_BYTES and
+    whose Newmark steps ``dt`` [s] stay within MAX_STEPS."""
+    return min(MAX_SAMPLE_BYTES / SAMPLE_ROW_BYTES * period, MAX_STEPS * dt)
 
 
 VELOCITY, POSITION, TRAJECTORY, TORQUE = "velocity", "position", "trajectory", "torque"

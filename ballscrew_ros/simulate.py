@@ -43,18 +43,21 @@ from ballscrew_ros.params import (
 )
 from ballscrew_ros.schema import check_fields, flatten, param, spec_field, spec_of
 from ballscrew_ros.servo import ServoLimits
-from ballscrew_ros.session import AxisCommand, Samples, Session, default_limits
+from ballscrew_ros.session import (
+    MAX_SAMPLE_BYTES,
+    MAX_STEPS,
+    SAMPLE_ROW_BYTES,
+    AxisCommand,
+    Samples,
+    Session,
+    default_limits,
+)
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
 #: share of the run discarded as the start-up transient before the steady-state figures
 TRANSIENT_SHARE = 0.2
 #: output sample period when none is given (10 kHz: well above the 2400 rad/s axial mode)
 DEFAULT_OUTPUT_PERIOD = 1e-4
-#: the most output a run keeps in memory (the samples; concatenating them needs twice that)
-MAX_SAMPLE_BYTES = 1 << 30
-#: the most Newmark steps a run may take (about a day on the fast path): beyond it the duration
-#: or the step is a typo, and a step count this large no longer fits the kernels' integers
-MAX_STEPS = 10**11
 
 
 @dataclass(frozen=True)
@@ -102,7 +105,7 @@ class Scenario:
         """Refuse, before anything is allocated, a run too large to hold or to finish."""
         period, dt = self.sample_period, self.params.integrator.dt
         rows = self.duration / period
-        size = rows * _SAMPLE_ROW_BYTES
+        size = rows * SAMPLE_ROW_BYTES
         if size > MAX_SAMPLE_BYTES:
             raise ParameterError(
                 f"duration = {self.duration:g} s at an output period of {period:g} s is "
@@ -116,9 +119,6 @@ class Scenario:
                 f"duration = {self.duration:g} s at integrator.dt = {dt:g} s is {steps:.3g} "
                 f"Newmark steps (at most {MAX_STEPS:.0e}): shorten the duration or raise dt"
             )
-
-
-_SAMPLE_ROW_BYTES = sum(column.nbytes for column in vars(Samples.empty(1)).values())
 
 
 @dataclass(frozen=True)

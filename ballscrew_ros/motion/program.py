@@ -34,7 +34,7 @@ from ballscrew_ros.motion.trajectory import TrajectoryPoint
 from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
-from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session
+from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session, max_run_duration
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
 SAMPLE = 0.01  # s between the trajectory points of a planned block
@@ -88,15 +88,20 @@ def _move(start: float, target: float, velocity: float, limits: ProfileLimits) -
 
 
 def plan(
-    program: Program, zero: float, limits: ServoLimits, lead: float = LOAD_LEAD
+    program: Program,
+    zero: float,
+    limits: ServoLimits,
+    lead: float = LOAD_LEAD,
+    max_duration: float = math.inf,
 ) -> list[PlannedBlock]:
     """The program's blocks as trajectories from program zero ``zero`` [m from the fixed end],
     with ``lead`` at rest before a block with a new load; ProgramError for a target outside the
-    soft travel limits."""
+    soft travel limits, or for the block that takes the program past ``max_duration`` [s] (the
+    longest run an offline run holds; checked before the block's points are sampled)."""
     prof = limits.profile
-    out, position, load = [], zero, Load()
+    out, position, load, elapsed = [], zero, Load(), 0.0
     for b in program.blocks:
-        planned = _plan_block(b, position, zero, limits, prof)
+        planned = _plan_block(b, position, zero, limits, prof, elapsed + lead, max_duration)
         if planned.points and b.load != load and lead > 0:
             load = b.load
             hold = TrajectoryPoint(lead, position, 0.0, 0.0)
@@ -106,16 +111,25 @@ def plan(
                 points=(hold, *(replace(p, time=p.time + lead) for p in planned.points)),
             )
         out.append(planned)
+        elapsed += planned.total
         if planned.points:
             position = planned.points[-1].position
     return out
 
 
 def _plan_block(
-    b: Block, position: float, zero: float, limits: ServoLimits, prof: ProfileLimits
+    b: Block,
+    position: float,
+    zero: float,
+    limits: ServoLimits,
+    prof: ProfileLimits,
+    start: float = 0.0,
+    max_duration: float = math.inf,
 ) -> PlannedBlock:
-    """One block from rest at ``position``, without a lead."""
+    """One block from rest at ``position``, without a lead; ProgramError for one that, begun
+    at the program's time ``start`` [s], ends past ``max_duration`` [s]."""
     if b.kind == DWELL:
+        _check_end(b, start + b.dwell, max_duration)
         points = (TrajectoryPoint(b.dwell, position, 0.0, 0.0),) if b.dwell > 0 else ()
         return PlannedBlock(b, points, b.dwell)
     target = zero + b.target
@@ -129,6 +143,7 @@ def _plan_block(
         return PlannedBlock(b, (), 0.0)
     velocity = prof.velocity if b.feed is None else min(b.feed, prof.velocity)  # None: a rapid
     move = _move(position, target, velocity, prof)
+    _check_end(b, start + move.duration, max_duration)
     times = [k * SAMPLE for k in range(1, int(move.duration / SAMPLE) + 1)]
     if not times or times[-1] < move.duration - 1e-9:
         times.append(move.duration)
@@ -138,6 +153,15 @@ def _plan_block(
         samples.append(TrajectoryPoint(t, p, v, a))
     samples[-1] = TrajectoryPoint(move.duration, target, 0.0, 0.0)
     return PlannedBlock(b, tuple(samples), move.duration)
+
+
+def _check_end(b: Block, end: float, max_duration: float) -> None:
+    if end > max_duration:
+        raise ProgramError(
+            f"line {b.line} ({b.text}): by this block's end the program runs {end:.6g} s, "
+            f"beyond the {max_duration:.6g} s a run holds at this output period and "
+            "integrator.dt"
+        )
 
 
 @dataclass
@@ -322,7 +346,8 @@ def run_offline(
     axial_weight: float = 0.0,
 ) -> OfflineRun:
     """Run ``program`` through a session from rest at ξ = ``position`` (program zero), as fast
-    as possible; ProgramError for a program that cannot run on this axis, EnvelopeError (at
+    as possible; ProgramError for a program that cannot run on this axis or that runs longer
+    than a run's samples and steps hold (session.max_run_duration), EnvelopeError (at
     the end of the block in which it happened) for a run whose model leaves the physical
     envelope. ``limits`` and ``cascade``: the servo limits and, in drive.model = servo, the
     drive's servo settings (default: the node's limits.*, servo.*); ``axial_weight`` [N]: the
@@ -337,7 +362,8 @@ def run_offline(
         axial_weight=axial_weight,
     )
     zero = session.feed_position
-    planned = plan(program, zero, session.limits, lead)
+    longest = max_run_duration(session.output_period, params.integrator.dt) - SETTLE
+    planned = plan(program, zero, session.limits, lead, longest)
     for pb in planned:  # before the run: servo mode refuses a LOAD its motor cannot hold
         try:
             session.check_load(pb.block.load.force)

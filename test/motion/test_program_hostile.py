@@ -13,10 +13,11 @@ from pathlib import Path
 import pytest
 
 from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Block, Program, ProgramError, parse
-from ballscrew_ros.motion.program import EnvelopeError, run_offline
+from ballscrew_ros.motion.program import EnvelopeError, plan, run_offline
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
+from ballscrew_ros.session import default_limits
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
 MAX_FORCE = node_defaults()["limits.max_force"]
@@ -122,6 +123,28 @@ def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: P
         r.stderr,
     ), r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("block", ["G4 P99999999", "G1 Z10 F0.00001"])
+def test_a_program_longer_than_a_run_holds_is_refused_before_it_runs(block: str) -> None:
+    """Before the fix the dwell of three years ended in a MemoryError traceback (745 GiB of
+    samples), and the feed of 10 µm/min planned 6e9 trajectory points before it got there."""
+    with pytest.raises(
+        ProgramError,
+        match=rf"line 2 \({re.escape(block)}\): by this block's end the program runs "
+        r"[0-9.e+]+ s, beyond the [0-9.]+ s a run holds",
+    ):
+        run_offline(parse(f"G21 G90\n{block}\nM30\n"), FAST)
+
+
+def test_the_block_that_passes_max_duration_is_named() -> None:
+    limits = default_limits(FAST)
+    program = parse("G21 G90\nG4 P2\nG1 Z1 F600\nG4 P3\n")
+    assert plan(program, 0.5, limits, lead=0.0, max_duration=5.5)[-1].duration == 3.0
+    with pytest.raises(
+        ProgramError, match=r"line 4 \(G4 P3\): .* runs 5\.1[0-9]* s, beyond the 5 s"
+    ):
+        plan(program, 0.5, limits, lead=0.0, max_duration=5.0)
 
 
 def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:
