@@ -32,6 +32,8 @@ class SimRun:
 
 def check_out_folder(out: Path) -> None:
     """Nothing is overwritten: the folder must be new or empty."""
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {out}: exists and is not a folder; choose a new one")
     if out.exists() and any(out.iterdir()):
         raise ParameterError(
             f"--out {out}: folder exists and is not empty; "

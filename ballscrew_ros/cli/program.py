@@ -31,7 +31,7 @@ from ballscrew_ros.file_input import MAX_TEXT_BYTES, read_text
 from ballscrew_ros.motion.gcode import ProgramError, parse
 from ballscrew_ros.motion.program import EnvelopeError, OfflineRun, ProgramRun, run_offline
 from ballscrew_ros.node_settings import axial_weight, cascade_overrides, node_defaults
-from ballscrew_ros.params import ModelParams, ParameterError, parse_overrides
+from ballscrew_ros.params import ModelParams, parse_overrides
 from ballscrew_ros.session import default_limits
 from ballscrew_ros.solvers.backend import BACKENDS, DEFAULT_BACKEND
 
@@ -174,11 +174,10 @@ def main(argv: list[str] | None = None) -> int:
         for w in program.warnings:
             print(f"ballscrew-program: warning: {w}", file=sys.stderr)
         if args.command == "run":
-            if args.out and Path(args.out).exists() and any(Path(args.out).iterdir()):
-                raise ParameterError(
-                    f"--out {args.out}: folder exists and is not empty; "
-                    "choose a new one (nothing is overwritten)"
-                )
+            if args.out:
+                from ballscrew_ros.sim_outputs import check_out_folder  # matplotlib: with --out
+
+                check_out_folder(Path(args.out))
             result = run_offline(
                 program,
                 params,
@@ -214,7 +213,7 @@ def main(argv: list[str] | None = None) -> int:
     except EnvelopeError as exc:
         print(f"ballscrew-program: error: {exc}", file=sys.stderr)
         return 3
-    except BallscrewError as exc:  # a program, parameter or model failure the message names
+    except (BallscrewError, OSError) as exc:  # what the message names, a file it cannot write
         print(f"ballscrew-program: error: {exc}", file=sys.stderr)
         return 2
 

@@ -97,6 +97,24 @@ def test_cli_run_refuses_the_load_with_exit_2(tmp_path: Path) -> None:
     assert "Traceback" not in r.stderr and "final_position_m" not in r.stdout
 
 
+def test_cli_run_refuses_an_out_that_is_a_file_with_exit_2(tmp_path: Path) -> None:
+    """Before the fix: a NotADirectoryError traceback (exit 1)."""
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 G90\nG1 Z1 F600\nM30\n")
+    out = tmp_path / "notes.txt"
+    out.write_text("kept\n")
+    r = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert r.returncode == 2, r.stderr
+    assert f"--out {out}: exists and is not a folder" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and out.read_text() == "kept\n"
+
+
 def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: Path) -> None:
     """D21 offline: within limits.max_force, but beyond the servo drive's holding force."""
     prog = tmp_path / "p.nc"
