@@ -157,7 +157,13 @@ def checked_scenario_values(values: Mapping[str, Any], where: str) -> dict[str, 
 
 
 def scenario_from_mapping(data: Mapping[str, Any], source: str = "scenario") -> dict[str, Any]:
-    """Scenario YAML → keyword values, every name and value checked against the schema."""
+    """Scenario YAML → keyword values, every name and value checked against the schema; an
+    empty file is an error, as an empty parameter file is (its values were meant to be used)."""
+    if not data:
+        raise ParameterError(
+            f"{source}: no scenario given (the file is empty); name no file to run with the "
+            "defaults and the flags"
+        )
     unknown = sorted(set(data) - set(SCENARIO_KEYS) - {"ballscrew"}, key=str)
     if unknown:
         raise ParameterError(

@@ -150,6 +150,22 @@ def test_bad_scenario_key(tmp_path):
     assert proc.returncode == 2 and "speed" in proc.stderr and "unknown scenario key" in proc.stderr
 
 
+@pytest.mark.parametrize("text", ["", "# nothing\n", "{}\n"])
+def test_an_empty_scenario_file_is_refused(tmp_path, text):
+    """Before the fix an empty scenario ran the flags' scenario (exit 0)."""
+    from ballscrew_ros.params import ParameterError, read_yaml
+    from ballscrew_ros.simulate import scenario_from_mapping
+
+    f = tmp_path / "empty.yaml"
+    f.write_text(text)
+    with pytest.raises(ParameterError, match="no scenario given \\(the file is empty\\)"):
+        scenario_from_mapping(read_yaml(f), str(f))
+    if not text:
+        proc = sim("run", "--scenario", str(f), "--duration", "0.001", "--quiet", check=False)
+        assert proc.returncode == 2 and f"{f}: no scenario given" in proc.stderr, proc.stderr
+        assert "Traceback" not in proc.stderr
+
+
 def test_run_size_is_checked_before_allocating():
     from ballscrew_ros.params import ParameterError, load_params
     from ballscrew_ros.simulate import MAX_SAMPLE_BYTES, Scenario
