@@ -133,9 +133,9 @@ def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
     comments: list[str] = []
     current: list[str] = []
     depth = 0
-    for ch in raw:
+    for i, ch in enumerate(raw):
         if depth == 0 and ch == ";":
-            comments.append("".join(raw[raw.index(";") + 1 :]))
+            comments.append(raw[i + 1 :])
             break
         if ch == "(":
             if depth:

@@ -63,6 +63,13 @@ def test_a_motion_word_beside_a_dwell_stays_in_force() -> None:
     assert program.blocks[2].feed is None
 
 
+def test_a_semicolon_comment_after_a_parenthesis_holding_one_is_read() -> None:
+    """Before the fix the ; comment was taken from the first ';' of the line, the one inside
+    the parentheses, and its LOAD was lost."""
+    (block,) = parse("G21 G90\nG1 Z1 F100 (rough; pass 1) ; LOAD Z=5000\n").blocks
+    assert block.load == Load.axial(force=5000.0)
+
+
 @pytest.mark.parametrize(
     ("comment", "word"),
     [
