@@ -184,7 +184,8 @@ def _refuse_repeats(words: list[tuple[str, float]], line: int) -> None:
 
 def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> Program:
     """The blocks of a program; ProgramError names the line and word that cannot run (with
-    ``max_force`` [N]: also a LOAD beyond it, see check_loads)."""
+    ``max_force`` [N]: also a LOAD beyond it, see check_loads), or says that no block takes
+    time (an empty file, or one for other axes)."""
     axis = axis_letter.upper()
     if len(axis) != 1 or axis not in AXIS_LETTERS:
         raise ProgramError(f"--axis-letter {axis_letter!r} is not one of {AXIS_LETTERS}")
@@ -277,6 +278,9 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
         program.blocks.append(
             Block(line, motion, position, feed if motion == FEED else None, 0.0, load, code)
         )
+    if not program.blocks:
+        other = " (its axis words drive other axes: --axis-letter?)" if ignored else ""
+        raise ProgramError(f"no block moves the {axis} axis or dwells: nothing to run{other}")
     if max_force is not None:
         check_loads(program, max_force)
     return program

@@ -122,6 +122,37 @@ def test_cli_run_refuses_an_out_that_is_a_file_with_exit_2(tmp_path: Path) -> No
     assert "Traceback" not in r.stderr and out.read_text() == "kept\n"
 
 
+@pytest.mark.parametrize(
+    ("text", "hint"),
+    [
+        ("", ""),
+        ("%\n(setup only)\nG21 G90 F100\nM30\n", ""),
+        ("G0 X10\nG1 X20 F100\n", "--axis-letter?"),
+    ],
+)
+def test_a_program_with_nothing_to_run_is_refused(text: str, hint: str) -> None:
+    """Before the fix an empty file, or a program for the X axis run on Z, ended with exit 0
+    and a summary of 0 blocks."""
+    with pytest.raises(
+        ProgramError, match=rf"no block moves the Z axis or dwells: .*{re.escape(hint)}"
+    ):
+        parse(text)
+
+
+def test_cli_run_refuses_an_empty_program_with_exit_2(tmp_path: Path) -> None:
+    prog = tmp_path / "p.nc"
+    prog.write_text("")
+    r = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert r.returncode == 2 and "nothing to run" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and not r.stdout
+
+
 def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: Path) -> None:
     """D21 offline: within limits.max_force, but beyond the servo drive's holding force."""
     prog = tmp_path / "p.nc"
