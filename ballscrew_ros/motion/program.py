@@ -361,7 +361,12 @@ def run_offline(
         cascade=cascade,
         axial_weight=axial_weight,
     )
-    zero = session.feed_position
+    zero, travel = session.feed_position, session.limits
+    if not travel.travel_min <= zero <= travel.travel_max:
+        raise ProgramError(
+            f"position ξ = {position:g} puts program zero at {zero:.6f} m, outside the soft "
+            f"travel limits [{travel.travel_min:.6f}, {travel.travel_max:.6f}] m"
+        )
     longest = max_run_duration(session.output_period, params.integrator.dt) - SETTLE
     planned = plan(program, zero, session.limits, lead, longest)
     for pb in planned:  # before the run: servo mode refuses a LOAD its motor cannot hold

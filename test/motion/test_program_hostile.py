@@ -193,6 +193,17 @@ def test_a_program_longer_than_a_run_holds_is_refused_before_it_runs(block: str)
         run_offline(parse(f"G21 G90\n{block}\nM30\n"), FAST)
 
 
+@pytest.mark.parametrize("position", [0.999, 0.01])
+def test_a_program_zero_outside_the_travel_is_refused(position: float) -> None:
+    """Before the fix a dwell-only program at ξ = 0.999 was refused for its trajectory's
+    points[0].positions, naming no position."""
+    with pytest.raises(
+        ProgramError,
+        match=rf"position ξ = {position:g} puts program zero at .* m, outside the soft travel",
+    ):
+        run_offline(parse("G21 G90\nG4 P0.05\nM30\n"), FAST, position=position)
+
+
 def test_the_block_that_passes_max_duration_is_named() -> None:
     limits = default_limits(FAST)
     program = parse("G21 G90\nG4 P2\nG1 Z1 F600\nG4 P3\n")
