@@ -105,10 +105,10 @@ _LOAD_KEYS = {"Z": "force", "AZ": "amplitude", "FREQ": "omega"}
 def _load_comment(text: str, line: int, load: Load, words: list[LoadWord]) -> Load:
     """The load after a ``LOAD`` comment (other comments leave it); its words are appended to
     ``words``."""
-    body = text.strip()
-    if not body.upper().startswith("LOAD"):
+    head, *items = text.split() or [""]
+    if head.upper() != "LOAD":  # (LOADING FIXTURE) is an operator's note
         return load
-    for item in body[4:].split():
+    for item in items:
         key, _, value = item.partition("=")
         word = key.upper()
         name = _LOAD_KEYS.get(word)

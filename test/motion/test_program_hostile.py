@@ -63,6 +63,12 @@ def test_a_motion_word_beside_a_dwell_stays_in_force() -> None:
     assert program.blocks[2].feed is None
 
 
+def test_a_comment_that_only_begins_with_load_is_a_comment() -> None:
+    """Before the fix (LOADING FIXTURE) was refused as a LOAD comment with the word 'ING'."""
+    program = parse("G21 G90\nG1 Z1 F100 (LOADING FIXTURE)\n(load z=100)\nG1 Z2\n")
+    assert [b.load for b in program.blocks] == [Load(), Load.axial(force=100.0)]
+
+
 def test_a_semicolon_comment_after_a_parenthesis_holding_one_is_read() -> None:
     """Before the fix the ; comment was taken from the first ';' of the line, the one inside
     the parentheses, and its LOAD was lost."""
