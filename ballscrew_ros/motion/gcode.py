@@ -17,7 +17,8 @@ converted to ω here).
 Coordinates are travel from program zero [m]; M0 (program stop) is taken as an end of block
 with no wait (nobody presses cycle start), M2/M30 end the program.
 
-As a CNC does, a block may not give one address twice (``G1 Z5 Z6``, two F or P words) nor two
+As on a CNC, a block's G words hold for all its words whatever their order (``Z1 G20`` is an
+inch), and a block may not give one address twice (``G1 Z5 Z6``, two F or P words) nor two
 G words of one modal group (``G0 G1``, ``G20 G21``, ``G90 G91``). A LOAD force or amplitude
 beyond the axis' ``limits.max_force`` is refused when the program is parsed (``max_force``;
 `check_loads` for a limit known later, a live node's), naming the line and the word: it is the
@@ -104,10 +105,10 @@ _LOAD_KEYS = {"Z": "force", "AZ": "amplitude", "FREQ": "omega"}
 def _load_comment(text: str, line: int, load: Load, words: list[LoadWord]) -> Load:
     """The load after a ``LOAD`` comment (other comments leave it); its words are appended to
     ``words``."""
-    body = text.strip()
-    if not body.upper().startswith("LOAD"):
+    head, *items = text.split() or [""]
+    if head.upper() != "LOAD":  # (LOADING FIXTURE) is an operator's note
         return load
-    for item in body[4:].split():
+    for item in items:
         key, _, value = item.partition("=")
         word = key.upper()
         name = _LOAD_KEYS.get(word)
@@ -132,9 +133,9 @@ def _strip_comments(raw: str, line: int) -> tuple[str, list[str]]:
     comments: list[str] = []
     current: list[str] = []
     depth = 0
-    for ch in raw:
+    for i, ch in enumerate(raw):
         if depth == 0 and ch == ";":
-            comments.append("".join(raw[raw.index(";") + 1 :]))
+            comments.append(raw[i + 1 :])
             break
         if ch == "(":
             if depth:
@@ -183,7 +184,8 @@ def _refuse_repeats(words: list[tuple[str, float]], line: int) -> None:
 
 def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> Program:
     """The blocks of a program; ProgramError names the line and word that cannot run (with
-    ``max_force`` [N]: also a LOAD beyond it, see check_loads)."""
+    ``max_force`` [N]: also a LOAD beyond it, see check_loads), or says that no block takes
+    time (an empty file, or one for other axes)."""
     axis = axis_letter.upper()
     if len(axis) != 1 or axis not in AXIS_LETTERS:
         raise ProgramError(f"--axis-letter {axis_letter!r} is not one of {AXIS_LETTERS}")
@@ -210,22 +212,24 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
         dwell: float | None = None
         p_word: float | None = None
         new_motion = None
+        # the G words first: as on a CNC, a block's units and modes hold for all its words,
+        # wherever they stand in it (Z1 G20 is an inch)
+        for value in (v for letter, v in words if letter == "G"):
+            if value in (0, 1):
+                new_motion = RAPID if value == 0 else FEED
+            elif value == 4:
+                dwell = math.nan  # P follows
+            elif value in (20, 21):
+                unit = INCH if value == 20 else MM
+            elif value in (90, 91):
+                absolute = value == 90
+            else:
+                raise ProgramError(f"line {line}: unsupported word 'G{value:g}'")
         for letter, value in words:
             word = f"{letter}{value:g}"
-            if letter == "N":
+            if letter in "GN":
                 continue
-            if letter == "G":
-                if value in (0, 1):
-                    new_motion = RAPID if value == 0 else FEED
-                elif value == 4:
-                    dwell = math.nan  # P follows
-                elif value in (20, 21):
-                    unit = INCH if value == 20 else MM
-                elif value in (90, 91):
-                    absolute = value == 90
-                else:
-                    raise ProgramError(f"line {line}: unsupported word {word!r}")
-            elif letter == "M":
+            if letter == "M":
                 if value == 0:
                     continue
                 if value in (2, 30):
@@ -253,6 +257,7 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
                     )
             else:
                 raise ProgramError(f"line {line}: unsupported word {word!r}")
+        motion = new_motion or motion  # modal: a G0/G1 beside G4 holds for the next blocks
         if dwell is not None:
             if p_word is None:
                 raise ProgramError(f"line {line}: G4 needs P<seconds ≥ 0>")
@@ -263,7 +268,6 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
             continue
         if p_word is not None:
             raise ProgramError(f"line {line}: word 'P{p_word:g}' without G4")
-        motion = new_motion or motion
         if target is None:
             continue
         if motion is None:
@@ -274,6 +278,9 @@ def parse(text: str, axis_letter: str = "Z", max_force: float | None = None) -> 
         program.blocks.append(
             Block(line, motion, position, feed if motion == FEED else None, 0.0, load, code)
         )
+    if not program.blocks:
+        other = " (its axis words drive other axes: --axis-letter?)" if ignored else ""
+        raise ProgramError(f"no block moves the {axis} axis or dwells: nothing to run{other}")
     if max_force is not None:
         check_loads(program, max_force)
     return program

@@ -12,11 +12,12 @@ from pathlib import Path
 
 import pytest
 
-from ballscrew_ros.motion.gcode import FEED, Block, Program, ProgramError, parse
-from ballscrew_ros.motion.program import EnvelopeError, run_offline
+from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Block, Program, ProgramError, parse
+from ballscrew_ros.motion.program import EnvelopeError, plan, run_offline
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
+from ballscrew_ros.session import default_limits
 
 FAST = load_params(overrides={"integrator.dt": 1e-4})
 MAX_FORCE = node_defaults()["limits.max_force"]
@@ -42,6 +43,37 @@ def test_two_words_for_one_address_are_refused(text: str, message: str) -> None:
 def test_repeatable_words_still_pass() -> None:
     program = parse("N10 G21 G90 G1 Z5 F100 M0 M0\n")
     assert [b.target for b in program.blocks] == [pytest.approx(0.005)]
+
+
+@pytest.mark.parametrize(
+    "block", ["G20 G1 Z1 F10", "G1 Z1 F10 G20", "Z1 F10 G1 G20", "F10 Z1 G20 G1"]
+)
+def test_a_blocks_units_hold_for_all_its_words_wherever_they_stand(block: str) -> None:
+    """As on a CNC, the order of a block's words does not matter: before the fix the words
+    ahead of G20 were read in mm (Z1 G20 moved 1 mm, not 25.4)."""
+    (move,) = parse(f"G21 G90\n{block}\n").blocks
+    assert move.target == pytest.approx(0.0254, rel=1e-9)
+    assert move.feed == pytest.approx(10 * 0.0254 / 60, rel=1e-9)
+
+
+def test_a_motion_word_beside_a_dwell_stays_in_force() -> None:
+    """G0 G4 P0.5 dwells and leaves G0 in force: before the fix the next Z10 was fed at F100."""
+    program = parse("G21 G90\nG1 Z1 F100\nG0 G4 P0.5\nZ10\n")
+    assert [b.kind for b in program.blocks] == [FEED, DWELL, RAPID]
+    assert program.blocks[2].feed is None
+
+
+def test_a_comment_that_only_begins_with_load_is_a_comment() -> None:
+    """Before the fix (LOADING FIXTURE) was refused as a LOAD comment with the word 'ING'."""
+    program = parse("G21 G90\nG1 Z1 F100 (LOADING FIXTURE)\n(load z=100)\nG1 Z2\n")
+    assert [b.load for b in program.blocks] == [Load(), Load.axial(force=100.0)]
+
+
+def test_a_semicolon_comment_after_a_parenthesis_holding_one_is_read() -> None:
+    """Before the fix the ; comment was taken from the first ';' of the line, the one inside
+    the parentheses, and its LOAD was lost."""
+    (block,) = parse("G21 G90\nG1 Z1 F100 (rough; pass 1) ; LOAD Z=5000\n").blocks
+    assert block.load == Load.axial(force=5000.0)
 
 
 @pytest.mark.parametrize(
@@ -78,6 +110,55 @@ def test_cli_run_refuses_the_load_with_exit_2(tmp_path: Path) -> None:
     assert "Traceback" not in r.stderr and "final_position_m" not in r.stdout
 
 
+def test_cli_run_refuses_an_out_that_is_a_file_with_exit_2(tmp_path: Path) -> None:
+    """Before the fix: a NotADirectoryError traceback (exit 1)."""
+    prog = tmp_path / "p.nc"
+    prog.write_text("G21 G90\nG1 Z1 F600\nM30\n")
+    out = tmp_path / "notes.txt"
+    out.write_text("kept\n")
+    r = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert r.returncode == 2, r.stderr
+    assert f"--out {out}: exists and is not a folder" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and out.read_text() == "kept\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "hint"),
+    [
+        ("", ""),
+        ("%\n(setup only)\nG21 G90 F100\nM30\n", ""),
+        ("G0 X10\nG1 X20 F100\n", "--axis-letter?"),
+    ],
+)
+def test_a_program_with_nothing_to_run_is_refused(text: str, hint: str) -> None:
+    """Before the fix an empty file, or a program for the X axis run on Z, ended with exit 0
+    and a summary of 0 blocks."""
+    with pytest.raises(
+        ProgramError, match=rf"no block moves the Z axis or dwells: .*{re.escape(hint)}"
+    ):
+        parse(text)
+
+
+def test_cli_run_refuses_an_empty_program_with_exit_2(tmp_path: Path) -> None:
+    prog = tmp_path / "p.nc"
+    prog.write_text("")
+    r = subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.program", "run", str(prog), "--quiet"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert r.returncode == 2 and "nothing to run" in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr and not r.stdout
+
+
 def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: Path) -> None:
     """D21 offline: within limits.max_force, but beyond the servo drive's holding force."""
     prog = tmp_path / "p.nc"
@@ -104,6 +185,39 @@ def test_servo_mode_refuses_a_load_its_motor_cannot_hold_with_exit_2(tmp_path: P
         r.stderr,
     ), r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("block", ["G4 P99999999", "G1 Z10 F0.00001"])
+def test_a_program_longer_than_a_run_holds_is_refused_before_it_runs(block: str) -> None:
+    """Before the fix the dwell of three years ended in a MemoryError traceback (745 GiB of
+    samples), and the feed of 10 µm/min planned 6e9 trajectory points before it got there."""
+    with pytest.raises(
+        ProgramError,
+        match=rf"line 2 \({re.escape(block)}\): by this block's end the program runs "
+        r"[0-9.e+]+ s, beyond the [0-9.]+ s a run holds",
+    ):
+        run_offline(parse(f"G21 G90\n{block}\nM30\n"), FAST)
+
+
+@pytest.mark.parametrize("position", [0.999, 0.01])
+def test_a_program_zero_outside_the_travel_is_refused(position: float) -> None:
+    """Before the fix a dwell-only program at ξ = 0.999 was refused for its trajectory's
+    points[0].positions, naming no position."""
+    with pytest.raises(
+        ProgramError,
+        match=rf"position ξ = {position:g} puts program zero at .* m, outside the soft travel",
+    ):
+        run_offline(parse("G21 G90\nG4 P0.05\nM30\n"), FAST, position=position)
+
+
+def test_the_block_that_passes_max_duration_is_named() -> None:
+    limits = default_limits(FAST)
+    program = parse("G21 G90\nG4 P2\nG1 Z1 F600\nG4 P3\n")
+    assert plan(program, 0.5, limits, lead=0.0, max_duration=5.5)[-1].duration == 3.0
+    with pytest.raises(
+        ProgramError, match=r"line 4 \(G4 P3\): .* runs 5\.1[0-9]* s, beyond the 5 s"
+    ):
+        plan(program, 0.5, limits, lead=0.0, max_duration=5.0)
 
 
 def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:
