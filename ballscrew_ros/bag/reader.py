@@ -94,9 +94,15 @@ def find_mcap(bag: str | os.PathLike[str]) -> Path:
         raise BagNotFoundError(f"bag {path} does not exist")
     if (path / METADATA_FILE).exists():
         name = read_metadata(path).file_name
-        if not (path / name).is_file():
+        file = path / name
+        if file.parent != path:  # "../other/x.mcap", an absolute path: another bag's file
+            raise BagNeedsRepairError(
+                f"bag {path}: metadata.yaml names {name!r}, not a file in the bag "
+                f"directory; run `ballscrew-bag repair {path}`"
+            )
+        if not file.is_file():
             raise BagNotFoundError(f"bag {path}: metadata.yaml names {name!r}, which is missing")
-        return path / name
+        return file
     files = sorted(path.glob("*.mcap"))
     if len(files) != 1:
         kind = BagError if files else BagNotFoundError

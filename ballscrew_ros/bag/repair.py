@@ -51,7 +51,7 @@ from .metadata import METADATA_FILE, read_metadata
 from .qos import DEFAULT_QOS, TopicQos, parse_offered_qos
 from .reader import MCAP_MAGIC, find_mcap
 from .types import SCHEMA_ENCODING, MessageType, message_type
-from .writer import CUSTOM_DATA_RECORD, BagWriter
+from .writer import CUSTOM_DATA_RECORD, BagWriter, refuse_existing
 
 #: the records a repair keeps, but Message: its read() needs the record's length
 _RECORD_TYPES: dict[int, type[Schema | Channel | Chunk | Metadata]] = {
@@ -302,6 +302,11 @@ def _repair(source: Path, mcap_path: Path, output: str | os.PathLike[str] | None
         raise BagExistsError(
             f"{backup} exists from an earlier repair; remove it or repair with -o OUT"
         )
+    if os.path.isdir(source / METADATA_FILE):  # checked before anything is moved
+        raise BagError(
+            f"{source / METADATA_FILE} is a directory; move it away to repair in "
+            "place, or repair with -o OUT"
+        )
     staging = source / ".repair"
     shutil.rmtree(staging, ignore_errors=True)  # left by an interrupted repair of ours
     count, topics = _rewrite(scan.records(), known, staging, file_name=mcap_path.name)
@@ -376,23 +381,28 @@ def _rewrite(
             custom.update(record.metadata)
     schemas: dict[int, Schema] = {}
     topics: dict[int, str] = {}
-    with BagWriter(out, flush_period=3600.0, custom_data=custom, file_name=file_name) as writer:
-        for record in itertools.chain(known, [first] if first is not None else [], records):
-            if isinstance(record, Schema):
-                schemas.setdefault(record.id, record)
-            elif isinstance(record, Channel) and record.id not in topics:
-                if record.schema_id not in schemas:
-                    continue  # its schema was in a lost chunk: its messages cannot be typed
-                definition = _definition(record, schemas[record.schema_id])
-                writer.add_topic(
-                    record.topic, definition.name, qos=_qos(record), definition=definition
-                )
-                topics[record.id] = record.topic
-            elif isinstance(record, Message) and record.channel_id in topics:
-                writer.write(
-                    topics[record.channel_id], record.data, record.log_time, record.publish_time
-                )
-        count = writer.message_count
+    refuse_existing(out)  # before anything is made: what a failure below removes is ours
+    try:
+        with BagWriter(out, flush_period=3600.0, custom_data=custom, file_name=file_name) as w:
+            for record in itertools.chain(known, [first] if first is not None else [], records):
+                if isinstance(record, Schema):
+                    schemas.setdefault(record.id, record)
+                elif isinstance(record, Channel) and record.id not in topics:
+                    if record.schema_id not in schemas:
+                        continue  # its schema was in a lost chunk: its messages cannot be typed
+                    definition = _definition(record, schemas[record.schema_id])
+                    w.add_topic(
+                        record.topic, definition.name, qos=_qos(record), definition=definition
+                    )
+                    topics[record.id] = record.topic
+                elif isinstance(record, Message) and record.channel_id in topics:
+                    w.write(
+                        topics[record.channel_id], record.data, record.log_time, record.publish_time
+                    )
+            count = w.message_count
+    except BaseException:  # a topic refused, a write failed, Ctrl-C: no half-written bag left
+        shutil.rmtree(out, ignore_errors=True)
+        raise
     return count, len(topics)
 
 
@@ -407,5 +417,15 @@ def _definition(channel: Channel, schema: Schema) -> MessageType:
             f"topic {channel.topic!r}: schema encoding {schema.encoding!r} is not "
             f"supported (only {SCHEMA_ENCODING})"
         )
-    type_hash = channel.metadata.get("topic_type_hash") or message_type(schema.name).type_hash
+    type_hash = channel.metadata.get("topic_type_hash") or _store_hash(schema.name)
     return MessageType(schema.name, schema.data.decode(), type_hash)
+
+
+def _store_hash(name: str) -> str:
+    """The type store's hash of a type whose channel recorded none (a writer before Iron); none
+    for a type the store does not know (a driver's own message): its schema is copied as
+    recorded all the same."""
+    try:
+        return message_type(name).type_hash
+    except BagError:
+        return ""
