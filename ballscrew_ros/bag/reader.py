@@ -158,19 +158,16 @@ def read_summary(mcap_path: Path) -> Summary:
 
 
 def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
-    """metadata.yaml plus the MCAP summary; BagError if they disagree."""
+    """metadata.yaml plus the MCAP summary; BagError if they disagree (counts, times, types)."""
     path = bag_directory(bag)
     meta = read_metadata(path)
     mcap_path = find_mcap(path)
     summary = read_summary(mcap_path)
-    stats = summary.statistics
-    assert stats is not None
-    counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
-    listed = {t.name: t.message_count for t in meta.topics if t.message_count}
-    if stats.message_count != meta.message_count or counts != listed:
+    disagreement = _disagreement(meta, summary)
+    if disagreement is not None:
+        said, found = disagreement
         raise BagNeedsRepairError(
-            f"bag {path}: metadata.yaml ({meta.message_count} messages) "
-            f"disagrees with {mcap_path.name} ({stats.message_count}); "
+            f"bag {path}: metadata.yaml ({said}) disagrees with {mcap_path.name} ({found}); "
             f"run `ballscrew-bag repair {path}`"
         )
     return BagInfo(
@@ -181,6 +178,33 @@ def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
         chunk_count=len(summary.chunk_indexes),
         compression=tuple(sorted({c.compression or "none" for c in summary.chunk_indexes})),
     )
+
+
+def _disagreement(meta: BagMetadata, summary: Summary) -> tuple[str, str] | None:
+    """(what metadata.yaml says, what the MCAP summary says) of the first thing they disagree
+    on: the message counts, a topic's, the first and last log time, a topic's type."""
+    stats = summary.statistics
+    assert stats is not None
+    counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
+    listed = {t.name: t.message_count for t in meta.topics if t.message_count}
+    if stats.message_count != meta.message_count:
+        return f"{meta.message_count} messages", str(stats.message_count)
+    for topic in sorted(counts.keys() | listed.keys()):
+        if counts.get(topic, 0) != listed.get(topic, 0):
+            return f"{listed.get(topic, 0)} messages on {topic}", str(counts.get(topic, 0))
+    if stats.message_count and (meta.start_ns, meta.end_ns) != (
+        stats.message_start_time,
+        stats.message_end_time,
+    ):
+        return (
+            f"messages from {meta.start_ns} to {meta.end_ns} ns",
+            f"{stats.message_start_time} to {stats.message_end_time} ns",
+        )
+    recorded = _schema_names(summary)
+    for t in meta.topics:
+        if recorded.get(t.name, t.type) != t.type:
+            return f"{t.name} is {t.type}", recorded[t.name]
+    return None
 
 
 def bag_directory(bag: str | os.PathLike[str]) -> Path:
@@ -207,7 +231,10 @@ def bag_directory(bag: str | os.PathLike[str]) -> Path:
 
 def topic_types(bag: str | os.PathLike[str]) -> dict[str, str]:
     """{topic: 'pkg/msg/Type'} of a complete bag file."""
-    summary = read_summary(find_mcap(bag))
+    return _schema_names(read_summary(find_mcap(bag)))
+
+
+def _schema_names(summary: Summary) -> dict[str, str]:
     return {
         c.topic: summary.schemas[c.schema_id].name
         for c in summary.channels.values()

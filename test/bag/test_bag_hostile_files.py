@@ -15,12 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 import scipy.io.wavfile
-from bag_support import PYTHON, TOPICS, sample_stream, serialized
+from bag_support import PYTHON, TOPICS, sample_stream, serialized, write_sample_bag
 
 from ballscrew_ros.analysis.loaders import LoadError, load_signal
-from ballscrew_ros.bag import BagError, BagWriter
-from ballscrew_ros.bag.reader import read_messages
+from ballscrew_ros.bag import BagError, BagNeedsRepairError, BagWriter
+from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.bag.repair import repair
+from ballscrew_ros.replay import ReplayError, describe
 
 #: a recorder in its own process that writes, flushes and then waits for stdin to close
 LIVE_WRITER = textwrap.dedent("""
@@ -116,6 +117,31 @@ def test_compare_refuses_a_bag_whose_metadata_lies(tmp_path: Path) -> None:
     assert "9999" in meta.read_text()
     with pytest.raises(LoadError, match="metadata.yaml .* disagrees with"):
         load_signal(bag, "/axis/imu")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "said"),
+    [
+        ("nanoseconds_since_epoch: 1000000000", "nanoseconds_since_epoch: 1000", "from 1000"),
+        ("nanoseconds: 99750000", "nanoseconds: 7", "to 1000000007 ns"),
+        ("type: sensor_msgs/msg/Imu", "type: std_msgs/msg/String", "/axis/imu is std_msgs"),
+        ("name: /axis/imu", "name: /axis/imu2", "0 messages on /axis/imu"),
+    ],
+)
+def test_info_and_replay_refuse_a_metadata_yaml_whose_times_or_types_lie(
+    tmp_path: Path, old: str, new: str, said: str
+) -> None:
+    """Only the counts were checked: info printed the lying start and end, and replay, which
+    stops at metadata.yaml's end, replayed nothing with exit 0."""
+    bag = tmp_path / "bag"
+    write_sample_bag(bag, 100)
+    meta = bag / "metadata.yaml"
+    assert meta.read_text().count(old) >= 1
+    meta.write_text(meta.read_text().replace(old, new, 1))
+    with pytest.raises(BagNeedsRepairError, match=f"metadata.yaml \\(.*{said}.*\\) disagrees"):
+        bag_info(bag)
+    with pytest.raises(ReplayError, match="disagrees with"):
+        describe(bag)
 
 
 def test_a_wav_without_samples_is_a_load_error(tmp_path: Path) -> None:
