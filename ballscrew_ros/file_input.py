@@ -90,10 +90,11 @@ def read_regular(
 def read_text(
     path: str | os.PathLike[str], limit: int, what: str, error: type[Exception] = ValueError
 ) -> str:
-    """:func:`read_regular` decoded as UTF-8; ``error`` names the offset of a bad byte."""
+    """:func:`read_regular` decoded as UTF-8 (a leading byte order mark, which Windows editors
+    and spreadsheets write, dropped); ``error`` names the offset of a bad byte."""
     data = read_regular(path, limit, what, error)
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as exc:
         raise error(
             f"{Path(path)}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"

@@ -11,6 +11,7 @@ input is a :class:`LoadError` whose message names the file and what was wrong.
 
 from __future__ import annotations
 
+import codecs
 import contextlib
 import csv
 import io
@@ -132,7 +133,9 @@ def load_signal(
             f"{path}: unknown record format {suffix!r} "
             "(csv, tsv, txt, npz, mat, wav, mcap, or a bag or simulator folder)"
         )
-    values = _finite(sig.values, f"{path.name}: channel {sig.name!r}") * scale
+    where = f"{path.name}: channel {sig.name!r}"
+    with np.errstate(over="ignore"):  # finite in g, beyond float in m/s²: refused below
+        values = _finite(_finite(sig.values, where) * scale, f"{where} in m/s2 from {units}")
     return Signal(
         values=values,
         rate=sig.rate,
@@ -248,6 +251,8 @@ def read_table(path: Path) -> dict[str, np.ndarray]:
 
 
 def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
+    if raw.read(len(codecs.BOM_UTF8)) != codecs.BOM_UTF8:  # a spreadsheet's "CSV UTF-8" has it
+        raw.seek(0)
     first, offset = _first_row(raw, path.name)
     if first is None:
         raise LoadError(f"{path.name}: empty file")

@@ -89,6 +89,26 @@ def test_table_dialects_read_alike(tmp_path: Path, content: str) -> None:
     assert sig.rate == pytest.approx(1000.0)
 
 
+@pytest.mark.parametrize("header", ["time,acc\n", ""])
+def test_a_byte_order_mark_is_not_part_of_the_first_cell(tmp_path: Path, header: str) -> None:
+    """A spreadsheet's "CSV UTF-8" export starts with a BOM: the time column went unfound (its
+    name was '\\ufefftime'), a headerless file's first row was taken for a header."""
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbf" + f"{header}0,1.5\n0.001,-2\n0.002,0.25\n".encode())
+    sig = load_signal(path, "acc" if header else "1", time_column=None if header else "0")
+    np.testing.assert_array_equal(sig.values, [1.5, -2.0, 0.25])
+    assert sig.rate == pytest.approx(1000.0)
+
+
+def test_a_value_beyond_float_after_the_unit_conversion_is_refused(tmp_path: Path) -> None:
+    """1e308 g is finite, 1e308 g in m/s² is not: it passed, and the report's RMS was NaN."""
+    path = tmp_path / "spike.csv"
+    path.write_text("t,a\n0,1\n0.001,1e308\n0.002,1\n")
+    assert load_signal(path, "a").values[1] == pytest.approx(1e308)
+    with pytest.raises(LoadError, match="'a' in m/s2 from g: 1 sample.*infinite.*sample 1"):
+        load_signal(path, "a", units="g")
+
+
 def test_headerless_single_column_and_single_row(tmp_path: Path) -> None:
     (tmp_path / "one.csv").write_text("0.5\n0.25\n")
     assert load_signal(tmp_path / "one.csv", rate=RATE).values.tolist() == [0.5, 0.25]

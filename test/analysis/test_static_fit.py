@@ -279,3 +279,12 @@ def test_load_test_reads_as_every_table(tmp_path, name, sep):
     assert test.force.tolist() == [1000.0, -1000.0]
     assert test.z.tolist() == pytest.approx([2.5e-6, -2.5e-6])
     assert test.group_names == ("a", "b") and test.group.tolist() == [0, 1]
+
+
+def test_load_test_with_a_byte_order_mark(tmp_path):
+    """A spreadsheet's "CSV UTF-8" export: force_n was reported missing (found '\ufeffforce_n')."""
+    path = tmp_path / "excel.csv"
+    path.write_bytes(b"\xef\xbb\xbfforce_n,z_um\n1000,2.5\n-1000,-2.5\n")
+    test = static_fit.read_load_test(path)
+    assert test.force.tolist() == [1000.0, -1000.0]
+    assert test.z.tolist() == pytest.approx([2.5e-6, -2.5e-6])
