@@ -394,15 +394,19 @@ def write_params(
     tree: dict[str, dict[str, Any]],
     start: Path | None = None,
     tool: str = "ballscrew-calibrate",
+    *,
+    merge: bool = True,
 ) -> dict[str, Any]:
     """Merge a partial parameter tree into the YAML at ``path`` and return the document written.
 
-    The base is the file at ``path`` if it exists, else the starting parameter file ``start``
-    (so the result can replace it), else nothing. Either may hold its tree at the top level or
-    under ``ballscrew:`` (then the fitted groups go there, where load_params reads them, and
-    the rest of the document stays). A fitted preload form replaces the other one. The result
-    must load with load_params. ``tool``: the command named in the file's header."""
-    base = path if path.exists() else start
+    The base is the file at ``path`` if it exists and ``merge`` (successive calibrations add
+    up there), else the starting parameter file ``start`` (so the result can replace it; it
+    may be ``path`` itself, read before it is replaced), else nothing. Either may hold its
+    tree at the top level or under ``ballscrew:`` (then the fitted groups go there, where
+    load_params reads them, and the rest of the document stays). A fitted preload form
+    replaces the other one. The result must load with load_params. ``tool``: the command
+    named in the file's header."""
+    base = path if merge and path.exists() else start
     document: dict[str, Any] = {}
     if base is not None:
         load_params(base)  # the base must be a valid tree before we add to it

@@ -126,11 +126,11 @@ def run_twin_folder(inp: TwinInputs) -> TwinRun:
     out.mkdir(parents=True, exist_ok=True)
     tree = twin.fitted_tree(result)
     if tree:
-        (out / PARAMS_FILE).unlink(missing_ok=True)
         # the starting file with the fitted values merged (a fitted preload force replaces
-        # its interference), so that it can replace --params
+        # its interference), so that it can replace --params, which may be this very file (an
+        # earlier run's params.yaml, a calibration's); never an earlier run's file merged into
         start = Path(inp.params) if inp.params else None
-        write_params(out / PARAMS_FILE, tree, start, "ballscrew-twin")
+        write_params(out / PARAMS_FILE, tree, start, "ballscrew-twin", merge=False)
     run = TwinRun(
         result=result,
         settings=settings,

@@ -270,6 +270,23 @@ def test_preload_and_stiffness_scale_not_separable(
 
 
 @pytest.mark.slow
+def test_params_from_the_out_folder_are_the_start_not_lost(
+    csv_run: Path, start_files: dict[str, Path], tmp_path: Path
+) -> None:
+    """--params OUT/params.yaml (a calibration's, or an earlier twin's, refined in its folder):
+    the file was deleted before it was read, the run failed with exit 2 and the file was gone."""
+    out = tmp_path / "twin"
+    out.mkdir()
+    params = out / "params.yaml"
+    params.write_bytes(start_files["force"].read_bytes())
+    args = ["--measured", str(csv_run), *CSV_ARGS, "--params", str(params), "--fit", "damping"]
+    assert main([*args, "--out", str(out), *COMMON]) == 0
+    fitted = load_params(params)
+    assert fitted.contact.stiffness_scale == ts.TRUE["contact.stiffness_scale"]  # the start's
+    assert fitted.damping.zeta == pytest.approx(0.03, rel=0.15)
+
+
+@pytest.mark.slow
 def test_true_parameters_correlate(csv_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "twin"
     params = _params_file(tmp_path / "true.yaml", ts.TRUE)
