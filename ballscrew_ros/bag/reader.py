@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 import struct
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import BinaryIO
 
@@ -158,7 +158,8 @@ def read_summary(mcap_path: Path) -> Summary:
 
 
 def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
-    """metadata.yaml plus the MCAP summary; BagError if they disagree (counts, times, types)."""
+    """metadata.yaml plus the MCAP summary; BagError if they disagree (counts, types). The
+    first and last log time are the summary's, whatever metadata.yaml says (_disagreement)."""
     path = bag_directory(bag)
     meta = read_metadata(path)
     mcap_path = find_mcap(path)
@@ -174,15 +175,27 @@ def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
         path=path,
         mcap_path=mcap_path,
         size_bytes=mcap_path.stat().st_size + (path / METADATA_FILE).stat().st_size,
-        metadata=meta,
+        metadata=_summary_times(meta, summary),
         chunk_count=len(summary.chunk_indexes),
         compression=tuple(sorted({c.compression or "none" for c in summary.chunk_indexes})),
     )
 
 
+def _summary_times(meta: BagMetadata, summary: Summary) -> BagMetadata:
+    """``meta`` with the first and last log time of the MCAP summary's statistics."""
+    stats = summary.statistics
+    assert stats is not None
+    if not stats.message_count:
+        return meta
+    return replace(meta, start_ns=stats.message_start_time, end_ns=stats.message_end_time)
+
+
 def _disagreement(meta: BagMetadata, summary: Summary) -> tuple[str, str] | None:
     """(what metadata.yaml says, what the MCAP summary says) of the first thing they disagree
-    on: the message counts, a topic's, the first and last log time, a topic's type."""
+    on: the message counts, a topic's, a topic's type. Not the times: rosbag2 itself writes a
+    starting_time + duration short of the last message when a message older than the first
+    is written after it (SequentialWriter lowers the start but keeps the duration), so the
+    bag's times are taken from the summary (bag_info)."""
     stats = summary.statistics
     assert stats is not None
     counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
@@ -192,14 +205,6 @@ def _disagreement(meta: BagMetadata, summary: Summary) -> tuple[str, str] | None
     for topic in sorted(counts.keys() | listed.keys()):
         if counts.get(topic, 0) != listed.get(topic, 0):
             return f"{listed.get(topic, 0)} messages on {topic}", str(counts.get(topic, 0))
-    if stats.message_count and (meta.start_ns, meta.end_ns) != (
-        stats.message_start_time,
-        stats.message_end_time,
-    ):
-        return (
-            f"messages from {meta.start_ns} to {meta.end_ns} ns",
-            f"{stats.message_start_time} to {stats.message_end_time} ns",
-        )
     recorded = _schema_names(summary)
     for t in meta.topics:
         if recorded.get(t.name, t.type) != t.type:

@@ -122,17 +122,15 @@ def test_compare_refuses_a_bag_whose_metadata_lies(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("old", "new", "said"),
     [
-        ("nanoseconds_since_epoch: 1000000000", "nanoseconds_since_epoch: 1000", "from 1000"),
-        ("nanoseconds: 99750000", "nanoseconds: 7", "to 1000000007 ns"),
         ("type: sensor_msgs/msg/Imu", "type: std_msgs/msg/String", "/axis/imu is std_msgs"),
         ("name: /axis/imu", "name: /axis/imu2", "0 messages on /axis/imu"),
     ],
 )
-def test_info_and_replay_refuse_a_metadata_yaml_whose_times_or_types_lie(
+def test_info_and_replay_refuse_a_metadata_yaml_whose_types_or_topics_lie(
     tmp_path: Path, old: str, new: str, said: str
 ) -> None:
-    """Only the counts were checked: info printed the lying start and end, and replay, which
-    stops at metadata.yaml's end, replayed nothing with exit 0."""
+    """Only the total count was checked: info printed a lying topic type as the bag's, and a
+    topic's count that disagreed read "(N messages) disagrees with … (N)"."""
     bag = tmp_path / "bag"
     write_sample_bag(bag, 100)
     meta = bag / "metadata.yaml"
@@ -142,6 +140,31 @@ def test_info_and_replay_refuse_a_metadata_yaml_whose_times_or_types_lie(
         bag_info(bag)
     with pytest.raises(ReplayError, match="disagrees with"):
         describe(bag)
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        ("nanoseconds_since_epoch: 1000000000", "nanoseconds_since_epoch: 1000"),
+        ("nanoseconds: 99750000", "nanoseconds: 7"),
+    ],
+)
+def test_the_bags_times_are_the_mcap_files_whatever_metadata_yaml_says(
+    tmp_path: Path, old: str, new: str
+) -> None:
+    """metadata.yaml's starting_time and duration are not the bag's times: rosbag2 itself
+    writes a duration short of the last message when one older than the first is written
+    after it. info and replay (which stops at the last message) take them from the MCAP
+    summary; a wrong duration was printed as the bag's and stopped replay at 0 periods."""
+    bag = tmp_path / "bag"
+    write_sample_bag(bag, 100)
+    first, last = bag_info(bag).metadata.start_ns, bag_info(bag).metadata.end_ns
+    meta = bag / "metadata.yaml"
+    assert meta.read_text().count(old) >= 1
+    meta.write_text(meta.read_text().replace(old, new, 1))
+    times = bag_info(bag).metadata
+    assert (times.start_ns, times.end_ns) == (first, last)
+    assert (first, last) == (1_000_000_000, 1_099_750_000)  # sample_stream's first and last
 
 
 def test_a_wav_without_samples_is_a_load_error(tmp_path: Path) -> None:
