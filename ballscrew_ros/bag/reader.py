@@ -18,7 +18,7 @@ from __future__ import annotations
 import os
 import struct
 from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import BinaryIO
 
@@ -94,9 +94,15 @@ def find_mcap(bag: str | os.PathLike[str]) -> Path:
         raise BagNotFoundError(f"bag {path} does not exist")
     if (path / METADATA_FILE).exists():
         name = read_metadata(path).file_name
-        if not (path / name).is_file():
+        file = path / name
+        if file.parent != path:  # "../other/x.mcap", an absolute path: another bag's file
+            raise BagNeedsRepairError(
+                f"bag {path}: metadata.yaml names {name!r}, not a file in the bag "
+                f"directory; run `ballscrew-bag repair {path}`"
+            )
+        if not file.is_file():
             raise BagNotFoundError(f"bag {path}: metadata.yaml names {name!r}, which is missing")
-        return path / name
+        return file
     files = sorted(path.glob("*.mcap"))
     if len(files) != 1:
         kind = BagError if files else BagNotFoundError
@@ -152,29 +158,58 @@ def read_summary(mcap_path: Path) -> Summary:
 
 
 def bag_info(bag: str | os.PathLike[str]) -> BagInfo:
-    """metadata.yaml plus the MCAP summary; BagError if they disagree."""
+    """metadata.yaml plus the MCAP summary; BagError if they disagree (counts, types). The
+    first and last log time are the summary's, whatever metadata.yaml says (_disagreement)."""
     path = bag_directory(bag)
     meta = read_metadata(path)
     mcap_path = find_mcap(path)
     summary = read_summary(mcap_path)
-    stats = summary.statistics
-    assert stats is not None
-    counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
-    listed = {t.name: t.message_count for t in meta.topics if t.message_count}
-    if stats.message_count != meta.message_count or counts != listed:
+    disagreement = _disagreement(meta, summary)
+    if disagreement is not None:
+        said, found = disagreement
         raise BagNeedsRepairError(
-            f"bag {path}: metadata.yaml ({meta.message_count} messages) "
-            f"disagrees with {mcap_path.name} ({stats.message_count}); "
+            f"bag {path}: metadata.yaml ({said}) disagrees with {mcap_path.name} ({found}); "
             f"run `ballscrew-bag repair {path}`"
         )
     return BagInfo(
         path=path,
         mcap_path=mcap_path,
         size_bytes=mcap_path.stat().st_size + (path / METADATA_FILE).stat().st_size,
-        metadata=meta,
+        metadata=_summary_times(meta, summary),
         chunk_count=len(summary.chunk_indexes),
         compression=tuple(sorted({c.compression or "none" for c in summary.chunk_indexes})),
     )
+
+
+def _summary_times(meta: BagMetadata, summary: Summary) -> BagMetadata:
+    """``meta`` with the first and last log time of the MCAP summary's statistics."""
+    stats = summary.statistics
+    assert stats is not None
+    if not stats.message_count:
+        return meta
+    return replace(meta, start_ns=stats.message_start_time, end_ns=stats.message_end_time)
+
+
+def _disagreement(meta: BagMetadata, summary: Summary) -> tuple[str, str] | None:
+    """(what metadata.yaml says, what the MCAP summary says) of the first thing they disagree
+    on: the message counts, a topic's, a topic's type. Not the times: rosbag2 itself writes a
+    starting_time + duration short of the last message when a message older than the first
+    is written after it (SequentialWriter lowers the start but keeps the duration), so the
+    bag's times are taken from the summary (bag_info)."""
+    stats = summary.statistics
+    assert stats is not None
+    counts = {summary.channels[cid].topic: n for cid, n in stats.channel_message_counts.items()}
+    listed = {t.name: t.message_count for t in meta.topics if t.message_count}
+    if stats.message_count != meta.message_count:
+        return f"{meta.message_count} messages", str(stats.message_count)
+    for topic in sorted(counts.keys() | listed.keys()):
+        if counts.get(topic, 0) != listed.get(topic, 0):
+            return f"{listed.get(topic, 0)} messages on {topic}", str(counts.get(topic, 0))
+    recorded = _schema_names(summary)
+    for t in meta.topics:
+        if recorded.get(t.name, t.type) != t.type:
+            return f"{t.name} is {t.type}", recorded[t.name]
+    return None
 
 
 def bag_directory(bag: str | os.PathLike[str]) -> Path:
@@ -201,7 +236,10 @@ def bag_directory(bag: str | os.PathLike[str]) -> Path:
 
 def topic_types(bag: str | os.PathLike[str]) -> dict[str, str]:
     """{topic: 'pkg/msg/Type'} of a complete bag file."""
-    summary = read_summary(find_mcap(bag))
+    return _schema_names(read_summary(find_mcap(bag)))
+
+
+def _schema_names(summary: Summary) -> dict[str, str]:
     return {
         c.topic: summary.schemas[c.schema_id].name
         for c in summary.channels.values()
