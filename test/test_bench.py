@@ -90,6 +90,9 @@ def test_the_motion_benchmark_times_ruckig_on_the_kinematic_axis(capsys):
     assert out["drive_model"] == "kinematic"
     for feed in out["feeds"].values():
         assert feed["ruckig_us_per_period"] > 0 and 0 < feed["ruckig_share_of_period_compute"] < 1
+    assert set(out["trajectory_sample_us"]) == {"100", "10000"}
+    assert all(us > 0 for us in out["trajectory_sample_us"].values())
+    assert out["trajectory_sample_long_over_short"] > 0
     assert motion.main(["--travel-mm", "1", "--set", "drive.model=servo"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert all(feed["ruckig_us_per_period"] is None for feed in out["feeds"].values())

@@ -7,7 +7,8 @@ step) but ``drive.model: kinematic``: ruckig plans the nut's motion only there (
 follows a program's trajectory linearly, session.py), so in servo mode (``--set
 drive.model=servo``) the ruckig figures are null. Prints one JSON line; figures, no pass/fail
 (CPU time of this process, so other load matters less; the share of the period is the figure
-to compare).
+to compare). Also the cost of sampling a joint_trajectory near its end, which the node does
+every output period, at 100 and 10 000 points (a part program's 100 s block), and their ratio.
 """
 
 from __future__ import annotations
@@ -21,13 +22,27 @@ import numpy as np
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.gcode import parse
 from ballscrew_ros.motion.profile import PositionProfile, ProfileStep
-from ballscrew_ros.motion.program import run_offline
+from ballscrew_ros.motion.program import SAMPLE, run_offline
+from ballscrew_ros.motion.trajectory import Trajectory, TrajectoryPoint
 from ballscrew_ros.node_settings import node_model_overrides
 from ballscrew_ros.params import load_params, parse_overrides
 from ballscrew_ros.servo import ProfileLimits
 from ballscrew_ros.units import feed_from_mm_min
 
 FEEDS_MM_MIN = (200, 400, 600, 800)
+#: the joint_trajectory lengths whose sampling is timed [points]
+TRAJECTORY_POINTS = (100, 10_000)
+
+
+def trajectory_sample_us(n_points: int, calls: int = 2000) -> float:
+    """CPU time of one Trajectory.sample near the end of a linear spline of ``n_points`` [µs]."""
+    points = tuple(TrajectoryPoint(SAMPLE * (k + 1), 0.5 + 1e-6 * k) for k in range(n_points))
+    trajectory = Trajectory(points, 0.0, (0.5, 0.0, 0.0))
+    t = points[-2].time
+    t0 = time.process_time()
+    for _ in range(calls):
+        trajectory.sample(t)
+    return (time.process_time() - t0) / calls * 1e6
 
 
 class _TimedProfile(PositionProfile):
@@ -102,6 +117,11 @@ def main(argv: list[str] | None = None) -> int:
             "period_compute_us": wall / len(s) * 1e6,
             "ruckig_share_of_period_compute": prof.seconds / wall if prof.calls else None,
         }
+    sample_us = {n: trajectory_sample_us(n) for n in TRAJECTORY_POINTS}
+    out["trajectory_sample_us"] = {str(n): us for n, us in sample_us.items()}
+    out["trajectory_sample_long_over_short"] = (
+        sample_us[TRAJECTORY_POINTS[-1]] / sample_us[TRAJECTORY_POINTS[0]]
+    )
     print(json.dumps(out))
     return 0
 

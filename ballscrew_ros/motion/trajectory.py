@@ -15,6 +15,7 @@ for more than the limits (a velocity step of a linear one) the axis is clipped t
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from dataclasses import dataclass
 
 from ballscrew_ros.errors import CommandError
@@ -147,6 +148,7 @@ class Trajectory:
                 )
             t, prev = p.time, now
         self._segments = segments
+        self._ends = [seg.t1 for seg in segments]  # rising: sample() bisects them
         self._hold = points[-1].position
 
     @property
@@ -156,9 +158,9 @@ class Trajectory:
 
     def sample(self, t: float) -> tuple[float, float, float]:
         """Set-point (position, velocity, acceleration) at model time t."""
-        if t >= self.end or not self._segments:
+        # the first segment ending at or after t: a bisection, as the node samples a long
+        # trajectory (a part program's 100 s block has 10 000 points) every output period
+        k = bisect_left(self._ends, t)
+        if t >= self.end or k == len(self._segments):
             return self._hold, 0.0, 0.0
-        for seg in self._segments:
-            if t <= seg.t1:
-                return seg.sample(t)
-        return self._hold, 0.0, 0.0
+        return self._segments[k].sample(t)

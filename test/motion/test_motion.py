@@ -108,6 +108,28 @@ def test_spline_meets_the_points(order, fields):
     assert tr.sample(10.0)[0] == pytest.approx(0.5)
 
 
+def test_a_linear_spline_is_sampled_on_the_segment_that_ends_at_t():
+    """sample(t) takes the first segment ending at or after t (bisected among many): at a
+    point's time the velocity of the segment into it, between points the segment's own, before
+    the start the first one's, after the end the hold; a wrong pick shows in the velocity,
+    which a linear spline steps at every point."""
+    n = 1000
+    pts = tuple(TrajectoryPoint(0.01 * (k + 1), 0.5 + 1e-4 * (k % 2)) for k in range(n))
+    tr = Trajectory(pts, 10.0, (0.5, 0.0, 0.0))
+
+    def velocity_into(k: int) -> float:  # of the segment that ends at points[k]
+        before = pts[k - 1].position if k else 0.5
+        return (pts[k].position - before) / 0.01
+
+    for k in (0, 1, 2, 499, 500, 998, n - 2):
+        p, v, a = tr.sample(10.0 + pts[k].time)
+        assert (p, a) == (pytest.approx(pts[k].position, abs=1e-12), 0.0)
+        assert v == pytest.approx(velocity_into(k))
+        assert tr.sample(10.0 + pts[k].time + 0.005)[1] == pytest.approx(velocity_into(k + 1))
+    assert tr.sample(9.0)[1] == pytest.approx(velocity_into(0))  # before: the first segment
+    assert tr.sample(10.0 + pts[-1].time) == (pts[-1].position, 0.0, 0.0)  # held at the end
+
+
 def test_profile_respects_its_limits_per_period():
     prof, T = PositionProfile(1e-3), 1e-3
     p = v = a = 0.0
