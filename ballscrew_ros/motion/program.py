@@ -101,8 +101,10 @@ def plan(
     prof = limits.profile
     out, position, load, elapsed = [], zero, Load(), 0.0
     for b in program.blocks:
-        planned = _plan_block(b, position, zero, limits, prof, elapsed + lead, max_duration)
-        if planned.points and b.load != load and lead > 0:
+        new_load = b.load != load and lead > 0  # a lead at rest before it, if it moves
+        start = elapsed + (lead if new_load else 0.0)
+        planned = _plan_block(b, position, zero, limits, prof, start, max_duration)
+        if planned.points and new_load:
             load = b.load
             hold = TrajectoryPoint(lead, position, 0.0, 0.0)
             planned = replace(
@@ -123,8 +125,8 @@ def _plan_block(
     zero: float,
     limits: ServoLimits,
     prof: ProfileLimits,
-    start: float = 0.0,
-    max_duration: float = math.inf,
+    start: float,
+    max_duration: float,
 ) -> PlannedBlock:
     """One block from rest at ``position``, without a lead; ProgramError for one that, begun
     at the program's time ``start`` [s], ends past ``max_duration`` [s]."""

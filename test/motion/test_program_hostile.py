@@ -220,6 +220,17 @@ def test_the_block_that_passes_max_duration_is_named() -> None:
         plan(program, 0.5, limits, lead=0.0, max_duration=5.0)
 
 
+def test_the_load_lead_counts_only_before_a_block_with_a_new_load() -> None:
+    """A program whose blocks share one load has one lead at rest, not one per block: its
+    planned total is what the bound is held against (a lead counted before every block refused
+    this program, 3 × 1 s of leads against the 0.5 s of room)."""
+    limits = default_limits(FAST)
+    program = parse("G21 G90\n(LOAD Z=100)\nG4 P2\nG4 P2\nG4 P2\n")
+    total = sum(b.total for b in plan(program, 0.5, limits, lead=1.0))
+    assert total == pytest.approx(7.0)
+    assert plan(program, 0.5, limits, lead=1.0, max_duration=total + 0.5)
+
+
 def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:
     """The 1e12 N load of the issue given past the parser (a Program built by hand): before
     the fix the run ended normally with the nut 1951 m from program zero on a 1 m screw."""
