@@ -32,7 +32,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ballscrew_ros.axis.driver import COMMAND_KINDS, AxisDriver, Handover, Received
+from ballscrew_ros.axis.driver import (
+    COMMAND_KINDS,
+    JOINT_TRAJECTORY,
+    AxisDriver,
+    Handover,
+    Received,
+)
 from ballscrew_ros.axis.outputs import output_frames
 from ballscrew_ros.axis.session_factory import axis_session
 from ballscrew_ros.axis.settings import Structure, runtime_settings, structure
@@ -169,11 +175,13 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
                     f"{bag}: {m.topic} has type {m.type!r}, expected one of "
                     f"{', '.join(INPUT_TYPES)}"
                 )
+            role = by_topic[m.topic]
             try:
-                msg = decode_cdr(m.data, m.type)
+                # a trajectory as its bytes, as the node takes it (the driver reads them)
+                msg = bytes(m.data) if role == JOINT_TRAJECTORY else decode_cdr(m.data, m.type)
             except BagError as exc:
                 raise ReplayError(f"{bag}: {m.topic} at {m.log_time_ns} ns: {exc}") from None
-            out[m.log_time_ns].append((by_topic[m.topic], msg, m))
+            out[m.log_time_ns].append((role, msg, m))
     except BagError as exc:
         raise ReplayError(str(exc)) from None
     for items in out.values():

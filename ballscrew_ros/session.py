@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -160,7 +160,7 @@ class AxisCommand:
     mode: str = VELOCITY
     position: float = 0.0
     target_velocity: float = 0.0
-    trajectory: tuple[TrajectoryPoint, ...] = ()
+    trajectory: Sequence[TrajectoryPoint] = ()
     trajectory_start: float = 0.0
     torque: float = 0.0
 

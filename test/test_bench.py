@@ -93,6 +93,11 @@ def test_the_motion_benchmark_times_ruckig_on_the_kinematic_axis(capsys):
     assert set(out["trajectory_sample_us"]) == {"100", "10000"}
     assert all(us > 0 for us in out["trajectory_sample_us"].values())
     assert out["trajectory_sample_long_over_short"] > 0
+    take = out["trajectory_take_ms"]
+    assert take["from_bytes"] > 0 and take["through_rclpy_objects"] > 0
+    assert out["trajectory_take_bytes_over_objects"] == pytest.approx(
+        take["from_bytes"] / take["through_rclpy_objects"]
+    )
     assert motion.main(["--travel-mm", "1", "--set", "drive.model=servo"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert all(feed["ruckig_us_per_period"] is None for feed in out["feeds"].values())

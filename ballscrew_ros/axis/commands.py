@@ -18,8 +18,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from ballscrew_ros.axis.trajectory_message import LayoutError, trajectory_arrays
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.motion.trajectory import TrajectoryPoint, check_points
+from ballscrew_ros.motion.trajectory import TrajectoryPoints, check_points
 from ballscrew_ros.servo import ServoLimits
 
 
@@ -168,31 +169,25 @@ def joint_command(
 
 def trajectory_command(
     msg: Any, joint: str, now: float, max_age: float, limits: ServoLimits
-) -> tuple[TrajectoryPoint, ...]:
-    """The points for ``joint`` of a joint_trajectory message (time_from_start [s] from when
-    the node takes it: a zero stamp means now; a non-zero one is only checked for its age)."""
-    _check_header("", msg.header, msg.header.frame_id, now, max_age)
-    names = list(msg.joint_names)
-    if joint not in names:
-        raise CommandRejected(f"joint_names = {names!r} does not name the joint {joint!r}")
-    k, n = names.index(joint), len(names)
-    points = []
-    for i, p in enumerate(msg.points):
-        pre = f"points[{i}]."
-        position = _entry(p.positions, pre + "positions", k, n)
-        if position is None:
-            raise CommandRejected(f"{pre}positions is empty")
-        t = p.time_from_start.sec + p.time_from_start.nanosec * 1e-9
-        points.append(
-            TrajectoryPoint(
-                t,
-                position,
-                _entry(p.velocities, pre + "velocities", k, n),
-                _entry(p.accelerations, pre + "accelerations", k, n),
-            )
-        )
+) -> TrajectoryPoints:
+    """The points for ``joint`` of a joint_trajectory message, its CDR bytes (what the node
+    takes) or a message object (time_from_start [s] from when the node takes it: a zero stamp
+    means now; a non-zero one is only checked for its age)."""
     try:
-        check_points(tuple(points), limits)
+        m = trajectory_arrays(msg)
+    except LayoutError as exc:
+        raise CommandRejected(str(exc)) from None
+    _check_header("", m.header, m.header.frame_id, now, max_age)
+    if joint not in m.joint_names:
+        raise CommandRejected(f"joint_names = {m.joint_names!r} does not name the joint {joint!r}")
+    if not len(m.time):
+        raise CommandRejected("points: the trajectory has no points")
+    k = m.joint_names.index(joint)
+    positions, velocities, accelerations = (None if v is None else v[:, k] for v in m.values)
+    assert positions is not None  # checked: every point has one per joint name
+    points = TrajectoryPoints(m.time, positions, velocities, accelerations)
+    try:
+        check_points(points, limits)
     except ValueError as exc:
         raise CommandRejected(str(exc)) from None
-    return tuple(points)
+    return points

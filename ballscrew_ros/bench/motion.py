@@ -8,7 +8,9 @@ follows a program's trajectory linearly, session.py), so in servo mode (``--set
 drive.model=servo``) the ruckig figures are null. Prints one JSON line; figures, no pass/fail
 (CPU time of this process, so other load matters less; the share of the period is the figure
 to compare). Also the cost of sampling a joint_trajectory near its end, which the node does
-every output period, at 100 and 10 000 points (a part program's 100 s block), and their ratio.
+every output period, at 100 and 10 000 points (a part program's 100 s block), and their ratio;
+and what taking a 10 000-point one costs the simulation thread, from its bytes as the node takes
+it, against rclpy's message objects (the node's way before), and their ratio.
 """
 
 from __future__ import annotations
@@ -16,9 +18,14 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 
 import numpy as np
+from builtin_interfaces.msg import Duration
+from rclpy.serialization import deserialize_message, serialize_message
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from ballscrew_ros.axis.commands import trajectory_command
 from ballscrew_ros.entry import prepare_process
 from ballscrew_ros.motion.gcode import parse
 from ballscrew_ros.motion.profile import PositionProfile, ProfileStep
@@ -27,11 +34,14 @@ from ballscrew_ros.motion.trajectory import Trajectory, TrajectoryPoint
 from ballscrew_ros.node_settings import node_model_overrides
 from ballscrew_ros.params import load_params, parse_overrides
 from ballscrew_ros.servo import ProfileLimits
+from ballscrew_ros.session import default_limits
 from ballscrew_ros.units import feed_from_mm_min
 
 FEEDS_MM_MIN = (200, 400, 600, 800)
 #: the joint_trajectory lengths whose sampling is timed [points]
 TRAJECTORY_POINTS = (100, 10_000)
+#: the joint of the timed joint_trajectory
+JOINT = "feed_axis_joint"
 
 
 def trajectory_sample_us(n_points: int, calls: int = 2000) -> float:
@@ -43,6 +53,42 @@ def trajectory_sample_us(n_points: int, calls: int = 2000) -> float:
     for _ in range(calls):
         trajectory.sample(t)
     return (time.process_time() - t0) / calls * 1e6
+
+
+def trajectory_take_ms(n_points: int, repeats: int = 3) -> dict[str, float]:
+    """CPU time of taking an ``n_points`` quintic joint_trajectory as the node does, from its CDR
+    bytes to the checked points and the spline [ms], and the same through rclpy's message
+    objects (what the node took before: rclpy's deserialization, then the fields read point by
+    point), each the best of ``repeats``."""
+    msg = JointTrajectory(joint_names=[JOINT])
+    for k in range(n_points):
+        t = SAMPLE * (k + 1)
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=[0.5 + 1e-6 * k],
+                velocities=[1e-4],
+                accelerations=[0.0],
+                time_from_start=Duration(sec=int(t), nanosec=round(t % 1 * 1e9) % 10**9),
+            )
+        )
+    data = serialize_message(msg)
+    limits = default_limits(load_params())
+
+    def take(m: object) -> None:
+        Trajectory(trajectory_command(m, JOINT, 0.0, 0.0, limits), 0.0, (0.5, 0.0, 0.0))
+
+    def best(run: Callable[[], None]) -> float:
+        times = []
+        for _ in range(repeats):
+            t0 = time.process_time()
+            run()
+            times.append(time.process_time() - t0)
+        return min(times) * 1e3
+
+    return {
+        "from_bytes": best(lambda: take(data)),
+        "through_rclpy_objects": best(lambda: take(deserialize_message(data, JointTrajectory))),
+    }
 
 
 class _TimedProfile(PositionProfile):
@@ -122,6 +168,9 @@ def main(argv: list[str] | None = None) -> int:
     out["trajectory_sample_long_over_short"] = (
         sample_us[TRAJECTORY_POINTS[-1]] / sample_us[TRAJECTORY_POINTS[0]]
     )
+    take = trajectory_take_ms(TRAJECTORY_POINTS[-1])
+    out["trajectory_take_ms"] = take
+    out["trajectory_take_bytes_over_objects"] = take["from_bytes"] / take["through_rclpy_objects"]
     print(json.dumps(out))
     return 0
 

@@ -360,6 +360,10 @@ class FeedAxisNode(Node):
                     lambda m, i, kind=kind: self._receive(kind, m, i),
                     COMMAND_DEPTH,
                     callback_group=group,
+                    # a trajectory as its CDR bytes: rclpy builds an object per point (~20 µs
+                    # each, on the simulation thread), axis/trajectory_message.py reads them
+                    # with numpy; the bag records the bytes as they came
+                    raw=kind == JOINT_TRAJECTORY,
                 ),
             )
             for kind, msg_type in (

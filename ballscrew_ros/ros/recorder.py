@@ -139,7 +139,9 @@ class Recorder:
             self.error = str(exc)
 
     def _write(self, topic: str, msg: Any, log_ns: int, publish_ns: int) -> None:
-        self.write(topic, serialize_message(msg), log_ns, publish_ns)
+        """A message object, or its CDR bytes (a raw subscription's: joint_trajectory)."""
+        data = msg if isinstance(msg, bytes) else serialize_message(msg)
+        self.write(topic, data, log_ns, publish_ns)
 
     def handover(self, h: Handover, boundary_ns: int) -> None:
         """What the simulation thread took at the boundary ``boundary_ns``."""

@@ -23,9 +23,11 @@ from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.duration import Duration
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from ballscrew_ros.analysis.calibrate import write_params
 from ballscrew_ros.model.build import build_model
@@ -120,24 +122,34 @@ def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(ax
 
 
 def test_bad_messages_are_counted_in_diagnostics_and_logged(axis):
-    """Over DDS: a bad cmd_vel and a bad cmd_force are rejected, counted in /diagnostics with
-    the last reason and summarised in the log (throttled); a good command after them applies.
-    Each field's check, the reasons and the counts: test/axis/test_driver_guards.py."""
+    """Over DDS: a bad cmd_vel, a bad cmd_force and a joint_trajectory whose bytes end early
+    (a raw publisher's: the node reads a trajectory's bytes itself) are rejected, counted in
+    /diagnostics with the last reason and summarised in the log (throttled); a good command
+    after them applies. Each field's check, the reasons and the counts:
+    test/axis/test_driver_guards.py, test/axis/test_trajectory_message.py."""
     proc, probe = start_axis(axis, domain(65), "command_timeout:=0.0")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(math.nan))
     probe.publisher(WrenchStamped, "cmd_force").publish(wrench(1e6))  # past limits.max_force
+    whole = serialize_message(
+        JointTrajectory(
+            joint_names=["feed_axis_joint"], points=[JointTrajectoryPoint(positions=[0.3])] * 3
+        )
+    )
+    probe.publisher(JointTrajectory, "joint_trajectory").publish(whole[:128])  # in points[2]
 
     def rejected() -> int:
         got = probe.got("/diagnostics")
         return int(diag_values(got[-1])["rejected_messages"]) if got else 0
 
-    probe.wait_for(lambda: rejected() >= 2, "2 rejections in /diagnostics", axis=proc)
+    probe.wait_for(lambda: rejected() >= 3, "3 rejections in /diagnostics", axis=proc)
     reasons = (
         "twist.linear.z = nan is not finite",
         "wrench.force.z = 1e+06 N exceeds limits.max_force = 20000 N",
+        "the message ends early (128 bytes)",
     )
     assert diag_values(probe.got("/diagnostics")[-1])["last_rejection"] in reasons
-    assert any(f"not applied: {r}" in proc.log() for r in reasons), proc.log()
+    for r in reasons:  # the log's reports are throttled (one each 2 s)
+        probe.wait_for(lambda r=r: f"not applied: {r}" in proc.log(), r, axis=proc)
     z_start = joints(probe)[1][0]
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(0.01))  # a good one applies
     # travel, not the speed: at speed_factor 0 the move may be over (the soft limit) before a

@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
 """Replay decodes the recorded commands with rosbags' type store, the live node takes rclpy's
-message objects: the driver must apply both alike. Every command kind (and the applied-parameters
-and reset messages replay handles) is serialized by rclpy, decoded both ways and handed to two
-drivers on a synthetic clock, valid and invalid messages mixed: the rejection reasons and every
-output sample must be equal bit for bit (rosbags gives numpy arrays where rclpy gives
-array.array, a different class for TwistStamped and Twist)."""
+message objects (a joint_trajectory as its bytes, node and replay alike): the driver must apply
+all three alike. Every command kind (and the applied-parameters and reset messages replay
+handles) is serialized by rclpy, decoded each way and handed to three drivers on a synthetic
+clock, valid and invalid messages mixed: the rejection reasons and every output sample must be
+equal bit for bit (rosbags gives numpy arrays where rclpy gives array.array, a different class
+for TwistStamped and Twist)."""
 
 from __future__ import annotations
 
@@ -117,12 +118,18 @@ def servo_commands(z0: float) -> list[tuple[str, object]]:
     ]
 
 
-def decoded(msg: object) -> tuple[object, object]:
-    """``msg`` through the wire: as rclpy decodes it (the node) and as rosbags does (replay)."""
+def decoded(msg: object) -> tuple[object, object, object]:
+    """``msg`` through the wire: as rclpy decodes it, as rosbags does, and as the node and
+    replay take it (a joint_trajectory as its bytes, the other kinds rclpy's object)."""
     data = serialize_message(msg)
     name = type_name(msg)
     assert name in INPUT_TYPES
-    return deserialize_message(data, type(msg)), decode_cdr(data, name)
+    rclpy_msg = deserialize_message(data, type(msg))
+    return (
+        rclpy_msg,
+        decode_cdr(data, name),
+        data if isinstance(msg, JointTrajectory) else rclpy_msg,
+    )
 
 
 def run(driver: AxisDriver, handovers: list[Handover]) -> tuple[list[list[str]], np.ndarray]:
@@ -160,34 +167,33 @@ def driver(servo: bool) -> AxisDriver:
 
 @pytest.mark.parametrize("servo", [False, True], ids=["kinematic", "servo"])
 def test_rosbags_and_rclpy_messages_drive_the_axis_alike(servo: bool) -> None:
-    live, replayed = driver(servo), driver(servo)
-    z0 = live.session.joint_position
+    drivers = [driver(servo) for _ in range(3)]  # rclpy's objects, rosbags', as taken
+    z0 = drivers[0].session.joint_position
     commands = servo_commands(z0) if servo else kinematic_commands(z0)
     changed = runtime_settings({**DEFAULTS, "limits.max_speed": 0.2})
-    live_h, replay_h = [], []
+    handovers: list[list[Handover]] = [[], [], []]
     for kind, msg in commands:
-        a, b = decoded(msg)
-        live_h.append(Handover(received=[Received(kind, a, 0)]))
-        replay_h.append(Handover(received=[Received(kind, b, 0)]))
+        for h, m in zip(handovers, decoded(msg)):
+            h.append(Handover(received=[Received(kind, m, 0)]))
     # the applied-parameters and reset messages, decoded both ways
-    text_a, text_b = decoded(settings_message(changed))
-    empty_a, empty_b = decoded(Empty())
+    text_a, text_b, _ = decoded(settings_message(changed))
+    _, empty_b, _ = decoded(Empty())
     assert settings_from_message(text_a) == settings_from_message(text_b) == changed
     assert isinstance(text_b.data, str) and type(empty_b).__name__.endswith("Empty")
-    live_h.append(Handover(settings=settings_from_message(text_a), reset=True))
-    replay_h.append(Handover(settings=settings_from_message(text_b), reset=True))
-    reasons_a, rows_a = run(live, live_h)
-    reasons_b, rows_b = run(replayed, replay_h)
-    assert reasons_a == reasons_b
-    # both valid and rejected commands were met (so equality above says something)
+    for h, text in zip(handovers, (text_a, text_b, text_a)):
+        h.append(Handover(settings=settings_from_message(text), reset=True))
+    (reasons_a, rows_a), *others = (run(d, h) for d, h in zip(drivers, handovers))
+    # both valid and rejected commands were met (so equality below says something)
     assert any(reasons_a) and not all(reasons_a), reasons_a
-    np.testing.assert_array_equal(rows_a, rows_b)  # bit for bit
+    for reasons, rows in others:
+        assert reasons == reasons_a
+        np.testing.assert_array_equal(rows, rows_a)  # bit for bit
     assert np.ptp(rows_a[:, 0]) > 1e-5  # the commands moved the nut
 
 
 def test_decoded_sequences_are_numpy_arrays() -> None:
     """What the validators meet from rosbags: float sequences as numpy arrays, not lists."""
-    _, b = decoded(JointState(name=[JOINT], position=[0.1], velocity=[], effort=[]))
+    _, b, _ = decoded(JointState(name=[JOINT], position=[0.1], velocity=[], effort=[]))
     assert isinstance(b.position, np.ndarray) and b.velocity.size == 0
 
 
