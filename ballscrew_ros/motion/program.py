@@ -20,7 +20,8 @@ between blocks (the time to see a block end and send the next).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -29,12 +30,21 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 from ballscrew_ros.axis.cascade import CascadeSettings
 from ballscrew_ros.errors import BallscrewError, CommandError
 from ballscrew_ros.model.build import Model
-from ballscrew_ros.motion.gcode import DWELL, Block, Program, ProgramError
+from ballscrew_ros.motion.gcode import DWELL, Block, Program, ProgramError, check_loads
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
+from ballscrew_ros.node_settings import node_profile
 from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
-from ballscrew_ros.session import TRAJECTORY, AxisCommand, Samples, Session, max_run_duration
+from ballscrew_ros.session import (
+    MAX_SAMPLE_BYTES,
+    TRAJECTORY,
+    AxisCommand,
+    Samples,
+    Session,
+    default_limits,
+    max_run_duration,
+)
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
 SAMPLE = 0.01  # s between the trajectory points of a planned block
@@ -53,6 +63,14 @@ ENVELOPE_TRAVEL = TRAVEL_MARGIN
 class EnvelopeError(BallscrewError, RuntimeError):
     """A run whose model left the physical envelope (travel, speed, contact): the text says
     where and when; what was computed after that point is no axis' motion."""
+
+
+@dataclass(frozen=True)
+class RunBound:
+    """The longest a planned program may run [s], and what holds it (the refusal says both)."""
+
+    duration: float
+    held_by: str
 
 
 @dataclass(frozen=True)
@@ -92,18 +110,19 @@ def plan(
     zero: float,
     limits: ServoLimits,
     lead: float = LOAD_LEAD,
-    max_duration: float = math.inf,
+    bound: RunBound | None = None,
 ) -> list[PlannedBlock]:
     """The program's blocks as trajectories from program zero ``zero`` [m from the fixed end],
     with ``lead`` at rest before a block with a new load; ProgramError for a target outside the
-    soft travel limits, or for the block that takes the program past ``max_duration`` [s] (the
-    longest run an offline run holds; checked before the block's points are sampled)."""
+    soft travel limits, or for the block that takes the program past ``bound`` (the longest
+    run an offline run or a live one holds; checked before the block's points are sampled)."""
+    bound = bound or RunBound(math.inf, "")
     prof = limits.profile
     out, position, load, elapsed = [], zero, Load(), 0.0
     for b in program.blocks:
         new_load = b.load != load and lead > 0  # a lead at rest before it, if it moves
         start = elapsed + (lead if new_load else 0.0)
-        planned = _plan_block(b, position, zero, limits, prof, start, max_duration)
+        planned = _plan_block(b, position, zero, limits, prof, start, bound)
         if planned.points and new_load:
             load = b.load
             hold = TrajectoryPoint(lead, position, 0.0, 0.0)
@@ -126,12 +145,12 @@ def _plan_block(
     limits: ServoLimits,
     prof: ProfileLimits,
     start: float,
-    max_duration: float,
+    bound: RunBound,
 ) -> PlannedBlock:
     """One block from rest at ``position``, without a lead; ProgramError for one that, begun
-    at the program's time ``start`` [s], ends past ``max_duration`` [s]."""
+    at the program's time ``start`` [s], ends past ``bound``."""
     if b.kind == DWELL:
-        _check_end(b, start + b.dwell, max_duration)
+        _check_end(b, start + b.dwell, bound)
         points = (TrajectoryPoint(b.dwell, position, 0.0, 0.0),) if b.dwell > 0 else ()
         return PlannedBlock(b, points, b.dwell)
     target = zero + b.target
@@ -145,7 +164,7 @@ def _plan_block(
         return PlannedBlock(b, (), 0.0)
     velocity = prof.velocity if b.feed is None else min(b.feed, prof.velocity)  # None: a rapid
     move = _move(position, target, velocity, prof)
-    _check_end(b, start + move.duration, max_duration)
+    _check_end(b, start + move.duration, bound)
     times = [k * SAMPLE for k in range(1, int(move.duration / SAMPLE) + 1)]
     if not times or times[-1] < move.duration - 1e-9:
         times.append(move.duration)
@@ -157,12 +176,12 @@ def _plan_block(
     return PlannedBlock(b, tuple(samples), move.duration)
 
 
-def _check_end(b: Block, end: float, max_duration: float) -> None:
-    if end > max_duration:
+def _check_end(b: Block, end: float, bound: RunBound) -> None:
+    if end > bound.duration:
         raise ProgramError(
             f"line {b.line} ({b.text}): by this block's end the program runs {end:.6g} s, "
-            f"beyond the {max_duration:.6g} s a run holds at this output period and "
-            "integrator.dt"
+            f"beyond the {bound.duration:.6g} s {bound.held_by}: check the block's feed (F) "
+            "or dwell (P), or split the program"
         )
 
 
@@ -201,6 +220,48 @@ class Series:
             motor_torque=s.motor_torque if servo else None,
             torque_saturated=s.torque_saturated if servo else None,
         )
+
+
+#: a Series' columns at the output period (t, deflection_z, acceleration_z); the others are
+#: at the joint rate
+_OUTPUT_COLUMNS = ("t", "deflection_z", "acceleration_z")
+
+
+def max_series_duration(publish_rate: float, pose_rate: float) -> float:
+    """The longest run [s] whose Series, at the output rate ``publish_rate`` and the joint rate
+    ``pose_rate`` [Hz] (float64 columns; servo mode's two with them), fits MAX_SAMPLE_BYTES:
+    what a live run reads back from the node's recording, as an offline run's samples."""
+    per_output = len(_OUTPUT_COLUMNS)
+    per_joint = len(fields(Series)) - per_output
+    return MAX_SAMPLE_BYTES / (8.0 * (per_output * publish_rate + per_joint * pose_rate))
+
+
+@dataclass(frozen=True)
+class LivePlan:
+    """A program planned for a live node: its limits, program zero and blocks."""
+
+    limits: ServoLimits
+    zero: float  # program zero [m from the fixed end]
+    planned: list[PlannedBlock]
+
+
+def plan_live(
+    program: Program, params: ModelParams, node: Mapping[str, Any], lead: float = LOAD_LEAD
+) -> LivePlan:
+    """``program`` planned for a live node whose parameter values are ``node`` (start_position,
+    joint rates, servo.* and limits.*), before anything is sent to it: ProgramError for a LOAD
+    beyond its limits.max_force, a target outside the soft travel limits, or a program longer
+    than its recording's Series read back holds (max_series_duration)."""
+    check_loads(program, node["limits.max_force"])
+    limits = default_limits(params, profile=node_profile(node))  # as the node caps them
+    zero = node["start_position"] * params.geometry.screw_length
+    rates = node["publish_rate"], node["pose_rate"]
+    bound = RunBound(
+        max_series_duration(*rates) - SETTLE,
+        f"a live run reads back from the node's recording at publish_rate {rates[0]} Hz and "
+        f"pose_rate {rates[1]} Hz (its series within {MAX_SAMPLE_BYTES / 2**30:g} GiB)",
+    )
+    return LivePlan(limits, zero, plan(program, zero, limits, lead, bound))
 
 
 def envelope_breach(series: Series, limits: ServoLimits) -> str:
@@ -370,7 +431,8 @@ def run_offline(
             f"travel limits [{travel.travel_min:.6f}, {travel.travel_max:.6f}] m"
         )
     longest = max_run_duration(session.output_period, params.integrator.dt) - SETTLE
-    planned = plan(program, zero, session.limits, lead, longest)
+    held_by = "a run holds at this output period and integrator.dt"
+    planned = plan(program, zero, session.limits, lead, RunBound(longest, held_by))
     for pb in planned:  # before the run: servo mode refuses a LOAD its motor cannot hold
         try:
             session.check_load(pb.block.load.force)

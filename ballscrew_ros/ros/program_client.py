@@ -7,11 +7,13 @@ cmd_force), then the block's joint_trajectory (which holds the position for the 
 the next block goes out once joint_states shows the block's time has passed. Model time is read from
 the joint_states stamps, so this works with and without /clock and at any speed_factor.
 
-A LOAD beyond the node's limits.max_force is refused before anything is sent (the node would
-refuse the cmd_force). SIGINT and SIGTERM are a feed hold: the client stops the axis (a
-velocity-only joint_commands of 0, which the node ramps down at limits.max_acceleration),
-stops the recording if it started it, and raises :class:`LiveInterrupted` saying where the
-axis stopped; the caller exits 128 + the signal's number.
+A LOAD beyond the node's limits.max_force (the node would refuse the cmd_force), and a program
+longer than the client can read back from the node's recording at its publish_rate and
+pose_rate (motion/program.py ``max_series_duration``), are refused before anything is sent.
+SIGINT and SIGTERM are a feed hold: the client stops the axis (a velocity-only joint_commands
+of 0, which the node ramps down at limits.max_acceleration), stops the recording if it started
+it, and raises :class:`LiveInterrupted` saying where the axis stopped; the caller exits
+128 + the signal's number.
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ from ballscrew_ros.axis.outputs import SERVO_STATE
 from ballscrew_ros.bag.metadata import METADATA_FILE
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.motion.gcode import Program, ProgramError, check_loads
+from ballscrew_ros.motion.gcode import Program, ProgramError
 from ballscrew_ros.motion.program import (
     LOAD_LEAD,
     SETTLE,
@@ -56,16 +58,14 @@ from ballscrew_ros.motion.program import (
     ProgramRun,
     Series,
     envelope_breach,
-    plan,
+    plan_live,
     tabulate,
 )
-from ballscrew_ros.node_settings import node_profile
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.recording import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
 from ballscrew_ros.ros.recorder import STARTED, recording_path
-from ballscrew_ros.session import default_limits
 
 #: the motor torque's and its saturation's indices in servo/state
 SERVO_TORQUE = SERVO_STATE.index("motor_torque_Nm")
@@ -321,8 +321,9 @@ def run_live(
 ) -> LiveRun:
     """Send ``program`` to the running node ``node`` and tabulate its recording; the node must
     be at program zero, its start position (call its ~/reset first). LiveError, ProgramError
-    (a LOAD beyond the node's limits.max_force too), EnvelopeError (the node's model left the
-    physical envelope), LiveInterrupted (SIGINT/SIGTERM: the axis was held)."""
+    (a LOAD beyond the node's limits.max_force, a program longer than its recording can be read
+    back, motion/program.py ``plan_live``: before anything is sent), EnvelopeError (the node's
+    model left the physical envelope), LiveInterrupted (SIGINT/SIGTERM: the axis was held)."""
     c = _Client(domain_id, node, wait)
     with _signals_noted(c):
         return _run_live(c, program, params, out, node, lead)
@@ -346,12 +347,14 @@ def _run_live(
                 "limits.max_speed",
                 "limits.max_acceleration",
                 "limits.max_force",
+                "publish_rate",
+                "pose_rate",
             ]
         )
-        check_loads(program, p["limits.max_force"])
-        limits = default_limits(params, profile=node_profile(p))  # as the node caps them
-        zero = p["start_position"] * params.geometry.screw_length
-        planned = plan(program, zero, limits, lead)
+        # the whole program, checked against the node's limits and rates before anything is
+        # sent: a program that cannot run is refused with the axis and the recording untouched
+        live = plan_live(program, params, p, lead)
+        limits, zero, planned = live.limits, live.zero, live.planned
         if abs(c.latest.position[0] - zero) > AT_ZERO:
             raise LiveError(
                 f"the axis is at {c.latest.position[0]:.6f} m, program zero (its start "

@@ -13,7 +13,14 @@ from pathlib import Path
 import pytest
 
 from ballscrew_ros.motion.gcode import DWELL, FEED, RAPID, Block, Program, ProgramError, parse
-from ballscrew_ros.motion.program import EnvelopeError, plan, run_offline
+from ballscrew_ros.motion.program import (
+    EnvelopeError,
+    RunBound,
+    max_series_duration,
+    plan,
+    plan_live,
+    run_offline,
+)
 from ballscrew_ros.node_settings import node_defaults
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import load_params
@@ -199,6 +206,36 @@ def test_a_program_longer_than_a_run_holds_is_refused_before_it_runs(block: str)
         run_offline(parse(f"G21 G90\n{block}\nM30\n"), FAST)
 
 
+@pytest.mark.parametrize("block", ["G4 P99999999", "G1 Z10 F0.00001"])
+def test_a_program_longer_than_a_live_run_reads_back_is_refused_before_it_is_sent(
+    block: str,
+) -> None:
+    """The live path's planning step (ballscrew-program live runs it on the node's parameters
+    before it records or sends anything): before the fix it had no bound, so the feed of
+    10 µm/min planned 6e9 trajectory points (a hang, then a MemoryError) and the dwell of three
+    years was sent to the node."""
+    node = {**node_defaults(), "pose_rate": 1000}
+    with pytest.raises(
+        ProgramError,
+        match=rf"line 2 \({re.escape(block)}\): by this block's end the program runs "
+        r"[0-9.e+]+ s, beyond the 1342[0-9.]+ s a live run reads back from the node's recording "
+        r"at publish_rate 1000 Hz and pose_rate 1000 Hz .*: check the block's feed \(F\) or "
+        r"dwell \(P\), or split the program",
+    ):
+        plan_live(parse(f"G21 G90\n{block}\nM30\n"), FAST, node)
+
+
+def test_an_hour_long_program_runs_live() -> None:
+    """An hour of 10 mm strokes at 60 mm/min (the series read back at a 1 kHz joint rate is
+    290 MB, the bound 3.7 h; at the shipped pose_rate of 100 Hz it is 10 h), with its load."""
+    assert max_series_duration(1000, 1000) == pytest.approx(13422, abs=1)
+    assert max_series_duration(1000, 100) == pytest.approx(36275, abs=1)
+    strokes = "".join(f"G1 Z{10 * (k % 2)} F60\n" for k in range(1, 361))
+    program = parse(f"G21 G90\n(LOAD Z=1000)\n{strokes}M30\n")
+    live = plan_live(program, FAST, {**node_defaults(), "pose_rate": 1000})
+    assert sum(pb.total for pb in live.planned) == pytest.approx(3600.0, rel=0.01)
+
+
 @pytest.mark.parametrize("position", [0.999, 0.01])
 def test_a_program_zero_outside_the_travel_is_refused(position: float) -> None:
     """Before the fix a dwell-only program at ξ = 0.999 was refused for its trajectory's
@@ -213,11 +250,11 @@ def test_a_program_zero_outside_the_travel_is_refused(position: float) -> None:
 def test_the_block_that_passes_max_duration_is_named() -> None:
     limits = default_limits(FAST)
     program = parse("G21 G90\nG4 P2\nG1 Z1 F600\nG4 P3\n")
-    assert plan(program, 0.5, limits, lead=0.0, max_duration=5.5)[-1].duration == 3.0
+    assert plan(program, 0.5, limits, lead=0.0, bound=RunBound(5.5, "x"))[-1].duration == 3.0
     with pytest.raises(
         ProgramError, match=r"line 4 \(G4 P3\): .* runs 5\.1[0-9]* s, beyond the 5 s"
     ):
-        plan(program, 0.5, limits, lead=0.0, max_duration=5.0)
+        plan(program, 0.5, limits, lead=0.0, bound=RunBound(5.0, "x"))
 
 
 def test_the_load_lead_counts_only_before_a_block_with_a_new_load() -> None:
@@ -228,7 +265,7 @@ def test_the_load_lead_counts_only_before_a_block_with_a_new_load() -> None:
     program = parse("G21 G90\n(LOAD Z=100)\nG4 P2\nG4 P2\nG4 P2\n")
     total = sum(b.total for b in plan(program, 0.5, limits, lead=1.0))
     assert total == pytest.approx(7.0)
-    assert plan(program, 0.5, limits, lead=1.0, max_duration=total + 0.5)
+    assert plan(program, 0.5, limits, lead=1.0, bound=RunBound(total + 0.5, "x"))
 
 
 def test_a_run_that_leaves_the_envelope_stops_with_an_error() -> None:

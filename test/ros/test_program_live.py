@@ -6,6 +6,7 @@ node's recording reproduces the recording exactly."""
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -118,9 +119,12 @@ def test_live_on_a_node_not_recording_records_into_out(tmp_path):
     """A node started without record.path: the program sets it to --out/bag (absolute, whatever
     the node's working directory), reads the path back from ~/record/start's answer, and
     tabulates the finalized bag; a program with an unknown G-code before it is refused with
-    its line and moves nothing (domain offset 16)."""
+    its line and moves nothing, and so is one longer than the recording read back holds (a
+    dwell of three years: before the fix it was sent, the node recording, and the client waited
+    out --timeout) (domain offset 16)."""
     (tmp_path / "p.nc").write_text("G21 G91\nN10 G1 Z1 F600\nM30\n")
     (tmp_path / "bad.nc").write_text("G21 G91\nN10 G1 Z1 F600\nN20 G5 Z2\nM30\n")
+    (tmp_path / "long.nc").write_text("G21 G91\nN10 G1 Z1 F600\nN20 G4 P99999999\nM30\n")
     proc = AxisProcess(domain(16), tmp_path / "axis.log", "pose_rate:=1000", "speed_factor:=1.0")
 
     def live(program: str) -> subprocess.CompletedProcess:
@@ -150,11 +154,20 @@ def test_live_on_a_node_not_recording_records_into_out(tmp_path):
         # an unknown G-code: refused with its line before anything is sent (the good program
         # below then finds the axis still at program zero)
         bad = live("bad.nc")
+        long = live("long.nc")
+        recorded_before = (tmp_path / "out").exists()
         r = live("p.nc")
     finally:
         assert proc.stop() == 0, proc.log()
     assert bad.returncode == 2 and "line 3" in bad.stderr and "G5" in bad.stderr, bad.stderr
     assert "Traceback" not in bad.stderr
+    assert long.returncode == 2, long.stderr
+    assert re.search(
+        r"line 3 \(N20 G4 P99999999\): .* beyond the [0-9.]+ s a live run reads back from the "
+        r"node's recording at publish_rate 1000 Hz and pose_rate 1000 Hz .*split the program",
+        long.stderr,
+    ), long.stderr
+    assert "Traceback" not in long.stderr and not recorded_before
     assert r.returncode == 0, r.stderr + proc.log()
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["blocks"] == 1
