@@ -23,6 +23,7 @@ import math
 import signal
 import threading
 import time
+from array import array
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -131,47 +132,68 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
 def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
     """The published series of a recording (with the motor torque and its saturation of
     servo/state when the node ran the servo drive), the model times [s] at which the node took
-    each joint_trajectory, and that of the first command recorded."""
+    each joint_trajectory, and that of the first command recorded.
+
+    One pass over the bag, keeping of each message only the floats the series needs (8 bytes
+    each, in arrays): the rclpy messages themselves, kept in lists, took 233 MiB and 55 s per
+    minute of a run at 1 kHz joint rate (max_series_duration bounds a live program by this)."""
     try:
         topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
     except (KeyError, ValueError):
         raise LiveError(
             f"{bag}: not a feed_axis recording (no topic roles in custom_data)"
         ) from None
+    servo = "servo_state" in topics  # servo mode: the drive's quantities per joint row
+    # role: its type, and the floats the series takes of a message (the log time of each is kept)
+    fields: dict[str, tuple[type, Callable[[Any], tuple[float, ...]]]] = {
+        "joint_states": (JointState, lambda m: (m.position[0], m.velocity[0])),
+        "deflection": (Vector3Stamped, lambda m: (m.vector.z,)),
+        "accel": (AccelStamped, lambda m: (m.accel.linear.z,)),
+        "following_error": (Float64, lambda m: (m.data,)),
+        "contact": (Float64MultiArray, lambda m: (m.data[0] + m.data[1],)),
+    }
+    if servo:
+        fields["servo_state"] = (
+            Float64MultiArray,
+            lambda m: (m.data[SERVO_TORQUE], m.data[SERVO_SATURATED]),
+        )
+    commands = ("joint_trajectory", "cmd_force")  # of these only the times: not deserialized
+    role_of = {topics[role]: role for role in (*fields, *commands)}
+    times = {role: array("d") for role in role_of.values()}
+    values: dict[str, list[array[float]]] = {}
+    for m in read_messages(bag, topics=list(role_of)):
+        role = role_of[m.topic]
+        times[role].append(m.log_time_ns * 1e-9)
+        if role in fields:
+            cls, take = fields[role]
+            row = take(deserialize_message(m.data, cls))
+            for column, value in zip(values.setdefault(role, [array("d") for _ in row]), row):
+                column.append(value)
+    t_out, t_joint = np.asarray(times["deflection"]), np.asarray(times["joint_states"])
 
-    def msgs(role: str, cls: type) -> list[tuple[float, Any]]:
-        return [
-            (m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
-            for m in read_messages(bag, topics=[topics[role]])
-        ]
+    def at(role: str, k: int, t: np.ndarray) -> np.ndarray:
+        """Column ``k`` of ``role`` at the times ``t`` (the node stamps a period's outputs alike:
+        the same rows, unless the recording lost some)."""
+        own = np.asarray(times[role])
+        i = np.searchsorted(own, t)  # t is in log-time order: i[-1] is the largest
+        if t.size and (i[-1] >= own.size or not np.array_equal(own[i], t)):
+            raise LiveError(f"{bag}: {topics[role]} misses messages of the recorded periods")
+        return np.asarray(values[role][k])[i] if t.size else np.zeros(0)
 
-    joint = msgs("joint_states", JointState)
-    defl = msgs("deflection", Vector3Stamped)
-    acc = dict(msgs("accel", AccelStamped))
-    fe = dict(msgs("following_error", Float64))
-    contact = dict(msgs("contact", Float64MultiArray))
-    # servo mode: the drive's quantities (servo/state, data[0] the motor torque) per joint row
-    servo = dict(msgs("servo_state", Float64MultiArray)) if "servo_state" in topics else None
-    t_joint = np.array([t for t, _ in joint])
-    t_out = np.array([t for t, _ in defl])
     series = Series(
         t=t_out,
-        deflection_z=np.array([m.vector.z for _, m in defl]),
-        acceleration_z=np.array([acc[t].accel.linear.z for t in t_out]),
+        deflection_z=at("deflection", 0, t_out),
+        acceleration_z=at("accel", 0, t_out),
         t_joint=t_joint,
-        position=np.array([m.position[0] for _, m in joint]),
-        velocity=np.array([m.velocity[0] for _, m in joint]),
-        following_error=np.array([fe[t].data for t in t_joint]),
-        loaded_balls=np.array([contact[t].data[0] + contact[t].data[1] for t in t_joint]),
-        motor_torque=(
-            None if servo is None else np.array([servo[t].data[SERVO_TORQUE] for t in t_joint])
-        ),
-        torque_saturated=(
-            None if servo is None else np.array([servo[t].data[SERVO_SATURATED] for t in t_joint])
-        ),
+        position=at("joint_states", 0, t_joint),
+        velocity=at("joint_states", 1, t_joint),
+        following_error=at("following_error", 0, t_joint),
+        loaded_balls=at("contact", 0, t_joint),
+        motor_torque=at("servo_state", 0, t_joint) if servo else None,
+        torque_saturated=at("servo_state", 1, t_joint) if servo else None,
     )
-    starts = [t for t, _ in msgs("joint_trajectory", JointTrajectory)]
-    first = min([*starts, *(t for t, _ in msgs("cmd_force", WrenchStamped))], default=math.nan)
+    starts = list(times["joint_trajectory"])
+    first = min([*starts, *times["cmd_force"]], default=math.nan)
     return series, starts, first
 
 
