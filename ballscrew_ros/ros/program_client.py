@@ -7,11 +7,13 @@ cmd_force), then the block's joint_trajectory (which holds the position for the 
 the next block goes out once joint_states shows the block's time has passed. Model time is read from
 the joint_states stamps, so this works with and without /clock and at any speed_factor.
 
-A LOAD beyond the node's limits.max_force is refused before anything is sent (the node would
-refuse the cmd_force). SIGINT and SIGTERM are a feed hold: the client stops the axis (a
-velocity-only joint_commands of 0, which the node ramps down at limits.max_acceleration),
-stops the recording if it started it, and raises :class:`LiveInterrupted` saying where the
-axis stopped; the caller exits 128 + the signal's number.
+A LOAD beyond the node's limits.max_force (the node would refuse the cmd_force), and a program
+longer than the client can read back from the node's recording at its publish_rate and
+pose_rate (motion/program.py ``max_series_duration``), are refused before anything is sent.
+SIGINT and SIGTERM are a feed hold: the client stops the axis (a velocity-only joint_commands
+of 0, which the node ramps down at limits.max_acceleration), stops the recording if it started
+it, and raises :class:`LiveInterrupted` saying where the axis stopped; the caller exits
+128 + the signal's number.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import math
 import signal
 import threading
 import time
+from array import array
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -47,7 +50,7 @@ from ballscrew_ros.axis.outputs import SERVO_STATE
 from ballscrew_ros.bag.metadata import METADATA_FILE
 from ballscrew_ros.bag.reader import bag_info, read_messages
 from ballscrew_ros.errors import BallscrewError
-from ballscrew_ros.motion.gcode import Program, ProgramError, check_loads
+from ballscrew_ros.motion.gcode import Program, ProgramError
 from ballscrew_ros.motion.program import (
     LOAD_LEAD,
     SETTLE,
@@ -56,16 +59,14 @@ from ballscrew_ros.motion.program import (
     ProgramRun,
     Series,
     envelope_breach,
-    plan,
+    plan_live,
     tabulate,
 )
-from ballscrew_ros.node_settings import node_profile
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.recording import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
 from ballscrew_ros.ros.recorder import STARTED, recording_path
-from ballscrew_ros.session import default_limits
 
 #: the motor torque's and its saturation's indices in servo/state
 SERVO_TORQUE = SERVO_STATE.index("motor_torque_Nm")
@@ -131,47 +132,68 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
 def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
     """The published series of a recording (with the motor torque and its saturation of
     servo/state when the node ran the servo drive), the model times [s] at which the node took
-    each joint_trajectory, and that of the first command recorded."""
+    each joint_trajectory, and that of the first command recorded.
+
+    One pass over the bag, keeping of each message only the floats the series needs (8 bytes
+    each, in arrays): the rclpy messages themselves, kept in lists, took 233 MiB and 55 s per
+    minute of a run at 1 kHz joint rate (max_series_duration bounds a live program by this)."""
     try:
         topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
     except (KeyError, ValueError):
         raise LiveError(
             f"{bag}: not a feed_axis recording (no topic roles in custom_data)"
         ) from None
+    servo = "servo_state" in topics  # servo mode: the drive's quantities per joint row
+    # role: its type, and the floats the series takes of a message (the log time of each is kept)
+    fields: dict[str, tuple[type, Callable[[Any], tuple[float, ...]]]] = {
+        "joint_states": (JointState, lambda m: (m.position[0], m.velocity[0])),
+        "deflection": (Vector3Stamped, lambda m: (m.vector.z,)),
+        "accel": (AccelStamped, lambda m: (m.accel.linear.z,)),
+        "following_error": (Float64, lambda m: (m.data,)),
+        "contact": (Float64MultiArray, lambda m: (m.data[0] + m.data[1],)),
+    }
+    if servo:
+        fields["servo_state"] = (
+            Float64MultiArray,
+            lambda m: (m.data[SERVO_TORQUE], m.data[SERVO_SATURATED]),
+        )
+    commands = ("joint_trajectory", "cmd_force")  # of these only the times: not deserialized
+    role_of = {topics[role]: role for role in (*fields, *commands)}
+    times = {role: array("d") for role in role_of.values()}
+    values: dict[str, list[array[float]]] = {}
+    for m in read_messages(bag, topics=list(role_of)):
+        role = role_of[m.topic]
+        times[role].append(m.log_time_ns * 1e-9)
+        if role in fields:
+            cls, take = fields[role]
+            row = take(deserialize_message(m.data, cls))
+            for column, value in zip(values.setdefault(role, [array("d") for _ in row]), row):
+                column.append(value)
+    t_out, t_joint = np.asarray(times["deflection"]), np.asarray(times["joint_states"])
 
-    def msgs(role: str, cls: type) -> list[tuple[float, Any]]:
-        return [
-            (m.log_time_ns * 1e-9, deserialize_message(m.data, cls))
-            for m in read_messages(bag, topics=[topics[role]])
-        ]
+    def at(role: str, k: int, t: np.ndarray) -> np.ndarray:
+        """Column ``k`` of ``role`` at the times ``t`` (the node stamps a period's outputs alike:
+        the same rows, unless the recording lost some)."""
+        own = np.asarray(times[role])
+        i = np.searchsorted(own, t)  # t is in log-time order: i[-1] is the largest
+        if t.size and (i[-1] >= own.size or not np.array_equal(own[i], t)):
+            raise LiveError(f"{bag}: {topics[role]} misses messages of the recorded periods")
+        return np.asarray(values[role][k])[i] if t.size else np.zeros(0)
 
-    joint = msgs("joint_states", JointState)
-    defl = msgs("deflection", Vector3Stamped)
-    acc = dict(msgs("accel", AccelStamped))
-    fe = dict(msgs("following_error", Float64))
-    contact = dict(msgs("contact", Float64MultiArray))
-    # servo mode: the drive's quantities (servo/state, data[0] the motor torque) per joint row
-    servo = dict(msgs("servo_state", Float64MultiArray)) if "servo_state" in topics else None
-    t_joint = np.array([t for t, _ in joint])
-    t_out = np.array([t for t, _ in defl])
     series = Series(
         t=t_out,
-        deflection_z=np.array([m.vector.z for _, m in defl]),
-        acceleration_z=np.array([acc[t].accel.linear.z for t in t_out]),
+        deflection_z=at("deflection", 0, t_out),
+        acceleration_z=at("accel", 0, t_out),
         t_joint=t_joint,
-        position=np.array([m.position[0] for _, m in joint]),
-        velocity=np.array([m.velocity[0] for _, m in joint]),
-        following_error=np.array([fe[t].data for t in t_joint]),
-        loaded_balls=np.array([contact[t].data[0] + contact[t].data[1] for t in t_joint]),
-        motor_torque=(
-            None if servo is None else np.array([servo[t].data[SERVO_TORQUE] for t in t_joint])
-        ),
-        torque_saturated=(
-            None if servo is None else np.array([servo[t].data[SERVO_SATURATED] for t in t_joint])
-        ),
+        position=at("joint_states", 0, t_joint),
+        velocity=at("joint_states", 1, t_joint),
+        following_error=at("following_error", 0, t_joint),
+        loaded_balls=at("contact", 0, t_joint),
+        motor_torque=at("servo_state", 0, t_joint) if servo else None,
+        torque_saturated=at("servo_state", 1, t_joint) if servo else None,
     )
-    starts = [t for t, _ in msgs("joint_trajectory", JointTrajectory)]
-    first = min([*starts, *(t for t, _ in msgs("cmd_force", WrenchStamped))], default=math.nan)
+    starts = list(times["joint_trajectory"])
+    first = min([*starts, *times["cmd_force"]], default=math.nan)
     return series, starts, first
 
 
@@ -321,8 +343,9 @@ def run_live(
 ) -> LiveRun:
     """Send ``program`` to the running node ``node`` and tabulate its recording; the node must
     be at program zero, its start position (call its ~/reset first). LiveError, ProgramError
-    (a LOAD beyond the node's limits.max_force too), EnvelopeError (the node's model left the
-    physical envelope), LiveInterrupted (SIGINT/SIGTERM: the axis was held)."""
+    (a LOAD beyond the node's limits.max_force, a program longer than its recording can be read
+    back, motion/program.py ``plan_live``: before anything is sent), EnvelopeError (the node's
+    model left the physical envelope), LiveInterrupted (SIGINT/SIGTERM: the axis was held)."""
     c = _Client(domain_id, node, wait)
     with _signals_noted(c):
         return _run_live(c, program, params, out, node, lead)
@@ -346,12 +369,14 @@ def _run_live(
                 "limits.max_speed",
                 "limits.max_acceleration",
                 "limits.max_force",
+                "publish_rate",
+                "pose_rate",
             ]
         )
-        check_loads(program, p["limits.max_force"])
-        limits = default_limits(params, profile=node_profile(p))  # as the node caps them
-        zero = p["start_position"] * params.geometry.screw_length
-        planned = plan(program, zero, limits, lead)
+        # the whole program, checked against the node's limits and rates before anything is
+        # sent: a program that cannot run is refused with the axis and the recording untouched
+        live = plan_live(program, params, p, lead)
+        limits, zero, planned = live.limits, live.zero, live.planned
         if abs(c.latest.position[0] - zero) > AT_ZERO:
             raise LiveError(
                 f"the axis is at {c.latest.position[0]:.6f} m, program zero (its start "
