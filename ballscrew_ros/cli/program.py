@@ -83,7 +83,13 @@ def parser() -> argparse.ArgumentParser:
         help="where the node records when it is not recording yet (DIR/bag)",
     )
     live.add_argument("--node", default="/feed_axis", help="the node's full name")
-    live.add_argument("--timeout", type=float, default=600.0, help="give up after this [s]")
+    live.add_argument(
+        "--timeout",
+        type=float,
+        default=600.0,
+        help="give up when the node does not answer, or its model time stands still, for this "
+        "long [s] (a program runs as long as the node runs it)",
+    )
     return ap
 
 

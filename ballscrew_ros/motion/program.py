@@ -32,7 +32,6 @@ from ballscrew_ros.errors import BallscrewError, CommandError
 from ballscrew_ros.model.build import Model
 from ballscrew_ros.motion.gcode import DWELL, Block, Program, ProgramError, check_loads
 from ballscrew_ros.motion.trajectory import TrajectoryPoint
-from ballscrew_ros.node_settings import node_profile
 from ballscrew_ros.operating_point import DEFAULT_POSITION, Load
 from ballscrew_ros.params import TRAVEL_MARGIN, ModelParams
 from ballscrew_ros.servo import ProfileLimits, ServoLimits
@@ -253,7 +252,7 @@ def plan_live(
     beyond its limits.max_force, a target outside the soft travel limits, or a program longer
     than its recording's Series read back holds (max_series_duration)."""
     check_loads(program, node["limits.max_force"])
-    limits = default_limits(params, profile=node_profile(node))  # as the node caps them
+    limits = default_limits(params, node=node)  # the node's limits.*, servo.* as it caps them
     zero = node["start_position"] * params.geometry.screw_length
     rates = node["publish_rate"], node["pose_rate"]
     bound = RunBound(

@@ -205,7 +205,8 @@ class _Client:
         self.node = rclpy.create_node("ballscrew_program", context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
-        self.deadline = time.monotonic() + wait
+        #: how long a wait may see neither its end nor the node's model time move [s]
+        self.wait = wait
         self.signalled: int | None = None  # set by the signal handlers of run_live
         self.holding = False  # a feed hold is under way: signals wait
         self.name = node.rstrip("/")
@@ -238,17 +239,35 @@ class _Client:
         t: float = s.sec + s.nanosec * 1e-9
         return t
 
-    def spin_until(self, done: Callable[[], bool], what: str) -> None:
+    def spin_until(
+        self, done: Callable[[], bool], what: str, progress: Callable[[], float] | None = None
+    ) -> None:
+        """Spin until ``done``; LiveError after ``wait`` seconds without it, counted from the
+        last change of ``progress`` when it is given (the node's model time: a block longer
+        than ``wait`` runs as long as the node runs it)."""
+        deadline = time.monotonic() + self.wait
+        last = progress() if progress is not None else None
         while not done():
             if self.signalled is not None and not self.holding:
                 raise _Signalled(self.signalled)
             self.ex.spin_once(timeout_sec=0.05)
-            if time.monotonic() > self.deadline:
-                raise LiveError(f"timed out waiting for {what}")
+            if progress is not None and progress() != last:
+                last, deadline = progress(), time.monotonic() + self.wait
+            if time.monotonic() > deadline:
+                raise LiveError(
+                    f"timed out waiting for {what}: "
+                    + (
+                        f"the node's model time stood at {last:.3f} s for {self.wait:g} s"
+                        if progress is not None
+                        else f"nothing within {self.wait:g} s"
+                    )
+                    + " (--timeout)"
+                )
 
     def spin_until_time(self, t: float, what: str) -> None:
-        """Until the node's model time (its joint_states stamp) reaches ``t`` [s]."""
-        self.spin_until(lambda: self.now >= t, what)
+        """Until the node's model time (its joint_states stamp) reaches ``t`` [s], for as long
+        as it moves."""
+        self.spin_until(lambda: self.now >= t, what, progress=lambda: self.now)
 
     def call(self, srv: type, name: str | Client[Any, Any], request: Any) -> Any:
         """The response of the service ``name`` (or of a client made before) to ``request``."""
@@ -307,7 +326,7 @@ def _feed_hold(
     """Stop the axis (velocity 0 at limits.max_acceleration), stop the recording when this
     client started it, and the LiveInterrupted that says where the axis stopped."""
     c.holding = True
-    c.deadline = time.monotonic() + HOLD_WAIT
+    c.wait = HOLD_WAIT
     notes = []
     try:
         c.pub_joint.publish(JointState(name=[joint], velocity=[0.0]))

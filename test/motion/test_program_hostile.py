@@ -236,6 +236,14 @@ def test_an_hour_long_program_runs_live() -> None:
     assert sum(pb.total for pb in live.planned) == pytest.approx(3600.0, rel=0.01)
 
 
+def test_a_live_plan_takes_the_nodes_limits() -> None:
+    """The envelope a live run is judged by (limits.max_speed, max_acceleration) is the node's,
+    not the shipped defaults' (before: only its servo.* profile was the node's)."""
+    node = {**node_defaults(), "limits.max_speed": 0.8, "limits.max_acceleration": 7.0}
+    live = plan_live(parse("G21 G90\nG1 Z1 F600\nM30\n"), FAST, node)
+    assert (live.limits.max_speed, live.limits.max_acceleration) == (0.8, 7.0)
+
+
 @pytest.mark.parametrize("position", [0.999, 0.01])
 def test_a_program_zero_outside_the_travel_is_refused(position: float) -> None:
     """Before the fix a dwell-only program at ξ = 0.999 was refused for its trajectory's

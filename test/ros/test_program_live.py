@@ -12,7 +12,7 @@ import sys
 
 import pytest
 from domains import domain
-from node_harness import AxisProcess
+from node_harness import AxisProcess, Probe
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
@@ -174,3 +174,43 @@ def test_live_on_a_node_not_recording_records_into_out(tmp_path):
     # the servo drive (the node's default) is still settling when the set-point has arrived
     assert summary["final_position_m"] == pytest.approx(0.001, abs=1e-5)
     assert (tmp_path / "out" / "bag" / "metadata.yaml").is_file()
+
+
+def test_a_program_longer_than_its_timeout_runs_while_the_node_runs_it(tmp_path):
+    """--timeout is how long the client waits for the node, not how long a program may run: a
+    12 s dwell with --timeout 6 runs to its end, since the node's model time moves all along
+    (before, the timeout counted from the client's start: "timed out waiting for the end of
+    line 2" after 6 s, exit 1) (domain offset 17)."""
+    (tmp_path / "dwell.nc").write_text("G21 G91\nN10 G4 P12\nM30\n")
+    proc = AxisProcess(domain(17), tmp_path / "axis.log", "speed_factor:=1.0")
+    try:
+        # the node running first (a first start compiles the model): the client's waits are
+        # the subject, not the node's start
+        probe = Probe(domain(17))
+        probe.subscribe(JointState, "/joint_states")
+        probe.wait_for(lambda: probe.got("/joint_states"), "/joint_states", axis=proc)
+        probe.close()
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "ballscrew_ros.cli.program",
+                "live",
+                "dwell.nc",
+                "--out",
+                "out",
+                "--timeout",
+                "6",
+            ],
+            cwd=tmp_path,
+            env=local_ros_env(domain(17)),
+            capture_output=True,
+            text=True,
+            timeout=200,
+            check=False,
+        )
+    finally:
+        assert proc.stop() == 0, proc.log()
+    assert r.returncode == 0, r.stderr + proc.log()
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["blocks"] == 1 and summary["duration_s"] >= 12.0, summary
