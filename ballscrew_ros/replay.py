@@ -34,7 +34,6 @@ from typing import Any
 
 from ballscrew_ros.axis.driver import (
     COMMAND_KINDS,
-    JOINT_TRAJECTORY,
     AxisDriver,
     Handover,
     Received,
@@ -102,6 +101,8 @@ class ReplayResult:
     periods: int
     model_time: float  # s
     wall_time: float  # s, of the replay loop (without loading)
+    #: the commands the driver did not apply, as the node did not: "topic at log time ns: why"
+    rejected: tuple[str, ...] = ()
 
 
 def describe(bag: str | Path) -> RunDescription:
@@ -161,7 +162,7 @@ INPUT_TYPES = (
 
 def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, Any, Any]]]:
     """log_time → [(role, message, BagMessage)] of the recorded inputs (and the label), in
-    receive order."""
+    receive order; a command's message is its CDR bytes, as the node took it."""
     by_topic = {desc.topics[r]: r for r in COPIED_ROLES if r in desc.topics}
     out: dict[int, list[tuple[str, Any, Any]]] = defaultdict(list)
     try:
@@ -177,8 +178,8 @@ def _inputs(bag: str | Path, desc: RunDescription) -> dict[int, list[tuple[str, 
                 )
             role = by_topic[m.topic]
             try:
-                # a trajectory as its bytes, as the node takes it (the driver reads them)
-                msg = bytes(m.data) if role == JOINT_TRAJECTORY else decode_cdr(m.data, m.type)
+                # a command as its bytes, as the node took it (the driver reads them)
+                msg = bytes(m.data) if role in COMMAND_KINDS else decode_cdr(m.data, m.type)
             except BagError as exc:
                 raise ReplayError(f"{bag}: {m.topic} at {m.log_time_ns} ns: {exc}") from None
             out[m.log_time_ns].append((role, msg, m))
@@ -220,7 +221,7 @@ def replay(
         KEY_BACKEND: session.backend.name,
     }
     origin = int(desc.custom_data.get(KEY_ORIGIN, "0"))  # ROS time of model time 0
-    periods = 0
+    periods, rejected = 0, []
     t_wall = time.perf_counter()
     with BagWriter(out, flush_period=flush_period, custom_data=custom) as writer:
         for role in (*COPIED_ROLES, *OUTPUT_ROLES):
@@ -257,8 +258,13 @@ def replay(
                 else:
                     # taken at the boundary (log time) on the stamps' clock, received at its
                     # publish time on the node clock (ros/recorder.py)
-                    h.received.append(Received(role, msg, raw.log_time_ns, raw.publish_time_ns))
-            driver.handover(h)
+                    h.received.append(
+                        Received(role, msg, raw.log_time_ns, raw.publish_time_ns, raw.type)
+                    )
+            rejected += [
+                f"{desc.topics[r.received.kind]} at {r.received.receive_ns} ns: {r.reason}"
+                for r in driver.handover(h)
+            ]
             samples, model_ns = driver.advance()
             t_ns = origin + model_ns
             # the node's own packing (canonical bytes: two replays of one bag are equal byte
@@ -281,4 +287,5 @@ def replay(
         periods=periods,
         model_time=driver.model_time,
         wall_time=time.perf_counter() - t_wall,
+        rejected=tuple(rejected),
     )

@@ -26,6 +26,8 @@ from ballscrew_ros.axis.commands import (
 )
 from ballscrew_ros.axis.setpoints import SetpointStream, StreamSettings
 from ballscrew_ros.axis.settings import Settings
+from ballscrew_ros.bag import BagError
+from ballscrew_ros.bag.types import decode_cdr
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.session import (
     POSITION,
@@ -58,9 +60,24 @@ class Received:
     another node's ROS time, while the model lags (:meth:`window`)."""
 
     kind: str  # one of COMMAND_KINDS
+    #: the message object (rclpy's, rosbags'), or its CDR bytes as the node takes it and a bag
+    #: holds it, of the ROS type ``msgtype``
     msg: Any
     receive_ns: int
     node_ns: int | None = None
+    msgtype: str = ""
+
+    def message(self) -> Any:
+        """The message as the checks read it: CDR bytes read with rosbags' types (as replay
+        read the bag before the node took bytes too: node and replay decode alike); a
+        trajectory's bytes as they are (axis/trajectory_message.py reads them).
+        CommandRejected for bytes that are not such a message."""
+        if self.kind == JOINT_TRAJECTORY or not isinstance(self.msg, bytes):
+            return self.msg
+        try:
+            return decode_cdr(self.msg, self.msgtype)
+        except BagError as exc:
+            raise CommandRejected(str(exc)) from None
 
     def window(self, max_age: float) -> tuple[float, float]:
         """(now, max_age) [s] for the stamp checks (a stamp within max_age of now): the span's
@@ -241,14 +258,13 @@ class AxisDriver:
         for r in h.received:
             now, max_age = r.window(s.command_max_age)
             try:
+                msg = r.message()
                 if r.kind == CMD_VEL:
-                    self.velocity = velocity_command(
-                        r.msg, self.frame_id, now, max_age, s.max_speed
-                    )
+                    self.velocity = velocity_command(msg, self.frame_id, now, max_age, s.max_speed)
                     self.motion, self._stream = AxisCommand(mode=VELOCITY), None
                     fresh = True
                 elif r.kind == CMD_FORCE:
-                    force = force_command(r.msg, self.frame_id, now, max_age, s.max_force)
+                    force = force_command(msg, self.frame_id, now, max_age, s.max_force)
                     try:  # servo mode: no more than the motor holds
                         self.session.check_load(force)
                     except ValueError as exc:
@@ -257,16 +273,16 @@ class AxisDriver:
                 elif r.kind == CMD_POSITION:
                     self.motion = AxisCommand(
                         mode=POSITION,
-                        position=position_command(r.msg, self.frame_id, now, max_age, lim),
+                        position=position_command(msg, self.frame_id, now, max_age, lim),
                     )
                     self._stream = None
                 elif r.kind == JOINT_COMMANDS:
-                    self._joint(r.msg, now, max_age)
+                    self._joint(msg, now, max_age)
                     fresh = self.motion.mode == VELOCITY
                 else:
                     self.motion = AxisCommand(
                         mode=TRAJECTORY,
-                        trajectory=trajectory_command(r.msg, self.joint_name, now, max_age, lim),
+                        trajectory=trajectory_command(msg, self.joint_name, now, max_age, lim),
                         trajectory_start=self.session.t,
                     )
                     self._stream = None

@@ -36,6 +36,9 @@ def main(argv: list[str] | None = None) -> int:
         f"{r.wall_time:.2f} s (RTF {r.model_time / r.wall_time:.2f}); "
         f"wrote {r.messages} messages to {args.out}"
     )
+    if r.rejected:  # as the node did not apply them (it logged them when they came)
+        more = f" (and {len(r.rejected) - 1} more)" if len(r.rejected) > 1 else ""
+        print(f"{len(r.rejected)} command(s) not applied: {r.rejected[0]}{more}")
     return 0
 
 

@@ -348,7 +348,19 @@ class FeedAxisNode(Node):
         self.label_publisher = self.create_publisher(String, f"~/{LABEL}", LABEL_QOS)
         self.label_publisher.publish(String(data=label_json(to_dict(self.model_params))))
         self.live = self._live_view(values["foxglove.address"], values["foxglove.port"])
-        vel_type = TwistStamped if st.cmd_vel_stamped else Twist
+        #: kind → the message class of its input
+        self.command_inputs: dict[str, type] = {
+            CMD_VEL: TwistStamped if st.cmd_vel_stamped else Twist,
+            CMD_FORCE: WrenchStamped,
+            CMD_POSITION: PointStamped,
+            JOINT_COMMANDS: JointState,
+            JOINT_TRAJECTORY: JointTrajectory,
+        }
+        #: kind → the ROS type name of its messages
+        self.command_types = {
+            kind: f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+            for kind, cls in self.command_inputs.items()
+        }
         group = rclpy_private.PolledGroup()
         #: (kind, subscription) of every command input, taken by the simulation thread
         self.command_subscriptions = [
@@ -360,19 +372,15 @@ class FeedAxisNode(Node):
                     lambda m, i, kind=kind: self._receive(kind, m, i),
                     COMMAND_DEPTH,
                     callback_group=group,
-                    # a trajectory as its CDR bytes: rclpy builds an object per point (~20 µs
-                    # each, on the simulation thread), axis/trajectory_message.py reads them
-                    # with numpy; the bag records the bytes as they came
-                    raw=kind == JOINT_TRAJECTORY,
+                    # the CDR bytes, read by the driver (Received.message) as replay reads the
+                    # bag: rclpy's deserialization cost more (a JointState 41 µs against 25, a
+                    # 10 000-point trajectory ~0.4 s against ~10 ms with numpy), dropped bytes
+                    # that are not the message silently (rmw's take failed; now a rejection
+                    # names them), and the bag records the bytes as they came
+                    raw=True,
                 ),
             )
-            for kind, msg_type in (
-                (CMD_VEL, vel_type),
-                (CMD_FORCE, WrenchStamped),
-                (CMD_POSITION, PointStamped),
-                (JOINT_COMMANDS, JointState),
-                (JOINT_TRAJECTORY, JointTrajectory),
-            )
+            for kind, msg_type in self.command_inputs.items()
         ]
         self.command_topics = {kind: self.topic(kind) for kind in COMMAND_KINDS}
         service_qos = QoSProfile(depth=SERVICE_DEPTH)
@@ -400,6 +408,10 @@ class FeedAxisNode(Node):
             t0 = time.monotonic()
             self._new_session().advance(1)  # a throwaway run: the axis' state is untouched
             self.get_logger().info(f"model ready in {time.monotonic() - t0:.1f} s")
+        # rosbags builds its type store (~0.2 s) and each type's reader (15-65 ms) at their
+        # first use: here, not on the simulation thread at the first command of each kind
+        for kind, cls in self.command_inputs.items():
+            Received(kind, serialize_message(cls()), 0, None, self.command_types[kind]).message()
         return not cancelled.is_set()
 
     # -- time ---------------------------------------------------------------------------------
@@ -451,7 +463,7 @@ class FeedAxisNode(Node):
         executor that runs callbacks whatever their group says (the events executor)."""
         if info is not None:
             self.gaps.seen(info)
-        self.slot.put(Received(kind, msg, self.now_ns(), self._node_ns()))
+        self.slot.put(Received(kind, msg, self.now_ns(), self._node_ns(), self.command_types[kind]))
 
     def _check_parameters(self, changes: list[Parameter[Any]]) -> SetParametersResult:
         # runs before rclpy's TimeSource callback (callbacks added later run first), so a
@@ -529,15 +541,14 @@ class FeedAxisNode(Node):
             fqn,
             topics,
         )
-        vel_type = (
-            "geometry_msgs/msg/TwistStamped"
-            if self.structure.cmd_vel_stamped
-            else "geometry_msgs/msg/Twist"
-        )
         try:
             refuse_existing(path)
             rec = Recorder(
-                path, self.get_parameter("record.flush_period").value, topics, info, vel_type
+                path,
+                self.get_parameter("record.flush_period").value,
+                topics,
+                info,
+                self.command_types[CMD_VEL],
             )
             if self.origin_ns is not None:  # else opened at the first period (_record_ops)
                 # model time of the first recorded boundary: the one the simulation thread is
@@ -774,7 +785,8 @@ class FeedAxisNode(Node):
             return []
         got.sort(key=lambda g: g[0])  # stable: one input's messages keep their order
         now, node_now = self.now_ns(), self._node_ns()
-        return [Received(kind, msg, now, node_now) for _, kind, msg in got]
+        types = self.command_types
+        return [Received(kind, msg, now, node_now, types[kind]) for _, kind, msg in got]
 
     def _handover(self, taken: Taken) -> None:
         h = taken.handover

@@ -6,6 +6,7 @@ rclpy."""
 
 from __future__ import annotations
 
+import re
 import resource
 import shutil
 import subprocess
@@ -428,13 +429,19 @@ def test_replay_needs_no_ros_install(tmp_path: Path) -> None:
 
 
 def test_replay_of_a_cut_command_names_it(tmp_path: Path) -> None:
+    """Bytes that are not the message, recorded as the node took them (a raw publisher's): the
+    node rejected them, and replay does so too, naming them (the CLI prints it), instead of
+    refusing the whole bag."""
     feed_axis_recording(tmp_path / "rec", 50, cut=20)
-    with pytest.raises(
-        ReplayError,
-        match=r"/feed_axis/cmd_vel at 20000000 ns: geometry_msgs/"
-        r"msg/TwistStamped: the message cannot be decoded: ",
-    ):
-        replay(tmp_path / "rec", tmp_path / "out")
+    result = replay(tmp_path / "rec", tmp_path / "out")
+    assert len(result.rejected) == 1, result.rejected
+    assert re.fullmatch(
+        r"/feed_axis/cmd_vel at 20000000 ns: geometry_msgs/"
+        r"msg/TwistStamped: the message cannot be decoded: .+",
+        result.rejected[0],
+    ), result.rejected
+    out = cli("ballscrew_ros.cli.replay", str(tmp_path / "rec"), "-o", str(tmp_path / "o2"))
+    assert out.returncode == 0 and "1 command(s) not applied: /feed_axis/cmd_vel" in out.stdout
 
 
 def test_replay_of_a_damaged_bag_exits_2(tmp_path: Path) -> None:

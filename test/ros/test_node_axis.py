@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from domains import domain
-from geometry_msgs.msg import AccelStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import AccelStamped, PointStamped, TwistStamped, WrenchStamped
 from node_harness import AxisProcess, Probe, diag_values, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -122,11 +122,11 @@ def test_node_runs_a_calibrated_parameter_file_and_reports_both_preload_forms(ax
 
 
 def test_bad_messages_are_counted_in_diagnostics_and_logged(axis):
-    """Over DDS: a bad cmd_vel, a bad cmd_force and a joint_trajectory whose bytes end early
-    (a raw publisher's: the node reads a trajectory's bytes itself) are rejected, counted in
-    /diagnostics with the last reason and summarised in the log (throttled); a good command
-    after them applies. Each field's check, the reasons and the counts:
-    test/axis/test_driver_guards.py, test/axis/test_trajectory_message.py."""
+    """Over DDS: a bad cmd_vel, a bad cmd_force, and a joint_trajectory and a cmd_position whose
+    bytes end early (a raw publisher's: the node reads the bytes itself; rmw dropped such a
+    message silently) are rejected, counted in /diagnostics with the last reason and summarised
+    in the log (throttled); a good command after them applies. Each field's check, the
+    reasons and the counts: test/axis/test_driver_guards.py, test_trajectory_message.py."""
     proc, probe = start_axis(axis, domain(65), "command_timeout:=0.0")
     probe.publisher(TwistStamped, "cmd_vel").publish(twist(math.nan))
     probe.publisher(WrenchStamped, "cmd_force").publish(wrench(1e6))  # past limits.max_force
@@ -136,18 +136,21 @@ def test_bad_messages_are_counted_in_diagnostics_and_logged(axis):
         )
     )
     probe.publisher(JointTrajectory, "joint_trajectory").publish(whole[:128])  # in points[2]
+    probe.publisher(PointStamped, "cmd_position").publish(serialize_message(PointStamped())[:20])
 
     def rejected() -> int:
         got = probe.got("/diagnostics")
         return int(diag_values(got[-1])["rejected_messages"]) if got else 0
 
-    probe.wait_for(lambda: rejected() >= 3, "3 rejections in /diagnostics", axis=proc)
+    probe.wait_for(lambda: rejected() >= 4, "4 rejections in /diagnostics", axis=proc)
     reasons = (
         "twist.linear.z = nan is not finite",
         "wrench.force.z = 1e+06 N exceeds limits.max_force = 20000 N",
         "the message ends early (128 bytes)",
+        "geometry_msgs/msg/PointStamped: the message cannot be decoded: ",  # rosbags' reason
     )
-    assert diag_values(probe.got("/diagnostics")[-1])["last_rejection"] in reasons
+    last = diag_values(probe.got("/diagnostics")[-1])["last_rejection"]
+    assert any(last.startswith(r) for r in reasons), last
     for r in reasons:  # the log's reports are throttled (one each 2 s)
         probe.wait_for(lambda r=r: f"not applied: {r}" in proc.log(), r, axis=proc)
     z_start = joints(probe)[1][0]

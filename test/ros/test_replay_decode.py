@@ -1,11 +1,11 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Replay decodes the recorded commands with rosbags' type store, the live node takes rclpy's
-message objects (a joint_trajectory as its bytes, node and replay alike): the driver must apply
-all three alike. Every command kind (and the applied-parameters and reset messages replay
-handles) is serialized by rclpy, decoded each way and handed to three drivers on a synthetic
-clock, valid and invalid messages mixed: the rejection reasons and every output sample must be
-equal bit for bit (rosbags gives numpy arrays where rclpy gives array.array, a different class
-for TwistStamped and Twist)."""
+"""The node and replay hand the driver a command's CDR bytes (read with rosbags' type store, a
+joint_trajectory with numpy); in-process callers give rclpy's message objects or rosbags': the
+driver must apply all three alike. Every command kind (and the applied-parameters and reset
+messages replay handles) is serialized by rclpy, decoded each way and handed to three drivers on
+a synthetic clock, valid and invalid messages mixed: the rejection reasons and every output
+sample must be equal bit for bit (rosbags gives numpy arrays where rclpy gives array.array, a
+different class for TwistStamped and Twist)."""
 
 from __future__ import annotations
 
@@ -118,18 +118,13 @@ def servo_commands(z0: float) -> list[tuple[str, object]]:
     ]
 
 
-def decoded(msg: object) -> tuple[object, object, object]:
-    """``msg`` through the wire: as rclpy decodes it, as rosbags does, and as the node and
-    replay take it (a joint_trajectory as its bytes, the other kinds rclpy's object)."""
+def decoded(msg: object) -> tuple[object, object, bytes]:
+    """``msg`` through the wire: as rclpy decodes it, as rosbags does, and its bytes (as the
+    node and replay hand a command to the driver)."""
     data = serialize_message(msg)
     name = type_name(msg)
     assert name in INPUT_TYPES
-    rclpy_msg = deserialize_message(data, type(msg))
-    return (
-        rclpy_msg,
-        decode_cdr(data, name),
-        data if isinstance(msg, JointTrajectory) else rclpy_msg,
-    )
+    return deserialize_message(data, type(msg)), decode_cdr(data, name), data
 
 
 def run(driver: AxisDriver, handovers: list[Handover]) -> tuple[list[list[str]], np.ndarray]:
@@ -174,7 +169,7 @@ def test_rosbags_and_rclpy_messages_drive_the_axis_alike(servo: bool) -> None:
     handovers: list[list[Handover]] = [[], [], []]
     for kind, msg in commands:
         for h, m in zip(handovers, decoded(msg)):
-            h.append(Handover(received=[Received(kind, m, 0)]))
+            h.append(Handover(received=[Received(kind, m, 0, None, type_name(msg))]))
     # the applied-parameters and reset messages, decoded both ways
     text_a, text_b, _ = decoded(settings_message(changed))
     _, empty_b, _ = decoded(Empty())
