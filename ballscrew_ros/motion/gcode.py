@@ -97,7 +97,7 @@ def scaled(program: Program, factor: float) -> Program:
     return Program(blocks, list(program.warnings), list(program.load_words))
 
 
-_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+_WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))", re.ASCII)  # 0-9 only, as a CNC reads
 #: the Load field whose z component (or ω) each LOAD key sets
 _LOAD_KEYS = {"Z": "force", "AZ": "amplitude", "FREQ": "omega"}
 

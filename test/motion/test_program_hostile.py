@@ -47,6 +47,17 @@ def test_two_words_for_one_address_are_refused(text: str, message: str) -> None:
     assert message in str(info.value)
 
 
+@pytest.mark.parametrize(
+    "word", ["Z\u0661\u0660", "F\u0666\u0660\u0660", "Z\uff11\uff10", "Z\u00b2"]
+)
+def test_a_number_in_other_digits_than_0_to_9_is_refused(word: str) -> None:
+    """Arabic-Indic and full-width digits (a pasted or converted text): Python's regex \\d
+    reads them as digits, so `G1 Z١٠` moved 10 mm; a CNC reads 0-9 only."""
+    block = f"G1 {word} F600" if word[0] == "Z" else f"G1 Z1 {word}"
+    with pytest.raises(ProgramError, match=rf"line 2: cannot read '{word}'"):
+        parse(f"G21 G90\n{block}\nM30\n")
+
+
 def test_repeatable_words_still_pass() -> None:
     program = parse("N10 G21 G90 G1 Z5 F100 M0 M0\n")
     assert [b.target for b in program.blocks] == [pytest.approx(0.005)]
