@@ -46,6 +46,10 @@ SIM_FILES = ("timeseries.npz", "timeseries.csv")
 #: acceleration channels of the simulator output that make up what a worktable sensor reads
 SIM_ACCEL = ("a_z_w", "feed_acceleration")
 #: jitter of the sample times (relative to the median step) above which they are re-gridded
+#: the largest magnitude a sample may have, in SI after the unit conversion (1e11 g): no sensor
+#: reads more, and beyond it the statistics' powers overflow (the fourth power of kurtosis at
+#: 1e77, the PSD's square at 1e154: a 1e300 spike gave an RMS of inf, null in the JSON, exit 0)
+MAX_SAMPLE = 1e12
 UNIFORM_TOLERANCE = 1e-3
 
 
@@ -136,6 +140,13 @@ def load_signal(
     where = f"{path.name}: channel {sig.name!r}"
     with np.errstate(over="ignore"):  # finite in g, beyond float in m/s²: refused below
         values = _finite(_finite(sig.values, where) * scale, f"{where} in m/s2 from {units}")
+    beyond = np.flatnonzero(np.abs(values) > MAX_SAMPLE)
+    if beyond.size:
+        raise LoadError(
+            f"{where} in m/s2 from {units}: {beyond.size} sample(s) beyond ±{MAX_SAMPLE:g} "
+            f"(the first at sample {beyond[0]}: {values[beyond[0]]:g}), which no sensor reads: "
+            "a corrupt record or the wrong units?"
+        )
     return Signal(
         values=values,
         rate=sig.rate,

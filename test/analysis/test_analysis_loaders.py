@@ -104,9 +104,20 @@ def test_a_value_beyond_float_after_the_unit_conversion_is_refused(tmp_path: Pat
     """1e308 g is finite, 1e308 g in m/s² is not: it passed, and the report's RMS was NaN."""
     path = tmp_path / "spike.csv"
     path.write_text("t,a\n0,1\n0.001,1e308\n0.002,1\n")
-    assert load_signal(path, "a").values[1] == pytest.approx(1e308)
     with pytest.raises(LoadError, match="'a' in m/s2 from g: 1 sample.*infinite.*sample 1"):
         load_signal(path, "a", units="g")
+
+
+@pytest.mark.parametrize("spike, units", [("1e300", "m/s2"), ("2e11", "g"), ("-1.1e12", "m/s2")])
+def test_a_sample_no_sensor_reads_is_refused(tmp_path: Path, spike: str, units: str) -> None:
+    """A 1e300 m/s² spike loaded, and the report's RMS overflowed to inf (null in the JSON,
+    exit 0); beyond ±1e12 m/s² (1e11 g) the record is refused naming the sample."""
+    path = tmp_path / "spike.csv"
+    path.write_text(f"t,a\n0,1\n0.001,{spike}\n0.002,1\n")
+    with pytest.raises(LoadError, match=r"'a' in m/s2 from .*: 1 sample\(s\) beyond ±1e\+12 "):
+        load_signal(path, "a", units=units)
+    path.write_text("t,a\n0,1\n0.001,9.9e11\n0.002,1\n")  # within: loaded
+    assert load_signal(path, "a").values[1] == pytest.approx(9.9e11)
 
 
 def test_headerless_single_column_and_single_row(tmp_path: Path) -> None:
