@@ -19,6 +19,7 @@ uint32 count before its elements, a string a uint32 length (with the NUL) before
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -86,13 +87,20 @@ def _check_counts(counts: np.ndarray, n_names: int) -> None:
 
 
 def _arrays(
-    header: Header, names: list[str], time: np.ndarray, counts: np.ndarray, gather: Any
+    header: Header,
+    names: list[str],
+    time: np.ndarray,
+    counts: np.ndarray,
+    gather: Callable[[int], np.ndarray],
 ) -> TrajectoryArrays:
     """Checked counts (points × SEQUENCES) → the arrays; ``gather(f)`` gives sequence f's
     values (points × joints) where every point has them."""
     _check_counts(counts[:, :3], len(names))
-    values = tuple(gather(f) if len(counts) and counts[0, f] else None for f in range(3))
-    return TrajectoryArrays(header, names, time, values)  # type: ignore[arg-type]
+
+    def given(f: int) -> np.ndarray | None:
+        return gather(f) if len(counts) and counts[0, f] else None
+
+    return TrajectoryArrays(header, names, time, (given(0), given(1), given(2)))
 
 
 def from_message(msg: Any) -> TrajectoryArrays:
@@ -229,7 +237,7 @@ def from_cdr(data: bytes | bytearray | memoryview) -> TrajectoryArrays:
                 starts.append(r.offset)
                 walked.append(r.counts())
             if r.offset > len(body):
-                raise struct.error
+                raise LayoutError(f"the message ends early ({len(data)} bytes)")
             counts = np.array(walked, dtype=np.int64).reshape(n, len(SEQUENCES))
             layouts = [_point_layout(s, c) for s, c in zip(starts, walked)]
             values_at = np.array([lay[1] for lay in layouts], dtype=np.int64).reshape(n, 4)

@@ -103,12 +103,9 @@ class TrajectoryPoints(Sequence[TrajectoryPoint]):
     def __eq__(self, other: object) -> bool:
         if other is self:  # the trajectory followed, set again with a new load (no copy)
             return True
-        if not isinstance(other, Sequence):
+        if not isinstance(other, TrajectoryPoints):  # a tuple of points is another trajectory
             return NotImplemented
-        try:
-            o = TrajectoryPoints.of(other)
-        except CommandError:  # given on some points only: not one of ours
-            return False
+        o = other
         return all(
             (x is None and y is None) or (x is not None and y is not None and np.array_equal(x, y))
             for x, y in (
