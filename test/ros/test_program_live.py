@@ -9,6 +9,7 @@ import json
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from domains import domain
@@ -32,6 +33,19 @@ M30
 """
 
 
+def program_live(cwd: Path, domain_id: int, *args: str) -> subprocess.CompletedProcess:
+    """`ballscrew-program live ARGS` run in ``cwd`` on the node of ``domain_id``."""
+    return subprocess.run(
+        [sys.executable, "-m", "ballscrew_ros.cli.program", "live", *args],
+        cwd=cwd,
+        env=local_ros_env(domain_id),
+        capture_output=True,
+        text=True,
+        timeout=400,
+        check=False,
+    )
+
+
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("live")
@@ -48,25 +62,16 @@ def live(tmp_path_factory):
         f"record.path:={tmp / 'bag'}",
     )
     try:
-        r = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "ballscrew_ros.cli.program",
-                "live",
-                str(prog),
-                "--out",
-                str(tmp),
-                "--set",
-                "integrator.dt=1e-4",
-                "--timeout",
-                "300",
-            ],
-            env=local_ros_env(domain(15)),
-            capture_output=True,
-            text=True,
-            timeout=400,
-            check=False,
+        r = program_live(
+            tmp,
+            domain(15),
+            str(prog),
+            "--out",
+            str(tmp),
+            "--set",
+            "integrator.dt=1e-4",
+            "--timeout",
+            "300",
         )
     finally:
         assert proc.stop() == 0, proc.log()
@@ -128,26 +133,16 @@ def test_live_on_a_node_not_recording_records_into_out(tmp_path):
     proc = AxisProcess(domain(16), tmp_path / "axis.log", "pose_rate:=1000", "speed_factor:=1.0")
 
     def live(program: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "ballscrew_ros.cli.program",
-                "live",
-                program,
-                "--out",
-                "out",
-                "--set",
-                "integrator.dt=1e-4",
-                "--timeout",
-                "120",
-            ],
-            cwd=tmp_path,
-            env=local_ros_env(domain(16)),
-            capture_output=True,
-            text=True,
-            timeout=200,
-            check=False,
+        return program_live(
+            tmp_path,
+            domain(16),
+            program,
+            "--out",
+            "out",
+            "--set",
+            "integrator.dt=1e-4",
+            "--timeout",
+            "120",
         )
 
     try:
@@ -190,25 +185,7 @@ def test_a_program_longer_than_its_timeout_runs_while_the_node_runs_it(tmp_path)
         probe.subscribe(JointState, "/joint_states")
         probe.wait_for(lambda: probe.got("/joint_states"), "/joint_states", axis=proc)
         probe.close()
-        r = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "ballscrew_ros.cli.program",
-                "live",
-                "dwell.nc",
-                "--out",
-                "out",
-                "--timeout",
-                "6",
-            ],
-            cwd=tmp_path,
-            env=local_ros_env(domain(17)),
-            capture_output=True,
-            text=True,
-            timeout=200,
-            check=False,
-        )
+        r = program_live(tmp_path, domain(17), "dwell.nc", "--out", "out", "--timeout", "6")
     finally:
         assert proc.stop() == 0, proc.log()
     assert r.returncode == 0, r.stderr + proc.log()
