@@ -2,8 +2,9 @@
 """Reading bags written by BagWriter or `ros2 bag record -s mcap` (mcap's reader, no rclpy).
 
 - `bag_info(bag) -> BagInfo`: metadata.yaml checked against the MCAP summary.
-- `read_messages(bag, topics=None) -> Iterator[BagMessage]`: serialized messages in log-time
-  order (deserialize with `rclpy.serialization.deserialize_message` or rosbags).
+- `read_messages(bag, topics=None, log_time_order=True) -> Iterator[BagMessage]`: serialized
+  messages in log-time order, or the file's (deserialize with
+  `rclpy.serialization.deserialize_message` or rosbags).
 - `require_topic_types(bag, {topic: type})`: BagError naming a missing or mistyped topic.
 
 `bag` is a bag directory or its .mcap file. A file that was not closed (kill -9, power loss) has
@@ -24,7 +25,7 @@ from typing import BinaryIO
 
 from mcap.exceptions import McapError
 from mcap.opcode import Opcode
-from mcap.reader import make_reader
+from mcap.reader import McapReader, NonSeekingReader, make_reader
 from mcap.stream_reader import CRCValidationError
 from mcap.summary import Summary
 from zstandard import ZstdError
@@ -260,17 +261,32 @@ def require_topic_types(bag: str | os.PathLike[str], expected: Mapping[str, str]
 
 
 def read_messages(
-    bag: str | os.PathLike[str], topics: Iterable[str] | None = None
+    bag: str | os.PathLike[str],
+    topics: Iterable[str] | None = None,
+    log_time_order: bool = True,
 ) -> Iterator[BagMessage]:
-    """Messages of a complete bag in log-time order (only `topics` if given)."""
+    """Messages of a complete bag in log-time order (only `topics` if given), or with
+    ``log_time_order=False`` in the order of the file (a stable sort by log time then gives
+    the log-time order: mcap breaks ties by position), read as a stream, a chunk at a time:
+    mcap's seeking reader orders them with a heap of Python comparisons (about 40 % of its
+    reading time), and in the file's order it would queue every message of the file before
+    the first (the whole bag in memory)."""
     mcap_path = find_mcap(bag)
     summary = read_summary(mcap_path)
-    wanted = None if topics is None else list(topics)
+    wanted = None if topics is None else set(topics)  # mcap looks up every message's topic
     try:
         with open(mcap_path, "rb") as f:
-            reader = make_reader(f, validate_crcs=True)  # reads the magic here
-            _check_chunk_headers(f, summary, mcap_path)
-            for schema, channel, message in reader.iter_messages(topics=wanted):
+            reader: McapReader
+            if log_time_order:
+                reader = make_reader(f, validate_crcs=True)  # reads the magic here
+                _check_chunk_headers(f, summary, mcap_path)
+            else:
+                _check_chunk_headers(f, summary, mcap_path)
+                f.seek(0)  # the stream is read from the magic on (CRCs checked)
+                reader = NonSeekingReader(f, validate_crcs=True)
+            for schema, channel, message in reader.iter_messages(
+                topics=wanted, log_time_order=log_time_order
+            ):
                 yield BagMessage(
                     channel.topic,
                     schema.name if schema else "",

@@ -22,6 +22,7 @@ BENCHMARKS = {
     "dataset": "runs per minute of the example fault dataset with 1 and 2 workers",
     "bag": "the bag writer's throughput against rosbags and bare mcap; --memory-minutes",
     "flood": "what a stream of invalid commands costs the node",
+    "readback": "ballscrew-program live's read-back of a recording: bulk against rclpy per message",
 }
 
 

@@ -40,7 +40,6 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
@@ -66,6 +65,7 @@ from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ModelParams
 from ballscrew_ros.recording import KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
+from ballscrew_ros.ros.readback import OutputReader, Take
 from ballscrew_ros.ros.recorder import STARTED, recording_path
 
 #: the motor torque's and its saturation's indices in servo/state
@@ -129,14 +129,33 @@ def trajectory_msg(pb: PlannedBlock, joint: str) -> JointTrajectory:
     return m
 
 
-def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
+#: role → its type and the float64 fields the series takes of a message (servo_state in servo
+#: mode only; each a field as recorded, so that they can be read at the node's offsets)
+SERIES_FIELDS: dict[str, tuple[type, Take]] = {
+    "joint_states": (JointState, lambda m: (m.position[0], m.velocity[0])),
+    "deflection": (Vector3Stamped, lambda m: (m.vector.z,)),
+    "accel": (AccelStamped, lambda m: (m.accel.linear.z,)),
+    "following_error": (Float64, lambda m: (m.data,)),
+    "contact": (Float64MultiArray, lambda m: (m.data[0], m.data[1])),  # loaded balls per side
+    "servo_state": (Float64MultiArray, lambda m: (m.data[SERVO_TORQUE], m.data[SERVO_SATURATED])),
+}
+#: the roles of which the series takes only the log times (not deserialized)
+COMMAND_ROLES = ("joint_trajectory", "cmd_force")
+
+
+def series_from_bag(bag: Path, bulk: bool = True) -> tuple[Series, list[float], float]:
     """The published series of a recording (with the motor torque and its saturation of
     servo/state when the node ran the servo drive), the model times [s] at which the node took
     each joint_trajectory, and that of the first command recorded.
 
     One pass over the bag, keeping of each message only the floats the series needs (8 bytes
-    each, in arrays): the rclpy messages themselves, kept in lists, took 233 MiB and 55 s per
-    minute of a run at 1 kHz joint rate (max_series_duration bounds a live program by this)."""
+    each): the rclpy messages themselves, kept in lists, took 233 MiB and 55 s per minute of a
+    run at 1 kHz joint rate (max_series_duration bounds a live program by this). The node's
+    outputs are read in bulk at the offsets of their fixed layouts (ros/readback.py; through
+    rclpy, message by message, the read-back took 31-41 s per minute at pose_rate 1000 Hz,
+    now 8-11 s, nearly all of it mcap's). ``bulk=False`` reads every message through rclpy:
+    the reference that the bulk read equals, and is timed against (``ballscrew-bench
+    readback``)."""
     try:
         topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
     except (KeyError, ValueError):
@@ -144,41 +163,38 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
             f"{bag}: not a feed_axis recording (no topic roles in custom_data)"
         ) from None
     servo = "servo_state" in topics  # servo mode: the drive's quantities per joint row
-    # role: its type, and the floats the series takes of a message (the log time of each is kept)
-    fields: dict[str, tuple[type, Callable[[Any], tuple[float, ...]]]] = {
-        "joint_states": (JointState, lambda m: (m.position[0], m.velocity[0])),
-        "deflection": (Vector3Stamped, lambda m: (m.vector.z,)),
-        "accel": (AccelStamped, lambda m: (m.accel.linear.z,)),
-        "following_error": (Float64, lambda m: (m.data,)),
-        "contact": (Float64MultiArray, lambda m: (m.data[0] + m.data[1],)),
-    }
-    if servo:
-        fields["servo_state"] = (
-            Float64MultiArray,
-            lambda m: (m.data[SERVO_TORQUE], m.data[SERVO_SATURATED]),
-        )
-    commands = ("joint_trajectory", "cmd_force")  # of these only the times: not deserialized
-    role_of = {topics[role]: role for role in (*fields, *commands)}
-    times = {role: array("d") for role in role_of.values()}
-    values: dict[str, list[array[float]]] = {}
-    for m in read_messages(bag, topics=list(role_of)):
+    takes = {r: f for r, f in SERIES_FIELDS.items() if servo or r != "servo_state"}
+    role_of = {topics[role]: role for role in (*takes, *COMMAND_ROLES)}
+    times = {role: array("q") for role in role_of.values()}  # log times [ns]
+    reader = OutputReader(takes, bulk)
+    # in the file's order, each topic put in log-time order below (mcap's own ordering took
+    # about 40 % of its reading time)
+    for m in read_messages(bag, topics=role_of, log_time_order=False):
         role = role_of[m.topic]
-        times[role].append(m.log_time_ns * 1e-9)
-        if role in fields:
-            cls, take = fields[role]
-            row = take(deserialize_message(m.data, cls))
-            for column, value in zip(values.setdefault(role, [array("d") for _ in row]), row):
-                column.append(value)
-    t_out, t_joint = np.asarray(times["deflection"]), np.asarray(times["joint_states"])
+        times[role].append(m.log_time_ns)
+        if role in takes:
+            reader.add(role, m.data)
+    seconds: dict[str, np.ndarray] = {}
+    rows: dict[str, np.ndarray] = {}
+    for role in list(times):
+        ns = np.frombuffer(times.pop(role), np.int64)  # (the log times go with it)
+        # a stable sort where the file is out of log-time order: ties stay in the file's order,
+        # as mcap orders them
+        order = None if np.all(ns[1:] >= ns[:-1]) else np.argsort(ns, kind="stable")
+        seconds[role] = (ns if order is None else ns[order]) * 1e-9
+        if role in takes:
+            read = reader.pop_rows(role)
+            rows[role] = read if order is None else read[order]
+    t_out, t_joint = seconds["deflection"], seconds["joint_states"]
 
     def at(role: str, k: int, t: np.ndarray) -> np.ndarray:
-        """Column ``k`` of ``role`` at the times ``t`` (the node stamps a period's outputs alike:
+        """Field ``k`` of ``role`` at the times ``t`` (the node stamps a period's outputs alike:
         the same rows, unless the recording lost some)."""
-        own = np.asarray(times[role])
+        own = seconds[role]
         i = np.searchsorted(own, t)  # t is in log-time order: i[-1] is the largest
         if t.size and (i[-1] >= own.size or not np.array_equal(own[i], t)):
             raise LiveError(f"{bag}: {topics[role]} misses messages of the recorded periods")
-        return np.asarray(values[role][k])[i] if t.size else np.zeros(0)
+        return rows[role][i, k] if t.size else np.zeros(0)
 
     series = Series(
         t=t_out,
@@ -188,12 +204,12 @@ def series_from_bag(bag: Path) -> tuple[Series, list[float], float]:
         position=at("joint_states", 0, t_joint),
         velocity=at("joint_states", 1, t_joint),
         following_error=at("following_error", 0, t_joint),
-        loaded_balls=at("contact", 0, t_joint),
+        loaded_balls=at("contact", 0, t_joint) + at("contact", 1, t_joint),
         motor_torque=at("servo_state", 0, t_joint) if servo else None,
         torque_saturated=at("servo_state", 1, t_joint) if servo else None,
     )
-    starts = list(times["joint_trajectory"])
-    first = min([*starts, *times["cmd_force"]], default=math.nan)
+    starts = seconds["joint_trajectory"].tolist()
+    first = min([*starts, *seconds["cmd_force"].tolist()], default=math.nan)
     return series, starts, first
 
 

@@ -14,6 +14,7 @@ import pytest
 from domains import domain
 from node_harness import AxisProcess, Probe
 from rclpy.serialization import deserialize_message
+from readback_support import read_both
 from sensor_msgs.msg import JointState
 
 from ballscrew_ros.bag.reader import read_messages
@@ -100,6 +101,15 @@ def test_live_block_vibration_within_one_percent(live):
         assert a["vibration_rms_m"] == pytest.approx(b["vibration_rms_m"], rel=0.01), a["line"]
 
 
+def test_the_live_bag_reads_back_in_bulk_as_rclpy_reads_it(live):
+    """The read-back in bulk at the node's CDR layouts (ros/readback.py) equals rclpy's read of
+    every message, element for element, on the node's own recording (kinematic; the servo
+    drive's below), and it deserialized only the layouts' and each batch's first messages."""
+    tmp, _, _ = live
+    in_bulk, per_message = read_both(tmp / "bag")
+    assert in_bulk < 30 and per_message > 100 * in_bulk, (in_bulk, per_message)
+
+
 def test_replay_of_the_live_bag_is_exact(live, tmp_path):
     tmp, _, _ = live
     bag = tmp / "bag"
@@ -174,6 +184,9 @@ def test_live_on_a_node_not_recording_records_into_out(tmp_path):
     # the servo drive (the node's default) is still settling when the set-point has arrived
     assert summary["final_position_m"] == pytest.approx(0.001, abs=1e-5)
     assert (tmp_path / "out" / "bag" / "metadata.yaml").is_file()
+    # the servo drive's recording (servo/state too) reads back in bulk as rclpy reads it
+    in_bulk, per_message = read_both(tmp_path / "out" / "bag")
+    assert in_bulk < 30 and per_message > 20 * in_bulk, (in_bulk, per_message)
 
 
 def test_a_program_longer_than_its_timeout_runs_while_the_node_runs_it(tmp_path):
