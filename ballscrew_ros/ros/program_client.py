@@ -153,7 +153,7 @@ def series_from_bag(bag: Path, bulk: bool = True) -> tuple[Series, list[float], 
     run at 1 kHz joint rate (max_series_duration bounds a live program by this). The node's
     outputs are read in bulk at the offsets of their fixed layouts (ros/readback.py; through
     rclpy, message by message, the read-back took 31-41 s per minute at pose_rate 1000 Hz,
-    now 8-11 s, nearly all of it mcap's). ``bulk=False`` reads every message through rclpy:
+    now 7-9 s, nearly all of it mcap's). ``bulk=False`` reads every message through rclpy:
     the reference that the bulk read equals, and is timed against (``ballscrew-bench
     readback``)."""
     try:
