@@ -107,7 +107,8 @@ def from_message(msg: Any) -> TrajectoryArrays:
     """A message object's fields (rclpy's or rosbags' JointTrajectory)."""
     names = list(msg.joint_names)
     points = list(msg.points)
-    seqs = [[np.asarray(getattr(p, name), dtype=float) for p in points] for name in SEQUENCES]
+    # effort is not read: the axis takes no effort from a trajectory
+    seqs = [[np.asarray(getattr(p, name), dtype=float) for p in points] for name in SEQUENCES[:3]]
     counts = np.array([[len(s[k]) for s in seqs] for k in range(len(points))], dtype=np.int64)
     time = np.array(
         [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in points], dtype=float
@@ -117,7 +118,7 @@ def from_message(msg: Any) -> TrajectoryArrays:
         Header(Time(int(h.stamp.sec), int(h.stamp.nanosec)), str(h.frame_id)),
         names,
         time,
-        counts.reshape(len(points), len(SEQUENCES)),
+        counts.reshape(len(points), len(seqs)),
         lambda f: np.array(seqs[f]),
     )
 
