@@ -93,8 +93,8 @@ def _arrays(
     counts: np.ndarray,
     gather: Callable[[int], np.ndarray],
 ) -> TrajectoryArrays:
-    """Checked counts (points × SEQUENCES) → the arrays; ``gather(f)`` gives sequence f's
-    values (points × joints) where every point has them."""
+    """Checked counts (points × SEQUENCES, or its first three) → the arrays; ``gather(f)``
+    gives sequence f's values (points × joints) where every point has them."""
     _check_counts(counts[:, :3], len(names))
 
     def given(f: int) -> np.ndarray | None:
