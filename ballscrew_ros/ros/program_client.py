@@ -79,6 +79,7 @@ END_MARGIN = 0.02
 STOPPED_SPEED = 1e-4
 #: wall time a feed hold waits for the axis to stop and the recording to close [s]
 HOLD_WAIT = 30.0
+NOT_SET = ParameterType.PARAMETER_NOT_SET
 
 
 class LiveError(BallscrewError, RuntimeError):
@@ -239,6 +240,16 @@ class _Client:
         self.get_params: Client[GetParameters.Request, GetParameters.Response] = (
             self.node.create_client(GetParameters, f"{self.name}/get_parameters")
         )
+        # every service client is made here and matched before anything is sent: one made at
+        # the end of a program, while the node published at 1 kHz, was once not matched within
+        # the whole --timeout (the recording could not be stopped)
+        self.record_start: Client[Trigger.Request, Trigger.Response] = self.node.create_client(
+            Trigger, f"{self.name}/record/start"
+        )
+        self.record_stop: Client[Trigger.Request, Trigger.Response] = self.node.create_client(
+            Trigger, f"{self.name}/record/stop"
+        )
+        self.services = (self.set_params, self.get_params, self.record_start, self.record_stop)
 
     def _joint(self, m: JointState) -> None:
         self.last = m
@@ -285,17 +296,37 @@ class _Client:
         as it moves."""
         self.spin_until(lambda: self.now >= t, what, progress=lambda: self.now)
 
-    def call(self, srv: type, name: str | Client[Any, Any], request: Any) -> Any:
-        """The response of the service ``name`` (or of a client made before) to ``request``."""
-        client = self.node.create_client(srv, name) if isinstance(name, str) else name
-        self.spin_until(client.service_is_ready, f"the service {getattr(client, 'srv_name', name)}")
+    def wait_for_service(self, client: Client[Any, Any]) -> None:
+        """Until ``client`` is matched to its server; LiveError naming what the ROS graph shows
+        of the service when it is not."""
+        try:
+            self.spin_until(client.service_is_ready, f"the service {client.srv_name}")
+        except LiveError as exc:
+            servers = self.node.count_services(client.srv_name)
+            raise LiveError(
+                f"{exc}; the ROS graph shows {servers} server(s) of it"
+                + (", and this client is matched to none" if servers else "")
+            ) from None
+
+    def call(self, client: Client[Any, Any], request: Any) -> Any:
+        """The response of ``client``'s service to ``request``."""
+        self.wait_for_service(client)
         future = client.call_async(request)
         self.spin_until(future.done, f"an answer from {client.srv_name}")
         return future.result()
 
     def parameters(self, names: list[str]) -> dict[str, Any]:
-        res = self.call(GetParameters, self.get_params, GetParameters.Request(names=names))
-        return {n: rclpy.parameter.parameter_value_to_python(v) for n, v in zip(names, res.values)}
+        """The node's values of ``names``; LiveError naming those it does not declare (a node
+        of this name that is not a feed_axis, or of another version)."""
+        res = self.call(self.get_params, GetParameters.Request(names=names))
+        values = dict(zip(names, res.values))  # rclpy answers none when one is undeclared
+        missing = [n for n in names if values.get(n, ParameterValue()).type == NOT_SET]
+        if missing:
+            raise LiveError(
+                f"{self.name} does not declare the parameter(s) {', '.join(missing)}: "
+                "is it a ballscrew_ros feed_axis node?"
+            )
+        return {n: rclpy.parameter.parameter_value_to_python(v) for n, v in values.items()}
 
     def close(self) -> None:
         self.ex.shutdown(timeout_sec=1.0)
@@ -352,7 +383,7 @@ def _feed_hold(
             f"program zero ({c.latest.position[0]:.6f} m)"
         )
         if bag is not None and started:
-            stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
+            stopped = c.call(c.record_stop, Trigger.Request())
             if stopped.success:
                 c.spin_until(lambda: (bag / METADATA_FILE).is_file(), f"{bag} to be finalized")
                 notes.append(f"the recording {bag} is closed")
@@ -394,6 +425,8 @@ def _run_live(
     we_started, where, zero = False, "before its first block", math.nan
     try:
         c.spin_until(lambda: c.last is not None, f"{node}'s joint_states")
+        for client in c.services:  # every one the program needs, before anything is sent
+            c.wait_for_service(client)
         p = c.parameters(
             [
                 "start_position",
@@ -417,12 +450,11 @@ def _run_live(
                 f"the axis is at {c.latest.position[0]:.6f} m, program zero (its start "
                 f"position) is {zero:.6f} m: call {node}/reset first"
             )
-        started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
+        started = c.call(c.record_start, Trigger.Request())
         named = recording_path(started.message)
         if named is None:  # not recording, and no usable record.path: record into --out
             out.mkdir(parents=True, exist_ok=True)
             res = c.call(
-                SetParameters,
                 c.set_params,
                 SetParameters.Request(
                     parameters=[
@@ -436,7 +468,7 @@ def _run_live(
                     ]
                 ),
             )
-            started = c.call(Trigger, f"{c.name}/record/start", Trigger.Request())
+            started = c.call(c.record_start, Trigger.Request())
             named = recording_path(started.message)
             if named is None:
                 raise LiveError(
@@ -452,7 +484,6 @@ def _run_live(
             if pb.block.load != load:
                 load = pb.block.load
                 res = c.call(
-                    SetParameters,
                     c.set_params,
                     SetParameters.Request(
                         parameters=[
@@ -476,7 +507,7 @@ def _run_live(
             c.spin_until_time(t_end, f"the end of line {pb.block.line}")
         where = "after its last block, while the axis settled"
         c.spin_until_time(t_end + SETTLE, "the axis to settle")
-        stopped = c.call(Trigger, f"{c.name}/record/stop", Trigger.Request())
+        stopped = c.call(c.record_stop, Trigger.Request())
         if not stopped.success:
             raise LiveError(f"the recording did not finalize: {stopped.message}")
         # ~/record/stop answers once the stop is queued; the simulation thread finalizes the

@@ -204,3 +204,63 @@ def test_a_program_longer_than_its_timeout_runs_while_the_node_runs_it(tmp_path)
     assert r.returncode == 0, r.stderr + proc.log()
     summary = json.loads(r.stdout.strip().splitlines()[-1])
     assert summary["blocks"] == 1 and summary["duration_s"] >= 12.0, summary
+
+
+#: a node named feed_axis that publishes joint_states, without the parameters of one and, unless
+#: its argument is "services", without its ~/record services
+NOT_AN_AXIS = """
+import sys
+import rclpy
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+rclpy.init()
+node = rclpy.create_node("feed_axis")
+pub = node.create_publisher(JointState, "/joint_states", 10)
+node.create_subscription(
+    JointTrajectory, "/joint_trajectory", lambda m: print("got a trajectory", flush=True), 10
+)
+if sys.argv[1:] == ["services"]:
+    for name in ("~/record/start", "~/record/stop"):
+        node.create_service(Trigger, name, lambda req, res: res)
+node.create_timer(0.01, lambda: pub.publish(JointState(name=["j"], position=[0.0])))
+rclpy.spin(node)
+"""
+
+
+@pytest.mark.parametrize(
+    ("services", "refusal"),
+    [
+        (
+            [],
+            "timed out waiting for the service /feed_axis/record/start: nothing within 5 s "
+            "(--timeout); the ROS graph shows 0 server(s) of it",
+        ),
+        (
+            ["services"],
+            "/feed_axis does not declare the parameter(s) start_position, joint_name,",
+        ),
+    ],
+    ids=["no-record-services", "no-parameters"],
+)
+def test_a_node_that_is_not_an_axis_is_refused_before_anything_is_sent(tmp_path, services, refusal):
+    """The client matches every service it will call and reads the node's parameters before it
+    sends anything, and says what it did not find (before, the stop service's client was made
+    at the end of the program, after the axis had moved, and a node without the parameters
+    gave a KeyError traceback) (domain offset 18)."""
+    (tmp_path / "p.nc").write_text("G21 G91\nN10 G1 Z1 F600\nM30\n")
+    fake = subprocess.Popen(
+        [sys.executable, "-c", NOT_AN_AXIS, *services],
+        env=local_ros_env(domain(18)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        r = program_live(tmp_path, domain(18), "p.nc", "--out", "out", "--timeout", "5")
+    finally:
+        fake.kill()
+        out, _ = fake.communicate(timeout=30)
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert refusal in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert "got a trajectory" not in out, out
