@@ -63,7 +63,7 @@ from ballscrew_ros.motion.program import (
 )
 from ballscrew_ros.operating_point import Load
 from ballscrew_ros.params import ModelParams
-from ballscrew_ros.recording import KEY_TOPICS
+from ballscrew_ros.recording import KEY_ORIGIN, KEY_TOPICS
 from ballscrew_ros.ros.environment import keep_discovery_local
 from ballscrew_ros.ros.readback import OutputReader, Take
 from ballscrew_ros.ros.recorder import STARTED, recording_path
@@ -157,12 +157,20 @@ def series_from_bag(bag: Path, bulk: bool = True) -> tuple[Series, list[float], 
     now 7-9 s, nearly all of it mcap's). ``bulk=False`` reads every message through rclpy:
     the reference that the bulk read equals, and is timed against (``ballscrew-bench
     readback``)."""
+    custom = dict(bag_info(bag).metadata.custom_data)
     try:
-        topics = json.loads(dict(bag_info(bag).metadata.custom_data)[KEY_TOPICS])
+        topics = json.loads(custom[KEY_TOPICS])
     except (KeyError, ValueError):
         raise LiveError(
             f"{bag}: not a feed_axis recording (no topic roles in custom_data)"
         ) from None
+    try:
+        # ROS time of model time 0: the times are model times, subtracted in integer ns (as
+        # float seconds since 1970 they are 0.24 µs apart: a 1.149 s program lasted
+        # 1.1489999294281006 s)
+        origin = int(custom.get(KEY_ORIGIN, "0"))
+    except ValueError:
+        raise LiveError(f"{bag}: custom_data {KEY_ORIGIN} is not an integer") from None
     servo = "servo_state" in topics  # servo mode: the drive's quantities per joint row
     takes = {r: f for r, f in SERIES_FIELDS.items() if servo or r != "servo_state"}
     role_of = {topics[role]: role for role in (*takes, *COMMAND_ROLES)}
@@ -182,7 +190,7 @@ def series_from_bag(bag: Path, bulk: bool = True) -> tuple[Series, list[float], 
         # a stable sort where the file is out of log-time order: ties stay in the file's order,
         # as mcap orders them
         order = None if np.all(ns[1:] >= ns[:-1]) else np.argsort(ns, kind="stable")
-        seconds[role] = (ns if order is None else ns[order]) * 1e-9
+        seconds[role] = ((ns if order is None else ns[order]) - origin) * 1e-9
         if role in takes:
             read = reader.pop_rows(role)
             rows[role] = read if order is None else read[order]

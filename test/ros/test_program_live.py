@@ -91,6 +91,22 @@ def test_live_agrees_with_offline(live):
     )
 
 
+def test_the_live_tables_are_in_model_time(live):
+    """The read-back's times are the node's model times (log time less the recording's stamp
+    origin, in integer ns): the first output within a period of the recording's first
+    boundary, the commands after it (before, seconds since 1970 as floats, 0.24 µs apart: a
+    1.149 s program lasted 1.1489999294281006 s)."""
+    tmp, _, _ = live
+    from ballscrew_ros.bag.reader import bag_info
+    from ballscrew_ros.recording import KEY_START
+    from ballscrew_ros.ros.program_client import series_from_bag
+
+    series, starts, first = series_from_bag(tmp / "bag")
+    start = int(dict(bag_info(tmp / "bag").metadata.custom_data)[KEY_START]) * 1e-9
+    assert start <= series.t[0] <= start + 0.0011, (start, series.t[0])
+    assert start <= first <= starts[0] < series.t[-1] < 1e3, (first, starts, series.t[-1])
+
+
 def test_live_block_vibration_within_one_percent(live):
     tmp, _, _ = live
     from ballscrew_ros.motion.program import plan, tabulate
