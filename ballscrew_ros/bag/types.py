@@ -144,6 +144,15 @@ def decode_cdr(data: bytes, msgtype: str) -> Any:
     decode = msgdef.deserialize_cdr_le if data[1] else msgdef.deserialize_cdr_be
     try:
         message, _ = decode(memoryview(data)[4:], 0, msgdef.cls, store)
-    except (SerdeError, struct.error, UnicodeDecodeError, ValueError, IndexError) as exc:
+    except UnicodeDecodeError as exc:  # (a ValueError)
+        raise BagError(
+            f"{name}: the message cannot be decoded: a string is not UTF-8 "
+            f"(byte 0x{exc.object[exc.start]:02x})"
+        ) from None
+    except (struct.error, ValueError):  # unpack_from, numpy's frombuffer past the end
+        raise BagError(
+            f"{name}: the message cannot be decoded: it ends early ({len(data)} bytes)"
+        ) from None
+    except (SerdeError, IndexError) as exc:
         raise BagError(f"{name}: the message cannot be decoded: {exc}") from None
     return message

@@ -209,3 +209,12 @@ def test_decode_ignores_rclpys_tail_and_refuses_a_cut_message() -> None:
         decode_cdr(data[:40], "trajectory_msgs/msg/JointTrajectory")
     with pytest.raises(BagError, match="not a CDR message"):
         decode_cdr(b"\x07", "std_msgs/msg/Empty")
+    # the reasons in words, not the decoder's (struct's "unpack_from requires a buffer of at
+    # least 8 bytes ...", numpy's "buffer is smaller than requested size", a codec's)
+    state = serialize_message(JointState(name=["j"], position=[0.1]))
+    for cut in (10, 50):
+        with pytest.raises(BagError, match=rf"cannot be decoded: it ends early \({cut} bytes\)$"):
+            decode_cdr(state[:cut], "sensor_msgs/msg/JointState")
+    named = serialize_message(JointState(name=["joint"], position=[0.1]))
+    with pytest.raises(BagError, match=r"cannot be decoded: a string is not UTF-8 \(byte 0xff\)$"):
+        decode_cdr(named.replace(b"joint", b"jo\xffnt"), "sensor_msgs/msg/JointState")
