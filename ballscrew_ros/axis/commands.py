@@ -168,16 +168,22 @@ def joint_command(
 
 
 def trajectory_command(
-    msg: Any, joint: str, now: float, max_age: float, limits: ServoLimits
+    msg: Any, joint: str, now: float, max_age: float, limits: ServoLimits, taken_ns: int
 ) -> TrajectoryPoints:
     """The points for ``joint`` of a joint_trajectory message, its CDR bytes (what the node
-    takes) or a message object (time_from_start [s] from when the node takes it: a zero stamp
-    means now; a non-zero one is only checked for its age)."""
+    takes) or a message object, their times [s] from ``taken_ns`` (when the node takes it, on
+    the stamps' clock). A stamp later than that is the trajectory's start, as the
+    JointTrajectoryController starts one at its header.stamp (axes sent one stamp start
+    together): the points come that much later, and the segment to the first point runs from
+    the axis' state until then. A zero stamp, or one already past, starts it when taken."""
     try:
         m = trajectory_arrays(msg)
     except LayoutError as exc:
         raise CommandRejected(str(exc)) from None
     _check_header("", m.header, m.header.frame_id, now, max_age)
+    # in integer ns: a stamp in float seconds since 1970 is 0.24 µs coarse
+    stamp_ns = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+    delay = max(stamp_ns - taken_ns, 0) * 1e-9 if stamp_ns else 0.0
     if joint not in m.joint_names:
         raise CommandRejected(f"joint_names = {m.joint_names!r} does not name the joint {joint!r}")
     if not len(m.time):
@@ -185,7 +191,7 @@ def trajectory_command(
     k = m.joint_names.index(joint)
     positions, velocities, accelerations = (None if v is None else v[:, k] for v in m.values)
     assert positions is not None  # checked: every point has one per joint name
-    points = TrajectoryPoints(m.time, positions, velocities, accelerations)
+    points = TrajectoryPoints(m.time + delay, positions, velocities, accelerations)
     try:
         check_points(points, limits)
     except ValueError as exc:

@@ -282,7 +282,9 @@ class AxisDriver:
                 else:
                     self.motion = AxisCommand(
                         mode=TRAJECTORY,
-                        trajectory=trajectory_command(msg, self.joint_name, now, max_age, lim),
+                        trajectory=trajectory_command(
+                            msg, self.joint_name, now, max_age, lim, r.receive_ns
+                        ),
                         trajectory_start=self.session.t,
                     )
                     self._stream = None

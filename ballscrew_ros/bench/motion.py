@@ -75,7 +75,7 @@ def trajectory_take_ms(n_points: int, repeats: int = 3) -> dict[str, float]:
     limits = default_limits(load_params())
 
     def take(m: object) -> None:
-        Trajectory(trajectory_command(m, JOINT, 0.0, 0.0, limits), 0.0, (0.5, 0.0, 0.0))
+        Trajectory(trajectory_command(m, JOINT, 0.0, 0.0, limits, 0), 0.0, (0.5, 0.0, 0.0))
 
     def best(run: Callable[[], None]) -> float:
         times = []

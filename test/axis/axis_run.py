@@ -95,8 +95,11 @@ def joint_state(
     )
 
 
-def trajectory(points: Sequence[tuple[float, float, float | None]], joint: str = JOINT) -> Any:
-    """A joint_trajectory of (time_from_start [s], position [m], velocity [m/s] or None)."""
+def trajectory(
+    points: Sequence[tuple[float, float, float | None]], joint: str = JOINT, stamp_s: float = 0.0
+) -> Any:
+    """A joint_trajectory of (time_from_start [s], position [m], velocity [m/s] or None),
+    stamped ``stamp_s`` (model time: the clock of AxisRun's stamps)."""
     empty = np.zeros(0)
     pts = []
     for t, p, v in points:
@@ -113,7 +116,7 @@ def trajectory(points: Sequence[tuple[float, float, float | None]], joint: str =
             )
         )
     return _type("trajectory_msgs/msg/JointTrajectory")(
-        header=_header(), joint_names=[joint], points=pts
+        header=_header(stamp_s=stamp_s), joint_names=[joint], points=pts
     )
 
 

@@ -146,6 +146,33 @@ def test_three_point_trajectory_passes_its_points_at_their_times():
     assert abs(z[-1] - pts[-1][1]) < 1e-6  # and rests on the last one
 
 
+@pytest.mark.parametrize("drive", ["kinematic", "servo"])
+@pytest.mark.parametrize("ahead", [0.25, -0.5])
+def test_a_trajectory_starts_at_its_stamp_when_that_is_ahead(drive, ahead):
+    """As the JointTrajectoryController: a trajectory stamped later than when the node takes
+    it starts at its stamp (the axis holds until then: its first point is where the axis is);
+    one stamped in the past (within command_max_age) starts when taken, as a zero stamp
+    does (before, every stamp started it when taken)."""
+    run = AxisRun(**{"model.drive.model": drive, "command_timeout": 0.0})
+    run.run(0.05)
+    z0 = run.joints()[1][-1]
+    taken = run.t
+    start = taken + max(ahead, 0.0)
+    pts = [(0.0, z0, None), (0.2, z0 + 0.003, None), (0.4, z0 + 0.003, None)]
+    assert not run.send((JOINT_TRAJECTORY, trajectory(pts, stamp_s=taken + ahead)))
+    run.run(1.0)
+    t, z, _, _ = run.joints()
+    # held until its start (the kinematic axis' ruckig looks 10 ms ahead: from 20 ms before)
+    before = (t >= taken) & (t <= start - 0.02)
+    assert ahead < 0 or np.abs(z[before] - z0).max() < 1e-6
+    # linear from the first point to the second: halfway at 0.1 s, within the following
+    # of the servo (a 1.5 mm/s ramp, 1/Kv = 33 ms behind: 50 µm) or the kinematic profile's
+    # ruckig (10 µm)
+    half = np.argmin(np.abs(t - (start + 0.1 + (0.033 if drive == "servo" else 0.0))))
+    assert abs(z[half] - (z0 + 0.0015)) < 2e-5, (t[half], z[half] - z0)
+    assert abs(z[-1] - (z0 + 0.003)) < 2e-6
+
+
 def test_bad_motion_input_is_refused_and_nothing_moves():
     run = kinematic()
     z0 = run.joints()[1][-1]

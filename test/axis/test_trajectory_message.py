@@ -131,8 +131,8 @@ def test_the_bytes_give_what_both_decoders_give_in_every_layout(monkeypatch) -> 
 def test_a_trajectory_from_its_bytes_is_the_one_from_its_message() -> None:
     msg = message(50, 2, ("positions", "velocities"))
     msg.joint_names = ["other", "j"]
-    a = trajectory_command(msg, "j", 0.0, 0.0, LIMITS)
-    b = trajectory_command(serialize_message(msg), "j", 0.0, 0.0, LIMITS)
+    a = trajectory_command(msg, "j", 0.0, 0.0, LIMITS, 0)
+    b = trajectory_command(serialize_message(msg), "j", 0.0, 0.0, LIMITS, 0)
     assert a == b and len(b) == 50 and b.acceleration is None
     assert b[-1].position == msg.points[-1].positions[1]
     assert b[-1].velocity == msg.points[-1].velocities[1]
@@ -142,7 +142,7 @@ def _refused(msg: JointTrajectory, match: str) -> None:
     """Refused alike from the bytes and from the message object."""
     for form in (msg, serialize_message(msg)):
         with pytest.raises(CommandRejected, match=match):
-            trajectory_command(form, "j0", 0.0, 0.0, LIMITS)
+            trajectory_command(form, "j0", 0.0, 0.0, LIMITS, 0)
 
 
 def test_a_trajectory_that_does_not_fit_its_joint_names_is_named() -> None:
@@ -196,7 +196,7 @@ def test_mutated_bytes_are_read_or_refused_never_a_traceback(data) -> None:
         k = data.draw(st.integers(0, len(raw) - 1))
         raw[k] = data.draw(st.integers(0, 255))
     try:
-        trajectory_command(bytes(raw), "j1", 0.0, 0.0, LIMITS)
+        trajectory_command(bytes(raw), "j1", 0.0, 0.0, LIMITS, 0)
     except CommandRejected as exc:
         assert str(exc)
 

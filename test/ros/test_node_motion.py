@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Issue 16 D3 on the feed_axis node in a real process (domain offset 14): its parameter service
-asks the driver whether a limit change lets the axis stop inside the travel. The motion inputs'
+asks the driver whether a limit change lets the axis stop inside the travel; a trajectory
+stamped ahead starts at its stamp on the node's clock of the stamps (offset 19). The motion inputs'
 behaviour (cmd_position, joint_commands, joint_trajectory, refused motion input, the D3 decision
 itself) is tested in-process on the model's clock: test/axis/test_driver_motion.py.
 
@@ -12,12 +13,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Duration
 from domains import domain
 from geometry_msgs.msg import TwistStamped
 from node_harness import AxisProcess, Probe, stamp_s
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParametersAtomically
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 SLOW = 0.002  # m/s
 
@@ -103,3 +106,33 @@ def test_d3_the_node_refuses_a_limit_change_it_could_not_stop_under(axis):
     after = t >= t_set
     speed = (z[after][-1] - z[after][0]) / (t[after][-1] - t[after][0])
     assert speed == pytest.approx(SLOW, rel=0.1)  # still moving at the commanded speed
+
+
+def test_a_trajectory_stamped_ahead_starts_at_its_stamp(axis):
+    """A joint_trajectory stamped 0.8 s after the node's latest joint_states stamp holds the
+    axis until the node's stamps reach it, then runs (as the JointTrajectoryController starts
+    one at its header.stamp; before, the node started it when it took it): the node's clock
+    of the stamps, origin + model time, in a real process (domain offset 19)."""
+    proc, probe = axis(domain(19), "speed_factor:=1.0")
+    pub = probe.publisher(JointTrajectory, "joint_trajectory")  # (it waits for the match)
+    latest = probe.got("/joint_states")[-1]
+    t0, z0 = stamp_s(latest), latest.position[0]
+    start = t0 + 0.8
+    m = JointTrajectory(joint_names=["feed_axis_joint"])
+    m.header.stamp.sec, m.header.stamp.nanosec = int(start), round((start % 1.0) * 1e9)
+    for tfs, dz in ((0.0, 0.0), (0.2, 0.002), (0.4, 0.002)):
+        m.points.append(
+            JointTrajectoryPoint(
+                positions=[z0 + dz], time_from_start=Duration(nanosec=round(tfs * 1e9))
+            )
+        )
+    pub.publish(m)
+    until(probe, proc, start + 0.8)
+    t, z, _ = joints(probe)
+    held = (t >= t0) & (t <= start - 0.02)  # the kinematic axis' ruckig looks 10 ms ahead
+    assert held.sum() > 500 and np.abs(z[held] - z0).max() < 1e-6, np.abs(z[held] - z0).max()
+    # halfway through the ramp 0.1 s after the stamp (within the profile's following), at the
+    # end after it
+    half = np.argmin(np.abs(t - (start + 0.1)))
+    assert z[half] - z0 == pytest.approx(0.001, abs=2e-5), (t[half] - start, z[half] - z0)
+    assert z[-1] - z0 == pytest.approx(0.002, abs=2e-6)
