@@ -183,7 +183,9 @@ def uniform(times: np.ndarray, values: np.ndarray, where: str) -> tuple[float, n
         )
     dt = float(np.median(step))
     if np.max(np.abs(step - dt)) <= UNIFORM_TOLERANCE * dt:
-        return 1.0 / dt, values
+        # the mean step, not the median: stamps on a ns grid step 39062 and 39063 ns at
+        # 25.6 kHz, whose median is 1.3e-5 off the rate
+        return (times.size - 1) / float(times[-1] - times[0]), values
     # each step is one sample period (or a whole number of them, a gap): count the periods
     # step by step with the median, then time them with the whole span (robust to jitter)
     slots = int(np.sum(np.maximum(1, np.round(step / dt))))
@@ -690,27 +692,32 @@ def bag_signal(path: Path, topic: str | None, field: BagField) -> Signal:
         types = topic_types(mcap)
         name = _bag_topic(path, types, topic, field)
         value = field.types[types[name]]
-        times, values = [], []
+        stamps_ns, values = [], []
         for m in read_messages(mcap, topics=[name]):
             msg = decode_cdr(m.data, m.type)
             stamp = msg.header.stamp
-            t = stamp.sec + 1e-9 * stamp.nanosec
+            ns = stamp.sec * 1_000_000_000 + stamp.nanosec
             try:
                 values.append(float(value(msg)))
             except IndexError:
                 raise LoadError(
                     f"{path.name}: topic {name!r}: a message without {field.field}"
                 ) from None
-            times.append(t if t > 0 else 1e-9 * m.log_time_ns)
+            stamps_ns.append(ns if ns > 0 else m.log_time_ns)
     except BagError as exc:
         raise LoadError(f"{path.name}: not a readable bag ({exc})") from None
     where = f"{path.name}: topic {name}"
     if not values:
         raise LoadError(f"{where}: no messages")
-    order = np.argsort(times, kind="stable")
-    t_arr = np.asarray(times)[order]
+    ns_arr = np.asarray(stamps_ns, dtype=np.int64)
+    order = np.argsort(ns_arr, kind="stable")
+    first = int(ns_arr[order[0]])
+    # from the first stamp in integer ns: as float seconds since 1970 the times are 0.24 µs
+    # apart, which a 25.6 kHz record's 39 µs steps do not survive (interpolated onto a grid,
+    # an 8 kHz tone lost 0.3 % of its RMS)
+    t_arr = (ns_arr[order] - first) * 1e-9
     fs, v = uniform(t_arr, _finite(np.asarray(values)[order], where), where)
-    return Signal(v, fs, f"{name}:{field.field}", path.name, "", float(t_arr[0]))
+    return Signal(v, fs, f"{name}:{field.field}", path.name, "", first * 1e-9)
 
 
 def _bag_topic(path: Path, types: dict[str, str], topic: str | None, field: BagField) -> str:

@@ -291,6 +291,28 @@ def test_bag_topics_by_name_and_the_mcap_file(tmp_path: Path) -> None:
         load_signal(bag, "/rig/none")
 
 
+def test_a_bag_stamped_in_ros_time_keeps_a_fast_record_exact(tmp_path: Path) -> None:
+    """A 25.6 kHz accelerometer stamped on the ns grid at today's ROS time (1.8e9 s): the
+    samples come back as written and the rate within 1e-8. Before, the stamps were read as
+    float seconds since 1970, 0.24 µs apart: the 39 µs steps looked jittered, the samples were
+    interpolated onto a grid (errors of 1 %, the 8 kHz tone's RMS 0.3 % low), and the rate
+    of a regular record was its median step's (1.3e-5 off with steps of 39062 and 39063 ns)."""
+    store = get_typestore(Stores.ROS2_KILTED)
+    fast, n, start_ns = 25600.0, 4096, 1_798_200_235_955_968_991
+    x = tone(n, fast, 8000.0)
+    with Writer(tmp_path / "bag", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection("/rig/accel", "geometry_msgs/msg/AccelStamped", typestore=store)
+        for i, z in enumerate(x):
+            ns = start_ns + round(i * 1e9 / fast)
+            msg = _accel(store, 0.0, z)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            w.write(c, ns, store.serialize_cdr(msg, "geometry_msgs/msg/AccelStamped"))
+    sig = load_signal(tmp_path / "bag", "/rig/accel")
+    assert sig.rate == pytest.approx(fast, rel=1e-8)  # the last stamp rounded to the ns
+    np.testing.assert_allclose(sig.values, x, atol=1e-12)
+    assert sig.start_time == pytest.approx(start_ns * 1e-9, abs=1e-6)
+
+
 def test_bag_of_the_project_writer_default_topic(tmp_path: Path) -> None:
     from ballscrew_ros.bag.writer import BagWriter
 
