@@ -54,15 +54,19 @@ def bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def damaged(bag: Path, tmp_path: Path, offset_in_chunk: int) -> Path:
-    """A copy of ``bag`` with 4 bytes flipped at ``offset_in_chunk`` of its last chunk."""
+    """A copy of ``bag`` with 4 bytes flipped at ``offset_in_chunk`` of every chunk: which
+    chunk holds a topic's first message depends on when the writer's timed flushes fell (on a
+    loaded machine the last chunk held none of /joint_states', which was then read up to a
+    message without the field before any damage)."""
     copy = tmp_path / "damaged"
     shutil.copytree(bag, copy)
     mcap = next(copy.glob("*.mcap"))
     with open(mcap, "rb") as f:
-        chunk = max(c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes)
+        chunks = [c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes]
     data = bytearray(mcap.read_bytes())
-    for i in range(4):
-        data[chunk + offset_in_chunk + i] ^= 0xFF
+    for chunk in chunks:
+        for i in range(4):
+            data[chunk + offset_in_chunk + i] ^= 0xFF
     mcap.write_bytes(bytes(data))
     return copy
 
