@@ -153,7 +153,9 @@ def read_metadata(bag_dir: Path) -> BagMetadata:
         )
     except YamlInputError as exc:
         raise BagNeedsRepairError(f"{exc} (run `ballscrew-bag repair {bag_dir}`)") from None
-    except (TypeError, KeyError, ValueError, IndexError, AttributeError) as exc:
+    # OverflowError: a count or time written as .inf or 1e400 (YAML reads a float), which int()
+    # cannot take
+    except (TypeError, KeyError, ValueError, IndexError, AttributeError, OverflowError) as exc:
         why = f"{type(exc).__name__}: {short_text(exc)}"
         raise BagNeedsRepairError(
             f"{path} is malformed ({why}); run `ballscrew-bag repair {bag_dir}`"

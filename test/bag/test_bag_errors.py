@@ -101,6 +101,24 @@ def test_a_cut_off_file_and_a_missing_metadata_need_repair(tmp_path: Path) -> No
     assert type(exc) is errors.BagNeedsRepairError and "malformed" in str(exc), repr(exc)
 
 
+@pytest.mark.parametrize("field", ["message_count", "nanoseconds_since_epoch"])
+def test_an_infinite_number_in_metadata_yaml_needs_repair(tmp_path: Path, field: str) -> None:
+    # YAML reads .inf (or 1e400) as a float, which int() cannot take: an OverflowError traceback
+    # from info, replay and repair itself, the remedy
+    bag = make_bag(tmp_path / "inf")
+    meta = bag / METADATA_FILE
+    text = meta.read_text()
+    key = f"  {field}: " if field == "message_count" else f"{field}: "
+    at = text.index(key) + len(key)
+    meta.write_text(text[:at] + ".inf" + text[text.index("\n", at) :])
+    exc = raised(bag_info, bag)
+    assert type(exc) is errors.BagNeedsRepairError and "malformed" in str(exc), repr(exc)
+    assert "OverflowError" in str(exc), str(exc)
+    out = tmp_path / "out"
+    repair(bag, out)  # rebuilt from the .mcap file
+    assert bag_info(out).metadata.message_count > 0
+
+
 def test_not_found_exists_and_not_mcap_are_their_own_types(tmp_path: Path) -> None:
     assert type(raised(read_messages, tmp_path / "none")) is errors.BagNotFoundError
     assert type(raised(bag_info, tmp_path / "none")) is errors.BagNotFoundError
