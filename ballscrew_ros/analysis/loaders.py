@@ -45,12 +45,17 @@ TIME_NAMES = ("t", "time", "time_s", "timestamp", "seconds")
 SIM_FILES = ("timeseries.npz", "timeseries.csv")
 #: acceleration channels of the simulator output that make up what a worktable sensor reads
 SIM_ACCEL = ("a_z_w", "feed_acceleration")
-#: jitter of the sample times (relative to the median step) above which they are re-gridded
 #: the largest magnitude a sample may have, in SI after the unit conversion (1e11 g): no sensor
 #: reads more, and beyond it the statistics' powers overflow (the fourth power of kurtosis at
 #: 1e77, the PSD's square at 1e154: a 1e300 spike gave an RMS of inf, null in the JSON, exit 0)
 MAX_SAMPLE = 1e12
+#: jitter of the sample times (relative to the median step) above which they are re-gridded
 UNIFORM_TOLERANCE = 1e-3
+#: the most sample periods a record's time gaps may add on the uniform grid, per sample it
+#: holds: a gap is bridged by a straight line, so beyond this the grid is more invention than
+#: record (and a time column with one wild stamp, 1e6 s after 0.2 s at 10 kHz, asked for a
+#: grid of 1e10 samples: a 75 GiB MemoryError traceback)
+MAX_GAP_SLOTS_PER_SAMPLE = 1
 
 
 class LoadError(BallscrewError, ValueError):
@@ -186,10 +191,30 @@ def uniform(times: np.ndarray, values: np.ndarray, where: str) -> tuple[float, n
         return 1.0 / dt, values
     # each step is one sample period (or a whole number of them, a gap): count the periods
     # step by step with the median, then time them with the whole span (robust to jitter)
-    slots = int(np.sum(np.maximum(1, np.round(step / dt))))
+    with np.errstate(over="ignore"):  # a wild stamp's count may be inf: refused, not cast
+        periods = np.maximum(1, np.round(step / dt))
+    _refuse_wide_gaps(step, periods, dt, where)
+    slots = int(np.sum(periods))
     dt = (times[-1] - times[0]) / slots
     grid = times[0] + dt * np.arange(slots + 1)
     return 1.0 / dt, np.interp(grid, times, values)
+
+
+def _refuse_wide_gaps(step: np.ndarray, periods: np.ndarray, dt: float, where: str) -> None:
+    """LoadError naming the widest step when the gaps add more sample periods to the grid than
+    MAX_GAP_SLOTS_PER_SAMPLE per sample held (``periods``: each step's count of periods of
+    ``dt``)."""
+    held = periods.size + 1
+    added = float(np.sum(periods)) - periods.size  # in floats: a wild stamp's may be inf
+    if added <= MAX_GAP_SLOTS_PER_SAMPLE * held:
+        return
+    widest = int(np.argmax(periods))
+    raise LoadError(
+        f"{where}: the time column jumps by {step[widest]:.6g} s after sample {widest} "
+        f"({periods[widest]:.6g} sample periods of {dt:.6g} s); its gaps would add {added:.6g} "
+        f"interpolated samples to the {held} it holds: cut the record at the gap, or check the "
+        "time column"
+    )
 
 
 def _pick(names: list[str], channel: str | None, where: str, default: str | None) -> int:

@@ -72,6 +72,21 @@ def test_jittered_time_stamps_are_regridded(tmp_path: Path) -> None:
     np.testing.assert_allclose(sig.values, np.sin(2 * np.pi * 20 * sig.times), atol=2e-3)
 
 
+def test_a_gap_is_bridged_but_a_wild_time_stamp_is_refused(tmp_path: Path) -> None:
+    t = np.arange(2000) / RATE
+    t[1000:] += 0.1  # 200 missing samples: bridged on the uniform grid
+    path = write_csv(tmp_path / "gap.csv", "t,a", np.column_stack([t, tone()]))
+    sig = load_signal(path, "a")
+    assert sig.values.size == 2200 and sig.rate == pytest.approx(RATE, rel=1e-3)
+    # one stamp 1e9 s on asked for a grid of 2e12 samples (a MemoryError traceback)
+    t[-1] = 1e9
+    path = write_csv(tmp_path / "wild.csv", "t,a", np.column_stack([t, tone()]))
+    with pytest.raises(
+        LoadError, match=r"wild.csv: the time column jumps by 1e\+09 s after sample 1998"
+    ):
+        load_signal(path, "a")
+
+
 @pytest.mark.parametrize(
     "content",
     [
