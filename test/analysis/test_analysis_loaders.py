@@ -87,6 +87,17 @@ def test_a_gap_is_bridged_but_a_wild_time_stamp_is_refused(tmp_path: Path) -> No
         load_signal(path, "a")
 
 
+def test_a_column_name_given_twice_is_refused(tmp_path: Path) -> None:
+    # the second 'acc' replaced the first without a word: --channel acc read the other column
+    x = tone()
+    rows = np.column_stack([np.arange(x.size) / RATE, x, 1e3 * x])
+    path = write_csv(tmp_path / "twice.csv", "time,acc,acc", rows)
+    with pytest.raises(
+        LoadError, match=r"twice.csv: the header names two columns 'acc' \(columns 1 and 2"
+    ):
+        load_signal(path, "acc")
+
+
 @pytest.mark.parametrize(
     "content",
     [
