@@ -618,6 +618,8 @@ def _load_wav(path: Path, channel: str | None) -> Signal:
             UserWarning,
             stacklevel=2,
         )
+    if rate <= 0:  # an unsigned field: 0 is what a broken writer leaves; every analysis divides
+        raise LoadError(f"{path.name}: the WAV header gives a sample rate of {rate} Hz")
     if np.issubdtype(data.dtype, np.integer):
         # full scale = 1: int16 by 32768, uint8 about its mid-point 128
         info = np.iinfo(data.dtype)

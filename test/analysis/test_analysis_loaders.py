@@ -418,6 +418,14 @@ def test_bag_folder_without_metadata(tmp_path: Path) -> None:
         load_signal(bag, "/rig/imu")
 
 
+def test_a_wav_of_sample_rate_0_is_refused_naming_it(tmp_path: Path) -> None:
+    # it loaded, and the comparison failed with "target rate 0 Hz must be positive"
+    path = tmp_path / "rate0.wav"
+    scipy.io.wavfile.write(path, 0, (tone() * 16000).astype(np.int16))
+    with pytest.raises(LoadError, match="rate0.wav: the WAV header gives a sample rate of 0 Hz"):
+        load_signal(path)
+
+
 def test_a_truncated_wav_is_read_with_a_warning_naming_the_file(tmp_path: Path) -> None:
     """A recording cut short: the samples that are there are used, and the warning names the
     file and how many (scipy's own warning names neither)."""
