@@ -28,6 +28,7 @@ from ballscrew_ros.analysis.metrics import (
 from ballscrew_ros.analysis.orders import OrderResult
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.params import load_params
+from ballscrew_ros.schema import check_number
 from ballscrew_ros.units import MM_PER_MIN, feed_from_rpm
 
 
@@ -77,6 +78,26 @@ def _prepare(sig: Signal, rate: float, offset: str, band: tuple[float, float] | 
     return signals.bandpass(x, rate, band) if band is not None else x
 
 
+def _check_numbers(inp: CompareInputs) -> None:
+    """AnalysisError naming an option of a speed, lag or rate that is not finite or is out of
+    range: a NaN or infinite --rpm or --feed-mm-min gave NaN lines (null in metrics.json) with
+    exit 0, a NaN --common-rate a ValueError traceback, and a NaN or negative --max-lag "no
+    correlation (a constant record?)"."""
+    options = (
+        ("--rpm", inp.rpm, None, "1/min"),
+        ("--feed-mm-min", inp.feed_mm_min, None, "mm/min"),
+        ("--max-lag", inp.max_lag, 0.0, "s"),
+        ("--timestamp-refine", inp.timestamp_refine, 0.0, "s"),
+    )
+    for option, value, lo, unit in options:
+        if value is not None:
+            check_number(option, value, lo, unit=unit, error=AnalysisError)
+    if inp.common_rate is not None:
+        check_number(
+            "--common-rate", inp.common_rate, 0.0, lo_open=True, unit="Hz", error=AnalysisError
+        )
+
+
 def run_compare(inp: CompareInputs) -> CompareResult:
     """Load, analyse, compare; write metrics.json, the PNGs, report.md and report.html."""
     options = AnalysisOptions(
@@ -90,6 +111,7 @@ def run_compare(inp: CompareInputs) -> CompareResult:
     )
     if inp.peaks < 1 or inp.harmonics < 0 or not 0 < inp.passage_window < 100:
         raise AnalysisError("--peaks must be ≥ 1, --harmonics ≥ 0, --passage-window in (0, 100)")
+    _check_numbers(inp)
     measured = loaders.load_signal(
         inp.measured,
         inp.channel,

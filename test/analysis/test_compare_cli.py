@@ -536,3 +536,28 @@ def test_bad_input(
     assert err.startswith("ballscrew-compare: error:")
     assert message in err
     assert not (tmp_path / "o" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize(
+    "option, value, message",
+    [
+        ("--rpm", "nan", "--rpm: nan is not finite"),
+        ("--rpm", "inf", "--rpm: inf is not finite"),
+        ("--feed-mm-min", "nan", "--feed-mm-min: nan is not finite"),
+        ("--common-rate", "nan", "--common-rate: nan is not finite"),
+        ("--max-lag", "-1", "--max-lag = -1 s is out of range"),
+        ("--max-lag", "nan", "--max-lag: nan is not finite"),
+    ],
+)
+def test_a_speed_lag_or_rate_that_is_not_a_number_is_named(
+    option: str, value: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # NaN lines (null in metrics.json) with exit 0, a ValueError traceback, or "no correlation
+    # (a constant record?)" before
+    t = np.arange(2000) / 1000.0
+    path = write_csv(tmp_path / "m.csv", t, np.sin(2 * np.pi * 20 * t))
+    out = tmp_path / "o"
+    argv = ["--measured", str(path), "--channel", "acc", "--out", str(out), option, value]
+    assert main([*argv, "--sim", str(path), "--sim-channel", "acc"]) == 2
+    assert f"ballscrew-compare: error: {message}" in capsys.readouterr().err
+    assert not out.exists()
