@@ -30,6 +30,7 @@ from ballscrew_ros.analysis.twin import TwinRun
 from ballscrew_ros.axis.settings import node_values
 from ballscrew_ros.node_settings import cascade_overrides
 from ballscrew_ros.params import parse_overrides
+from ballscrew_ros.schema import check_number
 from ballscrew_ros.units import feed_to_mm_min
 
 PARAMS_FILE = "params.yaml"
@@ -94,6 +95,23 @@ def _channels(inp: TwinInputs) -> measured_run.RunChannels:
     )
 
 
+def _check_numbers(inp: TwinInputs) -> None:
+    """AnalysisError naming an option of a rate, lag, cut-off or bin width that is not finite or
+    is out of range: a NaN --output-rate or any --motion-cutoff ≤ 0 ended in a ValueError
+    traceback, a NaN or negative --max-lag read "no correlation (a constant record?)", and an
+    --output-rate ≤ 0 or inf ran at every integrator step, a NaN --order-resolution gave no
+    order spectrum, with exit 0."""
+    positive = (
+        ("--output-rate", inp.output_rate, "Hz"),
+        ("--motion-cutoff", inp.motion_cutoff, "Hz"),
+        ("--order-resolution", inp.order_resolution, "orders"),
+    )
+    for option, value, unit in positive:
+        if value is not None:
+            check_number(option, value, 0.0, lo_open=True, unit=unit, error=AnalysisError)
+    check_number("--max-lag", inp.max_lag, 0.0, unit="s", error=AnalysisError)
+
+
 def run_twin_folder(inp: TwinInputs) -> TwinRun:
     """Load, fit, simulate, compare; write the twin's files into ``inp.out``."""
     node = node_values(inp.node_params)
@@ -103,6 +121,7 @@ def run_twin_folder(inp: TwinInputs) -> TwinRun:
     params = node.load(inp.params, model_set)
     if not 0 < inp.position < 1:
         raise AnalysisError(f"--position {inp.position:g}: ξ must lie in (0, 1)")
+    _check_numbers(inp)
     settings = twin.TwinSettings(
         position=inp.position,
         rate=inp.output_rate,

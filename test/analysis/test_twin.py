@@ -581,6 +581,30 @@ def test_bad_table_input(case: str, tmp_path: Path, capsys: pytest.CaptureFixtur
     assert "Traceback" not in err
 
 
+@pytest.mark.parametrize(
+    "option, value, message",
+    [
+        ("--output-rate", "nan", "--output-rate: nan is not finite"),
+        ("--output-rate", "-5", "--output-rate = -5 Hz is out of range (0, inf] Hz"),
+        ("--motion-cutoff", "0", "--motion-cutoff = 0 Hz is out of range (0, inf] Hz"),
+        ("--max-lag", "-1", "--max-lag = -1 s is out of range [0, inf] s"),
+        ("--order-resolution", "nan", "--order-resolution: nan is not finite"),
+    ],
+)
+def test_a_rate_cutoff_lag_or_bin_out_of_range_is_named(
+    option: str, value: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # a ValueError traceback, "no correlation (a constant record?)", or a run at every
+    # integrator step or without its order spectrum with exit 0, before
+    t = np.arange(2000) / 1000.0
+    path = _csv(tmp_path / "run.csv", {"time": t, "acc": np.sin(300 * t), "pos": 10 * t})
+    cols = ["--position-col", "pos", "--accel-col", "acc"]
+    out = tmp_path / "o"
+    assert main(["--measured", str(path), *cols, "--out", str(out), *COMMON, option, value]) == 2
+    assert f"ballscrew-twin: error: {message}" in capsys.readouterr().err
+    assert not out.exists()
+
+
 @pytest.mark.slow
 def test_short_accelerometer_log(
     truth: ts.TrueRun, tmp_path: Path, capsys: pytest.CaptureFixture[str]
