@@ -19,8 +19,9 @@ from typing import Any
 from ballscrew_ros.analysis import calibrate, loaders, signals, static_fit
 from ballscrew_ros.analysis.fitting import Fitted, fit_slip
 from ballscrew_ros.analysis.signals import AnalysisError
-from ballscrew_ros.operating_point import DEFAULT_POSITION
+from ballscrew_ros.operating_point import DEFAULT_POSITION, axial_load
 from ballscrew_ros.params import load_params
+from ballscrew_ros.schema import check_number
 from ballscrew_ros.units import MM_PER_MIN
 
 PARAMS_FILE = "params.yaml"
@@ -143,6 +144,8 @@ def _load(inp: LogInputs, path: str) -> loaders.Signal:
 
 
 def hammer(inp: HammerInputs) -> Calibration:
+    if inp.mass is not None:  # a NaN mass wrote NaN into the JSON, a negative one c < 0
+        check_number("--mass", inp.mass, 0.0, lo_open=True, unit="kg", error=AnalysisError)
     params = load_params(inp.params)
     band = signals.parse_band(inp.band) if inp.band else None
     if inp.frf is not None and inp.measured is None:
@@ -249,6 +252,13 @@ def slip(inp: SlipInputs) -> Calibration:
 
 
 def resonance(inp: ResonanceInputs) -> Calibration:
+    # a NaN σ was written as the fit's "± nan" (a negative one taken as its size), and a NaN
+    # load ended in the model's CommandError traceback
+    if inp.measured_sigma_hz is not None:
+        check_number(
+            "--measured-sigma-hz", inp.measured_sigma_hz, 0.0, unit="Hz", error=AnalysisError
+        )
+    axial_load("--force-z", "force", inp.force_z, AnalysisError)
     params = load_params(inp.params)
     if inp.measured_hz is not None:
         if not (math.isfinite(inp.measured_hz) and inp.measured_hz > 0):

@@ -309,6 +309,35 @@ def test_resonance_out_of_reach(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert not (tmp_path / "o" / "params.yaml").exists()
 
 
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        # "± nan" with exit 0, a negative σ taken as its size, a CommandError traceback
+        (["resonance", "--measured-hz", "300", "--measured-sigma-hz", "nan"], "nan is not finite"),
+        (["resonance", "--measured-hz", "300", "--measured-sigma-hz", "-5"], "= -5 Hz is out"),
+        (["resonance", "--measured-hz", "300", "--force-z", "nan"], "--force-z: nan is not"),
+        # NaN (invalid JSON) or a negative damping coefficient in calibration_hammer.json
+        (["hammer", "--frf", "f.csv", "--mass", "nan"], "--mass: nan is not finite"),
+        (["hammer", "--frf", "f.csv", "--mass", "-1"], "--mass = -1 kg is out of range"),
+    ],
+    ids=["sigma-nan", "sigma-negative", "force-nan", "mass-nan", "mass-negative"],
+)
+def test_a_sigma_load_or_mass_out_of_range_is_named(
+    args: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    f = np.linspace(0, 1000, 4001)
+    r = f / 400.0
+    mag = r**2 / np.sqrt((1 - r**2) ** 2 + (2 * 0.04 * r) ** 2)
+    table = np.column_stack([f, mag])
+    np.savetxt(tmp_path / "f.csv", table, delimiter=",", header="frequency,magnitude", comments="")
+    args = [str(tmp_path / a) if a == "f.csv" else a for a in args]
+    out = tmp_path / "o"
+    assert main([*args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ballscrew-calibrate: error:") and message in err, err
+    assert not out.exists()
+
+
 # -- writing the parameter file (issue 14) ----------------------------------------------------
 
 
