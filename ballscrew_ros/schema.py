@@ -90,6 +90,19 @@ def field_types(cls: type) -> dict[str, tuple[type, bool]]:
     return out
 
 
+def _text_number(where: str, text: str, whole: bool, error: type[ValueError]) -> float:
+    """A number written as text (a ``--set`` value, a G-code LOAD word) in ASCII digits only:
+    Python's int() and float() also read other scripts' digits, full-width ones and ``1_000``,
+    so `(LOAD Z=٥٠٠٠)` from a pasted or converted text put 5000 N on the table, although the
+    program's own words refuse such digits, as a CNC does."""
+    try:
+        if not text.isascii() or "_" in text:
+            raise ValueError(text)
+        return int(text) if whole else float(text)
+    except ValueError:
+        raise error(f"{where}: expected a number, got {text!r}") from None
+
+
 def check_number(
     where: str,
     value: Any,
@@ -108,10 +121,7 @@ def check_number(
     ``parse_text``: a string is read as a number (a ``--set`` value); ``zero_off``: 0 is
     allowed too (Spec.zero_off)."""
     if parse_text and isinstance(value, str):
-        try:
-            value = int(value) if whole else float(value)
-        except ValueError:
-            raise error(f"{where}: expected a number, got {value!r}") from None
+        value = _text_number(where, value, whole, error)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise error(f"{where}: expected a number, got {value!r}")
     if whole and math.isfinite(value) and float(value) != int(value):

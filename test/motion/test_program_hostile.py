@@ -58,6 +58,25 @@ def test_a_number_in_other_digits_than_0_to_9_is_refused(word: str) -> None:
         parse(f"G21 G90\n{block}\nM30\n")
 
 
+@pytest.mark.parametrize(
+    "word", ["Z=\u0665\u0660\u0660\u0660", "AZ=\uff13\uff10", "FREQ=2\u0660\u0660", "Z=1_000"]
+)
+def test_a_load_number_in_other_digits_than_0_to_9_is_refused(word: str) -> None:
+    """A LOAD comment's numbers as the program's words: `(LOAD Z=٥٠٠٠)` put 5000 N on the
+    table (Python's float() reads any script's digits, and 1_000)."""
+    key, _, value = word.partition("=")
+    with pytest.raises(
+        ProgramError, match=rf"line 2: LOAD {key}: expected a number, got '{value}'"
+    ):
+        parse(f"G21 G90\nG1 Z1 F600 (LOAD {word})\nM30\n")
+
+
+def test_a_set_number_in_full_width_digits_is_refused() -> None:
+    # a --set text is read as a number the same way
+    with pytest.raises(ValueError, match="integrator.dt: expected a number, got '\uff11e-4'"):
+        load_params(overrides={"integrator.dt": "\uff11e-4"})
+
+
 def test_repeatable_words_still_pass() -> None:
     program = parse("N10 G21 G90 G1 Z5 F100 M0 M0\n")
     assert [b.target for b in program.blocks] == [pytest.approx(0.005)]
