@@ -10,6 +10,9 @@ its type is checked on the open descriptor (no race between a check and the open
 is compared with the limit of its kind, and the read itself stops one byte past the limit, in
 case the file grows while it is read. Errors are the caller's error class, naming the file,
 what it is and the limit.
+
+An output folder a user names is checked before the work that fills it (:func:`check_out_dir`):
+a file where it should be was found only when the results were written, after the whole run.
 """
 
 from __future__ import annotations
@@ -99,3 +102,15 @@ def read_text(
         raise error(
             f"{Path(path)}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
         ) from None
+
+
+def check_out_dir(path: str | os.PathLike[str], error: type[Exception] = ValueError) -> Path:
+    """``path`` as an output folder: an existing folder, or nothing yet (made with its missing
+    parents when the results are written); ``error`` naming it, or the parent, when a file or a
+    link to nothing is where a folder has to be."""
+    out = Path(path)
+    there = next(p for p in (out, *out.parents) if os.path.lexists(p))  # "." or "/" at the end
+    if not there.is_dir():
+        what = "" if there == out else f"{there} "
+        raise error(f"--out {out}: {what}exists and is not a folder; choose a folder")
+    return out

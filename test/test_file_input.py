@@ -115,3 +115,46 @@ def test_tables_and_metadata_that_are_no_regular_files(tmp_path: Path, fifo: Pat
     os.symlink("/dev/zero", bag / "metadata.yaml")
     with pytest.raises(BagError, match="character device, not a regular file"):
         read_metadata(bag)
+
+
+@pytest.mark.parametrize("where", ["file", "under-a-file", "dangling-link"])
+def test_an_output_folder_where_a_file_is_is_refused_before_the_work(
+    where: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # found only when the results were written, after the whole run, as "[Errno 17] File
+    # exists" (ballscrew-compare, -twin, -calibrate)
+    from ballscrew_ros.cli.calibrate import main as calibrate
+    from ballscrew_ros.cli.compare import main as compare
+    from ballscrew_ros.cli.twin import main as twin
+
+    (tmp_path / "f").write_text("kept\n")
+    (tmp_path / "link").symlink_to(tmp_path / "nothing")
+    out, blocker = {
+        "file": (tmp_path / "f", ""),
+        "under-a-file": (tmp_path / "f" / "sub", f"{tmp_path / 'f'} "),
+        "dangling-link": (tmp_path / "link", ""),
+    }[where]
+    table = tmp_path / "m.csv"
+    table.write_text("time,acc\n" + "".join(f"{i / 1e3},{(-1) ** i}\n" for i in range(2000)))
+    runs = (
+        (compare, ["--measured", str(table), "--channel", "acc", "--out", str(out)]),
+        (calibrate, ["resonance", "--measured-hz", "300", "--out", str(out)]),
+        (
+            twin,
+            [
+                "--measured",
+                str(table),
+                "--velocity-col",
+                "acc",
+                "--accel-col",
+                "acc",
+                "--out",
+                str(out),
+            ],
+        ),
+    )
+    for main, argv in runs:
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert f"--out {out}: {blocker}exists and is not a folder" in err, err
+    assert (tmp_path / "f").read_text() == "kept\n"

@@ -19,6 +19,7 @@ from typing import Any
 from ballscrew_ros.analysis import calibrate, loaders, signals, static_fit
 from ballscrew_ros.analysis.fitting import Fitted, fit_slip
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.file_input import check_out_dir
 from ballscrew_ros.operating_point import DEFAULT_POSITION, axial_load
 from ballscrew_ros.params import load_params
 from ballscrew_ros.schema import check_number
@@ -402,5 +403,6 @@ def calibration(inp: FitInputs) -> Calibration:
 
 def run_calibration(inp: FitInputs) -> tuple[Calibration, Path]:
     """Fit and write the files: (the calibration, the merged parameter file)."""
+    check_out_dir(inp.out, AnalysisError)
     cal = calibration(inp)
     return cal, write_calibration(cal, Path(inp.out), Path(inp.params) if inp.params else None)

@@ -27,6 +27,7 @@ from ballscrew_ros.analysis.metrics import (
 )
 from ballscrew_ros.analysis.orders import OrderResult
 from ballscrew_ros.analysis.signals import AnalysisError
+from ballscrew_ros.file_input import check_out_dir
 from ballscrew_ros.params import load_params
 from ballscrew_ros.schema import check_number
 from ballscrew_ros.units import MM_PER_MIN, feed_from_rpm
@@ -112,6 +113,7 @@ def run_compare(inp: CompareInputs) -> CompareResult:
     if inp.peaks < 1 or inp.harmonics < 0 or not 0 < inp.passage_window < 100:
         raise AnalysisError("--peaks must be ≥ 1, --harmonics ≥ 0, --passage-window in (0, 100)")
     _check_numbers(inp)
+    check_out_dir(inp.out, AnalysisError)
     measured = loaders.load_signal(
         inp.measured,
         inp.channel,

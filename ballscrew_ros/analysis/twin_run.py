@@ -28,6 +28,7 @@ from ballscrew_ros.analysis.motor_channel import motor_entry
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.analysis.twin import TwinRun
 from ballscrew_ros.axis.settings import node_values
+from ballscrew_ros.file_input import check_out_dir
 from ballscrew_ros.node_settings import cascade_overrides
 from ballscrew_ros.params import parse_overrides
 from ballscrew_ros.schema import check_number
@@ -122,6 +123,7 @@ def run_twin_folder(inp: TwinInputs) -> TwinRun:
     if not 0 < inp.position < 1:
         raise AnalysisError(f"--position {inp.position:g}: ξ must lie in (0, 1)")
     _check_numbers(inp)
+    check_out_dir(inp.out, AnalysisError)
     settings = twin.TwinSettings(
         position=inp.position,
         rate=inp.output_rate,
