@@ -53,6 +53,7 @@ from ballscrew_ros.analysis.signals import AnalysisError, Peak, Spectrum
 from ballscrew_ros.model.build import build_model
 from ballscrew_ros.model.frequencies import LABELS, characteristic_frequencies
 from ballscrew_ros.params import ModelParams
+from ballscrew_ros.schema import check_number
 from ballscrew_ros.units import MM_PER_MIN
 
 #: metrics.json format tag
@@ -125,10 +126,11 @@ def parse_bearing(text: str) -> BearingGeometry:
         key = key.strip()
         if not sep or key not in BEARING_KEYS:
             raise AnalysisError(f"--bearing {text!r}: expected {'=…,'.join(BEARING_KEYS)}=…")
-        try:
-            values[key] = float(value)
-        except ValueError:
-            raise AnalysisError(f"--bearing {key}={value!r} is not a number") from None
+        # finite, and balls whole: a NaN or infinite value gave NaN lines (null in
+        # metrics.json) with exit 0, balls=8.7 ran as 8 balls, balls=1e400 an OverflowError
+        where = f"--bearing {key}"
+        number = check_number(where, value.strip(), parse_text=True, error=AnalysisError)
+        values[key] = check_number(where, number, whole=key == "balls", error=AnalysisError)
     missing = [k for k in BEARING_KEYS if k not in values]
     if missing:
         raise AnalysisError(f"--bearing: missing {', '.join(missing)}")

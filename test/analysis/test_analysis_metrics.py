@@ -5,6 +5,7 @@ lags, known filters, noise); each test states its tolerance."""
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -188,6 +189,27 @@ def test_bearing_prediction() -> None:
     assert geo.passage_hz("outer") == pytest.approx(81.125, abs=0.01)
     with pytest.raises(AnalysisError, match="missing shaft_hz"):
         metrics.parse_bearing("balls=8,ball_mm=5.969,pitch_mm=31.623,angle_deg=0")
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ("angle_deg=nan", "--bearing angle_deg: nan is not finite"),
+        ("shaft_hz=inf", "--bearing shaft_hz: inf is not finite"),
+        ("balls=8.7", "--bearing balls: expected a whole number, got 8.7"),
+        ("balls=1e400", "--bearing balls: inf is not finite"),
+    ],
+)
+def test_a_bearing_value_not_finite_or_balls_not_whole_is_refused(
+    change: str, message: str
+) -> None:
+    # NaN lines (null in metrics.json) with exit 0, 8.7 balls run as 8, an OverflowError
+    key = change.partition("=")[0]
+    text = ",".join(
+        change if item.startswith(f"{key}=") else item for item in MFPT_BEARING.split(",")
+    )
+    with pytest.raises(AnalysisError, match=re.escape(message)):
+        metrics.parse_bearing(text)
 
 
 def test_channel_and_comparison_entries_have_the_schema() -> None:
