@@ -297,7 +297,7 @@ def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
     width = len(cells)
     has_header = not all(_is_number(cell) for cell in cells)
     names = [c.strip() for c in cells] if has_header else [str(i) for i in range(width)]
-    _refuse_repeated_names(names, path.name)
+    refuse_repeated_names(names, path.name)
     body = raw.tell() if has_header else offset
     with _text(raw, body) as text:
         data = _parse_rows(text, delimiter, width)
@@ -315,13 +315,13 @@ def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
     return {name: data[:, i] for i, name in enumerate(names)}
 
 
-def _refuse_repeated_names(names: list[str], where: str) -> None:
-    """LoadError for a column name the header gives twice: the columns are taken by name, so
+def refuse_repeated_names(names: list[str], where: str, error: type[Exception] = LoadError) -> None:
+    """``error`` for a column name the header gives twice: the columns are taken by name, so
     one of the two would be lost without a word (and a channel named read from the other)."""
     seen: dict[str, int] = {}
     for i, name in enumerate(names):
         if name in seen:
-            raise LoadError(
+            raise error(
                 f"{where}: the header names two columns {name!r} (columns {seen[name]} and {i}, "
                 "counted from 0): rename one"
             )

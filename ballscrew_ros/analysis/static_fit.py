@@ -20,7 +20,7 @@ import numpy as np
 import scipy.optimize
 
 from ballscrew_ros.analysis.fitting import Fitted, Identifiability, correlation, covariance
-from ballscrew_ros.analysis.loaders import read_text_table
+from ballscrew_ros.analysis.loaders import read_text_table, refuse_repeated_names
 from ballscrew_ros.analysis.signals import AnalysisError
 from ballscrew_ros.model.build import (
     DOF_NAMES,
@@ -93,6 +93,8 @@ def read_load_test(
     path = Path(path)
     table = read_text_table(path, "load-deflection table", AnalysisError)
     names = [c.strip().lower() for c in table[0]]
+    # a column named twice took two cells per row into one list: an IndexError traceback
+    refuse_repeated_names(names, path.name, AnalysisError)
     missing = [c for c in COLUMNS[:2] if c not in names]
     if missing:
         raise AnalysisError(

@@ -227,6 +227,8 @@ def test_one_load_at_several_preloads_is_identified(truth):
             ["data row 1", "preload_factor = 0", "must be > 0"],
         ),
         ("force_n,z_um,position\n1000,2,1.5\n", ["position", "1.5", "out of range"]),
+        # an IndexError traceback: the column named twice took two cells a row
+        ("force_n,z_um,Force_N\n1000,2,1\n2000,4,1\n", ["two columns 'force_n'", "0 and 2"]),
         ("", ["empty file"]),
     ],
 )
