@@ -45,12 +45,17 @@ TIME_NAMES = ("t", "time", "time_s", "timestamp", "seconds")
 SIM_FILES = ("timeseries.npz", "timeseries.csv")
 #: acceleration channels of the simulator output that make up what a worktable sensor reads
 SIM_ACCEL = ("a_z_w", "feed_acceleration")
-#: jitter of the sample times (relative to the median step) above which they are re-gridded
 #: the largest magnitude a sample may have, in SI after the unit conversion (1e11 g): no sensor
 #: reads more, and beyond it the statistics' powers overflow (the fourth power of kurtosis at
 #: 1e77, the PSD's square at 1e154: a 1e300 spike gave an RMS of inf, null in the JSON, exit 0)
 MAX_SAMPLE = 1e12
+#: jitter of the sample times (relative to the median step) above which they are re-gridded
 UNIFORM_TOLERANCE = 1e-3
+#: the most sample periods a record's time gaps may add on the uniform grid, per sample it
+#: holds: a gap is bridged by a straight line, so beyond this the grid is more invention than
+#: record (and a time column with one wild stamp, 1e6 s after 0.2 s at 10 kHz, asked for a
+#: grid of 1e10 samples: a 75 GiB MemoryError traceback)
+MAX_GAP_SLOTS_PER_SAMPLE = 1
 
 
 class LoadError(BallscrewError, ValueError):
@@ -188,10 +193,30 @@ def uniform(times: np.ndarray, values: np.ndarray, where: str) -> tuple[float, n
         return (times.size - 1) / float(times[-1] - times[0]), values
     # each step is one sample period (or a whole number of them, a gap): count the periods
     # step by step with the median, then time them with the whole span (robust to jitter)
-    slots = int(np.sum(np.maximum(1, np.round(step / dt))))
+    with np.errstate(over="ignore"):  # a wild stamp's count may be inf: refused, not cast
+        periods = np.maximum(1, np.round(step / dt))
+    _refuse_wide_gaps(step, periods, dt, where)
+    slots = int(np.sum(periods))
     dt = (times[-1] - times[0]) / slots
     grid = times[0] + dt * np.arange(slots + 1)
     return 1.0 / dt, np.interp(grid, times, values)
+
+
+def _refuse_wide_gaps(step: np.ndarray, periods: np.ndarray, dt: float, where: str) -> None:
+    """LoadError naming the widest step when the gaps add more sample periods to the grid than
+    MAX_GAP_SLOTS_PER_SAMPLE per sample held (``periods``: each step's count of periods of
+    ``dt``)."""
+    held = periods.size + 1
+    added = float(np.sum(periods)) - periods.size  # in floats: a wild stamp's may be inf
+    if added <= MAX_GAP_SLOTS_PER_SAMPLE * held:
+        return
+    widest = int(np.argmax(periods))
+    raise LoadError(
+        f"{where}: the time column jumps by {step[widest]:.6g} s after sample {widest} "
+        f"({periods[widest]:.6g} sample periods of {dt:.6g} s); its gaps would add {added:.6g} "
+        f"interpolated samples to the {held} it holds: cut the record at the gap, or check the "
+        "time column"
+    )
 
 
 def _pick(names: list[str], channel: str | None, where: str, default: str | None) -> int:
@@ -274,6 +299,7 @@ def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
     width = len(cells)
     has_header = not all(_is_number(cell) for cell in cells)
     names = [c.strip() for c in cells] if has_header else [str(i) for i in range(width)]
+    refuse_repeated_names(names, path.name)
     body = raw.tell() if has_header else offset
     with _text(raw, body) as text:
         data = _parse_rows(text, delimiter, width)
@@ -289,6 +315,19 @@ def _read_table(raw: BinaryIO, path: Path) -> dict[str, np.ndarray]:
         with _text(raw, body) as text:
             _refuse_rows(content_lines(text), delimiter, width, names, path.name)
     return {name: data[:, i] for i, name in enumerate(names)}
+
+
+def refuse_repeated_names(names: list[str], where: str, error: type[Exception] = LoadError) -> None:
+    """``error`` for a column name the header gives twice: the columns are taken by name, so
+    one of the two would be lost without a word (and a channel named read from the other)."""
+    seen: dict[str, int] = {}
+    for i, name in enumerate(names):
+        if name in seen:
+            raise error(
+                f"{where}: the header names two columns {name!r} (columns {seen[name]} and {i}, "
+                "counted from 0): rename one"
+            )
+        seen[name] = i
 
 
 @contextlib.contextmanager
@@ -581,6 +620,8 @@ def _load_wav(path: Path, channel: str | None) -> Signal:
             UserWarning,
             stacklevel=2,
         )
+    if rate <= 0:  # an unsigned field: 0 is what a broken writer leaves; every analysis divides
+        raise LoadError(f"{path.name}: the WAV header gives a sample rate of {rate} Hz")
     if np.issubdtype(data.dtype, np.integer):
         # full scale = 1: int16 by 32768, uint8 about its mid-point 128
         info = np.iinfo(data.dtype)

@@ -72,6 +72,32 @@ def test_jittered_time_stamps_are_regridded(tmp_path: Path) -> None:
     np.testing.assert_allclose(sig.values, np.sin(2 * np.pi * 20 * sig.times), atol=2e-3)
 
 
+def test_a_gap_is_bridged_but_a_wild_time_stamp_is_refused(tmp_path: Path) -> None:
+    t = np.arange(2000) / RATE
+    t[1000:] += 0.1  # 200 missing samples: bridged on the uniform grid
+    path = write_csv(tmp_path / "gap.csv", "t,a", np.column_stack([t, tone()]))
+    sig = load_signal(path, "a")
+    assert sig.values.size == 2200 and sig.rate == pytest.approx(RATE, rel=1e-3)
+    # one stamp 1e9 s on asked for a grid of 2e12 samples (a MemoryError traceback)
+    t[-1] = 1e9
+    path = write_csv(tmp_path / "wild.csv", "t,a", np.column_stack([t, tone()]))
+    with pytest.raises(
+        LoadError, match=r"wild.csv: the time column jumps by 1e\+09 s after sample 1998"
+    ):
+        load_signal(path, "a")
+
+
+def test_a_column_name_given_twice_is_refused(tmp_path: Path) -> None:
+    # the second 'acc' replaced the first without a word: --channel acc read the other column
+    x = tone()
+    rows = np.column_stack([np.arange(x.size) / RATE, x, 1e3 * x])
+    path = write_csv(tmp_path / "twice.csv", "time,acc,acc", rows)
+    with pytest.raises(
+        LoadError, match=r"twice.csv: the header names two columns 'acc' \(columns 1 and 2"
+    ):
+        load_signal(path, "acc")
+
+
 @pytest.mark.parametrize(
     "content",
     [
@@ -412,6 +438,14 @@ def test_bag_folder_without_metadata(tmp_path: Path) -> None:
     (bag / "metadata.yaml").unlink()
     with pytest.raises(LoadError, match="without metadata.yaml"):
         load_signal(bag, "/rig/imu")
+
+
+def test_a_wav_of_sample_rate_0_is_refused_naming_it(tmp_path: Path) -> None:
+    # it loaded, and the comparison failed with "target rate 0 Hz must be positive"
+    path = tmp_path / "rate0.wav"
+    scipy.io.wavfile.write(path, 0, (tone() * 16000).astype(np.int16))
+    with pytest.raises(LoadError, match="rate0.wav: the WAV header gives a sample rate of 0 Hz"):
+        load_signal(path)
 
 
 def test_a_truncated_wav_is_read_with_a_warning_naming_the_file(tmp_path: Path) -> None:
