@@ -439,6 +439,7 @@ def run_offline(
             raise ProgramError(f"line {pb.block.line}: {exc}") from None
     parts, starts = [], []
     period = session.output_period
+    periods = 0  # output periods run
     for pb in planned:
         if not pb.points:
             starts.append(math.nan)
@@ -452,9 +453,13 @@ def run_offline(
                 trajectory_start=session.t,
             )
         )
-        parts.append(session.advance(max(1, math.ceil(pb.total / period - 1e-9))))
+        n = max(1, math.ceil(pb.total / period - 1e-9))
+        parts.append(session.advance(n))
+        periods += n
         _check_envelope(parts[-1], session, pb.block)
-    end = session.t
+    # in whole ns, as the node's stamps count model time; not session.t, the integrator's sum
+    # of its steps (the summary said "duration_s": 5.5090000000004995)
+    end = periods * round(period * 1e9) / 1e9
     parts.append(session.advance(max(1, round(SETTLE / period))))
     _check_envelope(parts[-1], session, None)
     samples = Samples.concat(parts)

@@ -100,6 +100,9 @@ def test_offline_run_reaches_the_program_end():
     s = r.run.summary
     assert s["blocks"] == 3 and abs(s["final_position_m"]) < 1e-6  # back at zero, unloaded
     assert s["duration_s"] >= sum(pb.duration for pb in r.planned) + 2 * LOAD_LEAD - 1e-3
+    # in whole ns as written, not the integrator's sum of steps (0.8159999999999265 here,
+    # 5.5090000000004995 for the demo program)
+    assert repr(s["duration_s"]) == repr(round(s["duration_s"], 9)), s["duration_s"]
     assert [pb.lead for pb in r.planned] == [LOAD_LEAD, 0.0, LOAD_LEAD]
     assert s["max_velocity_m_s"] <= default_limits(FAST).profile.velocity * 1.01
     assert all(np.isfinite([row["vibration_rms_m"] for row in r.run.rows]))
