@@ -127,6 +127,12 @@ def _row_shapes() -> dict[str, tuple[int, ...]]:
 SAMPLE_ROW_BYTES: int = sum(column.nbytes for column in vars(Samples.empty(1)).values())
 
 
+def periods_ns(periods: int, output_period: float) -> int:
+    """Model time [ns] after ``periods`` output periods of ``output_period`` [s]: their count ×
+    the period, never a float sum of steps (the stamps lie on the output grid)."""
+    return round(periods * output_period * 1e9)
+
+
 def max_run_duration(period: float, dt: float) -> float:
     """The longest run [s] whose samples at the output ``period`` [s] fit MAX_SAMPLE_BYTES and
     whose Newmark steps ``dt`` [s] stay within MAX_STEPS."""

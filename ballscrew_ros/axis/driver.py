@@ -38,6 +38,7 @@ from ballscrew_ros.session import (
     AxisCommand,
     Samples,
     Session,
+    periods_ns,
 )
 
 CMD_VEL = "cmd_vel"
@@ -150,7 +151,7 @@ class AxisDriver:
 
     @property
     def model_time_ns(self) -> int:
-        return round(self.steps * self.session.output_period * 1e9)
+        return periods_ns(self.steps, self.session.output_period)
 
     @property
     def model_time(self) -> float:

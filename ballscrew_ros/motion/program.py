@@ -43,6 +43,7 @@ from ballscrew_ros.session import (
     Session,
     default_limits,
     max_run_duration,
+    periods_ns,
 )
 from ballscrew_ros.solvers.backend import DEFAULT_BACKEND
 
@@ -459,7 +460,7 @@ def run_offline(
         _check_envelope(parts[-1], session, pb.block)
     # in whole ns, as the node's stamps count model time; not session.t, the integrator's sum
     # of its steps (the summary said "duration_s": 5.5090000000004995)
-    end = periods * round(period * 1e9) / 1e9
+    end = periods_ns(periods, period) / 1e9
     parts.append(session.advance(max(1, round(SETTLE / period))))
     _check_envelope(parts[-1], session, None)
     samples = Samples.concat(parts)
